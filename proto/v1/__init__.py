@@ -1,0 +1,17 @@
+"""StoryMotion wire protocol, version 1."""
+
+from proto.v1.common import ClipRef, ErrorBody, ErrorEnvelope, SkeletonMessage
+from proto.v1.frames import FrameChunk, decode_frame_chunk, encode_frame_chunk
+
+PROTOCOL_VERSION = "v1"
+
+__all__ = [
+    "PROTOCOL_VERSION",
+    "ClipRef",
+    "ErrorBody",
+    "ErrorEnvelope",
+    "FrameChunk",
+    "SkeletonMessage",
+    "decode_frame_chunk",
+    "encode_frame_chunk",
+]

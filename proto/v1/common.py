@@ -1,0 +1,51 @@
+"""Messages shared by every service: skeleton, clip reference, error envelope."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class SkeletonMessage(BaseModel):
+    """A joint hierarchy. Joint 0 is the root (the hips); parents precede children."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    joint_names: list[str] = Field(description="Joint names, root first; length J.")
+    parents: list[int] = Field(description="Parent index per joint; -1 for the root; length J.")
+    offsets_m: list[list[float]] = Field(
+        description="Rest offset of each joint from its parent, metres, in the parent's frame; (J, 3)."
+    )
+    end_sites_m: dict[int, list[float]] = Field(
+        default_factory=dict,
+        description="End-site offsets (metres, child frame) keyed by the joint index that carries them.",
+    )
+    fps: float = Field(30.0, description="Frame rate of motion on this skeleton, frames per second.")
+
+
+class ClipRef(BaseModel):
+    """A reference to frames of one clip in the motion database (no poses are copied)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    db_version: str = Field(description="Content hash of the motion database the ids refer to.")
+    clip_id: int = Field(ge=0, description="Index into the database's clip table.")
+    start: int = Field(ge=0, description="First frame, relative to the clip's first frame (30 fps).")
+    stop: int = Field(gt=0, description="One past the last frame, relative to the clip (30 fps).")
+    rotation_deg: float = Field(
+        0.0, description="Ground rotation applied about +Y before translating, degrees (0 = none)."
+    )
+    translation_m: tuple[float, float] = Field(
+        (0.0, 0.0), description="Ground translation (x, z) applied after rotation, metres."
+    )
+
+
+class ErrorBody(BaseModel):
+    type: str = Field(description="Machine-readable error kind, e.g. 'validation_error', 'not_found'.")
+    message: str = Field(description="A sentence a person can act on.")
+    field: str | None = Field(None, description="Dotted path of the offending input field, if any.")
+
+
+class ErrorEnvelope(BaseModel):
+    """The one error shape of every 4xx/5xx response of every service."""
+
+    error: ErrorBody

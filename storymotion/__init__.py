@@ -1,0 +1,1 @@
+"""StoryMotion: the command line and the embedded assembly of every service."""
