@@ -1,0 +1,198 @@
+"""Scheduler wire messages: the scene a story happens in, and the timed plan it becomes.
+
+Conventions (motioncore): metres on the ground plane (x, z), Y up; a facing angle is in
+degrees, 0 = +Z, 90 = +X (so the heading vector is (sin f, cos f)); time in seconds; the plan
+rate is 30 fps. Every segment boundary lies on a frame (start_s * fps is an integer).
+
+Stable contract (v1): fields may be added with defaults, never renamed or removed.
+
+S(t): the plan is contiguous in time from 0 to `duration_s`; for a time t the active segment
+is the one with start_s <= t < end_s (the last segment also owns t == duration_s). Its
+position is `path[round((t - start_s) * fps)]` (locomotion) or `path[0]` (action).
+`services.scheduler.domain.plan_position_at(plan, t_s)` evaluates that (with interpolation).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+PLAN_FPS = 30.0
+
+# A ground point (x, z) in metres.
+Point2 = Annotated[list[float], Field(min_length=2, max_length=2)]
+
+
+# --------------------------------------------------------------------------------------------
+# Scene
+# --------------------------------------------------------------------------------------------
+
+
+class SceneBounds(BaseModel):
+    """Axis-aligned walkable rectangle on the ground plane."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    min: Point2 = Field(description="Lower corner (x, z), metres.")
+    max: Point2 = Field(description="Upper corner (x, z), metres; each > the matching min.")
+
+
+class SceneStart(BaseModel):
+    """Where the character stands at t = 0."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    position: Point2 = Field(description="Start position (x, z), metres; inside the bounds.")
+    facing: float = Field(0.0, description="Start facing, degrees; 0 = +Z, 90 = +X.")
+
+
+class SceneLocation(BaseModel):
+    """A named place a story can refer to."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(min_length=1, max_length=64, description="Canonical name, e.g. 'bench'.")
+    aliases: list[str] = Field(
+        default_factory=list, description="Other names the story may use, e.g. 'the old bench'."
+    )
+    position: Point2 = Field(description="Where the character stands there (x, z), metres.")
+    facing: float | None = Field(
+        None, description="Facing when acting there, degrees (0 = +Z, 90 = +X); null = keep heading."
+    )
+
+
+class CircleObstacle(BaseModel):
+    """A round obstacle (tree, fountain)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    kind: Literal["circle"] = Field(description="Discriminator: 'circle'.")
+    center: Point2 = Field(description="Centre (x, z), metres.")
+    radius: float = Field(gt=0, description="Radius, metres.")
+
+
+class PolygonObstacle(BaseModel):
+    """A polygonal obstacle (building, pond), vertices in order (either winding)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    kind: Literal["polygon"] = Field(description="Discriminator: 'polygon'.")
+    points: list[Point2] = Field(min_length=3, description="Vertices (x, z), metres; >= 3, simple.")
+
+
+Obstacle = Annotated[CircleObstacle | PolygonObstacle, Field(discriminator="kind")]
+
+
+class Scene(BaseModel):
+    """A 2D scene: bounds, start pose, named locations and obstacles (JSON: examples/scenes)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(min_length=1, max_length=64, description="Scene name, e.g. 'park'.")
+    description: str | None = Field(None, description="Free text for people; ignored by the planner.")
+    bounds: SceneBounds = Field(description="Walkable rectangle; every path sample stays inside.")
+    start: SceneStart = Field(description="Character pose at t = 0.")
+    locations: list[SceneLocation] = Field(
+        min_length=1, max_length=256, description="Named places; names and aliases unique."
+    )
+    obstacles: list[Obstacle] = Field(
+        default_factory=list, max_length=256, description="Obstacles; paths keep a clearance from them."
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Plan
+# --------------------------------------------------------------------------------------------
+
+
+class Segment(BaseModel):
+    """One timed piece of the plan: either moving along a path or acting in place."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    index: int = Field(ge=0, description="Position of this segment in Plan.segments.")
+    text: str = Field(
+        description="Plain English action phrase a motion caption would match, e.g. 'walk happily'."
+    )
+    kind: Literal["locomotion", "action"] = Field(
+        description="'locomotion' moves along `path`; 'action' is performed standing at path[0]."
+    )
+    action: str = Field(
+        description="Canonical motion content name from the vocabulary, e.g. 'walk', 'wave-right-hand'."
+    )
+    gait: Literal["walk", "run", "dash"] | None = Field(
+        None, description="Locomotion gait; null for actions."
+    )
+    style: str | None = Field(
+        None, description="Style name from the vocabulary (e.g. 'happy', 'old'); null = normal/unstated."
+    )
+    start_s: float = Field(ge=0, description="Start time, seconds; a multiple of 1/fps.")
+    end_s: float = Field(gt=0, description="End time, seconds; > start_s; equals the next start_s.")
+    location: str | None = Field(
+        None,
+        description="Canonical scene location name: the destination (locomotion) or where the action "
+        "happens (action); null when not at a named location.",
+    )
+    path: list[Point2] = Field(
+        description="Ground trajectory (x, z), metres. Locomotion: sampled at the plan fps, "
+        "round((end_s - start_s) * fps) + 1 samples, first at start_s, last at end_s. "
+        "Action: one sample, the standing position."
+    )
+    facing: list[float] = Field(
+        description="Facing per path sample, degrees (0 = +Z, 90 = +X); same length as `path`."
+    )
+    speed_mps: float | None = Field(
+        None, description="Mean ground speed of a locomotion segment, metres/second; null for actions."
+    )
+    duration_source: Literal["story", "path", "default", "fill"] = Field(
+        description="Where the duration came from: stated in the story, path length / speed, the "
+        "action's default, or idle time filled with walking."
+    )
+    source: str | None = Field(None, description="The story clause this segment came from, if any.")
+
+
+class Plan(BaseModel):
+    """The schedule S(t): contiguous segments from t = 0 to duration_s."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    version: Literal["v1"] = Field("v1", description="Protocol version.")
+    scene: str = Field(description="Name of the scene the plan is grounded in.")
+    fps: float = Field(PLAN_FPS, gt=0, description="Sample rate of locomotion paths, frames/second.")
+    duration_s: float = Field(ge=0, description="End time of the last segment, seconds.")
+    backend: Literal["rules", "llm"] = Field(
+        description="Parser that produced the segments ('llm' falls back to 'rules' with a warning)."
+    )
+    start_position: Point2 = Field(description="Character position at t = 0 (x, z), metres.")
+    start_facing: float = Field(description="Character facing at t = 0, degrees.")
+    segments: list[Segment] = Field(description="Segments in time order; contiguous.")
+    warnings: list[str] = Field(default_factory=list, description="Things a person should know.")
+
+
+class PlanRequest(BaseModel):
+    """Body of POST /v1/plan."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    story: str = Field(description="The story, plain text (size limit: Settings.max_story_chars).")
+    scene: Scene = Field(description="The scene, inline.")
+    backend: Literal["rules", "llm"] = Field("rules", description="Story parser to use.")
+    vocabulary: list[str] | None = Field(
+        None, description="Optional motion captions to show the LLM (from retrieval's vocabulary)."
+    )
+
+
+__all__ = [
+    "PLAN_FPS",
+    "CircleObstacle",
+    "Obstacle",
+    "Plan",
+    "PlanRequest",
+    "PolygonObstacle",
+    "Scene",
+    "SceneBounds",
+    "SceneLocation",
+    "SceneStart",
+    "Segment",
+]
