@@ -1,0 +1,145 @@
+"""Opening the motion database artifact (memory-mapped, read-only).
+
+Layout of a database folder (all arrays float32, frames of all clips concatenated at 30 fps):
+    meta.json            format, version (content hash), fps, skeleton, clip table, skipped
+                         files, licences and attribution
+    rotations.npy        (N, J, 4) local joint rotations, quaternions (w, x, y, z)
+    root_positions.npy   (N, 3)    root (hip) world position, metres
+    positions.npy        (N, J, 3) world joint positions, metres
+    contacts.npy         (N, 4)    foot contacts (left ankle, left toe, right ankle, right toe), 0/1
+Services keep their own derived artifacts (indexes, checkpoints) in sub-folders named after
+the service, tagged with the database version they were built from.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from motioncore.bodyparts import BodyParts, find_body_parts
+from motioncore.skeleton import Motion, Skeleton
+
+FORMAT = 1
+ARRAYS = ("rotations", "root_positions", "positions", "contacts")
+ATTRIBUTION = (
+    "Motion data: Bandai-Namco-Research-Motiondataset (Kobayashi et al., 'Motion Capture Dataset "
+    "for Practical Use of AI-based Motion Editing and Stylization', arXiv:2306.08861), licensed "
+    "CC BY-NC 4.0: non-commercial use only, attribution required."
+)
+
+
+class DatabaseError(RuntimeError):
+    """The database is missing, incomplete or of another format."""
+
+
+@dataclass(frozen=True)
+class ClipInfo:
+    id: int  # index in the clip table
+    name: str  # source file, relative to the source root
+    dataset: str  # e.g. "bandai-1"
+    content: str | None  # content label, e.g. "walk"
+    style: str | None  # style label, e.g. "happy"
+    captions: tuple[str, ...]  # plain-English captions, most specific first
+    start: int  # first frame in the concatenated arrays
+    nframes: int  # number of frames (30 fps)
+
+    @property
+    def stop(self) -> int:
+        return self.start + self.nframes
+
+    def to_dict(self) -> dict:
+        return {
+            "id": self.id,
+            "name": self.name,
+            "dataset": self.dataset,
+            "content": self.content,
+            "style": self.style,
+            "captions": list(self.captions),
+            "start": self.start,
+            "nframes": self.nframes,
+        }
+
+
+class MotionDatabase:
+    """A read-only view of a built database. Arrays are memory-mapped."""
+
+    def __init__(self, path: Path, meta: dict, arrays: dict[str, np.ndarray]):
+        self.path = Path(path)
+        self.meta = meta
+        self.version: str = meta["version"]
+        self.fps: float = float(meta["fps"])
+        self.skeleton = Skeleton.from_dict(meta["skeleton"])
+        self.body_parts: BodyParts = find_body_parts(self.skeleton)
+        self.clips = [
+            ClipInfo(c["id"], c["name"], c["dataset"], c.get("content"), c.get("style"), tuple(c["captions"]), c["start"], c["nframes"])
+            for c in meta["clips"]
+        ]
+        self.rotations: np.ndarray = arrays["rotations"]
+        self.root_positions: np.ndarray = arrays["root_positions"]
+        self.positions: np.ndarray = arrays["positions"]
+        self.contacts: np.ndarray = arrays["contacts"]
+        # frame -> clip id, for mapping feature-index hits back to clips
+        self.frame_clip = np.repeat(np.arange(len(self.clips), dtype=np.int32), [c.nframes for c in self.clips])
+
+    @property
+    def nframes(self) -> int:
+        return int(self.rotations.shape[0])
+
+    @property
+    def nclips(self) -> int:
+        return len(self.clips)
+
+    def clip(self, clip_id: int) -> ClipInfo:
+        if not 0 <= clip_id < len(self.clips):
+            raise KeyError(f"unknown clip id {clip_id}; the database holds clips 0..{len(self.clips) - 1}")
+        return self.clips[clip_id]
+
+    def clip_motion(self, clip_id: int, start: int = 0, stop: int | None = None) -> Motion:
+        """Frames [start, stop) of a clip, relative to the clip, as a Motion (copies, float64)."""
+        info = self.clip(clip_id)
+        stop = info.nframes if stop is None else stop
+        if not 0 <= start < stop <= info.nframes:
+            raise IndexError(f"frame range [{start}, {stop}) outside clip {clip_id} of {info.nframes} frames")
+        sl = slice(info.start + start, info.start + stop)
+        return Motion(
+            self.skeleton,
+            np.asarray(self.rotations[sl], dtype=np.float64),
+            np.asarray(self.root_positions[sl], dtype=np.float64),
+            fps=self.fps,
+        )
+
+    def summary(self) -> dict:
+        return {
+            "path": str(self.path),
+            "version": self.version,
+            "clips": self.nclips,
+            "frames": self.nframes,
+            "fps": self.fps,
+            "joints": self.skeleton.njoints,
+            "joint_names": list(self.skeleton.joint_names),
+            "duration_s": round(self.nframes / self.fps, 2),
+            "datasets": sorted({c.dataset for c in self.clips}),
+            "skipped": self.meta.get("skipped", []),
+            "licences": self.meta.get("licences", {}),
+            "attribution": self.meta.get("attribution", ATTRIBUTION),
+        }
+
+
+def open_database(path: Path) -> MotionDatabase:
+    path = Path(path)
+    meta_file = path / "meta.json"
+    if not meta_file.exists():
+        raise DatabaseError(f"no motion database at {path} (run `storymotion db build`)")
+    meta = json.loads(meta_file.read_text())
+    if meta.get("format") != FORMAT:
+        raise DatabaseError(f"database at {path} has format {meta.get('format')}, this code reads format {FORMAT}")
+    arrays = {}
+    for name in ARRAYS:
+        file = path / f"{name}.npy"
+        if not file.exists():
+            raise DatabaseError(f"database at {path} lacks {file.name} (incomplete build?)")
+        arrays[name] = np.load(file, mmap_mode="r")
+    return MotionDatabase(path, meta, arrays)
