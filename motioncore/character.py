@@ -68,3 +68,31 @@ def wrap_angle_deg(angle: np.ndarray | float) -> np.ndarray:
     """Wrap degrees into (-180, 180]."""
     a = np.asarray(angle, dtype=float)
     return 180.0 - np.mod(180.0 - a, 360.0)
+
+
+def apply_ground_transform(
+    root_positions: np.ndarray, root_rotations: np.ndarray, rotation_deg: float, translation_xz: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Place a clip on the ground: rotate about +Y by rotation_deg, then translate by (x, z).
+
+    root_positions: (T, 3) metres; root_rotations: (T, 4) the root joint's local (= global)
+    quaternions. Returns new arrays (positions (T, 3), rotations (T, 4)); heights are kept.
+    This is the 2D alignment a clip reference (proto.v1.ClipRef) carries.
+    """
+    from motioncore.rotations import quat_mul, yaw_quat
+
+    pos = np.asarray(root_positions, dtype=float)
+    ground = rotate_ground(pos[:, [0, 2]], rotation_deg) + np.asarray(translation_xz, dtype=float)
+    out_pos = np.stack([ground[:, 0], pos[:, 1], ground[:, 1]], axis=-1)
+    out_rot = quat_mul(yaw_quat(np.asarray(rotation_deg, dtype=float))[None, :], np.asarray(root_rotations, dtype=float))
+    return out_pos, out_rot
+
+
+def ground_transform_between(
+    from_position: np.ndarray, from_facing_deg: float, to_position: np.ndarray, to_facing_deg: float
+) -> tuple[float, np.ndarray]:
+    """The (rotation_deg, translation (2,)) that moves a character at from_position (x, z) facing
+    from_facing_deg onto to_position facing to_facing_deg, for `apply_ground_transform`."""
+    rotation = float(wrap_angle_deg(to_facing_deg - from_facing_deg))
+    translation = np.asarray(to_position, dtype=float) - rotate_ground(np.asarray(from_position, dtype=float), rotation)
+    return rotation, translation

@@ -143,3 +143,14 @@ def open_database(path: Path) -> MotionDatabase:
             raise DatabaseError(f"database at {path} lacks {file.name} (incomplete build?)")
         arrays[name] = np.load(file, mmap_mode="r")
     return MotionDatabase(path, meta, arrays)
+
+
+def clip_ref_motion(db: MotionDatabase, clip_id: int, start: int, stop: int, rotation_deg: float, translation_xz) -> Motion:
+    """The frames a clip reference names, placed on the ground by its 2D alignment."""
+    from motioncore.character import apply_ground_transform
+
+    motion = db.clip_motion(clip_id, start, stop)
+    root_pos, root_rot = apply_ground_transform(motion.root_positions, motion.rotations[:, 0], rotation_deg, translation_xz)
+    rotations = motion.rotations.copy()
+    rotations[:, 0] = root_rot
+    return Motion(db.skeleton, rotations, root_pos, fps=db.fps)
