@@ -1,0 +1,90 @@
+"""Matching the story's place phrases to scene locations: case, articles, plurals, near-misses."""
+
+from __future__ import annotations
+
+import difflib
+import re
+from dataclasses import dataclass
+
+from proto.v1.plan import Scene
+
+ARTICLES = frozenset(
+    "the a an his her their its this that these those our my your some one".split()
+)
+_WORD = re.compile(r"[a-z0-9]+(?:'[a-z]+)?")
+NEAR_MISS_CUTOFF = 0.8  # difflib ratio at or above which a misspelt name is accepted (warned)
+
+
+def singular(word: str) -> str:
+    """Crude English singular: benches -> bench, trees -> tree, stairs -> stair."""
+    if len(word) > 4 and word.endswith("ies"):
+        return word[:-3] + "y"
+    if len(word) > 4 and word.endswith(("ches", "shes", "sses", "xes")):
+        return word[:-2]
+    if len(word) > 3 and word.endswith("s") and not word.endswith(("ss", "us", "is")):
+        return word[:-1]
+    return word
+
+
+def name_tokens(text: str) -> list[str]:
+    """Lower-case singular word tokens with articles removed."""
+    return [singular(w) for w in _WORD.findall(text.lower()) if w not in ARTICLES]
+
+
+def normalize_name(text: str) -> str:
+    return " ".join(name_tokens(text))
+
+
+@dataclass(frozen=True)
+class LocationMatch:
+    name: str  # canonical location name
+    warning: str | None  # set when the phrase was a near-miss
+
+
+class LocationIndex:
+    """All names and aliases of a scene's locations, normalised, for lookup in story text."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.names = [loc.name for loc in scene.locations]
+        self._by_key: dict[tuple[str, ...], str] = {}
+        for loc in scene.locations:
+            for text in [loc.name, *loc.aliases]:
+                key = tuple(name_tokens(text))
+                if key:
+                    self._by_key[key] = loc.name
+        self._keys_by_len = sorted(self._by_key, key=len, reverse=True)
+        self._flat = {" ".join(k): v for k, v in self._by_key.items()}
+
+    def find(self, tokens: list[str]) -> tuple[str, int, int] | None:
+        """First (leftmost, then longest) exact name occurrence in normalised tokens.
+
+        Returns (canonical name, start, end) token indices, or None.
+        """
+        best: tuple[str, int, int] | None = None
+        for key in self._keys_by_len:
+            n = len(key)
+            for i in range(len(tokens) - n + 1):
+                if tuple(tokens[i : i + n]) == key:
+                    if best is None or i < best[1] or (i == best[1] and n > best[2] - best[1]):
+                        best = (self._by_key[key], i, i + n)
+                    break
+        return best
+
+    def match(self, phrase: str) -> LocationMatch | None:
+        """Exact or near-miss match of a whole phrase; None when nothing is close enough."""
+        key = normalize_name(phrase)
+        if not key:
+            return None
+        if key in self._flat:
+            return LocationMatch(self._flat[key], None)
+        close = difflib.get_close_matches(key, list(self._flat), n=1, cutoff=NEAR_MISS_CUTOFF)
+        if close:
+            name = self._flat[close[0]]
+            return LocationMatch(name, f"'{phrase.strip()}' taken to mean location '{name}'.")
+        return None
+
+    def nearest(self, phrase: str) -> str | None:
+        """The canonical name most similar to `phrase` (for error messages)."""
+        key = normalize_name(phrase)
+        close = difflib.get_close_matches(key, list(self._flat), n=1, cutoff=0.0)
+        return self._flat[close[0]] if close else None

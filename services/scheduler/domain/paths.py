@@ -1,0 +1,218 @@
+"""Path planning on the ground plane: visibility graph around obstacles, corner smoothing,
+arc-length resampling.
+
+The graph's nodes are the start, every location and points kept `clearance + margin` away
+from each obstacle corner (arcs around polygon vertices, circumscribed polygons around
+circles); an edge joins two nodes whose straight segment keeps `clearance` from every
+obstacle. All-pairs shortest paths (Floyd-Warshall, numpy) are computed once per scene, so a
+location-to-location query is a lookup. Smoothing rounds each corner with a quadratic Bezier
+and shrinks it wherever the rounded curve would come closer than `clearance`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from proto.v1.plan import CircleObstacle, Scene
+from services.scheduler.domain.geometry import (
+    ObstacleSet,
+    inside_bounds,
+    obstacle_set,
+    points_clearance,
+    polygon_area,
+    segments_clearance,
+)
+
+NODE_MARGIN_M = 0.1  # extra distance of corner nodes beyond the clearance, metres
+CORNER_RADIUS_M = 0.8  # largest corner-rounding cut along each edge, metres
+CIRCLE_SIDES = 16
+
+
+def _corner_nodes(scene: Scene, d: float) -> list[np.ndarray]:
+    nodes: list[np.ndarray] = []
+    for obs in scene.obstacles:
+        if isinstance(obs, CircleObstacle):
+            r = (obs.radius + d) / math.cos(math.pi / CIRCLE_SIDES)
+            ang = np.arange(CIRCLE_SIDES) * (2 * math.pi / CIRCLE_SIDES)
+            c = np.asarray(obs.center, dtype=np.float64)
+            nodes.append(c + r * np.stack([np.cos(ang), np.sin(ang)], axis=1))
+            continue
+        pts = np.asarray(obs.points, dtype=np.float64)
+        if polygon_area(pts) < 0:
+            pts = pts[::-1]  # counter-clockwise: interior on the left of each edge
+        n = len(pts)
+        for i in range(n):
+            prev, v, nxt = pts[i - 1], pts[i], pts[(i + 1) % n]
+            e1, e2 = v - prev, nxt - v
+            if e1[0] * e2[1] - e1[1] * e2[0] <= 1e-12:
+                continue  # reflex or straight corner: shortest paths never bend there
+            a1 = math.atan2(-e1[0], e1[1])  # outward normal (e_z, -e_x) as an angle in (x, z)
+            a2 = math.atan2(-e2[0], e2[1])
+            turn = (a2 - a1) % (2 * math.pi)
+            k = max(1, math.ceil(turn / (math.pi / 4)))
+            radius = d / math.cos(turn / (2 * k))
+            ang = a1 + np.arange(k + 1) * (turn / k)
+            nodes.append(v + radius * np.stack([np.cos(ang), np.sin(ang)], axis=1))
+    return nodes
+
+
+@dataclass
+class SceneGraph:
+    """Visibility graph of one scene with all-pairs shortest paths."""
+
+    obstacles: ObstacleSet
+    clearance_m: float
+    nodes: np.ndarray  # (N, 2); node 0 = start, nodes 1..L = scene.locations in order
+    dist: np.ndarray  # (N, N) shortest path length, metres; inf = unreachable
+    next_hop: np.ndarray  # (N, N) int, next node on the shortest path i -> j; -1 if none
+    nlocations: int
+
+    @classmethod
+    def build(cls, scene: Scene, clearance_m: float) -> SceneGraph:
+        obs = obstacle_set(scene)
+        fixed = np.asarray(
+            [scene.start.position] + [loc.position for loc in scene.locations], dtype=np.float64
+        )
+        corners = _corner_nodes(scene, clearance_m + NODE_MARGIN_M)
+        extra = np.concatenate(corners) if corners else np.zeros((0, 2))
+        if len(extra):
+            keep = inside_bounds(extra, obs, clearance_m) & (
+                points_clearance(extra, obs) >= clearance_m + 1e-9
+            )
+            extra = extra[keep]
+        nodes = np.concatenate([fixed, extra])
+        n = len(nodes)
+        iu, ju = np.triu_indices(n, k=1)
+        ok = segments_clearance(nodes[iu], nodes[ju], obs) >= clearance_m - 1e-9
+        length = np.linalg.norm(nodes[iu] - nodes[ju], axis=1)
+        dist = np.full((n, n), np.inf)
+        np.fill_diagonal(dist, 0.0)
+        dist[iu[ok], ju[ok]] = length[ok]
+        dist[ju[ok], iu[ok]] = length[ok]
+        next_hop = np.where(np.isfinite(dist), np.arange(n)[None, :], -1)
+        for k in range(n):  # Floyd-Warshall, vectorised over (i, j)
+            alt = dist[:, k : k + 1] + dist[k : k + 1, :]
+            better = alt < dist - 1e-12
+            if better.any():
+                dist = np.where(better, alt, dist)
+                next_hop = np.where(better, next_hop[:, k : k + 1], next_hop)
+        return cls(obs, clearance_m, nodes, dist, next_hop, len(scene.locations))
+
+    @staticmethod
+    def location_node(index: int) -> int:
+        return index + 1
+
+    def node_path(self, i: int, j: int) -> list[int] | None:
+        """Node indices of the shortest path i -> j, or None if unreachable."""
+        if not np.isfinite(self.dist[i, j]):
+            return None
+        out = [i]
+        while out[-1] != j:
+            out.append(int(self.next_hop[out[-1], j]))
+            if len(out) > len(self.nodes) + 1:  # pragma: no cover - defensive
+                return None
+        return out
+
+    def polyline(self, i: int, j: int) -> np.ndarray | None:
+        path = self.node_path(i, j)
+        return None if path is None else self.nodes[path]
+
+    def is_free(self, points: np.ndarray) -> bool:
+        """All points inside the bounds and at least `clearance` from every obstacle."""
+        return bool(
+            np.all(inside_bounds(points, self.obstacles))
+            and np.all(points_clearance(points, self.obstacles) >= self.clearance_m - 1e-6)
+        )
+
+    def polyline_free(self, pts: np.ndarray) -> bool:
+        if not self.is_free(pts):
+            return False
+        if len(pts) < 2:
+            return True
+        return bool(
+            np.all(segments_clearance(pts[:-1], pts[1:], self.obstacles) >= self.clearance_m - 1e-6)
+        )
+
+
+def _round_corners(poly: np.ndarray, radii: np.ndarray, per_corner: int = 10) -> np.ndarray:
+    """Dense polyline with corner i (1..n-2) replaced by a quadratic Bezier of cut radii[i]."""
+    out = [poly[0]]
+    t = np.linspace(0.0, 1.0, per_corner)[:, None]
+    for i in range(1, len(poly) - 1):
+        r = radii[i]
+        if r <= 1e-6:
+            out.append(poly[i])
+            continue
+        u0 = poly[i - 1] - poly[i]
+        u1 = poly[i + 1] - poly[i]
+        a = poly[i] + r * u0 / np.linalg.norm(u0)
+        b = poly[i] + r * u1 / np.linalg.norm(u1)
+        curve = (1 - t) ** 2 * a + 2 * (1 - t) * t * poly[i] + t**2 * b
+        out.extend(curve)
+    out.append(poly[-1])
+    return np.asarray(out)
+
+
+def _dedupe(poly: np.ndarray) -> np.ndarray:
+    keep = np.ones(len(poly), dtype=bool)
+    keep[1:] = np.linalg.norm(np.diff(poly, axis=0), axis=1) > 1e-9
+    return poly[keep]
+
+
+def smooth(graph: SceneGraph, poly: np.ndarray) -> np.ndarray:
+    """Corner-rounded dense polyline that keeps the clearance (falls back to sharper corners)."""
+    poly = _dedupe(np.asarray(poly, dtype=np.float64))
+    if len(poly) < 3:
+        return poly
+    seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
+    radii = np.zeros(len(poly))
+    radii[1:-1] = np.minimum(CORNER_RADIUS_M, 0.45 * np.minimum(seg[:-1], seg[1:]))
+    for _ in range(5):
+        dense = _round_corners(poly, radii)
+        if graph.polyline_free(dense):
+            return dense
+        radii *= 0.5
+    return poly
+
+
+def resample(dense: np.ndarray, nframes: int) -> np.ndarray:
+    """(nframes + 1, 2) points at equal arc length along `dense` (first and last kept exactly)."""
+    seg = np.linalg.norm(np.diff(dense, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    total = cum[-1]
+    if total <= 1e-12:
+        return np.repeat(dense[:1], nframes + 1, axis=0)
+    s = np.linspace(0.0, total, nframes + 1)
+    out = np.stack([np.interp(s, cum, dense[:, 0]), np.interp(s, cum, dense[:, 1])], axis=1)
+    out[0], out[-1] = dense[0], dense[-1]
+    return out
+
+
+def path_length(dense: np.ndarray) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(dense, axis=0), axis=1))) if len(dense) > 1 else 0.0
+
+
+def wander_loop(graph: SceneGraph, origin: np.ndarray, heading_deg: float, length_m: float) -> np.ndarray:
+    """A closed walk of about `length_m` metres from and back to `origin`, clear of obstacles.
+
+    A rounded diamond ahead of the character, tried in 16 directions from its heading and
+    shrunk until it fits. Returns a dense polyline; a single point if nothing fits.
+    """
+    unit = np.array([[0.0, 0.0], [0.7071, 0.7071], [0.0, 1.4142], [-0.7071, 0.7071], [0.0, 0.0]])
+    unit_len = path_length(unit)
+    size = float(np.clip(length_m / unit_len, 0.3, 3.0))
+    origin = np.asarray(origin, dtype=np.float64)
+    while size >= 0.25:
+        for k in range(16):
+            ang = math.radians(heading_deg) + (k // 2 + 1 if k % 2 else -(k // 2)) * (math.pi / 8)
+            # rotate the unit shape so its +z axis points along ang (0 = +Z, 90 = +X)
+            c, s = math.cos(ang), math.sin(ang)
+            rot = np.array([[c, -s], [s, c]])
+            pts = origin + size * (unit @ rot)
+            if graph.polyline_free(pts):
+                return smooth(graph, pts)
+        size *= 0.6
+    return origin[None, :]

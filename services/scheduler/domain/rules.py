@@ -1,0 +1,542 @@
+"""The embedded story parser (backend "rules"): deterministic, offline, a few milliseconds.
+
+Pipeline: sentences -> chunks at connectives ("then", "after that", "finally", "while", ",",
+"and") -> verbs in each chunk -> one Step per verb from the words around it: destination
+(scene names and aliases, "there", "it", "back", "home"), manner and style, duration,
+repetitions. Words that are part of a location name are never read as verbs or styles
+("the old bench", "the swings"). Text is only ever data: it picks among known locations,
+vocabulary contents and styles, and durations are bounded by the settings.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from services.scheduler.domain import lexicon as lx
+from services.scheduler.domain.errors import InvalidDuration, UnknownLocation
+from services.scheduler.domain.locations import ARTICLES, LocationIndex, singular
+from services.scheduler.domain.steps import Step
+
+_SENTENCE = re.compile(r"[!?;\n]+|\.(?!\d)")
+_CONNECTIVE = re.compile(
+    r"(,|\b(?:and then|then|after that|afterwards|afterward|finally|next|later on|later|and|"
+    r"while|before|eventually|subsequently|lastly|at last|once there|when done|as soon as)\b)"
+)
+_SEQUENCE = {"then", "and then", "after that", "afterwards", "afterward", "finally", "next",
+             "later", "later on", "eventually", "subsequently", "lastly", "at last", "once there",
+             "when done", "as soon as", "before", "while"}
+_TOKEN = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?|[a-z_']+(?:-[a-z]+)*")
+_PROTECT = [
+    (re.compile(r"\bfor a long while\b"), "for a long_while"),
+    (re.compile(r"\b(a|little|short) while\b"), r"\1_while"),
+    (re.compile(r"\ba_while\b"), "a_while"),
+    (re.compile(r"\bnext to\b"), "next_to"),
+    (re.compile(r"\bin front of\b"), "in_front_of"),
+    (re.compile(r"\b(\d+(?:\.\d+)?)-(second|minute|sec|min)s?\b"), r"\1 \2"),
+    (re.compile(r"\bminus (?=\d)"), "-"),
+    (re.compile(r"\bn't\b"), " not"),
+    (re.compile(r"\bbye-bye|bye bye\b"), "byebye"),
+    (re.compile(r"\bgood-bye\b"), "goodbye"),
+]
+
+
+@dataclass
+class _Verb:
+    pos: int  # token index in the chunk
+    lemma: str
+    family: str  # 'move' | 'action' | 'wait'
+
+
+@dataclass
+class ParseResult:
+    steps: list[Step]
+    warnings: list[str]
+
+
+class RulesParser:
+    """Story text -> Steps, grounded in one scene's location names."""
+
+    def __init__(self, index: LocationIndex, max_step_s: float) -> None:
+        self.index = index
+        self.max_step_s = max_step_s
+
+    # ---------------------------------------------------------------- entry point
+    def parse(self, story: str) -> ParseResult:
+        text = story.lower().replace("\u2019", "'")
+        for pat, rep in _PROTECT:
+            text = pat.sub(rep, text)
+        steps: list[Step] = []
+        warnings: list[str] = []
+        self._last_mentioned: str | None = None
+        for sentence in _SENTENCE.split(text):
+            if sentence.strip():
+                steps.extend(self._sentence(sentence, warnings))
+        return ParseResult(steps, warnings)
+
+    # ---------------------------------------------------------------- sentence level
+    def _sentence(self, sentence: str, warnings: list[str]) -> list[Step]:
+        parts = _CONNECTIVE.split(sentence)
+        chunks: list[tuple[str, list[str]]] = []  # (connective before, tokens)
+        conn = ""
+        for i, part in enumerate(parts):
+            if i % 2 == 1:
+                conn = part.strip() if part.strip() != "," or conn not in _SEQUENCE else conn
+                continue
+            tokens = _TOKEN.findall(part)
+            if not tokens:
+                continue
+            chunks.append((conn, tokens))
+            conn = ""
+        # Glue verbless chunks ("Happily, she walks", "..., slowly") to a neighbour.
+        merged: list[tuple[str, list[str], list[_Verb]]] = []
+        pending: list[str] = []
+        pending_conn = ""
+        for idx, (conn, tokens) in enumerate(chunks):
+            verbs = self._verbs(tokens)
+            if not verbs:
+                if merged and conn not in _SEQUENCE and idx > 0:
+                    c, t, v = merged[-1]
+                    merged[-1] = (c, t + tokens, v)
+                else:
+                    pending += tokens
+                    pending_conn = pending_conn or conn
+                continue
+            if pending:
+                shift = len(pending)
+                tokens = pending + tokens
+                verbs = [_Verb(v.pos + shift, v.lemma, v.family) for v in verbs]
+                conn = pending_conn or conn
+                pending, pending_conn = [], ""
+            merged.append((conn, tokens, verbs))
+        steps: list[Step] = []
+        sentence_steps: list[tuple[str, list[Step]]] = []
+        for conn, tokens, verbs in merged:
+            source = " ".join(tokens)
+            out: list[Step] = []
+            for k, verb in enumerate(verbs):
+                start = 0 if k == 0 else verb.pos
+                end = verbs[k + 1].pos if k + 1 < len(verbs) else len(tokens)
+                step = self._step(tokens, start, verb, end, k + 1 < len(verbs), source)
+                if step is not None:
+                    out.extend(step)
+            sentence_steps.append((conn, out))
+        # "A while B": perform the locomotion first, then the gesture (one at a time).
+        for i in range(1, len(sentence_steps)):
+            conn, cur = sentence_steps[i]
+            _, prev = sentence_steps[i - 1]
+            if conn == "while" and prev and cur:
+                if prev[-1].kind == "action" and cur[0].kind == "locomotion":
+                    sentence_steps[i - 1], sentence_steps[i] = sentence_steps[i], sentence_steps[i - 1]
+                    warnings.append(
+                        "Simultaneous actions are scheduled one after the other: "
+                        f"'{cur[0].source}' then '{prev[-1].source}'."
+                    )
+        # "Before B, A": A happens first.
+        if len(sentence_steps) >= 2 and sentence.strip().startswith("before"):
+            sentence_steps[0], sentence_steps[1] = sentence_steps[1], sentence_steps[0]
+        for _, out in sentence_steps:
+            steps.extend(out)
+        return steps
+
+    def _masked(self, tokens: list[str]) -> list[bool]:
+        """Per token: True when it is part of a location name mention."""
+        norm, where = self._normalized(tokens, 0, len(tokens))
+        mask = [False] * len(tokens)
+        i = 0
+        while i < len(norm):
+            hit = self.index.find(norm[i:])
+            if hit is None:
+                break
+            _, s, e = hit
+            for j in range(i + s, i + e):
+                mask[where[j]] = True
+            i += e
+        return mask
+
+    def _verbs(self, tokens: list[str]) -> list[_Verb]:
+        mask = self._masked(tokens)
+        verbs: list[_Verb] = []
+        for i, tok in enumerate(tokens):
+            if mask[i]:
+                continue
+            nxt = tokens[i + 1 : i + 4]
+            if tok in ("show", "shows", "showed", "showing") and ("way" in nxt or "direction" in nxt):
+                verbs.append(_Verb(i, "show", "action"))
+                continue
+            if tok in lx.NOT_VERBS:
+                continue
+            family = None
+            if tok in lx.MOVE_FORMS:
+                family, lemma = "move", lx.MOVE_FORMS[tok]
+            elif tok in lx.ACTION_FORMS:
+                family, lemma = "action", lx.ACTION_FORMS[tok]
+            elif tok in lx.WAIT_FORMS:
+                family, lemma = "wait", lx.WAIT_FORMS[tok]
+            if family is None:
+                continue
+            if lemma == "say" and not ({"goodbye", "bye", "farewell", "byebye"} & set(nxt)):
+                continue
+            if lemma in ("goodbye", "farewell") and verbs and verbs[-1].lemma in ("say", "wave"):
+                continue
+            if any(t in lx.NEGATIONS for t in tokens[max(0, i - 3) : i]):
+                continue
+            verbs.append(_Verb(i, lemma, family))
+        return verbs
+
+    # ---------------------------------------------------------------- one verb
+    def _normalized(self, tokens: list[str], lo: int, hi: int) -> tuple[list[str], list[int]]:
+        norm, where = [], []
+        for j in range(lo, hi):
+            if tokens[j] in ARTICLES:
+                continue
+            norm.append(singular(tokens[j]))
+            where.append(j)
+        return norm, where
+
+    def _mentions(self, tokens: list[str], lo: int, hi: int) -> list[tuple[str, int, int]]:
+        """Location mentions in tokens[lo:hi] as (name, first token, one past last token)."""
+        norm, where = self._normalized(tokens, lo, hi)
+        out: list[tuple[str, int, int]] = []
+        i = 0
+        while i < len(norm):
+            hit = self.index.find(norm[i:])
+            if hit is None:
+                break
+            name, s, e = hit
+            out.append((name, where[i + s], where[i + e - 1] + 1))
+            i += e
+        return out
+
+    @staticmethod
+    def _prep_before(tokens: list[str], pos: int, lo: int) -> str | None:
+        """The nearest preposition-ish word before token `pos` (skipping determiners/adjectives)."""
+        for j in range(pos - 1, max(lo - 1, pos - 4), -1):
+            tok = tokens[j]
+            if tok in lx.DETERMINERS or tok in ARTICLES:
+                continue
+            if tok in lx.DEST_PREPS or tok in lx.NOT_DEST_PREPS or tok in lx.ACTION_PLACE_PREPS:
+                return tok
+            if tok in lx.MOVE_FORMS or tok in ("back", "over", "up", "down", "across", "straight"):
+                return "verb"
+        return None
+
+    def _step(
+        self, tokens: list[str], lo: int, verb: _Verb, hi: int, has_next: bool, source: str
+    ) -> list[Step] | None:
+        span_text = " ".join(tokens[lo:hi])
+        mask = self._masked(tokens)
+        style_text = " ".join(t for j, t in enumerate(tokens[lo:hi], lo) if not mask[j])
+        style = _style(style_text)
+        duration, reps = self._duration(tokens, lo, hi, verb.family == "move")
+        after = verb.pos + 1
+        mentions = self._mentions(tokens, lo, hi)
+        for name, _, _ in mentions:
+            last = name
+        if verb.family == "action":
+            action = _gesture(verb.lemma, tokens[after:hi], duration)
+            place = None
+            for name, s, _ in mentions:
+                if self._prep_before(tokens, s, lo) in lx.ACTION_PLACE_PREPS:
+                    place = name
+            if place is None and "there" in tokens[after:hi] and self._last_mentioned:
+                place = self._last_mentioned
+            if mentions:
+                self._last_mentioned = last
+            return [Step("action", action, style, place, duration, repeats=reps, source=source)]
+        if verb.family == "wait":
+            if mentions:
+                self._last_mentioned = last
+            return [Step("wander", "walk", style, None, duration, fill=True, source=source)]
+        return self._movement(tokens, lo, verb, hi, has_next, source, style, duration, mentions)
+
+    def _movement(
+        self, tokens: list[str], lo: int, verb: _Verb, hi: int, has_next: bool, source: str,
+        style: str | None, duration: float | None, mentions: list[tuple[str, int, int]],
+    ) -> list[Step] | None:
+        after_tokens = tokens[verb.pos + 1 : hi]
+        action, factor = lx.MOVE_VERBS[verb.lemma]
+        for pat, f in lx.MANNER_SPEED:
+            if pat.search(" ".join(tokens[lo:hi])):
+                factor *= f
+        if {"backwards", "backward"} & set(after_tokens):
+            action = "walk-back"
+        dest: str | None = None
+        around_at: str | None = None
+        for name, s, _ in mentions:
+            if s <= verb.pos:
+                continue
+            prep = self._prep_before(tokens, s, verb.pos)
+            if prep in ("around", "round"):
+                around_at = around_at or name
+            elif prep not in lx.NOT_DEST_PREPS:
+                dest = name
+                break
+        if mentions:
+            self._last_mentioned = mentions[-1][0]
+        back = verb.lemma == "return" or "back" in after_tokens or verb.lemma == "back"
+        to_start = False
+        if dest is None:
+            if ("there" in after_tokens or _pronoun_dest(after_tokens)) and self._last_mentioned:
+                dest = self._last_mentioned
+            elif _start_words(after_tokens):
+                to_start = True
+            else:
+                self._check_unknown(after_tokens)
+        sidestep = _sidestep(after_tokens) if dest is None and not to_start else None
+        if verb.lemma == "sidestep" and sidestep is None:
+            sidestep = "walk-left"
+        step_back = action == "walk-back" or (verb.lemma == "step" and back) or verb.lemma == "back"
+        if dest is not None or to_start:
+            return [Step("locomotion", action, style, dest, duration, factor, to_start=to_start,
+                         source=source)]
+        if sidestep is not None or step_back:
+            shift = _distance_m(after_tokens) or 1.5
+            return [Step("shift", sidestep or "walk-back", style, None, duration, factor,
+                         shift_m=shift, source=source)]
+        if back:
+            return [Step("locomotion", action, style, None, duration, factor, back=True,
+                         source=source)]
+        if around_at is not None:
+            return [
+                Step("locomotion", action, style, around_at, None, factor, source=source),
+                Step("wander", action, style, around_at, duration, factor, source=source),
+            ]
+        if has_next and duration is None:
+            return None  # auxiliary movement ("goes to dance", "goes for a walk")
+        return [Step("wander", action, style, None, duration, factor, source=source)]
+
+    def _check_unknown(self, after: list[str]) -> None:
+        """A destination phrase ("to the <noun>") that names no scene location is an error."""
+        for i, tok in enumerate(after):
+            if tok not in ("to", "towards", "toward", "into", "onto") or i + 1 >= len(after):
+                continue
+            if after[i + 1] not in lx.DETERMINERS:
+                continue
+            words = []
+            for w in after[i + 2 : i + 6]:
+                if (w in lx.DEST_PREPS or w in lx.ACTION_PLACE_PREPS or w in _STOP
+                        or w.endswith("ly") or w[0].isdigit() or w in lx.MOVE_FORMS
+                        or w in lx.ACTION_FORMS):
+                    break
+                words.append(w)
+            if not words or words[0] in ("left", "right", "side", "end", "middle", "way"):
+                continue
+            phrase = " ".join(words)
+            # near-miss of the whole phrase or of a trailing n-gram ("the bech" -> "bench")
+            for k in range(len(words)):
+                m = self.index.match(" ".join(words[k:]))
+                if m is not None:
+                    raise _NearMiss(m.name, m.warning)
+            raise UnknownLocation(phrase, self.index.names, self.index.nearest(phrase))
+
+    # ---------------------------------------------------------------- durations
+    def _duration(self, tokens: list[str], lo: int, hi: int, movement: bool) -> tuple[float | None, int]:
+        span = tokens[lo:hi]
+        reps = 1
+        value: float | None = None
+        phrase = ""
+        i = 0
+        while i < len(span):
+            tok = span[i]
+            if tok in lx.REPEAT_WORDS:
+                reps = lx.REPEAT_WORDS[tok]
+            if tok == "times" and i > 0:
+                n = _number(span, i - 1, backwards=True)
+                if n is not None and n >= 1:
+                    reps = int(n)
+            if tok in lx.BRIEF_WORDS and value is None:
+                value, phrase = lx.BRIEF_WORDS[tok], tok
+            if tok in ("for", "in", "lasting", "during") or (value is None and i == 0):
+                j = i + 1 if tok in ("for", "in", "lasting", "during") else i
+                while j < len(span) and span[j] in ("about", "around", "roughly", "approximately",
+                                                     "exactly", "nearly", "almost", "just",
+                                                     "another", "over", "some", "precisely"):
+                    j += 1
+                got = _duration_at(span, j)
+                if got is not None and (tok != "in" or movement):
+                    value, phrase = got[0], " ".join(span[i : got[1]])
+                    i = got[1]
+                    continue
+            i += 1
+        if value is None:
+            # "a 10 second dance": a number right before a unit, anywhere
+            for j in range(len(span) - 1):
+                got = _duration_at(span, j)
+                if got is not None and span[j][0] in "-+0123456789":
+                    value, phrase = got[0], " ".join(span[j : got[1]])
+                    break
+        if value is not None:
+            if value <= 0:
+                raise InvalidDuration(f"Duration must be positive: '{phrase}'.", "story")
+            if value > self.max_step_s:
+                raise InvalidDuration(
+                    f"Duration '{phrase}' ({value:g} s) exceeds the limit of {self.max_step_s:g} s "
+                    "per step.", "story")
+        return value, reps
+
+
+class _NearMiss(Exception):
+    """Raised inside the parser when a misspelt destination matched; caught by parse_story."""
+
+    def __init__(self, name: str, warning: str | None) -> None:
+        self.name = name
+        self.warning = warning
+
+
+_STOP = {"and", "then", "while", "with", "as", "where", "again", "for", "in", "at", "until",
+         "before", "after", "so", "because", "but", "or", "slowly", "quickly", "fast", "there"}
+
+
+def _style(text: str) -> str | None:
+    best: tuple[int, str] | None = None
+    for pat, style in lx.STYLE_PATTERNS:
+        m = pat.search(text)
+        if m and (best is None or m.start() < best[0]):
+            best = (m.start(), style)
+    return best[1] if best else None
+
+
+def _gesture(lemma: str, after: list[str], duration: float | None) -> str:
+    handler = lx.ACTION_VERBS[lemma]
+    words = set(after[:6])
+    if handler == "wave":
+        if words & {"goodbye", "bye", "farewell", "byebye"}:
+            return "byebye"
+        if "both" in words or words & {"hands", "arms"}:
+            return "wave-both-hands"
+        return "wave-left-hand" if "left" in words else "wave-right-hand"
+    if handler in ("raise", "raise-both", "raise-right"):
+        if handler == "raise-both" or "both" in words or words & {"hands", "arms"}:
+            return "raise-up-both-hands"
+        return "raise-up-left-hand" if "left" in words else "raise-up-right-hand"
+    if handler == "dance":
+        return "dance-long" if "long" in words or (duration is not None and duration >= 12) else "dance-short"
+    if handler in ("say", "bye-noun"):
+        return "bye"
+    if handler == "show":
+        return "guide"
+    return handler
+
+
+def _pronoun_dest(after: list[str]) -> bool:
+    for i, tok in enumerate(after[:-1]):
+        if tok in ("to", "towards", "toward", "into") and after[i + 1] in ("it", "them", "that"):
+            return True
+    return False
+
+
+def _start_words(after: list[str]) -> bool:
+    s = set(after)
+    return bool(s & {"home"}) or ("where" in s and bool(s & {"started", "began", "start"})) or (
+        bool(s & {"start", "beginning", "starting", "origin"})
+        and bool(s & {"to", "towards", "toward", "the"})
+    )
+
+
+def _sidestep(after: list[str]) -> str | None:
+    for i, tok in enumerate(after):
+        if tok in ("left", "leftwards", "leftward"):
+            return "walk-left"
+        if tok in ("right", "rightwards", "rightward"):
+            return "walk-right"
+        if tok == "sideways":
+            nxt = after[i + 1 : i + 4]
+            return "walk-right" if "right" in nxt else "walk-left"
+    return None
+
+
+def _distance_m(after: list[str]) -> float | None:
+    for i, tok in enumerate(after[1:], 1):
+        if tok in ("metres", "meters", "metre", "meter", "m", "steps", "step", "paces"):
+            n = _number(after, i - 1, backwards=True)
+            if n is not None and n > 0:
+                return min(n * (0.7 if tok in ("steps", "step", "paces") else 1.0), 5.0)
+    return None
+
+
+def _number(tokens: list[str], i: int, backwards: bool = False) -> float | None:
+    """The number word/digits at token i ("5", "five", "twenty" (+ "five")), or None."""
+    tok = tokens[i]
+    try:
+        return float(tok)
+    except ValueError:
+        pass
+    if tok in lx.NUMBER_WORDS and tok not in ("a", "an"):
+        val = lx.NUMBER_WORDS[tok]
+        if backwards and i > 0 and tokens[i - 1] in lx.NUMBER_WORDS and lx.NUMBER_WORDS[tokens[i - 1]] >= 20:
+            val += lx.NUMBER_WORDS[tokens[i - 1]]
+        return val
+    return None
+
+
+def _duration_at(span: list[str], j: int) -> tuple[float, int] | None:
+    """Parse a duration starting at span[j]: (seconds, index after it) or None."""
+    n = len(span)
+    if j >= n:
+        return None
+    for phrase, secs in lx.VAGUE_DURATIONS.items():
+        if tuple(span[j : j + len(phrase)]) == phrase:
+            return secs, j + len(phrase)
+    # half a minute / half an hour
+    if span[j] == "half" and j + 2 < n and span[j + 1] in ("a", "an") and span[j + 2] in lx.UNIT_SECONDS:
+        return 0.5 * lx.UNIT_SECONDS[span[j + 2]], j + 3
+    value: float | None = None
+    k = j
+    if span[k] in ("a", "an"):
+        value, k = 1.0, k + 1
+        if k < n and span[k] in ("couple", "few"):
+            value, k = lx.NUMBER_WORDS[span[k]], k + 1
+            if k < n and span[k] == "of":
+                k += 1
+    else:
+        try:
+            value, k = float(span[k]), k + 1
+        except ValueError:
+            if span[k] in lx.NUMBER_WORDS:
+                value, k = lx.NUMBER_WORDS[span[k]], k + 1
+                # twenty five / twenty-five / one hundred
+                if k < n and value >= 20 and span[k] in lx.NUMBER_WORDS and lx.NUMBER_WORDS[span[k]] < 10:
+                    value, k = value + lx.NUMBER_WORDS[span[k]], k + 1
+                elif k < n and span[k] in ("hundred", "thousand"):
+                    value, k = value * lx.NUMBER_WORDS[span[k]], k + 1
+            elif "-" in span[k]:
+                a, _, b = span[k].partition("-")
+                if a in lx.NUMBER_WORDS and b in lx.NUMBER_WORDS:
+                    value, k = lx.NUMBER_WORDS[a] + lx.NUMBER_WORDS[b], k + 1
+    if value is None:
+        return None
+    if k + 2 < n and span[k] == "and" and span[k + 1] == "a" and span[k + 2] == "half":
+        value, k = value + 0.5, k + 3
+    if k < n and span[k] in ("more", "full", "whole", "long", "short"):
+        k += 1
+    if k >= n or span[k] not in lx.UNIT_SECONDS:
+        return None
+    unit = lx.UNIT_SECONDS[span[k]]
+    k += 1
+    if k + 2 < n and span[k] == "and" and span[k + 1] == "a" and span[k + 2] == "half":
+        value, k = value + 0.5, k + 3
+    return value * unit, k
+
+
+def parse_story(story: str, index: LocationIndex, max_step_s: float) -> ParseResult:
+    """Parse `story` into Steps; misspelt destinations are accepted with a warning."""
+    parser = RulesParser(index, max_step_s)
+    extra: list[str] = []
+    fixes: dict[str, str] = {}
+    for _ in range(20):
+        try:
+            fixed = story
+            for wrong, right in fixes.items():
+                fixed = re.sub(rf"\b{re.escape(wrong)}\b", right, fixed, flags=re.I)
+            result = parser.parse(fixed)
+            result.warnings[:0] = extra
+            return result
+        except _NearMiss as near:
+            warning = near.warning or ""
+            m = re.match(r"'(.*)' taken to mean", warning)
+            if not m or m.group(1) in fixes:
+                raise UnknownLocation(near.name, index.names, near.name) from None
+            fixes[m.group(1)] = near.name
+            extra.append(warning)
+    raise UnknownLocation("?", index.names, None)  # pragma: no cover - defensive

@@ -1,0 +1,109 @@
+"""Scene loading and the semantic checks pydantic cannot express; every error names its field."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+
+from proto.v1.plan import PolygonObstacle, Scene
+from services.scheduler.domain.errors import InvalidScene
+from services.scheduler.domain.geometry import (
+    inside_bounds,
+    obstacle_set,
+    points_clearance,
+    polygon_area,
+)
+from services.scheduler.domain.locations import normalize_name
+
+
+def format_loc(loc: tuple[Any, ...], prefix: str = "scene") -> str:
+    """('locations', 0, 'position') -> 'scene.locations[0].position'."""
+    out = prefix
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part in ("circle", "polygon"):  # discriminated-union tag pydantic inserts
+            continue
+        else:
+            out += f".{part}" if out else str(part)
+    return out
+
+
+def load_scene(scene: Scene | dict[str, Any] | str, clearance_m: float) -> Scene:
+    """Validate a scene (model, dict or JSON text) and check its geometry.
+
+    Raises InvalidScene whose `field` is the dotted path of the first offending field.
+    """
+    if not isinstance(scene, Scene):
+        try:
+            if isinstance(scene, str | bytes):
+                scene = Scene.model_validate_json(scene)
+            else:
+                scene = Scene.model_validate(scene)
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            field = format_loc(tuple(err["loc"]))
+            raise InvalidScene(f"Malformed scene: {field}: {err['msg']}.", field) from exc
+    check_scene(scene, clearance_m)
+    return scene
+
+
+def _finite(values: list[float], field: str) -> None:
+    if not all(math.isfinite(v) for v in values):
+        raise InvalidScene(f"Malformed scene: {field} must hold finite numbers.", field)
+
+
+def check_scene(scene: Scene, clearance_m: float) -> None:
+    lo, hi = scene.bounds.min, scene.bounds.max
+    _finite(lo + hi, "scene.bounds")
+    if not (lo[0] < hi[0] and lo[1] < hi[1]):
+        raise InvalidScene("Malformed scene: bounds.min must be below bounds.max on x and z.",
+                           "scene.bounds")
+    if (hi[0] - lo[0]) * (hi[1] - lo[1]) > 1e6:
+        raise InvalidScene("Malformed scene: bounds larger than 1 km^2 are not supported.",
+                           "scene.bounds")
+    for i, obs in enumerate(scene.obstacles):
+        field = f"scene.obstacles[{i}]"
+        if isinstance(obs, PolygonObstacle):
+            _finite([c for p in obs.points for c in p], field + ".points")
+            if abs(polygon_area(np.asarray(obs.points, dtype=np.float64))) < 1e-6:
+                raise InvalidScene(f"Malformed scene: {field}.points enclose no area.",
+                                   field + ".points")
+        else:
+            _finite(obs.center + [obs.radius], field)
+    obs = obstacle_set(scene)
+
+    def check_point(p: list[float], field: str, what: str) -> None:
+        _finite(p + [0.0], field)
+        arr = np.asarray([p], dtype=np.float64)
+        if not inside_bounds(arr, obs)[0]:
+            raise InvalidScene(f"Malformed scene: {what} {p} lies outside the bounds.", field)
+        clear = float(points_clearance(arr, obs)[0])
+        if clear < clearance_m:
+            where = "inside an obstacle" if clear < 0 else f"{clear:.2f} m from an obstacle"
+            raise InvalidScene(
+                f"Malformed scene: {what} {p} is {where}; it needs {clearance_m:.2f} m clearance.",
+                field,
+            )
+
+    check_point(scene.start.position, "scene.start.position", "the start position")
+    _finite([scene.start.facing], "scene.start.facing")
+    seen: dict[str, int] = {}
+    for i, loc in enumerate(scene.locations):
+        check_point(loc.position, f"scene.locations[{i}].position", f"location '{loc.name}'")
+        if loc.facing is not None:
+            _finite([loc.facing], f"scene.locations[{i}].facing")
+        for j, name in enumerate([loc.name, *loc.aliases]):
+            field = f"scene.locations[{i}].name" if j == 0 else f"scene.locations[{i}].aliases[{j - 1}]"
+            key = normalize_name(name)
+            if not key:
+                raise InvalidScene(f"Malformed scene: {field} is empty.", field)
+            if key in seen and seen[key] != i:
+                other = scene.locations[seen[key]].name
+                raise InvalidScene(
+                    f"Malformed scene: {field} '{name}' is also a name of '{other}'.", field
+                )
+            seen[key] = i

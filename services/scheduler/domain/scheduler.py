@@ -1,0 +1,118 @@
+"""The scheduler: story + scene -> Plan. The one entry point the gateway and the app call."""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+from collections import OrderedDict
+from typing import Any, Literal
+
+import httpx
+
+from proto.v1.plan import Plan, Scene
+from services.scheduler.domain.errors import EmptyStory, InvalidRequest, NoActions, StoryTooLong
+from services.scheduler.domain.llm import LLMFailure, llm_steps
+from services.scheduler.domain.locations import LocationIndex
+from services.scheduler.domain.paths import SceneGraph
+from services.scheduler.domain.rules import parse_story
+from services.scheduler.domain.scene import load_scene
+from services.scheduler.domain.timeline import Timeline
+from services.scheduler.settings import SchedulerSettings
+
+log = logging.getLogger(__name__)
+Backend = Literal["rules", "llm"]
+
+
+class Scheduler:
+    """Turns stories into plans. Create once; it caches each scene's path graph (LRU).
+
+    `http_client` (optional) is the httpx.Client used for the LLM backend; one is created
+    lazily from the settings otherwise.
+    """
+
+    def __init__(self, settings: SchedulerSettings | None = None,
+                 http_client: httpx.Client | None = None, cache_size: int = 16) -> None:
+        self.settings = settings or SchedulerSettings()
+        self._http = http_client
+        self._graphs: OrderedDict[str, tuple[SceneGraph, LocationIndex]] = OrderedDict()
+        self._cache_size = cache_size
+
+    def _scene_tools(self, scene: Scene) -> tuple[SceneGraph, LocationIndex]:
+        key = hashlib.sha1(scene.model_dump_json().encode()).hexdigest()
+        hit = self._graphs.get(key)
+        if hit is not None:
+            self._graphs.move_to_end(key)
+            return hit
+        tools = (SceneGraph.build(scene, self.settings.scheduler_clearance_m), LocationIndex(scene))
+        self._graphs[key] = tools
+        while len(self._graphs) > self._cache_size:
+            self._graphs.popitem(last=False)
+        return tools
+
+    def check_story(self, story: Any) -> str:
+        if not isinstance(story, str):
+            raise InvalidRequest("The story must be a string.", "story")
+        if not story.strip():
+            raise EmptyStory("The story is empty.", "story")
+        limit = self.settings.scheduler_max_story_chars
+        if len(story) > limit:
+            raise StoryTooLong(
+                f"The story has {len(story)} characters; the limit is {limit}.", "story")
+        return story
+
+    def plan(self, story: str, scene: Scene | dict[str, Any] | str, backend: Backend = "rules",
+             vocabulary: list[str] | None = None) -> Plan:
+        """Plan `story` in `scene` (a Scene, its dict or JSON text).
+
+        backend 'rules' is the embedded parser; 'llm' asks the configured endpoint and falls
+        back to 'rules' (with a warning in Plan.warnings) on failure, invalid output or timeout.
+        `vocabulary`: optional motion captions shown to the LLM. Raises SchedulerError
+        subclasses (each with `.field`) on bad input.
+        """
+        story = self.check_story(story)
+        if backend not in ("rules", "llm"):
+            raise InvalidRequest(f"Unknown backend '{backend}'; use 'rules' or 'llm'.", "backend")
+        if vocabulary is not None and (
+            not isinstance(vocabulary, list) or not all(isinstance(v, str) for v in vocabulary)
+        ):
+            raise InvalidRequest("vocabulary must be a list of strings.", "vocabulary")
+        s = self.settings
+        scene = load_scene(scene, s.scheduler_clearance_m)
+        graph, index = self._scene_tools(scene)
+        warnings: list[str] = []
+        used: Backend = "rules"
+        steps = None
+        if backend == "llm":
+            try:
+                steps = llm_steps(story, scene, s, self._client(), vocabulary)
+                used = "llm"
+            except LLMFailure as exc:
+                log.warning("LLM backend failed, using rules: %s", exc)
+                warnings.append(f"LLM backend unavailable ({exc}); used the embedded parser.")
+        if steps is None:
+            parsed = parse_story(story, index, s.scheduler_max_step_s)
+            steps = parsed.steps
+            warnings += parsed.warnings
+        if not steps:
+            raise NoActions(
+                "The story describes no movement or action the scheduler knows "
+                "(e.g. 'walks to the bench', 'waves', 'bows', 'dances').", "story")
+        timeline = Timeline(scene, graph, s.scheduler_fps, s.scheduler_max_plan_s,
+                            s.scheduler_max_segments)
+        segments = timeline.run(steps)
+        if not segments:
+            raise NoActions("The story produced no motion (every step was already done).", "story")
+        return Plan(
+            scene=scene.name, fps=s.scheduler_fps, duration_s=segments[-1].end_s, backend=used,
+            start_position=list(scene.start.position), start_facing=scene.start.facing,
+            segments=segments, warnings=warnings + timeline.warnings,
+        )
+
+    def _client(self) -> httpx.Client:
+        if self._http is None:
+            self._http = httpx.Client(timeout=self.settings.llm_timeout_s)
+        return self._http
+
+    def close(self) -> None:
+        if self._http is not None:
+            self._http.close()

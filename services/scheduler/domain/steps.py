@@ -1,0 +1,34 @@
+"""The parsers' common output: a list of Steps (what happens, where, how long), before timing
+and path planning turn them into plan segments."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+StepKind = Literal["locomotion", "action", "wander", "shift"]
+
+
+@dataclass
+class Step:
+    """One thing the character does.
+
+    kind: 'locomotion' = go to `location` (or back / to the start); 'action' = a gesture
+    where the character stands (after walking to `location` if that is elsewhere);
+    'wander' = walk about and return (idle time, "walks around", "waits");
+    'shift' = a short relative move (sidestep, step back) of `shift_m` metres.
+    """
+
+    kind: StepKind
+    action: str  # vocabulary content name, e.g. 'walk', 'wave-right-hand'
+    style: str | None = None  # canonical style name or None
+    location: str | None = None  # canonical scene location name
+    duration_s: float | None = None  # stated duration, seconds (None: from path or default)
+    speed_factor: float = 1.0  # manner ("slowly", "quickly") multiplier on the gait speed
+    back: bool = False  # "goes back" without a destination: to the previous place
+    to_start: bool = False  # "goes home" / "back to where she started"
+    fill: bool = False  # idle time ("waits") filled with walking
+    shift_m: float = 0.0  # for kind 'shift'
+    repeats: int = 1  # "twice", "three times": the default duration is multiplied
+    source: str = ""  # the story clause
+    warnings: list[str] = field(default_factory=list)

@@ -1,0 +1,220 @@
+"""Steps -> timed segments: path planning, speeds, durations, facing, frame-aligned times."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from proto.v1.plan import Scene, Segment
+from services.scheduler.domain.errors import InvalidDuration, PlanTooLarge, UnreachableLocation
+from services.scheduler.domain.geometry import heading_deg, segments_clearance
+from services.scheduler.domain.paths import (
+    SceneGraph,
+    path_length,
+    resample,
+    smooth,
+    wander_loop,
+)
+from services.scheduler.domain.steps import Step
+from services.scheduler.domain.vocabulary import (
+    BASE_SPEED_MPS,
+    DEFAULT_ACTION_S,
+    DEFAULT_WANDER_S,
+    FACING_OFFSET_DEG,
+    GAIT_OF,
+    STYLE_SPEED_FACTOR,
+    segment_text,
+)
+
+# Plausible ground speeds per gait, metres/second; outside them a stated duration is warned.
+SPEED_RANGE = {"walk": (0.3, 2.5), "run": (1.2, 6.0), "dash": (2.5, 9.0)}
+
+
+def _facings(samples: np.ndarray, start_heading: float, offset: float) -> np.ndarray:
+    """(N,) facing per sample: travel direction (+ offset), held where the path is still."""
+    d = np.zeros_like(samples)
+    d[:-1] = samples[1:] - samples[:-1]
+    if len(samples) > 1:
+        d[-1] = d[-2]
+    moving = np.linalg.norm(d, axis=1) > 1e-6
+    ang = heading_deg(d[:, 0], d[:, 1])
+    idx = np.where(moving, np.arange(len(samples)), -1)
+    idx = np.maximum.accumulate(idx)
+    first = np.argmax(moving) if moving.any() else len(samples)
+    out = np.where(idx >= 0, ang[np.maximum(idx, 0)], start_heading - offset)
+    if first < len(samples):
+        out[:first] = ang[first]
+    return np.mod(out + offset, 360.0)
+
+
+class Timeline:
+    """Mutable state while steps are laid out in time."""
+
+    def __init__(self, scene: Scene, graph: SceneGraph, fps: float, max_plan_s: float,
+                 max_segments: int) -> None:
+        self.scene, self.graph, self.fps = scene, graph, fps
+        self.max_frames = int(round(max_plan_s * fps))
+        self.max_segments = max_segments
+        self.names = [loc.name for loc in scene.locations]
+        self.pos = np.asarray(scene.start.position, dtype=np.float64)
+        self.node: int | None = 0
+        self.place: str | None = None
+        self.heading = float(scene.start.facing)
+        self.history: list[int] = [0]
+        self.frame = 0
+        self.segments: list[Segment] = []
+        self.warnings: list[str] = []
+
+    # ------------------------------------------------------------------ helpers
+    def _nframes(self, seconds: float) -> int:
+        return max(1, int(round(seconds * self.fps)))
+
+    def _speed(self, action: str, style: str | None, factor: float) -> float:
+        return BASE_SPEED_MPS[action] * STYLE_SPEED_FACTOR.get(style or "", 1.0) * factor
+
+    def _emit(self, step: Step, kind: str, action: str, nframes: int, path: np.ndarray,
+              facing: np.ndarray, location: str | None, source: str,
+              speed: float | None = None) -> None:
+        if len(self.segments) >= self.max_segments:
+            raise PlanTooLarge(f"The plan would exceed {self.max_segments} segments.", "story")
+        if self.frame + nframes > self.max_frames:
+            raise InvalidDuration(
+                f"The plan would last longer than {self.max_frames / self.fps:g} s.", "story")
+        start, end = self.frame, self.frame + nframes
+        self.segments.append(Segment(
+            index=len(self.segments), text=segment_text(action, step.style), kind=kind,
+            action=action, gait=GAIT_OF.get(action) if kind == "locomotion" else None,
+            style=step.style, start_s=start / self.fps, end_s=end / self.fps, location=location,
+            path=np.round(path, 4).tolist(), facing=np.round(facing, 2).tolist(),
+            speed_mps=None if speed is None else round(speed, 4), duration_source=source,
+            source=step.source or None,
+        ))
+        self.frame = end
+
+    def _polyline_to(self, target: int) -> np.ndarray | None:
+        g = self.graph
+        if self.node is not None:
+            return g.polyline(self.node, target)
+        # from a free point off the graph: through the best visible node
+        p = self.pos[None, :]
+        ok = segments_clearance(np.repeat(p, len(g.nodes), 0), g.nodes, g.obstacles) >= g.clearance_m - 1e-9
+        cost = np.linalg.norm(g.nodes - p, axis=1) + g.dist[:, target]
+        cost = np.where(ok, cost, np.inf)
+        best = int(np.argmin(cost))
+        if not np.isfinite(cost[best]):
+            return None
+        rest = g.polyline(best, target)
+        return None if rest is None else np.concatenate([p, rest])
+
+    # ------------------------------------------------------------------ steps
+    def go(self, step: Step, target: int, name: str | None, source: str | None = None) -> None:
+        label = name or "the start"
+        if self.node == target:
+            if step.duration_s is not None:
+                self.wander(step)
+            else:
+                self.warnings.append(f"Already at {label}: '{step.source}' adds no movement.")
+            return
+        poly = self._polyline_to(target)
+        if poly is None:
+            raise UnreachableLocation(label)
+        dense = smooth(self.graph, poly)
+        length = path_length(dense)
+        action = step.action if step.action in BASE_SPEED_MPS else "walk"
+        speed = self._speed(action, step.style, step.speed_factor)
+        if step.duration_s is not None:
+            nframes = self._nframes(step.duration_s)
+            src = "story"
+        else:
+            nframes = self._nframes(length / speed)
+            src = source or "path"
+        actual = length * self.fps / nframes
+        lo, hi = SPEED_RANGE[GAIT_OF[action]]
+        if step.duration_s is not None and not lo <= actual <= hi:
+            self.warnings.append(
+                f"'{step.source}': {length:.1f} m in {nframes / self.fps:g} s is {actual:.2f} m/s, "
+                f"outside the usual {GAIT_OF[action]} speed range {lo}-{hi} m/s.")
+        samples = resample(dense, nframes)
+        facing = _facings(samples, self.heading, FACING_OFFSET_DEG.get(action, 0.0))
+        self._emit(step, "locomotion", action, nframes, samples, facing, name, src, actual)
+        self.pos, self.node, self.place = samples[-1].copy(), target, name
+        self.heading = float(facing[-1])
+        self.history.append(target)
+
+    def wander(self, step: Step) -> None:
+        seconds = step.duration_s if step.duration_s is not None else DEFAULT_WANDER_S
+        action = step.action if step.action in BASE_SPEED_MPS else "walk"
+        speed = self._speed(action, step.style, step.speed_factor)
+        loop = wander_loop(self.graph, self.pos, self.heading, seconds * speed)
+        nframes = self._nframes(seconds)
+        samples = resample(loop, nframes)
+        facing = _facings(samples, self.heading, FACING_OFFSET_DEG.get(action, 0.0))
+        src = "fill" if step.fill else ("story" if step.duration_s is not None else "default")
+        self._emit(step, "locomotion", action, nframes, samples, facing, self.place, src,
+                   path_length(loop) * self.fps / nframes)
+        self.heading = float(facing[-1])
+
+    def shift(self, step: Step) -> None:
+        direction = {"walk-left": 90.0, "walk-right": -90.0, "walk-back": 180.0}[step.action]
+        ang = math.radians(self.heading + direction)
+        unit = np.array([math.sin(ang), math.cos(ang)])
+        dist = step.shift_m
+        while dist >= 0.3:
+            end = self.pos + dist * unit
+            pts = np.stack([self.pos, end])
+            if self.graph.polyline_free(pts):
+                break
+            dist *= 0.5
+        else:
+            self.warnings.append(f"No room for '{step.source}'; skipped.")
+            return
+        speed = self._speed(step.action, step.style, step.speed_factor)
+        nframes = self._nframes(step.duration_s if step.duration_s is not None else dist / speed)
+        samples = resample(pts, nframes)
+        facing = np.full(len(samples), self.heading % 360.0)
+        src = "story" if step.duration_s is not None else "path"
+        self._emit(step, "locomotion", step.action, nframes, samples, facing, None, src,
+                   dist * self.fps / nframes)
+        self.pos, self.node, self.place = samples[-1].copy(), None, None
+
+    def act(self, step: Step) -> None:
+        if step.location is not None and step.location != self.place:
+            walk = Step("locomotion", "walk", step.style, step.location, None, source=step.source)
+            self.go(walk, SceneGraph.location_node(self.names.index(step.location)), step.location)
+        seconds = step.duration_s
+        if seconds is None:
+            seconds = DEFAULT_ACTION_S[step.action] * max(1, min(step.repeats, 20))
+        if self.place is not None:
+            loc = self.scene.locations[self.names.index(self.place)]
+            if loc.facing is not None:
+                self.heading = float(loc.facing) % 360.0
+        src = "story" if step.duration_s is not None else "default"
+        self._emit(step, "action", step.action, self._nframes(seconds), self.pos[None, :],
+                   np.array([self.heading % 360.0]), self.place, src)
+
+    def run(self, steps: list[Step]) -> list[Segment]:
+        for step in steps:
+            if step.kind == "action":
+                self.act(step)
+            elif step.kind == "shift":
+                self.shift(step)
+            elif step.kind == "wander":
+                if step.location is not None and step.location != self.place:
+                    self.go(Step("locomotion", step.action, step.style, step.location, None,
+                                 step.speed_factor, source=step.source),
+                            SceneGraph.location_node(self.names.index(step.location)),
+                            step.location)
+                self.wander(step)
+            elif step.to_start:
+                self.go(step, 0, None)
+            elif step.back:
+                prev = self.history[-2] if len(self.history) >= 2 else 0
+                if self.node is None:
+                    prev = self.history[-1]
+                self.go(step, prev, self.names[prev - 1] if prev > 0 else None)
+            else:
+                assert step.location is not None
+                self.go(step, SceneGraph.location_node(self.names.index(step.location)),
+                        step.location)
+        return self.segments
