@@ -65,3 +65,13 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(1) from None
         _emit(db.summary(), as_json)
+
+    @groups.bench.command("db")
+    def bench_db(
+        source: Annotated[Optional[Path], typer.Option(help="Mocap folder (as for db build).")] = None,
+        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = True,
+    ) -> None:
+        """Time a full database build from an empty cache, a no-op rebuild, and opening it."""
+        from bench.bench_db import run
+
+        typer.echo(json.dumps(run(source)))

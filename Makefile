@@ -1,0 +1,68 @@
+# StoryMotion: `make demo` runs the main job (set-up included); `make test` runs the tests.
+# Every target sets up what it needs; nothing here needs root except the optional system
+# packages installed by scripts/setup-system.sh (Redis, Blender, Chromium).
+
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+SM     := $(BIN)/storymotion
+STAMP  := $(VENV)/.installed
+
+.PHONY: help setup system db demo test test-all lint bench train eval up down clean
+
+help:
+	@echo "make demo      set up, build the database, generate the example story into out/"
+	@echo "make test      set up, build the database, run the test suite (not the slow tests)"
+	@echo "make test-all  the test suite including slow tests (training, full benchmarks)"
+	@echo "make lint      ruff and mypy on the domain packages"
+	@echo "make bench     run every benchmark (prints JSON; record results in bench/RESULTS.md)"
+	@echo "make train     train the matching-feature autoencoder and the blending transformer"
+	@echo "make eval      the paper's evaluation protocols, report under out/eval"
+	@echo "make up/down   run / stop Redis and the four services as local processes"
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	# torch is pinned (the CPU build); an unpinned torch would pull a CUDA build of several GB
+	$(BIN)/pip install -q torch==2.13.0
+	$(BIN)/pip install -q -e ".[dev]"
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+system:
+	bash scripts/setup-system.sh
+
+db: setup
+	$(SM) db build
+
+demo: setup db
+	bash scripts/demo.sh
+
+test: setup system db
+	bash scripts/run-tests.sh -m "not slow"
+
+test-all: setup system db
+	bash scripts/run-tests.sh
+
+lint: setup
+	$(BIN)/ruff check proto motioncore motiondb services gateway storymotion bench tests
+	$(BIN)/mypy proto motioncore motiondb
+
+bench: setup db
+	bash scripts/bench.sh
+
+train: setup db
+	bash scripts/train.sh
+
+eval: setup db
+	$(SM) eval all --report out/eval
+
+up: setup db
+	bash scripts/up.sh
+
+down:
+	bash scripts/down.sh
+
+clean:
+	rm -rf out .run .pytest_cache .mypy_cache .ruff_cache
