@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from motioncore.skeleton import Skeleton
 
 
-
 def _side(name: str) -> str | None:
     n = name.lower()
     if any(n.endswith(m) or n.startswith(m) for m in ("_l", ".l", "l_")) or "left" in n:
@@ -63,11 +62,10 @@ def find_body_parts(skeleton: Skeleton) -> BodyParts:
     }
     missing = [k for k, v in found.items() if v is None]
     if missing:
-        raise ValueError(
-            f"cannot find {', '.join(missing)} among joints {', '.join(skeleton.joint_names)}"
-        )
+        raise ValueError(f"cannot find {', '.join(missing)} among joints {', '.join(skeleton.joint_names)}")
     legs = set()
     for start in (found["left_hip"], found["right_hip"]):
+        assert start is not None
         legs |= _descendants(skeleton, start) | {start}
     upper = tuple(i for i in range(1, skeleton.njoints) if i not in legs)
     return BodyParts(upper_body=upper, **found)  # type: ignore[arg-type]

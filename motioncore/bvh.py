@@ -85,11 +85,11 @@ def _parse(text: str, source: str | None) -> BvhFile:
         raise BvhError("file is empty", source=source)
     tokens: list[tuple[str, int]] = []
     motion_line = None
-    for number, line in enumerate(lines, start=1):
+    for lineno, line in enumerate(lines, start=1):
         if line.strip().upper() == "MOTION":
-            motion_line = number
+            motion_line = lineno
             break
-        tokens.extend((tok, number) for tok in line.split())
+        tokens.extend((tok, lineno) for tok in line.split())
     if motion_line is None:
         raise BvhError("no MOTION section (truncated file?)", source=source)
     if not tokens or tokens[0][0] != "HIERARCHY":
@@ -136,7 +136,9 @@ def _parse(text: str, source: str | None) -> BvhFile:
             try:
                 count = int(count_tok)
             except ValueError:
-                raise BvhError(f"channel count {count_tok!r} is not an integer", line=count_line, source=source) from None
+                raise BvhError(
+                    f"channel count {count_tok!r} is not an integer", line=count_line, source=source
+                ) from None
             pos += 1
             names = [t for t, _ in tokens[pos : pos + count]]
             bad = [n for n in names if n not in _VALID_CHANNELS]
@@ -182,7 +184,11 @@ def _parse(text: str, source: str | None) -> BvhFile:
             continue
         values = line.split()
         if len(values) != nchannels:
-            raise BvhError(f"frame has {len(values)} values, the hierarchy declares {nchannels} channels", line=offset_line, source=source)
+            raise BvhError(
+                f"frame has {len(values)} values, the hierarchy declares {nchannels} channels",
+                line=offset_line,
+                source=source,
+            )
         try:
             row = [float(v) for v in values]
         except ValueError:
@@ -209,7 +215,9 @@ def _parse_motion_header(rest: list[str], motion_line: int, source: str | None) 
             continue
         m = re.match(r"(Frames|Frame\s+Time)\s*:\s*(\S+)$", line, re.IGNORECASE)
         if not m:
-            raise BvhError(f"expected 'Frames:' and 'Frame Time:', got {line[:40]!r}", line=motion_line + idx, source=source)
+            raise BvhError(
+                f"expected 'Frames:' and 'Frame Time:', got {line[:40]!r}", line=motion_line + idx, source=source
+            )
         fields["frames" if m.group(1).lower() == "frames" else "time"] = m.group(2)
     if len(fields) < 2:
         raise BvhError("MOTION section lacks 'Frames:' or 'Frame Time:' (truncated?)", source=source)
@@ -258,7 +266,7 @@ def write_bvh(bvh: BvhFile) -> str:
         for c in children.get(i, []):
             emit(c, depth + 1)
         if j.end_site is not None:
-            out += [f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {fmt(j.end_site)}", f"{pad}  }}"]
+            out.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {fmt(j.end_site)}", f"{pad}  }}"])
         out.append(f"{pad}}}")
 
     for root in children.get(-1, []):
@@ -272,6 +280,10 @@ def bvh_header_and_lines(bvh: BvhFile) -> tuple[str, list[str]]:
     """The text up to and including 'Frame Time', and one motion line per frame (streaming)."""
     text = write_bvh(BvhFile(bvh.joints, bvh.frame_time, bvh.motion[:0].reshape(0, bvh.motion.shape[1])))
     return text, [" ".join(_fmt(v) for v in row) for row in bvh.motion]
+
+
+def _triple(v: np.ndarray) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
 
 
 def _fmt(v: float) -> str:
@@ -297,7 +309,7 @@ def bvh_to_motion(bvh: BvhFile, *, unit_scale: float = 0.01, collapse_static_roo
     nframes, njoints = bvh.nframes, len(bvh.joints)
     local_pos = np.empty((nframes, njoints, 3))
     local_rot = np.empty((nframes, njoints, 4))
-    for i, (j, sl) in enumerate(zip(bvh.joints, bvh.channel_slices)):
+    for i, (j, sl) in enumerate(zip(bvh.joints, bvh.channel_slices, strict=False)):
         values = bvh.motion[:, sl]
         local_pos[:, i] = np.asarray(j.offset)
         for axis, name in enumerate(_POSITION_CHANNELS):
@@ -346,11 +358,11 @@ def motion_to_bvh(motion: Motion, *, unit_scale: float = 1.0, order: str = "ZXY"
     sk = motion.skeleton
     joints = []
     rot_names = tuple(f"{a}rotation" for a in order)
-    for i, (name, parent) in enumerate(zip(sk.joint_names, sk.parents)):
-        offset = (0.0, 0.0, 0.0) if parent < 0 else tuple(float(v) * unit_scale for v in sk.offsets[i])
+    for i, (name, parent) in enumerate(zip(sk.joint_names, sk.parents, strict=False)):
+        offset = (0.0, 0.0, 0.0) if parent < 0 else _triple(np.asarray(sk.offsets[i]) * unit_scale)
         channels = (_POSITION_CHANNELS + rot_names) if parent < 0 else rot_names
         end = sk.end_sites.get(i)
-        joints.append(BvhJoint(name, parent, offset, channels, None if end is None else tuple(float(v) * unit_scale for v in end)))
+        joints.append(BvhJoint(name, parent, offset, channels, None if end is None else _triple(end * unit_scale)))
     angles = quat_to_euler(motion.rotations, order)  # (T, J, 3)
     columns = []
     for i, parent in enumerate(sk.parents):

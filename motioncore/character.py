@@ -84,7 +84,9 @@ def apply_ground_transform(
     pos = np.asarray(root_positions, dtype=float)
     ground = rotate_ground(pos[:, [0, 2]], rotation_deg) + np.asarray(translation_xz, dtype=float)
     out_pos = np.stack([ground[:, 0], pos[:, 1], ground[:, 1]], axis=-1)
-    out_rot = quat_mul(yaw_quat(np.asarray(rotation_deg, dtype=float))[None, :], np.asarray(root_rotations, dtype=float))
+    out_rot = quat_mul(
+        yaw_quat(np.asarray(rotation_deg, dtype=float))[None, :], np.asarray(root_rotations, dtype=float)
+    )
     return out_pos, out_rot
 
 

@@ -93,7 +93,9 @@ def _skeleton_difference(a: Skeleton, b: Skeleton) -> str | None:
     return None
 
 
-def build_database(listing: SourceListing, out: Path, *, workers: int | None = None, force: bool = False) -> BuildResult:
+def build_database(
+    listing: SourceListing, out: Path, *, workers: int | None = None, force: bool = False
+) -> BuildResult:
     """Build (or find up to date) the database for a source listing into `out`."""
     started = time.perf_counter()
     out = Path(out)
@@ -113,7 +115,7 @@ def build_database(listing: SourceListing, out: Path, *, workers: int | None = N
     skipped = list(listing.skipped)
     loaded: list[tuple[ClipSource, dict]] = []
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        for clip, result in zip(listing.clips, pool.map(_load_clip, listing.clips, chunksize=16)):
+        for clip, result in zip(listing.clips, pool.map(_load_clip, listing.clips, chunksize=16), strict=False):
             if "error" in result:
                 skipped.append({"file": clip.name, "reason": result["error"]})
             else:

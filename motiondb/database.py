@@ -74,7 +74,16 @@ class MotionDatabase:
         self.skeleton = Skeleton.from_dict(meta["skeleton"])
         self.body_parts: BodyParts = find_body_parts(self.skeleton)
         self.clips = [
-            ClipInfo(c["id"], c["name"], c["dataset"], c.get("content"), c.get("style"), tuple(c["captions"]), c["start"], c["nframes"])
+            ClipInfo(
+                c["id"],
+                c["name"],
+                c["dataset"],
+                c.get("content"),
+                c.get("style"),
+                tuple(c["captions"]),
+                c["start"],
+                c["nframes"],
+            )
             for c in meta["clips"]
         ]
         self.rotations: np.ndarray = arrays["rotations"]
@@ -145,12 +154,16 @@ def open_database(path: Path) -> MotionDatabase:
     return MotionDatabase(path, meta, arrays)
 
 
-def clip_ref_motion(db: MotionDatabase, clip_id: int, start: int, stop: int, rotation_deg: float, translation_xz) -> Motion:
+def clip_ref_motion(
+    db: MotionDatabase, clip_id: int, start: int, stop: int, rotation_deg: float, translation_xz
+) -> Motion:
     """The frames a clip reference names, placed on the ground by its 2D alignment."""
     from motioncore.character import apply_ground_transform
 
     motion = db.clip_motion(clip_id, start, stop)
-    root_pos, root_rot = apply_ground_transform(motion.root_positions, motion.rotations[:, 0], rotation_deg, translation_xz)
+    root_pos, root_rot = apply_ground_transform(
+        motion.root_positions, motion.rotations[:, 0], rotation_deg, translation_xz
+    )
     rotations = motion.rotations.copy()
     rotations[:, 0] = root_rot
     return Motion(db.skeleton, rotations, root_pos, fps=db.fps)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import re
 import tarfile
 import urllib.request
 import zipfile
@@ -56,13 +57,14 @@ class SourceListing:
 
 def resolve_source(explicit: Path | None, settings: DatabaseSettings) -> Path:
     """--source, else STORYMOTION_MOCAP, else ../shared/mocap beside the checkout, else download."""
-    for candidate in (explicit, settings.mocap, REPO_ROOT.parent / "shared" / "mocap"):
-        if candidate is not None:
-            candidate = Path(candidate)
-            if candidate.exists():
-                return candidate
-            if candidate is explicit or candidate == settings.mocap:
-                raise SourceError(f"mocap source {candidate} does not exist")
+    for given, what in ((explicit, "--source"), (settings.mocap, "STORYMOTION_MOCAP")):
+        if given is not None:
+            if not Path(given).exists():
+                raise SourceError(f"mocap source {given} (from {what}) does not exist")
+            return Path(given)
+    shared = REPO_ROOT.parent / "shared" / "mocap"
+    if shared.exists():
+        return shared
     return download_dataset(settings)
 
 
@@ -115,6 +117,13 @@ def _bandai_dataset_dirs(root: Path) -> list[Path]:
     return sorted(p.parent.parent for p in root.glob("**/cfg/content_label.txt"))
 
 
+def dataset_name(folder: Path) -> str:
+    """Short dataset name: the public repository's "Bandai-Namco-Research-Motiondataset-2" and
+    the shared copy's "bandai-2" are both "bandai-2", so clip names and splits agree."""
+    match = re.search(r"motiondataset-(\d+)$", folder.name, re.IGNORECASE)
+    return f"bandai-{match.group(1)}" if match else folder.name
+
+
 def _read_labels(path: Path) -> list[str]:
     # "dataset-1_walk" -> "walk": the prefix names the dataset, not the motion.
     labels = []
@@ -132,11 +141,16 @@ def _list_bandai(ds: Path, root: Path, cache_dir: Path, listing: SourceListing) 
     if not data_dir.is_dir():
         archive = next((a for a in (ds / "data.tar.xz", ds / "data.zip") if a.exists()), None)
         if archive is None:
-            listing.skipped.append({"file": str(ds.relative_to(root) if ds != root else ds.name), "reason": "no data/ folder or data archive"})
+            listing.skipped.append(
+                {
+                    "file": str(ds.relative_to(root) if ds != root else ds.name),
+                    "reason": "no data/ folder or data archive",
+                }
+            )
             return
         data_dir = extract_archive(archive, cache_dir)
         listing.archives.append(archive)
-    dataset = ds.name if ds != root else root.name
+    dataset = dataset_name(ds if ds != root else root)
     licence = ds / "LICENSE"
     listing.licences[dataset] = licence.read_text().splitlines()[0].strip() if licence.exists() else "unknown"
     for bvh in sorted(data_dir.rglob("*.bvh")):
@@ -149,7 +163,9 @@ def _list_bandai(ds: Path, root: Path, cache_dir: Path, listing: SourceListing) 
             listing.skipped.append({"file": name, "reason": f"no label file {label_file.name} beside it"})
             continue
         except (ValueError, KeyError, TypeError) as exc:
-            listing.skipped.append({"file": name, "reason": f"label file {label_file.name} is not {{'content': int, 'style': int}}: {exc}"})
+            listing.skipped.append(
+                {"file": name, "reason": f"label file {label_file.name} is not {{'content': int, 'style': int}}: {exc}"}
+            )
             continue
         if not (0 <= ci < len(contents)) or not (0 <= si < len(styles)):
             listing.skipped.append(
@@ -164,7 +180,9 @@ def _list_bandai(ds: Path, root: Path, cache_dir: Path, listing: SourceListing) 
         try:
             captions = tuple(captions_for(content, style))
         except KeyError as exc:
-            listing.skipped.append({"file": name, "reason": f"label file {label_file.name}: {exc.args[0]}, no caption known"})
+            listing.skipped.append(
+                {"file": name, "reason": f"label file {label_file.name}: {exc.args[0]}, no caption known"}
+            )
             continue
         listing.clips.append(ClipSource(bvh, name, dataset, content, style, captions, ds))
 
@@ -181,10 +199,14 @@ def _list_captioned(root: Path, listing: SourceListing) -> None:
             if not captions:
                 raise ValueError("captions is empty")
         except (ValueError, KeyError, TypeError) as exc:
-            listing.skipped.append({"file": f"{CAPTIONS_FILE}:{number}", "reason": f"line {number} is not a valid entry: {exc}"})
+            listing.skipped.append(
+                {"file": f"{CAPTIONS_FILE}:{number}", "reason": f"line {number} is not a valid entry: {exc}"}
+            )
             continue
         entries[file] = {**entry, "captions": captions}
-    listing.licences[root.name] = (root / "LICENSE").read_text().splitlines()[0] if (root / "LICENSE").exists() else "unknown"
+    listing.licences[root.name] = (
+        (root / "LICENSE").read_text().splitlines()[0] if (root / "LICENSE").exists() else "unknown"
+    )
     for bvh in sorted(root.rglob("*.bvh")):
         rel = bvh.relative_to(root).as_posix()
         entry = entries.get(rel)

@@ -31,7 +31,8 @@ def is_validation(clip: ClipInfo) -> bool:
 
 def split_clip_ids(clips: list[ClipInfo]) -> tuple[list[int], list[int]]:
     """(train clip ids, validation clip ids)."""
-    train, validation = [], []
+    train: list[int] = []
+    validation: list[int] = []
     for clip in clips:
         (validation if is_validation(clip) else train).append(clip.id)
     return train, validation

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import logging
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -29,8 +29,10 @@ def _emit(summary: dict, as_json: bool) -> None:
 def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cli.Groups
     @groups.db.command("build")
     def build(
-        source: Annotated[Optional[Path], typer.Option(help="Mocap folder (else STORYMOTION_MOCAP, ../shared/mocap, download).")] = None,
-        out: Annotated[Optional[Path], typer.Option(help="Database folder (else STORYMOTION_DB_DIR).")] = None,
+        source: Annotated[
+            Path | None, typer.Option(help="Mocap folder (else STORYMOTION_MOCAP, ../shared/mocap, download).")
+        ] = None,
+        out: Annotated[Path | None, typer.Option(help="Database folder (else STORYMOTION_DB_DIR).")] = None,
         force: Annotated[bool, typer.Option(help="Rebuild even if the source is unchanged.")] = False,
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON summary.")] = False,
     ) -> None:
@@ -52,7 +54,7 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
 
     @groups.db.command("info")
     def info(
-        path: Annotated[Optional[Path], typer.Option("--db", help="Database folder (else STORYMOTION_DB_DIR).")] = None,
+        path: Annotated[Path | None, typer.Option("--db", help="Database folder (else STORYMOTION_DB_DIR).")] = None,
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON summary.")] = False,
     ) -> None:
         """Summarise a built database."""
@@ -68,7 +70,7 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
 
     @groups.bench.command("db")
     def bench_db(
-        source: Annotated[Optional[Path], typer.Option(help="Mocap folder (as for db build).")] = None,
+        source: Annotated[Path | None, typer.Option(help="Mocap folder (as for db build).")] = None,
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = True,
     ) -> None:
         """Time a full database build from an empty cache, a no-op rebuild, and opening it."""

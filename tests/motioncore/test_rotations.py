@@ -12,8 +12,10 @@ from motioncore import rotations as R
 
 ORDERS = ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]
 
-unit_quats = arrays(np.float64, (4,), elements=st.floats(-1, 1)).filter(lambda q: np.linalg.norm(q) > 0.1).map(
-    lambda q: q / np.linalg.norm(q)
+unit_quats = (
+    arrays(np.float64, (4,), elements=st.floats(-1, 1))
+    .filter(lambda q: np.linalg.norm(q) > 0.1)
+    .map(lambda q: q / np.linalg.norm(q))
 )
 
 
@@ -55,7 +57,7 @@ def test_quat_euler_round_trip(q, order):
 def test_euler_composes_in_channel_order(angles, order):
     # BVH: R = R_order[0](a0) @ R_order[1](a1) @ R_order[2](a2)
     m = np.eye(3)
-    for axis, a in zip(order, angles):
+    for axis, a in zip(order, angles, strict=False):
         m = m @ R.quat_to_matrix(R.axis_rotation_quat(axis, np.deg2rad(a)))
     assert np.allclose(R.quat_to_matrix(R.euler_to_quat(angles, order)), m, atol=1e-9)
 

@@ -117,8 +117,21 @@ def test_nothing_readable_fails_and_cli_exits_nonzero(mocap_dir, tmp_path):
     with pytest.raises(BuildError, match="no readable BVH"):
         build_database(list_sources(src, tmp_path / "cache"), tmp_path / "db")
     proc = subprocess.run(
-        [sys.executable, "-m", "storymotion.cli", "db", "build", "--source", str(src), "--out", str(tmp_path / "db"), "--json"],
-        capture_output=True, text=True, env={"STORYMOTION_CACHE_DIR": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin"},
+        [
+            sys.executable,
+            "-m",
+            "storymotion.cli",
+            "db",
+            "build",
+            "--source",
+            str(src),
+            "--out",
+            str(tmp_path / "db"),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        env={"STORYMOTION_CACHE_DIR": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin"},
     )
     assert proc.returncode != 0 and "no readable BVH" in proc.stderr and proc.stdout == ""
 
