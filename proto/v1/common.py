@@ -48,4 +48,4 @@ class ErrorBody(BaseModel):
 class ErrorEnvelope(BaseModel):
     """The one error shape of every 4xx/5xx response of every service."""
 
-    error: ErrorBody
+    error: ErrorBody = Field(description="What went wrong, and which input field caused it.")

@@ -1,0 +1,72 @@
+"""The wire protocol: every field documented, binary frames round-trip, bad chunks rejected."""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import pkgutil
+
+import numpy as np
+import pytest
+from pydantic import BaseModel
+
+import proto.v1
+from proto.v1 import FrameChunk, decode_frame_chunk, encode_frame_chunk
+
+
+def wire_models() -> list[type[BaseModel]]:
+    models = []
+    for info in pkgutil.iter_modules(proto.v1.__path__):
+        module = importlib.import_module(f"proto.v1.{info.name}")
+        for _, obj in inspect.getmembers(module, inspect.isclass):
+            if issubclass(obj, BaseModel) and obj.__module__ == module.__name__:
+                models.append(obj)
+    return models
+
+
+def test_every_wire_field_has_a_description():
+    models = wire_models()
+    assert len(models) >= 4
+    undocumented = [
+        f"{m.__module__}.{m.__name__}.{name}"
+        for m in models
+        for name, field in m.model_fields.items()
+        if not (field.description and field.description.strip())
+    ]
+    assert undocumented == []
+
+
+def test_frame_chunk_round_trip():
+    rng = np.random.default_rng(3)
+    chunk = FrameChunk(
+        start_frame=120,
+        fps=30.0,
+        root_positions=rng.normal(size=(5, 3)).astype(np.float32),
+        rotations=rng.normal(size=(5, 21, 4)).astype(np.float32),
+        segment_ids=np.array([0, 0, 1, 1, 2], dtype=np.int32),
+    )
+    data = encode_frame_chunk(chunk)
+    # compact: 4 bytes per float plus a short header
+    assert len(data) < 5 * (3 + 84) * 4 + 200
+    back = decode_frame_chunk(data)
+    assert back.start_frame == 120 and back.fps == 30.0 and back.nframes == 5
+    assert np.array_equal(back.root_positions, chunk.root_positions)
+    assert np.array_equal(back.rotations, chunk.rotations)
+    assert back.segment_ids.tolist() == [0, 0, 1, 1, 2]
+
+
+@pytest.mark.parametrize(
+    "data,message",
+    [(b"nope", "magic"), (b"SMF1\x05\x00\x00\x00{bad}", "not JSON")],
+)
+def test_bad_chunks_are_rejected(data, message):
+    with pytest.raises(ValueError, match=message):
+        decode_frame_chunk(data)
+
+
+def test_truncated_chunk_body_is_rejected():
+    chunk = FrameChunk(0, 30.0, np.zeros((2, 3), np.float32), np.zeros((2, 3, 4), np.float32), np.zeros(2, np.int32))
+    with pytest.raises(ValueError, match="expected"):
+        decode_frame_chunk(encode_frame_chunk(chunk)[:-4])
+    with pytest.raises(ValueError, match="rotations must be"):
+        encode_frame_chunk(FrameChunk(0, 30.0, np.zeros((2, 3)), np.zeros((3, 3, 4)), np.zeros(2)))
