@@ -1,9 +1,88 @@
-"""Commands of the scheduler part (registered into the `storymotion` CLI)."""
+"""Commands of the scheduler part: `storymotion plan`, `storymotion service scheduler`,
+`storymotion bench scheduler`."""
 
 from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
 
 import typer
 
 
+def _fail(type_: str, message: str, field: str | None, as_json: bool, code: int = 2) -> None:
+    envelope = {"error": {"type": type_, "message": message, "field": field}}
+    if as_json:
+        typer.echo(json.dumps(envelope))
+    typer.echo(f"error: {message}" + (f" (field: {field})" if field else ""), err=True)
+    raise typer.Exit(code)
+
+
 def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see storymotion.cli
-    """No commands yet."""
+    @cli.command("plan")
+    def plan_cmd(
+        story: Path = typer.Argument(..., help="Story text file ('-' reads stdin)."),
+        scene: Path = typer.Option(..., "--scene", help="Scene JSON file (examples/scenes)."),
+        backend: str = typer.Option("rules", "--backend", help="rules | llm"),
+        as_json: bool = typer.Option(False, "--json", help="Print the Plan as one JSON object."),
+    ) -> None:
+        """Turn a story and a scene into a timed plan (segments with paths)."""
+        from services.scheduler.domain import Scheduler, SchedulerError
+
+        try:
+            text = sys.stdin.read() if str(story) == "-" else story.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            _fail("invalid_input", f"Cannot read story file {story}: {exc}", "story", as_json)
+        try:
+            scene_text = scene.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            _fail("invalid_input", f"Cannot read scene file {scene}: {exc}", "scene", as_json)
+        if backend not in ("rules", "llm"):
+            _fail("validation_error", f"Unknown backend '{backend}'; use rules or llm.",
+                  "backend", as_json)
+        try:
+            plan = Scheduler().plan(text, scene_text, backend=backend)  # type: ignore[arg-type]
+        except SchedulerError as exc:
+            _fail(exc.type, exc.message, exc.field, as_json)
+        if as_json:
+            typer.echo(plan.model_dump_json())
+            return
+        for w in plan.warnings:
+            typer.echo(f"warning: {w}", err=True)
+        for s in plan.segments:
+            loc = s.location or "-"
+            typer.echo(f"{s.start_s:7.2f}-{s.end_s:7.2f}s  {s.kind:10s} {s.action:18s} "
+                       f"{(s.style or ''):13s} {loc:12s} {s.text}")
+        typer.echo(f"total {plan.duration_s:.2f} s, {len(plan.segments)} segments, "
+                   f"backend {plan.backend}")
+
+    @groups.service.command("scheduler")
+    def service_cmd(
+        host: str = typer.Option(None, help="Bind address (default STORYMOTION_SCHEDULER_HOST)."),
+        port: int = typer.Option(None, help="Port (default STORYMOTION_SCHEDULER_PORT)."),
+    ) -> None:
+        """Run the scheduler HTTP service (POST /v1/plan)."""
+        import uvicorn
+
+        from services.scheduler.app import create_app
+        from services.scheduler.settings import SchedulerSettings
+
+        settings = SchedulerSettings()
+        uvicorn.run(create_app(settings=settings), host=host or settings.scheduler_host,
+                    port=port or settings.scheduler_port)
+
+    @groups.bench.command("scheduler")
+    def bench_cmd(
+        as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+        repeats: int = typer.Option(30, help="Timed runs per measurement."),
+        words: int = typer.Option(1000, help="Story length, words."),
+    ) -> None:
+        """Plan latency (median) of a 1,000-word story with the embedded parser."""
+        from bench.bench_scheduler import run_bench
+
+        result = run_bench(words=words, repeats=repeats)
+        if as_json:
+            typer.echo(json.dumps(result))
+        else:
+            for k, v in result.items():
+                typer.echo(f"{k}: {v}")

@@ -46,13 +46,17 @@ class LocationIndex:
 
     def __init__(self, scene: Scene) -> None:
         self.names = [loc.name for loc in scene.locations]
+        # words naming the scene itself ("into the park", "across the square")
+        self.scene_words = set(name_tokens(scene.name)) | {
+            "park", "square", "plaza", "scene", "area", "place", "room", "world", "street", "city"
+        }
         self._by_key: dict[tuple[str, ...], str] = {}
         for loc in scene.locations:
             for text in [loc.name, *loc.aliases]:
                 key = tuple(name_tokens(text))
                 if key:
                     self._by_key[key] = loc.name
-        self._keys_by_len = sorted(self._by_key, key=len, reverse=True)
+        self._lengths = sorted({len(k) for k in self._by_key}, reverse=True)
         self._flat = {" ".join(k): v for k, v in self._by_key.items()}
 
     def find(self, tokens: list[str]) -> tuple[str, int, int] | None:
@@ -60,15 +64,13 @@ class LocationIndex:
 
         Returns (canonical name, start, end) token indices, or None.
         """
-        best: tuple[str, int, int] | None = None
-        for key in self._keys_by_len:
-            n = len(key)
-            for i in range(len(tokens) - n + 1):
-                if tuple(tokens[i : i + n]) == key:
-                    if best is None or i < best[1] or (i == best[1] and n > best[2] - best[1]):
-                        best = (self._by_key[key], i, i + n)
-                    break
-        return best
+        for i in range(len(tokens)):
+            for n in self._lengths:
+                if i + n <= len(tokens):
+                    name = self._by_key.get(tuple(tokens[i : i + n]))
+                    if name is not None:
+                        return name, i, i + n
+        return None
 
     def match(self, phrase: str) -> LocationMatch | None:
         """Exact or near-miss match of a whole phrase; None when nothing is close enough."""

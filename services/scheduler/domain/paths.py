@@ -12,7 +12,7 @@ and shrinks it wherever the rounded curve would come closer than `clearance`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -69,6 +69,7 @@ class SceneGraph:
     dist: np.ndarray  # (N, N) shortest path length, metres; inf = unreachable
     next_hop: np.ndarray  # (N, N) int, next node on the shortest path i -> j; -1 if none
     nlocations: int
+    _smoothed: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def build(cls, scene: Scene, clearance_m: float) -> SceneGraph:
@@ -119,6 +120,14 @@ class SceneGraph:
     def polyline(self, i: int, j: int) -> np.ndarray | None:
         path = self.node_path(i, j)
         return None if path is None else self.nodes[path]
+
+    def smoothed(self, i: int, j: int) -> np.ndarray | None:
+        """Smoothed dense shortest path i -> j (memoised: a scene's graph is reused)."""
+        key = (i, j)
+        if key not in self._smoothed:
+            poly = self.polyline(i, j)
+            self._smoothed[key] = None if poly is None else smooth(self, poly)
+        return self._smoothed[key]
 
     def is_free(self, points: np.ndarray) -> bool:
         """All points inside the bounds and at least `clearance` from every obstacle."""

@@ -60,6 +60,7 @@ class RulesParser:
     def __init__(self, index: LocationIndex, max_step_s: float) -> None:
         self.index = index
         self.max_step_s = max_step_s
+        self._mask_cache: dict[tuple[str, ...], list[bool]] = {}
 
     # ---------------------------------------------------------------- entry point
     def parse(self, story: str) -> ParseResult:
@@ -92,8 +93,16 @@ class RulesParser:
         merged: list[tuple[str, list[str], list[_Verb]]] = []
         pending: list[str] = []
         pending_conn = ""
+        last_move = "walks"
         for idx, (conn, tokens) in enumerate(chunks):
             verbs = self._verbs(tokens)
+            if not verbs and tokens[0] in ("to", "towards", "toward", "into", "back", "on", "over"):
+                if self._mentions(tokens, 0, len(tokens)) or tokens[0] == "back":
+                    tokens = [last_move] + tokens  # "..., then to the library": same movement
+                    verbs = self._verbs(tokens)
+            for v in verbs:
+                if v.family == "move":
+                    last_move = tokens[v.pos]
             if not verbs:
                 if merged and conn not in _SEQUENCE and idx > 0:
                     c, t, v = merged[-1]
@@ -109,6 +118,9 @@ class RulesParser:
                 conn = pending_conn or conn
                 pending, pending_conn = [], ""
             merged.append((conn, tokens, verbs))
+        if pending and merged:
+            c, t, v = merged[-1]
+            merged[-1] = (c, t + pending, v)
         steps: list[Step] = []
         sentence_steps: list[tuple[str, list[Step]]] = []
         for conn, tokens, verbs in merged:
@@ -137,10 +149,21 @@ class RulesParser:
             sentence_steps[0], sentence_steps[1] = sentence_steps[1], sentence_steps[0]
         for _, out in sentence_steps:
             steps.extend(out)
+        for _, tokens, _ in merged or [("", _TOKEN.findall(sentence), [])]:
+            mentions = self._mentions(tokens, 0, len(tokens))
+            if mentions:  # "She looks at the statue. She walks there."
+                self._last_mentioned = mentions[-1][0]
         return steps
 
     def _masked(self, tokens: list[str]) -> list[bool]:
         """Per token: True when it is part of a location name mention."""
+        key = tuple(tokens)
+        hit = self._mask_cache.get(key)
+        if hit is None:
+            hit = self._mask_cache[key] = self._compute_mask(tokens)
+        return hit
+
+    def _compute_mask(self, tokens: list[str]) -> list[bool]:
         norm, where = self._normalized(tokens, 0, len(tokens))
         mask = [False] * len(tokens)
         i = 0
@@ -164,8 +187,8 @@ class RulesParser:
             if tok in ("show", "shows", "showed", "showing") and ("way" in nxt or "direction" in nxt):
                 verbs.append(_Verb(i, "show", "action"))
                 continue
-            if tok in lx.NOT_VERBS:
-                continue
+            if tok in lx.NOT_VERBS or (i > 0 and tokens[i - 1] in ("the", "these", "those")):
+                continue  # "the steps", "the swings": nouns
             family = None
             if tok in lx.MOVE_FORMS:
                 family, lemma = "move", lx.MOVE_FORMS[tok]
@@ -302,8 +325,8 @@ class RulesParser:
                 Step("locomotion", action, style, around_at, None, factor, source=source),
                 Step("wander", action, style, around_at, duration, factor, source=source),
             ]
-        if has_next and duration is None:
-            return None  # auxiliary movement ("goes to dance", "goes for a walk")
+        if duration is None and (has_next or verb.lemma in _VAGUE_MOVES):
+            return None  # auxiliary or vague ("goes to dance", "comes in through the path")
         return [Step("wander", action, style, None, duration, factor, source=source)]
 
     def _check_unknown(self, after: list[str]) -> None:
@@ -323,6 +346,8 @@ class RulesParser:
             if not words or words[0] in ("left", "right", "side", "end", "middle", "way"):
                 continue
             phrase = " ".join(words)
+            if words[0] in self.index.scene_words:
+                continue  # "into the park": the scene itself, not a destination
             # near-miss of the whole phrase or of a trailing n-gram ("the bech" -> "bench")
             for k in range(len(words)):
                 m = self.index.match(" ".join(words[k:]))
@@ -347,8 +372,8 @@ class RulesParser:
                     reps = int(n)
             if tok in lx.BRIEF_WORDS and value is None:
                 value, phrase = lx.BRIEF_WORDS[tok], tok
-            if tok in ("for", "in", "lasting", "during") or (value is None and i == 0):
-                j = i + 1 if tok in ("for", "in", "lasting", "during") else i
+            if tok in ("for", "in", "lasting", "during"):
+                j = i + 1
                 while j < len(span) and span[j] in ("about", "around", "roughly", "approximately",
                                                      "exactly", "nearly", "almost", "just",
                                                      "another", "over", "some", "precisely"):
@@ -384,7 +409,9 @@ class _NearMiss(Exception):
         self.warning = warning
 
 
-_STOP = {"and", "then", "while", "with", "as", "where", "again", "for", "in", "at", "until",
+_VAGUE_MOVES = {"go", "come", "get", "make", "move", "head", "proceed", "continue", "travel",
+                "cross", "reach", "visit", "approach", "return", "step", "climb"}
+_STOP = {"from", "through", "along", "and", "then", "while", "with", "as", "where", "again", "for", "in", "at", "until",
          "before", "after", "so", "because", "but", "or", "slowly", "quickly", "fast", "there"}
 
 

@@ -116,10 +116,13 @@ class Timeline:
             else:
                 self.warnings.append(f"Already at {label}: '{step.source}' adds no movement.")
             return
-        poly = self._polyline_to(target)
-        if poly is None:
+        if self.node is not None:
+            dense = self.graph.smoothed(self.node, target)
+        else:
+            poly = self._polyline_to(target)
+            dense = None if poly is None else smooth(self.graph, poly)
+        if dense is None:
             raise UnreachableLocation(label)
-        dense = smooth(self.graph, poly)
         length = path_length(dense)
         action = step.action if step.action in BASE_SPEED_MPS else "walk"
         speed = self._speed(action, step.style, step.speed_factor)

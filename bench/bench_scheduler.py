@@ -1,0 +1,76 @@
+"""Scheduler benchmark: plan latency of a long story with the embedded parser.
+
+`storymotion bench scheduler --json` prints {"plan_latency_ms_median": ..., ...}. "warm" runs
+reuse one Scheduler (its scene graph is cached, as in the service); "cold" runs build a new
+Scheduler each time (scene graph included).
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import statistics
+import time
+from pathlib import Path
+
+from services.scheduler.domain import Scheduler
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENE = ROOT / "examples" / "scenes" / "park.json"
+
+_SENTENCES = [
+    "Then she walks happily to the fountain and waves her right hand.",
+    "After that she runs to the old oak, where she kicks twice.",
+    "She strolls slowly to the bench and bows for three seconds.",
+    "Like an old man, she walks to the kiosk and raises both hands.",
+    "Finally she dashes to the gate and dances for ten seconds.",
+    "Tired, she goes back to the pond and says goodbye.",
+    "She walks to the statue, punches angrily, then calls out for a moment.",
+    "Proudly she marches to the flower bed and waves both hands for 4 seconds.",
+    "She hurries to the playground and waits for five seconds.",
+    "Then she walks sadly to the fountain where she responds briefly.",
+]
+
+
+def make_story(words: int) -> str:
+    out: list[str] = []
+    n = 0
+    i = 0
+    while n < words:
+        s = _SENTENCES[i % len(_SENTENCES)]
+        out.append(s)
+        n += len(s.split())
+        i += 1
+    return " ".join(out)
+
+
+def run_bench(words: int = 1000, repeats: int = 30) -> dict:
+    scene = json.loads(SCENE.read_text())
+    story = make_story(words)
+    warm = Scheduler()
+    plan = warm.plan(story, scene)
+    warm_ms, cold_ms = [], []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        warm.plan(story, scene)
+        warm_ms.append(1e3 * (time.perf_counter() - t))
+    for _ in range(max(3, repeats // 3)):
+        t = time.perf_counter()
+        Scheduler().plan(story, scene)
+        cold_ms.append(1e3 * (time.perf_counter() - t))
+    return {
+        "bench": "scheduler",
+        "story_words": len(story.split()),
+        "segments": len(plan.segments),
+        "plan_duration_s": round(plan.duration_s, 2),
+        "plan_latency_ms_median": round(statistics.median(warm_ms), 2),
+        "plan_latency_ms_p90": round(sorted(warm_ms)[int(0.9 * (len(warm_ms) - 1))], 2),
+        "cold_plan_latency_ms_median": round(statistics.median(cold_ms), 2),
+        "repeats": repeats,
+        "target_ms": 50,
+        "python": platform.python_version(),
+    }
+
+
+if __name__ == "__main__":
+    print(json.dumps(run_bench()))
