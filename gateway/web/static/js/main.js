@@ -1,0 +1,437 @@
+// The page: wires the controls, the stream, the clock and the views together, and exposes the
+// player's state on window.storymotion for tests and for people poking at it in the console.
+
+import { ApiError, describeError, errorTarget, generateFile, getJSON, streamGenerate } from "./api.js";
+import { boneList, headingDeg, skeletonFromMessage } from "./fk.js";
+import { Clock, Motion } from "./motion.js";
+import { Timeline } from "./timeline.js";
+import { View2D } from "./view2d.js";
+
+const $ = (id) => document.getElementById(id);
+
+const state = {
+  status: "loading", // loading | ready | streaming | done | error | file
+  scene: null, // the Scene object drawn (selected, or edited JSON)
+  sceneJsonText: "", // the JSON text last loaded into the editor (to see if it was edited)
+  plan: null,
+  picks: [],
+  metrics: null,
+  sources: [],
+  attribution: null,
+  motion: null,
+  lastError: null,
+  stream: null,
+  view3d: null,
+  view3dError: null,
+  segment: -1,
+  trail: [],
+};
+const clock = new Clock();
+const view2d = new View2D($("view2d"));
+const timeline = new Timeline($("timeline"), (tS) => {
+  if (state.motion) clock.seekFrame(Math.round(tS * state.motion.fps));
+});
+
+// ---------------------------------------------------------------------------------- errors
+
+const ERROR_SLOTS = { story: "story-error", scene: "scene-error", generate: "generate-error",
+  download: "download-error", drop: "drop-error" };
+
+function clearErrors() {
+  for (const id of Object.values(ERROR_SLOTS)) {
+    $(id).textContent = "";
+    $(id).hidden = true;
+  }
+  $("story").removeAttribute("aria-invalid");
+  state.lastError = null;
+}
+
+/** Show err next to the control it concerns; `fallback` is the slot for errors of no field. */
+function showError(err, fallback = "generate") {
+  const apiErr = err instanceof ApiError ? err : new ApiError({ type: "client_error", message: String(err.message || err) });
+  let target = errorTarget(apiErr);
+  if (target === "generate") target = fallback;
+  const slot = $(ERROR_SLOTS[target]);
+  slot.textContent = describeError(apiErr);
+  slot.hidden = false;
+  if (target === "story") $("story").setAttribute("aria-invalid", "true");
+  state.lastError = { ...apiErr.toJSON(), target, text: slot.textContent };
+  console.warn("storymotion:", state.lastError);
+}
+
+// ---------------------------------------------------------------------------------- scenes and stories
+
+async function loadSceneList() {
+  try {
+    const names = await getJSON("v1/scenes");
+    const select = $("scene-select");
+    select.replaceChildren(...names.map((n) => new Option(n, n)));
+    if (!names.length) throw new ApiError({ type: "not_found", message: "The gateway has no scenes.", field: "scene_name" });
+    select.value = names.includes("park") ? "park" : names[0];
+    await selectScene(select.value);
+  } catch (err) {
+    showError(err, "scene");
+  }
+}
+
+async function selectScene(name) {
+  try {
+    const scene = await getJSON(`v1/scenes/${encodeURIComponent(name)}`);
+    setScene(scene);
+    state.sceneJsonText = JSON.stringify(scene, null, 2);
+    $("scene-json").value = state.sceneJsonText;
+    const stories = [...$("story-example").options].map((o) => o.value);
+    if (!$("story").value.trim() && stories.includes(name)) {
+      $("story-example").value = name;
+      await selectStory(name);
+    }
+  } catch (err) {
+    showError(err, "scene");
+  }
+}
+
+function setScene(scene) {
+  state.scene = scene;
+  view2d.setScene(scene);
+  if (state.view3d) state.view3d.setScene(scene);
+}
+
+async function loadStoryList() {
+  try {
+    const names = await getJSON("examples/stories.json");
+    $("story-example").append(...names.map((n) => new Option(n, n)));
+  } catch {
+    // examples are a convenience; writing a story still works
+  }
+}
+
+async function selectStory(name) {
+  if (!name) return;
+  const response = await fetch(`examples/stories/${encodeURIComponent(name)}`);
+  if (response.ok) $("story").value = (await response.text()).trim();
+}
+
+/** The GenerateRequest of the form (throws an ApiError naming the field for bad input). */
+function buildRequest() {
+  const story = $("story").value.trim();
+  if (!story) throw new ApiError({ type: "validation_error", message: "Write a story first.", field: "story" });
+  const request = {
+    story,
+    scene: null,
+    scene_name: $("scene-select").value || null,
+    seed: Number.parseInt($("seed").value, 10) || 0,
+    fps: 30,
+    blend_method: $("blend").value,
+    backend: $("backend").value,
+  };
+  const text = $("scene-json").value;
+  if (text.trim() && text !== state.sceneJsonText) {
+    let scene;
+    try {
+      scene = JSON.parse(text);
+    } catch (exc) {
+      throw new ApiError({ type: "validation_error", message: `The scene JSON does not parse: ${exc.message}`, field: "scene" });
+    }
+    request.scene = scene;
+    request.scene_name = null;
+    setScene(scene);
+  }
+  return request;
+}
+
+// ---------------------------------------------------------------------------------- generate
+
+function stopStream() {
+  if (state.stream) state.stream.close();
+  state.stream = null;
+  $("stop").disabled = true;
+  $("generate").disabled = false;
+}
+
+function generate() {
+  clearErrors();
+  let request;
+  try {
+    request = buildRequest();
+  } catch (err) {
+    showError(err);
+    return;
+  }
+  stopStream();
+  resetMotion();
+  state.status = "streaming";
+  $("generate").disabled = true;
+  $("stop").disabled = false;
+  setStatus("Planning…");
+  state.stream = streamGenerate(request, {
+    onPlan(msg) {
+      state.plan = msg.plan;
+      const skeleton = skeletonFromMessage(msg.skeleton);
+      setMotion(new Motion(skeleton, msg.fps || msg.plan.fps || 30, msg.nframes));
+      view2d.setPlan(msg.plan);
+      if (state.view3d) state.view3d.setPlan(msg.plan);
+      timeline.setPlan(msg.plan);
+      clock.playing = true;
+    },
+    onPick(pick) {
+      state.picks.push(pick);
+      timeline.setPick(pick);
+    },
+    onFrames(frames) {
+      if (!state.motion) return;
+      state.motion.addWireFrames(frames);
+      setStatus(`Receiving frames ${state.motion.received} / ${state.motion.nframes}`);
+    },
+    onDone(msg) {
+      state.status = "done";
+      state.metrics = msg.metrics || null;
+      state.sources = msg.sources || [];
+      state.attribution = msg.attribution || null;
+      showMetrics();
+      stopStream();
+      setStatus(`Done: ${state.motion ? state.motion.received : 0} frames`);
+    },
+    onError(err) {
+      state.status = "error";
+      stopStream();
+      showError(err);
+      setStatus("Failed");
+    },
+  });
+}
+
+function resetMotion() {
+  state.plan = null;
+  state.picks = [];
+  state.metrics = null;
+  state.sources = [];
+  state.attribution = null;
+  state.segment = -1;
+  $("metrics").replaceChildren();
+  $("sources").textContent = "";
+  timeline.setPlan(null);
+  view2d.setPlan(null);
+  if (state.view3d) state.view3d.setPlan(null);
+  setMotion(null);
+}
+
+function setMotion(motion) {
+  state.motion = motion;
+  state.trail = [];
+  clock.setMotion(motion);
+  if (motion && state.view3d) {
+    state.view3d.setSkeleton(motion.njoints + motion.skeleton.endSites.length, boneList(motion.skeleton));
+  }
+}
+
+function showMetrics() {
+  const dl = $("metrics");
+  dl.replaceChildren();
+  const labels = { trajectory_error_m: ["Trajectory error", "m"], foot_sliding_mps: ["Foot sliding", "m/s"],
+    physics_error_m: ["Physics error", "m"] };
+  for (const [key, value] of Object.entries(state.metrics || {})) {
+    const [label, unit] = labels[key] || [key, ""];
+    const dt = document.createElement("dt");
+    dt.textContent = label;
+    const dd = document.createElement("dd");
+    dd.textContent = typeof value === "number" ? `${value.toFixed(3)} ${unit}` : String(value);
+    dl.append(dt, dd);
+  }
+  const n = state.sources.length;
+  $("sources").textContent = [n ? `${n} source clip${n > 1 ? "s" : ""}` : "", state.attribution || ""]
+    .filter(Boolean).join(" · ");
+}
+
+async function download(format) {
+  clearErrors();
+  let request;
+  try {
+    request = buildRequest();
+  } catch (err) {
+    showError(err, "download");
+    return;
+  }
+  const button = $(`download-${format}`);
+  button.disabled = true;
+  try {
+    const blob = await generateFile(request, format);
+    const a = document.createElement("a");
+    a.href = URL.createObjectURL(blob);
+    a.download = `storymotion-${request.scene_name || "scene"}-seed${request.seed}.${format}`;
+    document.body.appendChild(a);
+    a.click();
+    a.remove();
+    setTimeout(() => URL.revokeObjectURL(a.href), 10000);
+  } catch (err) {
+    showError(err, "download");
+  } finally {
+    button.disabled = false;
+  }
+}
+
+// ---------------------------------------------------------------------------------- BVH drop
+
+async function playBvhText(text, name = "file.bvh") {
+  clearErrors();
+  stopStream();
+  try {
+    const { loadBvhText } = await import("./view3d.js");
+    const { skeleton, frames, fps } = await loadBvhText(text);
+    if (!frames.length) throw new Error("the file has no frames");
+    resetMotion();
+    const motion = new Motion(skeleton, fps, frames.length);
+    frames.forEach((f, i) => motion.setFrame(i, f));
+    setMotion(motion);
+    state.status = "file";
+    clock.playing = true;
+    setStatus(`Playing ${name}: ${frames.length} frames at ${fps.toFixed(0)} fps`);
+  } catch (err) {
+    showError(new ApiError({ type: "bvh_error", message: `Cannot play ${name}: ${err.message}` }), "drop");
+  }
+}
+
+function setupDrop() {
+  const overlay = $("drop-overlay");
+  document.addEventListener("dragover", (e) => {
+    e.preventDefault();
+    overlay.hidden = false;
+  });
+  document.addEventListener("dragleave", (e) => {
+    if (e.relatedTarget === null) overlay.hidden = true;
+  });
+  document.addEventListener("drop", async (e) => {
+    e.preventDefault();
+    overlay.hidden = true;
+    const file = e.dataTransfer && e.dataTransfer.files[0];
+    if (file) await playBvhText(await file.text(), file.name);
+  });
+}
+
+// ---------------------------------------------------------------------------------- transport and loop
+
+function setStatus(text) {
+  $("status").textContent = text;
+}
+
+function setupTransport() {
+  $("play").addEventListener("click", () => {
+    if (!state.motion) return;
+    if (!clock.playing && state.motion.complete && clock.currentFrame >= state.motion.nframes - 1) clock.seekFrame(0);
+    clock.playing = !clock.playing;
+  });
+  $("scrub").addEventListener("input", (e) => clock.seekFrame(Number(e.target.value)));
+  $("speed").addEventListener("change", (e) => (clock.speed = Number(e.target.value)));
+  $("loop").addEventListener("change", (e) => (clock.loop = e.target.checked));
+  $("camera").addEventListener("change", (e) => state.view3d && state.view3d.setCameraMode(e.target.value));
+  clock.speed = Number($("speed").value);
+  clock.loop = $("loop").checked;
+  document.addEventListener("keydown", (e) => {
+    if (e.code === "Space" && !["TEXTAREA", "INPUT", "SELECT", "BUTTON"].includes(e.target.tagName)) {
+      e.preventDefault();
+      $("play").click();
+    }
+  });
+}
+
+function trail() {
+  const m = state.motion;
+  if (!m) return [];
+  for (let i = state.trail.length; i < m.contiguous; i++) state.trail.push(m.frames[i].root);
+  return state.trail;
+}
+
+let lastTs = null;
+function frameLoop(ts) {
+  const dt = lastTs === null ? 0 : Math.min(0.1, (ts - lastTs) / 1000);
+  lastTs = ts;
+  clock.tick(dt);
+  const m = state.motion;
+  const f = clock.currentFrame;
+  const pose = m ? m.pose(f) : null;
+  const seg = m && m.frames[f] && m.frames[f].segment >= 0 ? m.frames[f].segment : -1;
+  state.segment = state.plan ? timeline.update(clock.timeS) : seg;
+  view2d.draw({ trail: trail(), current: pose ? f : -1, heading: pose ? headingDeg(pose.globalRot) : null,
+    segment: state.segment });
+  if (state.view3d) {
+    state.view3d.setPose(pose ? pose.positions : null);
+    state.view3d.render();
+  }
+  const scrub = $("scrub");
+  scrub.max = String(Math.max(0, (m ? m.nframes : 1) - 1));
+  if (document.activeElement !== scrub) scrub.value = String(f);
+  scrub.style.setProperty("--loaded", `${m && m.nframes ? (100 * m.contiguous) / m.nframes : 0}%`);
+  $("time").textContent = m
+    ? `${clock.timeS.toFixed(2)} / ${m.durationS.toFixed(2)} s · frame ${f + 1} / ${m.nframes}${clock.buffering ? " · buffering" : ""}`
+    : "—";
+  $("play").textContent = clock.playing ? "❚❚ Pause" : "▶ Play";
+  requestAnimationFrame(frameLoop);
+}
+
+// ---------------------------------------------------------------------------------- test/console hook
+
+window.storymotion = {
+  get status() { return state.status; },
+  get framesReceived() { return state.motion ? state.motion.received : 0; },
+  get nframes() { return state.motion ? state.motion.nframes : 0; },
+  get complete() { return state.motion ? state.motion.complete : false; },
+  get done() { return state.status === "done"; },
+  get playing() { return clock.playing; },
+  get currentFrame() { return clock.currentFrame; },
+  get timeS() { return clock.timeS; },
+  get speed() { return clock.speed; },
+  get segment() { return state.segment; },
+  get plan() { return state.plan; },
+  get picks() { return state.picks; },
+  get metrics() { return state.metrics; },
+  get scene() { return state.scene; },
+  get lastError() { return state.lastError; },
+  get view3d() { return state.view3d !== null; },
+  get view3dError() { return state.view3dError; },
+  get skeleton() { return state.motion ? { names: state.motion.skeleton.names, parents: state.motion.skeleton.parents } : null; },
+  rootPositions() { return state.motion ? state.motion.rootPositions() : []; },
+  jointPositions(i = clock.currentFrame) {
+    const p = state.motion && state.motion.pose(i);
+    return p ? Array.from(p.positions) : null;
+  },
+  play() { clock.playing = true; },
+  pause() { clock.playing = false; },
+  seek(frame) { clock.seekFrame(frame); },
+  generate,
+  playBvhText,
+};
+
+// ---------------------------------------------------------------------------------- start
+
+async function start() {
+  setupTransport();
+  setupDrop();
+  $("generate").addEventListener("click", generate);
+  $("stop").addEventListener("click", () => {
+    stopStream();
+    if (state.status === "streaming") state.status = "ready";
+    setStatus("Stopped");
+  });
+  $("download-bvh").addEventListener("click", () => download("bvh"));
+  $("download-json").addEventListener("click", () => download("json"));
+  $("scene-select").addEventListener("change", (e) => selectScene(e.target.value));
+  $("story-example").addEventListener("change", (e) => selectStory(e.target.value));
+  $("story").addEventListener("input", () => $("story").removeAttribute("aria-invalid"));
+  try {
+    const { View3D } = await import("./view3d.js");
+    state.view3d = new View3D($("view3d"));
+    state.view3d.setScene(null);
+  } catch (err) {
+    state.view3dError = String(err && err.message ? err.message : err);
+    const note = document.createElement("p");
+    note.className = "view3d-note";
+    note.textContent = `3D view unavailable (${state.view3dError}). The top-down view still works.`;
+    $("view3d").appendChild(note);
+  }
+  await loadStoryList();
+  await loadSceneList();
+  if (state.status === "loading") state.status = "ready";
+  setStatus("Ready");
+  requestAnimationFrame(frameLoop);
+}
+
+start();

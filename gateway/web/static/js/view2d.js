@@ -1,0 +1,173 @@
+// Top-down 2D view of the scene on a canvas: bounds, obstacles, named locations, the plan's
+// path (segment by segment, the current one brighter), the trail walked so far and the
+// character. Seen from +Y: x to the right, z downwards (right-handed, Y towards the viewer).
+
+export const SEGMENT_COLOURS = ["#4e9af1", "#f39c4e", "#59c27a", "#d06bd6", "#e8d14b", "#5fd4d0", "#ef6b6b"];
+
+export class View2D {
+  constructor(canvas) {
+    this.canvas = canvas;
+    this.ctx = canvas.getContext("2d");
+    this.scene = null;
+    this.plan = null;
+    this.margin = 24;
+  }
+
+  setScene(scene) {
+    this.scene = scene;
+  }
+
+  setPlan(plan) {
+    this.plan = plan;
+  }
+
+  /** The ground rectangle [minX, minZ, maxX, maxZ] to fit: scene bounds, else plan/trail extent. */
+  _extent(trail) {
+    if (this.scene) {
+      const b = this.scene.bounds;
+      return [b.min[0], b.min[1], b.max[0], b.max[1]];
+    }
+    const pts = [];
+    for (const s of this.plan ? this.plan.segments : []) pts.push(...s.path);
+    for (const p of trail) pts.push([p[0], p[2]]);
+    if (!pts.length) return [-5, -5, 5, 5];
+    const xs = pts.map((p) => p[0]), zs = pts.map((p) => p[1]);
+    return [Math.min(...xs) - 1, Math.min(...zs) - 1, Math.max(...xs) + 1, Math.max(...zs) + 1];
+  }
+
+  _fit() {
+    const dpr = window.devicePixelRatio || 1;
+    const w = this.canvas.clientWidth, h = this.canvas.clientHeight;
+    if (this.canvas.width !== Math.round(w * dpr) || this.canvas.height !== Math.round(h * dpr)) {
+      this.canvas.width = Math.round(w * dpr);
+      this.canvas.height = Math.round(h * dpr);
+    }
+    this.ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    return [w, h];
+  }
+
+  /**
+   * Draw everything. state: {trail: [[x,y,z], ...] root positions so far, current: index into
+   * trail or -1, heading: degrees or null, segment: current segment index or -1}.
+   */
+  draw({ trail = [], current = -1, heading = null, segment = -1 } = {}) {
+    const ctx = this.ctx;
+    const [w, h] = this._fit();
+    ctx.clearRect(0, 0, w, h);
+    const [x0, z0, x1, z1] = this._extent(trail);
+    const m = this.margin;
+    const scale = Math.max(1e-6, Math.min((w - 2 * m) / (x1 - x0), (h - 2 * m) / (z1 - z0)));
+    const ox = (w - scale * (x1 - x0)) / 2, oz = (h - scale * (z1 - z0)) / 2;
+    const X = (x) => ox + (x - x0) * scale;
+    const Z = (z) => oz + (z - z0) * scale;
+
+    // ground + bounds, with a 1 m grid
+    ctx.fillStyle = "#1d2430";
+    ctx.fillRect(X(x0), Z(z0), (x1 - x0) * scale, (z1 - z0) * scale);
+    ctx.strokeStyle = "rgba(255,255,255,0.06)";
+    ctx.lineWidth = 1;
+    ctx.beginPath();
+    for (let x = Math.ceil(x0); x <= x1; x++) { ctx.moveTo(X(x), Z(z0)); ctx.lineTo(X(x), Z(z1)); }
+    for (let z = Math.ceil(z0); z <= z1; z++) { ctx.moveTo(X(x0), Z(z)); ctx.lineTo(X(x1), Z(z)); }
+    ctx.stroke();
+    ctx.strokeStyle = "#8a97ab";
+    ctx.lineWidth = 1.5;
+    ctx.strokeRect(X(x0), Z(z0), (x1 - x0) * scale, (z1 - z0) * scale);
+    this._axes(ctx, X(x0) + 6, Z(z0) + 6);
+
+    const scene = this.scene;
+    if (scene) {
+      ctx.fillStyle = "#4b5563";
+      ctx.strokeStyle = "#9aa5b4";
+      for (const ob of scene.obstacles || []) {
+        ctx.beginPath();
+        if (ob.kind === "circle") ctx.arc(X(ob.center[0]), Z(ob.center[1]), ob.radius * scale, 0, 2 * Math.PI);
+        else ob.points.forEach((p, i) => (i ? ctx.lineTo(X(p[0]), Z(p[1])) : ctx.moveTo(X(p[0]), Z(p[1]))));
+        ctx.closePath();
+        ctx.fill();
+        ctx.stroke();
+      }
+      ctx.font = "12px system-ui, sans-serif";
+      for (const loc of scene.locations || []) {
+        const px = X(loc.position[0]), pz = Z(loc.position[1]);
+        ctx.fillStyle = "#ffd166";
+        ctx.beginPath();
+        ctx.arc(px, pz, 4, 0, 2 * Math.PI);
+        ctx.fill();
+        ctx.fillStyle = "#e5e7eb";
+        ctx.fillText(loc.name, px + 6, pz - 6);
+      }
+      if (scene.start) {
+        this._arrow(ctx, X(scene.start.position[0]), Z(scene.start.position[1]), scene.start.facing, "#9ca3af", 10);
+      }
+    }
+
+    if (this.plan) {
+      for (const seg of this.plan.segments) {
+        const colour = SEGMENT_COLOURS[seg.index % SEGMENT_COLOURS.length];
+        const active = seg.index === segment;
+        ctx.strokeStyle = colour;
+        ctx.fillStyle = colour;
+        ctx.globalAlpha = active ? 1 : 0.55;
+        ctx.lineWidth = active ? 4 : 2;
+        if (seg.path.length > 1) {
+          ctx.beginPath();
+          seg.path.forEach((p, i) => (i ? ctx.lineTo(X(p[0]), Z(p[1])) : ctx.moveTo(X(p[0]), Z(p[1]))));
+          ctx.stroke();
+        } else if (seg.path.length === 1) {
+          ctx.beginPath();
+          ctx.arc(X(seg.path[0][0]), Z(seg.path[0][1]), active ? 9 : 7, 0, 2 * Math.PI);
+          ctx.lineWidth = 2;
+          ctx.stroke();
+        }
+      }
+      ctx.globalAlpha = 1;
+    }
+
+    if (trail.length > 1) {
+      ctx.strokeStyle = "rgba(255,255,255,0.8)";
+      ctx.lineWidth = 1.25;
+      ctx.setLineDash([4, 3]);
+      ctx.beginPath();
+      const end = current >= 0 ? current + 1 : trail.length;
+      for (let i = 0; i < end; i++) {
+        const p = trail[i];
+        if (i) ctx.lineTo(X(p[0]), Z(p[2]));
+        else ctx.moveTo(X(p[0]), Z(p[2]));
+      }
+      ctx.stroke();
+      ctx.setLineDash([]);
+    }
+    if (current >= 0 && trail[current]) {
+      const p = trail[current];
+      ctx.fillStyle = "#ff4d6d";
+      ctx.beginPath();
+      ctx.arc(X(p[0]), Z(p[2]), 6, 0, 2 * Math.PI);
+      ctx.fill();
+      if (heading !== null) this._arrow(ctx, X(p[0]), Z(p[2]), heading, "#ff4d6d", 16);
+    }
+  }
+
+  _arrow(ctx, px, pz, facingDeg, colour, len) {
+    const a = (facingDeg * Math.PI) / 180;
+    const dx = Math.sin(a), dz = Math.cos(a); // 0 deg = +Z (down on screen), 90 deg = +X (right)
+    ctx.strokeStyle = colour;
+    ctx.lineWidth = 2;
+    ctx.beginPath();
+    ctx.moveTo(px, pz);
+    ctx.lineTo(px + dx * len, pz + dz * len);
+    ctx.stroke();
+  }
+
+  _axes(ctx, px, pz) {
+    ctx.font = "10px system-ui, sans-serif";
+    ctx.strokeStyle = ctx.fillStyle = "#8a97ab";
+    ctx.lineWidth = 1;
+    ctx.beginPath();
+    ctx.moveTo(px, pz); ctx.lineTo(px + 18, pz);
+    ctx.moveTo(px, pz); ctx.lineTo(px, pz + 18);
+    ctx.stroke();
+    ctx.fillText("x", px + 20, pz + 4);
+    ctx.fillText("z", px - 3, pz + 28);
+  }
+}

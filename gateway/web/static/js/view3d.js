@@ -1,0 +1,303 @@
+// 3D view (three.js from npm, served by the gateway at /vendor/three/): ground grid, obstacles
+// (cylinders, extruded polygons), location markers with labels, the plan's path on the ground,
+// and the skeleton as spheres and bones from the FK positions of fk.js.
+
+import * as THREE from "three";
+import { OrbitControls } from "three/addons/controls/OrbitControls.js";
+import { SEGMENT_COLOURS } from "./view2d.js";
+
+const OBSTACLE_HEIGHT_M = 1.2;
+const UP = new THREE.Vector3(0, 1, 0);
+
+export class View3D {
+  /** Throws if WebGL is not available (the caller keeps the 2D view working then). */
+  constructor(container) {
+    this.container = container;
+    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(window.devicePixelRatio || 1);
+    container.appendChild(this.renderer.domElement);
+    this.scene3 = new THREE.Scene();
+    this.scene3.background = new THREE.Color(0x141a23);
+    this.camera = new THREE.PerspectiveCamera(45, 1, 0.05, 500);
+    this.camera.position.set(6, 6, 10);
+    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.target.set(0, 0.9, 0);
+    this.controls.enableDamping = true;
+    this.follow = true;
+    this.scene3.add(new THREE.HemisphereLight(0xdde6ff, 0x303030, 2.2));
+    const sun = new THREE.DirectionalLight(0xffffff, 1.6);
+    sun.position.set(5, 10, 4);
+    this.scene3.add(sun);
+    this.world = new THREE.Group(); // scene geometry, rebuilt on setScene
+    this.pathGroup = new THREE.Group(); // plan path, rebuilt on setPlan
+    this.body = new THREE.Group(); // skeleton, rebuilt on setSkeleton
+    this.scene3.add(this.world, this.pathGroup, this.body);
+    this.jointMeshes = [];
+    this.boneMeshes = [];
+    this.bones = [];
+    this.lastRoot = null;
+    this._resize();
+    new ResizeObserver(() => this._resize()).observe(container);
+  }
+
+  _resize() {
+    const w = Math.max(1, this.container.clientWidth), h = Math.max(1, this.container.clientHeight);
+    this.renderer.setSize(w, h, false);
+    this.renderer.domElement.style.width = "100%";
+    this.renderer.domElement.style.height = "100%";
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+  }
+
+  _clear(group) {
+    for (const child of [...group.children]) {
+      group.remove(child);
+      child.traverse((o) => {
+        if (o.geometry) o.geometry.dispose();
+        if (o.material) (Array.isArray(o.material) ? o.material : [o.material]).forEach((m) => {
+          if (m.map) m.map.dispose();
+          m.dispose();
+        });
+      });
+    }
+  }
+
+  setScene(scene) {
+    this._clear(this.world);
+    const b = scene ? scene.bounds : { min: [-5, -5], max: [5, 5] };
+    const sx = b.max[0] - b.min[0], sz = b.max[1] - b.min[1];
+    const cx = (b.min[0] + b.max[0]) / 2, cz = (b.min[1] + b.max[1]) / 2;
+    const ground = new THREE.Mesh(new THREE.PlaneGeometry(sx, sz),
+      new THREE.MeshStandardMaterial({ color: 0x27313f, roughness: 1 }));
+    ground.rotation.x = -Math.PI / 2;
+    ground.position.set(cx, -0.002, cz);
+    this.world.add(ground);
+    const size = Math.ceil(Math.max(sx, sz));
+    const grid = new THREE.GridHelper(size, size, 0x5b6b80, 0x3a4556);
+    grid.position.set(cx, 0, cz);
+    this.world.add(grid);
+    const edge = [[b.min[0], b.min[1]], [b.max[0], b.min[1]], [b.max[0], b.max[1]], [b.min[0], b.max[1]], [b.min[0], b.min[1]]];
+    this.world.add(this._groundLine(edge, 0x9aa5b4, 0.01));
+    if (!scene) return;
+    const obMat = new THREE.MeshStandardMaterial({ color: 0x6b7280, roughness: 0.8 });
+    for (const ob of scene.obstacles || []) {
+      let mesh;
+      if (ob.kind === "circle") {
+        mesh = new THREE.Mesh(new THREE.CylinderGeometry(ob.radius, ob.radius, OBSTACLE_HEIGHT_M, 32), obMat);
+        mesh.position.set(ob.center[0], OBSTACLE_HEIGHT_M / 2, ob.center[1]);
+      } else {
+        // Shape in (x, -z); extruding along +Z then rotating -90 deg about X lays it on the ground.
+        const shape = new THREE.Shape(ob.points.map((p) => new THREE.Vector2(p[0], -p[1])));
+        mesh = new THREE.Mesh(new THREE.ExtrudeGeometry(shape, { depth: OBSTACLE_HEIGHT_M, bevelEnabled: false }), obMat);
+        mesh.rotation.x = -Math.PI / 2;
+      }
+      this.world.add(mesh);
+    }
+    const markerMat = new THREE.MeshStandardMaterial({ color: 0xffd166, emissive: 0x4a3b10 });
+    for (const loc of scene.locations || []) {
+      const marker = new THREE.Mesh(new THREE.CylinderGeometry(0.18, 0.18, 0.03, 24), markerMat);
+      marker.position.set(loc.position[0], 0.015, loc.position[1]);
+      this.world.add(marker);
+      const label = this._label(loc.name);
+      label.position.set(loc.position[0], 0.45, loc.position[1]);
+      this.world.add(label);
+    }
+    this.controls.target.set(cx, 0.9, cz);
+    this.camera.position.set(cx + sx * 0.15, Math.max(sx, sz) * 0.75, cz + Math.max(sx, sz) * 0.85);
+  }
+
+  setPlan(plan) {
+    this._clear(this.pathGroup);
+    if (!plan) return;
+    for (const seg of plan.segments) {
+      const colour = new THREE.Color(SEGMENT_COLOURS[seg.index % SEGMENT_COLOURS.length]);
+      if (seg.path.length > 1) {
+        this.pathGroup.add(this._groundLine(seg.path, colour, 0.02));
+      } else if (seg.path.length === 1) {
+        const ring = new THREE.Mesh(new THREE.RingGeometry(0.25, 0.32, 32),
+          new THREE.MeshBasicMaterial({ color: colour, side: THREE.DoubleSide }));
+        ring.rotation.x = -Math.PI / 2;
+        ring.position.set(seg.path[0][0], 0.02, seg.path[0][1]);
+        this.pathGroup.add(ring);
+      }
+    }
+  }
+
+  /** Build joint spheres and bone cylinders; bones: [[child, parent], ...] over FK positions. */
+  setSkeleton(npoints, bones) {
+    this._clear(this.body);
+    this.bones = bones;
+    const jointGeo = new THREE.SphereGeometry(0.035, 12, 8);
+    const jointMat = new THREE.MeshStandardMaterial({ color: 0xff4d6d });
+    const boneGeo = new THREE.CylinderGeometry(0.022, 0.022, 1, 8);
+    const boneMat = new THREE.MeshStandardMaterial({ color: 0xf1f5f9 });
+    this.jointMeshes = [];
+    for (let i = 0; i < npoints; i++) {
+      const m = new THREE.Mesh(jointGeo, jointMat);
+      this.body.add(m);
+      this.jointMeshes.push(m);
+    }
+    this.boneMeshes = bones.map(() => {
+      const m = new THREE.Mesh(boneGeo, boneMat);
+      this.body.add(m);
+      return m;
+    });
+    this.body.visible = false;
+    this.lastRoot = null;
+    this.snapCamera = true; // first pose of a new motion: bring the camera near the character
+  }
+
+  /** Pose the skeleton from FK positions (Float32Array(npoints*3)); null hides it. */
+  setPose(positions) {
+    if (!positions) {
+      this.body.visible = false;
+      return;
+    }
+    this.body.visible = true;
+    this.jointMeshes.forEach((m, i) => m.position.set(positions[i * 3], positions[i * 3 + 1], positions[i * 3 + 2]));
+    const a = new THREE.Vector3(), b = new THREE.Vector3(), d = new THREE.Vector3();
+    this.bones.forEach(([c, p], k) => {
+      a.fromArray(positions, c * 3);
+      b.fromArray(positions, p * 3);
+      d.subVectors(a, b);
+      const len = d.length();
+      const m = this.boneMeshes[k];
+      m.position.addVectors(a, b).multiplyScalar(0.5);
+      m.scale.set(1, Math.max(len, 1e-4), 1);
+      if (len > 1e-6) m.quaternion.setFromUnitVectors(UP, d.divideScalar(len));
+    });
+    const root = new THREE.Vector3(positions[0], positions[1], positions[2]);
+    if (this.follow && this.snapCamera) {
+      const dir = this.camera.position.clone().sub(this.controls.target);
+      dir.y = 0;
+      if (dir.lengthSq() < 1e-6) dir.set(0, 0, 1);
+      dir.setLength(5.5);
+      this.controls.target.set(root.x, 0.9, root.z);
+      this.camera.position.set(root.x + dir.x, 3.2, root.z + dir.z);
+    } else if (this.follow && this.lastRoot) {
+      const delta = root.clone().sub(this.lastRoot);
+      delta.y = 0;
+      this.camera.position.add(delta);
+      this.controls.target.add(delta);
+    }
+    this.lastRoot = root;
+    this.snapCamera = false;
+  }
+
+  /** "follow" keeps the camera's offset to the character; "orbit" leaves it where the user put it. */
+  setCameraMode(mode) {
+    this.follow = mode === "follow";
+    if (this.follow && this.lastRoot) {
+      const offset = this.camera.position.clone().sub(this.controls.target);
+      this.controls.target.set(this.lastRoot.x, 0.9, this.lastRoot.z);
+      if (offset.length() > 12) offset.setLength(6);
+      this.camera.position.copy(this.controls.target).add(offset);
+    }
+  }
+
+  render() {
+    this.controls.update();
+    this.renderer.render(this.scene3, this.camera);
+  }
+
+  _groundLine(points, colour, y) {
+    const geo = new THREE.BufferGeometry().setFromPoints(points.map((p) => new THREE.Vector3(p[0], y, p[1])));
+    return new THREE.Line(geo, new THREE.LineBasicMaterial({ color: colour }));
+  }
+
+  _label(text) {
+    const canvas = document.createElement("canvas");
+    const ctx = canvas.getContext("2d");
+    ctx.font = "28px system-ui, sans-serif";
+    canvas.width = Math.ceil(ctx.measureText(text).width) + 16;
+    canvas.height = 40;
+    ctx.font = "28px system-ui, sans-serif";
+    ctx.fillStyle = "rgba(0,0,0,0.55)";
+    ctx.fillRect(0, 0, canvas.width, canvas.height);
+    ctx.fillStyle = "#ffe7a3";
+    ctx.fillText(text, 8, 29);
+    const tex = new THREE.CanvasTexture(canvas);
+    tex.colorSpace = THREE.SRGBColorSpace;
+    const sprite = new THREE.Sprite(new THREE.SpriteMaterial({ map: tex, depthTest: false }));
+    sprite.scale.set((canvas.width / canvas.height) * 0.4, 0.4, 1);
+    return sprite;
+  }
+}
+
+/** A dropped BVH file through three's BVHLoader, as {skeleton, frames, fps} for the player. */
+export async function loadBvhText(text) {
+  const { BVHLoader } = await import("three/addons/loaders/BVHLoader.js");
+  const { skeleton, clip } = new BVHLoader().parse(text);
+  const bones = skeleton.bones;
+  const index = new Map(bones.map((b, i) => [b, i]));
+  const channelsHavePosition = bvhPositionChannels(text);
+  // Joints are the non-end-site bones; end sites become end-site offsets of their parent.
+  const joints = [], endSites = [];
+  bones.forEach((b, i) => (b.name === "ENDSITE" && b.children.length === 0 ? endSites.push(i) : joints.push(i)));
+  const jointIndex = new Map(joints.map((bi, j) => [bi, j]));
+  const J = joints.length;
+  const parents = joints.map((bi) => (bones[bi].parent && index.has(bones[bi].parent) ? jointIndex.get(index.get(bones[bi].parent)) : -1));
+  const offsets = new Float64Array(J * 3);
+  joints.forEach((bi, j) => offsets.set(bones[bi].position.toArray(), j * 3));
+  const ends = endSites.map((bi) => ({ joint: jointIndex.get(index.get(bones[bi].parent)), offset: bones[bi].position.toArray() }));
+  const tracks = new Map(clip.tracks.map((t) => [t.name, t]));
+  const first = tracks.get(`${bones[joints[0]].name}.quaternion`) || clip.tracks[0];
+  const T = first ? first.times.length : 0;
+  const dt = T > 1 ? first.times[1] - first.times[0] : 1 / 30;
+  // Units: our BVHs are metres; Bandai/CMU-style files are centimetres (a body > 5 units tall).
+  const restHeight = estimateHeight(parents, offsets);
+  const scale = restHeight > 5 ? 0.01 : 1;
+  const frames = [];
+  for (let t = 0; t < T; t++) {
+    const rotations = new Float32Array(J * 4);
+    const translations = new Float32Array(J * 3);
+    let root = [0, 0, 0];
+    joints.forEach((bi, j) => {
+      const name = bones[bi].name;
+      const q = tracks.get(`${name}.quaternion`);
+      if (q) rotations.set([q.values[t * 4 + 3], q.values[t * 4], q.values[t * 4 + 1], q.values[t * 4 + 2]], j * 4);
+      else rotations[j * 4] = 1;
+      const p = tracks.get(`${name}.position`);
+      // BVHLoader adds OFFSET to position channels; like Blender, the channels replace it.
+      for (let k = 0; k < 3; k++) {
+        const value = p ? p.values[t * 3 + k] : offsets[j * 3 + k];
+        const local = channelsHavePosition.get(name) && parents[j] >= 0 ? value - offsets[j * 3 + k] : value;
+        translations[j * 3 + k] = local * scale;
+      }
+      if (parents[j] < 0) root = [translations[j * 3], translations[j * 3 + 1], translations[j * 3 + 2]];
+    });
+    frames.push({ root, rotations, translations, segment: -1 });
+  }
+  const skel = {
+    names: joints.map((bi) => bones[bi].name),
+    parents,
+    offsets: offsets.map((v) => v * scale),
+    endSites: ends.map((e) => ({ joint: e.joint, offset: e.offset.map((v) => v * scale) })),
+  };
+  return { skeleton: skel, frames, fps: 1 / dt };
+}
+
+/** name -> whether that joint's CHANNELS line has position channels. */
+function bvhPositionChannels(text) {
+  const head = text.split(/\bMOTION\b/)[0];
+  const out = new Map();
+  let current = null;
+  for (const line of head.split(/\r?\n/)) {
+    const tok = line.trim().split(/\s+/);
+    if (tok[0] === "ROOT" || tok[0] === "JOINT") current = tok[1];
+    else if (tok[0] === "End") current = null;
+    else if (tok[0] === "CHANNELS" && current) out.set(current, tok.some((c) => /position$/i.test(c)));
+  }
+  return out;
+}
+
+function estimateHeight(parents, offsets) {
+  const y = new Float64Array(parents.length);
+  let lo = 0, hi = 0;
+  parents.forEach((p, j) => {
+    y[j] = (p >= 0 ? y[p] : 0) + offsets[j * 3 + 1];
+    lo = Math.min(lo, y[j]);
+    hi = Math.max(hi, y[j]);
+  });
+  return hi - lo;
+}
