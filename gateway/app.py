@@ -1,0 +1,62 @@
+"""The public API (FastAPI). Thin: routes live in gateway/routes/, the work in gateway/pipeline/.
+
+`create_app(settings, stages=...)` is the factory the web player (issue 8) and the jobs
+(issue 7) extend with their own routers. Heavy things (database, models, HTTP clients) are
+built once in the lifespan, or handed in (tests pass `pipeline=` to share one across apps).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+from starlette.concurrency import run_in_threadpool
+
+from gateway.errors import ERROR_RESPONSES, install_error_handlers
+from gateway.pipeline.factory import build_pipeline
+from gateway.pipeline.orchestrator import Pipeline
+from gateway.pipeline.stages import Stages
+from gateway.routes import generate, health, meta, stream, web
+from gateway.settings import GatewaySettings
+
+log = logging.getLogger("storymotion.gateway")
+
+
+def create_app(
+    settings: GatewaySettings | None = None,
+    stages: Stages | None = None,
+    *,
+    db=None,  # noqa: ANN001 - motiondb.MotionDatabase; opened from settings.db_dir when None
+    pipeline: Pipeline | None = None,
+) -> FastAPI:
+    settings = settings or GatewaySettings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        owned = pipeline is None
+        if owned:
+            app.state.pipeline = await run_in_threadpool(build_pipeline, settings, stages, db)
+        log.info("gateway ready (%s mode)", settings.gateway_mode)
+        try:
+            yield
+        finally:
+            if owned:
+                app.state.pipeline.stages.close()
+
+    app = FastAPI(
+        title="StoryMotion gateway",
+        version="1.0.0",
+        description="Long written stories to long 3D character animation, streamed while it is made.",
+        lifespan=lifespan,
+        responses={k: v for k, v in ERROR_RESPONSES.items() if k in (422, 503)},
+    )
+    app.state.settings = settings
+    app.state.pipeline = pipeline
+    install_error_handlers(app)
+    for router in (health.router, meta.router, generate.router, stream.router):
+        app.include_router(router)
+    # The web player (issue 8): /, /static/*, /vendor/three/* (npm), /examples/stories*.
+    app.include_router(web.web_router(settings.web_dir))
+    return app

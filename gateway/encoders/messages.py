@@ -1,0 +1,89 @@
+"""JSON forms of the stream messages (NDJSON lines, SSE events, WebSocket texts, one JSON result).
+
+Frames are built straight from numpy (not through pydantic, which is ~20x slower for
+thousands of frames); the shape is proto.v1.gateway.Frame, checked by the tests. Floats are
+rounded (positions to 10 µm, quaternion components to 1e-6) so output is compact and a
+golden file's diff shows real changes only.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Iterator
+
+import numpy as np
+
+from gateway.errors import error_body
+from gateway.pipeline.orchestrator import Generation
+from proto.v1.frames import FrameChunk
+from proto.v1.gateway import ErrorMessage, PickMessage
+
+log = logging.getLogger("storymotion.gateway")
+
+ROOT_DECIMALS = 5
+QUAT_DECIMALS = 6
+
+
+def frames_json(chunk: FrameChunk) -> list[dict]:
+    """proto.v1.gateway.Frame dicts of a chunk."""
+    roots = np.round(np.asarray(chunk.root_positions, np.float64), ROOT_DECIMALS).tolist()
+    rots = np.round(np.asarray(chunk.rotations, np.float64), QUAT_DECIMALS).tolist()
+    segs = np.asarray(chunk.segment_ids).tolist()
+    fps = chunk.fps
+    return [
+        {"frame": chunk.start_frame + i, "t": round((chunk.start_frame + i) / fps, 6), "root": roots[i],
+         "rotations": rots[i], "segment": segs[i]}
+        for i in range(chunk.nframes)
+    ]
+
+
+def dumps(obj: dict) -> str:
+    return json.dumps(obj, separators=(",", ":"), allow_nan=False)
+
+
+def message_dicts(generation: Generation) -> Iterator[dict]:
+    """The stream's messages as JSON-ready dicts: plan, picks and frames, done (or error)."""
+    yield generation.plan_message().model_dump(mode="json")
+    try:
+        for kind, payload in generation.events():
+            if kind == "frames":
+                yield {"type": "frames", "frames": frames_json(payload)}  # type: ignore[arg-type]
+            elif kind == "pick":
+                yield PickMessage(pick=payload).model_dump(mode="json")  # type: ignore[arg-type]
+            else:
+                yield payload.model_dump(mode="json")  # type: ignore[attr-defined]
+    except Exception as exc:  # noqa: BLE001 - reported in band; the status line is already sent
+        _, body, _ = error_body(exc)
+        log.warning("generation failed after the stream started: %s", body.message)
+        yield ErrorMessage(error=body).model_dump(mode="json")
+
+
+def encode_ndjson(generation: Generation) -> Iterator[bytes]:
+    for message in message_dicts(generation):
+        yield (dumps(message) + "\n").encode()
+
+
+def encode_sse(generation: Generation) -> Iterator[bytes]:
+    for message in message_dicts(generation):
+        yield f"event: {message['type']}\ndata: {dumps(message)}\n\n".encode()
+
+
+def encode_json_result(generation: Generation) -> Iterator[bytes]:
+    """One proto.v1.gateway.GenerateResult object (built in memory, sent at the end)."""
+    result: dict = {"plan": None, "skeleton": None, "nframes": generation.nframes, "fps": generation.fps,
+                    "picks": [], "frames": [], "metrics": None, "sources": [], "attribution": ""}
+    for message in message_dicts(generation):
+        kind = message["type"]
+        if kind == "plan":
+            result["plan"], result["skeleton"] = message["plan"], message["skeleton"]
+        elif kind == "pick":
+            result["picks"].append(message["pick"])
+        elif kind == "frames":
+            result["frames"].extend(message["frames"])
+        elif kind == "done":
+            result.update(metrics=message["metrics"], sources=message["sources"], attribution=message["attribution"])
+        else:  # error: nothing else is owed
+            yield dumps(message).encode()
+            return
+    yield dumps(result).encode()

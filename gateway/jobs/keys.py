@@ -1,0 +1,71 @@
+"""Every Redis key name the jobs and the security layer use, in one place (arq's own included).
+
+Ours live under `storymotion:v1:`; arq's (queue, job, in-progress, result, retry, abort) are
+re-exported from arq.constants so that nothing else spells them. Key ids (`owner`) are the
+first 16 hex digits of an API key's sha256, never the key itself.
+
+    storymotion:v1:job:{id}              hash   the job record (fields: gateway.jobs.store.FIELDS);
+                                                no TTL while active, STORYMOTION_RESULT_TTL_S once final
+    storymotion:v1:result:{id}:{fmt}     string the result, zlib-compressed (fmt 'json' | 'bvh'); same TTL
+    storymotion:v1:owner:{owner}         zset   job id -> created (Unix s); the per-key listing
+    storymotion:v1:active:{owner}        set    job ids not yet final (the per-key active-job limit)
+    storymotion:v1:rate:{owner}          hash   token bucket {t: tokens, ts: ms} of the rate limit
+    storymotion:v1:streams:{owner}       zset   lease id -> expiry (ms) of open streaming generations
+"""
+
+from __future__ import annotations
+
+from arq.constants import (
+    abort_jobs_ss,
+    default_queue_name,
+    in_progress_key_prefix,
+    job_key_prefix,
+    result_key_prefix,
+    retry_key_prefix,
+)
+
+PREFIX = "storymotion:v1:"
+
+# arq's keys (the queue is a zset job id -> score = enqueue/defer time in ms).
+ARQ_QUEUE = default_queue_name
+ARQ_ABORT = abort_jobs_ss
+
+
+def arq_job(job_id: str) -> str:
+    return job_key_prefix + job_id
+
+
+def arq_in_progress(job_id: str) -> str:
+    return in_progress_key_prefix + job_id
+
+
+def arq_result(job_id: str) -> str:
+    return result_key_prefix + job_id
+
+
+def arq_retry(job_id: str) -> str:
+    return retry_key_prefix + job_id
+
+
+def job(job_id: str) -> str:
+    return f"{PREFIX}job:{job_id}"
+
+
+def result(job_id: str, fmt: str) -> str:
+    return f"{PREFIX}result:{job_id}:{fmt}"
+
+
+def owner_jobs(owner: str) -> str:
+    return f"{PREFIX}owner:{owner}"
+
+
+def active_jobs(owner: str) -> str:
+    return f"{PREFIX}active:{owner}"
+
+
+def rate(owner: str) -> str:
+    return f"{PREFIX}rate:{owner}"
+
+
+def streams(owner: str) -> str:
+    return f"{PREFIX}streams:{owner}"

@@ -1,0 +1,36 @@
+"""Configuration of the job queue and its workers (environment prefix STORYMOTION_)."""
+
+from __future__ import annotations
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class JobsSettings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="STORYMOTION_", extra="ignore")
+
+    # Redis shared by every gateway replica and worker (jobs, rate limits). None: no jobs and no
+    # rate limits (the embedded demo); the jobs routes then answer 503.
+    redis_url: str | None = None
+    # Seconds a job may run before arq cancels it. arq re-runs the job of a worker that died
+    # (SIGKILL, OOM, power) only when its in-progress key expires, job_timeout_s + 10 s after
+    # the job started: this is also the worst-case recovery delay. Sized for the longest job the
+    # limits allow (STORYMOTION_MAX_MOTION_S of motion); see the README, "Batch jobs".
+    job_timeout_s: int = Field(120, ge=1)
+    # Attempts per job (a worker death counts as one); after that the job is 'failed'.
+    max_tries: int = Field(3, ge=1)
+    # Seconds a finished (complete, failed, cancelled) job and its result are kept.
+    result_ttl_s: int = Field(86_400, ge=1)
+    # Seconds a queued job may wait for a worker before it fails as expired (arq's `expires`).
+    queue_expiry_s: int = Field(86_400, ge=60)
+    # Jobs one worker process runs at once. The pipeline is CPU-bound: scale with processes.
+    worker_max_jobs: int = Field(1, ge=1)
+    # Seconds between a worker's looks at the queue, and between its progress writes.
+    worker_poll_s: float = Field(0.2, gt=0)
+    progress_interval_s: float = Field(0.25, gt=0)
+    # Seconds between the SSE progress stream's reads of the job; the stream's lifetime cap.
+    events_poll_s: float = Field(0.25, gt=0)
+    events_max_s: float = Field(3600.0, gt=0)
+    # "module:callable" returning a gateway Pipeline, for the worker (tests use fake stages);
+    # default: gateway.pipeline.factory.build_pipeline with the gateway's settings.
+    worker_pipeline_factory: str | None = None

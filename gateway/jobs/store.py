@@ -1,0 +1,219 @@
+"""Job records in Redis: create (idempotent), read, state transitions, results, listing.
+
+Every state change is one Lua script, so that a cancel racing a worker's completion, or two
+gateways racing on one idempotency key, leave exactly one outcome. A record has no TTL while
+active; once final it and its results expire after `result_ttl_s` (documented in the README).
+Key names: gateway.jobs.keys.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+import uuid
+import zlib
+from typing import Any
+
+from redis.asyncio import Redis
+
+from gateway.jobs import keys
+from proto.v1.common import ErrorBody
+from proto.v1.jobs import JobPublic, JobReport, JobSpec, JobStatus
+
+# Fields of the job hash. `request` is the JobSpec JSON; `request_hash` its sha256 (an
+# idempotency key reused with a different request is a 409); `error` / `report` JSON or "".
+FIELDS = ("id", "owner", "status", "progress", "format", "idempotency_key", "request", "request_hash",
+          "created_at", "started_at", "finished_at", "expires_at", "attempts", "worker", "error", "report")
+ACTIVE = (JobStatus.queued.value, JobStatus.running.value)
+
+# KEYS: job, owner zset, active set. ARGV: active limit, created, owner ttl, then field/value pairs.
+# -> {1, ""} created; {0, ""} exists; {-1, ""} over the active-job limit.
+_CREATE = """
+if redis.call('EXISTS', KEYS[1]) == 1 then return 0 end
+local limit = tonumber(ARGV[1])
+if limit >= 0 and redis.call('SCARD', KEYS[3]) >= limit then return -1 end
+redis.call('HSET', KEYS[1], unpack(ARGV, 4))
+redis.call('ZADD', KEYS[2], ARGV[2], redis.call('HGET', KEYS[1], 'id'))
+redis.call('EXPIRE', KEYS[2], ARGV[3])
+redis.call('SADD', KEYS[3], redis.call('HGET', KEYS[1], 'id'))
+return 1
+"""
+
+# KEYS: job. ARGV: now, worker, attempt. -> the status after the call (running if it started).
+_START = """
+local s = redis.call('HGET', KEYS[1], 'status')
+if not s then return false end
+if s ~= 'queued' and s ~= 'running' then return s end
+redis.call('HSET', KEYS[1], 'status', 'running', 'started_at', ARGV[1], 'worker', ARGV[2],
+           'attempts', ARGV[3], 'progress', '0')
+return 'running'
+"""
+
+# KEYS: job. ARGV: progress, worker. Only the worker running the job moves it, only forward.
+# -> the status (a worker stops on anything but 'running').
+_PROGRESS = """
+local s = redis.call('HGET', KEYS[1], 'status')
+if not s then return false end
+if s == 'running' and redis.call('HGET', KEYS[1], 'worker') == ARGV[2] then
+  if tonumber(ARGV[1]) > tonumber(redis.call('HGET', KEYS[1], 'progress') or '0') then
+    redis.call('HSET', KEYS[1], 'progress', ARGV[1])
+  end
+end
+return s
+"""
+
+# KEYS: job, active set, then result keys. ARGV: new status, now, ttl, error, report, progress,
+# only_if_worker ('' = any), then result values. -> the status after the call.
+_FINISH = """
+local s = redis.call('HGET', KEYS[1], 'status')
+if not s then return false end
+if s ~= 'queued' and s ~= 'running' then return s end
+if ARGV[7] ~= '' and redis.call('HGET', KEYS[1], 'worker') ~= ARGV[7] then return s end
+local ttl = tonumber(ARGV[3])
+redis.call('HSET', KEYS[1], 'status', ARGV[1], 'finished_at', ARGV[2], 'expires_at', tostring(tonumber(ARGV[2]) + ttl),
+           'error', ARGV[4], 'report', ARGV[5])
+if ARGV[6] ~= '' then redis.call('HSET', KEYS[1], 'progress', ARGV[6]) end
+redis.call('EXPIRE', KEYS[1], ttl)
+redis.call('SREM', KEYS[2], redis.call('HGET', KEYS[1], 'id'))
+for i = 3, #KEYS do redis.call('SET', KEYS[i], ARGV[5 + i], 'EX', ttl) end
+return ARGV[1]
+"""
+
+
+def job_id_for(owner: str, idempotency_key: str | None) -> str:
+    """A caller's idempotency key -> the job id (the same key always names the same job)."""
+    if idempotency_key is None:
+        return "j" + uuid.uuid4().hex
+    digest = hashlib.sha256(f"{owner}\x00{idempotency_key}".encode()).hexdigest()
+    return "k" + digest[:32]
+
+
+def request_hash(spec: JobSpec) -> str:
+    body = spec.model_dump(mode="json", exclude={"idempotency_key"})
+    return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def _s(v: Any) -> str:
+    return v.decode() if isinstance(v, bytes) else str(v)
+
+
+class JobRecord(dict):
+    """The decoded hash of one job (str -> str)."""
+
+    @property
+    def status(self) -> JobStatus:
+        return JobStatus(self["status"])
+
+    def spec(self) -> JobSpec:
+        return JobSpec.model_validate_json(self["request"])
+
+    def public(self, result_url: str | None = None) -> JobPublic:
+        def num(name: str) -> float | None:
+            v = self.get(name, "")
+            return float(v) if v not in ("", None) else None
+
+        status = self.status
+        return JobPublic(
+            id=self["id"], status=status, progress_pct=min(100.0, max(0.0, float(self.get("progress") or 0))),
+            format=self.get("format", "json"), idempotency_key=self.get("idempotency_key") or None,  # type: ignore[arg-type]
+            created_at=float(self["created_at"]), started_at=num("started_at"), finished_at=num("finished_at"),
+            expires_at=num("expires_at"), attempts=int(self.get("attempts") or 0),
+            error=ErrorBody.model_validate_json(self["error"]) if self.get("error") else None,
+            report=JobReport.model_validate_json(self["report"]) if self.get("report") else None,
+            result_url=result_url if status is JobStatus.complete else None,
+        )
+
+
+class JobStore:
+    """Job records on one Redis connection pool (handed in; one per process)."""
+
+    def __init__(self, redis: Redis, result_ttl_s: int):
+        self.redis = redis
+        self.result_ttl_s = result_ttl_s
+        self._create = redis.register_script(_CREATE)
+        self._start = redis.register_script(_START)
+        self._progress = redis.register_script(_PROGRESS)
+        self._finish = redis.register_script(_FINISH)
+
+    async def create(self, owner: str, spec: JobSpec, job_id: str, active_limit: int = -1) -> tuple[int, JobRecord]:
+        """(1 created | 0 existed | -1 over the active limit, the record) for one spec."""
+        now = time.time()
+        record = JobRecord(
+            id=job_id, owner=owner, status=JobStatus.queued.value, progress="0", format=spec.format,
+            idempotency_key=spec.idempotency_key or "", request=spec.model_dump_json(), request_hash=request_hash(spec),
+            created_at=repr(now), started_at="", finished_at="", expires_at="", attempts="0", worker="",
+            error="", report="",
+        )
+        flat: list[str] = []
+        for k in FIELDS:
+            flat += [k, record[k]]
+        owner_ttl = self.result_ttl_s + 7 * 86_400
+        done = await self._create(
+            keys=[keys.job(job_id), keys.owner_jobs(owner), keys.active_jobs(owner)],
+            args=[active_limit, repr(now), owner_ttl, *flat],
+        )
+        if int(done) == 1:
+            return 1, record
+        if int(done) == -1:
+            return -1, record
+        existing = await self.get(job_id)
+        return 0, existing if existing is not None else record
+
+    async def get(self, job_id: str) -> JobRecord | None:
+        raw = await self.redis.hgetall(keys.job(job_id))
+        if not raw:
+            return None
+        return JobRecord({_s(k): _s(v) for k, v in raw.items()})
+
+    async def start(self, job_id: str, worker: str, attempt: int) -> JobStatus | None:
+        s = await self._start(keys=[keys.job(job_id)], args=[repr(time.time()), worker, attempt])
+        return JobStatus(_s(s)) if s else None
+
+    async def progress(self, job_id: str, worker: str, pct: float) -> JobStatus | None:
+        s = await self._progress(keys=[keys.job(job_id)], args=[f"{pct:.2f}", worker])
+        return JobStatus(_s(s)) if s else None
+
+    async def finish(
+        self, job_id: str, status: JobStatus, *, owner: str, error: ErrorBody | None = None,
+        report: JobReport | None = None, results: dict[str, bytes] | None = None, worker: str = "",
+    ) -> JobStatus | None:
+        """Move an active job to a final state (first writer wins); store its results with the TTL."""
+        results = results or {}
+        fmts = sorted(results)
+        progress = "100" if status is JobStatus.complete else ""
+        s = await self._finish(
+            keys=[keys.job(job_id), keys.active_jobs(owner), *[keys.result(job_id, f) for f in fmts]],
+            args=[status.value, repr(time.time()), self.result_ttl_s,
+                  error.model_dump_json() if error else "", report.model_dump_json() if report else "",
+                  progress, worker, *[zlib.compress(results[f], 6) for f in fmts]],
+        )
+        return JobStatus(_s(s)) if s else None
+
+    async def cancel(self, job_id: str, owner: str) -> JobStatus | None:
+        error = ErrorBody(type="cancelled", message="The job was cancelled by its owner.", field=None)
+        return await self.finish(job_id, JobStatus.cancelled, owner=owner, error=error)
+
+    async def result(self, job_id: str, fmt: str) -> bytes | None:
+        data = await self.redis.get(keys.result(job_id, fmt))
+        return zlib.decompress(data) if data is not None else None
+
+    async def list(self, owner: str, offset: int, limit: int, status: JobStatus | None = None) -> tuple[int, list[JobRecord]]:
+        """(jobs kept, the page newest first); ids whose record expired are dropped on the way."""
+        zkey = keys.owner_jobs(owner)
+        ids = [_s(i) for i in await self.redis.zrevrange(zkey, 0, -1)]
+        async with self.redis.pipeline(transaction=False) as pipe:
+            for i in ids:
+                pipe.hgetall(keys.job(i))
+            raws = await pipe.execute()
+        records, gone = [], []
+        for i, raw in zip(ids, raws, strict=True):
+            if not raw:
+                gone.append(i)
+                continue
+            records.append(JobRecord({_s(k): _s(v) for k, v in raw.items()}))
+        if gone:
+            await self.redis.zrem(zkey, *gone)
+        if status is not None:
+            records = [r for r in records if r.get("status") == status.value]
+        return len(records), records[offset: offset + limit]

@@ -1,0 +1,54 @@
+"""Building the stage clients and the pipeline from settings (loaded once, at start-up)."""
+
+from __future__ import annotations
+
+import logging
+
+from gateway.pipeline.orchestrator import DatabaseView, Pipeline
+from gateway.pipeline.stages import Stages
+from gateway.scenes import SceneStore
+from gateway.settings import GatewaySettings
+
+log = logging.getLogger("storymotion.gateway")
+
+
+def open_db(settings: GatewaySettings):  # noqa: ANN201 - motiondb.MotionDatabase
+    from motiondb import open_database
+
+    return open_database(settings.db_dir)
+
+
+def embedded_stages(db, settings: GatewaySettings) -> Stages:  # noqa: ANN001 - MotionDatabase
+    """Every stage in this process, sharing one opened database."""
+    from gateway.pipeline.inprocess import InProcessBlender, InProcessRetrieval, InProcessScheduler
+    from services.blender.domain import load_blender
+    from services.blender.settings import BlenderSettings
+    from services.retrieval.domain import load_matcher
+    from services.retrieval.settings import RetrievalSettings
+    from services.scheduler.domain import Scheduler
+    from services.scheduler.settings import SchedulerSettings
+
+    log.info("loading the stages in process (database %s)", db.version)
+    return Stages(
+        scheduler=InProcessScheduler(Scheduler(SchedulerSettings())),
+        retrieval=InProcessRetrieval(load_matcher(db, RetrievalSettings(db_dir=settings.db_dir))),
+        blender=InProcessBlender(load_blender(db, BlenderSettings(db_dir=settings.db_dir))),
+    )
+
+
+def http_stages(settings: GatewaySettings) -> Stages:
+    from gateway.pipeline.http import HttpBlender, HttpRetrieval, HttpScheduler
+
+    return Stages(
+        scheduler=HttpScheduler(settings.scheduler_url, settings),
+        retrieval=HttpRetrieval(settings.retrieval_url, settings),
+        blender=HttpBlender(settings.blender_url, settings),
+    )
+
+
+def build_pipeline(settings: GatewaySettings, stages: Stages | None = None, db=None) -> Pipeline:  # noqa: ANN001
+    """The pipeline for `settings.gateway_mode`, or around the given stages (tests)."""
+    db = db if db is not None else open_db(settings)
+    if stages is None:
+        stages = embedded_stages(db, settings) if settings.gateway_mode == "embedded" else http_stages(settings)
+    return Pipeline(stages, DatabaseView.from_database(db), settings, SceneStore.from_dir(settings.scenes_dir))

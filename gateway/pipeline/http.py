@@ -1,0 +1,211 @@
+"""Stage clients over HTTP (distributed mode).
+
+Rules: every call has a connect timeout and a read timeout; only idempotent calls are retried
+(planning and matching are pure functions of their input, readiness and vocabulary are
+GETs), and only on a failure to connect or a timeout before any result was received — a
+stream that broke half-way is never replayed. A stage that cannot be reached, or answers 503,
+becomes `StageUnavailable` (HTTP 503 + Retry-After, naming the stage). A stage's 4xx keeps its
+status, type and field: the caller's input was bad.
+
+The blender is reached over a WebSocket (`/v1/blend/stream`): segments go out as retrieval
+makes them and frames come back while later segments are still being matched, which a
+request/response POST cannot do (the client sends the whole body before reading).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections.abc import Callable, Iterable, Iterator
+from typing import TypeVar
+
+import httpx
+from websockets.exceptions import ConnectionClosed, InvalidHandshake, InvalidURI
+from websockets.sync.client import ClientConnection, connect
+
+from gateway.errors import GatewayError, StageFailed, StageUnavailable
+from gateway.pipeline.inprocess import PrefetchedPicks
+from gateway.pipeline.stages import BlendSegment
+from gateway.settings import GatewaySettings
+from proto.v1.frames import FrameChunk, decode_frame_chunk
+from proto.v1.plan import Plan, PlanRequest, Scene
+from proto.v1.retrieval import MatchRequest, Pick
+
+log = logging.getLogger("storymotion.gateway.http")
+T = TypeVar("T")
+_TRANSIENT = (httpx.ConnectError, httpx.ConnectTimeout, httpx.ReadTimeout, httpx.RemoteProtocolError, httpx.PoolTimeout)
+
+
+class _HttpStage:
+    name = "stage"
+
+    def __init__(self, base_url: str, settings: GatewaySettings, transport: httpx.BaseTransport | None = None):
+        self.base_url = base_url.rstrip("/")
+        self.settings = settings
+        timeout = httpx.Timeout(settings.read_timeout_s, connect=settings.connect_timeout_s)
+        self.client = httpx.Client(base_url=self.base_url, timeout=timeout, transport=transport)
+
+    def close(self) -> None:
+        self.client.close()
+
+    def _unavailable(self, detail: str) -> StageUnavailable:
+        return StageUnavailable(self.name, f"{detail} ({self.base_url})", self.settings.retry_after_s)
+
+    def _idempotent(self, fn: Callable[[], T]) -> T:
+        """Run fn, retrying connection failures and timeouts `settings.retries` times."""
+        attempts = 1 + max(0, self.settings.retries)
+        for attempt in range(attempts):
+            try:
+                return fn()
+            except _TRANSIENT as exc:
+                if attempt == attempts - 1:
+                    raise self._unavailable(f"{type(exc).__name__}: {exc}") from exc
+                log.warning("%s: %s, retrying (%d/%d)", self.name, exc, attempt + 1, attempts - 1)
+                time.sleep(self.settings.retry_backoff_s * (attempt + 1))
+        raise AssertionError("unreachable")
+
+    def _check(self, response: httpx.Response) -> httpx.Response:
+        if response.status_code < 400:
+            return response
+        if not response.is_stream_consumed:
+            response.read()
+        try:
+            body = response.json().get("error", {})
+        except (ValueError, AttributeError):
+            body = {}
+        message = body.get("message") or response.text[:200] or f"HTTP {response.status_code}"
+        if response.status_code == 503:
+            raise self._unavailable(f"not ready: {message}")
+        if 400 <= response.status_code < 500:
+            raise GatewayError(message, field=body.get("field"), status=response.status_code, type=body.get("type") or f"{self.name}_error")
+        raise StageFailed(f"the {self.name} stage failed: {message}")
+
+    def ready(self) -> bool:
+        try:
+            return self.client.get("/readyz", timeout=self.settings.connect_timeout_s).status_code == 200
+        except httpx.HTTPError:
+            return False
+
+
+class HttpScheduler(_HttpStage):
+    name = "scheduler"
+
+    def plan(self, story: str, scene: Scene, backend: str, vocabulary: list[str] | None) -> Plan:
+        body = PlanRequest(story=story, scene=scene, backend=backend, vocabulary=vocabulary).model_dump(mode="json")
+        response = self._check(self._idempotent(lambda: self.client.post("/v1/plan", json=body)))
+        return Plan.model_validate(response.json())
+
+
+class _HttpPickStream:
+    def __init__(self, stage: HttpRetrieval, response: httpx.Response):
+        self.stage = stage
+        self.response = response
+
+    def __iter__(self) -> Iterator[Pick]:
+        try:
+            for line in self.response.iter_lines():
+                if not line.strip():
+                    continue
+                item = json.loads(line)
+                if "error" in item:
+                    err = item["error"]
+                    raise GatewayError(err.get("message", "retrieval failed"), field=err.get("field"),
+                                       status=422, type=err.get("type", "retrieval_error"))
+                yield Pick.model_validate(item)
+        except httpx.ReadTimeout as exc:
+            raise StageFailed(f"the retrieval stage timed out after {self.stage.settings.read_timeout_s} s") from exc
+        except (httpx.RemoteProtocolError, httpx.ReadError) as exc:
+            raise StageFailed(f"the retrieval stream broke: {exc}") from exc
+        finally:
+            self.response.close()
+
+    def close(self) -> None:
+        self.response.close()
+
+
+class HttpRetrieval(_HttpStage):
+    name = "retrieval"
+
+    def match(self, plan: Plan, seed: int) -> PrefetchedPicks:
+        body = MatchRequest(plan=plan, seed=seed).model_dump(mode="json")
+
+        def open_stream() -> httpx.Response:
+            request = self.client.build_request("POST", "/v1/match", json=body)
+            return self.client.send(request, stream=True)
+
+        response = self._check(self._idempotent(open_stream))
+        return PrefetchedPicks(iter(_HttpPickStream(self, response)))
+
+    def vocabulary(self) -> list[str]:
+        response = self._check(self._idempotent(lambda: self.client.get("/v1/vocabulary")))
+        data = response.json()
+        return list(data["captions"] if isinstance(data, dict) else data)
+
+
+class HttpBlender(_HttpStage):
+    name = "blender"
+
+    @property
+    def ws_url(self) -> str:
+        return self.base_url.replace("https://", "wss://").replace("http://", "ws://") + "/v1/blend/stream"
+
+    def _connect(self) -> ClientConnection:
+        attempts = 1 + max(0, self.settings.retries)
+        for attempt in range(attempts):
+            try:
+                return connect(self.ws_url, open_timeout=self.settings.connect_timeout_s, max_size=2**26)
+            except (OSError, TimeoutError, InvalidHandshake, InvalidURI) as exc:
+                if attempt == attempts - 1:
+                    raise self._unavailable(f"{type(exc).__name__}: {exc}") from exc
+                time.sleep(self.settings.retry_backoff_s * (attempt + 1))
+        raise AssertionError("unreachable")
+
+    def blend(self, segments: Iterable[BlendSegment], method: str, transition_frames: int) -> Iterator[FrameChunk]:
+        ws = self._connect()  # eagerly: a blender that is down is a 503 before the response starts
+        try:
+            ws.send(json.dumps({"method": method, "transition_frames": transition_frames}))
+        except ConnectionClosed as exc:
+            ws.close()
+            raise self._unavailable(f"closed the connection: {exc}") from exc
+        return self._frames(ws, iter(segments))
+
+    def _frames(self, ws: ClientConnection, segments: Iterator[BlendSegment]) -> Iterator[FrameChunk]:
+        # One thread: after sending each segment, take whatever frames are ready; once the
+        # segments are all sent, wait for the rest. Chunks are never more than one pick late.
+        try:
+            ended = False
+            while True:
+                if not ended:
+                    try:
+                        segment = next(segments)
+                    except StopIteration:
+                        ws.send(json.dumps({"type": "end"}))
+                        ended = True
+                    else:
+                        ws.send(json.dumps({"type": "segment", "segment": segment.model_dump(mode="json")}))
+                timeout = self.settings.read_timeout_s if ended else 0
+                while True:
+                    try:
+                        message = ws.recv(timeout=timeout)
+                    except TimeoutError:
+                        if ended:
+                            raise StageFailed(f"the blender stage timed out after {timeout} s") from None
+                        break
+                    if isinstance(message, bytes):
+                        yield decode_frame_chunk(message)
+                        continue
+                    item = json.loads(message)
+                    if item.get("type") == "done":
+                        return
+                    if item.get("type") == "error":
+                        err = item.get("error", {})
+                        raise GatewayError(err.get("message", "blender failed"), field=err.get("field"),
+                                           status=422, type=err.get("type", "blender_error"))
+        except ConnectionClosed as exc:
+            raise StageFailed(f"the blender connection closed: {exc}") from exc
+        finally:
+            ws.close()
+            close = getattr(segments, "close", None)
+            if close is not None:
+                close()

@@ -1,0 +1,126 @@
+"""Stage clients that call the domain objects in this process (embedded mode)."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any, TypeVar
+
+from gateway.errors import GatewayError
+from gateway.pipeline.stages import BlendSegment
+from proto.v1.frames import FrameChunk
+from proto.v1.plan import Plan, Scene
+from proto.v1.retrieval import Pick
+
+T = TypeVar("T")
+
+
+def as_gateway_error(exc: BaseException, stage: str) -> BaseException:
+    """A stage's domain error (it carries `.field`) -> GatewayError with the same field/status."""
+    if isinstance(exc, GatewayError):
+        return exc
+    if hasattr(exc, "field"):
+        status = getattr(exc, "status", None)
+        status = status if isinstance(status, int) and 400 <= status < 500 else 422
+        etype = getattr(exc, "type", None)
+        etype = etype if isinstance(etype, str) else f"{stage}_error"
+        message = getattr(exc, "message", None) or str(exc)
+        return GatewayError(message, field=getattr(exc, "field", None), status=status, type=etype)
+    if isinstance(exc, (ValueError, KeyError, IndexError)):
+        # Domain code rejects what it cannot use with these; the caller chose the input.
+        return GatewayError(f"{stage}: {exc}", field=None, status=422, type=f"{stage}_rejected")
+    return exc
+
+
+def _call(stage: str, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+    try:
+        return fn(*args, **kwargs)
+    except Exception as exc:  # noqa: BLE001 - converted, or re-raised unchanged
+        converted = as_gateway_error(exc, stage)
+        if converted is exc:
+            raise
+        raise converted from exc
+
+
+def _stream(stage: str, it: Iterator[T]) -> Iterator[T]:
+    try:
+        while True:
+            try:
+                item = next(it)
+            except StopIteration:
+                return
+            except Exception as exc:  # noqa: BLE001
+                converted = as_gateway_error(exc, stage)
+                if converted is exc:
+                    raise
+                raise converted from exc
+            yield item
+    finally:
+        close = getattr(it, "close", None)
+        if close is not None:
+            close()
+
+
+class PrefetchedPicks:
+    """A pick stream whose first pick is already made (so bad input fails before the response)."""
+
+    def __init__(self, it: Iterator[Pick]):
+        self._it = it
+        self._first: list[Pick] = []
+        with contextlib.suppress(StopIteration):
+            self._first.append(next(it))
+
+    def __iter__(self) -> Iterator[Pick]:
+        while self._first:
+            yield self._first.pop()
+        yield from self._it
+
+    def close(self) -> None:
+        close = getattr(self._it, "close", None)
+        if close is not None:
+            close()
+
+
+class InProcessScheduler:
+    name = "scheduler"
+
+    def __init__(self, scheduler: Any):
+        self._scheduler = scheduler  # services.scheduler.domain.Scheduler
+
+    def plan(self, story: str, scene: Scene, backend: str, vocabulary: list[str] | None) -> Plan:
+        return _call(self.name, self._scheduler.plan, story, scene, backend=backend, vocabulary=vocabulary)
+
+    def ready(self) -> bool:
+        return True
+
+
+class InProcessRetrieval:
+    name = "retrieval"
+
+    def __init__(self, matcher: Any):
+        self._matcher = matcher  # services.retrieval.domain.MotionMatcher
+
+    def match(self, plan: Plan, seed: int) -> PrefetchedPicks:
+        it = _stream(self.name, iter(_call(self.name, self._matcher.match_plan, plan, seed=seed)))
+        return PrefetchedPicks(it)
+
+    def vocabulary(self) -> list[str]:
+        vocab = _call(self.name, self._matcher.vocabulary)
+        return list(getattr(vocab, "captions", vocab))
+
+    def ready(self) -> bool:
+        return True
+
+
+class InProcessBlender:
+    name = "blender"
+
+    def __init__(self, blender: Any):
+        self._blender = blender  # services.blender.domain.Blender
+
+    def blend(self, segments: Iterable[BlendSegment], method: str, transition_frames: int) -> Iterator[FrameChunk]:
+        it = _call(self.name, self._blender.blend_stream, segments, method=method, transition_frames=transition_frames)
+        return _stream(self.name, iter(it))
+
+    def ready(self) -> bool:
+        return True

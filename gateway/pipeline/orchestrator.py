@@ -1,0 +1,266 @@
+"""plan -> match -> blend as a pipeline of streams.
+
+`Pipeline.start(request)` does everything that can fail because of the request or a stage
+that is down *before* the response begins: resolve the scene, plan, open the pick stream.
+The `Generation` it returns is then a lazy stream of events: retrieval's picks are pulled one
+at a time only when the blender asks for the next segment, and frames leave as soon as the
+blender yields them, so the first frame does not wait for the last pick. Closing the
+generation (the client went away) closes the blender's and retrieval's generators at once.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import threading
+import time
+from collections import deque
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+from gateway.errors import GatewayError, NotFound, StageFailed
+from gateway.metrics import MetricsAccumulator
+from gateway.pipeline.framing import FrameAssembler, frame_count, split_chunk
+from gateway.pipeline.stages import BlendSegment, Stages
+from gateway.scenes import SceneStore
+from gateway.settings import GatewaySettings
+from motioncore.skeleton import Skeleton
+from proto.v1.common import SkeletonMessage
+from proto.v1.frames import FrameChunk
+from proto.v1.gateway import DoneMessage, GenerateRequest, PlanMessage, SourceClip
+from proto.v1.plan import Plan
+from proto.v1.retrieval import Pick
+
+log = logging.getLogger("storymotion.gateway.pipeline")
+
+NATIVE_FPS = 30.0
+
+
+@dataclass
+class DatabaseView:
+    """What the gateway itself needs from the motion database (read-only)."""
+
+    version: str
+    skeleton: Skeleton
+    feet: tuple[int, ...]
+    rest_foot_heights_m: object  # np.ndarray (4,)
+    clip_names: list[tuple[str, str]]  # clip id -> (name, dataset)
+    attribution: str
+
+    @classmethod
+    def from_database(cls, db) -> DatabaseView:  # noqa: ANN001 - motiondb.MotionDatabase
+        from gateway.metrics import rest_foot_heights
+
+        feet = tuple(db.body_parts.feet)
+        return cls(
+            version=db.version,
+            skeleton=db.skeleton,
+            feet=feet,
+            rest_foot_heights_m=rest_foot_heights(db.positions, db.contacts, feet),
+            clip_names=[(c.name, c.dataset) for c in db.clips],
+            attribution=db.summary()["attribution"],
+        )
+
+    def skeleton_message(self) -> SkeletonMessage:
+        sk = self.skeleton
+        return SkeletonMessage(
+            joint_names=list(sk.joint_names),
+            parents=list(sk.parents),
+            offsets_m=[[float(v) for v in row] for row in sk.offsets],
+            end_sites_m={int(k): [float(v) for v in e] for k, e in sk.end_sites.items()},
+            fps=NATIVE_FPS,
+        )
+
+
+@dataclass
+class Counters:
+    """Live numbers of the pipeline (tests and /readyz read them)."""
+
+    active: int = 0
+    started: int = 0
+    completed: int = 0
+    cancelled: int = 0
+    frames_out: int = 0
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def add(self, **deltas: int) -> None:
+        with self.lock:
+            for k, v in deltas.items():
+                setattr(self, k, getattr(self, k) + v)
+
+
+# Events of a generation: ("pick", Pick) | ("frames", FrameChunk at the output fps) | ("done", DoneMessage)
+Event = tuple[str, object]
+
+
+class Generation:
+    def __init__(self, pipeline: Pipeline, request: GenerateRequest, plan: Plan, picks, started: float):  # noqa: ANN001
+        self.pipeline = pipeline
+        self.request = request
+        self.plan = plan
+        self.fps = float(request.fps)
+        self.nframes = frame_count(plan.duration_s, self.fps)
+        self.native_nframes = frame_count(plan.duration_s, NATIVE_FPS)
+        self.skeleton = pipeline.db.skeleton_message()
+        self.cancelled = threading.Event()
+        self.started = started
+        self.first_frame_s: float | None = None
+        self._picks = picks
+        self._events: Iterator[Event] | None = None
+        self._closed = False
+        self._finished = False
+        self._pending: deque[Pick] = deque()  # picks handed to the blender, not yet reported
+        self._picks_seen: list[Pick] = []
+        # Opened now (a blender that is down fails before the response starts); lazy after.
+        self._frames_in = pipeline.stages.blender.blend(
+            self._segments(), request.blend_method, pipeline.settings.transition_frames
+        )
+        # The first chunk is made now, too: whatever the first segment trips on (a blend
+        # method the blender lacks, a clip it refuses) is then a 4xx, not a broken stream.
+        # It is what the first frame waits for anyway, so the first frame is not delayed.
+        try:
+            self._first_chunk: FrameChunk | None = next(self._frames_in, None)
+        except BaseException:
+            self._release()
+            raise
+
+    def plan_message(self) -> PlanMessage:
+        return PlanMessage(plan=self.plan, skeleton=self.skeleton, nframes=self.nframes, fps=self.fps)
+
+    def events(self) -> Iterator[Event]:
+        if self._events is None:
+            self._events = self._run()
+        return self._events
+
+    def _segments(self) -> Iterator[BlendSegment]:
+        version = self.pipeline.db.version
+        for pick in self._picks:
+            if self.cancelled.is_set():
+                return
+            if pick.clip.db_version != version:
+                raise StageFailed(f"retrieval answered for database {pick.clip.db_version}, the gateway has {version}")
+            self._pending.append(pick)
+            self._picks_seen.append(pick)
+            yield BlendSegment(clip=pick.clip, segment_index=pick.segment_index)
+
+    def _run(self) -> Iterator[Event]:
+        p = self.pipeline
+        db = p.db
+        pending = self._pending
+        assembler = FrameAssembler(self.nframes, self.fps, NATIVE_FPS, p.settings.frames_per_message)
+        metrics = MetricsAccumulator(db.skeleton, db.feet, self.plan, db.rest_foot_heights_m, self.native_nframes)  # type: ignore[arg-type]
+        first = [] if self._first_chunk is None else [self._first_chunk]
+        self._first_chunk = None
+        try:
+            for chunk in itertools.chain(first, self._frames_in):
+                while pending:
+                    yield ("pick", pending.popleft())
+                metrics.push(chunk)
+                for out in assembler.push(chunk):
+                    yield from self._frames(out)
+                if assembler.done or self.cancelled.is_set():
+                    break
+            while pending:
+                yield ("pick", pending.popleft())
+            if not self.cancelled.is_set():
+                for out in assembler.finish():
+                    yield from self._frames(out)
+                yield ("done", self._done(self._picks_seen, metrics))
+                self._finished = True
+        finally:
+            self._release()
+
+    def _release(self) -> None:
+        close = getattr(self._frames_in, "close", None)
+        try:
+            if close is not None:
+                close()
+        finally:
+            self._picks.close()
+
+    def _frames(self, chunk: FrameChunk) -> Iterator[Event]:
+        if self.first_frame_s is None:
+            self.first_frame_s = time.perf_counter() - self.started
+        self.pipeline.counters.add(frames_out=chunk.nframes)
+        yield ("frames", chunk)
+
+    def _done(self, picks: list[Pick], metrics: MetricsAccumulator) -> DoneMessage:
+        names = self.pipeline.db.clip_names
+        order: dict[int, SourceClip] = {}
+        for pick in picks:
+            cid = pick.clip.clip_id
+            if cid not in order:
+                name, dataset = names[cid] if cid < len(names) else (f"clip {cid}", "unknown")
+                order[cid] = SourceClip(clip_id=cid, name=name, dataset=dataset, segments=[])
+            if pick.segment_index not in order[cid].segments:
+                order[cid].segments.append(pick.segment_index)
+        return DoneMessage(metrics=metrics.result(), sources=list(order.values()), attribution=self.pipeline.db.attribution)
+
+    def close(self) -> None:
+        """Stop generating and release the stages' streams (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        self.cancelled.set()
+        try:
+            if self._events is not None:
+                self._events.close()  # type: ignore[attr-defined]
+            self._release()  # also when the event stream never started
+        finally:
+            c = self.pipeline.counters
+            c.add(active=-1, **({"completed": 1} if self._finished else {"cancelled": 1}))
+
+    def __enter__(self) -> Generation:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class Pipeline:
+    def __init__(self, stages: Stages, db: DatabaseView, settings: GatewaySettings, scenes: SceneStore):
+        self.stages = stages
+        self.db = db
+        self.settings = settings
+        self.scenes = scenes
+        self.counters = Counters()
+        self._vocabulary: list[str] | None = None
+
+    def start(self, request: GenerateRequest) -> Generation:
+        """Plan and open the pick stream; raises GatewayError / StageUnavailable before any output."""
+        started = time.perf_counter()
+        if len(request.story) > self.settings.max_story_chars:
+            raise GatewayError(
+                f"story is {len(request.story)} characters; the limit is {self.settings.max_story_chars}",
+                field="story", status=413, type="story_too_long",
+            )
+        if not request.story.strip():
+            raise GatewayError("story is empty", field="story", status=422, type="empty_story")
+        if request.scene is not None:
+            scene = request.scene
+        else:
+            assert request.scene_name is not None
+            try:
+                scene = self.scenes.get(request.scene_name)
+            except KeyError:
+                raise NotFound(
+                    f"no scene named {request.scene_name!r}; known scenes: {', '.join(self.scenes.names()) or 'none'}",
+                    field="scene_name",
+                ) from None
+        vocabulary = self.vocabulary() if request.backend == "llm" else None
+        plan = self.stages.scheduler.plan(request.story, scene, request.backend, vocabulary)
+        if not plan.segments:
+            raise GatewayError("the story gives the character nothing to do", field="story", status=422, type="empty_plan")
+        picks = self.stages.retrieval.match(plan, request.seed)
+        try:
+            generation = Generation(self, request, plan, picks, started)
+        except BaseException:
+            picks.close()
+            raise
+        self.counters.add(active=1, started=1)
+        return generation
+
+    def vocabulary(self) -> list[str]:
+        if self._vocabulary is None:
+            self._vocabulary = self.stages.retrieval.vocabulary()
+        return self._vocabulary

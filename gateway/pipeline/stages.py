@@ -1,0 +1,81 @@
+"""The one client interface the gateway uses for each stage, whatever the deployment shape.
+
+`InProcess*` clients (gateway.pipeline.inprocess) call the domain objects directly;
+`Http*` clients (gateway.pipeline.http) talk to the stage services. Both raise the same
+errors: `StageUnavailable` (-> 503 + Retry-After) when a stage cannot be reached, a
+`GatewayError` with the offending field when the input is bad.
+
+Streams are opened eagerly (`match` connects before returning) so that a stage that is down
+is reported before the gateway's response has started, not as a broken stream.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from typing import Protocol
+
+from proto.v1.common import ClipRef
+from proto.v1.frames import FrameChunk
+from proto.v1.plan import Plan, Scene
+from proto.v1.retrieval import Pick
+
+try:  # the blender's wire message (issue 4); the same two fields either way
+    from proto.v1.blend import BlendSegment
+except ImportError:  # pragma: no cover - until proto/v1/blend.py lands
+    from pydantic import BaseModel
+
+    class BlendSegment(BaseModel):  # type: ignore[no-redef]
+        clip: ClipRef
+        segment_index: int
+
+
+class PickStream(Protocol):
+    """Picks in plan order, as they are made; `close()` stops matching."""
+
+    def __iter__(self) -> Iterator[Pick]: ...
+    def close(self) -> None: ...
+
+
+class SchedulerClient(Protocol):
+    name: str
+
+    def plan(self, story: str, scene: Scene, backend: str, vocabulary: list[str] | None) -> Plan: ...
+    def ready(self) -> bool: ...
+
+
+class RetrievalClient(Protocol):
+    name: str
+
+    def match(self, plan: Plan, seed: int) -> PickStream: ...
+    def vocabulary(self) -> list[str]: ...
+    def ready(self) -> bool: ...
+
+
+class BlenderClient(Protocol):
+    name: str
+
+    def blend(self, segments: Iterable[BlendSegment], method: str, transition_frames: int) -> Iterator[FrameChunk]:
+        """Frames (30 fps) of the clips with transitions, pulled lazily from `segments`."""
+        ...
+
+    def ready(self) -> bool: ...
+
+
+@dataclass
+class Stages:
+    scheduler: SchedulerClient
+    retrieval: RetrievalClient
+    blender: BlenderClient
+
+    def all(self) -> list[SchedulerClient | RetrievalClient | BlenderClient]:
+        return [self.scheduler, self.retrieval, self.blender]
+
+    def close(self) -> None:
+        for stage in self.all():
+            close = getattr(stage, "close", None)
+            if close is not None:
+                close()
+
+
+__all__ = ["BlendSegment", "BlenderClient", "PickStream", "RetrievalClient", "SchedulerClient", "Stages"]

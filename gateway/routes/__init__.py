@@ -1,0 +1,1 @@
+"""One small module per group of routes; each exports `router`."""

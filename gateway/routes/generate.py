@@ -1,0 +1,49 @@
+"""POST /v1/generate: story + scene in, motion streamed out in the requested format."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+from fastapi.responses import StreamingResponse
+from starlette.concurrency import run_in_threadpool
+
+from gateway.encoders import ENCODERS
+from gateway.errors import ERROR_RESPONSES
+from gateway.routes.deps import PipelineDep
+from gateway.routes.streaming import drive
+from proto.v1.gateway import MEDIA_TYPES, GenerateRequest, GenerateResult, PlanMessage
+
+router = APIRouter(prefix="/v1", tags=["generate"])
+
+_STREAM_DOC = {
+    "application/x-ndjson": {"schema": {"type": "string", "description": "One stream message (PlanMessage, "
+                             "PickMessage, FramesMessage, DoneMessage, ErrorMessage) per line."}},
+    "text/event-stream": {"schema": {"type": "string", "description": "SSE: `event: <type>` and `data: <message JSON>`."}},
+    "application/x-bvh": {"schema": {"type": "string", "description": "BVH: header first, then one motion line per frame."}},
+    "application/octet-stream": {"schema": {"type": "string", "format": "binary",
+                                 "description": "Length-prefixed records: SMF1 frame chunks and JSON messages."}},
+    "application/json": {"schema": {"$ref": "#/components/schemas/GenerateResult"}},
+}
+
+
+@router.post(
+    "/generate",
+    response_class=StreamingResponse,
+    responses={
+        200: {"description": "The motion, streamed in `format` (see the media types).", "content": _STREAM_DOC,
+              "model": GenerateResult},
+        **{k: v for k, v in ERROR_RESPONSES.items() if k in (404, 413, 422, 502, 503)},
+    },
+    openapi_extra={"x-stream-message": PlanMessage.__name__},
+)
+async def generate(request: GenerateRequest, pipeline: PipelineDep) -> StreamingResponse:
+    """Plan, match and blend; frames leave while later segments are still being matched.
+
+    Errors in the request (bad field, unknown scene, story the scheduler rejects) and stages
+    that are down are answered before the stream starts, with the error envelope.
+    """
+    generation = await run_in_threadpool(pipeline.start, request)
+    fmt = request.format
+    headers = {"X-StoryMotion-Frames": str(generation.nframes), "X-StoryMotion-Fps": f"{generation.fps:g}"}
+    if fmt == "bvh":
+        headers["Content-Disposition"] = 'inline; filename="storymotion.bvh"'
+    return StreamingResponse(drive(generation, ENCODERS[fmt]), media_type=MEDIA_TYPES[fmt], headers=headers)

@@ -1,0 +1,37 @@
+"""Named scenes the server holds: every `*.json` in settings.scenes_dir, validated at start-up."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from proto.v1.plan import Scene
+
+log = logging.getLogger("storymotion.gateway")
+
+
+class SceneStore:
+    def __init__(self, scenes: dict[str, Scene]):
+        self._scenes = dict(scenes)
+
+    @classmethod
+    def from_dir(cls, folder: Path) -> SceneStore:
+        scenes: dict[str, Scene] = {}
+        for path in sorted(Path(folder).glob("*.json")) if Path(folder).is_dir() else []:
+            try:
+                scene = Scene.model_validate(json.loads(path.read_text()))
+            except (ValueError, ValidationError) as exc:
+                log.warning("skipping scene file %s: %s", path, exc)
+                continue
+            scenes[scene.name] = scene
+            scenes.setdefault(path.stem, scene)
+        return cls(scenes)
+
+    def names(self) -> list[str]:
+        return sorted({s.name for s in self._scenes.values()})
+
+    def get(self, name: str) -> Scene:
+        return self._scenes[name]

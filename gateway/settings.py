@@ -1,0 +1,43 @@
+"""Gateway configuration: one pydantic-settings class (environment prefix STORYMOTION_)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+class GatewaySettings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="STORYMOTION_", extra="ignore")
+
+    # "embedded": every stage in this process; "distributed": each stage over HTTP.
+    gateway_mode: Literal["embedded", "distributed"] = "embedded"
+    # Stage URLs (distributed mode).
+    scheduler_url: str = "http://127.0.0.1:8001"
+    retrieval_url: str = "http://127.0.0.1:8002"
+    blender_url: str = "http://127.0.0.1:8003"
+    # Where the gateway listens (`storymotion serve`, `storymotion service gateway`).
+    gateway_host: str = "127.0.0.1"
+    gateway_port: int = 8000
+    # Seconds to open a connection to a stage, and to wait for each response or stream item.
+    connect_timeout_s: float = 2.0
+    read_timeout_s: float = 30.0
+    # Extra attempts for idempotent stage calls (plan, vocabulary, readiness), and the pause between.
+    retries: int = 2
+    retry_backoff_s: float = 0.2
+    # Retry-After (seconds) sent with a 503 when a stage is down.
+    retry_after_s: int = 5
+    # The motion database (skeleton, clip names, attribution, metrics) and the named scenes.
+    db_dir: Path = REPO_ROOT / ".cache" / "storymotion" / "db"
+    scenes_dir: Path = REPO_ROOT / "examples" / "scenes"
+    # Static files of the web player, served at /.
+    web_dir: Path = REPO_ROOT / "gateway" / "web"
+    # Limits on requests.
+    max_story_chars: int = 20_000
+    # Frames per JSON "frames" message (and per BVH write); the blender's chunks are split to this.
+    frames_per_message: int = 30
+    # Blender transition length, frames at 30 fps.
+    transition_frames: int = 10

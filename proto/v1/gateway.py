@@ -1,0 +1,157 @@
+"""Gateway wire messages: the public request and the messages of a generation stream.
+
+Conventions (motioncore): metres, Y up, right-handed, ground (x, z); quaternions (w, x, y, z),
+local to the parent joint; time in seconds from the start of the animation; frame k of a
+stream at `fps` is at t = k / fps.
+
+A stream (NDJSON lines, SSE events, WebSocket text messages) is, in order:
+    one PlanMessage, then PickMessage and FramesMessage interleaved (a segment's pick comes
+    before its first frames), then one DoneMessage; or an ErrorMessage, after which nothing.
+Stable contract (v1): fields may be added with defaults, never renamed or removed.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from proto.v1.common import ErrorBody, SkeletonMessage
+from proto.v1.plan import Plan, Scene
+from proto.v1.retrieval import Pick
+
+OutputFormat = Literal["ndjson", "sse", "bvh", "binary", "json"]
+
+# Media type of each output format (declared in the OpenAPI of POST /v1/generate).
+MEDIA_TYPES: dict[str, str] = {
+    "ndjson": "application/x-ndjson",
+    "sse": "text/event-stream",
+    "bvh": "application/x-bvh",
+    "binary": "application/octet-stream",
+    "json": "application/json",
+}
+
+
+class GenerateRequest(BaseModel):
+    """Body of POST /v1/generate and the first message of WS /v1/stream."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    story: str = Field(min_length=1, description="The story, plain English text (size limit: settings.max_story_chars).")
+    scene: Scene | None = Field(None, description="The scene, inline; or null and give `scene_name`.")
+    scene_name: str | None = Field(
+        None, min_length=1, max_length=64, description="Name of a scene the server holds (GET /v1/scenes)."
+    )
+    seed: int = Field(0, ge=0, le=2**31 - 1, description="Random seed of the clip choice; same seed, same output.")
+    fps: float = Field(30.0, ge=1.0, le=240.0, description="Output frame rate, frames/second (30 native; others resampled).")
+    blend_method: str = Field(
+        "pmt", min_length=1, max_length=64, description="Transition method of the blender, e.g. 'pmt', 'inertialization'."
+    )
+    backend: Literal["rules", "llm"] = Field("rules", description="Story parser of the scheduler.")
+    format: OutputFormat = Field("ndjson", description="Output format of POST /v1/generate (ignored on the WebSocket).")
+
+    @model_validator(mode="after")
+    def _one_scene(self) -> GenerateRequest:
+        if self.scene is None and self.scene_name is None:
+            raise ValueError("give either `scene` (inline) or `scene_name`")
+        if self.scene is not None and self.scene_name is not None:
+            raise ValueError("give only one of `scene` and `scene_name`")
+        return self
+
+
+class Frame(BaseModel):
+    """One output frame as JSON."""
+
+    frame: int = Field(ge=0, description="Frame index in the whole animation (at the stream's fps).")
+    t: float = Field(ge=0, description="Time of the frame, seconds (= frame / fps).")
+    root: list[float] = Field(description="Root (hip) world position [x, y, z], metres, Y up.")
+    rotations: list[list[float]] = Field(description="Local rotation of every joint [w, x, y, z], (J, 4), skeleton order.")
+    segment: int = Field(ge=0, description="Index of the plan segment this frame belongs to.")
+
+
+class Metrics(BaseModel):
+    """Quality of the whole result, measured on the native 30 fps frames."""
+
+    trajectory_error_m: float = Field(
+        description="Mean ground distance (x, z) between the plan position S(t) and the hip at t, metres."
+    )
+    foot_sliding_mps: float = Field(description="Mean horizontal speed of foot joints while in contact, metres/second.")
+    physics_error_m: float = Field(
+        description="Mean per frame of foot floating (lowest foot above its rest height while in contact) "
+        "plus foot penetration (below the ground y = 0), metres."
+    )
+
+
+class SourceClip(BaseModel):
+    """A database clip the result uses, for attribution."""
+
+    clip_id: int = Field(ge=0, description="Index into the motion database's clip table.")
+    name: str = Field(description="Source file, relative to the dataset root.")
+    dataset: str = Field(description="Dataset the clip comes from, e.g. 'bandai-1'.")
+    segments: list[int] = Field(description="Plan segments that use frames of this clip.")
+
+
+class PlanMessage(BaseModel):
+    type: Literal["plan"] = Field("plan", description="Message kind.")
+    plan: Plan = Field(description="The schedule the motion follows.")
+    skeleton: SkeletonMessage = Field(description="The skeleton the frames animate.")
+    nframes: int = Field(ge=1, description="Number of frames the stream will carry (at `fps`).")
+    fps: float = Field(gt=0, description="Frame rate of the stream, frames/second.")
+
+
+class PickMessage(BaseModel):
+    type: Literal["pick"] = Field("pick", description="Message kind.")
+    pick: Pick = Field(description="Retrieval's report for one segment (clip, caption, similarity, warnings).")
+
+
+class FramesMessage(BaseModel):
+    type: Literal["frames"] = Field("frames", description="Message kind.")
+    frames: list[Frame] = Field(description="Consecutive frames, in order.")
+
+
+class DoneMessage(BaseModel):
+    type: Literal["done"] = Field("done", description="Message kind.")
+    metrics: Metrics = Field(description="Quality metrics of the whole result.")
+    sources: list[SourceClip] = Field(description="Database clips used, in order of first use.")
+    attribution: str = Field(description="Licence and attribution text of the motion data.")
+
+
+class ErrorMessage(BaseModel):
+    type: Literal["error"] = Field("error", description="Message kind.")
+    error: ErrorBody = Field(description="What went wrong (same body as the HTTP error envelope).")
+
+
+StreamMessage = Annotated[
+    PlanMessage | PickMessage | FramesMessage | DoneMessage | ErrorMessage, Field(discriminator="type")
+]
+
+
+class GenerateResult(BaseModel):
+    """The whole result at once (format 'json', `storymotion generate -o OUT.json`)."""
+
+    plan: Plan = Field(description="The schedule the motion follows.")
+    skeleton: SkeletonMessage = Field(description="The skeleton the frames animate.")
+    nframes: int = Field(ge=1, description="Number of frames.")
+    fps: float = Field(gt=0, description="Frame rate, frames/second.")
+    picks: list[Pick] = Field(description="Retrieval's report, one per pick, in order.")
+    frames: list[Frame] = Field(description="Every frame, in order.")
+    metrics: Metrics = Field(description="Quality metrics.")
+    sources: list[SourceClip] = Field(description="Database clips used.")
+    attribution: str = Field(description="Licence and attribution text of the motion data.")
+
+
+__all__ = [
+    "MEDIA_TYPES",
+    "DoneMessage",
+    "ErrorMessage",
+    "Frame",
+    "FramesMessage",
+    "GenerateRequest",
+    "GenerateResult",
+    "Metrics",
+    "OutputFormat",
+    "PickMessage",
+    "PlanMessage",
+    "SourceClip",
+    "StreamMessage",
+]
