@@ -25,16 +25,19 @@ def _error(status: int, type_: str, message: str, field: str | None) -> JSONResp
                         content={"error": {"type": type_, "message": message, "field": field}})
 
 
+def get_scheduler(request: Request) -> Scheduler:
+    """The app's one Scheduler (created at start-up; it caches scene graphs)."""
+    return request.app.state.scheduler
+
+
+SchedulerDep = Annotated[Scheduler, Depends(get_scheduler)]
+
+
 def create_app(scheduler: Scheduler | None = None,
                settings: SchedulerSettings | None = None) -> FastAPI:
     """The app; the Scheduler (with its scene-graph cache) is built once and injected."""
     app = FastAPI(title="StoryMotion scheduler", version="v1")
     app.state.scheduler = scheduler or Scheduler(settings)
-
-    def get_scheduler(request: Request) -> Scheduler:
-        return request.app.state.scheduler
-
-    SchedulerDep = Annotated[Scheduler, Depends(get_scheduler)]
 
     @app.exception_handler(SchedulerError)
     async def _domain_error(_: Request, exc: SchedulerError) -> JSONResponse:
