@@ -1,0 +1,182 @@
+"""LLM backend against a real local HTTP server speaking the OpenAI chat-completions API."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+import pytest
+
+from services.scheduler.domain import Scheduler
+from services.scheduler.settings import SchedulerSettings
+
+VALID = {"steps": [
+    {"kind": "locomotion", "action": "run", "location": "bench", "style": "happy", "duration_s": None},
+    {"kind": "action", "action": "wave-left-hand", "location": None, "style": None, "duration_s": 4},
+    {"kind": "wait", "action": "walk", "location": None, "style": None, "duration_s": 3},
+    {"kind": "locomotion", "action": "walk", "location": "The Old Bench", "style": "elderly",
+     "duration_s": None},
+    {"kind": "locomotion", "action": "dash", "location": "gate", "style": "normal", "duration_s": 6},
+]}
+INVALID = {"steps": [{"kind": "locomotion", "action": "walk", "location": "castle", "style": None,
+                      "duration_s": None}]}
+
+
+class FakeLLM(ThreadingHTTPServer):
+    daemon_threads = True
+
+    def __init__(self) -> None:
+        super().__init__(("127.0.0.1", 0), _Handler)
+        self.mode = "valid"
+        self.requests: list[dict] = []
+        self.headers_seen: list[dict] = []
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.server_address[1]}/v1"
+
+
+class _Handler(BaseHTTPRequestHandler):
+    server: FakeLLM
+
+    def log_message(self, *args) -> None:  # quiet
+        pass
+
+    def do_POST(self) -> None:  # noqa: N802
+        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
+        srv = self.server
+        srv.requests.append(body)
+        srv.headers_seen.append(dict(self.headers))
+        if self.path != "/v1/chat/completions":
+            return self._send(404, {"error": "not found"})
+        mode = srv.mode
+        if mode == "slow":
+            time.sleep(1.5)
+            content = json.dumps(VALID)
+        elif mode == "http500":
+            return self._send(500, {"error": {"message": "boom"}})
+        elif mode == "garbage":
+            content = "Sure! Here is your plan: walk to the bench :)"
+        elif mode == "invalid-then-valid":
+            content = json.dumps(INVALID if len(srv.requests) == 1 else VALID)
+        elif mode == "absurd":
+            content = json.dumps({"steps": [{"kind": "action", "action": "bow", "location": None,
+                                             "style": None, "duration_s": 1e9}]})
+        else:
+            content = json.dumps(VALID)
+        self._send(200, {"id": "x", "object": "chat.completion", "model": body.get("model"),
+                         "choices": [{"index": 0, "finish_reason": "stop",
+                                      "message": {"role": "assistant", "content": content}}]})
+
+    def _send(self, status: int, payload: dict) -> None:
+        data = json.dumps(payload).encode()
+        self.send_response(status)
+        self.send_header("Content-Type", "application/json")
+        self.send_header("Content-Length", str(len(data)))
+        try:
+            self.end_headers()
+            self.wfile.write(data)
+        except OSError:  # the client gave up (timeout test)
+            pass
+
+
+@pytest.fixture(scope="module")
+def llm_server():
+    server = FakeLLM()
+    thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05},
+                              daemon=True)
+    thread.start()
+    yield server
+    server.shutdown()
+    server.server_close()
+
+
+@pytest.fixture()
+def llm(llm_server):
+    llm_server.mode = "valid"
+    llm_server.requests.clear()
+    llm_server.headers_seen.clear()
+    return llm_server
+
+
+def _scheduler(llm: FakeLLM, timeout: float = 5.0) -> Scheduler:
+    return Scheduler(SchedulerSettings(llm_url=llm.url, llm_model="test-model",
+                                       llm_api_key="sk-test", llm_timeout_s=timeout))
+
+
+STORY = "He runs happily to the bench and waves."
+
+
+def test_valid_answer_is_used(llm, park):
+    llm.mode = "valid"
+    plan = _scheduler(llm).plan(STORY, park, backend="llm", vocabulary=["a person waves", "bow"])
+    assert plan.backend == "llm"
+    assert any("Already at bench" in w for w in plan.warnings)
+    got = [(s.kind, s.action, s.location, s.style) for s in plan.segments]
+    assert got[0] == ("locomotion", "run", "bench", "happy")
+    assert got[1] == ("action", "wave-left-hand", "bench", None)
+    assert got[2][:2] == ("locomotion", "walk")  # wait -> idle time filled with walking
+    assert got[3:] == [("locomotion", "dash", "gate", None)]  # "already at bench" step skipped
+    assert plan.segments[1].end_s - plan.segments[1].start_s == pytest.approx(4.0)
+    assert plan.segments[-1].end_s - plan.segments[-1].start_s == pytest.approx(6.0)
+    (req,) = llm.requests
+    assert req["model"] == "test-model"
+    schema = req["response_format"]["json_schema"]["schema"]
+    item = schema["properties"]["steps"]["items"]["properties"]
+    assert "bench" in item["location"]["anyOf"][0]["enum"]
+    assert "wave-right-hand" in item["action"]["enum"]
+    prompt = req["messages"][1]["content"]
+    assert "a person waves" in prompt and "oak tree" in prompt and STORY in prompt
+    assert llm.headers_seen[0]["Authorization"] == "Bearer sk-test"
+
+
+def test_invalid_then_valid_retries_once(llm, park):
+    llm.mode = "invalid-then-valid"
+    plan = _scheduler(llm).plan(STORY, park, backend="llm")
+    assert plan.backend == "llm"
+    assert len(llm.requests) == 2
+    retry = llm.requests[1]["messages"]
+    assert retry[-1]["role"] == "user" and "castle" in retry[-1]["content"]
+
+
+@pytest.mark.parametrize("mode", ["garbage", "http500", "absurd"])
+def test_bad_answers_fall_back_to_rules(llm, park, mode):
+    llm.mode = mode
+    plan = _scheduler(llm).plan(STORY, park, backend="llm")
+    assert plan.backend == "rules"
+    assert any("LLM backend unavailable" in w for w in plan.warnings)
+    assert [(s.action, s.location) for s in plan.segments] == [("run", "bench"),
+                                                               ("wave-right-hand", "bench")]
+    assert len(llm.requests) == (1 if mode == "http500" else 2)
+
+
+def test_slow_answer_times_out_and_falls_back(llm, park):
+    llm.mode = "slow"
+    t = time.perf_counter()
+    plan = _scheduler(llm, timeout=0.3).plan(STORY, park, backend="llm")
+    assert time.perf_counter() - t < 1.4
+    assert plan.backend == "rules"
+    assert any("timed out" in w for w in plan.warnings)
+
+
+def test_no_url_falls_back(park):
+    plan = Scheduler(SchedulerSettings(llm_url=None)).plan(STORY, park, backend="llm")
+    assert plan.backend == "rules" and "STORYMOTION_LLM_URL" in plan.warnings[0]
+
+
+def test_unreachable_server_falls_back(park):
+    settings = SchedulerSettings(llm_url="http://127.0.0.1:9/v1", llm_timeout_s=1.0)
+    plan = Scheduler(settings).plan(STORY, park, backend="llm")
+    assert plan.backend == "rules" and "request failed" in plan.warnings[0]
+
+
+def test_settings_from_environment(monkeypatch):
+    monkeypatch.setenv("STORYMOTION_LLM_URL", "http://example.invalid/v1")
+    monkeypatch.setenv("STORYMOTION_LLM_MODEL", "m")
+    monkeypatch.setenv("STORYMOTION_LLM_API_KEY", "k")
+    monkeypatch.setenv("STORYMOTION_LLM_TIMEOUT_S", "2.5")
+    s = SchedulerSettings()
+    assert (s.llm_url, s.llm_model, s.llm_api_key.get_secret_value(), s.llm_timeout_s) == (
+        "http://example.invalid/v1", "m", "k", 2.5)
