@@ -1,9 +1,143 @@
-"""Commands of the gateway part (registered into the `storymotion` CLI)."""
+"""Commands of the gateway part: `storymotion generate`, `storymotion serve`,
+`storymotion service gateway`, `storymotion bench pipeline`."""
 
 from __future__ import annotations
 
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
 import typer
 
+log = logging.getLogger("storymotion.gateway")
 
-def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see storymotion.cli
-    """No commands yet."""
+_FORMATS = {".bvh": "bvh", ".json": "json", ".ndjson": "ndjson", ".jsonl": "ndjson", ".bin": "binary", ".sse": "sse"}
+
+
+def _fail(message: str, code: int = 1) -> None:
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(code)
+
+
+def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cli.Groups
+    @cli.command("generate")
+    def generate(
+        story: Annotated[Path, typer.Argument(help="Story text file ('-' reads stdin).")],
+        scene: Annotated[Optional[Path], typer.Option(help="Scene JSON file.")] = None,
+        scene_name: Annotated[Optional[str], typer.Option(help="Name of a scene in examples/scenes (instead of --scene).")] = None,
+        out: Annotated[Path, typer.Option("-o", "--out", help="Output file: .bvh, .json, .ndjson or .bin.")] = Path("out/story.bvh"),
+        seed: Annotated[int, typer.Option(help="Random seed of the clip choice.")] = 0,
+        fps: Annotated[float, typer.Option(help="Output frame rate.")] = 30.0,
+        blend_method: Annotated[str, typer.Option(help="Transition method of the blender.")] = "pmt",
+        backend: Annotated[str, typer.Option(help="Story parser: rules or llm.")] = "rules",
+        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON summary on stdout.")] = False,
+    ) -> None:
+        """Generate an animation from a story, embedded (every stage in this process)."""
+        from pydantic import ValidationError
+        from tqdm import tqdm
+
+        from gateway.encoders import ENCODERS
+        from gateway.errors import error_body
+        from gateway.pipeline.factory import build_pipeline
+        from gateway.settings import GatewaySettings
+        from proto.v1.gateway import GenerateRequest
+
+        fmt = _FORMATS.get(out.suffix.lower())
+        if fmt is None:
+            _fail(f"--out must end in one of {', '.join(_FORMATS)}, got {out.name!r}", 2)
+        text = sys.stdin.read() if str(story) == "-" else (story.read_text(encoding="utf-8") if story.is_file() else None)
+        if text is None:
+            _fail(f"no story file {story}", 2)
+        try:
+            scene_obj = json.loads(scene.read_text()) if scene is not None else None
+            request = GenerateRequest(story=text, scene=scene_obj, scene_name=scene_name, seed=seed, fps=fps,
+                                      blend_method=blend_method, backend=backend, format=fmt)
+        except (OSError, ValueError, ValidationError) as exc:
+            _, body, _ = error_body(exc) if isinstance(exc, ValidationError) else (0, None, None)
+            _fail(body.message if body else str(exc), 2)
+        settings = GatewaySettings(gateway_mode="embedded")
+        pipeline = build_pipeline(settings)
+        try:
+            generation = pipeline.start(request)
+        except Exception as exc:  # noqa: BLE001 - every failure is reported with the envelope's message
+            status, body, _ = error_body(exc)
+            _fail(f"{body.message}" + (f" (field: {body.field})" if body.field else ""), 2 if status < 500 else 1)
+
+        done: dict = {}
+        bar = tqdm(total=generation.nframes, unit="frame", file=sys.stderr, disable=as_json or not sys.stderr.isatty())
+
+        def watch(gen):  # noqa: ANN001, ANN202 - pass the events through, count frames, keep "done"
+            for kind, payload in gen():
+                if kind == "frames":
+                    bar.update(payload.nframes)
+                elif kind == "done":
+                    done.update(payload.model_dump(mode="json"))
+                yield kind, payload
+
+        events = generation.events
+        generation.events = lambda: watch(events)  # type: ignore[method-assign]
+        out.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            with generation, out.open("wb") as fh:
+                for data in ENCODERS[fmt](generation):
+                    fh.write(data)
+        finally:
+            bar.close()
+        if not done:
+            _fail(f"generation failed; {out} is incomplete (see the log above)")
+        summary = {"path": str(out), "format": fmt, "frames": generation.nframes, "fps": generation.fps,
+                   "duration_s": generation.plan.duration_s, "segments": len(generation.plan.segments),
+                   "metrics": done["metrics"], "sources": len(done["sources"]), "attribution": done["attribution"]}
+        if as_json:
+            typer.echo(json.dumps(summary))
+        else:
+            m = done["metrics"]
+            typer.echo(f"wrote {out}: {generation.nframes} frames at {generation.fps:g} fps "
+                       f"({generation.plan.duration_s:.1f} s, {len(generation.plan.segments)} segments)")
+            typer.echo(f"  trajectory error {m['trajectory_error_m']:.3f} m, foot sliding {m['foot_sliding_mps']:.3f} m/s, "
+                       f"physics error {m['physics_error_m']:.3f} m; {summary['sources']} source clips")
+            typer.echo(f"  {done['attribution']}")
+
+    def _serve(mode: str, host: Optional[str], port: Optional[int]) -> None:
+        import uvicorn
+
+        from gateway.app import create_app
+        from gateway.settings import GatewaySettings
+
+        settings = GatewaySettings(gateway_mode=mode)
+        uvicorn.run(create_app(settings), host=host or settings.gateway_host, port=port or settings.gateway_port,
+                    log_level="info")
+
+    @cli.command("serve")
+    def serve(
+        host: Annotated[Optional[str], typer.Option(help="Bind address (default STORYMOTION_GATEWAY_HOST).")] = None,
+        port: Annotated[Optional[int], typer.Option(help="Port (default STORYMOTION_GATEWAY_PORT).")] = None,
+    ) -> None:
+        """Run the gateway with every stage embedded in this process (API at /v1, docs at /docs)."""
+        _serve("embedded", host, port)
+
+    @groups.service.command("gateway")
+    def service_gateway(
+        host: Annotated[Optional[str], typer.Option(help="Bind address (default STORYMOTION_GATEWAY_HOST).")] = None,
+        port: Annotated[Optional[int], typer.Option(help="Port (default STORYMOTION_GATEWAY_PORT).")] = None,
+        mode: Annotated[str, typer.Option(help="distributed (stages at STORYMOTION_*_URL) or embedded.")] = "distributed",
+    ) -> None:
+        """Run the gateway service; by default it reaches the stages over HTTP."""
+        if mode not in ("distributed", "embedded"):
+            _fail("--mode must be 'distributed' or 'embedded'", 2)
+        _serve(mode, host, port)
+
+    @groups.bench.command("pipeline")
+    def bench_pipeline(
+        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+        lengths: Annotated[str, typer.Option(help="Motion lengths to time, seconds, comma-separated.")] = "60,600",
+        modes: Annotated[str, typer.Option(help="embedded, distributed or both, comma-separated.")] = "embedded,distributed",
+        repeats: Annotated[int, typer.Option(help="Timed runs per measurement (median reported).")] = 3,
+    ) -> None:
+        """Time to first and last frame, embedded and distributed, for the example story."""
+        from bench.bench_pipeline import run_bench
+
+        result = run_bench([int(x) for x in lengths.split(",")], modes.split(","), repeats=repeats)
+        typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
