@@ -44,7 +44,7 @@ class SceneStart(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     position: Point2 = Field(description="Start position (x, z), metres; inside the bounds.")
-    facing: float = Field(0.0, description="Start facing, degrees; 0 = +Z, 90 = +X.")
+    facing: float = Field(default=0.0, description="Start facing, degrees; 0 = +Z, 90 = +X.")
 
 
 class SceneLocation(BaseModel):
@@ -53,12 +53,10 @@ class SceneLocation(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     name: str = Field(min_length=1, max_length=64, description="Canonical name, e.g. 'bench'.")
-    aliases: list[str] = Field(
-        default_factory=list, description="Other names the story may use, e.g. 'the old bench'."
-    )
+    aliases: list[str] = Field(default_factory=list, description="Other names the story may use, e.g. 'the old bench'.")
     position: Point2 = Field(description="Where the character stands there (x, z), metres.")
     facing: float | None = Field(
-        None, description="Facing when acting there, degrees (0 = +Z, 90 = +X); null = keep heading."
+        default=None, description="Facing when acting there, degrees (0 = +Z, 90 = +X); null = keep heading."
     )
 
 
@@ -90,7 +88,7 @@ class Scene(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     name: str = Field(min_length=1, max_length=64, description="Scene name, e.g. 'park'.")
-    description: str | None = Field(None, description="Free text for people; ignored by the planner.")
+    description: str | None = Field(default=None, description="Free text for people; ignored by the planner.")
     bounds: SceneBounds = Field(description="Walkable rectangle; every path sample stays inside.")
     start: SceneStart = Field(description="Character pose at t = 0.")
     locations: list[SceneLocation] = Field(
@@ -112,25 +110,21 @@ class Segment(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     index: int = Field(ge=0, description="Position of this segment in Plan.segments.")
-    text: str = Field(
-        description="Plain English action phrase a motion caption would match, e.g. 'walk happily'."
-    )
+    text: str = Field(description="Plain English action phrase a motion caption would match, e.g. 'walk happily'.")
     kind: Literal["locomotion", "action"] = Field(
         description="'locomotion' moves along `path`; 'action' is performed standing at path[0]."
     )
     action: str = Field(
         description="Canonical motion content name from the vocabulary, e.g. 'walk', 'wave-right-hand'."
     )
-    gait: Literal["walk", "run", "dash"] | None = Field(
-        None, description="Locomotion gait; null for actions."
-    )
+    gait: Literal["walk", "run", "dash"] | None = Field(default=None, description="Locomotion gait; null for actions.")
     style: str | None = Field(
-        None, description="Style name from the vocabulary (e.g. 'happy', 'old'); null = normal/unstated."
+        default=None, description="Style name from the vocabulary (e.g. 'happy', 'old'); null = normal/unstated."
     )
     start_s: float = Field(ge=0, description="Start time, seconds; a multiple of 1/fps.")
     end_s: float = Field(gt=0, description="End time, seconds; > start_s; equals the next start_s.")
     location: str | None = Field(
-        None,
+        default=None,
         description="Canonical scene location name: the destination (locomotion) or where the action "
         "happens (action); null when not at a named location.",
     )
@@ -139,17 +133,15 @@ class Segment(BaseModel):
         "round((end_s - start_s) * fps) + 1 samples, first at start_s, last at end_s. "
         "Action: one sample, the standing position."
     )
-    facing: list[float] = Field(
-        description="Facing per path sample, degrees (0 = +Z, 90 = +X); same length as `path`."
-    )
+    facing: list[float] = Field(description="Facing per path sample, degrees (0 = +Z, 90 = +X); same length as `path`.")
     speed_mps: float | None = Field(
-        None, description="Mean ground speed of a locomotion segment, metres/second; null for actions."
+        default=None, description="Mean ground speed of a locomotion segment, metres/second; null for actions."
     )
     duration_source: Literal["story", "path", "default", "fill"] = Field(
         description="Where the duration came from: stated in the story, path length / speed, the "
         "action's default, or idle time filled with walking."
     )
-    source: str | None = Field(None, description="The story clause this segment came from, if any.")
+    source: str | None = Field(default=None, description="The story clause this segment came from, if any.")
 
 
 class Plan(BaseModel):
@@ -157,9 +149,9 @@ class Plan(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    version: Literal["v1"] = Field("v1", description="Protocol version.")
+    version: Literal["v1"] = Field(default="v1", description="Protocol version.")
     scene: str = Field(description="Name of the scene the plan is grounded in.")
-    fps: float = Field(PLAN_FPS, gt=0, description="Sample rate of locomotion paths, frames/second.")
+    fps: float = Field(default=PLAN_FPS, gt=0, description="Sample rate of locomotion paths, frames/second.")
     duration_s: float = Field(ge=0, description="End time of the last segment, seconds.")
     backend: Literal["rules", "llm"] = Field(
         description="Parser that produced the segments ('llm' falls back to 'rules' with a warning)."
@@ -177,9 +169,9 @@ class PlanRequest(BaseModel):
 
     story: str = Field(description="The story, plain text (size limit: Settings.max_story_chars).")
     scene: Scene = Field(description="The scene, inline.")
-    backend: Literal["rules", "llm"] = Field("rules", description="Story parser to use.")
+    backend: Literal["rules", "llm"] = Field(default="rules", description="Story parser to use.")
     vocabulary: list[str] | None = Field(
-        None, description="Optional motion captions to show the LLM (from retrieval's vocabulary)."
+        default=None, description="Optional motion captions to show the LLM (from retrieval's vocabulary)."
     )
 
 

@@ -5,7 +5,7 @@ Every error leaves through `_error` as the one envelope {"error": {"type", "mess
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import Depends, FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -17,7 +17,9 @@ from services.scheduler.domain import Scheduler, SchedulerError
 from services.scheduler.domain.scene import format_loc
 from services.scheduler.settings import SchedulerSettings
 
-_ERRORS = {code: {"model": ErrorEnvelope} for code in (400, 413, 422, 500)}
+_ERRORS: dict[int | str, dict[str, Any]] = {
+    code: {"model": ErrorEnvelope} for code in (400, 413, 422, 500)
+}
 
 
 def _error(status: int, type_: str, message: str, field: str | None) -> JSONResponse:

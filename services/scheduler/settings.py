@@ -10,23 +10,24 @@ class SchedulerSettings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="STORYMOTION_", extra="ignore")
 
     llm_url: str | None = Field(
-        None, description="Base URL of an OpenAI-compatible API, e.g. http://localhost:8000/v1 "
-        "(the client POSTs {llm_url}/chat/completions). Unset: backend 'llm' falls back to rules."
+        default=None,
+        description="Base URL of an OpenAI-compatible API, e.g. http://localhost:8000/v1 "
+        "(the client POSTs {llm_url}/chat/completions). Unset: backend 'llm' falls back to rules.",
     )
-    llm_model: str = Field("gpt-4o-mini", description="Model name sent to the LLM endpoint.")
-    llm_api_key: SecretStr | None = Field(None, description="Bearer token for the LLM endpoint.")
-    llm_timeout_s: float = Field(20.0, gt=0, description="Timeout of one LLM request, seconds.")
+    llm_model: str = Field(default="gpt-4o-mini", description="Model name sent to the LLM endpoint.")
+    llm_api_key: SecretStr | None = Field(default=None, description="Bearer token for the LLM endpoint.")
+    llm_timeout_s: float = Field(default=20.0, gt=0, description="Timeout of one LLM request, seconds.")
     scheduler_max_story_chars: int = Field(
-        20_000, gt=0, description="Longest accepted story, characters (about 3,500 words)."
+        default=20_000, gt=0, description="Longest accepted story, characters (about 3,500 words)."
     )
     scheduler_max_step_s: float = Field(
-        600.0, gt=0, description="Longest duration one step may state, seconds."
+        default=600.0, gt=0, description="Longest duration one step may state, seconds."
     )
-    scheduler_max_plan_s: float = Field(3600.0, gt=0, description="Longest plan, seconds.")
-    scheduler_max_segments: int = Field(2000, gt=0, description="Most segments in one plan.")
+    scheduler_max_plan_s: float = Field(default=3600.0, gt=0, description="Longest plan, seconds.")
+    scheduler_max_segments: int = Field(default=2000, gt=0, description="Most segments in one plan.")
     scheduler_clearance_m: float = Field(
-        0.3, ge=0, description="Distance every path sample keeps from obstacles, metres."
+        default=0.3, ge=0, description="Distance every path sample keeps from obstacles, metres."
     )
-    scheduler_fps: float = Field(30.0, gt=0, description="Plan sample rate, frames per second.")
-    scheduler_host: str = Field("127.0.0.1", description="Bind address of the HTTP service.")
-    scheduler_port: int = Field(8001, description="Port of the HTTP service.")
+    scheduler_fps: float = Field(default=30.0, gt=0, description="Plan sample rate, frames per second.")
+    scheduler_host: str = Field(default="127.0.0.1", description="Bind address of the HTTP service.")
+    scheduler_port: int = Field(default=8001, description="Port of the HTTP service.")

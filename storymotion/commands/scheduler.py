@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -21,10 +22,10 @@ def _fail(type_: str, message: str, field: str | None, as_json: bool, code: int 
 def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see storymotion.cli
     @cli.command("plan")
     def plan_cmd(
-        story: Path = typer.Argument(..., help="Story text file ('-' reads stdin)."),
-        scene: Path = typer.Option(..., "--scene", help="Scene JSON file (examples/scenes)."),
-        backend: str = typer.Option("rules", "--backend", help="rules | llm"),
-        as_json: bool = typer.Option(False, "--json", help="Print the Plan as one JSON object."),
+        story: Annotated[Path, typer.Argument(help="Story text file ('-' reads stdin).")],
+        scene: Annotated[Path, typer.Option("--scene", help="Scene JSON file (examples/scenes).")],
+        backend: Annotated[str, typer.Option("--backend", help="rules | llm")] = "rules",
+        as_json: Annotated[bool, typer.Option("--json", help="Print the Plan as JSON.")] = False,
     ) -> None:
         """Turn a story and a scene into a timed plan (segments with paths)."""
         from services.scheduler.domain import Scheduler, SchedulerError
@@ -58,8 +59,8 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
 
     @groups.service.command("scheduler")
     def service_cmd(
-        host: str = typer.Option(None, help="Bind address (default STORYMOTION_SCHEDULER_HOST)."),
-        port: int = typer.Option(None, help="Port (default STORYMOTION_SCHEDULER_PORT)."),
+        host: Annotated[str | None, typer.Option(help="Bind address (else STORYMOTION_SCHEDULER_HOST).")] = None,
+        port: Annotated[int | None, typer.Option(help="Port (else STORYMOTION_SCHEDULER_PORT).")] = None,
     ) -> None:
         """Run the scheduler HTTP service (POST /v1/plan)."""
         import uvicorn
@@ -73,9 +74,9 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
 
     @groups.bench.command("scheduler")
     def bench_cmd(
-        as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
-        repeats: int = typer.Option(30, help="Timed runs per measurement."),
-        words: int = typer.Option(1000, help="Story length, words."),
+        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+        repeats: Annotated[int, typer.Option(help="Timed runs per measurement.")] = 30,
+        words: Annotated[int, typer.Option(help="Story length, words.")] = 1000,
     ) -> None:
         """Plan latency (median) of a 1,000-word story with the embedded parser."""
         from bench.bench_scheduler import run_bench

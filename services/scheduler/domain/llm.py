@@ -41,7 +41,7 @@ class LLMStep(BaseModel):
     action: str
     location: str | None = None
     style: str | None = None
-    duration_s: float | None = Field(None, gt=0)
+    duration_s: float | None = Field(default=None, gt=0)
 
 
 class LLMAnswer(BaseModel):
@@ -57,25 +57,29 @@ def answer_schema(scene: Scene) -> dict:
         "type": "object",
         "additionalProperties": False,
         "required": ["steps"],
-        "properties": {"steps": {"type": "array", "items": {
-            "type": "object",
-            "additionalProperties": False,
-            "required": ["kind", "action", "location", "style", "duration_s"],
-            "properties": {
-                "kind": {"type": "string", "enum": ["locomotion", "action", "wait"]},
-                "action": {"type": "string", "enum": list(ALL_ACTIONS)},
-                "location": {"anyOf": [{"type": "string", "enum": names}, {"type": "null"}]},
-                "style": {"anyOf": [{"type": "string", "enum": list(STYLES)}, {"type": "null"}]},
-                "duration_s": {"anyOf": [{"type": "number"}, {"type": "null"}]},
-            },
-        }}},
+        "properties": {
+            "steps": {
+                "type": "array",
+                "items": {
+                    "type": "object",
+                    "additionalProperties": False,
+                    "required": ["kind", "action", "location", "style", "duration_s"],
+                    "properties": {
+                        "kind": {"type": "string", "enum": ["locomotion", "action", "wait"]},
+                        "action": {"type": "string", "enum": list(ALL_ACTIONS)},
+                        "location": {"anyOf": [{"type": "string", "enum": names}, {"type": "null"}]},
+                        "style": {"anyOf": [{"type": "string", "enum": list(STYLES)}, {"type": "null"}]},
+                        "duration_s": {"anyOf": [{"type": "number"}, {"type": "null"}]},
+                    },
+                },
+            }
+        },
     }
 
 
 def build_messages(story: str, scene: Scene, vocabulary: list[str] | None) -> list[dict]:
     locations = "\n".join(
-        f"- {loc.name}" + (f" (also: {', '.join(loc.aliases)})" if loc.aliases else "")
-        for loc in scene.locations
+        f"- {loc.name}" + (f" (also: {', '.join(loc.aliases)})" if loc.aliases else "") for loc in scene.locations
     )
     captions = "\n".join(f"- {c}" for c in (vocabulary or vocabulary_captions())[:300])
     system = (
@@ -124,8 +128,10 @@ def _to_steps(answer: LLMAnswer, scene: Scene, max_step_s: float) -> list[Step]:
             if s.action not in LOCOMOTION_ACTIONS:
                 raise ValueError(f"{where}.action '{s.action}' is not a locomotion content")
             action = s.action if s.action in ("walk", "run", "dash", "walk-back") else "walk"
-            kind = "locomotion" if location is not None else "wander"
-            steps.append(Step(kind, action, style, location, s.duration_s))
+            if location is not None:
+                steps.append(Step("locomotion", action, style, location, s.duration_s))
+            else:
+                steps.append(Step("wander", action, style, None, s.duration_s))
     return steps
 
 
@@ -139,8 +145,9 @@ def _content(data: dict) -> str:
     return content
 
 
-def llm_steps(story: str, scene: Scene, settings: SchedulerSettings, client: httpx.Client,
-              vocabulary: list[str] | None = None) -> list[Step]:
+def llm_steps(
+    story: str, scene: Scene, settings: SchedulerSettings, client: httpx.Client, vocabulary: list[str] | None = None
+) -> list[Step]:
     """Ask the LLM for the story's steps; raises LLMFailure when no valid answer comes."""
     if not settings.llm_url:
         raise LLMFailure("STORYMOTION_LLM_URL is not set")
@@ -152,14 +159,17 @@ def llm_steps(story: str, scene: Scene, settings: SchedulerSettings, client: htt
     body = {
         "model": settings.llm_model,
         "temperature": 0,
-        "response_format": {"type": "json_schema", "json_schema": {
-            "name": "story_steps", "strict": True, "schema": answer_schema(scene)}},
+        "response_format": {
+            "type": "json_schema",
+            "json_schema": {"name": "story_steps", "strict": True, "schema": answer_schema(scene)},
+        },
     }
     last_error = "no answer"
     for _attempt in range(2):
         try:
-            resp = client.post(url, json={**body, "messages": messages}, headers=headers,
-                               timeout=settings.llm_timeout_s)
+            resp = client.post(
+                url, json={**body, "messages": messages}, headers=headers, timeout=settings.llm_timeout_s
+            )
         except httpx.TimeoutException as exc:
             raise LLMFailure(f"timed out after {settings.llm_timeout_s:g} s") from exc
         except httpx.HTTPError as exc:
@@ -178,7 +188,10 @@ def llm_steps(story: str, scene: Scene, settings: SchedulerSettings, client: htt
             last_error = str(exc).splitlines()[0][:200]
             messages = messages + [
                 {"role": "assistant", "content": content[:4000]},
-                {"role": "user", "content": f"That answer was invalid ({last_error}). Answer "
-                                            "again with JSON that follows the schema exactly."},
+                {
+                    "role": "user",
+                    "content": f"That answer was invalid ({last_error}). Answer "
+                    "again with JSON that follows the schema exactly.",
+                },
             ]
     raise LLMFailure(f"invalid output twice: {last_error}")

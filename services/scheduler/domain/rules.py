@@ -105,8 +105,8 @@ class RulesParser:
                     last_move = tokens[v.pos]
             if not verbs:
                 if merged and conn not in _SEQUENCE and idx > 0:
-                    c, t, v = merged[-1]
-                    merged[-1] = (c, t + tokens, v)
+                    c, t, vs = merged[-1]
+                    merged[-1] = (c, t + tokens, vs)
                 else:
                     pending += tokens
                     pending_conn = pending_conn or conn
@@ -119,8 +119,8 @@ class RulesParser:
                 pending, pending_conn = [], ""
             merged.append((conn, tokens, verbs))
         if pending and merged:
-            c, t, v = merged[-1]
-            merged[-1] = (c, t + pending, v)
+            c, t, vs = merged[-1]
+            merged[-1] = (c, t + pending, vs)
         steps: list[Step] = []
         sentence_steps: list[tuple[str, list[Step]]] = []
         for conn, tokens, verbs in merged:
@@ -247,7 +247,6 @@ class RulesParser:
     def _step(
         self, tokens: list[str], lo: int, verb: _Verb, hi: int, has_next: bool, source: str
     ) -> list[Step] | None:
-        span_text = " ".join(tokens[lo:hi])
         mask = self._masked(tokens)
         style_text = " ".join(t for j, t in enumerate(tokens[lo:hi], lo) if not mask[j])
         style = _style(style_text)

@@ -65,15 +65,15 @@ def check_scene(scene: Scene, clearance_m: float) -> None:
     if (hi[0] - lo[0]) * (hi[1] - lo[1]) > 1e6:
         raise InvalidScene("Malformed scene: bounds larger than 1 km^2 are not supported.",
                            "scene.bounds")
-    for i, obs in enumerate(scene.obstacles):
+    for i, ob in enumerate(scene.obstacles):
         field = f"scene.obstacles[{i}]"
-        if isinstance(obs, PolygonObstacle):
-            _finite([c for p in obs.points for c in p], field + ".points")
-            if abs(polygon_area(np.asarray(obs.points, dtype=np.float64))) < 1e-6:
+        if isinstance(ob, PolygonObstacle):
+            _finite([c for p in ob.points for c in p], field + ".points")
+            if abs(polygon_area(np.asarray(ob.points, dtype=np.float64))) < 1e-6:
                 raise InvalidScene(f"Malformed scene: {field}.points enclose no area.",
                                    field + ".points")
         else:
-            _finite(obs.center + [obs.radius], field)
+            _finite(ob.center + [ob.radius], field)
     obs = obstacle_set(scene)
 
     def check_point(p: list[float], field: str, what: str) -> None:

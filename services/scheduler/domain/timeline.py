@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from services.scheduler.domain.vocabulary import (
     STYLE_SPEED_FACTOR,
     segment_text,
 )
+
+Kind = Literal["locomotion", "action"]
+Source = Literal["story", "path", "default", "fill"]
 
 # Plausible ground speeds per gait, metres/second; outside them a stated duration is warned.
 SPEED_RANGE = {"walk": (0.3, 2.5), "run": (1.2, 6.0), "dash": (2.5, 9.0)}
@@ -73,8 +77,8 @@ class Timeline:
     def _speed(self, action: str, style: str | None, factor: float) -> float:
         return BASE_SPEED_MPS[action] * STYLE_SPEED_FACTOR.get(style or "", 1.0) * factor
 
-    def _emit(self, step: Step, kind: str, action: str, nframes: int, path: np.ndarray,
-              facing: np.ndarray, location: str | None, source: str,
+    def _emit(self, step: Step, kind: Kind, action: str, nframes: int, path: np.ndarray,
+              facing: np.ndarray, location: str | None, source: Source,
               speed: float | None = None) -> None:
         if len(self.segments) >= self.max_segments:
             raise PlanTooLarge(f"The plan would exceed {self.max_segments} segments.", "story")
@@ -84,7 +88,7 @@ class Timeline:
         start, end = self.frame, self.frame + nframes
         self.segments.append(Segment(
             index=len(self.segments), text=segment_text(action, step.style), kind=kind,
-            action=action, gait=GAIT_OF.get(action) if kind == "locomotion" else None,
+            action=action, gait=GAIT_OF.get(action) if kind == "locomotion" else None,  # type: ignore[arg-type]
             style=step.style, start_s=start / self.fps, end_s=end / self.fps, location=location,
             path=np.round(path, 4).tolist(), facing=np.round(facing, 2).tolist(),
             speed_mps=None if speed is None else round(speed, 4), duration_source=source,
@@ -108,7 +112,7 @@ class Timeline:
         return None if rest is None else np.concatenate([p, rest])
 
     # ------------------------------------------------------------------ steps
-    def go(self, step: Step, target: int, name: str | None, source: str | None = None) -> None:
+    def go(self, step: Step, target: int, name: str | None, source: Source | None = None) -> None:
         label = name or "the start"
         if self.node == target:
             if step.duration_s is not None:
@@ -128,7 +132,7 @@ class Timeline:
         speed = self._speed(action, step.style, step.speed_factor)
         if step.duration_s is not None:
             nframes = self._nframes(step.duration_s)
-            src = "story"
+            src: Source = "story"
         else:
             nframes = self._nframes(length / speed)
             src = source or "path"
@@ -153,7 +157,8 @@ class Timeline:
         nframes = self._nframes(seconds)
         samples = resample(loop, nframes)
         facing = _facings(samples, self.heading, FACING_OFFSET_DEG.get(action, 0.0))
-        src = "fill" if step.fill else ("story" if step.duration_s is not None else "default")
+        src: Source = "fill" if step.fill else (
+            "story" if step.duration_s is not None else "default")
         self._emit(step, "locomotion", action, nframes, samples, facing, self.place, src,
                    path_length(loop) * self.fps / nframes)
         self.heading = float(facing[-1])
@@ -176,7 +181,7 @@ class Timeline:
         nframes = self._nframes(step.duration_s if step.duration_s is not None else dist / speed)
         samples = resample(pts, nframes)
         facing = np.full(len(samples), self.heading % 360.0)
-        src = "story" if step.duration_s is not None else "path"
+        src: Source = "story" if step.duration_s is not None else "path"
         self._emit(step, "locomotion", step.action, nframes, samples, facing, None, src,
                    dist * self.fps / nframes)
         self.pos, self.node, self.place = samples[-1].copy(), None, None
@@ -192,7 +197,7 @@ class Timeline:
             loc = self.scene.locations[self.names.index(self.place)]
             if loc.facing is not None:
                 self.heading = float(loc.facing) % 360.0
-        src = "story" if step.duration_s is not None else "default"
+        src: Source = "story" if step.duration_s is not None else "default"
         self._emit(step, "action", step.action, self._nframes(seconds), self.pos[None, :],
                    np.array([self.heading % 360.0]), self.place, src)
 
