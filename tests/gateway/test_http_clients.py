@@ -1,0 +1,127 @@
+"""HTTP stage clients: timeouts, retries only where safe, 503 + Retry-After naming the stage."""
+
+from __future__ import annotations
+
+import json
+import socket
+
+import httpx
+import pytest
+from fastapi.testclient import TestClient
+
+from gateway.app import create_app
+from gateway.errors import GatewayError, StageFailed, StageUnavailable
+from gateway.pipeline.http import HttpBlender, HttpRetrieval, HttpScheduler
+from gateway.pipeline.inprocess import InProcessBlender, InProcessRetrieval, InProcessScheduler
+from gateway.pipeline.orchestrator import Pipeline
+from gateway.pipeline.stages import Stages
+from gateway.scenes import SceneStore
+from gateway.settings import GatewaySettings
+from tests.gateway.fakes import SCENE, FakeBlender, FakeMatcher, FakeScheduler, fake_db
+
+FAST = GatewaySettings(connect_timeout_s=0.5, read_timeout_s=1.0, retries=2, retry_backoff_s=0.01, retry_after_s=7)
+
+
+def closed_port_url() -> str:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    return f"http://127.0.0.1:{port}"  # nothing listens there now
+
+
+def plan():  # noqa: ANN201
+    return FakeScheduler().plan("Walk. Walk.", SCENE)
+
+
+def test_plan_is_retried_on_connection_failure_then_succeeds() -> None:
+    calls = []
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        calls.append(request.url.path)
+        if len(calls) < 3:
+            raise httpx.ConnectError("refused", request=request)
+        return httpx.Response(200, json=plan().model_dump(mode="json"))
+
+    client = HttpScheduler("http://scheduler", FAST, transport=httpx.MockTransport(handler))
+    assert len(client.plan("Walk. Walk.", SCENE, "rules", None).segments) == 2
+    assert calls == ["/v1/plan"] * 3
+
+
+def test_plan_gives_up_with_503_naming_the_stage() -> None:
+    client = HttpScheduler(closed_port_url(), FAST)
+    with pytest.raises(StageUnavailable) as info:
+        client.plan("Walk.", SCENE, "rules", None)
+    assert info.value.stage == "scheduler" and "scheduler" in info.value.message and info.value.retry_after_s == 7
+
+
+def test_stage_4xx_keeps_status_type_and_field_and_is_not_retried() -> None:
+    calls = []
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        calls.append(1)
+        return httpx.Response(422, json={"error": {"type": "unknown_location", "message": "Unknown location 'moon'.", "field": "story"}})
+
+    client = HttpScheduler("http://scheduler", FAST, transport=httpx.MockTransport(handler))
+    with pytest.raises(GatewayError) as info:
+        client.plan("Walk to the moon.", SCENE, "rules", None)
+    assert (info.value.status, info.value.type, info.value.field) == (422, "unknown_location", "story")
+    assert len(calls) == 1
+
+
+def test_a_pick_stream_that_breaks_is_not_replayed() -> None:
+    calls = []
+    pick = next(iter(FakeMatcher().match_plan(plan()))).model_dump(mode="json")
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        calls.append(1)
+
+        def body():  # noqa: ANN202
+            yield (json.dumps(pick) + "\n").encode()
+            raise httpx.ReadError("connection reset")
+
+        return httpx.Response(200, content=body(), headers={"content-type": "application/x-ndjson"})
+
+    client = HttpRetrieval("http://retrieval", FAST, transport=httpx.MockTransport(handler))
+    stream = client.match(plan(), 0)
+    items = iter(stream)
+    assert next(items).segment_index == 0
+    with pytest.raises(StageFailed):
+        next(items)
+    assert len(calls) == 1
+
+
+def test_in_band_retrieval_error_names_the_field() -> None:
+    def handler(request: httpx.Request) -> httpx.Response:
+        line = json.dumps({"error": {"type": "plan_error", "message": "bad text", "field": "plan.segments.1.text"}})
+        return httpx.Response(200, content=(line + "\n").encode())
+
+    client = HttpRetrieval("http://retrieval", FAST, transport=httpx.MockTransport(handler))
+    with pytest.raises(GatewayError) as info:
+        client.match(plan(), 0)
+    assert info.value.field == "plan.segments.1.text"
+
+
+def test_blender_down_is_503_before_any_output() -> None:
+    with pytest.raises(StageUnavailable) as info:
+        HttpBlender(closed_port_url(), FAST).blend(iter([]), "pmt", 10)
+    assert info.value.stage == "blender"
+
+
+@pytest.mark.parametrize("down", ["scheduler", "retrieval", "blender"])
+def test_generate_answers_503_with_retry_after_when_a_stage_is_down(down: str) -> None:
+    url = closed_port_url()
+    stages = Stages(
+        HttpScheduler(url, FAST) if down == "scheduler" else InProcessScheduler(FakeScheduler()),
+        HttpRetrieval(url, FAST) if down == "retrieval" else InProcessRetrieval(FakeMatcher()),
+        HttpBlender(url, FAST) if down == "blender" else InProcessBlender(FakeBlender()),
+    )
+    pipeline = Pipeline(stages, fake_db(), FAST, SceneStore({"yard": SCENE}))
+    with TestClient(create_app(FAST, pipeline=pipeline)) as client:
+        r = client.post("/v1/generate", json={"story": "Walk. Walk.", "scene_name": "yard"})
+        assert r.status_code == 503
+        assert r.headers["retry-after"] == "7"
+        error = r.json()["error"]
+        assert error["type"] == "stage_unavailable" and down in error["message"]
+        ready = client.get("/readyz")
+        assert ready.status_code == 503 and down in ready.json()["error"]["message"]
+    assert pipeline.counters.active == 0
