@@ -341,8 +341,10 @@ function trail() {
 }
 
 let lastTs = null;
+let lastDrawKey = "";
 function frameLoop(ts) {
-  const dt = lastTs === null ? 0 : Math.min(0.1, (ts - lastTs) / 1000);
+  // (dt capped so a stalled tab does not jump, but loosely: software WebGL may run at a few fps)
+  const dt = lastTs === null ? 0 : Math.min(0.25, (ts - lastTs) / 1000);
   lastTs = ts;
   clock.tick(dt);
   const m = state.motion;
@@ -350,8 +352,12 @@ function frameLoop(ts) {
   const pose = m ? m.pose(f) : null;
   const seg = m && m.frames[f] && m.frames[f].segment >= 0 ? m.frames[f].segment : -1;
   state.segment = state.plan ? timeline.update(clock.timeS) : seg;
-  view2d.draw({ trail: trail(), current: pose ? f : -1, heading: pose ? headingDeg(pose.globalRot) : null,
-    segment: state.segment });
+  const key = `${m ? m.contiguous : -1}|${pose ? f : -1}|${state.segment}|${view2d.version}`;
+  if (key !== lastDrawKey) {
+    view2d.draw({ trail: trail(), current: pose ? f : -1, heading: pose ? headingDeg(pose.globalRot) : null,
+      segment: state.segment });
+    lastDrawKey = key;
+  }
   if (state.view3d) {
     state.view3d.setPose(pose ? pose.positions : null);
     state.view3d.render();

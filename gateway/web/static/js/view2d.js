@@ -11,14 +11,18 @@ export class View2D {
     this.scene = null;
     this.plan = null;
     this.margin = 24;
+    this.version = 0; // bumped on every change that needs a redraw (the page redraws on change only)
+    new ResizeObserver(() => (this.version += 1)).observe(canvas);
   }
 
   setScene(scene) {
     this.scene = scene;
+    this.version += 1;
   }
 
   setPlan(plan) {
     this.plan = plan;
+    this.version += 1;
   }
 
   /** The ground rectangle [minX, minZ, maxX, maxZ] to fit: scene bounds, else plan/trail extent. */

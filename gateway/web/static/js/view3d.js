@@ -36,6 +36,11 @@ export class View3D {
     this.boneMeshes = [];
     this.bones = [];
     this.lastRoot = null;
+    this.centre = new THREE.Vector3();
+    this.dirty = true;
+    this.renders = 0;
+    this.lastPositions = null;
+    this.controls.addEventListener("change", () => (this.dirty = true));
     this._resize();
     new ResizeObserver(() => this._resize()).observe(container);
   }
@@ -47,9 +52,11 @@ export class View3D {
     this.renderer.domElement.style.height = "100%";
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    this.dirty = true;
   }
 
   _clear(group) {
+    this.dirty = true;
     for (const child of [...group.children]) {
       group.remove(child);
       child.traverse((o) => {
@@ -102,6 +109,7 @@ export class View3D {
       label.position.set(loc.position[0], 0.45, loc.position[1]);
       this.world.add(label);
     }
+    this.centre.set(cx, 0, cz);
     this.controls.target.set(cx, 0.9, cz);
     this.camera.position.set(cx + sx * 0.15, Math.max(sx, sz) * 0.75, cz + Math.max(sx, sz) * 0.85);
   }
@@ -149,6 +157,9 @@ export class View3D {
 
   /** Pose the skeleton from FK positions (Float32Array(npoints*3)); null hides it. */
   setPose(positions) {
+    if (positions === this.lastPositions) return; // same frame (FK results are cached per frame)
+    this.lastPositions = positions;
+    this.dirty = true;
     if (!positions) {
       this.body.visible = false;
       return;
@@ -168,10 +179,11 @@ export class View3D {
     });
     const root = new THREE.Vector3(positions[0], positions[1], positions[2]);
     if (this.follow && this.snapCamera) {
-      const dir = this.camera.position.clone().sub(this.controls.target);
+      // From outside, looking past the character towards the middle of the scene.
+      const dir = root.clone().sub(this.centre);
       dir.y = 0;
-      if (dir.lengthSq() < 1e-6) dir.set(0, 0, 1);
-      dir.setLength(5.5);
+      if (dir.lengthSq() < 1e-6) dir.set(0, 0, -1);
+      dir.normalize().applyAxisAngle(UP, 0.45).setLength(5.5);
       this.controls.target.set(root.x, 0.9, root.z);
       this.camera.position.set(root.x + dir.x, 3.2, root.z + dir.z);
     } else if (this.follow && this.lastRoot) {
@@ -187,6 +199,7 @@ export class View3D {
   /** "follow" keeps the camera's offset to the character; "orbit" leaves it where the user put it. */
   setCameraMode(mode) {
     this.follow = mode === "follow";
+    this.dirty = true;
     if (this.follow && this.lastRoot) {
       const offset = this.camera.position.clone().sub(this.controls.target);
       this.controls.target.set(this.lastRoot.x, 0.9, this.lastRoot.z);
@@ -195,9 +208,14 @@ export class View3D {
     }
   }
 
+  /** Draw if anything changed (pose, camera, scene); software WebGL is costly, idle frames free. */
   render() {
-    this.controls.update();
+    const moved = this.controls.update();
+    if (!moved && !this.dirty) return false;
     this.renderer.render(this.scene3, this.camera);
+    this.dirty = false;
+    this.renders += 1;
+    return true;
   }
 
   _groundLine(points, colour, y) {
