@@ -26,7 +26,8 @@ if ! command -v npm >/dev/null; then
 fi
 
 three=gateway/web/node_modules/three/build/three.module.js
-if [[ ! -f "$three" ]] || [[ gateway/web/package-lock.json -nt "$three" ]]; then
+stamp=gateway/web/node_modules/.package-lock.json
+if [[ ! -f "$three" ]] || [[ ! -f "$stamp" ]] || [[ gateway/web/package-lock.json -nt "$stamp" ]]; then
   echo "setup-web: npm ci in gateway/web" >&2
   (cd gateway/web && { npm ci --no-audit --no-fund --loglevel=error || npm install --no-audit --no-fund --loglevel=error; })
 fi
