@@ -49,11 +49,12 @@ def run_bench(words: int = 1000, repeats: int = 30) -> dict:
     story = make_story(words)
     warm = Scheduler()
     plan = warm.plan(story, scene)
-    warm_ms, cold_ms = [], []
+    warm_ms, cold_ms, cpu_ms = [], [], []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         warm.plan(story, scene)
         warm_ms.append(1e3 * (time.perf_counter() - t))
+        cpu_ms.append(1e3 * (time.process_time() - c))
     for _ in range(max(3, repeats // 3)):
         t = time.perf_counter()
         Scheduler().plan(story, scene)
@@ -65,6 +66,7 @@ def run_bench(words: int = 1000, repeats: int = 30) -> dict:
         "plan_duration_s": round(plan.duration_s, 2),
         "plan_latency_ms_median": round(statistics.median(warm_ms), 2),
         "plan_latency_ms_p90": round(sorted(warm_ms)[int(0.9 * (len(warm_ms) - 1))], 2),
+        "plan_cpu_ms_median": round(statistics.median(cpu_ms), 2),
         "cold_plan_latency_ms_median": round(statistics.median(cold_ms), 2),
         "repeats": repeats,
         "target_ms": 50,

@@ -84,6 +84,8 @@ def test_paths_clear_inside_and_on_target(scheduler, stories, scene_name):
 
 
 def _check_plan(plan: Plan, obs, positions) -> None:
+    # the segments are built with model_construct: they must survive a strict round trip
+    assert Plan.model_validate_json(plan.model_dump_json()) == plan
     t = 0.0
     prev_end = np.asarray(plan.start_position)
     for seg in plan.segments:

@@ -102,12 +102,19 @@ def inside_bounds(points: np.ndarray, obs: ObstacleSet, margin: float = 0.0) -> 
     return np.all((points >= lo - 1e-9) & (points <= hi + 1e-9), axis=1)
 
 
-def segments_clearance(a: np.ndarray, b: np.ndarray, obs: ObstacleSet) -> np.ndarray:
+def segments_clearance(
+    a: np.ndarray, b: np.ndarray, obs: ObstacleSet, endpoints_clear: bool = False
+) -> np.ndarray:
     """(M,) distance from each segment a[i]-b[i] to the nearest obstacle boundary, metres.
 
     Zero when a segment crosses a polygon edge. A segment whose endpoints are both outside
     every polygon and that crosses no edge is outside them all, so callers check endpoints
     with `points_clearance` first.
+
+    endpoints_clear=True: the caller knows every endpoint is at least the wanted clearance
+    from every polygon edge. Two non-crossing segments are closest at an endpoint of one of
+    them, so only the polygon vertices' distances to the segment remain to be computed (the
+    result is then exact wherever it is below that clearance, which is all a yes/no test needs).
     """
     a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
     b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
@@ -118,10 +125,13 @@ def segments_clearance(a: np.ndarray, b: np.ndarray, obs: ObstacleSet) -> np.nda
     if len(obs.edge_a):
         p, q = a[:, None], b[:, None]
         r, s = obs.edge_a[None], obs.edge_b[None]
-        d = np.minimum(
-            np.minimum(_point_segment_dist(p, r, s), _point_segment_dist(q, r, s)),
-            np.minimum(_point_segment_dist(r, p, q), _point_segment_dist(s, p, q)),
-        )
+        if endpoints_clear:  # every vertex is some edge's start: edge_a covers them all
+            d = _point_segment_dist(r, p, q)
+        else:
+            d = np.minimum(
+                np.minimum(_point_segment_dist(p, r, s), _point_segment_dist(q, r, s)),
+                np.minimum(_point_segment_dist(r, p, q), _point_segment_dist(s, p, q)),
+            )
         d1, d2 = _cross(q - p, r - p), _cross(q - p, s - p)
         d3, d4 = _cross(s - r, p - r), _cross(s - r, q - r)
         crossing = (d1 * d2 < 0) & (d3 * d4 < 0)

@@ -87,7 +87,9 @@ class SceneGraph:
         nodes = np.concatenate([fixed, extra])
         n = len(nodes)
         iu, ju = np.triu_indices(n, k=1)
-        ok = segments_clearance(nodes[iu], nodes[ju], obs) >= clearance_m - 1e-9
+        # every node is >= clearance from every obstacle (start/locations: checked by the
+        # scene validation; corner nodes: filtered above), so the fast test is exact here
+        ok = segments_clearance(nodes[iu], nodes[ju], obs, endpoints_clear=True) >= clearance_m - 1e-9
         length = np.linalg.norm(nodes[iu] - nodes[ju], axis=1)
         dist = np.full((n, n), np.inf)
         np.fill_diagonal(dist, 0.0)
@@ -141,9 +143,8 @@ class SceneGraph:
             return False
         if len(pts) < 2:
             return True
-        return bool(
-            np.all(segments_clearance(pts[:-1], pts[1:], self.obstacles) >= self.clearance_m - 1e-6)
-        )
+        clear = segments_clearance(pts[:-1], pts[1:], self.obstacles, endpoints_clear=True)
+        return bool(np.all(clear >= self.clearance_m - 1e-6))
 
 
 def _round_corners(poly: np.ndarray, radii: np.ndarray, per_corner: int = 10) -> np.ndarray:

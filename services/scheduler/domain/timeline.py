@@ -86,12 +86,15 @@ class Timeline:
             raise InvalidDuration(
                 f"The plan would last longer than {self.max_frames / self.fps:g} s.", "story")
         start, end = self.frame, self.frame + nframes
-        self.segments.append(Segment(
+        # model_construct: the values are built here, not taken from a caller; validating
+        # ~30 points per second of plan costs more than the rest of the planning (the tests
+        # re-validate every plan they make).
+        self.segments.append(Segment.model_construct(
             index=len(self.segments), text=segment_text(action, step.style), kind=kind,
             action=action, gait=GAIT_OF.get(action) if kind == "locomotion" else None,  # type: ignore[arg-type]
             style=step.style, start_s=start / self.fps, end_s=end / self.fps, location=location,
             path=np.round(path, 4).tolist(), facing=np.round(facing, 2).tolist(),
-            speed_mps=None if speed is None else round(speed, 4), duration_source=source,
+            speed_mps=None if speed is None else round(float(speed), 4), duration_source=source,
             source=step.source or None,
         ))
         self.frame = end
