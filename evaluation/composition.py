@@ -22,12 +22,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from proto.v1.plan import Scene
-from services.scheduler.domain.vocabulary import canonical_style
-
 from evaluation.quality import transition_quality
 from evaluation.render import render_plan
 from evaluation.stages import EvalStages
+from proto.v1.plan import Scene
+from services.scheduler.domain.vocabulary import canonical_style
 
 ACTION_S = 2.5
 ACTIONS_PER_STORY = 5

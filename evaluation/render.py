@@ -6,12 +6,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from evaluation.stages import EvalStages
 from motioncore.skeleton import forward_kinematics
 from proto.v1.blend import BlendSegment
 from proto.v1.plan import Plan
 from proto.v1.retrieval import Pick, StartPose
-
-from evaluation.stages import EvalStages
 
 
 @dataclass(frozen=True)

@@ -21,15 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-from motioncore.bvh import bvh_to_motion, read_bvh
-from proto.v1.plan import Scene
-from proto.v1.retrieval import StartPose
-from services.scheduler.domain.vocabulary import canonical_style
-
 from evaluation.composition import evaluate_composition, vocabulary_pairs
 from evaluation.report import write_report
 from evaluation.stages import EvalStages, load_stages
 from evaluation.trajectory import evaluate_trajectory_following
+from motioncore.bvh import bvh_to_motion, read_bvh
+from proto.v1.plan import Scene
+from proto.v1.retrieval import StartPose
+from services.scheduler.domain.vocabulary import canonical_style
 
 log = logging.getLogger("storymotion.eval")
 
@@ -51,7 +50,7 @@ def start_pool_from_data(stages: EvalStages, data_dir: Path, count: int, seed: i
     db_rot = np.asarray(stages.db.rotations[np.sort(pool)], dtype=float)
     pool = np.sort(pool)
     poses = []
-    for k in range(count):
+    for _ in range(count):
         clip = listing.clips[int(rng.integers(len(listing.clips)))]
         motion = bvh_to_motion(read_bvh(clip.path))
         q = motion.rotations[int(rng.integers(motion.nframes))]

@@ -14,12 +14,11 @@ import time
 
 import numpy as np
 
-from motioncore.metrics import physics_error, trajectory_error
-from services.retrieval.domain.evaluation import PATHS, path_plan, rest_heights, start_poses
-
 from evaluation.quality import foot_slide_speeds
 from evaluation.render import render_plan
 from evaluation.stages import EvalStages
+from motioncore.metrics import physics_error, trajectory_error
+from services.retrieval.domain.evaluation import PATHS, path_plan, rest_heights, start_poses
 
 PAPER = {  # Table 1 of the paper (AMASS): metres
     "ours": {"wave": (0.156, 0.025), "circle": (0.249, 0.030), "square": (0.151, 0.020)},

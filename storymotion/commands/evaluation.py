@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -15,7 +15,7 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         report: Annotated[Path, typer.Option(help="Folder for report.md, plots and results.json.")] = Path("out/eval"),
         quick: Annotated[bool, typer.Option(help="Small sizes (under 2 minutes), as the tests use.")] = False,
         seed: Annotated[int, typer.Option(help="Seed of start poses, stories and picks.")] = 0,
-        data: Annotated[Optional[Path], typer.Option(help="Folder of BVH + label files as the evaluation set.")] = None,
+        data: Annotated[Path | None, typer.Option(help="Folder of BVH + label files as the evaluation set.")] = None,
         method: Annotated[str, typer.Option(help="Blend method of the pipeline runs.")] = "pmt",
         as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
     ) -> None:
