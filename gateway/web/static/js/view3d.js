@@ -106,7 +106,7 @@ export class View3D {
       marker.position.set(loc.position[0], 0.015, loc.position[1]);
       this.world.add(marker);
       const label = this._label(loc.name);
-      label.position.set(loc.position[0], 0.45, loc.position[1]);
+      label.position.set(loc.position[0], 2.1, loc.position[1]); // above head height
       this.world.add(label);
     }
     this.centre.set(cx, 0, cz);
@@ -237,7 +237,7 @@ export class View3D {
     const tex = new THREE.CanvasTexture(canvas);
     tex.colorSpace = THREE.SRGBColorSpace;
     const sprite = new THREE.Sprite(new THREE.SpriteMaterial({ map: tex, depthTest: false }));
-    sprite.scale.set((canvas.width / canvas.height) * 0.4, 0.4, 1);
+    sprite.scale.set((canvas.width / canvas.height) * 0.28, 0.28, 1);
     return sprite;
   }
 }

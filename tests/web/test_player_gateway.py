@@ -1,0 +1,167 @@
+"""The web player in headless Chromium against the real gateway app (gateway.app.create_app).
+
+Two set-ups, the same checks (generate the example story examples/stories/park.txt in
+examples/scenes/park.json, wait for every frame, the character moves along the plan, the error
+display for an unknown location, a screenshot in test-artifacts/web/):
+
+- `stubbed`: the real gateway (routes, WebSocket encoder, error handling, scene store) and the
+  real scheduler; retrieval and blender replaced by small stand-ins whose root follows the plan
+  exactly (fast, no models): it checks the page against the gateway's real wire format.
+- `full`: the real pipeline in process (database, retrieval, blender), as `storymotion serve`
+  runs it. Skipped, with the reason, when the motion database or the stages' artifacts are not
+  built on this machine.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.web.conftest import REPO, ServerThread
+from tests.web.player import STATE, deviation_from_plan, generate, open_player, plan_position_at
+
+STORY = (REPO / "examples" / "stories" / "park.txt").read_text().strip()
+
+
+class RecordingScheduler:
+    """The real scheduler, remembering its last plan (the stand-in blender follows it)."""
+
+    def __init__(self, inner) -> None:  # noqa: ANN001
+        self.inner = inner
+        self.last = None
+
+    def plan(self, *args, **kwargs):  # noqa: ANN002, ANN003, ANN201
+        self.last = self.inner.plan(*args, **kwargs)
+        return self.last
+
+
+class PlanFollowingBlender:
+    """Frames whose hips follow S(t) of the last plan exactly, standing, facing the plan's way."""
+
+    def __init__(self, scheduler: RecordingScheduler, njoints: int) -> None:
+        self.scheduler = scheduler
+        self.njoints = njoints
+
+    def blend_stream(self, segments: Iterable, method: str = "pmt", transition_frames: int = 10) -> Iterator:
+        from motioncore.rotations import yaw_quat
+        from proto.v1.frames import FrameChunk
+
+        plan = self.scheduler.last.model_dump()
+        start = 0
+        for seg in segments:
+            n = seg.clip.stop - seg.clip.start
+            ground = np.array([plan_position_at(plan, (start + k) / 30.0) for k in range(n)])
+            root = np.stack([ground[:, 0], np.full(n, 0.95), ground[:, 1]], axis=1).astype(np.float32)
+            heading = np.degrees(np.arctan2(*np.gradient(ground, axis=0).T)) if n > 1 else np.zeros(n)
+            rot = np.tile(np.array([1, 0, 0, 0], np.float32), (n, self.njoints, 1))
+            rot[:, 0] = yaw_quat(np.nan_to_num(heading))
+            yield FrameChunk(start, 30.0, root, rot, np.full(n, seg.segment_index, np.int32))
+            start += n
+
+
+def stubbed_app():  # noqa: ANN201
+    from gateway.app import create_app
+    from gateway.pipeline.inprocess import InProcessBlender, InProcessRetrieval, InProcessScheduler
+    from gateway.pipeline.orchestrator import Pipeline
+    from gateway.pipeline.stages import Stages
+    from gateway.scenes import SceneStore
+    from gateway.settings import GatewaySettings
+    from services.scheduler.domain import Scheduler
+    from services.scheduler.settings import SchedulerSettings
+    from tests.gateway.fakes import SKELETON, FakeMatcher, fake_db
+
+    settings = GatewaySettings()
+    scheduler = RecordingScheduler(Scheduler(SchedulerSettings()))
+    stages = Stages(InProcessScheduler(scheduler), InProcessRetrieval(FakeMatcher()),
+                    InProcessBlender(PlanFollowingBlender(scheduler, len(SKELETON.parents))))
+    pipeline = Pipeline(stages, fake_db(), settings, SceneStore.from_dir(settings.scenes_dir))
+    return create_app(settings, pipeline=pipeline)
+
+
+def full_app():  # noqa: ANN201
+    """The embedded pipeline, built here so a missing artifact is a skip with its reason."""
+    from gateway.app import create_app
+    from gateway.pipeline.factory import build_pipeline
+    from gateway.settings import GatewaySettings
+
+    settings = GatewaySettings()
+    if not (Path(settings.db_dir) / "meta.json").is_file():
+        pytest.skip(f"motion database not built at {settings.db_dir} (make db)")
+    try:
+        pipeline = build_pipeline(settings)
+    except (FileNotFoundError, OSError) as exc:
+        pytest.skip(f"the pipeline's artifacts are not built: {exc}")
+    except ImportError as exc:
+        if os.environ.get("STORYMOTION_WEB_REQUIRE_FULL"):
+            raise
+        pytest.skip(f"the embedded pipeline does not import yet: {exc}")
+    return create_app(settings, pipeline=pipeline)
+
+
+@pytest.fixture(scope="module", params=["stubbed", "full"])
+def gateway(request) -> Iterator[tuple[str, ServerThread]]:  # noqa: ANN001
+    app = stubbed_app() if request.param == "stubbed" else full_app()
+    with ServerThread(app) as srv:
+        yield request.param, srv
+
+
+def test_example_story_plays_along_the_plan(page, gateway, artifacts_dir: Path) -> None:
+    kind, server = gateway
+    state = open_player(page, server.url)
+    assert state["view3d"], f"3D view failed: {state['view3dError']}"
+    # the example story comes from the page's own list (examples/stories), the scene from the API
+    page.select_option("#story-example", "park")
+    page.wait_for_function("document.getElementById('story').value.includes('fountain')")
+    assert page.input_value("#story") == STORY
+    state = generate(page, STORY, timeout_ms=120_000 if kind == "full" else 30_000)
+    assert state["lastError"] is None, state["lastError"]
+    assert state["done"] and state["complete"]
+    assert state["framesReceived"] == state["nframes"] > 30 * 20  # the story lasts > 20 s
+
+    dev = deviation_from_plan(page)
+    plan = dev["plan"]
+    assert plan["scene"] == "park" and len(plan["segments"]) >= 8
+    locations = {s["location"] for s in plan["segments"]}
+    assert {"fountain", "oak tree", "bench", "pond", "gate"} <= locations
+    assert dev["planned_m"] > 30
+    if kind == "stubbed":
+        assert dev["max_m"] < 0.02, dev["max_m"]
+    else:
+        assert dev["start_error_m"] < 0.5 and dev["median_m"] < 0.75 and dev["end_error_m"] < 1.5, dev
+        assert dev["walked_m"] > 0.6 * dev["planned_m"]
+    # picks fill the timeline; the segment playing is highlighted
+    assert page.locator("#timeline .tl-seg").count() == len(plan["segments"])
+    captions = page.locator("#timeline .tl-caption").all_inner_texts()
+    assert all(c.startswith("“") for c in captions), captions
+    page.evaluate("window.storymotion.seek(Math.round(window.storymotion.nframes * 0.35))")
+    page.wait_for_function("window.storymotion.segment >= 0")
+    seg = page.evaluate("window.storymotion.segment")
+    assert page.locator("#timeline .tl-seg.active").get_attribute("data-index") == str(seg)
+    page.evaluate("window.storymotion.pause()")
+    page.wait_for_timeout(300)  # let the views draw the paused frame
+    page.screenshot(path=str(artifacts_dir / f"player-gateway-{kind}.png"))
+
+    # the hips' world position drives both views: the FK root equals the streamed root
+    joints = page.evaluate("window.storymotion.jointPositions()")
+    root = dev["roots"][page.evaluate("window.storymotion.currentFrame")]
+    assert joints[:3] == pytest.approx(root, abs=1e-4)
+    assert math.isfinite(sum(joints))
+
+
+def test_unknown_location_is_shown_next_to_the_story(page, gateway) -> None:
+    _, server = gateway
+    open_player(page, server.url)
+    state = generate(page, "He walks to the moon and waves.")
+    assert state["status"] == "error"
+    err = state["lastError"]
+    assert err["target"] == "story" and err["field"] == "story", err
+    text = page.inner_text("#story-error")
+    assert "Unknown location" in text and "moon" in text
+    assert page.locator("#story-error").is_visible()
+    assert not page.locator("#generate-error").is_visible()
+    assert page.evaluate(STATE)["framesReceived"] == 0
