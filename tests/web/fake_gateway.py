@@ -144,7 +144,8 @@ def create_fake_app(chunk_delay_s: float = 0.03) -> FastAPI:
             await ws.close()
             return
         try:
-            await ws.send_text(PlanMessage(plan=plan, skeleton=SKELETON, nframes=len(frames), fps=FPS).model_dump_json())
+            plan_msg = PlanMessage(plan=plan, skeleton=SKELETON, nframes=len(frames), fps=FPS)
+            await ws.send_text(plan_msg.model_dump_json())
             seg1_start = round(plan.segments[1].start_s * FPS)
             for i, seg in enumerate(plan.segments):
                 start = 0 if i == 0 else seg1_start
