@@ -15,10 +15,12 @@ from fastapi import FastAPI
 from starlette.concurrency import run_in_threadpool
 
 from gateway.errors import ERROR_RESPONSES, install_error_handlers
+from gateway.jobs.plugin import install_jobs
 from gateway.pipeline.factory import build_pipeline
 from gateway.pipeline.orchestrator import Pipeline
 from gateway.pipeline.stages import Stages
 from gateway.routes import generate, health, meta, stream, web
+from gateway.security import install_security
 from gateway.settings import GatewaySettings
 
 log = logging.getLogger("storymotion.gateway")
@@ -57,6 +59,8 @@ def create_app(
     install_error_handlers(app)
     for router in (health.router, meta.router, generate.router, stream.router):
         app.include_router(router)
+    # Jobs (issue 7): /v1/jobs on Redis; then API keys, limits and CORS in front of /v1.
+    install_security(app, settings, install_jobs(app))
     # The web player (issue 8): /, /static/*, /vendor/three/* (npm), /examples/stories*.
     app.include_router(web.web_router(settings.web_dir))
     return app

@@ -11,6 +11,7 @@ first 16 hex digits of an API key's sha256, never the key itself.
     storymotion:v1:active:{owner}        set    job ids not yet final (the per-key active-job limit)
     storymotion:v1:rate:{owner}          hash   token bucket {t: tokens, ts: ms} of the rate limit
     storymotion:v1:streams:{owner}       zset   lease id -> expiry (ms) of open streaming generations
+    storymotion:v1:worker:{worker id}    string heartbeat of a live worker (TTL 15 s; readiness, `--scale`)
 """
 
 from __future__ import annotations
@@ -69,3 +70,12 @@ def rate(owner: str) -> str:
 
 def streams(owner: str) -> str:
     return f"{PREFIX}streams:{owner}"
+
+
+# Heartbeat of a live worker (string, TTL WORKER_TTL_S): `storymotion:v1:worker:{worker id}`.
+WORKER_TTL_S = 15
+WORKER_PATTERN = f"{PREFIX}worker:*"
+
+
+def worker(worker_id: str) -> str:
+    return f"{PREFIX}worker:{worker_id}"

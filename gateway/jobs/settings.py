@@ -31,6 +31,8 @@ class JobsSettings(BaseSettings):
     # Seconds between the SSE progress stream's reads of the job; the stream's lifetime cap.
     events_poll_s: float = Field(0.25, gt=0)
     events_max_s: float = Field(3600.0, gt=0)
+    # A file the worker rewrites every 5 s once ready (a container health check reads its mtime).
+    worker_health_file: str | None = None
     # "module:callable" returning a gateway Pipeline, for the worker (tests use fake stages);
     # default: gateway.pipeline.factory.build_pipeline with the gateway's settings.
     worker_pipeline_factory: str | None = None

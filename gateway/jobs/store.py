@@ -63,6 +63,15 @@ end
 return s
 """
 
+# KEYS: job. ARGV: worker. A running job of this worker goes back to 'queued' (worker shutdown).
+_REQUEUE = """
+if redis.call('HGET', KEYS[1], 'status') == 'running' and redis.call('HGET', KEYS[1], 'worker') == ARGV[1] then
+  redis.call('HSET', KEYS[1], 'status', 'queued', 'worker', '')
+  return 1
+end
+return 0
+"""
+
 # KEYS: job, active set, then result keys. ARGV: new status, now, ttl, error, report, progress,
 # only_if_worker ('' = any), then result values. -> the status after the call.
 _FINISH = """
@@ -135,6 +144,7 @@ class JobStore:
         self._start = redis.register_script(_START)
         self._progress = redis.register_script(_PROGRESS)
         self._finish = redis.register_script(_FINISH)
+        self._requeue = redis.register_script(_REQUEUE)
 
     async def create(self, owner: str, spec: JobSpec, job_id: str, active_limit: int = -1) -> tuple[int, JobRecord]:
         """(1 created | 0 existed | -1 over the active limit, the record) for one spec."""
@@ -174,6 +184,9 @@ class JobStore:
         s = await self._progress(keys=[keys.job(job_id)], args=[f"{pct:.2f}", worker])
         return JobStatus(_s(s)) if s else None
 
+    async def requeue(self, job_id: str, worker: str) -> bool:
+        return bool(int(await self._requeue(keys=[keys.job(job_id)], args=[worker])))
+
     async def finish(
         self, job_id: str, status: JobStatus, *, owner: str, error: ErrorBody | None = None,
         report: JobReport | None = None, results: dict[str, bytes] | None = None, worker: str = "",
@@ -198,7 +211,9 @@ class JobStore:
         data = await self.redis.get(keys.result(job_id, fmt))
         return zlib.decompress(data) if data is not None else None
 
-    async def list(self, owner: str, offset: int, limit: int, status: JobStatus | None = None) -> tuple[int, list[JobRecord]]:
+    async def list(
+        self, owner: str, offset: int, limit: int, status: JobStatus | None = None
+    ) -> tuple[int, list[JobRecord]]:
         """(jobs kept, the page newest first); ids whose record expired are dropped on the way."""
         zkey = keys.owner_jobs(owner)
         ids = [_s(i) for i in await self.redis.zrevrange(zkey, 0, -1)]

@@ -1,0 +1,110 @@
+"""Running one job: the gateway's pipeline and encoders, with progress and cancellation.
+
+`generate_result` runs in a worker thread (the pipeline is synchronous CPU work); the arq job
+function `run_job` (gateway.jobs.worker) drives it from the event loop, writing the progress
+to Redis every `progress_interval_s` and stopping the thread when the job is cancelled. The
+result is exactly what a direct generation in that format returns (the same encoders).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+from gateway.encoders import ENCODERS
+from gateway.security.limits import Limits, check_plan, check_scene
+from proto.v1.gateway import DoneMessage, GenerateRequest
+from proto.v1.jobs import JobReport, JobSpec
+
+
+class JobCancelled(Exception):
+    """The job's record left 'running' (cancelled by its owner, or expired) while it ran."""
+
+    # Shaped like a domain error (gateway.errors.error_body) so it is not logged as a crash.
+    field = None
+    status = 409
+    type = "cancelled"
+    message = "the job was cancelled"
+
+
+@dataclass
+class Progress:
+    """Written by the generation thread, read by the event loop."""
+
+    frames: int = 0
+    nframes: int = 0
+
+    @property
+    def pct(self) -> float:
+        return 100.0 * min(self.frames, self.nframes) / self.nframes if self.nframes else 0.0
+
+
+@dataclass
+class Outcome:
+    body: bytes
+    report: JobReport
+    extra: dict = field(default_factory=dict)
+
+
+class _Tap:
+    """A Generation seen through: counts frames, stops on cancel, keeps the done message."""
+
+    def __init__(self, generation, progress: Progress, cancel: threading.Event):  # noqa: ANN001
+        self._g = generation
+        self._progress = progress
+        self._cancel = cancel
+        self.done: DoneMessage | None = None
+        self.warnings: list[str] = []
+        self.error: BaseException | None = None
+
+    def __getattr__(self, name: str):  # noqa: ANN204 - plan_message, nframes, fps, pipeline, ...
+        return getattr(self._g, name)
+
+    def events(self) -> Iterator[tuple[str, object]]:
+        try:
+            for kind, payload in self._g.events():
+                if self._cancel.is_set():
+                    raise JobCancelled()
+                if kind == "frames":
+                    self._progress.frames += payload.nframes  # type: ignore[attr-defined]
+                elif kind == "pick":
+                    self.warnings += list(getattr(payload, "warnings", []) or [])
+                elif kind == "done":
+                    self.done = payload  # type: ignore[assignment]
+                yield kind, payload
+        except BaseException as exc:  # the JSON encoder turns errors into an in-band message
+            self.error = exc
+            raise
+
+
+def to_request(spec: JobSpec) -> GenerateRequest:
+    data = spec.model_dump(exclude={"idempotency_key"})
+    return GenerateRequest.model_validate(data)
+
+
+def generate_result(pipeline, spec: JobSpec, limits: Limits, progress: Progress, cancel: threading.Event) -> Outcome:  # noqa: ANN001
+    """Plan, match, blend and encode one job (blocking); raises GatewayError / JobCancelled."""
+    request = to_request(spec)
+    check_scene(request.scene, limits)
+    generation = pipeline.start(request)
+    try:
+        check_plan(generation.plan, limits)
+        progress.nframes = generation.nframes
+        tap = _Tap(generation, progress, cancel)
+        body = b"".join(ENCODERS[spec.format](tap))
+        if tap.error is not None:
+            raise tap.error
+        if cancel.is_set():
+            raise JobCancelled()
+        if tap.done is None:
+            raise RuntimeError("the generation ended without its 'done' message")
+        plan = generation.plan
+        report = JobReport(
+            nframes=generation.nframes, fps=generation.fps, duration_s=plan.duration_s, metrics=tap.done.metrics,
+            sources=tap.done.sources, attribution=tap.done.attribution,
+            warnings=list(getattr(plan, "warnings", []) or []) + tap.warnings,
+        )
+        return Outcome(body=body, report=report)
+    finally:
+        generation.close()

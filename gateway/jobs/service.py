@@ -1,0 +1,78 @@
+"""Submitting jobs: idempotency, the per-key active-job limit, enqueueing on arq.
+
+A job is first recorded (gateway.jobs.store), then enqueued on arq under the same id (arq
+refuses a second job with an id it holds). A submission that reuses an idempotency key gets
+the recorded job back; if that job is still queued it is enqueued again, which arq ignores
+when it already holds it — so a gateway that died between the two steps is healed by the
+client's retry, and no accepted job is left without a queue entry.
+"""
+
+from __future__ import annotations
+
+from arq.connections import ArqRedis
+
+from gateway.errors import GatewayError
+from gateway.jobs import keys
+from gateway.jobs.settings import JobsSettings
+from gateway.jobs.store import JobRecord, JobStore, job_id_for, request_hash
+from gateway.jobs.worker import JOB_FUNCTION
+from gateway.security.limits import Limits, check_batch, check_scene
+from proto.v1.jobs import JobSpec, JobStatus
+
+
+class TooManyJobs(GatewayError):
+    status = 429
+    type = "too_many_jobs"
+
+    def __init__(self, message: str, retry_after_s: int):
+        super().__init__(message, field=None)
+        self.retry_after_s = retry_after_s
+
+
+class JobService:
+    def __init__(self, redis: ArqRedis, settings: JobsSettings, limits: Limits, max_active_per_key: int):
+        self.redis = redis
+        self.settings = settings
+        self.limits = limits
+        self.max_active = max_active_per_key
+        self.store = JobStore(redis, settings.result_ttl_s)
+
+    async def enqueue(self, job_id: str) -> None:
+        await self.redis.enqueue_job(JOB_FUNCTION, job_id, _job_id=job_id, _expires=self.settings.queue_expiry_s)
+
+    async def submit(self, owner: str, specs: list[JobSpec]) -> list[tuple[JobRecord, bool]]:
+        """Record and enqueue each spec, in order; (record, created) per spec."""
+        check_batch(len(specs), self.limits)
+        for i, spec in enumerate(specs):
+            check_scene(spec.scene, self.limits, field=f"batch.{i}.scene" if len(specs) > 1 else "request.scene")
+        seen: dict[str, int] = {}
+        for i, spec in enumerate(specs):
+            if spec.idempotency_key is not None:
+                if spec.idempotency_key in seen:
+                    raise GatewayError(f"idempotency_key {spec.idempotency_key!r} is given twice in the batch",
+                                       field=f"batch.{i}.idempotency_key", status=422, type="duplicate_idempotency_key")
+                seen[spec.idempotency_key] = i
+        active = await self.redis.scard(keys.active_jobs(owner))
+        if active + len(specs) > self.max_active:
+            raise TooManyJobs(f"this API key has {active} jobs queued or running; the limit is {self.max_active}",
+                              retry_after_s=30)
+        out: list[tuple[JobRecord, bool]] = []
+        for i, spec in enumerate(specs):
+            job_id = job_id_for(owner, spec.idempotency_key)
+            code, record = await self.store.create(owner, spec, job_id, active_limit=self.max_active)
+            if code == -1:
+                raise TooManyJobs(f"this API key reached its limit of {self.max_active} jobs queued or running "
+                                  f"after {i} of {len(specs)} jobs of the batch", retry_after_s=30)
+            if code == 0:
+                if record.get("owner") != owner or record.get("request_hash") != request_hash(spec):
+                    raise GatewayError(
+                        f"idempotency_key {spec.idempotency_key!r} was used for a different request "
+                        f"(job {record['id']}); use a new key", field="idempotency_key", status=409,
+                        type="idempotency_conflict")
+                if record.get("status") == JobStatus.queued.value:
+                    await self.enqueue(job_id)
+                out.append((record, False))
+                continue
+            await self.enqueue(job_id)
+            out.append((record, True))
+        return out

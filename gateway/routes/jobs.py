@@ -1,0 +1,217 @@
+"""Batch jobs: POST/GET /v1/jobs, GET/DELETE /v1/jobs/{id}, GET /v1/jobs/{id}/result, GET /v1/jobs/{id}/events.
+
+Every job belongs to the API key that submitted it: another key gets 403, and the listing
+shows the caller's jobs only. Jobs and results are kept STORYMOTION_RESULT_TTL_S (default
+24 h) after they finish, then they are gone (404).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import AsyncIterator
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, Path, Query, Request, Response
+from fastapi.responses import JSONResponse, StreamingResponse
+from redis.exceptions import RedisError
+
+from gateway.errors import ERROR_RESPONSES, GatewayError, NotFound, StageUnavailable, error_response
+from gateway.jobs.service import JobService, TooManyJobs
+from gateway.jobs.store import JobRecord
+from gateway.security.keys import OPEN_KEY_ID, Principal
+from proto.v1.common import ErrorEnvelope
+from proto.v1.gateway import GenerateResult
+from proto.v1.jobs import JobCreate, JobCreated, JobEvent, JobList, JobPublic, JobStatus
+
+router = APIRouter(prefix="/v1", tags=["jobs"])
+
+JobId = Annotated[str, Path(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9]+$", description="Job id.")]
+
+
+def _err(code: int, description: str) -> dict:
+    return {"model": ErrorEnvelope, "description": description}
+
+
+RESPONSES: dict[int | str, dict] = {
+    401: _err(401, "No API key, or an unknown one"),
+    403: _err(403, "The job belongs to another API key"),
+    404: _err(404, "No such job (or it expired)"),
+    422: ERROR_RESPONSES[422],
+    429: _err(429, "Rate, stream or job limit of this API key reached; see Retry-After"),
+    503: _err(503, "Redis (the job queue) is unavailable; see Retry-After"),
+}
+
+
+def _responses(*codes: int, **extra: dict) -> dict[int | str, dict]:
+    out = {c: RESPONSES[c] for c in codes}
+    out.update({int(k): v for k, v in extra.items()})
+    return out
+
+
+def principal(request: Request) -> Principal:
+    """The caller, as authenticated by gateway.security (the open principal when running open)."""
+    p = getattr(request.state, "principal", None)
+    return p if p is not None else Principal(key_id=OPEN_KEY_ID, name="open")
+
+
+async def service(request: Request) -> JobService:
+    plugin = getattr(request.app.state, "jobs", None)
+    if plugin is None:
+        raise StageUnavailable("jobs", "no job queue is configured (set STORYMOTION_REDIS_URL)", 30)
+    return await plugin.service()
+
+
+PrincipalDep = Annotated[Principal, Depends(principal)]
+ServiceDep = Annotated[JobService, Depends(service)]
+
+
+def _url(request: Request, job_id: str) -> str:
+    return f"/v1/jobs/{job_id}/result"
+
+
+async def _owned(svc: JobService, who: Principal, job_id: str) -> JobRecord:
+    record = await _redis(svc.store.get(job_id))
+    if record is None:
+        raise NotFound(f"no job {job_id} (unknown, or expired after its retention time)", field="job_id")
+    if record["owner"] != who.key_id:
+        raise GatewayError(f"job {job_id} belongs to another API key", field="job_id", status=403, type="forbidden")
+    return record
+
+
+async def _redis(awaitable):  # noqa: ANN001, ANN202
+    try:
+        return await awaitable
+    except RedisError as exc:
+        raise StageUnavailable("redis", f"the job queue is unreachable ({type(exc).__name__})", 5) from exc
+
+
+@router.post("/jobs", status_code=202, response_model=JobCreated,
+             responses=_responses(401, 422, 429, 503, **{
+                 "409": _err(409, "An idempotency key was used before for a different request"),
+                 "413": _err(413, "Batch, scene or request too large"),
+             }))
+async def create_jobs(body: JobCreate, request: Request, who: PrincipalDep, svc: ServiceDep) -> Response:
+    """Submit one story (`request`) or several (`batch`); each becomes a job run by a worker.
+
+    With `idempotency_key`, submitting again returns the same job (`created: false`), for as
+    long as the job is kept: safe to retry after a timeout or a 503.
+    """
+    try:
+        submitted = await _redis(svc.submit(who.key_id, body.specs()))
+    except TooManyJobs as exc:
+        resp = error_response(exc)
+        resp.headers["Retry-After"] = str(exc.retry_after_s)
+        return resp
+    out = JobCreated(jobs=[r.public(_url(request, r["id"])) for r, _ in submitted], created=[c for _, c in submitted])
+    return JSONResponse(out.model_dump(mode="json"), status_code=202)
+
+
+@router.get("/jobs", response_model=JobList, responses=_responses(401, 422, 429, 503))
+async def list_jobs(
+    request: Request, who: PrincipalDep, svc: ServiceDep,
+    status: Annotated[JobStatus | None, Query(description="Only jobs in this status.")] = None,
+    offset: Annotated[int, Query(ge=0, le=1_000_000, description="Jobs to skip.")] = 0,
+    limit: Annotated[int, Query(ge=1, le=500, description="Jobs to return.")] = 50,
+) -> JobList:
+    """The caller's jobs, newest first."""
+    total, records = await _redis(svc.store.list(who.key_id, offset, limit, status))
+    return JobList(jobs=[r.public(_url(request, r["id"])) for r in records], total=total, offset=offset)
+
+
+@router.get("/jobs/{job_id}", response_model=JobPublic, responses=_responses(401, 403, 404, 422, 429, 503))
+async def get_job(job_id: JobId, request: Request, who: PrincipalDep, svc: ServiceDep) -> JobPublic:
+    """State, progress (percent), attempts, error and reports of one job."""
+    return (await _owned(svc, who, job_id)).public(_url(request, job_id))
+
+
+@router.delete("/jobs/{job_id}", response_model=JobPublic,
+               responses=_responses(401, 403, 404, 422, 429, 503,
+                                    **{"409": _err(409, "The job already finished")}))
+async def cancel_job(job_id: JobId, request: Request, who: PrincipalDep, svc: ServiceDep) -> JobPublic:
+    """Cancel a queued or running job (a running one stops within a fraction of a second)."""
+    record = await _owned(svc, who, job_id)
+    status = await _redis(svc.store.cancel(job_id, record["owner"]))
+    if status is not JobStatus.cancelled:
+        raise GatewayError(f"job {job_id} already finished ({status.value if status else 'gone'}); nothing to cancel",
+                           field="job_id", status=409, type="job_finished")
+    record = await _owned(svc, who, job_id)
+    return record.public(_url(request, job_id))
+
+
+_RESULT_DOC = {
+    "application/json": {"schema": {"$ref": "#/components/schemas/GenerateResult"}},
+    "application/x-bvh": {"schema": {"type": "string",
+                                     "description": "The BVH file (header, then one motion line per frame)."}},
+}
+
+
+@router.get("/jobs/{job_id}/result", response_class=Response,
+            responses={200: {"description": "The result, in the job's format.", "content": _RESULT_DOC,
+                             "model": GenerateResult},
+                       **_responses(401, 403, 404, 422, 429, 503,
+                                    **{"409": _err(409, "The job is not complete (yet)")})})
+async def job_result(job_id: JobId, who: PrincipalDep, svc: ServiceDep) -> Response:
+    """The result of a complete job: JSON (a GenerateResult, the same as POST /v1/generate with
+    format 'json') or BVH, as the job asked. The reports are also in GET /v1/jobs/{id}."""
+    record = await _owned(svc, who, job_id)
+    status = record.status
+    if status is not JobStatus.complete:
+        extra = f": {record.public().error.message}" if status is JobStatus.failed and record.get("error") else ""
+        raise GatewayError(f"job {job_id} is {status.value}{extra}; the result exists once it is complete",
+                           field="job_id", status=409, type="job_not_complete")
+    fmt = record.get("format", "json")
+    body = await _redis(svc.store.result(job_id, fmt))
+    if body is None:
+        raise NotFound(f"the result of job {job_id} expired", field="job_id")
+    if fmt == "bvh":
+        return Response(body, media_type="application/x-bvh",
+                        headers={"Content-Disposition": f'attachment; filename="{job_id}.bvh"'})
+    return Response(body, media_type="application/json")
+
+
+def _event(record: JobRecord) -> tuple[str, str]:
+    pub = record.public()
+    ev = JobEvent(id=pub.id, status=pub.status, progress_pct=pub.progress_pct, error=pub.error)
+    return pub.status.value, ev.model_dump_json()
+
+
+@router.get("/jobs/{job_id}/events", response_class=StreamingResponse,
+            responses={200: {"description": "Server-Sent Events: `event: <status>`, `data: JobEvent JSON`, one per "
+                             "change of status or progress; the stream ends after the final status.",
+                             "content": {"text/event-stream": {"schema": {"type": "string"}}}},
+                       **_responses(401, 403, 404, 422, 429, 503)})
+async def job_events(job_id: JobId, request: Request, who: PrincipalDep, svc: ServiceDep) -> StreamingResponse:
+    """Progress of one job as it runs (SSE), until it is complete, failed or cancelled."""
+    record = await _owned(svc, who, job_id)
+    settings = svc.settings
+
+    async def events() -> AsyncIterator[bytes]:
+        last: tuple[str, str] | None = None
+        current: JobRecord | None = record
+        started = time.monotonic()
+        last_sent = started
+        while time.monotonic() - started < settings.events_max_s:
+            if current is None:
+                yield b"event: expired\ndata: {}\n\n"
+                return
+            ev = _event(current)
+            if ev != last:
+                yield f"event: {ev[0]}\ndata: {ev[1]}\n\n".encode()
+                last, last_sent = ev, time.monotonic()
+                if current.status.terminal:
+                    return
+            elif time.monotonic() - last_sent > 15:
+                yield b": keep-alive\n\n"
+                last_sent = time.monotonic()
+            await asyncio.sleep(settings.events_poll_s)
+            try:
+                current = await svc.store.get(job_id)
+            except RedisError:
+                continue  # Redis restarting: keep the stream, read again
+
+    return StreamingResponse(events(), media_type="text/event-stream",
+                             headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+
+
+__all__ = ["router"]

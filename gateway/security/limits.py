@@ -1,0 +1,86 @@
+"""Size limits of requests (scene size, batch size, motion duration), as clear 4xx errors.
+
+Story length is the gateway's own check (GatewaySettings.max_story_chars, 413 in
+Pipeline.start); request bytes are checked by the middleware before the body is parsed.
+The motion duration is known only once the story is planned: `check_plan` runs right after.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from gateway.errors import GatewayError
+from gateway.security.settings import SecuritySettings
+from proto.v1.plan import Plan, Scene
+
+
+@dataclass(frozen=True)
+class Limits:
+    max_request_bytes: int
+    max_scene_locations: int
+    max_scene_obstacles: int
+    max_scene_vertices: int
+    max_motion_s: float
+    max_batch_jobs: int
+
+    @classmethod
+    def from_settings(cls, s: SecuritySettings) -> Limits:
+        return cls(s.max_request_bytes, s.max_scene_locations, s.max_scene_obstacles, s.max_scene_vertices,
+                   s.max_motion_s, s.max_batch_jobs)
+
+
+def check_scene(scene: Scene | None, limits: Limits, field: str = "scene") -> None:
+    if scene is None:
+        return
+    if len(scene.locations) > limits.max_scene_locations:
+        raise GatewayError(f"the scene has {len(scene.locations)} locations; the limit is {limits.max_scene_locations}",
+                           field=f"{field}.locations", status=413, type="scene_too_large")
+    if len(scene.obstacles) > limits.max_scene_obstacles:
+        raise GatewayError(f"the scene has {len(scene.obstacles)} obstacles; the limit is {limits.max_scene_obstacles}",
+                           field=f"{field}.obstacles", status=413, type="scene_too_large")
+    vertices = sum(len(getattr(o, "points", ())) for o in scene.obstacles)
+    if vertices > limits.max_scene_vertices:
+        raise GatewayError(f"the scene's obstacles have {vertices} vertices; the limit is {limits.max_scene_vertices}",
+                           field=f"{field}.obstacles", status=413, type="scene_too_large")
+
+
+def check_plan(plan: Plan, limits: Limits) -> None:
+    if plan.duration_s > limits.max_motion_s:
+        raise GatewayError(
+            f"the story makes {plan.duration_s:.1f} s of motion; the limit is {limits.max_motion_s:g} s "
+            "(split it into several jobs)", field="story", status=422, type="motion_too_long")
+
+
+def check_batch(n: int, limits: Limits) -> None:
+    if n > limits.max_batch_jobs:
+        raise GatewayError(f"the batch has {n} jobs; the limit is {limits.max_batch_jobs}", field="batch",
+                           status=413, type="batch_too_large")
+
+
+class LimitedPipeline:
+    """The gateway's Pipeline with the scene and motion-duration limits applied to `start`.
+
+    Everything else is the wrapped pipeline's (attribute access is forwarded), so routes,
+    health checks and the lifespan see the same object they built.
+    """
+
+    def __init__(self, inner, limits: Limits):  # noqa: ANN001 - gateway.pipeline.orchestrator.Pipeline
+        self._inner = inner
+        self._limits = limits
+
+    def __getattr__(self, name: str):  # noqa: ANN204
+        return getattr(self._inner, name)
+
+    @property
+    def inner(self):  # noqa: ANN201
+        return self._inner
+
+    def start(self, request):  # noqa: ANN001, ANN201 - GenerateRequest -> Generation
+        check_scene(request.scene, self._limits)
+        generation = self._inner.start(request)
+        try:
+            check_plan(generation.plan, self._limits)
+        except GatewayError:
+            generation.close()
+            raise
+        return generation
