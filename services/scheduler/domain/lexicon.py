@@ -24,7 +24,7 @@ MOVE_VERBS: dict[str, tuple[str, float]] = {
     "walk": ("walk", 1.0), "stroll": ("walk", 0.8), "wander": ("walk", 0.85), "go": ("walk", 1.0),
     "head": ("walk", 1.0), "move": ("walk", 1.0), "return": ("walk", 1.0), "come": ("walk", 1.0),
     "approach": ("walk", 1.0), "proceed": ("walk", 1.0), "travel": ("walk", 1.0),
-    "march": ("walk", 1.1), "amble": ("walk", 0.8), "saunter": ("walk", 0.85),
+    "march": ("walk", 1.1), "storm": ("walk", 1.2), "amble": ("walk", 0.8), "saunter": ("walk", 0.85),
     "trudge": ("walk", 0.75), "limp": ("walk", 0.6), "stride": ("walk", 1.15),
     "tiptoe": ("walk", 0.6), "sneak": ("walk", 0.8), "continue": ("walk", 1.0),
     "step": ("walk", 1.0), "pace": ("walk", 1.0), "cross": ("walk", 1.0), "reach": ("walk", 1.0),

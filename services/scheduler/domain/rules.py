@@ -32,6 +32,7 @@ _PROTECT = [
     (re.compile(r"\b(a|little|short) while\b"), r"\1_while"),
     (re.compile(r"\ba_while\b"), "a_while"),
     (re.compile(r"\bnext to\b"), "next_to"),
+    (re.compile(r"\band a half\b"), "and_a_half"),
     (re.compile(r"\bin front of\b"), "in_front_of"),
     (re.compile(r"\b(\d+(?:\.\d+)?)-(second|minute|sec|min)s?\b"), r"\1 \2"),
     (re.compile(r"\bminus (?=\d)"), "-"),
@@ -187,6 +188,9 @@ class RulesParser:
             if tok in ("show", "shows", "showed", "showing") and ("way" in nxt or "direction" in nxt):
                 verbs.append(_Verb(i, "show", "action"))
                 continue
+            if tok in _RAISE_FORMS and "up" in tokens[i + 1 : i + 6]:
+                verbs.append(_Verb(i, "raise", "action"))  # "throws both arms up"
+                continue
             if tok in lx.NOT_VERBS or (i > 0 and tokens[i - 1] in ("the", "these", "those")):
                 continue  # "the steps", "the swings": nouns
             family = None
@@ -267,9 +271,13 @@ class RulesParser:
                 self._last_mentioned = last
             return [Step("action", action, style, place, duration, repeats=reps, source=source)]
         if verb.family == "wait":
+            place = None
+            for name, s, _ in mentions:
+                if self._prep_before(tokens, s, lo) in lx.ACTION_PLACE_PREPS:
+                    place = name
             if mentions:
                 self._last_mentioned = last
-            return [Step("wander", "walk", style, None, duration, fill=True, source=source)]
+            return [Step("wander", "walk", style, place, duration, fill=True, source=source)]
         return self._movement(tokens, lo, verb, hi, has_next, source, style, duration, mentions)
 
     def _movement(
@@ -408,6 +416,8 @@ class _NearMiss(Exception):
         self.warning = warning
 
 
+_RAISE_FORMS = {"throw", "throws", "threw", "throwing", "put", "puts", "putting", "hold", "holds",
+                "held", "holding", "stick", "sticks", "stuck"}
 _VAGUE_MOVES = {"go", "come", "get", "make", "move", "head", "proceed", "continue", "travel",
                 "cross", "reach", "visit", "approach", "return", "step", "climb"}
 _STOP = {"from", "through", "along", "and", "then", "while", "with", "as", "where", "again", "for", "in", "at", "until",
@@ -532,16 +542,16 @@ def _duration_at(span: list[str], j: int) -> tuple[float, int] | None:
                     value, k = lx.NUMBER_WORDS[a] + lx.NUMBER_WORDS[b], k + 1
     if value is None:
         return None
-    if k + 2 < n and span[k] == "and" and span[k + 1] == "a" and span[k + 2] == "half":
-        value, k = value + 0.5, k + 3
+    if k < n and span[k] == "and_a_half":
+        value, k = value + 0.5, k + 1
     if k < n and span[k] in ("more", "full", "whole", "long", "short"):
         k += 1
     if k >= n or span[k] not in lx.UNIT_SECONDS:
         return None
     unit = lx.UNIT_SECONDS[span[k]]
     k += 1
-    if k + 2 < n and span[k] == "and" and span[k + 1] == "a" and span[k + 2] == "half":
-        value, k = value + 0.5, k + 3
+    if k < n and span[k] == "and_a_half":
+        value, k = value + 0.5, k + 1
     return value * unit, k
 
 
