@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import functools
 import re
 from dataclasses import dataclass
 
@@ -15,6 +16,7 @@ _WORD = re.compile(r"[a-z0-9]+(?:'[a-z]+)?")
 NEAR_MISS_CUTOFF = 0.8  # difflib ratio at or above which a misspelt name is accepted (warned)
 
 
+@functools.lru_cache(maxsize=8192)
 def singular(word: str) -> str:
     """Crude English singular: benches -> bench, trees -> tree, stairs -> stair."""
     if len(word) > 4 and word.endswith("ies"):

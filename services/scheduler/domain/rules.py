@@ -394,8 +394,10 @@ class RulesParser:
         if value is None:
             # "a 10 second dance": a number right before a unit, anywhere
             for j in range(len(span) - 1):
+                if span[j][0] not in "-+0123456789":
+                    continue
                 got = _duration_at(span, j)
-                if got is not None and span[j][0] in "-+0123456789":
+                if got is not None:
                     value, phrase = got[0], " ".join(span[j : got[1]])
                     break
         if value is not None:
@@ -415,6 +417,10 @@ class _NearMiss(Exception):
         self.name = name
         self.warning = warning
 
+
+_VAGUE_BY_FIRST: dict[str, list[tuple[tuple[str, ...], float]]] = {}
+for _phrase, _secs in lx.VAGUE_DURATIONS.items():
+    _VAGUE_BY_FIRST.setdefault(_phrase[0], []).append((_phrase, _secs))
 
 _RAISE_FORMS = {"throw", "throws", "threw", "throwing", "put", "puts", "putting", "hold", "holds",
                 "held", "holding", "stick", "sticks", "stuck"}
@@ -511,7 +517,7 @@ def _duration_at(span: list[str], j: int) -> tuple[float, int] | None:
     n = len(span)
     if j >= n:
         return None
-    for phrase, secs in lx.VAGUE_DURATIONS.items():
+    for phrase, secs in _VAGUE_BY_FIRST.get(span[j], ()):
         if tuple(span[j : j + len(phrase)]) == phrase:
             return secs, j + len(phrase)
     # half a minute / half an hour
