@@ -1,9 +1,118 @@
-"""Commands of the retrieval part (registered into the `storymotion` CLI)."""
+"""Commands of the retrieval part: `storymotion train features`, `eval trajectory`,
+`bench retrieval`, `service retrieval`."""
 
 from __future__ import annotations
 
+import json
+import logging
+from pathlib import Path
+from typing import Annotated
+
 import typer
+
+log = logging.getLogger("storymotion.retrieval")
+
+
+def _open(db_dir: Path | None):  # noqa: ANN202
+    from motiondb.database import DatabaseError, open_database
+    from services.retrieval.settings import RetrievalSettings
+
+    settings = RetrievalSettings(**({"db_dir": db_dir} if db_dir else {}))
+    try:
+        return open_database(settings.db_dir), settings
+    except DatabaseError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(1) from None
+
+
+DbOption = Annotated[Path | None, typer.Option("--db", help="Database folder (else STORYMOTION_DB_DIR).")]
+JsonOption = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
 
 
 def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see storymotion.cli
-    """No commands yet."""
+    @groups.train.command("features")
+    def train_features(
+        db_dir: DbOption = None,
+        epochs: Annotated[int, typer.Option(help="Autoencoder epochs.")] = 6,
+        as_json: JsonOption = False,
+    ) -> None:
+        """Train the matching-feature autoencoder and rebuild the retrieval artifacts."""
+        import torch
+
+        from services.retrieval.domain.artifacts import build_artifacts
+        from services.retrieval.domain.text_index import load_text_model
+
+        db, settings = _open(db_dir)
+        torch.set_num_threads(settings.retrieval_threads)
+        manifest = build_artifacts(db, settings.artifacts_dir(), load_text_model(), epochs=epochs, retrain=True)
+        summary = {
+            "db_version": db.version,
+            "path": str(settings.artifacts_dir()),
+            "autoencoder": manifest["autoencoder"],
+            "valid_frames": manifest["valid_frames"],
+            "build_seconds": manifest["build_seconds"],
+        }
+        if as_json:
+            typer.echo(json.dumps(summary))
+        else:
+            last = manifest["autoencoder"]["epochs"][-1]
+            typer.echo(
+                f"features for database {db.version} at {summary['path']}: autoencoder validation MSE "
+                f"{last['validation_mse']:.4f} after {last['epoch']} epochs ({manifest['build_seconds']} s)"
+            )
+
+    @groups.eval.command("trajectory")
+    def eval_trajectory(
+        db_dir: DbOption = None,
+        starts: Annotated[int, typer.Option(help="Seeded start poses per path.")] = 50,
+        text: Annotated[str, typer.Option(help="Segment text of the locomotion plans.")] = "walk",
+        as_json: JsonOption = False,
+    ) -> None:
+        """Trajectory following (paper Sec. 4.1): wave, circle, square over 20 s."""
+        from services.retrieval.domain import load_matcher
+        from services.retrieval.domain.evaluation import evaluate_trajectories
+
+        db, settings = _open(db_dir)
+        result = evaluate_trajectories(load_matcher(db, settings), starts=starts, text=text)
+        if as_json:
+            typer.echo(json.dumps(result))
+            return
+        for name, r in result.items():
+            typer.echo(
+                f"{name:7s} trajectory error {r['trajectory_error_m']:.3f} m, "
+                f"physics error {r['physics_error_m']:.4f} m ({r['runs']} runs)"
+            )
+
+    @groups.bench.command("retrieval")
+    def bench_retrieval(
+        db_dir: DbOption = None,
+        queries: Annotated[int, typer.Option(help="Picks to time.")] = 400,
+        as_json: JsonOption = False,
+    ) -> None:
+        """One pick's latency over the full database: FAISS against brute-force numpy."""
+        from bench.bench_retrieval import run
+        from services.retrieval.domain import load_matcher
+
+        db, settings = _open(db_dir)
+        result = run(load_matcher(db, settings), queries=queries)
+        if as_json:
+            typer.echo(json.dumps(result))
+            return
+        typer.echo(
+            f"one pick: median {result['median_ms']} ms, p99 {result['p99_ms']} ms over {result['frames']} frames; "
+            f"brute force {result['bruteforce_median_ms']} ms ({result['speedup']}x)"
+        )
+
+    @groups.service.command("retrieval")
+    def service_retrieval(
+        host: Annotated[str | None, typer.Option(help="Bind address (else STORYMOTION_RETRIEVAL_HOST).")] = None,
+        port: Annotated[int | None, typer.Option(help="Port (else STORYMOTION_RETRIEVAL_PORT).")] = None,
+    ) -> None:
+        """Run the retrieval service over HTTP (ready once the indexes are loaded)."""
+        import uvicorn
+
+        from services.retrieval.app import create_app
+        from services.retrieval.settings import RetrievalSettings
+
+        settings = RetrievalSettings()
+        uvicorn.run(create_app(settings), host=host or settings.retrieval_host, port=port or settings.retrieval_port)

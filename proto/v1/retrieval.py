@@ -1,0 +1,80 @@
+"""Retrieval wire messages: clip picks matched to a plan, one by one.
+
+Conventions (motioncore): metres, Y up; the ground is (x, z); a facing angle is degrees about
++Y, 0 = +Z, 90 = +X; frames are at 30 fps. A pick names frames of a database clip by
+reference (proto.v1.ClipRef) together with the 2D ground alignment that places them where the
+animation needs them (motiondb.database.clip_ref_motion applies it).
+
+Stable contract (v1): fields may be added with defaults, never renamed or removed.
+"""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from proto.v1.common import ClipRef
+from proto.v1.plan import Plan
+
+
+class StartPose(BaseModel):
+    """The database pose the character is in at t = 0 (placed at the plan's start position)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    clip_id: int = Field(ge=0, description="Database clip the start pose comes from.")
+    frame: int = Field(ge=0, description="Frame within that clip (relative to the clip, 30 fps).")
+
+
+class Pick(BaseModel):
+    """One matched clip piece. Picks tile the plan: each starts where the previous one ended."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    segment_index: int = Field(ge=0, description="Index of the plan segment this pick belongs to.")
+    clip: ClipRef = Field(
+        description="Frames [start, stop) of a clip (30 fps) and the ground rotation (degrees "
+        "about +Y) and translation (x, z metres) that align them to the character."
+    )
+    output_start_frame: int = Field(
+        ge=0, description="Frame of the output animation (30 fps) where this pick's first frame plays."
+    )
+    caption: str = Field(description="The database caption the segment's text matched for this clip.")
+    similarity: float = Field(description="Cosine similarity between segment text and caption, [-1, 1].")
+    feature_cost: float = Field(
+        ge=0,
+        description="Weighted squared feature distance of the chosen frame to the query "
+        "(z-scored features, profile weights); lower is better, unitless.",
+    )
+    warnings: list[str] = Field(default_factory=list, description="Things a person should know.")
+
+    @property
+    def nframes(self) -> int:
+        return self.clip.stop - self.clip.start
+
+
+class MatchRequest(BaseModel):
+    """Body of POST /v1/match."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    plan: Plan = Field(description="The plan to match (proto.v1.plan.Plan).")
+    seed: int = Field(0, ge=0, description="Seed of the random choice among the best picks.")
+    start: StartPose | None = Field(None, description="Start pose; null = chosen by text and trajectory.")
+
+
+class Vocabulary(BaseModel):
+    """Body of GET /v1/vocabulary."""
+
+    db_version: str = Field(description="Content hash of the motion database.")
+    captions: list[str] = Field(description="Distinct clip captions, sorted.")
+
+
+class Readiness(BaseModel):
+    """Body of GET /readyz and /healthz."""
+
+    status: str = Field(description="'ok' when ready, 'loading' before the indexes are loaded.")
+    db_version: str | None = Field(None, description="Content hash of the loaded database.")
+    frames: int | None = Field(None, description="Frames in the feature index (30 fps).")
+
+
+__all__ = ["MatchRequest", "Pick", "Readiness", "StartPose", "Vocabulary"]

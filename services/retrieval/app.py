@@ -1,0 +1,184 @@
+"""The retrieval service over HTTP: a thin FastAPI layer over services.retrieval.domain.
+
+Routes:
+    POST /v1/match                   MatchRequest -> NDJSON stream of Pick, one per line,
+                                     each sent as soon as it is matched
+    GET  /v1/clips/{clip_id}/frames  frames of a clip reference, binary (proto.v1.frames)
+    GET  /v1/vocabulary              distinct captions
+    GET  /healthz                    the process is up
+    GET  /readyz                     200 once the indexes are loaded, 503 before
+Every 4xx/5xx body is the one error envelope {"error": {"type", "message", "field"}}.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Annotated
+
+import numpy as np
+from fastapi import Depends, FastAPI, Query, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse, Response, StreamingResponse
+from starlette.concurrency import run_in_threadpool
+
+from proto.v1.common import ErrorEnvelope
+from proto.v1.frames import FrameChunk, encode_frame_chunk
+from proto.v1.retrieval import MatchRequest, Readiness, Vocabulary
+from services.retrieval.domain import MotionMatcher, PlanError
+from services.retrieval.settings import RetrievalSettings
+
+log = logging.getLogger("storymotion.retrieval.app")
+ERRORS = {code: {"model": ErrorEnvelope} for code in (400, 404, 422, 503)}
+
+
+class ServiceError(Exception):
+    def __init__(self, status: int, type_: str, message: str, field: str | None = None):
+        super().__init__(message)
+        self.status, self.type, self.message, self.field = status, type_, message, field
+
+
+def _envelope(status: int, type_: str, message: str, field: str | None) -> JSONResponse:
+    return JSONResponse(status_code=status, content={"error": {"type": type_, "message": message, "field": field}})
+
+
+def get_matcher(request: Request) -> MotionMatcher:
+    matcher = getattr(request.app.state, "matcher", None)
+    if matcher is None:
+        error = getattr(request.app.state, "load_error", None)
+        raise ServiceError(
+            503, "not_ready", f"the retrieval index is {'not loaded: ' + error if error else 'still loading'}"
+        )
+    return matcher
+
+
+Matcher = Annotated[MotionMatcher, Depends(get_matcher)]
+
+
+def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher | None = None) -> FastAPI:
+    """The app; without `matcher` it opens the database and loads one in the background."""
+    settings = settings or RetrievalSettings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        app.state.matcher = matcher
+        app.state.load_error = None
+        if matcher is None:
+
+            def load() -> None:
+                try:
+                    from motiondb import open_database
+                    from services.retrieval.domain import load_matcher
+
+                    app.state.matcher = load_matcher(open_database(settings.db_dir), settings)
+                except Exception as exc:  # reported by /readyz
+                    log.exception("loading the retrieval index failed")
+                    app.state.load_error = str(exc)
+
+            threading.Thread(target=load, name="retrieval-load", daemon=True).start()
+        yield
+
+    app = FastAPI(title="StoryMotion retrieval", version="1", lifespan=lifespan, responses=ERRORS)
+
+    @app.exception_handler(ServiceError)
+    async def service_error(_: Request, exc: ServiceError) -> JSONResponse:
+        return _envelope(exc.status, exc.type, exc.message, exc.field)
+
+    @app.exception_handler(PlanError)
+    async def plan_error(_: Request, exc: PlanError) -> JSONResponse:
+        return _envelope(422, "validation_error", exc.message, exc.field)
+
+    @app.exception_handler(RequestValidationError)
+    async def validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
+        first = exc.errors()[0] if exc.errors() else {"loc": (), "msg": "invalid request"}
+        loc = [str(p) for p in first.get("loc", ()) if p not in ("body", "query", "path")]
+        field = ".".join(loc) or None
+        return _envelope(422, "validation_error", f"{field or 'request'}: {first.get('msg')}", field)
+
+    @app.get("/healthz", response_model=Readiness)
+    def healthz(request: Request) -> Readiness:
+        return Readiness(status="ok")
+
+    @app.get("/readyz", response_model=Readiness)
+    def readyz(request: Request) -> Response:
+        m = getattr(request.app.state, "matcher", None)
+        if m is None:
+            body = Readiness(status="loading")
+            return JSONResponse(status_code=503, content=body.model_dump())
+        body = Readiness(status="ok", db_version=m.db.version, frames=m.indexes["locomotion"].nvectors)
+        return JSONResponse(content=body.model_dump())
+
+    @app.get("/v1/vocabulary", response_model=Vocabulary)
+    def vocabulary(m: Matcher) -> Vocabulary:
+        return Vocabulary(db_version=m.db.version, captions=m.vocabulary())
+
+    @app.post(
+        "/v1/match",
+        response_class=StreamingResponse,
+        responses={200: {"content": {"application/x-ndjson": {}}, "description": "One Pick per line."}},
+    )
+    async def match(body: MatchRequest, request: Request, m: Matcher) -> StreamingResponse:
+        picks = m.match_plan(body.plan, seed=body.seed, start=body.start)  # validates; PlanError -> 422
+
+        async def lines() -> AsyncIterator[bytes]:
+            while True:
+                if await request.is_disconnected():
+                    picks.close()
+                    return
+                pick = await run_in_threadpool(next, picks, None)
+                if pick is None:
+                    return
+                yield (pick.model_dump_json() + "\n").encode()
+
+        return StreamingResponse(lines(), media_type="application/x-ndjson")
+
+    @app.get(
+        "/v1/clips/{clip_id}/frames",
+        response_class=Response,
+        responses={200: {"content": {"application/octet-stream": {}}, "description": "proto.v1.frames chunk."}},
+    )
+    def clip_frames(
+        clip_id: int,
+        m: Matcher,
+        start: Annotated[int, Query(ge=0, description="First frame, relative to the clip.")] = 0,
+        stop: Annotated[int | None, Query(gt=0, description="One past the last frame; default: clip end.")] = None,
+        rotation_deg: Annotated[float, Query(allow_inf_nan=False, description="Ground rotation, degrees.")] = 0.0,
+        tx: Annotated[float, Query(allow_inf_nan=False, description="Ground translation x, metres.")] = 0.0,
+        tz: Annotated[float, Query(allow_inf_nan=False, description="Ground translation z, metres.")] = 0.0,
+    ) -> Response:
+        from motiondb.database import clip_ref_motion
+
+        if not 0 <= clip_id < m.db.nclips:
+            raise ServiceError(
+                404, "not_found", f"unknown clip id {clip_id}; the database holds clips 0..{m.db.nclips - 1}", "clip_id"
+            )
+        nframes = m.db.clips[clip_id].nframes
+        stop = nframes if stop is None else stop
+        if not start < stop <= nframes:
+            raise ServiceError(
+                422,
+                "validation_error",
+                f"frame range [{start}, {stop}) outside clip {clip_id} of {nframes} frames",
+                "stop" if stop > nframes else "start",
+            )
+        motion = clip_ref_motion(m.db, clip_id, start, stop, rotation_deg, (tx, tz))
+        chunk = FrameChunk(
+            0,
+            m.db.fps,
+            motion.root_positions.astype(np.float32),
+            motion.rotations.astype(np.float32),
+            np.zeros(stop - start, dtype=np.int32),
+        )
+        return Response(
+            encode_frame_chunk(chunk),
+            media_type="application/octet-stream",
+            headers={
+                "X-Db-Version": m.db.version,
+                "X-Clip": json.dumps({"clip_id": clip_id, "start": start, "stop": stop}),
+            },
+        )
+
+    return app

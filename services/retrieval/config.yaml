@@ -1,0 +1,46 @@
+# Retrieval tuning: weight profiles and matcher parameters (loaded by services.retrieval.domain.config).
+# Weights multiply each feature group's z-scored squared distance (group layout: features.py).
+# A change here takes effect at the next start-up; the FAISS indexes are rebuilt from the
+# saved features with these weights (the weights in use are recorded in the manifest).
+
+profiles:
+  # Locomotion: follow the trajectory first, keep the feet coherent.
+  locomotion:
+    lower: 1.0
+    trajectory: 4.0
+    upper: 0.3
+    learned: 0.3
+  # Actions: pose and motion style first (semantics come from the text stage), position last.
+  action:
+    lower: 1.0
+    trajectory: 0.1
+    upper: 1.0
+    learned: 1.0
+
+text:
+  top_k1: 200              # candidate clips from the text stage (ties with the K1-th kept) ...
+  margin: 0.35             # ... and every clip within this similarity of the best (captions repeat a lot)
+  max_candidates: 800
+  min_similarity: 0.5      # below: warn "no clip matches ..." and use the fallback text
+  fallback_text:
+    locomotion: walk       # a locomotion segment with no good match walks
+    action: null           # null = keep the nearest captions' clips (the warning says which)
+  cache_size: 4096         # query embeddings and candidate sets kept per text
+
+outliers:
+  # A candidate clip is rejected when its descriptor (mean z-scored pose features over the
+  # clip) lies further from the candidates' median descriptor than
+  #   median(distance) + mad_threshold * 1.4826 * MAD(distance);
+  # only when at least min_candidates remain.
+  mad_threshold: 3.5
+  min_candidates: 8
+
+matching:
+  top_k2: 32               # frames returned by the feature search
+  choose_among: 3          # seeded random choice among the best distinct clips ...
+  cost_tolerance: 0.25     # ... whose cost is within (1 + tolerance) * best cost
+  step_frames: 15          # locomotion pick length (0.5 s); the last pick of a segment is shorter
+  action_start_window: 20  # action picks start in the first frames of a clip (a whole gesture)
+  min_action_frames: 30    # an action pick plays at least this many frames when the segment allows
+  correction_horizon: 30   # frames over which drift from the plan is corrected (dynamic target)
+  index_stride: 2          # index every 2nd frame of a clip (matching at 15 Hz halves the search)

@@ -1,0 +1,71 @@
+"""Retrieval domain: text-based motion matching over FAISS (paper Sec. 3.2).
+
+The API other parts call in-process:
+    matcher = load_matcher(db, settings)                 # loads (or builds once) every index
+    for pick in matcher.match_plan(plan, seed=0, start=None): ...   # proto.v1.retrieval.Pick
+    matcher.vocabulary()                                 # distinct captions
+Heavy objects (text model, FAISS indexes, features) live in the matcher; no module globals.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+from services.retrieval.domain.artifacts import ArtifactError, FeatureStore, load_artifacts
+from services.retrieval.domain.config import RetrievalConfig, load_config
+from services.retrieval.domain.matcher import CharacterState, MotionMatcher
+from services.retrieval.domain.plan_track import PlanError
+from services.retrieval.domain.text_index import TextIndex, distinct_captions, load_text_model
+
+log = logging.getLogger("storymotion.retrieval")
+
+
+def load_matcher(db, settings) -> MotionMatcher:  # noqa: ANN001 - MotionDatabase, RetrievalSettings
+    """The matcher for this database: text model, caption index, features, FAISS indexes."""
+    import faiss
+    import torch
+
+    t0 = time.perf_counter()
+    torch.set_num_threads(settings.retrieval_threads)
+    faiss.omp_set_num_threads(settings.retrieval_threads)
+    config = load_config(settings.retrieval_config)
+    model = load_text_model()
+    store = load_artifacts(
+        db,
+        settings.artifacts_dir(),
+        model,
+        build_if_missing=settings.retrieval_build_if_missing,
+        epochs=settings.retrieval_ae_epochs,
+    )
+    captions, pair_caption, pair_clip = distinct_captions(db.clips)
+    if captions != store.captions:
+        raise ArtifactError("caption table of the artifacts differs from the database; rebuild them")
+    text_index = TextIndex(
+        model, captions, store.caption_embeddings, pair_caption, pair_clip, db.nclips, cache_size=config.text.cache_size
+    )
+    matcher = MotionMatcher(
+        db,
+        store,
+        text_index,
+        config,
+        max_text_chars=settings.retrieval_max_text_chars,
+        max_plan_s=settings.retrieval_max_plan_s,
+    )
+    log.info(
+        "retrieval ready in %.1f s (%d frames indexed)",
+        time.perf_counter() - t0,
+        matcher.indexes["locomotion"].nvectors,
+    )
+    return matcher
+
+
+__all__ = [
+    "ArtifactError",
+    "CharacterState",
+    "FeatureStore",
+    "MotionMatcher",
+    "PlanError",
+    "RetrievalConfig",
+    "load_matcher",
+]

@@ -1,0 +1,153 @@
+"""Derived artifacts of the retrieval service, built once per database version.
+
+<db_dir>/retrieval/ (or RetrievalSettings.retrieval_artifacts):
+    manifest.json              db_version, artifact format, feature layout, normalisation
+                               summary, autoencoder training report
+    captions.json              distinct captions (sorted)
+    caption_embeddings.npy     (C, 384) float32 unit vectors, row i = captions[i]
+    features.npy               (N, NFEATURES) float32 raw features (features.py layout)
+    valid.npy                  (N,) bool: frame may start a pick
+    character.npy              (N, 3) float32: origin x, origin z (metres), facing (degrees)
+    normalisation.npz          mean (D,), scale (D,) float32
+    autoencoder.pt             learned-feature checkpoint (autoencoder.py), with db_version
+Everything is rebuilt when the manifest's db_version or format differs from the database's.
+Loading is a few memory-mapped .npy reads.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from services.retrieval.domain.autoencoder import encode_all, load_checkpoint, train_autoencoder
+from services.retrieval.domain.features import (
+    LAYOUT,
+    LEARNED_COLUMNS,
+    NFEATURES,
+    character_frames,
+    handcrafted_features,
+    normalisation,
+)
+from services.retrieval.domain.text_index import distinct_captions, encode_texts
+
+log = logging.getLogger("storymotion.retrieval.artifacts")
+
+FORMAT = 1
+
+
+class ArtifactError(RuntimeError):
+    """Artifacts are missing or stale and may not be built here."""
+
+
+@dataclass(frozen=True)
+class FeatureStore:
+    """The loaded artifacts (arrays may be memory-mapped, read-only)."""
+
+    path: Path
+    db_version: str
+    captions: list[str]
+    caption_embeddings: np.ndarray  # (C, 384)
+    features: np.ndarray  # (N, D) raw
+    valid: np.ndarray  # (N,) bool
+    origin: np.ndarray  # (N, 2) metres
+    facing: np.ndarray  # (N,) degrees
+    mean: np.ndarray  # (D,)
+    scale: np.ndarray  # (D,)
+    manifest: dict
+
+
+def _manifest_ok(path: Path, db_version: str) -> bool:
+    file = path / "manifest.json"
+    if not file.exists():
+        return False
+    manifest = json.loads(file.read_text())
+    return (
+        manifest.get("db_version") == db_version
+        and manifest.get("format") == FORMAT
+        and manifest.get("nfeatures") == NFEATURES
+    )
+
+
+def train_features(db, path: Path, *, epochs: int = 6, seed: int = 0) -> dict:  # noqa: ANN001
+    """Train the autoencoder and save autoencoder.pt; returns the training report."""
+    import torch
+
+    path.mkdir(parents=True, exist_ok=True)
+    origin, facing = character_frames(db)
+    checkpoint, report = train_autoencoder(db, origin, facing, epochs=epochs, seed=seed)
+    torch.save(checkpoint, path / "autoencoder.pt")
+    (path / "autoencoder.json").write_text(json.dumps({"db_version": db.version, **report}, indent=1))
+    return report
+
+
+def build_artifacts(db, path: Path, text_model, *, epochs: int = 6, retrain: bool = False) -> dict:  # noqa: ANN001
+    """Compute and save every artifact for this database; returns the manifest."""
+    t0 = time.perf_counter()
+    path.mkdir(parents=True, exist_ok=True)
+    captions, _, _ = distinct_captions(db.clips)
+    (path / "captions.json").write_text(json.dumps(captions, indent=0))
+    np.save(path / "caption_embeddings.npy", encode_texts(text_model, captions))
+    log.info("embedded %d captions (%.1f s)", len(captions), time.perf_counter() - t0)
+
+    origin, facing = character_frames(db)
+    features, valid = handcrafted_features(db, origin, facing)
+    ckpt_file = path / "autoencoder.pt"
+    checkpoint = load_checkpoint(ckpt_file) if ckpt_file.exists() else None
+    if retrain or checkpoint is None or checkpoint.get("db_version") != db.version:
+        log.info("training the feature autoencoder (%d epochs)", epochs)
+        train_features(db, path, epochs=epochs)
+        checkpoint = load_checkpoint(ckpt_file)
+    features[:, LEARNED_COLUMNS] = encode_all(db, origin, facing, checkpoint)
+    mean, scale = normalisation(features, valid)
+    np.save(path / "features.npy", features)
+    np.save(path / "valid.npy", valid)
+    np.save(path / "character.npy", np.concatenate([origin, facing[:, None]], axis=1).astype(np.float32))
+    np.savez(path / "normalisation.npz", mean=mean, scale=scale)
+    ae_report_file = path / "autoencoder.json"
+    manifest = {
+        "format": FORMAT,
+        "db_version": db.version,
+        "nfeatures": NFEATURES,
+        "layout": [{"name": f.name, "group": f.group, "size": f.size} for f in LAYOUT],
+        "frames": int(db.nframes),
+        "valid_frames": int(valid.sum()),
+        "captions": len(captions),
+        "autoencoder": json.loads(ae_report_file.read_text()) if ae_report_file.exists() else None,
+        "build_seconds": round(time.perf_counter() - t0, 1),
+    }
+    (path / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    log.info("retrieval artifacts built in %.1f s at %s", time.perf_counter() - t0, path)
+    return manifest
+
+
+def load_artifacts(db, path: Path, text_model, *, build_if_missing: bool = True, epochs: int = 6) -> FeatureStore:  # noqa: ANN001
+    """Open the artifacts for this database version, building them first when stale."""
+    path = Path(path)
+    if not _manifest_ok(path, db.version):
+        if not build_if_missing:
+            raise ArtifactError(
+                f"retrieval artifacts at {path} are missing or not for database {db.version} "
+                "(run `storymotion train features`)"
+            )
+        build_artifacts(db, path, text_model, epochs=epochs)
+    manifest = json.loads((path / "manifest.json").read_text())
+    character = np.load(path / "character.npy")
+    norm = np.load(path / "normalisation.npz")
+    return FeatureStore(
+        path=path,
+        db_version=db.version,
+        captions=json.loads((path / "captions.json").read_text()),
+        caption_embeddings=np.load(path / "caption_embeddings.npy"),
+        features=np.load(path / "features.npy", mmap_mode="r"),
+        valid=np.load(path / "valid.npy"),
+        origin=character[:, :2].astype(np.float64),
+        facing=character[:, 2].astype(np.float64),
+        mean=norm["mean"],
+        scale=norm["scale"],
+        manifest=manifest,
+    )

@@ -1,0 +1,61 @@
+"""The retrieval configuration file (weight profiles and matcher parameters), typed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field
+
+from services.retrieval.domain.features import GROUPS
+
+
+class TextConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    top_k1: int = Field(gt=0)
+    max_candidates: int = Field(gt=0)
+    margin: float = Field(ge=0)
+    min_similarity: float
+    fallback_text: dict[str, str | None]
+    cache_size: int = Field(gt=0)
+
+
+class OutlierConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    mad_threshold: float = Field(gt=0)
+    min_candidates: int = Field(ge=1)
+
+
+class MatchingConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    top_k2: int = Field(gt=0)
+    choose_among: int = Field(gt=0)
+    cost_tolerance: float = Field(ge=0)
+    step_frames: int = Field(gt=0, le=30)
+    action_start_window: int = Field(gt=0)
+    min_action_frames: int = Field(gt=0)
+    correction_horizon: int = Field(gt=0)
+    index_stride: int = Field(gt=0)
+
+
+class RetrievalConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    profiles: dict[str, dict[str, float]]
+    text: TextConfig
+    outliers: OutlierConfig
+    matching: MatchingConfig
+
+    def model_post_init(self, __context) -> None:  # noqa: ANN001
+        for name in ("locomotion", "action"):
+            if name not in self.profiles:
+                raise ValueError(f"profiles.{name} missing from the retrieval config")
+        for name, weights in self.profiles.items():
+            unknown = set(weights) - set(GROUPS)
+            if unknown or set(weights) != set(GROUPS):
+                raise ValueError(f"profiles.{name} must give exactly the groups {GROUPS}, got {sorted(weights)}")
+            if any(w < 0 for w in weights.values()):
+                raise ValueError(f"profiles.{name}: weights must be >= 0")
+
+
+def load_config(path: Path) -> RetrievalConfig:
+    return RetrievalConfig.model_validate(yaml.safe_load(Path(path).read_text()))

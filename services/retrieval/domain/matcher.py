@@ -1,0 +1,303 @@
+"""The autoregressive matcher (paper Sec. 3.2): text candidates, then motion matching.
+
+For each step of a plan segment:
+1. Text stage (cached per text and kind): the top-K1 clips by caption similarity, minus
+   outliers (`remove_outliers`), minus clips with no frame that may start a pick of this kind.
+   A best similarity below text.min_similarity gives a warning and the fallback text.
+2. Query: the pose features of the frame that would play next (the continuation of the
+   previous pick, or the start pose), with the trajectory group replaced by the plan's target
+   at +10/+20/+30 frames in the character's current space. Dynamic target: the drift d =
+   (character - plan) at the current frame is carried into the target with weight
+   max(0, 1 - k / correction_horizon), so the query steers back onto the plan instead of
+   following a copy of it shifted by the accumulated error.
+3. Feature search over the candidates' frames (search.FeatureIndex, the kind's weight
+   profile), top-K2; the best frame per clip; a seeded random choice among the `choose_among`
+   best whose cost is within (1 + cost_tolerance) of the best.
+4. Alignment: the chosen frame's character (root on the ground, facing) is moved onto the
+   current character by a ground rotation + translation; the frame after the pick becomes
+   the next query's pose.
+Locomotion steps are `step_frames` long (the last of a segment 0.5 to 1.5 steps); an action
+step starts within the first `action_start_window` frames of a clip and plays on to its end.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import OrderedDict
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from motioncore.character import ground_transform_between, rotate_ground, wrap_angle_deg
+from proto.v1.common import ClipRef
+from proto.v1.retrieval import Pick, StartPose
+from services.retrieval.domain.artifacts import FeatureStore
+from services.retrieval.domain.config import RetrievalConfig
+from services.retrieval.domain.features import (
+    GROUPS,
+    TRAJECTORY_COLUMNS,
+    TRAJECTORY_OFFSETS,
+    column_weights,
+    group_columns,
+    trajectory_features,
+)
+from services.retrieval.domain.plan_track import PlanError, PlanTrack, plan_track
+from services.retrieval.domain.search import FeatureIndex, bruteforce_search
+from services.retrieval.domain.text_index import TextIndex
+
+log = logging.getLogger("storymotion.retrieval.matcher")
+
+KINDS = ("locomotion", "action")
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """The text stage's result for one (text, kind)."""
+
+    text: str  # the text actually matched (the fallback when the segment's text matched nothing)
+    clip_ids: np.ndarray  # (K,) int64, after outlier removal
+    similarities: np.ndarray  # (K,)
+    captions: list[str]
+    rejected_outliers: int
+    warnings: list[str] = field(default_factory=list)
+
+    def lookup(self, clip_id: int) -> tuple[float, str]:
+        at = int(np.flatnonzero(self.clip_ids == clip_id)[0])
+        return float(self.similarities[at]), self.captions[at]
+
+
+@dataclass
+class CharacterState:
+    position: np.ndarray  # (2,) ground, metres
+    facing: float  # degrees
+    next_frame: int | None  # database frame whose pose should come next; None = unconstrained
+
+
+def remove_outliers(descriptors: np.ndarray, mad_threshold: float, min_candidates: int) -> np.ndarray:
+    """Keep mask (K,) for candidate descriptors (K, D): reject those whose distance to the
+    median descriptor exceeds median + mad_threshold * 1.4826 * MAD of the distances (a robust
+    z-score > mad_threshold), unless fewer than min_candidates would remain."""
+    k = len(descriptors)
+    if k < max(min_candidates, 3):
+        return np.ones(k, dtype=bool)
+    centre = np.median(descriptors, axis=0)
+    dist = np.linalg.norm(descriptors - centre[None, :], axis=1)
+    med = np.median(dist)
+    mad = np.median(np.abs(dist - med))
+    keep = dist <= med + mad_threshold * 1.4826 * max(mad, 1e-9)
+    return keep if keep.sum() >= min_candidates else np.ones(k, dtype=bool)
+
+
+class MotionMatcher:
+    def __init__(
+        self,
+        db,
+        store: FeatureStore,
+        text_index: TextIndex,
+        config: RetrievalConfig,
+        *,  # noqa: ANN001
+        max_text_chars: int = 200,
+        max_plan_s: float = 3600.0,
+    ):
+        self.db = db
+        self.store = store
+        self.text = text_index
+        self.config = config
+        self.max_text_chars = max_text_chars
+        self.max_plan_s = max_plan_s
+        self.clip_start = np.array([c.start for c in db.clips], dtype=np.int64)
+        self.clip_stop = np.array([c.stop for c in db.clips], dtype=np.int64)
+        features = np.asarray(store.features, dtype=np.float32)
+        self.normalised = ((features - store.mean[None, :]) / store.scale[None, :]).astype(np.float32)  # (N, D)
+        frame_in_clip = np.arange(db.nframes) - self.clip_start[db.frame_clip]
+        on_stride = frame_in_clip % config.matching.index_stride == 0
+        self.allowed = {
+            "locomotion": store.valid & on_stride,
+            "action": store.valid & on_stride & (frame_in_clip < config.matching.action_start_window),
+        }
+        self.weights = {kind: column_weights(config.profiles[kind]) for kind in KINDS}
+        self.indexes = {}
+        for kind in KINDS:
+            frames = np.flatnonzero(self.allowed[kind])
+            self.indexes[kind] = FeatureIndex(
+                self.normalised[frames] * self.weights[kind][None, :], frames, db.frame_clip, db.nclips
+            )
+        # clip descriptors for outlier removal: mean z-scored features over the clip's frames
+        sums = np.add.reduceat(self.normalised.astype(np.float64), self.clip_start, axis=0)
+        self.descriptors = sums / np.maximum(self.clip_stop - self.clip_start, 1)[:, None]
+        self._candidates: OrderedDict[tuple[str, str], Candidates] = OrderedDict()
+
+    # ---------------------------------------------------------------------------------- text
+    def vocabulary(self) -> list[str]:
+        """Distinct database captions, sorted."""
+        return list(self.store.captions)
+
+    def candidates(self, text: str, kind: str) -> Candidates:
+        key = (text, kind)
+        hit = self._candidates.get(key)
+        if hit is not None:
+            self._candidates.move_to_end(key)
+            return hit
+        result = self._text_stage(text, kind)
+        self._candidates[key] = result
+        if len(self._candidates) > self.config.text.cache_size:
+            self._candidates.popitem(last=False)
+        return result
+
+    def _text_stage(self, text: str, kind: str) -> Candidates:
+        cfg = self.config.text
+        index = self.indexes[kind]
+        matches = self.text.rank_clips(text, cfg.top_k1, cfg.max_candidates, cfg.margin)
+        warnings: list[str] = []
+        best = float(matches.similarities[0]) if len(matches.clip_ids) else -1.0
+        if best < cfg.min_similarity:
+            fallback = cfg.fallback_text.get(kind)
+            nearest = matches.captions[0] if matches.captions else "nothing"
+            if fallback and fallback != text:
+                warnings.append(
+                    f"no clip matches {text!r}; nearest: {nearest!r} at {best:.2f}; using {fallback!r} instead"
+                )
+                matches = self.text.rank_clips(fallback, cfg.top_k1, cfg.max_candidates, cfg.margin)
+                text = fallback
+            else:
+                warnings.append(
+                    f"no clip matches {text!r}; nearest: {nearest!r} at {best:.2f}; using the nearest clips"
+                )
+        usable = index.has_frames(matches.clip_ids)
+        if not usable.any():  # only clips too short to start a pick: widen to the closest usable ones
+            wide = self.text.rank_clips(text, self.db.nclips, self.db.nclips)
+            usable_wide = index.has_frames(wide.clip_ids)
+            matches, usable = wide, usable_wide & (np.cumsum(usable_wide) <= cfg.top_k1)
+            warnings.append(
+                f"the clips matching {text!r} are too short for a {kind} pick; using the nearest longer ones"
+            )
+        ids, sims = matches.clip_ids[usable], matches.similarities[usable]
+        caps = [c for c, u in zip(matches.captions, usable, strict=True) if u]
+        keep = remove_outliers(
+            self.descriptors[ids], self.config.outliers.mad_threshold, self.config.outliers.min_candidates
+        )
+        return Candidates(
+            text, ids[keep], sims[keep], [c for c, k in zip(caps, keep, strict=True) if k], int((~keep).sum()), warnings
+        )
+
+    # ------------------------------------------------------------------------------ matching
+    def query(self, state: CharacterState, track: PlanTrack, frame: int) -> np.ndarray:
+        """Normalised query (D,) for a pick starting at output frame `frame`."""
+        if state.next_frame is not None:
+            q = self.normalised[state.next_frame].copy()
+        else:
+            q = np.zeros(self.normalised.shape[1], dtype=np.float32)
+        horizon = self.config.matching.correction_horizon
+        drift = state.position - track.position(frame)
+        future_pos = np.stack(
+            [track.position(frame + k) + drift * max(0.0, 1.0 - k / horizon) for k in TRAJECTORY_OFFSETS]
+        )
+        future_facing = np.array([track.facing_at(frame + k) for k in TRAJECTORY_OFFSETS])
+        traj = trajectory_features(
+            state.position[None, :], np.array([state.facing]), future_pos[None], future_facing[None]
+        )[0]
+        cols = TRAJECTORY_COLUMNS
+        q[cols] = (traj - self.store.mean[cols]) / self.store.scale[cols]
+        return q
+
+    def search(
+        self, q: np.ndarray, kind: str, clip_ids: np.ndarray, *, pose: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(costs, frames) best first. Without pose (no start pose) only trajectory counts."""
+        k2 = self.config.matching.top_k2
+        if pose:
+            return self.indexes[kind].search(q * self.weights[kind], clip_ids, k2)
+        weights = np.zeros_like(self.weights[kind])
+        weights[group_columns("trajectory")] = self.weights[kind][group_columns("trajectory")] ** 2
+        allowed = self.allowed[kind] & np.isin(self.db.frame_clip, clip_ids)
+        return bruteforce_search(self.normalised, weights, q, allowed, k2)
+
+    def choose(self, costs: np.ndarray, frames: np.ndarray, rng: np.random.Generator) -> tuple[float, int]:
+        cfg = self.config.matching
+        clips = self.db.frame_clip[frames]
+        _, first = np.unique(clips, return_index=True)
+        first = np.sort(first)  # best frame of each clip, best first
+        best = float(costs[first[0]])
+        close = [i for i in first[: cfg.choose_among] if costs[i] <= best * (1 + cfg.cost_tolerance) + 1e-6]
+        at = close[int(rng.integers(len(close)))]
+        return float(costs[at]), int(frames[at])
+
+    def _start_state(self, plan, track: PlanTrack, start: StartPose | None) -> CharacterState:  # noqa: ANN001
+        position = np.asarray(getattr(plan, "start_position", None) or track.position(0), dtype=float)
+        facing = getattr(plan, "start_facing", None)
+        facing = track.facing_at(0) if facing is None else float(facing)
+        if start is None:
+            return CharacterState(position, facing, None)
+        if not 0 <= start.clip_id < self.db.nclips:
+            raise PlanError(
+                "start.clip_id", f"unknown clip id {start.clip_id}; the database holds clips 0..{self.db.nclips - 1}"
+            )
+        info = self.db.clips[start.clip_id]
+        if not 0 <= start.frame < info.nframes:
+            raise PlanError(
+                "start.frame", f"start.frame {start.frame} outside clip {start.clip_id} of {info.nframes} frames"
+            )
+        return CharacterState(position, facing, info.start + start.frame)
+
+    def match_plan(self, plan, *, seed: int = 0, start: StartPose | None = None) -> Iterator[Pick]:  # noqa: ANN001
+        """Validate the plan (PlanError naming the field, raised here, before any pick) and
+        return a generator of picks, each yielded as soon as it is made."""
+        track = plan_track(plan, max_text_chars=self.max_text_chars, max_duration_s=self.max_plan_s)
+        state = self._start_state(plan, track, start)
+        return self._picks(track, state, np.random.default_rng(seed))
+
+    def _picks(self, track: PlanTrack, state: CharacterState, rng: np.random.Generator) -> Iterator[Pick]:
+        cfg = self.config.matching
+        for seg in track.segments:
+            cands = self.candidates(seg.text, seg.kind)
+            seg_warnings = list(cands.warnings)
+            frame = seg.first
+            while frame < seg.stop:
+                remaining = seg.stop - frame
+                q = self.query(state, track, frame)
+                costs, frames = self.search(q, seg.kind, cands.clip_ids, pose=state.next_frame is not None)
+                cost, chosen = self.choose(costs, frames, rng)
+                clip_id = int(self.db.frame_clip[chosen])
+                clip_stop = int(self.clip_stop[clip_id])
+                if seg.kind == "locomotion":
+                    step = cfg.step_frames
+                    n = remaining if remaining <= step + step // 2 and remaining <= TRAJECTORY_OFFSETS[-1] else step
+                else:
+                    n = min(remaining, clip_stop - 1 - chosen)
+                rotation, translation = ground_transform_between(
+                    self.store.origin[chosen], float(self.store.facing[chosen]), state.position, state.facing
+                )
+                local = chosen - int(self.clip_start[clip_id])
+                similarity, caption = cands.lookup(clip_id)
+                yield Pick(
+                    segment_index=seg.index,
+                    clip=ClipRef(
+                        db_version=self.db.version,
+                        clip_id=clip_id,
+                        start=local,
+                        stop=local + n,
+                        rotation_deg=float(rotation),
+                        translation_m=(float(translation[0]), float(translation[1])),
+                    ),
+                    output_start_frame=frame,
+                    caption=caption,
+                    similarity=similarity,
+                    feature_cost=max(cost, 0.0),
+                    warnings=seg_warnings,
+                )
+                seg_warnings = []
+                after = chosen + n  # < clip_stop: valid frames keep 30 frames of future
+                state = CharacterState(
+                    rotate_ground(self.store.origin[after], rotation) + translation,
+                    float(wrap_angle_deg(self.store.facing[after] + rotation)),
+                    int(after),
+                )
+                frame += n
+
+
+def profile_summary(config: RetrievalConfig) -> dict:
+    return {kind: {g: config.profiles[kind][g] for g in GROUPS} for kind in KINDS}
+
+
+__all__ = ["CharacterState", "MotionMatcher", "PlanError", "remove_outliers"]

@@ -1,0 +1,142 @@
+"""A plan resampled per output frame (30 fps): target position and facing, and plan checks.
+
+Reads any object shaped like proto.v1.plan.Plan (duck typing: fps, duration_s, segments with
+text, kind, start_s, end_s, path, facing; optional start_position / start_facing). Segment
+boundaries are rounded to output frames: segment s covers [round(start_s * 30), round(end_s
+* 30)). A locomotion path sampled at plan.fps is interpolated linearly in time; an action
+stands at path[0]. Facings are interpolated as unit vectors; a missing facing list is taken
+from the path's tangent.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from motioncore.character import angle_to_direction, direction_to_angle_deg
+
+FPS = 30.0
+
+
+class PlanError(ValueError):
+    """Bad input; `field` is the dotted path of the offending value."""
+
+    def __init__(self, field: str, message: str):
+        super().__init__(message)
+        self.field = field
+        self.message = message
+
+
+@dataclass(frozen=True)
+class SegmentFrames:
+    index: int
+    text: str
+    kind: str
+    first: int  # first output frame
+    stop: int  # one past the last output frame
+
+
+@dataclass(frozen=True)
+class PlanTrack:
+    nframes: int  # round(duration_s * 30)
+    positions: np.ndarray  # (nframes + 1, 2) target ground position per output frame, metres
+    facing: np.ndarray  # (nframes + 1,) target facing per output frame, degrees
+    segments: list[SegmentFrames]
+
+    def position(self, frame: int) -> np.ndarray:
+        return self.positions[min(max(frame, 0), self.nframes)]
+
+    def facing_at(self, frame: int) -> float:
+        return float(self.facing[min(max(frame, 0), self.nframes)])
+
+
+def _finite(values, field: str) -> np.ndarray:  # noqa: ANN001
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise PlanError(field, f"{field} must be numbers") from None
+    if not np.all(np.isfinite(arr)):
+        raise PlanError(field, f"{field} contains NaN or infinite values")
+    return arr
+
+
+def _tangent_facing(path: np.ndarray, default: float) -> np.ndarray:
+    if len(path) < 2:
+        return np.full(len(path), default)
+    d = np.gradient(path, axis=0)
+    moving = np.linalg.norm(d, axis=1) > 1e-9
+    angles = np.where(moving, direction_to_angle_deg(d), np.nan)
+    # hold the last known heading where the path stands still
+    out = np.empty(len(path))
+    last = default
+    for i, a in enumerate(angles):
+        last = a if not math.isnan(a) else last
+        out[i] = last
+    return out
+
+
+def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.0) -> PlanTrack:  # noqa: ANN001
+    """Validate a plan and resample it per output frame (PlanError naming the field)."""
+    fps = float(getattr(plan, "fps", FPS) or FPS)
+    duration = _finite(plan.duration_s, "plan.duration_s")
+    if not duration > 0:
+        raise PlanError("plan.duration_s", f"plan.duration_s must be > 0, got {float(duration)}")
+    if duration > max_duration_s:
+        raise PlanError("plan.duration_s", f"plan.duration_s {float(duration)} exceeds the limit of {max_duration_s} s")
+    nframes = int(round(float(duration) * FPS))
+    segments = list(plan.segments)
+    if not segments:
+        raise PlanError("plan.segments", "plan.segments is empty")
+    positions = np.zeros((nframes + 1, 2))
+    facing_vec = np.zeros((nframes + 1, 2))
+    out: list[SegmentFrames] = []
+    expected_first = 0
+    for i, seg in enumerate(segments):
+        field = f"plan.segments[{i}]"
+        text = (seg.text or "").strip()
+        if not text:
+            raise PlanError(f"{field}.text", f"{field}.text is empty")
+        if len(text) > max_text_chars:
+            raise PlanError(f"{field}.text", f"{field}.text has {len(text)} characters; the limit is {max_text_chars}")
+        if seg.kind not in ("locomotion", "action"):
+            raise PlanError(f"{field}.kind", f"{field}.kind must be 'locomotion' or 'action', got {seg.kind!r}")
+        start_s = float(_finite(seg.start_s, f"{field}.start_s"))
+        end_s = float(_finite(seg.end_s, f"{field}.end_s"))
+        if not end_s > start_s:
+            raise PlanError(f"{field}.end_s", f"{field} has a zero or negative duration ({start_s} to {end_s} s)")
+        first, stop = int(round(start_s * FPS)), int(round(end_s * FPS))
+        if first != expected_first:
+            raise PlanError(
+                f"{field}.start_s",
+                f"{field}.start_s is {start_s} s but the previous segment ends at {expected_first / FPS} s",
+            )
+        if stop <= first:
+            raise PlanError(f"{field}.end_s", f"{field} is shorter than one frame at 30 fps")
+        path = _finite(seg.path, f"{field}.path")
+        if path.ndim != 2 or path.shape[1] != 2 or len(path) == 0:
+            raise PlanError(f"{field}.path", f"{field}.path must be a non-empty list of [x, z] points")
+        facing = getattr(seg, "facing", None)
+        if facing is not None and len(facing) == len(path):
+            facing = _finite(facing, f"{field}.facing")
+        else:
+            facing = _tangent_facing(path, float(getattr(plan, "start_facing", 0.0) or 0.0))
+        frames = np.arange(first, min(stop, nframes) + 1)
+        if seg.kind == "locomotion" and len(path) > 1:
+            t_samples = start_s + np.arange(len(path)) / fps
+            t = frames / FPS
+            positions[frames] = np.stack([np.interp(t, t_samples, path[:, k]) for k in range(2)], axis=-1)
+            dirs = angle_to_direction(facing)
+            facing_vec[frames] = np.stack([np.interp(t, t_samples, dirs[:, k]) for k in range(2)], axis=-1)
+        else:
+            positions[frames] = path[0]
+            facing_vec[frames] = angle_to_direction(facing[0])
+        out.append(SegmentFrames(i, text, seg.kind, first, stop))
+        expected_first = stop
+    if expected_first != nframes:
+        raise PlanError(
+            "plan.duration_s",
+            f"plan.duration_s is {float(duration)} s but the segments end at {expected_first / FPS} s",
+        )
+    return PlanTrack(nframes, positions, direction_to_angle_deg(facing_vec), out)
