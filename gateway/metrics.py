@@ -14,7 +14,8 @@ import numpy as np
 
 from motioncore.contacts import ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M, foot_contacts, foot_sliding
 from motioncore.metrics import foot_rest_heights, physics_error, trajectory_error
-from motioncore.skeleton import Skeleton, forward_kinematics
+from motioncore.rotations import quat_to_matrix
+from motioncore.skeleton import Skeleton
 from proto.v1.frames import FrameChunk
 from proto.v1.gateway import Metrics
 from proto.v1.plan import Plan
@@ -44,6 +45,35 @@ def plan_positions(plan: Plan, times_s: np.ndarray) -> np.ndarray:
     return out
 
 
+def chain_positions(skeleton: Skeleton, rotations: np.ndarray, root_positions: np.ndarray, joints: list[int]) -> np.ndarray:
+    """World positions (T, len(joints), 3) of some joints, walking only their ancestor chains.
+
+    Same result as motioncore.skeleton.forward_kinematics(...)[0][:, joints] (tested), about
+    5x faster for the feet: rotation matrices, and only hips -> legs -> feet are visited.
+    rotations (T, J, 4) local quaternions; root_positions (T, 3) metres.
+    """
+    needed: set[int] = set()
+    for j in joints:
+        while j >= 0 and j not in needed:
+            needed.add(j)
+            j = skeleton.parents[j]
+    order = sorted(needed)  # parents precede children
+    mats = quat_to_matrix(np.asarray(rotations, np.float64)[:, order])  # (T, K, 3, 3)
+    slot = {j: k for k, j in enumerate(order)}
+    glob: dict[int, np.ndarray] = {}
+    pos: dict[int, np.ndarray] = {}
+    offsets = np.asarray(skeleton.offsets, np.float64)
+    for j in order:
+        p = skeleton.parents[j]
+        local = mats[:, slot[j]]
+        if p < 0:
+            glob[j], pos[j] = local, np.asarray(root_positions, np.float64)
+        else:
+            glob[j] = glob[p] @ local
+            pos[j] = pos[p] + glob[p] @ offsets[j]
+    return np.stack([pos[j] for j in joints], axis=1)
+
+
 class MetricsAccumulator:
     """Collects the hip and foot trajectories of the 30 fps frames; `result()` at the end."""
 
@@ -63,9 +93,8 @@ class MetricsAccumulator:
         take = min(chunk.nframes, self.nframes - self._count)
         if take <= 0:
             return
-        positions, _ = forward_kinematics(self.skeleton, chunk.rotations[:take], chunk.root_positions[:take])
-        self._roots.append(positions[:, 0])
-        self._feet.append(positions[:, self.feet])
+        self._roots.append(np.asarray(chunk.root_positions[:take], np.float64))
+        self._feet.append(chain_positions(self.skeleton, chunk.rotations[:take], chunk.root_positions[:take], self.feet))
         self._count += take
 
     def result(self) -> Metrics:

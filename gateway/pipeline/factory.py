@@ -28,11 +28,21 @@ def embedded_stages(db, settings: GatewaySettings) -> Stages:  # noqa: ANN001 - 
     from services.scheduler.domain import Scheduler
     from services.scheduler.settings import SchedulerSettings
 
+    from services.blender.domain import CheckpointError
+
     log.info("loading the stages in process (database %s)", db.version)
+    blender_settings = BlenderSettings(db_dir=settings.db_dir)
+    try:
+        blender = load_blender(db, blender_settings)
+    except CheckpointError as exc:
+        # Serve the classical transitions rather than nothing; a request for the model then
+        # gets a 4xx naming blend_method.
+        log.warning("blender model not loaded (%s); only the baseline blend methods are available", exc)
+        blender = load_blender(db, blender_settings.model_copy(update={"blender_load_model": False}))
     return Stages(
         scheduler=InProcessScheduler(Scheduler(SchedulerSettings())),
         retrieval=InProcessRetrieval(load_matcher(db, RetrievalSettings(db_dir=settings.db_dir))),
-        blender=InProcessBlender(load_blender(db, BlenderSettings(db_dir=settings.db_dir))),
+        blender=InProcessBlender(blender),
     )
 
 

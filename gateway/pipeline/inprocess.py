@@ -15,17 +15,23 @@ from proto.v1.retrieval import Pick
 T = TypeVar("T")
 
 
+# A stage's input field -> the GenerateRequest field it comes from (the rest pass through).
+REQUEST_FIELDS = {"blender": {"method": "blend_method"}}
+
+
 def as_gateway_error(exc: BaseException, stage: str) -> BaseException:
     """A stage's domain error (it carries `.field`) -> GatewayError with the same field/status."""
     if isinstance(exc, GatewayError):
         return exc
     if hasattr(exc, "field"):
+        field = getattr(exc, "field", None)
+        field = REQUEST_FIELDS.get(stage, {}).get(field, field) if isinstance(field, str) else None
         status = getattr(exc, "status", None)
         status = status if isinstance(status, int) and 400 <= status < 500 else 422
         etype = getattr(exc, "type", None)
-        etype = etype if isinstance(etype, str) else f"{stage}_error"
+        etype = etype if isinstance(etype, str) else getattr(exc, "kind", None) or f"{stage}_error"
         message = getattr(exc, "message", None) or str(exc)
-        return GatewayError(message, field=getattr(exc, "field", None), status=status, type=etype)
+        return GatewayError(message, field=field, status=status, type=etype)
     if isinstance(exc, (ValueError, KeyError, IndexError)):
         # Domain code rejects what it cannot use with these; the caller chose the input.
         return GatewayError(f"{stage}: {exc}", field=None, status=422, type=f"{stage}_rejected")
