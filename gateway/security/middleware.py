@@ -11,6 +11,7 @@ Error bodies come from gateway.errors (the one error envelope).
 
 from __future__ import annotations
 
+import json
 import logging
 from collections.abc import Awaitable, Callable
 from typing import Any
@@ -18,7 +19,7 @@ from typing import Any
 from redis.exceptions import RedisError
 from starlette.datastructures import Headers, QueryParams
 
-from gateway.errors import GatewayError, StageUnavailable, error_response
+from gateway.errors import GatewayError, StageUnavailable, error_body, error_response
 from gateway.jobs.connection import RedisProvider
 from gateway.security.keys import OPEN_KEY_ID, KeyRing, Principal, is_loopback
 from gateway.security.ratelimit import RateLimiter
@@ -166,8 +167,17 @@ class SecurityMiddleware:
 
     async def deny(self, scope: Scope, receive: Receive, send: Send, exc: Denied) -> None:
         if scope["type"] == "websocket":
-            # Before accept: the server answers the handshake with 403; the reason says why.
-            await send({"type": "websocket.close", "code": 1008, "reason": exc.error.message[:120]})
+            # A browser cannot read why a handshake was refused (it sees code 1006, no reason), so
+            # accept, send the error in-band as the stream's "error" message, then close:
+            # 1013 (try again later) for 429/503, else 1008 (policy violation). (web player, issue 8)
+            message = await receive()
+            if message.get("type") != "websocket.connect":
+                return
+            await send({"type": "websocket.accept"})
+            _, body, _ = error_body(exc.error)
+            await send({"type": "websocket.send", "text": json.dumps({"type": "error", "error": body.model_dump()})})
+            code = 1013 if exc.error.status in (429, 503) else 1008
+            await send({"type": "websocket.close", "code": code, "reason": exc.error.message[:120]})
             return
         response = error_response(exc.error)
         for k, v in exc.headers.items():

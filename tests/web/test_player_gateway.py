@@ -165,3 +165,31 @@ def test_unknown_location_is_shown_next_to_the_story(page, gateway) -> None:
     assert page.locator("#story-error").is_visible()
     assert not page.locator("#generate-error").is_visible()
     assert page.evaluate(STATE)["framesReceived"] == 0
+
+
+def test_api_key_errors_are_shown_next_to_the_key_field(page, monkeypatch) -> None:
+    """A gateway with API keys: the page asks for one, then uses it on HTTP and the WebSocket."""
+    key = "storymotion_web-test-key-0123456789"
+    monkeypatch.setenv("STORYMOTION_API_KEYS", f"web={key}")
+    with ServerThread(stubbed_app()) as server:
+        page.goto(server.url)
+        page.wait_for_selector("#apikey-error:not([hidden])")
+        assert "API key is required" in page.inner_text("#apikey-error")
+        assert page.evaluate("document.getElementById('connection').open")
+
+        page.fill("#api-key", key)
+        page.dispatch_event("#api-key", "change")
+        page.wait_for_function("window.storymotion.scene && window.storymotion.scene.name === 'park'")
+        assert not page.locator("#apikey-error").is_visible()
+        state = generate(page, "He walks to the bench.")
+        assert state["done"] and state["framesReceived"] == state["nframes"]
+
+        # a wrong key on the WebSocket: the gateway's refusal arrives as an in-band error message
+        page.evaluate("document.getElementById('api-key').value = 'storymotion_wrong'")
+        page.dispatch_event("#api-key", "change")
+        page.wait_for_selector("#apikey-error:not([hidden])")
+        page.click("#generate")
+        page.wait_for_function("window.storymotion.status === 'error'")
+        err = page.evaluate("window.storymotion.lastError")
+        assert err["target"] == "apikey" and err["type"] == "unauthorized", err
+        assert "unknown API key" in page.inner_text("#apikey-error")

@@ -42,10 +42,22 @@ export async function errorFromResponse(response) {
     response.status, retryAfterS);
 }
 
+// The API key, when the gateway requires one: a header on HTTP, `?api_key=` on the WebSocket
+// (browsers cannot set headers on a WebSocket).
+let apiKey = "";
+
+export function setApiKey(key) {
+  apiKey = (key || "").trim();
+}
+
+function authHeaders(headers = {}) {
+  return apiKey ? { ...headers, Authorization: `Bearer ${apiKey}` } : headers;
+}
+
 export async function getJSON(url) {
   let response;
   try {
-    response = await fetch(url, { headers: { Accept: "application/json" } });
+    response = await fetch(url, { headers: authHeaders({ Accept: "application/json" }) });
   } catch (exc) {
     throw new ApiError({ type: "network_error", message: `Cannot reach the gateway (${exc.message}).` });
   }
@@ -59,7 +71,7 @@ export async function generateFile(request, format) {
   try {
     response = await fetch("v1/generate", {
       method: "POST",
-      headers: { "Content-Type": "application/json" },
+      headers: authHeaders({ "Content-Type": "application/json" }),
       body: JSON.stringify({ ...request, format }),
     });
   } catch (exc) {
@@ -108,6 +120,7 @@ export function decodeFrameChunk(buffer) {
 export function streamGenerate(request, handlers) {
   const url = new URL("v1/stream", window.location.href);
   url.protocol = url.protocol === "https:" ? "wss:" : "ws:";
+  if (apiKey) url.searchParams.set("api_key", apiKey);
   const ws = new WebSocket(url);
   ws.binaryType = "arraybuffer";
   let finished = false;
@@ -160,9 +173,12 @@ export function streamGenerate(request, handlers) {
   };
 }
 
-/** Which control an error belongs next to: "story", "scene" or "generate". */
+/** Which control an error belongs next to: "apikey", "story", "scene" or "generate". */
 export function errorTarget(err) {
   const field = String(err.field || "");
+  if (/^authorization$/i.test(field) || /unauthorized|forbidden/.test(err.type || "") || err.status === 401) {
+    return "apikey";
+  }
   if (/^(body\.)?story\b/.test(field) || /location/.test(err.type || "")) return "story";
   if (/^(body\.)?scene/.test(field)) return "scene";
   return "generate";
@@ -172,7 +188,7 @@ export function errorTarget(err) {
 export function describeError(err) {
   const status = err.status;
   const type = err.type || "";
-  const saysWhen = /try again/i.test(err.message || "");
+  const saysWhen = /try again|retry/i.test(err.message || "");
   const retry = err.retryAfterS != null && !saysWhen ? ` Try again in ${err.retryAfterS} s.` : "";
   if (status === 429 || /rate|too_many/.test(type)) {
     return `Too many requests: ${err.message}${retry || (saysWhen ? "" : " Try again shortly.")}`;

@@ -1,7 +1,7 @@
 // The page: wires the controls, the stream, the clock and the views together, and exposes the
 // player's state on window.storymotion for tests and for people poking at it in the console.
 
-import { ApiError, describeError, errorTarget, generateFile, getJSON, streamGenerate } from "./api.js";
+import { ApiError, describeError, errorTarget, generateFile, getJSON, setApiKey, streamGenerate } from "./api.js";
 import { boneList, headingDeg, skeletonFromMessage } from "./fk.js";
 import { Clock, Motion } from "./motion.js";
 import { Timeline } from "./timeline.js";
@@ -34,7 +34,7 @@ const timeline = new Timeline($("timeline"), (tS) => {
 
 // ---------------------------------------------------------------------------------- errors
 
-const ERROR_SLOTS = { story: "story-error", scene: "scene-error", generate: "generate-error",
+const ERROR_SLOTS = { apikey: "apikey-error", story: "story-error", scene: "scene-error", generate: "generate-error",
   download: "download-error", drop: "drop-error" };
 
 function clearErrors() {
@@ -51,6 +51,7 @@ function showError(err, fallback = "generate") {
   const apiErr = err instanceof ApiError ? err : new ApiError({ type: "client_error", message: String(err.message || err) });
   let target = errorTarget(apiErr);
   if (target === "generate") target = fallback;
+  if (target === "apikey") $("connection").open = true;
   const slot = $(ERROR_SLOTS[target]);
   slot.textContent = describeError(apiErr);
   slot.hidden = false;
@@ -422,6 +423,15 @@ async function start() {
   $("scene-select").addEventListener("change", (e) => selectScene(e.target.value));
   $("story-example").addEventListener("change", (e) => selectStory(e.target.value));
   $("story").addEventListener("input", () => $("story").removeAttribute("aria-invalid"));
+  const KEY_STORE = "storymotion.apiKey";
+  $("api-key").value = sessionStorage.getItem(KEY_STORE) || "";
+  setApiKey($("api-key").value);
+  $("api-key").addEventListener("change", async () => {
+    setApiKey($("api-key").value);
+    sessionStorage.setItem(KEY_STORE, $("api-key").value.trim());
+    clearErrors();
+    await loadSceneList();
+  });
   try {
     const { View3D } = await import("./view3d.js");
     state.view3d = new View3D($("view3d"));
