@@ -104,3 +104,14 @@ def test_random_scenes_paths_are_valid(obstacles, goals):
         assert np.all(points_clearance(samples, obs) >= 0.3 - 1e-6)
         assert np.all(segments_clearance(dense[:-1], dense[1:], obs) >= 0.3 - 1e-6)
         assert np.linalg.norm(samples[-1] - np.asarray(free[j])) < 1e-6
+
+
+def test_start_on_a_location_needs_no_walk(scheduler):
+    scene = {"name": "s", "bounds": {"min": [-5, -5], "max": [5, 5]},
+             "start": {"position": [1, 1], "facing": 90},
+             "locations": [{"name": "spot", "position": [1, 1], "facing": 180},
+                           {"name": "far", "position": [-4, -4]}]}
+    plan = scheduler.plan("He walks to the spot and bows. Then he runs to the far corner.", scene)
+    assert [(s.action, s.location) for s in plan.segments] == [("bow", "spot"), ("run", "far")]
+    assert plan.segments[0].facing == [180.0]
+    assert any("Already at spot" in w for w in plan.warnings)

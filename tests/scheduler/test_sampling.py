@@ -52,3 +52,19 @@ def test_facing_matches_direction_of_travel(plan):
     assert abs((got - expected + 180) % 360 - 180) < 1.0
     speeds = np.linalg.norm(np.diff(np.asarray(run.path), axis=0), axis=1) * plan.fps
     assert np.allclose(speeds, run.speed_mps, rtol=0.02)  # arc-length parametrised
+
+
+def test_sidestep_and_backwards_follow_the_facing_convention(scheduler):
+    # facing +Z (0 deg): the character's left is +X (motioncore.character convention)
+    scene = {"name": "open", "bounds": {"min": [-10, -10], "max": [10, 10]},
+             "start": {"position": [0, 0], "facing": 0},
+             "locations": [{"name": "post", "position": [0, -6]}]}
+    plan = scheduler.plan("She steps to the left. Then she walks backwards to the post.", scene)
+    side, back = plan.segments
+    assert side.action == "walk-left" and side.path[-1][0] > 1.0 and abs(side.path[-1][1]) < 1e-6
+    assert all(abs(f % 360) < 1e-6 for f in side.facing)  # keeps facing +Z while moving +X
+    k = len(back.path) // 2
+    d = np.asarray(back.path[k + 1]) - np.asarray(back.path[k])
+    travel = np.degrees(np.arctan2(d[0], d[1])) % 360
+    assert abs((back.facing[k] - travel - 180 + 180) % 360 - 180) < 1.0  # faces away from travel
+    assert back.location == "post" and back.path[-1] == pytest.approx([0, -6])

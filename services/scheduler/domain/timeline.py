@@ -117,6 +117,9 @@ class Timeline:
     # ------------------------------------------------------------------ steps
     def go(self, step: Step, target: int, name: str | None, source: Source | None = None) -> None:
         label = name or "the start"
+        if self.node != target and np.linalg.norm(self.pos - self.graph.nodes[target]) < 1e-6:
+            self.node, self.place = target, name  # standing on it already (e.g. start == bench)
+            self.history.append(target)
         if self.node == target:
             if step.duration_s is not None:
                 self.wander(step)
