@@ -70,5 +70,5 @@ def test_demo_story_is_about_a_minute(scheduler: Scheduler):
     plan = scheduler.plan(story.read_text(), json.loads(_scene_for(story).read_text()))
     assert 50.0 <= plan.duration_s <= 75.0
     actions = [s.action for s in plan.segments if s.kind == "action"]
-    assert {"wave-right-hand", "bow", "kick"} <= set(actions) and any("dance" in a for a in actions)
+    assert {"wave-right-hand", "bow", "kick", "punch"} <= set(actions) and any("dance" in a for a in actions)
     assert len({s.location for s in plan.segments}) >= 4
