@@ -72,7 +72,7 @@ class Vocabulary(BaseModel):
 class Readiness(BaseModel):
     """Body of GET /readyz and /healthz."""
 
-    status: str = Field(description="'ok' when ready, 'loading' before the indexes are loaded.")
+    status: str = Field(description="'ok' (/readyz answers 503 with the error envelope until loaded).")
     db_version: str | None = Field(None, description="Content hash of the loaded database.")
     frames: int | None = Field(None, description="Frames in the feature index (30 fps).")
 

@@ -94,8 +94,12 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
     @app.exception_handler(RequestValidationError)
     async def validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
         first = exc.errors()[0] if exc.errors() else {"loc": (), "msg": "invalid request"}
-        loc = [str(p) for p in first.get("loc", ()) if p not in ("body", "query", "path")]
-        field = ".".join(loc) or None
+        field = ""
+        for part in first.get("loc", ()):
+            if part in ("body", "query", "path"):
+                continue
+            field += f"[{part}]" if isinstance(part, int) else (f".{part}" if field else str(part))
+        field = field or None
         return _envelope(422, "validation_error", f"{field or 'request'}: {first.get('msg')}", field)
 
     @app.get("/healthz", response_model=Readiness)
@@ -106,8 +110,11 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
     def readyz(request: Request) -> Response:
         m = getattr(request.app.state, "matcher", None)
         if m is None:
-            body = Readiness(status="loading")
-            return JSONResponse(status_code=503, content=body.model_dump())
+            error = getattr(request.app.state, "load_error", None)
+            message = (
+                f"the retrieval index failed to load: {error}" if error else "the retrieval index is still loading"
+            )
+            return _envelope(503, "not_ready", message, None)
         body = Readiness(status="ok", db_version=m.db.version, frames=m.indexes["locomotion"].nvectors)
         return JSONResponse(content=body.model_dump())
 

@@ -1,0 +1,175 @@
+"""The matcher on the full database: coverage, alignment, determinism, text stage, speed."""
+
+from __future__ import annotations
+
+import time
+import types
+
+import numpy as np
+import pytest
+
+from motiondb.database import clip_ref_motion
+from proto.v1.plan import Plan, Segment
+from proto.v1.retrieval import Pick, StartPose
+from services.retrieval.domain import PlanError
+from services.retrieval.domain.evaluation import evaluate_trajectories, path_plan, render_picks
+from services.retrieval.domain.search import bruteforce_search
+
+
+def _story_plan() -> Plan:
+    walk = path_plan("circle", duration_s=4.0).segments[0]
+    end = walk.path[-1]
+    wave = Segment(
+        index=1,
+        text="wave the right hand",
+        kind="action",
+        action="wave-right-hand",
+        start_s=4.0,
+        end_s=9.5,
+        path=[end],
+        facing=[walk.facing[-1]],
+        duration_source="story",
+    )
+    run = Segment(
+        index=2,
+        text="run",
+        kind="locomotion",
+        action="run",
+        gait="run",
+        start_s=9.5,
+        end_s=12.0,
+        path=[[end[0], end[1] + 2.5 * k / 30] for k in range(76)],
+        facing=[0.0] * 76,
+        duration_source="path",
+    )
+    return Plan(
+        scene="test",
+        duration_s=12.0,
+        backend="rules",
+        start_position=walk.path[0],
+        start_facing=walk.facing[0],
+        segments=[walk, wave, run],
+    )
+
+
+def test_picks_tile_the_plan_exactly(matcher) -> None:  # noqa: ANN001
+    plan = _story_plan()
+    picks = list(matcher.match_plan(plan, seed=1))
+    assert sum(p.nframes for p in picks) == round(plan.duration_s * 30)
+    at = 0
+    for p in picks:
+        assert p.output_start_frame == at
+        seg = plan.segments[p.segment_index]
+        assert round(seg.start_s * 30) <= at < round(seg.end_s * 30)
+        assert p.clip.db_version == matcher.db.version
+        assert 0 <= p.clip.start < p.clip.stop <= matcher.db.clips[p.clip.clip_id].nframes
+        at += p.nframes
+    assert [p.segment_index for p in picks] == sorted(p.segment_index for p in picks)
+
+
+def test_it_is_a_generator_and_bad_plans_fail_before_the_first_pick(matcher) -> None:  # noqa: ANN001
+    stream = matcher.match_plan(_story_plan(), seed=0)
+    assert isinstance(stream, types.GeneratorType)
+    assert isinstance(next(stream), Pick)
+    bad = _story_plan()
+    bad.segments[1].text = ""
+    with pytest.raises(PlanError) as err:
+        matcher.match_plan(bad)
+    assert err.value.field == "plan.segments[1].text"
+    with pytest.raises(PlanError) as err:
+        matcher.match_plan(_story_plan(), start=StartPose(clip_id=10**6, frame=0))
+    assert err.value.field == "start.clip_id"
+
+
+def test_same_seed_same_picks(matcher) -> None:  # noqa: ANN001
+    a = [p.model_dump() for p in matcher.match_plan(_story_plan(), seed=7)]
+    b = [p.model_dump() for p in matcher.match_plan(_story_plan(), seed=7)]
+    c = [p.model_dump() for p in matcher.match_plan(_story_plan(), seed=8)]
+    assert a == b
+    assert a != c
+
+
+def test_each_pick_continues_where_the_previous_left_off(matcher) -> None:  # noqa: ANN001
+    plan = _story_plan()
+    picks = list(matcher.match_plan(plan, seed=3))
+    db = matcher.db
+    first = clip_ref_motion(
+        db,
+        picks[0].clip.clip_id,
+        picks[0].clip.start,
+        picks[0].clip.stop,
+        picks[0].clip.rotation_deg,
+        picks[0].clip.translation_m,
+    )
+    np.testing.assert_allclose(first.root_positions[0, [0, 2]], plan.start_position, atol=1e-6)
+    for prev, nxt in zip(picks, picks[1:], strict=False):
+        ref = prev.clip
+        # the frame after `prev`, placed by prev's alignment, is where `nxt` starts
+        after = clip_ref_motion(db, ref.clip_id, ref.stop, ref.stop + 1, ref.rotation_deg, ref.translation_m)
+        start = clip_ref_motion(
+            db, nxt.clip.clip_id, nxt.clip.start, nxt.clip.start + 1, nxt.clip.rotation_deg, nxt.clip.translation_m
+        )
+        np.testing.assert_allclose(start.root_positions[0, [0, 2]], after.root_positions[0, [0, 2]], atol=1e-5)
+
+
+def test_segments_get_clips_that_say_what_the_text_says(matcher) -> None:  # noqa: ANN001
+    picks = list(matcher.match_plan(_story_plan(), seed=0))
+    contents = {i: {matcher.db.clips[p.clip.clip_id].content for p in picks if p.segment_index == i} for i in range(3)}
+    assert contents[0] <= {"walk", "walk-turn-left", "walk-turn-right"}
+    assert contents[1] <= {"wave-right-hand"}
+    assert contents[2] <= {"run"}
+    for p in picks:
+        if p.segment_index == 1:
+            assert p.clip.start < matcher.config.matching.action_start_window
+            assert p.similarity > 0.9
+
+
+def test_unmatched_text_says_so_and_falls_back(matcher) -> None:  # noqa: ANN001
+    plan = _story_plan()
+    plan.segments[0].text = "sit on the sofa"
+    plan.segments[1].text = "sit on the sofa"
+    picks = list(matcher.match_plan(plan, seed=0))
+    loco = next(p for p in picks if p.segment_index == 0)
+    act = next(p for p in picks if p.segment_index == 1)
+    assert loco.warnings and loco.warnings[0].startswith("no clip matches 'sit on the sofa'; nearest: '")
+    assert "using 'walk' instead" in loco.warnings[0]
+    assert act.warnings and "using the nearest clips" in act.warnings[0]
+    later = [p for p in picks if p.segment_index == 0][1:]
+    assert all(not p.warnings for p in later)  # said once per segment
+
+
+def test_vocabulary_is_the_distinct_captions(matcher) -> None:  # noqa: ANN001
+    vocab = matcher.vocabulary()
+    assert vocab == sorted(set(vocab))
+    assert {"walk", "run", "bow"} <= set(vocab)
+    assert len(vocab) == len({c for clip in matcher.db.clips for c in clip.captions})
+
+
+def test_faiss_agrees_with_bruteforce_and_is_faster(matcher) -> None:  # noqa: ANN001
+    rng = np.random.default_rng(0)
+    cands = matcher.candidates("walk", "locomotion")
+    mask = matcher.allowed["locomotion"] & np.isin(matcher.db.frame_clip, cands.clip_ids)
+    frames = rng.choice(np.flatnonzero(matcher.allowed["locomotion"]), 8)
+    t_faiss, t_brute = [], []
+    for f in frames:
+        q = matcher.normalised[f]
+        t0 = time.perf_counter()
+        costs, found = matcher.search(q, "locomotion", cands.clip_ids)
+        t_faiss.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        bcosts, bfound = bruteforce_search(matcher.normalised, matcher.weights["locomotion"] ** 2, q, mask, len(found))
+        t_brute.append(time.perf_counter() - t0)
+        np.testing.assert_allclose(costs[:5], bcosts[:5], rtol=1e-3, atol=1e-4)
+    assert np.median(t_faiss) * 5 < np.median(t_brute)
+
+
+def test_the_circle_is_followed(matcher) -> None:  # noqa: ANN001
+    result = evaluate_trajectories(matcher, starts=3, paths=("circle",))["circle"]
+    assert result["trajectory_error_m"] < 0.15
+    assert result["physics_error_m"] < 0.02
+
+
+def test_rendered_picks_have_the_plan_length(matcher) -> None:  # noqa: ANN001
+    plan = path_plan("square", duration_s=5.0)
+    hip, heights = render_picks(matcher.db, list(matcher.match_plan(plan, seed=0)))
+    assert hip.shape == (150, 2) and heights.shape == (150, 4)
