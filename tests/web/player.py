@@ -22,8 +22,9 @@ def open_player(page: Any, url: str, timeout_ms: float = 20_000) -> dict:
     return page.evaluate(STATE)
 
 
-def generate(page: Any, story: str, scene: str = "park", timeout_ms: float = 30_000) -> dict:
+def generate(page: Any, story: str, scene: str = "park", timeout_ms: float = 30_000, blend: str = "pmt") -> dict:
     """Type the story, press Generate, wait until the stream is done; returns the state."""
+    page.select_option("#blend", blend)
     page.select_option("#scene-select", scene)
     page.wait_for_function(f"window.storymotion.scene && window.storymotion.scene.name === {scene!r}")
     page.fill("#story", story)
@@ -63,6 +64,7 @@ def deviation_from_plan(page: Any) -> dict:
         "plan": plan,
         "roots": roots,
         "median_m": sorted(dists)[len(dists) // 2],
+        "mean_m": sum(dists) / len(dists),
         "max_m": max(dists),
         "planned_m": planned,
         "walked_m": walked,

@@ -41,11 +41,13 @@ def test_generate_streams_and_plays_along_the_plan(page, server, artifacts_dir: 
     page.wait_for_function("window.storymotion.currentFrame > 10", timeout=10_000)
     assert page.locator("#timeline .tl-seg.active").count() == 1
     page.screenshot(path=str(artifacts_dir / "player-fake.png"))
+    bad = [m for m in page.console_messages if m.startswith(("error", "pageerror"))]
+    assert not bad, bad
 
 
 def test_transport_pause_scrub_speed(page, server) -> None:
     open_player(page, server.url)
-    generate(page, "Walk to the kiosk.")
+    generate(page, "Walk to the fountain.")
     page.click("#play")  # pause
     assert page.evaluate("window.storymotion.playing") is False
     frame = page.evaluate("window.storymotion.currentFrame")
@@ -137,8 +139,3 @@ def test_download_bvh_then_drop_it_back(page, server, tmp_path: Path) -> None:
     page.wait_for_selector("#drop-error:not([hidden])")
     assert "bad.bvh" in page.inner_text("#drop-error")
 
-
-def test_page_loads_without_errors(page, server) -> None:
-    open_player(page, server.url)
-    bad = [m for m in page.console_messages if m.startswith(("error", "pageerror"))]
-    assert not bad, bad
