@@ -26,7 +26,7 @@ from websockets.sync.client import ClientConnection, connect
 
 from gateway.errors import GatewayError, StageFailed, StageUnavailable
 from gateway.pipeline.inprocess import PrefetchedPicks
-from gateway.pipeline.stages import BlendSegment
+from gateway.pipeline.stages import BlendSegment, request_field
 from gateway.settings import GatewaySettings
 from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import Plan, PlanRequest, Scene
@@ -78,7 +78,7 @@ class _HttpStage:
         if response.status_code == 503:
             raise self._unavailable(f"not ready: {message}")
         if 400 <= response.status_code < 500:
-            raise GatewayError(message, field=body.get("field"), status=response.status_code, type=body.get("type") or f"{self.name}_error")
+            raise GatewayError(message, field=request_field(self.name, body.get("field")), status=response.status_code, type=body.get("type") or f"{self.name}_error")
         raise StageFailed(f"the {self.name} stage failed: {message}")
 
     def ready(self) -> bool:
@@ -154,7 +154,9 @@ class HttpBlender(_HttpStage):
         attempts = 1 + max(0, self.settings.retries)
         for attempt in range(attempts):
             try:
-                return connect(self.ws_url, open_timeout=self.settings.connect_timeout_s, max_size=2**26)
+                # `connect(...)` is a context manager (websockets >= 17 warns otherwise); the
+                # connection it enters is closed by `_frames`.
+                return connect(self.ws_url, open_timeout=self.settings.connect_timeout_s, max_size=2**26).__enter__()
             except (OSError, TimeoutError, InvalidHandshake, InvalidURI) as exc:
                 if attempt == attempts - 1:
                     raise self._unavailable(f"{type(exc).__name__}: {exc}") from exc
@@ -170,6 +172,15 @@ class HttpBlender(_HttpStage):
             raise self._unavailable(f"closed the connection: {exc}") from exc
         return self._frames(ws, iter(segments))
 
+    @staticmethod
+    def _send(ws: ClientConnection, message: dict) -> bool:
+        """Send; True when the connection has closed (what the blender said is still readable)."""
+        try:
+            ws.send(json.dumps(message))
+        except ConnectionClosed:
+            return True
+        return False
+
     def _frames(self, ws: ClientConnection, segments: Iterator[BlendSegment]) -> Iterator[FrameChunk]:
         # One thread: after sending each segment, take whatever frames are ready; once the
         # segments are all sent, wait for the rest. Chunks are never more than one pick late.
@@ -180,10 +191,10 @@ class HttpBlender(_HttpStage):
                     try:
                         segment = next(segments)
                     except StopIteration:
-                        ws.send(json.dumps({"type": "end"}))
-                        ended = True
+                        ended = self._send(ws, {"type": "end"}) or True
                     else:
-                        ws.send(json.dumps({"type": "segment", "segment": segment.model_dump(mode="json")}))
+                        # The blender closes after an error: stop sending, read its message.
+                        ended = self._send(ws, {"type": "segment", "segment": segment.model_dump(mode="json")})
                 timeout = self.settings.read_timeout_s if ended else 0
                 while True:
                     try:
@@ -200,7 +211,7 @@ class HttpBlender(_HttpStage):
                         return
                     if item.get("type") == "error":
                         err = item.get("error", {})
-                        raise GatewayError(err.get("message", "blender failed"), field=err.get("field"),
+                        raise GatewayError(err.get("message", "blender failed"), field=request_field(self.name, err.get("field")),
                                            status=422, type=err.get("type", "blender_error"))
         except ConnectionClosed as exc:
             raise StageFailed(f"the blender connection closed: {exc}") from exc

@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar
 
 from gateway.errors import GatewayError
-from gateway.pipeline.stages import BlendSegment
+from gateway.pipeline.stages import BlendSegment, request_field
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import Plan, Scene
 from proto.v1.retrieval import Pick
@@ -15,17 +15,12 @@ from proto.v1.retrieval import Pick
 T = TypeVar("T")
 
 
-# A stage's input field -> the GenerateRequest field it comes from (the rest pass through).
-REQUEST_FIELDS = {"blender": {"method": "blend_method"}}
-
-
 def as_gateway_error(exc: BaseException, stage: str) -> BaseException:
     """A stage's domain error (it carries `.field`) -> GatewayError with the same field/status."""
     if isinstance(exc, GatewayError):
         return exc
     if hasattr(exc, "field"):
-        field = getattr(exc, "field", None)
-        field = REQUEST_FIELDS.get(stage, {}).get(field, field) if isinstance(field, str) else None
+        field = request_field(stage, getattr(exc, "field", None))
         status = getattr(exc, "status", None)
         status = status if isinstance(status, int) and 400 <= status < 500 else 422
         etype = getattr(exc, "type", None)

@@ -30,6 +30,14 @@ except ImportError:  # pragma: no cover - until proto/v1/blend.py lands
         segment_index: int
 
 
+# A stage's input field -> the GenerateRequest field it comes from (the rest pass through).
+REQUEST_FIELDS = {"blender": {"method": "blend_method"}}
+
+
+def request_field(stage: str, field: str | None) -> str | None:
+    return REQUEST_FIELDS.get(stage, {}).get(field, field) if isinstance(field, str) else None
+
+
 class PickStream(Protocol):
     """Picks in plan order, as they are made; `close()` stops matching."""
 
