@@ -14,6 +14,7 @@ display for an unknown location, a screenshot in test-artifacts/web/):
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from collections.abc import Iterable, Iterator
@@ -112,11 +113,33 @@ def blend_method(kind: str) -> str:
     return "pmt" if (BlenderSettings().blender_checkpoint_dir / "pmt.pt").is_file() else "inertialization"
 
 
-@pytest.fixture(scope="module", params=["stubbed", "full"])
-def gateway(request) -> Iterator[tuple[str, ServerThread]]:  # noqa: ANN001
-    app = stubbed_app() if request.param == "stubbed" else full_app()
-    with ServerThread(app) as srv:
-        yield request.param, srv
+@pytest.fixture(scope="module")
+def servers() -> Iterator:
+    """kind -> a running server of that kind, each built once per module (the full one loads models)."""
+    cache: dict[str, ServerThread] = {}
+    with contextlib.ExitStack() as stack:
+
+        def get(kind: str) -> ServerThread:
+            if kind not in cache:
+                app = stubbed_app() if kind == "stubbed" else full_app()
+                cache[kind] = stack.enter_context(ServerThread(app))
+            return cache[kind]
+
+        yield get
+
+
+@pytest.fixture(params=["stubbed", "full"])
+def gateway(request, servers) -> tuple[str, ServerThread]:  # noqa: ANN001
+    return request.param, servers(request.param)
+
+
+@pytest.fixture()
+def best_gateway(servers) -> tuple[str, ServerThread]:  # noqa: ANN001
+    """The full pipeline where it is built, else the stubbed one."""
+    try:
+        return "full", servers("full")
+    except pytest.skip.Exception:
+        return "stubbed", servers("stubbed")
 
 
 def test_example_story_plays_along_the_plan(page, gateway, artifacts_dir: Path) -> None:
@@ -170,8 +193,8 @@ def test_example_story_plays_along_the_plan(page, gateway, artifacts_dir: Path) 
     assert math.isfinite(sum(joints))
 
 
-def test_unknown_location_is_shown_next_to_the_story(page, gateway) -> None:
-    _, server = gateway
+def test_unknown_location_is_shown_next_to_the_story(page, servers) -> None:
+    server = servers("stubbed")  # the real scheduler raises it, in either set-up
     open_player(page, server.url)
     state = generate(page, "He walks to the moon and waves.")
     assert state["status"] == "error"
@@ -210,3 +233,40 @@ def test_api_key_errors_are_shown_next_to_the_key_field(page, monkeypatch) -> No
         err = page.evaluate("window.storymotion.lastError")
         assert err["target"] == "apikey" and err["type"] == "unauthorized", err
         assert "unknown API key" in page.inner_text("#apikey-error")
+
+
+def test_downloaded_bvh_dropped_back_plays_the_same_motion(page, best_gateway, tmp_path: Path) -> None:
+    """Download BVH (the gateway's encoder), drop it on the page (three's BVHLoader): same poses."""
+    kind, server = best_gateway
+    open_player(page, server.url)
+    story = "He walks to the bench and waves."
+    state = generate(page, story, timeout_ms=120_000 if kind == "full" else 30_000, blend=blend_method(kind))
+    assert state["done"], state["lastError"]
+    n = state["nframes"]
+    probe = [0, n // 3, n - 1]
+    names = page.evaluate("window.storymotion.skeleton.names")
+    streamed = {k: page.evaluate(f"window.storymotion.jointPositions({k})") for k in probe}
+    with page.expect_download(timeout=120_000) as info:
+        page.click("#download-bvh")
+    path = tmp_path / "result.bvh"
+    info.value.save_as(path)
+    text = path.read_text()
+    assert text.startswith("HIERARCHY") and f"Frames: {n}" in text
+
+    page.evaluate(
+        """text => {
+          const dt = new DataTransfer();
+          dt.items.add(new File([text], 'result.bvh'));
+          document.dispatchEvent(new DragEvent('drop', {dataTransfer: dt, bubbles: true, cancelable: true}));
+        }""",
+        text,
+    )
+    page.wait_for_function("window.storymotion.status === 'file'", timeout=20_000)
+    assert page.evaluate("window.storymotion.nframes") == n
+    dropped_names = page.evaluate("window.storymotion.skeleton.names")
+    assert set(names) <= set(dropped_names)
+    for k in probe:
+        dropped = page.evaluate(f"window.storymotion.jointPositions({k})")
+        for j, name in enumerate(names):
+            d = dropped_names.index(name)
+            assert dropped[3 * d:3 * d + 3] == pytest.approx(streamed[k][3 * j:3 * j + 3], abs=5e-3), (k, name)
