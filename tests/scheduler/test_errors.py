@@ -211,3 +211,30 @@ def test_cli_plan_json_ok(tmp_path):
     assert result.exit_code == 0, result.output
     plan = json.loads(result.stdout)
     assert 50 <= plan["duration_s"] <= 75
+
+
+def test_busy_scenes_plan_and_too_complex_ones_are_refused_quickly(small_scheduler):
+    import time
+
+    busy = _scene()  # 256 tiny posts 0.5 m apart: valid, the graph is pruned to tangents
+    busy["obstacles"] = [{"kind": "circle", "center": [-14 + 0.5 * (i % 57), -14 + 0.5 * (i // 57)],
+                          "radius": 0.01} for i in range(256)]
+    busy["locations"] = [{"name": "bench", "position": [14.5, 14.5]}]
+    busy["start"]["position"] = [14.5, -14.5]
+    t = time.perf_counter()
+    plan = small_scheduler.plan("He walks to the bench.", busy)
+    assert plan.segments[-1].location == "bench" and time.perf_counter() - t < 3.0
+
+    forest = _scene()  # 256 trees far apart: 2048 graph corners, over the limit
+    forest["bounds"] = {"min": [-200, -200], "max": [200, 200]}
+    forest["obstacles"] = [{"kind": "circle", "center": [-160 + 20 * (i % 16), -160 + 20 * (i // 16)],
+                            "radius": 0.5} for i in range(256)]
+    huge = _scene()  # 3,000 polygon vertices
+    huge["obstacles"] = [{"kind": "polygon", "points": [[0.001 * k, 0.0] for k in range(3000)]
+                          + [[1.5, 0.5]]}]
+    for scene in (forest, huge):
+        t = time.perf_counter()
+        with pytest.raises(SchedulerError) as info:
+            small_scheduler.plan("He walks to the bench.", scene)
+        assert info.value.field == "scene.obstacles" and info.value.type == "invalid_scene"
+        assert time.perf_counter() - t < 2.0

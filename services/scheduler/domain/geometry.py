@@ -149,3 +149,41 @@ def polygon_area(points: np.ndarray) -> float:
 def heading_deg(dx: np.ndarray, dz: np.ndarray) -> np.ndarray:
     """Facing angle of a ground direction, degrees in [0, 360): 0 = +Z, 90 = +X."""
     return np.mod(np.degrees(np.arctan2(dx, dz)), 360.0)
+
+
+def segments_free(a: np.ndarray, b: np.ndarray, obs: ObstacleSet, clearance: float) -> np.ndarray:
+    """(M,) bool: segment a[i]-b[i] keeps `clearance` from every obstacle.
+
+    Precondition: every endpoint already keeps the clearance (then only circle centres,
+    polygon vertices and edge crossings can make a segment fail; see `segments_clearance`).
+    A bounding-box broad phase keeps the exact tests to the few (segment, obstacle part)
+    pairs that are near each other, which makes the scene graph cheap to build.
+    """
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    blocked = np.zeros(len(a), dtype=bool)
+    tol = 1e-9
+    if len(obs.radii):
+        reach = (obs.radii + clearance)[None, :, None]
+        c = obs.centers[None]
+        m, k = np.nonzero(np.all((c >= lo[:, None] - reach) & (c <= hi[:, None] + reach), axis=2))
+        if len(m):
+            d = _point_segment_dist(obs.centers[k], a[m], b[m]) - obs.radii[k]
+            blocked[m[d < clearance - tol]] = True
+    if len(obs.edge_a):
+        v = obs.edge_a[None]
+        m, k = np.nonzero(np.all((v >= lo[:, None] - clearance) & (v <= hi[:, None] + clearance),
+                                 axis=2))
+        if len(m):
+            d = _point_segment_dist(obs.edge_a[k], a[m], b[m])
+            blocked[m[d < clearance - tol]] = True
+        elo = np.minimum(obs.edge_a, obs.edge_b)[None]
+        ehi = np.maximum(obs.edge_a, obs.edge_b)[None]
+        m, k = np.nonzero(np.all((elo <= hi[:, None]) & (ehi >= lo[:, None]), axis=2))
+        if len(m):
+            p, q, r, s = a[m], b[m], obs.edge_a[k], obs.edge_b[k]
+            d1, d2 = _cross(q - p, r - p), _cross(q - p, s - p)
+            d3, d4 = _cross(s - r, p - r), _cross(s - r, q - r)
+            blocked[m[(d1 * d2 < 0) & (d3 * d4 < 0)]] = True
+    return ~blocked

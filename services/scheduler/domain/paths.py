@@ -4,9 +4,11 @@ arc-length resampling.
 The graph's nodes are the start, every location and points kept `clearance + margin` away
 from each obstacle corner (arcs around polygon vertices, circumscribed polygons around
 circles); an edge joins two nodes whose straight segment keeps `clearance` from every
-obstacle. All-pairs shortest paths (Floyd-Warshall, numpy) are computed once per scene, so a
-location-to-location query is a lookup. Smoothing rounds each corner with a quadratic Bezier
-and shrinks it wherever the rounded curve would come closer than `clearance`.
+obstacle. Shortest paths from the start and from every location (Dijkstra, scipy) are
+computed once per scene, so a location-to-location query is a lookup. Only supporting
+(tangent) pairs are tested (the reduced visibility graph), with the full graph as a fallback
+if that disconnects anything. Smoothing rounds each corner with a quadratic Bezier and
+shrinks it wherever the rounded curve would come closer than `clearance`.
 """
 
 from __future__ import annotations
@@ -17,33 +19,44 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from proto.v1.plan import CircleObstacle, Scene
+from services.scheduler.domain.errors import InvalidScene
 from services.scheduler.domain.geometry import (
     ObstacleSet,
     inside_bounds,
     obstacle_set,
     points_clearance,
     polygon_area,
-    segments_clearance,
+    segments_free,
 )
 
 NODE_MARGIN_M = 0.1  # extra distance of corner nodes beyond the clearance, metres
 CORNER_RADIUS_M = 0.8  # largest corner-rounding cut along each edge, metres
 CIRCLE_SIDES = 16
+MAX_NODES = 1000  # visibility-graph size limit (start + locations + obstacle corners)
+MAX_GRAPH_WORK = 40_000_000  # candidate pairs x obstacle parts (about 1 s worst case here)
+
+
+def _ring(points: np.ndarray) -> np.ndarray:
+    """(k, 6): each ring node with its previous and next ring neighbours (x, z, px, pz, nx, nz)."""
+    return np.concatenate([points, np.roll(points, 1, axis=0), np.roll(points, -1, axis=0)], axis=1)
 
 
 def _corner_nodes(scene: Scene, d: float) -> list[np.ndarray]:
-    nodes: list[np.ndarray] = []
+    """Per obstacle, its ring of corner nodes with ring neighbours, (k, 6) arrays."""
+    rings: list[np.ndarray] = []
     for obs in scene.obstacles:
         if isinstance(obs, CircleObstacle):
-            r = (obs.radius + d) / math.cos(math.pi / CIRCLE_SIDES)
-            ang = np.arange(CIRCLE_SIDES) * (2 * math.pi / CIRCLE_SIDES)
+            sides = CIRCLE_SIDES if obs.radius >= 1.0 else CIRCLE_SIDES // 2
+            r = (obs.radius + d) / math.cos(math.pi / sides)
+            ang = np.arange(sides) * (2 * math.pi / sides)
             c = np.asarray(obs.center, dtype=np.float64)
-            nodes.append(c + r * np.stack([np.cos(ang), np.sin(ang)], axis=1))
+            rings.append(_ring(c + r * np.stack([np.cos(ang), np.sin(ang)], axis=1)))
             continue
         pts = np.asarray(obs.points, dtype=np.float64)
         if polygon_area(pts) < 0:
             pts = pts[::-1]  # counter-clockwise: interior on the left of each edge
         n = len(pts)
+        arcs = []
         for i in range(n):
             prev, v, nxt = pts[i - 1], pts[i], pts[(i + 1) % n]
             e1, e2 = v - prev, nxt - v
@@ -55,69 +68,119 @@ def _corner_nodes(scene: Scene, d: float) -> list[np.ndarray]:
             k = max(1, math.ceil(turn / (math.pi / 4)))
             radius = d / math.cos(turn / (2 * k))
             ang = a1 + np.arange(k + 1) * (turn / k)
-            nodes.append(v + radius * np.stack([np.cos(ang), np.sin(ang)], axis=1))
-    return nodes
+            arcs.append(v + radius * np.stack([np.cos(ang), np.sin(ang)], axis=1))
+        if arcs:
+            rings.append(_ring(np.concatenate(arcs)))
+    return rings
+
+
+def _tangent(u: np.ndarray, v: np.ndarray, ring: np.ndarray) -> np.ndarray:
+    """(M,) bool: line u-v supports u's ring at u (both ring neighbours on one side).
+
+    A shortest path bends at a corner node only along such supporting lines (the reduced
+    visibility graph); NaN neighbours (start, locations) always pass.
+    """
+    d = v - u
+    p, n = ring[:, 0:2] - u, ring[:, 2:4] - u
+    s1 = d[:, 0] * p[:, 1] - d[:, 1] * p[:, 0]
+    s2 = d[:, 0] * n[:, 1] - d[:, 1] * n[:, 0]
+    return ~(s1 * s2 < -1e-12)
 
 
 @dataclass
 class SceneGraph:
-    """Visibility graph of one scene with all-pairs shortest paths."""
+    """Visibility graph of one scene with shortest paths from the start and every location."""
 
     obstacles: ObstacleSet
     clearance_m: float
     nodes: np.ndarray  # (N, 2); node 0 = start, nodes 1..L = scene.locations in order
-    dist: np.ndarray  # (N, N) shortest path length, metres; inf = unreachable
-    next_hop: np.ndarray  # (N, N) int, next node on the shortest path i -> j; -1 if none
+    src_dist: np.ndarray  # (L + 1, N) shortest path length from fixed node s, metres; inf = none
+    src_pred: np.ndarray  # (L + 1, N) int, predecessor of each node on the path from s; < 0 none
     nlocations: int
     _smoothed: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def build(cls, scene: Scene, clearance_m: float) -> SceneGraph:
+        """Build the graph; pruned to supporting lines first, in full if that disconnects."""
+        graph = cls._build(scene, clearance_m, prune=True)
+        fixed = graph.src_dist[:, : len(graph.src_dist)]
+        if not np.all(np.isfinite(fixed)):  # rare: pruning can cut narrow passages
+            graph = cls._build(scene, clearance_m, prune=False)
+        return graph
+
+    @classmethod
+    def _build(cls, scene: Scene, clearance_m: float, prune: bool) -> SceneGraph:
+        from scipy.sparse.csgraph import shortest_path  # C Dijkstra; imported when first needed
+
         obs = obstacle_set(scene)
         fixed = np.asarray(
             [scene.start.position] + [loc.position for loc in scene.locations], dtype=np.float64
         )
-        corners = _corner_nodes(scene, clearance_m + NODE_MARGIN_M)
-        extra = np.concatenate(corners) if corners else np.zeros((0, 2))
+        rings = _corner_nodes(scene, clearance_m + NODE_MARGIN_M)
+        extra = np.concatenate(rings) if rings else np.zeros((0, 6))
         if len(extra):
-            keep = inside_bounds(extra, obs, clearance_m) & (
-                points_clearance(extra, obs) >= clearance_m + 1e-9
+            keep = inside_bounds(extra[:, :2], obs, clearance_m) & (
+                points_clearance(extra[:, :2], obs) >= clearance_m + 1e-9
             )
             extra = extra[keep]
-        nodes = np.concatenate([fixed, extra])
+        nodes = np.concatenate([fixed, extra[:, :2]])
+        neighbours = np.concatenate([np.full((len(fixed), 4), np.nan), extra[:, 2:]])
         n = len(nodes)
+        parts = max(1, len(obs.radii) + len(obs.edge_a))
+        if n > MAX_NODES:
+            raise InvalidScene(
+                f"Malformed scene: too complex for the path planner ({n} graph corners; the "
+                f"limit is {MAX_NODES}). Use fewer or simpler obstacles.", "scene.obstacles")
         iu, ju = np.triu_indices(n, k=1)
+        if prune and len(iu):
+            cand = _tangent(nodes[iu], nodes[ju], neighbours[iu]) & _tangent(
+                nodes[ju], nodes[iu], neighbours[ju])
+            iu, ju = iu[cand], ju[cand]
+        work = len(iu) * parts
+        if work > MAX_GRAPH_WORK:
+            raise InvalidScene(
+                f"Malformed scene: too complex for the path planner ({len(iu)} candidate "
+                f"edges x {parts} obstacle parts; the limit is {MAX_GRAPH_WORK:.0e}). Use "
+                "fewer or simpler obstacles.", "scene.obstacles")
         # every node is >= clearance from every obstacle (start/locations: checked by the
-        # scene validation; corner nodes: filtered above), so the fast test is exact here
-        ok = segments_clearance(nodes[iu], nodes[ju], obs, endpoints_clear=True) >= clearance_m - 1e-9
+        # scene validation; corner nodes: filtered above), which `segments_free` relies on;
+        # in chunks so that memory stays bounded (pairs x obstacle parts)
+        step = max(1, 200_000 // parts)
+        ok = np.concatenate([
+            segments_free(nodes[iu[k : k + step]], nodes[ju[k : k + step]], obs, clearance_m)
+            for k in range(0, len(iu), step)
+        ]) if len(iu) else np.zeros(0, dtype=bool)
         length = np.linalg.norm(nodes[iu] - nodes[ju], axis=1)
-        dist = np.full((n, n), np.inf)
-        np.fill_diagonal(dist, 0.0)
-        dist[iu[ok], ju[ok]] = length[ok]
-        dist[ju[ok], iu[ok]] = length[ok]
-        next_hop = np.where(np.isfinite(dist), np.arange(n)[None, :], -1)
-        for k in range(n):  # Floyd-Warshall, vectorised over (i, j)
-            alt = dist[:, k : k + 1] + dist[k : k + 1, :]
-            better = alt < dist - 1e-12
-            if better.any():
-                dist = np.where(better, alt, dist)
-                next_hop = np.where(better, next_hop[:, k : k + 1], next_hop)
-        return cls(obs, clearance_m, nodes, dist, next_hop, len(scene.locations))
+        weights = np.full((n, n), np.inf)
+        weights[iu[ok], ju[ok]] = np.maximum(length[ok], 1e-9)  # 0 would read as "no edge"
+        dist, pred = shortest_path(weights, method="D", directed=False,
+                                   indices=np.arange(len(fixed)), return_predecessors=True)
+        return cls(obs, clearance_m, nodes, dist, pred, len(scene.locations))
 
     @staticmethod
     def location_node(index: int) -> int:
         return index + 1
 
+    def distances_to(self, j: int) -> np.ndarray:
+        """(N,) shortest distance from every node to fixed node j (start or a location)."""
+        return self.src_dist[j]
+
     def node_path(self, i: int, j: int) -> list[int] | None:
-        """Node indices of the shortest path i -> j, or None if unreachable."""
-        if not np.isfinite(self.dist[i, j]):
-            return None
-        out = [i]
-        while out[-1] != j:
-            out.append(int(self.next_hop[out[-1], j]))
-            if len(out) > len(self.nodes) + 1:  # pragma: no cover - defensive
+        """Node indices of the shortest path i -> j (one of them fixed), or None if unreachable."""
+        nfixed = len(self.src_dist)
+        if j < nfixed:  # walk i's predecessors in j's tree: each is the next hop toward j
+            if not np.isfinite(self.src_dist[j, i]):
                 return None
-        return out
+            out = [i]
+            while out[-1] != j:
+                out.append(int(self.src_pred[j, out[-1]]))
+                if out[-1] < 0 or len(out) > len(self.nodes) + 1:  # pragma: no cover
+                    return None
+            return out
+        if i < nfixed:
+            back = self.node_path(j, i)
+            return None if back is None else back[::-1]
+        raise ValueError("node_path needs the start or a location at one end")
 
     def polyline(self, i: int, j: int) -> np.ndarray | None:
         path = self.node_path(i, j)
@@ -143,8 +206,8 @@ class SceneGraph:
             return False
         if len(pts) < 2:
             return True
-        clear = segments_clearance(pts[:-1], pts[1:], self.obstacles, endpoints_clear=True)
-        return bool(np.all(clear >= self.clearance_m - 1e-6))
+        return bool(np.all(segments_free(pts[:-1], pts[1:], self.obstacles,
+                                         self.clearance_m - 1e-6)))
 
 
 def _round_corners(poly: np.ndarray, radii: np.ndarray, per_corner: int = 10) -> np.ndarray:

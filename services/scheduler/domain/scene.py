@@ -18,6 +18,8 @@ from services.scheduler.domain.geometry import (
 )
 from services.scheduler.domain.locations import normalize_name
 
+MAX_POLYGON_VERTICES = 2000  # all polygons together
+
 
 def format_loc(loc: tuple[Any, ...], prefix: str = "scene") -> str:
     """('locations', 0, 'position') -> 'scene.locations[0].position'."""
@@ -65,6 +67,11 @@ def check_scene(scene: Scene, clearance_m: float) -> None:
     if (hi[0] - lo[0]) * (hi[1] - lo[1]) > 1e6:
         raise InvalidScene("Malformed scene: bounds larger than 1 km^2 are not supported.",
                            "scene.bounds")
+    nvertices = sum(len(ob.points) for ob in scene.obstacles if isinstance(ob, PolygonObstacle))
+    if nvertices > MAX_POLYGON_VERTICES:
+        raise InvalidScene(
+            f"Malformed scene: obstacles have {nvertices} polygon vertices; the limit is "
+            f"{MAX_POLYGON_VERTICES}.", "scene.obstacles")
     for i, ob in enumerate(scene.obstacles):
         field = f"scene.obstacles[{i}]"
         if isinstance(ob, PolygonObstacle):

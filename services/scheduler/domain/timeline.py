@@ -106,7 +106,7 @@ class Timeline:
         # from a free point off the graph: through the best visible node
         p = self.pos[None, :]
         ok = segments_clearance(np.repeat(p, len(g.nodes), 0), g.nodes, g.obstacles) >= g.clearance_m - 1e-9
-        cost = np.linalg.norm(g.nodes - p, axis=1) + g.dist[:, target]
+        cost = np.linalg.norm(g.nodes - p, axis=1) + g.distances_to(target)
         cost = np.where(ok, cost, np.inf)
         best = int(np.argmin(cost))
         if not np.isfinite(cost[best]):
