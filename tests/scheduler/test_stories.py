@@ -30,7 +30,7 @@ def _plan(scheduler, story: dict) -> Plan:
 def test_story_set_size_and_range(stories):
     assert len(stories) >= 30
     words = [len(s["story"].split()) for s in stories]
-    assert min(words) <= 6 and max(words) >= 150
+    assert min(words) <= 6 and max(words) >= 300
 
 
 def test_segment_accuracy_at_least_90_percent(scheduler, stories):
