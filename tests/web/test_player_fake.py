@@ -139,3 +139,22 @@ def test_download_bvh_then_drop_it_back(page, server, tmp_path: Path) -> None:
     page.wait_for_selector("#drop-error:not([hidden])")
     assert "bad.bvh" in page.inner_text("#drop-error")
 
+
+
+def test_plays_while_frames_arrive_and_stop_ends_the_stream(page) -> None:
+    """Frames play as they arrive (never past the last one received); Stop closes the stream."""
+    with ServerThread(create_fake_app(chunk_delay_s=0.12)) as slow:  # 25 chunks: ~3 s of streaming
+        open_player(page, slow.url)
+        page.fill("#story", "Walk to the bench.")
+        page.click("#generate")
+        page.wait_for_function("window.storymotion.currentFrame >= 5", timeout=10_000)
+        s = page.evaluate("({f: storymotion.currentFrame, r: storymotion.framesReceived, c: storymotion.complete})")
+        assert not s["c"] and s["f"] < s["r"], s
+        assert "Receiving frames" in page.inner_text("#status")
+        page.click("#stop")
+        received = page.evaluate("window.storymotion.framesReceived")
+        page.wait_for_timeout(500)
+        assert page.evaluate("window.storymotion.framesReceived") == received < 366
+        assert page.evaluate("window.storymotion.lastError") is None
+        assert page.inner_text("#status") == "Stopped"
+        assert page.is_enabled("#generate") and not page.is_enabled("#stop")

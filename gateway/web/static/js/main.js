@@ -422,7 +422,10 @@ async function start() {
   $("download-json").addEventListener("click", () => download("json"));
   $("scene-select").addEventListener("change", (e) => selectScene(e.target.value));
   $("story-example").addEventListener("change", (e) => selectStory(e.target.value));
-  $("story").addEventListener("input", () => $("story").removeAttribute("aria-invalid"));
+  $("story").addEventListener("input", () => {
+    $("story").removeAttribute("aria-invalid");
+    $("story-example").value = ""; // edited: no longer the example
+  });
   const KEY_STORE = "storymotion.apiKey";
   $("api-key").value = sessionStorage.getItem(KEY_STORE) || "";
   setApiKey($("api-key").value);

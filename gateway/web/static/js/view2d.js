@@ -102,7 +102,15 @@ export class View2D {
         ctx.fillText(loc.name, px + 6, pz - 6);
       }
       if (scene.start) {
-        this._arrow(ctx, X(scene.start.position[0]), Z(scene.start.position[1]), scene.start.facing, "#9ca3af", 10);
+        const sx = X(scene.start.position[0]), sz = Z(scene.start.position[1]);
+        ctx.strokeStyle = "#9ca3af";
+        ctx.lineWidth = 1.5;
+        ctx.beginPath();
+        ctx.arc(sx, sz, 5, 0, 2 * Math.PI);
+        ctx.stroke();
+        this._arrow(ctx, sx, sz, scene.start.facing, "#9ca3af", 14);
+        ctx.fillStyle = "#9ca3af";
+        ctx.fillText("start", sx + 8, sz + 4);
       }
     }
 

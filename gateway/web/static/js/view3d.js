@@ -111,7 +111,10 @@ export class View3D {
     }
     this.centre.set(cx, 0, cz);
     this.controls.target.set(cx, 0.9, cz);
-    this.camera.position.set(cx + sx * 0.15, Math.max(sx, sz) * 0.75, cz + Math.max(sx, sz) * 0.85);
+    // Overview from the south-east and above, far enough for the bounds to fit the view's width.
+    const fit = (Math.max(sx, sz) * 1.3) / Math.min(1, this.camera.aspect);
+    const dir = new THREE.Vector3(0.15, 0.75, 0.85).normalize();
+    this.camera.position.set(cx + dir.x * fit, dir.y * fit, cz + dir.z * fit);
   }
 
   setPlan(plan) {
@@ -236,8 +239,9 @@ export class View3D {
     ctx.fillText(text, 8, 29);
     const tex = new THREE.CanvasTexture(canvas);
     tex.colorSpace = THREE.SRGBColorSpace;
-    const sprite = new THREE.Sprite(new THREE.SpriteMaterial({ map: tex, depthTest: false }));
-    sprite.scale.set((canvas.width / canvas.height) * 0.28, 0.28, 1);
+    // Constant size on screen (no size attenuation): readable in the overview and close up.
+    const sprite = new THREE.Sprite(new THREE.SpriteMaterial({ map: tex, depthTest: false, sizeAttenuation: false }));
+    sprite.scale.set((canvas.width / canvas.height) * 0.026, 0.026, 1);
     return sprite;
   }
 }
