@@ -1,9 +1,9 @@
 """`storymotion eval all`: the three sub-tasks in one run, and the report.
 
-Sizes: the full run uses 50 start poses per path, 50 composition stories and the whole
-validation split for blending (target: under 20 minutes on this 2-core machine); `--quick`
-uses 2 start poses, 4 stories and a few blending windows per length (under 2 minutes; the
-tests run it). `--data DIR` takes a folder of BVH files with their label files (the dataset's
+Sizes: the full run uses 50 start poses per path, 50 composition stories and 256 blending
+windows per transition length from the validation split (target: under 20 minutes on this
+2-core machine); `--quick` uses 2 start poses, 4 stories and 8 windows per length (under
+2 minutes; the tests run it). `--data DIR` takes a folder of BVH files with their label files (the dataset's
 layout, or captions.jsonl) as the evaluation set instead of the built-in split: its files are
 the blending windows, its (content, style) labels the composition vocabulary, and its poses
 the trajectory start poses (each mapped to the nearest database pose, since retrieval starts
@@ -84,7 +84,7 @@ def eval_all(
     method: str = "pmt",
     stages: EvalStages | None = None,
 ) -> dict:
-    from services.blender.domain.evaluation import evaluate_blending
+    from services.blender.domain.evaluate import evaluate_blend
 
     t0 = time.perf_counter()
     stages = stages or load_stages()
