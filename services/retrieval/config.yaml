@@ -7,7 +7,7 @@ profiles:
   # Locomotion: follow the trajectory first, keep the feet coherent.
   locomotion:
     lower: 1.0
-    trajectory: 4.0
+    trajectory: 8.0
     upper: 0.3
     learned: 0.3
   # Actions: pose and motion style first (semantics come from the text stage), position last.
@@ -18,8 +18,12 @@ profiles:
     learned: 1.0
 
 text:
-  top_k1: 200              # candidate clips from the text stage (ties with the K1-th kept) ...
-  margin: 0.35             # ... and every clip within this similarity of the best (captions repeat a lot)
+  top_k1:                  # candidate clips from the text stage (ties with the K1-th kept) ...
+    locomotion: 200
+    action: 48
+  margin:                  # ... and every clip within this similarity of the best (captions repeat a lot):
+    locomotion: 0.35       # "walk" also brings "walk and turn left/right" (0.65-0.73), which curves need
+    action: 0.0            # MiniLM puts "wave the left hand" at 0.97 of "wave the right hand": no margin
   max_candidates: 800
   min_similarity: 0.5      # below: warn "no clip matches ..." and use the fallback text
   fallback_text:
@@ -42,5 +46,5 @@ matching:
   step_frames: 15          # locomotion pick length (0.5 s); the last pick of a segment is shorter
   action_start_window: 20  # action picks start in the first frames of a clip (a whole gesture)
   min_action_frames: 30    # an action pick plays at least this many frames when the segment allows
-  correction_horizon: 30   # frames over which drift from the plan is corrected (dynamic target)
+  correction_horizon: 20   # frames over which drift from the plan is corrected (dynamic target)
   index_stride: 2          # index every 2nd frame of a clip (matching at 15 Hz halves the search)

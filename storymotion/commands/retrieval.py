@@ -66,6 +66,9 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
         db_dir: DbOption = None,
         starts: Annotated[int, typer.Option(help="Seeded start poses per path.")] = 50,
         text: Annotated[str, typer.Option(help="Segment text of the locomotion plans.")] = "walk",
+        gait: Annotated[
+            str, typer.Option(help="walk: one segment with --text; speed: walk/run segments by path speed.")
+        ] = "walk",
         as_json: JsonOption = False,
     ) -> None:
         """Trajectory following (paper Sec. 4.1): wave, circle, square over 20 s."""
@@ -73,7 +76,7 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
         from services.retrieval.domain.evaluation import evaluate_trajectories
 
         db, settings = _open(db_dir)
-        result = evaluate_trajectories(load_matcher(db, settings), starts=starts, text=text)
+        result = evaluate_trajectories(load_matcher(db, settings), starts=starts, text=text, gait=gait)
         if as_json:
             typer.echo(json.dumps(result))
             return

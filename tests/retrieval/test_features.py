@@ -80,3 +80,19 @@ def test_column_weights_square_to_the_profile() -> None:
     w = column_weights(profile)
     assert np.allclose(w[TRAJECTORY_COLUMNS] ** 2, 4.0)
     assert np.allclose(w[group_columns("learned")], 0.0)
+
+
+def test_the_shipped_config_loads_and_bad_profiles_are_refused(tmp_path) -> None:  # noqa: ANN001
+    import yaml
+
+    from services.retrieval.domain.config import load_config
+    from services.retrieval.settings import DEFAULT_CONFIG
+
+    config = load_config(DEFAULT_CONFIG)
+    assert config.profiles["locomotion"]["trajectory"] > config.profiles["action"]["trajectory"]
+    raw = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    del raw["profiles"]["action"]["upper"]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ValueError, match="profiles.action"):
+        load_config(bad)

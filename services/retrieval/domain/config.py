@@ -12,9 +12,9 @@ from services.retrieval.domain.features import GROUPS
 
 class TextConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    top_k1: int = Field(gt=0)
+    top_k1: dict[str, int]
     max_candidates: int = Field(gt=0)
-    margin: float = Field(ge=0)
+    margin: dict[str, float]
     min_similarity: float
     fallback_text: dict[str, str | None]
     cache_size: int = Field(gt=0)
@@ -49,6 +49,8 @@ class RetrievalConfig(BaseModel):
         for name in ("locomotion", "action"):
             if name not in self.profiles:
                 raise ValueError(f"profiles.{name} missing from the retrieval config")
+            if name not in self.text.top_k1 or self.text.top_k1[name] <= 0:
+                raise ValueError(f"text.top_k1.{name} must be a positive count")
         for name, weights in self.profiles.items():
             unknown = set(weights) - set(GROUPS)
             if unknown or set(weights) != set(GROUPS):

@@ -22,6 +22,7 @@ from motioncore.character import direction_to_angle_deg, rotate_ground
 from motioncore.metrics import foot_rest_heights, physics_error, trajectory_error
 from proto.v1.plan import Plan, Segment
 from proto.v1.retrieval import Pick, StartPose
+from services.retrieval.domain.features import TRAJECTORY_COLUMNS
 
 FPS = 30
 DURATION_S = 20.0
@@ -53,22 +54,42 @@ def tangent_facing(points: np.ndarray) -> np.ndarray:
     return direction_to_angle_deg(d)
 
 
-def path_plan(name: str, text: str = "walk", duration_s: float = DURATION_S) -> Plan:
+RUN_ABOVE_MPS = 1.6  # gait="speed": faster than the fastest walks in the database (95th percentile 1.5 m/s)
+
+
+def path_plan(name: str, text: str = "walk", duration_s: float = DURATION_S, gait: str = "walk") -> Plan:
+    """The path as a plan. gait="walk": one segment with `text`. gait="speed": split where
+    the path's speed (1 s moving average) crosses RUN_ABOVE_MPS into "walk" / "run"
+    segments, as a scheduler choosing the gait from the speed would."""
     points = path_points(name, duration_s)
     facing = tangent_facing(points)
-    segment = Segment(
-        index=0,
-        text=text,
-        kind="locomotion",
-        action="walk",
-        gait="walk",
-        start_s=0.0,
-        end_s=duration_s,
-        path=points.tolist(),
-        facing=facing.tolist(),
-        duration_source="path",
-        speed_mps=float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum() / duration_s),
-    )
+    speed = np.linalg.norm(np.diff(points, axis=0), axis=1) * FPS
+    if gait == "walk":
+        labels = np.array([text] * len(speed))
+    elif gait == "speed":
+        smooth = np.convolve(np.pad(speed, (15, 15), mode="edge"), np.ones(31) / 31, mode="valid")
+        labels = np.where(smooth > RUN_ABOVE_MPS, "run", "walk")
+    else:
+        raise ValueError(f"unknown gait {gait!r}; choose walk or speed")
+    cuts = [0] + [i for i in range(1, len(labels)) if labels[i] != labels[i - 1]] + [len(labels)]
+    segments = []
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        label = str(labels[a])
+        segments.append(
+            Segment(
+                index=len(segments),
+                text=label,
+                kind="locomotion",
+                action="run" if label == "run" else "walk",
+                gait="run" if label == "run" else "walk",
+                start_s=a / FPS,
+                end_s=b / FPS,
+                path=points[a : b + 1].tolist(),
+                facing=facing[a : b + 1].tolist(),
+                duration_source="path",
+                speed_mps=float(speed[a:b].mean()),
+            )
+        )
     return Plan(
         scene=f"eval-{name}",
         fps=FPS,
@@ -76,7 +97,7 @@ def path_plan(name: str, text: str = "walk", duration_s: float = DURATION_S) -> 
         backend="rules",
         start_position=points[0].tolist(),
         start_facing=float(facing[0]),
-        segments=[segment],
+        segments=segments,
     )
 
 
@@ -94,6 +115,20 @@ def render_picks(db, picks: list[Pick]) -> tuple[np.ndarray, np.ndarray]:  # noq
     return np.concatenate(hips), np.concatenate(heights)
 
 
+def pose_jumps(matcher, picks: list[Pick]) -> list[float]:  # noqa: ANN001
+    """Per pick boundary, the squared z-scored pose distance (lower + upper + learned groups,
+    unit weights) between the frame that would have come next and the frame that did: 0 when
+    a pick continues its predecessor's clip, larger for a harder transition."""
+    db, z = matcher.db, matcher.normalised
+    cols = np.setdiff1d(np.arange(z.shape[1]), TRAJECTORY_COLUMNS)
+    out = []
+    for prev, nxt in zip(picks, picks[1:], strict=False):
+        after = db.clips[prev.clip.clip_id].start + prev.clip.stop
+        first = db.clips[nxt.clip.clip_id].start + nxt.clip.start
+        out.append(float(np.square(z[after, cols] - z[first, cols]).sum()))
+    return out
+
+
 def rest_heights(db) -> np.ndarray:  # noqa: ANN001
     feet = list(db.body_parts.feet)
     return foot_rest_heights(np.asarray(db.positions[:, feet, 1]), np.asarray(db.contacts))
@@ -108,16 +143,18 @@ def start_poses(matcher, count: int, seed: int = 1234) -> list[StartPose]:  # no
     ]
 
 
-def evaluate_trajectories(matcher, *, starts: int = 50, paths: tuple[str, ...] = PATHS, text: str = "walk") -> dict:  # noqa: ANN001
+def evaluate_trajectories(  # noqa: ANN001
+    matcher, *, starts: int = 50, paths: tuple[str, ...] = PATHS, text: str = "walk", gait: str = "walk"
+) -> dict:
     """{path: {"trajectory_error_m", "physics_error_m", ...}} averaged over `starts` runs."""
     db = matcher.db
     rest = rest_heights(db)
     poses = start_poses(matcher, starts)
     out: dict = {}
     for name in paths:
-        plan = path_plan(name, text)
+        plan = path_plan(name, text, gait=gait)
         target = path_points(name)[:-1]  # the target at every output frame t = f / 30
-        traj, phys, floating, penetration, worst, picks_n = [], [], [], [], [], []
+        traj, phys, floating, penetration, worst, picks_n, jumps = [], [], [], [], [], [], []
         t0 = time.perf_counter()
         for seed, pose in enumerate(poses):
             picks = list(matcher.match_plan(plan, seed=seed, start=pose))
@@ -130,6 +167,7 @@ def evaluate_trajectories(matcher, *, starts: int = 50, paths: tuple[str, ...] =
             floating.append(p["floating_m"])
             penetration.append(p["penetration_m"])
             picks_n.append(len(picks))
+            jumps.extend(pose_jumps(matcher, picks))
         out[name] = {
             "trajectory_error_m": round(float(np.mean(traj)), 4),
             "physics_error_m": round(float(np.mean(phys)), 4),
@@ -138,6 +176,7 @@ def evaluate_trajectories(matcher, *, starts: int = 50, paths: tuple[str, ...] =
             "trajectory_error_p90_m": round(float(np.percentile(traj, 90)), 4),
             "max_deviation_m": round(float(np.max(worst)), 4),
             "picks_per_run": round(float(np.mean(picks_n)), 1),
+            "pose_jump": round(float(np.mean(jumps)), 4),
             "runs": len(poses),
             "seconds": round(time.perf_counter() - t0, 2),
         }

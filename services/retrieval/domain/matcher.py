@@ -39,11 +39,10 @@ from services.retrieval.domain.features import (
     TRAJECTORY_COLUMNS,
     TRAJECTORY_OFFSETS,
     column_weights,
-    group_columns,
     trajectory_features,
 )
 from services.retrieval.domain.plan_track import PlanError, PlanTrack, plan_track
-from services.retrieval.domain.search import FeatureIndex, bruteforce_search
+from services.retrieval.domain.search import FeatureIndex
 from services.retrieval.domain.text_index import TextIndex
 
 log = logging.getLogger("storymotion.retrieval.matcher")
@@ -117,11 +116,16 @@ class MotionMatcher:
             "action": store.valid & on_stride & (frame_in_clip < config.matching.action_start_window),
         }
         self.weights = {kind: column_weights(config.profiles[kind]) for kind in KINDS}
-        self.indexes = {}
+        self.indexes: dict[str, FeatureIndex] = {}
+        self.start_indexes: dict[str, FeatureIndex] = {}  # trajectory only: the first pick with no start pose
+        traj_w = {kind: self.weights[kind][TRAJECTORY_COLUMNS] for kind in KINDS}
         for kind in KINDS:
             frames = np.flatnonzero(self.allowed[kind])
             self.indexes[kind] = FeatureIndex(
                 self.normalised[frames] * self.weights[kind][None, :], frames, db.frame_clip, db.nclips
+            )
+            self.start_indexes[kind] = FeatureIndex(
+                self.normalised[frames][:, TRAJECTORY_COLUMNS] * traj_w[kind][None, :], frames, db.frame_clip, db.nclips
             )
         # clip descriptors for outlier removal: mean z-scored features over the clip's frames
         sums = np.add.reduceat(self.normalised.astype(np.float64), self.clip_start, axis=0)
@@ -148,7 +152,7 @@ class MotionMatcher:
     def _text_stage(self, text: str, kind: str) -> Candidates:
         cfg = self.config.text
         index = self.indexes[kind]
-        matches = self.text.rank_clips(text, cfg.top_k1, cfg.max_candidates, cfg.margin)
+        matches = self.text.rank_clips(text, cfg.top_k1[kind], cfg.max_candidates, cfg.margin.get(kind, 0.0))
         warnings: list[str] = []
         best = float(matches.similarities[0]) if len(matches.clip_ids) else -1.0
         if best < cfg.min_similarity:
@@ -158,7 +162,9 @@ class MotionMatcher:
                 warnings.append(
                     f"no clip matches {text!r}; nearest: {nearest!r} at {best:.2f}; using {fallback!r} instead"
                 )
-                matches = self.text.rank_clips(fallback, cfg.top_k1, cfg.max_candidates, cfg.margin)
+                matches = self.text.rank_clips(
+                    fallback, cfg.top_k1[kind], cfg.max_candidates, cfg.margin.get(kind, 0.0)
+                )
                 text = fallback
             else:
                 warnings.append(
@@ -168,7 +174,7 @@ class MotionMatcher:
         if not usable.any():  # only clips too short to start a pick: widen to the closest usable ones
             wide = self.text.rank_clips(text, self.db.nclips, self.db.nclips)
             usable_wide = index.has_frames(wide.clip_ids)
-            matches, usable = wide, usable_wide & (np.cumsum(usable_wide) <= cfg.top_k1)
+            matches, usable = wide, usable_wide & (np.cumsum(usable_wide) <= cfg.top_k1[kind])
             warnings.append(
                 f"the clips matching {text!r} are too short for a {kind} pick; using the nearest longer ones"
             )
@@ -208,10 +214,8 @@ class MotionMatcher:
         k2 = self.config.matching.top_k2
         if pose:
             return self.indexes[kind].search(q * self.weights[kind], clip_ids, k2)
-        weights = np.zeros_like(self.weights[kind])
-        weights[group_columns("trajectory")] = self.weights[kind][group_columns("trajectory")] ** 2
-        allowed = self.allowed[kind] & np.isin(self.db.frame_clip, clip_ids)
-        return bruteforce_search(self.normalised, weights, q, allowed, k2)
+        cols = TRAJECTORY_COLUMNS
+        return self.start_indexes[kind].search(q[cols] * self.weights[kind][cols], clip_ids, k2)
 
     def choose(self, costs: np.ndarray, frames: np.ndarray, rng: np.random.Generator) -> tuple[float, int]:
         cfg = self.config.matching
