@@ -58,7 +58,29 @@ def new_worker_id() -> str:
 
 
 async def run_job(ctx: dict, job_id: str) -> str:
-    """The arq job function: run job `job_id` unless it is already final; returns its status."""
+    """The arq job function: run job `job_id` unless it is already final; returns its status.
+
+    arq drops a job whose function outlives arq's timeout (no retry), so this always ends
+    first: the generation has its own deadline (timeout - 3 s, then the job is 'failed'),
+    and if Redis stalls the job past timeout - 1 s it is handed back to arq with Retry.
+    """
+    settings = ctx["state"].settings
+    try:
+        return await asyncio.wait_for(_run_job(ctx, job_id), max(1.0, settings.job_timeout_s - 1.0))
+    except TimeoutError:
+        log.warning("job %s: Redis too slow to finish within the job timeout; handing it back to the queue", job_id)
+        raise Retry(defer=1) from None
+
+
+async def _best_effort(awaitable, timeout: float = 2.0):  # noqa: ANN001, ANN202
+    try:
+        return await asyncio.wait_for(awaitable, timeout)
+    except (TimeoutError, RedisError, OSError) as exc:
+        log.warning("Redis write skipped (%s)", type(exc).__name__)
+        return None
+
+
+async def _run_job(ctx: dict, job_id: str) -> str:
     state: WorkerState = ctx["state"]
     store, settings = state.store, state.settings
     record = await store.get(job_id)
@@ -83,14 +105,13 @@ async def run_job(ctx: dict, job_id: str) -> str:
     spec = record.spec()
     thread = asyncio.ensure_future(
         asyncio.to_thread(generate_result, state.pipeline, spec, state.limits, progress, cancel))
-    # Our own deadline, a little inside arq's, so a job that runs too long is recorded as failed
-    # (arq's timeout would cancel this coroutine with no chance to say why).
-    deadline = time.monotonic() + max(1.0, settings.job_timeout_s - 2.0)
+    # The generation's own deadline, inside arq's: a job that runs too long is recorded as failed.
+    deadline = time.monotonic() + max(1.0, settings.job_timeout_s - 3.0)
     try:
         while not thread.done():
             await asyncio.wait({thread}, timeout=settings.progress_interval_s)
-            now_status = await store.progress(job_id, state.worker_id, progress.pct)
-            if now_status is not JobStatus.running:
+            now_status = await _best_effort(store.progress(job_id, state.worker_id, progress.pct))
+            if now_status is not None and now_status is not JobStatus.running:
                 cancel.set()
             if time.monotonic() > deadline:
                 cancel.set()
@@ -101,12 +122,9 @@ async def run_job(ctx: dict, job_id: str) -> str:
                 return JobStatus.failed.value
         outcome = thread.result()
     except asyncio.CancelledError:
-        # Worker shutdown (arq puts the job back on the queue) or arq's own timeout.
+        # Worker shutdown (arq puts the job back on the queue) or run_job's Redis timeout (Retry).
         cancel.set()
-        try:
-            await asyncio.shield(store.requeue(job_id, state.worker_id))
-        except (RedisError, OSError):
-            pass
+        await _best_effort(store.requeue(job_id, state.worker_id), 1.0)
         raise
     except JobCancelled:
         log.info("job %s: stopped (cancelled)", job_id)

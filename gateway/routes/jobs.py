@@ -129,7 +129,9 @@ async def get_job(job_id: JobId, request: Request, who: PrincipalDep, svc: Servi
                responses=_responses(401, 403, 404, 422, 429, 503,
                                     **{"409": _err(409, "The job already finished")}))
 async def cancel_job(job_id: JobId, request: Request, who: PrincipalDep, svc: ServiceDep) -> JobPublic:
-    """Cancel a queued or running job (a running one stops within a fraction of a second)."""
+    """Cancel a queued or running job (a running one stops within a fraction of a second).
+
+    Cancelling a cancelled job answers the same again; a complete or failed one is a 409."""
     record = await _owned(svc, who, job_id)
     status = await _redis(svc.store.cancel(job_id, record["owner"]))
     if status is not JobStatus.cancelled:

@@ -66,8 +66,9 @@ class KeyRing:
     @classmethod
     def parse(cls, text: str, source: str) -> KeyRing:
         hashes: dict[str, str] = {}
-        for lineno, line in enumerate(re.split(r"[,\n]", text), start=1):
-            entry = line.split("#", 1)[0].strip()
+        entries = [e for line in text.splitlines() for e in line.split("#", 1)[0].split(",")]
+        for lineno, raw_entry in enumerate(entries, start=1):
+            entry = raw_entry.strip()
             if not entry:
                 continue
             name, sep, value = entry.partition("=")
