@@ -15,6 +15,7 @@ display for an unknown location, a screenshot in test-artifacts/web/):
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import os
 from collections.abc import Iterable, Iterator
@@ -223,6 +224,12 @@ def test_api_key_errors_are_shown_next_to_the_key_field(page, monkeypatch) -> No
         assert not page.locator("#apikey-error").is_visible()
         state = generate(page, "He walks to the bench.")
         assert state["done"] and state["framesReceived"] == state["nframes"]
+        # Download JSON: POST /v1/generate format=json with the key as a Bearer header
+        with page.expect_download() as info:
+            page.click("#download-json")
+        result = json.loads(Path(info.value.path()).read_text())
+        assert result["nframes"] == len(result["frames"]) == state["nframes"]
+        assert result["plan"] == page.evaluate("window.storymotion.plan")
 
         # a wrong key on the WebSocket: the gateway's refusal arrives as an in-band error message
         page.evaluate("document.getElementById('api-key').value = 'storymotion_wrong'")
