@@ -277,3 +277,25 @@ def test_downloaded_bvh_dropped_back_plays_the_same_motion(page, best_gateway, t
         for j, name in enumerate(names):
             d = dropped_names.index(name)
             assert dropped[3 * d:3 * d + 3] == pytest.approx(streamed[k][3 * j:3 * j + 3], abs=5e-3), (k, name)
+
+
+def test_a_scene_written_on_the_page_is_sent_inline(page, servers) -> None:
+    """Edit the scene JSON: the request carries it inline, and the plan uses the new location."""
+    server = servers("stubbed")
+    open_player(page, server.url)
+    page.evaluate(
+        """() => {
+          const scene = JSON.parse(document.getElementById('scene-json').value);
+          scene.name = 'park-with-a-moon';
+          scene.locations.push({name: 'moon', aliases: [], position: [12, -12], facing: null});
+          document.getElementById('scene-json').value = JSON.stringify(scene, null, 2);
+        }"""
+    )
+    page.fill("#story", "He walks to the moon.")
+    page.click("#generate")
+    page.wait_for_function("window.storymotion.done || window.storymotion.status === 'error'", timeout=30_000)
+    assert page.evaluate("window.storymotion.lastError") is None
+    plan = page.evaluate("window.storymotion.plan")
+    assert plan["scene"] == "park-with-a-moon"
+    assert plan["segments"][-1]["path"][-1] == pytest.approx([12, -12], abs=0.3)
+    assert page.evaluate("window.storymotion.scene.name") == "park-with-a-moon"  # the views draw it
