@@ -1,9 +1,116 @@
-"""Commands of the blender part (registered into the `storymotion` CLI)."""
+"""Commands of the blender part: `train blender`, `eval blend`, `bench blend`, `service blender`."""
 
 from __future__ import annotations
 
+import json
+import logging
+from pathlib import Path
+from typing import Annotated
+
 import typer
+
+log = logging.getLogger("storymotion.blender")
+
+
+def _load(load_model: bool = True):  # noqa: ANN202
+    from motiondb import open_database
+    from services.blender.domain import load_blender
+    from services.blender.settings import BlenderSettings
+
+    settings = BlenderSettings(blender_load_model=load_model)
+    return load_blender(open_database(settings.db_dir), settings)
 
 
 def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see storymotion.cli
-    """No commands yet."""
+    @groups.train.command("blender")
+    def train_blender(
+        max_minutes: Annotated[float, typer.Option(help="Wall-clock budget for all variants, minutes.")] = 56.0,
+        pmt_share: Annotated[
+            float, typer.Option(help="Share of the budget for the main model; it fixes the step count.")
+        ] = 0.52,
+        variants: Annotated[
+            str, typer.Option(help="Comma-separated, in order: pmt, no_pg, no_pg_no_dam.")
+        ] = "pmt,no_pg,no_pg_no_dam",
+        steps: Annotated[int, typer.Option(help="Fixed optimiser steps per variant (0 = use the time budget).")] = 0,
+        batch_size: int = 32,
+        d_model: int = 128,
+        nlayers: int = 4,
+        nheads: int = 4,
+        d_ff: int = 256,
+        lr: float = 5e-4,
+        threads: Annotated[int, typer.Option(help="Torch threads; 1 is fastest on a shared 2-core machine.")] = 1,
+        seed: int = 0,
+        out_dir: Annotated[
+            Path | None, typer.Option(help="Checkpoint folder (default: services/blender/checkpoints).")
+        ] = None,
+        log_file: Annotated[Path, typer.Option(help="JSON-lines training log.")] = Path(".cache/blender-train.log"),
+        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    ) -> None:
+        """Train the Progressive Mask Transformer and its two ablations on the database."""
+        from motiondb import open_database
+        from services.blender.domain.train import TrainConfig, train_variants
+        from services.blender.settings import BlenderSettings
+
+        settings = BlenderSettings()
+        db = open_database(settings.db_dir)
+        base = TrainConfig(
+            batch_size=batch_size, d_model=d_model, nlayers=nlayers, nheads=nheads, d_ff=d_ff, lr=lr,
+            threads=threads, seed=seed, steps=steps or None,
+        )  # fmt: skip
+        log_file.parent.mkdir(parents=True, exist_ok=True)
+        names = [v.strip() for v in variants.split(",") if v.strip()]
+        results = train_variants(
+            db, base, out_dir or settings.blender_checkpoint_dir, max_minutes, pmt_share, names, log_file
+        )
+        summary = {
+            k: {"steps": v["steps"], "train_seconds": v["train_seconds"], "quick_validation": v["quick_validation"]}
+            for k, v in results.items()
+        }
+        typer.echo(json.dumps(summary) if as_json else json.dumps(summary, indent=2))
+
+    @groups.eval.command("blend")
+    def eval_blend(
+        data: Annotated[
+            Path | None,
+            typer.Option(help="Folder of BVH files of the database's skeleton (default: validation split)."),
+        ] = None,
+        per_length: Annotated[int, typer.Option(help="Windows per transition length.")] = 256,
+        methods: Annotated[str, typer.Option(help="Comma-separated methods (default: all loaded).")] = "",
+        seed: int = 0,
+        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    ) -> None:
+        """The paper's blending table: L2P, L2Q, foot sliding at 5..70 frames for every method."""
+        from services.blender.domain.evaluate import evaluate_blend, summarise
+
+        blender = _load()
+        chosen = [m.strip() for m in methods.split(",") if m.strip()] or None
+        table = evaluate_blend(blender, data, per_length=per_length, seed=seed, methods=chosen)
+        table["_summary"] = summarise(table)
+        typer.echo(json.dumps(table) if as_json else json.dumps(table, indent=2))
+
+    @groups.bench.command("blend")
+    def bench_blend_cmd(
+        threads: Annotated[int, typer.Option(help="Torch threads.")] = 2,
+        repeats: int = 30,
+        method: str = "pmt",
+        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    ) -> None:
+        """Speed: one 30-frame transition (r = 3, batch 1) and 60 transitions batched."""
+        from bench.bench_blend import bench_blend
+
+        out = bench_blend(_load(), threads=threads, repeats=repeats, method=method)
+        typer.echo(json.dumps(out) if as_json else json.dumps(out, indent=2))
+
+    @groups.service.command("blender")
+    def service_blender(
+        host: Annotated[str | None, typer.Option(help="Bind address (else STORYMOTION_BLENDER_HOST).")] = None,
+        port: Annotated[int | None, typer.Option(help="Port (else STORYMOTION_BLENDER_PORT).")] = None,
+    ) -> None:
+        """Run the blender HTTP service (loads the database and checkpoints at start-up)."""
+        import uvicorn
+
+        from services.blender.app import create_app
+        from services.blender.settings import BlenderSettings
+
+        settings = BlenderSettings()
+        uvicorn.run(create_app(settings), host=host or settings.blender_host, port=port or settings.blender_port)

@@ -1,0 +1,68 @@
+"""Speed of the blender: one 30-frame transition (r = 3, batch 1) and 60 transitions batched.
+
+Times the whole `generate_transitions` call (canonicalisation, interpolation fill, encode, the
+model's r iterations, decode) on real validation windows; medians over repeated runs, on the
+given number of torch threads. Also times the model forward pass alone and the baselines.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+import torch
+
+from services.blender.domain.blend import Blender
+from services.blender.domain.evaluate import _frames_from_db, sample_windows
+from services.blender.domain.transitions import generate_transitions
+from services.blender.domain.windows import encode_windows
+
+
+def _median_ms(fn, repeats: int) -> float:
+    fn()  # warm-up (allocations, kernel selection)
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - t) * 1000)
+    return round(statistics.median(times), 2)
+
+
+def bench_blend(blender: Blender, threads: int = 2, repeats: int = 30, method: str = "pmt") -> dict:
+    torch.set_num_threads(threads)
+    windows, _ = sample_windows(_frames_from_db(blender.db), 30, 60, seed=0)
+    if len(windows) < 60:
+        windows = (windows * (60 // max(len(windows), 1) + 1))[:60]
+    one, sixty = windows[:1], windows[:60]
+    out = {
+        "method": method,
+        "iterations": blender.iterations,
+        "threads": threads,
+        "repeats": repeats,
+        "one_transition_ms": _median_ms(
+            lambda: generate_transitions(method, one, blender.models, blender.iterations), repeats
+        ),
+        "sixty_transitions_ms": _median_ms(
+            lambda: generate_transitions(method, sixty, blender.models, blender.iterations), max(5, repeats // 3)
+        ),
+    }
+    model = blender.models.get(method)
+    if model is not None:
+        x, nm, nv, _, _ = encode_windows(one)
+        xt, nmt, nvt = torch.from_numpy(x), torch.from_numpy(nm), torch.from_numpy(nv)
+        with torch.no_grad():
+            out["one_transition_model_only_ms"] = _median_ms(
+                lambda: model(xt, nmt, nvt, iterations=blender.iterations), repeats
+            )
+        out["parameters"] = sum(p.numel() for p in model.parameters())
+    for base in ("interpolation", "inertialization"):
+        out[f"{base}_one_transition_ms"] = _median_ms(
+            lambda b=base: generate_transitions(b, one, blender.models), repeats
+        )
+    out["targets"] = {"one_transition_ms": 15.0, "sixty_transitions_ms": 150.0}
+    out["within_targets"] = bool(out["one_transition_ms"] < 15.0 and out["sixty_transitions_ms"] < 150.0)
+    return out
+
+
+__all__ = ["bench_blend", "np"]

@@ -1,0 +1,70 @@
+"""The blender domain: transitions between retrieved clips (paper Section 3.3, Appendix A).
+
+Entry points:
+    load_blender(db, settings) -> Blender       loads the checkpoints once, checks the skeleton
+    Blender.blend_stream(picks, method, transition_frames) -> Iterator[FrameChunk]
+    Blender.blend_refs(segments, ...) / Blender.blend_frames(clips, ...) -> list[FrameChunk]
+Methods: zero_velocity, interpolation, inertialization, pmt, pmt_no_pg, pmt_no_pg_no_dam.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import torch
+
+from motiondb.database import MotionDatabase
+from services.blender.domain.blend import Blender
+from services.blender.domain.checkpoint import CheckpointError, load_checkpoint
+from services.blender.domain.model import MaskMode, PMTConfig, PMTModel
+from services.blender.domain.transitions import METHODS, MODEL_METHODS, BlendError
+
+log = logging.getLogger("storymotion.blender")
+
+CHECKPOINT_FILES = {"pmt": "pmt.pt", "pmt_no_pg": "pmt_no_pg.pt", "pmt_no_pg_no_dam": "pmt_no_pg_no_dam.pt"}
+
+
+def load_blender(db: MotionDatabase, settings) -> Blender:  # noqa: ANN001 - BlenderSettings
+    """A Blender with the trained model (and the ablations whose checkpoints exist) loaded once.
+
+    Raises CheckpointError when the main checkpoint is missing (and settings ask for the
+    model) or when any checkpoint was trained on a skeleton other than the database's.
+    """
+    torch.set_num_threads(int(getattr(settings, "blender_threads", 2)))
+    if not getattr(settings, "blender_load_model", True):
+        return Blender(db, None, settings)
+    folder = Path(settings.blender_checkpoint_dir)
+    model, info = load_checkpoint(folder / CHECKPOINT_FILES["pmt"], db.skeleton)
+    if info.get("db_version") != db.version:
+        log.warning(
+            "blender checkpoint was trained on database %s; serving database %s", info.get("db_version"), db.version
+        )
+    variants = {}
+    for name in ("pmt_no_pg", "pmt_no_pg_no_dam"):
+        path = folder / CHECKPOINT_FILES[name]
+        if path.exists():
+            variants[name], _ = load_checkpoint(path, db.skeleton)
+    blender = Blender(db, model, settings, variants)
+    main = folder / CHECKPOINT_FILES["pmt"]
+    blender.checkpoint_info = {
+        "file": str(main),
+        "size_bytes": main.stat().st_size,
+        "db_version": info.get("db_version"),
+        "parameters": info.get("meta", {}).get("parameters"),
+        "config": info.get("config"),
+    }
+    return blender
+
+
+__all__ = [
+    "METHODS",
+    "MODEL_METHODS",
+    "BlendError",
+    "Blender",
+    "CheckpointError",
+    "MaskMode",
+    "PMTConfig",
+    "PMTModel",
+    "load_blender",
+]

@@ -1,0 +1,83 @@
+"""Saving and loading model checkpoints, with the skeleton and database version they belong to.
+
+A checkpoint is one torch file holding {"format", "config", "state_dict", "skeleton",
+"db_version", "meta"}; `meta` carries training details and validation metrics. A checkpoint
+trained on one skeleton is refused for a database of another (joint names, parents and rest
+offsets must agree): its 6D rotations and FK would silently mean something else.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from motioncore.skeleton import Skeleton
+from services.blender.domain.model import PMTConfig, PMTModel
+
+FORMAT = 1
+
+
+class CheckpointError(RuntimeError):
+    """The checkpoint is missing, of another format, or does not fit the database."""
+
+
+def save_checkpoint(path: Path, model: PMTModel, skeleton: Skeleton, db_version: str, meta: dict) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save(
+        {
+            "format": FORMAT,
+            "config": model.cfg.to_dict(),
+            "state_dict": {k: v.detach().clone() for k, v in model.state_dict().items()},
+            "skeleton": skeleton.to_dict(),
+            "db_version": db_version,
+            "meta": meta,
+        },
+        tmp,
+    )
+    tmp.replace(path)  # readers never see a half-written file
+
+
+def skeleton_mismatch(expected: Skeleton, found: Skeleton, tolerance_m: float = 1e-4) -> str | None:
+    """A sentence saying how two skeletons differ, or None when they match."""
+    if expected.joint_names != found.joint_names:
+        return (
+            f"joint names differ: checkpoint has {list(found.joint_names)}, database has {list(expected.joint_names)}"
+        )
+    if expected.parents != found.parents:
+        return "joint parents differ between the checkpoint and the database"
+    diff = float(np.max(np.abs(np.asarray(expected.offsets) - np.asarray(found.offsets))))
+    if diff > tolerance_m:
+        return f"rest offsets differ by up to {diff:.4f} m between the checkpoint and the database"
+    return None
+
+
+def load_checkpoint(path: Path, skeleton: Skeleton | None = None) -> tuple[PMTModel, dict]:
+    """(model in eval mode, the whole checkpoint dict without the weights).
+
+    Raises CheckpointError when the file is missing or unreadable, or when `skeleton` is given
+    and does not match the one the model was trained on.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise CheckpointError(f"no blender checkpoint at {path} (run `storymotion train blender`)")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same error to the caller
+        raise CheckpointError(f"cannot read blender checkpoint {path}: {exc}") from exc
+    if data.get("format") != FORMAT:
+        raise CheckpointError(f"checkpoint {path} has format {data.get('format')}, this code reads format {FORMAT}")
+    trained_on = Skeleton.from_dict(data["skeleton"])
+    if skeleton is not None:
+        problem = skeleton_mismatch(skeleton, trained_on)
+        if problem:
+            raise CheckpointError(f"checkpoint {path} was trained on another skeleton: {problem}")
+    cfg = PMTConfig.from_dict(data["config"])
+    model = PMTModel(cfg)
+    model.load_state_dict(data["state_dict"])
+    model.eval()
+    info = {k: v for k, v in data.items() if k != "state_dict"}
+    return model, info

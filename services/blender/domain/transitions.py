@@ -1,0 +1,125 @@
+"""How a transition between two clips is laid out, and generating transitions by any method.
+
+Layout of the junction between clip A (before) and clip B (after) for a requested length n:
+the last floor(n / 2) frames of A (A's "tail") and the first ceil(n / 2) frames of B (B's
+"head") are replaced by n generated frames, so the output keeps exactly the frame count (and
+so the timing) of the plan. The generator sees the CONTEXT_FRAMES final frames before A's
+tail (already blended, so chained transitions stay continuous) and the TARGET_FRAMES original
+frames of B right after its head:
+
+    A: ... [context C][tail]      B: [head][target G] ...
+                      \\____ n generated ____/
+
+Short clips: every clip keeps at least TARGET_FRAMES original frames after its head, and a
+clip's head plus tail never exceed its length minus that; the head is served first. A tail is
+decided from A alone (before B is known), so A's frames up to its tail can be emitted at once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import torch
+
+from motioncore.contacts import ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M, foot_contacts
+from motioncore.skeleton import Skeleton, forward_kinematics
+from services.blender.domain.baselines import BASELINES
+from services.blender.domain.model import MaskMode, PMTModel
+from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
+from services.blender.domain.windows import Window, decode_windows, encode_windows
+
+MODEL_METHODS: dict[str, MaskMode] = {
+    "pmt": MaskMode.pmt,
+    "pmt_no_pg": MaskMode.no_pg,
+    "pmt_no_pg_no_dam": MaskMode.no_pg_no_dam,
+}
+METHODS: tuple[str, ...] = ("zero_velocity", "interpolation", "inertialization", *MODEL_METHODS)
+
+
+class BlendError(ValueError):
+    """Bad blend input (method, transition length, frames); `field` names the input."""
+
+    def __init__(self, message: str, field: str | None = None, kind: str = "validation_error"):
+        super().__init__(message)
+        self.field = field
+        self.kind = kind
+
+
+def split_transition(nframes: int) -> tuple[int, int]:
+    """(tail frames of A, head frames of B) for a transition of n frames."""
+    return nframes // 2, nframes - nframes // 2
+
+
+def clip_budget(clip_frames: int, head_wanted: int, tail_wanted: int) -> tuple[int, int]:
+    """(head, tail) a clip of `clip_frames` frames can give up to its two transitions."""
+    available = max(0, clip_frames - TARGET_FRAMES)
+    head = min(head_wanted, available)
+    tail = min(tail_wanted, available - head)
+    return head, tail
+
+
+def frame_contacts(
+    skeleton: Skeleton, feet: tuple[int, int, int, int], rotations: np.ndarray, root: np.ndarray, fps: float
+) -> np.ndarray:
+    """(T, 4) foot contacts of frames, by the same rule the database build uses."""
+    positions = forward_kinematics(skeleton, rotations, root)[0][:, list(feet)]
+    thresholds = np.array([ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M] * 2)
+    return foot_contacts(positions, fps, thresholds).astype(np.float64)
+
+
+def pad_context(rotations: np.ndarray, root: np.ndarray, frames: int = CONTEXT_FRAMES) -> tuple[np.ndarray, np.ndarray]:
+    """The last `frames` frames, the first one repeated in front when there are fewer."""
+    if len(rotations) == 0:
+        raise BlendError("a transition needs at least one frame before it", field="clips")
+    if len(rotations) >= frames:
+        return rotations[-frames:], root[-frames:]
+    missing = frames - len(rotations)
+    return (
+        np.concatenate([np.repeat(rotations[:1], missing, axis=0), rotations]),
+        np.concatenate([np.repeat(root[:1], missing, axis=0), root]),
+    )
+
+
+def pad_target(rotations: np.ndarray, root: np.ndarray, frames: int = TARGET_FRAMES) -> tuple[np.ndarray, np.ndarray]:
+    """The first `frames` frames, the last one repeated when there are fewer."""
+    rotations, root = rotations[:frames], root[:frames]
+    if len(rotations) == 0:
+        raise BlendError("a transition needs at least one frame after it", field="clips")
+    missing = frames - len(rotations)
+    if missing:
+        rotations = np.concatenate([rotations, np.repeat(rotations[-1:], missing, axis=0)])
+        root = np.concatenate([root, np.repeat(root[-1:], missing, axis=0)])
+    return rotations, root
+
+
+def check_method(method: str, models: Mapping[str, PMTModel]) -> None:
+    if method not in METHODS:
+        raise BlendError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}", field="method")
+    if method in MODEL_METHODS and method not in models:
+        raise BlendError(
+            f"method {method!r} needs its trained checkpoint, which is not loaded in this service",
+            field="method",
+            kind="unavailable",
+        )
+
+
+@torch.no_grad()
+def generate_transitions(
+    method: str, windows: Sequence[Window], models: Mapping[str, PMTModel], iterations: int | None = None
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Generated frames (rot (n, J, 4), root (n, 3)) of every window, in world coordinates.
+
+    Model methods run all windows in one forward pass (padded to the longest); baselines run
+    window by window (they are closed-form and cheap).
+    """
+    check_method(method, models)
+    if not windows:
+        return []
+    if method in BASELINES:
+        fn = BASELINES[method]
+        return [fn(w.context_rot, w.context_root, w.target_rot, w.target_root, w.nmissing) for w in windows]
+    model = models[method]
+    x, nmissing, nvalid, transforms, _ = encode_windows(list(windows))
+    out = model(torch.from_numpy(x), torch.from_numpy(nmissing), torch.from_numpy(nvalid), iterations=iterations)[-1]
+    return [(rot, root) for rot, root, _ in decode_windows(out.numpy(), list(windows), transforms)]

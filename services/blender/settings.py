@@ -1,0 +1,34 @@
+"""Settings of the blender service (environment: STORYMOTION_*)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from motiondb.settings import REPO_ROOT
+
+CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
+
+
+class BlenderSettings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="STORYMOTION_", extra="ignore")
+
+    # The motion database the clip references point into (same variable as the db build).
+    db_dir: Path = REPO_ROOT / ".cache" / "storymotion" / "db"
+    # Folder of the trained checkpoints: pmt.pt, pmt_no_pg.pt, pmt_no_pg_no_dam.pt.
+    blender_checkpoint_dir: Path = CHECKPOINT_DIR
+    # Load the model at start-up; False serves the classical baselines only.
+    blender_load_model: bool = True
+    # Torch intra-op threads for inference.
+    blender_threads: int = 2
+    # Longest transition accepted, frames (30 fps); the model is evaluated up to 70.
+    blender_max_transition_frames: int = 70
+    # Method and transition length used when a request names none.
+    blender_default_method: str = "pmt"
+    blender_default_transition_frames: int = 10
+    # Progressive-generation iterations r of the pmt method.
+    blender_iterations: int = 3
+    # HTTP server.
+    blender_host: str = "0.0.0.0"
+    blender_port: int = 8003

@@ -1,0 +1,138 @@
+"""The streaming blender: frame counts, continuity, order, batching."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from motioncore.skeleton import forward_kinematics
+from proto.v1.blend import BlendSegment
+from proto.v1.common import ClipRef
+from services.blender.domain import METHODS, Blender, BlendError
+from services.blender.domain.transitions import clip_budget, split_transition
+from tests.blender.conftest import tiny_model
+
+
+def _blender(db, settings) -> Blender:
+    return Blender(
+        db,
+        tiny_model("pmt"),
+        settings,
+        {"pmt_no_pg": tiny_model("no_pg", 1), "pmt_no_pg_no_dam": tiny_model("no_pg_no_dam", 2)},
+    )
+
+
+def _segments(db, lengths=(40, 25, 60, 8, 50)):
+    return [
+        BlendSegment(
+            clip=ClipRef(db_version=db.version, clip_id=i % db.nclips, start=3, stop=3 + n), segment_index=10 + i
+        )
+        for i, n in enumerate(lengths)
+    ]
+
+
+def test_transition_split_and_short_clip_budget():
+    assert split_transition(10) == (5, 5) and split_transition(7) == (3, 4)
+    assert clip_budget(100, 5, 5) == (5, 5)
+    assert clip_budget(8, 5, 5) == (5, 1)  # keeps 2 original target frames
+    assert clip_budget(2, 5, 5) == (0, 0)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_frame_count_and_segments_are_kept(synth_db, settings, method):
+    blender = _blender(synth_db, settings)
+    segs = _segments(synth_db)
+    chunks = list(blender.blend_stream(segs, method, 12))
+    total = sum(s.clip.stop - s.clip.start for s in segs)
+    assert sum(c.nframes for c in chunks) == total
+    assert [c.start_frame for c in chunks] == list(np.cumsum([0] + [c.nframes for c in chunks[:-1]]))
+    seg_ids = np.concatenate([c.segment_ids for c in chunks])
+    expected = np.concatenate([np.full(s.clip.stop - s.clip.start, s.segment_index) for s in segs])
+    np.testing.assert_array_equal(seg_ids, expected)
+    rot = np.concatenate([c.rotations for c in chunks])
+    assert np.all(np.isfinite(rot)) and np.allclose(np.linalg.norm(rot, axis=-1), 1.0, atol=1e-4)
+
+
+def _world_positions(db, chunks):
+    rot = np.concatenate([c.rotations for c in chunks]).astype(np.float64)
+    root = np.concatenate([c.root_positions for c in chunks]).astype(np.float64)
+    return forward_kinematics(db.skeleton, rot, root)[0]
+
+
+def test_transitions_remove_the_jump_at_junctions(synth_db, settings):
+    blender = _blender(synth_db, settings)
+    segs = _segments(synth_db, (40, 40, 40))
+    starts = np.cumsum([0] + [s.clip.stop - s.clip.start for s in segs])[1:-1]
+    raw = _world_positions(synth_db, list(blender.blend_stream(segs, "interpolation", 1)))  # 1 frame = almost a cut
+    for method in ("interpolation", "inertialization", "pmt"):
+        pos = _world_positions(synth_db, list(blender.blend_stream(segs, method, 20)))
+        step = np.linalg.norm(np.diff(pos, axis=0), axis=-1).max(axis=-1)  # (T-1,) worst joint per frame
+        for s in starts:
+            around = step[s - 12 : s + 12].max()
+            assert around < 0.5 * np.linalg.norm(raw[s] - raw[s - 1], axis=-1).max() + 0.05, method
+
+
+def test_streaming_yields_each_part_as_soon_as_it_is_final(synth_db, settings):
+    blender = _blender(synth_db, settings)
+    segs = _segments(synth_db, (40, 30, 50))
+    consumed = []
+
+    def picks():
+        for s in segs:
+            consumed.append(s.segment_index)
+            yield s
+
+    stream = blender.blend_stream(picks(), "pmt", 10)
+    first = next(stream)
+    assert consumed == [10] and first.start_frame == 0 and first.nframes == 35  # clip 0 up to its tail
+    second = next(stream)
+    assert consumed == [10, 11] and second.nframes == 5 and set(second.segment_ids) == {10}
+    rest = list(stream)
+    assert sum(c.nframes for c in [first, second, *rest]) == 120
+
+
+def test_stream_equals_batched_and_batched_equals_unbatched(synth_db, settings):
+    blender = _blender(synth_db, settings)
+    segs = _segments(synth_db, (40, 12, 60, 30))  # a short clip makes one junction depend on the last
+    for method in ("pmt", "pmt_no_pg", "inertialization"):
+        streamed = list(blender.blend_stream(segs, method, 16))
+        batched = blender.blend_refs(segs, method, 16)
+        a = np.concatenate([c.rotations for c in streamed])
+        b = np.concatenate([c.rotations for c in batched])
+        np.testing.assert_allclose(a, b, atol=1e-5)
+        clips = [(c.segment_index, c.rotations, c.root) for c in (blender.materialise(s) for s in segs)]
+        one = blender.blend_frames(clips, method, 16, batch=True)
+        each = blender.blend_frames(clips, method, 16, batch=False)
+        for x, y in zip(one, each, strict=True):
+            np.testing.assert_allclose(x.rotations, y.rotations, atol=1e-5)
+            np.testing.assert_allclose(x.root_positions, y.root_positions, atol=1e-5)
+
+
+def test_bad_inputs_raise_blend_errors(synth_db, settings):
+    blender = _blender(synth_db, settings)
+    segs = _segments(synth_db, (40, 40))
+    with pytest.raises(BlendError, match="transition_frames") as err:
+        list(blender.blend_stream(segs, "pmt", 0))
+    assert err.value.field == "transition_frames"
+    with pytest.raises(BlendError):
+        blender.blend_refs(segs, "pmt", blender.max_transition + 1)
+    with pytest.raises(BlendError, match="unknown method"):
+        blender.blend_refs(segs, "magic", 10)
+    bad = [BlendSegment(clip=ClipRef(db_version=synth_db.version, clip_id=999, start=0, stop=10), segment_index=0)]
+    with pytest.raises(BlendError, match="unknown clip") as err:
+        blender.blend_refs(bad, "pmt", 10)
+    assert err.value.kind == "not_found"
+    rot = np.tile(np.array([1.0, 0, 0, 0]), (20, 21, 1))
+    with pytest.raises(BlendError, match="21"):
+        blender.blend_frames([(0, rot[:, :20], np.zeros((20, 3)))], "pmt", 10)
+    nan_root = np.zeros((20, 3))
+    nan_root[3, 1] = np.nan
+    with pytest.raises(BlendError, match="NaN"):
+        blender.blend_frames([(0, rot, nan_root)], "pmt", 10)
+
+
+def test_baselines_only_blender_refuses_model_methods(synth_db, settings):
+    blender = Blender(synth_db, None, settings)
+    assert blender.methods == ["zero_velocity", "interpolation", "inertialization"]
+    with pytest.raises(BlendError, match="checkpoint"):
+        blender.blend_refs(_segments(synth_db, (30, 30)), "pmt", 10)
