@@ -60,6 +60,15 @@ def test_transport_pause_scrub_speed(page, server) -> None:
     page.locator("#timeline .tl-seg").nth(1).click()
     start = page.evaluate("Math.round(window.storymotion.plan.segments[1].start_s * 30)")
     assert page.evaluate("window.storymotion.currentFrame") == start
+    # keys: arrows step one frame (shift: one second) and pause; space plays
+    page.click("#view2d")
+    page.keyboard.press("ArrowRight")
+    assert page.evaluate("window.storymotion.currentFrame") == start + 1
+    page.keyboard.press("Shift+ArrowLeft")
+    assert page.evaluate("window.storymotion.currentFrame") == start + 1 - 30
+    page.keyboard.press("Space")
+    assert page.evaluate("window.storymotion.playing") is True
+    page.keyboard.press("Space")
     page.select_option("#speed", "4")
     assert page.evaluate("window.storymotion.speed") == 4
     page.evaluate("window.storymotion.seek(0)")

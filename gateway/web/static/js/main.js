@@ -184,6 +184,12 @@ function generate() {
       setStatus(`Receiving frames ${state.motion.received} / ${state.motion.nframes}`);
     },
     onDone(msg) {
+      const m = state.motion;
+      if (m && m.contiguous < m.nframes) {
+        // Fewer frames than announced: play what came rather than wait for the rest forever.
+        console.warn(`storymotion: stream ended with ${m.contiguous} of ${m.nframes} frames`);
+        m.nframes = m.contiguous;
+      }
       state.status = "done";
       state.metrics = msg.metrics || null;
       state.sources = msg.sources || [];
@@ -327,9 +333,16 @@ function setupTransport() {
   clock.speed = Number($("speed").value);
   clock.loop = $("loop").checked;
   document.addEventListener("keydown", (e) => {
-    if (e.code === "Space" && !["TEXTAREA", "INPUT", "SELECT", "BUTTON"].includes(e.target.tagName)) {
+    if (["TEXTAREA", "INPUT", "SELECT", "BUTTON"].includes(e.target.tagName)) return;
+    if (e.code === "Space") {
       e.preventDefault();
       $("play").click();
+    } else if ((e.code === "ArrowLeft" || e.code === "ArrowRight") && state.motion) {
+      // one frame (shift: one second) back or forward, paused
+      e.preventDefault();
+      const step = (e.shiftKey ? Math.round(state.motion.fps) : 1) * (e.code === "ArrowLeft" ? -1 : 1);
+      clock.playing = false;
+      clock.seekFrame(clock.currentFrame + step);
     }
   });
 }
