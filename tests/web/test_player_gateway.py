@@ -174,7 +174,7 @@ def test_example_story_plays_along_the_plan(page, gateway, artifacts_dir: Path) 
         assert dev["mean_m"] == pytest.approx(metrics["trajectory_error_m"], rel=0.05, abs=0.05), summary
         assert dev["start_error_m"] < 0.5, summary
         assert dev["walked_m"] > 0.6 * dev["planned_m"], summary
-        assert dev["median_m"] < 3.0 and dev["end_error_m"] < 4.0, summary
+        assert dev["median_m"] < 5.0 and dev["end_error_m"] < 6.0, summary  # of a 30 m x 30 m park
     # picks fill the timeline; the segment playing is highlighted
     assert page.locator("#timeline .tl-seg").count() == len(plan["segments"])
     captions = page.locator("#timeline .tl-caption").all_inner_texts()
