@@ -64,6 +64,11 @@ wait_ready() {  # name, url, seconds
   echo "$name: ready at $url"
 }
 
+ckpt_dir=${STORYMOTION_BLENDER_CHECKPOINT_DIR:-services/blender/checkpoints}
+if [ ! -f "$ckpt_dir/pmt.pt" ] && [ -z "${STORYMOTION_BLENDER_LOAD_MODEL:-}" ]; then
+  echo "blender: no trained model at $ckpt_dir/pmt.pt (storymotion train blender); serving the baseline transitions" >&2
+  export STORYMOTION_BLENDER_LOAD_MODEL=false
+fi
 start scheduler "$SM" service scheduler
 start retrieval "$SM" service retrieval
 start blender "$SM" service blender

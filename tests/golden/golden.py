@@ -22,7 +22,9 @@ REQUEST = {
     "scene_name": "park",
     "seed": 7,
     "fps": 30.0,
-    "blend_method": "pmt",
+    # A classical transition: the golden output then does not move each time the blender's
+    # model is retrained (its own tests cover the model); everything else is the product path.
+    "blend_method": "inertialization",
     "backend": "rules",
 }
 ATOL = 2e-3  # metres / quaternion components / similarity; BVH angles get ATOL_DEG
