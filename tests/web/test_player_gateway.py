@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import os
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -187,11 +186,26 @@ def test_example_story_plays_along_the_plan(page, gateway, artifacts_dir: Path) 
     page.wait_for_timeout(300)  # let the views draw the paused frame
     page.screenshot(path=str(artifacts_dir / f"player-gateway-{kind}.png"))
 
-    # the hips' world position drives both views: the FK root equals the streamed root
-    joints = page.evaluate("window.storymotion.jointPositions()")
-    root = dev["roots"][page.evaluate("window.storymotion.currentFrame")]
-    assert joints[:3] == pytest.approx(root, abs=1e-4)
-    assert math.isfinite(sum(joints))
+    # the page's FK (fk.js) agrees with motioncore's on the skeleton of GET /v1/skeleton
+    check_page_fk_against_motioncore(page, server.url, [0, page.evaluate("window.storymotion.currentFrame")])
+
+
+def check_page_fk_against_motioncore(page, base_url: str, frames: list[int]) -> None:  # noqa: ANN001
+    import httpx
+
+    from motioncore.skeleton import Skeleton, forward_kinematics
+
+    msg = httpx.get(base_url + "v1/skeleton", timeout=10).json()
+    skeleton = Skeleton(tuple(msg["joint_names"]), tuple(msg["parents"]), np.asarray(msg["offsets_m"]),
+                        {int(k): np.asarray(v) for k, v in msg["end_sites_m"].items()})
+    assert page.evaluate("window.storymotion.skeleton.names") == msg["joint_names"]
+    njoints = len(msg["joint_names"])
+    for k in frames:
+        frame = page.evaluate(f"window.storymotion.frame({k})")
+        expected, _ = forward_kinematics(skeleton, np.asarray(frame["rotations"]), np.asarray(frame["root"]))
+        got = np.asarray(page.evaluate(f"window.storymotion.jointPositions({k})")).reshape(-1, 3)
+        assert got[:njoints] == pytest.approx(expected, abs=1e-4), k
+        assert np.isfinite(got).all()
 
 
 def test_unknown_location_is_shown_next_to_the_story(page, servers) -> None:

@@ -409,6 +409,15 @@ window.storymotion = {
   get view3dError() { return state.view3dError; },
   get skeleton() { return state.motion ? { names: state.motion.skeleton.names, parents: state.motion.skeleton.parents } : null; },
   rootPositions() { return state.motion ? state.motion.rootPositions() : []; },
+  /** Frame i as received: {root: [3], rotations: [[w, x, y, z] * J], segment}, or null. */
+  frame(i = clock.currentFrame) {
+    const f = state.motion && state.motion.frames[i];
+    if (!f) return null;
+    const rotations = [];
+    for (let j = 0; j < state.motion.njoints; j++) rotations.push(Array.from(f.rotations.subarray(4 * j, 4 * j + 4)));
+    return { root: Array.from(f.root), rotations, segment: f.segment };
+  },
+  /** FK world positions of frame i: joints then end sites, flat [x, y, z, ...] (metres). */
   jointPositions(i = clock.currentFrame) {
     const p = state.motion && state.motion.pose(i);
     return p ? Array.from(p.positions) : null;
