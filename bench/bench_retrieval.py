@@ -8,8 +8,9 @@ the same run, go through
     candidates' frames (the scan FAISS replaces), then the same choice;
   - numpy_candidates: numpy over only the candidates' frames, gathered (a smarter baseline,
     reported for honesty).
-`agreement` is the fraction of queries whose best frame is the same under FAISS and brute
-force (equal up to float32 ties).
+`plan_pick_median_ms` times whole picks of a 60 s plan end to end (query built from the plan,
+search, choice, alignment, the Pick message). `agreement` is the fraction of queries whose
+best frame is the same under FAISS and brute force (equal up to float32 ties).
 """
 
 from __future__ import annotations
@@ -86,6 +87,9 @@ def run(matcher, queries: int = 400, seed: int = 0, bruteforce_queries: int = 40
         idx[np.argpartition(cost, matcher.config.matching.top_k2)[: matcher.config.matching.top_k2]]
         cand_ms.append((time.perf_counter() - t0) * 1e3)
 
+    from services.retrieval.domain.evaluation import path_plan
+
+    plan_pick_ms = run_state_picks(matcher, path_plan("circle", duration_s=60.0))
     cand_frames = [int(masks[t].sum()) for t in TEXTS]
     med, brute = statistics.median(faiss_ms), statistics.median(brute_ms)
     return {
@@ -100,6 +104,7 @@ def run(matcher, queries: int = 400, seed: int = 0, bruteforce_queries: int = 40
         "speedup": round(brute / med, 1),
         "numpy_candidates_median_ms": round(statistics.median(cand_ms), 3),
         "agreement": round(agree / len(brute_ms), 3),
+        "plan_pick_median_ms": round(plan_pick_ms, 3),
         "candidate_frames_median": int(statistics.median(cand_frames)),
         "text_uncached_ms": round(uncached_text_ms, 2),
         "db_version": db.version,
@@ -107,7 +112,7 @@ def run(matcher, queries: int = 400, seed: int = 0, bruteforce_queries: int = 40
 
 
 def run_state_picks(matcher, plan, seed: int = 0) -> float:  # noqa: ANN001
-    """Median ms per pick of a whole plan, end to end (used by tests and the CLI's --plan)."""
+    """Median ms per pick of a whole plan, end to end: query, search, choice, alignment, Pick."""
     times, last = [], time.perf_counter()
     for _ in matcher.match_plan(plan, seed=seed, start=None):
         now = time.perf_counter()
