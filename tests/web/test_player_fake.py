@@ -21,6 +21,8 @@ def server() -> Iterator[ServerThread]:
 
 
 def test_generate_streams_and_plays_along_the_plan(page, server, artifacts_dir: Path) -> None:
+    requested: list[str] = []
+    page.on("request", lambda r: requested.append(r.url))
     state = open_player(page, server.url)
     assert state["view3d"], f"3D view failed: {state['view3dError']}"
     scenes = page.eval_on_selector_all("#scene-select option", "os => os.map(o => o.value)")
@@ -43,6 +45,11 @@ def test_generate_streams_and_plays_along_the_plan(page, server, artifacts_dir: 
     page.screenshot(path=str(artifacts_dir / "player-fake.png"))
     bad = [m for m in page.console_messages if m.startswith(("error", "pageerror"))]
     assert not bad, bad
+    # works offline: everything the page loads comes from the gateway (three.js included)
+    ws = server.url.replace("http://", "ws://")
+    outside = [u for u in requested if not u.startswith((server.url, ws, "data:", "blob:"))]
+    assert not outside, outside
+    assert any(u.endswith("/vendor/three/build/three.module.js") for u in requested)
 
 
 def test_transport_pause_scrub_speed(page, server) -> None:
