@@ -29,7 +29,7 @@ def test_index_is_the_player_with_an_import_map(client: TestClient) -> None:
 
 
 def test_modules_are_served_as_javascript(client: TestClient) -> None:
-    for name in ("main.js", "api.js", "fk.js", "motion.js", "view2d.js", "view3d.js", "timeline.js"):
+    for name in ("main.js", "api.js", "fk.js", "motion.js", "view2d.js", "view3d.js", "timeline.js", "bvhfile.js"):
         r = client.get(f"/static/js/{name}")
         assert r.status_code == 200, name
         assert r.headers["content-type"].startswith("text/javascript")

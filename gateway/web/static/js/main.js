@@ -282,8 +282,8 @@ async function playBvhText(text, name = "file.bvh") {
   clearErrors();
   stopStream();
   try {
-    const { loadBvhText } = await import("./view3d.js");
-    const { skeleton, frames, fps } = await loadBvhText(text);
+    const { loadBvhText } = await import("./bvhfile.js");
+    const { skeleton, frames, fps } = loadBvhText(text);
     if (!frames.length) throw new Error("the file has no frames");
     resetMotion();
     const motion = new Motion(skeleton, fps, frames.length);
