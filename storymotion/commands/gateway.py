@@ -30,7 +30,8 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         out: Annotated[Path, typer.Option("-o", "--out", help="Output file: .bvh, .json, .ndjson or .bin.")] = Path("out/story.bvh"),
         seed: Annotated[int, typer.Option(help="Random seed of the clip choice.")] = 0,
         fps: Annotated[float, typer.Option(help="Output frame rate.")] = 30.0,
-        blend_method: Annotated[str, typer.Option(help="Transition method of the blender.")] = "pmt",
+        blend_method: Annotated[Optional[str], typer.Option(help="Transition method of the blender (default: pmt, "
+                                "or inertialization while no trained model is installed).")] = None,
         backend: Annotated[str, typer.Option(help="Story parser: rules or llm.")] = "rules",
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON summary on stdout.")] = False,
     ) -> None:
@@ -50,6 +51,13 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         text = sys.stdin.read() if str(story) == "-" else (story.read_text(encoding="utf-8") if story.is_file() else None)
         if text is None:
             _fail(f"no story file {story}", 2)
+        settings = GatewaySettings(gateway_mode="embedded")
+        pipeline = build_pipeline(settings)
+        if blend_method is None:
+            available = getattr(getattr(pipeline.stages.blender, "_blender", None), "models", None) or {}
+            blend_method = "pmt" if "pmt" in available else "inertialization"
+            if blend_method != "pmt":
+                log.warning("no trained blender model installed (storymotion train blender): using %s", blend_method)
         try:
             scene_obj = json.loads(scene.read_text()) if scene is not None else None
             request = GenerateRequest(story=text, scene=scene_obj, scene_name=scene_name, seed=seed, fps=fps,
@@ -57,8 +65,6 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         except (OSError, ValueError, ValidationError) as exc:
             _, body, _ = error_body(exc) if isinstance(exc, ValidationError) else (0, None, None)
             _fail(body.message if body else str(exc), 2)
-        settings = GatewaySettings(gateway_mode="embedded")
-        pipeline = build_pipeline(settings)
         try:
             generation = pipeline.start(request)
         except Exception as exc:  # noqa: BLE001 - every failure is reported with the envelope's message

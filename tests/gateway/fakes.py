@@ -115,7 +115,7 @@ class FakeBlender:
         self.frames = 0
 
     def blend_stream(self, segments: Iterable, method: str = "pmt", transition_frames: int = 10) -> Iterator[FrameChunk]:
-        if method not in ("pmt", "interpolation"):
+        if method not in ("pmt", "interpolation", "inertialization"):
             raise FakeError(f"unknown blend method {method!r}", field="blend_method")
         try:
             start = 0
