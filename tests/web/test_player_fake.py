@@ -174,3 +174,35 @@ def test_plays_while_frames_arrive_and_stop_ends_the_stream(page) -> None:
         assert page.evaluate("window.storymotion.lastError") is None
         assert page.inner_text("#status") == "Stopped"
         assert page.is_enabled("#generate") and not page.is_enabled("#stop")
+
+
+def test_dropped_bandai_file_plays_like_motioncore_reads_it(page, server, bandai1_files) -> None:
+    """A real mocap file (centimetres, position channels on every joint): the page, through
+    three's BVHLoader, puts every joint where motioncore's reader (Blender's rule) does."""
+    import numpy as np
+
+    from motioncore.bvh import bvh_to_motion, read_bvh
+    from motioncore.skeleton import motion_positions
+
+    path = min(bandai1_files[:40], key=lambda p: p.stat().st_size)
+    text = path.read_text()
+    motion = bvh_to_motion(read_bvh(text))
+    expected = motion_positions(motion)  # (T, J, 3) metres
+    open_player(page, server.url)
+    page.evaluate(
+        """text => {
+          const dt = new DataTransfer();
+          dt.items.add(new File([text], 'mocap.bvh'));
+          document.dispatchEvent(new DragEvent('drop', {dataTransfer: dt, bubbles: true, cancelable: true}));
+        }""",
+        text,
+    )
+    page.wait_for_function("window.storymotion.status === 'file'", timeout=20_000)
+    page.evaluate("window.storymotion.pause()")
+    assert page.evaluate("window.storymotion.nframes") == expected.shape[0]
+    names = page.evaluate("window.storymotion.skeleton.names")
+    for k in (0, expected.shape[0] // 2, expected.shape[0] - 1):
+        got = np.asarray(page.evaluate(f"window.storymotion.jointPositions({k})")).reshape(-1, 3)
+        for j, name in enumerate(motion.skeleton.joint_names):
+            # (motioncore keeps the first frame's channel offsets; the page reads every frame's)
+            assert got[names.index(name)] == pytest.approx(expected[k, j], abs=0.01), (k, name)
