@@ -60,6 +60,7 @@ def bench_blend(blender: Blender, threads: int = 2, repeats: int = 30, method: s
         out[f"{base}_one_transition_ms"] = _median_ms(
             lambda b=base: generate_transitions(b, one, blender.models), repeats
         )
+    out["load_average_1min"] = round(__import__("os").getloadavg()[0], 2)
     out["targets"] = {"one_transition_ms": 15.0, "sixty_transitions_ms": 150.0}
     out["within_targets"] = bool(out["one_transition_ms"] < 15.0 and out["sixty_transitions_ms"] < 150.0)
     return out

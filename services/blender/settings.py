@@ -20,8 +20,9 @@ class BlenderSettings(BaseSettings):
     blender_checkpoint_dir: Path = CHECKPOINT_DIR
     # Load the model at start-up; False serves the classical baselines only.
     blender_load_model: bool = True
-    # Torch intra-op threads for inference.
-    blender_threads: int = 2
+    # Torch intra-op threads set at start-up (0 = leave torch's setting alone). 1 is the fastest
+    # on a shared, loaded 2-core machine: with 2, each op waits for the slower thread.
+    blender_threads: int = 1
     # Longest transition accepted, frames (30 fps); the model is evaluated up to 70.
     blender_max_transition_frames: int = 70
     # Method and transition length used when a request names none.

@@ -71,7 +71,9 @@ def install_blend_stream(app: FastAPI) -> None:
         try:
             frames = blender.blend_stream(segments(), method, transition_frames)
         except Exception as exc:  # noqa: BLE001 - BlendError and kin name their field
-            await websocket.send_text(_error(getattr(exc, "kind", "validation_error"), str(exc), getattr(exc, "field", None)))
+            await websocket.send_text(
+                _error(getattr(exc, "kind", "validation_error"), str(exc), getattr(exc, "field", None))
+            )
             await websocket.close()
             return
 
@@ -101,7 +103,9 @@ def install_blend_stream(app: FastAPI) -> None:
                 pass  # the client is gone
             except Exception as exc:  # noqa: BLE001 - reported in band
                 try:
-                    await websocket.send_text(_error(getattr(exc, "kind", "blend_error"), str(exc), getattr(exc, "field", None)))
+                    await websocket.send_text(
+                        _error(getattr(exc, "kind", "blend_error"), str(exc), getattr(exc, "field", None))
+                    )
                     await websocket.close()
                 except (WebSocketDisconnect, RuntimeError, OSError):
                     pass

@@ -77,6 +77,9 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
         per_length: Annotated[int, typer.Option(help="Windows per transition length.")] = 256,
         methods: Annotated[str, typer.Option(help="Comma-separated methods (default: all loaded).")] = "",
         seed: int = 0,
+        card: Annotated[
+            bool, typer.Option(help="Also write the table and the checkpoint configs to <checkpoint folder>/card.json.")
+        ] = False,
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
     ) -> None:
         """The paper's blending table: L2P, L2Q, foot sliding at 5..70 frames for every method."""
@@ -86,6 +89,12 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
         chosen = [m.strip() for m in methods.split(",") if m.strip()] or None
         table = evaluate_blend(blender, data, per_length=per_length, seed=seed, methods=chosen)
         table["_summary"] = summarise(table)
+        if card:
+            folder = Path(blender.settings.blender_checkpoint_dir)
+            info = {k: v for k, v in blender.checkpoint_info.items() if k != "file"}
+            card_doc = {"checkpoints": info.get("variants", {}), "validation": table}
+            (folder / "card.json").write_text(json.dumps(card_doc, indent=1) + "\n")
+            log.info("wrote %s", folder / "card.json")
         typer.echo(json.dumps(table) if as_json else json.dumps(table, indent=2))
 
     @groups.bench.command("blend")
@@ -95,10 +104,17 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
         method: str = "pmt",
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
     ) -> None:
-        """Speed: one 30-frame transition (r = 3, batch 1) and 60 transitions batched."""
+        """Speed: one 30-frame transition (r = 3, batch 1) and 60 transitions batched.
+
+        The top-level numbers use --threads (2, as the issue asks); "other_threads" repeats the
+        measurement on 1 thread, which is faster on a shared, loaded machine (no spin-waits).
+        """
         from bench.bench_blend import bench_blend
 
-        out = bench_blend(_load(), threads=threads, repeats=repeats, method=method)
+        blender = _load()
+        out = bench_blend(blender, threads=threads, repeats=repeats, method=method)
+        other = 1 if threads != 1 else 2
+        out["other_threads"] = bench_blend(blender, threads=other, repeats=repeats, method=method)
         typer.echo(json.dumps(out) if as_json else json.dumps(out, indent=2))
 
     @groups.service.command("blender")

@@ -31,7 +31,9 @@ def load_blender(db: MotionDatabase, settings) -> Blender:  # noqa: ANN001 - Ble
     Raises CheckpointError when the main checkpoint is missing (and settings ask for the
     model) or when any checkpoint was trained on a skeleton other than the database's.
     """
-    torch.set_num_threads(int(getattr(settings, "blender_threads", 2)))
+    threads = int(getattr(settings, "blender_threads", 0))
+    if threads > 0:
+        torch.set_num_threads(threads)
     if not getattr(settings, "blender_load_model", True):
         return Blender(db, None, settings)
     folder = Path(settings.blender_checkpoint_dir)
@@ -41,10 +43,11 @@ def load_blender(db: MotionDatabase, settings) -> Blender:  # noqa: ANN001 - Ble
             "blender checkpoint was trained on database %s; serving database %s", info.get("db_version"), db.version
         )
     variants = {}
+    infos = {"pmt": info}
     for name in ("pmt_no_pg", "pmt_no_pg_no_dam"):
         path = folder / CHECKPOINT_FILES[name]
         if path.exists():
-            variants[name], _ = load_checkpoint(path, db.skeleton)
+            variants[name], infos[name] = load_checkpoint(path, db.skeleton)
     blender = Blender(db, model, settings, variants)
     main = folder / CHECKPOINT_FILES["pmt"]
     blender.checkpoint_info = {
@@ -53,6 +56,16 @@ def load_blender(db: MotionDatabase, settings) -> Blender:  # noqa: ANN001 - Ble
         "db_version": info.get("db_version"),
         "parameters": info.get("meta", {}).get("parameters"),
         "config": info.get("config"),
+        "variants": {
+            name: {
+                "file": CHECKPOINT_FILES[name],
+                "size_bytes": (folder / CHECKPOINT_FILES[name]).stat().st_size,
+                "db_version": i.get("db_version"),
+                "config": i.get("config"),
+                "training": {k: v for k, v in i.get("meta", {}).items()},
+            }
+            for name, i in infos.items()
+        },
     }
     return blender
 

@@ -9,7 +9,9 @@ scored against the real ones:
                   (q^ taken in the hemisphere of q)
     foot_sliding  mean horizontal foot speed (m/s) over generated frames where that foot joint
                   is on the ground (below its height threshold: ankle 0.15 m, toe 0.08 m)
-A "ground_truth" row gives the real motion's foot sliding measured the same way.
+A "ground_truth" row gives the real motion's foot sliding measured the same way. A method
+written "pmt@rK" runs the pmt weights for K iterations (an inference-time study of progressive
+generation; the trained schedule is r = 3).
 """
 
 from __future__ import annotations
@@ -149,9 +151,12 @@ def evaluate_blend(
         if not windows:
             continue
         for m in methods:
+            # "pmt@rK": the pmt weights run for K iterations (the progressive schedule over K)
+            base, _, r = m.partition("@r")
+            iterations = int(r) if r else blender.iterations
             generated = []
             for i in range(0, len(windows), batch):
-                generated += generate_transitions(m, windows[i : i + batch], blender.models, blender.iterations)
+                generated += generate_transitions(base, windows[i : i + batch], blender.models, iterations)
             l2p, l2q, slide, gt_slide = _scores(db, blender.feet, windows, truth, generated)
             table[m][str(n)] = {"l2p": round(l2p, 4), "l2q": round(l2q, 4), "foot_sliding": round(slide, 4)}
             table["ground_truth"][str(n)] = {"l2p": 0.0, "l2q": 0.0, "foot_sliding": round(gt_slide, 4)}

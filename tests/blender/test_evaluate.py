@@ -1,0 +1,57 @@
+"""The blending table: its shape, and sanity of the numbers on synthetic data."""
+
+from __future__ import annotations
+
+import pytest
+
+from motioncore.bvh import motion_to_bvh, write_bvh
+from motioncore.skeleton import Motion
+from services.blender.domain import Blender
+from services.blender.domain.evaluate import evaluate_blend, sample_windows, summarise
+from tests.blender.conftest import synthetic_clip, synthetic_skeleton, tiny_model
+
+
+def _clips(n=3, nframes=80):
+    import numpy as np
+
+    return [(*synthetic_clip(nframes, seed), np.zeros((nframes, 4))) for seed in range(n)]
+
+
+def test_windows_are_fixed_by_the_seed():
+    a, ta = sample_windows(_clips(), 15, 10, seed=3)
+    b, _ = sample_windows(_clips(), 15, 10, seed=3)
+    assert len(a) == 10 and all((x.context_root == y.context_root).all() for x, y in zip(a, b, strict=True))
+    assert a[0].nmissing == 15 and ta[0][0].shape == (15, 21, 4)
+
+
+def _write_folder(folder, skeleton, n=3):
+    folder.mkdir()
+    for seed in range(n):
+        rot, root = synthetic_clip(90, seed)
+        motion = Motion(skeleton, rot, root, fps=30.0)
+        (folder / f"take_{seed:03d}.bvh").write_text(write_bvh(motion_to_bvh(motion, unit_scale=100.0)))
+
+
+def test_table_from_a_bvh_folder(tmp_path, synth_db, settings):
+    _write_folder(tmp_path / "bvh", synth_db.skeleton)
+    blender = Blender(synth_db, tiny_model(), settings)
+    table = evaluate_blend(blender, tmp_path / "bvh", lengths=(5, 30), per_length=6)
+    for method in ("zero_velocity", "interpolation", "inertialization", "pmt"):
+        for n in ("5", "30"):
+            row = table[method][n]
+            assert set(row) == {"l2p", "l2q", "foot_sliding"} and all(v >= 0 for v in row.values())
+    # holding a pose is worse than interpolating on smooth travelling motion, more so when long
+    assert table["zero_velocity"]["30"]["l2p"] > table["interpolation"]["30"]["l2p"]
+    assert table["interpolation"]["30"]["l2p"] > table["interpolation"]["5"]["l2p"]
+    assert table["_meta"]["windows_per_length"] == {"5": 6, "30": 6}
+    assert summarise(table)["pmt"]["ratio_to_interpolation"] > 0
+
+
+def test_bvh_folder_of_another_skeleton_is_refused(tmp_path, synth_db, settings):
+    import numpy as np
+
+    offsets = np.asarray(synth_db.skeleton.offsets).copy()
+    offsets[7, 0] = 0.5
+    _write_folder(tmp_path / "bvh", synthetic_skeleton(offsets), n=1)
+    with pytest.raises(ValueError, match="skeleton"):
+        evaluate_blend(Blender(synth_db, None, settings), tmp_path / "bvh", lengths=(5,), per_length=2)
