@@ -112,8 +112,12 @@ def _measure(url: str, lengths: list[int], method: str, repeats: int) -> dict:
         runs = [_time_one(url, story, method) for _ in range(repeats)]
         first = statistics.median(r[0] for r in runs)
         total = statistics.median(r[1] for r in runs)
-        out[str(length)] = {"first_frame_s": round(first, 4), "total_s": round(total, 3),
-                            "realtime_factor": round(motion_s / total, 1), "motion_s": motion_s}
+        out[str(length)] = {
+            "first_frame_s": round(first, 4),
+            "total_s": round(total, 3),
+            "realtime_factor": round(motion_s / total, 1),
+            "motion_s": motion_s,
+        }
     return out
 
 
@@ -137,14 +141,26 @@ def run_bench(lengths: list[int], modes: list[str], repeats: int = 3) -> dict:
                 for name in ("scheduler", "retrieval", "blender"):
                     port = _port()
                     urls[name] = f"http://127.0.0.1:{port}"
-                    stack.enter_context(_process([sys.executable, "-m", "bench.bench_pipeline", "serve", name, str(port)],
-                                                 env, f"{urls[name]}/readyz"))
+                    stack.enter_context(
+                        _process(
+                            [sys.executable, "-m", "bench.bench_pipeline", "serve", name, str(port)],
+                            env,
+                            f"{urls[name]}/readyz",
+                        )
+                    )
                 stage_env = {**env, **{f"STORYMOTION_{n.upper()}_URL": u for n, u in urls.items()}}
-                stack.enter_context(_process([sm, "service", "gateway", "--mode", "distributed", "--port", str(gw)],
-                                             stage_env, f"http://127.0.0.1:{gw}/readyz"))
+                stack.enter_context(
+                    _process(
+                        [sm, "service", "gateway", "--mode", "distributed", "--port", str(gw)],
+                        stage_env,
+                        f"http://127.0.0.1:{gw}/readyz",
+                    )
+                )
             url = f"http://127.0.0.1:{gw}"
             if not method:
-                probe = httpx.post(url + "/v1/generate", json={"story": "He walks to the bench.", "scene_name": "park"}, timeout=120)
+                probe = httpx.post(
+                    url + "/v1/generate", json={"story": "He walks to the bench.", "scene_name": "park"}, timeout=120
+                )
                 method = "pmt" if probe.status_code == 200 else "inertialization"
             for length, numbers in _measure(url, lengths, method, repeats).items():
                 results[length][mode] = numbers

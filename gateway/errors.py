@@ -69,7 +69,11 @@ def _loc_to_field(loc: tuple | list) -> str | None:
 def error_body(exc: BaseException) -> tuple[int, ErrorBody, dict[str, str]]:
     """(status, body, extra headers) for any exception; unknown ones are a logged 500."""
     if isinstance(exc, StageUnavailable):
-        return exc.status, ErrorBody(type=exc.type, message=exc.message, field=None), {"Retry-After": str(exc.retry_after_s)}
+        return (
+            exc.status,
+            ErrorBody(type=exc.type, message=exc.message, field=None),
+            {"Retry-After": str(exc.retry_after_s)},
+        )
     if isinstance(exc, GatewayError):
         return exc.status, ErrorBody(type=exc.type, message=exc.message, field=exc.field), {}
     if isinstance(exc, (RequestValidationError, ValidationError)):
@@ -88,7 +92,12 @@ def error_body(exc: BaseException) -> tuple[int, ErrorBody, dict[str, str]]:
         message = getattr(exc, "message", None) or str(exc)
         return status, ErrorBody(type=etype, message=message, field=exc.field), {}  # type: ignore[attr-defined]
     if isinstance(exc, StarletteHTTPException):
-        return exc.status_code, ErrorBody(type="http_error", message=str(exc.detail), field=None), {}
+        # keep the exception's headers (405 carries `Allow`, RFC 9110)
+        return (
+            exc.status_code,
+            ErrorBody(type="http_error", message=str(exc.detail), field=None),
+            dict(exc.headers or {}),
+        )
     log.exception("internal error", exc_info=exc)
     return 500, ErrorBody(type="internal_error", message="Internal error; it has been logged.", field=None), {}
 

@@ -45,7 +45,9 @@ def plan_positions(plan: Plan, times_s: np.ndarray) -> np.ndarray:
     return out
 
 
-def chain_positions(skeleton: Skeleton, rotations: np.ndarray, root_positions: np.ndarray, joints: list[int]) -> np.ndarray:
+def chain_positions(
+    skeleton: Skeleton, rotations: np.ndarray, root_positions: np.ndarray, joints: list[int]
+) -> np.ndarray:
     """World positions (T, len(joints), 3) of some joints, walking only their ancestor chains.
 
     Same result as motioncore.skeleton.forward_kinematics(...)[0][:, joints] (tested), about
@@ -77,8 +79,15 @@ def chain_positions(skeleton: Skeleton, rotations: np.ndarray, root_positions: n
 class MetricsAccumulator:
     """Collects the hip and foot trajectories of the 30 fps frames; `result()` at the end."""
 
-    def __init__(self, skeleton: Skeleton, feet: tuple[int, ...], plan: Plan, rest_heights_m: np.ndarray,
-                 nframes: int, fps: float = 30.0):
+    def __init__(
+        self,
+        skeleton: Skeleton,
+        feet: tuple[int, ...],
+        plan: Plan,
+        rest_heights_m: np.ndarray,
+        nframes: int,
+        fps: float = 30.0,
+    ):
         self.skeleton = skeleton
         self.feet = list(feet)
         self.plan = plan
@@ -94,7 +103,9 @@ class MetricsAccumulator:
         if take <= 0:
             return
         self._roots.append(np.asarray(chunk.root_positions[:take], np.float64))
-        self._feet.append(chain_positions(self.skeleton, chunk.rotations[:take], chunk.root_positions[:take], self.feet))
+        self._feet.append(
+            chain_positions(self.skeleton, chunk.rotations[:take], chunk.root_positions[:take], self.feet)
+        )
         self._count += take
 
     def result(self) -> Metrics:
@@ -116,7 +127,9 @@ class MetricsAccumulator:
         )
 
 
-def rest_foot_heights(db_positions: np.ndarray, db_contacts: np.ndarray, feet: tuple[int, ...], stride: int = 97) -> np.ndarray:
+def rest_foot_heights(
+    db_positions: np.ndarray, db_contacts: np.ndarray, feet: tuple[int, ...], stride: int = 97
+) -> np.ndarray:
     """(K,) rest heights of the foot joints over (a strided sample of) the database, metres."""
     heights = np.asarray(db_positions[::stride][:, list(feet), 1], dtype=np.float64)  # (N', K)
     return foot_rest_heights(heights, np.asarray(db_contacts[::stride]))

@@ -21,7 +21,9 @@ log = logging.getLogger("storymotion.gateway")
 
 def bvh_header(skeleton: Skeleton, nframes: int, fps: float) -> str:
     """HIERARCHY ... MOTION / Frames: nframes / Frame Time: 1/fps (no motion lines)."""
-    empty = motion_to_bvh(Motion(skeleton, np.tile([1.0, 0, 0, 0], (1, skeleton.njoints, 1)), np.zeros((1, 3)), fps=fps))
+    empty = motion_to_bvh(
+        Motion(skeleton, np.tile([1.0, 0, 0, 0], (1, skeleton.njoints, 1)), np.zeros((1, 3)), fps=fps)
+    )
     text = write_bvh(BvhFile(empty.joints, empty.frame_time, empty.motion[:0]))
     marker = "\nFrames: 0\n"
     assert marker in text, "motioncore.bvh.write_bvh changed its MOTION header"
@@ -29,7 +31,9 @@ def bvh_header(skeleton: Skeleton, nframes: int, fps: float) -> str:
 
 
 def bvh_lines(skeleton: Skeleton, chunk: FrameChunk) -> list[str]:
-    motion = Motion(skeleton, np.asarray(chunk.rotations, np.float64), np.asarray(chunk.root_positions, np.float64), fps=chunk.fps)
+    motion = Motion(
+        skeleton, np.asarray(chunk.rotations, np.float64), np.asarray(chunk.root_positions, np.float64), fps=chunk.fps
+    )
     _, lines = bvh_header_and_lines(motion_to_bvh(motion))
     return lines
 

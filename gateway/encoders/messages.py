@@ -32,8 +32,13 @@ def frames_json(chunk: FrameChunk) -> list[dict]:
     segs = np.asarray(chunk.segment_ids).tolist()
     fps = chunk.fps
     return [
-        {"frame": chunk.start_frame + i, "t": round((chunk.start_frame + i) / fps, 6), "root": roots[i],
-         "rotations": rots[i], "segment": segs[i]}
+        {
+            "frame": chunk.start_frame + i,
+            "t": round((chunk.start_frame + i) / fps, 6),
+            "root": roots[i],
+            "rotations": rots[i],
+            "segment": segs[i],
+        }
         for i in range(chunk.nframes)
     ]
 
@@ -71,8 +76,17 @@ def encode_sse(generation: Generation) -> Iterator[bytes]:
 
 def encode_json_result(generation: Generation) -> Iterator[bytes]:
     """One proto.v1.gateway.GenerateResult object (built in memory, sent at the end)."""
-    result: dict = {"plan": None, "skeleton": None, "nframes": generation.nframes, "fps": generation.fps,
-                    "picks": [], "frames": [], "metrics": None, "sources": [], "attribution": ""}
+    result: dict = {
+        "plan": None,
+        "skeleton": None,
+        "nframes": generation.nframes,
+        "fps": generation.fps,
+        "picks": [],
+        "frames": [],
+        "metrics": None,
+        "sources": [],
+        "attribution": "",
+    }
     for message in message_dicts(generation):
         kind = message["type"]
         if kind == "plan":

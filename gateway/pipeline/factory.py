@@ -21,14 +21,12 @@ def open_db(settings: GatewaySettings):  # noqa: ANN201 - motiondb.MotionDatabas
 def embedded_stages(db, settings: GatewaySettings) -> Stages:  # noqa: ANN001 - MotionDatabase
     """Every stage in this process, sharing one opened database."""
     from gateway.pipeline.inprocess import InProcessBlender, InProcessRetrieval, InProcessScheduler
-    from services.blender.domain import load_blender
+    from services.blender.domain import CheckpointError, load_blender
     from services.blender.settings import BlenderSettings
     from services.retrieval.domain import load_matcher
     from services.retrieval.settings import RetrievalSettings
     from services.scheduler.domain import Scheduler
     from services.scheduler.settings import SchedulerSettings
-
-    from services.blender.domain import CheckpointError
 
     log.info("loading the stages in process (database %s)", db.version)
     blender_settings = BlenderSettings(db_dir=settings.db_dir)

@@ -92,7 +92,9 @@ class FrameAssembler:
             root, rot = self._root[i0c], self._rot[i0c]
         else:
             root = (1 - w)[:, None] * self._root[i0c] + w[:, None] * self._root[i1c]
-            rot = quat_slerp(self._rot[i0c], self._rot[i1c], np.broadcast_to(w[:, None], rot_w_shape(self._rot, len(ks))))
+            rot = quat_slerp(
+                self._rot[i0c], self._rot[i1c], np.broadcast_to(w[:, None], rot_w_shape(self._rot, len(ks)))
+            )
         seg = np.where(w < 0.5, self._seg[i0c], self._seg[i1c])
         out = []
         for a in range(0, len(ks), self.max_chunk):

@@ -79,7 +79,12 @@ class _HttpStage:
         if response.status_code == 503:
             raise self._unavailable(f"not ready: {message}")
         if 400 <= response.status_code < 500:
-            raise GatewayError(message, field=request_field(self.name, body.get("field")), status=response.status_code, type=body.get("type") or f"{self.name}_error")
+            raise GatewayError(
+                message,
+                field=request_field(self.name, body.get("field")),
+                status=response.status_code,
+                type=body.get("type") or f"{self.name}_error",
+            )
         raise StageFailed(f"the {self.name} stage failed: {message}")
 
     def ready(self) -> bool:
@@ -111,8 +116,12 @@ class _HttpPickStream:
                 item = json.loads(line)
                 if "error" in item:
                     err = item["error"]
-                    raise GatewayError(err.get("message", "retrieval failed"), field=err.get("field"),
-                                       status=422, type=err.get("type", "retrieval_error"))
+                    raise GatewayError(
+                        err.get("message", "retrieval failed"),
+                        field=err.get("field"),
+                        status=422,
+                        type=err.get("type", "retrieval_error"),
+                    )
                 yield Pick.model_validate(item)
         except httpx.ReadTimeout as exc:
             raise StageFailed(f"the retrieval stage timed out after {self.stage.settings.read_timeout_s} s") from exc
@@ -212,8 +221,12 @@ class HttpBlender(_HttpStage):
                         return
                     if item.get("type") == "error":
                         err = item.get("error", {})
-                        raise GatewayError(err.get("message", "blender failed"), field=request_field(self.name, err.get("field")),
-                                           status=422, type=err.get("type", "blender_error"))
+                        raise GatewayError(
+                            err.get("message", "blender failed"),
+                            field=request_field(self.name, err.get("field")),
+                            status=422,
+                            type=err.get("type", "blender_error"),
+                        )
         except ConnectionClosed as exc:
             raise StageFailed(f"the blender connection closed: {exc}") from exc
         finally:

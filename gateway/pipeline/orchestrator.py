@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 from gateway.errors import GatewayError, NotFound, StageFailed
 from gateway.metrics import MetricsAccumulator
-from gateway.pipeline.framing import FrameAssembler, frame_count, split_chunk
+from gateway.pipeline.framing import FrameAssembler, frame_count
 from gateway.pipeline.stages import BlendSegment, Stages
 from gateway.scenes import SceneStore
 from gateway.settings import GatewaySettings
@@ -194,7 +194,9 @@ class Generation:
                 order[cid] = SourceClip(clip_id=cid, name=name, dataset=dataset, segments=[])
             if pick.segment_index not in order[cid].segments:
                 order[cid].segments.append(pick.segment_index)
-        return DoneMessage(metrics=metrics.result(), sources=list(order.values()), attribution=self.pipeline.db.attribution)
+        return DoneMessage(
+            metrics=metrics.result(), sources=list(order.values()), attribution=self.pipeline.db.attribution
+        )
 
     def close(self) -> None:
         """Stop generating and release the stages' streams (idempotent)."""
@@ -232,7 +234,9 @@ class Pipeline:
         if len(request.story) > self.settings.max_story_chars:
             raise GatewayError(
                 f"story is {len(request.story)} characters; the limit is {self.settings.max_story_chars}",
-                field="story", status=413, type="story_too_long",
+                field="story",
+                status=413,
+                type="story_too_long",
             )
         if not request.story.strip():
             raise GatewayError("story is empty", field="story", status=422, type="empty_story")
@@ -250,7 +254,9 @@ class Pipeline:
         vocabulary = self.vocabulary() if request.backend == "llm" else None
         plan = self.stages.scheduler.plan(request.story, scene, request.backend, vocabulary)
         if not plan.segments:
-            raise GatewayError("the story gives the character nothing to do", field="story", status=422, type="empty_plan")
+            raise GatewayError(
+                "the story gives the character nothing to do", field="story", status=422, type="empty_plan"
+            )
         picks = self.stages.retrieval.match(plan, request.seed)
         try:
             generation = Generation(self, request, plan, picks, started)

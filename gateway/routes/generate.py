@@ -15,12 +15,26 @@ from proto.v1.gateway import MEDIA_TYPES, GenerateRequest, GenerateResult, PlanM
 router = APIRouter(prefix="/v1", tags=["generate"])
 
 _STREAM_DOC = {
-    "application/x-ndjson": {"schema": {"type": "string", "description": "One stream message (PlanMessage, "
-                             "PickMessage, FramesMessage, DoneMessage, ErrorMessage) per line."}},
-    "text/event-stream": {"schema": {"type": "string", "description": "SSE: `event: <type>` and `data: <message JSON>`."}},
-    "application/x-bvh": {"schema": {"type": "string", "description": "BVH: header first, then one motion line per frame."}},
-    "application/octet-stream": {"schema": {"type": "string", "format": "binary",
-                                 "description": "Length-prefixed records: SMF1 frame chunks and JSON messages."}},
+    "application/x-ndjson": {
+        "schema": {
+            "type": "string",
+            "description": "One stream message (PlanMessage, "
+            "PickMessage, FramesMessage, DoneMessage, ErrorMessage) per line.",
+        }
+    },
+    "text/event-stream": {
+        "schema": {"type": "string", "description": "SSE: `event: <type>` and `data: <message JSON>`."}
+    },
+    "application/x-bvh": {
+        "schema": {"type": "string", "description": "BVH: header first, then one motion line per frame."}
+    },
+    "application/octet-stream": {
+        "schema": {
+            "type": "string",
+            "format": "binary",
+            "description": "Length-prefixed records: SMF1 frame chunks and JSON messages.",
+        }
+    },
     "application/json": {"schema": {"$ref": "#/components/schemas/GenerateResult"}},
 }
 
@@ -29,8 +43,11 @@ _STREAM_DOC = {
     "/generate",
     response_class=StreamingResponse,
     responses={
-        200: {"description": "The motion, streamed in `format` (see the media types).", "content": _STREAM_DOC,
-              "model": GenerateResult},
+        200: {
+            "description": "The motion, streamed in `format` (see the media types).",
+            "content": _STREAM_DOC,
+            "model": GenerateResult,
+        },
         **{k: v for k, v in ERROR_RESPONSES.items() if k in (404, 413, 422, 502, 503)},
     },
     openapi_extra={"x-stream-message": PlanMessage.__name__},

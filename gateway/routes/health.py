@@ -34,5 +34,9 @@ async def readyz(request: Request, pipeline: PipelineDep) -> Readiness:
     for stage in pipeline.stages.all():
         if not await run_in_threadpool(stage.ready):
             raise StageUnavailable(stage.name, "not ready", settings.retry_after_s)
-    return Readiness(status="ok", mode=settings.gateway_mode, db_version=pipeline.db.version,
-                     active_generations=pipeline.counters.active)
+    return Readiness(
+        status="ok",
+        mode=settings.gateway_mode,
+        db_version=pipeline.db.version,
+        active_generations=pipeline.counters.active,
+    )

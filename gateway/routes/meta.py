@@ -29,5 +29,6 @@ async def scene(name: str, pipeline: PipelineDep) -> Scene:
     try:
         return pipeline.scenes.get(name)
     except KeyError:
-        raise NotFound(f"no scene named {name!r}; known scenes: {', '.join(pipeline.scenes.names()) or 'none'}",
-                       field="name") from None
+        raise NotFound(
+            f"no scene named {name!r}; known scenes: {', '.join(pipeline.scenes.names()) or 'none'}", field="name"
+        ) from None

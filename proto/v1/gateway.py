@@ -37,15 +37,22 @@ class GenerateRequest(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    story: str = Field(min_length=1, description="The story, plain English text (size limit: settings.max_story_chars).")
+    story: str = Field(
+        min_length=1, description="The story, plain English text (size limit: settings.max_story_chars)."
+    )
     scene: Scene | None = Field(None, description="The scene, inline; or null and give `scene_name`.")
     scene_name: str | None = Field(
         None, min_length=1, max_length=64, description="Name of a scene the server holds (GET /v1/scenes)."
     )
     seed: int = Field(0, ge=0, le=2**31 - 1, description="Random seed of the clip choice; same seed, same output.")
-    fps: float = Field(30.0, ge=1.0, le=240.0, description="Output frame rate, frames/second (30 native; others resampled).")
+    fps: float = Field(
+        30.0, ge=1.0, le=240.0, description="Output frame rate, frames/second (30 native; others resampled)."
+    )
     blend_method: str = Field(
-        "pmt", min_length=1, max_length=64, description="Transition method of the blender, e.g. 'pmt', 'inertialization'."
+        "pmt",
+        min_length=1,
+        max_length=64,
+        description="Transition method of the blender, e.g. 'pmt', 'inertialization'.",
     )
     backend: Literal["rules", "llm"] = Field("rules", description="Story parser of the scheduler.")
     format: OutputFormat = Field("ndjson", description="Output format of POST /v1/generate (ignored on the WebSocket).")
@@ -65,7 +72,9 @@ class Frame(BaseModel):
     frame: int = Field(ge=0, description="Frame index in the whole animation (at the stream's fps).")
     t: float = Field(ge=0, description="Time of the frame, seconds (= frame / fps).")
     root: list[float] = Field(description="Root (hip) world position [x, y, z], metres, Y up.")
-    rotations: list[list[float]] = Field(description="Local rotation of every joint [w, x, y, z], (J, 4), skeleton order.")
+    rotations: list[list[float]] = Field(
+        description="Local rotation of every joint [w, x, y, z], (J, 4), skeleton order."
+    )
     segment: int = Field(ge=0, description="Index of the plan segment this frame belongs to.")
 
 

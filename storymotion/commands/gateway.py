@@ -7,7 +7,7 @@ import json
 import logging
 import sys
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -25,13 +25,22 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
     @cli.command("generate")
     def generate(
         story: Annotated[Path, typer.Argument(help="Story text file ('-' reads stdin).")],
-        scene: Annotated[Optional[Path], typer.Option(help="Scene JSON file.")] = None,
-        scene_name: Annotated[Optional[str], typer.Option(help="Name of a scene in examples/scenes (instead of --scene).")] = None,
-        out: Annotated[Path, typer.Option("-o", "--out", help="Output file: .bvh, .json, .ndjson or .bin.")] = Path("out/story.bvh"),
+        scene: Annotated[Path | None, typer.Option(help="Scene JSON file.")] = None,
+        scene_name: Annotated[
+            str | None, typer.Option(help="Name of a scene in examples/scenes (instead of --scene).")
+        ] = None,
+        out: Annotated[Path, typer.Option("-o", "--out", help="Output file: .bvh, .json, .ndjson or .bin.")] = Path(
+            "out/story.bvh"
+        ),
         seed: Annotated[int, typer.Option(help="Random seed of the clip choice.")] = 0,
         fps: Annotated[float, typer.Option(help="Output frame rate.")] = 30.0,
-        blend_method: Annotated[Optional[str], typer.Option(help="Transition method of the blender (default: pmt, "
-                                "or inertialization while no trained model is installed).")] = None,
+        blend_method: Annotated[
+            str | None,
+            typer.Option(
+                help="Transition method of the blender (default: pmt, "
+                "or inertialization while no trained model is installed)."
+            ),
+        ] = None,
         backend: Annotated[str, typer.Option(help="Story parser: rules or llm.")] = "rules",
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON summary on stdout.")] = False,
     ) -> None:
@@ -48,7 +57,9 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         fmt = _FORMATS.get(out.suffix.lower())
         if fmt is None:
             _fail(f"--out must end in one of {', '.join(_FORMATS)}, got {out.name!r}", 2)
-        text = sys.stdin.read() if str(story) == "-" else (story.read_text(encoding="utf-8") if story.is_file() else None)
+        text = (
+            sys.stdin.read() if str(story) == "-" else (story.read_text(encoding="utf-8") if story.is_file() else None)
+        )
         if text is None:
             _fail(f"no story file {story}", 2)
         settings = GatewaySettings(gateway_mode="embedded")
@@ -60,8 +71,16 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
                 log.warning("no trained blender model installed (storymotion train blender): using %s", blend_method)
         try:
             scene_obj = json.loads(scene.read_text()) if scene is not None else None
-            request = GenerateRequest(story=text, scene=scene_obj, scene_name=scene_name, seed=seed, fps=fps,
-                                      blend_method=blend_method, backend=backend, format=fmt)
+            request = GenerateRequest(
+                story=text,
+                scene=scene_obj,
+                scene_name=scene_name,
+                seed=seed,
+                fps=fps,
+                blend_method=blend_method,
+                backend=backend,
+                format=fmt,
+            )
         except (OSError, ValueError, ValidationError) as exc:
             _, body, _ = error_body(exc) if isinstance(exc, ValidationError) else (0, None, None)
             _fail(body.message if body else str(exc), 2)
@@ -93,42 +112,60 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
             bar.close()
         if not done:
             _fail(f"generation failed; {out} is incomplete (see the log above)")
-        summary = {"path": str(out), "format": fmt, "frames": generation.nframes, "fps": generation.fps,
-                   "duration_s": generation.plan.duration_s, "segments": len(generation.plan.segments),
-                   "metrics": done["metrics"], "sources": len(done["sources"]), "attribution": done["attribution"]}
+        summary = {
+            "path": str(out),
+            "format": fmt,
+            "frames": generation.nframes,
+            "fps": generation.fps,
+            "duration_s": generation.plan.duration_s,
+            "segments": len(generation.plan.segments),
+            "metrics": done["metrics"],
+            "sources": len(done["sources"]),
+            "attribution": done["attribution"],
+        }
         if as_json:
             typer.echo(json.dumps(summary))
         else:
             m = done["metrics"]
-            typer.echo(f"wrote {out}: {generation.nframes} frames at {generation.fps:g} fps "
-                       f"({generation.plan.duration_s:.1f} s, {len(generation.plan.segments)} segments)")
-            typer.echo(f"  trajectory error {m['trajectory_error_m']:.3f} m, foot sliding {m['foot_sliding_mps']:.3f} m/s, "
-                       f"physics error {m['physics_error_m']:.3f} m; {summary['sources']} source clips")
+            typer.echo(
+                f"wrote {out}: {generation.nframes} frames at {generation.fps:g} fps "
+                f"({generation.plan.duration_s:.1f} s, {len(generation.plan.segments)} segments)"
+            )
+            typer.echo(
+                f"  trajectory error {m['trajectory_error_m']:.3f} m, foot sliding {m['foot_sliding_mps']:.3f} m/s, "
+                f"physics error {m['physics_error_m']:.3f} m; {summary['sources']} source clips"
+            )
             typer.echo(f"  {done['attribution']}")
 
-    def _serve(mode: str, host: Optional[str], port: Optional[int]) -> None:
+    def _serve(mode: str, host: str | None, port: int | None) -> None:
         import uvicorn
 
         from gateway.app import create_app
         from gateway.settings import GatewaySettings
 
         settings = GatewaySettings(gateway_mode=mode)
-        uvicorn.run(create_app(settings), host=host or settings.gateway_host, port=port or settings.gateway_port,
-                    log_level="info")
+        uvicorn.run(
+            create_app(settings),
+            host=host or settings.gateway_host,
+            port=port or settings.gateway_port,
+            log_level="info",
+        )
 
     @cli.command("serve")
     def serve(
-        host: Annotated[Optional[str], typer.Option(help="Bind address (default STORYMOTION_GATEWAY_HOST).")] = None,
-        port: Annotated[Optional[int], typer.Option(help="Port (default STORYMOTION_GATEWAY_PORT).")] = None,
+        host: Annotated[str | None, typer.Option(help="Bind address (default STORYMOTION_GATEWAY_HOST).")] = None,
+        port: Annotated[int | None, typer.Option(help="Port (default STORYMOTION_GATEWAY_PORT).")] = None,
     ) -> None:
         """Run the gateway with every stage embedded in this process (API at /v1, docs at /docs)."""
         _serve("embedded", host, port)
 
     @groups.service.command("gateway")
     def service_gateway(
-        host: Annotated[Optional[str], typer.Option(help="Bind address (default STORYMOTION_GATEWAY_HOST).")] = None,
-        port: Annotated[Optional[int], typer.Option(help="Port (default STORYMOTION_GATEWAY_PORT).")] = None,
-        mode: Annotated[str, typer.Option(help="distributed (stages at STORYMOTION_*_URL) or embedded.")] = "distributed",
+        host: Annotated[str | None, typer.Option(help="Bind address (default STORYMOTION_GATEWAY_HOST).")] = None,
+        port: Annotated[int | None, typer.Option(help="Port (default STORYMOTION_GATEWAY_PORT).")] = None,
+        mode: Annotated[
+            str, typer.Option(help="distributed (stages at STORYMOTION_*_URL) or embedded.")
+        ] = "distributed",
     ) -> None:
         """Run the gateway service; by default it reaches the stages over HTTP."""
         if mode not in ("distributed", "embedded"):
@@ -139,7 +176,9 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
     def bench_pipeline(
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
         lengths: Annotated[str, typer.Option(help="Motion lengths to time, seconds, comma-separated.")] = "60,600",
-        modes: Annotated[str, typer.Option(help="embedded, distributed or both, comma-separated.")] = "embedded,distributed",
+        modes: Annotated[
+            str, typer.Option(help="embedded, distributed or both, comma-separated.")
+        ] = "embedded,distributed",
         repeats: Annotated[int, typer.Option(help="Timed runs per measurement (median reported).")] = 3,
     ) -> None:
         """Time to first and last frame, embedded and distributed, for the example story."""

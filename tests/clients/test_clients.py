@@ -21,8 +21,15 @@ HERE = Path(__file__).resolve().parent
 
 def expected() -> tuple[list[str], int, list[float]]:
     plan = json.loads(golden.NDJSON.read_text().splitlines()[0])
-    frame0 = json.loads(golden.NDJSON.read_text().splitlines()[next(
-        i for i, line in enumerate(golden.NDJSON.read_text().splitlines()) if line.startswith('{"type":"frames"'))])
+    frame0 = json.loads(
+        golden.NDJSON.read_text().splitlines()[
+            next(
+                i
+                for i, line in enumerate(golden.NDJSON.read_text().splitlines())
+                if line.startswith('{"type":"frames"')
+            )
+        ]
+    )
     return plan["skeleton"]["joint_names"], plan["nframes"], frame0["frames"][0]["root"]
 
 
@@ -39,7 +46,9 @@ def test_blender_imports_our_bvh() -> None:
         pytest.skip("Blender is not installed (scripts/setup-clients.sh installs Debian's blender)")
     result = subprocess.run(
         [blender, "-b", "--factory-startup", "--python", str(HERE / "blender_bvh.py"), "--", str(golden.BVH)],
-        capture_output=True, text=True, timeout=180,
+        capture_output=True,
+        text=True,
+        timeout=180,
     )
     lines = [line for line in result.stdout.splitlines() if line.startswith("STORYMOTION ")]
     assert lines, result.stdout[-2000:] + result.stderr[-2000:]
@@ -57,8 +66,9 @@ def test_threejs_bvhloader_reads_our_bvh() -> None:
     loader = HERE / "node_modules" / "three" / "examples" / "jsm" / "loaders" / "BVHLoader.js"
     if node is None or not loader.is_file():
         pytest.skip("node or npm `three` missing (scripts/setup-clients.sh runs npm ci in tests/clients)")
-    result = subprocess.run([node, str(HERE / "three_bvh.mjs"), str(golden.BVH)], capture_output=True, text=True,
-                            timeout=60, cwd=HERE)
+    result = subprocess.run(
+        [node, str(HERE / "three_bvh.mjs"), str(golden.BVH)], capture_output=True, text=True, timeout=60, cwd=HERE
+    )
     assert result.returncode == 0, result.stderr
     seen = json.loads(result.stdout)
     joints, nframes, root = expected()

@@ -27,18 +27,25 @@ SKELETON = Skeleton(
     {2: np.array([0.0, 0.0, 0.05]), 4: np.array([0.0, 0.0, 0.05])},
 )
 DB_VERSION = "fake-db-1"
-SCENE = Scene.model_validate({
-    "name": "yard", "bounds": {"min": [-50, -50], "max": [50, 500]},
-    "start": {"position": [0, 0], "facing": 0},
-    "locations": [{"name": "gate", "position": [0, 10]}],
-})
+SCENE = Scene.model_validate(
+    {
+        "name": "yard",
+        "bounds": {"min": [-50, -50], "max": [50, 500]},
+        "start": {"position": [0, 0], "facing": 0},
+        "locations": [{"name": "gate", "position": [0, 10]}],
+    }
+)
 
 
 def fake_db() -> DatabaseView:
-    return DatabaseView(version=DB_VERSION, skeleton=SKELETON, feet=(1, 2, 3, 4),
-                        rest_foot_heights_m=np.array([0.1, 0.05, 0.1, 0.05]),
-                        clip_names=[(f"dataset/clip_{i:03d}.bvh", "fake") for i in range(100)],
-                        attribution="Fake motion data, for tests.")
+    return DatabaseView(
+        version=DB_VERSION,
+        skeleton=SKELETON,
+        feet=(1, 2, 3, 4),
+        rest_foot_heights_m=np.array([0.1, 0.05, 0.1, 0.05]),
+        clip_names=[(f"dataset/clip_{i:03d}.bvh", "fake") for i in range(100)],
+        attribution="Fake motion data, for tests.",
+    )
 
 
 class FakeError(ValueError):
@@ -64,13 +71,31 @@ class FakeScheduler:
         for i, text in enumerate(sentences):
             n = 60
             path = [[0.0, z + k / 30.0] for k in range(n + 1)]
-            segments.append(Segment(index=i, text=text, kind="locomotion", action="walk", gait="walk",
-                                    start_s=t, end_s=t + 2.0, path=path, facing=[0.0] * (n + 1),
-                                    speed_mps=1.0, duration_source="default"))
+            segments.append(
+                Segment(
+                    index=i,
+                    text=text,
+                    kind="locomotion",
+                    action="walk",
+                    gait="walk",
+                    start_s=t,
+                    end_s=t + 2.0,
+                    path=path,
+                    facing=[0.0] * (n + 1),
+                    speed_mps=1.0,
+                    duration_source="default",
+                )
+            )
             t += 2.0
             z += 2.0
-        return Plan(scene=scene.name, duration_s=t, backend=backend, start_position=[0.0, 0.0],
-                    start_facing=0.0, segments=segments)
+        return Plan(
+            scene=scene.name,
+            duration_s=t,
+            backend=backend,
+            start_position=[0.0, 0.0],
+            start_facing=0.0,
+            segments=segments,
+        )
 
 
 class FakeMatcher:
@@ -99,9 +124,15 @@ class FakeMatcher:
                         time.sleep(self.delay_s)
                     nframes = round((seg.end_s - seg.start_s) * 30) // self.repeat
                     self.made += 1
-                    yield Pick(segment_index=seg.index, clip=ClipRef(db_version=DB_VERSION, clip_id=seg.index % 7 + seed % 3,
-                               start=0, stop=nframes), output_start_frame=frame, caption=f"a person walks ({seg.text})",
-                               similarity=0.9, feature_cost=0.1, warnings=[])
+                    yield Pick(
+                        segment_index=seg.index,
+                        clip=ClipRef(db_version=DB_VERSION, clip_id=seg.index % 7 + seed % 3, start=0, stop=nframes),
+                        output_start_frame=frame,
+                        caption=f"a person walks ({seg.text})",
+                        similarity=0.9,
+                        feature_cost=0.1,
+                        warnings=[],
+                    )
                     frame += nframes
         finally:
             self.closed.set()
@@ -114,7 +145,9 @@ class FakeBlender:
         self.closed = threading.Event()
         self.frames = 0
 
-    def blend_stream(self, segments: Iterable, method: str = "pmt", transition_frames: int = 10) -> Iterator[FrameChunk]:
+    def blend_stream(
+        self, segments: Iterable, method: str = "pmt", transition_frames: int = 10
+    ) -> Iterator[FrameChunk]:
         if method not in ("pmt", "interpolation", "inertialization"):
             raise FakeError(f"unknown blend method {method!r}", field="blend_method")
         try:
@@ -132,9 +165,13 @@ class FakeBlender:
             self.closed.set()
 
 
-def fake_pipeline(matcher: FakeMatcher | None = None, blender: FakeBlender | None = None,
-                  settings: GatewaySettings | None = None) -> Pipeline:
+def fake_pipeline(
+    matcher: FakeMatcher | None = None, blender: FakeBlender | None = None, settings: GatewaySettings | None = None
+) -> Pipeline:
     settings = settings or GatewaySettings()
-    stages = Stages(InProcessScheduler(FakeScheduler()), InProcessRetrieval(matcher or FakeMatcher()),
-                    InProcessBlender(blender or FakeBlender()))
+    stages = Stages(
+        InProcessScheduler(FakeScheduler()),
+        InProcessRetrieval(matcher or FakeMatcher()),
+        InProcessBlender(blender or FakeBlender()),
+    )
     return Pipeline(stages, fake_db(), settings, SceneStore({"yard": SCENE}))

@@ -22,8 +22,16 @@ def free_port() -> int:
 def serve(app, ready_path: str = "/healthz", timeout_s: float = 30.0) -> Iterator[str]:  # noqa: ANN001
     """Serve `app` on a free port; yields its base URL; stops it on exit."""
     port = free_port()
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="on",
-                                           ws="websockets-sansio" if _has_sansio() else "websockets"))
+    server = uvicorn.Server(
+        uvicorn.Config(
+            app,
+            host="127.0.0.1",
+            port=port,
+            log_level="warning",
+            lifespan="on",
+            ws="websockets-sansio" if _has_sansio() else "websockets",
+        )
+    )
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     url = f"http://127.0.0.1:{port}"

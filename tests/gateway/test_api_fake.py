@@ -198,7 +198,12 @@ def test_openapi_declares_the_envelope_and_stream_media_types() -> None:
     with client_for() as client:
         spec = client.get("/openapi.json").json()
     op = spec["paths"]["/v1/generate"]["post"]
-    assert {"application/x-ndjson", "text/event-stream", "application/x-bvh", "application/octet-stream",
-            "application/json"} <= set(op["responses"]["200"]["content"])
+    assert {
+        "application/x-ndjson",
+        "text/event-stream",
+        "application/x-bvh",
+        "application/octet-stream",
+        "application/json",
+    } <= set(op["responses"]["200"]["content"])
     for code in ("422", "503"):
         assert op["responses"][code]["content"]["application/json"]["schema"]["$ref"].endswith("ErrorEnvelope")

@@ -30,13 +30,31 @@ def write_inputs(tmp_path: Path, story: str = "Walk to the gate. Walk on.") -> t
 def test_generate_bvh_and_json(cli, tmp_path: Path) -> None:  # noqa: ANN001
     story, scene = write_inputs(tmp_path)
     runner = CliRunner()
-    r = runner.invoke(cli, ["generate", str(story), "--scene", str(scene), "-o", str(tmp_path / "a.bvh"),
-                            "--blend-method", "pmt", "--json"])
+    r = runner.invoke(
+        cli,
+        [
+            "generate",
+            str(story),
+            "--scene",
+            str(scene),
+            "-o",
+            str(tmp_path / "a.bvh"),
+            "--blend-method",
+            "pmt",
+            "--json",
+        ],
+    )
     assert r.exit_code == 0, r.output
     summary = json.loads(r.stdout.strip().splitlines()[-1])
-    assert summary["frames"] == 120 and set(summary["metrics"]) == {"trajectory_error_m", "foot_sliding_mps", "physics_error_m"}
+    assert summary["frames"] == 120 and set(summary["metrics"]) == {
+        "trajectory_error_m",
+        "foot_sliding_mps",
+        "physics_error_m",
+    }
     assert read_bvh(tmp_path / "a.bvh").nframes == 120
-    r = runner.invoke(cli, ["generate", str(story), "--scene", str(scene), "-o", str(tmp_path / "a.json"), "--seed", "2"])
+    r = runner.invoke(
+        cli, ["generate", str(story), "--scene", str(scene), "-o", str(tmp_path / "a.json"), "--seed", "2"]
+    )
     assert r.exit_code == 0, r.output
     assert "trajectory error" in r.stdout
     result = json.loads((tmp_path / "a.json").read_text())
@@ -50,5 +68,7 @@ def test_generate_errors_name_the_field(cli, tmp_path: Path) -> None:  # noqa: A
     assert r.exit_code == 2 and "field: story" in r.output
     r = runner.invoke(cli, ["generate", str(story), "--scene", str(scene), "-o", str(tmp_path / "a.gif")])
     assert r.exit_code == 2 and "--out" in r.output
-    r = runner.invoke(cli, ["generate", str(tmp_path / "none.txt"), "--scene", str(scene), "-o", str(tmp_path / "a.bvh")])
+    r = runner.invoke(
+        cli, ["generate", str(tmp_path / "none.txt"), "--scene", str(scene), "-o", str(tmp_path / "a.bvh")]
+    )
     assert r.exit_code == 2

@@ -21,8 +21,9 @@ def compose() -> dict:
 
 def test_compose_validates_against_the_compose_spec() -> None:
     exe = shutil.which("check-jsonschema") or str(Path(sys.executable).parent / "check-jsonschema")
-    result = subprocess.run([exe, "--builtin-schema", "vendor.compose-spec", str(COMPOSE)],
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [exe, "--builtin-schema", "vendor.compose-spec", str(COMPOSE)], capture_output=True, text=True, timeout=60
+    )
     assert result.returncode == 0, result.stdout + result.stderr
 
 
@@ -66,7 +67,9 @@ def _dockerfiles() -> list[tuple[str, Path, Path]]:
     return out
 
 
-@pytest.mark.parametrize(("name", "context", "dockerfile"), _dockerfiles(), ids=lambda v: str(v) if isinstance(v, str) else "")
+@pytest.mark.parametrize(
+    ("name", "context", "dockerfile"), _dockerfiles(), ids=lambda v: str(v) if isinstance(v, str) else ""
+)
 def test_every_dockerfile_exists_and_copies_existing_paths(name: str, context: Path, dockerfile: Path) -> None:
     assert dockerfile.is_file(), f"service {name}: no {dockerfile.relative_to(ROOT)}"
     sources = _copy_sources(dockerfile)

@@ -23,8 +23,15 @@ def random_motion(nframes: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
 def chunks_of(root: np.ndarray, rot: np.ndarray, sizes: list[int]) -> list[FrameChunk]:
     out, start = [], 0
     for n in sizes:
-        out.append(FrameChunk(start, 30.0, root[start:start + n].astype(np.float32), rot[start:start + n].astype(np.float32),
-                              np.full(n, len(out), np.int32)))
+        out.append(
+            FrameChunk(
+                start,
+                30.0,
+                root[start : start + n].astype(np.float32),
+                rot[start : start + n].astype(np.float32),
+                np.full(n, len(out), np.int32),
+            )
+        )
         start += n
     return out
 

@@ -59,7 +59,9 @@ def test_stage_4xx_keeps_status_type_and_field_and_is_not_retried() -> None:
 
     def handler(request: httpx.Request) -> httpx.Response:
         calls.append(1)
-        return httpx.Response(422, json={"error": {"type": "unknown_location", "message": "Unknown location 'moon'.", "field": "story"}})
+        return httpx.Response(
+            422, json={"error": {"type": "unknown_location", "message": "Unknown location 'moon'.", "field": "story"}}
+        )
 
     client = HttpScheduler("http://scheduler", FAST, transport=httpx.MockTransport(handler))
     with pytest.raises(GatewayError) as info:

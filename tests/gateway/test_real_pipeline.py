@@ -36,7 +36,9 @@ def method(pipeline) -> str:  # noqa: ANN001
     """The model if its checkpoint is loaded, else a classical transition (same for every shape)."""
     if not _METHOD:
         blender = pipeline.stages.blender._blender
-        _METHOD.append("pmt" if "pmt" in getattr(blender, "methods", ()) and getattr(blender, "model", None) else "inertialization")
+        _METHOD.append(
+            "pmt" if "pmt" in getattr(blender, "methods", ()) and getattr(blender, "model", None) else "inertialization"
+        )
     return _METHOD[0]
 
 
@@ -123,8 +125,12 @@ def distributed(real_stages, motion_db) -> Iterator[object]:  # noqa: ANN001
         install_blend_stream(apps["blender"])
     with ExitStack() as stack:
         urls = {name: stack.enter_context(serve(app)) for name, app in apps.items()}
-        settings = GatewaySettings(gateway_mode="distributed", scheduler_url=urls["scheduler"],
-                                   retrieval_url=urls["retrieval"], blender_url=urls["blender"])
+        settings = GatewaySettings(
+            gateway_mode="distributed",
+            scheduler_url=urls["scheduler"],
+            retrieval_url=urls["retrieval"],
+            blender_url=urls["blender"],
+        )
         stages = http_stages(settings)
         stack.callback(stages.close)
         yield build_pipeline(settings, stages, motion_db)
@@ -150,8 +156,11 @@ def test_distributed_client_disconnect_stops_the_stages(real_stages, motion_db) 
     with distributed(real_stages, motion_db) as pipeline:
         with TestClient(create_app(pipeline.settings, pipeline=pipeline)) as client:
             with client.websocket_connect("/v1/stream") as ws:
-                ws.send_text(json.dumps({"story": " ".join([STORY] * 8), "scene_name": "park",
-                                         "blend_method": "inertialization"}))
+                ws.send_text(
+                    json.dumps(
+                        {"story": " ".join([STORY] * 8), "scene_name": "park", "blend_method": "inertialization"}
+                    )
+                )
                 while json.loads(ws.receive_text())["type"] != "frames":
                     pass
             deadline = time.monotonic() + 10

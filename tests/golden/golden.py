@@ -51,7 +51,7 @@ def _close(a, b, path: str, atol: float) -> list[str]:  # noqa: ANN001
     if isinstance(a, list) and isinstance(b, list):
         if len(a) != len(b):
             return [f"{path}: length {len(a)} != {len(b)}"]
-        return [d for i, (x, y) in enumerate(zip(a, b)) for d in _close(x, y, f"{path}[{i}]", atol)]
+        return [d for i, (x, y) in enumerate(zip(a, b, strict=True)) for d in _close(x, y, f"{path}[{i}]", atol)]
     if isinstance(a, float) or isinstance(b, float):
         if isinstance(a, (int, float)) and isinstance(b, (int, float)) and math.isclose(a, b, abs_tol=atol):
             return []
@@ -64,7 +64,7 @@ def diff_ndjson(expected: str, got: str, limit: int = 10) -> list[str]:
     g = [json.loads(line) for line in got.splitlines() if line.strip()]
     if [m["type"] for m in e] != [m["type"] for m in g]:
         return [f"message kinds differ: {[m['type'] for m in e][:8]}... != {[m['type'] for m in g][:8]}..."]
-    diffs = [d for i, (a, b) in enumerate(zip(e, g)) for d in _close(a, b, f"line {i + 1}", ATOL)]
+    diffs = [d for i, (a, b) in enumerate(zip(e, g, strict=True)) for d in _close(a, b, f"line {i + 1}", ATOL)]
     return diffs[:limit]
 
 
@@ -77,10 +77,14 @@ def diff_bvh(expected: str, got: str, limit: int = 10) -> list[str]:
     if e_lines[:2] != g_lines[:2] or len(e_lines) != len(g_lines):
         return [f"motion header or length differs: {e_lines[:2]} ({len(e_lines)}) != {g_lines[:2]} ({len(g_lines)})"]
     diffs = []
-    for i, (a, b) in enumerate(zip(e_lines[2:], g_lines[2:])):
+    for i, (a, b) in enumerate(zip(e_lines[2:], g_lines[2:], strict=True)):
         av, bv = [float(v) for v in a.split()], [float(v) for v in b.split()]
         # An Euler angle may wrap by 360 degrees for the same rotation.
-        bad = [j for j, (x, y) in enumerate(zip(av, bv)) if abs((x - y + 180) % 360 - 180) > ATOL_DEG and abs(x - y) > ATOL_DEG]
+        bad = [
+            j
+            for j, (x, y) in enumerate(zip(av, bv, strict=False))
+            if abs((x - y + 180) % 360 - 180) > ATOL_DEG and abs(x - y) > ATOL_DEG
+        ]
         if len(av) != len(bv) or bad:
             diffs.append(f"frame {i}: channels {bad[:5]} differ")
     return diffs[:limit]
