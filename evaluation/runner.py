@@ -118,9 +118,11 @@ def eval_all(
 
     log.info("motion blending")
     tb = time.perf_counter()
-    table = evaluate_blending(stages.db, stages.blender, data_dir=data_dir, max_windows=8 if quick else None, seed=seed)
+    table = evaluate_blend(stages.blender, data=data_dir, per_length=8 if quick else 256, seed=seed)  # type: ignore[arg-type]
+    meta = table.pop("_meta", {})
     results["blending"] = {
         "table": table,
+        "meta": meta,
         "source": str(data_dir) if data_dir else "the validation split (motiondb.splits)",
         "seconds": round(time.perf_counter() - tb, 1),
     }
