@@ -78,6 +78,8 @@ def plot_blending(table: dict, out: Path) -> None:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for method, rows in table.items():
+        if method == "ground_truth":
+            continue
         lengths = sorted(int(k) for k in rows)
         ax.plot(lengths, [rows[str(n)]["l2p"] for n in lengths], marker="o", label=method)
     ax.set_xlabel("transition length (frames at 30 fps)")
@@ -195,6 +197,8 @@ def write_report(out_dir: Path, results: dict, traces: dict, fps: float) -> Path
             "| --- | " + " | ".join("---" for _ in lengths * 2) + " |",
         ]
         for method, rows in table.items():
+            if method == "ground_truth":
+                continue
             lines.append(
                 f"| {method} | "
                 + " | ".join(f"{rows[str(n)]['l2p']:.3f}" for n in lengths)
