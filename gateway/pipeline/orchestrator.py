@@ -46,6 +46,7 @@ class DatabaseView:
     rest_foot_heights_m: object  # np.ndarray (4,)
     clip_names: list[tuple[str, str]]  # clip id -> (name, dataset)
     attribution: str
+    licences: dict[str, str] = field(default_factory=dict)  # dataset -> licence
 
     @classmethod
     def from_database(cls, db) -> DatabaseView:  # noqa: ANN001 - motiondb.MotionDatabase
@@ -59,6 +60,7 @@ class DatabaseView:
             rest_foot_heights_m=rest_foot_heights(db.positions, db.contacts, feet),
             clip_names=[(c.name, c.dataset) for c in db.clips],
             attribution=db.summary()["attribution"],
+            licences=dict(db.summary().get("licences", {})),
         )
 
     def skeleton_message(self) -> SkeletonMessage:
@@ -191,7 +193,8 @@ class Generation:
             cid = pick.clip.clip_id
             if cid not in order:
                 name, dataset = names[cid] if cid < len(names) else (f"clip {cid}", "unknown")
-                order[cid] = SourceClip(clip_id=cid, name=name, dataset=dataset, segments=[])
+                licence = self.pipeline.db.licences.get(dataset)
+                order[cid] = SourceClip(clip_id=cid, name=name, dataset=dataset, segments=[], licence=licence)
             if pick.segment_index not in order[cid].segments:
                 order[cid].segments.append(pick.segment_index)
         return DoneMessage(

@@ -98,6 +98,7 @@ class SourceClip(BaseModel):
     name: str = Field(description="Source file, relative to the dataset root.")
     dataset: str = Field(description="Dataset the clip comes from, e.g. 'bandai-1'.")
     segments: list[int] = Field(description="Plan segments that use frames of this clip.")
+    licence: str | None = Field(None, description="Licence of the clip's dataset, e.g. 'Attribution-NonCommercial 4.0'.")
 
 
 class PlanMessage(BaseModel):

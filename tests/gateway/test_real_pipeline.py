@@ -64,6 +64,7 @@ def test_embedded_stream_is_complete_and_streams_before_the_last_pick(real_pipel
     assert {p["segment_index"] for p in picks} == set(range(len(plan.plan.segments)))
     done = DoneMessage.model_validate(out[-1])
     assert done.sources and "CC BY-NC" in done.attribution
+    assert all(s.licence and "NonCommercial" in s.licence for s in done.sources)
     for value in done.metrics.model_dump().values():
         assert 0 <= value < 50
 
