@@ -7,6 +7,7 @@
 // to be in centimetres.
 
 import { BVHLoader } from "three/addons/loaders/BVHLoader.js";
+import { quatMulInto, quatRotateInto } from "./fk.js";
 
 /** BVH text -> {skeleton, frames: [{root, rotations, translations, segment}], fps}. */
 export function loadBvhText(text) {
@@ -57,7 +58,44 @@ export function loadBvhText(text) {
     offsets: offsets.map((v) => v * scale),
     endSites: ends.map((e) => ({ joint: e.joint, offset: e.offset.map((v) => v * scale) })),
   };
-  return { skeleton: skel, frames, fps: 1 / dt };
+  return { ...collapseStaticRoot(skel, frames), fps: 1 / dt };
+}
+
+/**
+ * Like motioncore's reader: a root with exactly one child and no end site (Bandai's
+ * `joint_Root`) that stands still on the ground is folded into that child frame by frame, so
+ * joint 0 is the hips that move (and no bone is drawn from the floor to the hips).
+ */
+function collapseStaticRoot(skeleton, frames) {
+  const J = skeleton.parents.length;
+  const children = skeleton.parents.map((p, j) => (p === 0 ? j : -1)).filter((j) => j > 0);
+  if (J < 2 || children.length !== 1 || children[0] !== 1 || skeleton.endSites.some((e) => e.joint === 0)) {
+    return { skeleton, frames };
+  }
+  // (only a root that stays put: a moving one is the hips themselves, e.g. Hips -> Spine)
+  const first = frames[0];
+  const moves = frames.some((f) => [0, 1, 2].some((k) => Math.abs(f.translations[k] - first.translations[k]) > 1e-4) ||
+    [0, 1, 2, 3].some((k) => Math.abs(f.rotations[k] - first.rotations[k]) > 1e-4));
+  if (moves) return { skeleton, frames };
+  const out = frames.map((f) => {
+    const rotations = f.rotations.slice(4);
+    const translations = f.translations.slice(3);
+    quatMulInto(rotations, 0, f.rotations, 0, f.rotations, 4); // child global = root * child
+    const world = new Float64Array(3);
+    quatRotateInto(world, 0, f.rotations, 0, f.translations, 3);
+    const root = [f.translations[0] + world[0], f.translations[1] + world[1], f.translations[2] + world[2]];
+    translations.set(root, 0);
+    return { root, rotations, translations, segment: f.segment };
+  });
+  return {
+    skeleton: {
+      names: skeleton.names.slice(1),
+      parents: skeleton.parents.slice(1).map((p) => (p <= 0 ? -1 : p - 1)),
+      offsets: skeleton.offsets.slice(3),
+      endSites: skeleton.endSites.map((e) => ({ joint: e.joint - 1, offset: e.offset })),
+    },
+    frames: out,
+  };
 }
 
 /** name -> whether that joint's CHANNELS line has position channels. */

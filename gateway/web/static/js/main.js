@@ -93,8 +93,20 @@ async function selectScene(name) {
 
 function setScene(scene) {
   state.scene = scene;
+  drawScene(scene);
+}
+
+function drawScene(scene) {
   view2d.setScene(scene);
   if (state.view3d) state.view3d.setScene(scene);
+}
+
+/** A scene of bare ground around root positions [[x, y, z], ...], 2 m of margin, whole metres. */
+function groundAround(roots, name) {
+  const xs = roots.map((r) => r[0]), zs = roots.map((r) => r[2]);
+  const lo = [Math.floor(Math.min(...xs) - 2), Math.floor(Math.min(...zs) - 2)];
+  const hi = [Math.ceil(Math.max(...xs) + 2), Math.ceil(Math.max(...zs) + 2)];
+  return { name, bounds: { min: lo, max: hi }, locations: [], obstacles: [] };
 }
 
 async function loadStoryList() {
@@ -160,6 +172,7 @@ function generate() {
   }
   stopStream();
   resetMotion();
+  if (!request.scene) drawScene(state.scene); // (after a dropped file, the selected scene again)
   state.status = "streaming";
   $("generate").disabled = true;
   $("stop").disabled = false;
@@ -289,6 +302,9 @@ async function playBvhText(text, name = "file.bvh") {
     const motion = new Motion(skeleton, fps, frames.length);
     frames.forEach((f, i) => motion.setFrame(i, f));
     setMotion(motion);
+    // The file has nothing to do with the selected scene: draw plain ground around its path
+    // (the selected scene comes back on Generate or when another scene is picked).
+    drawScene(groundAround(motion.rootPositions(), name));
     state.status = "file";
     clock.playing = true;
     setStatus(`Playing ${name}: ${frames.length} frames at ${fps.toFixed(0)} fps`);

@@ -79,10 +79,7 @@ export class View3D {
     ground.rotation.x = -Math.PI / 2;
     ground.position.set(cx, -0.002, cz);
     this.world.add(ground);
-    const size = Math.ceil(Math.max(sx, sz));
-    const grid = new THREE.GridHelper(size, size, 0x5b6b80, 0x3a4556);
-    grid.position.set(cx, 0, cz);
-    this.world.add(grid);
+    this.world.add(this._grid(b));
     const edge = [[b.min[0], b.min[1]], [b.max[0], b.min[1]], [b.max[0], b.max[1]], [b.min[0], b.max[1]], [b.min[0], b.min[1]]];
     this.world.add(this._groundLine(edge, 0x9aa5b4, 0.01));
     if (!scene) return;
@@ -219,6 +216,16 @@ export class View3D {
     this.dirty = false;
     this.renders += 1;
     return true;
+  }
+
+  /** 1 m grid lines over the bounds (a GridHelper is square; scenes need not be). */
+  _grid(b) {
+    const pts = [];
+    for (let x = Math.ceil(b.min[0]); x <= b.max[0]; x++) pts.push(x, 0, b.min[1], x, 0, b.max[1]);
+    for (let z = Math.ceil(b.min[1]); z <= b.max[1]; z++) pts.push(b.min[0], 0, z, b.max[0], 0, z);
+    const geo = new THREE.BufferGeometry();
+    geo.setAttribute("position", new THREE.Float32BufferAttribute(pts, 3));
+    return new THREE.LineSegments(geo, new THREE.LineBasicMaterial({ color: 0x46546a }));
   }
 
   _groundLine(points, colour, y) {
