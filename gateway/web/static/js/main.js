@@ -25,6 +25,7 @@ const state = {
   view3dError: null,
   segment: -1,
   trail: [],
+  exampleText: null, // the text of the example story last loaded
 };
 const clock = new Clock();
 const view2d = new View2D($("view2d"));
@@ -121,7 +122,7 @@ async function loadStoryList() {
 async function selectStory(name) {
   if (!name) return;
   const response = await fetch(`examples/stories/${encodeURIComponent(name)}`);
-  if (response.ok) $("story").value = (await response.text()).trim();
+  if (response.ok) state.exampleText = $("story").value = (await response.text()).trim();
 }
 
 /** The GenerateRequest of the form (throws an ApiError naming the field for bad input). */
@@ -462,7 +463,7 @@ async function start() {
   $("story-example").addEventListener("change", (e) => selectStory(e.target.value));
   $("story").addEventListener("input", () => {
     $("story").removeAttribute("aria-invalid");
-    $("story-example").value = ""; // edited: no longer the example
+    if ($("story").value.trim() !== state.exampleText) $("story-example").value = ""; // edited: not the example
   });
   const KEY_STORE = "storymotion.apiKey";
   $("api-key").value = sessionStorage.getItem(KEY_STORE) || "";
