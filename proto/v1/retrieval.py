@@ -58,8 +58,8 @@ class MatchRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     plan: Plan = Field(description="The plan to match (proto.v1.plan.Plan).")
-    seed: int = Field(0, ge=0, description="Seed of the random choice among the best picks.")
-    start: StartPose | None = Field(None, description="Start pose; null = chosen by text and trajectory.")
+    seed: int = Field(default=0, ge=0, description="Seed of the random choice among the best picks.")
+    start: StartPose | None = Field(default=None, description="Start pose; null = chosen by text and trajectory.")
 
 
 class Vocabulary(BaseModel):
@@ -73,8 +73,8 @@ class Readiness(BaseModel):
     """Body of GET /readyz and /healthz."""
 
     status: str = Field(description="'ok' (/readyz answers 503 with the error envelope until loaded).")
-    db_version: str | None = Field(None, description="Content hash of the loaded database.")
-    frames: int | None = Field(None, description="Frames in the feature index (30 fps).")
+    db_version: str | None = Field(default=None, description="Content hash of the loaded database.")
+    frames: int | None = Field(default=None, description="Frames in the feature index (30 fps).")
 
 
 __all__ = ["MatchRequest", "Pick", "Readiness", "StartPose", "Vocabulary"]

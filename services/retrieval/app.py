@@ -2,7 +2,8 @@
 
 Routes:
     POST /v1/match                   MatchRequest -> NDJSON stream of Pick, one per line,
-                                     each sent as soon as it is matched
+                                     each sent as soon as it is matched (a failure after the
+                                     first line arrives as one {"error": {...}} line)
     GET  /v1/clips/{clip_id}/frames  frames of a clip reference, binary (proto.v1.frames)
     GET  /v1/vocabulary              distinct captions
     GET  /healthz                    the process is up
@@ -32,7 +33,7 @@ from services.retrieval.domain import MotionMatcher, PlanError
 from services.retrieval.settings import RetrievalSettings
 
 log = logging.getLogger("storymotion.retrieval.app")
-ERRORS = {code: {"model": ErrorEnvelope} for code in (400, 404, 422, 503)}
+ERRORS: dict[int | str, dict] = {code: {"model": ErrorEnvelope} for code in (400, 404, 422, 503)}
 
 
 class ServiceError(Exception):
@@ -94,13 +95,12 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
     @app.exception_handler(RequestValidationError)
     async def validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
         first = exc.errors()[0] if exc.errors() else {"loc": (), "msg": "invalid request"}
-        field = ""
+        path = ""
         for part in first.get("loc", ()):
             if part in ("body", "query", "path"):
                 continue
-            field += f"[{part}]" if isinstance(part, int) else (f".{part}" if field else str(part))
-        field = field or None
-        return _envelope(422, "validation_error", f"{field or 'request'}: {first.get('msg')}", field)
+            path += f"[{part}]" if isinstance(part, int) else (f".{part}" if path else str(part))
+        return _envelope(422, "validation_error", f"{path or 'request'}: {first.get('msg')}", path or None)
 
     @app.get("/healthz", response_model=Readiness)
     def healthz(request: Request) -> Readiness:
@@ -135,7 +135,13 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
                 if await request.is_disconnected():
                     picks.close()
                     return
-                pick = await run_in_threadpool(next, picks, None)
+                try:
+                    pick = await run_in_threadpool(next, picks, None)
+                except Exception as exc:  # after the 200 header: report in-stream, one error line
+                    log.exception("matching failed mid-stream")
+                    error = {"error": {"type": "retrieval_error", "message": f"matching failed: {exc}", "field": None}}
+                    yield (json.dumps(error) + "\n").encode()
+                    return
                 if pick is None:
                     return
                 yield (pick.model_dump_json() + "\n").encode()

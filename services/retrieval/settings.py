@@ -19,20 +19,24 @@ DEFAULT_CONFIG = Path(__file__).resolve().parent / "config.yaml"
 class RetrievalSettings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="STORYMOTION_", extra="ignore")
 
-    db_dir: Path = Field(REPO_ROOT / ".cache" / "storymotion" / "db", description="Motion database folder.")
-    retrieval_config: Path = Field(DEFAULT_CONFIG, description="YAML file of weight profiles and matcher parameters.")
+    db_dir: Path = Field(default=REPO_ROOT / ".cache" / "storymotion" / "db", description="Motion database folder.")
+    retrieval_config: Path = Field(
+        default=DEFAULT_CONFIG, description="YAML file of weight profiles and matcher parameters."
+    )
     retrieval_artifacts: Path | None = Field(
-        None, description="Folder of derived artifacts; default <db_dir>/retrieval."
+        default=None, description="Folder of derived artifacts; default <db_dir>/retrieval."
     )
     retrieval_build_if_missing: bool = Field(
-        True, description="Build missing artifacts (embeddings, features, autoencoder) at load time."
+        default=True, description="Build missing artifacts (embeddings, features, autoencoder) at load time."
     )
-    retrieval_ae_epochs: int = Field(6, gt=0, description="Autoencoder training epochs.")
-    retrieval_max_text_chars: int = Field(200, gt=0, description="Longest accepted segment text.")
-    retrieval_max_plan_s: float = Field(3600.0, gt=0, description="Longest accepted plan, seconds.")
-    retrieval_host: str = Field("127.0.0.1", description="HTTP bind address of `storymotion service retrieval`.")
-    retrieval_port: int = Field(8002, description="HTTP port of `storymotion service retrieval`.")
-    retrieval_threads: int = Field(1, gt=0, description="torch / FAISS threads (the CPUs are shared).")
+    retrieval_ae_epochs: int = Field(default=6, gt=0, description="Autoencoder training epochs.")
+    retrieval_max_text_chars: int = Field(default=200, gt=0, description="Longest accepted segment text.")
+    retrieval_max_plan_s: float = Field(default=3600.0, gt=0, description="Longest accepted plan, seconds.")
+    retrieval_host: str = Field(
+        default="127.0.0.1", description="HTTP bind address of `storymotion service retrieval`."
+    )
+    retrieval_port: int = Field(default=8002, description="HTTP port of `storymotion service retrieval`.")
+    retrieval_threads: int = Field(default=1, gt=0, description="torch / FAISS threads (the CPUs are shared).")
 
     def artifacts_dir(self) -> Path:
         return self.retrieval_artifacts or (Path(self.db_dir) / "retrieval")

@@ -72,7 +72,7 @@ def path_plan(name: str, text: str = "walk", duration_s: float = DURATION_S, gai
     else:
         raise ValueError(f"unknown gait {gait!r}; choose walk or speed")
     cuts = [0] + [i for i in range(1, len(labels)) if labels[i] != labels[i - 1]] + [len(labels)]
-    segments = []
+    segments: list[Segment] = []
     for a, b in zip(cuts[:-1], cuts[1:], strict=True):
         label = str(labels[a])
         segments.append(

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import logging
 from collections import OrderedDict
-from collections.abc import Iterator
+from collections.abc import Generator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -244,14 +244,14 @@ class MotionMatcher:
             )
         return CharacterState(position, facing, info.start + start.frame)
 
-    def match_plan(self, plan, *, seed: int = 0, start: StartPose | None = None) -> Iterator[Pick]:  # noqa: ANN001
+    def match_plan(self, plan, *, seed: int = 0, start: StartPose | None = None) -> Generator[Pick, None, None]:  # noqa: ANN001
         """Validate the plan (PlanError naming the field, raised here, before any pick) and
         return a generator of picks, each yielded as soon as it is made."""
         track = plan_track(plan, max_text_chars=self.max_text_chars, max_duration_s=self.max_plan_s)
         state = self._start_state(plan, track, start)
         return self._picks(track, state, np.random.default_rng(seed))
 
-    def _picks(self, track: PlanTrack, state: CharacterState, rng: np.random.Generator) -> Iterator[Pick]:
+    def _picks(self, track: PlanTrack, state: CharacterState, rng: np.random.Generator) -> Generator[Pick, None, None]:
         cfg = self.config.matching
         for seg in track.segments:
             cands = self.candidates(seg.text, seg.kind)

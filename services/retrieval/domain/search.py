@@ -10,6 +10,8 @@ reference the benchmark and tests compare against.
 
 from __future__ import annotations
 
+from typing import Any
+
 import faiss
 import numpy as np
 
@@ -40,7 +42,9 @@ class FeatureIndex:
         lists = np.ascontiguousarray(clip_ids, dtype=np.int64)[None, :]
         self.index.nprobe = lists.shape[1]
         q = np.ascontiguousarray(query, dtype=np.float32)[None, :]
-        costs, frames = self.index.search_preassigned(q, k, lists, None)
+        # the Python wrapper (faiss/class_wrappers.py) returns (D, I); the stubs describe the C call
+        search: Any = self.index.search_preassigned
+        costs, frames = search(q, k, lists, None)
         keep = frames[0] >= 0
         return costs[0][keep], frames[0][keep]
 
