@@ -40,6 +40,15 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def _ws_impl() -> str:
+    """uvicorn's sans-I/O websockets protocol where it has one (the legacy one is deprecated)."""
+    try:
+        import uvicorn.protocols.websockets.websockets_sansio_impl  # noqa: F401
+    except ImportError:
+        return "websockets"
+    return "websockets-sansio"
+
+
 class ServerThread:
     """Serve an ASGI app with uvicorn on 127.0.0.1 in a daemon thread."""
 
@@ -47,7 +56,7 @@ class ServerThread:
         import uvicorn
 
         self.port = _free_port()
-        config = uvicorn.Config(app, host="127.0.0.1", port=self.port, log_level="warning", ws="websockets")
+        config = uvicorn.Config(app, host="127.0.0.1", port=self.port, log_level="warning", ws=_ws_impl())
         self.server = uvicorn.Server(config)
         self.thread = threading.Thread(target=self.server.run, daemon=True)
 
