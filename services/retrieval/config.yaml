@@ -47,4 +47,5 @@ matching:
   action_start_window: 20  # action picks start in the first frames of a clip (a whole gesture)
   min_action_frames: 30    # an action pick plays at least this many frames when the segment allows
   correction_horizon: 20   # frames over which drift from the plan is corrected (dynamic target)
+  continue_tolerance: 0.3  # keep playing the current clip when its next frame costs <= (1 + this) * best
   index_stride: 2          # index every 2nd frame of a clip (matching at 15 Hz halves the search)

@@ -173,3 +173,22 @@ def test_rendered_picks_have_the_plan_length(matcher) -> None:  # noqa: ANN001
     plan = path_plan("square", duration_s=5.0)
     hip, heights = render_picks(matcher.db, list(matcher.match_plan(plan, seed=0)))
     assert hip.shape == (150, 2) and heights.shape == (150, 4)
+
+
+def test_continuations_keep_their_alignment_and_coalesce(matcher) -> None:  # noqa: ANN001
+    from services.retrieval.domain.matcher import coalesce_picks, is_continuation
+
+    plan = path_plan("circle", duration_s=20.0)
+    picks = list(matcher.match_plan(plan, seed=0, start=StartPose(clip_id=1700, frame=40)))
+    pairs = [(a, b) for a, b in zip(picks, picks[1:], strict=False) if is_continuation(a, b)]
+    assert pairs, "some picks should play on in the same clip"
+    merged = list(coalesce_picks(iter(picks)))
+    assert len(merged) == len(picks) - len(pairs)
+    assert sum(p.nframes for p in merged) == sum(p.nframes for p in picks)
+    at = 0
+    for p in merged:
+        assert p.output_start_frame == at
+        at += p.nframes
+    hip, _ = render_picks(matcher.db, picks)
+    hip_merged, _ = render_picks(matcher.db, merged)
+    np.testing.assert_array_equal(hip, hip_merged)

@@ -36,6 +36,7 @@ class MatchingConfig(BaseModel):
     min_action_frames: int = Field(gt=0)
     correction_horizon: int = Field(gt=0)
     index_stride: int = Field(gt=0)
+    continue_tolerance: float = Field(ge=0)
 
 
 class RetrievalConfig(BaseModel):

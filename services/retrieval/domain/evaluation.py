@@ -23,6 +23,7 @@ from motioncore.metrics import foot_rest_heights, physics_error, trajectory_erro
 from proto.v1.plan import Plan, Segment
 from proto.v1.retrieval import Pick, StartPose
 from services.retrieval.domain.features import TRAJECTORY_COLUMNS
+from services.retrieval.domain.matcher import is_continuation
 
 FPS = 30
 DURATION_S = 20.0
@@ -154,7 +155,7 @@ def evaluate_trajectories(  # noqa: ANN001
     for name in paths:
         plan = path_plan(name, text, gait=gait)
         target = path_points(name)[:-1]  # the target at every output frame t = f / 30
-        traj, phys, floating, penetration, worst, picks_n, jumps = [], [], [], [], [], [], []
+        traj, phys, floating, penetration, worst, picks_n, jumps, junctions = [], [], [], [], [], [], [], []
         t0 = time.perf_counter()
         for seed, pose in enumerate(poses):
             picks = list(matcher.match_plan(plan, seed=seed, start=pose))
@@ -168,6 +169,7 @@ def evaluate_trajectories(  # noqa: ANN001
             penetration.append(p["penetration_m"])
             picks_n.append(len(picks))
             jumps.extend(pose_jumps(matcher, picks))
+            junctions.append(sum(not is_continuation(a, b) for a, b in zip(picks, picks[1:], strict=False)))
         out[name] = {
             "trajectory_error_m": round(float(np.mean(traj)), 4),
             "physics_error_m": round(float(np.mean(phys)), 4),
@@ -177,6 +179,7 @@ def evaluate_trajectories(  # noqa: ANN001
             "max_deviation_m": round(float(np.max(worst)), 4),
             "picks_per_run": round(float(np.mean(picks_n)), 1),
             "pose_jump": round(float(np.mean(jumps)), 4),
+            "junctions_per_run": round(float(np.mean(junctions)), 1),
             "runs": len(poses),
             "seconds": round(time.perf_counter() - t0, 2),
         }

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import logging
 from collections import OrderedDict
-from collections.abc import Generator
+from collections.abc import Generator, Iterable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -71,6 +71,7 @@ class CharacterState:
     position: np.ndarray  # (2,) ground, metres
     facing: float  # degrees
     next_frame: int | None  # database frame whose pose should come next; None = unconstrained
+    alignment: tuple[float, np.ndarray] | None = None  # (rotation_deg, translation) of the clip playing
 
 
 def remove_outliers(descriptors: np.ndarray, mad_threshold: float, min_candidates: int) -> np.ndarray:
@@ -227,6 +228,21 @@ class MotionMatcher:
         at = close[int(rng.integers(len(close)))]
         return float(costs[at]), int(frames[at])
 
+    def prefer_continuation(
+        self, q: np.ndarray, next_frame: int, cands: Candidates, best: float, cost: float, chosen: int
+    ) -> tuple[float, int]:
+        """Keep playing the current clip when its next frame costs at most best * (1 +
+        continue_tolerance): fewer transitions for the blender at a small tracking price
+        (the usual motion-matching hysteresis)."""
+        tolerance = self.config.matching.continue_tolerance
+        if tolerance <= 0 or not self.store.valid[next_frame]:
+            return cost, chosen
+        if not np.any(cands.clip_ids == self.db.frame_clip[next_frame]):
+            return cost, chosen
+        w = self.weights["locomotion"]
+        own = float(np.square((self.normalised[next_frame] - q) * w).sum())
+        return (own, int(next_frame)) if own <= best * (1 + tolerance) + 1e-6 else (cost, chosen)
+
     def _start_state(self, plan, track: PlanTrack, start: StartPose | None) -> CharacterState:  # noqa: ANN001
         position = np.asarray(getattr(plan, "start_position", None) or track.position(0), dtype=float)
         facing = getattr(plan, "start_facing", None)
@@ -262,6 +278,8 @@ class MotionMatcher:
                 q = self.query(state, track, frame)
                 costs, frames = self.search(q, seg.kind, cands.clip_ids, pose=state.next_frame is not None)
                 cost, chosen = self.choose(costs, frames, rng)
+                if seg.kind == "locomotion" and state.next_frame is not None and len(costs):
+                    cost, chosen = self.prefer_continuation(q, state.next_frame, cands, float(costs[0]), cost, chosen)
                 clip_id = int(self.db.frame_clip[chosen])
                 clip_stop = int(self.clip_stop[clip_id])
                 if seg.kind == "locomotion":
@@ -269,9 +287,14 @@ class MotionMatcher:
                     n = remaining if remaining <= step + step // 2 and remaining <= TRAJECTORY_OFFSETS[-1] else step
                 else:
                     n = min(remaining, clip_stop - 1 - chosen)
-                rotation, translation = ground_transform_between(
-                    self.store.origin[chosen], float(self.store.facing[chosen]), state.position, state.facing
-                )
+                if chosen == state.next_frame and state.alignment is not None:
+                    # the clip plays on: keep its alignment bit for bit, so the pick is exactly
+                    # contiguous with the previous one (same clip, start = previous stop)
+                    rotation, translation = state.alignment
+                else:
+                    rotation, translation = ground_transform_between(
+                        self.store.origin[chosen], float(self.store.facing[chosen]), state.position, state.facing
+                    )
                 local = chosen - int(self.clip_start[clip_id])
                 similarity, caption = cands.lookup(clip_id)
                 yield Pick(
@@ -296,12 +319,45 @@ class MotionMatcher:
                     rotate_ground(self.store.origin[after], rotation) + translation,
                     float(wrap_angle_deg(self.store.facing[after] + rotation)),
                     int(after),
+                    (rotation, translation),
                 )
                 frame += n
+
+
+def is_continuation(prev: Pick, nxt: Pick) -> bool:
+    """True when `nxt` plays on exactly where `prev` stopped (same clip and alignment)."""
+    a, b = prev.clip, nxt.clip
+    return (
+        a.clip_id == b.clip_id
+        and b.start == a.stop
+        and a.rotation_deg == b.rotation_deg
+        and tuple(a.translation_m) == tuple(b.translation_m)
+    )
+
+
+def coalesce_picks(picks: Iterable[Pick]) -> Iterator[Pick]:
+    """Merge runs of contiguous picks (`is_continuation`) into one pick each, so a blender
+    only sees real junctions. Holds each pick back until the next one is known (one pick of
+    latency); warnings are kept, similarity and cost are those of the run's first pick."""
+    run: Pick | None = None
+    for pick in picks:
+        if run is not None and is_continuation(run, pick):
+            run = run.model_copy(
+                update={
+                    "clip": run.clip.model_copy(update={"stop": pick.clip.stop}),
+                    "warnings": run.warnings + pick.warnings,
+                }
+            )
+            continue
+        if run is not None:
+            yield run
+        run = pick
+    if run is not None:
+        yield run
 
 
 def profile_summary(config: RetrievalConfig) -> dict:
     return {kind: {g: config.profiles[kind][g] for g in GROUPS} for kind in KINDS}
 
 
-__all__ = ["CharacterState", "MotionMatcher", "PlanError", "remove_outliers"]
+__all__ = ["CharacterState", "MotionMatcher", "PlanError", "coalesce_picks", "is_continuation", "remove_outliers"]
