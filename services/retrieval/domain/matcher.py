@@ -287,6 +287,9 @@ class MotionMatcher:
                     n = remaining if remaining <= step + step // 2 and remaining <= TRAJECTORY_OFFSETS[-1] else step
                 else:
                     n = min(remaining, clip_stop - 1 - chosen)
+                    shortest = cfg.min_action_frames
+                    if 0 < remaining - n < shortest <= remaining - shortest:
+                        n = remaining - shortest  # leave the next action pick a usable length
                 if chosen == state.next_frame and state.alignment is not None:
                     # the clip plays on: keep its alignment bit for bit, so the pick is exactly
                     # contiguous with the previous one (same clip, start = previous stop)

@@ -90,9 +90,13 @@ class TextIndex:
         return emb
 
     def rank_clips(self, text: str, top_k: int, max_candidates: int, margin: float = 0.0) -> TextMatches:
-        """Clips by similarity, best first: the top_k, every clip tied with the k-th, and every
-        clip within `margin` of the best (captions repeat across many clips, so a plain top-k
-        would cut through a tie), at most max_candidates."""
+        """Clips by similarity, best first: the top_k (every clip tied with the k-th kept, since
+        captions repeat across many clips and a plain top-k would cut through a tie), but only
+        those within `margin` of the best, at most max_candidates.
+
+        The margin bounds the set from below: with few clips of an action (Bandai's single
+        "kick" take) a top-200 alone would fill the candidates with unrelated walks, and the
+        outlier removal would then reject the one clip that says what the text says."""
         sims, ids = self.index.search(self.embed(text), len(self.captions))
         caption_sim = np.full(len(self.captions), -2.0, dtype=np.float32)
         caption_sim[ids[0]] = sims[0]
@@ -103,7 +107,7 @@ class TextIndex:
         clip_sim = pair_sim[best_pair]
         ranking = np.argsort(-clip_sim, kind="stable")
         k = min(top_k, len(ranking))
-        cutoff = min(clip_sim[ranking[k - 1]] - 1e-5, clip_sim[ranking[0]] - margin)
+        cutoff = max(clip_sim[ranking[k - 1]] - 1e-5, clip_sim[ranking[0]] - margin)
         keep = ranking[clip_sim[ranking] >= cutoff][:max_candidates]
         return TextMatches(
             text=text,
