@@ -85,22 +85,27 @@ def _serve_stage(name: str, port: int) -> None:
     uvicorn.run(app, host="127.0.0.1", port=port, log_level="warning")
 
 
-def _time_one(url: str, story: str, method: str) -> tuple[float, float]:
+def _time_one(url: str, story: str, method: str) -> tuple[float, float, float]:
+    """(seconds to the first frames line, seconds to the done line, motion seconds of the plan)."""
     body = {"story": story, "scene_name": "park", "seed": 0, "blend_method": method}
     t0 = time.perf_counter()
     first = None
+    plan_line = ""
     with httpx.stream("POST", url + "/v1/generate", json=body, timeout=600) as r:
         if r.status_code != 200:
             r.read()
             raise RuntimeError(f"generate failed: {r.status_code} {r.text[:300]}")
         for line in r.iter_lines():
-            if first is None and line.startswith('{"type":"frames"'):
+            if not plan_line:
+                plan_line = line
+            elif first is None and line.startswith('{"type":"frames"'):
                 first = time.perf_counter() - t0
             elif line.startswith('{"type":"done"'):
                 break
             elif line.startswith('{"type":"error"'):
                 raise RuntimeError(line[:300])
-    return float(first or 0.0), time.perf_counter() - t0
+    total = time.perf_counter() - t0
+    return float(first or 0.0), total, float(json.loads(plan_line)["plan"]["duration_s"])
 
 
 def _measure(url: str, lengths: list[int], method: str, repeats: int) -> dict:
@@ -108,15 +113,16 @@ def _measure(url: str, lengths: list[int], method: str, repeats: int) -> dict:
     _time_one(url, STORY, method)  # warm-up (caches, lazy imports)
     for length in lengths:
         story = " ".join([STORY] * max(1, round(length / STORY_S)))
-        motion_s = max(1, round(length / STORY_S)) * STORY_S
         runs = [_time_one(url, story, method) for _ in range(repeats)]
         first = statistics.median(r[0] for r in runs)
         total = statistics.median(r[1] for r in runs)
+        motion_s = runs[0][2]
         out[str(length)] = {
             "first_frame_s": round(first, 4),
             "total_s": round(total, 3),
             "realtime_factor": round(motion_s / total, 1),
-            "motion_s": motion_s,
+            "motion_s": round(motion_s, 2),
+            "first_frame_runs_s": [round(r[0], 4) for r in runs],
         }
     return out
 

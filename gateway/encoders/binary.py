@@ -11,7 +11,6 @@ import json
 import struct
 from collections.abc import Iterator
 
-from gateway.encoders.messages import dumps
 from gateway.errors import error_body
 from gateway.pipeline.orchestrator import Generation
 from proto.v1.frames import FrameChunk, encode_frame_chunk
@@ -43,15 +42,15 @@ def decode_message(payload: bytes) -> dict | FrameChunk:
 
 
 def encode_binary(generation: Generation) -> Iterator[bytes]:
-    yield record(dumps(generation.plan_message().model_dump(mode="json")).encode())
+    yield record(generation.plan_message().model_dump_json().encode())
     try:
         for kind, payload in generation.events():
             if kind == "frames":
                 yield record(encode_frame_chunk(payload))  # type: ignore[arg-type]
             elif kind == "pick":
-                yield record(dumps(PickMessage(pick=payload).model_dump(mode="json")).encode())  # type: ignore[arg-type]
+                yield record(PickMessage(pick=payload).model_dump_json().encode())  # type: ignore[arg-type]
             else:
-                yield record(dumps(payload.model_dump(mode="json")).encode())  # type: ignore[attr-defined]
+                yield record(payload.model_dump_json().encode())  # type: ignore[attr-defined]
     except Exception as exc:  # noqa: BLE001 - in band, like NDJSON
         _, body, _ = error_body(exc)
-        yield record(dumps(ErrorMessage(error=body).model_dump(mode="json")).encode())
+        yield record(ErrorMessage(error=body).model_dump_json().encode())

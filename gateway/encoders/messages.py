@@ -47,31 +47,41 @@ def dumps(obj: dict) -> str:
     return json.dumps(obj, separators=(",", ":"), allow_nan=False)
 
 
-def message_dicts(generation: Generation) -> Iterator[dict]:
-    """The stream's messages as JSON-ready dicts: plan, picks and frames, done (or error)."""
-    yield generation.plan_message().model_dump(mode="json")
+def message_texts(generation: Generation) -> Iterator[tuple[str, str]]:
+    """The stream's messages as (type, JSON text): plan, picks and frames, done (or error).
+
+    Pydantic messages are serialised by pydantic itself (model_dump_json): for a long plan
+    (tens of thousands of path samples) that is ~10x faster than dumping a dict.
+    """
+    yield "plan", generation.plan_message().model_dump_json()
     try:
         for kind, payload in generation.events():
             if kind == "frames":
-                yield {"type": "frames", "frames": frames_json(payload)}  # type: ignore[arg-type]
+                yield kind, dumps({"type": "frames", "frames": frames_json(payload)})  # type: ignore[arg-type]
             elif kind == "pick":
-                yield PickMessage(pick=payload).model_dump(mode="json")  # type: ignore[arg-type]
+                yield kind, PickMessage(pick=payload).model_dump_json()  # type: ignore[arg-type]
             else:
-                yield payload.model_dump(mode="json")  # type: ignore[attr-defined]
+                yield kind, payload.model_dump_json()  # type: ignore[attr-defined]
     except Exception as exc:  # noqa: BLE001 - reported in band; the status line is already sent
         _, body, _ = error_body(exc)
         log.warning("generation failed after the stream started: %s", body.message)
-        yield ErrorMessage(error=body).model_dump(mode="json")
+        yield "error", ErrorMessage(error=body).model_dump_json()
+
+
+def message_dicts(generation: Generation) -> Iterator[dict]:
+    """The same messages as dicts (the one-object JSON result)."""
+    for _, text in message_texts(generation):
+        yield json.loads(text)
 
 
 def encode_ndjson(generation: Generation) -> Iterator[bytes]:
-    for message in message_dicts(generation):
-        yield (dumps(message) + "\n").encode()
+    for _, text in message_texts(generation):
+        yield (text + "\n").encode()
 
 
 def encode_sse(generation: Generation) -> Iterator[bytes]:
-    for message in message_dicts(generation):
-        yield f"event: {message['type']}\ndata: {dumps(message)}\n\n".encode()
+    for kind, text in message_texts(generation):
+        yield f"event: {kind}\ndata: {text}\n\n".encode()
 
 
 def encode_json_result(generation: Generation) -> Iterator[bytes]:

@@ -11,7 +11,7 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
-from gateway.encoders.messages import dumps, message_dicts
+from gateway.encoders.messages import dumps, message_texts
 from gateway.errors import error_body
 from gateway.routes.deps import WsPipelineDep
 from gateway.routes.streaming import drive
@@ -52,8 +52,8 @@ async def stream(websocket: WebSocket, pipeline: WsPipelineDep) -> None:
 
         tg.start_soon(watch_disconnect)
         try:
-            async for message in drive(generation, message_dicts):
-                await websocket.send_text(dumps(message))
+            async for _, text in drive(generation, message_texts):
+                await websocket.send_text(text)
             await websocket.close(code=1000)
         except (WebSocketDisconnect, RuntimeError, OSError):
             generation.cancelled.set()
