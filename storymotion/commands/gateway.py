@@ -29,9 +29,10 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         scene_name: Annotated[
             str | None, typer.Option(help="Name of a scene in examples/scenes (instead of --scene).")
         ] = None,
-        out: Annotated[Path, typer.Option("-o", "--out", help="Output file: .bvh, .json, .ndjson or .bin.")] = Path(
-            "out/story.bvh"
-        ),
+        out: Annotated[
+            list[Path] | None,
+            typer.Option("-o", "--out", help="Output file: .bvh, .json, .ndjson or .bin; repeat for several."),
+        ] = None,
         seed: Annotated[int, typer.Option(help="Random seed of the clip choice.")] = 0,
         fps: Annotated[float, typer.Option(help="Output frame rate.")] = 30.0,
         blend_method: Annotated[
@@ -46,29 +47,21 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
     ) -> None:
         """Generate an animation from a story, embedded (every stage in this process)."""
         from pydantic import ValidationError
-        from tqdm import tqdm
 
-        from gateway.encoders import ENCODERS
         from gateway.errors import error_body
         from gateway.pipeline.factory import build_pipeline
         from gateway.settings import GatewaySettings
         from proto.v1.gateway import GenerateRequest
 
-        fmt = _FORMATS.get(out.suffix.lower())
-        if fmt is None:
-            _fail(f"--out must end in one of {', '.join(_FORMATS)}, got {out.name!r}", 2)
+        outs = out or [Path("out/story.bvh")]
+        for path in outs:
+            if path.suffix.lower() not in _FORMATS:
+                _fail(f"--out must end in one of {', '.join(_FORMATS)}, got {path.name!r}", 2)
         text = (
             sys.stdin.read() if str(story) == "-" else (story.read_text(encoding="utf-8") if story.is_file() else None)
         )
         if text is None:
             _fail(f"no story file {story}", 2)
-        settings = GatewaySettings(gateway_mode="embedded")
-        pipeline = build_pipeline(settings)
-        if blend_method is None:
-            available = getattr(getattr(pipeline.stages.blender, "_blender", None), "models", None) or {}
-            blend_method = "pmt" if "pmt" in available else "inertialization"
-            if blend_method != "pmt":
-                log.warning("no trained blender model installed (storymotion train blender): using %s", blend_method)
         try:
             scene_obj = json.loads(scene.read_text()) if scene is not None else None
             request = GenerateRequest(
@@ -77,65 +70,34 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
                 scene_name=scene_name,
                 seed=seed,
                 fps=fps,
-                blend_method=blend_method,
+                blend_method=blend_method or "pmt",
                 backend=backend,
-                format=fmt,
             )
         except (OSError, ValueError, ValidationError) as exc:
             _, body, _ = error_body(exc) if isinstance(exc, ValidationError) else (0, None, None)
             _fail(body.message if body else str(exc), 2)
-        try:
-            generation = pipeline.start(request)
-        except Exception as exc:  # noqa: BLE001 - every failure is reported with the envelope's message
-            status, body, _ = error_body(exc)
-            _fail(f"{body.message}" + (f" (field: {body.field})" if body.field else ""), 2 if status < 500 else 1)
-
-        done: dict = {}
-        bar = tqdm(total=generation.nframes, unit="frame", file=sys.stderr, disable=as_json or not sys.stderr.isatty())
-
-        def watch(gen):  # noqa: ANN001, ANN202 - pass the events through, count frames, keep "done"
-            for kind, payload in gen():
-                if kind == "frames":
-                    bar.update(payload.nframes)
-                elif kind == "done":
-                    done.update(payload.model_dump(mode="json"))
-                yield kind, payload
-
-        events = generation.events
-        generation.events = lambda: watch(events)  # type: ignore[method-assign]
-        out.parent.mkdir(parents=True, exist_ok=True)
-        try:
-            with generation, out.open("wb") as fh:
-                for data in ENCODERS[fmt](generation):
-                    fh.write(data)
-        finally:
-            bar.close()
-        if not done:
-            _fail(f"generation failed; {out} is incomplete (see the log above)")
-        summary = {
-            "path": str(out),
-            "format": fmt,
-            "frames": generation.nframes,
-            "fps": generation.fps,
-            "duration_s": generation.plan.duration_s,
-            "segments": len(generation.plan.segments),
-            "metrics": done["metrics"],
-            "sources": len(done["sources"]),
-            "attribution": done["attribution"],
-        }
+        pipeline = build_pipeline(GatewaySettings(gateway_mode="embedded"))
+        if blend_method is None:
+            available = getattr(getattr(pipeline.stages.blender, "_blender", None), "models", None) or {}
+            if "pmt" not in available:
+                log.warning("no trained blender model installed (storymotion train blender): using inertialization")
+                request = request.model_copy(update={"blend_method": "inertialization"})
+        summaries = [_generate_one(pipeline, request, path, as_json) for path in outs]
         if as_json:
-            typer.echo(json.dumps(summary))
-        else:
-            m = done["metrics"]
+            typer.echo(json.dumps(summaries[0] if len(summaries) == 1 else {"outputs": summaries}))
+            return
+        for summary in summaries:
+            m = summary["metrics"]
             typer.echo(
-                f"wrote {out}: {generation.nframes} frames at {generation.fps:g} fps "
-                f"({generation.plan.duration_s:.1f} s, {len(generation.plan.segments)} segments)"
+                f"wrote {summary['path']}: {summary['frames']} frames at {summary['fps']:g} fps "
+                f"({summary['duration_s']:.1f} s, {summary['segments']} segments)"
             )
-            typer.echo(
-                f"  trajectory error {m['trajectory_error_m']:.3f} m, foot sliding {m['foot_sliding_mps']:.3f} m/s, "
-                f"physics error {m['physics_error_m']:.3f} m; {summary['sources']} source clips"
-            )
-            typer.echo(f"  {done['attribution']}")
+        typer.echo(
+            f"  trajectory error {m['trajectory_error_m']:.3f} m, foot sliding {m['foot_sliding_mps']:.3f} m/s, "
+            f"physics error {m['physics_error_m']:.3f} m; {summaries[-1]['sources']} source clips; "
+            f"blend method {request.blend_method}"
+        )
+        typer.echo(f"  {summaries[-1]['attribution']}")
 
     def _serve(mode: str, host: str | None, port: int | None) -> None:
         import uvicorn
@@ -186,3 +148,52 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
 
         result = run_bench([int(x) for x in lengths.split(",")], modes.split(","), repeats=repeats)
         typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
+
+
+def _generate_one(pipeline, request, out: Path, as_json: bool) -> dict:  # noqa: ANN001 - Pipeline, GenerateRequest
+    """Run one generation into `out` (format from the suffix); the summary of the result."""
+    from tqdm import tqdm
+
+    from gateway.encoders import ENCODERS
+    from gateway.errors import error_body
+
+    fmt = _FORMATS[out.suffix.lower()]
+    try:
+        generation = pipeline.start(request.model_copy(update={"format": fmt}))
+    except Exception as exc:  # noqa: BLE001 - every failure is reported with the envelope's message
+        status, body, _ = error_body(exc)
+        _fail(f"{body.message}" + (f" (field: {body.field})" if body.field else ""), 2 if status < 500 else 1)
+    done: dict = {}
+    bar = tqdm(total=generation.nframes, unit="frame", file=sys.stderr, disable=as_json or not sys.stderr.isatty())
+    events = generation.events
+
+    def watch():  # noqa: ANN202 - pass the events through, count frames, keep "done"
+        for kind, payload in events():
+            if kind == "frames":
+                bar.update(payload.nframes)
+            elif kind == "done":
+                done.update(payload.model_dump(mode="json"))
+            yield kind, payload
+
+    generation.events = watch  # type: ignore[method-assign]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with generation, out.open("wb") as fh:
+            for data in ENCODERS[fmt](generation):
+                fh.write(data)
+    finally:
+        bar.close()
+    if not done:
+        _fail(f"generation failed; {out} is incomplete (see the log above)")
+    return {
+        "path": str(out),
+        "format": fmt,
+        "frames": generation.nframes,
+        "fps": generation.fps,
+        "duration_s": generation.plan.duration_s,
+        "segments": len(generation.plan.segments),
+        "blend_method": request.blend_method,
+        "metrics": done["metrics"],
+        "sources": len(done["sources"]),
+        "attribution": done["attribution"],
+    }

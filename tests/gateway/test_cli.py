@@ -72,3 +72,25 @@ def test_generate_errors_name_the_field(cli, tmp_path: Path) -> None:  # noqa: A
         cli, ["generate", str(tmp_path / "none.txt"), "--scene", str(scene), "-o", str(tmp_path / "a.bvh")]
     )
     assert r.exit_code == 2
+
+
+def test_generate_several_outputs_in_one_run(cli, tmp_path: Path) -> None:  # noqa: ANN001
+    story, scene = write_inputs(tmp_path)
+    r = CliRunner().invoke(
+        cli,
+        [
+            "generate",
+            str(story),
+            "--scene",
+            str(scene),
+            "-o",
+            str(tmp_path / "b.bvh"),
+            "-o",
+            str(tmp_path / "b.json"),
+            "--json",
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    outputs = json.loads(r.stdout.strip().splitlines()[-1])["outputs"]
+    assert [o["format"] for o in outputs] == ["bvh", "json"]
+    assert read_bvh(tmp_path / "b.bvh").nframes == len(json.loads((tmp_path / "b.json").read_text())["frames"])
