@@ -18,12 +18,15 @@ profiles:
     learned: 1.0
 
 text:
-  top_k1:                  # candidate clips from the text stage (ties with the K1-th kept) ...
-    locomotion: 200
+  # Candidates = the top_k1 clips by similarity (every clip tied with the k-th kept: captions
+  # repeat across many clips) but only those within `margin` of the best (text_index.rank_clips).
+  top_k1:
+    locomotion: 800        # large: the margin decides; "walk" keeps "walk and turn left/right"
     action: 48
-  margin:                  # ... and every clip within this similarity of the best (captions repeat a lot):
-    locomotion: 0.35       # "walk" also brings "walk and turn left/right" (0.65-0.73), which curves need
-    action: 0.0            # MiniLM puts "wave the left hand" at 0.97 of "wave the right hand": no margin
+  margin:
+    locomotion: 0.35       # "walk and turn left/right" sit at 0.65-0.73 of "walk"; curves need them
+    action: 0.0            # exact best only: MiniLM puts "wave the left hand" at 0.97 of "wave the
+                           # right hand", and a single "kick" take must not drown among walks
   max_candidates: 800
   min_similarity: 0.5      # below: warn "no clip matches ..." and use the fallback text
   fallback_text:

@@ -192,3 +192,16 @@ def test_continuations_keep_their_alignment_and_coalesce(matcher) -> None:  # no
     hip, _ = render_picks(matcher.db, picks)
     hip_merged, _ = render_picks(matcher.db, merged)
     np.testing.assert_array_equal(hip, hip_merged)
+
+
+@pytest.mark.parametrize(
+    ("text", "kind", "contents"),
+    [
+        ("kick", "action", {"kick"}),  # one take in the database: it must survive
+        ("wave the right hand", "action", {"wave-right-hand"}),  # not the left (MiniLM: 0.97)
+        ("walk", "locomotion", {"walk", "walk-turn-left", "walk-turn-right"}),  # turns for curves
+    ],
+)
+def test_text_candidates(matcher, text: str, kind: str, contents: set[str]) -> None:  # noqa: ANN001
+    cands = matcher.candidates(text, kind)
+    assert {matcher.db.clips[c].content for c in cands.clip_ids} == contents
