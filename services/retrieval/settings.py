@@ -36,7 +36,11 @@ class RetrievalSettings(BaseSettings):
         default="127.0.0.1", description="HTTP bind address of `storymotion service retrieval`."
     )
     retrieval_port: int = Field(default=8002, description="HTTP port of `storymotion service retrieval`.")
-    retrieval_threads: int = Field(default=1, gt=0, description="torch / FAISS threads (the CPUs are shared).")
+    retrieval_threads: int = Field(
+        default=1,
+        gt=0,
+        description="FAISS search threads, and torch threads of `train features` (the CPUs are shared).",
+    )
 
     def artifacts_dir(self) -> Path:
         return self.retrieval_artifacts or (Path(self.db_dir) / "retrieval")

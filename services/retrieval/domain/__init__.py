@@ -24,10 +24,10 @@ log = logging.getLogger("storymotion.retrieval")
 def load_matcher(db, settings) -> MotionMatcher:  # noqa: ANN001 - MotionDatabase, RetrievalSettings
     """The matcher for this database: text model, caption index, features, FAISS indexes."""
     import faiss
-    import torch
 
     t0 = time.perf_counter()
-    torch.set_num_threads(settings.retrieval_threads)
+    # FAISS threads only: one query over ~20k candidate frames gains nothing from OpenMP on
+    # shared cores. torch's thread count is left alone (the blender may share this process).
     faiss.omp_set_num_threads(settings.retrieval_threads)
     config = load_config(settings.retrieval_config)
     model = load_text_model()
