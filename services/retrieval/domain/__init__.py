@@ -14,7 +14,7 @@ import time
 
 from services.retrieval.domain.artifacts import ArtifactError, FeatureStore, load_artifacts
 from services.retrieval.domain.config import RetrievalConfig, load_config
-from services.retrieval.domain.matcher import CharacterState, MotionMatcher
+from services.retrieval.domain.matcher import CharacterState, MotionMatcher, coalesce_picks, is_continuation
 from services.retrieval.domain.plan_track import PlanError
 from services.retrieval.domain.text_index import TextIndex, distinct_captions, load_text_model
 
@@ -67,5 +67,7 @@ __all__ = [
     "MotionMatcher",
     "PlanError",
     "RetrievalConfig",
+    "coalesce_picks",
+    "is_continuation",
     "load_matcher",
 ]
