@@ -1,0 +1,53 @@
+"""`make up` / `make down` (scripts/up.sh, scripts/down.sh): the four services and Redis as local
+processes, a distributed generation through them, then everything stopped. Slow (loads every
+stage in its own process): run with `pytest -m slow tests/gateway/test_local_run.py`."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import httpx
+import pytest
+
+from tests.gateway.servers import free_port
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.slow
+def test_make_up_serves_a_distributed_generation_and_make_down_stops_everything() -> None:
+    if shutil.which("redis-server") is None:
+        pytest.skip("redis-server is not installed")
+    ports = {name: free_port() for name in ("REDIS", "SCHEDULER", "RETRIEVAL", "BLENDER", "GATEWAY")}
+    env = {**os.environ, **{f"STORYMOTION_{k}_PORT": str(v) for k, v in ports.items()}}
+    try:
+        up = subprocess.run(["bash", "scripts/up.sh"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
+        assert up.returncode == 0, up.stdout + up.stderr
+        url = f"http://127.0.0.1:{ports['GATEWAY']}"
+        assert httpx.get(url + "/readyz", timeout=10).json()["mode"] == "distributed"
+        body = {
+            "story": "He walks to the fountain. He waves his right hand.",
+            "scene_name": "park",
+            "blend_method": "inertialization",
+        }
+        r = httpx.post(url + "/v1/generate", json=body, timeout=120)
+        assert r.status_code == 200, r.text
+        lines = [json.loads(line) for line in r.text.splitlines()]
+        assert lines[-1]["type"] == "done"
+        assert sum(len(m["frames"]) for m in lines if m["type"] == "frames") == lines[0]["nframes"]
+        again = subprocess.run(
+            ["bash", "scripts/up.sh"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300
+        )
+        assert again.returncode == 0 and "already running" in again.stdout
+    finally:
+        down = subprocess.run(
+            ["bash", "scripts/down.sh"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=120
+        )
+    assert down.returncode == 0, down.stderr
+    assert not list((ROOT / ".run").glob("*.pid"))
+    with pytest.raises(httpx.HTTPError):
+        httpx.get(f"http://127.0.0.1:{ports['GATEWAY']}/healthz", timeout=2)
