@@ -97,3 +97,22 @@ def test_not_ready_until_loaded(tmp_path) -> None:  # noqa: ANN001
         assert r.status_code == 503 and r.json()["error"]["type"] == "not_ready"
         r = c.get("/v1/vocabulary")
         assert r.status_code == 503 and r.json()["error"]["type"] == "not_ready"
+
+
+def test_concurrent_matches_are_each_correct(client, matcher) -> None:  # noqa: ANN001
+    from concurrent.futures import ThreadPoolExecutor
+
+    texts = ["walk", "run", "walk happily", "walk like an old person"]
+
+    def one(text: str) -> list[dict]:
+        body = _body(4.0)
+        body["plan"]["segments"][0]["text"] = text
+        r = client.post("/v1/match", json=body)
+        assert r.status_code == 200, r.text
+        return [json.loads(line) for line in r.text.splitlines() if line]
+
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(one, texts * 2))
+    for text, picks in zip(texts * 2, results, strict=True):
+        assert sum(p["clip"]["stop"] - p["clip"]["start"] for p in picks) == 120
+        assert picks == results[texts.index(text)]  # same request, same answer

@@ -23,6 +23,7 @@ step starts within the first `action_start_window` frames of a clip and plays on
 from __future__ import annotations
 
 import logging
+import threading
 from collections import OrderedDict
 from collections.abc import Generator, Iterable, Iterator
 from dataclasses import dataclass, field
@@ -132,6 +133,7 @@ class MotionMatcher:
         sums = np.add.reduceat(self.normalised.astype(np.float64), self.clip_start, axis=0)
         self.descriptors = sums / np.maximum(self.clip_stop - self.clip_start, 1)[:, None]
         self._candidates: OrderedDict[tuple[str, str], Candidates] = OrderedDict()
+        self._lock = threading.Lock()  # the caches are shared by concurrent requests
 
     # ---------------------------------------------------------------------------------- text
     def vocabulary(self) -> list[str]:
@@ -140,14 +142,16 @@ class MotionMatcher:
 
     def candidates(self, text: str, kind: str) -> Candidates:
         key = (text, kind)
-        hit = self._candidates.get(key)
-        if hit is not None:
-            self._candidates.move_to_end(key)
-            return hit
+        with self._lock:
+            hit = self._candidates.get(key)
+            if hit is not None:
+                self._candidates.move_to_end(key)
+                return hit
         result = self._text_stage(text, kind)
-        self._candidates[key] = result
-        if len(self._candidates) > self.config.text.cache_size:
-            self._candidates.popitem(last=False)
+        with self._lock:
+            self._candidates[key] = result
+            if len(self._candidates) > self.config.text.cache_size:
+                self._candidates.popitem(last=False)
         return result
 
     def _text_stage(self, text: str, kind: str) -> Candidates:

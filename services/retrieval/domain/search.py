@@ -10,6 +10,7 @@ reference the benchmark and tests compare against.
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import faiss
@@ -31,6 +32,7 @@ class FeatureIndex:
         lists = np.ascontiguousarray(frame_clip[frames], dtype=np.int64)
         ids = np.ascontiguousarray(frames, dtype=np.int64)
         self.index.add_core(len(ids), faiss.swig_ptr(vectors), faiss.swig_ptr(ids), faiss.swig_ptr(lists))
+        self._lock = threading.Lock()  # nprobe is index state: one search at a time per index
         self.counts = np.bincount(frame_clip[frames], minlength=nclips)
         self.nvectors = len(frames)
 
@@ -40,11 +42,12 @@ class FeatureIndex:
     def search(self, query: np.ndarray, clip_ids: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """(costs (k',), frames (k',)) best first among the frames of clip_ids; query (D,)."""
         lists = np.ascontiguousarray(clip_ids, dtype=np.int64)[None, :]
-        self.index.nprobe = lists.shape[1]
         q = np.ascontiguousarray(query, dtype=np.float32)[None, :]
         # the Python wrapper (faiss/class_wrappers.py) returns (D, I); the stubs describe the C call
         search: Any = self.index.search_preassigned
-        costs, frames = search(q, k, lists, None)
+        with self._lock:
+            self.index.nprobe = lists.shape[1]
+            costs, frames = search(q, k, lists, None)
         keep = frames[0] >= 0
         return costs[0][keep], frames[0][keep]
 

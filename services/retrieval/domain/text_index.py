@@ -10,6 +10,7 @@ on this CPU, so query embeddings are kept in an LRU cache owned by the index obj
 from __future__ import annotations
 
 import os
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -76,17 +77,20 @@ class TextIndex:
         self.index.add(np.ascontiguousarray(embeddings, dtype=np.float32))
         self._cache: OrderedDict[str, np.ndarray] = OrderedDict()
         self._cache_size = cache_size
+        self._lock = threading.Lock()  # requests run in a thread pool
 
     def embed(self, text: str) -> np.ndarray:
         """(1, 384) unit vector, cached."""
-        hit = self._cache.get(text)
-        if hit is not None:
-            self._cache.move_to_end(text)
-            return hit
+        with self._lock:
+            hit = self._cache.get(text)
+            if hit is not None:
+                self._cache.move_to_end(text)
+                return hit
         emb = encode_texts(self.model, [text])
-        self._cache[text] = emb
-        if len(self._cache) > self._cache_size:
-            self._cache.popitem(last=False)
+        with self._lock:
+            self._cache[text] = emb
+            if len(self._cache) > self._cache_size:
+                self._cache.popitem(last=False)
         return emb
 
     def rank_clips(self, text: str, top_k: int, max_candidates: int, margin: float = 0.0) -> TextMatches:
