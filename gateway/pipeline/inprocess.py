@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar
 
@@ -43,11 +44,15 @@ def _call(stage: str, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
         raise converted from exc
 
 
-def _stream(stage: str, it: Iterator[T]) -> Iterator[T]:
+def _stream(stage: str, it: Iterator[T], lock: threading.Lock | None = None) -> Iterator[T]:
     try:
         while True:
             try:
-                item = next(it)
+                if lock is None:
+                    item = next(it)
+                else:
+                    with lock:
+                        item = next(it)
             except StopIteration:
                 return
             except Exception as exc:  # noqa: BLE001
@@ -82,14 +87,22 @@ class PrefetchedPicks:
             close()
 
 
+# Concurrent generations share one domain object per stage. The scheduler and the matcher keep
+# caches (scene graphs, text candidates) that are plain dicts, so each call into them holds the
+# stage's lock; one step is short (a plan, one pick), so generations still interleave. The
+# blender's state is per stream (its model is read-only), so it runs unlocked.
+
+
 class InProcessScheduler:
     name = "scheduler"
 
     def __init__(self, scheduler: Any):
         self._scheduler = scheduler  # services.scheduler.domain.Scheduler
+        self._lock = threading.Lock()
 
     def plan(self, story: str, scene: Scene, backend: str, vocabulary: list[str] | None) -> Plan:
-        return _call(self.name, self._scheduler.plan, story, scene, backend=backend, vocabulary=vocabulary)
+        with self._lock:
+            return _call(self.name, self._scheduler.plan, story, scene, backend=backend, vocabulary=vocabulary)
 
     def ready(self) -> bool:
         return True
@@ -100,13 +113,16 @@ class InProcessRetrieval:
 
     def __init__(self, matcher: Any):
         self._matcher = matcher  # services.retrieval.domain.MotionMatcher
+        self._lock = threading.Lock()
 
     def match(self, plan: Plan, seed: int) -> PrefetchedPicks:
-        it = _stream(self.name, iter(_call(self.name, self._matcher.match_plan, plan, seed=seed)))
-        return PrefetchedPicks(it)
+        with self._lock:
+            picks = _call(self.name, self._matcher.match_plan, plan, seed=seed)
+        return PrefetchedPicks(_stream(self.name, iter(picks), self._lock))
 
     def vocabulary(self) -> list[str]:
-        vocab = _call(self.name, self._matcher.vocabulary)
+        with self._lock:
+            vocab = _call(self.name, self._matcher.vocabulary)
         return list(getattr(vocab, "captions", vocab))
 
     def ready(self) -> bool:

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import gc
 import json
 import time
+import weakref
 
 import httpx
 import pytest
@@ -18,6 +20,15 @@ from tests.gateway.servers import serve
 def test_disconnecting_client_stops_generation_and_leaves_nothing(fmt: str) -> None:
     matcher, blender = FakeMatcher(delay_s=0.005, repeat=30), FakeBlender()
     pipeline = fake_pipeline(matcher=matcher, blender=blender)
+    generations: list[weakref.ref] = []
+    start = pipeline.start
+
+    def tracked_start(request):  # noqa: ANN001, ANN202
+        generation = start(request)
+        generations.append(weakref.ref(generation))
+        return generation
+
+    pipeline.start = tracked_start  # type: ignore[method-assign]
     story = ". ".join(["Walk"] * 300)  # 600 s of motion, 9000 picks at 5 ms each: 45 s if not stopped
     with serve(create_app(GatewaySettings(), pipeline=pipeline)) as url:
         with httpx.Client(base_url=url, timeout=10) as client:
@@ -39,6 +50,8 @@ def test_disconnecting_client_stops_generation_and_leaves_nothing(fmt: str) -> N
         assert matcher.made == made, "picks are still being made"
     assert pipeline.counters.active == 0 and pipeline.counters.cancelled == 1
     assert made < 9000 / 2
+    gc.collect()
+    assert len(generations) == 1 and generations[0]() is None, "the generation is still referenced"
 
 
 def test_server_streams_the_first_frames_quickly_for_a_long_story() -> None:

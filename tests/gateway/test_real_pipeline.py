@@ -120,7 +120,7 @@ def distributed(real_stages, motion_db) -> Iterator[object]:  # noqa: ANN001
         "retrieval": retrieval_app(matcher=real_stages.retrieval._matcher),
         "blender": blender_app(blender=real_stages.blender._blender),
     }
-    if not any(getattr(r, "path", "") == "/v1/blend/stream" for r in apps["blender"].routes):
+    if not any(getattr(r, "path", "") == "/v1/blend/stream" for r in apps["blender"].routes):  # older blender app
         from services.blender.stream_ws import install_blend_stream
 
         install_blend_stream(apps["blender"])
@@ -169,3 +169,14 @@ def test_distributed_client_disconnect_stops_the_stages(real_stages, motion_db) 
                 time.sleep(0.05)
         assert pipeline.counters.active == 0 and pipeline.counters.cancelled == 1
         assert pipeline.counters.frames_out < 8 * 1800
+
+
+def test_concurrent_generations_give_the_same_output_as_one_alone(real_pipeline) -> None:  # noqa: ANN001
+    from concurrent.futures import ThreadPoolExecutor
+
+    alone = messages(real_pipeline)
+    with ThreadPoolExecutor(4) as pool:
+        together = list(pool.map(lambda _: messages(real_pipeline), range(4)))
+    for out in together:
+        assert out == alone
+    assert real_pipeline.counters.active == 0
