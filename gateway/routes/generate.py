@@ -23,7 +23,15 @@ _STREAM_DOC = {
         }
     },
     "text/event-stream": {
-        "schema": {"type": "string", "description": "SSE: `event: <type>` and `data: <message JSON>`."}
+        "schema": {
+            "type": "object",
+            "description": "One SSE event per stream message: `event: <type>`, `data: <message JSON>`.",
+            "properties": {
+                "event": {"type": "string", "enum": ["plan", "pick", "frames", "done", "error"]},
+                "data": {"type": "string", "description": "The message as in the NDJSON form."},
+            },
+            "required": ["event", "data"],
+        }
     },
     "application/x-bvh": {
         "schema": {"type": "string", "description": "BVH: header first, then one motion line per frame."}
