@@ -50,7 +50,15 @@ def create_app(
     app = FastAPI(
         title="StoryMotion gateway",
         version="1.0.0",
-        description="Long written stories to long 3D character animation, streamed while it is made.",
+        description=(
+            "Long written stories to long 3D character animation, streamed while it is made.\n\n"
+            "`POST /v1/generate` streams in the requested `format`. **WebSocket `/v1/stream`** (not listed "
+            "below, OpenAPI has no WebSockets): send one GenerateRequest JSON text message; the server sends "
+            "the stream messages of proto/v1/gateway.py as text (PlanMessage, PickMessage and FramesMessage "
+            "interleaved, DoneMessage; or one ErrorMessage) and closes. Closing the socket stops the "
+            "generation. Every error is `{\"error\": {\"type\", \"message\", \"field\"}}`; a stage that "
+            "is down is a 503 with Retry-After naming it."
+        ),
         lifespan=lifespan,
         responses={k: v for k, v in ERROR_RESPONSES.items() if k in (422, 503)},
     )
