@@ -97,6 +97,8 @@ services:
       <<: *common-env
       STORYMOTION_GATEWAY_MODE: distributed
       STORYMOTION_GATEWAY_HOST: 0.0.0.0
+      # The gateway refuses a non-loopback bind without API keys (issue 7): name=sha256:<hex>, comma-separated.
+      STORYMOTION_API_KEYS: ${STORYMOTION_API_KEYS:?set STORYMOTION_API_KEYS (name=sha256:<hex>) to serve the gateway}
       STORYMOTION_GATEWAY_PORT: "8000"
       STORYMOTION_SCHEDULER_URL: http://scheduler:8001
       STORYMOTION_RETRIEVAL_URL: http://retrieval:8002
