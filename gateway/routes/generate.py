@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import anyio
 from fastapi import APIRouter
 from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
@@ -71,4 +72,26 @@ async def generate(request: GenerateRequest, pipeline: PipelineDep) -> Streaming
     headers = {"X-StoryMotion-Frames": str(generation.nframes), "X-StoryMotion-Fps": f"{generation.fps:g}"}
     if fmt == "bvh":
         headers["Content-Disposition"] = 'inline; filename="storymotion.bvh"'
-    return StreamingResponse(drive(generation, ENCODERS[fmt]), media_type=MEDIA_TYPES[fmt], headers=headers)
+    return GenerationResponse(
+        generation, drive(generation, ENCODERS[fmt]), media_type=MEDIA_TYPES[fmt], headers=headers
+    )
+
+
+class GenerationResponse(StreamingResponse):
+    """A streaming response that closes its generation however the response ends.
+
+    drive() closes it when the body is consumed or cancelled mid-way; this also covers a client
+    that left before the first body chunk was pulled (an async generator never started has no
+    `finally` to run).
+    """
+
+    def __init__(self, generation, *args, **kwargs) -> None:  # noqa: ANN001, ANN002, ANN003
+        super().__init__(*args, **kwargs)
+        self.generation = generation
+
+    async def __call__(self, scope, receive, send) -> None:  # noqa: ANN001
+        try:
+            await super().__call__(scope, receive, send)
+        finally:
+            with anyio.CancelScope(shield=True):
+                await anyio.to_thread.run_sync(self.generation.close)

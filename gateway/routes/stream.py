@@ -40,21 +40,26 @@ async def stream(websocket: WebSocket, pipeline: WsPipelineDep) -> None:
         await _send_error(websocket, exc)
         return
 
-    async with anyio.create_task_group() as tg:
+    try:
+        async with anyio.create_task_group() as tg:
 
-        async def watch_disconnect() -> None:
-            while True:
-                message = await websocket.receive()
-                if message["type"] == "websocket.disconnect":
-                    generation.cancelled.set()
-                    tg.cancel_scope.cancel()
-                    return
+            async def watch_disconnect() -> None:
+                while True:
+                    message = await websocket.receive()
+                    if message["type"] == "websocket.disconnect":
+                        generation.cancelled.set()
+                        tg.cancel_scope.cancel()
+                        return
 
-        tg.start_soon(watch_disconnect)
-        try:
-            async for _, text in drive(generation, message_texts):
-                await websocket.send_text(text)
-            await websocket.close(code=1000)
-        except (WebSocketDisconnect, RuntimeError, OSError):
-            generation.cancelled.set()
-        tg.cancel_scope.cancel()
+            tg.start_soon(watch_disconnect)
+            try:
+                async for _, text in drive(generation, message_texts):
+                    await websocket.send_text(text)
+                await websocket.close(code=1000)
+            except (WebSocketDisconnect, RuntimeError, OSError):
+                generation.cancelled.set()
+            tg.cancel_scope.cancel()
+    finally:
+        # drive() closes the generation; this covers a cancel that came before it started.
+        with anyio.CancelScope(shield=True):
+            await anyio.to_thread.run_sync(generation.close)
