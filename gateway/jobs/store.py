@@ -51,10 +51,10 @@ return 'running'
 """
 
 # KEYS: job. ARGV: progress, worker. Only the worker running the job moves it, only forward.
-# -> the status (a worker stops on anything but 'running').
+# -> the status, 'gone' if deleted (a worker stops on anything but 'running').
 _PROGRESS = """
 local s = redis.call('HGET', KEYS[1], 'status')
-if not s then return false end
+if not s then return 'gone' end
 if s == 'running' and redis.call('HGET', KEYS[1], 'worker') == ARGV[2] then
   if tonumber(ARGV[1]) > tonumber(redis.call('HGET', KEYS[1], 'progress') or '0') then
     redis.call('HSET', KEYS[1], 'progress', ARGV[1])
@@ -70,6 +70,18 @@ if redis.call('HGET', KEYS[1], 'status') == 'running' and redis.call('HGET', KEY
   return 1
 end
 return 0
+"""
+
+# KEYS: job, active set, owner zset, then result keys. -> the status it had (false if none).
+_DELETE = """
+local s = redis.call('HGET', KEYS[1], 'status')
+if not s then return false end
+local id = redis.call('HGET', KEYS[1], 'id')
+redis.call('DEL', KEYS[1])
+redis.call('SREM', KEYS[2], id)
+redis.call('ZREM', KEYS[3], id)
+for i = 4, #KEYS do redis.call('DEL', KEYS[i]) end
+return s
 """
 
 # KEYS: job, active set, then result keys. ARGV: new status, now, ttl, error, report, progress,
@@ -145,6 +157,7 @@ class JobStore:
         self._progress = redis.register_script(_PROGRESS)
         self._finish = redis.register_script(_FINISH)
         self._requeue = redis.register_script(_REQUEUE)
+        self._delete = redis.register_script(_DELETE)
 
     async def create(self, owner: str, spec: JobSpec, job_id: str, active_limit: int = -1) -> tuple[int, JobRecord]:
         """(1 created | 0 existed | -1 over the active limit, the record) for one spec."""
@@ -180,9 +193,9 @@ class JobStore:
         s = await self._start(keys=[keys.job(job_id)], args=[repr(time.time()), worker, attempt])
         return JobStatus(_s(s)) if s else None
 
-    async def progress(self, job_id: str, worker: str, pct: float) -> JobStatus | None:
-        s = await self._progress(keys=[keys.job(job_id)], args=[f"{pct:.2f}", worker])
-        return JobStatus(_s(s)) if s else None
+    async def progress(self, job_id: str, worker: str, pct: float) -> str:
+        """The job's status ('gone' once deleted); moves its progress if `worker` runs it."""
+        return _s(await self._progress(keys=[keys.job(job_id)], args=[f"{pct:.2f}", worker]))
 
     async def requeue(self, job_id: str, worker: str) -> bool:
         return bool(int(await self._requeue(keys=[keys.job(job_id)], args=[worker])))
@@ -203,9 +216,11 @@ class JobStore:
         )
         return JobStatus(_s(s)) if s else None
 
-    async def cancel(self, job_id: str, owner: str) -> JobStatus | None:
-        error = ErrorBody(type="cancelled", message="The job was cancelled by its owner.", field=None)
-        return await self.finish(job_id, JobStatus.cancelled, owner=owner, error=error)
+    async def delete(self, job_id: str, owner: str) -> JobStatus | None:
+        """Delete a job and its results (a running one stops: its worker sees it gone); its old status."""
+        s = await self._delete(keys=[keys.job(job_id), keys.active_jobs(owner), keys.owner_jobs(owner),
+                                     keys.result(job_id, "json"), keys.result(job_id, "bvh")])
+        return JobStatus(_s(s)) if s else None
 
     async def result(self, job_id: str, fmt: str) -> bytes | None:
         data = await self.redis.get(keys.result(job_id, fmt))

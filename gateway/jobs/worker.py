@@ -111,8 +111,8 @@ async def _run_job(ctx: dict, job_id: str) -> str:
         while not thread.done():
             await asyncio.wait({thread}, timeout=settings.progress_interval_s)
             now_status = await _best_effort(store.progress(job_id, state.worker_id, progress.pct))
-            if now_status is not None and now_status is not JobStatus.running:
-                cancel.set()
+            if now_status is not None and now_status != JobStatus.running.value:
+                cancel.set()  # deleted (cancelled) by its owner
             if time.monotonic() > deadline:
                 cancel.set()
                 await asyncio.wait({thread}, timeout=5)
@@ -127,7 +127,7 @@ async def _run_job(ctx: dict, job_id: str) -> str:
         await _best_effort(store.requeue(job_id, state.worker_id), 1.0)
         raise
     except JobCancelled:
-        log.info("job %s: stopped (cancelled)", job_id)
+        log.info("job %s: stopped (cancelled by its owner)", job_id)
         return JobStatus.cancelled.value
     except StageUnavailable as exc:
         log.warning("job %s: %s; retrying in %d s", job_id, exc.message, exc.retry_after_s)

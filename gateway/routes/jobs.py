@@ -22,7 +22,7 @@ from gateway.jobs.store import JobRecord
 from gateway.security.keys import OPEN_KEY_ID, Principal
 from proto.v1.common import ErrorEnvelope
 from proto.v1.gateway import GenerateResult
-from proto.v1.jobs import JobCreate, JobCreated, JobEvent, JobList, JobPublic, JobStatus
+from proto.v1.jobs import JobCreate, JobCreated, JobEvent, JobList, JobPublic, JobSpec, JobStatus
 
 router = APIRouter(prefix="/v1", tags=["jobs"])
 
@@ -86,8 +86,22 @@ async def _redis(awaitable):  # noqa: ANN001, ANN202
         raise StageUnavailable("redis", f"the job queue is unreachable ({type(exc).__name__})", 5) from exc
 
 
-@router.post("/jobs", status_code=202, response_model=JobCreated,
+def _check_scene_names(request: Request, specs: list[JobSpec]) -> None:
+    """Unknown scene names are refused at submission (404), not found out by a worker later."""
+    scenes = getattr(getattr(request.app.state, "pipeline", None), "scenes", None)
+    if scenes is None:
+        return
+    names = set(scenes.names())
+    for i, spec in enumerate(specs):
+        if spec.scene_name is not None and spec.scene_name not in names:
+            where = f"batch.{i}.scene_name" if len(specs) > 1 else "request.scene_name"
+            raise NotFound(f"no scene named {spec.scene_name!r}; known scenes: {', '.join(sorted(names)) or 'none'}",
+                           field=where)
+
+
+@router.post("/jobs", status_code=202, response_model=JobCreated, operation_id="create_jobs",
              responses=_responses(401, 422, 429, 503, **{
+                 "404": _err(404, "A job names a scene the server does not hold"),
                  "409": _err(409, "An idempotency key was used before for a different request"),
                  "413": _err(413, "Batch, scene or request too large"),
              }))
@@ -97,8 +111,10 @@ async def create_jobs(body: JobCreate, request: Request, who: PrincipalDep, svc:
     With `idempotency_key`, submitting again returns the same job (`created: false`), for as
     long as the job is kept: safe to retry after a timeout or a 503.
     """
+    specs = body.specs()
+    _check_scene_names(request, specs)
     try:
-        submitted = await _redis(svc.submit(who.key_id, body.specs()))
+        submitted = await _redis(svc.submit(who.key_id, specs))
     except TooManyJobs as exc:
         resp = error_response(exc)
         resp.headers["Retry-After"] = str(exc.retry_after_s)
@@ -107,7 +123,7 @@ async def create_jobs(body: JobCreate, request: Request, who: PrincipalDep, svc:
     return JSONResponse(out.model_dump(mode="json"), status_code=202)
 
 
-@router.get("/jobs", response_model=JobList, responses=_responses(401, 422, 429, 503))
+@router.get("/jobs", response_model=JobList, operation_id="list_jobs", responses=_responses(401, 422, 429, 503))
 async def list_jobs(
     request: Request, who: PrincipalDep, svc: ServiceDep,
     status: Annotated[JobStatus | None, Query(description="Only jobs in this status.")] = None,
@@ -119,26 +135,30 @@ async def list_jobs(
     return JobList(jobs=[r.public(_url(request, r["id"])) for r in records], total=total, offset=offset)
 
 
-@router.get("/jobs/{job_id}", response_model=JobPublic, responses=_responses(401, 403, 404, 422, 429, 503))
+@router.get("/jobs/{job_id}", response_model=JobPublic, operation_id="get_job",
+            responses=_responses(401, 403, 404, 422, 429, 503))
 async def get_job(job_id: JobId, request: Request, who: PrincipalDep, svc: ServiceDep) -> JobPublic:
     """State, progress (percent), attempts, error and reports of one job."""
     return (await _owned(svc, who, job_id)).public(_url(request, job_id))
 
 
-@router.delete("/jobs/{job_id}", response_model=JobPublic,
-               responses=_responses(401, 403, 404, 422, 429, 503,
-                                    **{"409": _err(409, "The job already finished")}))
-async def cancel_job(job_id: JobId, request: Request, who: PrincipalDep, svc: ServiceDep) -> JobPublic:
-    """Cancel a queued or running job (a running one stops within a fraction of a second).
+@router.delete("/jobs/{job_id}", response_model=JobPublic, operation_id="delete_job",
+               responses=_responses(401, 403, 404, 422, 429, 503))
+async def delete_job(job_id: JobId, request: Request, who: PrincipalDep, svc: ServiceDep) -> JobPublic:
+    """Cancel a job and delete it with its result.
 
-    Cancelling a cancelled job answers the same again; a complete or failed one is a 409."""
+    A queued job never runs; a running one stops within a fraction of a second (its worker
+    sees the record gone). The answer is the job as it was, with status 'cancelled' if it had
+    not finished; afterwards the job is gone (404) and its idempotency key is free again.
+    """
     record = await _owned(svc, who, job_id)
-    status = await _redis(svc.store.cancel(job_id, record["owner"]))
-    if status is not JobStatus.cancelled:
-        raise GatewayError(f"job {job_id} already finished ({status.value if status else 'gone'}); nothing to cancel",
-                           field="job_id", status=409, type="job_finished")
-    record = await _owned(svc, who, job_id)
-    return record.public(_url(request, job_id))
+    before = await _redis(svc.store.delete(job_id, record["owner"]))
+    if before is None:
+        raise NotFound(f"no job {job_id} (deleted meanwhile)", field="job_id")
+    if not before.terminal:
+        record["status"] = JobStatus.cancelled.value
+        record["finished_at"] = repr(time.time())
+    return record.public()
 
 
 _RESULT_DOC = {
@@ -148,7 +168,7 @@ _RESULT_DOC = {
 }
 
 
-@router.get("/jobs/{job_id}/result", response_class=Response,
+@router.get("/jobs/{job_id}/result", response_class=Response, operation_id="get_job_result",
             responses={200: {"description": "The result, in the job's format.", "content": _RESULT_DOC,
                              "model": GenerateResult},
                        **_responses(401, 403, 404, 422, 429, 503,
@@ -178,10 +198,26 @@ def _event(record: JobRecord) -> tuple[str, str]:
     return pub.status.value, ev.model_dump_json()
 
 
-@router.get("/jobs/{job_id}/events", response_class=StreamingResponse,
-            responses={200: {"description": "Server-Sent Events: `event: <status>`, `data: JobEvent JSON`, one per "
-                             "change of status or progress; the stream ends after the final status.",
-                             "content": {"text/event-stream": {"schema": {"type": "string"}}}},
+_SSE_EVENT = {
+    "type": "object",
+    "description": "One Server-Sent Event: `event` is the status (or 'deleted'), `data` a JobEvent as JSON.",
+    "properties": {
+        "event": {"type": "string", "enum": [*[s.value for s in JobStatus], "deleted"]},
+        "data": {"type": "string", "contentMediaType": "application/json",
+                 "contentSchema": {"$ref": "#/components/schemas/JobEvent"}},
+        "id": {"type": "string"},
+        "retry": {"type": "integer"},
+    },
+    "required": ["event", "data"],
+}
+
+
+@router.get("/jobs/{job_id}/events", response_class=StreamingResponse, operation_id="get_job_events",
+            responses={200: {"description": "Server-Sent Events, one per change of status or progress; the stream "
+                             "ends after the final status (or 'deleted').",
+                             "content": {"text/event-stream": {"schema": {"type": "array", "items": _SSE_EVENT},
+                                                                "itemSchema": _SSE_EVENT}},
+                             "model": JobEvent},
                        **_responses(401, 403, 404, 422, 429, 503)})
 async def job_events(job_id: JobId, request: Request, who: PrincipalDep, svc: ServiceDep) -> StreamingResponse:
     """Progress of one job as it runs (SSE), until it is complete, failed or cancelled."""
@@ -194,8 +230,9 @@ async def job_events(job_id: JobId, request: Request, who: PrincipalDep, svc: Se
         started = time.monotonic()
         last_sent = started
         while time.monotonic() - started < settings.events_max_s:
-            if current is None:
-                yield b"event: expired\ndata: {}\n\n"
+            if current is None:  # deleted (cancelled) by its owner, or expired
+                gone = JobEvent(id=job_id, status=JobStatus.cancelled, progress_pct=0.0, error=None)
+                yield f"event: deleted\ndata: {gone.model_dump_json()}\n\n".encode()
                 return
             ev = _event(current)
             if ev != last:

@@ -86,13 +86,33 @@ def install_security(app: FastAPI, gateway_settings, redis: RedisProvider,  # no
                 if not keyring.empty:
                     op.setdefault("security", [{"ApiKey": []}])
                 responses = op.setdefault("responses", {})
+                if "requestBody" in op:
+                    responses.setdefault("400", {"description": "Malformed request body (not JSON)",
+                                                 "content": {"application/json": {"schema": _ENVELOPE}}})
                 for code, desc in _ADDED.items():
                     if code == "401" and keyring.empty:
                         continue
                     responses.setdefault(code, {"description": desc,
                                                 "content": {"application/json": {"schema": _ENVELOPE}}})
+        _job_links(schema)
+        batch = comps.get("schemas", {}).get("JobCreateBatch", {}).get("properties", {}).get("batch")
+        if batch is not None:  # the configured limit, not the schema's hard cap
+            batch["maxItems"] = min(batch.get("maxItems", limits.max_batch_jobs), limits.max_batch_jobs)
         app.openapi_schema = schema
         return schema
 
     app.openapi = openapi  # type: ignore[method-assign]
     return keyring
+
+
+def _job_links(schema: dict) -> None:
+    """OpenAPI links from POST /v1/jobs to the job's other operations (clients and fuzzers follow them)."""
+    post = schema.get("paths", {}).get("/v1/jobs", {}).get("post")
+    if not post or "202" not in post.get("responses", {}):
+        return
+    job_id = {"job_id": "$response.body#/jobs/0/id"}
+    post["responses"]["202"]["links"] = {
+        name: {"operationId": op, "parameters": job_id}
+        for name, op in (("GetJob", "get_job"), ("GetJobResult", "get_job_result"),
+                         ("GetJobEvents", "get_job_events"), ("DeleteJob", "delete_job"))
+    }

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 from collections.abc import Awaitable, Callable
 from typing import Any
 
@@ -75,6 +76,7 @@ class SecurityMiddleware:
                                   f"burst {self.settings.rate_burst}); retry in {decision.retry_after_s} s",
                                   "rate_limited", decision.retry_after_s)
             if kind == "http":
+                _method_allowed(scope)
                 receive = await self.limit_body(scope, receive)
             route = ("WS" if kind == "websocket" else scope.get("method", "GET"), scope["path"].rstrip("/"))
             lease = None
@@ -212,3 +214,23 @@ def _replay_one(message: dict) -> Receive:
         return message
 
     return receive
+
+
+def _method_allowed(scope: Scope) -> None:
+    """405 listing every documented method of the path in `Allow` (the router lists one route's only)."""
+    app = scope.get("app")
+    table = getattr(app, "_storymotion_methods", None) if app is not None else None
+    if table is None and app is not None and hasattr(app, "openapi"):
+        table = []
+        for path, ops in app.openapi().get("paths", {}).items():
+            regex = re.compile("^" + re.sub(r"\\{[^/}]+\\}", "[^/]+", re.escape(path)) + "$")
+            table.append((regex, {m.upper() for m in ops if m in ("get", "post", "put", "delete", "patch")}))
+        app._storymotion_methods = table  # noqa: SLF001 - a cache on the app it describes
+    method, path = scope.get("method", "GET"), scope.get("path", "")
+    for regex, methods in table or ():
+        if regex.match(path):
+            if method in methods:
+                return
+            allow = ", ".join(sorted(methods))
+            raise Denied(GatewayError(f"{method} is not allowed on {path}; use {allow}", status=405,
+                                      type="method_not_allowed"), {"Allow": allow})

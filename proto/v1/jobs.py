@@ -11,7 +11,7 @@ from __future__ import annotations
 from enum import Enum
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field
 
 from proto.v1.common import ErrorBody
 from proto.v1.gateway import GenerateRequest, Metrics, SourceClip
@@ -39,8 +39,16 @@ class JobStatus(str, Enum):  # noqa: UP042 - a str Enum, as arq's JobStatus
 class JobSpec(GenerateRequest):
     """One story to generate as a job: a GenerateRequest whose result is stored, not streamed."""
 
-    model_config = ConfigDict(extra="forbid")
+    # Exactly one of `scene` and `scene_name` (GenerateRequest's validator), said in the schema too.
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"oneOf": [
+        {"required": ["scene"], "properties": {"scene": {"type": "object"}, "scene_name": {"type": "null"}}},
+        {"required": ["scene_name"], "properties": {"scene_name": {"type": "string"}, "scene": {"type": "null"}}},
+    ]})
 
+    seed: int = Field(0, ge=0, le=2**31 - 1, strict=True,
+                      description="Random seed of the clip choice; same seed, same output.")
+    fps: float = Field(30.0, ge=1.0, le=240.0, strict=True,
+                       description="Output frame rate, frames/second (30 native; others resampled).")
     format: Literal["json", "bvh"] = Field(  # type: ignore[assignment]
         "json", description="Stored result format: 'json' (a GenerateResult) or 'bvh' (GET /v1/jobs/{id}/result)."
     )
@@ -51,25 +59,34 @@ class JobSpec(GenerateRequest):
     )
 
 
-class JobCreate(BaseModel):
-    """Body of POST /v1/jobs: exactly one of `request` (one story) and `batch` (several)."""
+class JobCreateOne(BaseModel):
+    """Body of POST /v1/jobs for one story."""
 
     model_config = ConfigDict(extra="forbid")
 
-    request: JobSpec | None = Field(None, description="One job.")
-    batch: list[JobSpec] | None = Field(
-        None, min_length=1, max_length=MAX_BATCH_SCHEMA,
-        description="Several jobs, accepted together or not at all (limit: STORYMOTION_MAX_BATCH_JOBS).",
-    )
-
-    @model_validator(mode="after")
-    def _one_of(self) -> JobCreate:
-        if (self.request is None) == (self.batch is None):
-            raise ValueError("give exactly one of `request` and `batch`")
-        return self
+    request: JobSpec = Field(description="One job.")
 
     def specs(self) -> list[JobSpec]:
-        return [self.request] if self.request is not None else list(self.batch or [])
+        return [self.request]
+
+
+class JobCreateBatch(BaseModel):
+    """Body of POST /v1/jobs for several stories."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    batch: list[JobSpec] = Field(
+        min_length=1, max_length=MAX_BATCH_SCHEMA,
+        description="Several jobs, recorded in order (limit: STORYMOTION_MAX_BATCH_JOBS); on an error part-way, "
+        "submit again with the same idempotency keys.",
+    )
+
+    def specs(self) -> list[JobSpec]:
+        return list(self.batch)
+
+
+# Body of POST /v1/jobs: {"request": JobSpec} or {"batch": [JobSpec, ...]}.
+JobCreate = JobCreateOne | JobCreateBatch
 
 
 class JobReport(BaseModel):
@@ -134,6 +151,8 @@ class JobEvent(BaseModel):
 __all__ = [
     "MAX_BATCH_SCHEMA",
     "JobCreate",
+    "JobCreateBatch",
+    "JobCreateOne",
     "JobCreated",
     "JobEvent",
     "JobList",

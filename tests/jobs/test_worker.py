@@ -72,24 +72,24 @@ async def test_cancel_stops_a_running_job(gateway_env, workers) -> None:  # noqa
         assert running["attempts"] == 1
         # the second job waits behind it (one job per worker); cancel it while queued
         r = await c.delete(f"/v1/jobs/{queued}")
-        assert r.status_code == 200 and r.json()["status"] == "cancelled"
+        assert r.status_code == 200 and r.json()["status"] == "cancelled" and r.json()["attempts"] == 0
         r = await c.delete(f"/v1/jobs/{jid}")
-        assert r.status_code == 200 and r.json()["status"] == "cancelled"
-        assert r.json()["expires_at"] is not None
-        again = await c.delete(f"/v1/jobs/{jid}")  # idempotent
-        assert again.status_code == 200 and again.json()["status"] == "cancelled"
-        r = await c.get(f"/v1/jobs/{jid}/result")
-        assert r.status_code == 409 and r.json()["error"]["type"] == "job_not_complete"
+        assert r.status_code == 200 and r.json()["status"] == "cancelled" and r.json()["progress_pct"] < 100
+        # deleted: gone for good, with its result
+        for method, path in (("GET", f"/v1/jobs/{jid}"), ("DELETE", f"/v1/jobs/{jid}"),
+                             ("GET", f"/v1/jobs/{jid}/result"), ("GET", f"/v1/jobs/{queued}")):
+            assert (await c.request(method, path)).status_code == 404, (method, path)
         # the worker stops the cancelled job at once and is free for the next one
         t0 = time.monotonic()
         [nxt] = await submit(c, {"request": {"story": story(1), "scene_name": "yard"}})
         assert (await wait_for(c, nxt, FINAL, timeout=20))["status"] == "complete"
         assert time.monotonic() - t0 < 2.5  # not the 3.2 s the cancelled job had left
+        assert (await c.get("/v1/jobs")).json()["total"] == 1
+        # a finished job is deleted as it is (not 'cancelled'), and its result with it
         r = await c.delete(f"/v1/jobs/{nxt}")
-        assert r.status_code == 409 and r.json()["error"]["type"] == "job_finished"
-        job = (await c.get(f"/v1/jobs/{jid}")).json()
-        assert job["status"] == "cancelled" and job["progress_pct"] < 100
-        assert (await c.get(f"/v1/jobs/{queued}")).json()["attempts"] == 0  # never started
+        assert r.status_code == 200 and r.json()["status"] == "complete"
+        assert (await c.get(f"/v1/jobs/{nxt}/result")).status_code == 404
+        assert (await c.get("/v1/jobs")).json()["total"] == 0
 
 
 async def test_results_expire_after_the_ttl(gateway_env, workers) -> None:  # noqa: ANN001
