@@ -21,7 +21,8 @@ x-db-volume: &db-volume
 services:
   redis:
     image: redis:7
-    command: ["redis-server", "--appendonly", "yes", "--appendfsync", "everysec"]
+    # fsync on every write: a job the gateway accepted (202) survives a Redis crash (issue 7).
+    command: ["redis-server", "--appendonly", "yes", "--appendfsync", "always"]
     volumes:
       - redis-data:/data
     healthcheck:
@@ -130,9 +131,16 @@ services:
       context: .
       dockerfile: gateway/Dockerfile
     command: ["storymotion", "worker"]
+    # `docker compose up --scale worker=N`: no fixed name or port, every replica reads the one
+    # Redis queue; SIGTERM puts a running job back on the queue at once (arq), so 30 s is plenty.
+    stop_grace_period: 30s
     environment:
       <<: *common-env
       STORYMOTION_GATEWAY_MODE: embedded
+      # arq re-runs a killed worker's job after job timeout + 10 s (README, "Batch jobs").
+      STORYMOTION_JOB_TIMEOUT_S: ${STORYMOTION_JOB_TIMEOUT_S:-120}
+      # Rewritten every 5 s once the models are loaded and Redis answers (the health check below).
+      STORYMOTION_WORKER_HEALTH_FILE: /tmp/storymotion-worker.alive
       STORYMOTION_BLENDER_CHECKPOINT_DIR: /data/checkpoints
     volumes:
       - *db-volume
@@ -144,7 +152,8 @@ services:
       redis:
         condition: service_healthy
     healthcheck:
-      test: ["CMD", "python", "-c", "import redis; redis.Redis.from_url('redis://redis:6379/0').ping()"]
+      # ready = models loaded and the heartbeat fresh (not just "Redis answers")
+      test: ["CMD", "python", "-c", "import os, sys, time; sys.exit(time.time() - os.path.getmtime('/tmp/storymotion-worker.alive') > 20)"]
       interval: 10s
       timeout: 3s
       retries: 10

@@ -105,10 +105,11 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         from gateway.app import create_app
         from gateway.settings import GatewaySettings
 
-        settings = GatewaySettings(gateway_mode=mode)
+        # the bind address goes into the settings: create_app refuses a public one without API keys
+        settings = GatewaySettings(gateway_mode=mode, **({"gateway_host": host} if host else {}))
         uvicorn.run(
             create_app(settings),
-            host=host or settings.gateway_host,
+            host=settings.gateway_host,
             port=port or settings.gateway_port,
             log_level="info",
         )
