@@ -70,11 +70,16 @@ def _stream(stage: str, it: Iterator[T], lock: threading.Lock | None = None) -> 
 class PrefetchedPicks:
     """A pick stream whose first pick is already made (so bad input fails before the response)."""
 
-    def __init__(self, it: Iterator[Pick]):
-        self._it = it
+    def __init__(self, source: Iterable[Pick]):
+        self._source = source  # closed by close(): a generator, ReadAheadPicks, an HTTP stream
+        self._it = iter(source)
         self._first: list[Pick] = []
-        with contextlib.suppress(StopIteration):
-            self._first.append(next(it))
+        try:
+            with contextlib.suppress(StopIteration):
+                self._first.append(next(self._it))
+        except BaseException:
+            self.close()
+            raise
 
     def __iter__(self) -> Iterator[Pick]:
         while self._first:
@@ -82,9 +87,10 @@ class PrefetchedPicks:
         yield from self._it
 
     def close(self) -> None:
-        close = getattr(self._it, "close", None)
-        if close is not None:
-            close()
+        for obj in (self._it, self._source):
+            close = getattr(obj, "close", None)
+            if close is not None:
+                close()
 
 
 # Concurrent generations share one domain object per stage. The scheduler and the matcher keep
