@@ -4,8 +4,8 @@
 # Configuration comes from the environment (STORYMOTION_*); the defaults below suit one host.
 # The database and the blender's checkpoints are mounted read-only: the services only read
 # them (the retrieval artifacts under <db>/retrieval must therefore be built beforehand).
-
-name: storymotion
+# No top-level `name:` so that Debian's docker-compose 1.29 reads the file too (project name =
+# folder name, or COMPOSE_PROJECT_NAME).
 
 x-common-env: &common-env
   STORYMOTION_DB_DIR: /data/db

@@ -1,14 +1,18 @@
 #!/usr/bin/env bash
 # Real clients used by tests/clients: Debian's Blender (headless BVH import) and three.js from
-# npm (BVHLoader under node). Safe to run again; skips what is there.
+# npm (BVHLoader under node); Debian's docker-compose, which reads docker-compose.yml in
+# tests/gateway/test_deploy.py. Safe to run again; skips what is there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if ! command -v blender >/dev/null; then
+need=()
+command -v blender >/dev/null || need+=(blender)
+command -v docker-compose >/dev/null || need+=(docker-compose)
+if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ]; then
     apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends blender
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${need[@]}"
   else
-    echo "warning: blender missing; as root: apt-get install -y blender" >&2
+    echo "warning: missing ${need[*]}; as root: apt-get install -y ${need[*]}" >&2
   fi
 fi
 if command -v npm >/dev/null; then

@@ -76,3 +76,23 @@ def test_every_dockerfile_exists_and_copies_existing_paths(name: str, context: P
     assert sources, f"{dockerfile} copies nothing"
     for src in sources:
         assert (context / src).exists(), f"{dockerfile.relative_to(ROOT)} copies {src}, which does not exist"
+
+
+def test_debians_docker_compose_reads_the_file() -> None:
+    exe = shutil.which("docker-compose")
+    if exe is None:
+        pytest.skip("docker-compose is not installed (Debian: apt-get install docker-compose)")
+    env = {**__import__("os").environ, "STORYMOTION_API_KEYS": "ci=sha256:" + "0" * 64}
+    result = subprocess.run(
+        [exe, "-f", str(COMPOSE), "config", "-q"], capture_output=True, text=True, timeout=60, env=env, cwd=ROOT
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    unset = subprocess.run(
+        [exe, "-f", str(COMPOSE), "config", "-q"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={k: v for k, v in env.items() if k != "STORYMOTION_API_KEYS"},
+        cwd=ROOT,
+    )
+    assert unset.returncode != 0 and "STORYMOTION_API_KEYS" in unset.stderr  # the gateway needs keys
