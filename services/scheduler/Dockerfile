@@ -2,6 +2,8 @@ FROM python:3.11-slim
 WORKDIR /app
 COPY pyproject.toml ./
 COPY proto proto
+COPY motioncore motioncore
+COPY motiondb motiondb
 COPY services services
 COPY storymotion storymotion
 RUN pip install --no-cache-dir numpy scipy pydantic pydantic-settings fastapi uvicorn httpx typer

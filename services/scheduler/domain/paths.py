@@ -289,3 +289,15 @@ def wander_loop(graph: SceneGraph, origin: np.ndarray, heading_deg: float, lengt
                 return smooth(graph, pts)
         size *= 0.6
     return origin[None, :]
+
+
+def turn_arc(graph: SceneGraph, origin: np.ndarray, heading_deg: float, length_m: float,
+             turn_deg: float) -> np.ndarray | None:
+    """A walk of `length_m` metres from `origin` along `heading_deg` whose heading changes
+    steadily by `turn_deg` (+ = to the left, i.e. towards larger heading angles), as a
+    dense polyline; None when it does not fit clear of obstacles (the caller loops instead)."""
+    n = max(8, int(math.ceil(length_m / 0.1)))
+    headings = np.radians(heading_deg + turn_deg * (np.arange(n) + 0.5) / n)
+    steps = (length_m / n) * np.stack([np.sin(headings), np.cos(headings)], axis=1)
+    pts = np.concatenate([np.asarray(origin, dtype=np.float64)[None, :], origin + np.cumsum(steps, axis=0)])
+    return pts if graph.polyline_free(pts) else None

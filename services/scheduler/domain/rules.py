@@ -313,6 +313,10 @@ class RulesParser:
                 to_start = True
             else:
                 self._check_unknown(after_tokens)
+        turn = _turn(after_tokens) if action == "walk" else None
+        if turn is not None and dest is None and not to_start and not back:
+            # "walks and turns left": a walk that bends a quarter turn (Timeline.wander)
+            return [Step("wander", turn, style, None, duration, factor, source=source)]
         sidestep = _sidestep(after_tokens) if dest is None and not to_start else None
         if verb.lemma == "sidestep" and sidestep is None:
             sidestep = "walk-left"
@@ -474,6 +478,18 @@ def _start_words(after: list[str]) -> bool:
         bool(s & {"start", "beginning", "starting", "origin"})
         and bool(s & {"to", "towards", "toward", "the"})
     )
+
+
+def _turn(after: list[str]) -> str | None:
+    """'walk-turn-left' / 'walk-turn-right' for "... turns left", "turning to the right"."""
+    for i, tok in enumerate(after):
+        if tok in ("turn", "turns", "turning", "turned"):
+            nxt = after[i + 1 : i + 4]
+            if "left" in nxt:
+                return "walk-turn-left"
+            if "right" in nxt:
+                return "walk-turn-right"
+    return None
 
 
 def _sidestep(after: list[str]) -> str | None:

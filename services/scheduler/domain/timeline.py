@@ -15,6 +15,7 @@ from services.scheduler.domain.paths import (
     path_length,
     resample,
     smooth,
+    turn_arc,
     wander_loop,
 )
 from services.scheduler.domain.steps import Step
@@ -25,6 +26,7 @@ from services.scheduler.domain.vocabulary import (
     FACING_OFFSET_DEG,
     GAIT_OF,
     STYLE_SPEED_FACTOR,
+    TURN_DEG,
     segment_text,
 )
 
@@ -159,7 +161,11 @@ class Timeline:
         seconds = step.duration_s if step.duration_s is not None else DEFAULT_WANDER_S
         action = step.action if step.action in BASE_SPEED_MPS else "walk"
         speed = self._speed(action, step.style, step.speed_factor)
-        loop = wander_loop(self.graph, self.pos, self.heading, seconds * speed)
+        loop = None
+        if action in TURN_DEG:  # the turning walks bend a quarter turn, as their clips do
+            loop = turn_arc(self.graph, self.pos, self.heading, seconds * speed, TURN_DEG[action])
+        if loop is None:
+            loop = wander_loop(self.graph, self.pos, self.heading, seconds * speed)
         nframes = self._nframes(seconds)
         samples = resample(loop, nframes)
         facing = _facings(samples, self.heading, FACING_OFFSET_DEG.get(action, 0.0))
@@ -168,6 +174,8 @@ class Timeline:
         self._emit(step, "locomotion", action, nframes, samples, facing, self.place, src,
                    path_length(loop) * self.fps / nframes)
         self.heading = float(facing[-1])
+        if np.linalg.norm(samples[-1] - self.pos) > 1e-6:  # an arc ends elsewhere (a loop does not)
+            self.pos, self.node, self.place = samples[-1].copy(), None, None
 
     def shift(self, step: Step) -> None:
         direction = {"walk-left": 90.0, "walk-right": -90.0, "walk-back": 180.0}[step.action]

@@ -2,10 +2,14 @@
 
 Contents and styles are the Bandai Namco Research motion datasets' labels (dataset-1 and -2).
 Canonical style names are dataset-1's; dataset-2's synonyms map onto them (`STYLE_ALIASES`).
-`segment_text` turns (action, style) into the plain English phrase a caption would match.
+`segment_text` turns (action, style) into the clip caption for that pair
+(`motiondb.captions.captions_for`): one phrase table for plans and clips, so a segment's
+text is exactly the caption of the clips that show it.
 """
 
 from __future__ import annotations
+
+from motiondb.captions import CONTENT_PHRASES, STYLE_PHRASES, captions_for
 
 LOCOMOTION_ACTIONS: tuple[str, ...] = (
     "walk", "run", "dash", "walk-back", "walk-left", "walk-right", "walk-turn-left", "walk-turn-right",
@@ -40,6 +44,9 @@ STYLE_SPEED_FACTOR: dict[str, float] = {
     "old": 0.7, "tired": 0.75, "sad": 0.8, "not-confident": 0.85, "giant": 0.85, "happy": 1.1,
     "active": 1.15, "angry": 1.1, "childish": 1.05, "chimpira": 0.95,
 }
+# Heading change of the turning walks over a segment, degrees (+ = left: facing +Z, the
+# character's left is +X, heading 90); their clips turn about 90 degrees in 6 m.
+TURN_DEG: dict[str, float] = {"walk-turn-left": 90.0, "walk-turn-right": -90.0}
 # Facing relative to the direction of travel, degrees, per locomotion content.
 FACING_OFFSET_DEG: dict[str, float] = {"walk-back": 180.0, "walk-left": -90.0, "walk-right": 90.0}
 
@@ -52,26 +59,6 @@ DEFAULT_ACTION_S: dict[str, float] = {
 }
 DEFAULT_WANDER_S = 5.0  # "walks around" / "waits" without a stated duration, seconds
 
-_ACTION_PHRASE: dict[str, str] = {
-    "walk": "walk", "run": "run", "dash": "dash", "walk-back": "walk backwards",
-    "walk-left": "walk to the left", "walk-right": "walk to the right",
-    "walk-turn-left": "walk and turn left", "walk-turn-right": "walk and turn right",
-    "bow": "bow", "bye": "say bye", "guide": "guide the way", "byebye": "wave bye-bye",
-    "respond": "respond", "call": "call out", "punch": "punch", "kick": "kick",
-    "slash": "slash with a sword", "dance-long": "dance for a long time", "dance-short": "dance",
-    "wave-both-hands": "wave both hands", "wave-left-hand": "wave the left hand",
-    "wave-right-hand": "wave the right hand", "raise-up-both-hands": "raise both hands",
-    "raise-up-left-hand": "raise the left hand", "raise-up-right-hand": "raise the right hand",
-}
-_STYLE_ADVERB: dict[str, str] = {
-    "happy": "happily", "sad": "sadly", "angry": "angrily", "proud": "proudly",
-    "not-confident": "without confidence", "masculinity": "in a masculine way",
-    "feminine": "in a feminine way", "childish": "like a child", "tired": "tiredly",
-    "active": "actively", "musical": "musically", "giant": "like a giant",
-    "chimpira": "like a thug",
-}
-
-
 def canonical_style(name: str | None) -> str | None:
     """Canonical style name for `name` (case-insensitive, synonyms folded); None if unknown."""
     if name is None:
@@ -82,15 +69,18 @@ def canonical_style(name: str | None) -> str | None:
 
 
 def segment_text(action: str, style: str | None) -> str:
-    """Plain English phrase for an action in a style: ('walk', 'old') -> 'an old person walks'."""
-    phrase = _ACTION_PHRASE.get(action, action.replace("-", " "))
-    if style is None or style == "normal":
-        return phrase
-    if style == "old":
-        verb, _, rest = phrase.partition(" ")
-        third = verb + ("es" if verb.endswith(("sh", "ch", "s")) else "s")
-        return f"an old person {third}{(' ' + rest) if rest else ''}"
-    return f"{phrase} {_STYLE_ADVERB[style]}"
+    """The clip caption for an action in a style, most specific first:
+    ('walk', 'old') -> 'walk like an old person', ('walk-back', 'not-confident') ->
+    'walk backwards timidly', ('bow', None) -> 'bow'. Canonical style names and dataset-2
+    spellings (elderly, exhausted, ...) are both accepted."""
+    style = style or "normal"
+    if action in CONTENT_PHRASES and style in STYLE_PHRASES:
+        return captions_for(action, style)[0]
+    # a label the caption table lacks (none today: tests/scheduler checks every action and
+    # style has captions) still gets readable words
+    phrase = CONTENT_PHRASES[action][0] if action in CONTENT_PHRASES else action.replace("-", " ")
+    adverb = STYLE_PHRASES[style][0] if style in STYLE_PHRASES else style.replace("-", " ")
+    return f"{phrase} {adverb}".strip()
 
 
 def vocabulary_captions() -> list[str]:
