@@ -44,7 +44,7 @@ RESPONSES: dict[int | str, dict] = {
 
 
 def _responses(*codes: int, **extra: dict) -> dict[int | str, dict]:
-    out = {c: RESPONSES[c] for c in codes}
+    out: dict[int | str, dict] = {c: RESPONSES[c] for c in codes}
     out.update({int(k): v for k, v in extra.items()})
     return out
 
@@ -179,7 +179,8 @@ async def job_result(job_id: JobId, who: PrincipalDep, svc: ServiceDep) -> Respo
     record = await _owned(svc, who, job_id)
     status = record.status
     if status is not JobStatus.complete:
-        extra = f": {record.public().error.message}" if status is JobStatus.failed and record.get("error") else ""
+        error = record.public().error
+        extra = f": {error.message}" if status is JobStatus.failed and error is not None else ""
         raise GatewayError(f"job {job_id} is {status.value}{extra}; the result exists once it is complete",
                            field="job_id", status=409, type="job_not_complete")
     fmt = record.get("format", "json")
