@@ -207,3 +207,29 @@ def test_openapi_declares_the_envelope_and_stream_media_types() -> None:
     } <= set(op["responses"]["200"]["content"])
     for code in ("422", "503"):
         assert op["responses"][code]["content"]["application/json"]["schema"]["$ref"].endswith("ErrorEnvelope")
+
+
+def test_llm_backend_gets_retrievals_vocabulary_once() -> None:
+    seen = []
+
+    class Recording(FakeMatcher):
+        def vocabulary(self) -> list[str]:
+            seen.append(1)
+            return ["walk", "run"]
+
+    pipeline = fake_pipeline(matcher=Recording())
+    scheduler = pipeline.stages.scheduler._scheduler
+    plans = []
+    original = scheduler.plan
+
+    def plan(story, scene, backend="rules", vocabulary=None):  # noqa: ANN001, ANN202
+        plans.append((backend, vocabulary))
+        return original(story, scene, backend, vocabulary)
+
+    scheduler.plan = plan
+    with client_for(pipeline) as client:
+        for _ in range(2):
+            assert client.post("/v1/generate", json=body(backend="llm")).status_code == 200
+        assert client.post("/v1/generate", json=body()).status_code == 200
+    assert plans == [("llm", ["walk", "run"]), ("llm", ["walk", "run"]), ("rules", None)]
+    assert seen == [1]
