@@ -5,10 +5,11 @@ split (motiondb.splits.is_validation holds whole files out); n is drawn uniforml
 [min_transition, max_transition] (5..60) per batch, as in the paper. Start frames are indexed
 once; the frames themselves stay in the database's arrays (read into memory once).
 
-Time bound: the number of steps is fixed up front (`steps`, the learning rate follows a
-warm-up and a cosine decay over them) or, when not given, training runs for `max_minutes`
-with the cosine decay over the elapsed time; either way it stops at `max_minutes`. A checkpoint is written every
-`checkpoint_minutes` and at the end, so a usable one exists if the run is cut short.
+Time bound: training stops after `steps` optimiser steps (when given) or at `max_minutes`,
+whichever comes first; the learning rate follows a warm-up and a cosine decay over
+progress = max(elapsed / max_minutes, step / steps), so the decay completes either way.
+A checkpoint (with a quick validation) is written every `checkpoint_minutes` and at the end,
+so a usable one exists if the run is cut short.
 """
 
 from __future__ import annotations
@@ -230,8 +231,11 @@ def train(db: MotionDatabase, cfg: TrainConfig, out_path: Path, log_path: Path |
         if elapsed > cfg.max_minutes * 60:
             emit({"event": "time_limit", "step": step, "elapsed_s": round(elapsed, 1)})
             break
-        # progress in [0, 1]: by steps when they are fixed, else by time (uses the whole budget)
-        progress = step / total_steps if total_steps else elapsed / (cfg.max_minutes * 60)
+        # progress in [0, 1]: by time, or by steps when they are fixed and come first, so the
+        # cosine decay is complete whichever of the two limits ends the run
+        progress = elapsed / (cfg.max_minutes * 60)
+        if total_steps:
+            progress = max(progress, step / total_steps)
         lr = cfg.lr * min(1.0, (step + 1) / cfg.warmup_steps) * 0.5 * (1 + math.cos(math.pi * min(1.0, progress)))
         for group in opt.param_groups:
             group["lr"] = lr

@@ -104,7 +104,7 @@ def check_method(method: str, models: Mapping[str, PMTModel]) -> None:
         )
 
 
-@torch.no_grad()
+@torch.inference_mode()
 def generate_transitions(
     method: str, windows: Sequence[Window], models: Mapping[str, PMTModel], iterations: int | None = None
 ) -> list[tuple[np.ndarray, np.ndarray]]:
