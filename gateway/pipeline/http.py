@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import logging
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import TypeVar
@@ -145,7 +146,7 @@ class HttpRetrieval(_HttpStage):
             return self.client.send(request, stream=True)
 
         response = self._check(self._idempotent(open_stream))
-        return PrefetchedPicks(iter(_HttpPickStream(self, response)))
+        return PrefetchedPicks(_HttpPickStream(self, response))
 
     def vocabulary(self) -> list[str]:
         response = self._check(self._idempotent(lambda: self.client.get("/v1/vocabulary")))
@@ -182,55 +183,61 @@ class HttpBlender(_HttpStage):
             raise self._unavailable(f"closed the connection: {exc}") from exc
         return self._frames(ws, iter(segments))
 
-    @staticmethod
-    def _send(ws: ClientConnection, message: dict) -> bool:
-        """Send; True when the connection has closed (what the blender said is still readable)."""
-        try:
-            ws.send(json.dumps(message))
-        except ConnectionClosed:
-            return True
-        return False
-
     def _frames(self, ws: ClientConnection, segments: Iterator[BlendSegment]) -> Iterator[FrameChunk]:
-        # One thread: after sending each segment, take whatever frames are ready; once the
-        # segments are all sent, wait for the rest. Chunks are never more than one pick late.
-        try:
-            ended = False
-            while True:
-                if not ended:
-                    try:
-                        segment = next(segments)
-                    except StopIteration:
-                        ended = self._send(ws, {"type": "end"}) or True
-                    else:
-                        # The blender closes after an error: stop sending, read its message.
-                        ended = self._send(ws, {"type": "segment", "segment": segment.model_dump(mode="json")})
-                timeout = self.settings.read_timeout_s if ended else 0
-                while True:
-                    try:
-                        message = ws.recv(timeout=timeout)
-                    except TimeoutError:
-                        if ended:
-                            raise StageFailed(f"the blender stage timed out after {timeout} s") from None
-                        break
-                    if isinstance(message, bytes):
-                        yield decode_frame_chunk(message)
-                        continue
-                    item = json.loads(message)
-                    if item.get("type") == "done":
+        # A sender thread feeds segments as retrieval makes them (it owns `segments` and closes
+        # it); this generator yields frames the moment they arrive, so a slow pick never holds
+        # back frames the blender has already made. A failure on the sending side (a retrieval
+        # error) closes the socket and is raised here.
+        failures: list[BaseException] = []
+        stop = threading.Event()
+
+        def send_all() -> None:
+            try:
+                for segment in segments:
+                    if stop.is_set():
                         return
-                    if item.get("type") == "error":
-                        err = item.get("error", {})
-                        raise GatewayError(
-                            err.get("message", "blender failed"),
-                            field=request_field(self.name, err.get("field")),
-                            status=422,
-                            type=err.get("type", "blender_error"),
-                        )
+                    ws.send(json.dumps({"type": "segment", "segment": segment.model_dump(mode="json")}))
+                ws.send(json.dumps({"type": "end"}))
+            except ConnectionClosed:
+                pass  # the blender closed (it said why) or we did (cancelled)
+            except BaseException as exc:  # noqa: BLE001 - handed to the receiving side
+                failures.append(exc)
+                ws.close()
+            finally:
+                close = getattr(segments, "close", None)
+                if close is not None:
+                    close()
+
+        sender = threading.Thread(target=send_all, name="blender-sender", daemon=True)
+        sender.start()
+        try:
+            while True:
+                try:
+                    message = ws.recv(timeout=self.settings.read_timeout_s)
+                except TimeoutError:
+                    raise StageFailed(f"the blender stage timed out after {self.settings.read_timeout_s} s") from None
+                if isinstance(message, bytes):
+                    yield decode_frame_chunk(message)
+                    continue
+                item = json.loads(message)
+                if item.get("type") == "done":
+                    return
+                if item.get("type") == "error":
+                    err = item.get("error", {})
+                    raise GatewayError(
+                        err.get("message", "blender failed"),
+                        field=request_field(self.name, err.get("field")),
+                        status=422,
+                        type=err.get("type", "blender_error"),
+                    )
         except ConnectionClosed as exc:
+            sender.join(timeout=1.0)
+            if failures:
+                raise failures[0] from None
             raise StageFailed(f"the blender connection closed: {exc}") from exc
         finally:
+            stop.set()
             ws.close()
-            close = getattr(segments, "close", None)
-            if close is not None:
-                close()
+            # A sender blocked on the next pick wakes when the pick stream is closed (the
+            # generation does that next); it is a daemon and finishes on its own.
+            sender.join(timeout=0.2)

@@ -87,10 +87,15 @@ class PrefetchedPicks:
         yield from self._it
 
     def close(self) -> None:
-        for obj in (self._it, self._source):
+        # The source first: closing an HTTP stream also wakes a reader blocked in another thread
+        # (the distributed blender's sender), whose generator cannot be closed from here.
+        for obj in (self._source, self._it):
             close = getattr(obj, "close", None)
             if close is not None:
-                close()
+                try:
+                    close()
+                except ValueError:  # "generator already executing": its own thread finishes it
+                    pass
 
 
 # Concurrent generations share one domain object per stage. The scheduler and the matcher keep
