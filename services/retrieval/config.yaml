@@ -34,6 +34,26 @@ text:
     action: null           # null = keep the nearest captions' clips (the warning says which)
   cache_size: 4096         # query embeddings and candidate sets kept per text
 
+semantic_tier:
+  # The candidate set above is wide on purpose (curves need the turning walks), so the
+  # trajectory weight alone would decide among "walk", "walk sadly" and "walk and turn left"
+  # and the story's action and style got lost. The tier: the candidates whose own (first,
+  # most specific) caption is within `margin` of the best such similarity, i.e. the clips
+  # captioned exactly as the segment text (the scheduler writes the clip captions). The tier
+  # is exempt from outlier removal. Each pick searches the tier first and keeps its result
+  # unless the tier's best cost exceeds the whole set's best cost by more than
+  #   relative * (whole set's best cost) + absolute,
+  # in which case the whole set decides (as without a tier). Remove the section: no tier.
+  margin:                  # MiniLM: "... to the left ..." vs "... to the right ..." 0.976-0.988
+    locomotion: 0.005      # so the margin stays well below 0.01 (exact caption matches only)
+    action: 0.005
+  relative:                # composition stories (30) vs trajectory following (20 starts), with
+    locomotion: 0.5        # 0.25 / 0.5 / 1.0: action+style 72 / 87 / 94 %, square 0.077 /
+    action: 1.0            # 0.085 / 0.102 m, wave 0.42 / 0.44 / 0.58 m (circle 0.053-0.055)
+  absolute:                # costs along a followed path are small (2-30): any absolute slack
+    locomotion: 0.0        # of 1 or more lets straight clips cut the corners (circle +0.04 m at 5)
+    action: 0.0
+
 outliers:
   # A candidate clip is rejected when its descriptor (mean z-scored pose features over the
   # clip) lies further from the candidates' median descriptor than
@@ -51,4 +71,7 @@ matching:
   min_action_frames: 30    # an action pick plays at least this many frames when the segment allows
   correction_horizon: 20   # frames over which drift from the plan is corrected (dynamic target)
   continue_tolerance: 0.3  # keep playing the current clip when its next frame costs <= (1 + this) * best
+  steer_max_deg: 30        # turn a newly entered locomotion clip by up to this towards the plan (runs have no turns)
+  steer_lookahead: 30      # ... so that its next 30 frames (1 s) head where the plan is then
+  continue_max_drift_m: 0.5  # play on (continue_tolerance) only within 0.5 m of the plan; farther, re-enter and steer
   index_stride: 2          # index every 2nd frame of a clip (matching at 15 Hz halves the search)

@@ -178,7 +178,7 @@ def test_rendered_picks_have_the_plan_length(matcher) -> None:  # noqa: ANN001
 def test_continuations_keep_their_alignment_and_coalesce(matcher) -> None:  # noqa: ANN001
     from services.retrieval.domain.matcher import coalesce_picks, is_continuation
 
-    plan = path_plan("circle", duration_s=20.0)
+    plan = path_plan("square", duration_s=20.0)  # straight legs: clips play on (a circle rarely lets one)
     picks = list(matcher.match_plan(plan, seed=0, start=StartPose(clip_id=1700, frame=40)))
     pairs = [(a, b) for a, b in zip(picks, picks[1:], strict=False) if is_continuation(a, b)]
     assert pairs, "some picks should play on in the same clip"

@@ -20,6 +20,24 @@ class TextConfig(BaseModel):
     cache_size: int = Field(gt=0)
 
 
+class TierConfig(BaseModel):
+    """The semantic tier (matcher.MotionMatcher.pick_set): per kind, the candidates whose own
+    caption is within `margin` of the best are searched first; their best frame is taken
+    unless its cost exceeds the whole candidate set's best by more than
+    relative * wide best + absolute."""
+
+    model_config = ConfigDict(extra="forbid")
+    margin: dict[str, float]
+    relative: dict[str, float]
+    absolute: dict[str, float]
+
+    def model_post_init(self, __context) -> None:  # noqa: ANN001
+        for table in ("margin", "relative", "absolute"):
+            for kind, value in getattr(self, table).items():
+                if value < 0:
+                    raise ValueError(f"semantic_tier.{table}.{kind} must be >= 0")
+
+
 class OutlierConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     mad_threshold: float = Field(gt=0)
@@ -37,12 +55,19 @@ class MatchingConfig(BaseModel):
     correction_horizon: int = Field(gt=0)
     index_stride: int = Field(gt=0)
     continue_tolerance: float = Field(ge=0)
+    # Steering (MotionMatcher.steer): a newly entered locomotion clip is turned by at most this
+    # many degrees so its next `steer_lookahead` frames head where the plan wants to be; 0 = off.
+    steer_max_deg: float = Field(0.0, ge=0, le=90)
+    # Playing on (continue_tolerance) only while the character is within this of the plan, metres.
+    continue_max_drift_m: float = Field(float("inf"), gt=0)
+    steer_lookahead: int = Field(30, gt=0)
 
 
 class RetrievalConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
     profiles: dict[str, dict[str, float]]
     text: TextConfig
+    semantic_tier: TierConfig | None = None  # absent: no tier, the whole candidate set decides
     outliers: OutlierConfig
     matching: MatchingConfig
 

@@ -2,7 +2,7 @@
 
 For each step of a plan segment:
 1. Text stage (cached per text and kind): the top-K1 clips by caption similarity, minus
-   outliers (`remove_outliers`), minus clips with no frame that may start a pick of this kind.
+   outliers (`remove_outliers`; the semantic tier below is exempt), minus clips with no frame that may start a pick of this kind.
    A best similarity below text.min_similarity gives a warning and the fallback text.
 2. Query: the pose features of the frame that would play next (the continuation of the
    previous pick, or the start pose), with the trajectory group replaced by the plan's target
@@ -12,7 +12,12 @@ For each step of a plan segment:
    following a copy of it shifted by the accumulated error.
 3. Feature search over the candidates' frames (search.FeatureIndex, the kind's weight
    profile), top-K2; the best frame per clip; a seeded random choice among the `choose_among`
-   best whose cost is within (1 + cost_tolerance) of the best.
+   best whose cost is within (1 + cost_tolerance) of the best. Semantic tier first
+   (`pick_set`): the candidates captioned as the text says (own caption within
+   semantic_tier.margin of the best) are searched alone and win unless their best cost
+   exceeds the whole set's by more than the configured tolerance, so the trajectory weight
+   chooses among clips of the stated action and style and reaches for the wider set (e.g.
+   turning walks for a plain "walk" on a curve) only when these cannot follow the path.
 4. Alignment: the chosen frame's character (root on the ground, facing) is moved onto the
    current character by a ground rotation + translation; the frame after the pick becomes
    the next query's pose.
@@ -30,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from motioncore.character import ground_transform_between, rotate_ground, wrap_angle_deg
+from motioncore.character import direction_to_angle_deg, ground_transform_between, rotate_ground, wrap_angle_deg
 from proto.v1.common import ClipRef
 from proto.v1.retrieval import Pick, StartPose
 from services.retrieval.domain.artifacts import FeatureStore
@@ -61,6 +66,7 @@ class Candidates:
     captions: list[str]
     rejected_outliers: int
     warnings: list[str] = field(default_factory=list)
+    tier: np.ndarray | None = None  # (K',) the semantic tier's clip ids (subset); None = the whole set
 
     def lookup(self, clip_id: int) -> tuple[float, str]:
         at = int(np.flatnonzero(self.clip_ids == clip_id)[0])
@@ -188,8 +194,25 @@ class MotionMatcher:
         keep = remove_outliers(
             self.descriptors[ids], self.config.outliers.mad_threshold, self.config.outliers.min_candidates
         )
+        tier = None
+        tier_cfg = self.config.semantic_tier
+        if tier_cfg is not None and len(ids):
+            # the semantic tier: clips whose own caption says what the text says. They are
+            # never outliers: a single "walk backwards like a thug" take among 200 walks
+            # is what the noisy-label rule would reject first.
+            primary = matches.primary_similarities[usable]
+            in_tier = primary >= primary.max() - tier_cfg.margin.get(kind, 0.0) - 1e-5
+            keep |= in_tier
+            if not in_tier[keep].all():
+                tier = ids[keep & in_tier]
         return Candidates(
-            text, ids[keep], sims[keep], [c for c, k in zip(caps, keep, strict=True) if k], int((~keep).sum()), warnings
+            text,
+            ids[keep],
+            sims[keep],
+            [c for c, k in zip(caps, keep, strict=True) if k],
+            int((~keep).sum()),
+            warnings,
+            tier,
         )
 
     # ------------------------------------------------------------------------------ matching
@@ -222,6 +245,30 @@ class MotionMatcher:
         cols = TRAJECTORY_COLUMNS
         return self.start_indexes[kind].search(q[cols] * self.weights[kind][cols], clip_ids, k2)
 
+    def pick_set(
+        self, q: np.ndarray, kind: str, cands: Candidates, *, pose: bool = True, playing: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(costs, frames, clip ids searched): the semantic tier's search when its best cost is
+        within semantic_tier's tolerance of the whole set's best, else the whole set's.
+
+        The whole set's best is taken over clips other than `playing` (the clip whose next
+        frame is the query pose): playing on costs almost nothing, so a wrong clip already
+        playing would otherwise always beat a tier clip that has to be entered, whatever the
+        path. When the top-K2 frames are all of that clip, the K2-th cost bounds the rest."""
+        costs, frames = self.search(q, kind, cands.clip_ids, pose=pose)
+        tier_cfg = self.config.semantic_tier
+        if cands.tier is None or tier_cfg is None or not len(costs):
+            return costs, frames, cands.clip_ids
+        tier_costs, tier_frames = self.search(q, kind, cands.tier, pose=pose)
+        if not len(tier_costs):
+            return costs, frames, cands.clip_ids
+        others = costs if playing is None else costs[self.db.frame_clip[frames] != playing]
+        wide = max(float(others[0] if len(others) else costs[-1]), 0.0)
+        allowed = tier_cfg.relative.get(kind, 0.0) * wide + tier_cfg.absolute.get(kind, 0.0)
+        if float(tier_costs[0]) - wide <= allowed + 1e-6:
+            return tier_costs, tier_frames, cands.tier
+        return costs, frames, cands.clip_ids
+
     def choose(self, costs: np.ndarray, frames: np.ndarray, rng: np.random.Generator) -> tuple[float, int]:
         cfg = self.config.matching
         clips = self.db.frame_clip[frames]
@@ -233,19 +280,48 @@ class MotionMatcher:
         return float(costs[at]), int(frames[at])
 
     def prefer_continuation(
-        self, q: np.ndarray, next_frame: int, cands: Candidates, best: float, cost: float, chosen: int
+        self, q: np.ndarray, next_frame: int, clip_ids: np.ndarray, best: float, cost: float, chosen: int
     ) -> tuple[float, int]:
-        """Keep playing the current clip when its next frame costs at most best * (1 +
-        continue_tolerance): fewer transitions for the blender at a small tracking price
-        (the usual motion-matching hysteresis)."""
+        """Keep playing the current clip when it is among clip_ids (the set the pick was made
+        from) and its next frame costs at most best * (1 + continue_tolerance): fewer
+        transitions for the blender at a small tracking price (the usual motion-matching
+        hysteresis)."""
         tolerance = self.config.matching.continue_tolerance
         if tolerance <= 0 or not self.store.valid[next_frame]:
             return cost, chosen
-        if not np.any(cands.clip_ids == self.db.frame_clip[next_frame]):
+        if not np.any(clip_ids == self.db.frame_clip[next_frame]):
             return cost, chosen
         w = self.weights["locomotion"]
         own = float(np.square((self.normalised[next_frame] - q) * w).sum())
         return (own, int(next_frame)) if own <= best * (1 + tolerance) + 1e-6 else (cost, chosen)
+
+    def steer(
+        self, chosen: int, clip_stop: int, rotation: float, state: CharacterState, track: PlanTrack, frame: int
+    ) -> tuple[float, np.ndarray]:
+        """Turn a newly entered locomotion clip towards the plan: (rotation_deg, translation).
+
+        Aligning a clip to the character's current facing only lets it turn as much as some
+        captured clip turns, and some gaits have no turning takes at all (Bandai's runs are
+        straight lines), so the dynamic target alone cannot bring the character back. Here
+        the clip's displacement over the next `steer_lookahead` frames is rotated by at most
+        `steer_max_deg` to point from the character to where the plan is at that time (the
+        usual motion-matching root adjustment); the start frame stays on the character. The
+        blender's transition hides the yaw change.
+        """
+        cfg = self.config.matching
+        origin = self.store.origin
+        translation = state.position - rotate_ground(origin[chosen], rotation)
+        if cfg.steer_max_deg <= 0:
+            return rotation, translation
+        ahead = min(chosen + cfg.steer_lookahead, clip_stop - 1)
+        moves = rotate_ground(origin[ahead] - origin[chosen], rotation)
+        wanted = track.position(frame + (ahead - chosen)) - state.position
+        if np.linalg.norm(moves) < 0.2 or np.linalg.norm(wanted) < 0.2:  # standing, or already there
+            return rotation, translation
+        delta = float(wrap_angle_deg(direction_to_angle_deg(wanted) - direction_to_angle_deg(moves)))
+        delta = float(np.clip(delta, -cfg.steer_max_deg, cfg.steer_max_deg))
+        rotation = float(wrap_angle_deg(rotation + delta))
+        return rotation, state.position - rotate_ground(origin[chosen], rotation)
 
     def _start_state(self, plan, track: PlanTrack, start: StartPose | None) -> CharacterState:  # noqa: ANN001
         position = np.asarray(getattr(plan, "start_position", None) or track.position(0), dtype=float)
@@ -280,10 +356,18 @@ class MotionMatcher:
             while frame < seg.stop:
                 remaining = seg.stop - frame
                 q = self.query(state, track, frame)
-                costs, frames = self.search(q, seg.kind, cands.clip_ids, pose=state.next_frame is not None)
+                playing = None if state.next_frame is None else int(self.db.frame_clip[state.next_frame])
+                costs, frames, searched = self.pick_set(
+                    q, seg.kind, cands, pose=state.next_frame is not None, playing=playing
+                )
                 cost, chosen = self.choose(costs, frames, rng)
-                if seg.kind == "locomotion" and state.next_frame is not None and len(costs):
-                    cost, chosen = self.prefer_continuation(q, state.next_frame, cands, float(costs[0]), cost, chosen)
+                # Off the plan, every cost is large and a relative tolerance would let the clip
+                # play on forever: re-enter (and so steer) until the character is back.
+                near_plan = float(np.linalg.norm(state.position - track.position(frame))) <= cfg.continue_max_drift_m
+                if seg.kind == "locomotion" and state.next_frame is not None and len(costs) and near_plan:
+                    cost, chosen = self.prefer_continuation(
+                        q, state.next_frame, searched, float(costs[0]), cost, chosen
+                    )
                 clip_id = int(self.db.frame_clip[chosen])
                 clip_stop = int(self.clip_stop[clip_id])
                 if seg.kind == "locomotion":
@@ -302,6 +386,8 @@ class MotionMatcher:
                     rotation, translation = ground_transform_between(
                         self.store.origin[chosen], float(self.store.facing[chosen]), state.position, state.facing
                     )
+                    if seg.kind == "locomotion":
+                        rotation, translation = self.steer(chosen, clip_stop, rotation, state, track, frame)
                 local = chosen - int(self.clip_start[clip_id])
                 similarity, caption = cands.lookup(clip_id)
                 yield Pick(

@@ -53,6 +53,7 @@ class TextMatches:
     clip_ids: np.ndarray  # (K,) int64
     similarities: np.ndarray  # (K,) float32 cosine
     captions: list[str]  # (K,) the caption each clip matched with
+    primary_similarities: np.ndarray  # (K,) float32 cosine of each clip's own (first, most specific) caption
 
 
 class TextIndex:
@@ -73,6 +74,11 @@ class TextIndex:
         self.pair_caption = pair_caption
         self.pair_clip = pair_clip
         self.nclips = nclips
+        # each clip's first caption is its most specific one (motiondb.captions.captions_for):
+        # "walk happily" for a happy walk, whose last caption "walk" it shares with every walk
+        first_pair = np.unique(pair_clip, return_index=True)[1]
+        self.primary_caption = np.zeros(nclips, dtype=np.int64)
+        self.primary_caption[pair_clip[first_pair]] = pair_caption[first_pair]
         self.index = faiss.IndexFlatIP(embeddings.shape[1])
         self.index.add(np.ascontiguousarray(embeddings, dtype=np.float32))
         self._cache: OrderedDict[str, np.ndarray] = OrderedDict()
@@ -118,4 +124,5 @@ class TextIndex:
             clip_ids=clips_sorted[keep],
             similarities=clip_sim[keep].astype(np.float32),
             captions=[self.captions[self.pair_caption[best_pair[i]]] for i in keep],
+            primary_similarities=caption_sim[self.primary_caption[clips_sorted[keep]]].astype(np.float32),
         )
