@@ -1,13 +1,25 @@
 #!/usr/bin/env bash
-# The main job: generate the example story in the example scene into out/ as BVH and JSON.
+# The main job: generate the example story in the example scene into out/ as BVH and JSON,
+# then say where they are and how good they are (trajectory error against the plan, foot
+# sliding, physics error).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SM=.venv/bin/storymotion
 mkdir -p out
-if $SM generate --help >/dev/null 2>&1; then
-  $SM generate examples/stories/park.txt --scene examples/scenes/park.json -o out/park.bvh --seed 0
-  $SM generate examples/stories/park.txt --scene examples/scenes/park.json -o out/park.json --seed 0
-  echo "wrote out/park.bvh and out/park.json"
-else
-  $SM db info
-fi
+$SM generate examples/stories/park.txt --scene examples/scenes/park.json \
+  -o out/park.bvh -o out/park.json --seed 0 --json > out/park.summary.json
+.venv/bin/python - <<'PY'
+import json
+s = json.load(open("out/park.summary.json"))
+print("StoryMotion demo: examples/stories/park.txt in examples/scenes/park.json")
+outputs = s.get("outputs", [])
+for out in outputs:
+    print(f"  wrote {out['path']} ({out['format']}): {out['frames']} frames at {out['fps']:g} fps, "
+          f"{out['duration_s']:.1f} s, {out['segments']} segments, blend {out['blend_method']}, {out['sources']} source clips")
+if outputs:
+    m = outputs[0]["metrics"]
+    print(f"  metrics: trajectory error vs plan {m['trajectory_error_m']:.3f} m, "
+          f"foot sliding {m['foot_sliding_mps']:.3f} m/s, physics error {m['physics_error_m']:.4f} m")
+    print("  " + outputs[0]["attribution"])
+print("  summary: out/park.summary.json")
+PY
