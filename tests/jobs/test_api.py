@@ -190,3 +190,26 @@ def test_keyring_parsing(tmp_path) -> None:  # noqa: ANN001
     assert KEY_B not in repr(ring.__dict__)  # raw keys are not kept
     with pytest.raises(ValueError, match="too short"):
         KeyRing.parse("short", "test")
+
+
+def test_websocket_needs_a_key_too(monkeypatch: pytest.MonkeyPatch) -> None:
+    from starlette.testclient import TestClient
+    from starlette.websockets import WebSocketDisconnect
+
+    from gateway.app import create_app
+    from tests.gateway.fakes import fake_pipeline
+
+    monkeypatch.delenv("STORYMOTION_REDIS_URL", raising=False)
+    monkeypatch.setenv("STORYMOTION_API_KEYS", f"sha256:{hash_key(KEY_A)}")
+    with TestClient(create_app(pipeline=fake_pipeline())) as client:
+        # refused in band (the web player shows it), then closed with 1008 (policy violation)
+        with client.websocket_connect("/v1/stream") as ws:
+            message = ws.receive_json()
+            assert message["type"] == "error" and message["error"]["type"] == "unauthorized"
+            with pytest.raises(WebSocketDisconnect) as closed:
+                ws.receive_text()
+            assert closed.value.code == 1008
+        # browsers cannot set headers on a WebSocket: the key may come as ?api_key=
+        with client.websocket_connect(f"/v1/stream?api_key={KEY_A}") as ws:
+            ws.send_text('{"story": "He walks.", "scene_name": "yard"}')
+            assert '"type":"plan"' in ws.receive_text()

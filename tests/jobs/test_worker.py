@@ -6,6 +6,7 @@ from __future__ import annotations
 import asyncio
 import json
 import signal
+import subprocess
 import time
 
 import httpx
@@ -39,7 +40,7 @@ async def sse_events(c: httpx.AsyncClient, job_id: str) -> list[tuple[str, dict]
 
 
 async def test_result_is_the_direct_generation_and_progress_streams(gateway_env, workers) -> None:  # noqa: ANN001
-    workers.start(1, STORYMOTION_TEST_PICK_DELAY_S="0.1")
+    [proc] = workers.start(1, STORYMOTION_TEST_PICK_DELAY_S="0.1")
     async with make_client() as c:
         req = {"story": story(4), "scene_name": "yard", "seed": 3}
         [jid_json] = await submit(c, {"request": {**req, "format": "json"}})
@@ -61,6 +62,9 @@ async def test_result_is_the_direct_generation_and_progress_streams(gateway_env,
         assert got.headers["content-type"].startswith("application/x-bvh")
         listing = (await c.get("/v1/jobs", params={"status": "complete"})).json()
         assert {j["id"] for j in listing["jobs"]} == {jid_json, jid_bvh}
+    # the worker ran both jobs in its own process: it never forks (torch must not be forked)
+    children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    assert children == [] and proc.poll() is None
 
 
 async def test_cancel_stops_a_running_job(gateway_env, workers) -> None:  # noqa: ANN001
