@@ -56,7 +56,8 @@ async def test_same_idempotency_key_same_job(gateway_env) -> None:  # noqa: ANN0
 async def test_keys_required_and_jobs_private(keyed) -> None:  # noqa: ANN001
     async with make_client() as c:
         assert (await c.get("/healthz")).status_code == 200  # health is public
-        for method, path in (("GET", "/v1/jobs"), ("POST", "/v1/jobs"), ("GET", "/v1/scenes"), ("POST", "/v1/generate")):
+        for method, path in (("GET", "/v1/jobs"), ("POST", "/v1/jobs"), ("GET", "/v1/scenes"),
+                             ("POST", "/v1/generate")):
             r = await c.request(method, path, json={})
             assert r.status_code == 401, (method, path)
             assert r.json()["error"]["type"] == "unauthorized"
