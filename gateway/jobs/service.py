@@ -9,6 +9,8 @@ client's retry, and no accepted job is left without a queue entry.
 
 from __future__ import annotations
 
+import time
+
 from arq.connections import ArqRedis
 
 from gateway.errors import GatewayError
@@ -17,6 +19,7 @@ from gateway.jobs.settings import JobsSettings
 from gateway.jobs.store import JobRecord, JobStore, job_id_for, request_hash
 from gateway.jobs.worker import JOB_FUNCTION
 from gateway.security.limits import Limits, check_batch, check_scene
+from proto.v1.common import ErrorBody
 from proto.v1.jobs import JobSpec, JobStatus
 
 
@@ -76,3 +79,14 @@ class JobService:
             await self.enqueue(job_id)
             out.append((record, True))
         return out
+
+    async def reconcile(self, record: JobRecord) -> JobRecord:
+        """A job still 'queued' after arq's queue expiry was dropped by arq unrun: record it as failed."""
+        if record.get("status") != JobStatus.queued.value:
+            return record
+        if time.time() - float(record["created_at"]) < self.settings.queue_expiry_s + 60:
+            return record
+        error = ErrorBody(type="expired", field=None,
+                          message=f"no worker started the job within {self.settings.queue_expiry_s} s")
+        await self.store.finish(record["id"], JobStatus.failed, owner=record["owner"], error=error)
+        return await self.store.get(record["id"]) or record

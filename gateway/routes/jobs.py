@@ -76,7 +76,7 @@ async def _owned(svc: JobService, who: Principal, job_id: str) -> JobRecord:
         raise NotFound(f"no job {job_id} (unknown, or expired after its retention time)", field="job_id")
     if record["owner"] != who.key_id:
         raise GatewayError(f"job {job_id} belongs to another API key", field="job_id", status=403, type="forbidden")
-    return record
+    return await _redis(svc.reconcile(record))
 
 
 async def _redis(awaitable):  # noqa: ANN001, ANN202

@@ -214,3 +214,14 @@ def test_websocket_needs_a_key_too(monkeypatch: pytest.MonkeyPatch) -> None:
         with client.websocket_connect(f"/v1/stream?api_key={KEY_A}") as ws:
             ws.send_text('{"story": "He walks.", "scene_name": "yard"}')
             assert '"type":"plan"' in ws.receive_text()
+
+
+async def test_a_job_no_worker_started_in_time_is_failed_as_expired(gateway_env) -> None:  # noqa: ANN001
+    gateway_env(queue_expiry_s="60")
+    async with make_client() as c:
+        [job] = (await c.post("/v1/jobs", json={"request": spec()})).json()["jobs"]
+        redis = await c._transport.app.state.redis.get()  # type: ignore[attr-defined]
+        await redis.hset(keys.job(job["id"]), "created_at", repr(job["created_at"] - 121))  # as if 2 min old
+        got = (await c.get(f"/v1/jobs/{job['id']}")).json()
+        assert got["status"] == "failed" and got["error"]["type"] == "expired" and got["expires_at"]
+        assert not await redis.sismember(keys.active_jobs("open"), job["id"])
