@@ -70,7 +70,7 @@ class Blender:
             if name not in MODEL_METHODS:
                 raise ValueError(f"unknown model variant {name!r}")
             self.models[name] = variant
-        self.max_transition = int(settings.blender_max_transition_frames)
+        self.max_transition = int(getattr(settings, "blender_max_transition_frames", 70))
         if model is not None:
             self.max_transition = min(self.max_transition, model.cfg.max_transition)
         self.iterations = int(getattr(settings, "blender_iterations", 3))
