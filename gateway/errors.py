@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Sequence
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -61,7 +62,7 @@ class StageFailed(GatewayError):
     type = "stage_error"
 
 
-def _loc_to_field(loc: tuple | list) -> str | None:
+def _loc_to_field(loc: Sequence[object]) -> str | None:
     parts = [str(p) for p in loc if p not in ("body", "query", "path")]
     return ".".join(parts) or None
 

@@ -82,9 +82,9 @@ class FrameAssembler:
         if not ks:
             return []
         karr = np.asarray(ks)
-        s = karr * self._step
-        i0 = np.floor(s + 1e-9).astype(np.int64)
-        w = np.clip(s - i0, 0.0, 1.0)
+        src = karr * self._step  # fractional source frame of each output frame
+        i0 = np.floor(src + 1e-9).astype(np.int64)
+        w = np.clip(src - i0, 0.0, 1.0)
         last = available - 1
         i0c = np.minimum(i0, last) - self._base
         i1c = np.minimum(i0 + 1, last) - self._base

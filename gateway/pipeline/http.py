@@ -27,7 +27,7 @@ from websockets.sync.client import ClientConnection, connect
 
 from gateway.errors import GatewayError, StageFailed, StageUnavailable
 from gateway.pipeline.inprocess import PrefetchedPicks
-from gateway.pipeline.stages import BlendSegment, request_field
+from gateway.pipeline.stages import Backend, BlendSegment, request_field
 from gateway.settings import GatewaySettings
 from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import Plan, PlanRequest, Scene
@@ -98,7 +98,7 @@ class _HttpStage:
 class HttpScheduler(_HttpStage):
     name = "scheduler"
 
-    def plan(self, story: str, scene: Scene, backend: str, vocabulary: list[str] | None) -> Plan:
+    def plan(self, story: str, scene: Scene, backend: Backend, vocabulary: list[str] | None) -> Plan:
         body = PlanRequest(story=story, scene=scene, backend=backend, vocabulary=vocabulary).model_dump_json()
         response = self._check(self._idempotent(lambda: self.client.post("/v1/plan", content=body, headers=_JSON)))
         return Plan.model_validate_json(response.content)  # 5x faster than json() + validate on long plans

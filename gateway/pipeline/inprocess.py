@@ -8,7 +8,7 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar
 
 from gateway.errors import GatewayError
-from gateway.pipeline.stages import BlendSegment, request_field
+from gateway.pipeline.stages import Backend, BlendSegment, request_field
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import Plan, Scene
 from proto.v1.retrieval import Pick
@@ -111,7 +111,7 @@ class InProcessScheduler:
         self._scheduler = scheduler  # services.scheduler.domain.Scheduler
         self._lock = threading.Lock()
 
-    def plan(self, story: str, scene: Scene, backend: str, vocabulary: list[str] | None) -> Plan:
+    def plan(self, story: str, scene: Scene, backend: Backend, vocabulary: list[str] | None) -> Plan:
         with self._lock:
             return _call(self.name, self._scheduler.plan, story, scene, backend=backend, vocabulary=vocabulary)
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Literal, Protocol
 
 from proto.v1.common import ClipRef
 from proto.v1.frames import FrameChunk
@@ -29,6 +29,8 @@ except ImportError:  # pragma: no cover - until proto/v1/blend.py lands
         clip: ClipRef
         segment_index: int
 
+
+Backend = Literal["rules", "llm"]  # the scheduler's story parser
 
 # A stage's input field -> the GenerateRequest field it comes from (the rest pass through).
 REQUEST_FIELDS = {"blender": {"method": "blend_method"}}
@@ -48,7 +50,7 @@ class PickStream(Protocol):
 class SchedulerClient(Protocol):
     name: str
 
-    def plan(self, story: str, scene: Scene, backend: str, vocabulary: list[str] | None) -> Plan: ...
+    def plan(self, story: str, scene: Scene, backend: Backend, vocabulary: list[str] | None) -> Plan: ...
     def ready(self) -> bool: ...
 
 

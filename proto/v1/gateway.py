@@ -40,22 +40,26 @@ class GenerateRequest(BaseModel):
     story: str = Field(
         min_length=1, description="The story, plain English text (size limit: settings.max_story_chars)."
     )
-    scene: Scene | None = Field(None, description="The scene, inline; or null and give `scene_name`.")
+    scene: Scene | None = Field(default=None, description="The scene, inline; or null and give `scene_name`.")
     scene_name: str | None = Field(
-        None, min_length=1, max_length=64, description="Name of a scene the server holds (GET /v1/scenes)."
+        default=None, min_length=1, max_length=64, description="Name of a scene the server holds (GET /v1/scenes)."
     )
-    seed: int = Field(0, ge=0, le=2**31 - 1, description="Random seed of the clip choice; same seed, same output.")
+    seed: int = Field(
+        default=0, ge=0, le=2**31 - 1, description="Random seed of the clip choice; same seed, same output."
+    )
     fps: float = Field(
-        30.0, ge=1.0, le=240.0, description="Output frame rate, frames/second (30 native; others resampled)."
+        default=30.0, ge=1.0, le=240.0, description="Output frame rate, frames/second (30 native; others resampled)."
     )
     blend_method: str = Field(
-        "pmt",
+        default="pmt",
         min_length=1,
         max_length=64,
         description="Transition method of the blender, e.g. 'pmt', 'inertialization'.",
     )
-    backend: Literal["rules", "llm"] = Field("rules", description="Story parser of the scheduler.")
-    format: OutputFormat = Field("ndjson", description="Output format of POST /v1/generate (ignored on the WebSocket).")
+    backend: Literal["rules", "llm"] = Field(default="rules", description="Story parser of the scheduler.")
+    format: OutputFormat = Field(
+        default="ndjson", description="Output format of POST /v1/generate (ignored on the WebSocket)."
+    )
 
     @model_validator(mode="after")
     def _one_scene(self) -> GenerateRequest:
@@ -98,11 +102,13 @@ class SourceClip(BaseModel):
     name: str = Field(description="Source file, relative to the dataset root.")
     dataset: str = Field(description="Dataset the clip comes from, e.g. 'bandai-1'.")
     segments: list[int] = Field(description="Plan segments that use frames of this clip.")
-    licence: str | None = Field(None, description="Licence of the clip's dataset, e.g. 'Attribution-NonCommercial 4.0'.")
+    licence: str | None = Field(
+        default=None, description="Licence of the clip's dataset, e.g. 'Attribution-NonCommercial 4.0'."
+    )
 
 
 class PlanMessage(BaseModel):
-    type: Literal["plan"] = Field("plan", description="Message kind.")
+    type: Literal["plan"] = Field(default="plan", description="Message kind.")
     plan: Plan = Field(description="The schedule the motion follows.")
     skeleton: SkeletonMessage = Field(description="The skeleton the frames animate.")
     nframes: int = Field(ge=1, description="Number of frames the stream will carry (at `fps`).")
@@ -110,24 +116,24 @@ class PlanMessage(BaseModel):
 
 
 class PickMessage(BaseModel):
-    type: Literal["pick"] = Field("pick", description="Message kind.")
+    type: Literal["pick"] = Field(default="pick", description="Message kind.")
     pick: Pick = Field(description="Retrieval's report for one segment (clip, caption, similarity, warnings).")
 
 
 class FramesMessage(BaseModel):
-    type: Literal["frames"] = Field("frames", description="Message kind.")
+    type: Literal["frames"] = Field(default="frames", description="Message kind.")
     frames: list[Frame] = Field(description="Consecutive frames, in order.")
 
 
 class DoneMessage(BaseModel):
-    type: Literal["done"] = Field("done", description="Message kind.")
+    type: Literal["done"] = Field(default="done", description="Message kind.")
     metrics: Metrics = Field(description="Quality metrics of the whole result.")
     sources: list[SourceClip] = Field(description="Database clips used, in order of first use.")
     attribution: str = Field(description="Licence and attribution text of the motion data.")
 
 
 class ErrorMessage(BaseModel):
-    type: Literal["error"] = Field("error", description="Message kind.")
+    type: Literal["error"] = Field(default="error", description="Message kind.")
     error: ErrorBody = Field(description="What went wrong (same body as the HTTP error envelope).")
 
 
