@@ -16,7 +16,7 @@ from tests.gateway.fakes import FakeBlender, FakeMatcher, fake_pipeline
 from tests.gateway.servers import serve
 
 
-@pytest.mark.parametrize("fmt", ["ndjson", "bvh"])
+@pytest.mark.parametrize("fmt", ["ndjson", "sse", "bvh", "binary"])
 def test_disconnecting_client_stops_generation_and_leaves_nothing(fmt: str) -> None:
     matcher, blender = FakeMatcher(delay_s=0.005, repeat=30), FakeBlender()
     pipeline = fake_pipeline(matcher=matcher, blender=blender)
