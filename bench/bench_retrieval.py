@@ -1,16 +1,18 @@
 """Benchmark: one retrieval pick over the full database, FAISS against brute-force numpy.
 
 A pick = text stage (cached candidate set per text, as in a running service) + query build +
-feature search + seeded choice. Queries are realistic: a segment text drawn from a fixed
-list, the pose of a random database frame, the trajectory of another. The same queries, in
-the same run, go through
+feature search (`MotionMatcher.pick_set`: the semantic tier's search and, where the tier is
+narrower than the candidate set, the whole set's) + seeded choice. Queries are realistic: a
+segment text drawn from a fixed list, the pose of a random database frame, the trajectory of
+another. The same queries, in the same run, go through
   - bruteforce: numpy weighted squared distance to every database frame, masked to the text
     candidates' frames (the scan FAISS replaces), then the same choice;
   - numpy_candidates: numpy over only the candidates' frames, gathered (a smarter baseline,
     reported for honesty).
 `plan_pick_median_ms` times whole picks of a 60 s plan end to end (query built from the plan,
 search, choice, alignment, the Pick message). `agreement` is the fraction of queries whose
-best frame is the same under FAISS and brute force (equal up to float32 ties).
+best frame over the whole candidate set is the same under FAISS and brute force (equal up to
+float32 ties).
 """
 
 from __future__ import annotations
@@ -65,10 +67,11 @@ def run(matcher, queries: int = 400, seed: int = 0, bruteforce_queries: int = 40
     for text, q in work:
         t0 = time.perf_counter()
         cands = matcher.candidates(text, kind)
-        costs, found = matcher.search(q, kind, cands.clip_ids)
+        costs, found, _ = matcher.pick_set(q, kind, cands)  # the semantic tier's search included
         _, chosen = matcher.choose(costs, found, pick_rng)
         faiss_ms.append((time.perf_counter() - t0) * 1e3)
-        faiss_best.append(int(found[0]))
+    for text, q in work[:bruteforce_queries]:  # the whole candidate set's best, for the agreement
+        faiss_best.append(int(matcher.search(q, kind, matcher.candidates(text, kind).clip_ids)[1][0]))
 
     masks = {
         text: matcher.allowed[kind] & np.isin(db.frame_clip, matcher.candidates(text, kind).clip_ids) for text in TEXTS

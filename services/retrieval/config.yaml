@@ -47,11 +47,13 @@ semantic_tier:
   margin:                  # MiniLM: "... to the left ..." vs "... to the right ..." 0.976-0.988
     locomotion: 0.005      # so the margin stays well below 0.01 (exact caption matches only)
     action: 0.005
-  relative:                # composition stories (30) vs trajectory following (20 starts), with
-    locomotion: 0.5        # 0.25 / 0.5 / 1.0: action+style 72 / 87 / 94 %, square 0.077 /
-    action: 1.0            # 0.085 / 0.102 m, wave 0.42 / 0.44 / 0.58 m (circle 0.053-0.055)
-  absolute:                # costs along a followed path are small (2-30): any absolute slack
-    locomotion: 0.0        # of 1 or more lets straight clips cut the corners (circle +0.04 m at 5)
+  relative:                # with steering (matching.steer_max_deg 30); composition stories (30)
+    locomotion: 2.0        # vs trajectory following (20 starts), relative 0.5 / 1 / 2 / 4:
+    action: 1.0            # action 84 / 88 / 95 / 99 %, action+style 73 / 85 / 91 / 97 %,
+                           # square 0.070 / 0.075 / 0.078 / 0.124 m, circle 0.055-0.057 m,
+                           # wave ("walk", faster than any walk) 0.43 / 0.48 / 0.66 / 0.68 m
+  absolute:                # (before steering) costs along a followed path are small: any slack
+    locomotion: 0.0        # of 1 or more let straight clips cut the corners (circle +0.04 m at 5)
     action: 0.0
 
 outliers:

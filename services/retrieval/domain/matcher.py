@@ -2,7 +2,8 @@
 
 For each step of a plan segment:
 1. Text stage (cached per text and kind): the top-K1 clips by caption similarity, minus
-   outliers (`remove_outliers`; the semantic tier below is exempt), minus clips with no frame that may start a pick of this kind.
+   outliers (`remove_outliers`; the semantic tier below is exempt), minus clips with no
+   frame that may start a pick of this kind.
    A best similarity below text.min_similarity gives a warning and the fallback text.
 2. Query: the pose features of the frame that would play next (the continuation of the
    previous pick, or the start pose), with the trajectory group replaced by the plan's target
