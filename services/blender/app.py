@@ -3,6 +3,7 @@
     GET  /healthz              the process is up
     GET  /readyz               the database and checkpoints are loaded (503 until then)
     GET  /v1/blend/info        methods, maximum transition length, checkpoint (BlendInfo)
+    WS   /v1/blend/stream      streaming clip references in, frames out (services/blender/stream_ws.py)
     POST /v1/blend             BlendRequest (clip references) -> binary frame chunks
     POST /v1/blend/frames      binary frame chunks (one per clip) ?method=&transition_frames=
                                -> binary frame chunks
@@ -26,7 +27,6 @@ from proto.v1.frames import FrameChunk, encode_frame_chunk
 from services.blender.domain import Blender, BlendError, CheckpointError, load_blender
 from services.blender.settings import BlenderSettings
 
-STATUS = {"validation_error": 422, "not_found": 404, "conflict": 409, "unavailable": 422}
 ERRORS = {status: {"model": ErrorEnvelope} for status in (404, 409, 422, 503)}
 
 
@@ -79,8 +79,7 @@ def create_app(settings: BlenderSettings | None = None, blender: Blender | None 
 
     @app.exception_handler(BlendError)
     async def blend_error(_: Request, exc: BlendError) -> JSONResponse:
-        status = 503 if exc.kind == "loading" else STATUS.get(exc.kind, 422)
-        return _error(status, exc.kind, str(exc), exc.field)
+        return _error(exc.status, exc.kind, str(exc), exc.field)
 
     @app.exception_handler(RequestValidationError)
     async def validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:

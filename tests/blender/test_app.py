@@ -126,3 +126,41 @@ def test_model_method_without_checkpoint(synth_db, settings):
     with TestClient(create_app(settings, Blender(synth_db, None, settings))) as c:
         _assert_error(c.post("/v1/blend", json=_request(synth_db)), 422, "method")
         assert c.post("/v1/blend", json=_request(synth_db, method="interpolation")).status_code == 200
+
+
+def _ws_blend(client, db, segments, start=None):
+    frames, final = [], None
+    with client.websocket_connect("/v1/blend/stream") as ws:
+        ws.send_json(start or {"method": "pmt", "transition_frames": 12})
+        for seg in segments:
+            ws.send_json({"type": "segment", "segment": seg})
+        ws.send_json({"type": "end"})
+        while True:
+            msg = ws.receive()
+            if msg.get("bytes") is not None:
+                frames.append(split_frame_chunks(msg["bytes"])[0])
+                continue
+            final = __import__("json").loads(msg["text"])
+            break
+    return frames, final
+
+
+def test_websocket_stream_blends_segments_in_order(client, synth_db):
+    segs = _request(synth_db)["segments"]
+    frames, final = _ws_blend(client, synth_db, segs)
+    assert final == {"type": "done"}
+    assert sum(c.nframes for c in frames) == 80
+    assert [c.start_frame for c in frames] == sorted(c.start_frame for c in frames)
+
+
+def test_websocket_stream_reports_bad_input(client, synth_db):
+    _, final = _ws_blend(client, synth_db, [], start={"method": "pmt", "transition_frames": 0})
+    assert final["type"] == "error" and final["error"]["field"] == "transition_frames"
+    segs = _request(synth_db)["segments"]
+    segs[1]["clip"]["clip_id"] = 777
+    _, final = _ws_blend(client, synth_db, segs)
+    assert final["error"]["type"] == "not_found" and final["error"]["field"] == "segments[1].clip.clip_id"
+    segs[1] = {"clip": {"clip_id": "x"}}
+    _, final = _ws_blend(client, synth_db, segs)
+    assert final["error"]["type"] == "validation_error", final
+    assert final["error"]["field"].startswith("segments.1"), final

@@ -27,6 +27,7 @@ from motioncore.skeleton import Skeleton, forward_kinematics
 from services.blender.domain.baselines import BASELINES
 from services.blender.domain.model import MaskMode, PMTModel
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
+from services.blender.domain.seams import correct_seams
 from services.blender.domain.windows import Window, decode_windows, encode_windows
 
 MODEL_METHODS: dict[str, MaskMode] = {
@@ -40,10 +41,17 @@ METHODS: tuple[str, ...] = ("zero_velocity", "interpolation", "inertialization",
 class BlendError(ValueError):
     """Bad blend input (method, transition length, frames); `field` names the input."""
 
+    STATUS = {"validation_error": 422, "not_found": 404, "conflict": 409, "unavailable": 422, "loading": 503}
+
     def __init__(self, message: str, field: str | None = None, kind: str = "validation_error"):
         super().__init__(message)
         self.field = field
         self.kind = kind
+
+    @property
+    def status(self) -> int:
+        """The HTTP status this error maps to (4xx: the caller's input; 503: not loaded yet)."""
+        return self.STATUS.get(self.kind, 422)
 
 
 def split_transition(nframes: int) -> tuple[int, int]:
@@ -122,4 +130,8 @@ def generate_transitions(
     model = models[method]
     x, nmissing, nvalid, transforms, _ = encode_windows(list(windows))
     out = model(torch.from_numpy(x), torch.from_numpy(nmissing), torch.from_numpy(nvalid), iterations=iterations)[-1]
-    return [(rot, root) for rot, root, _ in decode_windows(out.numpy(), list(windows), transforms)]
+    decoded = decode_windows(out.numpy(), list(windows), transforms)
+    return [
+        correct_seams(rot, root, w.context_rot, w.context_root, w.target_rot, w.target_root)
+        for (rot, root, _), w in zip(decoded, windows, strict=True)
+    ]
