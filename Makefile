@@ -47,7 +47,7 @@ test-all: setup system db
 
 lint: setup
 	$(BIN)/ruff check proto motioncore motiondb services gateway storymotion bench tests
-	$(BIN)/mypy proto motioncore motiondb
+	$(BIN)/mypy proto motioncore motiondb services/scheduler/domain services/retrieval/domain
 
 bench: setup db
 	bash scripts/bench.sh
