@@ -1,8 +1,9 @@
 """Transition quality: foot sliding and jerk near transitions versus inside clips.
 
 Around each transition (the first output frame of a pick after the first) a window of
-+-TRANSITION_WINDOW frames is "transition"; frames farther than INSIDE_MARGIN from every
-transition are "inside clips". For both sets we report
++-TRANSITION_WINDOW frames is "transition" — wide enough to hold both seams of the blender's
+default 10-frame transition and the frames next to them, where a kink shows up in the third
+derivative; frames farther than INSIDE_MARGIN from every transition are "inside clips". For both sets we report
 - foot sliding: mean horizontal speed (m/s) of the foot joints on frames where they are in
   contact (motioncore.contacts rules, detected on the generated motion itself);
 - jerk: mean magnitude of the third time derivative of the world joint positions (m/s^3),
@@ -15,7 +16,7 @@ import numpy as np
 
 from motioncore.contacts import ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M, foot_contacts
 
-TRANSITION_WINDOW = 5
+TRANSITION_WINDOW = 7
 INSIDE_MARGIN = 10
 
 

@@ -166,11 +166,24 @@ def write_report(out_dir: Path, results: dict, traces: dict, fps: float) -> Path
             f"| foot sliding near transitions / inside clips | {s['transition_foot_sliding_mps']:.3f} / {s['inside_foot_sliding_mps']:.3f} m/s |",
             f"| jerk near transitions / inside clips | {s['transition_jerk_mps3']:.1f} / {s['inside_jerk_mps3']:.1f} m/s³ |",
             "",
-            "Transition windows are +-5 frames around each pick boundary; 'inside' frames are more than 10 frames from",
+            "Transition windows are +-7 frames around each pick boundary; 'inside' frames are more than 10 frames from",
             "every boundary. Foot sliding is the mean horizontal foot speed while in contact; jerk is the mean",
             "magnitude of the third derivative of world joint positions.",
             "",
         ]
+        if comp.get("transitions_by_method"):
+            lines += [
+                f"Transition quality by blend method, on the first {min(s['stories'], 20)} of these stories:",
+                "",
+                "| method | foot sliding near transitions (m/s) | jerk near transitions (m/s³) | inside clips: sliding / jerk |",
+                "| --- | --- | --- | --- |",
+            ]
+            for method, q in comp["transitions_by_method"].items():
+                lines.append(
+                    f"| {method} | {q['transition_foot_sliding_mps']:.3f} | {q['transition_jerk_mps3']:.1f} | "
+                    f"{q['inside_foot_sliding_mps']:.3f} / {q['inside_jerk_mps3']:.1f} |"
+                )
+            lines.append("")
         for row in comp["stories"][:3]:
             lines += [
                 f"- *{row['story']}*",

@@ -115,6 +115,21 @@ def eval_all(
     pairs = data_pairs(stages, data_dir) if data_dir else None
     summary, rows = evaluate_composition(stages, scene, stories=stories, seed=seed, method=method, pairs=pairs)
     results["composition"] = {"summary": summary, "stories": rows}
+    # Transition quality of every blend method on the same stories (the pipeline's view of the
+    # blending ablation: foot sliding and jerk around real clip junctions).
+    by_method = {}
+    for other in stages.blender.methods:  # type: ignore[attr-defined]
+        s, _ = evaluate_composition(stages, scene, stories=min(stories, 20), seed=seed, method=other, pairs=pairs)
+        by_method[other] = {
+            k: s[k]
+            for k in (
+                "transition_foot_sliding_mps",
+                "inside_foot_sliding_mps",
+                "transition_jerk_mps3",
+                "inside_jerk_mps3",
+            )
+        }
+    results["composition"]["transitions_by_method"] = by_method
 
     log.info("motion blending")
     tb = time.perf_counter()

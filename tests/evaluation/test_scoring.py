@@ -51,7 +51,7 @@ def test_jerk_is_zero_for_constant_acceleration_and_known_for_a_cubic():
 
 def test_transition_windows_and_a_pop_shows_up_near_it():
     near, far = transition_masks(100, np.array([50]))
-    assert near[45:55].all() and not near[:45].any() and not far[40:60].any() and far[:40].all()
+    assert near[43:57].all() and not near[:43].any() and not near[57:].any() and not far[40:60].any() and far[:40].all()
     # a standing figure whose joints jump 10 cm at frame 50: jerk near the transition, none inside
     positions = np.zeros((100, 4, 3))
     positions[:, :, 1] = 1.0
