@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from evaluation.stages import EvalStages
-from motioncore.skeleton import forward_kinematics
+from motioncore.skeleton import joint_positions
 from proto.v1.blend import BlendSegment
 from proto.v1.plan import Plan
 from proto.v1.retrieval import Pick, StartPose
@@ -44,7 +44,7 @@ def render_plan(
     root = np.concatenate([c.root_positions for c in chunks]).astype(float)
     rotations = np.concatenate([c.rotations for c in chunks]).astype(float)
     segment_ids = np.concatenate([c.segment_ids for c in chunks])
-    positions, _ = forward_kinematics(stages.db.skeleton, rotations, root)
+    positions = joint_positions(stages.db.skeleton, rotations, root)
     starts = np.array([p.output_start_frame for p in picks], dtype=int)
     pick_ids = np.repeat(np.arange(len(picks)), [p.clip.stop - p.clip.start for p in picks])[: root.shape[0]]
     return Rendered(plan, picks, root, rotations, positions, segment_ids, starts, pick_ids)

@@ -14,8 +14,7 @@ import numpy as np
 
 from motioncore.contacts import ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M, foot_contacts, foot_sliding
 from motioncore.metrics import foot_rest_heights, physics_error, trajectory_error
-from motioncore.rotations import quat_to_matrix
-from motioncore.skeleton import Skeleton
+from motioncore.skeleton import Skeleton, joint_positions
 from proto.v1.frames import FrameChunk
 from proto.v1.gateway import Metrics
 from proto.v1.plan import Plan
@@ -48,32 +47,8 @@ def plan_positions(plan: Plan, times_s: np.ndarray) -> np.ndarray:
 def chain_positions(
     skeleton: Skeleton, rotations: np.ndarray, root_positions: np.ndarray, joints: list[int]
 ) -> np.ndarray:
-    """World positions (T, len(joints), 3) of some joints, walking only their ancestor chains.
-
-    Same result as motioncore.skeleton.forward_kinematics(...)[0][:, joints] (tested), about
-    5x faster for the feet: rotation matrices, and only hips -> legs -> feet are visited.
-    rotations (T, J, 4) local quaternions; root_positions (T, 3) metres.
-    """
-    needed: set[int] = set()
-    for j in joints:
-        while j >= 0 and j not in needed:
-            needed.add(j)
-            j = skeleton.parents[j]
-    order = sorted(needed)  # parents precede children
-    mats = quat_to_matrix(np.asarray(rotations, np.float64)[:, order])  # (T, K, 3, 3)
-    slot = {j: k for k, j in enumerate(order)}
-    glob: dict[int, np.ndarray] = {}
-    pos: dict[int, np.ndarray] = {}
-    offsets = np.asarray(skeleton.offsets, np.float64)
-    for j in order:
-        p = skeleton.parents[j]
-        local = mats[:, slot[j]]
-        if p < 0:
-            glob[j], pos[j] = local, np.asarray(root_positions, np.float64)
-        else:
-            glob[j] = glob[p] @ local
-            pos[j] = pos[p] + glob[p] @ offsets[j]
-    return np.stack([pos[j] for j in joints], axis=1)
+    """World positions (T, len(joints), 3) of some joints (motioncore.skeleton.joint_positions)."""
+    return joint_positions(skeleton, rotations, root_positions, joints)
 
 
 class MetricsAccumulator:

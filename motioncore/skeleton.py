@@ -120,6 +120,47 @@ def forward_kinematics(
     return positions, global_rot
 
 
+def joint_positions(
+    skeleton: Skeleton, rotations: np.ndarray, root_positions: np.ndarray, joints: list[int] | None = None
+) -> np.ndarray:
+    """World positions (..., K, 3) of `joints` (default: all, K = J), metres.
+
+    Same result as forward_kinematics(...)[0][..., joints, :] but with rotation matrices and
+    only the ancestor chains of the requested joints (the feet need 5 of 21 joints): the hot
+    path of contacts and metrics, several times faster than chaining quaternions.
+    rotations: (..., J, 4) local quaternions; root_positions: (..., 3) metres.
+    """
+    from motioncore.rotations import quat_to_matrix
+
+    rotations = np.asarray(rotations, dtype=np.float64)
+    root_positions = np.asarray(root_positions, dtype=np.float64)
+    if rotations.shape[-2:] != (skeleton.njoints, 4):
+        raise ValueError(f"rotations must be (..., {skeleton.njoints}, 4), got {rotations.shape}")
+    if root_positions.shape != rotations.shape[:-2] + (3,):
+        raise ValueError(f"root_positions must be {rotations.shape[:-2] + (3,)}, got {root_positions.shape}")
+    wanted = list(range(skeleton.njoints)) if joints is None else list(joints)
+    needed: set[int] = set()
+    for j in wanted:
+        while j >= 0 and j not in needed:
+            needed.add(j)
+            j = skeleton.parents[j]
+    order = sorted(needed)  # parents precede children
+    mats = quat_to_matrix(rotations[..., order, :])  # (..., K, 3, 3)
+    slot = {j: k for k, j in enumerate(order)}
+    offsets = np.asarray(skeleton.offsets, dtype=np.float64)
+    glob: dict[int, np.ndarray] = {}
+    pos: dict[int, np.ndarray] = {}
+    for j in order:
+        p = skeleton.parents[j]
+        local = mats[..., slot[j], :, :]
+        if p < 0:
+            glob[j], pos[j] = local, root_positions
+        else:
+            glob[j] = glob[p] @ local
+            pos[j] = pos[p] + glob[p] @ offsets[j]
+    return np.stack([pos[j] for j in wanted], axis=-2)
+
+
 def motion_positions(motion: Motion) -> np.ndarray:
     """(T, J, 3) world joint positions of a motion, metres."""
-    return forward_kinematics(motion.skeleton, motion.rotations, motion.root_positions)[0]
+    return joint_positions(motion.skeleton, motion.rotations, motion.root_positions)

@@ -89,3 +89,16 @@ def test_resample_to_30_fps_keeps_duration_and_endpoints():
     m30 = resample_motion(Motion(sk, rot, root, fps=60.0), 30.0)
     assert m30.nframes == 31 and m30.fps == 30.0
     assert np.allclose(m30.root_positions[[0, -1], 0], [0, 1]) and np.allclose(m30.root_positions[15, 0], 0.5)
+
+
+def test_joint_positions_equal_forward_kinematics_on_real_motion(bandai1_files):
+    from motioncore.bvh import bvh_to_motion, read_bvh
+    from motioncore.skeleton import joint_positions
+
+    motion = bvh_to_motion(read_bvh(bandai1_files[5]))
+    full, _ = forward_kinematics(motion.skeleton, motion.rotations, motion.root_positions)
+    assert np.allclose(joint_positions(motion.skeleton, motion.rotations, motion.root_positions), full, atol=1e-9)
+    feet = [15, 16, 19, 20]
+    assert np.allclose(joint_positions(motion.skeleton, motion.rotations, motion.root_positions, feet), full[:, feet])
+    with pytest.raises(ValueError):
+        joint_positions(motion.skeleton, motion.rotations[:, :3], motion.root_positions)

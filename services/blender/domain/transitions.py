@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from motioncore.contacts import ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M, foot_contacts
-from motioncore.skeleton import Skeleton, forward_kinematics
+from motioncore.skeleton import Skeleton, joint_positions
 from services.blender.domain.baselines import BASELINES
 from services.blender.domain.model import MaskMode, PMTModel
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
@@ -71,7 +71,7 @@ def frame_contacts(
     skeleton: Skeleton, feet: tuple[int, int, int, int], rotations: np.ndarray, root: np.ndarray, fps: float
 ) -> np.ndarray:
     """(T, 4) foot contacts of frames, by the same rule the database build uses."""
-    positions = forward_kinematics(skeleton, rotations, root)[0][:, list(feet)]
+    positions = joint_positions(skeleton, rotations, root, list(feet))
     thresholds = np.array([ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M] * 2)
     return foot_contacts(positions, fps, thresholds).astype(np.float64)
 
