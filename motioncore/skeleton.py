@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from motioncore.rotations import quat_mul, quat_normalize, quat_rotate
+from motioncore.rotations import quat_mul, quat_normalize, quat_rotate, quat_to_matrix
 
 
 @dataclass(frozen=True)
@@ -92,6 +92,19 @@ class Motion:
         return int(self.rotations.shape[0])
 
 
+def _pose_arrays(
+    skeleton: Skeleton, rotations: np.ndarray, root_positions: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """float64 views of a pose batch, checked: rotations (..., J, 4), root_positions (..., 3)."""
+    rotations = np.asarray(rotations, dtype=np.float64)
+    root_positions = np.asarray(root_positions, dtype=np.float64)
+    if rotations.shape[-2:] != (skeleton.njoints, 4):
+        raise ValueError(f"rotations must be (..., {skeleton.njoints}, 4), got {rotations.shape}")
+    if root_positions.shape != rotations.shape[:-2] + (3,):
+        raise ValueError(f"root_positions must be {rotations.shape[:-2] + (3,)}, got {root_positions.shape}")
+    return rotations, root_positions
+
+
 def forward_kinematics(
     skeleton: Skeleton, rotations: np.ndarray, root_positions: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -100,12 +113,7 @@ def forward_kinematics(
     rotations: (..., J, 4) local quaternions; root_positions: (..., 3) metres.
     Returns (positions (..., J, 3) metres, global_rotations (..., J, 4)).
     """
-    rotations = np.asarray(rotations, dtype=np.float64)
-    root_positions = np.asarray(root_positions, dtype=np.float64)
-    if rotations.shape[-2:] != (skeleton.njoints, 4):
-        raise ValueError(f"rotations must be (..., {skeleton.njoints}, 4), got {rotations.shape}")
-    if root_positions.shape != rotations.shape[:-2] + (3,):
-        raise ValueError(f"root_positions must be {rotations.shape[:-2] + (3,)}, got {root_positions.shape}")
+    rotations, root_positions = _pose_arrays(skeleton, rotations, root_positions)
     rotations = quat_normalize(rotations)
     global_rot = np.empty_like(rotations)
     positions = np.empty(rotations.shape[:-1] + (3,))
@@ -130,14 +138,7 @@ def joint_positions(
     path of contacts and metrics, several times faster than chaining quaternions.
     rotations: (..., J, 4) local quaternions; root_positions: (..., 3) metres.
     """
-    from motioncore.rotations import quat_to_matrix
-
-    rotations = np.asarray(rotations, dtype=np.float64)
-    root_positions = np.asarray(root_positions, dtype=np.float64)
-    if rotations.shape[-2:] != (skeleton.njoints, 4):
-        raise ValueError(f"rotations must be (..., {skeleton.njoints}, 4), got {rotations.shape}")
-    if root_positions.shape != rotations.shape[:-2] + (3,):
-        raise ValueError(f"root_positions must be {rotations.shape[:-2] + (3,)}, got {root_positions.shape}")
+    rotations, root_positions = _pose_arrays(skeleton, rotations, root_positions)
     wanted = list(range(skeleton.njoints)) if joints is None else list(joints)
     needed: set[int] = set()
     for j in wanted:
