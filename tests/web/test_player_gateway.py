@@ -178,11 +178,18 @@ def test_example_story_plays_along_the_plan(page, gateway, artifacts_dir: Path) 
     assert page.locator("#timeline .tl-seg").count() == len(plan["segments"])
     captions = page.locator("#timeline .tl-caption").all_inner_texts()
     assert all(c.startswith("“") for c in captions), captions
-    page.evaluate("window.storymotion.seek(Math.round(window.storymotion.nframes * 0.35))")
-    page.wait_for_function("window.storymotion.segment >= 0")
-    seg = page.evaluate("window.storymotion.segment")
-    assert page.locator("#timeline .tl-seg.active").get_attribute("data-index") == str(seg)
+    # paused first: while playing, the segment can change between two reads of the page
     page.evaluate("window.storymotion.pause()")
+    target = page.evaluate("Math.round(window.storymotion.nframes * 0.35)")
+    t = target / plan["fps"]
+    last = len(plan["segments"]) - 1
+    expected = next(i for i, s in enumerate(plan["segments"]) if s["start_s"] <= t < s["end_s"] or i == last)
+    page.evaluate(f"window.storymotion.seek({target})")
+    # the views redraw on the next animation frame: wait for the highlight to reach the segment
+    page.wait_for_function(
+        f"() => window.storymotion.segment === {expected}"
+        f" && document.querySelector('#timeline .tl-seg.active')?.dataset.index === '{expected}'"
+    )
     page.wait_for_timeout(300)  # let the views draw the paused frame
     page.screenshot(path=str(artifacts_dir / f"player-gateway-{kind}.png"))
 
