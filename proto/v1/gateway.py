@@ -44,11 +44,20 @@ class GenerateRequest(BaseModel):
     scene_name: str | None = Field(
         default=None, min_length=1, max_length=64, description="Name of a scene the server holds (GET /v1/scenes)."
     )
+    # strict: a seed of "7" or 7.0 is a client bug worth a 422, not a silent coercion
     seed: int = Field(
-        default=0, ge=0, le=2**31 - 1, description="Random seed of the clip choice; same seed, same output."
+        default=0,
+        ge=0,
+        le=2**31 - 1,
+        strict=True,
+        description="Random seed of the clip choice; same seed, same output.",
     )
     fps: float = Field(
-        default=30.0, ge=1.0, le=240.0, description="Output frame rate, frames/second (30 native; others resampled)."
+        default=30.0,
+        ge=1.0,
+        le=240.0,
+        strict=True,
+        description="Output frame rate, frames/second (30 native; others resampled); a JSON number.",
     )
     blend_method: str = Field(
         default="pmt",

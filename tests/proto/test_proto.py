@@ -70,3 +70,15 @@ def test_truncated_chunk_body_is_rejected():
         decode_frame_chunk(encode_frame_chunk(chunk)[:-4])
     with pytest.raises(ValueError, match="rotations must be"):
         encode_frame_chunk(FrameChunk(0, 30.0, np.zeros((2, 3)), np.zeros((3, 3, 4)), np.zeros(2)))
+
+
+@pytest.mark.parametrize("field,value", [("seed", "3"), ("seed", 2.5), ("fps", "30")])
+def test_generate_request_does_not_coerce_numbers(field, value):
+    from pydantic import ValidationError
+
+    from proto.v1.gateway import GenerateRequest
+
+    with pytest.raises(ValidationError) as info:
+        GenerateRequest.model_validate({"story": "He waves.", "scene_name": "park", field: value})
+    assert info.value.errors()[0]["loc"] == (field,)
+    assert GenerateRequest.model_validate({"story": "x", "scene_name": "park", "fps": 24}).fps == 24.0
