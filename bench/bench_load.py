@@ -20,7 +20,6 @@ import os
 import secrets
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -28,6 +27,8 @@ import time
 from pathlib import Path
 
 import httpx
+
+from storymotion.localnet import free_port
 
 log = logging.getLogger("storymotion.bench.load")
 logging.getLogger("httpx").setLevel(logging.WARNING)
@@ -40,17 +41,6 @@ STORIES = [
     "After that he strolls to the bench, where he bows.",
     "He dances by the pond for five seconds and walks back to the gate.",
 ]
-
-
-def _free_port(start: int) -> int:
-    for port in range(start, start + 500):
-        with socket.socket() as s:
-            try:
-                s.bind(("127.0.0.1", port))
-            except OSError:
-                continue
-            return port
-    raise RuntimeError("no free port")
 
 
 def _pct(values: list[float], q: float) -> float | None:
@@ -234,7 +224,7 @@ def run(streams: int = 50, jobs: int = 200, workers: int = 2, timeout_s: float =
 
     tmp = Path(tempfile.mkdtemp(prefix="storymotion-bench-load-"))
     procs = Processes(tmp)
-    redis_port, gw_port = _free_port(6390), _free_port(8800)
+    redis_port, gw_port = free_port(6390), free_port(8800)
     base = f"http://127.0.0.1:{gw_port}"
     env = {
         **os.environ, "PYTHONPATH": str(ROOT), "STORYMOTION_REDIS_URL": f"redis://127.0.0.1:{redis_port}/0",

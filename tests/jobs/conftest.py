@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -22,6 +21,8 @@ import httpx
 import pytest
 import redis as redis_sync
 
+from storymotion import localnet
+
 ROOT = Path(__file__).resolve().parents[2]
 KEY_A = "storymotion_test_key_aaaaaaaaaaaaaaaa"
 KEY_B = "storymotion_test_key_bbbbbbbbbbbbbbbb"
@@ -31,14 +32,7 @@ if subprocess.run(["which", "redis-server"], capture_output=True).returncode != 
 
 
 def free_port(start: int = 6390) -> int:
-    for port in range(start, start + 200):
-        with socket.socket() as s:
-            try:
-                s.bind(("127.0.0.1", port))
-            except OSError:
-                continue
-            return port
-    raise RuntimeError("no free port")
+    return localnet.free_port(start)
 
 
 @dataclass

@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
 import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+
+from storymotion.localnet import free_port
 
 CHROMIUM = os.environ.get("STORYMOTION_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = [
@@ -34,12 +35,6 @@ THREE_DIR = REPO / "gateway" / "web" / "node_modules" / "three"
 ARTIFACTS = REPO / "test-artifacts" / "web"
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def _ws_impl() -> str:
     """uvicorn's sans-I/O websockets protocol where it has one (the legacy one is deprecated)."""
     try:
@@ -55,7 +50,7 @@ class ServerThread:
     def __init__(self, app) -> None:
         import uvicorn
 
-        self.port = _free_port()
+        self.port = free_port()
         config = uvicorn.Config(app, host="127.0.0.1", port=self.port, log_level="warning", ws=_ws_impl())
         self.server = uvicorn.Server(config)
         self.thread = threading.Thread(target=self.server.run, daemon=True)

@@ -1,0 +1,22 @@
+"""Loopback ports for the local processes that tests, benchmarks and `make up` start."""
+
+from __future__ import annotations
+
+import socket
+
+
+def free_port(start: int | None = None, tries: int = 500) -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on now.
+
+    start=None lets the kernel choose one; otherwise the first free port from `start` up, for
+    servers whose port should be recognisable (Redis from 6390, as the tests document).
+    """
+    candidates = [0] if start is None else range(start, start + tries)
+    for port in candidates:
+        with socket.socket() as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+            return int(s.getsockname()[1])
+    raise RuntimeError(f"no free port in {start}..{start + tries - 1}" if start else "no free port")
