@@ -32,7 +32,7 @@ from services.blender.domain.blend import Blender
 from services.blender.domain.checkpoint import skeleton_mismatch
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.transitions import generate_transitions
-from services.blender.domain.windows import Window
+from services.blender.domain.windows import Window, windows_at
 
 log = logging.getLogger("storymotion.blender.eval")
 LENGTHS = (5, 15, 30, 45, 60, 70)
@@ -88,20 +88,9 @@ def sample_windows(
     windows, truth = [], []
     for p in sorted(picks):
         i, s = starts[p]
-        rot, root, con = clips[i]
-        m0, m1 = s + CONTEXT_FRAMES, s + CONTEXT_FRAMES + nmissing
-        windows.append(
-            Window(
-                rot[s:m0],
-                root[s:m0],
-                con[s:m0],
-                rot[m1 : m1 + TARGET_FRAMES],
-                root[m1 : m1 + TARGET_FRAMES],
-                con[m1 : m1 + TARGET_FRAMES],
-                nmissing,
-            )
-        )
-        truth.append((rot[m0:m1], root[m0:m1]))
+        (window,), ((t_rot, t_root, _),) = windows_at(*clips[i], [s], nmissing)
+        windows.append(window)
+        truth.append((t_rot, t_root))
     return windows, truth
 
 

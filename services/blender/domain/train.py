@@ -31,7 +31,7 @@ from services.blender.domain.kinematics import TorchSkeleton
 from services.blender.domain.losses import LossWeights, blend_losses
 from services.blender.domain.model import MaskMode, PMTConfig, PMTModel, count_parameters
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
-from services.blender.domain.windows import Window, encode_windows
+from services.blender.domain.windows import Window, encode_windows, windows_at
 
 log = logging.getLogger("storymotion.blender.train")
 
@@ -89,28 +89,6 @@ class WindowSampler:
             raise ValueError(f"no clip is long enough for a {nmissing}-frame transition")
         picks = self.starts[self.rng.choice(ok, size=batch)] - self.offset
         return windows_at(self.rotations, self.root, self.contacts, picks, nmissing)
-
-
-def windows_at(rotations, root, contacts, starts, nmissing: int):
-    """Windows starting at `starts` in frame arrays, with their ground-truth missing frames."""
-    windows, truth = [], []
-    c, g = CONTEXT_FRAMES, TARGET_FRAMES
-    for s in starts:
-        s = int(s)
-        m0, m1 = s + c, s + c + nmissing
-        windows.append(
-            Window(
-                rotations[s:m0],
-                root[s:m0],
-                contacts[s:m0],
-                rotations[m1 : m1 + g],
-                root[m1 : m1 + g],
-                contacts[m1 : m1 + g],
-                nmissing,
-            )
-        )
-        truth.append((rotations[m0:m1], root[m0:m1], contacts[m0:m1]))
-    return windows, truth
 
 
 def batch_tensors(windows, truth):

@@ -13,6 +13,8 @@ import numpy as np
 
 from services.blender.domain.baselines import interpolation
 from services.blender.domain.representation import (
+    CONTEXT_FRAMES,
+    TARGET_FRAMES,
     canonical_transform,
     decode_frames,
     encode_frames,
@@ -90,3 +92,27 @@ def decode_windows(
         rot_w, root_w = from_canonical(rot, root, yaw, origin)
         out.append((rot_w, root_w, contacts))
     return out
+
+
+def windows_at(rotations, root, contacts, starts, nmissing: int):  # noqa: ANN001 - (T, J, 4), (T, 3), (T, 4)
+    """Windows [context][nmissing][target] cut at `starts` from frame arrays (one clip or a
+    concatenation), with their ground-truth missing frames (rot, root, contacts); the one place
+    that lays a window out, shared by training and evaluation."""
+    windows, truth = [], []
+    c, g = CONTEXT_FRAMES, TARGET_FRAMES
+    for s in starts:
+        s = int(s)
+        m0, m1 = s + c, s + c + nmissing
+        windows.append(
+            Window(
+                rotations[s:m0],
+                root[s:m0],
+                contacts[s:m0],
+                rotations[m1 : m1 + g],
+                root[m1 : m1 + g],
+                contacts[m1 : m1 + g],
+                nmissing,
+            )
+        )
+        truth.append((rotations[m0:m1], root[m0:m1], contacts[m0:m1]))
+    return windows, truth
