@@ -38,6 +38,9 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
         nheads: int = 4,
         d_ff: int = 256,
         lr: float = 5e-4,
+        iteration_weighting: Annotated[
+            str, typer.Option(help="Loss over the r iterations: final (default), increasing or mean.")
+        ] = "final",
         threads: Annotated[int, typer.Option(help="Torch threads; 1 is fastest on a shared 2-core machine.")] = 1,
         seed: int = 0,
         out_dir: Annotated[
@@ -55,7 +58,7 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
         db = open_database(settings.db_dir)
         base = TrainConfig(
             batch_size=batch_size, d_model=d_model, nlayers=nlayers, nheads=nheads, d_ff=d_ff, lr=lr,
-            threads=threads, seed=seed, steps=steps or None,
+            threads=threads, seed=seed, steps=steps or None, iteration_weighting=iteration_weighting,
         )  # fmt: skip
         log_file.parent.mkdir(parents=True, exist_ok=True)
         names = [v.strip() for v in variants.split(",") if v.strip()]

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import json
 
+import pytest
+import torch
+
 from services.blender.domain.checkpoint import load_checkpoint
-from services.blender.domain.train import TrainConfig, train
+from services.blender.domain.model import PMTModel
+from services.blender.domain.train import TrainConfig, model_config, train
 
 
 def _cfg(**kw) -> TrainConfig:
@@ -27,3 +31,38 @@ def test_a_few_steps_write_a_checkpoint(tmp_path, synth_db):
 def test_time_budget_stops_training(tmp_path, synth_db):
     summary = train(synth_db, _cfg(steps=None, max_minutes=0.02, mode="no_pg"), tmp_path / "m.pt")
     assert 0 < summary["steps"] < 1000 and summary["train_seconds"] < 30
+
+
+def test_iteration_weights_sum_to_one_and_favour_the_end():
+    from services.blender.domain.train import iteration_weights
+
+    assert iteration_weights("mean", 3) == [1 / 3] * 3
+    assert iteration_weights("increasing", 3) == [1 / 6, 2 / 6, 3 / 6]
+    assert iteration_weights("final", 3) == [0.0, 0.0, 1.0]
+    assert iteration_weights("final", 1) == [1.0]
+    with pytest.raises(ValueError, match="iteration_weighting"):
+        iteration_weights("median", 3)
+
+
+def test_final_weighting_still_trains_the_first_pass(tmp_path, synth_db):
+    """With "final" weighting the loss sees only the last iteration, but the gradient flows
+    back through the chain: the step embedding used only by iteration 0 is trained too."""
+    out = tmp_path / "pmt.pt"
+    cfg = _cfg(iteration_weighting="final", steps=4)
+    train(synth_db, cfg, out)
+    model, info = load_checkpoint(out, synth_db.skeleton)
+    assert info["meta"]["train_config"]["iteration_weighting"] == "final"
+    torch.manual_seed(cfg.seed)
+    initial = PMTModel(model_config(cfg, synth_db.skeleton.njoints))  # train() starts from this draw
+    trained_step0, initial_step0 = model.step_embedding.weight[0], initial.step_embedding.weight[0]
+    assert not torch.allclose(trained_step0, initial_step0)
+    # rows no iteration uses move only by weight decay: the change above is the gradient's
+    unused = slice(cfg.iterations, None)
+    torch.testing.assert_close(
+        model.step_embedding.weight[unused], initial.step_embedding.weight[unused], atol=1e-5, rtol=0
+    )
+
+
+def test_unknown_iteration_weighting_is_refused_before_training():
+    with pytest.raises(ValueError, match="iteration_weighting"):
+        TrainConfig(iteration_weighting="median")

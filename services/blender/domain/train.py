@@ -56,7 +56,14 @@ class TrainConfig:
     seed: int = 0
     threads: int = 1
     log_every: int = 20
+    # how the r iterations' losses are combined: "final" (only the last output is scored, so the
+    # earlier passes are free to be coarse drafts), "increasing" (iteration i weighs i + 1) or
+    # "mean" (each 1/r, the recipe of the first committed checkpoint); see the checkpoint README
+    iteration_weighting: str = "final"
     weights: LossWeights = field(default_factory=LossWeights)
+
+    def __post_init__(self) -> None:
+        iteration_weights(self.iteration_weighting, max(1, self.iterations))  # refuse a bad name up front
 
 
 class WindowSampler:
@@ -89,6 +96,20 @@ class WindowSampler:
             raise ValueError(f"no clip is long enough for a {nmissing}-frame transition")
         picks = self.starts[self.rng.choice(ok, size=batch)] - self.offset
         return windows_at(self.rotations, self.root, self.contacts, picks, nmissing)
+
+
+def iteration_weights(kind: str, iterations: int) -> list[float]:
+    """Weights (summing to 1) of the losses of the r iterations' outputs."""
+    if kind == "mean":
+        raw = [1.0] * iterations
+    elif kind == "increasing":
+        raw = [float(i + 1) for i in range(iterations)]
+    elif kind == "final":
+        raw = [0.0] * (iterations - 1) + [1.0]
+    else:
+        raise ValueError(f"iteration_weighting must be mean, increasing or final, got {kind!r}")
+    total = sum(raw)
+    return [w / total for w in raw]
 
 
 def batch_tensors(windows, truth):
@@ -221,13 +242,17 @@ def train(db: MotionDatabase, cfg: TrainConfig, out_path: Path, log_path: Path |
         x, nm, nv, xt = batch_tensors(*sampler.sample(cfg.batch_size, nmissing))
         outputs = model(x, nm, nv)
         missing = xt[..., -1] > 0.5
-        terms_all = [blend_losses(o, xt, missing, skel, foot_joints, cfg.weights) for o in outputs]
-        loss = sum(t["total"] for t in terms_all) / len(terms_all)
+        scored = [
+            (w, blend_losses(o, xt, missing, skel, foot_joints, cfg.weights))
+            for w, o in zip(iteration_weights(cfg.iteration_weighting, len(outputs)), outputs, strict=True)
+            if w > 0
+        ]
+        loss = sum(w * terms["total"] for w, terms in scored)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
         opt.step()
-        for k, v in terms_all[-1].items():
+        for k, v in scored[-1][1].items():  # the final output's terms
             running[k] = running.get(k, 0.0) + float(v.detach())
         step += 1
         if step % cfg.log_every == 0:
