@@ -8,6 +8,7 @@ import pytest
 from proto.v1.blend import BlendSegment
 from proto.v1.common import ClipRef
 from services.blender.domain import load_blender
+from services.blender.domain.evaluate import evaluate_blend, summarise
 from services.blender.settings import BlenderSettings
 
 
@@ -25,3 +26,22 @@ def test_committed_checkpoints_blend_real_clips(motion_db):
         chunks = list(blender.blend_stream(segs, method, 30))
         assert sum(c.nframes for c in chunks) == 240
         assert all(np.isfinite(c.rotations).all() and np.isfinite(c.root_positions).all() for c in chunks)
+
+
+@pytest.mark.fulldb
+def test_committed_pmt_beats_interpolation_and_both_ablations(motion_db):
+    """The issue's quality target on fresh validation windows (seed 1, not the card's seed 0).
+
+    Mean L2P over 30-70 frames at most 0.6 of linear/slerp's, and below both ablations at
+    every length from 15 up: progressive generation and the dynamic mask each help.
+    """
+    blender = load_blender(motion_db, BlenderSettings(blender_threads=0))
+    methods = ["interpolation", "pmt", "pmt_no_pg", "pmt_no_pg_no_dam"]
+    table = evaluate_blend(
+        blender, lengths=(15, 30, 45, 60, 70), per_length=64, seed=1, methods=methods
+    )
+    summary = summarise(table)
+    assert summary["pmt"]["ratio_to_interpolation"] <= 0.6, summary
+    for ablation in ("pmt_no_pg", "pmt_no_pg_no_dam"):
+        for n in ("15", "30", "45", "60", "70"):
+            assert table["pmt"][n]["l2p"] < table[ablation][n]["l2p"], (ablation, n, table)
