@@ -49,3 +49,24 @@ def test_edges_meet_the_extrapolated_context_and_target():
 def test_mismatched_shapes_are_rejected():
     with pytest.raises(ValueError, match="disagree"):
         correct_seams(np.zeros((3, 2, 4)), np.zeros((4, 3)), turning(2, 0, 2), line(2, 0), turning(2, 5, 2), line(2, 5))
+
+
+def test_a_batch_of_transitions_is_corrected_as_each_one_alone():
+    rng = np.random.default_rng(1)
+    batch = []
+    for b in range(4):
+        batch.append(
+            (
+                quat_normalize(rng.normal(size=(7, 3, 4))),
+                rng.normal(size=(7, 3)),
+                turning(10, b),
+                line(10, b, 0.01 * (b + 1)),
+                turning(2, 17 + b),
+                line(2, 17 + b),
+            )
+        )
+    rot, root = correct_seams(*(np.stack(column) for column in zip(*batch, strict=True)))
+    assert rot.shape == (4, 7, 3, 4) and root.shape == (4, 7, 3)
+    for b, args in enumerate(batch):
+        one_rot, one_root = correct_seams(*args)
+        assert np.allclose(root[b], one_root) and np.allclose(rot[b], one_rot)

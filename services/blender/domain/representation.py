@@ -114,30 +114,32 @@ def encode_frames(
     contacts: np.ndarray | None = None,
     masked: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Frames -> x (T, D) float32. rotations (T, J, 4) local quats; root_positions (T, 3) metres;
-    contacts (T, 4) 0/1 (zeros when unknown); masked (T,) bool (False when not given)."""
+    """Frames -> x (..., T, D) float32. rotations (..., T, J, 4) local quats; root_positions
+    (..., T, 3) metres; contacts (..., T, 4) 0/1 (zeros when unknown); masked (..., T) bool
+    (False when not given). Leading axes (a batch of windows) are optional."""
     rotations = np.asarray(rotations)
-    nframes, njoints = rotations.shape[:2]
-    if rotations.shape != (nframes, njoints, 4) or np.shape(root_positions) != (nframes, 3):
+    if rotations.ndim < 3 or rotations.shape[-1] != 4 or np.shape(root_positions) != (*rotations.shape[:-2], 3):
         raise ValueError(
             f"need rotations (T, J, 4) and root_positions (T, 3), got {rotations.shape}, {np.shape(root_positions)}"
         )
+    frames, njoints = rotations.shape[:-2], rotations.shape[-2]
     layout = layout_for(njoints)
-    x = np.zeros((nframes, layout.size), dtype=np.float32)
-    x[:, layout.rot] = quat_to_6d(rotations).reshape(nframes, njoints * 6)
-    x[:, layout.root] = root_positions
+    x = np.zeros((*frames, layout.size), dtype=np.float32)
+    x[..., layout.rot] = quat_to_6d(rotations).reshape(*frames, njoints * 6)
+    x[..., layout.root] = root_positions
     if contacts is not None:
-        x[:, layout.contacts] = contacts
+        x[..., layout.contacts] = contacts
     if masked is not None:
-        x[:, layout.mask] = np.asarray(masked, dtype=np.float32)
+        x[..., layout.mask] = np.asarray(masked, dtype=np.float32)
     return x
 
 
 def decode_frames(x: np.ndarray, njoints: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """x (T, D) -> (rotations (T, J, 4) unit quats, root_positions (T, 3), contacts (T, 4) in [0, 1])."""
+    """x (..., T, D) -> (rotations (..., T, J, 4) unit quats, root_positions (..., T, 3),
+    contacts (..., T, 4) in [0, 1])."""
     layout = layout_for(njoints)
     x = np.asarray(x, dtype=np.float64)
-    if x.ndim != 2 or x.shape[1] != layout.size:
+    if x.ndim < 2 or x.shape[-1] != layout.size:
         raise ValueError(f"x must be (T, {layout.size}) for {njoints} joints, got {x.shape}")
-    rotations = sixd_to_quat(x[:, layout.rot].reshape(-1, njoints, 6))
-    return rotations, x[:, layout.root].copy(), x[:, layout.contacts].copy()
+    rotations = sixd_to_quat(x[..., layout.rot].reshape(*x.shape[:-1], njoints, 6))
+    return rotations, x[..., layout.root].copy(), x[..., layout.contacts].copy()

@@ -22,9 +22,15 @@ from motioncore.rotations import quat_conjugate, quat_identity, quat_mul, quat_n
 
 
 def _expected_edges(context: np.ndarray, target: np.ndarray, rotations: bool) -> tuple[np.ndarray, np.ndarray]:
-    """(expected first generated frame, expected last) from context (C, ...) and target (G, ...)."""
-    last, before = context[-1], context[-2] if len(context) > 1 else context[-1]
-    first, after = target[0], target[1] if len(target) > 1 else target[0]
+    """(expected first generated frame, expected last) from context and target frames.
+
+    rotations: context (..., C, J, 4), target (..., G, J, 4) -> two (..., J, 4);
+    otherwise context (..., C, 3), target (..., G, 3) -> two (..., 3).
+    """
+    axis = -3 if rotations else -2
+    ncontext, ntarget = context.shape[axis], target.shape[axis]
+    last, before = np.take(context, -1, axis), np.take(context, -2 if ncontext > 1 else -1, axis)
+    first, after = np.take(target, 0, axis), np.take(target, 1 if ntarget > 1 else 0, axis)
     if not rotations:
         return last + (last - before), first - (after - first)
     step_in = quat_mul(quat_conjugate(before), last)  # body-local step of the last context frame
@@ -40,34 +46,30 @@ def correct_seams(
     target_rot: np.ndarray,
     target_root: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Generated frames (rot (n, J, 4), root (n, 3)) with the edge offsets spread over them.
+    """Generated frames (rot (..., n, J, 4), root (..., n, 3)) with the edge offsets spread over them.
 
-    context_*: (C, J, 4) / (C, 3) frames before the transition; target_*: (G, J, 4) / (G, 3) after.
+    context_*: (..., C, J, 4) / (..., C, 3) frames before the transition; target_*: (..., G, J, 4)
+    / (..., G, 3) after. Leading axes (a batch of same-length transitions) are shared by all six.
     """
-    n = generated_root.shape[0]
-    if generated_rot.shape[0] != n or n == 0:
+    generated_root = np.asarray(generated_root, float)
+    n = generated_root.shape[-2] if generated_root.ndim >= 2 else 0
+    if generated_rot.shape[:-2] != generated_root.shape[:-1] or n == 0:
         raise ValueError(f"generated rotations {generated_rot.shape} and root {generated_root.shape} disagree")
-    w = np.linspace(0.0, 1.0, n) if n > 1 else np.array([0.5])
+    w = np.linspace(0.0, 1.0, n) if n > 1 else np.array([0.5])  # (n,)
     start_root, end_root = _expected_edges(np.asarray(context_root, float), np.asarray(target_root, float), False)
     root = (
-        np.asarray(generated_root, float)
-        + (1.0 - w)[:, None] * (start_root - generated_root[0])
-        + w[:, None] * (end_root - generated_root[-1])
+        generated_root
+        + (1.0 - w)[:, None] * (start_root - generated_root[..., 0, :])[..., None, :]
+        + w[:, None] * (end_root - generated_root[..., -1, :])[..., None, :]
     )
     gen = quat_normalize(np.asarray(generated_rot, float))
     start_rot, end_rot = _expected_edges(np.asarray(context_rot, float), np.asarray(target_rot, float), True)
     # offsets in the parent frame: q_expected = off * q_generated  =>  off = q_expected * q_generated^-1
-    off_start = quat_mul(start_rot, quat_conjugate(gen[0]))
-    off_end = quat_mul(end_rot, quat_conjugate(gen[-1]))
-    ident = quat_identity(off_start.shape[:-1])
-    njoints = gen.shape[1]
-    a = quat_slerp(
-        np.broadcast_to(ident, gen.shape),
-        np.broadcast_to(off_start, gen.shape),
-        np.repeat((1.0 - w)[:, None], njoints, 1),
-    )
-    b = quat_slerp(
-        np.broadcast_to(ident, gen.shape), np.broadcast_to(off_end, gen.shape), np.repeat(w[:, None], njoints, 1)
-    )
+    off_start = quat_mul(start_rot, quat_conjugate(gen[..., 0, :, :]))[..., None, :, :]
+    off_end = quat_mul(end_rot, quat_conjugate(gen[..., -1, :, :]))[..., None, :, :]
+    ident = np.broadcast_to(quat_identity(()), gen.shape)
+    njoints = gen.shape[-2]
+    a = quat_slerp(ident, np.broadcast_to(off_start, gen.shape), np.repeat((1.0 - w)[:, None], njoints, 1))
+    b = quat_slerp(ident, np.broadcast_to(off_end, gen.shape), np.repeat(w[:, None], njoints, 1))
     rot = quat_normalize(quat_mul(b, quat_mul(a, gen)))
     return rot, root

@@ -131,7 +131,31 @@ def generate_transitions(
     x, nmissing, nvalid, transforms, _ = encode_windows(list(windows))
     out = model(torch.from_numpy(x), torch.from_numpy(nmissing), torch.from_numpy(nvalid), iterations=iterations)[-1]
     decoded = decode_windows(out.numpy(), list(windows), transforms)
-    return [
-        correct_seams(rot, root, w.context_rot, w.context_root, w.target_rot, w.target_root)
-        for (rot, root, _), w in zip(decoded, windows, strict=True)
-    ]
+    return _correct_seams_grouped(decoded, windows)
+
+
+def _correct_seams_grouped(
+    decoded: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]], windows: Sequence[Window]
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Seam correction of every window, one vectorised call per group of equal shapes: per
+    window it is a few dozen numpy calls on tiny arrays, which cost more than the model's
+    forward pass on a batch of 60."""
+    groups: dict[tuple[int, int, int], list[int]] = {}
+    for i, w in enumerate(windows):
+        groups.setdefault((len(w.context_rot), w.nmissing, len(w.target_rot)), []).append(i)
+    corrected: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for members in groups.values():
+        rows = [
+            (
+                decoded[i][0],
+                decoded[i][1],
+                windows[i].context_rot,
+                windows[i].context_root,
+                windows[i].target_rot,
+                windows[i].target_root,
+            )
+            for i in members
+        ]
+        rot, root = correct_seams(*(np.stack(column) for column in zip(*rows, strict=True)))
+        corrected.update({i: (rot[k], root[k]) for k, i in enumerate(members)})
+    return [corrected[i] for i in range(len(windows))]

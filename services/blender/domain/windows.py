@@ -19,7 +19,6 @@ from services.blender.domain.representation import (
     decode_frames,
     encode_frames,
     from_canonical,
-    layout_for,
     to_canonical,
 )
 
@@ -49,32 +48,44 @@ def encode_windows(
     if not windows:
         raise ValueError("no windows")
     njoints = windows[0].context_rot.shape[1]
-    layout = layout_for(njoints)
     lengths = [len(w.context_rot) + w.nmissing + len(w.target_rot) for w in windows]
-    total = max(lengths)
-    x = np.zeros((len(windows), total, layout.size), dtype=np.float32)
-    xt = np.zeros_like(x) if truth is not None else None
+    batch, total = len(windows), max(lengths)
+    # Canonical frames of every window laid out in padded arrays, then one vectorised 6D
+    # encoding for the batch (per window it was a third of a 60-window call's time).
+    rot_all = np.zeros((batch, total, njoints, 4))
+    rot_all[..., 0] = 1.0  # padding: identity rotations
+    root_all = np.zeros((batch, total, 3))
+    contacts_all = np.zeros((batch, total, 4))
+    masked_all = np.zeros((batch, total), dtype=bool)
+    rot_truth = rot_all.copy() if truth is not None else None
+    root_truth = root_all.copy() if truth is not None else None
+    contacts_truth = contacts_all.copy() if truth is not None else None
     transforms = []
     for i, w in enumerate(windows):
         yaw, origin = canonical_transform(w.context_rot[-1, 0], w.context_root[-1])
-        rot = np.concatenate([w.context_rot, w.target_rot])
-        root = np.concatenate([w.context_root, w.target_root])
-        rot_c, root_c = to_canonical(rot, root, yaw, origin)
-        ctx = len(w.context_rot)
-        fill_rot, fill_root = interpolation(rot_c[:ctx], root_c[:ctx], rot_c[ctx:], root_c[ctx:], w.nmissing)
-        n = w.nmissing
-        all_rot = np.concatenate([rot_c[:ctx], fill_rot, rot_c[ctx:]])
-        all_root = np.concatenate([root_c[:ctx], fill_root, root_c[ctx:]])
-        contacts = np.concatenate([w.context_contacts, np.zeros((n, 4)), w.target_contacts])
-        masked = np.zeros(lengths[i], dtype=bool)
-        masked[ctx : ctx + n] = True
-        x[i, : lengths[i]] = encode_frames(all_rot, all_root, contacts, masked)
-        if truth is not None and xt is not None:
+        rot_c, root_c = to_canonical(
+            np.concatenate([w.context_rot, w.target_rot]), np.concatenate([w.context_root, w.target_root]), yaw, origin
+        )
+        ctx, n, end = len(w.context_rot), w.nmissing, lengths[i]
+        fill_rot, fill_root = interpolation(rot_c[:ctx], root_c[:ctx], rot_c[ctx:], root_c[ctx:], n)
+        rot_all[i, :end] = np.concatenate([rot_c[:ctx], fill_rot, rot_c[ctx:]])
+        root_all[i, :end] = np.concatenate([root_c[:ctx], fill_root, root_c[ctx:]])
+        contacts_all[i, :ctx] = w.context_contacts
+        contacts_all[i, ctx + n : end] = w.target_contacts
+        masked_all[i, ctx : ctx + n] = True
+        if truth is not None and rot_truth is not None and root_truth is not None and contacts_truth is not None:
             t_rot, t_root, t_con = truth[i]
             t_rot_c, t_root_c = to_canonical(t_rot, t_root, yaw, origin)
-            xt[i, : lengths[i]] = x[i, : lengths[i]]
-            xt[i, ctx : ctx + n] = encode_frames(t_rot_c, t_root_c, t_con, np.ones(n, dtype=bool))
+            rot_truth[i, :end], root_truth[i, :end] = rot_all[i, :end], root_all[i, :end]
+            rot_truth[i, ctx : ctx + n], root_truth[i, ctx : ctx + n] = t_rot_c, t_root_c
+            contacts_truth[i, :end] = contacts_all[i, :end]
+            contacts_truth[i, ctx : ctx + n] = t_con
         transforms.append((yaw, origin))
+    valid = np.arange(total)[None, :] < np.array(lengths)[:, None]  # (B, T): padding stays all-zero
+    x = encode_frames(rot_all, root_all, contacts_all, masked_all) * valid[..., None]
+    xt = None
+    if rot_truth is not None and root_truth is not None and contacts_truth is not None:
+        xt = encode_frames(rot_truth, root_truth, contacts_truth, masked_all) * valid[..., None]
     return x, np.array([w.nmissing for w in windows]), np.array(lengths), transforms, xt
 
 
@@ -84,13 +95,17 @@ def decode_windows(
     """Model output (B, T, D) -> per window the generated frames in world coordinates:
     (rot (n, J, 4), root (n, 3), contacts (n, 4))."""
     njoints = windows[0].context_rot.shape[1]
+    spans = [(len(w.context_rot), len(w.context_rot) + w.nmissing) for w in windows]
+    # one vectorised 6D decoding of every generated frame (padding is never decoded)
+    rot_all, root_all, contacts_all = decode_frames(
+        np.concatenate([x[i, a:b] for i, (a, b) in enumerate(spans)]), njoints
+    )
+    ends = np.cumsum([b - a for a, b in spans])
     out = []
-    for i, w in enumerate(windows):
-        ctx = len(w.context_rot)
-        rot, root, contacts = decode_frames(x[i, ctx : ctx + w.nmissing], njoints)
-        yaw, origin = transforms[i]
-        rot_w, root_w = from_canonical(rot, root, yaw, origin)
-        out.append((rot_w, root_w, contacts))
+    for i, (end, (yaw, origin)) in enumerate(zip(ends, transforms, strict=True)):
+        frames = slice(end - windows[i].nmissing, end)
+        rot_w, root_w = from_canonical(rot_all[frames], root_all[frames], yaw, origin)
+        out.append((rot_w, root_w, contacts_all[frames]))
     return out
 
 
