@@ -12,9 +12,14 @@ from services.blender.domain.evaluate import evaluate_blend, summarise
 from services.blender.settings import BlenderSettings
 
 
+@pytest.fixture(scope="module")
+def committed_blender(motion_db):
+    return load_blender(motion_db, BlenderSettings(blender_threads=0))
+
+
 @pytest.mark.fulldb
-def test_committed_checkpoints_blend_real_clips(motion_db):
-    blender = load_blender(motion_db, BlenderSettings(blender_threads=0))
+def test_committed_checkpoints_blend_real_clips(motion_db, committed_blender):
+    blender = committed_blender
     assert set(blender.methods) >= {"pmt", "pmt_no_pg", "pmt_no_pg_no_dam"}
     assert blender.checkpoint_info["size_bytes"] < 8_000_000
     ids = [c.id for c in motion_db.clips if c.nframes >= 80][:3]
@@ -29,17 +34,14 @@ def test_committed_checkpoints_blend_real_clips(motion_db):
 
 
 @pytest.mark.fulldb
-def test_committed_pmt_beats_interpolation_and_both_ablations(motion_db):
+def test_committed_pmt_beats_interpolation_and_both_ablations(committed_blender):
     """The issue's quality target on fresh validation windows (seed 1, not the card's seed 0).
 
     Mean L2P over 30-70 frames at most 0.6 of linear/slerp's, and below both ablations at
     every length from 15 up: progressive generation and the dynamic mask each help.
     """
-    blender = load_blender(motion_db, BlenderSettings(blender_threads=0))
     methods = ["interpolation", "pmt", "pmt_no_pg", "pmt_no_pg_no_dam"]
-    table = evaluate_blend(
-        blender, lengths=(15, 30, 45, 60, 70), per_length=64, seed=1, methods=methods
-    )
+    table = evaluate_blend(committed_blender, lengths=(15, 30, 45, 60, 70), per_length=64, seed=1, methods=methods)
     summary = summarise(table)
     assert summary["pmt"]["ratio_to_interpolation"] <= 0.6, summary
     for ablation in ("pmt_no_pg", "pmt_no_pg_no_dam"):

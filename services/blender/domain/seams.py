@@ -68,8 +68,7 @@ def correct_seams(
     off_start = quat_mul(start_rot, quat_conjugate(gen[..., 0, :, :]))[..., None, :, :]
     off_end = quat_mul(end_rot, quat_conjugate(gen[..., -1, :, :]))[..., None, :, :]
     ident = np.broadcast_to(quat_identity(()), gen.shape)
-    njoints = gen.shape[-2]
-    a = quat_slerp(ident, np.broadcast_to(off_start, gen.shape), np.repeat((1.0 - w)[:, None], njoints, 1))
-    b = quat_slerp(ident, np.broadcast_to(off_end, gen.shape), np.repeat(w[:, None], njoints, 1))
+    a = quat_slerp(ident, np.broadcast_to(off_start, gen.shape), (1.0 - w)[:, None])  # t (n, 1) per frame
+    b = quat_slerp(ident, np.broadcast_to(off_end, gen.shape), w[:, None])
     rot = quat_normalize(quat_mul(b, quat_mul(a, gen)))
     return rot, root

@@ -57,9 +57,6 @@ def encode_windows(
     root_all = np.zeros((batch, total, 3))
     contacts_all = np.zeros((batch, total, 4))
     masked_all = np.zeros((batch, total), dtype=bool)
-    rot_truth = rot_all.copy() if truth is not None else None
-    root_truth = root_all.copy() if truth is not None else None
-    contacts_truth = contacts_all.copy() if truth is not None else None
     transforms = []
     for i, w in enumerate(windows):
         yaw, origin = canonical_transform(w.context_rot[-1, 0], w.context_root[-1])
@@ -73,19 +70,18 @@ def encode_windows(
         contacts_all[i, :ctx] = w.context_contacts
         contacts_all[i, ctx + n : end] = w.target_contacts
         masked_all[i, ctx : ctx + n] = True
-        if truth is not None and rot_truth is not None and root_truth is not None and contacts_truth is not None:
-            t_rot, t_root, t_con = truth[i]
-            t_rot_c, t_root_c = to_canonical(t_rot, t_root, yaw, origin)
-            rot_truth[i, :end], root_truth[i, :end] = rot_all[i, :end], root_all[i, :end]
-            rot_truth[i, ctx : ctx + n], root_truth[i, ctx : ctx + n] = t_rot_c, t_root_c
-            contacts_truth[i, :end] = contacts_all[i, :end]
-            contacts_truth[i, ctx : ctx + n] = t_con
         transforms.append((yaw, origin))
-    valid = np.arange(total)[None, :] < np.array(lengths)[:, None]  # (B, T): padding stays all-zero
-    x = encode_frames(rot_all, root_all, contacts_all, masked_all) * valid[..., None]
+    valid = (np.arange(total)[None, :] < np.array(lengths)[:, None])[..., None]  # (B, T, 1): padding stays zero
+    x = encode_frames(rot_all, root_all, contacts_all, masked_all) * valid
     xt = None
-    if rot_truth is not None and root_truth is not None and contacts_truth is not None:
-        xt = encode_frames(rot_truth, root_truth, contacts_truth, masked_all) * valid[..., None]
+    if truth is not None:
+        # the same windows with the true missing frames in place of the interpolation fill
+        for i, (w, (yaw, origin)) in enumerate(zip(windows, transforms, strict=True)):
+            span = slice(len(w.context_rot), len(w.context_rot) + w.nmissing)
+            t_rot, t_root, t_con = truth[i]
+            rot_all[i, span], root_all[i, span] = to_canonical(t_rot, t_root, yaw, origin)
+            contacts_all[i, span] = t_con
+        xt = encode_frames(rot_all, root_all, contacts_all, masked_all) * valid
     return x, np.array([w.nmissing for w in windows]), np.array(lengths), transforms, xt
 
 
@@ -95,17 +91,17 @@ def decode_windows(
     """Model output (B, T, D) -> per window the generated frames in world coordinates:
     (rot (n, J, 4), root (n, 3), contacts (n, 4))."""
     njoints = windows[0].context_rot.shape[1]
-    spans = [(len(w.context_rot), len(w.context_rot) + w.nmissing) for w in windows]
     # one vectorised 6D decoding of every generated frame (padding is never decoded)
-    rot_all, root_all, contacts_all = decode_frames(
-        np.concatenate([x[i, a:b] for i, (a, b) in enumerate(spans)]), njoints
+    generated = np.concatenate(
+        [x[i, len(w.context_rot) : len(w.context_rot) + w.nmissing] for i, w in enumerate(windows)]
     )
-    ends = np.cumsum([b - a for a, b in spans])
+    cuts = np.cumsum([w.nmissing for w in windows])[:-1]
     out = []
-    for i, (end, (yaw, origin)) in enumerate(zip(ends, transforms, strict=True)):
-        frames = slice(end - windows[i].nmissing, end)
-        rot_w, root_w = from_canonical(rot_all[frames], root_all[frames], yaw, origin)
-        out.append((rot_w, root_w, contacts_all[frames]))
+    for rot, root, contacts, (yaw, origin) in zip(
+        *(np.split(part, cuts) for part in decode_frames(generated, njoints)), transforms, strict=True
+    ):
+        rot_w, root_w = from_canonical(rot, root, yaw, origin)
+        out.append((rot_w, root_w, contacts))
     return out
 
 
