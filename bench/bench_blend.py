@@ -14,9 +14,9 @@ import numpy as np
 import torch
 
 from services.blender.domain.blend import Blender
-from services.blender.domain.evaluate import _frames_from_db, sample_windows
 from services.blender.domain.transitions import generate_transitions
 from services.blender.domain.windows import encode_windows
+from services.blender.training.evaluate import _frames_from_db, sample_windows
 
 
 def _median_ms(fn, repeats: int) -> float:

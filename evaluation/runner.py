@@ -100,7 +100,7 @@ def eval_all(
     stages: EvalStages | None = None,
     story_count: int | None = None,
 ) -> dict:
-    from services.blender.domain.evaluate import evaluate_blend
+    from services.blender.training.evaluate import evaluate_blend
 
     t0 = time.perf_counter()
     stages = stages or load_stages()

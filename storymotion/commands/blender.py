@@ -59,6 +59,12 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
         ] = "final",
         threads: Annotated[int, typer.Option(help="Torch threads; 1 is fastest on a shared 2-core machine.")] = 1,
         seed: int = 0,
+        mirror: Annotated[
+            float, typer.Option(help="Share of training windows taken from the takes mirrored left to right.")
+        ] = 0.0,
+        speed: Annotated[
+            str, typer.Option(help="Training windows played at speeds drawn from MIN:MAX (1:1 = as captured).")
+        ] = "1:1",
         out_dir: Annotated[
             Path | None, typer.Option(help="Checkpoint folder (default: services/blender/checkpoints).")
         ] = None,
@@ -72,19 +78,28 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
         skeleton: a model for another skeleton than the shipped one goes to <database>/blender/,
         where the blender finds it)."""
         from motiondb import open_database
-        from services.blender.domain.train import TrainConfig, train_variants
         from services.blender.settings import BlenderSettings
+        from services.blender.training.train import TrainConfig, train_variants
 
-        settings = BlenderSettings()
-        db = open_database(settings.db_dir)
         if quick:
             max_minutes, pmt_share, variants, steps = min(max_minutes, 1.0), 1.0, "pmt", steps or 40
             batch_size, d_model, nlayers, nheads, d_ff = min(batch_size, 8), 32, 1, 2, 64
+        try:
+            speed_min, speed_max = (float(v) for v in speed.split(":"))
+        except ValueError:
+            raise typer.BadParameter(f"expected MIN:MAX, e.g. 0.8:1.25, got {speed!r}", param_hint="--speed") from None
+        try:
+            base = TrainConfig(
+                batch_size=batch_size, d_model=d_model, nlayers=nlayers, nheads=nheads, d_ff=d_ff, lr=lr,
+                threads=threads, seed=seed, steps=steps or None, iteration_weighting=iteration_weighting,
+                mirror=mirror, speed_min=speed_min, speed_max=speed_max,
+            )  # fmt: skip
+        except ValueError as exc:
+            hint = "--mirror" if "mirror" in str(exc) else "--speed" if "speed" in str(exc) else "--iteration-weighting"
+            raise typer.BadParameter(str(exc), param_hint=hint) from None
+        settings = BlenderSettings()
+        db = open_database(settings.db_dir)
         out_dir = out_dir or _default_checkpoint_dir(db, settings)
-        base = TrainConfig(
-            batch_size=batch_size, d_model=d_model, nlayers=nlayers, nheads=nheads, d_ff=d_ff, lr=lr,
-            threads=threads, seed=seed, steps=steps or None, iteration_weighting=iteration_weighting,
-        )  # fmt: skip
         log_file.parent.mkdir(parents=True, exist_ok=True)
         names = [v.strip() for v in variants.split(",") if v.strip()]
         results = train_variants(db, base, out_dir, max_minutes, pmt_share, names, log_file)
@@ -118,7 +133,7 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
         """The paper's blending table: L2P, L2Q, foot sliding, peak jerk, area under the jerk and
         seam jerk at 5..70 frames for every method, and the ground truth's."""
         from motiondb.splits import HELDOUT_SPLITS
-        from services.blender.domain.evaluate import evaluate_blend, summarise
+        from services.blender.training.evaluate import evaluate_blend, summarise
 
         if split != "heldout" and split not in HELDOUT_SPLITS:
             raise typer.BadParameter(f"choose heldout or one of {', '.join(HELDOUT_SPLITS)}", param_hint="--split")

@@ -8,8 +8,8 @@ import pytest
 from proto.v1.blend import BlendSegment
 from proto.v1.common import ClipRef
 from services.blender.domain import load_blender
-from services.blender.domain.evaluate import evaluate_blend, summarise
 from services.blender.settings import BlenderSettings
+from services.blender.training.evaluate import evaluate_blend, summarise
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import pytest
 from motioncore.bvh import motion_to_bvh, write_bvh
 from motioncore.skeleton import Motion
 from services.blender.domain import Blender
-from services.blender.domain.evaluate import evaluate_blend, sample_windows, summarise
+from services.blender.training.evaluate import evaluate_blend, sample_windows, summarise
 from tests.blender.conftest import synthetic_clip, synthetic_skeleton, tiny_model
 
 
@@ -58,7 +58,7 @@ def test_table_from_a_bvh_folder(tmp_path, synth_db, settings):
 def test_smoothness_of_the_real_frames_is_scored_on_the_stencils_around_the_gap(synth_db):
     import numpy as np
 
-    from services.blender.domain.evaluate import _jerk_curves, _smoothness
+    from services.blender.training.evaluate import _jerk_curves, _smoothness
 
     windows, truth = sample_windows(_clips(), 15, 4, seed=0)
     real = [(t.rot, t.root) for t in truth]

@@ -9,7 +9,7 @@ import torch
 
 from services.blender.domain.checkpoint import load_checkpoint
 from services.blender.domain.model import PMTModel
-from services.blender.domain.train import TrainConfig, model_config, train
+from services.blender.training.train import TrainConfig, model_config, train
 
 
 def _cfg(**kw) -> TrainConfig:
@@ -34,7 +34,7 @@ def test_time_budget_stops_training(tmp_path, synth_db):
 
 
 def test_iteration_weights_sum_to_one_and_favour_the_end():
-    from services.blender.domain.train import iteration_weights
+    from services.blender.training.train import iteration_weights
 
     assert iteration_weights("mean", 3) == [1 / 3] * 3
     assert iteration_weights("increasing", 3) == [1 / 6, 2 / 6, 3 / 6]

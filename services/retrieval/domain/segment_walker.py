@@ -81,18 +81,7 @@ class SegmentWalker:
         cfg = matcher.config
         self.cfg = cfg.matching
         self.arrival = cfg.arrival
-        self.follow_params = FollowParams(
-            position_half_life_s=cfg.follow.position_half_life_s,
-            rotation_half_life_s=cfg.follow.rotation_half_life_s,
-            max_velocity_ratio=cfg.follow.max_velocity_ratio,
-            min_adjust_mps=cfg.follow.min_adjust_mps,
-            max_distance_m=cfg.follow.max_distance_m,
-            max_turn_dps=cfg.follow.max_turn_dps,
-            min_progress_ratio=cfg.follow.min_progress_ratio,
-            max_turn_accel_dps2=cfg.follow.max_turn_accel_dps2,
-            pace_ratio=cfg.follow.pace_ratio,
-            pace_half_life_s=cfg.follow.pace_half_life_s,
-        )
+        self.follow_params = FollowParams(**cfg.follow.model_dump())  # same fields, fps 30
 
     # ------------------------------------------------------------------ queries
     def _targets(self, state: WalkState, seg: SegmentRoute, kind: str) -> tuple[np.ndarray, np.ndarray]:

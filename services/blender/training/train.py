@@ -27,11 +27,12 @@ import torch
 from motiondb.database import MotionDatabase
 from motiondb.splits import split_clip_ids
 from services.blender.domain.checkpoint import save_checkpoint
-from services.blender.domain.kinematics import TorchSkeleton
-from services.blender.domain.losses import LossWeights, blend_losses
 from services.blender.domain.model import MaskMode, PMTConfig, PMTModel, count_parameters
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.windows import Window, encode_windows, windows_at
+from services.blender.training.augment import Augmentation, mirrored_frames, source_frames, time_warped
+from services.blender.training.kinematics import TorchSkeleton
+from services.blender.training.losses import LossWeights, blend_losses
 
 log = logging.getLogger("storymotion.blender.train")
 
@@ -61,15 +62,32 @@ class TrainConfig:
     # "mean" (each 1/r, the recipe of the first committed checkpoint); see the checkpoint README
     iteration_weighting: str = "final"
     weights: LossWeights = field(default_factory=LossWeights)
+    # augmentation of the training windows (validation windows are never augmented)
+    mirror: float = 0.0  # share of windows from the mirrored takes
+    speed_min: float = 1.0  # speed factors, log-uniform in [speed_min, speed_max]
+    speed_max: float = 1.0
 
     def __post_init__(self) -> None:
         iteration_weights(self.iteration_weighting, max(1, self.iterations))  # refuse a bad name up front
+        self.augmentation  # noqa: B018 - refuse a bad range up front
+
+    @property
+    def augmentation(self) -> Augmentation:
+        return Augmentation(self.mirror, self.speed_min, self.speed_max)
 
 
 class WindowSampler:
     """Random windows from the frames of the given clips (world coordinates)."""
 
-    def __init__(self, db: MotionDatabase, clip_ids: list[int], stride: int, min_len: int, seed: int):
+    def __init__(
+        self,
+        db: MotionDatabase,
+        clip_ids: list[int],
+        stride: int,
+        min_len: int,
+        seed: int,
+        augmentation: Augmentation | None = None,
+    ):
         starts, avail = [], []
         for cid in clip_ids:
             clip = db.clips[cid]
@@ -85,6 +103,12 @@ class WindowSampler:
         self.root = np.asarray(db.root_positions[lo:hi], dtype=np.float64)
         self.contacts = np.asarray(db.contacts[lo:hi], dtype=np.float64)
         self.rng = np.random.default_rng(seed)
+        self.augmentation = augmentation or Augmentation()
+        self.mirrored = (
+            mirrored_frames(db.skeleton, self.rotations, self.root, self.contacts)
+            if self.augmentation.mirror > 0
+            else None
+        )
 
     def __len__(self) -> int:
         return len(self.starts)
@@ -94,8 +118,29 @@ class WindowSampler:
         ok = np.flatnonzero(self.avail >= need)
         if len(ok) == 0:
             raise ValueError(f"no clip is long enough for a {nmissing}-frame transition")
-        picks = self.starts[self.rng.choice(ok, size=batch)] - self.offset
-        return windows_at(self.rotations, self.root, self.contacts, picks, nmissing)
+        if not self.augmentation.active:
+            picks = self.starts[self.rng.choice(ok, size=batch)] - self.offset
+            return windows_at(self.rotations, self.root, self.contacts, picks, nmissing)
+        return self._augmented(batch, need, nmissing)
+
+    def _augmented(self, batch: int, need: int, nmissing: int):  # noqa: ANN202 - as sample()
+        aug = self.augmentation
+        speeds = aug.speeds(self.rng, batch)
+        flips = self.rng.random(batch) < aug.mirror
+        windows, truth = [], []
+        for speed, flip in zip(speeds, flips, strict=True):
+            span = source_frames(need, float(speed))
+            ok = np.flatnonzero(self.avail >= span)
+            if len(ok) == 0:  # no take long enough at this speed: play it as captured
+                speed, span = 1.0, need
+                ok = np.flatnonzero(self.avail >= need)
+            start = int(self.starts[self.rng.choice(ok)] - self.offset)
+            arrays = self.mirrored if flip and self.mirrored is not None else (self.rotations, self.root, self.contacts)
+            frames = time_warped(*arrays, start, need, float(speed))
+            w, t = windows_at(*frames, [0], nmissing)
+            windows += w
+            truth += t
+        return windows, truth
 
 
 def iteration_weights(kind: str, iterations: int) -> list[float]:
@@ -188,7 +233,7 @@ def train(db: MotionDatabase, cfg: TrainConfig, out_path: Path, log_path: Path |
                     "all of them", len(train_ids), len(val_ids))
         train_ids = val_ids = train_ids + val_ids
     min_len = CONTEXT_FRAMES + cfg.min_transition + TARGET_FRAMES
-    sampler = WindowSampler(db, train_ids, cfg.stride, min_len, cfg.seed)
+    sampler = WindowSampler(db, train_ids, cfg.stride, min_len, cfg.seed, cfg.augmentation)
     val_sampler = WindowSampler(db, val_ids, 8, min_len, cfg.seed + 1)
     skel = TorchSkeleton(db.skeleton)
     feet = db.body_parts

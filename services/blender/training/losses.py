@@ -14,8 +14,8 @@ from dataclasses import asdict, dataclass
 import torch
 import torch.nn.functional as F
 
-from services.blender.domain.kinematics import TorchSkeleton
 from services.blender.domain.representation import layout_for
+from services.blender.training.kinematics import TorchSkeleton
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,1 @@
+"""Training and offline evaluation of the blender models (never imported by the service at run time)."""
