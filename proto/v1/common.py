@@ -48,7 +48,11 @@ class ClipRef(BaseModel):
 class ErrorBody(BaseModel):
     type: str = Field(description="Machine-readable error kind, e.g. 'validation_error', 'not_found'.")
     message: str = Field(description="A sentence a person can act on.")
-    field: str | None = Field(None, description="Dotted path of the offending input field, if any.")
+    field: str | None = Field(
+        None,
+        description="Path of the offending input field: names joined by dots, list indices in brackets "
+        "(`scene.locations[2].position`, `batch[3].story`); null when no single field is at fault.",
+    )
 
 
 class ErrorEnvelope(BaseModel):
