@@ -8,7 +8,7 @@ import pytest
 from motioncore.skeleton import forward_kinematics
 from proto.v1.blend import BlendSegment
 from proto.v1.common import ClipRef
-from services.blender.domain import METHODS, Blender, BlendError
+from services.blender.domain import Blender, BlendError, method_names
 from services.blender.domain.transitions import clip_budget, split_transition
 from tests.blender.conftest import tiny_model
 
@@ -38,7 +38,7 @@ def test_transition_split_and_short_clip_budget():
     assert clip_budget(2, 5, 5) == (0, 0)
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", method_names())
 def test_frame_count_and_segments_are_kept(synth_db, settings, method):
     blender = _blender(synth_db, settings)
     segs = _segments(synth_db)

@@ -4,7 +4,8 @@ Entry points:
     load_blender(db, settings) -> Blender       loads the checkpoints once, checks the skeleton
     Blender.blend_stream(picks, method, transition_frames) -> Iterator[FrameChunk]
     Blender.blend_refs(segments, ...) / Blender.blend_frames(clips, ...) -> list[FrameChunk]
-Methods: zero_velocity, interpolation, inertialization, pmt, pmt_no_pg, pmt_no_pg_no_dam.
+Methods: the registry in transition_methods (zero_velocity, interpolation, inertialization,
+pmt, pmt_no_pg, pmt_no_pg_no_dam built in).
 """
 
 from __future__ import annotations
@@ -18,11 +19,17 @@ from motiondb.database import MotionDatabase
 from services.blender.domain.blend import Blender
 from services.blender.domain.checkpoint import CheckpointError, load_checkpoint
 from services.blender.domain.model import MaskMode, PMTConfig, PMTModel
-from services.blender.domain.transitions import METHODS, MODEL_METHODS, BlendError
+from services.blender.domain.transition_methods import learned_methods, method_names
+from services.blender.domain.transitions import BlendError
 
 log = logging.getLogger("storymotion.blender")
 
-CHECKPOINT_FILES = {"pmt": "pmt.pt", "pmt_no_pg": "pmt_no_pg.pt", "pmt_no_pg_no_dam": "pmt_no_pg_no_dam.pt"}
+MAIN_METHOD = "pmt"  # the learned method whose checkpoint must exist when the model is asked for
+
+
+def checkpoint_file(method: str) -> str:
+    """File name of a learned method's checkpoint (transition_methods registers it)."""
+    return learned_methods()[method].checkpoint or ""
 
 
 def checkpoint_folder(db: MotionDatabase, settings) -> Path:  # noqa: ANN001 - BlenderSettings
@@ -30,7 +37,7 @@ def checkpoint_folder(db: MotionDatabase, settings) -> Path:  # noqa: ANN001 - B
     there (`storymotion train blender` on a skeleton the shipped model does not fit), else
     settings.blender_checkpoint_dir."""
     own = Path(db.path) / "blender"
-    return own if (own / CHECKPOINT_FILES["pmt"]).exists() else Path(settings.blender_checkpoint_dir)
+    return own if (own / checkpoint_file(MAIN_METHOD)).exists() else Path(settings.blender_checkpoint_dir)
 
 
 def load_blender(db: MotionDatabase, settings) -> Blender:  # noqa: ANN001 - BlenderSettings
@@ -45,19 +52,19 @@ def load_blender(db: MotionDatabase, settings) -> Blender:  # noqa: ANN001 - Ble
     if not getattr(settings, "blender_load_model", True):
         return Blender(db, None, settings)
     folder = checkpoint_folder(db, settings)
-    model, info = load_checkpoint(folder / CHECKPOINT_FILES["pmt"], db.skeleton)
+    model, info = load_checkpoint(folder / checkpoint_file(MAIN_METHOD), db.skeleton)
     if info.get("db_version") != db.version:
         log.warning(
             "blender checkpoint was trained on database %s; serving database %s", info.get("db_version"), db.version
         )
     variants = {}
-    infos = {"pmt": info}
-    for name in ("pmt_no_pg", "pmt_no_pg_no_dam"):
-        path = folder / CHECKPOINT_FILES[name]
-        if path.exists():
+    infos = {MAIN_METHOD: info}
+    for name in learned_methods():
+        path = folder / checkpoint_file(name)
+        if name != MAIN_METHOD and path.exists():
             variants[name], infos[name] = load_checkpoint(path, db.skeleton)
     blender = Blender(db, model, settings, variants)
-    main = folder / CHECKPOINT_FILES["pmt"]
+    main = folder / checkpoint_file(MAIN_METHOD)
     blender.checkpoint_info = {
         "file": str(main),
         "size_bytes": main.stat().st_size,
@@ -66,8 +73,8 @@ def load_blender(db: MotionDatabase, settings) -> Blender:  # noqa: ANN001 - Ble
         "config": info.get("config"),
         "variants": {
             name: {
-                "file": CHECKPOINT_FILES[name],
-                "size_bytes": (folder / CHECKPOINT_FILES[name]).stat().st_size,
+                "file": checkpoint_file(name),
+                "size_bytes": (folder / checkpoint_file(name)).stat().st_size,
                 "db_version": i.get("db_version"),
                 "config": i.get("config"),
                 "training": {k: v for k, v in i.get("meta", {}).items()},
@@ -79,14 +86,15 @@ def load_blender(db: MotionDatabase, settings) -> Blender:  # noqa: ANN001 - Ble
 
 
 __all__ = [
-    "METHODS",
-    "MODEL_METHODS",
     "BlendError",
     "Blender",
     "CheckpointError",
     "MaskMode",
     "PMTConfig",
     "PMTModel",
+    "checkpoint_file",
     "checkpoint_folder",
+    "learned_methods",
+    "method_names",
     "load_blender",
 ]

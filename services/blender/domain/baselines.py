@@ -21,6 +21,7 @@ from motioncore.rotations import (
     quat_slerp,
     quat_to_axis_angle,
 )
+from services.blender.domain.transition_methods import closed_form
 
 
 def _check(context_rot: np.ndarray, target_rot: np.ndarray, nmissing: int) -> None:
@@ -32,6 +33,7 @@ def _check(context_rot: np.ndarray, target_rot: np.ndarray, nmissing: int) -> No
         raise ValueError("need at least one target frame")
 
 
+@closed_form("zero_velocity")
 def zero_velocity(context_rot, context_root, target_rot, target_root, nmissing: int):
     """Hold the last context pose for every missing frame (then jump to the target)."""
     _check(context_rot, target_rot, nmissing)
@@ -40,6 +42,7 @@ def zero_velocity(context_rot, context_root, target_rot, target_root, nmissing: 
     return rot.astype(np.float64), root.astype(np.float64)
 
 
+@closed_form("interpolation")
 def interpolation(context_rot, context_root, target_rot, target_root, nmissing: int):
     """Linear root and slerp of every local rotation from the last context frame to the first
     target frame, at t = tau / (n + 1)."""
@@ -87,6 +90,10 @@ def _decay_vectors(off_prev: np.ndarray, off_now: np.ndarray, t1: float, taus: n
     return x[..., None] * direction[..., None, :]
 
 
+# seamed: inertialization's point is to meet its context smoothly; on its own it is C1 at the
+# start and holds the target pose (C0) at the end. The two above stay the paper's closed-form
+# references, C0 at their seams by definition.
+@closed_form("inertialization", seamed=True)
 def inertialization(context_rot, context_root, target_rot, target_root, nmissing: int):
     """Switch to the destination at the last context frame and decay the offset (Bollo 2018).
 
@@ -124,10 +131,3 @@ def inertialization(context_rot, context_root, target_rot, target_root, nmissing
     decayed = np.moveaxis(decayed, -2, -3)  # (..., n, J, 3)
     rot = quat_normalize(quat_mul(axis_angle_to_quat(decayed), dest_q[..., None, :, :]))
     return rot, root
-
-
-BASELINES = {
-    "zero_velocity": zero_velocity,
-    "interpolation": interpolation,
-    "inertialization": inertialization,
-}

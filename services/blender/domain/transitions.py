@@ -25,23 +25,11 @@ import torch
 
 from motioncore.contacts import ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M, foot_contacts
 from motioncore.skeleton import Skeleton, joint_positions
-from services.blender.domain.baselines import BASELINES
-from services.blender.domain.model import MaskMode, PMTModel
+from services.blender.domain.model import PMTModel
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.seams import correct_seams
+from services.blender.domain.transition_methods import get_method, method_names
 from services.blender.domain.windows import Window, decode_windows, encode_windows
-
-MODEL_METHODS: dict[str, MaskMode] = {
-    "pmt": MaskMode.pmt,
-    "pmt_no_pg": MaskMode.no_pg,
-    "pmt_no_pg_no_dam": MaskMode.no_pg_no_dam,
-}
-METHODS: tuple[str, ...] = ("zero_velocity", "interpolation", "inertialization", *MODEL_METHODS)
-# Methods whose output is joined to context and target by the C2 seam correction (`seams`):
-# the learned ones, and inertialization, whose point is to meet its context smoothly (on its
-# own it is C1 at the start and holds the target pose, C0, at the end). zero_velocity and
-# interpolation stay the paper's closed-form references, C0 at their seams by definition.
-SEAMED_METHODS: frozenset[str] = frozenset({"inertialization", *MODEL_METHODS})
 
 
 class BlendError(ValueError):
@@ -108,9 +96,10 @@ def pad_target(rotations: np.ndarray, root: np.ndarray, frames: int = TARGET_FRA
 
 
 def check_method(method: str, models: Mapping[str, PMTModel]) -> None:
-    if method not in METHODS:
-        raise BlendError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}", field="method")
-    if method in MODEL_METHODS and method not in models:
+    spec = get_method(method)
+    if spec is None:
+        raise BlendError(f"unknown method {method!r}; choose one of {', '.join(method_names())}", field="method")
+    if spec.learned and method not in models:
         raise BlendError(
             f"method {method!r} needs its trained checkpoint, which is not loaded in this service",
             field="method",
@@ -124,17 +113,20 @@ def generate_transitions(
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """Generated frames (rot (n, J, 4), root (n, 3)) of every window, in world coordinates.
 
-    Model methods run all windows in one forward pass (padded to the longest); baselines run
-    window by window (they are closed-form and cheap). SEAMED_METHODS then get the seam
-    correction, continuing the target from `Window.seam_target` (its frames and those after).
+    Learned methods run all windows in one forward pass (padded to the longest); closed-form
+    ones run window by window (they are cheap). Seamed methods (transition_methods) then get
+    the seam correction, continuing the target from `Window.seam_target` (its frames and those
+    after); learned ones always do.
     """
     check_method(method, models)
     if not windows:
         return []
-    if method in BASELINES:
-        fn = BASELINES[method]
+    spec = get_method(method)
+    assert spec is not None  # check_method raised otherwise
+    if spec.fill is not None:
+        fn = spec.fill
         filled = [fn(w.context_rot, w.context_root, w.target_rot, w.target_root, w.nmissing) for w in windows]
-        return _correct_seams_grouped(filled, windows) if method in SEAMED_METHODS else filled
+        return _correct_seams_grouped(filled, windows) if spec.seamed else filled
     model = models[method]
     x, nmissing, nvalid, transforms, _ = encode_windows(list(windows))
     out = model(torch.from_numpy(x), torch.from_numpy(nmissing), torch.from_numpy(nvalid), iterations=iterations)[-1]
