@@ -1,20 +1,21 @@
 """Thin HTTP shell over the scheduler domain: POST /v1/plan, GET /healthz, GET /readyz.
 
-Every error leaves through `_error` as the one envelope {"error": {"type", "message", "field"}}.
+Every error is the one envelope of proto.v1.errors (services/http_errors.py); a malformed
+scene is an `invalid_scene` there too, as the domain calls it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from typing import Annotated, Any
 
 from fastapi import Depends, FastAPI, Request
-from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
 
 from proto.v1.common import ErrorEnvelope
+from proto.v1.errors import StageError, validation_error
 from proto.v1.plan import Plan, PlanRequest
-from services.scheduler.domain import Scheduler, SchedulerError
-from services.scheduler.domain.scene import format_loc
+from services.http_errors import install_error_handlers
+from services.scheduler.domain import Scheduler
 from services.scheduler.settings import SchedulerSettings
 
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -22,9 +23,11 @@ _ERRORS: dict[int | str, dict[str, Any]] = {
 }
 
 
-def _error(status: int, type_: str, message: str, field: str | None) -> JSONResponse:
-    return JSONResponse(status_code=status,
-                        content={"error": {"type": type_, "message": message, "field": field}})
+def _invalid_request(errors: Sequence[Mapping[str, Any]]) -> StageError:
+    err = validation_error(errors)
+    if err.field is not None and (err.field == "scene" or err.field.startswith(("scene.", "scene["))):
+        err.type = "invalid_scene"
+    return err
 
 
 def get_scheduler(request: Request) -> Scheduler:
@@ -52,23 +55,7 @@ def create_app(scheduler: Scheduler | None = None,
     app = FastAPI(title="StoryMotion scheduler", version="v1")
     app.state.scheduler = scheduler or Scheduler(settings, caption_matcher=_caption_matcher())
 
-    @app.exception_handler(SchedulerError)
-    async def _domain_error(_: Request, exc: SchedulerError) -> JSONResponse:
-        return _error(exc.status, exc.type, exc.message, exc.field)
-
-    @app.exception_handler(RequestValidationError)
-    async def _validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
-        err = exc.errors()[0]
-        loc = tuple(p for p in err.get("loc", ()) if p != "body")
-        field = format_loc(loc, prefix="") or None
-        if field and field.startswith("."):
-            field = field[1:]
-        type_ = "invalid_scene" if loc and loc[0] == "scene" else "validation_error"
-        return _error(422, type_, f"{field or 'body'}: {err.get('msg', 'invalid')}.", field)
-
-    @app.exception_handler(Exception)
-    async def _unexpected(_: Request, exc: Exception) -> JSONResponse:  # pragma: no cover
-        return _error(500, "internal_error", f"Unexpected {type(exc).__name__}.", None)
+    install_error_handlers(app, _invalid_request)
 
     @app.post("/v1/plan", response_model=Plan, responses=_ERRORS)
     def plan(body: PlanRequest, scheduler: SchedulerDep) -> Plan:

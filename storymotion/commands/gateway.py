@@ -204,11 +204,12 @@ def _rig_spec(rig: Path, joint_map: Path | None):  # noqa: ANN202 - proto.v1.rig
 
 def _precheck(text: str, scene: Path | None, scene_name: str | None, backend: str, as_json: bool) -> None:
     """Plan once with the scheduler (a fraction of a second); on a mistake, fail as `plan` does."""
+    from proto.v1.errors import error_envelope
     from services.scheduler.domain import Scheduler, SchedulerError
 
     def fail(type_: str, message: str, field: str | None) -> None:  # the format of `storymotion plan`
         if as_json:
-            typer.echo(json.dumps({"error": {"type": type_, "message": message, "field": field}}))
+            typer.echo(json.dumps(error_envelope(type_, message, field)))
         typer.echo(f"error: {message}" + (f" (field: {field})" if field else ""), err=True)
         raise typer.Exit(2)
 

@@ -12,9 +12,10 @@ import typer
 
 
 def _fail(type_: str, message: str, field: str | None, as_json: bool, code: int = 2) -> None:
-    envelope = {"error": {"type": type_, "message": message, "field": field}}
+    from proto.v1.errors import error_envelope
+
     if as_json:
-        typer.echo(json.dumps(envelope))
+        typer.echo(json.dumps(error_envelope(type_, message, field)))
     typer.echo(f"error: {message}" + (f" (field: {field})" if field else ""), err=True)
     raise typer.Exit(code)
 

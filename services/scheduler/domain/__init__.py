@@ -5,7 +5,7 @@ Public API:
     plan_position_at(plan, t_s) -> PlanSample(x, z, facing_deg, text, segment_index, kind, action)
     plan_segment_at(plan, t_s) -> int;  plan_facing_at(plan, t_s) -> float
     load_scene(scene_dict_or_json, clearance_m) -> Scene
-    SchedulerError and subclasses (each with .type, .field, .status, .to_envelope())
+    SchedulerError and subclasses (each with .type, .field, .status, .envelope())
 """
 
 from services.scheduler.domain.errors import (

@@ -1,22 +1,16 @@
-"""Scheduler domain errors. Each carries a machine `type`, the offending `field` and an HTTP
-`status`; the FastAPI app and the CLI map them to the one error envelope in one place."""
+"""Scheduler domain errors: StageErrors (proto.v1.errors), each with a machine `type`, the
+offending `field` and an HTTP `status`; the app and the CLI report `exc.envelope()`."""
 
 from __future__ import annotations
 
+from proto.v1.errors import StageError
 
-class SchedulerError(Exception):
-    """Base of every error a caller can cause with bad input."""
+
+class SchedulerError(StageError):
+    """Base of every error a caller can cause with bad input: SchedulerError(message, field)."""
 
     type = "scheduler_error"
     status = 422
-
-    def __init__(self, message: str, field: str | None = None) -> None:
-        super().__init__(message)
-        self.message = message
-        self.field = field
-
-    def to_envelope(self) -> dict:
-        return {"error": {"type": self.type, "message": self.message, "field": self.field}}
 
 
 class EmptyStory(SchedulerError):

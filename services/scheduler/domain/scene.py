@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationError
 
+from proto.v1.errors import field_path
 from proto.v1.plan import PolygonObstacle, Scene
 from services.scheduler.domain.errors import InvalidScene
 from services.scheduler.domain.geometry import (
@@ -19,19 +20,6 @@ from services.scheduler.domain.geometry import (
 from services.scheduler.domain.locations import normalize_name
 
 MAX_POLYGON_VERTICES = 2000  # all polygons together
-
-
-def format_loc(loc: tuple[Any, ...], prefix: str = "scene") -> str:
-    """('locations', 0, 'position') -> 'scene.locations[0].position'."""
-    out = prefix
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        elif part in ("circle", "polygon"):  # discriminated-union tag pydantic inserts
-            continue
-        else:
-            out += f".{part}" if out else str(part)
-    return out
 
 
 def load_scene(scene: Scene | dict[str, Any] | str, clearance_m: float) -> Scene:
@@ -47,7 +35,7 @@ def load_scene(scene: Scene | dict[str, Any] | str, clearance_m: float) -> Scene
                 scene = Scene.model_validate(scene)
         except ValidationError as exc:
             err = exc.errors()[0]
-            field = format_loc(tuple(err["loc"]))
+            field = field_path(err["loc"], "scene")
             raise InvalidScene(f"Malformed scene: {field}: {err['msg']}.", field) from exc
     check_scene(scene, clearance_m)
     return scene
