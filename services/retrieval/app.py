@@ -8,7 +8,7 @@ Routes:
     GET  /v1/vocabulary              distinct captions
     GET  /healthz                    the process is up
     GET  /readyz                     200 once the indexes are loaded, 503 before
-Every 4xx/5xx body is the one error envelope {"error": {"type", "message", "field"}}.
+Every 4xx/5xx body is the one error envelope of proto.v1.errors (services/http_errors.py).
 """
 
 from __future__ import annotations
@@ -22,28 +22,24 @@ from typing import Annotated
 
 import numpy as np
 from fastapi import Depends, FastAPI, Query, Request
-from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response, StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
 from proto.v1.common import ErrorEnvelope
+from proto.v1.errors import StageError
 from proto.v1.frames import FrameChunk, encode_frame_chunk
 from proto.v1.retrieval import MatchRequest, Readiness, Vocabulary
-from services.retrieval.domain import MotionMatcher, PlanError
+from services.http_errors import error_response, install_error_handlers
+from services.retrieval.domain import MotionMatcher
 from services.retrieval.settings import RetrievalSettings
 
 log = logging.getLogger("storymotion.retrieval.app")
 ERRORS: dict[int | str, dict] = {code: {"model": ErrorEnvelope} for code in (400, 404, 422, 503)}
 
 
-class ServiceError(Exception):
-    def __init__(self, status: int, type_: str, message: str, field: str | None = None):
-        super().__init__(message)
-        self.status, self.type, self.message, self.field = status, type_, message, field
-
-
-def _envelope(status: int, type_: str, message: str, field: str | None) -> JSONResponse:
-    return JSONResponse(status_code=status, content={"error": {"type": type_, "message": message, "field": field}})
+class ServiceError(StageError):
+    """An error of the HTTP layer (index not loaded, unknown clip, frame range); the domain's
+    own are PlanErrors. ServiceError(message, field, status=, type=)."""
 
 
 def get_matcher(request: Request) -> MotionMatcher:
@@ -51,7 +47,8 @@ def get_matcher(request: Request) -> MotionMatcher:
     if matcher is None:
         error = getattr(request.app.state, "load_error", None)
         raise ServiceError(
-            503, "not_ready", f"the retrieval index is {'not loaded: ' + error if error else 'still loading'}"
+            f"the retrieval index is {'not loaded: ' + error if error else 'still loading'}",
+            status=503, type="not_ready",
         )
     return matcher
 
@@ -84,23 +81,7 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
 
     app = FastAPI(title="StoryMotion retrieval", version="1", lifespan=lifespan, responses=ERRORS)
 
-    @app.exception_handler(ServiceError)
-    async def service_error(_: Request, exc: ServiceError) -> JSONResponse:
-        return _envelope(exc.status, exc.type, exc.message, exc.field)
-
-    @app.exception_handler(PlanError)
-    async def plan_error(_: Request, exc: PlanError) -> JSONResponse:
-        return _envelope(422, "validation_error", exc.message, exc.field)
-
-    @app.exception_handler(RequestValidationError)
-    async def validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
-        first = exc.errors()[0] if exc.errors() else {"loc": (), "msg": "invalid request"}
-        path = ""
-        for part in first.get("loc", ()):
-            if part in ("body", "query", "path"):
-                continue
-            path += f"[{part}]" if isinstance(part, int) else (f".{part}" if path else str(part))
-        return _envelope(422, "validation_error", f"{path or 'request'}: {first.get('msg')}", path or None)
+    install_error_handlers(app)
 
     @app.get("/healthz", response_model=Readiness)
     def healthz(request: Request) -> Readiness:
@@ -114,7 +95,7 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
             message = (
                 f"the retrieval index failed to load: {error}" if error else "the retrieval index is still loading"
             )
-            return _envelope(503, "not_ready", message, None)
+            return error_response(ServiceError(message, status=503, type="not_ready"))
         body = Readiness(status="ok", db_version=m.db.version, frames=m.indexes["locomotion"].nvectors)
         return JSONResponse(content=body.model_dump())
 
@@ -139,8 +120,9 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
                     pick = await run_in_threadpool(next, picks, None)
                 except Exception as exc:  # after the 200 header: report in-stream, one error line
                     log.exception("matching failed mid-stream")
-                    error = {"error": {"type": "retrieval_error", "message": f"matching failed: {exc}", "field": None}}
-                    yield (json.dumps(error) + "\n").encode()
+                    error = exc if isinstance(exc, StageError) else StageError(
+                        f"matching failed: {exc}", status=500, type="retrieval_error")
+                    yield (json.dumps(error.envelope()) + "\n").encode()
                     return
                 if pick is None:
                     return
@@ -166,14 +148,13 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
 
         if not 0 <= clip_id < m.db.nclips:
             raise ServiceError(
-                404, "not_found", f"unknown clip id {clip_id}; the database holds clips 0..{m.db.nclips - 1}", "clip_id"
+                f"unknown clip id {clip_id}; the database holds clips 0..{m.db.nclips - 1}", "clip_id",
+                status=404, type="not_found",
             )
         nframes = m.db.clips[clip_id].nframes
         stop = nframes if stop is None else stop
         if not start < stop <= nframes:
             raise ServiceError(
-                422,
-                "validation_error",
                 f"frame range [{start}, {stop}) outside clip {clip_id} of {nframes} frames",
                 "stop" if stop > nframes else "start",
             )

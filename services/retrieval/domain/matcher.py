@@ -271,12 +271,12 @@ class MotionMatcher:
             return WalkState(here, None)
         if not 0 <= start.clip_id < self.db.nclips:
             raise PlanError(
-                "start.clip_id", f"unknown clip id {start.clip_id}; the database holds clips 0..{self.db.nclips - 1}"
+                f"unknown clip id {start.clip_id}; the database holds clips 0..{self.db.nclips - 1}", "start.clip_id"
             )
         info = self.db.clips[start.clip_id]
         if not 0 <= start.frame < info.nframes:
             raise PlanError(
-                "start.frame", f"start.frame {start.frame} outside clip {start.clip_id} of {info.nframes} frames"
+                f"start.frame {start.frame} outside clip {start.clip_id} of {info.nframes} frames", "start.frame"
             )
         return WalkState(here, info.start + start.frame)
 

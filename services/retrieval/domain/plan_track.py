@@ -16,17 +16,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from motioncore.character import angle_to_direction, direction_to_angle_deg
+from proto.v1.errors import StageError
 
 FPS = 30.0
 
 
-class PlanError(ValueError):
-    """Bad input; `field` is the dotted path of the offending value."""
+class PlanError(StageError, ValueError):
+    """Bad plan input: PlanError(message, field), `field` the path of the offending value (422)."""
 
-    def __init__(self, field: str, message: str):
-        super().__init__(message)
-        self.field = field
-        self.message = message
+    type = "validation_error"
+    status = 422
 
 
 @dataclass(frozen=True)
@@ -56,9 +55,9 @@ def _finite(values, field: str) -> np.ndarray:  # noqa: ANN001
     try:
         arr = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
-        raise PlanError(field, f"{field} must be numbers") from None
+        raise PlanError(f"{field} must be numbers", field) from None
     if not np.all(np.isfinite(arr)):
-        raise PlanError(field, f"{field} contains NaN or infinite values")
+        raise PlanError(f"{field} contains NaN or infinite values", field)
     return arr
 
 
@@ -82,13 +81,13 @@ def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.
     fps = float(getattr(plan, "fps", FPS) or FPS)
     duration = _finite(plan.duration_s, "plan.duration_s")
     if not duration > 0:
-        raise PlanError("plan.duration_s", f"plan.duration_s must be > 0, got {float(duration)}")
+        raise PlanError(f"plan.duration_s must be > 0, got {float(duration)}", "plan.duration_s")
     if duration > max_duration_s:
-        raise PlanError("plan.duration_s", f"plan.duration_s {float(duration)} exceeds the limit of {max_duration_s} s")
+        raise PlanError(f"plan.duration_s {float(duration)} exceeds the limit of {max_duration_s} s", "plan.duration_s")
     nframes = int(round(float(duration) * FPS))
     segments = list(plan.segments)
     if not segments:
-        raise PlanError("plan.segments", "plan.segments is empty")
+        raise PlanError("plan.segments is empty", "plan.segments")
     positions = np.zeros((nframes + 1, 2))
     facing_vec = np.zeros((nframes + 1, 2))
     out: list[SegmentFrames] = []
@@ -97,26 +96,26 @@ def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.
         field = f"plan.segments[{i}]"
         text = (seg.text or "").strip()
         if not text:
-            raise PlanError(f"{field}.text", f"{field}.text is empty")
+            raise PlanError(f"{field}.text is empty", f"{field}.text")
         if len(text) > max_text_chars:
-            raise PlanError(f"{field}.text", f"{field}.text has {len(text)} characters; the limit is {max_text_chars}")
+            raise PlanError(f"{field}.text has {len(text)} characters; the limit is {max_text_chars}", f"{field}.text")
         if seg.kind not in ("locomotion", "action"):
-            raise PlanError(f"{field}.kind", f"{field}.kind must be 'locomotion' or 'action', got {seg.kind!r}")
+            raise PlanError(f"{field}.kind must be 'locomotion' or 'action', got {seg.kind!r}", f"{field}.kind")
         start_s = float(_finite(seg.start_s, f"{field}.start_s"))
         end_s = float(_finite(seg.end_s, f"{field}.end_s"))
         if not end_s > start_s:
-            raise PlanError(f"{field}.end_s", f"{field} has a zero or negative duration ({start_s} to {end_s} s)")
+            raise PlanError(f"{field} has a zero or negative duration ({start_s} to {end_s} s)", f"{field}.end_s")
         first, stop = int(round(start_s * FPS)), int(round(end_s * FPS))
         if first != expected_first:
             raise PlanError(
-                f"{field}.start_s",
                 f"{field}.start_s is {start_s} s but the previous segment ends at {expected_first / FPS} s",
+                f"{field}.start_s",
             )
         if stop <= first:
-            raise PlanError(f"{field}.end_s", f"{field} is shorter than one frame at 30 fps")
+            raise PlanError(f"{field} is shorter than one frame at 30 fps", f"{field}.end_s")
         path = _finite(seg.path, f"{field}.path")
         if path.ndim != 2 or path.shape[1] != 2 or len(path) == 0:
-            raise PlanError(f"{field}.path", f"{field}.path must be a non-empty list of [x, z] points")
+            raise PlanError(f"{field}.path must be a non-empty list of [x, z] points", f"{field}.path")
         facing = getattr(seg, "facing", None)
         if facing is not None and len(facing) == len(path):
             facing = _finite(facing, f"{field}.facing")
@@ -136,7 +135,7 @@ def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.
         expected_first = stop
     if expected_first != nframes:
         raise PlanError(
-            "plan.duration_s",
             f"plan.duration_s is {float(duration)} s but the segments end at {expected_first / FPS} s",
+            "plan.duration_s",
         )
     return PlanTrack(nframes, positions, direction_to_angle_deg(facing_vec), out)
