@@ -22,14 +22,24 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import TypeVar
 
 import httpx
+from pydantic import ValidationError
 from websockets.exceptions import ConnectionClosed, InvalidHandshake, InvalidURI
 from websockets.sync.client import ClientConnection, connect
 
 from gateway.errors import GatewayError, StageFailed, StageUnavailable
 from gateway.pipeline.deadline import bounded, remaining
 from gateway.pipeline.inprocess import PrefetchedPicks
-from gateway.pipeline.stages import Backend, BlendSegment, request_field
+from gateway.pipeline.stages import Backend, request_field
 from gateway.settings import GatewaySettings
+from proto.v1.blend import (
+    BlendSegment,
+    BlendStreamEnd,
+    BlendStreamError,
+    BlendStreamMessageError,
+    BlendStreamSegment,
+    BlendStreamStart,
+    parse_blend_stream_reply,
+)
 from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import GaitSpeed, Plan, PlanRequest, Scene
 from proto.v1.retrieval import MatchRequest, Pick
@@ -243,9 +253,16 @@ class HttpBlender(_HttpStage):
         raise AssertionError("unreachable")
 
     def blend(self, segments: Iterable[BlendSegment], method: str, transition_frames: int) -> Iterator[FrameChunk]:
+        try:  # the blender would refuse it with the same error; no socket is needed to say so
+            start = BlendStreamStart.model_validate({"method": method, "transition_frames": transition_frames})
+        except ValidationError as exc:
+            first = exc.errors()[0]
+            field = ".".join(str(p) for p in first["loc"])
+            raise GatewayError(f"{field}: {first['msg']}", field=request_field(self.name, field), status=422,
+                               type="validation_error") from None
         ws = self._connect()  # eagerly: a blender that is down is a 503 before the response starts
         try:
-            ws.send(json.dumps({"method": method, "transition_frames": transition_frames}))
+            ws.send(start.model_dump_json())
         except ConnectionClosed as exc:
             ws.close()
             raise self._unavailable(f"closed the connection: {exc}") from exc
@@ -264,8 +281,8 @@ class HttpBlender(_HttpStage):
                 for segment in segments:
                     if stop.is_set():
                         return
-                    ws.send(json.dumps({"type": "segment", "segment": segment.model_dump(mode="json")}))
-                ws.send(json.dumps({"type": "end"}))
+                    ws.send(BlendStreamSegment(segment=segment).model_dump_json())
+                ws.send(BlendStreamEnd().model_dump_json())
             except ConnectionClosed:
                 pass  # the blender closed (it said why) or we did (cancelled)
             except BaseException as exc:  # noqa: BLE001 - handed to the receiving side
@@ -291,17 +308,18 @@ class HttpBlender(_HttpStage):
                     got_frames = True
                     yield decode_frame_chunk(message)
                     continue
-                item = json.loads(message)
-                if item.get("type") == "done":
-                    return
-                if item.get("type") == "error":
-                    err = item.get("error", {})
+                try:
+                    reply = parse_blend_stream_reply(message)
+                except BlendStreamMessageError as exc:
+                    raise StageFailed(f"the blender sent a message outside the protocol: {exc}") from None
+                if isinstance(reply, BlendStreamError):
                     raise GatewayError(
-                        err.get("message", "blender failed"),
-                        field=request_field(self.name, err.get("field")),
+                        reply.error.message,
+                        field=request_field(self.name, reply.error.field),
                         status=422,
-                        type=err.get("type", "blender_error"),
+                        type=reply.error.type,
                     )
+                return  # BlendStreamDone
         except ConnectionClosed as exc:
             sender.join(timeout=1.0)
             if failures:

@@ -15,20 +15,10 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from typing import Literal, Protocol
 
-from proto.v1.common import ClipRef
+from proto.v1.blend import BlendSegment
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
 from proto.v1.retrieval import Pick
-
-try:  # the blender's wire message (issue 4); the same two fields either way
-    from proto.v1.blend import BlendSegment
-except ImportError:  # pragma: no cover - until proto/v1/blend.py lands
-    from pydantic import BaseModel
-
-    class BlendSegment(BaseModel):  # type: ignore[no-redef]
-        clip: ClipRef
-        segment_index: int
-
 
 Backend = Literal["rules", "llm"]  # the scheduler's story parser
 

@@ -6,16 +6,25 @@ back to back, one per clip; each chunk's first segment id is that clip's segment
 The answer is always binary frame chunks (proto.v1.frames) back to back, in frame order, one
 run of frames per clip; the total frame count equals the sum of the clips' frame counts
 (a transition replaces frames around a junction, it adds none). 30 fps throughout.
+
+WS /v1/blend/stream streams both ways (a POST cannot: the client sends its whole body before
+it reads), so clips can go in as retrieval picks them and frames come out at once:
+    client -> BlendStreamStart (text, first)
+    client -> BlendStreamSegment (text, one per clip), then BlendStreamEnd (text, last)
+    server -> proto.v1.frames chunks (binary), as soon as each part of the blend is final
+    server -> BlendStreamDone then close, or BlendStreamError then close
+A text message that does not parse is answered with a BlendStreamError naming its field;
+a client that goes away ends the segment stream, so the blender stops at once.
 """
 
 from __future__ import annotations
 
 import struct
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
-from proto.v1.common import ClipRef
+from proto.v1.common import ClipRef, ErrorBody
 from proto.v1.frames import MAGIC, FrameChunk, decode_frame_chunk
 
 BlendMethod = Literal["zero_velocity", "interpolation", "inertialization", "pmt", "pmt_no_pg", "pmt_no_pg_no_dam"]
@@ -55,6 +64,107 @@ class BlendInfo(BaseModel):
     checkpoint: dict = Field(
         default_factory=dict, description="Checkpoint details: file, size_bytes, db_version, parameters."
     )
+
+
+class BlendStreamStart(BaseModel):
+    """Client -> server, the first text message of WS /v1/blend/stream: how to join the clips."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    # Optional so that first messages written before the protocol was declared still parse.
+    type: Literal["start"] = Field(default="start", description="Message kind; may be left out of this first message.")
+    method: BlendMethod = Field("pmt", description="Transition generator; the trained model by default.")
+    transition_frames: int = Field(
+        10, description="Frames of each transition (30 fps), 1 .. the service's maximum (70)."
+    )
+
+
+class BlendStreamSegment(BaseModel):
+    """Client -> server: the next clip of the sequence, in playing order."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    type: Literal["segment"] = Field(default="segment", description="Message kind.")
+    segment: BlendSegment = Field(description="The clip; the n-th of these is segments[n] in error fields.")
+
+
+class BlendStreamEnd(BaseModel):
+    """Client -> server: no more clips; the server finishes the blend and answers done."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    type: Literal["end"] = Field(default="end", description="Message kind.")
+
+
+class BlendStreamDone(BaseModel):
+    """Server -> client: every frame has been sent; the server closes the socket next."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    type: Literal["done"] = Field(default="done", description="Message kind.")
+
+
+class BlendStreamError(BaseModel):
+    """Server -> client: the blend stopped; the server closes the socket next."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    type: Literal["error"] = Field(default="error", description="Message kind.")
+    error: ErrorBody = Field(description="What went wrong and, for bad input, which field (segments[N].clip...).")
+
+
+# The text messages after the first, told apart by `type`.
+BlendStreamClientMessage = Annotated[BlendStreamSegment | BlendStreamEnd, Field(discriminator="type")]
+BlendStreamServerMessage = Annotated[BlendStreamDone | BlendStreamError, Field(discriminator="type")]
+_CLIENT_MESSAGE: TypeAdapter[BlendStreamSegment | BlendStreamEnd] = TypeAdapter(BlendStreamClientMessage)
+_SERVER_MESSAGE: TypeAdapter[BlendStreamDone | BlendStreamError] = TypeAdapter(BlendStreamServerMessage)
+
+
+class BlendStreamMessageError(ValueError):
+    """A stream text message that does not parse; `field` is the offending field's dotted path."""
+
+    def __init__(self, message: str, field: str | None):
+        super().__init__(message)
+        self.field = field
+
+
+def _message_error(exc: ValidationError, tagged: bool, segment_index: int | None = None) -> BlendStreamMessageError:
+    first = exc.errors()[0]
+    loc: list[str | int] = list(first.get("loc", ()))
+    if first["type"] in ("union_tag_invalid", "union_tag_not_found"):
+        loc = ["type"]  # pydantic reports a bad discriminator at the message's root
+    elif tagged:
+        loc = loc[1:]  # a union's errors start with the tag that chose the model: not a field
+    if len(loc) > 1 and loc[0] == "segment" and segment_index is not None:
+        # Name the clip by its place in the sequence, as the blender's own errors do.
+        loc = ["segments", segment_index, *loc[1:]]
+    # The one field-path format (ErrorBody.field): names joined by dots, indices in brackets.
+    field = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in loc).lstrip(".") or None
+    return BlendStreamMessageError(f"{field or 'message'}: {first.get('msg')}", field)
+
+
+def parse_blend_stream_start(text: str | bytes) -> BlendStreamStart:
+    """The first client message; raises BlendStreamMessageError naming the bad field."""
+    try:
+        return BlendStreamStart.model_validate_json(text)
+    except ValidationError as exc:
+        raise _message_error(exc, tagged=False) from None
+
+
+def parse_blend_stream_message(text: str | bytes, segment_index: int) -> BlendStreamSegment | BlendStreamEnd:
+    """A client message after the first; `segment_index` is the clip it would be, for error fields."""
+    try:
+        return _CLIENT_MESSAGE.validate_json(text)
+    except ValidationError as exc:
+        raise _message_error(exc, tagged=True, segment_index=segment_index) from None
+
+
+def parse_blend_stream_reply(text: str | bytes) -> BlendStreamDone | BlendStreamError:
+    """A server text message; raises BlendStreamMessageError naming the bad field."""
+    try:
+        return _SERVER_MESSAGE.validate_json(text)
+    except ValidationError as exc:
+        raise _message_error(exc, tagged=True) from None
 
 
 def split_frame_chunks(data: bytes) -> list[FrameChunk]:

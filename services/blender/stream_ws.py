@@ -1,35 +1,48 @@
 """WS /v1/blend/stream: clip references in as retrieval makes them, blended frames out at once.
 
-Added by the gateway (issue 6) for the distributed pipeline: a POST cannot stream both ways
-(the HTTP client sends the whole body before it reads), so the gateway streams segments over
-a WebSocket. Protocol:
-    client -> {"method": "pmt", "transition_frames": 10}                 (text, first)
-    client -> {"type": "segment", "segment": BlendSegment}               (text, one per clip)
-    client -> {"type": "end"}                                            (text, last)
-    server -> proto.v1.frames chunk (binary), as soon as Blender.blend_stream yields it
-    server -> {"type": "done"} then close, or {"type": "error", "error": {type, message, field}}
-A client that goes away ends the segment stream, so the blender stops at once.
-`install_blend_stream(app)` adds the route to the blender's FastAPI app.
+Added by the gateway (issue 6) for the distributed pipeline: a POST cannot stream both ways,
+so the gateway streams segments over a WebSocket. The messages are declared in proto.v1.blend
+(BlendStreamStart, BlendStreamSegment, BlendStreamEnd in; frame chunks, BlendStreamDone or
+BlendStreamError out). A client that goes away ends the segment stream, so the blender stops
+at once. `install_blend_stream(app)` adds the route to the blender's FastAPI app.
 """
 
 from __future__ import annotations
 
-import json
 import queue
 from collections.abc import Iterator
 
 import anyio
 from fastapi import FastAPI, WebSocket, WebSocketDisconnect
-from pydantic import ValidationError
 
-from proto.v1.blend import BlendSegment
+from proto.v1.blend import (
+    BlendSegment,
+    BlendStreamDone,
+    BlendStreamEnd,
+    BlendStreamError,
+    BlendStreamMessageError,
+    parse_blend_stream_message,
+    parse_blend_stream_start,
+)
+from proto.v1.common import ErrorBody
 from proto.v1.frames import encode_frame_chunk
 
 _END = object()
 
 
 def _error(kind: str, message: str, field: str | None) -> str:
-    return json.dumps({"type": "error", "error": {"type": kind, "message": message, "field": field}})
+    return BlendStreamError(error=ErrorBody(type=kind, message=message, field=field)).model_dump_json()
+
+
+async def _receive_text(websocket: WebSocket) -> str:
+    """The next text message; a binary one is malformed (only frames travel as binary, outward)."""
+    message = await websocket.receive()
+    if message["type"] == "websocket.disconnect":
+        raise WebSocketDisconnect(message.get("code", 1000), message.get("reason"))
+    text = message.get("text")
+    if text is None:
+        raise BlendStreamMessageError("a binary message where a JSON text message was expected", None)
+    return str(text)
 
 
 def install_blend_stream(app: FastAPI) -> None:
@@ -42,34 +55,29 @@ def install_blend_stream(app: FastAPI) -> None:
             await websocket.close()
             return
         try:
-            options = json.loads(await websocket.receive_text())
-            method = options.get("method", "pmt")
-            transition_frames = options.get("transition_frames", 10)
+            start = parse_blend_stream_start(await _receive_text(websocket))
         except WebSocketDisconnect:
             return
-        except (ValueError, AttributeError):
-            await websocket.send_text(_error("validation_error", "first message must be a JSON object", "options"))
+        except BlendStreamMessageError as exc:
+            await websocket.send_text(_error("validation_error", f"first message: {exc}", exc.field))
             await websocket.close()
             return
 
+        # Parsed segments, a BlendStreamMessageError (reported in band, in order, by the blend
+        # that reaches it), or _END.
         inbox: queue.Queue = queue.Queue()
 
         def segments() -> Iterator[BlendSegment]:
-            index = 0
             while True:
                 item = inbox.get()
                 if item is _END:
                     return
-                try:
-                    yield BlendSegment.model_validate(item)
-                except ValidationError as exc:
-                    first = exc.errors()[0]
-                    field = ".".join(str(p) for p in ("segments", index, *first.get("loc", ())))
-                    raise _BadSegment(f"{field}: {first.get('msg')}", field) from None
-                index += 1
+                if isinstance(item, BlendStreamMessageError):
+                    raise _BadSegment(str(item), item.field)
+                yield item
 
         try:
-            frames = blender.blend_stream(segments(), method, transition_frames)
+            frames = blender.blend_stream(segments(), start.method, start.transition_frames)
         except Exception as exc:  # noqa: BLE001 - BlendError and kin name their field
             await websocket.send_text(
                 _error(getattr(exc, "kind", "validation_error"), str(exc), getattr(exc, "field", None))
@@ -78,16 +86,21 @@ def install_blend_stream(app: FastAPI) -> None:
             return
 
         async def receive() -> None:
+            nsegments = 0
             try:
                 while True:
-                    message = json.loads(await websocket.receive_text())
-                    if message.get("type") == "segment":
-                        inbox.put(message.get("segment"))
-                    elif message.get("type") == "end":
+                    try:
+                        message = parse_blend_stream_message(await _receive_text(websocket), nsegments)
+                    except BlendStreamMessageError as exc:
+                        inbox.put(exc)  # the blend stops there and says which field
+                        return
+                    if isinstance(message, BlendStreamEnd):
                         inbox.put(_END)
                         return
-            except (WebSocketDisconnect, ValueError, RuntimeError):
-                inbox.put(_END)  # the client left (or spoke nonsense): no more segments
+                    inbox.put(message.segment)
+                    nsegments += 1
+            except (WebSocketDisconnect, RuntimeError):
+                inbox.put(_END)  # the client left: no more segments
 
         async with anyio.create_task_group() as tg:
             tg.start_soon(receive)
@@ -97,7 +110,7 @@ def install_blend_stream(app: FastAPI) -> None:
                     if chunk is None:
                         break
                     await websocket.send_bytes(encode_frame_chunk(chunk))
-                await websocket.send_text(json.dumps({"type": "done"}))
+                await websocket.send_text(BlendStreamDone().model_dump_json())
                 await websocket.close()
             except (WebSocketDisconnect, RuntimeError, OSError):
                 pass  # the client is gone
@@ -117,7 +130,7 @@ def install_blend_stream(app: FastAPI) -> None:
 
 
 class _BadSegment(ValueError):
-    def __init__(self, message: str, field: str):
+    def __init__(self, message: str, field: str | None):
         super().__init__(message)
         self.field = field
         self.kind = "validation_error"

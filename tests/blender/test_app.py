@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
@@ -140,7 +142,7 @@ def _ws_blend(client, db, segments, start=None):
             if msg.get("bytes") is not None:
                 frames.append(split_frame_chunks(msg["bytes"])[0])
                 continue
-            final = __import__("json").loads(msg["text"])
+            final = json.loads(msg["text"])
             break
     return frames, final
 
@@ -163,7 +165,57 @@ def test_websocket_stream_reports_bad_input(client, synth_db):
     segs[1] = {"clip": {"clip_id": "x"}}
     _, final = _ws_blend(client, synth_db, segs)
     assert final["error"]["type"] == "validation_error", final
-    assert final["error"]["field"].startswith("segments.1"), final
+    assert final["error"]["field"].startswith("segments[1]"), final
+
+
+def _ws_exchange(client, messages):
+    """Send `messages` as they are (dict: JSON text, bytes: binary); the first text reply."""
+    with client.websocket_connect("/v1/blend/stream") as ws:
+        for message in messages:
+            ws.send_bytes(message) if isinstance(message, bytes) else ws.send_json(message)
+        while True:
+            reply = ws.receive()
+            if reply.get("text") is not None:
+                return json.loads(reply["text"])
+
+
+@pytest.mark.parametrize(
+    "first, later, field",
+    [
+        ({"method": "pmt", "transition_frames": "ten"}, [], "transition_frames"),
+        ({"method": "blend_harder"}, [], "method"),
+        ({"method": "pmt", "speed": 2}, [], "speed"),
+        ({"type": "segment"}, [], "type"),
+        (None, [{"type": "segmnet"}], "type"),
+        (None, [{"segment": "SEG0"}], "type"),
+        (None, [{"type": "segment"}], "segment"),
+        (None, [{"type": "segment", "segment": "SEG0", "extra": 1}], "extra"),
+        (None, [{"type": "segment", "segment": "SEG0"}, {"type": "segment", "segment": {"segment_index": 1}}],
+         "segments[1].clip"),
+        (None, [{"type": "segment", "segment": "SEG0"}, {"type": "segment", "segment": "BAD_INDEX"}],
+         "segments[1].segment_index"),
+        (None, [{"type": "end", "now": True}], "now"),
+    ],
+)
+def test_websocket_stream_names_the_field_of_a_malformed_message(client, synth_db, first, later, field):
+    seg = _request(synth_db)["segments"][0]
+    named = {"SEG0": seg, "BAD_INDEX": {**seg, "segment_index": -1}}
+
+    def fill(message):  # noqa: ANN001, ANN202 - placeholders for a valid / a bad segment
+        return {k: named.get(v, v) if isinstance(v, str) else v for k, v in message.items()}
+
+    start = first or {"method": "interpolation", "transition_frames": 12}
+    reply = _ws_exchange(client, [start, *(fill(m) for m in later), {"type": "end"}])
+    assert reply["type"] == "error", reply
+    assert reply["error"]["type"] == "validation_error" and reply["error"]["field"] == field, reply
+    assert field in reply["error"]["message"]
+
+
+def test_websocket_stream_refuses_a_binary_client_message(client, synth_db):
+    seg = _request(synth_db)["segments"][0]
+    reply = _ws_exchange(client, [{"method": "interpolation"}, {"type": "segment", "segment": seg}, b"SMF1"])
+    assert reply["type"] == "error" and reply["error"]["type"] == "validation_error"
+    assert "binary" in reply["error"]["message"]
 
 
 def test_positions_and_rotations_outside_a_physical_range(client, synth_db):

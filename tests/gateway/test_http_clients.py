@@ -7,6 +7,7 @@ import socket
 
 import httpx
 import pytest
+from fastapi import FastAPI, WebSocket
 from fastapi.testclient import TestClient
 
 from gateway.app import create_app
@@ -18,6 +19,7 @@ from gateway.pipeline.stages import Stages
 from gateway.scenes import SceneStore
 from gateway.settings import GatewaySettings
 from tests.gateway.fakes import SCENE, FakeBlender, FakeMatcher, FakeScheduler, fake_db
+from tests.gateway.servers import serve
 
 FAST = GatewaySettings(connect_timeout_s=0.5, read_timeout_s=1.0, retries=2, retry_backoff_s=0.01, retry_after_s=7)
 
@@ -107,6 +109,48 @@ def test_blender_down_is_503_before_any_output() -> None:
     with pytest.raises(StageUnavailable) as info:
         HttpBlender(closed_port_url(), FAST).blend(iter([]), "pmt", 10)
     assert info.value.stage == "blender"
+
+
+def _blender_saying(*replies: str):  # noqa: ANN202
+    """A blender stream endpoint that reads the first message, answers `replies` and closes."""
+    from proto.v1.blend import parse_blend_stream_start
+
+    app, starts = FastAPI(), []
+    app.get("/healthz")(lambda: {"ok": True})
+
+    @app.websocket("/v1/blend/stream")
+    async def stream(ws: WebSocket) -> None:
+        await ws.accept()
+        starts.append(parse_blend_stream_start(await ws.receive_text()))
+        for reply in replies:
+            await ws.send_text(reply)
+        await ws.close()
+
+    return app, starts
+
+
+def test_blender_stream_error_keeps_its_type_and_field() -> None:
+    from proto.v1.blend import BlendStreamError
+    from proto.v1.common import ErrorBody
+
+    error = ErrorBody(type="validation_error", message="method: no checkpoint", field="method")
+    app, starts = _blender_saying(BlendStreamError(error=error).model_dump_json())
+    with serve(app) as url, pytest.raises(GatewayError) as info:
+        list(HttpBlender(url, FAST).blend(iter([]), "inertialization", 12))
+    assert (starts[0].method, starts[0].transition_frames) == ("inertialization", 12)
+    assert (info.value.status, info.value.type, info.value.field) == (422, "validation_error", "blend_method")
+
+
+def test_blender_stream_message_outside_the_protocol_is_a_stage_failure() -> None:
+    app, _ = _blender_saying('{"type": "finished"}')
+    with serve(app) as url, pytest.raises(StageFailed, match="outside the protocol: type"):
+        list(HttpBlender(url, FAST).blend(iter([]), "pmt", 10))
+
+
+def test_blend_method_outside_the_protocol_is_refused_before_connecting() -> None:
+    with pytest.raises(GatewayError) as info:  # not StageUnavailable: nothing listens there
+        HttpBlender(closed_port_url(), FAST).blend(iter([]), "blend_harder", 10)
+    assert (info.value.status, info.value.field) == (422, "blend_method")
 
 
 @pytest.mark.parametrize("down", ["scheduler", "retrieval", "blender"])

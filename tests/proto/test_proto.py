@@ -82,3 +82,50 @@ def test_generate_request_does_not_coerce_numbers(field, value):
         GenerateRequest.model_validate({"story": "He waves.", "scene_name": "park", field: value})
     assert info.value.errors()[0]["loc"] == (field,)
     assert GenerateRequest.model_validate({"story": "x", "scene_name": "park", "fps": 24}).fps == 24.0
+
+
+def test_blend_stream_messages_round_trip_and_the_old_first_message_parses():
+    from proto.v1.blend import (
+        BlendSegment,
+        BlendStreamDone,
+        BlendStreamEnd,
+        BlendStreamError,
+        BlendStreamSegment,
+        BlendStreamStart,
+        parse_blend_stream_message,
+        parse_blend_stream_reply,
+        parse_blend_stream_start,
+    )
+    from proto.v1.common import ClipRef, ErrorBody
+
+    start = BlendStreamStart(method="inertialization", transition_frames=7)
+    assert parse_blend_stream_start(start.model_dump_json()) == start
+    # Clients written before the protocol was declared send the options without a type.
+    assert parse_blend_stream_start('{"method": "inertialization", "transition_frames": 7}') == start
+    segment = BlendStreamSegment(segment=BlendSegment(clip=ClipRef(db_version="v", clip_id=3, start=0, stop=9),
+                                                      segment_index=2))
+    for message in (segment, BlendStreamEnd()):
+        assert parse_blend_stream_message(message.model_dump_json(), 0) == message
+    error = BlendStreamError(error=ErrorBody(type="not_found", message="no clip 9", field="segments[0].clip"))
+    for reply in (BlendStreamDone(), error):
+        assert parse_blend_stream_reply(reply.model_dump_json()) == reply
+
+
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        ('{"type": "segment", "segment": {"segment_index": 0}}', "segments[5].clip"),
+        ('{"type": "segment", "segment": {"clip": {"db_version": "v", "clip_id": 1, "start": 0, "stop": 2, '
+         '"translation_m": [0, "x"]}, "segment_index": 0}}', "segments[5].clip.translation_m[1]"),
+        ('{"type": "stop"}', "type"),
+        ('{"type": "end", "reason": "done"}', "reason"),
+        ("not json", None),
+    ],
+)
+def test_a_malformed_blend_stream_message_names_its_field(text, field):
+    from proto.v1.blend import BlendStreamMessageError, parse_blend_stream_message
+
+    with pytest.raises(BlendStreamMessageError) as info:
+        parse_blend_stream_message(text, 5)
+    assert info.value.field == field
+    assert str(info.value).startswith(f"{field or 'message'}: ")
