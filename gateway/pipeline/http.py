@@ -42,7 +42,7 @@ from proto.v1.blend import (
 )
 from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import GaitSpeed, Plan, PlanRequest, Scene
-from proto.v1.retrieval import MatchRequest, Pick
+from proto.v1.retrieval import MatchRequest, Pick, StartPose
 from services.service_auth import read_token
 
 log = logging.getLogger("storymotion.gateway.http")
@@ -190,8 +190,9 @@ class _HttpPickStream:
 class HttpRetrieval(_HttpStage):
     name = "retrieval"
 
-    def match(self, plan: Plan, seed: int) -> PrefetchedPicks:
-        body = MatchRequest(plan=plan, seed=seed).model_dump_json()  # a long plan: skip the dict round trip
+    def match(self, plan: Plan, seed: int, start: StartPose | None = None) -> PrefetchedPicks:
+        # a long plan: skip the dict round trip
+        body = MatchRequest(plan=plan, seed=seed, start=start).model_dump_json()
 
         def open_stream(timeout: httpx.Timeout) -> httpx.Response:
             request = self.client.build_request("POST", "/v1/match", content=body, headers=_JSON, timeout=timeout)

@@ -11,7 +11,7 @@ from gateway.errors import GatewayError
 from gateway.pipeline.stages import Backend, BlendSegment, request_field
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
-from proto.v1.retrieval import Pick
+from proto.v1.retrieval import Pick, StartPose
 
 T = TypeVar("T")
 
@@ -134,9 +134,14 @@ class InProcessRetrieval:
         self._matcher = matcher  # services.retrieval.domain.MotionMatcher
         self._lock = threading.Lock()
 
-    def match(self, plan: Plan, seed: int) -> PrefetchedPicks:
+    @property
+    def matcher(self) -> Any:  # noqa: ANN401 - services.retrieval.domain.MotionMatcher
+        """The domain object (evaluation reads its start frames; it is not locked here)."""
+        return self._matcher
+
+    def match(self, plan: Plan, seed: int, start: StartPose | None = None) -> PrefetchedPicks:
         with self._lock:
-            picks = _call(self.name, self._matcher.match_plan, plan, seed=seed)
+            picks = _call(self.name, self._matcher.match_plan, plan, seed=seed, start=start)
         return PrefetchedPicks(_stream(self.name, iter(picks), self._lock))
 
     def vocabulary(self) -> list[str]:
@@ -153,6 +158,11 @@ class InProcessBlender:
 
     def __init__(self, blender: Any):
         self._blender = blender  # services.blender.domain.Blender
+
+    @property
+    def blender(self) -> Any:  # noqa: ANN401 - services.blender.domain.Blender
+        """The domain object (evaluation's blending ablation, the foot-lock benchmark)."""
+        return self._blender
 
     def blend(self, segments: Iterable[BlendSegment], method: str, transition_frames: int) -> Iterator[FrameChunk]:
         it = _call(self.name, self._blender.blend_stream, segments, method=method, transition_frames=transition_frames)

@@ -33,7 +33,7 @@ from proto.v1.common import SkeletonMessage
 from proto.v1.frames import FrameChunk
 from proto.v1.gateway import DoneMessage, GenerateRequest, PlanMessage, SourceClip
 from proto.v1.plan import ARRIVAL_RADIUS_M, Plan
-from proto.v1.retrieval import Pick
+from proto.v1.retrieval import Pick, StartPose
 
 log = logging.getLogger("storymotion.gateway.pipeline")
 
@@ -324,11 +324,14 @@ class Pipeline:
         self.rigs = RigStore(getattr(settings, "rigs_dir", None))
         self._vocabulary: list[str] | None = None
 
-    def start(self, request: GenerateRequest, plan: Plan | None = None) -> Generation:
+    def start(
+        self, request: GenerateRequest, plan: Plan | None = None, *, start: StartPose | None = None
+    ) -> Generation:
         """Plan and open the pick stream; raises GatewayError / StageUnavailable before any output.
 
         `plan`: the plan gateway.validation.check_request made for this request (it checks the
-        request first); without one the request is checked and planned here.
+        request first); without one the request is checked and planned here. `start`: the pose
+        the character begins in (evaluation's seeded start poses); None: retrieval chooses.
         """
         started = time.perf_counter()
         if plan is None:
@@ -336,7 +339,7 @@ class Pipeline:
 
             plan = check_request(self, request).plan
         retargeter = self.retargeter(request)
-        picks = self.stages.retrieval.match(plan, request.seed)
+        picks = self.stages.retrieval.match(plan, request.seed, start)
         try:
             generation = Generation(self, request, plan, picks, started, prematch=request.format in PREMATCHED_FORMATS,
                                     retargeter=retargeter)

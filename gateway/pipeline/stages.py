@@ -18,7 +18,7 @@ from typing import Literal, Protocol
 from proto.v1.blend import BlendSegment
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
-from proto.v1.retrieval import Pick
+from proto.v1.retrieval import Pick, StartPose
 
 Backend = Literal["rules", "llm"]  # the scheduler's story parser
 
@@ -53,7 +53,10 @@ class SchedulerClient(Protocol):
 class RetrievalClient(Protocol):
     name: str
 
-    def match(self, plan: Plan, seed: int) -> PickStream: ...
+    def match(self, plan: Plan, seed: int, start: StartPose | None = None) -> PickStream:
+        """`start`: the pose to begin from (evaluation's seeded start poses); None: retrieval's choice."""
+        ...
+
     def vocabulary(self) -> list[str]: ...
     def ready(self) -> bool: ...
 

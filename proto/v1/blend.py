@@ -25,6 +25,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from proto.v1.common import ClipRef, ErrorBody
+from proto.v1.errors import StageError, field_path
 from proto.v1.frames import MAGIC, FrameChunk, decode_frame_chunk
 
 BlendMethod = Literal["zero_velocity", "interpolation", "inertialization", "pmt", "pmt_no_pg", "pmt_no_pg_no_dam"]
@@ -120,12 +121,8 @@ _CLIENT_MESSAGE: TypeAdapter[BlendStreamSegment | BlendStreamEnd] = TypeAdapter(
 _SERVER_MESSAGE: TypeAdapter[BlendStreamDone | BlendStreamError] = TypeAdapter(BlendStreamServerMessage)
 
 
-class BlendStreamMessageError(ValueError):
-    """A stream text message that does not parse; `field` is the offending field's dotted path."""
-
-    def __init__(self, message: str, field: str | None):
-        super().__init__(message)
-        self.field = field
+class BlendStreamMessageError(StageError, ValueError):
+    """A stream text message that does not parse (422); `field` is the offending field's path."""
 
 
 def _message_error(exc: ValidationError, tagged: bool, segment_index: int | None = None) -> BlendStreamMessageError:
@@ -138,8 +135,7 @@ def _message_error(exc: ValidationError, tagged: bool, segment_index: int | None
     if len(loc) > 1 and loc[0] == "segment" and segment_index is not None:
         # Name the clip by its place in the sequence, as the blender's own errors do.
         loc = ["segments", segment_index, *loc[1:]]
-    # The one field-path format (ErrorBody.field): names joined by dots, indices in brackets.
-    field = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in loc).lstrip(".") or None
+    field = field_path(loc)
     return BlendStreamMessageError(f"{field or 'message'}: {first.get('msg')}", field)
 
 

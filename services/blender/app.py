@@ -18,22 +18,16 @@ from contextlib import asynccontextmanager
 from typing import Annotated
 
 from fastapi import Depends, FastAPI, Query, Request
-from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse, StreamingResponse
+from fastapi.responses import StreamingResponse
 
 from proto.v1.blend import FRAMES_MEDIA_TYPE, BlendInfo, BlendRequest, split_frame_chunks
-from proto.v1.common import ErrorBody, ErrorEnvelope
+from proto.v1.common import ErrorEnvelope
 from proto.v1.frames import FrameChunk, encode_frame_chunk
 from services.blender.domain import Blender, BlendError, CheckpointError, load_blender
 from services.blender.settings import BlenderSettings
+from services.http_errors import error_response, install_error_handlers
 
 ERRORS = {status: {"model": ErrorEnvelope} for status in (404, 409, 422, 503)}
-
-
-def _error(status: int, kind: str, message: str, field: str | None = None) -> JSONResponse:
-    return JSONResponse(
-        ErrorEnvelope(error=ErrorBody(type=kind, message=message, field=field)).model_dump(), status_code=status
-    )
 
 
 def _stream(chunks: list[FrameChunk]) -> StreamingResponse:
@@ -50,7 +44,7 @@ def get_blender(request: Request) -> Blender:
     """The Blender loaded at start-up (a dependency, never a module global)."""
     b = request.app.state.blender
     if b is None:
-        raise BlendError("the blender is still loading", kind="loading")
+        raise BlendError("the blender is still loading", type="loading")
     return b
 
 
@@ -77,16 +71,7 @@ def create_app(settings: BlenderSettings | None = None, blender: Blender | None 
     app.state.blender = blender
     app.state.load_error = None
 
-    @app.exception_handler(BlendError)
-    async def blend_error(_: Request, exc: BlendError) -> JSONResponse:
-        return _error(exc.status, exc.kind, str(exc), exc.field)
-
-    @app.exception_handler(RequestValidationError)
-    async def validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
-        first = exc.errors()[0] if exc.errors() else {"loc": (), "msg": "invalid request"}
-        loc = [str(p) for p in first.get("loc", ()) if p not in ("body", "query")]
-        field = ".".join(loc) or None
-        return _error(422, "validation_error", f"{field or 'request'}: {first.get('msg')}", field)
+    install_error_handlers(app)
 
     @app.get("/healthz")
     def healthz() -> dict:
@@ -95,7 +80,8 @@ def create_app(settings: BlenderSettings | None = None, blender: Blender | None 
     @app.get("/readyz", responses=ERRORS)
     def readyz(request: Request):  # noqa: ANN202
         if request.app.state.blender is None:
-            return _error(503, "loading", request.app.state.load_error or "the blender is still loading")
+            message = request.app.state.load_error or "the blender is still loading"
+            return error_response(BlendError(message, type="loading"))
         return {"status": "ready"}
 
     @app.get("/v1/blend/info", response_model=BlendInfo)

@@ -25,6 +25,7 @@ from proto.v1.blend import (
     parse_blend_stream_start,
 )
 from proto.v1.common import ErrorBody
+from proto.v1.errors import StageError
 from proto.v1.frames import encode_frame_chunk
 
 _END = object()
@@ -80,7 +81,8 @@ def install_blend_stream(app: FastAPI) -> None:
             frames = blender.blend_stream(segments(), start.method, start.transition_frames)
         except Exception as exc:  # noqa: BLE001 - BlendError and kin name their field
             await websocket.send_text(
-                _error(getattr(exc, "kind", "validation_error"), str(exc), getattr(exc, "field", None))
+                _error(exc.type, exc.message, exc.field) if isinstance(exc, StageError)
+                else _error("validation_error", str(exc), None)
             )
             await websocket.close()
             return
@@ -117,7 +119,8 @@ def install_blend_stream(app: FastAPI) -> None:
             except Exception as exc:  # noqa: BLE001 - reported in band
                 try:
                     await websocket.send_text(
-                        _error(getattr(exc, "kind", "blend_error"), str(exc), getattr(exc, "field", None))
+                        _error(exc.type, exc.message, exc.field) if isinstance(exc, StageError)
+                        else _error("blend_error", str(exc), None)
                     )
                     await websocket.close()
                 except (WebSocketDisconnect, RuntimeError, OSError):
@@ -129,8 +132,5 @@ def install_blend_stream(app: FastAPI) -> None:
                 tg.cancel_scope.cancel()
 
 
-class _BadSegment(ValueError):
-    def __init__(self, message: str, field: str | None):
-        super().__init__(message)
-        self.field = field
-        self.kind = "validation_error"
+class _BadSegment(StageError, ValueError):
+    """A segment message that did not parse, raised where the blend reaches it (422)."""

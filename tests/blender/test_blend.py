@@ -127,7 +127,7 @@ def test_bad_inputs_raise_blend_errors(synth_db, settings):
     bad = [BlendSegment(clip=ClipRef(db_version=synth_db.version, clip_id=999, start=0, stop=10), segment_index=0)]
     with pytest.raises(BlendError, match="unknown clip") as err:
         blender.blend_refs(bad, "pmt", 10)
-    assert err.value.kind == "not_found"
+    assert err.value.type == "not_found" and err.value.status == 404
     rot = np.tile(np.array([1.0, 0, 0, 0]), (20, 21, 1))
     with pytest.raises(BlendError, match="21"):
         blender.blend_frames([(0, rot[:, :20], np.zeros((20, 3)))], "pmt", 10)

@@ -141,13 +141,13 @@ class Blender:
             raise BlendError(
                 f"clip reference is for database {ref.db_version!r}, this service reads {self.db.version!r}",
                 field=f"{field}.db_version",
-                kind="conflict",
+                type="conflict",
             )
         if not 0 <= ref.clip_id < self.db.nclips:
             raise BlendError(
                 f"unknown clip id {ref.clip_id}; the database holds clips 0..{self.db.nclips - 1}",
                 field=f"{field}.clip_id",
-                kind="not_found",
+                type="not_found",
             )
         info = self.db.clip(ref.clip_id)
         if not 0 <= ref.start < ref.stop <= info.nframes:

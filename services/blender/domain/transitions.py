@@ -25,6 +25,7 @@ import torch
 
 from motioncore.contacts import ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M, foot_contacts
 from motioncore.skeleton import Skeleton, joint_positions
+from proto.v1.errors import StageError
 from services.blender.domain.model import PMTModel
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.seams import correct_seams
@@ -32,20 +33,14 @@ from services.blender.domain.transition_methods import get_method, method_names
 from services.blender.domain.windows import Window, decode_windows, encode_windows
 
 
-class BlendError(ValueError):
-    """Bad blend input (method, transition length, frames); `field` names the input."""
+class BlendError(StageError, ValueError):
+    """Bad blend input (method, transition length, frames): BlendError(message, field, type);
+    the type sets the HTTP status (4xx: the caller's input; 503: not loaded yet)."""
 
     STATUS = {"validation_error": 422, "not_found": 404, "conflict": 409, "unavailable": 422, "loading": 503}
 
-    def __init__(self, message: str, field: str | None = None, kind: str = "validation_error"):
-        super().__init__(message)
-        self.field = field
-        self.kind = kind
-
-    @property
-    def status(self) -> int:
-        """The HTTP status this error maps to (4xx: the caller's input; 503: not loaded yet)."""
-        return self.STATUS.get(self.kind, 422)
+    def __init__(self, message: str, field: str | None = None, type: str = "validation_error"):  # noqa: A002
+        super().__init__(message, field, status=self.STATUS.get(type, 422), type=type)
 
 
 def split_transition(nframes: int) -> tuple[int, int]:
@@ -103,7 +98,7 @@ def check_method(method: str, models: Mapping[str, PMTModel]) -> None:
         raise BlendError(
             f"method {method!r} needs its trained checkpoint, which is not loaded in this service",
             field="method",
-            kind="unavailable",
+            type="unavailable",
         )
 
 
