@@ -3,8 +3,8 @@
 Protocol: from a seed, draw stories of five (action, style) pairs from the database's
 vocabulary (pairs with at least one clip), each action lasting 2.5 s so a story is 12.5 s,
 as the paper's 12.5-second, five-motion stories. The story is written in plain English
-("A person waves the right hand happily for 2.5 seconds. Then ..."), planned by the
-scheduler's embedded parser, matched and blended. Scores:
+("A person waves the right hand happily for 2.5 seconds. Then ..."), and planned, matched
+and blended by the production pipeline (evaluation.render). Scores:
 - action accuracy: share of requested segments where most frames of the requested time span
   come from clips whose content label is the requested action; action+style accuracy also
   requires the clip's style (canonical names: dataset-2's "elderly" = "old", etc.);
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from evaluation.quality import transition_quality
-from evaluation.render import render_plan
+from evaluation.render import render
 from evaluation.stages import EvalStages
 from proto.v1.plan import Scene
 from services.scheduler.domain.vocabulary import canonical_style
@@ -164,8 +164,8 @@ def evaluate_composition(
     near_slide, far_slide, near_jerk, far_jerk = [], [], [], []
     t0 = time.perf_counter()
     for k, story in enumerate(make_stories(pairs, stories, seed)):
-        plan = stages.scheduler.plan(story.text, scene)  # type: ignore[attr-defined]
-        rendered = render_plan(stages, plan, seed=seed + k, method=method)
+        rendered = render(stages, story=story.text, scene=scene, seed=seed + k, method=method)
+        plan = rendered.planned
         clip_ids = np.array([p.clip.clip_id for p in rendered.picks])[rendered.pick_ids]
         s = score_story(db, story, clip_content[clip_ids], clip_style[clip_ids], db.fps)
         q = transition_quality(rendered.positions, rendered.pick_starts[1:], feet, db.fps)

@@ -1,4 +1,11 @@
-"""Running one plan through match -> blend and keeping what the metrics need."""
+"""One generation through the production pipeline, kept as the arrays the metrics need.
+
+`render` starts the request on the evaluation's `Pipeline` (its public `start`, as the
+gateway's routes do) and reads back what a client gets: the picks, the frames and the `done`
+message. A story is planned by the pipeline itself (its request check and its scheduler); the
+paper's paths are plans already, so they are handed in with `plan` and the request carries
+only the generation options.
+"""
 
 from __future__ import annotations
 
@@ -7,16 +14,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from evaluation.stages import EvalStages
+from motioncore import CANONICAL_FPS
 from motioncore.skeleton import joint_positions
-from proto.v1.blend import BlendSegment
-from proto.v1.plan import Plan
+from proto.v1.frames import FrameChunk
+from proto.v1.gateway import DoneMessage, GenerateRequest
+from proto.v1.plan import Plan, Scene
 from proto.v1.retrieval import Pick, StartPose
+
+FPS = CANONICAL_FPS  # the pipeline's native rate: one output frame per database frame, so picks index frames
+PLAN_STORY = "(a plan given by the evaluation)"  # the request's story when the plan is handed in
+PLAN_SCENE = "evaluation"  # likewise its scene name: neither is read when a plan is given
 
 
 @dataclass(frozen=True)
 class Rendered:
-    plan: Plan
+    planned: Plan  # the plan as the scheduler (or the evaluation) made it
+    plan: Plan  # the plan on the generated clock (the done message's)
     picks: list[Pick]
+    done: DoneMessage
     root_positions: np.ndarray  # (T, 3) metres, the hip
     rotations: np.ndarray  # (T, J, 4) local quaternions
     positions: np.ndarray  # (T, J, 3) world joint positions, metres
@@ -29,22 +44,50 @@ class Rendered:
         return int(self.root_positions.shape[0])
 
 
-def render_plan(
+def render(
     stages: EvalStages,
-    plan: Plan,
     *,
     seed: int,
+    method: str,
+    story: str | None = None,
+    scene: Scene | None = None,
+    plan: Plan | None = None,
     start: StartPose | None = None,
-    method: str = "pmt",
-    transition_frames: int = 10,
 ) -> Rendered:
-    picks = list(stages.matcher.match_plan(plan, seed=seed, start=start))  # type: ignore[attr-defined]
-    segments = [BlendSegment(clip=p.clip, segment_index=p.segment_index) for p in picks]
-    chunks = list(stages.blender.blend_stream(segments, method=method, transition_frames=transition_frames))  # type: ignore[attr-defined]
+    """Generate `story` in `scene` (planned by the pipeline) or the given `plan`, at 30 fps."""
+    if (story is None) == (plan is None):
+        raise ValueError("give either a story (with its scene) or a plan")
+    if story is not None and scene is None:
+        raise ValueError("a story needs its scene")
+    request = GenerateRequest(
+        story=story if story is not None else PLAN_STORY,
+        scene=scene if story is not None else None,
+        scene_name=None if story is not None else PLAN_SCENE,
+        seed=seed,
+        fps=FPS,
+        blend_method=method,
+    )
+    picks: list[Pick] = []
+    chunks: list[FrameChunk] = []
+    done: DoneMessage | None = None
+    with stages.pipeline.start(request, plan, start=start) as generation:
+        planned = generation.planned
+        for kind, payload in generation.events():
+            if kind == "pick":
+                assert isinstance(payload, Pick)
+                picks.append(payload)
+            elif kind == "frames":
+                assert isinstance(payload, FrameChunk)
+                chunks.append(payload)
+            elif kind == "done":
+                assert isinstance(payload, DoneMessage)
+                done = payload
+    if done is None or not chunks:
+        raise RuntimeError("the generation ended without its frames and done message")
     root = np.concatenate([c.root_positions for c in chunks]).astype(float)
     rotations = np.concatenate([c.rotations for c in chunks]).astype(float)
     segment_ids = np.concatenate([c.segment_ids for c in chunks])
     positions = joint_positions(stages.db.skeleton, rotations, root)
     starts = np.array([p.output_start_frame for p in picks], dtype=int)
     pick_ids = np.repeat(np.arange(len(picks)), [p.clip.stop - p.clip.start for p in picks])[: root.shape[0]]
-    return Rendered(plan, picks, root, rotations, positions, segment_ids, starts, pick_ids)
+    return Rendered(planned, done.plan, picks, done, root, rotations, positions, segment_ids, starts, pick_ids)

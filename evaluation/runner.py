@@ -47,7 +47,7 @@ def start_pool_from_data(stages: EvalStages, data_dir: Path, count: int, seed: i
     if not listing.clips:
         raise ValueError(f"no usable BVH file in {data_dir}")
     rng = np.random.default_rng(seed)
-    allowed = np.flatnonzero(stages.matcher.allowed["locomotion"])  # type: ignore[attr-defined]
+    allowed = np.flatnonzero(stages.matcher.allowed["locomotion"])
     pool = rng.choice(allowed, size=min(len(allowed), 40_000), replace=False)
     db_rot = np.asarray(stages.db.rotations[np.sort(pool)], dtype=float)
     pool = np.sort(pool)
@@ -80,13 +80,9 @@ def data_pairs(stages: EvalStages, data_dir: Path) -> list[tuple[str, str]]:
 def run_story_benchmark(
     stages: EvalStages, split: str, count: int | None, seed: int, method: str
 ) -> tuple[dict, list[StoryTrace]]:
-    """The story benchmark on the production pipeline (its factory, around this run's database)."""
-    from gateway.pipeline.factory import build_pipeline
-    from gateway.settings import GatewaySettings
-
-    pipeline = build_pipeline(GatewaySettings(gateway_mode="embedded", db_dir=stages.db.path), db=stages.db)
+    """The story benchmark on the run's production pipeline."""
     chosen = load_stories(split, count)
-    results, story_traces = run_stories(chosen, pipeline=pipeline, db=stages.db, seed=seed, method=method)
+    results, story_traces = run_stories(chosen, stages=stages, seed=seed, method=method)
     return {"split": split} | results, story_traces
 
 
@@ -134,7 +130,7 @@ def eval_all(
     # Transition quality of every blend method on the same stories (the pipeline's view of the
     # blending ablation: foot sliding and jerk around real clip junctions).
     by_method = {}
-    for other in stages.blender.methods:  # type: ignore[attr-defined]
+    for other in stages.methods:
         s, _ = evaluate_composition(stages, scene, stories=min(stories, 20), seed=seed, method=other, pairs=pairs)
         by_method[other] = {
             k: s[k]
@@ -149,7 +145,7 @@ def eval_all(
 
     log.info("motion blending")
     tb = time.perf_counter()
-    table = evaluate_blend(stages.blender, data=data_dir, per_length=8 if quick else 256, seed=seed)  # type: ignore[arg-type]
+    table = evaluate_blend(stages.blender, data=data_dir, per_length=8 if quick else 256, seed=seed)
     meta = table.pop("_meta", {})
     results["blending"] = {
         "table": table,

@@ -24,10 +24,12 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from evaluation.bvh_scoring import BvhMotion, bvh_world_positions, quat_world_positions, read_bvh_motion
+from evaluation.stages import EvalStages, default_blend_method, load_stages
 from evaluation.story_metrics import (
     foot_skate_flags,
     foot_skate_ratio,
@@ -39,6 +41,11 @@ from evaluation.story_metrics import (
     percentile_or_nan,
 )
 from evaluation.story_timeline import action_drift, arrival_errors, retimed_plan_path, segment_spans
+from motioncore import CANONICAL_FPS
+from proto.v1.gateway import GenerateRequest
+
+if TYPE_CHECKING:
+    from gateway.pipeline.orchestrator import Pipeline
 
 log = logging.getLogger("storymotion.eval.stories")
 
@@ -88,7 +95,7 @@ def load_scene(name: str) -> dict:
 
 
 # ------------------------------------------------------------------------------ generation
-def generate(pipeline, request, out_dir: Path, name: str) -> tuple[dict, Path]:  # noqa: ANN001 - Pipeline, GenerateRequest
+def generate(pipeline: Pipeline, request: GenerateRequest, out_dir: Path, name: str) -> tuple[dict, Path]:
     """One generation of `request`; its events through the JSON and the BVH encoder. Returns
     the JSON result (with the done message's timeline and synthesized share where the JSON
     encoder does not carry them yet) and the BVH path."""
@@ -275,37 +282,21 @@ def _rounded(obj):  # noqa: ANN001, ANN202 - JSON-ready: 4 decimals, NaN as null
 
 
 # ------------------------------------------------------------------------------ the run
-def default_blend_method(pipeline) -> str:  # noqa: ANN001 - Pipeline
-    """pmt, or inertialization while no trained model is installed (as `storymotion generate`)."""
-    blender = getattr(pipeline.stages.blender, "_blender", None)
-    models = getattr(blender, "models", None) or {}
-    return "pmt" if "pmt" in models else "inertialization"
-
-
 def run_stories(
     stories: list[Story],
     *,
-    pipeline=None,  # noqa: ANN001 - gateway Pipeline; default: the embedded one, built here
-    db=None,  # noqa: ANN001 - motiondb.MotionDatabase the pipeline uses
+    stages: EvalStages | None = None,
     seed: int = 0,
     method: str | None = None,
     out_dir: Path | None = None,
 ) -> tuple[dict, list[StoryTrace]]:
-    """Generate and score `stories`; (results, traces). Results: the aggregate over all
-    stories at the top, "by_scene" and "per_story" beside it."""
-    from proto.v1.gateway import GenerateRequest
-
+    """Generate and score `stories` on the production pipeline (`stages`; default: the embedded
+    one, built here); (results, traces). Results: the aggregate over all stories at the top,
+    "by_scene" and "per_story" beside it."""
     t0 = time.perf_counter()
-    if pipeline is None:
-        from gateway.pipeline.factory import build_pipeline, open_db
-        from gateway.settings import GatewaySettings
-
-        settings = GatewaySettings(gateway_mode="embedded")
-        db = db if db is not None else open_db(settings)
-        pipeline = build_pipeline(settings, db=db)
-    if db is None:
-        raise ValueError("give the database the pipeline uses with `db`")
-    method = method or default_blend_method(pipeline)
+    stages = stages if stages is not None else load_stages()
+    pipeline, db = stages.pipeline, stages.db
+    method = method or default_blend_method(stages)
     feet = [n for n in db.skeleton.joint_names if any(f in n.lower() for f in FOOT_NAMES)]
     rest = foot_rest_heights(db, feet)
     log.info("foot rest heights %s: %s m", feet, np.round(rest, 3).tolist())
@@ -318,7 +309,8 @@ def run_stories(
             head = {"id": story.id, "scene": story.scene, "split": story.split}
             ts = time.perf_counter()
             try:
-                request = GenerateRequest(story=story.text, scene=scene, seed=seed, fps=30.0, blend_method=method)
+                request = GenerateRequest(story=story.text, scene=scene, seed=seed, fps=CANONICAL_FPS,
+                                          blend_method=method)
                 result, bvh_path = generate(pipeline, request, folder, story.id)
                 source = source_measures(db, result["picks"], feet, rest)
                 row, trace = score_story(result, read_bvh_motion(bvh_path), scene, rest, source, story.id)

@@ -1,5 +1,4 @@
-"""Commands of the retrieval part: `storymotion train features`, `eval trajectory`,
-`bench retrieval`, `service retrieval`."""
+"""Commands of the retrieval part: `storymotion train features`, `bench retrieval`, `service retrieval`."""
 
 from __future__ import annotations
 
@@ -59,31 +58,6 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
             typer.echo(
                 f"features for database {db.version} at {summary['path']}: autoencoder validation MSE "
                 f"{last['validation_mse']:.4f} after {last['epoch']} epochs ({manifest['build_seconds']} s)"
-            )
-
-    @groups.eval.command("trajectory")
-    def eval_trajectory(
-        db_dir: DbOption = None,
-        starts: Annotated[int, typer.Option(help="Seeded start poses per path.")] = 50,
-        text: Annotated[str, typer.Option(help="Segment text of the locomotion plans.")] = "walk",
-        gait: Annotated[
-            str, typer.Option(help="walk: one segment with --text; speed: walk/run segments by path speed.")
-        ] = "walk",
-        as_json: JsonOption = False,
-    ) -> None:
-        """Trajectory following (paper Sec. 4.1): wave, circle, square over 20 s."""
-        from services.retrieval.domain import load_matcher
-        from services.retrieval.domain.evaluation import evaluate_trajectories
-
-        db, settings = _open(db_dir)
-        result = evaluate_trajectories(load_matcher(db, settings), starts=starts, text=text, gait=gait)
-        if as_json:
-            typer.echo(json.dumps(result))
-            return
-        for name, r in result.items():
-            typer.echo(
-                f"{name:7s} trajectory error {r['trajectory_error_m']:.3f} m, "
-                f"physics error {r['physics_error_m']:.4f} m ({r['runs']} runs)"
             )
 
     @groups.bench.command("retrieval")

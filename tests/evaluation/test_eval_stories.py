@@ -21,24 +21,24 @@ KEYS = {
 
 
 @pytest.fixture(scope="module")
-def pipeline(motion_db):
-    from gateway.pipeline.factory import build_pipeline
-    from gateway.settings import GatewaySettings
+def stages(motion_db):
+    from evaluation.stages import load_stages
 
-    return build_pipeline(GatewaySettings(gateway_mode="embedded", db_dir=motion_db.path), db=motion_db)
+    return load_stages(db=motion_db)
 
 
-def test_independent_fk_agrees_with_motioncore_on_a_generated_story(pipeline, tmp_path):
+def test_independent_fk_agrees_with_motioncore_on_a_generated_story(stages, tmp_path):
     from evaluation.bvh_scoring import bvh_world_positions, read_bvh_motion
-    from evaluation.stories import default_blend_method, generate, load_scene, load_stories
+    from evaluation.stages import default_blend_method
+    from evaluation.stories import generate, load_scene, load_stories
     from motioncore.skeleton import Skeleton, forward_kinematics
     from proto.v1.gateway import GenerateRequest
 
     story = load_stories("validation", 1)[0]
     request = GenerateRequest(
-        story=story.text, scene=load_scene(story.scene), seed=0, blend_method=default_blend_method(pipeline)
+        story=story.text, scene=load_scene(story.scene), seed=0, blend_method=default_blend_method(stages)
     )
-    result, bvh_path = generate(pipeline, request, tmp_path, story.id)
+    result, bvh_path = generate(stages.pipeline, request, tmp_path, story.id)
     ours = bvh_world_positions(read_bvh_motion(bvh_path))
     skeleton = Skeleton.from_dict(result["skeleton"])
     roots = np.array([f["root"] for f in result["frames"]])
