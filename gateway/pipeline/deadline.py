@@ -4,7 +4,8 @@
 the HTTP stage clients (gateway.pipeline.http) cut every connect, read and retry to what is
 left of it and answer StageUnavailable (503 naming the stage) when it has passed, so a hung
 stage costs a client one deadline (GatewaySettings.stage_deadline_s), not each retry's read
-timeout. A context variable: it follows the call into the thread that runs it, and the
+timeout. Resolving a stage's host name is part of its connect (gateway.pipeline.resolve):
+getaddrinfo has no timeout of its own. A context variable: it follows the call into the thread that runs it, and the
 stream read later (outside the block) keeps the per-item read timeout.
 """
 

@@ -20,6 +20,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import TypeVar
+from urllib.parse import urlsplit
 
 import httpx
 from pydantic import ValidationError
@@ -29,6 +30,7 @@ from websockets.sync.client import ClientConnection, connect
 from gateway.errors import GatewayError, StageFailed, StageUnavailable
 from gateway.pipeline.deadline import bounded, remaining
 from gateway.pipeline.inprocess import PrefetchedPicks
+from gateway.pipeline.resolve import Resolver, resolving_transport
 from gateway.pipeline.stages import Backend, request_field
 from gateway.settings import GatewaySettings
 from proto.v1.blend import (
@@ -60,8 +62,10 @@ class _HttpStage:
         timeout = httpx.Timeout(settings.read_timeout_s, connect=settings.connect_timeout_s)
         token = read_token(settings.service_token, settings.service_token_file)
         self.auth_headers = {"Authorization": f"Bearer {token}"} if token else {}
-        self.client = httpx.Client(base_url=self.base_url, timeout=timeout, transport=transport,
-                                   headers=self.auth_headers)
+        # Host names are resolved within the connect timeout (getaddrinfo itself has none).
+        self.resolver = Resolver()
+        self.client = httpx.Client(base_url=self.base_url, timeout=timeout,
+                                   transport=transport or resolving_transport(self.resolver), headers=self.auth_headers)
 
     def close(self) -> None:
         self.client.close()
@@ -240,10 +244,16 @@ class HttpBlender(_HttpStage):
             if late is not None:
                 raise late
             try:
+                # The socket is ours so that resolving the name keeps to the connect timeout too.
+                budget, started = bounded(self.settings.connect_timeout_s), time.monotonic()
+                url = urlsplit(self.ws_url)
+                port = url.port or (443 if url.scheme == "wss" else 80)
+                sock = self.resolver.connect(url.hostname or "", port, budget)
+                sock.settimeout(None)
                 # `connect(...)` is a context manager (websockets >= 17 warns otherwise); the
                 # connection it enters is closed by `_frames`.
-                return connect(self.ws_url, open_timeout=bounded(self.settings.connect_timeout_s), max_size=2**26,
-                               additional_headers=self.auth_headers).__enter__()
+                return connect(self.ws_url, sock=sock, open_timeout=max(0.001, budget - (time.monotonic() - started)),
+                               max_size=2**26, additional_headers=self.auth_headers).__enter__()
             except (OSError, TimeoutError, InvalidHandshake, InvalidURI) as exc:
                 late = self._past_deadline()
                 if late is not None:

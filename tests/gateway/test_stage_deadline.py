@@ -90,3 +90,55 @@ def test_the_deadline_is_for_the_start_only_not_the_stream() -> None:
     with TestClient(create_app(s, pipeline=pipeline)) as c:
         r = c.post("/v1/generate", json={"story": "Walk. " * 6, "scene_name": "yard"})  # 1.2 s of picks
     assert r.status_code == 200 and r.text.strip().splitlines()[-1].startswith('{"type":"done"')
+
+
+HUNG_HOST = "hung-resolver.invalid"
+
+
+@pytest.fixture
+def hanging_resolver(monkeypatch: pytest.MonkeyPatch) -> Iterator[list[str]]:
+    """socket.getaddrinfo blocks for HUNG_HOST (as Docker's DNS did for a killed container's
+    name) until the test ends; every other name resolves as usual. Yields the hosts asked for."""
+    real = socket.getaddrinfo
+    release = threading.Event()
+    asked: list[str] = []
+
+    def getaddrinfo(host, *args, **kwargs):  # type: ignore[no-untyped-def]
+        if host == HUNG_HOST:
+            asked.append(host)
+            release.wait(30)
+            raise socket.gaierror(socket.EAI_AGAIN, "resolver gave up")
+        return real(host, *args, **kwargs)
+
+    monkeypatch.setattr(socket, "getaddrinfo", getaddrinfo)
+    yield asked
+    release.set()
+
+
+@pytest.mark.parametrize("stage", ["scheduler", "retrieval", "blender"])
+def test_a_stage_whose_name_does_not_resolve_is_a_503_within_its_connect_timeout(
+    stage: str, hanging_resolver: list[str]
+) -> None:
+    """Resolving the host name counts against the connect timeout (gateway.pipeline.resolve):
+    it used to block outside every timeout, so the 503 came after the whole deadline."""
+    s = GatewaySettings(read_timeout_s=3.0, connect_timeout_s=0.5, retries=2, retry_backoff_s=0.1,
+                        stage_deadline_s=10.0)
+    url = f"http://{HUNG_HOST}:8003"
+    stages = Stages(
+        HttpScheduler(url, s) if stage == "scheduler" else InProcessScheduler(FakeScheduler()),
+        HttpRetrieval(url, s) if stage == "retrieval" else InProcessRetrieval(FakeMatcher()),
+        HttpBlender(url, s) if stage == "blender" else InProcessBlender(FakeBlender()),
+    )
+    pipeline = Pipeline(stages, fake_db(), s, SceneStore({"yard": SCENE}))
+    with TestClient(create_app(s, pipeline=pipeline)) as c:
+        t0 = time.monotonic()
+        r = c.post("/v1/generate", json={"story": "Walk. Walk on.", "scene_name": "yard"})
+        elapsed = time.monotonic() - t0
+    pipeline.stages.close()
+    assert r.status_code == 503, r.text
+    message = r.json()["error"]["message"]
+    assert stage in message and "resolving" in message and "Retry-After" in r.headers
+    # one connect timeout (0.5 s) and the retries' back-off (0.1 + 0.2 s): the retries find the
+    # lookup overdue and do not wait again; nowhere near the 10 s deadline
+    assert elapsed < 2.5, elapsed
+    assert hanging_resolver == [HUNG_HOST]  # one lookup in flight, whatever the retries
