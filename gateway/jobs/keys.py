@@ -6,7 +6,8 @@ first 16 hex digits of an API key's sha256, never the key itself.
 
     storymotion:v1:job:{id}              hash   the job record (fields: gateway.jobs.store.FIELDS);
                                                 no TTL while active, STORYMOTION_RESULT_TTL_S once final
-    storymotion:v1:result:{id}:{fmt}     string the result, zlib-compressed (fmt 'json' | 'bvh' | 'glb'); same TTL
+    storymotion:v1:result:{id}:{fmt}     string the result, zlib-compressed (fmt: proto.v1.gateway.JOB_RESULT_FORMATS,
+                                                'json' | 'bvh' | 'glb' and any registered job format); same TTL
     storymotion:v1:owner:{owner}         zset   job id -> created (Unix s); the per-key listing
     storymotion:v1:active:{owner}        set    job ids not yet final (the per-key active-job limit)
     storymotion:v1:rate:{owner}          hash   token bucket {t: tokens, ts: ms} of the rate limit

@@ -12,7 +12,7 @@ import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
-from gateway.encoders import ENCODERS
+from gateway.formats import get_format
 from gateway.security.limits import Limits
 from gateway.validation import check_request
 from proto.v1.gateway import DoneMessage, GenerateRequest
@@ -93,7 +93,7 @@ def generate_result(pipeline, spec: JobSpec, limits: Limits, progress: Progress,
     try:
         progress.nframes = generation.nframes
         tap = _Tap(generation, progress, cancel)
-        body = b"".join(ENCODERS[spec.format](tap))
+        body = b"".join(get_format(spec.format).encoder(tap))
         if tap.error is not None:
             raise tap.error
         if cancel.is_set():

@@ -19,6 +19,7 @@ from redis.asyncio import Redis
 
 from gateway.jobs import keys
 from proto.v1.common import ErrorBody
+from proto.v1.gateway import JOB_RESULT_FORMATS
 from proto.v1.jobs import JobPublic, JobReport, JobSpec, JobStatus
 
 # Fields of the job hash. `request` is the JobSpec JSON; `request_hash` its sha256 (an
@@ -227,7 +228,7 @@ class JobStore:
     async def delete(self, job_id: str, owner: str) -> JobStatus | None:
         """Delete a job and its results (a running one stops: its worker sees it gone); its old status."""
         s = await self._delete(keys=[keys.job(job_id), keys.active_jobs(owner), keys.owner_jobs(owner),
-                                     *[keys.result(job_id, f) for f in ("json", "bvh", "glb")]])
+                                     *[keys.result(job_id, f) for f in JOB_RESULT_FORMATS]])
         return JobStatus(_s(s)) if s else None
 
     async def result(self, job_id: str, fmt: str) -> bytes | None:

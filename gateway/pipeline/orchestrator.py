@@ -38,11 +38,6 @@ from proto.v1.retrieval import Pick, StartPose
 log = logging.getLogger("storymotion.gateway.pipeline")
 
 NATIVE_FPS = 30.0
-# Results that state their frame count before the first frame (BVH, GLB): every pick is made
-# first, so their header is as generated. (The whole JSON result is written at the end, from
-# the done message's plan and count.)
-PREMATCHED_FORMATS = frozenset({"bvh", "glb"})
-
 
 @dataclass
 class DatabaseView:
@@ -333,15 +328,19 @@ class Pipeline:
         request first); without one the request is checked and planned here. `start`: the pose
         the character begins in (evaluation's seeded start poses); None: retrieval chooses.
         """
+        # the format registry imports the encoders, which import this module
+        from gateway.formats import get_format
+
         started = time.perf_counter()
         if plan is None:
             from gateway.validation import check_request
 
             plan = check_request(self, request).plan
         retargeter = self.retargeter(request)
+        prematched = get_format(request.format).prematched  # the file states its frame count first
         picks = self.stages.retrieval.match(plan, request.seed, start)
         try:
-            generation = Generation(self, request, plan, picks, started, prematch=request.format in PREMATCHED_FORMATS,
+            generation = Generation(self, request, plan, picks, started, prematch=prematched,
                                     retargeter=retargeter)
         except BaseException:
             picks.close()

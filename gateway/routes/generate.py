@@ -7,53 +7,14 @@ from fastapi import APIRouter, Request
 from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
-from gateway.encoders import ENCODERS
 from gateway.errors import ERROR_RESPONSES
+from gateway.formats import get_format, openapi_content
 from gateway.routes.deps import PipelineDep
 from gateway.routes.streaming import drive
 from gateway.security.budget import key_of, start_within_budget
-from proto.v1.gateway import MEDIA_TYPES, GenerateRequest, GenerateResult, PlanMessage
+from proto.v1.gateway import GenerateRequest, GenerateResult, PlanMessage
 
 router = APIRouter(prefix="/v1", tags=["generate"])
-
-_STREAM_DOC = {
-    "application/x-ndjson": {
-        "schema": {
-            "type": "string",
-            "description": "One stream message (PlanMessage, "
-            "PickMessage, FramesMessage, DoneMessage, ErrorMessage) per line.",
-        }
-    },
-    "text/event-stream": {
-        "schema": {
-            "type": "object",
-            "description": "One SSE event per stream message: `event: <type>`, `data: <message JSON>`.",
-            "properties": {
-                "event": {"type": "string", "enum": ["plan", "pick", "frames", "done", "error"]},
-                "data": {"type": "string", "description": "The message as in the NDJSON form."},
-            },
-            "required": ["event", "data"],
-        }
-    },
-    "application/x-bvh": {
-        "schema": {"type": "string", "description": "BVH: header first, then one motion line per frame."}
-    },
-    "application/octet-stream": {
-        "schema": {
-            "type": "string",
-            "format": "binary",
-            "description": "Length-prefixed records: SMF1 frame chunks and JSON messages.",
-        }
-    },
-    "application/json": {"schema": {"$ref": "#/components/schemas/GenerateResult"}},
-    "model/gltf-binary": {
-        "schema": {
-            "type": "string",
-            "format": "binary",
-            "description": "GLB (glTF 2.0 binary): a skinned character and one animation, sent once complete.",
-        }
-    },
-}
 
 
 @router.post(
@@ -62,7 +23,7 @@ _STREAM_DOC = {
     responses={
         200: {
             "description": "The motion, streamed in `format` (see the media types).",
-            "content": _STREAM_DOC,
+            "content": openapi_content(),
             "model": GenerateResult,
         },
         **{k: v for k, v in ERROR_RESPONSES.items() if k in (404, 413, 422, 502, 503)},
@@ -77,12 +38,12 @@ async def generate(request: GenerateRequest, pipeline: PipelineDep, http: Reques
     """
     generation, lease = await run_in_threadpool(
         start_within_budget, pipeline, request, getattr(http.app.state, "output_budget", None), key_of(http))
-    fmt = request.format
+    fmt = get_format(request.format)
     headers = {"X-StoryMotion-Frames": str(generation.nframes), "X-StoryMotion-Fps": f"{generation.fps:g}"}
-    if fmt in ("bvh", "glb"):
-        headers["Content-Disposition"] = f'inline; filename="storymotion.{fmt}"'
+    if fmt.file:
+        headers["Content-Disposition"] = f'inline; filename="storymotion{fmt.suffix}"'
     return GenerationResponse(
-        generation, drive(generation, ENCODERS[fmt]), media_type=MEDIA_TYPES[fmt], headers=headers, lease=lease
+        generation, drive(generation, fmt.encoder), media_type=fmt.media_type, headers=headers, lease=lease
     )
 
 

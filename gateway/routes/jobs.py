@@ -18,6 +18,7 @@ from redis.exceptions import RedisError
 from starlette.concurrency import run_in_threadpool
 
 from gateway.errors import ERROR_RESPONSES, GatewayError, NotFound, StageUnavailable, error_response
+from gateway.formats import get_format, openapi_content
 from gateway.jobs.runner import to_request
 from gateway.jobs.service import JobService, TooManyJobs
 from gateway.jobs.store import JobRecord
@@ -27,7 +28,7 @@ from gateway.security.keys import OPEN_KEY_ID, Principal
 from gateway.security.limits import Limits, check_batch
 from gateway.validation import check_request
 from proto.v1.common import ErrorEnvelope
-from proto.v1.gateway import MEDIA_TYPES, GenerateResult
+from proto.v1.gateway import GenerateResult
 from proto.v1.jobs import JobCreate, JobCreateBatch, JobCreated, JobEvent, JobList, JobPublic, JobSpec, JobStatus
 
 router = APIRouter(prefix="/v1", tags=["jobs"])
@@ -166,23 +167,15 @@ async def delete_job(job_id: JobId, request: Request, who: PrincipalDep, svc: Se
     return record.public()
 
 
-_RESULT_DOC = {
-    "application/json": {"schema": {"$ref": "#/components/schemas/GenerateResult"}},
-    "application/x-bvh": {"schema": {"type": "string",
-                                     "description": "The BVH file (header, then one motion line per frame)."}},
-    "model/gltf-binary": {"schema": {"type": "string", "format": "binary",
-                                     "description": "The GLB file (glTF 2.0 binary: skinned character, animation)."}},
-}
-
-
 @router.get("/jobs/{job_id}/result", response_class=Response, operation_id="get_job_result",
-            responses={200: {"description": "The result, in the job's format.", "content": _RESULT_DOC,
-                             "model": GenerateResult},
+            responses={200: {"description": "The result, in the job's format.",
+                             "content": openapi_content(job_results=True), "model": GenerateResult},
                        **_responses(401, 403, 404, 422, 429, 503,
                                     **{"409": _err(409, "The job is not complete (yet)")})})
 async def job_result(job_id: JobId, who: PrincipalDep, svc: ServiceDep) -> Response:
     """The result of a complete job: JSON (a GenerateResult, the same as POST /v1/generate with
-    format 'json'), BVH or GLB, as the job asked. The reports are also in GET /v1/jobs/{id}."""
+    format 'json'), BVH or GLB (any format registered as a job result), as the job asked. The
+    reports are also in GET /v1/jobs/{id}."""
     record = await _owned(svc, who, job_id)
     status = record.status
     if status is not JobStatus.complete:
@@ -194,10 +187,9 @@ async def job_result(job_id: JobId, who: PrincipalDep, svc: ServiceDep) -> Respo
     body = await _redis(svc.store.result(job_id, fmt))
     if body is None:
         raise NotFound(f"the result of job {job_id} expired", field="job_id")
-    if fmt in ("bvh", "glb"):
-        return Response(body, media_type=MEDIA_TYPES[fmt],
-                        headers={"Content-Disposition": f'attachment; filename="{job_id}.{fmt}"'})
-    return Response(body, media_type="application/json")
+    spec = get_format(fmt)
+    headers = {"Content-Disposition": f'attachment; filename="{job_id}{spec.suffix}"'} if spec.file else None
+    return Response(body, media_type=spec.media_type, headers=headers)
 
 
 def _event(record: JobRecord) -> tuple[str, str]:

@@ -18,12 +18,12 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from proto.v1.common import ErrorBody, SkeletonMessage
 from proto.v1.plan import Plan, Scene
+from proto.v1.registered_names import OneOfNames
 from proto.v1.retrieval import Pick
 from proto.v1.rig import RigSpec
 
-OutputFormat = Literal["ndjson", "sse", "bvh", "binary", "json", "glb"]
-
-# Media type of each output format (declared in the OpenAPI of POST /v1/generate).
+# Media type of each output format (declared in the OpenAPI of POST /v1/generate): the v1
+# formats; gateway/formats.py adds the formats it registers beyond these (`add_output_format`).
 MEDIA_TYPES: dict[str, str] = {
     "ndjson": "application/x-ndjson",
     "sse": "text/event-stream",
@@ -32,6 +32,26 @@ MEDIA_TYPES: dict[str, str] = {
     "json": "application/json",
     "glb": "model/gltf-binary",
 }
+# The formats a batch job can store (proto.v1.jobs): the one JSON result and the files.
+JOB_RESULT_FORMATS: list[str] = ["json", "bvh", "glb"]
+
+# A name of MEDIA_TYPES (read when validating, so registered formats are accepted too).
+OutputFormat = Annotated[str, OneOfNames(MEDIA_TYPES)]
+JobResultFormat = Annotated[str, OneOfNames(JOB_RESULT_FORMATS)]
+
+
+def add_output_format(name: str, media_type: str, *, job_result: bool = False) -> None:
+    """Accept `name` as an output format (and as a job's stored format with job_result)."""
+    MEDIA_TYPES[name] = media_type
+    if job_result and name not in JOB_RESULT_FORMATS:
+        JOB_RESULT_FORMATS.append(name)
+
+
+def remove_output_format(name: str) -> None:
+    """Undo add_output_format (tests that register a toy format)."""
+    MEDIA_TYPES.pop(name, None)
+    if name in JOB_RESULT_FORMATS:
+        JOB_RESULT_FORMATS.remove(name)
 
 
 class GenerateRequest(BaseModel):
@@ -215,6 +235,7 @@ class GenerateResult(BaseModel):
 
 
 __all__ = [
+    "JOB_RESULT_FORMATS",
     "MEDIA_TYPES",
     "DoneMessage",
     "ErrorMessage",
@@ -223,6 +244,7 @@ __all__ = [
     "GenerateRequest",
     "GenerateResult",
     "Metrics",
+    "JobResultFormat",
     "OutputFormat",
     "PickMessage",
     "PlanMessage",

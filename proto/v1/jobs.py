@@ -9,12 +9,12 @@ the output frames made. Stable contract (v1): fields may be added with defaults,
 from __future__ import annotations
 
 from enum import Enum
-from typing import Annotated, Literal
+from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag
 
 from proto.v1.common import ErrorBody
-from proto.v1.gateway import GenerateRequest, Metrics, SegmentTiming, SourceClip
+from proto.v1.gateway import GenerateRequest, JobResultFormat, Metrics, SegmentTiming, SourceClip
 
 # The most jobs one POST /v1/jobs may carry in the schema; the configured limit
 # (STORYMOTION_MAX_BATCH_JOBS, default 500) is checked by the gateway and may be lower.
@@ -49,7 +49,7 @@ class JobSpec(GenerateRequest):
                       description="Random seed of the clip choice; same seed, same output.")
     fps: float = Field(30.0, ge=1.0, le=240.0, strict=True,
                        description="Output frame rate, frames/second (30 native; others resampled).")
-    format: Literal["json", "bvh", "glb"] = Field(  # type: ignore[assignment]
+    format: JobResultFormat = Field(
         "json",
         description="Stored result format: 'json' (a GenerateResult), 'bvh' or 'glb' (GET /v1/jobs/{id}/result).",
     )
@@ -122,7 +122,7 @@ class JobPublic(BaseModel):
     id: str = Field(description="Job id (derived from the idempotency key when one is given).")
     status: JobStatus = Field(description="queued, running, complete, failed or cancelled.")
     progress_pct: float = Field(ge=0, le=100, description="Output frames made so far, percent.")
-    format: Literal["json", "bvh", "glb"] = Field(description="Stored result format.")
+    format: JobResultFormat = Field(description="Stored result format.")
     idempotency_key: str | None = Field(None, description="The caller's idempotency key, if any.")
     created_at: float = Field(description="When it was accepted, Unix seconds.")
     started_at: float | None = Field(None, description="When the latest attempt started, Unix seconds.")

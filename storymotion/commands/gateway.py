@@ -13,9 +13,6 @@ import typer
 
 log = logging.getLogger("storymotion.gateway")
 
-_FORMATS = {".bvh": "bvh", ".json": "json", ".ndjson": "ndjson", ".jsonl": "ndjson", ".bin": "binary", ".sse": "sse",
-            ".glb": "glb"}
-
 
 def _fail(message: str, code: int = 1) -> None:
     typer.echo(f"error: {message}", err=True)
@@ -32,7 +29,8 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         ] = None,
         out: Annotated[
             list[Path] | None,
-            typer.Option("-o", "--out", help="Output file: .bvh, .glb, .json, .ndjson or .bin; repeat for several."),
+            typer.Option("-o", "--out", help="Output file: .bvh, .glb, .json, .ndjson or .bin (a suffix of "
+                         "gateway/formats.py's); repeat for several."),
         ] = None,
         rig: Annotated[
             Path | None,
@@ -58,14 +56,16 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         from pydantic import ValidationError
 
         from gateway.errors import error_body
+        from gateway.formats import format_for_suffix, formats
         from gateway.pipeline.factory import build_pipeline
         from gateway.settings import GatewaySettings
         from proto.v1.gateway import GenerateRequest
 
         outs = out or [Path("out/story.bvh")]
         for path in outs:
-            if path.suffix.lower() not in _FORMATS:
-                _fail(f"--out must end in one of {', '.join(_FORMATS)}, got {path.name!r}", 2)
+            if format_for_suffix(path.suffix) is None:
+                suffixes = [s for f in formats() for s in f.suffixes]
+                _fail(f"--out must end in one of {', '.join(suffixes)}, got {path.name!r}", 2)
         text = (
             sys.stdin.read() if str(story) == "-" else (story.read_text(encoding="utf-8") if story.is_file() else None)
         )
@@ -241,10 +241,12 @@ def _generate_one(pipeline, request, out: Path, as_json: bool) -> dict:  # noqa:
     """Run one generation into `out` (format from the suffix); the summary of the result."""
     from tqdm import tqdm
 
-    from gateway.encoders import ENCODERS
     from gateway.errors import error_body
+    from gateway.formats import format_for_suffix
 
-    fmt = _FORMATS[out.suffix.lower()]
+    spec = format_for_suffix(out.suffix)
+    assert spec is not None  # generate() checked every --out suffix
+    fmt = spec.name
     try:
         generation = pipeline.start(request.model_copy(update={"format": fmt}))
     except Exception as exc:  # noqa: BLE001 - every failure is reported with the envelope's message
@@ -266,7 +268,7 @@ def _generate_one(pipeline, request, out: Path, as_json: bool) -> dict:  # noqa:
     out.parent.mkdir(parents=True, exist_ok=True)
     try:
         with generation, out.open("wb") as fh:
-            for data in ENCODERS[fmt](generation):
+            for data in spec.encoder(generation):
                 fh.write(data)
     finally:
         bar.close()
