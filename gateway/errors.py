@@ -2,7 +2,9 @@
 
 Every route raises; nothing else builds error responses. `error_body(exc)` is shared with the
 streaming encoders, which put the same body into an in-band "error" message when a failure
-happens after the response has started.
+happens after the response has started. Every error of every stage is a StageError
+(proto.v1.errors); `from_stage` is how both kinds of stage client (in-process and HTTP) turn
+one into what the gateway reports, so a stage's mistake reads the same in either shape.
 
 FastAPI and Starlette are imported only where a response is built: the CLI's generate uses
 this module without a web server, and importing FastAPI costs it 0.4 s of its start.
@@ -12,14 +14,14 @@ from __future__ import annotations
 
 import logging
 import math
-import re
 import sys
-from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from pydantic import ValidationError
 
+from gateway.pipeline.stages import request_field
 from proto.v1.common import ErrorBody, ErrorEnvelope
+from proto.v1.errors import StageError, validation_error
 
 if TYPE_CHECKING:
     from fastapi import FastAPI, Request
@@ -28,20 +30,11 @@ if TYPE_CHECKING:
 log = logging.getLogger("storymotion.gateway")
 
 
-class GatewayError(Exception):
-    """An error with an HTTP status, a machine type and the offending field."""
+class GatewayError(StageError):
+    """An error of the gateway: GatewayError(message, field, status, type), 400 by default."""
 
     status = 400
     type = "bad_request"
-
-    def __init__(self, message: str, field: str | None = None, status: int | None = None, type: str | None = None):
-        super().__init__(message)
-        self.message = message
-        self.field = field
-        if status is not None:
-            self.status = status
-        if type is not None:
-            self.type = type
 
 
 class NotFound(GatewayError):
@@ -56,9 +49,9 @@ class StageUnavailable(GatewayError):
     type = "stage_unavailable"
 
     def __init__(self, stage: str, detail: str, retry_after_s: int = 5):
-        super().__init__(f"The {stage} stage is unavailable: {detail}. Try again in {retry_after_s} s.")
+        super().__init__(f"The {stage} stage is unavailable: {detail}. Try again in {retry_after_s} s.",
+                         retry_after_s=retry_after_s)
         self.stage = stage
-        self.retry_after_s = retry_after_s
 
 
 class StageFailed(GatewayError):
@@ -68,15 +61,17 @@ class StageFailed(GatewayError):
     type = "stage_error"
 
 
-# A union member's label in a pydantic error location ('JobCreateBatch', 'function-after[...]'):
-# not a field of the request (our fields are snake_case), so not part of the field's path.
-_UNION_LABEL = re.compile(r"^[A-Z][A-Za-z0-9]*$|\[")
-
-
-def _loc_to_field(loc: Sequence[object]) -> str | None:
-    parts = [str(p) for p in loc
-             if p not in ("body", "query", "path") and not (isinstance(p, str) and _UNION_LABEL.search(p))]
-    return ".".join(parts) or None
+def from_stage(stage: str, exc: StageError) -> GatewayError:
+    """A stage's error as the gateway reports it: a 4xx keeps its status, type and field (named
+    as in the gateway's request: the blender's `method` is `blend_method`), a 503 is the stage
+    being unavailable, anything else the stage failing (502). The gateway's own pass as they are."""
+    if isinstance(exc, GatewayError):
+        return exc
+    if exc.status == 503:
+        return StageUnavailable(stage, f"not ready: {exc.message}", max(1, math.ceil(exc.retry_after_s or 5)))
+    if 400 <= exc.status < 500:
+        return GatewayError(exc.message, field=request_field(stage, exc.field), status=exc.status, type=exc.type)
+    return StageFailed(f"the {stage} stage failed: {exc.message}")
 
 
 def _is(exc: BaseException, module: str, name: str) -> bool:
@@ -89,31 +84,11 @@ def _is(exc: BaseException, module: str, name: str) -> bool:
 
 def error_body(exc: BaseException) -> tuple[int, ErrorBody, dict[str, str]]:
     """(status, body, extra headers) for any exception; unknown ones are a logged 500."""
-    if isinstance(exc, StageUnavailable):
-        return (
-            exc.status,
-            ErrorBody(type=exc.type, message=exc.message, field=None),
-            {"Retry-After": str(exc.retry_after_s)},
-        )
-    if isinstance(exc, GatewayError):
-        retry = getattr(exc, "retry_after_s", None)  # 429s that say when to come back
-        headers = {"Retry-After": str(max(1, int(retry)))} if retry else {}
-        return exc.status, ErrorBody(type=exc.type, message=exc.message, field=exc.field), headers
+    if isinstance(exc, StageError):  # the gateway's, or a stage domain's met outside a stage client
+        return exc.status, exc.body(), exc.headers()
     if isinstance(exc, ValidationError) or _is(exc, "fastapi.exceptions", "RequestValidationError"):
-        errors = exc.errors()  # type: ignore[attr-defined]
-        first = errors[0] if errors else {"loc": (), "msg": "invalid request"}
-        field = _loc_to_field(first.get("loc", ()))
-        msg = str(first.get("msg", "invalid value"))
-        return 422, ErrorBody(type="validation_error", message=f"{field or 'request'}: {msg}", field=field), {}
-    # Domain errors of the stages (scheduler, retrieval, blender) carry `.field` (and maybe
-    # `.status` / `.type`): they are the caller's fault, so a 4xx naming the field.
-    if hasattr(exc, "field") and isinstance(getattr(exc, "field", None), (str, type(None))):
-        status = getattr(exc, "status", 422)
-        status = status if isinstance(status, int) and 400 <= status < 500 else 422
-        etype = getattr(exc, "type", None)
-        etype = etype if isinstance(etype, str) else type(exc).__name__
-        message = getattr(exc, "message", None) or str(exc)
-        return status, ErrorBody(type=etype, message=message, field=exc.field), {}  # type: ignore[attr-defined]
+        err = validation_error(exc.errors())  # type: ignore[attr-defined]
+        return err.status, err.body(), {}
     if _is(exc, "starlette.exceptions", "HTTPException"):
         # keep the exception's headers (405 carries `Allow`, RFC 9110)
         return (
@@ -153,7 +128,7 @@ def install_error_handlers(app: FastAPI) -> None:
     async def handle(request: Request, exc: Exception) -> JSONResponse:
         return error_response(exc)
 
-    app.add_exception_handler(GatewayError, handle)
+    app.add_exception_handler(StageError, handle)
     app.add_exception_handler(RequestValidationError, handle)
     app.add_exception_handler(StarletteHTTPException, handle)
     app.add_exception_handler(Exception, handle)

@@ -6,7 +6,7 @@ method, the plan itself (the scheduler checks the scene's geometry and the story
 length and the size of the output, the rig to retarget to. A direct generation runs it in Pipeline.start (through
 gateway.security.limits.LimitedPipeline); a job submission runs it on every story of the
 batch before anything is recorded, so a job a worker would refuse later is a 4xx now, with
-the same status, type and message, its field prefixed (`request.story`, `batch.3.story`).
+the same status, type and message, its field prefixed (`request.story`, `batch[3].story`).
 The worker runs it again (a record written by an older gateway is checked like a new one).
 """
 

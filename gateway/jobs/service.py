@@ -51,7 +51,7 @@ class JobService:
             if spec.idempotency_key is not None:
                 if spec.idempotency_key in seen:
                     raise GatewayError(f"idempotency_key {spec.idempotency_key!r} is given twice in the batch",
-                                       field=f"batch.{i}.idempotency_key", status=422, type="duplicate_idempotency_key")
+                                       field=f"batch[{i}].idempotency_key", status=422, type="duplicate_idempotency_key")
                 seen[spec.idempotency_key] = i
         active = await self.redis.scard(keys.active_jobs(owner))
         if active + len(specs) > self.max_active:

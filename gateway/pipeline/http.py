@@ -27,11 +27,11 @@ from pydantic import ValidationError
 from websockets.exceptions import ConnectionClosed, InvalidHandshake, InvalidURI
 from websockets.sync.client import ClientConnection, connect
 
-from gateway.errors import GatewayError, StageFailed, StageUnavailable
+from gateway.errors import StageFailed, StageUnavailable, from_stage
 from gateway.pipeline.deadline import bounded, remaining
 from gateway.pipeline.inprocess import PrefetchedPicks
 from gateway.pipeline.resolve import Resolver, resolving_transport
-from gateway.pipeline.stages import Backend, request_field
+from gateway.pipeline.stages import Backend
 from gateway.settings import GatewaySettings
 from proto.v1.blend import (
     BlendSegment,
@@ -42,6 +42,7 @@ from proto.v1.blend import (
     BlendStreamStart,
     parse_blend_stream_reply,
 )
+from proto.v1.errors import StageError, validation_error
 from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import GaitSpeed, Plan, PlanRequest, Scene
 from proto.v1.retrieval import MatchRequest, Pick, StartPose
@@ -119,14 +120,10 @@ class _HttpStage:
         if response.status_code in (401, 403):  # the gateway's fault, not the caller's
             raise StageFailed(f"the {self.name} stage refused the gateway's service token "
                               f"(STORYMOTION_SERVICE_TOKEN): {message}")
-        if 400 <= response.status_code < 500:
-            raise GatewayError(
-                message,
-                field=request_field(self.name, body.get("field")),
-                status=response.status_code,
-                type=body.get("type") or f"{self.name}_error",
-            )
-        raise StageFailed(f"the {self.name} stage failed: {message}")
+        field = body.get("field")
+        error = StageError(message, field if isinstance(field, str) else None, status=response.status_code,
+                           type=body.get("type") or f"{self.name}_error")
+        raise from_stage(self.name, error)
 
     def ready(self) -> bool:
         try:
@@ -168,14 +165,11 @@ class _HttpPickStream:
                 if not line.strip():
                     continue
                 item = json.loads(line)
-                if "error" in item:
+                if "error" in item:  # in band, after the 200: no status, the caller's input (422)
                     err = item["error"]
-                    raise GatewayError(
-                        err.get("message", "retrieval failed"),
-                        field=err.get("field"),
-                        status=422,
-                        type=err.get("type", "retrieval_error"),
-                    )
+                    error = StageError(err.get("message", "retrieval failed"), err.get("field"),
+                                       type=err.get("type", "retrieval_error"))
+                    raise from_stage(self.stage.name, error)
                 self.started = True
                 yield Pick.model_validate(item)
         except httpx.ReadTimeout as exc:
@@ -267,10 +261,7 @@ class HttpBlender(_HttpStage):
         try:  # the blender would refuse it with the same error; no socket is needed to say so
             start = BlendStreamStart.model_validate({"method": method, "transition_frames": transition_frames})
         except ValidationError as exc:
-            first = exc.errors()[0]
-            field = ".".join(str(p) for p in first["loc"])
-            raise GatewayError(f"{field}: {first['msg']}", field=request_field(self.name, field), status=422,
-                               type="validation_error") from None
+            raise from_stage(self.name, validation_error(exc.errors())) from None
         ws = self._connect()  # eagerly: a blender that is down is a 503 before the response starts
         try:
             ws.send(start.model_dump_json())
@@ -324,12 +315,9 @@ class HttpBlender(_HttpStage):
                 except BlendStreamMessageError as exc:
                     raise StageFailed(f"the blender sent a message outside the protocol: {exc}") from None
                 if isinstance(reply, BlendStreamError):
-                    raise GatewayError(
-                        reply.error.message,
-                        field=request_field(self.name, reply.error.field),
-                        status=422,
-                        type=reply.error.type,
-                    )
+                    error = StageError(reply.error.message, reply.error.field, status=reply.status,
+                                       type=reply.error.type)
+                    raise from_stage(self.name, error)
                 return  # BlendStreamDone
         except ConnectionClosed as exc:
             sender.join(timeout=1.0)

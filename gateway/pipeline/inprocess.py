@@ -7,8 +7,9 @@ import threading
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar
 
-from gateway.errors import GatewayError
-from gateway.pipeline.stages import Backend, BlendSegment, request_field
+from gateway.errors import GatewayError, from_stage
+from gateway.pipeline.stages import Backend, BlendSegment
+from proto.v1.errors import StageError
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
 from proto.v1.retrieval import Pick, StartPose
@@ -17,17 +18,9 @@ T = TypeVar("T")
 
 
 def as_gateway_error(exc: BaseException, stage: str) -> BaseException:
-    """A stage's domain error (it carries `.field`) -> GatewayError with the same field/status."""
-    if isinstance(exc, GatewayError):
-        return exc
-    if hasattr(exc, "field"):
-        field = request_field(stage, getattr(exc, "field", None))
-        status = getattr(exc, "status", None)
-        status = status if isinstance(status, int) and 400 <= status < 500 else 422
-        etype = getattr(exc, "type", None)
-        etype = etype if isinstance(etype, str) else getattr(exc, "kind", None) or f"{stage}_error"
-        message = getattr(exc, "message", None) or str(exc)
-        return GatewayError(message, field=field, status=status, type=etype)
+    """A stage's domain error (a StageError) -> what the HTTP client would raise for its envelope."""
+    if isinstance(exc, StageError):
+        return from_stage(stage, exc)
     if isinstance(exc, (ValueError, KeyError, IndexError)):
         # Domain code rejects what it cannot use with these; the caller chose the input.
         return GatewayError(f"{stage}: {exc}", field=None, status=422, type=f"{stage}_rejected")

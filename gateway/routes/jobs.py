@@ -101,7 +101,7 @@ def _check_specs(pipeline, specs: list[JobSpec], batch: bool, limits: Limits) ->
     recorded; a hung stage is a 503 within one deadline (per story: a batch of 500 takes longer)."""
     for i, spec in enumerate(specs):
         with stage_deadline(getattr(pipeline.settings, "stage_deadline_s", None)):
-            check_request(pipeline, to_request(spec), limits, prefix=f"batch.{i}." if batch else "request.")
+            check_request(pipeline, to_request(spec), limits, prefix=f"batch[{i}]." if batch else "request.")
 
 
 @router.post("/jobs", status_code=202, response_model=JobCreated, operation_id="create_jobs",

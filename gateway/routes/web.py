@@ -19,6 +19,8 @@ from pathlib import Path
 from fastapi import APIRouter
 from fastapi.responses import FileResponse, JSONResponse, PlainTextResponse
 
+from gateway.errors import NotFound, error_response
+
 log = logging.getLogger("storymotion.gateway")
 WEB_DIR = Path(__file__).resolve().parent.parent / "web"
 EXAMPLES_DIR = Path(__file__).resolve().parents[2] / "examples"
@@ -36,8 +38,7 @@ THREE_ALLOWED = ("build/", "examples/jsm/")
 
 
 def _not_found(what: str, field: str | None = "path") -> JSONResponse:
-    body = {"error": {"type": "not_found", "message": what, "field": field}}
-    return JSONResponse(body, status_code=404)
+    return error_response(NotFound(what, field=field))
 
 
 def _safe_file(root: Path, rel: str) -> Path | None:

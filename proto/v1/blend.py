@@ -111,6 +111,11 @@ class BlendStreamError(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     type: Literal["error"] = Field(default="error", description="Message kind.")
+    status: int = Field(
+        default=422, ge=400, le=599,
+        description="The HTTP status POST /v1/blend would answer for the same error (404 unknown clip, 409 another "
+        "database, 422 bad input, 503 loading); the gateway maps it as it maps an HTTP answer.",
+    )
     error: ErrorBody = Field(description="What went wrong and, for bad input, which field (segments[N].clip...).")
 
 

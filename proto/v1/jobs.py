@@ -87,7 +87,7 @@ class JobCreateBatch(BaseModel):
 
 
 def _job_create_kind(body: object) -> str:
-    """Which body this is, by its key: errors then name the item (`batch.3.story`), not both forms."""
+    """Which body this is, by its key: errors then name the item (`batch[3].story`), not both forms."""
     if isinstance(body, dict):
         return "JobCreateBatch" if "batch" in body else "JobCreateOne"
     return "JobCreateBatch" if isinstance(body, JobCreateBatch) else "JobCreateOne"

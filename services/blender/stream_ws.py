@@ -24,15 +24,14 @@ from proto.v1.blend import (
     parse_blend_stream_message,
     parse_blend_stream_start,
 )
-from proto.v1.common import ErrorBody
 from proto.v1.errors import StageError
 from proto.v1.frames import encode_frame_chunk
 
 _END = object()
 
 
-def _error(kind: str, message: str, field: str | None) -> str:
-    return BlendStreamError(error=ErrorBody(type=kind, message=message, field=field)).model_dump_json()
+def _error(err: StageError) -> str:
+    return BlendStreamError(status=err.status, error=err.body()).model_dump_json()
 
 
 async def _receive_text(websocket: WebSocket) -> str:
@@ -52,7 +51,7 @@ def install_blend_stream(app: FastAPI) -> None:
         await websocket.accept()
         blender = getattr(websocket.app.state, "blender", None)
         if blender is None:
-            await websocket.send_text(_error("loading", "the blender is still loading", None))
+            await websocket.send_text(_error(StageError("the blender is still loading", status=503, type="loading")))
             await websocket.close()
             return
         try:
@@ -60,7 +59,7 @@ def install_blend_stream(app: FastAPI) -> None:
         except WebSocketDisconnect:
             return
         except BlendStreamMessageError as exc:
-            await websocket.send_text(_error("validation_error", f"first message: {exc}", exc.field))
+            await websocket.send_text(_error(StageError(f"first message: {exc}", exc.field)))
             await websocket.close()
             return
 
@@ -79,11 +78,8 @@ def install_blend_stream(app: FastAPI) -> None:
 
         try:
             frames = blender.blend_stream(segments(), start.method, start.transition_frames)
-        except Exception as exc:  # noqa: BLE001 - BlendError and kin name their field
-            await websocket.send_text(
-                _error(exc.type, exc.message, exc.field) if isinstance(exc, StageError)
-                else _error("validation_error", str(exc), None)
-            )
+        except Exception as exc:  # noqa: BLE001 - BlendError and kin name their field; the rest is bad input too
+            await websocket.send_text(_error(exc if isinstance(exc, StageError) else StageError(str(exc))))
             await websocket.close()
             return
 
@@ -118,10 +114,8 @@ def install_blend_stream(app: FastAPI) -> None:
                 pass  # the client is gone
             except Exception as exc:  # noqa: BLE001 - reported in band
                 try:
-                    await websocket.send_text(
-                        _error(exc.type, exc.message, exc.field) if isinstance(exc, StageError)
-                        else _error("blend_error", str(exc), None)
-                    )
+                    err = exc if isinstance(exc, StageError) else StageError(str(exc), status=500, type="blend_error")
+                    await websocket.send_text(_error(err))
                     await websocket.close()
                 except (WebSocketDisconnect, RuntimeError, OSError):
                     pass

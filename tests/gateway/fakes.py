@@ -17,6 +17,7 @@ from gateway.settings import GatewaySettings
 from motioncore.rotations import yaw_quat
 from motioncore.skeleton import Skeleton
 from proto.v1.common import ClipRef
+from proto.v1.errors import StageError
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import Plan, Scene, Segment
 from proto.v1.retrieval import Pick
@@ -49,16 +50,11 @@ def fake_db() -> DatabaseView:
     )
 
 
-class FakeError(ValueError):
-    """A domain error like the stages raise: it names the field."""
+class FakeError(StageError, ValueError):
+    """A domain error like the stages raise (a StageError): it names the field."""
 
     status = 422
     type = "bad_story"
-
-    def __init__(self, message: str, field: str):
-        super().__init__(message)
-        self.message = message
-        self.field = field
 
 
 class FakeScheduler:

@@ -96,13 +96,13 @@ def test_a_pick_stream_that_breaks_is_not_replayed() -> None:
 
 def test_in_band_retrieval_error_names_the_field() -> None:
     def handler(request: httpx.Request) -> httpx.Response:
-        line = json.dumps({"error": {"type": "plan_error", "message": "bad text", "field": "plan.segments.1.text"}})
+        line = json.dumps({"error": {"type": "plan_error", "message": "bad text", "field": "plan.segments[1].text"}})
         return httpx.Response(200, content=(line + "\n").encode())
 
     client = HttpRetrieval("http://retrieval", FAST, transport=httpx.MockTransport(handler))
     with pytest.raises(GatewayError) as info:
         client.match(plan(), 0)
-    assert info.value.field == "plan.segments.1.text"
+    assert info.value.field == "plan.segments[1].text"
 
 
 def test_blender_down_is_503_before_any_output() -> None:

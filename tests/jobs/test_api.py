@@ -44,6 +44,7 @@ async def test_same_idempotency_key_same_job(gateway_env) -> None:  # noqa: ANN0
         # a key twice in one batch
         r = await c.post("/v1/jobs", json={"batch": [spec(idempotency_key="x"), spec(idempotency_key="x")]})
         assert r.status_code == 422 and r.json()["error"]["type"] == "duplicate_idempotency_key"
+        assert r.json()["error"]["field"] == "batch[1].idempotency_key"
         # without keys, every submission is a new job; arq holds one queue entry per job
         r = await c.post("/v1/jobs", json={"batch": [spec(), spec()]})
         ids = [j["id"] for j in r.json()["jobs"]]

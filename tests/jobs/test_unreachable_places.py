@@ -33,7 +33,7 @@ async def test_jobs_name_the_unreachable_place(gateway_env) -> None:  # noqa: AN
         assert r.json()["error"] == {"type": "unreachable_location", "message": message,
                                      "field": "request.scene.locations[1].position"}
         r = await c.post("/v1/jobs", json={"batch": [good, bad]})
-        assert r.status_code == 422 and r.json()["error"]["field"] == "batch.1.scene.locations[1].position"
+        assert r.status_code == 422 and r.json()["error"]["field"] == "batch[1].scene.locations[1].position"
         redis = await c._transport.app.state.redis.get()  # type: ignore[attr-defined]
         assert await redis.zcard(keys.ARQ_QUEUE) == 0  # nothing was queued
         assert (await c.post("/v1/jobs", json={"request": good})).status_code == 202  # unused: fine

@@ -75,7 +75,7 @@ async def test_jobs_refuse_what_generate_refuses_with_the_same_answer(gateway_en
             assert d["message"] == j["message"], name
             # the same mistake as item 3 of a batch names the item
             batch = await c.post("/v1/jobs", json={"batch": [GOOD, GOOD, GOOD, req]})
-            assert batch.status_code == status and batch.json()["error"]["field"] == f"batch.3.{field}", name
+            assert batch.status_code == status and batch.json()["error"]["field"] == f"batch[3].{field}", name
         # nothing of the refused submissions was recorded or queued
         redis = await c._transport.app.state.redis.get()  # type: ignore[attr-defined]
         assert await redis.scard(keys.active_jobs("open")) == 0
@@ -91,7 +91,7 @@ async def test_non_finite_numbers_in_a_scene_are_refused(gateway_env, bad: float
         for path, sent, prefix in (("/v1/generate", body, ""), ("/v1/jobs", {"request": body}, "request.")):
             r = await c.post(path, content=json.dumps(sent), headers={"Content-Type": "application/json"})
             assert r.status_code == 422, (path, r.text)
-            assert r.json()["error"]["field"] == f"{prefix}scene.bounds.min.0", r.json()
+            assert r.json()["error"]["field"] == f"{prefix}scene.bounds.min[0]", r.json()
             assert "finite" in r.json()["error"]["message"]
 
 
@@ -100,10 +100,10 @@ async def test_a_batch_error_names_the_item_and_the_field(gateway_env) -> None: 
         r = await c.post("/v1/jobs", json={"batch": [GOOD, GOOD, {"scene_name": "yard"}]})
         assert r.status_code == 422
         err = r.json()["error"]
-        assert err["field"] == "batch.2.story" and err["message"].startswith("batch.2.story:"), err
+        assert err["field"] == "batch[2].story" and err["message"].startswith("batch[2].story:"), err
         assert "JobCreateOne" not in err["message"]
         r = await c.post("/v1/jobs", json={"batch": [GOOD, {**GOOD, "seed": -1}]})
-        assert r.status_code == 422 and r.json()["error"]["field"] == "batch.1.seed", r.json()
+        assert r.status_code == 422 and r.json()["error"]["field"] == "batch[1].seed", r.json()
         r = await c.post("/v1/jobs", json={"request": {"scene_name": "yard"}})
         assert r.status_code == 422 and r.json()["error"]["field"] == "request.story", r.json()
         r = await c.post("/v1/jobs", json={"requests": [GOOD]})
