@@ -94,7 +94,7 @@ def _generate(pipeline, story: str, scene: str, lock: bool) -> tuple[np.ndarray,
     from gateway.encoders import ENCODERS
     from proto.v1.gateway import GenerateRequest
 
-    pipeline.stages.blender._blender.foot_lock = lock  # the loaded Blender, toggled in place
+    pipeline.stages.blender.blender.foot_lock = lock  # the pipeline's Blender, toggled in place
     text = (ROOT / "examples" / "stories" / story).read_text()
     started = time.perf_counter()
     with pipeline.start(GenerateRequest(story=text, scene_name=scene, format="json")) as generation:
@@ -113,7 +113,7 @@ def bench_stories(db, rig: FootRig, rest: np.ndarray, repeats: int = 3) -> dict:
     from gateway.settings import GatewaySettings
 
     pipeline = build_pipeline(GatewaySettings(gateway_mode="embedded"), db=db)
-    blender = pipeline.stages.blender._blender
+    blender = pipeline.stages.blender.blender
     blended = blender._stream_blended
     out = {}
     for name, (story, scene) in STORIES.items():

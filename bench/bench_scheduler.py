@@ -1,8 +1,11 @@
 """Scheduler benchmark: plan latency of a long story with the embedded parser.
 
-`storymotion bench scheduler --json` prints {"plan_latency_ms_median": ..., ...}. "warm" runs
-reuse one Scheduler (its scene graph is cached, as in the service); "cold" runs build a new
-Scheduler each time (scene graph included).
+`storymotion bench scheduler --json` prints {"plan_latency_ms_median": ..., ...}. The plans are
+made as the gateway makes them: by the scheduler client of the production pipeline (built by
+gateway.pipeline.factory, embedded), with the database's gait speeds and the retrieval
+vocabulary for the open-vocabulary step. "warm" runs reuse that client (its scene graph is
+cached, as in the service); "cold" runs build a new Scheduler each time (scene graph included)
+with the same settings, caption matcher and gait speeds.
 """
 
 from __future__ import annotations
@@ -13,6 +16,8 @@ import statistics
 import time
 from pathlib import Path
 
+from gateway.pipeline.inprocess import InProcessScheduler
+from proto.v1.plan import Scene
 from services.scheduler.domain import Scheduler
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,19 +50,29 @@ def make_story(words: int) -> str:
 
 
 def run_bench(words: int = 1000, repeats: int = 30) -> dict:
-    scene = json.loads(SCENE.read_text())
+    from gateway.pipeline.factory import build_pipeline
+    from gateway.settings import GatewaySettings
+
+    pipeline = build_pipeline(GatewaySettings(gateway_mode="embedded"))
+    warm = pipeline.stages.scheduler
+    if not isinstance(warm, InProcessScheduler):
+        raise TypeError("the scheduler benchmark needs the embedded pipeline")
+    vocabulary = pipeline.vocabulary()
+    scene = Scene.model_validate_json(SCENE.read_text())
     story = make_story(words)
-    warm = Scheduler()
-    plan = warm.plan(story, scene)
+    plan = warm.plan(story, scene, "rules", vocabulary)
     warm_ms, cold_ms, cpu_ms = [], [], []
     for _ in range(repeats):
         t, c = time.perf_counter(), time.process_time()
-        warm.plan(story, scene)
+        warm.plan(story, scene, "rules", vocabulary)
         warm_ms.append(1e3 * (time.perf_counter() - t))
         cpu_ms.append(1e3 * (time.process_time() - c))
+    # a new Scheduler configured as the pipeline's (the factory builds one per process)
+    built: Scheduler = warm._scheduler  # the domain object the factory built
     for _ in range(max(3, repeats // 3)):
         t = time.perf_counter()
-        Scheduler().plan(story, scene)
+        cold = InProcessScheduler(Scheduler(built.settings, caption_matcher=built.caption_matcher), warm.gait_speeds)
+        cold.plan(story, scene, "rules", vocabulary)
         cold_ms.append(1e3 * (time.perf_counter() - t))
     return {
         "bench": "scheduler",
