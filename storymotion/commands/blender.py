@@ -37,6 +37,15 @@ def _default_checkpoint_dir(db, settings) -> Path:  # noqa: ANN001 - MotionDatab
     return shipped
 
 
+def card_document(blender, table: dict) -> dict:  # noqa: ANN001 - services.blender.domain.Blender
+    """checkpoints/card.json: the weights' licence and attribution (those of the motion data they
+    were trained on, the blender's database), every checkpoint's config and training, the table."""
+    from services.blender.domain.checkpoint import weights_licence
+
+    info = {k: v for k, v in blender.checkpoint_info.items() if k != "file"}
+    return {**weights_licence(blender.db.meta), "checkpoints": info.get("variants", {}), "validation": table}
+
+
 def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see storymotion.cli
     @groups.train.command("blender")
     def train_blender(
@@ -143,9 +152,7 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
         table["_summary"] = summarise(table)
         if card:
             folder = Path(blender.settings.blender_checkpoint_dir)
-            info = {k: v for k, v in blender.checkpoint_info.items() if k != "file"}
-            card_doc = {"checkpoints": info.get("variants", {}), "validation": table}
-            (folder / "card.json").write_text(json.dumps(card_doc, indent=1) + "\n")
+            (folder / "card.json").write_text(json.dumps(card_document(blender, table), indent=1) + "\n")
             log.info("wrote %s", folder / "card.json")
         typer.echo(json.dumps(table) if as_json else json.dumps(table, indent=2))
 

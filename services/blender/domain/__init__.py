@@ -10,6 +10,7 @@ pmt, pmt_no_pg, pmt_no_pg_no_dam built in).
 
 from __future__ import annotations
 
+import json
 import logging
 from pathlib import Path
 
@@ -17,7 +18,7 @@ import torch
 
 from motiondb.database import MotionDatabase
 from services.blender.domain.blend import Blender
-from services.blender.domain.checkpoint import CheckpointError, load_checkpoint
+from services.blender.domain.checkpoint import CheckpointError, load_checkpoint, weights_licence
 from services.blender.domain.model import MaskMode, PMTConfig, PMTModel
 from services.blender.domain.transition_methods import learned_methods, method_names
 from services.blender.domain.transitions import BlendError
@@ -69,6 +70,7 @@ def load_blender(db: MotionDatabase, settings) -> Blender:  # noqa: ANN001 - Ble
         "file": str(main),
         "size_bytes": main.stat().st_size,
         "db_version": info.get("db_version"),
+        **_licence(folder, db, info),
         "parameters": info.get("meta", {}).get("parameters"),
         "config": info.get("config"),
         "variants": {
@@ -83,6 +85,18 @@ def load_blender(db: MotionDatabase, settings) -> Blender:  # noqa: ANN001 - Ble
         },
     }
     return blender
+
+
+def _licence(folder: Path, db: MotionDatabase, info: dict) -> dict:
+    """The weights' licence and attribution: the card's beside the checkpoints (the shipped
+    ones), else the database's when they were trained on it; empty when neither says."""
+    try:
+        card = json.loads((folder / "card.json").read_text())
+    except (OSError, ValueError):
+        card = {}
+    if isinstance(card, dict) and "licence" in card:
+        return {"licence": card["licence"], "attribution": card.get("attribution")}
+    return weights_licence(db.meta) if info.get("db_version") == db.version else {}
 
 
 __all__ = [

@@ -14,9 +14,39 @@ import numpy as np
 import torch
 
 from motioncore.skeleton import Skeleton
+from motiondb.database import ATTRIBUTION
 from services.blender.domain.model import PMTConfig, PMTModel
 
 FORMAT = 1
+# Licence names as motiondb records them (the datasets' LICENSE titles) -> name, SPDX id, deed.
+_KNOWN_LICENCES = {
+    "Attribution-NonCommercial 4.0 International": (
+        "CC BY-NC 4.0 (Creative Commons Attribution-NonCommercial 4.0 International)", "CC-BY-NC-4.0",
+        "https://creativecommons.org/licenses/by-nc/4.0/"),
+}
+
+
+def weights_licence(db_meta: dict) -> dict:
+    """{"licence", "attribution"} of weights trained on a database (its meta.json): a model
+    learnt from motion data is shared under the data's terms, so the blender's card and
+    /v1/blend/info carry them (the shipped checkpoints: Bandai-Namco-Research-Motiondataset,
+    CC BY-NC 4.0, non-commercial use only with attribution)."""
+    datasets = dict(db_meta.get("licences") or {})
+    names = sorted(set(datasets.values()))
+    known = [_KNOWN_LICENCES.get(n) for n in names]
+    return {
+        "licence": {
+            "name": "; ".join(k[0] if k else n for n, k in zip(names, known, strict=True))
+                    or "unknown (the database records no licence)",
+            "spdx": "; ".join(k[1] for k in known if k) or None,
+            "url": "; ".join(k[2] for k in known if k) or None,
+            "datasets": datasets,
+            "terms": "The weights are trained on the motion data named in `attribution` and are shared under "
+                     "its licence: keep the attribution, and use them (and what they generate) non-commercially "
+                     "where that licence is NonCommercial.",
+        },
+        "attribution": db_meta.get("attribution", ATTRIBUTION),
+    }
 
 
 class CheckpointError(RuntimeError):
