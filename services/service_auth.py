@@ -20,6 +20,7 @@ from typing import Any
 
 from pydantic import SecretStr
 
+from proto.v1.errors import error_envelope
 from storymotion.localnet import is_loopback
 from storymotion.settings import StoryMotionSettings
 
@@ -96,8 +97,8 @@ class ServiceTokenMiddleware:
         if scope["type"] not in ("http", "websocket") or scope.get("path") in PUBLIC_PATHS or self._allowed(scope):
             await self.app(scope, receive, send)
             return
-        error = {"error": {"type": "unauthorized", "field": "Authorization",
-                           "message": "this stage needs the service token (Authorization: Bearer <token>)"}}
+        error = error_envelope("unauthorized", "this stage needs the service token (Authorization: Bearer <token>)",
+                               "Authorization")
         if scope["type"] == "websocket":
             message = await receive()
             if message.get("type") == "websocket.connect":

@@ -19,6 +19,8 @@ from typing import Any
 import uvicorn
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
+from proto.v1.errors import error_envelope
+
 
 @dataclass(frozen=True)
 class ServerLimits:
@@ -33,8 +35,7 @@ class ServerLimits:
         return cls(**{f: getattr(settings, f, getattr(cls, f)) for f in cls.__dataclass_fields__})
 
 
-_TIMEOUT_BODY = json.dumps({"error": {"type": "request_timeout", "field": None,
-                                      "message": "the request body did not arrive in time"}},
+_TIMEOUT_BODY = json.dumps(error_envelope("request_timeout", "the request body did not arrive in time"),
                            separators=(",", ":")).encode()
 _TIMEOUT_RESPONSE = (b"HTTP/1.1 408 Request Timeout\r\ncontent-type: application/json\r\nconnection: close\r\n"
                      b"content-length: " + str(len(_TIMEOUT_BODY)).encode() + b"\r\n\r\n" + _TIMEOUT_BODY)

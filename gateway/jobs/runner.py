@@ -12,6 +12,7 @@ import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
+from gateway.errors import GatewayError
 from gateway.formats import get_format
 from gateway.security.limits import Limits
 from gateway.validation import check_request
@@ -19,14 +20,15 @@ from proto.v1.gateway import DoneMessage, GenerateRequest
 from proto.v1.jobs import JobReport, JobSpec
 
 
-class JobCancelled(Exception):
-    """The job's record left 'running' (cancelled by its owner, or expired) while it ran."""
+class JobCancelled(GatewayError):
+    """The job's record left 'running' (cancelled by its owner, or expired) while it ran; a
+    GatewayError, so error_body reports it (409 cancelled) rather than logging a crash."""
 
-    # Shaped like a domain error (gateway.errors.error_body) so it is not logged as a crash.
-    field = None
     status = 409
     type = "cancelled"
-    message = "the job was cancelled"
+
+    def __init__(self) -> None:
+        super().__init__("the job was cancelled")
 
 
 @dataclass

@@ -11,7 +11,6 @@ Error bodies come from gateway.errors (the one error envelope).
 
 from __future__ import annotations
 
-import json
 import logging
 import re
 from collections.abc import Awaitable, Callable
@@ -25,6 +24,7 @@ from gateway.jobs.connection import RedisProvider
 from gateway.security.keys import OPEN_KEY_ID, KeyRing, Principal, is_loopback
 from gateway.security.ratelimit import RateLimiter
 from gateway.security.settings import SecuritySettings
+from proto.v1.gateway import ErrorMessage
 
 log = logging.getLogger("storymotion.gateway.security")
 
@@ -177,7 +177,7 @@ class SecurityMiddleware:
                 return
             await send({"type": "websocket.accept"})
             _, body, _ = error_body(exc.error)
-            await send({"type": "websocket.send", "text": json.dumps({"type": "error", "error": body.model_dump()})})
+            await send({"type": "websocket.send", "text": ErrorMessage(error=body).model_dump_json()})
             code = 1013 if exc.error.status in (429, 503) else 1008
             await send({"type": "websocket.close", "code": code, "reason": exc.error.message[:120]})
             return

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import ast
+from pathlib import Path
+
 import pytest
 from pydantic import TypeAdapter, ValidationError
 
@@ -65,3 +68,27 @@ def test_stage_error_envelope_is_the_proto_shape() -> None:
     assert StageError("x").headers() == {} and StageError("x", retry_after_s=0.1).headers() == {"Retry-After": "1"}
     assert error_envelope("unauthorized", "token", "Authorization") == {
         "error": {"type": "unauthorized", "message": "token", "field": "Authorization"}}
+
+
+def _hand_built_envelopes(root: Path) -> list[str]:
+    """`{"error": {...}}` dict literals in the runtime packages' code (docstrings do not count)."""
+    found = []
+    for package in ("proto", "services", "gateway", "storymotion"):
+        for path in sorted((root / package).rglob("*.py")):
+            if "training" in path.parts:
+                continue
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                if isinstance(node, ast.Dict) and any(
+                    isinstance(k, ast.Constant) and k.value == "error" and isinstance(v, ast.Dict)
+                    for k, v in zip(node.keys, node.values, strict=True)
+                ):
+                    found.append(f"{path.relative_to(root)}:{node.lineno}")
+    return found
+
+
+def test_no_error_envelope_is_built_by_hand(tmp_path: Path) -> None:
+    assert _hand_built_envelopes(Path(__file__).resolve().parents[2]) == []
+    # the check sees one where there is one
+    (tmp_path / "gateway").mkdir()
+    (tmp_path / "gateway" / "x.py").write_text('E = {"error": {"type": "t", "message": "m", "field": None}}\n')
+    assert _hand_built_envelopes(tmp_path) == ["gateway/x.py:1"]

@@ -33,7 +33,10 @@ export async function errorFromResponse(response) {
   if (body && body.detail) {
     // FastAPI's default shape, in case a route bypasses the envelope.
     const detail = Array.isArray(body.detail) ? body.detail[0] : { msg: String(body.detail) };
-    const field = Array.isArray(detail.loc) ? detail.loc.filter((p) => p !== "body").join(".") : null;
+    // The API's one field-path format (proto/v1/errors.py): dots between names, [i] for indices.
+    const parts = Array.isArray(detail.loc) ? detail.loc : [];
+    const loc = parts.slice(["body", "query", "path"].includes(parts[0]) ? 1 : 0);
+    const field = loc.map((p, i) => (typeof p === "number" ? `[${p}]` : i ? `.${p}` : p)).join("") || null;
     return new ApiError({ type: "validation_error", message: detail.msg || String(body.detail), field },
       response.status, retryAfterS);
   }
