@@ -2,7 +2,10 @@
 
 Conventions: metres, Y up, ground points (x, z); frames at `fps` (30 in the benchmark).
 Nothing here imports the pipeline or motioncore: obstacle geometry, distances and
-derivatives are written out again so the scorer shares no code with what it scores.
+derivatives are written out again so the scorer shares no code with what it scores. What an
+obstacle is made of (its discs and polygons) is the one thing taken from the scheduler's
+obstacle interface (services.scheduler.domain.obstacles), so a new kind of obstacle is scored
+without a change here; the inside/near tests on those primitives stay this module's own.
 """
 
 from __future__ import annotations
@@ -53,21 +56,23 @@ def inside_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
 def obstacle_mask(points: np.ndarray, obstacles: list[dict], growth_m: float = OBSTACLE_GROWTH_M) -> np.ndarray:
     """(N,) bool: ground points (N, 2) inside any obstacle grown by `growth_m`.
 
-    obstacles: scene dicts, {"kind": "circle", "center", "radius"} or {"kind": "polygon",
-    "points"} (proto.v1.plan.Scene.obstacles). A polygon grown by g is every point inside it
-    or within g of its boundary.
+    obstacles: scene dicts of any registered kind (proto.v1.plan.Scene.obstacles, e.g.
+    {"kind": "circle", "center", "radius"}), each the union of its discs and polygons. A
+    polygon grown by g is every point inside it or within g of its boundary.
     """
+    from services.scheduler.domain.obstacles import shape_of
+
     points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     hit = np.zeros(len(points), dtype=bool)
     for obs in obstacles:
-        if obs["kind"] == "circle":
-            hit |= ground_distances(points, np.asarray(obs["center"], float)) < float(obs["radius"]) + growth_m
-            continue
-        poly = np.asarray(obs["points"], dtype=np.float64)
-        near = np.zeros(len(points), dtype=bool)
-        for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
-            near |= _segment_distances(points, a, b) < growth_m
-        hit |= near | inside_polygon(points, poly)
+        shape = shape_of(obs)
+        for x, z, r in shape.discs():
+            hit |= ground_distances(points, np.array([x, z])) < float(r) + growth_m
+        for poly in shape.polygons():
+            near = np.zeros(len(points), dtype=bool)
+            for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
+                near |= _segment_distances(points, a, b) < growth_m
+            hit |= near | inside_polygon(points, poly)
     return hit
 
 

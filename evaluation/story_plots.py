@@ -23,12 +23,15 @@ def _plt():
 def _draw_scene(ax, scene: dict) -> None:  # noqa: ANN001 - matplotlib Axes
     from matplotlib.patches import Circle, Polygon
 
+    from services.scheduler.domain.obstacles import shape_of
+
     for obs in scene.get("obstacles", []):
-        if obs["kind"] == "circle":
-            ax.add_patch(Circle(obs["center"], obs["radius"], color="0.6"))
-            ax.add_patch(Circle(obs["center"], obs["radius"] + OBSTACLE_GROWTH_M, fill=False, ls=":", color="0.4"))
-        else:
-            ax.add_patch(Polygon(np.asarray(obs["points"]), closed=True, color="0.6"))
+        shape = shape_of(obs)  # any kind: drawn as the discs and polygons it is made of
+        for x, z, r in shape.discs():
+            ax.add_patch(Circle((x, z), r, color="0.6"))
+            ax.add_patch(Circle((x, z), r + OBSTACLE_GROWTH_M, fill=False, ls=":", color="0.4"))
+        for poly in shape.polygons():
+            ax.add_patch(Polygon(np.asarray(poly), closed=True, color="0.6"))
     lo, hi = scene["bounds"]["min"], scene["bounds"]["max"]
     ax.plot([lo[0], hi[0], hi[0], lo[0], lo[0]], [lo[1], lo[1], hi[1], hi[1], lo[1]], color="0.3", lw=1)
     for loc in scene["locations"]:

@@ -1,8 +1,9 @@
 """Ground-plane geometry over numpy arrays: distances from points and segments to obstacles.
 
 Points are (N, 2) float64 arrays of (x, z) metres. A scene's obstacles are flattened once into
-`ObstacleSet` (circle centres/radii, polygon edges) so that every query is a few vectorised
-numpy expressions, not Python loops over obstacles.
+`ObstacleSet` (disc centres/radii, polygon edges: the primitives every kind of obstacle is made
+of, obstacles.py) so that every query is a few vectorised numpy expressions, not Python loops
+over obstacles.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from proto.v1.plan import CircleObstacle, Scene
+from proto.v1.plan import Scene
 
 
 @dataclass(frozen=True)
@@ -27,28 +28,10 @@ class ObstacleSet:
 
 
 def obstacle_set(scene: Scene) -> ObstacleSet:
-    centers, radii, ea, eb, ep = [], [], [], [], []
-    npolys = 0
-    for obs in scene.obstacles:
-        if isinstance(obs, CircleObstacle):
-            centers.append(obs.center)
-            radii.append(obs.radius)
-        else:
-            pts = np.asarray(obs.points, dtype=np.float64)
-            ea.append(pts)
-            eb.append(np.roll(pts, -1, axis=0))
-            ep.append(np.full(len(pts), npolys))
-            npolys += 1
-    return ObstacleSet(
-        centers=np.asarray(centers, dtype=np.float64).reshape(-1, 2),
-        radii=np.asarray(radii, dtype=np.float64).reshape(-1),
-        edge_a=np.concatenate(ea).reshape(-1, 2) if ea else np.zeros((0, 2)),
-        edge_b=np.concatenate(eb).reshape(-1, 2) if eb else np.zeros((0, 2)),
-        edge_poly=np.concatenate(ep).astype(np.int64) if ep else np.zeros(0, dtype=np.int64),
-        npolys=npolys,
-        bounds_min=np.asarray(scene.bounds.min, dtype=np.float64),
-        bounds_max=np.asarray(scene.bounds.max, dtype=np.float64),
-    )
+    """The scene's obstacles flattened (obstacles.obstacle_set: each kind gives its discs and polygons)."""
+    from services.scheduler.domain.obstacles import obstacle_set as flatten  # it imports this module
+
+    return flatten(scene)
 
 
 def _point_segment_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -18,20 +18,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from proto.v1.plan import CircleObstacle, Scene
+from proto.v1.plan import Scene
 from services.scheduler.domain.errors import InvalidScene
 from services.scheduler.domain.geometry import (
     ObstacleSet,
     inside_bounds,
-    obstacle_set,
     points_clearance,
-    polygon_area,
     segments_free,
 )
+from services.scheduler.domain.obstacles import obstacle_set, shape_of
 
 NODE_MARGIN_M = 0.1  # extra distance of corner nodes beyond the clearance, metres
 CORNER_RADIUS_M = 0.8  # largest corner-rounding cut along each edge, metres
-CIRCLE_SIDES = 16
 MAX_NODES = 1000  # visibility-graph size limit (start + locations + obstacle corners)
 MAX_GRAPH_WORK = 40_000_000  # candidate pairs x obstacle parts (about 1 s worst case here)
 
@@ -42,36 +40,8 @@ def _ring(points: np.ndarray) -> np.ndarray:
 
 
 def _corner_nodes(scene: Scene, d: float) -> list[np.ndarray]:
-    """Per obstacle, its ring of corner nodes with ring neighbours, (k, 6) arrays."""
-    rings: list[np.ndarray] = []
-    for obs in scene.obstacles:
-        if isinstance(obs, CircleObstacle):
-            sides = CIRCLE_SIDES if obs.radius >= 1.0 else CIRCLE_SIDES // 2
-            r = (obs.radius + d) / math.cos(math.pi / sides)
-            ang = np.arange(sides) * (2 * math.pi / sides)
-            c = np.asarray(obs.center, dtype=np.float64)
-            rings.append(_ring(c + r * np.stack([np.cos(ang), np.sin(ang)], axis=1)))
-            continue
-        pts = np.asarray(obs.points, dtype=np.float64)
-        if polygon_area(pts) < 0:
-            pts = pts[::-1]  # counter-clockwise: interior on the left of each edge
-        n = len(pts)
-        arcs = []
-        for i in range(n):
-            prev, v, nxt = pts[i - 1], pts[i], pts[(i + 1) % n]
-            e1, e2 = v - prev, nxt - v
-            if e1[0] * e2[1] - e1[1] * e2[0] <= 1e-12:
-                continue  # reflex or straight corner: shortest paths never bend there
-            a1 = math.atan2(-e1[0], e1[1])  # outward normal (e_z, -e_x) as an angle in (x, z)
-            a2 = math.atan2(-e2[0], e2[1])
-            turn = (a2 - a1) % (2 * math.pi)
-            k = max(1, math.ceil(turn / (math.pi / 4)))
-            radius = d / math.cos(turn / (2 * k))
-            ang = a1 + np.arange(k + 1) * (turn / k)
-            arcs.append(v + radius * np.stack([np.cos(ang), np.sin(ang)], axis=1))
-        if arcs:
-            rings.append(_ring(np.concatenate(arcs)))
-    return rings
+    """Per obstacle ring (obstacles.ObstacleShape.corner_rings), its nodes with ring neighbours, (k, 6)."""
+    return [_ring(r) for ob in scene.obstacles for r in shape_of(ob).corner_rings(d)]
 
 
 def _tangent(u: np.ndarray, v: np.ndarray, ring: np.ndarray) -> np.ndarray:

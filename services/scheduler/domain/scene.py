@@ -2,22 +2,17 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 from pydantic import ValidationError
 
 from proto.v1.errors import field_path
-from proto.v1.plan import PolygonObstacle, Scene
+from proto.v1.plan import Scene
 from services.scheduler.domain.errors import InvalidScene
-from services.scheduler.domain.geometry import (
-    inside_bounds,
-    obstacle_set,
-    points_clearance,
-    polygon_area,
-)
+from services.scheduler.domain.geometry import inside_bounds, points_clearance
 from services.scheduler.domain.locations import normalize_name
+from services.scheduler.domain.obstacles import finite, obstacle_set_of, shape_of
 
 MAX_POLYGON_VERTICES = 2000  # all polygons together
 
@@ -41,38 +36,27 @@ def load_scene(scene: Scene | dict[str, Any] | str, clearance_m: float) -> Scene
     return scene
 
 
-def _finite(values: list[float], field: str) -> None:
-    if not all(math.isfinite(v) for v in values):
-        raise InvalidScene(f"Malformed scene: {field} must hold finite numbers.", field)
-
-
 def check_scene(scene: Scene, clearance_m: float) -> None:
     lo, hi = scene.bounds.min, scene.bounds.max
-    _finite(lo + hi, "scene.bounds")
+    finite(lo + hi, "scene.bounds")
     if not (lo[0] < hi[0] and lo[1] < hi[1]):
         raise InvalidScene("Malformed scene: bounds.min must be below bounds.max on x and z.",
                            "scene.bounds")
     if (hi[0] - lo[0]) * (hi[1] - lo[1]) > 1e6:
         raise InvalidScene("Malformed scene: bounds larger than 1 km^2 are not supported.",
                            "scene.bounds")
-    nvertices = sum(len(ob.points) for ob in scene.obstacles if isinstance(ob, PolygonObstacle))
+    shapes = [shape_of(ob) for ob in scene.obstacles]
+    nvertices = sum(shape.nvertices() for shape in shapes)
     if nvertices > MAX_POLYGON_VERTICES:
         raise InvalidScene(
             f"Malformed scene: obstacles have {nvertices} polygon vertices; the limit is "
             f"{MAX_POLYGON_VERTICES}.", "scene.obstacles")
-    for i, ob in enumerate(scene.obstacles):
-        field = f"scene.obstacles[{i}]"
-        if isinstance(ob, PolygonObstacle):
-            _finite([c for p in ob.points for c in p], field + ".points")
-            if abs(polygon_area(np.asarray(ob.points, dtype=np.float64))) < 1e-6:
-                raise InvalidScene(f"Malformed scene: {field}.points enclose no area.",
-                                   field + ".points")
-        else:
-            _finite(ob.center + [ob.radius], field)
-    obs = obstacle_set(scene)
+    for i, shape in enumerate(shapes):
+        shape.check(f"scene.obstacles[{i}]")
+    obs = obstacle_set_of(shapes, np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64))
 
     def check_point(p: list[float], field: str, what: str) -> None:
-        _finite(p + [0.0], field)
+        finite(p + [0.0], field)
         arr = np.asarray([p], dtype=np.float64)
         if not inside_bounds(arr, obs)[0]:
             raise InvalidScene(f"Malformed scene: {what} {p} lies outside the bounds.", field)
@@ -85,14 +69,14 @@ def check_scene(scene: Scene, clearance_m: float) -> None:
             )
 
     check_point(scene.start.position, "scene.start.position", "the start position")
-    _finite([scene.start.facing], "scene.start.facing")
+    finite([scene.start.facing], "scene.start.facing")
     seen: dict[str, int] = {}
     for i, loc in enumerate(scene.locations):
         # a place inside an obstacle or out of bounds is the story's problem only if it goes
         # there (reachability.py: 422 then, a plan warning otherwise)
-        _finite(loc.position + [0.0], f"scene.locations[{i}].position")
+        finite(loc.position + [0.0], f"scene.locations[{i}].position")
         if loc.facing is not None:
-            _finite([loc.facing], f"scene.locations[{i}].facing")
+            finite([loc.facing], f"scene.locations[{i}].facing")
         for j, name in enumerate([loc.name, *loc.aliases]):
             field = f"scene.locations[{i}].name" if j == 0 else f"scene.locations[{i}].aliases[{j - 1}]"
             key = normalize_name(name)
