@@ -79,6 +79,8 @@ WAIT_FORMS = _table(WAIT_VERBS, _IRREGULAR_WAIT)
 NOT_VERBS = {"back", "backed", "boxes", "show", "shows", "showed", "shown", "pace", "point",
              "get", "make", "made", "step", "cross"}
 
+FAREWELLS = {"goodbye", "bye", "farewell", "byebye"}  # after "says"/"waves": a goodbye
+
 NEGATIONS = {"not", "never", "n't", "don't", "doesn't", "didn't", "won't", "without", "instead",
              "cannot", "can't", "no"}
 

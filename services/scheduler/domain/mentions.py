@@ -1,0 +1,82 @@
+"""Where a story clause names scene locations (rules parser): mentions as token spans, the
+mask of words that belong to a name (never read as verbs or styles: "the old bench", "the
+swings"), and the preposition in front of a mention ("to", "at", "from", ...)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from services.scheduler.domain import lexicon as lx
+from services.scheduler.domain.locations import ARTICLES, LocationIndex, singular
+
+Mention = tuple[str, int, int]  # (canonical name, first token, one past the last token)
+
+
+def normalized(tokens: Sequence[str], lo: int, hi: int) -> tuple[list[str], list[int]]:
+    """tokens[lo:hi] without articles, singular, and each one's index in `tokens`."""
+    norm, where = [], []
+    for j in range(lo, hi):
+        if tokens[j] in ARTICLES:
+            continue
+        norm.append(singular(tokens[j]))
+        where.append(j)
+    return norm, where
+
+
+class Mentions:
+    """Location mentions in clauses of one story, for one scene's LocationIndex."""
+
+    def __init__(self, index: LocationIndex) -> None:
+        self.index = index
+        self._mask_cache: dict[tuple[str, ...], list[bool]] = {}
+
+    def spans(self, tokens: Sequence[str], lo: int, hi: int) -> list[Mention]:
+        """Location mentions in tokens[lo:hi], left to right."""
+        norm, where = normalized(tokens, lo, hi)
+        out: list[Mention] = []
+        i = 0
+        while i < len(norm):
+            hit = self.index.find(norm[i:])
+            if hit is None:
+                break
+            name, s, e = hit
+            out.append((name, where[i + s], where[i + e - 1] + 1))
+            i += e
+        return out
+
+    def mask(self, tokens: Sequence[str]) -> list[bool]:
+        """Per token: True when it is part of a location name mention (cached per clause, as
+        verb spotting and style reading ask for the same clause several times)."""
+        key = tuple(tokens)
+        hit = self._mask_cache.get(key)
+        if hit is None:
+            hit = self._mask_cache[key] = self._compute_mask(tokens)
+        return hit
+
+    def _compute_mask(self, tokens: Sequence[str]) -> list[bool]:
+        norm, where = normalized(tokens, 0, len(tokens))
+        mask = [False] * len(tokens)
+        i = 0
+        while i < len(norm):
+            hit = self.index.find(norm[i:])
+            if hit is None:
+                break
+            _, s, e = hit
+            for j in range(i + s, i + e):
+                mask[where[j]] = True
+            i += e
+        return mask
+
+
+def prep_before(tokens: Sequence[str], pos: int, lo: int) -> str | None:
+    """The nearest preposition-ish word before token `pos` (skipping determiners/adjectives),
+    not looking before `lo`; 'verb' when a movement word comes first ("walks back the bench")."""
+    for j in range(pos - 1, max(lo - 1, pos - 4), -1):
+        tok = tokens[j]
+        if tok in lx.DETERMINERS or tok in ARTICLES:
+            continue
+        if tok in lx.DEST_PREPS or tok in lx.NOT_DEST_PREPS or tok in lx.ACTION_PLACE_PREPS:
+            return tok
+        if tok in lx.MOVE_FORMS or tok in ("back", "over", "up", "down", "across", "straight"):
+            return "verb"
+    return None
