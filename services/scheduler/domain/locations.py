@@ -59,6 +59,7 @@ class LocationIndex:
                 if key:
                     self._by_key[key] = loc.name
         self._lengths = sorted({len(k) for k in self._by_key}, reverse=True)
+        self._firsts = {k[0] for k in self._by_key}  # most story words start no name: skipped at once
         self._flat = {" ".join(k): v for k, v in self._by_key.items()}
 
     def find(self, tokens: list[str]) -> tuple[str, int, int] | None:
@@ -67,6 +68,8 @@ class LocationIndex:
         Returns (canonical name, start, end) token indices, or None.
         """
         for i in range(len(tokens)):
+            if tokens[i] not in self._firsts:
+                continue
             for n in self._lengths:
                 if i + n <= len(tokens):
                     name = self._by_key.get(tuple(tokens[i : i + n]))
