@@ -19,6 +19,8 @@ import statistics
 import time
 from pathlib import Path
 
+from motioncore import CANONICAL_FPS
+
 
 def run(story_file: Path, scene: str, runs: int) -> dict:
     import gateway
@@ -46,7 +48,7 @@ def run(story_file: Path, scene: str, runs: int) -> dict:
         "frames": frames,
         "first_frame_s": round(statistics.median(firsts), 4),
         "total_s": round(total, 3),
-        "realtime_factor": round(frames / 30.0 / total, 1),
+        "realtime_factor": round(frames / CANONICAL_FPS / total, 1),
         "runs": runs,
         "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
     }

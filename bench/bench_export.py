@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from motioncore import CANONICAL_FPS
+
 ROOT = Path(__file__).resolve().parents[1]
 STORY = (ROOT / "examples" / "stories" / "park.txt").read_text().strip()
 CHUNK = 30
@@ -77,14 +79,14 @@ def run_bench(repeats: int = 5) -> dict:
     rotations = np.concatenate([c.rotations for c in chunks]).astype(np.float64)
     root = np.concatenate([c.root_positions for c in chunks]).astype(np.float64)
     nframes = len(rotations)
-    minutes = nframes / 30.0 / 60.0
+    minutes = nframes / CANONICAL_FPS / 60.0
     source = pipeline.db.rig
     extras = glb_extras(captured["generation"], captured["picks"], captured["done"])
     mesh = rig_body(source)
     sizes: list[int] = []
 
     def export(rig=source, rot=rotations, pos=root, body=mesh) -> None:  # noqa: ANN001
-        sizes.append(len(motion_to_glb(rig, rot, pos, 30.0, mesh=body, copyright=pipeline.db.attribution,
+        sizes.append(len(motion_to_glb(rig, rot, pos, CANONICAL_FPS, mesh=body, copyright=pipeline.db.attribution,
                                        extras=extras)))
 
     glb_s = _median_time(export, repeats)
@@ -111,7 +113,7 @@ def run_bench(repeats: int = 5) -> dict:
     rmesh = rig_body(rig)
     glb_rt_s = _median_time(lambda: export(rig, rrot, rroot, rmesh), repeats)
     return {
-        "motion_s": round(nframes / 30.0, 2),
+        "motion_s": round(nframes / CANONICAL_FPS, 2),
         "frames": nframes,
         "generation_s": round(generation_s, 3),
         "generation_s_per_min": round(generation_s / minutes, 3),

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from motioncore import CANONICAL_FPS
+
 ARRIVED_M = 0.3
 
 
@@ -37,7 +39,7 @@ def _run(pipeline, story: str, scene_name: str) -> dict:  # noqa: ANN001 - gatew
                 # segment times as generated (arrival-driven), where the pipeline reports them
                 timeline = {t.index: t for t in getattr(obj, "timeline", [])}
     hip = np.concatenate(roots)  # (T, 2) at the native 30 fps
-    fps = 30.0
+    fps = CANONICAL_FPS
     segments = []
     for s in plan.segments:
         if s.kind != "locomotion":

@@ -14,8 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from evaluation.story_metrics import ground_distances
-
-NATIVE_FPS = 30.0
+from motioncore import CANONICAL_FPS
 
 
 @dataclass(frozen=True)
@@ -35,7 +34,7 @@ def segment_spans(result: dict) -> tuple[list[Span], str]:
         spans = [Span(int(t["index"]), int(t["start_frame"]), int(t["stop_frame"])) for t in timeline]
         source = "timeline"
     else:
-        fps = float(result["plan"].get("fps", NATIVE_FPS))
+        fps = float(result["plan"].get("fps", CANONICAL_FPS))
         spans = [
             Span(int(s["index"]), int(round(s["start_s"] * fps)), int(round(s["end_s"] * fps)))
             for s in result["plan"]["segments"]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from motioncore import CANONICAL_FPS
 from motioncore.contacts import ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M, foot_contacts, foot_sliding
 from motioncore.metrics import foot_rest_heights, physics_error, trajectory_error
 from motioncore.skeleton import Skeleton, joint_positions
@@ -61,7 +62,7 @@ class MetricsAccumulator:
         plan: Plan,
         rest_heights_m: np.ndarray,
         nframes: int | None,
-        fps: float = 30.0,
+        fps: float = CANONICAL_FPS,
     ):
         self.skeleton = skeleton
         self.feet = list(feet)

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from gateway.errors import GatewayError, NotFound
+from motioncore import CANONICAL_FPS
 from motioncore.bvh import BvhError, read_bvh
 from motioncore.glb import GlbError, rig_from_glb
 from motioncore.retarget import (
@@ -206,7 +207,7 @@ def retarget_events(events: Iterator[tuple[str, object]], rt: Retargeter,
             close()
 
 
-def skeleton_message(skeleton: Skeleton, fps: float = 30.0) -> SkeletonMessage:
+def skeleton_message(skeleton: Skeleton, fps: float = CANONICAL_FPS) -> SkeletonMessage:
     return SkeletonMessage(
         joint_names=list(skeleton.joint_names),
         parents=list(skeleton.parents),

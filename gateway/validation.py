@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from gateway.errors import GatewayError, NotFound
 from gateway.pipeline.framing import frame_count
 from gateway.security.limits import Limits, check_plan, check_scene
+from motioncore import CANONICAL_FPS
 from proto.v1.gateway import GenerateRequest
 from proto.v1.plan import Plan, Scene
 
@@ -75,7 +76,8 @@ def check_output_size(pipeline, plan: Plan, fps: float, njoints: int | None = No
     nframes = frame_count(plan.duration_s, fps)
     njoints = njoints or pipeline.db.skeleton.njoints
     if nframes * njoints > limit:
-        field = "fps" if frame_count(plan.duration_s, 30.0) * njoints <= limit and fps > 30 else "story"
+        at_native = frame_count(plan.duration_s, CANONICAL_FPS) * njoints
+        field = "fps" if at_native <= limit and fps > CANONICAL_FPS else "story"
         raise GatewayError(
             f"the result would hold {nframes} frames x {njoints} joints = {nframes * njoints:,} joint-frames "
             f"({plan.duration_s:.1f} s at {fps:g} fps); the limit per request is {limit:,} "

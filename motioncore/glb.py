@@ -22,6 +22,7 @@ import json
 import numpy as np
 import pygltflib as gl
 
+from motioncore import CANONICAL_FPS
 from motioncore.body_mesh import BodyMesh
 from motioncore.retarget import Rig
 from motioncore.rotations import quat_normalize, quat_to_matrix
@@ -306,7 +307,7 @@ def glb_motion(data: bytes) -> tuple[Rig, Motion]:
     anim = gltf.animations[0]
     times = read(anim.samplers[0].input)[:, 0]
     nframes = len(times)
-    fps = float((nframes - 1) / (times[-1] - times[0])) if nframes > 1 else 30.0
+    fps = float((nframes - 1) / (times[-1] - times[0])) if nframes > 1 else CANONICAL_FPS
     rotations = np.tile(rig.rest_rotations, (nframes, 1, 1))
     root = np.tile(rig.rest_root, (nframes, 1))
     for channel in anim.channels:

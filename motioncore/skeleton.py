@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from motioncore import CANONICAL_FPS
 from motioncore.rotations import quat_mul, quat_normalize, quat_rotate, quat_to_matrix
 
 
@@ -78,7 +79,7 @@ class Motion:
     skeleton: Skeleton
     rotations: np.ndarray  # (T, J, 4) local quaternions (w, x, y, z)
     root_positions: np.ndarray  # (T, 3) metres, world
-    fps: float = 30.0
+    fps: float = CANONICAL_FPS
 
     def __post_init__(self) -> None:
         nframes = self.rotations.shape[0]

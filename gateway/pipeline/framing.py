@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from motioncore import CANONICAL_FPS
 from motioncore.rotations import quat_slerp
 from proto.v1.frames import FrameChunk
 
@@ -24,7 +25,7 @@ def frame_count(duration_s: float, fps: float) -> int:
 
 
 class FrameAssembler:
-    def __init__(self, nframes: int | None, fps_out: float, fps_in: float = 30.0, max_chunk: int = 30):
+    def __init__(self, nframes: int | None, fps_out: float, fps_in: float = CANONICAL_FPS, max_chunk: int = 30):
         if (nframes is not None and nframes < 1) or fps_out <= 0 or fps_in <= 0 or max_chunk < 1:
             raise ValueError(f"bad assembler arguments {nframes}, {fps_out}, {fps_in}, {max_chunk}")
         self.nframes = nframes

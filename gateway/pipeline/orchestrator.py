@@ -28,6 +28,7 @@ from gateway.pipeline.timeline import revised_plan, segment_frames, segment_timi
 from gateway.rigs import RigStore, retarget_events, skeleton_message
 from gateway.scenes import SceneStore
 from gateway.settings import GatewaySettings
+from motioncore import CANONICAL_FPS
 from motioncore.skeleton import Skeleton
 from proto.v1.common import SkeletonMessage
 from proto.v1.frames import FrameChunk
@@ -36,8 +37,6 @@ from proto.v1.plan import ARRIVAL_RADIUS_M, Plan
 from proto.v1.retrieval import Pick, StartPose
 
 log = logging.getLogger("storymotion.gateway.pipeline")
-
-NATIVE_FPS = 30.0
 
 @dataclass
 class DatabaseView:
@@ -77,7 +76,7 @@ class DatabaseView:
             parents=list(sk.parents),
             offsets_m=[[float(v) for v in row] for row in sk.offsets],
             end_sites_m={int(k): [float(v) for v in e] for k, e in sk.end_sites.items()},
-            fps=NATIVE_FPS,
+            fps=CANONICAL_FPS,
         )
 
 
@@ -150,9 +149,9 @@ class Generation:
         self.fps = float(request.fps)
         # prematched: exact; streamed: the plan's estimate until `done`
         self.nframes = frame_count(plan.duration_s, self.fps)
-        self.native_nframes = frame_count(plan.duration_s, NATIVE_FPS)
+        self.native_nframes = frame_count(plan.duration_s, CANONICAL_FPS)
         self.skeleton = pipeline.db.skeleton_message() if retargeter is None else skeleton_message(
-            retargeter.target.skeleton, NATIVE_FPS)
+            retargeter.target.skeleton, CANONICAL_FPS)
         self.cancelled = threading.Event()
         self.started = started
         self.first_frame_s: float | None = None
@@ -209,7 +208,7 @@ class Generation:
         pending = self._pending
         known = self.prematched
         assembler = FrameAssembler(
-            self.nframes if known else None, self.fps, NATIVE_FPS, p.settings.frames_per_message
+            self.nframes if known else None, self.fps, CANONICAL_FPS, p.settings.frames_per_message
         )
         metrics = MetricsAccumulator(
             db.skeleton, db.feet, self.plan, db.rest_foot_heights_m, self.native_nframes if known else None  # type: ignore[arg-type]
@@ -269,7 +268,7 @@ class Generation:
                 self.plan = revised_plan(self.planned, self.bounds)
                 metrics.plan = self.plan
             self.nframes = emitted
-            self.native_nframes = frame_count(self.plan.duration_s, NATIVE_FPS)
+            self.native_nframes = frame_count(self.plan.duration_s, CANONICAL_FPS)
         timeline = segment_timings(self.planned, self.plan, self.bounds, metrics.hip_xz(), ARRIVAL_RADIUS_M)
         native = max(self.native_nframes, 1)
         return DoneMessage(

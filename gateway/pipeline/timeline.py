@@ -13,13 +13,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from motioncore import CANONICAL_FPS
 from motioncore.character import angle_to_direction, direction_to_angle_deg
 from motioncore.retiming import segment_bounds, stretch
 from proto.v1.gateway import SegmentTiming
 from proto.v1.plan import Plan
 from proto.v1.retrieval import Pick
-
-NATIVE_FPS = 30.0
 
 
 def segment_frames(picks: Sequence[Pick], nsegments: int) -> list[tuple[int, int]]:
@@ -34,7 +33,7 @@ def revised_plan(plan: Plan, bounds: Sequence[tuple[int, int]]) -> Plan:
     is resampled onto its new duration, so S(t) of the revised plan follows the same route."""
     segments = []
     for seg, (first, stop) in zip(plan.segments, bounds, strict=True):
-        start_s, end_s = first / NATIVE_FPS, max(stop, first + 1) / NATIVE_FPS
+        start_s, end_s = first / CANONICAL_FPS, max(stop, first + 1) / CANONICAL_FPS
         update: dict = {"start_s": start_s, "end_s": end_s}
         if seg.kind == "locomotion" and len(seg.path) > 1:
             samples = int(round((end_s - start_s) * plan.fps)) + 1
@@ -42,7 +41,7 @@ def revised_plan(plan: Plan, bounds: Sequence[tuple[int, int]]) -> Plan:
             dirs = stretch(angle_to_direction(np.asarray(seg.facing, dtype=float)), samples)
             update["facing"] = [float(a) for a in direction_to_angle_deg(dirs)]
         segments.append(seg.model_copy(update=update))
-    duration = max(bounds[-1][1], 1) / NATIVE_FPS if bounds else plan.duration_s
+    duration = max(bounds[-1][1], 1) / CANONICAL_FPS if bounds else plan.duration_s
     return plan.model_copy(update={"segments": segments, "duration_s": duration})
 
 

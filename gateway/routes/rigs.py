@@ -11,6 +11,7 @@ from starlette.concurrency import run_in_threadpool
 from gateway.encoders.glb import rig_body
 from gateway.errors import ERROR_RESPONSES, NotFound
 from gateway.routes.deps import PipelineDep
+from motioncore import CANONICAL_FPS
 from motioncore.glb import motion_to_glb
 from motioncore.retarget import RetargetError, Rig
 from proto.v1.rig import RIG_NAME_PATTERN, RigInfo
@@ -62,7 +63,7 @@ async def character(
                 raise NotFound(f"no rig named {rig!r}; known rigs: {', '.join(pipeline.rigs.names()) or 'none'}",
                                field="rig") from None
         empty = target.rest_rotations[None, :0].reshape(0, target.skeleton.njoints, 4)
-        return motion_to_glb(target, empty, empty[:, 0, :3], 30.0, mesh=rig_body(target),
+        return motion_to_glb(target, empty, empty[:, 0, :3], CANONICAL_FPS, mesh=rig_body(target),
                              copyright=pipeline.db.attribution)
 
     body = await run_in_threadpool(build)

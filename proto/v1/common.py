@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from motioncore import CANONICAL_FPS
+
 
 class SkeletonMessage(BaseModel):
     """A joint hierarchy. Joint 0 is the root (the hips); parents precede children."""
@@ -19,7 +21,7 @@ class SkeletonMessage(BaseModel):
         default_factory=dict,
         description="End-site offsets (metres, child frame) keyed by the joint index that carries them.",
     )
-    fps: float = Field(30.0, description="Frame rate of motion on this skeleton, frames per second.")
+    fps: float = Field(CANONICAL_FPS, description="Frame rate of motion on this skeleton, frames per second.")
 
 
 class ClipRef(BaseModel):

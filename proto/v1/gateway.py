@@ -16,6 +16,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from motioncore import CANONICAL_FPS
 from proto.v1.common import ErrorBody, SkeletonMessage
 from proto.v1.plan import Plan, Scene
 from proto.v1.registered_names import OneOfNames
@@ -75,7 +76,7 @@ class GenerateRequest(BaseModel):
         description="Random seed of the clip choice; same seed, same output.",
     )
     fps: float = Field(
-        default=30.0,
+        default=CANONICAL_FPS,
         ge=1.0,
         le=240.0,
         strict=True,

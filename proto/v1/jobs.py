@@ -13,6 +13,7 @@ from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag
 
+from motioncore import CANONICAL_FPS
 from proto.v1.common import ErrorBody
 from proto.v1.gateway import GenerateRequest, JobResultFormat, Metrics, SegmentTiming, SourceClip
 
@@ -47,7 +48,7 @@ class JobSpec(GenerateRequest):
 
     seed: int = Field(0, ge=0, le=2**31 - 1, strict=True,
                       description="Random seed of the clip choice; same seed, same output.")
-    fps: float = Field(30.0, ge=1.0, le=240.0, strict=True,
+    fps: float = Field(CANONICAL_FPS, ge=1.0, le=240.0, strict=True,
                        description="Output frame rate, frames/second (30 native; others resampled).")
     format: JobResultFormat = Field(
         "json",

@@ -18,7 +18,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-PLAN_FPS = 30.0
+from motioncore import CANONICAL_FPS
+
 # A locomotion segment has arrived when the hip is within this ground distance of its path's
 # last point, metres; generation ends the segment there (so its end_s is an estimate).
 ARRIVAL_RADIUS_M = 0.2
@@ -158,7 +159,7 @@ class Plan(BaseModel):
 
     version: Literal["v1"] = Field(default="v1", description="Protocol version.")
     scene: str = Field(description="Name of the scene the plan is grounded in.")
-    fps: float = Field(default=PLAN_FPS, gt=0, description="Sample rate of locomotion paths, frames/second.")
+    fps: float = Field(default=CANONICAL_FPS, gt=0, description="Sample rate of locomotion paths, frames/second.")
     duration_s: float = Field(ge=0, description="End time of the last segment, seconds.")
     backend: Literal["rules", "llm"] = Field(
         description="Parser that produced the segments ('llm' falls back to 'rules' with a warning)."
@@ -213,7 +214,6 @@ class PlanRequest(BaseModel):
 
 __all__ = [
     "ARRIVAL_RADIUS_M",
-    "PLAN_FPS",
     "CircleObstacle",
     "GaitSpeed",
     "Obstacle",

@@ -6,6 +6,7 @@ from typing import Literal
 
 from pydantic import Field, SecretStr
 
+from motioncore import CANONICAL_FPS
 from storymotion.settings import StoryMotionSettings
 
 
@@ -35,7 +36,7 @@ class SchedulerSettings(StoryMotionSettings):
     scheduler_clearance_m: float = Field(
         default=0.3, ge=0, description="Distance every path sample keeps from obstacles, metres."
     )
-    scheduler_fps: float = Field(default=30.0, gt=0, description="Plan sample rate, frames per second.")
+    scheduler_fps: float = Field(default=CANONICAL_FPS, gt=0, description="Plan sample rate, frames per second.")
     scheduler_open_vocabulary_floor: float = Field(
         default=0.5, ge=-1, le=1,
         description="Least sentence-encoder similarity between a clause whose verb no rule knows and its nearest "

@@ -11,6 +11,8 @@ from typing import Annotated
 
 import typer
 
+from motioncore import CANONICAL_FPS
+
 log = logging.getLogger("storymotion.gateway")
 
 
@@ -41,7 +43,7 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
             typer.Option(help="YAML/JSON of role -> rig joint name, for roles the rig's names do not say."),
         ] = None,
         seed: Annotated[int, typer.Option(help="Random seed of the clip choice.")] = 0,
-        fps: Annotated[float, typer.Option(help="Output frame rate.")] = 30.0,
+        fps: Annotated[float, typer.Option(help="Output frame rate.")] = CANONICAL_FPS,
         blend_method: Annotated[
             str | None,
             typer.Option(

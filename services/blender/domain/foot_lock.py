@@ -34,6 +34,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from motioncore import CANONICAL_FPS
 from motioncore.bodyparts import BodyParts
 from motioncore.contacts import ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M, foot_contacts
 from motioncore.leg_ik import leg_ik
@@ -200,7 +201,7 @@ def foot_lock(
     rig: FootRig,
     rotations: np.ndarray,
     root_positions: np.ndarray,
-    fps: float = 30.0,
+    fps: float = CANONICAL_FPS,
     config: FootLockConfig | None = None,
 ) -> np.ndarray:
     """Rotations (T, J, 4) with planted feet locked; root_positions (T, 3) stay as they are."""

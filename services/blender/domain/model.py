@@ -32,6 +32,7 @@ from enum import StrEnum
 import torch
 from torch import nn
 
+from motioncore import CANONICAL_FPS
 from services.blender.domain.representation import CONTEXT_FRAMES, NCONTACTS, TARGET_FRAMES
 
 
@@ -173,7 +174,7 @@ class PMTModel(nn.Module):
         t = torch.arange(total, device=nmissing.device, dtype=torch.float32)[None, :]
         last_context = float(self.cfg.context_frames - 1)
         first_target = (self.cfg.context_frames + nmissing).float()[:, None]
-        return torch.stack([(t - last_context).expand(len(nmissing), -1), t - first_target], dim=-1) / 30.0
+        return torch.stack([(t - last_context).expand(len(nmissing), -1), t - first_target], dim=-1) / CANONICAL_FPS
 
     def _pass(self, x: torch.Tensor, kf: torch.Tensor, step: int, key_hidden: list[torch.Tensor]) -> torch.Tensor:
         z = torch.cat([(x[..., :-1] - self.x_mean) / self.x_std, x[..., -1:]], dim=-1)

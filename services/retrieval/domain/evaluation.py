@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from motioncore import CANONICAL_FPS
 from motioncore import retiming as retime
 from motioncore.character import direction_to_angle_deg, rotate_ground
 from motioncore.metrics import foot_rest_heights, physics_error, trajectory_error
@@ -27,14 +28,13 @@ from proto.v1.retrieval import Pick, StartPose
 from services.retrieval.domain.features import TRAJECTORY_COLUMNS
 from services.retrieval.domain.matcher import is_continuation
 
-FPS = 30
 DURATION_S = 20.0
 PATHS = ("wave", "circle", "square")
 
 
 def path_points(name: str, duration_s: float = DURATION_S) -> np.ndarray:
     """(round(duration * 30) + 1, 2) ground points (x, z), metres, at 30 fps."""
-    t = np.arange(int(round(duration_s * FPS)) + 1) / FPS
+    t = np.arange(int(round(duration_s * CANONICAL_FPS)) + 1) / CANONICAL_FPS
     if name == "wave":
         return np.stack([2.0 * np.sin(t), t], axis=-1)
     if name == "circle":
@@ -66,7 +66,7 @@ def path_plan(name: str, text: str = "walk", duration_s: float = DURATION_S, gai
     segments, as a scheduler choosing the gait from the speed would."""
     points = path_points(name, duration_s)
     facing = tangent_facing(points)
-    speed = np.linalg.norm(np.diff(points, axis=0), axis=1) * FPS
+    speed = np.linalg.norm(np.diff(points, axis=0), axis=1) * CANONICAL_FPS
     if gait == "walk":
         labels = np.array([text] * len(speed))
     elif gait == "speed":
@@ -85,8 +85,8 @@ def path_plan(name: str, text: str = "walk", duration_s: float = DURATION_S, gai
                 kind="locomotion",
                 action="run" if label == "run" else "walk",
                 gait="run" if label == "run" else "walk",
-                start_s=a / FPS,
-                end_s=b / FPS,
+                start_s=a / CANONICAL_FPS,
+                end_s=b / CANONICAL_FPS,
                 path=points[a : b + 1].tolist(),
                 facing=facing[a : b + 1].tolist(),
                 duration_source="path",
@@ -95,7 +95,7 @@ def path_plan(name: str, text: str = "walk", duration_s: float = DURATION_S, gai
         )
     return Plan(
         scene=f"eval-{name}",
-        fps=FPS,
+        fps=CANONICAL_FPS,
         duration_s=duration_s,
         backend="rules",
         start_position=points[0].tolist(),
@@ -168,7 +168,7 @@ def evaluate_trajectories(  # noqa: ANN001
     for name in paths:
         plan = path_plan(name, text, gait=gait)
         planned = path_points(name)[:-1]  # the target at every planned frame t = f / 30
-        planned_bounds = [(round(s.start_s * FPS), round(s.end_s * FPS)) for s in plan.segments]
+        planned_bounds = [(round(s.start_s * CANONICAL_FPS), round(s.end_s * CANONICAL_FPS)) for s in plan.segments]
         traj, phys, floating, penetration, worst, picks_n, jumps, junctions = [], [], [], [], [], [], [], []
         t0 = time.perf_counter()
         for seed, pose in enumerate(poses):

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from motioncore import CANONICAL_FPS
 from motioncore.character import angle_to_direction, direction_to_angle_deg
 
 
@@ -50,7 +51,7 @@ class FollowParams:
     min_progress_ratio: float = 0.3  # progress never slower than this * the wanted speed
     pace_ratio: float = 0.0  # pull along the route toward the wanted pace, <= this * the clip's speed
     pace_half_life_s: float = 0.5
-    fps: float = 30.0
+    fps: float = CANONICAL_FPS
 
 
 class Route:

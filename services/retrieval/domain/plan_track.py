@@ -15,10 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from motioncore import CANONICAL_FPS
 from motioncore.character import angle_to_direction, direction_to_angle_deg
 from proto.v1.errors import StageError
-
-FPS = 30.0
 
 
 class PlanError(StageError, ValueError):
@@ -78,13 +77,13 @@ def _tangent_facing(path: np.ndarray, default: float) -> np.ndarray:
 
 def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.0) -> PlanTrack:  # noqa: ANN001
     """Validate a plan and resample it per output frame (PlanError naming the field)."""
-    fps = float(getattr(plan, "fps", FPS) or FPS)
+    fps = float(getattr(plan, "fps", CANONICAL_FPS) or CANONICAL_FPS)
     duration = _finite(plan.duration_s, "plan.duration_s")
     if not duration > 0:
         raise PlanError(f"plan.duration_s must be > 0, got {float(duration)}", "plan.duration_s")
     if duration > max_duration_s:
         raise PlanError(f"plan.duration_s {float(duration)} exceeds the limit of {max_duration_s} s", "plan.duration_s")
-    nframes = int(round(float(duration) * FPS))
+    nframes = int(round(float(duration) * CANONICAL_FPS))
     segments = list(plan.segments)
     if not segments:
         raise PlanError("plan.segments is empty", "plan.segments")
@@ -105,10 +104,10 @@ def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.
         end_s = float(_finite(seg.end_s, f"{field}.end_s"))
         if not end_s > start_s:
             raise PlanError(f"{field} has a zero or negative duration ({start_s} to {end_s} s)", f"{field}.end_s")
-        first, stop = int(round(start_s * FPS)), int(round(end_s * FPS))
+        first, stop = int(round(start_s * CANONICAL_FPS)), int(round(end_s * CANONICAL_FPS))
         if first != expected_first:
             raise PlanError(
-                f"{field}.start_s is {start_s} s but the previous segment ends at {expected_first / FPS} s",
+                f"{field}.start_s is {start_s} s but the previous segment ends at {expected_first / CANONICAL_FPS} s",
                 f"{field}.start_s",
             )
         if stop <= first:
@@ -124,7 +123,7 @@ def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.
         frames = np.arange(first, min(stop, nframes) + 1)
         if seg.kind == "locomotion" and len(path) > 1:
             t_samples = start_s + np.arange(len(path)) / fps
-            t = frames / FPS
+            t = frames / CANONICAL_FPS
             positions[frames] = np.stack([np.interp(t, t_samples, path[:, k]) for k in range(2)], axis=-1)
             dirs = angle_to_direction(facing)
             facing_vec[frames] = np.stack([np.interp(t, t_samples, dirs[:, k]) for k in range(2)], axis=-1)
@@ -135,7 +134,7 @@ def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.
         expected_first = stop
     if expected_first != nframes:
         raise PlanError(
-            f"plan.duration_s is {float(duration)} s but the segments end at {expected_first / FPS} s",
+            f"plan.duration_s is {float(duration)} s but the segments end at {expected_first / CANONICAL_FPS} s",
             "plan.duration_s",
         )
     return PlanTrack(nframes, positions, direction_to_angle_deg(facing_vec), out)

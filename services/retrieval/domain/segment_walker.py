@@ -20,14 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from motioncore import CANONICAL_FPS
 from motioncore.character import direction_to_angle_deg, ground_transform_between, rotate_ground, wrap_angle_deg
 from proto.v1.common import ClipRef
 from proto.v1.retrieval import Pick
 from services.retrieval.domain.features import TRAJECTORY_COLUMNS, TRAJECTORY_OFFSETS, trajectory_features
 from services.retrieval.domain.path_follower import FollowParams, FollowState, Route, follow
 from services.retrieval.domain.plan_track import PlanTrack, SegmentFrames
-
-FPS = 30.0
 
 
 @dataclass(frozen=True)
@@ -51,10 +50,10 @@ def segment_routes(plan, track: PlanTrack) -> list[SegmentRoute]:  # noqa: ANN00
             facing = np.array(
                 [track.facing_at(frames.first + min(i, frames.stop - frames.first)) for i in range(len(path))]
             )
-        duration = (frames.stop - frames.first) / FPS
+        duration = (frames.stop - frames.first) / CANONICAL_FPS
         if seg.kind == "locomotion" and len(path) > 1:
             route = Route(path, facing)
-            speed = getattr(seg, "speed_mps", None) or route.length / max(duration, 1.0 / FPS)
+            speed = getattr(seg, "speed_mps", None) or route.length / max(duration, 1.0 / CANONICAL_FPS)
             location = getattr(seg, "location", None)
             timed = location is None and getattr(seg, "duration_source", None) == "story"
             out.append(SegmentRoute(route, float(speed), float(facing[-1]), location, timed))
@@ -88,7 +87,7 @@ class SegmentWalker:
         """Future ground positions (3, 2) and facings (3,) at TRAJECTORY_OFFSETS frames."""
         fs = state.follow
         if kind == "locomotion":
-            ahead = [fs.progress + seg.speed_mps * k / FPS for k in TRAJECTORY_OFFSETS]
+            ahead = [fs.progress + seg.speed_mps * k / CANONICAL_FPS for k in TRAJECTORY_OFFSETS]
             pos = np.array([seg.route.point(s) for s in ahead])
             fac = np.array([seg.route.facing(s) for s in ahead])
             return pos, fac
@@ -119,7 +118,7 @@ class SegmentWalker:
         ahead = min(chosen + self.cfg.steer_lookahead, clip_stop - 1)
         moves = rotate_ground(origin[ahead] - origin[chosen], rotation)
         fs = state.follow
-        target = seg.route.point(fs.progress + seg.speed_mps * (ahead - chosen) / FPS)
+        target = seg.route.point(fs.progress + seg.speed_mps * (ahead - chosen) / CANONICAL_FPS)
         wanted = np.asarray(target) - np.array([fs.x, fs.z])
         if np.linalg.norm(moves) < 0.2 or np.linalg.norm(wanted) < 0.2:
             return rotation
@@ -148,9 +147,9 @@ class SegmentWalker:
         ratio = self.cfg.min_speed_ratio
         if ratio <= 0 or speed_mps <= 0 or not len(found):
             return costs, found
-        origin = self.m.store.origin
-        ahead = np.minimum(found + int(FPS), self.m.clip_stop[self.m.db.frame_clip[found]] - 1)
-        moved = np.linalg.norm(origin[ahead] - origin[found], axis=1) / np.maximum((ahead - found) / FPS, 1e-6)
+        origin, fps = self.m.store.origin, self.m.db.fps
+        ahead = np.minimum(found + int(fps), self.m.clip_stop[self.m.db.frame_clip[found]] - 1)  # a second on
+        moved = np.linalg.norm(origin[ahead] - origin[found], axis=1) / np.maximum((ahead - found) / fps, 1e-6)
         fast = moved >= ratio * speed_mps
         return (costs[fast], found[fast]) if fast.any() or strict else (costs, found)
 
@@ -171,7 +170,8 @@ class SegmentWalker:
         # on the clock at its place (actions)
         on_route = frames.kind == "locomotion" and seg.route.length > self.arrival.radius_m
         moving = on_route and not seg.timed
-        cap = int(math.ceil(planned * self.arrival.max_time_factor + self.arrival.extra_s * FPS)) if moving else planned
+        late = planned * self.arrival.max_time_factor + self.arrival.extra_s * m.db.fps
+        cap = int(math.ceil(late)) if moving else planned
         cands = m.candidates(frames.text, frames.kind)
         warnings = list(cands.warnings)
         state.follow.progress = 0.0
@@ -256,7 +256,7 @@ class SegmentWalker:
                 pick_warnings = [
                     *pick_warnings,
                     f"segment {frames.index} ({frames.text!r}) did not reach "
-                    f"{seg.location or 'its end'} within {cap / FPS:.1f} s: {gap:.2f} m short",
+                    f"{seg.location or 'its end'} within {cap / CANONICAL_FPS:.1f} s: {gap:.2f} m short",
                 ]
             local = chosen - int(m.clip_start[clip_id])
             transforms = placed.transforms[:n]
