@@ -1,7 +1,7 @@
 """One validation path for POST /v1/jobs and POST /v1/generate (issue 17, items 1, 4 and 8).
 
 Every mistake a worker would find later is answered at submission, with the same status,
-type and field (prefixed `request.` or `batch.<i>.` for jobs) as a direct generation. The
+type and field (prefixed `request.` or `batch[<i>].` for jobs) as a direct generation. The
 pipeline here has the real scheduler (it checks scenes and plans stories) on the fake
 matcher and blender, so the checks are the ones the service makes.
 """

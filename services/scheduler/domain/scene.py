@@ -20,7 +20,7 @@ MAX_POLYGON_VERTICES = 2000  # all polygons together
 def load_scene(scene: Scene | dict[str, Any] | str, clearance_m: float) -> Scene:
     """Validate a scene (model, dict or JSON text) and check its geometry.
 
-    Raises InvalidScene whose `field` is the dotted path of the first offending field.
+    Raises InvalidScene whose `field` is the path of the first offending field (field_path).
     """
     if not isinstance(scene, Scene):
         try:
