@@ -23,7 +23,6 @@ import numpy as np
 from gateway.errors import GatewayError, NotFound
 from motioncore import CANONICAL_FPS
 from motioncore.bvh import BvhError, read_bvh
-from motioncore.glb import GlbError, rig_from_glb
 from motioncore.retarget import (
     Retargeter,
     RetargetError,
@@ -67,6 +66,8 @@ def read_rig(data: bytes, source: str, joint_map: dict[str, str] | None = None) 
     """(rig, format, note) of a rig file's bytes: GLB by its magic, else BVH text; RetargetError,
     BvhError or GlbError (all ValueErrors) saying what is wrong."""
     if data[:4] == b"glTF":
+        from motioncore.glb import rig_from_glb  # pygltflib: imported for a GLB rig only (CLI start)
+
         rig = rig_from_glb(data)
         find_body(rig.skeleton, joint_map)  # the roles must be there
         return rig, "glb", "GLB, metres; rest pose: the nodes' transforms"
@@ -148,6 +149,8 @@ class RigStore:
                 cached = self._retargeters.get(key)
             if cached is not None:
                 return cached
+            from motioncore.glb import GlbError
+
             try:
                 rig, _, _ = read_rig(data, "rig", joint_map)
                 return self._retargeter(key, source, rig, joint_map, foot_rest_m)

@@ -19,7 +19,6 @@ import numpy as np
 
 from gateway.pipeline.orchestrator import Generation
 from motioncore.body_mesh import BodyMesh, body_mesh
-from motioncore.glb import motion_to_glb
 from motioncore.retarget import Rig
 from proto.v1.frames import FrameChunk
 from proto.v1.gateway import DoneMessage
@@ -63,6 +62,8 @@ def glb_extras(generation: Generation, picks: list[Pick], done: DoneMessage) -> 
 
 
 def encode_glb(generation: Generation) -> Iterator[bytes]:
+    from motioncore.glb import motion_to_glb  # pygltflib: not for every start that registers the format
+
     rig = generation.output_rig
     if rig is None:
         rig = Rig.identity_rest(generation.pipeline.db.skeleton)

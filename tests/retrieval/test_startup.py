@@ -76,6 +76,12 @@ def test_matcher_arrays_are_memory_mapped_and_the_text_model_stays_unloaded(moti
     assert again.text.embed("a person strolls in the park").shape == (1, 384) and again.text.model.loaded
 
 
+# Not imported by a CLI generate of a rules plan to BVH (issue 17, item 13: its start): the text
+# model, the web stack, the LLM's HTTP client (httpx pulls rich and pygments for its own CLI),
+# the GLB writer's pygltflib.
+NOT_LOADED = ("sentence_transformers", "transformers", "fastapi", "httpx", "pygltflib")
+
+
 def test_a_cli_generation_does_not_load_the_text_model(tmp_path: Path) -> None:
     story = tmp_path / "story.txt"
     story.write_text("He walks to the fountain. He waves his right hand.")
@@ -85,7 +91,7 @@ def test_a_cli_generation_does_not_load_the_text_model(tmp_path: Path) -> None:
         "            '-o', sys.argv[2]]\n"
         "try:\n    runpy.run_module('storymotion.cli', run_name='__main__')\n"
         "except SystemExit as e:\n    assert not e.code, e.code\n"
-        "print('LOADED' if 'sentence_transformers' in sys.modules else 'NOT LOADED')\n"
+        f"print(sorted(set({NOT_LOADED!r}) & set(sys.modules)) or 'NOT LOADED')\n"
     )
     r = subprocess.run([sys.executable, "-c", code, str(story), str(tmp_path / "out.bvh")], cwd=ROOT,
                        capture_output=True, text=True, timeout=300, env={**os.environ})

@@ -16,9 +16,8 @@ styles, and durations are bounded by the settings.
 from __future__ import annotations
 
 import json
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
-import httpx
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from proto.v1.plan import Scene
@@ -35,6 +34,9 @@ from services.scheduler.domain.vocabulary import (
     vocabulary_captions,
 )
 from services.scheduler.settings import SchedulerSettings
+
+if TYPE_CHECKING:
+    import httpx
 
 
 class LLMFailure(Exception):
@@ -160,6 +162,8 @@ def llm_steps(
     """Ask the LLM for the story's steps; raises LLMFailure when no valid answer comes.
 
     `dialects`: url -> the dialect found for it (the Scheduler keeps it across plans)."""
+    import httpx  # here, not at the top: a rules plan needs no HTTP client (CLI start)
+
     if not settings.llm_url:
         raise LLMFailure("STORYMOTION_LLM_URL is not set")
     dialects = dialects if dialects is not None else {}

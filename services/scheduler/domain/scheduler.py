@@ -5,9 +5,8 @@ from __future__ import annotations
 import hashlib
 import logging
 from collections import OrderedDict
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-import httpx
 from pydantic import ValidationError
 
 from proto.v1.plan import GaitSpeed, Plan, Scene
@@ -22,6 +21,9 @@ from services.scheduler.domain.scene import load_scene
 from services.scheduler.domain.speeds import SpeedTable
 from services.scheduler.domain.timeline import Timeline
 from services.scheduler.settings import SchedulerSettings
+
+if TYPE_CHECKING:  # imported where the LLM backend needs it: a rules plan does not (CLI start)
+    import httpx
 
 log = logging.getLogger(__name__)
 Backend = Literal["rules", "llm"]
@@ -136,6 +138,8 @@ class Scheduler:
 
     def _client(self) -> httpx.Client:
         if self._http is None:
+            import httpx
+
             self._http = httpx.Client(timeout=self.settings.llm_timeout_s)
         return self._http
 
