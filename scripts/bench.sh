@@ -13,6 +13,9 @@ done
 echo "bench foot_lock" >&2  # foot skate before/after locking and its cost (bench/bench_foot_lock.py)
 .venv/bin/python -m bench.bench_foot_lock > out/bench/foot_lock.json
 cat out/bench/foot_lock.json; echo
+echo "bench cli_start" >&2  # CLI generate of a short story after the first build (bench/bench_cli_start.py)
+.venv/bin/python -m bench.bench_cli_start > out/bench/cli_start.json
+cat out/bench/cli_start.json; echo
 echo "bench embedded_speed" >&2  # a story's embedded generation speed (bench/bench_embedded_speed.py)
 .venv/bin/python -m bench.bench_embedded_speed > out/bench/embedded_speed.json
 cat out/bench/embedded_speed.json; echo
