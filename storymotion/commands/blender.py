@@ -74,6 +74,10 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
         speed: Annotated[
             str, typer.Option(help="Training windows played at speeds drawn from MIN:MAX (1:1 = as captured).")
         ] = "1:1",
+        init: Annotated[
+            Path | None,
+            typer.Option(help="Fine-tune: start from this checkpoint (its architecture and input statistics)."),
+        ] = None,
         out_dir: Annotated[
             Path | None, typer.Option(help="Checkpoint folder (default: services/blender/checkpoints).")
         ] = None,
@@ -101,7 +105,7 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
             base = TrainConfig(
                 batch_size=batch_size, d_model=d_model, nlayers=nlayers, nheads=nheads, d_ff=d_ff, lr=lr,
                 threads=threads, seed=seed, steps=steps or None, iteration_weighting=iteration_weighting,
-                mirror=mirror, speed_min=speed_min, speed_max=speed_max,
+                mirror=mirror, speed_min=speed_min, speed_max=speed_max, init=str(init) if init else None,
             )  # fmt: skip
         except ValueError as exc:
             hint = "--mirror" if "mirror" in str(exc) else "--speed" if "speed" in str(exc) else "--iteration-weighting"

@@ -66,3 +66,18 @@ def test_final_weighting_still_trains_the_first_pass(tmp_path, synth_db):
 def test_unknown_iteration_weighting_is_refused_before_training():
     with pytest.raises(ValueError, match="iteration_weighting"):
         TrainConfig(iteration_weighting="median")
+
+
+def test_fine_tuning_starts_from_the_checkpoint(tmp_path, synth_db):
+    first = tmp_path / "first.pt"
+    train(synth_db, _cfg(steps=2), first)
+    # lr 0: one step changes nothing, so the result is the initial checkpoint's weights and statistics
+    again = tmp_path / "again.pt"
+    summary = train(synth_db, _cfg(steps=1, lr=0.0, init=str(first)), again)
+    a, _ = load_checkpoint(first, synth_db.skeleton)
+    b, _ = load_checkpoint(again, synth_db.skeleton)
+    for (name, pa), pb in zip(a.state_dict().items(), b.state_dict().values(), strict=True):
+        assert torch.equal(pa, pb), name
+    assert summary["train_config"]["init"] == str(first)
+    with pytest.raises(ValueError, match="not no_pg"):
+        train(synth_db, _cfg(steps=1, mode="no_pg", init=str(first)), tmp_path / "x.pt")

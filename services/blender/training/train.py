@@ -26,7 +26,7 @@ import torch
 
 from motiondb.database import MotionDatabase
 from motiondb.splits import split_clip_ids
-from services.blender.domain.checkpoint import save_checkpoint
+from services.blender.domain.checkpoint import load_checkpoint, save_checkpoint
 from services.blender.domain.model import MaskMode, PMTConfig, PMTModel, count_parameters
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.windows import Window, encode_windows, windows_at
@@ -66,6 +66,8 @@ class TrainConfig:
     mirror: float = 0.0  # share of windows from the mirrored takes
     speed_min: float = 1.0  # speed factors, log-uniform in [speed_min, speed_max]
     speed_max: float = 1.0
+    # fine-tuning: start from this checkpoint's weights and input statistics (same architecture)
+    init: str | None = None
 
     def __post_init__(self) -> None:
         iteration_weights(self.iteration_weighting, max(1, self.iterations))  # refuse a bad name up front
@@ -238,8 +240,14 @@ def train(db: MotionDatabase, cfg: TrainConfig, out_path: Path, log_path: Path |
     skel = TorchSkeleton(db.skeleton)
     feet = db.body_parts
     foot_joints = (feet.left_ankle, feet.left_toe, feet.right_ankle, feet.right_toe)
-    model = PMTModel(model_config(cfg, db.skeleton.njoints))
-    model.set_normalisation(*measure_normalisation(sampler, cfg))
+    if cfg.init:
+        model, _ = load_checkpoint(Path(cfg.init), db.skeleton)
+        if model.cfg.mode != cfg.mode:
+            raise ValueError(f"init checkpoint {cfg.init} is a {model.cfg.mode} model, not {cfg.mode}")
+        model.train()
+    else:
+        model = PMTModel(model_config(cfg, db.skeleton.njoints))
+        model.set_normalisation(*measure_normalisation(sampler, cfg))
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
     rng = np.random.default_rng(cfg.seed + 7)
     log.info(
