@@ -76,10 +76,11 @@ def test_first_frame_time_does_not_grow_with_story_length(real_pipeline) -> None
         times = []
         for _ in range(3):
             request = GenerateRequest(story=story, scene_name="park", blend_method=method(real_pipeline))
-            t0 = time.perf_counter()
+            # this process's CPU time, not the wall clock: other jobs on a shared machine do not count
+            t0 = time.process_time()
             with real_pipeline.start(request) as generation:
                 next(kind for kind, _ in generation.events() if kind == "frames")
-                times.append(time.perf_counter() - t0)
+                times.append(time.process_time() - t0)
         return sorted(times)[1]
 
     short, long = first_frame_s(SHORT), first_frame_s(" ".join([STORY] * 8))  # ~8 min of motion

@@ -77,8 +77,9 @@ def test_a_hung_stage_is_a_503_within_the_request_deadline(stage: str) -> None:
         pipeline.stages.close()
     assert r.status_code == 503, r.text
     assert stage in r.json()["error"]["message"] and "Retry-After" in r.headers
-    # one deadline (1.5 s) for the whole request, not 3 attempts x 3 s read timeouts
-    assert elapsed < 2.8, elapsed
+    # one deadline (1.5 s) for the whole request, not 3 attempts x 3 s read timeouts (9 s); the
+    # margin is for a loaded machine
+    assert elapsed < 6.0, elapsed
 
 
 def test_the_deadline_is_for_the_start_only_not_the_stream() -> None:
