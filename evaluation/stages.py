@@ -61,7 +61,9 @@ def load_stages(db_dir: Path | None = None, db: MotionDatabase | None = None) ->
 
     t0 = time.perf_counter()
     path = db.path if db is not None else db_dir
-    settings = GatewaySettings(gateway_mode="embedded", **({"db_dir": path} if path is not None else {}))
+    settings = GatewaySettings(gateway_mode="embedded")
+    if path is not None:
+        settings = GatewaySettings(gateway_mode="embedded", db_dir=path)
     db = db if db is not None else open_db(settings)
     stages = EvalStages(db=db, pipeline=build_pipeline(settings, db=db))
     log.info("pipeline built in %.1f s", time.perf_counter() - t0)

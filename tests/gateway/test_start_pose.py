@@ -18,7 +18,7 @@ class StartRecordingMatcher(FakeMatcher):
         super().__init__()
         self.starts: list[StartPose | None] = []
 
-    def match_plan(self, plan, *, seed=0, start=None):  # noqa: ANN001, ANN201
+    def match_plan(self, plan, *, seed=0, start=None):
         self.starts.append(start)
         return super().match_plan(plan, seed=seed, start=start)
 
