@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -19,7 +20,7 @@ from services.blender.domain.windows import encode_windows
 from services.blender.training.evaluate import _frames_from_db, sample_windows
 
 
-def _median_ms(fn, repeats: int) -> float:
+def _median_ms(fn: Callable[[], object], repeats: int) -> float:
     fn()  # warm-up (allocations, kernel selection)
     times = []
     for _ in range(repeats):

@@ -119,7 +119,7 @@ def bench_stories(db, rig: FootRig, rest: np.ndarray, repeats: int = 3) -> dict:
     for name, (story, scene) in STORIES.items():
         recorded: list[FrameChunk] = []
 
-        def record(*args, recorded=recorded, **kwargs):  # noqa: ANN002, ANN003, ANN202 - what the lock gets
+        def record(*args, recorded: list[FrameChunk] = recorded, **kwargs):  # noqa: ANN002, ANN003, ANN202 - what the lock gets
             for chunk in blended(*args, **kwargs):
                 recorded.append(chunk)
                 yield chunk
@@ -195,7 +195,8 @@ def drifted(root: np.ndarray, rot0: np.ndarray, amplitude_m: float, period_s: fl
     return root + side[None] * (amplitude_m * np.sin(2 * np.pi * t / period_s))[:, None]
 
 
-def bench_drift(db, rig: FootRig, rest: np.ndarray, nclips: int = 60, amplitude_m: float = 0.15, period_s: float = 2.0):  # noqa: ANN001
+def bench_drift(db, rig: FootRig, rest: np.ndarray, nclips: int = 60,  # noqa: ANN001
+                amplitude_m: float = 0.15, period_s: float = 2.0) -> dict:
     rng = np.random.default_rng(0)
     ids = rng.choice(db.nclips, size=min(nclips, db.nclips), replace=False)
     rows: dict[str, list] = {"clean": [], "before": [], "after": []}

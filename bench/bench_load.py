@@ -53,7 +53,7 @@ def _pct(values: list[float], q: float) -> float | None:
 class Processes:
     """Everything the benchmark started; `stop()` ends each one by its own pid."""
 
-    def __init__(self, tmp: Path):
+    def __init__(self, tmp: Path) -> None:
         self.tmp = tmp
         self.procs: list[tuple[str, subprocess.Popen]] = []
 

@@ -5,13 +5,14 @@ places, and per story the plan re-timed onto the generated timeline (dashed) and
 from __future__ import annotations
 
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
 from evaluation.story_metrics import OBSTACLE_GROWTH_M
 
 
-def _plt():
+def _plt() -> ModuleType:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -40,7 +41,7 @@ def _draw_scene(ax, scene: dict) -> None:  # noqa: ANN001 - matplotlib Axes
         ax.annotate(loc["name"], (x, z), textcoords="offset points", xytext=(3, 3), fontsize=7)
 
 
-def plot_scene(scene: dict, traces: list, out: Path) -> None:  # noqa: ANN001 - evaluation.stories.StoryTrace
+def plot_scene(scene: dict, traces: list, out: Path) -> None:  # evaluation.stories.StoryTrace
     plt = _plt()
     lo, hi = scene["bounds"]["min"], scene["bounds"]["max"]
     width = 10.0
@@ -64,7 +65,7 @@ def plot_scene(scene: dict, traces: list, out: Path) -> None:  # noqa: ANN001 - 
     plt.close(fig)
 
 
-def plot_scenes(scenes: dict[str, dict], traces: list, out_dir: Path) -> list[str]:  # noqa: ANN001
+def plot_scenes(scenes: dict[str, dict], traces: list, out_dir: Path) -> list[str]:
     """One `stories-<scene>.png` per scene that has traces; the file names."""
     out_dir.mkdir(parents=True, exist_ok=True)
     names = []

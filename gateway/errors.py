@@ -48,7 +48,7 @@ class StageUnavailable(GatewayError):
     status = 503
     type = "stage_unavailable"
 
-    def __init__(self, stage: str, detail: str, retry_after_s: int = 5):
+    def __init__(self, stage: str, detail: str, retry_after_s: int = 5) -> None:
         super().__init__(f"The {stage} stage is unavailable: {detail}. Try again in {retry_after_s} s.",
                          retry_after_s=retry_after_s)
         self.stage = stage

@@ -63,7 +63,7 @@ class MetricsAccumulator:
         rest_heights_m: np.ndarray,
         nframes: int | None,
         fps: float = CANONICAL_FPS,
-    ):
+    ) -> None:
         self.skeleton = skeleton
         self.feet = list(feet)
         self.plan = plan

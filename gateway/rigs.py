@@ -78,7 +78,7 @@ def read_rig(data: bytes, source: str, joint_map: dict[str, str] | None = None) 
 class RigStore:
     """The rigs in a folder, read when first asked for; and the retargeters onto them."""
 
-    def __init__(self, folder: Path | None):
+    def __init__(self, folder: Path | None) -> None:
         self.folder = Path(folder) if folder is not None else None
         self._lock = threading.Lock()
         self._named: dict[str, tuple[Rig, str, str]] = {}

@@ -14,7 +14,7 @@ log = logging.getLogger("storymotion.gateway")
 
 
 class SceneStore:
-    def __init__(self, scenes: dict[str, Scene]):
+    def __init__(self, scenes: dict[str, Scene]) -> None:
         self._scenes = dict(scenes)
 
     @classmethod

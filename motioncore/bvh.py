@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,7 +31,7 @@ _VALID_CHANNELS = set(_POSITION_CHANNELS + _ROTATION_CHANNELS)
 class BvhError(ValueError):
     """A BVH file that cannot be read; the message names the line where it applies."""
 
-    def __init__(self, message: str, line: int | None = None, source: str | None = None):
+    def __init__(self, message: str, line: int | None = None, source: str | None = None) -> None:
         where = "".join([f"{source}" if source else "", f" line {line}" if line else ""]).strip()
         super().__init__(f"{where}: {message}" if where else message)
         self.line = line
@@ -252,7 +253,7 @@ def write_bvh(bvh: BvhFile) -> str:
     for i, j in enumerate(bvh.joints):
         children.setdefault(j.parent, []).append(i)
 
-    def fmt(values) -> str:
+    def fmt(values: Iterable[float]) -> str:
         return " ".join(_fmt(v) for v in values)
 
     def emit(i: int, depth: int) -> None:

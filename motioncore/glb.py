@@ -65,7 +65,7 @@ class _Gltf(gl.GLTF2):
 class _Buffer:
     """The binary chunk, built view by view (each 4-byte aligned)."""
 
-    def __init__(self, gltf: gl.GLTF2):
+    def __init__(self, gltf: gl.GLTF2) -> None:
         self.gltf = gltf
         self.parts: list[bytes] = []
         self.length = 0
@@ -215,7 +215,7 @@ def _load(data: bytes) -> gl.GLTF2:
         raise GlbError("not a GLB file (no 'glTF' magic)")
     try:
         gltf = gl.GLTF2.load_from_bytes(data)
-    except Exception as exc:  # noqa: BLE001 - pygltflib raises whatever its parser hits
+    except Exception as exc:  # pygltflib raises whatever its parser hits
         raise GlbError(f"cannot read the GLB: {exc}") from exc
     if not gltf.nodes:
         raise GlbError("the GLB has no nodes")

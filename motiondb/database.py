@@ -72,7 +72,7 @@ class ClipInfo:
 class MotionDatabase:
     """A read-only view of a built database. Arrays are memory-mapped."""
 
-    def __init__(self, path: Path, meta: dict, arrays: dict[str, np.ndarray]):
+    def __init__(self, path: Path, meta: dict, arrays: dict[str, np.ndarray]) -> None:
         self.path = Path(path)
         self.meta = meta
         self.version: str = meta["version"]

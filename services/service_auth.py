@@ -14,15 +14,18 @@ import hashlib
 import hmac
 import json
 import logging
-from collections.abc import Awaitable, Callable
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pydantic import SecretStr
 
 from proto.v1.errors import error_envelope
 from storymotion.localnet import is_loopback
 from storymotion.settings import StoryMotionSettings
+
+if TYPE_CHECKING:
+    from starlette.types import ASGIApp, Receive, Scope, Send
 
 log = logging.getLogger("storymotion.services")
 
@@ -80,11 +83,11 @@ def _digest(value: str) -> bytes:
 class ServiceTokenMiddleware:
     """Pure ASGI (streams untouched): `Authorization: Bearer <token>` on every non-probe route."""
 
-    def __init__(self, app: Any, token: str):
+    def __init__(self, app: ASGIApp, token: str) -> None:
         self.app = app
         self._digest = _digest(token)
 
-    def _allowed(self, scope: dict) -> bool:
+    def _allowed(self, scope: Scope) -> bool:
         for name, value in scope.get("headers", ()):
             if name == b"authorization":
                 raw = value.decode("latin-1")
@@ -92,8 +95,7 @@ class ServiceTokenMiddleware:
                     return hmac.compare_digest(_digest(raw[7:].strip()), self._digest)
         return False
 
-    async def __call__(self, scope: dict, receive: Callable[[], Awaitable[dict]],
-                       send: Callable[[dict], Awaitable[None]]) -> None:
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] not in ("http", "websocket") or scope.get("path") in PUBLIC_PATHS or self._allowed(scope):
             await self.app(scope, receive, send)
             return

@@ -14,10 +14,13 @@ from __future__ import annotations
 import asyncio
 import json
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import uvicorn
-from uvicorn.protocols.http.h11_impl import H11Protocol
+from uvicorn.protocols.http.h11_impl import H11Protocol, RequestResponseCycle
+
+if TYPE_CHECKING:
+    from starlette.types import ASGIApp
 
 from proto.v1.errors import error_envelope
 
@@ -30,7 +33,7 @@ class ServerLimits:
     keep_alive_s: float = 5.0
 
     @classmethod
-    def from_settings(cls, settings: Any) -> ServerLimits:
+    def from_settings(cls, settings: object) -> ServerLimits:
         """From any settings object with these four fields (GatewaySettings has them)."""
         return cls(**{f: getattr(settings, f, getattr(cls, f)) for f in cls.__dataclass_fields__})
 
@@ -102,7 +105,7 @@ class DeadlineH11Protocol(H11Protocol):
             return  # a (pipelined) request is being answered
         self.transport.close()
 
-    def _on_body_timeout(self, cycle: Any) -> None:
+    def _on_body_timeout(self, cycle: RequestResponseCycle) -> None:
         self._body_timer = None
         if cycle is not self.cycle or not cycle.more_body or self.transport.is_closing():
             return
@@ -116,12 +119,16 @@ def protocol_class(limits: ServerLimits) -> type[DeadlineH11Protocol]:
                 {"header_timeout_s": limits.header_timeout_s, "body_timeout_s": limits.body_timeout_s})
 
 
-def server_config(app: Any, host: str, port: int, limits: ServerLimits, **kwargs: Any) -> uvicorn.Config:
+def server_config(app: ASGIApp, host: str, port: int, limits: ServerLimits,
+                  **kwargs: Any) -> uvicorn.Config:  # noqa: ANN401 - uvicorn.Config's own keywords, passed on
+    # uvicorn types timeout_keep_alive as int but only hands it to loop.call_later (seconds, a float)
     return uvicorn.Config(app, host=host, port=port, http=protocol_class(limits),  # type: ignore[arg-type]
-                          limit_concurrency=limits.max_connections, timeout_keep_alive=limits.keep_alive_s,
+                          limit_concurrency=limits.max_connections,
+                          timeout_keep_alive=limits.keep_alive_s,  # type: ignore[arg-type]
                           **kwargs)
 
 
-def run(app: Any, host: str, port: int, limits: ServerLimits | None = None, **kwargs: Any) -> None:
+def run(app: ASGIApp, host: str, port: int, limits: ServerLimits | None = None,
+        **kwargs: Any) -> None:  # noqa: ANN401 - uvicorn.Config's own keywords, passed on
     """Serve `app` until interrupted (blocking), with `limits` (defaults: ServerLimits())."""
     uvicorn.Server(server_config(app, host, port, limits or ServerLimits(), **kwargs)).run()

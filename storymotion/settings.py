@@ -56,11 +56,11 @@ class StoryMotionSettings(BaseSettings):
     _registry: ClassVar[list[type[StoryMotionSettings]]] = []
     _checked: ClassVar[set[str]] = set()  # names looked up already, known or warned
 
-    def __init_subclass__(cls, **kwargs: Any) -> None:
+    def __init_subclass__(cls, **kwargs: Any) -> None:  # noqa: ANN401 - pydantic's class keywords, passed on
         super().__init_subclass__(**kwargs)
         StoryMotionSettings._registry.append(cls)
 
-    def __init__(self, **values: Any) -> None:
+    def __init__(self, **values: Any) -> None:  # noqa: ANN401 - field values of any type, as BaseSettings
         super().__init__(**values)
         warn_unknown_variables()
 

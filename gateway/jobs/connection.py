@@ -44,7 +44,7 @@ def make_redis(url: str, retries: int) -> ArqRedis:
 class RedisProvider:
     """The app's Redis client, created on first use (in the server's event loop) and closed at shutdown."""
 
-    def __init__(self, url: str | None, retries: int = 4):
+    def __init__(self, url: str | None, retries: int = 4) -> None:
         self.url = url
         self.retries = retries
         self._redis: ArqRedis | None = None

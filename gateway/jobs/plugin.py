@@ -22,7 +22,7 @@ log = logging.getLogger("storymotion.gateway.jobs")
 
 
 class JobsPlugin:
-    def __init__(self, redis: RedisProvider, settings: JobsSettings, security: SecuritySettings):
+    def __init__(self, redis: RedisProvider, settings: JobsSettings, security: SecuritySettings) -> None:
         self.redis = redis
         self.settings = settings
         self.limits = Limits.from_settings(security)

@@ -53,7 +53,7 @@ class Outcome:
 class _Tap:
     """A Generation seen through: counts frames, stops on cancel, keeps the done message."""
 
-    def __init__(self, generation, progress: Progress, cancel: threading.Event):  # noqa: ANN001
+    def __init__(self, generation, progress: Progress, cancel: threading.Event) -> None:  # noqa: ANN001
         self._g = generation
         self._progress = progress
         self._cancel = cancel

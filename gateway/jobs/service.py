@@ -27,13 +27,13 @@ class TooManyJobs(GatewayError):
     status = 429
     type = "too_many_jobs"
 
-    def __init__(self, message: str, retry_after_s: int):
+    def __init__(self, message: str, retry_after_s: int) -> None:
         super().__init__(message, field=None)
         self.retry_after_s = retry_after_s
 
 
 class JobService:
-    def __init__(self, redis: ArqRedis, settings: JobsSettings, limits: Limits, max_active_per_key: int):
+    def __init__(self, redis: ArqRedis, settings: JobsSettings, limits: Limits, max_active_per_key: int) -> None:
         self.redis = redis
         self.settings = settings
         self.limits = limits
@@ -51,7 +51,8 @@ class JobService:
             if spec.idempotency_key is not None:
                 if spec.idempotency_key in seen:
                     raise GatewayError(f"idempotency_key {spec.idempotency_key!r} is given twice in the batch",
-                                       field=f"batch[{i}].idempotency_key", status=422, type="duplicate_idempotency_key")
+                                       field=f"batch[{i}].idempotency_key", status=422,
+                                       type="duplicate_idempotency_key")
                 seen[spec.idempotency_key] = i
         active = await self.redis.scard(keys.active_jobs(owner))
         if active + len(specs) > self.max_active:

@@ -13,7 +13,6 @@ import json
 import time
 import uuid
 import zlib
-from typing import Any
 
 from redis.asyncio import Redis
 
@@ -121,7 +120,7 @@ def compress(result: bytes) -> bytes:
     return zlib.compress(result, 6)
 
 
-def _s(v: Any) -> str:
+def _s(v: object) -> str:
     return v.decode() if isinstance(v, bytes) else str(v)
 
 
@@ -155,7 +154,7 @@ class JobRecord(dict):
 class JobStore:
     """Job records on one Redis connection pool (handed in; one per process)."""
 
-    def __init__(self, redis: Redis, result_ttl_s: int):
+    def __init__(self, redis: Redis, result_ttl_s: int) -> None:
         self.redis = redis
         self.result_ttl_s = result_ttl_s
         self._create = redis.register_script(_CREATE)

@@ -214,7 +214,7 @@ async def serve(state: WorkerState, url: str, stop: asyncio.Event) -> None:
             main.cancel()
             try:
                 await asyncio.gather(main, *worker.tasks.values(), return_exceptions=True)
-                if worker._pool is not None:  # noqa: SLF001 - Worker.close() needs Redis up; do it by hand
+                if worker._pool is not None:  # Worker.close() needs Redis up; do it by hand
                     await asyncio.wait_for(worker.pool.aclose(close_connection_pool=True), 5)
             except (TimeoutError, RedisError, OSError):
                 pass

@@ -25,7 +25,7 @@ def frame_count(duration_s: float, fps: float) -> int:
 
 
 class FrameAssembler:
-    def __init__(self, nframes: int | None, fps_out: float, fps_in: float = CANONICAL_FPS, max_chunk: int = 30):
+    def __init__(self, nframes: int | None, fps_out: float, fps_in: float = CANONICAL_FPS, max_chunk: int = 30) -> None:
         if (nframes is not None and nframes < 1) or fps_out <= 0 or fps_in <= 0 or max_chunk < 1:
             raise ValueError(f"bad assembler arguments {nframes}, {fps_out}, {fps_in}, {max_chunk}")
         self.nframes = nframes

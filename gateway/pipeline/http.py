@@ -57,7 +57,7 @@ _TRANSIENT = (httpx.ConnectError, httpx.ConnectTimeout, httpx.ReadTimeout, httpx
 class _HttpStage:
     name = "stage"
 
-    def __init__(self, base_url: str, settings: GatewaySettings, transport: httpx.BaseTransport | None = None):
+    def __init__(self, base_url: str, settings: GatewaySettings, transport: httpx.BaseTransport | None = None) -> None:
         self.base_url = base_url.rstrip("/")
         self.settings = settings
         timeout = httpx.Timeout(settings.read_timeout_s, connect=settings.connect_timeout_s)
@@ -136,7 +136,7 @@ class HttpScheduler(_HttpStage):
     name = "scheduler"
 
     def __init__(self, base_url: str, settings: GatewaySettings, transport: httpx.BaseTransport | None = None,
-                 gait_speeds: list[GaitSpeed] | None = None):
+                 gait_speeds: list[GaitSpeed] | None = None) -> None:
         super().__init__(base_url, settings, transport)
         self.gait_speeds = gait_speeds  # the database's measured speeds, sent with every plan
 
@@ -154,7 +154,7 @@ class HttpScheduler(_HttpStage):
 
 
 class _HttpPickStream:
-    def __init__(self, stage: HttpRetrieval, response: httpx.Response):
+    def __init__(self, stage: HttpRetrieval, response: httpx.Response) -> None:
         self.stage = stage
         self.response = response
         self.started = False
@@ -174,7 +174,7 @@ class _HttpPickStream:
                 yield Pick.model_validate(item)
         except httpx.ReadTimeout as exc:
             if not self.started:  # nothing came yet: the stage hangs (503), as for its first answer
-                raise self.stage._unavailable("no pick within the request's deadline") from exc  # noqa: SLF001
+                raise self.stage._unavailable("no pick within the request's deadline") from exc
             raise StageFailed(f"the retrieval stage timed out after {self.stage.settings.read_timeout_s} s") from exc
         except (httpx.RemoteProtocolError, httpx.ReadError) as exc:
             raise StageFailed(f"the retrieval stream broke: {exc}") from exc

@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 import threading
 from collections.abc import Callable, Iterable, Iterator
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
 from gateway.errors import GatewayError, from_stage
 from gateway.pipeline.stages import Backend, BlendSegment
@@ -14,7 +14,13 @@ from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
 from proto.v1.retrieval import Pick, StartPose
 
+if TYPE_CHECKING:  # the domain packages load models; an HTTP-mode gateway never imports them
+    from services.blender.domain import Blender
+    from services.retrieval.domain import MotionMatcher
+    from services.scheduler.domain import Scheduler
+
 T = TypeVar("T")
+P = ParamSpec("P")
 
 
 def as_gateway_error(exc: BaseException, stage: str) -> BaseException:
@@ -27,10 +33,10 @@ def as_gateway_error(exc: BaseException, stage: str) -> BaseException:
     return exc
 
 
-def _call(stage: str, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+def _call(stage: str, fn: Callable[P, T], *args: P.args, **kwargs: P.kwargs) -> T:
     try:
         return fn(*args, **kwargs)
-    except Exception as exc:  # noqa: BLE001 - converted, or re-raised unchanged
+    except Exception as exc:  # converted, or re-raised unchanged
         converted = as_gateway_error(exc, stage)
         if converted is exc:
             raise
@@ -48,7 +54,7 @@ def _stream(stage: str, it: Iterator[T], lock: threading.Lock | None = None) -> 
                         item = next(it)
             except StopIteration:
                 return
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 converted = as_gateway_error(exc, stage)
                 if converted is exc:
                     raise
@@ -63,7 +69,7 @@ def _stream(stage: str, it: Iterator[T], lock: threading.Lock | None = None) -> 
 class PrefetchedPicks:
     """A pick stream whose first pick is already made (so bad input fails before the response)."""
 
-    def __init__(self, source: Iterable[Pick]):
+    def __init__(self, source: Iterable[Pick]) -> None:
         self._source = source  # closed by close(): a generator, ReadAheadPicks, an HTTP stream
         self._it = iter(source)
         self._first: list[Pick] = []
@@ -100,8 +106,8 @@ class PrefetchedPicks:
 class InProcessScheduler:
     name = "scheduler"
 
-    def __init__(self, scheduler: Any, gait_speeds: list[GaitSpeed] | None = None):
-        self._scheduler = scheduler  # services.scheduler.domain.Scheduler
+    def __init__(self, scheduler: Scheduler, gait_speeds: list[GaitSpeed] | None = None) -> None:
+        self._scheduler = scheduler
         self._lock = threading.Lock()
         self.gait_speeds = gait_speeds  # the database's measured speeds, sent with every plan
 
@@ -123,12 +129,12 @@ class InProcessScheduler:
 class InProcessRetrieval:
     name = "retrieval"
 
-    def __init__(self, matcher: Any):
-        self._matcher = matcher  # services.retrieval.domain.MotionMatcher
+    def __init__(self, matcher: MotionMatcher) -> None:
+        self._matcher = matcher
         self._lock = threading.Lock()
 
     @property
-    def matcher(self) -> Any:  # noqa: ANN401 - services.retrieval.domain.MotionMatcher
+    def matcher(self) -> MotionMatcher:
         """The domain object (evaluation reads its start frames; it is not locked here)."""
         return self._matcher
 
@@ -149,11 +155,11 @@ class InProcessRetrieval:
 class InProcessBlender:
     name = "blender"
 
-    def __init__(self, blender: Any):
-        self._blender = blender  # services.blender.domain.Blender
+    def __init__(self, blender: Blender) -> None:
+        self._blender = blender
 
     @property
-    def blender(self) -> Any:  # noqa: ANN401 - services.blender.domain.Blender
+    def blender(self) -> Blender:
         """The domain object (evaluation's blending ablation, the foot-lock benchmark)."""
         return self._blender
 

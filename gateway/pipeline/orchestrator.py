@@ -104,7 +104,7 @@ Event = tuple[str, object]
 class PickList:
     """Picks already made, as the closeable stream a Generation reads."""
 
-    def __init__(self, picks: list[Pick]):
+    def __init__(self, picks: list[Pick]) -> None:
         self._picks = picks
 
     def __iter__(self) -> Iterator[Pick]:
@@ -125,7 +125,7 @@ class Generation:
         *,
         prematch: bool = False,
         retargeter=None,  # noqa: ANN001 - motioncore.retarget.Retargeter: frames leave on its rig
-    ):
+    ) -> None:
         self.pipeline = pipeline
         self.request = request
         self.retargeter = retargeter
@@ -309,7 +309,7 @@ class Generation:
 
 
 class Pipeline:
-    def __init__(self, stages: Stages, db: DatabaseView, settings: GatewaySettings, scenes: SceneStore):
+    def __init__(self, stages: Stages, db: DatabaseView, settings: GatewaySettings, scenes: SceneStore) -> None:
         self.stages = stages
         self.db = db
         self.settings = settings

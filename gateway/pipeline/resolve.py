@@ -18,6 +18,7 @@ import logging
 import socket
 import threading
 import time
+from collections.abc import Iterable
 from concurrent.futures import Future
 from concurrent.futures import TimeoutError as FutureTimeout
 from typing import Any
@@ -115,11 +116,11 @@ def _tcp_addresses(host: str, port: int) -> list[Address]:
 class _Backend(httpcore.SyncBackend):
     """httpcore's socket backend, resolving through a Resolver within the connect timeout."""
 
-    def __init__(self, resolver: Resolver):
+    def __init__(self, resolver: Resolver) -> None:
         self.resolver = resolver
 
     def connect_tcp(self, host: str, port: int, timeout: float | None = None, local_address: str | None = None,
-                    socket_options: Any = None) -> httpcore.NetworkStream:
+                    socket_options: Iterable[httpcore.SOCKET_OPTION] | None = None) -> httpcore.NetworkStream:
         if local_address is not None or timeout is None:
             return super().connect_tcp(host, port, timeout, local_address, socket_options)
         try:
@@ -137,7 +138,7 @@ def resolving_transport(resolver: Resolver) -> httpx.HTTPTransport:
     """httpx's default transport, its connections opened through `resolver`."""
     transport = httpx.HTTPTransport()
     # httpx takes no network backend; the pool it wraps (httpcore's) does.
-    transport._pool = httpcore.ConnectionPool(  # noqa: SLF001
+    transport._pool = httpcore.ConnectionPool(
         ssl_context=httpx.create_ssl_context(), max_connections=100, max_keepalive_connections=20,
         keepalive_expiry=5.0, network_backend=_Backend(resolver))
     return transport

@@ -8,14 +8,17 @@ keys) are used without a web server too (the CLI's generate), which need not imp
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 from gateway.security.keys import InsecureBind
+
+if TYPE_CHECKING:  # what __getattr__ hands out, for the type checker
+    from gateway.security.install import install_security
 
 __all__ = ["InsecureBind", "install_security"]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     if name == "install_security":
         from gateway.security.install import install_security
 

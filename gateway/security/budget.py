@@ -21,7 +21,7 @@ class TooMuchOutput(GatewayError):
     status = 429
     type = "too_much_output"
 
-    def __init__(self, message: str, retry_after_s: int = 2):
+    def __init__(self, message: str, retry_after_s: int = 2) -> None:
         super().__init__(message, field=None)
         self.retry_after_s = retry_after_s
 
@@ -36,11 +36,11 @@ class Lease:
     def release(self) -> None:
         if not self.released:
             self.released = True
-            self.budget._release(self.key, self.amount)  # noqa: SLF001
+            self.budget._release(self.key, self.amount)
 
 
 class OutputBudget:
-    def __init__(self, limit: int):
+    def __init__(self, limit: int) -> None:
         self.limit = limit
         self._used: dict[str, int] = {}
         self._lock = threading.Lock()

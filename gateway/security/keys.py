@@ -43,7 +43,7 @@ class Principal:
 
 
 class KeyRing:
-    def __init__(self, hashes: dict[str, str]):
+    def __init__(self, hashes: dict[str, str]) -> None:
         """hashes: sha256 hex -> name."""
         self._by_hash = {h.lower(): n for h, n in hashes.items()}
 

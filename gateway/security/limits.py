@@ -64,7 +64,7 @@ class LimitedPipeline:
     health checks and the lifespan see the same object they built.
     """
 
-    def __init__(self, inner, limits: Limits):  # noqa: ANN001 - gateway.pipeline.orchestrator.Pipeline
+    def __init__(self, inner, limits: Limits) -> None:  # noqa: ANN001 - gateway.pipeline.orchestrator.Pipeline
         self._inner = inner
         self._limits = limits
 

@@ -41,7 +41,7 @@ def protected(path: str) -> bool:
 
 class SecurityMiddleware:
     def __init__(self, app, keyring: KeyRing, settings: SecuritySettings, redis: RedisProvider,  # noqa: ANN001
-                 retry_after_s: int = 5):
+                 retry_after_s: int = 5) -> None:
         self.app = app
         self.keyring = keyring
         self.settings = settings
@@ -188,14 +188,14 @@ class SecurityMiddleware:
 
 
 class Denied(Exception):
-    def __init__(self, error: GatewayError, headers: dict[str, str] | None = None):
+    def __init__(self, error: GatewayError, headers: dict[str, str] | None = None) -> None:
         super().__init__(error.message)
         self.error = error
         self.headers = headers or {}
 
 
 class Limited(Denied):
-    def __init__(self, message: str, type_: str, retry_after_s: int):
+    def __init__(self, message: str, type_: str, retry_after_s: int) -> None:
         super().__init__(GatewayError(message, status=429, type=type_), {"Retry-After": str(max(1, retry_after_s))})
 
 
@@ -225,7 +225,7 @@ def _method_allowed(scope: Scope) -> None:
         for path, ops in app.openapi().get("paths", {}).items():
             regex = re.compile("^" + re.sub(r"\\{[^/}]+\\}", "[^/]+", re.escape(path)) + "$")
             table.append((regex, {m.upper() for m in ops if m in ("get", "post", "put", "delete", "patch")}))
-        app._storymotion_methods = table  # noqa: SLF001 - a cache on the app it describes
+        app._storymotion_methods = table  # a cache on the app it describes
     method, path = scope.get("method", "GET"), scope.get("path", "")
     for regex, methods in table or ():
         if regex.match(path):

@@ -56,7 +56,7 @@ class Decision:
 
 
 class RateLimiter:
-    def __init__(self, redis: Redis, rate_per_s: float, burst: int, max_streams: int, lease_s: int):
+    def __init__(self, redis: Redis, rate_per_s: float, burst: int, max_streams: int, lease_s: int) -> None:
         self.redis = redis
         self.rate_per_s = rate_per_s
         self.burst = burst

@@ -38,7 +38,7 @@ class StageError(Exception):
         message: str,
         field: str | None = None,
         status: int | None = None,
-        type: str | None = None,  # noqa: A002 - the wire name
+        type: str | None = None,  # the wire name
         retry_after_s: float | None = None,
     ) -> None:
         super().__init__(message)
@@ -65,7 +65,7 @@ class StageError(Exception):
         return {"Retry-After": str(max(1, math.ceil(self.retry_after_s)))}
 
 
-def error_envelope(type: str, message: str, field: str | None = None) -> dict[str, Any]:  # noqa: A002
+def error_envelope(type: str, message: str, field: str | None = None) -> dict[str, Any]:
     """The envelope of an error that is not raised (a middleware's 401, a server's 408)."""
     return ErrorEnvelope(error=ErrorBody(type=type, message=message, field=field)).model_dump()
 

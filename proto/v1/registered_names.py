@@ -11,7 +11,6 @@ schema (`{"enum": [...], "type": "string"}`).
 from __future__ import annotations
 
 from collections.abc import Collection
-from typing import Any
 
 from pydantic import GetCoreSchemaHandler, GetJsonSchemaHandler
 from pydantic.json_schema import JsonSchemaValue
@@ -21,17 +20,17 @@ from pydantic_core import PydanticCustomError, core_schema
 class OneOfNames:
     """Annotated[str, OneOfNames(table)]: the value must be one of `table`'s names (live)."""
 
-    def __init__(self, names: Collection[str]):
+    def __init__(self, names: Collection[str]) -> None:
         self.names = names  # kept by reference: names added later are accepted
 
-    def _check(self, value: Any) -> str:
+    def _check(self, value: object) -> str:
         if isinstance(value, str) and value in self.names:
             return value
         names = [repr(n) for n in self.names]
         expected = names[0] if len(names) == 1 else f"{', '.join(names[:-1])} or {names[-1]}"
         raise PydanticCustomError("literal_error", "Input should be {expected}", {"expected": expected})
 
-    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler) -> core_schema.CoreSchema:
+    def __get_pydantic_core_schema__(self, source: object, handler: GetCoreSchemaHandler) -> core_schema.CoreSchema:
         return core_schema.no_info_plain_validator_function(self._check)
 
     def __get_pydantic_json_schema__(

@@ -201,7 +201,7 @@ def test_websocket_stream_names_the_field_of_a_malformed_message(client, synth_d
     seg = _request(synth_db)["segments"][0]
     named = {"SEG0": seg, "BAD_INDEX": {**seg, "segment_index": -1}}
 
-    def fill(message):  # noqa: ANN001, ANN202 - placeholders for a valid / a bad segment
+    def fill(message):  # placeholders for a valid / a bad segment
         return {k: named.get(v, v) if isinstance(v, str) else v for k, v in message.items()}
 
     start = first or {"method": "interpolation", "transition_frames": 12}

@@ -54,7 +54,7 @@ def test_cli_names_the_bad_option():
     assert result.exit_code == 2 and "--mirror" in result.output
 
 
-def test_mirrored_and_sped_up_windows(synth_db):  # noqa: ANN001
+def test_mirrored_and_sped_up_windows(synth_db):
     ids = list(range(len(synth_db.clips)))
     plain = WindowSampler(synth_db, ids, 4, 20, seed=0)
     mirrored = WindowSampler(synth_db, ids, 4, 20, seed=0, augmentation=Augmentation(mirror=1.0))
@@ -71,7 +71,7 @@ def test_mirrored_and_sped_up_windows(synth_db):  # noqa: ANN001
     assert step_fast > 1.2 * step_plain
 
 
-def test_training_with_augmentation_runs(tmp_path, synth_db):  # noqa: ANN001
+def test_training_with_augmentation_runs(tmp_path, synth_db):
     cfg = TrainConfig(d_model=16, nlayers=1, nheads=2, d_ff=32, batch_size=4, steps=2, max_minutes=1.0,
                       mirror=0.5, speed_min=0.8, speed_max=1.25)
     summary = train(synth_db, cfg, tmp_path / "pmt.pt")

@@ -51,7 +51,7 @@ def test_a_database_of_other_or_no_licences_is_said_as_recorded() -> None:
     assert weights_licence({})["licence"]["name"].startswith("unknown")
 
 
-def test_load_blender_exposes_the_licence(tmp_path, settings) -> None:  # noqa: ANN001 - fixtures
+def test_load_blender_exposes_the_licence(tmp_path, settings) -> None:  # fixtures
     db = make_db(tmp_path / "db")
     db.meta["licences"] = {"synthetic": BANDAI}
     folder = settings.blender_checkpoint_dir

@@ -40,7 +40,7 @@ def _sway(n: int, start: int, joints: int = 3) -> tuple[np.ndarray, np.ndarray]:
     return np.repeat(q[:, None, :], joints, axis=1), root
 
 
-def _third_differences(ctx, gen, tgt) -> np.ndarray:  # noqa: ANN001 - (T, 3) pieces
+def _third_differences(ctx, gen, tgt) -> np.ndarray:  # (T, 3) pieces
     return np.linalg.norm(np.diff(np.concatenate([ctx, gen, tgt]), n=3, axis=0), axis=-1)
 
 

@@ -19,16 +19,16 @@ from services.blender.domain.transition_methods import (
 )
 
 
-def hold_target(context_rot, context_root, target_rot, target_root, nmissing: int):  # noqa: ANN001, ANN201
+def hold_target(context_rot, context_root, target_rot, target_root, nmissing: int):
     """A toy method: every missing frame is the target's first frame (a cut at the start)."""
     return np.repeat(target_rot[:1], nmissing, axis=0), np.repeat(target_root[:1], nmissing, axis=0)
 
 
 @pytest.fixture()
-def toy_method():  # noqa: ANN201
+def toy_method():
     calls: list[int] = []
 
-    def fill(context_rot, context_root, target_rot, target_root, nmissing: int):  # noqa: ANN001, ANN202
+    def fill(context_rot, context_root, target_rot, target_root, nmissing: int):
         calls.append(nmissing)
         return hold_target(context_rot, context_root, target_rot, target_root, nmissing)
 

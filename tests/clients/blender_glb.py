@@ -19,7 +19,7 @@ with warnings.catch_warnings():  # (numpy warns on the look-up of the removed al
     if not hasattr(numpy, "bool"):
         numpy.bool = bool
 
-import bpy  # noqa: E402
+import bpy
 
 path, frame, fps = sys.argv[sys.argv.index("--") + 1:][:3]
 frame, fps = int(frame), float(fps)

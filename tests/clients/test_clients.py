@@ -36,7 +36,7 @@ def expected() -> tuple[list[str], int, list[float]]:
     return plan["skeleton"]["joint_names"], done["nframes"], frame0["frames"][0]["root"]
 
 
-def test_golden_bvh_agrees_with_the_golden_stream(motion_db) -> None:  # noqa: ANN001
+def test_golden_bvh_agrees_with_the_golden_stream(motion_db) -> None:
     joints, nframes, _ = expected()
     bvh = read_bvh(golden.BVH)
     assert joints == list(motion_db.skeleton.joint_names) == [j.name for j in bvh.joints]

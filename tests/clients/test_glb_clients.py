@@ -37,7 +37,7 @@ def _sanitized(name: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def outputs(motion_db, tmp_path_factory) -> dict[str, tuple[Path, Path]]:  # noqa: ANN001
+def outputs(motion_db, tmp_path_factory) -> dict[str, tuple[Path, Path]]:
     """kind -> (BVH, GLB) of the golden story: 'database' skeleton, and 'rig' (a GLB rig)."""
     from gateway.rigs import database_rig
     from gateway.settings import GatewaySettings
@@ -84,7 +84,7 @@ def _node(script: str) -> str:
 
 
 @pytest.mark.parametrize("kind", ["database", "rig"])
-def test_khronos_validator_finds_no_error_and_no_warning(outputs, kind: str) -> None:  # noqa: ANN001
+def test_khronos_validator_finds_no_error_and_no_warning(outputs, kind: str) -> None:
     node = _node("validate_glb.mjs")
     glb = outputs[kind][1]
     result = subprocess.run([node, str(HERE / "validate_glb.mjs"), str(glb)], capture_output=True, text=True,
@@ -97,7 +97,7 @@ def test_khronos_validator_finds_no_error_and_no_warning(outputs, kind: str) -> 
 
 
 @pytest.mark.parametrize("kind", ["database", "rig"])
-def test_threejs_plays_the_glb_where_our_bvh_is(outputs, kind: str) -> None:  # noqa: ANN001
+def test_threejs_plays_the_glb_where_our_bvh_is(outputs, kind: str) -> None:
     node = _node("three_glb.mjs")
     bvh, glb = outputs[kind]
     result = subprocess.run([node, str(HERE / "three_glb.mjs"), str(glb), str(FRAME), str(FPS)],
@@ -113,7 +113,7 @@ def test_threejs_plays_the_glb_where_our_bvh_is(outputs, kind: str) -> None:  # 
 
 
 @pytest.mark.parametrize("kind", ["database", "rig"])
-def test_blender_imports_the_glb_where_our_bvh_is(outputs, kind: str) -> None:  # noqa: ANN001
+def test_blender_imports_the_glb_where_our_bvh_is(outputs, kind: str) -> None:
     blender = shutil.which("blender")
     if blender is None:
         pytest.skip("Blender is not installed (scripts/setup-clients.sh installs Debian's blender)")

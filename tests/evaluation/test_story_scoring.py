@@ -41,7 +41,7 @@ MOTION
 """
 
 
-def write_bvh(path, rows: np.ndarray, fps: float = 30.0):  # noqa: ANN001, ANN201
+def write_bvh(path, rows: np.ndarray, fps: float = 30.0):
     """A BVH of the hierarchy above; rows (T, 12): hip x y z, then ZXY degrees per joint."""
     lines = [HIERARCHY + f"Frames: {len(rows)}", f"Frame Time: {1.0 / fps:.9g}"]
     lines += [" ".join(f"{v:.9g}" for v in row) for row in rows]

@@ -8,7 +8,7 @@ from gateway.settings import GatewaySettings
 
 
 @pytest.fixture(scope="session")
-def real_stages(motion_db):  # noqa: ANN001, ANN201 - tests/conftest.py opens the database
+def real_stages(motion_db):  # tests/conftest.py opens the database
     """The three real stages in process (scheduler, retrieval matcher, blender), loaded once."""
     from gateway.pipeline.factory import embedded_stages
 
@@ -16,7 +16,7 @@ def real_stages(motion_db):  # noqa: ANN001, ANN201 - tests/conftest.py opens th
 
 
 @pytest.fixture(scope="session")
-def real_pipeline(motion_db, real_stages):  # noqa: ANN001, ANN201
+def real_pipeline(motion_db, real_stages):
     from gateway.pipeline.factory import build_pipeline
 
     return build_pipeline(GatewaySettings(gateway_mode="embedded"), real_stages, motion_db)

@@ -60,7 +60,7 @@ class FakeError(StageError, ValueError):
 class FakeScheduler:
     """One 2 s walking segment per sentence, straight along +Z at 1 m/s."""
 
-    def plan(self, story: str, scene: Scene, backend: str = "rules", vocabulary=None) -> Plan:  # noqa: ANN001
+    def plan(self, story: str, scene: Scene, backend: str = "rules", vocabulary=None) -> Plan:
         sentences = [s.strip() for s in story.split(".") if s.strip()]
         if any("explode" in s for s in sentences):
             raise FakeError("cannot explode", field="story")
@@ -114,7 +114,7 @@ class FakeMatcher:
     def vocabulary(self) -> list[str]:
         return ["walk", "run"]
 
-    def match_plan(self, plan: Plan, *, seed: int = 0, start=None) -> Iterator[Pick]:  # noqa: ANN001
+    def match_plan(self, plan: Plan, *, seed: int = 0, start=None) -> Iterator[Pick]:
         try:
             frame = 0
             n = len(plan.segments)

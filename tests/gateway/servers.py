@@ -14,7 +14,7 @@ from storymotion.localnet import free_port  # re-exported: tests import it from 
 
 
 @contextmanager
-def serve(app, ready_path: str = "/healthz", timeout_s: float = 30.0) -> Iterator[str]:  # noqa: ANN001
+def serve(app, ready_path: str = "/healthz", timeout_s: float = 30.0) -> Iterator[str]:
     """Serve `app` on a free port; yields its base URL; stops it on exit."""
     port = free_port()
     server = uvicorn.Server(

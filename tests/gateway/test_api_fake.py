@@ -19,7 +19,7 @@ from tests.gateway.fakes import SCENE, FakeBlender, FakeMatcher, fake_pipeline
 STORY = "Walk to the gate. Walk on. Keep walking."  # 3 segments, 6 s, 180 frames at 30 fps
 
 
-def client_for(pipeline=None, **settings) -> TestClient:  # noqa: ANN001
+def client_for(pipeline=None, **settings) -> TestClient:
     app = create_app(GatewaySettings(**settings), pipeline=pipeline or fake_pipeline())
     return TestClient(app)
 
@@ -28,7 +28,7 @@ def body(**kw) -> dict:
     return {"story": STORY, "scene_name": "yard", **kw}
 
 
-def ndjson(response) -> list[dict]:  # noqa: ANN001
+def ndjson(response) -> list[dict]:
     return [json.loads(line) for line in response.text.splitlines() if line.strip()]
 
 
@@ -247,7 +247,7 @@ def test_both_backends_get_retrievals_vocabulary_once() -> None:
     plans = []
     original = scheduler.plan
 
-    def plan(story, scene, backend="rules", vocabulary=None):  # noqa: ANN001, ANN202
+    def plan(story, scene, backend="rules", vocabulary=None):
         plans.append((backend, vocabulary))
         return original(story, scene, backend, vocabulary)
 

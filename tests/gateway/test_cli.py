@@ -14,7 +14,7 @@ from tests.gateway.fakes import SCENE, fake_pipeline
 
 
 @pytest.fixture
-def cli(monkeypatch: pytest.MonkeyPatch):  # noqa: ANN201
+def cli(monkeypatch: pytest.MonkeyPatch):
     import gateway.pipeline.factory as factory
 
     monkeypatch.setattr(factory, "build_pipeline", lambda settings, stages=None, db=None: fake_pipeline())
@@ -27,7 +27,7 @@ def write_inputs(tmp_path: Path, story: str = "Walk to the gate. Walk on.") -> t
     return tmp_path / "story.txt", tmp_path / "scene.json"
 
 
-def test_generate_bvh_and_json(cli, tmp_path: Path) -> None:  # noqa: ANN001
+def test_generate_bvh_and_json(cli, tmp_path: Path) -> None:
     story, scene = write_inputs(tmp_path)
     runner = CliRunner()
     r = runner.invoke(
@@ -61,7 +61,7 @@ def test_generate_bvh_and_json(cli, tmp_path: Path) -> None:  # noqa: ANN001
     assert len(result["frames"]) == 120 and result["picks"][0]["clip"]["clip_id"] == 2
 
 
-def test_generate_errors_name_the_field(cli, tmp_path: Path) -> None:  # noqa: ANN001
+def test_generate_errors_name_the_field(cli, tmp_path: Path) -> None:
     story, scene = write_inputs(tmp_path, story="We explode.")
     runner = CliRunner()
     r = runner.invoke(cli, ["generate", str(story), "--scene", str(scene), "-o", str(tmp_path / "a.bvh")])
@@ -74,7 +74,7 @@ def test_generate_errors_name_the_field(cli, tmp_path: Path) -> None:  # noqa: A
     assert r.exit_code == 2
 
 
-def test_generate_several_outputs_in_one_run(cli, tmp_path: Path) -> None:  # noqa: ANN001
+def test_generate_several_outputs_in_one_run(cli, tmp_path: Path) -> None:
     story, scene = write_inputs(tmp_path)
     r = CliRunner().invoke(
         cli,

@@ -26,7 +26,7 @@ def sm(*args: str, timeout: float = 300) -> tuple[subprocess.CompletedProcess, f
     return r, time.monotonic() - t0
 
 
-def _scene(tmp_path: Path, edit) -> Path:  # noqa: ANN001
+def _scene(tmp_path: Path, edit) -> Path:
     scene = json.loads(PARK.read_text())
     edit(scene)
     path = tmp_path / "scene.json"

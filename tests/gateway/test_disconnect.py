@@ -26,7 +26,7 @@ def test_disconnecting_client_stops_generation_and_leaves_nothing(fmt: str) -> N
     generations: list[weakref.ref] = []
     start = pipeline.start
 
-    def tracked_start(request, plan=None):  # noqa: ANN001, ANN202
+    def tracked_start(request, plan=None):
         generation = start(request, plan=plan)
         generations.append(weakref.ref(generation))
         return generation

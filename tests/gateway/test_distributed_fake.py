@@ -21,7 +21,7 @@ from tests.gateway.servers import serve
 
 
 @contextmanager
-def fake_services(matcher: FakeMatcher, blender: FakeBlender):  # noqa: ANN201
+def fake_services(matcher: FakeMatcher, blender: FakeBlender):
     from services.blender.app import create_app as blender_app
     from services.retrieval.app import create_app as retrieval_app
 

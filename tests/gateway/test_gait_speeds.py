@@ -30,7 +30,7 @@ WALLED = {
 }
 
 
-def test_the_database_table_becomes_wire_rows(motion_db) -> None:  # noqa: ANN001
+def test_the_database_table_becomes_wire_rows(motion_db) -> None:
     rows = gait_speeds_of(motion_db)
     assert rows and all(isinstance(r, GaitSpeed) for r in rows)
     assert {r.content for r in rows if r.style is None} >= {"walk", "run", "dash"}

@@ -23,16 +23,16 @@ MANNEQUIN = GatewaySettings().rigs_dir / "mannequin.bvh"
 
 
 @pytest.fixture(scope="module")
-def client(real_pipeline):  # noqa: ANN001, ANN201
+def client(real_pipeline):
     with TestClient(create_app(GatewaySettings(), pipeline=real_pipeline)) as c:
         yield c
 
 
-def _post(client, **kw):  # noqa: ANN001, ANN003, ANN202
+def _post(client, **kw):
     return client.post("/v1/generate", json={**golden.REQUEST, **kw})
 
 
-def test_glb_result_is_the_bvh_result_as_a_skinned_character(client) -> None:  # noqa: ANN001
+def test_glb_result_is_the_bvh_result_as_a_skinned_character(client) -> None:
     glb = _post(client, format="glb")
     assert glb.status_code == 200, glb.text
     assert glb.headers["content-type"] == "model/gltf-binary"
@@ -52,7 +52,7 @@ def test_glb_result_is_the_bvh_result_as_a_skinned_character(client) -> None:  #
     assert round(extras["plan"]["duration_s"] * 30) == nframes  # the plan as generated
 
 
-def test_a_rig_by_name_gives_every_format_its_skeleton(client) -> None:  # noqa: ANN001
+def test_a_rig_by_name_gives_every_format_its_skeleton(client) -> None:
     rigs = client.get("/v1/rigs").json()
     assert [r["name"] for r in rigs] == ["mannequin"] and rigs[0]["format"] == "bvh"
     assert "unit cm" in rigs[0]["note"] and 0.9 < rigs[0]["leg_scale"] < 1.2
@@ -75,7 +75,7 @@ def test_a_rig_by_name_gives_every_format_its_skeleton(client) -> None:  # noqa:
     assert character.status_code == 200 and character.content[:4] == b"glTF"
 
 
-def test_inline_rigs_bvh_and_glb(client) -> None:  # noqa: ANN001
+def test_inline_rigs_bvh_and_glb(client) -> None:
     text = MANNEQUIN.read_text()
     by_bvh = _post(client, format="json", rig={"bvh": text}).json()
     as_glb = _post(client, format="glb", rig={"bvh": text}).content
@@ -86,7 +86,7 @@ def test_inline_rigs_bvh_and_glb(client) -> None:  # noqa: ANN001
         assert a["root"] == pytest.approx(b["root"], abs=1e-4)
 
 
-def test_rig_errors_name_the_field(client) -> None:  # noqa: ANN001
+def test_rig_errors_name_the_field(client) -> None:
     r = _post(client, format="bvh", rig={"name": "robot"})
     assert r.status_code == 404 and r.json()["error"]["field"] == "rig.name"
     assert "mannequin" in r.json()["error"]["message"]

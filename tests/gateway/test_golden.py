@@ -5,7 +5,7 @@ from __future__ import annotations
 from tests.golden import golden
 
 
-def test_golden_ndjson_and_bvh_are_reproduced(real_pipeline) -> None:  # noqa: ANN001
+def test_golden_ndjson_and_bvh_are_reproduced(real_pipeline) -> None:
     ndjson, bvh = golden.generate(real_pipeline)
     hint = "if the change is intended: .venv/bin/python -m tests.golden.golden (see tests/golden/README.md)"
     assert golden.NDJSON.is_file() and golden.BVH.is_file(), hint

@@ -31,7 +31,7 @@ def closed_port_url() -> str:
     return f"http://127.0.0.1:{port}"  # nothing listens there now
 
 
-def plan():  # noqa: ANN201
+def plan():
     return FakeScheduler().plan("Walk. Walk.", SCENE)
 
 
@@ -79,7 +79,7 @@ def test_a_pick_stream_that_breaks_is_not_replayed() -> None:
     def handler(request: httpx.Request) -> httpx.Response:
         calls.append(1)
 
-        def body():  # noqa: ANN202
+        def body():
             yield (json.dumps(pick) + "\n").encode()
             raise httpx.ReadError("connection reset")
 
@@ -111,7 +111,7 @@ def test_blender_down_is_503_before_any_output() -> None:
     assert info.value.stage == "blender"
 
 
-def _blender_saying(*replies: str):  # noqa: ANN202
+def _blender_saying(*replies: str):
     """A blender stream endpoint that reads the first message, answers `replies` and closes."""
     from proto.v1.blend import parse_blend_stream_start
 

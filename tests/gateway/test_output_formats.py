@@ -20,7 +20,7 @@ from proto.v1.jobs import JobSpec
 SHORT = "He walks to the fountain. He waves his right hand for three seconds."
 
 
-def encode_roots_csv(generation) -> object:  # noqa: ANN001 - a Generation
+def encode_roots_csv(generation) -> object:  # a Generation
     """A toy format: the frame count first (known only when every pick is made), then one
     `frame,x,y,z` line of the root per frame."""
     yield f"frames,{generation.nframes}\n".encode()
@@ -31,7 +31,7 @@ def encode_roots_csv(generation) -> object:  # noqa: ANN001 - a Generation
 
 
 @pytest.fixture()
-def toy_format():  # noqa: ANN201
+def toy_format():
     fmt = register_format(FormatSpec("roots_csv", "text/csv", encode_roots_csv, (".csv",), prematched=True,
                                      file=True, job_result=True))
     yield fmt
@@ -47,7 +47,7 @@ def test_the_built_in_formats_are_protos() -> None:
     assert format_for_suffix(".JSONL").name == "ndjson" and format_for_suffix(".gif") is None
 
 
-def test_registering_makes_every_table_know_it(toy_format) -> None:  # noqa: ANN001
+def test_registering_makes_every_table_know_it(toy_format) -> None:
     assert GenerateRequest(story="x", scene_name="park", format="roots_csv").format == "roots_csv"
     assert JobSpec(story="x", scene_name="park", format="roots_csv").format == "roots_csv"
     assert "roots_csv" in GenerateRequest.model_json_schema()["properties"]["format"]["enum"]
@@ -60,7 +60,7 @@ def test_registering_makes_every_table_know_it(toy_format) -> None:  # noqa: ANN
     assert "roots_csv" not in JOB_RESULT_FORMATS and "roots_csv" not in ENCODERS
 
 
-def test_generate_serves_a_registered_format_through_the_embedded_pipeline(real_pipeline, toy_format) -> None:  # noqa: ANN001
+def test_generate_serves_a_registered_format_through_the_embedded_pipeline(real_pipeline, toy_format) -> None:
     client = TestClient(create_app(GatewaySettings(), pipeline=real_pipeline))
     body = {"story": SHORT, "scene_name": "park", "blend_method": "inertialization", "format": "roots_csv"}
     r = client.post("/v1/generate", json=body)
@@ -77,7 +77,7 @@ def test_generate_serves_a_registered_format_through_the_embedded_pipeline(real_
 
 
 
-def test_the_cli_writes_a_registered_format_by_its_suffix(tmp_path, monkeypatch, toy_format) -> None:  # noqa: ANN001
+def test_the_cli_writes_a_registered_format_by_its_suffix(tmp_path, monkeypatch, toy_format) -> None:
     import gateway.pipeline.factory as factory
     from storymotion.cli import build_cli
     from tests.gateway.fakes import SCENE, fake_pipeline

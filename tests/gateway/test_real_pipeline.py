@@ -32,7 +32,7 @@ SHORT = "He walks to the fountain. He waves his right hand for three seconds. Th
 _METHOD: list[str] = []
 
 
-def method(pipeline) -> str:  # noqa: ANN001
+def method(pipeline) -> str:
     """The model if its checkpoint is loaded, else a classical transition (same for every shape)."""
     if not _METHOD:
         blender = pipeline.stages.blender._blender
@@ -40,13 +40,13 @@ def method(pipeline) -> str:  # noqa: ANN001
     return _METHOD[0]
 
 
-def messages(pipeline, **kw) -> list[dict]:  # noqa: ANN001
+def messages(pipeline, **kw) -> list[dict]:
     request = GenerateRequest(**{"story": SHORT, "scene_name": "park", "blend_method": method(pipeline), **kw})
     with pipeline.start(request) as generation:
         return [json.loads(line) for line in b"".join(ENCODERS["ndjson"](generation)).splitlines()]
 
 
-def test_embedded_stream_is_complete_and_streams_before_the_last_pick(real_pipeline, motion_db) -> None:  # noqa: ANN001
+def test_embedded_stream_is_complete_and_streams_before_the_last_pick(real_pipeline, motion_db) -> None:
     out = messages(real_pipeline, story=STORY)
     plan = PlanMessage.model_validate(out[0])
     kinds = [m["type"] for m in out]
@@ -71,7 +71,7 @@ def test_embedded_stream_is_complete_and_streams_before_the_last_pick(real_pipel
         assert 0 <= value < 50
 
 
-def test_first_frame_time_does_not_grow_with_story_length(real_pipeline) -> None:  # noqa: ANN001
+def test_first_frame_time_does_not_grow_with_story_length(real_pipeline) -> None:
     def first_frame_s(story: str) -> float:
         times = []
         for _ in range(3):
@@ -87,7 +87,7 @@ def test_first_frame_time_does_not_grow_with_story_length(real_pipeline) -> None
     assert long < 2 * short + 0.3, (short, long)
 
 
-def test_bvh_has_the_database_joints_and_the_plans_frame_count(real_pipeline, motion_db) -> None:  # noqa: ANN001
+def test_bvh_has_the_database_joints_and_the_plans_frame_count(real_pipeline, motion_db) -> None:
     request = GenerateRequest(story=SHORT, scene_name="park", format="bvh", blend_method=method(real_pipeline), fps=24)
     with real_pipeline.start(request) as generation:
         bvh = read_bvh(b"".join(ENCODERS["bvh"](generation)).decode())
@@ -104,7 +104,7 @@ def test_bvh_has_the_database_joints_and_the_plans_frame_count(real_pipeline, mo
         ({"scene_name": "mars"}, 404, "scene_name"),
     ],
 )
-def test_real_stages_reject_bad_input_with_a_4xx(real_pipeline, patch: dict, status: int, field: str) -> None:  # noqa: ANN001
+def test_real_stages_reject_bad_input_with_a_4xx(real_pipeline, patch: dict, status: int, field: str) -> None:
     with TestClient(create_app(GatewaySettings(), pipeline=real_pipeline)) as client:
         r = client.post("/v1/generate", json={"story": SHORT, "scene_name": "park", **patch})
     assert r.status_code == status, r.text
@@ -112,7 +112,7 @@ def test_real_stages_reject_bad_input_with_a_4xx(real_pipeline, patch: dict, sta
 
 
 @contextmanager
-def distributed(real_stages, motion_db) -> Iterator[object]:  # noqa: ANN001
+def distributed(real_stages, motion_db) -> Iterator[object]:
     """The three stage services on loopback ports, and a pipeline that reaches them over HTTP."""
     from services.blender.app import create_app as blender_app
     from services.retrieval.app import create_app as retrieval_app
@@ -140,7 +140,7 @@ def distributed(real_stages, motion_db) -> Iterator[object]:  # noqa: ANN001
         yield build_pipeline(settings, stages, motion_db)
 
 
-def test_distributed_gives_the_same_output_as_embedded(real_pipeline, real_stages, motion_db) -> None:  # noqa: ANN001
+def test_distributed_gives_the_same_output_as_embedded(real_pipeline, real_stages, motion_db) -> None:
     embedded = messages(real_pipeline)
     with distributed(real_stages, motion_db) as pipeline:
         remote = messages(pipeline)
@@ -156,7 +156,7 @@ def test_distributed_gives_the_same_output_as_embedded(real_pipeline, real_stage
         assert [m for m in remote if m["type"] == kind] == [m for m in embedded if m["type"] == kind], kind
 
 
-def test_distributed_client_disconnect_stops_the_stages(real_stages, motion_db) -> None:  # noqa: ANN001
+def test_distributed_client_disconnect_stops_the_stages(real_stages, motion_db) -> None:
     with distributed(real_stages, motion_db) as pipeline:
         with TestClient(create_app(pipeline.settings, pipeline=pipeline)) as client:
             with client.websocket_connect("/v1/stream") as ws:
@@ -174,7 +174,7 @@ def test_distributed_client_disconnect_stops_the_stages(real_stages, motion_db) 
         assert pipeline.counters.frames_out < 8 * 1800
 
 
-def test_concurrent_generations_give_the_same_output_as_one_alone(real_pipeline) -> None:  # noqa: ANN001
+def test_concurrent_generations_give_the_same_output_as_one_alone(real_pipeline) -> None:
     from concurrent.futures import ThreadPoolExecutor
 
     alone = messages(real_pipeline)

@@ -14,10 +14,10 @@ from tests.blender.test_transition_methods import hold_target
 SHORT = "He walks to the fountain. He waves his right hand for three seconds. Then he runs to the bench."
 
 
-def test_generate_blends_with_a_registered_method(real_pipeline) -> None:  # noqa: ANN001
+def test_generate_blends_with_a_registered_method(real_pipeline) -> None:
     calls: list[int] = []
 
-    def fill(*args):  # noqa: ANN002, ANN202
+    def fill(*args):
         calls.append(args[-1])
         return hold_target(*args)
 

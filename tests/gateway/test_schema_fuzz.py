@@ -24,5 +24,5 @@ CHECKS = [
 
 @schema.include(path_regex=r"^/(v1/(generate|skeleton|scenes)|healthz|readyz)").parametrize()
 @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
-def test_public_api_conforms_to_its_openapi(case) -> None:  # noqa: ANN001
+def test_public_api_conforms_to_its_openapi(case) -> None:
     case.call_and_validate(checks=CHECKS)

@@ -74,7 +74,7 @@ def test_scene_cases_cover_domain_and_scene_errors() -> None:
 
 
 @pytest.mark.parametrize(("case", "scene"), SCENE_CASES, ids=[c[0] for c, _ in SCENE_CASES])
-def test_scheduler_errors_are_the_same_through_both_clients(schedulers, case, scene) -> None:  # noqa: ANN001
+def test_scheduler_errors_are_the_same_through_both_clients(schedulers, case, scene) -> None:
     _, story, _, type_, field, text, status = case
     inprocess, http = schedulers
     local = _reported(lambda: inprocess.plan(story, scene, "rules", None))
@@ -93,7 +93,7 @@ class CheckingMatcher(FakeMatcher):
         super().__init__()
         self.fail_after = fail_after
 
-    def match_plan(self, plan: Plan, *, seed: int = 0, start=None) -> Iterator:  # noqa: ANN001
+    def match_plan(self, plan: Plan, *, seed: int = 0, start=None) -> Iterator:
         plan_track(plan)
         picks = super().match_plan(plan, seed=seed)
         return picks if self.fail_after is None else self._failing(picks)
@@ -133,7 +133,7 @@ def retrievals() -> Iterator[dict[str, tuple[InProcessRetrieval, HttpRetrieval]]
 
 
 @pytest.mark.parametrize("name", RETRIEVAL_CASES)
-def test_retrieval_plan_errors_are_the_same_through_both_clients(retrievals, name: str) -> None:  # noqa: ANN001
+def test_retrieval_plan_errors_are_the_same_through_both_clients(retrievals, name: str) -> None:
     edit, field = RETRIEVAL_CASES[name]
     inprocess, http = retrievals["checks"]
     local = _reported(lambda: inprocess.match(_bad_plan(edit), 0))
@@ -142,7 +142,7 @@ def test_retrieval_plan_errors_are_the_same_through_both_clients(retrievals, nam
     assert (local[0], local[1]["type"], local[1]["field"]) == (422, "validation_error", field)
 
 
-def test_retrieval_error_in_the_stream_is_the_same_through_both_clients(retrievals) -> None:  # noqa: ANN001
+def test_retrieval_error_in_the_stream_is_the_same_through_both_clients(retrievals) -> None:
     inprocess, http = retrievals["mid-stream"]
     plan = FakeScheduler().plan("Walk. Walk. Walk.", SCENE)
     local = _reported(lambda: list(inprocess.match(plan, 0)))
@@ -154,7 +154,7 @@ def test_retrieval_error_in_the_stream_is_the_same_through_both_clients(retrieva
 # --- blender: the real Blender on a synthetic database --------------------------------------
 
 @pytest.fixture(scope="module")
-def blenders(tmp_path_factory) -> Iterator[dict[str, tuple[InProcessBlender, HttpBlender]]]:  # noqa: ANN001
+def blenders(tmp_path_factory) -> Iterator[dict[str, tuple[InProcessBlender, HttpBlender]]]:
     from services.blender.app import create_app as blender_app
     from services.blender.domain import Blender
     from services.blender.settings import BlenderSettings
@@ -175,7 +175,7 @@ def blenders(tmp_path_factory) -> Iterator[dict[str, tuple[InProcessBlender, Htt
         yield out
 
 
-def _segments(db, edit: Callable[[list[dict]], None] | None = None) -> list[BlendSegment]:  # noqa: ANN001
+def _segments(db, edit: Callable[[list[dict]], None] | None = None) -> list[BlendSegment]:
     refs = [{"db_version": db.version, "clip_id": i, "start": 0, "stop": 40} for i in range(3)]
     if edit is not None:
         edit(refs)
@@ -196,7 +196,7 @@ BLEND_CASES = {
 
 
 @pytest.mark.parametrize("name", BLEND_CASES)
-def test_blender_errors_are_the_same_through_both_clients(blenders, name: str) -> None:  # noqa: ANN001
+def test_blender_errors_are_the_same_through_both_clients(blenders, name: str) -> None:
     (which, method, frames, edit), expected = BLEND_CASES[name]
     inprocess, http = blenders[which]
     segments = _segments(blenders["db"], edit)
@@ -208,7 +208,7 @@ def test_blender_errors_are_the_same_through_both_clients(blenders, name: str) -
 
 # --- the gateway's answer: the same envelope from both shapes -------------------------------
 
-def test_generate_answers_the_same_envelope_in_process_and_distributed(schedulers) -> None:  # noqa: ANN001
+def test_generate_answers_the_same_envelope_in_process_and_distributed(schedulers) -> None:
     inprocess, http = schedulers
     park = Scene.model_validate(copy.deepcopy(CASES[0][2]))
     answers = []

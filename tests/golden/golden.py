@@ -31,7 +31,7 @@ ATOL = 2e-3  # metres / quaternion components / similarity; BVH angles get ATOL_
 ATOL_DEG = 0.05
 
 
-def generate(pipeline) -> tuple[str, str]:  # noqa: ANN001 - gateway Pipeline
+def generate(pipeline) -> tuple[str, str]:  # gateway Pipeline
     """(NDJSON text, BVH text) of the golden request."""
     from gateway.encoders import ENCODERS
     from proto.v1.gateway import GenerateRequest
@@ -43,7 +43,7 @@ def generate(pipeline) -> tuple[str, str]:  # noqa: ANN001 - gateway Pipeline
     return out["ndjson"], out["bvh"]
 
 
-def _close(a, b, path: str, atol: float) -> list[str]:  # noqa: ANN001
+def _close(a, b, path: str, atol: float) -> list[str]:
     if isinstance(a, dict) and isinstance(b, dict):
         if set(a) != set(b):
             return [f"{path}: keys {sorted(a)} != {sorted(b)}"]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 
-def fake_app():  # noqa: ANN201 - FastAPI
+def fake_app():  # FastAPI
     """The real gateway app (routes, security, jobs) on the fake stages of tests/gateway/fakes.py."""
     from gateway.app import create_app
     from tests.jobs.factories import slow_fake_pipeline

@@ -11,6 +11,6 @@ import os
 from tests.gateway.fakes import FakeMatcher, fake_pipeline
 
 
-def slow_fake_pipeline():  # noqa: ANN201 - gateway Pipeline
+def slow_fake_pipeline():  # gateway Pipeline
     delay = float(os.environ.get("STORYMOTION_TEST_PICK_DELAY_S", "0.2"))
     return fake_pipeline(matcher=FakeMatcher(delay_s=delay))

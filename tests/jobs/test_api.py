@@ -17,7 +17,7 @@ B = {"X-API-Key": KEY_B}
 
 
 @pytest.fixture
-def keyed(gateway_env) -> None:  # noqa: ANN001
+def keyed(gateway_env) -> None:
     # one key stored hashed (the recommended form), one raw (hashed when read)
     gateway_env(api_keys=f"alice=sha256:{hash_key(KEY_A)}, bob={KEY_B}")
 
@@ -26,7 +26,7 @@ def spec(text: str = "He walks.", **kw: object) -> dict:
     return {"story": text, "scene_name": "yard", **kw}
 
 
-async def test_same_idempotency_key_same_job(gateway_env) -> None:  # noqa: ANN001
+async def test_same_idempotency_key_same_job(gateway_env) -> None:
     async with make_client() as c:
         r1 = await c.post("/v1/jobs", json={"request": spec(idempotency_key="order-1")})
         r2 = await c.post("/v1/jobs", json={"request": spec(idempotency_key="order-1")})
@@ -54,7 +54,7 @@ async def test_same_idempotency_key_same_job(gateway_env) -> None:  # noqa: ANN0
         assert len(queue) == 4  # order-1, order-2 and the batch of 2: nothing duplicated
 
 
-async def test_keys_required_and_jobs_private(keyed) -> None:  # noqa: ANN001
+async def test_keys_required_and_jobs_private(keyed) -> None:
     async with make_client() as c:
         assert (await c.get("/healthz")).status_code == 200  # health is public
         for method, path in (("GET", "/v1/jobs"), ("POST", "/v1/jobs"), ("GET", "/v1/scenes"),
@@ -82,7 +82,7 @@ async def test_keys_required_and_jobs_private(keyed) -> None:  # noqa: ANN001
         assert (await c.get("/v1/jobs/nosuchjob", headers=A)).status_code == 404
 
 
-async def test_rate_limit_429_with_retry_after(gateway_env) -> None:  # noqa: ANN001
+async def test_rate_limit_429_with_retry_after(gateway_env) -> None:
     gateway_env(rate_per_s="0.5", rate_burst="3")
     async with make_client() as c:
         codes = [(await c.get("/v1/jobs")).status_code for _ in range(4)]
@@ -93,7 +93,7 @@ async def test_rate_limit_429_with_retry_after(gateway_env) -> None:  # noqa: AN
         assert (await c.get("/healthz")).status_code == 200  # not counted, not limited
 
 
-async def test_stream_concurrency_limit(gateway_env) -> None:  # noqa: ANN001
+async def test_stream_concurrency_limit(gateway_env) -> None:
     gateway_env(max_streams_per_key="1")
     import httpx
 
@@ -112,7 +112,7 @@ async def test_stream_concurrency_limit(gateway_env) -> None:  # noqa: ANN001
         assert (await c.post("/v1/generate", json=body)).status_code == 200
 
 
-async def test_size_limits_are_clear_4xx(gateway_env) -> None:  # noqa: ANN001
+async def test_size_limits_are_clear_4xx(gateway_env) -> None:
     gateway_env(max_request_bytes="4096", max_batch_jobs="3", max_scene_obstacles="2", max_motion_s="5",
                 max_story_chars="200")
     async with make_client() as c:
@@ -135,7 +135,7 @@ async def test_size_limits_are_clear_4xx(gateway_env) -> None:  # noqa: ANN001
         assert r.status_code == 413 and r.json()["error"]["field"] == "story"
 
 
-async def test_cors_only_for_configured_origins(gateway_env) -> None:  # noqa: ANN001
+async def test_cors_only_for_configured_origins(gateway_env) -> None:
     gateway_env(cors_origins="https://studio.example")
     async with make_client() as c:
         ok = await c.options("/v1/jobs", headers={"Origin": "https://studio.example",
@@ -180,7 +180,7 @@ def test_app_refuses_public_bind_without_keys(monkeypatch: pytest.MonkeyPatch) -
     create_app(GatewaySettings(gateway_host="0.0.0.0"), pipeline=fake_pipeline())
 
 
-def test_keyring_parsing(tmp_path) -> None:  # noqa: ANN001
+def test_keyring_parsing(tmp_path) -> None:
     f = tmp_path / "keys"
     f.write_text(f"# studio keys\nalice=sha256:{hash_key(KEY_A)}\n\n{KEY_B}  # raw, hashed on read\n")
     ring = KeyRing.from_settings(None, f)
@@ -217,7 +217,7 @@ def test_websocket_needs_a_key_too(monkeypatch: pytest.MonkeyPatch) -> None:
             assert '"type":"plan"' in ws.receive_text()
 
 
-async def test_a_job_no_worker_started_in_time_is_failed_as_expired(gateway_env) -> None:  # noqa: ANN001
+async def test_a_job_no_worker_started_in_time_is_failed_as_expired(gateway_env) -> None:
     gateway_env(queue_expiry_s="60")
     async with make_client() as c:
         [job] = (await c.post("/v1/jobs", json={"request": spec()})).json()["jobs"]

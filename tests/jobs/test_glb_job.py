@@ -7,7 +7,7 @@ from tests.jobs.conftest import make_client, story, wait_for
 from tests.jobs.test_worker import FINAL, submit
 
 
-async def test_a_glb_job_is_the_direct_generation(gateway_env, workers) -> None:  # noqa: ANN001
+async def test_a_glb_job_is_the_direct_generation(gateway_env, workers) -> None:
     workers.start(1)
     async with make_client() as c:
         req = {"story": story(2), "scene_name": "yard", "seed": 3, "format": "glb"}

@@ -21,7 +21,7 @@ from tests.gateway.fakes import FakeMatcher, fake_pipeline
 from tests.jobs.conftest import story, wait_for
 
 
-def _client(pipeline) -> httpx.AsyncClient:  # noqa: ANN001
+def _client(pipeline) -> httpx.AsyncClient:
     app = create_app(pipeline.settings, pipeline=pipeline)
     return httpx.AsyncClient(transport=httpx.ASGITransport(app=app), base_url="http://127.0.0.1", timeout=30)
 
@@ -76,7 +76,7 @@ def test_json_result_is_held_as_text_not_python_objects() -> None:
     assert peak < 3.5 * len(out), (peak, len(out))
 
 
-async def test_a_stored_job_result_is_capped(gateway_env, workers) -> None:  # noqa: ANN001
+async def test_a_stored_job_result_is_capped(gateway_env, workers) -> None:
     workers.start(1, STORYMOTION_MAX_RESULT_BYTES="20000", STORYMOTION_TEST_PICK_DELAY_S="0")
     from tests.jobs.conftest import make_client
 

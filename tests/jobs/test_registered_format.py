@@ -18,14 +18,14 @@ from tests.jobs.conftest import make_client, story
 
 
 @pytest.fixture()
-def toy_format():  # noqa: ANN201
+def toy_format():
     fmt = register_format(FormatSpec("roots_csv", "text/csv", encode_roots_csv, (".csv",), prematched=True,
                                      file=True, job_result=True))
     yield fmt
     unregister_format("roots_csv")
 
 
-def test_a_job_stores_and_serves_a_registered_format(gateway_env, toy_format) -> None:  # noqa: ANN001
+def test_a_job_stores_and_serves_a_registered_format(gateway_env, toy_format) -> None:
     async def scenario() -> None:
         async with make_client() as c:
             req = {"story": story(2), "scene_name": "yard", "format": "roots_csv"}

@@ -27,7 +27,7 @@ TOLERATED = {"ST201", "ST202"}  # negative_data_rejection / positive_data_accept
 
 
 @pytest.mark.slow  # ~30 s alone, ~90 s on a busy 2-core machine: beyond the default suite's budget
-def test_schemathesis_all_checks(redis_server, workers, tmp_path: Path) -> None:  # noqa: ANN001
+def test_schemathesis_all_checks(redis_server, workers, tmp_path: Path) -> None:
     workers.start(1, STORYMOTION_TEST_PICK_DELAY_S="0")
     port = free_port(8790)
     env = {**os.environ, "PYTHONPATH": str(ROOT), "STORYMOTION_REDIS_URL": redis_server.url,

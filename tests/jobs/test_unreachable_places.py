@@ -23,7 +23,7 @@ def _client() -> httpx.AsyncClient:
     return httpx.AsyncClient(transport=httpx.ASGITransport(app=app), base_url="http://127.0.0.1", timeout=30)
 
 
-async def test_jobs_name_the_unreachable_place(gateway_env) -> None:  # noqa: ANN001
+async def test_jobs_name_the_unreachable_place(gateway_env) -> None:
     bad = {"story": "He walks to the yard. He waves at the well.", "scene": WALLED}
     good = {"story": "He walks to the yard.", "scene": WALLED}
     message = "Location 'well' at [5.0, 5.0] is inside an obstacle; nobody can reach it."

@@ -20,7 +20,7 @@ from tests.gateway.fakes import SCENE
 from tests.jobs.conftest import wait_for
 
 
-def _pipeline():  # noqa: ANN202 - gateway Pipeline
+def _pipeline():  # gateway Pipeline
     from gateway.pipeline.inprocess import InProcessBlender, InProcessRetrieval, InProcessScheduler
     from gateway.pipeline.orchestrator import Pipeline
     from gateway.pipeline.stages import Stages
@@ -61,7 +61,7 @@ BAD = {
 }
 
 
-async def test_jobs_refuse_what_generate_refuses_with_the_same_answer(gateway_env) -> None:  # noqa: ANN001
+async def test_jobs_refuse_what_generate_refuses_with_the_same_answer(gateway_env) -> None:
     async with client() as c:
         assert (await c.post("/v1/generate", json=GOOD)).status_code == 200
         for name, (req, status, etype, field) in BAD.items():
@@ -83,7 +83,7 @@ async def test_jobs_refuse_what_generate_refuses_with_the_same_answer(gateway_en
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
-async def test_non_finite_numbers_in_a_scene_are_refused(gateway_env, bad: float) -> None:  # noqa: ANN001
+async def test_non_finite_numbers_in_a_scene_are_refused(gateway_env, bad: float) -> None:
     body = {"story": GOOD["story"], "scene": scene(bounds={"min": [bad, -50], "max": [50, 500]})}
     raw = json.dumps(body)  # NaN / Infinity / -Infinity, as Python's json writes them
     assert "NaN" in raw or "Infinity" in raw
@@ -95,7 +95,7 @@ async def test_non_finite_numbers_in_a_scene_are_refused(gateway_env, bad: float
             assert "finite" in r.json()["error"]["message"]
 
 
-async def test_a_batch_error_names_the_item_and_the_field(gateway_env) -> None:  # noqa: ANN001
+async def test_a_batch_error_names_the_item_and_the_field(gateway_env) -> None:
     async with client() as c:
         r = await c.post("/v1/jobs", json={"batch": [GOOD, GOOD, {"scene_name": "yard"}]})
         assert r.status_code == 422
@@ -112,7 +112,7 @@ async def test_a_batch_error_names_the_item_and_the_field(gateway_env) -> None: 
 
 
 async def test_a_job_whose_stored_request_cannot_be_read_fails_instead_of_running_forever(
-        gateway_env, workers) -> None:  # noqa: ANN001
+        gateway_env, workers) -> None:
     """A record written before this fix (NaN stored as null) must not stay 'running' forever."""
     workers.start(1)
     async with client() as c:

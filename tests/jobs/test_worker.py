@@ -39,7 +39,7 @@ async def sse_events(c: httpx.AsyncClient, job_id: str) -> list[tuple[str, dict]
     return out
 
 
-async def test_result_is_the_direct_generation_and_progress_streams(gateway_env, workers) -> None:  # noqa: ANN001
+async def test_result_is_the_direct_generation_and_progress_streams(gateway_env, workers) -> None:
     [proc] = workers.start(1, STORYMOTION_TEST_PICK_DELAY_S="0.1")
     async with make_client() as c:
         req = {"story": story(4), "scene_name": "yard", "seed": 3}
@@ -69,7 +69,7 @@ async def test_result_is_the_direct_generation_and_progress_streams(gateway_env,
     assert children == [] and proc.poll() is None
 
 
-async def test_cancel_stops_a_running_job(gateway_env, workers) -> None:  # noqa: ANN001
+async def test_cancel_stops_a_running_job(gateway_env, workers) -> None:
     workers.start(1, STORYMOTION_TEST_PICK_DELAY_S="0.4")
     async with make_client() as c:
         [jid] = await submit(c, {"request": {"story": story(8), "scene_name": "yard"}})
@@ -98,7 +98,7 @@ async def test_cancel_stops_a_running_job(gateway_env, workers) -> None:  # noqa
         assert (await c.get("/v1/jobs")).json()["total"] == 0
 
 
-async def test_results_expire_after_the_ttl(gateway_env, workers) -> None:  # noqa: ANN001
+async def test_results_expire_after_the_ttl(gateway_env, workers) -> None:
     gateway_env(result_ttl_s="2")
     workers.start(1, STORYMOTION_RESULT_TTL_S="2")
     async with make_client() as c:
@@ -113,7 +113,7 @@ async def test_results_expire_after_the_ttl(gateway_env, workers) -> None:  # no
         assert (await c.get("/v1/jobs")).json()["total"] == 0
 
 
-async def test_sigkilled_worker_job_is_finished_by_another(gateway_env, workers) -> None:  # noqa: ANN001
+async def test_sigkilled_worker_job_is_finished_by_another(gateway_env, workers) -> None:
     # job timeout 6 s: arq re-runs a dead worker's job 6 + 10 s after it started
     workers.start(2, STORYMOTION_TEST_PICK_DELAY_S="0.4")
     async with make_client() as c:
@@ -139,7 +139,7 @@ async def test_sigkilled_worker_job_is_finished_by_another(gateway_env, workers)
         assert r.json()["created"] == [False] and r.json()["jobs"][0]["status"] == "complete"
 
 
-async def test_redis_killed_mid_batch_loses_no_accepted_job(gateway_env, workers, redis_server) -> None:  # noqa: ANN001
+async def test_redis_killed_mid_batch_loses_no_accepted_job(gateway_env, workers, redis_server) -> None:
     workers.start(1, STORYMOTION_TEST_PICK_DELAY_S="0.1")
     async with make_client() as c:
         ids = await submit(c, {"batch": [{"story": story(2), "scene_name": "yard", "seed": i} for i in range(10)]})

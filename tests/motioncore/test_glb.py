@@ -17,7 +17,7 @@ from tests.motioncore.rigs import synthetic_rig
 
 
 @pytest.fixture(scope="module")
-def rig_and_clip(motion_db):  # noqa: ANN001, ANN201
+def rig_and_clip(motion_db):
     db = motion_db
     body = find_body(db.skeleton)
     sample = np.arange(0, db.rotations.shape[0], 97)
@@ -29,7 +29,7 @@ def rig_and_clip(motion_db):  # noqa: ANN001, ANN201
     return rig, np.asarray(db.rotations[span], float), np.asarray(db.root_positions[span], float)
 
 
-def test_a_glb_reads_back_as_the_motion_it_was_written_from(rig_and_clip) -> None:  # noqa: ANN001
+def test_a_glb_reads_back_as_the_motion_it_was_written_from(rig_and_clip) -> None:
     rig, rotations, root = rig_and_clip
     data = motion_to_glb(rig, rotations, root, 30.0, mesh=body_mesh(rig), copyright="test data",
                          extras={"storymotion": {"plan": {"segments": [], "note": "", "x": None}}})
@@ -55,7 +55,7 @@ def test_a_glb_reads_back_as_the_motion_it_was_written_from(rig_and_clip) -> Non
     assert gltf.nodes.index(body_node) in gltf.scenes[0].nodes
 
 
-def test_a_rig_with_bone_axes_of_its_own_round_trips(rig_and_clip) -> None:  # noqa: ANN001
+def test_a_rig_with_bone_axes_of_its_own_round_trips(rig_and_clip) -> None:
     rig, _, _ = rig_and_clip
     target = synthetic_rig(rig, names="mixamo", a_pose_deg=45.0, rest_axes_seed=2)
     data = motion_to_glb(target, target.rest_rotations[None, :0].reshape(0, target.skeleton.njoints, 4),
@@ -67,7 +67,7 @@ def test_a_rig_with_bone_axes_of_its_own_round_trips(rig_and_clip) -> None:  # n
     assert not gl.GLTF2.load_from_bytes(data).animations
 
 
-def test_transforms_above_the_skeleton_fold_into_the_rig(rig_and_clip) -> None:  # noqa: ANN001
+def test_transforms_above_the_skeleton_fold_into_the_rig(rig_and_clip) -> None:
     """Mixamo-style: an 'Armature' node with a 0.01 scale above joints in centimetres."""
     rig, _, _ = rig_and_clip
     empty = np.zeros((0, rig.skeleton.njoints, 4))
@@ -95,7 +95,7 @@ def test_keys_take_the_short_way_between_frames() -> None:
     assert np.abs(np.abs(np.sum(out * q, axis=-1)) - 1).max() < 1e-12  # the same rotations
 
 
-def test_the_body_is_a_closed_skin_around_every_bone(rig_and_clip) -> None:  # noqa: ANN001
+def test_the_body_is_a_closed_skin_around_every_bone(rig_and_clip) -> None:
     rig, _, _ = rig_and_clip
     mesh = body_mesh(rig)
     assert mesh.positions.dtype == np.float32 and mesh.indices.dtype == np.uint32

@@ -22,7 +22,7 @@ CONTENTS = ("walk", "walk-turn-left", "wave-right-hand", "bow", "kick")
 
 
 @pytest.fixture(scope="module")
-def takes(motion_db):  # noqa: ANN001, ANN201
+def takes(motion_db):
     db = motion_db
     out = []
     for content in CONTENTS:
@@ -42,7 +42,7 @@ def test_pairs_from_names():
         mirror_pairs(["Hips", "Hand_L"])
 
 
-def test_mirrored_bones_point_where_their_partners_mirrored_do(takes):  # noqa: ANN001
+def test_mirrored_bones_point_where_their_partners_mirrored_do(takes):
     skeleton, pairs, reference, clips = takes
     for content, rot, root in clips:
         mrot, mroot = mirror_motion(skeleton, rot, root, pairs, reference)
@@ -64,7 +64,7 @@ def test_mirrored_bones_point_where_their_partners_mirrored_do(takes):  # noqa: 
         assert mirror_error_m(skeleton, rot, root, mrot, mroot, pairs) == pytest.approx(err.max())
 
 
-def test_mirroring_twice_gives_the_take_back(takes):  # noqa: ANN001
+def test_mirroring_twice_gives_the_take_back(takes):
     skeleton, pairs, reference, clips = takes
     for _, rot, root in clips:
         once = mirror_motion(skeleton, rot, root, pairs, reference)
@@ -73,7 +73,7 @@ def test_mirroring_twice_gives_the_take_back(takes):  # noqa: ANN001
         assert np.degrees(quat_angle_between(twice_rot, rot)).max() < 1e-4
 
 
-def test_a_symmetric_motion_mirrors_to_itself_up_to_its_side(takes):  # noqa: ANN001
+def test_a_symmetric_motion_mirrors_to_itself_up_to_its_side(takes):
     """A bow is nearly symmetric: its mirror's local rotations stay close to the original's,
     so the mirrored joints use the same bone-axis conventions as the captured ones."""
     skeleton, pairs, reference, clips = takes

@@ -36,7 +36,7 @@ CONTENTS = ("walk", "walk-turn-left", "run", "dash", "wave-right-hand", "bow", "
 
 
 @pytest.fixture(scope="module")
-def source(motion_db):  # noqa: ANN001, ANN201
+def source(motion_db):
     """(the database's T-pose rig, its planted foot heights (4,), clips [(rotations, root, contacts)])."""
     db = motion_db
     body = find_body(db.skeleton)
@@ -114,7 +114,7 @@ def test_retargeting_keeps_feet_planted_and_bones_pointing_the_same_way(source, 
         assert abs(t - s) <= 0.10 * s, (variant, s, t)
 
 
-def test_the_canonical_pose_is_the_same_from_a_t_and_an_a_pose(source) -> None:  # noqa: ANN001
+def test_the_canonical_pose_is_the_same_from_a_t_and_an_a_pose(source) -> None:
     rig, _, _ = source
     t_rig = synthetic_rig(rig, names="mixamo")
     a_rig = synthetic_rig(rig, names="mixamo", a_pose_deg=45.0, rest_axes_seed=1)
@@ -131,7 +131,7 @@ def test_the_canonical_pose_is_the_same_from_a_t_and_an_a_pose(source) -> None: 
     assert d / np.linalg.norm(d) == pytest.approx([1.0, 0.0, 0.0], abs=1e-9)  # left arm along +X
 
 
-def test_onto_its_own_rig_the_motion_is_unchanged(source) -> None:  # noqa: ANN001
+def test_onto_its_own_rig_the_motion_is_unchanged(source) -> None:
     rig, rest, clips = source
     rt = build_retargeter(rig, rig, source_foot_rest_m=rest)
     rotations, root, _ = clips[0]
@@ -142,7 +142,7 @@ def test_onto_its_own_rig_the_motion_is_unchanged(source) -> None:  # noqa: ANN0
     assert np.abs(a - b).max() < 0.01  # the IK's knee limit moves an almost straight knee a little
 
 
-def test_roles_of_common_rigs_are_found(source) -> None:  # noqa: ANN001
+def test_roles_of_common_rigs_are_found(source) -> None:
     rig, _, _ = source
     for names in ("mixamo", "cc", "blender"):
         body = find_body(synthetic_rig(rig, names=names).skeleton)
@@ -152,7 +152,7 @@ def test_roles_of_common_rigs_are_found(source) -> None:  # noqa: ANN001
         find_body(bare)
 
 
-def test_a_bvh_rig_reads_in_its_units_and_rest_pose(source, tmp_path) -> None:  # noqa: ANN001
+def test_a_bvh_rig_reads_in_its_units_and_rest_pose(source, tmp_path) -> None:
     rig, rest, clips = source
     target = synthetic_rig(rig, names="mixamo", leg_scale=1.2, a_pose_deg=45.0)
     zero = np.tile([1.0, 0, 0, 0], (1, target.skeleton.njoints, 1))

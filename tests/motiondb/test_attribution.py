@@ -14,7 +14,7 @@ from motiondb.sources import list_sources, source_terms
 TAKE = "dataset-1_walk_normal_001.bvh"
 
 
-def _user_folder(mocap, path):  # noqa: ANN001, ANN202
+def _user_folder(mocap, path):
     path.mkdir()
     shutil.copy(mocap / "bandai-1" / "data" / TAKE, path / "walk.bvh")
     (path / "captions.jsonl").write_text(json.dumps({"file": "walk.bvh", "captions": ["stroll"]}) + "\n")

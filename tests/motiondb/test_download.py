@@ -34,7 +34,7 @@ def archive_server(mocap_dir):
     requests: list[str] = []
 
     class Handler(http.server.BaseHTTPRequestHandler):
-        def do_GET(self):  # noqa: N802 - http.server's name
+        def do_GET(self):  # http.server's name
             requests.append(self.path)
             if self.path != "/owner/repo/archive/refs/heads/main.zip":
                 self.send_error(404)

@@ -41,7 +41,7 @@ def rename(bvh: BvhFile, names: dict[str, str]) -> BvhFile:
     return BvhFile(joints, bvh.frame_time, bvh.motion)
 
 
-def original_motion(path) -> Motion:  # noqa: ANN001
+def original_motion(path) -> Motion:
     """The Bandai file as the importer reads it (metres, Y up, 30 fps, joint_Root folded in)."""
     return bvh_to_motion(read_bvh(path))
 

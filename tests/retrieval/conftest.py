@@ -8,7 +8,7 @@ import pytest
 
 
 @pytest.fixture(scope="session")
-def retrieval_settings(motion_db):  # noqa: ANN001, ANN201
+def retrieval_settings(motion_db):
     from services.retrieval.settings import RetrievalSettings
 
     settings = RetrievalSettings(db_dir=motion_db.path, retrieval_build_if_missing=False)
@@ -22,7 +22,7 @@ def retrieval_settings(motion_db):  # noqa: ANN001, ANN201
 
 
 @pytest.fixture(scope="session")
-def matcher(motion_db, retrieval_settings):  # noqa: ANN001, ANN201
+def matcher(motion_db, retrieval_settings):
     from services.retrieval.domain import load_matcher
 
     return load_matcher(motion_db, retrieval_settings)

@@ -16,7 +16,7 @@ from services.retrieval.settings import RetrievalSettings
 
 
 @pytest.fixture(scope="module")
-def client(matcher, retrieval_settings):  # noqa: ANN001, ANN201
+def client(matcher, retrieval_settings):
     with TestClient(create_app(retrieval_settings, matcher)) as c:
         yield c
 
@@ -25,7 +25,7 @@ def _body(seconds: float = 3.0) -> dict:
     return {"plan": path_plan("circle", duration_s=seconds).model_dump(), "seed": 2}
 
 
-def test_ready_and_vocabulary(client, matcher) -> None:  # noqa: ANN001
+def test_ready_and_vocabulary(client, matcher) -> None:
     assert client.get("/healthz").json()["status"] == "ok"
     ready = client.get("/readyz")
     assert ready.status_code == 200 and ready.json()["db_version"] == matcher.db.version
@@ -33,7 +33,7 @@ def test_ready_and_vocabulary(client, matcher) -> None:  # noqa: ANN001
     assert vocab["captions"] == matcher.vocabulary()
 
 
-def test_match_streams_ndjson_picks_that_tile_the_plan(client, matcher) -> None:  # noqa: ANN001
+def test_match_streams_ndjson_picks_that_tile_the_plan(client, matcher) -> None:
     with client.stream("POST", "/v1/match", json=_body()) as r:
         assert r.status_code == 200
         assert r.headers["content-type"].startswith("application/x-ndjson")
@@ -45,7 +45,7 @@ def test_match_streams_ndjson_picks_that_tile_the_plan(client, matcher) -> None:
     assert [p.model_dump() for p in picks] == direct
 
 
-def test_clip_frames_by_reference(client, matcher) -> None:  # noqa: ANN001
+def test_clip_frames_by_reference(client, matcher) -> None:
     r = client.get("/v1/clips/5/frames", params={"start": 2, "stop": 12, "rotation_deg": 90, "tx": 1.0, "tz": -2.0})
     assert r.status_code == 200
     chunk = decode_frame_chunk(r.content)
@@ -66,7 +66,7 @@ def test_clip_frames_by_reference(client, matcher) -> None:  # noqa: ANN001
         (lambda b: b.update(start={"clip_id": 0, "frame": 99999}), "start.frame"),
     ],
 )
-def test_bad_match_requests_are_4xx_naming_the_field(client, patch, field: str) -> None:  # noqa: ANN001
+def test_bad_match_requests_are_4xx_naming_the_field(client, patch, field: str) -> None:
     body = _body()
     patch(body)
     r = client.post("/v1/match", json=body)
@@ -75,7 +75,7 @@ def test_bad_match_requests_are_4xx_naming_the_field(client, patch, field: str) 
     assert r.json()["error"]["message"]
 
 
-def test_nan_in_a_path_is_422(client) -> None:  # noqa: ANN001
+def test_nan_in_a_path_is_422(client) -> None:
     body = _body()
     body["plan"]["segments"][0]["path"][3] = [float("nan"), 0.0]
     r = client.post("/v1/match", content=json.dumps(body), headers={"content-type": "application/json"})
@@ -83,7 +83,7 @@ def test_nan_in_a_path_is_422(client) -> None:  # noqa: ANN001
     assert r.json()["error"]["field"] == "plan.segments[0].path"
 
 
-def test_unknown_clip_and_bad_range(client) -> None:  # noqa: ANN001
+def test_unknown_clip_and_bad_range(client) -> None:
     r = client.get("/v1/clips/999999/frames")
     assert r.status_code == 404 and r.json()["error"]["field"] == "clip_id"
     r = client.get("/v1/clips/0/frames", params={"start": 5, "stop": 100000})
@@ -92,7 +92,7 @@ def test_unknown_clip_and_bad_range(client) -> None:  # noqa: ANN001
     assert r.status_code == 422 and r.json()["error"]["field"] == "start"
 
 
-def test_not_ready_until_loaded(tmp_path) -> None:  # noqa: ANN001
+def test_not_ready_until_loaded(tmp_path) -> None:
     app = create_app(RetrievalSettings(db_dir=tmp_path / "nothing", retrieval_build_if_missing=False))
     with TestClient(app) as c:
         r = c.get("/readyz")
@@ -101,7 +101,7 @@ def test_not_ready_until_loaded(tmp_path) -> None:  # noqa: ANN001
         assert r.status_code == 503 and r.json()["error"]["type"] == "not_ready"
 
 
-def test_concurrent_matches_are_each_correct(client, matcher) -> None:  # noqa: ANN001
+def test_concurrent_matches_are_each_correct(client, matcher) -> None:
     from concurrent.futures import ThreadPoolExecutor
 
     texts = ["walk", "run", "walk happily", "walk like an old person"]

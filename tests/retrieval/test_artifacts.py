@@ -11,12 +11,12 @@ from services.retrieval.domain.artifacts import ArtifactError, load_artifacts
 from services.retrieval.domain.features import NFEATURES
 
 
-def test_missing_artifacts_are_refused_when_building_is_off(motion_db, tmp_path) -> None:  # noqa: ANN001
+def test_missing_artifacts_are_refused_when_building_is_off(motion_db, tmp_path) -> None:
     with pytest.raises(ArtifactError, match="storymotion train features"):
         load_artifacts(motion_db, tmp_path / "none", None, build_if_missing=False)
 
 
-def test_saved_artifacts_match_the_database(matcher) -> None:  # noqa: ANN001
+def test_saved_artifacts_match_the_database(matcher) -> None:
     store = matcher.store
     assert store.manifest["db_version"] == matcher.db.version
     assert store.features.shape == (matcher.db.nframes, NFEATURES)
@@ -28,7 +28,7 @@ def test_saved_artifacts_match_the_database(matcher) -> None:  # noqa: ANN001
 
 
 @pytest.mark.slow
-def test_build_then_rebuild_on_a_new_version(motion_db, matcher, tmp_path) -> None:  # noqa: ANN001
+def test_build_then_rebuild_on_a_new_version(motion_db, matcher, tmp_path) -> None:
     out = tmp_path / "retrieval"
     store = load_artifacts(motion_db, out, matcher.text.model, epochs=1)
     manifest = json.loads((out / "manifest.json").read_text())

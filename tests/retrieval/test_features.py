@@ -82,7 +82,7 @@ def test_column_weights_square_to_the_profile() -> None:
     assert np.allclose(w[group_columns("learned")], 0.0)
 
 
-def test_the_shipped_config_loads_and_bad_profiles_are_refused(tmp_path) -> None:  # noqa: ANN001
+def test_the_shipped_config_loads_and_bad_profiles_are_refused(tmp_path) -> None:
     import yaml
 
     from services.retrieval.domain.config import load_config

@@ -51,7 +51,7 @@ def _story_plan() -> Plan:
     )
 
 
-def test_picks_tile_the_output_and_segments_end_on_arrival(matcher) -> None:  # noqa: ANN001
+def test_picks_tile_the_output_and_segments_end_on_arrival(matcher) -> None:
     plan = _story_plan()
     picks = list(matcher.match_plan(plan, seed=1))
     at = 0
@@ -77,7 +77,7 @@ def test_picks_tile_the_output_and_segments_end_on_arrival(matcher) -> None:  # 
     assert np.linalg.norm(hip[a:b] - place, axis=1).max() <= matcher.config.arrival.anchor_radius_m + 0.2
 
 
-def test_a_stated_duration_with_no_destination_holds_to_the_frame(matcher) -> None:  # noqa: ANN001
+def test_a_stated_duration_with_no_destination_holds_to_the_frame(matcher) -> None:
     # "walks around for 12 seconds": no place to arrive at, so the clock ends it
     plan = _story_plan()
     plan.segments[0] = plan.segments[0].model_copy(update={"duration_source": "story", "location": None})
@@ -92,7 +92,7 @@ def test_a_stated_duration_with_no_destination_holds_to_the_frame(matcher) -> No
     assert np.linalg.norm(hip[arrived[0][1] - 1] - end) <= matcher.config.arrival.radius_m + 1e-9
 
 
-def test_the_hip_stays_in_the_corridor_of_the_path(matcher) -> None:  # noqa: ANN001
+def test_the_hip_stays_in_the_corridor_of_the_path(matcher) -> None:
     plan = path_plan("square", duration_s=16.0)
     picks = list(matcher.match_plan(plan, seed=0))
     hip, _ = render_picks(matcher.db, picks)
@@ -102,7 +102,7 @@ def test_the_hip_stays_in_the_corridor_of_the_path(matcher) -> None:  # noqa: AN
     assert dist.max() <= matcher.config.follow.max_distance_m + 0.05
 
 
-def test_it_is_a_generator_and_bad_plans_fail_before_the_first_pick(matcher) -> None:  # noqa: ANN001
+def test_it_is_a_generator_and_bad_plans_fail_before_the_first_pick(matcher) -> None:
     stream = matcher.match_plan(_story_plan(), seed=0)
     assert isinstance(stream, types.GeneratorType)
     assert isinstance(next(stream), Pick)
@@ -116,7 +116,7 @@ def test_it_is_a_generator_and_bad_plans_fail_before_the_first_pick(matcher) -> 
     assert err.value.field == "start.clip_id"
 
 
-def test_same_seed_same_picks(matcher) -> None:  # noqa: ANN001
+def test_same_seed_same_picks(matcher) -> None:
     a = [p.model_dump() for p in matcher.match_plan(_story_plan(), seed=7)]
     b = [p.model_dump() for p in matcher.match_plan(_story_plan(), seed=7)]
     c = [p.model_dump() for p in matcher.match_plan(_story_plan(), seed=8)]
@@ -124,12 +124,12 @@ def test_same_seed_same_picks(matcher) -> None:  # noqa: ANN001
     assert a != c
 
 
-def test_each_pick_continues_where_the_previous_left_off(matcher) -> None:  # noqa: ANN001
+def test_each_pick_continues_where_the_previous_left_off(matcher) -> None:
     plan = _story_plan()
     picks = list(matcher.match_plan(plan, seed=3))
     db = matcher.db
 
-    def placed(ref, start, stop, transforms):  # noqa: ANN001, ANN202
+    def placed(ref, start, stop, transforms):
         return clip_ref_motion(db, ref.clip_id, start, stop, ref.rotation_deg, ref.translation_m, transforms)
 
     first = placed(picks[0].clip, picks[0].clip.start, picks[0].clip.stop, picks[0].clip.frame_transforms)
@@ -149,7 +149,7 @@ def test_each_pick_continues_where_the_previous_left_off(matcher) -> None:  # no
         assert steps.max() < 0.3  # metres per frame: faster than any dash
 
 
-def test_segments_get_clips_that_say_what_the_text_says(matcher) -> None:  # noqa: ANN001
+def test_segments_get_clips_that_say_what_the_text_says(matcher) -> None:
     picks = list(matcher.match_plan(_story_plan(), seed=0))
     contents = {i: {matcher.db.clips[p.clip.clip_id].content for p in picks if p.segment_index == i} for i in range(3)}
     assert contents[0] <= {"walk", "walk-turn-left", "walk-turn-right"}
@@ -161,7 +161,7 @@ def test_segments_get_clips_that_say_what_the_text_says(matcher) -> None:  # noq
             assert p.similarity > 0.9
 
 
-def test_unmatched_text_says_so_and_falls_back(matcher) -> None:  # noqa: ANN001
+def test_unmatched_text_says_so_and_falls_back(matcher) -> None:
     plan = _story_plan()
     plan.segments[0].text = "sit on the sofa"
     plan.segments[1].text = "sit on the sofa"
@@ -175,14 +175,14 @@ def test_unmatched_text_says_so_and_falls_back(matcher) -> None:  # noqa: ANN001
     assert not any(w.startswith("no clip matches") for p in later for w in p.warnings)  # said once per segment
 
 
-def test_vocabulary_is_the_distinct_captions(matcher) -> None:  # noqa: ANN001
+def test_vocabulary_is_the_distinct_captions(matcher) -> None:
     vocab = matcher.vocabulary()
     assert vocab == sorted(set(vocab))
     assert {"walk", "run", "bow"} <= set(vocab)
     assert len(vocab) == len({c for clip in matcher.db.clips for c in clip.captions})
 
 
-def test_faiss_agrees_with_bruteforce(matcher) -> None:  # noqa: ANN001
+def test_faiss_agrees_with_bruteforce(matcher) -> None:
     """The index finds what an exhaustive search finds. How much faster it is is a benchmark's
     question (bench/bench_retrieval.py reports the speedup), not a test's: wall-clock ratios on a
     shared CI machine fail for reasons unrelated to the code."""
@@ -197,20 +197,20 @@ def test_faiss_agrees_with_bruteforce(matcher) -> None:  # noqa: ANN001
         np.testing.assert_allclose(costs[:5], bcosts[:5], rtol=1e-3, atol=1e-4)
 
 
-def test_the_circle_is_followed(matcher) -> None:  # noqa: ANN001
+def test_the_circle_is_followed(matcher) -> None:
     result = evaluate_trajectories(matcher, starts=3, paths=("circle",))["circle"]
     assert result["trajectory_error_m"] < 0.15
     assert result["physics_error_m"] < 0.02
 
 
-def test_rendered_picks_have_the_picks_length(matcher) -> None:  # noqa: ANN001
+def test_rendered_picks_have_the_picks_length(matcher) -> None:
     picks = list(matcher.match_plan(path_plan("square", duration_s=16.0), seed=0))
     hip, heights = render_picks(matcher.db, picks)
     n = sum(p.nframes for p in picks)
     assert hip.shape == (n, 2) and heights.shape == (n, 4)
 
 
-def test_a_slow_gait_arrives_late_and_a_fast_path_is_capped_with_a_warning(matcher) -> None:  # noqa: ANN001
+def test_a_slow_gait_arrives_late_and_a_fast_path_is_capped_with_a_warning(matcher) -> None:
     # 20 m of square "walked" in 5 s: 4 m/s is no walk; the walk takes as long as it needs
     plan = path_plan("square", duration_s=5.0)
     picks = list(matcher.match_plan(plan, seed=0))
@@ -221,7 +221,7 @@ def test_a_slow_gait_arrives_late_and_a_fast_path_is_capped_with_a_warning(match
         assert any("did not reach" in w for p in picks for w in p.warnings)
 
 
-def test_continuations_carry_their_placement(matcher) -> None:  # noqa: ANN001
+def test_continuations_carry_their_placement(matcher) -> None:
     from services.retrieval.domain.matcher import is_continuation
 
     plan = path_plan("square", duration_s=16.0)  # straight legs: clips play on
@@ -241,6 +241,6 @@ def test_continuations_carry_their_placement(matcher) -> None:  # noqa: ANN001
         ("walk", "locomotion", {"walk", "walk-turn-left", "walk-turn-right"}),  # turns for curves
     ],
 )
-def test_text_candidates(matcher, text: str, kind: str, contents: set[str]) -> None:  # noqa: ANN001
+def test_text_candidates(matcher, text: str, kind: str, contents: set[str]) -> None:
     cands = matcher.candidates(text, kind)
     assert {matcher.db.clips[c].content for c in cands.clip_ids} == contents

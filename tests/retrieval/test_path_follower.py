@@ -23,7 +23,7 @@ def line_route(length: float, lateral: float = 0.0, samples: int = 200) -> Route
     return Route(np.stack([np.full(samples, lateral), z], axis=1), np.zeros(samples))
 
 
-def placed_positions(result) -> np.ndarray:  # noqa: ANN001
+def placed_positions(result) -> np.ndarray:
     return np.array([[s.x, s.z] for s in result.states])
 
 

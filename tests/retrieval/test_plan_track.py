@@ -34,7 +34,7 @@ def _walk(start: float, end: float, speed: float = 1.0, fps: float = 30.0, text:
     )
 
 
-def _act(start: float, end: float, text: str = "wave the right hand", at=(1.0, 2.0)) -> Segment:  # noqa: ANN001
+def _act(start: float, end: float, text: str = "wave the right hand", at=(1.0, 2.0)) -> Segment:
     return Segment(
         index=1,
         text=text,
@@ -88,7 +88,7 @@ def test_missing_facing_comes_from_the_tangent() -> None:
         (lambda p: p.segments[0].__dict__.update(facing=[math.nan] * 61), "plan.segments[0].facing"),
     ],
 )
-def test_bad_plans_name_the_field(mutate, field: str) -> None:  # noqa: ANN001
+def test_bad_plans_name_the_field(mutate, field: str) -> None:
     plan = _plan([_walk(0, 2)])
     mutate(plan)
     with pytest.raises(PlanError) as err:

@@ -10,7 +10,7 @@ from services.retrieval.domain.matcher import remove_outliers
 from services.retrieval.domain.search import FeatureIndex, bruteforce_search
 
 
-def _data(seed: int = 0, nclips: int = 30, per_clip: int = 50, d: int = 12):  # noqa: ANN202
+def _data(seed: int = 0, nclips: int = 30, per_clip: int = 50, d: int = 12):
     rng = np.random.default_rng(seed)
     frame_clip = np.repeat(np.arange(nclips), per_clip).astype(np.int32)
     x = rng.normal(size=(len(frame_clip), d)).astype(np.float32)

@@ -26,7 +26,7 @@ def _straight_plan(text: str, action: str, speed_mps: float, travel_deg: float, 
                 segments=[seg])
 
 
-def _frame_labels(matcher, picks) -> list[tuple[str, str]]:  # noqa: ANN001
+def _frame_labels(matcher, picks) -> list[tuple[str, str]]:
     out = []
     for p in picks:
         clip = matcher.db.clips[p.clip.clip_id]
@@ -38,7 +38,7 @@ def _share(labels: list[tuple[str, str]], content: str, styles: set[str]) -> flo
     return float(np.mean([c == content and s in styles for c, s in labels]))
 
 
-def _clip_path_plan(matcher, text: str, action: str, clip_id: int, offset: int = 30, n: int = 75) -> Plan:  # noqa: ANN001
+def _clip_path_plan(matcher, text: str, action: str, clip_id: int, offset: int = 30, n: int = 75) -> Plan:
     """One locomotion segment along the ground path and facing of frames offset..offset+n of a clip."""
     f = matcher.db.clips[clip_id].start + offset + np.arange(n + 1)
     path = [[float(x), float(z)] for x, z in matcher.store.origin[f]]
@@ -52,7 +52,7 @@ def _clip_path_plan(matcher, text: str, action: str, clip_id: int, offset: int =
 
 
 @pytest.mark.parametrize("style", ["angry", "chimpira"])
-def test_walk_backwards_in_a_style_picks_that_walk_back(matcher, style: str) -> None:  # noqa: ANN001
+def test_walk_backwards_in_a_style_picks_that_walk_back(matcher, style: str) -> None:
     text = captions_for("walk-back", style)[0]  # what the scheduler writes: "walk backwards angrily"
     cands = matcher.candidates(text, "locomotion")
     (take,) = [c.id for c in matcher.db.clips if c.content == "walk-back" and c.style == style]
@@ -68,7 +68,7 @@ def test_walk_backwards_in_a_style_picks_that_walk_back(matcher, style: str) -> 
     assert {c for c, _ in _frame_labels(matcher, matcher.match_plan(plan, seed=0))} == {"walk-back"}
 
 
-def test_run_happily_picks_happy_runs(matcher) -> None:  # noqa: ANN001
+def test_run_happily_picks_happy_runs(matcher) -> None:
     plan = path_plan("circle", duration_s=8.0)  # 2 m/s round a 5 m circle
     plan.segments[0].text = captions_for("run", "happy")[0]
     labels = _frame_labels(matcher, matcher.match_plan(plan, seed=0))
@@ -76,7 +76,7 @@ def test_run_happily_picks_happy_runs(matcher) -> None:  # noqa: ANN001
     assert _share(labels, "run", {"happy"}) > 0.8, sorted(set(labels))
 
 
-def test_plain_walk_tier_is_the_normal_walks_and_curves_still_turn(matcher) -> None:  # noqa: ANN001
+def test_plain_walk_tier_is_the_normal_walks_and_curves_still_turn(matcher) -> None:
     cands = matcher.candidates("walk", "locomotion")
     assert {(matcher.db.clips[c].content, matcher.db.clips[c].style) for c in cands.tier} == {("walk", "normal")}
     labels = _frame_labels(matcher, matcher.match_plan(path_plan("circle", duration_s=10.0), seed=0))
@@ -85,7 +85,7 @@ def test_plain_walk_tier_is_the_normal_walks_and_curves_still_turn(matcher) -> N
     assert all(c in ("walk", "walk-turn-left", "walk-turn-right") for c, _ in labels)
 
 
-def test_tier_falls_back_beyond_the_tolerance(matcher) -> None:  # noqa: ANN001
+def test_tier_falls_back_beyond_the_tolerance(matcher) -> None:
     """relative = absolute = 0: the tier wins only where it is as good as the whole set."""
     strict = copy.copy(matcher)
     strict.config = matcher.config.model_copy(deep=True)
@@ -106,7 +106,7 @@ def test_tier_falls_back_beyond_the_tolerance(matcher) -> None:  # noqa: ANN001
     assert tier_wins >= 1
 
 
-def test_no_tier_section_means_no_tier(matcher) -> None:  # noqa: ANN001
+def test_no_tier_section_means_no_tier(matcher) -> None:
     plain = copy.copy(matcher)
     plain.config = matcher.config.model_copy(update={"semantic_tier": None})
     plain._candidates = type(matcher._candidates)()

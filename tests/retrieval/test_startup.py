@@ -32,8 +32,8 @@ def test_the_shipped_autoencoder_has_its_card() -> None:
         assert must in readme and must in card["licence"] + card["data"] + card["retrain"], must
 
 
-def test_a_first_build_encodes_with_the_shipped_autoencoder(motion_db, tmp_path, monkeypatch) -> None:  # noqa: ANN001
-    def no_training(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+def test_a_first_build_encodes_with_the_shipped_autoencoder(motion_db, tmp_path, monkeypatch) -> None:
+    def no_training(*args, **kwargs):
         raise AssertionError("trained although a fitting autoencoder ships")
 
     monkeypatch.setattr(artifacts, "train_features", no_training)
@@ -43,7 +43,7 @@ def test_a_first_build_encodes_with_the_shipped_autoencoder(motion_db, tmp_path,
     assert json.loads((tmp_path / "autoencoder.json").read_text())["source"].endswith("autoencoder.pt")
 
 
-def test_another_skeleton_does_not_take_the_shipped_autoencoder(motion_db) -> None:  # noqa: ANN001
+def test_another_skeleton_does_not_take_the_shipped_autoencoder(motion_db) -> None:
     class Other:
         skeleton = type("S", (), {"joint_names": ("Hips", "Head"), "njoints": 2})()
 
@@ -51,14 +51,14 @@ def test_another_skeleton_does_not_take_the_shipped_autoencoder(motion_db) -> No
     assert artifacts.shipped_autoencoder(Other()) is None
 
 
-def _plan():  # noqa: ANN202
+def _plan():
     from services.scheduler.domain import Scheduler
 
     scene = (ROOT / "examples" / "scenes" / "park.json").read_text()
     return Scheduler().plan("He walks to the fountain. He waves his right hand. He sits on the bench.", scene)
 
 
-def test_matcher_arrays_are_memory_mapped_and_the_text_model_stays_unloaded(motion_db, retrieval_settings) -> None:  # noqa: ANN001
+def test_matcher_arrays_are_memory_mapped_and_the_text_model_stays_unloaded(motion_db, retrieval_settings) -> None:
     from services.retrieval.domain import load_matcher
 
     first = load_matcher(motion_db, retrieval_settings)  # derives the arrays the first time (writable folder)
@@ -100,7 +100,7 @@ def test_a_cli_generation_does_not_load_the_text_model(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_a_first_build_takes_no_training(motion_db, tmp_path, monkeypatch) -> None:  # noqa: ANN001
+def test_a_first_build_takes_no_training(motion_db, tmp_path, monkeypatch) -> None:
     """The whole first build with the shipped autoencoder (minutes before: it trained)."""
     from services.retrieval.domain.text_index import LazyTextModel
 

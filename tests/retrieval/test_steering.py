@@ -23,7 +23,7 @@ def matcher(motion_db):
     return load_matcher(motion_db, RetrievalSettings())
 
 
-def distance_to_path(matcher, name: str, text: str, duration_s: float, follow: dict | None = None) -> np.ndarray:  # noqa: ANN001
+def distance_to_path(matcher, name: str, text: str, duration_s: float, follow: dict | None = None) -> np.ndarray:
     cfg = matcher.config
     saved = cfg.follow
     if follow is not None:

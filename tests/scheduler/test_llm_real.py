@@ -52,7 +52,7 @@ def server():
         proc.wait(timeout=20)
 
 
-def _settings(url: str, **kw) -> SchedulerSettings:  # noqa: ANN003
+def _settings(url: str, **kw) -> SchedulerSettings:
     return SchedulerSettings(llm_url=url, llm_model="smollm2", llm_timeout_s=180, **kw)
 
 

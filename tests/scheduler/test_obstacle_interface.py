@@ -43,7 +43,7 @@ class WallScene(Scene):
 
 
 @pytest.fixture()
-def wall_kind():  # noqa: ANN201
+def wall_kind():
     @register_obstacle(WallObstacle)
     class Wall(ObstacleShape):
         spec: WallObstacle
@@ -62,7 +62,7 @@ def wall_kind():  # noqa: ANN201
     unregister_obstacle("wall")
 
 
-def wall_scene(start=(0.0, -8.0)) -> WallScene:  # noqa: ANN001
+def wall_scene(start=(0.0, -8.0)) -> WallScene:
     # a 12 m wall across the middle: from the start the gate is straight behind it
     return WallScene.model_validate({
         "name": "walled", "bounds": {"min": [-10, -10], "max": [10, 10]},
@@ -72,7 +72,7 @@ def wall_scene(start=(0.0, -8.0)) -> WallScene:  # noqa: ANN001
     })
 
 
-def test_the_planner_walks_around_a_registered_kind(wall_kind) -> None:  # noqa: ANN001
+def test_the_planner_walks_around_a_registered_kind(wall_kind) -> None:
     scene = wall_scene()
     scheduler = Scheduler()
     plan = scheduler.plan("He walks to the gate.", scene)
@@ -86,7 +86,7 @@ def test_the_planner_walks_around_a_registered_kind(wall_kind) -> None:  # noqa:
     assert length > 16.0 + 1.0  # longer than the straight 16 m through it
 
 
-def test_the_metric_counts_frames_in_a_registered_kind(wall_kind) -> None:  # noqa: ANN001
+def test_the_metric_counts_frames_in_a_registered_kind(wall_kind) -> None:
     wall = {"kind": "wall", "a": [-6, 0], "b": [6, 0], "thickness": 0.4}
     hip = np.array([[0, 0], [0, 0.3], [6.15, 0.05], [0, 1.0], [7.0, 0], [-6.3, 0]])
     # inside; within the 0.15 m growth; in the round end; clear; clear; within the end's growth
@@ -94,7 +94,7 @@ def test_the_metric_counts_frames_in_a_registered_kind(wall_kind) -> None:  # no
     assert obstacle_mask(hip, [wall], growth_m=0.0).tolist() == [True, False, True, False, False, False]
 
 
-def test_scene_checks_use_the_interface(wall_kind) -> None:  # noqa: ANN001
+def test_scene_checks_use_the_interface(wall_kind) -> None:
     assert "wall" in obstacle_kinds()
     with pytest.raises(InvalidScene, match="inside an obstacle") as err:
         Scheduler().plan("He walks to the gate.", wall_scene(start=(3.0, 0.0)))

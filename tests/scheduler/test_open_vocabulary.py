@@ -16,13 +16,13 @@ CAPTIONS = ["walk", "jump", "dribble a basketball", "do some swordplay", "a pers
 class WordMatcher:
     """A stand-in for the sentence encoder: similarity = shared words / words (no model)."""
 
-    def nearest(self, text, captions, k):  # noqa: ANN001, ANN201
+    def nearest(self, text, captions, k):
         words = set(text.split())
         scored = [(c, len(words & set(c.split())) / max(len(words | set(c.split())), 1)) for c in captions]
         return sorted(scored, key=lambda cs: -cs[1])[:k]
 
 
-def _plan(story: str, matcher=None, vocabulary=CAPTIONS):  # noqa: ANN001, ANN202
+def _plan(story: str, matcher=None, vocabulary=CAPTIONS):
     return Scheduler(caption_matcher=matcher).plan(story, SCENE, vocabulary=vocabulary)
 
 

@@ -17,7 +17,7 @@ STRAIGHT = {
 }
 
 
-def row(content, style=None, steady=1.0, lo=None, hi=None, accel_s=0.0, accel_m=0.0, clips=3):  # noqa: ANN001, ANN201
+def row(content, style=None, steady=1.0, lo=None, hi=None, accel_s=0.0, accel_m=0.0, clips=3):
     return {"content": content, "style": style, "steady_mps": steady, "min_mps": lo or steady,
             "max_mps": hi or steady, "accel_s": accel_s, "accel_m": accel_m, "clips": clips}
 

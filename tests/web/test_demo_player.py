@@ -30,7 +30,7 @@ def test_a_gateway_without_three_says_so(tmp_path: Path, caplog: pytest.LogCaptu
     assert "scripts/setup-web.sh" in caplog.text and "3D view" in caplog.text
 
 
-def test_the_player_shows_its_3d_view(page, artifacts_dir: Path) -> None:  # noqa: ANN001
+def test_the_player_shows_its_3d_view(page, artifacts_dir: Path) -> None:
     from tests.web.test_player_gateway import stubbed_app
 
     with ServerThread(stubbed_app()) as server:

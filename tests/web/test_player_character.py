@@ -19,13 +19,13 @@ from tests.web.player import generate, open_player
 from tests.web.test_player_gateway import blend_method, servers  # noqa: F401 - the module's server fixture
 
 
-def _wait_character(page) -> dict:  # noqa: ANN001
+def _wait_character(page) -> dict:
     page.wait_for_function("window.storymotion.character.loaded || window.storymotion.character.error",
                            timeout=20_000)
     return page.evaluate("window.storymotion.character")
 
 
-def _body_follows_fk(page, frames: list[int]) -> None:  # noqa: ANN001
+def _body_follows_fk(page, frames: list[int]) -> None:
     page.evaluate("window.storymotion.pause()")
     for k in frames:
         page.evaluate(f"window.storymotion.seek({k})")
@@ -38,7 +38,7 @@ def _body_follows_fk(page, frames: list[int]) -> None:  # noqa: ANN001
 
 
 @pytest.mark.parametrize("kind", ["stubbed", "full"])
-def test_the_character_is_a_skinned_body_that_follows_the_frames(page, servers, kind, artifacts_dir) -> None:  # noqa: ANN001, F811
+def test_the_character_is_a_skinned_body_that_follows_the_frames(page, servers, kind, artifacts_dir) -> None:  # noqa: F811
     server = servers(kind)
     open_player(page, server.url)
     assert _wait_character(page)["loaded"], page.console_messages
@@ -55,7 +55,7 @@ def test_the_character_is_a_skinned_body_that_follows_the_frames(page, servers, 
     page.screenshot(path=str(artifacts_dir / f"player-body-skeleton-{kind}.png"))
 
 
-def test_a_rig_of_the_gateway_is_drawn_and_downloaded_as_glb(page, servers, tmp_path: Path, artifacts_dir) -> None:  # noqa: ANN001, F811
+def test_a_rig_of_the_gateway_is_drawn_and_downloaded_as_glb(page, servers, tmp_path: Path, artifacts_dir) -> None:  # noqa: F811
     server = servers("full")
     open_player(page, server.url)
     _wait_character(page)

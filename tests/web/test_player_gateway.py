@@ -32,11 +32,11 @@ STORY = (REPO / "examples" / "stories" / "park.txt").read_text().strip()
 class RecordingScheduler:
     """The real scheduler, remembering its last plan (the stand-in blender follows it)."""
 
-    def __init__(self, inner) -> None:  # noqa: ANN001
+    def __init__(self, inner) -> None:
         self.inner = inner
         self.last = None
 
-    def plan(self, *args, **kwargs):  # noqa: ANN002, ANN003, ANN201
+    def plan(self, *args, **kwargs):
         self.last = self.inner.plan(*args, **kwargs)
         return self.last
 
@@ -65,7 +65,7 @@ class PlanFollowingBlender:
             start += n
 
 
-def stubbed_app():  # noqa: ANN201
+def stubbed_app():
     from gateway.app import create_app
     from gateway.pipeline.inprocess import InProcessBlender, InProcessRetrieval, InProcessScheduler
     from gateway.pipeline.orchestrator import Pipeline
@@ -90,7 +90,7 @@ def require_full() -> bool:
     return os.environ.get("STORYMOTION_WEB_REQUIRE_FULL", "").lower() in ("1", "true", "yes")
 
 
-def full_app():  # noqa: ANN201
+def full_app():
     """The embedded pipeline, built here so a missing artifact is a skip with its reason."""
     from gateway.app import create_app
     from gateway.pipeline.factory import build_pipeline
@@ -133,12 +133,12 @@ def servers() -> Iterator:
 
 
 @pytest.fixture(params=["stubbed", "full"])
-def gateway(request, servers) -> tuple[str, ServerThread]:  # noqa: ANN001
+def gateway(request, servers) -> tuple[str, ServerThread]:
     return request.param, servers(request.param)
 
 
 @pytest.fixture()
-def best_gateway(servers) -> tuple[str, ServerThread]:  # noqa: ANN001
+def best_gateway(servers) -> tuple[str, ServerThread]:
     """The full pipeline where it is built, else (outside CI: see require_full) the stubbed one."""
     if require_full():
         return "full", servers("full")
@@ -203,7 +203,7 @@ def test_example_story_plays_along_the_plan(page, gateway, artifacts_dir: Path) 
     check_page_fk_against_motioncore(page, server.url, [0, page.evaluate("window.storymotion.currentFrame")])
 
 
-def check_page_fk_against_motioncore(page, base_url: str, frames: list[int]) -> None:  # noqa: ANN001
+def check_page_fk_against_motioncore(page, base_url: str, frames: list[int]) -> None:
     import httpx
 
     from motioncore.skeleton import Skeleton, forward_kinematics

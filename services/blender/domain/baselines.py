@@ -34,7 +34,10 @@ def _check(context_rot: np.ndarray, target_rot: np.ndarray, nmissing: int) -> No
 
 
 @closed_form("zero_velocity")
-def zero_velocity(context_rot, context_root, target_rot, target_root, nmissing: int):
+def zero_velocity(
+    context_rot: np.ndarray, context_root: np.ndarray, target_rot: np.ndarray, target_root: np.ndarray,
+    nmissing: int,
+) -> tuple[np.ndarray, np.ndarray]:
     """Hold the last context pose for every missing frame (then jump to the target)."""
     _check(context_rot, target_rot, nmissing)
     rot = np.repeat(np.asarray(context_rot)[..., -1:, :, :], nmissing, axis=-3)
@@ -43,7 +46,10 @@ def zero_velocity(context_rot, context_root, target_rot, target_root, nmissing: 
 
 
 @closed_form("interpolation")
-def interpolation(context_rot, context_root, target_rot, target_root, nmissing: int):
+def interpolation(
+    context_rot: np.ndarray, context_root: np.ndarray, target_rot: np.ndarray, target_root: np.ndarray,
+    nmissing: int,
+) -> tuple[np.ndarray, np.ndarray]:
     """Linear root and slerp of every local rotation from the last context frame to the first
     target frame, at t = tau / (n + 1)."""
     _check(context_rot, target_rot, nmissing)
@@ -94,7 +100,10 @@ def _decay_vectors(off_prev: np.ndarray, off_now: np.ndarray, t1: float, taus: n
 # start and holds the target pose (C0) at the end. The two above stay the paper's closed-form
 # references, C0 at their seams by definition.
 @closed_form("inertialization", seamed=True)
-def inertialization(context_rot, context_root, target_rot, target_root, nmissing: int):
+def inertialization(
+    context_rot: np.ndarray, context_root: np.ndarray, target_rot: np.ndarray, target_root: np.ndarray,
+    nmissing: int,
+) -> tuple[np.ndarray, np.ndarray]:
     """Switch to the destination at the last context frame and decay the offset (Bollo 2018).
 
     Destination during the gap: the first target pose, held, with its root moving at the

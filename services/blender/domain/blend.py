@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -36,6 +37,9 @@ from services.blender.domain.transitions import (
     split_transition,
 )
 from services.blender.domain.windows import Window
+
+if TYPE_CHECKING:  # the service's settings class; the domain only reads it
+    from services.blender.settings import BlenderSettings
 
 # A junction whose placement jumps by at most this is a continuation (no transition): the
 # path follower's per-frame correction is bounded far below (a few mm and degrees a frame).
@@ -78,8 +82,9 @@ class Blender:
     """
 
     def __init__(
-        self, db: MotionDatabase, model: PMTModel | None, settings, variants: Mapping[str, PMTModel] | None = None
-    ):  # noqa: ANN001
+        self, db: MotionDatabase, model: PMTModel | None, settings: BlenderSettings,
+        variants: Mapping[str, PMTModel] | None = None,
+    ) -> None:
         self.db = db
         self.settings = settings
         self.models: dict[str, PMTModel] = {}

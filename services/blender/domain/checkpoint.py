@@ -97,7 +97,7 @@ def load_checkpoint(path: Path, skeleton: Skeleton | None = None) -> tuple[PMTMo
         raise CheckpointError(f"no blender checkpoint at {path} (run `storymotion train blender`)")
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same error to the caller
+    except Exception as exc:  # any unreadable file is the same error to the caller
         raise CheckpointError(f"cannot read blender checkpoint {path}: {exc}") from exc
     if data.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {path} has format {data.get('format')}, this code reads format {FORMAT}")

@@ -239,7 +239,7 @@ class FootLockStream:
     `stream(chunks)` does both. Root positions, segment ids and synthesized marks are kept.
     """
 
-    def __init__(self, rig: FootRig, config: FootLockConfig | None = None):
+    def __init__(self, rig: FootRig, config: FootLockConfig | None = None) -> None:
         self.rig = rig
         self.config = config or FootLockConfig()
         self._states = (FootState(), FootState())

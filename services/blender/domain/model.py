@@ -97,7 +97,7 @@ def dynamic_mask(nmissing: torch.Tensor, total: int, context: int, step: int, ns
 class RelativeAttention(nn.Module):
     """Multi-head self-attention whose scores add q . E[j - i] from a shared table E."""
 
-    def __init__(self, d_model: int, nheads: int):
+    def __init__(self, d_model: int, nheads: int) -> None:
         super().__init__()
         if d_model % nheads:
             raise ValueError(f"d_model {d_model} must be divisible by nheads {nheads}")
@@ -123,7 +123,7 @@ class RelativeAttention(nn.Module):
 
 
 class Block(nn.Module):
-    def __init__(self, cfg: PMTConfig):
+    def __init__(self, cfg: PMTConfig) -> None:
         super().__init__()
         self.norm1 = nn.LayerNorm(cfg.d_model)
         self.attn = RelativeAttention(cfg.d_model, cfg.nheads)
@@ -138,7 +138,7 @@ class Block(nn.Module):
 class PMTModel(nn.Module):
     """x (B, T, D) windows -> refined states, one per iteration (see module docstring)."""
 
-    def __init__(self, cfg: PMTConfig):
+    def __init__(self, cfg: PMTConfig) -> None:
         super().__init__()
         self.cfg = cfg
         d = cfg.d_model

@@ -39,7 +39,7 @@ class BlendError(StageError, ValueError):
 
     STATUS = {"validation_error": 422, "not_found": 404, "conflict": 409, "unavailable": 422, "loading": 503}
 
-    def __init__(self, message: str, field: str | None = None, type: str = "validation_error"):  # noqa: A002
+    def __init__(self, message: str, field: str | None = None, type: str = "validation_error") -> None:
         super().__init__(message, field, status=self.STATUS.get(type, 422), type=type)
 
 

@@ -7,6 +7,7 @@ with the interpolation baseline as the model's first guess, and encoded as x (B,
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -115,7 +116,9 @@ def decode_windows(
     return out
 
 
-def windows_at(rotations, root, contacts, starts, nmissing: int):  # noqa: ANN001 - (T, J, 4), (T, 3), (T, 4)
+def windows_at(
+    rotations: np.ndarray, root: np.ndarray, contacts: np.ndarray, starts: Iterable[int], nmissing: int
+) -> tuple[list[Window], list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
     """Windows [context][nmissing][target] cut at `starts` from frame arrays (one clip or a
     concatenation), with their ground-truth missing frames (rot, root, contacts); the one place
     that lays a window out, shared by training and evaluation."""

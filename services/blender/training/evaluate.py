@@ -31,6 +31,7 @@ generation; the trained schedule is r = 3).
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import NamedTuple
@@ -55,6 +56,8 @@ log = logging.getLogger("storymotion.blender.eval")
 LENGTHS = (5, 15, 30, 45, 60, 70)
 AFTER_FRAMES = 1  # real frames after the target, for the jerk stencils across the second seam
 SEAM_STENCILS = 3  # jerk stencils (4 frames each) that straddle one seam
+Clip = tuple[np.ndarray, np.ndarray, np.ndarray]  # one clip's frames: rot (T, J, 4), root (T, 3), contacts (T, 4)
+Generated = list[tuple[np.ndarray, np.ndarray]]  # per window the filled frames: rot (n, J, 4), root (n, 3)
 
 
 class Truth(NamedTuple):
@@ -66,7 +69,7 @@ class Truth(NamedTuple):
     after_root: np.ndarray  # (AFTER_FRAMES, 3)
 
 
-def _frames_from_db(db: MotionDatabase, split: str = "heldout") -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+def _frames_from_db(db: MotionDatabase, split: str = "heldout") -> list[Clip]:
     out = []
     for cid in heldout_clip_ids(db.clips, split):
         c = db.clips[cid]
@@ -83,7 +86,7 @@ def _frames_from_db(db: MotionDatabase, split: str = "heldout") -> list[tuple[np
 
 def _frames_from_folder(
     db: MotionDatabase, folder: Path, blender: Blender
-) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+) -> list[Clip]:
     from services.blender.domain.transitions import frame_contacts
 
     files = sorted(Path(folder).rglob("*.bvh"))
@@ -102,7 +105,7 @@ def _frames_from_folder(
     return out
 
 
-def sample_windows(clips, nmissing: int, count: int, seed: int) -> tuple[list[Window], list[Truth]]:
+def sample_windows(clips: Sequence[Clip], nmissing: int, count: int, seed: int) -> tuple[list[Window], list[Truth]]:
     """Up to `count` windows (and their real frames), fixed by `seed` and n."""
     need = CONTEXT_FRAMES + nmissing + TARGET_FRAMES + AFTER_FRAMES
     starts = [(i, s) for i, (rot, _, _) in enumerate(clips) for s in range(0, len(rot) - need + 1, 5)]
@@ -112,7 +115,7 @@ def sample_windows(clips, nmissing: int, count: int, seed: int) -> tuple[list[Wi
     picks = rng.choice(len(starts), size=min(count, len(starts)), replace=False)
     windows, truth = [], []
     for p in sorted(picks):
-        i, s = starts[p]
+        i, s = starts[int(p)]
         (window,), ((t_rot, t_root, _),) = windows_at(*clips[i], [s], nmissing)
         after = slice(s + need - AFTER_FRAMES, s + need)
         a_rot, a_root = clips[i][0][after], clips[i][1][after]
@@ -122,13 +125,15 @@ def sample_windows(clips, nmissing: int, count: int, seed: int) -> tuple[list[Wi
     return windows, truth
 
 
-def _jerk_curves(db: MotionDatabase, windows, truth, generated) -> tuple[np.ndarray, np.ndarray]:
+def _jerk_curves(
+    db: MotionDatabase, windows: Sequence[Window], truth: Sequence[Truth], generated: Generated
+) -> tuple[np.ndarray, np.ndarray]:
     """Per window the mean-joint jerk (m/s^3) of the n + 3 stencils touching a generated frame:
     (generated (W, n + 3), ground truth (W, n + 3)). Windows share n, so one FK call each."""
     n = windows[0].nmissing
     first = CONTEXT_FRAMES - 3  # first stencil that reaches a generated frame
 
-    def positions(middle):  # noqa: ANN001, ANN202 - [(rot (n, J, 4), root (n, 3))] -> (W, L, J, 3)
+    def positions(middle: Generated) -> np.ndarray:  # (W, L, J, 3)
         rot = np.stack(
             [
                 np.concatenate([w.context_rot, m[0], w.target_rot, t.after_rot])
@@ -161,7 +166,9 @@ def _smoothness(curves: np.ndarray, reference: float, fps: float) -> dict:
     }
 
 
-def _scores(db: MotionDatabase, feet, windows, truth, generated) -> tuple[float, float, float, float]:
+def _scores(
+    db: MotionDatabase, feet: Sequence[int], windows: Sequence[Window], truth: Sequence[Truth], generated: Generated
+) -> tuple[float, float, float, float]:
     """(l2p, l2q, foot_sliding, ground-truth foot_sliding) over a set of windows."""
     thresholds = np.array([ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M] * 2)
     l2p, l2q, slide_sum, slide_n, gt_sum, gt_n = [], [], 0.0, 0, 0.0, 0
@@ -188,10 +195,10 @@ def _scores(db: MotionDatabase, feet, windows, truth, generated) -> tuple[float,
 def evaluate_blend(
     blender: Blender,
     data: Path | None = None,
-    lengths=LENGTHS,
+    lengths: Iterable[int] = LENGTHS,
     per_length: int = 256,
     seed: int = 0,
-    methods=None,
+    methods: Iterable[str] | None = None,
     batch: int = 64,
     split: str = "heldout",
 ) -> dict:
@@ -248,16 +255,16 @@ def summarise(table: dict) -> dict:
     """Mean L2P over 30..70 per method, the ratio to interpolation, seam jerk over the ground
     truth's per length, and the ablation checks."""
     long = ("30", "45", "60", "70")
-    out = {}
+    out: dict[str, dict] = {}  # per method a JSON row: numbers, None, nested ratios
     for m, rows in table.items():
         if m.startswith("_") or m == "ground_truth":
             continue
         vals = [rows[n]["l2p"] for n in long if n in rows]
         out[m] = {"mean_l2p_30_70": round(float(np.mean(vals)), 4) if vals else None}
-    if "interpolation" in out and "pmt" in out and out["interpolation"]["mean_l2p_30_70"]:
-        out["pmt"]["ratio_to_interpolation"] = round(
-            out["pmt"]["mean_l2p_30_70"] / out["interpolation"]["mean_l2p_30_70"], 3
-        )
+    pmt_l2p = out.get("pmt", {}).get("mean_l2p_30_70")
+    interpolation_l2p = out.get("interpolation", {}).get("mean_l2p_30_70")
+    if pmt_l2p is not None and interpolation_l2p:  # None: no window of 30..70 frames
+        out["pmt"]["ratio_to_interpolation"] = round(pmt_l2p / interpolation_l2p, 3)
     truth = table.get("ground_truth", {})
     for m in out:
         ratios = {

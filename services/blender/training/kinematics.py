@@ -27,7 +27,7 @@ class TorchSkeleton:
     one batched product), which is several times faster than joint by joint under autograd.
     """
 
-    def __init__(self, skeleton: Skeleton):
+    def __init__(self, skeleton: Skeleton) -> None:
         self.parents = list(skeleton.parents)
         self.offsets = torch.as_tensor(skeleton.offsets, dtype=torch.float32)
         depth = [0] * len(self.parents)

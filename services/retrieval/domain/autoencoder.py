@@ -14,6 +14,7 @@ import logging
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -23,6 +24,9 @@ from tqdm import tqdm
 from motiondb.splits import is_validation
 from services.retrieval.domain.features import LATENT_SIZE, clip_bounds, to_character
 
+if TYPE_CHECKING:
+    from motiondb.database import MotionDatabase
+
 log = logging.getLogger("storymotion.retrieval.autoencoder")
 
 WINDOW = 16
@@ -30,7 +34,7 @@ HIDDEN = 256
 
 
 class WindowAutoencoder(nn.Module):
-    def __init__(self, ninputs: int, latent: int = LATENT_SIZE, hidden: int = HIDDEN):
+    def __init__(self, ninputs: int, latent: int = LATENT_SIZE, hidden: int = HIDDEN) -> None:
         super().__init__()
         self.encoder = nn.Sequential(
             nn.Linear(ninputs, hidden), nn.ELU(), nn.Linear(hidden, hidden), nn.ELU(), nn.Linear(hidden, latent)
@@ -46,7 +50,7 @@ class WindowAutoencoder(nn.Module):
 class WindowSampler:
     """Builds autoencoder inputs (B, WINDOW * J * 3) float32 for frame indices, on demand."""
 
-    def __init__(self, db, origin: np.ndarray, facing_deg: np.ndarray):  # noqa: ANN001
+    def __init__(self, db, origin: np.ndarray, facing_deg: np.ndarray) -> None:  # noqa: ANN001
         self.positions = np.asarray(db.positions, dtype=np.float32)
         self.origin = origin
         self.facing = facing_deg
@@ -63,12 +67,12 @@ class WindowSampler:
 
 
 def train_autoencoder(
-    db,
+    db: MotionDatabase,
     origin: np.ndarray,
     facing_deg: np.ndarray,
     *,
     epochs: int = 6,
-    seed: int = 0,  # noqa: ANN001
+    seed: int = 0,
     batch_size: int = 256,
     stride: int = 2,
 ) -> tuple[dict, dict]:

@@ -121,4 +121,4 @@ class RetrievalConfig(BaseModel):
 def load_config(path: Path) -> RetrievalConfig:
     # libyaml's safe loader where PyYAML has it: the same document, 10x faster than the Python one (CLI start)
     loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    return RetrievalConfig.model_validate(yaml.load(Path(path).read_text(), Loader=loader))  # noqa: S506 - a safe loader
+    return RetrievalConfig.model_validate(yaml.load(Path(path).read_text(), Loader=loader))  # a safe loader

@@ -26,7 +26,7 @@ from motioncore.retiming import retime_track
 from proto.v1.plan import Plan, Segment
 from proto.v1.retrieval import Pick, StartPose
 from services.retrieval.domain.features import TRAJECTORY_COLUMNS
-from services.retrieval.domain.matcher import is_continuation
+from services.retrieval.domain.matcher import MotionMatcher, is_continuation
 
 DURATION_S = 20.0
 PATHS = ("wave", "circle", "square")
@@ -157,8 +157,8 @@ def start_poses(matcher, count: int, seed: int = 1234) -> list[StartPose]:  # no
     ]
 
 
-def evaluate_trajectories(  # noqa: ANN001
-    matcher, *, starts: int = 50, paths: tuple[str, ...] = PATHS, text: str = "walk", gait: str = "walk"
+def evaluate_trajectories(
+    matcher: MotionMatcher, *, starts: int = 50, paths: tuple[str, ...] = PATHS, text: str = "walk", gait: str = "walk"
 ) -> dict:
     """{path: {"trajectory_error_m", "physics_error_m", ...}} averaged over `starts` runs."""
     db = matcher.db

@@ -33,6 +33,7 @@ import threading
 from collections import OrderedDict
 from collections.abc import Generator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -50,6 +51,9 @@ from services.retrieval.domain.plan_track import PlanError, PlanTrack, plan_trac
 from services.retrieval.domain.search import FeatureIndex
 from services.retrieval.domain.segment_walker import SegmentWalker, WalkState, segment_routes
 from services.retrieval.domain.text_index import TextIndex
+
+if TYPE_CHECKING:
+    from motiondb.database import MotionDatabase
 
 log = logging.getLogger("storymotion.retrieval.matcher")
 
@@ -91,14 +95,14 @@ def remove_outliers(descriptors: np.ndarray, mad_threshold: float, min_candidate
 class MotionMatcher:
     def __init__(
         self,
-        db,
+        db: MotionDatabase,
         store: FeatureStore,
         text_index: TextIndex,
         config: RetrievalConfig,
-        *,  # noqa: ANN001
+        *,
         max_text_chars: int = 200,
         max_plan_s: float = 3600.0,
-    ):
+    ) -> None:
         self.db = db
         self.store = store
         self.text = text_index

@@ -59,7 +59,7 @@ class Route:
 
     points: (N, 2) metres, N >= 1; facing: (N,) degrees. Zero-length steps are dropped."""
 
-    def __init__(self, points: np.ndarray, facing: np.ndarray):
+    def __init__(self, points: np.ndarray, facing: np.ndarray) -> None:
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         fac = np.asarray(facing, dtype=float).reshape(-1)
         if len(pts) == 0 or len(fac) != len(pts):

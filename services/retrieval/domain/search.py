@@ -18,7 +18,7 @@ import numpy as np
 
 
 class FeatureIndex:
-    def __init__(self, vectors: np.ndarray, frames: np.ndarray, frame_clip: np.ndarray, nclips: int):
+    def __init__(self, vectors: np.ndarray, frames: np.ndarray, frame_clip: np.ndarray, nclips: int) -> None:
         """vectors (M, D) float32 weighted features of the indexed frames (M,) (global frame
         ids), frame_clip (N,) clip id per database frame."""
         vectors = np.ascontiguousarray(vectors, dtype=np.float32)

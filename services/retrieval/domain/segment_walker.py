@@ -75,7 +75,7 @@ class WalkState:
 class SegmentWalker:
     """Turns a plan into picks with a MotionMatcher's search (matcher.py)."""
 
-    def __init__(self, matcher):  # noqa: ANN001 - MotionMatcher
+    def __init__(self, matcher) -> None:  # noqa: ANN001 - MotionMatcher
         self.m = matcher
         cfg = matcher.config
         self.cfg = cfg.matching

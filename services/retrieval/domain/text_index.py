@@ -37,7 +37,7 @@ def load_text_model():  # noqa: ANN201 - SentenceTransformer
 class LazyTextModel:
     """The sentence encoder, loaded the first time something is encoded (thread-safe)."""
 
-    def __init__(self, loader=load_text_model):  # noqa: ANN001
+    def __init__(self, loader=load_text_model) -> None:  # noqa: ANN001
         self._loader = loader
         self._model = None
         self._lock = threading.Lock()
@@ -92,15 +92,15 @@ class TextMatches:
 class TextIndex:
     def __init__(
         self,
-        model,
+        model,  # noqa: ANN001 - a SentenceTransformer or LazyTextModel (sentence_transformers is optional)
         captions: list[str],
         embeddings: np.ndarray,
-        pair_caption: np.ndarray,  # noqa: ANN001
+        pair_caption: np.ndarray,
         pair_clip: np.ndarray,
         nclips: int,
         cache_size: int = 4096,
         caption_queries: np.ndarray | None = None,
-    ):
+    ) -> None:
         """caption_queries: (C, 384) each caption encoded alone (answers those queries without the model)."""
         if embeddings.shape[0] != len(captions):
             raise ValueError(f"{len(captions)} captions but {embeddings.shape[0]} embeddings")

@@ -71,8 +71,8 @@ class ObstacleShape:
 
     model: ClassVar[type[BaseModel]]
 
-    def __init__(self, spec: Any):
-        self.spec = spec  # the proto model
+    def __init__(self, spec: BaseModel) -> None:
+        self.spec = spec  # the proto model, an instance of `model` (subclasses narrow the type)
 
     def discs(self) -> np.ndarray:
         """(C, 3) discs (x, z, radius), metres."""

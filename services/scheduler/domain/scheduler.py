@@ -64,7 +64,7 @@ class Scheduler:
             self._graphs.popitem(last=False)
         return tools
 
-    def check_story(self, story: Any) -> str:
+    def check_story(self, story: object) -> str:
         if not isinstance(story, str):
             raise InvalidRequest("The story must be a string.", "story")
         if not story.strip():
