@@ -16,10 +16,17 @@ CAPTIONS = ["walk", "jump", "dribble a basketball", "do some swordplay", "a pers
 class WordMatcher:
     """A stand-in for the sentence encoder: similarity = shared words / words (no model)."""
 
-    def nearest(self, text, captions, k):
-        words = set(text.split())
-        scored = [(c, len(words & set(c.split())) / max(len(words | set(c.split())), 1)) for c in captions]
-        return sorted(scored, key=lambda cs: -cs[1])[:k]
+    def __init__(self):
+        self.calls = 0
+
+    def nearest_many(self, texts, captions, k):
+        self.calls += 1
+        out = []
+        for text in texts:
+            words = set(text.split())
+            scored = [(c, len(words & set(c.split())) / max(len(words | set(c.split())), 1)) for c in captions]
+            out.append(sorted(scored, key=lambda cs: -cs[1])[:k])
+        return out
 
 
 def _plan(story: str, matcher=None, vocabulary=CAPTIONS):
@@ -64,3 +71,42 @@ def test_forms():
     assert [base_form(w) for w in ("juggles", "carries", "hopped", "dribbling", "jumps")] == [
         "juggle", "carry", "hop", "dribble", "jump"]
     assert caption_triggers(["do some swordplay", "a person jumps"]) == {"swordplay": "swordplay"}
+
+
+def test_a_plan_asks_the_matcher_once_for_all_its_open_clauses():
+    matcher = WordMatcher()
+    plan = _plan("She walks to the bench and juggles three balls. Then she dribbles a basketball. After that she "
+                 "does some swordplay.", matcher)
+    assert matcher.calls == 1
+    assert [s.action for s in plan.segments if s.kind == "action"][-2:] == ["dribble-a-basketball",
+                                                                            "do-some-swordplay"]
+
+
+class CountingEncoder:
+    """SentenceTransformer's encode() over a bag of letters: real vectors, counted calls."""
+
+    def __init__(self):
+        self.batches: list[list[str]] = []
+
+    def encode(self, texts, **_):
+        import numpy as np
+
+        self.batches.append(list(texts))
+        out = np.zeros((len(texts), 26))
+        for i, t in enumerate(texts):
+            for ch in t.lower():
+                if "a" <= ch <= "z":
+                    out[i, ord(ch) - 97] += 1
+        return out / np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-9)
+
+
+def test_the_encoder_matcher_batches_and_caches_texts():
+    from services.scheduler.domain.open_vocabulary import EncoderCaptionMatcher
+
+    enc = CountingEncoder()
+    m = EncoderCaptionMatcher(enc)
+    first = m.nearest_many(["jump", "kick it", "jump"], CAPTIONS, 2)
+    assert enc.batches == [CAPTIONS, ["jump", "kick it"]]  # captions once, the new texts in one batch
+    assert first[0] == first[2] and first[0][0][0] == "jump" and first[1][0][0] == "kick"
+    again = m.nearest_many(["kick it", "swordplay"], CAPTIONS, 1)
+    assert enc.batches[2:] == [["swordplay"]] and again[0] == first[1][:1]

@@ -61,36 +61,56 @@ _NOT_TRIGGERS = frozenset({"a", "an", "the", "some", "someone", "person", "one",
 
 
 class CaptionMatcher(Protocol):
-    def nearest(self, text: str, captions: Sequence[str], k: int) -> list[tuple[str, float]]:
-        """The k captions nearest to `text`, best first, with their cosine similarity."""
+    def nearest_many(self, texts: Sequence[str], captions: Sequence[str], k: int) -> list[list[tuple[str, float]]]:
+        """For each text, the k captions nearest to it, best first, with their cosine similarity."""
         ...
 
 
 class EncoderCaptionMatcher:
     """Nearest captions by the sentence encoder (any object with SentenceTransformer's
     `encode`, e.g. retrieval's LazyTextModel: loaded on first use). The captions' embeddings
-    are kept per vocabulary (a few, LRU)."""
+    are kept per vocabulary (a few, LRU) and the texts' embeddings too (a story's clauses
+    repeat across plans of the same story, and one batch per plan is several times cheaper
+    than one call per clause)."""
 
-    def __init__(self, model, cache_size: int = 4) -> None:  # noqa: ANN001
+    def __init__(self, model, cache_size: int = 4, text_cache_size: int = 4096) -> None:  # noqa: ANN001
         self.model = model
         self._vocabularies: OrderedDict[str, np.ndarray] = OrderedDict()
+        self._texts: OrderedDict[str, np.ndarray] = OrderedDict()
         self._cache_size = cache_size
+        self._text_cache_size = text_cache_size
 
     def _encode(self, texts: Sequence[str]) -> np.ndarray:
         emb = self.model.encode(list(texts), batch_size=64, normalize_embeddings=True, convert_to_numpy=True,
                                 show_progress_bar=False)
         return np.asarray(emb, dtype=np.float32)
 
-    def nearest(self, text: str, captions: Sequence[str], k: int) -> list[tuple[str, float]]:
+    def _text_embeddings(self, texts: Sequence[str]) -> np.ndarray:
+        missing = list(dict.fromkeys(t for t in texts if t not in self._texts))
+        if missing:
+            for text, emb in zip(missing, self._encode(missing), strict=True):
+                self._texts[text] = emb
+        for text in texts:
+            self._texts.move_to_end(text)
+        while len(self._texts) > self._text_cache_size:
+            self._texts.popitem(last=False)
+        return np.stack([self._texts[t] for t in texts])
+
+    def nearest_many(self, texts: Sequence[str], captions: Sequence[str], k: int) -> list[list[tuple[str, float]]]:
+        if not texts:
+            return []
         key = hashlib.sha1("\n".join(captions).encode()).hexdigest()
         emb = self._vocabularies.get(key)
         if emb is None:
             emb = self._vocabularies[key] = self._encode(captions)
             while len(self._vocabularies) > self._cache_size:
                 self._vocabularies.popitem(last=False)
-        sims = emb @ self._encode([text])[0]
-        order = np.argsort(-sims, kind="stable")[:k]
-        return [(captions[i], float(sims[i])) for i in order]
+        sims = self._text_embeddings(texts) @ emb.T  # (texts, captions)
+        out = []
+        for row in sims:
+            order = np.argsort(-row, kind="stable")[:k]
+            out.append([(captions[i], float(row[i])) for i in order])
+        return out
 
 
 def verb_forms(verb: str) -> set[str]:
@@ -199,6 +219,8 @@ def resolve_open_steps(steps: list[Step], vocabulary: Sequence[str], matcher: Ca
     if any(step.action == OPEN for step in steps):
         vocabulary = [c for c in vocabulary if c not in LOCOMOTION_CAPTIONS]
     triggers = caption_triggers(vocabulary)
+    asked = [s.text or s.source for s in steps if s.action == OPEN and (s.text or s.source) not in vocabulary]
+    found = dict(zip(asked, matcher.nearest_many(asked, vocabulary, 3), strict=True)) if matcher and vocabulary else {}
     for step in steps:
         if step.action != OPEN:
             out.append(step)
@@ -209,7 +231,7 @@ def resolve_open_steps(steps: list[Step], vocabulary: Sequence[str], matcher: Ca
             out.append(replace(step, action=action_name(text), text=text))
             continue
         if matcher is not None and vocabulary:
-            nearest = matcher.nearest(text, vocabulary, 3)
+            nearest = found[text]
             best, sim = nearest[0]
             if sim >= floor:
                 out.append(replace(step, action=action_name(best), text=best))
