@@ -58,5 +58,6 @@ def install_jobs(app: FastAPI, jobs_settings: JobsSettings | None = None,
         finally:
             await redis.close()
 
-    app.router.lifespan_context = lifespan
+    # starlette types a lifespan as stateless or stateful; this one passes on whichever the inner one is
+    app.router.lifespan_context = lifespan  # type: ignore[assignment]
     return redis

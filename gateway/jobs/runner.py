@@ -11,6 +11,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, cast
 
 from gateway.errors import GatewayError
 from gateway.formats import get_format
@@ -18,6 +19,9 @@ from gateway.security.limits import Limits
 from gateway.validation import check_request
 from proto.v1.gateway import DoneMessage, GenerateRequest
 from proto.v1.jobs import JobReport, JobSpec
+
+if TYPE_CHECKING:
+    from gateway.pipeline.orchestrator import Generation
 
 
 class JobCancelled(GatewayError):
@@ -53,7 +57,7 @@ class Outcome:
 class _Tap:
     """A Generation seen through: counts frames, stops on cancel, keeps the done message."""
 
-    def __init__(self, generation, progress: Progress, cancel: threading.Event) -> None:  # noqa: ANN001
+    def __init__(self, generation: Generation, progress: Progress, cancel: threading.Event) -> None:
         self._g = generation
         self._progress = progress
         self._cancel = cancel
@@ -95,7 +99,8 @@ def generate_result(pipeline, spec: JobSpec, limits: Limits, progress: Progress,
     try:
         progress.nframes = generation.nframes
         tap = _Tap(generation, progress, cancel)
-        body = b"".join(get_format(spec.format).encoder(tap))
+        # the encoder reads a Generation: the tap is one to it (__getattr__ passes the rest on)
+        body = b"".join(get_format(spec.format).encoder(cast("Generation", tap)))
         if tap.error is not None:
             raise tap.error
         if cancel.is_set():

@@ -54,7 +54,8 @@ class JobService:
                                        field=f"batch[{i}].idempotency_key", status=422,
                                        type="duplicate_idempotency_key")
                 seen[spec.idempotency_key] = i
-        active = await self.redis.scard(keys.active_jobs(owner))
+        # redis-py types a command for its sync and asyncio clients at once (Awaitable[T] | T)
+        active = await self.redis.scard(keys.active_jobs(owner))  # type: ignore[misc]
         if active + len(specs) > self.max_active:
             raise TooManyJobs(f"this API key has {active} jobs queued or running; the limit is {self.max_active}",
                               retry_after_s=30)

@@ -189,7 +189,8 @@ class JobStore:
         return 0, existing if existing is not None else record
 
     async def get(self, job_id: str) -> JobRecord | None:
-        raw = await self.redis.hgetall(keys.job(job_id))
+        # redis-py types a command for its sync and asyncio clients at once (Awaitable[T] | T)
+        raw = await self.redis.hgetall(keys.job(job_id))  # type: ignore[misc]
         if not raw:
             return None
         return JobRecord({_s(k): _s(v) for k, v in raw.items()})

@@ -66,7 +66,8 @@ def install_security(app: FastAPI, gateway_settings, redis: RedisProvider,  # no
             _wrap_pipeline(a, limits)
             yield state
 
-    app.router.lifespan_context = lifespan
+    # starlette types a lifespan as stateless or stateful; this one passes on whichever the inner one is
+    app.router.lifespan_context = lifespan  # type: ignore[assignment]
 
     original = app.openapi
 

@@ -13,11 +13,10 @@ from __future__ import annotations
 
 import logging
 import re
-from collections.abc import Awaitable, Callable
-from typing import Any
 
 from redis.exceptions import RedisError
 from starlette.datastructures import Headers, QueryParams
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from gateway.errors import GatewayError, StageUnavailable, error_body, error_response
 from gateway.jobs.connection import RedisProvider
@@ -28,10 +27,6 @@ from proto.v1.gateway import ErrorMessage
 
 log = logging.getLogger("storymotion.gateway.security")
 
-Scope = dict[str, Any]
-Receive = Callable[[], Awaitable[dict]]
-Send = Callable[[dict], Awaitable[None]]
-
 STREAM_ROUTES = {("POST", "/v1/generate"), ("WS", "/v1/stream")}
 
 
@@ -40,7 +35,7 @@ def protected(path: str) -> bool:
 
 
 class SecurityMiddleware:
-    def __init__(self, app, keyring: KeyRing, settings: SecuritySettings, redis: RedisProvider,  # noqa: ANN001
+    def __init__(self, app: ASGIApp, keyring: KeyRing, settings: SecuritySettings, redis: RedisProvider,
                  retry_after_s: int = 5) -> None:
         self.app = app
         self.keyring = keyring
@@ -151,7 +146,7 @@ class SecurityMiddleware:
                 break
         sent = False
 
-        async def replay() -> dict:
+        async def replay() -> Message:
             nonlocal sent
             if not sent:
                 sent = True
@@ -209,8 +204,8 @@ def _is_ip(host: str) -> bool:
         return False
 
 
-def _replay_one(message: dict) -> Receive:
-    async def receive() -> dict:
+def _replay_one(message: Message) -> Receive:
+    async def receive() -> Message:
         return message
 
     return receive

@@ -27,7 +27,7 @@ from services.blender.domain import Blender, BlendError, CheckpointError, load_b
 from services.blender.settings import BlenderSettings
 from services.http_errors import error_response, install_error_handlers
 
-ERRORS = {status: {"model": ErrorEnvelope} for status in (404, 409, 422, 503)}
+ERRORS: dict[int | str, dict] = {status: {"model": ErrorEnvelope} for status in (404, 409, 422, 503)}
 
 
 def _stream(chunks: list[FrameChunk]) -> StreamingResponse:

@@ -74,17 +74,17 @@ def quintic_decay(x0: np.ndarray, v0: np.ndarray, t1: float, taus: np.ndarray) -
     v0 = np.minimum(np.asarray(v0, dtype=np.float64), 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         t_stop = np.where(v0 < 0, -5.0 * x0 / np.where(v0 < 0, v0, -1.0), np.inf)
-    t1 = np.maximum(np.minimum(float(t1), t_stop), 1e-6)
-    a0 = np.maximum(0.0, (-8.0 * v0 * t1 - 20.0 * x0) / t1**2)
-    A = -(a0 * t1**2 + 6.0 * v0 * t1 + 12.0 * x0) / (2.0 * t1**5)
-    B = (3.0 * a0 * t1**2 + 16.0 * v0 * t1 + 30.0 * x0) / (2.0 * t1**4)
-    C = -(3.0 * a0 * t1**2 + 12.0 * v0 * t1 + 20.0 * x0) / (2.0 * t1**3)
+    t_end = np.maximum(np.minimum(float(t1), t_stop), 1e-6)  # per offset (...): t1, or sooner (no overshoot)
+    a0 = np.maximum(0.0, (-8.0 * v0 * t_end - 20.0 * x0) / t_end**2)
+    A = -(a0 * t_end**2 + 6.0 * v0 * t_end + 12.0 * x0) / (2.0 * t_end**5)
+    B = (3.0 * a0 * t_end**2 + 16.0 * v0 * t_end + 30.0 * x0) / (2.0 * t_end**4)
+    C = -(3.0 * a0 * t_end**2 + 12.0 * v0 * t_end + 20.0 * x0) / (2.0 * t_end**3)
     t = np.asarray(taus, dtype=np.float64)
-    tt = np.minimum(t, t1[..., None])
+    tt = np.minimum(t, t_end[..., None])
     x = (
         (((A[..., None] * tt + B[..., None]) * tt + C[..., None]) * tt + 0.5 * a0[..., None]) * tt + v0[..., None]
     ) * tt + x0[..., None]
-    return np.where(t >= t1[..., None], 0.0, x)
+    return np.where(t >= t_end[..., None], 0.0, x)
 
 
 def _decay_vectors(off_prev: np.ndarray, off_now: np.ndarray, t1: float, taus: np.ndarray) -> np.ndarray:

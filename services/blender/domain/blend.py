@@ -385,7 +385,9 @@ class Blender:
     @staticmethod
     def _before(clips: list[_Clip], k: int) -> tuple[np.ndarray, np.ndarray]:
         """The final frames before clip k's tail: clip k's, then earlier clips' if it is short."""
-        rots, roots, need = [], [], CONTEXT_FRAMES
+        rots: list[np.ndarray] = []
+        roots: list[np.ndarray] = []
+        need = CONTEXT_FRAMES
         for j in range(k, -1, -1):
             clip = clips[j]
             stop = clip.nframes - clip.tail if j == k else clip.nframes

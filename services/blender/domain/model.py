@@ -138,6 +138,12 @@ class Block(nn.Module):
 class PMTModel(nn.Module):
     """x (B, T, D) windows -> refined states, one per iteration (see module docstring)."""
 
+    # buffers (register_buffer in __init__), declared for the type checker: nn.Module's
+    # __getattr__ would otherwise type them Tensor | Module
+    x_mean: torch.Tensor
+    x_std: torch.Tensor
+    residual_std: torch.Tensor
+
     def __init__(self, cfg: PMTConfig) -> None:
         super().__init__()
         self.cfg = cfg

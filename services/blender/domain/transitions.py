@@ -157,6 +157,7 @@ def _correct_seams_grouped(
             )
             for i in members
         ]
-        rot, root = correct_seams(*(np.stack(column) for column in zip(*rows, strict=True)))
+        g_rot, g_root, c_rot, c_root, t_rot, t_root = (np.stack(column) for column in zip(*rows, strict=True))
+        rot, root = correct_seams(g_rot, g_root, c_rot, c_root, t_rot, t_root)
         corrected.update({i: (rot[k], root[k]) for k, i in enumerate(members)})
     return [corrected[i] for i in range(len(windows))]
