@@ -156,8 +156,8 @@ def eval_all(
 
     story_split = "validation" if quick else "all"
     log.info("story benchmark: %s split", story_split)
-    stories, story_traces = run_story_benchmark(stages, story_split, story_count, seed, method)
-    results["stories"] = stories
+    story_rows, story_traces = run_story_benchmark(stages, story_split, story_count, seed, method)
+    results["stories"] = story_rows
 
     results["seconds"] = round(time.perf_counter() - t0, 1)
     report = write_report(Path(report_dir), results, traces, stages.db.fps, story_traces)

@@ -300,7 +300,8 @@ def run_stories(
     feet = [n for n in db.skeleton.joint_names if any(f in n.lower() for f in FOOT_NAMES)]
     rest = foot_rest_heights(db, feet)
     log.info("foot rest heights %s: %s m", feet, np.round(rest, 3).tolist())
-    rows, traces = [], []
+    rows: list[dict] = []  # a story's scores, or its error
+    traces: list[StoryTrace] = []
     with tempfile.TemporaryDirectory(prefix="storymotion-stories-") as tmp:
         folder = Path(out_dir) if out_dir is not None else Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)

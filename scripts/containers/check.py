@@ -16,13 +16,14 @@ import shlex
 import subprocess
 import sys
 import time
+from typing import NoReturn
 
 import httpx
 
 STORY = {"story": "He walks to the fountain. He waves his right hand.", "scene_name": "park"}
 
 
-def fail(message: str) -> None:
+def fail(message: str) -> NoReturn:
     print(f"containers: FAILED: {message}", file=sys.stderr)
     raise SystemExit(1)
 

@@ -7,7 +7,7 @@ import json
 import logging
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, NoReturn
 
 import typer
 
@@ -16,7 +16,7 @@ from motioncore import CANONICAL_FPS
 log = logging.getLogger("storymotion.gateway")
 
 
-def _fail(message: str, code: int = 1) -> None:
+def _fail(message: str, code: int = 1) -> NoReturn:
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(code)
 
@@ -124,7 +124,7 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         from storymotion import httpserver
 
         # the bind address goes into the settings: create_app refuses a public one without API keys
-        settings = GatewaySettings(gateway_mode=mode, **({"gateway_host": host} if host else {}))
+        settings = GatewaySettings(gateway_mode=mode, gateway_host=host) if host else GatewaySettings(gateway_mode=mode)
         # deadlines on slow headers and bodies, and a bound on connections (storymotion/httpserver.py)
         httpserver.run(create_app(settings), settings.gateway_host, port or settings.gateway_port,
                        httpserver.ServerLimits.from_settings(settings), log_level="info")

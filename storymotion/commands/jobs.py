@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from typing import Any
 
 import typer
 
@@ -18,7 +19,8 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see st
         from gateway.jobs.settings import JobsSettings
         from gateway.jobs.worker import run_worker
 
-        overrides = {k: v for k, v in {"redis_url": redis_url, "worker_max_jobs": max_jobs}.items() if v is not None}
+        given: dict[str, Any] = {"redis_url": redis_url, "worker_max_jobs": max_jobs}  # field -> value, any type
+        overrides = {k: v for k, v in given.items() if v is not None}
         run_worker(JobsSettings(**overrides))
 
     @groups.bench.command("load")

@@ -16,7 +16,7 @@ def _open(db_dir: Path | None):  # noqa: ANN202
     from motiondb.database import DatabaseError, open_database
     from services.retrieval.settings import RetrievalSettings
 
-    settings = RetrievalSettings(**({"db_dir": db_dir} if db_dir else {}))
+    settings = RetrievalSettings(db_dir=db_dir) if db_dir else RetrievalSettings()
     try:
         return open_database(settings.db_dir), settings
     except DatabaseError as exc:
