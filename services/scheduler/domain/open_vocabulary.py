@@ -105,7 +105,10 @@ class EncoderCaptionMatcher:
             emb = self._vocabularies[key] = self._encode(captions)
             while len(self._vocabularies) > self._cache_size:
                 self._vocabularies.popitem(last=False)
-        sims = self._text_embeddings(texts) @ emb.T  # (texts, captions)
+        # einsum, not BLAS: OpenBLAS splits even this small product over its threads, and their
+        # spin-wait afterwards cost several times the rest of a plan's CPU on a busy 2-core
+        # machine; each row is summed the same way whichever texts share the batch
+        sims = np.einsum("td,cd->tc", self._text_embeddings(texts), emb)  # (texts, captions)
         out = []
         for row in sims:
             order = np.argsort(-row, kind="stable")[:k]
