@@ -85,9 +85,11 @@ class _HttpStage:
             return self._unavailable(f"no answer within the request's deadline of {self.settings.stage_deadline_s:g} s")
         return None
 
-    def _idempotent(self, fn: Callable[[httpx.Timeout], T]) -> T:
-        """Run fn(timeout), retrying connection failures and timeouts `settings.retries` times,
-        within the request's deadline."""
+    def _idempotent(
+        self, fn: Callable[[httpx.Timeout], T], transient: tuple[type[BaseException], ...] = _TRANSIENT
+    ) -> T:
+        """Run fn(timeout), retrying the `transient` failures (connection failures and timeouts)
+        `settings.retries` times, within the request's deadline."""
         attempts = 1 + max(0, self.settings.retries)
         for attempt in range(attempts):
             late = self._past_deadline()
@@ -95,7 +97,7 @@ class _HttpStage:
                 raise late
             try:
                 return fn(self._timeout())
-            except _TRANSIENT as exc:
+            except transient as exc:
                 late = self._past_deadline()
                 if late is not None:
                     raise late from exc
@@ -232,30 +234,19 @@ class HttpBlender(_HttpStage):
         return self.base_url.replace("https://", "wss://").replace("http://", "ws://") + "/v1/blend/stream"
 
     def _connect(self) -> ClientConnection:
-        attempts = 1 + max(0, self.settings.retries)
-        for attempt in range(attempts):
-            late = self._past_deadline()
-            if late is not None:
-                raise late
-            try:
-                # The socket is ours so that resolving the name keeps to the connect timeout too.
-                budget, started = bounded(self.settings.connect_timeout_s), time.monotonic()
-                url = urlsplit(self.ws_url)
-                port = url.port or (443 if url.scheme == "wss" else 80)
-                sock = self.resolver.connect(url.hostname or "", port, budget)
-                sock.settimeout(None)
-                # `connect(...)` is a context manager (websockets >= 17 warns otherwise); the
-                # connection it enters is closed by `_frames`.
-                return connect(self.ws_url, sock=sock, open_timeout=max(0.001, budget - (time.monotonic() - started)),
-                               max_size=2**26, additional_headers=self.auth_headers).__enter__()
-            except (OSError, TimeoutError, InvalidHandshake, InvalidURI) as exc:
-                late = self._past_deadline()
-                if late is not None:
-                    raise late from exc
-                if attempt == attempts - 1:
-                    raise self._unavailable(f"{type(exc).__name__}: {exc}") from exc
-                time.sleep(bounded(self.settings.retry_backoff_s * (attempt + 1)))
-        raise AssertionError("unreachable")
+        return self._idempotent(self._connect_once, (OSError, TimeoutError, InvalidHandshake, InvalidURI))
+
+    def _connect_once(self, timeout: httpx.Timeout) -> ClientConnection:
+        # The socket is ours so that resolving the name keeps to the connect timeout too.
+        budget, started = timeout.connect or bounded(self.settings.connect_timeout_s), time.monotonic()
+        url = urlsplit(self.ws_url)
+        port = url.port or (443 if url.scheme == "wss" else 80)
+        sock = self.resolver.connect(url.hostname or "", port, budget)
+        sock.settimeout(None)
+        # `connect(...)` is a context manager (websockets >= 17 warns otherwise); the
+        # connection it enters is closed by `_frames`.
+        return connect(self.ws_url, sock=sock, open_timeout=max(0.001, budget - (time.monotonic() - started)),
+                       max_size=2**26, additional_headers=self.auth_headers).__enter__()
 
     def blend(self, segments: Iterable[BlendSegment], method: str, transition_frames: int) -> Iterator[FrameChunk]:
         try:  # the blender would refuse it with the same error; no socket is needed to say so
