@@ -90,7 +90,7 @@ def run(matcher, queries: int = 400, seed: int = 0, bruteforce_queries: int = 40
         idx[np.argpartition(cost, matcher.config.matching.top_k2)[: matcher.config.matching.top_k2]]
         cand_ms.append((time.perf_counter() - t0) * 1e3)
 
-    from services.retrieval.domain.evaluation import path_plan
+    from evaluation.paper_paths import path_plan
 
     plan_pick_ms = run_state_picks(matcher, path_plan("circle", duration_s=60.0))
     cand_frames = [int(masks[t].sum()) for t in TEXTS]

@@ -51,8 +51,8 @@ def test_the_evaluation_scores_the_frames_the_gateway_serves(stages, scene):
 
 
 def test_a_start_pose_reaches_retrieval_through_the_pipeline(stages):
+    from evaluation.paper_paths import path_plan, start_poses
     from evaluation.render import render
-    from services.retrieval.domain.evaluation import path_plan, start_poses
 
     plan = path_plan("circle", duration_s=3.0)
     a, b = start_poses(stages.matcher, 2, seed=5)
@@ -64,8 +64,8 @@ def test_a_start_pose_reaches_retrieval_through_the_pipeline(stages):
 
 
 def test_render_takes_a_story_or_a_plan(stages, scene):
+    from evaluation.paper_paths import path_plan
     from evaluation.render import render
-    from services.retrieval.domain.evaluation import path_plan
 
     with pytest.raises(ValueError, match="either"):
         render(stages, story=STORY, scene=scene, plan=path_plan("circle"), seed=0, method="pmt")
@@ -95,3 +95,11 @@ def test_eval_trajectory_cli_keeps_its_keys():
         assert keys <= set(row) and row["runs"] == 1
         assert 0 <= row["trajectory_error_m"] <= row["max_deviation_m"] and row["picks_per_run"] >= 1
         assert 0 <= row["physics_error_m"] < 0.2
+
+
+def test_the_paper_circle_is_followed_through_the_pipeline(stages):
+    from evaluation.trajectory import evaluate_trajectory_following
+
+    metrics, _ = evaluate_trajectory_following(stages, starts=3, seed=0, paths=("circle",))
+    assert metrics["circle"]["runs"] == 3
+    assert metrics["circle"]["trajectory_error_m"] < 0.15 and metrics["circle"]["physics_error_m"] < 0.02

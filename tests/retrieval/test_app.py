@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+from evaluation.paper_paths import path_plan
 from proto.v1.frames import decode_frame_chunk
 from proto.v1.retrieval import Pick
 from services.retrieval.app import create_app
-from services.retrieval.domain.evaluation import path_plan
 from services.retrieval.settings import RetrievalSettings
 
 

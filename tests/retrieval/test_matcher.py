@@ -7,11 +7,11 @@ import types
 import numpy as np
 import pytest
 
+from evaluation.paper_paths import path_plan, render_picks, segment_bounds
 from motiondb.database import clip_ref_motion
 from proto.v1.plan import Plan, Segment
 from proto.v1.retrieval import Pick, StartPose
 from services.retrieval.domain import PlanError
-from services.retrieval.domain.evaluation import evaluate_trajectories, path_plan, render_picks, segment_bounds
 from services.retrieval.domain.search import bruteforce_search
 
 
@@ -195,12 +195,6 @@ def test_faiss_agrees_with_bruteforce(matcher) -> None:
         costs, found = matcher.search(q, "locomotion", cands.clip_ids)
         bcosts, bfound = bruteforce_search(matcher.normalised, matcher.weights["locomotion"] ** 2, q, mask, len(found))
         np.testing.assert_allclose(costs[:5], bcosts[:5], rtol=1e-3, atol=1e-4)
-
-
-def test_the_circle_is_followed(matcher) -> None:
-    result = evaluate_trajectories(matcher, starts=3, paths=("circle",))["circle"]
-    assert result["trajectory_error_m"] < 0.15
-    assert result["physics_error_m"] < 0.02
 
 
 def test_rendered_picks_have_the_picks_length(matcher) -> None:

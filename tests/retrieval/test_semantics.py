@@ -8,9 +8,9 @@ import copy
 import numpy as np
 import pytest
 
+from evaluation.paper_paths import path_plan
 from motiondb.captions import captions_for
 from proto.v1.plan import Plan, Segment
-from services.retrieval.domain.evaluation import path_plan
 
 
 def _straight_plan(text: str, action: str, speed_mps: float, travel_deg: float, facing_deg: float) -> Plan:

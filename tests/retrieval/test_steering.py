@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from evaluation.paper_paths import path_plan, render_picks
 from proto.v1.retrieval import StartPose
-from services.retrieval.domain.evaluation import path_plan, render_picks
 
 
 @pytest.fixture(scope="module")

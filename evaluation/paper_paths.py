@@ -1,4 +1,4 @@
-"""Trajectory following, the paper's protocol (Sec. 4.1): wave, circle, square over 20 s.
+"""The paper's trajectory-following paths (Sec. 4.1): wave, circle, square over 20 s, as plans.
 
 Each path is one locomotion segment with the text "walk", sampled at 30 fps as position-time
 pairs (no scheduler involved):
@@ -7,26 +7,22 @@ pairs (no scheduler involved):
     square  one lap of a square of 5 m side at constant speed (1 m/s), from (0, 0) up +Z
 The facing target is the path's tangent. Every run starts from a pose drawn (seeded) from
 the database frames that may start a pick, placed at the path's start facing its tangent.
-Metrics (motioncore.metrics): trajectory error = mean ground distance target(t) vs hip(t);
-physics error = foot floating + penetration of the lowest foot joint.
+Scored through the production pipeline by evaluation.trajectory.
 """
 
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
 from motioncore import CANONICAL_FPS
 from motioncore import retiming as retime
 from motioncore.character import direction_to_angle_deg, rotate_ground
-from motioncore.metrics import foot_rest_heights, physics_error, trajectory_error
-from motioncore.retiming import retime_track
+from motioncore.metrics import foot_rest_heights
 from proto.v1.plan import Plan, Segment
 from proto.v1.retrieval import Pick, StartPose
 from services.retrieval.domain.features import TRAJECTORY_COLUMNS
-from services.retrieval.domain.matcher import MotionMatcher, is_continuation
 
 DURATION_S = 20.0
 PATHS = ("wave", "circle", "square")
@@ -155,47 +151,3 @@ def start_poses(matcher, count: int, seed: int = 1234) -> list[StartPose]:  # no
     return [
         StartPose(clip_id=int(c), frame=int(f - matcher.db.clips[c].start)) for c, f in zip(clips, frames, strict=True)
     ]
-
-
-def evaluate_trajectories(
-    matcher: MotionMatcher, *, starts: int = 50, paths: tuple[str, ...] = PATHS, text: str = "walk", gait: str = "walk"
-) -> dict:
-    """{path: {"trajectory_error_m", "physics_error_m", ...}} averaged over `starts` runs."""
-    db = matcher.db
-    rest = rest_heights(db)
-    poses = start_poses(matcher, starts)
-    out: dict = {}
-    for name in paths:
-        plan = path_plan(name, text, gait=gait)
-        planned = path_points(name)[:-1]  # the target at every planned frame t = f / 30
-        planned_bounds = [(round(s.start_s * CANONICAL_FPS), round(s.end_s * CANONICAL_FPS)) for s in plan.segments]
-        traj, phys, floating, penetration, worst, picks_n, jumps, junctions = [], [], [], [], [], [], [], []
-        t0 = time.perf_counter()
-        for seed, pose in enumerate(poses):
-            picks = list(matcher.match_plan(plan, seed=seed, start=pose))
-            hip, heights = render_picks(db, picks)
-            target = retime_track(planned, planned_bounds, segment_bounds(picks, len(plan.segments)))
-            err = np.linalg.norm(hip - target, axis=1)
-            traj.append(trajectory_error(target, hip))
-            worst.append(float(err.max()))
-            p = physics_error(heights, rest)
-            phys.append(p["physics_error_m"])
-            floating.append(p["floating_m"])
-            penetration.append(p["penetration_m"])
-            picks_n.append(len(picks))
-            jumps.extend(pose_jumps(matcher, picks))
-            junctions.append(sum(not is_continuation(a, b) for a, b in zip(picks, picks[1:], strict=False)))
-        out[name] = {
-            "trajectory_error_m": round(float(np.mean(traj)), 4),
-            "physics_error_m": round(float(np.mean(phys)), 4),
-            "floating_m": round(float(np.mean(floating)), 4),
-            "penetration_m": round(float(np.mean(penetration)), 4),
-            "trajectory_error_p90_m": round(float(np.percentile(traj, 90)), 4),
-            "max_deviation_m": round(float(np.max(worst)), 4),
-            "picks_per_run": round(float(np.mean(picks_n)), 1),
-            "pose_jump": round(float(np.mean(jumps)), 4),
-            "junctions_per_run": round(float(np.mean(junctions)), 1),
-            "runs": len(poses),
-            "seconds": round(time.perf_counter() - t0, 2),
-        }
-    return out
