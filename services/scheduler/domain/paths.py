@@ -171,6 +171,15 @@ class SceneGraph:
             self._smoothed[key] = None if poly is None else smooth(self, poly)
         return self._smoothed[key]
 
+    def smoothed_arc(self, i: int, j: int) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """`smoothed(i, j)` with its `arc_lengths` and `path_length`, memoised with it (a plan
+        walks the same few routes many times)."""
+        key = ("arc", i, j)
+        if key not in self._smoothed:
+            dense = self.smoothed(i, j)
+            self._smoothed[key] = None if dense is None else (dense, arc_lengths(dense), path_length(dense))
+        return self._smoothed[key]
+
     def is_free(self, points: np.ndarray) -> bool:
         """All points inside the bounds and at least `clearance` from every obstacle."""
         return bool(
@@ -228,10 +237,17 @@ def smooth(graph: SceneGraph, poly: np.ndarray) -> np.ndarray:
     return poly
 
 
-def resample(dense: np.ndarray, nframes: int) -> np.ndarray:
-    """(nframes + 1, 2) points at equal arc length along `dense` (first and last kept exactly)."""
+def arc_lengths(dense: np.ndarray) -> np.ndarray:
+    """(M,) arc length from dense[0] to each point of the (M, 2) polyline, metres."""
     seg = np.linalg.norm(np.diff(dense, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    return np.concatenate([[0.0], np.cumsum(seg)])
+
+
+def resample(dense: np.ndarray, nframes: int, cum: np.ndarray | None = None) -> np.ndarray:
+    """(nframes + 1, 2) points at equal arc length along `dense` (first and last kept exactly);
+    `cum`: its `arc_lengths` when known."""
+    if cum is None:
+        cum = arc_lengths(dense)
     total = cum[-1]
     if total <= 1e-12:
         return np.repeat(dense[:1], nframes + 1, axis=0)

@@ -13,6 +13,7 @@ from services.scheduler.domain.geometry import heading_deg, segments_clearance
 from services.scheduler.domain.open_vocabulary import DEFAULT_OPEN_ACTION_S
 from services.scheduler.domain.paths import (
     SceneGraph,
+    arc_lengths,
     path_length,
     resample,
     smooth,
@@ -44,6 +45,8 @@ def _facings(samples: np.ndarray, start_heading: float, offset: float) -> np.nda
         d[-1] = d[-2]
     moving = np.linalg.norm(d, axis=1) > 1e-6
     ang = heading_deg(d[:, 0], d[:, 1])
+    if moving.all():  # the usual case: nothing to hold
+        return np.mod(ang + offset, 360.0)
     idx = np.where(moving, np.arange(len(samples)), -1)
     idx = np.maximum.accumulate(idx)
     first = np.argmax(moving) if moving.any() else len(samples)
@@ -72,6 +75,7 @@ class Timeline:
         self.history: list[int] = [0]
         self.frame = 0
         self.segments: list[Segment] = []
+        self._samples: list[tuple[np.ndarray, np.ndarray]] = []  # each segment's (path, facing) until run() ends
         self.warnings: list[str] = []
 
     # ------------------------------------------------------------------ helpers
@@ -98,12 +102,13 @@ class Timeline:
         start, end = self.frame, self.frame + nframes
         # model_construct: the values are built here, not taken from a caller; validating
         # ~30 points per second of plan costs more than the rest of the planning (the tests
-        # re-validate every plan they make).
+        # re-validate every plan they make). path and facing are filled in by run().
+        self._samples.append((path, facing))
         self.segments.append(Segment.model_construct(
             index=len(self.segments), text=step.text or segment_text(action, step.style), kind=kind,
             action=action, gait=GAIT_OF.get(action) if kind == "locomotion" else None,  # type: ignore[arg-type]
             style=step.style, start_s=start / self.fps, end_s=end / self.fps, location=location,
-            path=np.round(path, 4).tolist(), facing=np.round(facing, 2).tolist(),
+            path=[], facing=[],
             speed_mps=None if speed is None else round(float(speed), 4), duration_source=source,
             source=step.source or None,
         ))
@@ -139,14 +144,15 @@ class Timeline:
                 self.warnings.append(f"Already at {label}: '{step.source}' adds no movement.")
             return
         if self.node is not None:
-            dense = self.graph.smoothed(self.node, target)
+            route = self.graph.smoothed_arc(self.node, target)
         else:
             poly = self._polyline_to(target)
             dense = None if poly is None else smooth(self.graph, poly)
-        if dense is None:  # from a free point off the graph (after a sidestep or a turn)
+            route = None if dense is None else (dense, arc_lengths(dense), path_length(dense))
+        if route is None:  # from a free point off the graph (after a sidestep or a turn)
             field = "story" if name is None else f"scene.locations[{target - 1}].position"
             raise UnreachableLocation(label, field=field)
-        length = path_length(dense)
+        dense, cum, length = route
         action = step.action if step.action in BASE_SPEED_MPS else "walk"
         if step.duration_s is not None:
             nframes = self._nframes(step.duration_s)
@@ -164,7 +170,7 @@ class Timeline:
             nframes = self._travel_frames(length, step, action)
             src = source or "path"
         actual = length * self.fps / nframes
-        samples = resample(dense, nframes)
+        samples = resample(dense, nframes, cum)
         facing = _facings(samples, self.heading, FACING_OFFSET_DEG.get(action, 0.0))
         self._emit(step, "locomotion", action, nframes, samples, facing, name, src, actual)
         self.pos, self.node, self.place = samples[-1].copy(), target, name
@@ -253,4 +259,19 @@ class Timeline:
                 assert step.location is not None
                 self.go(step, SceneGraph.location_node(self.names.index(step.location)),
                         step.location)
+        self._fill_samples()
         return self.segments
+
+    def _fill_samples(self) -> None:
+        # rounded and made lists for the whole plan at once: per segment, the numpy calls
+        # cost more than the conversion of its points (the same values either way)
+        if not self._samples:
+            return
+        ends = np.cumsum([len(p) for p, _ in self._samples]).tolist()
+        paths = np.round(np.concatenate([p for p, _ in self._samples]), 4).tolist()
+        facings = np.round(np.concatenate([f for _, f in self._samples]), 2).tolist()
+        start = 0
+        for seg, end in zip(self.segments, ends, strict=True):
+            seg.path, seg.facing = paths[start:end], facings[start:end]
+            start = end
+        self._samples = []
