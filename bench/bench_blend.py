@@ -10,6 +10,7 @@ from __future__ import annotations
 import statistics
 import time
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 import torch
@@ -36,17 +37,17 @@ def bench_blend(blender: Blender, threads: int = 2, repeats: int = 30, method: s
     if len(windows) < 60:
         windows = (windows * (60 // max(len(windows), 1) + 1))[:60]
     one, sixty = windows[:1], windows[:60]
-    out = {
+    one_ms = _median_ms(lambda: generate_transitions(method, one, blender.models, blender.iterations), repeats)
+    sixty_ms = _median_ms(
+        lambda: generate_transitions(method, sixty, blender.models, blender.iterations), max(5, repeats // 3)
+    )
+    out: dict[str, object] = {
         "method": method,
         "iterations": blender.iterations,
         "threads": threads,
         "repeats": repeats,
-        "one_transition_ms": _median_ms(
-            lambda: generate_transitions(method, one, blender.models, blender.iterations), repeats
-        ),
-        "sixty_transitions_ms": _median_ms(
-            lambda: generate_transitions(method, sixty, blender.models, blender.iterations), max(5, repeats // 3)
-        ),
+        "one_transition_ms": one_ms,
+        "sixty_transitions_ms": sixty_ms,
     }
     model = blender.models.get(method)
     if model is not None:
@@ -58,12 +59,10 @@ def bench_blend(blender: Blender, threads: int = 2, repeats: int = 30, method: s
             )
         out["parameters"] = sum(p.numel() for p in model.parameters())
     for base in ("interpolation", "inertialization"):
-        out[f"{base}_one_transition_ms"] = _median_ms(
-            lambda b=base: generate_transitions(b, one, blender.models), repeats
-        )
+        out[f"{base}_one_transition_ms"] = _median_ms(partial(generate_transitions, base, one, blender.models), repeats)
     out["load_average_1min"] = round(__import__("os").getloadavg()[0], 2)
     out["targets"] = {"one_transition_ms": 15.0, "sixty_transitions_ms": 150.0}
-    out["within_targets"] = bool(out["one_transition_ms"] < 15.0 and out["sixty_transitions_ms"] < 150.0)
+    out["within_targets"] = one_ms < 15.0 and sixty_ms < 150.0
     return out
 
 

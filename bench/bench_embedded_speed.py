@@ -26,6 +26,7 @@ def run(story_file: Path, scene: str, runs: int) -> dict:
     import gateway
     from gateway.pipeline.factory import build_pipeline
     from gateway.settings import GatewaySettings
+    from proto.v1.frames import FrameChunk
     from proto.v1.gateway import GenerateRequest
 
     pipeline = build_pipeline(GatewaySettings(gateway_mode="embedded"))
@@ -35,10 +36,10 @@ def run(story_file: Path, scene: str, runs: int) -> dict:
         t0 = time.perf_counter()
         first, frames = None, 0
         with pipeline.start(request) as generation:
-            for kind, payload in generation.events():
-                if kind == "frames":
+            for _, payload in generation.events():
+                if isinstance(payload, FrameChunk):
                     first = time.perf_counter() - t0 if first is None else first
-                    frames += payload.nframes  # type: ignore[attr-defined]
+                    frames += payload.nframes
         totals.append(time.perf_counter() - t0)
         firsts.append(first if first is not None else float("nan"))
     total = statistics.median(totals)

@@ -24,18 +24,25 @@ import os
 import platform
 import statistics
 import time
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from motioncore import CANONICAL_FPS
+
+if TYPE_CHECKING:
+    from motioncore.body_mesh import BodyMesh
+    from motioncore.retarget import Retargeter, Rig
 
 ROOT = Path(__file__).resolve().parents[1]
 STORY = (ROOT / "examples" / "stories" / "park.txt").read_text().strip()
 CHUNK = 30
 
 
-def _median_time(fn, repeats: int) -> float:  # noqa: ANN001
+def _median_time(fn: Callable[[], object], repeats: int) -> float:
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -47,6 +54,7 @@ def _median_time(fn, repeats: int) -> float:  # noqa: ANN001
 def run_bench(repeats: int = 5) -> dict:
     from gateway.encoders.glb import glb_extras, rig_body
     from gateway.pipeline.factory import build_pipeline
+    from gateway.pipeline.inprocess import InProcessBlender
     from gateway.rigs import read_rig, retarget_events
     from gateway.settings import GatewaySettings
     from motioncore.glb import motion_to_glb
@@ -56,7 +64,8 @@ def run_bench(repeats: int = 5) -> dict:
 
     settings = GatewaySettings(gateway_mode="embedded")
     pipeline = build_pipeline(settings)
-    models = getattr(getattr(pipeline.stages.blender, "_blender", None), "models", None) or {}
+    client = pipeline.stages.blender
+    models = client.blender.models if isinstance(client, InProcessBlender) else {}
     method = "pmt" if "pmt" in models else "inertialization"
     request = GenerateRequest(story=STORY, scene_name="park", blend_method=method, format="json")
 
@@ -81,26 +90,32 @@ def run_bench(repeats: int = 5) -> dict:
     nframes = len(rotations)
     minutes = nframes / CANONICAL_FPS / 60.0
     source = pipeline.db.rig
+    assert source is not None, "the database has no rig to export"
     extras = glb_extras(captured["generation"], captured["picks"], captured["done"])
     mesh = rig_body(source)
     sizes: list[int] = []
 
-    def export(rig=source, rot=rotations, pos=root, body=mesh) -> None:  # noqa: ANN001
+    def export(rig: Rig = source, rot: np.ndarray = rotations, pos: np.ndarray = root, body: BodyMesh = mesh) -> None:
         sizes.append(len(motion_to_glb(rig, rot, pos, CANONICAL_FPS, mesh=body, copyright=pipeline.db.attribution,
                                        extras=extras)))
 
     glb_s = _median_time(export, repeats)
     rigs = {"mannequin": read_rig((settings.rigs_dir / "mannequin.bvh").read_bytes(), "mannequin.bvh")[0]}
     out_retarget = {}
-    retargeted = None
+    retargeted: tuple[Rig, np.ndarray, np.ndarray] | None = None
+    events: list[tuple[str, object]] = [("frames", c) for c in chunks] + [("done", captured["done"])]
+
+    def in_calls(rt: Retargeter) -> list[tuple[np.ndarray, np.ndarray]]:
+        return [retarget(rt, rotations[i:i + CHUNK], root[i:i + CHUNK]) for i in range(0, nframes, CHUNK)]
+
+    def as_stream(rt: Retargeter) -> list[tuple[str, object]]:
+        return list(retarget_events(iter(events), rt))
+
     for name, rig in rigs.items():
         rt = build_retargeter(source, rig, source_foot_rest_m=pipeline.db.rest_foot_heights_m)
-        whole = _median_time(lambda rt=rt: retarget(rt, rotations, root), repeats)
-        calls = _median_time(
-            lambda rt=rt: [retarget(rt, rotations[i:i + CHUNK], root[i:i + CHUNK]) for i in range(0, nframes, CHUNK)],
-            repeats)
-        events = [("frames", c) for c in chunks] + [("done", captured["done"])]
-        stream = _median_time(lambda rt=rt, events=events: list(retarget_events(iter(events), rt)), repeats)
+        whole = _median_time(partial(retarget, rt, rotations, root), repeats)
+        calls = _median_time(partial(in_calls, rt), repeats)
+        stream = _median_time(partial(as_stream, rt), repeats)
         out_retarget[name] = {
             "whole_s_per_min": round(whole / minutes, 4),
             "calls_of_30_s_per_min": round(calls / minutes, 4),
@@ -109,7 +124,8 @@ def run_bench(repeats: int = 5) -> dict:
         }
         if retargeted is None:
             retargeted = (rig, *retarget(rt, rotations, root))
-    rig, rrot, rroot = retargeted  # type: ignore[misc]
+    assert retargeted is not None  # the loop ran: there is a rig
+    rig, rrot, rroot = retargeted
     rmesh = rig_body(rig)
     glb_rt_s = _median_time(lambda: export(rig, rrot, rroot, rmesh), repeats)
     return {

@@ -31,8 +31,12 @@ import platform
 import statistics
 import sys
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
+from typing import TYPE_CHECKING
+from unittest.mock import patch
 
 import numpy as np
 
@@ -48,6 +52,11 @@ from services.blender.domain.foot_lock import (
     _contacts,
     foot_lock,
 )
+
+if TYPE_CHECKING:
+    from gateway.pipeline.orchestrator import Pipeline
+    from motiondb.database import MotionDatabase
+    from services.blender.domain.blend import Blender, _Clip
 
 ROOT = Path(__file__).resolve().parents[1]
 STORIES = {"park": ("park.txt", "park"), "plaza": ("plaza.txt", "plaza")}  # story file, scene name
@@ -89,12 +98,21 @@ def _pooled(rows: list[tuple[int, dict]]) -> dict:
     return out
 
 
-def _generate(pipeline, story: str, scene: str, lock: bool) -> tuple[np.ndarray, np.ndarray, float]:  # noqa: ANN001
+def _blender(pipeline: Pipeline) -> Blender:
+    """The embedded pipeline's Blender (the benchmark toggles and wraps it in place)."""
+    from gateway.pipeline.inprocess import InProcessBlender
+
+    client = pipeline.stages.blender
+    assert isinstance(client, InProcessBlender), "the foot-lock benchmark needs the embedded pipeline"
+    return client.blender
+
+
+def _generate(pipeline: Pipeline, story: str, scene: str, lock: bool) -> tuple[np.ndarray, np.ndarray, float]:
     """(rotations (T, J, 4), root (T, 3), seconds) of one embedded generation, JSON result."""
     from gateway.encoders import ENCODERS
     from proto.v1.gateway import GenerateRequest
 
-    pipeline.stages.blender.blender.foot_lock = lock  # the pipeline's Blender, toggled in place
+    _blender(pipeline).foot_lock = lock  # the pipeline's Blender, toggled in place
     text = (ROOT / "examples" / "stories" / story).read_text()
     started = time.perf_counter()
     with pipeline.start(GenerateRequest(story=text, scene_name=scene, format="json")) as generation:
@@ -108,27 +126,27 @@ def _generate(pipeline, story: str, scene: str, lock: bool) -> tuple[np.ndarray,
     )
 
 
-def bench_stories(db, rig: FootRig, rest: np.ndarray, repeats: int = 3) -> dict:  # noqa: ANN001
+def bench_stories(db: MotionDatabase, rig: FootRig, rest: np.ndarray, repeats: int = 3) -> dict:
     from gateway.pipeline.factory import build_pipeline
     from gateway.settings import GatewaySettings
 
     pipeline = build_pipeline(GatewaySettings(gateway_mode="embedded"), db=db)
-    blender = pipeline.stages.blender.blender
+    blender = _blender(pipeline)
     blended = blender._stream_blended
     out = {}
     for name, (story, scene) in STORIES.items():
         recorded: list[FrameChunk] = []
 
-        def record(*args, recorded: list[FrameChunk] = recorded, **kwargs):  # noqa: ANN002, ANN003, ANN202 - what the lock gets
-            for chunk in blended(*args, **kwargs):
+        def record(clips: Iterator[_Clip], method: str, transition_frames: int,
+                   recorded: list[FrameChunk] = recorded) -> Iterator[FrameChunk]:  # what the lock gets
+            for chunk in blended(clips, method, transition_frames):
                 recorded.append(chunk)
                 yield chunk
 
-        blender._stream_blended = record
-        _generate(pipeline, story, scene, True)
-        blender._stream_blended = blended
+        with patch.object(blender, "_stream_blended", record):
+            _generate(pipeline, story, scene, True)
         runs = {lock: [_generate(pipeline, story, scene, lock) for _ in range(repeats)] for lock in (False, True)}
-        lock_s = _median_s(lambda rec=recorded: list(FootLockStream(rig).stream(rec)), 5)
+        lock_s = _median_s(partial(_lock_stream, rig, recorded), 5)
         (rot0, root0, _), (rot1, root1, _) = runs[False][-1], runs[True][-1]
         feet0 = joint_positions(rig.skeleton, rot0, root0, rig.feet)
         contacts = _contacts(feet0, db.fps, FootLockConfig())
@@ -169,7 +187,7 @@ def added_steps(before: np.ndarray, after: np.ndarray) -> dict:
     }
 
 
-def bench_reference(db, rig: FootRig, rest: np.ndarray) -> dict:  # noqa: ANN001
+def bench_reference(db: MotionDatabase, rig: FootRig, rest: np.ndarray) -> dict:
     """foot_skate of the captured clips themselves, by content: the floor the metric allows."""
     feet = np.asarray(db.positions[:, rig.feet], dtype=np.float64)
     groups = {"walk": ("walk", "walk-turn-left", "walk-turn-right"), "run": ("run",), "all": None}
@@ -195,7 +213,7 @@ def drifted(root: np.ndarray, rot0: np.ndarray, amplitude_m: float, period_s: fl
     return root + side[None] * (amplitude_m * np.sin(2 * np.pi * t / period_s))[:, None]
 
 
-def bench_drift(db, rig: FootRig, rest: np.ndarray, nclips: int = 60,  # noqa: ANN001
+def bench_drift(db: MotionDatabase, rig: FootRig, rest: np.ndarray, nclips: int = 60,
                 amplitude_m: float = 0.15, period_s: float = 2.0) -> dict:
     rng = np.random.default_rng(0)
     ids = rng.choice(db.nclips, size=min(nclips, db.nclips), replace=False)
@@ -223,7 +241,7 @@ def bench_drift(db, rig: FootRig, rest: np.ndarray, nclips: int = 60,  # noqa: A
     }
 
 
-def bench_cost(db, rig: FootRig, seconds: float = 60.0, repeats: int = 5) -> dict:  # noqa: ANN001
+def bench_cost(db: MotionDatabase, rig: FootRig, seconds: float = 60.0, repeats: int = 5) -> dict:
     n = int(seconds * db.fps)
     rot = np.asarray(db.rotations[:n], dtype=np.float64)
     root = drifted(np.asarray(db.root_positions[:n], dtype=np.float64), rot, 0.15, 2.0, db.fps)
@@ -249,13 +267,18 @@ def bench_cost(db, rig: FootRig, seconds: float = 60.0, repeats: int = 5) -> dic
     for size in (5, 30):  # 5: the path follower's continuing picks; 30: clip bodies
         split = pieces(size)
         out[f"stream_ms_per_motion_minute_chunks_of_{size}"] = round(
-            _median_s(lambda split=split: list(FootLockStream(rig).stream(split)), repeats) * scale, 1
+            _median_s(partial(_lock_stream, rig, split), repeats) * scale, 1
         )
     out["held_back_frames_max"] = MAX_HELD_FRAMES
     return out
 
 
-def _median_s(fn, repeats: int) -> float:  # noqa: ANN001
+def _lock_stream(rig: FootRig, chunks: list[FrameChunk]) -> list[FrameChunk]:
+    """The streaming foot lock over the chunks, all of it."""
+    return list(FootLockStream(rig).stream(chunks))
+
+
+def _median_s(fn: Callable[[], object], repeats: int) -> float:
     fn()  # warm-up
     times = []
     for _ in range(repeats):

@@ -15,29 +15,36 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from motioncore import CANONICAL_FPS
 
+if TYPE_CHECKING:
+    from gateway.pipeline.orchestrator import Pipeline
+
 ARRIVED_M = 0.3
 
 
-def _run(pipeline, story: str, scene_name: str) -> dict:  # noqa: ANN001 - gateway Pipeline
-    from proto.v1.gateway import GenerateRequest
+def _run(pipeline: Pipeline, story: str, scene_name: str) -> dict:
+    from proto.v1.frames import FrameChunk
+    from proto.v1.gateway import DoneMessage, GenerateRequest, SegmentTiming
 
     request = GenerateRequest(story=story, scene_name=scene_name, seed=7, format="json",
                               blend_method="inertialization")
-    roots, metrics, timeline = [], {}, {}
+    roots: list[np.ndarray] = []
+    metrics: dict[str, object] = {}
+    timeline: dict[int, SegmentTiming] = {}
     with pipeline.start(request) as generation:
         plan = generation.plan
-        for kind, obj in generation.events():
-            if kind == "frames":
+        for _, obj in generation.events():
+            if isinstance(obj, FrameChunk):
                 roots.append(np.asarray(obj.root_positions)[:, [0, 2]])
-            elif kind == "done":
+            elif isinstance(obj, DoneMessage):
                 metrics = obj.metrics.model_dump()
                 # segment times as generated (arrival-driven), where the pipeline reports them
-                timeline = {t.index: t for t in getattr(obj, "timeline", [])}
+                timeline = {t.index: t for t in obj.timeline}
     hip = np.concatenate(roots)  # (T, 2) at the native 30 fps
     fps = CANONICAL_FPS
     segments = []
@@ -62,18 +69,20 @@ def _run(pipeline, story: str, scene_name: str) -> dict:  # noqa: ANN001 - gatew
 
 def run(story_file: str = "examples/stories/park.txt", scene_name: str = "park") -> dict:
     from gateway.pipeline.factory import build_pipeline
+    from gateway.pipeline.inprocess import InProcessScheduler
     from gateway.settings import GatewaySettings
 
     pipeline = build_pipeline(GatewaySettings(gateway_mode="embedded"))
     story = Path(story_file).read_text(encoding="utf-8")
     scheduler = pipeline.stages.scheduler
-    measured = scheduler.gait_speeds  # type: ignore[attr-defined]
-    out = {"story": story_file, "scene": scene_name}
+    assert isinstance(scheduler, InProcessScheduler)  # embedded: the table is the in-process client's
+    measured = scheduler.gait_speeds
+    out: dict[str, object] = {"story": story_file, "scene": scene_name}
     try:
-        scheduler.gait_speeds = None  # type: ignore[attr-defined]
+        scheduler.gait_speeds = None
         out["constants"] = _run(pipeline, story, scene_name)
     finally:
-        scheduler.gait_speeds = measured  # type: ignore[attr-defined]
+        scheduler.gait_speeds = measured
     out["measured"] = _run(pipeline, story, scene_name)
     return out
 

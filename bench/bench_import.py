@@ -37,8 +37,8 @@ def make_folder(mocap: Path, dest: Path, files: int) -> Path:
 def run(files: int = 50) -> dict:
     mocap = resolve_source(None, DatabaseSettings())
     with tempfile.TemporaryDirectory(prefix="storymotion-bench-import-") as tmp:
-        folder = make_folder(mocap, Path(tmp) / "studio", files) if (Path(tmp) / "studio").mkdir() is None else None
-        assert folder is not None
+        (Path(tmp) / "studio").mkdir()
+        folder = make_folder(mocap, Path(tmp) / "studio", files)
         started = time.perf_counter()
         result = build_database(list_sources(folder, Path(tmp) / "cache"), Path(tmp) / "db")
         build_s = time.perf_counter() - started

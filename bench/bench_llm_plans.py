@@ -18,11 +18,16 @@ import argparse
 import difflib
 import json
 import time
+from typing import TYPE_CHECKING
 
 from evaluation.stories import load_scene, load_stories
 
+if TYPE_CHECKING:
+    from proto.v1.plan import Plan
+    from services.scheduler.domain.scheduler import Backend, Scheduler
 
-def entries(plan, with_time: bool = True) -> list[str]:  # noqa: ANN001 - proto.v1.plan.Plan
+
+def entries(plan: Plan, with_time: bool = True) -> list[str]:
     out = []
     for seg in plan.segments:
         entry = f"{seg.action}@{seg.location or '-'}"
@@ -32,7 +37,7 @@ def entries(plan, with_time: bool = True) -> list[str]:  # noqa: ANN001 - proto.
     return out
 
 
-def score(scheduler, backend: str, split: str) -> dict:  # noqa: ANN001 - Scheduler
+def score(scheduler: Scheduler, backend: Backend, split: str) -> dict:
     exact, similarity, fallbacks, seconds, failed = 0, [], 0, [], 0
     own_exact, own_similarity = 0, []
     stories = load_stories(split)
@@ -66,12 +71,13 @@ def run(llm_url: str | None, split: str = "all", model: str = "smollm2", timeout
     from services.scheduler.domain import Scheduler
     from services.scheduler.settings import SchedulerSettings
 
-    out = {"split": split, "rules": score(Scheduler(), "rules", split)}
+    out: dict[str, object] = {"split": split, "rules": score(Scheduler(), "rules", split)}
     if llm_url:
         settings = SchedulerSettings(llm_url=llm_url, llm_model=model, llm_timeout_s=timeout_s)
         scheduler = Scheduler(settings)
-        out["llm"] = score(scheduler, "llm", split)
-        out["llm"]["dialect"] = scheduler._llm_dialects.get(llm_url)
+        llm = score(scheduler, "llm", split)
+        llm["dialect"] = scheduler._llm_dialects.get(llm_url)
+        out["llm"] = llm
     return out
 
 

@@ -25,6 +25,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import BinaryIO
 
 import httpx
 
@@ -56,11 +57,12 @@ class Processes:
     def __init__(self, tmp: Path) -> None:
         self.tmp = tmp
         self.procs: list[tuple[str, subprocess.Popen]] = []
+        self.logs: dict[str, BinaryIO] = {}  # name -> its open log, closed in stop()
 
     def start(self, name: str, cmd: list[str], env: dict[str, str]) -> subprocess.Popen:
         out = open(self.tmp / f"{name}.log", "wb")  # noqa: SIM115 - closed in stop()
         p = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT)
-        p.out = out  # type: ignore[attr-defined]
+        self.logs[name] = out
         self.procs.append((name, p))
         return p
 
@@ -76,7 +78,7 @@ class Processes:
                 log.warning("%s did not stop on SIGTERM; killing it", name)
                 p.kill()
                 p.wait(5)
-            p.out.close()  # type: ignore[attr-defined]
+            self.logs[name].close()
 
     def tail(self, name: str, n: int = 2000) -> str:
         path = self.tmp / f"{name}.log"

@@ -22,6 +22,7 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
@@ -39,7 +40,7 @@ def _port() -> int:
 
 
 @contextmanager
-def _process(args: list[str], env: dict, ready_url: str, timeout_s: float = 600.0):  # noqa: ANN202
+def _process(args: list[str], env: dict[str, str], ready_url: str, timeout_s: float = 600.0) -> Iterator[None]:
     log = open(ROOT / ".run" / f"bench-{Path(args[-1]).name}-{os.getpid()}.log", "ab")  # noqa: SIM115
     proc = subprocess.Popen(args, env={**os.environ, **env}, stdout=log, stderr=log, cwd=ROOT)
     try:
@@ -68,20 +69,20 @@ def _serve_stage(name: str, port: int) -> None:
     import uvicorn
 
     if name == "blender":
-        from services.blender.app import create_app
+        from services.blender.app import create_app as blender_app
         from services.blender.stream_ws import install_blend_stream
 
-        app = create_app()
+        app = blender_app()
         if not any(getattr(r, "path", "") == "/v1/blend/stream" for r in app.routes):
             install_blend_stream(app)
     elif name == "retrieval":
-        from services.retrieval.app import create_app
+        from services.retrieval.app import create_app as retrieval_app
 
-        app = create_app()
+        app = retrieval_app()
     else:
-        from services.scheduler.app import create_app
+        from services.scheduler.app import create_app as scheduler_app
 
-        app = create_app()
+        app = scheduler_app()
     uvicorn.run(app, host="127.0.0.1", port=port, log_level="warning")
 
 

@@ -19,11 +19,16 @@ from __future__ import annotations
 
 import statistics
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from services.retrieval.domain.features import TRAJECTORY_COLUMNS
 from services.retrieval.domain.search import bruteforce_search
+
+if TYPE_CHECKING:
+    from proto.v1.plan import Plan
+    from services.retrieval.domain.matcher import MotionMatcher
 
 TEXTS = (
     "walk",
@@ -43,7 +48,7 @@ def _percentile(values: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values), q))
 
 
-def run(matcher, queries: int = 400, seed: int = 0, bruteforce_queries: int = 40) -> dict:  # noqa: ANN001
+def run(matcher: MotionMatcher, queries: int = 400, seed: int = 0, bruteforce_queries: int = 40) -> dict:
     rng = np.random.default_rng(seed)
     db = matcher.db
     kind = "locomotion"
@@ -114,7 +119,7 @@ def run(matcher, queries: int = 400, seed: int = 0, bruteforce_queries: int = 40
     }
 
 
-def run_state_picks(matcher, plan, seed: int = 0) -> float:  # noqa: ANN001
+def run_state_picks(matcher: MotionMatcher, plan: Plan, seed: int = 0) -> float:
     """Median ms per pick of a whole plan, end to end: query, search, choice, alignment, Pick."""
     times, last = [], time.perf_counter()
     for _ in matcher.match_plan(plan, seed=seed, start=None):

@@ -17,6 +17,7 @@ import time
 from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -36,6 +37,9 @@ from proto.v1.gateway import DoneMessage, GenerateRequest, PlanMessage, SourceCl
 from proto.v1.plan import ARRIVAL_RADIUS_M, Plan
 from proto.v1.retrieval import Pick, StartPose
 
+if TYPE_CHECKING:
+    from motioncore.retarget import Retargeter, Rig
+
 log = logging.getLogger("storymotion.gateway.pipeline")
 
 @dataclass
@@ -45,11 +49,11 @@ class DatabaseView:
     version: str
     skeleton: Skeleton
     feet: tuple[int, ...]
-    rest_foot_heights_m: object  # np.ndarray (4,)
+    rest_foot_heights_m: np.ndarray  # (F,) metres, each foot joint's height at rest
     clip_names: list[tuple[str, str]]  # clip id -> (name, dataset)
     attribution: str
     licences: dict[str, str] = field(default_factory=dict)  # dataset -> licence
-    rig: object = None  # motioncore.retarget.Rig: the skeleton in its T-pose (GLB rest, retargeting)
+    rig: Rig | None = None  # the skeleton in its T-pose (GLB rest, retargeting); None: a stand-in database
 
     @classmethod
     def from_database(cls, db) -> DatabaseView:  # noqa: ANN001 - motiondb.MotionDatabase
@@ -211,7 +215,7 @@ class Generation:
             self.nframes if known else None, self.fps, CANONICAL_FPS, p.settings.frames_per_message
         )
         metrics = MetricsAccumulator(
-            db.skeleton, db.feet, self.plan, db.rest_foot_heights_m, self.native_nframes if known else None  # type: ignore[arg-type]
+            db.skeleton, db.feet, self.plan, db.rest_foot_heights_m, self.native_nframes if known else None
         )
         first = [] if self._first_chunk is None else [self._first_chunk]
         self._first_chunk = None
@@ -283,7 +287,7 @@ class Generation:
         )
 
     @property
-    def output_rig(self):  # noqa: ANN201 - motioncore.retarget.Rig (None for a stand-in database)
+    def output_rig(self) -> Rig | None:  # None for a stand-in database
         """The rig the frames are on: the request's, or the database's."""
         return self.pipeline.db.rig if self.retargeter is None else self.retargeter.target
 
@@ -347,14 +351,14 @@ class Pipeline:
         self.counters.add(active=1, started=1)
         return generation
 
-    def retargeter(self, request: GenerateRequest):  # noqa: ANN201 - motioncore.retarget.Retargeter | None
+    def retargeter(self, request: GenerateRequest) -> Retargeter | None:
         """The retargeter onto the request's rig (None: none asked); NotFound / 422 naming the field."""
         if getattr(request, "rig", None) is None:
             return None
         if self.db.rig is None:
             raise GatewayError("this gateway's database has no rig to retarget from", field="rig", status=422,
                                type="invalid_rig")
-        return self.rigs.retargeter(request.rig, self.db.rig, self.db.rest_foot_heights_m)  # type: ignore[arg-type]
+        return self.rigs.retargeter(request.rig, self.db.rig, self.db.rest_foot_heights_m)
 
     def vocabulary(self) -> list[str]:
         if self._vocabulary is None:

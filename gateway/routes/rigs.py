@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from typing import Annotated, cast
+from typing import Annotated
 
 from fastapi import APIRouter, Query, Response
 from starlette.concurrency import run_in_threadpool
@@ -26,7 +26,7 @@ async def rigs(pipeline: PipelineDep) -> list[RigInfo]:
     rigs folder that is no usable rig is left out (and logged)."""
     def infos() -> list[RigInfo]:
         out: list[RigInfo] = []
-        source = cast(Rig | None, pipeline.db.rig)
+        source = pipeline.db.rig
         if source is None:
             return out
         for name in pipeline.rigs.names():
@@ -55,7 +55,7 @@ async def character(
     rotations set them), a body mesh skinned to them, the data's attribution in the asset."""
     def build() -> bytes:
         if rig is None:
-            target = cast(Rig | None, pipeline.db.rig) or Rig.identity_rest(pipeline.db.skeleton)
+            target = pipeline.db.rig or Rig.identity_rest(pipeline.db.skeleton)
         else:
             try:
                 target = pipeline.rigs.get(rig)[0]

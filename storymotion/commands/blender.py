@@ -5,9 +5,12 @@ from __future__ import annotations
 import json
 import logging
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
+
+if TYPE_CHECKING:
+    from storymotion.cli import Groups
 
 log = logging.getLogger("storymotion.blender")
 
@@ -46,7 +49,7 @@ def card_document(blender, table: dict) -> dict:  # noqa: ANN001 - services.blen
     return {**weights_licence(blender.db.meta), "checkpoints": info.get("variants", {}), "validation": table}
 
 
-def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see storymotion.cli
+def register(cli: typer.Typer, groups: Groups) -> None:
     @groups.train.command("blender")
     def train_blender(
         max_minutes: Annotated[float, typer.Option(help="Wall-clock budget for all variants, minutes.")] = 56.0,

@@ -5,9 +5,12 @@ from __future__ import annotations
 import json
 import logging
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
+
+if TYPE_CHECKING:
+    from storymotion.cli import Groups
 
 log = logging.getLogger("storymotion.db")
 
@@ -56,7 +59,7 @@ def _emit(summary: dict, as_json: bool) -> None:
     typer.echo(summary["attribution"])
 
 
-def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cli.Groups
+def register(cli: typer.Typer, groups: Groups) -> None:
     @groups.db.command("build")
     def build(
         source: Annotated[

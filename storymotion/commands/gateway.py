@@ -7,11 +7,14 @@ import json
 import logging
 import sys
 from pathlib import Path
-from typing import Annotated, NoReturn
+from typing import TYPE_CHECKING, Annotated, NoReturn
 
 import typer
 
 from motioncore import CANONICAL_FPS
+
+if TYPE_CHECKING:
+    from storymotion.cli import Groups
 
 log = logging.getLogger("storymotion.gateway")
 
@@ -21,7 +24,7 @@ def _fail(message: str, code: int = 1) -> NoReturn:
     raise typer.Exit(code)
 
 
-def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cli.Groups
+def register(cli: typer.Typer, groups: Groups) -> None:
     @cli.command("generate")
     def generate(
         story: Annotated[Path, typer.Argument(help="Story text file ('-' reads stdin).")],

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import json
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
 
+if TYPE_CHECKING:
+    from storymotion.cli import Groups
 
-def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see storymotion.cli
+
+def register(cli: typer.Typer, groups: Groups) -> None:
     @cli.command("worker")
     def worker(
         redis_url: str = typer.Option(None, "--redis-url", help="Redis URL (default: STORYMOTION_REDIS_URL)."),

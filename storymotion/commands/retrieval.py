@@ -5,9 +5,12 @@ from __future__ import annotations
 import json
 import logging
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
+
+if TYPE_CHECKING:
+    from storymotion.cli import Groups
 
 log = logging.getLogger("storymotion.retrieval")
 
@@ -28,7 +31,7 @@ DbOption = Annotated[Path | None, typer.Option("--db", help="Database folder (el
 JsonOption = Annotated[bool, typer.Option("--json", help="Print one JSON object.")]
 
 
-def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see storymotion.cli
+def register(cli: typer.Typer, groups: Groups) -> None:
     @groups.train.command("features")
     def train_features(
         db_dir: DbOption = None,

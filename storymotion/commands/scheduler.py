@@ -6,9 +6,12 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
+
+if TYPE_CHECKING:
+    from storymotion.cli import Groups
 
 
 def _fail(type_: str, message: str, field: str | None, as_json: bool, code: int = 2) -> None:
@@ -44,7 +47,7 @@ def caption_matcher():  # noqa: ANN201 - open_vocabulary.EncoderCaptionMatcher |
     return EncoderCaptionMatcher(LazyTextModel())
 
 
-def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - Groups, see storymotion.cli
+def register(cli: typer.Typer, groups: Groups) -> None:
     @cli.command("plan")
     def plan_cmd(
         story: Annotated[Path, typer.Argument(help="Story text file ('-' reads stdin).")],

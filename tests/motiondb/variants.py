@@ -72,11 +72,10 @@ def variant_text(motion: Motion, *, names: dict[str, str] | None = None, up: str
         axis = 2 if up == "z" else 1
         height = float(np.median(bvh.motion[:, axis]))
         root = bvh.joints[0]
-        offset = [0.0, 0.0, 0.0]
-        offset[axis] = height
+        offset = (0.0, 0.0, height) if axis == 2 else (0.0, height, 0.0)
         values = bvh.motion.copy()
         values[:, axis] -= height  # the root's Xposition Yposition Zposition come first
-        bvh = BvhFile((BvhJoint(root.name, -1, tuple(offset), root.channels, root.end_site), *bvh.joints[1:]),
+        bvh = BvhFile((BvhJoint(root.name, -1, offset, root.channels, root.end_site), *bvh.joints[1:]),
                       bvh.frame_time, values)
     if names:
         bvh = rename(bvh, names)
