@@ -89,7 +89,7 @@ class WindowSampler:
         min_len: int,
         seed: int,
         augmentation: Augmentation | None = None,
-    ):
+    ) -> None:
         starts, avail = [], []
         for cid in clip_ids:
             clip = db.clips[cid]
@@ -137,8 +137,10 @@ class WindowSampler:
                 speed, span = 1.0, need
                 ok = np.flatnonzero(self.avail >= need)
             start = int(self.starts[self.rng.choice(ok)] - self.offset)
-            arrays = self.mirrored if flip and self.mirrored is not None else (self.rotations, self.root, self.contacts)
-            frames = time_warped(*arrays, start, need, float(speed))
+            rot, root, contacts = (
+                self.mirrored if flip and self.mirrored is not None else (self.rotations, self.root, self.contacts)
+            )
+            frames = time_warped(rot, root, contacts, start, need, float(speed))
             w, t = windows_at(*frames, [0], nmissing)
             windows += w
             truth += t
@@ -159,7 +161,9 @@ def iteration_weights(kind: str, iterations: int) -> list[float]:
     return [w / total for w in raw]
 
 
-def batch_tensors(windows, truth):
+def batch_tensors(
+    windows: list[Window], truth: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     x, nmissing, nvalid, _, xt = encode_windows(windows, truth)
     return torch.from_numpy(x), torch.from_numpy(nmissing), torch.from_numpy(nvalid), torch.from_numpy(xt)
 
@@ -178,7 +182,11 @@ def model_config(cfg: TrainConfig, njoints: int) -> PMTConfig:
 
 @torch.no_grad()
 def quick_validation(
-    model: PMTModel, skel: TorchSkeleton, sampler: WindowSampler, lengths=(15, 30, 60), per_length: int = 48
+    model: PMTModel,
+    skel: TorchSkeleton,
+    sampler: WindowSampler,
+    lengths: tuple[int, ...] = (15, 30, 60),
+    per_length: int = 48,
 ) -> dict:
     """Mean L2P (metres, per joint per generated frame) on fixed validation windows."""
     model.eval()
@@ -304,7 +312,7 @@ def train(db: MotionDatabase, cfg: TrainConfig, out_path: Path, log_path: Path |
             for w, o in zip(iteration_weights(cfg.iteration_weighting, len(outputs)), outputs, strict=True)
             if w > 0
         ]
-        loss = sum(w * terms["total"] for w, terms in scored)
+        loss = torch.stack([w * terms["total"] for w, terms in scored]).sum()
         opt.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
