@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from services.scheduler.domain import Scheduler
-from services.scheduler.domain.open_vocabulary import base_form, caption_triggers, verb_forms
+from services.scheduler.domain.open_vocabulary import base_form, caption_triggers, unknown_verb, verb_forms
 
 SCENE = json.loads((Path(__file__).resolve().parents[2] / "examples" / "scenes" / "park.json").read_text())
 CAPTIONS = ["walk", "jump", "dribble a basketball", "do some swordplay", "a person jumps", "kick"]
@@ -110,3 +110,21 @@ def test_the_encoder_matcher_batches_and_caches_texts():
     assert first[0] == first[2] and first[0][0][0] == "jump" and first[1][0][0] == "kick"
     again = m.nearest_many(["kick it", "swordplay"], CAPTIONS, 1)
     assert enc.batches[2:] == [["swordplay"]] and again[0] == first[1][:1]
+
+
+def test_manner_words_adjectives_and_adverbs_are_never_open_verbs():
+    # a sentence-initial "Tired," read like "walked" took the walk's style and left a warning
+    for story, style in [("Tired, she goes back to the bench.", "tired"),
+                         ("Exhausted, she walks to the bench.", "tired"),
+                         ("Furious, he storms off to the bench.", "angry"),
+                         ("Nervous, she walks to the bench.", "not-confident"),
+                         ("Proudly she walks to the bench.", "proud"),
+                         ("Sad, she walks slowly to the bench.", "sad")]:
+        plan = _plan(story, WordMatcher())
+        assert [(s.kind, s.style) for s in plan.segments] == [("locomotion", style)], story
+        assert plan.warnings == [], story
+    for clause in ["tired", "delighted", "furious", "happily", "perhaps", "sometimes", "as if greeting a friend"]:
+        tokens = clause.split()
+        assert unknown_verb(tokens, [False] * len(tokens), set()) is None, clause
+    tokens = "perhaps she juggles".split()  # the verb after the adverb is still found
+    assert unknown_verb(tokens, [False] * 3, set()) == 2

@@ -124,6 +124,16 @@ MANNER_SPEED: list[tuple[re.Pattern[str], float]] = [
     (re.compile(r"\b(quickly|fast|swiftly|hastily|rapidly|speedily|in a hurry)\b"), 1.3),
 ]
 
+
+
+def _pattern_words(patterns: list[tuple[re.Pattern[str], object]]) -> frozenset[str]:
+    """The single words the patterns match ('tired', 'happily'; not 'worn out')."""
+    return frozenset(w for p, _ in patterns for w in re.findall(r"[a-z-]+", p.pattern) if p.fullmatch(w))
+
+
+# Manner and style words: never verbs ("Tired, she walks back", "Furious, he storms off")
+MANNER_WORDS: frozenset[str] = _pattern_words(STYLE_PATTERNS) | _pattern_words(MANNER_SPEED)
+
 NUMBER_WORDS: dict[str, float] = {
     w: float(i)
     for i, w in enumerate(

@@ -28,6 +28,7 @@ from typing import Protocol
 import numpy as np
 
 from motiondb.captions import captions_for
+from services.scheduler.domain.lexicon import MANNER_WORDS
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.vocabulary import LOCOMOTION_ACTIONS, STYLES
 
@@ -49,6 +50,11 @@ NOT_ACTIONS = frozenset({
     # turning on the spot: the next walk's path turns the character ("turns around and walks back")
     "turns", "turned", "turning", "turn", "faces", "faced", "spins", "spun",
 })
+# Adverbs and pronouns that end like a verb form ("Perhaps she juggles", "As he hops"): no verbs
+S_NON_VERBS = frozenset({"perhaps", "always", "sometimes", "afterwards", "towards", "backwards", "forwards",
+                       "sideways", "besides", "nowadays", "indoors", "outdoors", "upstairs", "downstairs",
+                       "overseas", "whereas", "thus", "alas", "yes", "us", "his", "hers", "its", "ours",
+                       "yours", "theirs", "this", "as"})
 SUBJECTS = frozenset({"she", "he", "they", "i", "we", "you", "it", "someone", "everyone", "nobody"})
 _STOP_WORDS = frozenset({"for", "in", "at", "by", "near", "next_to", "to", "towards", "toward", "into", "then",
                          "while", "and", "before", "after", "until", "slowly", "quickly", "again", "there",
@@ -166,11 +172,17 @@ def caption_triggers(vocabulary: Sequence[str]) -> dict[str, str]:
     return out
 
 
+def _never_verb(tok: str) -> bool:
+    """Manner and style words ('tired', 'exhausted', 'nervous'), adjectives in -ous ('furious')
+    and adverbs that end in -s ('perhaps'): they read like 'walked' or 'juggles' but are no verbs."""
+    return tok in MANNER_WORDS or tok in S_NON_VERBS or tok.endswith(("ous", "ly"))
+
+
 def unknown_verb(tokens: Sequence[str], mask: Sequence[bool], known: Mapping[str, str] | set[str]) -> int | None:
     """Position of a verb no rule knows in a clause with none known: the word after a subject
     pronoun (or the clause's first word) that reads as a verb, else None."""
     for i, tok in enumerate(tokens):
-        if mask[i] or tok in NOT_ACTIONS or tok in known or not tok.isalpha():
+        if mask[i] or tok in NOT_ACTIONS or tok in known or not tok.isalpha() or _never_verb(tok):
             continue
         after_subject = i > 0 and tokens[i - 1] in SUBJECTS
         if (after_subject or i == 0) and (tok.endswith(("s", "ed")) and not tok.endswith("ss")):
