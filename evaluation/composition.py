@@ -13,6 +13,12 @@ and blended by the production pipeline (evaluation.render). Scores:
   action that overlaps the requested span the most (segments with no such frame are counted
   as missed, not timed);
 - transition quality: evaluation.quality around pick boundaries versus inside clips.
+
+Splits (`composition_stories`), as the story benchmark has: "validation" is seed 0's stories,
+the ones the retrieval's semantic tier was tuned on (config.yaml `semantic_tier`, bench/RESULTS.md
+"Semantics (composition stories)"): tune on it. "test" is drawn from another seed
+(TEST_STORY_SEED) with any story that validation also has (the same five pairs in the same
+order) left out: frozen, never tuned on; the reported figures come from it.
 """
 
 from __future__ import annotations
@@ -29,6 +35,10 @@ from proto.v1.plan import Scene
 from services.scheduler.domain.vocabulary import canonical_style
 
 ACTION_S = 2.5
+SPLITS = ("validation", "test")
+VALIDATION_STORY_SEED = 0  # the stories tuned on so far
+TEST_STORY_SEED = 20261219  # frozen 2026-12-19: never tune on these
+MAX_VALIDATION_STORIES = 1000  # test leaves out any story among validation's first this many
 ACTIONS_PER_STORY = 5
 CONNECTIVES = ("Then", "After that", "Next", "Then", "Finally")
 
@@ -119,6 +129,21 @@ def make_stories(pairs: list[tuple[str, str]], count: int, seed: int) -> list[Co
     return stories
 
 
+def composition_stories(pairs: list[tuple[str, str]], count: int, split: str) -> list[CompositionStory]:
+    """The first `count` stories of a split (deterministic; the splits share no story)."""
+    if split not in SPLITS:
+        raise ValueError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
+    if split == "validation":
+        return make_stories(pairs, count, VALIDATION_STORY_SEED)
+    seen = {s.requested for s in make_stories(pairs, MAX_VALIDATION_STORIES, VALIDATION_STORY_SEED)}
+    # make_stories is prefix-stable, so the first N test stories stay the same for any larger N
+    drawn = make_stories(pairs, count + MAX_VALIDATION_STORIES, TEST_STORY_SEED)
+    out = [s for s in drawn if s.requested not in seen][:count]
+    if len(out) < count:
+        raise ValueError(f"too few (action, style) pairs ({len(pairs)}) for {count} test stories unlike validation's")
+    return out
+
+
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     edges = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
@@ -153,8 +178,10 @@ def evaluate_composition(
     seed: int,
     method: str = "pmt",
     pairs: list[tuple[str, str]] | None = None,
+    split: str = "test",
 ) -> tuple[dict, list[dict]]:
-    """(summary metrics, per-story rows)."""
+    """(summary metrics, per-story rows) over the first `stories` of `split`; `seed` seeds the
+    clip choice (story k: seed + k)."""
     db = stages.db
     pairs = pairs or vocabulary_pairs(db)
     clip_content = np.array([c.content or "" for c in db.clips], dtype=object)
@@ -163,7 +190,7 @@ def evaluate_composition(
     rows, action_ok, both_ok, timing, missed = [], [], [], [], 0
     near_slide, far_slide, near_jerk, far_jerk = [], [], [], []
     t0 = time.perf_counter()
-    for k, story in enumerate(make_stories(pairs, stories, seed)):
+    for k, story in enumerate(composition_stories(pairs, stories, split)):
         rendered = render(stages, story=story.text, scene=scene, seed=seed + k, method=method)
         plan = rendered.planned
         clip_ids = np.array([p.clip.clip_id for p in rendered.picks])[rendered.pick_ids]
@@ -191,6 +218,7 @@ def evaluate_composition(
             }
         )
     summary = {
+        "split": split,
         "stories": stories,
         "segments": len(action_ok),
         "action_accuracy": round(float(np.mean(action_ok)), 4),

@@ -3,7 +3,9 @@
 Sizes: the full run uses 50 start poses per path, 50 composition stories and 256 blending
 windows per transition length from the validation split (target: under 20 minutes on this
 2-core machine); `--quick` uses 2 start poses, 4 stories and 8 windows per length (under
-2 minutes; the tests run it). The story benchmark (evaluation.stories) runs its validation
+2 minutes; the tests run it). Composition reports its frozen test split unless
+`composition_split="validation"` (evaluation.composition: validation is what was tuned on).
+The story benchmark (evaluation.stories) runs its validation
 split in quick mode and both splits in a full run. `--data DIR` takes a folder of BVH files
 with their label files (the dataset's layout, or captions.jsonl) as the evaluation set
 instead of the built-in split: its files are the blending windows, its (content, style)
@@ -95,6 +97,7 @@ def eval_all(
     method: str = "pmt",
     stages: EvalStages | None = None,
     story_count: int | None = None,
+    composition_split: str = "test",
 ) -> dict:
     from services.blender.training.evaluate import evaluate_blend
 
@@ -108,6 +111,7 @@ def eval_all(
             "seed": seed,
             "quick": quick,
             "method": method,
+            "composition_split": composition_split,
             "db_version": stages.db.version,
             "db_frames": stages.db.nframes,
             "data": str(data_dir) if data_dir else None,
@@ -125,13 +129,15 @@ def eval_all(
     log.info("temporal action composition: %d stories", stories)
     scene = Scene.model_validate_json(COMPOSITION_SCENE.read_text())
     pairs = data_pairs(stages, data_dir) if data_dir else None
-    summary, rows = evaluate_composition(stages, scene, stories=stories, seed=seed, method=method, pairs=pairs)
+    summary, rows = evaluate_composition(stages, scene, stories=stories, seed=seed, method=method, pairs=pairs,
+                                         split=composition_split)
     results["composition"] = {"summary": summary, "stories": rows}
     # Transition quality of every blend method on the same stories (the pipeline's view of the
     # blending ablation: foot sliding and jerk around real clip junctions).
     by_method = {}
     for other in stages.methods:
-        s, _ = evaluate_composition(stages, scene, stories=min(stories, 20), seed=seed, method=other, pairs=pairs)
+        s, _ = evaluate_composition(stages, scene, stories=min(stories, 20), seed=seed, method=other, pairs=pairs,
+                                    split=composition_split)
         by_method[other] = {
             k: s[k]
             for k in (

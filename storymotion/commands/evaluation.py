@@ -20,16 +20,24 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         seed: Annotated[int, typer.Option(help="Seed of start poses, stories and picks.")] = 0,
         data: Annotated[Path | None, typer.Option(help="Folder of BVH + label files as the evaluation set.")] = None,
         method: Annotated[str, typer.Option(help="Blend method of the pipeline runs.")] = "pmt",
+        composition_split: Annotated[
+            str, typer.Option(help="Composition stories: test (frozen: report, never tune) or validation (tune).")
+        ] = "test",
         as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
     ) -> None:
         """Trajectory following, temporal action composition and motion blending, with a report."""
+        from evaluation.composition import SPLITS
         from evaluation.runner import eval_all
 
         if data is not None and not data.is_dir():
             typer.echo(f"error: --data {data} is not a folder", err=True)
             raise typer.Exit(2)
+        if composition_split not in SPLITS:
+            typer.echo(f"error: --composition-split must be one of {', '.join(SPLITS)}", err=True)
+            raise typer.Exit(2)
         try:
-            results = eval_all(report, quick=quick, seed=seed, data_dir=data, method=method)
+            results = eval_all(report, quick=quick, seed=seed, data_dir=data, method=method,
+                               composition_split=composition_split)
         except ValueError as exc:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(2) from None
@@ -42,6 +50,51 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
             )
         else:
             typer.echo(f"report written to {results['report']}")
+
+    @groups.eval.command("composition")
+    def eval_composition_command(
+        split: Annotated[
+            str, typer.Option(help="test (frozen: report, never tune) or validation (seed 0's stories: tune on it).")
+        ] = "test",
+        stories: Annotated[int, typer.Option(help="Stories of the split (the first N).")] = 50,
+        seed: Annotated[int, typer.Option(help="Seed of the clip choice (story k: seed + k).")] = 0,
+        db_dir: Annotated[Path | None, typer.Option("--db", help="Database folder (else STORYMOTION_DB_DIR).")] = None,
+        method: Annotated[
+            str | None, typer.Option(help="Blend method (default: pmt, or inertialization without a model).")
+        ] = None,
+        as_json: Annotated[bool, typer.Option("--json", help="Print the summary as one JSON object.")] = False,
+    ) -> None:
+        """Temporal action composition (paper Sec. 4.2): five-action stories through the production
+        pipeline, scored by the clips behind each frame (evaluation.composition)."""
+        from evaluation.composition import SPLITS, evaluate_composition
+        from evaluation.runner import COMPOSITION_SCENE
+        from evaluation.stages import default_blend_method, load_stages
+        from motiondb.database import DatabaseError
+        from proto.v1.plan import Scene
+
+        if split not in SPLITS:
+            typer.echo(f"error: --split must be one of {', '.join(SPLITS)}", err=True)
+            raise typer.Exit(2)
+        if stories < 1:
+            typer.echo("error: --stories must be at least 1", err=True)
+            raise typer.Exit(2)
+        try:
+            stages = load_stages(db_dir)
+        except DatabaseError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(1) from None
+        scene = Scene.model_validate_json(COMPOSITION_SCENE.read_text())
+        chosen = method or default_blend_method(stages)
+        summary, _ = evaluate_composition(stages, scene, stories=stories, seed=seed, method=chosen, split=split)
+        summary = summary | {"method": chosen}
+        if as_json:
+            typer.echo(json.dumps(summary))
+            return
+        typer.echo(
+            f"{summary['stories']} stories ({split}, {chosen}): action {summary['action_accuracy']:.1%}, "
+            f"action+style {summary['action_style_accuracy']:.1%}, timing {summary['timing_error_mean_s']} s, "
+            f"{summary['missed_segments']} missed"
+        )
 
     @groups.eval.command("stories")
     def eval_stories_command(

@@ -3,8 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from evaluation.composition import ACTION_S, CompositionStory, Requested, make_stories, score_story
+from evaluation.composition import (
+    ACTION_S,
+    MAX_VALIDATION_STORIES,
+    CompositionStory,
+    Requested,
+    composition_stories,
+    make_stories,
+    score_story,
+)
 from evaluation.quality import joint_jerk, transition_masks, transition_quality
 
 
@@ -24,6 +33,22 @@ def test_stories_are_seeded_five_actions_of_2_5_s():
         assert [r.start_s for r in story.requested] == [k * ACTION_S for k in range(5)]
         assert len({(r.action, r.style) for r in story.requested}) == 5
     assert "runs like an old person" in " ".join(s.text for s in make_stories(pairs, 20, seed=1))
+
+
+def test_composition_splits_are_deterministic_and_disjoint():
+    pairs = [(a, st) for a in ("bow", "kick", "punch", "wave-right-hand") for st in ("normal", "happy", "old")]
+    validation = composition_stories(pairs, 50, "validation")
+    test = composition_stories(pairs, 50, "test")
+    assert validation == make_stories(pairs, 50, seed=0)  # the stories tuned on so far
+    assert test == composition_stories(pairs, 50, "test") and test[:20] == composition_stories(pairs, 20, "test")
+    tuned = {s.requested for s in make_stories(pairs, MAX_VALIDATION_STORIES, seed=0)}
+    assert len(test) == 50 and not tuned & {s.requested for s in test}
+    assert len({s.requested for s in test}) > 40  # drawn, not one story repeated
+    with pytest.raises(ValueError, match="split"):
+        composition_stories(pairs, 5, "train")
+    few = pairs[:6]  # 720 orders of five: validation's first 1,000 stories cover nearly all of them
+    with pytest.raises(ValueError, match="too few"):
+        composition_stories(few, 500, "test")
 
 
 def test_score_counts_majority_label_and_timing():
