@@ -40,13 +40,25 @@ def _default_checkpoint_dir(db, settings) -> Path:  # noqa: ANN001 - MotionDatab
     return shipped
 
 
-def card_document(blender, table: dict) -> dict:  # noqa: ANN001 - services.blender.domain.Blender
+SPLIT_ROLES = {
+    "heldout": "validation + test + unseen_styles: the recipe of the committed checkpoints was chosen on these "
+               "windows, so this table is tuning data; frozen test figures are in bench/RESULTS.md",
+    "validation": "the split tuning decisions are made on",
+    "test": "frozen: no tuning decision looked at it",
+    "unseen_styles": "styles the training never saw; reported, not tuned on",
+}
+
+
+def card_document(blender, table: dict, split: str = "heldout") -> dict:  # noqa: ANN001 - services.blender.domain.Blender
     """checkpoints/card.json: the weights' licence and attribution (those of the motion data they
-    were trained on, the blender's database), every checkpoint's config and training, the table."""
+    were trained on, the blender's database), every checkpoint's config and training, the table
+    and which split it was measured on (and what that split is for)."""
     from services.blender.domain.checkpoint import weights_licence
 
     info = {k: v for k, v in blender.checkpoint_info.items() if k != "file"}
-    return {**weights_licence(blender.db.meta), "checkpoints": info.get("variants", {}), "validation": table}
+    return {**weights_licence(blender.db.meta), "checkpoints": info.get("variants", {}),
+            "split": {"name": split, "role": SPLIT_ROLES.get(split, "a folder of BVH files (--data)")},
+            "validation": table}
 
 
 def register(cli: typer.Typer, groups: Groups) -> None:
@@ -159,7 +171,8 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         table["_summary"] = summarise(table)
         if card:
             folder = Path(blender.settings.blender_checkpoint_dir)
-            (folder / "card.json").write_text(json.dumps(card_document(blender, table), indent=1) + "\n")
+            doc = card_document(blender, table, "data" if data else split)
+            (folder / "card.json").write_text(json.dumps(doc, indent=1) + "\n")
             log.info("wrote %s", folder / "card.json")
         typer.echo(json.dumps(table) if as_json else json.dumps(table, indent=2))
 

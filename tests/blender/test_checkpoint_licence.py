@@ -62,3 +62,8 @@ def test_load_blender_exposes_the_licence(tmp_path, settings) -> None:  # fixtur
     (folder / "card.json").write_text(json.dumps({"licence": {"spdx": "X"}, "attribution": "card's"}))
     info = load_blender(db, settings).checkpoint_info
     assert info["licence"] == {"spdx": "X"} and info["attribution"] == "card's"
+
+
+def test_the_committed_card_says_what_its_table_was_measured_on():
+    card = json.loads((Path(CHECKPOINT_DIR) / "card.json").read_text())
+    assert card["split"]["name"] == "heldout" and "tuning data" in card["split"]["role"]
