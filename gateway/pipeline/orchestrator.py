@@ -42,6 +42,7 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("storymotion.gateway.pipeline")
 
+
 @dataclass
 class DatabaseView:
     """What the gateway itself needs from the motion database (read-only)."""
