@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 
 
 def forms(base: str, *extra: str) -> set[str]:
@@ -126,7 +127,7 @@ MANNER_SPEED: list[tuple[re.Pattern[str], float]] = [
 
 
 
-def _pattern_words(patterns: list[tuple[re.Pattern[str], object]]) -> frozenset[str]:
+def _pattern_words(patterns: Sequence[tuple[re.Pattern[str], object]]) -> frozenset[str]:
     """The single words the patterns match ('tired', 'happily'; not 'worn out')."""
     return frozenset(w for p, _ in patterns for w in re.findall(r"[a-z-]+", p.pattern) if p.fullmatch(w))
 
