@@ -20,7 +20,10 @@ THE_DEFINITION = ("motioncore/__init__.py", "CANONICAL_FPS = 30.0")
 # A 30.0 in arithmetic that is not a frame rate: (file, the line as written), with the reason.
 NOT_A_FRAME_RATE = {
     # a coefficient of the quintic that zero_velocity fits
-    ("services/blender/domain/baselines.py", "B = (3.0 * a0 * t_end**2 + 16.0 * v0 * t_end + 30.0 * x0) / (2.0 * t_end**4)"),
+    (
+        "services/blender/domain/baselines.py",
+        "B = (3.0 * a0 * t_end**2 + 16.0 * v0 * t_end + 30.0 * x0) / (2.0 * t_end**4)",
+    ),
 }
 
 
