@@ -4,7 +4,7 @@ swings"), and the preposition in front of a mention ("to", "at", "from", ...).""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain.locations import ARTICLES, LocationIndex, singular
@@ -33,16 +33,18 @@ class Mentions:
     def spans(self, tokens: Sequence[str], lo: int, hi: int) -> list[Mention]:
         """Location mentions in tokens[lo:hi], left to right."""
         norm, where = normalized(tokens, lo, hi)
-        out: list[Mention] = []
+        return [(name, where[a], where[b - 1] + 1) for name, a, b in self._hits(norm)]
+
+    def _hits(self, norm: list[str]) -> Iterator[tuple[str, int, int]]:
+        """(name, start, end) in `norm` of each location name, left to right, not overlapping."""
         i = 0
         while i < len(norm):
             hit = self.index.find(norm[i:])
             if hit is None:
-                break
+                return
             name, s, e = hit
-            out.append((name, where[i + s], where[i + e - 1] + 1))
+            yield name, i + s, i + e
             i += e
-        return out
 
     def mask(self, tokens: Sequence[str]) -> list[bool]:
         """Per token: True when it is part of a location name mention (cached per clause, as
@@ -56,15 +58,9 @@ class Mentions:
     def _compute_mask(self, tokens: Sequence[str]) -> list[bool]:
         norm, where = normalized(tokens, 0, len(tokens))
         mask = [False] * len(tokens)
-        i = 0
-        while i < len(norm):
-            hit = self.index.find(norm[i:])
-            if hit is None:
-                break
-            _, s, e = hit
-            for j in range(i + s, i + e):
+        for _, a, b in self._hits(norm):
+            for j in range(a, b):
                 mask[where[j]] = True
-            i += e
         return mask
 
 
