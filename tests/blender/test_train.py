@@ -81,3 +81,13 @@ def test_fine_tuning_starts_from_the_checkpoint(tmp_path, synth_db):
     assert summary["train_config"]["init"] == str(first)
     with pytest.raises(ValueError, match="not no_pg"):
         train(synth_db, _cfg(steps=1, mode="no_pg", init=str(first)), tmp_path / "x.pt")
+
+
+def test_training_writes_the_files_the_blender_loads():
+    from services.blender.domain.transition_methods import learned_methods
+    from services.blender.training.train import variant_file
+
+    for method in learned_methods().values():
+        assert variant_file(method.mask_mode.value) == method.checkpoint
+    with pytest.raises(ValueError, match="mask mode 'nope'"):
+        variant_file("nope")

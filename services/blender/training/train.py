@@ -29,6 +29,7 @@ from motiondb.splits import split_clip_ids
 from services.blender.domain.checkpoint import load_checkpoint, save_checkpoint
 from services.blender.domain.model import MaskMode, PMTConfig, PMTModel, count_parameters
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
+from services.blender.domain.transition_methods import learned_methods
 from services.blender.domain.windows import Window, encode_windows, windows_at
 from services.blender.training.augment import Augmentation, mirrored_frames, source_frames, time_warped
 from services.blender.training.kinematics import TorchSkeleton
@@ -355,11 +356,13 @@ def train(db: MotionDatabase, cfg: TrainConfig, out_path: Path, log_path: Path |
     return summary
 
 
-VARIANT_FILES = {
-    MaskMode.pmt.value: "pmt.pt",
-    MaskMode.no_pg.value: "pmt_no_pg.pt",
-    MaskMode.no_pg_no_dam.value: "pmt_no_pg_no_dam.pt",
-}
+def variant_file(mode: str) -> str:
+    """The checkpoint file of the learned method trained in mask mode `mode` (the blender's
+    registry names it, so the service loads what training writes)."""
+    for method in learned_methods().values():
+        if method.mask_mode is not None and method.mask_mode.value == mode and method.checkpoint:
+            return method.checkpoint
+    raise ValueError(f"no learned transition method has mask mode {mode!r}")
 
 
 def train_variants(
@@ -386,7 +389,7 @@ def train_variants(
         cfg = TrainConfig(
             **{**asdict(base), "weights": base.weights, "mode": mode, "steps": steps, "max_minutes": max(0.5, minutes)}
         )
-        results[mode] = train(db, cfg, out_dir / VARIANT_FILES[mode], log_path)
+        results[mode] = train(db, cfg, out_dir / variant_file(mode), log_path)
         if steps is None:
             steps = results[mode]["steps"]
     return results
