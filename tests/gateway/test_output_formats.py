@@ -5,6 +5,9 @@ prematching."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import pytest
 from fastapi.testclient import TestClient
 from pydantic import ValidationError
@@ -30,12 +33,21 @@ def encode_roots_csv(generation) -> object:  # a Generation
                           for i, (x, y, z) in enumerate(chunk.root_positions.tolist())).encode()
 
 
-@pytest.fixture()
-def toy_format():
+@contextmanager
+def registered_toy_format() -> Iterator[FormatSpec]:
+    """The toy format registered for the `with` block (shared with the jobs' test)."""
     fmt = register_format(FormatSpec("roots_csv", "text/csv", encode_roots_csv, (".csv",), prematched=True,
                                      file=True, job_result=True))
-    yield fmt
-    unregister_format("roots_csv")
+    try:
+        yield fmt
+    finally:
+        unregister_format("roots_csv")
+
+
+@pytest.fixture()
+def toy_format():
+    with registered_toy_format() as fmt:
+        yield fmt
 
 
 def test_the_built_in_formats_are_protos() -> None:

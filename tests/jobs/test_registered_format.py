@@ -7,22 +7,20 @@ import asyncio
 
 import pytest
 
-from gateway.formats import FormatSpec, get_format, register_format, unregister_format
+from gateway.formats import get_format
 from gateway.jobs.settings import JobsSettings
 from gateway.jobs.worker import WorkerState, run_job
 from gateway.security.limits import Limits
 from gateway.security.settings import SecuritySettings
 from tests.gateway.fakes import fake_pipeline
-from tests.gateway.test_output_formats import encode_roots_csv
+from tests.gateway.test_output_formats import registered_toy_format
 from tests.jobs.conftest import make_client, story
 
 
 @pytest.fixture()
 def toy_format():
-    fmt = register_format(FormatSpec("roots_csv", "text/csv", encode_roots_csv, (".csv",), prematched=True,
-                                     file=True, job_result=True))
-    yield fmt
-    unregister_format("roots_csv")
+    with registered_toy_format() as fmt:
+        yield fmt
 
 
 def test_a_job_stores_and_serves_a_registered_format(gateway_env, toy_format) -> None:
