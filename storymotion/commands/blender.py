@@ -130,7 +130,12 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         out_dir = out_dir or _default_checkpoint_dir(db, settings)
         log_file.parent.mkdir(parents=True, exist_ok=True)
         names = [v.strip() for v in variants.split(",") if v.strip()]
-        results = train_variants(db, base, out_dir, max_minutes, pmt_share, names, log_file)
+        try:
+            results = train_variants(db, base, out_dir, max_minutes, pmt_share, names, log_file)
+        except ValueError as exc:
+            if not str(exc).startswith("init checkpoint"):
+                raise
+            raise typer.BadParameter(str(exc), param_hint="--init") from None
         summary = {
             k: {"steps": v["steps"], "train_seconds": v["train_seconds"], "quick_validation": v["quick_validation"],
                 "checkpoint_dir": str(out_dir)}

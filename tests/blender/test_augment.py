@@ -76,3 +76,13 @@ def test_training_with_augmentation_runs(tmp_path, synth_db):
                       mirror=0.5, speed_min=0.8, speed_max=1.25)
     summary = train(synth_db, cfg, tmp_path / "pmt.pt")
     assert summary["steps"] == 2 and summary["train_config"]["mirror"] == 0.5
+
+
+def test_cli_names_init_when_the_checkpoint_does_not_fit(tmp_path):
+    from storymotion.cli import build_cli
+
+    shipped = "services/blender/checkpoints/pmt.pt"  # d_model 128
+    result = CliRunner().invoke(build_cli(), ["train", "blender", "--variants", "pmt", "--init", shipped,
+                                              "--d-model", "64", "--out-dir", str(tmp_path), "--steps", "1"])
+    said = " ".join(result.output.replace("│", " ").split())  # the error box wraps lines
+    assert result.exit_code == 2 and "--init" in said and "d_model 128, not 64" in said, said

@@ -81,6 +81,8 @@ def test_fine_tuning_starts_from_the_checkpoint(tmp_path, synth_db):
     assert summary["train_config"]["init"] == str(first)
     with pytest.raises(ValueError, match="not no_pg"):
         train(synth_db, _cfg(steps=1, mode="no_pg", init=str(first)), tmp_path / "x.pt")
+    with pytest.raises(ValueError, match="d_model 16, not 32"):
+        train(synth_db, _cfg(steps=1, d_model=32, init=str(first)), tmp_path / "y.pt")
 
 
 def test_training_writes_the_files_the_blender_loads():

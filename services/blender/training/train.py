@@ -251,8 +251,12 @@ def train(db: MotionDatabase, cfg: TrainConfig, out_path: Path, log_path: Path |
     foot_joints = (feet.left_ankle, feet.left_toe, feet.right_ankle, feet.right_toe)
     if cfg.init:
         model, _ = load_checkpoint(Path(cfg.init), db.skeleton)
-        if model.cfg.mode != cfg.mode:
-            raise ValueError(f"init checkpoint {cfg.init} is a {model.cfg.mode} model, not {cfg.mode}")
+        wanted = model_config(cfg, db.skeleton.njoints)
+        differ = [f"{k} {getattr(model.cfg, k)}, not {getattr(wanted, k)}"
+                  for k in ("mode", "d_model", "nlayers", "nheads", "d_ff", "iterations")
+                  if getattr(model.cfg, k) != getattr(wanted, k)]
+        if differ:  # the summary would record an architecture the weights do not have
+            raise ValueError(f"init checkpoint {cfg.init} differs from the configuration: {'; '.join(differ)}")
         model.train()
     else:
         model = PMTModel(model_config(cfg, db.skeleton.njoints))
