@@ -56,7 +56,7 @@ class StageError(Exception):
 
     def envelope(self) -> dict[str, Any]:
         """{"error": {"type", "message", "field"}}, the wire shape of ErrorEnvelope."""
-        return ErrorEnvelope(error=self.body()).model_dump()
+        return error_envelope(self.type, self.message, self.field)
 
     def headers(self) -> dict[str, str]:
         """Retry-After (whole seconds, at least 1) when the error says when to come back."""
