@@ -54,9 +54,9 @@ def _median_time(fn: Callable[[], object], repeats: int) -> float:
 def run_bench(repeats: int = 5) -> dict:
     from gateway.encoders.glb import glb_extras, rig_body
     from gateway.pipeline.factory import build_pipeline
-    from gateway.pipeline.inprocess import InProcessBlender
     from gateway.rigs import read_rig, retarget_events
     from gateway.settings import GatewaySettings
+    from gateway.validation import default_blend_method
     from motioncore.glb import motion_to_glb
     from motioncore.retarget import build_retargeter, retarget
     from proto.v1.frames import FrameChunk
@@ -64,9 +64,7 @@ def run_bench(repeats: int = 5) -> dict:
 
     settings = GatewaySettings(gateway_mode="embedded")
     pipeline = build_pipeline(settings)
-    client = pipeline.stages.blender
-    models = client.blender.models if isinstance(client, InProcessBlender) else {}
-    method = "pmt" if "pmt" in models else "inertialization"
+    method = default_blend_method(pipeline)
     request = GenerateRequest(story=STORY, scene_name="park", blend_method=method, format="json")
 
     captured: dict = {}

@@ -72,4 +72,6 @@ def load_stages(db_dir: Path | None = None, db: MotionDatabase | None = None) ->
 
 def default_blend_method(stages: EvalStages) -> str:
     """pmt, or inertialization while no trained model is loaded (as `storymotion generate`)."""
-    return "pmt" if "pmt" in stages.methods else "inertialization"
+    from gateway.validation import default_blend_method as pipeline_default
+
+    return pipeline_default(stages.pipeline)

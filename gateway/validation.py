@@ -60,10 +60,20 @@ def resolve_scene(pipeline, request: GenerateRequest) -> Scene:  # noqa: ANN001
         ) from None
 
 
-def check_blend_method(pipeline, method: str) -> None:  # noqa: ANN001
+def blender_methods(pipeline) -> list[str] | None:  # noqa: ANN001
     """The blender's methods, when its client can list them (the fakes of some tests cannot)."""
     lister = getattr(pipeline.stages.blender, "methods", None)
-    methods = lister() if callable(lister) else None
+    return lister() if callable(lister) else None
+
+
+def default_blend_method(pipeline) -> str:  # noqa: ANN001
+    """pmt when the blender has its trained model, else inertialization (a skeleton without a
+    model yet: `storymotion generate` and the evaluations then use the classical blend)."""
+    return "pmt" if "pmt" in (blender_methods(pipeline) or []) else "inertialization"
+
+
+def check_blend_method(pipeline, method: str) -> None:  # noqa: ANN001
+    methods = blender_methods(pipeline)
     if methods and method not in methods:
         raise GatewayError(f"unknown blend method {method!r}; this blender offers {', '.join(methods)}",
                            field="blend_method", status=422, type="unknown_blend_method")

@@ -97,8 +97,9 @@ def register(cli: typer.Typer, groups: Groups) -> None:
             _fail(body.message if body else str(exc), 2)
         pipeline = build_pipeline(GatewaySettings(gateway_mode="embedded"))
         if blend_method is None:
-            available = getattr(getattr(pipeline.stages.blender, "_blender", None), "models", None) or {}
-            if "pmt" not in available:
+            from gateway.validation import default_blend_method
+
+            if default_blend_method(pipeline) != "pmt":
                 log.warning(
                     "no blender model for this skeleton yet (storymotion train blender makes one): "
                     "using inertialization"
