@@ -1,8 +1,9 @@
 """Speed of the blender: one 30-frame transition (r = 3, batch 1) and 60 transitions batched.
 
 Times the whole `generate_transitions` call (canonicalisation, interpolation fill, encode, the
-model's r iterations, decode) on real validation windows; medians over repeated runs, on the
-given number of torch threads. Also times the model forward pass alone and the baselines.
+model's r iterations, decode) on real validation windows; medians over repeated runs, with the
+blender's runtime (onnx or torch, BlenderSettings.blender_runtime) on the threads it was loaded
+with. Also times the network alone and the baselines.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ from collections.abc import Callable
 from functools import partial
 
 import numpy as np
-import torch
 
 from services.blender.domain.blend import Blender
 from services.blender.domain.transitions import generate_transitions
@@ -31,8 +31,7 @@ def _median_ms(fn: Callable[[], object], repeats: int) -> float:
     return round(statistics.median(times), 2)
 
 
-def bench_blend(blender: Blender, threads: int = 2, repeats: int = 30, method: str = "pmt") -> dict:
-    torch.set_num_threads(threads)
+def bench_blend(blender: Blender, repeats: int = 30, method: str = "pmt") -> dict:
     windows, _ = sample_windows(_frames_from_db(blender.db), 30, 60, seed=0)
     if len(windows) < 60:
         windows = (windows * (60 // max(len(windows), 1) + 1))[:60]
@@ -44,7 +43,8 @@ def bench_blend(blender: Blender, threads: int = 2, repeats: int = 30, method: s
     out: dict[str, object] = {
         "method": method,
         "iterations": blender.iterations,
-        "threads": threads,
+        "runtime": str(blender.settings.blender_runtime),
+        "threads": int(blender.settings.blender_threads),
         "repeats": repeats,
         "one_transition_ms": one_ms,
         "sixty_transitions_ms": sixty_ms,
@@ -52,12 +52,8 @@ def bench_blend(blender: Blender, threads: int = 2, repeats: int = 30, method: s
     model = blender.models.get(method)
     if model is not None:
         x, nm, nv, _, _ = encode_windows(one)
-        xt, nmt, nvt = torch.from_numpy(x), torch.from_numpy(nm), torch.from_numpy(nv)
-        with torch.no_grad():
-            out["one_transition_model_only_ms"] = _median_ms(
-                lambda: model(xt, nmt, nvt, iterations=blender.iterations), repeats
-            )
-        out["parameters"] = sum(p.numel() for p in model.parameters())
+        out["one_transition_model_only_ms"] = _median_ms(lambda: model.infer(x, nm, nv, blender.iterations), repeats)
+        out["parameters"] = blender.checkpoint_info.get("parameters")
     for base in ("interpolation", "inertialization"):
         out[f"{base}_one_transition_ms"] = _median_ms(partial(generate_transitions, base, one, blender.models), repeats)
     out["load_average_1min"] = round(__import__("os").getloadavg()[0], 2)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 from motiondb.settings import REPO_ROOT
 from storymotion.settings import StoryMotionSettings
@@ -18,8 +19,12 @@ class BlenderSettings(StoryMotionSettings):
     blender_checkpoint_dir: Path = CHECKPOINT_DIR
     # Load the model at start-up; False serves the classical baselines only.
     blender_load_model: bool = True
-    # Torch intra-op threads set at start-up (0 = leave torch's setting alone). 1 is the fastest
-    # on a shared, loaded 2-core machine: with 2, each op waits for the slower thread.
+    # What runs the learned models: "onnx" (their ONNX export, run by onnxruntime: no torch
+    # import, the first start of a checkpoint exports it into blender_onnx_cache_dir) or "torch".
+    blender_runtime: Literal["onnx", "torch"] = "onnx"
+    blender_onnx_cache_dir: Path = REPO_ROOT / ".cache" / "storymotion" / "blender-onnx"
+    # Intra-op threads of the runtime (0 = its own default). 1 is the fastest on a shared,
+    # loaded 2-core machine: with 2, each op waits for the slower thread.
     blender_threads: int = 1
     # Longest transition accepted, frames (30 fps); the model is evaluated up to 70.
     blender_max_transition_frames: int = 70

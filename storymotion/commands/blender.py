@@ -15,12 +15,12 @@ if TYPE_CHECKING:
 log = logging.getLogger("storymotion.blender")
 
 
-def _load(load_model: bool = True):  # noqa: ANN202
+def _load(load_model: bool = True, **settings_values: object):  # noqa: ANN202
     from motiondb import open_database
     from services.blender.domain import load_blender
     from services.blender.settings import BlenderSettings
 
-    settings = BlenderSettings(blender_load_model=load_model)
+    settings = BlenderSettings.model_validate({"blender_load_model": load_model, **settings_values})
     return load_blender(open_database(settings.db_dir), settings)
 
 
@@ -183,22 +183,29 @@ def register(cli: typer.Typer, groups: Groups) -> None:
 
     @groups.bench.command("blend")
     def bench_blend_cmd(
-        threads: Annotated[int, typer.Option(help="Torch threads.")] = 2,
+        threads: Annotated[int, typer.Option(help="Intra-op threads of the runtime.")] = 2,
         repeats: int = 30,
         method: str = "pmt",
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
     ) -> None:
         """Speed: one 30-frame transition (r = 3, batch 1) and 60 transitions batched.
 
-        The top-level numbers use --threads (2, as the issue asks); "other_threads" repeats the
-        measurement on 1 thread, which is faster on a shared, loaded machine (no spin-waits).
+        The top-level numbers are the serving runtime's (onnx) on --threads (2, as the issue
+        asks); "other_threads" repeats them on 1 thread, which is faster on a shared, loaded
+        machine (no spin-waits); "torch" is the same two measurements with the torch runtime,
+        side by side in this run.
         """
         from bench.bench_blend import bench_blend
 
-        blender = _load()
-        out = bench_blend(blender, threads=threads, repeats=repeats, method=method)
         other = 1 if threads != 1 else 2
-        out["other_threads"] = bench_blend(blender, threads=other, repeats=repeats, method=method)
+
+        def measured(runtime: str) -> dict:
+            first = bench_blend(_load(blender_runtime=runtime, blender_threads=threads), repeats, method)
+            first["other_threads"] = bench_blend(_load(blender_runtime=runtime, blender_threads=other), repeats, method)
+            return first
+
+        out = measured("onnx")
+        out["torch"] = measured("torch")
         typer.echo(json.dumps(out) if as_json else json.dumps(out, indent=2))
 
     @groups.service.command("blender")

@@ -139,4 +139,5 @@ def synth_db(tmp_path) -> MotionDatabase:
 
 @pytest.fixture()
 def settings(tmp_path) -> BlenderSettings:
-    return BlenderSettings(blender_checkpoint_dir=tmp_path / "ckpt", blender_threads=1)
+    return BlenderSettings(blender_checkpoint_dir=tmp_path / "ckpt", blender_onnx_cache_dir=tmp_path / "onnx",
+                           blender_threads=1)

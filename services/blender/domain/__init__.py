@@ -14,12 +14,10 @@ import json
 import logging
 from pathlib import Path
 
-import torch
-
 from motiondb.database import MotionDatabase
 from services.blender.domain.blend import Blender
-from services.blender.domain.checkpoint import CheckpointError, load_checkpoint, weights_licence
-from services.blender.domain.model import MaskMode, PMTConfig, PMTModel
+from services.blender.domain.checkpoint import CheckpointError, load_network, weights_licence
+from services.blender.domain.model_config import MaskMode, PMTConfig, TransitionNetwork
 from services.blender.domain.transition_methods import learned_methods, method_names
 from services.blender.domain.transitions import BlendError
 
@@ -47,13 +45,19 @@ def load_blender(db: MotionDatabase, settings) -> Blender:  # noqa: ANN001 - Ble
     Raises CheckpointError when the main checkpoint is missing (and settings ask for the
     model) or when any checkpoint was trained on a skeleton other than the database's.
     """
-    threads = int(getattr(settings, "blender_threads", 0))
-    if threads > 0:
-        torch.set_num_threads(threads)
     if not getattr(settings, "blender_load_model", True):
         return Blender(db, None, settings)
+    runtime = str(getattr(settings, "blender_runtime", "onnx"))
+
+    def load(path: Path) -> tuple[TransitionNetwork, dict]:
+        return load_network(
+            path, db.skeleton, runtime=runtime, iterations=int(getattr(settings, "blender_iterations", 3)),
+            cache_dir=getattr(settings, "blender_onnx_cache_dir", None),
+            threads=int(getattr(settings, "blender_threads", 0)),
+        )
+
     folder = checkpoint_folder(db, settings)
-    model, info = load_checkpoint(folder / checkpoint_file(MAIN_METHOD), db.skeleton)
+    model, info = load(folder / checkpoint_file(MAIN_METHOD))
     if info.get("db_version") != db.version:
         log.warning(
             "blender checkpoint was trained on database %s; serving database %s", info.get("db_version"), db.version
@@ -63,7 +67,7 @@ def load_blender(db: MotionDatabase, settings) -> Blender:  # noqa: ANN001 - Ble
     for name in learned_methods():
         path = folder / checkpoint_file(name)
         if name != MAIN_METHOD and path.exists():
-            variants[name], infos[name] = load_checkpoint(path, db.skeleton)
+            variants[name], infos[name] = load(path)
     blender = Blender(db, model, settings, variants)
     main = folder / checkpoint_file(MAIN_METHOD)
     blender.checkpoint_info = {
@@ -72,6 +76,7 @@ def load_blender(db: MotionDatabase, settings) -> Blender:  # noqa: ANN001 - Ble
         "db_version": info.get("db_version"),
         **_licence(folder, db, info),
         "parameters": info.get("meta", {}).get("parameters"),
+        "runtime": runtime,
         "config": info.get("config"),
         "variants": {
             name: {
@@ -105,7 +110,7 @@ __all__ = [
     "CheckpointError",
     "MaskMode",
     "PMTConfig",
-    "PMTModel",
+    "TransitionNetwork",
     "checkpoint_file",
     "checkpoint_folder",
     "learned_methods",

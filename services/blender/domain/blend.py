@@ -23,7 +23,7 @@ from proto.v1.blend import BlendSegment
 from proto.v1.frames import FrameChunk
 from services.blender.domain.foot_lock import FootLockStream, FootRig, foot_lock_chunks
 from services.blender.domain.frame_checks import check_angles, check_positions, check_unit_rotations
-from services.blender.domain.model import PMTModel
+from services.blender.domain.model_config import TransitionNetwork
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.transition_methods import learned_methods, method_names
 from services.blender.domain.transitions import (
@@ -82,12 +82,12 @@ class Blender:
     """
 
     def __init__(
-        self, db: MotionDatabase, model: PMTModel | None, settings: BlenderSettings,
-        variants: Mapping[str, PMTModel] | None = None,
+        self, db: MotionDatabase, model: TransitionNetwork | None, settings: BlenderSettings,
+        variants: Mapping[str, TransitionNetwork] | None = None,
     ) -> None:
         self.db = db
         self.settings = settings
-        self.models: dict[str, PMTModel] = {}
+        self.models: dict[str, TransitionNetwork] = {}
         if model is not None:
             self.models["pmt"] = model
         for name, variant in (variants or {}).items():

@@ -4,20 +4,29 @@ A checkpoint is one torch file holding {"format", "config", "state_dict", "skele
 "db_version", "meta"}; `meta` carries training details and validation metrics. A checkpoint
 trained on one skeleton is refused for a database of another (joint names, parents and rest
 offsets must agree): its 6D rotations and FK would silently mean something else.
+
+`load_network` loads one for serving, in a runtime: "onnx" (the default: its export, run by
+onnxruntime, `onnx_runtime`) or "torch". torch is imported only where a function needs it, so
+serving from an exported checkpoint never imports it.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
 
 from motioncore.skeleton import Skeleton
 from motiondb.database import ATTRIBUTION
-from services.blender.domain.model import PMTConfig, PMTModel
+from services.blender.domain.model_config import PMTConfig, TransitionNetwork
+
+if TYPE_CHECKING:
+    from services.blender.domain.model import PMTModel
 
 FORMAT = 1
+RUNTIMES = ("onnx", "torch")
+
 # Licence names as motiondb records them (the datasets' LICENSE titles) -> name, SPDX id, deed.
 _KNOWN_LICENCES = {
     "Attribution-NonCommercial 4.0 International": (
@@ -54,6 +63,8 @@ class CheckpointError(RuntimeError):
 
 
 def save_checkpoint(path: Path, model: PMTModel, skeleton: Skeleton, db_version: str, meta: dict) -> None:
+    import torch
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")
@@ -92,6 +103,10 @@ def load_checkpoint(path: Path, skeleton: Skeleton | None = None) -> tuple[PMTMo
     Raises CheckpointError when the file is missing or unreadable, or when `skeleton` is given
     and does not match the one the model was trained on.
     """
+    import torch
+
+    from services.blender.domain.model import PMTModel
+
     path = Path(path)
     if not path.exists():
         raise CheckpointError(f"no blender checkpoint at {path} (run `storymotion train blender`)")
@@ -99,18 +114,46 @@ def load_checkpoint(path: Path, skeleton: Skeleton | None = None) -> tuple[PMTMo
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # any unreadable file is the same error to the caller
         raise CheckpointError(f"cannot read blender checkpoint {path}: {exc}") from exc
-    if data.get("format") != FORMAT:
-        raise CheckpointError(f"checkpoint {path} has format {data.get('format')}, this code reads format {FORMAT}")
-    trained_on = Skeleton.from_dict(data["skeleton"])
+    info = _checked_info(path, {k: v for k, v in data.items() if k != "state_dict"}, skeleton)
+    model = PMTModel(PMTConfig.from_dict(data["config"]))
+    model.load_state_dict(data["state_dict"])
+    model.eval()
+    return model, info
+
+
+def load_network(
+    path: Path, skeleton: Skeleton | None, *, runtime: str = "onnx", iterations: int = 3,
+    cache_dir: Path | None = None, threads: int = 1,
+) -> tuple[TransitionNetwork, dict]:
+    """(network for serving, checkpoint info) in `runtime` ("onnx": the export cached in
+    `cache_dir`, made on first use; "torch": the checkpoint itself). The same errors as
+    `load_checkpoint`."""
+    if runtime == "torch":
+        import torch
+
+        if threads > 0:
+            torch.set_num_threads(threads)
+        return load_checkpoint(path, skeleton)
+    if runtime != "onnx":
+        raise ValueError(f"blender_runtime must be one of {', '.join(RUNTIMES)}, got {runtime!r}")
+    if cache_dir is None:
+        raise ValueError("the onnx runtime needs a cache folder for the exported network")
+    from services.blender.domain.onnx_runtime import OnnxNetwork, exported_checkpoint
+
+    onnx_path, info = exported_checkpoint(path, iterations, cache_dir)
+    info = _checked_info(Path(path), info, skeleton)
+    return OnnxNetwork(onnx_path, PMTConfig.from_dict(info["config"]), iterations, threads), info
+
+
+def _checked_info(path: Path, info: dict, skeleton: Skeleton | None) -> dict:
+    """A checkpoint's info (its dict without the weights) after the format and skeleton checks."""
+    if info.get("format") != FORMAT:
+        raise CheckpointError(f"checkpoint {path} has format {info.get('format')}, this code reads format {FORMAT}")
+    trained_on = Skeleton.from_dict(info["skeleton"])
     if skeleton is not None:
         problem = skeleton_mismatch(skeleton, trained_on)
         if problem:
             raise CheckpointError(
                 f"no blender model for this skeleton yet: {path} was trained on another skeleton ({problem}); "
                 "`storymotion train blender` trains one on this database (--quick: a first one in a minute)")
-    cfg = PMTConfig.from_dict(data["config"])
-    model = PMTModel(cfg)
-    model.load_state_dict(data["state_dict"])
-    model.eval()
-    info = {k: v for k, v in data.items() if k != "state_dict"}
-    return model, info
+    return info

@@ -26,58 +26,14 @@ one-hour CPU training budget enough to learn useful transitions.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
-from enum import StrEnum
 
+import numpy as np
 import torch
 from torch import nn
 
 from motioncore import CANONICAL_FPS
-from services.blender.domain.representation import CONTEXT_FRAMES, NCONTACTS, TARGET_FRAMES
-
-
-class MaskMode(StrEnum):
-    pmt = "pmt"
-    no_pg = "no_pg"
-    no_pg_no_dam = "no_pg_no_dam"
-
-
-@dataclass(frozen=True)
-class PMTConfig:
-    njoints: int
-    d_model: int = 128
-    nlayers: int = 3
-    nheads: int = 4
-    d_ff: int = 256
-    keyframe_hidden: int = 512
-    iterations: int = 3
-    max_steps: int = 8  # size of the step-embedding table
-    max_transition: int = 70
-    context_frames: int = CONTEXT_FRAMES
-    target_frames: int = TARGET_FRAMES
-    mode: str = MaskMode.pmt.value
-
-    @property
-    def frame_size(self) -> int:
-        return self.njoints * 6 + 8
-
-    @property
-    def max_window(self) -> int:
-        return self.context_frames + self.max_transition + self.target_frames
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @staticmethod
-    def from_dict(d: dict) -> PMTConfig:
-        return PMTConfig(**d)
-
-
-def masked_count(nmissing: int, step: int, nsteps: int) -> int:
-    """How many of n missing frames stay hidden at step `step` of `nsteps` (linear decrease)."""
-    if nsteps <= 0 or not 0 <= step < nsteps:
-        raise ValueError(f"step must be in [0, {nsteps}), got {step}")
-    return math.ceil(nmissing * (nsteps - step) / nsteps)
+from services.blender.domain.model_config import MaskMode, PMTConfig, masked_count
+from services.blender.domain.representation import NCONTACTS
 
 
 def dynamic_mask(nmissing: torch.Tensor, total: int, context: int, step: int, nsteps: int) -> torch.Tensor:
@@ -180,7 +136,7 @@ class PMTModel(nn.Module):
         t = torch.arange(total, device=nmissing.device, dtype=torch.float32)[None, :]
         last_context = float(self.cfg.context_frames - 1)
         first_target = (self.cfg.context_frames + nmissing).float()[:, None]
-        return torch.stack([(t - last_context).expand(len(nmissing), -1), t - first_target], dim=-1) / CANONICAL_FPS
+        return torch.stack([(t - last_context).expand(nmissing.shape[0], -1), t - first_target], dim=-1) / CANONICAL_FPS
 
     def _pass(self, x: torch.Tensor, kf: torch.Tensor, step: int, key_hidden: list[torch.Tensor]) -> torch.Tensor:
         z = torch.cat([(x[..., :-1] - self.x_mean) / self.x_std, x[..., -1:]], dim=-1)
@@ -241,6 +197,12 @@ class PMTModel(nn.Module):
             state = torch.where(missing[..., None], pred, x)
             outputs.append(state)
         return outputs
+
+    @torch.inference_mode()
+    def infer(self, x: np.ndarray, nmissing: np.ndarray, nvalid: np.ndarray, iterations: int) -> np.ndarray:
+        """`TransitionNetwork.infer`: numpy in, the last iteration's state out."""
+        out = self(torch.from_numpy(x), torch.from_numpy(nmissing), torch.from_numpy(nvalid), iterations=iterations)
+        return out[-1].numpy()
 
 
 def count_parameters(model: nn.Module) -> int:

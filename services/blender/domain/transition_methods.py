@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.blender.domain.model import MaskMode
+from services.blender.domain.model_config import MaskMode
 
 # (context_rot (C, J, 4), context_root (C, 3), target_rot (G, J, 4), target_root (G, 3), n)
 # -> (rot (n, J, 4), root (n, 3)); see baselines.py for the frame times.

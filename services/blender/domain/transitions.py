@@ -21,12 +21,11 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-import torch
 
 from motioncore.contacts import ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M, foot_contacts
 from motioncore.skeleton import Skeleton, joint_positions
 from proto.v1.errors import StageError
-from services.blender.domain.model import PMTModel
+from services.blender.domain.model_config import TransitionNetwork
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.seams import correct_seams
 from services.blender.domain.transition_methods import get_method, method_names
@@ -90,7 +89,7 @@ def pad_target(rotations: np.ndarray, root: np.ndarray, frames: int = TARGET_FRA
     return rotations, root
 
 
-def check_method(method: str, models: Mapping[str, PMTModel]) -> None:
+def check_method(method: str, models: Mapping[str, TransitionNetwork]) -> None:
     spec = get_method(method)
     if spec is None:
         raise BlendError(f"unknown method {method!r}; choose one of {', '.join(method_names())}", field="method")
@@ -102,9 +101,8 @@ def check_method(method: str, models: Mapping[str, PMTModel]) -> None:
         )
 
 
-@torch.inference_mode()
 def generate_transitions(
-    method: str, windows: Sequence[Window], models: Mapping[str, PMTModel], iterations: int | None = None
+    method: str, windows: Sequence[Window], models: Mapping[str, TransitionNetwork], iterations: int | None = None
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """Generated frames (rot (n, J, 4), root (n, 3)) of every window, in world coordinates.
 
@@ -124,8 +122,8 @@ def generate_transitions(
         return _correct_seams_grouped(filled, windows) if spec.seamed else filled
     model = models[method]
     x, nmissing, nvalid, transforms, _ = encode_windows(list(windows))
-    out = model(torch.from_numpy(x), torch.from_numpy(nmissing), torch.from_numpy(nvalid), iterations=iterations)[-1]
-    decoded = decode_windows(out.numpy(), list(windows), transforms)
+    out = model.infer(x, nmissing, nvalid, model.cfg.iterations if iterations is None else iterations)
+    decoded = decode_windows(out, list(windows), transforms)
     generated = _correct_seams_grouped(decoded, windows)
     # inputs are checked to be physical (frame_checks); this keeps NaN frames out whatever
     # the network does with them

@@ -18,7 +18,8 @@ Loading is a few memory-mapped .npy reads.
 The autoencoder ships trained for the Bandai database (services/retrieval/checkpoints/, with
 its card): a first build on a database of that skeleton encodes with it instead of training
 (about 100 s on 2 cores). Another skeleton, or `storymotion train features`, trains one, with a
-progress bar.
+progress bar. The autoencoder (torch) is imported by the functions that build, never by
+loading: a start with built artifacts does not pay torch's import.
 """
 
 from __future__ import annotations
@@ -32,7 +33,6 @@ from pathlib import Path
 
 import numpy as np
 
-from services.retrieval.domain.autoencoder import encode_all, load_checkpoint, train_autoencoder
 from services.retrieval.domain.features import (
     LAYOUT,
     LEARNED_COLUMNS,
@@ -87,6 +87,8 @@ def train_features(db, path: Path, *, epochs: int = 6, seed: int = 0) -> dict:  
     """Train the autoencoder and save autoencoder.pt; returns the training report."""
     import torch
 
+    from services.retrieval.domain.autoencoder import train_autoencoder
+
     path.mkdir(parents=True, exist_ok=True)
     origin, facing = character_frames(db)
     checkpoint, report = train_autoencoder(db, origin, facing, epochs=epochs, seed=seed)
@@ -99,6 +101,8 @@ def shipped_autoencoder(db, file: Path = SHIPPED_AUTOENCODER) -> dict | None:  #
     """The committed checkpoint if it fits this database's skeleton (joint names and window size)."""
     if not file.exists():
         return None
+    from services.retrieval.domain.autoencoder import load_checkpoint
+
     checkpoint = load_checkpoint(file)
     if list(checkpoint.get("joint_names") or []) != list(db.skeleton.joint_names):
         return None
@@ -111,6 +115,8 @@ def autoencoder_for(db, path: Path, *, epochs: int = 6, retrain: bool = False,  
                     shipped: Path = SHIPPED_AUTOENCODER) -> dict:
     """The checkpoint to encode with: this folder's (same database), else the shipped one (same
     skeleton), else one trained now (or always with `retrain`)."""
+    from services.retrieval.domain.autoencoder import load_checkpoint
+
     ckpt_file = path / "autoencoder.pt"
     if not retrain:
         local = load_checkpoint(ckpt_file) if ckpt_file.exists() else None
@@ -144,6 +150,8 @@ def build_artifacts(db, path: Path, text_model, *, epochs: int = 6, retrain: boo
 
     origin, facing = character_frames(db)
     features, valid = handcrafted_features(db, origin, facing)
+    from services.retrieval.domain.autoencoder import encode_all
+
     checkpoint = autoencoder_for(db, path, epochs=epochs, retrain=retrain)
     features[:, LEARNED_COLUMNS] = encode_all(db, origin, facing, checkpoint)
     mean, scale = normalisation(features, valid)

@@ -1,0 +1,122 @@
+"""Serving the PMT network with onnxruntime: the checkpoint exported once, then run without torch.
+
+Importing torch is most of a CLI start (3+ s on the 2-core machine, against 0.4 s for
+onnxruntime), so the blender runs the network exported to ONNX (`onnx_export`) and keeps the
+export in a cache folder, one entry per checkpoint content and iteration count:
+
+    <cache_dir>/<sha256 of the .pt, 24 hex>-r<iterations>-v<EXPORT_FORMAT>/
+        network.onnx    the graph: x (B, T, D), nmissing (B,), nvalid (B,) -> state (B, T, D)
+        info.json       the checkpoint without its weights (config, skeleton, db_version, meta)
+
+A missing entry is made from the checkpoint (that one start imports torch); a changed
+checkpoint has another hash, so an entry is never stale. The exported graph is checked
+against the torch model on a probe batch before it is kept.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from services.blender.domain.model_config import PMTConfig
+
+log = logging.getLogger("storymotion.blender")
+
+EXPORT_FORMAT = 1  # bump when the exported graph's inputs or outputs change
+PARITY_TOLERANCE = 1e-4  # largest |torch - onnxruntime| accepted on the probe batch
+
+
+class OnnxNetwork:
+    """A PMT network exported for `iterations` iterations, run by an onnxruntime session."""
+
+    def __init__(self, onnx_path: Path, cfg: PMTConfig, iterations: int, threads: int = 1) -> None:
+        import onnxruntime as ort
+
+        options = ort.SessionOptions()
+        # one intra-op thread is the fastest on a shared 2-core machine (BlenderSettings.blender_threads)
+        options.intra_op_num_threads = max(0, int(threads))
+        options.inter_op_num_threads = 1
+        options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+        options.log_severity_level = 3
+        self.session = ort.InferenceSession(str(onnx_path), options, providers=["CPUExecutionProvider"])
+        self.cfg = cfg
+        self.iterations = iterations
+        self.path = Path(onnx_path)
+
+    def infer(self, x: np.ndarray, nmissing: np.ndarray, nvalid: np.ndarray, iterations: int) -> np.ndarray:
+        if iterations != self.iterations:
+            raise ValueError(f"this network was exported for {self.iterations} iterations, asked for {iterations}")
+        feed = {
+            "x": np.ascontiguousarray(x, dtype=np.float32),
+            "nmissing": np.asarray(nmissing, dtype=np.int64),
+            "nvalid": np.asarray(nvalid, dtype=np.int64),
+        }
+        return self.session.run(None, feed)[0]
+
+
+def file_digest(path: Path) -> str:
+    """SHA-256 of a file's bytes, hex."""
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def cache_entry(checkpoint: Path, iterations: int, cache_dir: Path) -> Path:
+    """The cache folder of one checkpoint's export for `iterations` iterations."""
+    return Path(cache_dir) / f"{file_digest(checkpoint)[:24]}-r{iterations}-v{EXPORT_FORMAT}"
+
+
+def exported_checkpoint(checkpoint: Path, iterations: int, cache_dir: Path) -> tuple[Path, dict]:
+    """(network.onnx, the checkpoint's info) of a checkpoint, exporting it first when the cache
+    has no entry for it. Raises CheckpointError as `load_checkpoint` does when the file is
+    missing or unreadable."""
+    from services.blender.domain.checkpoint import CheckpointError
+
+    checkpoint = Path(checkpoint)
+    if not checkpoint.exists():
+        raise CheckpointError(f"no blender checkpoint at {checkpoint} (run `storymotion train blender`)")
+    entry = cache_entry(checkpoint, iterations, cache_dir)
+    onnx_path, info_path = entry / "network.onnx", entry / "info.json"
+    if onnx_path.exists() and info_path.exists():
+        try:
+            return onnx_path, json.loads(info_path.read_text())
+        except (OSError, ValueError):
+            log.warning("unreadable ONNX cache entry %s; exporting again", entry)
+    _export_entry(checkpoint, iterations, entry)
+    return onnx_path, json.loads(info_path.read_text())
+
+
+def _export_entry(checkpoint: Path, iterations: int, entry: Path) -> None:
+    """Export the checkpoint into `entry`, atomically: a reader sees the whole folder or none."""
+    from services.blender.domain.checkpoint import load_checkpoint
+    from services.blender.domain.onnx_export import check_parity, export_network
+
+    log.info("exporting %s to ONNX for %d iterations (once per checkpoint) ...", checkpoint.name, iterations)
+    model, info = load_checkpoint(checkpoint)
+    graph = export_network(model, iterations)
+    check_parity(model, graph, iterations, PARITY_TOLERANCE)
+    entry.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{entry.name}.", dir=entry.parent))
+    try:
+        (staging / "network.onnx").write_bytes(graph)
+        (staging / "info.json").write_text(json.dumps(info))
+        if entry.exists():  # an unreadable entry, or another process's export that just landed
+            shutil.rmtree(entry, ignore_errors=True)
+        os.replace(staging, entry)
+    except OSError:
+        if not (entry / "network.onnx").exists():
+            raise
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+__all__ = ["EXPORT_FORMAT", "OnnxNetwork", "cache_entry", "exported_checkpoint", "file_digest"]
