@@ -14,7 +14,7 @@ import faiss
 import numpy as np
 import pytest
 
-from services.retrieval.domain import artifacts
+from services.retrieval.domain import artifacts, autoencoder
 
 ROOT = Path(__file__).resolve().parents[2]
 CHECKPOINTS = ROOT / "services" / "retrieval" / "checkpoints"
@@ -24,7 +24,7 @@ def test_the_shipped_autoencoder_has_its_card() -> None:
     file = CHECKPOINTS / "autoencoder.pt"
     card = json.loads((CHECKPOINTS / "card.json").read_text())
     assert card["file"] == "autoencoder.pt" and card["size_bytes"] == file.stat().st_size
-    checkpoint = artifacts.load_checkpoint(file)
+    checkpoint = autoencoder.load_checkpoint(file)
     assert checkpoint["db_version"] == card["db_version"] and len(checkpoint["joint_names"]) == 21
     assert card["training"]["epochs"][-1]["validation_mse"] < card["training"]["epochs"][0]["validation_mse"]
     readme = (CHECKPOINTS / "README.md").read_text()
