@@ -84,6 +84,17 @@ def test_export_is_cached_per_checkpoint_content(tmp_path, monkeypatch):
     assert info["meta"]["steps"] == 2 and json.loads((entry / "info.json").read_text())["meta"]["steps"] == 2
 
 
+def test_an_unwritable_cache_serves_the_export_from_memory_and_says_so(tmp_path, caplog):
+    path, model = _saved(tmp_path)
+    not_a_folder = tmp_path / "cache-is-a-file"
+    not_a_folder.write_text("")
+    with caplog.at_level("WARNING", logger="storymotion.blender"):
+        network, _ = load_network(path, None, runtime="onnx", iterations=3, cache_dir=not_a_folder)
+    assert "cannot keep the ONNX export" in caplog.text and "STORYMOTION_BLENDER_ONNX_CACHE_DIR" in caplog.text
+    x, nmissing, nvalid = probe_batch(model.cfg.frame_size, model.cfg.context_frames, model.cfg.target_frames, (25,))
+    np.testing.assert_allclose(network.infer(x, nmissing, nvalid, 3), model.infer(x, nmissing, nvalid, 3), atol=1e-4)
+
+
 def test_an_export_that_disagrees_with_torch_is_refused_and_not_cached(tmp_path, monkeypatch):
     path, _ = _saved(tmp_path)
     monkeypatch.setattr(onnx_runtime, "PARITY_TOLERANCE", -1.0)

@@ -10,7 +10,9 @@ export in a cache folder, one entry per checkpoint content and iteration count:
 
 A missing entry is made from the checkpoint (that one start imports torch); a changed
 checkpoint has another hash, so an entry is never stale. The exported graph is checked
-against the torch model on a probe batch before it is kept.
+against the torch model on probe batches before it is kept. Where the cache folder cannot be
+written (a read-only install), the export is used from memory, with a warning that every
+start will export again.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ PARITY_TOLERANCE = 1e-4  # largest |torch - onnxruntime| accepted on the probe b
 class OnnxNetwork:
     """A PMT network exported for `iterations` iterations, run by an onnxruntime session."""
 
-    def __init__(self, onnx_path: Path, cfg: PMTConfig, iterations: int, threads: int = 1) -> None:
+    def __init__(self, graph: Path | bytes, cfg: PMTConfig, iterations: int, threads: int = 1) -> None:
         import onnxruntime as ort
 
         options = ort.SessionOptions()
@@ -45,10 +47,10 @@ class OnnxNetwork:
         options.inter_op_num_threads = 1
         options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
         options.log_severity_level = 3
-        self.session = ort.InferenceSession(str(onnx_path), options, providers=["CPUExecutionProvider"])
+        source = graph if isinstance(graph, bytes) else str(graph)
+        self.session = ort.InferenceSession(source, options, providers=["CPUExecutionProvider"])
         self.cfg = cfg
         self.iterations = iterations
-        self.path = Path(onnx_path)
 
     def infer(self, x: np.ndarray, nmissing: np.ndarray, nvalid: np.ndarray, iterations: int) -> np.ndarray:
         if iterations != self.iterations:
@@ -75,10 +77,10 @@ def cache_entry(checkpoint: Path, iterations: int, cache_dir: Path) -> Path:
     return Path(cache_dir) / f"{file_digest(checkpoint)[:24]}-r{iterations}-v{EXPORT_FORMAT}"
 
 
-def exported_checkpoint(checkpoint: Path, iterations: int, cache_dir: Path) -> tuple[Path, dict]:
-    """(network.onnx, the checkpoint's info) of a checkpoint, exporting it first when the cache
-    has no entry for it. Raises CheckpointError as `load_checkpoint` does when the file is
-    missing or unreadable."""
+def exported_checkpoint(checkpoint: Path, iterations: int, cache_dir: Path) -> tuple[Path | bytes, dict]:
+    """(network.onnx, or the graph's bytes where the cache cannot be written; the checkpoint's
+    info) of a checkpoint, exporting it first when the cache has no entry for it. Raises
+    CheckpointError as `load_checkpoint` does when the file is missing or unreadable."""
     from services.blender.domain.checkpoint import CheckpointError
 
     checkpoint = Path(checkpoint)
@@ -91,12 +93,19 @@ def exported_checkpoint(checkpoint: Path, iterations: int, cache_dir: Path) -> t
             return onnx_path, json.loads(info_path.read_text())
         except (OSError, ValueError):
             log.warning("unreadable ONNX cache entry %s; exporting again", entry)
-    _export_entry(checkpoint, iterations, entry)
+    graph, info = _export(checkpoint, iterations)
+    try:
+        _store(entry, graph, info)
+    except OSError as exc:
+        log.warning("cannot keep the ONNX export of %s in %s (%s): using it from memory; every start will "
+                    "export it again (set STORYMOTION_BLENDER_ONNX_CACHE_DIR to a writable folder)",
+                    checkpoint.name, cache_dir, exc)
+        return graph, info
     return onnx_path, json.loads(info_path.read_text())
 
 
-def _export_entry(checkpoint: Path, iterations: int, entry: Path) -> None:
-    """Export the checkpoint into `entry`, atomically: a reader sees the whole folder or none."""
+def _export(checkpoint: Path, iterations: int) -> tuple[bytes, dict]:
+    """(ONNX bytes checked against the torch model, the checkpoint's info)."""
     from services.blender.domain.checkpoint import load_checkpoint
     from services.blender.domain.onnx_export import check_parity, export_network
 
@@ -104,6 +113,11 @@ def _export_entry(checkpoint: Path, iterations: int, entry: Path) -> None:
     model, info = load_checkpoint(checkpoint)
     graph = export_network(model, iterations)
     check_parity(model, graph, iterations, PARITY_TOLERANCE)
+    return graph, info
+
+
+def _store(entry: Path, graph: bytes, info: dict) -> None:
+    """Write a cache entry atomically: a reader sees the whole folder or none."""
     entry.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{entry.name}.", dir=entry.parent))
     try:
