@@ -17,7 +17,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException
 
-from proto.v1.errors import StageError, validation_error
+from proto.v1.errors import StageError, unexpected_error, validation_error
 
 log = logging.getLogger("storymotion.services")
 
@@ -47,7 +47,7 @@ def install_error_handlers(app: FastAPI, validation: ValidationMapper = validati
 
     async def unexpected(_: Request, exc: Exception) -> JSONResponse:
         log.exception("internal error", exc_info=exc)
-        return error_response(StageError(f"Unexpected {type(exc).__name__}.", status=500, type="internal_error"))
+        return error_response(unexpected_error(exc))
 
     app.add_exception_handler(StageError, stage)
     app.add_exception_handler(RequestValidationError, invalid)

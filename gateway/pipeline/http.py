@@ -167,10 +167,10 @@ class _HttpPickStream:
                 if not line.strip():
                     continue
                 item = json.loads(line)
-                if "error" in item:  # in band, after the 200: no status, the caller's input (422)
+                if "error" in item:  # in band, after the 200 (proto.v1.errors.in_band_error)
                     err = item["error"]
                     error = StageError(err.get("message", "retrieval failed"), err.get("field"),
-                                       type=err.get("type", "retrieval_error"))
+                                       status=int(item.get("status", 422)), type=err.get("type", "retrieval_error"))
                     raise from_stage(self.stage.name, error)
                 self.started = True
                 yield Pick.model_validate(item)

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import contextlib
+import logging
 import threading
 from collections.abc import Callable, Iterable, Iterator
 from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
 from gateway.errors import GatewayError, from_stage
 from gateway.pipeline.stages import Backend, BlendSegment
-from proto.v1.errors import StageError
+from proto.v1.errors import StageError, unexpected_error
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
 from proto.v1.retrieval import Pick, StartPose
@@ -19,17 +20,24 @@ if TYPE_CHECKING:  # the domain packages load models; an HTTP-mode gateway never
     from services.retrieval.domain import MotionMatcher
     from services.scheduler.domain import Scheduler
 
+log = logging.getLogger("storymotion.gateway")
+
 T = TypeVar("T")
 P = ParamSpec("P")
 
 
 def as_gateway_error(exc: BaseException, stage: str) -> BaseException:
-    """A stage's domain error (a StageError) -> what the HTTP client would raise for its envelope."""
+    """A stage's error -> what the HTTP client would raise for the stage's answer: a StageError
+    through the one mapper; any other exception as the stage service reports it (a logged
+    internal error, so the stage failed: 502). Not an Exception (KeyboardInterrupt): unchanged."""
     if isinstance(exc, StageError):
         return from_stage(stage, exc)
     if isinstance(exc, (ValueError, KeyError, IndexError)):
         # Domain code rejects what it cannot use with these; the caller chose the input.
         return GatewayError(f"{stage}: {exc}", field=None, status=422, type=f"{stage}_rejected")
+    if isinstance(exc, Exception):
+        log.error("the %s stage failed", stage, exc_info=exc)
+        return from_stage(stage, unexpected_error(exc))
     return exc
 
 

@@ -65,6 +65,18 @@ class StageError(Exception):
         return {"Retry-After": str(max(1, math.ceil(self.retry_after_s)))}
 
 
+def unexpected_error(exc: BaseException) -> StageError:
+    """What a stage reports for an exception that is not a StageError (a bug, not the caller's
+    input): a 500 naming only the exception's class; the stage logs the rest."""
+    return StageError(f"Unexpected {type(exc).__name__}.", status=500, type="internal_error")
+
+
+def in_band_error(exc: StageError) -> dict[str, Any]:
+    """An error sent inside a stream whose 200 is already out (an NDJSON line): the envelope and
+    the status the error would have had as an answer, so the client maps it as it would that."""
+    return {**exc.envelope(), "status": exc.status}
+
+
 def error_envelope(type: str, message: str, field: str | None = None) -> dict[str, Any]:
     """The envelope of an error that is not raised (a middleware's 401, a server's 408)."""
     return ErrorEnvelope(error=ErrorBody(type=type, message=message, field=field)).model_dump()

@@ -26,7 +26,7 @@ from fastapi.responses import JSONResponse, Response, StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
 from proto.v1.common import ErrorEnvelope
-from proto.v1.errors import StageError
+from proto.v1.errors import StageError, in_band_error, unexpected_error
 from proto.v1.frames import FrameChunk, encode_frame_chunk
 from proto.v1.retrieval import MatchRequest, Readiness, Vocabulary
 from services.http_errors import error_response, install_error_handlers
@@ -119,10 +119,10 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
                 try:
                     pick = await run_in_threadpool(next, picks, None)
                 except Exception as exc:  # after the 200 header: report in-stream, one error line
-                    log.exception("matching failed mid-stream")
-                    error = exc if isinstance(exc, StageError) else StageError(
-                        f"matching failed: {exc}", status=500, type="retrieval_error")
-                    yield (json.dumps(error.envelope()) + "\n").encode()
+                    if not isinstance(exc, StageError):
+                        log.exception("matching failed mid-stream")
+                    error = exc if isinstance(exc, StageError) else unexpected_error(exc)
+                    yield (json.dumps(in_band_error(error)) + "\n").encode()
                     return
                 if pick is None:
                     return

@@ -105,6 +105,16 @@ class CheckingMatcher(FakeMatcher):
             yield pick
 
 
+class CrashingMatcher(CheckingMatcher):
+    """A matcher with a bug: a RuntimeError after the first pick (not the caller's input)."""
+
+    def _failing(self, picks: Iterator) -> Iterator:
+        for i, pick in enumerate(picks):
+            if i == self.fail_after:
+                raise RuntimeError("index 7 is out of the feature table")
+            yield pick
+
+
 def _bad_plan(edit: Callable[[Plan], None]) -> Plan:
     plan = FakeScheduler().plan("Walk. Walk. Walk.", SCENE)
     edit(plan)
@@ -124,7 +134,8 @@ def retrievals() -> Iterator[dict[str, tuple[InProcessRetrieval, HttpRetrieval]]
 
     with ExitStack() as stack:
         out = {}
-        for name, matcher in (("checks", CheckingMatcher()), ("mid-stream", CheckingMatcher(fail_after=1))):
+        for name, matcher in (("checks", CheckingMatcher()), ("mid-stream", CheckingMatcher(fail_after=1)),
+                              ("crash", CrashingMatcher(fail_after=1))):
             url = stack.enter_context(serve(retrieval_app(matcher=matcher)))
             http = HttpRetrieval(url, SETTINGS)
             stack.callback(http.close)
@@ -149,6 +160,18 @@ def test_retrieval_error_in_the_stream_is_the_same_through_both_clients(retrieva
     remote = _reported(lambda: list(http.match(plan, 0)))
     assert local == remote
     assert (local[0], local[1]["type"], local[1]["field"]) == (422, "validation_error", "plan.segments[1].path")
+
+
+def test_a_retrieval_bug_in_the_stream_is_the_stage_failing_through_both_clients(retrievals) -> None:
+    """Not the caller's input: a 502 naming the stage (not a 422), and the bug's text stays in the log."""
+    inprocess, http = retrievals["crash"]
+    plan = FakeScheduler().plan("Walk. Walk. Walk.", SCENE)
+    local = _reported(lambda: list(inprocess.match(plan, 0)))
+    remote = _reported(lambda: list(http.match(plan, 0)))
+    assert local == remote
+    assert (local[0], local[1]["type"]) == (502, "stage_error")
+    assert "retrieval stage failed" in local[1]["message"] and "RuntimeError" in local[1]["message"]
+    assert "feature table" not in local[1]["message"]
 
 
 # --- blender: the real Blender on a synthetic database --------------------------------------
