@@ -68,20 +68,28 @@ def encode_windows(
     root_all = np.zeros((batch, total, 3))
     contacts_all = np.zeros((batch, total, 4))
     masked_all = np.zeros((batch, total), dtype=bool)
-    transforms = []
+    transform_of: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    # windows of equal (context, missing, target) lengths are canonicalised and filled in one
+    # vectorised call: per window it is a dozen numpy calls on tiny arrays
+    groups: dict[tuple[int, int, int], list[int]] = {}
     for i, w in enumerate(windows):
-        yaw, origin = canonical_transform(w.context_rot[-1, 0], w.context_root[-1])
-        rot_c, root_c = to_canonical(
-            np.concatenate([w.context_rot, w.target_rot]), np.concatenate([w.context_root, w.target_root]), yaw, origin
-        )
-        ctx, n, end = len(w.context_rot), w.nmissing, lengths[i]
-        fill_rot, fill_root = interpolation(rot_c[:ctx], root_c[:ctx], rot_c[ctx:], root_c[ctx:], n)
-        rot_all[i, :end] = np.concatenate([rot_c[:ctx], fill_rot, rot_c[ctx:]])
-        root_all[i, :end] = np.concatenate([root_c[:ctx], fill_root, root_c[ctx:]])
-        contacts_all[i, :ctx] = w.context_contacts
-        contacts_all[i, ctx + n : end] = w.target_contacts
-        masked_all[i, ctx : ctx + n] = True
-        transforms.append((yaw, origin))
+        groups.setdefault((len(w.context_rot), w.nmissing, len(w.target_rot)), []).append(i)
+    for (ctx, n, _), members in groups.items():
+        known_rot = np.stack([np.concatenate([windows[i].context_rot, windows[i].target_rot]) for i in members])
+        known_root = np.stack([np.concatenate([windows[i].context_root, windows[i].target_root]) for i in members])
+        yaw, origin = canonical_transform(known_rot[:, ctx - 1, 0], known_root[:, ctx - 1])
+        rot_c, root_c = to_canonical(known_rot, known_root, yaw, origin)
+        fill_rot, fill_root = interpolation(rot_c[:, :ctx], root_c[:, :ctx], rot_c[:, ctx:], root_c[:, ctx:], n)
+        rows = np.array(members)
+        end = lengths[members[0]]
+        rot_all[rows, :end] = np.concatenate([rot_c[:, :ctx], fill_rot, rot_c[:, ctx:]], axis=1)
+        root_all[rows, :end] = np.concatenate([root_c[:, :ctx], fill_root, root_c[:, ctx:]], axis=1)
+        for k, i in enumerate(members):
+            contacts_all[i, :ctx] = windows[i].context_contacts
+            contacts_all[i, ctx + n : end] = windows[i].target_contacts
+            masked_all[i, ctx : ctx + n] = True
+            transform_of[i] = (yaw[k], origin[k])
+    transforms = [transform_of[i] for i in range(batch)]
     valid = (np.arange(total)[None, :] < np.array(lengths)[:, None])[..., None]  # (B, T, 1): padding stays zero
     x = encode_frames(rot_all, root_all, contacts_all, masked_all) * valid
     xt = None
@@ -107,13 +115,19 @@ def decode_windows(
         [x[i, len(w.context_rot) : len(w.context_rot) + w.nmissing] for i, w in enumerate(windows)]
     )
     cuts = np.cumsum([w.nmissing for w in windows])[:-1]
-    out = []
-    for rot, root, contacts, (yaw, origin) in zip(
-        *(np.split(part, cuts) for part in decode_frames(generated, njoints)), transforms, strict=True
-    ):
-        rot_w, root_w = from_canonical(rot, root, yaw, origin)
-        out.append((rot_w, root_w, contacts))
-    return out
+    rots, roots, contacts = (np.split(part, cuts) for part in decode_frames(generated, njoints))
+    out: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    groups: dict[int, list[int]] = {}
+    for i, w in enumerate(windows):
+        groups.setdefault(w.nmissing, []).append(i)
+    for members in groups.values():  # back to the world, one call per transition length
+        yaw = np.stack([transforms[i][0] for i in members])
+        origin = np.stack([transforms[i][1] for i in members])
+        rot_w, root_w = from_canonical(np.stack([rots[i] for i in members]), np.stack([roots[i] for i in members]),
+                                       yaw, origin)
+        for k, i in enumerate(members):
+            out[i] = (rot_w[k], root_w[k], contacts[i])
+    return [out[i] for i in range(len(windows))]
 
 
 def windows_at(
