@@ -3,6 +3,7 @@ streaming playback, transport controls, error display, BVH download and BVH drop
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -206,3 +207,24 @@ def test_dropped_bandai_file_plays_like_motioncore_reads_it(page, server, bandai
         for j, name in enumerate(motion.skeleton.joint_names):
             # (motioncore keeps the first frame's channel offsets; the page reads every frame's)
             assert got[names.index(name)] == pytest.approx(expected[k, j], abs=0.01), (k, name)
+
+
+def test_an_obstacle_kind_the_player_does_not_know_is_left_out_and_named(page, server) -> None:
+    """A kind registered on the server after this player was written must not stop the views:
+    the known obstacles are drawn, the unknown kind is named, the gateway's answer is shown."""
+    open_player(page, server.url)
+    scene = page.evaluate("window.storymotion.scene")
+    known = len(scene["obstacles"])
+    scene["obstacles"].append({"kind": "capsule", "a": [1.0, 1.0], "b": [2.0, 1.5], "radius": 0.3})
+    page.locator("#scene-json").evaluate("(el, text) => { el.value = text; }", json.dumps(scene))  # a folded editor
+    page.fill("#story", "Walk to the bench.")
+    page.click("#generate")
+    page.wait_for_function("window.storymotion.done || window.storymotion.status === 'error'", timeout=30_000)
+    assert page.evaluate("window.storymotion.undrawnObstacleKinds") == ["capsule"]
+    assert page.evaluate("window.storymotion.scene.obstacles.length") == known + 1  # the edited scene is drawn
+    assert any(m.startswith("warning") and "capsule" in m for m in page.console_messages), page.console_messages
+    bad = [m for m in page.console_messages if m.startswith(("error", "pageerror"))]
+    assert not bad, bad
+    # this (fake) gateway does not know the kind either: what is shown is its 422, not a script error
+    error = page.evaluate("window.storymotion.lastError")
+    assert error["type"] == "validation_error" and "capsule" in error["message"], error

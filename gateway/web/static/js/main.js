@@ -5,6 +5,7 @@ import { ApiError, describeError, errorTarget, generateFile, getBytes, getJSON, 
 import { boneList, headingDeg, skeletonFromMessage } from "./fk.js";
 import { Clock, Motion } from "./motion.js";
 import { Timeline } from "./timeline.js";
+import { drawableObstacles } from "./obstacles.js";
 import { View2D } from "./view2d.js";
 
 const $ = (id) => document.getElementById(id);
@@ -13,6 +14,7 @@ const state = {
   status: "loading", // loading | ready | streaming | done | error | file
   scene: null, // the Scene object drawn (selected, or edited JSON)
   sceneJsonText: "", // the JSON text last loaded into the editor (to see if it was edited)
+  undrawnObstacleKinds: [], // kinds of the scene's obstacles the views do not know (obstacles.js)
   plan: null,
   picks: [],
   metrics: null,
@@ -101,6 +103,10 @@ function setScene(scene) {
 function drawScene(scene) {
   view2d.setScene(scene);
   if (state.view3d) state.view3d.setScene(scene);
+  state.undrawnObstacleKinds = drawableObstacles(scene).undrawn;
+  if (state.undrawnObstacleKinds.length) {
+    console.warn(`storymotion: obstacles of kind ${state.undrawnObstacleKinds.join(", ")} are not drawn by this player`);
+  }
 }
 
 /** A scene of bare ground around root positions [[x, y, z], ...], 2 m of margin, whole metres. */
@@ -470,6 +476,7 @@ window.storymotion = {
   get picks() { return state.picks; },
   get metrics() { return state.metrics; },
   get scene() { return state.scene; },
+  get undrawnObstacleKinds() { return state.undrawnObstacleKinds; },
   get lastError() { return state.lastError; },
   get view3d() { return state.view3d !== null; },
   get view3dError() { return state.view3dError; },

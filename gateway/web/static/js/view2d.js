@@ -2,6 +2,8 @@
 // path (segment by segment, the current one brighter), the trail walked so far and the
 // character. Seen from +Y: x to the right, z downwards (right-handed, Y towards the viewer).
 
+import { drawableObstacles } from "./obstacles.js";
+
 export const SEGMENT_COLOURS = ["#4e9af1", "#f39c4e", "#59c27a", "#d06bd6", "#e8d14b", "#5fd4d0", "#ef6b6b"];
 
 export class View2D {
@@ -83,13 +85,17 @@ export class View2D {
     if (scene) {
       ctx.fillStyle = "#4b5563";
       ctx.strokeStyle = "#9aa5b4";
-      for (const ob of scene.obstacles || []) {
+      const obstacles = drawableObstacles(scene);
+      const outline = (draw) => {
         ctx.beginPath();
-        if (ob.kind === "circle") ctx.arc(X(ob.center[0]), Z(ob.center[1]), ob.radius * scale, 0, 2 * Math.PI);
-        else ob.points.forEach((p, i) => (i ? ctx.lineTo(X(p[0]), Z(p[1])) : ctx.moveTo(X(p[0]), Z(p[1]))));
+        draw();
         ctx.closePath();
         ctx.fill();
         ctx.stroke();
+      };
+      for (const c of obstacles.circles) outline(() => ctx.arc(X(c.center[0]), Z(c.center[1]), c.radius * scale, 0, 2 * Math.PI));
+      for (const points of obstacles.polygons) {
+        outline(() => points.forEach((p, i) => (i ? ctx.lineTo(X(p[0]), Z(p[1])) : ctx.moveTo(X(p[0]), Z(p[1])))));
       }
       ctx.font = "12px system-ui, sans-serif";
       for (const loc of scene.locations || []) {

@@ -7,6 +7,7 @@
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 import { Character } from "./character.js";
+import { drawableObstacles } from "./obstacles.js";
 import { SEGMENT_COLOURS } from "./view2d.js";
 
 const OBSTACLE_HEIGHT_M = 1.2;
@@ -90,17 +91,17 @@ export class View3D {
     this.world.add(this._groundLine(edge, 0x9aa5b4, 0.01));
     if (!scene) return;
     const obMat = new THREE.MeshStandardMaterial({ color: 0x6b7280, roughness: 0.8 });
-    for (const ob of scene.obstacles || []) {
-      let mesh;
-      if (ob.kind === "circle") {
-        mesh = new THREE.Mesh(new THREE.CylinderGeometry(ob.radius, ob.radius, OBSTACLE_HEIGHT_M, 32), obMat);
-        mesh.position.set(ob.center[0], OBSTACLE_HEIGHT_M / 2, ob.center[1]);
-      } else {
-        // Shape in (x, -z); extruding along +Z then rotating -90 deg about X lays it on the ground.
-        const shape = new THREE.Shape(ob.points.map((p) => new THREE.Vector2(p[0], -p[1])));
-        mesh = new THREE.Mesh(new THREE.ExtrudeGeometry(shape, { depth: OBSTACLE_HEIGHT_M, bevelEnabled: false }), obMat);
-        mesh.rotation.x = -Math.PI / 2;
-      }
+    const obstacles = drawableObstacles(scene);
+    for (const c of obstacles.circles) {
+      const mesh = new THREE.Mesh(new THREE.CylinderGeometry(c.radius, c.radius, OBSTACLE_HEIGHT_M, 32), obMat);
+      mesh.position.set(c.center[0], OBSTACLE_HEIGHT_M / 2, c.center[1]);
+      this.world.add(mesh);
+    }
+    for (const points of obstacles.polygons) {
+      // Shape in (x, -z); extruding along +Z then rotating -90 deg about X lays it on the ground.
+      const shape = new THREE.Shape(points.map((p) => new THREE.Vector2(p[0], -p[1])));
+      const mesh = new THREE.Mesh(new THREE.ExtrudeGeometry(shape, { depth: OBSTACLE_HEIGHT_M, bevelEnabled: false }), obMat);
+      mesh.rotation.x = -Math.PI / 2;
       this.world.add(mesh);
     }
     const markerMat = new THREE.MeshStandardMaterial({ color: 0xffd166, emissive: 0x4a3b10 });
