@@ -46,16 +46,17 @@ def test_exported_network_matches_torch_on_other_batches_and_lengths(tmp_path, m
         assert np.abs(got - x)[:, model.cfg.context_frames].max() > 1e-3
 
 
-def test_other_iteration_counts_are_other_exports(tmp_path):
+def test_other_iteration_counts_are_other_exports_made_on_first_use(tmp_path):
     path, model = _saved(tmp_path)
     one, _ = load_network(path, None, runtime="onnx", iterations=1, cache_dir=tmp_path / "c")
     three, _ = load_network(path, None, runtime="onnx", iterations=3, cache_dir=tmp_path / "c")
     x, nmissing, nvalid = probe_batch(model.cfg.frame_size, model.cfg.context_frames, model.cfg.target_frames, (20,))
     np.testing.assert_allclose(one.infer(x, nmissing, nvalid, 1), model.infer(x, nmissing, nvalid, 1), atol=1e-4)
     assert np.abs(one.infer(x, nmissing, nvalid, 1) - three.infer(x, nmissing, nvalid, 3)).max() > 1e-4
-    with pytest.raises(ValueError, match="exported for 3 iterations, asked for 2"):
-        three.infer(x, nmissing, nvalid, 2)
     assert len(list((tmp_path / "c").iterdir())) == 2
+    # another count than the loaded one (an evaluation's "pmt@r2") is exported on its first use
+    np.testing.assert_allclose(three.infer(x, nmissing, nvalid, 2), model.infer(x, nmissing, nvalid, 2), atol=1e-4)
+    assert len(list((tmp_path / "c").iterdir())) == 3
 
 
 def test_export_is_cached_per_checkpoint_content(tmp_path, monkeypatch):

@@ -125,9 +125,9 @@ def load_network(
     path: Path, skeleton: Skeleton | None, *, runtime: str = "onnx", iterations: int = 3,
     cache_dir: Path | None = None, threads: int = 1,
 ) -> tuple[TransitionNetwork, dict]:
-    """(network for serving, checkpoint info) in `runtime` ("onnx": the export cached in
-    `cache_dir`, made on first use; "torch": the checkpoint itself). The same errors as
-    `load_checkpoint`."""
+    """(network for serving, checkpoint info) in `runtime` ("onnx": the export for `iterations`
+    cached in `cache_dir`, made on first use; "torch": the checkpoint itself). The same errors
+    as `load_checkpoint`."""
     if runtime == "torch":
         import torch
 
@@ -142,7 +142,8 @@ def load_network(
 
     onnx_path, info = exported_checkpoint(path, iterations, cache_dir)
     info = _checked_info(Path(path), info, skeleton)
-    return OnnxNetwork(onnx_path, PMTConfig.from_dict(info["config"]), iterations, threads), info
+    network = OnnxNetwork(Path(path), PMTConfig.from_dict(info["config"]), cache_dir, threads, {iterations: onnx_path})
+    return network, info
 
 
 def _checked_info(path: Path, info: dict, skeleton: Skeleton | None) -> dict:

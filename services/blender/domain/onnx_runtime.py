@@ -24,10 +24,14 @@ import os
 import shutil
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from services.blender.domain.model_config import PMTConfig
+
+if TYPE_CHECKING:
+    from onnxruntime import InferenceSession
 
 log = logging.getLogger("storymotion.blender")
 
@@ -36,31 +40,41 @@ PARITY_TOLERANCE = 1e-4  # largest |torch - onnxruntime| accepted on the probe b
 
 
 class OnnxNetwork:
-    """A PMT network exported for `iterations` iterations, run by an onnxruntime session."""
+    """A checkpoint's PMT run by onnxruntime sessions, one per iteration count: the count given
+    at load (serving's), and any other (an evaluation's "pmt@rK") exported on its first use."""
 
-    def __init__(self, graph: Path | bytes, cfg: PMTConfig, iterations: int, threads: int = 1) -> None:
+    def __init__(self, checkpoint: Path, cfg: PMTConfig, cache_dir: Path, threads: int = 1,
+                 graphs: dict[int, Path | bytes] | None = None) -> None:
+        self.checkpoint, self.cfg, self.cache_dir, self.threads = Path(checkpoint), cfg, Path(cache_dir), threads
+        self._sessions = {r: self._session(graph) for r, graph in (graphs or {}).items()}
+
+    def _session(self, graph: Path | bytes) -> InferenceSession:
         import onnxruntime as ort
 
         options = ort.SessionOptions()
         # one intra-op thread is the fastest on a shared 2-core machine (BlenderSettings.blender_threads)
-        options.intra_op_num_threads = max(0, int(threads))
+        options.intra_op_num_threads = max(0, int(self.threads))
         options.inter_op_num_threads = 1
         options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
         options.log_severity_level = 3
         source = graph if isinstance(graph, bytes) else str(graph)
-        self.session = ort.InferenceSession(source, options, providers=["CPUExecutionProvider"])
-        self.cfg = cfg
-        self.iterations = iterations
+        return ort.InferenceSession(source, options, providers=["CPUExecutionProvider"])
 
     def infer(self, x: np.ndarray, nmissing: np.ndarray, nvalid: np.ndarray, iterations: int) -> np.ndarray:
-        if iterations != self.iterations:
-            raise ValueError(f"this network was exported for {self.iterations} iterations, asked for {iterations}")
+        session = self._sessions.get(iterations)
+        if session is None:
+            from services.blender.domain.checkpoint import CheckpointError
+
+            graph, info = exported_checkpoint(self.checkpoint, iterations, self.cache_dir)
+            if PMTConfig.from_dict(info["config"]) != self.cfg:
+                raise CheckpointError(f"{self.checkpoint} holds another model than the one loaded; restart to load it")
+            session = self._sessions[iterations] = self._session(graph)
         feed = {
             "x": np.ascontiguousarray(x, dtype=np.float32),
             "nmissing": np.asarray(nmissing, dtype=np.int64),
             "nvalid": np.asarray(nvalid, dtype=np.int64),
         }
-        return self.session.run(None, feed)[0]
+        return session.run(None, feed)[0]
 
 
 def file_digest(path: Path) -> str:
