@@ -87,32 +87,34 @@ def test_scheduler_errors_are_the_same_through_both_clients(schedulers, case, sc
 # --- retrieval: the real plan checks (plan_track raises the PlanError the matcher does) ------
 
 class CheckingMatcher(FakeMatcher):
-    """FakeMatcher behind the real plan validation; `fail_after` picks, a PlanError in the stream."""
+    """FakeMatcher behind the real plan validation; with `failure`, that error in the stream
+    after the first pick."""
 
-    def __init__(self, fail_after: int | None = None):
+    def __init__(self, failure: Callable[[], Exception] | None = None):
         super().__init__()
-        self.fail_after = fail_after
+        self.failure = failure
 
     def match_plan(self, plan: Plan, *, seed: int = 0, start=None) -> Iterator:
         plan_track(plan)
         picks = super().match_plan(plan, seed=seed)
-        return picks if self.fail_after is None else self._failing(picks)
+        return picks if self.failure is None else self._failing(picks)
 
     def _failing(self, picks: Iterator) -> Iterator:
         for i, pick in enumerate(picks):
-            if i == self.fail_after:
-                raise PlanError("plan.segments[1].path cannot be followed", "plan.segments[1].path")
+            if i == 1:
+                raise self.failure()
             yield pick
 
 
-class CrashingMatcher(CheckingMatcher):
-    """A matcher with a bug: a RuntimeError after the first pick (not the caller's input)."""
-
-    def _failing(self, picks: Iterator) -> Iterator:
-        for i, pick in enumerate(picks):
-            if i == self.fail_after:
-                raise RuntimeError("index 7 is out of the feature table")
-            yield pick
+# name: (the error the matcher raises mid-stream, (status, type, field) the client sees, a part of
+# its message, a part of the raised error's text the message must not show)
+STREAM_FAILURES = {
+    "caller's plan": (lambda: PlanError("plan.segments[1].path cannot be followed", "plan.segments[1].path"),
+                      (422, "validation_error", "plan.segments[1].path"), "cannot be followed", None),
+    # a bug, not the caller's input: the stage failing (502), the bug's text only in the log
+    "retrieval bug": (lambda: RuntimeError("index 7 is out of the feature table"), (502, "stage_error", None),
+                      "retrieval stage failed: Unexpected RuntimeError", "feature table"),
+}
 
 
 def _bad_plan(edit: Callable[[Plan], None]) -> Plan:
@@ -134,8 +136,9 @@ def retrievals() -> Iterator[dict[str, tuple[InProcessRetrieval, HttpRetrieval]]
 
     with ExitStack() as stack:
         out = {}
-        for name, matcher in (("checks", CheckingMatcher()), ("mid-stream", CheckingMatcher(fail_after=1)),
-                              ("crash", CrashingMatcher(fail_after=1))):
+        matchers = {"checks": CheckingMatcher()} | {
+            name: CheckingMatcher(failure) for name, (failure, *_) in STREAM_FAILURES.items()}
+        for name, matcher in matchers.items():
             url = stack.enter_context(serve(retrieval_app(matcher=matcher)))
             http = HttpRetrieval(url, SETTINGS)
             stack.callback(http.close)
@@ -153,25 +156,17 @@ def test_retrieval_plan_errors_are_the_same_through_both_clients(retrievals, nam
     assert (local[0], local[1]["type"], local[1]["field"]) == (422, "validation_error", field)
 
 
-def test_retrieval_error_in_the_stream_is_the_same_through_both_clients(retrievals) -> None:
-    inprocess, http = retrievals["mid-stream"]
+@pytest.mark.parametrize("name", STREAM_FAILURES)
+def test_retrieval_error_in_the_stream_is_the_same_through_both_clients(retrievals, name: str) -> None:
+    _, expected, shown, hidden = STREAM_FAILURES[name]
+    inprocess, http = retrievals[name]
     plan = FakeScheduler().plan("Walk. Walk. Walk.", SCENE)
     local = _reported(lambda: list(inprocess.match(plan, 0)))
     remote = _reported(lambda: list(http.match(plan, 0)))
     assert local == remote
-    assert (local[0], local[1]["type"], local[1]["field"]) == (422, "validation_error", "plan.segments[1].path")
-
-
-def test_a_retrieval_bug_in_the_stream_is_the_stage_failing_through_both_clients(retrievals) -> None:
-    """Not the caller's input: a 502 naming the stage (not a 422), and the bug's text stays in the log."""
-    inprocess, http = retrievals["crash"]
-    plan = FakeScheduler().plan("Walk. Walk. Walk.", SCENE)
-    local = _reported(lambda: list(inprocess.match(plan, 0)))
-    remote = _reported(lambda: list(http.match(plan, 0)))
-    assert local == remote
-    assert (local[0], local[1]["type"]) == (502, "stage_error")
-    assert "retrieval stage failed" in local[1]["message"] and "RuntimeError" in local[1]["message"]
-    assert "feature table" not in local[1]["message"]
+    assert (local[0], local[1]["type"], local[1]["field"]) == expected
+    assert shown in local[1]["message"]
+    assert hidden is None or hidden not in local[1]["message"]
 
 
 # --- blender: the real Blender on a synthetic database --------------------------------------
