@@ -119,9 +119,11 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
                 try:
                     pick = await run_in_threadpool(next, picks, None)
                 except Exception as exc:  # after the 200 header: report in-stream, one error line
-                    if not isinstance(exc, StageError):
+                    if isinstance(exc, StageError):
+                        error = exc
+                    else:
                         log.exception("matching failed mid-stream")
-                    error = exc if isinstance(exc, StageError) else unexpected_error(exc)
+                        error = unexpected_error(exc)
                     yield (json.dumps(in_band_error(error)) + "\n").encode()
                     return
                 if pick is None:

@@ -15,13 +15,14 @@ if TYPE_CHECKING:
 log = logging.getLogger("storymotion.blender")
 
 
-def _load(load_model: bool = True, **settings_values: object):  # noqa: ANN202
+def _load(load_model: bool = True, db=None, **settings_values: object):  # noqa: ANN001, ANN202 - MotionDatabase
+    """A Blender on the settings' database (or `db`, already open), settings_values overriding."""
     from motiondb import open_database
     from services.blender.domain import load_blender
     from services.blender.settings import BlenderSettings
 
     settings = BlenderSettings.model_validate({"blender_load_model": load_model, **settings_values})
-    return load_blender(open_database(settings.db_dir), settings)
+    return load_blender(db if db is not None else open_database(settings.db_dir), settings)
 
 
 def _default_checkpoint_dir(db, settings) -> Path:  # noqa: ANN001 - MotionDatabase, BlenderSettings
@@ -196,12 +197,16 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         side by side in this run.
         """
         from bench.bench_blend import bench_blend
+        from motiondb import open_database
+        from services.blender.settings import BlenderSettings
 
         other = 1 if threads != 1 else 2
+        db = open_database(BlenderSettings().db_dir)
 
         def measured(runtime: str) -> dict:
-            first = bench_blend(_load(blender_runtime=runtime, blender_threads=threads), repeats, method)
-            first["other_threads"] = bench_blend(_load(blender_runtime=runtime, blender_threads=other), repeats, method)
+            first = bench_blend(_load(db=db, blender_runtime=runtime, blender_threads=threads), repeats, method)
+            first["other_threads"] = bench_blend(
+                _load(db=db, blender_runtime=runtime, blender_threads=other), repeats, method)
             return first
 
         out = measured("onnx")
