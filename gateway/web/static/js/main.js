@@ -5,7 +5,6 @@ import { ApiError, describeError, errorTarget, generateFile, getBytes, getJSON, 
 import { boneList, headingDeg, skeletonFromMessage } from "./fk.js";
 import { Clock, Motion } from "./motion.js";
 import { Timeline } from "./timeline.js";
-import { drawableObstacles } from "./obstacles.js";
 import { View2D } from "./view2d.js";
 
 const $ = (id) => document.getElementById(id);
@@ -103,7 +102,7 @@ function setScene(scene) {
 function drawScene(scene) {
   view2d.setScene(scene);
   if (state.view3d) state.view3d.setScene(scene);
-  state.undrawnObstacleKinds = drawableObstacles(scene).undrawn;
+  state.undrawnObstacleKinds = view2d.obstacles.undrawn;
   if (state.undrawnObstacleKinds.length) {
     console.warn(`storymotion: obstacles of kind ${state.undrawnObstacleKinds.join(", ")} are not drawn by this player`);
   }

@@ -11,6 +11,7 @@ export class View2D {
     this.canvas = canvas;
     this.ctx = canvas.getContext("2d");
     this.scene = null;
+    this.obstacles = drawableObstacles(null);
     this.plan = null;
     this.margin = 24;
     this.version = 0; // bumped on every change that needs a redraw (the page redraws on change only)
@@ -19,6 +20,7 @@ export class View2D {
 
   setScene(scene) {
     this.scene = scene;
+    this.obstacles = drawableObstacles(scene); // once per scene, not per redraw
     this.version += 1;
   }
 
@@ -85,7 +87,7 @@ export class View2D {
     if (scene) {
       ctx.fillStyle = "#4b5563";
       ctx.strokeStyle = "#9aa5b4";
-      const obstacles = drawableObstacles(scene);
+      const obstacles = this.obstacles;
       const outline = (draw) => {
         ctx.beginPath();
         draw();
