@@ -97,6 +97,14 @@ def skeleton_mismatch(expected: Skeleton, found: Skeleton, tolerance_m: float = 
     return None
 
 
+def existing_checkpoint(path: Path) -> Path:
+    """`path`, or CheckpointError when there is no file there."""
+    path = Path(path)
+    if not path.exists():
+        raise CheckpointError(f"no blender checkpoint at {path} (run `storymotion train blender`)")
+    return path
+
+
 def load_checkpoint(path: Path, skeleton: Skeleton | None = None) -> tuple[PMTModel, dict]:
     """(model in eval mode, the whole checkpoint dict without the weights).
 
@@ -107,9 +115,7 @@ def load_checkpoint(path: Path, skeleton: Skeleton | None = None) -> tuple[PMTMo
 
     from services.blender.domain.model import PMTModel
 
-    path = Path(path)
-    if not path.exists():
-        raise CheckpointError(f"no blender checkpoint at {path} (run `storymotion train blender`)")
+    path = existing_checkpoint(path)
     try:
         data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # any unreadable file is the same error to the caller

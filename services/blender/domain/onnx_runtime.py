@@ -95,11 +95,9 @@ def exported_checkpoint(checkpoint: Path, iterations: int, cache_dir: Path) -> t
     """(network.onnx, or the graph's bytes where the cache cannot be written; the checkpoint's
     info) of a checkpoint, exporting it first when the cache has no entry for it. Raises
     CheckpointError as `load_checkpoint` does when the file is missing or unreadable."""
-    from services.blender.domain.checkpoint import CheckpointError
+    from services.blender.domain.checkpoint import existing_checkpoint
 
-    checkpoint = Path(checkpoint)
-    if not checkpoint.exists():
-        raise CheckpointError(f"no blender checkpoint at {checkpoint} (run `storymotion train blender`)")
+    checkpoint = existing_checkpoint(checkpoint)
     entry = cache_entry(checkpoint, iterations, cache_dir)
     onnx_path, info_path = entry / "network.onnx", entry / "info.json"
     if onnx_path.exists() and info_path.exists():
@@ -115,11 +113,11 @@ def exported_checkpoint(checkpoint: Path, iterations: int, cache_dir: Path) -> t
                     "export it again (set STORYMOTION_BLENDER_ONNX_CACHE_DIR to a writable folder)",
                     checkpoint.name, cache_dir, exc)
         return graph, info
-    return onnx_path, json.loads(info_path.read_text())
+    return onnx_path, info
 
 
 def _export(checkpoint: Path, iterations: int) -> tuple[bytes, dict]:
-    """(ONNX bytes checked against the torch model, the checkpoint's info)."""
+    """(ONNX bytes checked against the torch model, the checkpoint's info as info.json keeps it)."""
     from services.blender.domain.checkpoint import load_checkpoint
     from services.blender.domain.onnx_export import check_parity, export_network
 
@@ -127,7 +125,7 @@ def _export(checkpoint: Path, iterations: int) -> tuple[bytes, dict]:
     model, info = load_checkpoint(checkpoint)
     graph = export_network(model, iterations)
     check_parity(model, graph, iterations, PARITY_TOLERANCE)
-    return graph, info
+    return graph, json.loads(json.dumps(info))  # the same types as a later start reads from the cache
 
 
 def _store(entry: Path, graph: bytes, info: dict) -> None:
