@@ -29,7 +29,7 @@ from services.blender.domain.model_config import TransitionNetwork
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.seams import correct_seams
 from services.blender.domain.transition_methods import get_method, method_names
-from services.blender.domain.windows import Window, decode_windows, encode_windows
+from services.blender.domain.windows import Window, decode_windows, encode_windows, indices_by_key
 
 
 class BlendError(StageError, ValueError):
@@ -136,12 +136,10 @@ def _correct_seams_grouped(
     generated: Sequence[tuple[np.ndarray, ...]], windows: Sequence[Window]
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """Seam correction of every window's (rot, root, ...), one vectorised call per group of
-    equal shapes: per window it is a few dozen numpy calls on tiny arrays, which cost more
-    than the model's forward pass on a batch of 60."""
+    equal shapes (`indices_by_key`): per window it is a few dozen numpy calls on tiny arrays,
+    which cost more than the model's forward pass on a batch of 60."""
     targets = [w.seam_target() for w in windows]
-    groups: dict[tuple[int, int, int], list[int]] = {}
-    for i, w in enumerate(windows):
-        groups.setdefault((len(w.context_rot), w.nmissing, len(targets[i][0])), []).append(i)
+    groups = indices_by_key((len(w.context_rot), w.nmissing, len(t[0])) for w, t in zip(windows, targets, strict=True))
     corrected: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     for members in groups.values():
         rows = [

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
@@ -22,6 +23,8 @@ from services.blender.domain.representation import (
     from_canonical,
     to_canonical,
 )
+
+K = TypeVar("K")
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,15 @@ class Window:
         return np.concatenate([self.target_rot, self.after_rot]), np.concatenate([self.target_root, self.after_root])
 
 
+def indices_by_key(keys: Iterable[K]) -> dict[K, list[int]]:
+    """{key: the indices that have it, in order}: windows of equal lengths go through one
+    vectorised call together (per window, a dozen numpy calls on tiny arrays cost more)."""
+    groups: dict[K, list[int]] = {}
+    for i, key in enumerate(keys):
+        groups.setdefault(key, []).append(i)
+    return groups
+
+
 def encode_windows(
     windows: list[Window], truth: list[tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[tuple[np.ndarray, np.ndarray]], np.ndarray | None]:
@@ -69,11 +81,8 @@ def encode_windows(
     contacts_all = np.zeros((batch, total, 4))
     masked_all = np.zeros((batch, total), dtype=bool)
     transform_of: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    # windows of equal (context, missing, target) lengths are canonicalised and filled in one
-    # vectorised call: per window it is a dozen numpy calls on tiny arrays
-    groups: dict[tuple[int, int, int], list[int]] = {}
-    for i, w in enumerate(windows):
-        groups.setdefault((len(w.context_rot), w.nmissing, len(w.target_rot)), []).append(i)
+    # canonicalised and filled per group of equal (context, missing, target) lengths
+    groups = indices_by_key((len(w.context_rot), w.nmissing, len(w.target_rot)) for w in windows)
     for (ctx, n, _), members in groups.items():
         known_rot = np.stack([np.concatenate([windows[i].context_rot, windows[i].target_rot]) for i in members])
         known_root = np.stack([np.concatenate([windows[i].context_root, windows[i].target_root]) for i in members])
@@ -117,10 +126,7 @@ def decode_windows(
     cuts = np.cumsum([w.nmissing for w in windows])[:-1]
     rots, roots, contacts = (np.split(part, cuts) for part in decode_frames(generated, njoints))
     out: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-    groups: dict[int, list[int]] = {}
-    for i, w in enumerate(windows):
-        groups.setdefault(w.nmissing, []).append(i)
-    for members in groups.values():  # back to the world, one call per transition length
+    for members in indices_by_key(w.nmissing for w in windows).values():  # one call per transition length
         yaw = np.stack([transforms[i][0] for i in members])
         origin = np.stack([transforms[i][1] for i in members])
         rot_w, root_w = from_canonical(np.stack([rots[i] for i in members]), np.stack([roots[i] for i in members]),
