@@ -210,51 +210,129 @@ def _decompose(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     return m[:3, 3].copy(), matrix_to_quat(linear / scale), scale
 
 
+# Caps on what a GLB from outside may hold, checked before any work that grows with it: real
+# rigs have tens to a few hundred joints and a depth under 40; nodes beyond the caps are refused.
+MAX_GLB_NODES = 4096
+MAX_GLB_JOINTS = 512
+MAX_GLB_DEPTH = 128
+MAX_NAME_CHARS = 128
+
+
 def _load(data: bytes) -> gl.GLTF2:
     if data[:4] != b"glTF":
         raise GlbError("not a GLB file (no 'glTF' magic)")
     try:
         gltf = gl.GLTF2.load_from_bytes(data)
     except Exception as exc:  # pygltflib raises whatever its parser hits
-        raise GlbError(f"cannot read the GLB: {exc}") from exc
+        raise GlbError(f"cannot read the GLB: {type(exc).__name__}") from exc
     if not gltf.nodes:
         raise GlbError("the GLB has no nodes")
+    if len(gltf.nodes) > MAX_GLB_NODES:
+        raise GlbError(f"the GLB has {len(gltf.nodes)} nodes; the limit is {MAX_GLB_NODES}")
     return gltf
 
 
-def _joint_nodes(gltf: gl.GLTF2) -> list[int]:
+def _finite_numbers(values: object, count: int, what: str) -> None:
+    if values is None:
+        return
+    if not isinstance(values, list | tuple) or len(values) != count:
+        raise GlbError(f"{what} must be {count} numbers")
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+            raise GlbError(f"{what} must be finite numbers")
+
+
+def _check_node(index: int, node: gl.Node) -> None:
+    where = f"node {index}"
+    _finite_numbers(node.translation, 3, f"{where} translation")
+    _finite_numbers(node.rotation, 4, f"{where} rotation")
+    _finite_numbers(node.scale, 3, f"{where} scale")
+    _finite_numbers(node.matrix, 16, f"{where} matrix")
+    if node.name is not None:
+        if not isinstance(node.name, str):
+            raise GlbError(f"{where} name must be a string")
+        if len(node.name) > MAX_NAME_CHARS:
+            raise GlbError(f"{where} name has {len(node.name)} characters; the limit is {MAX_NAME_CHARS}")
+        if any(not ch.isprintable() or ch.isspace() for ch in node.name):
+            raise GlbError(f"{where} name {node.name[:40]!r} holds a space or a control character")
+
+
+def node_parents(gltf: gl.GLTF2) -> dict[int, int]:
+    """child node -> parent node, with the node graph checked to be a forest (glTF's rule: each
+    node the child of at most one node, no cycles) of depth <= MAX_GLB_DEPTH; GlbError else."""
+    count = len(gltf.nodes)
+    parent: dict[int, int] = {}
+    for i, node in enumerate(gltf.nodes):
+        children = node.children or []
+        if not isinstance(children, list):
+            raise GlbError(f"node {i} children must be a list")
+        for c in children:
+            if isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < count:
+                raise GlbError(f"node {i} lists a child {c!r} that is not a node index")
+            if c == i:
+                raise GlbError(f"node {i} lists itself as a child")
+            if c in parent:
+                raise GlbError(f"node {c} is the child of two nodes ({parent[c]} and {i})")
+            parent[c] = i
+    depth: dict[int, int] = {}
+    for start in range(count):
+        path: list[int] = []
+        n: int | None = start
+        while n is not None and n not in depth:
+            path.append(n)
+            if len(path) > count:  # a chain longer than the nodes there are: a cycle
+                raise GlbError(f"the GLB's nodes form a cycle (through node {start})")
+            n = parent.get(n)
+        base = -1 if n is None else depth[n]
+        for k, m in enumerate(reversed(path)):
+            depth[m] = base + 1 + k
+        if depth[start] > MAX_GLB_DEPTH:
+            raise GlbError(f"the GLB's node tree is deeper than {MAX_GLB_DEPTH}")
+    return parent
+
+
+def _joint_nodes(gltf: gl.GLTF2, parent: dict[int, int]) -> list[int]:
     """Node indices of the skeleton, parents first: the first skin's joints, else the largest tree
-    of nodes without a mesh."""
-    parent = {c: i for i, n in enumerate(gltf.nodes) for c in (n.children or [])}
+    of nodes without a mesh. `parent` from node_parents (a checked forest)."""
     if gltf.skins:
-        joints = set(gltf.skins[0].joints)
+        listed = gltf.skins[0].joints or []
+        if not all(isinstance(j, int) and not isinstance(j, bool) and 0 <= j < len(gltf.nodes) for j in listed):
+            raise GlbError("skin 0 lists a joint that is not a node index")
+        joints = set(listed)
     else:
         joints = {i for i, n in enumerate(gltf.nodes) if n.mesh is None and n.camera is None}
-    roots = [j for j in joints if parent.get(j) not in joints]
+    roots = [j for j in sorted(joints) if parent.get(j) not in joints]
     trees = []
     for r in roots:
         order, stack = [], [r]
-        while stack:
-            n = stack.pop(0)
+        while stack:  # a checked forest: each node is reached once
+            n = stack.pop()
             order.append(n)
-            stack[:0] = [c for c in (gltf.nodes[n].children or []) if c in joints]
+            stack.extend(reversed([c for c in (gltf.nodes[n].children or []) if c in joints]))
         trees.append(order)
     if not trees:
         raise GlbError("the GLB has no joint nodes")
-    return max(trees, key=len)
+    best = max(trees, key=len)
+    if len(best) > MAX_GLB_JOINTS:
+        raise GlbError(f"the GLB's skeleton has {len(best)} joints; the limit is {MAX_GLB_JOINTS}")
+    return best
 
 
 def rig_from_glb(data: bytes) -> Rig:
     """The rig of a GLB: its skeleton (the first skin's joints, or its node tree), the nodes' rest
     translations and rotations, metres. Transforms of the nodes above the skeleton (an armature
     node, a unit scale such as Mixamo's 0.01) are folded into the root joint and the offsets."""
-    gltf = _load(data)
-    order = _joint_nodes(gltf)
+    return _rig(_load(data))
+
+
+def _rig(gltf: gl.GLTF2) -> Rig:
+    parent = node_parents(gltf)
+    order = _joint_nodes(gltf, parent)
     slot = {n: k for k, n in enumerate(order)}
-    parent = {c: i for i, n in enumerate(gltf.nodes) for c in (n.children or [])}
     above = np.eye(4)
     p = parent.get(order[0])
     while p is not None:
+        _check_node(p, gltf.nodes[p])
         above = _node_matrix(gltf.nodes[p]) @ above
         p = parent.get(p)
     names: list[str] = []
@@ -264,6 +342,7 @@ def rig_from_glb(data: bytes) -> Rig:
     scale_of: dict[int, float] = {}
     for n in order:
         node = gltf.nodes[n]
+        _check_node(n, node)
         pn = parent.get(n)
         local = _node_matrix(node)
         if n == order[0]:
@@ -281,6 +360,8 @@ def rig_from_glb(data: bytes) -> Rig:
     if len(set(names)) != len(names):
         raise GlbError("joint names in the GLB are not unique")
     root = np.asarray(offsets[0], dtype=np.float64)
+    if not (np.all(np.isfinite(root)) and all(np.all(np.isfinite(o)) for o in offsets)):
+        raise GlbError("the GLB's joint transforms are not finite")
     offsets[0] = np.zeros(3)
     skeleton = Skeleton(tuple(names), tuple(parents), np.asarray(offsets, dtype=np.float64))
     return Rig(skeleton, quat_normalize(np.asarray(rests)), root)
@@ -290,31 +371,51 @@ def glb_motion(data: bytes) -> tuple[Rig, Motion]:
     """A GLB's rig and its first animation as a Motion (rotations of the nodes' rotation channels,
     the root joint's translation channel; keys at a constant rate, as we write them)."""
     gltf = _load(data)
-    rig = rig_from_glb(data)
+    rig = _rig(gltf)
     if not gltf.animations:
         raise GlbError("the GLB has no animation")
-    order = _joint_nodes(gltf)
+    order = _joint_nodes(gltf, node_parents(gltf))
     slot = {n: k for k, n in enumerate(order)}
-    blob = gltf.binary_blob()
+    blob = gltf.binary_blob() or b""
 
-    def read(index: int) -> np.ndarray:
+    def read(index: object) -> np.ndarray:
+        if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(gltf.accessors):
+            raise GlbError(f"an animation sampler names accessor {index!r}, which is not there")
         acc = gltf.accessors[index]
+        width = {gl.SCALAR: 1, gl.VEC3: 3, gl.VEC4: 4}.get(acc.type)
+        if width is None or acc.componentType != gl.FLOAT or acc.bufferView is None \
+                or not 0 <= acc.bufferView < len(gltf.bufferViews):
+            raise GlbError(f"accessor {index} is not float SCALAR/VEC3/VEC4 data in a buffer view")
         view = gltf.bufferViews[acc.bufferView]
-        width = {gl.SCALAR: 1, gl.VEC3: 3, gl.VEC4: 4}[acc.type]
         start = (view.byteOffset or 0) + (acc.byteOffset or 0)
-        return np.frombuffer(blob, dtype=np.float32, count=acc.count * width, offset=start).reshape(acc.count, width)
+        size = int(acc.count or 0) * width * 4
+        if acc.count is None or acc.count < 0 or start < 0 or start + size > len(blob) \
+                or (acc.byteOffset or 0) + size > (view.byteLength or 0):
+            raise GlbError(f"accessor {index} reaches past its buffer")
+        values = np.frombuffer(blob, dtype=np.float32, count=acc.count * width, offset=start)
+        if not np.all(np.isfinite(values)):
+            raise GlbError(f"accessor {index} holds a value that is not finite")
+        return values.reshape(acc.count, width)
 
     anim = gltf.animations[0]
+    if not anim.samplers:
+        raise GlbError("the GLB's animation has no samplers")
     times = read(anim.samplers[0].input)[:, 0]
     nframes = len(times)
+    if nframes > 1 and not times[-1] > times[0]:
+        raise GlbError("the animation's key times do not increase")
     fps = float((nframes - 1) / (times[-1] - times[0])) if nframes > 1 else CANONICAL_FPS
     rotations = np.tile(rig.rest_rotations, (nframes, 1, 1))
     root = np.tile(rig.rest_root, (nframes, 1))
     for channel in anim.channels:
-        j = slot.get(channel.target.node)
+        j = slot.get(channel.target.node) if channel.target is not None else None
         if j is None:
             continue
+        if not isinstance(channel.sampler, int) or not 0 <= channel.sampler < len(anim.samplers):
+            raise GlbError(f"an animation channel names sampler {channel.sampler!r}, which is not there")
         values = read(anim.samplers[channel.sampler].output).astype(np.float64)
+        if len(values) != nframes:
+            raise GlbError("an animation channel has another number of keys than the first sampler")
         if channel.target.path == "rotation":
             rotations[:, j] = values[:, [3, 0, 1, 2]]
         elif channel.target.path == "translation" and j == 0:

@@ -104,3 +104,13 @@ def test_rig_errors_name_the_field(client) -> None:
 def test_jobs_take_the_glb_format_and_a_rig() -> None:
     spec = JobSpec(**{**golden.REQUEST, "format": "glb", "rig": {"name": "mannequin"}})
     assert spec.format == "glb" and spec.rig is not None and spec.rig.name == "mannequin"
+
+
+def test_a_looping_glb_rig_is_a_422_at_once_and_the_gateway_still_serves(client) -> None:
+    from tests.motioncore.test_glb import looping_rig_glbs
+
+    for case, data in looping_rig_glbs().items():
+        r = _post(client, format="bvh", rig={"glb_base64": base64.b64encode(data).decode()})
+        assert r.status_code == 422, (case, r.text)
+        assert r.json()["error"]["field"] == "rig.glb_base64", case
+    assert _post(client, format="bvh").status_code == 200

@@ -108,3 +108,60 @@ def test_the_body_is_a_closed_skin_around_every_bone(rig_and_clip) -> None:
     positions, _ = rig.rest_pose()
     lo, hi = mesh.positions.min(axis=0), mesh.positions.max(axis=0)
     assert lo[1] > -0.05 and hi[1] < positions[:, 1].max() + 0.3  # a person-sized body on the floor
+
+
+def _node_glb(nodes: list[gl.Node], skins: list[gl.Skin] | None = None) -> bytes:
+    """A GLB of just these nodes, its JSON written by hand (pygltflib refuses NaN, a client need not)."""
+    import json
+    import struct
+
+    doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+           "nodes": [{k: v for k, v in vars(n).items() if v is not None and k in
+                      ("name", "children", "translation", "rotation", "scale", "matrix")} for n in nodes]}
+    if skins:
+        doc["skins"] = [{"joints": s.joints} for s in skins]
+    text = json.dumps(doc).encode()
+    text += b" " * ((-len(text)) % 4)
+    return b"glTF" + struct.pack("<II", 2, 12 + 8 + len(text)) + struct.pack("<I", len(text)) + b"JSON" + text
+
+
+def looping_rig_glbs() -> dict[str, bytes]:
+    """Node graphs that are not trees, and trees past the caps (each must be refused at once)."""
+    deep = [gl.Node(name=f"j{i}", translation=[0.0, 0.1, 0.0], children=[i + 1]) for i in range(300)]
+    deep.append(gl.Node(name="j300"))
+    wide = [gl.Node(name="root", children=list(range(1, 2001)))] + [gl.Node(name=f"j{i}") for i in range(1, 2001)]
+    return {
+        "a node its own child": _node_glb([gl.Node(name="root", children=[1]), gl.Node(name="j1", children=[1])]),
+        "a two-node cycle": _node_glb([gl.Node(name="a", children=[1]), gl.Node(name="b", children=[0])]),
+        "a cycle below the root": _node_glb([gl.Node(name="r", children=[1]), gl.Node(name="a", children=[2]),
+                                             gl.Node(name="b", children=[1])]),
+        "a node with two parents": _node_glb([gl.Node(name="r", children=[1, 2]), gl.Node(name="a", children=[3]),
+                                              gl.Node(name="b", children=[3]), gl.Node(name="c")]),
+        "a child index past the nodes": _node_glb([gl.Node(name="r", children=[7])]),
+        "a skin joint past the nodes": _node_glb([gl.Node(name="r")], [gl.Skin(joints=[0, 9])]),
+        "a tree 300 deep": _node_glb(deep),
+        "2000 joints": _node_glb(wide),
+        "a NaN translation": _node_glb([gl.Node(name="r", translation=[0.0, float("nan"), 0.0], children=[1]),
+                                        gl.Node(name="a")]),
+        "an inf rotation": _node_glb([gl.Node(name="r", children=[1]),
+                                      gl.Node(name="a", rotation=[0.0, float("inf"), 0.0, 1.0])]),
+        "a newline in a joint name": _node_glb([gl.Node(name="r", children=[1]), gl.Node(name="a\nMOTION")]),
+    }
+
+
+@pytest.mark.parametrize("case", sorted(looping_rig_glbs()))
+def test_a_glb_whose_nodes_are_not_a_small_tree_is_refused_at_once(case: str) -> None:
+    import time
+
+    data = looping_rig_glbs()[case]
+    t0 = time.perf_counter()
+    with pytest.raises(GlbError):
+        rig_from_glb(data)
+    assert time.perf_counter() - t0 < 1.0
+
+
+def test_the_self_child_rig_of_the_report_is_refused_naming_the_node() -> None:
+    data = looping_rig_glbs()["a node its own child"]
+    assert len(data) < 400
+    with pytest.raises(GlbError, match="node 1 lists itself as a child"):
+        rig_from_glb(data)
