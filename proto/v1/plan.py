@@ -150,6 +150,11 @@ class Segment(BaseModel):
         "action's default, or idle time filled with walking."
     )
     source: str | None = Field(default=None, description="The story clause this segment came from, if any.")
+    story_span: list[int] | None = Field(
+        default=None, min_length=2, max_length=2,
+        description="Characters [start, end) of the story this segment came from (Python string offsets); "
+        "null when unknown (e.g. an LLM plan).",
+    )
 
 
 class Plan(BaseModel):
@@ -191,6 +196,10 @@ class GaitSpeed(BaseModel):
     )
     accel_m: float = Field(default=0.0, ge=0, description="Ground distance covered meanwhile, metres (median).")
     clips: int = Field(default=1, ge=1, description="Number of clips measured.")
+    step_m: float | None = Field(
+        default=None, gt=0, description="Step length, metres: median hip ground distance between successive "
+        "foot contacts (either foot) after the first second; null = not measured (the scheduler's defaults).",
+    )
 
 
 class PlanRequest(BaseModel):

@@ -59,7 +59,7 @@ def test_sidestep_and_backwards_follow_the_facing_convention(scheduler):
     scene = {"name": "open", "bounds": {"min": [-10, -10], "max": [10, 10]},
              "start": {"position": [0, 0], "facing": 0},
              "locations": [{"name": "post", "position": [0, -6]}]}
-    plan = scheduler.plan("She steps to the left. Then she walks backwards to the post.", scene)
+    plan = scheduler.plan("She takes three steps to the left. Then she walks backwards to the post.", scene)
     side, back = plan.segments
     assert side.action == "walk-left" and side.path[-1][0] > 1.0 and abs(side.path[-1][1]) < 1e-6
     assert all(abs(f % 360) < 1e-6 for f in side.facing)  # keeps facing +Z while moving +X

@@ -261,4 +261,4 @@ def resolve_open_steps(steps: list[Step], vocabulary: Sequence[str], matcher: Ca
         else:
             warnings.append(f"'{clause}' left out: no action known for '{text}', and no sentence encoder to "
                             "compare it with the database's captions.")
-    return out, warnings
+    return out, list(dict.fromkeys(warnings))  # a repeated clause ("jumps 4 times") is named once

@@ -56,18 +56,59 @@ class RulesParser:
 
     # ---------------------------------------------------------------- entry point
     def parse(self, story: str) -> ParseResult:
-        text = clauses.normalise(story)
-        split = [(sentence, clauses.split(sentence)) for sentence in clauses.sentences(text)]
-        fixes = misspelt_destinations((c.tokens for _, cs in split for c in cs), self.index, self._verb_forms)
-        self._fixes = fixes
-        self._warnings = [fix.warning for fix in fixes if fix.warning]
-        self._last_mentioned: str | None = None
+        self.begin(story)
         steps: list[Step] = []
-        for sentence, cs in split:
-            for clause in cs:
-                clause.tokens = corrected(clause.tokens, fixes)
-            steps.extend(self._sentence(sentence, cs))
+        for sentence in clauses.sentences(clauses.normalise(story)):
+            steps.extend(self.sentence_steps(sentence, normalised=True))
         return ParseResult(steps, self._warnings)
+
+    def begin(self, story: str) -> None:
+        """Read the whole story once for misspelt destinations (the sentences come after)."""
+        text = clauses.normalise(story)
+        toks = (c.tokens for sentence in clauses.sentences(text) for c in clauses.split(sentence))
+        self._fixes = misspelt_destinations(toks, self.index, self._verb_forms)
+        self._warnings = [fix.warning for fix in self._fixes if fix.warning]
+        self._last_mentioned: str | None = None
+
+    @property
+    def warnings(self) -> list[str]:
+        return self._warnings
+
+    def sentence_steps(self, sentence: str, normalised: bool = False) -> list[Step]:
+        """The Steps of one sentence (after begin()), in performed order."""
+        steps: list[Step] = []
+        for part in [sentence] if normalised else clauses.sentences(clauses.normalise(sentence)):
+            cs = clauses.split(part)
+            for clause in cs:
+                clause.tokens = corrected(clause.tokens, self._fixes)
+            steps.extend(self._sentence(part, cs))
+        return steps
+
+    def names_place(self, sentence: str) -> bool:
+        """Whether a sentence mentions a scene location (or points back at one: "there", "it")."""
+        for part in clauses.sentences(clauses.normalise(sentence)):
+            toks = corrected(clauses.tokens(part), self._fixes)
+            if self.mentions.spans(toks, 0, len(toks)) or {"there", "home"} & set(toks) or _pronoun_dest(toks):
+                return True
+            if next(destination_phrases(toks, self.index), None) is not None:
+                return True
+        return False
+
+    def turning_walk(self, sentence: str) -> bool:
+        """"walks and turns left (for 2 s)": one turning walk, the rules' reading (no distance,
+        direction or count said besides)."""
+        toks = clauses.tokens(clauses.normalise(sentence))
+        said = {"forward", "forwards", "backward", "backwards", "around", "degrees", "steps", "metres",
+                "meters", "m", "place", "times", "twice", "again"}
+        return turn(toks) is not None and bool(set(toks) & set(lx.MOVE_FORMS)) and not set(toks) & said
+
+    def spots_verbs(self, sentence: str) -> bool:
+        """Whether the rules read a verb in the sentence."""
+        for part in clauses.sentences(clauses.normalise(sentence)):
+            for c in clauses.split(part):
+                if self._verbs(corrected(c.tokens, self._fixes)):
+                    return True
+        return False
 
     # ---------------------------------------------------------------- sentence level
     def _sentence(self, sentence: str, cs: list[Clause]) -> list[Step]:

@@ -11,14 +11,16 @@ from pydantic import ValidationError
 
 from proto.v1.plan import GaitSpeed, Plan, Scene
 from services.scheduler.domain.errors import EmptyStory, InvalidRequest, NoActions, StoryTooLong
+from services.scheduler.domain.language_model import LanguageModel, shared_language
 from services.scheduler.domain.llm import LLMFailure, llm_steps
 from services.scheduler.domain.locations import LocationIndex
+from services.scheduler.domain.motion_language import MotionLimits
 from services.scheduler.domain.open_vocabulary import CaptionMatcher, caption_triggers, resolve_open_steps
 from services.scheduler.domain.paths import SceneGraph
 from services.scheduler.domain.reachability import unreachable_places, unused_warnings
-from services.scheduler.domain.rules import parse_story
 from services.scheduler.domain.scene import load_scene
 from services.scheduler.domain.speeds import SpeedTable
+from services.scheduler.domain.story_reader import read_story
 from services.scheduler.domain.timeline import Timeline
 from services.scheduler.settings import SchedulerSettings
 
@@ -41,8 +43,10 @@ class Scheduler:
 
     def __init__(self, settings: SchedulerSettings | None = None,
                  http_client: httpx.Client | None = None, cache_size: int = 16,
-                 caption_matcher: CaptionMatcher | None = None) -> None:
+                 caption_matcher: CaptionMatcher | None = None,
+                 language: LanguageModel | None = None) -> None:
         self.settings = settings or SchedulerSettings()
+        self.language = language or shared_language()  # spaCy, loaded on the first plan
         self._http = http_client
         self.caption_matcher = caption_matcher
         self._llm_dialects: dict[str, str] = {}  # LLM url -> the structured-output dialect it speaks
@@ -114,16 +118,19 @@ class Scheduler:
                 warnings.append(f"LLM backend unavailable ({exc}); used the embedded parser.")
         if steps is None:
             triggers = caption_triggers(vocabulary) if vocabulary is not None else None
-            parsed = parse_story(story, index, s.scheduler_max_step_s, triggers)
+            parsed = read_story(story, index, self.language, MotionLimits(s.scheduler_max_step_s), triggers)
             steps = parsed.steps
             warnings += parsed.warnings
         steps, open_warnings = resolve_open_steps(steps, vocabulary or [], self.caption_matcher,
                                                   s.scheduler_open_vocabulary_floor)
         warnings += open_warnings
         if not steps:
+            missing = " ".join(w for w in open_warnings)
             raise NoActions(
-                "The story describes no movement or action the scheduler knows "
-                "(e.g. 'walks to the bench', 'waves', 'bows', 'dances').", "story")
+                "The story describes no movement or action the scheduler can play"
+                + (f": {missing} " if missing else " (e.g. 'walks to the bench', 'waves', 'bows', 'dances'). ")
+                + "To add a motion, bring mocap of it into your own database (README: 'Bring your own "
+                "mocap'); its captions then become actions.", "story")
         timeline = Timeline(scene, graph, s.scheduler_fps, s.scheduler_max_plan_s,
                             s.scheduler_max_segments, speeds, unreachable)
         segments = timeline.run(steps)

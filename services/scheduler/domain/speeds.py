@@ -18,6 +18,7 @@ from proto.v1.plan import GaitSpeed
 from services.scheduler.domain.vocabulary import (
     BASE_SPEED_MPS,
     GAIT_OF,
+    STEP_LENGTH_M,
     STYLE_SPEED_FACTOR,
     canonical_style,
 )
@@ -83,6 +84,15 @@ class SpeedTable:
         if row is None or whole is None:
             return self._constant(content, style)
         return Gait(row.steady_mps, row.accel_s, row.accel_m, whole.min_mps, whole.max_mps)
+
+    def step_m(self, content: str, style: str | None) -> float:
+        """Step length of `content` in `style`, metres: measured (the style's row, else the
+        content's), else the vocabulary's typical value."""
+        for key in ((content, style or "normal"), (content, None)):
+            row = self._rows.get(key)
+            if row is not None and row.step_m is not None:
+                return row.step_m
+        return STEP_LENGTH_M.get(content, STEP_LENGTH_M["walk"])
 
     def _constant(self, content: str, style: str | None) -> Gait:
         base = BASE_SPEED_MPS[content]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -21,11 +22,22 @@ from services.scheduler.domain.paths import (
     wander_loop,
 )
 from services.scheduler.domain.reachability import unreachable_error
+from services.scheduler.domain.relative_moves import (
+    CIRCLE_RADIUS_M,
+    IN_PLACE_RADIUS_M,
+    TURN_RADIUS_M,
+    blocker,
+    fitting_arc,
+    free_length,
+    straight,
+)
 from services.scheduler.domain.speeds import SpeedTable, travel_time_s
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.vocabulary import (
     BASE_SPEED_MPS,
     DEFAULT_ACTION_S,
+    DEFAULT_MOVE_S,
+    DEFAULT_STAND_S,
     DEFAULT_WANDER_S,
     FACING_OFFSET_DEG,
     GAIT_OF,
@@ -110,7 +122,7 @@ class Timeline:
             style=step.style, start_s=start / self.fps, end_s=end / self.fps, location=location,
             path=[], facing=[],
             speed_mps=None if speed is None else round(float(speed), 4), duration_source=source,
-            source=step.source or None,
+            source=step.source or None, story_span=None if step.span is None else list(step.span),
         ))
         self.frame = end
 
@@ -235,12 +247,130 @@ class Timeline:
         self._emit(step, "action", step.action, self._nframes(seconds), self.pos[None, :],
                    np.array([self.heading % 360.0]), self.place, src)
 
+    # ------------------------------------------------------------------ relative moves
+    def _label(self, step: Step) -> str:
+        return f"segment {len(self.segments)} ('{step.source}')"
+
+    def _timed_move(self, step: Step, action: str, length: float, asked_mps: float | None) -> tuple[str, int]:
+        """(content, frames) of a move of `length` metres: at a stated speed (the forward gait
+        whose clips cover it, speeds.fit), over a stated duration, or at the gait's own pace."""
+        if asked_mps is not None:
+            chosen, note = self.speeds.fit(action, asked_mps)
+            if note is not None:
+                self.warnings.append(f"{self._label(step)}: {asked_mps:.2f} m/s asked; {note}.")
+            return chosen, self._nframes(length / asked_mps)
+        if step.duration_s is not None:
+            needed = length / step.duration_s
+            chosen, note = self.speeds.fit(action, needed) if length > 0 else (action, None)
+            if note is not None:
+                self.warnings.append(f"{self._label(step)}: {length:.1f} m in {step.duration_s:g} s needs "
+                                     f"{needed:.1f} m/s; {note}.")
+            return chosen, self._nframes(step.duration_s)
+        return action, self._travel_frames(length, step, action)
+
+    def relative(self, step: Step) -> None:
+        """A straight move `direction_deg` from the facing (+ = left), shortened where the scene
+        ends or an obstacle is in the way (with a warning naming it)."""
+        d = ((step.direction_deg + 180.0) % 360.0) - 180.0
+        gait = step.action if step.action in ("walk", "run", "dash") else "walk"
+        content = gait if abs(d) <= 60 else ("walk-back" if abs(d) >= 120 else
+                                             ("walk-left" if d > 0 else "walk-right"))
+        if step.distance_m is not None:
+            length = step.distance_m
+        elif step.steps is not None:
+            length = step.steps * self.speeds.step_m(content, step.style)
+        else:
+            speed = step.speed_mps or self._speed(content, step.style, step.speed_factor)
+            length = speed * (step.duration_s if step.duration_s is not None else DEFAULT_MOVE_S)
+        heading = self.heading + d
+        free = free_length(self.graph, self.pos, heading, length)
+        if free < 0.1:
+            what = blocker(self.scene, straight(self.pos, heading, 0.2)[1])
+            self.warnings.append(f"{self._label(step)}: no room to move ({what} is in the way); left out.")
+            return
+        if free < length - 0.05:
+            what = blocker(self.scene, straight(self.pos, heading, free + 0.1)[1])
+            self.warnings.append(f"{self._label(step)}: shortened from {length:.2f} m to {free:.2f} m: "
+                                 f"{what} is in the way.")
+            if step.duration_s is not None and step.speed_mps is None:
+                step = replace(step, duration_s=step.duration_s * free / length)
+            length = free
+        content, nframes = self._timed_move(step, content, length, step.speed_mps)
+        pts = straight(self.pos, heading, length)
+        samples = resample(pts, nframes)
+        # sidesteps and backward walks keep the facing; forward gaits face where they go
+        face = heading if content in ("walk", "run", "dash") else self.heading
+        facing = np.full(len(samples), face % 360.0)
+        src: Source = "story" if (step.duration_s is not None or step.speed_mps is not None) else "path"
+        self._emit(step, "locomotion", content, nframes, samples, facing, None, src,
+                   length * self.fps / nframes)
+        self.pos, self.node, self.place = samples[-1].copy(), None, None
+        self.heading = face % 360.0
+
+    def turn(self, step: Step) -> None:
+        """A turn by `turn_deg` as a turning walk's arc (tight for "in place": the data has no
+        turn on the spot), facing along it; the heading ends turned by exactly that much."""
+        deg = step.turn_deg
+        radius = IN_PLACE_RADIUS_M if step.in_place else TURN_RADIUS_M
+        pts = fitting_arc(self.graph, self.pos, self.heading, deg, radius)
+        if pts is None:
+            self.warnings.append(f"{self._label(step)}: no room to turn; it turns on the spot while standing.")
+            self.heading = (self.heading + deg) % 360.0
+            self.stand(replace(step, duration_s=step.duration_s or 1.0))
+            return
+        if step.in_place:
+            self.warnings.append(
+                f"{self._label(step)}: the motion database has no turn on the spot; it turns in a "
+                f"turning walk of {radius:g} m radius.")
+        content = "walk-turn-left" if deg > 0 else "walk-turn-right"
+        length = path_length(pts)
+        nframes = (self._nframes(step.duration_s) if step.duration_s is not None
+                   else max(self._travel_frames(length, step, content), self._nframes(abs(deg) / 90.0)))
+        samples = resample(pts, nframes)
+        facing = _facings(samples, self.heading, 0.0)
+        facing[-1] = (self.heading + deg) % 360.0
+        self._emit(step, "locomotion", content, nframes, samples, facing, None,
+                   "story" if step.duration_s is not None else "path", length * self.fps / nframes)
+        self.pos, self.node, self.place = samples[-1].copy(), None, None
+        self.heading = float(facing[-1])
+
+    def stand(self, step: Step) -> None:
+        """Standing still where the character is, facing as it does, for the step's duration."""
+        seconds = step.duration_s if step.duration_s is not None else DEFAULT_STAND_S
+        src: Source = "story" if step.duration_s is not None else "default"
+        self._emit(step, "action", "stand", self._nframes(seconds), self.pos[None, :],
+                   np.array([self.heading % 360.0]), self.place, src)
+
+    def circle(self, step: Step) -> None:
+        """A walk once around a circle on the left (turn_deg 360) or right (-360)."""
+        pts = fitting_arc(self.graph, self.pos, self.heading, step.turn_deg, CIRCLE_RADIUS_M)
+        if pts is None:
+            self.warnings.append(f"{self._label(step)}: no room for a circle; left out.")
+            return
+        gait = step.action if step.action in ("walk", "run", "dash") else "walk"
+        length = path_length(pts)
+        content, nframes = self._timed_move(step, gait, length, step.speed_mps)
+        samples = resample(pts, nframes)
+        facing = _facings(samples, self.heading, 0.0)
+        self._emit(step, "locomotion", content, nframes, samples, facing, None,
+                   "story" if step.duration_s is not None else "path", length * self.fps / nframes)
+        self.pos, self.node, self.place = samples[-1].copy(), None, None
+        self.heading = float(facing[-1])
+
     def run(self, steps: list[Step]) -> list[Segment]:
         for step in steps:
             if step.kind == "action":
                 self.act(step)
             elif step.kind == "shift":
                 self.shift(step)
+            elif step.kind == "relative":
+                self.relative(step)
+            elif step.kind == "turn":
+                self.turn(step)
+            elif step.kind == "stand":
+                self.stand(step)
+            elif step.kind == "circle":
+                self.circle(step)
             elif step.kind == "wander":
                 if step.location is not None and step.location != self.place:
                     self.go(Step("locomotion", step.action, step.style, step.location, None,

@@ -57,7 +57,15 @@ DEFAULT_ACTION_S: dict[str, float] = {
     "wave-both-hands": 3.0, "wave-left-hand": 3.0, "wave-right-hand": 3.0,
     "raise-up-both-hands": 2.5, "raise-up-left-hand": 2.5, "raise-up-right-hand": 2.5,
 }
-DEFAULT_WANDER_S = 5.0  # "walks around" / "waits" without a stated duration, seconds
+DEFAULT_WANDER_S = 5.0
+DEFAULT_STAND_S = 3.0  # "stands still" without a stated duration, seconds
+DEFAULT_MOVE_S = 3.0  # "walks forward" without a distance: this long at the gait's pace, seconds
+# Step length per locomotion content, metres, when the database measured none (GaitSpeed.step_m):
+# typical adult values (a walk's step about 0.7 m, a run's 1.2 m)
+STEP_LENGTH_M: dict[str, float] = {
+    "walk": 0.7, "run": 1.2, "dash": 1.6, "walk-back": 0.5, "walk-left": 0.45, "walk-right": 0.45,
+    "walk-turn-left": 0.6, "walk-turn-right": 0.6,
+}  # "walks around" / "waits" without a stated duration, seconds
 
 def canonical_style(name: str | None) -> str | None:
     """Canonical style name for `name` (case-insensitive, synonyms folded); None if unknown."""

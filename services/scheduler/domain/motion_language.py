@@ -1,0 +1,521 @@
+"""The grammar of motion relative to the character, read from a parsed sentence (spaCy Doc).
+
+"a person walks 2 m forward", "takes three steps backward and then turns left", "jogs at
+2 m/s", "turns around in place", "walks in a circle clockwise", "stands still for 5 s",
+"claps twice while standing", "kicks with the left leg and then with the right", "does it
+again": each verb of the sentence with the words that hang from it in the dependency tree
+(its own words: those whose nearest verb above is it) becomes Steps:
+
+    move verb (lexicon.MOVE_VERBS; "takes N steps")  -> 'relative' (direction from forward,
+        backward, left, right, sideways, diagonally; distance in metres or steps; speed in
+        m/s or words), 'circle', 'wander' ("walks around"), or back to the start
+    turn verb (turn, rotate, spin, pivot)            -> 'turn' (left, right, around, by N deg)
+    standing verb (stand, wait, pause, stop, ...)    -> 'stand' (no travel)
+    gesture verb (lexicon.ACTION_VERBS)              -> 'action' (gestures.gesture)
+    again / repeat                                   -> the previous verb's steps once more
+    any other verb                                   -> an open action (open_vocabulary.py):
+        a caption at or above the similarity floor, or a warning naming the nearest ones
+
+Counts ("twice", "4 times", "several times") repeat a verb's steps, each a step of its own.
+Words are matched by lemma and dependency, never by substring: "the ice cream stand" is a
+noun (a place, read by the rules parser), "stands" a verb. The small English model tags
+"a person waves" as a noun compound; the sentence is parsed with such subjects read as "he"
+(character offsets mapped back), which it parses right.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
+
+from services.scheduler.domain import lexicon as lx
+from services.scheduler.domain.errors import InvalidDuration, InvalidRequest
+from services.scheduler.domain.gestures import gesture
+from services.scheduler.domain.open_vocabulary import NOT_ACTIONS, OPEN
+from services.scheduler.domain.quantities import Quantity, quantities
+from services.scheduler.domain.steps import Step
+
+if TYPE_CHECKING:
+    from spacy.tokens import Span, Token
+
+BODY_PARTS = frozenset({"arm", "arms", "hand", "hands", "leg", "legs", "foot", "feet", "head", "knee",
+                        "knees", "finger", "fingers", "shoulder", "shoulders", "hip", "hips", "body", "torso"})
+TURN_LEMMAS = frozenset({"turn", "rotate", "spin", "pivot", "twirl", "swivel"})
+STAND_LEMMAS = frozenset({"stand", "wait", "pause", "rest", "stay", "remain", "idle", "freeze",
+                          "stop", "halt", "linger", "loiter", "hold"})
+REPEAT_LEMMAS = frozenset({"repeat", "redo"})
+LIGHT_VERBS = frozenset({"take", "make", "do", "perform", "execute", "give", "have"})
+# verbs that take another verb: "starts walking", "keeps running", "tries to jump"
+CATENATIVE = frozenset({"start", "begin", "keep", "continue", "try", "go", "proceed", "decide",
+                        "want", "attempt", "finish", "stop", "resume", "like", "love", "need"})
+# verbs that only describe ("is happy", "looks tired", "seems"): no motion, not open actions
+DESCRIBING = frozenset({"be", "have", "seem", "look", "feel", "appear", "become", "get", "see",
+                        "hear", "think", "know", "want", "need", "like", "love", "hope", "notice",
+                        "let", "say", "tell", "start", "begin", "keep", "try", "use", "finish",
+                        "decide", "attempt", "resume", "can", "will", "would", "could", "should"})
+# verbs of a story's narration, not of motion ("decides to spend a few hours", "brings water")
+NARRATIVE = frozenset({"spend", "bring", "carry", "decide", "plan", "read", "drink", "eat", "watch",
+                       "listen", "wonder", "smell", "greet", "meet", "arrive", "leave", "pass",
+                       "glide", "grow", "shine", "sparkle", "blow", "cover", "wear", "hold", "contain"})
+PERSON_NOUNS = frozenset({"person", "man", "woman", "boy", "girl", "human", "character", "figure", "guy",
+                          "lady", "gentleman", "child", "kid", "individual", "actor", "subject", "dancer",
+                          "player", "adult", "someone", "somebody", "he", "she", "they", "i", "we", "you"})
+FORWARD_WORDS = frozenset({"forward", "forwards", "ahead", "onward", "onwards", "straight"})
+BACKWARD_WORDS = frozenset({"backward", "backwards", "reverse", "backwardly"})
+SIDE_WORDS = frozenset({"sideways", "sidewards", "sideway", "laterally"})
+DIAGONAL_WORDS = frozenset({"diagonally", "diagonal"})
+IN_PLACE = (("in", "place"), ("on", "the", "spot"), ("on", "spot"), ("where", "he", "is"))
+CLOCKWISE = frozenset({"clockwise"})
+COUNTER = frozenset({"counterclockwise", "anticlockwise", "counter-clockwise", "anti-clockwise"})
+# speed words -> factor on the gait's steady speed (lexicon.MANNER_SPEED holds the rest)
+SPEED_WORDS: tuple[tuple[re.Pattern[str], float], ...] = (
+    (re.compile(r"\bvery slowly\b"), 0.55),
+    (re.compile(r"\b(briskly|brisk)\b"), 1.25),
+    (re.compile(r"\b(at a |with a )?(normal|regular|steady|moderate|usual|average) (pace|speed)\b"), 1.0),
+    (re.compile(r"\b(leisurely|casually)\b"), 0.8),
+    (re.compile(r"\bvery (quickly|fast)\b"), 1.45),
+)
+_SUBJECT = re.compile(
+    r"\b(?:a|an|the|this|that|one|some)\s+(?:(?:young|old|elderly|tall|short|little|small|big|"
+    r"happy|sad|tired|angry|proud|shy|nervous|strong|older|younger|middle-aged)\s+)?"
+    r"(?:person|man|woman|boy|girl|human|character|figure|guy|lady|gentleman|child|kid|"
+    r"individual|actor|subject|dancer|player|someone|adult)\b|\b(?:someone|somebody|they)\b",
+    re.IGNORECASE)
+STOP_S = 1.0  # "... and stops": the halt held this long, seconds
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """What a clause may ask for (a 422 naming the words beyond them)."""
+
+    max_step_s: float  # one step's duration, seconds
+    max_distance_m: float = 1000.0  # one relative move, metres
+    max_steps: float = 1000.0  # one relative move, steps
+    max_speed_mps: float = 12.0  # a stated speed, m/s
+    max_repeats: int = 50  # "N times"
+    max_turn_deg: float = 3600.0  # a stated turn, degrees
+
+
+@dataclass
+class ParsedText:
+    """A text parsed for the grammar: the Doc of `parse_text` and the map back to the story."""
+
+    story: str
+    parse_text: str
+    doc: object  # spacy Doc (typed loosely: spaCy is imported lazily)
+    to_story: list[int]  # parse_text character index -> story character index (len + 1 entries)
+
+    def span(self, start: int, end: int) -> tuple[int, int]:
+        return self.to_story[start], self.to_story[end]
+
+
+def prepare(story: str, parse) -> ParsedText:  # noqa: ANN001 - parse: str -> Doc
+    """Parse `story` once, its subject noun phrases read as "he" (see the module doc)."""
+    out: list[str] = []
+    to_story: list[int] = []
+    last = 0
+    for m in _SUBJECT.finditer(story):
+        out.append(story[last:m.start()])
+        to_story.extend(range(last, m.start()))
+        word = "He" if m.group(0)[0].isupper() else "he"
+        out.append(word)
+        to_story.extend([m.start()] * (len(word) - 1) + [m.end() - 1])
+        last = m.end()
+    out.append(story[last:])
+    to_story.extend(range(last, len(story) + 1))
+    text = "".join(out)
+    return ParsedText(story, text, parse(text), to_story)
+
+
+@dataclass
+class _Verb:
+    token: Token
+    lemma: str
+    own: list[Token]  # the words whose nearest verb above is this one (itself included)
+
+
+class MotionGrammar:
+    """Steps of the sentences that speak of motion relative to the character."""
+
+    def __init__(self, limits: MotionLimits, open_forms: Mapping[str, str] | None = None) -> None:
+        self.limits = limits
+        self.open_forms = open_forms
+
+    # ------------------------------------------------------------------ which sentences
+    @staticmethod
+    def speaks_relative(sent: Span) -> bool:
+        """Whether a sentence uses the relative grammar's words: directions, turns, standing,
+        quantities of distance, speed, angle or count, circles, repeats, "in place"."""
+        lemmas = {t.lemma_.lower() for t in sent}
+        words = {t.lower_ for t in sent}
+        if words & (FORWARD_WORDS | BACKWARD_WORDS | SIDE_WORDS | DIAGONAL_WORDS | CLOCKWISE | COUNTER):
+            return True
+        if lemmas & (TURN_LEMMAS | STAND_LEMMAS | REPEAT_LEMMAS | {"circle", "again", "sidestep"}):
+            return True
+        if words & {"place", "spot", "twice", "thrice", "times", "steps", "step", "jog",
+                    "jogs", "jogging", "while", "whilst"}:
+            return True
+        if any(t.lower_ in ("left", "right") and not (t.dep_ == "amod" and t.head.lower_ in BODY_PARTS)
+               for t in sent):
+            return True  # a side as a direction, not "his right hand"
+        return any(q.kind != "time" for q in quantities(sent.text))
+
+    # ------------------------------------------------------------------ one sentence
+    def sentence_steps(self, sent: Span, parsed: ParsedText, max_s: float) -> tuple[list[Step], list[str]]:
+        """The Steps of one sentence, in the order performed, and its warnings."""
+        warnings: list[str] = []
+        qs = quantities(sent.text)
+        base = sent.start_char
+        in_quantity = {t.i for t in sent for q in qs if q.start + base <= t.idx < q.end + base}
+        verbs = _verbs(sent, in_quantity)
+        style = _style(sent.text, parsed, base)
+        groups: list[list[Step]] = []
+        for v in verbs:
+            ends = [t for t in v.own if t.dep_ not in ("punct", "cc") and t.lower_ != "then" or t.i == v.token.i]
+            # a quantity belongs to the verb before it ("takes two steps left and waves twice"):
+            # the small model often hangs "twice" on the wrong verb
+            own_q = [q for q in qs if _verb_before(verbs, q.start + base) is v]
+            first = min([t.idx for t in ends] + [q.start + base for q in own_q])
+            last = max([t.idx + len(t) for t in ends] + [q.end + base for q in own_q])
+            span = parsed.span(first, last)
+            source = parsed.story[span[0]:span[1]]
+            steps = self._verb_steps(v, own_q, style, source, span, groups, warnings, max_s)
+            if steps is None:
+                continue
+            if _is_while(v) and steps and groups and steps[0].kind in ("relative", "wander", "locomotion"):
+                # "waves while walking": no layering in the plan format; the walk comes first
+                prev = groups.pop()
+                warnings.append(
+                    f"'{prev[0].source}' and '{source}' at the same time: layered motion is not "
+                    "available; the movement is played first, then the action.")
+                groups.append(steps)
+                groups.append(prev)
+                continue
+            groups.append(steps)
+        return [s for g in groups for s in g], warnings
+
+    def _verb_steps(self, v: _Verb, qs: list[Quantity], style: str | None, source: str,
+                    span: tuple[int, int], groups: list[list[Step]], warnings: list[str],
+                    max_s: float) -> list[Step] | None:
+        words = [t.lower_ for t in v.own]
+        wset = set(words)
+        lemma = v.lemma
+        if not _the_character(v):
+            return None  # "the birds are singing": not the character's motion
+        known = (lemma in TURN_LEMMAS | STAND_LEMMAS | REPEAT_LEMMAS or lemma in lx.ACTION_VERBS
+                 or _move_lemma(v) is not None or (lemma in LIGHT_VERBS and "again" in wset))
+        if not known and (lemma in DESCRIBING or lemma in NARRATIVE
+                          or lemma in {b.removesuffix("s") for b in NOT_ACTIONS}):
+            return None
+        if not known and self.open_forms is None:
+            warnings.append(f"'{source}' left out: '{_phrase(v)}' is no motion the built-in vocabulary "
+                            "knows (no database captions to compare it with).")
+            return None
+        count = self._count(qs)
+        duration = self._duration(qs, max_s)
+        if _is_while(v) and lemma in STAND_LEMMAS:
+            return None  # "claps while standing": the action is performed standing
+        if lemma in REPEAT_LEMMAS or (lemma in LIGHT_VERBS and "again" in wset and not _object(v)):
+            if not groups:
+                warnings.append(f"'{source}': nothing before it to repeat; left out.")
+                return []
+            # "does it again": the previous motion once more (its last repetition), `count` times
+            return [replace(groups[-1][-1], span=span, source=source) for _ in range(count)]
+        if "again" in wset and groups and lemma not in LIGHT_VERBS:
+            pass  # "walks forward again": a step of its own, as stated
+        if lemma in TURN_LEMMAS or (lemma in LIGHT_VERBS and _object_lemma(v) in ("turn", "u-turn", "spin")):
+            return [self._turn(v, wset, qs, style, source, span, duration) for _ in range(count)]
+        if lemma in STAND_LEMMAS:
+            if lemma in ("stop", "halt") and duration is None:
+                duration = STOP_S
+            return [Step("stand", "stand", style, None, duration, source=source, span=span)
+                    for _ in range(count)]
+        move = _move_lemma(v)
+        if move is not None and _object_lemma(v) in BODY_PARTS:
+            move = None  # "crosses arms", "steps with the left foot": not a journey
+        if move is not None:
+            return self._move(v, move, wset, qs, style, source, span, duration, count, warnings)
+        if lemma in lx.ACTION_VERBS:
+            after = [t.lower_ for t in v.own if t.i > v.token.i]
+            act = gesture(lemma, after, duration)
+            sides = _both_sides(v)
+            if sides:
+                return [Step("action", act, style, None, duration, source=source, span=span)
+                        for _ in range(max(count, 2))]
+            return [Step("action", act, style, None, duration, source=source, span=span)
+                    for _ in range(count)]
+        # a motion no rule knows: an open action, matched to the captions or named as missing
+        phrase = _phrase(v)
+        n = max(count, 2) if _both_sides(v) else count
+        return [Step("action", OPEN, style, None, duration, source=source, text=phrase, span=span)
+                for _ in range(n)]
+
+    # ------------------------------------------------------------------ kinds
+    def _turn(self, v: _Verb, wset: set[str], qs: list[Quantity], style: str | None, source: str,
+              span: tuple[int, int], duration: float | None) -> Step:
+        angle = next((q for q in qs if q.kind == "angle"), None)
+        sign = -1.0 if _side(v) == "right" or wset & CLOCKWISE else 1.0
+        if angle is not None:
+            deg = self._check(angle, angle.value, self.limits.max_turn_deg, "turn")
+        elif wset & {"around", "round", "back"} or "u" in wset or _object_lemma(v) == "u-turn":
+            deg = 180.0
+        elif v.lemma == "spin" or wset & {"full", "circle", "360"}:
+            deg = 360.0
+        elif _side(v) is not None:
+            deg = 90.0
+        else:
+            deg = 90.0
+        in_place = _in_place(v) or v.lemma in ("spin", "pivot", "twirl", "swivel")
+        return Step("turn", "turn", style, None, duration, source=source, span=span,
+                    turn_deg=sign * deg, in_place=in_place)
+
+    def _move(self, v: _Verb, lemma: str, wset: set[str], qs: list[Quantity], style: str | None,
+              source: str, span: tuple[int, int], duration: float | None, count: int,
+              warnings: list[str]) -> list[Step]:
+        action, factor = lx.MOVE_VERBS.get(lemma, ("walk", 1.0))
+        text = " ".join(t.lower_ for t in v.own)
+        for pat, f in (*SPEED_WORDS, *lx.MANNER_SPEED):
+            if pat.search(text):
+                factor *= f
+                break
+        speed_q = next((q for q in qs if q.kind == "speed"), None)
+        speed = None if speed_q is None else self._check(speed_q, speed_q.value, self.limits.max_speed_mps, "speed")
+        dist_q = next((q for q in qs if q.kind in ("distance", "steps")), None)
+        distance = steps = None
+        if dist_q is not None:
+            if dist_q.kind == "distance":
+                distance = self._check(dist_q, dist_q.value, self.limits.max_distance_m, "distance")
+            else:
+                steps = self._check(dist_q, dist_q.value, self.limits.max_steps, "steps")
+        elif lemma in ("step", "sidestep") and duration is None:
+            steps = 1.0  # "steps back", "takes a step to the left"
+        if _in_place(v):  # "jogs in place": no clip travels nowhere; a motion of its own
+            return [Step("action", OPEN, style, None, duration, source=source, span=span,
+                         text=_phrase(v)) for _ in range(count)]
+        back_words = {"back"} & wset
+        if back_words and lemma in ("walk", "go", "come", "run", "return", "head", "jog", "move") and \
+                not (wset & BACKWARD_WORDS) and steps is None and distance is None:
+            return [Step("locomotion", action, style, None, duration, factor, to_start=True, source=source,
+                         span=span) for _ in range(count)]
+        if lemma == "return":
+            return [Step("locomotion", action, style, None, duration, factor, to_start=True, source=source,
+                         span=span) for _ in range(count)]
+        if "circle" in wset or lemma == "circle" or wset & (CLOCKWISE | COUNTER):
+            turn = -360.0 if wset & CLOCKWISE else 360.0
+            return [Step("circle", action, style, None, duration, factor, source=source, span=span,
+                         turn_deg=turn, speed_mps=speed) for _ in range(count)]
+        direction = _direction(v, wset)
+        if direction is None:
+            if "around" in wset or "about" in wset:
+                return [Step("wander", action, style, None, duration, factor, source=source, span=span)
+                        for _ in range(count)]
+            direction = 0.0
+        return [Step("relative", action, style, None, duration, factor, source=source, span=span,
+                     direction_deg=direction, distance_m=distance, steps=steps, speed_mps=speed)
+                for _ in range(count)]
+
+    # ------------------------------------------------------------------ numbers
+    def _count(self, qs: list[Quantity]) -> int:
+        q = next((q for q in qs if q.kind == "count"), None)
+        if q is None:
+            return 1
+        n = self._check(q, q.value, float(self.limits.max_repeats), "repetitions")
+        return max(1, int(round(n)))
+
+    def _duration(self, qs: list[Quantity], max_s: float) -> float | None:
+        q = next((q for q in qs if q.kind == "time"), None)
+        if q is None:
+            return None
+        if q.value <= 0:
+            raise InvalidDuration(f"Duration must be positive: '{q.text}'.", "story")
+        if q.value > max_s:
+            raise InvalidDuration(
+                f"Duration '{q.text}' ({q.value:g} s) exceeds the limit of {max_s:g} s per step.", "story")
+        return q.value
+
+    @staticmethod
+    def _check(q: Quantity, value: float, limit: float, what: str) -> float:
+        if not value > 0:
+            raise InvalidRequest(f"The {what} '{q.text}' must be positive.", "story")
+        if value > limit:
+            unit = {"distance": " m", "speed": " m/s", "turn": " degrees", "steps": " steps",
+                    "repetitions": ""}[what]
+            raise InvalidRequest(
+                f"The {what} '{q.text}' exceeds the limit of {limit:g}{unit} per step.", "story")
+        return value
+
+
+# ---------------------------------------------------------------------- parse structure
+def _verbs(sent: Span, in_quantity: set[int]) -> list[_Verb]:
+    """The sentence's verbs in text order, each with its own words (a word of a quantity,
+    "2.0 m", is never a verb)."""
+    heads: list[Token] = []
+    for t in sent:
+        if t.i not in in_quantity and _is_verb(t):
+            heads.append(t)
+    # "starts walking", "keeps running": the catenative verb gives way to the verb it takes
+    heads = [t for t in heads if not (t.lemma_.lower() in CATENATIVE and any(
+        c.dep_ in ("xcomp", "ccomp") and c.i in {h.i for h in heads} for c in t.children))]
+    keep = {t.i for t in heads}
+    owners: dict[int, list[Token]] = {t.i: [] for t in heads}
+    for t in sent:
+        u = t
+        while u.i not in keep and u.head.i != u.i:  # up to the root (spaCy Tokens are views: compare indices)
+            u = u.head
+        if u.i in keep:
+            owners[u.i].append(t)
+        elif heads:  # words above every verb (a catenative, "then"): the first verb's
+            owners[heads[0].i].append(t)
+    return [_Verb(t, _lemma(t), sorted(owners[t.i], key=lambda x: x.i)) for t in heads]
+
+
+def _verb_before(verbs: list[_Verb], char: int) -> _Verb | None:
+    before = [v for v in verbs if v.token.idx <= char]
+    return before[-1] if before else (verbs[0] if verbs else None)
+
+
+def _lemma(t: Token) -> str:
+    lemma = t.lemma_.lower()
+    word = t.lower_
+    for table in (lx.MOVE_FORMS, lx.ACTION_FORMS, lx.WAIT_FORMS):
+        if word in table:
+            return table[word]
+    return lemma
+
+
+def _is_verb(t: Token) -> bool:
+    if t.dep_ in ("aux", "auxpass", "amod", "compound", "pobj", "det") and t.pos_ != "VERB":
+        return False
+    if t.pos_ == "VERB":
+        if t.dep_ == "amod" or (t.dep_ == "pcomp" and t.lemma_ in ("start", "begin")):
+            return False  # "where it started"
+        return t.lower_ not in ("left",) or t.dep_ in ("ROOT", "conj")
+    # the small model's nouns that are verbs here ("he jogs", "squats"): a known verb form at
+    # the root of its clause
+    return t.dep_ in ("ROOT", "conj") and t.pos_ in ("NOUN", "PROPN", "ADJ") and (
+        t.lower_ in lx.MOVE_FORMS or t.lower_ in lx.ACTION_FORMS or t.lower_ in lx.WAIT_FORMS)
+
+
+def _the_character(v: _Verb) -> bool:
+    """Whether the verb's subject is the character: a person word, a pronoun, a name, or none
+    stated (shared with the verb it is conjoined to)."""
+    t = v.token
+    for _ in range(4):
+        subj = next((c for c in t.children if c.dep_ in ("nsubj", "nsubjpass")), None)
+        if subj is not None:
+            return subj.pos_ in ("PRON", "PROPN") or subj.lemma_.lower() in PERSON_NOUNS
+        if t.dep_ not in ("conj", "advcl", "xcomp") or t.head.i == t.i:
+            return True
+        t = t.head
+    return True
+
+
+def _is_while(v: _Verb) -> bool:
+    return v.token.dep_ == "advcl" and any(c.dep_ == "mark" and c.lower_ in ("while", "as", "whilst")
+                                           for c in v.token.children)
+
+
+def _object(v: _Verb) -> Token | None:
+    return next((c for c in v.token.children if c.dep_ in ("dobj", "attr", "npadvmod")
+                 and c.pos_ in ("NOUN", "PROPN")), None)
+
+
+def _object_lemma(v: _Verb) -> str | None:
+    o = _object(v)
+    return None if o is None else o.lemma_.lower()
+
+
+def _move_lemma(v: _Verb) -> str | None:
+    """The movement lemma of a verb: its own, or a light verb's object ("takes three steps")."""
+    if v.lemma in lx.MOVE_VERBS and v.lemma not in ("make", "get"):
+        return v.lemma
+    if v.lemma in ("jog",):
+        return v.lemma
+    if v.lemma in LIGHT_VERBS and _object_lemma(v) in ("step", "pace", "stride", "walk", "jog", "run", "sidestep"):
+        lemma = _object_lemma(v)
+        return "step" if lemma in ("pace", "stride") else lemma
+    if v.lemma == "circle":
+        return "walk"
+    return None
+
+
+def _side(v: _Verb) -> str | None:
+    """'left' / 'right' when the verb's own words say a side as a direction (not "the left hand")."""
+    for t in v.own:
+        w = t.lower_
+        if w in ("left", "leftward", "leftwards", "right", "rightward", "rightwards"):
+            if t.head.pos_ == "NOUN" and t.dep_ == "amod" and t.head.lower_ not in ("side", "direction"):
+                continue  # "the left hand"
+            if any(a.lower_ == "with" for a in t.ancestors if a.i in {o.i for o in v.own}):
+                continue  # "with the right (leg)"
+            return "left" if w.startswith("left") else "right"
+    return None
+
+
+def _direction(v: _Verb, wset: set[str]) -> float | None:
+    """Travel direction from the facing, degrees (+ = left), or None when the words say none."""
+    side = _side(v)
+    fwd, back = bool(wset & FORWARD_WORDS), bool(wset & BACKWARD_WORDS) or (
+        "back" in wset and v.lemma in ("step", "move", "back", "take", "shuffle", "jump", "hop"))
+    if wset & DIAGONAL_WORDS:
+        lat = -45.0 if side == "right" else 45.0
+        return 180.0 - lat if back else lat
+    if side is not None or wset & SIDE_WORDS or v.lemma == "sidestep":
+        return -90.0 if side == "right" else 90.0
+    if back:
+        return 180.0
+    if fwd:
+        return 0.0
+    return None
+
+
+def _in_place(v: _Verb) -> bool:
+    words = [t.lower_ for t in v.own]
+    for phrase in IN_PLACE:
+        n = len(phrase)
+        if any(tuple(words[i:i + n]) == phrase for i in range(len(words) - n + 1)):
+            return True
+    return False
+
+
+def _both_sides(v: _Verb) -> bool:
+    """"with the left leg and then with the right": both sides named under 'with'."""
+    sides = {t.lower_ for t in v.own if t.lower_ in ("left", "right")
+             and any(a.lower_ == "with" for a in t.ancestors)}
+    return sides == {"left", "right"}
+
+
+def _phrase(v: _Verb) -> str:
+    """An open action's phrase: the verb's lemma and its objects and particles ("clap both hands
+    together", "squat deeply"), at most six words, numbers and counts left out."""
+    words = [v.lemma]
+    for t in v.own:
+        if t.i <= v.token.i:
+            continue
+        if t.dep_ in ("punct", "cc", "mark", "nummod") or t.like_num or t.lower_ in (
+                "times", "time", "twice", "once", "thrice", "then", "again", "and", "for", "seconds"):
+            continue
+        if t.pos_ == "VERB":
+            break
+        words.append(t.lower_)
+        if len(words) >= 6:
+            break
+    return " ".join(words)
+
+
+def _style(text: str, parsed: ParsedText, base: int) -> str | None:
+    """The sentence's style (lexicon.STYLE_PATTERNS) read from the story's own words (the
+    parse text reads its subjects as "he": "an old man" says 'old')."""
+    lo = parsed.to_story[base]
+    hi = parsed.to_story[min(base + len(text), len(parsed.to_story) - 1)]
+    story_text = parsed.story[lo:hi].lower()
+    best: tuple[int, str] | None = None
+    for pat, style in lx.STYLE_PATTERNS:
+        m = pat.search(story_text)
+        if m and (best is None or m.start() < best[0]):
+            best = (m.start(), style)
+    if best is not None and best[1] == "active" and re.search(r"\bbrisk(ly)?\b", story_text):
+        return None  # "briskly" is a speed here, not the energetic style
+    return best[1] if best else None

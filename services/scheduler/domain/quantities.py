@@ -1,0 +1,136 @@
+"""Quantities stated in motion language: a number (digits or words) and its unit.
+
+"2 m", "2.5 metres", "three steps", "a few steps", "half a metre", "twenty-five seconds",
+"0.5 m/s", "5 km/h", "90 degrees", "4 times", "twice", "a couple of times", "1e9 metres".
+Each comes with its character span in the text it was read from, so the motion grammar
+(motion_language.py) attaches it to the verb whose words contain it.
+
+Why a small grammar of our own rather than a package: the motion language has about twenty
+units, all of one of five kinds (distance, steps, speed, time, angle) plus counts, and the
+numbers are small and often words. pint converts units well but parses none of the words;
+quantulum3 and number-parser read numbers in words but are slow to import, loose about
+units ("m" as "minute"), and bring their own models. A regular expression over the text
+with the number words of lexicon.py reads all of them, in microseconds, with offsets.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Literal
+
+from services.scheduler.domain import lexicon as lx
+
+QuantityKind = Literal["distance", "steps", "speed", "time", "angle", "count"]
+
+# unit word -> (kind, factor to metres / steps / m/s / seconds / degrees / times)
+UNITS: dict[str, tuple[QuantityKind, float]] = {
+    "m": ("distance", 1.0), "metre": ("distance", 1.0), "metres": ("distance", 1.0),
+    "meter": ("distance", 1.0), "meters": ("distance", 1.0), "cm": ("distance", 0.01),
+    "centimetre": ("distance", 0.01), "centimetres": ("distance", 0.01),
+    "centimeter": ("distance", 0.01), "centimeters": ("distance", 0.01),
+    "km": ("distance", 1000.0), "kilometre": ("distance", 1000.0),
+    "kilometres": ("distance", 1000.0), "kilometer": ("distance", 1000.0),
+    "kilometers": ("distance", 1000.0),
+    "ft": ("distance", 0.3048), "foot": ("distance", 0.3048), "feet": ("distance", 0.3048),
+    "yard": ("distance", 0.9144), "yards": ("distance", 0.9144),
+    "step": ("steps", 1.0), "steps": ("steps", 1.0), "pace": ("steps", 1.0),
+    "paces": ("steps", 1.0), "stride": ("steps", 1.0), "strides": ("steps", 1.0),
+    "m/s": ("speed", 1.0), "mps": ("speed", 1.0), "metres per second": ("speed", 1.0),
+    "meters per second": ("speed", 1.0), "metre per second": ("speed", 1.0),
+    "meter per second": ("speed", 1.0), "km/h": ("speed", 1 / 3.6), "kmh": ("speed", 1 / 3.6),
+    "kph": ("speed", 1 / 3.6), "kilometres per hour": ("speed", 1 / 3.6),
+    "kilometers per hour": ("speed", 1 / 3.6), "mph": ("speed", 0.44704),
+    "miles per hour": ("speed", 0.44704),
+    "s": ("time", 1.0), "sec": ("time", 1.0), "secs": ("time", 1.0), "second": ("time", 1.0),
+    "seconds": ("time", 1.0), "min": ("time", 60.0), "mins": ("time", 60.0),
+    "minute": ("time", 60.0), "minutes": ("time", 60.0), "h": ("time", 3600.0),
+    "hr": ("time", 3600.0), "hrs": ("time", 3600.0), "hour": ("time", 3600.0),
+    "hours": ("time", 3600.0),
+    "degrees": ("angle", 1.0), "degree": ("angle", 1.0), "deg": ("angle", 1.0), "°": ("angle", 1.0),
+    "times": ("count", 1.0), "time": ("count", 1.0), "reps": ("count", 1.0),
+    "repetitions": ("count", 1.0),
+}
+# counts said in one word ("twice"), and vague amounts ("a few steps", "several times")
+COUNT_WORDS: dict[str, float] = {"once": 1.0, "twice": 2.0, "thrice": 3.0}
+VAGUE_AMOUNTS: dict[str, float] = {"a few": 3.0, "a couple of": 2.0, "a couple": 2.0, "few": 3.0,
+                                   "several": 3.0, "a number of": 3.0, "some": 3.0, "many": 5.0}
+
+_WORD_NUMBERS = sorted((w for w in lx.NUMBER_WORDS if w not in ("a", "an", "couple", "few", "several")),
+                       key=len, reverse=True)
+_DIGITS = r"[-+\u2212]?(?:\d+(?:[.,]\d+)?|\.\d+)(?:e[-+]?\d+)?"
+_WORDS = r"(?:" + "|".join(_WORD_NUMBERS) + r")(?:[- ](?:" + "|".join(_WORD_NUMBERS) + r"))*"
+_VAGUE = "|".join(sorted(map(re.escape, VAGUE_AMOUNTS), key=len, reverse=True))
+_FRACTION = r"(?:half an?|a half|one and a half|(?:a|an|one) quarter(?: of an?)?)"
+_NUMBER = rf"(?P<num>{_DIGITS}|{_FRACTION}|{_WORDS}(?: and a half)?|an?|{_VAGUE})"
+_UNIT = "|".join(sorted(map(re.escape, UNITS), key=len, reverse=True))
+_QUANTITY = re.compile(rf"(?<![\w.]){_NUMBER}\s*(?:-\s*)?(?:(?:more|full|whole|long|short|small|big|"
+                       rf"large|tiny|quick|slow)\s+)?(?P<unit>{_UNIT})(?![\w/])", re.IGNORECASE)
+_COUNT_WORD = re.compile(r"\b(?P<word>once|twice|thrice)\b", re.IGNORECASE)
+
+
+@dataclass(frozen=True)
+class Quantity:
+    kind: QuantityKind
+    value: float  # in metres, steps, m/s, seconds, degrees or times (UNITS' factors applied)
+    start: int  # character span in the text read, [start, end)
+    end: int
+    text: str  # as written, e.g. "three steps"
+
+
+def number_value(words: str) -> float | None:
+    """The value of a number written in digits or words ("2.5", "twenty-five", "a few",
+    "half a", "one hundred"); None when it is none."""
+    w = " ".join(words.lower().replace("\u2212", "-").split())
+    if w in VAGUE_AMOUNTS:
+        return VAGUE_AMOUNTS[w]
+    if w in ("a", "an"):
+        return 1.0
+    if w.startswith("half") or w == "a half":
+        return 0.5
+    if w == "one and a half":
+        return 1.5
+    if "quarter" in w:
+        return 0.25
+    try:
+        return float(w.replace(",", "."))
+    except ValueError:
+        pass
+    half = w.endswith(" and a half")
+    w = w.removesuffix(" and a half")
+    total, current = 0.0, 0.0
+    for part in re.split(r"[- ]", w):
+        if part not in lx.NUMBER_WORDS:
+            return None
+        v = lx.NUMBER_WORDS[part]
+        if v in (100.0, 1000.0):
+            current = max(current, 1.0) * v
+            if v == 1000.0:
+                total, current = total + current, 0.0
+        else:
+            current += v
+    return total + current + (0.5 if half else 0.0)
+
+
+def quantities(text: str) -> list[Quantity]:
+    """Every quantity in `text`, in order, with its span; the value may be negative or huge
+    (the caller checks it against the limits and names the words)."""
+    out: list[Quantity] = []
+    for m in _QUANTITY.finditer(text):
+        unit = m.group("unit").lower()
+        kind, factor = UNITS[unit]
+        num = m.group("num")
+        value = number_value(num)
+        if value is None:
+            continue
+        if kind == "time" and unit in ("s", "h") and not re.match(_DIGITS, num):
+            continue  # "a s" is no duration
+        if kind == "count" and unit == "time" and value != 1.0:
+            continue  # "one time" only; "a long time" is a duration word
+        if kind == "count" and unit == "time" and num.lower() in ("a", "an"):
+            continue  # "a time"
+        out.append(Quantity(kind, value * factor, m.start(), m.end(), m.group(0)))
+    for m in _COUNT_WORD.finditer(text):
+        out.append(Quantity("count", COUNT_WORDS[m.group("word").lower()], m.start(), m.end(), m.group(0)))
+    out.sort(key=lambda q: q.start)
+    return out

@@ -1,0 +1,158 @@
+"""The motion language relative to the character (issue 23): directions, distances in metres
+and steps, speeds, turns, standing, counts, the honest vocabulary and the limits."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from services.scheduler.domain import Scheduler, SchedulerError
+from services.scheduler.domain.quantities import number_value, quantities
+from services.scheduler.domain.vocabulary import STEP_LENGTH_M
+
+OPEN = {"name": "open", "bounds": {"min": [-20, -20], "max": [20, 20]},
+        "start": {"position": [0, 0], "facing": 0}, "locations": [{"name": "post", "position": [0, 15]}]}
+CAPTIONS = ["walk", "run", "wave the right hand", "kick", "jump", "bow"]
+
+
+@pytest.fixture(scope="module")
+def scheduler() -> Scheduler:
+    return Scheduler()
+
+
+def _local(plan, point):
+    """A ground point in the start's frame: (left, forward) metres."""
+    f = math.radians(plan.start_facing)
+    d = np.asarray(point) - np.asarray(plan.start_position)
+    fwd = np.array([math.sin(f), math.cos(f)])
+    left = np.array([math.sin(f + math.pi / 2), math.cos(f + math.pi / 2)])
+    return float(d @ left), float(d @ fwd)
+
+
+@pytest.mark.parametrize("facing", [0.0, 90.0, 225.0])
+def test_two_metres_forward_ends_two_metres_ahead_whatever_the_facing(scheduler, facing):
+    scene = {**OPEN, "start": {"position": [1, -2], "facing": facing}}
+    plan = scheduler.plan("a person walks 2.0 m forward", scene)
+    (seg,) = plan.segments
+    left, fwd = _local(plan, seg.path[-1])
+    assert seg.action == "walk" and fwd == pytest.approx(2.0, abs=1e-3) and abs(left) < 1e-3
+    assert seg.story_span == [0, 28]
+
+
+def test_steps_backward_use_the_step_length_then_a_left_turn(scheduler):
+    plan = scheduler.plan("a person takes three steps backward and then turns left", OPEN)
+    back, turn = plan.segments
+    assert back.action == "walk-back" and all(abs(f) < 1e-6 for f in back.facing)  # keeps facing
+    _, fwd = _local(plan, back.path[-1])
+    assert fwd == pytest.approx(-3 * STEP_LENGTH_M["walk-back"], abs=1e-3)
+    assert turn.action == "walk-turn-left"
+    assert (turn.facing[-1] - back.facing[-1]) % 360 == pytest.approx(90.0)  # + = left
+
+
+def test_sideways_and_diagonal_follow_the_convention(scheduler):
+    plan = scheduler.plan("a person walks 3 metres to the right. Then he walks diagonally forward to the left "
+                          "for 2 m.", OPEN)
+    right, diag = plan.segments
+    assert right.action == "walk-right" and right.path[-1][0] == pytest.approx(-3.0, abs=1e-3)
+    d = np.asarray(diag.path[-1]) - np.asarray(diag.path[0])
+    assert d == pytest.approx([math.sqrt(2), math.sqrt(2)], abs=1e-3)  # left is +X when facing +Z
+
+
+def test_a_stated_speed_times_the_move_and_picks_the_gait(scheduler):
+    plan = scheduler.plan("a person walks 3 m forward at 0.5 m/s", OPEN)
+    (seg,) = plan.segments
+    assert seg.speed_mps == pytest.approx(0.5, rel=0.02) and seg.end_s == pytest.approx(6.0, abs=0.05)
+    plan = scheduler.plan("a person moves forward at 18 km/h for 10 metres", OPEN)
+    assert plan.segments[0].gait in ("run", "dash") and plan.segments[0].speed_mps == pytest.approx(5.0, rel=0.02)
+
+
+def test_standing_still_does_not_travel_and_the_stand_is_a_verb(scheduler):
+    scene = {**OPEN, "locations": [{"name": "ice cream stand", "position": [5, 5]}]}
+    plan = scheduler.plan("a person crosses arms and stands still for 4 seconds", scene, vocabulary=CAPTIONS)
+    assert [s.kind for s in plan.segments] == ["action"] and plan.segments[0].action == "stand"
+    assert plan.segments[0].end_s == pytest.approx(4.0) and plan.segments[0].path == [[0.0, 0.0]]
+    assert any("cross" in w and "left out" in w for w in plan.warnings)  # named, not walked
+    plan = scheduler.plan("She walks to the ice cream stand.", scene)
+    assert plan.segments[-1].location == "ice cream stand"
+
+
+def test_counts_are_real_repetitions(scheduler):
+    plan = scheduler.plan("a person waves three times", OPEN)
+    assert [s.action for s in plan.segments] == ["wave-right-hand"] * 3
+    plan = scheduler.plan("a person kicks with the left leg and then with the right", OPEN)
+    assert [s.action for s in plan.segments] == ["kick", "kick"]
+    plan = scheduler.plan("a person bows twice and then does it again", OPEN)
+    assert [s.action for s in plan.segments] == ["bow"] * 3
+
+
+def test_forward_turn_around_and_back_returns_to_the_start(scheduler):
+    plan = scheduler.plan("a person walks forward, turns around and walks back to where it started", OPEN)
+    assert [s.action for s in plan.segments] == ["walk", "walk-turn-left", "walk"]
+    assert np.linalg.norm(np.asarray(plan.segments[-1].path[-1])) < 0.05
+
+
+def test_a_move_that_would_leave_the_scene_is_shortened_with_a_warning(scheduler):
+    plan = scheduler.plan("a person runs 50 m forward", OPEN)
+    (seg,) = plan.segments
+    assert seg.path[-1][1] < 20.0 and seg.path[-1][1] > 18.0
+    assert any("shortened from 50.00 m" in w and "edge" in w for w in plan.warnings)
+    scene = {**OPEN, "obstacles": [{"kind": "circle", "center": [0, 5], "radius": 1.0}]}
+    plan = scheduler.plan("a person walks 10 m forward", scene)
+    assert plan.segments[0].path[-1][1] < 4.0 and any("obstacle 0" in w for w in plan.warnings)
+
+
+def test_a_circle_clockwise_and_a_layered_while(scheduler):
+    plan = scheduler.plan("someone walks in a circle clockwise", OPEN)
+    (seg,) = plan.segments
+    assert np.linalg.norm(np.asarray(seg.path[-1]) - seg.path[0]) < 0.05
+    assert max(p[0] for p in seg.path) < 1e-6  # clockwise from +Z turns right, towards -X
+    plan = scheduler.plan("a person waves while walking", OPEN)
+    assert [s.kind for s in plan.segments] == ["locomotion", "action"]
+    assert any("layered motion is not available" in w for w in plan.warnings)
+
+
+def test_nothing_playable_is_a_422_naming_each_missing_motion():
+    with pytest.raises(SchedulerError) as err:
+        Scheduler().plan("a person squats deeply and then rolls", OPEN, vocabulary=CAPTIONS)
+    msg = str(err.value)
+    assert err.value.status == 422 and err.value.field == "story"
+    assert "squat" in msg and "roll" in msg and "Bring your own mocap" in msg
+
+
+@pytest.mark.parametrize(("story", "words"), [
+    ("a person walks 1e9 metres", "limit"), ("a person takes -3 steps", "positive"),
+    ("a person stands still for 99999 hours", "limit"), ("a person jumps 1000 times", "limit"),
+    ("a person turns 99999 degrees", "limit"), ("a person walks at 300 m/s", "limit"),
+])
+def test_bad_quantities_are_a_422_naming_the_field_and_the_limit(scheduler, story, words):
+    with pytest.raises(SchedulerError) as err:
+        scheduler.plan(story, OPEN, vocabulary=CAPTIONS)
+    assert err.value.status == 422 and err.value.field == "story" and words in str(err.value)
+
+
+def test_every_segment_names_its_characters(scheduler):
+    story = "She walks to the post. Then she takes two steps to the left and waves twice."
+    plan = scheduler.plan(story, OPEN)
+    spans = [s.story_span for s in plan.segments]
+    assert all(sp is not None and 0 <= sp[0] < sp[1] <= len(story) for sp in spans)
+    assert story[spans[0][0]:spans[0][1]].lower().startswith("she walks to the post")
+    assert "waves twice" in story[spans[-1][0]:spans[-1][1]]
+
+
+@pytest.mark.parametrize(("text", "kind", "value"), [
+    ("2 m", "distance", 2.0), ("50cm", "distance", 0.5), ("6 ft", "distance", 1.8288),
+    ("three steps", "steps", 3.0), ("a few steps", "steps", 3.0), ("0.5 m/s", "speed", 0.5),
+    ("18 km/h", "speed", 5.0), ("90 degrees", "angle", 90.0), ("4 times", "count", 4.0),
+    ("twice", "count", 2.0), ("twenty-five seconds", "time", 25.0), ("2 min", "time", 120.0),
+    ("two and a half metres", "distance", 2.5), ("half a metre", "distance", 0.5),
+])
+def test_quantities_in_words_and_digits(text, kind, value):
+    (q,) = quantities(f"he does it {text} now")
+    assert (q.kind, q.text) == (kind, text) and q.value == pytest.approx(value)
+
+
+def test_number_words():
+    assert number_value("one hundred and five".replace(" and ", " ")) == 105.0
+    assert number_value("a couple of") == 2.0 and number_value("banana") is None
