@@ -289,6 +289,7 @@ def build_database(
     for name in ARRAYS:
         np.save(tmp / f"{name}.npy", np.concatenate([r[name] for _, r in loaded], axis=0))
     roots = np.concatenate([r["root_positions"] for _, r in loaded], axis=0)
+    contacts = np.concatenate([r["contacts"] for _, r in loaded], axis=0)
     meta = {
         "format": FORMAT,
         "version": version,
@@ -301,7 +302,7 @@ def build_database(
         "attributions": listing.attributions,
         "attribution": " ".join(dict.fromkeys(listing.attributions[c.dataset] for c, _ in loaded)),
         "import": report,
-        "gait_speeds": gait_speed_table(clips_meta, roots, CANONICAL_FPS),
+        "gait_speeds": gait_speed_table(clips_meta, roots, CANONICAL_FPS, contacts),
         "source": str(listing.root),
         "built_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }

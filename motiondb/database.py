@@ -117,7 +117,7 @@ class MotionDatabase:
         stored = self.meta.get("gait_speeds")
         if isinstance(stored, dict) and stored.get("method") == GAIT_SPEEDS_METHOD:
             return stored
-        return gait_speed_table(self.clips, self.root_positions, self.fps)
+        return gait_speed_table(self.clips, self.root_positions, self.fps, self.contacts)
 
     def clip(self, clip_id: int) -> ClipInfo:
         if not 0 <= clip_id < len(self.clips):

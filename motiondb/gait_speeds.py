@@ -11,6 +11,9 @@ dashes at 3.6 m/s; the old constants said 3 and 5). Per clip:
     accel_s    first time speed(t) reaches 90 % of steady, seconds from the start of the take
                (a run-up much shorter than the window reads up to ~0.1 s long)
     accel_m    ground distance from the start to there, metres
+    step_m     median hip ground distance between successive foot strikes after the first
+               second: a strike is a foot's contact starting (ankle or toe, the database's
+               contacts), successive ones by alternate feet; None without contacts or strikes
 
 A (content, style) row, and a content row over all its styles, take the median of each over
 their clips, plus the slowest and fastest clip's steady speed. Clips shorter than the first
@@ -28,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 # Measurement recipe; a database whose stored table has another one is re-measured on open.
-METHOD = "hip-chord-0.5s-median-after-1s/v1"
+METHOD = "hip-chord-0.5s-median-after-1s/v2-steps"
 WINDOW_S = 0.5  # chord window, seconds (about one step)
 SETTLE_S = 1.0  # frames before this are the take's start, not its steady gait
 REACHED = 0.9  # fraction of steady speed that counts as "up to speed"
@@ -46,6 +49,35 @@ class ClipGait:
     steady_mps: float  # median hip ground speed after the first second, m/s
     accel_s: float  # time from the take's start to 90 % of steady, seconds
     accel_m: float  # ground distance covered meanwhile, metres
+    step_m: float | None = None  # median hip ground distance between alternate foot strikes, metres
+
+
+def foot_strikes(contacts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(frames (S,), feet (S,)) of every foot strike in (T, 4) contacts (left ankle, left toe,
+    right ankle, right toe; 0/1), in time order: a strike is the first frame of a foot's
+    contact (ankle or toe); foot 0 = left, 1 = right."""
+    contacts = np.asarray(contacts)
+    if contacts.ndim != 2 or contacts.shape[1] != 4:
+        raise ValueError(f"contacts must have shape (T, 4), got {contacts.shape}")
+    frames, feet = [], []
+    for foot, cols in enumerate(((0, 1), (2, 3))):
+        down = contacts[:, cols].max(axis=1) > 0.5
+        onset = np.flatnonzero(down[1:] & ~down[:-1]) + 1
+        frames.append(onset)
+        feet.append(np.full(len(onset), foot))
+    f, foot_of = np.concatenate(frames), np.concatenate(feet)
+    order = np.argsort(f, kind="stable")
+    return f[order], foot_of[order]
+
+
+def step_lengths(ground: np.ndarray, frames: np.ndarray, feet: np.ndarray) -> np.ndarray:
+    """(S-1 or fewer,) hip ground distance, metres, between successive strikes of alternate
+    feet: `frames` (S,) index the (T, 2) ground trajectory, `feet` (S,) say which foot."""
+    ground = np.asarray(ground, dtype=np.float64)
+    if ground.ndim != 2 or ground.shape[1] != 2:
+        raise ValueError(f"ground trajectory must have shape (T, 2), got {ground.shape}")
+    alternate = feet[1:] != feet[:-1]
+    return np.linalg.norm(ground[frames[1:]] - ground[frames[:-1]], axis=1)[alternate]
 
 
 def window_speeds(ground: np.ndarray, fps: float, window_s: float = WINDOW_S) -> np.ndarray:
@@ -67,8 +99,10 @@ def window_speeds(ground: np.ndarray, fps: float, window_s: float = WINDOW_S) ->
     return chord * (fps / w)
 
 
-def measure_clip(ground: np.ndarray, fps: float) -> ClipGait | None:
-    """The gait of one (T, 2) hip ground trajectory; None when it is too short to settle."""
+def measure_clip(ground: np.ndarray, fps: float,
+                 strikes: tuple[np.ndarray, np.ndarray] | None = None) -> ClipGait | None:
+    """The gait of one (T, 2) hip ground trajectory (and its foot strikes, `foot_strikes`, in
+    the clip's frames, for the step length); None when it is too short to settle."""
     settle = int(round(SETTLE_S * fps))
     if len(ground) < settle + int(round(WINDOW_S * fps)) + 1:
         return None
@@ -80,7 +114,12 @@ def measure_clip(ground: np.ndarray, fps: float) -> ClipGait | None:
     k = int(reached[0])  # exists: the median of speed[settle:] is >= 0.9 of itself
     # straight-line distance: a run-up is short and straight, and the hip's sway would
     # lengthen a frame-by-frame arc most where the take is slowest
-    return ClipGait(steady, k / fps, float(np.linalg.norm(ground[k] - ground[0])))
+    steps = None
+    if strikes is not None:
+        later = strikes[0] >= settle
+        steps = step_lengths(ground, strikes[0][later], strikes[1][later])
+    step = float(np.median(steps)) if steps is not None and len(steps) else None
+    return ClipGait(steady, k / fps, float(np.linalg.norm(ground[k] - ground[0])), step)
 
 
 def _row(content: str, style: str | None, gaits: list[ClipGait]) -> dict:
@@ -94,17 +133,21 @@ def _row(content: str, style: str | None, gaits: list[ClipGait]) -> dict:
         "accel_s": round(float(np.median([g.accel_s for g in gaits])), 4),
         "accel_m": round(float(np.median([g.accel_m for g in gaits])), 4),
         "clips": len(gaits),
+        "step_m": round(float(np.median(steps)), 4) if (steps := [g.step_m for g in gaits if g.step_m]) else None,
     }
 
 
-def gait_speed_table(clips: list, root_positions: np.ndarray, fps: float) -> dict:
-    """The table for a database's clips (ClipInfo or their dicts) and (N, 3) root positions.
+def gait_speed_table(clips: list, root_positions: np.ndarray, fps: float,
+                     contacts: np.ndarray | None = None) -> dict:
+    """The table for a database's clips (ClipInfo or their dicts), (N, 3) root positions and
+    (N, 4) foot contacts (None: no step lengths).
 
     Returns {"method", "window_s", "rows": [...]}, rows sorted by content then style, content
     rows (style None, all styles together) first; each row has the keys of `_row` (speeds in
-    m/s, accel_s in seconds, accel_m in metres, clips a count).
+    m/s, accel_s in seconds, accel_m and step_m in metres, clips a count).
     """
     by_style: dict[tuple[str, str | None], list[ClipGait]] = defaultdict(list)
+    all_strikes = None if contacts is None else foot_strikes(contacts)  # once, over every clip
     for clip in clips:
         content = clip["content"] if isinstance(clip, dict) else clip.content
         if content not in LOCOMOTION_CONTENTS:
@@ -113,7 +156,11 @@ def gait_speed_table(clips: list, root_positions: np.ndarray, fps: float) -> dic
         start = clip["start"] if isinstance(clip, dict) else clip.start
         nframes = clip["nframes"] if isinstance(clip, dict) else clip.nframes
         ground = np.asarray(root_positions[start : start + nframes, [0, 2]], dtype=np.float64)
-        gait = measure_clip(ground, fps)
+        strikes = None
+        if all_strikes is not None:
+            lo, hi = np.searchsorted(all_strikes[0], [start, start + nframes])
+            strikes = (all_strikes[0][lo:hi] - start, all_strikes[1][lo:hi])
+        gait = measure_clip(ground, fps, strikes)
         if gait is not None:
             by_style[(content, style)].append(gait)
     rows = []

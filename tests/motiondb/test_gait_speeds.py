@@ -91,3 +91,22 @@ def test_an_old_database_is_measured_on_open_and_db_info_shows_it(motion_db):
     result = CliRunner().invoke(build_cli(), ["db", "info", "--db", str(motion_db.path), "--json"])
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["gait_speeds"]["rows"] == table["rows"]
+
+
+def test_step_length_from_alternate_foot_strikes():
+    from motiondb.gait_speeds import foot_strikes, step_lengths
+
+    fps, n = 30.0, 150
+    ground = np.stack([np.zeros(n), np.arange(n) / fps * 1.2], axis=1)  # 1.2 m/s along +Z
+    contacts = np.zeros((n, 4), dtype=np.float32)
+    for k, first in enumerate(range(5, n - 10, 15)):  # a strike every 0.5 s, feet alternating
+        cols = (0, 1) if k % 2 == 0 else (2, 3)
+        contacts[first : first + 12, cols[k % 2 == 1]] = 1.0
+    frames, feet = foot_strikes(contacts)
+    assert list(feet[:4]) == [0, 1, 0, 1] and list(frames[:3]) == [5, 20, 35]
+    assert step_lengths(ground, frames, feet) == pytest.approx(0.6)  # 1.2 m/s x 0.5 s
+    table = gait_speed_table([{"content": "walk", "style": "normal", "start": 0, "nframes": n}],
+                             np.concatenate([ground[:, :1], np.ones((n, 1)), ground[:, 1:]], axis=1), fps, contacts)
+    assert table["rows"][0]["step_m"] == pytest.approx(0.6)
+    with pytest.raises(ValueError):
+        foot_strikes(np.zeros((5, 3)))
