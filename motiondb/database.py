@@ -26,7 +26,7 @@ import numpy as np
 from motioncore.bodyparts import BodyParts, find_body_parts
 from motioncore.skeleton import Motion, Skeleton
 from motiondb.gait_speeds import METHOD as GAIT_SPEEDS_METHOD
-from motiondb.gait_speeds import gait_speed_table
+from motiondb.gait_speeds import SPEEDS_V1, gait_speed_table, with_step_lengths
 
 FORMAT = 1
 ARRAYS = ("rotations", "root_positions", "positions", "contacts")
@@ -117,6 +117,8 @@ class MotionDatabase:
         stored = self.meta.get("gait_speeds")
         if isinstance(stored, dict) and stored.get("method") == GAIT_SPEEDS_METHOD:
             return stored
+        if isinstance(stored, dict) and stored.get("method") == SPEEDS_V1:  # only the step lengths are new
+            return with_step_lengths(stored, self.clips, self.root_positions, self.fps, self.contacts)
         return gait_speed_table(self.clips, self.root_positions, self.fps, self.contacts)
 
     def clip(self, clip_id: int) -> ClipInfo:

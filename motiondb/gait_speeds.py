@@ -32,6 +32,7 @@ import numpy as np
 
 # Measurement recipe; a database whose stored table has another one is re-measured on open.
 METHOD = "hip-chord-0.5s-median-after-1s/v2-steps"
+SPEEDS_V1 = "hip-chord-0.5s-median-after-1s/v1"  # the same speeds, no step lengths: these are added on open
 WINDOW_S = 0.5  # chord window, seconds (about one step)
 SETTLE_S = 1.0  # frames before this are the take's start, not its steady gait
 REACHED = 0.9  # fraction of steady speed that counts as "up to speed"
@@ -169,3 +170,34 @@ def gait_speed_table(clips: list, root_positions: np.ndarray, fps: float,
         rows.append(_row(content, None, [g for s in styles for g in by_style[(content, s)]]))
         rows += [_row(content, s, by_style[(content, s)]) for s in styles if s is not None]
     return {"method": METHOD, "window_s": WINDOW_S, "rows": rows}
+
+
+def with_step_lengths(table: dict, clips: list, root_positions: np.ndarray, fps: float,
+                      contacts: np.ndarray) -> dict:
+    """A `SPEEDS_V1` table (same speeds, made before step lengths were measured) with each
+    row's step_m added: only the foot strikes are read (tens of milliseconds, not the speeds'
+    window over every frame)."""
+    frames, feet = foot_strikes(contacts)
+    settle = int(round(SETTLE_S * fps))
+    per: dict[tuple[str, str | None], list[float]] = defaultdict(list)
+    for clip in clips:
+        content = clip["content"] if isinstance(clip, dict) else clip.content
+        if content not in LOCOMOTION_CONTENTS:
+            continue
+        style = clip["style"] if isinstance(clip, dict) else clip.style
+        start = clip["start"] if isinstance(clip, dict) else clip.start
+        nframes = clip["nframes"] if isinstance(clip, dict) else clip.nframes
+        lo, hi = np.searchsorted(frames, [start + settle, start + nframes])
+        if hi - lo < 2:
+            continue
+        f = frames[lo:hi]
+        ground = np.asarray(root_positions[f][:, [0, 2]], dtype=np.float64)
+        steps = step_lengths(ground, np.arange(len(f)), feet[lo:hi])
+        if len(steps):
+            per[(content, style)].append(float(np.median(steps)))
+    rows = []
+    for row in table["rows"]:
+        got = ([m for (c, _), ms in per.items() if c == row["content"] for m in ms] if row["style"] is None
+               else per.get((row["content"], row["style"]), []))
+        rows.append({**row, "step_m": round(float(np.median(got)), 4) if got else None})
+    return {**table, "method": METHOD, "rows": rows}

@@ -156,3 +156,10 @@ def test_quantities_in_words_and_digits(text, kind, value):
 def test_number_words():
     assert number_value("one hundred and five".replace(" and ", " ")) == 105.0
     assert number_value("a couple of") == 2.0 and number_value("banana") is None
+
+
+def test_standing_takes_the_database_standing_caption_or_says_there_is_none(scheduler):
+    plan = scheduler.plan("a person stands still", OPEN, vocabulary=CAPTIONS + ["stand idle"])
+    assert plan.segments[0].text == "stand idle" and plan.warnings == []
+    plan = scheduler.plan("a person stands still", OPEN, vocabulary=CAPTIONS)
+    assert plan.segments[0].action == "stand" and any("no standing clip" in w for w in plan.warnings)

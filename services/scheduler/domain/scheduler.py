@@ -14,7 +14,7 @@ from services.scheduler.domain.errors import EmptyStory, InvalidRequest, NoActio
 from services.scheduler.domain.language_model import LanguageModel, shared_language
 from services.scheduler.domain.llm import LLMFailure, llm_steps
 from services.scheduler.domain.locations import LocationIndex
-from services.scheduler.domain.motion_language import MotionLimits
+from services.scheduler.domain.motion_language import MotionLimits, standing_captions
 from services.scheduler.domain.open_vocabulary import CaptionMatcher, caption_triggers, resolve_open_steps
 from services.scheduler.domain.paths import SceneGraph
 from services.scheduler.domain.reachability import unreachable_places, unused_warnings
@@ -124,6 +124,8 @@ class Scheduler:
         steps, open_warnings = resolve_open_steps(steps, vocabulary or [], self.caption_matcher,
                                                   s.scheduler_open_vocabulary_floor)
         warnings += open_warnings
+        steps, stand_warnings = standing_captions(steps, vocabulary)
+        warnings += stand_warnings
         if not steps:
             missing = " ".join(w for w in open_warnings)
             raise NoActions(
