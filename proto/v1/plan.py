@@ -100,7 +100,8 @@ class Scene(BaseModel):
     bounds: SceneBounds = Field(description="Walkable rectangle; every path sample stays inside.")
     start: SceneStart = Field(description="Character pose at t = 0.")
     locations: list[SceneLocation] = Field(
-        min_length=1, max_length=256, description="Named places; names and aliases unique."
+        default_factory=list, max_length=256,
+        description="Named places; names and aliases unique; none in an open floor (proto.v1.open_floor).",
     )
     obstacles: list[Obstacle] = Field(
         default_factory=list, max_length=256, description="Obstacles; paths keep a clearance from them."

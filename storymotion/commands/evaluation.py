@@ -180,3 +180,37 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
                 f"{name:7s} trajectory error {r['trajectory_error_m']:.3f} m, "
                 f"physics error {r['physics_error_m']:.4f} m ({r['runs']} runs, {chosen})"
             )
+
+    @groups.eval.command("language")
+    def eval_language_command(
+        split: Annotated[
+            str, typer.Option(help="validation (tune on it), test (frozen: report, never tune) or all.")
+        ] = "validation",
+        backend: Annotated[str, typer.Option(help="Story parser: rules or llm.")] = "rules",
+        quick: Annotated[
+            bool, typer.Option(help="A few validation prompts (one per category), as make test runs.")
+        ] = False,
+        timing: Annotated[
+            bool, typer.Option(help="Also time a warm 1,000-word plan and `storymotion plan` of one sentence.")
+        ] = False,
+        as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
+    ) -> None:
+        """The language benchmark (bench/language/prompts.yaml): prompts as text-to-motion sets and
+        user studies write them, planned by the scheduler and checked against what each must do."""
+        from evaluation.language import SPLITS, run_language
+
+        if split not in SPLITS:
+            typer.echo(f"error: --split must be one of {', '.join(SPLITS)}", err=True)
+            raise typer.Exit(2)
+        if backend not in ("rules", "llm"):
+            typer.echo("error: --backend must be rules or llm", err=True)
+            raise typer.Exit(2)
+        results = run_language(split, backend, quick=quick, timing=timing)
+        if as_json:
+            typer.echo(json.dumps(results))
+            return
+        for f in results["failures"]:
+            typer.echo(f"FAIL {f['id']}: {f['text']!r}: {'; '.join(f['why'])}")
+        cats = ", ".join(f"{c} {r['right']}/{r['prompts']}" for c, r in results["by_category"].items())
+        typer.echo(f"{results['right']}/{results['prompts']} right ({results['right_share']:.1%}) on "
+                   f"{results['split']} ({backend}): {cats}")

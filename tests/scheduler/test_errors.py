@@ -88,8 +88,9 @@ CASES = [
      "invalid_scene", "scene.obstacles[0].radius", "radius", 422),
     ("duplicate-name", "He walks to the bench.", _scene(_dup_alias), "invalid_scene",
      "scene.locations[1].aliases[3]", "also a name", 422),
-    ("no-locations", "He walks to the bench.", _scene(_set(["locations"], [])), "invalid_scene",
-     "scene.locations", "locations", 422),
+    # a scene may name no places (the open floor, proto/v1/open_floor.py); going to one is the story's error
+    ("no-locations", "He walks to the bench.", _scene(_set(["locations"], [])), "unknown_location",
+     "story", "no named places", 422),
     ("negative-duration", "He dances for -5 seconds.", _scene(), "invalid_duration", "story",
      "positive", 422),
     ("zero-duration", "He waves for 0 seconds.", _scene(), "invalid_duration", "story", "positive", 422),

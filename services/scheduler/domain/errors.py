@@ -31,9 +31,9 @@ class UnknownLocation(SchedulerError):
 
     def __init__(self, name: str, known: list[str], nearest: str | None, field: str = "story") -> None:
         hint = f" Did you mean '{nearest}'?" if nearest else ""
-        super().__init__(
-            f"Unknown location '{name}'.{hint} Known locations: {', '.join(known)}.", field
-        )
+        # the open floor (a story without a scene) names no places
+        places = f"Known locations: {', '.join(known)}." if known else "The scene has no named places."
+        super().__init__(f"Unknown location '{name}'.{hint} {places}", field)
         self.name = name
         self.known = known
         self.nearest = nearest

@@ -1,0 +1,217 @@
+"""The language benchmark (`storymotion eval language`, issue 23): prompts written the way
+text-to-motion evaluation sets and user studies write them, each planned by the scheduler and
+checked against its expectations (evaluation.language_checks).
+
+Prompts: bench/language/prompts.yaml, grouped by category. Splits are fixed by position: in
+each category, in file order, prompts 0, 3, 6, ... are the validation split (tune on them),
+the rest the frozen test split (report; never tune on them, never edit them: add new prompts
+at the end of a category instead). tests/evaluation/test_language_bench.py pins the test
+split's SHA-256 (`split_digest`), so a change to it is noticed.
+
+A prompt without `scene` is planned in the open floor (proto.v1.open_floor); a prose story
+names its scene (examples/scenes/<scene>.json). Plans are made as `storymotion plan` makes
+them: the embedded Scheduler with the sentence-encoder caption matcher, the motion database's
+measured gait speeds and its captions as the vocabulary.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import yaml
+
+from evaluation.language_checks import Refusal, check, unknown_keys
+from proto.v1.open_floor import open_floor_scene
+from proto.v1.plan import Plan, Scene
+
+if TYPE_CHECKING:
+    from services.scheduler.domain import Scheduler
+
+log = logging.getLogger("storymotion.eval.language")
+
+REPO = Path(__file__).resolve().parent.parent
+PROMPTS = REPO / "bench" / "language" / "prompts.yaml"
+SCENES = REPO / "examples" / "scenes"
+SPLITS = ("validation", "test", "all")
+VALIDATION_EVERY = 3  # in each category, every third prompt (from the first) is validation
+QUICK_PER_CATEGORY = 1  # --quick: the first validation prompt of each category
+
+
+@dataclass(frozen=True)
+class Prompt:
+    id: str
+    category: str
+    split: str
+    text: str
+    scene: str | None
+    expect: dict[str, Any] = field(default_factory=dict)
+
+    def canonical(self) -> str:
+        """The prompt as canonical JSON (what the frozen split's digest covers)."""
+        return json.dumps({"id": self.id, "category": self.category, "text": self.text, "scene": self.scene,
+                           "expect": self.expect}, sort_keys=True, separators=(",", ":"))
+
+
+def load_prompts(split: str = "all", path: Path = PROMPTS) -> list[Prompt]:
+    """The prompts of `split` ('validation', 'test' or 'all'), in file order."""
+    if split not in SPLITS:
+        raise ValueError(f"split must be one of {', '.join(SPLITS)}, not {split!r}")
+    doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    out: list[Prompt] = []
+    seen: set[str] = set()
+    for category, rows in doc["categories"].items():
+        for i, row in enumerate(rows):
+            if row["id"] in seen:
+                raise ValueError(f"{path}: prompt id {row['id']!r} twice")
+            seen.add(row["id"])
+            if bad := unknown_keys(row.get("expect") or {}):
+                raise ValueError(f"{path}: prompt {row['id']!r}: unknown expectation keys {bad}")
+            which = "validation" if i % VALIDATION_EVERY == 0 else "test"
+            out.append(Prompt(row["id"], category, which, row["text"], row.get("scene"), dict(row.get("expect") or {})))
+    return [p for p in out if split == "all" or p.split == split]
+
+
+def split_digest(prompts: list[Prompt]) -> str:
+    """SHA-256 of the prompts' canonical JSON, one per line, in order."""
+    return hashlib.sha256("\n".join(p.canonical() for p in prompts).encode()).hexdigest()
+
+
+def quick_prompts() -> list[Prompt]:
+    """A few prompts for `make test`: the first validation prompt of each category."""
+    out, per = [], {}  # type: ignore[var-annotated]
+    for p in load_prompts("validation"):
+        if per.get(p.category, 0) < QUICK_PER_CATEGORY:
+            per[p.category] = per.get(p.category, 0) + 1
+            out.append(p)
+    return out
+
+
+class LanguagePlanner:
+    """Plans prompts as `storymotion plan` does: one Scheduler (caption matcher, the database's
+    gait speeds and captions), scenes read once."""
+
+    def __init__(self, db_dir: Path | None = None) -> None:
+        from motiondb.database import open_database
+        from motiondb.settings import DatabaseSettings
+        from services.scheduler.domain import Scheduler
+        from storymotion.commands.scheduler import caption_matcher
+
+        db = open_database(db_dir or DatabaseSettings().db_dir)
+        self.gait_speeds = list(db.gait_speeds["rows"])
+        self.vocabulary = sorted({c for clip in db.clips for c in clip.captions})
+        self.scheduler: Scheduler = Scheduler(caption_matcher=caption_matcher())
+        self._scenes: dict[str | None, Scene] = {None: open_floor_scene()}
+
+    def scene(self, name: str | None) -> Scene:
+        if name not in self._scenes:
+            self._scenes[name] = Scene.model_validate_json((SCENES / f"{name}.json").read_text())
+        return self._scenes[name]
+
+    def plan(self, text: str, scene: str | None, backend: str = "rules") -> Plan | Refusal:
+        from services.scheduler.domain import SchedulerError
+
+        try:
+            return self.scheduler.plan(text, self.scene(scene), backend=backend,  # type: ignore[arg-type]
+                                       gait_speeds=self.gait_speeds, vocabulary=self.vocabulary)
+        except SchedulerError as exc:
+            return Refusal(exc.type, exc.field, exc.message)
+
+
+def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules") -> dict[str, Any]:
+    """{"prompts", "right", "right_share", "by_category", "failures"} over `prompts`."""
+    by: dict[str, dict[str, Any]] = {}
+    failures = []
+    right = 0
+    used_backends: set[str] = set()
+    for p in prompts:
+        outcome = planner.plan(p.text, p.scene, backend)
+        if isinstance(outcome, Plan):
+            used_backends.add(outcome.backend)
+        why = check(p.expect, outcome)
+        row = by.setdefault(p.category, {"prompts": 0, "right": 0})
+        row["prompts"] += 1
+        if why:
+            failures.append({"id": p.id, "category": p.category, "text": p.text, "why": why})
+        else:
+            row["right"] += 1
+            right += 1
+    for row in by.values():
+        row["right_share"] = round(row["right"] / row["prompts"], 4)
+    return {
+        "prompts": len(prompts), "right": right, "right_share": round(right / len(prompts), 4) if prompts else 0.0,
+        "by_category": by, "plan_backends": sorted(used_backends), "failures": failures,
+    }
+
+
+def plan_seconds_per_1000_words(planner: LanguagePlanner, repeats: int = 5) -> float:
+    """Median warm wall time of planning the scheduler benchmark's 1,000-word park story, s
+    (the same story `storymotion bench scheduler` times), per 1,000 words."""
+    import statistics
+
+    from bench.bench_scheduler import make_story
+
+    story = make_story(1000)
+    scene = planner.scene("park")
+    planner.plan(story, "park")  # warm: the scene graph and the encoder
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        planner.scheduler.plan(story, scene, gait_speeds=planner.gait_speeds, vocabulary=planner.vocabulary)
+        times.append(time.perf_counter() - t)
+    return round(statistics.median(times) * 1000 / len(story.split()), 4)
+
+
+def cli_plan_seconds(runs: int = 3) -> dict[str, Any]:
+    """Median wall seconds of `storymotion plan` of one sentence in a fresh process (the
+    interpreter start, imports, the database and the sentence encoder included)."""
+    import os
+    import statistics
+    import subprocess
+    import sys
+    import tempfile
+
+    sentence = "A person walks forward and waves.\n"
+    exe = Path(sys.executable).with_name("storymotion")
+    with tempfile.TemporaryDirectory() as tmp:
+        story = Path(tmp) / "one.txt"
+        story.write_text(sentence)
+        cmd = [str(exe), "plan", str(story), "--scene", str(SCENES / "park.json"), "--json"]
+        walls = []
+        for _ in range(runs):
+            t = time.perf_counter()
+            done = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ), timeout=120)
+            walls.append(time.perf_counter() - t)
+            if done.returncode != 0:
+                raise RuntimeError(f"{' '.join(cmd)} failed: {done.stderr[-500:]}")
+    return {"command": " ".join(["storymotion", *cmd[1:]]), "wall_median_s": round(statistics.median(walls), 3),
+            "runs": runs}
+
+
+def run_language(split: str = "validation", backend: str = "rules", quick: bool = False, timing: bool = False,
+                 planner: LanguagePlanner | None = None) -> dict[str, Any]:
+    """The benchmark's JSON: the score of the split (quick: a few validation prompts) and,
+    with `timing`, the warm plan time per 1,000 words and the CLI plan of one sentence."""
+    prompts = quick_prompts() if quick else load_prompts(split)
+    planner = planner or LanguagePlanner()
+    started = time.perf_counter()
+    result: dict[str, Any] = {"bench": "language", "split": "quick" if quick else split, "backend": backend}
+    result |= score(prompts, planner, backend)
+    result["wall_s"] = round(time.perf_counter() - started, 2)
+    if not quick:
+        result["test_split_sha256"] = split_digest(load_prompts("test"))
+    if timing:
+        result["timing"] = {
+            "plan_s_per_1000_words": plan_seconds_per_1000_words(planner), "plan_target_s": 0.5,
+            "cli_plan_one_sentence": cli_plan_seconds() | {"target_s": 2.0},
+        }
+    return result
+
+
+__all__ = ["LanguagePlanner", "Prompt", "SPLITS", "load_prompts", "quick_prompts", "run_language", "score",
+           "split_digest"]
