@@ -189,8 +189,8 @@ def cli_plan_seconds(runs: int = 3) -> dict[str, Any]:
             walls.append(time.perf_counter() - t)
             if done.returncode != 0:
                 raise RuntimeError(f"{' '.join(cmd)} failed: {done.stderr[-500:]}")
-    return {"command": " ".join(["storymotion", *cmd[1:]]), "wall_median_s": round(statistics.median(walls), 3),
-            "runs": runs}
+    shown = f"storymotion plan one-sentence.txt --scene examples/scenes/park.json --json  # {sentence.strip()!r}"
+    return {"command": shown, "wall_median_s": round(statistics.median(walls), 3), "runs": runs}
 
 
 def run_language(split: str = "validation", backend: str = "rules", quick: bool = False, timing: bool = False,
