@@ -1,4 +1,5 @@
-"""Named scenes the server holds: every `*.json` in settings.scenes_dir, validated at start-up."""
+"""Named scenes the server holds: every `*.json` in settings.scenes_dir, validated at start-up,
+and always the open floor (proto.v1.open_floor, 'open-floor') unless they name their own."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
+from proto.v1.open_floor import OPEN_FLOOR_NAME, open_floor_scene
 from proto.v1.plan import Scene
 
 log = logging.getLogger("storymotion.gateway")
@@ -16,6 +18,7 @@ log = logging.getLogger("storymotion.gateway")
 class SceneStore:
     def __init__(self, scenes: dict[str, Scene]) -> None:
         self._scenes = dict(scenes)
+        self._scenes.setdefault(OPEN_FLOOR_NAME, open_floor_scene())  # every server holds it
 
     @classmethod
     def from_dir(cls, folder: Path) -> SceneStore:

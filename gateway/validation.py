@@ -19,6 +19,7 @@ from gateway.pipeline.framing import frame_count
 from gateway.security.limits import Limits, check_plan, check_scene
 from motioncore import CANONICAL_FPS
 from proto.v1.gateway import GenerateRequest
+from proto.v1.open_floor import open_floor_scene
 from proto.v1.plan import Plan, Scene
 
 
@@ -50,7 +51,8 @@ def check_request(pipeline, request: GenerateRequest, limits: Limits | None = No
 def resolve_scene(pipeline, request: GenerateRequest) -> Scene:  # noqa: ANN001
     if request.scene is not None:
         return request.scene
-    assert request.scene_name is not None  # GenerateRequest's validator: one of the two
+    if request.scene_name is None:  # a story without a scene happens on the open floor
+        return open_floor_scene()
     try:
         return pipeline.scenes.get(request.scene_name)
     except KeyError:

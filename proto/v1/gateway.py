@@ -63,9 +63,13 @@ class GenerateRequest(BaseModel):
     story: str = Field(
         min_length=1, description="The story, plain English text (size limit: settings.max_story_chars)."
     )
-    scene: Scene | None = Field(default=None, description="The scene, inline; or null and give `scene_name`.")
+    scene: Scene | None = Field(
+        default=None, description="The scene, inline; or null and give `scene_name`; neither: the open floor "
+        "(proto.v1.open_floor: 100 m x 100 m, no obstacles, start at the origin (0, 0) facing +Z).",
+    )
     scene_name: str | None = Field(
-        default=None, min_length=1, max_length=64, description="Name of a scene the server holds (GET /v1/scenes)."
+        default=None, min_length=1, max_length=64, description="Name of a scene the server holds (GET /v1/scenes; "
+        "'open-floor' is always one)."
     )
     # strict: a seed of "7" or 7.0 is a client bug worth a 422, not a silent coercion
     seed: int = Field(
@@ -99,8 +103,7 @@ class GenerateRequest(BaseModel):
 
     @model_validator(mode="after")
     def _one_scene(self) -> GenerateRequest:
-        if self.scene is None and self.scene_name is None:
-            raise ValueError("give either `scene` (inline) or `scene_name`")
+        # neither: the open floor (gateway.validation.resolve_scene)
         if self.scene is not None and self.scene_name is not None:
             raise ValueError("give only one of `scene` and `scene_name`")
         return self

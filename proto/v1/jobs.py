@@ -40,10 +40,12 @@ class JobStatus(str, Enum):  # noqa: UP042 - a str Enum, as arq's JobStatus
 class JobSpec(GenerateRequest):
     """One story to generate as a job: a GenerateRequest whose result is stored, not streamed."""
 
-    # Exactly one of `scene` and `scene_name` (GenerateRequest's validator), said in the schema too.
+    # At most one of `scene` and `scene_name` (GenerateRequest's validator; neither: the open
+    # floor), said in the schema too.
     model_config = ConfigDict(extra="forbid", json_schema_extra={"oneOf": [
         {"required": ["scene"], "properties": {"scene": {"type": "object"}, "scene_name": {"type": "null"}}},
         {"required": ["scene_name"], "properties": {"scene_name": {"type": "string"}, "scene": {"type": "null"}}},
+        {"properties": {"scene": {"type": "null"}, "scene_name": {"type": "null"}}},
     ]})
 
     seed: int = Field(0, ge=0, le=2**31 - 1, strict=True,

@@ -100,8 +100,8 @@ class Scene(BaseModel):
     bounds: SceneBounds = Field(description="Walkable rectangle; every path sample stays inside.")
     start: SceneStart = Field(description="Character pose at t = 0.")
     locations: list[SceneLocation] = Field(
-        default_factory=list, max_length=256,
-        description="Named places; names and aliases unique; none in an open floor (proto.v1.open_floor).",
+        max_length=256, description="Named places; names and aliases unique; may be empty (the open floor, "
+        "proto.v1.open_floor, has none).",
     )
     obstacles: list[Obstacle] = Field(
         default_factory=list, max_length=256, description="Obstacles; paths keep a clearance from them."
@@ -200,7 +200,10 @@ class PlanRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     story: str = Field(description="The story, plain text (size limit: Settings.max_story_chars).")
-    scene: Scene = Field(description="The scene, inline.")
+    scene: Scene | None = Field(
+        default=None, description="The scene, inline; null: the open floor (proto.v1.open_floor: 100 m x 100 m, "
+        "no obstacles, start at the origin (0, 0) facing +Z).",
+    )
     backend: Literal["rules", "llm"] = Field(default="rules", description="Story parser to use.")
     vocabulary: list[str] | None = Field(
         default=None, description="Optional motion captions to show the LLM (from retrieval's vocabulary)."

@@ -13,6 +13,7 @@ from fastapi import Depends, FastAPI, Request
 
 from proto.v1.common import ErrorEnvelope
 from proto.v1.errors import StageError, validation_error
+from proto.v1.open_floor import open_floor_scene
 from proto.v1.plan import Plan, PlanRequest
 from services.http_errors import install_error_handlers
 from services.scheduler.domain import Scheduler
@@ -59,7 +60,8 @@ def create_app(scheduler: Scheduler | None = None,
 
     @app.post("/v1/plan", response_model=Plan, responses=_ERRORS)
     def plan(body: PlanRequest, scheduler: SchedulerDep) -> Plan:
-        return scheduler.plan(body.story, body.scene, body.backend, body.vocabulary, body.gait_speeds)
+        scene = body.scene if body.scene is not None else open_floor_scene()
+        return scheduler.plan(body.story, scene, body.backend, body.vocabulary, body.gait_speeds)
 
     @app.get("/healthz")
     def healthz() -> dict:

@@ -12,8 +12,10 @@ from typing import TYPE_CHECKING, Annotated, NoReturn
 import typer
 
 from motioncore import CANONICAL_FPS
+from storymotion.commands.story_input import Fail, read_scene, read_story
 
 if TYPE_CHECKING:
+    from proto.v1.plan import Scene
     from storymotion.cli import Groups
 
 log = logging.getLogger("storymotion.gateway")
@@ -27,10 +29,15 @@ def _fail(message: str, code: int = 1) -> NoReturn:
 def register(cli: typer.Typer, groups: Groups) -> None:
     @cli.command("generate")
     def generate(
-        story: Annotated[Path, typer.Argument(help="Story text file ('-' reads stdin).")],
-        scene: Annotated[Path | None, typer.Option(help="Scene JSON file.")] = None,
+        story: Annotated[
+            Path | None, typer.Argument(help="Story text file ('-' reads stdin); or give --text.")
+        ] = None,
+        text: Annotated[str | None, typer.Option("--text", help="The story inline, instead of a file.")] = None,
+        scene: Annotated[
+            Path | None, typer.Option(help="Scene JSON file (neither this nor --scene-name: the open floor).")
+        ] = None,
         scene_name: Annotated[
-            str | None, typer.Option(help="Name of a scene in examples/scenes (instead of --scene).")
+            str | None, typer.Option(help="Name of a scene in examples/scenes or 'open-floor' (instead of --scene).")
         ] = None,
         out: Annotated[
             list[Path] | None,
@@ -71,19 +78,18 @@ def register(cli: typer.Typer, groups: Groups) -> None:
             if format_for_suffix(path.suffix) is None:
                 suffixes = [s for f in formats() for s in f.suffixes]
                 _fail(f"--out must end in one of {', '.join(suffixes)}, got {path.name!r}", 2)
-        text = (
-            sys.stdin.read() if str(story) == "-" else (story.read_text(encoding="utf-8") if story.is_file() else None)
-        )
-        if text is None:
-            _fail(f"no story file {story}", 2)
+        fail = _fail_as_plan(as_json)
+        story_text = read_story(story, text, fail)
+        scene_in = read_scene(scene, scene_name, fail)
         # The story and the scene are checked (planned) before the models load, with the very
         # message `storymotion plan` gives for the same mistake.
-        _precheck(text, scene, scene_name, backend, as_json)
+        _precheck(story_text, scene_in, backend, fail)
         rig_spec = _rig_spec(rig, joint_map) if rig is not None else None
         try:
-            scene_obj = json.loads(scene.read_text()) if scene is not None else None
+            # a scene file goes inline, a name by name; neither: the gateway's open floor
+            scene_obj = json.loads(scene_in) if isinstance(scene_in, str) else None
             request = GenerateRequest(
-                story=text,
+                story=story_text,
                 scene=scene_obj,
                 scene_name=scene_name,
                 seed=seed,
@@ -208,35 +214,26 @@ def _rig_spec(rig: Path, joint_map: Path | None):  # noqa: ANN202 - proto.v1.rig
     return RigSpec(bvh=data.decode("utf-8", errors="replace"), joint_map=roles)
 
 
-def _precheck(text: str, scene: Path | None, scene_name: str | None, backend: str, as_json: bool) -> None:
-    """Plan once with the scheduler (a fraction of a second); on a mistake, fail as `plan` does."""
+def _fail_as_plan(as_json: bool) -> Fail:
+    """A failure in the format of `storymotion plan`: the error envelope on stdout with --json,
+    the message on stderr, exit 2."""
     from proto.v1.errors import error_envelope
-    from services.scheduler.domain import Scheduler, SchedulerError
 
-    def fail(type_: str, message: str, field: str | None) -> None:  # the format of `storymotion plan`
+    def fail(type_: str, message: str, field: str | None) -> NoReturn:
         if as_json:
             typer.echo(json.dumps(error_envelope(type_, message, field)))
         typer.echo(f"error: {message}" + (f" (field: {field})" if field else ""), err=True)
         raise typer.Exit(2)
 
-    if (scene is None) == (scene_name is None):
-        fail("validation_error", "give either --scene FILE or --scene-name NAME", "scene")
+    return fail
+
+
+def _precheck(text: str, scene_in: Scene | str, backend: str, fail: Fail) -> None:
+    """Plan once with the scheduler (a fraction of a second); on a mistake, fail as `plan` does."""
+    from services.scheduler.domain import Scheduler, SchedulerError
+
     if backend not in ("rules", "llm"):
         fail("validation_error", f"Unknown backend '{backend}'; use rules or llm.", "backend")
-    if scene is not None:
-        try:
-            scene_in: object = scene.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            fail("invalid_input", f"Cannot read scene file {scene}: {exc}", "scene")
-    else:
-        from gateway.scenes import SceneStore
-        from gateway.settings import GatewaySettings
-
-        store = SceneStore.from_dir(GatewaySettings().scenes_dir)
-        try:
-            scene_in = store.get(scene_name)  # type: ignore[arg-type]
-        except KeyError:
-            fail("not_found", f"no scene named {scene_name!r}; known scenes: {', '.join(store.names())}", "scene_name")
     try:
         Scheduler().plan(text, scene_in, backend=backend)  # type: ignore[arg-type]
     except SchedulerError as exc:

@@ -4,9 +4,8 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, NoReturn
 
 import typer
 
@@ -14,7 +13,7 @@ if TYPE_CHECKING:
     from storymotion.cli import Groups
 
 
-def _fail(type_: str, message: str, field: str | None, as_json: bool, code: int = 2) -> None:
+def _fail(type_: str, message: str, field: str | None, as_json: bool, code: int = 2) -> NoReturn:
     from proto.v1.errors import error_envelope
 
     if as_json:
@@ -50,8 +49,15 @@ def caption_matcher():  # noqa: ANN201 - open_vocabulary.EncoderCaptionMatcher |
 def register(cli: typer.Typer, groups: Groups) -> None:
     @cli.command("plan")
     def plan_cmd(
-        story: Annotated[Path, typer.Argument(help="Story text file ('-' reads stdin).")],
-        scene: Annotated[Path, typer.Option("--scene", help="Scene JSON file (examples/scenes).")],
+        story: Annotated[
+            Path | None, typer.Argument(help="Story text file ('-' reads stdin); or give --text.")
+        ] = None,
+        text: Annotated[str | None, typer.Option("--text", help="The story inline, instead of a file.")] = None,
+        scene: Annotated[Path | None, typer.Option(
+            "--scene", help="Scene JSON file (examples/scenes); neither this nor --scene-name: the open floor "
+            "(100 m x 100 m, no obstacles, start at the origin facing +Z).")] = None,
+        scene_name: Annotated[str | None, typer.Option(
+            "--scene-name", help="Name of a scene in examples/scenes or 'open-floor' (instead of --scene).")] = None,
         backend: Annotated[str, typer.Option("--backend", help="rules | llm")] = "rules",
         as_json: Annotated[bool, typer.Option("--json", help="Print the Plan as JSON.")] = False,
         db: Annotated[Path | None, typer.Option(
@@ -60,22 +66,20 @@ def register(cli: typer.Typer, groups: Groups) -> None:
     ) -> None:
         """Turn a story and a scene into a timed plan (segments with paths)."""
         from services.scheduler.domain import Scheduler, SchedulerError
+        from storymotion.commands.story_input import read_scene, read_story
 
-        try:
-            text = sys.stdin.read() if str(story) == "-" else story.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            _fail("invalid_input", f"Cannot read story file {story}: {exc}", "story", as_json)
-        try:
-            scene_text = scene.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            _fail("invalid_input", f"Cannot read scene file {scene}: {exc}", "scene", as_json)
+        def fail(type_: str, message: str, field: str | None) -> NoReturn:
+            _fail(type_, message, field, as_json)
+
+        story_text = read_story(story, text, fail)
+        scene_in = read_scene(scene, scene_name, fail)
         if backend not in ("rules", "llm"):
             _fail("validation_error", f"Unknown backend '{backend}'; use rules or llm.",
                   "backend", as_json)
         gait_speeds, vocabulary = _database_gait_speeds(db)
         try:
             plan = Scheduler(caption_matcher=caption_matcher()).plan(
-                text, scene_text, backend=backend, gait_speeds=gait_speeds, vocabulary=vocabulary)  # type: ignore[arg-type]
+                story_text, scene_in, backend=backend, gait_speeds=gait_speeds, vocabulary=vocabulary)  # type: ignore[arg-type]
         except SchedulerError as exc:
             _fail(exc.type, exc.message, exc.field, as_json)
         if as_json:

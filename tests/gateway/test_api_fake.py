@@ -112,7 +112,8 @@ def test_json_result_has_everything() -> None:
 @pytest.mark.parametrize(
     ("payload", "status", "field"),
     [
-        ({"story": STORY}, 422, None),  # neither scene nor scene_name
+        # both (neither: the open floor)
+        ({"story": STORY, "scene": SCENE.model_dump(), "scene_name": "yard"}, 422, None),
         ({"story": STORY, "scene_name": "moon"}, 404, "scene_name"),
         ({"story": STORY, "scene_name": "yard", "fps": 0}, 422, "fps"),
         ({"story": STORY, "scene_name": "yard", "format": "gif"}, 422, "format"),
@@ -210,7 +211,7 @@ def test_meta_endpoints() -> None:
     with client_for() as client:
         assert client.get("/healthz").json() == {"status": "ok"}
         assert client.get("/readyz").json()["status"] == "ok"
-        assert client.get("/v1/scenes").json() == ["yard"]
+        assert client.get("/v1/scenes").json() == ["open-floor", "yard"]  # the open floor: every server's
         assert client.get("/v1/scenes/yard").json()["name"] == "yard"
         r = client.get("/v1/scenes/moon")
         assert r.status_code == 404 and r.json()["error"]["field"] == "name"
