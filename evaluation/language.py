@@ -206,7 +206,10 @@ def run_language(split: str = "validation", backend: str = "rules", quick: bool 
     if not quick:
         result["test_split_sha256"] = split_digest(load_prompts("test"))
     if timing:
+        import os
+
         result["timing"] = {
+            "load_1min_before": round(os.getloadavg()[0], 2),
             "plan_s_per_1000_words": plan_seconds_per_1000_words(planner), "plan_target_s": 0.5,
             "cli_plan_one_sentence": cli_plan_seconds() | {"target_s": 2.0},
         }

@@ -33,11 +33,18 @@ What a check reads (exactly; the parser is free in everything else):
                 repetition a segment of its own or one segment with a count: both count.
   turn          final facing change: last segment's facing[-1] - plan.start_facing, wrapped to
                 (-180, 180], + = to the left. {deg, tol (default 20)}; deg 180 also accepts -180.
+  winding       how far the path's direction of travel turns, summed over the locomotion
+                segments' path steps (> 1 mm), degrees, + = to the left (counter-clockwise seen
+                from above, +Y), - = to the right (clockwise). {dir: 'cw' | 'ccw' | 'any',
+                min_deg (default 300)}: "walks in a circle clockwise" turns <= -300 degrees
+                (a full circle of plan samples turns 355-360; an out-and-back loop 180-270).
   duration      [lo, hi]: the plan's duration_s.
   missing       regexes (case-insensitive, search): each must be found in plan.warnings
                 (joined), or in the error's message when the prompt expects one.
   allowed_actions  no substitution: every segment's action is in this list or is a standing
                 segment (as `stand` above).
+  message       regexes (case-insensitive, search) the error's message must contain (a bad
+                number's 422 names its limit).
   error         true: the scheduler must refuse (an error; `error_field` its field, default
                 'story'); 'either': an error naming every `missing`, or a plan passing the
                 other checks; absent/false: a plan is expected.
@@ -60,6 +67,7 @@ STAND_ACTION = re.compile(r"stand|idle|wait|still|rest|hold|pause|pose", re.IGNO
 DEFAULT_DISPLACEMENT_TOL_M = 0.3
 DEFAULT_SPEED_REL_TOL = 0.15
 DEFAULT_TURN_TOL_DEG = 20.0
+DEFAULT_WINDING_DEG = 300.0
 # the segment fields a `mentions` matcher ignores: the clause it came from says what was asked,
 # not what is played, and the path samples are numbers
 _NOT_MENTIONS = {"source", "path", "facing"}
@@ -67,13 +75,13 @@ _NOT_MENTIONS = {"source", "path", "facing"}
 
 EXPECT_KEYS = frozenset({
     "segments", "only", "displacement", "no_travel", "travel", "speed", "repetitions", "turn", "duration",
-    "missing", "allowed_actions", "error", "error_field",
+    "missing", "allowed_actions", "error", "error_field", "winding", "message",
 })
 MATCHER_KEYS = frozenset({"kind", "action", "text", "stand", "location", "duration", "mentions"})
 _SUB_KEYS = {
     "displacement": {"forward", "left", "tol", "forward_min", "forward_max", "left_min", "left_max"},
     "speed": {"mps", "rel", "min", "max", "gait"}, "turn": {"deg", "tol"},
-    "repetitions": {"action", "count", "min"}, "travel": {"min", "max"},
+    "repetitions": {"action", "count", "min"}, "travel": {"min", "max"}, "winding": {"dir", "min_deg"},
 }
 
 
@@ -130,6 +138,23 @@ def facing_change(plan: Plan) -> float:
     """Last facing minus the start facing, degrees wrapped to (-180, 180]; + = turned left."""
     d = (plan.segments[-1].facing[-1] - plan.start_facing) % 360.0
     return d - 360.0 if d > 180.0 else d
+
+
+def path_winding(plan: Plan) -> float:
+    """Total turn of the direction of travel along the locomotion paths, degrees; + = left
+    (the facing convention: bearing atan2(dx, dz), 0 = +Z, 90 = +X)."""
+    total = 0.0
+    for s in plan.segments:
+        if s.kind != "locomotion":
+            continue
+        p = np.asarray(s.path, dtype=np.float64).reshape(-1, 2)
+        step = np.diff(p, axis=0)
+        step = step[np.linalg.norm(step, axis=1) > 1e-3]
+        if len(step) < 2:
+            continue
+        bearing = np.degrees(np.arctan2(step[:, 0], step[:, 1]))
+        total += float((((np.diff(bearing) + 180.0) % 360.0) - 180.0).sum())
+    return total
 
 
 def travel_speed(plan: Plan) -> tuple[float | None, list[Segment]]:
@@ -256,6 +281,12 @@ def _check_motion(expect: Mapping[str, Any], plan: Plan) -> list[str]:
         off = abs((turned - spec["deg"] + 180.0) % 360.0 - 180.0)
         if off > tol:
             why.append(f"turn {turned:.0f} deg, want {spec['deg']} +- {tol:g}")
+    if "winding" in expect:
+        spec = expect["winding"]
+        turned, least, way = path_winding(plan), float(spec.get("min_deg", DEFAULT_WINDING_DEG)), spec.get("dir", "any")
+        ok = {"cw": turned <= -least, "ccw": turned >= least}.get(way, abs(turned) >= least)
+        if not ok:
+            why.append(f"path winds {turned:.0f} deg, want {way} by >= {least:g}")
     if "duration" in expect:
         lo, hi = expect["duration"]
         if not lo <= plan.duration_s <= hi:
@@ -292,6 +323,8 @@ def check(expect: Mapping[str, Any], outcome: Plan | Refusal) -> list[str]:
         if not error:
             return [f"refused ({outcome.type}, {outcome.field}): {outcome.message}"]
         why = _missing_not_named(expect, outcome.message)
+        why += [f"error message does not say /{rx}/: {outcome.message}" for rx in expect.get("message") or []
+                if not re.search(rx, outcome.message, re.IGNORECASE)]
         want_field = expect.get("error_field", "story")
         if outcome.field != want_field:
             why.append(f"error field {outcome.field!r}, want {want_field!r}")
@@ -314,6 +347,7 @@ __all__ = [
     "heading",
     "net_displacement",
     "path_length",
+    "path_winding",
     "repetitions_of",
     "segment_matches",
     "total_travel",

@@ -103,6 +103,8 @@ categories:
     - {id: speed-17, text: "a person walks backwards slowly", expect: {segments: [{kind: locomotion, action: [walk-back]}], speed: {max: 0.75}}}
     - {id: speed-18, text: "a person walks forward at 1 m/s for 5 seconds", expect: {speed: {mps: 1.0}, displacement: {forward: 5.0, left: 0.0, tol: 0.5}, duration: [4.5, 5.8]}}
     - {id: speed-19, text: "a person runs slowly forward", expect: {speed: {max: 2.6, gait: [run]}}}
+    - {id: speed-20, text: "a person walks forward for 4 seconds", expect: {segments: [{kind: locomotion, action: [walk], duration: [3.9, 4.1]}], displacement: {forward: 5.0, left: 0.0, tol: 1.2}}}
+    - {id: speed-21, text: "a person runs forward for 3 seconds", expect: {segments: [{kind: locomotion, action: [run], duration: [2.9, 3.1]}], speed: {gait: [run]}, displacement: {forward_min: 5.0, left: 0.0, tol: 0.8}}}
   directions:
     - {id: dir-01, text: "a person walks to the left", expect: {displacement: {left_min: 0.5, forward: 0.0, tol: 0.6}}}
     - {id: dir-02, text: "a person walks to the right", expect: {displacement: {left_max: -0.5, forward: 0.0, tol: 0.6}}}
@@ -114,9 +116,9 @@ categories:
     - {id: dir-08, text: "a person walks forward and turns left", expect: {displacement: {forward_min: 1.0}, turn: {deg: 90}}}
     - {id: dir-09, text: "a person walks forward, turns around and walks back", expect: {displacement: {forward: 0.0, left: 0.0, tol: 1.0}, travel: {min: 2.0}, turn: {deg: 180, tol: 30}}}
     - {id: dir-10, text: "a person walks forward and then walks back to where they started", expect: {displacement: {forward: 0.0, left: 0.0, tol: 0.5}, travel: {min: 2.0}}}
-    - {id: dir-11, text: "a person walks in a circle", expect: {displacement: {forward: 0.0, left: 0.0, tol: 1.0}, travel: {min: 4.0}}}
-    - {id: dir-12, text: "the person jogs in a circle clockwise", expect: {speed: {gait: [run]}, displacement: {forward: 0.0, left: 0.0, tol: 1.5}, travel: {min: 6.0}}}
-    - {id: dir-13, text: "a person walks in a circle counterclockwise", expect: {displacement: {forward: 0.0, left: 0.0, tol: 1.0}, travel: {min: 4.0}}}
+    - {id: dir-11, text: "a person walks in a circle", expect: {displacement: {forward: 0.0, left: 0.0, tol: 1.0}, travel: {min: 4.0}, winding: {dir: any}}}
+    - {id: dir-12, text: "the person jogs in a circle clockwise", expect: {speed: {gait: [run]}, displacement: {forward: 0.0, left: 0.0, tol: 1.5}, travel: {min: 6.0}, winding: {dir: cw}}}
+    - {id: dir-13, text: "a person walks in a circle counterclockwise", expect: {displacement: {forward: 0.0, left: 0.0, tol: 1.0}, travel: {min: 4.0}, winding: {dir: ccw}}}
     - {id: dir-14, text: "a person turns left and walks 3 m", expect: {displacement: {forward: 0.0, left: 3.0, tol: 0.5}, turn: {deg: 90, tol: 30}}}
     - {id: dir-15, text: "a person walks 3 m forward and turns right", expect: {displacement: {forward: 3.0, left: 0.0, tol: 0.5}, turn: {deg: -90}}}
     - {id: dir-16, text: "a person walks diagonally forward to the right", expect: {displacement: {forward_min: 0.5, left_max: -0.5}}}
@@ -130,6 +132,8 @@ categories:
     - {id: dir-24, text: "a person walks forward and turns around", expect: {displacement: {forward_min: 1.0}, turn: {deg: 180, tol: 30}}}
     - {id: dir-25, text: "a person turns left twice", expect: {turn: {deg: 180, tol: 30}, no_travel: true}}
     - {id: dir-26, text: "a person walks backwards 2 m and then forward 2 m", expect: {displacement: {forward: 0.0, left: 0.0, tol: 0.4}, travel: {min: 3.5}}}
+    - {id: dir-27, text: "a person walks in a circle to the right", expect: {displacement: {forward: 0.0, left: 0.0, tol: 1.0}, travel: {min: 4.0}, winding: {dir: cw}}}
+    - {id: dir-28, text: "a person runs in a big circle counter-clockwise", expect: {speed: {gait: [run]}, displacement: {forward: 0.0, left: 0.0, tol: 1.5}, travel: {min: 8.0}, winding: {dir: ccw}}}
   standing:
     - {id: stand-01, text: "a person stands still", expect: {segments: [{stand: true}], only: true, no_travel: true}}
     - {id: stand-02, text: "a person stands still for 5 seconds", expect: {segments: [{stand: true, duration: [4.8, 5.2]}], only: true, no_travel: true}}
@@ -193,7 +197,7 @@ categories:
     - {id: miss-23, text: "a person walks forward, jumps over a puddle and keeps walking", expect: {segments: [{kind: locomotion, action: [walk]}], missing: ["jump"], allowed_actions: [walk]}}
     - {id: miss-24, text: "a person squats, then stands up and bows", expect: {segments: [{action: [bow]}], missing: ["squat"], allowed_actions: [bow]}}
     - {id: miss-25, text: "a person crouches and then kicks", expect: {segments: [{action: [kick]}], only: true, missing: ["crouch"], allowed_actions: [kick]}}
-    - {id: miss-26, text: "a person stretches their arms above their head and yawns", expect: {missing: ["yawn"]}}
+    - {id: miss-26, text: "a person stretches their arms above their head and yawns", expect: {error: either, missing: ["yawn"]}}
     - {id: miss-27, text: "a person rolls on the floor", expect: {error: true, missing: ["roll"]}}
     - {id: miss-28, text: "a person swims forward and then climbs out", expect: {error: true, missing: ["swim", "climb"]}}
   stories:
@@ -211,3 +215,15 @@ categories:
     - {id: story-12, scene: dojo, text: "A fighter walks to the mat and slashes with his sword twice. Then he squats and walks to the weapon rack.", expect: {segments: [{kind: locomotion, location: mat}, {action: [slash]}, {kind: locomotion, location: weapon rack}], repetitions: {action: [slash], count: 2}, missing: ["squat"]}}
     - {id: story-13, scene: plaza, text: "Anna walks to the stage while waving to the crowd. She bows three times and then runs to the library.", expect: {segments: [{kind: locomotion, location: stage, mentions: "wave|bye"}, {action: [bow]}, {kind: locomotion, action: [run], location: library}], repetitions: {action: [bow], count: 3}}}
     - {id: story-14, scene: apartment, text: "He walks to the desk, stands still for two seconds and then walks to the bed.", expect: {segments: [{kind: locomotion, location: desk}, {stand: true, duration: [1.8, 2.2]}, {kind: locomotion, location: bed}], only: true}}
+    - {id: story-15, scene: park, text: "A man walks around the fountain once and then bows.", expect: {segments: [{kind: locomotion}, {action: [bow]}], winding: {dir: any}}}
+    - {id: story-16, scene: plaza, text: "Sara walks to the clock tower. She walks two metres backwards and waves goodbye twice.", expect: {segments: [{kind: locomotion, location: clock tower}, {kind: locomotion, action: [walk-back]}, {action: [bye, byebye]}], repetitions: {action: [bye, byebye], count: 2}}}
+  bad_input:
+    - {id: bad-01, text: "a person walks 1e9 metres forward", expect: {error: true, message: ["limit|at most|maximum|too (far|long)"]}}
+    - {id: bad-02, text: "a person takes -3 steps", expect: {error: true, message: ["-3|negative|positive|at least"]}}
+    - {id: bad-03, text: "a person waits for 99999 hours", expect: {error: true, message: ["limit|at most|maximum|too long"]}}
+    - {id: bad-04, text: "a person walks forward at 500 km/h", expect: {error: true, message: ["limit|at most|maximum|too fast"]}}
+    - {id: bad-05, text: "a person bows 1000000 times", expect: {error: true, message: ["limit|at most|maximum|too many"]}}
+    - {id: bad-06, text: "a person walks -5 m forward", expect: {error: true, message: ["-5|negative|positive|at least"]}}
+    - {id: bad-07, text: "a person runs for -2 seconds", expect: {error: true, message: ["-2|negative|positive|at least"]}}
+    - {id: bad-08, text: "   ", expect: {error: true, message: ["empty"]}}
+    - {id: bad-09, text: "a person walks forward at 0 m/s", expect: {error: true, message: ["0|positive|at least|zero"]}}

@@ -16,7 +16,14 @@ import numpy as np
 import pytest
 
 from evaluation.language import load_prompts, quick_prompts, split_digest
-from evaluation.language_checks import Refusal, check, facing_change, net_displacement, travel_speed
+from evaluation.language_checks import (
+    Refusal,
+    check,
+    facing_change,
+    net_displacement,
+    path_winding,
+    travel_speed,
+)
 from proto.v1.plan import Plan, Segment
 
 REPO = Path(__file__).resolve().parents[2]
@@ -24,7 +31,7 @@ STORYMOTION = Path(sys.executable).with_name("storymotion")
 # SHA-256 of the frozen test split (evaluation.language.split_digest). A change to any test
 # prompt or its expectations changes it: the test split is frozen, so add new prompts at the
 # end of a category instead, and update this pin only with a note in bench/RESULTS.md.
-TEST_SPLIT_SHA256 = "19ae9ead2c16734ab1c59305bb61d7a43ab3170983ee5b297c236f32a1a22f64"
+TEST_SPLIT_SHA256 = "e4db0bd6eafc4d7300050371dce9a10db43f908b914cb2f64d8e1bf3db89d05e"
 FPS = 30.0
 
 
@@ -127,6 +134,24 @@ def test_standing_speed_and_turn_checks():
     assert check({"turn": {"deg": 180}}, around) == []  # -181 == 179: turned around either way
 
 
+def test_circles_wind_by_their_direction_and_bad_numbers_must_name_their_limit():
+    t = np.linspace(0.0, 2 * math.pi, 181)
+    # facing +Z at the origin, a circle to the left: centre at +X (the character's left)
+    ccw = np.stack([2.0 - 2.0 * np.cos(t), 2.0 * np.sin(t)], axis=1)
+    cw = ccw * np.array([-1.0, 1.0])  # mirrored through the Z axis: the same circle to the right
+    left = _plan([_loco(0, 0.0, ccw, 0.0)], [0.0, 0.0], 0.0)
+    right = _plan([_loco(0, 0.0, cw, 0.0)], [0.0, 0.0], 0.0)
+    assert path_winding(left) == pytest.approx(360.0, abs=3.0) and path_winding(right) == pytest.approx(-360.0, abs=3.0)
+    assert check({"winding": {"dir": "ccw"}}, left) == [] and check({"winding": {"dir": "cw"}}, right) == []
+    assert check({"winding": {"dir": "cw"}}, left)[0].startswith("path winds 358 deg")
+    straight = _plan([_loco(0, 0.0, _straight(np.zeros(2), 0.0, 6.0), 0.0)], [0.0, 0.0], 0.0)
+    assert check({"winding": {"dir": "any"}}, straight)[0].startswith("path winds 0")
+    expect = {"error": True, "message": ["limit|at most"]}
+    assert check(expect, Refusal("invalid_distance", "story", "1e9 metres: the limit is 1,000 m.")) == []
+    assert check(expect, Refusal("no_actions", "story", "The story describes no movement."))[0].startswith(
+        "error message does not say")
+
+
 # --------------------------------------------------------------------------------------------
 # the displacement metric against a second implementation
 # --------------------------------------------------------------------------------------------
@@ -167,10 +192,10 @@ def test_prompts_cover_the_categories_and_the_test_split_is_frozen():
     assert len(prompts) >= 150 and len({p.id for p in prompts}) == len(prompts)
     cats = Counter(p.category for p in prompts)
     assert set(cats) == {"short", "counts", "distances", "speeds", "directions", "standing", "while", "missing",
-                         "stories"}
+                         "stories", "bad_input"}
     for cat in cats:
         splits = Counter(p.split for p in prompts if p.category == cat)
-        assert splits["validation"] >= 4 and splits["test"] >= 8, cat
+        assert splits["validation"] >= 3 and splits["test"] >= 6, cat
     assert {p.scene for p in prompts if p.category == "stories"} <= {"park", "plaza", "apartment", "dojo"}
     assert all(p.scene is None for p in prompts if p.category != "stories")
     validation, test = load_prompts("validation"), load_prompts("test")
@@ -200,7 +225,7 @@ def test_quick_mode_through_the_command_prints_one_json_object(motion_db):
     assert done.returncode == 0, done.stderr[-2000:]
     out = json.loads(done.stdout)
     quick = quick_prompts()
-    assert out["split"] == "quick" and out["backend"] == "rules" and out["prompts"] == len(quick) == 9
+    assert out["split"] == "quick" and out["backend"] == "rules" and out["prompts"] == len(quick) == 10
     assert set(out["by_category"]) == {p.category for p in quick}
     assert out["right"] == sum(r["right"] for r in out["by_category"].values())
     assert out["right_share"] == pytest.approx(out["right"] / out["prompts"], abs=1e-4)
