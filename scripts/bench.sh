@@ -24,3 +24,8 @@ for split in validation test; do
   .venv/bin/storymotion eval stories --json --split "$split" --report "out/bench/stories-$split" > "out/bench/stories-$split.json"
   cat "out/bench/stories-$split.json"; echo
 done
+echo "eval language" >&2  # the language benchmark, both splits (evaluation/language.py; test is frozen), with plan speed
+for split in validation test; do
+  .venv/bin/storymotion eval language --json --split "$split" $([ "$split" = test ] && echo --timing) > "out/bench/language-$split.json"
+  cat "out/bench/language-$split.json"; echo
+done

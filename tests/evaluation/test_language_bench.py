@@ -230,6 +230,7 @@ def test_quick_mode_through_the_command_prints_one_json_object(motion_db):
     assert out["right"] == sum(r["right"] for r in out["by_category"].values())
     assert out["right_share"] == pytest.approx(out["right"] / out["prompts"], abs=1e-4)
     assert len(out["failures"]) == out["prompts"] - out["right"]
+    assert out["fallbacks"] == 0 and out["plan_backends"] == ["rules"]
     assert all(f["why"] and f["id"] in {p.id for p in quick} for f in out["failures"])
     bad = subprocess.run([str(STORYMOTION), "eval", "language", "--split", "train"], capture_output=True,
                          text=True, env=env, cwd=REPO, timeout=120)
