@@ -180,3 +180,17 @@ def test_settings_from_environment(monkeypatch):
     s = SchedulerSettings()
     assert (s.llm_url, s.llm_model, s.llm_api_key.get_secret_value(), s.llm_timeout_s) == (
         "http://example.invalid/v1", "m", "k", 2.5)
+
+
+def test_the_open_floor_asks_for_null_locations_not_an_empty_enum(llm):
+    from jsonschema import Draft202012Validator
+
+    from proto.v1.open_floor import open_floor_scene
+
+    llm.mode = "absurd"  # any answer: the request is what this test reads
+    _scheduler(llm).plan("He bows.", open_floor_scene(), backend="llm")
+    req = llm.requests[0]
+    schema = req["response_format"]["json_schema"]["schema"]
+    Draft202012Validator.check_schema(schema)
+    assert schema["properties"]["steps"]["items"]["properties"]["location"] == {"type": "null"}
+    assert "(none: an open floor" in req["messages"][1]["content"]

@@ -68,6 +68,9 @@ def custom_captions(vocabulary: list[str] | None) -> list[str]:
 def answer_schema(scene: Scene, vocabulary: list[str] | None = None) -> dict:
     """JSON schema the endpoint must follow (locations, contents and captions as enums)."""
     names = [loc.name for loc in scene.locations]
+    # a scene without places (the open floor): no empty enum, which grammar-constrained servers
+    # (llama.cpp) cannot compile
+    location = {"anyOf": [{"type": "string", "enum": names}, {"type": "null"}]} if names else {"type": "null"}
     return {
         "type": "object",
         "additionalProperties": False,
@@ -82,7 +85,7 @@ def answer_schema(scene: Scene, vocabulary: list[str] | None = None) -> dict:
                     "properties": {
                         "kind": {"type": "string", "enum": ["locomotion", "action", "wait"]},
                         "action": {"type": "string", "enum": list(ALL_ACTIONS) + custom_captions(vocabulary)},
-                        "location": {"anyOf": [{"type": "string", "enum": names}, {"type": "null"}]},
+                        "location": location,
                         "style": {"anyOf": [{"type": "string", "enum": list(STYLES)}, {"type": "null"}]},
                         "duration_s": {"anyOf": [{"type": "number"}, {"type": "null"}]},
                     },
@@ -95,7 +98,7 @@ def answer_schema(scene: Scene, vocabulary: list[str] | None = None) -> dict:
 def build_messages(story: str, scene: Scene, vocabulary: list[str] | None) -> list[dict]:
     locations = "\n".join(
         f"- {loc.name}" + (f" (also: {', '.join(loc.aliases)})" if loc.aliases else "") for loc in scene.locations
-    )
+    ) or "(none: an open floor; every location is null)"
     captions = "\n".join(f"- {c}" for c in (vocabulary or vocabulary_captions())[:300])
     system = (
         "You turn a story about one character into a list of motion steps. Answer only with "
