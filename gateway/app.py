@@ -16,6 +16,7 @@ from starlette.concurrency import run_in_threadpool
 
 from gateway.errors import ERROR_RESPONSES, install_error_handlers
 from gateway.jobs.plugin import install_jobs
+from gateway.openapi import install_openapi
 from gateway.pipeline.factory import build_pipeline
 from gateway.pipeline.orchestrator import Pipeline
 from gateway.pipeline.stages import Stages
@@ -67,6 +68,7 @@ def create_app(
     install_error_handlers(app)
     for router in (health.router, meta.router, rigs.router, generate.router, stream.router):
         app.include_router(router)
+    install_openapi(app)  # the stream messages' schemas (raw bodies) as named components
     # Jobs (issue 7): /v1/jobs on Redis; then API keys, limits and CORS in front of /v1.
     install_security(app, settings, install_jobs(app))
     # The web player (issue 8): /, /static/*, /vendor/three/* (npm), /examples/stories*.

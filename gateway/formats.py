@@ -81,16 +81,32 @@ def format_for_suffix(suffix: str) -> FormatSpec | None:
 
 
 def openapi_content(*, job_results: bool = False) -> dict:
-    """OpenAPI `content` of a response in any format (only the jobs' stored ones with job_results)."""
+    """OpenAPI `content` of a response in any format (only the jobs' stored ones with job_results).
+
+    application/json comes first: generated clients (openapi-python-client) type a response by
+    its first media type they can parse, so the JSON result is what they return; the streams
+    and files are raw bodies (strings, bytes) that they leave to the caller.
+    """
     out: dict = {}
-    for f in _REGISTRY.values():
+    for f in sorted(_REGISTRY.values(), key=lambda f: f.media_type != "application/json"):
         if f.openapi and (f.job_result or not job_results):
             out.setdefault(f.media_type, f.openapi)
     return out
 
 
-def _text(description: str) -> dict:
-    return {"schema": {"type": "string", "description": description}}
+def sse_content(event: dict) -> dict:
+    """An SSE media type: a raw body for generators, `itemSchema` (OpenAPI 3.2) for each event.
+
+    No `schema`: with `itemSchema` beside it, a `schema` describes the whole stream (what
+    schemathesis validates it against), and generators would type the body as that."""
+    return {"itemSchema": event}
+
+
+def _text(description: str, item: str | None = None) -> dict:
+    out: dict = {"schema": {"type": "string", "description": description}}
+    if item is not None:  # each line of a sequential media type (OpenAPI 3.2 itemSchema)
+        out["itemSchema"] = {"$ref": f"#/components/schemas/{item}"}
+    return out
 
 
 def _binary(description: str) -> dict:
@@ -99,16 +115,19 @@ def _binary(description: str) -> dict:
 
 for _fmt in (
     FormatSpec("ndjson", MEDIA_TYPES["ndjson"], encode_ndjson, (".ndjson", ".jsonl"), openapi=_text(
-        "One stream message (PlanMessage, PickMessage, FramesMessage, DoneMessage, ErrorMessage) per line.")),
-    FormatSpec("sse", MEDIA_TYPES["sse"], encode_sse, (".sse",), openapi={"schema": {
+        "One stream message (PlanMessage, PickMessage, FramesMessage, DoneMessage, ErrorMessage) per line.",
+        item="StreamMessage")),
+    FormatSpec("sse", MEDIA_TYPES["sse"], encode_sse, (".sse",), openapi=sse_content({
         "type": "object",
         "description": "One SSE event per stream message: `event: <type>`, `data: <message JSON>`.",
         "properties": {
             "event": {"type": "string", "enum": ["plan", "pick", "frames", "done", "error"]},
-            "data": {"type": "string", "description": "The message as in the NDJSON form."},
+            "data": {"type": "string", "description": "The message as in the NDJSON form.",
+                     "contentMediaType": "application/json",
+                     "contentSchema": {"$ref": "#/components/schemas/StreamMessage"}},
         },
         "required": ["event", "data"],
-    }}),
+    })),
     FormatSpec("bvh", MEDIA_TYPES["bvh"], encode_bvh, (".bvh",), prematched=True, file=True, job_result=True,
                  openapi=_text("BVH: header first, then one motion line per frame.")),
     FormatSpec("binary", MEDIA_TYPES["binary"], encode_binary, (".bin",),

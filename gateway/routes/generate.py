@@ -20,6 +20,7 @@ router = APIRouter(prefix="/v1", tags=["generate"])
 @router.post(
     "/generate",
     response_class=StreamingResponse,
+    operation_id="generate",
     responses={
         200: {
             "description": "The motion, streamed in `format` (see the media types).",

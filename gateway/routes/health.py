@@ -23,12 +23,12 @@ class Readiness(BaseModel):
     active_generations: int = Field(description="Generations streaming now.")
 
 
-@router.get("/healthz", response_model=Health)
+@router.get("/healthz", response_model=Health, operation_id="healthz")
 async def healthz() -> Health:
     return Health(status="ok")
 
 
-@router.get("/readyz", response_model=Readiness, responses={503: ERROR_RESPONSES[503]})
+@router.get("/readyz", response_model=Readiness, operation_id="readyz", responses={503: ERROR_RESPONSES[503]})
 async def readyz(request: Request, pipeline: PipelineDep) -> Readiness:
     settings = request.app.state.settings
     for stage in pipeline.stages.all():

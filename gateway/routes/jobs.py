@@ -18,7 +18,7 @@ from redis.exceptions import RedisError
 from starlette.concurrency import run_in_threadpool
 
 from gateway.errors import ERROR_RESPONSES, GatewayError, NotFound, StageUnavailable, error_response
-from gateway.formats import get_format, openapi_content
+from gateway.formats import get_format, openapi_content, sse_content
 from gateway.jobs.runner import to_request
 from gateway.jobs.service import JobService, TooManyJobs
 from gateway.jobs.store import JobRecord
@@ -215,9 +215,7 @@ _SSE_EVENT = {
 @router.get("/jobs/{job_id}/events", response_class=StreamingResponse, operation_id="get_job_events",
             responses={200: {"description": "Server-Sent Events, one per change of status or progress; the stream "
                              "ends after the final status (or 'deleted').",
-                             "content": {"text/event-stream": {"schema": {"type": "array", "items": _SSE_EVENT},
-                                                                "itemSchema": _SSE_EVENT}},
-                             "model": JobEvent},
+                             "content": {"text/event-stream": sse_content(_SSE_EVENT)}},
                        **_responses(401, 403, 404, 422, 429, 503)})
 async def job_events(job_id: JobId, request: Request, who: PrincipalDep, svc: ServiceDep) -> StreamingResponse:
     """Progress of one job as it runs (SSE), until it is complete, failed or cancelled."""

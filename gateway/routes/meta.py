@@ -12,19 +12,19 @@ from proto.v1.plan import Scene
 router = APIRouter(prefix="/v1", tags=["meta"])
 
 
-@router.get("/skeleton", response_model=SkeletonMessage)
+@router.get("/skeleton", response_model=SkeletonMessage, operation_id="get_skeleton")
 async def skeleton(pipeline: PipelineDep) -> SkeletonMessage:
     """The skeleton every frame animates (joint order of `rotations`)."""
     return pipeline.db.skeleton_message()
 
 
-@router.get("/scenes", response_model=list[str])
+@router.get("/scenes", response_model=list[str], operation_id="list_scenes")
 async def scenes(pipeline: PipelineDep) -> list[str]:
     """Names of the scenes the server holds."""
     return pipeline.scenes.names()
 
 
-@router.get("/scenes/{name}", response_model=Scene, responses={404: ERROR_RESPONSES[404]})
+@router.get("/scenes/{name}", response_model=Scene, operation_id="get_scene", responses={404: ERROR_RESPONSES[404]})
 async def scene(name: str, pipeline: PipelineDep) -> Scene:
     try:
         return pipeline.scenes.get(name)

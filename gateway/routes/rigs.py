@@ -20,7 +20,7 @@ log = logging.getLogger("storymotion.gateway")
 router = APIRouter(prefix="/v1", tags=["meta"])
 
 
-@router.get("/rigs", response_model=list[RigInfo])
+@router.get("/rigs", response_model=list[RigInfo], operation_id="list_rigs")
 async def rigs(pipeline: PipelineDep) -> list[RigInfo]:
     """The rigs a generation can be retargeted to by name (`rig: {"name": ...}`); a file in the
     rigs folder that is no usable rig is left out (and logged)."""
@@ -42,6 +42,7 @@ async def rigs(pipeline: PipelineDep) -> list[RigInfo]:
 @router.get(
     "/character.glb",
     response_class=Response,
+    operation_id="get_character_glb",
     responses={200: {"description": "GLB: the skeleton in its rest pose with its skinned body, no animation.",
                      "content": {"model/gltf-binary": {"schema": {"type": "string", "format": "binary"}}}},
                404: ERROR_RESPONSES[404]},

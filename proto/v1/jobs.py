@@ -40,11 +40,10 @@ class JobStatus(str, Enum):  # noqa: UP042 - a str Enum, as arq's JobStatus
 class JobSpec(GenerateRequest):
     """One story to generate as a job: a GenerateRequest whose result is stored, not streamed."""
 
-    # Exactly one of `scene` and `scene_name` (GenerateRequest's validator), said in the schema too.
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"oneOf": [
-        {"required": ["scene"], "properties": {"scene": {"type": "object"}, "scene_name": {"type": "null"}}},
-        {"required": ["scene_name"], "properties": {"scene_name": {"type": "string"}, "scene": {"type": "null"}}},
-    ]})
+    # Exactly one of `scene` and `scene_name` is checked by GenerateRequest's validator (a 422
+    # naming them), as for POST /v1/generate; not as a schema `oneOf`, whose anonymous variants
+    # client generators turn into colliding models (openapi-python-client dropped JobSpec).
+    model_config = ConfigDict(extra="forbid")
 
     seed: int = Field(0, ge=0, le=2**31 - 1, strict=True,
                       description="Random seed of the clip choice; same seed, same output.")

@@ -1,0 +1,51 @@
+"""The OpenAPI document as client generators read it: the models that no route returns as JSON.
+
+The stream messages (NDJSON lines, SSE `data`, WebSocket texts) and the job events travel
+inside raw bodies, so FastAPI, which collects the models of JSON bodies only, would leave them
+out; `install_openapi(app)` adds them as named component schemas (the `StreamMessage` union
+included) that the media types' `itemSchema` / `contentSchema` refer to. A generated client then
+has PlanMessage, FramesMessage, ... to parse a streamed line with. Names that FastAPI already
+made are kept as they are.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from pydantic import BaseModel, TypeAdapter
+
+from proto.v1.gateway import DoneMessage, ErrorMessage, FramesMessage, PickMessage, PlanMessage, StreamMessage
+from proto.v1.jobs import JobEvent
+
+if TYPE_CHECKING:
+    from fastapi import FastAPI
+
+REF_TEMPLATE = "#/components/schemas/{model}"
+RAW_BODY_MODELS: tuple[type[BaseModel], ...] = (PlanMessage, PickMessage, FramesMessage, DoneMessage, ErrorMessage,
+                                                JobEvent)
+
+
+def component_schemas() -> dict[str, dict[str, Any]]:
+    """Named JSON Schemas (as the server writes them) of the raw-body models and their parts."""
+    out: dict[str, dict[str, Any]] = {}
+    adapters: list[tuple[str, TypeAdapter[Any]]] = [("StreamMessage", TypeAdapter(StreamMessage))]
+    adapters += [(m.__name__, TypeAdapter(m)) for m in RAW_BODY_MODELS]
+    for name, adapter in adapters:
+        schema = adapter.json_schema(ref_template=REF_TEMPLATE, mode="serialization")
+        out.update(schema.pop("$defs", {}))
+        out[name] = schema
+    return out
+
+
+def install_openapi(app: FastAPI) -> None:
+    """Add the raw-body models to the app's OpenAPI components (wraps app.openapi)."""
+    original = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        schema = original()
+        comps = schema.setdefault("components", {}).setdefault("schemas", {})
+        for name, body in component_schemas().items():
+            comps.setdefault(name, body)
+        return schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
