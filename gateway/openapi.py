@@ -34,6 +34,13 @@ def component_schemas() -> dict[str, dict[str, Any]]:
         schema = adapter.json_schema(ref_template=REF_TEMPLATE, mode="serialization")
         out.update(schema.pop("$defs", {}))
         out[name] = schema
+    # A message's `type` has a default in proto (code builds one without it) but is always on
+    # the wire: required here, so typed clients narrow a StreamMessage on it.
+    union = out["StreamMessage"]
+    key = union["discriminator"]["propertyName"]
+    for ref in union["oneOf"]:
+        member = out[ref["$ref"].rsplit("/", 1)[1]]
+        member["required"] = [key, *(r for r in member.get("required", []) if r != key)]
     return out
 
 

@@ -25,3 +25,5 @@ if command -v npm >/dev/null; then
 else
   echo "warning: npm missing; as root: apt-get install -y nodejs npm" >&2
 fi
+# The OpenAPI client generators (their own venv and npm folder).
+bash scripts/setup-openapi-clients.sh

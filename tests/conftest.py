@@ -1,4 +1,4 @@
-"""Shared fixtures: where the real mocap and the built database are."""
+"""Shared fixtures: where the real mocap and the built database are; the real pipeline."""
 
 from __future__ import annotations
 
@@ -35,6 +35,24 @@ def motion_db():
         return open_database(DB_DIR)
     except DatabaseError as exc:
         pytest.skip(f"{exc}")
+
+
+@pytest.fixture(scope="session")
+def real_stages(motion_db):
+    """The three real stages in process (scheduler, retrieval matcher, blender), loaded once per
+    session for every test folder that uses them (tests/gateway, tests/clients)."""
+    from gateway.pipeline.factory import embedded_stages
+    from gateway.settings import GatewaySettings
+
+    return embedded_stages(motion_db, GatewaySettings())
+
+
+@pytest.fixture(scope="session")
+def real_pipeline(motion_db, real_stages):
+    from gateway.pipeline.factory import build_pipeline
+    from gateway.settings import GatewaySettings
+
+    return build_pipeline(GatewaySettings(gateway_mode="embedded"), real_stages, motion_db)
 
 
 # In CI (CI=true) a skipped test fails the run unless its reason matches a line of

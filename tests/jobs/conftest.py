@@ -100,7 +100,7 @@ class Workers:
     env: dict[str, str]
     procs: list[subprocess.Popen] = field(default_factory=list)
 
-    def start(self, n: int = 1, **env: str) -> list[subprocess.Popen]:
+    def start(self, n: int = 1, ready_timeout: float = 60, **env: str) -> list[subprocess.Popen]:
         started = []
         for _ in range(n):
             e = {**os.environ, **self.env, **env}
@@ -110,7 +110,7 @@ class Workers:
             p.log = log  # type: ignore[attr-defined]
             self.procs.append(p)
             started.append(p)
-        self.wait_ready(started)
+        self.wait_ready(started, ready_timeout)
         return started
 
     def wait_ready(self, procs: list[subprocess.Popen], timeout: float = 60) -> None:
