@@ -20,7 +20,7 @@ from gateway.openapi import install_openapi
 from gateway.pipeline.factory import build_pipeline
 from gateway.pipeline.orchestrator import Pipeline
 from gateway.pipeline.stages import Stages
-from gateway.routes import generate, health, meta, rigs, stream, web
+from gateway.routes import contract, generate, health, meta, rigs, stream, web
 from gateway.security import install_security
 from gateway.settings import GatewaySettings
 
@@ -57,7 +57,8 @@ def create_app(
             "below, OpenAPI has no WebSockets): send one GenerateRequest JSON text message; the server sends "
             "the stream messages of proto/v1/gateway.py as text (PlanMessage, PickMessage and FramesMessage "
             "interleaved, DoneMessage; or one ErrorMessage) and closes. Closing the socket stops the "
-            "generation. Every error is `{\"error\": {\"type\", \"message\", \"field\"}}`; a stage that "
+            "generation. Its machine-readable contract: the AsyncAPI document at `GET /asyncapi.json`. "
+            "Every error is `{\"error\": {\"type\", \"message\", \"field\"}}`; a stage that "
             "is down is a 503 with Retry-After naming it."
         ),
         lifespan=lifespan,
@@ -66,7 +67,8 @@ def create_app(
     app.state.settings = settings
     app.state.pipeline = pipeline
     install_error_handlers(app)
-    for router in (health.router, meta.router, rigs.router, generate.router, stream.router):
+    routers = (health.router, meta.router, rigs.router, generate.router, stream.router, contract.router)
+    for router in routers:
         app.include_router(router)
     install_openapi(app)  # the stream messages' schemas (raw bodies) as named components
     # Jobs (issue 7): /v1/jobs on Redis; then API keys, limits and CORS in front of /v1.

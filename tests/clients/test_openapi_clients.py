@@ -26,21 +26,12 @@ import pytest
 
 from gateway.app import create_app
 from gateway.settings import GatewaySettings
+from tests.clients.conftest import GENERATOR
 from tests.gateway.servers import serve
 from tests.jobs.conftest import redis_server, workers  # noqa: F401 - fixtures
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
-GENERATOR = ROOT / ".cache" / "openapi-client-venv" / "bin" / "openapi-python-client"
 TS = HERE / "openapi"
-
-
-@pytest.fixture(scope="module")
-def generators() -> None:
-    run = subprocess.run(["bash", str(ROOT / "scripts" / "setup-openapi-clients.sh")], cwd=ROOT,
-                         capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stdout + run.stderr
-    assert GENERATOR.is_file(), run.stderr
 
 
 @pytest.fixture
@@ -52,19 +43,12 @@ def gateway(real_pipeline, redis_server, workers, monkeypatch: pytest.MonkeyPatc
         yield url
 
 
-@pytest.fixture
-def served(real_pipeline) -> Iterator[str]:
-    """A real gateway without a job queue (its OpenAPI is the same): its URL."""
-    with serve(create_app(GatewaySettings(), pipeline=real_pipeline)) as url:
-        yield url
-
-
 def warnings_of(generator_output: str) -> list[str]:
     """The 'WARNING ...' headings openapi-python-client prints, one per problem it met."""
     return re.findall(r"^WARNING .*$", generator_output, flags=re.M)
 
 
-def test_python_client_generated_from_the_served_openapi_works(generators, gateway, tmp_path: Path) -> None:
+def test_python_client_generated_from_the_served_openapi_works(client_generators, gateway, tmp_path: Path) -> None:
     env = {**os.environ, "PATH": f"{GENERATOR.parent}{os.pathsep}{os.environ['PATH']}"}  # its ruff hooks
     gen = subprocess.run([str(GENERATOR), "generate", "--url", f"{gateway}/openapi.json", "--meta", "none",
                           "--output-path", str(tmp_path / "storymotion_client")],
@@ -96,7 +80,7 @@ def test_python_client_generated_from_the_served_openapi_works(generators, gatew
     assert s["first_frame"] == g["first_frame"]
 
 
-def test_typescript_client_type_checks_against_openapi_typescript(generators, served, tmp_path: Path) -> None:
+def test_typescript_client_type_checks_against_openapi_typescript(client_generators, served, tmp_path: Path) -> None:
     node = shutil.which("node")
     assert node is not None, "node missing (scripts/setup-system.sh installs nodejs)"
     types = tmp_path / "schema.d.ts"
