@@ -3,6 +3,9 @@ gateway's /openapi.json (tests/clients/test_openapi_clients.py runs it in the ge
 which has the client's dependencies: httpx, attrs, python-dateutil; not the project's code).
 
     python openapi_python_calls.py CLIENT_PARENT_DIR BASE_URL   ->  one JSON object on stdout
+
+CLIENT_PARENT_DIR holds storymotion_client (generated as is) and storymotion_client_glb (generated
+with the README's content_type_overrides, which types GET /v1/character.glb as bytes).
 """
 
 from __future__ import annotations
@@ -87,4 +90,13 @@ with client.get_httpx_client().stream("POST", "/v1/generate", json=body) as resp
             break
 out["stream"] = {"kinds": kinds, "plan_nframes": plan.nframes, "joints": len(plan.skeleton.joint_names),
                  "first_frame": frames.frames[0].to_dict()}
+# 5. the character GLB, through a client generated with content_type_overrides (README): bytes
+from storymotion_client_glb import Client as GlbClient  # noqa: E402
+from storymotion_client_glb.api.meta import get_character_glb  # noqa: E402
+from storymotion_client_glb.types import File  # noqa: E402
+
+glb = get_character_glb.sync(client=GlbClient(base_url=BASE_URL, timeout=httpx.Timeout(120.0)))
+assert isinstance(glb, File), glb
+data = glb.payload.read()
+out["character_glb"] = {"magic": data[:4].decode("latin-1"), "bytes": len(data)}
 print(json.dumps(out))

@@ -6,7 +6,8 @@ with one real `storymotion worker`) serves /openapi.json; from it
   the one for GET /v1/character.glb (model/gltf-binary, a media type it cannot type), and
   tests/clients/openapi_python_calls.py, run in the generator's venv, calls it: generate in JSON,
   a job (submit, poll, result), two errors parsed into ErrorEnvelope, the NDJSON stream's lines
-  as the generated models;
+  as the generated models; generated again with the README's content_type_overrides, no warning
+  at all, and the character GLB comes back as bytes;
 - openapi-typescript generates TypeScript types, and tsc type-checks a small client against
   them (and finds the mistakes of a wrong one).
 Set-up: scripts/setup-openapi-clients.sh (run here; skips what is there).
@@ -58,6 +59,12 @@ def test_python_client_generated_from_the_served_openapi_works(client_generators
     assert warnings_of(out) == ["WARNING parsing GET /v1/character.glb within meta."], out
     assert "Unsupported content_type model/gltf-binary" in out and "duplicate" not in out, out
     assert "Skipping Integration" not in out, out  # the post hooks (ruff) ran
+    # with the README's config (model/gltf-binary read as bytes): no warning at all
+    (tmp_path / "glb.yaml").write_text("content_type_overrides:\n  model/gltf-binary: application/octet-stream\n")
+    gen = subprocess.run([str(GENERATOR), "generate", "--url", f"{gateway}/openapi.json", "--meta", "none",
+                          "--config", "glb.yaml", "--output-path", str(tmp_path / "storymotion_client_glb")],
+                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert gen.returncode == 0 and warnings_of(gen.stdout + gen.stderr) == [], gen.stdout + gen.stderr
 
     calls = subprocess.run([str(GENERATOR.parent / "python"), str(HERE / "openapi_python_calls.py"), str(tmp_path),
                             gateway], cwd=tmp_path, capture_output=True, text=True, timeout=600)
@@ -78,6 +85,7 @@ def test_python_client_generated_from_the_served_openapi_works(client_generators
     s = seen["stream"]
     assert s["kinds"][0] == "plan" and s["kinds"][-1] == "frames" and s["joints"] == len(g["joints"])
     assert s["first_frame"] == g["first_frame"]
+    assert seen["character_glb"]["magic"] == "glTF" and seen["character_glb"]["bytes"] > 1000
 
 
 def test_typescript_client_type_checks_against_openapi_typescript(client_generators, served, tmp_path: Path) -> None:
