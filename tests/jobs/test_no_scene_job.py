@@ -1,25 +1,24 @@
 """A job without a scene is accepted and planned on the open floor, as POST /v1/generate
-(issue 23 item 7); the request schema says so too."""
+(issue 23 item 7); the request schema allows it, the model refuses two scenes."""
 
 from __future__ import annotations
 
 import jsonschema
+import pytest
+from pydantic import ValidationError
 
 from proto.v1.jobs import JobSpec
+from proto.v1.open_floor import open_floor_scene
 from tests.jobs.conftest import make_client
 
 
-def test_the_job_schema_allows_no_scene_but_not_two():
+def test_the_job_schema_and_model_allow_no_scene_but_not_two():
     schema = JobSpec.model_json_schema()
     jsonschema.validate({"story": "A person bows."}, schema)
     jsonschema.validate({"story": "A person bows.", "scene_name": "park"}, schema)
-    try:
-        jsonschema.validate({"story": "A person bows.", "scene_name": "park", "scene": {"name": "x"}}, schema)
-    except jsonschema.ValidationError:
-        pass
-    else:
-        raise AssertionError("a job with both scene and scene_name passed the schema")
     assert JobSpec(story="A person bows.").scene is None
+    with pytest.raises(ValidationError, match="only one of"):
+        JobSpec(story="A person bows.", scene_name="park", scene=open_floor_scene())
 
 
 async def test_a_job_without_a_scene_is_accepted(gateway_env) -> None:
