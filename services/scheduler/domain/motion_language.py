@@ -34,7 +34,7 @@ from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain.errors import InvalidDuration, InvalidRequest
 from services.scheduler.domain.gestures import gesture
 from services.scheduler.domain.open_vocabulary import NOT_ACTIONS, OPEN
-from services.scheduler.domain.quantities import Quantity, quantities
+from services.scheduler.domain.quantities import Quantity, number_value, quantities
 from services.scheduler.domain.steps import Step
 
 if TYPE_CHECKING:
@@ -56,7 +56,7 @@ DESCRIBING = frozenset({"be", "have", "seem", "look", "feel", "appear", "become"
                         "let", "say", "tell", "start", "begin", "keep", "try", "use", "finish",
                         "decide", "attempt", "resume", "can", "will", "would", "could", "should"})
 # verbs of a story's narration, not of motion ("decides to spend a few hours", "brings water")
-NARRATIVE = frozenset({"spend", "bring", "carry", "decide", "plan", "read", "drink", "eat", "watch",
+NARRATIVE = frozenset({"spend", "bring", "carry", "decide", "plan", "read", "watch",
                        "listen", "wonder", "smell", "greet", "meet", "arrive", "leave", "pass",
                        "glide", "grow", "shine", "sparkle", "blow", "cover", "wear", "hold", "contain"})
 PERSON_NOUNS = frozenset({"person", "man", "woman", "boy", "girl", "human", "character", "figure", "guy",
@@ -162,6 +162,29 @@ class MotionGrammar:
             return True  # a side as a direction, not "his right hand"
         return any(q.kind != "time" for q in quantities(sent.text))
 
+    @staticmethod
+    def names_unknown_motion(sent: Span) -> bool:
+        """Whether the character does something no lexicon verb names ("picks up a box",
+        "crouches"): the grammar then reads the sentence, so that the motion is named."""
+        for t in sent:
+            if not _is_verb(t):
+                continue
+            v = _Verb(t, _lemma(t), [t])
+            lemma = v.lemma
+            known = (lemma in lx.MOVE_VERBS or lemma in lx.ACTION_VERBS or lemma in TURN_LEMMAS
+                     or lemma in STAND_LEMMAS or lemma in REPEAT_LEMMAS or lemma in LIGHT_VERBS)
+            if not known and lemma not in DESCRIBING and lemma not in NARRATIVE and _the_character(v) \
+                    and lemma not in {b.removesuffix("s") for b in NOT_ACTIONS}:
+                return True
+        return False
+
+    @staticmethod
+    def about_someone_else(sent: Span) -> bool:
+        """Whether every verb of the sentence has a subject that is not the character ("The
+        crowd cheers.", "The friend waves back."): nothing of the character's to plan."""
+        verbs = [t for t in sent if _is_verb(t)]
+        return bool(verbs) and not any(_the_character(_Verb(t, _lemma(t), [t])) for t in verbs)
+
     # ------------------------------------------------------------------ one sentence
     def sentence_steps(self, sent: Span, parsed: ParsedText, max_s: float) -> tuple[list[Step], list[str]]:
         """The Steps of one sentence, in the order performed, and its warnings."""
@@ -205,6 +228,7 @@ class MotionGrammar:
         if not _the_character(v):
             return None  # "the birds are singing": not the character's motion
         known = (lemma in TURN_LEMMAS | STAND_LEMMAS | REPEAT_LEMMAS or lemma in lx.ACTION_VERBS
+                 or _object_lemma(v) in lx.ACTION_VERBS
                  or _move_lemma(v) is not None or (lemma in LIGHT_VERBS and "again" in wset))
         if not known and (lemma in DESCRIBING or lemma in NARRATIVE
                           or lemma in {b.removesuffix("s") for b in NOT_ACTIONS}):
@@ -225,6 +249,17 @@ class MotionGrammar:
             return [replace(groups[-1][-1], span=span, source=source) for _ in range(count)]
         if "again" in wset and groups and lemma not in LIGHT_VERBS:
             pass  # "walks forward again": a step of its own, as stated
+        noun = _object_lemma(v)
+        if lemma in LIGHT_VERBS | {"throw", "deliver", "land"} and noun in lx.ACTION_VERBS:
+            # "throws three punches", "takes a bow", "gives a wave": the noun's gesture
+            lemma = noun
+            obj = _object(v)
+            num = next((c for c in obj.children if c.dep_ == "nummod"), None) if obj is not None else None
+            if num is not None and count == 1:
+                n = number_value(num.text)
+                if n is not None:
+                    count = max(1, int(round(self._check(Quantity("count", n, 0, 0, num.text), n,
+                                                          float(self.limits.max_repeats), "repetitions"))))
         if lemma in TURN_LEMMAS or (lemma in LIGHT_VERBS and _object_lemma(v) in ("turn", "u-turn", "spin")):
             return [self._turn(v, wset, qs, style, source, span, duration) for _ in range(count)]
         if lemma in STAND_LEMMAS:
@@ -303,7 +338,8 @@ class MotionGrammar:
             return [Step("locomotion", action, style, None, duration, factor, to_start=True, source=source,
                          span=span) for _ in range(count)]
         if "circle" in wset or lemma == "circle" or wset & (CLOCKWISE | COUNTER):
-            turn = -360.0 if wset & CLOCKWISE else 360.0
+            counter = bool(wset & COUNTER) or re.search(r"\b(counter|anti)\s*-?\s*clockwise", text) is not None
+            turn = 360.0 if counter or not wset & CLOCKWISE else -360.0
             return [Step("circle", action, style, None, duration, factor, source=source, span=span,
                          turn_deg=turn, speed_mps=speed) for _ in range(count)]
         direction = _direction(v, wset)
@@ -403,7 +439,8 @@ def _the_character(v: _Verb) -> bool:
     stated (shared with the verb it is conjoined to)."""
     t = v.token
     for _ in range(4):
-        subj = next((c for c in t.children if c.dep_ in ("nsubj", "nsubjpass")), None)
+        # a "subject" after its verb is the small model's misparse of an object ("does some swordplay")
+        subj = next((c for c in t.children if c.dep_ in ("nsubj", "nsubjpass") and c.i < t.i), None)
         if subj is not None:
             return subj.pos_ in ("PRON", "PROPN") or subj.lemma_.lower() in PERSON_NOUNS
         if t.dep_ not in ("conj", "advcl", "xcomp") or t.head.i == t.i:
@@ -429,7 +466,7 @@ def _object_lemma(v: _Verb) -> str | None:
 
 def _move_lemma(v: _Verb) -> str | None:
     """The movement lemma of a verb: its own, or a light verb's object ("takes three steps")."""
-    if v.lemma in lx.MOVE_VERBS and v.lemma not in ("make", "get"):
+    if v.lemma in lx.MOVE_VERBS and v.lemma not in ("make", "get", "climb", "cross"):
         return v.lemma
     if v.lemma in ("jog",):
         return v.lemma
@@ -494,7 +531,9 @@ def _phrase(v: _Verb) -> str:
     for t in v.own:
         if t.i <= v.token.i:
             continue
-        if t.dep_ in ("punct", "cc", "mark", "nummod") or t.like_num or t.lower_ in (
+        if t.dep_ in ("cc", "conj", "advcl"):
+            break  # "juggles and jumps": the next verb's words
+        if t.dep_ in ("punct", "mark", "nummod") or t.like_num or t.lower_ in (
                 "times", "time", "twice", "once", "thrice", "then", "again", "and", "for", "seconds"):
             continue
         if t.pos_ == "VERB":

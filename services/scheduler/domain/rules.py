@@ -33,6 +33,8 @@ from services.scheduler.domain.spelling import (
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS, Verb, spot_verbs
 
+# idle verbs that mean standing still (lexicon.WAIT_VERBS also has "sit", "relax": not standing)
+STANDING_WAITS = frozenset({"wait", "rest", "pause", "stand", "linger", "stay", "idle", "loiter"})
 # movement verbs that say nothing on their own ("goes to dance", "comes in through the path")
 _VAGUE_MOVES = {"go", "come", "get", "make", "move", "head", "proceed", "continue", "travel",
                 "cross", "reach", "visit", "approach", "return", "step", "climb"}
@@ -154,12 +156,16 @@ class RulesParser:
             place = self._last_mentioned  # "waves there": the place named before this clause
         if mentions:
             self._last_mentioned = mentions[-1][0]
-        if verb.family == "wait":
+        if verb.family == "wait" and verb.lemma in STANDING_WAITS:  # "waits": standing, no travel
+            return [Step("stand", "stand", style, place, duration, source=source)]
+        if verb.family == "wait":  # "sits", "relaxes": no such clip; the time walked, as the paper does
             return [Step("wander", "walk", style, place, duration, fill=True, source=source)]
         opened = verb.family == "open"
         action = OPEN if opened else gesture(verb.lemma, tokens[after:hi], duration)
         text = open_phrase(tokens, verb.pos, hi, mask, verb.lemma) if opened else None
-        return [Step("action", action, style, place, duration, repeats=reps, source=source, text=text)]
+        # "kicks twice": that many segments, each a pick of its own (a stated time shared out)
+        each = None if duration is None else duration / reps
+        return [Step("action", action, style, place, each, source=source, text=text) for _ in range(reps)]
 
     def _movement(
         self, tokens: list[str], lo: int, verb: Verb, hi: int, has_next: bool, source: str,

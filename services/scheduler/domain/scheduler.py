@@ -127,7 +127,7 @@ class Scheduler:
         steps, stand_warnings = standing_captions(steps, vocabulary)
         warnings += stand_warnings
         if not steps:
-            missing = " ".join(w for w in open_warnings)
+            missing = " ".join(w for w in warnings if "left out" in w)
             raise NoActions(
                 "The story describes no movement or action the scheduler can play"
                 + (f": {missing} " if missing else " (e.g. 'walks to the bench', 'waves', 'bows', 'dances'). ")

@@ -34,8 +34,11 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
         text = story[lo:hi]
         if not text.strip():
             continue
-        relative = not rules.names_place(text) and not rules.turning_walk(text) and (
-            grammar.speaks_relative(sent) or not rules.spots_verbs(text))
+        place = rules.names_place(text)
+        if not place and grammar.about_someone_else(sent):
+            continue  # "The crowd cheers.": not the character's (a place named is its journey)
+        relative = not place and not rules.turning_walk(text) and (
+            grammar.speaks_relative(sent) or grammar.names_unknown_motion(sent) or not rules.spots_verbs(text))
         if relative:
             got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s)
             steps += got

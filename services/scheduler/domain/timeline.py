@@ -24,8 +24,6 @@ from services.scheduler.domain.paths import (
 from services.scheduler.domain.reachability import unreachable_error
 from services.scheduler.domain.relative_moves import (
     CIRCLE_RADIUS_M,
-    IN_PLACE_RADIUS_M,
-    TURN_RADIUS_M,
     blocker,
     fitting_arc,
     free_length,
@@ -308,34 +306,24 @@ class Timeline:
         self.heading = face % 360.0
 
     def turn(self, step: Step) -> None:
-        """A turn by `turn_deg` as a turning walk's arc (tight for "in place": the data has no
-        turn on the spot), facing along it; the heading ends turned by exactly that much."""
+        """A turn by `turn_deg` on the spot (+ = left): the position held, the facing turning
+        steadily from the heading to heading + turn_deg (a turning walk's clips, held in place
+        by retrieval: the data has no turn without steps)."""
         deg = step.turn_deg
-        radius = IN_PLACE_RADIUS_M if step.in_place else TURN_RADIUS_M
-        pts = fitting_arc(self.graph, self.pos, self.heading, deg, radius)
-        if pts is None:
-            self.warnings.append(f"{self._label(step)}: no room to turn; it turns on the spot while standing.")
-            self.heading = (self.heading + deg) % 360.0
-            self.stand(replace(step, duration_s=step.duration_s or 1.0))
-            return
-        if step.in_place:
-            self.warnings.append(
-                f"{self._label(step)}: the motion database has no turn on the spot; it turns in a "
-                f"turning walk of {radius:g} m radius.")
         content = "walk-turn-left" if deg > 0 else "walk-turn-right"
-        length = path_length(pts)
-        nframes = (self._nframes(step.duration_s) if step.duration_s is not None
-                   else max(self._travel_frames(length, step, content), self._nframes(abs(deg) / 90.0)))
-        samples = resample(pts, nframes)
-        facing = _facings(samples, self.heading, 0.0)
-        facing[-1] = (self.heading + deg) % 360.0
-        self._emit(step, "locomotion", content, nframes, samples, facing, None,
-                   "story" if step.duration_s is not None else "path", length * self.fps / nframes)
-        self.pos, self.node, self.place = samples[-1].copy(), None, None
+        seconds = step.duration_s if step.duration_s is not None else max(1.0, abs(deg) / 90.0)
+        nframes = self._nframes(seconds)
+        samples = np.repeat(self.pos[None, :], nframes + 1, axis=0)
+        facing = np.mod(self.heading + deg * np.linspace(0.0, 1.0, nframes + 1), 360.0)
+        self._emit(step, "locomotion", content, nframes, samples, facing, self.place,
+                   "story" if step.duration_s is not None else "default", 0.0)
         self.heading = float(facing[-1])
 
     def stand(self, step: Step) -> None:
         """Standing still where the character is, facing as it does, for the step's duration."""
+        if step.location is not None and step.location != self.place:  # "waits at the gate"
+            walk = Step("locomotion", "walk", step.style, step.location, None, source=step.source, span=step.span)
+            self.go(walk, SceneGraph.location_node(self.names.index(step.location)), step.location)
         seconds = step.duration_s if step.duration_s is not None else DEFAULT_STAND_S
         src: Source = "story" if step.duration_s is not None else "default"
         self._emit(step, "action", "stand", self._nframes(seconds), self.pos[None, :],
