@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 from pydantic import ValidationError
 
 from gateway.pipeline.stages import request_field
+from motioncore.budget import BudgetExceeded
 from proto.v1.common import ErrorBody, ErrorEnvelope
 from proto.v1.errors import StageError, validation_error
 
@@ -61,6 +62,18 @@ class StageFailed(GatewayError):
     type = "stage_error"
 
 
+class DeadlineExceeded(GatewayError):
+    """CPU-bound work on the request's input ran past the request's deadline and was stopped
+    (motioncore.budget): 503 + Retry-After, naming the work."""
+
+    status = 503
+    type = "deadline_exceeded"
+
+    def __init__(self, what: str, retry_after_s: int = 5) -> None:
+        super().__init__(f"{what} took longer than this request's deadline and was stopped; "
+                         "send a smaller input, or try again later", retry_after_s=retry_after_s)
+
+
 def from_stage(stage: str, exc: StageError) -> GatewayError:
     """A stage's error as the gateway reports it: a 4xx keeps its status, type and field (named
     as in the gateway's request: the blender's `method` is `blend_method`), a 503 is the stage
@@ -86,6 +99,8 @@ def error_body(exc: BaseException) -> tuple[int, ErrorBody, dict[str, str]]:
     """(status, body, extra headers) for any exception; unknown ones are a logged 500."""
     if isinstance(exc, StageError):  # the gateway's, or a stage domain's met outside a stage client
         return exc.status, exc.body(), exc.headers()
+    if isinstance(exc, BudgetExceeded):
+        return error_body(DeadlineExceeded(exc.what))
     if isinstance(exc, ValidationError) or _is(exc, "fastapi.exceptions", "RequestValidationError"):
         err = validation_error(exc.errors())  # type: ignore[attr-defined]
         return err.status, err.body(), {}

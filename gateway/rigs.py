@@ -20,8 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from gateway.errors import GatewayError, NotFound
+from gateway.errors import DeadlineExceeded, GatewayError, NotFound
 from motioncore import CANONICAL_FPS
+from motioncore.budget import BudgetExceeded
 from motioncore.bvh import BvhError, read_bvh
 from motioncore.retarget import (
     Retargeter,
@@ -156,10 +157,13 @@ class RigStore:
                 return self._retargeter(key, source, rig, joint_map, foot_rest_m)
             except (BvhError, GlbError, RetargetError) as exc:
                 raise GatewayError(f"cannot use the rig: {exc}", field=field, status=422, type="invalid_rig") from None
+            except BudgetExceeded:
+                raise DeadlineExceeded(f"reading the rig ({field})") from None
             except Exception as exc:  # noqa: BLE001 - whatever else a file the client wrote trips on
+                # the exception's text is a library's, not ours to hand out: logged, not sent
                 log.info("inline rig refused: %r", exc)
-                raise GatewayError(f"cannot use the rig: the file is not a rig this server can read ({exc})",
-                                   field=field, status=422, type="invalid_rig") from None
+                raise GatewayError(f"cannot use the rig: the file is not a rig this server can read "
+                                   f"({type(exc).__name__})", field=field, status=422, type="invalid_rig") from None
         except RetargetError as exc:
             raise GatewayError(f"cannot retarget to the rig: {exc}", field="rig.joint_map" if joint_map else "rig",
                                status=422, type="invalid_rig") from None

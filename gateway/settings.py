@@ -62,6 +62,9 @@ class GatewaySettings(StoryMotionSettings):
     body_timeout_s: float = Field(30.0, gt=0)
     max_connections: int = Field(256, ge=1)
     keep_alive_s: float = Field(5.0, gt=0)
+    # Seconds from SIGTERM to exit: open requests get half of it, then are cancelled; the
+    # process ends 1 s before it whatever still runs (storymotion.httpserver; Docker's is 10 s).
+    shutdown_grace_s: float = Field(10.0, ge=2)
     # Frames per JSON "frames" message (and per BVH write); the blender's chunks are split to this.
     frames_per_message: int = 30
     # Blender transition length, frames at 30 fps.

@@ -20,12 +20,21 @@ from pathlib import Path
 
 import numpy as np
 
+from motioncore import budget
 from motioncore.rotations import euler_to_quat, quat_mul, quat_rotate, quat_to_euler
 from motioncore.skeleton import Motion, Skeleton
 
 _POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 _ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
 _VALID_CHANNELS = set(_POSITION_CHANNELS + _ROTATION_CHANNELS)
+
+# Caps on a hierarchy, checked while it is read (before any work that grows with it): mocap
+# skeletons have 20-100 joints and a depth under 40; a file beyond these is refused (issue 27:
+# 40,000 joints cost 13 s of retargeting before any check). The same as motioncore.glb's.
+MAX_BVH_JOINTS = 512
+MAX_BVH_DEPTH = 128
+MAX_NAME_CHARS = 128
+_CHECK_EVERY_ROWS = 256  # motion rows parsed between two looks at the time budget
 
 
 class BvhError(ValueError):
@@ -121,11 +130,17 @@ def _parse(text: str, source: str | None) -> BvhFile:
         pos += 1
         return value
 
-    def parse_joint(parent: int) -> None:
+    def parse_joint(parent: int, depth: int) -> None:
         nonlocal pos
         if pos >= len(tokens):
             raise BvhError("hierarchy ends inside a joint", line=_line_at(tokens, pos), source=source)
-        name = tokens[pos][0]
+        name, name_line = tokens[pos]
+        if len(joints) >= MAX_BVH_JOINTS:
+            raise BvhError(f"the hierarchy has more than {MAX_BVH_JOINTS} joints", line=name_line, source=source)
+        if depth > MAX_BVH_DEPTH:
+            raise BvhError(f"the hierarchy is deeper than {MAX_BVH_DEPTH} joints", line=name_line, source=source)
+        _check_name(name, name_line, source)
+        budget.check("reading the BVH hierarchy")
         pos += 1
         expect("{")
         expect("OFFSET")
@@ -155,7 +170,7 @@ def _parse(text: str, source: str | None) -> BvhFile:
             word = tokens[pos][0]
             if word == "JOINT":
                 pos += 1
-                parse_joint(index)
+                parse_joint(index, depth + 1)
             elif word == "End":
                 pos += 1
                 expect("Site")
@@ -172,7 +187,7 @@ def _parse(text: str, source: str | None) -> BvhFile:
         if tokens[pos][0] != "ROOT":
             raise BvhError(f"expected ROOT, got {tokens[pos][0]!r}", line=tokens[pos][1], source=source)
         pos += 1
-        parse_joint(-1)
+        parse_joint(-1, 0)
     if not joints:
         raise BvhError("hierarchy has no joints", source=source)
 
@@ -198,6 +213,8 @@ def _parse(text: str, source: str | None) -> BvhFile:
         if not all(math.isfinite(v) for v in row):
             raise BvhError("NaN or infinite value in frame", line=offset_line, source=source)
         rows.append(row)
+        if len(rows) % _CHECK_EVERY_ROWS == 0:
+            budget.check("reading the BVH motion")
         if len(rows) > nframes:
             raise BvhError(f"more frame lines than the declared {nframes}", line=offset_line, source=source)
     if len(rows) < nframes:
@@ -232,6 +249,23 @@ def _parse_motion_header(rest: list[str], motion_line: int, source: str | None) 
     return nframes, frame_time, idx
 
 
+def _check_name(name: str, line: int, source: str | None) -> None:
+    """A joint name is at most MAX_NAME_CHARS printable characters (no control characters:
+    they would reach logs, clients and the files we write)."""
+    if len(name) > MAX_NAME_CHARS:
+        raise BvhError(f"joint name has {len(name)} characters; the limit is {MAX_NAME_CHARS}", line=line,
+                       source=source)
+    if not name.isprintable():
+        raise BvhError(f"joint name {name[:40]!r} holds a control character", line=line, source=source)
+
+
+def safe_joint_name(name: str) -> str:
+    """A name as a BVH token: whitespace, control characters and braces (which would split or
+    end the joint when read back) become '_'; an empty name becomes '_'."""
+    out = "".join("_" if (ch.isspace() or not ch.isprintable() or ch in "{}") else ch for ch in name)
+    return out or "_"
+
+
 def _line_at(tokens: list[tuple[str, int]], pos: int) -> int | None:
     if not tokens:
         return None
@@ -259,7 +293,7 @@ def write_bvh(bvh: BvhFile) -> str:
     def emit(i: int, depth: int) -> None:
         j = bvh.joints[i]
         pad = "  " * depth
-        out.append(f"{pad}{'ROOT' if j.parent < 0 else 'JOINT'} {j.name}")
+        out.append(f"{pad}{'ROOT' if j.parent < 0 else 'JOINT'} {safe_joint_name(j.name)}")
         out.append(f"{pad}{{")
         out.append(f"{pad}  OFFSET {fmt(j.offset)}")
         if j.channels:

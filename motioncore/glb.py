@@ -22,7 +22,7 @@ import json
 import numpy as np
 import pygltflib as gl
 
-from motioncore import CANONICAL_FPS
+from motioncore import CANONICAL_FPS, budget
 from motioncore.body_mesh import BodyMesh
 from motioncore.retarget import Rig
 from motioncore.rotations import quat_normalize, quat_to_matrix
@@ -276,6 +276,8 @@ def node_parents(gltf: gl.GLTF2) -> dict[int, int]:
             parent[c] = i
     depth: dict[int, int] = {}
     for start in range(count):
+        if start % 256 == 0:
+            budget.check("reading the GLB's node tree")
         path: list[int] = []
         n: int | None = start
         while n is not None and n not in depth:

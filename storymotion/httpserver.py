@@ -6,13 +6,25 @@ ever. `server_config` gives uvicorn a protocol that closes a connection whose he
 complete `header_timeout_s` after it opened (or after its previous response), answers 408 (the
 error envelope) and closes when a body is not complete `body_timeout_s` after its headers, and
 bounds the connections served at once (`limit_concurrency`: 503 beyond). WebSockets, once
-upgraded, are their protocol's (ping/pong) and are not timed here.
+upgraded, are their protocol's (ping/pong) and are not timed here; a WebSocket message is held
+to `max_request_bytes` like a body (uvicorn's default is 16 MiB; the socket closes with 1009).
+`BodyLimit` answers 413 (the error envelope) for a larger HTTP body (the stages use it; the
+gateway's security layer has its own).
+
+SIGTERM: uvicorn waits for every open request before it exits, and a request whose worker
+thread is busy (a loop on hostile input, issue 27) is never done: the process did not stop.
+`run` gives open requests `shutdown_grace_s / 2` to finish (then uvicorn cancels them), and a
+watchdog ends the process at `shutdown_grace_s - 1` s after the signal, whatever is still
+running, so it always stops within the grace period its supervisor allows (Docker: 10 s).
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import logging
+import os
+import threading
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -20,9 +32,11 @@ import uvicorn
 from uvicorn.protocols.http.h11_impl import H11Protocol, RequestResponseCycle
 
 if TYPE_CHECKING:
-    from starlette.types import ASGIApp
+    from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from proto.v1.errors import error_envelope
+
+log = logging.getLogger("storymotion.server")
 
 
 @dataclass(frozen=True)
@@ -31,11 +45,20 @@ class ServerLimits:
     body_timeout_s: float = 30.0
     max_connections: int = 256
     keep_alive_s: float = 5.0
+    max_request_bytes: int = 1_048_576  # the largest WebSocket message (and BodyLimit's body)
+    shutdown_grace_s: float = 10.0
 
     @classmethod
-    def from_settings(cls, settings: object) -> ServerLimits:
-        """From any settings object with these four fields (GatewaySettings has them)."""
-        return cls(**{f: getattr(settings, f, getattr(cls, f)) for f in cls.__dataclass_fields__})
+    def from_settings(cls, *settings: object) -> ServerLimits:
+        """From settings objects with these fields (the first that has one gives it; the
+        gateway's are split between GatewaySettings and SecuritySettings)."""
+        values = {}
+        for f in cls.__dataclass_fields__:
+            for obj in settings:
+                if hasattr(obj, f):
+                    values[f] = getattr(obj, f)
+                    break
+        return cls(**values)
 
 
 _TIMEOUT_BODY = json.dumps(error_envelope("request_timeout", "the request body did not arrive in time"),
@@ -121,14 +144,101 @@ def protocol_class(limits: ServerLimits) -> type[DeadlineH11Protocol]:
 
 def server_config(app: ASGIApp, host: str, port: int, limits: ServerLimits,
                   **kwargs: Any) -> uvicorn.Config:  # noqa: ANN401 - uvicorn.Config's own keywords, passed on
-    # uvicorn types timeout_keep_alive as int but only hands it to loop.call_later (seconds, a float)
+    # uvicorn types timeout_keep_alive and timeout_graceful_shutdown as int but only hands them
+    # to loop.call_later / asyncio.timeout (seconds, a float)
     return uvicorn.Config(app, host=host, port=port, http=protocol_class(limits),  # type: ignore[arg-type]
                           limit_concurrency=limits.max_connections,
                           timeout_keep_alive=limits.keep_alive_s,  # type: ignore[arg-type]
+                          timeout_graceful_shutdown=limits.shutdown_grace_s / 2,  # type: ignore[arg-type]
+                          ws_max_size=limits.max_request_bytes,
                           **kwargs)
+
+
+class GracefulServer(uvicorn.Server):
+    """uvicorn's server, with a watchdog that ends the process `grace_s - 1` s after the first
+    exit signal if the orderly shutdown has not finished by then (a worker thread that never
+    returns keeps uvicorn, and the interpreter's exit, waiting for ever)."""
+
+    def __init__(self, config: uvicorn.Config, grace_s: float) -> None:
+        super().__init__(config)
+        self.grace_s = grace_s
+        self._watchdog: threading.Timer | None = None
+
+    def handle_exit(self, sig: int, frame: Any) -> None:  # noqa: ANN401 - a frame object
+        if self._watchdog is None:
+            self._watchdog = threading.Timer(max(0.5, self.grace_s - 1.0), _force_exit, args=(self.grace_s,))
+            self._watchdog.daemon = True
+            self._watchdog.start()
+        super().handle_exit(sig, frame)
+
+
+def _force_exit(grace_s: float) -> None:
+    log.error("still busy %g s after the exit signal: stopping now, whatever is running", grace_s - 1.0)
+    for handler in logging.getLogger().handlers:
+        handler.flush()
+    os._exit(1)
 
 
 def run(app: ASGIApp, host: str, port: int, limits: ServerLimits | None = None,
         **kwargs: Any) -> None:  # noqa: ANN401 - uvicorn.Config's own keywords, passed on
     """Serve `app` until interrupted (blocking), with `limits` (defaults: ServerLimits())."""
-    uvicorn.Server(server_config(app, host, port, limits or ServerLimits(), **kwargs)).run()
+    limits = limits or ServerLimits()
+    GracefulServer(server_config(app, host, port, limits, **kwargs), limits.shutdown_grace_s).run()
+
+
+class BodyLimit:
+    """Pure ASGI: an HTTP body over `limit` bytes is a 413 (the error envelope), by its
+    Content-Length or counted as it arrives (the stage services' body limit)."""
+
+    def __init__(self, app: ASGIApp, limit: int) -> None:
+        self.app = app
+        self.limit = limit
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        for name, value in scope.get("headers", ()):
+            if name == b"content-length":
+                try:
+                    too_big = int(value) > self.limit
+                except ValueError:
+                    too_big = True
+                if too_big:
+                    await self._refuse(send)
+                    return
+        seen = 0
+        started = False
+
+        async def counted() -> Message:
+            nonlocal seen
+            message = await receive()
+            if message["type"] == "http.request":
+                seen += len(message.get("body", b""))
+                if seen > self.limit:
+                    raise _BodyTooLarge
+            return message
+
+        async def tracked(message: Message) -> None:
+            nonlocal started
+            if message["type"] == "http.response.start":
+                started = True
+            await send(message)
+
+        try:
+            await self.app(scope, counted, tracked)
+        except _BodyTooLarge:
+            if not started:
+                await self._refuse(send)
+
+    async def _refuse(self, send: Send) -> None:
+        body = json.dumps(error_envelope("request_too_large", f"the request body is larger than {self.limit} bytes"),
+                          separators=(",", ":")).encode()
+        await send({"type": "http.response.start", "status": 413,
+                    "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
+                                (b"connection", b"close")]})
+        await send({"type": "http.response.body", "body": body})
+
+
+class _BodyTooLarge(Exception):
+    pass

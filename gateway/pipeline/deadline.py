@@ -6,37 +6,24 @@ left of it and answer StageUnavailable (503 naming the stage) when it has passed
 stage costs a client one deadline (GatewaySettings.stage_deadline_s), not each retry's read
 timeout. Resolving a stage's host name is part of its connect (gateway.pipeline.resolve):
 getaddrinfo has no timeout of its own. A context variable: it follows the call into the thread that runs it, and the
-stream read later (outside the block) keeps the per-item read timeout.
+stream read later (outside the block) keeps the per-item read timeout. It is motioncore.budget's
+variable: CPU-bound work on the request's input (parsing a rig, planning) checks the same
+deadline in its loops and stops there (BudgetExceeded, a 503 deadline_exceeded).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
-from contextvars import ContextVar
 
-_deadline: ContextVar[float | None] = ContextVar("storymotion_stage_deadline", default=None)
+from motioncore.budget import deadline, within
 
-
-@contextmanager
-def stage_deadline(seconds: float | None) -> Iterator[None]:
-    """Nested deadlines keep the earlier one; None: no deadline."""
-    if seconds is None:
-        yield
-        return
-    end = time.monotonic() + seconds
-    current = _deadline.get()
-    token = _deadline.set(end if current is None else min(current, end))
-    try:
-        yield
-    finally:
-        _deadline.reset(token)
+# Nested deadlines keep the earlier one; None: no deadline.
+stage_deadline = within
 
 
 def remaining() -> float | None:
     """Seconds left of the current deadline (may be <= 0), or None outside one."""
-    end = _deadline.get()
+    end = deadline()
     return None if end is None else end - time.monotonic()
 
 

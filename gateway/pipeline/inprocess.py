@@ -8,8 +8,9 @@ import threading
 from collections.abc import Callable, Iterable, Iterator
 from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
-from gateway.errors import GatewayError, from_stage
+from gateway.errors import DeadlineExceeded, GatewayError, from_stage
 from gateway.pipeline.stages import Backend, BlendSegment
+from motioncore.budget import BudgetExceeded
 from proto.v1.errors import StageError, unexpected_error
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
@@ -32,6 +33,8 @@ def as_gateway_error(exc: BaseException, stage: str) -> BaseException:
     internal error, so the stage failed: 502). Not an Exception (KeyboardInterrupt): unchanged."""
     if isinstance(exc, StageError):
         return from_stage(stage, exc)
+    if isinstance(exc, BudgetExceeded):  # the request's deadline cut the stage's work: not its bug
+        return DeadlineExceeded(f"the {stage} stage's work ({exc.what})")
     if isinstance(exc, (ValueError, KeyError, IndexError)):
         # Domain code rejects what it cannot use with these; the caller chose the input.
         return GatewayError(f"{stage}: {exc}", field=None, status=422, type=f"{stage}_rejected")

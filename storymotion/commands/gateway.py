@@ -130,8 +130,10 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         # the bind address goes into the settings: create_app refuses a public one without API keys
         settings = GatewaySettings(gateway_mode=mode, gateway_host=host) if host else GatewaySettings(gateway_mode=mode)
         # deadlines on slow headers and bodies, and a bound on connections (storymotion/httpserver.py)
+        from gateway.security.settings import SecuritySettings
+
         httpserver.run(create_app(settings), settings.gateway_host, port or settings.gateway_port,
-                       httpserver.ServerLimits.from_settings(settings), log_level="info")
+                       httpserver.ServerLimits.from_settings(settings, SecuritySettings()), log_level="info")
 
     @cli.command("serve")
     def serve(

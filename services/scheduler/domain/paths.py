@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from motioncore import budget
 from proto.v1.plan import Scene
 from services.scheduler.domain.errors import InvalidScene
 from services.scheduler.domain.geometry import (
@@ -55,6 +56,12 @@ def _tangent(u: np.ndarray, v: np.ndarray, ring: np.ndarray) -> np.ndarray:
     s1 = d[:, 0] * p[:, 1] - d[:, 1] * p[:, 0]
     s2 = d[:, 0] * n[:, 1] - d[:, 1] * n[:, 0]
     return ~(s1 * s2 < -1e-12)
+
+
+def _checked(free: np.ndarray) -> np.ndarray:
+    """One chunk of edge tests done: stop here if the request's time budget has run out."""
+    budget.check("planning paths through the scene")
+    return free
 
 
 @dataclass
@@ -124,7 +131,7 @@ class SceneGraph:
         # in chunks so that memory stays bounded (pairs x obstacle parts)
         step = max(1, 200_000 // parts)
         ok = np.concatenate([
-            segments_free(nodes[iu[k : k + step]], nodes[ju[k : k + step]], obs, clearance_m)
+            _checked(segments_free(nodes[iu[k : k + step]], nodes[ju[k : k + step]], obs, clearance_m))
             for k in range(0, len(iu), step)
         ]) if len(iu) else np.zeros(0, dtype=bool)
         length = np.linalg.norm(nodes[iu] - nodes[ju], axis=1)
