@@ -37,6 +37,10 @@ class FormatSpec:
     prematched: bool = False  # every pick is made before the first byte (the file states its length up front)
     file: bool = False  # a file: served with Content-Disposition (storymotion.<suffix>, <job id>.<suffix>)
     job_result: bool = False  # a batch job may store it; GET /v1/jobs/{id}/result serves the bytes
+    # a stream of messages for motion of any length (NDJSON, SSE, binary records; the WebSocket
+    # too): bounded by its key's frames per second (gateway.security.streamrate), not by a
+    # per-request total; the others are bodies, held to GatewaySettings.max_output_joint_frames
+    stream: bool = False
     openapi: dict = field(default_factory=dict)  # its media type's content in the OpenAPI
 
     @property
@@ -98,9 +102,9 @@ def _binary(description: str) -> dict:
 
 
 for _fmt in (
-    FormatSpec("ndjson", MEDIA_TYPES["ndjson"], encode_ndjson, (".ndjson", ".jsonl"), openapi=_text(
+    FormatSpec("ndjson", MEDIA_TYPES["ndjson"], encode_ndjson, (".ndjson", ".jsonl"), stream=True, openapi=_text(
         "One stream message (PlanMessage, PickMessage, FramesMessage, DoneMessage, ErrorMessage) per line.")),
-    FormatSpec("sse", MEDIA_TYPES["sse"], encode_sse, (".sse",), openapi={"schema": {
+    FormatSpec("sse", MEDIA_TYPES["sse"], encode_sse, (".sse",), stream=True, openapi={"schema": {
         "type": "object",
         "description": "One SSE event per stream message: `event: <type>`, `data: <message JSON>`.",
         "properties": {
@@ -111,7 +115,7 @@ for _fmt in (
     }}),
     FormatSpec("bvh", MEDIA_TYPES["bvh"], encode_bvh, (".bvh",), prematched=True, file=True, job_result=True,
                  openapi=_text("BVH: header first, then one motion line per frame.")),
-    FormatSpec("binary", MEDIA_TYPES["binary"], encode_binary, (".bin",),
+    FormatSpec("binary", MEDIA_TYPES["binary"], encode_binary, (".bin",), stream=True,
                  openapi=_binary("Length-prefixed records: SMF1 frame chunks and JSON messages.")),
     FormatSpec("json", MEDIA_TYPES["json"], encode_json_result, (".json",), job_result=True,
                  openapi={"schema": {"$ref": "#/components/schemas/GenerateResult"}}),

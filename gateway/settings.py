@@ -44,13 +44,20 @@ class GatewaySettings(StoryMotionSettings):
     # Limits on requests (each answered with a 4xx naming the field; the others are in
     # gateway/security/settings.py).
     max_story_chars: int = 20_000
-    # Frames x joints of one result (413 output_too_large, field fps or story): 400,000 holds the
-    # longest motion the limits allow (600 s) at the native 30 fps on the 21-joint skeleton; at
-    # 240 fps, 79 s. A JSON result is about 40 bytes per joint-frame.
-    max_output_joint_frames: int = Field(400_000, ge=1000)
-    # Frames x joints of the generations one API key has open at once on this gateway process
-    # (429 too_much_output + Retry-After): three of the largest results.
+    # Frames x joints of one body result (json, bvh, glb; 413 output_too_large, field fps or
+    # story). None: the longest motion the limits allow (STORYMOTION_MAX_MOTION_S, 600 s) at the
+    # native 30 fps on the database's skeleton (21 joints: 378,000), so the two limits agree: a
+    # higher fps or a rig with more joints gets less motion. A JSON result is about 40 bytes
+    # per joint-frame. Streams (ndjson, sse, binary, the WebSocket) have no per-request total:
+    # they are for motion of any length, paced by stream_frames_per_s_per_key.
+    max_output_joint_frames: int | None = Field(None, ge=1000)
+    # Frames x joints of the body generations one API key has open at once on this gateway
+    # process (429 too_much_output + Retry-After): three of the largest results.
     max_output_joint_frames_per_key: int = Field(1_200_000, ge=1000)
+    # Frames per second of wall time one API key's streams may send together on this gateway
+    # process (at their output fps); beyond it they are paced (not refused). 6,000: about three
+    # generations at the pipeline's own speed (50-80x real time at 30 fps).
+    stream_frames_per_s_per_key: float = Field(6000.0, gt=0)
     # One deadline for everything before the first byte of a generation (plan, open the pick
     # stream, first frames), whatever the retries: a stage that hangs is a 503 naming it within
     # this many seconds, below a client's usual 30 s timeout.

@@ -28,6 +28,7 @@ class Checked:
 
     scene: Scene
     plan: Plan
+    njoints: int | None = None  # the output skeleton's joints (the request's rig's); None: the database's
 
 
 def _prefixed(exc: GatewayError, prefix: str) -> GatewayError:
@@ -37,10 +38,11 @@ def _prefixed(exc: GatewayError, prefix: str) -> GatewayError:
 
 
 def check_request(pipeline, request: GenerateRequest, limits: Limits | None = None,  # noqa: ANN001 - Pipeline
-                  prefix: str = "") -> Checked:
-    """Check and plan `request`; raises GatewayError (field prefixed by `prefix`) or StageUnavailable."""
+                  prefix: str = "", stream: bool | None = None) -> Checked:
+    """Check and plan `request`; raises GatewayError (field prefixed by `prefix`) or StageUnavailable.
+    stream: whether the result is sent as a stream (no output total); None: by its format."""
     try:
-        return _check(pipeline, request, limits)
+        return _check(pipeline, request, limits, is_stream(request) if stream is None else stream)
     except GatewayError as exc:
         if exc.status < 500:
             _prefixed(exc, prefix)
@@ -79,10 +81,31 @@ def check_blend_method(pipeline, method: str) -> None:  # noqa: ANN001
                            field="blend_method", status=422, type="unknown_blend_method")
 
 
-def check_output_size(pipeline, plan: Plan, fps: float, njoints: int | None = None) -> None:  # noqa: ANN001
-    """Frames x joints of the result, bounded per request (GatewaySettings.max_output_joint_frames);
-    njoints: the output skeleton's (a rig's), default the database's."""
-    limit = pipeline.settings.max_output_joint_frames
+DEFAULT_MAX_MOTION_S = 600.0  # SecuritySettings.max_motion_s's default, for a pipeline without limits
+
+
+def output_limit(pipeline, limits: Limits | None = None) -> int:  # noqa: ANN001
+    """Joint-frames one body result may hold: GatewaySettings.max_output_joint_frames, or (None)
+    the longest motion the limits allow at 30 fps on the database's skeleton."""
+    explicit = getattr(pipeline.settings, "max_output_joint_frames", None)
+    if explicit is not None:
+        return int(explicit)
+    motion_s = limits.max_motion_s if limits is not None else DEFAULT_MAX_MOTION_S
+    return frame_count(motion_s, CANONICAL_FPS) * pipeline.db.skeleton.njoints
+
+
+def is_stream(request: GenerateRequest) -> bool:
+    """Whether the request's format is a stream (no per-request total; gateway.formats)."""
+    from gateway.formats import get_format  # the registry imports the encoders, which import the pipeline
+
+    return get_format(request.format).stream
+
+
+def check_output_size(pipeline, plan: Plan, fps: float, njoints: int | None = None,  # noqa: ANN001
+                      limits: Limits | None = None) -> None:
+    """Frames x joints of a body result, bounded per request (output_limit); njoints: the output
+    skeleton's (a rig's), default the database's."""
+    limit = output_limit(pipeline, limits)
     nframes = frame_count(plan.duration_s, fps)
     njoints = njoints or pipeline.db.skeleton.njoints
     if nframes * njoints > limit:
@@ -94,7 +117,7 @@ def check_output_size(pipeline, plan: Plan, fps: float, njoints: int | None = No
             "(ask for a lower fps or split the story)", field=field, status=413, type="output_too_large")
 
 
-def _check(pipeline, request: GenerateRequest, limits: Limits | None) -> Checked:  # noqa: ANN001
+def _check(pipeline, request: GenerateRequest, limits: Limits | None, stream: bool) -> Checked:  # noqa: ANN001
     settings = pipeline.settings
     if len(request.story) > settings.max_story_chars:
         raise GatewayError(f"story is {len(request.story)} characters; the limit is {settings.max_story_chars}",
@@ -113,6 +136,7 @@ def _check(pipeline, request: GenerateRequest, limits: Limits | None) -> Checked
                            type="empty_plan")
     if limits is not None:
         check_plan(plan, limits)
-    check_output_size(pipeline, plan, float(request.fps),
-                      retargeter.target.skeleton.njoints if retargeter is not None else None)
-    return Checked(scene=scene, plan=plan)
+    njoints = retargeter.target.skeleton.njoints if retargeter is not None else None
+    if not stream:
+        check_output_size(pipeline, plan, float(request.fps), njoints, limits)
+    return Checked(scene=scene, plan=plan, njoints=njoints)

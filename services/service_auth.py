@@ -10,6 +10,7 @@ The gateway's stage clients (gateway.pipeline.http) send the same setting.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import hmac
 import json
@@ -21,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 from pydantic import SecretStr
 
 from proto.v1.errors import error_envelope
-from storymotion.localnet import is_loopback
+from storymotion.localnet import host_header_is_loopback, is_loopback
 from storymotion.settings import StoryMotionSettings
 
 if TYPE_CHECKING:
@@ -61,6 +62,10 @@ class ServerLimitSettings(StoryMotionSettings):
     body_timeout_s: float = 60.0  # a long plan to match is a large body
     max_connections: int = 256
     keep_alive_s: float = 5.0
+    # A request body's bytes (413 beyond; a long plan to match is the largest body), and the
+    # seconds from SIGTERM to exit (storymotion.httpserver).
+    stage_max_request_bytes: int = 16 * 1_048_576
+    shutdown_grace_s: float = 10.0
 
 
 class InsecureServiceBind(RuntimeError):
@@ -113,6 +118,30 @@ class ServiceTokenMiddleware:
         await send({"type": "http.response.body", "body": body})
 
 
+class LoopbackHostMiddleware:
+    """Pure ASGI, for a stage serving open on loopback (no token): a request whose Host header
+    is not a loopback name is a 403 (a browser page under DNS rebinding sends its own name)."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        host = next((v.decode("latin-1") for k, v in scope.get("headers", ()) if k == b"host"), None)
+        if scope["type"] not in ("http", "websocket") or host_header_is_loopback(host):
+            await self.app(scope, receive, send)
+            return
+        if scope["type"] == "websocket":
+            message = await receive()
+            if message.get("type") == "websocket.connect":
+                await send({"type": "websocket.close", "code": 1008, "reason": "loopback host names only"})
+            return
+        body = json.dumps(error_envelope("forbidden", "this stage serves open on loopback and answers requests for "
+                                         "a loopback host name only", "Host")).encode()
+        await send({"type": "http.response.start", "status": 403,
+                    "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
+        await send({"type": "http.response.body", "body": body})
+
+
 def run_service(name: str, make_app: Callable[[], Any], host: str, port: int) -> None:
     """`storymotion service <name>`: check the bind, add the token check, serve (blocking) with
     deadlines on slow clients (storymotion.httpserver, STORYMOTION_HEADER_TIMEOUT_S and the rest)."""
@@ -127,4 +156,10 @@ def run_service(name: str, make_app: Callable[[], Any], host: str, port: int) ->
     if token is not None:
         app = ServiceTokenMiddleware(app, token)
         log.info("%s: service token required on every route but %s", name, ", ".join(PUBLIC_PATHS))
-    httpserver.run(app, host, port, httpserver.ServerLimits.from_settings(ServerLimitSettings()))
+    else:
+        app = LoopbackHostMiddleware(app)
+    server = ServerLimitSettings()
+    limits = httpserver.ServerLimits.from_settings(server)
+    limits = dataclasses.replace(limits, max_request_bytes=server.stage_max_request_bytes)
+    app = httpserver.BodyLimit(app, server.stage_max_request_bytes)
+    httpserver.run(app, host, port, limits)

@@ -18,6 +18,20 @@ def is_loopback(host: str | None) -> bool:
         return False
 
 
+def host_header_is_loopback(value: str | None) -> bool:
+    """True when an HTTP Host header names a loopback host (`localhost:8000`, `127.0.0.1`,
+    `[::1]:8001`). A server that runs open on loopback answers only those: a page on another
+    site whose name resolves to 127.0.0.1 (DNS rebinding) sends its own name as the Host."""
+    if not value:
+        return False
+    host = value.strip()
+    if host.startswith("["):  # [v6]:port
+        host = host[1:host.find("]")] if "]" in host else host
+    elif host.count(":") == 1:
+        host = host.rsplit(":", 1)[0]
+    return is_loopback(host.rstrip(".").lower())
+
+
 def free_port(start: int | None = None, tries: int = 500) -> int:
     """A TCP port on 127.0.0.1 that nothing listens on now.
 

@@ -65,6 +65,16 @@ def active_jobs(owner: str) -> str:
     return f"{PREFIX}active:{owner}"
 
 
+def stored_results(owner: str) -> str:
+    """zset: the result keys of an owner's complete jobs, scored by when they expire (Unix s)."""
+    return f"{PREFIX}stored:{owner}"
+
+
+def stored_result_sizes(owner: str) -> str:
+    """hash: result key -> its bytes, for the owner's total (JobsSettings.max_stored_bytes_per_key)."""
+    return f"{PREFIX}stored_bytes:{owner}"
+
+
 def rate(owner: str) -> str:
     return f"{PREFIX}rate:{owner}"
 

@@ -38,10 +38,22 @@ class JobService:
         self.settings = settings
         self.limits = limits
         self.max_active = max_active_per_key
-        self.store = JobStore(redis, settings.result_ttl_s)
+        self.store = JobStore(redis, settings.result_ttl_s, settings.active_ttl_s(), settings.max_stored_bytes_per_key)
 
     async def enqueue(self, job_id: str) -> None:
         await self.redis.enqueue_job(JOB_FUNCTION, job_id, _job_id=job_id, _expires=self.settings.queue_expiry_s)
+
+    async def check_quota(self, owner: str, njobs: int) -> None:
+        """TooManyJobs (429) when `njobs` more would pass the key's active-job limit: checked
+        before the stories are planned (planning a batch is the expensive part), and again
+        atomically as each job is recorded."""
+        # redis-py types a command for its sync and asyncio clients at once (Awaitable[T] | T)
+        active = await self.redis.scard(keys.active_jobs(owner))  # type: ignore[misc]
+        if active + njobs > self.max_active:  # some may have expired unrun (their records' TTL)
+            active = await self.store.prune_active(owner)
+        if active + njobs > self.max_active:
+            raise TooManyJobs(f"this API key has {active} jobs queued or running and asks for {njobs} more; "
+                              f"the limit is {self.max_active}", retry_after_s=30)
 
     async def submit(self, owner: str, specs: list[JobSpec]) -> list[tuple[JobRecord, bool]]:
         """Record and enqueue each spec, in order; (record, created) per spec."""
@@ -54,11 +66,7 @@ class JobService:
                                        field=f"batch[{i}].idempotency_key", status=422,
                                        type="duplicate_idempotency_key")
                 seen[spec.idempotency_key] = i
-        # redis-py types a command for its sync and asyncio clients at once (Awaitable[T] | T)
-        active = await self.redis.scard(keys.active_jobs(owner))  # type: ignore[misc]
-        if active + len(specs) > self.max_active:
-            raise TooManyJobs(f"this API key has {active} jobs queued or running; the limit is {self.max_active}",
-                              retry_after_s=30)
+        await self.check_quota(owner, len(specs))
         out: list[tuple[JobRecord, bool]] = []
         for i, spec in enumerate(specs):
             job_id = job_id_for(owner, spec.idempotency_key)

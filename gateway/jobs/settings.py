@@ -27,6 +27,15 @@ class JobsSettings(StoryMotionSettings):
     max_result_bytes: int = Field(16 * 1024 * 1024, ge=1024)
     # Seconds a queued job may wait for a worker before it fails as expired (arq's `expires`).
     queue_expiry_s: int = Field(86_400, ge=60)
+    # Bytes of stored results (compressed) one API key may hold at once: a job whose result
+    # would pass it fails as results_quota_exceeded (its owner deletes older jobs, or waits for
+    # them to expire). Sixteen of the largest results.
+    max_stored_bytes_per_key: int = Field(256 * 1024 * 1024, ge=1024)
+
+    def active_ttl_s(self) -> int:
+        """Seconds a queued or running job record lives at most (a TTL, so that jobs no worker
+        takes cannot fill Redis): the queue expiry, every attempt's timeout, and a margin."""
+        return self.queue_expiry_s + self.job_timeout_s * (self.max_tries + 1) + 600
     # Jobs one worker process runs at once. The pipeline is CPU-bound: scale with processes.
     worker_max_jobs: int = Field(1, ge=1)
     # Seconds between a worker's looks at the queue, and between its progress writes.

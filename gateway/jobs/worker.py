@@ -35,7 +35,7 @@ from gateway.jobs import keys
 from gateway.jobs.connection import make_redis, redis_settings
 from gateway.jobs.runner import JobCancelled, Progress, generate_result
 from gateway.jobs.settings import JobsSettings
-from gateway.jobs.store import JobStore, compress
+from gateway.jobs.store import JobStore, ResultQuotaExceeded, compress
 from gateway.security.limits import Limits
 from proto.v1.common import ErrorBody
 from proto.v1.jobs import JobStatus
@@ -158,8 +158,16 @@ async def _run_job(ctx: dict, job_id: str) -> str:
                           f"{settings.max_result_bytes:,} (ask for a lower fps, or split the story)")
         await store.finish(job_id, JobStatus.failed, owner=owner, error=error, worker=state.worker_id)
         return JobStatus.failed.value
-    final = await store.finish(job_id, JobStatus.complete, owner=owner, report=outcome.report,
-                               results={spec.format: packed}, compressed=True, worker=state.worker_id)
+    try:
+        final = await store.finish(job_id, JobStatus.complete, owner=owner, report=outcome.report,
+                                   results={spec.format: packed}, compressed=True, worker=state.worker_id)
+    except ResultQuotaExceeded:
+        error = ErrorBody(type="results_quota_exceeded", field=None,
+                          message=f"this API key's stored results would pass {settings.max_stored_bytes_per_key:,} "
+                          "bytes with this one: delete finished jobs (DELETE /v1/jobs/{id}) or wait for them to "
+                          "expire, then submit it again")
+        await store.finish(job_id, JobStatus.failed, owner=owner, error=error, worker=state.worker_id)
+        return JobStatus.failed.value
     log.info("job %s: %s (%d frames, %.1f s of motion)", job_id, final.value if final else "gone",
              outcome.report.nframes, outcome.report.duration_s)
     return final.value if final else "gone"
@@ -262,7 +270,8 @@ def run_worker(settings: JobsSettings | None = None, limits: Limits | None = Non
 
     async def main() -> None:
         redis = make_redis(settings.redis_url, retries=40)  # type: ignore[arg-type]
-        state = WorkerState(pipeline, JobStore(redis, settings.result_ttl_s), settings, limits, worker_id)
+        store = JobStore(redis, settings.result_ttl_s, settings.active_ttl_s(), settings.max_stored_bytes_per_key)
+        state = WorkerState(pipeline, store, settings, limits, worker_id)
         stop = asyncio.Event()
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):

@@ -179,7 +179,7 @@ class _HttpPickStream:
                 raise self.stage._unavailable("no pick within the request's deadline") from exc
             raise StageFailed(f"the retrieval stage timed out after {self.stage.settings.read_timeout_s} s") from exc
         except (httpx.RemoteProtocolError, httpx.ReadError) as exc:
-            raise StageFailed(f"the retrieval stream broke: {exc}") from exc
+            raise StageFailed(f"the retrieval stream broke ({type(exc).__name__})") from exc
         finally:
             self.response.close()
 
@@ -258,7 +258,7 @@ class HttpBlender(_HttpStage):
             ws.send(start.model_dump_json())
         except ConnectionClosed as exc:
             ws.close()
-            raise self._unavailable(f"closed the connection: {exc}") from exc
+            raise self._unavailable(f"closed the connection (code {getattr(exc.rcvd, 'code', 'none')})") from exc
         return self._frames(ws, iter(segments))
 
     def _frames(self, ws: ClientConnection, segments: Iterator[BlendSegment]) -> Iterator[FrameChunk]:
@@ -304,6 +304,7 @@ class HttpBlender(_HttpStage):
                 try:
                     reply = parse_blend_stream_reply(message)
                 except BlendStreamMessageError as exc:
+                    # our own protocol parser's words (the field it missed), not the blender's text
                     raise StageFailed(f"the blender sent a message outside the protocol: {exc}") from None
                 if isinstance(reply, BlendStreamError):
                     error = StageError(reply.error.message, reply.error.field, status=reply.status,
@@ -314,7 +315,7 @@ class HttpBlender(_HttpStage):
             sender.join(timeout=1.0)
             if failures:
                 raise failures[0] from None
-            raise StageFailed(f"the blender connection closed: {exc}") from exc
+            raise StageFailed(f"the blender connection closed (code {getattr(exc.rcvd, 'code', 'none')})") from exc
         finally:
             stop.set()
             ws.close()

@@ -160,6 +160,7 @@ class Generation:
         self.cancelled = threading.Event()
         self.started = started
         self.first_frame_s: float | None = None
+        self.frames_sent = 0  # frames handed to the encoder so far (the key's stream pacing reads it)
         self._picks = picks
         self._events: Iterator[Event] | None = None
         self._closed = False
@@ -254,6 +255,7 @@ class Generation:
         if self.first_frame_s is None:
             self.first_frame_s = time.perf_counter() - self.started
         self.pipeline.counters.add(frames_out=chunk.nframes)
+        self.frames_sent += chunk.nframes
         yield ("frames", chunk)
 
     def _done(self, picks: list[Pick], metrics: MetricsAccumulator, emitted: int) -> DoneMessage:

@@ -42,8 +42,10 @@ async def generate(request: GenerateRequest, pipeline: PipelineDep, http: Reques
     headers = {"X-StoryMotion-Frames": str(generation.nframes), "X-StoryMotion-Fps": f"{generation.fps:g}"}
     if fmt.file:
         headers["Content-Disposition"] = f'inline; filename="storymotion{fmt.suffix}"'
+    rate = getattr(http.app.state, "stream_rate", None)
+    pace = rate.pacer(key_of(http)) if rate is not None and fmt.stream else None
     return GenerationResponse(
-        generation, drive(generation, fmt.encoder), media_type=fmt.media_type, headers=headers, lease=lease
+        generation, drive(generation, fmt.encoder, pace), media_type=fmt.media_type, headers=headers, lease=lease
     )
 
 

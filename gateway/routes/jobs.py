@@ -1,6 +1,7 @@
 """Batch jobs: POST/GET /v1/jobs, GET/DELETE /v1/jobs/{id}, GET /v1/jobs/{id}/result, GET /v1/jobs/{id}/events.
 
-Every job belongs to the API key that submitted it: another key gets 403, and the listing
+Every job belongs to the API key that submitted it: another key gets 404 (as for a job that
+does not exist: ids of other keys' jobs are not confirmed), and the listing
 shows the caller's jobs only. Jobs and results are kept STORYMOTION_RESULT_TTL_S (default
 24 h) after they finish, then they are gone (404).
 """
@@ -85,7 +86,8 @@ async def _owned(svc: JobService, who: Principal, job_id: str) -> JobRecord:
     if record is None:
         raise NotFound(f"no job {job_id} (unknown, or expired after its retention time)", field="job_id")
     if record["owner"] != who.key_id:
-        raise GatewayError(f"job {job_id} belongs to another API key", field="job_id", status=403, type="forbidden")
+        # 404, not 403: another key's job ids are not confirmed to exist
+        raise NotFound(f"no job {job_id} (unknown, or expired after its retention time)", field="job_id")
     return await _redis(svc.reconcile(record))
 
 
@@ -104,6 +106,26 @@ def _check_specs(pipeline, specs: list[JobSpec], batch: bool, limits: Limits) ->
             check_request(pipeline, to_request(spec), limits, prefix=f"batch[{i}]." if batch else "request.")
 
 
+def _too_many(exc: TooManyJobs) -> Response:
+    resp = error_response(exc)
+    resp.headers["Retry-After"] = str(exc.retry_after_s)
+    return resp
+
+
+async def charge_per_story(request: Request, who: Principal, nstories: int) -> None:
+    """The rate limit counts a batch as one request per story: the security layer charged one
+    already, this charges the rest (429 rate_limited + Retry-After, before any planning)."""
+    limiter = getattr(request.state, "rate_limiter", None)
+    if limiter is None or nstories <= 1:
+        return
+    decision = await _redis(limiter.hit(who.key_id, cost=float(nstories - 1), need=max(1.0, limiter.burst - 1.0)))
+    if not decision.allowed:
+        raise GatewayError(f"a batch of {nstories} stories counts as {nstories} requests of this API key's rate limit "
+                           f"({limiter.rate_per_s:g} requests/s, burst {limiter.burst}); retry in "
+                           f"{decision.retry_after_s} s", status=429, type="rate_limited",
+                           retry_after_s=decision.retry_after_s)
+
+
 @router.post("/jobs", status_code=202, response_model=JobCreated, operation_id="create_jobs",
              responses=_responses(401, 422, 429, 503, **{
                  "404": _err(404, "A job names a scene the server does not hold"),
@@ -118,13 +140,17 @@ async def create_jobs(body: JobCreate, request: Request, who: PrincipalDep, svc:
     """
     specs = body.specs()
     check_batch(len(specs), svc.limits)
+    # what the key may spend is settled before any story is planned (planning is the cost)
+    await charge_per_story(request, who, len(specs))
+    try:
+        await _redis(svc.check_quota(who.key_id, len(specs)))
+    except TooManyJobs as exc:
+        return _too_many(exc)
     await run_in_threadpool(_check_specs, get_pipeline(request), specs, isinstance(body, JobCreateBatch), svc.limits)
     try:
         submitted = await _redis(svc.submit(who.key_id, specs))
     except TooManyJobs as exc:
-        resp = error_response(exc)
-        resp.headers["Retry-After"] = str(exc.retry_after_s)
-        return resp
+        return _too_many(exc)
     out = JobCreated(jobs=[r.public(_url(request, r["id"])) for r, _ in submitted], created=[c for _, c in submitted])
     return JSONResponse(out.model_dump(mode="json"), status_code=202)
 

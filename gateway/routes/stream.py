@@ -1,5 +1,9 @@
 """WS /v1/stream: one GenerateRequest in, the stream messages out (frames in chunks), then close.
 
+The request is held to the limits of an HTTP body (gateway.security.limits): at most
+max_request_bytes, a text message, within first_message_timeout_s; otherwise one error
+message (the envelope) and a close.
+
 A client that closes the socket stops the generation: a watcher task waits for the
 disconnect and cancels the sending loop, whose cleanup closes the generation.
 """
@@ -12,7 +16,7 @@ from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from gateway.encoders.messages import dumps, message_texts
-from gateway.errors import error_body
+from gateway.errors import GatewayError, error_body
 from gateway.routes.deps import WsPipelineDep
 from gateway.routes.streaming import drive
 from gateway.security.budget import key_of, start_within_budget
@@ -27,18 +31,43 @@ async def _send_error(websocket: WebSocket, exc: BaseException) -> None:
     await websocket.close(code=1000)
 
 
+async def _first_message(websocket: WebSocket) -> str:
+    """The request: one text message of at most max_request_bytes (as an HTTP body), within
+    first_message_timeout_s of the accept (a socket that never speaks holds a stream slot of
+    its key); GatewayError otherwise, and WebSocketDisconnect when the client left."""
+    limits = getattr(websocket.app.state, "limits", None)
+    limit = getattr(limits, "max_request_bytes", 1_048_576)
+    timeout = getattr(limits, "first_message_timeout_s", 10.0)
+    with anyio.move_on_after(timeout):
+        message = await websocket.receive()
+        if message["type"] == "websocket.disconnect":
+            raise WebSocketDisconnect(message.get("code", 1000))
+        text = message.get("text")
+        if text is None:
+            raise GatewayError("send the request as one text message (JSON), not a binary one", status=400,
+                               type="bad_request")
+        if len(text) > limit and len(text.encode()) > limit:
+            raise GatewayError(f"the request message is larger than {limit} bytes", status=413,
+                               type="request_too_large")
+        return str(text)
+    raise GatewayError(f"no request within {timeout:g} s of opening the socket", status=408, type="request_timeout")
+
+
 @router.websocket("/stream")
 async def stream(websocket: WebSocket, pipeline: WsPipelineDep) -> None:
     await websocket.accept()
     try:
-        raw = await websocket.receive_text()
+        raw = await _first_message(websocket)
     except WebSocketDisconnect:
+        return
+    except GatewayError as exc:
+        await _send_error(websocket, exc)
         return
     try:
         request = GenerateRequest.model_validate_json(raw)
         generation, lease = await run_in_threadpool(
             start_within_budget, pipeline, request, getattr(websocket.app.state, "output_budget", None),
-            key_of(websocket))
+            key_of(websocket), True)  # a stream whatever its `format`: paced per key, no output total
     except (ValidationError, Exception) as exc:  # noqa: BLE001 - every failure is reported the same way
         await _send_error(websocket, exc)
         return
@@ -56,7 +85,9 @@ async def stream(websocket: WebSocket, pipeline: WsPipelineDep) -> None:
 
             tg.start_soon(watch_disconnect)
             try:
-                async for _, text in drive(generation, message_texts):
+                rate = getattr(websocket.app.state, "stream_rate", None)
+                pace = rate.pacer(key_of(websocket)) if rate is not None else None
+                async for _, text in drive(generation, message_texts, pace):
                     await websocket.send_text(text)
                 await websocket.close(code=1000)
             except (WebSocketDisconnect, RuntimeError, OSError):

@@ -8,7 +8,7 @@ retrieval's generators — nothing keeps running and nothing is left behind.
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator, Callable, Iterator
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterator
 from typing import TypeVar
 
 import anyio
@@ -32,14 +32,23 @@ def _close(it: Iterator, generation: Generation) -> None:
         generation.close()
 
 
-async def drive(generation: Generation, encoder: Callable[[Generation], Iterator[T]]) -> AsyncIterator[T]:
+async def drive(generation: Generation, encoder: Callable[[Generation], Iterator[T]],
+                pace: Callable[[int], Awaitable[None]] | None = None) -> AsyncIterator[T]:
+    """The encoder's items, each made in a worker thread. `pace` (gateway.security.streamrate)
+    is awaited with the frames each item carried, after it left: a key over its frames per
+    second waits there."""
     it = encoder(generation)
+    sent = 0
     try:
         while True:
             item = await anyio.to_thread.run_sync(_next, it)
             if item is _END:
                 return
             yield item  # type: ignore[misc]
+            if pace is not None:
+                now = generation.frames_sent
+                await pace(now - sent)
+                sent = now
     finally:
         generation.cancelled.set()  # seen by the worker thread between steps
         with anyio.CancelScope(shield=True):

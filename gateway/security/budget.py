@@ -1,7 +1,7 @@
 """The output one API key may have in flight on this gateway process (frames x joints).
 
-A generation's output is known once it is planned (gateway.validation). Each open generation
-(POST /v1/generate, WS /v1/stream) holds a lease of its joint-frames until its response ends;
+A generation's output is known once it is planned (gateway.validation). Each open body
+generation (POST /v1/generate with format json, bvh or glb) holds a lease of its joint-frames until its response ends;
 a key whose open generations would pass `GatewaySettings.max_output_joint_frames_per_key`
 gets 429 too_much_output + Retry-After. Memory is per process, so the budget is too (the
 per-key stream count across replicas is the Redis limiter's, gateway.security.ratelimit).
@@ -74,15 +74,25 @@ def key_of(connection) -> str:  # noqa: ANN001 - a Request or a WebSocket
     return getattr(principal, "key_id", None) or "open"
 
 
-def start_within_budget(pipeline, request, budget: OutputBudget | None, key: str):  # noqa: ANN001, ANN201
+def start_within_budget(pipeline, request, budget: OutputBudget | None, key: str,  # noqa: ANN001, ANN201
+                        stream: bool | None = None):
     """Check and plan `request`, take its lease, start it: (generation, lease or None). Blocking;
-    everything it waits on shares one deadline (GatewaySettings.stage_deadline_s)."""
+    everything it waits on shares one deadline (GatewaySettings.stage_deadline_s). A stream
+    (stream=True, or None and its format is one: gateway.formats) takes no lease: it is paced
+    by its key's frames per second instead (gateway.security.streamrate)."""
+    from gateway.validation import is_stream
+
+    stream = is_stream(request) if stream is None else stream
     with stage_deadline(getattr(pipeline.settings, "stage_deadline_s", None)):
         check = getattr(pipeline, "check", None)
-        if budget is None or check is None:
+        if check is None:
             return pipeline.start(request), None
-        checked = check(request)
-        amount = frame_count(checked.plan.duration_s, float(request.fps)) * pipeline.db.skeleton.njoints
+        checked = check(request, stream=stream)
+        if budget is None or stream:
+            return pipeline.start(request, plan=checked.plan), None
+        # the output's joints: a rig's, when the frames leave on one (issue 27), else the database's
+        njoints = getattr(checked, "njoints", None) or pipeline.db.skeleton.njoints
+        amount = frame_count(checked.plan.duration_s, float(request.fps)) * njoints
         lease = budget.acquire(key, amount)
         try:
             return pipeline.start(request, plan=checked.plan), lease

@@ -21,6 +21,7 @@ from gateway.security.limits import LimitedPipeline, Limits
 from gateway.security.logscrub import install_log_redaction
 from gateway.security.middleware import SecurityMiddleware, protected
 from gateway.security.settings import SecuritySettings
+from gateway.security.streamrate import StreamRate
 
 _ENVELOPE = {"$ref": "#/components/schemas/ErrorEnvelope"}
 _ADDED = {
@@ -47,6 +48,7 @@ def install_security(app: FastAPI, gateway_settings, redis: RedisProvider,  # no
     app.state.keyring = keyring
     app.state.limits = limits
     app.state.output_budget = OutputBudget(gateway_settings.max_output_joint_frames_per_key)
+    app.state.stream_rate = StreamRate(getattr(gateway_settings, "stream_frames_per_s_per_key", 6000.0))
 
     app.add_middleware(SecurityMiddleware, keyring=keyring, settings=settings, redis=redis,
                        retry_after_s=getattr(gateway_settings, "retry_after_s", 5))

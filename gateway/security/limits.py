@@ -22,11 +22,12 @@ class Limits:
     max_scene_vertices: int
     max_motion_s: float
     max_batch_jobs: int
+    first_message_timeout_s: float = 10.0
 
     @classmethod
     def from_settings(cls, s: SecuritySettings) -> Limits:
         return cls(s.max_request_bytes, s.max_scene_locations, s.max_scene_obstacles, s.max_scene_vertices,
-                   s.max_motion_s, s.max_batch_jobs)
+                   s.max_motion_s, s.max_batch_jobs, s.first_message_timeout_s)
 
 
 def check_scene(scene: Scene | None, limits: Limits, field: str = "scene") -> None:
@@ -84,7 +85,7 @@ class LimitedPipeline:
                 plan = self.check(request).plan
             return self._inner.start(request, plan=plan)
 
-    def check(self, request, prefix: str = ""):  # noqa: ANN001, ANN201 - GenerateRequest -> Checked
+    def check(self, request, prefix: str = "", stream: bool | None = None):  # noqa: ANN001, ANN201 - -> Checked
         from gateway.validation import check_request
 
-        return check_request(self._inner, request, self._limits, prefix)
+        return check_request(self._inner, request, self._limits, prefix, stream)

@@ -24,10 +24,19 @@ from gateway.security.keys import OPEN_KEY_ID, KeyRing, Principal, is_loopback
 from gateway.security.ratelimit import RateLimiter
 from gateway.security.settings import SecuritySettings
 from proto.v1.gateway import ErrorMessage
+from storymotion.localnet import host_header_is_loopback
 
 log = logging.getLogger("storymotion.gateway.security")
 
+# Streams that hold one of their key's max_streams_per_key slots while open: every kind
+# (generations over HTTP and WebSocket, a job's SSE progress), so that one key cannot take the
+# server's connections with any of them (issue 27).
 STREAM_ROUTES = {("POST", "/v1/generate"), ("WS", "/v1/stream")}
+_JOB_EVENTS = re.compile(r"^/v1/jobs/[^/]+/events$")
+
+
+def is_stream(method: str, path: str) -> bool:
+    return (method, path) in STREAM_ROUTES or (method == "GET" and _JOB_EVENTS.match(path) is not None)
 
 
 def protected(path: str) -> bool:
@@ -64,6 +73,7 @@ class SecurityMiddleware:
             who = self.authenticate(scope)
             scope.setdefault("state", {})["principal"] = who
             limiter = await self.limiter()
+            scope["state"]["rate_limiter"] = limiter  # a batch of jobs is charged per story (routes/jobs)
             if limiter is not None:
                 decision = await self._redis(limiter.hit(who.key_id))
                 if not decision.allowed:
@@ -75,11 +85,11 @@ class SecurityMiddleware:
                 receive = await self.limit_body(scope, receive)
             route = ("WS" if kind == "websocket" else scope.get("method", "GET"), scope["path"].rstrip("/"))
             lease = None
-            if limiter is not None and route in STREAM_ROUTES:
+            if limiter is not None and is_stream(*route):
                 lease = await self._redis(limiter.acquire_stream(who.key_id))
                 if lease is None:
-                    raise Limited(f"this API key has {self.settings.max_streams_per_key} streaming generations open, "
-                                  "its limit; retry when one ends", "too_many_streams", 2)
+                    raise Limited(f"this API key has {self.settings.max_streams_per_key} streams open (generations "
+                                  "and job events), its limit; retry when one ends", "too_many_streams", 2)
         except Denied as exc:
             await self.deny(scope, receive, send, exc)
             return
@@ -98,6 +108,11 @@ class SecurityMiddleware:
             if client is not None and _is_ip(client) and not is_loopback(client):
                 raise Denied(GatewayError("this gateway has no API keys and serves loopback clients only",
                                           status=403, type="forbidden"))
+            if client is not None and _is_ip(client) and not host_header_is_loopback(Headers(scope=scope).get("host")):
+                # DNS rebinding: a web page's name resolved to 127.0.0.1 reaches an open gateway
+                raise Denied(GatewayError("this gateway has no API keys and answers requests for a loopback host "
+                                          "name only (Host: localhost or 127.0.0.1)", field="Host", status=403,
+                                          type="forbidden"))
             return Principal(key_id=OPEN_KEY_ID, name="open")
         headers = Headers(scope=scope)
         raw = None

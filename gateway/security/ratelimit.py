@@ -14,24 +14,29 @@ from redis.asyncio import Redis
 
 from gateway.jobs import keys
 
-# KEYS: bucket. ARGV: rate (tokens/s), burst, cost. -> {allowed 0|1, retry_after_ms}
+# KEYS: bucket. ARGV: rate (tokens/s), burst, cost, need. -> {allowed 0|1, retry_after_ms}
+# Allowed when the bucket holds min(cost, need) tokens; then cost is taken. need = cost for a
+# request; for a batch of stories (each charged as a request) it is what a full bucket holds
+# after the batch's own request, so a batch larger than the burst is allowed once the bucket
+# is full and leaves it in debt: the key then waits cost / rate seconds in all.
 _BUCKET = """
 local t = redis.call('TIME')
 local now = tonumber(t[1]) * 1000 + math.floor(tonumber(t[2]) / 1000)
-local rate, burst, cost = tonumber(ARGV[1]), tonumber(ARGV[2]), tonumber(ARGV[3])
+local rate, burst, cost, need = tonumber(ARGV[1]), tonumber(ARGV[2]), tonumber(ARGV[3]), tonumber(ARGV[4])
 local b = redis.call('HMGET', KEYS[1], 't', 'ts')
 local tokens = tonumber(b[1]) or burst
 local ts = tonumber(b[2]) or now
 tokens = math.min(burst, tokens + math.max(0, now - ts) * rate / 1000)
+need = math.min(cost, need)
 local allowed, wait = 0, 0
-if tokens >= cost then
+if tokens >= need then
   tokens = tokens - cost
   allowed = 1
 else
-  wait = math.ceil((cost - tokens) * 1000 / rate)
+  wait = math.ceil((need - tokens) * 1000 / rate)
 end
 redis.call('HSET', KEYS[1], 't', tostring(tokens), 'ts', tostring(now))
-redis.call('PEXPIRE', KEYS[1], math.ceil(burst * 1000 / rate) + 1000)
+redis.call('PEXPIRE', KEYS[1], math.ceil((burst - math.min(tokens, 0)) * 1000 / rate) + 1000)
 return {allowed, wait}
 """
 
@@ -65,8 +70,11 @@ class RateLimiter:
         self._bucket = redis.register_script(_BUCKET)
         self._acquire = redis.register_script(_ACQUIRE)
 
-    async def hit(self, key_id: str, cost: float = 1.0) -> Decision:
-        allowed, wait_ms = await self._bucket(keys=[keys.rate(key_id)], args=[self.rate_per_s, self.burst, cost])
+    async def hit(self, key_id: str, cost: float = 1.0, need: float | None = None) -> Decision:
+        """Take `cost` tokens if the bucket holds min(cost, need) (need: default the cost)."""
+        need = cost if need is None else need
+        allowed, wait_ms = await self._bucket(keys=[keys.rate(key_id)],
+                                              args=[self.rate_per_s, self.burst, cost, need])
         return Decision(bool(int(allowed)), max(1, math.ceil(int(wait_ms) / 1000)) if not int(allowed) else 0)
 
     async def acquire_stream(self, key_id: str) -> str | None:

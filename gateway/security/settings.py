@@ -4,7 +4,8 @@ Every limit here is answered with a clear 4xx naming the field (see gateway.secu
 
 | setting                        | default   | answer                                   |
 | ------------------------------ | --------- | ---------------------------------------- |
-| max_request_bytes              | 1 MiB     | 413 request_too_large                    |
+| max_request_bytes              | 1 MiB     | 413 request_too_large (HTTP body, WS message) |
+| first_message_timeout_s        | 10 s      | 408 request_timeout (WS /v1/stream)      |
 | max_story_chars (GatewaySettings) | 20,000 | 413 story_too_long (field story)         |
 | max_scene_locations            | 256       | 413 scene_too_large (scene.locations)    |
 | max_scene_obstacles            | 512       | 413 scene_too_large (scene.obstacles)    |
@@ -50,6 +51,9 @@ class SecuritySettings(StoryMotionSettings):
     max_scene_vertices: int = Field(8192, ge=3)
     max_motion_s: float = Field(600.0, gt=0)
     max_batch_jobs: int = Field(500, ge=1)
+    # Seconds a WebSocket (/v1/stream) may take to send its request after it opened (408 after:
+    # an idle socket holds one of its key's stream slots). Its message is held to max_request_bytes.
+    first_message_timeout_s: float = Field(10.0, gt=0)
     # Origins allowed by CORS (comma-separated, exact, e.g. https://studio.example); none: no CORS.
     cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from motioncore import CANONICAL_FPS
 
@@ -30,6 +30,28 @@ SCENE_CONFIG = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 # A ground point (x, z) in metres.
 Point2 = Annotated[list[float], Field(min_length=2, max_length=2)]
+
+
+def _printable(value: str) -> str:
+    """Names reach logs, clients, the LLM prompt and the files we write: no control or format
+    characters (newline, escape, NUL, bidirectional overrides)."""
+    if not value.isprintable():
+        raise ValueError("must not hold control characters (newlines, tabs, escapes, NUL, direction overrides)")
+    return value
+
+
+def _text(value: str) -> str:
+    """Free text for people: lines and tabs allowed, no other control characters."""
+    if not value.replace("\n", " ").replace("\t", " ").isprintable():
+        raise ValueError("must not hold control characters other than newlines and tabs")
+    return value
+
+
+# A name a story may use: 1-64 printable characters (issue 27: names and aliases are stored
+# with every job and sent to the planner, so each is bounded).
+SceneName = Annotated[str, Field(min_length=1, max_length=64), AfterValidator(_printable)]
+MAX_ALIASES = 32
+MAX_DESCRIPTION_CHARS = 2000
 
 
 # --------------------------------------------------------------------------------------------
@@ -60,8 +82,10 @@ class SceneLocation(BaseModel):
 
     model_config = SCENE_CONFIG
 
-    name: str = Field(min_length=1, max_length=64, description="Canonical name, e.g. 'bench'.")
-    aliases: list[str] = Field(default_factory=list, description="Other names the story may use, e.g. 'the old bench'.")
+    name: SceneName = Field(description="Canonical name, e.g. 'bench'; 1-64 printable characters.")
+    aliases: list[SceneName] = Field(
+        default_factory=list, max_length=MAX_ALIASES,
+        description="Other names the story may use, e.g. 'the old bench'; at most 32, each 1-64 printable characters.")
     position: Point2 = Field(description="Where the character stands there (x, z), metres.")
     facing: float | None = Field(
         default=None, description="Facing when acting there, degrees (0 = +Z, 90 = +X); null = keep heading."
@@ -95,8 +119,10 @@ class Scene(BaseModel):
 
     model_config = SCENE_CONFIG
 
-    name: str = Field(min_length=1, max_length=64, description="Scene name, e.g. 'park'.")
-    description: str | None = Field(default=None, description="Free text for people; ignored by the planner.")
+    name: SceneName = Field(description="Scene name, e.g. 'park'; 1-64 printable characters.")
+    description: Annotated[str, AfterValidator(_text)] | None = Field(
+        default=None, max_length=MAX_DESCRIPTION_CHARS,
+        description="Free text for people, at most 2000 characters; ignored by the planner.")
     bounds: SceneBounds = Field(description="Walkable rectangle; every path sample stays inside.")
     start: SceneStart = Field(description="Character pose at t = 0.")
     locations: list[SceneLocation] = Field(

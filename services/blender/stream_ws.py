@@ -9,6 +9,7 @@ at once. `install_blend_stream(app)` adds the route to the blender's FastAPI app
 
 from __future__ import annotations
 
+import logging
 import queue
 from collections.abc import Iterator
 
@@ -24,9 +25,10 @@ from proto.v1.blend import (
     parse_blend_stream_message,
     parse_blend_stream_start,
 )
-from proto.v1.errors import StageError
+from proto.v1.errors import StageError, unexpected_error
 from proto.v1.frames import encode_frame_chunk
 
+log = logging.getLogger("storymotion.blender")
 _END = object()
 
 
@@ -79,7 +81,10 @@ def install_blend_stream(app: FastAPI) -> None:
         try:
             frames = blender.blend_stream(segments(), start.method, start.transition_frames)
         except Exception as exc:  # noqa: BLE001 - BlendError and kin name their field; the rest is bad input too
-            await websocket.send_text(_error(exc if isinstance(exc, StageError) else StageError(str(exc))))
+            if not isinstance(exc, StageError):
+                log.info("blend stream refused: %r", exc)  # the exception's text is logged, not sent
+            await websocket.send_text(_error(exc if isinstance(exc, StageError) else StageError(
+                f"cannot blend these segments ({type(exc).__name__})")))
             await websocket.close()
             return
 
@@ -114,7 +119,9 @@ def install_blend_stream(app: FastAPI) -> None:
                 pass  # the client is gone
             except Exception as exc:  # noqa: BLE001 - reported in band
                 try:
-                    err = exc if isinstance(exc, StageError) else StageError(str(exc), status=500, type="blend_error")
+                    if not isinstance(exc, StageError):
+                        log.error("blend stream failed", exc_info=exc)
+                    err = exc if isinstance(exc, StageError) else unexpected_error(exc)
                     await websocket.send_text(_error(err))
                     await websocket.close()
                 except (WebSocketDisconnect, RuntimeError, OSError):

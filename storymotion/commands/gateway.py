@@ -1,5 +1,5 @@
 """Commands of the gateway part: `storymotion generate`, `storymotion serve`,
-`storymotion service gateway`, `storymotion bench pipeline`."""
+`storymotion service gateway`, `storymotion bench pipeline`, `storymotion bench hostile`."""
 
 from __future__ import annotations
 
@@ -169,6 +169,20 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         from bench.bench_pipeline import run_bench
 
         result = run_bench([int(x) for x in lengths.split(",")], modes.split(","), repeats=repeats)
+        typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
+
+    @groups.bench.command("hostile")
+    def bench_hostile(
+        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+        quick: Annotated[bool, typer.Option("--quick", help="3 of each kind, one repeat, a short story.")] = False,
+        per_kind: Annotated[int | None, typer.Option(help="Hostile requests of each kind (default 50).")] = None,
+        repeats: Annotated[int | None, typer.Option(help="Normal generates timed, quiet and attacked.")] = None,
+        workers: Annotated[int, typer.Option(help="Hostile requests in flight at once.")] = 8,
+    ) -> None:
+        """A normal generate from one key while another key's hostile requests hit the gateway."""
+        from bench.bench_hostile import run_bench
+
+        result = run_bench(quick=quick, per_kind=per_kind, repeats=repeats, workers=workers)
         typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
 
     @groups.bench.command("export")

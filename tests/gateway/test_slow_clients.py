@@ -66,8 +66,8 @@ def _closed_within(s: socket.socket, seconds: float) -> tuple[bool, bytes]:
 @pytest.mark.parametrize("what", ["headers", "body"])
 def test_slow_clients_are_cut_off_and_others_are_served(what: str) -> None:
     limits = ServerLimits(header_timeout_s=1.0, body_timeout_s=1.0, max_connections=64, keep_alive_s=5.0)
-    partial = (b"POST /v1/generate HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n" if what == "headers"
-               else b"POST /v1/generate HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+    partial = (b"POST /v1/generate HTTP/1.1\r\nHost: [::1]\r\nContent-Type: application/json\r\n" if what == "headers"
+               else b"POST /v1/generate HTTP/1.1\r\nHost: [::1]\r\nContent-Type: application/json\r\n"
                     b"Content-Length: 1000\r\n\r\n{\"story\": ")
     with gateway(limits) as addr:
         t0 = time.monotonic()

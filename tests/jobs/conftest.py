@@ -210,3 +210,8 @@ async def wait_for(client: httpx.AsyncClient, job_id: str, statuses: set[str], t
             return last
         await asyncio.sleep(0.05)
     raise AssertionError(f"job {job_id} not in {statuses} after {timeout} s: {last}")
+
+
+def spec_body(text: str = "He walks.", **kw: object) -> dict:
+    """One JobSpec / GenerateRequest body on the fake stages' 'yard' scene."""
+    return {"story": text, "scene_name": "yard", **kw}

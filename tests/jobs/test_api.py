@@ -71,8 +71,9 @@ async def test_keys_required_and_jobs_private(keyed) -> None:
         for method, path in (("GET", f"/v1/jobs/{job}"), ("DELETE", f"/v1/jobs/{job}"),
                              ("GET", f"/v1/jobs/{job}/result"), ("GET", f"/v1/jobs/{job}/events")):
             r = await c.request(method, path, headers=B)
-            assert r.status_code == 403, (method, path)
-            assert r.json()["error"]["type"] == "forbidden"
+            # as for a job that does not exist: another key's ids are not confirmed (issue 27)
+            assert r.status_code == 404, (method, path)
+            assert r.json()["error"]["type"] == "not_found"
         assert (await c.get(f"/v1/jobs/{job}", headers=A)).status_code == 200
         # the listing is per key; the same idempotency key under another API key is another job
         assert [j["id"] for j in (await c.get("/v1/jobs", headers=A)).json()["jobs"]] == [job]

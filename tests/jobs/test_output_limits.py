@@ -30,16 +30,18 @@ async def test_one_result_is_bounded_in_frames_times_joints(monkeypatch: pytest.
     monkeypatch.delenv("STORYMOTION_REDIS_URL", raising=False)
     pipeline = fake_pipeline(settings=GatewaySettings(max_output_joint_frames=5000))
     async with _client(pipeline) as c:
-        # 8 s at 30 fps: 240 frames x 5 joints = 1,200: served
-        assert (await c.post("/v1/generate", json={"story": story(4), "scene_name": "yard"})).status_code == 200
-        # at 240 fps: 1,920 x 5 = 9,600 > 5,000: refused before anything is made, naming fps
-        r = await c.post("/v1/generate", json={"story": story(4), "scene_name": "yard", "fps": 240.0})
-        assert r.status_code == 413, r.text
-        err = r.json()["error"]
-        assert err["type"] == "output_too_large" and err["field"] == "fps" and "5,000" in err["message"]
-        # too long even at 30 fps: the story is named
-        r = await c.post("/v1/generate", json={"story": story(40), "scene_name": "yard"})
-        assert r.status_code == 413 and r.json()["error"]["field"] == "story"
+        for fmt in ("json", "bvh"):  # bodies (a stream has no per-request total: test_stream_limits)
+            body = {"story": story(4), "scene_name": "yard", "format": fmt}
+            # 8 s at 30 fps: 240 frames x 5 joints = 1,200: served
+            assert (await c.post("/v1/generate", json=body)).status_code == 200
+            # at 240 fps: 1,920 x 5 = 9,600 > 5,000: refused before anything is made, naming fps
+            r = await c.post("/v1/generate", json={**body, "fps": 240.0})
+            assert r.status_code == 413, r.text
+            err = r.json()["error"]
+            assert err["type"] == "output_too_large" and err["field"] == "fps" and "5,000" in err["message"]
+            # too long even at 30 fps: the story is named
+            r = await c.post("/v1/generate", json={**body, "story": story(40)})
+            assert r.status_code == 413 and r.json()["error"]["field"] == "story"
 
 
 async def test_open_generations_of_one_key_are_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -47,7 +49,8 @@ async def test_open_generations_of_one_key_are_bounded(monkeypatch: pytest.Monke
     pipeline = fake_pipeline(matcher=FakeMatcher(delay_s=0.3),
                              settings=GatewaySettings(max_output_joint_frames_per_key=3000))
     async with _client(pipeline) as c:
-        body = {"story": story(4), "scene_name": "yard"}  # 1,200 joint-frames each: two fit in 3,000
+        # 1,200 joint-frames each: two fit in 3,000 (bodies: streams are paced instead)
+        body = {"story": story(4), "scene_name": "yard", "format": "json"}
         rs = await asyncio.gather(*[c.post("/v1/generate", json=body) for _ in range(3)])
         codes = sorted(r.status_code for r in rs)
         assert codes == [200, 200, 429], codes

@@ -55,8 +55,8 @@ class _Handler(BaseHTTPRequestHandler):
         if mode == "slow":
             time.sleep(1.5)
             content = json.dumps(VALID)
-        elif mode == "http500":
-            return self._send(500, {"error": {"message": "boom"}})
+        elif mode == "http500":  # an error body that echoes part of the key (issue 27)
+            return self._send(500, {"error": {"message": "boom: bad key sk-live-SECRET"}})
         elif mode == "garbage":
             content = "Sure! Here is your plan: walk to the bench :)"
         elif mode == "invalid-then-valid":
@@ -147,6 +147,8 @@ def test_bad_answers_fall_back_to_rules(llm, park, mode):
     plan = _scheduler(llm).plan(STORY, park, backend="llm")
     assert plan.backend == "rules"
     assert any("LLM backend unavailable" in w for w in plan.warnings)
+    # the other system's text (its error body, its answer quoted by a validation error) stays out
+    assert not any("SECRET" in w or "boom" in w or "Sure!" in w or "input_value" in w for w in plan.warnings)
     assert [(s.action, s.location) for s in plan.segments] == [("run", "bench"),
                                                                ("wave-right-hand", "bench")]
     assert len(llm.requests) == (1 if mode == "http500" else 2)

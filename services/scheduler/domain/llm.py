@@ -40,7 +40,13 @@ if TYPE_CHECKING:
 
 
 class LLMFailure(Exception):
-    """The LLM backend gave no usable answer (the reason is the message)."""
+    """The LLM backend gave no usable answer. The message is ours (it reaches the plan's
+    warnings, so clients); `detail` is the other system's text (its error body, which can echo
+    part of a key, or a validation error quoting its answer): logged, never sent (issue 27)."""
+
+    def __init__(self, message: str, detail: str | None = None) -> None:
+        super().__init__(message)
+        self.detail = detail
 
 
 class LLMStep(BaseModel):
@@ -195,7 +201,7 @@ def llm_steps(
                 continue
             why = "refused the " + dialect + " structured-output form" if is_refusal(
                 dialect, resp.status_code, resp.text) else "error"
-            raise LLMFailure(f"HTTP {resp.status_code} from the LLM endpoint ({why}): {resp.text[:160]}")
+            raise LLMFailure(f"HTTP {resp.status_code} from the LLM endpoint ({why})", detail=resp.text[:160])
         dialects[settings.llm_url] = dialect
         candidates = [dialect]
         attempt += 1
@@ -219,4 +225,4 @@ def llm_steps(
             ]
     if not candidates:
         raise LLMFailure(f"the endpoint refused every structured-output dialect: {', '.join(refused)}")
-    raise LLMFailure(f"invalid output twice (a bad answer, not a refused dialect): {last_error}")
+    raise LLMFailure("invalid output twice (a bad answer, not a refused dialect)", detail=last_error)

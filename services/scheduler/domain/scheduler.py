@@ -110,7 +110,7 @@ class Scheduler:
                 steps = llm_steps(story, scene, s, self._client(), vocabulary, self._llm_dialects)
                 used = "llm"
             except LLMFailure as exc:
-                log.warning("LLM backend failed, using rules: %s", exc)
+                log.warning("LLM backend failed, using rules: %s%s", exc, f" ({exc.detail})" if exc.detail else "")
                 warnings.append(f"LLM backend unavailable ({exc}); used the embedded parser.")
         if steps is None:
             triggers = caption_triggers(vocabulary) if vocabulary is not None else None
