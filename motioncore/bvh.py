@@ -35,6 +35,7 @@ MAX_BVH_JOINTS = 512
 MAX_BVH_DEPTH = 128
 MAX_NAME_CHARS = 128
 _CHECK_EVERY_ROWS = 256  # motion rows parsed between two looks at the time budget
+_JOINT_LINE = re.compile(r"^[ \t]*(?:ROOT|JOINT)[ \t]", re.MULTILINE)
 
 
 class BvhError(ValueError):
@@ -93,6 +94,11 @@ def _parse(text: str, source: str | None) -> BvhFile:
     lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
     if not any(line.strip() for line in lines):
         raise BvhError("file is empty", source=source)
+    # the joint cap before any per-token work: a 1 MiB hierarchy of 9,000 joints is 100,000 tokens
+    hierarchy = text.split("MOTION", 1)[0]
+    declared = sum(1 for _ in _JOINT_LINE.finditer(hierarchy))
+    if declared > MAX_BVH_JOINTS:
+        raise BvhError(f"the hierarchy has more than {MAX_BVH_JOINTS} joints ({declared})", source=source)
     tokens: list[tuple[str, int]] = []
     motion_line = None
     for lineno, line in enumerate(lines, start=1):

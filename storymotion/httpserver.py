@@ -179,10 +179,41 @@ def _force_exit(grace_s: float) -> None:
     os._exit(1)
 
 
+# glibc malloc: M_MMAP_THRESHOLD (-3) and M_ARENA_MAX (-8), mallopt(3)
+_M_MMAP_THRESHOLD, _M_ARENA_MAX = -3, -8
+
+
+def tune_malloc() -> bool:
+    """Let the process give back the memory of large requests (glibc only; True if applied).
+
+    glibc raises its mmap threshold after each large free, so later megabyte buffers (request
+    bodies, a rig's text, its parse) come from heaps it never returns, one heap per thread:
+    50 refused 1 MiB requests left the gateway 25-30 % larger for good (bench hostile). A fixed
+    128 KiB threshold (buffers above it are mapped and unmapped) and two arenas keep it within
+    1-2 %. The MALLOC_MMAP_THRESHOLD_ / MALLOC_ARENA_MAX environment variables win if set."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    if name is None:
+        return False
+    try:
+        libc = ctypes.CDLL(name)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):  # not glibc (musl, macOS)
+        return False
+    if "MALLOC_MMAP_THRESHOLD_" not in os.environ:
+        mallopt(_M_MMAP_THRESHOLD, 128 * 1024)
+    if "MALLOC_ARENA_MAX" not in os.environ:
+        mallopt(_M_ARENA_MAX, 2)
+    return True
+
+
 def run(app: ASGIApp, host: str, port: int, limits: ServerLimits | None = None,
         **kwargs: Any) -> None:  # noqa: ANN401 - uvicorn.Config's own keywords, passed on
     """Serve `app` until interrupted (blocking), with `limits` (defaults: ServerLimits())."""
     limits = limits or ServerLimits()
+    tune_malloc()
     GracefulServer(server_config(app, host, port, limits, **kwargs), limits.shutdown_grace_s).run()
 
 

@@ -178,11 +178,13 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         per_kind: Annotated[int | None, typer.Option(help="Hostile requests of each kind (default 50).")] = None,
         repeats: Annotated[int | None, typer.Option(help="Normal generates timed, quiet and attacked.")] = None,
         workers: Annotated[int, typer.Option(help="Hostile requests in flight at once.")] = 8,
+        kinds: Annotated[str | None, typer.Option(help="Only these kinds, comma-separated (default all).")] = None,
     ) -> None:
         """A normal generate from one key while another key's hostile requests hit the gateway."""
         from bench.bench_hostile import run_bench
 
-        result = run_bench(quick=quick, per_kind=per_kind, repeats=repeats, workers=workers)
+        result = run_bench(quick=quick, per_kind=per_kind, repeats=repeats, workers=workers,
+                           only=kinds.split(",") if kinds else None)
         typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
 
     @groups.bench.command("export")

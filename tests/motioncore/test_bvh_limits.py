@@ -40,9 +40,10 @@ def test_the_joint_cap_refuses_before_the_work() -> None:
 
 def test_a_deep_hierarchy_is_refused_not_a_recursion_error() -> None:
     assert read_bvh(_deep(MAX_BVH_DEPTH)).joints[-1].name == f"d{MAX_BVH_DEPTH - 1}"
-    for depth in (MAX_BVH_DEPTH + 1, 5000):
-        with pytest.raises(BvhError, match=f"deeper than {MAX_BVH_DEPTH}"):
-            read_bvh(_deep(depth))
+    with pytest.raises(BvhError, match=f"deeper than {MAX_BVH_DEPTH}"):
+        read_bvh(_deep(MAX_BVH_DEPTH + 1))
+    with pytest.raises(BvhError, match=f"more than {MAX_BVH_JOINTS} joints"):  # counted before it is walked
+        read_bvh(_deep(5000))
 
 
 @pytest.mark.parametrize("name", ["bad\x00name", "esc\x1b[31m", "x" * 200, "del\x7f"])
