@@ -218,9 +218,40 @@ MAX_GLB_DEPTH = 128
 MAX_NAME_CHARS = 128
 
 
+def _precheck_counts(data: bytes) -> None:
+    """The node and joint caps from the GLB's JSON chunk, read with the json module, before
+    pygltflib builds its objects: that costs ~0.9 ms a node (2,000 joints: 1.8 s before the
+    joint cap refused them). Without a skin every node without a mesh or camera may be a joint."""
+    import struct
+
+    if len(data) < 20:
+        return  # pygltflib's own error says what is wrong
+    length, kind = struct.unpack_from("<I4s", data, 12)
+    if kind != b"JSON":
+        return
+    try:
+        doc = json.loads(data[20:20 + length])
+    except (ValueError, UnicodeDecodeError):
+        return  # pygltflib's error
+    nodes = doc.get("nodes") if isinstance(doc, dict) else None
+    if not isinstance(nodes, list):
+        return
+    if len(nodes) > MAX_GLB_NODES:
+        raise GlbError(f"the GLB has {len(nodes)} nodes; the limit is {MAX_GLB_NODES}")
+    skins = doc.get("skins")
+    if isinstance(skins, list) and skins and isinstance(skins[0], dict):
+        joints = skins[0].get("joints")
+        count = len(joints) if isinstance(joints, list) else 0
+    else:
+        count = sum(1 for n in nodes if isinstance(n, dict) and n.get("mesh") is None and n.get("camera") is None)
+    if count > MAX_GLB_JOINTS:
+        raise GlbError(f"the GLB's skeleton has {count} joints; the limit is {MAX_GLB_JOINTS}")
+
+
 def _load(data: bytes) -> gl.GLTF2:
     if data[:4] != b"glTF":
         raise GlbError("not a GLB file (no 'glTF' magic)")
+    _precheck_counts(data)
     try:
         gltf = gl.GLTF2.load_from_bytes(data)
     except Exception as exc:  # pygltflib raises whatever its parser hits

@@ -52,6 +52,12 @@ def _text(value: str) -> str:
 SceneName = Annotated[str, Field(min_length=1, max_length=64), AfterValidator(_printable)]
 MAX_ALIASES = 32
 MAX_DESCRIPTION_CHARS = 2000
+# Caps on a plan a stage reads from its caller (retrieval, blender; issue 27): above what the
+# scheduler makes (STORYMOTION_SCHEDULER_MAX_SEGMENTS 2,000; a plan of at most 3,600 s at 30 fps),
+# so only a plan nobody planned meets them.
+MAX_PLAN_SEGMENTS = 10_000
+MAX_SEGMENT_SAMPLES = 3600 * 30 + 1
+MAX_PLAN_TEXT_CHARS = 20_000
 
 
 # --------------------------------------------------------------------------------------------
@@ -108,7 +114,8 @@ class PolygonObstacle(BaseModel):
     model_config = SCENE_CONFIG
 
     kind: Literal["polygon"] = Field(description="Discriminator: 'polygon'.")
-    points: list[Point2] = Field(min_length=3, description="Vertices (x, z), metres; >= 3, simple.")
+    points: list[Point2] = Field(min_length=3, max_length=8192,
+                                 description="Vertices (x, z), metres; 3 to 8,192, simple.")
 
 
 Obstacle = Annotated[CircleObstacle | PolygonObstacle, Field(discriminator="kind")]
@@ -144,12 +151,13 @@ class Segment(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     index: int = Field(ge=0, description="Position of this segment in Plan.segments.")
-    text: str = Field(description="Plain English action phrase a motion caption would match, e.g. 'walk happily'.")
+    text: str = Field(max_length=MAX_PLAN_TEXT_CHARS,
+                      description="Plain English action phrase a motion caption would match, e.g. 'walk happily'.")
     kind: Literal["locomotion", "action"] = Field(
         description="'locomotion' moves along `path`; 'action' is performed standing at path[0]."
     )
     action: str = Field(
-        description="Canonical motion content name from the vocabulary, e.g. 'walk', 'wave-right-hand'."
+        max_length=256, description="Canonical motion content name from the vocabulary, e.g. 'walk', 'wave-right-hand'."
     )
     gait: Literal["walk", "run", "dash"] | None = Field(default=None, description="Locomotion gait; null for actions.")
     style: str | None = Field(
@@ -163,11 +171,13 @@ class Segment(BaseModel):
         "happens (action); null when not at a named location.",
     )
     path: list[Point2] = Field(
+        max_length=MAX_SEGMENT_SAMPLES,
         description="Ground trajectory (x, z), metres. Locomotion: sampled at the plan fps, "
         "round((end_s - start_s) * fps) + 1 samples, first at start_s, last at end_s. "
         "Action: one sample, the standing position."
     )
-    facing: list[float] = Field(description="Facing per path sample, degrees (0 = +Z, 90 = +X); same length as `path`.")
+    facing: list[float] = Field(max_length=MAX_SEGMENT_SAMPLES,
+                                description="Facing per path sample, degrees (0 = +Z, 90 = +X); same length as `path`.")
     speed_mps: float | None = Field(
         default=None, description="Mean ground speed of a locomotion segment, metres/second; null for actions."
     )
@@ -175,7 +185,8 @@ class Segment(BaseModel):
         description="Where the duration came from: stated in the story, path length / speed, the "
         "action's default, or idle time filled with walking."
     )
-    source: str | None = Field(default=None, description="The story clause this segment came from, if any.")
+    source: str | None = Field(default=None, max_length=MAX_PLAN_TEXT_CHARS,
+                               description="The story clause this segment came from, if any.")
 
 
 class Plan(BaseModel):
@@ -192,7 +203,7 @@ class Plan(BaseModel):
     )
     start_position: Point2 = Field(description="Character position at t = 0 (x, z), metres.")
     start_facing: float = Field(description="Character facing at t = 0, degrees.")
-    segments: list[Segment] = Field(description="Segments in time order; contiguous.")
+    segments: list[Segment] = Field(max_length=MAX_PLAN_SEGMENTS, description="Segments in time order; contiguous.")
     warnings: list[str] = Field(default_factory=list, description="Things a person should know.")
 
 
