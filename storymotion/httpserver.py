@@ -238,29 +238,35 @@ class BodyLimit:
                 if too_big:
                     await self._refuse(send)
                     return
+        # read the body up to the limit first (the stages read whole bodies anyway), then
+        # replay it: a 413 raised from inside the app would be its 500
+        chunks: list[bytes] = []
         seen = 0
-        started = False
-
-        async def counted() -> Message:
-            nonlocal seen
+        gone: Message | None = None
+        while True:
             message = await receive()
-            if message["type"] == "http.request":
-                seen += len(message.get("body", b""))
-                if seen > self.limit:
-                    raise _BodyTooLarge
-            return message
-
-        async def tracked(message: Message) -> None:
-            nonlocal started
-            if message["type"] == "http.response.start":
-                started = True
-            await send(message)
-
-        try:
-            await self.app(scope, counted, tracked)
-        except _BodyTooLarge:
-            if not started:
+            if message["type"] != "http.request":
+                gone = message  # a disconnect: the app sees it first
+                break
+            seen += len(message.get("body", b""))
+            if seen > self.limit:
                 await self._refuse(send)
+                return
+            chunks.append(message.get("body", b""))
+            if not message.get("more_body", False):
+                break
+        replayed = False
+
+        async def replay() -> Message:
+            nonlocal replayed
+            if gone is not None:
+                return gone
+            if not replayed:
+                replayed = True
+                return {"type": "http.request", "body": b"".join(chunks), "more_body": False}
+            return await receive()
+
+        await self.app(scope, replay, send)
 
     async def _refuse(self, send: Send) -> None:
         body = json.dumps(error_envelope("request_too_large", f"the request body is larger than {self.limit} bytes"),
@@ -270,6 +276,3 @@ class BodyLimit:
                                 (b"connection", b"close")]})
         await send({"type": "http.response.body", "body": body})
 
-
-class _BodyTooLarge(Exception):
-    pass
