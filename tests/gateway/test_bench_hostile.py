@@ -20,7 +20,8 @@ REFUSALS = {
 }
 
 
-@pytest.mark.skipif(shutil.which("redis-server") is None, reason="redis-server is not installed")
+@pytest.mark.skipif(shutil.which("redis-server") is None,
+                    reason="redis-server is not installed (scripts/setup-system.sh installs it)")
 def test_quick_hostile_bench() -> None:
     result = run_bench(quick=True)
     assert set(result["kinds"]) == set(KINDS)
