@@ -12,8 +12,10 @@ Every limit here is answered with a clear 4xx naming the field (see gateway.secu
 | max_scene_vertices             | 8,192     | 413 scene_too_large (scene.obstacles)    |
 | max_motion_s                   | 600 s     | 422 motion_too_long (field story)        |
 | max_batch_jobs                 | 500       | 413 batch_too_large (field batch)        |
-| rate_per_s / rate_burst        | 20/s, 60  | 429 rate_limited + Retry-After           |
-| max_streams_per_key            | 8         | 429 too_many_streams + Retry-After       |
+| rate_per_s / rate_burst        | 20/s, 60  | 429 rate_limited + Retry-After (a batch: one per story) |
+| max_streams_per_key            | 8         | 429 too_many_streams + Retry-After (generations, WS, job events) |
+| stream_frames_per_s_per_key (GatewaySettings) | 6,000 | a key's streams are paced, not refused |
+| max_output_joint_frames (GatewaySettings) | max_motion_s x 30 fps x joints | 413 output_too_large (bodies only) |
 | max_active_jobs_per_key        | 2,000     | 429 too_many_jobs + Retry-After          |
 """
 
