@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from motioncore import CANONICAL_FPS
 
@@ -30,6 +30,34 @@ SCENE_CONFIG = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 # A ground point (x, z) in metres.
 Point2 = Annotated[list[float], Field(min_length=2, max_length=2)]
+
+
+def _printable(value: str) -> str:
+    """Names reach logs, clients, the LLM prompt and the files we write: no control or format
+    characters (newline, escape, NUL, bidirectional overrides)."""
+    if not value.isprintable():
+        raise ValueError("must not hold control characters (newlines, tabs, escapes, NUL, direction overrides)")
+    return value
+
+
+def _text(value: str) -> str:
+    """Free text for people: lines and tabs allowed, no other control characters."""
+    if not value.replace("\n", " ").replace("\t", " ").isprintable():
+        raise ValueError("must not hold control characters other than newlines and tabs")
+    return value
+
+
+# A name a story may use: 1-64 printable characters (issue 27: names and aliases are stored
+# with every job and sent to the planner, so each is bounded).
+SceneName = Annotated[str, Field(min_length=1, max_length=64), AfterValidator(_printable)]
+MAX_ALIASES = 32
+MAX_DESCRIPTION_CHARS = 2000
+# Caps on a plan a stage reads from its caller (retrieval, blender; issue 27): above what the
+# scheduler makes (STORYMOTION_SCHEDULER_MAX_SEGMENTS 2,000; a plan of at most 3,600 s at 30 fps),
+# so only a plan nobody planned meets them.
+MAX_PLAN_SEGMENTS = 10_000
+MAX_SEGMENT_SAMPLES = 3600 * 30 + 1
+MAX_PLAN_TEXT_CHARS = 20_000
 
 
 # --------------------------------------------------------------------------------------------
@@ -60,8 +88,10 @@ class SceneLocation(BaseModel):
 
     model_config = SCENE_CONFIG
 
-    name: str = Field(min_length=1, max_length=64, description="Canonical name, e.g. 'bench'.")
-    aliases: list[str] = Field(default_factory=list, description="Other names the story may use, e.g. 'the old bench'.")
+    name: SceneName = Field(description="Canonical name, e.g. 'bench'; 1-64 printable characters.")
+    aliases: list[SceneName] = Field(
+        default_factory=list, max_length=MAX_ALIASES,
+        description="Other names the story may use, e.g. 'the old bench'; at most 32, each 1-64 printable characters.")
     position: Point2 = Field(description="Where the character stands there (x, z), metres.")
     facing: float | None = Field(
         default=None, description="Facing when acting there, degrees (0 = +Z, 90 = +X); null = keep heading."
@@ -84,7 +114,8 @@ class PolygonObstacle(BaseModel):
     model_config = SCENE_CONFIG
 
     kind: Literal["polygon"] = Field(description="Discriminator: 'polygon'.")
-    points: list[Point2] = Field(min_length=3, description="Vertices (x, z), metres; >= 3, simple.")
+    points: list[Point2] = Field(min_length=3, max_length=8192,
+                                 description="Vertices (x, z), metres; 3 to 8,192, simple.")
 
 
 Obstacle = Annotated[CircleObstacle | PolygonObstacle, Field(discriminator="kind")]
@@ -95,8 +126,10 @@ class Scene(BaseModel):
 
     model_config = SCENE_CONFIG
 
-    name: str = Field(min_length=1, max_length=64, description="Scene name, e.g. 'park'.")
-    description: str | None = Field(default=None, description="Free text for people; ignored by the planner.")
+    name: SceneName = Field(description="Scene name, e.g. 'park'; 1-64 printable characters.")
+    description: Annotated[str, AfterValidator(_text)] | None = Field(
+        default=None, max_length=MAX_DESCRIPTION_CHARS,
+        description="Free text for people, at most 2000 characters; ignored by the planner.")
     bounds: SceneBounds = Field(description="Walkable rectangle; every path sample stays inside.")
     start: SceneStart = Field(description="Character pose at t = 0.")
     locations: list[SceneLocation] = Field(
@@ -118,12 +151,13 @@ class Segment(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     index: int = Field(ge=0, description="Position of this segment in Plan.segments.")
-    text: str = Field(description="Plain English action phrase a motion caption would match, e.g. 'walk happily'.")
+    text: str = Field(max_length=MAX_PLAN_TEXT_CHARS,
+                      description="Plain English action phrase a motion caption would match, e.g. 'walk happily'.")
     kind: Literal["locomotion", "action"] = Field(
         description="'locomotion' moves along `path`; 'action' is performed standing at path[0]."
     )
     action: str = Field(
-        description="Canonical motion content name from the vocabulary, e.g. 'walk', 'wave-right-hand'."
+        max_length=256, description="Canonical motion content name from the vocabulary, e.g. 'walk', 'wave-right-hand'."
     )
     gait: Literal["walk", "run", "dash"] | None = Field(default=None, description="Locomotion gait; null for actions.")
     style: str | None = Field(
@@ -137,11 +171,13 @@ class Segment(BaseModel):
         "happens (action); null when not at a named location.",
     )
     path: list[Point2] = Field(
+        max_length=MAX_SEGMENT_SAMPLES,
         description="Ground trajectory (x, z), metres. Locomotion: sampled at the plan fps, "
         "round((end_s - start_s) * fps) + 1 samples, first at start_s, last at end_s. "
         "Action: one sample, the standing position."
     )
-    facing: list[float] = Field(description="Facing per path sample, degrees (0 = +Z, 90 = +X); same length as `path`.")
+    facing: list[float] = Field(max_length=MAX_SEGMENT_SAMPLES,
+                                description="Facing per path sample, degrees (0 = +Z, 90 = +X); same length as `path`.")
     speed_mps: float | None = Field(
         default=None, description="Mean ground speed of a locomotion segment, metres/second; null for actions."
     )
@@ -149,7 +185,8 @@ class Segment(BaseModel):
         description="Where the duration came from: stated in the story, path length / speed, the "
         "action's default, or idle time filled with walking."
     )
-    source: str | None = Field(default=None, description="The story clause this segment came from, if any.")
+    source: str | None = Field(default=None, max_length=MAX_PLAN_TEXT_CHARS,
+                               description="The story clause this segment came from, if any.")
 
 
 class Plan(BaseModel):
@@ -166,7 +203,7 @@ class Plan(BaseModel):
     )
     start_position: Point2 = Field(description="Character position at t = 0 (x, z), metres.")
     start_facing: float = Field(description="Character facing at t = 0, degrees.")
-    segments: list[Segment] = Field(description="Segments in time order; contiguous.")
+    segments: list[Segment] = Field(max_length=MAX_PLAN_SEGMENTS, description="Segments in time order; contiguous.")
     warnings: list[str] = Field(default_factory=list, description="Things a person should know.")
 
 
