@@ -1,5 +1,5 @@
 """Commands of the gateway part: `storymotion generate`, `storymotion serve`,
-`storymotion service gateway`, `storymotion bench pipeline`."""
+`storymotion service gateway`, `storymotion bench pipeline`, `storymotion bench hostile`."""
 
 from __future__ import annotations
 
@@ -136,8 +136,10 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         # the bind address goes into the settings: create_app refuses a public one without API keys
         settings = GatewaySettings(gateway_mode=mode, gateway_host=host) if host else GatewaySettings(gateway_mode=mode)
         # deadlines on slow headers and bodies, and a bound on connections (storymotion/httpserver.py)
+        from gateway.security.settings import SecuritySettings
+
         httpserver.run(create_app(settings), settings.gateway_host, port or settings.gateway_port,
-                       httpserver.ServerLimits.from_settings(settings), log_level="info")
+                       httpserver.ServerLimits.from_settings(settings, SecuritySettings()), log_level="info")
 
     @cli.command("serve")
     def serve(
@@ -173,6 +175,22 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         from bench.bench_pipeline import run_bench
 
         result = run_bench([int(x) for x in lengths.split(",")], modes.split(","), repeats=repeats)
+        typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
+
+    @groups.bench.command("hostile")
+    def bench_hostile(
+        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+        quick: Annotated[bool, typer.Option("--quick", help="3 of each kind, one repeat, a short story.")] = False,
+        per_kind: Annotated[int | None, typer.Option(help="Hostile requests of each kind (default 50).")] = None,
+        repeats: Annotated[int | None, typer.Option(help="Normal generates timed, quiet and attacked.")] = None,
+        workers: Annotated[int, typer.Option(help="Hostile requests in flight at once.")] = 8,
+        kinds: Annotated[str | None, typer.Option(help="Only these kinds, comma-separated (default all).")] = None,
+    ) -> None:
+        """A normal generate from one key while another key's hostile requests hit the gateway."""
+        from bench.bench_hostile import run_bench
+
+        result = run_bench(quick=quick, per_kind=per_kind, repeats=repeats, workers=workers,
+                           only=kinds.split(",") if kinds else None)
         typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
 
     @groups.bench.command("export")
