@@ -92,8 +92,9 @@ class RulesParser:
             toks = corrected(clauses.tokens(part), self._fixes)
             if self.mentions.spans(toks, 0, len(toks)) or {"there", "home"} & set(toks) or _pronoun_dest(toks):
                 return True
-            if next(destination_phrases(toks, self.index), None) is not None:
-                return True
+            for words in destination_phrases(toks, self.index):
+                if not set(words) & lx.START_WORDS:  # "to the starting point" is no scene place
+                    return True
         return False
 
     def turning_walk(self, sentence: str) -> bool:
