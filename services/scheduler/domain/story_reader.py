@@ -1,15 +1,17 @@
 """Story text -> Steps: each sentence read by the grammar that knows its kind of words.
 
-The text is parsed once (spaCy, language_model.py). A sentence that names a scene location
-(or points back at one: "there", "it", "home") is read by the rules parser (rules.py), which
-grounds places; a sentence that speaks of motion relative to the character (directions,
-turns, standing, distances, speeds, counts, repeats: motion_language.py), or whose verbs the
-rules do not know, is read by the motion grammar from its dependency parse. Each Step keeps
+A sentence that names a scene location (or points back at one: "there", "it", "home") is
+read by the rules parser (rules.py), which grounds places, without a parse; any other is
+parsed once (spaCy, language_model.py, loaded on the first such sentence), and one that
+speaks of motion relative to the character (directions, turns, standing, distances, speeds,
+counts, repeats: motion_language.py), or whose verbs the rules do not know, is read by the
+motion grammar from its dependency parse. Each Step keeps
 the characters of the story it came from (Step.span -> Segment.story_span).
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import replace
 
@@ -19,33 +21,49 @@ from services.scheduler.domain.motion_language import MotionGrammar, MotionLimit
 from services.scheduler.domain.rules import ParseResult, RulesParser
 from services.scheduler.domain.steps import Step
 
+_SENTENCE_END = re.compile(r"[!?;\n]+|\.(?!\d)")  # clauses._SENTENCE
 
 def read_story(story: str, index: LocationIndex, language: LanguageModel, limits: MotionLimits,
                open_forms: Mapping[str, str] | None = None) -> ParseResult:
     """The story's Steps in order and the warnings met reading it."""
-    parsed = prepare(story, language.parse)
     rules = RulesParser(index, limits.max_step_s, open_forms)
     rules.begin(story)
     grammar = MotionGrammar(limits, open_forms)
     steps: list[Step] = []
     warnings: list[str] = []
-    for sent in parsed.doc.sents:  # type: ignore[attr-defined]
-        lo, hi = parsed.span(sent.start_char, sent.end_char)
+    for lo, hi in _sentence_spans(story):
         text = story[lo:hi]
-        if not text.strip():
-            continue
-        place = rules.names_place(text)
-        if not place and grammar.about_someone_else(sent):
-            continue  # "The crowd cheers.": not the character's (a place named is its journey)
-        relative = not place and not rules.turning_walk(text) and (
-            grammar.speaks_relative(sent) or grammar.names_unknown_motion(sent) or not rules.spots_verbs(text))
-        if relative:
-            got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s)
-            steps += got
-            warnings += notes
-        else:
+        if rules.names_place(text):  # the rules ground places; no parse needed
             steps += _with_spans(rules.sentence_steps(text), story, lo, hi)
+            continue
+        parsed = prepare(text, language.parse)  # parsed once, on the first such sentence loaded
+        for sent in parsed.doc.sents:  # type: ignore[attr-defined]
+            a, b = parsed.span(sent.start_char, sent.end_char)
+            part = text[a:b]
+            if not part.strip() or grammar.about_someone_else(sent):
+                continue  # "The crowd cheers.": not the character's
+            if rules.turning_walk(part) or not (
+                    grammar.speaks_relative(sent) or grammar.names_unknown_motion(sent)
+                    or not rules.spots_verbs(part)):
+                steps += _with_spans(rules.sentence_steps(part), story, lo + a, lo + b)
+                continue
+            got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s)
+            steps += [replace(st, span=None if st.span is None else (st.span[0] + lo, st.span[1] + lo))
+                      for st in got]
+            warnings += notes
     return ParseResult(steps, rules.warnings + warnings)
+
+
+def _sentence_spans(story: str) -> list[tuple[int, int]]:
+    """[start, end) of each sentence, cut as the rules parser cuts them (clauses.sentences)."""
+    spans, last = [], 0
+    for m in _SENTENCE_END.finditer(story):
+        if story[last:m.start()].strip():
+            spans.append((last, m.end()))
+        last = m.end()
+    if story[last:].strip():
+        spans.append((last, len(story)))
+    return spans
 
 
 def _with_spans(steps: list[Step], story: str, lo: int, hi: int) -> list[Step]:
