@@ -46,6 +46,10 @@ class LanguageModel:
     def parse(self, text: str) -> Doc:
         return self.nlp(text)
 
+    def parse_many(self, texts: list[str]) -> list[Doc]:
+        """Docs of `texts`, parsed in batches (several times faster than one call each)."""
+        return list(self.nlp.pipe(texts, batch_size=64)) if texts else []
+
 
 @functools.cache
 def shared_language() -> LanguageModel:

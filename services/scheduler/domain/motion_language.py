@@ -113,6 +113,18 @@ class ParsedText:
 
 def prepare(story: str, parse) -> ParsedText:  # noqa: ANN001 - parse: str -> Doc
     """Parse `story` once, its subject noun phrases read as "he" (see the module doc)."""
+    return prepare_many([story], lambda texts: [parse(t) for t in texts])[0]
+
+
+def prepare_many(stories: list[str], parse_many) -> list[ParsedText]:  # noqa: ANN001 - list[str] -> list[Doc]
+    """`prepare` for several texts, parsed in one batch."""
+    texts = [_subjects_as_he(s) for s in stories]
+    docs = parse_many([t for t, _ in texts])
+    return [ParsedText(s, t, d, m) for s, (t, m), d in zip(stories, texts, docs, strict=True)]
+
+
+def _subjects_as_he(story: str) -> tuple[str, list[int]]:
+    """(the parse text, its character index -> the story's)."""
     out: list[str] = []
     to_story: list[int] = []
     last = 0
@@ -125,8 +137,7 @@ def prepare(story: str, parse) -> ParsedText:  # noqa: ANN001 - parse: str -> Do
         last = m.end()
     out.append(story[last:])
     to_story.extend(range(last, len(story) + 1))
-    text = "".join(out)
-    return ParsedText(story, text, parse(text), to_story)
+    return "".join(out), to_story
 
 
 @dataclass

@@ -17,7 +17,7 @@ from dataclasses import replace
 
 from services.scheduler.domain.language_model import LanguageModel
 from services.scheduler.domain.locations import LocationIndex
-from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits, prepare
+from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits, prepare_many
 from services.scheduler.domain.rules import ParseResult, RulesParser
 from services.scheduler.domain.steps import Step
 
@@ -31,12 +31,17 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     grammar = MotionGrammar(limits, open_forms)
     steps: list[Step] = []
     warnings: list[str] = []
-    for lo, hi in _sentence_spans(story):
+    spans = _sentence_spans(story)
+    placed = [rules.names_place(story[lo:hi]) for lo, hi in spans]
+    # the others parsed once, in one batch (spaCy is loaded here, if any)
+    docs = iter(prepare_many([story[lo:hi] for (lo, hi), p in zip(spans, placed, strict=True) if not p],
+                             language.parse_many))
+    for (lo, hi), place in zip(spans, placed, strict=True):
         text = story[lo:hi]
-        if rules.names_place(text):  # the rules ground places; no parse needed
+        if place:  # the rules ground places; no parse needed
             steps += _with_spans(rules.sentence_steps(text), story, lo, hi)
             continue
-        parsed = prepare(text, language.parse)  # parsed once, on the first such sentence loaded
+        parsed = next(docs)
         for sent in parsed.doc.sents:  # type: ignore[attr-defined]
             a, b = parsed.span(sent.start_char, sent.end_char)
             part = text[a:b]
