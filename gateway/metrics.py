@@ -1,4 +1,5 @@
-"""Quality metrics of a generated result, accumulated chunk by chunk on the 30 fps frames.
+"""Quality metrics of a generated result, accumulated chunk by chunk on the 30 fps frames and
+measured on the skeleton that is delivered (the request's rig: `Delivered.retargeted`).
 
 The definitions are the motion core's (motioncore.metrics, shared with retrieval's eval):
 - trajectory error (paper Sec. 4.1): mean ground distance between the plan position S(t) and
@@ -9,6 +10,9 @@ The definitions are the motion core's (motioncore.metrics, shared with retrieval
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -52,8 +56,35 @@ def chain_positions(
     return joint_positions(skeleton, rotations, root_positions, joints)
 
 
+@dataclass(frozen=True)
+class Delivered:
+    """The skeleton a result's frames are measured on: the database's, or the request's rig
+    with the function that puts database frames on it."""
+
+    skeleton: Skeleton
+    feet: tuple[int, ...]  # (left ankle, left toe, right ankle, right toe)
+    rest_heights_m: np.ndarray  # (len(feet),) planted heights, metres
+    hips: int = 0
+    contact_raise_m: float | np.ndarray = 0.0  # (len(feet),) how much higher each planted foot joint
+    # stands than the database's (the contact height thresholds rise by it)
+    retarget: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
+    # (rotations (T, J_db, 4), root (T, 3)) -> the same frames on `skeleton`
+
+    @staticmethod
+    def retargeted(rt) -> Delivered:  # noqa: ANN001 - motioncore.retarget.Retargeter
+        """The rig of a retargeter: its feet, their planted heights (the retargeter's), its hips."""
+        from motioncore.retarget import retarget
+
+        legs = rt.target_body.legs
+        feet = tuple(j for leg in legs for j in (leg.end, leg.tip if leg.tip is not None else leg.end))
+        rest = np.array([rt.target_ankle_m, rt.toe_m] * len(legs))
+        raised = np.array([rt.target_ankle_m - rt.source_ankle_m, 0.0] * len(legs))
+        return Delivered(rt.target.skeleton, feet, rest, rt.target_body.hips, raised, lambda r, p: retarget(rt, r, p))
+
+
 class MetricsAccumulator:
-    """Collects the hip and foot trajectories of the 30 fps frames; `result()` at the end."""
+    """Collects the 30 fps frames (database skeleton); `result()` and `hip_xz()` at the end
+    measure them on the delivered skeleton (retargeted there in one call, if it is a rig)."""
 
     def __init__(
         self,
@@ -63,50 +94,72 @@ class MetricsAccumulator:
         rest_heights_m: np.ndarray,
         nframes: int | None,
         fps: float = CANONICAL_FPS,
+        delivered: Delivered | None = None,
     ) -> None:
-        self.skeleton = skeleton
-        self.feet = list(feet)
+        self.delivered = delivered if delivered is not None else Delivered(
+            skeleton, tuple(feet), np.asarray(rest_heights_m, dtype=np.float64), _hips_joint(skeleton))
         self.plan = plan
         self.fps = fps
         self.nframes = nframes  # frames that count (the rest are trimmed from the output); None: all
-        self.rest_heights_m = np.asarray(rest_heights_m, dtype=np.float64)
+        self._rotations: list[np.ndarray] = []
         self._roots: list[np.ndarray] = []
-        self._feet: list[np.ndarray] = []
         self._count = 0
+        self._measured: tuple[np.ndarray, np.ndarray] | None = None
 
     def push(self, chunk: FrameChunk) -> None:
         take = chunk.nframes if self.nframes is None else min(chunk.nframes, self.nframes - self._count)
         if take <= 0:
             return
-        self._roots.append(np.asarray(chunk.root_positions[:take], np.float64))
-        self._feet.append(
-            chain_positions(self.skeleton, chunk.rotations[:take], chunk.root_positions[:take], self.feet)
-        )
+        self._rotations.append(np.asarray(chunk.rotations[:take]))
+        self._roots.append(np.asarray(chunk.root_positions[:take]))
         self._count += take
+        self._measured = None
+
+    def _measure(self) -> tuple[np.ndarray, np.ndarray]:
+        """(hips (T, 3), feet (T, F, 3)) world positions on the delivered skeleton."""
+        if self._measured is None:
+            d = self.delivered
+            rotations = np.concatenate(self._rotations).astype(np.float64)
+            root = np.concatenate(self._roots).astype(np.float64)
+            if d.retarget is not None:
+                rotations, root = d.retarget(rotations, root)
+            joints = chain_positions(d.skeleton, rotations, root, [d.hips, *d.feet])
+            self._measured = joints[:, 0], joints[:, 1:]
+        return self._measured
 
     def hip_xz(self) -> np.ndarray:
-        """(T, 2) ground positions of the hip over the frames pushed so far."""
+        """(T, 2) ground positions of the delivered skeleton's hips over the frames pushed so far."""
         if not self._roots:
             return np.zeros((0, 2))
-        return np.concatenate(self._roots)[:, [0, 2]]
+        return self._measure()[0][:, [0, 2]]
 
     def result(self) -> Metrics:
         if not self._roots:
             return Metrics(trajectory_error_m=0.0, foot_sliding_mps=0.0, physics_error_m=0.0)
-        roots = np.concatenate(self._roots)
-        feet = np.concatenate(self._feet)
-        times = np.arange(len(roots)) / self.fps
+        hips, feet = self._measure()
+        rest = self.delivered.rest_heights_m
+        times = np.arange(len(hips)) / self.fps
         target = plan_positions(self.plan, times)
-        trajectory = trajectory_error(target, roots[:, [0, 2]])
-        thresholds = np.asarray([ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M] * (len(self.feet) // 2))
-        contacts = foot_contacts(feet, self.fps, thresholds)
+        trajectory = trajectory_error(target, hips[:, [0, 2]])
+        thresholds = np.asarray([ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M] * (len(rest) // 2))
+        contacts = foot_contacts(feet, self.fps, thresholds + self.delivered.contact_raise_m)
         sliding = foot_sliding(feet, contacts, self.fps)
-        physics = physics_error(feet[..., 1], self.rest_heights_m)["physics_error_m"]
+        physics = physics_error(feet[..., 1], rest)["physics_error_m"]
         return Metrics(
             trajectory_error_m=round(trajectory, 6),
             foot_sliding_mps=round(float(sliding), 6),
             physics_error_m=round(physics, 6),
         )
+
+
+def _hips_joint(skeleton: Skeleton) -> int:
+    """The hips of a humanoid skeleton (the root for a stand-in one)."""
+    from motioncore.retarget import RetargetError, find_body
+
+    try:
+        return find_body(skeleton).hips
+    except (RetargetError, ValueError):
+        return 0
 
 
 def rest_foot_heights(

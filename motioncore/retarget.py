@@ -15,14 +15,20 @@ space, joint by joint, through one shared reference pose:
      hips to the chest, the neck, clavicle, upper arm, forearm, hand, thigh, knee, ankle, toe)
      are mapped; spines of different lengths map by their fraction of the chain. Unmapped
      target joints keep their T-pose rotation relative to their parent.
-  3. The hips' path is scaled by s = target leg length / source leg length (thigh + shin)
-     about the scene origin (a stride is s times the source's, as in a scene s times as large),
-     and the hips' height over the planted ankle is s times the source's. The target's planted
+  3. The hips keep the source's ground path (the plan's: the same places, the same arrival),
+     at the target's own height: s = target leg length / source leg length (thigh + shin), and
+     the hips' height over the planted ankle is s times the source's. The target's planted
      ankle is higher than the source's by what its ankle stands higher over its toe in the rest
      pose (the feet flat), so the toes rest at the same height.
-  4. Two-bone leg IK (motioncore.leg_ik) puts every target ankle where the source ankle is,
-     scaled the same way (its height over the planted height too), with the foot's world
-     rotation kept: a source foot that is planted stays planted on the target, at the floor.
+  4. Two-bone leg IK (motioncore.leg_ik) puts every target ankle, its height over the planted
+     height s times the source's, with the foot's world rotation kept: a foot that is down
+     (within FOOT_DOWN_M of the floor) on the source's footprint, so a planted foot stays
+     planted, and the stride (fixed by the path and the timing) is the target legs' to reach:
+     longer legs bend more, shorter ones swing wider; a lifted foot (FOOT_UP_M up) where the
+     pose's shape puts it, its ground offset from the hips s times the source's (a kick
+     reaches as far as the leg does); a smoothstep between. Where a shorter leg cannot reach
+     its footprint from the hips' height, the hips sink just enough (an eased ramp of the
+     shortfall, frame by frame, so chunks still retarget on their own).
 Quaternions (w, x, y, z); metres; Y up. Nothing is mutated in place.
 """
 
@@ -321,18 +327,62 @@ class Retargeter:
     ik: bool  # both target legs are hip -> knee -> ankle chains leg IK can solve
 
     def root_path(self, hips_positions: np.ndarray) -> np.ndarray:
-        """Target hips positions (..., 3) for source hips positions (..., 3) (step 3)."""
-        p = np.asarray(hips_positions, dtype=np.float64)
-        out = p * self.scale
-        out[..., 1] = self.target_ankle_m + self.scale * (p[..., 1] - self.source_ankle_m)
+        """Target hips positions (..., 3) for source hips positions (..., 3) (step 3): the same
+        ground point, the height scaled over the planted ankle."""
+        return self._lift(hips_positions)
+
+    def ankle_targets(self, ankles: np.ndarray, toes: np.ndarray, hips: np.ndarray) -> np.ndarray:
+        """Target ankle positions (T, L, 3) for source ankles and toes (T, L, 3) and hips (T, 3)
+        (step 4): a foot that is down keeps its footprint; a lifted one takes the pose's shape,
+        its ground offset from the hips s times the source's (a kick reaches as far as the leg
+        does), faded between by footprint_weight of the foot's lift over its planted height."""
+        ankles = np.asarray(ankles, dtype=np.float64)
+        lift = np.minimum(ankles[..., 1] - self.source_ankle_m, np.asarray(toes, dtype=np.float64)[..., 1] - self.toe_m)
+        w = footprint_weight(lift)[..., None]
+        hips_xz = np.asarray(hips, dtype=np.float64)[..., None, [0, 2]]
+        out = self._lift(ankles)
+        ground = ankles[..., [0, 2]]
+        out[..., [0, 2]] = w * ground + (1.0 - w) * (hips_xz + self.scale * (ground - hips_xz))
         return out
 
-    def ankle_targets(self, ankles: np.ndarray) -> np.ndarray:
-        """Target ankle positions (..., 3) for source ankle positions (..., 3)."""
-        a = np.asarray(ankles, dtype=np.float64)
-        out = a * self.scale
-        out[..., 1] = self.target_ankle_m + self.scale * (a[..., 1] - self.source_ankle_m)
+    def _lift(self, points: np.ndarray) -> np.ndarray:
+        out = np.array(points, dtype=np.float64)
+        out[..., 1] = self.target_ankle_m + self.scale * (out[..., 1] - self.source_ankle_m)
         return out
+
+
+# A foot whose lowest joint is within FOOT_DOWN_M of its planted height keeps its footprint;
+# one FOOT_UP_M over it is placed by the pose's shape (Retargeter.ankle_targets).
+FOOT_DOWN_M = 0.05
+FOOT_UP_M = 0.15
+
+
+def footprint_weight(lift_m: np.ndarray) -> np.ndarray:
+    """(...) weight of the footprint for a foot's lift (...) metres over its planted height:
+    1 up to FOOT_DOWN_M, 0 from FOOT_UP_M, a smoothstep between (no kink)."""
+    x = np.clip((np.asarray(lift_m, dtype=np.float64) - FOOT_DOWN_M) / (FOOT_UP_M - FOOT_DOWN_M), 0.0, 1.0)
+    return 1.0 - x * x * (3.0 - 2.0 * x)
+
+
+# The hips sink where a leg (thigh + shin) cannot reach its footprint; a shortfall is eased in
+# over its first 2 * SINK_EASE_M (no kink in the hips' height; a leg that reaches is untouched,
+# one that falls short misses its target by at most SINK_EASE_M, the IK's clamp).
+SINK_EASE_M = 0.005
+
+
+def hips_sink(thighs: np.ndarray, targets: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """How far (T,) metres the hips sink so that every leg reaches its ankle target.
+
+    thighs, targets: (T, L, 3) world positions of the thigh joints and the ankle targets;
+    lengths: (L,) thigh + shin of each leg. A leg needs the thigh at most
+    sqrt(length^2 - horizontal^2) above its target; the worst shortfall x over the legs, eased:
+    0 for x <= 0, x^2 / (4 w) up to 2 w, x - w beyond (continuous with its slope; w = SINK_EASE_M)."""
+    reach = np.asarray(lengths, dtype=np.float64)
+    d = np.asarray(thighs, dtype=np.float64) - np.asarray(targets, dtype=np.float64)
+    across = np.minimum(np.hypot(d[..., 0], d[..., 2]), 0.999 * reach)
+    worst = (d[..., 1] - np.sqrt(reach**2 - across**2)).max(axis=-1)  # > 0 where a leg falls short
+    w = SINK_EASE_M
+    return np.where(worst >= 2 * w, worst - w, np.where(worst <= 0.0, 0.0, worst**2 / (4.0 * w)))
 
 
 def _planted_heights(rig: Rig, body: Body, foot_rest_m: np.ndarray | None) -> tuple[float, float]:
@@ -454,11 +504,19 @@ def retarget(rt: Retargeter, rotations: np.ndarray, root_positions: np.ndarray) 
         # two-bone IK of both legs at once (motioncore.leg_ik.two_bone_ik), on the target's own FK
         legs_s, legs_t = rt.source_body.legs, rt.target_body.legs
         ankles = positions[:, [leg.end for leg in legs_s]]
-        poles = positions[:, [leg.tip for leg in legs_s if leg.tip is not None]] - ankles  # (rt.ik: both)
+        toes = positions[:, [leg.tip for leg in legs_s if leg.tip is not None]]  # (rt.ik: both have one)
+        poles = toes - ankles
         poles[..., 1] = 0.0  # a straight knee bends toward the toes
         tpos = _fk_levels(tparents, _levels(tsk.parents), offsets, tglob, root)
         hips, knees, feet = ([getattr(leg, part) for leg in legs_t] for part in ("upper", "lower", "end"))
-        solved = two_bone_ik(tpos[:, hips], tpos[:, knees], tpos[:, feet], rt.ankle_targets(ankles),
+        targets = rt.ankle_targets(ankles, toes, positions[:, rt.source_body.hips])
+        lengths = np.array([np.linalg.norm(offsets[k]) + np.linalg.norm(offsets[f]) for k, f in zip(knees, feet,
+                                                                                                   strict=True)])
+        sink = hips_sink(tpos[:, hips], targets, lengths)
+        root = root.copy()
+        root[:, 1] -= sink
+        tpos = tpos - (sink[:, None, None] * UP)
+        solved = two_bone_ik(tpos[:, hips], tpos[:, knees], tpos[:, feet], targets,
                              tglob[:, tparents[hips]], tglob[:, hips], tglob[:, knees], poles)
         local[:, hips] = _hemisphere(solved.hip_local, local[:, hips])
         local[:, knees] = _hemisphere(solved.knee_local, local[:, knees])

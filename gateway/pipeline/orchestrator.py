@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gateway.errors import GatewayError, StageFailed
-from gateway.metrics import MetricsAccumulator
+from gateway.metrics import Delivered, MetricsAccumulator
 from gateway.pipeline.framing import FrameAssembler, frame_count
 from gateway.pipeline.stages import BlendSegment, Stages
 from gateway.pipeline.timeline import revised_plan, segment_frames, segment_timings
@@ -215,8 +215,9 @@ class Generation:
         assembler = FrameAssembler(
             self.nframes if known else None, self.fps, CANONICAL_FPS, p.settings.frames_per_message
         )
-        metrics = MetricsAccumulator(
-            db.skeleton, db.feet, self.plan, db.rest_foot_heights_m, self.native_nframes if known else None
+        metrics = MetricsAccumulator(  # measured on what is delivered: the request's rig, if any
+            db.skeleton, db.feet, self.plan, db.rest_foot_heights_m, self.native_nframes if known else None,
+            delivered=None if self.retargeter is None else Delivered.retargeted(self.retargeter),
         )
         first = [] if self._first_chunk is None else [self._first_chunk]
         self._first_chunk = None

@@ -5,8 +5,9 @@ zero-rotation pose, or the first frame when that one does not stand) or a GLB (t
 skin's joints, the nodes' rest transforms). Joint roles (hips, thighs, hands, ...) are read
 from the joint names; `joint_map` names any the names do not say. Output frames, skeleton and
 files are then the rig's: its joint names and order, its bone lengths (metres), its rest
-frames (the rotations are local to its joints' rest axes); the hip path is scaled by the
-rig's leg length over the database skeleton's.
+frames (the rotations are local to its joints' rest axes). The hips keep the plan's ground
+path (the same places, the same arrival), at the rig's own height (its leg length over the
+database skeleton's times the database's); planted feet keep their footprints.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ class RigInfo(BaseModel):
     name: str = Field(description="Name to give as `rig.name`.")
     format: str = Field(description="File format: 'bvh' or 'glb'.")
     joints: int = Field(ge=1, description="Number of joints.")
-    leg_scale: float = Field(gt=0, description="Its leg length over the database skeleton's (the hip path's scale).")
+    leg_scale: float = Field(gt=0, description="Its leg length over the database skeleton's (the hips' height scale).")
     note: str = Field(description="How it was read (unit, rest pose).")
 
 

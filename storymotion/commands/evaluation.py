@@ -116,11 +116,17 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         method: Annotated[
             str | None, typer.Option(help="Blend method (default: pmt, or inertialization without a model).")
         ] = None,
+        rigs: Annotated[
+            str, typer.Option(help="Rig rows, comma-separated: database, legs+20%, legs-10%, a-pose, or all "
+                                   "(each story delivered on each rig and scored on it).")
+        ] = "all",
         as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
     ) -> None:
         """Whole stories (bench/stories) through the production pipeline, scored from the output
-        BVH: arrival, action drift, obstacle frames, trajectory error, foot skate, jerk."""
+        BVH: arrival, action drift, obstacle frames, trajectory error, foot skate, jerk; on the
+        database skeleton and on retargeted rigs (by_rig)."""
         from evaluation.stories import SPLITS, load_stories, run_stories, write_stories_report
+        from evaluation.story_rigs import parse_rigs
 
         if split not in SPLITS:
             typer.echo(f"error: --split must be one of {', '.join(SPLITS)}", err=True)
@@ -128,8 +134,13 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         if stories is not None and stories < 1:
             typer.echo("error: --stories must be at least 1", err=True)
             raise typer.Exit(2)
+        try:
+            rows = parse_rigs(rigs)
+        except ValueError as exc:
+            typer.echo(f"error: --rigs: {exc}", err=True)
+            raise typer.Exit(2) from None
         chosen = load_stories(split, stories)
-        results, traces = run_stories(chosen, seed=seed, method=method)
+        results, traces = run_stories(chosen, seed=seed, method=method, rigs=rows)
         results = {"split": split} | results
         if report is not None:
             results["report"] = str(write_stories_report(report, results, traces))
@@ -143,6 +154,10 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
             f"foot skate {results['foot_skate']}; jerk p99 {results['jerk_p99']} "
             f"(source {results['source_jerk_p99']}) m/s^3"
         )
+        for rig, agg in results["by_rig"].items():
+            typer.echo(f"  {rig}: arrival p95 {agg['arrival_p95_m']} m, max {agg['arrival_max_m']} m; drift p95 "
+                       f"{agg['drift_p95_m']} m; trajectory error {agg['trajectory_error_m']} m; foot skate "
+                       f"{agg['foot_skate']} (source {agg['source_foot_skate']})")
 
     @groups.eval.command("trajectory")
     def eval_trajectory_command(

@@ -52,7 +52,7 @@ def test_independent_fk_agrees_with_motioncore_on_a_generated_story(stages, tmp_
 def test_eval_stories_cli_prints_one_json_object_with_sane_figures(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "storymotion.cli", "eval", "stories", "--json", "--stories", "2"]
-        + ["--report", str(tmp_path / "report")],
+        + ["--rigs", "database,legs+20%", "--report", str(tmp_path / "report")],
         capture_output=True,
         text=True,
         cwd=REPO,
@@ -69,8 +69,19 @@ def test_eval_stories_cli_prints_one_json_object_with_sane_figures(tmp_path):
     for key in ("jerk_median", "jerk_p99", "source_jerk_median", "source_jerk_p99"):
         assert math.isfinite(out[key]) and out[key] > 0
     assert out["jerk_p99"] >= out["jerk_median"] and out["source_jerk_p99"] >= out["source_jerk_median"]
-    assert [r["id"] for r in out["per_story"]] == ["apartment-01", "apartment-06"]
+    assert [(r["id"], r["rig"]) for r in out["per_story"]] == [
+        ("apartment-01", "database"), ("apartment-06", "database"),
+        ("apartment-01", "legs+20%"), ("apartment-06", "legs+20%")]
+    assert set(out["by_rig"]) == {"database", "legs+20%"} and out["by_rig"]["legs+20%"]["failed"] == 0
     report = tmp_path / "report"
     assert (report / "stories-apartment.png").stat().st_size > 10_000
     assert "## Story benchmark" in (report / "stories.md").read_text()
     assert json.loads((report / "stories.json").read_text())["stories"] == 2
+
+
+def test_eval_stories_refuses_an_unknown_rig_naming_the_option():
+    proc = subprocess.run(
+        [sys.executable, "-m", "storymotion.cli", "eval", "stories", "--json", "--rigs", "database,giant"],
+        capture_output=True, text=True, cwd=REPO, timeout=120,
+    )
+    assert proc.returncode == 2 and "--rigs" in proc.stderr and "giant" in proc.stderr and proc.stdout == ""
