@@ -7,8 +7,10 @@ time: `streams` clients POST /v1/generate (NDJSON) and read to the end, and one 
 `jobs` jobs (batches of 50, idempotency keys) and polls until every job is final or `timeout_s`.
 
 A stream is ok when it answered 200 and ended with a 'done' message after exactly the
-announced number of frames. A job is lost when it was accepted (202) but never reached a final
-state (or its record vanished). Only 127.0.0.1 is contacted; every wait is bounded.
+number of frames that message carries (a stream's plan message states the planned count, an
+estimate: locomotion lasts until the character arrives; `done` revises it). A job is lost
+when it was accepted (202) but never reached a final state (or its record vanished).
+Only 127.0.0.1 is contacted; every wait is bounded.
 """
 
 from __future__ import annotations
@@ -115,7 +117,7 @@ async def _stream(c: httpx.AsyncClient, base: str, i: int, scene: str) -> dict:
     t0 = time.perf_counter()
     first = None
     frames = 0
-    nframes = None
+    planned = nframes = None
     last = None
     try:
         async with c.stream("POST", f"{base}/v1/generate", json=body) as r:
@@ -128,7 +130,9 @@ async def _stream(c: httpx.AsyncClient, base: str, i: int, scene: str) -> dict:
                 msg = json.loads(line)
                 last = msg["type"]
                 if last == "plan":
-                    nframes = msg["nframes"]
+                    planned = msg["nframes"]
+                elif last == "done":
+                    nframes = msg["nframes"]  # as generated
                 elif last == "frames":
                     if first is None:
                         first = time.perf_counter() - t0
@@ -139,7 +143,8 @@ async def _stream(c: httpx.AsyncClient, base: str, i: int, scene: str) -> dict:
         return {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
     ok = last == "done" and nframes is not None and frames == nframes
     return {"ok": ok, "total_s": time.perf_counter() - t0, "first_frame_s": first,
-            "error": None if ok else f"ended with {last!r} after {frames}/{nframes} frames"}
+            "planned_frames": planned, "frames": frames,
+            "error": None if ok else f"ended with {last!r} after {frames}/{nframes} frames (planned {planned})"}
 
 
 async def _jobs(c: httpx.AsyncClient, base: str, n: int, scene: str, run_id: str, timeout_s: float) -> dict:
@@ -213,7 +218,8 @@ async def _drive(base: str, key: str, streams: int, jobs: int, scene: str, run_i
     return {
         "streams": {"ok": len(ok), "errors": len(errors), "p50_s": _pct(totals, 0.5), "p99_s": _pct(totals, 0.99),
                     "first_frame_p50_s": _pct(firsts, 0.5), "first_frame_p99_s": _pct(firsts, 0.99),
-                    "wall_s": round(streams_wall, 1), "error_samples": errors[:3]},
+                    "wall_s": round(streams_wall, 1), "error_samples": errors[:3],
+                    "revised": sum(1 for r in ok if r["planned_frames"] != r["frames"])},  # done's count differed
         "jobs": job_result,
     }
 

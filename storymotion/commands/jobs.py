@@ -34,10 +34,13 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         workers: int = typer.Option(2, "--workers", help="Worker processes."),
         timeout_s: float = typer.Option(900.0, "--timeout", help="Give up on unfinished jobs after this, seconds."),
         fake: bool = typer.Option(False, "--fake", help="Fake stages (tests/gateway/fakes.py), not the models."),
+        quick: bool = typer.Option(False, "--quick", help="CI's quick mode: 3 streams, 4 jobs, 1 worker (make test)."),
     ) -> None:
         """Load test on loopback: starts Redis, the gateway and the workers, then stops them."""
         from bench.bench_load import run
 
+        if quick:
+            streams, jobs, workers, timeout_s = 3, 4, 1, min(timeout_s, 300.0)
         result = run(streams=streams, jobs=jobs, workers=workers, timeout_s=timeout_s, fake=fake)
         if as_json:
             print(json.dumps(result))
