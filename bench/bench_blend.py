@@ -31,14 +31,16 @@ def _median_ms(fn: Callable[[], object], repeats: int) -> float:
     return round(statistics.median(times), 2)
 
 
-def bench_blend(blender: Blender, repeats: int = 30, method: str = "pmt") -> dict:
+def bench_blend(blender: Blender, repeats: int = 30, method: str = "pmt", batched_repeats: int | None = None) -> dict:
+    """batched_repeats: runs of the 60-transition batch (default max(5, repeats // 3))."""
     windows, _ = sample_windows(_frames_from_db(blender.db), 30, 60, seed=0)
     if len(windows) < 60:
         windows = (windows * (60 // max(len(windows), 1) + 1))[:60]
     one, sixty = windows[:1], windows[:60]
     one_ms = _median_ms(lambda: generate_transitions(method, one, blender.models, blender.iterations), repeats)
     sixty_ms = _median_ms(
-        lambda: generate_transitions(method, sixty, blender.models, blender.iterations), max(5, repeats // 3)
+        lambda: generate_transitions(method, sixty, blender.models, blender.iterations),
+        max(5, repeats // 3) if batched_repeats is None else batched_repeats,
     )
     out: dict[str, object] = {
         "method": method,

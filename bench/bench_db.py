@@ -9,25 +9,31 @@ from __future__ import annotations
 import statistics
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from motiondb import open_database
 from motiondb.build import build_database
 from motiondb.settings import DatabaseSettings
-from motiondb.sources import list_sources, resolve_source
+from motiondb.sources import SourceListing, list_sources, resolve_source
 
 
-def run(source: Path | None = None, opens: int = 7) -> dict:
+def _first(listing: SourceListing, clips: int | None) -> SourceListing:
+    return listing if clips is None else replace(listing, clips=listing.clips[:clips])
+
+
+def run(source: Path | None = None, opens: int = 7, clips: int | None = None) -> dict:
+    """clips: build from the first N clips only (the quick mode); None: all."""
     settings = DatabaseSettings()
     root = resolve_source(source, settings)
     with tempfile.TemporaryDirectory(prefix="storymotion-bench-db-") as tmp:
         cache, out = Path(tmp) / "cache", Path(tmp) / "db"
         started = time.perf_counter()
-        listing = list_sources(root, cache)
+        listing = _first(list_sources(root, cache), clips)
         result = build_database(listing, out)
         build_s = time.perf_counter() - started
         started = time.perf_counter()
-        build_database(list_sources(root, cache), out)
+        build_database(_first(list_sources(root, cache), clips), out)
         noop_s = time.perf_counter() - started
         open_times = []
         for _ in range(opens):
@@ -42,4 +48,5 @@ def run(source: Path | None = None, opens: int = 7) -> dict:
             "open_median_s": round(statistics.median(open_times), 4),
             "open_max_s": round(max(open_times), 4),
             "version": db.version,
+            "clips_limit": clips,
         }

@@ -188,6 +188,8 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         repeats: int = 30,
         method: str = "pmt",
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+        quick: Annotated[bool, typer.Option(
+            "--quick", help="CI's quick mode (make test): 2 repeats, 1 batched, --threads only.")] = False,
     ) -> None:
         """Speed: one 30-frame transition (r = 3, batch 1) and 60 transitions batched.
 
@@ -204,6 +206,8 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         db = open_database(BlenderSettings().db_dir)
 
         def measured(runtime: str) -> dict:
+            if quick:  # every runtime still runs once; the other thread count is left out
+                return bench_blend(_load(db=db, blender_runtime=runtime, blender_threads=threads), 2, method, 1)
             first = bench_blend(_load(db=db, blender_runtime=runtime, blender_threads=threads), repeats, method)
             first["other_threads"] = bench_blend(
                 _load(db=db, blender_runtime=runtime, blender_threads=other), repeats, method)

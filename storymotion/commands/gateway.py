@@ -162,9 +162,13 @@ def register(cli: typer.Typer, groups: Groups) -> None:
             str, typer.Option(help="embedded, distributed or both, comma-separated.")
         ] = "embedded,distributed",
         repeats: Annotated[int, typer.Option(help="Timed runs per measurement (median reported).")] = 3,
+        quick: Annotated[bool, typer.Option("--quick", help="CI's quick mode (make test): one telling (61 s), both modes, 1 run.")] = False,
     ) -> None:
         """Time to first and last frame, embedded and distributed, for the example story."""
-        from bench.bench_pipeline import run_bench
+        from bench.bench_pipeline import STORY_S, run_bench
+
+        if quick:
+            lengths, repeats = str(int(STORY_S)), 1
 
         result = run_bench([int(x) for x in lengths.split(",")], modes.split(","), repeats=repeats)
         typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
@@ -173,11 +177,12 @@ def register(cli: typer.Typer, groups: Groups) -> None:
     def bench_export(
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
         repeats: Annotated[int, typer.Option(help="Timed runs per measurement (median reported).")] = 5,
+        quick: Annotated[bool, typer.Option("--quick", help="CI's quick mode (make test): 1 run.")] = False,
     ) -> None:
         """GLB export and retargeting cost per minute of motion, against the generation time."""
         from bench.bench_export import run_bench
 
-        result = run_bench(repeats=repeats)
+        result = run_bench(repeats=1 if quick else repeats)
         typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
 
 

@@ -68,13 +68,15 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         db_dir: DbOption = None,
         queries: Annotated[int, typer.Option(help="Picks to time.")] = 400,
         as_json: JsonOption = False,
+        quick: Annotated[bool, typer.Option("--quick", help="CI's quick mode (make test): 20 picks, 3 brute-force.")] = False,
     ) -> None:
         """One pick's latency over the full database: FAISS against brute-force numpy."""
         from bench.bench_retrieval import run
         from services.retrieval.domain import load_matcher
 
         db, settings = _open(db_dir)
-        result = run(load_matcher(db, settings), queries=queries)
+        result = run(load_matcher(db, settings), queries=20 if quick else queries,
+                     **({"bruteforce_queries": 3} if quick else {}))
         if as_json:
             typer.echo(json.dumps(result))
             return

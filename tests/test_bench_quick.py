@@ -1,0 +1,82 @@
+"""Every `storymotion bench` command runs in its quick mode (`--quick --json`, a small input, tens
+of seconds) in `make test`, so a benchmark that breaks fails CI instead of rotting: each prints
+exactly one JSON object on stdout whose figures are sane. The list of commands is read from the
+CLI itself: a new benchmark without a quick run here fails `test_every_bench_command_is_run`."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from tests.conftest import REPO
+
+
+def _finite_positive(*values: object) -> bool:
+    return all(isinstance(v, int | float) and math.isfinite(v) and v > 0 for v in values)
+
+
+def _db(out: dict) -> None:
+    assert out["clips"] == out["clips_limit"] == 8 and out["frames"] > 0
+    assert _finite_positive(out["build_from_scratch_s"], out["open_median_s"])
+
+
+def _scheduler(out: dict) -> None:
+    assert out["story_words"] >= 100 and out["segments"] >= 5 and _finite_positive(out["plan_latency_ms_median"])
+
+
+def _retrieval(out: dict) -> None:
+    assert out["queries"] == 20 and out["agreement"] >= 0.9 and _finite_positive(out["median_ms"], out["speedup"])
+
+
+def _blend(out: dict) -> None:
+    assert _finite_positive(out["one_transition_ms"], out["sixty_transitions_ms"])
+    assert _finite_positive(out["torch"]["one_transition_ms"])  # the other runtime ran too
+
+
+def _pipeline(out: dict) -> None:
+    for mode in ("embedded", "distributed"):
+        row = out["61"][mode]
+        assert row["motion_s"] > 55 and _finite_positive(row["first_frame_s"], row["total_s"]), mode
+        assert row["first_frame_s"] < row["total_s"]
+
+
+def _export(out: dict) -> None:
+    assert out["frames"] > 0 and _finite_positive(out["generation_s"], out["glb"]["s_per_min"])
+    assert out["retarget"] and all(_finite_positive(r["whole_s_per_min"]) for r in out["retarget"].values())
+
+
+def _load(out: dict) -> None:
+    streams, jobs = out["streams"], out["jobs"]
+    # every stream ends with `done` after the frames `done` counts (issue 28: 49 of 50 were
+    # reported as errors, counted against the planned count)
+    assert streams["ok"] == 3 and streams["errors"] == 0, streams["error_samples"]
+    assert jobs["submitted"] == jobs["completed"] == 4 and jobs["lost"] == 0 and jobs["failed"] == 0
+
+
+CHECKS = {"db": _db, "scheduler": _scheduler, "retrieval": _retrieval, "blend": _blend, "pipeline": _pipeline,
+          "export": _export, "load": _load}
+
+
+def test_every_bench_command_is_run() -> None:
+    from storymotion.cli import build_cli
+
+    bench = next(g.typer_instance for g in build_cli().registered_groups if g.name == "bench")
+    names = {c.name or (c.callback.__name__ if c.callback else "") for c in bench.registered_commands}
+    assert names == set(CHECKS)
+
+
+@pytest.mark.parametrize("name", list(CHECKS))
+def test_bench_quick_mode_prints_one_sane_json_object(name: str, motion_db) -> None:
+    if name == "load" and shutil.which("redis-server") is None:
+        pytest.skip("redis-server is not installed (make system installs it)")
+    proc = subprocess.run([sys.executable, "-m", "storymotion.cli", "bench", name, "--quick", "--json"],
+                          capture_output=True, text=True, cwd=REPO, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    lines = [line for line in proc.stdout.splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stdout[-2000:]
+    CHECKS[name](json.loads(lines[0]))
