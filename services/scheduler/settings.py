@@ -25,6 +25,9 @@ class SchedulerSettings(StoryMotionSettings):
         "json_schema), llama.cpp (json_object + schema), ollama (/api/chat format); auto tries them in that order "
         "and keeps the first the server does not refuse.")
     llm_max_tokens: int = Field(default=1024, gt=0, description="Most tokens of one LLM answer.")
+    llm_context_tokens: int | None = Field(
+        default=None, gt=0, description="The LLM server's context size, tokens (prompt + answer). Unset: asked of "
+        "the server (llama.cpp's /props), else 4096 (what `make llm`'s server runs with).")
     scheduler_max_story_chars: int = Field(
         default=20_000, gt=0, description="Longest accepted story, characters (about 3,500 words)."
     )

@@ -9,6 +9,9 @@ server does not refuse is kept for the URL). The answer is validated with pydant
 against the scene, and retried once with the validation error. Any failure (no URL, a
 refusal of every dialect, an HTTP error, a timeout, twice-invalid output) raises LLMFailure
 saying which; the Scheduler then uses the rules parser.
+The prompt fits the server's context (llm_context): its size asked of the server or set, the
+captions nearest the story's words sent first, a prompt that cannot fit an LLMFailure naming
+the context size (the plan then says so in its warnings).
 The story is passed as quoted data: it can only select among known locations, contents and
 styles, and durations are bounded by the settings.
 """
@@ -16,11 +19,21 @@ styles, and durations are bounded by the settings.
 from __future__ import annotations
 
 import json
+import logging
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from proto.v1.plan import Scene
+from services.scheduler.domain.llm_context import (
+    TEMPLATE_TOKENS,
+    estimate_tokens,
+    largest_fitting,
+    rank_captions,
+    server_context,
+    server_token_count,
+)
 from services.scheduler.domain.llm_dialects import DIALECTS, answer_content, is_refusal, request_for
 from services.scheduler.domain.locations import normalize_name
 from services.scheduler.domain.open_vocabulary import OPEN
@@ -37,6 +50,10 @@ from services.scheduler.settings import SchedulerSettings
 
 if TYPE_CHECKING:
     import httpx
+
+
+log = logging.getLogger("storymotion.scheduler.llm")
+MAX_CAPTIONS = 300  # captions listed at most, context permitting
 
 
 class LLMFailure(Exception):
@@ -92,11 +109,16 @@ def answer_schema(scene: Scene, vocabulary: list[str] | None = None) -> dict:
     }
 
 
-def build_messages(story: str, scene: Scene, vocabulary: list[str] | None) -> list[dict]:
+def build_messages(story: str, scene: Scene, vocabulary: list[str] | None,
+                   sent: list[str] | None = None) -> list[dict]:
+    """The chat messages; `sent`: the captions to list (default: the vocabulary's first 300)."""
     locations = "\n".join(
         f"- {loc.name}" + (f" (also: {', '.join(loc.aliases)})" if loc.aliases else "") for loc in scene.locations
     )
-    captions = "\n".join(f"- {c}" for c in (vocabulary or vocabulary_captions())[:300])
+    if sent is None:
+        sent = list(vocabulary or vocabulary_captions())[:MAX_CAPTIONS]
+    vocabulary = sent  # the custom captions allowed are the ones listed
+    captions = "\n".join(f"- {c}" for c in sent)
     system = (
         "You turn a story about one character into a list of motion steps. Answer only with "
         "JSON that follows the given schema. Each step: kind 'locomotion' (go to a location; "
@@ -155,6 +177,57 @@ def _to_steps(answer: LLMAnswer, scene: Scene, max_step_s: float, captions: list
     return steps
 
 
+@dataclass(frozen=True)
+class PromptFit:
+    """The messages sent and how they fit the server's context (llm_context)."""
+
+    messages: list[dict]
+    sent: list[str]  # the captions listed, nearest the story's words first
+    captions_total: int
+    tokens: int
+    counted_by: str  # "estimate" or "server"
+    context: int
+    context_from: str
+
+
+def fit_prompt(story: str, scene: Scene, vocabulary: list[str] | None, settings: SchedulerSettings,
+               client: httpx.Client, headers: dict) -> PromptFit:
+    """The largest prompt that fits the server's context less the answer's max tokens: every
+    caption when they fit, else the captions nearest the story's words; LLMFailure naming the
+    context size when not even the story and the scene fit."""
+    assert settings.llm_url is not None
+    context, where = server_context(client, settings.llm_url, settings.llm_context_tokens, headers,
+                                    settings.llm_timeout_s)
+    budget = context - settings.llm_max_tokens
+    ranked = rank_captions(story, list(vocabulary or vocabulary_captions()))[:MAX_CAPTIONS]
+
+    def messages(n: int) -> list[dict]:
+        return build_messages(story, scene, vocabulary, ranked[:n])
+
+    def tokens(n: int, server: bool) -> int | None:
+        m = messages(n)
+        text = "\n".join(x["content"] for x in m)
+        count = server_token_count(client, settings.llm_url or "", text, headers, settings.llm_timeout_s) if server \
+            else estimate_tokens(text)
+        return None if count is None else count + TEMPLATE_TOKENS * len(m)
+
+    counted_by = "estimate"
+    n = largest_fitting(len(ranked), lambda k: (tokens(k, False) or 0) <= budget)
+    if n < len(ranked) and tokens(len(ranked), True) is not None:  # the estimate is over: ask the server
+        counted_by = "server"
+        n = largest_fitting(len(ranked), lambda k: (tokens(k, True) or 0) <= budget)
+    used = tokens(max(n, 0), counted_by == "server") or 0
+    if n < 0:
+        message = (f"the prompt takes {used} tokens ({counted_by}) even without captions, over the LLM server's "
+                   f"{context}-token context (from {where}) less {settings.llm_max_tokens} for the answer")
+        log.warning("%s", message)
+        raise LLMFailure(message)
+    if n < len(ranked):
+        log.info("LLM prompt: %d of %d captions (nearest the story) fit the %d-token context less %d for the answer "
+                 "(%d tokens, %s)", n, len(ranked), context, settings.llm_max_tokens, used, counted_by)
+    return PromptFit(messages(n), ranked[:n], len(ranked), used, counted_by, context, where)
+
+
 def llm_steps(
     story: str, scene: Scene, settings: SchedulerSettings, client: httpx.Client, vocabulary: list[str] | None = None,
     dialects: dict[str, str] | None = None,
@@ -170,9 +243,11 @@ def llm_steps(
     headers = {}
     if settings.llm_api_key is not None:
         headers["Authorization"] = f"Bearer {settings.llm_api_key.get_secret_value()}"
-    schema = answer_schema(scene, vocabulary)
-    captions = custom_captions(vocabulary)
-    messages = build_messages(story, scene, vocabulary)
+    fit = fit_prompt(story, scene, vocabulary, settings, client, headers)
+    sent = fit.sent if vocabulary else None  # the custom captions the prompt lists are the ones allowed
+    schema = answer_schema(scene, sent)
+    captions = custom_captions(sent)
+    messages = fit.messages
     chosen = settings.llm_dialect if settings.llm_dialect != "auto" else dialects.get(settings.llm_url)
     candidates = [chosen] if chosen else list(DIALECTS)
     refused: list[str] = []

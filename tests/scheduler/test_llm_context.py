@@ -1,0 +1,148 @@
+"""The LLM prompt fits the server's context (services/scheduler/domain/llm_context.py): issue 28's
+two-sentence story with a database-sized vocabulary (432 captions) made a 4,123-token prompt for
+`make llm`'s 4,096-token server, so every call was a 400 and the embedded parser took over.
+Against a local server that states its context (/props, llama.cpp) and counts tokens
+(/tokenize/count, llama-cpp-python), or neither: the prompt fits the context less the answer's
+tokens, the captions nearest the story's words are the ones sent, and a prompt that cannot fit
+is a plan warning naming the context size, with no chat request sent."""
+
+from __future__ import annotations
+
+import json
+import threading
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+import pytest
+
+from proto.v1.plan import Scene
+from services.scheduler.domain import Scheduler
+from services.scheduler.domain.llm import fit_prompt
+from services.scheduler.domain.llm_context import _contexts, estimate_tokens, rank_captions
+from services.scheduler.domain.vocabulary import vocabulary_captions
+from services.scheduler.settings import SchedulerSettings
+
+STORY = "She walks to the fountain, then she bows."  # the story of tests/scheduler/test_llm_real.py
+ANSWER = {"steps": [{"kind": "locomotion", "action": "walk", "location": "fountain", "style": None,
+                     "duration_s": None},
+                    {"kind": "action", "action": "bow", "location": None, "style": None, "duration_s": None}]}
+# a database-sized vocabulary: the built-in captions and 300 of a studio's own
+VOCABULARY = list(vocabulary_captions()) + [f"a person performs studio move number {i} with flair" for i in range(300)]
+
+
+class Server(ThreadingHTTPServer):
+    daemon_threads = True
+
+    def __init__(self, n_ctx: int | None, counts: bool) -> None:
+        super().__init__(("127.0.0.1", 0), _Handler)
+        self.n_ctx, self.counts = n_ctx, counts
+        self.chats: list[dict] = []
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.server_address[1]}/v1"
+
+
+def real_count(text: str) -> int:
+    """The fake server's tokenizer: 4 bytes a token (what BPE gives for English)."""
+    return len(text.encode()) // 4
+
+
+class _Handler(BaseHTTPRequestHandler):
+    server: Server
+
+    def log_message(self, *args) -> None:
+        pass
+
+    def do_GET(self) -> None:
+        if self.path == "/props" and self.server.n_ctx is not None:
+            return self._send(200, {"default_generation_settings": {"n_ctx": self.server.n_ctx}})
+        self._send(404, {"error": "not found"})
+
+    def do_POST(self) -> None:
+        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
+        if self.path == "/tokenize/count" and self.server.counts:
+            return self._send(200, {"count": real_count(body["input"])})
+        if self.path != "/v1/chat/completions":
+            return self._send(404, {"error": "not found"})
+        self.server.chats.append(body)
+        prompt = "\n".join(m["content"] for m in body["messages"])
+        limit = self.server.n_ctx or 4096
+        if real_count(prompt) + body.get("max_tokens", 0) > limit:  # as llama.cpp answers an overlong prompt
+            return self._send(400, {"error": {"message": f"requested tokens exceed context window of {limit}"}})
+        self._send(200, {"choices": [{"index": 0, "message": {"role": "assistant", "content": json.dumps(ANSWER)}}]})
+
+    def _send(self, status: int, payload: dict) -> None:
+        data = json.dumps(payload).encode()
+        self.send_response(status)
+        self.send_header("Content-Type", "application/json")
+        self.send_header("Content-Length", str(len(data)))
+        self.end_headers()
+        self.wfile.write(data)
+
+
+@pytest.fixture()
+def serve():
+    servers = []
+
+    def start(n_ctx: int | None, counts: bool) -> Server:
+        server = Server(n_ctx, counts)
+        threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True).start()
+        servers.append(server)
+        return server
+
+    yield start
+    for server in servers:
+        server.shutdown()
+        server.server_close()
+    _contexts.clear()
+
+
+def _settings(server: Server, **kw) -> SchedulerSettings:
+    return SchedulerSettings(llm_url=server.url, llm_model="m", llm_dialect="openai", llm_timeout_s=5.0, **kw)
+
+
+def test_the_issue_story_fits_a_4096_context_and_plans_by_llm(serve, park) -> None:
+    server = serve(4096, counts=False)
+    plan = Scheduler(_settings(server)).plan(STORY, park, backend="llm", vocabulary=VOCABULARY)
+    assert plan.backend == "llm" and not any("LLM backend" in w for w in plan.warnings), plan.warnings
+    (chat,) = server.chats
+    prompt = "\n".join(m["content"] for m in chat["messages"])
+    assert estimate_tokens(prompt) + 1024 <= 4096  # the conservative estimate fits, so the real count does
+    # the captions nearest the story's words are among the ones sent
+    assert "walk" in prompt.lower() and "bow" in prompt.lower()
+
+
+def test_captions_nearest_the_story_go_first() -> None:
+    ranked = rank_captions("He waves and then bows to the crowd.", ["a person runs", "a person bows deeply",
+                                                                    "someone waving", "a person sits"])
+    assert set(ranked[:2]) == {"a person bows deeply", "someone waving"}
+    assert ranked[2:] == ["a person runs", "a person sits"]  # the rest keep their order
+
+
+def test_the_server_context_and_token_count_are_used(serve, park) -> None:
+    server = serve(2048, counts=True)
+    client = Scheduler(_settings(server))._client()
+    fit = fit_prompt(STORY, Scene.model_validate(park), VOCABULARY, _settings(server), client, {})
+    assert fit.context == 2048 and "/props" in fit.context_from and fit.counted_by == "server"
+    assert fit.tokens + 1024 <= 2048 and 0 < len(fit.sent) < fit.captions_total
+    # the server's count (4 bytes a token) lets more captions in than the 3-byte estimate would
+    estimated = fit_prompt(STORY, Scene.model_validate(park), VOCABULARY, _settings(serve(2048, counts=False)), client, {})
+    assert estimated.counted_by == "estimate" and len(estimated.sent) < len(fit.sent)
+
+
+def test_a_setting_gives_the_context_of_a_server_that_does_not_say(serve, park) -> None:
+    server = serve(None, counts=False)
+    settings = _settings(server, llm_context_tokens=3000)
+    fit = fit_prompt(STORY, Scene.model_validate(park), VOCABULARY, settings, Scheduler(settings)._client(), {})
+    assert fit.context == 3000 and fit.context_from == "STORYMOTION_LLM_CONTEXT_TOKENS"
+    assert fit.tokens + 1024 <= 3000
+    default = fit_prompt(STORY, Scene.model_validate(park), VOCABULARY, _settings(server), Scheduler(settings)._client(), {})
+    assert default.context == 4096 and "does not say" in default.context_from
+
+
+def test_a_prompt_that_cannot_fit_is_a_warning_naming_the_context(serve, park) -> None:
+    server = serve(1200, counts=False)
+    plan = Scheduler(_settings(server)).plan(STORY, park, backend="llm", vocabulary=VOCABULARY)
+    assert plan.backend == "rules" and server.chats == []  # nothing sent that the server must refuse
+    (warning,) = [w for w in plan.warnings if "LLM backend" in w]
+    assert "1200-token context" in warning and "1024 for the answer" in warning
