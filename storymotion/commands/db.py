@@ -112,7 +112,8 @@ def register(cli: typer.Typer, groups: Groups) -> None:
     def bench_db(
         source: Annotated[Path | None, typer.Option(help="Mocap folder (as for db build).")] = None,
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = True,
-        quick: Annotated[bool, typer.Option("--quick", help="CI's quick mode (make test): the first 8 clips, 2 opens.")] = False,
+        quick: Annotated[bool, typer.Option(
+            "--quick", help="CI's quick mode (make test): the first 8 clips, 2 opens.")] = False,
     ) -> None:
         """Time a full database build from an empty cache, a no-op rebuild, and opening it."""
         from bench.bench_db import run

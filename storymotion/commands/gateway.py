@@ -162,7 +162,8 @@ def register(cli: typer.Typer, groups: Groups) -> None:
             str, typer.Option(help="embedded, distributed or both, comma-separated.")
         ] = "embedded,distributed",
         repeats: Annotated[int, typer.Option(help="Timed runs per measurement (median reported).")] = 3,
-        quick: Annotated[bool, typer.Option("--quick", help="CI's quick mode (make test): one telling (61 s), both modes, 1 run.")] = False,
+        quick: Annotated[bool, typer.Option(
+            "--quick", help="CI's quick mode (make test): one telling (61 s), both modes, 1 run.")] = False,
     ) -> None:
         """Time to first and last frame, embedded and distributed, for the example story."""
         from bench.bench_pipeline import STORY_S, run_bench

@@ -68,7 +68,8 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         db_dir: DbOption = None,
         queries: Annotated[int, typer.Option(help="Picks to time.")] = 400,
         as_json: JsonOption = False,
-        quick: Annotated[bool, typer.Option("--quick", help="CI's quick mode (make test): 20 picks, 3 brute-force.")] = False,
+        quick: Annotated[bool, typer.Option(
+            "--quick", help="CI's quick mode (make test): 20 picks, 3 brute-force.")] = False,
     ) -> None:
         """One pick's latency over the full database: FAISS against brute-force numpy."""
         from bench.bench_retrieval import run

@@ -109,7 +109,8 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
         repeats: Annotated[int, typer.Option(help="Timed runs per measurement.")] = 30,
         words: Annotated[int, typer.Option(help="Story length, words.")] = 1000,
-        quick: Annotated[bool, typer.Option("--quick", help="CI's quick mode (make test): a 100-word story, 3 runs.")] = False,
+        quick: Annotated[bool, typer.Option(
+            "--quick", help="CI's quick mode (make test): a 100-word story, 3 runs.")] = False,
     ) -> None:
         """Plan latency (median) of a 1,000-word story with the embedded parser."""
         from bench.bench_scheduler import run_bench

@@ -126,7 +126,8 @@ def test_the_server_context_and_token_count_are_used(serve, park) -> None:
     assert fit.context == 2048 and "/props" in fit.context_from and fit.counted_by == "server"
     assert fit.tokens + 1024 <= 2048 and 0 < len(fit.sent) < fit.captions_total
     # the server's count (4 bytes a token) lets more captions in than the 3-byte estimate would
-    estimated = fit_prompt(STORY, Scene.model_validate(park), VOCABULARY, _settings(serve(2048, counts=False)), client, {})
+    scene = Scene.model_validate(park)
+    estimated = fit_prompt(STORY, scene, VOCABULARY, _settings(serve(2048, counts=False)), client, {})
     assert estimated.counted_by == "estimate" and len(estimated.sent) < len(fit.sent)
 
 
@@ -136,7 +137,8 @@ def test_a_setting_gives_the_context_of_a_server_that_does_not_say(serve, park) 
     fit = fit_prompt(STORY, Scene.model_validate(park), VOCABULARY, settings, Scheduler(settings)._client(), {})
     assert fit.context == 3000 and fit.context_from == "STORYMOTION_LLM_CONTEXT_TOKENS"
     assert fit.tokens + 1024 <= 3000
-    default = fit_prompt(STORY, Scene.model_validate(park), VOCABULARY, _settings(server), Scheduler(settings)._client(), {})
+    client = Scheduler(settings)._client()
+    default = fit_prompt(STORY, Scene.model_validate(park), VOCABULARY, _settings(server), client, {})
     assert default.context == 4096 and "does not say" in default.context_from
 
 
