@@ -1,10 +1,10 @@
 """schemathesis against the running gateway's OpenAPI (`--checks all`, a request timeout).
 
 A real server (uvicorn) on loopback with API keys, Redis and one worker, on the fake stages;
-at least 1,000 generated requests; no 5xx, no undocumented status, content type, header or
-body. Failures of the two data-acceptance checks (ST201/ST202) are reported, not fatal: they
-come from cross-field rules (`scene` xor `scene_name`, a scene's bounds) that JSON Schema does
-not state; everything else fails the test.
+at least 1,000 generated requests (30 in the quick mode that make test runs); no 5xx, no
+undocumented status, content type, header or body. Failures of the two data-acceptance checks
+(ST201/ST202) are reported, not fatal: they come from cross-field rules (`scene` xor
+`scene_name`, a scene's bounds) that JSON Schema does not state; everything else fails the test.
 """
 
 from __future__ import annotations
@@ -26,8 +26,15 @@ KEY = "storymotion_schemathesis_key_0123456789"
 TOLERATED = {"ST201", "ST202"}  # negative_data_rejection / positive_data_acceptance, see above
 
 
-@pytest.mark.slow  # ~30 s alone, ~90 s on a busy 2-core machine: beyond the default suite's budget
-def test_schemathesis_all_checks(redis_server, workers, tmp_path: Path) -> None:
+# full: every phase, 50 examples an operation (>= 1,000 requests; ~30 s alone, ~90 s on a busy
+# 2-core machine: beyond the default suite's budget, make test-all); quick: the examples and
+# fuzzing phases, 3 an operation (make test), so the run itself cannot rot unnoticed
+SIZES = {"quick": (3, 30, ["--phases", "examples,fuzzing"]), "full": (50, 1000, [])}  # [] = every phase
+
+
+@pytest.mark.parametrize("size", [pytest.param("quick"), pytest.param("full", marks=pytest.mark.slow)])
+def test_schemathesis_all_checks(size: str, redis_server, workers, tmp_path: Path) -> None:
+    examples, fewest, phases = SIZES[size]
     workers.start(1, STORYMOTION_TEST_PICK_DELAY_S="0")
     port = free_port(8790)
     env = {**os.environ, "PYTHONPATH": str(ROOT), "STORYMOTION_REDIS_URL": redis_server.url,
@@ -49,15 +56,15 @@ def test_schemathesis_all_checks(redis_server, workers, tmp_path: Path) -> None:
         st = Path(sys.executable).with_name("schemathesis")
         run = subprocess.run(
             [str(st), "run", f"http://127.0.0.1:{port}/openapi.json", "--checks", "all", "--request-timeout", "10",
-             "--max-examples", "50", "--workers", "1", "--seed", "7", "-H", f"Authorization: Bearer {KEY}",
-             "--output-truncate", "true"],
+             "--max-examples", str(examples), *phases, "--workers", "1", "--seed", "7",
+             "-H", f"Authorization: Bearer {KEY}", "--output-truncate", "true"],
             cwd=tmp_path, capture_output=True, text=True, timeout=300,
         )
         out = run.stdout + run.stderr
         print(out[-6000:])
         generated = re.search(r"(\d+) generated", out)
         assert generated is not None, out[-3000:]
-        assert int(generated.group(1)) >= 1000
+        assert int(generated.group(1)) >= fewest
         codes = set(re.findall(r"❌ (ST\d+) ", out))
         assert "Server error" not in out and "ST100" not in codes
         assert codes <= TOLERATED, f"schemathesis failures beyond {TOLERATED}: {codes - TOLERATED}"

@@ -1,4 +1,5 @@
-"""Fixtures: the full database and one matcher loaded from its saved artifacts (shared)."""
+"""Fixtures: the full database and one matcher loaded from its saved artifacts (shared); a small
+database for the slow tests' quick modes."""
 
 from __future__ import annotations
 
@@ -26,3 +27,21 @@ def matcher(motion_db, retrieval_settings):
     from services.retrieval.domain import load_matcher
 
     return load_matcher(motion_db, retrieval_settings)
+
+
+@pytest.fixture(scope="session")
+def small_db(mocap_dir, tmp_path_factory):
+    """A six-clip database built from a copy of dataset-1 (the slow tests' quick mode: seconds, not minutes)."""
+    from motiondb import open_database
+    from motiondb.build import build_database
+    from motiondb.sources import list_sources
+    from tests.motiondb.test_build import make_bandai_copy
+
+    tmp = tmp_path_factory.mktemp("small-db")
+    build_database(list_sources(make_bandai_copy(mocap_dir, tmp / "src"), tmp / "cache"), tmp / "db", workers=1)
+    return open_database(tmp / "db")
+
+
+# A slow test's two sizes: the full one (pytest -m slow, make test-all) and its quick mode on a
+# small input, which make test runs so that the test cannot rot unnoticed.
+SIZES = [pytest.param("quick", id="quick"), pytest.param("full", id="full", marks=pytest.mark.slow)]

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from services.retrieval.domain import artifacts, autoencoder
+from tests.retrieval.conftest import SIZES
 
 ROOT = Path(__file__).resolve().parents[2]
 CHECKPOINTS = ROOT / "services" / "retrieval" / "checkpoints"
@@ -99,11 +100,13 @@ def test_a_cli_generation_does_not_load_the_text_model(tmp_path: Path) -> None:
     assert r.stdout.strip().splitlines()[-1] == "NOT LOADED", r.stdout
 
 
-@pytest.mark.slow
-def test_a_first_build_takes_no_training(motion_db, tmp_path, monkeypatch) -> None:
-    """The whole first build with the shipped autoencoder (minutes before: it trained)."""
+@pytest.mark.parametrize("size", SIZES)
+def test_a_first_build_takes_no_training(size, request, tmp_path, monkeypatch) -> None:
+    """The whole first build with the shipped autoencoder (minutes before: it trained); full: the
+    whole database (slow), quick: a six-clip one (make test)."""
     from services.retrieval.domain.text_index import LazyTextModel
 
+    db = request.getfixturevalue("motion_db" if size == "full" else "small_db")
     monkeypatch.setattr(artifacts, "train_features", lambda *a, **k: (_ for _ in ()).throw(AssertionError("trained")))
-    manifest = artifacts.build_artifacts(motion_db, tmp_path / "retrieval", LazyTextModel())
+    manifest = artifacts.build_artifacts(db, tmp_path / "retrieval", LazyTextModel())
     assert manifest["autoencoder"]["source"].endswith("autoencoder.pt")
