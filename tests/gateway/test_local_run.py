@@ -1,6 +1,7 @@
 """`make up` / `make down` (scripts/up.sh, scripts/down.sh): the four services and Redis as local
-processes, a distributed generation through them, then everything stopped. Slow (loads every
-stage in its own process): run with `pytest -m slow tests/gateway/test_local_run.py`."""
+processes, a distributed generation through them, then everything stopped. About 40 s (every
+stage loads in its own process): in make test since issue 28, so that it cannot rot (it counted
+the frames against the plan's estimate, not the count `done` carries)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,6 @@ from tests.gateway.servers import free_port
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.mark.slow
 def test_make_up_serves_a_distributed_generation_and_make_down_stops_everything() -> None:
     if shutil.which("redis-server") is None:
         pytest.skip("redis-server is not installed")
@@ -38,7 +38,8 @@ def test_make_up_serves_a_distributed_generation_and_make_down_stops_everything(
         assert r.status_code == 200, r.text
         lines = [json.loads(line) for line in r.text.splitlines()]
         assert lines[-1]["type"] == "done"
-        assert sum(len(m["frames"]) for m in lines if m["type"] == "frames") == lines[0]["nframes"]
+        # the frames `done` counts (the plan's nframes is an estimate: a walk lasts until it arrives)
+        assert sum(len(m["frames"]) for m in lines if m["type"] == "frames") == lines[-1]["nframes"]
         again = subprocess.run(
             ["bash", "scripts/up.sh"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300
         )
