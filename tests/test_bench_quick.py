@@ -1,7 +1,9 @@
 """Every `storymotion bench` command runs in its quick mode (`--quick --json`, a small input, tens
 of seconds) in `make test`, so a benchmark that breaks fails CI instead of rotting: each prints
 exactly one JSON object on stdout whose figures are sane. The list of commands is read from the
-CLI itself: a new benchmark without a quick run here fails `test_every_bench_command_is_run`."""
+CLI itself: a new benchmark without a quick run here fails `test_every_bench_command_is_run`.
+The benchmarks that are modules only (`python -m bench.bench_X`, bench/*.py) run the same way
+on their smallest arguments; a new module without a run here fails `test_every_bench_module_is_run`."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ import math
 import shutil
 import subprocess
 import sys
+from collections.abc import Callable
 
 import pytest
 
@@ -80,3 +83,33 @@ def test_bench_quick_mode_prints_one_sane_json_object(name: str, motion_db) -> N
     lines = [line for line in proc.stdout.splitlines() if line.strip()]
     assert len(lines) == 1, proc.stdout[-2000:]
     CHECKS[name](json.loads(lines[0]))
+
+
+# python -m bench.<module> with its smallest arguments, and a check of its one JSON object
+MODULES: dict[str, tuple[list[str], Callable[[dict], bool]]] = {
+    "bench_cli_start": (["--runs", "1"], lambda o: o["runs"] == 1),
+    "bench_embedded_speed": (["--runs", "1"], lambda o: o["frames"] > 0 and _finite_positive(o["total_s"])),
+    "bench_import": (["--files", "3"], lambda o: o["files"] == o["clips"] == 3 and o["frames"] > 0),
+    "bench_llm_plans": (["--split", "validation"], lambda o: o["rules"]["stories"] == 12),
+    "bench_output_memory": (["--fps", "30", "--json"], lambda o: o["nframes"] > 0 and o["result_mb"] > 0),
+    "bench_foot_lock": (["--no-stories"], lambda o: 0 < o["database_clips_foot_skate"]["all"] < 1),
+    "bench_gait_speeds": ([], lambda o: o["constants"]["generated_s"] > 0),
+}
+CLI_MODULES = {"bench_db", "bench_scheduler", "bench_retrieval", "bench_blend", "bench_pipeline", "bench_export",
+               "bench_load"}  # run by the CLI commands above
+
+
+def test_every_bench_module_is_run() -> None:
+    modules = {p.stem for p in (REPO / "bench").glob("bench_*.py")}
+    assert modules == set(MODULES) | CLI_MODULES
+
+
+@pytest.mark.parametrize("module", list(MODULES))
+def test_bench_module_prints_one_sane_json_object(module: str, motion_db) -> None:
+    args, check = MODULES[module]
+    proc = subprocess.run([sys.executable, "-m", f"bench.{module}", *args], capture_output=True, text=True,
+                          cwd=REPO, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    lines = [line for line in proc.stdout.splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stdout[-2000:]
+    assert check(json.loads(lines[0])), lines[0][:2000]
