@@ -55,6 +55,7 @@ log = logging.getLogger("storymotion.eval.stories")
 REPO = Path(__file__).resolve().parent.parent
 MANIFEST = REPO / "bench" / "stories" / "manifest.json"
 SCENES = REPO / "examples" / "scenes"
+BENCH_SCENES = REPO / "bench" / "stories" / "scenes"  # layouts of the wide split (bench/stories/wide.json)
 SPLITS = ("validation", "test", "all")
 FOOT_NAMES = ("foot", "toe", "ankle")
 REST_HEIGHT_PERCENTILE = 5.0  # a planted foot joint is at about its lowest 5 % height in the mocap
@@ -94,7 +95,9 @@ def load_stories(split: str = "all", count: int | None = None, manifest: Path = 
 
 
 def load_scene(name: str) -> dict:
-    return json.loads((SCENES / f"{name}.json").read_text())
+    """An example scene (examples/scenes), else one of the benchmark's own layouts (bench/stories/scenes)."""
+    path = SCENES / f"{name}.json"
+    return json.loads((path if path.is_file() else BENCH_SCENES / f"{name}.json").read_text())
 
 
 # ------------------------------------------------------------------------------ generation

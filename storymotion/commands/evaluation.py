@@ -120,6 +120,10 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
             str, typer.Option(help="Rig rows, comma-separated: database, legs+20%, legs-10%, a-pose, or all "
                                    "(each story delivered on each rig and scored on it).")
         ] = "all",
+        manifest: Annotated[
+            Path | None, typer.Option(help="Stories manifest (default bench/stories/manifest.json; the wide split: "
+                                           "bench/stories/wide.json).")
+        ] = None,
         as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
     ) -> None:
         """Whole stories (bench/stories) through the production pipeline, scored from the output
@@ -139,7 +143,10 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         except ValueError as exc:
             typer.echo(f"error: --rigs: {exc}", err=True)
             raise typer.Exit(2) from None
-        chosen = load_stories(split, stories)
+        if manifest is not None and not manifest.is_file():
+            typer.echo(f"error: --manifest: no file {manifest}", err=True)
+            raise typer.Exit(2)
+        chosen = load_stories(split, stories) if manifest is None else load_stories(split, stories, manifest)
         results, traces = run_stories(chosen, seed=seed, method=method, rigs=rows)
         results = {"split": split} | results
         if report is not None:
