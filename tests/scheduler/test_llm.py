@@ -124,9 +124,13 @@ def test_valid_answer_is_used(llm, park):
     (req,) = llm.requests
     assert req["model"] == "test-model"
     schema = req["response_format"]["json_schema"]["schema"]
-    item = schema["properties"]["steps"]["items"]["properties"]
-    assert "bench" in item["location"]["anyOf"][0]["enum"]
-    assert "wave-right-hand" in item["action"]["enum"]
+    items = schema["properties"]["steps"]["items"]["anyOf"]
+    forms = {f["properties"]["kind"]["enum"][0]: f["properties"] for f in items}
+    assert set(forms) == {"locomotion", "action", "wait"}
+    assert "bench" in forms["action"]["location"]["anyOf"][0]["enum"]
+    # each kind takes only its own contents: a gesture is no locomotion
+    assert "wave-right-hand" in forms["action"]["action"]["enum"] and "walk" not in forms["action"]["action"]["enum"]
+    assert "run" in forms["locomotion"]["action"]["enum"] and "bow" not in forms["locomotion"]["action"]["enum"]
     prompt = req["messages"][1]["content"]
     assert "a person waves" in prompt and "oak tree" in prompt and STORY in prompt
     assert llm.headers_seen[0]["Authorization"] == "Bearer sk-test"

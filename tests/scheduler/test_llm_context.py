@@ -2,7 +2,7 @@
 two-sentence story with a database-sized vocabulary (432 captions) made a 4,123-token prompt for
 `make llm`'s 4,096-token server, so every call was a 400 and the embedded parser took over.
 Against a local server that states its context (/props, llama.cpp) and counts tokens
-(/tokenize/count, llama-cpp-python), or neither: the prompt fits the context less the answer's
+(/extras/tokenize/count, llama-cpp-python), or neither: the prompt fits the context less the answer's
 tokens, the captions nearest the story's words are the ones sent, and a prompt that cannot fit
 is a plan warning naming the context size, with no chat request sent."""
 
@@ -60,7 +60,7 @@ class _Handler(BaseHTTPRequestHandler):
 
     def do_POST(self) -> None:
         body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
-        if self.path == "/tokenize/count" and self.server.counts:
+        if self.path == "/extras/tokenize/count" and self.server.counts:
             return self._send(200, {"count": real_count(body["input"])})
         if self.path != "/v1/chat/completions":
             return self._send(404, {"error": "not found"})

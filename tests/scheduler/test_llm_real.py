@@ -1,6 +1,9 @@
 """The LLM backend against a real server: llama-cpp-python's OpenAI-compatible server with
-SmolLM2-135M-Instruct (`make llm` builds it into .cache/llm-venv, scripts/llm.sh). Slow: the
-server loads in seconds, but its build takes 6 to 21 minutes, so `make test` leaves it out."""
+SmolLM2-135M-Instruct (`make llm` builds it into .cache/llm-venv, scripts/llm.sh). The server
+loads in seconds and both tests take about 20 s, so `make test` runs them wherever `make llm` has
+built the venv (its build takes 6 to 21 minutes, which `make test` does not do: without the venv
+they skip, an allowed skip). Issue 28: the prompt now fits the server's 4,096-token context, and
+the answer schema gives each kind its own contents, so the 135M model's answers are plans."""
 
 from __future__ import annotations
 
@@ -17,7 +20,6 @@ import pytest
 from services.scheduler.domain import Scheduler
 from services.scheduler.settings import SchedulerSettings
 
-pytestmark = pytest.mark.slow
 REPO = Path(__file__).resolve().parents[2]
 VENV = Path(os.environ.get("STORYMOTION_LLM_VENV", REPO / ".cache" / "llm-venv"))
 PARK = json.loads((REPO / "examples" / "scenes" / "park.json").read_text())

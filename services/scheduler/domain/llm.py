@@ -83,8 +83,26 @@ def custom_captions(vocabulary: list[str] | None) -> list[str]:
 
 
 def answer_schema(scene: Scene, vocabulary: list[str] | None = None) -> dict:
-    """JSON schema the endpoint must follow (locations, contents and captions as enums)."""
+    """JSON schema the endpoint must follow: one step form per kind (anyOf), each with the
+    contents that kind takes as its action enum (locations, styles, captions as enums too), so
+    a constrained decoder cannot pair a kind with another kind's content (SmolLM2-135M answered
+    'bow' as a locomotion twice when the kinds shared one enum)."""
     names = [loc.name for loc in scene.locations]
+
+    def step(kind: str, actions: list[str]) -> dict:
+        return {
+            "type": "object",
+            "additionalProperties": False,
+            "required": ["kind", "action", "location", "style", "duration_s"],
+            "properties": {
+                "kind": {"type": "string", "enum": [kind]},
+                "action": {"type": "string", "enum": actions},
+                "location": {"anyOf": [{"type": "string", "enum": names}, {"type": "null"}]},
+                "style": {"anyOf": [{"type": "string", "enum": list(STYLES)}, {"type": "null"}]},
+                "duration_s": {"anyOf": [{"type": "number"}, {"type": "null"}]},
+            },
+        }
+
     return {
         "type": "object",
         "additionalProperties": False,
@@ -92,18 +110,9 @@ def answer_schema(scene: Scene, vocabulary: list[str] | None = None) -> dict:
         "properties": {
             "steps": {
                 "type": "array",
-                "items": {
-                    "type": "object",
-                    "additionalProperties": False,
-                    "required": ["kind", "action", "location", "style", "duration_s"],
-                    "properties": {
-                        "kind": {"type": "string", "enum": ["locomotion", "action", "wait"]},
-                        "action": {"type": "string", "enum": list(ALL_ACTIONS) + custom_captions(vocabulary)},
-                        "location": {"anyOf": [{"type": "string", "enum": names}, {"type": "null"}]},
-                        "style": {"anyOf": [{"type": "string", "enum": list(STYLES)}, {"type": "null"}]},
-                        "duration_s": {"anyOf": [{"type": "number"}, {"type": "null"}]},
-                    },
-                },
+                "items": {"anyOf": [step("locomotion", list(LOCOMOTION_ACTIONS)),
+                                    step("action", list(GESTURE_ACTIONS) + custom_captions(vocabulary)),
+                                    step("wait", ["walk"])]},
             }
         },
     }

@@ -9,8 +9,8 @@ llama-cpp-python's server says nothing of its context). Asked once per URL.
 Prompt tokens: estimated conservatively from the UTF-8 bytes (ESTIMATE_BYTES_PER_TOKEN; BPE
 tokenizers of English average about 4: SmolLM2's gave 4,123 tokens for the 17,447 characters
 of issue 28's prompt, 4.2 per token); only a prompt whose estimate is over budget is counted
-by the server (llama-cpp-python: POST /tokenize/count; llama.cpp: POST /tokenize), where the
-server can. The budget is the context less the answer's max tokens and TEMPLATE_TOKENS per
+by the server (llama-cpp-python 0.3.38, `make llm`'s: POST /extras/tokenize/count; llama.cpp:
+POST /tokenize), where the server can. The budget is the context less the answer's max tokens and TEMPLATE_TOKENS per
 message for the chat template.
 """
 
@@ -82,7 +82,7 @@ def server_token_count(client: httpx.Client, llm_url: str, text: str, headers: d
     """The server's own token count of `text`, where it offers one; None otherwise."""
     root = _root(llm_url)
     for url, body, read in (
-        (root + "/tokenize/count", {"input": text}, lambda j: j.get("count")),  # llama-cpp-python
+        (root + "/extras/tokenize/count", {"input": text}, lambda j: j.get("count")),  # llama-cpp-python 0.3
         (root + "/tokenize", {"content": text}, lambda j: len(j["tokens"]) if "tokens" in j else None),  # llama.cpp
     ):
         try:
