@@ -101,7 +101,7 @@ class MetricsAccumulator:
         self.plan = plan
         self.fps = fps
         self.nframes = nframes  # frames that count (the rest are trimmed from the output); None: all
-        self._rotations: list[np.ndarray] = []  # per chunk: rotations (a rig), else hips and feet positions
+        self._kept: list[np.ndarray] = []  # per chunk: rotations (a rig), else hips and feet positions
         self._roots: list[np.ndarray] = []
         self._count = 0
         self._measured: tuple[np.ndarray, np.ndarray] | None = None
@@ -114,9 +114,9 @@ class MetricsAccumulator:
         if self.delivered.retarget is None:  # measured now: only the hips and feet are kept
             d = self.delivered
             joints = chain_positions(d.skeleton, rotations, root, [d.hips, *d.feet])
-            self._rotations.append(joints)
+            self._kept.append(joints)
         else:  # a rig: kept whole, retargeted at the end in one call (a retarget costs mostly per call)
-            self._rotations.append(rotations)
+            self._kept.append(rotations)
             self._roots.append(root)
         self._count += take
         self._measured = None
@@ -126,9 +126,9 @@ class MetricsAccumulator:
         if self._measured is None:
             d = self.delivered
             if d.retarget is None:
-                joints = np.concatenate(self._rotations).astype(np.float64)
+                joints = np.concatenate(self._kept).astype(np.float64)
             else:
-                rotations, root = d.retarget(np.concatenate(self._rotations).astype(np.float64),
+                rotations, root = d.retarget(np.concatenate(self._kept).astype(np.float64),
                                              np.concatenate(self._roots).astype(np.float64))
                 joints = chain_positions(d.skeleton, rotations, root, [d.hips, *d.feet])
             self._measured = joints[:, 0], joints[:, 1:]
@@ -136,12 +136,12 @@ class MetricsAccumulator:
 
     def hip_xz(self) -> np.ndarray:
         """(T, 2) ground positions of the delivered skeleton's hips over the frames pushed so far."""
-        if not self._rotations:
+        if not self._kept:
             return np.zeros((0, 2))
         return self._measure()[0][:, [0, 2]]
 
     def result(self) -> Metrics:
-        if not self._rotations:
+        if not self._kept:
             return Metrics(trajectory_error_m=0.0, foot_sliding_mps=0.0, physics_error_m=0.0)
         hips, feet = self._measure()
         rest = self.delivered.rest_heights_m
