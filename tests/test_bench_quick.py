@@ -65,12 +65,18 @@ CHECKS = {"db": _db, "scheduler": _scheduler, "retrieval": _retrieval, "blend": 
           "export": _export, "load": _load}
 
 
+# commands whose quick mode another test file runs (not run twice)
+ELSEWHERE = {"hostile": REPO / "tests" / "gateway" / "test_bench_hostile.py"}
+
+
 def test_every_bench_command_is_run() -> None:
     from storymotion.cli import build_cli
 
     bench = next(g.typer_instance for g in build_cli().registered_groups if g.name == "bench")
     names = {c.name or (c.callback.__name__ if c.callback else "") for c in bench.registered_commands}
-    assert names == set(CHECKS)
+    assert names == set(CHECKS) | set(ELSEWHERE)
+    for path in ELSEWHERE.values():
+        assert "run_bench(quick=True)" in path.read_text()
 
 
 @pytest.mark.parametrize("name", list(CHECKS))
@@ -96,7 +102,7 @@ MODULES: dict[str, tuple[list[str], Callable[[dict], bool]]] = {
     "bench_gait_speeds": ([], lambda o: o["constants"]["generated_s"] > 0),
 }
 CLI_MODULES = {"bench_db", "bench_scheduler", "bench_retrieval", "bench_blend", "bench_pipeline", "bench_export",
-               "bench_load"}  # run by the CLI commands above
+               "bench_load", "bench_hostile"}  # run by the CLI commands above (hostile: ELSEWHERE)
 
 
 def test_every_bench_module_is_run() -> None:
