@@ -19,8 +19,11 @@ cat out/bench/cli_start.json; echo
 echo "bench embedded_speed" >&2  # a story's embedded generation speed (bench/bench_embedded_speed.py)
 .venv/bin/python -m bench.bench_embedded_speed > out/bench/embedded_speed.json
 cat out/bench/embedded_speed.json; echo
-echo "eval stories" >&2  # the story benchmark, both splits (evaluation/stories.py; test is frozen)
+echo "eval stories" >&2  # the story benchmark, both splits, every rig row (evaluation/stories.py; test is frozen)
 for split in validation test; do
   .venv/bin/storymotion eval stories --json --split "$split" --report "out/bench/stories-$split" > "out/bench/stories-$split.json"
   cat "out/bench/stories-$split.json"; echo
+  # the wide split (issue 28: new stories and layouts, bench/stories/wide.json)
+  .venv/bin/storymotion eval stories --json --split "$split" --manifest bench/stories/wide.json > "out/bench/wide-$split.json"
+  cat "out/bench/wide-$split.json"; echo
 done
