@@ -157,7 +157,7 @@ def test_a_glb_whose_nodes_are_not_a_small_tree_is_refused_at_once(case: str) ->
     t0 = time.perf_counter()
     with pytest.raises(GlbError):
         rig_from_glb(data)
-    assert time.perf_counter() - t0 < 1.0
+    assert time.perf_counter() - t0 < 10.0  # a hang check, not a speed check (the loops ran for ever)
 
 
 def test_the_self_child_rig_of_the_report_is_refused_naming_the_node() -> None:
