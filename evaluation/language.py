@@ -20,6 +20,7 @@ import hashlib
 import json
 import logging
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -126,18 +127,22 @@ class LanguagePlanner:
 def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules") -> dict[str, Any]:
     """{"prompts", "right", "right_share", "by_category", "failures"} over `prompts`; with
     backend 'llm', "fallbacks" counts the plans the scheduler made with the rules instead (the
-    LLM failed, timed out or answered invalidly: Plan.backend says so)."""
+    LLM failed, timed out or answered invalidly: Plan.backend says so) and "fallback_reasons"
+    the scheduler's warnings about it (first 120 characters) with their counts."""
     by: dict[str, dict[str, Any]] = {}
     failures = []
     right = 0
     used_backends: set[str] = set()
     fallbacks = 0
+    reasons: Counter[str] = Counter()
     for k, p in enumerate(prompts):
         log.info("prompt %d/%d %s (%s)", k + 1, len(prompts), p.id, backend)
         outcome = planner.plan(p.text, p.scene, backend)
         if isinstance(outcome, Plan):
             used_backends.add(outcome.backend)
-            fallbacks += outcome.backend != backend
+            if outcome.backend != backend:
+                fallbacks += 1
+                reasons.update(w[:120] for w in outcome.warnings if w.startswith("LLM backend"))
         why = check(p.expect, outcome)
         row = by.setdefault(p.category, {"prompts": 0, "right": 0})
         row["prompts"] += 1
@@ -150,7 +155,8 @@ def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules
         row["right_share"] = round(row["right"] / row["prompts"], 4)
     return {
         "prompts": len(prompts), "right": right, "right_share": round(right / len(prompts), 4) if prompts else 0.0,
-        "by_category": by, "plan_backends": sorted(used_backends), "fallbacks": fallbacks, "failures": failures,
+        "by_category": by, "plan_backends": sorted(used_backends), "fallbacks": fallbacks,
+        "fallback_reasons": dict(reasons.most_common()), "failures": failures,
     }
 
 
