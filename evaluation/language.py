@@ -180,7 +180,9 @@ def plan_seconds_per_1000_words(planner: LanguagePlanner, repeats: int = 5) -> f
 
 def cli_plan_seconds(runs: int = 3) -> dict[str, Any]:
     """Median wall seconds of `storymotion plan` of one sentence in a fresh process (the
-    interpreter start, imports, the database and the sentence encoder included)."""
+    interpreter start, imports, the database and the sentence encoder included), and its median
+    CPU seconds (user + system, from wait4: on shared cores the CPU time says better than the
+    wall what an idle machine would take)."""
     import os
     import statistics
     import subprocess
@@ -193,15 +195,20 @@ def cli_plan_seconds(runs: int = 3) -> dict[str, Any]:
         story = Path(tmp) / "one.txt"
         story.write_text(sentence)
         cmd = [str(exe), "plan", str(story), "--scene", str(SCENES / "park.json"), "--json"]
-        walls = []
+        walls, cpus = [], []
         for _ in range(runs):
             t = time.perf_counter()
-            done = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ), timeout=120)
-            walls.append(time.perf_counter() - t)
-            if done.returncode != 0:
-                raise RuntimeError(f"{' '.join(cmd)} failed: {done.stderr[-500:]}")
+            with (Path(tmp) / "stderr").open("w+") as err:  # a file: a pipe could fill and block
+                proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, env=dict(os.environ))
+                _, status, usage = os.wait4(proc.pid, 0)
+                walls.append(time.perf_counter() - t)
+                cpus.append(usage.ru_utime + usage.ru_stime)
+                if os.waitstatus_to_exitcode(status) != 0:
+                    err.seek(0)
+                    raise RuntimeError(f"{' '.join(cmd)} failed: {err.read()[-500:]}")
     shown = f"storymotion plan one-sentence.txt --scene examples/scenes/park.json --json  # {sentence.strip()!r}"
-    return {"command": shown, "wall_median_s": round(statistics.median(walls), 3), "runs": runs}
+    return {"command": shown, "wall_median_s": round(statistics.median(walls), 3),
+            "cpu_median_s": round(statistics.median(cpus), 3), "runs": runs}
 
 
 def run_language(split: str = "validation", backend: str = "rules", quick: bool = False, timing: bool = False,
@@ -222,7 +229,7 @@ def run_language(split: str = "validation", backend: str = "rules", quick: bool 
         result["timing"] = {
             "load_1min_before": round(os.getloadavg()[0], 2),
             "plan_s_per_1000_words": plan_seconds_per_1000_words(planner), "plan_target_s": 0.5,
-            "cli_plan_one_sentence": cli_plan_seconds() | {"target_s": 2.0},
+            "cli_plan_one_sentence": cli_plan_seconds(runs=5) | {"target_s": 2.0},
         }
     return result
 
