@@ -220,8 +220,8 @@ def test_a_typo_in_an_expectation_is_refused(tmp_path):
 
 def test_quick_mode_through_the_command_prints_one_json_object(motion_db):
     env = dict(os.environ, PYTHONPATH=str(REPO))
-    done = subprocess.run([str(STORYMOTION), "eval", "language", "--quick", "--json"], capture_output=True,
-                          text=True, env=env, cwd=REPO, timeout=300)
+    done = subprocess.run([str(STORYMOTION), "eval", "language", "--quick", "--timing", "--json"],
+                          capture_output=True, text=True, env=env, cwd=REPO, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     out = json.loads(done.stdout)
     quick = quick_prompts()
@@ -230,7 +230,12 @@ def test_quick_mode_through_the_command_prints_one_json_object(motion_db):
     assert out["right"] == sum(r["right"] for r in out["by_category"].values())
     assert out["right_share"] == pytest.approx(out["right"] / out["prompts"], abs=1e-4)
     assert len(out["failures"]) == out["prompts"] - out["right"]
-    assert out["fallbacks"] == 0 and out["plan_backends"] == ["rules"]
+    assert out["fallbacks"] == 0 and out["plan_backends"] == ["rules"] and out["fallback_reasons"] == {}
+    timing = out["timing"]
+    assert 0 < timing["plan_s_per_1000_words"] < 60 and timing["plan_target_s"] == 0.5
+    cli = timing["cli_plan_one_sentence"]
+    assert cli["runs"] == 5 and 0 < cli["cpu_median_s"] and 0 < cli["wall_median_s"] < 120
+    assert cli["command"].startswith("storymotion plan ") and cli["target_s"] == 2.0
     assert all(f["why"] and f["id"] in {p.id for p in quick} for f in out["failures"])
     bad = subprocess.run([str(STORYMOTION), "eval", "language", "--split", "train"], capture_output=True,
                          text=True, env=env, cwd=REPO, timeout=120)
