@@ -94,6 +94,9 @@ def answer_schema(scene: Scene, vocabulary: list[str] | None = None) -> dict:
     a constrained decoder cannot pair a kind with another kind's content (SmolLM2-135M answered
     'bow' as a locomotion twice when the kinds shared one enum)."""
     names = [loc.name for loc in scene.locations]
+    # a scene without places (the open floor): no empty enum, which grammar-constrained servers
+    # (llama.cpp) cannot compile
+    location = {"anyOf": [{"type": "string", "enum": names}, {"type": "null"}]} if names else {"type": "null"}
 
     def step(kind: str, actions: list[str]) -> dict:
         return {
@@ -103,7 +106,7 @@ def answer_schema(scene: Scene, vocabulary: list[str] | None = None) -> dict:
             "properties": {
                 "kind": {"type": "string", "enum": [kind]},
                 "action": {"type": "string", "enum": actions},
-                "location": {"anyOf": [{"type": "string", "enum": names}, {"type": "null"}]},
+                "location": location,
                 "style": {"anyOf": [{"type": "string", "enum": list(STYLES)}, {"type": "null"}]},
                 "duration_s": {"anyOf": [{"type": "number"}, {"type": "null"}]},
             },
@@ -129,7 +132,7 @@ def build_messages(story: str, scene: Scene, vocabulary: list[str] | None,
     """The chat messages; `sent`: the captions to list (default: the vocabulary's first 300)."""
     locations = "\n".join(
         f"- {loc.name}" + (f" (also: {', '.join(loc.aliases)})" if loc.aliases else "") for loc in scene.locations
-    )
+    ) or "(none: an open floor; every location is null)"
     if sent is None:
         sent = list(vocabulary or vocabulary_captions())[:MAX_CAPTIONS]
     vocabulary = sent  # the custom captions allowed are the ones listed
