@@ -89,6 +89,6 @@ def render(
     segment_ids = np.concatenate([c.segment_ids for c in chunks])
     positions = joint_positions(stages.db.skeleton, rotations, root)
     starts = np.array([p.output_start_frame for p in picks], dtype=int)
-    pick_ids = np.repeat(np.arange(len(picks)), [p.clip.stop - p.clip.start for p in picks])[: root.shape[0]]
+    pick_ids = np.repeat(np.arange(len(picks)), [p.nframes for p in picks])[: root.shape[0]]
     generated = done.plan if done.plan is not None else planned  # no pick made: the plan as it was
     return Rendered(planned, generated, picks, done, root, rotations, positions, segment_ids, starts, pick_ids)

@@ -186,6 +186,7 @@ def clip_ref_motion(
     rotation_deg: float | np.ndarray,
     translation_xz,  # noqa: ANN001
     frame_transforms=None,  # noqa: ANN001
+    hold_frames: int | None = None,
 ) -> Motion:
     """The frames a clip reference names, placed on the ground by its 2D alignment: one
     (rotation_deg, translation) for all frames, or per frame `frame_transforms` (T, 3) rows of
@@ -193,6 +194,9 @@ def clip_ref_motion(
     from motioncore.character import apply_ground_transform
 
     motion = db.clip_motion(clip_id, start, stop)
+    if hold_frames is not None:  # a held pose: frame `start` repeated (proto.v1.ClipRef.hold_frames)
+        motion = Motion(db.skeleton, np.repeat(motion.rotations[:1], hold_frames, axis=0),
+                        np.repeat(motion.root_positions[:1], hold_frames, axis=0), fps=db.fps)
     if frame_transforms is not None:
         per_frame = np.asarray(frame_transforms, dtype=float).reshape(-1, 3)
         if len(per_frame) != motion.nframes:

@@ -45,6 +45,18 @@ class ClipRef(BaseModel):
         "[start, stop), replacing rotation_deg / translation_m frame by frame: the path follower's "
         "bounded root corrections. Null: every frame uses rotation_deg / translation_m.",
     )
+    hold_frames: int | None = Field(
+        default=None,
+        ge=1,
+        description="A held pose: frame `start` (with stop = start + 1) plays this many times, e.g. a "
+        "standing segment's standing pose; frame_transforms then has one row per held frame (a turn on "
+        "the spot). Null: the frames [start, stop) play once each.",
+    )
+
+    @property
+    def nframes(self) -> int:
+        """Output frames this reference plays."""
+        return self.hold_frames if self.hold_frames is not None else self.stop - self.start
 
 
 class ErrorBody(BaseModel):

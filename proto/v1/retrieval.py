@@ -46,10 +46,15 @@ class Pick(BaseModel):
         "(z-scored features, profile weights); lower is better, unitless.",
     )
     warnings: list[str] = Field(default_factory=list, description="Things a person should know.")
+    hold: str | None = Field(
+        default=None,
+        description="A standing segment played as a held standing pose from the database (clip.hold_frames): "
+        "what was held and why; null for a clip played as captured.",
+    )
 
     @property
     def nframes(self) -> int:
-        return self.clip.stop - self.clip.start
+        return self.clip.nframes
 
 
 class MatchRequest(BaseModel):

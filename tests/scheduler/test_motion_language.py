@@ -158,8 +158,9 @@ def test_number_words():
     assert number_value("a couple of") == 2.0 and number_value("banana") is None
 
 
-def test_standing_takes_the_database_standing_caption_or_says_there_is_none(scheduler):
+def test_standing_takes_the_database_standing_caption_or_stays_stand(scheduler):
     plan = scheduler.plan("a person stands still", OPEN, vocabulary=CAPTIONS + ["stand idle"])
     assert plan.segments[0].text == "stand idle" and plan.warnings == []
     plan = scheduler.plan("a person stands still", OPEN, vocabulary=CAPTIONS)
-    assert plan.segments[0].action == "stand" and any("no standing clip" in w for w in plan.warnings)
+    # no standing caption: 'stand' as planned, no warning (retrieval holds a real standing pose)
+    assert plan.segments[0].action == "stand" and plan.segments[0].text == "stand" and plan.warnings == []

@@ -163,9 +163,9 @@ class Blender:
         transforms = None
         if ref.frame_transforms is not None:
             transforms = np.asarray(ref.frame_transforms, dtype=np.float64).reshape(-1, 3)
-            if len(transforms) != ref.stop - ref.start:
+            if len(transforms) != ref.nframes:
                 raise BlendError(
-                    f"frame_transforms has {len(transforms)} rows for the {ref.stop - ref.start} frames "
+                    f"frame_transforms has {len(transforms)} rows for the {ref.nframes} frames "
                     f"[{ref.start}, {ref.stop})",
                     field=f"{field}.frame_transforms",
                 )
@@ -173,10 +173,15 @@ class Blender:
                 raise BlendError("frame_transforms contains NaN or infinite values", field=f"{field}.frame_transforms")
             check_angles(transforms[:, 0], f"{field}.frame_transforms")
             check_positions(transforms[:, 1:], f"{field}.frame_transforms")
+        if ref.hold_frames is not None and ref.stop != ref.start + 1:
+            raise BlendError(
+                f"a held pose names one frame (stop = start + 1), got [{ref.start}, {ref.stop})", field=f"{field}.stop"
+            )
         check_angles(np.array(ref.rotation_deg), f"{field}.rotation_deg")
         check_positions(np.array(ref.translation_m), f"{field}.translation_m")
         motion = clip_ref_motion(
-            self.db, ref.clip_id, ref.start, ref.stop, ref.rotation_deg, ref.translation_m, transforms
+            self.db, ref.clip_id, ref.start, ref.stop, ref.rotation_deg, ref.translation_m, transforms,
+            hold_frames=ref.hold_frames,
         )
         if transforms is None:
             rigid = np.array([ref.rotation_deg, *ref.translation_m], dtype=np.float64)

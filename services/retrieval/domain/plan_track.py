@@ -34,6 +34,7 @@ class SegmentFrames:
     kind: str
     first: int  # first output frame
     stop: int  # one past the last output frame
+    action: str = ""  # the plan's canonical action ('stand', 'walk-turn-left', ...)
 
 
 @dataclass(frozen=True)
@@ -130,7 +131,7 @@ def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.
         else:
             positions[frames] = path[0]
             facing_vec[frames] = angle_to_direction(facing[0])
-        out.append(SegmentFrames(i, text, seg.kind, first, stop))
+        out.append(SegmentFrames(i, text, seg.kind, first, stop, str(getattr(seg, "action", "") or "")))
         expected_first = stop
     if expected_first != nframes:
         raise PlanError(

@@ -27,6 +27,7 @@ from proto.v1.retrieval import Pick
 from services.retrieval.domain.features import TRAJECTORY_COLUMNS, TRAJECTORY_OFFSETS, trajectory_features
 from services.retrieval.domain.path_follower import FollowParams, FollowState, Route, follow
 from services.retrieval.domain.plan_track import PlanTrack, SegmentFrames
+from services.retrieval.domain.standing import STANDING_ACTIONS, TURN_ACTIONS, eased_yaw, standing_pose
 
 
 @dataclass(frozen=True)
@@ -153,6 +154,48 @@ class SegmentWalker:
         fast = moved >= ratio * speed_mps
         return (costs[fast], found[fast]) if fast.any() or strict else (costs, found)
 
+    def _hold(self, frames: SegmentFrames, seg: SegmentRoute, state: WalkState) -> Pick:
+        """A standing segment (or a turn on the spot): the database's standing pose
+        (standing.py) held where the character stands, turned from its facing to the
+        segment's over the segment; the blender fills the seams as at any other pick."""
+        m = self.m
+        pose = standing_pose(m.db)
+        n = frames.stop - frames.first
+        fs = state.follow
+        facings = eased_yaw(fs.facing, seg.facing, n) if frames.action in TURN_ACTIONS else np.full(n, fs.facing)
+        here = np.array([fs.x, fs.z])
+        origin, facing0 = m.store.origin[pose.frame], float(m.store.facing[pose.frame])
+        rows = []
+        for f in facings:
+            rotation, translation = ground_transform_between(origin, facing0, here, float(f))
+            rows.append((rotation, float(translation[0]), float(translation[1])))
+        turned = float(wrap_angle_deg(facings[-1] - fs.facing))
+        what = f"turned {turned:+.0f} deg on the spot" if frames.action in TURN_ACTIONS else "held"
+        info = m.db.clips[pose.clip_id]
+        pick = Pick(
+            segment_index=frames.index,
+            clip=ClipRef(
+                db_version=m.db.version,
+                clip_id=pose.clip_id,
+                start=pose.local,
+                stop=pose.local + 1,
+                rotation_deg=rows[0][0],
+                translation_m=(rows[0][1], rows[0][2]),
+                frame_transforms=rows,
+                hold_frames=n,
+            ),
+            output_start_frame=state.frame,
+            caption=info.captions[0] if info.captions else info.content,
+            similarity=0.0,  # not a text match: the pose of a take's standing start
+            feature_cost=0.0,
+            hold=f"standing pose: frame {pose.local} of clip {pose.clip_id} ({info.name}), the stillest "
+            f"standing start of the database ({pose.speed_mps:.3f} m/s), {what} for {n} frames",
+        )
+        state.follow = FollowState(fs.x, fs.z, float(wrap_angle_deg(facings[-1])), rows[-1][0], 0.0, 0.0, 0.0)
+        state.next_frame = pose.frame + 1 if pose.frame + 1 < int(m.clip_stop[pose.clip_id]) else None
+        state.frame += n
+        return pick
+
     # ------------------------------------------------------------------ the walk
     def picks(
         self, track: PlanTrack, routes: list[SegmentRoute], state: WalkState, rng: np.random.Generator
@@ -173,6 +216,11 @@ class SegmentWalker:
         late = planned * self.arrival.max_time_factor + self.arrival.extra_s * m.db.fps
         cap = int(math.ceil(late)) if moving else planned
         cands = m.candidates(frames.text, frames.kind)
+        # standing with no standing caption to match (the text stage substituted one), or a turn
+        # on the spot (a turning walk held in place under-turns): the standing pose, held / turned
+        if not on_route and (frames.action in TURN_ACTIONS or (frames.action in STANDING_ACTIONS and cands.warnings)):
+            yield self._hold(frames, seg, state)
+            return
         warnings = list(cands.warnings)
         state.follow.progress = 0.0
         state.follow.paced = 0.0

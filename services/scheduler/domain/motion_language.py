@@ -576,15 +576,13 @@ STANDING_WORDS = frozenset({"stand", "stands", "standing", "idle", "still", "wai
 
 def standing_captions(steps: list[Step], vocabulary: list[str] | None) -> tuple[list[Step], list[str]]:
     """Standing steps get the database's standing caption as their text where it has one
-    ("stand still", "idle"); where it has none, a warning says so (retrieval then holds the
-    nearest action's clip at the place: no standing take to play). No vocabulary: as planned."""
+    ("stand still", "idle"); where it has none they stay 'stand' and retrieval holds the
+    database's stillest standing frame (services/retrieval/domain/standing.py): a real
+    standing pose, no substitute to warn about. Returns (steps, warnings: none today)."""
     stands = [s for s in steps if s.kind == "stand"]
     if not stands or vocabulary is None:
         return steps, []
     caption = next((c for c in vocabulary if set(c.lower().split()) & STANDING_WORDS), None)
     if caption is not None:
         return [replace(s, text=caption) if s.kind == "stand" else s for s in steps], []
-    named = ", ".join(f"'{s.source}'" for s in stands[:5])
-    return steps, [f"The motion database has no standing clip (no caption says stand, idle or still): {named} "
-                   "will show the nearest action's clip held in place. Add a standing take to your own "
-                   "database (README: 'Bring your own mocap')."]
+    return steps, []
