@@ -3,11 +3,16 @@
 `check_request` does everything that can fail because of the request before any clip is
 matched: story length and emptiness, the scene (by name or inline, its size), the blend
 method, the plan itself (the scheduler checks the scene's geometry and the story), the motion
-length and the size of the output, the rig to retarget to. A direct generation runs it in Pipeline.start (through
-gateway.security.limits.LimitedPipeline); a job submission runs it on every story of the
-batch before anything is recorded, so a job a worker would refuse later is a 4xx now, with
-the same status, type and message, its field prefixed (`request.story`, `batch[3].story`).
-The worker runs it again (a record written by an older gateway is checked like a new one).
+length and the size of the output, the rig to retarget to. A direct generation runs it in
+Pipeline.start (through gateway.security.limits.LimitedPipeline); a job's worker runs it
+before the job's generation, so a story that cannot be planned is a failed job whose error has
+the same type, message and field as the direct generation's 4xx.
+
+`check_submission` is the part that costs no planning and reads no file: what POST /v1/jobs
+checks on every story before anything is recorded (a 4xx, its field prefixed `request.story`,
+`batch[3].story`). Planning (tens of ms of CPU a story) and inline rigs are left to the
+workers, so a key's batches cost the gateway next to nothing and the key's planning is
+bounded by its share of the workers (issue 27).
 """
 
 from __future__ import annotations
@@ -43,6 +48,19 @@ def check_request(pipeline, request: GenerateRequest, limits: Limits | None = No
     stream: whether the result is sent as a stream (no output total); None: by its format."""
     try:
         return _check(pipeline, request, limits, is_stream(request) if stream is None else stream)
+    except GatewayError as exc:
+        if exc.status < 500:
+            _prefixed(exc, prefix)
+        raise
+
+
+def check_submission(pipeline, request: GenerateRequest, limits: Limits | None = None,  # noqa: ANN001
+                     prefix: str = "") -> Scene:
+    """The checks of `check_request` that need no plan and no file parsed (microseconds a story,
+    bar the blender's cached list of methods): story length and emptiness, the scene by name or
+    its size inline, the blend method, a named rig. Raises GatewayError, its field prefixed."""
+    try:
+        return _check_cheap(pipeline, request, limits)
     except GatewayError as exc:
         if exc.status < 500:
             _prefixed(exc, prefix)
@@ -117,7 +135,23 @@ def check_output_size(pipeline, plan: Plan, fps: float, njoints: int | None = No
             "(ask for a lower fps or split the story)", field=field, status=413, type="output_too_large")
 
 
-def _check(pipeline, request: GenerateRequest, limits: Limits | None, stream: bool) -> Checked:  # noqa: ANN001
+def check_rig_name(pipeline, request: GenerateRequest) -> None:  # noqa: ANN001
+    """A rig named by the request is one of the server's (404 rig.name); an inline one is read
+    with the plan (check_request)."""
+    rig = getattr(request, "rig", None)
+    if rig is None:
+        return
+    if getattr(pipeline.db, "rig", None) is None:
+        pipeline.retargeter(request)  # the 422 saying the database has no rig to retarget from
+    store = getattr(pipeline, "rigs", None)
+    if rig.name is None or store is None:
+        return
+    names = store.names()
+    if rig.name not in names:
+        raise NotFound(f"no rig named {rig.name!r}; known rigs: {', '.join(names) or 'none'}", field="rig.name")
+
+
+def _check_cheap(pipeline, request: GenerateRequest, limits: Limits | None) -> Scene:  # noqa: ANN001
     settings = pipeline.settings
     if len(request.story) > settings.max_story_chars:
         raise GatewayError(f"story is {len(request.story)} characters; the limit is {settings.max_story_chars}",
@@ -128,6 +162,12 @@ def _check(pipeline, request: GenerateRequest, limits: Limits | None, stream: bo
     if limits is not None and request.scene is not None:
         check_scene(scene, limits)
     check_blend_method(pipeline, request.blend_method)
+    check_rig_name(pipeline, request)
+    return scene
+
+
+def _check(pipeline, request: GenerateRequest, limits: Limits | None, stream: bool) -> Checked:  # noqa: ANN001
+    scene = _check_cheap(pipeline, request, limits)
     retargeter = pipeline.retargeter(request) if getattr(request, "rig", None) is not None else None
     vocabulary = pipeline.vocabulary()  # the captions: the LLM's choices, the rules' open vocabulary
     plan = pipeline.stages.scheduler.plan(request.story, scene, request.backend, vocabulary)

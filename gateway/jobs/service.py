@@ -45,7 +45,7 @@ class JobService:
 
     async def check_quota(self, owner: str, njobs: int) -> None:
         """TooManyJobs (429) when `njobs` more would pass the key's active-job limit: checked
-        before the stories are planned (planning a batch is the expensive part), and again
+        before anything is recorded (the workers plan the stories), and again
         atomically as each job is recorded."""
         # redis-py types a command for its sync and asyncio clients at once (Awaitable[T] | T)
         active = await self.redis.scard(keys.active_jobs(owner))  # type: ignore[misc]

@@ -27,7 +27,7 @@ from gateway.pipeline.deadline import stage_deadline
 from gateway.routes.deps import get_pipeline
 from gateway.security.keys import OPEN_KEY_ID, Principal
 from gateway.security.limits import Limits, check_batch
-from gateway.validation import check_request
+from gateway.validation import check_submission
 from proto.v1.common import ErrorEnvelope
 from proto.v1.gateway import GenerateResult
 from proto.v1.jobs import JobCreate, JobCreateBatch, JobCreated, JobEvent, JobList, JobPublic, JobSpec, JobStatus
@@ -99,11 +99,13 @@ async def _redis(awaitable):  # noqa: ANN001, ANN202
 
 
 def _check_specs(pipeline, specs: list[JobSpec], batch: bool, limits: Limits) -> None:  # noqa: ANN001
-    """Every story is checked as POST /v1/generate checks it (gateway.validation), before any is
-    recorded; a hung stage is a 503 within one deadline (per story: a batch of 500 takes longer)."""
-    for i, spec in enumerate(specs):
-        with stage_deadline(getattr(pipeline.settings, "stage_deadline_s", None)):
-            check_request(pipeline, to_request(spec), limits, prefix=f"batch[{i}]." if batch else "request.")
+    """Every story gets the checks that need no planning (gateway.validation.check_submission)
+    before any is recorded; the worker plans it, and a story the scheduler refuses is a failed
+    job naming the field. The blender's list of methods may be fetched: a hung blender is a 503
+    within one deadline."""
+    with stage_deadline(getattr(pipeline.settings, "stage_deadline_s", None)):
+        for i, spec in enumerate(specs):
+            check_submission(pipeline, to_request(spec), limits, prefix=f"batch[{i}]." if batch else "request.")
 
 
 def _too_many(exc: TooManyJobs) -> Response:
@@ -140,7 +142,7 @@ async def create_jobs(body: JobCreate, request: Request, who: PrincipalDep, svc:
     """
     specs = body.specs()
     check_batch(len(specs), svc.limits)
-    # what the key may spend is settled before any story is planned (planning is the cost)
+    # what the key may spend is settled first; the stories are planned by the workers
     await charge_per_story(request, who, len(specs))
     try:
         await _redis(svc.check_quota(who.key_id, len(specs)))

@@ -14,3 +14,18 @@ from tests.gateway.fakes import FakeMatcher, fake_pipeline
 def slow_fake_pipeline():  # gateway Pipeline
     delay = float(os.environ.get("STORYMOTION_TEST_PICK_DELAY_S", "0.2"))
     return fake_pipeline(matcher=FakeMatcher(delay_s=delay))
+
+
+def scheduler_pipeline():  # gateway Pipeline
+    """The real scheduler (it checks scenes and plans stories) on the fake matcher and blender:
+    a worker that refuses what the service's scheduler refuses."""
+    from gateway.pipeline.inprocess import InProcessBlender, InProcessRetrieval, InProcessScheduler
+    from gateway.pipeline.orchestrator import Pipeline
+    from gateway.pipeline.stages import Stages
+    from gateway.scenes import SceneStore
+    from gateway.settings import GatewaySettings
+    from services.scheduler.domain import Scheduler
+    from tests.gateway.fakes import SCENE, FakeBlender, fake_db
+
+    stages = Stages(InProcessScheduler(Scheduler()), InProcessRetrieval(FakeMatcher()), InProcessBlender(FakeBlender()))
+    return Pipeline(stages, fake_db(), GatewaySettings(), SceneStore({"yard": SCENE}))

@@ -1,5 +1,6 @@
 """The jobs' limits against hostile use (issue 27), on a real Redis: quotas and the rate limit
-are settled before any story is planned (a batch is charged per story), job event streams
+are settled at submission (a batch is charged per story) and the gateway plans no story (its
+workers do), job event streams
 take the key's stream slots, listings are paged in Redis, queued records have a TTL, stored
 results have a per-key total, and free text is bounded."""
 
@@ -43,16 +44,16 @@ def _client(scheduler: FakeScheduler | None = None) -> httpx.AsyncClient:
     return httpx.AsyncClient(transport=httpx.ASGITransport(app=app), base_url="http://127.0.0.1", timeout=30)
 
 
-async def test_the_job_quota_is_checked_before_any_story_is_planned(gateway_env) -> None:
+async def test_the_job_quota_is_checked_and_the_gateway_plans_no_story(gateway_env) -> None:
     gateway_env(max_active_jobs_per_key="3")
     scheduler = CountingScheduler()
     async with _client(scheduler) as c:
         r = await c.post("/v1/jobs", json={"batch": [spec_body()] * 4})
         assert r.status_code == 429 and r.json()["error"]["type"] == "too_many_jobs", r.text
         assert int(r.headers["Retry-After"]) >= 1
-        assert scheduler.plans == 0  # refused before planning
+        assert scheduler.plans == 0
         assert (await c.post("/v1/jobs", json={"batch": [spec_body()] * 3})).status_code == 202
-        assert scheduler.plans == 3
+        assert scheduler.plans == 0  # accepted: its worker plans each story
 
 
 async def test_a_batch_is_charged_one_request_per_story(gateway_env) -> None:
@@ -63,7 +64,7 @@ async def test_a_batch_is_charged_one_request_per_story(gateway_env) -> None:
         r = await c.post("/v1/jobs", json={"batch": [spec_body()] * 2})  # 1 token left: the request passes,
         assert r.status_code == 429 and r.json()["error"]["type"] == "rate_limited", r.text  # its 2nd story not
         assert "2 stories" in r.json()["error"]["message"] and int(r.headers["Retry-After"]) >= 1
-        assert scheduler.plans == 5
+        assert scheduler.plans == 0
 
 
 async def test_a_batch_larger_than_the_burst_goes_once_then_the_key_waits(gateway_env) -> None:

@@ -1,4 +1,5 @@
-"""POST /v1/jobs refuses a story that sends the character where nobody can reach, naming the place."""
+"""A job whose story sends the character where nobody can reach fails, naming the place, with
+the answer POST /v1/generate gives (the worker plans it: issue 27)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ import httpx
 
 from gateway.jobs import keys
 from tests.gateway.test_gait_speeds import WALLED
+from tests.jobs.conftest import wait_for
+from tests.jobs.test_validation import SCHEDULER_WORKER
 
 
 def _client() -> httpx.AsyncClient:
@@ -23,17 +26,21 @@ def _client() -> httpx.AsyncClient:
     return httpx.AsyncClient(transport=httpx.ASGITransport(app=app), base_url="http://127.0.0.1", timeout=30)
 
 
-async def test_jobs_name_the_unreachable_place(gateway_env) -> None:
+async def test_jobs_name_the_unreachable_place(gateway_env, workers) -> None:
     bad = {"story": "He walks to the yard. He waves at the well.", "scene": WALLED}
     good = {"story": "He walks to the yard.", "scene": WALLED}
-    message = "Location 'well' at [5.0, 5.0] is inside an obstacle; nobody can reach it."
+    error = {"type": "unreachable_location", "field": "scene.locations[1].position",
+             "message": "Location 'well' at [5.0, 5.0] is inside an obstacle; nobody can reach it."}
+    workers.start(1, **SCHEDULER_WORKER)
     async with _client() as c:
-        r = await c.post("/v1/jobs", json={"request": bad})
-        assert r.status_code == 422, r.text
-        assert r.json()["error"] == {"type": "unreachable_location", "message": message,
-                                     "field": "request.scene.locations[1].position"}
+        direct = await c.post("/v1/generate", json=bad)
+        assert direct.status_code == 422 and direct.json()["error"] == error, direct.text
         r = await c.post("/v1/jobs", json={"batch": [good, bad]})
-        assert r.status_code == 422 and r.json()["error"]["field"] == "batch[1].scene.locations[1].position"
+        assert r.status_code == 202, r.text
+        ok, refused = (j["id"] for j in r.json()["jobs"])
+        job = await wait_for(c, refused, {"failed", "complete", "cancelled"}, timeout=20)
+        assert job["status"] == "failed" and job["error"] == error, job
+        # the unused place is fine
+        assert (await wait_for(c, ok, {"failed", "complete"}, timeout=20))["status"] == "complete"
         redis = await c._transport.app.state.redis.get()  # type: ignore[attr-defined]
-        assert await redis.zcard(keys.ARQ_QUEUE) == 0  # nothing was queued
-        assert (await c.post("/v1/jobs", json={"request": good})).status_code == 202  # unused: fine
+        assert await redis.scard(keys.active_jobs("open")) == 0

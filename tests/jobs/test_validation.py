@@ -1,9 +1,11 @@
-"""One validation path for POST /v1/jobs and POST /v1/generate (issue 17, items 1, 4 and 8).
+"""One validation path for POST /v1/jobs and POST /v1/generate (issue 17, items 1, 4 and 8; issue 27).
 
-Every mistake a worker would find later is answered at submission, with the same status,
-type and field (prefixed `request.` or `batch[<i>].` for jobs) as a direct generation. The
-pipeline here has the real scheduler (it checks scenes and plans stories) on the fake
-matcher and blender, so the checks are the ones the service makes.
+A mistake found without planning is answered at submission, with the same status, type and
+message as a direct generation, its field prefixed (`request.` or `batch[<i>].`); one found
+when the story is planned (the scene's geometry, the motion's length) makes the job fail in
+its worker, with the direct generation's type, message and field. The pipelines here have the
+real scheduler (it checks scenes and plans stories) on the fake matcher and blender, so the
+checks are the ones the service makes.
 """
 
 from __future__ import annotations
@@ -18,25 +20,15 @@ import pytest
 from gateway.jobs import keys
 from tests.gateway.fakes import SCENE
 from tests.jobs.conftest import wait_for
+from tests.jobs.factories import scheduler_pipeline
 
-
-def _pipeline():  # gateway Pipeline
-    from gateway.pipeline.inprocess import InProcessBlender, InProcessRetrieval, InProcessScheduler
-    from gateway.pipeline.orchestrator import Pipeline
-    from gateway.pipeline.stages import Stages
-    from gateway.scenes import SceneStore
-    from gateway.settings import GatewaySettings
-    from services.scheduler.domain import Scheduler
-    from tests.gateway.fakes import FakeBlender, FakeMatcher, fake_db
-
-    stages = Stages(InProcessScheduler(Scheduler()), InProcessRetrieval(FakeMatcher()), InProcessBlender(FakeBlender()))
-    return Pipeline(stages, fake_db(), GatewaySettings(), SceneStore({"yard": SCENE}))
+SCHEDULER_WORKER = {"STORYMOTION_WORKER_PIPELINE_FACTORY": "tests.jobs.factories:scheduler_pipeline"}
 
 
 def client() -> httpx.AsyncClient:
     from gateway.app import create_app
 
-    app = create_app(pipeline=_pipeline())
+    app = create_app(pipeline=scheduler_pipeline())
     return httpx.AsyncClient(transport=httpx.ASGITransport(app=app), base_url="http://127.0.0.1", timeout=30)
 
 
@@ -49,15 +41,21 @@ def scene(**changes: object) -> dict:
 GOOD = {"story": "He walks to the gate.", "scene_name": "yard"}
 
 # name -> (request, expected status, type, field of the direct generation)
+# found without planning: refused at submission
 BAD = {
     "long_story": ({**GOOD, "story": "He walks. " * 100_000}, 413, "story_too_long", "story"),
     "blank_story": ({**GOOD, "story": "   \n "}, 422, "empty_story", "story"),
+    "unknown_blend": ({**GOOD, "blend_method": "teleport"}, 422, None, "blend_method"),
+    "unknown_scene": ({"story": GOOD["story"], "scene_name": "moon"}, 404, "not_found", "scene_name"),
+    "no_rig_to_retarget_from": ({**GOOD, "rig": {"name": "nobody"}}, 422, "invalid_rig", "rig"),  # fake_db: none
+}
+# found when the story is planned: a failed job
+WHEN_PLANNED = {
     "inverted_bounds": ({"story": GOOD["story"], "scene": scene(bounds={"min": [50, 500], "max": [-50, -50]})},
                         422, "invalid_scene", "scene.bounds"),
-    "unknown_blend": ({**GOOD, "blend_method": "teleport"}, 422, None, "blend_method"),
     "too_much_motion": ({**GOOD, "story": "He walks to the gate. He waits for 9 minutes. He waits for 9 minutes."}, 422,
                         "motion_too_long", "story"),
-    "unknown_scene": ({"story": GOOD["story"], "scene_name": "moon"}, 404, "not_found", "scene_name"),
+    "nothing_to_do": ({**GOOD, "story": "The sky is blue."}, 422, None, "story"),
 }
 
 
@@ -80,6 +78,44 @@ async def test_jobs_refuse_what_generate_refuses_with_the_same_answer(gateway_en
         redis = await c._transport.app.state.redis.get()  # type: ignore[attr-defined]
         assert await redis.scard(keys.active_jobs("open")) == 0
         assert await redis.zcard(keys.ARQ_QUEUE) == 0
+
+
+def test_an_unknown_rig_name_is_refused_without_planning(tmp_path) -> None:
+    from gateway.errors import GatewayError
+    from gateway.rigs import RigStore
+    from gateway.validation import check_submission
+    from proto.v1.gateway import GenerateRequest
+
+    pipeline = scheduler_pipeline()
+    pipeline.db.rig = object()  # a database with a rig to retarget from; the server's rigs: none
+    pipeline.rigs = RigStore(tmp_path)
+    request = GenerateRequest.model_validate({**GOOD, "rig": {"name": "robot"}})
+    with pytest.raises(GatewayError) as err:
+        check_submission(pipeline, request, prefix="batch[2].")
+    assert err.value.status == 404 and err.value.field == "batch[2].rig.name", err.value
+    assert "known rigs: none" in err.value.message
+
+
+async def test_a_story_the_scheduler_refuses_is_a_failed_job_with_the_direct_answer(gateway_env, workers) -> None:
+    """The gateway does not plan jobs (issue 27: a batch's planning is the workers' CPU, not the
+    gateway's): the job is accepted, and its worker fails it with the error POST /v1/generate gives."""
+    workers.start(1, **SCHEDULER_WORKER)
+    async with client() as c:
+        for name, (req, status, etype, field) in WHEN_PLANNED.items():
+            direct = await c.post("/v1/generate", json=req)
+            assert direct.status_code == status, (name, direct.text[:300])
+            d = direct.json()["error"]
+            assert d["field"] == field and (etype is None or d["type"] == etype), (name, d)
+            r = await c.post("/v1/jobs", json={"batch": [GOOD, req]})
+            assert r.status_code == 202, (name, r.text[:300])
+            good, bad = (j["id"] for j in r.json()["jobs"])
+            failed = await wait_for(c, bad, {"failed", "complete", "cancelled"}, timeout=20)
+            assert failed["status"] == "failed" and failed["error"] == d, (name, failed)
+            assert (await wait_for(c, good, {"failed", "complete"}, timeout=20))["status"] == "complete", name
+            result = await c.get(f"/v1/jobs/{bad}/result")
+            assert result.status_code == 409 and d["message"] in result.json()["error"]["message"], name
+        redis = await c._transport.app.state.redis.get()  # type: ignore[attr-defined]
+        assert await redis.scard(keys.active_jobs("open")) == 0  # failed jobs free their slots
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
