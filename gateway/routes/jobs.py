@@ -43,8 +43,7 @@ def _err(code: int, description: str) -> dict:
 
 RESPONSES: dict[int | str, dict] = {
     401: _err(401, "No API key, or an unknown one"),
-    403: _err(403, "The job belongs to another API key"),
-    404: _err(404, "No such job (or it expired)"),
+    404: _err(404, "No such job of this API key (unknown, expired, or another key's)"),
     422: ERROR_RESPONSES[422],
     429: _err(429, "Rate, stream or job limit of this API key reached; see Retry-After"),
     501: _err(501, "This gateway has no job queue (STORYMOTION_REDIS_URL is not set): jobs are off here"),
@@ -83,10 +82,8 @@ def _url(request: Request, job_id: str) -> str:
 
 async def _owned(svc: JobService, who: Principal, job_id: str) -> JobRecord:
     record = await _redis(svc.store.get(job_id))
-    if record is None:
-        raise NotFound(f"no job {job_id} (unknown, or expired after its retention time)", field="job_id")
-    if record["owner"] != who.key_id:
-        # 404, not 403: another key's job ids are not confirmed to exist
+    if record is None or record["owner"] != who.key_id:
+        # another key's job is a 404 too, not a 403: its ids are not confirmed to exist
         raise NotFound(f"no job {job_id} (unknown, or expired after its retention time)", field="job_id")
     return await _redis(svc.reconcile(record))
 
@@ -130,7 +127,7 @@ async def charge_per_story(request: Request, who: Principal, nstories: int) -> N
 
 @router.post("/jobs", status_code=202, response_model=JobCreated, operation_id="create_jobs",
              responses=_responses(401, 422, 429, 503, **{
-                 "404": _err(404, "A job names a scene the server does not hold"),
+                 "404": _err(404, "A job names a scene or rig the server does not hold"),
                  "409": _err(409, "An idempotency key was used before for a different request"),
                  "413": _err(413, "Batch, scene or request too large"),
              }))
@@ -170,14 +167,14 @@ async def list_jobs(
 
 
 @router.get("/jobs/{job_id}", response_model=JobPublic, operation_id="get_job",
-            responses=_responses(401, 403, 404, 422, 429, 503))
+            responses=_responses(401, 404, 422, 429, 503))
 async def get_job(job_id: JobId, request: Request, who: PrincipalDep, svc: ServiceDep) -> JobPublic:
     """State, progress (percent), attempts, error and reports of one job."""
     return (await _owned(svc, who, job_id)).public(_url(request, job_id))
 
 
 @router.delete("/jobs/{job_id}", response_model=JobPublic, operation_id="delete_job",
-               responses=_responses(401, 403, 404, 422, 429, 503))
+               responses=_responses(401, 404, 422, 429, 503))
 async def delete_job(job_id: JobId, request: Request, who: PrincipalDep, svc: ServiceDep) -> JobPublic:
     """Cancel a job and delete it with its result.
 
@@ -198,7 +195,7 @@ async def delete_job(job_id: JobId, request: Request, who: PrincipalDep, svc: Se
 @router.get("/jobs/{job_id}/result", response_class=Response, operation_id="get_job_result",
             responses={200: {"description": "The result, in the job's format.",
                              "content": openapi_content(job_results=True), "model": GenerateResult},
-                       **_responses(401, 403, 404, 422, 429, 503,
+                       **_responses(401, 404, 422, 429, 503,
                                     **{"409": _err(409, "The job is not complete (yet)")})})
 async def job_result(job_id: JobId, who: PrincipalDep, svc: ServiceDep) -> Response:
     """The result of a complete job: JSON (a GenerateResult, the same as POST /v1/generate with
@@ -244,7 +241,7 @@ _SSE_EVENT = {
             responses={200: {"description": "Server-Sent Events, one per change of status or progress; the stream "
                              "ends after the final status (or 'deleted').",
                              "content": {"text/event-stream": sse_content(_SSE_EVENT)}},
-                       **_responses(401, 403, 404, 422, 429, 503)})
+                       **_responses(401, 404, 422, 429, 503)})
 async def job_events(job_id: JobId, request: Request, who: PrincipalDep, svc: ServiceDep) -> StreamingResponse:
     """Progress of one job as it runs (SSE), until it is complete, failed or cancelled."""
     record = await _owned(svc, who, job_id)

@@ -54,3 +54,15 @@ def test_stream_messages_are_named_components_and_jobspec_has_no_inline_variants
     assert "oneOf" not in comps["JobSpec"] and "anyOf" not in comps["JobSpec"]
     refs = re.findall(r'"\$ref": "#/components/schemas/([^"]+)"', json.dumps(doc))
     assert set(refs) <= set(comps)
+
+
+def test_job_routes_document_the_404_they_give_another_key_and_no_403() -> None:
+    """Another key's job is a 404 (tests/jobs/test_api.py): a documented 403 would be a lie to
+    client generators (issue 27)."""
+    paths = spec()["paths"]
+    jobs = {p: ops for p, ops in paths.items() if p.startswith("/v1/jobs/{job_id}")}
+    assert len(jobs) == 3  # the job, its result, its events
+    for path, ops in jobs.items():
+        for method, op in ops.items():
+            assert "403" not in op["responses"], (path, method)
+            assert "another key" in op["responses"]["404"]["description"], (path, method)
