@@ -74,6 +74,29 @@ class _HttpStage:
     def _unavailable(self, detail: str) -> StageUnavailable:
         return StageUnavailable(self.name, f"{detail} ({self.base_url})", self.settings.retry_after_s)
 
+    def _unreachable(self, exc: BaseException) -> StageUnavailable:
+        """The 503 for a stage that could not be reached: what failed and what to check, never
+        the error's own text (a resolver's, a socket's, a library's: not ours to hand out); the
+        detail is logged here."""
+        log.warning("%s stage at %s unreachable: %s: %s", self.name, self.base_url, type(exc).__name__, exc)
+        s, env = self.settings, f"STORYMOTION_{self.name.upper()}_URL"
+        runs = f"check that the {self.name} service runs and that {env} names it"
+        if isinstance(exc, httpx.ConnectTimeout | TimeoutError):  # ResolveTimeout is a TimeoutError
+            what = (f"no connection within the connect timeout of {s.connect_timeout_s:g} s (its host name did "
+                    f"not resolve in time, or the host did not answer); {runs}")
+        elif isinstance(exc, httpx.ReadTimeout):
+            what = (f"no answer within the read timeout of {s.read_timeout_s:g} s; check the {self.name} "
+                    "service's load and its log")
+        elif isinstance(exc, httpx.PoolTimeout):
+            what = "no free connection to it within the timeout (this gateway has too many requests open to it)"
+        elif isinstance(exc, InvalidURI):
+            what = f"{env} is not a usable URL"
+        elif isinstance(exc, httpx.RemoteProtocolError | InvalidHandshake):
+            what = f"it closed the connection without an answer; check the {self.name} service's log, and {runs}"
+        else:  # ConnectError, OSError: refused, unreachable, unknown host name
+            what = f"the connection failed (refused, or the host name is unknown); {runs}"
+        return StageUnavailable(self.name, what, s.retry_after_s)
+
     def _timeout(self) -> httpx.Timeout:
         """The configured timeouts, cut to what is left of the request's deadline (gateway.pipeline.deadline)."""
         s = self.settings
@@ -102,7 +125,7 @@ class _HttpStage:
                 if late is not None:
                     raise late from exc
                 if attempt == attempts - 1:
-                    raise self._unavailable(f"{type(exc).__name__}: {exc}") from exc
+                    raise self._unreachable(exc) from exc
                 log.warning("%s: %s, retrying (%d/%d)", self.name, exc, attempt + 1, attempts - 1)
                 time.sleep(bounded(self.settings.retry_backoff_s * (attempt + 1)))
         raise AssertionError("unreachable")

@@ -56,6 +56,34 @@ def test_plan_gives_up_with_503_naming_the_stage() -> None:
     assert info.value.stage == "scheduler" and "scheduler" in info.value.message and info.value.retry_after_s == 7
 
 
+SECRET_TEXT = "upstream said sk-live-1234 at 10.9.8.7"
+
+
+@pytest.mark.parametrize("raised, says", [
+    (httpx.ConnectError, "connection failed"),
+    (httpx.ConnectTimeout, "connect timeout of 0.5 s"),
+    (httpx.ReadTimeout, "read timeout of 1 s"),
+    (httpx.RemoteProtocolError, "closed the connection"),
+])
+def test_an_unreachable_stage_is_a_503_saying_what_to_check_not_the_errors_text(
+        raised: type[httpx.TransportError], says: str, caplog: pytest.LogCaptureFixture) -> None:
+    """Errors never carry another system's text or an exception's (issue 27): the network
+    error's text is logged, the client reads what failed and what to check."""
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        raise raised(SECRET_TEXT, request=request)
+
+    client = HttpScheduler("http://scheduler.internal:8001", FAST, transport=httpx.MockTransport(handler))
+    with caplog.at_level("WARNING", logger="storymotion"), pytest.raises(StageUnavailable) as info:
+        client.plan("Walk.", SCENE, "rules", None)
+    message = info.value.message
+    assert says in message and "scheduler" in message, message
+    assert "sk-live" not in message and "10.9.8.7" not in message and raised.__name__ not in message, message
+    if raised is not httpx.ReadTimeout:
+        assert "STORYMOTION_SCHEDULER_URL" in message, message
+    assert any(SECRET_TEXT in r.getMessage() and "scheduler.internal" in r.getMessage() for r in caplog.records)
+
+
 def test_stage_4xx_keeps_status_type_and_field_and_is_not_retried() -> None:
     calls = []
 

@@ -138,7 +138,9 @@ def test_a_stage_whose_name_does_not_resolve_is_a_503_within_its_connect_timeout
     pipeline.stages.close()
     assert r.status_code == 503, r.text
     message = r.json()["error"]["message"]
-    assert stage in message and "resolving" in message and "Retry-After" in r.headers
+    # what to check, not the resolver's own text (logged): issue 27
+    assert stage in message and "did not resolve in time" in message and "Retry-After" in r.headers
+    assert f"STORYMOTION_{stage.upper()}_URL" in message and HUNG_HOST not in message, message
     # one connect timeout (0.5 s) and the retries' back-off (0.1 + 0.2 s): the retries find the
     # lookup overdue and do not wait again; nowhere near the 10 s deadline
     assert elapsed < 2.5, elapsed
