@@ -37,8 +37,12 @@ def test_make_up_serves_a_distributed_generation_and_make_down_stops_everything(
         r = httpx.post(url + "/v1/generate", json=body, timeout=120)
         assert r.status_code == 200, r.text
         lines = [json.loads(line) for line in r.text.splitlines()]
-        assert lines[-1]["type"] == "done"
-        assert sum(len(m["frames"]) for m in lines if m["type"] == "frames") == lines[0]["nframes"]
+        assert lines[0]["type"] == "plan" and lines[-1]["type"] == "done"
+        # the plan's count is an estimate (a walk lasts until the character arrives): the stream
+        # carries the count its done message states
+        streamed = sum(len(m["frames"]) for m in lines if m["type"] == "frames")
+        assert streamed == lines[-1]["nframes"], (streamed, lines[-1]["nframes"], lines[0]["nframes"])
+        assert abs(streamed - lines[0]["nframes"]) <= 0.1 * lines[0]["nframes"]
         again = subprocess.run(
             ["bash", "scripts/up.sh"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300
         )
