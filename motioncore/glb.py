@@ -210,34 +210,64 @@ def _decompose(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     return m[:3, 3].copy(), matrix_to_quat(linear / scale), scale
 
 
-# Caps on what a GLB from outside may hold, checked before any work that grows with it: real
-# rigs have tens to a few hundred joints and a depth under 40; nodes beyond the caps are refused.
-MAX_GLB_NODES = 4096
+# Caps on what a GLB from outside may hold, checked on its JSON chunk before pygltflib parses
+# it: pygltflib builds an object per JSON object at 0.15-0.45 ms each, and its parse cannot be
+# stopped by the request's deadline (20,000 empty accessors, an 80 KB file, took 8.7 s). Real
+# rigs have tens to a few hundred joints, a depth under 40 and a few mesh nodes; only what the
+# readers use reaches pygltflib (GLB_READ_KEYS, NODE_KEYS), so meshes, materials, textures and
+# extras cost nothing however many there are.
+MAX_GLB_NODES = 1024
 MAX_GLB_JOINTS = 512
 MAX_GLB_DEPTH = 128
 MAX_NAME_CHARS = 128
+MAX_GLB_OBJECTS = 2048  # JSON objects handed to pygltflib (nodes, skin, animation, accessors, views...)
+MAX_GLB_ACCESSORS = 1024
+MAX_GLB_BUFFER_VIEWS = 1024
+RIG_KEYS = ("asset", "nodes", "skins")  # what rig_from_glb reads
+MOTION_KEYS = (*RIG_KEYS, "animations", "accessors", "bufferViews", "buffers")  # and glb_motion
+NODE_KEYS = ("name", "children", "mesh", "camera", "skin", "matrix", "translation", "rotation", "scale")
 
 
-def _precheck_counts(data: bytes) -> None:
-    """The node and joint caps from the GLB's JSON chunk, read with the json module, before
-    pygltflib builds its objects: that costs ~0.9 ms a node (2,000 joints: 1.8 s before the
-    joint cap refused them). Without a skin every node without a mesh or camera may be a joint."""
+def _count_objects(value: object, limit: int) -> int:
+    """JSON objects (dicts) in `value`, counted without recursion; stops past `limit`."""
+    count, stack = 0, [value]
+    while stack and count <= limit:
+        v = stack.pop()
+        if isinstance(v, dict):
+            count += 1
+            stack.extend(v.values())
+        elif isinstance(v, list):
+            stack.extend(x for x in v if isinstance(x, dict | list))
+    return count
+
+
+def _capped(n: int, limit: int, what: str) -> None:
+    if n > limit:
+        raise GlbError(f"the GLB has {n} {what}; the limit is {limit}")
+
+
+def _reduced(data: bytes, keys: tuple[str, ...]) -> bytes:
+    """The GLB with only what the reader uses in its JSON chunk (`keys`; a node's NODE_KEYS; the
+    first skin and animation), its caps checked first: the node and joint counts, accessors,
+    buffer views and every JSON object left. A file whose container or JSON is malformed is
+    returned as it is, for pygltflib's own error."""
     import struct
 
     if len(data) < 20:
-        return  # pygltflib's own error says what is wrong
+        return data
     length, kind = struct.unpack_from("<I4s", data, 12)
     if kind != b"JSON":
-        return
+        return data
     try:
         doc = json.loads(data[20:20 + length])
     except (ValueError, UnicodeDecodeError):
-        return  # pygltflib's error
-    nodes = doc.get("nodes") if isinstance(doc, dict) else None
-    if not isinstance(nodes, list):
-        return
-    if len(nodes) > MAX_GLB_NODES:
-        raise GlbError(f"the GLB has {len(nodes)} nodes; the limit is {MAX_GLB_NODES}")
+        return data
+    except RecursionError:
+        raise GlbError("the GLB's JSON is nested too deeply") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("nodes"), list):
+        return data
+    nodes = doc["nodes"]
+    _capped(len(nodes), MAX_GLB_NODES, "nodes")
     skins = doc.get("skins")
     if isinstance(skins, list) and skins and isinstance(skins[0], dict):
         joints = skins[0].get("joints")
@@ -246,12 +276,27 @@ def _precheck_counts(data: bytes) -> None:
         count = sum(1 for n in nodes if isinstance(n, dict) and n.get("mesh") is None and n.get("camera") is None)
     if count > MAX_GLB_JOINTS:
         raise GlbError(f"the GLB's skeleton has {count} joints; the limit is {MAX_GLB_JOINTS}")
+    for key, limit, what in (("accessors", MAX_GLB_ACCESSORS, "accessors"),
+                             ("bufferViews", MAX_GLB_BUFFER_VIEWS, "buffer views")):
+        if key in keys and isinstance(doc.get(key), list):
+            _capped(len(doc[key]), limit, what)
+    out = {k: doc[k] for k in keys if k in doc}
+    out["nodes"] = [{k: n[k] for k in NODE_KEYS if k in n} if isinstance(n, dict) else n for n in nodes]
+    for k in ("skins", "animations"):  # the readers use the first of each
+        if isinstance(out.get(k), list):
+            out[k] = out[k][:1]
+    _capped(_count_objects(out, MAX_GLB_OBJECTS), MAX_GLB_OBJECTS, "JSON objects in what is read")
+    text = json.dumps(out).encode()
+    text += b" " * (-len(text) % 4)
+    rest = data[20 + length:]  # the BIN chunk, as it came
+    return b"glTF" + struct.pack("<II", 2, 20 + len(text) + len(rest)) + struct.pack("<I4s", len(text), b"JSON") \
+        + text + rest
 
 
-def _load(data: bytes) -> gl.GLTF2:
+def _load(data: bytes, keys: tuple[str, ...] = MOTION_KEYS) -> gl.GLTF2:
     if data[:4] != b"glTF":
         raise GlbError("not a GLB file (no 'glTF' magic)")
-    _precheck_counts(data)
+    data = _reduced(data, keys)
     try:
         gltf = gl.GLTF2.load_from_bytes(data)
     except Exception as exc:  # pygltflib raises whatever its parser hits
@@ -355,7 +400,7 @@ def rig_from_glb(data: bytes) -> Rig:
     """The rig of a GLB: its skeleton (the first skin's joints, or its node tree), the nodes' rest
     translations and rotations, metres. Transforms of the nodes above the skeleton (an armature
     node, a unit scale such as Mixamo's 0.01) are folded into the root joint and the offsets."""
-    return _rig(_load(data))
+    return _rig(_load(data, RIG_KEYS))
 
 
 def _rig(gltf: gl.GLTF2) -> Rig:

@@ -165,3 +165,67 @@ def test_the_self_child_rig_of_the_report_is_refused_naming_the_node() -> None:
     assert len(data) < 400
     with pytest.raises(GlbError, match="node 1 lists itself as a child"):
         rig_from_glb(data)
+
+
+def _json_glb(doc: dict | bytes) -> bytes:
+    import json
+    import struct
+
+    text = doc if isinstance(doc, bytes) else json.dumps(doc).encode()
+    text += b" " * ((-len(text)) % 4)
+    return b"glTF" + struct.pack("<II", 2, 20 + len(text)) + struct.pack("<I4s", len(text), b"JSON") + text
+
+
+def _cpu(fn, data: bytes) -> tuple[float, BaseException | None]:
+    import time
+
+    t0 = time.process_time()
+    try:
+        fn(data)
+    except GlbError as exc:
+        return time.process_time() - t0, exc
+    return time.process_time() - t0, None
+
+
+def test_the_largest_rig_the_caps_let_through_reads_well_under_a_second() -> None:
+    """pygltflib's parse cannot be stopped by the request's deadline (~0.4 ms a JSON object on
+    this machine: 4,096 nodes took 1-3.5 s), so the caps are set before it: MAX_GLB_NODES
+    nodes, every joint with a full transform and extras, plus meshes and materials by the
+    thousand, which are never handed to pygltflib."""
+    from motioncore.glb import MAX_GLB_JOINTS, MAX_GLB_NODES
+
+    joints = [{"name": f"j{i}", "children": [], "translation": [0.0, 0.1, 0.0], "rotation": [0.0, 0.0, 0.0, 1.0],
+               "scale": [1.0, 1.0, 1.0], "extras": {"notes": [{"k": i}] * 50}} for i in range(MAX_GLB_JOINTS)]
+    for i in range(1, MAX_GLB_JOINTS):  # a binary tree, 9 deep
+        joints[(i - 1) // 2]["children"].append(i)
+    meshes = [{"mesh": 0, "name": f"m{i}"} for i in range(MAX_GLB_NODES - MAX_GLB_JOINTS)]
+    doc = {"asset": {"version": "2.0"}, "nodes": joints + meshes,
+           "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}] * 20_000,
+           "materials": [{"name": "x"}] * 20_000, "accessors": [{}] * 20_000}
+    seconds, error = _cpu(rig_from_glb, _json_glb(doc))
+    assert error is None, error
+    assert seconds < 0.9, seconds  # 0.58 s measured with the machine's load average at 5
+    assert rig_from_glb(_json_glb(doc)).skeleton.njoints == MAX_GLB_JOINTS
+
+
+@pytest.mark.parametrize("case", ["nodes", "accessors", "buffer views", "objects", "nesting"])
+def test_a_glb_past_a_cap_is_refused_before_pygltflib_parses_it(case: str) -> None:
+    from motioncore.glb import MAX_GLB_ACCESSORS, MAX_GLB_BUFFER_VIEWS, MAX_GLB_NODES, MAX_GLB_OBJECTS
+
+    root = [{"name": "r"}]
+    docs: dict[str, tuple[dict | bytes, str]] = {
+        "nodes": ({"nodes": [{"mesh": 0}] * (MAX_GLB_NODES + 1)}, f"{MAX_GLB_NODES + 1} nodes"),
+        "accessors": ({"nodes": root, "accessors": [{}] * 200_000}, "200000 accessors"),
+        "buffer views": ({"nodes": root, "bufferViews": [{}] * (MAX_GLB_BUFFER_VIEWS + 1)}, "buffer views"),
+        "objects": ({"nodes": root, "accessors": [{}] * MAX_GLB_ACCESSORS,
+                     "animations": [{"channels": [{"target": {}}] * MAX_GLB_OBJECTS, "samplers": []}]},
+                    "JSON objects"),
+        "nesting": (b'{"nodes": [{"extras": ' + b"[" * 200_000 + b"]" * 200_000 + b"}]}", "nested too deeply"),
+    }
+    doc, says = docs[case]
+    data = _json_glb(doc)
+    seconds, error = _cpu(glb_motion, data)
+    assert error is not None and says in str(error), error
+    assert seconds < 0.2, seconds
+    if case in ("nodes", "nesting"):  # what a rig reads is capped too
+        assert _cpu(rig_from_glb, data)[1] is not None
