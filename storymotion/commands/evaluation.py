@@ -116,11 +116,21 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         method: Annotated[
             str | None, typer.Option(help="Blend method (default: pmt, or inertialization without a model).")
         ] = None,
+        rigs: Annotated[
+            str, typer.Option(help="Rig rows, comma-separated: database, legs+20%, legs-10%, a-pose, or all "
+                                   "(each story delivered on each rig and scored on it).")
+        ] = "all",
+        manifest: Annotated[
+            Path | None, typer.Option(help="Stories manifest (default bench/stories/manifest.json; the wide split: "
+                                           "bench/stories/wide.json).")
+        ] = None,
         as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
     ) -> None:
         """Whole stories (bench/stories) through the production pipeline, scored from the output
-        BVH: arrival, action drift, obstacle frames, trajectory error, foot skate, jerk."""
+        BVH: arrival, action drift, obstacle frames, trajectory error, foot skate, jerk; on the
+        database skeleton and on retargeted rigs (by_rig)."""
         from evaluation.stories import SPLITS, load_stories, run_stories, write_stories_report
+        from evaluation.story_rigs import parse_rigs
 
         if split not in SPLITS:
             typer.echo(f"error: --split must be one of {', '.join(SPLITS)}", err=True)
@@ -128,8 +138,16 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         if stories is not None and stories < 1:
             typer.echo("error: --stories must be at least 1", err=True)
             raise typer.Exit(2)
-        chosen = load_stories(split, stories)
-        results, traces = run_stories(chosen, seed=seed, method=method)
+        try:
+            rows = parse_rigs(rigs)
+        except ValueError as exc:
+            typer.echo(f"error: --rigs: {exc}", err=True)
+            raise typer.Exit(2) from None
+        if manifest is not None and not manifest.is_file():
+            typer.echo(f"error: --manifest: no file {manifest}", err=True)
+            raise typer.Exit(2)
+        chosen = load_stories(split, stories) if manifest is None else load_stories(split, stories, manifest)
+        results, traces = run_stories(chosen, seed=seed, method=method, rigs=rows)
         results = {"split": split} | results
         if report is not None:
             results["report"] = str(write_stories_report(report, results, traces))
@@ -143,6 +161,10 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
             f"foot skate {results['foot_skate']}; jerk p99 {results['jerk_p99']} "
             f"(source {results['source_jerk_p99']}) m/s^3"
         )
+        for rig, agg in results["by_rig"].items():
+            typer.echo(f"  {rig}: arrival p95 {agg['arrival_p95_m']} m, max {agg['arrival_max_m']} m; drift p95 "
+                       f"{agg['drift_p95_m']} m; trajectory error {agg['trajectory_error_m']} m; foot skate "
+                       f"{agg['foot_skate']} (source {agg['source_foot_skate']})")
 
     @groups.eval.command("trajectory")
     def eval_trajectory_command(
@@ -180,3 +202,37 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
                 f"{name:7s} trajectory error {r['trajectory_error_m']:.3f} m, "
                 f"physics error {r['physics_error_m']:.4f} m ({r['runs']} runs, {chosen})"
             )
+
+    @groups.eval.command("language")
+    def eval_language_command(
+        split: Annotated[
+            str, typer.Option(help="validation (tune on it), test (frozen: report, never tune) or all.")
+        ] = "validation",
+        backend: Annotated[str, typer.Option(help="Story parser: rules or llm.")] = "rules",
+        quick: Annotated[
+            bool, typer.Option(help="A few validation prompts (one per category), as make test runs.")
+        ] = False,
+        timing: Annotated[
+            bool, typer.Option(help="Also time a warm 1,000-word plan and `storymotion plan` of one sentence.")
+        ] = False,
+        as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
+    ) -> None:
+        """The language benchmark (bench/language/prompts.yaml): prompts as text-to-motion sets and
+        user studies write them, planned by the scheduler and checked against what each must do."""
+        from evaluation.language import SPLITS, run_language
+
+        if split not in SPLITS:
+            typer.echo(f"error: --split must be one of {', '.join(SPLITS)}", err=True)
+            raise typer.Exit(2)
+        if backend not in ("rules", "llm"):
+            typer.echo("error: --backend must be rules or llm", err=True)
+            raise typer.Exit(2)
+        results = run_language(split, backend, quick=quick, timing=timing)
+        if as_json:
+            typer.echo(json.dumps(results))
+            return
+        for f in results["failures"]:
+            typer.echo(f"FAIL {f['id']}: {f['text']!r}: {'; '.join(f['why'])}")
+        cats = ", ".join(f"{c} {r['right']}/{r['prompts']}" for c, r in results["by_category"].items())
+        typer.echo(f"{results['right']}/{results['prompts']} right ({results['right_share']:.1%}) on "
+                   f"{results['split']} ({backend}): {cats}")

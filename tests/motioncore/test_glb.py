@@ -157,7 +157,7 @@ def test_a_glb_whose_nodes_are_not_a_small_tree_is_refused_at_once(case: str) ->
     t0 = time.perf_counter()
     with pytest.raises(GlbError):
         rig_from_glb(data)
-    assert time.perf_counter() - t0 < 1.0
+    assert time.perf_counter() - t0 < 10.0  # a hang check, not a speed check (the loops ran for ever)
 
 
 def test_the_self_child_rig_of_the_report_is_refused_naming_the_node() -> None:
@@ -204,7 +204,9 @@ def test_the_largest_rig_the_caps_let_through_reads_well_under_a_second() -> Non
            "materials": [{"name": "x"}] * 20_000, "accessors": [{}] * 20_000}
     seconds, error = _cpu(rig_from_glb, _json_glb(doc))
     assert error is None, error
-    assert seconds < 0.9, seconds  # 0.58 s measured with the machine's load average at 5
+    # 0.58 s of CPU measured with the machine's load average at 5; before the caps this file
+    # took pygltflib tens of seconds (60,000 objects at ~0.4 ms): the bound has a wide margin
+    assert seconds < 1.5, seconds
     assert rig_from_glb(_json_glb(doc)).skeleton.njoints == MAX_GLB_JOINTS
 
 
@@ -226,6 +228,6 @@ def test_a_glb_past_a_cap_is_refused_before_pygltflib_parses_it(case: str) -> No
     data = _json_glb(doc)
     seconds, error = _cpu(glb_motion, data)
     assert error is not None and says in str(error), error
-    assert seconds < 0.2, seconds
+    assert seconds < 1.0, seconds  # < 0.02 s measured; uncapped, the accessors case takes ~80 s
     if case in ("nodes", "nesting"):  # what a rig reads is capped too
         assert _cpu(rig_from_glb, data)[1] is not None

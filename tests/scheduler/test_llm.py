@@ -124,9 +124,13 @@ def test_valid_answer_is_used(llm, park):
     (req,) = llm.requests
     assert req["model"] == "test-model"
     schema = req["response_format"]["json_schema"]["schema"]
-    item = schema["properties"]["steps"]["items"]["properties"]
-    assert "bench" in item["location"]["anyOf"][0]["enum"]
-    assert "wave-right-hand" in item["action"]["enum"]
+    items = schema["properties"]["steps"]["items"]["anyOf"]
+    forms = {f["properties"]["kind"]["enum"][0]: f["properties"] for f in items}
+    assert set(forms) == {"locomotion", "action", "wait"}
+    assert "bench" in forms["action"]["location"]["anyOf"][0]["enum"]
+    # each kind takes only its own contents: a gesture is no locomotion
+    assert "wave-right-hand" in forms["action"]["action"]["enum"] and "walk" not in forms["action"]["action"]["enum"]
+    assert "run" in forms["locomotion"]["action"]["enum"] and "bow" not in forms["locomotion"]["action"]["enum"]
     prompt = req["messages"][1]["content"]
     assert "a person waves" in prompt and "oak tree" in prompt and STORY in prompt
     assert llm.headers_seen[0]["Authorization"] == "Bearer sk-test"
@@ -182,3 +186,18 @@ def test_settings_from_environment(monkeypatch):
     s = SchedulerSettings()
     assert (s.llm_url, s.llm_model, s.llm_api_key.get_secret_value(), s.llm_timeout_s) == (
         "http://example.invalid/v1", "m", "k", 2.5)
+
+
+def test_the_open_floor_asks_for_null_locations_not_an_empty_enum(llm):
+    from jsonschema import Draft202012Validator
+
+    from proto.v1.open_floor import open_floor_scene
+
+    llm.mode = "absurd"  # any answer: the request is what this test reads
+    _scheduler(llm).plan("He bows.", open_floor_scene(), backend="llm")
+    req = llm.requests[0]
+    schema = req["response_format"]["json_schema"]["schema"]
+    Draft202012Validator.check_schema(schema)
+    forms = schema["properties"]["steps"]["items"]["anyOf"]
+    assert forms and all(form["properties"]["location"] == {"type": "null"} for form in forms)
+    assert "(none: an open floor" in req["messages"][1]["content"]
