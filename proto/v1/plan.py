@@ -188,6 +188,11 @@ class Segment(BaseModel):
     )
     source: str | None = Field(default=None, max_length=MAX_PLAN_TEXT_CHARS,
                                description="The story clause this segment came from, if any.")
+    story_span: list[int] | None = Field(
+        default=None, min_length=2, max_length=2,
+        description="Characters [start, end) of the story this segment came from (Python string offsets); "
+        "null when unknown (e.g. an LLM plan).",
+    )
 
 
 class Plan(BaseModel):
@@ -229,6 +234,10 @@ class GaitSpeed(BaseModel):
     )
     accel_m: float = Field(default=0.0, ge=0, description="Ground distance covered meanwhile, metres (median).")
     clips: int = Field(default=1, ge=1, description="Number of clips measured.")
+    step_m: float | None = Field(
+        default=None, gt=0, description="Step length, metres: median hip ground distance between successive "
+        "foot contacts (either foot) after the first second; null = not measured (the scheduler's defaults).",
+    )
 
 
 class PlanRequest(BaseModel):

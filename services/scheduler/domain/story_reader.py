@@ -1,0 +1,90 @@
+"""Story text -> Steps: each sentence read by the grammar that knows its kind of words.
+
+A sentence that names a scene location (or points back at one: "there", "it", "home") is
+read by the rules parser (rules.py), which grounds places, without a parse; any other is
+parsed once (spaCy, language_model.py, loaded on the first such sentence), and one that
+speaks of motion relative to the character (directions, turns, standing, distances, speeds,
+counts, repeats: motion_language.py), or whose verbs the rules do not know, is read by the
+motion grammar from its dependency parse. Each Step keeps
+the characters of the story it came from (Step.span -> Segment.story_span).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from dataclasses import replace
+
+from services.scheduler.domain.language_model import LanguageModel
+from services.scheduler.domain.locations import LocationIndex
+from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits, prepare_many
+from services.scheduler.domain.rules import ParseResult, RulesParser
+from services.scheduler.domain.steps import Step
+
+_SENTENCE_END = re.compile(r"[!?;\n]+|\.(?!\d)")  # clauses._SENTENCE
+
+def read_story(story: str, index: LocationIndex, language: LanguageModel, limits: MotionLimits,
+               open_forms: Mapping[str, str] | None = None) -> ParseResult:
+    """The story's Steps in order and the warnings met reading it."""
+    rules = RulesParser(index, limits.max_step_s, open_forms)
+    rules.begin(story)
+    grammar = MotionGrammar(limits, open_forms)
+    steps: list[Step] = []
+    warnings: list[str] = []
+    spans = _sentence_spans(story)
+    placed = [rules.names_place(story[lo:hi]) for lo, hi in spans]
+    # the others parsed once, in one batch (spaCy is loaded here, if any)
+    docs = iter(prepare_many([story[lo:hi] for (lo, hi), p in zip(spans, placed, strict=True) if not p],
+                             language.parse_many))
+    for (lo, hi), place in zip(spans, placed, strict=True):
+        text = story[lo:hi]
+        if place:  # the rules ground places; no parse needed
+            steps += _with_spans(rules.sentence_steps(text), story, lo, hi)
+            continue
+        parsed = next(docs)
+        for sent in parsed.doc.sents:  # type: ignore[attr-defined]
+            a, b = parsed.span(sent.start_char, sent.end_char)
+            part = text[a:b]
+            if not part.strip() or grammar.about_someone_else(sent):
+                continue  # "The crowd cheers.": not the character's
+            if rules.turning_walk(part) or not (
+                    grammar.speaks_relative(sent) or grammar.names_unknown_motion(sent)
+                    or not rules.spots_verbs(part)):
+                steps += _with_spans(rules.sentence_steps(part), story, lo + a, lo + b)
+                continue
+            got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s)
+            steps += [replace(st, span=None if st.span is None else (st.span[0] + lo, st.span[1] + lo))
+                      for st in got]
+            warnings += notes
+    return ParseResult(steps, rules.warnings + warnings)
+
+
+def _sentence_spans(story: str) -> list[tuple[int, int]]:
+    """[start, end) of each sentence, cut as the rules parser cuts them (clauses.sentences)."""
+    spans, last = [], 0
+    for m in _SENTENCE_END.finditer(story):
+        if story[last:m.start()].strip():
+            spans.append((last, m.end()))
+        last = m.end()
+    if story[last:].strip():
+        spans.append((last, len(story)))
+    return spans
+
+
+def _with_spans(steps: list[Step], story: str, lo: int, hi: int) -> list[Step]:
+    """The rules' steps with the characters of their clause (its first to last word, found in
+    order in the sentence's own text), else the whole sentence."""
+    low = story.lower()
+    cursor = lo
+    out = []
+    for step in steps:
+        span = (lo, hi)
+        words = (step.source or "").split()
+        if words:
+            a = low.find(words[0].replace("_", " "), cursor, hi)
+            b = low.find(words[-1].replace("_", " "), max(a, cursor), hi) if a >= 0 else -1
+            if a >= 0 and b >= 0:
+                span = (a, b + len(words[-1]))
+                cursor = a
+        out.append(replace(step, span=span))
+    return out
