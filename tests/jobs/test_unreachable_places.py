@@ -38,9 +38,9 @@ async def test_jobs_name_the_unreachable_place(gateway_env, workers) -> None:
         r = await c.post("/v1/jobs", json={"batch": [good, bad]})
         assert r.status_code == 202, r.text
         ok, refused = (j["id"] for j in r.json()["jobs"])
-        job = await wait_for(c, refused, {"failed", "complete", "cancelled"}, timeout=20)
+        job = await wait_for(c, refused, {"failed", "complete", "cancelled"}, timeout=60)
         assert job["status"] == "failed" and job["error"] == error, job
         # the unused place is fine
-        assert (await wait_for(c, ok, {"failed", "complete"}, timeout=20))["status"] == "complete"
+        assert (await wait_for(c, ok, {"failed", "complete"}, timeout=60))["status"] == "complete"
         redis = await c._transport.app.state.redis.get()  # type: ignore[attr-defined]
         assert await redis.scard(keys.active_jobs("open")) == 0

@@ -22,7 +22,10 @@ from tests.gateway.fakes import SCENE
 from tests.jobs.conftest import wait_for
 from tests.jobs.factories import scheduler_pipeline
 
-SCHEDULER_WORKER = {"STORYMOTION_WORKER_PIPELINE_FACTORY": "tests.jobs.factories:scheduler_pipeline"}
+# the real scheduler loads spaCy on the first sentence its grammar reads (seconds on this
+# machine): a job timeout of its own, above the fixture's 6 s
+SCHEDULER_WORKER = {"STORYMOTION_WORKER_PIPELINE_FACTORY": "tests.jobs.factories:scheduler_pipeline",
+                    "STORYMOTION_JOB_TIMEOUT_S": "60"}
 
 
 def client() -> httpx.AsyncClient:
@@ -109,9 +112,9 @@ async def test_a_story_the_scheduler_refuses_is_a_failed_job_with_the_direct_ans
             r = await c.post("/v1/jobs", json={"batch": [GOOD, req]})
             assert r.status_code == 202, (name, r.text[:300])
             good, bad = (j["id"] for j in r.json()["jobs"])
-            failed = await wait_for(c, bad, {"failed", "complete", "cancelled"}, timeout=20)
+            failed = await wait_for(c, bad, {"failed", "complete", "cancelled"}, timeout=60)
             assert failed["status"] == "failed" and failed["error"] == d, (name, failed)
-            assert (await wait_for(c, good, {"failed", "complete"}, timeout=20))["status"] == "complete", name
+            assert (await wait_for(c, good, {"failed", "complete"}, timeout=60))["status"] == "complete", name
             result = await c.get(f"/v1/jobs/{bad}/result")
             assert result.status_code == 409 and d["message"] in result.json()["error"]["message"], name
         redis = await c._transport.app.state.redis.get()  # type: ignore[attr-defined]
