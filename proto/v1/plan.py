@@ -146,6 +146,24 @@ class Scene(BaseModel):
 # --------------------------------------------------------------------------------------------
 
 
+class SegmentLayer(BaseModel):
+    """An upper-body action played over a locomotion segment ("waves while walking", issue 23
+    item 5): the segment's root, hips and legs move as its locomotion (so the feet keep the
+    walk's contacts), the spine and above as this action, blended per joint over the spine
+    chain (services/blender/domain/layered.py). Its clip is looped over the segment's length."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    action: str = Field(max_length=256, description="Canonical upper-body action name, e.g. 'wave-right-hand'.")
+    text: str = Field(max_length=MAX_PLAN_TEXT_CHARS,
+                      description="Plain English phrase of the action a motion caption would match, e.g. 'wave'.")
+    source: str | None = Field(default=None, max_length=MAX_PLAN_TEXT_CHARS,
+                               description="The story clause the layer came from, if any.")
+    story_span: list[int] | None = Field(
+        default=None, min_length=2, max_length=2,
+        description="Characters [start, end) of the story the layer came from; null when unknown.")
+
+
 class Segment(BaseModel):
     """One timed piece of the plan: either moving along a path or acting in place."""
 
@@ -192,6 +210,11 @@ class Segment(BaseModel):
         default=None, min_length=2, max_length=2,
         description="Characters [start, end) of the story this segment came from (Python string offsets); "
         "null when unknown (e.g. an LLM plan).",
+    )
+    layer: SegmentLayer | None = Field(
+        default=None,
+        description="Locomotion only: an upper-body action performed at the same time (SegmentLayer); "
+        "null = the whole body moves as `action`.",
     )
 
 
@@ -275,4 +298,5 @@ __all__ = [
     "SceneLocation",
     "SceneStart",
     "Segment",
+    "SegmentLayer",
 ]

@@ -108,9 +108,22 @@ def test_a_circle_clockwise_and_a_layered_while(scheduler):
     (seg,) = plan.segments
     assert np.linalg.norm(np.asarray(seg.path[-1]) - seg.path[0]) < 0.05
     assert max(p[0] for p in seg.path) < 1e-6  # clockwise from +Z turns right, towards -X
-    plan = scheduler.plan("a person waves while walking", OPEN)
-    assert [s.kind for s in plan.segments] == ["locomotion", "action"]
-    assert any("layered motion is not available" in w for w in plan.warnings)
+
+
+@pytest.mark.parametrize("text", ["a person waves while walking forward", "a person walks forward while waving",
+                                  "someone walks forward as he waves"])
+def test_a_gesture_while_walking_is_one_layered_locomotion_segment(scheduler, text):
+    plan = scheduler.plan(text, OPEN)
+    (seg,) = plan.segments  # one segment, not the walk then the wave
+    assert seg.kind == "locomotion" and seg.action == "walk"
+    assert seg.layer is not None and seg.layer.action.startswith("wave")
+    assert text[slice(*seg.layer.story_span)] in seg.layer.source and "wav" in seg.layer.source
+    assert _local(plan, seg.path[-1])[1] > 1.0 and not plan.warnings
+
+
+def test_two_gestures_at_the_same_time_are_not_layered(scheduler):
+    plan = scheduler.plan("a person waves while bowing", OPEN)
+    assert all(s.layer is None for s in plan.segments) and len(plan.segments) == 2
 
 
 def test_nothing_playable_is_a_422_naming_each_missing_motion():

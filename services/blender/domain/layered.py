@@ -32,9 +32,9 @@ def upper_body_mask(skeleton: Skeleton) -> np.ndarray:
             weights[j] = 1.0
     if chest is None:  # no spine between the hips and the arms: the arms' chains alone
         for arm in body.arms:
-            for j in (arm.root, arm.upper, arm.lower, arm.end):
-                if j is not None:
-                    weights[j] = 1.0
+            for joint in (arm.root, arm.upper, arm.lower, arm.end):
+                if joint is not None:
+                    weights[joint] = 1.0
     return weights
 
 

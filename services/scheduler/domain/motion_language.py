@@ -207,15 +207,11 @@ class MotionGrammar:
             steps = self._verb_steps(v, own_q, style, source, span, groups, warnings, max_s)
             if steps is None:
                 continue
-            if _is_while(v) and steps and groups and steps[0].kind in ("relative", "wander", "locomotion"):
-                # "waves while walking": no layering in the plan format; the walk comes first
-                prev = groups.pop()
-                warnings.append(
-                    f"'{prev[0].source}' and '{source}' at the same time: layered motion is not "
-                    "available; the movement is played first, then the action.")
-                groups.append(steps)
-                groups.append(prev)
-                continue
+            if _is_while(v) and steps and groups:
+                layered = layer_steps(groups[-1], steps)
+                if layered is not None:  # "waves while walking", "walks while waving": one layered move
+                    groups[-1] = layered
+                    continue
             groups.append(steps)
         return [s for g in groups for s in g], warnings
 
@@ -447,6 +443,28 @@ def _the_character(v: _Verb) -> bool:
             return True
         t = t.head
     return True
+
+
+LAYER_BASES = ("relative", "wander", "locomotion", "circle")
+
+
+def layer_steps(a: list[Step], b: list[Step]) -> list[Step] | None:
+    """Two verbs' steps performed at the same time ("A while B", either order) as one: the
+    locomotion's steps carrying the gesture as their upper-body layer (Step.layer). None when
+    they are not one locomotion and one gesture (e.g. two gestures: played one after the other)."""
+    def moving(g: list[Step]) -> bool:
+        return any(s.kind in LAYER_BASES for s in g) and all(s.kind in (*LAYER_BASES, "stand", "turn") for s in g)
+
+    def gesture_of(g: list[Step]) -> bool:
+        return all(s.kind == "action" for s in g)
+
+    if moving(a) and gesture_of(b):
+        move, act = a, b
+    elif moving(b) and gesture_of(a):
+        move, act = b, a
+    else:
+        return None
+    return [replace(s, layer=act[0]) if s.kind in LAYER_BASES else s for s in move]
 
 
 def _is_while(v: _Verb) -> bool:

@@ -237,6 +237,10 @@ def resolve_open_steps(steps: list[Step], vocabulary: Sequence[str], matcher: Ca
     asked = [s.text or s.source for s in steps if s.action == OPEN and (s.text or s.source) not in vocabulary]
     found = dict(zip(asked, matcher.nearest_many(asked, vocabulary, 3), strict=True)) if matcher and vocabulary else {}
     for step in steps:
+        if step.layer is not None and step.layer.action == OPEN:  # "walks while juggling": the layer's phrase
+            layers, lost = resolve_open_steps([step.layer], vocabulary, matcher, floor)
+            warnings.extend(lost)
+            step = replace(step, layer=layers[0] if layers else None)
         if step.action != OPEN:
             out.append(step)
             continue

@@ -45,3 +45,4 @@ class Step:
     turn_deg: float = 0.0  # 'turn' / 'stand' / 'circle': heading change, degrees, + = left
     in_place: bool = False  # 'turn': on the spot
     span: tuple[int, int] | None = None  # characters [start, end) of the story it came from
+    layer: Step | None = None  # movement kinds: an 'action' performed at the same time by the upper body

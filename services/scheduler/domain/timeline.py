@@ -8,7 +8,7 @@ from typing import Literal
 
 import numpy as np
 
-from proto.v1.plan import Scene, Segment
+from proto.v1.plan import Scene, Segment, SegmentLayer
 from services.scheduler.domain.errors import InvalidDuration, PlanTooLarge, UnreachableLocation
 from services.scheduler.domain.geometry import heading_deg, segments_clearance
 from services.scheduler.domain.open_vocabulary import DEFAULT_OPEN_ACTION_S
@@ -121,6 +121,7 @@ class Timeline:
             path=[], facing=[],
             speed_mps=None if speed is None else round(float(speed), 4), duration_source=source,
             source=step.source or None, story_span=None if step.span is None else list(step.span),
+            layer=_layer(step.layer) if kind == "locomotion" and step.layer is not None else None,
         ))
         self.frame = end
 
@@ -393,3 +394,10 @@ class Timeline:
             seg.path, seg.facing = paths[start:end], facings[start:end]
             start = end
         self._samples = []
+
+
+def _layer(step: Step) -> SegmentLayer:
+    """A gesture step as the upper-body layer of a locomotion segment."""
+    return SegmentLayer.model_construct(
+        action=step.action, text=step.text or segment_text(step.action, None), source=step.source or None,
+        story_span=None if step.span is None else list(step.span))
