@@ -206,7 +206,7 @@ class Generation:
                 raise StageFailed(f"retrieval answered for database {pick.clip.db_version}, the gateway has {version}")
             self._pending.append(pick)
             self._picks_seen.append(pick)
-            yield BlendSegment(clip=pick.clip, segment_index=pick.segment_index)
+            yield BlendSegment(clip=pick.clip, segment_index=pick.segment_index, layer=pick.layer)
 
     def _run(self) -> Iterator[Event]:
         p = self.pipeline

@@ -24,7 +24,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
-from proto.v1.common import ClipRef, ErrorBody
+from proto.v1.common import ClipRef, ErrorBody, LayerClip
 from proto.v1.errors import StageError, field_path
 from proto.v1.frames import MAGIC, FrameChunk, decode_frame_chunk
 
@@ -39,6 +39,9 @@ class BlendSegment(BaseModel):
 
     clip: ClipRef = Field(description="Frames [start, stop) of a database clip, with their ground alignment.")
     segment_index: int = Field(ge=0, description="Index of the plan segment these frames belong to.")
+    layer: LayerClip | None = Field(
+        default=None, description="Upper-body layer (retrieval's Pick.layer): spine and above from this "
+        "looped action clip, blended per joint; null = the whole body from `clip`.")
 
 
 class BlendRequest(BaseModel):

@@ -47,6 +47,22 @@ class ClipRef(BaseModel):
     )
 
 
+class LayerClip(BaseModel):
+    """The upper-body layer of a pick in a layered segment (proto.v1.plan.SegmentLayer, "waves
+    while walking"): an action clip whose spine-and-above local rotations replace the pick's
+    (services/blender/domain/layered.py). Looped: output frame k of the pick plays layer frame
+    start + (offset + k) mod (stop - start); its ground transform is unused (only local
+    rotations are taken; the root, hips and legs stay the pick's)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    clip: ClipRef = Field(description="Frames [start, stop) of the action clip that is looped.")
+    offset: int = Field(default=0, ge=0, description="Layer frames already played in this segment before "
+                        "the pick's first frame, so the loop runs on across picks.")
+    caption: str = Field(default="", description="The database caption the layer's text matched.")
+    similarity: float = Field(default=0.0, description="Cosine similarity of the layer's text and caption.")
+
+
 class ErrorBody(BaseModel):
     type: str = Field(description="Machine-readable error kind, e.g. 'validation_error', 'not_found'.")
     message: str = Field(description="A sentence a person can act on.")

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from proto.v1.common import ClipRef
+from proto.v1.common import ClipRef, LayerClip
 from proto.v1.plan import Plan
 
 
@@ -46,6 +46,9 @@ class Pick(BaseModel):
         "(z-scored features, profile weights); lower is better, unitless.",
     )
     warnings: list[str] = Field(default_factory=list, description="Things a person should know.")
+    layer: LayerClip | None = Field(
+        default=None, description="The segment's upper-body layer clip (a layered segment, plan.SegmentLayer); "
+        "null = the whole body plays `clip`.")
 
     @property
     def nframes(self) -> int:

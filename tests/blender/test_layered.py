@@ -56,3 +56,28 @@ def test_upper_body_mask_of_the_database_skeleton(motion_db) -> None:
             assert w == 1.0, name
     assert 0.0 < mask["Spine"] < 1.0  # the short blend up the spine chain
     assert mask["Chest"] == 1.0
+
+
+def test_the_blender_layers_a_clip_and_names_a_bad_layer_field(motion_db, settings) -> None:
+    from motioncore.rotations import quat_angle_between
+    from proto.v1.blend import BlendSegment
+    from proto.v1.common import ClipRef, LayerClip
+    from services.blender.domain.blend import Blender
+    from services.blender.domain.transitions import BlendError
+
+    blender = Blender(motion_db, None, settings)
+    walk = ClipRef(db_version=motion_db.version, clip_id=0, start=0, stop=40)
+    layer = LayerClip(clip=ClipRef(db_version=motion_db.version, clip_id=1, start=0, stop=15), offset=5)
+    plain = blender.materialise(BlendSegment(clip=walk, segment_index=0))
+    layered = blender.materialise(BlendSegment(clip=walk, segment_index=0, layer=layer))
+    mask = upper_body_mask(motion_db.skeleton)
+    np.testing.assert_array_equal(layered.root, plain.root)
+    np.testing.assert_array_equal(layered.rotations[:, mask == 0], plain.rotations[:, mask == 0])
+    action = blender.materialise(BlendSegment(clip=layer.clip, segment_index=0)).rotations
+    # looped from frame 5 of the 15: output frame 10 plays layer frame 0
+    full = mask == 1
+    assert np.allclose(quat_angle_between(layered.rotations[10, full], action[0, full]), 0.0, atol=1e-6)
+    bad = LayerClip(clip=ClipRef(db_version=motion_db.version, clip_id=motion_db.nclips, start=0, stop=5))
+    with pytest.raises(BlendError) as err:
+        blender.materialise(BlendSegment(clip=walk, segment_index=0, layer=bad), position=3)
+    assert err.value.field == "segments[3].layer.clip.clip_id"

@@ -20,9 +20,11 @@ import numpy as np
 from motioncore.character import rotate_ground, wrap_angle_deg
 from motiondb.database import MotionDatabase, clip_ref_motion
 from proto.v1.blend import BlendSegment
+from proto.v1.common import LayerClip
 from proto.v1.frames import FrameChunk
 from services.blender.domain.foot_lock import FootLockStream, FootRig, foot_lock_chunks
 from services.blender.domain.frame_checks import check_angles, check_positions, check_unit_rotations
+from services.blender.domain.layered import layered_rotations, loop_indices, upper_body_mask
 from services.blender.domain.model_config import TransitionNetwork
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.transition_methods import learned_methods, method_names
@@ -103,6 +105,7 @@ class Blender:
         self.foot_lock = bool(getattr(settings, "blender_foot_lock", True))
         self.foot_rig = FootRig.from_body_parts(db.skeleton, feet)
         self.checkpoint_info: dict = {}
+        self._upper_mask: np.ndarray | None = None  # (J,) layer weights, found when a layer first arrives
 
     # ---------------------------------------------------------------- checks
 
@@ -183,13 +186,37 @@ class Blender:
             placement = (rigid, rigid)
         else:
             placement = (transforms[0], transforms[-1])
+        rotations = motion.rotations
+        if segment.layer is not None:
+            rotations = self._layered(rotations, segment.layer, f"segments[{position}].layer")
         return _Clip(
             segment.segment_index,
-            motion.rotations,
+            rotations,
             motion.root_positions,
             source=(ref.clip_id, ref.start, ref.stop),
             placement=placement,
         )
+
+    def _layered(self, rotations: np.ndarray, layer: LayerClip, field: str) -> np.ndarray:
+        """rotations (T, J, 4) with the spine and above from the looped layer clip (layered module)."""
+        ref = layer.clip
+        if ref.db_version and ref.db_version != self.db.version:
+            raise BlendError(f"layer clip is for database {ref.db_version!r}, this service reads {self.db.version!r}",
+                             field=f"{field}.clip.db_version", type="conflict")
+        if not 0 <= ref.clip_id < self.db.nclips:
+            raise BlendError(f"unknown layer clip id {ref.clip_id}; the database holds clips 0..{self.db.nclips - 1}",
+                             field=f"{field}.clip.clip_id", type="not_found")
+        if not 0 <= ref.start < ref.stop <= self.db.clip(ref.clip_id).nframes:
+            raise BlendError(f"layer frame range [{ref.start}, {ref.stop}) is outside clip {ref.clip_id}",
+                             field=f"{field}.clip.stop")
+        if self._upper_mask is None:
+            try:
+                self._upper_mask = upper_body_mask(self.db.skeleton)
+            except ValueError as exc:  # RetargetError: no spine and arms to layer on this skeleton
+                raise BlendError(f"cannot layer an upper body on this skeleton: {exc}", field=field) from exc
+        action = clip_ref_motion(self.db, ref.clip_id, ref.start, ref.stop, 0.0, (0.0, 0.0), None).rotations
+        frames = loop_indices(len(rotations), len(action), layer.offset)
+        return layered_rotations(rotations, action[frames], self._upper_mask)
 
     def continues(self, prev: _Clip, clip: _Clip) -> bool:
         """True when `clip` plays on from `prev`: the same database clip, the next frames, and

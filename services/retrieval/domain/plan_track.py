@@ -34,6 +34,7 @@ class SegmentFrames:
     kind: str
     first: int  # first output frame
     stop: int  # one past the last output frame
+    layer_text: str | None = None  # a layered locomotion segment's upper-body action text (plan.SegmentLayer)
 
 
 @dataclass(frozen=True)
@@ -130,7 +131,13 @@ def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.
         else:
             positions[frames] = path[0]
             facing_vec[frames] = angle_to_direction(facing[0])
-        out.append(SegmentFrames(i, text, seg.kind, first, stop))
+        layer = getattr(seg, "layer", None)
+        layer_text = None
+        if layer is not None and seg.kind == "locomotion":
+            layer_text = (layer.text or "").strip()
+            if not layer_text or len(layer_text) > max_text_chars:
+                raise PlanError(f"{field}.layer.text must hold 1 to {max_text_chars} characters", f"{field}.layer.text")
+        out.append(SegmentFrames(i, text, seg.kind, first, stop, layer_text))
         expected_first = stop
     if expected_first != nframes:
         raise PlanError(

@@ -25,6 +25,7 @@ from motioncore.character import direction_to_angle_deg, ground_transform_betwee
 from proto.v1.common import ClipRef
 from proto.v1.retrieval import Pick
 from services.retrieval.domain.features import TRAJECTORY_COLUMNS, TRAJECTORY_OFFSETS, trajectory_features
+from services.retrieval.domain.layer_pick import choose_layer_clip
 from services.retrieval.domain.path_follower import FollowParams, FollowState, Route, follow
 from services.retrieval.domain.plan_track import PlanTrack, SegmentFrames
 
@@ -174,6 +175,10 @@ class SegmentWalker:
         cap = int(math.ceil(late)) if moving else planned
         cands = m.candidates(frames.text, frames.kind)
         warnings = list(cands.warnings)
+        layer = None
+        if frames.layer_text is not None:  # "waves while walking": one action clip over the segment's picks
+            chosen_layer = choose_layer_clip(m, frames.layer_text, frames.index)
+            layer, warnings = chosen_layer.clip, warnings + chosen_layer.warnings
         state.follow.progress = 0.0
         state.follow.paced = 0.0
         if not on_route:
@@ -276,6 +281,7 @@ class SegmentWalker:
                 similarity=cands.lookup(clip_id)[0],
                 feature_cost=max(cost, 0.0),
                 warnings=pick_warnings,
+                layer=None if layer is None else layer.model_copy(update={"offset": played - n}),
             )
             state.follow = placed.states[n]
             state.next_frame = int(chosen + n)
