@@ -20,6 +20,7 @@ import hashlib
 import json
 import logging
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -126,18 +127,22 @@ class LanguagePlanner:
 def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules") -> dict[str, Any]:
     """{"prompts", "right", "right_share", "by_category", "failures"} over `prompts`; with
     backend 'llm', "fallbacks" counts the plans the scheduler made with the rules instead (the
-    LLM failed, timed out or answered invalidly: Plan.backend says so)."""
+    LLM failed, timed out or answered invalidly: Plan.backend says so) and "fallback_reasons"
+    the scheduler's warnings about it (first 120 characters) with their counts."""
     by: dict[str, dict[str, Any]] = {}
     failures = []
     right = 0
     used_backends: set[str] = set()
     fallbacks = 0
+    reasons: Counter[str] = Counter()
     for k, p in enumerate(prompts):
         log.info("prompt %d/%d %s (%s)", k + 1, len(prompts), p.id, backend)
         outcome = planner.plan(p.text, p.scene, backend)
         if isinstance(outcome, Plan):
             used_backends.add(outcome.backend)
-            fallbacks += outcome.backend != backend
+            if outcome.backend != backend:
+                fallbacks += 1
+                reasons.update(w[:120] for w in outcome.warnings if w.startswith("LLM backend"))
         why = check(p.expect, outcome)
         row = by.setdefault(p.category, {"prompts": 0, "right": 0})
         row["prompts"] += 1
@@ -150,7 +155,8 @@ def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules
         row["right_share"] = round(row["right"] / row["prompts"], 4)
     return {
         "prompts": len(prompts), "right": right, "right_share": round(right / len(prompts), 4) if prompts else 0.0,
-        "by_category": by, "plan_backends": sorted(used_backends), "fallbacks": fallbacks, "failures": failures,
+        "by_category": by, "plan_backends": sorted(used_backends), "fallbacks": fallbacks,
+        "fallback_reasons": dict(reasons.most_common()), "failures": failures,
     }
 
 
@@ -174,7 +180,9 @@ def plan_seconds_per_1000_words(planner: LanguagePlanner, repeats: int = 5) -> f
 
 def cli_plan_seconds(runs: int = 3) -> dict[str, Any]:
     """Median wall seconds of `storymotion plan` of one sentence in a fresh process (the
-    interpreter start, imports, the database and the sentence encoder included)."""
+    interpreter start, imports, the database and the sentence encoder included), and its median
+    CPU seconds (user + system, from wait4: on shared cores the CPU time says better than the
+    wall what an idle machine would take)."""
     import os
     import statistics
     import subprocess
@@ -187,15 +195,20 @@ def cli_plan_seconds(runs: int = 3) -> dict[str, Any]:
         story = Path(tmp) / "one.txt"
         story.write_text(sentence)
         cmd = [str(exe), "plan", str(story), "--scene", str(SCENES / "park.json"), "--json"]
-        walls = []
+        walls, cpus = [], []
         for _ in range(runs):
             t = time.perf_counter()
-            done = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ), timeout=120)
-            walls.append(time.perf_counter() - t)
-            if done.returncode != 0:
-                raise RuntimeError(f"{' '.join(cmd)} failed: {done.stderr[-500:]}")
+            with (Path(tmp) / "stderr").open("w+") as err:  # a file: a pipe could fill and block
+                proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, env=dict(os.environ))
+                _, status, usage = os.wait4(proc.pid, 0)
+                walls.append(time.perf_counter() - t)
+                cpus.append(usage.ru_utime + usage.ru_stime)
+                if os.waitstatus_to_exitcode(status) != 0:
+                    err.seek(0)
+                    raise RuntimeError(f"{' '.join(cmd)} failed: {err.read()[-500:]}")
     shown = f"storymotion plan one-sentence.txt --scene examples/scenes/park.json --json  # {sentence.strip()!r}"
-    return {"command": shown, "wall_median_s": round(statistics.median(walls), 3), "runs": runs}
+    return {"command": shown, "wall_median_s": round(statistics.median(walls), 3),
+            "cpu_median_s": round(statistics.median(cpus), 3), "runs": runs}
 
 
 def run_language(split: str = "validation", backend: str = "rules", quick: bool = False, timing: bool = False,
@@ -216,7 +229,7 @@ def run_language(split: str = "validation", backend: str = "rules", quick: bool 
         result["timing"] = {
             "load_1min_before": round(os.getloadavg()[0], 2),
             "plan_s_per_1000_words": plan_seconds_per_1000_words(planner), "plan_target_s": 0.5,
-            "cli_plan_one_sentence": cli_plan_seconds() | {"target_s": 2.0},
+            "cli_plan_one_sentence": cli_plan_seconds(runs=5) | {"target_s": 2.0},
         }
     return result
 

@@ -198,6 +198,6 @@ def test_the_open_floor_asks_for_null_locations_not_an_empty_enum(llm):
     req = llm.requests[0]
     schema = req["response_format"]["json_schema"]["schema"]
     Draft202012Validator.check_schema(schema)
-    forms = schema["properties"]["steps"]["items"]["anyOf"]  # one step form per kind (main's schema)
-    assert forms and all(f["properties"]["location"] == {"type": "null"} for f in forms)
+    forms = schema["properties"]["steps"]["items"]["anyOf"]
+    assert forms and all(form["properties"]["location"] == {"type": "null"} for form in forms)
     assert "(none: an open floor" in req["messages"][1]["content"]
