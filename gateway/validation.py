@@ -96,6 +96,9 @@ def check_output_size(pipeline, plan: Plan, fps: float, njoints: int | None = No
 
 def _check(pipeline, request: GenerateRequest, limits: Limits | None) -> Checked:  # noqa: ANN001
     settings = pipeline.settings
+    if request.plan is not None:  # a plan as input (proto.v1.plan_input): no story to check
+        return _check_plan_input(pipeline, request, limits)
+    assert request.story is not None  # GenerateRequest's validator: a story or a plan
     if len(request.story) > settings.max_story_chars:
         raise GatewayError(f"story is {len(request.story)} characters; the limit is {settings.max_story_chars}",
                            field="story", status=413, type="story_too_long")
@@ -111,6 +114,40 @@ def _check(pipeline, request: GenerateRequest, limits: Limits | None) -> Checked
     if not plan.segments:
         raise GatewayError("the story gives the character nothing to do", field="story", status=422,
                            type="empty_plan")
+    return _checked_plan(pipeline, request, limits, scene, plan, retargeter)
+
+
+def _check_plan_input(pipeline, request: GenerateRequest, limits: Limits | None) -> Checked:  # noqa: ANN001
+    from gateway.pipeline.edits import check_previous
+
+    assert request.plan is not None
+    scene = resolve_scene(pipeline, request)
+    if limits is not None and request.scene is not None:
+        check_scene(scene, limits)
+    check_blend_method(pipeline, request.blend_method)
+    retargeter = pipeline.retargeter(request) if getattr(request, "rig", None) is not None else None
+    if request.previous is not None:
+        from gateway.formats import get_format
+
+        if get_format(request.format).file:  # a BVH / GLB file is whole: an edit's tail is not one
+            raise GatewayError(f"an edit (previous) streams the changed frames; format {request.format!r} is a "
+                               "whole file: use ndjson, sse, binary, json or the WebSocket", field="format",
+                               status=422, type="invalid_format")
+    check_previous(pipeline, request, scene)  # 409 before any planning: a stale previous result
+    vocabulary = pipeline.vocabulary()
+    plan = pipeline.stages.scheduler.plan_input(request.plan, scene, vocabulary)
+    if request.previous is not None:  # the previous plan must still plan (it did when it was made)
+        try:
+            pipeline.stages.scheduler.plan_input(request.previous.plan, scene, vocabulary)
+        except GatewayError as exc:
+            if exc.field and exc.field.startswith("plan"):
+                exc.field = "previous." + exc.field
+            raise
+    return _checked_plan(pipeline, request, limits, scene, plan, retargeter)
+
+
+def _checked_plan(pipeline, request: GenerateRequest, limits: Limits | None, scene: Scene, plan: Plan,  # noqa: ANN001
+                  retargeter) -> Checked:  # noqa: ANN001 - Retargeter | None
     if limits is not None:
         check_plan(plan, limits)
     check_output_size(pipeline, plan, float(request.fps),

@@ -91,7 +91,7 @@ def encode_json_result(generation: Generation) -> Iterator[bytes]:
     head: dict = {"plan": None, "skeleton": None, "nframes": generation.nframes, "fps": generation.fps, "picks": []}
     tail: dict = {
         "metrics": None, "sources": [], "attribution": "", "timeline": [], "synthesized_frames": 0,
-        "synthesized_share": 0.0,
+        "synthesized_share": 0.0, "input_plan": None, "content_hash": None, "from_frame": 0, "changed_segment": None,
     }
     frames: list[str] = []  # each the items of one frames message, without the brackets
     for kind, text in message_texts(generation):

@@ -45,6 +45,7 @@ from proto.v1.blend import (
 from proto.v1.errors import StageError, validation_error
 from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import GaitSpeed, Plan, PlanRequest, Scene
+from proto.v1.plan_input import PlanInput, PlanInputRequest
 from proto.v1.retrieval import MatchRequest, Pick, StartPose
 from services.service_auth import read_token
 
@@ -154,6 +155,15 @@ class HttpScheduler(_HttpStage):
             lambda timeout: self.client.post("/v1/plan", content=body, headers=_JSON, timeout=timeout)))
         return Plan.model_validate_json(response.content)  # 5x faster than json() + validate on long plans
 
+    def plan_input(
+        self, plan: PlanInput, scene: Scene, vocabulary: list[str] | None, gait_speeds: list[GaitSpeed] | None = None,
+    ) -> Plan:
+        speeds = gait_speeds if gait_speeds is not None else self.gait_speeds
+        body = PlanInputRequest(plan=plan, scene=scene, vocabulary=vocabulary, gait_speeds=speeds).model_dump_json()
+        response = self._check(self._idempotent(
+            lambda timeout: self.client.post("/v1/plan/input", content=body, headers=_JSON, timeout=timeout)))
+        return Plan.model_validate_json(response.content)
+
 
 class _HttpPickStream:
     def __init__(self, stage: HttpRetrieval, response: httpx.Response) -> None:
@@ -228,6 +238,14 @@ class HttpBlender(_HttpStage):
             return None  # it cannot say: the first frames will tell
         self._methods = (now, methods)
         return methods
+
+    def info(self) -> dict | None:
+        """GET /v1/blend/info (its checkpoint names the model version of a result); None if it cannot say."""
+        response = self._check(self._idempotent(lambda timeout: self.client.get("/v1/blend/info", timeout=timeout)))
+        try:
+            return response.json()
+        except ValueError:
+            return None
 
     @property
     def ws_url(self) -> str:

@@ -13,6 +13,7 @@ from gateway.pipeline.stages import Backend, BlendSegment
 from proto.v1.errors import StageError, unexpected_error
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
+from proto.v1.plan_input import PlanInput
 from proto.v1.retrieval import Pick, StartPose
 
 if TYPE_CHECKING:  # the domain packages load models; an HTTP-mode gateway never imports them
@@ -129,6 +130,15 @@ class InProcessScheduler:
         with self._lock:
             return _call(self.name, self._scheduler.plan, story, scene, backend=backend, vocabulary=vocabulary,
                          **extra)
+
+    def plan_input(
+        self, plan: PlanInput, scene: Scene, vocabulary: list[str] | None, gait_speeds: list[GaitSpeed] | None = None,
+    ) -> Plan:
+        from services.scheduler.domain.plan_input import plan_from_input
+
+        speeds = gait_speeds if gait_speeds is not None else self.gait_speeds
+        with self._lock:
+            return _call(self.name, plan_from_input, self._scheduler, plan, scene, vocabulary, speeds)
 
     def ready(self) -> bool:
         return True

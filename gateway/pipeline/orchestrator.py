@@ -23,6 +23,7 @@ import numpy as np
 
 from gateway.errors import GatewayError, StageFailed
 from gateway.metrics import MetricsAccumulator
+from gateway.pipeline.edits import EditPicks, ResultIdentity, output_from_frame, result_identity, tail_of
 from gateway.pipeline.framing import FrameAssembler, frame_count
 from gateway.pipeline.stages import BlendSegment, Stages
 from gateway.pipeline.timeline import revised_plan, segment_frames, segment_timings
@@ -130,8 +131,12 @@ class Generation:
         *,
         prematch: bool = False,
         retargeter=None,  # noqa: ANN001 - motioncore.retarget.Retargeter: frames leave on its rig
+        identity: ResultIdentity | None = None,
     ) -> None:
         self.pipeline = pipeline
+        # what the result says of itself (hash, input plan) and, for an edit, where it starts
+        self.identity = identity or ResultIdentity()
+        from_native = getattr(picks, "from_native", 0)  # EditPicks: the first native frame that may differ
         self.request = request
         self.retargeter = retargeter
         # A locomotion segment lasts until the character arrives, so the plan's times are
@@ -161,6 +166,7 @@ class Generation:
         self.started = started
         self.first_frame_s: float | None = None
         self._picks = picks
+        self.from_frame = output_from_frame(from_native, self.fps)
         self._events: Iterator[Event] | None = None
         self._closed = False
         self._finished = False
@@ -187,6 +193,7 @@ class Generation:
             nframes=self.nframes,
             fps=self.fps,
             timing="generated" if self.prematched else "planned",
+            from_frame=self.from_frame,
         )
 
     def events(self) -> Iterator[Event]:
@@ -223,7 +230,7 @@ class Generation:
         try:
             for chunk in itertools.chain(first, self._frames_in):
                 while pending:
-                    yield ("pick", pending.popleft())
+                    yield from self._pick(pending.popleft())
                 if chunk.synthesized is not None:
                     owed = max(0, self.native_nframes - chunk.start_frame) if known else chunk.nframes
                     self._synthesized += int(np.count_nonzero(chunk.synthesized[:owed]))
@@ -233,7 +240,7 @@ class Generation:
                 if assembler.done or self.cancelled.is_set():
                     break
             while pending:
-                yield ("pick", pending.popleft())
+                yield from self._pick(pending.popleft())
             if not self.cancelled.is_set():
                 for out in assembler.finish():
                     yield from self._frames(out)
@@ -250,7 +257,16 @@ class Generation:
         finally:
             self._picks.close()
 
+    def _pick(self, pick: Pick) -> Iterator[Event]:
+        changed = self.identity.changed_segment
+        if changed is None or pick.segment_index >= changed:  # an edit reports the changed segments' picks
+            yield ("pick", pick)
+
     def _frames(self, chunk: FrameChunk) -> Iterator[Event]:
+        if self.from_frame > chunk.start_frame:  # an edit: the previous result's frames are not sent
+            chunk = tail_of(chunk, self.from_frame)
+            if chunk.nframes == 0:
+                return
         if self.first_frame_s is None:
             self.first_frame_s = time.perf_counter() - self.started
         self.pipeline.counters.add(frames_out=chunk.nframes)
@@ -285,6 +301,10 @@ class Generation:
             timeline=timeline,
             synthesized_frames=self._synthesized,
             synthesized_share=round(self._synthesized / native, 4),
+            input_plan=self.identity.input_plan,
+            content_hash=self.identity.content_hash,
+            from_frame=self.from_frame,
+            changed_segment=self.identity.changed_segment,
         )
 
     @property
@@ -342,10 +362,13 @@ class Pipeline:
             plan = check_request(self, request).plan
         retargeter = self.retargeter(request)
         prematched = get_format(request.format).prematched  # the file states its frame count first
+        identity = result_identity(self, request, plan)
         picks = self.stages.retrieval.match(plan, request.seed, start)
         try:
+            if identity.changed_segment is not None:  # an edit: read ahead to the first changed segment
+                picks = EditPicks(picks, identity.changed_segment, self.settings.transition_frames)
             generation = Generation(self, request, plan, picks, started, prematch=prematched,
-                                    retargeter=retargeter)
+                                    retargeter=retargeter, identity=identity)
         except BaseException:
             picks.close()
             raise

@@ -18,6 +18,7 @@ from typing import Literal, Protocol
 from proto.v1.blend import BlendSegment
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
+from proto.v1.plan_input import PlanInput
 from proto.v1.retrieval import Pick, StartPose
 
 Backend = Literal["rules", "llm"]  # the scheduler's story parser
@@ -45,6 +46,12 @@ class SchedulerClient(Protocol):
         gait_speeds: list[GaitSpeed] | None = None,
     ) -> Plan:
         """`gait_speeds` None: the speeds the client was built with (the gateway's database)."""
+        ...
+
+    def plan_input(
+        self, plan: PlanInput, scene: Scene, vocabulary: list[str] | None, gait_speeds: list[GaitSpeed] | None = None,
+    ) -> Plan:
+        """Time a plan input (proto.v1.plan_input) in `scene`; errors name `plan.segments[i].<field>`."""
         ...
 
     def ready(self) -> bool: ...

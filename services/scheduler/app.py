@@ -14,8 +14,10 @@ from fastapi import Depends, FastAPI, Request
 from proto.v1.common import ErrorEnvelope
 from proto.v1.errors import StageError, validation_error
 from proto.v1.plan import Plan, PlanRequest
+from proto.v1.plan_input import PlanInputRequest
 from services.http_errors import install_error_handlers
 from services.scheduler.domain import Scheduler
+from services.scheduler.domain.plan_input import plan_from_input
 from services.scheduler.settings import SchedulerSettings
 
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -60,6 +62,10 @@ def create_app(scheduler: Scheduler | None = None,
     @app.post("/v1/plan", response_model=Plan, responses=_ERRORS)
     def plan(body: PlanRequest, scheduler: SchedulerDep) -> Plan:
         return scheduler.plan(body.story, body.scene, body.backend, body.vocabulary, body.gait_speeds)
+
+    @app.post("/v1/plan/input", response_model=Plan, responses=_ERRORS)
+    def plan_input(body: PlanInputRequest, scheduler: SchedulerDep) -> Plan:
+        return plan_from_input(scheduler, body.plan, body.scene, body.vocabulary, body.gait_speeds)
 
     @app.get("/healthz")
     def healthz() -> dict:

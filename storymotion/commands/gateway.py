@@ -27,7 +27,12 @@ def _fail(message: str, code: int = 1) -> NoReturn:
 def register(cli: typer.Typer, groups: Groups) -> None:
     @cli.command("generate")
     def generate(
-        story: Annotated[Path, typer.Argument(help="Story text file ('-' reads stdin).")],
+        story: Annotated[Path | None, typer.Argument(help="Story text file ('-' reads stdin); or give --plan.")] = None,
+        plan: Annotated[
+            Path | None,
+            typer.Option(help="A plan input JSON file (proto.v1.plan_input; `storymotion plan --json` output too) "
+                         "instead of a story."),
+        ] = None,
         scene: Annotated[Path | None, typer.Option(help="Scene JSON file.")] = None,
         scene_name: Annotated[
             str | None, typer.Option(help="Name of a scene in examples/scenes (instead of --scene).")
@@ -71,19 +76,26 @@ def register(cli: typer.Typer, groups: Groups) -> None:
             if format_for_suffix(path.suffix) is None:
                 suffixes = [s for f in formats() for s in f.suffixes]
                 _fail(f"--out must end in one of {', '.join(suffixes)}, got {path.name!r}", 2)
-        text = (
-            sys.stdin.read() if str(story) == "-" else (story.read_text(encoding="utf-8") if story.is_file() else None)
-        )
-        if text is None:
-            _fail(f"no story file {story}", 2)
-        # The story and the scene are checked (planned) before the models load, with the very
-        # message `storymotion plan` gives for the same mistake.
-        _precheck(text, scene, scene_name, backend, as_json)
+        if (story is None) == (plan is None):
+            _fail("give a story file or --plan FILE (one of them)", 2)
+        text = plan_in = None
+        if plan is not None:
+            plan_in = _read_plan(plan, scene, scene_name, as_json)
+        else:
+            assert story is not None
+            text = (sys.stdin.read() if str(story) == "-"
+                    else (story.read_text(encoding="utf-8") if story.is_file() else None))
+            if text is None:
+                _fail(f"no story file {story}", 2)
+            # The story and the scene are checked (planned) before the models load, with the very
+            # message `storymotion plan` gives for the same mistake.
+            _precheck(text, scene, scene_name, backend, as_json)
         rig_spec = _rig_spec(rig, joint_map) if rig is not None else None
         try:
             scene_obj = json.loads(scene.read_text()) if scene is not None else None
             request = GenerateRequest(
                 story=text,
+                plan=plan_in,
                 scene=scene_obj,
                 scene_name=scene_name,
                 seed=seed,
@@ -208,10 +220,35 @@ def _rig_spec(rig: Path, joint_map: Path | None):  # noqa: ANN202 - proto.v1.rig
     return RigSpec(bvh=data.decode("utf-8", errors="replace"), joint_map=roles)
 
 
-def _precheck(text: str, scene: Path | None, scene_name: str | None, backend: str, as_json: bool) -> None:
+def _read_plan(path: Path, scene: Path | None, scene_name: str | None, as_json: bool):  # noqa: ANN202 - PlanInput
+    """The plan input of `--plan` (a timed plan is read as one), timed once against the scene
+    before the models load; a mistake fails as `storymotion plan` does, naming the field."""
+    from pydantic import ValidationError
+
+    from proto.v1.errors import error_envelope, field_path
+    from proto.v1.plan_input import PlanInput
+
+    try:
+        plan_in = PlanInput.model_validate_json(path.read_bytes())
+    except OSError as exc:
+        _fail(f"cannot read plan file {path}: {exc}", 2)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = field_path(err["loc"], "plan")
+        message = f"{field}: {err['msg']}"
+        if as_json:
+            typer.echo(json.dumps(error_envelope("validation_error", message, field)))
+        _fail(message, 2)
+    _precheck(None, scene, scene_name, "rules", as_json, plan_in)
+    return plan_in
+
+
+def _precheck(text: str | None, scene: Path | None, scene_name: str | None, backend: str, as_json: bool,
+              plan_in=None) -> None:  # noqa: ANN001 - proto.v1.plan_input.PlanInput | None
     """Plan once with the scheduler (a fraction of a second); on a mistake, fail as `plan` does."""
     from proto.v1.errors import error_envelope
     from services.scheduler.domain import Scheduler, SchedulerError
+    from services.scheduler.domain.plan_input import plan_from_input
 
     def fail(type_: str, message: str, field: str | None) -> None:  # the format of `storymotion plan`
         if as_json:
@@ -238,7 +275,10 @@ def _precheck(text: str, scene: Path | None, scene_name: str | None, backend: st
         except KeyError:
             fail("not_found", f"no scene named {scene_name!r}; known scenes: {', '.join(store.names())}", "scene_name")
     try:
-        Scheduler().plan(text, scene_in, backend=backend)  # type: ignore[arg-type]
+        if plan_in is not None:
+            plan_from_input(Scheduler(), plan_in, scene_in)  # type: ignore[arg-type]
+        else:
+            Scheduler().plan(text, scene_in, backend=backend)  # type: ignore[arg-type]
     except SchedulerError as exc:
         fail(exc.type, exc.message, exc.field)
 
