@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import threading
+from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
@@ -194,3 +195,41 @@ def test_a_stale_previous_result_is_a_409(real_pipeline) -> None:
         r = client.post("/v1/generate", json={**payload, "format": "bvh",
                                                "previous": {**payload["previous"], "content_hash": "0" * 64}})
         assert r.status_code == 422 and r.json()["error"]["field"] == "format"
+
+
+def test_cli_generate_takes_what_storymotion_plan_prints(real_pipeline, tmp_path, monkeypatch) -> None:
+    from typer.testing import CliRunner
+
+    import gateway.pipeline.factory as factory
+    from storymotion.cli import build_cli
+
+    monkeypatch.setattr(factory, "build_pipeline", lambda settings, stages=None, db=None: real_pipeline)
+    cli = build_cli()
+    story = tmp_path / "story.txt"
+    story.write_text(SHORT)
+    scene = Path(__file__).resolve().parents[2] / "examples" / "scenes" / "park.json"
+    printed = CliRunner().invoke(cli, ["plan", str(story), "--scene", str(scene), "--json"])
+    assert printed.exit_code == 0, printed.output
+    plan_file = tmp_path / "plan.json"
+    plan_file.write_text(printed.stdout)
+    r = CliRunner().invoke(cli, ["generate", "--plan", str(plan_file), "--scene-name", "park",
+                                 "-o", str(tmp_path / "out.json"), "--blend-method", method(real_pipeline), "--json"])
+    assert r.exit_code == 0, r.output
+    result = json.loads((tmp_path / "out.json").read_text())
+    assert len(result["frames"]) > 100 and result["input_plan"]["segments"]
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"segments": [{"kind": "locomotion", "target": [0.0, 0.0]}]}))
+    r = CliRunner().invoke(cli, ["generate", "--plan", str(bad), "--scene-name", "park", "--json"])
+    assert r.exit_code == 2 and json.loads(r.stdout.splitlines()[0])["error"]["field"] == "plan.segments[0].target"
+
+
+def test_the_plan_input_is_a_named_component_of_the_openapi_document(real_pipeline) -> None:
+    with TestClient(create_app(real_pipeline.settings, pipeline=real_pipeline)) as client:
+        doc = client.get("/openapi.json").json()
+    comps = doc["components"]["schemas"]
+    assert {"PlanInput", "PlanInputSegment", "PreviousResult"} <= set(comps)
+    example = comps["PlanInput"]["examples"][0]
+    assert all("place" not in s and "text" not in s for s in example["segments"])  # coordinates, no prose
+    PlanInput.model_validate(example)
+    target = comps["PlanInputSegment"]["properties"]["target"]
+    assert "metres" in json.dumps(target)
