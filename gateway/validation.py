@@ -148,8 +148,13 @@ def _check_plan_input(pipeline, request: GenerateRequest, limits: Limits | None)
 
 def _checked_plan(pipeline, request: GenerateRequest, limits: Limits | None, scene: Scene, plan: Plan,  # noqa: ANN001
                   retargeter) -> Checked:  # noqa: ANN001 - Retargeter | None
-    if limits is not None:
-        check_plan(plan, limits)
-    check_output_size(pipeline, plan, float(request.fps),
-                      retargeter.target.skeleton.njoints if retargeter is not None else None)
+    try:
+        if limits is not None:
+            check_plan(plan, limits)
+        check_output_size(pipeline, plan, float(request.fps),
+                          retargeter.target.skeleton.njoints if retargeter is not None else None)
+    except GatewayError as exc:
+        if request.plan is not None and exc.field == "story":  # the motion's length is the plan's doing
+            exc.field = "plan"
+        raise
     return Checked(scene=scene, plan=plan)

@@ -193,6 +193,19 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
 
 
+    @groups.bench.command("edit")
+    def bench_edit(
+        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+        quick: Annotated[bool, typer.Option(help="A 40 s plan, edits at 10 s and 30 s, one run each.")] = False,
+        repeats: Annotated[int, typer.Option(help="Timed runs per measurement (median reported).")] = 3,
+    ) -> None:
+        """Regenerating after an edit at 50, 300 and 550 s of a 600 s plan vs a full run; the prefix bit-identical."""
+        from bench.bench_edit import run_bench
+
+        result = run_bench(quick=quick, repeats=repeats)
+        typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
+
+
 def _rig_spec(rig: Path, joint_map: Path | None):  # noqa: ANN202 - proto.v1.rig.RigSpec
     """The inline RigSpec of --rig FILE (and --joint-map FILE), read and checked before the models load."""
     import base64

@@ -1,0 +1,170 @@
+"""Edit benchmark: regenerate after an edit at t seconds vs a full run, and the prefix bit-identical.
+
+`storymotion bench edit --json` prints
+    {"motion_s", "segments", "frames", "blend_method", "repeats", "format",
+     "edits": [{"t_s", "segment", "changed_segment", "from_frame", "prefix_identical", "tail_identical",
+                "full_s", "edit_s", "ratio", "target_ratio", "target_s", "meets_target", "frames_sent"}],
+     "machine"}
+The plan is a plan input built in code from coordinates in examples/scenes/park.json (walks and
+runs to targets, gestures, a walk about), as long as `motion_s` (600 s; --quick: 40 s with edits
+at 10 and 30 s). It is generated once (the previous result, NDJSON as a client streams it); then
+for each edit time t the input segment playing at t is changed (an action lasts one second
+longer, a locomotion swaps walk and run) and, side by side in this process, the edited plan is
+generated in full and as an edit (`previous`: the first result's plan, seed and content hash),
+`repeats` times each, alternating; times are medians of the wall time to the last byte of the
+NDJSON stream; `stages_alone` times the plan, retrieval and blending of the first plan once each,
+alone (what an edit recomputes for its prefix). prefix_identical: the first result's frames
+before `from_frame` equal the full edited run's; tail_identical: the edit's frames equal the
+full run's from `from_frame` on. The target is
+edit_s <= (motion_s - t) / motion_s * full_s + 0.1 s, motion_s as generated.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import statistics
+import sys
+import time
+from typing import Any
+
+MOTION_S = 600.0
+EDIT_AT_S = (50.0, 300.0, 550.0)
+QUICK_MOTION_S = 40.0
+QUICK_EDIT_AT_S = (10.0, 30.0)
+# ground targets (x, z) in the park, clear of its obstacles; no place names, no prose
+TARGETS = ((4.0, -6.0), (-8.0, -10.0), (10.0, -12.0), (12.0, 2.0), (-3.0, -6.0), (-13.0, 0.0), (0.0, 12.0))
+GESTURES = ("wave-right-hand", "bow", "dance-short", "raise-up-both-hands", "call")
+
+
+def build_plan(motion_s: float, scheduler, scene) -> dict:  # noqa: ANN001 - the gateway's SchedulerClient, Scene
+    """A plan input of about `motion_s` seconds (planned with the database's gait speeds, as the
+    gateway plans it), cycling through TARGETS and GESTURES."""
+    from proto.v1.plan_input import PlanInput
+
+    segments: list[dict] = []
+    k = 0
+    while True:
+        target = TARGETS[k % len(TARGETS)]
+        segments.append({"kind": "locomotion", "action": "run" if k % 3 == 2 else "walk", "target": list(target)})
+        segments.append({"kind": "action", "action": GESTURES[k % len(GESTURES)], "duration_s": 3.0})
+        if k % 4 == 3:
+            segments.append({"kind": "locomotion", "action": "walk", "duration_s": 4.0})
+        k += 1
+        # planned after every cycle: the plan stops within one cycle (about 10 s) of motion_s
+        timed = scheduler.plan_input(PlanInput.model_validate({"segments": segments}), scene, None)
+        if timed.duration_s >= motion_s:
+            return {"segments": segments}
+
+
+def _stream(pipeline, payload: dict) -> tuple[float, list[dict], dict]:  # noqa: ANN001 - Pipeline
+    """Wall time of an NDJSON generation to its last byte; its frames and done message."""
+    from gateway.encoders import ENCODERS
+    from proto.v1.gateway import GenerateRequest
+
+    t0 = time.perf_counter()
+    with pipeline.start(GenerateRequest.model_validate({**payload, "format": "ndjson"})) as generation:
+        body = b"".join(ENCODERS["ndjson"](generation))
+    elapsed = time.perf_counter() - t0
+    lines = [json.loads(x) for x in body.splitlines()]
+    if lines[-1]["type"] != "done":
+        raise RuntimeError(f"generation failed: {lines[-1]}")
+    return elapsed, [f for m in lines if m["type"] == "frames" for f in m["frames"]], lines[-1]
+
+
+def _stage_split(pipeline, payload: dict) -> dict[str, float]:  # noqa: ANN001 - Pipeline
+    """Seconds of each stage of one full generation, run alone: where an edit's recomputed prefix goes."""
+    from gateway.pipeline.stages import BlendSegment
+    from gateway.validation import check_request
+    from proto.v1.gateway import GenerateRequest
+
+    request = GenerateRequest.model_validate({**payload, "format": "ndjson"})
+    t0 = time.perf_counter()
+    plan = check_request(pipeline, request).plan
+    t1 = time.perf_counter()
+    stream = pipeline.stages.retrieval.match(plan, request.seed)
+    picks = list(stream)
+    stream.close()
+    t2 = time.perf_counter()
+    segments = (BlendSegment(clip=p.clip, segment_index=p.segment_index) for p in picks)
+    for _ in pipeline.stages.blender.blend(segments, request.blend_method, pipeline.settings.transition_frames):
+        pass
+    t3 = time.perf_counter()
+    return {"plan_s": round(t1 - t0, 3), "retrieval_s": round(t2 - t1, 3), "blend_s": round(t3 - t2, 3)}
+
+
+def _edit(plan: dict, timed_plan: dict, t_s: float) -> tuple[dict, int]:
+    """The plan with the input segment playing at t changed; and that input segment's index."""
+    seg = next(s for s in timed_plan["segments"] if s["start_s"] <= t_s < s["end_s"])
+    i = int(seg["source"].split("[")[1].rstrip("]"))
+    edited = json.loads(json.dumps(plan))
+    item = edited["segments"][i]
+    if item["kind"] == "action":
+        item["duration_s"] = float(item.get("duration_s") or 3.0) + 1.0
+    else:
+        item["action"] = "run" if item.get("action", "walk") == "walk" else "walk"
+    return edited, i
+
+
+def _park() -> dict:
+    from pathlib import Path
+
+    return json.loads((Path(__file__).resolve().parents[1] / "examples" / "scenes" / "park.json").read_text())
+
+
+def run_bench(quick: bool = False, repeats: int = 3, pipeline=None) -> dict[str, Any]:  # noqa: ANN001 - Pipeline
+    """`pipeline`: an embedded Pipeline already loaded (the test's); None builds one."""
+    from gateway.pipeline.factory import build_pipeline
+    from gateway.settings import GatewaySettings
+    from gateway.validation import default_blend_method
+    from proto.v1.plan import Scene
+
+    motion_s, edit_at = (QUICK_MOTION_S, QUICK_EDIT_AT_S) if quick else (MOTION_S, EDIT_AT_S)
+    repeats = 1 if quick else repeats
+    if pipeline is None:
+        pipeline = build_pipeline(GatewaySettings(gateway_mode="embedded"))
+    method = default_blend_method(pipeline)
+    plan = build_plan(motion_s, pipeline.stages.scheduler, Scene.model_validate(_park()))
+    base = {"plan": plan, "scene_name": "park", "seed": 0, "blend_method": method}
+    print(f"bench edit: {len(plan['segments'])} input segments, generating the first result", file=sys.stderr)
+    _, first_frames, first_done = _stream(pipeline, base)
+    previous = {"plan": first_done["input_plan"], "seed": 0, "content_hash": first_done["content_hash"]}
+    motion_s = len(first_frames) / 30.0  # as generated (the plan's length is an estimate)
+    edits = []
+    for t_s in edit_at:
+        edited, i = _edit(plan, first_done["plan"], t_s)
+        full_times, edit_times = [], []
+        full_frames: list[dict] = []
+        edit_frames: list[dict] = []
+        done: dict = {}
+        for _ in range(repeats):  # alternating, so drift on the shared machine hits both alike
+            s, full_frames, _ = _stream(pipeline, {**base, "plan": edited})
+            full_times.append(s)
+            s, edit_frames, done = _stream(pipeline, {**base, "plan": edited, "previous": previous})
+            edit_times.append(s)
+        n = int(done["from_frame"])
+        full_s, edit_s = statistics.median(full_times), statistics.median(edit_times)
+        target_ratio = (motion_s - t_s) / motion_s
+        target_s = target_ratio * full_s + 0.1
+        edits.append({
+            "t_s": t_s, "segment": i, "changed_segment": done["changed_segment"], "from_frame": n,
+            "from_s": round(n / 30.0, 3),  # NDJSON at the native 30 fps
+            "prefix_identical": first_frames[:n] == full_frames[:n],
+            "tail_identical": edit_frames == full_frames[n:],
+            "frames_sent": len(edit_frames), "full_s": round(full_s, 3), "edit_s": round(edit_s, 3),
+            "ratio": round(edit_s / full_s, 3), "target_ratio": round(target_ratio, 3), "target_s": round(target_s, 3),
+            "meets_target": edit_s <= target_s, "full_runs_s": [round(x, 3) for x in full_times],
+            "edit_runs_s": [round(x, 3) for x in edit_times],
+        })
+        print(f"bench edit: t={t_s:g} s from frame {n}: edit {edit_s:.2f} s vs full {full_s:.2f} s", file=sys.stderr)
+    split = _stage_split(pipeline, base)
+    return {
+        "stages_alone": split,
+        "motion_s": round(len(first_frames) / 30.0, 2), "segments": len(first_done["plan"]["segments"]),
+        "frames": len(first_frames), "blend_method": method, "repeats": repeats, "format": "ndjson",
+        "quick": quick, "edits": edits, "machine": f"{platform.machine()} CPU, python {platform.python_version()}",
+    }
+
+
+if __name__ == "__main__":
+    print(json.dumps(run_bench(quick="--quick" in sys.argv)))

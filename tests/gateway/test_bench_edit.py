@@ -1,0 +1,19 @@
+"""`storymotion bench edit --quick`: the benchmark runs, and every edit's prefix is the previous
+result's bit for bit, its tail the full edited run's (the figures are the benchmark's business)."""
+
+from __future__ import annotations
+
+import json
+
+from bench.bench_edit import run_bench
+
+
+def test_bench_edit_quick_keeps_every_prefix_and_prints_one_json_object(real_pipeline) -> None:
+    result = run_bench(quick=True, pipeline=real_pipeline)
+    json.dumps(result)  # one JSON object
+    assert [e["t_s"] for e in result["edits"]] == [10.0, 30.0]
+    for edit in result["edits"]:
+        assert edit["prefix_identical"] and edit["tail_identical"], edit
+        assert 0 < edit["from_frame"] < result["frames"] and edit["changed_segment"] >= 1
+        assert edit["frames_sent"] > 0
+        assert edit["from_s"] <= edit["t_s"]  # it restarts at (or before) the edited segment
