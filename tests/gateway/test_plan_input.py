@@ -88,7 +88,8 @@ def test_plan_input_is_deterministic_embedded_and_distributed(real_pipeline, rea
     story is checked here with plans."""
     payload = body(real_pipeline, format="json")
     story_payload = {"story": SHORT, "scene_name": "park", "blend_method": method(real_pipeline)}
-    embedded = b"".join(ENCODERS["json"](real_pipeline.start(GenerateRequest.model_validate(payload))))
+    with real_pipeline.start(GenerateRequest.model_validate(payload)) as generation:
+        embedded = b"".join(ENCODERS["json"](generation))
     story_job = job_result(real_pipeline, story_payload)
     with real_pipeline.start(GenerateRequest.model_validate({**story_payload, "format": "json"})) as generation:
         story_direct = json.loads(b"".join(ENCODERS["json"](generation)))
@@ -96,6 +97,13 @@ def test_plan_input_is_deterministic_embedded_and_distributed(real_pipeline, rea
     with distributed(real_stages, motion_db) as pipeline:
         with pipeline.start(GenerateRequest.model_validate(payload)) as generation:
             remote = b"".join(ENCODERS["json"](generation))
+        # the scheduler service's POST /v1/plan/input names the segment and field, as in process
+        bad = {**payload, "plan": {"segments": [{"kind": "action", "action": "bow"},
+                                                {"kind": "locomotion", "target": [0.0, 0.0]}]}}
+        for shape in (pipeline, real_pipeline):
+            with pytest.raises(GatewayError) as err:
+                shape.start(GenerateRequest.model_validate(bad))
+            assert err.value.status == 422 and err.value.field == "plan.segments[1].target"
     a, b = json.loads(embedded), json.loads(remote)
     assert a["frames"] == b["frames"] and a["content_hash"] == b["content_hash"]
     assert a["picks"] == b["picks"] and a["plan"] == b["plan"]
@@ -134,6 +142,7 @@ def test_a_bad_plan_is_the_same_422_on_generate_stream_and_jobs(real_pipeline, s
             assert field_path(exc.errors()[0]["loc"], "request") == "request." + expected
         else:
             raise AssertionError("the job was accepted")
+    assert real_pipeline.counters.active == 0  # nothing is left running
 
 
 def test_too_many_segments_and_not_both_story_and_plan(real_pipeline) -> None:
