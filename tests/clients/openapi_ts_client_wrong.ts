@@ -5,7 +5,7 @@ import type { components, operations } from "./schema";
 type Schemas = components["schemas"];
 type GenerateResult = operations["generate"]["responses"][200]["content"]["application/json"];
 
-export const noStory: Schemas["GenerateRequest"] = { scene_name: "park" }; // error: story is required
+export const noKind: Schemas["GenerateRequest"] = { scene_name: "park", plan: { segments: [{ target: [1, 2] }] } }; // error: a plan segment needs its kind
 export const badFormat: Schemas["GenerateRequest"] = { story: "Hi.", format: "mp4" }; // error: not a format
 export const seedAsText: Schemas["JobSpec"] = { story: "Hi.", seed: "7" }; // error: seed is a number
 
