@@ -22,6 +22,9 @@ const state = {
   motion: null,
   lastError: null,
   stream: null,
+  result: null, // the last result's {inputPlan, contentHash, request, fromStory}: what an edit sends back
+  lastEdit: null, // {fromFrame, changedSegment, framesSent} of the last edit
+  undo: [], // results before each edit, newest last
   view3d: null,
   view3dError: null,
   characterError: null,
@@ -33,7 +36,7 @@ const clock = new Clock();
 const view2d = new View2D($("view2d"));
 const timeline = new Timeline($("timeline"), (tS) => {
   if (state.motion) clock.seekFrame(Math.round(tS * state.motion.fps));
-});
+}, (seg, seconds) => editSegment(seg, seconds));
 
 // ---------------------------------------------------------------------------------- errors
 
@@ -240,6 +243,7 @@ function generate() {
     },
     onDone(msg) {
       const m = state.motion;
+      rememberResult(msg, request);
       if (msg.plan) {
         // The plan message had the scheduler's estimates; the segments as generated (a walk
         // lasts until the character arrives) replace them.
@@ -274,7 +278,103 @@ function generate() {
   });
 }
 
+// ---------------------------------------------------------------------------------- edits
+
+/** What an edit sends back: the result's plan input, content hash and the request that made it. */
+function rememberResult(msg, request) {
+  state.result = msg.input_plan
+    ? { inputPlan: msg.input_plan, contentHash: msg.content_hash, request, fromStory: Boolean(request.story) }
+    : null;
+}
+
+/**
+ * Change a segment's duration and regenerate: the frames before the first changed segment are
+ * kept (the gateway sends only the tail, `from_frame` on); the redone segments are marked, and
+ * "Undo edit" brings the previous result back. After a story the first edit regenerates in full
+ * (a story's result is not a plan's: its hash does not cover a plan), later ones only the tail.
+ */
+function editSegment(seg, seconds) {
+  const result = state.result;
+  if (!result || state.status === "streaming") return;
+  const match = /^plan\.segments\[(\d+)\]$/.exec(seg.source || "");
+  const i = match ? Number(match[1]) : seg.index;
+  const edited = structuredClone(result.inputPlan);
+  if (!edited.segments[i]) return;
+  edited.segments[i].duration_s = seconds;
+  const request = { ...result.request, plan: edited };
+  delete request.story;
+  if (!result.fromStory) {
+    request.previous = { plan: result.inputPlan, seed: result.request.seed || 0, content_hash: result.contentHash };
+  }
+  state.undo.push({ motion: state.motion, plan: state.plan, picks: state.picks, result, lastEdit: state.lastEdit });
+  $("undo-edit").disabled = false;
+  const old = state.motion;
+  clearErrors();
+  state.status = "streaming";
+  state.picks = [];
+  setStatus("Regenerating the changed segments…");
+  state.stream = streamGenerate(request, {
+    onPlan(msg) {
+      const from = msg.from_frame || 0;
+      const motion = new Motion(old.skeleton, msg.fps || 30, msg.nframes);
+      for (let k = 0; k < Math.min(from, old.contiguous); k++) motion.setFrame(k, old.frames[k]);
+      state.lastEdit = { fromFrame: from, changedSegment: null, framesSent: 0 };
+      state.plan = msg.plan;
+      setMotion(motion);
+      view2d.setPlan(msg.plan);
+      if (state.view3d) state.view3d.setPlan(msg.plan);
+      timeline.setPlan(msg.plan);
+    },
+    onPick(pick) {
+      state.picks.push(pick);
+      timeline.setPick(pick);
+    },
+    onFrames(frames) {
+      state.motion.addWireFrames(frames);
+      state.lastEdit.framesSent += frames.length;
+    },
+    onDone(msg) {
+      rememberResult(msg, request);
+      state.plan = msg.plan || state.plan;
+      timeline.setPlan(state.plan);
+      for (const pick of state.picks) timeline.setPick(pick);
+      const changed = typeof msg.changed_segment === "number" ? msg.changed_segment : 0;
+      state.lastEdit.changedSegment = changed;
+      timeline.markRedone(changed);
+      if (typeof msg.nframes === "number" && msg.nframes > 0) state.motion.nframes = msg.nframes;
+      state.status = "done";
+      state.metrics = msg.metrics || null;
+      showMetrics();
+      stopStream();
+      setStatus(`Done: redone from frame ${state.lastEdit.fromFrame} (segment ${changed + 1} on)`);
+    },
+    onError(err) {
+      state.status = "error";
+      stopStream();
+      showError(err);
+      setStatus("Edit failed");
+    },
+  });
+}
+
+function undoEdit() {
+  const last = state.undo.pop();
+  if (!last || state.status === "streaming") return;
+  Object.assign(state, { plan: last.plan, picks: last.picks, result: last.result, lastEdit: last.lastEdit });
+  setMotion(last.motion);
+  view2d.setPlan(last.plan);
+  if (state.view3d) state.view3d.setPlan(last.plan);
+  timeline.setPlan(last.plan);
+  for (const pick of last.picks) timeline.setPick(pick);
+  $("undo-edit").disabled = state.undo.length === 0;
+  setStatus("Edit undone");
+}
+
 function resetMotion() {
+  state.undo = [];
+  state.result = null;
+  state.lastEdit = null;
+  $("undo-edit").disabled = true;
   state.plan = null;
   state.picks = [];
   state.metrics = null;
@@ -462,6 +562,9 @@ function frameLoop(ts) {
 
 window.storymotion = {
   get status() { return state.status; },
+  get lastEdit() { return state.lastEdit || null; },
+  get undoDepth() { return state.undo ? state.undo.length : 0; },
+  frameRoot(i) { return state.motion && state.motion.frames[i] ? Array.from(state.motion.frames[i].root) : null; },
   get framesReceived() { return state.motion ? state.motion.received : 0; },
   get nframes() { return state.motion ? state.motion.nframes : 0; },
   get complete() { return state.motion ? state.motion.complete : false; },
@@ -522,6 +625,7 @@ async function start() {
     if (state.status === "streaming") state.status = "ready";
     setStatus("Stopped");
   });
+  $("undo-edit").addEventListener("click", () => undoEdit());
   $("download-bvh").addEventListener("click", () => download("bvh"));
   $("download-json").addEventListener("click", () => download("json"));
   $("download-glb").addEventListener("click", () => download("glb"));
