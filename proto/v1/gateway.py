@@ -75,9 +75,13 @@ class GenerateRequest(BaseModel):
         description="Edit a previous result: generation restarts at the first segment `plan` changes; the "
         "frames before `from_frame` (done / result) are the previous result's, bit for bit, and are not sent.",
     )
-    scene: Scene | None = Field(default=None, description="The scene, inline; or null and give `scene_name`.")
+    scene: Scene | None = Field(
+        default=None, description="The scene, inline; or null and give `scene_name`; neither: the open floor "
+        "(proto.v1.open_floor: 100 m x 100 m, no obstacles, start at the origin (0, 0) facing +Z).",
+    )
     scene_name: str | None = Field(
-        default=None, min_length=1, max_length=64, description="Name of a scene the server holds (GET /v1/scenes)."
+        default=None, min_length=1, max_length=64, description="Name of a scene the server holds (GET /v1/scenes; "
+        "'open-floor' is always one)."
     )
     # strict: a seed of "7" or 7.0 is a client bug worth a 422, not a silent coercion
     seed: int = Field(
@@ -127,8 +131,7 @@ class GenerateRequest(BaseModel):
 
     @model_validator(mode="after")
     def _one_scene(self) -> GenerateRequest:
-        if self.scene is None and self.scene_name is None:
-            raise ValueError("give either `scene` (inline) or `scene_name`")
+        # neither: the open floor (gateway.validation.resolve_scene)
         if self.scene is not None and self.scene_name is not None:
             raise ValueError("give only one of `scene` and `scene_name`")
         return self

@@ -40,9 +40,10 @@ class JobStatus(str, Enum):  # noqa: UP042 - a str Enum, as arq's JobStatus
 class JobSpec(GenerateRequest):
     """One story to generate as a job: a GenerateRequest whose result is stored, not streamed."""
 
-    # Exactly one of `scene` and `scene_name` is checked by GenerateRequest's validator (a 422
-    # naming them), as for POST /v1/generate; not as a schema `oneOf`, whose anonymous variants
-    # client generators turn into colliding models (openapi-python-client dropped JobSpec).
+    # At most one of `scene` and `scene_name` is checked by GenerateRequest's validator (a 422
+    # naming them; neither: the open floor), as for POST /v1/generate; not as a schema `oneOf`,
+    # whose anonymous variants client generators turn into colliding models
+    # (openapi-python-client dropped JobSpec).
     model_config = ConfigDict(extra="forbid")
 
     seed: int = Field(0, ge=0, le=2**31 - 1, strict=True,

@@ -12,8 +12,10 @@ from typing import TYPE_CHECKING, Annotated, NoReturn
 import typer
 
 from motioncore import CANONICAL_FPS
+from storymotion.commands.story_input import Fail, read_scene, read_story
 
 if TYPE_CHECKING:
+    from proto.v1.plan import Scene
     from storymotion.cli import Groups
 
 log = logging.getLogger("storymotion.gateway")
@@ -27,15 +29,20 @@ def _fail(message: str, code: int = 1) -> NoReturn:
 def register(cli: typer.Typer, groups: Groups) -> None:
     @cli.command("generate")
     def generate(
-        story: Annotated[Path | None, typer.Argument(help="Story text file ('-' reads stdin); or give --plan.")] = None,
+        story: Annotated[
+            Path | None, typer.Argument(help="Story text file ('-' reads stdin); or give --text.")
+        ] = None,
+        text: Annotated[str | None, typer.Option("--text", help="The story inline, instead of a file.")] = None,
         plan: Annotated[
             Path | None,
             typer.Option(help="A plan input JSON file (proto.v1.plan_input; `storymotion plan --json` output too) "
                          "instead of a story."),
         ] = None,
-        scene: Annotated[Path | None, typer.Option(help="Scene JSON file.")] = None,
+        scene: Annotated[
+            Path | None, typer.Option(help="Scene JSON file (neither this nor --scene-name: the open floor).")
+        ] = None,
         scene_name: Annotated[
-            str | None, typer.Option(help="Name of a scene in examples/scenes (instead of --scene).")
+            str | None, typer.Option(help="Name of a scene in examples/scenes or 'open-floor' (instead of --scene).")
         ] = None,
         out: Annotated[
             list[Path] | None,
@@ -76,25 +83,24 @@ def register(cli: typer.Typer, groups: Groups) -> None:
             if format_for_suffix(path.suffix) is None:
                 suffixes = [s for f in formats() for s in f.suffixes]
                 _fail(f"--out must end in one of {', '.join(suffixes)}, got {path.name!r}", 2)
-        if (story is None) == (plan is None):
-            _fail("give a story file or --plan FILE (one of them)", 2)
-        text = plan_in = None
+        fail = _fail_as_plan(as_json)
+        scene_in = read_scene(scene, scene_name, fail)
+        story_text = plan_in = None
         if plan is not None:
-            plan_in = _read_plan(plan, scene, scene_name, as_json)
+            if story is not None or text is not None:
+                fail("validation_error", "give a story (a file or --text) or --plan FILE, not both", "plan")
+            plan_in = _read_plan(plan, scene_in, fail)
         else:
-            assert story is not None
-            text = (sys.stdin.read() if str(story) == "-"
-                    else (story.read_text(encoding="utf-8") if story.is_file() else None))
-            if text is None:
-                _fail(f"no story file {story}", 2)
+            story_text = read_story(story, text, fail)
             # The story and the scene are checked (planned) before the models load, with the very
             # message `storymotion plan` gives for the same mistake.
-            _precheck(text, scene, scene_name, backend, as_json)
+            _precheck(story_text, scene_in, backend, fail)
         rig_spec = _rig_spec(rig, joint_map) if rig is not None else None
         try:
-            scene_obj = json.loads(scene.read_text()) if scene is not None else None
+            # a scene file goes inline, a name by name; neither: the gateway's open floor
+            scene_obj = json.loads(scene_in) if isinstance(scene_in, str) else None
             request = GenerateRequest(
-                story=text,
+                story=story_text,
                 plan=plan_in,
                 scene=scene_obj,
                 scene_name=scene_name,
@@ -176,9 +182,14 @@ def register(cli: typer.Typer, groups: Groups) -> None:
             str, typer.Option(help="embedded, distributed or both, comma-separated.")
         ] = "embedded,distributed",
         repeats: Annotated[int, typer.Option(help="Timed runs per measurement (median reported).")] = 3,
+        quick: Annotated[bool, typer.Option(
+            "--quick", help="CI's quick mode (make test): one telling (61 s), both modes, 1 run.")] = False,
     ) -> None:
         """Time to first and last frame, embedded and distributed, for the example story."""
-        from bench.bench_pipeline import run_bench
+        from bench.bench_pipeline import STORY_S, run_bench
+
+        if quick:
+            lengths, repeats = str(int(STORY_S)), 1
 
         result = run_bench([int(x) for x in lengths.split(",")], modes.split(","), repeats=repeats)
         typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
@@ -203,11 +214,12 @@ def register(cli: typer.Typer, groups: Groups) -> None:
     def bench_export(
         as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
         repeats: Annotated[int, typer.Option(help="Timed runs per measurement (median reported).")] = 5,
+        quick: Annotated[bool, typer.Option("--quick", help="CI's quick mode (make test): 1 run.")] = False,
     ) -> None:
         """GLB export and retargeting cost per minute of motion, against the generation time."""
         from bench.bench_export import run_bench
 
-        result = run_bench(repeats=repeats)
+        result = run_bench(repeats=1 if quick else repeats)
         typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
 
 
@@ -251,65 +263,53 @@ def _rig_spec(rig: Path, joint_map: Path | None):  # noqa: ANN202 - proto.v1.rig
     return RigSpec(bvh=data.decode("utf-8", errors="replace"), joint_map=roles)
 
 
-def _read_plan(path: Path, scene: Path | None, scene_name: str | None, as_json: bool):  # noqa: ANN202 - PlanInput
+def _read_plan(path: Path, scene_in: Scene | str, fail: Fail):  # noqa: ANN202 - PlanInput
     """The plan input of `--plan` (a timed plan is read as one), timed once against the scene
     before the models load; a mistake fails as `storymotion plan` does, naming the field."""
     from pydantic import ValidationError
 
-    from proto.v1.errors import error_envelope, field_path
+    from proto.v1.errors import field_path
     from proto.v1.plan_input import PlanInput
+    from services.scheduler.domain import Scheduler, SchedulerError
+    from services.scheduler.domain.plan_input import plan_from_input
 
     try:
         plan_in = PlanInput.model_validate_json(path.read_bytes())
     except OSError as exc:
-        _fail(f"cannot read plan file {path}: {exc}", 2)
+        fail("invalid_input", f"Cannot read plan file {path}: {exc}", "plan")
     except ValidationError as exc:
         err = exc.errors()[0]
         field = field_path(err["loc"], "plan")
-        message = f"{field}: {err['msg']}"
-        if as_json:
-            typer.echo(json.dumps(error_envelope("validation_error", message, field)))
-        _fail(message, 2)
-    _precheck(None, scene, scene_name, "rules", as_json, plan_in)
+        fail("validation_error", f"{field}: {err['msg']}", field)
+    try:
+        plan_from_input(Scheduler(), plan_in, scene_in)
+    except SchedulerError as exc:
+        fail(exc.type, exc.message, exc.field)
     return plan_in
 
 
-def _precheck(text: str | None, scene: Path | None, scene_name: str | None, backend: str, as_json: bool,
-              plan_in=None) -> None:  # noqa: ANN001 - proto.v1.plan_input.PlanInput | None
-    """Plan once with the scheduler (a fraction of a second); on a mistake, fail as `plan` does."""
+def _fail_as_plan(as_json: bool) -> Fail:
+    """A failure in the format of `storymotion plan`: the error envelope on stdout with --json,
+    the message on stderr, exit 2."""
     from proto.v1.errors import error_envelope
-    from services.scheduler.domain import Scheduler, SchedulerError
-    from services.scheduler.domain.plan_input import plan_from_input
 
-    def fail(type_: str, message: str, field: str | None) -> None:  # the format of `storymotion plan`
+    def fail(type_: str, message: str, field: str | None) -> NoReturn:
         if as_json:
             typer.echo(json.dumps(error_envelope(type_, message, field)))
         typer.echo(f"error: {message}" + (f" (field: {field})" if field else ""), err=True)
         raise typer.Exit(2)
 
-    if (scene is None) == (scene_name is None):
-        fail("validation_error", "give either --scene FILE or --scene-name NAME", "scene")
+    return fail
+
+
+def _precheck(text: str, scene_in: Scene | str, backend: str, fail: Fail) -> None:
+    """Plan once with the scheduler (a fraction of a second); on a mistake, fail as `plan` does."""
+    from services.scheduler.domain import Scheduler, SchedulerError
+
     if backend not in ("rules", "llm"):
         fail("validation_error", f"Unknown backend '{backend}'; use rules or llm.", "backend")
-    if scene is not None:
-        try:
-            scene_in: object = scene.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            fail("invalid_input", f"Cannot read scene file {scene}: {exc}", "scene")
-    else:
-        from gateway.scenes import SceneStore
-        from gateway.settings import GatewaySettings
-
-        store = SceneStore.from_dir(GatewaySettings().scenes_dir)
-        try:
-            scene_in = store.get(scene_name)  # type: ignore[arg-type]
-        except KeyError:
-            fail("not_found", f"no scene named {scene_name!r}; known scenes: {', '.join(store.names())}", "scene_name")
     try:
-        if plan_in is not None:
-            plan_from_input(Scheduler(), plan_in, scene_in)  # type: ignore[arg-type]
-        else:
-            Scheduler().plan(text, scene_in, backend=backend)  # type: ignore[arg-type]
+        Scheduler().plan(text, scene_in, backend=backend)  # type: ignore[arg-type]
     except SchedulerError as exc:
         fail(exc.type, exc.message, exc.field)
 

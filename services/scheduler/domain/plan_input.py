@@ -133,7 +133,8 @@ def _step(seg: PlanInputSegment, i: int, action: str, location: str | None) -> S
                 text=seg.text)
 
 
-def plan_from_input(scheduler: Scheduler, plan: PlanInput, scene: Scene | dict, vocabulary: list[str] | None = None,
+def plan_from_input(scheduler: Scheduler, plan: PlanInput, scene: Scene | dict | str,
+                    vocabulary: list[str] | None = None,
                     gait_speeds: list[GaitSpeed] | None = None) -> Plan:
     """Time `plan` in `scene`; raises SchedulerError subclasses naming `plan.segments[i].<field>`."""
     s = scheduler.settings
