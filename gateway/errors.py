@@ -128,6 +128,7 @@ ERROR_RESPONSES: dict[int | str, dict] = {
     for code, desc in (
         (400, "Bad request"),
         (404, "Not found"),
+        (409, "An edit's previous result is stale (another database or model version, or other settings)"),
         (413, "Story too long"),
         (422, "Invalid input; `field` names it"),
         (502, "A stage failed"),

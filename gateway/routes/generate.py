@@ -27,7 +27,7 @@ router = APIRouter(prefix="/v1", tags=["generate"])
             "content": openapi_content(),
             "model": GenerateResult,
         },
-        **{k: v for k, v in ERROR_RESPONSES.items() if k in (404, 413, 422, 502, 503)},
+        **{k: v for k, v in ERROR_RESPONSES.items() if k in (404, 409, 413, 422, 502, 503)},
     },
     openapi_extra={"x-stream-message": PlanMessage.__name__},
 )

@@ -129,7 +129,8 @@ async def charge_per_story(request: Request, who: Principal, nstories: int) -> N
 @router.post("/jobs", status_code=202, response_model=JobCreated, operation_id="create_jobs",
              responses=_responses(401, 422, 429, 503, **{
                  "404": _err(404, "A job names a scene the server does not hold"),
-                 "409": _err(409, "An idempotency key was used before for a different request"),
+                 "409": _err(409, "An idempotency key was used before for a different request, or an edit's "
+                             "previous result is stale"),
                  "413": _err(413, "Batch, scene or request too large"),
              }))
 async def create_jobs(body: JobCreate, request: Request, who: PrincipalDep, svc: ServiceDep) -> Response:
