@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mkdir -p out/bench
-for name in db scheduler retrieval blend pipeline load; do
+for name in db scheduler retrieval blend pipeline load edit; do
   echo "bench $name" >&2
   .venv/bin/storymotion bench "$name" --json > "out/bench/$name.json"
   cat "out/bench/$name.json"; echo
