@@ -133,7 +133,8 @@ def test_a_bad_plan_is_the_same_422_on_generate_stream_and_jobs(real_pipeline, s
         _, ws = ws_frames(client, payload)
         assert ws["type"] == "error" and ws["error"]["field"] == expected
         assert ws["error"]["message"] == error["message"]
-        # a job submission runs check_request with the item's prefix (gateway/routes/jobs.py)
+        # a job runs check_request (gateway/jobs/runner.py; since hostile2 the submission runs only the
+        # cheap checks, check_submission): the same error, its field prefixed as a job names it
         try:
             check_request(real_pipeline, to_request(JobSpec.model_validate(payload)), None, prefix="request.")
         except GatewayError as exc:
