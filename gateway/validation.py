@@ -155,6 +155,9 @@ def check_rig_name(pipeline, request: GenerateRequest) -> None:  # noqa: ANN001
 
 def _check_cheap(pipeline, request: GenerateRequest, limits: Limits | None) -> Scene:  # noqa: ANN001
     settings = pipeline.settings
+    if request.plan is not None:  # a plan as input (proto.v1.plan_input): no story to check
+        return _check_plan_cheap(pipeline, request, limits)
+    assert request.story is not None  # GenerateRequest's validator: a story or a plan
     if len(request.story) > settings.max_story_chars:
         raise GatewayError(f"story is {len(request.story)} characters; the limit is {settings.max_story_chars}",
                            field="story", status=413, type="story_too_long")
@@ -171,14 +174,63 @@ def _check_cheap(pipeline, request: GenerateRequest, limits: Limits | None) -> S
 def _check(pipeline, request: GenerateRequest, limits: Limits | None, stream: bool) -> Checked:  # noqa: ANN001
     scene = _check_cheap(pipeline, request, limits)
     retargeter = pipeline.retargeter(request) if getattr(request, "rig", None) is not None else None
+    if request.plan is not None:
+        return _checked_plan(pipeline, request, limits, scene, _plan_input(pipeline, request, scene), retargeter,
+                             stream)
+    assert request.story is not None
     vocabulary = pipeline.vocabulary()  # the captions: the LLM's choices, the rules' open vocabulary
     plan = pipeline.stages.scheduler.plan(request.story, scene, request.backend, vocabulary)
     if not plan.segments:
         raise GatewayError("the story gives the character nothing to do", field="story", status=422,
                            type="empty_plan")
-    if limits is not None:
-        check_plan(plan, limits)
+    return _checked_plan(pipeline, request, limits, scene, plan, retargeter, stream)
+
+
+def _check_plan_cheap(pipeline, request: GenerateRequest, limits: Limits | None) -> Scene:  # noqa: ANN001
+    """A plan input's checks that need no planning: the scene, blend method, rig name, and an
+    edit's format and content hash (409 for a stale previous result)."""
+    from gateway.formats import get_format
+    from gateway.pipeline.edits import check_previous
+
+    scene = resolve_scene(pipeline, request)
+    if limits is not None and request.scene is not None:
+        check_scene(scene, limits)
+    check_blend_method(pipeline, request.blend_method)
+    check_rig_name(pipeline, request)
+    if request.previous is not None:
+        if get_format(request.format).file:  # a BVH / GLB file is whole: an edit's tail is not one
+            raise GatewayError(f"an edit (previous) streams the changed frames; format {request.format!r} is a "
+                               "whole file: use ndjson, sse, binary, json or the WebSocket", field="format",
+                               status=422, type="invalid_format")
+        check_previous(pipeline, request, scene)
+    return scene
+
+
+def _plan_input(pipeline, request: GenerateRequest, scene: Scene) -> Plan:  # noqa: ANN001
+    """The timed plan of a plan input (and, for an edit, a check that the previous plan still plans)."""
+    assert request.plan is not None
+    vocabulary = pipeline.vocabulary()
+    plan = pipeline.stages.scheduler.plan_input(request.plan, scene, vocabulary)
+    if request.previous is not None:
+        try:
+            pipeline.stages.scheduler.plan_input(request.previous.plan, scene, vocabulary)
+        except GatewayError as exc:
+            if exc.field and exc.field.startswith("plan"):
+                exc.field = "previous." + exc.field
+            raise
+    return plan
+
+
+def _checked_plan(pipeline, request: GenerateRequest, limits: Limits | None, scene: Scene, plan: Plan,  # noqa: ANN001
+                  retargeter, stream: bool) -> Checked:  # noqa: ANN001 - Retargeter | None
     njoints = retargeter.target.skeleton.njoints if retargeter is not None else None
-    if not stream:
-        check_output_size(pipeline, plan, float(request.fps), njoints, limits)
+    try:
+        if limits is not None:
+            check_plan(plan, limits)
+        if not stream:
+            check_output_size(pipeline, plan, float(request.fps), njoints, limits)
+    except GatewayError as exc:
+        if request.plan is not None and exc.field == "story":  # the motion's length is the plan's doing
+            exc.field = "plan"
+        raise
     return Checked(scene=scene, plan=plan, njoints=njoints)
