@@ -3,11 +3,16 @@
 `check_request` does everything that can fail because of the request before any clip is
 matched: story length and emptiness, the scene (by name or inline, its size), the blend
 method, the plan itself (the scheduler checks the scene's geometry and the story), the motion
-length and the size of the output, the rig to retarget to. A direct generation runs it in Pipeline.start (through
-gateway.security.limits.LimitedPipeline); a job submission runs it on every story of the
-batch before anything is recorded, so a job a worker would refuse later is a 4xx now, with
-the same status, type and message, its field prefixed (`request.story`, `batch[3].story`).
-The worker runs it again (a record written by an older gateway is checked like a new one).
+length and the size of the output, the rig to retarget to. A direct generation runs it in
+Pipeline.start (through gateway.security.limits.LimitedPipeline); a job's worker runs it
+before the job's generation, so a story that cannot be planned is a failed job whose error has
+the same type, message and field as the direct generation's 4xx.
+
+`check_submission` is the part that costs no planning and reads no file: what POST /v1/jobs
+checks on every story before anything is recorded (a 4xx, its field prefixed `request.story`,
+`batch[3].story`). Planning (tens of ms of CPU a story) and inline rigs are left to the
+workers, so a key's batches cost the gateway next to nothing and the key's planning is
+bounded by its share of the workers (issue 27).
 """
 
 from __future__ import annotations
@@ -44,6 +49,19 @@ def check_request(pipeline, request: GenerateRequest, limits: Limits | None = No
     stream: whether the result is sent as a stream (no output total); None: by its format."""
     try:
         return _check(pipeline, request, limits, is_stream(request) if stream is None else stream)
+    except GatewayError as exc:
+        if exc.status < 500:
+            _prefixed(exc, prefix)
+        raise
+
+
+def check_submission(pipeline, request: GenerateRequest, limits: Limits | None = None,  # noqa: ANN001
+                     prefix: str = "") -> Scene:
+    """The checks of `check_request` that need no plan and no file parsed (microseconds a story,
+    bar the blender's cached list of methods): story length and emptiness, the scene by name or
+    its size inline, the blend method, a named rig. Raises GatewayError, its field prefixed."""
+    try:
+        return _check_cheap(pipeline, request, limits)
     except GatewayError as exc:
         if exc.status < 500:
             _prefixed(exc, prefix)
@@ -119,8 +137,27 @@ def check_output_size(pipeline, plan: Plan, fps: float, njoints: int | None = No
             "(ask for a lower fps or split the story)", field=field, status=413, type="output_too_large")
 
 
-def _check(pipeline, request: GenerateRequest, limits: Limits | None, stream: bool) -> Checked:  # noqa: ANN001
+def check_rig_name(pipeline, request: GenerateRequest) -> None:  # noqa: ANN001
+    """A rig named by the request is one of the server's (404 rig.name); an inline one is read
+    with the plan (check_request)."""
+    rig = getattr(request, "rig", None)
+    if rig is None:
+        return
+    if getattr(pipeline.db, "rig", None) is None:
+        pipeline.retargeter(request)  # the 422 saying the database has no rig to retarget from
+    store = getattr(pipeline, "rigs", None)
+    if rig.name is None or store is None:
+        return
+    names = store.names()
+    if rig.name not in names:
+        raise NotFound(f"no rig named {rig.name!r}; known rigs: {', '.join(names) or 'none'}", field="rig.name")
+
+
+def _check_cheap(pipeline, request: GenerateRequest, limits: Limits | None) -> Scene:  # noqa: ANN001
     settings = pipeline.settings
+    if request.plan is not None:  # a plan as input (proto.v1.plan_input): no story to check
+        return _check_plan_cheap(pipeline, request, limits)
+    assert request.story is not None  # GenerateRequest's validator: a story or a plan
     if len(request.story) > settings.max_story_chars:
         raise GatewayError(f"story is {len(request.story)} characters; the limit is {settings.max_story_chars}",
                            field="story", status=413, type="story_too_long")
@@ -130,15 +167,70 @@ def _check(pipeline, request: GenerateRequest, limits: Limits | None, stream: bo
     if limits is not None and request.scene is not None:
         check_scene(scene, limits)
     check_blend_method(pipeline, request.blend_method)
+    check_rig_name(pipeline, request)
+    return scene
+
+
+def _check(pipeline, request: GenerateRequest, limits: Limits | None, stream: bool) -> Checked:  # noqa: ANN001
+    scene = _check_cheap(pipeline, request, limits)
     retargeter = pipeline.retargeter(request) if getattr(request, "rig", None) is not None else None
+    if request.plan is not None:
+        return _checked_plan(pipeline, request, limits, scene, _plan_input(pipeline, request, scene), retargeter,
+                             stream)
+    assert request.story is not None
     vocabulary = pipeline.vocabulary()  # the captions: the LLM's choices, the rules' open vocabulary
     plan = pipeline.stages.scheduler.plan(request.story, scene, request.backend, vocabulary)
     if not plan.segments:
         raise GatewayError("the story gives the character nothing to do", field="story", status=422,
                            type="empty_plan")
-    if limits is not None:
-        check_plan(plan, limits)
+    return _checked_plan(pipeline, request, limits, scene, plan, retargeter, stream)
+
+
+def _check_plan_cheap(pipeline, request: GenerateRequest, limits: Limits | None) -> Scene:  # noqa: ANN001
+    """A plan input's checks that need no planning: the scene, blend method, rig name, and an
+    edit's format and content hash (409 for a stale previous result)."""
+    from gateway.formats import get_format
+    from gateway.pipeline.edits import check_previous
+
+    scene = resolve_scene(pipeline, request)
+    if limits is not None and request.scene is not None:
+        check_scene(scene, limits)
+    check_blend_method(pipeline, request.blend_method)
+    check_rig_name(pipeline, request)
+    if request.previous is not None:
+        if get_format(request.format).file:  # a BVH / GLB file is whole: an edit's tail is not one
+            raise GatewayError(f"an edit (previous) streams the changed frames; format {request.format!r} is a "
+                               "whole file: use ndjson, sse, binary, json or the WebSocket", field="format",
+                               status=422, type="invalid_format")
+        check_previous(pipeline, request, scene)
+    return scene
+
+
+def _plan_input(pipeline, request: GenerateRequest, scene: Scene) -> Plan:  # noqa: ANN001
+    """The timed plan of a plan input (and, for an edit, a check that the previous plan still plans)."""
+    assert request.plan is not None
+    vocabulary = pipeline.vocabulary()
+    plan = pipeline.stages.scheduler.plan_input(request.plan, scene, vocabulary)
+    if request.previous is not None:
+        try:
+            pipeline.stages.scheduler.plan_input(request.previous.plan, scene, vocabulary)
+        except GatewayError as exc:
+            if exc.field and exc.field.startswith("plan"):
+                exc.field = "previous." + exc.field
+            raise
+    return plan
+
+
+def _checked_plan(pipeline, request: GenerateRequest, limits: Limits | None, scene: Scene, plan: Plan,  # noqa: ANN001
+                  retargeter, stream: bool) -> Checked:  # noqa: ANN001 - Retargeter | None
     njoints = retargeter.target.skeleton.njoints if retargeter is not None else None
-    if not stream:
-        check_output_size(pipeline, plan, float(request.fps), njoints, limits)
+    try:
+        if limits is not None:
+            check_plan(plan, limits)
+        if not stream:
+            check_output_size(pipeline, plan, float(request.fps), njoints, limits)
+    except GatewayError as exc:
+        if request.plan is not None and exc.field == "story":  # the motion's length is the plan's doing
+            exc.field = "plan"
+        raise
     return Checked(scene=scene, plan=plan, njoints=njoints)

@@ -33,6 +33,11 @@ def register(cli: typer.Typer, groups: Groups) -> None:
             Path | None, typer.Argument(help="Story text file ('-' reads stdin); or give --text.")
         ] = None,
         text: Annotated[str | None, typer.Option("--text", help="The story inline, instead of a file.")] = None,
+        plan: Annotated[
+            Path | None,
+            typer.Option(help="A plan input JSON file (proto.v1.plan_input; `storymotion plan --json` output too) "
+                         "instead of a story."),
+        ] = None,
         scene: Annotated[
             Path | None, typer.Option(help="Scene JSON file (neither this nor --scene-name: the open floor).")
         ] = None,
@@ -79,17 +84,24 @@ def register(cli: typer.Typer, groups: Groups) -> None:
                 suffixes = [s for f in formats() for s in f.suffixes]
                 _fail(f"--out must end in one of {', '.join(suffixes)}, got {path.name!r}", 2)
         fail = _fail_as_plan(as_json)
-        story_text = read_story(story, text, fail)
         scene_in = read_scene(scene, scene_name, fail)
-        # The story and the scene are checked (planned) before the models load, with the very
-        # message `storymotion plan` gives for the same mistake.
-        _precheck(story_text, scene_in, backend, fail)
+        story_text = plan_in = None
+        if plan is not None:
+            if story is not None or text is not None:
+                fail("validation_error", "give a story (a file or --text) or --plan FILE, not both", "plan")
+            plan_in = _read_plan(plan, scene_in, fail)
+        else:
+            story_text = read_story(story, text, fail)
+            # The story and the scene are checked (planned) before the models load, with the very
+            # message `storymotion plan` gives for the same mistake.
+            _precheck(story_text, scene_in, backend, fail)
         rig_spec = _rig_spec(rig, joint_map) if rig is not None else None
         try:
             # a scene file goes inline, a name by name; neither: the gateway's open floor
             scene_obj = json.loads(scene_in) if isinstance(scene_in, str) else None
             request = GenerateRequest(
                 story=story_text,
+                plan=plan_in,
                 scene=scene_obj,
                 scene_name=scene_name,
                 seed=seed,
@@ -211,6 +223,19 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
 
 
+    @groups.bench.command("edit")
+    def bench_edit(
+        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+        quick: Annotated[bool, typer.Option(help="A 40 s plan, edits at 10 s and 30 s, one run each.")] = False,
+        repeats: Annotated[int, typer.Option(help="Timed runs per measurement (median reported).")] = 3,
+    ) -> None:
+        """Regenerating after an edit at 50, 300 and 550 s of a 600 s plan vs a full run; the prefix bit-identical."""
+        from bench.bench_edit import run_bench
+
+        result = run_bench(quick=quick, repeats=repeats)
+        typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
+
+
 def _rig_spec(rig: Path, joint_map: Path | None):  # noqa: ANN202 - proto.v1.rig.RigSpec
     """The inline RigSpec of --rig FILE (and --joint-map FILE), read and checked before the models load."""
     import base64
@@ -236,6 +261,31 @@ def _rig_spec(rig: Path, joint_map: Path | None):  # noqa: ANN202 - proto.v1.rig
     if fmt == "glb":
         return RigSpec(glb_base64=base64.b64encode(data).decode(), joint_map=roles)
     return RigSpec(bvh=data.decode("utf-8", errors="replace"), joint_map=roles)
+
+
+def _read_plan(path: Path, scene_in: Scene | str, fail: Fail):  # noqa: ANN202 - PlanInput
+    """The plan input of `--plan` (a timed plan is read as one), timed once against the scene
+    before the models load; a mistake fails as `storymotion plan` does, naming the field."""
+    from pydantic import ValidationError
+
+    from proto.v1.errors import field_path
+    from proto.v1.plan_input import PlanInput
+    from services.scheduler.domain import Scheduler, SchedulerError
+    from services.scheduler.domain.plan_input import plan_from_input
+
+    try:
+        plan_in = PlanInput.model_validate_json(path.read_bytes())
+    except OSError as exc:
+        fail("invalid_input", f"Cannot read plan file {path}: {exc}", "plan")
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = field_path(err["loc"], "plan")
+        fail("validation_error", f"{field}: {err['msg']}", field)
+    try:
+        plan_from_input(Scheduler(), plan_in, scene_in)
+    except SchedulerError as exc:
+        fail(exc.type, exc.message, exc.field)
+    return plan_in
 
 
 def _fail_as_plan(as_json: bool) -> Fail:

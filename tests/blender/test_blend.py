@@ -201,3 +201,23 @@ def test_a_new_segment_takes_most_of_the_transition_and_the_last_one_ends_nearly
         assert np.flatnonzero(syn_across).tolist() == list(range(38, 48))
         root = np.concatenate([c.root_positions for c in across])
         np.testing.assert_allclose(root[:38], raw_first.root[:38], atol=1e-5)  # the segment ends nearly as captured
+
+
+def test_a_held_pose_repeats_its_frame_turned_per_frame_and_names_a_bad_range(synth_db, settings):
+    blender = _blender(synth_db, settings)
+    rows = [(float(a), 1.0, 2.0) for a in np.linspace(0.0, 90.0, 12)]
+    ref = ClipRef(db_version=synth_db.version, clip_id=0, start=3, stop=4, frame_transforms=rows, hold_frames=12)
+    clip = blender.materialise(BlendSegment(clip=ref, segment_index=0))
+    assert clip.rotations.shape[0] == 12 and ref.nframes == 12
+    assert np.allclose(clip.rotations[1:, 1:], clip.rotations[:1, 1:])  # the body's pose is held
+    from motioncore.character import rotate_ground
+
+    raw = synth_db.clip_motion(0, 3, 4).root_positions[0, [0, 2]]
+    expected = np.stack([rotate_ground(raw, r) + (x, z) for r, x, z in rows])  # each frame placed by its row
+    assert np.allclose(clip.root[:, [0, 2]], expected, atol=1e-6)
+    with pytest.raises(BlendError) as err:
+        blender.materialise(BlendSegment(clip=ref.model_copy(update={"stop": 6}), segment_index=0))
+    assert err.value.field == "segments[0].clip.stop"
+    with pytest.raises(BlendError) as err:
+        blender.materialise(BlendSegment(clip=ref.model_copy(update={"frame_transforms": rows[:5]}), segment_index=0))
+    assert err.value.field == "segments[0].clip.frame_transforms"
