@@ -49,10 +49,15 @@ class Pick(BaseModel):
     layer: LayerClip | None = Field(
         default=None, description="The segment's upper-body layer clip (a layered segment, plan.SegmentLayer); "
         "null = the whole body plays `clip`.")
+    hold: str | None = Field(
+        default=None,
+        description="A standing segment played as a held standing pose from the database (clip.hold_frames): "
+        "what was held and why; null for a clip played as captured.",
+    )
 
     @property
     def nframes(self) -> int:
-        return self.clip.stop - self.clip.start
+        return self.clip.nframes
 
 
 class MatchRequest(BaseModel):

@@ -35,6 +35,7 @@ class SegmentFrames:
     first: int  # first output frame
     stop: int  # one past the last output frame
     layer_text: str | None = None  # a layered locomotion segment's upper-body action text (plan.SegmentLayer)
+    action: str = ""  # the plan's canonical action ('stand', 'walk-turn-left', ...)
 
 
 @dataclass(frozen=True)
@@ -137,7 +138,7 @@ def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.
             layer_text = (layer.text or "").strip()
             if not layer_text or len(layer_text) > max_text_chars:
                 raise PlanError(f"{field}.layer.text must hold 1 to {max_text_chars} characters", f"{field}.layer.text")
-        out.append(SegmentFrames(i, text, seg.kind, first, stop, layer_text))
+        out.append(SegmentFrames(i, text, seg.kind, first, stop, layer_text, str(getattr(seg, "action", "") or "")))
         expected_first = stop
     if expected_first != nframes:
         raise PlanError(
