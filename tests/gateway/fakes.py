@@ -147,8 +147,12 @@ class FakeBlender:
     `gate` (if set) must be set before the last segment is blended."""
 
     methods = ("pmt", "interpolation", "inertialization")
+    # what the blender service's GET /v1/blend/info reads of its blender (a result's content hash asks it)
+    checkpoint_info: dict = {}
+    max_transition = 70
 
     def __init__(self, gate: threading.Event | None = None):
+        self.db = types.SimpleNamespace(version=DB_VERSION, skeleton=SKELETON, fps=30.0)
         self.closed = threading.Event()
         self.frames = 0
         self.gate = gate
