@@ -78,6 +78,13 @@ def content_hash(pipeline: Pipeline, request: GenerateRequest, scene: Scene, pla
     return hashlib.sha256(json.dumps(what, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
+def _handed_in_plan_hash(pipeline: Pipeline, request: GenerateRequest, plan: Plan) -> str:
+    what = {"timed_plan": plan.model_dump(mode="json"), "seed": request.seed, "fps": float(request.fps),
+            "blend_method": request.blend_method, "transition_frames": pipeline.settings.transition_frames,
+            "database": pipeline.db.version, "models": model_version(pipeline)}
+    return hashlib.sha256(json.dumps(what, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
 def check_previous(pipeline: Pipeline, request: GenerateRequest, scene: Scene) -> None:
     """409 unless `request.previous` is a result of this server's database and models (and settings)."""
     prev = request.previous
@@ -151,9 +158,17 @@ class ResultIdentity:
 
 def result_identity(pipeline: Pipeline, request: GenerateRequest, plan: Plan) -> ResultIdentity:
     """The identity of the result `request` makes from its timed `plan` (an edit's: replans the previous plan)."""
+    from gateway.errors import NotFound
     from gateway.validation import resolve_scene
 
-    scene = resolve_scene(pipeline, request)
+    try:
+        scene = resolve_scene(pipeline, request)
+    except NotFound:
+        if request.previous is not None or request.plan is not None:
+            raise
+        # a timed plan handed in by an in-process caller (the evaluation) under a stand-in scene
+        # name: its frames follow from that plan, so the hash covers it instead of a scene
+        return ResultIdentity(None, _handed_in_plan_hash(pipeline, request, plan), None)
     input_plan = request.plan
     if input_plan is None:  # a story: its plan read as a plan input (proto.v1.plan_input's conversion)
         try:
