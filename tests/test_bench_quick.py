@@ -66,7 +66,8 @@ CHECKS = {"db": _db, "scheduler": _scheduler, "retrieval": _retrieval, "blend": 
 
 
 # commands whose quick mode another test file runs (not run twice)
-ELSEWHERE = {"hostile": REPO / "tests" / "gateway" / "test_bench_hostile.py"}
+ELSEWHERE = {"hostile": REPO / "tests" / "gateway" / "test_bench_hostile.py",
+             "edit": REPO / "tests" / "gateway" / "test_bench_edit.py"}
 
 
 def test_every_bench_command_is_run() -> None:
@@ -76,7 +77,7 @@ def test_every_bench_command_is_run() -> None:
     names = {c.name or (c.callback.__name__ if c.callback else "") for c in bench.registered_commands}
     assert names == set(CHECKS) | set(ELSEWHERE)
     for path in ELSEWHERE.values():
-        assert "run_bench(quick=True)" in path.read_text()
+        assert "run_bench(quick=True" in path.read_text()
 
 
 @pytest.mark.parametrize("name", list(CHECKS))
@@ -102,7 +103,7 @@ MODULES: dict[str, tuple[list[str], Callable[[dict], bool]]] = {
     "bench_gait_speeds": ([], lambda o: o["constants"]["generated_s"] > 0),
 }
 CLI_MODULES = {"bench_db", "bench_scheduler", "bench_retrieval", "bench_blend", "bench_pipeline", "bench_export",
-               "bench_load", "bench_hostile"}  # run by the CLI commands above (hostile: ELSEWHERE)
+               "bench_load", "bench_hostile", "bench_edit"}  # run by the CLI commands above (hostile, edit: ELSEWHERE)
 
 
 def test_every_bench_module_is_run() -> None:
