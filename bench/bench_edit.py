@@ -7,7 +7,7 @@
      "machine"}
 The plan is a plan input built in code from coordinates in examples/scenes/park.json (walks and
 runs to targets, gestures, a walk about), as long as `motion_s` (600 s; --quick: 40 s with edits
-at 10 and 30 s). It is generated once (the previous result, NDJSON as a client streams it); then
+at 10 and 25 s). It is generated once (the previous result, NDJSON as a client streams it); then
 for each edit time t the input segment playing at t is changed (an action lasts one second
 longer, a locomotion swaps walk and run) and, side by side in this process, the edited plan is
 generated in full and as an edit (`previous`: the first result's plan, seed and content hash),
@@ -28,10 +28,12 @@ import sys
 import time
 from typing import Any
 
+from motioncore import CANONICAL_FPS
+
 MOTION_S = 600.0
 EDIT_AT_S = (50.0, 300.0, 550.0)
 QUICK_MOTION_S = 40.0
-QUICK_EDIT_AT_S = (10.0, 30.0)
+QUICK_EDIT_AT_S = (10.0, 25.0)
 # ground targets (x, z) in the park, clear of its obstacles; no place names, no prose
 TARGETS = ((4.0, -6.0), (-8.0, -10.0), (10.0, -12.0), (12.0, 2.0), (-3.0, -6.0), (-13.0, 0.0), (0.0, 12.0))
 GESTURES = ("wave-right-hand", "bow", "dance-short", "raise-up-both-hands", "call")
@@ -129,7 +131,7 @@ def run_bench(quick: bool = False, repeats: int = 3, pipeline=None) -> dict[str,
     print(f"bench edit: {len(plan['segments'])} input segments, generating the first result", file=sys.stderr)
     _, first_frames, first_done = _stream(pipeline, base)
     previous = {"plan": first_done["input_plan"], "seed": 0, "content_hash": first_done["content_hash"]}
-    motion_s = len(first_frames) / 30.0  # as generated (the plan's length is an estimate)
+    motion_s = len(first_frames) / CANONICAL_FPS  # as generated (the plan's length is an estimate)
     edits = []
     for t_s in edit_at:
         edited, i = _edit(plan, first_done["plan"], t_s)
@@ -148,7 +150,7 @@ def run_bench(quick: bool = False, repeats: int = 3, pipeline=None) -> dict[str,
         target_s = target_ratio * full_s + 0.1
         edits.append({
             "t_s": t_s, "segment": i, "changed_segment": done["changed_segment"], "from_frame": n,
-            "from_s": round(n / 30.0, 3),  # NDJSON at the native 30 fps
+            "from_s": round(n / CANONICAL_FPS, 3),  # NDJSON at the native 30 fps
             "prefix_identical": first_frames[:n] == full_frames[:n],
             "tail_identical": edit_frames == full_frames[n:],
             "frames_sent": len(edit_frames), "full_s": round(full_s, 3), "edit_s": round(edit_s, 3),
@@ -160,7 +162,7 @@ def run_bench(quick: bool = False, repeats: int = 3, pipeline=None) -> dict[str,
     split = _stage_split(pipeline, base)
     return {
         "stages_alone": split,
-        "motion_s": round(len(first_frames) / 30.0, 2), "segments": len(first_done["plan"]["segments"]),
+        "motion_s": round(len(first_frames) / CANONICAL_FPS, 2), "segments": len(first_done["plan"]["segments"]),
         "frames": len(first_frames), "blend_method": method, "repeats": repeats, "format": "ndjson",
         "quick": quick, "edits": edits, "machine": f"{platform.machine()} CPU, python {platform.python_version()}",
     }

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import json
 
-from bench.bench_edit import run_bench
+from bench.bench_edit import QUICK_EDIT_AT_S, run_bench
 
 
 def test_bench_edit_quick_keeps_every_prefix_and_prints_one_json_object(real_pipeline) -> None:
     result = run_bench(quick=True, pipeline=real_pipeline)
     json.dumps(result)  # one JSON object
-    assert [e["t_s"] for e in result["edits"]] == [10.0, 30.0]
+    assert [e["t_s"] for e in result["edits"]] == list(QUICK_EDIT_AT_S)
     for edit in result["edits"]:
         assert edit["prefix_identical"] and edit["tail_identical"], edit
         assert 0 < edit["from_frame"] < result["frames"] and edit["changed_segment"] >= 1
