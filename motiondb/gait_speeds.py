@@ -138,6 +138,13 @@ def _row(content: str, style: str | None, gaits: list[ClipGait]) -> dict:
     }
 
 
+def _clip_fields(clip: object) -> tuple[str, str | None, int, int]:
+    """(content, style, start, nframes) of a ClipInfo or its dict."""
+    if isinstance(clip, dict):
+        return clip["content"], clip["style"], clip["start"], clip["nframes"]
+    return clip.content, clip.style, clip.start, clip.nframes  # type: ignore[attr-defined]
+
+
 def gait_speed_table(clips: list, root_positions: np.ndarray, fps: float,
                      contacts: np.ndarray | None = None) -> dict:
     """The table for a database's clips (ClipInfo or their dicts), (N, 3) root positions and
@@ -150,12 +157,9 @@ def gait_speed_table(clips: list, root_positions: np.ndarray, fps: float,
     by_style: dict[tuple[str, str | None], list[ClipGait]] = defaultdict(list)
     all_strikes = None if contacts is None else foot_strikes(contacts)  # once, over every clip
     for clip in clips:
-        content = clip["content"] if isinstance(clip, dict) else clip.content
+        content, style, start, nframes = _clip_fields(clip)
         if content not in LOCOMOTION_CONTENTS:
             continue
-        style = clip["style"] if isinstance(clip, dict) else clip.style
-        start = clip["start"] if isinstance(clip, dict) else clip.start
-        nframes = clip["nframes"] if isinstance(clip, dict) else clip.nframes
         ground = np.asarray(root_positions[start : start + nframes, [0, 2]], dtype=np.float64)
         strikes = None
         if all_strikes is not None:
@@ -181,12 +185,9 @@ def with_step_lengths(table: dict, clips: list, root_positions: np.ndarray, fps:
     settle = int(round(SETTLE_S * fps))
     per: dict[tuple[str, str | None], list[float]] = defaultdict(list)
     for clip in clips:
-        content = clip["content"] if isinstance(clip, dict) else clip.content
+        content, style, start, nframes = _clip_fields(clip)
         if content not in LOCOMOTION_CONTENTS:
             continue
-        style = clip["style"] if isinstance(clip, dict) else clip.style
-        start = clip["start"] if isinstance(clip, dict) else clip.start
-        nframes = clip["nframes"] if isinstance(clip, dict) else clip.nframes
         lo, hi = np.searchsorted(frames, [start + settle, start + nframes])
         if hi - lo < 2:
             continue
