@@ -25,7 +25,6 @@ import base64
 import json
 import os
 import shutil
-import signal
 import statistics
 import struct
 import subprocess
@@ -40,6 +39,7 @@ from pathlib import Path
 
 import httpx
 
+from bench.processes import serving_process
 from storymotion.localnet import free_port
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -243,28 +243,10 @@ def _gateway(redis_url: str | None) -> Iterator[tuple[str, int]]:
     if redis_url:
         env["STORYMOTION_REDIS_URL"] = redis_url
     sm = str(Path(sys.executable).parent / "storymotion")
-    log = tempfile.NamedTemporaryFile(prefix="bench-hostile-", suffix=".log", delete=False)  # noqa: SIM115
-    proc = subprocess.Popen([sm, "serve", "--port", str(port)], env=env, stdout=log, stderr=log, cwd=ROOT)
+    log = Path(tempfile.gettempdir()) / f"bench-hostile-{os.getpid()}.log"
     url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 300
-        while True:
-            try:
-                if httpx.get(url + "/readyz", timeout=2).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            if proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"the gateway did not become ready (log: {log.name})")
-            time.sleep(0.3)
+    with serving_process([sm, "serve", "--port", str(port)], env, url + "/readyz", log, ROOT, 300) as proc:
         yield url, proc.pid
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        log.close()
 
 
 def _normal(url: str, story: str) -> float:

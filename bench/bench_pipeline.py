@@ -16,10 +16,8 @@ from __future__ import annotations
 import json
 import os
 import platform
-import signal
 import socket
 import statistics
-import subprocess
 import sys
 import time
 from collections.abc import Iterator
@@ -27,6 +25,8 @@ from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 import httpx
+
+from bench.processes import serving_process
 
 ROOT = Path(__file__).resolve().parents[1]
 STORY = (ROOT / "examples" / "stories" / "park.txt").read_text().strip()
@@ -41,27 +41,9 @@ def _port() -> int:
 
 @contextmanager
 def _process(args: list[str], env: dict[str, str], ready_url: str, timeout_s: float = 600.0) -> Iterator[None]:
-    log = open(ROOT / ".run" / f"bench-{Path(args[-1]).name}-{os.getpid()}.log", "ab")  # noqa: SIM115
-    proc = subprocess.Popen(args, env={**os.environ, **env}, stdout=log, stderr=log, cwd=ROOT)
-    try:
-        deadline = time.monotonic() + timeout_s
-        while True:
-            try:
-                if httpx.get(ready_url, timeout=2).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            if proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"{' '.join(args)} did not become ready (log: {log.name})")
-            time.sleep(0.5)
+    log = ROOT / ".run" / f"bench-{Path(args[-1]).name}-{os.getpid()}.log"
+    with serving_process(args, {**os.environ, **env}, ready_url, log, ROOT, timeout_s):
         yield
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        log.close()
 
 
 def _serve_stage(name: str, port: int) -> None:
