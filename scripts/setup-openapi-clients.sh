@@ -12,7 +12,7 @@ venv=.cache/openapi-client-venv
 if ! "$venv/bin/openapi-python-client" --version 2>/dev/null | grep -qx "openapi-python-client version: $OPC_VERSION"; then
   echo "setup-openapi-clients: openapi-python-client==$OPC_VERSION into $venv" >&2
   mkdir -p .cache
-  "${PYTHON:-python3}" -m venv "$venv"
+  "${PYTHON:-python3}" -m venv --clear "$venv"  # --clear: a venv whose interpreter moved away is rebuilt whole
   "$venv/bin/pip" install -q "openapi-python-client==$OPC_VERSION"
 fi
 if command -v npm >/dev/null; then
