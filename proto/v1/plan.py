@@ -58,6 +58,8 @@ MAX_DESCRIPTION_CHARS = 2000
 MAX_PLAN_SEGMENTS = 10_000
 MAX_SEGMENT_SAMPLES = 3600 * 30 + 1
 MAX_PLAN_TEXT_CHARS = 20_000
+# Characters one story may have (proto.v1.cast); more is a 422 naming them.
+MAX_CHARACTERS = 6
 
 
 # --------------------------------------------------------------------------------------------
@@ -132,6 +134,11 @@ class Scene(BaseModel):
         description="Free text for people, at most 2000 characters; ignored by the planner.")
     bounds: SceneBounds = Field(description="Walkable rectangle; every path sample stays inside.")
     start: SceneStart = Field(description="Character pose at t = 0.")
+    starts: dict[SceneName, SceneStart] | None = Field(
+        default=None, max_length=MAX_CHARACTERS,
+        description="Per-character start poses for stories with several characters, keyed by the name the "
+        "story uses (e.g. {\"Anna\": {\"position\": [0, -8], \"facing\": 0}}); characters without one start "
+        "spread near `start`.")
     locations: list[SceneLocation] = Field(
         max_length=256, description="Named places; names and aliases unique; may be empty (the open floor, "
         "proto.v1.open_floor, has none).",
