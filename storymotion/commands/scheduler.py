@@ -38,12 +38,27 @@ def _database_gait_speeds(path: Path | None) -> tuple[list[dict] | None, list[st
         return None, None
 
 
+class _EncoderOnFirstUse:
+    """Retrieval's sentence encoder (LazyTextModel), imported on the first `encode`: the
+    retrieval package imports FAISS and its indexes (0.2-0.3 s), which a plan whose every verb
+    the grammar knows never needs."""
+
+    def __init__(self) -> None:
+        self._model = None
+
+    def encode(self, *args, **kwargs):  # noqa: ANN002, ANN003, ANN202 - numpy array
+        if self._model is None:
+            from services.retrieval.domain.text_index import LazyTextModel
+
+            self._model = LazyTextModel()
+        return self._model.encode(*args, **kwargs)
+
+
 def caption_matcher():  # noqa: ANN201 - open_vocabulary.EncoderCaptionMatcher | None
     """The sentence encoder (retrieval's model, loaded on first use) for the open vocabulary."""
-    from services.retrieval.domain.text_index import LazyTextModel
     from services.scheduler.domain.open_vocabulary import EncoderCaptionMatcher
 
-    return EncoderCaptionMatcher(LazyTextModel())
+    return EncoderCaptionMatcher(_EncoderOnFirstUse())
 
 
 def register(cli: typer.Typer, groups: Groups) -> None:

@@ -6,9 +6,18 @@ en_core_web_sm 3.8.0, MIT; README: dependencies). Only what the grammar reads is
 tokenizer, tagger, parser (sentences, dependencies), attribute ruler and lemmatizer; the
 named-entity recogniser is left out (a third of the time).
 
-thinc, under spaCy, imports torch when it is installed (three seconds here, for layers the
-small model does not use): the import is made with torch hidden unless the process has
-already imported it.
+Start-up (a CLI `plan` of one sentence pays all of it, so it is kept small):
+- thinc, under spaCy, imports torch when it is installed (three seconds here, for layers the
+  small model does not use): the import is made with torch hidden unless the process has
+  already imported it;
+- spaCy's package `__init__` imports its command line (`spacy.cli`: download, train, project
+  tooling with requests, weasel, jinja2; a third of the import) only to re-export `info`: the
+  import is made with a stand-in `spacy.cli.info` whose `info` imports the real one when called,
+  and the stand-in is removed afterwards, so `import spacy.cli` later gets the real package;
+- spaCy builds the language's default tokenizer (2,694 special cases, its affix regexes) and
+  then replaces every part of it from the model's own `tokenizer` data: the model is loaded
+  with a bare tokenizer that the model's data fills in, so the tokenizer is built once, from
+  the model (tests/scheduler/test_language_model.py checks it equals spaCy's own load).
 """
 
 from __future__ import annotations
@@ -16,7 +25,8 @@ from __future__ import annotations
 import functools
 import sys
 import threading
-from typing import TYPE_CHECKING
+import types
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from spacy.language import Language
@@ -58,17 +68,52 @@ def shared_language() -> LanguageModel:
     return LanguageModel()
 
 
-def _load(package: str) -> Language:
+BARE_TOKENIZER = "storymotion.bare_tokenizer.v1"  # registered in spaCy's tokenizers registry
+
+
+def _import_spacy() -> types.ModuleType:
+    """`import spacy` without torch and without spaCy's command line (module docstring)."""
     hidden = "torch" not in sys.modules
+    stand_in = "spacy" not in sys.modules and "spacy.cli" not in sys.modules
     if hidden:
         sys.modules["torch"] = None  # type: ignore[assignment]  # thinc sees no torch
+    if stand_in:
+        cli, info = types.ModuleType("spacy.cli"), types.ModuleType("spacy.cli.info")
+        info.info = _real_info  # type: ignore[attr-defined]
+        cli.info = info  # type: ignore[attr-defined]
+        sys.modules["spacy.cli"], sys.modules["spacy.cli.info"] = cli, info
     try:
         import spacy
     finally:
         if hidden:
             del sys.modules["torch"]
+        if stand_in:
+            del sys.modules["spacy.cli"], sys.modules["spacy.cli.info"]
+    return spacy
+
+
+def _real_info(*args: Any, **kwargs: Any) -> Any:  # noqa: ANN401 - spaCy's own signature
+    """`spacy.info`, from spaCy's real command line (imported on the first call)."""
+    from spacy.cli.info import info
+
+    return info(*args, **kwargs)
+
+
+def _bare_tokenizer_factory():  # noqa: ANN202 - Callable[[Language], Tokenizer]
+    """A tokenizer with no rules: `Language.from_disk` then sets every part of it (affixes,
+    token and URL matches, special cases) from the model's `tokenizer` data."""
+    from spacy.tokenizer import Tokenizer
+
+    return lambda nlp: Tokenizer(nlp.vocab)
+
+
+def _load(package: str) -> Language:
+    spacy = _import_spacy()
+    if BARE_TOKENIZER not in spacy.registry.tokenizers:
+        spacy.registry.tokenizers.register(BARE_TOKENIZER, func=_bare_tokenizer_factory)
     try:
-        return spacy.load(package, exclude=list(EXCLUDED))
+        return spacy.load(package, exclude=list(EXCLUDED),
+                          config={"nlp": {"tokenizer": {"@tokenizers": BARE_TOKENIZER}}})
     except OSError as exc:  # the model package is missing: an install problem, said plainly
         raise RuntimeError(
             f"The English model '{package}' is not installed: pip install "

@@ -12,7 +12,6 @@ from pydantic import ValidationError
 from proto.v1.plan import GaitSpeed, Plan, Scene
 from services.scheduler.domain.errors import EmptyStory, InvalidRequest, NoActions, StoryTooLong
 from services.scheduler.domain.language_model import LanguageModel, shared_language
-from services.scheduler.domain.llm import LLMFailure, llm_steps
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.motion_language import MotionLimits, standing_captions
 from services.scheduler.domain.open_vocabulary import CaptionMatcher, caption_triggers, resolve_open_steps
@@ -110,6 +109,8 @@ class Scheduler:
         used: Backend = "rules"
         steps = None
         if backend == "llm":
+            from services.scheduler.domain.llm import LLMFailure, llm_steps  # a rules plan never needs it
+
             try:
                 steps = llm_steps(story, scene, s, self._client(), vocabulary, self._llm_dialects)
                 used = "llm"
