@@ -99,7 +99,7 @@ def test_a_move_that_would_leave_the_scene_is_shortened_with_a_warning(scheduler
     assert seg.path[-1][1] < 20.0 and seg.path[-1][1] > 18.0
     assert any("shortened from 50.00 m" in w and "edge" in w for w in plan.warnings)
     scene = {**OPEN, "obstacles": [{"kind": "circle", "center": [0, 5], "radius": 1.0}]}
-    plan = scheduler.plan("a person walks 10 m forward", scene)
+    plan = scheduler.plan("a person walks 5 m forward", scene)  # ends in the obstacle (one that ends past it is routed)
     assert plan.segments[0].path[-1][1] < 4.0 and any("obstacle 0" in w for w in plan.warnings)
 
 

@@ -118,3 +118,29 @@ def test_start_on_a_location_needs_no_walk(scheduler):
     assert [(s.action, s.location) for s in plan.segments] == [("bow", "spot"), ("run", "far")]
     assert plan.segments[0].facing == [180.0]
     assert any("Already at spot" in w for w in plan.warnings)
+
+
+def test_a_scene_without_obstacles_needs_no_dijkstra_and_gets_the_same_paths():
+    from services.scheduler.domain.paths import dijkstra, direct_paths
+
+    rng = np.random.default_rng(3)
+    scene = _scene([], rng.uniform(-9, 9, size=(6, 2)).tolist() + [[30.0, 0.0]])  # the last is out of bounds
+    graph = SceneGraph.build(scene, 0.3)
+    assert not graph.free_fixed[-1] and np.allclose(graph.weights, graph.weights.T)
+    upper = np.triu(graph.weights)
+    upper[upper == 0] = np.inf
+    dist, pred = dijkstra(upper, np.arange(len(graph.nodes)))
+    assert np.array_equal(graph.src_dist, dist) and np.array_equal(graph.src_pred, pred)
+    assert np.array_equal(direct_paths(upper, 3)[1], pred[:3])
+
+
+def test_a_route_between_two_free_points_goes_around_and_keeps_clearance():
+    scene = _scene([{"kind": "circle", "center": [0, 0], "radius": 1.0},
+                    {"kind": "polygon", "points": [[3, -4], [4, -4], [4, 4], [3, 4]]}], [])
+    graph = SceneGraph.build(scene, 0.3)
+    route = graph.route(np.array([0.0, -5.0]), np.array([6.0, 2.0]))
+    assert route is not None and np.allclose(route[0], [0, -5]) and np.allclose(route[-1], [6, 2])
+    assert graph.polyline_free(route) and path_length(route) > np.hypot(6, 7)
+    straight = graph.route(np.array([-5.0, -5.0]), np.array([-5.0, 5.0]))
+    assert straight is not None and len(straight) == 2  # nothing in the way: the straight line
+    assert graph.route(np.array([0.0, -5.0]), np.array([0.0, 0.5])) is None  # the end is in the circle

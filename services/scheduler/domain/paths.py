@@ -75,6 +75,7 @@ class SceneGraph:
     src_pred: np.ndarray  # (L + 1, N) int, predecessor of each node on the path from s; < 0 none
     nlocations: int
     free_fixed: np.ndarray  # (L + 1,) bool: start / location clear of obstacles and in bounds
+    weights: np.ndarray  # (N, N) symmetric edge lengths, metres; inf = no edge (nor on the diagonal)
     _smoothed: dict = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -89,8 +90,6 @@ class SceneGraph:
 
     @classmethod
     def _build(cls, scene: Scene, clearance_m: float, prune: bool) -> SceneGraph:
-        from scipy.sparse.csgraph import shortest_path  # C Dijkstra; imported when first needed
-
         obs = obstacle_set(scene)
         fixed = np.asarray(
             [scene.start.position] + [loc.position for loc in scene.locations], dtype=np.float64
@@ -137,9 +136,12 @@ class SceneGraph:
         length = np.linalg.norm(nodes[iu] - nodes[ju], axis=1)
         weights = np.full((n, n), np.inf)
         weights[iu[ok], ju[ok]] = np.maximum(length[ok], 1e-9)  # 0 would read as "no edge"
-        dist, pred = shortest_path(weights, method="D", directed=False,
-                                   indices=np.arange(len(fixed)), return_predecessors=True)
-        return cls(obs, clearance_m, nodes, dist, pred, len(scene.locations), free_fixed)
+        if len(extra) == 0 and bool(ok.all()):
+            dist, pred = direct_paths(weights, len(fixed))
+        else:
+            dist, pred = dijkstra(weights, np.arange(len(fixed)))
+        weights[ju[ok], iu[ok]] = weights[iu[ok], ju[ok]]  # kept symmetric (`route`)
+        return cls(obs, clearance_m, nodes, dist, pred, len(scene.locations), free_fixed, weights)
 
     @staticmethod
     def location_node(index: int) -> int:
@@ -194,6 +196,34 @@ class SceneGraph:
             and np.all(points_clearance(points, self.obstacles) >= self.clearance_m - 1e-6)
         )
 
+    def route(self, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """The smoothed shortest path (M, 2) from ground point `a` to ground point `b` (2,), both
+        free, around the obstacles through the graph's corner nodes; None when either is not
+        free or no path joins them (`b` walled in)."""
+        a, b = (np.asarray(p, dtype=np.float64).reshape(2) for p in (a, b))
+        ends = np.stack([a, b])
+        if not self.is_free(ends):
+            return None
+        if self.polyline_free(ends):
+            return ends
+        n = len(self.nodes)
+        usable = np.concatenate([self.free_fixed, np.ones(n - len(self.free_fixed), dtype=bool)])
+        weights = np.full((n + 2, n + 2), np.inf)
+        weights[:n, :n] = self.weights
+        for k, p in ((n, a), (n + 1, b)):  # a and b join every node they see
+            seen = usable & segments_free(np.repeat(p[None, :], n, axis=0), self.nodes, self.obstacles,
+                                          self.clearance_m - 1e-6)
+            weights[k, :n] = weights[:n, k] = np.where(
+                seen, np.maximum(np.linalg.norm(self.nodes - p, axis=1), 1e-9), np.inf)
+        dist, pred = dijkstra(weights, np.array([n]))
+        if not np.isfinite(dist[0, n + 1]):
+            return None
+        hops = [n + 1]
+        while hops[-1] != n:
+            hops.append(int(pred[0, hops[-1]]))
+        points = np.concatenate([self.nodes, ends])
+        return smooth(self, points[hops[::-1]])
+
     def polyline_free(self, pts: np.ndarray) -> bool:
         if not self.is_free(pts):
             return False
@@ -201,6 +231,30 @@ class SceneGraph:
             return True
         return bool(np.all(segments_free(pts[:-1], pts[1:], self.obstacles,
                                          self.clearance_m - 1e-6)))
+
+
+NO_PREDECESSOR = -9999  # scipy.sparse.csgraph's value for "no predecessor"
+
+
+def dijkstra(weights: np.ndarray, sources: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((S, N) shortest distances, (S, N) predecessors) from each of `sources` over the (N, N)
+    symmetric `weights` (inf = no edge): scipy's C Dijkstra, imported when first needed (a
+    scene without obstacles never needs it, `direct_paths`)."""
+    from scipy.sparse.csgraph import shortest_path
+
+    return shortest_path(weights, method="D", directed=False, indices=sources, return_predecessors=True)
+
+
+def direct_paths(weights: np.ndarray, nsources: int) -> tuple[np.ndarray, np.ndarray]:
+    """`dijkstra` from nodes 0..nsources-1 of a graph whose every finite edge is already the
+    shortest path between its ends: straight edges of a scene without obstacles (a straight
+    line is the shortest way between two points, and the bounds are convex)."""
+    sources = np.arange(nsources)
+    dist = np.minimum(weights, weights.T)[:nsources]  # either triangle may hold an edge
+    dist[sources, sources] = 0.0
+    pred = np.where(np.isfinite(dist), sources[:, None], NO_PREDECESSOR)
+    pred[sources, sources] = NO_PREDECESSOR
+    return dist, pred
 
 
 def _round_corners(poly: np.ndarray, radii: np.ndarray, per_corner: int = 10) -> np.ndarray:

@@ -5,7 +5,8 @@ Conventions (motioncore, GUIDE.md): ground points (x, z) in metres; a heading in
 seen from above). Every function is pure: arrays in, new arrays out.
 
 A straight move that would leave the bounds or come closer than the clearance to an obstacle
-is shortened to the free length (`free_length`), and `blocker` names what is in the way.
+is routed around it (paths.SceneGraph.route) when its end point is free, else shortened to the
+free length (`free_length`); `blocker` names what is in the way (timeline.Timeline.relative).
 """
 
 from __future__ import annotations

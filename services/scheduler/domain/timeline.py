@@ -10,7 +10,7 @@ import numpy as np
 
 from proto.v1.plan import Scene, Segment, SegmentLayer
 from services.scheduler.domain.errors import InvalidDuration, PlanTooLarge, UnreachableLocation
-from services.scheduler.domain.geometry import heading_deg, segments_clearance
+from services.scheduler.domain.geometry import heading_deg, inside_bounds, segments_clearance
 from services.scheduler.domain.open_vocabulary import DEFAULT_OPEN_ACTION_S
 from services.scheduler.domain.paths import (
     SceneGraph,
@@ -44,7 +44,20 @@ from services.scheduler.domain.vocabulary import (
 )
 
 Kind = Literal["locomotion", "action"]
+ROUTE_EASE_S = 0.5  # a routed forward move turns back to its heading over its last this many seconds
 Source = Literal["story", "path", "default", "fill"]
+
+
+def _ease_to(facing: np.ndarray, target_deg: float, nsamples: int) -> np.ndarray:
+    """(N,) `facing` turned over its last `nsamples` samples, the shorter way, so that it ends at
+    `target_deg` (degrees)."""
+    k = min(nsamples, len(facing) - 1)
+    if k <= 0:
+        return facing
+    delta = ((target_deg - facing[-1] + 180.0) % 360.0) - 180.0
+    ramp = np.zeros(len(facing))
+    ramp[-k:] = np.linspace(0.0, 1.0, k + 1)[1:]
+    return np.mod(facing + ramp * delta, 360.0)
 
 
 def _facings(samples: np.ndarray, start_heading: float, offset: float) -> np.ndarray:
@@ -268,8 +281,11 @@ class Timeline:
         return action, self._travel_frames(length, step, action)
 
     def relative(self, step: Step) -> None:
-        """A straight move `direction_deg` from the facing (+ = left), shortened where the scene
-        ends or an obstacle is in the way (with a warning naming it)."""
+        """A straight move `direction_deg` from the facing (+ = left). Where the straight line
+        leaves the scene or meets an obstacle, the move is routed around it to the same end point
+        when that point is free (in the bounds, clear of obstacles) and a way leads there, else
+        shortened to the free part of the line; either with a warning naming the move and what
+        was in the way."""
         d = ((step.direction_deg + 180.0) % 360.0) - 180.0
         gait = step.action if step.action in ("walk", "run", "dash") else "walk"
         content = gait if abs(d) <= 60 else ("walk-back" if abs(d) >= 120 else
@@ -283,14 +299,20 @@ class Timeline:
             length = speed * (step.duration_s if step.duration_s is not None else DEFAULT_MOVE_S)
         heading = self.heading + d
         free = free_length(self.graph, self.pos, heading, length)
-        if free < 0.1:
-            what = blocker(self.scene, straight(self.pos, heading, 0.2)[1])
-            self.warnings.append(f"{self._label(step)}: no room to move ({what} is in the way); left out.")
-            return
         if free < length - 0.05:
-            what = blocker(self.scene, straight(self.pos, heading, free + 0.1)[1])
+            what = blocker(self.scene, straight(self.pos, heading, min(free + 0.1, length))[1])
+            end = straight(self.pos, heading, length)[1]
+            route = self.graph.route(self.pos, end)
+            if route is not None:
+                self._routed(step, content, heading, route, length, what)
+                return
+            why = self._end_blocked(end, length)
+            if free < 0.1:
+                self.warnings.append(f"{self._label(step)}: no room to move ({what} is in the way; {why}); "
+                                     "left out.")
+                return
             self.warnings.append(f"{self._label(step)}: shortened from {length:.2f} m to {free:.2f} m: "
-                                 f"{what} is in the way.")
+                                 f"{what} is in the way ({why}).")
             if step.duration_s is not None and step.speed_mps is None:
                 step = replace(step, duration_s=step.duration_s * free / length)
             length = free
@@ -305,6 +327,36 @@ class Timeline:
                    length * self.fps / nframes)
         self.pos, self.node, self.place = samples[-1].copy(), None, None
         self.heading = face % 360.0
+
+    def _end_blocked(self, end: np.ndarray, length: float) -> str:
+        """Why a blocked move cannot be routed to its end point `end` (2,), in words."""
+        g = self.graph
+        if not inside_bounds(end[None, :], g.obstacles)[0]:
+            return f"its end, {length:.2f} m away, is outside the scene"
+        if not g.is_free(end[None, :]):
+            return f"its end is inside or within {g.clearance_m:g} m of {blocker(self.scene, end)}"
+        return "no way leads around it to its end"
+
+    def _routed(self, step: Step, content: str, heading: float, route: np.ndarray, straight_m: float,
+                what: str) -> None:
+        """The relative move along `route` (M, 2), a way around `what` to the straight move's end:
+        timed for the route's length (at the stated speed, over the stated duration, or at the
+        gait's pace); forward gaits face along the route and turn back to the move's heading
+        over its last ROUTE_EASE_S, so that the next relative move means what it says."""
+        length = path_length(route)
+        self.warnings.append(f"{self._label(step)}: routed around {what}: the straight {straight_m:.2f} m "
+                             f"is blocked; the way around to its end is {length:.2f} m.")
+        content, nframes = self._timed_move(step, content, length, step.speed_mps)
+        samples = resample(route, nframes)
+        forward = content in ("walk", "run", "dash")
+        if forward:
+            facing = _ease_to(_facings(samples, heading, 0.0), heading, self._nframes(ROUTE_EASE_S))
+        else:  # a sidestep or a backward walk keeps the facing along its way
+            facing = np.full(len(samples), self.heading % 360.0)
+        src: Source = "story" if (step.duration_s is not None or step.speed_mps is not None) else "path"
+        self._emit(step, "locomotion", content, nframes, samples, facing, None, src, length * self.fps / nframes)
+        self.pos, self.node, self.place = samples[-1].copy(), None, None
+        self.heading = (heading if forward else self.heading) % 360.0
 
     def turn(self, step: Step) -> None:
         """A turn by `turn_deg` on the spot (+ = left): the position held, the facing turning
