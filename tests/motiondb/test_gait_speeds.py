@@ -110,3 +110,49 @@ def test_step_length_from_alternate_foot_strikes():
     assert table["rows"][0]["step_m"] == pytest.approx(0.6)
     with pytest.raises(ValueError):
         foot_strikes(np.zeros((5, 3)))
+
+
+def _walk_database(mocap_dir, tmp_path):
+    """A database built from three Bandai walks (cfg and data as the dataset lays them out)."""
+    import shutil
+
+    from motiondb.build import build_database
+    from motiondb.sources import list_sources
+
+    src = tmp_path / "bandai-1"
+    shutil.copytree(mocap_dir / "bandai-1" / "cfg", src / "cfg")
+    (src / "data").mkdir()
+    for stem in ("dataset-1_walk_normal_001", "dataset-1_walk_normal_002", "dataset-1_walk_happy_001"):
+        for suffix in (".bvh", ".json"):
+            shutil.copy(mocap_dir / "bandai-1" / "data" / f"{stem}{suffix}", src / "data")
+    build_database(list_sources(tmp_path, tmp_path / "cache"), tmp_path / "db", workers=1)
+    return tmp_path / "db"
+
+
+def test_the_build_stores_step_lengths_and_an_older_database_gets_them_on_open(mocap_dir, tmp_path, monkeypatch):
+    import motiondb.database as database
+    from motiondb import open_database
+    from motiondb.gait_speeds import SPEEDS_V1
+
+    path = _walk_database(mocap_dir, tmp_path)
+    stored = json.loads((path / "meta.json").read_text())["gait_speeds"]
+    assert stored["method"] == METHOD
+    walk = {r["style"]: r for r in stored["rows"] if r["content"] == "walk"}
+    assert set(walk) == {None, "normal", "happy"} and all(0.4 < r["step_m"] < 1.0 for r in walk.values())
+
+    def measured(*args, **kwargs):
+        raise AssertionError("a table the build stored is not measured again on open")
+
+    with monkeypatch.context() as m:  # a current database: the stored table, as stored
+        m.setattr(database, "gait_speed_table", measured)
+        m.setattr(database, "with_step_lengths", measured)
+        assert open_database(path).gait_speeds == stored
+
+    # a database whose table predates the step lengths (v1): the same speeds, the step lengths added
+    meta = json.loads((path / "meta.json").read_text())
+    meta["gait_speeds"] = {**stored, "method": SPEEDS_V1,
+                           "rows": [{k: v for k, v in r.items() if k != "step_m"} for r in stored["rows"]]}
+    (path / "meta.json").write_text(json.dumps(meta))
+    with monkeypatch.context() as m:
+        m.setattr(database, "gait_speed_table", measured)  # only the step lengths are computed
+        assert open_database(path).gait_speeds == stored
