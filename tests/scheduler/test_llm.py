@@ -20,6 +20,15 @@ VALID = {"steps": [
      "duration_s": None},
     {"kind": "locomotion", "action": "dash", "location": "gate", "style": "normal", "duration_s": 6},
 ]}
+QUOTED = {"steps": [  # with the story's words and an upper-body layer, as the schema now asks
+    {"kind": "locomotion", "action": "walk", "location": "bench", "style": None, "duration_s": None,
+     "quote": "walks to the  Bench", "layer": "wave-right-hand"},
+    {"kind": "action", "action": "bow", "location": None, "style": None, "duration_s": None,
+     "quote": "bows.", "layer": None},
+    {"kind": "action", "action": "kick", "location": None, "style": None, "duration_s": None,
+     "quote": "kicks a ball hard", "layer": None},  # a paraphrase: no span
+]}
+QUOTED_STORY = "She walks to the bench while waving, then she bows. Then she kicks the ball."
 INVALID = {"steps": [{"kind": "locomotion", "action": "walk", "location": "castle", "style": None,
                       "duration_s": None}]}
 
@@ -61,6 +70,8 @@ class _Handler(BaseHTTPRequestHandler):
             content = "Sure! Here is your plan: walk to the bench :)"
         elif mode == "invalid-then-valid":
             content = json.dumps(INVALID if len(srv.requests) == 1 else VALID)
+        elif mode == "quoted":
+            content = json.dumps(QUOTED)
         elif mode == "absurd":
             content = json.dumps({"steps": [{"kind": "action", "action": "bow", "location": None,
                                              "style": None, "duration_s": 1e9}]})
@@ -201,3 +212,29 @@ def test_the_open_floor_asks_for_null_locations_not_an_empty_enum(llm):
     forms = schema["properties"]["steps"]["items"]["anyOf"]
     assert forms and all(form["properties"]["location"] == {"type": "null"} for form in forms)
     assert "(none: an open floor" in req["messages"][1]["content"]
+
+
+def test_the_llms_quotes_become_story_spans_and_its_layer_an_upper_body_layer(llm, park):
+    llm.mode = "quoted"
+    plan = _scheduler(llm).plan(QUOTED_STORY, park, backend="llm")
+    assert plan.backend == "llm", plan.warnings
+    walk, bow, kick = plan.segments
+    assert QUOTED_STORY[slice(*walk.story_span)] == "walks to the bench" and walk.location == "bench"
+    assert walk.layer is not None and walk.layer.action == "wave-right-hand"
+    assert walk.layer.story_span == walk.story_span
+    assert QUOTED_STORY[slice(*bow.story_span)] == "bows" and bow.layer is None
+    assert kick.action == "kick" and kick.story_span is None  # not the story's words: no span, no guess
+    schema = llm.requests[0]["response_format"]["json_schema"]["schema"]
+    items = schema["properties"]["steps"]["items"]["anyOf"]
+    forms = {f["properties"]["kind"]["enum"][0]: f["properties"] for f in items}
+    assert "wave-right-hand" in forms["locomotion"]["layer"]["anyOf"][0]["enum"]
+    assert forms["action"]["layer"] == {"type": "null"}  # a gesture over a gesture is not layered
+
+
+def test_quote_spans_follow_the_story_in_order():
+    from services.scheduler.domain.llm import quote_spans
+
+    story = "He waves. He walks. He waves again."
+    assert quote_spans(story, ["waves", "walks", "WAVES  again.", None, "jumps", "  "]) == [
+        (3, 8), (13, 18), (23, 34), None, None, None]
+    assert quote_spans(story, ["waves again", "He walks"]) == [(23, 34), (10, 18)]  # none after it: the first
