@@ -128,13 +128,16 @@ def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules
     """{"prompts", "right", "right_share", "by_category", "failures"} over `prompts`; with
     backend 'llm', "fallbacks" counts the plans the scheduler made with the rules instead (the
     LLM failed, timed out or answered invalidly: Plan.backend says so) and "fallback_reasons"
-    the scheduler's warnings about it (first 120 characters) with their counts."""
+    the scheduler's warnings about it (first 120 characters) with their counts. "segments" counts
+    the segments of the plans made by `backend` itself, those that carry a `story_span` and
+    those with an upper-body `layer` (what each backend tells of where a segment came from)."""
     by: dict[str, dict[str, Any]] = {}
     failures = []
     right = 0
     used_backends: set[str] = set()
     fallbacks = 0
     reasons: Counter[str] = Counter()
+    own = {"segments": 0, "with_story_span": 0, "layered": 0}
     for k, p in enumerate(prompts):
         log.info("prompt %d/%d %s (%s)", k + 1, len(prompts), p.id, backend)
         outcome = planner.plan(p.text, p.scene, backend)
@@ -143,6 +146,10 @@ def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules
             if outcome.backend != backend:
                 fallbacks += 1
                 reasons.update(w[:120] for w in outcome.warnings if w.startswith("LLM backend"))
+            else:
+                own["segments"] += len(outcome.segments)
+                own["with_story_span"] += sum(s.story_span is not None for s in outcome.segments)
+                own["layered"] += sum(s.layer is not None for s in outcome.segments)
         why = check(p.expect, outcome)
         row = by.setdefault(p.category, {"prompts": 0, "right": 0})
         row["prompts"] += 1
@@ -156,7 +163,7 @@ def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules
     return {
         "prompts": len(prompts), "right": right, "right_share": round(right / len(prompts), 4) if prompts else 0.0,
         "by_category": by, "plan_backends": sorted(used_backends), "fallbacks": fallbacks,
-        "fallback_reasons": dict(reasons.most_common()), "failures": failures,
+        "fallback_reasons": dict(reasons.most_common()), "segments": own, "failures": failures,
     }
 
 

@@ -231,6 +231,8 @@ def test_quick_mode_through_the_command_prints_one_json_object(motion_db):
     assert out["right_share"] == pytest.approx(out["right"] / out["prompts"], abs=1e-4)
     assert len(out["failures"]) == out["prompts"] - out["right"]
     assert out["fallbacks"] == 0 and out["plan_backends"] == ["rules"] and out["fallback_reasons"] == {}
+    spans = out["segments"]  # the rules parser says where each segment came from
+    assert 0 < spans["with_story_span"] <= spans["segments"] and 0 <= spans["layered"] <= spans["segments"]
     timing = out["timing"]
     assert 0 < timing["plan_s_per_1000_words"] < 60 and timing["plan_target_s"] == 0.5
     cli = timing["cli_plan_one_sentence"]
