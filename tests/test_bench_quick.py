@@ -120,3 +120,14 @@ def test_bench_module_prints_one_sane_json_object(module: str, motion_db) -> Non
     lines = [line for line in proc.stdout.splitlines() if line.strip()]
     assert len(lines) == 1, proc.stdout[-2000:]
     assert check(json.loads(lines[0])), lines[0][:2000]
+
+
+def test_bench_cli_start_times_a_one_sentence_plan_too(motion_db):
+    proc = subprocess.run([sys.executable, "-m", "bench.bench_cli_start", "--command", "plan", "--runs", "1"],
+                          capture_output=True, text=True, cwd=REPO, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    (line,) = [line for line in proc.stdout.splitlines() if line.strip()]
+    out = json.loads(line)
+    assert out["command"] == 'storymotion plan --text "a person walks forward" --json'
+    row = out[str(REPO.resolve())]
+    assert _finite_positive(row["wall_median_s"], row["cpu_median_s"]) and len(row["output_sha256"]) == 64
