@@ -22,7 +22,13 @@ from pydantic import ValidationError
 from gateway.pipeline.stages import request_field
 from motioncore.budget import BudgetExceeded
 from proto.v1.common import ErrorBody, ErrorEnvelope
-from proto.v1.errors import StageError, validation_error
+from proto.v1.errors import (
+    DEADLINE_EXCEEDED,
+    DEADLINE_RETRY_AFTER_S,
+    StageError,
+    deadline_message,
+    validation_error,
+)
 
 if TYPE_CHECKING:
     from fastapi import FastAPI, Request
@@ -67,19 +73,22 @@ class DeadlineExceeded(GatewayError):
     (motioncore.budget): 503 + Retry-After, naming the work."""
 
     status = 503
-    type = "deadline_exceeded"
+    type = DEADLINE_EXCEEDED
 
-    def __init__(self, what: str, retry_after_s: int = 5) -> None:
-        super().__init__(f"{what} took longer than this request's deadline and was stopped; "
-                         "send a smaller input, or try again later", retry_after_s=retry_after_s)
+    def __init__(self, what: str, retry_after_s: float = DEADLINE_RETRY_AFTER_S, *, message: str | None = None) -> None:
+        """`message`: a stage service's own words for it (proto.v1.errors.deadline_error), kept."""
+        super().__init__(message or deadline_message(what), retry_after_s=retry_after_s)
 
 
 def from_stage(stage: str, exc: StageError) -> GatewayError:
     """A stage's error as the gateway reports it: a 4xx keeps its status, type and field (named
     as in the gateway's request: the blender's `method` is `blend_method`), a 503 is the stage
-    being unavailable, anything else the stage failing (502). The gateway's own pass as they are."""
+    being unavailable (or, typed deadline_exceeded, its work cut by the request's deadline),
+    anything else the stage failing (502). The gateway's own pass as they are."""
     if isinstance(exc, GatewayError):
         return exc
+    if exc.status == 503 and exc.type == DEADLINE_EXCEEDED:  # a stage service's budget ran out
+        return DeadlineExceeded("", exc.retry_after_s or DEADLINE_RETRY_AFTER_S, message=exc.message)
     if exc.status == 503:
         return StageUnavailable(stage, f"not ready: {exc.message}", max(1, math.ceil(exc.retry_after_s or 5)))
     if 400 <= exc.status < 500:

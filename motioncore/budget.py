@@ -31,10 +31,17 @@ class BudgetExceeded(TimeoutError):
 @contextmanager
 def within(seconds: float | None) -> Iterator[None]:
     """Nested budgets keep the earlier deadline; None: no deadline (the enclosing one, if any)."""
-    if seconds is None:
+    with until(None if seconds is None else time.monotonic() + seconds):
+        yield
+
+
+@contextmanager
+def until(end: float | None) -> Iterator[None]:
+    """`within` for an absolute deadline (time.monotonic() seconds, possibly past): a stage
+    service fixes it once, when the request arrives, and enters it wherever the work runs."""
+    if end is None:
         yield
         return
-    end = time.monotonic() + seconds
     current = _deadline.get()
     token = _deadline.set(end if current is None else min(current, end))
     try:

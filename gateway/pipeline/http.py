@@ -5,7 +5,9 @@ Rules: every call has a connect timeout and a read timeout; only idempotent call
 GETs), and only on a failure to connect or a timeout before any result was received — a
 stream that broke half-way is never replayed. A stage that cannot be reached, or answers 503,
 becomes `StageUnavailable` (HTTP 503 + Retry-After, naming the stage). A stage's 4xx keeps its
-status, type and field: the caller's input was bad.
+status, type and field: the caller's input was bad. Every call carries what is left of the
+request's deadline (proto.v1.deadline); a stage whose work it cut answers 503 deadline_exceeded,
+relayed as it is (the embedded shape's error).
 
 The blender is reached over a WebSocket (`/v1/blend/stream`): segments go out as retrieval
 makes them and frames come back while later segments are still being matched, which a
@@ -28,7 +30,7 @@ from websockets.exceptions import ConnectionClosed, InvalidHandshake, InvalidURI
 from websockets.sync.client import ClientConnection, connect
 
 from gateway.errors import StageFailed, StageUnavailable, from_stage
-from gateway.pipeline.deadline import bounded, remaining
+from gateway.pipeline.deadline import bounded, remaining, stage_headers
 from gateway.pipeline.inprocess import PrefetchedPicks
 from gateway.pipeline.resolve import Resolver, resolving_transport
 from gateway.pipeline.stages import Backend
@@ -42,7 +44,7 @@ from proto.v1.blend import (
     BlendStreamStart,
     parse_blend_stream_reply,
 )
-from proto.v1.errors import StageError, validation_error
+from proto.v1.errors import DEADLINE_EXCEEDED, StageError, validation_error
 from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import GaitSpeed, Plan, PlanRequest, Scene
 from proto.v1.plan_input import PlanInput, PlanInputRequest
@@ -141,6 +143,8 @@ class _HttpStage:
         except (ValueError, AttributeError):
             body = {}
         message = body.get("message") or response.text[:200] or f"HTTP {response.status_code}"
+        if response.status_code == 503 and body.get("type") == DEADLINE_EXCEEDED:  # its work cut by our deadline
+            raise from_stage(self.name, StageError(message, status=503, type=DEADLINE_EXCEEDED))
         if response.status_code == 503:
             raise self._unavailable(f"not ready: {message}")
         if response.status_code in (401, 403):  # the gateway's fault, not the caller's
@@ -175,7 +179,8 @@ class HttpScheduler(_HttpStage):
             story=story, scene=scene, backend=backend, vocabulary=vocabulary, gait_speeds=speeds
         ).model_dump_json()
         response = self._check(self._idempotent(
-            lambda timeout: self.client.post("/v1/plan", content=body, headers=_JSON, timeout=timeout)))
+            lambda timeout: self.client.post("/v1/plan", content=body, headers=_JSON | stage_headers(),
+                                             timeout=timeout)))
         return Plan.model_validate_json(response.content)  # 5x faster than json() + validate on long plans
 
     def plan_input(
@@ -184,7 +189,8 @@ class HttpScheduler(_HttpStage):
         speeds = gait_speeds if gait_speeds is not None else self.gait_speeds
         body = PlanInputRequest(plan=plan, scene=scene, vocabulary=vocabulary, gait_speeds=speeds).model_dump_json()
         response = self._check(self._idempotent(
-            lambda timeout: self.client.post("/v1/plan/input", content=body, headers=_JSON, timeout=timeout)))
+            lambda timeout: self.client.post("/v1/plan/input", content=body, headers=_JSON | stage_headers(),
+                                             timeout=timeout)))
         return Plan.model_validate_json(response.content)
 
 
@@ -228,7 +234,8 @@ class HttpRetrieval(_HttpStage):
         body = MatchRequest(plan=plan, seed=seed, start=start).model_dump_json()
 
         def open_stream(timeout: httpx.Timeout) -> httpx.Response:
-            request = self.client.build_request("POST", "/v1/match", content=body, headers=_JSON, timeout=timeout)
+            request = self.client.build_request("POST", "/v1/match", content=body, headers=_JSON | stage_headers(),
+                                                timeout=timeout)
             return self.client.send(request, stream=True)
 
         response = self._check(self._idempotent(open_stream))
@@ -287,7 +294,7 @@ class HttpBlender(_HttpStage):
         # `connect(...)` is a context manager (websockets >= 17 warns otherwise); the
         # connection it enters is closed by `_frames`.
         return connect(self.ws_url, sock=sock, open_timeout=max(0.001, budget - (time.monotonic() - started)),
-                       max_size=2**26, additional_headers=self.auth_headers).__enter__()
+                       max_size=2**26, additional_headers=self.auth_headers | stage_headers()).__enter__()
 
     def blend(self, segments: Iterable[BlendSegment], method: str, transition_frames: int) -> Iterator[FrameChunk]:
         try:  # the blender would refuse it with the same error; no socket is needed to say so

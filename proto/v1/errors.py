@@ -71,6 +71,23 @@ def unexpected_error(exc: BaseException) -> StageError:
     return StageError(f"Unexpected {type(exc).__name__}.", status=500, type="internal_error")
 
 
+DEADLINE_EXCEEDED = "deadline_exceeded"
+DEADLINE_RETRY_AFTER_S = 5
+
+
+def deadline_message(what: str) -> str:
+    return (f"{what} took longer than this request's deadline and was stopped; "
+            "send a smaller input, or try again later")
+
+
+def deadline_error(what: str) -> StageError:
+    """CPU-bound work cut by the request's deadline (motioncore.budget): 503 deadline_exceeded +
+    Retry-After, naming the work. The same answer whether the stage ran in the gateway's process
+    or as its own service (proto.v1.deadline)."""
+    return StageError(deadline_message(what), status=503, type=DEADLINE_EXCEEDED,
+                      retry_after_s=DEADLINE_RETRY_AFTER_S)
+
+
 def in_band_error(exc: StageError) -> dict[str, Any]:
     """An error sent inside a stream whose 200 is already out (an NDJSON line): the envelope and
     the status the error would have had as an answer, so the client maps it as it would that."""

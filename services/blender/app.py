@@ -23,6 +23,7 @@ from fastapi.responses import StreamingResponse
 from proto.v1.blend import FRAMES_MEDIA_TYPE, BlendInfo, BlendRequest, split_frame_chunks
 from proto.v1.common import ErrorEnvelope
 from proto.v1.frames import FrameChunk, encode_frame_chunk
+from services import stage_deadline
 from services.blender.domain import Blender, BlendError, CheckpointError, load_blender
 from services.blender.settings import BlenderSettings
 from services.http_errors import error_response, install_error_handlers
@@ -71,7 +72,8 @@ def create_app(settings: BlenderSettings | None = None, blender: Blender | None 
     app.state.blender = blender
     app.state.load_error = None
 
-    install_error_handlers(app)
+    install_error_handlers(app, stage="blender")
+    stage_deadline.install(app)  # the gateway's deadline counts from arrival (proto.v1.deadline)
 
     @app.get("/healthz")
     def healthz() -> dict:

@@ -4,7 +4,9 @@ Added by the gateway (issue 6) for the distributed pipeline: a POST cannot strea
 so the gateway streams segments over a WebSocket. The messages are declared in proto.v1.blend
 (BlendStreamStart, BlendStreamSegment, BlendStreamEnd in; frame chunks, BlendStreamDone or
 BlendStreamError out). A client that goes away ends the segment stream, so the blender stops
-at once. `install_blend_stream(app)` adds the route to the blender's FastAPI app.
+at once. The handshake's deadline header (proto.v1.deadline) bounds the work up to the first
+frames (503 deadline_exceeded past it, in band). `install_blend_stream(app)` adds the route to
+the blender's FastAPI app.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from collections.abc import Iterator
 import anyio
 from fastapi import FastAPI, WebSocket, WebSocketDisconnect
 
+from motioncore import budget
 from proto.v1.blend import (
     BlendSegment,
     BlendStreamDone,
@@ -26,7 +29,8 @@ from proto.v1.blend import (
     parse_blend_stream_start,
 )
 from proto.v1.errors import StageError, unexpected_error
-from proto.v1.frames import encode_frame_chunk
+from proto.v1.frames import FrameChunk, encode_frame_chunk
+from services.stage_deadline import deadline_answer, request_deadline
 
 log = logging.getLogger("storymotion.blender")
 _END = object()
@@ -51,6 +55,12 @@ def install_blend_stream(app: FastAPI) -> None:
     @app.websocket("/v1/blend/stream")
     async def blend_stream(websocket: WebSocket) -> None:
         await websocket.accept()
+        try:  # the gateway's deadline (proto.v1.deadline): the work before the first frames
+            end = request_deadline(websocket)
+        except StageError as exc:
+            await websocket.send_text(_error(exc))
+            await websocket.close()
+            return
         blender = getattr(websocket.app.state, "blender", None)
         if blender is None:
             await websocket.send_text(_error(StageError("the blender is still loading", status=503, type="loading")))
@@ -79,7 +89,13 @@ def install_blend_stream(app: FastAPI) -> None:
                 yield item
 
         try:
-            frames = blender.blend_stream(segments(), start.method, start.transition_frames)
+            with budget.until(end):
+                budget.check("blending")
+                frames = blender.blend_stream(segments(), start.method, start.transition_frames)
+        except budget.BudgetExceeded as exc:
+            await websocket.send_text(_error(deadline_answer("blender", exc)))
+            await websocket.close()
+            return
         except Exception as exc:  # noqa: BLE001 - BlendError and kin name their field; the rest is bad input too
             if not isinstance(exc, StageError):
                 log.info("blend stream refused: %r", exc)  # the exception's text is logged, not sent
@@ -108,29 +124,43 @@ def install_blend_stream(app: FastAPI) -> None:
         async with anyio.create_task_group() as tg:
             tg.start_soon(receive)
             try:
+                first: float | None = end  # only the first frames are under the deadline, as embedded
                 while True:
-                    chunk = await anyio.to_thread.run_sync(next, frames, None)
+                    chunk = await anyio.to_thread.run_sync(_next_within, frames, first)
+                    first = None
                     if chunk is None:
                         break
                     await websocket.send_bytes(encode_frame_chunk(chunk))
                 await websocket.send_text(BlendStreamDone().model_dump_json())
                 await websocket.close()
+            except budget.BudgetExceeded as exc:  # a TimeoutError, so an OSError: before the next clause
+                await _report(websocket, deadline_answer("blender", exc))
             except (WebSocketDisconnect, RuntimeError, OSError):
                 pass  # the client is gone
-            except Exception as exc:  # noqa: BLE001 - reported in band
-                try:
-                    if not isinstance(exc, StageError):
-                        log.error("blend stream failed", exc_info=exc)
-                    err = exc if isinstance(exc, StageError) else unexpected_error(exc)
-                    await websocket.send_text(_error(err))
-                    await websocket.close()
-                except (WebSocketDisconnect, RuntimeError, OSError):
-                    pass
+            except Exception as exc:  # reported in band
+                if not isinstance(exc, StageError):
+                    log.error("blend stream failed", exc_info=exc)
+                await _report(websocket, exc if isinstance(exc, StageError) else unexpected_error(exc))
             finally:
                 inbox.put(_END)
                 with anyio.CancelScope(shield=True):
                     await anyio.to_thread.run_sync(frames.close)
                 tg.cancel_scope.cancel()
+
+
+async def _report(websocket: WebSocket, err: StageError) -> None:
+    """Send the error in band and close, unless the client has gone meanwhile."""
+    try:
+        await websocket.send_text(_error(err))
+        await websocket.close()
+    except (WebSocketDisconnect, RuntimeError, OSError):
+        pass
+
+
+def _next_within(frames: Iterator[FrameChunk], end: float | None) -> FrameChunk | None:
+    """The next chunk (None at the end), made within the deadline `end` (None: none)."""
+    with budget.until(end):
+        return next(frames, None)
 
 
 class _BadSegment(StageError, ValueError):

@@ -3,7 +3,9 @@
 Routes:
     POST /v1/match                   MatchRequest -> NDJSON stream of Pick, one per line,
                                      each sent as soon as it is matched (a failure after the
-                                     first line arrives as one {"error": {...}} line)
+                                     first line arrives as one {"error": {...}} line); the
+                                     first pick is made within the gateway's deadline
+                                     (proto.v1.deadline), else 503 deadline_exceeded
     GET  /v1/clips/{clip_id}/frames  frames of a clip reference, binary (proto.v1.frames)
     GET  /v1/vocabulary              distinct captions
     GET  /healthz                    the process is up
@@ -16,7 +18,7 @@ from __future__ import annotations
 import json
 import logging
 import threading
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Iterator
 from contextlib import asynccontextmanager
 from typing import Annotated
 
@@ -25,13 +27,16 @@ from fastapi import Depends, FastAPI, Query, Request
 from fastapi.responses import JSONResponse, Response, StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
+from motioncore import budget
 from proto.v1.common import ErrorEnvelope
 from proto.v1.errors import StageError, in_band_error, unexpected_error
 from proto.v1.frames import FrameChunk, encode_frame_chunk
-from proto.v1.retrieval import MatchRequest, Readiness, Vocabulary
+from proto.v1.retrieval import MatchRequest, Pick, Readiness, Vocabulary
+from services import stage_deadline
 from services.http_errors import error_response, install_error_handlers
 from services.retrieval.domain import MotionMatcher
 from services.retrieval.settings import RetrievalSettings
+from services.stage_deadline import deadline_answer, request_deadline
 
 log = logging.getLogger("storymotion.retrieval.app")
 ERRORS: dict[int | str, dict] = {code: {"model": ErrorEnvelope} for code in (400, 404, 422, 503)}
@@ -54,6 +59,13 @@ def get_matcher(request: Request) -> MotionMatcher:
 
 
 Matcher = Annotated[MotionMatcher, Depends(get_matcher)]
+Deadline = Annotated[float | None, Depends(request_deadline)]  # the gateway's, proto.v1.deadline
+
+
+def _next_within(picks: Iterator[Pick], end: float | None) -> Pick | None:
+    """The next pick (None at the end), made within the deadline `end` (None: none)."""
+    with budget.until(end):
+        return next(picks, None)
 
 
 def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher | None = None) -> FastAPI:
@@ -81,7 +93,8 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
 
     app = FastAPI(title="StoryMotion retrieval", version="1", lifespan=lifespan, responses=ERRORS)
 
-    install_error_handlers(app)
+    install_error_handlers(app, stage="retrieval")
+    stage_deadline.install(app)  # the gateway's deadline counts from arrival (proto.v1.deadline)
 
     @app.get("/healthz", response_model=Readiness)
     def healthz(request: Request) -> Readiness:
@@ -108,19 +121,28 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
         response_class=StreamingResponse,
         responses={200: {"content": {"application/x-ndjson": {}}, "description": "One Pick per line."}},
     )
-    async def match(body: MatchRequest, request: Request, m: Matcher) -> StreamingResponse:
-        picks = m.match_plan(body.plan, seed=body.seed, start=body.start)  # validates; PlanError -> 422
+    async def match(body: MatchRequest, request: Request, m: Matcher, end: Deadline) -> StreamingResponse:
+        # The gateway's deadline bounds the work before the first pick (validating the plan,
+        # making that pick), as in the embedded shape; the picks after it stream unbounded.
+        with budget.until(end):
+            budget.check("matching the plan")
+            picks = m.match_plan(body.plan, seed=body.seed, start=body.start)  # validates; PlanError -> 422
+        first = True
 
         async def lines() -> AsyncIterator[bytes]:
+            nonlocal first
             while True:
                 if await request.is_disconnected():
                     picks.close()
                     return
                 try:
-                    pick = await run_in_threadpool(next, picks, None)
+                    pick = await run_in_threadpool(_next_within, picks, end if first else None)
+                    first = False
                 except Exception as exc:  # after the 200 header: report in-stream, one error line
                     if isinstance(exc, StageError):
                         error = exc
+                    elif isinstance(exc, budget.BudgetExceeded):
+                        error = deadline_answer("retrieval", exc)
                     else:
                         log.exception("matching failed mid-stream")
                         error = unexpected_error(exc)

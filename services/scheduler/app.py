@@ -1,7 +1,8 @@
 """Thin HTTP shell over the scheduler domain: POST /v1/plan, GET /healthz, GET /readyz.
 
 Every error is the one envelope of proto.v1.errors (services/http_errors.py); a malformed
-scene is an `invalid_scene` there too, as the domain calls it.
+scene is an `invalid_scene` there too, as the domain calls it. Planning runs under the gateway's
+request deadline (services/stage_deadline.py): past it, 503 deadline_exceeded.
 """
 
 from __future__ import annotations
@@ -11,15 +12,18 @@ from typing import Annotated, Any
 
 from fastapi import Depends, FastAPI, Request
 
+from motioncore import budget
 from proto.v1.common import ErrorEnvelope
 from proto.v1.errors import StageError, validation_error
 from proto.v1.open_floor import open_floor_scene
 from proto.v1.plan import Plan, PlanRequest
 from proto.v1.plan_input import PlanInputRequest
+from services import stage_deadline
 from services.http_errors import install_error_handlers
 from services.scheduler.domain import Scheduler
 from services.scheduler.domain.plan_input import plan_from_input
 from services.scheduler.settings import SchedulerSettings
+from services.stage_deadline import request_deadline
 
 _ERRORS: dict[int | str, dict[str, Any]] = {
     code: {"model": ErrorEnvelope} for code in (400, 413, 422, 500)
@@ -39,6 +43,7 @@ def get_scheduler(request: Request) -> Scheduler:
 
 
 SchedulerDep = Annotated[Scheduler, Depends(get_scheduler)]
+DeadlineDep = Annotated[float | None, Depends(request_deadline)]  # the gateway's, proto.v1.deadline
 
 
 def _caption_matcher():  # noqa: ANN202 - EncoderCaptionMatcher | None
@@ -58,16 +63,22 @@ def create_app(scheduler: Scheduler | None = None,
     app = FastAPI(title="StoryMotion scheduler", version="v1")
     app.state.scheduler = scheduler or Scheduler(settings, caption_matcher=_caption_matcher())
 
-    install_error_handlers(app, _invalid_request)
+    install_error_handlers(app, _invalid_request, stage="scheduler")
+    stage_deadline.install(app)  # the gateway's deadline counts from arrival (proto.v1.deadline)
 
+    # A sync route runs in a worker thread: the budget is entered there, around the whole plan.
     @app.post("/v1/plan", response_model=Plan, responses=_ERRORS)
-    def plan(body: PlanRequest, scheduler: SchedulerDep) -> Plan:
+    def plan(body: PlanRequest, scheduler: SchedulerDep, end: DeadlineDep) -> Plan:
         scene = body.scene if body.scene is not None else open_floor_scene()
-        return scheduler.plan(body.story, scene, body.backend, body.vocabulary, body.gait_speeds)
+        with budget.until(end):
+            budget.check("planning the story")
+            return scheduler.plan(body.story, scene, body.backend, body.vocabulary, body.gait_speeds)
 
     @app.post("/v1/plan/input", response_model=Plan, responses=_ERRORS)
-    def plan_input(body: PlanInputRequest, scheduler: SchedulerDep) -> Plan:
-        return plan_from_input(scheduler, body.plan, body.scene, body.vocabulary, body.gait_speeds)
+    def plan_input(body: PlanInputRequest, scheduler: SchedulerDep, end: DeadlineDep) -> Plan:
+        with budget.until(end):
+            budget.check("timing the plan")
+            return plan_from_input(scheduler, body.plan, body.scene, body.vocabulary, body.gait_speeds)
 
     @app.get("/healthz")
     def healthz() -> dict:

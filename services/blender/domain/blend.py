@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from motioncore import budget
 from motioncore.character import rotate_ground, wrap_angle_deg
 from motiondb.database import MotionDatabase, clip_ref_motion
 from proto.v1.blend import BlendSegment
@@ -323,6 +324,7 @@ class Blender:
         hist_root = np.zeros((0, 3))
         prev: _Clip | None = None
         for clip in clips:
+            budget.check("blending the transitions")  # inert outside a request's deadline
             joined = prev is not None and self.continues(prev, clip)
             boundary = prev is not None and not joined and self.starts_segment(prev, clip)
             self._budget(clip, prev is None or joined, transition_frames, whole_head=boundary)

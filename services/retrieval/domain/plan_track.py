@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from motioncore import CANONICAL_FPS
+from motioncore import CANONICAL_FPS, budget
 from motioncore.character import angle_to_direction, direction_to_angle_deg
 from proto.v1.errors import StageError
 
@@ -94,6 +94,7 @@ def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.
     out: list[SegmentFrames] = []
     expected_first = 0
     for i, seg in enumerate(segments):
+        budget.check("reading the plan")  # a plan may hold 10,000 segments
         field = f"plan.segments[{i}]"
         text = (seg.text or "").strip()
         if not text:

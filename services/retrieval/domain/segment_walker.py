@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from motioncore import CANONICAL_FPS
+from motioncore import CANONICAL_FPS, budget
 from motioncore.character import direction_to_angle_deg, ground_transform_between, rotate_ground, wrap_angle_deg
 from proto.v1.common import ClipRef
 from proto.v1.retrieval import Pick
@@ -46,6 +46,7 @@ def segment_routes(plan, track: PlanTrack) -> list[SegmentRoute]:  # noqa: ANN00
     """Routes of a validated plan (plan_track checked paths, facings and times)."""
     out = []
     for seg, frames in zip(plan.segments, track.segments, strict=True):
+        budget.check("reading the plan")
         path = np.asarray(seg.path, dtype=float).reshape(-1, 2)
         facing = np.asarray(seg.facing, dtype=float) if len(seg.facing or []) == len(path) else None
         if facing is None:

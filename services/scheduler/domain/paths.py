@@ -32,6 +32,7 @@ from services.scheduler.domain.obstacles import obstacle_set, shape_of
 NODE_MARGIN_M = 0.1  # extra distance of corner nodes beyond the clearance, metres
 CORNER_RADIUS_M = 0.8  # largest corner-rounding cut along each edge, metres
 MAX_NODES = 1000  # visibility-graph size limit (start + locations + obstacle corners)
+TANGENT_CHUNK = 50_000  # candidate pairs tested for tangency between looks at the time budget
 MAX_GRAPH_WORK = 40_000_000  # candidate pairs x obstacle parts (about 1 s worst case here)
 
 
@@ -58,9 +59,12 @@ def _tangent(u: np.ndarray, v: np.ndarray, ring: np.ndarray) -> np.ndarray:
     return ~(s1 * s2 < -1e-12)
 
 
+_WORK = "planning paths through the scene"  # what a request's deadline cut, in its 503
+
+
 def _checked(free: np.ndarray) -> np.ndarray:
     """One chunk of edge tests done: stop here if the request's time budget has run out."""
-    budget.check("planning paths through the scene")
+    budget.check(_WORK)
     return free
 
 
@@ -102,6 +106,7 @@ class SceneGraph:
                 points_clearance(extra[:, :2], obs) >= clearance_m + 1e-9
             )
             extra = extra[keep]
+        budget.check(_WORK)
         nodes = np.concatenate([fixed, extra[:, :2]])
         neighbours = np.concatenate([np.full((len(fixed), 4), np.nan), extra[:, 2:]])
         n = len(nodes)
@@ -117,9 +122,14 @@ class SceneGraph:
         keep = usable[iu] & usable[ju]
         iu, ju = iu[keep], ju[keep]
         if prune and len(iu):
-            cand = _tangent(nodes[iu], nodes[ju], neighbours[iu]) & _tangent(
-                nodes[ju], nodes[iu], neighbours[ju])
+            budget.check(_WORK)
+            cand = np.concatenate([  # in chunks, each followed by a look at the time budget
+                _checked(_tangent(nodes[a], nodes[b], neighbours[a]) & _tangent(nodes[b], nodes[a], neighbours[b]))
+                for a, b in ((iu[k : k + TANGENT_CHUNK], ju[k : k + TANGENT_CHUNK])
+                             for k in range(0, len(iu), TANGENT_CHUNK))
+            ])
             iu, ju = iu[cand], ju[cand]
+        budget.check(_WORK)
         work = len(iu) * parts
         if work > MAX_GRAPH_WORK:
             raise InvalidScene(
@@ -134,6 +144,7 @@ class SceneGraph:
             _checked(segments_free(nodes[iu[k : k + step]], nodes[ju[k : k + step]], obs, clearance_m))
             for k in range(0, len(iu), step)
         ]) if len(iu) else np.zeros(0, dtype=bool)
+        budget.check(_WORK)
         length = np.linalg.norm(nodes[iu] - nodes[ju], axis=1)
         weights = np.full((n, n), np.inf)
         weights[iu[ok], ju[ok]] = np.maximum(length[ok], 1e-9)  # 0 would read as "no edge"
