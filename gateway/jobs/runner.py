@@ -15,8 +15,9 @@ from typing import TYPE_CHECKING, cast
 
 from gateway.errors import GatewayError
 from gateway.formats import get_format
+from gateway.jobs.result_size import check_result_size, result_cap
 from gateway.security.limits import Limits
-from gateway.validation import check_request
+from gateway.validation import check_request, output_limit
 from proto.v1.gateway import DoneMessage, GenerateRequest
 from proto.v1.jobs import JobReport, JobSpec
 
@@ -90,11 +91,22 @@ def to_request(spec: JobSpec) -> GenerateRequest:
     return GenerateRequest.model_validate(data)
 
 
-def generate_result(pipeline, spec: JobSpec, limits: Limits, progress: Progress, cancel: threading.Event) -> Outcome:  # noqa: ANN001
-    """Plan, match, blend and encode one job (blocking); raises GatewayError / JobCancelled."""
+def stored_result_cap(pipeline, limits: Limits, max_result_bytes: int | None) -> int:  # noqa: ANN001
+    """The cap on a stored result: the setting, or what the largest body allows (result_size)."""
+    return result_cap(max_result_bytes, output_limit(pipeline, limits))
+
+
+def generate_result(pipeline, spec: JobSpec, limits: Limits, progress: Progress, cancel: threading.Event,  # noqa: ANN001
+                    max_result_bytes: int | None = None) -> Outcome:
+    """Plan, match, blend and encode one job (blocking); raises GatewayError / JobCancelled.
+    A result expected above the store's cap (`max_result_bytes`, None: derived) is refused
+    once planned, before anything is generated."""
     request = to_request(spec)
     # The same checks as at submission (a record of an older gateway is checked like a new one).
     checked = check_request(pipeline, request, limits)
+    njoints = checked.njoints or pipeline.db.skeleton.njoints
+    check_result_size(checked.plan.duration_s, float(request.fps), njoints,
+                      stored_result_cap(pipeline, limits, max_result_bytes))
     generation = pipeline.start(request, plan=checked.plan)
     try:
         progress.nframes = generation.nframes

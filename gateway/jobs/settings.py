@@ -21,10 +21,12 @@ class JobsSettings(StoryMotionSettings):
     max_tries: int = Field(3, ge=1)
     # Seconds a finished (complete, failed, cancelled) job and its result are kept.
     result_ttl_s: int = Field(86_400, ge=1)
-    # Largest stored result, bytes after zlib compression (the job fails as result_too_large
-    # beyond it). Results live in Redis: the largest output one request may ask for
-    # (GatewaySettings.max_output_joint_frames) compresses to about 6 MB as JSON.
-    max_result_bytes: int = Field(16 * 1024 * 1024, ge=1024)
+    # Largest stored result, bytes after zlib compression (413 result_too_large, naming it, once
+    # the worker has planned a job expected above it; gateway.jobs.result_size). None: what the
+    # largest body allows (GatewaySettings.max_output_joint_frames, from STORYMOTION_MAX_MOTION_S)
+    # at 24 bytes per joint-frame, at least 16 MiB: 16 MiB at the default 600 s (whose largest
+    # result compresses to about 6.4 MB), 55 MB at 3,600 s.
+    max_result_bytes: int | None = Field(None, ge=1024)
     # Seconds a queued job may wait for a worker before it fails as expired (arq's `expires`).
     queue_expiry_s: int = Field(86_400, ge=60)
     # Bytes of stored results (compressed) one API key may hold at once: a job whose result

@@ -33,7 +33,7 @@ from redis.exceptions import RedisError
 from gateway.errors import GatewayError, StageUnavailable, error_body
 from gateway.jobs import keys
 from gateway.jobs.connection import make_redis, redis_settings
-from gateway.jobs.runner import JobCancelled, Progress, generate_result
+from gateway.jobs.runner import JobCancelled, Progress, generate_result, stored_result_cap
 from gateway.jobs.settings import JobsSettings
 from gateway.jobs.store import JobStore, ResultQuotaExceeded, compress
 from gateway.security.limits import Limits
@@ -115,7 +115,8 @@ async def _run_job(ctx: dict, job_id: str) -> str:
 
     progress, cancel = Progress(), threading.Event()
     thread = asyncio.ensure_future(
-        asyncio.to_thread(generate_result, state.pipeline, spec, state.limits, progress, cancel))
+        asyncio.to_thread(generate_result, state.pipeline, spec, state.limits, progress, cancel,
+                          settings.max_result_bytes))
     # The generation's own deadline, inside arq's: a job that runs too long is recorded as failed.
     deadline = time.monotonic() + max(1.0, settings.job_timeout_s - 3.0)
     try:
@@ -152,10 +153,11 @@ async def _run_job(ctx: dict, job_id: str) -> str:
         await store.finish(job_id, JobStatus.failed, owner=owner, error=body, worker=state.worker_id)
         return JobStatus.failed.value
     packed = await asyncio.to_thread(compress, outcome.body)
-    if len(packed) > settings.max_result_bytes:
+    cap = stored_result_cap(state.pipeline, state.limits, settings.max_result_bytes)
+    if len(packed) > cap:  # compressed worse than expected (gateway.jobs.result_size)
         error = ErrorBody(type="result_too_large", field=None,
-                          message=f"the result is {len(packed):,} bytes compressed; results are kept up to "
-                          f"{settings.max_result_bytes:,} (ask for a lower fps, or split the story)")
+                          message=f"the result is {len(packed):,} bytes compressed; stored job results are kept up "
+                          f"to {cap:,} bytes (STORYMOTION_MAX_RESULT_BYTES; ask for a lower fps, or split the story)")
         await store.finish(job_id, JobStatus.failed, owner=owner, error=error, worker=state.worker_id)
         return JobStatus.failed.value
     try:
