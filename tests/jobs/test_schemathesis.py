@@ -4,7 +4,9 @@ A real server (uvicorn) on loopback with API keys, Redis and one worker, on the 
 at least 1,000 generated requests (30 in the quick mode that make test runs); no 5xx, no
 undocumented status, content type, header or body. Failures of the two data-acceptance checks
 (ST201/ST202) are reported, not fatal: they come from cross-field rules (`scene` xor
-`scene_name`, a scene's bounds) that JSON Schema does not state; everything else fails the test.
+`scene_name`, a scene's bounds) that JSON Schema does not state; everything else fails the test,
+and so does a phase that ends on an error (tests/jobs/schemathesis_hooks.py fixes the one
+schemathesis 4.32.5 meets in its negative generation here).
 """
 
 from __future__ import annotations
@@ -59,6 +61,8 @@ def test_schemathesis_all_checks(size: str, redis_server, workers, tmp_path: Pat
              "--max-examples", str(examples), *phases, "--workers", "1", "--seed", "7",
              "-H", f"Authorization: Bearer {KEY}", "--output-truncate", "true"],
             cwd=tmp_path, capture_output=True, text=True, timeout=300,
+            # the fix to schemathesis's negative generation of arrays of unions (see the module)
+            env={**os.environ, "PYTHONPATH": str(ROOT), "SCHEMATHESIS_HOOKS": "tests.jobs.schemathesis_hooks"},
         )
         out = run.stdout + run.stderr
         print(out[-6000:])
@@ -67,6 +71,9 @@ def test_schemathesis_all_checks(size: str, redis_server, workers, tmp_path: Pat
         assert int(generated.group(1)) >= fewest
         codes = set(re.findall(r"❌ (ST\d+) ", out))
         assert "Server error" not in out and "ST100" not in codes
+        # no phase ended on an error of its own (a generator's Schema Error ended the stateful
+        # phase early: 912 requests of the 1,000)
+        assert "Schema Error" not in out and "🚫" not in out, out[-3000:]
         assert codes <= TOLERATED, f"schemathesis failures beyond {TOLERATED}: {codes - TOLERATED}"
         # The exit code agrees with the findings read above: 0 when there are none, 1 only when
         # every one is a listed, known finding. Any other code (2: a usage or schema error, an
