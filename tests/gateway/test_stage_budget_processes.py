@@ -96,12 +96,12 @@ def _gateway(stages: dict[str, tuple[str, int]], motion_db, deadline_s: float) -
 
 
 def _maze(name: str, shift: float) -> dict:
-    """50 small squares on a grid and one 10 m square whose sides are cut into 440 collinear
-    edges each (1,960 obstacle edges and 600 path-graph corners, under the planner's limits):
-    planning a walk across it costs several seconds of CPU, all of it in the path planner's
-    budget-checked loops; `shift` makes each scene new to the scheduler's cache of scene graphs."""
-    side, n, obstacles = 60.0, 50, []
-    k = 8
+    """78 small squares on a grid and one 10 m square whose sides are cut into 400 collinear
+    edges each (1,912 obstacle edges and about 950 path-graph corners, under the planner's
+    limits): planning a walk across it costs about 6 s of CPU, nearly all of it in the path
+    planner's budget-checked loops; `shift` makes each scene new to the scheduler's cache of scene graphs."""
+    side, n, obstacles = 60.0, 78, []
+    k = 9
     for i in range(n):
         x, z = -side / 2 + (i % k + 0.5) * side / k + shift, -side / 2 + (i // k + 0.5) * side / k
         r = 0.3 + 0.2 * ((i * 7) % 10) / 10
@@ -109,7 +109,7 @@ def _maze(name: str, shift: float) -> dict:
         obstacles.append({"kind": "polygon", "points": square})
     corners = [(-5.0, -5.0), (5.0, -5.0), (5.0, 5.0), (-5.0, 5.0)]
     sides = list(zip(corners, corners[1:] + corners[:1], strict=True))
-    ring = [[a[0] + (b[0] - a[0]) * j / 440, a[1] + (b[1] - a[1]) * j / 440] for a, b in sides for j in range(440)]
+    ring = [[a[0] + (b[0] - a[0]) * j / 400, a[1] + (b[1] - a[1]) * j / 400] for a, b in sides for j in range(400)]
     obstacles.append({"kind": "polygon", "points": ring})
     return {"name": name, "bounds": {"min": [-side / 2 - 2, -side / 2 - 2], "max": [side / 2 + 2, side / 2 + 2]},
             "start": {"position": [-side / 2 - 1, -side / 2 - 1], "facing": 0},
@@ -124,13 +124,13 @@ def test_the_scheduler_process_stops_planning_at_the_gateways_deadline(stages, m
     with _gateway(stages, motion_db, 20.0) as warm:  # loads spaCy in the stage, the encoders here
         assert warm.post("/v1/generate", json={"story": "He walks to the fountain.", "scene_name": "park",
                                                "format": "json"}).status_code == 200
-    # the stage alone, given 4 s: it stops there (the maze takes longer), and says so
+    # the stage alone, given 2 s: it stops there (the maze takes about twice that), and says so
     started = time.monotonic()
     direct = httpx.post(url + "/v1/plan", json={"story": STORY, "scene": _maze("maze-a", 0.0)},
-                        headers={DEADLINE_HEADER: "4000"}, timeout=60)
+                        headers={DEADLINE_HEADER: "2000"}, timeout=60)
     alone = time.monotonic() - started
     assert direct.status_code == 503 and direct.json()["error"]["type"] == "deadline_exceeded", direct.text
-    assert 4.0 <= alone < 6.0, alone
+    assert 2.0 <= alone < 4.0, alone
     # through the gateway, whose deadline is well under what the maze takes
     deadline_s = 1.5
     with _gateway(stages, motion_db, deadline_s) as gateway:
@@ -151,7 +151,7 @@ def test_the_scheduler_process_stops_planning_at_the_gateways_deadline(stages, m
 
 def _long_plan(segments: int) -> Plan:
     """A plan of many 0.1 s waves: retrieval checks and resamples each before its first pick
-    (about 5 s of CPU for 10,000 here)."""
+    (about 1.9 s of CPU for 10,000 here, with the 2.8 MB body's decoding)."""
     segs = [{"index": i, "text": "wave the right hand", "kind": "action", "action": "wave-right-hand",
              "start_s": round(i * 0.1, 6), "end_s": round((i + 1) * 0.1, 6), "path": [[0.0, 0.0]], "facing": [0.0],
              "duration_source": "default"} for i in range(segments)]
@@ -166,17 +166,18 @@ def test_the_retrieval_process_stops_before_its_first_pick_at_the_deadline(stage
         client.match(_long_plan(3), seed=0).close()  # no deadline: loads the text model on its first pick
         with stage_deadline(5.0):
             client.match(_long_plan(3), seed=0).close()  # a short plan is matched within a deadline
+        long = _long_plan(10_000)  # made before the deadline starts (0.8 s of validation)
         started = time.monotonic()
-        # 4 s: the client spends about 1 s of it writing the 2.8 MB body; the stage needs ~6 s
-        with pytest.raises(DeadlineExceeded) as cut, stage_deadline(4.0):
-            client.match(_long_plan(10_000), seed=0)
+        # 1.6 s: the stage is given 1.2 s; it needs about 1.9 s of CPU before its first pick
+        with pytest.raises(DeadlineExceeded) as cut, stage_deadline(1.6):
+            client.match(long, seed=0)
         took = time.monotonic() - started
         assert idle_after(pid) < 0.25
     finally:
         client.close()
     assert cut.value.status == 503 and cut.value.message.startswith(
         "the retrieval stage's work (reading the plan) took longer than this request's deadline"), cut.value.message
-    assert took < 5.0, took
+    assert took < 2.5, took
 
 
 def test_the_blender_process_stops_before_its_first_frames_at_the_deadline(stages) -> None:
