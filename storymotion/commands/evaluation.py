@@ -236,3 +236,33 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         cats = ", ".join(f"{c} {r['right']}/{r['prompts']}" for c, r in results["by_category"].items())
         typer.echo(f"{results['right']}/{results['prompts']} right ({results['right_share']:.1%}) on "
                    f"{results['split']} ({backend}): {cats}")
+
+    @groups.eval.command("characters")
+    def eval_characters_command(
+        split: Annotated[
+            str, typer.Option(help="validation (tune on it), test (frozen: report, never tune) or all.")
+        ] = "validation",
+        quick: Annotated[bool, typer.Option(help="A few validation stories, as make test runs.")] = False,
+        as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
+    ) -> None:
+        """Stories with several characters (bench/characters/stories.yaml) planned by the scheduler
+        and scored at plan level: verbs given to the right character, meetings within 0.5 s,
+        follows and faces, the closest two hips come; one-character stories unchanged."""
+        from evaluation.characters import SPLITS, run_characters
+
+        if split not in SPLITS:
+            typer.echo(f"error: --split must be one of {', '.join(SPLITS)}", err=True)
+            raise typer.Exit(2)
+        results = run_characters(split, quick=quick)
+        if as_json:
+            typer.echo(json.dumps(results))
+            return
+        for f in results["failures"]:
+            typer.echo(f"FAIL {f['id']}: {'; '.join(f['why'])}")
+        single = results["single_character"]
+        typer.echo(
+            f"{results['stories']} stories ({results['split']}): verbs {results['verbs_right']}/{results['verbs']} "
+            f"to the right character ({results['verbs_right_share']:.1%}); meets {results['meets_within_0_5_s']}/"
+            f"{results['meets']} within 0.5 s; follows {results['follows_found']}/{results['follows']}; faces "
+            f"{results['faces_found']}/{results['faces']}; closest hips {results['min_plan_hip_separation_m']} m; "
+            f"one-character stories unchanged {single['unchanged']}/{single['stories']}")

@@ -67,3 +67,20 @@ class InvalidRequest(SchedulerError):
 
 class NoActions(SchedulerError):
     type = "no_actions"
+
+
+class TooManyCharacters(SchedulerError):
+    type = "too_many_characters"
+
+
+class UnknownCharacter(SchedulerError):
+    """A story word that should name one of its characters and names nobody ("the other" with
+    one character, "him" with no man), or an interaction with someone not in the story."""
+
+    type = "unknown_character"
+
+    def __init__(self, name: str, known: list[str], field: str = "story") -> None:
+        cast = f"The story's characters: {', '.join(known)}." if known else "The story names no character."
+        super().__init__(f"'{name}' is not a character of the story. {cast}", field)
+        self.name = name
+        self.known = known

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import ValidationError
 
+from proto.v1.cast import CastPlan
 from proto.v1.plan import GaitSpeed, Plan, Scene
 from services.scheduler.domain.errors import EmptyStory, InvalidRequest, NoActions, StoryTooLong
 from services.scheduler.domain.language_model import LanguageModel, shared_language
@@ -144,6 +145,35 @@ class Scheduler:
             start_position=list(scene.start.position), start_facing=scene.start.facing,
             segments=segments, warnings=warnings + timeline.warnings + speeds.warnings,
         )
+
+    def plan_story(self, story: str, scene: Scene | dict[str, Any] | str, backend: Backend = "rules",
+                   vocabulary: list[str] | None = None,
+                   gait_speeds: list[GaitSpeed] | list[dict[str, Any]] | None = None) -> Plan | CastPlan:
+        """`plan()` for a story of one character (the same Plan, byte for byte); a CastPlan, one
+        Plan per character on one clock, for a story of two or more (cast_planner.py). The LLM
+        backend plans one character: a story of several is read by the embedded parser, with a
+        warning."""
+        from services.scheduler.domain.cast_planner import find_cast, plan_cast
+
+        story = self.check_story(story)
+        s = self.settings
+        loaded = load_scene(scene, s.scheduler_clearance_m)
+        reading = find_cast(story, loaded, self.language)
+        if len(reading.characters) < 2:
+            return self.plan(story, loaded, backend, vocabulary, gait_speeds)
+        if backend not in ("rules", "llm"):
+            raise InvalidRequest(f"Unknown backend '{backend}'; use 'rules' or 'llm'.", "backend")
+        try:
+            speeds = SpeedTable(gait_speeds)
+        except (TypeError, ValidationError) as exc:
+            raise InvalidRequest(f"gait_speeds: {exc}", "gait_speeds") from exc
+        triggers = caption_triggers(vocabulary) if vocabulary is not None else None
+        cast = plan_cast(story, loaded, reading, s, self._scene_tools, speeds, self.language, triggers,
+                         vocabulary, self.caption_matcher)
+        if backend == "llm":
+            cast.warnings.insert(0, "The LLM backend plans one character; this story has "
+                                 f"{len(cast.characters)}, so the embedded parser read it.")
+        return cast
 
     def _client(self) -> httpx.Client:
         if self._http is None:

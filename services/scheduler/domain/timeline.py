@@ -348,38 +348,42 @@ class Timeline:
 
     def run(self, steps: list[Step]) -> list[Segment]:
         for step in steps:
-            if step.kind == "action":
-                self.act(step)
-            elif step.kind == "shift":
-                self.shift(step)
-            elif step.kind == "relative":
-                self.relative(step)
-            elif step.kind == "turn":
-                self.turn(step)
-            elif step.kind == "stand":
-                self.stand(step)
-            elif step.kind == "circle":
-                self.circle(step)
-            elif step.kind == "wander":
-                if step.location is not None and step.location != self.place:
-                    self.go(Step("locomotion", step.action, step.style, step.location, None,
-                                 step.speed_factor, source=step.source),
-                            SceneGraph.location_node(self.names.index(step.location)),
-                            step.location)
-                self.wander(step)
-            elif step.to_start:
-                self.go(step, 0, None)
-            elif step.back:
-                prev = self.history[-2] if len(self.history) >= 2 else 0
-                if self.node is None:
-                    prev = self.history[-1]
-                self.go(step, prev, self.names[prev - 1] if prev > 0 else None)
-            else:
-                assert step.location is not None
-                self.go(step, SceneGraph.location_node(self.names.index(step.location)),
-                        step.location)
+            self.step(step)
         self._fill_samples()
         return self.segments
+
+    def step(self, step: Step) -> None:
+        """Lay out one step after the ones before (its path samples are filled in by run())."""
+        if step.kind == "action":
+            self.act(step)
+        elif step.kind == "shift":
+            self.shift(step)
+        elif step.kind == "relative":
+            self.relative(step)
+        elif step.kind == "turn":
+            self.turn(step)
+        elif step.kind == "stand":
+            self.stand(step)
+        elif step.kind == "circle":
+            self.circle(step)
+        elif step.kind == "wander":
+            if step.location is not None and step.location != self.place:
+                self.go(Step("locomotion", step.action, step.style, step.location, None,
+                             step.speed_factor, source=step.source),
+                        SceneGraph.location_node(self.names.index(step.location)),
+                        step.location)
+            self.wander(step)
+        elif step.to_start:
+            self.go(step, 0, None)
+        elif step.back:
+            prev = self.history[-2] if len(self.history) >= 2 else 0
+            if self.node is None:
+                prev = self.history[-1]
+            self.go(step, prev, self.names[prev - 1] if prev > 0 else None)
+        else:
+            assert step.location is not None
+            self.go(step, SceneGraph.location_node(self.names.index(step.location)),
+                    step.location)
 
     def _fill_samples(self) -> None:
         # rounded and made lists for the whole plan at once: per segment, the numpy calls

@@ -1,0 +1,240 @@
+"""Hips apart at every plan frame: every character's S(t) sampled (the one plan sampler,
+sampling.plan_position_at) at every frame; where two come closer than SPACING_MARGIN_M (a
+margin over proto.v1.cast.MIN_HIP_SEPARATION_M for the generated motion's drift), one of them
+gives way: the one walking (the later to set off, when both are) waits before its walk, or,
+when the other stands still all along the walk, routes around them (a round obstacle where
+they stand, the same path planner). A wait is taken back out of a later standing 'fill' of the
+same character where there is one, so later meetings keep their times. Every track then ends
+with the last one.
+
+Segments are changed in place (and new ones inserted): the interactions hold them by identity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from proto.v1.cast import MIN_HIP_SEPARATION_M
+from proto.v1.plan import CircleObstacle, Plan, Scene, SceneLocation, SceneStart, Segment
+from services.scheduler.domain.cast_interactions import Tie
+from services.scheduler.domain.paths import SceneGraph, resample
+from services.scheduler.domain.sampling import plan_position_at
+from services.scheduler.domain.timeline import _facings
+
+SPACING_MARGIN_M = 0.8  # plan-level hip separation kept, metres (> MIN_HIP_SEPARATION_M)
+MAX_FIXES = 60  # waits and detours tried before the rest is reported
+WAIT_STEP_S = 0.5  # the shortest wait a character is given to let another pass, seconds
+MAX_WAIT_S = 8.0  # longest total wait before one segment; beyond it, route around or report
+assert SPACING_MARGIN_M > MIN_HIP_SEPARATION_M
+
+
+def positions(plans: dict[str, Plan]) -> tuple[list[str], np.ndarray]:
+    """(names, (C, F + 1, 2)): every character's planned ground position at every frame."""
+    names = list(plans)
+    fps = next(iter(plans.values())).fps
+    nframes = max(int(round(p.duration_s * fps)) for p in plans.values())
+    out = np.zeros((len(names), nframes + 1, 2))
+    for c, n in enumerate(names):
+        for f in range(nframes + 1):
+            s = plan_position_at(plans[n], f / fps)
+            out[c, f] = (s.x, s.z)
+    return names, out
+
+
+def min_separation(plans: dict[str, Plan]) -> tuple[float, int, int, int]:
+    """(closest hip distance over every pair and frame, metres; frame; character a; b)."""
+    _, pos = positions(plans)
+    best = (float("inf"), -1, -1, -1)
+    for a in range(len(pos)):
+        for b in range(a + 1, len(pos)):
+            d = np.hypot(*(pos[a] - pos[b]).T)
+            f = int(np.argmin(d))
+            if d[f] < best[0]:
+                best = (float(d[f]), f, a, b)
+    return best
+
+
+def keep_apart(plans: dict[str, Plan], ties: list[Tie], clearance_m: float, scene: Scene
+               ) -> tuple[dict[str, Plan], list[str]]:
+    """The plans with hips >= SPACING_MARGIN_M apart at every frame where a wait or a detour
+    can do it; warnings name what is left."""
+    notes: list[str] = []
+    fps = next(iter(plans.values())).fps
+    waited: dict[int, int] = {}  # id(segment) -> frames of waiting inserted before it
+    hopeless: set[tuple[int, int]] = set()  # (id, id) of segment pairs no wait or detour separates
+    for _ in range(MAX_FIXES):
+        names, pos = positions(plans)
+        hit = _first_conflict(plans, names, pos, hopeless)
+        if hit is None:
+            break
+        f, a, b = hit
+        if not _give_way(plans, names, pos, f, a, b, waited, clearance_m, scene, fps):
+            sa, sb = (plans[names[c]].segments[_active(plans[names[c]], f)] for c in (a, b))
+            hopeless.add((id(sa), id(sb)))
+    _repad(plans)
+    sep, f, a, b = min_separation(plans)
+    if sep < SPACING_MARGIN_M:
+        names = list(plans)
+        notes.append(f"{names[a]} and {names[b]} come {sep:.2f} m close at {f / fps:.2f} s (the plan keeps "
+                     f"{SPACING_MARGIN_M} m where a wait or a detour can).")
+    return plans, notes
+
+
+def _first_conflict(plans: dict[str, Plan], names: list[str], pos: np.ndarray,
+                    hopeless: set[tuple[int, int]]) -> tuple[int, int, int] | None:
+    """(frame, a, b) of the earliest pair closer than the margin, leaving out hopeless ones."""
+    best: tuple[int, int, int] | None = None
+    for a in range(len(pos)):
+        for b in range(a + 1, len(pos)):
+            for f in np.flatnonzero(np.hypot(*(pos[a] - pos[b]).T) < SPACING_MARGIN_M):
+                if best is not None and f >= best[0]:
+                    break
+                sa = plans[names[a]].segments[_active(plans[names[a]], int(f))]
+                sb = plans[names[b]].segments[_active(plans[names[b]], int(f))]
+                if (id(sa), id(sb)) not in hopeless:
+                    best = (int(f), a, b)
+                    break
+    return best
+
+
+def _active(plan: Plan, f: int) -> int:
+    fps = plan.fps
+    for i, s in enumerate(plan.segments):
+        if int(round(s.start_s * fps)) <= f < int(round(s.end_s * fps)):
+            return i
+    return len(plan.segments) - 1
+
+
+def _moving(seg: Segment) -> bool:
+    return seg.kind == "locomotion" and len(seg.path) > 1 and np.hypot(
+        *(np.asarray(seg.path[-1]) - np.asarray(seg.path[0]))) + np.ptp(np.asarray(seg.path), axis=0).sum() > 1e-3
+
+
+def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int, a: int, b: int,
+              waited: dict[int, int], clearance_m: float, scene: Scene, fps: float) -> bool:
+    """One fix for the conflict at frame f between characters a and b; False when none helps."""
+    segs = {c: _active(plans[names[c]], f) for c in (a, b)}
+    movers = [c for c in (a, b) if _moving(plans[names[c]].segments[segs[c]])]
+    # the later to set off gives way
+    movers.sort(key=lambda c: -plans[names[c]].segments[segs[c]].start_s)
+    for c in movers:
+        other = b if c == a else a
+        plan = plans[names[c]]
+        k = segs[c]
+        seg = plan.segments[k]
+        _lo, hi = int(round(seg.start_s * fps)), int(round(seg.end_s * fps))
+        # the other stands where they are from now until the walk ends: waiting cannot help
+        still = np.ptp(pos[other, f:max(hi, f) + 1], axis=0).max() < 0.05
+        if still and _detour(plan, k, pos[other, f], clearance_m, scene):
+            return True
+        if waited.get(id(seg), 0) < MAX_WAIT_S * fps and not still:
+            close = np.hypot(*(pos[c, f:] - pos[other, f:]).T) < SPACING_MARGIN_M
+            run = int(np.argmin(close)) if not close.all() else len(close)
+            n = max(int(round(WAIT_STEP_S * fps)), min(run, int(3 * fps)))
+            _insert_idle(plan, k, n)
+            waited[id(seg)] = waited.get(id(seg), 0) + n
+            return True
+    return False
+
+
+def _detour(plan: Plan, k: int, at: np.ndarray, clearance_m: float, scene: Scene) -> bool:
+    """Route segment k around a person standing at `at` (same end points); later segments move
+    by the change in its length."""
+    seg = plan.segments[k]
+    path = np.asarray(seg.path, dtype=np.float64)
+    radius = SPACING_MARGIN_M + 0.05 - clearance_m
+    if min(np.hypot(*(path[0] - at)), np.hypot(*(path[-1] - at))) < SPACING_MARGIN_M + 0.05 + 1e-6:
+        return False  # they stand where the walk starts or ends: only a wait (or nothing) helps
+    detour = scene.model_copy(update={
+        "start": SceneStart(position=[float(path[0, 0]), float(path[0, 1])], facing=seg.facing[0]),
+        "locations": [SceneLocation.model_construct(name="@end", aliases=[], position=[float(path[-1, 0]),
+                                                                                       float(path[-1, 1])],
+                                                    facing=None)],
+        "obstacles": [*scene.obstacles, CircleObstacle(kind="circle", center=[float(at[0]), float(at[1])],
+                                                       radius=max(radius, 0.05))]})
+    graph = SceneGraph.build(detour, clearance_m)
+    route = graph.smoothed_arc(0, 1)
+    if route is None:
+        return False
+    dense, cum, length = route
+    old = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
+    n_old = len(path) - 1
+    n_new = max(1, int(round(n_old * length / max(old, 1e-6))))
+    samples = resample(dense, n_new, cum)
+    facing = _facings(samples, seg.facing[0], 0.0)
+    seg.path = np.round(samples, 4).tolist()
+    seg.facing = np.round(facing, 2).tolist()
+    fps = plan.fps
+    seg.end_s = (int(round(seg.start_s * fps)) + n_new) / fps
+    if seg.speed_mps is not None:
+        seg.speed_mps = round(length * fps / n_new, 4)
+    _shift(plan, k + 1, n_new - n_old)
+    _absorb(plan, k + 1, n_new - n_old)
+    return True
+
+
+def _shift(plan: Plan, k: int, n: int) -> None:
+    fps = plan.fps
+    for i in range(k, len(plan.segments)):
+        s = plan.segments[i]
+        s.index = i
+        s.start_s = (int(round(s.start_s * fps)) + n) / fps
+        s.end_s = (int(round(s.end_s * fps)) + n) / fps
+    plan.duration_s = plan.segments[-1].end_s
+
+
+def _insert_idle(plan: Plan, k: int, n: int) -> None:
+    """A standing wait of n frames before segment k, where that segment starts."""
+    seg = plan.segments[k]
+    fps = plan.fps
+    prev = plan.segments[k - 1] if k > 0 else None
+    if prev is not None and prev.action == "stand" and prev.duration_source == "fill":
+        prev.end_s = (int(round(prev.end_s * fps)) + n) / fps  # a wait already there: longer
+        _shift(plan, k, n)
+        _absorb(plan, k + 1, n)
+        return
+    start = int(round(seg.start_s * fps))
+    idle = Segment.model_construct(
+        index=k, text="stand", kind="action", action="stand", gait=None, style=None, start_s=start / fps,
+        end_s=(start + n) / fps, location=prev.location if prev is not None and prev.kind == "action" else None,
+        path=[list(seg.path[0])], facing=[prev.facing[-1] if prev is not None else seg.facing[0]], speed_mps=None,
+        duration_source="fill", source=None, story_span=None, layer=None)
+    plan.segments.insert(k, idle)
+    _shift(plan, k + 1, n)
+    _absorb(plan, k + 2, n)
+
+
+def _absorb(plan: Plan, k: int, n: int) -> None:
+    """Take n frames back out of the first standing fill at or after k that is long enough."""
+    if n <= 0:
+        return
+    fps = plan.fps
+    for j in range(k, len(plan.segments) - 1):  # not the last: _repad sets it
+        s = plan.segments[j]
+        frames = int(round((s.end_s - s.start_s) * fps))
+        if s.action == "stand" and s.duration_source == "fill" and frames > n:
+            s.end_s = (int(round(s.end_s * fps)) - n) / fps
+            _shift(plan, j + 1, -n)
+            return
+
+
+def _repad(plans: dict[str, Plan]) -> None:
+    """Every track ends when the last one does: its standing fill at the end made longer or
+    shorter, or one added."""
+    fps = next(iter(plans.values())).fps
+    end = max(int(round(p.duration_s * fps)) for p in plans.values())
+    for p in plans.values():
+        last = p.segments[-1]
+        have = int(round(last.end_s * fps))
+        if have == end:
+            continue
+        start = int(round(last.start_s * fps))
+        if last.action == "stand" and last.duration_source == "fill" and end > start:
+            last.end_s = end / fps
+        elif have < end:
+            p.segments.append(Segment.model_construct(
+                index=len(p.segments), text="stand", kind="action", action="stand", gait=None, style=None,
+                start_s=have / fps, end_s=end / fps, location=last.location if last.kind == "action" else None,
+                path=[list(last.path[-1])], facing=[last.facing[-1]], speed_mps=None, duration_source="fill",
+                source=None, story_span=None, layer=None))
+        p.duration_s = p.segments[-1].end_s
