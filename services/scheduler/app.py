@@ -11,6 +11,7 @@ from typing import Annotated, Any
 
 from fastapi import Depends, FastAPI, Request
 
+from proto.v1.cast import CastPlan
 from proto.v1.common import ErrorEnvelope
 from proto.v1.errors import StageError, validation_error
 from proto.v1.open_floor import open_floor_scene
@@ -60,10 +61,11 @@ def create_app(scheduler: Scheduler | None = None,
 
     install_error_handlers(app, _invalid_request)
 
-    @app.post("/v1/plan", response_model=Plan, responses=_ERRORS)
-    def plan(body: PlanRequest, scheduler: SchedulerDep) -> Plan:
+    @app.post("/v1/plan", response_model=Plan | CastPlan, responses=_ERRORS)
+    def plan(body: PlanRequest, scheduler: SchedulerDep) -> Plan | CastPlan:
+        """A Plan for a story of one character; a CastPlan (kind 'cast') for several."""
         scene = body.scene if body.scene is not None else open_floor_scene()
-        return scheduler.plan(body.story, scene, body.backend, body.vocabulary, body.gait_speeds)
+        return scheduler.plan_story(body.story, scene, body.backend, body.vocabulary, body.gait_speeds)
 
     @app.post("/v1/plan/input", response_model=Plan, responses=_ERRORS)
     def plan_input(body: PlanInputRequest, scheduler: SchedulerDep) -> Plan:

@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING, Annotated, NoReturn
 import typer
 
 if TYPE_CHECKING:
+    from proto.v1.cast import CastPlan
+    from proto.v1.plan import Segment
     from storymotion.cli import Groups
 
 
@@ -46,6 +48,29 @@ def caption_matcher():  # noqa: ANN201 - open_vocabulary.EncoderCaptionMatcher |
     return EncoderCaptionMatcher(LazyTextModel())
 
 
+def _print_segments(segments: list[Segment], indent: str = "") -> None:
+    for s in segments:
+        loc = s.location or "-"
+        typer.echo(f"{indent}{s.start_s:7.2f}-{s.end_s:7.2f}s  {s.kind:10s} {s.action:18s} "
+                   f"{(s.style or ''):13s} {loc:12s} {s.text}")
+
+
+def _print_cast(cast: CastPlan) -> None:
+    """Each character's track under its name, then what ties them."""
+    for m in cast.characters:
+        for w in m.plan.warnings:
+            typer.echo(f"warning: {m.name}: {w}", err=True)
+        x, z = m.plan.start_position
+        typer.echo(f"{m.name} (from ({x:g}, {z:g}) facing {m.plan.start_facing:g}"
+                   + (f", style {m.style}" if m.style else "") + ")")
+        _print_segments(m.plan.segments, "  ")
+    for i in cast.interactions:
+        when = f" at {i.at_s:.2f} s" if i.at_s is not None else ""
+        where = f" at the {i.place}" if i.place else ""
+        typer.echo(f"{i.character} {i.kind.replace('_', ' ')} {i.other}{where}{when} (segment {i.segment})")
+    typer.echo(f"total {cast.duration_s:.2f} s, {len(cast.characters)} characters, backend {cast.backend}")
+
+
 def register(cli: typer.Typer, groups: Groups) -> None:
     @cli.command("plan")
     def plan_cmd(
@@ -65,6 +90,7 @@ def register(cli: typer.Typer, groups: Groups) -> None:
             "vocabulary (else STORYMOTION_DB_DIR; without one, the built-in speeds and words).")] = None,
     ) -> None:
         """Turn a story and a scene into a timed plan (segments with paths)."""
+        from proto.v1.cast import CastPlan
         from services.scheduler.domain import Scheduler, SchedulerError
         from storymotion.commands.story_input import read_scene, read_story
 
@@ -78,7 +104,7 @@ def register(cli: typer.Typer, groups: Groups) -> None:
                   "backend", as_json)
         gait_speeds, vocabulary = _database_gait_speeds(db)
         try:
-            plan = Scheduler(caption_matcher=caption_matcher()).plan(
+            plan = Scheduler(caption_matcher=caption_matcher()).plan_story(
                 story_text, scene_in, backend=backend, gait_speeds=gait_speeds, vocabulary=vocabulary)  # type: ignore[arg-type]
         except SchedulerError as exc:
             _fail(exc.type, exc.message, exc.field, as_json)
@@ -87,10 +113,10 @@ def register(cli: typer.Typer, groups: Groups) -> None:
             return
         for w in plan.warnings:
             typer.echo(f"warning: {w}", err=True)
-        for s in plan.segments:
-            loc = s.location or "-"
-            typer.echo(f"{s.start_s:7.2f}-{s.end_s:7.2f}s  {s.kind:10s} {s.action:18s} "
-                       f"{(s.style or ''):13s} {loc:12s} {s.text}")
+        if isinstance(plan, CastPlan):
+            _print_cast(plan)
+            return
+        _print_segments(plan.segments)
         typer.echo(f"total {plan.duration_s:.2f} s, {len(plan.segments)} segments, "
                    f"backend {plan.backend}")
 

@@ -162,6 +162,14 @@ def follow(track: Track, leader: Track, step: Step) -> Tie:
         k += 1
         ahead = float(lead[min(k, len(lead) - 1)]) - FOLLOW_GAP_M
         nxt = max(f[-1], min(f[-1] + vmax, ahead, goal))
+        there = trail[min(k, len(trail) - 1)]
+        for _ in range(8):  # and never nearer than the gap in a straight line (a connector's end)
+            p = np.array([np.interp(nxt, cum, path[:, 0]), np.interp(nxt, cum, path[:, 1])])
+            if nxt <= f[-1] or np.hypot(*(p - there)) >= FOLLOW_GAP_M:
+                break
+            nxt = f[-1] + (nxt - f[-1]) * 0.5
+        else:
+            nxt = f[-1]
         f.append(nxt)
         if k >= len(lead) - 1 and nxt >= goal - 1e-6:
             break

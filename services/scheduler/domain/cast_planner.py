@@ -178,13 +178,13 @@ class CastPlanner:
             track.idle_until(start, source="")
             starts.append(track.frame)
         items = self._items(clause, steps)
-        before_meet = [it for it in items if meet is None or it[0] < meet.at]
+        cut = meet.at if meet is not None else None
         for name in clause.subjects:
-            self._do(name, before_meet, clause, ties)
+            self._do(name, items, clause, ties, None, cut)
         if meet is not None:
             ties += self._meet(people, meet, clause)
             for name in clause.subjects:
-                self._do(name, [it for it in items if it[0] > meet.at], clause, ties)
+                self._do(name, items, clause, ties, cut, None)
         ends = [self.tracks[n].frame for n in people]
         if people:
             times[clause.index] = (min(starts), max(ends))
@@ -202,12 +202,15 @@ class CastPlanner:
         self._clause_steps = {n: steps.get(n, {}).get(clause.index, []) for n in clause.subjects}
         return sorted(out, key=lambda x: x[0])
 
-    def _do(self, name: str, items: list[tuple[int, object]], clause: CastClause, ties: list[ci.Tie]) -> None:
-        """The character's steps of the clause and its own interactions, in story order."""
+    def _do(self, name: str, items: list[tuple[int, object]], clause: CastClause, ties: list[ci.Tie],
+            after: int | None, before: int | None) -> None:
+        """The character's steps of the clause and its own interactions, in story order (only
+        those whose words lie between `after` and `before`, story offsets, where given)."""
         track = self.tracks[name]
         queue: list[tuple[int, int, object]] = [(st.span[1] if st.span else clause.span[0], 0, st)
                                                 for st in self._clause_steps.get(name, [])]
         queue += [(at, 1, it) for at, it in items]
+        queue = [q for q in queue if (after is None or q[0] > after) and (before is None or q[0] < before)]
         # the interactions placed by their words; steps whose words come first go first
         faces = [i for i in clause.interactions if i.kind == "face"]
         done_steps = set()

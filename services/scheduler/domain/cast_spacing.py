@@ -25,6 +25,7 @@ SPACING_MARGIN_M = 0.8  # plan-level hip separation kept, metres (> MIN_HIP_SEPA
 MAX_FIXES = 60  # waits and detours tried before the rest is reported
 WAIT_STEP_S = 0.5  # the shortest wait a character is given to let another pass, seconds
 MAX_WAIT_S = 8.0  # longest total wait before one segment; beyond it, route around or report
+MOVE_ON_S = 3.0  # a standing character who moves on within this is waited for, not walked around
 assert SPACING_MARGIN_M > MIN_HIP_SEPARATION_M
 
 
@@ -122,14 +123,17 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
         plan = plans[names[c]]
         k = segs[c]
         seg = plan.segments[k]
-        _lo, hi = int(round(seg.start_s * fps)), int(round(seg.end_s * fps))
-        # the other stands where they are from now until the walk ends: waiting cannot help
-        still = np.ptp(pos[other, f:max(hi, f) + 1], axis=0).max() < 0.05
-        if still and _detour(plan, k, pos[other, f], clearance_m, scene):
+        close = np.hypot(*(pos[c, f:] - pos[other, f:]).T) < SPACING_MARGIN_M
+        run = int(np.argmin(close)) if not close.all() else len(close)
+        # the other stays where they are through the close passage and a while after: waiting
+        # for them to go cannot help, a detour can
+        still = np.ptp(pos[other, f:f + run + int(MOVE_ON_S * fps) + 1], axis=0).max() < 0.05
+        lo, hi = int(round(seg.start_s * fps)), int(round(seg.end_s * fps))
+        standing = [pos[o, lo] for o in range(len(pos)) if o != c and o != other
+                    and np.ptp(pos[o, lo:hi + 1], axis=0).max() < 0.05]
+        if still and _detour(plan, k, [pos[other, f], *standing], clearance_m, scene):
             return True
-        if waited.get(id(seg), 0) < MAX_WAIT_S * fps and not still:
-            close = np.hypot(*(pos[c, f:] - pos[other, f:]).T) < SPACING_MARGIN_M
-            run = int(np.argmin(close)) if not close.all() else len(close)
+        if waited.get(id(seg), 0) < MAX_WAIT_S * fps:
             n = max(int(round(WAIT_STEP_S * fps)), min(run, int(3 * fps)))
             _insert_idle(plan, k, n)
             waited[id(seg)] = waited.get(id(seg), 0) + n
@@ -137,21 +141,24 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
     return False
 
 
-def _detour(plan: Plan, k: int, at: np.ndarray, clearance_m: float, scene: Scene) -> bool:
-    """Route segment k around a person standing at `at` (same end points); later segments move
-    by the change in its length."""
+def _detour(plan: Plan, k: int, people: list[np.ndarray], clearance_m: float, scene: Scene) -> bool:
+    """Route segment k around the people standing at `people` (the first is the one in the way;
+    same end points); later segments move by the change in its length."""
     seg = plan.segments[k]
     path = np.asarray(seg.path, dtype=np.float64)
     radius = SPACING_MARGIN_M + 0.05 - clearance_m
-    if min(np.hypot(*(path[0] - at)), np.hypot(*(path[-1] - at))) < SPACING_MARGIN_M + 0.05 + 1e-6:
+    reach = SPACING_MARGIN_M + 0.05 + 1e-6
+    at = people[0]
+    if min(np.hypot(*(path[0] - at)), np.hypot(*(path[-1] - at))) < reach:
         return False  # they stand where the walk starts or ends: only a wait (or nothing) helps
+    people = [p for p in people if min(np.hypot(*(path[0] - p)), np.hypot(*(path[-1] - p))) >= reach]
     detour = scene.model_copy(update={
         "start": SceneStart(position=[float(path[0, 0]), float(path[0, 1])], facing=seg.facing[0]),
         "locations": [SceneLocation.model_construct(name="@end", aliases=[], position=[float(path[-1, 0]),
                                                                                        float(path[-1, 1])],
                                                     facing=None)],
-        "obstacles": [*scene.obstacles, CircleObstacle(kind="circle", center=[float(at[0]), float(at[1])],
-                                                       radius=max(radius, 0.05))]})
+        "obstacles": [*scene.obstacles, *(CircleObstacle(kind="circle", center=[float(p[0]), float(p[1])],
+                                                         radius=max(radius, 0.05)) for p in people)]})
     graph = SceneGraph.build(detour, clearance_m)
     route = graph.smoothed_arc(0, 1)
     if route is None:

@@ -176,9 +176,9 @@ def facing_between(a: np.ndarray, b: np.ndarray) -> float:
     return math.degrees(math.atan2(float(b[0] - a[0]), float(b[1] - a[1]))) % 360.0
 
 
-def spread_starts(scene: Scene, names: list[str], clearance_m: float, spacing_m: float = 1.2) -> dict[str, SceneStart]:
+def spread_starts(scene: Scene, names: list[str], clearance_m: float, spacing_m: float = 1.5) -> dict[str, SceneStart]:
     """Each character's start: Scene.starts where it names them (any case), else spread near
-    `scene.start` (side by side across its facing, then rings further out), at least
+    `scene.start` (in a line abreast across its facing, then rings further out), at least
     `spacing_m` from every other start, inside the bounds and clear of obstacles."""
     given = {k.lower(): v for k, v in (scene.starts or {}).items()}
     out: dict[str, SceneStart] = {n: given[n.lower()] for n in names if n.lower() in given}
@@ -187,6 +187,8 @@ def spread_starts(scene: Scene, names: list[str], clearance_m: float, spacing_m:
     face = math.radians(scene.start.facing)
     side = np.array([math.cos(face), -math.sin(face)])  # the start's right, on the ground
     candidates = [base]
+    for ring in range(1, 4):  # a line abreast first: nobody starts in front of another
+        candidates += [base + side * spacing_m * ring, base - side * spacing_m * ring]
     for ring in range(1, 8):
         r = spacing_m * ring
         candidates += [base + side * r, base - side * r]

@@ -202,10 +202,12 @@ class _Resolver:
         pool = [n for n in pool if n in people]
         if not subject:
             pool = [n for n in reversed(self.recent) if n not in exclude] + [n for n in pool if n not in exclude]
-        for n in pool:
-            g = self.by_name(n).gender
-            if n not in exclude and (gender is None or g is None or g == gender):
-                return [n]
+        pool = [n for n in pool if n not in exclude]
+        # a character of the pronoun's gender first; one of unknown gender only when none is
+        for ok in ((lambda g: gender is None or g == gender), (lambda g: g is None)):
+            for n in pool:
+                if ok(self.by_name(n).gender):
+                    return [n]
         return []
 
     def group(self, exclude: list[str]) -> list[str]:

@@ -1,0 +1,236 @@
+"""Stories with several characters (issue 25, planning): the cast and whose each clause is,
+one timed plan per character on one clock, the ties between tracks, hips kept apart, bad
+input; and a story of one character planned exactly as before."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from proto.v1.cast import CastPlan
+from proto.v1.plan import Plan, Scene
+from services.scheduler.app import create_app
+from services.scheduler.domain import Scheduler
+from services.scheduler.domain.cast_spacing import SPACING_MARGIN_M, min_separation
+from services.scheduler.domain.characters import read_cast
+from services.scheduler.domain.errors import TooManyCharacters, UnknownCharacter
+from services.scheduler.domain.geometry import inside_bounds, points_clearance
+from services.scheduler.domain.language_model import shared_language
+from services.scheduler.domain.locations import LocationIndex
+from services.scheduler.domain.obstacles import obstacle_set
+from services.scheduler.domain.sampling import plan_position_at
+from tests.scheduler.conftest import REPO, load_scene_dict
+
+CLEARANCE = 0.3
+
+
+def _cast(scheduler: Scheduler, story: str, scene: str = "park") -> CastPlan:
+    out = scheduler.plan_story(story, load_scene_dict(scene))
+    assert isinstance(out, CastPlan), story
+    return out
+
+
+def _plans(cast: CastPlan) -> dict[str, Plan]:
+    return {m.name: m.plan for m in cast.characters}
+
+
+def _pos(plan: Plan, t: float) -> np.ndarray:
+    s = plan_position_at(plan, t)
+    return np.array([s.x, s.z])
+
+
+def _check_track(plan: Plan, scene: Scene, duration: float) -> None:
+    """A member's plan is a complete single-character Plan: strict round trip, contiguous from
+    0 to the cast's end, on frames, continuous, inside the bounds and clear of obstacles."""
+    assert Plan.model_validate_json(plan.model_dump_json()) == plan
+    obs = obstacle_set(scene)
+    t, prev = 0.0, np.asarray(plan.start_position)
+    for i, seg in enumerate(plan.segments):
+        assert seg.index == i and seg.start_s == pytest.approx(t) and seg.end_s > seg.start_s
+        assert abs(seg.start_s * plan.fps - round(seg.start_s * plan.fps)) < 1e-6
+        path = np.asarray(seg.path)
+        if seg.kind == "locomotion":
+            assert len(path) == round((seg.end_s - seg.start_s) * plan.fps) + 1
+        assert np.linalg.norm(path[0] - prev) <= 1e-3
+        assert np.all(inside_bounds(path, obs)) and np.all(points_clearance(path, obs) >= CLEARANCE - 1e-3)
+        prev, t = path[-1], seg.end_s
+    assert plan.duration_s == pytest.approx(duration)
+
+
+# ------------------------------------------------------------------ one character: as before
+
+
+def test_stories_of_one_character_plan_byte_for_byte_as_before(scheduler, stories):
+    texts = [(s["story"], s["scene"]) for s in stories]
+    texts += [((REPO / "examples" / "stories" / f"{n}.txt").read_text(), n) for n in ("park", "plaza")]
+    for story, scene in texts:
+        got = scheduler.plan_story(story, load_scene_dict(scene))
+        assert isinstance(got, Plan), story[:60]
+        assert got.model_dump_json() == scheduler.plan(story, load_scene_dict(scene)).model_dump_json()
+
+
+# ------------------------------------------------------------------ the cast
+
+
+def _reading(story: str, scene: str = "park"):
+    return read_cast(story, shared_language(), LocationIndex(Scene.model_validate(load_scene_dict(scene))), 6)
+
+
+def test_names_and_people_are_characters_and_pronouns_resolve_by_gender():
+    r = _reading("The old man walks to the bench. A child runs to the fountain. He waves and she bows.")
+    assert [c.name for c in r.characters] == ["the old man", "a child"]
+    assert r.characters[0].style == "old"
+    he, she = r.clauses[2], r.clauses[3]
+    assert he.subjects == ["the old man"] and "he" in r.characters[0].mentions
+    assert she.subjects == ["a child"]  # a child of no stated gender takes 'she' when the man cannot
+    r = _reading("Leo walks to the pond. Mia jogs to the gate. Then he bows to her.")
+    assert r.clauses[-1].subjects == ["Leo"] and r.clauses[-1].interactions[0].others == ["Mia"]
+    assert r.clauses[-1].text == "he bows"  # what the one-character reader reads
+
+
+def test_they_the_other_and_people_met_as_objects():
+    r = _reading("Anna walks to the flower bed and Ben walks to the fountain. Anna waves. The other bows. "
+                 "Then they meet at the gate.")
+    assert [c.subjects for c in r.clauses] == [["Anna"], ["Ben"], ["Anna"], ["Ben"], ["Anna", "Ben"]]
+    assert r.clauses[-1].interactions[0].kind == "meet" and r.clauses[-1].interactions[0].place == "gate"
+    # someone first met as an object is not of the cast: a one-character story, as before
+    r = _reading("Leo calls out to a friend for three seconds. The friend waves back. Leo runs to the gate.")
+    assert [c.name for c in r.characters] == ["Leo"] and r.clauses[1].subjects == []
+
+
+def test_connectives_say_when_a_clause_starts():
+    r = _reading("Anna waits at the bench while Ben runs to the fountain. After Ben leaves, Anna waves. "
+                 "Meanwhile, Carl dances.")
+    rel = [(c.subjects, c.relation, c.partner) for c in r.clauses]
+    assert rel == [(["Anna"], "clock", None), (["Ben"], "with", 0), (["Ben"], "after", 3), (["Anna"], "sentence", None),
+                   (["Carl"], "with", 2)]
+
+
+# ------------------------------------------------------------------ tracks on one clock
+
+
+def test_every_track_is_a_whole_plan_from_its_own_start(scheduler):
+    scene = Scene.model_validate(load_scene_dict("park"))
+    cast = _cast(scheduler, "Anna walks to the kiosk. Ben runs to the pond. Carl walks to the statue and bows.")
+    assert [m.name for m in cast.characters] == ["Anna", "Ben", "Carl"]
+    starts = [np.asarray(m.plan.start_position) for m in cast.characters]
+    assert all(np.linalg.norm(a - b) >= 1.0 for i, a in enumerate(starts) for b in starts[i + 1:])
+    assert np.allclose(starts[0], scene.start.position)
+    for m in cast.characters:
+        _check_track(m.plan, scene, cast.duration_s)
+    # one sentence after the other: Ben sets off when Anna has arrived
+    anna, ben = _plans(cast)["Anna"], _plans(cast)["Ben"]
+    walk = next(s for s in anna.segments if s.location == "kiosk")
+    run = next(s for s in ben.segments if s.action == "run")
+    assert run.start_s == pytest.approx(walk.end_s)
+
+
+def test_scene_starts_place_the_characters(scheduler):
+    scene = load_scene_dict("park") | {"starts": {"ben": {"position": [5, -10], "facing": 90}}}
+    cast = scheduler.plan_story("Anna walks to the gate. Ben walks to the pond.", scene)
+    ben = _plans(cast)["Ben"]
+    assert ben.start_position == [5, -10] and ben.start_facing == 90
+
+
+def test_while_starts_together_and_a_wait_lasts_as_long(scheduler):
+    cast = _cast(scheduler, "Anna waits at the bench while Ben walks to the gate.")
+    anna, ben = _plans(cast)["Anna"], _plans(cast)["Ben"]
+    assert anna.segments[0].start_s == ben.segments[0].start_s == 0
+    wait = next(s for s in anna.segments if s.action == "stand" and s.duration_source != "fill")
+    walk = next(s for s in ben.segments if s.location == "gate")
+    assert wait.end_s == pytest.approx(max(walk.end_s, wait.end_s))
+
+
+def test_after_someone_leaves_starts_when_their_part_ends(scheduler):
+    cast = _cast(scheduler, "Anna walks to the pond. After Anna leaves, Ben walks to the statue.")
+    anna, ben = _plans(cast)["Anna"], _plans(cast)["Ben"]
+    walk = next(s for s in ben.segments if s.location == "statue")
+    assert walk.start_s >= next(s for s in anna.segments if s.location == "pond").end_s - 1e-9
+
+
+def test_meet_both_arrive_together_apart_and_facing_each_other(scheduler):
+    cast = _cast(scheduler, "Ben walks to the kiosk. Anna walks to the playground. Then Anna and Ben meet at the "
+                 "fountain and bow.")
+    meet = next(i for i in cast.interactions if i.kind == "meet")
+    plans = _plans(cast)
+    a, b = plans[meet.character].segments[meet.segment], plans[meet.other].segments[meet.other_segment]
+    assert a.location == b.location == "fountain" and abs(a.end_s - b.end_s) <= 1 / 30 + 1e-9
+    pa, pb = np.asarray(a.path[-1]), np.asarray(b.path[-1])
+    assert 1.0 <= np.linalg.norm(pa - pb) <= 1.5
+    bows = {n: next(s for s in p.segments if s.action == "bow") for n, p in plans.items()}
+    for n, seg in bows.items():
+        other = pb if n == meet.character else pa
+        d = other - np.asarray(seg.path[0])
+        want = np.degrees(np.arctan2(d[0], d[1])) % 360
+        assert abs((seg.facing[0] - want + 180) % 360 - 180) < 20, n
+
+
+def test_follow_keeps_behind_on_the_leaders_path(scheduler):
+    cast = _cast(scheduler, "Anna walks to the kiosk. Ben follows her.")
+    tie = next(i for i in cast.interactions if i.kind == "follow")
+    plans = _plans(cast)
+    seg = plans["Ben"].segments[tie.segment]
+    gaps = [np.linalg.norm(_pos(plans["Ben"], t) - _pos(plans["Anna"], t))
+            for t in np.arange(seg.start_s + 2, seg.end_s, 0.5)]
+    assert min(gaps) >= SPACING_MARGIN_M and np.median(gaps) <= 3.0
+    end = np.linalg.norm(np.asarray(seg.path[-1]) - np.asarray(plans["Anna"].segments[-1].path[-1]))
+    assert 1.0 <= end <= 2.0
+
+
+def test_walk_to_someone_stops_short_and_faces_them(scheduler):
+    cast = _cast(scheduler, "Ben walks to the oak tree. Anna walks to Ben and bows to him.")
+    plans = _plans(cast)
+    walk = next(i for i in cast.interactions if i.kind == "walk_to")
+    end = np.asarray(plans["Anna"].segments[walk.segment].path[-1])
+    ben = _pos(plans["Ben"], walk.at_s)
+    assert 0.8 <= np.linalg.norm(end - ben) <= 1.6
+    face = next(i for i in cast.interactions if i.kind == "face")
+    assert face.character == "Anna" and face.other == "Ben"
+    assert plans["Anna"].segments[face.segment].action == "bow"
+
+
+def test_hips_stay_apart_where_paths_cross_and_places_are_shared(scheduler):
+    for story, scene in [("Anna and Ben walk to the kiosk. Then Anna waves and Ben bows.", "park"),
+                         ("Anna walks to the cafe. Ben runs to the bus stop. Carl walks to the bike rack. Dana "
+                          "dances at the stage for six seconds.", "plaza"),
+                         ("Anna walks to the gate while Ben walks to the fountain. Then Ben runs to the statue and "
+                          "Anna runs to the oak tree.", "park")]:
+        cast = _cast(scheduler, story, scene)
+        sep, *_ = min_separation(_plans(cast))
+        assert sep >= SPACING_MARGIN_M - 1e-6, (story, sep, cast.warnings)
+
+
+# ------------------------------------------------------------------ bad input, the service, the LLM
+
+
+def test_too_many_characters_and_unknown_ones_are_named(scheduler):
+    with pytest.raises(TooManyCharacters) as too_many:
+        scheduler.plan_story("Anna waves. Bob bows. Cy runs. Di kicks. Ed dances. Flo bows. Gus waves.",
+                             load_scene_dict("park"))
+    assert "7 characters" in too_many.value.message and "Gus" in too_many.value.message
+    assert too_many.value.status == 422 and too_many.value.field == "story"
+    with pytest.raises(UnknownCharacter) as nobody:
+        scheduler.plan_story("Anna waves. Ben bows to him.", load_scene_dict("park"))
+    assert "'him'" in nobody.value.message and "Anna, Ben" in nobody.value.message
+
+
+def test_the_service_returns_a_cast_plan_and_names_bad_characters(scheduler):
+    client = TestClient(create_app(scheduler))
+    ok = client.post("/v1/plan", json={"story": "Anna waves. Then Ben bows to her.", "scene": load_scene_dict("park")})
+    assert ok.status_code == 200 and ok.json()["kind"] == "cast"
+    assert [m["name"] for m in ok.json()["characters"]] == ["Anna", "Ben"]
+    one = client.post("/v1/plan", json={"story": "Anna waves.", "scene": load_scene_dict("park")})
+    assert one.status_code == 200 and "kind" not in one.json() and one.json()["segments"]
+    bad = client.post("/v1/plan", json={"story": "Anna waves. The other bows to him."})
+    assert bad.status_code == 422
+    assert bad.json()["error"]["type"] == "unknown_character" and bad.json()["error"]["field"] == "story"
+
+
+def test_the_llm_backend_says_it_plans_one_character(scheduler):
+    cast = scheduler.plan_story("Anna waves. Ben bows.", load_scene_dict("park"), backend="llm")
+    assert isinstance(cast, CastPlan) and cast.backend == "rules"
+    assert "LLM backend plans one character" in cast.warnings[0]
+    json.loads(cast.model_dump_json())
