@@ -172,3 +172,57 @@ stories:
     text: "Kenji and Yuki walk to the mat. Both bow. Then Yuki walks to the bench while Kenji walks to the punching bag."
     characters: [Kenji, Yuki]
     verbs: [{who: Kenji, action: walk, location: mat}, {who: Yuki, action: walk, location: mat}, {who: Kenji, action: bow}, {who: Yuki, action: bow}, {who: Yuki, action: walk, location: bench}, {who: Kenji, action: walk, location: punching bag}]
+  - id: v13-crossing
+    split: validation
+    scene: park
+    text: "Anna walks to the kiosk while Ben walks to the playground. Then Anna runs to the statue and Ben runs to the bench."
+    characters: [Anna, Ben]
+    verbs: [{who: Anna, action: walk, location: kiosk}, {who: Ben, action: walk, location: playground}, {who: Anna, action: run, location: statue}, {who: Ben, action: run, location: bench}]
+  - id: v14-four-same-place
+    split: validation
+    scene: dojo
+    text: "Kenji, Yuki, Aiko and Hiro walk to the mat. Then they bow."
+    characters: [Kenji, Yuki, Aiko, Hiro]
+    verbs: [{who: Kenji, action: walk, location: mat}, {who: Yuki, action: walk, location: mat}, {who: Aiko, action: walk, location: mat}, {who: Hiro, action: walk, location: mat}, {who: Kenji, action: bow}, {who: Hiro, action: bow}]
+  - id: v15-follow-run
+    split: validation
+    scene: plaza
+    text: "The woman runs to the library. The man follows her. Then she waves at him."
+    characters: [the woman, the man]
+    verbs: [{who: the woman, action: run, location: library}, {who: the woman, action: [wave-right-hand, wave-left-hand, wave-both-hands]}]
+    follows: [[the man, the woman]]
+    faces: [[the woman, the man]]
+  - id: v16-meet-no-place
+    split: validation
+    scene: park
+    text: "Anna walks to the pond. Ben walks to the kiosk. Then Anna meets Ben. She bows to him."
+    characters: [Anna, Ben]
+    verbs: [{who: Anna, action: walk, location: pond}, {who: Ben, action: walk, location: kiosk}, {who: Anna, action: bow}]
+    faces: [[Anna, Ben]]
+  - id: v17-waits-for
+    split: validation
+    scene: plaza
+    text: "Mia walks to the bike rack. Leo waits for her at the stage. Then Leo walks to Mia and waves."
+    characters: [Mia, Leo]
+    verbs: [{who: Mia, action: walk, location: bike rack}, {who: Leo, action: [wave-right-hand, wave-left-hand, wave-both-hands]}]
+    faces: [[Leo, Mia]]
+  - id: v18-back-and-home
+    split: validation
+    scene: park
+    text: "Anna walks to the fountain and Ben walks to the oak tree. Then Anna goes back to where she started while Ben walks to the fountain."
+    characters: [Anna, Ben]
+    verbs: [{who: Anna, action: walk, location: fountain}, {who: Ben, action: walk, location: oak tree}, {who: Ben, action: walk, location: fountain}]
+  - id: v19-three-follow-chain
+    split: validation
+    scene: plaza
+    text: "Leo walks to the cafe. Mia follows Leo. Sam dances at the clock tower for four seconds."
+    characters: [Leo, Mia, Sam]
+    verbs: [{who: Leo, action: walk, location: cafe}, {who: Sam, action: [dance-short, dance-long], location: clock tower}]
+    follows: [[Mia, Leo]]
+  - id: v20-timed-while
+    split: validation
+    scene: dojo
+    text: "Yuki kicks three times while Kenji walks to the shrine. After Kenji arrives, Yuki walks to him and bows."
+    characters: [Yuki, Kenji]
+    verbs: [{who: Yuki, action: kick}, {who: Kenji, action: walk, location: shrine}, {who: Yuki, action: bow}]
+    faces: [[Yuki, Kenji]]

@@ -224,7 +224,7 @@ def test_the_service_returns_a_cast_plan_and_names_bad_characters(scheduler):
     assert [m["name"] for m in ok.json()["characters"]] == ["Anna", "Ben"]
     one = client.post("/v1/plan", json={"story": "Anna waves.", "scene": load_scene_dict("park")})
     assert one.status_code == 200 and "kind" not in one.json() and one.json()["segments"]
-    bad = client.post("/v1/plan", json={"story": "Anna waves. The other bows to him."})
+    bad = client.post("/v1/plan", json={"story": "Anna waves. Ben bows to him."})
     assert bad.status_code == 422
     assert bad.json()["error"]["type"] == "unknown_character" and bad.json()["error"]["field"] == "story"
 

@@ -56,6 +56,25 @@ def _spot_near(track: Track, center: np.ndarray, radius: float, toward: np.ndarr
     return None
 
 
+def row_spots(tracks: list[Track], center: np.ndarray, spacing: float = MEET_GAP_M) -> list[np.ndarray] | None:
+    """Spots for several characters going to one place: a row `spacing` apart across their way
+    in, at the place (or nearer them where that is not free), each on its own side so that no
+    two ways in cross. None when there is no such row."""
+    mean = np.mean([t.pos for t in tracks], axis=0)
+    u = mean - center
+    u = u / np.hypot(*u) if np.hypot(*u) > 1e-6 else np.array([0.0, -1.0])
+    v = np.array([u[1], -u[0]])
+    order = sorted(range(len(tracks)), key=lambda i: float(np.dot(tracks[i].pos - center, v)))
+    n = len(tracks)
+    for back in np.arange(0.0, 3.01, 0.5):
+        spots: list[np.ndarray] = [np.zeros(2)] * n
+        for k, i in enumerate(order):
+            spots[i] = center + u * back + v * (k - (n - 1) / 2) * spacing
+        if all(t.free(p) for t, p in zip(tracks, spots, strict=True)):
+            return spots
+    return None
+
+
 def walk_to(track: Track, other: Track, step: Step) -> Tie:
     """Walk to where `other` will be on arrival (a few iterations: their position at the guessed
     arrival time), stopping WALK_TO_GAP_M short of them, then face them."""

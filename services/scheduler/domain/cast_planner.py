@@ -108,6 +108,7 @@ class CastPlanner:
             self.warnings.append(f"Scene starts for {', '.join(unknown)}: nobody of that name is in the story.")
         self.tracks = {n: self._track(n, starts[n]) for n in names}
         self._reader_warnings: dict[str, list[str]] = {}
+        self._reserved: dict[str, tuple[str, str]] = {}  # name -> (place, its spot there) of a group clause
         steps = {n: self._read(reading, n) for n in names}
         ties: list[ci.Tie] = []
         times: dict[int, tuple[int, int]] = {}  # clause -> (start, end) frames
@@ -178,6 +179,7 @@ class CastPlanner:
             track.idle_until(start, source="")
             starts.append(track.frame)
         items = self._items(clause, steps)
+        self._share_place(clause)
         cut = meet.at if meet is not None else None
         for name in clause.subjects:
             self._do(name, items, clause, ties, None, cut)
@@ -242,6 +244,24 @@ class CastPlanner:
             elif kind == "wait_for":
                 ties.append(ci.wait_for(track, other, inter.source))  # type: ignore[attr-defined]
 
+    def _share_place(self, clause: CastClause) -> None:
+        """"Anna and Ben walk to the kiosk": each gets a spot of a row there (row_spots)."""
+        if len(clause.subjects) < 2:
+            return
+        firsts = {n: next((st.location for st in self._clause_steps.get(n, []) if st.location is not None
+                           and not st.back and not st.to_start), None) for n in clause.subjects}
+        places = {p for p in firsts.values() if p is not None}
+        for place in places:
+            names = [n for n, p in firsts.items() if p == place]
+            if len(names) < 2:
+                continue
+            loc = next(x for x in self.scene.locations if x.name == place)
+            spots = ci.row_spots([self.tracks[n] for n in names], np.asarray(loc.position, dtype=np.float64))
+            if spots is None:
+                continue
+            for n, spot in zip(names, spots, strict=True):
+                self._reserved[n] = (place, self.tracks[n].place_at(spot, loc.facing, place))
+
     def _own_spot(self, track: Track, step: Step) -> Step:
         """The step with a spot of the character's own where another character stands at the
         place it goes to (1 m from them, on its side), or the spot it already took there."""
@@ -250,6 +270,10 @@ class CastPlanner:
         here = track.timeline.place
         if here is not None and track.real.get(here) == step.location:
             return replace(step, location=here)
+        kept = self._reserved.get(track.name)
+        if kept is not None and kept[0] == step.location:
+            del self._reserved[track.name]
+            return replace(step, location=kept[1])
         loc = next(x for x in track.scene.locations if x.name == step.location)
         point = np.asarray(loc.position, dtype=np.float64)
         others = [t.pos for t in self.tracks.values() if t is not track]

@@ -21,6 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
+import re
+
+from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain.clauses import normalise, tokens
 from services.scheduler.domain.errors import TooManyCharacters, UnknownCharacter
 from services.scheduler.domain.locations import LocationIndex
@@ -150,6 +153,29 @@ class _Mention:
     subject: bool = False
     refs: list[str] = field(default_factory=list)  # resolved character names
     unresolved: bool = False  # a word for a character that refers to nobody of the story
+
+
+_WORD = re.compile(r"[A-Za-z]+")
+_NOT_A_NAME = NOT_NAMES | DETERMINERS | CONNECTIVES | frozenset(
+    "it its his her their them we you my our your these those here there if also again soon two three "
+    "in on to from with into onto of for by up down over".split())
+
+
+def may_have_cast(story: str) -> bool:
+    """Whether the story may name two people or more (a quick look at its words, before any
+    parse): capitalised words that could be names, person nouns. False means one character for
+    certain, and the story plans as before without loading the English model."""
+    seen: set[str] = set()
+    for m in _WORD.finditer(story):
+        word = m.group()
+        low = word.lower()
+        if low in PERSON_NOUNS or (word[0].isupper() and low not in _NOT_A_NAME and not low.endswith("ly")
+                                   and low not in lx.MOVE_FORMS and low not in lx.ACTION_FORMS
+                                   and low not in lx.WAIT_FORMS):
+            seen.add(low)
+            if len(seen) >= 2:
+                return True
+    return False
 
 
 def _sentence_spans(story: str) -> list[tuple[int, int]]:

@@ -154,8 +154,11 @@ class Scheduler:
         backend plans one character: a story of several is read by the embedded parser, with a
         warning."""
         from services.scheduler.domain.cast_planner import find_cast, plan_cast
+        from services.scheduler.domain.characters import may_have_cast
 
         story = self.check_story(story)
+        if not may_have_cast(story):
+            return self.plan(story, scene, backend, vocabulary, gait_speeds)
         s = self.settings
         loaded = load_scene(scene, s.scheduler_clearance_m)
         reading = find_cast(story, loaded, self.language)
