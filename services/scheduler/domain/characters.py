@@ -18,10 +18,9 @@ they are dependable: proper nouns, prepositions, possessives).
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
-
-import re
 
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain.clauses import normalise, tokens
