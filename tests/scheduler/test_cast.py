@@ -234,3 +234,15 @@ def test_the_llm_backend_says_it_plans_one_character(scheduler):
     assert isinstance(cast, CastPlan) and cast.backend == "rules"
     assert "LLM backend plans one character" in cast.warnings[0]
     json.loads(cast.model_dump_json())
+
+
+def test_sampling_every_frame_at_once_agrees_with_the_plan_sampler(scheduler):
+    from services.scheduler.domain.sampling import plan_positions_at
+
+    cast = _cast(scheduler, "Anna walks to the kiosk. Ben follows her. Then Anna waves at Ben.")
+    rng = np.random.default_rng(0)
+    for plan in _plans(cast).values():
+        times = np.concatenate([rng.uniform(-1, plan.duration_s + 1, 300), [0.0, plan.duration_s],
+                                [s.start_s for s in plan.segments]])
+        want = np.array([[plan_position_at(plan, t).x, plan_position_at(plan, t).z] for t in times])
+        assert np.allclose(plan_positions_at(plan, times), want, atol=1e-9)

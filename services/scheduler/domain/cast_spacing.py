@@ -1,5 +1,5 @@
 """Hips apart at every plan frame: every character's S(t) sampled (the one plan sampler,
-sampling.plan_position_at) at every frame; where two come closer than SPACING_MARGIN_M (a
+sampling.plan_positions_at) at every frame; where two come closer than SPACING_MARGIN_M (a
 margin over proto.v1.cast.MIN_HIP_SEPARATION_M for the generated motion's drift), one of them
 gives way: the one walking (the later to set off, when both are) waits before its walk, or,
 when the other stands still all along the walk, routes around them (a round obstacle where
@@ -18,7 +18,7 @@ from proto.v1.cast import MIN_HIP_SEPARATION_M
 from proto.v1.plan import CircleObstacle, Plan, Scene, SceneLocation, SceneStart, Segment
 from services.scheduler.domain.cast_interactions import Tie
 from services.scheduler.domain.paths import SceneGraph, resample
-from services.scheduler.domain.sampling import plan_position_at
+from services.scheduler.domain.sampling import plan_positions_at
 from services.scheduler.domain.timeline import _facings
 
 SPACING_MARGIN_M = 0.8  # plan-level hip separation kept, metres (> MIN_HIP_SEPARATION_M)
@@ -30,16 +30,13 @@ assert SPACING_MARGIN_M > MIN_HIP_SEPARATION_M
 
 
 def positions(plans: dict[str, Plan]) -> tuple[list[str], np.ndarray]:
-    """(names, (C, F + 1, 2)): every character's planned ground position at every frame."""
+    """(names, (C, F + 1, 2)): every character's planned ground position at every frame of
+    the longest plan (the plan sampler, sampling.plan_positions_at)."""
     names = list(plans)
     fps = next(iter(plans.values())).fps
     nframes = max(int(round(p.duration_s * fps)) for p in plans.values())
-    out = np.zeros((len(names), nframes + 1, 2))
-    for c, n in enumerate(names):
-        for f in range(nframes + 1):
-            s = plan_position_at(plans[n], f / fps)
-            out[c, f] = (s.x, s.z)
-    return names, out
+    times = np.arange(nframes + 1) / fps
+    return names, np.stack([plan_positions_at(plans[n], times) for n in names])
 
 
 def min_separation(plans: dict[str, Plan]) -> tuple[float, int, int, int]:

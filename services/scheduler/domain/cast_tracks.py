@@ -33,6 +33,7 @@ class Track:
     reader_warnings: list[str] = field(default_factory=list)
     real: dict[str, str | None] = field(default_factory=dict)  # added location -> the scene place it stands for
     _plan_cache: tuple[int, Plan] | None = None
+    _copies: dict[int, tuple[tuple[int, int, int, float, float], Segment]] = field(default_factory=dict)
     _extra: int = 0
 
     @property
@@ -128,6 +129,7 @@ class Track:
             n_seg, n_samp, t.frame, t.pos, t.node, t.place, t.heading, n_hist, n_warn = saved
             del t.segments[n_seg:], t._samples[n_samp:], t.history[n_hist:], t.warnings[n_warn:]
             self._plan_cache = None
+            self._copies.clear()  # the undone segments' ids may be reused
 
     def plan_so_far(self) -> Plan | None:
         """The track laid out so far as a Plan (for the plan sampler); None when empty."""
@@ -136,8 +138,14 @@ class Track:
             return None
         if self._plan_cache is not None and self._plan_cache[0] == id(t.segments[-1]) + t.frame:
             return self._plan_cache[1]
-        segs = [s.model_copy(update={"path": np.asarray(p).tolist(), "facing": np.asarray(f).tolist()})
-                for s, (p, f) in zip(t.segments, t._samples, strict=True)]
+        segs = []
+        for seg, (p, f) in zip(t.segments, t._samples, strict=True):
+            key = (id(seg), id(p), id(f), seg.start_s, seg.end_s)
+            hit = self._copies.get(id(seg))
+            if hit is None or hit[0] != key:  # converted once per segment, not per question
+                hit = (key, seg.model_copy(update={"path": np.asarray(p).tolist(), "facing": np.asarray(f).tolist()}))
+                self._copies[id(seg)] = hit
+            segs.append(hit[1])
         plan = Plan.model_construct(version="v1", scene=self.scene.name, fps=t.fps, duration_s=t.frame / t.fps,
                                     backend="rules", start_position=list(self.scene.start.position),
                                     start_facing=self.scene.start.facing, segments=segs, warnings=[])

@@ -9,6 +9,8 @@ from __future__ import annotations
 import bisect
 from dataclasses import dataclass
 
+import numpy as np
+
 from proto.v1.plan import Plan
 
 
@@ -56,6 +58,30 @@ def plan_position_at(plan: Plan, t_s: float) -> PlanSample:
         x, z = x0 + w * (x1 - x0), z0 + w * (z1 - z0)
         facing = _lerp_angle(seg.facing[k], seg.facing[k + 1], w)
     return PlanSample(float(x), float(z), float(facing), seg.text, i, seg.kind, seg.action)
+
+
+def plan_positions_at(plan: Plan, t_s: np.ndarray) -> np.ndarray:
+    """(N, 2): `plan_position_at(plan, t).x, .z` for every t of `t_s` (N,), seconds, at once
+    (the same clamping, segment choice and interpolation; a benchmark samples every frame of
+    several characters many times)."""
+    if not plan.segments:
+        raise ValueError("the plan has no segments")
+    t = np.clip(np.asarray(t_s, dtype=np.float64), 0.0, plan.duration_s)
+    starts = np.asarray([s.start_s for s in plan.segments])
+    idx = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(plan.segments) - 1)
+    out = np.empty((len(t), 2))
+    for i in np.unique(idx):
+        seg = plan.segments[int(i)]
+        m = idx == i
+        path = np.asarray(seg.path, dtype=np.float64)
+        if len(path) == 1:
+            out[m] = path[0]
+            continue
+        u = (t[m] - seg.start_s) * plan.fps
+        k = np.clip(u.astype(np.int64), 0, len(path) - 2)
+        w = np.clip(u - k, 0.0, 1.0)[:, None]
+        out[m] = path[k] + w * (path[k + 1] - path[k])
+    return out
 
 
 def plan_facing_at(plan: Plan, t_s: float) -> float:
