@@ -46,12 +46,14 @@ def ring(center: np.ndarray, radius: float, first: float, n: int = 12) -> list[n
     return out
 
 
-def _spot_near(track: Track, center: np.ndarray, radius: float, toward: np.ndarray) -> np.ndarray | None:
-    """A free point `radius` from `center`, on the side of `toward` if free, else around it."""
+def _spot_near(track: Track, center: np.ndarray, radius: float, toward: np.ndarray,
+               taken: list[np.ndarray] | None = None) -> np.ndarray | None:
+    """A free point `radius` from `center`, on the side of `toward` if free, else around it,
+    at least WALK_TO_GAP_M from every point of `taken` (where others stand)."""
     first = facing_between(center, toward) if np.hypot(*(toward - center)) > 1e-6 else 0.0
     for r in (radius, radius * 1.5, radius * 2.0):
         for p in ring(center, r, first):
-            if track.free(p):
+            if track.free(p) and all(np.hypot(*(p - q)) >= WALK_TO_GAP_M for q in taken or []):
                 return p
     return None
 
@@ -75,16 +77,17 @@ def row_spots(tracks: list[Track], center: np.ndarray, spacing: float = MEET_GAP
     return None
 
 
-def walk_to(track: Track, other: Track, step: Step) -> Tie:
+def walk_to(track: Track, other: Track, step: Step, bystanders: list[Track] | None = None) -> Tie:
     """Walk to where `other` will be on arrival (a few iterations: their position at the guessed
-    arrival time), stopping WALK_TO_GAP_M short of them, then face them."""
+    arrival time), stopping WALK_TO_GAP_M short of them (and as far from where `bystanders`
+    end up), then face them."""
     start = track.frame
     arrive = start
     name = None
     target = other.position_at(start / track.fps)
     for _ in range(3):
         target = other.position_at(arrive / track.fps)
-        spot = _spot_near(track, target, WALK_TO_GAP_M, track.pos)
+        spot = _spot_near(track, target, WALK_TO_GAP_M, track.pos, [b.pos for b in bystanders or []])
         if spot is None:
             break
         name = track.place_at(spot)
@@ -154,10 +157,11 @@ def meet(tracks: list[Track], place: str | None, center: np.ndarray, step: Step)
     return ties
 
 
-def follow(track: Track, leader: Track, step: Step) -> Tie:
+def follow(track: Track, leader: Track, step: Step, bystanders: list[Track] | None = None) -> Tie:
     """Walk the leader's path from now on, FOLLOW_GAP_M behind along it: first to where the
     leader is now (routed around obstacles), then along their trail, never closer than the gap
-    (waiting when they stop), until they stand still at their track's end."""
+    to the leader or to a bystander (waiting when they stop), until they stand still at their
+    track's end."""
     fps = track.fps
     t0 = track.frame
     end = max(leader.frame, t0)
@@ -177,14 +181,16 @@ def follow(track: Track, leader: Track, step: Step) -> Tie:
     f = [0.0]
     k = 0
     limit = (end - t0) + int(60 * fps)
+    times = (t0 + np.arange(limit + 1)) / fps
+    near = [b.positions_at(times) for b in bystanders or []] + [np.concatenate(
+        [trail, np.repeat(trail[-1:], max(0, limit + 1 - len(trail)), axis=0)])[:limit + 1]]
     while k < limit:
         k += 1
         ahead = float(lead[min(k, len(lead) - 1)]) - FOLLOW_GAP_M
         nxt = max(f[-1], min(f[-1] + vmax, ahead, goal))
-        there = trail[min(k, len(trail) - 1)]
         for _ in range(8):  # and never nearer than the gap in a straight line (a connector's end)
             p = np.array([np.interp(nxt, cum, path[:, 0]), np.interp(nxt, cum, path[:, 1])])
-            if nxt <= f[-1] or np.hypot(*(p - there)) >= FOLLOW_GAP_M:
+            if nxt <= f[-1] or all(np.hypot(*(p - q[k])) >= FOLLOW_GAP_M for q in near):
                 break
             nxt = f[-1] + (nxt - f[-1]) * 0.5
         else:

@@ -237,10 +237,11 @@ class CastPlanner:
             other = self.tracks[inter.others[0]]  # type: ignore[attr-defined]
             walk = Step("locomotion", "walk", None, None, None, source=inter.source)  # type: ignore[attr-defined]
             kind = inter.kind  # type: ignore[attr-defined]
+            bystanders = [t for t in self.tracks.values() if t is not track and t is not other]
             if kind == "walk_to":
-                ties.append(ci.walk_to(track, other, walk))
+                ties.append(ci.walk_to(track, other, walk, bystanders))
             elif kind == "follow":
-                ties.append(ci.follow(track, other, walk))
+                ties.append(ci.follow(track, other, walk, bystanders))
             elif kind == "wait_for":
                 ties.append(ci.wait_for(track, other, inter.source))  # type: ignore[attr-defined]
 
@@ -276,7 +277,8 @@ class CastPlanner:
             return replace(step, location=kept[1])
         loc = next(x for x in track.scene.locations if x.name == step.location)
         point = np.asarray(loc.position, dtype=np.float64)
-        others = [t.pos for t in self.tracks.values() if t is not track]
+        now = track.frame / self.fps  # where the others end up, and where they are as it sets off
+        others = [p for t in self.tracks.values() if t is not track for p in (t.pos, t.position_at(now))]
         if all(np.hypot(*(o - point)) >= ci.WALK_TO_GAP_M for o in others):
             return step
         for r in (ci.WALK_TO_GAP_M, 1.5 * ci.WALK_TO_GAP_M, 2 * ci.WALK_TO_GAP_M):

@@ -24,7 +24,7 @@ from services.scheduler.domain.timeline import _facings
 SPACING_MARGIN_M = 0.8  # plan-level hip separation kept, metres (> MIN_HIP_SEPARATION_M)
 MAX_FIXES = 60  # waits and detours tried before the rest is reported
 WAIT_STEP_S = 0.5  # the shortest wait a character is given to let another pass, seconds
-MAX_WAIT_S = 8.0  # longest total wait before one segment; beyond it, route around or report
+MAX_WAIT_S = 20.0  # longest total wait before one segment; beyond it, route around or report
 MOVE_ON_S = 3.0  # a standing character who moves on within this is waited for, not walked around
 assert SPACING_MARGIN_M > MIN_HIP_SEPARATION_M
 
@@ -113,8 +113,9 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
     """One fix for the conflict at frame f between characters a and b; False when none helps."""
     segs = {c: _active(plans[names[c]], f) for c in (a, b)}
     movers = [c for c in (a, b) if _moving(plans[names[c]].segments[segs[c]])]
-    # the later to set off gives way
-    movers.sort(key=lambda c: -plans[names[c]].segments[segs[c]].start_s)
+    # who has begun to give way goes on doing so (no turns at waiting); else the later to set off
+    movers.sort(key=lambda c: (-waited.get(id(plans[names[c]].segments[segs[c]]), 0),
+                               -plans[names[c]].segments[segs[c]].start_s))
     for c in movers:
         other = b if c == a else a
         plan = plans[names[c]]
@@ -131,7 +132,10 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
         if still and _detour(plan, k, [pos[other, f], *standing], clearance_m, scene):
             return True
         if waited.get(id(seg), 0) < MAX_WAIT_S * fps:
-            n = max(int(round(WAIT_STEP_S * fps)), min(run, int(3 * fps)))
+            # wait for them to pass: at most until their walk ends (then a detour, if needed)
+            theirs = plans[names[other]].segments[_active(plans[names[other]], f)]
+            left = int(round(theirs.end_s * fps)) - f if _moving(theirs) else run
+            n = max(int(round(WAIT_STEP_S * fps)), min(run, left + int(round(WAIT_STEP_S * fps))))
             _insert_idle(plan, k, n)
             waited[id(seg)] = waited.get(id(seg), 0) + n
             return True

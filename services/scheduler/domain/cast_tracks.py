@@ -15,7 +15,7 @@ from services.scheduler.domain.geometry import heading_deg
 from services.scheduler.domain.obstacles import obstacle_set
 from services.scheduler.domain.paths import SceneGraph
 from services.scheduler.domain.reachability import position_problems
-from services.scheduler.domain.sampling import plan_position_at
+from services.scheduler.domain.sampling import plan_position_at, plan_positions_at
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.timeline import Timeline
 
@@ -159,6 +159,16 @@ class Track:
             return self.pos.copy()
         s = plan_position_at(plan, t_s)
         return np.array([s.x, s.z])
+
+    def positions_at(self, times: np.ndarray) -> np.ndarray:
+        """(N, 2): where the character is at each of `times` (seconds), as `position_at`."""
+        plan = self.plan_so_far()
+        t = np.asarray(times, dtype=np.float64)
+        if plan is None:
+            return np.repeat(self.pos[None, :], len(t), axis=0)
+        out = plan_positions_at(plan, t)
+        out[t >= plan.duration_s] = self.pos
+        return out
 
     def face(self, point: np.ndarray) -> float | None:
         """Facing (degrees) from here toward `point`; None when standing on it."""
