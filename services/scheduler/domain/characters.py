@@ -278,6 +278,10 @@ def _mentions(doc: Doc, located: list[bool]) -> list[_Mention]:
             out.append(_Mention(i, i + 1, kind, low, gender=gender))
             i += 1
             continue
+        if low in ("everyone", "everybody"):
+            out.append(_Mention(i, i + 1, "group", low))
+            i += 1
+            continue
         if low == "both" and (i + 1 >= len(toks) or toks[i + 1].lower_ not in ("hands", "arms", "feet", "legs")):
             j = i + 3 if i + 2 < len(toks) and toks[i + 1].lower_ == "of" else i + 1
             out.append(_Mention(i, j, "group", "both"))
@@ -349,6 +353,10 @@ def _group_subjects(toks: list[Token], ms: list[_Mention]) -> list[list[int]]:
             members.append(k)
             end = ms[k].hi
         nxt = toks[end] if end < len(toks) else None
+        if nxt is not None and nxt.text == ",":  # "Ben, who is tired, walks": past the aside
+            close = next((j for j in range(end + 1, min(end + 10, len(toks))) if toks[j].text == ","), None)
+            if close is not None and toks[end + 1].lower_ in ("who", "the", "a", "still", "now", "tired", "happy"):
+                nxt = toks[close + 1] if close + 1 < len(toks) else None
         if nxt is not None and nxt.pos_ not in ("PUNCT", "CCONJ", "ADP") and nxt.tag_ != "POS":
             groups.append(members)
         k += 1
@@ -396,6 +404,9 @@ def read_cast(story: str, language: LanguageModel, index: LocationIndex, max_cha
             clause = _clause(story, lo, toks, a, b, sub_lo, subjects, clause_ms, places, s, len(clauses), errors)
             errors += [UnknownCharacter(m.word, [], "story") for k in group if (m := ms[k]).unresolved]
             clause.relation = _relation(toks, a, sub_lo, c == 0)
+            if clause.relation == "sentence" and sentence_clauses and set(subjects) & set(
+                    sentence_clauses[-1].subjects):
+                clause.relation = "clock"  # "Anna greets Ben and they walk": after what she does
             if subjects:
                 res.last_subjects = list(subjects)
                 res.touch(subjects)
