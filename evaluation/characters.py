@@ -3,8 +3,8 @@ to four characters (bench/characters/stories.yaml), planned by the scheduler
 (Scheduler.plan_story) and scored at plan level: which character does which verb, meetings
 (both walks end within MEET_TOLERANCE_S), follows and faces recorded, the closest two hips come
 at any plan frame; and that stories of one character plan exactly as before (the Plan of
-`Scheduler.plan`, byte for byte, over the scheduler's story set, the story benchmark and the
-examples).
+`Scheduler.plan`, byte for byte, or the same error, over the scheduler's story set, the story
+benchmark, the examples and the language benchmark's prompts).
 
 `score_story(story, result, frames=None)` scores one plan; `frames` (optional) are the
 generated hips of each character, name -> (T, 2) ground positions (x, z) in metres at the
@@ -207,7 +207,22 @@ def single_character_stories(quick: bool) -> list[tuple[str, str, Scene]]:
         name = path.stem.split("-")[0]
         if (SCENES / f"{name}.json").is_file():
             out.append((f"examples:{path.stem}", path.read_text(), scene_of(name)))
+    from evaluation.language import load_prompts
+    from proto.v1.open_floor import open_floor_scene
+
+    for p in load_prompts("all"):  # the language benchmark's prompts, bad input included
+        out.append((f"language:{p.id}", p.text, scene_of(p.scene) if p.scene else open_floor_scene()))
     return out[:QUICK_STORIES] if quick else out
+
+
+def _outcome(plan: Callable[[str, Scene], Plan | CastPlan], text: str, scene: Scene) -> str:
+    """The plan's JSON, or the error it raises (a refusal must stay the same refusal)."""
+    from services.scheduler.domain import SchedulerError
+
+    try:
+        return plan(text, scene).model_dump_json()
+    except SchedulerError as exc:
+        return json.dumps(exc.envelope())
 
 
 def unchanged_single(scheduler: Scheduler, quick: bool) -> dict[str, Any]:
@@ -215,9 +230,8 @@ def unchanged_single(scheduler: Scheduler, quick: bool) -> dict[str, Any]:
     changed = []
     stories = single_character_stories(quick)
     for sid, text, scene in stories:
-        a = scheduler.plan_story(text, scene)
-        b = scheduler.plan(text, scene)
-        if not isinstance(a, Plan) or a.model_dump_json() != b.model_dump_json():
+        a, b = _outcome(scheduler.plan_story, text, scene), _outcome(scheduler.plan, text, scene)
+        if a != b:
             changed.append(sid)
     return {"stories": len(stories), "unchanged": len(stories) - len(changed), "changed": changed}
 
