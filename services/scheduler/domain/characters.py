@@ -507,8 +507,9 @@ def _resolve_object(m: _Mention, res: _Resolver, subjects: list[str], story: str
     if m.kind == "name":
         c = res.find(m) or res.add(m, surface)
         m.refs = [c.name] if c.name not in subjects else []
-    elif m.kind == "noun":  # "a friend" first met here: an extra, nobody of the cast
-        c = res.find(m) or res.add(m, surface[0].lower() + surface[1:], extra=True)
+    elif m.kind == "noun":  # "a friend" first met here: an extra; "the old man": one of the cast
+        c = res.find(m) or res.add(m, surface[0].lower() + surface[1:],
+                                   extra=m.word.split()[0] not in ("the", "this", "that"))
         m.refs = [c.name] if not c.extra and c.name not in subjects else []
     elif m.kind == "pronoun":
         m.refs = res.pronoun(m.gender, subjects, subject=False)
