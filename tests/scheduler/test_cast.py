@@ -246,3 +246,22 @@ def test_sampling_every_frame_at_once_agrees_with_the_plan_sampler(scheduler):
                                 [s.start_s for s in plan.segments]])
         want = np.array([[plan_position_at(plan, t).x, plan_position_at(plan, t).z] for t in times])
         assert np.allclose(plan_positions_at(plan, times), want, atol=1e-9)
+
+
+def test_storymotion_plan_prints_every_track_and_the_ties():
+    from typer.testing import CliRunner
+
+    from storymotion.cli import build_cli
+
+    runner, cli = CliRunner(), build_cli()
+    story = "Anna waits at the bench while Ben runs to the fountain; then they meet at the gate."
+    r = runner.invoke(cli, ["plan", "--text", story, "--scene-name", "park"])
+    assert r.exit_code == 0, r.output
+    assert "Anna (from (0, -12)" in r.stdout and "Ben (from" in r.stdout
+    assert "Anna meet Ben at the gate" in r.stdout and "2 characters" in r.stdout
+    r = runner.invoke(cli, ["plan", "--text", story, "--scene-name", "park", "--json"])
+    cast = CastPlan.model_validate_json(r.stdout.strip().splitlines()[-1])
+    assert [m.name for m in cast.characters] == ["Anna", "Ben"]
+    r = runner.invoke(cli, ["plan", "--text", "Anna waves. Bob bows. Cy runs. Di kicks. Ed dances. Flo bows. Gus waves.",
+                            "--json"])
+    assert r.exit_code == 2 and json.loads(r.stdout.splitlines()[0])["error"]["type"] == "too_many_characters"

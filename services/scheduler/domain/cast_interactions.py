@@ -133,7 +133,10 @@ def meet(tracks: list[Track], place: str | None, center: np.ndarray, step: Step)
                 spots[order[k]] = cand[k]
             break
     if spots is None:
-        spots = [_spot_near(t, center, radius, t.pos) or t.pos.copy() for t in tracks]
+        spots = []
+        for t in tracks:  # no ring fits: each the nearest free spot around, or where it stands
+            spot = _spot_near(t, center, radius, t.pos, spots)
+            spots.append(spot if spot is not None else t.pos.copy())
     names = [t.place_at(s, real=place) for t, s in zip(tracks, spots, strict=True)]
     walks: list[Segment | None] = []
     for t, name in zip(tracks, names, strict=True):
