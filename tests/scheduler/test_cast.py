@@ -265,3 +265,27 @@ def test_storymotion_plan_prints_every_track_and_the_ties():
     r = runner.invoke(cli, ["plan", "--text", "Anna waves. Bob bows. Cy runs. Di kicks. Ed dances. Flo bows. Gus waves.",
                             "--json"])
     assert r.exit_code == 2 and json.loads(r.stdout.splitlines()[0])["error"]["type"] == "too_many_characters"
+
+
+def test_spacing_steps_aside_from_someone_standing_where_a_walk_ends():
+    from proto.v1.plan import Segment
+    from services.scheduler.domain.cast_spacing import keep_apart
+
+    def walk(a, b, n):
+        path = np.linspace(a, b, n + 1).round(4).tolist()
+        return Segment(index=0, text="walk", kind="locomotion", action="walk", gait="walk", start_s=0,
+                       end_s=n / 30, path=path, facing=[90.0] * (n + 1), duration_source="path", speed_mps=1.0)
+
+    def stand(i, at, start, end):
+        return Segment(index=i, text="stand", kind="action", action="stand", start_s=start, end_s=end, path=[at],
+                       facing=[0.0], duration_source="fill")
+
+    anna = Plan(scene="park", duration_s=8, backend="rules", start_position=[-4.0, 8.0], start_facing=90,
+                segments=[walk([-4.0, 8.0], [0.0, 8.0], 120), stand(1, [0.0, 8.0], 4, 8)])
+    ben = Plan(scene="park", duration_s=8, backend="rules", start_position=[0.3, 8.0], start_facing=0,
+               segments=[stand(0, [0.3, 8.0], 0, 8)])
+    plans, notes = keep_apart({"Anna": anna, "Ben": ben}, [], CLEARANCE, Scene.model_validate(load_scene_dict("park")))
+    sep, *_ = min_separation(plans)
+    assert sep >= SPACING_MARGIN_M - 1e-6 and notes == []
+    assert np.linalg.norm(np.asarray(plans["Anna"].segments[0].path[-1]) - [0.3, 8.0]) >= SPACING_MARGIN_M
+    _check_track(plans["Anna"], Scene.model_validate(load_scene_dict("park")), plans["Anna"].duration_s)

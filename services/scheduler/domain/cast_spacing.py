@@ -12,12 +12,16 @@ Segments are changed in place (and new ones inserted): the interactions hold the
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from proto.v1.cast import MIN_HIP_SEPARATION_M
 from proto.v1.plan import CircleObstacle, Plan, Scene, SceneLocation, SceneStart, Segment
 from services.scheduler.domain.cast_interactions import Tie
+from services.scheduler.domain.obstacles import obstacle_set
 from services.scheduler.domain.paths import SceneGraph, resample
+from services.scheduler.domain.reachability import position_problems
 from services.scheduler.domain.sampling import plan_positions_at
 from services.scheduler.domain.timeline import _facings
 
@@ -103,6 +107,12 @@ def _active(plan: Plan, f: int) -> int:
     return len(plan.segments) - 1
 
 
+def _arrived(plan: Plan, f: int) -> float:
+    """When the character last stopped walking before frame f, seconds (-1: never walked)."""
+    k = _active(plan, f)
+    return next((plan.segments[j].end_s for j in range(k, -1, -1) if plan.segments[j].kind == "locomotion"), -1.0)
+
+
 def _moving(seg: Segment) -> bool:
     return seg.kind == "locomotion" and len(seg.path) > 1 and np.hypot(
         *(np.asarray(seg.path[-1]) - np.asarray(seg.path[0]))) + np.ptp(np.asarray(seg.path), axis=0).sum() > 1e-3
@@ -113,6 +123,9 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
     """One fix for the conflict at frame f between characters a and b; False when none helps."""
     segs = {c: _active(plans[names[c]], f) for c in (a, b)}
     movers = [c for c in (a, b) if _moving(plans[names[c]].segments[segs[c]])]
+    if not movers:  # both standing: the one who came later steps aside
+        later = sorted((a, b), key=lambda c: -_arrived(plans[names[c]], f))
+        return any(_step_aside(plans[names[c]], f, pos[b if c == a else a, f], clearance_m, scene) for c in later)
     # who has begun to give way goes on doing so (no turns at waiting); else the later to set off
     movers.sort(key=lambda c: (-waited.get(id(plans[names[c]].segments[segs[c]]), 0),
                                -plans[names[c]].segments[segs[c]].start_s))
@@ -145,29 +158,36 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
 def _detour(plan: Plan, k: int, people: list[np.ndarray], clearance_m: float, scene: Scene) -> bool:
     """Route segment k around the people standing at `people` (the first is the one in the way;
     same end points); later segments move by the change in its length."""
-    seg = plan.segments[k]
-    path = np.asarray(seg.path, dtype=np.float64)
-    radius = SPACING_MARGIN_M + 0.05 - clearance_m
+    path = np.asarray(plan.segments[k].path, dtype=np.float64)
     reach = SPACING_MARGIN_M + 0.05 + 1e-6
     at = people[0]
     if min(np.hypot(*(path[0] - at)), np.hypot(*(path[-1] - at))) < reach:
-        return False  # they stand where the walk starts or ends: only a wait (or nothing) helps
+        return False  # they stand where the walk starts or ends: a wait, or another end (_step_aside)
     people = [p for p in people if min(np.hypot(*(path[0] - p)), np.hypot(*(path[-1] - p))) >= reach]
+    return _reroute(plan, k, path[0], path[-1], people, clearance_m, scene)
+
+
+def _reroute(plan: Plan, k: int, start: np.ndarray, end: np.ndarray, people: list[np.ndarray],
+             clearance_m: float, scene: Scene) -> bool:
+    """Segment k (locomotion) planned again from `start` to `end` around round obstacles where
+    `people` stand, at its speed; later segments move by the change in its length."""
+    seg = plan.segments[k]
+    path = np.asarray(seg.path, dtype=np.float64)
+    radius = SPACING_MARGIN_M + 0.05 - clearance_m
     detour = scene.model_copy(update={
-        "start": SceneStart(position=[float(path[0, 0]), float(path[0, 1])], facing=seg.facing[0]),
-        "locations": [SceneLocation.model_construct(name="@end", aliases=[], position=[float(path[-1, 0]),
-                                                                                       float(path[-1, 1])],
+        "start": SceneStart(position=[float(start[0]), float(start[1])], facing=seg.facing[0]),
+        "locations": [SceneLocation.model_construct(name="@end", aliases=[], position=[float(end[0]), float(end[1])],
                                                     facing=None)],
         "obstacles": [*scene.obstacles, *(CircleObstacle(kind="circle", center=[float(p[0]), float(p[1])],
                                                          radius=max(radius, 0.05)) for p in people)]})
     graph = SceneGraph.build(detour, clearance_m)
-    route = graph.smoothed_arc(0, 1)
+    route = graph.smoothed_arc(0, 1) if np.hypot(*(end - start)) > 1e-6 else None
     if route is None:
         return False
     dense, cum, length = route
     old = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
     n_old = len(path) - 1
-    n_new = max(1, int(round(n_old * length / max(old, 1e-6))))
+    n_new = max(1, int(round(n_old * length / old))) if old > 1e-6 else max(1, n_old)
     samples = resample(dense, n_new, cum)
     facing = _facings(samples, seg.facing[0], 0.0)
     seg.path = np.round(samples, 4).tolist()
@@ -178,6 +198,42 @@ def _detour(plan: Plan, k: int, people: list[np.ndarray], clearance_m: float, sc
         seg.speed_mps = round(length * fps / n_new, 4)
     _shift(plan, k + 1, n_new - n_old)
     _absorb(plan, k + 1, n_new - n_old)
+    return True
+
+
+def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene: Scene) -> bool:
+    """Two standing too close: the walk that brought this character here ends elsewhere (a spot
+    SPACING_MARGIN_M + 0.1 m from the other, the nearest free one around where it stood), it
+    stands there until it walks on, and its next walk sets off from there."""
+    k = _active(plan, f)
+    walk = next((j for j in range(k, -1, -1) if plan.segments[j].kind == "locomotion"
+                 and len(plan.segments[j].path) > 1), None)
+    if walk is None:
+        return False
+    here = np.asarray(plan.segments[walk].path[-1], dtype=np.float64)
+    obs = obstacle_set(scene)
+    away = here - other
+    first = math.degrees(math.atan2(away[0], away[1])) if np.hypot(*away) > 1e-6 else 0.0
+    r = SPACING_MARGIN_M + 0.1
+    cand = [other + r * np.array([math.sin(math.radians(first + d)), math.cos(math.radians(first + d))])
+            for d in (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)]
+    cand.sort(key=lambda p: float(np.hypot(*(p - here))))
+    ok = position_problems(np.asarray(cand), obs, clearance_m)
+    spot = next((p for p, why in zip(cand, ok, strict=True) if why is None), None)
+    if spot is None:
+        return False
+    start = np.asarray(plan.segments[walk].path[0], dtype=np.float64)
+    if not _reroute(plan, walk, start, spot, [], clearance_m, scene):
+        return False
+    j = walk + 1
+    while j < len(plan.segments) and plan.segments[j].kind == "action":
+        plan.segments[j].path = [[round(float(spot[0]), 4), round(float(spot[1]), 4)]]
+        j += 1
+    if j < len(plan.segments):  # the next walk sets off from the new spot
+        nxt = plan.segments[j]
+        end = np.asarray(nxt.path[-1], dtype=np.float64)
+        if not _reroute(plan, j, spot, end, [], clearance_m, scene):
+            nxt.path = [[round(float(spot[0]), 4), round(float(spot[1]), 4)], *nxt.path[1:]]
     return True
 
 
