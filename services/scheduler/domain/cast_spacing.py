@@ -167,23 +167,39 @@ def _detour(plan: Plan, k: int, people: list[np.ndarray], clearance_m: float, sc
     return _reroute(plan, k, path[0], path[-1], people, clearance_m, scene)
 
 
-def _reroute(plan: Plan, k: int, start: np.ndarray, end: np.ndarray, people: list[np.ndarray],
-             clearance_m: float, scene: Scene) -> bool:
-    """Segment k (locomotion) planned again from `start` to `end` around round obstacles where
-    `people` stand, at its speed; later segments move by the change in its length."""
-    seg = plan.segments[k]
-    path = np.asarray(seg.path, dtype=np.float64)
+Route = tuple[np.ndarray, np.ndarray, float]  # dense points, their arc lengths, length
+
+
+def _route(start: np.ndarray, end: np.ndarray, people: list[np.ndarray], facing: float, clearance_m: float,
+           scene: Scene) -> Route | None:
+    """The planner's path from `start` to `end` around round obstacles where `people` stand."""
+    if np.hypot(*(end - start)) <= 1e-6:
+        return None
     radius = SPACING_MARGIN_M + 0.05 - clearance_m
     detour = scene.model_copy(update={
-        "start": SceneStart(position=[float(start[0]), float(start[1])], facing=seg.facing[0]),
+        "start": SceneStart(position=[float(start[0]), float(start[1])], facing=facing),
         "locations": [SceneLocation.model_construct(name="@end", aliases=[], position=[float(end[0]), float(end[1])],
                                                     facing=None)],
         "obstacles": [*scene.obstacles, *(CircleObstacle(kind="circle", center=[float(p[0]), float(p[1])],
                                                          radius=max(radius, 0.05)) for p in people)]})
-    graph = SceneGraph.build(detour, clearance_m)
-    route = graph.smoothed_arc(0, 1) if np.hypot(*(end - start)) > 1e-6 else None
+    return SceneGraph.build(detour, clearance_m).smoothed_arc(0, 1)
+
+
+def _reroute(plan: Plan, k: int, start: np.ndarray, end: np.ndarray, people: list[np.ndarray],
+             clearance_m: float, scene: Scene, route: Route | None = None) -> bool:
+    """Segment k (locomotion) planned again from `start` to `end` around round obstacles where
+    `people` stand, at its speed; later segments move by the change in its length."""
+    seg = plan.segments[k]
+    route = route or _route(start, end, people, seg.facing[0], clearance_m, scene)
     if route is None:
         return False
+    _apply(plan, k, route)
+    return True
+
+
+def _apply(plan: Plan, k: int, route: Route) -> None:
+    seg = plan.segments[k]
+    path = np.asarray(seg.path, dtype=np.float64)
     dense, cum, length = route
     old = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
     n_old = len(path) - 1
@@ -198,7 +214,6 @@ def _reroute(plan: Plan, k: int, start: np.ndarray, end: np.ndarray, people: lis
         seg.speed_mps = round(length * fps / n_new, 4)
     _shift(plan, k + 1, n_new - n_old)
     _absorb(plan, k + 1, n_new - n_old)
-    return True
 
 
 def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene: Scene) -> bool:
@@ -223,17 +238,23 @@ def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene
     if spot is None:
         return False
     start = np.asarray(plan.segments[walk].path[0], dtype=np.float64)
-    if not _reroute(plan, walk, start, spot, [], clearance_m, scene):
-        return False
+    there = _route(start, spot, [], plan.segments[walk].facing[0], clearance_m, scene)
     j = walk + 1
     while j < len(plan.segments) and plan.segments[j].kind == "action":
-        plan.segments[j].path = [[round(float(spot[0]), 4), round(float(spot[1]), 4)]]
         j += 1
+    on = None
     if j < len(plan.segments):  # the next walk sets off from the new spot
         nxt = plan.segments[j]
-        end = np.asarray(nxt.path[-1], dtype=np.float64)
-        if not _reroute(plan, j, spot, end, [], clearance_m, scene):
-            nxt.path = [[round(float(spot[0]), 4), round(float(spot[1]), 4)], *nxt.path[1:]]
+        on = _route(spot, np.asarray(nxt.path[-1], dtype=np.float64), [], nxt.facing[0], clearance_m, scene)
+        if on is None:
+            return False
+    if there is None:
+        return False
+    _apply(plan, walk, there)
+    for i in range(walk + 1, j):
+        plan.segments[i].path = [[round(float(spot[0]), 4), round(float(spot[1]), 4)]]
+    if on is not None:
+        _apply(plan, j, on)
     return True
 
 
