@@ -289,3 +289,11 @@ def test_spacing_steps_aside_from_someone_standing_where_a_walk_ends():
     assert sep >= SPACING_MARGIN_M - 1e-6 and notes == []
     assert np.linalg.norm(np.asarray(plans["Anna"].segments[0].path[-1]) - [0.3, 8.0]) >= SPACING_MARGIN_M
     _check_track(plans["Anna"], Scene.model_validate(load_scene_dict("park")), plans["Anna"].duration_s)
+
+
+def test_each_character_keeps_the_style_its_words_give_it(scheduler):
+    cast = _cast(scheduler, "The old man walks to the bench. A child runs to the fountain. He waves and she bows.")
+    plans = _plans(cast)
+    assert [m.style for m in cast.characters] == ["old", "childish"]
+    assert {s.style for s in plans["the old man"].segments if s.duration_source != "fill"} == {"old"}
+    assert {s.style for s in plans["a child"].segments if s.duration_source != "fill"} == {"childish"}

@@ -95,7 +95,8 @@ class CastPlanner:
             last = clause
             span = None if st.span is None else (clause.story_offset(st.span[0] - at),
                                                  clause.story_offset(max(st.span[1] - at - 1, 0)) + 1)
-            out.setdefault(clause.index, []).append(replace(st, span=span))
+            style = st.style or self._styles.get(name)  # "the old man" walks old all story long
+            out.setdefault(clause.index, []).append(replace(st, span=span, style=style))
         return out
 
     # ------------------------------------------------------------------ the cast
@@ -108,6 +109,7 @@ class CastPlanner:
             self.warnings.append(f"Scene starts for {', '.join(unknown)}: nobody of that name is in the story.")
         self.tracks = {n: self._track(n, starts[n]) for n in names}
         self._reader_warnings: dict[str, list[str]] = {}
+        self._styles = {c.name: c.style for c in reading.characters if c.style}
         self._reserved: dict[str, tuple[str, str]] = {}  # name -> (place, its spot there) of a group clause
         steps = {n: self._read(reading, n) for n in names}
         ties: list[ci.Tie] = []

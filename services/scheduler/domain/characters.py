@@ -55,6 +55,9 @@ sara elena marta yuki aiko fatima leila maya nora ida greta ines paula rita vera
 MALE_NAMES = frozenset("""ben leo tom sam max jack noah liam lucas oliver james john paul peter mark luke
 adam david daniel michael omar ali ravi kenji hiro carl karl felix hugo ivan jan otto oscar tim
 bob joe dan ray ed fred george harry henry jim kai""".split())
+# the motion style a person noun gives its character ("a child" moves childishly)
+NOUN_STYLES = {"child": "childish", "kid": "childish", "toddler": "childish", "grandmother": "old",
+               "grandfather": "old", "grandma": "old", "grandpa": "old"}
 SUBJECT_PRONOUNS: dict[str, Gender | None] = {"she": "f", "he": "m"}
 OBJECT_PRONOUNS: dict[str, Gender | None] = {"her": "f", "him": "m"}
 GROUP_WORDS = frozenset({"they", "them", "both", "everyone", "everybody", "all"})
@@ -217,7 +220,7 @@ class _Resolver:
             c = Character(surface, m.word, gender)
         else:
             style = next((canonical_style(a) for a in m.adjectives if canonical_style(a)), None)
-            c = Character(surface, m.head, PERSON_NOUNS.get(m.head), style, extra=extra)
+            c = Character(surface, m.head, PERSON_NOUNS.get(m.head), style or NOUN_STYLES.get(m.head), extra=extra)
         self.characters.append(c)
         return c
 
