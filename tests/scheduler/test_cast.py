@@ -262,8 +262,8 @@ def test_storymotion_plan_prints_every_track_and_the_ties():
     r = runner.invoke(cli, ["plan", "--text", story, "--scene-name", "park", "--json"])
     cast = CastPlan.model_validate_json(r.stdout.strip().splitlines()[-1])
     assert [m.name for m in cast.characters] == ["Anna", "Ben"]
-    r = runner.invoke(cli, ["plan", "--text", "Anna waves. Bob bows. Cy runs. Di kicks. Ed dances. Flo bows. Gus waves.",
-                            "--json"])
+    seven = "Anna waves. Bob bows. Cy runs. Di kicks. Ed dances. Flo bows. Gus waves."
+    r = runner.invoke(cli, ["plan", "--text", seven, "--json"])
     assert r.exit_code == 2 and json.loads(r.stdout.splitlines()[0])["error"]["type"] == "too_many_characters"
 
 
