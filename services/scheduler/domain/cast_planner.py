@@ -355,10 +355,13 @@ def _interaction(tie: ci.Tie, plans: dict[str, Plan]) -> Interaction:
             return None
         return next((i for i, s in enumerate(plans[name].segments) if s is seg), None)
 
+    seg = tie.segment
+    # when it happens, read after the spacing pass may have moved it: an arrival, or a start
+    at = None if seg is None else (seg.end_s if tie.kind in ("walk_to", "meet", "wait_for") else seg.start_s)
     return Interaction(kind=tie.kind, character=tie.character, other=tie.other,  # type: ignore[arg-type]
                        segment=index(tie.character, tie.segment) or 0,
                        other_segment=index(tie.other, tie.other_segment), place=tie.place,
-                       at_s=None if tie.at_s is None else round(tie.at_s, 4), source=tie.source[:2000] or None)
+                       at_s=None if at is None else round(at, 4), source=tie.source[:2000] or None)
 
 
 def plan_cast(story: str, scene: Scene, reading: CastReading, settings: SchedulerSettings, tools: SceneTools,
