@@ -297,3 +297,14 @@ def test_each_character_keeps_the_style_its_words_give_it(scheduler):
     assert [m.style for m in cast.characters] == ["old", "childish"]
     assert {s.style for s in plans["the old man"].segments if s.duration_source != "fill"} == {"old"}
     assert {s.style for s in plans["a child"].segments if s.duration_source != "fill"} == {"childish"}
+
+
+def test_following_to_a_place_takes_the_leader_there_and_walking_with_someone_takes_both(scheduler):
+    cast = _cast(scheduler, "Anna waves. Ben follows her to the gate.")
+    plans = _plans(cast)
+    assert any(s.location == "gate" for s in plans["Anna"].segments)
+    assert any(i.kind == "follow" and i.character == "Ben" for i in cast.interactions)
+    cast = _cast(scheduler, "Anna walks with Ben to the pond. Then Carl waves at them.")
+    plans = _plans(cast)
+    assert all(any(s.location == "pond" for s in plans[n].segments) for n in ("Anna", "Ben"))
+    assert not any(s.location == "pond" for s in plans["Carl"].segments)

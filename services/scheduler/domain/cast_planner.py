@@ -243,6 +243,13 @@ class CastPlanner:
             if kind == "walk_to":
                 ties.append(ci.walk_to(track, other, walk, bystanders))
             elif kind == "follow":
+                place = inter.place  # type: ignore[attr-defined]
+                if place is not None and other.frame <= track.frame and other.timeline.place != place:
+                    # "Ben follows Anna to the gate": she goes there, he behind her
+                    other.idle_until(track.frame)
+                    other.timeline.step(self._own_spot(other, Step("locomotion", "walk", None, place, None,
+                                                                    source=inter.source)))  # type: ignore[attr-defined]
+                    other._plan_cache = None
                 ties.append(ci.follow(track, other, walk, bystanders))
             elif kind == "wait_for":
                 ties.append(ci.wait_for(track, other, inter.source))  # type: ignore[attr-defined]

@@ -572,6 +572,10 @@ def _clause(story: str, base: int, toks: list[Token], a: int, b: int, sub_lo: in
             kind = "walk_to"
         elif prep in FACE_PREPS and (prep or verb == m.lo - 1):
             kind = "face"
+        elif prep in ("with", "together with", "along with") and lemma in MOVE_LEMMAS and m.refs:
+            subjects = subjects + [n for n in m.refs if n not in subjects]  # "walks with Ben": both go
+            drop |= set(range(prep_lo, m.hi))
+            continue
         else:
             continue  # "on a Saturday", "with Ben": no tie the planner acts on; the words stay
         if m.unresolved:
