@@ -308,3 +308,12 @@ def test_following_to_a_place_takes_the_leader_there_and_walking_with_someone_ta
     plans = _plans(cast)
     assert all(any(s.location == "pond" for s in plans[n].segments) for n in ("Anna", "Ben"))
     assert not any(s.location == "pond" for s in plans["Carl"].segments)
+
+
+def test_a_start_in_an_obstacle_is_a_422_naming_it(scheduler):
+    from services.scheduler.domain.errors import InvalidScene
+
+    scene = load_scene_dict("park") | {"starts": {"Ben": {"position": [0, 0]}}}  # in the fountain
+    with pytest.raises(InvalidScene) as bad:
+        scheduler.plan_story("Anna waves. Ben bows.", scene)
+    assert bad.value.field == "scene.starts.Ben.position" and "the start of Ben" in bad.value.message

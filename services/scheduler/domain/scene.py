@@ -70,6 +70,9 @@ def check_scene(scene: Scene, clearance_m: float) -> None:
 
     check_point(scene.start.position, "scene.start.position", "the start position")
     finite([scene.start.facing], "scene.start.facing")
+    for name, start in (scene.starts or {}).items():  # characters' own starts (proto.v1.cast)
+        check_point(start.position, f"scene.starts.{name}.position", f"the start of {name}")
+        finite([start.facing], f"scene.starts.{name}.facing")
     seen: dict[str, int] = {}
     for i, loc in enumerate(scene.locations):
         # a place inside an obstacle or out of bounds is the story's problem only if it goes
