@@ -317,3 +317,13 @@ def test_a_start_in_an_obstacle_is_a_422_naming_it(scheduler):
     with pytest.raises(InvalidScene) as bad:
         scheduler.plan_story("Anna waves. Ben bows.", scene)
     assert bad.value.field == "scene.starts.Ben.position" and "the start of Ben" in bad.value.message
+
+
+def test_groups_asides_unknown_names_and_doing_the_same():
+    r = _reading("Anna and her friend Ben walk to the bench. Ben, too, waves. Then Anna waves and Ben bows.")
+    assert [c.subjects for c in r.clauses] == [["Anna", "Ben"], ["Ben"], ["Anna"], ["Ben"]]
+    assert r.clauses[0].text == "They walk to the bench"
+    r = _reading("Zara walks to the kiosk and Quentin runs to the pond. She waves at him.")
+    assert r.clauses[-1].subjects == ["Zara"] and r.clauses[-1].interactions[0].others == ["Quentin"]
+    r = _reading("Anna waves at Carl. Ben does the same. Carl bows.")
+    assert r.clauses[1].text == "Ben waves" and r.clauses[1].interactions[0].others == ["Carl"]

@@ -123,6 +123,7 @@ class CastClause:
     chunks: list[tuple[int, int, int]]  # (offset in text, story offset, length) of each kept piece
     relation: Relation = "clock"
     partner: int | None = None  # the clause `relation` refers to
+    predicate: str = ""  # `text` after its subject ("walks to the bench"): what "does the same" repeats
     interactions: list[ClauseInteraction] = field(default_factory=list)
 
     def story_offset(self, i: int) -> int:
@@ -217,6 +218,8 @@ class _Resolver:
     def add(self, m: _Mention, surface: str, extra: bool = False) -> Character:
         if m.kind == "name":
             gender: Gender | None = "f" if m.word in FEMALE_NAMES else "m" if m.word in MALE_NAMES else None
+            if gender is None and m.word.endswith("a") and " " not in m.word:
+                gender = "f"  # most given names ending in -a are women's (Zara, Paola, Sakura)
             c = Character(surface, m.word, gender)
         else:
             style = next((canonical_style(a) for a in m.adjectives if canonical_style(a)), None)
@@ -338,6 +341,21 @@ def _same_time_or_after_that(toks: list[Token], j: int) -> bool:
     return "same time" in words or "after that" in words
 
 
+def _joins(between: list[Token]) -> bool:
+    """Whether the words between two mentions make them one group: "and", ",", and at most a
+    possessive and a noun before a name ("Anna and her friend Ben")."""
+    words = [t.lower_ for t in between]
+    if not words or not any(w in ("and", ",") for w in words):
+        return False
+    if words[0] not in ("and", ","):
+        return False
+    rest = [t for t in between if t.lower_ not in ("and", ",")]
+    if not rest:
+        return True
+    return len(rest) <= 3 and (rest[0].tag_ == "PRP$" or rest[0].pos_ == "DET") and all(
+        t.pos_ in ("ADJ", "NOUN") for t in rest[1:])
+
+
 def _group_subjects(toks: list[Token], ms: list[_Mention]) -> list[list[int]]:
     """Mention indices of each subject group: a clause-start mention, with the mentions joined
     to it by 'and' or ',', followed by a word that is not a break (a verb, an adverb)."""
@@ -350,16 +368,17 @@ def _group_subjects(toks: list[Token], ms: list[_Mention]) -> list[list[int]]:
             continue
         members = [k]
         end = m.hi
-        while k + 1 < len(ms) and ms[k + 1].lo in (end + 1, end + 2) and all(
-                t.lower_ in ("and", ",") for t in toks[end:ms[k + 1].lo]):
+        while k + 1 < len(ms) and _joins(toks[end:ms[k + 1].lo]):
             k += 1
             members.append(k)
             end = ms[k].hi
         nxt = toks[end] if end < len(toks) else None
-        if nxt is not None and nxt.text == ",":  # "Ben, who is tired, walks": past the aside
+        if nxt is not None and nxt.text == ",":  # "Ben, who is tired, walks", "Ben, too, walks"
             close = next((j for j in range(end + 1, min(end + 10, len(toks))) if toks[j].text == ","), None)
-            if close is not None and toks[end + 1].lower_ in ("who", "the", "a", "still", "now", "tired", "happy"):
-                nxt = toks[close + 1] if close + 1 < len(toks) else None
+            after = toks[close + 1] if close is not None and close + 1 < len(toks) else None
+            if after is not None and (after.pos_ in ("VERB", "AUX") or after.lower_ in lx.MOVE_FORMS
+                                      or after.lower_ in lx.ACTION_FORMS or after.lower_ in lx.WAIT_FORMS):
+                nxt = after
         if nxt is not None and nxt.pos_ not in ("PUNCT", "CCONJ", "ADP") and nxt.tag_ != "POS":
             groups.append(members)
         k += 1
@@ -404,8 +423,11 @@ def read_cast(story: str, language: LanguageModel, index: LocationIndex, max_cha
             for m in clause_ms:
                 _resolve_object(m, res, subjects, story, lo, toks)
             sub_lo = ms[group[0]].lo if group else a
-            clause = _clause(story, lo, toks, a, b, sub_lo, subjects, clause_ms, places, s, len(clauses), errors)
+            sub_hi = ms[group[-1]].hi if group else a
+            clause = _clause(story, lo, toks, a, b, (sub_lo, sub_hi), subjects, clause_ms, places, s, len(clauses),
+                             errors)
             errors += [UnknownCharacter(m.word, [], "story") for k in group if (m := ms[k]).unresolved]
+            _same_as_before(clause, clauses)
             clause.relation = _relation(toks, a, sub_lo, c == 0)
             if clause.relation == "sentence" and sentence_clauses and set(subjects) & set(
                     sentence_clauses[-1].subjects):
@@ -431,6 +453,30 @@ def read_cast(story: str, language: LanguageModel, index: LocationIndex, max_cha
         raise TooManyCharacters(
             f"The story has {len(cast)} characters ({names}); the limit is {max_characters}.", "story")
     return CastReading(cast, clauses, warnings)
+
+
+_SAME = re.compile(r"\b(?:do|does|did) (?:the same|so|likewise)\b|\bfollows? suit\b|\bcopies (?:him|her|them)\b")
+
+
+def _same_as_before(clause: CastClause, before: list[CastClause]) -> None:
+    """"Ben does the same": the latest clause of someone else, done by this clause's subjects
+    (its words read again, its ties to others kept)."""
+    if not clause.subjects or not _SAME.search(clause.text.lower()):
+        return
+    prev = next((c for c in reversed(before) if c.subjects and c.predicate and set(c.subjects) != set(clause.subjects)),
+                None)
+    if prev is None:
+        return
+    who = "They" if len(clause.subjects) > 1 else clause.text.split()[0]
+    clause.text = f"{who} {prev.predicate}"
+    clause.chunks = []
+    clause.predicate = prev.predicate
+    clause.interactions += [replace_tie(i, clause.subjects) for i in prev.interactions
+                            if i.kind != "meet" and [o for o in i.others if o not in clause.subjects]]
+
+
+def replace_tie(tie: ClauseInteraction, subjects: list[str]) -> ClauseInteraction:
+    return ClauseInteraction(tie.kind, [o for o in tie.others if o not in subjects], tie.at, tie.place, tie.source)
 
 
 def _named_in_interaction(name: str, clauses: list[CastClause]) -> bool:
@@ -542,10 +588,12 @@ def _lemma(t: Token) -> str:
 _TIE_LEMMAS = MOVE_LEMMAS | FOLLOW_LEMMAS | MEET_LEMMAS | WAIT_LEMMAS
 
 
-def _clause(story: str, base: int, toks: list[Token], a: int, b: int, sub_lo: int, subjects: list[str],
-            objects: list[_Mention], places: Mentions, sentence: int, index: int,
+def _clause(story: str, base: int, toks: list[Token], a: int, b: int, subject: tuple[int, int],
+            subjects: list[str], objects: list[_Mention], places: Mentions, sentence: int, index: int,
             errors: list[UnknownCharacter]) -> CastClause:
-    """The clause toks[a:b] with its interactions and the text the reader plans."""
+    """The clause toks[a:b] (its subject's words: toks[subject[0]:subject[1]]) with its
+    interactions and the text the reader plans."""
+    sub_lo, sub_hi = subject
     drop: set[int] = set(range(a, sub_lo))  # the connective
     inter: list[ClauseInteraction] = []
     replace: dict[int, str] = {}
@@ -610,17 +658,15 @@ def _clause(story: str, base: int, toks: list[Token], a: int, b: int, sub_lo: in
             if end < b and words[end] in ("and", ","):
                 drop.add(end)
             inter.append(ClauseInteraction("meet", [], base + toks[j].idx, place, src))
-    if len(subjects) > 1 and sub_lo < b:  # "Anna and Ben walk": the reader reads one subject
-        group_end = sub_lo
-        while group_end < b and (words[group_end] in ("and", ",") or toks[group_end].pos_ in ("PROPN", "DET", "ADJ")
-                                 or words[group_end] in PERSON_NOUNS):
-            group_end += 1
-        drop |= set(range(sub_lo + 1, group_end))
+    if len(subjects) > 1 and sub_lo < min(sub_hi, b):  # "Anna and Ben walk": the reader reads one subject
+        drop |= set(range(sub_lo + 1, sub_hi))
         replace[sub_lo] = "They"
     text, chunks = _kept_text(story, base, toks, a, b, drop, replace)
+    predicate = _kept_text(story, base, toks, sub_hi, b, drop, replace)[0] if sub_hi > sub_lo else ""
     if len(text.split()) <= len(story[base + toks[sub_lo].idx:].split()[:0]) or text.lower() in _SUBJECT_ONLY:
         text = ""
-    return CastClause(index, sentence, subjects, _span(story, base, toks, a, b), text, chunks, interactions=inter)
+    return CastClause(index, sentence, subjects, _span(story, base, toks, a, b), text, chunks, interactions=inter,
+                      predicate=predicate)
 
 
 _SUBJECT_ONLY = frozenset({"they", "both", "both of them", "then they", "then", "and"})
