@@ -395,6 +395,7 @@ def read_cast(story: str, language: LanguageModel, index: LocationIndex, max_cha
     clauses: list[CastClause] = []
     warnings: list[str] = []
     errors: list[UnknownCharacter] = []  # raised only for a story of several characters
+    extras: list[str] = []  # clauses about people who are not of the cast
     for s, ((lo, _), doc) in enumerate(zip(spans, docs, strict=True)):
         toks = list(doc)
         located = places.mask([normalise(t.text) for t in toks])
@@ -416,6 +417,7 @@ def read_cast(story: str, language: LanguageModel, index: LocationIndex, max_cha
             subjects = _resolve_subjects([ms[k] for k in group], res, story, lo, toks)
             if group and not subjects:  # "The friend waves back.": an extra's, not the cast's
                 clauses.append(CastClause(len(clauses), s, [], _span(story, lo, toks, a, b), "", []))
+                extras.append(story[clauses[-1].span[0]:clauses[-1].span[1]].strip(" ,;.!?"))
                 continue
             if not subjects:
                 subjects = list(res.last_subjects)
@@ -448,6 +450,9 @@ def read_cast(story: str, language: LanguageModel, index: LocationIndex, max_cha
     cast = [c for c in res.characters if not c.extra and (c.acts or _named_in_interaction(c.name, clauses))]
     if len(cast) >= 2 and errors:
         raise UnknownCharacter(errors[0].name, [c.name for c in cast], "story")
+    if len(cast) >= 2:
+        names = ", ".join(c.name for c in cast)
+        warnings += [f"'{x}' is about someone who is not one of the characters ({names}); left out." for x in extras]
     if len(cast) > max_characters:
         names = ", ".join(c.name for c in cast)
         raise TooManyCharacters(
