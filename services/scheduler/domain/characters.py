@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
 from services.scheduler.domain import lexicon as lx
-from services.scheduler.domain.clauses import normalise, tokens
+from services.scheduler.domain.clauses import normalise
 from services.scheduler.domain.errors import TooManyCharacters, UnknownCharacter
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.mentions import Mentions
@@ -405,8 +405,6 @@ def read_cast(story: str, language: LanguageModel, index: LocationIndex, max_cha
             for k in g:
                 ms[k].subject = True
         starts = [0] + [_clause_start(toks, ms[g[0]].lo) for g in groups[1:]] if groups else [0]
-        if groups and groups[0] and starts[0] == 0:
-            pass
         bounds = starts + [len(toks)]
         sentence_clauses: list[CastClause] = []
         for c in range(len(bounds) - 1):
@@ -668,8 +666,8 @@ def _clause(story: str, base: int, toks: list[Token], a: int, b: int, subject: t
         replace[sub_lo] = "They"
     text, chunks = _kept_text(story, base, toks, a, b, drop, replace)
     predicate = _kept_text(story, base, toks, sub_hi, b, drop, replace)[0] if sub_hi > sub_lo else ""
-    if len(text.split()) <= len(story[base + toks[sub_lo].idx:].split()[:0]) or text.lower() in _SUBJECT_ONLY:
-        text = ""
+    if (sub_hi > sub_lo and not predicate.strip()) or text.lower() in _SUBJECT_ONLY:
+        text = ""  # nothing left for the reader once the subject and the ties are taken out
     return CastClause(index, sentence, subjects, _span(story, base, toks, a, b), text, chunks, interactions=inter,
                       predicate=predicate)
 
@@ -706,8 +704,3 @@ def _kept_text(story: str, base: int, toks: list[Token], a: int, b: int, drop: s
     while text and not any(ch.isalnum() for ch in text.split()[-1]):
         text = text[: text.rstrip().rfind(" ")] if " " in text.strip() else ""
     return text.strip(), chunks
-
-
-def clause_tokens(text: str) -> list[str]:
-    """The rules' tokens of a clause (clauses.tokens over the normalised text)."""
-    return tokens(normalise(text))
