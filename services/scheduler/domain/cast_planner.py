@@ -26,7 +26,7 @@ from proto.v1.plan import MAX_CHARACTERS, Plan, Scene
 from services.scheduler.domain import cast_interactions as ci
 from services.scheduler.domain.cast_spacing import keep_apart
 from services.scheduler.domain.cast_tracks import SYNTHETIC_PREFIX, Track, spread_starts
-from services.scheduler.domain.characters import CastClause, CastReading, read_cast
+from services.scheduler.domain.characters import CastClause, CastReading, ClauseInteraction, read_cast
 from services.scheduler.domain.errors import NoActions
 from services.scheduler.domain.language_model import LanguageModel
 from services.scheduler.domain.locations import LocationIndex
@@ -172,7 +172,7 @@ class CastPlanner:
         meet = next((i for i in clause.interactions if i.kind == "meet"), None)
         follow = next((i for i in clause.interactions if i.kind == "follow"), None)
         people = list(clause.subjects) + ([n for n in meet.others if n not in clause.subjects] if meet else [])
-        starts, ends = [], []
+        starts = []
         for name in people:
             track = self.tracks[name]
             start = barrier
@@ -197,22 +197,24 @@ class CastPlanner:
             times[clause.index] = (now, now)
         return ties
 
-    def _items(self, clause: CastClause, steps: dict[str, dict[int, list[Step]]]) -> list[tuple[int, object]]:
-        """(story offset, step or interaction) of the clause, for each subject in order."""
-        out: list[tuple[int, object]] = []
+    def _items(self, clause: CastClause, steps: dict[str, dict[int, list[Step]]]
+               ) -> list[tuple[int, ClauseInteraction]]:
+        """(story offset, interaction) of the clause's own ties, in story order; the subjects'
+        steps of the clause kept for _do."""
+        out: list[tuple[int, ClauseInteraction]] = []
         for i in clause.interactions:
             if i.kind in ("walk_to", "follow", "wait_for"):
                 out.append((i.at, i))
         self._clause_steps = {n: steps.get(n, {}).get(clause.index, []) for n in clause.subjects}
         return sorted(out, key=lambda x: x[0])
 
-    def _do(self, name: str, items: list[tuple[int, object]], clause: CastClause, ties: list[ci.Tie],
+    def _do(self, name: str, items: list[tuple[int, ClauseInteraction]], clause: CastClause, ties: list[ci.Tie],
             after: int | None, before: int | None) -> None:
         """The character's steps of the clause and its own interactions, in story order (only
         those whose words lie between `after` and `before`, story offsets, where given)."""
         track = self.tracks[name]
-        queue: list[tuple[int, int, object]] = [(st.span[1] if st.span else clause.span[0], 0, st)
-                                                for st in self._clause_steps.get(name, [])]
+        queue: list[tuple[int, int, Step | ClauseInteraction]] = [
+            (st.span[1] if st.span else clause.span[0], 0, st) for st in self._clause_steps.get(name, [])]
         queue += [(at, 1, it) for at, it in items]
         queue = [q for q in queue if (after is None or q[0] > after) and (before is None or q[0] < before)]
         # the interactions placed by their words; steps whose words come first go first
@@ -223,36 +225,37 @@ class CastPlanner:
                 if id(item) in done_steps:
                     continue
                 done_steps.add(id(item))
-                before = len(track.timeline.segments)
+                n_before = len(track.timeline.segments)
                 track.timeline.step(self._own_spot(track, item))
                 track._plan_cache = None
-                for f in faces:
-                    if track.timeline.segments and len(track.timeline.segments) > before \
-                            and track.timeline.segments[-1].kind == "action":
-                        others = [o for o in (f.others or clause.subjects) if o != name]
-                        if others:
-                            ci.face(track, self.tracks[others[0]])
-                            seg = track.timeline.segments[-1]
-                            ties.append(ci.Tie("face", name, others[0], seg, None, None, seg.start_s, f.source))
+                acted = len(track.timeline.segments) > n_before and track.timeline.segments[-1].kind == "action"
+                for f in faces[:1] if acted else []:  # a gesture of the clause turned to whom it is for
+                    others = [o for o in (f.others or clause.subjects) if o != name]
+                    if others:
+                        ci.face(track, self.tracks[others[0]])
+                        seg = track.timeline.segments[-1]
+                        ties.append(ci.Tie("face", name, others[0], seg, None, None, seg.start_s, f.source))
                 continue
             inter = item
-            other = self.tracks[inter.others[0]]  # type: ignore[attr-defined]
-            walk = Step("locomotion", "walk", None, None, None, source=inter.source)  # type: ignore[attr-defined]
-            kind = inter.kind  # type: ignore[attr-defined]
+            if not inter.others:
+                continue
+            other = self.tracks[inter.others[0]]
+            walk = Step("locomotion", "walk", None, None, None, source=inter.source)
+            kind = inter.kind
             bystanders = [t for t in self.tracks.values() if t is not track and t is not other]
             if kind == "walk_to":
                 ties.append(ci.walk_to(track, other, walk, bystanders))
             elif kind == "follow":
-                place = inter.place  # type: ignore[attr-defined]
+                place = inter.place
                 if place is not None and other.frame <= track.frame and other.timeline.place != place:
                     # "Ben follows Anna to the gate": she goes there, he behind her
                     other.idle_until(track.frame)
                     other.timeline.step(self._own_spot(other, Step("locomotion", "walk", None, place, None,
-                                                                    source=inter.source)))  # type: ignore[attr-defined]
+                                                                    source=inter.source)))
                     other._plan_cache = None
                 ties.append(ci.follow(track, other, walk, bystanders))
             elif kind == "wait_for":
-                ties.append(ci.wait_for(track, other, inter.source))  # type: ignore[attr-defined]
+                ties.append(ci.wait_for(track, other, inter.source))
 
     def _share_place(self, clause: CastClause) -> None:
         """"Anna and Ben walk to the kiosk": each gets a spot of a row there (row_spots)."""
@@ -297,11 +300,11 @@ class CastPlanner:
                     return replace(step, location=track.place_at(p, loc.facing, loc.name))
         return step
 
-    def _meet(self, people: list[str], meet: object, clause: CastClause) -> list[ci.Tie]:
+    def _meet(self, people: list[str], meet: ClauseInteraction, clause: CastClause) -> list[ci.Tie]:
         tracks = [self.tracks[n] for n in people]
         if len(tracks) < 2:
             return []
-        place = meet.place  # type: ignore[attr-defined]
+        place = meet.place
         if place is not None:
             loc = next(x for x in self.scene.locations if x.name == place)
             center = np.asarray(loc.position, dtype=np.float64)
@@ -312,7 +315,7 @@ class CastPlanner:
         frame = max(t.frame for t in tracks)
         for t in tracks:
             t.idle_until(frame)
-        step = Step("locomotion", "walk", None, place, None, source=meet.source, span=clause.span)  # type: ignore[attr-defined]
+        step = Step("locomotion", "walk", None, place, None, source=meet.source, span=clause.span)
         return ci.meet(tracks, place, center, step)
 
     def _last_start(self, name: str, times: dict[int, tuple[int, int]]) -> int:
