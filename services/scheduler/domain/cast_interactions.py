@@ -139,15 +139,17 @@ def meet(tracks: list[Track], place: str | None, center: np.ndarray, step: Step)
             spots.append(spot if spot is not None else t.pos.copy())
     names = [t.place_at(s, real=place) for t, s in zip(tracks, spots, strict=True)]
     walks: list[Segment | None] = []
+    froms = [t.pos.copy() for t in tracks]  # where each sets off (and who arrives first waits)
     for t, name in zip(tracks, names, strict=True):
         before = len(t.timeline.segments)
         t.go_to(Step("locomotion", step.action, step.style, name, None, step.speed_factor, source=step.source,
                      span=step.span), name)
         walks.append(t.timeline.segments[-1] if len(t.timeline.segments) > before else None)
     arrive = max(t.frame for t in tracks)
-    for t, seg in zip(tracks, walks, strict=True):
-        if seg is not None and t.frame < arrive:
-            t.insert_idle(seg, arrive - t.frame, facing_between(t.pos, center))
+    for i, (t, seg) in enumerate(zip(tracks, walks, strict=True)):
+        if seg is not None and t.frame < arrive:  # waits where it stands, turned to the other(s)
+            toward = froms[1 - i] if n == 2 else center
+            t.insert_idle(seg, arrive - t.frame, facing_between(froms[i], toward))
         elif seg is None:
             t.idle_until(arrive, t.face(center))
         face = t.face(center)
