@@ -85,12 +85,15 @@ def walk_to(track: Track, other: Track, step: Step, bystanders: list[Track] | No
     arrive = start
     name = None
     target = other.position_at(start / track.fps)
+    last: np.ndarray | None = None
     for _ in range(3):
         target = other.position_at(arrive / track.fps)
+        if last is not None and np.hypot(*(target - last)) < 0.2:
+            break  # they will be where the walk already goes
         spot = _spot_near(track, target, WALK_TO_GAP_M, track.pos, [b.pos for b in bystanders or []])
         if spot is None:
             break
-        name = track.place_at(spot)
+        name, last = track.place_at(spot), target
         arrive = start + track.trial_frames(step, name)
     tie = Tie("walk_to", track.name, other.name, None, source=step.source)
     if name is None:
@@ -123,6 +126,9 @@ def meet(tracks: list[Track], place: str | None, center: np.ndarray, step: Step)
     radius = MEET_GAP_M / 2 if n == 2 else MEET_GAP_M / (2 * math.sin(math.pi / n))
     order = sorted(range(n), key=lambda i: facing_between(center, tracks[i].pos))
     base = facing_between(center, tracks[order[0]].pos) if np.hypot(*(tracks[order[0]].pos - center)) > 1e-6 else 0
+    if n == 2 and np.hypot(*(tracks[0].pos - tracks[1].pos)) > 1e-6:
+        # two: each stops on the side it is on as seen from the other, so neither crosses the other's way
+        order, base = [0, 1], facing_between(tracks[1].pos, tracks[0].pos)
     spots: list[np.ndarray] | None = None
     for turn in range(0, 360, 30):
         cand = [center + radius * np.array([math.sin(math.radians(base + turn + 360.0 * k / n)),

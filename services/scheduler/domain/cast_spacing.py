@@ -43,6 +43,12 @@ def positions(plans: dict[str, Plan]) -> tuple[list[str], np.ndarray]:
     return names, np.stack([plan_positions_at(plans[n], times) for n in names])
 
 
+def _row(plan: Plan) -> np.ndarray:
+    """(F + 1, 2): the plan's ground position at each of its frames (beyond them it stands)."""
+    n = int(round(plan.duration_s * plan.fps))
+    return plan_positions_at(plan, np.arange(n + 1) / plan.fps)
+
+
 def min_separation(plans: dict[str, Plan]) -> tuple[float, int, int, int]:
     """(closest hip distance over every pair and frame, metres; frame; character a; b)."""
     _, pos = positions(plans)
@@ -64,15 +70,21 @@ def keep_apart(plans: dict[str, Plan], ties: list[Tie], clearance_m: float, scen
     fps = next(iter(plans.values())).fps
     waited: dict[int, int] = {}  # id(segment) -> frames of waiting inserted before it
     hopeless: set[tuple[int, int]] = set()  # (id, id) of segment pairs no wait or detour separates
+    names = list(plans)
+    rows = {n: _row(plans[n]) for n in names}  # each character's positions; only a changed one is sampled again
     for _ in range(MAX_FIXES):
-        names, pos = positions(plans)
+        width = max(len(r) for r in rows.values())
+        pos = np.stack([np.concatenate([r, np.repeat(r[-1:], width - len(r), axis=0)]) for r in rows.values()])
         hit = _first_conflict(plans, names, pos, hopeless)
         if hit is None:
             break
         f, a, b = hit
-        if not _give_way(plans, names, pos, f, a, b, waited, clearance_m, scene, fps):
+        changed = _give_way(plans, names, pos, f, a, b, waited, clearance_m, scene, fps)
+        if changed is None:
             sa, sb = (plans[names[c]].segments[_active(plans[names[c]], f)] for c in (a, b))
             hopeless.add((id(sa), id(sb)))
+        else:
+            rows[names[changed]] = _row(plans[names[changed]])
     _repad(plans)
     sep, f, a, b = min_separation(plans)
     if sep < SPACING_MARGIN_M:
@@ -119,13 +131,15 @@ def _moving(seg: Segment) -> bool:
 
 
 def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int, a: int, b: int,
-              waited: dict[int, int], clearance_m: float, scene: Scene, fps: float) -> bool:
-    """One fix for the conflict at frame f between characters a and b; False when none helps."""
+              waited: dict[int, int], clearance_m: float, scene: Scene, fps: float) -> int | None:
+    """One fix for the conflict at frame f between characters a and b: the one it changed, or
+    None when nothing helps."""
     segs = {c: _active(plans[names[c]], f) for c in (a, b)}
     movers = [c for c in (a, b) if _moving(plans[names[c]].segments[segs[c]])]
     if not movers:  # both standing: the one who came later steps aside
         later = sorted((a, b), key=lambda c: -_arrived(plans[names[c]], f))
-        return any(_step_aside(plans[names[c]], f, pos[b if c == a else a, f], clearance_m, scene) for c in later)
+        return next((c for c in later if _step_aside(plans[names[c]], f, pos[b if c == a else a, f], clearance_m,
+                                                    scene)), None)
     # who has begun to give way goes on doing so (no turns at waiting); else the later to set off
     movers.sort(key=lambda c: (-waited.get(id(plans[names[c]].segments[segs[c]]), 0),
                                -plans[names[c]].segments[segs[c]].start_s))
@@ -143,16 +157,16 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
         standing = [pos[o, lo] for o in range(len(pos)) if o != c and o != other
                     and np.ptp(pos[o, lo:hi + 1], axis=0).max() < 0.05]
         if still and _detour(plan, k, [pos[other, f], *standing], clearance_m, scene):
-            return True
+            return c
         if waited.get(id(seg), 0) < MAX_WAIT_S * fps:
             # wait for them to pass: at most until their walk ends (then a detour, if needed)
             theirs = plans[names[other]].segments[_active(plans[names[other]], f)]
             left = int(round(theirs.end_s * fps)) - f if _moving(theirs) else run
             n = max(int(round(WAIT_STEP_S * fps)), min(run, left + int(round(WAIT_STEP_S * fps))))
-            _insert_idle(plan, k, n)
-            waited[id(seg)] = waited.get(id(seg), 0) + n
-            return True
-    return False
+            if _insert_idle(plan, k, n):
+                waited[id(seg)] = waited.get(id(seg), 0) + n
+                return c
+    return None
 
 
 def _detour(plan: Plan, k: int, people: list[np.ndarray], clearance_m: float, scene: Scene) -> bool:
@@ -193,11 +207,16 @@ def _reroute(plan: Plan, k: int, start: np.ndarray, end: np.ndarray, people: lis
     route = route or _route(start, end, people, seg.facing[0], clearance_m, scene)
     if route is None:
         return False
-    _apply(plan, k, route)
+    snap = _snapshot(plan)
+    if not _apply(plan, k, route):
+        _restore(plan, snap)
+        return False
     return True
 
 
-def _apply(plan: Plan, k: int, route: Route) -> None:
+def _apply(plan: Plan, k: int, route: Route) -> bool:
+    """Segment k follows `route` (its frames in proportion to the length); whether the extra
+    time was taken back out of a later fill (see _absorb)."""
     seg = plan.segments[k]
     path = np.asarray(seg.path, dtype=np.float64)
     dense, cum, length = route
@@ -213,7 +232,7 @@ def _apply(plan: Plan, k: int, route: Route) -> None:
     if seg.speed_mps is not None:
         seg.speed_mps = round(length * fps / n_new, 4)
     _shift(plan, k + 1, n_new - n_old)
-    _absorb(plan, k + 1, n_new - n_old)
+    return _absorb(plan, k + 1, n_new - n_old) if n_new >= n_old else True
 
 
 def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene: Scene) -> bool:
@@ -250,12 +269,15 @@ def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene
             return False
     if there is None:
         return False
-    _apply(plan, walk, there)
+    snap = _snapshot(plan)
+    ok = _apply(plan, walk, there)
     for i in range(walk + 1, j):
         plan.segments[i].path = [[round(float(spot[0]), 4), round(float(spot[1]), 4)]]
     if on is not None:
-        _apply(plan, j, on)
-    return True
+        ok = _apply(plan, j + (len(plan.segments) - len(snap[0])), on) and ok
+    if not ok:
+        _restore(plan, snap)
+    return ok
 
 
 def _shift(plan: Plan, k: int, n: int) -> None:
@@ -268,16 +290,22 @@ def _shift(plan: Plan, k: int, n: int) -> None:
     plan.duration_s = plan.segments[-1].end_s
 
 
-def _insert_idle(plan: Plan, k: int, n: int) -> None:
-    """A standing wait of n frames before segment k, where that segment starts."""
+def _insert_idle(plan: Plan, k: int, n: int) -> bool:
+    """A standing wait of n frames before segment k, where that segment starts, taken back out
+    of a later fill; False (and nothing changed) when there is none to take it from: the
+    character's later part would run late against the others' (whom it meets, who waits for
+    it, what follows it in the story)."""
+    snap = _snapshot(plan)
     seg = plan.segments[k]
     fps = plan.fps
     prev = plan.segments[k - 1] if k > 0 else None
     if prev is not None and prev.action == "stand" and prev.duration_source == "fill":
         prev.end_s = (int(round(prev.end_s * fps)) + n) / fps  # a wait already there: longer
         _shift(plan, k, n)
-        _absorb(plan, k + 1, n)
-        return
+        if not _absorb(plan, k + 1, n):
+            _restore(plan, snap)
+            return False
+        return True
     start = int(round(seg.start_s * fps))
     idle = Segment.model_construct(
         index=k, text="stand", kind="action", action="stand", gait=None, style=None, start_s=start / fps,
@@ -286,21 +314,48 @@ def _insert_idle(plan: Plan, k: int, n: int) -> None:
         duration_source="fill", source=None, story_span=None, layer=None)
     plan.segments.insert(k, idle)
     _shift(plan, k + 1, n)
-    _absorb(plan, k + 2, n)
+    if not _absorb(plan, k + 2, n):
+        _restore(plan, snap)
+        return False
+    return True
 
 
-def _absorb(plan: Plan, k: int, n: int) -> None:
-    """Take n frames back out of the first standing fill at or after k that is long enough."""
+def _absorb(plan: Plan, k: int, n: int) -> bool:
+    """Take n frames back out of the standing fill at k (the one right after what was made
+    longer) when it is long enough; whether it was (or nothing but standing comes after k: a
+    later end harms nobody)."""
     if n <= 0:
-        return
+        return True
     fps = plan.fps
-    for j in range(k, len(plan.segments) - 1):  # not the last: _repad sets it
+    # only the standing right after: what comes later keeps its time against the others'
+    for j in range(k, min(k + 1, len(plan.segments) - 1)):  # not the last: _repad sets it
         s = plan.segments[j]
         frames = int(round((s.end_s - s.start_s) * fps))
         if s.action == "stand" and s.duration_source == "fill" and frames > n:
             s.end_s = (int(round(s.end_s * fps)) - n) / fps
             _shift(plan, j + 1, -n)
-            return
+            return True
+    last = plan.segments[-1]
+    return k >= len(plan.segments) - 1 or all(
+        x.action == "stand" and x.duration_source == "fill" for x in plan.segments[k:]) or (
+        k == len(plan.segments) - 1 and last.action == "stand")
+
+
+Snapshot = tuple[list[Segment], list[tuple[float, float, int, list, list, float | None]], float]
+
+
+def _snapshot(plan: Plan) -> Snapshot:
+    """What a fix changes (the segment list, times, paths): to put back a fix that fails."""
+    return (list(plan.segments), [(x.start_s, x.end_s, x.index, x.path, x.facing, x.speed_mps) for x in plan.segments],
+            plan.duration_s)
+
+
+def _restore(plan: Plan, snap: Snapshot) -> None:
+    segs, saved, duration = snap
+    plan.segments[:] = segs
+    for x, (a, b, i, path, facing, speed) in zip(segs, saved, strict=True):
+        x.start_s, x.end_s, x.index, x.path, x.facing, x.speed_mps = a, b, i, path, facing, speed
+    plan.duration_s = duration
 
 
 def _repad(plans: dict[str, Plan]) -> None:

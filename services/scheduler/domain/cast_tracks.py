@@ -98,9 +98,31 @@ class Track:
         self.real[name] = real
         loc = SceneLocation.model_construct(name=name, aliases=[], position=[float(point[0]), float(point[1])],
                                             facing=facing)
-        scene = self.scene.model_copy(update={"locations": [*self.scene.locations, loc]})
+        scene = self.scene.model_copy(update={"locations": [*self._kept_locations(), loc]})
         self._use_scene(scene)
         return name
+
+    def _kept_locations(self) -> list[SceneLocation]:
+        """The scene's locations without the added ones nothing refers to any more (the graph's
+        cost grows with them); the timeline's node numbers are renumbered to match."""
+        t = self.timeline
+        locs = self.scene.locations
+        used = {n for n in [t.node, *t.history] if n is not None and n > 0}
+        keep = [i for i, loc in enumerate(locs)
+                if not loc.name.startswith(SYNTHETIC_PREFIX) or i + 1 in used or loc.name == t.place]
+        if len(keep) == len(locs):
+            return list(locs)
+        new_node = {0: 0} | {i + 1: k + 1 for k, i in enumerate(keep)}
+        t.history = [new_node[n] for n in t.history]
+        t.node = None if t.node is None else new_node[t.node]
+        self.unreachable_reset()
+        return [locs[i] for i in keep]
+
+    def unreachable_reset(self) -> None:
+        """Location numbers changed: the scene's own unreachable places keep theirs (they come
+        first), added ones never are."""
+        real = sum(not loc.name.startswith(SYNTHETIC_PREFIX) for loc in self.scene.locations)
+        self.timeline.unreachable = {i: why for i, why in self.timeline.unreachable.items() if i < real}
 
     def _use_scene(self, scene: Scene) -> None:
         self.scene = scene
