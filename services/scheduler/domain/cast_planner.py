@@ -25,7 +25,7 @@ from proto.v1.cast import CastMember, CastPlan, Interaction
 from proto.v1.plan import MAX_CHARACTERS, Plan, Scene
 from services.scheduler.domain import cast_interactions as ci
 from services.scheduler.domain.cast_spacing import keep_apart
-from services.scheduler.domain.cast_tracks import SYNTHETIC_PREFIX, Track, spread_starts
+from services.scheduler.domain.cast_tracks import START_SPACING_M, SYNTHETIC_PREFIX, Track, spread_starts
 from services.scheduler.domain.characters import CastClause, CastReading, ClauseInteraction, read_cast
 from services.scheduler.domain.errors import NoActions
 from services.scheduler.domain.language_model import LanguageModel
@@ -269,7 +269,8 @@ class CastPlanner:
             if len(names) < 2:
                 continue
             loc = next(x for x in self.scene.locations if x.name == place)
-            spots = ci.row_spots([self.tracks[n] for n in names], np.asarray(loc.position, dtype=np.float64))
+            spots = ci.row_spots([self.tracks[n] for n in names], np.asarray(loc.position, dtype=np.float64),
+                                 START_SPACING_M)
             if spots is None:
                 continue
             for n, spot in zip(names, spots, strict=True):

@@ -252,8 +252,8 @@ def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene
     cand = [other + r * np.array([math.sin(math.radians(first + d)), math.cos(math.radians(first + d))])
             for d in (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)]
     cand.sort(key=lambda p: float(np.hypot(*(p - here))))
-    ok = position_problems(np.asarray(cand), obs, clearance_m)
-    spot = next((p for p, why in zip(cand, ok, strict=True) if why is None), None)
+    problems = position_problems(np.asarray(cand), obs, clearance_m)
+    spot = next((p for p, why in zip(cand, problems, strict=True) if why is None), None)
     if spot is None:
         return False
     start = np.asarray(plan.segments[walk].path[0], dtype=np.float64)

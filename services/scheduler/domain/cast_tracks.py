@@ -20,6 +20,7 @@ from services.scheduler.domain.steps import Step
 from services.scheduler.domain.timeline import Timeline
 
 SYNTHETIC_PREFIX = "@cast"  # locations added to a character's scene; never in a result
+START_SPACING_M = 1.5  # characters start this far apart (and line up this far apart at a shared place)
 
 
 @dataclass
@@ -216,7 +217,8 @@ def facing_between(a: np.ndarray, b: np.ndarray) -> float:
     return math.degrees(math.atan2(float(b[0] - a[0]), float(b[1] - a[1]))) % 360.0
 
 
-def spread_starts(scene: Scene, names: list[str], clearance_m: float, spacing_m: float = 1.5) -> dict[str, SceneStart]:
+def spread_starts(scene: Scene, names: list[str], clearance_m: float,
+                  spacing_m: float = START_SPACING_M) -> dict[str, SceneStart]:
     """Each character's start: Scene.starts where it names them (any case), else spread near
     `scene.start` (in a line abreast across its facing, then rings further out), at least
     `spacing_m` from every other start, inside the bounds and clear of obstacles."""
