@@ -71,6 +71,7 @@ def keep_apart(plans: dict[str, Plan], ties: list[Tie], clearance_m: float, scen
     waited: dict[int, int] = {}  # id(segment) -> frames of waiting inserted before it
     hopeless: set[tuple[int, int]] = set()  # (id, id) of segment pairs no wait or detour separates
     names = list(plans)
+    tied = frozenset(id(x) for t in ties for x in (t.segment, t.other_segment) if x is not None)
     rows = {n: _row(plans[n]) for n in names}  # each character's positions; only a changed one is sampled again
     for _ in range(MAX_FIXES):
         width = max(len(r) for r in rows.values())
@@ -79,7 +80,7 @@ def keep_apart(plans: dict[str, Plan], ties: list[Tie], clearance_m: float, scen
         if hit is None:
             break
         f, a, b = hit
-        changed = _give_way(plans, names, pos, f, a, b, waited, clearance_m, scene, fps)
+        changed = _give_way(plans, names, pos, f, a, b, waited, clearance_m, scene, fps, tied)
         if changed is None:
             sa, sb = (plans[names[c]].segments[_active(plans[names[c]], f)] for c in (a, b))
             hopeless.add((id(sa), id(sb)))
@@ -131,7 +132,8 @@ def _moving(seg: Segment) -> bool:
 
 
 def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int, a: int, b: int,
-              waited: dict[int, int], clearance_m: float, scene: Scene, fps: float) -> int | None:
+              waited: dict[int, int], clearance_m: float, scene: Scene, fps: float,
+              tied: frozenset[int]) -> int | None:
     """One fix for the conflict at frame f between characters a and b: the one it changed, or
     None when nothing helps."""
     segs = {c: _active(plans[names[c]], f) for c in (a, b)}
@@ -139,7 +141,7 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
     if not movers:  # both standing: the one who came later steps aside
         later = sorted((a, b), key=lambda c: -_arrived(plans[names[c]], f))
         return next((c for c in later if _step_aside(plans[names[c]], f, pos[b if c == a else a, f], clearance_m,
-                                                    scene)), None)
+                                                    scene, tied)), None)
     # who has begun to give way goes on doing so (no turns at waiting); else the later to set off
     movers.sort(key=lambda c: (-waited.get(id(plans[names[c]].segments[segs[c]]), 0),
                                -plans[names[c]].segments[segs[c]].start_s))
@@ -156,20 +158,21 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
         lo, hi = int(round(seg.start_s * fps)), int(round(seg.end_s * fps))
         standing = [pos[o, lo] for o in range(len(pos)) if o != c and o != other
                     and np.ptp(pos[o, lo:hi + 1], axis=0).max() < 0.05]
-        if still and _detour(plan, k, [pos[other, f], *standing], clearance_m, scene):
+        if still and _detour(plan, k, [pos[other, f], *standing], clearance_m, scene, tied):
             return c
         if waited.get(id(seg), 0) < MAX_WAIT_S * fps:
             # wait for them to pass: at most until their walk ends (then a detour, if needed)
             theirs = plans[names[other]].segments[_active(plans[names[other]], f)]
             left = int(round(theirs.end_s * fps)) - f if _moving(theirs) else run
             n = max(int(round(WAIT_STEP_S * fps)), min(run, left + int(round(WAIT_STEP_S * fps))))
-            if _insert_idle(plan, k, n):
+            if _insert_idle(plan, k, n, tied):
                 waited[id(seg)] = waited.get(id(seg), 0) + n
                 return c
     return None
 
 
-def _detour(plan: Plan, k: int, people: list[np.ndarray], clearance_m: float, scene: Scene) -> bool:
+def _detour(plan: Plan, k: int, people: list[np.ndarray], clearance_m: float, scene: Scene,
+            tied: frozenset[int]) -> bool:
     """Route segment k around the people standing at `people` (the first is the one in the way;
     same end points); later segments move by the change in its length."""
     path = np.asarray(plan.segments[k].path, dtype=np.float64)
@@ -178,7 +181,7 @@ def _detour(plan: Plan, k: int, people: list[np.ndarray], clearance_m: float, sc
     if min(np.hypot(*(path[0] - at)), np.hypot(*(path[-1] - at))) < reach:
         return False  # they stand where the walk starts or ends: a wait, or another end (_step_aside)
     people = [p for p in people if min(np.hypot(*(path[0] - p)), np.hypot(*(path[-1] - p))) >= reach]
-    return _reroute(plan, k, path[0], path[-1], people, clearance_m, scene)
+    return _reroute(plan, k, path[0], path[-1], people, clearance_m, scene, tied)
 
 
 Route = tuple[np.ndarray, np.ndarray, float]  # dense points, their arc lengths, length
@@ -200,21 +203,21 @@ def _route(start: np.ndarray, end: np.ndarray, people: list[np.ndarray], facing:
 
 
 def _reroute(plan: Plan, k: int, start: np.ndarray, end: np.ndarray, people: list[np.ndarray],
-             clearance_m: float, scene: Scene, route: Route | None = None) -> bool:
+             clearance_m: float, scene: Scene, tied: frozenset[int]) -> bool:
     """Segment k (locomotion) planned again from `start` to `end` around round obstacles where
     `people` stand, at its speed; later segments move by the change in its length."""
     seg = plan.segments[k]
-    route = route or _route(start, end, people, seg.facing[0], clearance_m, scene)
+    route = _route(start, end, people, seg.facing[0], clearance_m, scene)
     if route is None:
         return False
     snap = _snapshot(plan)
-    if not _apply(plan, k, route):
+    if not _apply(plan, k, route, tied):
         _restore(plan, snap)
         return False
     return True
 
 
-def _apply(plan: Plan, k: int, route: Route) -> bool:
+def _apply(plan: Plan, k: int, route: Route, tied: frozenset[int]) -> bool:
     """Segment k follows `route` (its frames in proportion to the length); whether the extra
     time was taken back out of a later fill (see _absorb)."""
     seg = plan.segments[k]
@@ -232,10 +235,11 @@ def _apply(plan: Plan, k: int, route: Route) -> bool:
     if seg.speed_mps is not None:
         seg.speed_mps = round(length * fps / n_new, 4)
     _shift(plan, k + 1, n_new - n_old)
-    return _absorb(plan, k + 1, n_new - n_old) if n_new >= n_old else True
+    return _absorb(plan, k + 1, n_new - n_old, tied) if n_new >= n_old else True
 
 
-def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene: Scene) -> bool:
+def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene: Scene,
+                tied: frozenset[int]) -> bool:
     """Two standing too close: the walk that brought this character here ends elsewhere (a spot
     SPACING_MARGIN_M + 0.1 m from the other, the nearest free one around where it stood), it
     stands there until it walks on, and its next walk sets off from there."""
@@ -270,11 +274,11 @@ def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene
     if there is None:
         return False
     snap = _snapshot(plan)
-    ok = _apply(plan, walk, there)
+    ok = _apply(plan, walk, there, tied)
     for i in range(walk + 1, j):
         plan.segments[i].path = [[round(float(spot[0]), 4), round(float(spot[1]), 4)]]
     if on is not None:
-        ok = _apply(plan, j + (len(plan.segments) - len(snap[0])), on) and ok
+        ok = _apply(plan, j + (len(plan.segments) - len(snap[0])), on, tied) and ok
     if not ok:
         _restore(plan, snap)
     return ok
@@ -290,7 +294,7 @@ def _shift(plan: Plan, k: int, n: int) -> None:
     plan.duration_s = plan.segments[-1].end_s
 
 
-def _insert_idle(plan: Plan, k: int, n: int) -> bool:
+def _insert_idle(plan: Plan, k: int, n: int, tied: frozenset[int]) -> bool:
     """A standing wait of n frames before segment k, where that segment starts, taken back out
     of a later fill; False (and nothing changed) when there is none to take it from: the
     character's later part would run late against the others' (whom it meets, who waits for
@@ -302,7 +306,7 @@ def _insert_idle(plan: Plan, k: int, n: int) -> bool:
     if prev is not None and prev.action == "stand" and prev.duration_source == "fill":
         prev.end_s = (int(round(prev.end_s * fps)) + n) / fps  # a wait already there: longer
         _shift(plan, k, n)
-        if not _absorb(plan, k + 1, n):
+        if not _absorb(plan, k + 1, n, tied):
             _restore(plan, snap)
             return False
         return True
@@ -314,22 +318,24 @@ def _insert_idle(plan: Plan, k: int, n: int) -> bool:
         duration_source="fill", source=None, story_span=None, layer=None)
     plan.segments.insert(k, idle)
     _shift(plan, k + 1, n)
-    if not _absorb(plan, k + 2, n):
+    if not _absorb(plan, k + 2, n, tied):
         _restore(plan, snap)
         return False
     return True
 
 
-def _absorb(plan: Plan, k: int, n: int) -> bool:
-    """Take n frames back out of the standing fill at k (the one right after what was made
-    longer) when it is long enough; whether it was (or nothing but standing comes after k: a
-    later end harms nobody)."""
+def _absorb(plan: Plan, k: int, n: int, tied: frozenset[int]) -> bool:
+    """Take n frames back out of a later standing fill (see below); whether that was done (or
+    nothing but standing comes after k: a later end harms nobody)."""
     if n <= 0:
         return True
     fps = plan.fps
-    # only the standing right after: what comes later keeps its time against the others'
-    for j in range(k, min(k + 1, len(plan.segments) - 1)):  # not the last: _repad sets it
+    # the first standing fill long enough, not past a segment tied to another character's
+    # (a meeting, a face, a follow): those keep their times against the others'
+    for j in range(k, len(plan.segments) - 1):  # not the last: _repad sets it
         s = plan.segments[j]
+        if id(s) in tied:
+            break
         frames = int(round((s.end_s - s.start_s) * fps))
         if s.action == "stand" and s.duration_source == "fill" and frames > n:
             s.end_s = (int(round(s.end_s * fps)) - n) / fps
