@@ -4,9 +4,11 @@ checked against its expectations (evaluation.language_checks).
 
 Prompts: bench/language/prompts.yaml, grouped by category. Splits are fixed by position: in
 each category, in file order, prompts 0, 3, 6, ... are the validation split (tune on them),
-the rest the frozen test split (report; never tune on them, never edit them: add new prompts
-at the end of a category instead). tests/evaluation/test_language_bench.py pins the test
-split's SHA-256 (`split_digest`), so a change to it is noticed.
+the rest the frozen test split (report; never tune on them, never edit them).
+tests/evaluation/test_language_bench.py pins the test split's SHA-256 (`split_digest`), so a
+change to it is noticed. A prompt added later says `split: validation` and is left out of the
+positions (so it goes to neither split's position count, and the frozen split stays as it was);
+only validation prompts are added that way: a new test prompt would be one seen while tuning.
 
 A prompt without `scene` is planned in the open floor (proto.v1.open_floor); a prose story
 names its scene (examples/scenes/<scene>.json). Plans are made as `storymotion plan` makes
@@ -67,13 +69,20 @@ def load_prompts(split: str = "all", path: Path = PROMPTS) -> list[Prompt]:
     out: list[Prompt] = []
     seen: set[str] = set()
     for category, rows in doc["categories"].items():
-        for i, row in enumerate(rows):
+        i = 0  # position among the prompts the split is read from
+        for row in rows:
             if row["id"] in seen:
                 raise ValueError(f"{path}: prompt id {row['id']!r} twice")
             seen.add(row["id"])
             if bad := unknown_keys(row.get("expect") or {}):
                 raise ValueError(f"{path}: prompt {row['id']!r}: unknown expectation keys {bad}")
-            which = "validation" if i % VALIDATION_EVERY == 0 else "test"
+            if (stated := row.get("split")) is not None:
+                if stated != "validation":
+                    raise ValueError(f"{path}: prompt {row['id']!r}: split may only be stated as 'validation'")
+                which = "validation"
+            else:
+                which = "validation" if i % VALIDATION_EVERY == 0 else "test"
+                i += 1
             out.append(Prompt(row["id"], category, which, row["text"], row.get("scene"), dict(row.get("expect") or {})))
     return [p for p in out if split == "all" or p.split == split]
 

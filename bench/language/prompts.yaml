@@ -3,7 +3,8 @@
 # with what the plan must do; evaluation/language_checks.py says exactly what each key checks.
 # Splits by position (evaluation/language.py): in each category, prompts 0, 3, 6, ... are the
 # validation split (tune on it); the others are the frozen test split (report it, never tune on
-# it, never edit it: add new prompts at the end of a category). A prompt without `scene` is
+# it, never edit it). Prompts added later state `split: validation` (at the end of a category)
+# and are left out of the positions, so the frozen split stays as it was. A prompt without `scene` is
 # planned in the open floor (proto/v1/open_floor.py: the origin of a 100 m x 100 m floor,
 # facing +Z); a prose story names its scene (examples/scenes).
 # Action names: the scheduler's vocabulary (services/scheduler/domain/vocabulary.py), what the
@@ -59,6 +60,8 @@ categories:
     - {id: counts-20, text: "a person punches with the right fist and then with the left", expect: {repetitions: {action: [punch], count: 2}, allowed_actions: [punch], no_travel: true}}
     - {id: counts-21, text: "a person walks forward and bows twice", expect: {segments: [{kind: locomotion, action: [walk]}, {action: [bow]}], repetitions: {action: [bow], count: 2}, displacement: {forward_min: 1.0, left: 0.0, tol: 0.5}}}
     - {id: counts-22, text: "the person dances twice", expect: {repetitions: {action: "^dance", count: 2}, no_travel: true}}
+    - {id: counts-v01, split: validation, text: "a person bows two times", expect: {repetitions: {action: [bow], count: 2}, allowed_actions: [bow], no_travel: true}}
+    - {id: counts-v02, split: validation, text: "the man kicks three times with his right leg", expect: {repetitions: {action: [kick], count: 3}, allowed_actions: [kick], no_travel: true}}
   distances:
     - {id: dist-01, text: "a person walks 2.0 m forward", expect: {segments: [{kind: locomotion, action: [walk]}], displacement: {forward: 2.0, left: 0.0, tol: 0.3}}}
     - {id: dist-02, text: "a person walks 3 metres forward", expect: {segments: [{kind: locomotion, action: [walk]}], displacement: {forward: 3.0, left: 0.0, tol: 0.3}}}
@@ -83,6 +86,18 @@ categories:
     - {id: dist-21, text: "a person walks forward for 8 metres", expect: {segments: [{kind: locomotion, action: [walk]}], displacement: {forward: 8.0, left: 0.0, tol: 0.4}}}
     - {id: dist-22, text: "a person takes ten steps forward", expect: {segments: [{kind: locomotion, action: [walk]}], displacement: {forward: 6.8, left: 0.0, tol: 1.8}}}
     - {id: dist-23, text: "a person runs 3 m forward and walks 2 m back", expect: {displacement: {forward: 1.0, left: 0.0, tol: 0.4}}}
+    - {id: dist-v01, split: validation, text: "a person walks forward 5 meters", expect: {segments: [{kind: locomotion, action: [walk]}], displacement: {forward: 5.0, left: 0.0, tol: 0.3}}}
+    - {id: dist-v02, split: validation, text: "a man walks 2 meters backwards", expect: {segments: [{kind: locomotion, action: [walk-back]}], displacement: {forward: -2.0, left: 0.0, tol: 0.3}}}
+    - {id: dist-v03, split: validation, text: "a person takes four steps backward", expect: {segments: [{kind: locomotion, action: [walk-back]}], displacement: {forward: -2.7, left: 0.0, tol: 1.2}}}
+    - {id: dist-v04, split: validation, text: "a person walks 3 m to the right and then 3 m to the left", expect: {displacement: {forward: 0.0, left: 0.0, tol: 0.5}, travel: {min: 5.4, max: 7.5}}}
+    - {id: dist-v05, split: validation, text: "a person walks forward about 2 meters", expect: {segments: [{kind: locomotion, action: [walk]}], displacement: {forward: 2.0, left: 0.0, tol: 0.4}}}
+    - {id: dist-v06, split: validation, text: "a person walks forward two meters and turns around", expect: {displacement: {forward: 2.0, left: 0.0, tol: 0.4}, turn: {deg: 180, tol: 30}}}
+    - {id: dist-v07, split: validation, text: "the person walks 1.5 m to the left", expect: {displacement: {forward: 0.0, left: 1.5, tol: 0.3}}}
+    - {id: dist-v08, split: validation, text: "a person walks 100 cm backward", expect: {segments: [{kind: locomotion, action: [walk-back]}], displacement: {forward: -1.0, left: 0.0, tol: 0.3}}}
+    - {id: dist-v09, split: validation, text: "a person walks a couple of meters forward", expect: {segments: [{kind: locomotion, action: [walk]}], displacement: {forward: 2.0, left: 0.0, tol: 0.6}}}
+    - {id: dist-v10, split: validation, text: "a person runs forward for 12 meters", expect: {segments: [{kind: locomotion, action: [run]}], displacement: {forward: 12.0, left: 0.0, tol: 0.6}}}
+    - {id: dist-v11, split: validation, text: "a person walks 4 meters forward, then 4 meters to the right", expect: {displacement: {forward: 4.0, left: -4.0, tol: 0.5}}}
+    - {id: dist-v12, split: validation, text: "a person jogs 5 meters forward and then walks 5 meters back", expect: {displacement: {forward: 0.0, left: 0.0, tol: 0.5}, travel: {min: 9.0, max: 11.5}}}
   speeds:
     - {id: speed-01, text: "a person walks at 0.5 m/s forward", expect: {speed: {mps: 0.5}, displacement: {forward_min: 0.5, left: 0.0, tol: 0.5}}}
     - {id: speed-02, text: "a person walks forward at 1.5 m/s", expect: {speed: {mps: 1.5}, displacement: {forward_min: 1.0, left: 0.0, tol: 0.5}}}
@@ -134,6 +149,24 @@ categories:
     - {id: dir-26, text: "a person walks backwards 2 m and then forward 2 m", expect: {displacement: {forward: 0.0, left: 0.0, tol: 0.4}, travel: {min: 3.5}}}
     - {id: dir-27, text: "a person walks in a circle to the right", expect: {displacement: {forward: 0.0, left: 0.0, tol: 1.0}, travel: {min: 4.0}, winding: {dir: cw}}}
     - {id: dir-28, text: "a person runs in a big circle counter-clockwise", expect: {speed: {gait: [run]}, displacement: {forward: 0.0, left: 0.0, tol: 1.5}, travel: {min: 8.0}, winding: {dir: ccw}}}
+    - {id: dir-v01, split: validation, text: "a person walks forward, then turns to the right", expect: {displacement: {forward_min: 1.0}, turn: {deg: -90}}}
+    - {id: dir-v02, split: validation, text: "a man turns to his left", expect: {turn: {deg: 90}, no_travel: true}}
+    - {id: dir-v03, split: validation, text: "a person turns around and walks forward", expect: {displacement: {forward_max: -1.0, left: 0.0, tol: 0.6}, turn: {deg: 180, tol: 30}}}
+    - {id: dir-v04, split: validation, text: "a person walks three steps to the right", expect: {displacement: {forward: 0.0, left: -2.0, tol: 0.8}}}
+    - {id: dir-v05, split: validation, text: "a person walks in a counter clockwise circle", expect: {displacement: {forward: 0.0, left: 0.0, tol: 1.0}, travel: {min: 4.0}, winding: {dir: ccw}}}
+    - {id: dir-v06, split: validation, text: "someone walks clockwise in a circle", expect: {displacement: {forward: 0.0, left: 0.0, tol: 1.0}, travel: {min: 4.0}, winding: {dir: cw}}}
+    - {id: dir-v07, split: validation, text: "a person walks backward, then forward", expect: {displacement: {forward: 0.0, left: 0.0, tol: 0.6}, travel: {min: 1.0}}}
+    - {id: dir-v08, split: validation, text: "a person rotates 90 degrees counterclockwise", expect: {turn: {deg: 90}, no_travel: true}}
+    - {id: dir-v09, split: validation, text: "a person turns 180 degrees", expect: {turn: {deg: 180}, no_travel: true}}
+    - {id: dir-v10, split: validation, text: "a person walks forward then makes a left turn", expect: {displacement: {forward_min: 1.0}, turn: {deg: 90}}}
+    - {id: dir-v11, split: validation, text: "a person walks diagonally to the left", expect: {displacement: {forward_min: 0.3, left_min: 0.3}}}
+    - {id: dir-v12, split: validation, text: "a person shuffles sideways to the right", expect: {segments: [{kind: locomotion, action: [walk-right]}], displacement: {left_max: -0.3, forward: 0.0, tol: 0.5}}}
+    - {id: dir-v13, split: validation, text: "a person walks straight ahead for 3 meters and turns left", expect: {displacement: {forward: 3.0, left: 0.0, tol: 0.5}, turn: {deg: 90}}}
+    - {id: dir-v14, split: validation, text: "a person turns right and walks forward", expect: {displacement: {left_max: -1.0, forward: 0.0, tol: 0.6}, turn: {deg: -90, tol: 30}}}
+    - {id: dir-v15, split: validation, text: "a person walks forward and comes back", expect: {displacement: {forward: 0.0, left: 0.0, tol: 0.6}, travel: {min: 2.0}}}
+    - {id: dir-v16, split: validation, text: "a person walks to their left", expect: {displacement: {left_min: 0.5, forward: 0.0, tol: 0.6}}}
+    - {id: dir-v17, split: validation, text: "the person turns around twice", expect: {turn: {deg: 0, tol: 30}, no_travel: true}}
+    - {id: dir-v18, split: validation, text: "a person takes a step to the right and then a step to the left", expect: {displacement: {forward: 0.0, left: 0.0, tol: 0.5}, travel: {min: 0.5}}}
   standing:
     - {id: stand-01, text: "a person stands still", expect: {segments: [{stand: true}], only: true, no_travel: true}}
     - {id: stand-02, text: "a person stands still for 5 seconds", expect: {segments: [{stand: true, duration: [4.8, 5.2]}], only: true, no_travel: true}}
@@ -155,6 +188,9 @@ categories:
     - {id: stand-18, text: "a person stands for a moment and then waves goodbye", expect: {segments: [{stand: true}, {action: [bye, byebye]}], no_travel: true}}
     - {id: stand-19, text: "a person stands still, then turns right", expect: {turn: {deg: -90}, no_travel: true}}
     - {id: stand-20, text: "a person waits for one minute", expect: {segments: [{stand: true, duration: [59.5, 60.5]}], no_travel: true}}
+    - {id: stand-v01, split: validation, text: "a person stands still and then waves twice", expect: {segments: [{stand: true}, {action: "^(wave-|bye)"}], repetitions: {action: "^(wave-|bye)", count: 2}, no_travel: true}}
+    - {id: stand-v02, split: validation, text: "a person waits for a few seconds and then walks forward", expect: {segments: [{stand: true}, {kind: locomotion, action: [walk]}], displacement: {forward_min: 1.0, left: 0.0, tol: 0.5}}}
+    - {id: stand-v03, split: validation, text: "a man stands on the spot for 6 seconds", expect: {segments: [{stand: true, duration: [5.8, 6.2]}], only: true, no_travel: true}}
   while:
     - {id: while-01, text: "a person walks forward while waving", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave|bye"}], displacement: {forward_min: 1.0, left: 0.0, tol: 0.5}}}
     - {id: while-02, text: "a person waves while walking", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave|bye"}]}}
@@ -171,6 +207,16 @@ categories:
     - {id: while-13, text: "a person raises the left hand while walking slowly", expect: {segments: [{kind: locomotion, action: [walk], mentions: "raise"}], speed: {max: 1.0}}}
     - {id: while-14, text: "a person waves goodbye while walking to the left", expect: {segments: [{kind: locomotion, mentions: "wave|bye"}], displacement: {left_min: 0.3}}}
     - {id: while-15, text: "a person jumps while walking forward", expect: {segments: [{kind: locomotion, action: [walk]}], missing: ["jump"], allowed_actions: [walk]}}
+    - {id: while-v01, split: validation, text: "a person walks forward while waving their left hand", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave"}], displacement: {forward_min: 1.0, left: 0.0, tol: 0.5}}}
+    - {id: while-v02, split: validation, text: "while running, a person raises both hands", expect: {segments: [{kind: locomotion, action: [run], mentions: "raise"}]}}
+    - {id: while-v03, split: validation, text: "a person waves his right hand as he walks forward", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave"}], displacement: {forward_min: 1.0}}}
+    - {id: while-v04, split: validation, text: "a person walks slowly while waving", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave|bye"}], speed: {max: 1.0}}}
+    - {id: while-v05, split: validation, text: "a man kicks while standing still", expect: {segments: [{action: [kick]}], only: true, no_travel: true}}
+    - {id: while-v06, split: validation, text: "a person walks backwards while raising the left hand", expect: {segments: [{kind: locomotion, action: [walk-back], mentions: "raise"}], displacement: {forward_max: -0.3}}}
+    - {id: while-v07, split: validation, text: "a person nods while standing in place", expect: {segments: [{action: [respond]}], only: true, no_travel: true}}
+    - {id: while-v08, split: validation, text: "a person jogs while waving both arms", expect: {segments: [{kind: locomotion, action: [run], mentions: "wave|bye"}]}}
+    - {id: while-v09, split: validation, text: "a person walks to the right while waving", expect: {segments: [{kind: locomotion, mentions: "wave|bye"}], displacement: {left_max: -0.3}}}
+    - {id: while-v10, split: validation, text: "a person walks forward while clapping his hands", expect: {segments: [{kind: locomotion, action: [walk]}], missing: ["clap"], allowed_actions: [walk]}}
   missing:
     - {id: miss-01, text: "a person jumps 4 times", expect: {error: true, missing: ["jump"]}}
     - {id: miss-02, text: "a person squats deeply", expect: {error: true, missing: ["squat"]}}
@@ -200,6 +246,20 @@ categories:
     - {id: miss-26, text: "a person stretches their arms above their head and yawns", expect: {error: either, missing: ["yawn"]}}
     - {id: miss-27, text: "a person rolls on the floor", expect: {error: true, missing: ["roll"]}}
     - {id: miss-28, text: "a person swims forward and then climbs out", expect: {error: true, missing: ["swim", "climb"]}}
+    - {id: miss-v01, split: validation, text: "a person jumps up and down", expect: {error: true, missing: ["jump"]}}
+    - {id: miss-v02, split: validation, text: "a person does jumping jacks", expect: {error: true, missing: ["jump"]}}
+    - {id: miss-v03, split: validation, text: "a person sits on a chair", expect: {error: true, missing: ["sit"]}}
+    - {id: miss-v04, split: validation, text: "a person bends down to pick something up", expect: {error: true, missing: ["bend|pick"]}}
+    - {id: miss-v05, split: validation, text: "a person runs forward and then jumps", expect: {segments: [{kind: locomotion, action: [run]}], missing: ["jump"], allowed_actions: [run]}}
+    - {id: miss-v06, split: validation, text: "a person stumbles and falls down", expect: {error: true, missing: ["stumbl|fall"]}}
+    - {id: miss-v07, split: validation, text: "a person waves and then sits down", expect: {segments: [{action: "^(wave-|bye)"}], missing: ["sit"], allowed_actions: [wave-right-hand, wave-left-hand, wave-both-hands, bye, byebye]}}
+    - {id: miss-v08, split: validation, text: "a person does a somersault", expect: {error: true, missing: ["somersault"]}}
+    - {id: miss-v09, split: validation, text: "a person plays the guitar", expect: {error: true, missing: ["guitar|play"]}}
+    - {id: miss-v10, split: validation, text: "a person bows and then jumps twice", expect: {segments: [{action: [bow]}], missing: ["jump"], allowed_actions: [bow]}}
+    - {id: miss-v11, split: validation, text: "a person kneels and prays", expect: {error: true, missing: ["kneel"]}}
+    - {id: miss-v12, split: validation, text: "a person ties his shoelaces", expect: {error: true, missing: ["tie|shoe"]}}
+    - {id: miss-v13, split: validation, text: "someone walks forward and trips over", expect: {segments: [{kind: locomotion, action: [walk]}], missing: ["trip"], allowed_actions: [walk]}}
+    - {id: miss-v14, split: validation, text: "a person balances on one foot", expect: {error: true, missing: ["balanc"]}}
   stories:
     - {id: story-01, scene: park, text: "A young man walks to the fountain and waves his right hand for three seconds. Then he runs to the bench and bows.", expect: {segments: [{kind: locomotion, action: [walk], location: fountain}, {action: [wave-right-hand], location: fountain, duration: [2.9, 3.1]}, {kind: locomotion, action: [run], location: bench}, {action: [bow], location: bench}], only: true}}
     - {id: story-02, scene: park, text: "A young man comes into the park from the south path and walks happily to the fountain. He waves his right hand at the fountain for three seconds. Then he runs to the old oak, kicks the tree and punches it twice. After that he strolls to the bench, where he bows. Finally he dances by the pond for ten seconds and walks back to the gate.", expect: {segments: [{kind: locomotion, location: fountain}, {action: [wave-right-hand], duration: [2.9, 3.1]}, {kind: locomotion, action: [run], location: oak tree}, {action: [kick]}, {action: [punch]}, {kind: locomotion, location: bench}, {action: [bow]}, {kind: locomotion, location: pond}, {action: "^dance", duration: [9.9, 10.1]}, {kind: locomotion, location: gate}], repetitions: {action: [punch], count: 2}}}
@@ -217,6 +277,12 @@ categories:
     - {id: story-14, scene: apartment, text: "He walks to the desk, stands still for two seconds and then walks to the bed.", expect: {segments: [{kind: locomotion, location: desk}, {stand: true, duration: [1.8, 2.2]}, {kind: locomotion, location: bed}], only: true}}
     - {id: story-15, scene: park, text: "A man walks around the fountain once and then bows.", expect: {segments: [{kind: locomotion}, {action: [bow]}], winding: {dir: any}}}
     - {id: story-16, scene: plaza, text: "Sara walks to the clock tower. She walks two metres backwards and waves goodbye twice.", expect: {segments: [{kind: locomotion, location: clock tower}, {kind: locomotion, action: [walk-back]}, {action: [bye, byebye]}], repetitions: {action: [bye, byebye], count: 2}}}
+    - {id: story-v01, split: validation, scene: park, text: "A woman walks to the pond, turns around and waves with both hands.", expect: {segments: [{kind: locomotion, location: pond}, {action: [wave-both-hands, byebye]}], turn: {deg: 180, tol: 40}}}
+    - {id: story-v02, split: validation, scene: plaza, text: "The boy runs to the stage. He walks three metres to the left and bows twice.", expect: {segments: [{kind: locomotion, action: [run], location: stage}, {kind: locomotion}, {action: [bow]}], repetitions: {action: [bow], count: 2}}}
+    - {id: story-v03, split: validation, scene: dojo, text: "The student walks to the mat, stands still for three seconds and then punches twice.", expect: {segments: [{kind: locomotion, location: mat}, {stand: true, duration: [2.8, 3.2]}, {action: [punch]}], repetitions: {action: [punch], count: 2}}}
+    - {id: story-v04, split: validation, scene: apartment, text: "He walks to the window while waving his left hand. Then he sits on the sofa.", expect: {segments: [{kind: locomotion, location: window, mentions: "wave"}], missing: ["sit"]}}
+    - {id: story-v05, split: validation, scene: park, text: "A man jogs to the bench, jumps over it and walks to the gate.", expect: {segments: [{kind: locomotion, action: [run], location: bench}, {kind: locomotion, location: gate}], missing: ["jump"], allowed_actions: [run, walk, walk-turn-left, walk-turn-right]}}
+    - {id: story-v06, split: validation, scene: plaza, text: "Nina walks to the cafe and waits there for five seconds. Then she kicks three times and runs to the bus stop.", expect: {segments: [{kind: locomotion, location: cafe}, {stand: true, duration: [4.8, 5.2]}, {action: [kick]}, {kind: locomotion, action: [run], location: bus stop}], repetitions: {action: [kick], count: 3}}}
   bad_input:
     - {id: bad-01, text: "a person walks 1e9 metres forward", expect: {error: true, message: ["limit|at most|maximum|too (far|long)"]}}
     - {id: bad-02, text: "a person takes -3 steps", expect: {error: true, message: ["-3|negative|positive|at least"]}}

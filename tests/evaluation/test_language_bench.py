@@ -29,8 +29,9 @@ from proto.v1.plan import Plan, Segment
 REPO = Path(__file__).resolve().parents[2]
 STORYMOTION = Path(sys.executable).with_name("storymotion")
 # SHA-256 of the frozen test split (evaluation.language.split_digest). A change to any test
-# prompt or its expectations changes it: the test split is frozen, so add new prompts at the
-# end of a category instead, and update this pin only with a note in bench/RESULTS.md.
+# prompt or its expectations changes it: the test split is frozen, so add new prompts with
+# `split: validation` instead (only the test split is pinned), and update this pin only with a
+# note in bench/RESULTS.md.
 TEST_SPLIT_SHA256 = "e4db0bd6eafc4d7300050371dce9a10db43f908b914cb2f64d8e1bf3db89d05e"
 FPS = 30.0
 
@@ -204,6 +205,22 @@ def test_prompts_cover_the_categories_and_the_test_split_is_frozen():
     assert split_digest(test) == TEST_SPLIT_SHA256, "the frozen test split changed: add prompts instead"
     with pytest.raises(ValueError):
         load_prompts("train")
+
+
+def test_a_prompt_stated_validation_leaves_the_positions_and_the_test_split_alone(tmp_path):
+    rows = [f'    - {{id: p{i}, text: "a person bows", expect: {{no_travel: true}}}}' for i in range(6)]
+    base = tmp_path / "base.yaml"
+    base.write_text("categories:\n  short:\n" + "\n".join(rows) + "\n")
+    added = tmp_path / "added.yaml"
+    extra = ['    - {id: v1, split: validation, text: "a person kicks", expect: {no_travel: true}}',
+             '    - {id: v2, split: validation, text: "a person nods", expect: {no_travel: true}}']
+    added.write_text("categories:\n  short:\n" + "\n".join(rows + extra) + "\n")
+    assert split_digest(load_prompts("test", base)) == split_digest(load_prompts("test", added))
+    assert [p.id for p in load_prompts("validation", added)] == ["p0", "p3", "v1", "v2"]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("categories:\n  short:\n" + rows[0].replace("id: p0,", "id: p0, split: test,") + "\n")
+    with pytest.raises(ValueError, match="split"):
+        load_prompts("all", bad)
 
 
 def test_a_typo_in_an_expectation_is_refused(tmp_path):
