@@ -177,3 +177,56 @@ def test_standing_takes_the_database_standing_caption_or_stays_stand(scheduler):
     plan = scheduler.plan("a person stands still", OPEN, vocabulary=CAPTIONS)
     # no standing caption: 'stand' as planned, no warning (retrieval holds a real standing pose)
     assert plan.segments[0].action == "stand" and plan.segments[0].text == "stand" and plan.warnings == []
+
+
+def test_a_verbless_continuation_is_a_move_of_its_own(scheduler):
+    # gapping: "and then 3 m to the left" goes on with the same verb, a move of its own
+    plan = scheduler.plan("a person walks 3 m to the right and then 3 m to the left", OPEN)
+    right, left = plan.segments
+    assert (right.action, left.action) == ("walk-right", "walk-left")
+    assert _local(plan, right.path[-1]) == pytest.approx((-3.0, 0.0), abs=1e-3)
+    assert _local(plan, left.path[-1]) == pytest.approx((0.0, 0.0), abs=1e-3)
+    plan = scheduler.plan("a person walks 4 meters forward, then 4 meters to the right", OPEN)
+    assert _local(plan, plan.segments[-1].path[-1]) == pytest.approx((-4.0, 4.0), abs=1e-3)
+    # one direction said in two words is one move, not two
+    (diag,) = scheduler.plan("a person walks diagonally forward and to the left for 2 m", OPEN).segments
+    assert _local(plan, diag.path[-1]) == pytest.approx((math.sqrt(2), math.sqrt(2)), abs=1e-3)
+
+
+def test_a_turn_after_a_walk_takes_its_own_side_and_a_stated_way_back(scheduler):
+    plan = scheduler.plan("a person walks straight ahead for 3 meters and turns left", OPEN)
+    walk, turn = plan.segments
+    assert walk.action == "walk" and _local(plan, walk.path[-1]) == pytest.approx((0.0, 3.0), abs=1e-3)
+    assert turn.facing[-1] == pytest.approx(90.0)
+    plan = scheduler.plan("a person jogs 5 meters forward and then walks 5 meters back", OPEN)
+    assert _local(plan, plan.segments[-1].path[-1]) == pytest.approx((0.0, 0.0), abs=1e-3)
+
+
+def test_a_while_clause_first_is_layered_too(scheduler):
+    (seg,) = scheduler.plan("while running, a person raises both hands", OPEN).segments
+    assert seg.kind == "locomotion" and seg.action == "run" and seg.layer is not None
+    assert seg.layer.action == "raise-up-both-hands"
+
+
+class _Table:
+    """A caption matcher with fixed similarities (a stand-in for the sentence encoder)."""
+
+    def __init__(self, sims):
+        self.sims = sims
+
+    def nearest_many(self, texts, captions, k):
+        return [sorted(((c, self.sims.get((t, c), 0.0)) for c in captions), key=lambda cs: -cs[1])[:k]
+                for t in texts]
+
+
+def test_a_caption_near_only_through_objects_is_no_match():
+    # "trip over" ~ "call someone over" by the particle; "trip" alone is far from it: named, not played
+    captions = ["call someone over", "toss balls in the air"]
+    sims = {("trip over", "call someone over"): 0.55, ("trip", "call someone over"): 0.2,
+            ("juggle", "toss balls in the air"): 0.6}
+    plan = Scheduler(caption_matcher=_Table(sims)).plan("a person walks forward and trips over", OPEN,
+                                                        vocabulary=captions)
+    assert [s.action for s in plan.segments] == ["walk"]
+    assert any("'trip over'" in w and "'trip' itself is only 0.20" in w for w in plan.warnings)
+    plan = Scheduler(caption_matcher=_Table(sims)).plan("a person juggles", OPEN, vocabulary=captions)
+    assert [s.text for s in plan.segments] == ["toss balls in the air"]  # another verb, the same action

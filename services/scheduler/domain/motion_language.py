@@ -66,6 +66,8 @@ FORWARD_WORDS = frozenset({"forward", "forwards", "ahead", "onward", "onwards", 
 BACKWARD_WORDS = frozenset({"backward", "backwards", "reverse", "backwardly"})
 SIDE_WORDS = frozenset({"sideways", "sidewards", "sideway", "laterally"})
 DIAGONAL_WORDS = frozenset({"diagonally", "diagonal"})
+DIRECTION_WORDS = FORWARD_WORDS | BACKWARD_WORDS | SIDE_WORDS | frozenset(
+    {"left", "right", "leftward", "leftwards", "rightward", "rightwards", "back", "around"})
 IN_PLACE = (("in", "place"), ("on", "the", "spot"), ("on", "spot"), ("where", "he", "is"))
 CLOCKWISE = frozenset({"clockwise"})
 COUNTER = frozenset({"counterclockwise", "anticlockwise", "counter-clockwise", "anti-clockwise"})
@@ -145,6 +147,11 @@ class _Verb:
     token: Token
     lemma: str
     own: list[Token]  # the words whose nearest verb above is this one (itself included)
+    at: int = -1  # character where its words begin: the verb's, or a gapped part's first word
+
+    def __post_init__(self) -> None:
+        if self.at < 0:
+            self.at = self.token.idx
 
 
 class MotionGrammar:
@@ -203,9 +210,11 @@ class MotionGrammar:
         qs = quantities(sent.text)
         base = sent.start_char
         in_quantity = {t.i for t in sent for q in qs if q.start + base <= t.idx < q.end + base}
-        verbs = _verbs(sent, in_quantity)
+        chars = [(q.start + base, q.end + base) for q in qs if q.kind in ("distance", "steps")]
+        verbs = [u for v in _verbs(sent, in_quantity) for u in _gapped(v, chars)]
         style = _style(sent.text, parsed, base)
         groups: list[list[Step]] = []
+        pending_while: _Verb | None = None  # "while running, he waves": the while-clause came first
         for v in verbs:
             ends = [t for t in v.own if t.dep_ not in ("punct", "cc") and t.lower_ != "then" or t.i == v.token.i]
             # a quantity belongs to the verb before it ("takes two steps left and waves twice"):
@@ -218,11 +227,14 @@ class MotionGrammar:
             steps = self._verb_steps(v, own_q, style, source, span, groups, warnings, max_s)
             if steps is None:
                 continue
-            if _is_while(v) and steps and groups:
+            after_while = pending_while is not None and pending_while.token.head.i == v.token.i
+            if (_is_while(v) or after_while) and steps and groups:
                 layered = layer_steps(groups[-1], steps)
                 if layered is not None:  # "waves while walking", "walks while waving": one layered move
                     groups[-1] = layered
+                    pending_while = None
                     continue
+            pending_while = v if _is_while(v) and steps else None
             groups.append(steps)
         return [s for g in groups for s in g], warnings
 
@@ -350,6 +362,8 @@ class MotionGrammar:
             return [Step("circle", action, style, None, duration, factor, source=source, span=span,
                          turn_deg=turn, speed_mps=speed) for _ in range(count)]
         direction = _direction(v, wset)
+        if direction is None and back_words:
+            direction = 180.0  # "walks 5 m back": a stated way back
         if direction is None:
             if "around" in wset or "about" in wset:
                 return [Step("wander", action, style, None, duration, factor, source=source, span=span)
@@ -406,6 +420,11 @@ def _verbs(sent: Span, in_quantity: set[int]) -> list[_Verb]:
     for t in sent:
         u = t
         while u.i not in keep and u.head.i != u.i:  # up to the root (spaCy Tokens are views: compare indices)
+            if u.lower_ in DIRECTION_WORDS and u.head.i in keep and u.i > u.head.i:
+                # a direction hung on a verb belongs to the verb just before it: the small model
+                # hangs "left" of "walks 3 m and turns left" on "walks"
+                u = max((h for h in heads if h.i < u.i), key=lambda h: h.i)
+                break
             u = u.head
         if u.i in keep:
             owners[u.i].append(t)
@@ -415,8 +434,45 @@ def _verbs(sent: Span, in_quantity: set[int]) -> list[_Verb]:
 
 
 def _verb_before(verbs: list[_Verb], char: int) -> _Verb | None:
-    before = [v for v in verbs if v.token.idx <= char]
+    before = [v for v in verbs if v.at <= char]
     return before[-1] if before else (verbs[0] if verbs else None)
+
+
+def _gapped(v: _Verb, distances: list[tuple[int, int]]) -> list[_Verb]:
+    """A movement verb whose words go on, after "and", "then" or a comma, with a direction or
+    distance of their own and no verb ("walks 3 m to the right and then 3 m to the left",
+    "walks backward, then forward"): one move per part, each read with the verb. `distances`:
+    the character spans of the sentence's distances and step counts."""
+    if _move_lemma(v) is None or {t.lower_ for t in v.own} & DIAGONAL_WORDS:
+        return [v]  # "diagonally forward and to the left": one direction
+
+    def argument(part: list[Token]) -> bool:
+        lo, hi = part[0].idx, part[-1].idx + len(part[-1])
+        return any(t.lower_ in DIRECTION_WORDS and not (t.dep_ == "amod" and t.head.lower_ in BODY_PARTS)
+                   for t in part) or any(lo <= a < hi for a, _ in distances)
+
+    parts: list[list[Token]] = [[]]
+    for t in v.own:
+        if t.i > v.token.i and (t.lower_ in ("and", "then", ",") or t.dep_ == "cc"):
+            if parts[-1] and parts[-1][-1].lower_ not in ("and", "then", ","):
+                parts.append([])
+        parts[-1].append(t)
+    out: list[list[Token]] = []
+    for part in parts:
+        words = [t for t in part if t.lower_ not in ("and", "then", ",")]
+        if out and words and argument(words) and argument(out[-1]) and v.token not in part:
+            out.append(part)
+        elif out:
+            out[-1] += part
+        else:
+            out.append(part)
+    if len(out) == 1:
+        return [v]
+    first = _Verb(v.token, v.lemma, out[0])
+    rest = [_Verb(v.token, v.lemma, [v.token, *[t for t in p if t.lower_ not in ("and", "then", ",")]],
+                  at=next(t.idx for t in p if t.lower_ not in ("and", "then", ",")))
+            for p in out[1:]]
+    return [first, *rest]
 
 
 def _lemma(t: Token) -> str:
@@ -437,8 +493,13 @@ def _is_verb(t: Token) -> bool:
         return t.lower_ not in ("left",) or t.dep_ in ("ROOT", "conj")
     # the small model's nouns that are verbs here ("he jogs", "squats"): a known verb form at
     # the root of its clause
-    return t.dep_ in ("ROOT", "conj") and t.pos_ in ("NOUN", "PROPN", "ADJ") and (
-        t.lower_ in lx.MOVE_FORMS or t.lower_ in lx.ACTION_FORMS or t.lower_ in lx.WAIT_FORMS)
+    if t.dep_ not in ("ROOT", "conj") or t.pos_ not in ("NOUN", "PROPN", "ADJ"):
+        return False
+    if t.lower_ in lx.MOVE_FORMS or t.lower_ in lx.ACTION_FORMS or t.lower_ in lx.WAIT_FORMS:
+        return True
+    # "... and turns left", "... and stands": an inflected form of a turning or standing verb
+    return t.lemma_.lower() in TURN_LEMMAS | STAND_LEMMAS and t.lower_ != t.lemma_.lower() and \
+        t.lower_.endswith(("s", "ing", "ed"))
 
 
 def _the_character(v: _Verb) -> bool:

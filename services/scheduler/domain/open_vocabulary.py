@@ -60,6 +60,12 @@ _STOP_WORDS = frozenset({"for", "in", "at", "by", "near", "next_to", "to", "towa
                          "while", "and", "before", "after", "until", "slowly", "quickly", "again", "there",
                          "here", "once", "twice", "briefly", "happily", "sadly", "angrily"})
 MAX_PHRASE_WORDS = 6
+# A phrase near a caption only through its objects or particles ("trip over" ~ "call someone
+# over", "clap his hands" ~ "raise the right hand") names another action: the phrase's head
+# (its verb, or a generic verb's content word) must itself be this near the caption. Measured
+# with the retrieval encoder on the Bandai captions: heads of wrong matches 0.19-0.32, of right
+# ones ("nod", "beckon", "lift the right arm") 0.42-1.0.
+HEAD_FLOOR = 0.4
 # The built-in locomotion captions are never an open action's target: the rules read those
 # verbs, and a walk clip played standing would slide ("turns right" is not "walk and turn right").
 LOCOMOTION_CAPTIONS = frozenset(c for a in LOCOMOTION_ACTIONS for st in STYLES for c in captions_for(a, st))
@@ -225,6 +231,16 @@ def _lexical(text: str, captions: Sequence[str], triggers: Mapping[str, str]) ->
     return max(having, key=lambda c: len(words & set(c.lower().split())), default=None)
 
 
+def phrase_head(phrase: str) -> str:
+    """The word of an open phrase that names its action: the verb ('trip over' -> trip), or
+    after a generic verb its first content word ('do some swordplay' -> swordplay)."""
+    words = phrase.split()
+    if len(words) > 1 and words[0] in GENERIC_VERBS:
+        content = [w for w in words[1:] if w not in ("a", "an", "the", "some", "his", "her", "their")]
+        return content[0] if content else words[0]
+    return words[0] if words else phrase
+
+
 def resolve_open_steps(steps: list[Step], vocabulary: Sequence[str], matcher: CaptionMatcher | None,
                        floor: float) -> tuple[list[Step], list[str]]:
     """Match each open step's phrase to a caption (kept with that caption as its text) or leave
@@ -235,7 +251,12 @@ def resolve_open_steps(steps: list[Step], vocabulary: Sequence[str], matcher: Ca
         vocabulary = [c for c in vocabulary if c not in LOCOMOTION_CAPTIONS]
     triggers = caption_triggers(vocabulary)
     asked = [s.text or s.source for s in steps if s.action == OPEN and (s.text or s.source) not in vocabulary]
-    found = dict(zip(asked, matcher.nearest_many(asked, vocabulary, 3), strict=True)) if matcher and vocabulary else {}
+    heads = list(dict.fromkeys(phrase_head(t) for t in asked))
+    # one call for the phrases and their heads; each head's similarity to every caption
+    nearest = matcher.nearest_many(asked + heads, vocabulary, len(vocabulary)) if matcher and vocabulary and asked \
+        else []
+    found = {t: row[:3] for t, row in zip(asked, nearest, strict=False)}
+    head_sims = {h: dict(row) for h, row in zip(heads, nearest[len(asked):], strict=False)}
     for step in steps:
         if step.layer is not None and step.layer.action == OPEN:  # "walks while juggling": the layer's phrase
             layers, lost = resolve_open_steps([step.layer], vocabulary, matcher, floor)
@@ -250,14 +271,19 @@ def resolve_open_steps(steps: list[Step], vocabulary: Sequence[str], matcher: Ca
             out.append(replace(step, action=action_name(text), text=text))
             continue
         if matcher is not None and vocabulary:
-            nearest = found[text]
-            best, sim = nearest[0]
-            if sim >= floor:
+            near = found[text]
+            best, sim = near[0]
+            head = phrase_head(text)
+            head_sim = head_sims[head].get(best, 0.0)
+            same_verb = head in caption_triggers([best]).values()
+            if sim >= floor and (same_verb or head_sim >= HEAD_FLOOR):
                 out.append(replace(step, action=action_name(best), text=best))
                 continue
-            named = ", ".join(f"'{c}' {s:.2f}" for c, s in nearest)
+            named = ", ".join(f"'{c}' {s:.2f}" for c, s in near)
+            why = "" if sim < floor else (f"; '{head}' itself is only {head_sim:.2f} near '{best}' "
+                                          f"(at least {HEAD_FLOOR:.2f})")
             warnings.append(f"'{clause}' left out: no motion caption is near '{text}' (nearest: {named}; "
-                            f"the floor is {floor:.2f}).")
+                            f"the floor is {floor:.2f}{why}).")
             continue
         caption = _lexical(text, vocabulary, triggers)
         if caption is not None:
