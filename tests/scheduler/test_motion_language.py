@@ -3,7 +3,9 @@ and steps, speeds, turns, standing, counts, the honest vocabulary and the limits
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -230,3 +232,23 @@ def test_a_caption_near_only_through_objects_is_no_match():
     assert any("'trip over'" in w and "'trip' itself is only 0.20" in w for w in plan.warnings)
     plan = Scheduler(caption_matcher=_Table(sims)).plan("a person juggles", OPEN, vocabulary=captions)
     assert [s.text for s in plan.segments] == ["toss balls in the air"]  # another verb, the same action
+
+
+PARK = json.loads((Path(__file__).resolve().parents[2] / "examples" / "scenes" / "park.json").read_text())
+
+
+def test_a_sentence_naming_a_place_still_turns_and_layers(scheduler):
+    # the place grounded by the rules, the turn and the "while" read by the grammar
+    plan = scheduler.plan("A woman walks to the pond, turns around and waves with both hands.", PARK)
+    walk, turn, wave = plan.segments
+    assert (walk.location, turn.action, wave.action) == ("pond", "walk-turn-left", "wave-both-hands")
+    assert wave.facing[-1] == pytest.approx((walk.facing[-1] + 180.0) % 360.0, abs=0.01)  # as turned
+    (walk,) = scheduler.plan("He walks to the bench while waving his left hand.", PARK).segments
+    assert walk.location == "bench" and walk.layer is not None and walk.layer.action == "wave-left-hand"
+
+
+def test_a_missing_motion_at_a_place_goes_there_and_is_named():
+    plan = Scheduler().plan("He walks to the fountain. Then he sits on the bench.", PARK,
+                            vocabulary=CAPTIONS)
+    assert [(s.kind, s.location) for s in plan.segments] == [("locomotion", "fountain"), ("locomotion", "bench")]
+    assert any("sits on the bench" in w and "left out" in w for w in plan.warnings)

@@ -26,7 +26,7 @@ noun (a place, read by the rules parser), "stands" a verb. The small English mod
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
@@ -204,8 +204,11 @@ class MotionGrammar:
         return bool(verbs) and not any(_the_character(_Verb(t, _lemma(t), [t])) for t in verbs)
 
     # ------------------------------------------------------------------ one sentence
-    def sentence_steps(self, sent: Span, parsed: ParsedText, max_s: float) -> tuple[list[Step], list[str]]:
-        """The Steps of one sentence, in the order performed, and its warnings."""
+    def sentence_steps(self, sent: Span, parsed: ParsedText, max_s: float,
+                       placed: Callable[[str], list[Step] | None] | None = None) -> tuple[list[Step], list[str]]:
+        """The Steps of one sentence, in the order performed, and its warnings. `placed` reads
+        the words of a verb that name a scene place (the rules parser grounds places): its
+        Steps, or None when the words name none."""
         warnings: list[str] = []
         qs = quantities(sent.text)
         base = sent.start_char
@@ -224,7 +227,11 @@ class MotionGrammar:
             last = max([t.idx + len(t) for t in ends] + [q.end + base for q in own_q])
             span = parsed.span(first, last)
             source = parsed.story[span[0]:span[1]]
-            steps = self._verb_steps(v, own_q, style, source, span, groups, warnings, max_s)
+            got = placed(source) if placed is not None and _the_character(v) else None
+            if got:  # "walks to the window (while waving)": the place grounded by the rules
+                steps: list[Step] | None = [replace(st, span=span) for st in got]
+            else:
+                steps = self._verb_steps(v, own_q, style, source, span, groups, warnings, max_s)
             if steps is None:
                 continue
             after_while = pending_while is not None and pending_while.token.head.i == v.token.i

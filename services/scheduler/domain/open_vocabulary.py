@@ -60,6 +60,8 @@ _STOP_WORDS = frozenset({"for", "in", "at", "by", "near", "next_to", "to", "towa
                          "while", "and", "before", "after", "until", "slowly", "quickly", "again", "there",
                          "here", "once", "twice", "briefly", "happily", "sadly", "angrily"})
 MAX_PHRASE_WORDS = 6
+_DANGLING = frozenset({"the", "a", "an", "his", "her", "their", "its", "on", "at", "in", "to", "onto", "into", "by",
+                       "near", "with", "of"})
 # A phrase near a caption only through its objects or particles ("trip over" ~ "call someone
 # over", "clap his hands" ~ "raise the right hand") names another action: the phrase's head
 # (its verb, or a generic verb's content word) must itself be this near the caption. Measured
@@ -214,6 +216,8 @@ def open_phrase(tokens: Sequence[str], pos: int, hi: int, mask: Sequence[bool], 
             break
         if j > pos or start < pos:
             words.append(tokens[j])
+    while len(words) > 1 and words[-1] in _DANGLING:  # "sits on the sofa" -> 'sit' (the place is masked)
+        words.pop()
     return " ".join(words)
 
 
@@ -279,6 +283,8 @@ def resolve_open_steps(steps: list[Step], vocabulary: Sequence[str], matcher: Ca
             if sim >= floor and (same_verb or head_sim >= HEAD_FLOOR):
                 out.append(replace(step, action=action_name(best), text=best))
                 continue
+            if step.location is not None:  # "sits on the sofa": to the sofa at least, the sitting named
+                out.append(Step("locomotion", "walk", step.style, step.location, source=clause, span=step.span))
             named = ", ".join(f"'{c}' {s:.2f}" for c, s in near)
             why = "" if sim < floor else (f"; '{head}' itself is only {head_sim:.2f} near '{best}' "
                                           f"(at least {HEAD_FLOOR:.2f})")
@@ -289,6 +295,8 @@ def resolve_open_steps(steps: list[Step], vocabulary: Sequence[str], matcher: Ca
         if caption is not None:
             out.append(replace(step, action=action_name(caption), text=caption))
         else:
+            if step.location is not None:
+                out.append(Step("locomotion", "walk", step.style, step.location, source=clause, span=step.span))
             warnings.append(f"'{clause}' left out: no action known for '{text}', and no sentence encoder to "
                             "compare it with the database's captions.")
     return out, list(dict.fromkeys(warnings))  # a repeated clause ("jumps 4 times") is named once

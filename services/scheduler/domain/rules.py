@@ -159,9 +159,10 @@ class RulesParser:
             self._last_mentioned = mentions[-1][0]
         if verb.family == "wait" and verb.lemma in STANDING_WAITS:  # "waits": standing, no travel
             return [Step("stand", "stand", style, place, duration, source=source)]
-        if verb.family == "wait":  # "sits", "relaxes": no such clip; the time walked, as the paper does
+        if verb.family == "wait" and self.open_forms is None:  # no captions: the time walked, as the paper does
             return [Step("wander", "walk", style, place, duration, fill=True, source=source)]
-        opened = verb.family == "open"
+        # "sits", "relaxes" with captions: matched to one, or named as missing (never walked instead)
+        opened = verb.family in ("open", "wait")
         action = OPEN if opened else gesture(verb.lemma, tokens[after:hi], duration)
         text = open_phrase(tokens, verb.pos, hi, mask, verb.lemma) if opened else None
         # "kicks twice": that many segments, each a pick of its own (a stated time shared out)

@@ -32,10 +32,17 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     steps: list[Step] = []
     warnings: list[str] = []
     spans = _sentence_spans(story)
-    placed = [rules.names_place(story[lo:hi]) for lo, hi in spans]
+    # a sentence naming a place is the rules' unless it also says what only the grammar reads
+    # ("walks to the pond, turns around and waves", "walks to the stage while waving")
+    placed = [rules.names_place(story[lo:hi]) and not _grammar_words(story[lo:hi]) for lo, hi in spans]
     # the others parsed once, in one batch (spaCy is loaded here, if any)
     docs = iter(prepare_many([story[lo:hi] for (lo, hi), p in zip(spans, placed, strict=True) if not p],
                              language.parse_many))
+
+    def place_of(words: str) -> list[Step] | None:
+        """The rules' Steps of a verb's words that name a place (None when they name none)."""
+        return rules.sentence_steps(words) if rules.names_place(words) else None
+
     for (lo, hi), place in zip(spans, placed, strict=True):
         text = story[lo:hi]
         if place:  # the rules ground places; no parse needed
@@ -52,11 +59,21 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
                     or not rules.spots_verbs(part)):
                 steps += _with_spans(rules.sentence_steps(part), story, lo + a, lo + b)
                 continue
-            got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s)
+            got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s, placed=place_of)
             steps += [replace(st, span=None if st.span is None else (st.span[0] + lo, st.span[1] + lo))
                       for st in got]
             warnings += notes
     return ParseResult(steps, rules.warnings + warnings)
+
+
+_GRAMMAR_WORDS = re.compile(
+    r"\b(while|whilst|turns?|turned|turning|rotates?|rotated|rotating|spins?|spun|spinning|pivots?|pivoted|"
+    r"forwards?|backwards?|sideways|diagonally|clockwise|counterclockwise|anticlockwise)\b", re.IGNORECASE)
+
+
+def _grammar_words(sentence: str) -> bool:
+    """Whether a sentence says what the rules do not read: a simultaneity, a turn, a direction."""
+    return _GRAMMAR_WORDS.search(sentence) is not None
 
 
 def _sentence_spans(story: str) -> list[tuple[int, int]]:

@@ -82,6 +82,7 @@ class Timeline:
         self.node: int | None = 0
         self.place: str | None = None
         self.heading = float(scene.start.facing)
+        self.turned_here = False  # turned on the spot since arriving: an action keeps that facing
         self.history: list[int] = [0]
         self.frame = 0
         self.segments: list[Segment] = []
@@ -143,6 +144,7 @@ class Timeline:
     # ------------------------------------------------------------------ steps
     def go(self, step: Step, target: int, name: str | None, source: Source | None = None) -> None:
         label = name or "the start"
+        self.turned_here = False
         if target - 1 in self.unreachable:
             raise unreachable_error(self.scene, target - 1, self.unreachable[target - 1])
         if self.node != target and np.linalg.norm(self.pos - self.graph.nodes[target]) < 1e-6:
@@ -238,7 +240,7 @@ class Timeline:
         seconds = step.duration_s
         if seconds is None:
             seconds = DEFAULT_ACTION_S.get(step.action, DEFAULT_OPEN_ACTION_S) * max(1, min(step.repeats, 20))
-        if self.place is not None:
+        if self.place is not None and not self.turned_here:  # "turns around and waves": as turned
             loc = self.scene.locations[self.names.index(self.place)]
             if loc.facing is not None:
                 self.heading = float(loc.facing) % 360.0
@@ -287,10 +289,11 @@ class Timeline:
             what = blocker(self.scene, straight(self.pos, heading, 0.2)[1])
             self.warnings.append(f"{self._label(step)}: no room to move ({what} is in the way); left out.")
             return
-        if free < length - 0.05:
-            what = blocker(self.scene, straight(self.pos, heading, free + 0.1)[1])
-            self.warnings.append(f"{self._label(step)}: shortened from {length:.2f} m to {free:.2f} m: "
-                                 f"{what} is in the way.")
+        if free < length:  # free_length's resolution: a cut under it is kept clear but not worth a warning
+            if free < length - 0.05:
+                what = blocker(self.scene, straight(self.pos, heading, free + 0.1)[1])
+                self.warnings.append(f"{self._label(step)}: shortened from {length:.2f} m to {free:.2f} m: "
+                                     f"{what} is in the way.")
             if step.duration_s is not None and step.speed_mps is None:
                 step = replace(step, duration_s=step.duration_s * free / length)
             length = free
@@ -319,6 +322,7 @@ class Timeline:
         self._emit(step, "locomotion", content, nframes, samples, facing, self.place,
                    "story" if step.duration_s is not None else "default", 0.0)
         self.heading = float(facing[-1])
+        self.turned_here = True
 
     def stand(self, step: Step) -> None:
         """Standing still where the character is, facing as it does, for the step's duration."""
