@@ -252,3 +252,20 @@ def test_a_missing_motion_at_a_place_goes_there_and_is_named():
                             vocabulary=CAPTIONS)
     assert [(s.kind, s.location) for s in plan.segments] == [("locomotion", "fountain"), ("locomotion", "bench")]
     assert any("sits on the bench" in w and "left out" in w for w in plan.warnings)
+
+
+def test_a_count_belongs_to_its_verb_and_a_turn_before_a_walk_to_a_place_is_the_walk(scheduler):
+    dojo = json.loads((Path(__file__).resolve().parents[2] / "examples" / "scenes" / "dojo.json").read_text())
+    # the small model hangs "times" on "dashes": the count is still the punches' alone
+    plan = scheduler.plan("She turns around, dashes to the bench and punches three times.", dojo)
+    assert [s.action for s in plan.segments] == ["dash", "punch", "punch", "punch"]  # the turn: the dash's path
+    # "turns around and walks back to the gate": the walk's path turns the character, no turn of its own
+    plan = scheduler.plan("He walks to the fountain. He turns around and walks back to the gate.", PARK)
+    assert [(s.action, s.location) for s in plan.segments] == [("walk", "fountain"), ("walk", "gate")]
+
+
+def test_a_continuation_without_a_length_goes_as_far_as_the_move_before(scheduler):
+    plan = scheduler.plan("a person walks backward, then forward", OPEN)
+    back, fwd = plan.segments
+    assert (back.action, fwd.action) == ("walk-back", "walk")
+    assert _local(plan, fwd.path[-1]) == pytest.approx((0.0, 0.0), abs=1e-3)

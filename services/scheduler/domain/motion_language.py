@@ -219,7 +219,9 @@ class MotionGrammar:
         groups: list[list[Step]] = []
         pending_while: _Verb | None = None  # "while running, he waves": the while-clause came first
         for v in verbs:
-            ends = [t for t in v.own if t.dep_ not in ("punct", "cc") and t.lower_ != "then" or t.i == v.token.i]
+            # a quantity's words count where the quantity belongs (own_q), not where the parse hangs them
+            ends = [t for t in v.own if t.dep_ not in ("punct", "cc") and t.lower_ != "then" and t.i not in in_quantity
+                    or t.i == v.token.i]
             # a quantity belongs to the verb before it ("takes two steps left and waves twice"):
             # the small model often hangs "twice" on the wrong verb
             own_q = [q for q in qs if _verb_before(verbs, q.start + base) is v]
@@ -230,10 +232,14 @@ class MotionGrammar:
             got = placed(source) if placed is not None and _the_character(v) else None
             if got:  # "walks to the window (while waving)": the place grounded by the rules
                 steps: list[Step] | None = [replace(st, span=span) for st in got]
+                if groups and all(st.kind == "turn" for st in groups[-1]) and got[0].kind == "locomotion":
+                    groups.pop()  # "turns around and walks back to the gate": the path turns the character
             else:
                 steps = self._verb_steps(v, own_q, style, source, span, groups, warnings, max_s)
             if steps is None:
                 continue
+            if steps and v.at != v.token.idx and groups:  # a gapped part: as long as the part it goes on from
+                steps = [_as_long_as(st, groups[-1][-1]) for st in steps]
             after_while = pending_while is not None and pending_while.token.head.i == v.token.i
             if (_is_while(v) or after_while) and steps and groups:
                 layered = layer_steps(groups[-1], steps)
@@ -443,6 +449,17 @@ def _verbs(sent: Span, in_quantity: set[int]) -> list[_Verb]:
 def _verb_before(verbs: list[_Verb], char: int) -> _Verb | None:
     before = [v for v in verbs if v.at <= char]
     return before[-1] if before else (verbs[0] if verbs else None)
+
+
+def _as_long_as(step: Step, before: Step) -> Step:
+    """A relative move with no length of its own ("walks 3 m to the right and then to the left",
+    "walks backward, then forward") goes as far as the move before it."""
+    if step.kind != "relative" or before.kind != "relative" or step.distance_m is not None \
+            or step.steps is not None or step.duration_s is not None:
+        return step
+    if before.distance_m is not None or before.steps is not None:
+        return replace(step, distance_m=before.distance_m, steps=before.steps)
+    return replace(step, as_previous=True)
 
 
 def _gapped(v: _Verb, distances: list[tuple[int, int]]) -> list[_Verb]:

@@ -42,6 +42,7 @@ class Step:
     distance_m: float | None = None  # 'relative': metres (None: from `steps`, the duration or default)
     steps: float | None = None  # 'relative': a distance in steps of this gait (step length measured)
     speed_mps: float | None = None  # stated speed, m/s (None: the gait's, x speed_factor)
+    as_previous: bool = False  # 'relative' with no length stated: as long as the move before ("backward, then forward")
     turn_deg: float = 0.0  # 'turn' / 'stand' / 'circle': heading change, degrees, + = left
     in_place: bool = False  # 'turn': on the spot
     span: tuple[int, int] | None = None  # characters [start, end) of the story it came from

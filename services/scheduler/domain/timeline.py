@@ -83,6 +83,7 @@ class Timeline:
         self.place: str | None = None
         self.heading = float(scene.start.facing)
         self.turned_here = False  # turned on the spot since arriving: an action keeps that facing
+        self.last_move_m: float | None = None  # the last relative move's length as asked, metres
         self.history: list[int] = [0]
         self.frame = 0
         self.segments: list[Segment] = []
@@ -278,11 +279,14 @@ class Timeline:
                                              ("walk-left" if d > 0 else "walk-right"))
         if step.distance_m is not None:
             length = step.distance_m
+        elif step.as_previous and self.last_move_m is not None:
+            length = self.last_move_m
         elif step.steps is not None:
             length = step.steps * self.speeds.step_m(content, step.style)
         else:
             speed = step.speed_mps or self._speed(content, step.style, step.speed_factor)
             length = speed * (step.duration_s if step.duration_s is not None else DEFAULT_MOVE_S)
+        self.last_move_m = length  # as asked, before any cut for the scene
         heading = self.heading + d
         free = free_length(self.graph, self.pos, heading, length)
         if free < 0.1:
