@@ -62,6 +62,7 @@ categories:
     - {id: counts-22, text: "the person dances twice", expect: {repetitions: {action: "^dance", count: 2}, no_travel: true}}
     - {id: counts-v01, split: validation, text: "a person bows two times", expect: {repetitions: {action: [bow], count: 2}, allowed_actions: [bow], no_travel: true}}
     - {id: counts-v02, split: validation, text: "the man kicks three times with his right leg", expect: {repetitions: {action: [kick], count: 3}, allowed_actions: [kick], no_travel: true}}
+    - {id: counts-v03, split: validation, text: "a person waves his left hand three times", expect: {repetitions: {action: [wave-left-hand], count: 3}, allowed_actions: [wave-left-hand], no_travel: true}}
   distances:
     - {id: dist-01, text: "a person walks 2.0 m forward", expect: {segments: [{kind: locomotion, action: [walk]}], displacement: {forward: 2.0, left: 0.0, tol: 0.3}}}
     - {id: dist-02, text: "a person walks 3 metres forward", expect: {segments: [{kind: locomotion, action: [walk]}], displacement: {forward: 3.0, left: 0.0, tol: 0.3}}}
@@ -98,6 +99,12 @@ categories:
     - {id: dist-v10, split: validation, text: "a person runs forward for 12 meters", expect: {segments: [{kind: locomotion, action: [run]}], displacement: {forward: 12.0, left: 0.0, tol: 0.6}}}
     - {id: dist-v11, split: validation, text: "a person walks 4 meters forward, then 4 meters to the right", expect: {displacement: {forward: 4.0, left: -4.0, tol: 0.5}}}
     - {id: dist-v12, split: validation, text: "a person jogs 5 meters forward and then walks 5 meters back", expect: {displacement: {forward: 0.0, left: 0.0, tol: 0.5}, travel: {min: 9.0, max: 11.5}}}
+    - {id: dist-v13, split: validation, text: "a person walks forward 3.5 meters", expect: {segments: [{kind: locomotion, action: [walk]}], displacement: {forward: 3.5, left: 0.0, tol: 0.3}}}
+    - {id: dist-v14, split: validation, text: "a person runs 8 m forward then stops", expect: {segments: [{kind: locomotion, action: [run]}], displacement: {forward: 8.0, left: 0.0, tol: 0.5}}}
+    - {id: dist-v15, split: validation, text: "a person walks backward for 1 meter", expect: {segments: [{kind: locomotion, action: [walk-back]}], displacement: {forward: -1.0, left: 0.0, tol: 0.3}}}
+    - {id: dist-v16, split: validation, text: "a person walks twenty meters forward", expect: {displacement: {forward: 20.0, left: 0.0, tol: 0.6}}}
+    - {id: dist-v17, split: validation, text: "a person steps 50 cm to the right", expect: {displacement: {forward: 0.0, left: -0.5, tol: 0.2}}}
+    - {id: dist-v18, split: validation, text: "a person walks 2 m forward, then 2 m backward", expect: {displacement: {forward: 0.0, left: 0.0, tol: 0.4}, travel: {min: 3.6, max: 4.6}}}
   speeds:
     - {id: speed-01, text: "a person walks at 0.5 m/s forward", expect: {speed: {mps: 0.5}, displacement: {forward_min: 0.5, left: 0.0, tol: 0.5}}}
     - {id: speed-02, text: "a person walks forward at 1.5 m/s", expect: {speed: {mps: 1.5}, displacement: {forward_min: 1.0, left: 0.0, tol: 0.5}}}
@@ -167,6 +174,18 @@ categories:
     - {id: dir-v16, split: validation, text: "a person walks to their left", expect: {displacement: {left_min: 0.5, forward: 0.0, tol: 0.6}}}
     - {id: dir-v17, split: validation, text: "the person turns around twice", expect: {turn: {deg: 0, tol: 30}, no_travel: true}}
     - {id: dir-v18, split: validation, text: "a person takes a step to the right and then a step to the left", expect: {displacement: {forward: 0.0, left: 0.0, tol: 0.5}, travel: {min: 0.5}}}
+    - {id: dir-v19, split: validation, text: "a person walks forward a few steps and then turns right", expect: {displacement: {forward: 2.0, left: 0.0, tol: 0.9}, turn: {deg: -90}}}
+    - {id: dir-v20, split: validation, text: "the person turns to the right and then walks backwards", expect: {displacement: {left_min: 0.5, forward: 0.0, tol: 0.6}, turn: {deg: -90, tol: 30}}}
+    - {id: dir-v21, split: validation, text: "a man walks towards the right", expect: {displacement: {left_max: -0.5, forward: 0.0, tol: 0.6}}}
+    - {id: dir-v22, split: validation, text: "a person turns left and then turns right", expect: {turn: {deg: 0}, no_travel: true}}
+    - {id: dir-v23, split: validation, text: "a person walks two steps forward and one step back", expect: {displacement: {forward: 0.7, left: 0.0, tol: 0.6}, travel: {min: 1.2}}}
+    - {id: dir-v24, split: validation, text: "a person walks forward and then makes a u-turn", expect: {displacement: {forward_min: 1.0}, turn: {deg: 180, tol: 30}}}
+    - {id: dir-v25, split: validation, text: "a person jogs to the left", expect: {displacement: {left_min: 0.5, forward: 0.0, tol: 0.8}}}
+    - {id: dir-v26, split: validation, text: "a person walks in a small circle to the left", expect: {displacement: {forward: 0.0, left: 0.0, tol: 1.0}, travel: {min: 3.0}, winding: {dir: ccw}}}
+    - {id: dir-v27, split: validation, text: "a person circles clockwise", expect: {displacement: {forward: 0.0, left: 0.0, tol: 1.0}, travel: {min: 4.0}, winding: {dir: cw}}}
+    - {id: dir-v28, split: validation, text: "a person rotates to the right by 45 degrees", expect: {turn: {deg: -45}, no_travel: true}}
+    - {id: dir-v29, split: validation, text: "a person takes one step to the left", expect: {displacement: {forward: 0.0, left: 0.55, tol: 0.45}}}
+    - {id: dir-v30, split: validation, text: "a person walks backwards three meters, then turns around", expect: {displacement: {forward: -3.0, left: 0.0, tol: 0.4}, turn: {deg: 180}}}
   standing:
     - {id: stand-01, text: "a person stands still", expect: {segments: [{stand: true}], only: true, no_travel: true}}
     - {id: stand-02, text: "a person stands still for 5 seconds", expect: {segments: [{stand: true, duration: [4.8, 5.2]}], only: true, no_travel: true}}
@@ -191,6 +210,7 @@ categories:
     - {id: stand-v01, split: validation, text: "a person stands still and then waves twice", expect: {segments: [{stand: true}, {action: "^(wave-|bye)"}], repetitions: {action: "^(wave-|bye)", count: 2}, no_travel: true}}
     - {id: stand-v02, split: validation, text: "a person waits for a few seconds and then walks forward", expect: {segments: [{stand: true}, {kind: locomotion, action: [walk]}], displacement: {forward_min: 1.0, left: 0.0, tol: 0.5}}}
     - {id: stand-v03, split: validation, text: "a man stands on the spot for 6 seconds", expect: {segments: [{stand: true, duration: [5.8, 6.2]}], only: true, no_travel: true}}
+    - {id: stand-v04, split: validation, text: "a person stands still for a while and then bows", expect: {segments: [{stand: true}, {action: [bow]}], no_travel: true}}
   while:
     - {id: while-01, text: "a person walks forward while waving", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave|bye"}], displacement: {forward_min: 1.0, left: 0.0, tol: 0.5}}}
     - {id: while-02, text: "a person waves while walking", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave|bye"}]}}
@@ -217,6 +237,12 @@ categories:
     - {id: while-v08, split: validation, text: "a person jogs while waving both arms", expect: {segments: [{kind: locomotion, action: [run], mentions: "wave|bye"}]}}
     - {id: while-v09, split: validation, text: "a person walks to the right while waving", expect: {segments: [{kind: locomotion, mentions: "wave|bye"}], displacement: {left_max: -0.3}}}
     - {id: while-v10, split: validation, text: "a person walks forward while clapping his hands", expect: {segments: [{kind: locomotion, action: [walk]}], missing: ["clap"], allowed_actions: [walk]}}
+    - {id: while-v11, split: validation, text: "a person walks in a circle while waving", expect: {segments: [{kind: locomotion, mentions: "wave|bye"}], winding: {dir: any}}}
+    - {id: while-v12, split: validation, text: "as he walks forward, the man waves his left hand", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave"}], displacement: {forward_min: 1.0}}}
+    - {id: while-v13, split: validation, text: "a person is walking and waving both hands at the same time", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave|bye"}]}}
+    - {id: while-v14, split: validation, text: "a person waves her right hand while she walks to the left", expect: {segments: [{kind: locomotion, mentions: "wave"}], displacement: {left_min: 0.3}}}
+    - {id: while-v15, split: validation, text: "a person raises both arms while running forward", expect: {segments: [{kind: locomotion, action: [run], mentions: "raise"}], displacement: {forward_min: 1.0}}}
+    - {id: while-v16, split: validation, text: "a person stands in place while raising the left hand", expect: {segments: [{action: [raise-up-left-hand]}], only: true, no_travel: true}}
   missing:
     - {id: miss-01, text: "a person jumps 4 times", expect: {error: true, missing: ["jump"]}}
     - {id: miss-02, text: "a person squats deeply", expect: {error: true, missing: ["squat"]}}
@@ -260,6 +286,14 @@ categories:
     - {id: miss-v12, split: validation, text: "a person ties his shoelaces", expect: {error: true, missing: ["tie|shoe"]}}
     - {id: miss-v13, split: validation, text: "someone walks forward and trips over", expect: {segments: [{kind: locomotion, action: [walk]}], missing: ["trip"], allowed_actions: [walk]}}
     - {id: miss-v14, split: validation, text: "a person balances on one foot", expect: {error: true, missing: ["balanc"]}}
+    - {id: miss-v15, split: validation, text: "a person does push ups on the floor", expect: {error: true, missing: ["push"]}}
+    - {id: miss-v16, split: validation, text: "a person jumps forward twice", expect: {error: true, missing: ["jump"]}}
+    - {id: miss-v17, split: validation, text: "a person crawls on hands and knees", expect: {error: true, missing: ["crawl"]}}
+    - {id: miss-v18, split: validation, text: "a person bows and then does a handstand", expect: {segments: [{action: [bow]}], missing: ["handstand"], allowed_actions: [bow]}}
+    - {id: miss-v19, split: validation, text: "a person skips rope", expect: {error: true, missing: ["skip|rope"]}}
+    - {id: miss-v20, split: validation, text: "a person walks forward and picks up an object", expect: {segments: [{kind: locomotion, action: [walk]}], missing: ["pick"], allowed_actions: [walk]}}
+    - {id: miss-v21, split: validation, text: "a person lunges forward", expect: {error: true, missing: ["lunge"]}}
+    - {id: miss-v22, split: validation, text: "a person sits down and then stands up", expect: {error: either, missing: ["sit"], no_travel: true, allowed_actions: []}}
   stories:
     - {id: story-01, scene: park, text: "A young man walks to the fountain and waves his right hand for three seconds. Then he runs to the bench and bows.", expect: {segments: [{kind: locomotion, action: [walk], location: fountain}, {action: [wave-right-hand], location: fountain, duration: [2.9, 3.1]}, {kind: locomotion, action: [run], location: bench}, {action: [bow], location: bench}], only: true}}
     - {id: story-02, scene: park, text: "A young man comes into the park from the south path and walks happily to the fountain. He waves his right hand at the fountain for three seconds. Then he runs to the old oak, kicks the tree and punches it twice. After that he strolls to the bench, where he bows. Finally he dances by the pond for ten seconds and walks back to the gate.", expect: {segments: [{kind: locomotion, location: fountain}, {action: [wave-right-hand], duration: [2.9, 3.1]}, {kind: locomotion, action: [run], location: oak tree}, {action: [kick]}, {action: [punch]}, {kind: locomotion, location: bench}, {action: [bow]}, {kind: locomotion, location: pond}, {action: "^dance", duration: [9.9, 10.1]}, {kind: locomotion, location: gate}], repetitions: {action: [punch], count: 2}}}
@@ -283,6 +317,11 @@ categories:
     - {id: story-v04, split: validation, scene: apartment, text: "He walks to the window while waving his left hand. Then he sits on the sofa.", expect: {segments: [{kind: locomotion, location: window, mentions: "wave"}], missing: ["sit"]}}
     - {id: story-v05, split: validation, scene: park, text: "A man jogs to the bench, jumps over it and walks to the gate.", expect: {segments: [{kind: locomotion, action: [run], location: bench}, {kind: locomotion, location: gate}], missing: ["jump"], allowed_actions: [run, walk, walk-turn-left, walk-turn-right]}}
     - {id: story-v06, split: validation, scene: plaza, text: "Nina walks to the cafe and waits there for five seconds. Then she kicks three times and runs to the bus stop.", expect: {segments: [{kind: locomotion, location: cafe}, {stand: true, duration: [4.8, 5.2]}, {action: [kick]}, {kind: locomotion, action: [run], location: bus stop}], repetitions: {action: [kick], count: 3}}}
+    - {id: story-v07, split: validation, scene: park, text: "A girl runs to the playground. She turns left and walks three metres forward.", expect: {segments: [{kind: locomotion, action: [run], location: playground}, {kind: locomotion, action: [walk]}]}}
+    - {id: story-v08, split: validation, scene: dojo, text: "The fighter walks to the punching bag while raising his right hand, then kicks it twice.", expect: {segments: [{kind: locomotion, location: punching bag, mentions: "raise"}, {action: [kick]}], repetitions: {action: [kick], count: 2}}}
+    - {id: story-v09, split: validation, scene: apartment, text: "She walks to the bookshelf and waits for two seconds. Then she jumps and walks to the bed.", expect: {segments: [{kind: locomotion, location: bookshelf}, {stand: true, duration: [1.8, 2.2]}, {kind: locomotion, location: bed}], missing: ["jump"], allowed_actions: [walk, walk-turn-left, walk-turn-right]}}
+    - {id: story-v10, split: validation, scene: plaza, text: "A man strolls to the bike rack and stands still for four seconds, then he waves goodbye.", expect: {segments: [{kind: locomotion, location: bike rack}, {stand: true, duration: [3.8, 4.2]}, {action: [bye, byebye]}]}}
+    - {id: story-v11, split: validation, scene: park, text: "He walks to the statue, turns right and bows three times.", expect: {segments: [{kind: locomotion, location: statue}, {action: [bow]}], repetitions: {action: [bow], count: 3}}}
   bad_input:
     - {id: bad-01, text: "a person walks 1e9 metres forward", expect: {error: true, message: ["limit|at most|maximum|too (far|long)"]}}
     - {id: bad-02, text: "a person takes -3 steps", expect: {error: true, message: ["-3|negative|positive|at least"]}}
