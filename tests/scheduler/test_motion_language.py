@@ -269,3 +269,25 @@ def test_a_continuation_without_a_length_goes_as_far_as_the_move_before(schedule
     back, fwd = plan.segments
     assert (back.action, fwd.action) == ("walk-back", "walk")
     assert _local(plan, fwd.path[-1]) == pytest.approx((0.0, 0.0), abs=1e-3)
+
+
+def test_the_story_names_its_character_with_a_noun(scheduler):
+    dojo = json.loads((Path(__file__).resolve().parents[2] / "examples" / "scenes" / "dojo.json").read_text())
+    plan = scheduler.plan("The young student walks to the mat. The student bows twice.", dojo)
+    assert [s.action for s in plan.segments] == ["walk", "bow", "bow"]
+    plan = scheduler.plan("The fighter walks to the punching bag while raising his right hand, then kicks it twice.",
+                          dojo)  # "punching" modifies "bag": no verb
+    walk, *kicks = plan.segments
+    assert walk.location == "punching bag" and walk.layer is not None and [k.action for k in kicks] == ["kick"] * 2
+
+
+def test_at_the_same_time_is_layered(scheduler):
+    (seg,) = scheduler.plan("a person is walking and waving both hands at the same time", OPEN).segments
+    assert seg.action == "walk" and seg.layer is not None and seg.layer.action.startswith("wave")
+
+
+def test_a_gesture_while_standing_is_the_gesture_for_the_standing_time(scheduler):
+    (seg,) = scheduler.plan("a person stands still for 5 seconds while waving", OPEN).segments
+    assert seg.action == "wave-right-hand" and seg.end_s - seg.start_s == pytest.approx(5.0)
+    turn = scheduler.plan("a person walks forward and then makes a u-turn", OPEN).segments[-1]
+    assert turn.facing[-1] == pytest.approx(180.0)

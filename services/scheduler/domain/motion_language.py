@@ -46,6 +46,11 @@ TURN_LEMMAS = frozenset({"turn", "rotate", "spin", "pivot", "twirl", "swivel"})
 STAND_LEMMAS = frozenset({"stand", "wait", "pause", "rest", "stay", "remain", "idle", "freeze",
                           "stop", "halt", "linger", "loiter", "hold"})
 REPEAT_LEMMAS = frozenset({"repeat", "redo"})
+# the objects of a light verb that the grammar reads ("takes three steps", "makes a u-turn");
+# another ("does a handstand") is a motion of its own, matched to the captions or named
+LIGHT_OBJECTS = frozenset({"step", "pace", "stride", "walk", "jog", "run", "sidestep", "turn", "u-turn", "spin",
+                           "circle", "lap", "break", "rest", "pause", "it", "that", "this", "same", "motion",
+                           "movement", "thing"})
 LIGHT_VERBS = frozenset({"take", "make", "do", "perform", "execute", "give", "have"})
 # verbs that take another verb: "starts walking", "keeps running", "tries to jump"
 CATENATIVE = frozenset({"start", "begin", "keep", "continue", "try", "go", "proceed", "decide",
@@ -157,9 +162,11 @@ class _Verb:
 class MotionGrammar:
     """Steps of the sentences that speak of motion relative to the character."""
 
-    def __init__(self, limits: MotionLimits, open_forms: Mapping[str, str] | None = None) -> None:
+    def __init__(self, limits: MotionLimits, open_forms: Mapping[str, str] | None = None,
+                 protagonist: str | None = None) -> None:
         self.limits = limits
         self.open_forms = open_forms
+        self.protagonist = protagonist  # the story's character as its first sentence names it ("fighter")
 
     # ------------------------------------------------------------------ which sentences
     @staticmethod
@@ -173,15 +180,14 @@ class MotionGrammar:
         if lemmas & (TURN_LEMMAS | STAND_LEMMAS | REPEAT_LEMMAS | {"circle", "again", "sidestep"}):
             return True
         if words & {"place", "spot", "twice", "thrice", "times", "steps", "step", "jog",
-                    "jogs", "jogging", "while", "whilst"}:
+                    "jogs", "jogging", "while", "whilst", "simultaneously"} or "same time" in sent.text.lower():
             return True
         if any(t.lower_ in ("left", "right") and not (t.dep_ == "amod" and t.head.lower_ in BODY_PARTS)
                for t in sent):
             return True  # a side as a direction, not "his right hand"
         return any(q.kind != "time" for q in quantities(sent.text))
 
-    @staticmethod
-    def names_unknown_motion(sent: Span) -> bool:
+    def names_unknown_motion(self, sent: Span) -> bool:
         """Whether the character does something no lexicon verb names ("picks up a box",
         "crouches"): the grammar then reads the sentence, so that the motion is named."""
         for t in sent:
@@ -189,19 +195,20 @@ class MotionGrammar:
                 continue
             v = _Verb(t, _lemma(t), [t])
             lemma = v.lemma
+            obj = _object_lemma(v)
+            light = lemma in LIGHT_VERBS and (obj is None or obj in lx.ACTION_VERBS or obj in LIGHT_OBJECTS)
             known = (lemma in lx.MOVE_VERBS or lemma in lx.ACTION_VERBS or lemma in TURN_LEMMAS
-                     or lemma in STAND_LEMMAS or lemma in REPEAT_LEMMAS or lemma in LIGHT_VERBS)
-            if not known and lemma not in DESCRIBING and lemma not in NARRATIVE and _the_character(v) \
-                    and lemma not in {b.removesuffix("s") for b in NOT_ACTIONS}:
+                     or lemma in STAND_LEMMAS or lemma in REPEAT_LEMMAS or light)
+            if not known and lemma not in DESCRIBING and lemma not in NARRATIVE \
+                    and _the_character(v, self.protagonist) and lemma not in {b.removesuffix("s") for b in NOT_ACTIONS}:
                 return True
         return False
 
-    @staticmethod
-    def about_someone_else(sent: Span) -> bool:
+    def about_someone_else(self, sent: Span) -> bool:
         """Whether every verb of the sentence has a subject that is not the character ("The
         crowd cheers.", "The friend waves back."): nothing of the character's to plan."""
         verbs = [t for t in sent if _is_verb(t)]
-        return bool(verbs) and not any(_the_character(_Verb(t, _lemma(t), [t])) for t in verbs)
+        return bool(verbs) and not any(_the_character(_Verb(t, _lemma(t), [t]), self.protagonist) for t in verbs)
 
     # ------------------------------------------------------------------ one sentence
     def sentence_steps(self, sent: Span, parsed: ParsedText, max_s: float,
@@ -229,7 +236,7 @@ class MotionGrammar:
             last = max([t.idx + len(t) for t in ends] + [q.end + base for q in own_q])
             span = parsed.span(first, last)
             source = parsed.story[span[0]:span[1]]
-            got = placed(source) if placed is not None and _the_character(v) else None
+            got = placed(source) if placed is not None and _the_character(v, self.protagonist) else None
             if got:  # "walks to the window (while waving)": the place grounded by the rules
                 steps: list[Step] | None = [replace(st, span=span) for st in got]
                 if groups and all(st.kind == "turn" for st in groups[-1]) and got[0].kind == "locomotion":
@@ -257,7 +264,7 @@ class MotionGrammar:
         words = [t.lower_ for t in v.own]
         wset = set(words)
         lemma = v.lemma
-        if not _the_character(v):
+        if not _the_character(v, self.protagonist):
             return None  # "the birds are singing": not the character's motion
         known = (lemma in TURN_LEMMAS | STAND_LEMMAS | REPEAT_LEMMAS or lemma in lx.ACTION_VERBS
                  or _object_lemma(v) in lx.ACTION_VERBS
@@ -509,7 +516,9 @@ def _lemma(t: Token) -> str:
 
 
 def _is_verb(t: Token) -> bool:
-    if t.dep_ in ("aux", "auxpass", "amod", "compound", "pobj", "det") and t.pos_ != "VERB":
+    if t.dep_ in ("amod", "compound", "det"):
+        return False  # a word modifying a noun: "the punching bag", "a walking stick"
+    if t.dep_ in ("aux", "auxpass", "pobj") and t.pos_ != "VERB":
         return False
     if t.pos_ == "VERB":
         if t.dep_ == "amod" or (t.dep_ == "pcomp" and t.lemma_ in ("start", "begin")):
@@ -526,15 +535,17 @@ def _is_verb(t: Token) -> bool:
         t.lower_.endswith(("s", "ing", "ed"))
 
 
-def _the_character(v: _Verb) -> bool:
-    """Whether the verb's subject is the character: a person word, a pronoun, a name, or none
-    stated (shared with the verb it is conjoined to)."""
+def _the_character(v: _Verb, protagonist: str | None = None) -> bool:
+    """Whether the verb's subject is the character: a person word, a pronoun, a name, the noun
+    the story introduced its character with (`protagonist`: "The fighter walks ... the fighter
+    kicks"), or none stated (shared with the verb it is conjoined to)."""
     t = v.token
     for _ in range(4):
         # a "subject" after its verb is the small model's misparse of an object ("does some swordplay")
         subj = next((c for c in t.children if c.dep_ in ("nsubj", "nsubjpass") and c.i < t.i), None)
         if subj is not None:
-            return subj.pos_ in ("PRON", "PROPN") or subj.lemma_.lower() in PERSON_NOUNS
+            return subj.pos_ in ("PRON", "PROPN") or subj.lemma_.lower() in PERSON_NOUNS or (
+                protagonist is not None and subj.lower_ == protagonist)
         if t.dep_ not in ("conj", "advcl", "xcomp") or t.head.i == t.i:
             return True
         t = t.head
@@ -554,6 +565,16 @@ def layer_steps(a: list[Step], b: list[Step]) -> list[Step] | None:
     def gesture_of(g: list[Step]) -> bool:
         return all(s.kind == "action" for s in g)
 
+    def standing(g: list[Step]) -> bool:
+        return all(s.kind == "stand" for s in g)
+
+    if (standing(a) and gesture_of(b)) or (standing(b) and gesture_of(a)):
+        # "stands in place while raising the left hand": the gesture, performed standing, as long
+        # as the standing when that is stated
+        stand, act = (a, b) if standing(a) else (b, a)
+        held = stand[0].duration_s
+        return [replace(s, duration_s=held / len(act)) if held is not None and s.duration_s is None else s
+                for s in act]
     if moving(a) and gesture_of(b):
         move, act = a, b
     elif moving(b) and gesture_of(a):
@@ -564,13 +585,19 @@ def layer_steps(a: list[Step], b: list[Step]) -> list[Step] | None:
 
 
 def _is_while(v: _Verb) -> bool:
-    return v.token.dep_ == "advcl" and any(c.dep_ == "mark" and c.lower_ in ("while", "as", "whilst")
-                                           for c in v.token.children)
+    """"while waving", "as he walks", or "... and waves at the same time / simultaneously"."""
+    if v.token.dep_ == "advcl" and any(c.dep_ == "mark" and c.lower_ in ("while", "as", "whilst")
+                                       for c in v.token.children):
+        return True
+    words = [t.lower_ for t in v.own]
+    return "simultaneously" in words or any(words[i:i + 3] == ["the", "same", "time"] for i in range(len(words)))
 
 
 def _object(v: _Verb) -> Token | None:
-    return next((c for c in v.token.children if c.dep_ in ("dobj", "attr", "npadvmod")
-                 and c.pos_ in ("NOUN", "PROPN")), None)
+    """The verb's object noun; of several (a hyphenated "u-turn" parsed as 'u', '-', 'turn'), the
+    last, the head of the noun phrase."""
+    objs = [c for c in v.token.children if c.dep_ in ("dobj", "attr", "npadvmod") and c.pos_ in ("NOUN", "PROPN")]
+    return objs[-1] if objs else None
 
 
 def _object_lemma(v: _Verb) -> str | None:

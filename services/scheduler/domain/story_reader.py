@@ -20,6 +20,7 @@ from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits, prepare_many
 from services.scheduler.domain.rules import ParseResult, RulesParser
 from services.scheduler.domain.steps import Step
+from services.scheduler.domain.verbs import KNOWN_FORMS
 
 _SENTENCE_END = re.compile(r"[!?;\n]+|\.(?!\d)")  # clauses._SENTENCE
 
@@ -28,7 +29,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     """The story's Steps in order and the warnings met reading it."""
     rules = RulesParser(index, limits.max_step_s, open_forms)
     rules.begin(story)
-    grammar = MotionGrammar(limits, open_forms)
+    grammar = MotionGrammar(limits, open_forms, protagonist(story))
     steps: list[Step] = []
     warnings: list[str] = []
     spans = _sentence_spans(story)
@@ -68,12 +69,29 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
 
 _GRAMMAR_WORDS = re.compile(
     r"\b(while|whilst|turns?|turned|turning|rotates?|rotated|rotating|spins?|spun|spinning|pivots?|pivoted|"
-    r"forwards?|backwards?|sideways|diagonally|clockwise|counterclockwise|anticlockwise)\b", re.IGNORECASE)
+    r"forwards?|backwards?|sideways|diagonally|clockwise|counterclockwise|anticlockwise|simultaneously|"
+    r"at the same time)\b", re.IGNORECASE)
 
 
 def _grammar_words(sentence: str) -> bool:
     """Whether a sentence says what the rules do not read: a simultaneity, a turn, a direction."""
     return _GRAMMAR_WORDS.search(sentence) is not None
+
+
+_WORD = re.compile(r"[a-z-]+")
+
+
+def protagonist(story: str) -> str | None:
+    """The noun a story opens with as its character, "The (young) fighter walks ..." -> 'fighter'
+    (the word before the first verb the rules know, within a few words of the article), else None:
+    later sentences about "the fighter" are the character's."""
+    words = _WORD.findall(story[:80].lower())
+    if not words or words[0] not in ("the", "a", "an"):
+        return None
+    for i in range(1, min(len(words) - 1, 5)):
+        if words[i + 1] in KNOWN_FORMS:
+            return words[i]
+    return None
 
 
 def _sentence_spans(story: str) -> list[tuple[int, int]]:
