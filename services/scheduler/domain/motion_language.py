@@ -268,7 +268,8 @@ class MotionGrammar:
             return None  # "the birds are singing": not the character's motion
         known = (lemma in TURN_LEMMAS | STAND_LEMMAS | REPEAT_LEMMAS or lemma in lx.ACTION_VERBS
                  or _object_lemma(v) in lx.ACTION_VERBS
-                 or _move_lemma(v) is not None or (lemma in LIGHT_VERBS and "again" in wset))
+                 or _move_lemma(v) is not None or (lemma in LIGHT_VERBS and "again" in wset)
+                 or (lemma in LIGHT_VERBS and _object_lemma(v) in LIGHT_OBJECTS))
         if not known and (lemma in DESCRIBING or lemma in NARRATIVE
                           or lemma in {b.removesuffix("s") for b in NOT_ACTIONS}):
             return None
@@ -301,7 +302,7 @@ class MotionGrammar:
                                                           float(self.limits.max_repeats), "repetitions"))))
         if lemma in TURN_LEMMAS or (lemma in LIGHT_VERBS and _object_lemma(v) in ("turn", "u-turn", "spin")):
             return [self._turn(v, wset, qs, style, source, span, duration) for _ in range(count)]
-        if lemma in STAND_LEMMAS:
+        if lemma in STAND_LEMMAS or (lemma in LIGHT_VERBS and noun in ("rest", "pause", "break")):  # "takes a rest"
             if lemma in ("stop", "halt") and duration is None:
                 duration = STOP_S
             return [Step("stand", "stand", style, None, duration, source=source, span=span)
