@@ -228,7 +228,7 @@ class MotionGrammar:
         for v in verbs:
             # a quantity's words count where the quantity belongs (own_q), not where the parse hangs them
             ends = [t for t in v.own if t.dep_ not in ("punct", "cc") and t.lower_ != "then" and t.i not in in_quantity
-                    or t.i == v.token.i]
+                    and not t.is_space or t.i == v.token.i]
             # a quantity belongs to the verb before it ("takes two steps left and waves twice"):
             # the small model often hangs "twice" on the wrong verb
             own_q = [q for q in qs if _verb_before(verbs, q.start + base) is v]
@@ -240,7 +240,11 @@ class MotionGrammar:
             if got:  # "walks to the window (while waving)": the place grounded by the rules
                 steps: list[Step] | None = [replace(st, span=span) for st in got]
                 if groups and all(st.kind == "turn" for st in groups[-1]) and got[0].kind == "locomotion":
-                    groups.pop()  # "turns around and walks back to the gate": the path turns the character
+                    # "turns around and walks back to the gate": the path turns the character, and
+                    # the walk came from the turn's words too
+                    turned = groups.pop()[0].span
+                    if turned is not None:
+                        steps[0] = replace(steps[0], span=(min(turned[0], span[0]), span[1]))
             else:
                 steps = self._verb_steps(v, own_q, style, source, span, groups, warnings, max_s)
             if steps is None:
