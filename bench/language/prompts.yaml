@@ -105,6 +105,9 @@ categories:
     - {id: dist-v16, split: validation, text: "a person walks twenty meters forward", expect: {displacement: {forward: 20.0, left: 0.0, tol: 0.6}}}
     - {id: dist-v17, split: validation, text: "a person steps 50 cm to the right", expect: {displacement: {forward: 0.0, left: -0.5, tol: 0.2}}}
     - {id: dist-v18, split: validation, text: "a person walks 2 m forward, then 2 m backward", expect: {displacement: {forward: 0.0, left: 0.0, tol: 0.4}, travel: {min: 3.6, max: 4.6}}}
+    - {id: dist-v19, split: validation, text: "a person walks one meter forward and then two meters backward", expect: {displacement: {forward: -1.0, left: 0.0, tol: 0.3}, travel: {min: 2.8, max: 3.4}}}
+    - {id: dist-v20, split: validation, text: "a person runs forward about 6 meters", expect: {segments: [{kind: locomotion, action: [run]}], displacement: {forward: 6.0, left: 0.0, tol: 0.5}}}
+    - {id: dist-v21, split: validation, text: "a person walks 3 feet to the left", expect: {displacement: {forward: 0.0, left: 0.91, tol: 0.3}}}
   speeds:
     - {id: speed-01, text: "a person walks at 0.5 m/s forward", expect: {speed: {mps: 0.5}, displacement: {forward_min: 0.5, left: 0.0, tol: 0.5}}}
     - {id: speed-02, text: "a person walks forward at 1.5 m/s", expect: {speed: {mps: 1.5}, displacement: {forward_min: 1.0, left: 0.0, tol: 0.5}}}
@@ -186,6 +189,13 @@ categories:
     - {id: dir-v28, split: validation, text: "a person rotates to the right by 45 degrees", expect: {turn: {deg: -45}, no_travel: true}}
     - {id: dir-v29, split: validation, text: "a person takes one step to the left", expect: {displacement: {forward: 0.0, left: 0.55, tol: 0.45}}}
     - {id: dir-v30, split: validation, text: "a person walks backwards three meters, then turns around", expect: {displacement: {forward: -3.0, left: 0.0, tol: 0.4}, turn: {deg: 180}}}
+    - {id: dir-v31, split: validation, text: "a person walks forward then turns around and comes back", expect: {displacement: {forward: 0.0, left: 0.0, tol: 1.0}, travel: {min: 2.0}}}
+    - {id: dir-v32, split: validation, text: "a person walks to the left side", expect: {displacement: {left_min: 0.5, forward: 0.0, tol: 0.6}}}
+    - {id: dir-v33, split: validation, text: "a person makes a quarter turn to the left", expect: {turn: {deg: 90}, no_travel: true}}
+    - {id: dir-v34, split: validation, text: "a person turns left 90 degrees and walks 2 meters", expect: {displacement: {forward: 0.0, left: 2.0, tol: 0.4}, turn: {deg: 90}}}
+    - {id: dir-v35, split: validation, text: "a person walks forward slowly and then turns around", expect: {displacement: {forward_min: 0.5}, turn: {deg: 180}}}
+    - {id: dir-v36, split: validation, text: "a person walks sideways to the left for 2 meters", expect: {segments: [{kind: locomotion, action: [walk-left]}], displacement: {forward: 0.0, left: 2.0, tol: 0.3}}}
+    - {id: dir-v37, split: validation, text: "a person steps back twice", expect: {displacement: {forward_max: -0.4, left: 0.0, tol: 0.4}}}
   standing:
     - {id: stand-01, text: "a person stands still", expect: {segments: [{stand: true}], only: true, no_travel: true}}
     - {id: stand-02, text: "a person stands still for 5 seconds", expect: {segments: [{stand: true, duration: [4.8, 5.2]}], only: true, no_travel: true}}
@@ -243,6 +253,9 @@ categories:
     - {id: while-v14, split: validation, text: "a person waves her right hand while she walks to the left", expect: {segments: [{kind: locomotion, mentions: "wave"}], displacement: {left_min: 0.3}}}
     - {id: while-v15, split: validation, text: "a person raises both arms while running forward", expect: {segments: [{kind: locomotion, action: [run], mentions: "raise"}], displacement: {forward_min: 1.0}}}
     - {id: while-v16, split: validation, text: "a person stands in place while raising the left hand", expect: {segments: [{action: [raise-up-left-hand]}], only: true, no_travel: true}}
+    - {id: while-v17, split: validation, text: "a person waves while walking backwards", expect: {segments: [{kind: locomotion, action: [walk-back], mentions: "wave"}], displacement: {forward_max: -0.3}}}
+    - {id: while-v18, split: validation, text: "a person walks forward waving his hand", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave"}], displacement: {forward_min: 1.0}}}
+    - {id: while-v19, split: validation, text: "while standing still, a person bows", expect: {segments: [{action: [bow]}], only: true, no_travel: true}}
   missing:
     - {id: miss-01, text: "a person jumps 4 times", expect: {error: true, missing: ["jump"]}}
     - {id: miss-02, text: "a person squats deeply", expect: {error: true, missing: ["squat"]}}
@@ -294,6 +307,10 @@ categories:
     - {id: miss-v20, split: validation, text: "a person walks forward and picks up an object", expect: {segments: [{kind: locomotion, action: [walk]}], missing: ["pick"], allowed_actions: [walk]}}
     - {id: miss-v21, split: validation, text: "a person lunges forward", expect: {error: true, missing: ["lunge"]}}
     - {id: miss-v22, split: validation, text: "a person sits down and then stands up", expect: {error: either, missing: ["sit"], no_travel: true, allowed_actions: []}}
+    - {id: miss-v23, split: validation, text: "a person throws something with the right hand", expect: {error: true, missing: ["throw"]}}
+    - {id: miss-v24, split: validation, text: "a person climbs up the stairs", expect: {error: true, missing: ["climb"]}}
+    - {id: miss-v25, split: validation, text: "a person walks forward and then sits on the ground", expect: {segments: [{kind: locomotion, action: [walk]}], missing: ["sit"], allowed_actions: [walk]}}
+    - {id: miss-v26, split: validation, text: "a person does a dance and then jumps", expect: {segments: [{action: "^dance"}], missing: ["jump"], allowed_actions: [dance-short, dance-long]}}
   stories:
     - {id: story-01, scene: park, text: "A young man walks to the fountain and waves his right hand for three seconds. Then he runs to the bench and bows.", expect: {segments: [{kind: locomotion, action: [walk], location: fountain}, {action: [wave-right-hand], location: fountain, duration: [2.9, 3.1]}, {kind: locomotion, action: [run], location: bench}, {action: [bow], location: bench}], only: true}}
     - {id: story-02, scene: park, text: "A young man comes into the park from the south path and walks happily to the fountain. He waves his right hand at the fountain for three seconds. Then he runs to the old oak, kicks the tree and punches it twice. After that he strolls to the bench, where he bows. Finally he dances by the pond for ten seconds and walks back to the gate.", expect: {segments: [{kind: locomotion, location: fountain}, {action: [wave-right-hand], duration: [2.9, 3.1]}, {kind: locomotion, action: [run], location: oak tree}, {action: [kick]}, {action: [punch]}, {kind: locomotion, location: bench}, {action: [bow]}, {kind: locomotion, location: pond}, {action: "^dance", duration: [9.9, 10.1]}, {kind: locomotion, location: gate}], repetitions: {action: [punch], count: 2}}}
@@ -322,6 +339,9 @@ categories:
     - {id: story-v09, split: validation, scene: apartment, text: "She walks to the bookshelf and waits for two seconds. Then she jumps and walks to the bed.", expect: {segments: [{kind: locomotion, location: bookshelf}, {stand: true, duration: [1.8, 2.2]}, {kind: locomotion, location: bed}], missing: ["jump"], allowed_actions: [walk, walk-turn-left, walk-turn-right]}}
     - {id: story-v10, split: validation, scene: plaza, text: "A man strolls to the bike rack and stands still for four seconds, then he waves goodbye.", expect: {segments: [{kind: locomotion, location: bike rack}, {stand: true, duration: [3.8, 4.2]}, {action: [bye, byebye]}]}}
     - {id: story-v11, split: validation, scene: park, text: "He walks to the statue, turns right and bows three times.", expect: {segments: [{kind: locomotion, location: statue}, {action: [bow]}], repetitions: {action: [bow], count: 3}}}
+    - {id: story-v12, split: validation, scene: park, text: "A boy walks to the fountain, takes two steps back and waves goodbye.", expect: {segments: [{kind: locomotion, location: fountain}, {kind: locomotion, action: [walk-back]}, {action: [bye, byebye]}]}}
+    - {id: story-v13, split: validation, scene: apartment, text: "She runs to the balcony and turns left. Then she walks to the desk while waving.", expect: {segments: [{kind: locomotion, action: [run], location: balcony}, {kind: locomotion, location: desk, mentions: "wave|bye"}]}}
+    - {id: story-v14, split: validation, scene: dojo, text: "The master walks slowly to the gong, bows twice and then sits on the floor.", expect: {segments: [{kind: locomotion, location: gong}, {action: [bow]}], repetitions: {action: [bow], count: 2}, missing: ["sit"], speed: {max: 1.0}}}
   bad_input:
     - {id: bad-01, text: "a person walks 1e9 metres forward", expect: {error: true, message: ["limit|at most|maximum|too (far|long)"]}}
     - {id: bad-02, text: "a person takes -3 steps", expect: {error: true, message: ["-3|negative|positive|at least"]}}
