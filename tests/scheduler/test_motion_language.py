@@ -291,3 +291,19 @@ def test_a_gesture_while_standing_is_the_gesture_for_the_standing_time(scheduler
     assert seg.action == "wave-right-hand" and seg.end_s - seg.start_s == pytest.approx(5.0)
     turn = scheduler.plan("a person walks forward and then makes a u-turn", OPEN).segments[-1]
     assert turn.facing[-1] == pytest.approx(180.0)
+
+
+def test_a_participle_after_a_walk_is_at_the_same_time_and_a_quarter_turn_is_90_degrees(scheduler):
+    (seg,) = scheduler.plan("a person walks forward waving his hand", OPEN).segments
+    assert seg.action == "walk" and seg.layer is not None and seg.layer.action == "wave-right-hand"
+    (turn,) = scheduler.plan("a person makes a quarter turn to the left", OPEN).segments
+    assert turn.facing[-1] == pytest.approx(90.0) and turn.path[0] == turn.path[-1]
+    assert [q.value for q in quantities("half a turn, then a full turn")] == [180.0, 360.0]
+    plan = scheduler.plan("a person walks 3 feet to the left", OPEN)  # feet: a unit here, not a body part
+    assert _local(plan, plan.segments[-1].path[-1]) == pytest.approx((0.9144, 0.0), abs=1e-3)
+
+
+def test_a_motion_verb_the_database_cannot_do_is_named():
+    with pytest.raises(SchedulerError) as err:
+        Scheduler().plan("a person climbs up the stairs", OPEN, vocabulary=CAPTIONS)
+    assert "climb" in err.value.message

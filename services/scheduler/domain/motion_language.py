@@ -197,7 +197,7 @@ class MotionGrammar:
             lemma = v.lemma
             obj = _object_lemma(v)
             light = lemma in LIGHT_VERBS and (obj is None or obj in lx.ACTION_VERBS or obj in LIGHT_OBJECTS)
-            known = (lemma in lx.MOVE_VERBS or lemma in lx.ACTION_VERBS or lemma in TURN_LEMMAS
+            known = (_move_lemma(v) is not None or lemma in lx.ACTION_VERBS or lemma in TURN_LEMMAS
                      or lemma in STAND_LEMMAS or lemma in REPEAT_LEMMAS or light)
             if not known and lemma not in DESCRIBING and lemma not in NARRATIVE \
                     and _the_character(v, self.protagonist) and lemma not in {b.removesuffix("s") for b in NOT_ACTIONS}:
@@ -273,7 +273,8 @@ class MotionGrammar:
         known = (lemma in TURN_LEMMAS | STAND_LEMMAS | REPEAT_LEMMAS or lemma in lx.ACTION_VERBS
                  or _object_lemma(v) in lx.ACTION_VERBS
                  or _move_lemma(v) is not None or (lemma in LIGHT_VERBS and "again" in wset)
-                 or (lemma in LIGHT_VERBS and _object_lemma(v) in LIGHT_OBJECTS))
+                 or (lemma in LIGHT_VERBS and (_object_lemma(v) in LIGHT_OBJECTS
+                                               or any(q.kind == "angle" for q in qs))))
         if not known and (lemma in DESCRIBING or lemma in NARRATIVE
                           or lemma in {b.removesuffix("s") for b in NOT_ACTIONS}):
             return None
@@ -304,7 +305,8 @@ class MotionGrammar:
                 if n is not None:
                     count = max(1, int(round(self._check(Quantity("count", n, 0, 0, num.text), n,
                                                           float(self.limits.max_repeats), "repetitions"))))
-        if lemma in TURN_LEMMAS or (lemma in LIGHT_VERBS and _object_lemma(v) in ("turn", "u-turn", "spin")):
+        if lemma in TURN_LEMMAS or (lemma in LIGHT_VERBS and (_object_lemma(v) in ("turn", "u-turn", "spin")
+                                                         or any(q.kind == "angle" for q in qs))):
             return [self._turn(v, wset, qs, style, source, span, duration) for _ in range(count)]
         if lemma in STAND_LEMMAS or (lemma in LIGHT_VERBS and noun in ("rest", "pause", "break")):  # "takes a rest"
             if lemma in ("stop", "halt") and duration is None:
@@ -312,8 +314,10 @@ class MotionGrammar:
             return [Step("stand", "stand", style, None, duration, source=source, span=span)
                     for _ in range(count)]
         move = _move_lemma(v)
-        if move is not None and _object_lemma(v) in BODY_PARTS:
-            move = None  # "crosses arms", "steps with the left foot": not a journey
+        obj = _object(v)
+        if move is not None and obj is not None and obj.lemma_.lower() in BODY_PARTS and \
+                not any(c.dep_ == "nummod" for c in obj.children):
+            move = None  # "crosses arms": not a journey ("walks 3 feet" is one)
         if move is not None:
             return self._move(v, move, wset, qs, style, source, span, duration, count, warnings)
         if lemma in lx.ACTION_VERBS:
@@ -594,6 +598,9 @@ def _is_while(v: _Verb) -> bool:
     if v.token.dep_ == "advcl" and any(c.dep_ == "mark" and c.lower_ in ("while", "as", "whilst")
                                        for c in v.token.children):
         return True
+    if v.token.dep_ == "advcl" and v.token.tag_ == "VBG" and v.token.i > v.token.head.i and \
+            not any(c.dep_ == "mark" for c in v.token.children):
+        return True  # "walks forward waving his hand": a participle after its verb, at the same time
     words = [t.lower_ for t in v.own]
     return "simultaneously" in words or any(words[i:i + 3] == ["the", "same", "time"] for i in range(len(words)))
 

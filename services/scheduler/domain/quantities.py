@@ -67,6 +67,11 @@ _UNIT = "|".join(sorted(map(re.escape, UNITS), key=len, reverse=True))
 _QUANTITY = re.compile(rf"(?<![\w.]){_NUMBER}\s*(?:-\s*)?(?:(?:more|full|whole|long|short|small|big|"
                        rf"large|tiny|quick|slow)\s+)?(?P<unit>{_UNIT})(?![\w/])", re.IGNORECASE)
 _COUNT_WORD = re.compile(r"\b(?P<word>once|twice|thrice)\b", re.IGNORECASE)
+# a turn said as a part of a full one: "a quarter turn", "half a turn", "a full turn"
+TURN_PARTS: dict[str, float] = {"quarter": 90.0, "half": 180.0, "three-quarter": 270.0, "three quarter": 270.0,
+                                "full": 360.0, "whole": 360.0, "complete": 360.0}
+_TURN_PART = re.compile(r"\b(?:an?\s+|one\s+)?(?P<part>three[- ]quarter|quarter|half|full|whole|complete)"
+                        r"(?:\s+an?)?[- ]turn\b", re.IGNORECASE)
 
 
 @dataclass(frozen=True)
@@ -130,6 +135,10 @@ def quantities(text: str) -> list[Quantity]:
         if kind == "count" and unit == "time" and num.lower() in ("a", "an"):
             continue  # "a time"
         out.append(Quantity(kind, value * factor, m.start(), m.end(), m.group(0)))
+    for m in _TURN_PART.finditer(text):
+        part = m.group("part").lower().replace("-", " ")
+        out.append(Quantity("angle", TURN_PARTS.get(part, TURN_PARTS.get(part.replace(" ", "-"), 360.0)),
+                            m.start(), m.end(), m.group(0)))
     for m in _COUNT_WORD.finditer(text):
         out.append(Quantity("count", COUNT_WORDS[m.group("word").lower()], m.start(), m.end(), m.group(0)))
     out.sort(key=lambda q: q.start)

@@ -103,7 +103,8 @@ class RulesParser:
         toks = clauses.tokens(clauses.normalise(sentence))
         said = {"forward", "forwards", "backward", "backwards", "around", "degrees", "steps", "metres",
                 "meters", "m", "place", "times", "twice", "again"}
-        return turn(toks) is not None and bool(set(toks) & set(lx.MOVE_FORMS)) and not set(toks) & said
+        walks = {t for t in toks if lx.MOVE_FORMS.get(t) not in (None, *_VAGUE_MOVES)}  # "makes a turn" is no walk
+        return turn(toks) is not None and bool(walks) and not set(toks) & said
 
     def spots_verbs(self, sentence: str) -> bool:
         """Whether the rules read a verb in the sentence."""
