@@ -238,13 +238,14 @@ class MotionGrammar:
             source = parsed.story[span[0]:span[1]]
             got = placed(source) if placed is not None and _the_character(v, self.protagonist) else None
             if got:  # "walks to the window (while waving)": the place grounded by the rules
-                steps: list[Step] | None = [replace(st, span=span) for st in got]
+                here = [replace(st, span=span) for st in got]
                 if groups and all(st.kind == "turn" for st in groups[-1]) and got[0].kind == "locomotion":
                     # "turns around and walks back to the gate": the path turns the character, and
                     # the walk came from the turn's words too
                     turned = groups.pop()[0].span
                     if turned is not None:
-                        steps[0] = replace(steps[0], span=(min(turned[0], span[0]), span[1]))
+                        here[0] = replace(here[0], span=(min(turned[0], span[0]), span[1]))
+                steps: list[Step] | None = here
             else:
                 steps = self._verb_steps(v, own_q, style, source, span, groups, warnings, max_s)
             if steps is None:
