@@ -108,6 +108,11 @@ categories:
     - {id: dist-v19, split: validation, text: "a person walks one meter forward and then two meters backward", expect: {displacement: {forward: -1.0, left: 0.0, tol: 0.3}, travel: {min: 2.8, max: 3.4}}}
     - {id: dist-v20, split: validation, text: "a person runs forward about 6 meters", expect: {segments: [{kind: locomotion, action: [run]}], displacement: {forward: 6.0, left: 0.0, tol: 0.5}}}
     - {id: dist-v21, split: validation, text: "a person walks 3 feet to the left", expect: {displacement: {forward: 0.0, left: 0.91, tol: 0.3}}}
+    - {id: dist-v22, split: validation, text: "a person walks half a meter to the right", expect: {displacement: {forward: 0.0, left: -0.5, tol: 0.2}}}
+    - {id: dist-v23, split: validation, text: "a person walks five steps forward and then three steps back", expect: {displacement: {forward: 1.5, left: 0.0, tol: 1.0}, travel: {min: 4.0}}}
+    - {id: dist-v24, split: validation, text: "a person walks forward a distance of 4 meters", expect: {displacement: {forward: 4.0, left: 0.0, tol: 0.3}}}
+    - {id: dist-v25, split: validation, text: "a person walks 2.5 m diagonally to the right", expect: {displacement: {forward: 1.77, left: -1.77, tol: 0.4}}}
+    - {id: dist-v26, split: validation, text: "someone walks backwards for about three meters", expect: {segments: [{kind: locomotion, action: [walk-back]}], displacement: {forward: -3.0, left: 0.0, tol: 0.4}}}
   speeds:
     - {id: speed-01, text: "a person walks at 0.5 m/s forward", expect: {speed: {mps: 0.5}, displacement: {forward_min: 0.5, left: 0.0, tol: 0.5}}}
     - {id: speed-02, text: "a person walks forward at 1.5 m/s", expect: {speed: {mps: 1.5}, displacement: {forward_min: 1.0, left: 0.0, tol: 0.5}}}
@@ -196,6 +201,10 @@ categories:
     - {id: dir-v35, split: validation, text: "a person walks forward slowly and then turns around", expect: {displacement: {forward_min: 0.5}, turn: {deg: 180}}}
     - {id: dir-v36, split: validation, text: "a person walks sideways to the left for 2 meters", expect: {segments: [{kind: locomotion, action: [walk-left]}], displacement: {forward: 0.0, left: 2.0, tol: 0.3}}}
     - {id: dir-v37, split: validation, text: "a person steps back twice", expect: {displacement: {forward_max: -0.4, left: 0.0, tol: 0.4}}}
+    - {id: dir-v38, split: validation, text: "a person walks forward and turns 90 degrees to the right", expect: {displacement: {forward_min: 1.0}, turn: {deg: -90}}}
+    - {id: dir-v39, split: validation, text: "a person walks in a full circle", expect: {displacement: {forward: 0.0, left: 0.0, tol: 1.0}, travel: {min: 4.0}, winding: {dir: any}}}
+    - {id: dir-v40, split: validation, text: "a person walks around in a circle twice", expect: {travel: {min: 8.0}, winding: {dir: any, min_deg: 600}}}
+    - {id: dir-v41, split: validation, text: "a person goes backwards and then turns right", expect: {displacement: {forward_max: -0.5}, turn: {deg: -90}}}
   standing:
     - {id: stand-01, text: "a person stands still", expect: {segments: [{stand: true}], only: true, no_travel: true}}
     - {id: stand-02, text: "a person stands still for 5 seconds", expect: {segments: [{stand: true, duration: [4.8, 5.2]}], only: true, no_travel: true}}
@@ -256,6 +265,9 @@ categories:
     - {id: while-v17, split: validation, text: "a person waves while walking backwards", expect: {segments: [{kind: locomotion, action: [walk-back], mentions: "wave"}], displacement: {forward_max: -0.3}}}
     - {id: while-v18, split: validation, text: "a person walks forward waving his hand", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave"}], displacement: {forward_min: 1.0}}}
     - {id: while-v19, split: validation, text: "while standing still, a person bows", expect: {segments: [{action: [bow]}], only: true, no_travel: true}}
+    - {id: while-v20, split: validation, text: "a person runs and waves at the same time", expect: {segments: [{kind: locomotion, action: [run], mentions: "wave|bye"}]}}
+    - {id: while-v21, split: validation, text: "walking forward, a person waves his right hand", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave"}], displacement: {forward_min: 1.0}}}
+    - {id: while-v22, split: validation, text: "a person walks to the right while raising both hands", expect: {segments: [{kind: locomotion, mentions: "raise"}], displacement: {left_max: -0.3}}}
   missing:
     - {id: miss-01, text: "a person jumps 4 times", expect: {error: true, missing: ["jump"]}}
     - {id: miss-02, text: "a person squats deeply", expect: {error: true, missing: ["squat"]}}
@@ -311,6 +323,9 @@ categories:
     - {id: miss-v24, split: validation, text: "a person climbs up the stairs", expect: {error: true, missing: ["climb"]}}
     - {id: miss-v25, split: validation, text: "a person walks forward and then sits on the ground", expect: {segments: [{kind: locomotion, action: [walk]}], missing: ["sit"], allowed_actions: [walk]}}
     - {id: miss-v26, split: validation, text: "a person does a dance and then jumps", expect: {segments: [{action: "^dance"}], missing: ["jump"], allowed_actions: [dance-short, dance-long]}}
+    - {id: miss-v27, split: validation, text: "a person kicks a ball and then jumps", expect: {segments: [{action: [kick]}], missing: ["jump"], allowed_actions: [kick]}}
+    - {id: miss-v28, split: validation, text: "a person dribbles a basketball", expect: {error: true, missing: ["dribbl"]}}
+    - {id: miss-v29, split: validation, text: "a person waves and then falls to the ground", expect: {segments: [{action: "^(wave-|bye)"}], missing: ["fall"], allowed_actions: [wave-right-hand, wave-left-hand, wave-both-hands, bye, byebye]}}
   stories:
     - {id: story-01, scene: park, text: "A young man walks to the fountain and waves his right hand for three seconds. Then he runs to the bench and bows.", expect: {segments: [{kind: locomotion, action: [walk], location: fountain}, {action: [wave-right-hand], location: fountain, duration: [2.9, 3.1]}, {kind: locomotion, action: [run], location: bench}, {action: [bow], location: bench}], only: true}}
     - {id: story-02, scene: park, text: "A young man comes into the park from the south path and walks happily to the fountain. He waves his right hand at the fountain for three seconds. Then he runs to the old oak, kicks the tree and punches it twice. After that he strolls to the bench, where he bows. Finally he dances by the pond for ten seconds and walks back to the gate.", expect: {segments: [{kind: locomotion, location: fountain}, {action: [wave-right-hand], duration: [2.9, 3.1]}, {kind: locomotion, action: [run], location: oak tree}, {action: [kick]}, {action: [punch]}, {kind: locomotion, location: bench}, {action: [bow]}, {kind: locomotion, location: pond}, {action: "^dance", duration: [9.9, 10.1]}, {kind: locomotion, location: gate}], repetitions: {action: [punch], count: 2}}}
