@@ -307,3 +307,10 @@ def test_a_motion_verb_the_database_cannot_do_is_named():
     with pytest.raises(SchedulerError) as err:
         Scheduler().plan("a person climbs up the stairs", OPEN, vocabulary=CAPTIONS)
     assert "climb" in err.value.message
+
+
+@pytest.mark.parametrize("text, gait", [("a person runs and waves at the same time", "run"),
+                                        ("walking forward, a person waves his right hand", "walk")])
+def test_simultaneity_said_on_either_verb_or_by_a_leading_participle(scheduler, text, gait):
+    (seg,) = scheduler.plan(text, OPEN).segments
+    assert seg.action == gait and seg.layer is not None and seg.layer.action.startswith("wave")

@@ -599,10 +599,11 @@ def _is_while(v: _Verb) -> bool:
     if v.token.dep_ == "advcl" and any(c.dep_ == "mark" and c.lower_ in ("while", "as", "whilst")
                                        for c in v.token.children):
         return True
-    if v.token.dep_ == "advcl" and v.token.tag_ == "VBG" and v.token.i > v.token.head.i and \
-            not any(c.dep_ == "mark" for c in v.token.children):
-        return True  # "walks forward waving his hand": a participle after its verb, at the same time
-    words = [t.lower_ for t in v.own]
+    if v.token.dep_ == "advcl" and v.token.tag_ == "VBG" and not any(c.dep_ == "mark" for c in v.token.children):
+        return True  # "walks forward waving his hand", "walking forward, he waves": a participle, at the same time
+    # "... and waves at the same time": the phrase may hang on either verb of the pair
+    scope = v.token.head.subtree if v.token.dep_ == "conj" else v.own
+    words = [t.lower_ for t in scope]
     return "simultaneously" in words or any(words[i:i + 3] == ["the", "same", "time"] for i in range(len(words)))
 
 
