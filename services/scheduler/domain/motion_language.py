@@ -26,7 +26,7 @@ noun (a place, read by the rules parser), "stands" a verb. The small English mod
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
@@ -46,6 +46,11 @@ TURN_LEMMAS = frozenset({"turn", "rotate", "spin", "pivot", "twirl", "swivel"})
 STAND_LEMMAS = frozenset({"stand", "wait", "pause", "rest", "stay", "remain", "idle", "freeze",
                           "stop", "halt", "linger", "loiter", "hold"})
 REPEAT_LEMMAS = frozenset({"repeat", "redo"})
+# the objects of a light verb that the grammar reads ("takes three steps", "makes a u-turn");
+# another ("does a handstand") is a motion of its own, matched to the captions or named
+LIGHT_OBJECTS = frozenset({"step", "pace", "stride", "walk", "jog", "run", "sidestep", "turn", "u-turn", "spin",
+                           "circle", "lap", "break", "rest", "pause", "it", "that", "this", "same", "motion",
+                           "movement", "thing"})
 LIGHT_VERBS = frozenset({"take", "make", "do", "perform", "execute", "give", "have"})
 # verbs that take another verb: "starts walking", "keeps running", "tries to jump"
 CATENATIVE = frozenset({"start", "begin", "keep", "continue", "try", "go", "proceed", "decide",
@@ -66,6 +71,8 @@ FORWARD_WORDS = frozenset({"forward", "forwards", "ahead", "onward", "onwards", 
 BACKWARD_WORDS = frozenset({"backward", "backwards", "reverse", "backwardly"})
 SIDE_WORDS = frozenset({"sideways", "sidewards", "sideway", "laterally"})
 DIAGONAL_WORDS = frozenset({"diagonally", "diagonal"})
+DIRECTION_WORDS = FORWARD_WORDS | BACKWARD_WORDS | SIDE_WORDS | frozenset(
+    {"left", "right", "leftward", "leftwards", "rightward", "rightwards", "back", "around"})
 IN_PLACE = (("in", "place"), ("on", "the", "spot"), ("on", "spot"), ("where", "he", "is"))
 CLOCKWISE = frozenset({"clockwise"})
 COUNTER = frozenset({"counterclockwise", "anticlockwise", "counter-clockwise", "anti-clockwise"})
@@ -145,14 +152,21 @@ class _Verb:
     token: Token
     lemma: str
     own: list[Token]  # the words whose nearest verb above is this one (itself included)
+    at: int = -1  # character where its words begin: the verb's, or a gapped part's first word
+
+    def __post_init__(self) -> None:
+        if self.at < 0:
+            self.at = self.token.idx
 
 
 class MotionGrammar:
     """Steps of the sentences that speak of motion relative to the character."""
 
-    def __init__(self, limits: MotionLimits, open_forms: Mapping[str, str] | None = None) -> None:
+    def __init__(self, limits: MotionLimits, open_forms: Mapping[str, str] | None = None,
+                 protagonist: str | None = None) -> None:
         self.limits = limits
         self.open_forms = open_forms
+        self.protagonist = protagonist  # the story's character as its first sentence names it ("fighter")
 
     # ------------------------------------------------------------------ which sentences
     @staticmethod
@@ -166,15 +180,14 @@ class MotionGrammar:
         if lemmas & (TURN_LEMMAS | STAND_LEMMAS | REPEAT_LEMMAS | {"circle", "again", "sidestep"}):
             return True
         if words & {"place", "spot", "twice", "thrice", "times", "steps", "step", "jog",
-                    "jogs", "jogging", "while", "whilst"}:
+                    "jogs", "jogging", "while", "whilst", "simultaneously"} or "same time" in sent.text.lower():
             return True
         if any(t.lower_ in ("left", "right") and not (t.dep_ == "amod" and t.head.lower_ in BODY_PARTS)
                for t in sent):
             return True  # a side as a direction, not "his right hand"
         return any(q.kind != "time" for q in quantities(sent.text))
 
-    @staticmethod
-    def names_unknown_motion(sent: Span) -> bool:
+    def names_unknown_motion(self, sent: Span) -> bool:
         """Whether the character does something no lexicon verb names ("picks up a box",
         "crouches"): the grammar then reads the sentence, so that the motion is named."""
         for t in sent:
@@ -182,32 +195,40 @@ class MotionGrammar:
                 continue
             v = _Verb(t, _lemma(t), [t])
             lemma = v.lemma
-            known = (lemma in lx.MOVE_VERBS or lemma in lx.ACTION_VERBS or lemma in TURN_LEMMAS
-                     or lemma in STAND_LEMMAS or lemma in REPEAT_LEMMAS or lemma in LIGHT_VERBS)
-            if not known and lemma not in DESCRIBING and lemma not in NARRATIVE and _the_character(v) \
-                    and lemma not in {b.removesuffix("s") for b in NOT_ACTIONS}:
+            obj = _object_lemma(v)
+            light = lemma in LIGHT_VERBS and (obj is None or obj in lx.ACTION_VERBS or obj in LIGHT_OBJECTS)
+            known = (_move_lemma(v) is not None or lemma in lx.ACTION_VERBS or lemma in TURN_LEMMAS
+                     or lemma in STAND_LEMMAS or lemma in REPEAT_LEMMAS or light)
+            if not known and lemma not in DESCRIBING and lemma not in NARRATIVE \
+                    and _the_character(v, self.protagonist) and lemma not in {b.removesuffix("s") for b in NOT_ACTIONS}:
                 return True
         return False
 
-    @staticmethod
-    def about_someone_else(sent: Span) -> bool:
+    def about_someone_else(self, sent: Span) -> bool:
         """Whether every verb of the sentence has a subject that is not the character ("The
         crowd cheers.", "The friend waves back."): nothing of the character's to plan."""
         verbs = [t for t in sent if _is_verb(t)]
-        return bool(verbs) and not any(_the_character(_Verb(t, _lemma(t), [t])) for t in verbs)
+        return bool(verbs) and not any(_the_character(_Verb(t, _lemma(t), [t]), self.protagonist) for t in verbs)
 
     # ------------------------------------------------------------------ one sentence
-    def sentence_steps(self, sent: Span, parsed: ParsedText, max_s: float) -> tuple[list[Step], list[str]]:
-        """The Steps of one sentence, in the order performed, and its warnings."""
+    def sentence_steps(self, sent: Span, parsed: ParsedText, max_s: float,
+                       placed: Callable[[str], list[Step] | None] | None = None) -> tuple[list[Step], list[str]]:
+        """The Steps of one sentence, in the order performed, and its warnings. `placed` reads
+        the words of a verb that name a scene place (the rules parser grounds places): its
+        Steps, or None when the words name none."""
         warnings: list[str] = []
         qs = quantities(sent.text)
         base = sent.start_char
         in_quantity = {t.i for t in sent for q in qs if q.start + base <= t.idx < q.end + base}
-        verbs = _verbs(sent, in_quantity)
+        chars = [(q.start + base, q.end + base) for q in qs if q.kind in ("distance", "steps")]
+        verbs = [u for v in _verbs(sent, in_quantity) for u in _gapped(v, chars)]
         style = _style(sent.text, parsed, base)
         groups: list[list[Step]] = []
+        pending_while: _Verb | None = None  # "while running, he waves": the while-clause came first
         for v in verbs:
-            ends = [t for t in v.own if t.dep_ not in ("punct", "cc") and t.lower_ != "then" or t.i == v.token.i]
+            # a quantity's words count where the quantity belongs (own_q), not where the parse hangs them
+            ends = [t for t in v.own if t.dep_ not in ("punct", "cc") and t.lower_ != "then" and t.i not in in_quantity
+                    and not t.is_space or t.i == v.token.i]
             # a quantity belongs to the verb before it ("takes two steps left and waves twice"):
             # the small model often hangs "twice" on the wrong verb
             own_q = [q for q in qs if _verb_before(verbs, q.start + base) is v]
@@ -215,14 +236,30 @@ class MotionGrammar:
             last = max([t.idx + len(t) for t in ends] + [q.end + base for q in own_q])
             span = parsed.span(first, last)
             source = parsed.story[span[0]:span[1]]
-            steps = self._verb_steps(v, own_q, style, source, span, groups, warnings, max_s)
+            got = placed(source) if placed is not None and _the_character(v, self.protagonist) else None
+            if got:  # "walks to the window (while waving)": the place grounded by the rules
+                here = [replace(st, span=span) for st in got]
+                if groups and all(st.kind == "turn" for st in groups[-1]) and got[0].kind == "locomotion":
+                    # "turns around and walks back to the gate": the path turns the character, and
+                    # the walk came from the turn's words too
+                    turned = groups.pop()[0].span
+                    if turned is not None:
+                        here[0] = replace(here[0], span=(min(turned[0], span[0]), span[1]))
+                steps: list[Step] | None = here
+            else:
+                steps = self._verb_steps(v, own_q, style, source, span, groups, warnings, max_s)
             if steps is None:
                 continue
-            if _is_while(v) and steps and groups:
+            if steps and v.at != v.token.idx and groups:  # a gapped part: as long as the part it goes on from
+                steps = [_as_long_as(st, groups[-1][-1]) for st in steps]
+            after_while = pending_while is not None and pending_while.token.head.i == v.token.i
+            if (_is_while(v) or after_while) and steps and groups:
                 layered = layer_steps(groups[-1], steps)
                 if layered is not None:  # "waves while walking", "walks while waving": one layered move
                     groups[-1] = layered
+                    pending_while = None
                     continue
+            pending_while = v if _is_while(v) and steps else None
             groups.append(steps)
         return [s for g in groups for s in g], warnings
 
@@ -232,11 +269,13 @@ class MotionGrammar:
         words = [t.lower_ for t in v.own]
         wset = set(words)
         lemma = v.lemma
-        if not _the_character(v):
+        if not _the_character(v, self.protagonist):
             return None  # "the birds are singing": not the character's motion
         known = (lemma in TURN_LEMMAS | STAND_LEMMAS | REPEAT_LEMMAS or lemma in lx.ACTION_VERBS
                  or _object_lemma(v) in lx.ACTION_VERBS
-                 or _move_lemma(v) is not None or (lemma in LIGHT_VERBS and "again" in wset))
+                 or _move_lemma(v) is not None or (lemma in LIGHT_VERBS and "again" in wset)
+                 or (lemma in LIGHT_VERBS and (_object_lemma(v) in LIGHT_OBJECTS
+                                               or any(q.kind == "angle" for q in qs))))
         if not known and (lemma in DESCRIBING or lemma in NARRATIVE
                           or lemma in {b.removesuffix("s") for b in NOT_ACTIONS}):
             return None
@@ -267,16 +306,19 @@ class MotionGrammar:
                 if n is not None:
                     count = max(1, int(round(self._check(Quantity("count", n, 0, 0, num.text), n,
                                                           float(self.limits.max_repeats), "repetitions"))))
-        if lemma in TURN_LEMMAS or (lemma in LIGHT_VERBS and _object_lemma(v) in ("turn", "u-turn", "spin")):
+        if lemma in TURN_LEMMAS or (lemma in LIGHT_VERBS and (_object_lemma(v) in ("turn", "u-turn", "spin")
+                                                         or any(q.kind == "angle" for q in qs))):
             return [self._turn(v, wset, qs, style, source, span, duration) for _ in range(count)]
-        if lemma in STAND_LEMMAS:
+        if lemma in STAND_LEMMAS or (lemma in LIGHT_VERBS and noun in ("rest", "pause", "break")):  # "takes a rest"
             if lemma in ("stop", "halt") and duration is None:
                 duration = STOP_S
             return [Step("stand", "stand", style, None, duration, source=source, span=span)
                     for _ in range(count)]
         move = _move_lemma(v)
-        if move is not None and _object_lemma(v) in BODY_PARTS:
-            move = None  # "crosses arms", "steps with the left foot": not a journey
+        obj = _object(v)
+        if move is not None and obj is not None and obj.lemma_.lower() in BODY_PARTS and \
+                not any(c.dep_ == "nummod" for c in obj.children):
+            move = None  # "crosses arms": not a journey ("walks 3 feet" is one)
         if move is not None:
             return self._move(v, move, wset, qs, style, source, span, duration, count, warnings)
         if lemma in lx.ACTION_VERBS:
@@ -350,6 +392,8 @@ class MotionGrammar:
             return [Step("circle", action, style, None, duration, factor, source=source, span=span,
                          turn_deg=turn, speed_mps=speed) for _ in range(count)]
         direction = _direction(v, wset)
+        if direction is None and back_words:
+            direction = 180.0  # "walks 5 m back": a stated way back
         if direction is None:
             if "around" in wset or "about" in wset:
                 return [Step("wander", action, style, None, duration, factor, source=source, span=span)
@@ -406,6 +450,11 @@ def _verbs(sent: Span, in_quantity: set[int]) -> list[_Verb]:
     for t in sent:
         u = t
         while u.i not in keep and u.head.i != u.i:  # up to the root (spaCy Tokens are views: compare indices)
+            if u.lower_ in DIRECTION_WORDS and u.head.i in keep and u.i > u.head.i:
+                # a direction hung on a verb belongs to the verb just before it: the small model
+                # hangs "left" of "walks 3 m and turns left" on "walks"
+                u = max((h for h in heads if h.i < u.i), key=lambda h: h.i)
+                break
             u = u.head
         if u.i in keep:
             owners[u.i].append(t)
@@ -415,8 +464,56 @@ def _verbs(sent: Span, in_quantity: set[int]) -> list[_Verb]:
 
 
 def _verb_before(verbs: list[_Verb], char: int) -> _Verb | None:
-    before = [v for v in verbs if v.token.idx <= char]
+    before = [v for v in verbs if v.at <= char]
     return before[-1] if before else (verbs[0] if verbs else None)
+
+
+def _as_long_as(step: Step, before: Step) -> Step:
+    """A relative move with no length of its own ("walks 3 m to the right and then to the left",
+    "walks backward, then forward") goes as far as the move before it."""
+    if step.kind != "relative" or before.kind != "relative" or step.distance_m is not None \
+            or step.steps is not None or step.duration_s is not None:
+        return step
+    if before.distance_m is not None or before.steps is not None:
+        return replace(step, distance_m=before.distance_m, steps=before.steps)
+    return replace(step, as_previous=True)
+
+
+def _gapped(v: _Verb, distances: list[tuple[int, int]]) -> list[_Verb]:
+    """A movement verb whose words go on, after "and", "then" or a comma, with a direction or
+    distance of their own and no verb ("walks 3 m to the right and then 3 m to the left",
+    "walks backward, then forward"): one move per part, each read with the verb. `distances`:
+    the character spans of the sentence's distances and step counts."""
+    if _move_lemma(v) is None or {t.lower_ for t in v.own} & DIAGONAL_WORDS:
+        return [v]  # "diagonally forward and to the left": one direction
+
+    def argument(part: list[Token]) -> bool:
+        lo, hi = part[0].idx, part[-1].idx + len(part[-1])
+        return any(t.lower_ in DIRECTION_WORDS and not (t.dep_ == "amod" and t.head.lower_ in BODY_PARTS)
+                   for t in part) or any(lo <= a < hi for a, _ in distances)
+
+    parts: list[list[Token]] = [[]]
+    for t in v.own:
+        if t.i > v.token.i and (t.lower_ in ("and", "then", ",") or t.dep_ == "cc"):
+            if parts[-1] and parts[-1][-1].lower_ not in ("and", "then", ","):
+                parts.append([])
+        parts[-1].append(t)
+    out: list[list[Token]] = []
+    for part in parts:
+        words = [t for t in part if t.lower_ not in ("and", "then", ",")]
+        if out and words and argument(words) and argument(out[-1]) and v.token not in part:
+            out.append(part)
+        elif out:
+            out[-1] += part
+        else:
+            out.append(part)
+    if len(out) == 1:
+        return [v]
+    first = _Verb(v.token, v.lemma, out[0])
+    rest = [_Verb(v.token, v.lemma, [v.token, *[t for t in p if t.lower_ not in ("and", "then", ",")]],
+                  at=next(t.idx for t in p if t.lower_ not in ("and", "then", ",")))
+            for p in out[1:]]
+    return [first, *rest]
 
 
 def _lemma(t: Token) -> str:
@@ -429,7 +526,9 @@ def _lemma(t: Token) -> str:
 
 
 def _is_verb(t: Token) -> bool:
-    if t.dep_ in ("aux", "auxpass", "amod", "compound", "pobj", "det") and t.pos_ != "VERB":
+    if t.dep_ in ("amod", "compound", "det"):
+        return False  # a word modifying a noun: "the punching bag", "a walking stick"
+    if t.dep_ in ("aux", "auxpass", "pobj") and t.pos_ != "VERB":
         return False
     if t.pos_ == "VERB":
         if t.dep_ == "amod" or (t.dep_ == "pcomp" and t.lemma_ in ("start", "begin")):
@@ -437,19 +536,26 @@ def _is_verb(t: Token) -> bool:
         return t.lower_ not in ("left",) or t.dep_ in ("ROOT", "conj")
     # the small model's nouns that are verbs here ("he jogs", "squats"): a known verb form at
     # the root of its clause
-    return t.dep_ in ("ROOT", "conj") and t.pos_ in ("NOUN", "PROPN", "ADJ") and (
-        t.lower_ in lx.MOVE_FORMS or t.lower_ in lx.ACTION_FORMS or t.lower_ in lx.WAIT_FORMS)
+    if t.dep_ not in ("ROOT", "conj") or t.pos_ not in ("NOUN", "PROPN", "ADJ"):
+        return False
+    if t.lower_ in lx.MOVE_FORMS or t.lower_ in lx.ACTION_FORMS or t.lower_ in lx.WAIT_FORMS:
+        return True
+    # "... and turns left", "... and stands": an inflected form of a turning or standing verb
+    return t.lemma_.lower() in TURN_LEMMAS | STAND_LEMMAS and t.lower_ != t.lemma_.lower() and \
+        t.lower_.endswith(("s", "ing", "ed"))
 
 
-def _the_character(v: _Verb) -> bool:
-    """Whether the verb's subject is the character: a person word, a pronoun, a name, or none
-    stated (shared with the verb it is conjoined to)."""
+def _the_character(v: _Verb, protagonist: str | None = None) -> bool:
+    """Whether the verb's subject is the character: a person word, a pronoun, a name, the noun
+    the story introduced its character with (`protagonist`: "The fighter walks ... the fighter
+    kicks"), or none stated (shared with the verb it is conjoined to)."""
     t = v.token
     for _ in range(4):
         # a "subject" after its verb is the small model's misparse of an object ("does some swordplay")
         subj = next((c for c in t.children if c.dep_ in ("nsubj", "nsubjpass") and c.i < t.i), None)
         if subj is not None:
-            return subj.pos_ in ("PRON", "PROPN") or subj.lemma_.lower() in PERSON_NOUNS
+            return subj.pos_ in ("PRON", "PROPN") or subj.lemma_.lower() in PERSON_NOUNS or (
+                protagonist is not None and subj.lower_ == protagonist)
         if t.dep_ not in ("conj", "advcl", "xcomp") or t.head.i == t.i:
             return True
         t = t.head
@@ -469,6 +575,16 @@ def layer_steps(a: list[Step], b: list[Step]) -> list[Step] | None:
     def gesture_of(g: list[Step]) -> bool:
         return all(s.kind == "action" for s in g)
 
+    def standing(g: list[Step]) -> bool:
+        return all(s.kind == "stand" for s in g)
+
+    if (standing(a) and gesture_of(b)) or (standing(b) and gesture_of(a)):
+        # "stands in place while raising the left hand": the gesture, performed standing, as long
+        # as the standing when that is stated
+        stand, act = (a, b) if standing(a) else (b, a)
+        held = stand[0].duration_s
+        return [replace(s, duration_s=held / len(act)) if held is not None and s.duration_s is None else s
+                for s in act]
     if moving(a) and gesture_of(b):
         move, act = a, b
     elif moving(b) and gesture_of(a):
@@ -479,13 +595,23 @@ def layer_steps(a: list[Step], b: list[Step]) -> list[Step] | None:
 
 
 def _is_while(v: _Verb) -> bool:
-    return v.token.dep_ == "advcl" and any(c.dep_ == "mark" and c.lower_ in ("while", "as", "whilst")
-                                           for c in v.token.children)
+    """"while waving", "as he walks", or "... and waves at the same time / simultaneously"."""
+    if v.token.dep_ == "advcl" and any(c.dep_ == "mark" and c.lower_ in ("while", "as", "whilst")
+                                       for c in v.token.children):
+        return True
+    if v.token.dep_ == "advcl" and v.token.tag_ == "VBG" and not any(c.dep_ == "mark" for c in v.token.children):
+        return True  # "walks forward waving his hand", "walking forward, he waves": a participle, at the same time
+    # "... and waves at the same time": the phrase may hang on either verb of the pair
+    scope = v.token.head.subtree if v.token.dep_ == "conj" else v.own
+    words = [t.lower_ for t in scope]
+    return "simultaneously" in words or any(words[i:i + 3] == ["the", "same", "time"] for i in range(len(words)))
 
 
 def _object(v: _Verb) -> Token | None:
-    return next((c for c in v.token.children if c.dep_ in ("dobj", "attr", "npadvmod")
-                 and c.pos_ in ("NOUN", "PROPN")), None)
+    """The verb's object noun; of several (a hyphenated "u-turn" parsed as 'u', '-', 'turn'), the
+    last, the head of the noun phrase."""
+    objs = [c for c in v.token.children if c.dep_ in ("dobj", "attr", "npadvmod") and c.pos_ in ("NOUN", "PROPN")]
+    return objs[-1] if objs else None
 
 
 def _object_lemma(v: _Verb) -> str | None:
