@@ -46,7 +46,7 @@ from proto.v1.errors import StageError, validation_error
 from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import GaitSpeed, Plan, PlanRequest, Scene
 from proto.v1.plan_input import PlanInput, PlanInputRequest
-from proto.v1.retrieval import MatchRequest, Pick, StartPose
+from proto.v1.retrieval import BusyClip, MatchRequest, Pick, StartPose
 from services.service_auth import read_token
 
 log = logging.getLogger("storymotion.gateway.http")
@@ -223,9 +223,12 @@ class _HttpPickStream:
 class HttpRetrieval(_HttpStage):
     name = "retrieval"
 
-    def match(self, plan: Plan, seed: int, start: StartPose | None = None) -> PrefetchedPicks:
-        # a long plan: skip the dict round trip
-        body = MatchRequest(plan=plan, seed=seed, start=start).model_dump_json()
+    def match(
+        self, plan: Plan, seed: int, start: StartPose | None = None, exclude: list[BusyClip] | None = None
+    ) -> PrefetchedPicks:
+        # a long plan: skip the dict round trip; no busy clips: the body as before
+        body = MatchRequest(plan=plan, seed=seed, start=start, exclude=exclude or []).model_dump_json(
+            include=None if exclude else {"plan", "seed", "start"})
 
         def open_stream(timeout: httpx.Timeout) -> httpx.Response:
             request = self.client.build_request("POST", "/v1/match", content=body, headers=_JSON, timeout=timeout)

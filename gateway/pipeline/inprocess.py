@@ -15,7 +15,7 @@ from proto.v1.errors import StageError, unexpected_error
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
 from proto.v1.plan_input import PlanInput
-from proto.v1.retrieval import Pick, StartPose
+from proto.v1.retrieval import BusyClip, Pick, StartPose
 
 if TYPE_CHECKING:  # the domain packages load models; an HTTP-mode gateway never imports them
     from services.blender.domain import Blender
@@ -159,9 +159,12 @@ class InProcessRetrieval:
         """The domain object (evaluation reads its start frames; it is not locked here)."""
         return self._matcher
 
-    def match(self, plan: Plan, seed: int, start: StartPose | None = None) -> PrefetchedPicks:
+    def match(
+        self, plan: Plan, seed: int, start: StartPose | None = None, exclude: list[BusyClip] | None = None
+    ) -> PrefetchedPicks:
+        extra = {"exclude": exclude} if exclude else {}
         with self._lock:
-            picks = _call(self.name, self._matcher.match_plan, plan, seed=seed, start=start)
+            picks = _call(self.name, self._matcher.match_plan, plan, seed=seed, start=start, **extra)
         return PrefetchedPicks(_stream(self.name, iter(picks), self._lock))
 
     def vocabulary(self) -> list[str]:

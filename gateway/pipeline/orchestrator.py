@@ -36,7 +36,7 @@ from proto.v1.common import SkeletonMessage
 from proto.v1.frames import FrameChunk
 from proto.v1.gateway import DoneMessage, GenerateRequest, PlanMessage, SourceClip
 from proto.v1.plan import ARRIVAL_RADIUS_M, Plan
-from proto.v1.retrieval import Pick, StartPose
+from proto.v1.retrieval import BusyClip, Pick, StartPose
 
 if TYPE_CHECKING:
     from motioncore.retarget import Retargeter, Rig
@@ -347,13 +347,15 @@ class Pipeline:
         self._vocabulary: list[str] | None = None
 
     def start(
-        self, request: GenerateRequest, plan: Plan | None = None, *, start: StartPose | None = None
+        self, request: GenerateRequest, plan: Plan | None = None, *, start: StartPose | None = None,
+        exclude: list[BusyClip] | None = None,
     ) -> Generation:
         """Plan and open the pick stream; raises GatewayError / StageUnavailable before any output.
 
         `plan`: the plan gateway.validation.check_request made for this request (it checks the
         request first); without one the request is checked and planned here. `start`: the pose
         the character begins in (evaluation's seeded start poses); None: retrieval chooses.
+        `exclude`: clips other characters of the story play, and when (gateway.pipeline.cast).
         """
         # the format registry imports the encoders, which import this module
         from gateway.formats import get_format
@@ -366,7 +368,8 @@ class Pipeline:
         retargeter = self.retargeter(request)
         prematched = get_format(request.format).prematched  # the file states its frame count first
         identity = result_identity(self, request, plan)
-        picks = self.stages.retrieval.match(plan, request.seed, start)
+        busy = {"exclude": exclude} if exclude else {}  # stand-in retrieval clients (tests) need not know it
+        picks = self.stages.retrieval.match(plan, request.seed, start, **busy)
         try:
             if identity.changed_segment is not None:  # an edit: read ahead to the first changed segment
                 picks = EditPicks(picks, identity.changed_segment, self.settings.transition_frames)

@@ -19,7 +19,7 @@ from proto.v1.blend import BlendSegment
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
 from proto.v1.plan_input import PlanInput
-from proto.v1.retrieval import Pick, StartPose
+from proto.v1.retrieval import BusyClip, Pick, StartPose
 
 Backend = Literal["rules", "llm"]  # the scheduler's story parser
 
@@ -60,8 +60,11 @@ class SchedulerClient(Protocol):
 class RetrievalClient(Protocol):
     name: str
 
-    def match(self, plan: Plan, seed: int, start: StartPose | None = None) -> PickStream:
-        """`start`: the pose to begin from (evaluation's seeded start poses); None: retrieval's choice."""
+    def match(
+        self, plan: Plan, seed: int, start: StartPose | None = None, exclude: list[BusyClip] | None = None
+    ) -> PickStream:
+        """`start`: the pose to begin from (evaluation's seeded start poses); None: retrieval's choice.
+        `exclude`: clips other characters play, and when (a story with several characters)."""
         ...
 
     def vocabulary(self) -> list[str]: ...

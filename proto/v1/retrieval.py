@@ -60,6 +60,21 @@ class Pick(BaseModel):
         return self.clip.nframes
 
 
+class BusyClip(BaseModel):
+    """A database clip another character of the story plays over output frames [start_frame,
+    stop_frame) (30 fps): retrieval picks other clips for those frames (proto.v1.cast)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    clip_id: int = Field(ge=0, description="Database clip the other character plays.")
+    start_frame: int = Field(ge=0, description="First output frame (30 fps) it plays.")
+    stop_frame: int = Field(ge=0, description="One past the last output frame (30 fps) it plays.")
+
+
+# Busy clips one match request may name (a cast of six with a pick a second for an hour is ~20k).
+MAX_BUSY_CLIPS = 100_000
+
+
 class MatchRequest(BaseModel):
     """Body of POST /v1/match."""
 
@@ -68,6 +83,10 @@ class MatchRequest(BaseModel):
     plan: Plan = Field(description="The plan to match (proto.v1.plan.Plan).")
     seed: int = Field(default=0, ge=0, description="Seed of the random choice among the best picks.")
     start: StartPose | None = Field(default=None, description="Start pose; null = chosen by text and trajectory.")
+    exclude: list[BusyClip] = Field(
+        default_factory=list, max_length=MAX_BUSY_CLIPS,
+        description="Clips other characters play, and when: not picked over those frames (a clip is still "
+        "picked where no other candidate can play, with a warning on the pick).")
 
 
 class Vocabulary(BaseModel):
@@ -85,4 +104,4 @@ class Readiness(BaseModel):
     frames: int | None = Field(default=None, description="Frames in the feature index (30 fps).")
 
 
-__all__ = ["MatchRequest", "Pick", "Readiness", "StartPose", "Vocabulary"]
+__all__ = ["MAX_BUSY_CLIPS", "BusyClip", "MatchRequest", "Pick", "Readiness", "StartPose", "Vocabulary"]

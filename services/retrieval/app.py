@@ -109,7 +109,8 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
         responses={200: {"content": {"application/x-ndjson": {}}, "description": "One Pick per line."}},
     )
     async def match(body: MatchRequest, request: Request, m: Matcher) -> StreamingResponse:
-        picks = m.match_plan(body.plan, seed=body.seed, start=body.start)  # validates; PlanError -> 422
+        extra = {"exclude": body.exclude} if body.exclude else {}  # stand-in matchers (tests) need not know it
+        picks = m.match_plan(body.plan, seed=body.seed, start=body.start, **extra)  # validates; PlanError -> 422
 
         async def lines() -> AsyncIterator[bytes]:
             while True:

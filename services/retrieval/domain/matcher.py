@@ -37,8 +37,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from proto.v1.retrieval import Pick, StartPose
+from proto.v1.retrieval import BusyClip, Pick, StartPose
 from services.retrieval.domain.artifacts import FeatureStore
+from services.retrieval.domain.busy_clips import BusyClips
 from services.retrieval.domain.config import RetrievalConfig
 from services.retrieval.domain.features import (
     GROUPS,
@@ -284,15 +285,19 @@ class MotionMatcher:
             )
         return WalkState(here, info.start + start.frame)
 
-    def match_plan(self, plan, *, seed: int = 0, start: StartPose | None = None) -> Generator[Pick, None, None]:  # noqa: ANN001
+    def match_plan(
+        self, plan, *, seed: int = 0, start: StartPose | None = None,  # noqa: ANN001 - proto.v1.plan.Plan
+        exclude: list[BusyClip] | None = None,
+    ) -> Generator[Pick, None, None]:
         """Validate the plan (PlanError naming the field, raised here, before any pick) and
         return a generator of picks, each yielded as soon as it is made (segment_walker: a
         locomotion segment lasts until the character arrives, so picks may end before or
-        after the plan's estimated times)."""
+        after the plan's estimated times). `exclude`: clips other characters play, and when."""
         track = plan_track(plan, max_text_chars=self.max_text_chars, max_duration_s=self.max_plan_s)
         routes = segment_routes(plan, track)
         state = self._start_state(plan, track, start)
-        return SegmentWalker(self).picks(track, routes, state, np.random.default_rng(seed))
+        busy = BusyClips((b.clip_id, b.start_frame, b.stop_frame) for b in exclude or [])
+        return SegmentWalker(self, busy).picks(track, routes, state, np.random.default_rng(seed))
 
 
 def is_continuation(prev: Pick, nxt: Pick) -> bool:

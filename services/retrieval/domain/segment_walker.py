@@ -24,6 +24,7 @@ from motioncore import CANONICAL_FPS
 from motioncore.character import direction_to_angle_deg, ground_transform_between, rotate_ground, wrap_angle_deg
 from proto.v1.common import ClipRef
 from proto.v1.retrieval import Pick
+from services.retrieval.domain.busy_clips import BusyClips
 from services.retrieval.domain.features import TRAJECTORY_COLUMNS, TRAJECTORY_OFFSETS, trajectory_features
 from services.retrieval.domain.layer_pick import choose_layer_clip
 from services.retrieval.domain.path_follower import FollowParams, FollowState, Route, follow
@@ -77,8 +78,9 @@ class WalkState:
 class SegmentWalker:
     """Turns a plan into picks with a MotionMatcher's search (matcher.py)."""
 
-    def __init__(self, matcher) -> None:  # noqa: ANN001 - MotionMatcher
+    def __init__(self, matcher, busy: BusyClips | None = None) -> None:  # noqa: ANN001 - MotionMatcher
         self.m = matcher
+        self.busy = busy or BusyClips()  # clips other characters play, and when
         cfg = matcher.config
         self.cfg = cfg.matching
         self.arrival = cfg.arrival
@@ -154,6 +156,16 @@ class SegmentWalker:
         moved = np.linalg.norm(origin[ahead] - origin[found], axis=1) / np.maximum((ahead - found) / fps, 1e-6)
         fast = moved >= ratio * speed_mps
         return (costs[fast], found[fast]) if fast.any() or strict else (costs, found)
+
+    def _not_busy(
+        self, costs: np.ndarray, found: np.ndarray, start: int, stop: int
+    ) -> tuple[np.ndarray, np.ndarray, bool]:
+        """The search results (K,) whose clip no other character plays in output frames
+        [start, stop); all of them (and True) when every one is busy."""
+        if not self.busy or not len(found):
+            return costs, found, False
+        free = self.busy.free_mask(self.m.db.frame_clip[found], start, stop)
+        return (costs[free], found[free], False) if free.any() else (costs, found, True)
 
     def _hold(self, frames: SegmentFrames, seg: SegmentRoute, state: WalkState) -> Pick:
         """A standing segment (or a turn on the spot): the database's standing pose
@@ -247,11 +259,13 @@ class SegmentWalker:
             )
             if moving:
                 costs, found = self._fast_enough(costs, found, seg.speed_mps)
+            window = (state.frame, state.frame + (cfg.step_frames if frames.kind == "locomotion" else remaining))
+            costs, found, shared = self._not_busy(costs, found, *window)
             cost, chosen = m.choose(costs, found, rng)
             playing_on_ok = state.next_frame is not None and (
                 not moving
                 or len(self._fast_enough(costs[:1], np.array([state.next_frame]), seg.speed_mps, strict=True)[1]) > 0
-            )
+            ) and not self.busy.busy(int(m.db.frame_clip[state.next_frame]), *window)
             if frames.kind == "locomotion" and playing_on_ok and len(costs):
                 cost, chosen = m.prefer_continuation(q, state.next_frame, searched, float(costs[0]), cost, chosen)
             clip_id = int(m.db.frame_clip[chosen])
@@ -295,6 +309,12 @@ class SegmentWalker:
                 n = placed.arrived_at
             pick_warnings = warnings
             warnings = []
+            if shared:
+                pick_warnings = [
+                    *pick_warnings,
+                    f"segment {frames.index} ({frames.text!r}): another character plays clip {clip_id} at the same "
+                    "time; no other candidate clip fits here",
+                ]
             if cost > self.arrival.far_cost:
                 pick_warnings = [
                     *pick_warnings,

@@ -1,0 +1,309 @@
+"""Generating a story with several characters (proto.v1.cast.CastPlan) through the one pipeline.
+
+Every character's plan goes through `Pipeline.start` exactly as a one-character story does
+(retrieval, then the blender, on the request's rig), seeded per character, so each keeps every
+guarantee of a single story (arrival, drift, obstacles, foot lock). The characters are
+generated at once, on a thread each (retrieval steps hold the matcher's lock; the blender, the
+frame assembly and the metrics run beside the other characters' matching). Then the cast is
+checked frame by frame on the shared clock, and what is wrong is regenerated, one character at
+a time, until nothing is or the attempts run out (each remaining fault is a warning):
+
+1. The same captured clip playing for two characters over the same frames (unless both come
+   from one clause: "Anna and Ben wave"): the later character is matched again with the
+   other characters' clips excluded over the frames they play them (retrieval's BusyClip).
+2. Two hips closer than MIN_HIP_SEPARATION_M: one of the two waits (a standing segment) where
+   its segment that walks into the other begins, long enough for the other to pass, and is
+   regenerated from there on (its plan changes from that segment, so the frames before are the
+   same). The yielding one is the later character, or the one walking when the other stands.
+   A wait that does not lower the count of close frames is undone and the other one tries.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gateway.errors import GatewayError
+from gateway.pipeline.cast_spacing import busy_clips, clip_overlaps, close_runs, hip_distances, with_wait
+from gateway.pipeline.orchestrator import Pipeline
+from motioncore import CANONICAL_FPS
+from proto.v1.cast import MIN_HIP_SEPARATION_M, CastMember, CastPlan
+from proto.v1.common import SkeletonMessage
+from proto.v1.frames import FrameChunk
+from proto.v1.gateway import DoneMessage, GenerateRequest
+from proto.v1.plan import Plan
+from proto.v1.retrieval import BusyClip, Pick
+
+log = logging.getLogger("storymotion.gateway.cast")
+
+SEED_STRIDE = 1_000_003  # character i's seed: request seed + i * stride (mod 2^31), a prime apart
+WAIT_MARGIN_S = 1.0  # a yielding character waits the close frames' span plus this, seconds
+MAX_FIX_ROUNDS = 12  # regenerations after the first pass, over the whole cast
+
+
+def member_seed(seed: int, index: int) -> int:
+    """The seed of the cast's `index`-th character (the first keeps the request's)."""
+    return (seed + index * SEED_STRIDE) % (2**31)
+
+
+@dataclass
+class CharacterRun:
+    """One character generated: its plan as generated, picks, frames (request fps, its rig) and done."""
+
+    member: CastMember
+    index: int
+    seed: int
+    source_plan: Plan  # the plan it was generated from: the member's, with any waits
+    skeleton: SkeletonMessage
+    fps: float
+    picks: list[Pick]
+    chunks: list[FrameChunk]
+    done: DoneMessage
+    busy: list[BusyClip] = field(default_factory=list)  # the clips it was told the others play
+
+    @property
+    def name(self) -> str:
+        return self.member.name
+
+    @property
+    def plan(self) -> Plan:
+        """The plan with every segment's times as generated."""
+        return self.done.plan or self.source_plan
+
+    @property
+    def nframes(self) -> int:
+        return int(sum(c.nframes for c in self.chunks))
+
+    def root_xz(self) -> np.ndarray:
+        """(T, 2) hip ground positions at the output frames."""
+        if not self.chunks:
+            return np.zeros((0, 2))
+        return np.concatenate([np.asarray(c.root_positions, np.float64)[:, [0, 2]] for c in self.chunks])
+
+    def segment_at(self, frame: int) -> int:
+        """The plan segment the output frame plays (the last one after the character's end)."""
+        at = 0
+        for c in self.chunks:
+            if frame < at + c.nframes:
+                return int(c.segment_ids[frame - at])
+            at += c.nframes
+        return len(self.plan.segments) - 1
+
+
+@dataclass(frozen=True)
+class Spacing:
+    """The closest two characters came, over every output frame of the story."""
+
+    min_hip_distance_m: float | None  # None: fewer than two characters with frames
+    close_frames: int  # frames with some pair of hips closer than MIN_HIP_SEPARATION_M
+    closest_pair: tuple[str, str] | None
+
+
+@dataclass
+class CastOutcome:
+    cast: CastPlan
+    runs: list[CharacterRun]
+    spacing: Spacing
+    warnings: list[str]
+    regenerations: int  # character generations after the first pass
+
+
+def _close_frames(runs: list[CharacterRun]) -> tuple[int, dict[tuple[int, int], list[tuple[int, int]]]]:
+    """Frames where some pair is too close, and the close runs of every pair (i < j)."""
+    nframes = max((r.nframes for r in runs), default=0)
+    any_close = np.zeros(nframes, dtype=bool)
+    pairs: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    tracks = [r.root_xz() for r in runs]
+    for i in range(len(runs)):
+        for j in range(i + 1, len(runs)):
+            if not len(tracks[i]) or not len(tracks[j]):
+                continue
+            d = hip_distances(tracks[i], tracks[j])
+            runs_ij = close_runs(d, MIN_HIP_SEPARATION_M)
+            if runs_ij:
+                pairs[(i, j)] = runs_ij
+                any_close[: len(d)] |= d < MIN_HIP_SEPARATION_M
+    return int(any_close.sum()), pairs
+
+
+def spacing_of(runs: list[CharacterRun]) -> Spacing:
+    tracks = [r.root_xz() for r in runs]
+    best, pair = math.inf, None
+    for i in range(len(runs)):
+        for j in range(i + 1, len(runs)):
+            if len(tracks[i]) and len(tracks[j]):
+                d = float(hip_distances(tracks[i], tracks[j]).min())
+                if d < best:
+                    best, pair = d, (runs[i].name, runs[j].name)
+    close, _ = _close_frames(runs)
+    return Spacing(None if pair is None else round(best, 4), close, pair)
+
+
+class CastGenerator:
+    """Generates a CastPlan with a Pipeline (see the module docstring)."""
+
+    def __init__(self, pipeline: Pipeline, request: GenerateRequest, cast: CastPlan, *,
+                 workers: int | None = None) -> None:
+        if request.previous is not None:
+            raise GatewayError("`previous` edits a one-character result; a story with several characters is "
+                               "generated whole", field="previous", status=422, type="validation_error")
+        self.pipeline = pipeline
+        # every character's events are recorded whole: the JSON form needs nothing else
+        self.request = request.model_copy(update={"format": "json"})
+        self.cast = cast
+        self.workers = max(1, min(len(cast.characters), workers if workers is not None else len(cast.characters)))
+        self.warnings: list[str] = list(cast.warnings)
+        self.regenerations = 0
+
+    # ---------------------------------------------------------------- one character
+    def run(self, index: int, plan: Plan, busy: list[BusyClip] | None = None) -> CharacterRun:
+        member = self.cast.characters[index]
+        seed = member_seed(self.request.seed, index)
+        request = self.request.model_copy(update={"seed": seed})
+        generation = self.pipeline.start(request, plan=plan, exclude=busy or None)
+        picks: list[Pick] = []
+        chunks: list[FrameChunk] = []
+        done: DoneMessage | None = None
+        with generation:
+            for kind, payload in generation.events():
+                if kind == "pick":
+                    picks.append(payload)  # type: ignore[arg-type]
+                elif kind == "frames":
+                    chunks.append(payload)  # type: ignore[arg-type]
+                elif kind == "done":
+                    done = payload  # type: ignore[assignment]
+            skeleton = generation.skeleton
+        if done is None:
+            raise GatewayError(f"the generation of {member.name!r} stopped before its end", status=502,
+                               type="stage_failed")
+        return CharacterRun(member, index, seed, plan, skeleton, float(request.fps), picks, chunks, done,
+                            list(busy or []))
+
+    # ---------------------------------------------------------------- the cast
+    def generate(self) -> CastOutcome:
+        members = self.cast.characters
+        if self.workers > 1:
+            with ThreadPoolExecutor(self.workers, thread_name_prefix="cast") as pool:
+                futures = [pool.submit(self.run, i, m.plan) for i, m in enumerate(members)]
+                runs = [f.result() for f in futures]
+        else:
+            runs = [self.run(i, m.plan) for i, m in enumerate(members)]
+        tried: set[tuple[int, int, int]] = set()  # (yielder, other, first close frame) waits already undone
+        while self.regenerations < MAX_FIX_ROUNDS:
+            if self._fix_clips(runs):
+                continue
+            if not self._fix_spacing(runs, tried):
+                break
+        self._report(runs)
+        return CastOutcome(self.cast, runs, spacing_of(runs), self.warnings, self.regenerations)
+
+    def _others(self, runs: list[CharacterRun], index: int) -> list[BusyClip]:
+        return busy_clips([(r.picks, r.plan) for r in runs if r.index != index], runs[index].source_plan)
+
+    def _regenerate(self, runs: list[CharacterRun], index: int, plan: Plan) -> CharacterRun:
+        self.regenerations += 1
+        # the others' clips stay excluded whatever the reason for the new run
+        return self.run(index, plan, self._others(runs, index))
+
+    def _fix_clips(self, runs: list[CharacterRun]) -> bool:
+        """Regenerate the later character of the first pair sharing a clip at the same time."""
+        for j in range(1, len(runs)):
+            for i in range(j):
+                if clip_overlaps(runs[i].picks, runs[i].plan, runs[j].picks, runs[j].plan):
+                    if self._busy_covers(runs[j], runs[i]):
+                        continue  # matched with these clips excluded already: retrieval had nothing else
+                    log.info("%s and %s play the same clip at once: %s matched again", runs[i].name, runs[j].name,
+                             runs[j].name)
+                    runs[j] = self._regenerate(runs, j, runs[j].source_plan)
+                    return True
+        return False
+
+    @staticmethod
+    def _busy_covers(run: CharacterRun, other: CharacterRun) -> bool:
+        told = {(b.clip_id, b.start_frame, b.stop_frame) for b in run.busy}
+        return all((p.clip.clip_id, p.output_start_frame, p.output_start_frame + p.nframes) in told
+                   for p in other.picks if p.hold is None)
+
+    def _fix_spacing(self, runs: list[CharacterRun], tried: set[tuple[int, int, int]]) -> bool:
+        """One wait for the first pair too close; True when the cast changed."""
+        close, pairs = _close_frames(runs)
+        if not close:
+            return False
+        for (i, j), spans in sorted(pairs.items(), key=lambda kv: kv[1][0][0]):
+            first, last = spans[0]
+            for yielder, other in self._yield_order(runs, i, j, first):
+                key = (yielder, other, first)
+                if key in tried:
+                    continue
+                tried.add(key)
+                changed = self._wait(runs, yielder, other, first, last, close)
+                if changed:
+                    return True
+        return False
+
+    def _yield_order(self, runs: list[CharacterRun], i: int, j: int, frame: int) -> list[tuple[int, int]]:
+        """Who waits first: the later character, unless it stands there and the other walks."""
+        def walking(k: int) -> bool:
+            run = runs[k]
+            return frame < run.nframes and run.plan.segments[run.segment_at(frame)].kind == "locomotion"
+
+        if not walking(j) and walking(i):
+            return [(i, j), (j, i)]
+        return [(j, i), (i, j)]
+
+    def _wait(self, runs: list[CharacterRun], yielder: int, other: int, first: int, last: int, close: int) -> bool:
+        run = runs[yielder]
+        if first >= run.nframes:
+            return False
+        plan = run.plan
+        seg = run.segment_at(first)
+        # wait where the walk that leads into the other begins (a standing character cannot step back)
+        while seg >= 0 and plan.segments[seg].kind != "locomotion":
+            seg -= 1
+        if seg < 0:
+            return False
+        wait_s = (last - first + 1) / run.fps + WAIT_MARGIN_S
+        nframes = int(math.ceil(wait_s * CANONICAL_FPS))
+        name, other_name = run.name, runs[other].name
+        why = (f"{name} waits {nframes / CANONICAL_FPS:.1f} s before segment {seg} ({plan.segments[seg].text!r}) "
+               f"to let {other_name} pass: their hips came within {MIN_HIP_SEPARATION_M} m")
+        # the source plan (the same segments; the generated one has its locomotion ends moved to
+        # the arrivals): retrieval times the segments after the wait again
+        candidate = self._regenerate(runs, yielder, with_wait(run.source_plan, seg, nframes, why))
+        trial = [*runs[:yielder], candidate, *runs[yielder + 1:]]
+        after, _ = _close_frames(trial)
+        log.info("%s; close frames %d -> %d", why, close, after)
+        if after >= close:
+            return False  # kept out: the other one may do better
+        runs[yielder] = candidate
+        return True
+
+    def _report(self, runs: list[CharacterRun]) -> None:
+        close, pairs = _close_frames(runs)
+        for (i, j), spans in pairs.items():
+            frames = sum(b - a + 1 for a, b in spans)
+            self.warnings.append(
+                f"{runs[i].name} and {runs[j].name} come within {MIN_HIP_SEPARATION_M} m of each other on "
+                f"{frames} frames (from frame {spans[0][0]}); no wait of either kept them apart")
+        for j in range(1, len(runs)):
+            for i in range(j):
+                for o in clip_overlaps(runs[i].picks, runs[i].plan, runs[j].picks, runs[j].plan):
+                    self.warnings.append(
+                        f"{runs[i].name} and {runs[j].name} both play clip {o.clip_id} over frames "
+                        f"{o.first}-{o.stop - 1}: no other candidate clip fits {runs[j].name}'s segment {o.segment_b}")
+        for run in runs:
+            for w in run.source_plan.warnings[len(run.member.plan.warnings):]:
+                self.warnings.append(w)
+
+
+def generate_cast(pipeline: Pipeline, request: GenerateRequest, cast: CastPlan, *,
+                  workers: int | None = None) -> CastOutcome:
+    """Every character of `cast` generated and checked together (CastGenerator)."""
+    return CastGenerator(pipeline, request, cast, workers=workers).generate()
+
+
+__all__ = ["SEED_STRIDE", "CastGenerator", "CastOutcome", "CharacterRun", "Spacing", "generate_cast", "member_seed"]
