@@ -300,10 +300,65 @@ class CastGenerator:
                 self.warnings.append(w)
 
 
+# formats a story with several characters can be served in (the others hold one skeleton)
+CAST_FORMATS = ("json", "ndjson", "sse", "glb")
+
+
+def check_cast_format(fmt: str) -> None:
+    if fmt not in CAST_FORMATS:
+        raise GatewayError(
+            f"format {fmt!r} holds one character and this story has several; use one of {', '.join(CAST_FORMATS)} "
+            "(`storymotion generate -o out.bvh` writes one BVH per character)",
+            field="format", status=422, type="validation_error")
+
+
+def start_cast(pipeline: Pipeline, request: GenerateRequest, cast: CastPlan) -> CastGeneration:
+    """Pipeline.start for a CastPlan: every character generated and checked before any output."""
+    check_cast_format(request.format)
+    workers = getattr(pipeline.settings, "cast_workers", None)
+    return CastGeneration(pipeline, request, generate_cast(pipeline, request, cast, workers=workers))
+
+
 def generate_cast(pipeline: Pipeline, request: GenerateRequest, cast: CastPlan, *,
                   workers: int | None = None) -> CastOutcome:
     """Every character of `cast` generated and checked together (CastGenerator)."""
     return CastGenerator(pipeline, request, cast, workers=workers).generate()
 
 
-__all__ = ["SEED_STRIDE", "CastGenerator", "CastOutcome", "CharacterRun", "Spacing", "generate_cast", "member_seed"]
+
+
+class CastGeneration:
+    """A story with several characters, generated whole (what Pipeline.start returns for a
+    CastPlan): every character's frames are made and checked before the first byte, so its
+    formats state their lengths up front like BVH and GLB do (gateway.encoders.cast)."""
+
+    cast_story = True
+
+    def __init__(self, pipeline: Pipeline, request: GenerateRequest, outcome: CastOutcome) -> None:
+        self.pipeline = pipeline
+        self.request = request
+        self.outcome = outcome
+        self.fps = float(request.fps)
+        self.nframes = max((r.nframes for r in outcome.runs), default=0)
+        self.frames_sent = 0
+        self.first_frame_s: float | None = None
+        self.cancelled = False
+
+    @property
+    def runs(self) -> list[CharacterRun]:
+        return self.outcome.runs
+
+    def close(self) -> None:
+        self.cancelled = True  # every character's generation closed when it ended
+
+    def __enter__(self) -> CastGeneration:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+__all__ = [
+    "CAST_FORMATS", "SEED_STRIDE", "CastGeneration", "CastGenerator", "CastOutcome", "CharacterRun", "Spacing",
+    "check_cast_format", "generate_cast", "member_seed", "start_cast",
+]

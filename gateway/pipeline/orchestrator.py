@@ -32,6 +32,7 @@ from gateway.scenes import SceneStore
 from gateway.settings import GatewaySettings
 from motioncore import CANONICAL_FPS
 from motioncore.skeleton import Skeleton
+from proto.v1.cast import CastPlan
 from proto.v1.common import SkeletonMessage
 from proto.v1.frames import FrameChunk
 from proto.v1.gateway import DoneMessage, GenerateRequest, PlanMessage, SourceClip
@@ -347,7 +348,7 @@ class Pipeline:
         self._vocabulary: list[str] | None = None
 
     def start(
-        self, request: GenerateRequest, plan: Plan | None = None, *, start: StartPose | None = None,
+        self, request: GenerateRequest, plan: Plan | CastPlan | None = None, *, start: StartPose | None = None,
         exclude: list[BusyClip] | None = None,
     ) -> Generation:
         """Plan and open the pick stream; raises GatewayError / StageUnavailable before any output.
@@ -356,11 +357,16 @@ class Pipeline:
         request first); without one the request is checked and planned here. `start`: the pose
         the character begins in (evaluation's seeded start poses); None: retrieval chooses.
         `exclude`: clips other characters of the story play, and when (gateway.pipeline.cast).
+        A CastPlan (a story with several characters) gives a gateway.pipeline.cast.CastGeneration.
         """
         # the format registry imports the encoders, which import this module
         from gateway.formats import get_format
 
         started = time.perf_counter()
+        if isinstance(plan, CastPlan):  # several characters: each through this pipeline (gateway.pipeline.cast)
+            from gateway.pipeline.cast import start_cast
+
+            return start_cast(self, request, plan)  # type: ignore[return-value]
         if plan is None:
             from gateway.validation import check_request
 

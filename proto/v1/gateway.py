@@ -17,6 +17,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from motioncore import CANONICAL_FPS
+from proto.v1.cast import MIN_HIP_SEPARATION_M, CastPlan
 from proto.v1.common import ErrorBody, SkeletonMessage
 from proto.v1.plan import Plan, Scene
 from proto.v1.plan_input import PlanInput, PreviousResult
@@ -213,16 +214,25 @@ class PlanMessage(BaseModel):
         default=0, ge=0, description="First frame the stream carries: 0, or for an edit (`previous`) the first "
         "frame that may differ from the previous result's.",
     )
+    character: str | None = Field(
+        default=None, exclude_if=lambda v: v is None,
+        description="A story with several characters: whose message this is (a CastMember name); absent otherwise.")
 
 
 class PickMessage(BaseModel):
     type: Literal["pick"] = Field(default="pick", description="Message kind.")
     pick: Pick = Field(description="Retrieval's report for one segment (clip, caption, similarity, warnings).")
+    character: str | None = Field(
+        default=None, exclude_if=lambda v: v is None,
+        description="A story with several characters: whose message this is (a CastMember name); absent otherwise.")
 
 
 class FramesMessage(BaseModel):
     type: Literal["frames"] = Field(default="frames", description="Message kind.")
     frames: list[Frame] = Field(description="Consecutive frames, in order.")
+    character: str | None = Field(
+        default=None, exclude_if=lambda v: v is None,
+        description="A story with several characters: whose message this is (a CastMember name); absent otherwise.")
 
 
 # A result's identity (the done message and the whole JSON result carry the same four fields).
@@ -257,15 +267,47 @@ class DoneMessage(BaseModel):
     content_hash: ResultContentHash = None
     from_frame: ResultFromFrame = 0
     changed_segment: ResultChangedSegment = None
+    character: str | None = Field(
+        default=None, exclude_if=lambda v: v is None,
+        description="A story with several characters: whose message this is (a CastMember name); absent otherwise.")
 
 
 class ErrorMessage(BaseModel):
     type: Literal["error"] = Field(default="error", description="Message kind.")
     error: ErrorBody = Field(description="What went wrong (same body as the HTTP error envelope).")
+    character: str | None = Field(
+        default=None, exclude_if=lambda v: v is None,
+        description="A story with several characters: whose message this is (a CastMember name); absent otherwise.")
+
+
+class CastSpacing(BaseModel):
+    """How close the characters of a story came to each other, over every output frame."""
+
+    min_hip_separation_m: float = Field(
+        default=MIN_HIP_SEPARATION_M, description="The least ground distance two hips must keep, metres.")
+    min_hip_distance_m: float | None = Field(
+        description="The smallest ground distance between two characters' hips at any frame, metres.")
+    close_frames: int = Field(ge=0, description="Frames where some pair of hips is closer than min_hip_separation_m.")
+    closest_pair: list[str] | None = Field(default=None, description="The two characters that came closest.")
+
+
+class CastMessage(BaseModel):
+    """First message of a story with several characters: who is in it and how the cast was kept
+    apart; then each character's PlanMessage, PickMessage, FramesMessage and DoneMessage carry
+    `character` (frames of the same times in turn, character by character)."""
+
+    type: Literal["cast"] = Field(default="cast", description="Message kind.")
+    characters: list[str] = Field(description="The characters' names, in the cast's order.")
+    cast: CastPlan = Field(description="The cast plan: every character's plan as planned, the interactions.")
+    spacing: CastSpacing = Field(description="How close the characters came, as generated.")
+    seeds: list[int] = Field(description="Each character's seed (the request's for the first), in the cast's order.")
+    regenerations: int = Field(
+        default=0, ge=0, description="Character generations after the first pass (clips shared at once, waits).")
+    warnings: list[str] = Field(default_factory=list, description="Things a person should know (waits, faults left).")
 
 
 StreamMessage = Annotated[
-    PlanMessage | PickMessage | FramesMessage | DoneMessage | ErrorMessage, Field(discriminator="type")
+    PlanMessage | PickMessage | FramesMessage | DoneMessage | ErrorMessage | CastMessage, Field(discriminator="type")
 ]
 
 
@@ -292,8 +334,45 @@ class GenerateResult(BaseModel):
     changed_segment: ResultChangedSegment = None
 
 
+class CharacterResult(BaseModel):
+    """One character of a story with several characters, generated (CastResult.characters)."""
+
+    name: str = Field(description="The character's name (a CastMember name).")
+    style: str | None = Field(default=None, description="The style the story gives the character; null = any.")
+    seed: int = Field(ge=0, description="The seed its clips were chosen with.")
+    plan: Plan = Field(description="Its plan with every segment's times as generated (waits included).")
+    nframes: int = Field(ge=0, description="Number of its frames (at the result's fps); it stands at its last after.")
+    frames: list[Frame] = Field(description="Every frame, in order, on the shared clock (frame k at t = k / fps).")
+    picks: list[Pick] = Field(description="Retrieval's report, one per pick, in order.")
+    metrics: Metrics = Field(description="Quality metrics of this character's motion.")
+    timeline: list[SegmentTiming] = Field(default_factory=list, description="Its segments' times as generated.")
+    sources: list[SourceClip] = Field(default_factory=list, description="Database clips it uses.")
+    synthesized_share: float = Field(default=0.0, description="Share of its native frames the blender generated.")
+
+
+class CastResult(BaseModel):
+    """The whole result of a story with several characters at once (format 'json'); a story with
+    one character gives a GenerateResult, unchanged."""
+
+    kind: Literal["cast"] = Field(default="cast", description="Discriminator against a GenerateResult.")
+    skeleton: SkeletonMessage = Field(description="The skeleton every character's frames animate.")
+    fps: float = Field(gt=0, description="Frame rate, frames/second.")
+    nframes: int = Field(ge=0, description="Frames of the longest character's motion.")
+    characters: list[CharacterResult] = Field(description="Every character, in the cast's order.")
+    cast: CastPlan = Field(description="The cast plan as planned (every character's plan, the interactions).")
+    spacing: CastSpacing = Field(description="How close the characters came, as generated.")
+    seeds: list[int] = Field(default_factory=list, description="Each character's seed, in the cast's order.")
+    regenerations: int = Field(default=0, ge=0, description="Character generations after the first pass.")
+    attribution: str = Field(description="Licence and attribution text of the motion data.")
+    warnings: list[str] = Field(default_factory=list, description="Things a person should know.")
+
+
 __all__ = [
     "JOB_RESULT_FORMATS",
+    "CastMessage",
+    "CastResult",
+    "CastSpacing",
+    "CharacterResult",
     "MEDIA_TYPES",
     "DoneMessage",
     "ErrorMessage",

@@ -1,0 +1,184 @@
+"""Output formats of a story with several characters (gateway.pipeline.cast.CastGeneration).
+
+JSON: one proto.v1.gateway.CastResult, `characters: [{name, plan, frames, picks, metrics}]`.
+NDJSON / SSE / WebSocket: a CastMessage first, then every character's PlanMessage, then for
+each stretch of frames (GatewaySettings.frames_per_message) every character in turn: its
+picks that begin in the stretch, then its frames; then every character's DoneMessage. Each of
+these carries `character`. GLB: one file, a skeleton and a body per character, one animation
+(motioncore.glb_cast). BVH holds one skeleton: `storymotion generate -o out.bvh` writes
+out.<name>.bvh per character (cast_bvh_files); POST /v1/generate answers 422 for it.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from gateway.encoders.bvh import bvh_header, bvh_lines
+from gateway.encoders.messages import dumps, frames_json
+from gateway.pipeline.cast import CAST_FORMATS, CastGeneration, CharacterRun, check_cast_format
+from motioncore.skeleton import Skeleton
+from proto.v1.frames import FrameChunk
+from proto.v1.gateway import CastMessage, CastResult, CastSpacing, CharacterResult, PickMessage, PlanMessage
+
+
+def spacing_message(generation: CastGeneration) -> CastSpacing:
+    s = generation.outcome.spacing
+    return CastSpacing(min_hip_distance_m=s.min_hip_distance_m, close_frames=s.close_frames,
+                       closest_pair=None if s.closest_pair is None else list(s.closest_pair))
+
+
+def cast_message(generation: CastGeneration) -> CastMessage:
+    o = generation.outcome
+    return CastMessage(characters=[r.name for r in o.runs], cast=o.cast, spacing=spacing_message(generation),
+                       seeds=[r.seed for r in o.runs], regenerations=o.regenerations, warnings=o.warnings)
+
+
+def _chunk(run: CharacterRun) -> FrameChunk:
+    """All of a character's frames as one chunk (output fps)."""
+    c = run.chunks
+    return FrameChunk(
+        start_frame=0, fps=run.fps,
+        root_positions=np.concatenate([x.root_positions for x in c]),
+        rotations=np.concatenate([x.rotations for x in c]),
+        segment_ids=np.concatenate([x.segment_ids for x in c]),
+    )
+
+
+def _stretch(chunk: FrameChunk, start: int, stop: int) -> FrameChunk:
+    return FrameChunk(start_frame=start, fps=chunk.fps, root_positions=chunk.root_positions[start:stop],
+                      rotations=chunk.rotations[start:stop], segment_ids=chunk.segment_ids[start:stop])
+
+
+def _named(text: str, name: str) -> str:
+    """A message's JSON text with `"character": name` added last."""
+    assert text.endswith("}")
+    return text[:-1] + ',"character":' + json.dumps(name) + "}"
+
+
+def cast_message_texts(generation: CastGeneration) -> Iterator[tuple[str, str]]:
+    """(type, JSON text) of every message of the stream, in order (see the module docstring)."""
+    yield "cast", cast_message(generation).model_dump_json()
+    runs = generation.runs
+    for run in runs:
+        message = PlanMessage(plan=run.plan, skeleton=run.skeleton, nframes=max(run.nframes, 1), fps=run.fps,
+                              timing="generated", character=run.name)
+        yield "plan", message.model_dump_json()
+    per = max(1, int(generation.pipeline.settings.frames_per_message))
+    whole = [_chunk(r) if r.chunks else None for r in runs]
+    picked = [0] * len(runs)
+    for start in range(0, generation.nframes, per):
+        stop = start + per
+        for k, run in enumerate(runs):
+            # picks are on the native 30 fps clock; a pick goes out before the stretch its first frame is in
+            while picked[k] < len(run.picks) and run.picks[picked[k]].output_start_frame * run.fps / 30.0 < stop:
+                yield "pick", PickMessage(pick=run.picks[picked[k]], character=run.name).model_dump_json()
+                picked[k] += 1
+            chunk = whole[k]
+            if chunk is None or start >= chunk.nframes:
+                continue
+            part = _stretch(chunk, start, min(stop, chunk.nframes))
+            generation.frames_sent += part.nframes
+            yield "frames", _named(dumps({"type": "frames", "frames": frames_json(part)}), run.name)
+    for k, run in enumerate(runs):
+        for pick in run.picks[picked[k]:]:
+            yield "pick", PickMessage(pick=pick, character=run.name).model_dump_json()
+        yield "done", run.done.model_copy(update={"character": run.name}).model_dump_json()
+
+
+def encode_cast_ndjson(generation: CastGeneration) -> Iterator[bytes]:
+    for _, text in cast_message_texts(generation):
+        yield (text + "\n").encode()
+
+
+def encode_cast_sse(generation: CastGeneration) -> Iterator[bytes]:
+    for kind, text in cast_message_texts(generation):
+        yield f"event: {kind}\ndata: {text}\n\n".encode()
+
+
+def character_result(run: CharacterRun) -> dict:
+    """A proto.v1.gateway.CharacterResult as a dict (frames straight from numpy)."""
+    done = run.done
+    head = CharacterResult(
+        name=run.name, style=run.member.style, seed=run.seed, plan=run.plan, nframes=run.nframes, frames=[],
+        picks=run.picks, metrics=done.metrics, timeline=done.timeline, sources=done.sources,
+        synthesized_share=done.synthesized_share,
+    ).model_dump(mode="json")
+    head["frames"] = frames_json(_chunk(run)) if run.chunks else []
+    return head
+
+
+def cast_result(generation: CastGeneration) -> dict:
+    """The proto.v1.gateway.CastResult of the generation, as a JSON-ready dict."""
+    o = generation.outcome
+    first = o.runs[0]
+    result = CastResult(
+        skeleton=first.skeleton, fps=generation.fps, nframes=generation.nframes, characters=[], cast=o.cast,
+        spacing=spacing_message(generation), seeds=[r.seed for r in o.runs], regenerations=o.regenerations,
+        attribution=first.done.attribution, warnings=o.warnings,
+    ).model_dump(mode="json")
+    result["characters"] = [character_result(r) for r in o.runs]
+    return result
+
+
+def encode_cast_json(generation: CastGeneration) -> Iterator[bytes]:
+    yield dumps(cast_result(generation)).encode()
+
+
+def encode_cast_glb(generation: CastGeneration) -> Iterator[bytes]:
+    from gateway.encoders.glb import rig_body
+    from motioncore.glb_cast import cast_to_glb
+    from motioncore.retarget import Rig
+
+    rig = generation.pipeline.db.rig
+    runs = generation.runs
+    rt = generation.pipeline.retargeter(generation.request)
+    if rt is not None:
+        rig = rt.target
+    if rig is None:
+        rig = Rig.identity_rest(generation.pipeline.db.skeleton)
+    tracks = [(r.name, _chunk(r).rotations, _chunk(r).root_positions) for r in runs if r.chunks]
+    extras = {"storymotion": {
+        "characters": [{"name": r.name, "plan": r.plan.model_dump(mode="json"),
+                        "picks": [p.model_dump(mode="json") for p in r.picks],
+                        "metrics": r.done.metrics.model_dump(mode="json"), "nframes": r.nframes} for r in runs],
+        "spacing": spacing_message(generation).model_dump(mode="json"),
+        "warnings": generation.outcome.warnings, "fps": generation.fps,
+        "attribution": runs[0].done.attribution,
+    }}
+    yield cast_to_glb(rig, tracks, generation.fps, mesh=rig_body(rig), copyright=runs[0].done.attribution,
+                      extras=extras)
+
+
+CAST_ENCODERS = {"json": encode_cast_json, "ndjson": encode_cast_ndjson, "sse": encode_cast_sse,
+                 "glb": encode_cast_glb}
+
+
+def character_file_name(name: str) -> str:
+    """A character's name as a file name part: 'the old man' -> 'the-old-man'."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", name).strip("-.") or "character"
+
+
+def cast_bvh_files(generation: CastGeneration, out: Path) -> list[Path]:
+    """One BVH per character: out.bvh -> out.<name>.bvh; the paths written."""
+    rt = generation.pipeline.retargeter(generation.request)
+    skeleton: Skeleton = generation.pipeline.db.skeleton if rt is None else rt.target.skeleton
+    paths: list[Path] = []
+    for run in generation.runs:
+        path = out.with_name(f"{out.stem}.{character_file_name(run.name)}{out.suffix}")
+        if path in paths:  # two names that read alike as files
+            path = out.with_name(f"{out.stem}.{character_file_name(run.name)}-{run.index + 1}{out.suffix}")
+        with path.open("w") as fh:
+            fh.write(bvh_header(skeleton, run.nframes, run.fps))
+            for chunk in run.chunks:
+                fh.write("\n".join(bvh_lines(skeleton, chunk)) + "\n")
+        paths.append(path)
+    return paths
+
+
+__all__ = ["CAST_ENCODERS", "CAST_FORMATS", "cast_bvh_files", "cast_message_texts", "cast_result",
+           "character_file_name", "check_cast_format"]

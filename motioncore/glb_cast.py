@@ -1,0 +1,115 @@
+"""GLB for a story with several characters: one file, a skeleton and a body per character.
+
+The layout of motioncore.glb repeated per character: each character's joint nodes (named
+`<character>/<joint>`), its skin over them and a body node (the one body mesh, shared) at the
+scene's root; one LINEAR animation with every character's root translation and joint
+rotations (a character's keys end with its motion; glTF holds the last key after it, as the
+player does). Conventions as motioncore.glb: metres, Y up; quaternions stored (x, y, z, w).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pygltflib as gl
+
+from motioncore.body_mesh import BodyMesh
+from motioncore.glb import GENERATOR, _Buffer, _Gltf, _inverse_bind_matrices, _xyzw, continuous_quaternions
+from motioncore.retarget import Rig
+
+# (name, rotations (T, J, 4) local (w, x, y, z), root positions (T, 3) metres)
+Track = tuple[str, np.ndarray, np.ndarray]
+
+
+def cast_to_glb(
+    rig: Rig,
+    tracks: Sequence[Track],
+    fps: float,
+    *,
+    mesh: BodyMesh | None = None,
+    copyright: str | None = None,
+    extras: dict | None = None,
+    name: str = "StoryMotion",
+) -> bytes:
+    """The GLB bytes of several characters of `rig`, each animated by its track, at fps."""
+    sk = rig.skeleton
+    if not tracks:
+        raise ValueError("a cast GLB needs at least one character")
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    names = [t[0] for t in tracks]
+    if len(set(names)) != len(names):
+        raise ValueError(f"character names must be unique, got {names}")
+    gltf = _Gltf(asset=gl.Asset(version="2.0", generator=GENERATOR, copyright=copyright or None), scene=0)
+    gltf.raw_extras = extras or None
+    buf = _Buffer(gltf)
+    children: dict[int, list[int]] = {}
+    for j, p in enumerate(sk.parents):
+        if p >= 0:
+            children.setdefault(p, []).append(j)
+    rest = _xyzw(rig.rest_rotations)
+    inverse_bind = _inverse_bind_matrices(rig)
+    mesh_index = None
+    if mesh is not None:
+        attributes = gl.Attributes(
+            POSITION=buf.accessor(mesh.positions, gl.VEC3, gl.ARRAY_BUFFER, bounds=True),
+            NORMAL=buf.accessor(mesh.normals, gl.VEC3, gl.ARRAY_BUFFER),
+            JOINTS_0=buf.accessor(mesh.joints, gl.VEC4, gl.ARRAY_BUFFER),
+            WEIGHTS_0=buf.accessor(mesh.weights, gl.VEC4, gl.ARRAY_BUFFER),
+        )
+        indices = buf.accessor(mesh.indices, gl.SCALAR, gl.ELEMENT_ARRAY_BUFFER)
+        gltf.materials.append(gl.Material(name="body", pbrMetallicRoughness=gl.PbrMetallicRoughness(
+            baseColorFactor=[0.78, 0.80, 0.86, 1.0], metallicFactor=0.0, roughnessFactor=0.7)))
+        gltf.meshes.append(gl.Mesh(name="body", primitives=[gl.Primitive(attributes=attributes, indices=indices,
+                                                                           material=0)]))
+        mesh_index = 0
+    scene_nodes: list[int] = []
+    samplers: list[gl.AnimationSampler] = []
+    channels: list[gl.AnimationChannel] = []
+    for c, (who, rotations, root_positions) in enumerate(tracks):
+        rotations = np.asarray(rotations, dtype=np.float64)
+        root_positions = np.asarray(root_positions, dtype=np.float64)
+        nframes = rotations.shape[0]
+        if rotations.shape != (nframes, sk.njoints, 4) or root_positions.shape != (nframes, 3):
+            raise ValueError(f"{who}: rotations must be (T, {sk.njoints}, 4) and root_positions (T, 3), "
+                             f"got {rotations.shape}, {root_positions.shape}")
+        base = len(gltf.nodes)
+        for j in range(sk.njoints):
+            translation = rig.rest_root if j == 0 else np.asarray(sk.offsets[j])
+            if j == 0 and nframes:
+                translation = root_positions[0]  # where the character stands before the animation plays
+            kids = [base + k for k in children.get(j, [])]
+            gltf.nodes.append(gl.Node(name=f"{who}/{sk.joint_names[j]}", translation=[float(v) for v in translation],
+                                      rotation=[float(v) for v in rest[j]], children=kids or None))
+        scene_nodes.append(base)
+        if mesh_index is not None:
+            gltf.skins.append(gl.Skin(name=who, joints=list(range(base, base + sk.njoints)), skeleton=base,
+                                      inverseBindMatrices=buf.accessor(inverse_bind, gl.MAT4)))
+            gltf.nodes.append(gl.Node(name=f"{who}/body", mesh=mesh_index, skin=c))
+            scene_nodes.append(len(gltf.nodes) - 1)
+        if not nframes:
+            continue
+        times = (np.arange(nframes) / float(fps)).astype(np.float32)
+        time_acc = buf.accessor(times, gl.SCALAR, bounds=True)
+        samplers.append(gl.AnimationSampler(input=time_acc, output=buf.accessor(root_positions.astype(np.float32),
+                                                                                 gl.VEC3),
+                                            interpolation=gl.ANIM_LINEAR))
+        channels.append(gl.AnimationChannel(sampler=len(samplers) - 1,
+                                            target=gl.AnimationChannelTarget(node=base, path="translation")))
+        quats = _xyzw(continuous_quaternions(rotations)).astype(np.float32)
+        for j in range(sk.njoints):
+            samplers.append(gl.AnimationSampler(input=time_acc, output=buf.accessor(quats[:, j], gl.VEC4),
+                                                interpolation=gl.ANIM_LINEAR))
+            channels.append(gl.AnimationChannel(sampler=len(samplers) - 1,
+                                                target=gl.AnimationChannelTarget(node=base + j, path="rotation")))
+    gltf.scenes.append(gl.Scene(name=name, nodes=scene_nodes))
+    if samplers:
+        gltf.animations.append(gl.Animation(name=name, samplers=samplers, channels=channels))
+    blob = buf.blob()
+    gltf.buffers.append(gl.Buffer(byteLength=len(blob)))
+    gltf.set_binary_blob(blob)
+    return b"".join(gltf.save_to_bytes())
+
+
+__all__ = ["Track", "cast_to_glb"]
