@@ -1,7 +1,7 @@
 """GLB for a story with several characters: one file, a skeleton and a body per character.
 
 The layout of motioncore.glb repeated per character: each character's joint nodes (named
-`<character>/<joint>`), its skin over them and a body node (the one body mesh, shared) at the
+`<character>_<joint>`), its skin over them and a body node (the one body mesh, shared) at the
 scene's root; one LINEAR animation with every character's root translation and joint
 rotations (a character's keys end with its motion; glTF holds the last key after it, as the
 player does). Conventions as motioncore.glb: metres, Y up; quaternions stored (x, y, z, w).
@@ -80,13 +80,13 @@ def cast_to_glb(
             if j == 0 and nframes:
                 translation = root_positions[0]  # where the character stands before the animation plays
             kids = [base + k for k in children.get(j, [])]
-            gltf.nodes.append(gl.Node(name=f"{who}/{sk.joint_names[j]}", translation=[float(v) for v in translation],
+            gltf.nodes.append(gl.Node(name=f"{who}_{sk.joint_names[j]}", translation=[float(v) for v in translation],
                                       rotation=[float(v) for v in rest[j]], children=kids or None))
         scene_nodes.append(base)
         if mesh_index is not None:
             gltf.skins.append(gl.Skin(name=who, joints=list(range(base, base + sk.njoints)), skeleton=base,
                                       inverseBindMatrices=buf.accessor(inverse_bind, gl.MAT4)))
-            gltf.nodes.append(gl.Node(name=f"{who}/body", mesh=mesh_index, skin=c))
+            gltf.nodes.append(gl.Node(name=f"{who}_body", mesh=mesh_index, skin=c))
             scene_nodes.append(len(gltf.nodes) - 1)
         if not nframes:
             continue

@@ -158,6 +158,13 @@ CAST_ENCODERS = {"json": encode_cast_json, "ndjson": encode_cast_ndjson, "sse": 
                  "glb": encode_cast_glb}
 
 
+def encoder_for(generation, fmt):  # noqa: ANN001, ANN201 - Generation | CastGeneration, FormatSpec -> encoder
+    """The format's encoder, or its form for a story with several characters."""
+    if getattr(generation, "cast_story", False):
+        return CAST_ENCODERS[fmt.name]  # start_cast checked the format is one of them
+    return fmt.encoder
+
+
 def character_file_name(name: str) -> str:
     """A character's name as a file name part: 'the old man' -> 'the-old-man'."""
     return re.sub(r"[^A-Za-z0-9_.-]+", "-", name).strip("-.") or "character"
@@ -181,4 +188,4 @@ def cast_bvh_files(generation: CastGeneration, out: Path) -> list[Path]:
 
 
 __all__ = ["CAST_ENCODERS", "CAST_FORMATS", "cast_bvh_files", "cast_message_texts", "cast_result",
-           "character_file_name", "check_cast_format"]
+           "character_file_name", "check_cast_format", "encoder_for"]

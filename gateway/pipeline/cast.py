@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -342,14 +343,14 @@ class CastGeneration:
         self.nframes = max((r.nframes for r in outcome.runs), default=0)
         self.frames_sent = 0
         self.first_frame_s: float | None = None
-        self.cancelled = False
+        self.cancelled = threading.Event()  # the routes set it when the client goes (nothing runs by then)
 
     @property
     def runs(self) -> list[CharacterRun]:
         return self.outcome.runs
 
     def close(self) -> None:
-        self.cancelled = True  # every character's generation closed when it ended
+        self.cancelled.set()  # every character's generation was closed when it ended
 
     def __enter__(self) -> CastGeneration:
         return self

@@ -7,6 +7,7 @@ from fastapi import APIRouter, Request
 from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
+from gateway.encoders.cast import encoder_for
 from gateway.errors import ERROR_RESPONSES
 from gateway.formats import get_format, openapi_content
 from gateway.routes.deps import PipelineDep
@@ -46,7 +47,8 @@ async def generate(request: GenerateRequest, pipeline: PipelineDep, http: Reques
     rate = getattr(http.app.state, "stream_rate", None)
     pace = rate.pacer(key_of(http)) if rate is not None and fmt.stream else None
     return GenerationResponse(
-        generation, drive(generation, fmt.encoder, pace), media_type=fmt.media_type, headers=headers, lease=lease
+        generation, drive(generation, encoder_for(generation, fmt), pace), media_type=fmt.media_type, headers=headers,
+        lease=lease
     )
 
 

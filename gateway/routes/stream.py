@@ -10,11 +10,14 @@ disconnect and cancels the sending loop, whose cleanup closes the generation.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import anyio
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
+from gateway.encoders.cast import cast_message_texts
 from gateway.encoders.messages import dumps, message_texts
 from gateway.errors import GatewayError, error_body
 from gateway.routes.deps import WsPipelineDep
@@ -87,7 +90,8 @@ async def stream(websocket: WebSocket, pipeline: WsPipelineDep) -> None:
             try:
                 rate = getattr(websocket.app.state, "stream_rate", None)
                 pace = rate.pacer(key_of(websocket)) if rate is not None else None
-                async for _, text in drive(generation, message_texts, pace):
+                texts: Callable = cast_message_texts if getattr(generation, "cast_story", False) else message_texts
+                async for _, text in drive(generation, texts, pace):
                     await websocket.send_text(text)
                 await websocket.close(code=1000)
             except (WebSocketDisconnect, RuntimeError, OSError):

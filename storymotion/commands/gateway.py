@@ -129,10 +129,17 @@ def register(cli: typer.Typer, groups: Groups) -> None:
             return
         for summary in summaries:
             m = summary["metrics"]
-            typer.echo(
-                f"wrote {summary['path']}: {summary['frames']} frames at {summary['fps']:g} fps "
-                f"({summary['duration_s']:.1f} s, {summary['segments']} segments)"
-            )
+            for path in summary.get("paths", [summary["path"]]):
+                typer.echo(
+                    f"wrote {path}: {summary['frames']} frames at {summary['fps']:g} fps "
+                    f"({summary['duration_s']:.1f} s, {summary['segments']} segments)"
+                )
+            if "characters" in summary:  # a story with several characters
+                sp = summary["spacing"]
+                typer.echo(f"  {len(summary['characters'])} characters; closest hips {sp['min_hip_distance_m']} m, "
+                           f"{sp['close_frames']} frames under 0.5 m; metrics are the worst character's")
+                for warning in summary["warnings"]:
+                    typer.echo(f"  warning: {warning}")
         typer.echo(
             f"  trajectory error {m['trajectory_error_m']:.3f} m, foot sliding {m['foot_sliding_mps']:.3f} m/s, "
             f"physics error {m['physics_error_m']:.3f} m; {summaries[-1]['sources']} source clips; "
@@ -318,7 +325,7 @@ def _generate_one(pipeline, request, out: Path, as_json: bool) -> dict:  # noqa:
     """Run one generation into `out` (format from the suffix); the summary of the result."""
     from tqdm import tqdm
 
-    from gateway.errors import error_body
+    from gateway.errors import GatewayError
     from gateway.formats import format_for_suffix
 
     spec = format_for_suffix(out.suffix)
@@ -326,9 +333,19 @@ def _generate_one(pipeline, request, out: Path, as_json: bool) -> dict:  # noqa:
     fmt = spec.name
     try:
         generation = pipeline.start(request.model_copy(update={"format": fmt}))
+    except GatewayError as exc:
+        if exc.field != "format" or fmt != "bvh":
+            _fail_with(exc)
+        # a story with several characters: one BVH per character (out.<name>.bvh)
+        try:
+            cast_generation = pipeline.start(request.model_copy(update={"format": "json"}))
+        except Exception as again:  # noqa: BLE001 - every failure is reported with the envelope's message
+            _fail_with(again)
+        return _cast_bvh_summary(cast_generation, out, request)
     except Exception as exc:  # noqa: BLE001 - every failure is reported with the envelope's message
-        status, body, _ = error_body(exc)
-        _fail(f"{body.message}" + (f" (field: {body.field})" if body.field else ""), 2 if status < 500 else 1)
+        _fail_with(exc)
+    if getattr(generation, "cast_story", False):
+        return _cast_summary(generation, out, spec, request)
     done: dict = {}
     bar = tqdm(total=generation.nframes, unit="frame", file=sys.stderr, disable=as_json or not sys.stderr.isatty())
     events = generation.events
@@ -366,3 +383,50 @@ def _generate_one(pipeline, request, out: Path, as_json: bool) -> dict:  # noqa:
         "timeline": done["timeline"],
         "synthesized_share": done["synthesized_share"],
     }
+
+
+def _fail_with(exc: BaseException) -> NoReturn:
+    from gateway.errors import error_body
+
+    status, body, _ = error_body(exc)
+    _fail(f"{body.message}" + (f" (field: {body.field})" if body.field else ""), 2 if status < 500 else 1)
+
+
+def _cast_summary(generation, out: Path, spec, request, paths: list[Path] | None = None) -> dict:  # noqa: ANN001
+    """The summary of a story with several characters (CastGeneration) written to `out` (or `paths`)."""
+    from gateway.encoders.cast import encoder_for
+
+    if paths is None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with generation, out.open("wb") as fh:
+            for data in encoder_for(generation, spec)(generation):
+                fh.write(data)
+    runs = generation.runs
+    metrics = {k: max(float(getattr(r.done.metrics, k)) for r in runs) for k in type(runs[0].done.metrics).model_fields}
+    spacing = generation.outcome.spacing
+    return {
+        "path": str(out),
+        "paths": [str(p) for p in paths or [out]],
+        "format": spec.name if paths is None else "bvh",
+        "frames": generation.nframes,
+        "fps": generation.fps,
+        "duration_s": max(r.plan.duration_s for r in runs),
+        "segments": sum(len(r.plan.segments) for r in runs),
+        "blend_method": request.blend_method,
+        "metrics": metrics,  # the worst character's, per metric
+        "sources": len({s.clip_id for r in runs for s in r.done.sources}),
+        "attribution": runs[0].done.attribution,
+        "characters": [{"name": r.name, "frames": r.nframes, "seed": r.seed,
+                        "metrics": r.done.metrics.model_dump(mode="json")} for r in runs],
+        "spacing": {"min_hip_distance_m": spacing.min_hip_distance_m, "close_frames": spacing.close_frames},
+        "warnings": generation.outcome.warnings,
+    }
+
+
+def _cast_bvh_summary(generation, out: Path, request) -> dict:  # noqa: ANN001 - CastGeneration, GenerateRequest
+    from gateway.encoders.cast import cast_bvh_files
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with generation:
+        paths = cast_bvh_files(generation, out)
+    return _cast_summary(generation, out, None, request, paths)
