@@ -4,7 +4,8 @@
 Built from proto.v1.gateway's models, as the OpenAPI's component schemas are
 (gateway.openapi.component_schemas): the client sends one GenerateRequest text message; the
 server sends PlanMessage, then PickMessage and FramesMessage interleaved, then DoneMessage (or one
-ErrorMessage), and closes. Operations are the gateway's view (AsyncAPI 3): it `receive`s the
+ErrorMessage), and closes; for a story with several characters a CastMessage first, and every
+other message names its `character`. Operations are the gateway's view (AsyncAPI 3): it `receive`s the
 request and `send`s the stream. The payloads are pydantic's JSON Schemas (draft 2020-12), which
 each message's `schemaFormat` says.
 """
@@ -16,11 +17,20 @@ from typing import Any
 from pydantic import BaseModel, TypeAdapter
 
 from gateway.openapi import REF_TEMPLATE, component_schemas
-from proto.v1.gateway import DoneMessage, ErrorMessage, FramesMessage, GenerateRequest, PickMessage, PlanMessage
+from proto.v1.gateway import (
+    CastMessage,
+    DoneMessage,
+    ErrorMessage,
+    FramesMessage,
+    GenerateRequest,
+    PickMessage,
+    PlanMessage,
+)
 
 ASYNCAPI_VERSION = "3.0.0"
 SCHEMA_FORMAT = "application/schema+json;version=draft-2020-12"
-SERVER_MESSAGES: tuple[type[BaseModel], ...] = (PlanMessage, PickMessage, FramesMessage, DoneMessage, ErrorMessage)
+SERVER_MESSAGES: tuple[type[BaseModel], ...] = (PlanMessage, PickMessage, FramesMessage, DoneMessage, ErrorMessage,
+                                                CastMessage)
 
 _SUMMARIES = {
     "GenerateRequest": "The one message the client sends: the story, the scene and the options "
@@ -30,6 +40,8 @@ _SUMMARIES = {
     "FramesMessage": "Consecutive frames, in order.",
     "DoneMessage": "Last: metrics, sources, attribution and the timeline as generated; the server then closes (1000).",
     "ErrorMessage": "Instead of anything more: the error envelope's body; the server then closes (1000).",
+    "CastMessage": "A story with several characters: first, the cast and how it was kept apart; every later "
+                   "message then carries `character` (each character's plan, picks, frames and done).",
 }
 
 
@@ -86,7 +98,8 @@ def asyncapi_document(title: str, version: str) -> dict[str, Any]:
             "sendStream": {
                 "action": "send", "channel": {"$ref": "#/channels/stream"},
                 "summary": "PlanMessage, then PickMessage and FramesMessage interleaved, then DoneMessage; "
-                           "or one ErrorMessage. Each has its kind in `type`.",
+                           "or one ErrorMessage. Each has its kind in `type`. A story with several characters: "
+                           "a CastMessage first, then every character's messages, each with its `character`.",
                 "messages": [{"$ref": ref(m.__name__)} for m in SERVER_MESSAGES],
             },
         },

@@ -119,13 +119,14 @@ def _binary(description: str) -> dict:
 
 for _fmt in (
     FormatSpec("ndjson", MEDIA_TYPES["ndjson"], encode_ndjson, (".ndjson", ".jsonl"), stream=True, openapi=_text(
-        "One stream message (PlanMessage, PickMessage, FramesMessage, DoneMessage, ErrorMessage) per line.",
+        "One stream message (PlanMessage, PickMessage, FramesMessage, DoneMessage, ErrorMessage; a story with "
+        "several characters: a CastMessage first, and `character` on the others) per line.",
         item="StreamMessage")),
     FormatSpec("sse", MEDIA_TYPES["sse"], encode_sse, (".sse",), stream=True, openapi=sse_content({
         "type": "object",
         "description": "One SSE event per stream message: `event: <type>`, `data: <message JSON>`.",
         "properties": {
-            "event": {"type": "string", "enum": ["plan", "pick", "frames", "done", "error"]},
+            "event": {"type": "string", "enum": ["plan", "pick", "frames", "done", "error", "cast"]},
             "data": {"type": "string", "description": "The message as in the NDJSON form.",
                      "contentMediaType": "application/json",
                      "contentSchema": {"$ref": "#/components/schemas/StreamMessage"}},
@@ -137,8 +138,10 @@ for _fmt in (
     FormatSpec("binary", MEDIA_TYPES["binary"], encode_binary, (".bin",), stream=True,
                  openapi=_binary("Length-prefixed records: SMF1 frame chunks and JSON messages.")),
     FormatSpec("json", MEDIA_TYPES["json"], encode_json_result, (".json",), job_result=True,
-                 openapi={"schema": {"$ref": "#/components/schemas/GenerateResult"}}),
+                 openapi={"schema": {"$ref": "#/components/schemas/GenerateResult"},
+                          "x-several-characters": {"$ref": "#/components/schemas/CastResult"}}),
     FormatSpec("glb", MEDIA_TYPES["glb"], encode_glb, (".glb",), prematched=True, file=True, job_result=True,
-                 openapi=_binary("GLB (glTF 2.0 binary): a skinned character and one animation, sent once complete.")),
+                 openapi=_binary("GLB (glTF 2.0 binary): a skinned character (one per character of the story) "
+                                 "and one animation, sent once complete.")),
 ):
     register_format(_fmt)

@@ -14,15 +14,25 @@ from typing import TYPE_CHECKING, Any
 
 from pydantic import BaseModel, TypeAdapter
 
-from proto.v1.gateway import DoneMessage, ErrorMessage, FramesMessage, PickMessage, PlanMessage, StreamMessage
+from proto.v1.gateway import (
+    CastMessage,
+    CastResult,
+    DoneMessage,
+    ErrorMessage,
+    FramesMessage,
+    PickMessage,
+    PlanMessage,
+    StreamMessage,
+)
 from proto.v1.jobs import JobEvent
 
 if TYPE_CHECKING:
     from fastapi import FastAPI
 
 REF_TEMPLATE = "#/components/schemas/{model}"
+# CastResult: the JSON result of a story with several characters (a GenerateResult for one)
 RAW_BODY_MODELS: tuple[type[BaseModel], ...] = (PlanMessage, PickMessage, FramesMessage, DoneMessage, ErrorMessage,
-                                                JobEvent)
+                                                CastMessage, JobEvent, CastResult)
 
 
 def component_schemas() -> dict[str, dict[str, Any]]:

@@ -37,6 +37,10 @@ async def generate(request: GenerateRequest, pipeline: PipelineDep, http: Reques
 
     Errors in the request (bad field, unknown scene, story the scheduler rejects, output too
     large) and stages that are down are answered before the stream starts, with the error envelope.
+    A story with several characters is generated whole first (every character, checked frame by
+    frame against the others), then sent: format json gives a CastResult, the streams a
+    CastMessage first and `character` on every message, glb a skeleton per character; bvh and
+    binary (one skeleton) a 422 naming `format`.
     """
     generation, lease = await run_in_threadpool(
         start_within_budget, pipeline, request, getattr(http.app.state, "output_budget", None), key_of(http))

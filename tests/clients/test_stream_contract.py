@@ -62,7 +62,7 @@ def test_asyncapi_document_is_valid_and_names_every_stream_message(asyncapi) -> 
     ops = asyncapi["operations"]
     assert ops["receiveGenerateRequest"]["action"] == "receive" and ops["sendStream"]["action"] == "send"
     sent = [m["$ref"].rsplit("/", 1)[1] for m in ops["sendStream"]["messages"]]
-    assert sent == ["PlanMessage", "PickMessage", "FramesMessage", "DoneMessage", "ErrorMessage"]
+    assert sent == ["PlanMessage", "PickMessage", "FramesMessage", "DoneMessage", "ErrorMessage", "CastMessage"]
     # and the spec's schema catches a broken document (an operation without its channel)
     broken = {**asyncapi, "operations": {"x": {"action": "send"}}}
     assert list(spec_validator().iter_errors(broken))

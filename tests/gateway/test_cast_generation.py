@@ -163,3 +163,20 @@ def test_each_character_its_own_style(real_pipeline, request_) -> None:
     clips = [{p.clip.clip_id for p in r.picks if p.hold is None} for r in outcome.runs]
     assert not clips[0] & clips[1]  # styles of their own: no take in common
     assert outcome.spacing.close_frames == 0
+
+
+def test_cast_stream_messages_validate_against_the_asyncapi(real_pipeline, crossed, request_) -> None:
+    from gateway.asyncapi import asyncapi_document
+    from tests.clients.test_stream_contract import payload_validator
+
+    doc = asyncapi_document("StoryMotion", "test")
+    by_kind = {"cast": "CastMessage", "plan": "PlanMessage", "pick": "PickMessage", "frames": "FramesMessage",
+               "done": "DoneMessage"}
+    validators = {k: payload_validator(doc, name) for k, name in by_kind.items()}
+    seen = set()
+    for kind, text in cast_message_texts(CastGeneration(real_pipeline, request_, crossed)):
+        message = json.loads(text)
+        errors = [e.message for e in validators[kind].iter_errors(message)]
+        assert errors == [], (kind, errors[:3])
+        seen.add(kind)
+    assert seen == set(by_kind)

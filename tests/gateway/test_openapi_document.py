@@ -45,12 +45,13 @@ def test_json_results_come_first_and_streams_are_raw_bodies() -> None:
 def test_stream_messages_are_named_components_and_jobspec_has_no_inline_variants() -> None:
     doc = spec()
     comps = doc["components"]["schemas"]
-    for name in ("PlanMessage", "PickMessage", "FramesMessage", "DoneMessage", "ErrorMessage", "JobEvent"):
+    for name in ("PlanMessage", "PickMessage", "FramesMessage", "DoneMessage", "ErrorMessage", "CastMessage",
+                 "JobEvent", "CastResult"):
         assert comps[name]["type"] == "object", name
     union = comps["StreamMessage"]
     assert union["discriminator"]["propertyName"] == "type"
     assert {r["$ref"].rsplit("/", 1)[1] for r in union["oneOf"]} == {
-        "PlanMessage", "PickMessage", "FramesMessage", "DoneMessage", "ErrorMessage"}
+        "PlanMessage", "PickMessage", "FramesMessage", "DoneMessage", "ErrorMessage", "CastMessage"}
     assert "oneOf" not in comps["JobSpec"] and "anyOf" not in comps["JobSpec"]
     refs = re.findall(r'"\$ref": "#/components/schemas/([^"]+)"', json.dumps(doc))
     assert set(refs) <= set(comps)
