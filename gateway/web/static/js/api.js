@@ -129,7 +129,8 @@ export function decodeFrameChunk(buffer) {
 
 /**
  * Open WebSocket /v1/stream, send the GenerateRequest, and dispatch what comes back:
- * handlers.onPlan(msg), onPick(pick), onFrames(frames), onDone(msg), onError(ApiError).
+ * handlers.onPlan(msg), onPick(pick, msg), onFrames(frames, msg), onDone(msg), onError(ApiError), and
+ * onCast(msg) for a story with several characters (then every message has its `character`).
  * Returns {close()}; closing stops the generation on the server.
  */
 export function streamGenerate(request, handlers) {
@@ -140,6 +141,7 @@ export function streamGenerate(request, handlers) {
   ws.binaryType = "arraybuffer";
   let finished = false;
   let closedByUs = false;
+  let castLeft = 1; // done messages still to come
   const fail = (err) => {
     if (finished) return;
     finished = true;
@@ -160,10 +162,13 @@ export function streamGenerate(request, handlers) {
       return;
     }
     switch (msg.type) {
+      // a story with several characters: a cast message first, then each character's messages
+      // (each with its `character`), the stream finished at the last character's done
+      case "cast": castLeft = msg.characters.length; if (handlers.onCast) handlers.onCast(msg); break;
       case "plan": handlers.onPlan(msg); break;
-      case "pick": handlers.onPick(msg.pick); break;
-      case "frames": handlers.onFrames(msg.frames); break;
-      case "done": finished = true; handlers.onDone(msg); break;
+      case "pick": handlers.onPick(msg.pick, msg); break;
+      case "frames": handlers.onFrames(msg.frames, msg); break;
+      case "done": castLeft -= 1; finished = castLeft <= 0; handlers.onDone(msg); break;
       case "error": {
         const e = msg.error || {};
         fail(new ApiError(e, e.status ?? null, e.retry_after_s ?? null));

@@ -2,6 +2,7 @@
 // player's state on window.storymotion for tests and for people poking at it in the console.
 
 import { ApiError, describeError, errorTarget, generateFile, getBytes, getJSON, setApiKey, streamGenerate } from "./api.js";
+import { Cast } from "./cast.js";
 import { boneList, headingDeg, skeletonFromMessage } from "./fk.js";
 import { Clock, Motion } from "./motion.js";
 import { Timeline } from "./timeline.js";
@@ -37,6 +38,10 @@ const view2d = new View2D($("view2d"));
 const timeline = new Timeline($("timeline"), (tS) => {
   if (state.motion) clock.seekFrame(Math.round(tS * state.motion.fps));
 }, (seg, seconds) => editSegment(seg, seconds));
+// a story with several characters: a labelled timeline row each, the others drawn beside the first
+const cast = new Cast($("cast"), (tS) => {
+  if (state.motion) clock.seekFrame(Math.round(tS * state.motion.fps));
+});
 
 // ---------------------------------------------------------------------------------- errors
 
@@ -223,7 +228,13 @@ function generate() {
   $("stop").disabled = false;
   setStatus("Planning…");
   state.stream = streamGenerate(request, {
+    onCast(msg) {
+      cast.start(msg);
+      $("timeline").hidden = true; // every character has its row in #cast, the first included
+    },
     onPlan(msg) {
+      cast.plan(msg);
+      if (cast.active && msg.character !== cast.first) return;
       state.plan = msg.plan;
       const skeleton = skeletonFromMessage(msg.skeleton);
       setMotion(new Motion(skeleton, msg.fps || msg.plan.fps || 30, msg.nframes));
@@ -232,16 +243,25 @@ function generate() {
       timeline.setPlan(msg.plan);
       clock.playing = true;
     },
-    onPick(pick) {
+    onPick(pick, msg) {
+      cast.pick(pick, msg);
+      if (cast.active && msg.character !== cast.first) return;
       state.picks.push(pick);
       timeline.setPick(pick);
     },
-    onFrames(frames) {
+    onFrames(frames, msg) {
+      cast.frames(frames, msg);
+      if (cast.active && msg.character !== cast.first) return;
       if (!state.motion) return;
       state.motion.addWireFrames(frames);
       setStatus(`Receiving frames ${state.motion.received} / ${state.motion.nframes}`);
     },
     onDone(msg) {
+      if (cast.active) {
+        if (msg.character === cast.first) state.firstDone = msg;
+        if (!cast.done(msg)) return;
+        msg = castDone(state.firstDone);
+      }
       const m = state.motion;
       rememberResult(msg, request);
       if (msg.plan) {
@@ -276,6 +296,23 @@ function generate() {
       setStatus("Failed");
     },
   });
+}
+
+/** Every character's done has come: the first character (the one the page plays) holds its last
+ * frame until the longest character ends, so the clock runs over the whole story. */
+function castDone(first) {
+  const m = state.motion;
+  const longest = Math.max(...cast.names.map((n) => {
+    const member = cast.members.get(n);
+    return member.motion ? member.motion.contiguous : 0;
+  }));
+  if (m && m.contiguous > 0 && longest > m.contiguous) {
+    const last = m.frames[m.contiguous - 1];
+    const from = m.contiguous;
+    m.nframes = longest;
+    for (let k = from; k < longest; k++) m.setFrame(k, last);
+  }
+  return { ...first, nframes: Math.max(longest, first.nframes || 0) };
 }
 
 // ---------------------------------------------------------------------------------- edits
@@ -371,6 +408,9 @@ function undoEdit() {
 }
 
 function resetMotion() {
+  cast.clear();
+  state.firstDone = null;
+  $("timeline").hidden = false;
   state.undo = [];
   state.result = null;
   state.lastEdit = null;
@@ -537,13 +577,19 @@ function frameLoop(ts) {
   const pose = m ? m.pose(f) : null;
   const seg = m && m.frames[f] && m.frames[f].segment >= 0 ? m.frames[f].segment : -1;
   state.segment = state.plan ? timeline.update(clock.timeS) : seg;
-  const key = `${m ? m.contiguous : -1}|${pose ? f : -1}|${state.segment}|${view2d.version}`;
+  if (cast.active) cast.update(clock.timeS);
+  const others = cast.active ? cast.others(f) : [];
+  const received = others.reduce((n, o) => n + o.trail.length, 0);
+  const key = `${m ? m.contiguous : -1}|${pose ? f : -1}|${state.segment}|${view2d.version}|${received}`;
   if (key !== lastDrawKey) {
     view2d.draw({ trail: trail(), current: pose ? f : -1, heading: pose ? headingDeg(pose.globalRot) : null,
-      segment: state.segment });
+      segment: state.segment, name: cast.active ? cast.first : null, others });
     lastDrawKey = key;
   }
   if (state.view3d) {
+    if (cast.active || state.view3d.othersGroup) {
+      state.view3d.setOthers(others, cast.active ? cast.first : null, pose ? m.frames[f].root : null);
+    }
     state.view3d.setPose(pose ? pose.positions : null, pose ? m.frames[f] : null);
     state.view3d.render();
   }
@@ -562,6 +608,9 @@ function frameLoop(ts) {
 
 window.storymotion = {
   get status() { return state.status; },
+  /** A story with several characters: {names, members: [{name, frames, nframes, segments, picks, done,
+   * rowBlocks, label}], spacing}; null for one character. */
+  get cast() { return cast.active ? { names: [...cast.names], members: cast.summary(), spacing: cast.spacing } : null; },
   get lastEdit() { return state.lastEdit || null; },
   get undoDepth() { return state.undo ? state.undo.length : 0; },
   frameRoot(i) { return state.motion && state.motion.frames[i] ? Array.from(state.motion.frames[i].root) : null; },

@@ -56,9 +56,11 @@ export class View2D {
 
   /**
    * Draw everything. state: {trail: [[x,y,z], ...] root positions so far, current: index into
-   * trail or -1, heading: degrees or null, segment: current segment index or -1}.
+   * trail or -1, heading: degrees or null, segment: current segment index or -1, name: the
+   * character's label (a story with several characters), others: the other characters
+   * ({name, colour, root, trail, plan}, cast.js)}.
    */
-  draw({ trail = [], current = -1, heading = null, segment = -1 } = {}) {
+  draw({ trail = [], current = -1, heading = null, segment = -1, name = null, others = [] } = {}) {
     const ctx = this.ctx;
     const [w, h] = this._fit();
     ctx.clearRect(0, 0, w, h);
@@ -165,7 +167,38 @@ export class View2D {
       ctx.arc(X(p[0]), Z(p[2]), 6, 0, 2 * Math.PI);
       ctx.fill();
       if (heading !== null) this._arrow(ctx, X(p[0]), Z(p[2]), heading, "#ff4d6d", 16);
+      if (name) this._name(ctx, X(p[0]), Z(p[2]), name, "#ff4d6d");
     }
+    // the story's other characters (cast.js): their plan faint, the trail dashed, a labelled dot
+    for (const o of others) {
+      ctx.strokeStyle = ctx.fillStyle = o.colour;
+      ctx.globalAlpha = 0.35;
+      ctx.lineWidth = 2;
+      for (const seg of o.plan ? o.plan.segments : []) {
+        if (seg.path.length < 2) continue;
+        ctx.beginPath();
+        seg.path.forEach((q, i) => (i ? ctx.lineTo(X(q[0]), Z(q[1])) : ctx.moveTo(X(q[0]), Z(q[1]))));
+        ctx.stroke();
+      }
+      ctx.globalAlpha = 0.8;
+      ctx.lineWidth = 1.25;
+      ctx.setLineDash([4, 3]);
+      ctx.beginPath();
+      o.trail.forEach((q, i) => (i ? ctx.lineTo(X(q[0]), Z(q[2])) : ctx.moveTo(X(q[0]), Z(q[2]))));
+      ctx.stroke();
+      ctx.setLineDash([]);
+      ctx.globalAlpha = 1;
+      ctx.beginPath();
+      ctx.arc(X(o.root[0]), Z(o.root[2]), 6, 0, 2 * Math.PI);
+      ctx.fill();
+      this._name(ctx, X(o.root[0]), Z(o.root[2]), o.name, o.colour);
+    }
+  }
+
+  _name(ctx, px, pz, text, colour) {
+    ctx.font = "bold 12px system-ui, sans-serif";
+    ctx.fillStyle = colour;
+    ctx.fillText(text, px + 9, pz + 14);
   }
 
   _arrow(ctx, px, pz, facingDeg, colour, len) {

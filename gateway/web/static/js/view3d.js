@@ -241,6 +241,55 @@ export class View3D {
     this.snapCamera = false;
   }
 
+  /** The story's other characters (cast.js others()): a stick figure each, in its colour, with its
+   * name over its head; the main character's name over the main one (null: none). */
+  setOthers(others, mainName = null, mainRoot = null) {
+    if (!this.othersGroup) {
+      this.othersGroup = new THREE.Group();
+      this.scene3.add(this.othersGroup);
+      this.otherFigures = new Map(); // name -> {lines, label}
+    }
+    const seen = new Set();
+    for (const o of others) {
+      if (!o.positions) continue;
+      seen.add(o.name);
+      let fig = this.otherFigures.get(o.name);
+      if (!fig) {
+        const geo = new THREE.BufferGeometry();
+        geo.setAttribute("position", new THREE.Float32BufferAttribute(new Float32Array(o.bones.length * 6), 3));
+        const lines = new THREE.LineSegments(geo, new THREE.LineBasicMaterial({ color: new THREE.Color(o.colour) }));
+        const label = this._label(o.name);
+        fig = { lines, label };
+        this.otherFigures.set(o.name, fig);
+        this.othersGroup.add(lines, label);
+      }
+      const attr = fig.lines.geometry.getAttribute("position");
+      o.bones.forEach(([c, p], k) => {
+        attr.setXYZ(2 * k, o.positions[c * 3], o.positions[c * 3 + 1], o.positions[c * 3 + 2]);
+        attr.setXYZ(2 * k + 1, o.positions[p * 3], o.positions[p * 3 + 1], o.positions[p * 3 + 2]);
+      });
+      attr.needsUpdate = true;
+      fig.lines.geometry.computeBoundingSphere();
+      fig.label.position.set(o.root[0], o.root[1] + 1.0, o.root[2]);
+    }
+    for (const [name, fig] of this.otherFigures) {
+      fig.lines.visible = fig.label.visible = seen.has(name);
+    }
+    if (mainName && mainRoot) {
+      if (!this.mainLabel || this.mainLabel.userData.name !== mainName) {
+        if (this.mainLabel) this.othersGroup.remove(this.mainLabel);
+        this.mainLabel = this._label(mainName);
+        this.mainLabel.userData.name = mainName;
+        this.othersGroup.add(this.mainLabel);
+      }
+      this.mainLabel.position.set(mainRoot[0], mainRoot[1] + 1.0, mainRoot[2]);
+    } else if (this.mainLabel) {
+      this.mainLabel.visible = false;
+    }
+    if (this.mainLabel && mainName) this.mainLabel.visible = true;
+    this.dirty = true;
+  }
+
   /** "follow" keeps the camera's offset to the character; "orbit" leaves it where the user put it. */
   setCameraMode(mode) {
     this.follow = mode === "follow";
