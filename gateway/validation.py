@@ -23,6 +23,7 @@ from gateway.errors import GatewayError, NotFound
 from gateway.pipeline.framing import frame_count
 from gateway.security.limits import Limits, check_plan, check_scene
 from motioncore import CANONICAL_FPS
+from proto.v1.cast import CastPlan
 from proto.v1.gateway import GenerateRequest
 from proto.v1.open_floor import open_floor_scene
 from proto.v1.plan import Plan, Scene
@@ -33,7 +34,7 @@ class Checked:
     """A request that passed every check: its scene and its plan."""
 
     scene: Scene
-    plan: Plan
+    plan: Plan | CastPlan  # a CastPlan: a story with several characters
     njoints: int | None = None  # the output skeleton's joints (the request's rig's); None: the database's
 
 
@@ -121,7 +122,7 @@ def is_stream(request: GenerateRequest) -> bool:
     return get_format(request.format).stream
 
 
-def check_output_size(pipeline, plan: Plan, fps: float, njoints: int | None = None,  # noqa: ANN001
+def check_output_size(pipeline, plan: Plan | CastPlan, fps: float, njoints: int | None = None,  # noqa: ANN001
                       limits: Limits | None = None) -> None:
     """Frames x joints of a body result, bounded per request (output_limit); njoints: the output
     skeleton's (a rig's), default the database's."""
@@ -179,7 +180,11 @@ def _check(pipeline, request: GenerateRequest, limits: Limits | None, stream: bo
                              stream)
     assert request.story is not None
     vocabulary = pipeline.vocabulary()  # the captions: the LLM's choices, the rules' open vocabulary
-    plan = pipeline.stages.scheduler.plan(request.story, scene, request.backend, vocabulary)
+    scheduler = pipeline.stages.scheduler
+    planner = getattr(scheduler, "plan_story", None) or scheduler.plan  # stand-in schedulers (tests): one character
+    plan = planner(request.story, scene, request.backend, vocabulary)
+    if isinstance(plan, CastPlan):  # several characters (gateway.pipeline.cast)
+        return _checked_cast(pipeline, request, limits, scene, plan, retargeter, stream)
     if not plan.segments:
         raise GatewayError("the story gives the character nothing to do", field="story", status=422,
                            type="empty_plan")
@@ -219,6 +224,31 @@ def _plan_input(pipeline, request: GenerateRequest, scene: Scene) -> Plan:  # no
                 exc.field = "previous." + exc.field
             raise
     return plan
+
+
+def _checked_cast(pipeline, request: GenerateRequest, limits: Limits | None, scene: Scene,  # noqa: ANN001
+                  cast: CastPlan, retargeter, stream: bool) -> Checked:  # noqa: ANN001 - Retargeter | None
+    """A story with several characters: each character's plan checked as one story's, and the
+    output size over all of them; the format must hold several skeletons."""
+    from gateway.pipeline.cast import check_cast_format
+
+    if request.previous is not None:
+        raise GatewayError("`previous` edits a one-character result; a story with several characters is "
+                           "generated whole", field="previous", status=422, type="validation_error")
+    if not stream:
+        check_cast_format(request.format)
+    njoints = retargeter.target.skeleton.njoints if retargeter is not None else None
+    for member in cast.characters:
+        if not member.plan.segments:
+            raise GatewayError(f"the story gives {member.name} nothing to do", field="story", status=422,
+                               type="empty_plan")
+        if limits is not None:
+            check_plan(member.plan, limits)
+    if not stream:
+        total = sum(m.plan.duration_s for m in cast.characters)
+        check_output_size(pipeline, cast.model_copy(update={"duration_s": total}), float(request.fps), njoints,
+                          limits)
+    return Checked(scene=scene, plan=cast, njoints=njoints)
 
 
 def _checked_plan(pipeline, request: GenerateRequest, limits: Limits | None, scene: Scene, plan: Plan,  # noqa: ANN001

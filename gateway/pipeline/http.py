@@ -42,6 +42,7 @@ from proto.v1.blend import (
     BlendStreamStart,
     parse_blend_stream_reply,
 )
+from proto.v1.cast import CastPlan
 from proto.v1.errors import StageError, validation_error
 from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import GaitSpeed, Plan, PlanRequest, Scene
@@ -177,6 +178,21 @@ class HttpScheduler(_HttpStage):
         response = self._check(self._idempotent(
             lambda timeout: self.client.post("/v1/plan", content=body, headers=_JSON, timeout=timeout)))
         return Plan.model_validate_json(response.content)  # 5x faster than json() + validate on long plans
+
+    def plan_story(
+        self, story: str, scene: Scene, backend: Backend, vocabulary: list[str] | None,
+        gait_speeds: list[GaitSpeed] | None = None,
+    ) -> Plan | CastPlan:
+        """`plan`, or the CastPlan (kind 'cast') the scheduler answers for a story with several characters."""
+        speeds = gait_speeds if gait_speeds is not None else self.gait_speeds
+        body = PlanRequest(
+            story=story, scene=scene, backend=backend, vocabulary=vocabulary, gait_speeds=speeds
+        ).model_dump_json()
+        response = self._check(self._idempotent(
+            lambda timeout: self.client.post("/v1/plan", content=body, headers=_JSON, timeout=timeout)))
+        if b'"kind":"cast"' in response.content[:200] or b'"kind": "cast"' in response.content[:200]:
+            return CastPlan.model_validate_json(response.content)
+        return Plan.model_validate_json(response.content)
 
     def plan_input(
         self, plan: PlanInput, scene: Scene, vocabulary: list[str] | None, gait_speeds: list[GaitSpeed] | None = None,

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, ParamSpec, TypeVar
 from gateway.errors import DeadlineExceeded, GatewayError, from_stage
 from gateway.pipeline.stages import Backend, BlendSegment
 from motioncore.budget import BudgetExceeded
+from proto.v1.cast import CastPlan
 from proto.v1.errors import StageError, unexpected_error
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
@@ -132,6 +133,17 @@ class InProcessScheduler:
         extra = {} if speeds is None else {"gait_speeds": speeds}
         with self._lock:
             return _call(self.name, self._scheduler.plan, story, scene, backend=backend, vocabulary=vocabulary,
+                         **extra)
+
+    def plan_story(
+        self, story: str, scene: Scene, backend: Backend, vocabulary: list[str] | None,
+        gait_speeds: list[GaitSpeed] | None = None,
+    ) -> Plan | CastPlan:
+        """`plan`, or a CastPlan for a story with several characters (Scheduler.plan_story)."""
+        speeds = gait_speeds if gait_speeds is not None else self.gait_speeds
+        extra = {} if speeds is None else {"gait_speeds": speeds}
+        with self._lock:
+            return _call(self.name, self._scheduler.plan_story, story, scene, backend=backend, vocabulary=vocabulary,
                          **extra)
 
     def plan_input(

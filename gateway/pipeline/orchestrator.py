@@ -363,14 +363,14 @@ class Pipeline:
         from gateway.formats import get_format
 
         started = time.perf_counter()
-        if isinstance(plan, CastPlan):  # several characters: each through this pipeline (gateway.pipeline.cast)
-            from gateway.pipeline.cast import start_cast
-
-            return start_cast(self, request, plan)  # type: ignore[return-value]
         if plan is None:
             from gateway.validation import check_request
 
             plan = check_request(self, request).plan
+        if isinstance(plan, CastPlan):  # several characters: each through this pipeline (gateway.pipeline.cast)
+            from gateway.pipeline.cast import start_cast
+
+            return start_cast(self, request, plan)  # type: ignore[return-value]
         retargeter = self.retargeter(request)
         prematched = get_format(request.format).prematched  # the file states its frame count first
         identity = result_identity(self, request, plan)

@@ -92,7 +92,8 @@ def start_within_budget(pipeline, request, budget: OutputBudget | None, key: str
             return pipeline.start(request, plan=checked.plan), None
         # the output's joints: a rig's, when the frames leave on one (issue 27), else the database's
         njoints = getattr(checked, "njoints", None) or pipeline.db.skeleton.njoints
-        amount = frame_count(checked.plan.duration_s, float(request.fps)) * njoints
+        characters = len(getattr(checked.plan, "characters", None) or [None])  # a cast: every character's frames
+        amount = frame_count(checked.plan.duration_s, float(request.fps)) * njoints * characters
         lease = budget.acquire(key, amount)
         try:
             return pipeline.start(request, plan=checked.plan), lease
