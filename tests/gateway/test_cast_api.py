@@ -1,0 +1,82 @@
+"""A story with several characters through POST /v1/generate and `storymotion generate`, on the
+real pipeline (the scheduler's cast planner, retrieval, blender)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+from typer.testing import CliRunner
+
+from gateway.app import create_app
+from gateway.settings import GatewaySettings
+from motioncore.bvh import read_bvh
+from proto.v1.cast import MIN_HIP_SEPARATION_M
+from proto.v1.gateway import CastResult, GenerateResult
+
+STORY = "Anna walks to the bench. Ben runs to the fountain and waves."
+
+
+def _method(pipeline) -> str:
+    return "pmt" if "pmt" in pipeline.stages.blender._blender.models else "inertialization"
+
+
+@pytest.fixture(scope="module")
+def client(real_pipeline):
+    with TestClient(create_app(GatewaySettings(), pipeline=real_pipeline)) as c:
+        yield c
+
+
+def test_generate_json_gives_every_character(client, real_pipeline) -> None:
+    r = client.post("/v1/generate", json={"story": STORY, "scene_name": "park", "format": "json",
+                                          "blend_method": _method(real_pipeline)})
+    assert r.status_code == 200, r.text
+    result = CastResult.model_validate(r.json())
+    assert [c.name for c in result.characters] == ["Anna", "Ben"]
+    assert result.spacing.close_frames == 0 and result.spacing.min_hip_distance_m >= MIN_HIP_SEPARATION_M
+    anna, ben = result.characters
+    assert "bench" in {s.location for s in anna.plan.segments}
+    assert "fountain" in {s.location for s in ben.plan.segments}
+    assert any(s.action.startswith("wave") for s in ben.plan.segments)
+    assert not any(s.action.startswith("wave") for s in anna.plan.segments)  # the verb is Ben's, not the hero's
+    for c in result.characters:
+        assert c.nframes == len(c.frames) and c.picks and all(t.arrived for t in c.timeline if t.arrived is not None)
+
+
+def test_generate_streams_carry_the_character_and_one_skeleton_formats_are_a_422(client, real_pipeline) -> None:
+    body = {"story": STORY, "scene_name": "park", "blend_method": _method(real_pipeline)}
+    r = client.post("/v1/generate", json=body | {"format": "ndjson"})
+    assert r.status_code == 200
+    lines = [json.loads(x) for x in r.text.splitlines()]
+    assert lines[0]["type"] == "cast" and lines[0]["characters"] == ["Anna", "Ben"]
+    assert all(m.get("character") in ("Anna", "Ben") for m in lines[1:])
+    assert [m["character"] for m in lines if m["type"] == "done"] == ["Anna", "Ben"]
+    for fmt in ("bvh", "binary"):
+        r = client.post("/v1/generate", json=body | {"format": fmt})
+        assert r.status_code == 422 and r.json()["error"]["field"] == "format", r.text
+    one = client.post("/v1/generate", json=body | {"story": "He walks to the bench.", "format": "json"})
+    assert one.status_code == 200
+    GenerateResult.model_validate(one.json())  # one character: the result as before
+    assert "characters" not in one.json() and "character" not in one.json()
+
+
+def test_cli_writes_a_bvh_per_character_and_one_glb(real_pipeline, monkeypatch, tmp_path: Path) -> None:
+    import gateway.pipeline.factory as factory
+    from storymotion.cli import build_cli
+
+    monkeypatch.setattr(factory, "build_pipeline", lambda settings, stages=None, db=None: real_pipeline)
+    out = tmp_path / "out.bvh"
+    r = CliRunner().invoke(build_cli(), ["generate", "--text", STORY, "--scene-name", "park", "-o", str(out),
+                                         "-o", str(tmp_path / "out.glb"), "--blend-method", _method(real_pipeline),
+                                         "--json"])
+    assert r.exit_code == 0, r.output
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    first = summary["outputs"][0]
+    assert first["paths"] == [str(tmp_path / "out.Anna.bvh"), str(tmp_path / "out.Ben.bvh")]
+    assert [c["name"] for c in first["characters"]] == ["Anna", "Ben"] and first["spacing"]["close_frames"] == 0
+    for c, path in zip(first["characters"], first["paths"], strict=True):
+        assert read_bvh(Path(path)).motion.shape[0] == c["frames"]
+    assert not out.exists()
+    assert (tmp_path / "out.glb").read_bytes()[:4] == b"glTF"
