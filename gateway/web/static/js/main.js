@@ -611,6 +611,12 @@ window.storymotion = {
   /** A story with several characters: {names, members: [{name, frames, nframes, segments, picks, done,
    * rowBlocks, label}], spacing}; null for one character. */
   get cast() { return cast.active ? { names: [...cast.names], members: cast.summary(), spacing: cast.spacing } : null; },
+  /** A character's root [x, y, z] at frame i (its last after its end), or null. */
+  castRoot(name, i = clock.currentFrame) {
+    const m = cast.members.get(name);
+    if (!m || !m.motion || !m.motion.contiguous) return null;
+    return Array.from(m.motion.frames[Math.min(i, m.motion.contiguous - 1)].root);
+  },
   get lastEdit() { return state.lastEdit || null; },
   get undoDepth() { return state.undo ? state.undo.length : 0; },
   frameRoot(i) { return state.motion && state.motion.frames[i] ? Array.from(state.motion.frames[i].root) : null; },
