@@ -116,9 +116,31 @@ def cast_frame_measures(result: dict, hips: dict[str, np.ndarray]) -> dict:
     }
 
 
+def planned_end_errors(character: dict, hip_xz: np.ndarray) -> list[float]:
+    """Ground distance from the hip to each place-bound walk's own planned end point (path[-1]) at
+    the walk's last generated frame, metres. Two characters that meet at one place stand beside
+    it, apart (the cast planner's spots), so their arrival at the named place's centre is
+    measured (score_story) and so is this: whether each got where its own plan sent it."""
+    segments = character["plan"]["segments"]
+    out = []
+    for t in character.get("timeline") or []:
+        seg = segments[int(t["index"])]
+        if seg["kind"] != "locomotion" or not seg.get("location") or len(seg["path"]) < 2:
+            continue
+        frame = min(max(int(t["stop_frame"]) - 1, 0), len(hip_xz) - 1)
+        out.append(float(np.linalg.norm(hip_xz[frame] - np.asarray(seg["path"][-1], dtype=float))))
+    return out
+
+
 def score_cast(result: dict, bvhs: dict[str, Path], scene: dict, db, feet: list[str],  # noqa: ANN001 - MotionDatabase
                rest: np.ndarray) -> dict:
     """Every character scored as a single story from its BVH, and the cast's frame measures."""
+    return score_cast_hips(result, bvhs, scene, db, feet, rest)[0]
+
+
+def score_cast_hips(result: dict, bvhs: dict[str, Path], scene: dict, db, feet: list[str],  # noqa: ANN001
+                    rest: np.ndarray) -> tuple[dict, dict[str, np.ndarray]]:
+    """score_cast, and each character's hips (T, 2) from its BVH, held at its last frame to the longest."""
     from evaluation.stories import score_story, source_measures
 
     rows, hips = [], {}
@@ -131,8 +153,11 @@ def score_cast(result: dict, bvhs: dict[str, Path], scene: dict, db, feet: list[
         row, _ = score_story(one, motion, scene, rest, source_measures(db, character["picks"], feet, rest))
         row.pop("_arrival")
         row.pop("_drift")
-        rows.append({"name": character["name"], "seed": character["seed"]} | row)
-    return cast_frame_measures(result, hips) | {"characters": rows}
+        ends = planned_end_errors(character, hips[character["name"]])
+        rows.append({"name": character["name"], "seed": character["seed"]} | row | {
+            "arrival_to_planned_end_max_m": max(ends) if ends else float("nan"), "planned_ends": len(ends)})
+    n = max(len(h) for h in hips.values())
+    return cast_frame_measures(result, hips) | {"characters": rows}, {k: _held(h, n) for k, h in hips.items()}
 
 
 def cost_side_by_side(pipeline: Pipeline, request: GenerateRequest, cast: CastPlan) -> dict:
@@ -172,4 +197,88 @@ def cost_side_by_side(pipeline: Pipeline, request: GenerateRequest, cast: CastPl
     }
 
 
-__all__ = ["cast_frame_measures", "cost_side_by_side", "generate_cast_files", "score_cast"]
+class FrameLevel:
+    """`storymotion eval characters --frames`: each story of the benchmark generated as the
+    gateway generates it (check_request plans it with the database's speeds; a CastPlan goes
+    through gateway.pipeline.cast), its BVHs scored (score_cast); `frames_for` is
+    evaluation.characters.run_characters' hook (the hips it scores separation on), `summary()`
+    the frame-level figures over the split, with the cost side by side on the first
+    `cost_stories` stories."""
+
+    def __init__(self, stages=None, seed: int = 0, cost_stories: int = 3) -> None:  # noqa: ANN001 - EvalStages
+        from evaluation.stages import default_blend_method, load_stages
+        from evaluation.stories import FOOT_NAMES, foot_rest_heights
+
+        self.stages = stages if stages is not None else load_stages()
+        self.pipeline, self.db = self.stages.pipeline, self.stages.db
+        self.method = default_blend_method(self.stages)
+        self.feet = [n for n in self.db.skeleton.joint_names if any(f in n.lower() for f in FOOT_NAMES)]
+        self.rest = foot_rest_heights(self.db, self.feet)
+        self.seed = seed
+        self.cost_stories = cost_stories
+        self.rows: list[dict] = []
+        self.costs: list[dict] = []
+
+    def frames_for(self, story, _planned) -> dict[str, np.ndarray]:  # noqa: ANN001 - CastStory, its plan-level plan
+        import tempfile
+
+        from evaluation.stories import load_scene
+        from gateway.validation import check_request
+        from proto.v1.plan import Scene
+
+        scene = load_scene(story.scene)
+        request = GenerateRequest(story=story.text, scene=Scene.model_validate(scene), seed=self.seed,
+                                  blend_method=self.method, format="json")
+        checked = check_request(self.pipeline, request)
+        if not isinstance(checked.plan, CastPlan):
+            self.rows.append({"id": story.id, "error": "planned as one character"})
+            return {}
+        with tempfile.TemporaryDirectory(prefix="storymotion-cast-") as tmp:
+            result, bvhs, seconds = generate_cast_files(self.pipeline, request, checked.plan, Path(tmp), story.id)
+            scores, hips = score_cast_hips(result, bvhs, scene, self.db, self.feet, self.rest)
+        self.rows.append({"id": story.id, "seconds": round(seconds, 2)} | scores)
+        if len(self.costs) < self.cost_stories:
+            self.costs.append({"id": story.id} | cost_side_by_side(self.pipeline, request, checked.plan))
+        return hips
+
+    def summary(self) -> dict:
+        ok = [r for r in self.rows if "error" not in r]
+        chars = [c for r in ok for c in r["characters"]]
+
+        def values(key: str) -> np.ndarray:
+            return np.asarray([c[key] for c in chars if c[key] is not None and np.isfinite(c[key])], dtype=float)
+
+        def p95(key: str) -> float | None:
+            v = values(key)
+            return round(float(np.percentile(v, 95)), 4) if v.size else None
+
+        def most(key: str) -> float | None:
+            v = values(key)
+            return round(float(v.max()), 4) if v.size else None
+
+        from evaluation.stories import _rounded  # NaN (no arrival to score) as null, 4 decimals
+
+        wall = [c["cast_over_alone_wall"] for c in self.costs]
+        cpu = [c["cast_over_alone_cpu"] for c in self.costs]
+        return _rounded({
+            "stories": len(self.rows), "generated": len(ok), "errors": [r for r in self.rows if "error" in r],
+            "characters": len(chars), "blend_method": self.method, "seed": self.seed, "db_version": self.db.version,
+            "close_frames": sum(r["close_frames"] for r in ok),
+            "min_hip_distance_m": round(min((r["min_hip_distance_m"] for r in ok), default=float("nan")), 4),
+            "shared_clip_frames": sum(r["shared_clip_frames"] for r in ok),
+            "regenerations": sum(r["regenerations"] for r in ok), "waits": sum(r["waits"] for r in ok),
+            "arrival_p95_m": p95("arrival_p95_m"), "arrival_max_m": most("arrival_max_m"),
+            "arrival_to_planned_end_max_m": most("arrival_to_planned_end_max_m"),
+            "drift_p95_m": p95("drift_p95_m"), "drift_max_m": most("drift_max_m"),
+            "obstacle_frames": int(sum(c["obstacle_frames"] for c in chars)),
+            "foot_skate_max": most("foot_skate"), "jerk_p99_max": most("jerk_p99"),
+            "trajectory_error_max_m": most("trajectory_error_m"),
+            "cost": self.costs,
+            "cost_cast_over_alone_wall_max": round(max(wall), 3) if wall else None,
+            "cost_cast_over_alone_cpu_max": round(max(cpu), 3) if cpu else None,
+            "per_story": self.rows,
+        })
+
+
+__all__ = ["FrameLevel", "cast_frame_measures", "cost_side_by_side", "generate_cast_files", "score_cast",
+           "score_cast_hips"]

@@ -243,17 +243,30 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
             str, typer.Option(help="validation (tune on it), test (frozen: report, never tune) or all.")
         ] = "validation",
         quick: Annotated[bool, typer.Option(help="A few validation stories, as make test runs.")] = False,
+        frames: Annotated[bool, typer.Option(
+            help="Also generate every story through the gateway's pipeline and score the frames: hips apart at "
+                 "every frame, each character's arrival, drift, obstacles, foot skate and jerk, clips shared at "
+                 "once, the cost side by side with each character alone (loads the models).")] = False,
+        cost_stories: Annotated[int, typer.Option(help="--frames: stories timed side by side.")] = 3,
         as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
     ) -> None:
         """Stories with several characters (bench/characters/stories.yaml) planned by the scheduler
         and scored at plan level: verbs given to the right character, meetings within 0.5 s,
-        follows and faces, the closest two hips come; one-character stories unchanged."""
+        follows and faces, the closest two hips come; one-character stories unchanged. With
+        --frames, generated and scored at frame level too (evaluation.cast_frames)."""
         from evaluation.characters import SPLITS, run_characters
 
         if split not in SPLITS:
             typer.echo(f"error: --split must be one of {', '.join(SPLITS)}", err=True)
             raise typer.Exit(2)
-        results = run_characters(split, quick=quick)
+        level = None
+        if frames:
+            from evaluation.cast_frames import FrameLevel
+
+            level = FrameLevel(cost_stories=1 if quick else cost_stories)
+        results = run_characters(split, quick=quick, frames_for=None if level is None else level.frames_for)
+        if level is not None:
+            results["frame_level"] = level.summary()
         if as_json:
             typer.echo(json.dumps(results))
             return
@@ -266,3 +279,13 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
             f"{results['meets']} within 0.5 s; follows {results['follows_found']}/{results['follows']}; faces "
             f"{results['faces_found']}/{results['faces']}; closest hips {results['min_plan_hip_separation_m']} m; "
             f"one-character stories unchanged {single['unchanged']}/{single['stories']}")
+        if level is not None:
+            fl = results["frame_level"]
+            typer.echo(
+                f"frames: {fl['generated']}/{fl['stories']} generated, {fl['characters']} characters; "
+                f"{fl['close_frames']} frames with hips under 0.5 m (closest {fl['min_hip_distance_m']} m); "
+                f"{fl['shared_clip_frames']} frames of a clip shared at once; arrival p95 {fl['arrival_p95_m']} m, "
+                f"max {fl['arrival_max_m']} m (to each walk's planned end: max "
+                f"{fl['arrival_to_planned_end_max_m']} m); drift p95 {fl['drift_p95_m']} m; "
+                f"{fl['obstacle_frames']} obstacle frames; cost cast / alone (max) wall "
+                f"{fl['cost_cast_over_alone_wall_max']}, cpu {fl['cost_cast_over_alone_cpu_max']}")

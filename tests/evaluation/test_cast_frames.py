@@ -59,3 +59,20 @@ def test_a_crossing_cast_scores_each_character_and_keeps_hips_apart(real_pipelin
         assert row["obstacle_frames"] == 0 and row["trajectory_error_m"] < 0.2 and row["foot_skate"] < 0.5
     cost = cost_side_by_side(real_pipeline, request, cast)
     assert cost["characters"] == 2 and len(cost["alone_wall_s"]) == 2 and cost["cast_threads_wall_s"] > 0
+
+
+def test_eval_characters_quick_scores_the_frames(real_pipeline, motion_db) -> None:
+    """`storymotion eval characters --quick --frames`: the benchmark's first stories generated as
+    the gateway generates them and scored at frame level (the frozen test split is not read here)."""
+    from evaluation.cast_frames import FrameLevel
+    from evaluation.characters import run_characters
+    from evaluation.stages import EvalStages
+
+    level = FrameLevel(EvalStages(db=motion_db, pipeline=real_pipeline), cost_stories=1)
+    results = run_characters("validation", quick=True, frames_for=level.frames_for)
+    fl = level.summary()
+    assert fl["generated"] == fl["stories"] == results["stories"] > 0 and not fl["errors"]
+    assert fl["close_frames"] == 0 and results["frames_below_min"] == 0
+    assert fl["min_hip_distance_m"] >= 0.5 and fl["shared_clip_frames"] == 0 and fl["obstacle_frames"] == 0
+    assert fl["arrival_to_planned_end_max_m"] < 0.5 and fl["drift_p95_m"] < 0.3
+    assert len(fl["cost"]) == 1 and fl["cost"][0]["alone_sum_wall_s"] > 0
