@@ -96,6 +96,8 @@ def generate_result(pipeline, spec: JobSpec, limits: Limits, progress: Progress,
     # The same checks as at submission (a record of an older gateway is checked like a new one).
     checked = check_request(pipeline, request, limits)
     generation = pipeline.start(request, plan=checked.plan)
+    if getattr(generation, "cast_story", False):  # several characters: generated whole already
+        return _cast_result(generation, spec, progress, cancel)
     try:
         progress.nframes = generation.nframes
         tap = _Tap(generation, progress, cancel)
@@ -114,6 +116,31 @@ def generate_result(pipeline, spec: JobSpec, limits: Limits, progress: Progress,
             metrics=done.metrics, sources=done.sources, attribution=done.attribution,
             warnings=list(getattr(plan, "warnings", []) or []) + tap.warnings,
             timeline=done.timeline, synthesized_share=done.synthesized_share,
+        )
+        return Outcome(body=body, report=report)
+    finally:
+        generation.close()
+
+
+def _cast_result(generation, spec: JobSpec, progress: Progress, cancel: threading.Event) -> Outcome:  # noqa: ANN001
+    """A job of a story with several characters (gateway.pipeline.cast.CastGeneration): its body in
+    the job's format; the report's metrics are the worst character's, per metric."""
+    from gateway.encoders.cast import encoder_for
+    from proto.v1.gateway import Metrics
+
+    try:
+        if cancel.is_set():
+            raise JobCancelled()
+        body = b"".join(encoder_for(generation, get_format(spec.format))(generation))
+        runs = generation.runs
+        progress.nframes = progress.frames = generation.nframes
+        worst = {k: max(float(getattr(r.done.metrics, k)) for r in runs) for k in Metrics.model_fields}
+        first = runs[0].done
+        report = JobReport(
+            nframes=generation.nframes, fps=generation.fps, duration_s=max(r.plan.duration_s for r in runs),
+            metrics=Metrics(**worst), sources=[s for r in runs for s in r.done.sources],
+            attribution=first.attribution, warnings=list(generation.outcome.warnings),
+            timeline=first.timeline, synthesized_share=first.synthesized_share,
         )
         return Outcome(body=body, report=report)
     finally:

@@ -80,3 +80,20 @@ def test_cli_writes_a_bvh_per_character_and_one_glb(real_pipeline, monkeypatch, 
         assert read_bvh(Path(path)).motion.shape[0] == c["frames"]
     assert not out.exists()
     assert (tmp_path / "out.glb").read_bytes()[:4] == b"glTF"
+
+
+def test_a_batch_job_stores_the_cast_result(real_pipeline) -> None:
+    import threading
+
+    from gateway.jobs.runner import Progress, generate_result
+    from gateway.security.limits import Limits
+    from gateway.security.settings import SecuritySettings
+    from proto.v1.jobs import JobSpec
+
+    spec = JobSpec(story=STORY, scene_name="park", format="json", blend_method=_method(real_pipeline))
+    out = generate_result(real_pipeline, spec, Limits.from_settings(SecuritySettings()), Progress(),
+                          threading.Event())
+    result = CastResult.model_validate_json(out.body)
+    assert [c.name for c in result.characters] == ["Anna", "Ben"]
+    assert out.report.nframes == result.nframes and out.report.metrics.trajectory_error_m == max(
+        c.metrics.trajectory_error_m for c in result.characters)
