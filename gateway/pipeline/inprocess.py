@@ -140,6 +140,8 @@ class InProcessScheduler:
         gait_speeds: list[GaitSpeed] | None = None,
     ) -> Plan | CastPlan:
         """`plan`, or a CastPlan for a story with several characters (Scheduler.plan_story)."""
+        if not hasattr(self._scheduler, "plan_story"):  # a stand-in scheduler (tests): one character
+            return self.plan(story, scene, backend, vocabulary, gait_speeds)
         speeds = gait_speeds if gait_speeds is not None else self.gait_speeds
         extra = {} if speeds is None else {"gait_speeds": speeds}
         with self._lock:
