@@ -17,6 +17,7 @@ wall seconds and this process's CPU seconds.
 from __future__ import annotations
 
 import json
+import re
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -111,8 +112,10 @@ def cast_frame_measures(result: dict, hips: dict[str, np.ndarray]) -> dict:
         "min_hip_distance_m": closest,
         "shared_clip_frames": int(shared.sum()),
         "regenerations": int(result.get("regenerations", 0)),
+        # the generator's waits (gateway.pipeline.cast names them so), not the story's or the planner's
         "waits": sum(1 for c in result["characters"] for s in c["plan"]["segments"]
-                     if s["action"] == "stand" and " waits " in (s.get("source") or "")),
+                     if s["action"] == "stand" and re.search(r" waits [\d.]+ s before segment \d+ .* to let ",
+                                                             s.get("source") or "")),
     }
 
 
