@@ -76,3 +76,6 @@ class GatewaySettings(StoryMotionSettings):
     frames_per_message: int = 30
     # Blender transition length, frames at 30 fps.
     transition_frames: int = 10
+    # A story with several characters: characters generated at once, a thread each (None: one per
+    # character; 1: one after the other). bench/RESULTS.md "Several characters" measures both.
+    cast_workers: int | None = Field(None, ge=1)
