@@ -61,5 +61,7 @@ export function onStreamLine(line: string, joints: string[]): string[] {
       return m.sources.map((s) => s.name);
     case "error":
       return [m.error.field ?? "", m.error.message];
+    case "cast": // a story with several characters: their names, then each message names its `character`
+      return m.characters;
   }
 }
