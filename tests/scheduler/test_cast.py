@@ -224,7 +224,7 @@ def test_the_service_returns_a_cast_plan_and_names_bad_characters(scheduler):
     assert [m["name"] for m in ok.json()["characters"]] == ["Anna", "Ben"]
     one = client.post("/v1/plan", json={"story": "Anna waves.", "scene": load_scene_dict("park")})
     assert one.status_code == 200 and "kind" not in one.json() and one.json()["segments"]
-    bad = client.post("/v1/plan", json={"story": "Anna waves. The other bows to him."})
+    bad = client.post("/v1/plan", json={"story": "Anna waves. Ben bows to him."})
     assert bad.status_code == 422
     assert bad.json()["error"]["type"] == "unknown_character" and bad.json()["error"]["field"] == "story"
 
@@ -234,3 +234,86 @@ def test_the_llm_backend_says_it_plans_one_character(scheduler):
     assert isinstance(cast, CastPlan) and cast.backend == "rules"
     assert "LLM backend plans one character" in cast.warnings[0]
     json.loads(cast.model_dump_json())
+
+
+def test_sampling_every_frame_at_once_agrees_with_the_plan_sampler(scheduler):
+    from services.scheduler.domain.sampling import plan_positions_at
+
+    cast = _cast(scheduler, "Anna walks to the kiosk. Ben follows her. Then Anna waves at Ben.")
+    rng = np.random.default_rng(0)
+    for plan in _plans(cast).values():
+        times = np.concatenate([rng.uniform(-1, plan.duration_s + 1, 300), [0.0, plan.duration_s],
+                                [s.start_s for s in plan.segments]])
+        want = np.array([[plan_position_at(plan, t).x, plan_position_at(plan, t).z] for t in times])
+        assert np.allclose(plan_positions_at(plan, times), want, atol=1e-9)
+
+
+def test_storymotion_plan_prints_every_track_and_the_ties():
+    from typer.testing import CliRunner
+
+    from storymotion.cli import build_cli
+
+    runner, cli = CliRunner(), build_cli()
+    story = "Anna waits at the bench while Ben runs to the fountain; then they meet at the gate."
+    r = runner.invoke(cli, ["plan", "--text", story, "--scene-name", "park"])
+    assert r.exit_code == 0, r.output
+    assert "Anna (from (0, -12)" in r.stdout and "Ben (from" in r.stdout
+    assert "Anna meet Ben at the gate" in r.stdout and "2 characters" in r.stdout
+    r = runner.invoke(cli, ["plan", "--text", story, "--scene-name", "park", "--json"])
+    cast = CastPlan.model_validate_json(r.stdout.strip().splitlines()[-1])
+    assert [m.name for m in cast.characters] == ["Anna", "Ben"]
+    seven = "Anna waves. Bob bows. Cy runs. Di kicks. Ed dances. Flo bows. Gus waves."
+    r = runner.invoke(cli, ["plan", "--text", seven, "--json"])
+    assert r.exit_code == 2 and json.loads(r.stdout.splitlines()[0])["error"]["type"] == "too_many_characters"
+
+
+def test_spacing_steps_aside_from_someone_standing_where_a_walk_ends():
+    from proto.v1.plan import Segment
+    from services.scheduler.domain.cast_spacing import keep_apart
+
+    def walk(a, b, n):
+        path = np.linspace(a, b, n + 1).round(4).tolist()
+        return Segment(index=0, text="walk", kind="locomotion", action="walk", gait="walk", start_s=0,
+                       end_s=n / 30, path=path, facing=[90.0] * (n + 1), duration_source="path", speed_mps=1.0)
+
+    def stand(i, at, start, end):
+        return Segment(index=i, text="stand", kind="action", action="stand", start_s=start, end_s=end, path=[at],
+                       facing=[0.0], duration_source="fill")
+
+    anna = Plan(scene="park", duration_s=8, backend="rules", start_position=[-4.0, 8.0], start_facing=90,
+                segments=[walk([-4.0, 8.0], [0.0, 8.0], 120), stand(1, [0.0, 8.0], 4, 8)])
+    ben = Plan(scene="park", duration_s=8, backend="rules", start_position=[0.3, 8.0], start_facing=0,
+               segments=[stand(0, [0.3, 8.0], 0, 8)])
+    plans, notes = keep_apart({"Anna": anna, "Ben": ben}, [], CLEARANCE, Scene.model_validate(load_scene_dict("park")))
+    sep, *_ = min_separation(plans)
+    assert sep >= SPACING_MARGIN_M - 1e-6 and notes == []
+    assert np.linalg.norm(np.asarray(plans["Anna"].segments[0].path[-1]) - [0.3, 8.0]) >= SPACING_MARGIN_M
+    _check_track(plans["Anna"], Scene.model_validate(load_scene_dict("park")), plans["Anna"].duration_s)
+
+
+def test_each_character_keeps_the_style_its_words_give_it(scheduler):
+    cast = _cast(scheduler, "The old man walks to the bench. A child runs to the fountain. He waves and she bows.")
+    plans = _plans(cast)
+    assert [m.style for m in cast.characters] == ["old", "childish"]
+    assert {s.style for s in plans["the old man"].segments if s.duration_source != "fill"} == {"old"}
+    assert {s.style for s in plans["a child"].segments if s.duration_source != "fill"} == {"childish"}
+
+
+def test_following_to_a_place_takes_the_leader_there_and_walking_with_someone_takes_both(scheduler):
+    cast = _cast(scheduler, "Anna waves. Ben follows her to the gate.")
+    plans = _plans(cast)
+    assert any(s.location == "gate" for s in plans["Anna"].segments)
+    assert any(i.kind == "follow" and i.character == "Ben" for i in cast.interactions)
+    cast = _cast(scheduler, "Anna walks with Ben to the pond. Then Carl waves at them.")
+    plans = _plans(cast)
+    assert all(any(s.location == "pond" for s in plans[n].segments) for n in ("Anna", "Ben"))
+    assert not any(s.location == "pond" for s in plans["Carl"].segments)
+
+
+def test_a_start_in_an_obstacle_is_a_422_naming_it(scheduler):
+    from services.scheduler.domain.errors import InvalidScene
+
+    scene = load_scene_dict("park") | {"starts": {"Ben": {"position": [0, 0]}}}  # in the fountain
+    with pytest.raises(InvalidScene) as bad:
+        scheduler.plan_story("Anna waves. Ben bows.", scene)
+    assert bad.value.field == "scene.starts.Ben.position" and "the start of Ben" in bad.value.message

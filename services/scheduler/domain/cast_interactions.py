@@ -46,26 +46,48 @@ def ring(center: np.ndarray, radius: float, first: float, n: int = 12) -> list[n
     return out
 
 
-def _spot_near(track: Track, center: np.ndarray, radius: float, toward: np.ndarray) -> np.ndarray | None:
-    """A free point `radius` from `center`, on the side of `toward` if free, else around it."""
+def _spot_near(track: Track, center: np.ndarray, radius: float, toward: np.ndarray,
+               taken: list[np.ndarray] | None = None) -> np.ndarray | None:
+    """A free point `radius` from `center`, on the side of `toward` if free, else around it,
+    at least WALK_TO_GAP_M from every point of `taken` (where others stand)."""
     first = facing_between(center, toward) if np.hypot(*(toward - center)) > 1e-6 else 0.0
     for r in (radius, radius * 1.5, radius * 2.0):
         for p in ring(center, r, first):
-            if track.free(p):
+            if track.free(p) and all(np.hypot(*(p - q)) >= WALK_TO_GAP_M for q in taken or []):
                 return p
     return None
 
 
-def walk_to(track: Track, other: Track, step: Step) -> Tie:
+def row_spots(tracks: list[Track], center: np.ndarray, spacing: float = MEET_GAP_M) -> list[np.ndarray] | None:
+    """Spots for several characters going to one place: a row `spacing` apart across their way
+    in, at the place (or nearer them where that is not free), each on its own side so that no
+    two ways in cross. None when there is no such row."""
+    mean = np.mean([t.pos for t in tracks], axis=0)
+    u = mean - center
+    u = u / np.hypot(*u) if np.hypot(*u) > 1e-6 else np.array([0.0, -1.0])
+    v = np.array([u[1], -u[0]])
+    order = sorted(range(len(tracks)), key=lambda i: float(np.dot(tracks[i].pos - center, v)))
+    n = len(tracks)
+    for back in np.arange(0.0, 3.01, 0.5):
+        spots: list[np.ndarray] = [np.zeros(2)] * n
+        for k, i in enumerate(order):
+            spots[i] = center + u * back + v * (k - (n - 1) / 2) * spacing
+        if all(t.free(p) for t, p in zip(tracks, spots, strict=True)):
+            return spots
+    return None
+
+
+def walk_to(track: Track, other: Track, step: Step, bystanders: list[Track] | None = None) -> Tie:
     """Walk to where `other` will be on arrival (a few iterations: their position at the guessed
-    arrival time), stopping WALK_TO_GAP_M short of them, then face them."""
+    arrival time), stopping WALK_TO_GAP_M short of them (and as far from where `bystanders`
+    end up), then face them."""
     start = track.frame
     arrive = start
     name = None
     target = other.position_at(start / track.fps)
     for _ in range(3):
         target = other.position_at(arrive / track.fps)
-        spot = _spot_near(track, target, WALK_TO_GAP_M, track.pos)
+        spot = _spot_near(track, target, WALK_TO_GAP_M, track.pos, [b.pos for b in bystanders or []])
         if spot is None:
             break
         name = track.place_at(spot)
@@ -111,7 +133,10 @@ def meet(tracks: list[Track], place: str | None, center: np.ndarray, step: Step)
                 spots[order[k]] = cand[k]
             break
     if spots is None:
-        spots = [_spot_near(t, center, radius, t.pos) or t.pos.copy() for t in tracks]
+        spots = []
+        for t in tracks:  # no ring fits: each the nearest free spot around, or where it stands
+            spot = _spot_near(t, center, radius, t.pos, spots)
+            spots.append(spot if spot is not None else t.pos.copy())
     names = [t.place_at(s, real=place) for t, s in zip(tracks, spots, strict=True)]
     walks: list[Segment | None] = []
     for t, name in zip(tracks, names, strict=True):
@@ -135,10 +160,11 @@ def meet(tracks: list[Track], place: str | None, center: np.ndarray, step: Step)
     return ties
 
 
-def follow(track: Track, leader: Track, step: Step) -> Tie:
+def follow(track: Track, leader: Track, step: Step, bystanders: list[Track] | None = None) -> Tie:
     """Walk the leader's path from now on, FOLLOW_GAP_M behind along it: first to where the
     leader is now (routed around obstacles), then along their trail, never closer than the gap
-    (waiting when they stop), until they stand still at their track's end."""
+    to the leader or to a bystander (waiting when they stop), until they stand still at their
+    track's end."""
     fps = track.fps
     t0 = track.frame
     end = max(leader.frame, t0)
@@ -158,14 +184,16 @@ def follow(track: Track, leader: Track, step: Step) -> Tie:
     f = [0.0]
     k = 0
     limit = (end - t0) + int(60 * fps)
+    times = (t0 + np.arange(limit + 1)) / fps
+    near = [b.positions_at(times) for b in bystanders or []] + [np.concatenate(
+        [trail, np.repeat(trail[-1:], max(0, limit + 1 - len(trail)), axis=0)])[:limit + 1]]
     while k < limit:
         k += 1
         ahead = float(lead[min(k, len(lead) - 1)]) - FOLLOW_GAP_M
         nxt = max(f[-1], min(f[-1] + vmax, ahead, goal))
-        there = trail[min(k, len(trail) - 1)]
         for _ in range(8):  # and never nearer than the gap in a straight line (a connector's end)
             p = np.array([np.interp(nxt, cum, path[:, 0]), np.interp(nxt, cum, path[:, 1])])
-            if nxt <= f[-1] or np.hypot(*(p - there)) >= FOLLOW_GAP_M:
+            if nxt <= f[-1] or all(np.hypot(*(p - q[k])) >= FOLLOW_GAP_M for q in near):
                 break
             nxt = f[-1] + (nxt - f[-1]) * 0.5
         else:

@@ -95,7 +95,8 @@ class CastPlanner:
             last = clause
             span = None if st.span is None else (clause.story_offset(st.span[0] - at),
                                                  clause.story_offset(max(st.span[1] - at - 1, 0)) + 1)
-            out.setdefault(clause.index, []).append(replace(st, span=span))
+            style = st.style or self._styles.get(name)  # "the old man" walks old all story long
+            out.setdefault(clause.index, []).append(replace(st, span=span, style=style))
         return out
 
     # ------------------------------------------------------------------ the cast
@@ -108,6 +109,8 @@ class CastPlanner:
             self.warnings.append(f"Scene starts for {', '.join(unknown)}: nobody of that name is in the story.")
         self.tracks = {n: self._track(n, starts[n]) for n in names}
         self._reader_warnings: dict[str, list[str]] = {}
+        self._styles = {c.name: c.style for c in reading.characters if c.style}
+        self._reserved: dict[str, tuple[str, str]] = {}  # name -> (place, its spot there) of a group clause
         steps = {n: self._read(reading, n) for n in names}
         ties: list[ci.Tie] = []
         times: dict[int, tuple[int, int]] = {}  # clause -> (start, end) frames
@@ -178,6 +181,7 @@ class CastPlanner:
             track.idle_until(start, source="")
             starts.append(track.frame)
         items = self._items(clause, steps)
+        self._share_place(clause)
         cut = meet.at if meet is not None else None
         for name in clause.subjects:
             self._do(name, items, clause, ties, None, cut)
@@ -235,12 +239,38 @@ class CastPlanner:
             other = self.tracks[inter.others[0]]  # type: ignore[attr-defined]
             walk = Step("locomotion", "walk", None, None, None, source=inter.source)  # type: ignore[attr-defined]
             kind = inter.kind  # type: ignore[attr-defined]
+            bystanders = [t for t in self.tracks.values() if t is not track and t is not other]
             if kind == "walk_to":
-                ties.append(ci.walk_to(track, other, walk))
+                ties.append(ci.walk_to(track, other, walk, bystanders))
             elif kind == "follow":
-                ties.append(ci.follow(track, other, walk))
+                place = inter.place  # type: ignore[attr-defined]
+                if place is not None and other.frame <= track.frame and other.timeline.place != place:
+                    # "Ben follows Anna to the gate": she goes there, he behind her
+                    other.idle_until(track.frame)
+                    other.timeline.step(self._own_spot(other, Step("locomotion", "walk", None, place, None,
+                                                                    source=inter.source)))  # type: ignore[attr-defined]
+                    other._plan_cache = None
+                ties.append(ci.follow(track, other, walk, bystanders))
             elif kind == "wait_for":
                 ties.append(ci.wait_for(track, other, inter.source))  # type: ignore[attr-defined]
+
+    def _share_place(self, clause: CastClause) -> None:
+        """"Anna and Ben walk to the kiosk": each gets a spot of a row there (row_spots)."""
+        if len(clause.subjects) < 2:
+            return
+        firsts = {n: next((st.location for st in self._clause_steps.get(n, []) if st.location is not None
+                           and not st.back and not st.to_start), None) for n in clause.subjects}
+        places = {p for p in firsts.values() if p is not None}
+        for place in places:
+            names = [n for n, p in firsts.items() if p == place]
+            if len(names) < 2:
+                continue
+            loc = next(x for x in self.scene.locations if x.name == place)
+            spots = ci.row_spots([self.tracks[n] for n in names], np.asarray(loc.position, dtype=np.float64))
+            if spots is None:
+                continue
+            for n, spot in zip(names, spots, strict=True):
+                self._reserved[n] = (place, self.tracks[n].place_at(spot, loc.facing, place))
 
     def _own_spot(self, track: Track, step: Step) -> Step:
         """The step with a spot of the character's own where another character stands at the
@@ -250,9 +280,14 @@ class CastPlanner:
         here = track.timeline.place
         if here is not None and track.real.get(here) == step.location:
             return replace(step, location=here)
+        kept = self._reserved.get(track.name)
+        if kept is not None and kept[0] == step.location:
+            del self._reserved[track.name]
+            return replace(step, location=kept[1])
         loc = next(x for x in track.scene.locations if x.name == step.location)
         point = np.asarray(loc.position, dtype=np.float64)
-        others = [t.pos for t in self.tracks.values() if t is not track]
+        now = track.frame / self.fps  # where the others end up, and where they are as it sets off
+        others = [p for t in self.tracks.values() if t is not track for p in (t.pos, t.position_at(now))]
         if all(np.hypot(*(o - point)) >= ci.WALK_TO_GAP_M for o in others):
             return step
         for r in (ci.WALK_TO_GAP_M, 1.5 * ci.WALK_TO_GAP_M, 2 * ci.WALK_TO_GAP_M):
@@ -327,10 +362,13 @@ def _interaction(tie: ci.Tie, plans: dict[str, Plan]) -> Interaction:
             return None
         return next((i for i, s in enumerate(plans[name].segments) if s is seg), None)
 
+    seg = tie.segment
+    # when it happens, read after the spacing pass may have moved it: an arrival, or a start
+    at = None if seg is None else (seg.end_s if tie.kind in ("walk_to", "meet", "wait_for") else seg.start_s)
     return Interaction(kind=tie.kind, character=tie.character, other=tie.other,  # type: ignore[arg-type]
                        segment=index(tie.character, tie.segment) or 0,
                        other_segment=index(tie.other, tie.other_segment), place=tie.place,
-                       at_s=None if tie.at_s is None else round(tie.at_s, 4), source=tie.source[:2000] or None)
+                       at_s=None if at is None else round(at, 4), source=tie.source[:2000] or None)
 
 
 def plan_cast(story: str, scene: Scene, reading: CastReading, settings: SchedulerSettings, tools: SceneTools,

@@ -1,5 +1,5 @@
 """Hips apart at every plan frame: every character's S(t) sampled (the one plan sampler,
-sampling.plan_position_at) at every frame; where two come closer than SPACING_MARGIN_M (a
+sampling.plan_positions_at) at every frame; where two come closer than SPACING_MARGIN_M (a
 margin over proto.v1.cast.MIN_HIP_SEPARATION_M for the generated motion's drift), one of them
 gives way: the one walking (the later to set off, when both are) waits before its walk, or,
 when the other stands still all along the walk, routes around them (a round obstacle where
@@ -12,34 +12,35 @@ Segments are changed in place (and new ones inserted): the interactions hold the
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from proto.v1.cast import MIN_HIP_SEPARATION_M
 from proto.v1.plan import CircleObstacle, Plan, Scene, SceneLocation, SceneStart, Segment
 from services.scheduler.domain.cast_interactions import Tie
+from services.scheduler.domain.obstacles import obstacle_set
 from services.scheduler.domain.paths import SceneGraph, resample
-from services.scheduler.domain.sampling import plan_position_at
+from services.scheduler.domain.reachability import position_problems
+from services.scheduler.domain.sampling import plan_positions_at
 from services.scheduler.domain.timeline import _facings
 
 SPACING_MARGIN_M = 0.8  # plan-level hip separation kept, metres (> MIN_HIP_SEPARATION_M)
 MAX_FIXES = 60  # waits and detours tried before the rest is reported
 WAIT_STEP_S = 0.5  # the shortest wait a character is given to let another pass, seconds
-MAX_WAIT_S = 8.0  # longest total wait before one segment; beyond it, route around or report
+MAX_WAIT_S = 20.0  # longest total wait before one segment; beyond it, route around or report
 MOVE_ON_S = 3.0  # a standing character who moves on within this is waited for, not walked around
 assert SPACING_MARGIN_M > MIN_HIP_SEPARATION_M
 
 
 def positions(plans: dict[str, Plan]) -> tuple[list[str], np.ndarray]:
-    """(names, (C, F + 1, 2)): every character's planned ground position at every frame."""
+    """(names, (C, F + 1, 2)): every character's planned ground position at every frame of
+    the longest plan (the plan sampler, sampling.plan_positions_at)."""
     names = list(plans)
     fps = next(iter(plans.values())).fps
     nframes = max(int(round(p.duration_s * fps)) for p in plans.values())
-    out = np.zeros((len(names), nframes + 1, 2))
-    for c, n in enumerate(names):
-        for f in range(nframes + 1):
-            s = plan_position_at(plans[n], f / fps)
-            out[c, f] = (s.x, s.z)
-    return names, out
+    times = np.arange(nframes + 1) / fps
+    return names, np.stack([plan_positions_at(plans[n], times) for n in names])
 
 
 def min_separation(plans: dict[str, Plan]) -> tuple[float, int, int, int]:
@@ -106,6 +107,12 @@ def _active(plan: Plan, f: int) -> int:
     return len(plan.segments) - 1
 
 
+def _arrived(plan: Plan, f: int) -> float:
+    """When the character last stopped walking before frame f, seconds (-1: never walked)."""
+    k = _active(plan, f)
+    return next((plan.segments[j].end_s for j in range(k, -1, -1) if plan.segments[j].kind == "locomotion"), -1.0)
+
+
 def _moving(seg: Segment) -> bool:
     return seg.kind == "locomotion" and len(seg.path) > 1 and np.hypot(
         *(np.asarray(seg.path[-1]) - np.asarray(seg.path[0]))) + np.ptp(np.asarray(seg.path), axis=0).sum() > 1e-3
@@ -116,8 +123,12 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
     """One fix for the conflict at frame f between characters a and b; False when none helps."""
     segs = {c: _active(plans[names[c]], f) for c in (a, b)}
     movers = [c for c in (a, b) if _moving(plans[names[c]].segments[segs[c]])]
-    # the later to set off gives way
-    movers.sort(key=lambda c: -plans[names[c]].segments[segs[c]].start_s)
+    if not movers:  # both standing: the one who came later steps aside
+        later = sorted((a, b), key=lambda c: -_arrived(plans[names[c]], f))
+        return any(_step_aside(plans[names[c]], f, pos[b if c == a else a, f], clearance_m, scene) for c in later)
+    # who has begun to give way goes on doing so (no turns at waiting); else the later to set off
+    movers.sort(key=lambda c: (-waited.get(id(plans[names[c]].segments[segs[c]]), 0),
+                               -plans[names[c]].segments[segs[c]].start_s))
     for c in movers:
         other = b if c == a else a
         plan = plans[names[c]]
@@ -134,7 +145,10 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
         if still and _detour(plan, k, [pos[other, f], *standing], clearance_m, scene):
             return True
         if waited.get(id(seg), 0) < MAX_WAIT_S * fps:
-            n = max(int(round(WAIT_STEP_S * fps)), min(run, int(3 * fps)))
+            # wait for them to pass: at most until their walk ends (then a detour, if needed)
+            theirs = plans[names[other]].segments[_active(plans[names[other]], f)]
+            left = int(round(theirs.end_s * fps)) - f if _moving(theirs) else run
+            n = max(int(round(WAIT_STEP_S * fps)), min(run, left + int(round(WAIT_STEP_S * fps))))
             _insert_idle(plan, k, n)
             waited[id(seg)] = waited.get(id(seg), 0) + n
             return True
@@ -144,29 +158,52 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
 def _detour(plan: Plan, k: int, people: list[np.ndarray], clearance_m: float, scene: Scene) -> bool:
     """Route segment k around the people standing at `people` (the first is the one in the way;
     same end points); later segments move by the change in its length."""
-    seg = plan.segments[k]
-    path = np.asarray(seg.path, dtype=np.float64)
-    radius = SPACING_MARGIN_M + 0.05 - clearance_m
+    path = np.asarray(plan.segments[k].path, dtype=np.float64)
     reach = SPACING_MARGIN_M + 0.05 + 1e-6
     at = people[0]
     if min(np.hypot(*(path[0] - at)), np.hypot(*(path[-1] - at))) < reach:
-        return False  # they stand where the walk starts or ends: only a wait (or nothing) helps
+        return False  # they stand where the walk starts or ends: a wait, or another end (_step_aside)
     people = [p for p in people if min(np.hypot(*(path[0] - p)), np.hypot(*(path[-1] - p))) >= reach]
+    return _reroute(plan, k, path[0], path[-1], people, clearance_m, scene)
+
+
+Route = tuple[np.ndarray, np.ndarray, float]  # dense points, their arc lengths, length
+
+
+def _route(start: np.ndarray, end: np.ndarray, people: list[np.ndarray], facing: float, clearance_m: float,
+           scene: Scene) -> Route | None:
+    """The planner's path from `start` to `end` around round obstacles where `people` stand."""
+    if np.hypot(*(end - start)) <= 1e-6:
+        return None
+    radius = SPACING_MARGIN_M + 0.05 - clearance_m
     detour = scene.model_copy(update={
-        "start": SceneStart(position=[float(path[0, 0]), float(path[0, 1])], facing=seg.facing[0]),
-        "locations": [SceneLocation.model_construct(name="@end", aliases=[], position=[float(path[-1, 0]),
-                                                                                       float(path[-1, 1])],
+        "start": SceneStart(position=[float(start[0]), float(start[1])], facing=facing),
+        "locations": [SceneLocation.model_construct(name="@end", aliases=[], position=[float(end[0]), float(end[1])],
                                                     facing=None)],
         "obstacles": [*scene.obstacles, *(CircleObstacle(kind="circle", center=[float(p[0]), float(p[1])],
                                                          radius=max(radius, 0.05)) for p in people)]})
-    graph = SceneGraph.build(detour, clearance_m)
-    route = graph.smoothed_arc(0, 1)
+    return SceneGraph.build(detour, clearance_m).smoothed_arc(0, 1)
+
+
+def _reroute(plan: Plan, k: int, start: np.ndarray, end: np.ndarray, people: list[np.ndarray],
+             clearance_m: float, scene: Scene, route: Route | None = None) -> bool:
+    """Segment k (locomotion) planned again from `start` to `end` around round obstacles where
+    `people` stand, at its speed; later segments move by the change in its length."""
+    seg = plan.segments[k]
+    route = route or _route(start, end, people, seg.facing[0], clearance_m, scene)
     if route is None:
         return False
+    _apply(plan, k, route)
+    return True
+
+
+def _apply(plan: Plan, k: int, route: Route) -> None:
+    seg = plan.segments[k]
+    path = np.asarray(seg.path, dtype=np.float64)
     dense, cum, length = route
     old = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
     n_old = len(path) - 1
-    n_new = max(1, int(round(n_old * length / max(old, 1e-6))))
+    n_new = max(1, int(round(n_old * length / old))) if old > 1e-6 else max(1, n_old)
     samples = resample(dense, n_new, cum)
     facing = _facings(samples, seg.facing[0], 0.0)
     seg.path = np.round(samples, 4).tolist()
@@ -177,6 +214,47 @@ def _detour(plan: Plan, k: int, people: list[np.ndarray], clearance_m: float, sc
         seg.speed_mps = round(length * fps / n_new, 4)
     _shift(plan, k + 1, n_new - n_old)
     _absorb(plan, k + 1, n_new - n_old)
+
+
+def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene: Scene) -> bool:
+    """Two standing too close: the walk that brought this character here ends elsewhere (a spot
+    SPACING_MARGIN_M + 0.1 m from the other, the nearest free one around where it stood), it
+    stands there until it walks on, and its next walk sets off from there."""
+    k = _active(plan, f)
+    walk = next((j for j in range(k, -1, -1) if plan.segments[j].kind == "locomotion"
+                 and len(plan.segments[j].path) > 1), None)
+    if walk is None:
+        return False
+    here = np.asarray(plan.segments[walk].path[-1], dtype=np.float64)
+    obs = obstacle_set(scene)
+    away = here - other
+    first = math.degrees(math.atan2(away[0], away[1])) if np.hypot(*away) > 1e-6 else 0.0
+    r = SPACING_MARGIN_M + 0.1
+    cand = [other + r * np.array([math.sin(math.radians(first + d)), math.cos(math.radians(first + d))])
+            for d in (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)]
+    cand.sort(key=lambda p: float(np.hypot(*(p - here))))
+    ok = position_problems(np.asarray(cand), obs, clearance_m)
+    spot = next((p for p, why in zip(cand, ok, strict=True) if why is None), None)
+    if spot is None:
+        return False
+    start = np.asarray(plan.segments[walk].path[0], dtype=np.float64)
+    there = _route(start, spot, [], plan.segments[walk].facing[0], clearance_m, scene)
+    j = walk + 1
+    while j < len(plan.segments) and plan.segments[j].kind == "action":
+        j += 1
+    on = None
+    if j < len(plan.segments):  # the next walk sets off from the new spot
+        nxt = plan.segments[j]
+        on = _route(spot, np.asarray(nxt.path[-1], dtype=np.float64), [], nxt.facing[0], clearance_m, scene)
+        if on is None:
+            return False
+    if there is None:
+        return False
+    _apply(plan, walk, there)
+    for i in range(walk + 1, j):
+        plan.segments[i].path = [[round(float(spot[0]), 4), round(float(spot[1]), 4)]]
+    if on is not None:
+        _apply(plan, j, on)
     return True
 
 

@@ -18,9 +18,11 @@ they are dependable: proper nouns, prepositions, possessives).
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
+from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain.clauses import normalise, tokens
 from services.scheduler.domain.errors import TooManyCharacters, UnknownCharacter
 from services.scheduler.domain.locations import LocationIndex
@@ -53,6 +55,9 @@ sara elena marta yuki aiko fatima leila maya nora ida greta ines paula rita vera
 MALE_NAMES = frozenset("""ben leo tom sam max jack noah liam lucas oliver james john paul peter mark luke
 adam david daniel michael omar ali ravi kenji hiro carl karl felix hugo ivan jan otto oscar tim
 bob joe dan ray ed fred george harry henry jim kai""".split())
+# the motion style a person noun gives its character ("a child" moves childishly)
+NOUN_STYLES = {"child": "childish", "kid": "childish", "toddler": "childish", "grandmother": "old",
+               "grandfather": "old", "grandma": "old", "grandpa": "old"}
 SUBJECT_PRONOUNS: dict[str, Gender | None] = {"she": "f", "he": "m"}
 OBJECT_PRONOUNS: dict[str, Gender | None] = {"her": "f", "him": "m"}
 GROUP_WORDS = frozenset({"they", "them", "both", "everyone", "everybody", "all"})
@@ -152,6 +157,29 @@ class _Mention:
     unresolved: bool = False  # a word for a character that refers to nobody of the story
 
 
+_WORD = re.compile(r"[A-Za-z]+")
+_NOT_A_NAME = NOT_NAMES | DETERMINERS | CONNECTIVES | frozenset(
+    "it its his her their them we you my our your these those here there if also again soon two three "
+    "in on to from with into onto of for by up down over".split())
+
+
+def may_have_cast(story: str) -> bool:
+    """Whether the story may name two people or more (a quick look at its words, before any
+    parse): capitalised words that could be names, person nouns. False means one character for
+    certain, and the story plans as before without loading the English model."""
+    seen: set[str] = set()
+    for m in _WORD.finditer(story):
+        word = m.group()
+        low = word.lower()
+        if low in PERSON_NOUNS or (word[0].isupper() and low not in _NOT_A_NAME and not low.endswith("ly")
+                                   and low not in lx.MOVE_FORMS and low not in lx.ACTION_FORMS
+                                   and low not in lx.WAIT_FORMS):
+            seen.add(low)
+            if len(seen) >= 2:
+                return True
+    return False
+
+
 def _sentence_spans(story: str) -> list[tuple[int, int]]:
     from services.scheduler.domain.story_reader import _sentence_spans as spans
 
@@ -192,7 +220,7 @@ class _Resolver:
             c = Character(surface, m.word, gender)
         else:
             style = next((canonical_style(a) for a in m.adjectives if canonical_style(a)), None)
-            c = Character(surface, m.head, PERSON_NOUNS.get(m.head), style, extra=extra)
+            c = Character(surface, m.head, PERSON_NOUNS.get(m.head), style or NOUN_STYLES.get(m.head), extra=extra)
         self.characters.append(c)
         return c
 
@@ -251,6 +279,10 @@ def _mentions(doc: Doc, located: list[bool]) -> list[_Mention]:
             kind: Literal["pronoun", "group"] = "group" if low in ("they", "them") else "pronoun"
             gender = SUBJECT_PRONOUNS.get(low) or OBJECT_PRONOUNS.get(low)
             out.append(_Mention(i, i + 1, kind, low, gender=gender))
+            i += 1
+            continue
+        if low in ("everyone", "everybody"):
+            out.append(_Mention(i, i + 1, "group", low))
             i += 1
             continue
         if low == "both" and (i + 1 >= len(toks) or toks[i + 1].lower_ not in ("hands", "arms", "feet", "legs")):
@@ -324,6 +356,10 @@ def _group_subjects(toks: list[Token], ms: list[_Mention]) -> list[list[int]]:
             members.append(k)
             end = ms[k].hi
         nxt = toks[end] if end < len(toks) else None
+        if nxt is not None and nxt.text == ",":  # "Ben, who is tired, walks": past the aside
+            close = next((j for j in range(end + 1, min(end + 10, len(toks))) if toks[j].text == ","), None)
+            if close is not None and toks[end + 1].lower_ in ("who", "the", "a", "still", "now", "tired", "happy"):
+                nxt = toks[close + 1] if close + 1 < len(toks) else None
         if nxt is not None and nxt.pos_ not in ("PUNCT", "CCONJ", "ADP") and nxt.tag_ != "POS":
             groups.append(members)
         k += 1
@@ -371,6 +407,9 @@ def read_cast(story: str, language: LanguageModel, index: LocationIndex, max_cha
             clause = _clause(story, lo, toks, a, b, sub_lo, subjects, clause_ms, places, s, len(clauses), errors)
             errors += [UnknownCharacter(m.word, [], "story") for k in group if (m := ms[k]).unresolved]
             clause.relation = _relation(toks, a, sub_lo, c == 0)
+            if clause.relation == "sentence" and sentence_clauses and set(subjects) & set(
+                    sentence_clauses[-1].subjects):
+                clause.relation = "clock"  # "Anna greets Ben and they walk": after what she does
             if subjects:
                 res.last_subjects = list(subjects)
                 res.touch(subjects)
@@ -471,8 +510,9 @@ def _resolve_object(m: _Mention, res: _Resolver, subjects: list[str], story: str
     if m.kind == "name":
         c = res.find(m) or res.add(m, surface)
         m.refs = [c.name] if c.name not in subjects else []
-    elif m.kind == "noun":  # "a friend" first met here: an extra, nobody of the cast
-        c = res.find(m) or res.add(m, surface[0].lower() + surface[1:], extra=True)
+    elif m.kind == "noun":  # "a friend" first met here: an extra; "the old man": one of the cast
+        c = res.find(m) or res.add(m, surface[0].lower() + surface[1:],
+                                   extra=m.word.split()[0] not in ("the", "this", "that"))
         m.refs = [c.name] if not c.extra and c.name not in subjects else []
     elif m.kind == "pronoun":
         m.refs = res.pronoun(m.gender, subjects, subject=False)
@@ -532,6 +572,10 @@ def _clause(story: str, base: int, toks: list[Token], a: int, b: int, sub_lo: in
             kind = "walk_to"
         elif prep in FACE_PREPS and (prep or verb == m.lo - 1):
             kind = "face"
+        elif prep in ("with", "together with", "along with") and lemma in MOVE_LEMMAS and m.refs:
+            subjects = subjects + [n for n in m.refs if n not in subjects]  # "walks with Ben": both go
+            drop |= set(range(prep_lo, m.hi))
+            continue
         else:
             continue  # "on a Saturday", "with Ben": no tie the planner acts on; the words stay
         if m.unresolved:
