@@ -97,3 +97,29 @@ def test_a_batch_job_stores_the_cast_result(real_pipeline) -> None:
     assert [c.name for c in result.characters] == ["Anna", "Ben"]
     assert out.report.nframes == result.nframes and out.report.metrics.trajectory_error_m == max(
         c.metrics.trajectory_error_m for c in result.characters)
+
+
+def test_distributed_stages_give_the_same_cast(real_pipeline, real_stages, motion_db) -> None:
+    """The stage services over HTTP (the scheduler's CastPlan answer, retrieval's busy clips in
+    POST /v1/match) give the cast the embedded pipeline gives, frame for frame."""
+    import numpy as np
+
+    from gateway.pipeline.cast import start_cast
+    from gateway.validation import check_request
+    from proto.v1.gateway import GenerateRequest
+    from tests.gateway.test_real_pipeline import distributed
+
+    request = GenerateRequest(story="Anna walks to the kiosk. Ben follows her.", scene_name="park", format="json",
+                              blend_method=_method(real_pipeline))
+    embedded = start_cast(real_pipeline, request, check_request(real_pipeline, request).plan)
+    with distributed(real_stages, motion_db) as pipeline:
+        checked = check_request(pipeline, request)
+        assert checked.plan.model_dump() == check_request(real_pipeline, request).plan.model_dump()
+        remote = start_cast(pipeline, request, checked.plan)
+    # Ben walks behind Anna on her path: his first pass plays her clip at once, so he is matched
+    # again with her clips excluded (sent to the retrieval service as busy clips)
+    assert embedded.outcome.regenerations == remote.outcome.regenerations >= 1
+    assert remote.runs[1].busy
+    for a, b in zip(embedded.runs, remote.runs, strict=True):
+        assert [p.clip for p in a.picks] == [p.clip for p in b.picks]
+        assert np.allclose(a.root_xz(), b.root_xz(), atol=1e-5)
