@@ -3,7 +3,9 @@ and steps, speeds, turns, standing, counts, the honest vocabulary and the limits
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -177,3 +179,138 @@ def test_standing_takes_the_database_standing_caption_or_stays_stand(scheduler):
     plan = scheduler.plan("a person stands still", OPEN, vocabulary=CAPTIONS)
     # no standing caption: 'stand' as planned, no warning (retrieval holds a real standing pose)
     assert plan.segments[0].action == "stand" and plan.segments[0].text == "stand" and plan.warnings == []
+
+
+def test_a_verbless_continuation_is_a_move_of_its_own(scheduler):
+    # gapping: "and then 3 m to the left" goes on with the same verb, a move of its own
+    plan = scheduler.plan("a person walks 3 m to the right and then 3 m to the left", OPEN)
+    right, left = plan.segments
+    assert (right.action, left.action) == ("walk-right", "walk-left")
+    assert _local(plan, right.path[-1]) == pytest.approx((-3.0, 0.0), abs=1e-3)
+    assert _local(plan, left.path[-1]) == pytest.approx((0.0, 0.0), abs=1e-3)
+    plan = scheduler.plan("a person walks 4 meters forward, then 4 meters to the right", OPEN)
+    assert _local(plan, plan.segments[-1].path[-1]) == pytest.approx((-4.0, 4.0), abs=1e-3)
+    # one direction said in two words is one move, not two
+    (diag,) = scheduler.plan("a person walks diagonally forward and to the left for 2 m", OPEN).segments
+    assert _local(plan, diag.path[-1]) == pytest.approx((math.sqrt(2), math.sqrt(2)), abs=1e-3)
+
+
+def test_a_turn_after_a_walk_takes_its_own_side_and_a_stated_way_back(scheduler):
+    plan = scheduler.plan("a person walks straight ahead for 3 meters and turns left", OPEN)
+    walk, turn = plan.segments
+    assert walk.action == "walk" and _local(plan, walk.path[-1]) == pytest.approx((0.0, 3.0), abs=1e-3)
+    assert turn.facing[-1] == pytest.approx(90.0)
+    plan = scheduler.plan("a person jogs 5 meters forward and then walks 5 meters back", OPEN)
+    assert _local(plan, plan.segments[-1].path[-1]) == pytest.approx((0.0, 0.0), abs=1e-3)
+
+
+def test_a_while_clause_first_is_layered_too(scheduler):
+    (seg,) = scheduler.plan("while running, a person raises both hands", OPEN).segments
+    assert seg.kind == "locomotion" and seg.action == "run" and seg.layer is not None
+    assert seg.layer.action == "raise-up-both-hands"
+
+
+class _Table:
+    """A caption matcher with fixed similarities (a stand-in for the sentence encoder)."""
+
+    def __init__(self, sims):
+        self.sims = sims
+
+    def nearest_many(self, texts, captions, k):
+        return [sorted(((c, self.sims.get((t, c), 0.0)) for c in captions), key=lambda cs: -cs[1])[:k]
+                for t in texts]
+
+
+def test_a_caption_near_only_through_objects_is_no_match():
+    # "trip over" ~ "call someone over" by the particle; "trip" alone is far from it: named, not played
+    captions = ["call someone over", "toss balls in the air"]
+    sims = {("trip over", "call someone over"): 0.55, ("trip", "call someone over"): 0.2,
+            ("juggle", "toss balls in the air"): 0.6}
+    plan = Scheduler(caption_matcher=_Table(sims)).plan("a person walks forward and trips over", OPEN,
+                                                        vocabulary=captions)
+    assert [s.action for s in plan.segments] == ["walk"]
+    assert any("'trip over'" in w and "'trip' itself is only 0.20" in w for w in plan.warnings)
+    plan = Scheduler(caption_matcher=_Table(sims)).plan("a person juggles", OPEN, vocabulary=captions)
+    assert [s.text for s in plan.segments] == ["toss balls in the air"]  # another verb, the same action
+
+
+PARK = json.loads((Path(__file__).resolve().parents[2] / "examples" / "scenes" / "park.json").read_text())
+
+
+def test_a_sentence_naming_a_place_still_turns_and_layers(scheduler):
+    # the place grounded by the rules, the turn and the "while" read by the grammar
+    plan = scheduler.plan("A woman walks to the pond, turns around and waves with both hands.", PARK)
+    walk, turn, wave = plan.segments
+    assert (walk.location, turn.action, wave.action) == ("pond", "walk-turn-left", "wave-both-hands")
+    assert wave.facing[-1] == pytest.approx((walk.facing[-1] + 180.0) % 360.0, abs=0.01)  # as turned
+    (walk,) = scheduler.plan("He walks to the bench while waving his left hand.", PARK).segments
+    assert walk.location == "bench" and walk.layer is not None and walk.layer.action == "wave-left-hand"
+
+
+def test_a_missing_motion_at_a_place_goes_there_and_is_named():
+    plan = Scheduler().plan("He walks to the fountain. Then he sits on the bench.", PARK,
+                            vocabulary=CAPTIONS)
+    assert [(s.kind, s.location) for s in plan.segments] == [("locomotion", "fountain"), ("locomotion", "bench")]
+    assert any("sits on the bench" in w and "left out" in w for w in plan.warnings)
+
+
+def test_a_count_belongs_to_its_verb_and_a_turn_before_a_walk_to_a_place_is_the_walk(scheduler):
+    dojo = json.loads((Path(__file__).resolve().parents[2] / "examples" / "scenes" / "dojo.json").read_text())
+    # the small model hangs "times" on "dashes": the count is still the punches' alone
+    plan = scheduler.plan("She turns around, dashes to the bench and punches three times.", dojo)
+    assert [s.action for s in plan.segments] == ["dash", "punch", "punch", "punch"]  # the turn: the dash's path
+    # "turns around and walks back to the gate": the walk's path turns the character, no turn of its own
+    plan = scheduler.plan("He walks to the fountain. He turns around and walks back to the gate.", PARK)
+    assert [(s.action, s.location) for s in plan.segments] == [("walk", "fountain"), ("walk", "gate")]
+
+
+def test_a_continuation_without_a_length_goes_as_far_as_the_move_before(scheduler):
+    plan = scheduler.plan("a person walks backward, then forward", OPEN)
+    back, fwd = plan.segments
+    assert (back.action, fwd.action) == ("walk-back", "walk")
+    assert _local(plan, fwd.path[-1]) == pytest.approx((0.0, 0.0), abs=1e-3)
+
+
+def test_the_story_names_its_character_with_a_noun(scheduler):
+    dojo = json.loads((Path(__file__).resolve().parents[2] / "examples" / "scenes" / "dojo.json").read_text())
+    plan = scheduler.plan("The young student walks to the mat. The student bows twice.", dojo)
+    assert [s.action for s in plan.segments] == ["walk", "bow", "bow"]
+    plan = scheduler.plan("The fighter walks to the punching bag while raising his right hand, then kicks it twice.",
+                          dojo)  # "punching" modifies "bag": no verb
+    walk, *kicks = plan.segments
+    assert walk.location == "punching bag" and walk.layer is not None and [k.action for k in kicks] == ["kick"] * 2
+
+
+def test_at_the_same_time_is_layered(scheduler):
+    (seg,) = scheduler.plan("a person is walking and waving both hands at the same time", OPEN).segments
+    assert seg.action == "walk" and seg.layer is not None and seg.layer.action.startswith("wave")
+
+
+def test_a_gesture_while_standing_is_the_gesture_for_the_standing_time(scheduler):
+    (seg,) = scheduler.plan("a person stands still for 5 seconds while waving", OPEN).segments
+    assert seg.action == "wave-right-hand" and seg.end_s - seg.start_s == pytest.approx(5.0)
+    turn = scheduler.plan("a person walks forward and then makes a u-turn", OPEN).segments[-1]
+    assert turn.facing[-1] == pytest.approx(180.0)
+
+
+def test_a_participle_after_a_walk_is_at_the_same_time_and_a_quarter_turn_is_90_degrees(scheduler):
+    (seg,) = scheduler.plan("a person walks forward waving his hand", OPEN).segments
+    assert seg.action == "walk" and seg.layer is not None and seg.layer.action == "wave-right-hand"
+    (turn,) = scheduler.plan("a person makes a quarter turn to the left", OPEN).segments
+    assert turn.facing[-1] == pytest.approx(90.0) and turn.path[0] == turn.path[-1]
+    assert [q.value for q in quantities("half a turn, then a full turn")] == [180.0, 360.0]
+    plan = scheduler.plan("a person walks 3 feet to the left", OPEN)  # feet: a unit here, not a body part
+    assert _local(plan, plan.segments[-1].path[-1]) == pytest.approx((0.9144, 0.0), abs=1e-3)
+
+
+def test_a_motion_verb_the_database_cannot_do_is_named():
+    with pytest.raises(SchedulerError) as err:
+        Scheduler().plan("a person climbs up the stairs", OPEN, vocabulary=CAPTIONS)
+    assert "climb" in err.value.message
+
+
+@pytest.mark.parametrize("text, gait", [("a person runs and waves at the same time", "run"),
+                                        ("walking forward, a person waves his right hand", "walk")])
+def test_simultaneity_said_on_either_verb_or_by_a_leading_participle(scheduler, text, gait):
+    (seg,) = scheduler.plan(text, OPEN).segments
+    assert seg.action == gait and seg.layer is not None and seg.layer.action.startswith("wave")
