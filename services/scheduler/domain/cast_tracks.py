@@ -20,6 +20,7 @@ from services.scheduler.domain.steps import Step
 from services.scheduler.domain.timeline import Timeline
 
 SYNTHETIC_PREFIX = "@cast"  # locations added to a character's scene; never in a result
+START_SPACING_M = 1.5  # characters start this far apart (and line up this far apart at a shared place)
 
 
 @dataclass
@@ -98,9 +99,31 @@ class Track:
         self.real[name] = real
         loc = SceneLocation.model_construct(name=name, aliases=[], position=[float(point[0]), float(point[1])],
                                             facing=facing)
-        scene = self.scene.model_copy(update={"locations": [*self.scene.locations, loc]})
+        scene = self.scene.model_copy(update={"locations": [*self._kept_locations(), loc]})
         self._use_scene(scene)
         return name
+
+    def _kept_locations(self) -> list[SceneLocation]:
+        """The scene's locations without the added ones nothing refers to any more (the graph's
+        cost grows with them); the timeline's node numbers are renumbered to match."""
+        t = self.timeline
+        locs = self.scene.locations
+        used = {n for n in [t.node, *t.history] if n is not None and n > 0}
+        keep = [i for i, loc in enumerate(locs)
+                if not loc.name.startswith(SYNTHETIC_PREFIX) or i + 1 in used or loc.name == t.place]
+        if len(keep) == len(locs):
+            return list(locs)
+        new_node = {0: 0} | {i + 1: k + 1 for k, i in enumerate(keep)}
+        t.history = [new_node[n] for n in t.history]
+        t.node = None if t.node is None else new_node[t.node]
+        self.unreachable_reset()
+        return [locs[i] for i in keep]
+
+    def unreachable_reset(self) -> None:
+        """Location numbers changed: the scene's own unreachable places keep theirs (they come
+        first), added ones never are."""
+        real = sum(not loc.name.startswith(SYNTHETIC_PREFIX) for loc in self.scene.locations)
+        self.timeline.unreachable = {i: why for i, why in self.timeline.unreachable.items() if i < real}
 
     def _use_scene(self, scene: Scene) -> None:
         self.scene = scene
@@ -194,7 +217,8 @@ def facing_between(a: np.ndarray, b: np.ndarray) -> float:
     return math.degrees(math.atan2(float(b[0] - a[0]), float(b[1] - a[1]))) % 360.0
 
 
-def spread_starts(scene: Scene, names: list[str], clearance_m: float, spacing_m: float = 1.5) -> dict[str, SceneStart]:
+def spread_starts(scene: Scene, names: list[str], clearance_m: float,
+                  spacing_m: float = START_SPACING_M) -> dict[str, SceneStart]:
     """Each character's start: Scene.starts where it names them (any case), else spread near
     `scene.start` (in a line abreast across its facing, then rings further out), at least
     `spacing_m` from every other start, inside the bounds and clear of obstacles."""
