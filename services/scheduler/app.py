@@ -74,7 +74,9 @@ def create_app(scheduler: Scheduler | None = None,
         scene = body.scene if body.scene is not None else open_floor_scene()
         with budget.until(end):
             budget.check("planning the story")
-            return scheduler.plan_story(body.story, scene, body.backend, body.vocabulary, body.gait_speeds)
+            # a stand-in scheduler (tests) without plan_story plans one character
+            planner = getattr(scheduler, "plan_story", None) or scheduler.plan
+            return planner(body.story, scene, body.backend, body.vocabulary, body.gait_speeds)
 
     @app.post("/v1/plan/input", response_model=Plan, responses=_ERRORS)
     def plan_input(body: PlanInputRequest, scheduler: SchedulerDep, end: DeadlineDep) -> Plan:
