@@ -105,7 +105,8 @@ def generate_result(pipeline, spec: JobSpec, limits: Limits, progress: Progress,
     # The same checks as at submission (a record of an older gateway is checked like a new one).
     checked = check_request(pipeline, request, limits)
     njoints = checked.njoints or pipeline.db.skeleton.njoints
-    check_result_size(checked.plan.duration_s, float(request.fps), njoints,
+    characters = len(getattr(checked.plan, "characters", None) or [None])  # a cast stores every character's frames
+    check_result_size(checked.plan.duration_s * characters, float(request.fps), njoints,
                       stored_result_cap(pipeline, limits, max_result_bytes))
     generation = pipeline.start(request, plan=checked.plan)
     if getattr(generation, "cast_story", False):  # several characters: generated whole already
