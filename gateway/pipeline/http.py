@@ -29,7 +29,7 @@ from pydantic import ValidationError
 from websockets.exceptions import ConnectionClosed, InvalidHandshake, InvalidURI
 from websockets.sync.client import ClientConnection, connect
 
-from gateway.errors import StageFailed, StageUnavailable, from_stage
+from gateway.errors import GatewayError, StageFailed, StageUnavailable, from_stage
 from gateway.pipeline.deadline import bounded, remaining, stage_headers
 from gateway.pipeline.inprocess import PrefetchedPicks
 from gateway.pipeline.resolve import Resolver, resolving_transport
@@ -44,11 +44,12 @@ from proto.v1.blend import (
     BlendStreamStart,
     parse_blend_stream_reply,
 )
+from proto.v1.cast import CastPlan
 from proto.v1.errors import DEADLINE_EXCEEDED, StageError, validation_error
 from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import GaitSpeed, Plan, PlanRequest, Scene
 from proto.v1.plan_input import PlanInput, PlanInputRequest
-from proto.v1.retrieval import MatchRequest, Pick, StartPose
+from proto.v1.retrieval import BusyClip, MatchRequest, Pick, StartPose
 from services.service_auth import read_token
 
 log = logging.getLogger("storymotion.gateway.http")
@@ -174,6 +175,17 @@ class HttpScheduler(_HttpStage):
         self, story: str, scene: Scene, backend: Backend, vocabulary: list[str] | None,
         gait_speeds: list[GaitSpeed] | None = None,
     ) -> Plan:
+        plan = self.plan_story(story, scene, backend, vocabulary, gait_speeds)
+        if isinstance(plan, CastPlan):
+            raise GatewayError(f"the story has {len(plan.characters)} characters; this call plans one",
+                               field="story", status=422, type="validation_error")
+        return plan
+
+    def plan_story(
+        self, story: str, scene: Scene, backend: Backend, vocabulary: list[str] | None,
+        gait_speeds: list[GaitSpeed] | None = None,
+    ) -> Plan | CastPlan:
+        """The scheduler's answer: a Plan, or a CastPlan (kind 'cast') for a story with several characters."""
         speeds = gait_speeds if gait_speeds is not None else self.gait_speeds
         body = PlanRequest(
             story=story, scene=scene, backend=backend, vocabulary=vocabulary, gait_speeds=speeds
@@ -181,6 +193,9 @@ class HttpScheduler(_HttpStage):
         response = self._check(self._idempotent(
             lambda timeout: self.client.post("/v1/plan", content=body, headers=_JSON | stage_headers(),
                                              timeout=timeout)))
+        head = response.content[:200]  # a CastPlan states its kind second, after its version
+        if b'"kind":"cast"' in head or b'"kind": "cast"' in head:
+            return CastPlan.model_validate_json(response.content)
         return Plan.model_validate_json(response.content)  # 5x faster than json() + validate on long plans
 
     def plan_input(
@@ -229,9 +244,12 @@ class _HttpPickStream:
 class HttpRetrieval(_HttpStage):
     name = "retrieval"
 
-    def match(self, plan: Plan, seed: int, start: StartPose | None = None) -> PrefetchedPicks:
-        # a long plan: skip the dict round trip
-        body = MatchRequest(plan=plan, seed=seed, start=start).model_dump_json()
+    def match(
+        self, plan: Plan, seed: int, start: StartPose | None = None, exclude: list[BusyClip] | None = None
+    ) -> PrefetchedPicks:
+        # a long plan: skip the dict round trip; no busy clips: the body as before
+        body = MatchRequest(plan=plan, seed=seed, start=start, exclude=exclude or []).model_dump_json(
+            include=None if exclude else {"plan", "seed", "start"})
 
         def open_stream(timeout: httpx.Timeout) -> httpx.Response:
             request = self.client.build_request("POST", "/v1/match", content=body, headers=_JSON | stage_headers(),

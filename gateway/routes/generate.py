@@ -7,6 +7,7 @@ from fastapi import APIRouter, Request
 from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
+from gateway.encoders.cast import encoder_for
 from gateway.errors import ERROR_RESPONSES
 from gateway.formats import get_format, openapi_content
 from gateway.routes.deps import PipelineDep
@@ -36,6 +37,10 @@ async def generate(request: GenerateRequest, pipeline: PipelineDep, http: Reques
 
     Errors in the request (bad field, unknown scene, story the scheduler rejects, output too
     large) and stages that are down are answered before the stream starts, with the error envelope.
+    A story with several characters is generated whole first (every character, checked frame by
+    frame against the others), then sent: format json gives a CastResult, the streams a
+    CastMessage first and `character` on every message, glb a skeleton per character; bvh and
+    binary (one skeleton) a 422 naming `format`.
     """
     generation, lease = await run_in_threadpool(
         start_within_budget, pipeline, request, getattr(http.app.state, "output_budget", None), key_of(http))
@@ -46,7 +51,8 @@ async def generate(request: GenerateRequest, pipeline: PipelineDep, http: Reques
     rate = getattr(http.app.state, "stream_rate", None)
     pace = rate.pacer(key_of(http)) if rate is not None and fmt.stream else None
     return GenerationResponse(
-        generation, drive(generation, fmt.encoder, pace), media_type=fmt.media_type, headers=headers, lease=lease
+        generation, drive(generation, encoder_for(generation, fmt), pace), media_type=fmt.media_type, headers=headers,
+        lease=lease
     )
 
 

@@ -13,6 +13,7 @@ from typing import Annotated, Any
 from fastapi import Depends, FastAPI, Request
 
 from motioncore import budget
+from proto.v1.cast import CastPlan
 from proto.v1.common import ErrorEnvelope
 from proto.v1.errors import StageError, validation_error
 from proto.v1.open_floor import open_floor_scene
@@ -67,12 +68,15 @@ def create_app(scheduler: Scheduler | None = None,
     stage_deadline.install(app)  # the gateway's deadline counts from arrival (proto.v1.deadline)
 
     # A sync route runs in a worker thread: the budget is entered there, around the whole plan.
-    @app.post("/v1/plan", response_model=Plan, responses=_ERRORS)
-    def plan(body: PlanRequest, scheduler: SchedulerDep, end: DeadlineDep) -> Plan:
+    @app.post("/v1/plan", response_model=Plan | CastPlan, responses=_ERRORS)
+    def plan(body: PlanRequest, scheduler: SchedulerDep, end: DeadlineDep) -> Plan | CastPlan:
+        """A Plan for a story of one character; a CastPlan (kind 'cast') for several."""
         scene = body.scene if body.scene is not None else open_floor_scene()
         with budget.until(end):
             budget.check("planning the story")
-            return scheduler.plan(body.story, scene, body.backend, body.vocabulary, body.gait_speeds)
+            # a stand-in scheduler (tests) without plan_story plans one character
+            planner = getattr(scheduler, "plan_story", None) or scheduler.plan
+            return planner(body.story, scene, body.backend, body.vocabulary, body.gait_speeds)
 
     @app.post("/v1/plan/input", response_model=Plan, responses=_ERRORS)
     def plan_input(body: PlanInputRequest, scheduler: SchedulerDep, end: DeadlineDep) -> Plan:
