@@ -11,11 +11,12 @@ from typing import TYPE_CHECKING, ParamSpec, TypeVar
 from gateway.errors import DeadlineExceeded, GatewayError, from_stage
 from gateway.pipeline.stages import Backend, BlendSegment
 from motioncore.budget import BudgetExceeded
+from proto.v1.cast import CastPlan
 from proto.v1.errors import StageError, unexpected_error
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
 from proto.v1.plan_input import PlanInput
-from proto.v1.retrieval import Pick, StartPose
+from proto.v1.retrieval import BusyClip, Pick, StartPose
 
 if TYPE_CHECKING:  # the domain packages load models; an HTTP-mode gateway never imports them
     from services.blender.domain import Blender
@@ -134,6 +135,19 @@ class InProcessScheduler:
             return _call(self.name, self._scheduler.plan, story, scene, backend=backend, vocabulary=vocabulary,
                          **extra)
 
+    def plan_story(
+        self, story: str, scene: Scene, backend: Backend, vocabulary: list[str] | None,
+        gait_speeds: list[GaitSpeed] | None = None,
+    ) -> Plan | CastPlan:
+        """`plan`, or a CastPlan for a story with several characters (Scheduler.plan_story)."""
+        if not hasattr(self._scheduler, "plan_story"):  # a stand-in scheduler (tests): one character
+            return self.plan(story, scene, backend, vocabulary, gait_speeds)
+        speeds = gait_speeds if gait_speeds is not None else self.gait_speeds
+        extra = {} if speeds is None else {"gait_speeds": speeds}
+        with self._lock:
+            return _call(self.name, self._scheduler.plan_story, story, scene, backend=backend, vocabulary=vocabulary,
+                         **extra)
+
     def plan_input(
         self, plan: PlanInput, scene: Scene, vocabulary: list[str] | None, gait_speeds: list[GaitSpeed] | None = None,
     ) -> Plan:
@@ -159,9 +173,12 @@ class InProcessRetrieval:
         """The domain object (evaluation reads its start frames; it is not locked here)."""
         return self._matcher
 
-    def match(self, plan: Plan, seed: int, start: StartPose | None = None) -> PrefetchedPicks:
+    def match(
+        self, plan: Plan, seed: int, start: StartPose | None = None, exclude: list[BusyClip] | None = None
+    ) -> PrefetchedPicks:
+        extra = {"exclude": exclude} if exclude else {}
         with self._lock:
-            picks = _call(self.name, self._matcher.match_plan, plan, seed=seed, start=start)
+            picks = _call(self.name, self._matcher.match_plan, plan, seed=seed, start=start, **extra)
         return PrefetchedPicks(_stream(self.name, iter(picks), self._lock))
 
     def vocabulary(self) -> list[str]:
