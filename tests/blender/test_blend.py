@@ -63,7 +63,8 @@ def test_transitions_remove_the_jump_at_junctions(synth_db, settings):
     blender = _blender(synth_db, settings)
     segs = _segments(synth_db, (40, 40, 40))
     starts = np.cumsum([0] + [s.clip.stop - s.clip.start for s in segs])[1:-1]
-    raw = _world_positions(synth_db, list(blender.blend_stream(segs, "interpolation", 1)))  # 1 frame = almost a cut
+    cut = _blender(synth_db, settings.model_copy(update={"blender_boundary_transition_frames": 0}))
+    raw = _world_positions(synth_db, list(cut.blend_stream(segs, "interpolation", 1)))  # 1 frame = almost a cut
     for method in ("interpolation", "inertialization", "pmt"):
         pos = _world_positions(synth_db, list(blender.blend_stream(segs, method, 20)))
         step = np.linalg.norm(np.diff(pos, axis=0), axis=-1).max(axis=-1)  # (T-1,) worst joint per frame
@@ -196,11 +197,38 @@ def test_a_new_segment_takes_most_of_the_transition_and_the_last_one_ends_nearly
         )
         syn_within = np.concatenate([c.synthesized for c in within])
         syn_across = np.concatenate([c.synthesized for c in across])
-        # one segment: 5 frames of each clip; a new segment: 2 from the segment before, 8 from the new clip
+        # one segment: 5 frames of each clip; a new segment: the longer boundary transition
+        # (14 frames by default), 2 from the segment before, 12 from the new clip
+        assert blender.boundary_frames(10) == settings.blender_boundary_transition_frames == 14
         assert np.flatnonzero(syn_within).tolist() == list(range(35, 45))
-        assert np.flatnonzero(syn_across).tolist() == list(range(38, 48))
+        assert np.flatnonzero(syn_across).tolist() == list(range(38, 52))
         root = np.concatenate([c.root_positions for c in across])
         np.testing.assert_allclose(root[:38], raw_first.root[:38], atol=1e-5)  # the segment ends nearly as captured
+
+
+def test_the_boundary_transition_is_longer_into_a_clip_that_moves_and_within_the_maximum(synth_db, settings):
+    refs = [ClipRef(db_version=synth_db.version, clip_id=i, start=3, stop=43) for i in (0, 1)]
+    segs = [BlendSegment(clip=r, segment_index=i) for i, r in enumerate(refs)]
+    for boundary, requested, frames in ((0, 10, 10), (14, 10, 14), (14, 20, 20), (90, 10, 70)):
+        blender = _blender(synth_db, settings.model_copy(update={"blender_boundary_transition_frames": boundary}))
+        blender.foot_lock = False
+        assert blender.boundary_frames(requested) == frames
+        syn = np.concatenate([c.synthesized for c in blender.blend_stream(segs, "inertialization", requested)])
+        # the new clip keeps TARGET_FRAMES of its 40 frames: a 70-frame boundary takes 2 + 38
+        assert int(syn.sum()) == min(frames, 2 + 38)
+        batched = blender.blend_refs(segs, "inertialization", requested)
+        np.testing.assert_array_equal(np.concatenate([c.synthesized for c in batched]), syn)
+    # a new segment that stays in place (an action at its place) keeps the requested length
+    blender = _blender(synth_db, settings)
+    blender.foot_lock = False
+    a, b = (synth_db.clip_motion(i, 0, 40) for i in (0, 1))
+    still = np.repeat(b.root_positions[:1], 40, axis=0)
+    for root, frames in ((b.root_positions, 14), (still, 10)):
+        clips = [(0, a.rotations, a.root_positions), (1, b.rotations, root)]
+        streamed = list(blender.blend_frames_stream(clips, "inertialization", 10))
+        assert int(np.concatenate([c.synthesized for c in streamed]).sum()) == frames
+        batched = blender.blend_frames(clips, "inertialization", 10)
+        assert int(np.concatenate([c.synthesized for c in batched]).sum()) == frames
 
 
 def test_a_held_pose_repeats_its_frame_turned_per_frame_and_names_a_bad_range(synth_db, settings):

@@ -50,8 +50,8 @@ def test_a_registered_method_is_listed_checked_and_used(synth_db, settings, toy_
     settings.blender_foot_lock = False  # compare the generated frames as the method made them
     blender = Blender(synth_db, None, settings)
     a, b = (synth_db.clip_motion(i, 0, 60) for i in (0, 3))
-    chunks = blender.blend_frames([(0, a.rotations, a.root_positions), (1, b.rotations, b.root_positions)],
-                                  "hold_target", 12)
+    chunks = blender.blend_frames([(0, a.rotations, a.root_positions), (0, b.rotations, b.root_positions)],
+                                  "hold_target", 12)  # one segment: the requested length
     assert toy_method == [12]  # one junction, one window of 12 frames
     rot = np.concatenate([c.rotations for c in chunks])
     synthesized = np.concatenate([c.synthesized for c in chunks])

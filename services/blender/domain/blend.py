@@ -51,6 +51,11 @@ CONTINUATION_MAX_DEG = 5.0
 # (the rest from the new clip's head), so a walk ends close to where the character arrived;
 # 0 would end it exactly there but stop the walk's momentum inside one clip's head (jerkier).
 BOUNDARY_TAIL_FRAMES = 2
+# A new segment's clip that moves (its root covers more than this ground speed over its first
+# MOVING_WINDOW_FRAMES frames: a walk or run setting off) gets the longer boundary transition;
+# one that stays (an action at its place) keeps the request's length, so it stays at its place.
+MOVING_SPEED_MPS = 0.3
+MOVING_WINDOW_FRAMES = 15
 
 
 @dataclass
@@ -100,6 +105,7 @@ class Blender:
         if model is not None:
             self.max_transition = min(self.max_transition, model.cfg.max_transition)
         self.iterations = int(getattr(settings, "blender_iterations", 3))
+        self.boundary_transition = int(getattr(settings, "blender_boundary_transition_frames", 0))
         feet = db.body_parts
         self.feet = (feet.left_ankle, feet.left_toe, feet.right_ankle, feet.right_toe)
         self.foot_lock = bool(getattr(settings, "blender_foot_lock", True))
@@ -284,10 +290,29 @@ class Blender:
     def _budget(self, clip: _Clip, first: bool, transition_frames: int, whole_head: bool = False) -> None:
         """Reserve a clip's head and tail for its transitions. whole_head: the transition into
         it takes all its frames from this clip (a new segment: the one before ends on its own
-        captured frames, so a walk's last frame is where the character arrived)."""
+        captured frames, so a walk's last frame is where the character arrived), and is
+        `boundary_frames` long."""
         tail_n, head_n = split_transition(transition_frames)
-        head_n = transition_frames - min(tail_n, BOUNDARY_TAIL_FRAMES) if whole_head else head_n
+        if whole_head:
+            head_n = self.boundary_frames(transition_frames, clip) - min(tail_n, BOUNDARY_TAIL_FRAMES)
         clip.head, clip.tail = clip_budget(clip.nframes, 0 if first else head_n, tail_n)
+
+    def boundary_frames(self, transition_frames: int, clip: _Clip | None = None) -> int:
+        """Frames of a transition into a new segment that starts with `clip`: for a clip that
+        moves (or none given) the longer of the request's and the setting's, at most the
+        longest this blender accepts; for one that stays in place the request's."""
+        if clip is not None and not self.moves(clip):
+            return transition_frames
+        return min(max(transition_frames, self.boundary_transition), self.max_transition)
+
+    def moves(self, clip: _Clip) -> bool:
+        """True when the clip's root travels faster than MOVING_SPEED_MPS over the ground in
+        its first MOVING_WINDOW_FRAMES frames."""
+        k = min(MOVING_WINDOW_FRAMES, clip.nframes)
+        if k < 2:
+            return False
+        travelled = float(np.linalg.norm(clip.root[k - 1, [0, 2]] - clip.root[0, [0, 2]]))
+        return travelled * self.db.fps / (k - 1) > MOVING_SPEED_MPS
 
     @staticmethod
     def starts_segment(prev: _Clip, clip: _Clip) -> bool:

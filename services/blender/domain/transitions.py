@@ -28,6 +28,7 @@ from proto.v1.errors import StageError
 from services.blender.domain.model_config import TransitionNetwork
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.seams import correct_seams
+from services.blender.domain.smoothing import smooth_transition
 from services.blender.domain.transition_methods import get_method, method_names
 from services.blender.domain.windows import Window, decode_windows, encode_windows, indices_by_key
 
@@ -109,7 +110,8 @@ def generate_transitions(
     Learned methods run all windows in one forward pass (padded to the longest); closed-form
     ones run window by window (they are cheap). Seamed methods (transition_methods) then get
     the seam correction, continuing the target from `Window.seam_target` (its frames and those
-    after); learned ones always do.
+    after); learned ones always do, and then the jerk-limited smoothing (`smoothing`): the
+    network's frames wiggle between clips of different takes, the closed forms' do not.
     """
     check_method(method, models)
     if not windows:
@@ -124,7 +126,7 @@ def generate_transitions(
     x, nmissing, nvalid, transforms, _ = encode_windows(list(windows))
     out = model.infer(x, nmissing, nvalid, model.cfg.iterations if iterations is None else iterations)
     decoded = decode_windows(out, list(windows), transforms)
-    generated = _correct_seams_grouped(decoded, windows)
+    generated = _correct_seams_grouped(decoded, windows, smooth=True)
     # inputs are checked to be physical (frame_checks); this keeps NaN frames out whatever
     # the network does with them
     if not all(np.isfinite(rot).all() and np.isfinite(root).all() for rot, root in generated):
@@ -133,11 +135,12 @@ def generate_transitions(
 
 
 def _correct_seams_grouped(
-    generated: Sequence[tuple[np.ndarray, ...]], windows: Sequence[Window]
+    generated: Sequence[tuple[np.ndarray, ...]], windows: Sequence[Window], smooth: bool = False
 ) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Seam correction of every window's (rot, root, ...), one vectorised call per group of
-    equal shapes (`indices_by_key`): per window it is a few dozen numpy calls on tiny arrays,
-    which cost more than the model's forward pass on a batch of 60."""
+    """Seam correction of every window's (rot, root, ...), then with `smooth` the jerk-limited
+    smoothing, one vectorised call per group of equal shapes (`indices_by_key`): per window it
+    is a few dozen numpy calls on tiny arrays, which cost more than the model's forward pass on
+    a batch of 60."""
     targets = [w.seam_target() for w in windows]
     groups = indices_by_key((len(w.context_rot), w.nmissing, len(t[0])) for w, t in zip(windows, targets, strict=True))
     corrected: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -155,5 +158,7 @@ def _correct_seams_grouped(
         ]
         g_rot, g_root, c_rot, c_root, t_rot, t_root = (np.stack(column) for column in zip(*rows, strict=True))
         rot, root = correct_seams(g_rot, g_root, c_rot, c_root, t_rot, t_root)
+        if smooth:
+            rot, root = smooth_transition(rot, root, c_rot, c_root, t_rot, t_root)
         corrected.update({i: (rot[k], root[k]) for k, i in enumerate(members)})
     return [corrected[i] for i in range(len(windows))]
