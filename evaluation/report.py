@@ -101,6 +101,7 @@ STORY_FIGURES = (
     ("jerk median (source) m/s³", "jerk_median", "source_jerk_median"),
     ("jerk p99 (source) m/s³", "jerk_p99", "source_jerk_p99"),
     ("jerk p99 / median (source)", "jerk_p99_over_median", "source_jerk_p99_over_median"),
+    ("jerk at junctions p99 / mean m/s³", "junction_jerk_p99", "junction_jerk_mean"),
     ("synthesized share of frames", "synthesized_share", None),
 )
 

@@ -16,6 +16,8 @@ then over the split (see `aggregate`):
     foot skate  GMD ratio (a foot within 5 cm of the floor above its rest height, > 0.5 m/s)
     jerk        per frame, mean over joints of |d^3 x / dt^3|; and the same on the captured
                 frames each pick came from, measured inside its own clip (source jerk)
+    junction    the jerk around every junction (a pick that does not play on from the one
+                before, read from the picks), where the transitions are: its p99 and mean
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from evaluation.story_metrics import (
     ground,
     ground_distances,
     jerk_summary,
+    junction_stencils,
     obstacle_mask,
     percentile_or_nan,
 )
@@ -183,6 +186,17 @@ def source_measures(db, picks: list[dict], feet: list[str], rest_heights: np.nda
     return SourceMeasures(np.concatenate(jerk), np.concatenate(skate))
 
 
+def junction_frames(picks: list[dict]) -> np.ndarray:
+    """Output frames where a pick starts that does not continue the pick before (the same
+    clip's next frames): the junctions the blender fills with transitions."""
+    frames = []
+    for prev, pick in zip(picks, picks[1:], strict=False):
+        a, b = prev["clip"], pick["clip"]
+        if not (a["clip_id"] == b["clip_id"] and a["stop"] == b["start"]):
+            frames.append(int(pick["output_start_frame"]))
+    return np.asarray(frames, dtype=np.int64)
+
+
 def score_story(
     result: dict,
     motion: BvhMotion,
@@ -206,7 +220,9 @@ def score_story(
     inside = obstacle_mask(hip_xz, scene.get("obstacles", []))
     plan_xz = retimed_plan_path(segments, spans, nframes)
     feet = sk.find(*FOOT_NAMES)
-    jerk = jerk_summary(frame_jerk(positions, fps))
+    per_frame = frame_jerk(positions, fps)
+    jerk = jerk_summary(per_frame)
+    near = per_frame[junction_stencils(junction_frames(result.get("picks", [])), len(per_frame))]
     src = jerk_summary(source.jerk)
     arrival = np.asarray([a["error_m"] for a in arrivals])
     row = {
@@ -227,6 +243,9 @@ def score_story(
         "jerk_median": jerk["median"],
         "jerk_p99": jerk["p99"],
         "jerk_p99_over_median": jerk["p99_over_median"],
+        "junctions": int(len(junction_frames(result.get("picks", [])))),
+        "junction_jerk_p99": percentile_or_nan(near, 99),
+        "junction_jerk_mean": float(near.mean()) if near.size else float("nan"),
         "source_jerk_median": src["median"],
         "source_jerk_p99": src["p99"],
         "source_jerk_p99_over_median": src["p99_over_median"],
@@ -247,7 +266,7 @@ def _median(values: list[float]) -> float:
 def aggregate(rows: list[dict]) -> dict:
     """Over a split: p95 / max over all arrival samples, p95 over all action frames, sums of
     obstacle frames, frame-weighted means of trajectory error, foot skate and synthesized
-    share, medians over stories of the jerk figures."""
+    share, medians over stories of the jerk figures (junction jerk included)."""
     ok = [r for r in rows if "error" not in r]
     arrival = np.concatenate([r["_arrival"] for r in ok] or [np.zeros(0)])
     drift = np.concatenate([r["_drift"] for r in ok] or [np.zeros(0)])
@@ -274,6 +293,8 @@ def aggregate(rows: list[dict]) -> dict:
     for key in ("jerk_median", "jerk_p99", "jerk_p99_over_median"):
         out[key] = _median([r[key] for r in ok])
         out["source_" + key] = _median([r["source_" + key] for r in ok])
+    for key in ("junction_jerk_p99", "junction_jerk_mean"):
+        out[key] = _median([r[key] for r in ok])
     return out
 
 

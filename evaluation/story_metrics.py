@@ -120,6 +120,20 @@ def frame_jerk(positions: np.ndarray, fps: float) -> np.ndarray:
     return np.linalg.norm(d3, axis=-1).mean(axis=-1)
 
 
+JUNCTION_BEFORE = 8  # jerk stencils this many frames before a junction's first new frame ...
+JUNCTION_AFTER = 12  # ... to this many after: a 10-frame transition around it, a 14-frame one after it
+
+
+def junction_stencils(junctions: np.ndarray, nvalues: int) -> np.ndarray:
+    """(nvalues,) bool: the frame_jerk values (value i covers frames i..i+3) from
+    JUNCTION_BEFORE frames before each junction frame (the first frame of a clip that does not
+    continue the one before) to JUNCTION_AFTER after it, where the transitions are."""
+    mask = np.zeros(nvalues, dtype=bool)
+    for frame in np.asarray(junctions, dtype=np.int64).reshape(-1):
+        mask[max(0, frame - JUNCTION_BEFORE) : max(0, frame + JUNCTION_AFTER)] = True
+    return mask
+
+
 def percentile_or_nan(values: np.ndarray, q: float) -> float:
     values = np.asarray(values, dtype=np.float64)
     return float(np.percentile(values, q)) if values.size else float("nan")

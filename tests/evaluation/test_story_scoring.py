@@ -12,6 +12,7 @@ from evaluation.story_metrics import (
     frame_jerk,
     inside_polygon,
     jerk_summary,
+    junction_stencils,
     obstacle_mask,
 )
 from evaluation.story_timeline import Span, action_drift, arrival_errors, retimed_plan_path, segment_spans
@@ -108,6 +109,21 @@ def test_jerk_of_a_cubic_is_its_third_derivative():
     spikes[:2] = 1000.0
     s = jerk_summary(spikes)
     assert s["median"] == 10.0 and s["p99"] == pytest.approx(1000.0) and s["p99_over_median"] == pytest.approx(100.0)
+
+
+def test_junctions_are_picks_that_do_not_play_on_and_their_stencils_are_around_them():
+    from evaluation.stories import junction_frames
+
+    def pick(clip_id: int, start: int, stop: int, at: int) -> dict:
+        return {"clip": {"clip_id": clip_id, "start": start, "stop": stop}, "output_start_frame": at}
+
+    # 0 -> 1: the same clip's next frames (no transition); 1 -> 2 another clip; 2 -> 3 a jump back
+    picks = [pick(5, 0, 15, 0), pick(5, 15, 30, 15), pick(7, 40, 55, 30), pick(7, 10, 25, 45)]
+    assert junction_frames(picks).tolist() == [30, 45]
+    assert junction_frames(picks[:1]).tolist() == []
+    mask = junction_stencils(np.array([30, 45]), 60)
+    assert np.flatnonzero(mask).tolist() == list(range(22, 57))
+    assert np.flatnonzero(junction_stencils(np.array([3]), 10)).tolist() == list(range(0, 10))
 
 
 def test_foot_skate_counts_low_fast_foot_frames_only():
