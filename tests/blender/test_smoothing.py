@@ -63,9 +63,10 @@ def test_wiggles_are_removed_and_the_motion_is_kept():
     wobble = axis_rotation_quat("Z", rng.normal(0, 0.02, 12))[:, None, :]
     noisy_rot = quat_mul(wobble, truth_rot)
     rot, root = smooth_transition(noisy_rot, noisy_root, c_rot, c_root, t_rot, t_root)
-    whole = lambda mid: np.concatenate([c_root[-3:], mid, t_root])  # noqa: E731
+    whole = lambda mid: np.concatenate([c_root[-3:], mid, t_root])[:, 1]  # noqa: E731 - the height
     assert _jerk(whole(root)) < 0.5 * _jerk(whole(noisy_root))
-    assert np.abs(root - truth_root).mean() < np.abs(noisy_root - truth_root).mean()
+    assert np.abs(root - truth_root)[:, 1].mean() < np.abs(noisy_root - truth_root)[:, 1].mean()
+    np.testing.assert_array_equal(root[:, [0, 2]], noisy_root[:, [0, 2]])  # the ground path is kept
     assert quat_angle_between(rot, truth_rot).mean() < quat_angle_between(noisy_rot, truth_rot).mean()
 
 

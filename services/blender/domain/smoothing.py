@@ -15,10 +15,12 @@ quadratic in time through the fixed frames) is returned unchanged, so the C2 joi
 correction made stay joined; what it removes: frame-to-frame wiggles, whose third difference
 is large (weight 1 halves a wave of period 6 frames, keeps one of period 15 within 1 %).
 
-Root positions are smoothed as they are; each joint's local rotations in the tangent space of
-that joint's middle generated rotation (axis-angle offsets, out = exp(y) * ref), except where
-a joint turns more than MAX_TANGENT_RAD within the window (the linearisation would bend it):
-those keep the generated rotations.
+The root's height is smoothed, its ground position (x, z) kept as generated: the ground path
+is where the story's arrivals are measured, and smoothing it moved them by 2-3 mm on the
+validation stories for little jerk. Each joint's local rotations are smoothed in the tangent
+space of that joint's middle generated rotation (axis-angle offsets, out = exp(y) * ref),
+except where a joint turns more than MAX_TANGENT_RAD within the window (the linearisation
+would bend it): those keep the generated rotations.
 Pure numpy, no mutation; leading axes are a batch of same-length transitions.
 """
 
@@ -92,7 +94,8 @@ def smooth_transition(
     t_root = np.asarray(target_root, dtype=np.float64)[..., :after, :]
     ops = smoothing_operator(n, before, after, float(weight))
 
-    root = _apply(ops, generated_root, c_root, t_root)
+    root = generated_root.copy()
+    root[..., 1:2] = _apply(ops, generated_root[..., 1:2], c_root[..., 1:2], t_root[..., 1:2])
 
     ref = quat_normalize(gen[..., n // 2, :, :])  # (..., J, 4) each joint's middle rotation
     inv = quat_conjugate(ref)[..., None, :, :]
