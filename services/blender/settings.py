@@ -31,10 +31,10 @@ class BlenderSettings(StoryMotionSettings):
     # Method and transition length used when a request names none.
     blender_default_method: str = "pmt"
     blender_default_transition_frames: int = 10
-    # Frames of a transition into a new segment whose clip moves (a bow into a walk, a wave into
-    # a run), at least the request's length: 10 frames from a still pose into a walk were the
-    # jerkiest frames of the wide validation stories (bench/RESULTS.md). Into a clip that stays
-    # (an action at its place) the request's length. 0: the request's length everywhere.
+    # Frames of a transition from a clip that stays in place into a new segment whose clip
+    # moves (a bow into a walk, a wave into a run), at least the request's length: 10 frames
+    # there were the jerkiest of the wide validation stories (bench/RESULTS.md). Into an action
+    # at its place, or from a walk into a walk, the request's length. 0: the request's everywhere.
     blender_boundary_transition_frames: int = 14
     # Progressive-generation iterations r of the pmt method.
     blender_iterations: int = 3

@@ -197,38 +197,41 @@ def test_a_new_segment_takes_most_of_the_transition_and_the_last_one_ends_nearly
         )
         syn_within = np.concatenate([c.synthesized for c in within])
         syn_across = np.concatenate([c.synthesized for c in across])
-        # one segment: 5 frames of each clip; a new segment: the longer boundary transition
-        # (14 frames by default), 2 from the segment before, 12 from the new clip
-        assert blender.boundary_frames(10) == settings.blender_boundary_transition_frames == 14
+        # one segment: 5 frames of each clip; a new segment: 2 from the segment before, 8 from
+        # the new clip (a walk into a walk: the request's length, test below)
         assert np.flatnonzero(syn_within).tolist() == list(range(35, 45))
-        assert np.flatnonzero(syn_across).tolist() == list(range(38, 52))
+        assert np.flatnonzero(syn_across).tolist() == list(range(38, 48))
         root = np.concatenate([c.root_positions for c in across])
         np.testing.assert_allclose(root[:38], raw_first.root[:38], atol=1e-5)  # the segment ends nearly as captured
 
 
-def test_the_boundary_transition_is_longer_into_a_clip_that_moves_and_within_the_maximum(synth_db, settings):
-    refs = [ClipRef(db_version=synth_db.version, clip_id=i, start=3, stop=43) for i in (0, 1)]
-    segs = [BlendSegment(clip=r, segment_index=i) for i, r in enumerate(refs)]
-    for boundary, requested, frames in ((0, 10, 10), (14, 10, 14), (14, 20, 20), (90, 10, 70)):
+def test_the_boundary_transition_is_longer_from_a_still_clip_into_one_that_moves(synth_db, settings):
+    a, b = (synth_db.clip_motion(i, 0, 40) for i in (0, 1))
+    still_a = np.repeat(a.root_positions[:1], 40, axis=0)  # a gesture in place
+    still_b = np.repeat(b.root_positions[:1], 40, axis=0)
+    moving_a, moving_b = a.root_positions, b.root_positions  # walks (the synthetic clips travel 1 m/s)
+
+    def synthesized(blender, root_a, root_b, requested: int) -> int:
+        clips = [(0, a.rotations, root_a), (1, b.rotations, root_b)]
+        streamed = np.concatenate([c.synthesized for c in blender.blend_frames_stream(clips, "inertialization",
+                                                                                     requested)])
+        batched = np.concatenate([c.synthesized for c in blender.blend_frames(clips, "inertialization", requested)])
+        np.testing.assert_array_equal(streamed, batched)
+        return int(streamed.sum())
+
+    blender = _blender(synth_db, settings)
+    blender.foot_lock = False
+    assert settings.blender_boundary_transition_frames == 14 and blender.boundary_frames(10) == 14
+    assert synthesized(blender, still_a, moving_b, 10) == 14  # a gesture into a walk
+    assert synthesized(blender, moving_a, still_b, 10) == 10  # a walk into a gesture: it keeps its place
+    assert synthesized(blender, moving_a, moving_b, 10) == 10  # a walk into a walk: it keeps its arrival
+    assert synthesized(blender, still_a, still_b, 10) == 10
+    for boundary, requested, frames in ((0, 10, 10), (14, 20, 20), (90, 10, 70)):
         blender = _blender(synth_db, settings.model_copy(update={"blender_boundary_transition_frames": boundary}))
         blender.foot_lock = False
         assert blender.boundary_frames(requested) == frames
-        syn = np.concatenate([c.synthesized for c in blender.blend_stream(segs, "inertialization", requested)])
         # the new clip keeps TARGET_FRAMES of its 40 frames: a 70-frame boundary takes 2 + 38
-        assert int(syn.sum()) == min(frames, 2 + 38)
-        batched = blender.blend_refs(segs, "inertialization", requested)
-        np.testing.assert_array_equal(np.concatenate([c.synthesized for c in batched]), syn)
-    # a new segment that stays in place (an action at its place) keeps the requested length
-    blender = _blender(synth_db, settings)
-    blender.foot_lock = False
-    a, b = (synth_db.clip_motion(i, 0, 40) for i in (0, 1))
-    still = np.repeat(b.root_positions[:1], 40, axis=0)
-    for root, frames in ((b.root_positions, 14), (still, 10)):
-        clips = [(0, a.rotations, a.root_positions), (1, b.rotations, root)]
-        streamed = list(blender.blend_frames_stream(clips, "inertialization", 10))
-        assert int(np.concatenate([c.synthesized for c in streamed]).sum()) == frames
-        batched = blender.blend_frames(clips, "inertialization", 10)
-        assert int(np.concatenate([c.synthesized for c in batched]).sum()) == frames
+        assert synthesized(blender, still_a, moving_b, requested) == min(frames, 2 + 38)
 
 
 def test_a_held_pose_repeats_its_frame_turned_per_frame_and_names_a_bad_range(synth_db, settings):

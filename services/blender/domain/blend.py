@@ -52,8 +52,9 @@ CONTINUATION_MAX_DEG = 5.0
 # 0 would end it exactly there but stop the walk's momentum inside one clip's head (jerkier).
 BOUNDARY_TAIL_FRAMES = 2
 # A new segment's clip that moves (its root covers more than this ground speed over its first
-# MOVING_WINDOW_FRAMES frames: a walk or run setting off) gets the longer boundary transition;
-# one that stays (an action at its place) keeps the request's length, so it stays at its place.
+# MOVING_WINDOW_FRAMES frames: a walk or run setting off) after one that stays (over its last
+# MOVING_WINDOW_FRAMES: a gesture ending) gets the longer boundary transition; into an action
+# at its place, or from a walk into a walk, the request's length keeps the place and the arrival.
 MOVING_SPEED_MPS = 0.3
 MOVING_WINDOW_FRAMES = 15
 
@@ -71,9 +72,19 @@ class _Clip:
     source: tuple[int, int, int] | None = None  # (clip_id, start, stop) in the database, if known
     placement: tuple[np.ndarray, np.ndarray] | None = None  # first/last frame's [rotation_deg, x, z]
 
+    # ground metres a frame over the first and the last MOVING_WINDOW_FRAMES frames, as the
+    # clip came (before transitions replace its head and tail)
+    travel: tuple[float, float] = (0.0, 0.0)
+
     def __post_init__(self) -> None:
         if self.synthesized is None:
             self.synthesized = np.zeros(len(self.rotations), dtype=bool)
+        k = min(MOVING_WINDOW_FRAMES, len(self.root))
+        if k >= 2:
+            ground = self.root[:, [0, 2]]
+            per_frame = [float(np.linalg.norm(b - a)) / (k - 1) for a, b in ((ground[0], ground[k - 1]),
+                                                                           (ground[-k], ground[-1]))]
+            self.travel = (per_frame[0], per_frame[1])
 
     @property
     def nframes(self) -> int:
@@ -287,32 +298,33 @@ class Blender:
             clip_b.rotations[: clip_b.head], clip_b.root[: clip_b.head] = rot[ta:], root[ta:]
             clip_b.synthesized[: clip_b.head] = True
 
-    def _budget(self, clip: _Clip, first: bool, transition_frames: int, whole_head: bool = False) -> None:
+    def _budget(
+        self, clip: _Clip, first: bool, transition_frames: int, whole_head: bool = False, prev: _Clip | None = None
+    ) -> None:
         """Reserve a clip's head and tail for its transitions. whole_head: the transition into
         it takes all its frames from this clip (a new segment: the one before ends on its own
         captured frames, so a walk's last frame is where the character arrived), and is
-        `boundary_frames` long."""
+        `boundary_frames` long (prev: the clip before)."""
         tail_n, head_n = split_transition(transition_frames)
         if whole_head:
-            head_n = self.boundary_frames(transition_frames, clip) - min(tail_n, BOUNDARY_TAIL_FRAMES)
+            head_n = self.boundary_frames(transition_frames, clip, prev) - min(tail_n, BOUNDARY_TAIL_FRAMES)
         clip.head, clip.tail = clip_budget(clip.nframes, 0 if first else head_n, tail_n)
 
-    def boundary_frames(self, transition_frames: int, clip: _Clip | None = None) -> int:
-        """Frames of a transition into a new segment that starts with `clip`: for a clip that
-        moves (or none given) the longer of the request's and the setting's, at most the
-        longest this blender accepts; for one that stays in place the request's."""
-        if clip is not None and not self.moves(clip):
+    def boundary_frames(self, transition_frames: int, clip: _Clip | None = None, prev: _Clip | None = None) -> int:
+        """Frames of a transition into a new segment that starts with `clip` after `prev`: from
+        a clip that stays in place into one that moves (or when neither is given) the longer of
+        the request's and the setting's, at most the longest this blender accepts; else the
+        request's (an action keeps its place, a walk its arrival)."""
+        if clip is not None and not self.moves(clip, start=True):
+            return transition_frames
+        if prev is not None and self.moves(prev, start=False):
             return transition_frames
         return min(max(transition_frames, self.boundary_transition), self.max_transition)
 
-    def moves(self, clip: _Clip) -> bool:
+    def moves(self, clip: _Clip, start: bool = True) -> bool:
         """True when the clip's root travels faster than MOVING_SPEED_MPS over the ground in
-        its first MOVING_WINDOW_FRAMES frames."""
-        k = min(MOVING_WINDOW_FRAMES, clip.nframes)
-        if k < 2:
-            return False
-        travelled = float(np.linalg.norm(clip.root[k - 1, [0, 2]] - clip.root[0, [0, 2]]))
-        return travelled * self.db.fps / (k - 1) > MOVING_SPEED_MPS
+        its first (start) or last MOVING_WINDOW_FRAMES frames, as it came."""
+        return clip.travel[0 if start else 1] * self.db.fps > MOVING_SPEED_MPS
 
     @staticmethod
     def starts_segment(prev: _Clip, clip: _Clip) -> bool:
@@ -350,7 +362,7 @@ class Blender:
         for clip in clips:
             joined = prev is not None and self.continues(prev, clip)
             boundary = prev is not None and not joined and self.starts_segment(prev, clip)
-            self._budget(clip, prev is None or joined, transition_frames, whole_head=boundary)
+            self._budget(clip, prev is None or joined, transition_frames, whole_head=boundary, prev=prev)
             if prev is not None:
                 keep = prev.tail - min(prev.tail, BOUNDARY_TAIL_FRAMES)
                 if boundary and keep:  # the segment ends on most of its reserved tail, as captured
@@ -409,7 +421,8 @@ class Blender:
             not joined[i] and self.starts_segment(clips[i - 1], clips[i]) for i in range(1, len(clips))
         ]
         for i, clip in enumerate(clips):
-            self._budget(clip, i == 0 or joined[i], transition_frames, whole_head=boundary[i])
+            self._budget(clip, i == 0 or joined[i], transition_frames, whole_head=boundary[i],
+                         prev=clips[i - 1] if i else None)
         for i in range(1, len(clips)):
             if joined[i]:
                 clips[i - 1].tail = 0
