@@ -32,11 +32,12 @@ from gateway.scenes import SceneStore
 from gateway.settings import GatewaySettings
 from motioncore import CANONICAL_FPS
 from motioncore.skeleton import Skeleton
+from proto.v1.cast import CastPlan
 from proto.v1.common import SkeletonMessage
 from proto.v1.frames import FrameChunk
 from proto.v1.gateway import DoneMessage, GenerateRequest, PlanMessage, SourceClip
 from proto.v1.plan import ARRIVAL_RADIUS_M, Plan
-from proto.v1.retrieval import Pick, StartPose
+from proto.v1.retrieval import BusyClip, Pick, StartPose
 
 if TYPE_CHECKING:
     from motioncore.retarget import Retargeter, Rig
@@ -347,13 +348,16 @@ class Pipeline:
         self._vocabulary: list[str] | None = None
 
     def start(
-        self, request: GenerateRequest, plan: Plan | None = None, *, start: StartPose | None = None
+        self, request: GenerateRequest, plan: Plan | CastPlan | None = None, *, start: StartPose | None = None,
+        exclude: list[BusyClip] | None = None,
     ) -> Generation:
         """Plan and open the pick stream; raises GatewayError / StageUnavailable before any output.
 
         `plan`: the plan gateway.validation.check_request made for this request (it checks the
         request first); without one the request is checked and planned here. `start`: the pose
         the character begins in (evaluation's seeded start poses); None: retrieval chooses.
+        `exclude`: clips other characters of the story play, and when (gateway.pipeline.cast).
+        A CastPlan (a story with several characters) gives a gateway.pipeline.cast.CastGeneration.
         """
         # the format registry imports the encoders, which import this module
         from gateway.formats import get_format
@@ -363,10 +367,15 @@ class Pipeline:
             from gateway.validation import check_request
 
             plan = check_request(self, request).plan
+        if isinstance(plan, CastPlan):  # several characters: each through this pipeline (gateway.pipeline.cast)
+            from gateway.pipeline.cast import start_cast
+
+            return start_cast(self, request, plan)  # type: ignore[return-value]
         retargeter = self.retargeter(request)
         prematched = get_format(request.format).prematched  # the file states its frame count first
         identity = result_identity(self, request, plan)
-        picks = self.stages.retrieval.match(plan, request.seed, start)
+        busy = {"exclude": exclude} if exclude else {}  # stand-in retrieval clients (tests) need not know it
+        picks = self.stages.retrieval.match(plan, request.seed, start, **busy)
         try:
             if identity.changed_segment is not None:  # an edit: read ahead to the first changed segment
                 picks = EditPicks(picks, identity.changed_segment, self.settings.transition_frames)

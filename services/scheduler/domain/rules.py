@@ -103,7 +103,8 @@ class RulesParser:
         toks = clauses.tokens(clauses.normalise(sentence))
         said = {"forward", "forwards", "backward", "backwards", "around", "degrees", "steps", "metres",
                 "meters", "m", "place", "times", "twice", "again"}
-        return turn(toks) is not None and bool(set(toks) & set(lx.MOVE_FORMS)) and not set(toks) & said
+        walks = {t for t in toks if lx.MOVE_FORMS.get(t) not in (None, *_VAGUE_MOVES)}  # "makes a turn" is no walk
+        return turn(toks) is not None and bool(walks) and not set(toks) & said
 
     def spots_verbs(self, sentence: str) -> bool:
         """Whether the rules read a verb in the sentence."""
@@ -159,9 +160,10 @@ class RulesParser:
             self._last_mentioned = mentions[-1][0]
         if verb.family == "wait" and verb.lemma in STANDING_WAITS:  # "waits": standing, no travel
             return [Step("stand", "stand", style, place, duration, source=source)]
-        if verb.family == "wait":  # "sits", "relaxes": no such clip; the time walked, as the paper does
+        if verb.family == "wait" and self.open_forms is None:  # no captions: the time walked, as the paper does
             return [Step("wander", "walk", style, place, duration, fill=True, source=source)]
-        opened = verb.family == "open"
+        # "sits", "relaxes" with captions: matched to one, or named as missing (never walked instead)
+        opened = verb.family in ("open", "wait")
         action = OPEN if opened else gesture(verb.lemma, tokens[after:hi], duration)
         text = open_phrase(tokens, verb.pos, hi, mask, verb.lemma) if opened else None
         # "kicks twice": that many segments, each a pick of its own (a stated time shared out)
