@@ -31,6 +31,11 @@ class BlenderSettings(StoryMotionSettings):
     # Method and transition length used when a request names none.
     blender_default_method: str = "pmt"
     blender_default_transition_frames: int = 10
+    # Frames of a transition from a clip that stays in place into a new segment whose clip
+    # moves (a bow into a walk, a wave into a run), at least the request's length: 10 frames
+    # there were the jerkiest of the wide validation stories (bench/RESULTS.md). Into an action
+    # at its place, or from a walk into a walk, the request's length. 0: the request's everywhere.
+    blender_boundary_transition_frames: int = 14
     # Progressive-generation iterations r of the pmt method.
     blender_iterations: int = 3
     # Lock planted feet with two-bone leg IK after everything that moves the root
