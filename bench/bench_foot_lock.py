@@ -31,7 +31,7 @@ import platform
 import statistics
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
@@ -129,21 +129,25 @@ def _generate(pipeline: Pipeline, story: str, scene: str, lock: bool) -> tuple[n
 def bench_stories(db: MotionDatabase, rig: FootRig, rest: np.ndarray, repeats: int = 3) -> dict:
     from gateway.pipeline.factory import build_pipeline
     from gateway.settings import GatewaySettings
+    from services.blender.domain.blend import _Junctions
 
     pipeline = build_pipeline(GatewaySettings(gateway_mode="embedded"), db=db)
-    blender = _blender(pipeline)
-    blended = blender._stream_blended
     out = {}
     for name, (story, scene) in STORIES.items():
         recorded: list[FrameChunk] = []
+        def record(self: _Junctions, clip: _Clip, recorded: list[FrameChunk] = recorded,
+                   push: Callable = _Junctions.push) -> list[FrameChunk]:
+            chunks = push(self, clip)  # what the lock gets
+            recorded.extend(chunks)
+            return chunks
 
-        def record(clips: Iterator[_Clip], method: str, transition_frames: int,
-                   recorded: list[FrameChunk] = recorded) -> Iterator[FrameChunk]:  # what the lock gets
-            for chunk in blended(clips, method, transition_frames):
-                recorded.append(chunk)
-                yield chunk
+        def record_end(self: _Junctions, recorded: list[FrameChunk] = recorded,
+                       finish: Callable = _Junctions.finish) -> list[FrameChunk]:
+            chunks = finish(self)
+            recorded.extend(chunks)
+            return chunks
 
-        with patch.object(blender, "_stream_blended", record):
+        with patch.object(_Junctions, "push", record), patch.object(_Junctions, "finish", record_end):
             _generate(pipeline, story, scene, True)
         runs = {lock: [_generate(pipeline, story, scene, lock) for _ in range(repeats)] for lock in (False, True)}
         lock_s = _median_s(partial(_lock_stream, rig, recorded), 5)

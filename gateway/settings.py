@@ -76,3 +76,9 @@ class GatewaySettings(StoryMotionSettings):
     frames_per_message: int = 30
     # Blender transition length, frames at 30 fps.
     transition_frames: int = 10
+    # Edits resume at their first changed segment from checkpoints of earlier results kept in
+    # memory (gateway.pipeline.resume): this many results (least recently used out first), at
+    # most this many MiB each (fewer checkpoints beyond), each for this many seconds. 0: none.
+    edit_checkpoint_results: int = Field(16, ge=0)
+    edit_checkpoint_mb: int = Field(64, ge=1)
+    edit_checkpoint_ttl_s: float = Field(1800.0, gt=0)

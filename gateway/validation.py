@@ -208,10 +208,12 @@ def _check_plan_cheap(pipeline, request: GenerateRequest, limits: Limits | None)
 
 def _plan_input(pipeline, request: GenerateRequest, scene: Scene) -> Plan:  # noqa: ANN001
     """The timed plan of a plan input (and, for an edit, a check that the previous plan still plans)."""
+    from gateway.pipeline.resume import previous_timed_plan
+
     assert request.plan is not None
     vocabulary = pipeline.vocabulary()
     plan = pipeline.stages.scheduler.plan_input(request.plan, scene, vocabulary)
-    if request.previous is not None:
+    if request.previous is not None and previous_timed_plan(pipeline, request) is None:
         try:
             pipeline.stages.scheduler.plan_input(request.previous.plan, scene, vocabulary)
         except GatewayError as exc:

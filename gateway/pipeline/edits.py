@@ -131,6 +131,11 @@ class EditPicks:
             yield self._ahead.pop(0)
         yield from self._it
 
+    @property
+    def walk_checkpoints(self) -> dict | None:
+        """The source's (InProcessRetrieval: segment -> the walk at its start), if it records them."""
+        return getattr(self._source, "walk_checkpoints", None)
+
     def close(self) -> None:
         close = getattr(self._source, "close", None)
         if close is not None:
@@ -177,7 +182,10 @@ def result_identity(pipeline: Pipeline, request: GenerateRequest, plan: Plan) ->
             input_plan = None
     changed = None
     if request.previous is not None:
-        previous = pipeline.stages.scheduler.plan_input(request.previous.plan, scene, pipeline.vocabulary())
+        from gateway.pipeline.resume import previous_timed_plan
+
+        previous = previous_timed_plan(pipeline, request) or pipeline.stages.scheduler.plan_input(
+            request.previous.plan, scene, pipeline.vocabulary())
         changed = first_change(previous, plan)
     return ResultIdentity(input_plan, content_hash(pipeline, request, scene), changed)
 

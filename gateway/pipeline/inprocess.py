@@ -85,6 +85,7 @@ class PrefetchedPicks:
         self._source = source  # closed by close(): a generator, ReadAheadPicks, an HTTP stream
         self._it = iter(source)
         self._first: list[Pick] = []
+        self.walk_checkpoints: dict | None = None  # InProcessRetrieval: segment -> the walk at its start
         try:
             with contextlib.suppress(StopIteration):
                 self._first.append(next(self._it))
@@ -159,10 +160,18 @@ class InProcessRetrieval:
         """The domain object (evaluation reads its start frames; it is not locked here)."""
         return self._matcher
 
-    def match(self, plan: Plan, seed: int, start: StartPose | None = None) -> PrefetchedPicks:
+    resumable = True  # match(resume=) and the stream's walk_checkpoints (gateway.pipeline.resume)
+
+    def match(self, plan: Plan, seed: int, start: StartPose | None = None, *, resume: object = None) -> PrefetchedPicks:
+        """resume: a walk checkpoint of this stream's `walk_checkpoints` (the picks from its
+        segment on); the stream records one at each segment's start."""
+        record: dict = {}
         with self._lock:
-            picks = _call(self.name, self._matcher.match_plan, plan, seed=seed, start=start)
-        return PrefetchedPicks(_stream(self.name, iter(picks), self._lock))
+            picks = _call(self.name, self._matcher.match_plan, plan, seed=seed, start=start, resume=resume,
+                          record=record)
+        stream = PrefetchedPicks(_stream(self.name, iter(picks), self._lock))
+        stream.walk_checkpoints = record
+        return stream
 
     def vocabulary(self) -> list[str]:
         with self._lock:
@@ -171,6 +180,27 @@ class InProcessRetrieval:
 
     def ready(self) -> bool:
         return True
+
+
+class ResumableFrames:
+    """The blender's frames (stage errors converted) with the domain stream's snapshot()."""
+
+    def __init__(self, run, frames: Iterator[FrameChunk]) -> None:  # noqa: ANN001 - blend.BlendRun
+        self._run = run
+        self._frames = frames
+
+    def __iter__(self) -> Iterator[FrameChunk]:
+        return self
+
+    def __next__(self) -> FrameChunk:
+        return next(self._frames)
+
+    def close(self) -> None:
+        self._frames.close()
+
+    def snapshot(self) -> object:
+        """The stream's state while it waits for its next pick (blend.BlendRun.snapshot)."""
+        return self._run.snapshot()
 
 
 class InProcessBlender:
@@ -184,9 +214,14 @@ class InProcessBlender:
         """The domain object (evaluation's blending ablation, the foot-lock benchmark)."""
         return self._blender
 
-    def blend(self, segments: Iterable[BlendSegment], method: str, transition_frames: int) -> Iterator[FrameChunk]:
-        it = _call(self.name, self._blender.blend_stream, segments, method=method, transition_frames=transition_frames)
-        return _stream(self.name, iter(it))
+    resumable = True  # blend(resume=) and the stream's snapshot() (gateway.pipeline.resume)
+
+    def blend(self, segments: Iterable[BlendSegment], method: str, transition_frames: int, *,
+              resume: object = None) -> ResumableFrames:
+        """resume: what an earlier stream's snapshot() gave when it asked for the pick `segments` starts with."""
+        run = _call(self.name, self._blender.blend_stream, segments, method=method,
+                    transition_frames=transition_frames, resume=resume)
+        return ResumableFrames(run, _stream(self.name, iter(run)))
 
     def methods(self) -> list[str] | None:
         """The blend methods this blender has (None: it does not say; the first chunk checks)."""

@@ -25,6 +25,7 @@ from gateway.errors import GatewayError, StageFailed
 from gateway.metrics import Delivered, MetricsAccumulator
 from gateway.pipeline.edits import EditPicks, ResultIdentity, output_from_frame, result_identity, tail_of
 from gateway.pipeline.framing import FrameAssembler, frame_count
+from gateway.pipeline.resume import Recorder, ResumeCache, ResumeFrom, inherited, recorder_for, restore, resume_point
 from gateway.pipeline.stages import BlendSegment, Stages
 from gateway.pipeline.timeline import revised_plan, segment_frames, segment_timings
 from gateway.rigs import RigStore, retarget_events, skeleton_message
@@ -132,6 +133,8 @@ class Generation:
         prematch: bool = False,
         retargeter=None,  # noqa: ANN001 - motioncore.retarget.Retargeter: frames leave on its rig
         identity: ResultIdentity | None = None,
+        resume: ResumeFrom | None = None,  # an edit: go on from the previous result's checkpoint
+        recorder: Recorder | None = None,  # record this generation's checkpoints (gateway.pipeline.resume)
     ) -> None:
         self.pipeline = pipeline
         # what the result says of itself (hash, input plan) and, for an edit, where it starts
@@ -174,9 +177,25 @@ class Generation:
         self._pending: deque[Pick] = deque()  # picks handed to the blender, not yet reported
         self._synthesized = 0  # native frames the blender generated
         self._picks_seen: list[Pick] = []
+        self._assembler = FrameAssembler(
+            self.nframes if prematch else None, self.fps, CANONICAL_FPS, pipeline.settings.frames_per_message
+        )
+        db = pipeline.db
+        self._metrics = MetricsAccumulator(  # measured on what is delivered: the request's rig, if any
+            db.skeleton, db.feet, self.plan, db.rest_foot_heights_m, self.native_nframes if prematch else None,
+            delivered=None if self.retargeter is None else Delivered.retargeted(self.retargeter),
+        )
+        self._recorder = recorder
+        self._replay: list[FrameChunk] = []
+        resumed = {}
+        if resume is not None:
+            if resume.from_frame != self.from_frame:
+                raise RuntimeError(f"the edit starts at frame {self.from_frame}, its checkpoint at {resume.from_frame}")
+            self._replay = restore(self, resume)
+            resumed = {"resume": resume.checkpoint.blend}
         # Opened now (a blender that is down fails before the response starts); lazy after.
         self._frames_in = pipeline.stages.blender.blend(
-            self._segments(), request.blend_method, pipeline.settings.transition_frames
+            self._segments(), request.blend_method, pipeline.settings.transition_frames, **resumed
         )
         # The first chunk is made now, too: whatever the first segment trips on (a blend
         # method the blender lacks, a clip it refuses) is then a 4xx, not a broken stream.
@@ -211,25 +230,21 @@ class Generation:
                 return
             if pick.clip.db_version != version:
                 raise StageFailed(f"retrieval answered for database {pick.clip.db_version}, the gateway has {version}")
+            if self._recorder is not None:
+                self._recorder.before_pick(self, pick)
             self._pending.append(pick)
             self._picks_seen.append(pick)
             yield BlendSegment(clip=pick.clip, segment_index=pick.segment_index, layer=pick.layer)
 
     def _run(self) -> Iterator[Event]:
-        p = self.pipeline
-        db = p.db
         pending = self._pending
         known = self.prematched
-        assembler = FrameAssembler(
-            self.nframes if known else None, self.fps, CANONICAL_FPS, p.settings.frames_per_message
-        )
-        metrics = MetricsAccumulator(  # measured on what is delivered: the request's rig, if any
-            db.skeleton, db.feet, self.plan, db.rest_foot_heights_m, self.native_nframes if known else None,
-            delivered=None if self.retargeter is None else Delivered.retargeted(self.retargeter),
-        )
+        assembler, metrics = self._assembler, self._metrics
         first = [] if self._first_chunk is None else [self._first_chunk]
         self._first_chunk = None
         try:
+            for out in self._replay:  # an edit resumed at a checkpoint: the frames it had already made
+                yield from self._frames(out, record=False)
             for chunk in itertools.chain(first, self._frames_in):
                 while pending:
                     yield from self._pick(pending.popleft())
@@ -248,6 +263,8 @@ class Generation:
                     yield from self._frames(out)
                 yield ("done", self._done(self._picks_seen, metrics, assembler.emitted))
                 self._finished = True
+                if self._recorder is not None:
+                    self._recorder.commit(self)
         finally:
             self._release()
 
@@ -264,7 +281,9 @@ class Generation:
         if changed is None or pick.segment_index >= changed:  # an edit reports the changed segments' picks
             yield ("pick", pick)
 
-    def _frames(self, chunk: FrameChunk) -> Iterator[Event]:
+    def _frames(self, chunk: FrameChunk, record: bool = True) -> Iterator[Event]:
+        if record and self._recorder is not None:
+            self._recorder.output(chunk)
         if self.from_frame > chunk.start_frame:  # an edit: the previous result's frames are not sent
             chunk = tail_of(chunk, self.from_frame)
             if chunk.nframes == 0:
@@ -344,6 +363,7 @@ class Pipeline:
         self.scenes = scenes
         self.counters = Counters()
         self.rigs = RigStore(getattr(settings, "rigs_dir", None))
+        self.resume_cache = ResumeCache.from_settings(settings)  # finished results' checkpoints, for edits
         self._vocabulary: list[str] | None = None
 
     def start(
@@ -366,12 +386,15 @@ class Pipeline:
         retargeter = self.retargeter(request)
         prematched = get_format(request.format).prematched  # the file states its frame count first
         identity = result_identity(self, request, plan)
-        picks = self.stages.retrieval.match(plan, request.seed, start)
+        resume = resume_point(self, request, identity.changed_segment) if start is None else None
+        recorder = recorder_for(self, request, identity.content_hash, prematched, start, inherited(resume))
+        resumed = {} if resume is None else {"resume": resume.checkpoint.walk}
+        picks = self.stages.retrieval.match(plan, request.seed, start, **resumed)
         try:
             if identity.changed_segment is not None:  # an edit: read ahead to the first changed segment
                 picks = EditPicks(picks, identity.changed_segment, self.settings.transition_frames)
             generation = Generation(self, request, plan, picks, started, prematch=prematched,
-                                    retargeter=retargeter, identity=identity)
+                                    retargeter=retargeter, identity=identity, resume=resume, recorder=recorder)
         except BaseException:
             picks.close()
             raise

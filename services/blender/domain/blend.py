@@ -12,7 +12,7 @@ output of both goes through the foot lock (`foot_lock` module) on its way out.
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -296,11 +296,15 @@ class Blender:
     # ---------------------------------------------------------------- streaming
 
     def blend_stream(
-        self, picks: Iterable[BlendSegment], method: str = "pmt", transition_frames: int = 10
-    ) -> Iterator[FrameChunk]:
-        """Yield the blended frames of clip picks in order, each part as soon as it is final."""
+        self, picks: Iterable[BlendSegment], method: str = "pmt", transition_frames: int = 10,
+        resume: StreamState | None = None,
+    ) -> BlendRun:
+        """Yield the blended frames of clip picks in order, each part as soon as it is final.
+
+        resume: the state another stream reported (`BlendRun.snapshot()`) when it asked for the
+        pick `picks` now starts with; the frames from there on are that stream's, bit for bit."""
         self.check(method, transition_frames)
-        return self._stream((self.materialise(seg, i) for i, seg in enumerate(picks)), method, transition_frames)
+        return BlendRun(self, picks, method, transition_frames, resume)
 
     def blend_frames_stream(
         self, clips: Iterable[tuple[int, np.ndarray, np.ndarray]], method: str = "pmt", transition_frames: int = 10
@@ -314,44 +318,7 @@ class Blender:
         )
 
     def _stream(self, clips: Iterator[_Clip], method: str, transition_frames: int) -> Iterator[FrameChunk]:
-        chunks = self._stream_blended(clips, method, transition_frames)
-        return FootLockStream(self.foot_rig).stream(chunks) if self.foot_lock else chunks
-
-    def _stream_blended(self, clips: Iterator[_Clip], method: str, transition_frames: int) -> Iterator[FrameChunk]:
-        cursor = 0
-        hist_rot = np.zeros((0, self.db.skeleton.njoints, 4))
-        hist_root = np.zeros((0, 3))
-        prev: _Clip | None = None
-        for clip in clips:
-            joined = prev is not None and self.continues(prev, clip)
-            boundary = prev is not None and not joined and self.starts_segment(prev, clip)
-            self._budget(clip, prev is None or joined, transition_frames, whole_head=boundary)
-            if prev is not None:
-                keep = prev.tail - min(prev.tail, BOUNDARY_TAIL_FRAMES)
-                if boundary and keep:  # the segment ends on most of its reserved tail, as captured
-                    yield self._chunk(cursor, prev, prev.nframes - prev.tail, prev.nframes - prev.tail + keep)
-                    cursor += keep
-                    hist_rot = np.concatenate([hist_rot, prev.rotations[-prev.tail :][:keep]])[-CONTEXT_FRAMES:]
-                    hist_root = np.concatenate([hist_root, prev.root[-prev.tail :][:keep]])[-CONTEXT_FRAMES:]
-                    prev.tail -= keep
-                nmissing = 0 if joined else prev.tail + clip.head  # joined: the reserved tail plays as captured
-                if nmissing:
-                    window = self._window(hist_rot, hist_root, clip, nmissing)
-                    self._apply(prev, clip, generate_transitions(method, [window], self.models, self.iterations)[0])
-                if prev.tail:
-                    yield self._chunk(cursor, prev, prev.nframes - prev.tail, prev.nframes)
-                    cursor += prev.tail
-                    hist_rot = np.concatenate([hist_rot, prev.rotations[-prev.tail :]])[-CONTEXT_FRAMES:]
-                    hist_root = np.concatenate([hist_root, prev.root[-prev.tail :]])[-CONTEXT_FRAMES:]
-            body = clip.nframes - clip.tail
-            if body:
-                yield self._chunk(cursor, clip, 0, body)
-                cursor += body
-            hist_rot = np.concatenate([hist_rot, clip.rotations[:body]])[-CONTEXT_FRAMES:]
-            hist_root = np.concatenate([hist_root, clip.root[:body]])[-CONTEXT_FRAMES:]
-            prev = clip
-        if prev is not None and prev.tail:
-            yield self._chunk(cursor, prev, prev.nframes - prev.tail, prev.nframes)
+        return BlendRun(self, clips, method, transition_frames, materialised=True)
 
     # ---------------------------------------------------------------- batched
 
@@ -429,3 +396,140 @@ class Blender:
             if need == 0:
                 break
         return np.concatenate(rots), np.concatenate(roots)
+
+
+@dataclass
+class JunctionState:
+    """The streaming blend between two clips: frames out so far, the last CONTEXT_FRAMES
+    final frames (the next transition's context) and the clip whose tail is still open."""
+
+    cursor: int
+    hist_rot: np.ndarray
+    hist_root: np.ndarray
+    prev: _Clip | None
+
+    def copy(self) -> JunctionState:
+        """An independent copy (transitions write into the open clip's tail in place); of the
+        open clip only its reserved tail is kept, the only frames of it still to go out."""
+        prev = self.prev
+        if prev is not None:
+            keep = slice(prev.nframes - prev.tail, None)
+            assert prev.synthesized is not None
+            prev = replace(prev, rotations=prev.rotations[keep].copy(), root=prev.root[keep].copy(),
+                           synthesized=prev.synthesized[keep].copy(), head=0)
+        return JunctionState(self.cursor, self.hist_rot, self.hist_root, prev)
+
+
+class _Junctions:
+    """Clips in, final frames out: the transition at every junction (stream form)."""
+
+    def __init__(self, blender: Blender, method: str, transition_frames: int, state: JunctionState) -> None:
+        self.b = blender
+        self.method = method
+        self.transition_frames = transition_frames
+        self.state = state
+
+    @staticmethod
+    def start(njoints: int) -> JunctionState:
+        return JunctionState(0, np.zeros((0, njoints, 4)), np.zeros((0, 3)), None)
+
+    def push(self, clip: _Clip) -> list[FrameChunk]:
+        b, st, out = self.b, self.state, []
+        prev = st.prev
+        joined = prev is not None and b.continues(prev, clip)
+        boundary = prev is not None and not joined and b.starts_segment(prev, clip)
+        b._budget(clip, prev is None or joined, self.transition_frames, whole_head=boundary)
+        if prev is not None:
+            keep = prev.tail - min(prev.tail, BOUNDARY_TAIL_FRAMES)
+            if boundary and keep:  # the segment ends on most of its reserved tail, as captured
+                out.append(b._chunk(st.cursor, prev, prev.nframes - prev.tail, prev.nframes - prev.tail + keep))
+                st.cursor += keep
+                st.hist_rot = np.concatenate([st.hist_rot, prev.rotations[-prev.tail :][:keep]])[-CONTEXT_FRAMES:]
+                st.hist_root = np.concatenate([st.hist_root, prev.root[-prev.tail :][:keep]])[-CONTEXT_FRAMES:]
+                prev.tail -= keep
+            nmissing = 0 if joined else prev.tail + clip.head  # joined: the reserved tail plays as captured
+            if nmissing:
+                window = b._window(st.hist_rot, st.hist_root, clip, nmissing)
+                b._apply(prev, clip, generate_transitions(self.method, [window], b.models, b.iterations)[0])
+            if prev.tail:
+                out.append(b._chunk(st.cursor, prev, prev.nframes - prev.tail, prev.nframes))
+                st.cursor += prev.tail
+                st.hist_rot = np.concatenate([st.hist_rot, prev.rotations[-prev.tail :]])[-CONTEXT_FRAMES:]
+                st.hist_root = np.concatenate([st.hist_root, prev.root[-prev.tail :]])[-CONTEXT_FRAMES:]
+        body = clip.nframes - clip.tail
+        if body:
+            out.append(b._chunk(st.cursor, clip, 0, body))
+            st.cursor += body
+        st.hist_rot = np.concatenate([st.hist_rot, clip.rotations[:body]])[-CONTEXT_FRAMES:]
+        st.hist_root = np.concatenate([st.hist_root, clip.root[:body]])[-CONTEXT_FRAMES:]
+        st.prev = clip
+        return out
+
+    def finish(self) -> list[FrameChunk]:
+        prev = self.state.prev
+        if prev is not None and prev.tail:
+            return [self.b._chunk(self.state.cursor, prev, prev.nframes - prev.tail, prev.nframes)]
+        return []
+
+
+@dataclass
+class StreamState:
+    """What a blend stream needs to go on from a pick on, as `BlendRun.snapshot()` reports it:
+    the junction state, the foot lock's (None without one) and the picks materialised so far."""
+
+    junctions: JunctionState
+    lock: FootLockStream | None
+    position: int
+
+
+class BlendRun:
+    """The frames of `Blender.blend_stream`: an iterator, `close()`, and `snapshot()`, valid
+    while the stream waits for its next pick (called from inside the picks' iterator): the
+    state a later stream resumes from when it starts with that pick."""
+
+    def __init__(self, blender: Blender, picks: Iterable[BlendSegment] | Iterable[_Clip], method: str,
+                 transition_frames: int, resume: StreamState | None = None, *, materialised: bool = False) -> None:
+        self.blender = blender
+        self._materialised = materialised  # picks are clips already (blend_frames_stream)
+        if resume is None:
+            lock = FootLockStream(blender.foot_rig) if blender.foot_lock else None
+            resume = StreamState(_Junctions.start(blender.db.skeleton.njoints), lock, 0)
+        elif (resume.lock is None) == blender.foot_lock:
+            raise BlendError("the stream state to resume from was made with another foot lock setting",
+                             field="resume")
+        else:
+            resume = StreamState(resume.junctions.copy(), None if resume.lock is None else resume.lock.copy(),
+                                 resume.position)
+        self.state = resume
+        self._junctions = _Junctions(blender, method, transition_frames, resume.junctions)
+        self._it = self._run(iter(picks))
+
+    def __iter__(self) -> BlendRun:
+        return self
+
+    def __next__(self) -> FrameChunk:
+        return next(self._it)
+
+    def close(self) -> None:
+        self._it.close()
+
+    def snapshot(self) -> StreamState:
+        st = self.state
+        return StreamState(self._junctions.state.copy(), None if st.lock is None else st.lock.copy(), st.position)
+
+    def _run(self, source: Iterator) -> Iterator[FrameChunk]:  # of BlendSegment, or of _Clip
+        st, lock = self.state, self.state.lock
+        try:
+            for item in source:
+                clip = item if self._materialised else self.blender.materialise(item, st.position)
+                st.position += 1
+                for chunk in self._junctions.push(clip):
+                    yield from ([chunk] if lock is None else lock.push(chunk))
+            for chunk in self._junctions.finish():
+                yield from ([chunk] if lock is None else lock.push(chunk))
+            if lock is not None:
+                yield from lock.finish()
+        finally:  # a consumer that stops early stops the producer too
+            close = getattr(source, "close", None)
+            if close is not None:
+                close()

@@ -29,6 +29,7 @@ It yields the same frames as the batch form (`foot_lock`) for any chunking.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, replace
 
@@ -249,6 +250,12 @@ class FootLockStream:
         self._feet = np.zeros((0, 4, 3))
         self._before: np.ndarray | None = None  # feet (4, 3) of the last frame out, for its speed
         self._fps: float | None = None
+
+    def copy(self) -> FootLockStream:
+        """An independent copy of the stream's state (its arrays are replaced, never written into)."""
+        other = copy.copy(self)
+        other._chunks = list(self._chunks)
+        return other
 
     def push(self, chunk: FrameChunk) -> list[FrameChunk]:
         if chunk.nframes == 0:

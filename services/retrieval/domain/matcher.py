@@ -49,7 +49,7 @@ from services.retrieval.domain.index_cache import matching_arrays
 from services.retrieval.domain.path_follower import FollowState
 from services.retrieval.domain.plan_track import PlanError, PlanTrack, plan_track
 from services.retrieval.domain.search import FeatureIndex
-from services.retrieval.domain.segment_walker import SegmentWalker, WalkState, segment_routes
+from services.retrieval.domain.segment_walker import SegmentWalker, WalkCheckpoint, WalkState, segment_routes
 from services.retrieval.domain.text_index import TextIndex
 
 if TYPE_CHECKING:
@@ -284,15 +284,30 @@ class MotionMatcher:
             )
         return WalkState(here, info.start + start.frame)
 
-    def match_plan(self, plan, *, seed: int = 0, start: StartPose | None = None) -> Generator[Pick, None, None]:  # noqa: ANN001
+    def match_plan(
+        self, plan, *, seed: int = 0, start: StartPose | None = None, resume: WalkCheckpoint | None = None,  # noqa: ANN001
+        record: dict[int, WalkCheckpoint] | None = None,
+    ) -> Generator[Pick, None, None]:
         """Validate the plan (PlanError naming the field, raised here, before any pick) and
         return a generator of picks, each yielded as soon as it is made (segment_walker: a
         locomotion segment lasts until the character arrives, so picks may end before or
-        after the plan's estimated times)."""
+        after the plan's estimated times).
+
+        resume: a checkpoint another walk of a plan with the same segments before its segment
+        recorded (same seed and start): the picks from that segment on, as a walk from the
+        start would make them. record: filled with a checkpoint at each segment's start."""
         track = plan_track(plan, max_text_chars=self.max_text_chars, max_duration_s=self.max_plan_s)
         routes = segment_routes(plan, track)
         state = self._start_state(plan, track, start)
-        return SegmentWalker(self).picks(track, routes, state, np.random.default_rng(seed))
+        rng = np.random.default_rng(seed)
+        first = 0
+        if resume is not None:
+            if not 0 <= resume.segment <= len(track.segments):
+                raise PlanError(f"a walk checkpoint at segment {resume.segment} for a plan of "
+                                f"{len(track.segments)} segments", "plan.segments")
+            state, rng = resume.resume()
+            first = resume.segment
+        return SegmentWalker(self).picks(track, routes, state, rng, first, record)
 
 
 def is_continuation(prev: Pick, nxt: Pick) -> bool:

@@ -14,6 +14,7 @@ is, not for where the clock says it should be.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Generator
 from dataclasses import dataclass
@@ -72,6 +73,27 @@ class WalkState:
     follow: FollowState
     next_frame: int | None
     frame: int = 0
+
+
+@dataclass(frozen=True)
+class WalkCheckpoint:
+    """The walk as it stands when segment `segment` starts: everything its picks and every later
+    pick depend on besides the plan (the state and the seeded generator's position). Resuming
+    from it gives the picks the walk would have made from there, bit for bit."""
+
+    segment: int
+    state: WalkState
+    rng_state: dict
+
+    @staticmethod
+    def take(segment: int, state: WalkState, rng: np.random.Generator) -> WalkCheckpoint:
+        return WalkCheckpoint(segment, copy.deepcopy(state), rng.bit_generator.state)
+
+    def resume(self) -> tuple[WalkState, np.random.Generator]:
+        """A fresh copy of the state and a generator at the recorded position."""
+        rng = np.random.default_rng()
+        rng.bit_generator.state = self.rng_state
+        return copy.deepcopy(self.state), rng
 
 
 class SegmentWalker:
@@ -199,9 +221,16 @@ class SegmentWalker:
 
     # ------------------------------------------------------------------ the walk
     def picks(
-        self, track: PlanTrack, routes: list[SegmentRoute], state: WalkState, rng: np.random.Generator
+        self, track: PlanTrack, routes: list[SegmentRoute], state: WalkState, rng: np.random.Generator,
+        first: int = 0, record: dict[int, WalkCheckpoint] | None = None,
     ) -> Generator[Pick, None, None]:
-        for frames, seg in zip(track.segments, routes, strict=True):
+        """Picks from segment `first` on (state and rng as they stand there); `record` gets a
+        WalkCheckpoint at the start of every segment walked."""
+        for k, (frames, seg) in enumerate(zip(track.segments, routes, strict=True)):
+            if k < first:
+                continue
+            if record is not None:
+                record[k] = WalkCheckpoint.take(k, state, rng)
             yield from self._segment(frames, seg, state, rng)
 
     def _segment(
@@ -339,4 +368,4 @@ class SegmentWalker:
                 break
 
 
-__all__ = ["SegmentRoute", "SegmentWalker", "WalkState", "segment_routes"]
+__all__ = ["SegmentRoute", "SegmentWalker", "WalkCheckpoint", "WalkState", "segment_routes"]

@@ -14,6 +14,7 @@ walk there, then the action); every timed segment's `source` says which input se
 
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -64,8 +65,13 @@ def _place(index: LocationIndex, scene: Scene, seg: PlanInputSegment, i: int) ->
     return name
 
 
+@functools.lru_cache(maxsize=8)
+def _vocabulary_actions(vocabulary: tuple[str, ...]) -> frozenset[str]:
+    """The action names of a vocabulary's captions (once per vocabulary, not once per segment)."""
+    return frozenset(ALL_ACTIONS) | {action_name(c) for c in vocabulary}
+
+
 def _check_action(seg: PlanInputSegment, i: int, vocabulary: list[str] | None) -> str:
-    known = set(ALL_ACTIONS) | {action_name(c) for c in vocabulary or []}
     if seg.kind == "locomotion":
         action = seg.action or "walk"
         if action not in LOCOMOTION_ACTIONS:
@@ -79,7 +85,8 @@ def _check_action(seg: PlanInputSegment, i: int, vocabulary: list[str] | None) -
         return action_name(seg.text)
     if seg.action in LOCOMOTION_ACTIONS:
         raise InvalidRequest(f"'{seg.action}' is a locomotion; give it kind 'locomotion'.", _field(i, "action"))
-    if seg.action not in known and seg.text is None:
+    if seg.text is None and seg.action not in ALL_ACTIONS and seg.action not in (
+            known := _vocabulary_actions(tuple(vocabulary or ()))):
         raise InvalidRequest(f"unknown action '{seg.action}' (give `text`, a caption, for another motion); "
                              f"known: {', '.join(sorted(known))}.", _field(i, "action"))
     return seg.action
