@@ -2,14 +2,16 @@
 
 `storymotion bench edit --json` prints
     {"motion_s", "segments", "frames", "blend_method", "repeats", "format",
-     "edits": [{"t_s", "segment", "changed_segment", "from_frame", "prefix_identical", "tail_identical",
-                "full_s", "edit_s", "ratio", "target_ratio", "target_s", "meets_target", "frames_sent"}],
+     "edits": [{"t_s", "segment", "segment_start_s", "changed_segment", "from_frame", "prefix_identical",
+                "tail_identical", "full_s", "edit_s", "ratio", "target_ratio", "target_s", "meets_target",
+                "frames_sent"}],
      "machine"}
 The plan is a plan input built in code from coordinates in examples/scenes/park.json (walks and
 runs to targets, gestures, a walk about), as long as `motion_s` (600 s; --quick: 40 s with edits
 at 10 and 25 s). It is generated once (the previous result, NDJSON as a client streams it); then
-for each edit time t the input segment playing at t is changed (an action lasts one second
-longer, a locomotion swaps walk and run) and, side by side in this process, the edited plan is
+for each edit time t the first input segment that starts at or after t (`segment_start_s`, as
+generated) is changed (an action lasts one second longer, a locomotion swaps walk and run) and,
+side by side in this process, the edited plan is
 generated in full and as an edit (`previous`: the first result's plan, seed and content hash),
 `repeats` times each, alternating; times are medians of the wall time to the last byte of the
 NDJSON stream; `stages_alone` times the plan, retrieval and blending of the first plan once each,
@@ -95,17 +97,24 @@ def _stage_split(pipeline, payload: dict) -> dict[str, float]:  # noqa: ANN001 -
     return {"plan_s": round(t1 - t0, 3), "retrieval_s": round(t2 - t1, 3), "blend_s": round(t3 - t2, 3)}
 
 
-def _edit(plan: dict, timed_plan: dict, t_s: float) -> tuple[dict, int]:
-    """The plan with the input segment playing at t changed; and that input segment's index."""
-    seg = next(s for s in timed_plan["segments"] if s["start_s"] <= t_s < s["end_s"])
-    i = int(seg["source"].split("[")[1].rstrip("]"))
+def _source(seg: dict) -> int:
+    return int(seg["source"].split("[")[1].rstrip("]"))
+
+
+def _edit(plan: dict, timed_plan: dict, t_s: float) -> tuple[dict, int, float]:
+    """The plan with the first input segment that starts at or after t (as generated) changed;
+    that input segment's index and its start (s)."""
+    firsts: dict[int, dict] = {}
+    for seg in timed_plan["segments"]:
+        firsts.setdefault(_source(seg), seg)
+    i, seg = next((i, seg) for i, seg in sorted(firsts.items()) if seg["start_s"] >= t_s)
     edited = json.loads(json.dumps(plan))
     item = edited["segments"][i]
     if item["kind"] == "action":
         item["duration_s"] = float(item.get("duration_s") or 3.0) + 1.0
     else:
         item["action"] = "run" if item.get("action", "walk") == "walk" else "walk"
-    return edited, i
+    return edited, i, float(seg["start_s"])
 
 
 def _park() -> dict:
@@ -134,7 +143,7 @@ def run_bench(quick: bool = False, repeats: int = 3, pipeline=None) -> dict[str,
     motion_s = len(first_frames) / CANONICAL_FPS  # as generated (the plan's length is an estimate)
     edits = []
     for t_s in edit_at:
-        edited, i = _edit(plan, first_done["plan"], t_s)
+        edited, i, edit_start_s = _edit(plan, first_done["plan"], t_s)
         full_times, edit_times = [], []
         full_frames: list[dict] = []
         edit_frames: list[dict] = []
@@ -149,7 +158,8 @@ def run_bench(quick: bool = False, repeats: int = 3, pipeline=None) -> dict[str,
         target_ratio = (motion_s - t_s) / motion_s
         target_s = target_ratio * full_s + 0.1
         edits.append({
-            "t_s": t_s, "segment": i, "changed_segment": done["changed_segment"], "from_frame": n,
+            "t_s": t_s, "segment": i, "segment_start_s": round(edit_start_s, 3),
+            "changed_segment": done["changed_segment"], "from_frame": n,
             "from_s": round(n / CANONICAL_FPS, 3),  # NDJSON at the native 30 fps
             "prefix_identical": first_frames[:n] == full_frames[:n],
             "tail_identical": edit_frames == full_frames[n:],

@@ -159,14 +159,24 @@ class MetricsAccumulator:
         )
 
 
+_HIPS: dict[int, tuple[Skeleton, int]] = {}  # id(skeleton) -> (skeleton, hips): found once per skeleton
+
+
 def _hips_joint(skeleton: Skeleton) -> int:
     """The hips of a humanoid skeleton (the root for a stand-in one)."""
     from motioncore.retarget import RetargetError, find_body
 
+    known = _HIPS.get(id(skeleton))
+    if known is not None and known[0] is skeleton:
+        return known[1]
     try:
-        return find_body(skeleton).hips
+        hips = find_body(skeleton).hips
     except (RetargetError, ValueError):
-        return 0
+        hips = 0
+    if len(_HIPS) > 64:
+        _HIPS.clear()
+    _HIPS[id(skeleton)] = (skeleton, hips)
+    return hips
 
 
 def rest_foot_heights(

@@ -102,7 +102,7 @@ def check_previous(pipeline: Pipeline, request: GenerateRequest, scene: Scene) -
 def first_change(previous: Plan, edited: Plan) -> int:
     """Index of the first timed segment that differs (len of the shorter when one extends the other)."""
     for k, (a, b) in enumerate(zip(previous.segments, edited.segments, strict=False)):
-        if a.model_dump() != b.model_dump():
+        if a != b and a.model_dump() != b.model_dump():  # equal models first: no dump of the whole prefix
             return k
     return min(len(previous.segments), len(edited.segments))
 

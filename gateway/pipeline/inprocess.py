@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import threading
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable, Iterator
 from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
 from gateway.errors import DeadlineExceeded, GatewayError, from_stage
@@ -19,7 +19,9 @@ from proto.v1.retrieval import Pick, StartPose
 
 if TYPE_CHECKING:  # the domain packages load models; an HTTP-mode gateway never imports them
     from services.blender.domain import Blender
+    from services.blender.domain.blend import StreamState
     from services.retrieval.domain import MotionMatcher
+    from services.retrieval.domain.segment_walker import WalkCheckpoint
     from services.scheduler.domain import Scheduler
 
 log = logging.getLogger("storymotion.gateway")
@@ -55,7 +57,7 @@ def _call(stage: str, fn: Callable[P, T], *args: P.args, **kwargs: P.kwargs) -> 
         raise converted from exc
 
 
-def _stream(stage: str, it: Iterator[T], lock: threading.Lock | None = None) -> Iterator[T]:
+def _stream(stage: str, it: Iterator[T], lock: threading.Lock | None = None) -> Generator[T, None, None]:
     try:
         while True:
             try:
@@ -162,7 +164,8 @@ class InProcessRetrieval:
 
     resumable = True  # match(resume=) and the stream's walk_checkpoints (gateway.pipeline.resume)
 
-    def match(self, plan: Plan, seed: int, start: StartPose | None = None, *, resume: object = None) -> PrefetchedPicks:
+    def match(self, plan: Plan, seed: int, start: StartPose | None = None, *,
+              resume: WalkCheckpoint | None = None) -> PrefetchedPicks:
         """resume: a walk checkpoint of this stream's `walk_checkpoints` (the picks from its
         segment on); the stream records one at each segment's start."""
         record: dict = {}
@@ -185,7 +188,7 @@ class InProcessRetrieval:
 class ResumableFrames:
     """The blender's frames (stage errors converted) with the domain stream's snapshot()."""
 
-    def __init__(self, run, frames: Iterator[FrameChunk]) -> None:  # noqa: ANN001 - blend.BlendRun
+    def __init__(self, run, frames: Generator[FrameChunk, None, None]) -> None:  # noqa: ANN001 - blend.BlendRun
         self._run = run
         self._frames = frames
 
@@ -198,7 +201,7 @@ class ResumableFrames:
     def close(self) -> None:
         self._frames.close()
 
-    def snapshot(self) -> object:
+    def snapshot(self) -> StreamState:
         """The stream's state while it waits for its next pick (blend.BlendRun.snapshot)."""
         return self._run.snapshot()
 
@@ -217,7 +220,7 @@ class InProcessBlender:
     resumable = True  # blend(resume=) and the stream's snapshot() (gateway.pipeline.resume)
 
     def blend(self, segments: Iterable[BlendSegment], method: str, transition_frames: int, *,
-              resume: object = None) -> ResumableFrames:
+              resume: StreamState | None = None) -> ResumableFrames:
         """resume: what an earlier stream's snapshot() gave when it asked for the pick `segments` starts with."""
         run = _call(self.name, self._blender.blend_stream, segments, method=method,
                     transition_frames=transition_frames, resume=resume)

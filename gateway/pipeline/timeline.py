@@ -37,9 +37,10 @@ def revised_plan(plan: Plan, bounds: Sequence[tuple[int, int]]) -> Plan:
         update: dict = {"start_s": start_s, "end_s": end_s}
         if seg.kind == "locomotion" and len(seg.path) > 1:
             samples = int(round((end_s - start_s) * plan.fps)) + 1
-            update["path"] = [[float(x), float(z)] for x, z in stretch(np.asarray(seg.path), samples)]
+            # tolist: the same Python floats as float() of each value, without a loop per point
+            update["path"] = np.asarray(stretch(np.asarray(seg.path, dtype=float), samples), dtype=float).tolist()
             dirs = stretch(angle_to_direction(np.asarray(seg.facing, dtype=float)), samples)
-            update["facing"] = [float(a) for a in direction_to_angle_deg(dirs)]
+            update["facing"] = np.asarray(direction_to_angle_deg(dirs), dtype=float).tolist()
         segments.append(seg.model_copy(update=update))
     duration = max(bounds[-1][1], 1) / CANONICAL_FPS if bounds else plan.duration_s
     return plan.model_copy(update={"segments": segments, "duration_s": duration})

@@ -16,4 +16,5 @@ def test_bench_edit_quick_keeps_every_prefix_and_prints_one_json_object(real_pip
         assert edit["prefix_identical"] and edit["tail_identical"], edit
         assert 0 < edit["from_frame"] < result["frames"] and edit["changed_segment"] >= 1
         assert edit["frames_sent"] > 0
-        assert edit["from_s"] <= edit["t_s"]  # it restarts at (or before) the edited segment
+        assert edit["segment_start_s"] >= edit["t_s"]  # the edit is at t or the first segment after it
+        assert edit["from_s"] <= edit["segment_start_s"]  # it restarts at (or before) the edited segment

@@ -11,7 +11,7 @@ output of both goes through the foot lock (`foot_lock` module) on its way out.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Generator, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
@@ -502,7 +502,7 @@ class BlendRun:
                                  resume.position)
         self.state = resume
         self._junctions = _Junctions(blender, method, transition_frames, resume.junctions)
-        self._it = self._run(iter(picks))
+        self._it: Generator[FrameChunk, None, None] = self._run(iter(picks))
 
     def __iter__(self) -> BlendRun:
         return self
@@ -517,7 +517,7 @@ class BlendRun:
         st = self.state
         return StreamState(self._junctions.state.copy(), None if st.lock is None else st.lock.copy(), st.position)
 
-    def _run(self, source: Iterator) -> Iterator[FrameChunk]:  # of BlendSegment, or of _Clip
+    def _run(self, source: Iterator) -> Generator[FrameChunk, None, None]:  # of BlendSegment, or of _Clip
         st, lock = self.state, self.state.lock
         try:
             for item in source:

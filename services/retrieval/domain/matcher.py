@@ -297,7 +297,6 @@ class MotionMatcher:
         recorded (same seed and start): the picks from that segment on, as a walk from the
         start would make them. record: filled with a checkpoint at each segment's start."""
         track = plan_track(plan, max_text_chars=self.max_text_chars, max_duration_s=self.max_plan_s)
-        routes = segment_routes(plan, track)
         state = self._start_state(plan, track, start)
         rng = np.random.default_rng(seed)
         first = 0
@@ -307,6 +306,7 @@ class MotionMatcher:
                                 f"{len(track.segments)} segments", "plan.segments")
             state, rng = resume.resume()
             first = resume.segment
+        routes = segment_routes(plan, track, first)
         return SegmentWalker(self).picks(track, routes, state, rng, first, record)
 
 

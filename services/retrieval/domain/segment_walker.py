@@ -43,10 +43,11 @@ class SegmentRoute:
     timed: bool = False  # locomotion that ends on the clock: a stated duration and no destination
 
 
-def segment_routes(plan, track: PlanTrack) -> list[SegmentRoute]:  # noqa: ANN001 - proto.v1.plan.Plan
-    """Routes of a validated plan (plan_track checked paths, facings and times)."""
+def segment_routes(plan, track: PlanTrack, first: int = 0) -> list[SegmentRoute]:  # noqa: ANN001 - proto.v1.plan.Plan
+    """Routes of a validated plan (plan_track checked paths, facings and times), of its
+    segments from `first` on (a walk resumed there needs no others)."""
     out = []
-    for seg, frames in zip(plan.segments, track.segments, strict=True):
+    for seg, frames in zip(plan.segments[first:], track.segments[first:], strict=True):
         path = np.asarray(seg.path, dtype=float).reshape(-1, 2)
         facing = np.asarray(seg.facing, dtype=float) if len(seg.facing or []) == len(path) else None
         if facing is None:
@@ -87,7 +88,7 @@ class WalkCheckpoint:
 
     @staticmethod
     def take(segment: int, state: WalkState, rng: np.random.Generator) -> WalkCheckpoint:
-        return WalkCheckpoint(segment, copy.deepcopy(state), rng.bit_generator.state)
+        return WalkCheckpoint(segment, copy.deepcopy(state), dict(rng.bit_generator.state))
 
     def resume(self) -> tuple[WalkState, np.random.Generator]:
         """A fresh copy of the state and a generator at the recorded position."""
@@ -224,11 +225,9 @@ class SegmentWalker:
         self, track: PlanTrack, routes: list[SegmentRoute], state: WalkState, rng: np.random.Generator,
         first: int = 0, record: dict[int, WalkCheckpoint] | None = None,
     ) -> Generator[Pick, None, None]:
-        """Picks from segment `first` on (state and rng as they stand there); `record` gets a
-        WalkCheckpoint at the start of every segment walked."""
-        for k, (frames, seg) in enumerate(zip(track.segments, routes, strict=True)):
-            if k < first:
-                continue
+        """Picks from segment `first` on (state and rng as they stand there; routes of the
+        segments from `first` on); `record` gets a WalkCheckpoint at the start of every segment walked."""
+        for k, (frames, seg) in enumerate(zip(track.segments[first:], routes, strict=True), start=first):
             if record is not None:
                 record[k] = WalkCheckpoint.take(k, state, rng)
             yield from self._segment(frames, seg, state, rng)
