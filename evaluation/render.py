@@ -22,8 +22,7 @@ from proto.v1.plan import Plan, Scene
 from proto.v1.retrieval import Pick, StartPose
 
 FPS = CANONICAL_FPS  # the pipeline's native rate: one output frame per database frame, so picks index frames
-PLAN_STORY = "(a plan given by the evaluation)"  # the request's story when the plan is handed in
-PLAN_SCENE = "evaluation"  # likewise its scene name: neither is read when a plan is given
+PLAN_STORY = "(a plan given by the evaluation)"  # the request's story when the plan is handed in (not read)
 
 
 @dataclass(frozen=True)
@@ -54,15 +53,17 @@ def render(
     plan: Plan | None = None,
     start: StartPose | None = None,
 ) -> Rendered:
-    """Generate `story` in `scene` (planned by the pipeline) or the given `plan`, at 30 fps."""
+    """Generate `story` in `scene` (planned by the pipeline) or the given `plan`, at 30 fps.
+
+    A plan is generated in `scene` too (None: the open floor, where the paper's paths lie); the
+    result's content hash covers the plan handed in."""
     if (story is None) == (plan is None):
         raise ValueError("give either a story (with its scene) or a plan")
     if story is not None and scene is None:
         raise ValueError("a story needs its scene")
     request = GenerateRequest(
         story=story if story is not None else PLAN_STORY,
-        scene=scene if story is not None else None,
-        scene_name=None if story is not None else PLAN_SCENE,
+        scene=scene,
         seed=seed,
         fps=FPS,
         blend_method=method,

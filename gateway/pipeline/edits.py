@@ -1,10 +1,11 @@
 """Edit and regenerate: content hashes of results, and where an edited plan's frames start to differ.
 
 Every result carries `content_hash`: sha-256 of what decides its frames (the input plan or
-the story, the scene, seed, fps, blend method, transition length, rig, the database version
-and the blender's model version). A request naming a `previous` result sends its plan, seed and
-hash; the gateway recomputes the hash on this server, and a mismatch (another database or
-model, other settings, an altered plan) is a 409 before anything runs.
+the story, the scene, seed, fps, blend method, transition length, rig, the database version,
+the blender's model version and retrieval's: artifacts, matching configuration, text encoder).
+A request naming a `previous` result sends its plan, seed and hash; the gateway recomputes the
+hash on this server, and a mismatch (another database or model, other settings, an altered
+plan) is a 409 before anything runs.
 
 Generation is causal: the scheduler lays segments out in order, retrieval walks them in order
 with one seeded generator, and the blender's frame k depends only on clips up to the one that
@@ -12,8 +13,9 @@ plays at k (its transition into a new segment takes at most `transition_frames` 
 segment before, the foot lock looks FOOT_LOCK_LOOKAHEAD frames ahead). So when an edited plan's
 timed segments equal the previous plan's up to segment k, every frame before
 N = first frame of segment k - transition_frames - lookahead is the previous result's, bit for
-bit. The edit recomputes that prefix (retrieval and blender keep per-stream state, which is not
-cached across requests) and drops it: only frames from N on are encoded and sent.
+bit. The edit goes on from the stages' checkpoints at segment k when the previous result's are
+kept (gateway.pipeline.resume), else recomputes the prefix; either way only frames from N on
+are encoded and sent.
 """
 
 from __future__ import annotations
@@ -41,10 +43,18 @@ FOOT_LOCK_LOOKAHEAD = 2
 
 
 def model_version(pipeline: Pipeline) -> str:
-    """The blender's checkpoint as a short digest (its size, config and database), or 'none'."""
+    """The models that decide frames as one short digest: the blender's checkpoint (its size,
+    config and database; 'none' without one) and retrieval's model version."""
     cached = getattr(pipeline, "_model_version", None)
     if cached is not None:
         return cached
+    retrieval = getattr(pipeline.stages.retrieval, "model_version", None)
+    digest = f"{_blender_version(pipeline)}.{(retrieval() if callable(retrieval) else None) or 'none'}"
+    pipeline._model_version = digest  # type: ignore[attr-defined]
+    return digest
+
+
+def _blender_version(pipeline: Pipeline) -> str:
     blender = pipeline.stages.blender
     info: Any = getattr(getattr(blender, "blender", None), "checkpoint_info", None)
     if info:  # as JSON reads it, so the in-process dict and the HTTP answer hash alike
@@ -53,19 +63,21 @@ def model_version(pipeline: Pipeline) -> str:
     if info is None and callable(ask):
         info = (ask() or {}).get("checkpoint")
     keys = ("size_bytes", "db_version", "config", "parameters")
-    digest = "none" if not info else hashlib.sha256(
+    return "none" if not info else hashlib.sha256(
         json.dumps({k: info.get(k) for k in keys}, sort_keys=True, default=str).encode()).hexdigest()[:16]
-    pipeline._model_version = digest  # type: ignore[attr-defined]
-    return digest
 
 
 def content_hash(pipeline: Pipeline, request: GenerateRequest, scene: Scene, plan: PlanInput | None = None,
-                 seed: int | None = None) -> str:
-    """sha-256 (hex) of what decides a result's frames on this server; `plan`/`seed` replace the request's."""
+                 seed: int | None = None, timed: Plan | None = None) -> str:
+    """sha-256 (hex) of what decides a result's frames on this server; `plan`/`seed` replace the
+    request's. A story's hash also covers its timed plan `timed`: the frames follow from that
+    plan, which an in-process caller (the evaluation's paper paths) may hand in itself."""
     plan = plan if plan is not None else request.plan
+    story: dict[str, Any] = {"story": request.story, "backend": request.backend}
+    if timed is not None:
+        story["timed_plan"] = timed.model_dump(mode="json")
     what: dict[str, Any] = {
-        "input": plan.model_dump(mode="json") if plan is not None else {"story": request.story,
-                                                                         "backend": request.backend},
+        "input": plan.model_dump(mode="json") if plan is not None else story,
         "scene": scene.model_dump(mode="json"),
         "seed": request.seed if seed is None else seed,
         "fps": float(request.fps),
@@ -75,13 +87,6 @@ def content_hash(pipeline: Pipeline, request: GenerateRequest, scene: Scene, pla
         "database": pipeline.db.version,
         "models": model_version(pipeline),
     }
-    return hashlib.sha256(json.dumps(what, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
-
-
-def _handed_in_plan_hash(pipeline: Pipeline, request: GenerateRequest, plan: Plan) -> str:
-    what = {"timed_plan": plan.model_dump(mode="json"), "seed": request.seed, "fps": float(request.fps),
-            "blend_method": request.blend_method, "transition_frames": pipeline.settings.transition_frames,
-            "database": pipeline.db.version, "models": model_version(pipeline)}
     return hashlib.sha256(json.dumps(what, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 
@@ -163,17 +168,9 @@ class ResultIdentity:
 
 def result_identity(pipeline: Pipeline, request: GenerateRequest, plan: Plan) -> ResultIdentity:
     """The identity of the result `request` makes from its timed `plan` (an edit's: replans the previous plan)."""
-    from gateway.errors import NotFound
     from gateway.validation import resolve_scene
 
-    try:
-        scene = resolve_scene(pipeline, request)
-    except NotFound:
-        if request.previous is not None or request.plan is not None:
-            raise
-        # a timed plan handed in by an in-process caller (the evaluation) under a stand-in scene
-        # name: its frames follow from that plan, so the hash covers it instead of a scene
-        return ResultIdentity(None, _handed_in_plan_hash(pipeline, request, plan), None)
+    scene = resolve_scene(pipeline, request)
     input_plan = request.plan
     if input_plan is None:  # a story: its plan read as a plan input (proto.v1.plan_input's conversion)
         try:
@@ -187,7 +184,8 @@ def result_identity(pipeline: Pipeline, request: GenerateRequest, plan: Plan) ->
         previous = previous_timed_plan(pipeline, request) or pipeline.stages.scheduler.plan_input(
             request.previous.plan, scene, pipeline.vocabulary())
         changed = first_change(previous, plan)
-    return ResultIdentity(input_plan, content_hash(pipeline, request, scene), changed)
+    timed = plan if request.plan is None else None  # a story's (or a handed-in) timed plan
+    return ResultIdentity(input_plan, content_hash(pipeline, request, scene, timed=timed), changed)
 
 
 def tail_of(chunk: FrameChunk, first: int) -> FrameChunk:

@@ -237,7 +237,15 @@ class HttpRetrieval(_HttpStage):
     def vocabulary(self) -> list[str]:
         response = self._check(self._idempotent(lambda timeout: self.client.get("/v1/vocabulary", timeout=timeout)))
         data = response.json()
+        if isinstance(data, dict):
+            self._model_version = data.get("model_version")
         return list(data["captions"] if isinstance(data, dict) else data)
+
+    def model_version(self) -> str | None:
+        """The service's retrieval model version (GET /v1/vocabulary); None if it does not say."""
+        if getattr(self, "_model_version", None) is None:
+            self.vocabulary()
+        return getattr(self, "_model_version", None)
 
 
 class HttpBlender(_HttpStage):

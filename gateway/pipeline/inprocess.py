@@ -181,6 +181,10 @@ class InProcessRetrieval:
             vocab = _call(self.name, self._matcher.vocabulary)
         return list(getattr(vocab, "captions", vocab))
 
+    def model_version(self) -> str | None:
+        """The matcher's model version (MotionMatcher.model_version); None for a stand-in matcher."""
+        return getattr(self._matcher, "model_version", None)
+
     def ready(self) -> bool:
         return True
 

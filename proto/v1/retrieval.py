@@ -75,6 +75,9 @@ class Vocabulary(BaseModel):
 
     db_version: str = Field(description="Content hash of the motion database.")
     captions: list[str] = Field(description="Distinct clip captions, sorted.")
+    model_version: str | None = Field(
+        default=None, description="Digest of the retrieval artifacts, matching configuration and text encoder "
+        "(part of a result's content hash).")
 
 
 class Readiness(BaseModel):
