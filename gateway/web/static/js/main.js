@@ -33,10 +33,10 @@ const state = {
   exampleText: null, // the text of the example story last loaded
 };
 const clock = new Clock();
-const view2d = new View2D($("view2d"));
+const view2d = new View2D($("view2d"), (seg, target) => editSegment(seg, { target }));
 const timeline = new Timeline($("timeline"), (tS) => {
   if (state.motion) clock.seekFrame(Math.round(tS * state.motion.fps));
-}, (seg, seconds) => editSegment(seg, seconds));
+}, (seg, changes) => editSegment(seg, changes));
 
 // ---------------------------------------------------------------------------------- errors
 
@@ -285,22 +285,38 @@ function rememberResult(msg, request) {
   state.result = msg.input_plan
     ? { inputPlan: msg.input_plan, contentHash: msg.content_hash, request, fromStory: Boolean(request.story) }
     : null;
+  view2d.editable = Boolean(state.result); // its walks' ends can be dragged
+  view2d.version += 1;
+}
+
+/** The input segment (of the plan input) a timed segment came from, with `changes` applied. */
+function applyEdit(segment, changes) {
+  if ("duration_s" in changes) segment.duration_s = changes.duration_s;
+  if ("text" in changes) {
+    segment.text = changes.text;
+    if (segment.kind === "action") delete segment.action; // the action is what the new text says
+  }
+  if ("target" in changes) {
+    segment.target = changes.target; // a named place dragged elsewhere becomes a position
+    delete segment.place;
+  }
 }
 
 /**
- * Change a segment's duration and regenerate: the frames before the first changed segment are
- * kept (the gateway sends only the tail, `from_frame` on); the redone segments are marked, and
- * "Undo edit" brings the previous result back. After a story the first edit regenerates in full
- * (a story's result is not a plan's: its hash does not cover a plan), later ones only the tail.
+ * Change a segment (changes: {duration_s, text, target}: its duration, its text, where its walk
+ * goes) and regenerate: the frames before the first changed segment are kept (the gateway sends
+ * only the tail, `from_frame` on); the redone segments are marked, and "Undo edit" brings the
+ * previous result back. After a story the first edit regenerates in full (a story's result is
+ * not a plan's: its hash does not cover a plan), later ones only the tail.
  */
-function editSegment(seg, seconds) {
+function editSegment(seg, changes) {
   const result = state.result;
   if (!result || state.status === "streaming") return;
   const match = /^plan\.segments\[(\d+)\]$/.exec(seg.source || "");
   const i = match ? Number(match[1]) : seg.index;
   const edited = structuredClone(result.inputPlan);
   if (!edited.segments[i]) return;
-  edited.segments[i].duration_s = seconds;
+  applyEdit(edited.segments[i], changes);
   const request = { ...result.request, plan: edited };
   delete request.story;
   if (!result.fromStory) {
@@ -309,12 +325,15 @@ function editSegment(seg, seconds) {
   state.undo.push({ motion: state.motion, plan: state.plan, picks: state.picks, result, lastEdit: state.lastEdit });
   $("undo-edit").disabled = false;
   const old = state.motion;
+  const oldPicks = state.picks;
+  let planned = false;
   clearErrors();
   state.status = "streaming";
   state.picks = [];
   setStatus("Regenerating the changed segments…");
   state.stream = streamGenerate(request, {
     onPlan(msg) {
+      planned = true;
       const from = msg.from_frame || 0;
       const motion = new Motion(old.skeleton, msg.fps || 30, msg.nframes);
       for (let k = 0; k < Math.min(from, old.contiguous); k++) motion.setFrame(k, old.frames[k]);
@@ -351,6 +370,12 @@ function editSegment(seg, seconds) {
     onError(err) {
       state.status = "error";
       stopStream();
+      if (!planned) { // refused before any frame (a target inside an obstacle): the result stays
+        state.undo.pop();
+        state.picks = oldPicks;
+        view2d.version += 1;
+        $("undo-edit").disabled = state.undo.length === 0;
+      }
       showError(err);
       setStatus("Edit failed");
     },
@@ -373,6 +398,7 @@ function undoEdit() {
 function resetMotion() {
   state.undo = [];
   state.result = null;
+  view2d.editable = false;
   state.lastEdit = null;
   $("undo-edit").disabled = true;
   state.plan = null;
@@ -564,6 +590,8 @@ window.storymotion = {
   get status() { return state.status; },
   get lastEdit() { return state.lastEdit || null; },
   get undoDepth() { return state.undo ? state.undo.length : 0; },
+  /** Page coordinates of the map handle at the end of segment `index`'s walk, or null. */
+  targetHandle(index) { return view2d.handleClientXY(index); },
   frameRoot(i) { return state.motion && state.motion.frames[i] ? Array.from(state.motion.frames[i].root) : null; },
   get framesReceived() { return state.motion ? state.motion.received : 0; },
   get nframes() { return state.motion ? state.motion.nframes : 0; },

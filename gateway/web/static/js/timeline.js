@@ -1,8 +1,9 @@
 // The timeline under the views: one block per plan segment (width = duration) with its text,
 // the caption its retrieval pick matched and any warning; the current one is highlighted and a
 // playhead marks the time. Clicking a block seeks to its start; double-clicking it edits its
-// duration (onEdit(segment, seconds)): the page regenerates only the changed tail and marks the
-// segments that were redone.
+// duration and its text, dragging its right edge (the handle) changes its duration
+// (onEdit(segment, {duration_s, text})): the page regenerates only the changed tail and marks
+// the segments that were redone.
 
 import { SEGMENT_COLOURS } from "./view2d.js";
 
@@ -39,7 +40,10 @@ export class Timeline {
       block.querySelector(".tl-text").textContent = `${seg.index + 1}. ${seg.text}${where}`;
       block.querySelector(".tl-caption").textContent = "…";
       block.addEventListener("click", () => this.onSeekS(seg.start_s));
-      if (this.onEdit) block.addEventListener("dblclick", () => this.editDuration(block, seg));
+      if (this.onEdit) {
+        block.addEventListener("dblclick", () => this.editSegment(block, seg));
+        block.appendChild(this._edgeHandle(block, seg));
+      }
       track.appendChild(block);
       this.blocks.push(block);
     }
@@ -75,29 +79,83 @@ export class Timeline {
     }
   }
 
-  /** An inline seconds field over the block; Enter applies it (onEdit), Escape leaves it. */
-  editDuration(block, seg) {
+  /**
+   * Inline fields over the block: its duration (seconds) and its text (the caption retrieval
+   * matches). Enter in either applies what changed (onEdit), Escape leaves them.
+   */
+  editSegment(block, seg) {
     if (block.querySelector(".tl-edit")) return;
+    const seconds = (seg.end_s - seg.start_s).toFixed(1);
     const input = document.createElement("input");
     input.type = "number";
     input.className = "tl-edit";
     input.min = "0.5";
     input.step = "0.5";
-    input.value = (seg.end_s - seg.start_s).toFixed(1);
+    input.value = seconds;
     input.setAttribute("aria-label", `Duration of segment ${seg.index + 1}, seconds`);
-    input.addEventListener("click", (e) => e.stopPropagation());
-    input.addEventListener("keydown", (e) => {
-      e.stopPropagation();
-      if (e.key === "Enter" && Number(input.value) > 0) {
-        input.remove();
-        this.onEdit(seg, Number(input.value));
-      } else if (e.key === "Escape") {
-        input.remove();
-      }
-    });
+    const text = document.createElement("input");
+    text.type = "text";
+    text.className = "tl-edit-text";
+    text.maxLength = 200;
+    text.value = seg.text;
+    text.setAttribute("aria-label", `Text of segment ${seg.index + 1}`);
+    const close = () => { input.remove(); text.remove(); };
+    for (const field of [input, text]) {
+      field.addEventListener("click", (e) => e.stopPropagation());
+      field.addEventListener("dblclick", (e) => e.stopPropagation());
+      field.addEventListener("keydown", (e) => {
+        e.stopPropagation();
+        if (e.key === "Enter" && Number(input.value) > 0 && text.value.trim()) {
+          const changes = {};
+          if (input.value !== seconds) changes.duration_s = Number(input.value);
+          if (text.value.trim() !== seg.text) changes.text = text.value.trim();
+          close();
+          if (Object.keys(changes).length) this.onEdit(seg, changes);
+        } else if (e.key === "Escape") {
+          close();
+        }
+      });
+    }
     block.appendChild(input);
+    block.appendChild(text);
     input.focus();
     input.select();
+  }
+
+  /** The block's right edge: drag it to change the segment's duration (released: onEdit). */
+  _edgeHandle(block, seg) {
+    const handle = document.createElement("span");
+    handle.className = "tl-handle";
+    handle.title = "Drag to change the duration";
+    const original = Math.max(seg.end_s - seg.start_s, 0.05);
+    let drag = null;
+    handle.addEventListener("click", (e) => e.stopPropagation());
+    handle.addEventListener("dblclick", (e) => e.stopPropagation());
+    handle.addEventListener("pointerdown", (e) => {
+      e.preventDefault();
+      e.stopPropagation();
+      const track = block.parentElement.getBoundingClientRect();
+      drag = { x: e.clientX, perS: track.width / Math.max(this.plan.duration_s, 0.05) };
+      handle.setPointerCapture(e.pointerId);
+    });
+    handle.addEventListener("pointermove", (e) => {
+      if (!drag) return;
+      const seconds = Math.max(0.5, original + (e.clientX - drag.x) / drag.perS);
+      block.style.flexGrow = String(seconds);
+      block.dataset.dragS = seconds.toFixed(1);
+    });
+    const release = (e) => {
+      if (!drag) return;
+      drag = null;
+      if (handle.hasPointerCapture(e.pointerId)) handle.releasePointerCapture(e.pointerId);
+      const seconds = Number(block.dataset.dragS || original.toFixed(1));
+      delete block.dataset.dragS;
+      if (Math.abs(seconds - original) >= 0.05) this.onEdit(seg, { duration_s: seconds });
+      else block.style.flexGrow = String(original);
+    };
+    handle.addEventListener("pointerup", release);
+    handle.addEventListener("pointercancel", release);
+    return handle;
   }
 
   /** Mark the segments from `first` on as regenerated by the last edit (the rest were kept). */

@@ -1,13 +1,15 @@
 // Top-down 2D view of the scene on a canvas: bounds, obstacles, named locations, the plan's
 // path (segment by segment, the current one brighter), the trail walked so far and the
 // character. Seen from +Y: x to the right, z downwards (right-handed, Y towards the viewer).
+// With onMoveTarget, each walk's end (the place or target it goes to) has a handle: drag it
+// and onMoveTarget(segment, [x, z]) gets where it was dropped (the page edits the plan).
 
 import { drawableObstacles } from "./obstacles.js";
 
 export const SEGMENT_COLOURS = ["#4e9af1", "#f39c4e", "#59c27a", "#d06bd6", "#e8d14b", "#5fd4d0", "#ef6b6b"];
 
 export class View2D {
-  constructor(canvas) {
+  constructor(canvas, onMoveTarget = null) {
     this.canvas = canvas;
     this.ctx = canvas.getContext("2d");
     this.scene = null;
@@ -15,7 +17,81 @@ export class View2D {
     this.plan = null;
     this.margin = 24;
     this.version = 0; // bumped on every change that needs a redraw (the page redraws on change only)
+    this.onMoveTarget = onMoveTarget;
+    this.editable = false; // handles shown (the page has a result it can edit)
+    this.drag = null; // {seg, point: [x, z]} while a handle is dragged
+    this._view = null; // the last draw's ground -> canvas mapping
     new ResizeObserver(() => (this.version += 1)).observe(canvas);
+    if (onMoveTarget) this._listen();
+  }
+
+  /** Locomotion segments' end points: what a drag moves. */
+  handles() {
+    if (!this.plan || !this.editable) return [];
+    return this.plan.segments.filter((s) => s.kind === "locomotion" && s.path.length > 1)
+      .map((seg) => ({ seg, point: seg.path[seg.path.length - 1] }));
+  }
+
+  /** Canvas pixel (CSS px) of a ground point, or null before the first draw. */
+  toCanvas(point) {
+    const v = this._view;
+    return v ? [v.ox + (point[0] - v.x0) * v.scale, v.oz + (point[1] - v.z0) * v.scale] : null;
+  }
+
+  toGround(px, pz) {
+    const v = this._view;
+    return [v.x0 + (px - v.ox) / v.scale, v.z0 + (pz - v.oz) / v.scale];
+  }
+
+  /** Page (client) coordinates of segment `index`'s handle, or null (browser tests drag it). */
+  handleClientXY(index) {
+    const h = this.handles().find((x) => x.seg.index === index);
+    const p = h && this.toCanvas(h.point);
+    if (!p) return null;
+    const r = this.canvas.getBoundingClientRect();
+    return [r.left + p[0], r.top + p[1]];
+  }
+
+  _listen() {
+    const at = (e) => {
+      const r = this.canvas.getBoundingClientRect();
+      return [e.clientX - r.left, e.clientY - r.top];
+    };
+    this.canvas.addEventListener("pointerdown", (e) => {
+      if (!this._view) return;
+      const [px, pz] = at(e);
+      let best = null;
+      for (const h of this.handles()) {
+        const [hx, hz] = this.toCanvas(h.point);
+        const d = Math.hypot(hx - px, hz - pz);
+        if (d <= 10 && (!best || d < best.d)) best = { d, seg: h.seg };
+      }
+      if (!best) return;
+      e.preventDefault();
+      this.drag = { seg: best.seg, point: this.toGround(px, pz) };
+      this.canvas.setPointerCapture(e.pointerId);
+      this.canvas.classList.add("dragging");
+      this.version += 1;
+    });
+    this.canvas.addEventListener("pointermove", (e) => {
+      if (!this.drag) return;
+      this.drag.point = this.toGround(...at(e));
+      this.version += 1;
+    });
+    const release = (e) => {
+      if (!this.drag) return;
+      const { seg, point } = this.drag;
+      this.drag = null;
+      this.canvas.classList.remove("dragging");
+      if (this.canvas.hasPointerCapture(e.pointerId)) this.canvas.releasePointerCapture(e.pointerId);
+      this.version += 1;
+      const end = seg.path[seg.path.length - 1];
+      if (Math.hypot(point[0] - end[0], point[1] - end[1]) >= 0.05) {
+        this.onMoveTarget(seg, point.map((v) => Math.round(v * 100) / 100));
+      }
+    };
+    this.canvas.addEventListener("pointerup", release);
+    this.canvas.addEventListener("pointercancel", release);
   }
 
   setScene(scene) {
@@ -68,6 +144,7 @@ export class View2D {
     const ox = (w - scale * (x1 - x0)) / 2, oz = (h - scale * (z1 - z0)) / 2;
     const X = (x) => ox + (x - x0) * scale;
     const Z = (z) => oz + (z - z0) * scale;
+    this._view = { x0, z0, ox, oz, scale };
 
     // ground + bounds, with a 1 m grid
     ctx.fillStyle = "#1d2430";
@@ -142,6 +219,23 @@ export class View2D {
         }
       }
       ctx.globalAlpha = 1;
+      ctx.strokeStyle = "#ffffff";
+      ctx.lineWidth = 1.5;
+      for (const h of this.handles()) {
+        const hx = X(h.point[0]), hz = Z(h.point[1]);
+        ctx.strokeRect(hx - 5, hz - 5, 10, 10);
+      }
+      if (this.drag) {
+        const d = this.drag, end = d.seg.path[d.seg.path.length - 1];
+        ctx.strokeStyle = ctx.fillStyle = "#ffd166";
+        ctx.setLineDash([3, 3]);
+        ctx.beginPath();
+        ctx.moveTo(X(end[0]), Z(end[1]));
+        ctx.lineTo(X(d.point[0]), Z(d.point[1]));
+        ctx.stroke();
+        ctx.setLineDash([]);
+        ctx.fillRect(X(d.point[0]) - 5, Z(d.point[1]) - 5, 10, 10);
+      }
     }
 
     if (trail.length > 1) {
