@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import inspect
 import logging
 import threading
 from collections.abc import Callable, Generator, Iterable, Iterator
@@ -78,6 +79,14 @@ def _stream(stage: str, it: Iterator[T], lock: threading.Lock | None = None) -> 
         close = getattr(it, "close", None)
         if close is not None:
             close()
+
+
+def _takes(fn: Callable, name: str) -> bool:
+    """True when `fn` takes a keyword argument `name`."""
+    try:
+        return name in inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return False
 
 
 class PrefetchedPicks:
@@ -156,24 +165,25 @@ class InProcessRetrieval:
     def __init__(self, matcher: MotionMatcher) -> None:
         self._matcher = matcher
         self._lock = threading.Lock()
+        # match(resume=) and the stream's walk_checkpoints (gateway.pipeline.resume), when the
+        # matcher records them (a stand-in matcher may not)
+        self.resumable = _takes(matcher.match_plan, "record")
 
     @property
     def matcher(self) -> MotionMatcher:
         """The domain object (evaluation reads its start frames; it is not locked here)."""
         return self._matcher
 
-    resumable = True  # match(resume=) and the stream's walk_checkpoints (gateway.pipeline.resume)
-
     def match(self, plan: Plan, seed: int, start: StartPose | None = None, *,
               resume: WalkCheckpoint | None = None) -> PrefetchedPicks:
         """resume: a walk checkpoint of this stream's `walk_checkpoints` (the picks from its
         segment on); the stream records one at each segment's start."""
         record: dict = {}
+        extra = {"resume": resume, "record": record} if self.resumable else {}
         with self._lock:
-            picks = _call(self.name, self._matcher.match_plan, plan, seed=seed, start=start, resume=resume,
-                          record=record)
+            picks = _call(self.name, self._matcher.match_plan, plan, seed=seed, start=start, **extra)
         stream = PrefetchedPicks(_stream(self.name, iter(picks), self._lock))
-        stream.walk_checkpoints = record
+        stream.walk_checkpoints = record if self.resumable else None
         return stream
 
     def vocabulary(self) -> list[str]:
@@ -205,9 +215,11 @@ class ResumableFrames:
     def close(self) -> None:
         self._frames.close()
 
-    def snapshot(self) -> StreamState:
-        """The stream's state while it waits for its next pick (blend.BlendRun.snapshot)."""
-        return self._run.snapshot()
+    def snapshot(self) -> StreamState | None:
+        """The stream's state while it waits for its next pick (blend.BlendRun.snapshot); None
+        when the domain stream cannot say."""
+        snapshot = getattr(self._run, "snapshot", None)
+        return snapshot() if snapshot is not None else None
 
 
 class InProcessBlender:
@@ -215,19 +227,21 @@ class InProcessBlender:
 
     def __init__(self, blender: Blender) -> None:
         self._blender = blender
+        # blend(resume=) and the stream's snapshot() (gateway.pipeline.resume), when the domain
+        # blender has them (a stand-in may not)
+        self.resumable = _takes(blender.blend_stream, "resume")
 
     @property
     def blender(self) -> Blender:
         """The domain object (evaluation's blending ablation, the foot-lock benchmark)."""
         return self._blender
 
-    resumable = True  # blend(resume=) and the stream's snapshot() (gateway.pipeline.resume)
-
     def blend(self, segments: Iterable[BlendSegment], method: str, transition_frames: int, *,
               resume: StreamState | None = None) -> ResumableFrames:
         """resume: what an earlier stream's snapshot() gave when it asked for the pick `segments` starts with."""
+        extra = {"resume": resume} if resume is not None else {}
         run = _call(self.name, self._blender.blend_stream, segments, method=method,
-                    transition_frames=transition_frames, resume=resume)
+                    transition_frames=transition_frames, **extra)
         return ResumableFrames(run, _stream(self.name, iter(run)))
 
     def methods(self) -> list[str] | None:

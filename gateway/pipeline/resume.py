@@ -218,6 +218,8 @@ class Recorder:
         if walk is None or snapshot is None:
             return
         blend = snapshot()
+        if blend is None:
+            return
         recent = tuple(self.recent)
         assembler = copy.copy(generation._assembler)
         self.checkpoints[k] = Checkpoint(

@@ -101,7 +101,8 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
 
     @app.get("/v1/vocabulary", response_model=Vocabulary)
     def vocabulary(m: Matcher) -> Vocabulary:
-        return Vocabulary(db_version=m.db.version, captions=m.vocabulary(), model_version=m.model_version)
+        return Vocabulary(db_version=m.db.version, captions=m.vocabulary(),
+                          model_version=getattr(m, "model_version", None))  # a stand-in matcher has none
 
     @app.post(
         "/v1/match",
