@@ -18,7 +18,8 @@ NDJSON stream; `stages_alone` times the plan, retrieval and blending of the firs
 alone (what an edit recomputes for its prefix). prefix_identical: the first result's frames
 before `from_frame` equal the full edited run's; tail_identical: the edit's frames equal the
 full run's from `from_frame` on. The target is
-edit_s <= (motion_s - t) / motion_s * full_s + 0.1 s, motion_s as generated.
+edit_s <= (motion_s - t) / motion_s * full_s + 0.1 s, motion_s as generated; `*_cpu_s`,
+`cpu_ratio` and `meets_target_cpu` state the same on the process's CPU time.
 """
 
 from __future__ import annotations
@@ -61,15 +62,20 @@ def build_plan(motion_s: float, scheduler, scene) -> dict:  # noqa: ANN001 - the
             return {"segments": segments}
 
 
+CPU_S: list[float] = []  # the process's CPU seconds of each _stream call, in order
+
+
 def _stream(pipeline, payload: dict) -> tuple[float, list[dict], dict]:  # noqa: ANN001 - Pipeline
-    """Wall time of an NDJSON generation to its last byte; its frames and done message."""
+    """Wall time of an NDJSON generation to its last byte; its frames and done message (its
+    CPU time, all threads, is appended to CPU_S: on a shared machine it drifts less than wall time)."""
     from gateway.encoders import ENCODERS
     from proto.v1.gateway import GenerateRequest
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with pipeline.start(GenerateRequest.model_validate({**payload, "format": "ndjson"})) as generation:
         body = b"".join(ENCODERS["ndjson"](generation))
     elapsed = time.perf_counter() - t0
+    CPU_S.append(time.process_time() - c0)
     lines = [json.loads(x) for x in body.splitlines()]
     if lines[-1]["type"] != "done":
         raise RuntimeError(f"generation failed: {lines[-1]}")
@@ -144,15 +150,17 @@ def run_bench(quick: bool = False, repeats: int = 3, pipeline=None) -> dict[str,
     edits = []
     for t_s in edit_at:
         edited, i, edit_start_s = _edit(plan, first_done["plan"], t_s)
-        full_times, edit_times = [], []
+        full_times, edit_times, full_cpu, edit_cpu = [], [], [], []
         full_frames: list[dict] = []
         edit_frames: list[dict] = []
         done: dict = {}
         for _ in range(repeats):  # alternating, so drift on the shared machine hits both alike
             s, full_frames, _ = _stream(pipeline, {**base, "plan": edited})
             full_times.append(s)
+            full_cpu.append(CPU_S[-1])
             s, edit_frames, done = _stream(pipeline, {**base, "plan": edited, "previous": previous})
             edit_times.append(s)
+            edit_cpu.append(CPU_S[-1])
         n = int(done["from_frame"])
         full_s, edit_s = statistics.median(full_times), statistics.median(edit_times)
         target_ratio = (motion_s - t_s) / motion_s
@@ -167,6 +175,10 @@ def run_bench(quick: bool = False, repeats: int = 3, pipeline=None) -> dict[str,
             "ratio": round(edit_s / full_s, 3), "target_ratio": round(target_ratio, 3), "target_s": round(target_s, 3),
             "meets_target": edit_s <= target_s, "full_runs_s": [round(x, 3) for x in full_times],
             "edit_runs_s": [round(x, 3) for x in edit_times],
+            # the same on CPU seconds of the process (medians)
+            "full_cpu_s": round(statistics.median(full_cpu), 3), "edit_cpu_s": round(statistics.median(edit_cpu), 3),
+            "cpu_ratio": round(statistics.median(edit_cpu) / statistics.median(full_cpu), 3),
+            "meets_target_cpu": statistics.median(edit_cpu) <= target_ratio * statistics.median(full_cpu) + 0.1,
         })
         print(f"bench edit: t={t_s:g} s from frame {n}: edit {edit_s:.2f} s vs full {full_s:.2f} s", file=sys.stderr)
     split = _stage_split(pipeline, base)

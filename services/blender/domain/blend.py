@@ -7,6 +7,9 @@ i+1 is known (or the picks end). `blend_frames` and `blend_refs` take every clip
 run all transitions that do not depend on each other in one batched forward pass.
 Layout of a junction: `transitions` module docstring. With the setting blender_foot_lock the
 output of both goes through the foot lock (`foot_lock` module) on its way out.
+The stream's state between two picks (`BlendRun.snapshot()`: the transition context, the open
+clip's reserved tail, the foot lock's) is small and whole; a stream started with it (`resume`)
+goes on exactly as the one it was taken from (an edit resumes at its first changed segment).
 """
 
 from __future__ import annotations
