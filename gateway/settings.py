@@ -82,3 +82,6 @@ class GatewaySettings(StoryMotionSettings):
     edit_checkpoint_results: int = Field(16, ge=0)
     edit_checkpoint_mb: int = Field(64, ge=1)
     edit_checkpoint_ttl_s: float = Field(1800.0, gt=0)
+    # A story with several characters: characters generated at once, a thread each (None: one per
+    # character; 1: one after the other). bench/RESULTS.md "Several characters" measures both.
+    cast_workers: int | None = Field(None, ge=1)

@@ -37,8 +37,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from proto.v1.retrieval import Pick, StartPose
+from proto.v1.retrieval import BusyClip, Pick, StartPose
 from services.retrieval.domain.artifacts import FeatureStore
+from services.retrieval.domain.busy_clips import BusyClips
 from services.retrieval.domain.config import RetrievalConfig
 from services.retrieval.domain.features import (
     GROUPS,
@@ -307,19 +308,21 @@ class MotionMatcher:
         return WalkState(here, info.start + start.frame)
 
     def match_plan(
-        self, plan, *, seed: int = 0, start: StartPose | None = None, resume: WalkCheckpoint | None = None,  # noqa: ANN001
+        self, plan, *, seed: int = 0, start: StartPose | None = None,  # noqa: ANN001 - proto.v1.plan.Plan
+        exclude: list[BusyClip] | None = None, resume: WalkCheckpoint | None = None,
         record: dict[int, WalkCheckpoint] | None = None,
     ) -> Generator[Pick, None, None]:
         """Validate the plan (PlanError naming the field, raised here, before any pick) and
         return a generator of picks, each yielded as soon as it is made (segment_walker: a
         locomotion segment lasts until the character arrives, so picks may end before or
-        after the plan's estimated times).
+        after the plan's estimated times). `exclude`: clips other characters play, and when.
 
         resume: a checkpoint another walk of a plan with the same segments before its segment
-        recorded (same seed and start): the picks from that segment on, as a walk from the
-        start would make them. record: filled with a checkpoint at each segment's start."""
+        recorded (same seed, start and exclude): the picks from that segment on, as a walk from
+        the start would make them. record: filled with a checkpoint at each segment's start."""
         track = plan_track(plan, max_text_chars=self.max_text_chars, max_duration_s=self.max_plan_s)
         state = self._start_state(plan, track, start)
+        busy = BusyClips((b.clip_id, b.start_frame, b.stop_frame) for b in exclude or [])
         rng = np.random.default_rng(seed)
         first = 0
         if resume is not None:
@@ -329,7 +332,7 @@ class MotionMatcher:
             state, rng = resume.resume()
             first = resume.segment
         routes = segment_routes(plan, track, first)
-        return SegmentWalker(self).picks(track, routes, state, rng, first, record)
+        return SegmentWalker(self, busy).picks(track, routes, state, rng, first, record)
 
 
 def is_continuation(prev: Pick, nxt: Pick) -> bool:
