@@ -127,7 +127,7 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
         # making that pick), as in the embedded shape; the picks after it stream unbounded.
         with budget.until(end):
             budget.check("matching the plan")
-            extra = {"exclude": body.exclude} if body.exclude else {}  # stand-in matchers (tests) need not know it
+            extra: dict = {"exclude": body.exclude} if body.exclude else {}  # stand-ins (tests) need not know it
             picks = m.match_plan(body.plan, seed=body.seed, start=body.start, **extra)  # validates; PlanError -> 422
         first = True
 
