@@ -14,6 +14,7 @@ is, not for where the clock says it should be.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Generator
 from dataclasses import dataclass
@@ -43,10 +44,11 @@ class SegmentRoute:
     timed: bool = False  # locomotion that ends on the clock: a stated duration and no destination
 
 
-def segment_routes(plan, track: PlanTrack) -> list[SegmentRoute]:  # noqa: ANN001 - proto.v1.plan.Plan
-    """Routes of a validated plan (plan_track checked paths, facings and times)."""
+def segment_routes(plan, track: PlanTrack, first: int = 0) -> list[SegmentRoute]:  # noqa: ANN001 - proto.v1.plan.Plan
+    """Routes of a validated plan (plan_track checked paths, facings and times), of its
+    segments from `first` on (a walk resumed there needs no others)."""
     out = []
-    for seg, frames in zip(plan.segments, track.segments, strict=True):
+    for seg, frames in zip(plan.segments[first:], track.segments[first:], strict=True):
         budget.check("reading the plan")
         path = np.asarray(seg.path, dtype=float).reshape(-1, 2)
         facing = np.asarray(seg.facing, dtype=float) if len(seg.facing or []) == len(path) else None
@@ -74,6 +76,27 @@ class WalkState:
     follow: FollowState
     next_frame: int | None
     frame: int = 0
+
+
+@dataclass(frozen=True)
+class WalkCheckpoint:
+    """The walk as it stands when segment `segment` starts: everything its picks and every later
+    pick depend on besides the plan (the state and the seeded generator's position). Resuming
+    from it gives the picks the walk would have made from there, bit for bit."""
+
+    segment: int
+    state: WalkState
+    rng_state: dict
+
+    @staticmethod
+    def take(segment: int, state: WalkState, rng: np.random.Generator) -> WalkCheckpoint:
+        return WalkCheckpoint(segment, copy.deepcopy(state), dict(rng.bit_generator.state))
+
+    def resume(self) -> tuple[WalkState, np.random.Generator]:
+        """A fresh copy of the state and a generator at the recorded position."""
+        rng = np.random.default_rng()
+        rng.bit_generator.state = self.rng_state
+        return copy.deepcopy(self.state), rng
 
 
 class SegmentWalker:
@@ -212,9 +235,14 @@ class SegmentWalker:
 
     # ------------------------------------------------------------------ the walk
     def picks(
-        self, track: PlanTrack, routes: list[SegmentRoute], state: WalkState, rng: np.random.Generator
+        self, track: PlanTrack, routes: list[SegmentRoute], state: WalkState, rng: np.random.Generator,
+        first: int = 0, record: dict[int, WalkCheckpoint] | None = None,
     ) -> Generator[Pick, None, None]:
-        for frames, seg in zip(track.segments, routes, strict=True):
+        """Picks from segment `first` on (state and rng as they stand there; routes of the
+        segments from `first` on); `record` gets a WalkCheckpoint at the start of every segment walked."""
+        for k, (frames, seg) in enumerate(zip(track.segments[first:], routes, strict=True), start=first):
+            if record is not None:
+                record[k] = WalkCheckpoint.take(k, state, rng)
             yield from self._segment(frames, seg, state, rng)
 
     def _segment(
@@ -360,4 +388,4 @@ class SegmentWalker:
                 break
 
 
-__all__ = ["SegmentRoute", "SegmentWalker", "WalkState", "segment_routes"]
+__all__ = ["SegmentRoute", "SegmentWalker", "WalkCheckpoint", "WalkState", "segment_routes"]
