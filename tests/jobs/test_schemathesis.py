@@ -60,7 +60,7 @@ def test_schemathesis_all_checks(size: str, redis_server, workers, tmp_path: Pat
             [str(st), "run", f"http://127.0.0.1:{port}/openapi.json", "--checks", "all", "--request-timeout", "10",
              "--max-examples", str(examples), *phases, "--workers", "1", "--seed", "7",
              "-H", f"Authorization: Bearer {KEY}", "--output-truncate", "true"],
-            cwd=tmp_path, capture_output=True, text=True, timeout=300,
+            cwd=tmp_path, capture_output=True, text=True, timeout=300 if size == "quick" else 900,
             # the fix to schemathesis's negative generation of arrays of unions (see the module)
             env={**os.environ, "PYTHONPATH": str(ROOT), "SCHEMATHESIS_HOOKS": "tests.jobs.schemathesis_hooks"},
         )
