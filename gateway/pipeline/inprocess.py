@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import contextlib
+import inspect
 import logging
 import threading
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable, Iterator
 from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
 from gateway.errors import DeadlineExceeded, GatewayError, from_stage
@@ -20,7 +21,9 @@ from proto.v1.retrieval import BusyClip, Pick, StartPose
 
 if TYPE_CHECKING:  # the domain packages load models; an HTTP-mode gateway never imports them
     from services.blender.domain import Blender
+    from services.blender.domain.blend import StreamState
     from services.retrieval.domain import MotionMatcher
+    from services.retrieval.domain.segment_walker import WalkCheckpoint
     from services.scheduler.domain import Scheduler
 
 log = logging.getLogger("storymotion.gateway")
@@ -56,7 +59,7 @@ def _call(stage: str, fn: Callable[P, T], *args: P.args, **kwargs: P.kwargs) -> 
         raise converted from exc
 
 
-def _stream(stage: str, it: Iterator[T], lock: threading.Lock | None = None) -> Iterator[T]:
+def _stream(stage: str, it: Iterator[T], lock: threading.Lock | None = None) -> Generator[T, None, None]:
     try:
         while True:
             try:
@@ -79,6 +82,14 @@ def _stream(stage: str, it: Iterator[T], lock: threading.Lock | None = None) -> 
             close()
 
 
+def _takes(fn: Callable, name: str) -> bool:
+    """True when `fn` takes a keyword argument `name`."""
+    try:
+        return name in inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return False
+
+
 class PrefetchedPicks:
     """A pick stream whose first pick is already made (so bad input fails before the response)."""
 
@@ -86,6 +97,7 @@ class PrefetchedPicks:
         self._source = source  # closed by close(): a generator, ReadAheadPicks, an HTTP stream
         self._it = iter(source)
         self._first: list[Pick] = []
+        self.walk_checkpoints: dict | None = None  # InProcessRetrieval: segment -> the walk at its start
         try:
             with contextlib.suppress(StopIteration):
                 self._first.append(next(self._it))
@@ -167,6 +179,9 @@ class InProcessRetrieval:
     def __init__(self, matcher: MotionMatcher) -> None:
         self._matcher = matcher
         self._lock = threading.Lock()
+        # match(resume=) and the stream's walk_checkpoints (gateway.pipeline.resume), when the
+        # matcher records them (a stand-in matcher may not)
+        self.resumable = _takes(matcher.match_plan, "record")
 
     @property
     def matcher(self) -> MotionMatcher:
@@ -174,20 +189,55 @@ class InProcessRetrieval:
         return self._matcher
 
     def match(
-        self, plan: Plan, seed: int, start: StartPose | None = None, exclude: list[BusyClip] | None = None
+        self, plan: Plan, seed: int, start: StartPose | None = None, exclude: list[BusyClip] | None = None, *,
+        resume: WalkCheckpoint | None = None,
     ) -> PrefetchedPicks:
-        extra = {"exclude": exclude} if exclude else {}
+        """resume: a walk checkpoint of this stream's `walk_checkpoints` (the picks from its
+        segment on); the stream records one at each segment's start."""
+        record: dict = {}
+        extra: dict = {"exclude": exclude} if exclude else {}
+        if self.resumable:
+            extra.update(resume=resume, record=record)
         with self._lock:
             picks = _call(self.name, self._matcher.match_plan, plan, seed=seed, start=start, **extra)
-        return PrefetchedPicks(_stream(self.name, iter(picks), self._lock))
+        stream = PrefetchedPicks(_stream(self.name, iter(picks), self._lock))
+        stream.walk_checkpoints = record if self.resumable else None
+        return stream
 
     def vocabulary(self) -> list[str]:
         with self._lock:
             vocab = _call(self.name, self._matcher.vocabulary)
         return list(getattr(vocab, "captions", vocab))
 
+    def model_version(self) -> str | None:
+        """The matcher's model version (MotionMatcher.model_version); None for a stand-in matcher."""
+        return getattr(self._matcher, "model_version", None)
+
     def ready(self) -> bool:
         return True
+
+
+class ResumableFrames:
+    """The blender's frames (stage errors converted) with the domain stream's snapshot()."""
+
+    def __init__(self, run, frames: Generator[FrameChunk, None, None]) -> None:  # noqa: ANN001 - blend.BlendRun
+        self._run = run
+        self._frames = frames
+
+    def __iter__(self) -> Iterator[FrameChunk]:
+        return self
+
+    def __next__(self) -> FrameChunk:
+        return next(self._frames)
+
+    def close(self) -> None:
+        self._frames.close()
+
+    def snapshot(self) -> StreamState | None:
+        """The stream's state while it waits for its next pick (blend.BlendRun.snapshot); None
+        when the domain stream cannot say."""
+        snapshot = getattr(self._run, "snapshot", None)
+        return snapshot() if snapshot is not None else None
 
 
 class InProcessBlender:
@@ -195,15 +245,22 @@ class InProcessBlender:
 
     def __init__(self, blender: Blender) -> None:
         self._blender = blender
+        # blend(resume=) and the stream's snapshot() (gateway.pipeline.resume), when the domain
+        # blender has them (a stand-in may not)
+        self.resumable = _takes(blender.blend_stream, "resume")
 
     @property
     def blender(self) -> Blender:
         """The domain object (evaluation's blending ablation, the foot-lock benchmark)."""
         return self._blender
 
-    def blend(self, segments: Iterable[BlendSegment], method: str, transition_frames: int) -> Iterator[FrameChunk]:
-        it = _call(self.name, self._blender.blend_stream, segments, method=method, transition_frames=transition_frames)
-        return _stream(self.name, iter(it))
+    def blend(self, segments: Iterable[BlendSegment], method: str, transition_frames: int, *,
+              resume: StreamState | None = None) -> ResumableFrames:
+        """resume: what an earlier stream's snapshot() gave when it asked for the pick `segments` starts with."""
+        extra = {"resume": resume} if resume is not None else {}
+        run = _call(self.name, self._blender.blend_stream, segments, method=method,
+                    transition_frames=transition_frames, **extra)
+        return ResumableFrames(run, _stream(self.name, iter(run)))
 
     def methods(self) -> list[str] | None:
         """The blend methods this blender has (None: it does not say; the first chunk checks)."""
