@@ -24,6 +24,7 @@ edit_s <= (motion_s - t) / motion_s * full_s + 0.1 s, motion_s as generated; `*_
 
 from __future__ import annotations
 
+import gc
 import json
 import platform
 import statistics
@@ -71,11 +72,18 @@ def _stream(pipeline, payload: dict) -> tuple[float, list[dict], dict]:  # noqa:
     from gateway.encoders import ENCODERS
     from proto.v1.gateway import GenerateRequest
 
-    t0, c0 = time.perf_counter(), time.process_time()
-    with pipeline.start(GenerateRequest.model_validate({**payload, "format": "ndjson"})) as generation:
-        body = b"".join(ENCODERS["ndjson"](generation))
-    elapsed = time.perf_counter() - t0
-    CPU_S.append(time.process_time() - c0)
+    # as timeit does: the cyclic collector off while timed, run before each, so a full
+    # collection (0.5-1 s, 1-3 per run) lands in no run and the ratio is the code's
+    gc.collect()
+    gc.disable()
+    try:
+        t0, c0 = time.perf_counter(), time.process_time()
+        with pipeline.start(GenerateRequest.model_validate({**payload, "format": "ndjson"})) as generation:
+            body = b"".join(ENCODERS["ndjson"](generation))
+        elapsed = time.perf_counter() - t0
+        CPU_S.append(time.process_time() - c0)
+    finally:
+        gc.enable()
     lines = [json.loads(x) for x in body.splitlines()]
     if lines[-1]["type"] != "done":
         raise RuntimeError(f"generation failed: {lines[-1]}")
