@@ -21,6 +21,7 @@ import numpy as np
 from gateway.encoders.bvh import bvh_header, bvh_lines
 from gateway.encoders.messages import dumps, frames_json
 from gateway.pipeline.cast import CAST_FORMATS, CastGeneration, CharacterRun, check_cast_format
+from motioncore import CANONICAL_FPS
 from motioncore.skeleton import Skeleton
 from proto.v1.frames import FrameChunk
 from proto.v1.gateway import CastMessage, CastResult, CastSpacing, CharacterResult, PickMessage, PlanMessage
@@ -75,7 +76,8 @@ def cast_message_texts(generation: CastGeneration) -> Iterator[tuple[str, str]]:
         stop = start + per
         for k, run in enumerate(runs):
             # picks are on the native 30 fps clock; a pick goes out before the stretch its first frame is in
-            while picked[k] < len(run.picks) and run.picks[picked[k]].output_start_frame * run.fps / 30.0 < stop:
+            scale = run.fps / CANONICAL_FPS
+            while picked[k] < len(run.picks) and run.picks[picked[k]].output_start_frame * scale < stop:
                 yield "pick", PickMessage(pick=run.picks[picked[k]], character=run.name).model_dump_json()
                 picked[k] += 1
             chunk = whole[k]

@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gateway.pipeline.edits import FOOT_LOCK_LOOKAHEAD, output_from_frame
+from motioncore import CANONICAL_FPS
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import Plan
 from proto.v1.retrieval import Pick
@@ -245,7 +246,7 @@ def recorder_for(pipeline: Pipeline, request: GenerateRequest, content_hash: str
     tf = pipeline.settings.transition_frames
     # an edit may replay the frames from (its segment's start - transition - lookahead) up to
     # where the checkpoint's output stood (held back by the foot lock, up to ~15 frames)
-    keep = int(np.ceil((2 * (tf + FOOT_LOCK_LOOKAHEAD) + 32) * float(request.fps) / 30.0)) + 2
+    keep = int(np.ceil((2 * (tf + FOOT_LOCK_LOOKAHEAD) + 32) * float(request.fps) / CANONICAL_FPS)) + 2
     return Recorder(pipeline.resume_cache, content_hash, keep, inherited)
 
 

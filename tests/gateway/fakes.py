@@ -21,6 +21,7 @@ from proto.v1.errors import StageError
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import Plan, Scene, Segment
 from proto.v1.retrieval import Pick
+from services.scheduler.settings import SchedulerSettings
 
 SKELETON = Skeleton(
     ("Hips", "LeftFoot", "LeftToe", "RightFoot", "RightToe"),
@@ -59,6 +60,9 @@ class FakeError(StageError, ValueError):
 
 class FakeScheduler:
     """One 2 s walking segment per sentence, straight along +Z at 1 m/s."""
+
+    # a plan input is timed by the real plan_from_input, which reads the scheduler's limits
+    settings = SchedulerSettings()
 
     def plan(self, story: str, scene: Scene, backend: str = "rules", vocabulary=None) -> Plan:
         sentences = [s.strip() for s in story.split(".") if s.strip()]

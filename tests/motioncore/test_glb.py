@@ -204,9 +204,9 @@ def test_the_largest_rig_the_caps_let_through_reads_well_under_a_second() -> Non
            "materials": [{"name": "x"}] * 20_000, "accessors": [{}] * 20_000}
     seconds, error = _cpu(rig_from_glb, _json_glb(doc))
     assert error is None, error
-    # 0.58 s of CPU measured with the machine's load average at 5; before the caps this file
-    # took pygltflib tens of seconds (60,000 objects at ~0.4 ms): the bound has a wide margin
-    assert seconds < 1.5, seconds
+    # 0.58 s of CPU at load 5, 1.6 s in a clean-clone CI with the cores shared; before the caps
+    # this file took pygltflib tens of seconds (60,000 objects at ~0.4 ms): 3 s still tells them apart
+    assert seconds < 3.0, seconds
     assert rig_from_glb(_json_glb(doc)).skeleton.njoints == MAX_GLB_JOINTS
 
 
