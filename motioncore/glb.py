@@ -18,6 +18,7 @@ ours (w, x, y, z); matrices are column-major.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 
 import numpy as np
 import pygltflib as gl
@@ -139,10 +140,7 @@ def motion_to_glb(
     gltf = _Gltf(asset=gl.Asset(version="2.0", generator=GENERATOR, copyright=copyright or None), scene=0)
     gltf.raw_extras = extras or None
     buf = _Buffer(gltf)
-    children: dict[int, list[int]] = {}
-    for j, p in enumerate(sk.parents):
-        if p >= 0:
-            children.setdefault(p, []).append(j)
+    children = child_lists(sk.parents)
     rest = _xyzw(rig.rest_rotations)
     for j in range(sk.njoints):
         translation = rig.rest_root if j == 0 else np.asarray(sk.offsets[j])
@@ -150,39 +148,65 @@ def motion_to_glb(
                                   rotation=[float(v) for v in rest[j]], children=children.get(j) or None))
     scene_nodes = [0]
     if mesh is not None:
-        attributes = gl.Attributes(
-            POSITION=buf.accessor(mesh.positions, gl.VEC3, gl.ARRAY_BUFFER, bounds=True),
-            NORMAL=buf.accessor(mesh.normals, gl.VEC3, gl.ARRAY_BUFFER),
-            JOINTS_0=buf.accessor(mesh.joints, gl.VEC4, gl.ARRAY_BUFFER),
-            WEIGHTS_0=buf.accessor(mesh.weights, gl.VEC4, gl.ARRAY_BUFFER),
-        )
-        indices = buf.accessor(mesh.indices, gl.SCALAR, gl.ELEMENT_ARRAY_BUFFER)
-        gltf.materials.append(gl.Material(name="body", pbrMetallicRoughness=gl.PbrMetallicRoughness(
-            baseColorFactor=[0.78, 0.80, 0.86, 1.0], metallicFactor=0.0, roughnessFactor=0.7)))
-        gltf.meshes.append(gl.Mesh(name="body", primitives=[gl.Primitive(attributes=attributes, indices=indices,
-                                                                           material=0)]))
+        add_body_mesh(gltf, buf, mesh)
         gltf.skins.append(gl.Skin(name=name, joints=list(range(sk.njoints)), skeleton=0,
                                   inverseBindMatrices=buf.accessor(_inverse_bind_matrices(rig), gl.MAT4)))
         gltf.nodes.append(gl.Node(name="body", mesh=0, skin=0))
         scene_nodes.append(len(gltf.nodes) - 1)
     gltf.scenes.append(gl.Scene(name=name, nodes=scene_nodes))
     if nframes:
-        times = (np.arange(nframes) / float(fps)).astype(np.float32)
-        time_acc = buf.accessor(times, gl.SCALAR, bounds=True)
-        samplers = [gl.AnimationSampler(input=time_acc, output=buf.accessor(root_positions.astype(np.float32), gl.VEC3),
-                                        interpolation=gl.ANIM_LINEAR)]
-        channels = [gl.AnimationChannel(sampler=0, target=gl.AnimationChannelTarget(node=0, path="translation"))]
-        quats = _xyzw(continuous_quaternions(rotations)).astype(np.float32)
-        for j in range(sk.njoints):
-            samplers.append(gl.AnimationSampler(input=time_acc, output=buf.accessor(quats[:, j], gl.VEC4),
-                                                interpolation=gl.ANIM_LINEAR))
-            channels.append(gl.AnimationChannel(sampler=len(samplers) - 1,
-                                                target=gl.AnimationChannelTarget(node=j, path="rotation")))
+        samplers: list[gl.AnimationSampler] = []
+        channels: list[gl.AnimationChannel] = []
+        add_track_animation(buf, samplers, channels, fps, rotations, root_positions, root_node=0)
         gltf.animations.append(gl.Animation(name=name, samplers=samplers, channels=channels))
     blob = buf.blob()
     gltf.buffers.append(gl.Buffer(byteLength=len(blob)))
     gltf.set_binary_blob(blob)
     return b"".join(gltf.save_to_bytes())
+
+
+def child_lists(parents: Sequence[int] | np.ndarray) -> dict[int, list[int]]:
+    """Joint index -> its children's indices, in joint order (glTF's `children`)."""
+    children: dict[int, list[int]] = {}
+    for j, p in enumerate(parents):
+        if p >= 0:
+            children.setdefault(int(p), []).append(j)
+    return children
+
+
+def add_body_mesh(gltf: gl.GLTF2, buf: _Buffer, mesh: BodyMesh) -> int:
+    """Append the skinned body's accessors, its material and mesh; returns the mesh's index."""
+    attributes = gl.Attributes(
+        POSITION=buf.accessor(mesh.positions, gl.VEC3, gl.ARRAY_BUFFER, bounds=True),
+        NORMAL=buf.accessor(mesh.normals, gl.VEC3, gl.ARRAY_BUFFER),
+        JOINTS_0=buf.accessor(mesh.joints, gl.VEC4, gl.ARRAY_BUFFER),
+        WEIGHTS_0=buf.accessor(mesh.weights, gl.VEC4, gl.ARRAY_BUFFER),
+    )
+    indices = buf.accessor(mesh.indices, gl.SCALAR, gl.ELEMENT_ARRAY_BUFFER)
+    gltf.materials.append(gl.Material(name="body", pbrMetallicRoughness=gl.PbrMetallicRoughness(
+        baseColorFactor=[0.78, 0.80, 0.86, 1.0], metallicFactor=0.0, roughnessFactor=0.7)))
+    gltf.meshes.append(gl.Mesh(name="body", primitives=[gl.Primitive(attributes=attributes, indices=indices,
+                                                                       material=len(gltf.materials) - 1)]))
+    return len(gltf.meshes) - 1
+
+
+def add_track_animation(buf: _Buffer, samplers: list[gl.AnimationSampler], channels: list[gl.AnimationChannel],
+                        fps: float, rotations: np.ndarray, root_positions: np.ndarray, root_node: int) -> None:
+    """Append one skeleton's samplers and channels: root translation, then each joint's rotation.
+
+    rotations: (T, J, 4) wxyz; root_positions: (T, 3); joint j is node root_node + j."""
+    times = (np.arange(rotations.shape[0]) / float(fps)).astype(np.float32)
+    time_acc = buf.accessor(times, gl.SCALAR, bounds=True)
+    samplers.append(gl.AnimationSampler(input=time_acc, output=buf.accessor(root_positions.astype(np.float32), gl.VEC3),
+                                        interpolation=gl.ANIM_LINEAR))
+    channels.append(gl.AnimationChannel(sampler=len(samplers) - 1,
+                                        target=gl.AnimationChannelTarget(node=root_node, path="translation")))
+    quats = _xyzw(continuous_quaternions(rotations)).astype(np.float32)
+    for j in range(rotations.shape[1]):
+        samplers.append(gl.AnimationSampler(input=time_acc, output=buf.accessor(quats[:, j], gl.VEC4),
+                                            interpolation=gl.ANIM_LINEAR))
+        channels.append(gl.AnimationChannel(sampler=len(samplers) - 1,
+                                            target=gl.AnimationChannelTarget(node=root_node + j, path="rotation")))
 
 
 # ------------------------------------------------------------------------------------ reading

@@ -15,7 +15,16 @@ import numpy as np
 import pygltflib as gl
 
 from motioncore.body_mesh import BodyMesh
-from motioncore.glb import GENERATOR, _Buffer, _Gltf, _inverse_bind_matrices, _xyzw, continuous_quaternions
+from motioncore.glb import (
+    GENERATOR,
+    _Buffer,
+    _Gltf,
+    _inverse_bind_matrices,
+    _xyzw,
+    add_body_mesh,
+    add_track_animation,
+    child_lists,
+)
 from motioncore.retarget import Rig
 
 # (name, rotations (T, J, 4) local (w, x, y, z), root positions (T, 3) metres)
@@ -44,26 +53,10 @@ def cast_to_glb(
     gltf = _Gltf(asset=gl.Asset(version="2.0", generator=GENERATOR, copyright=copyright or None), scene=0)
     gltf.raw_extras = extras or None
     buf = _Buffer(gltf)
-    children: dict[int, list[int]] = {}
-    for j, p in enumerate(sk.parents):
-        if p >= 0:
-            children.setdefault(p, []).append(j)
+    children = child_lists(sk.parents)
     rest = _xyzw(rig.rest_rotations)
     inverse_bind = _inverse_bind_matrices(rig)
-    mesh_index = None
-    if mesh is not None:
-        attributes = gl.Attributes(
-            POSITION=buf.accessor(mesh.positions, gl.VEC3, gl.ARRAY_BUFFER, bounds=True),
-            NORMAL=buf.accessor(mesh.normals, gl.VEC3, gl.ARRAY_BUFFER),
-            JOINTS_0=buf.accessor(mesh.joints, gl.VEC4, gl.ARRAY_BUFFER),
-            WEIGHTS_0=buf.accessor(mesh.weights, gl.VEC4, gl.ARRAY_BUFFER),
-        )
-        indices = buf.accessor(mesh.indices, gl.SCALAR, gl.ELEMENT_ARRAY_BUFFER)
-        gltf.materials.append(gl.Material(name="body", pbrMetallicRoughness=gl.PbrMetallicRoughness(
-            baseColorFactor=[0.78, 0.80, 0.86, 1.0], metallicFactor=0.0, roughnessFactor=0.7)))
-        gltf.meshes.append(gl.Mesh(name="body", primitives=[gl.Primitive(attributes=attributes, indices=indices,
-                                                                           material=0)]))
-        mesh_index = 0
+    mesh_index = None if mesh is None else add_body_mesh(gltf, buf, mesh)
     scene_nodes: list[int] = []
     samplers: list[gl.AnimationSampler] = []
     channels: list[gl.AnimationChannel] = []
@@ -88,21 +81,8 @@ def cast_to_glb(
                                       inverseBindMatrices=buf.accessor(inverse_bind, gl.MAT4)))
             gltf.nodes.append(gl.Node(name=f"{who}_body", mesh=mesh_index, skin=c))
             scene_nodes.append(len(gltf.nodes) - 1)
-        if not nframes:
-            continue
-        times = (np.arange(nframes) / float(fps)).astype(np.float32)
-        time_acc = buf.accessor(times, gl.SCALAR, bounds=True)
-        samplers.append(gl.AnimationSampler(input=time_acc, output=buf.accessor(root_positions.astype(np.float32),
-                                                                                 gl.VEC3),
-                                            interpolation=gl.ANIM_LINEAR))
-        channels.append(gl.AnimationChannel(sampler=len(samplers) - 1,
-                                            target=gl.AnimationChannelTarget(node=base, path="translation")))
-        quats = _xyzw(continuous_quaternions(rotations)).astype(np.float32)
-        for j in range(sk.njoints):
-            samplers.append(gl.AnimationSampler(input=time_acc, output=buf.accessor(quats[:, j], gl.VEC4),
-                                                interpolation=gl.ANIM_LINEAR))
-            channels.append(gl.AnimationChannel(sampler=len(samplers) - 1,
-                                                target=gl.AnimationChannelTarget(node=base + j, path="rotation")))
+        if nframes:
+            add_track_animation(buf, samplers, channels, fps, rotations, root_positions, root_node=base)
     gltf.scenes.append(gl.Scene(name=name, nodes=scene_nodes))
     if samplers:
         gltf.animations.append(gl.Animation(name=name, samplers=samplers, channels=channels))
