@@ -166,17 +166,8 @@ class CastGenerator:
         seed = member_seed(self.request.seed, index)
         request = self.request.model_copy(update={"seed": seed})
         generation = self.pipeline.start(request, plan=plan, exclude=busy or None)
-        picks: list[Pick] = []
-        chunks: list[FrameChunk] = []
-        done: DoneMessage | None = None
         with generation:
-            for kind, payload in generation.events():
-                if kind == "pick":
-                    picks.append(payload)  # type: ignore[arg-type]
-                elif kind == "frames":
-                    chunks.append(payload)  # type: ignore[arg-type]
-                elif kind == "done":
-                    done = payload  # type: ignore[assignment]
+            picks, chunks, done = generation.collect()
             skeleton = generation.skeleton
         if done is None:
             raise GatewayError(f"the generation of {member.name!r} stopped before its end", status=502,

@@ -224,6 +224,21 @@ class Generation:
                 self._events = retarget_events(self._events, self.retargeter)
         return self._events
 
+    def collect(self) -> tuple[list[Pick], list[FrameChunk], DoneMessage | None]:
+        """Run to the end: every pick and frame chunk, in order, and the done message (None when
+        the events stopped before it)."""
+        picks: list[Pick] = []
+        chunks: list[FrameChunk] = []
+        done: DoneMessage | None = None
+        for kind, payload in self.events():
+            if kind == "pick":
+                picks.append(payload)  # type: ignore[arg-type]
+            elif kind == "frames":
+                chunks.append(payload)  # type: ignore[arg-type]
+            elif kind == "done":
+                done = payload  # type: ignore[assignment]
+        return picks, chunks, done
+
     def _segments(self) -> Iterator[BlendSegment]:
         version = self.pipeline.db.version
         for pick in self._picks:
