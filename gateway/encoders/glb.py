@@ -20,6 +20,7 @@ import numpy as np
 from gateway.pipeline.orchestrator import Generation
 from motioncore.body_mesh import BodyMesh, body_mesh
 from motioncore.retarget import Rig
+from proto.v1.frames import FrameChunk
 from proto.v1.gateway import DoneMessage
 from proto.v1.retrieval import Pick
 
@@ -66,7 +67,16 @@ def encode_glb(generation: Generation) -> Iterator[bytes]:
     rig = generation.output_rig
     if rig is None:
         rig = Rig.identity_rest(generation.pipeline.db.skeleton)
-    picks, chunks, done = generation.collect()
+    chunks: list[FrameChunk] = []
+    picks: list[Pick] = []
+    done: DoneMessage | None = None
+    for kind, payload in generation.events():
+        if kind == "frames":
+            chunks.append(payload)  # type: ignore[arg-type]
+        elif kind == "pick":
+            picks.append(payload)  # type: ignore[arg-type]
+        elif kind == "done":
+            done = payload  # type: ignore[assignment]
     if done is None:
         return
     njoints = rig.skeleton.njoints
