@@ -128,7 +128,7 @@ def test_valid_answer_is_used(llm, park):
     got = [(s.kind, s.action, s.location, s.style) for s in plan.segments]
     assert got[0] == ("locomotion", "run", "bench", "happy")
     assert got[1] == ("action", "wave-left-hand", "bench", None)
-    assert got[2][:2] == ("locomotion", "walk")  # wait -> idle time filled with walking
+    assert got[2][:2] == ("action", "stand")  # wait -> standing still, as the rules read "waits"
     assert got[3:] == [("locomotion", "dash", "gate", None)]  # "already at bench" step skipped
     assert plan.segments[1].end_s - plan.segments[1].start_s == pytest.approx(4.0)
     assert plan.segments[-1].end_s - plan.segments[-1].start_s == pytest.approx(6.0)
@@ -143,7 +143,11 @@ def test_valid_answer_is_used(llm, park):
     assert "wave-right-hand" in forms["action"]["action"]["enum"] and "walk" not in forms["action"]["action"]["enum"]
     assert "run" in forms["locomotion"]["action"]["enum"] and "bow" not in forms["locomotion"]["action"]["enum"]
     prompt = req["messages"][1]["content"]
-    assert "a person waves" in prompt and "oak tree" in prompt and STORY in prompt
+    # only the places and captions near the story's words: the bench, not the oak tree; the waving
+    assert "a person waves" in prompt and "bench" in prompt and STORY in prompt
+    assert "oak tree" not in prompt and "oak tree" not in json.dumps(forms["action"]["location"])
+    assert schema["properties"]["steps"]["maxItems"] == 2 + len(STORY.split()) // 2
+    assert req["max_tokens"] < 1024  # the answer's room follows the story's length
     assert llm.headers_seen[0]["Authorization"] == "Bearer sk-test"
 
 

@@ -3,8 +3,8 @@ two-sentence story with a database-sized vocabulary (432 captions) made a 4,123-
 `make llm`'s 4,096-token server, so every call was a 400 and the embedded parser took over.
 Against a local server that states its context (/props, llama.cpp) and counts tokens
 (/extras/tokenize/count, llama-cpp-python), or neither: the prompt fits the context less the answer's
-tokens, the captions nearest the story's words are the ones sent, and a prompt that cannot fit
-is a plan warning naming the context size, with no chat request sent."""
+tokens, only the captions near the story's words are sent (nearest first, as many as fit), and a
+prompt that cannot fit is a plan warning naming the context size, with no chat request sent."""
 
 from __future__ import annotations
 
@@ -17,7 +17,14 @@ import pytest
 from proto.v1.plan import Scene
 from services.scheduler.domain import Scheduler
 from services.scheduler.domain.llm import fit_prompt
-from services.scheduler.domain.llm_context import _contexts, estimate_tokens, rank_captions
+from services.scheduler.domain.llm_context import (
+    MAX_NEAR_CAPTIONS,
+    _contexts,
+    answer_tokens,
+    estimate_tokens,
+    near_captions,
+    rank_captions,
+)
 from services.scheduler.domain.vocabulary import vocabulary_captions
 from services.scheduler.settings import SchedulerSettings
 
@@ -25,8 +32,11 @@ STORY = "She walks to the fountain, then she bows."  # the story of tests/schedu
 ANSWER = {"steps": [{"kind": "locomotion", "action": "walk", "location": "fountain", "style": None,
                      "duration_s": None},
                     {"kind": "action", "action": "bow", "location": None, "style": None, "duration_s": None}]}
-# a database-sized vocabulary: the built-in captions and 300 of a studio's own
-VOCABULARY = list(vocabulary_captions()) + [f"a person performs studio move number {i} with flair" for i in range(300)]
+# a database-sized vocabulary: the built-in captions, 300 of a studio's own near the story's words
+# and 100 that share none of them
+VOCABULARY = (list(vocabulary_captions())
+              + [f"a person walks in studio style number {i}, then bows" for i in range(300)]
+              + [f"a person performs studio move number {i} with flair" for i in range(100)])
 
 
 class Server(ThreadingHTTPServer):
@@ -108,26 +118,31 @@ def test_the_issue_story_fits_a_4096_context_and_plans_by_llm(serve, park) -> No
     (chat,) = server.chats
     prompt = "\n".join(m["content"] for m in chat["messages"])
     assert estimate_tokens(prompt) + 1024 <= 4096  # the conservative estimate fits, so the real count does
-    # the captions nearest the story's words are among the ones sent
-    assert "walk" in prompt.lower() and "bow" in prompt.lower()
+    # the captions near the story's words are the ones sent, at most MAX_NEAR_CAPTIONS
+    assert "studio style number 0" in prompt and "flair" not in prompt
+    assert prompt.count("studio style") <= MAX_NEAR_CAPTIONS
+    assert chat["max_tokens"] == answer_tokens(STORY, 1024) < 1024
+    assert estimate_tokens(prompt) < 1500  # the whole prompt, not a context's worth of captions
 
 
 def test_captions_nearest_the_story_go_first() -> None:
-    ranked = rank_captions("He waves and then bows to the crowd.", ["a person runs", "a person bows deeply",
-                                                                    "someone waving", "a person sits"])
+    captions = ["a person runs", "a person bows deeply", "someone waving", "a person sits"]
+    ranked = rank_captions("He waves and then bows to the crowd.", captions)
     assert set(ranked[:2]) == {"a person bows deeply", "someone waving"}
     assert ranked[2:] == ["a person runs", "a person sits"]  # the rest keep their order
+    # only those sharing a word that says something ("a person" ties nothing)
+    assert set(near_captions("A person waves and then bows.", captions)) == {"a person bows deeply", "someone waving"}
 
 
 def test_the_server_context_and_token_count_are_used(serve, park) -> None:
-    server = serve(2048, counts=True)
+    server = serve(1300, counts=True)  # a small context: not every near caption fits
     client = Scheduler(_settings(server))._client()
     fit = fit_prompt(STORY, Scene.model_validate(park), VOCABULARY, _settings(server), client, {})
-    assert fit.context == 2048 and "/props" in fit.context_from and fit.counted_by == "server"
-    assert fit.tokens + 1024 <= 2048 and 0 < len(fit.sent) < fit.captions_total
+    assert fit.context == 1300 and "/props" in fit.context_from and fit.counted_by == "server"
+    assert fit.tokens + fit.answer_tokens <= 1300 and 0 < len(fit.sent) < fit.captions_total
     # the server's count (4 bytes a token) lets more captions in than the 3-byte estimate would
     scene = Scene.model_validate(park)
-    estimated = fit_prompt(STORY, scene, VOCABULARY, _settings(serve(2048, counts=False)), client, {})
+    estimated = fit_prompt(STORY, scene, VOCABULARY, _settings(serve(1300, counts=False)), client, {})
     assert estimated.counted_by == "estimate" and len(estimated.sent) < len(fit.sent)
 
 
@@ -136,7 +151,7 @@ def test_a_setting_gives_the_context_of_a_server_that_does_not_say(serve, park) 
     settings = _settings(server, llm_context_tokens=3000)
     fit = fit_prompt(STORY, Scene.model_validate(park), VOCABULARY, settings, Scheduler(settings)._client(), {})
     assert fit.context == 3000 and fit.context_from == "STORYMOTION_LLM_CONTEXT_TOKENS"
-    assert fit.tokens + 1024 <= 3000
+    assert fit.tokens + fit.answer_tokens <= 3000
     client = Scheduler(settings)._client()
     default = fit_prompt(STORY, Scene.model_validate(park), VOCABULARY, _settings(server), client, {})
     assert default.context == 4096 and "does not say" in default.context_from
@@ -147,4 +162,4 @@ def test_a_prompt_that_cannot_fit_is_a_warning_naming_the_context(serve, park) -
     plan = Scheduler(_settings(server)).plan(STORY, park, backend="llm", vocabulary=VOCABULARY)
     assert plan.backend == "rules" and server.chats == []  # nothing sent that the server must refuse
     (warning,) = [w for w in plan.warnings if "LLM backend" in w]
-    assert "1200-token context" in warning and "1024 for the answer" in warning
+    assert "1200-token context" in warning and f"{answer_tokens(STORY, 1024)} for the answer" in warning

@@ -105,7 +105,7 @@ def test_the_probe_finds_each_servers_dialect_and_keeps_it(serve, park, kind):
 def test_a_set_dialect_is_used_and_a_refusal_is_named(serve, park):
     server = serve("llama.cpp")
     plan = Scheduler(SchedulerSettings(llm_url=server.url, llm_dialect="llama.cpp")).plan(
-        "She walks to the bench.", park, backend="llm", vocabulary=VOCABULARY)
+        "She walks to the bench and dribbles.", park, backend="llm", vocabulary=VOCABULARY)
     assert plan.backend == "llm" and len(server.seen) == 1
     plan = Scheduler(SchedulerSettings(llm_url=server.url, llm_dialect="openai")).plan(
         "She walks to the bench.", park, backend="llm")

@@ -1,5 +1,7 @@
 """The LLM prompt fits the server's context: how large the context is, how many tokens a prompt
-takes, and which captions of the motion vocabulary to send (those nearest the story's words).
+takes, which captions of the motion vocabulary and which places of the scene to send (only those
+that share a word with the story: a small model reads a short prompt faster and picks from fewer
+wrong names), and how many tokens the answer may take (by the story's length).
 
 Context size: STORYMOTION_LLM_CONTEXT_TOKENS, else the server's own word for it (llama.cpp's
 server: GET /props, `default_generation_settings.n_ctx`; GET {llm_url}/models, a model's
@@ -32,6 +34,12 @@ DEFAULT_CONTEXT_TOKENS = 4096
 ESTIMATE_BYTES_PER_TOKEN = 3.0  # conservative: real English BPE runs about 4 bytes per token
 TEMPLATE_TOKENS = 16  # per chat message: role markers and separators of the chat template
 _WORD = re.compile(r"[a-z]+")
+# words that tie nothing to a motion or a place ("a person waves" is not near "a person walks")
+_STOP = frozenset("a an the to and of with in on at by for from his her their its he she it they person someone "
+                  "somebody man woman people then while is are one".split())
+MAX_NEAR_CAPTIONS = 24  # captions sent at most: those sharing the most words with the story
+ANSWER_BASE_TOKENS = 16  # the answer's '{"steps": [', ']}' and slack
+STEP_TOKENS = 64  # one step of the answer: its seven fields, a short quote (about 45-55 by SmolLM2's tokenizer)
 
 _contexts: dict[str, tuple[int, str]] = {}  # llm_url -> (context tokens, where it came from)
 _lock = threading.Lock()
@@ -96,15 +104,43 @@ def server_token_count(client: httpx.Client, llm_url: str, text: str, headers: d
 
 
 def _words(text: str) -> set[str]:
-    """Lower-case word stems (a plural or -ing/-ed ending off): 'waves', 'waving' -> 'wav'."""
+    """Lower-case word stems (a plural or -ing/-ed ending off): 'waves', 'waving' -> 'wav';
+    the words that tie nothing (_STOP) left out."""
     out = set()
     for w in _WORD.findall(text.lower()):
+        if w in _STOP:
+            continue
         for suffix in ("ing", "ed", "es", "s"):
             if len(w) > len(suffix) + 2 and w.endswith(suffix):
                 w = w[: -len(suffix)]
                 break
         out.add(w.rstrip("e") if len(w) > 3 else w)
     return out
+
+
+def near_captions(story: str, captions: list[str], limit: int = MAX_NEAR_CAPTIONS) -> list[str]:
+    """The captions that share a word stem with the story, nearest first, at most `limit`."""
+    story_words = _words(story)
+    return [c for c in rank_captions(story, captions) if _words(c) & story_words][:limit]
+
+
+def near_places(story: str, places: list[tuple[str, list[str]]]) -> list[str]:
+    """The names of the places (name, aliases) whose name or an alias shares a word stem with the
+    story, in the scene's order."""
+    story_words = _words(story)
+    return [name for name, aliases in places if any(_words(n) & story_words for n in [name, *aliases])]
+
+
+def max_steps(story: str) -> int:
+    """The most steps an answer for `story` may list: two, and one per two words (a step is a
+    verb with its words; 'bows three times' may be three bows)."""
+    return min(2 + len(story.split()) // 2, 2000)
+
+
+def answer_tokens(story: str, ceiling: int) -> int:
+    """The answer's max tokens for `story`: room for max_steps(story) steps, at most `ceiling`
+    (the setting): a model that loops stops there instead of at the setting's 1,024."""
+    return min(ceiling, ANSWER_BASE_TOKENS + STEP_TOKENS * max_steps(story))
 
 
 def rank_captions(story: str, captions: list[str]) -> list[str]:
