@@ -14,6 +14,11 @@ A prompt without `scene` is planned in the open floor (proto.v1.open_floor); a p
 names its scene (examples/scenes/<scene>.json). Plans are made as `storymotion plan` makes
 them: the embedded Scheduler with the sentence-encoder caption matcher, the motion database's
 measured gait speeds and its captions as the vocabulary.
+
+With the LLM backend, the server's answers can be kept on disk (evaluation.llm_answers, `--llm-cache`):
+a run that stops is resumed without asking again, two processes against two servers share the
+answers (one planning the prompts from the end), and `--cached-only` scores the prompts whose
+answers are all on disk, naming the others as not run.
 """
 
 from __future__ import annotations
@@ -34,6 +39,9 @@ from proto.v1.open_floor import open_floor_scene
 from proto.v1.plan import Plan, Scene
 
 if TYPE_CHECKING:
+    import httpx
+
+    from evaluation.llm_answers import AnswerCache
     from services.scheduler.domain import Scheduler
 
 log = logging.getLogger("storymotion.eval.language")
@@ -106,7 +114,7 @@ class LanguagePlanner:
     """Plans prompts as `storymotion plan` does: one Scheduler (caption matcher, the database's
     gait speeds and captions), scenes read once."""
 
-    def __init__(self, db_dir: Path | None = None) -> None:
+    def __init__(self, db_dir: Path | None = None, http_client: httpx.Client | None = None) -> None:
         from motiondb.database import open_database
         from motiondb.settings import DatabaseSettings
         from services.scheduler.domain import Scheduler
@@ -115,7 +123,7 @@ class LanguagePlanner:
         db = open_database(db_dir or DatabaseSettings().db_dir)
         self.gait_speeds = list(db.gait_speeds["rows"])
         self.vocabulary = sorted({c for clip in db.clips for c in clip.captions})
-        self.scheduler: Scheduler = Scheduler(caption_matcher=caption_matcher())
+        self.scheduler: Scheduler = Scheduler(caption_matcher=caption_matcher(), http_client=http_client)
         self._scenes: dict[str | None, Scene] = {None: open_floor_scene()}
 
     def scene(self, name: str | None) -> Scene:
@@ -133,23 +141,31 @@ class LanguagePlanner:
             return Refusal(exc.type, exc.field, exc.message)
 
 
-def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules") -> dict[str, Any]:
+def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules",
+          answers: AnswerCache | None = None, from_end: bool = False) -> dict[str, Any]:
     """{"prompts", "right", "right_share", "by_category", "failures"} over `prompts`; with
     backend 'llm', "fallbacks" counts the plans the scheduler made with the rules instead (the
     LLM failed, timed out or answered invalidly: Plan.backend says so) and "fallback_reasons"
     the scheduler's warnings about it (first 120 characters) with their counts. "segments" counts
     the segments of the plans made by `backend` itself, those that carry a `story_span` and
-    those with an upper-body `layer` (what each backend tells of where a segment came from)."""
+    those with an upper-body `layer` (what each backend tells of where a segment came from).
+    `answers` (offline): a prompt whose LLM answer is not on disk is left out ("not_run").
+    `from_end`: planned last to first (the score is the same)."""
     by: dict[str, dict[str, Any]] = {}
+    not_run: list[str] = []
     failures = []
     right = 0
     used_backends: set[str] = set()
     fallbacks = 0
     reasons: Counter[str] = Counter()
     own = {"segments": 0, "with_story_span": 0, "layered": 0}
-    for k, p in enumerate(prompts):
+    for k, p in enumerate(reversed(prompts) if from_end else prompts):
         log.info("prompt %d/%d %s (%s)", k + 1, len(prompts), p.id, backend)
+        missed = answers.missed if answers is not None else 0
         outcome = planner.plan(p.text, p.scene, backend)
+        if answers is not None and answers.missed > missed:
+            not_run.append(p.id)
+            continue
         if isinstance(outcome, Plan):
             used_backends.add(outcome.backend)
             if outcome.backend != backend:
@@ -169,11 +185,15 @@ def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules
             right += 1
     for row in by.values():
         row["right_share"] = round(row["right"] / row["prompts"], 4)
-    return {
-        "prompts": len(prompts), "right": right, "right_share": round(right / len(prompts), 4) if prompts else 0.0,
+    scored = len(prompts) - len(not_run)
+    out = {
+        "prompts": scored, "right": right, "right_share": round(right / scored, 4) if scored else 0.0,
         "by_category": by, "plan_backends": sorted(used_backends), "fallbacks": fallbacks,
         "fallback_reasons": dict(reasons.most_common()), "segments": own, "failures": failures,
     }
+    if answers is not None:
+        out |= {"of_prompts": len(prompts), "not_run": [p.id for p in prompts if p.id in set(not_run)]}
+    return out
 
 
 def plan_seconds_per_1000_words(planner: LanguagePlanner, repeats: int = 5) -> float:
@@ -228,14 +248,31 @@ def cli_plan_seconds(runs: int = 3) -> dict[str, Any]:
 
 
 def run_language(split: str = "validation", backend: str = "rules", quick: bool = False, timing: bool = False,
-                 planner: LanguagePlanner | None = None) -> dict[str, Any]:
+                 planner: LanguagePlanner | None = None, llm_cache: Path | None = None, cached_only: bool = False,
+                 from_end: bool = False) -> dict[str, Any]:
     """The benchmark's JSON: the score of the split (quick: a few validation prompts) and,
-    with `timing`, the warm plan time per 1,000 words and the CLI plan of one sentence."""
+    with `timing`, the warm plan time per 1,000 words and the CLI plan of one sentence.
+    `llm_cache` (backend llm): the directory of the server's answers (evaluation.llm_answers);
+    `cached_only`: no request sent, the prompts without an answer there named as not run."""
     prompts = quick_prompts() if quick else load_prompts(split)
+    answers = None
+    if backend == "llm" and llm_cache is not None and planner is None:
+        import httpx
+
+        from evaluation.llm_answers import AnswerCache
+        from services.scheduler.settings import SchedulerSettings
+
+        answers = AnswerCache(llm_cache, offline=cached_only)
+        planner = LanguagePlanner(http_client=httpx.Client(transport=answers,
+                                                           timeout=SchedulerSettings().llm_timeout_s))
+    elif cached_only:
+        raise ValueError("cached_only needs the llm backend and an llm_cache directory")
     planner = planner or LanguagePlanner()
     started = time.perf_counter()
     result: dict[str, Any] = {"bench": "language", "split": "quick" if quick else split, "backend": backend}
-    result |= score(prompts, planner, backend)
+    result |= score(prompts, planner, backend, answers if cached_only else None, from_end)
+    if answers is not None:
+        result["llm_cache"] = answers.summary()
     result["wall_s"] = round(time.perf_counter() - started, 2)
     if not quick:
         result["test_split_sha256"] = split_digest(load_prompts("test"))

@@ -215,6 +215,15 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         timing: Annotated[
             bool, typer.Option(help="Also time a warm 1,000-word plan and `storymotion plan` of one sentence.")
         ] = False,
+        llm_cache: Annotated[str, typer.Option(
+            help="--backend llm: directory that keeps the LLM server's answers, so a rerun or a second process "
+                 "asks nothing twice ('' = none).")] = ".cache/llm-answers",
+        cached_only: Annotated[bool, typer.Option(
+            help="--backend llm: send no request; score the prompts whose answers are in --llm-cache and name "
+                 "the others as not run.")] = False,
+        from_end: Annotated[bool, typer.Option(
+            help="Plan the prompts last to first (a second process against a second LLM server, sharing "
+                 "--llm-cache, meets the first in the middle).")] = False,
         as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
     ) -> None:
         """The language benchmark (bench/language/prompts.yaml): prompts as text-to-motion sets and
@@ -227,7 +236,12 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         if backend not in ("rules", "llm"):
             typer.echo("error: --backend must be rules or llm", err=True)
             raise typer.Exit(2)
-        results = run_language(split, backend, quick=quick, timing=timing)
+        if cached_only and (backend != "llm" or not llm_cache):
+            typer.echo("error: --cached-only needs --backend llm and --llm-cache", err=True)
+            raise typer.Exit(2)
+        results = run_language(split, backend, quick=quick, timing=timing,
+                               llm_cache=Path(llm_cache) if llm_cache else None, cached_only=cached_only,
+                               from_end=from_end)
         if as_json:
             typer.echo(json.dumps(results))
             return
@@ -236,6 +250,8 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         cats = ", ".join(f"{c} {r['right']}/{r['prompts']}" for c, r in results["by_category"].items())
         typer.echo(f"{results['right']}/{results['prompts']} right ({results['right_share']:.1%}) on "
                    f"{results['split']} ({backend}): {cats}")
+        if results.get("not_run"):
+            typer.echo(f"not run (no cached LLM answer): {len(results['not_run'])} of {results['of_prompts']}")
 
     @groups.eval.command("characters")
     def eval_characters_command(
