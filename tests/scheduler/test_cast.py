@@ -229,13 +229,6 @@ def test_the_service_returns_a_cast_plan_and_names_bad_characters(scheduler):
     assert bad.json()["error"]["type"] == "unknown_character" and bad.json()["error"]["field"] == "story"
 
 
-def test_the_llm_backend_says_it_plans_one_character(scheduler):
-    cast = scheduler.plan_story("Anna waves. Ben bows.", load_scene_dict("park"), backend="llm")
-    assert isinstance(cast, CastPlan) and cast.backend == "rules"
-    assert "LLM backend plans one character" in cast.warnings[0]
-    json.loads(cast.model_dump_json())
-
-
 def test_sampling_every_frame_at_once_agrees_with_the_plan_sampler(scheduler):
     from services.scheduler.domain.sampling import plan_positions_at
 

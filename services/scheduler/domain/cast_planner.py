@@ -41,6 +41,9 @@ from services.scheduler.settings import SchedulerSettings
 
 # the scene's path graph, location index and unreachable places of a scene (Scheduler._scene_tools)
 SceneTools = Callable[[Scene], tuple[SceneGraph, LocationIndex, dict[int, str]]]
+# reads one character's clauses: (name, their texts joined, [(offset in it, clause text)]) -> (steps with
+# spans in the joined text, warnings); None = the one-character rules reader (llm_cast.py: the LLM's)
+ClauseReader = Callable[[str, str, list[tuple[int, str]]], tuple[list[Step], list[str]]]
 
 
 def find_cast(story: str, scene: Scene, language: LanguageModel) -> CastReading:
@@ -53,8 +56,9 @@ class CastPlanner:
 
     def __init__(self, settings: SchedulerSettings, scene: Scene, tools: SceneTools, speeds: SpeedTable,
                  language: LanguageModel, triggers: dict[str, str] | None, vocabulary: list[str] | None,
-                 matcher: CaptionMatcher | None) -> None:
+                 matcher: CaptionMatcher | None, reader: ClauseReader | None = None) -> None:
         self.s, self.scene, self.tools, self.speeds = settings, scene, tools, speeds
+        self.reader = reader
         self.language, self.triggers, self.vocabulary, self.matcher = language, triggers, vocabulary, matcher
         self.fps = settings.scheduler_fps
         self.warnings: list[str] = []
@@ -78,12 +82,16 @@ class CastPlanner:
             text += c.text + ". "
         if not text:
             return {}
-        parsed = read_story(text, LocationIndex(self.scene), self.language, MotionLimits(self.s.scheduler_max_step_s),
-                            self.triggers)
-        steps, w1 = resolve_open_steps(parsed.steps, self.vocabulary or [], self.matcher,
+        if self.reader is not None:
+            read, w0 = self.reader(name, text, [(lo, c.text) for lo, c in where])
+        else:
+            parsed = read_story(text, LocationIndex(self.scene), self.language,
+                                MotionLimits(self.s.scheduler_max_step_s), self.triggers)
+            read, w0 = parsed.steps, parsed.warnings
+        steps, w1 = resolve_open_steps(read, self.vocabulary or [], self.matcher,
                                        self.s.scheduler_open_vocabulary_floor)
         steps, w2 = standing_captions(steps, self.vocabulary)
-        self._reader_warnings[name] = parsed.warnings + w1 + w2
+        self._reader_warnings[name] = w0 + w1 + w2
         out: dict[int, list[Step]] = {}
         last = mine[0]
         for st in steps:
@@ -377,7 +385,9 @@ def _interaction(tie: ci.Tie, plans: dict[str, Plan]) -> Interaction:
 
 def plan_cast(story: str, scene: Scene, reading: CastReading, settings: SchedulerSettings, tools: SceneTools,
               speeds: SpeedTable, language: LanguageModel, triggers: dict[str, str] | None,
-              vocabulary: list[str] | None, matcher: CaptionMatcher | None, backend: str = "rules") -> CastPlan:
-    """The CastPlan of a story whose reading has two or more characters."""
-    planner = CastPlanner(settings, scene, tools, speeds, language, triggers, vocabulary, matcher)
+              vocabulary: list[str] | None, matcher: CaptionMatcher | None, backend: str = "rules",
+              reader: ClauseReader | None = None) -> CastPlan:
+    """The CastPlan of a story whose reading has two or more characters (`reader`: who reads
+    each character's clauses into steps; None = the rules)."""
+    planner = CastPlanner(settings, scene, tools, speeds, language, triggers, vocabulary, matcher, reader)
     return planner.plan(reading, backend)

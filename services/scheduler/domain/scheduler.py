@@ -151,8 +151,9 @@ class Scheduler:
                    vocabulary: list[str] | None = None,
                    gait_speeds: list[GaitSpeed] | list[dict[str, Any]] | None = None) -> Plan | CastPlan:
         """`plan()` for a story of one character (the same Plan, byte for byte); a CastPlan, one
-        Plan per character on one clock, for a story of two or more (cast_planner.py). The LLM
-        backend plans one character: a story of several is read by the embedded parser, with a
+        Plan per character on one clock, for a story of two or more (cast_planner.py). With the
+        LLM backend the rules' cast analysis gives each clause to its character and the LLM plans
+        each clause (llm_cast.py); a character it gives no plan is read by the rules, with a
         warning."""
         from services.scheduler.domain.cast_planner import find_cast, plan_cast
         from services.scheduler.domain.characters import may_have_cast
@@ -172,12 +173,15 @@ class Scheduler:
         except (TypeError, ValidationError) as exc:
             raise InvalidRequest(f"gait_speeds: {exc}", "gait_speeds") from exc
         triggers = caption_triggers(vocabulary) if vocabulary is not None else None
-        cast = plan_cast(story, loaded, reading, s, self._scene_tools, speeds, self.language, triggers,
-                         vocabulary, self.caption_matcher)
+        reader = None
         if backend == "llm":
-            cast.warnings.insert(0, "The LLM backend plans one character; this story has "
-                                 f"{len(cast.characters)}, so the embedded parser read it.")
-        return cast
+            from services.scheduler.domain.llm_cast import LLMClauseReader  # a rules plan never needs it
+
+            reader = LLMClauseReader(loaded, s, self._client(), self.language, vocabulary, triggers,
+                                     self._llm_dialects)
+        cast = plan_cast(story, loaded, reading, s, self._scene_tools, speeds, self.language, triggers,
+                         vocabulary, self.caption_matcher, reader=reader)
+        return reader.mark(cast) if reader is not None else cast
 
     def _client(self) -> httpx.Client:
         if self._http is None:
