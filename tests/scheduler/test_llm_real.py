@@ -3,7 +3,8 @@ SmolLM2-135M-Instruct (`make llm` builds it into .cache/llm-venv, scripts/llm.sh
 loads in seconds and both tests take about 20 s, so `make test` runs them wherever `make llm` has
 built the venv (its build takes 6 to 21 minutes, which `make test` does not do: without the venv
 they skip, an allowed skip). Issue 28: the prompt now fits the server's 4,096-token context, and
-the answer schema gives each kind its own contents, so the 135M model's answers are plans."""
+the answer schema gives each kind its own contents, so the 135M model's answers are plans; a
+story with two characters is planned clause by clause (llm_cast.py)."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from pathlib import Path
 import httpx
 import pytest
 
+from proto.v1.cast import CastPlan
 from services.scheduler.domain import Scheduler
 from services.scheduler.settings import SchedulerSettings
 
@@ -73,3 +75,17 @@ def test_a_refused_dialect_is_told_apart_from_a_bad_answer(server):
     assert any("refused the openai structured-output form" in w for w in plan.warnings), plan.warnings
     plan = Scheduler(_settings(server, llm_dialect="llama.cpp")).plan(STORY, PARK, backend="llm")
     assert plan.backend == "llm", plan.warnings
+
+
+CAST_STORY = "Anna walks to the bench while Ben runs to the fountain. Then Anna waves at Ben."
+
+
+def test_a_story_with_two_characters_is_planned_by_the_llm_clause_by_clause(server):
+    cast = Scheduler(_settings(server, llm_dialect="llama.cpp")).plan_story(CAST_STORY, PARK, backend="llm")
+    assert isinstance(cast, CastPlan) and [m.name for m in cast.characters] == ["Anna", "Ben"]
+    assert cast.backend == "llm" and all(m.plan.backend == "llm" for m in cast.characters), cast.warnings
+    names = {loc["name"] for loc in PARK["locations"]}
+    for member in cast.characters:
+        moves = [s for s in member.plan.segments if s.action != "stand"]
+        assert moves, member.name  # each character does something of its own
+        assert all(s.location is None or s.location in names for s in member.plan.segments)
