@@ -19,6 +19,7 @@ import numpy as np
 from motioncore import CANONICAL_FPS
 from motioncore.contacts import ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M, foot_contacts, foot_sliding
 from motioncore.metrics import foot_rest_heights, physics_error, trajectory_error
+from motioncore.schedule import schedule_positions
 from motioncore.skeleton import Skeleton, joint_positions
 from proto.v1.frames import FrameChunk
 from proto.v1.gateway import Metrics
@@ -26,27 +27,14 @@ from proto.v1.plan import Plan
 
 
 def plan_positions(plan: Plan, times_s: np.ndarray) -> np.ndarray:
-    """S(t) for times (T,) seconds -> (T, 2) ground points (x, z), metres (proto/v1/plan.py rule)."""
+    """S(t) for times (T,) seconds -> (T, 2) ground points (x, z), metres (motioncore.schedule);
+    a plan without segments stands at its start position."""
     times_s = np.asarray(times_s, dtype=np.float64)
-    out = np.tile(np.asarray(plan.start_position, dtype=np.float64), (len(times_s), 1))
-    if not plan.segments:
-        return out
-    starts = np.asarray([s.start_s for s in plan.segments])
-    idx = np.clip(np.searchsorted(starts, times_s, side="right") - 1, 0, len(plan.segments) - 1)
-    for i in np.unique(idx):
-        seg = plan.segments[int(i)]
-        mask = idx == i
-        path = np.asarray(seg.path, dtype=np.float64).reshape(-1, 2)
-        if seg.kind == "action" or len(path) == 1:
-            out[mask] = path[0]
-            continue
-        f = (times_s[mask] - seg.start_s) * plan.fps
-        f = np.clip(f, 0, len(path) - 1)
-        f0 = np.floor(f).astype(int)
-        f1 = np.minimum(f0 + 1, len(path) - 1)
-        w = (f - f0)[:, None]
-        out[mask] = (1 - w) * path[f0] + w * path[f1]
-    return out
+    segs = plan.segments
+    if not segs:
+        return np.tile(np.asarray(plan.start_position, dtype=np.float64), (len(times_s), 1))
+    return schedule_positions([s.start_s for s in segs], [s.path for s in segs],
+                              [s.kind == "action" for s in segs], plan.fps, times_s)
 
 
 def chain_positions(

@@ -8,8 +8,8 @@ Stable contract (v1): fields may be added with defaults, never renamed or remove
 
 S(t): the plan is contiguous in time from 0 to `duration_s`; for a time t the active segment
 is the one with start_s <= t < end_s (the last segment also owns t == duration_s). Its
-position is `path[round((t - start_s) * fps)]` (locomotion) or `path[0]` (action).
-`services.scheduler.domain.plan_position_at(plan, t_s)` evaluates that (with interpolation).
+position is `path[(t - start_s) * fps]` (locomotion; linear in time between samples) or
+`path[0]` (action). `motioncore.schedule` evaluates that, for every reader of a plan.
 """
 
 from __future__ import annotations

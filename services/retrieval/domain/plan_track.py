@@ -4,8 +4,8 @@ Reads any object shaped like proto.v1.plan.Plan (duck typing: fps, duration_s, s
 text, kind, start_s, end_s, path, facing; optional start_position / start_facing). Segment
 boundaries are rounded to output frames: segment s covers [round(start_s * 30), round(end_s
 * 30)). A locomotion path sampled at plan.fps is interpolated linearly in time; an action
-stands at path[0]. Facings are interpolated as unit vectors; a missing facing list is taken
-from the path's tangent.
+stands at path[0]. Facings are interpolated as unit vectors (motioncore.schedule, the one
+sampler of S(t)); a missing facing list is taken from the path's tangent.
 """
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from motioncore import CANONICAL_FPS, budget
-from motioncore.character import angle_to_direction, direction_to_angle_deg
+from motioncore.character import direction_to_angle_deg
+from motioncore.schedule import schedule_path_directions, schedule_path_positions
 from proto.v1.errors import StageError
 
 
@@ -124,15 +125,10 @@ def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.
         else:
             facing = _tangent_facing(path, float(getattr(plan, "start_facing", 0.0) or 0.0))
         frames = np.arange(first, min(stop, nframes) + 1)
-        if seg.kind == "locomotion" and len(path) > 1:
-            t_samples = start_s + np.arange(len(path)) / fps
-            t = frames / CANONICAL_FPS
-            positions[frames] = np.stack([np.interp(t, t_samples, path[:, k]) for k in range(2)], axis=-1)
-            dirs = angle_to_direction(facing)
-            facing_vec[frames] = np.stack([np.interp(t, t_samples, dirs[:, k]) for k in range(2)], axis=-1)
-        else:
-            positions[frames] = path[0]
-            facing_vec[frames] = angle_to_direction(facing[0])
+        t = frames / CANONICAL_FPS
+        stands = seg.kind != "locomotion"
+        positions[frames] = schedule_path_positions(path, start_s, fps, t, stands=stands)
+        facing_vec[frames] = schedule_path_directions(facing, start_s, fps, t, stands=stands)
         layer = getattr(seg, "layer", None)
         layer_text = None
         if layer is not None and seg.kind == "locomotion":

@@ -1,16 +1,22 @@
 """Evaluating the schedule S(t): position, facing, text and segment at any time t.
 
-Pure functions over a `proto.v1.plan.Plan`; this is what retrieval and the blender use to
-read a plan, so they need no knowledge of how it was made.
+Pure functions over a `proto.v1.plan.Plan`, on the one sampler of S(t) (motioncore.schedule,
+which retrieval and the gateway's metrics read plans with too).
 """
 
 from __future__ import annotations
 
-import bisect
 from dataclasses import dataclass
 
 import numpy as np
 
+from motioncore.character import direction_to_angle_deg
+from motioncore.schedule import (
+    schedule_path_directions,
+    schedule_path_positions,
+    schedule_positions,
+    schedule_segment_index,
+)
 from proto.v1.plan import Plan
 
 
@@ -29,35 +35,24 @@ def plan_segment_at(plan: Plan, t_s: float) -> int:
     """Index of the segment active at t_s (start_s <= t < end_s; t is clamped to the plan)."""
     if not plan.segments:
         raise ValueError("the plan has no segments")
-    starts = [s.start_s for s in plan.segments]
-    i = bisect.bisect_right(starts, t_s) - 1
-    return min(max(i, 0), len(plan.segments) - 1)
-
-
-def _lerp_angle(a: float, b: float, w: float) -> float:
-    d = (b - a + 180.0) % 360.0 - 180.0
-    return (a + w * d) % 360.0
+    return int(schedule_segment_index([s.start_s for s in plan.segments], [t_s])[0])
 
 
 def plan_position_at(plan: Plan, t_s: float) -> PlanSample:
     """S(t): the character's planned ground position, facing and action text at time t_s.
 
     t_s is clamped to [0, plan.duration_s]. Within a locomotion segment the path samples
-    (plan.fps apart) are interpolated linearly; an action segment stands at path[0].
+    (plan.fps apart) are interpolated linearly in time, the facings as unit vectors; an action
+    segment stands at path[0] (motioncore.schedule).
     """
-    t = min(max(float(t_s), 0.0), plan.duration_s)
-    i = plan_segment_at(plan, t)
+    t = np.array([min(max(float(t_s), 0.0), plan.duration_s)])
+    i = plan_segment_at(plan, float(t[0]))
     seg = plan.segments[i]
-    if len(seg.path) == 1:
-        (x, z), facing = seg.path[0], seg.facing[0]
-    else:
-        u = (t - seg.start_s) * plan.fps
-        k = min(max(int(u), 0), len(seg.path) - 2)
-        w = min(max(u - k, 0.0), 1.0)
-        (x0, z0), (x1, z1) = seg.path[k], seg.path[k + 1]
-        x, z = x0 + w * (x1 - x0), z0 + w * (z1 - z0)
-        facing = _lerp_angle(seg.facing[k], seg.facing[k + 1], w)
-    return PlanSample(float(x), float(z), float(facing), seg.text, i, seg.kind, seg.action)
+    stands = seg.kind == "action"
+    (x, z), = schedule_path_positions(seg.path, seg.start_s, plan.fps, t, stands=stands)
+    direction = schedule_path_directions(seg.facing, seg.start_s, plan.fps, t, stands=stands)
+    facing = float(direction_to_angle_deg(direction)[0]) % 360.0
+    return PlanSample(float(x), float(z), facing, seg.text, i, seg.kind, seg.action)
 
 
 def plan_positions_at(plan: Plan, t_s: np.ndarray) -> np.ndarray:
@@ -67,21 +62,9 @@ def plan_positions_at(plan: Plan, t_s: np.ndarray) -> np.ndarray:
     if not plan.segments:
         raise ValueError("the plan has no segments")
     t = np.clip(np.asarray(t_s, dtype=np.float64), 0.0, plan.duration_s)
-    starts = np.asarray([s.start_s for s in plan.segments])
-    idx = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(plan.segments) - 1)
-    out = np.empty((len(t), 2))
-    for i in np.unique(idx):
-        seg = plan.segments[int(i)]
-        m = idx == i
-        path = np.asarray(seg.path, dtype=np.float64)
-        if len(path) == 1:
-            out[m] = path[0]
-            continue
-        u = (t[m] - seg.start_s) * plan.fps
-        k = np.clip(u.astype(np.int64), 0, len(path) - 2)
-        w = np.clip(u - k, 0.0, 1.0)[:, None]
-        out[m] = path[k] + w * (path[k + 1] - path[k])
-    return out
+    segs = plan.segments
+    return schedule_positions([s.start_s for s in segs], [s.path for s in segs],
+                              [s.kind == "action" for s in segs], plan.fps, t)
 
 
 def plan_facing_at(plan: Plan, t_s: float) -> float:
