@@ -74,10 +74,10 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         ] = "pmt,no_pg,no_pg_no_dam",
         steps: Annotated[int, typer.Option(help="Fixed optimiser steps per variant (0 = use the time budget).")] = 0,
         batch_size: int = 32,
-        d_model: int = 128,
-        nlayers: int = 4,
-        nheads: int = 4,
-        d_ff: int = 256,
+        d_model: Annotated[int | None, typer.Option(help="Model width (default: the shipped model's).")] = None,
+        nlayers: Annotated[int | None, typer.Option(help="Transformer layers (default: the shipped model's).")] = None,
+        nheads: Annotated[int | None, typer.Option(help="Attention heads (default: the shipped model's).")] = None,
+        d_ff: Annotated[int | None, typer.Option(help="Feed-forward width (default: the shipped model's).")] = None,
         lr: float = 5e-4,
         iteration_weighting: Annotated[
             str, typer.Option(help="Loss over the r iterations: final (default), increasing or mean.")
@@ -117,9 +117,11 @@ def register(cli: typer.Typer, groups: Groups) -> None:
             speed_min, speed_max = (float(v) for v in speed.split(":"))
         except ValueError:
             raise typer.BadParameter(f"expected MIN:MAX, e.g. 0.8:1.25, got {speed!r}", param_hint="--speed") from None
+        architecture = {k: v for k, v in (("d_model", d_model), ("nlayers", nlayers), ("nheads", nheads),
+                                          ("d_ff", d_ff)) if v is not None}
         try:
             base = TrainConfig(
-                batch_size=batch_size, d_model=d_model, nlayers=nlayers, nheads=nheads, d_ff=d_ff, lr=lr,
+                batch_size=batch_size, lr=lr, **architecture,
                 threads=threads, seed=seed, steps=steps or None, iteration_weighting=iteration_weighting,
                 mirror=mirror, speed_min=speed_min, speed_max=speed_max, init=str(init) if init else None,
             )  # fmt: skip

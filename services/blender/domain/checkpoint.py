@@ -121,8 +121,12 @@ def load_checkpoint(path: Path, skeleton: Skeleton | None = None) -> tuple[PMTMo
     except Exception as exc:  # any unreadable file is the same error to the caller
         raise CheckpointError(f"cannot read blender checkpoint {path}: {exc}") from exc
     info = _checked_info(path, {k: v for k, v in data.items() if k != "state_dict"}, skeleton)
-    model = PMTModel(PMTConfig.from_dict(data["config"]))
-    model.load_state_dict(data["state_dict"])
+    model = PMTModel(info_config(path, info))
+    try:
+        model.load_state_dict(data["state_dict"])
+    except RuntimeError as exc:  # torch names every tensor of another shape: say what that means first
+        raise CheckpointError(
+            f"checkpoint {path}: its weights do not fit its own config {info['config']}: {exc}") from exc
     model.eval()
     return model, info
 
@@ -148,8 +152,20 @@ def load_network(
 
     onnx_path, info = exported_checkpoint(path, iterations, cache_dir)
     info = _checked_info(Path(path), info, skeleton)
-    network = OnnxNetwork(Path(path), PMTConfig.from_dict(info["config"]), cache_dir, threads, {iterations: onnx_path})
+    network = OnnxNetwork(Path(path), info_config(Path(path), info), cache_dir, threads, {iterations: onnx_path})
     return network, info
+
+
+def info_config(path: Path, info: dict) -> PMTConfig:
+    """The architecture a checkpoint's weights were built with (its "config"), checked field by
+    field: CheckpointError naming the field when one is missing, unknown or not a number."""
+    config = info.get("config")
+    if not isinstance(config, dict):
+        raise CheckpointError(f"checkpoint {path} holds no config (the network's architecture)")
+    try:
+        return PMTConfig.from_dict(config)
+    except ValueError as exc:
+        raise CheckpointError(f"checkpoint {path}: {exc}") from exc
 
 
 def _checked_info(path: Path, info: dict, skeleton: Skeleton | None) -> dict:

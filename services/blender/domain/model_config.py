@@ -7,7 +7,7 @@ Kept apart from `model` (torch) so that serving, which runs the exported network
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import MISSING, asdict, dataclass, fields
 from enum import StrEnum
 from typing import Protocol
 
@@ -24,9 +24,14 @@ class MaskMode(StrEnum):
 
 @dataclass(frozen=True)
 class PMTConfig:
+    """The network's architecture. Its defaults are the shipped checkpoints' config (their card,
+    services/blender/checkpoints/card.json; tests/blender/test_model_config.py holds them equal),
+    and what training and `storymotion train blender` build unless told otherwise. A loaded
+    network takes its checkpoint's config (`from_dict`), never these defaults."""
+
     njoints: int
     d_model: int = 128
-    nlayers: int = 3
+    nlayers: int = 4
     nheads: int = 4
     d_ff: int = 256
     keyframe_hidden: int = 512
@@ -50,7 +55,27 @@ class PMTConfig:
 
     @staticmethod
     def from_dict(d: dict) -> PMTConfig:
+        """A checkpoint's config: every field present and an integer (`mode` a MaskMode), else a
+        ValueError naming the field (the weights were built with exactly these numbers)."""
+        names = [f.name for f in fields(PMTConfig)]
+        unknown = sorted(set(d) - set(names))
+        if unknown:
+            raise ValueError(f"the PMT config has fields this code does not know: {', '.join(unknown)}")
+        for name in names:
+            if name not in d:
+                raise ValueError(f"the PMT config has no {name!r}")
+            value = d[name]
+            if name == "mode":
+                if value not in {m.value for m in MaskMode}:
+                    raise ValueError(f"the PMT config's mode must be one of {', '.join(m.value for m in MaskMode)}, "
+                                     f"got {value!r}")
+            elif isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+                raise ValueError(f"the PMT config's {name} must be a positive integer, got {value!r}")
         return PMTConfig(**d)
+
+
+# The architecture's defaults by name (training's TrainConfig starts from them).
+PMT_DEFAULTS: dict[str, int | str] = {f.name: f.default for f in fields(PMTConfig) if f.default is not MISSING}
 
 
 def masked_count(nmissing: int, step: int, nsteps: int) -> int:
@@ -71,4 +96,4 @@ class TransitionNetwork(Protocol):
         ...
 
 
-__all__ = ["MaskMode", "PMTConfig", "TransitionNetwork", "masked_count"]
+__all__ = ["PMT_DEFAULTS", "MaskMode", "PMTConfig", "TransitionNetwork", "masked_count"]

@@ -63,10 +63,10 @@ class OnnxNetwork:
     def infer(self, x: np.ndarray, nmissing: np.ndarray, nvalid: np.ndarray, iterations: int) -> np.ndarray:
         session = self._sessions.get(iterations)
         if session is None:
-            from services.blender.domain.checkpoint import CheckpointError
+            from services.blender.domain.checkpoint import CheckpointError, info_config
 
             graph, info = exported_checkpoint(self.checkpoint, iterations, self.cache_dir)
-            if PMTConfig.from_dict(info["config"]) != self.cfg:
+            if info_config(self.checkpoint, info) != self.cfg:
                 raise CheckpointError(f"{self.checkpoint} holds another model than the one loaded; restart to load it")
             session = self._sessions[iterations] = self._session(graph)
         feed = {

@@ -28,6 +28,7 @@ from motiondb.database import MotionDatabase
 from motiondb.splits import split_clip_ids
 from services.blender.domain.checkpoint import load_checkpoint, save_checkpoint
 from services.blender.domain.model import MaskMode, PMTConfig, PMTModel, count_parameters
+from services.blender.domain.model_config import PMT_DEFAULTS
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.transition_methods import learned_methods
 from services.blender.domain.windows import Window, encode_windows, windows_at
@@ -40,12 +41,13 @@ log = logging.getLogger("storymotion.blender.train")
 
 @dataclass
 class TrainConfig:
+    # the architecture: the shipped checkpoints' unless told otherwise (model_config.PMTConfig)
     mode: str = MaskMode.pmt.value
-    d_model: int = 128
-    nlayers: int = 4
-    nheads: int = 4
-    d_ff: int = 256
-    iterations: int = 3
+    d_model: int = int(PMT_DEFAULTS["d_model"])
+    nlayers: int = int(PMT_DEFAULTS["nlayers"])
+    nheads: int = int(PMT_DEFAULTS["nheads"])
+    d_ff: int = int(PMT_DEFAULTS["d_ff"])
+    iterations: int = int(PMT_DEFAULTS["iterations"])
     batch_size: int = 32
     lr: float = 5e-4
     warmup_steps: int = 50
