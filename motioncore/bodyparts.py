@@ -11,22 +11,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from motioncore.joint_names import joint_side, joint_stem
+from motioncore.joint_names import joint_side
 from motioncore.joint_roles import find_roles
 from motioncore.skeleton import Skeleton
 
 
 def _side(name: str) -> str | None:
     return joint_side(name)
-
-
-def _find(skeleton: Skeleton, side: str, fragments: tuple[str, ...], exclude: tuple[str, ...] = ()) -> int | None:
-    for fragment in fragments:
-        for i, name in enumerate(skeleton.joint_names):
-            stem = joint_stem(name)
-            if fragment in stem and _side(name) == side and not any(e in stem for e in exclude):
-                return i
-    return None
 
 
 @dataclass(frozen=True)

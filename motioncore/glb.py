@@ -27,7 +27,7 @@ from motioncore import CANONICAL_FPS, budget
 from motioncore.body_mesh import BodyMesh
 from motioncore.retarget import Rig
 from motioncore.rotations import quat_normalize, quat_to_matrix
-from motioncore.skeleton import Motion, Skeleton, forward_kinematics
+from motioncore.skeleton import Motion, Skeleton
 
 GENERATOR = "StoryMotion"
 
@@ -523,9 +523,3 @@ def glb_motion(data: bytes) -> tuple[Rig, Motion]:
         elif channel.target.path == "translation" and j == 0:
             root = values
     return rig, Motion(rig.skeleton, quat_normalize(rotations), root, fps=fps)
-
-
-def glb_joint_positions(data: bytes) -> np.ndarray:
-    """(T, J, 3) world joint positions of a GLB's animation (our FK over glb_motion)."""
-    _, motion = glb_motion(data)
-    return forward_kinematics(motion.skeleton, motion.rotations, motion.root_positions)[0]

@@ -53,9 +53,6 @@ class Skeleton:
                 return lowered.index(c.lower())
         return None
 
-    def same_hierarchy(self, other: Skeleton) -> bool:
-        return self.joint_names == other.joint_names and self.parents == other.parents
-
     def to_dict(self) -> dict:
         return {
             "joint_names": list(self.joint_names),

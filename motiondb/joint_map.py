@@ -27,16 +27,6 @@ class JointMapError(ValueError):
     """A joint map that cannot be read; the message names the file and the key."""
 
 
-def find_joint_map(root: Path, explicit: Path | None) -> Path | None:
-    """--joint-map FILE, else joints.yaml in the source folder, else None."""
-    if explicit is not None:
-        if not Path(explicit).is_file():
-            raise JointMapError(f"joint map {explicit} does not exist")
-        return Path(explicit)
-    beside = Path(root) / JOINT_MAP_FILE
-    return beside if beside.is_file() else None
-
-
 def load_joint_map(path: Path) -> dict:
     """The overrides in a joint map file, checked (JointMapError naming the key)."""
     try:

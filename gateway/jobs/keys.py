@@ -1,7 +1,7 @@
 """Every Redis key name the jobs and the security layer use, in one place (arq's own included).
 
-Ours live under `storymotion:v1:`; arq's (queue, job, in-progress, result, retry, abort) are
-re-exported from arq.constants so that nothing else spells them. Key ids (`owner`) are the
+Ours live under `storymotion:v1:`; arq's queue name is re-exported from arq.constants so that
+nothing else spells it (arq names its other keys itself). Key ids (`owner`) are the
 first 16 hex digits of an API key's sha256, never the key itself.
 
     storymotion:v1:job:{id}              hash   the job record (fields: gateway.jobs.store.FIELDS);
@@ -17,36 +17,12 @@ first 16 hex digits of an API key's sha256, never the key itself.
 
 from __future__ import annotations
 
-from arq.constants import (
-    abort_jobs_ss,
-    default_queue_name,
-    in_progress_key_prefix,
-    job_key_prefix,
-    result_key_prefix,
-    retry_key_prefix,
-)
+from arq.constants import default_queue_name
 
 PREFIX = "storymotion:v1:"
 
-# arq's keys (the queue is a zset job id -> score = enqueue/defer time in ms).
+# arq's queue: a zset job id -> score = enqueue/defer time in ms.
 ARQ_QUEUE = default_queue_name
-ARQ_ABORT = abort_jobs_ss
-
-
-def arq_job(job_id: str) -> str:
-    return job_key_prefix + job_id
-
-
-def arq_in_progress(job_id: str) -> str:
-    return in_progress_key_prefix + job_id
-
-
-def arq_result(job_id: str) -> str:
-    return result_key_prefix + job_id
-
-
-def arq_retry(job_id: str) -> str:
-    return retry_key_prefix + job_id
 
 
 def job(job_id: str) -> str:

@@ -45,12 +45,6 @@ class FrameAssembler:
     def done(self) -> bool:
         return self.nframes is not None and self.emitted >= self.nframes
 
-    @property
-    def source_frames_needed(self) -> int:
-        """Source (30 fps) frames that cover the whole output (a fixed count only)."""
-        assert self.nframes is not None, "an open-ended assembler needs every source frame"
-        return int(math.floor((self.nframes - 1) * self._step)) + 2
-
     def push(self, chunk: FrameChunk) -> list[FrameChunk]:
         if self.done:
             return []
@@ -127,19 +121,3 @@ class FrameAssembler:
 
 def rot_w_shape(rot: np.ndarray, n: int) -> tuple[int, int]:
     return (n, rot.shape[1])
-
-
-def split_chunk(chunk: FrameChunk, max_frames: int) -> list[FrameChunk]:
-    """A chunk cut into runs of at most max_frames frames."""
-    if chunk.nframes <= max_frames:
-        return [chunk]
-    return [
-        FrameChunk(
-            chunk.start_frame + a,
-            chunk.fps,
-            chunk.root_positions[a : a + max_frames],
-            chunk.rotations[a : a + max_frames],
-            chunk.segment_ids[a : a + max_frames],
-        )
-        for a in range(0, chunk.nframes, max_frames)
-    ]

@@ -213,11 +213,11 @@ def test_the_boundary_transition_is_longer_from_a_still_clip_into_one_that_moves
 
     def synthesized(blender, root_a, root_b, requested: int) -> int:
         clips = [(0, a.rotations, root_a), (1, b.rotations, root_b)]
-        streamed = np.concatenate([c.synthesized for c in blender.blend_frames_stream(clips, "inertialization",
-                                                                                     requested)])
         batched = np.concatenate([c.synthesized for c in blender.blend_frames(clips, "inertialization", requested)])
-        np.testing.assert_array_equal(streamed, batched)
-        return int(streamed.sum())
+        one_by_one = np.concatenate([c.synthesized for c in blender.blend_frames(clips, "inertialization", requested,
+                                                                                batch=False)])
+        np.testing.assert_array_equal(one_by_one, batched)
+        return int(batched.sum())
 
     blender = _blender(synth_db, settings)
     blender.foot_lock = False

@@ -347,20 +347,6 @@ class Blender:
         self.check(method, transition_frames)
         return BlendRun(self, picks, method, transition_frames, resume)
 
-    def blend_frames_stream(
-        self, clips: Iterable[tuple[int, np.ndarray, np.ndarray]], method: str = "pmt", transition_frames: int = 10
-    ) -> Iterator[FrameChunk]:
-        """Like blend_stream for raw clips (segment_index, rotations (T, J, 4), root (T, 3))."""
-        self.check(method, transition_frames)
-        return self._stream(
-            (_Clip(seg, *self._frames(rot, root, f"clips[{i}]")) for i, (seg, rot, root) in enumerate(clips)),
-            method,
-            transition_frames,
-        )
-
-    def _stream(self, clips: Iterator[_Clip], method: str, transition_frames: int) -> Iterator[FrameChunk]:
-        return BlendRun(self, clips, method, transition_frames, materialised=True)
-
     # ---------------------------------------------------------------- batched
 
     def blend_refs(
@@ -532,10 +518,9 @@ class BlendRun:
     while the stream waits for its next pick (called from inside the picks' iterator): the
     state a later stream resumes from when it starts with that pick."""
 
-    def __init__(self, blender: Blender, picks: Iterable[BlendSegment] | Iterable[_Clip], method: str,
-                 transition_frames: int, resume: StreamState | None = None, *, materialised: bool = False) -> None:
+    def __init__(self, blender: Blender, picks: Iterable[BlendSegment], method: str,
+                 transition_frames: int, resume: StreamState | None = None) -> None:
         self.blender = blender
-        self._materialised = materialised  # picks are clips already (blend_frames_stream)
         if resume is None:
             lock = FootLockStream(blender.foot_rig) if blender.foot_lock else None
             resume = StreamState(_Junctions.start(blender.db.skeleton.njoints), lock, 0)
@@ -562,11 +547,11 @@ class BlendRun:
         st = self.state
         return StreamState(self._junctions.state.copy(), None if st.lock is None else st.lock.copy(), st.position)
 
-    def _run(self, source: Iterator) -> Generator[FrameChunk, None, None]:  # of BlendSegment, or of _Clip
+    def _run(self, source: Iterator[BlendSegment]) -> Generator[FrameChunk, None, None]:
         st, lock = self.state, self.state.lock
         try:
             for item in source:
-                clip = item if self._materialised else self.blender.materialise(item, st.position)
+                clip = self.blender.materialise(item, st.position)
                 st.position += 1
                 for chunk in self._junctions.push(clip):
                     yield from ([chunk] if lock is None else lock.push(chunk))

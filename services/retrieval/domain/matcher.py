@@ -42,7 +42,6 @@ from services.retrieval.domain.artifacts import FeatureStore
 from services.retrieval.domain.busy_clips import BusyClips
 from services.retrieval.domain.config import RetrievalConfig
 from services.retrieval.domain.features import (
-    GROUPS,
     TRAJECTORY_COLUMNS,
     column_weights,
 )
@@ -352,10 +351,6 @@ def is_continuation(prev: Pick, nxt: Pick) -> bool:
     if a.frame_transforms is not None and b.frame_transforms is not None:
         return True
     return a.rotation_deg == b.rotation_deg and tuple(a.translation_m) == tuple(b.translation_m)
-
-
-def profile_summary(config: RetrievalConfig) -> dict:
-    return {kind: {g: config.profiles[kind][g] for g in GROUPS} for kind in KINDS}
 
 
 __all__ = ["MotionMatcher", "PlanError", "is_continuation", "remove_outliers"]

@@ -336,11 +336,6 @@ def _at_clause_start(toks: list[Token], lo: int) -> bool:
     return t.dep_ == "mark" or (t.pos_ == "ADV" and t.lower_ not in ("to", "towards"))
 
 
-def _same_time_or_after_that(toks: list[Token], j: int) -> bool:
-    words = " ".join(t.lower_ for t in toks[max(0, j - 3):j + 3])
-    return "same time" in words or "after that" in words
-
-
 def _joins(between: list[Token]) -> bool:
     """Whether the words between two mentions make them one group: "and", ",", and at most a
     possessive and a noun before a name ("Anna and her friend Ben")."""

@@ -118,13 +118,8 @@ class ParsedText:
         return self.to_story[start], self.to_story[end]
 
 
-def prepare(story: str, parse) -> ParsedText:  # noqa: ANN001 - parse: str -> Doc
-    """Parse `story` once, its subject noun phrases read as "he" (see the module doc)."""
-    return prepare_many([story], lambda texts: [parse(t) for t in texts])[0]
-
-
 def prepare_many(stories: list[str], parse_many) -> list[ParsedText]:  # noqa: ANN001 - list[str] -> list[Doc]
-    """`prepare` for several texts, parsed in one batch."""
+    """Parse texts in one batch, each once, its subject noun phrases read as "he" (see the module doc)."""
     texts = [_subjects_as_he(s) for s in stories]
     docs = parse_many([t for t, _ in texts])
     return [ParsedText(s, t, d, m) for s, (t, m), d in zip(stories, texts, docs, strict=True)]
