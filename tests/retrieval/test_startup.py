@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from services.retrieval.domain import artifacts, autoencoder
+from services.retrieval.training import autoencoder as training
 from tests.retrieval.conftest import SIZES
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -37,7 +38,7 @@ def test_a_first_build_encodes_with_the_shipped_autoencoder(motion_db, tmp_path,
     def no_training(*args, **kwargs):
         raise AssertionError("trained although a fitting autoencoder ships")
 
-    monkeypatch.setattr(artifacts, "train_features", no_training)
+    monkeypatch.setattr(training, "train_features", no_training)
     checkpoint = artifacts.autoencoder_for(motion_db, tmp_path)
     assert checkpoint["joint_names"] == list(motion_db.skeleton.joint_names)
     assert (tmp_path / "autoencoder.pt").read_bytes() == (CHECKPOINTS / "autoencoder.pt").read_bytes()
@@ -107,6 +108,6 @@ def test_a_first_build_takes_no_training(size, request, tmp_path, monkeypatch) -
     from services.retrieval.domain.text_index import LazyTextModel
 
     db = request.getfixturevalue("motion_db" if size == "full" else "small_db")
-    monkeypatch.setattr(artifacts, "train_features", lambda *a, **k: (_ for _ in ()).throw(AssertionError("trained")))
+    monkeypatch.setattr(training, "train_features", lambda *a, **k: (_ for _ in ()).throw(AssertionError("trained")))
     manifest = artifacts.build_artifacts(db, tmp_path / "retrieval", LazyTextModel())
     assert manifest["autoencoder"]["source"].endswith("autoencoder.pt")

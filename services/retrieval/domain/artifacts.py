@@ -18,7 +18,7 @@ Loading is a few memory-mapped .npy reads.
 The autoencoder ships trained for the Bandai database (services/retrieval/checkpoints/, with
 its card): a first build on a database of that skeleton encodes with it instead of training
 (about 100 s on 2 cores). Another skeleton, or `storymotion train features`, trains one, with a
-progress bar. The autoencoder (torch) is imported by the functions that build, never by
+progress bar (services/retrieval/training). The autoencoder (torch) is imported by the functions that build, never by
 loading: a start with built artifacts does not pay torch's import.
 """
 
@@ -83,20 +83,6 @@ def _manifest_ok(path: Path, db_version: str) -> bool:
     )
 
 
-def train_features(db, path: Path, *, epochs: int = 6, seed: int = 0) -> dict:  # noqa: ANN001
-    """Train the autoencoder and save autoencoder.pt; returns the training report."""
-    import torch
-
-    from services.retrieval.domain.autoencoder import train_autoencoder
-
-    path.mkdir(parents=True, exist_ok=True)
-    origin, facing = character_frames(db)
-    checkpoint, report = train_autoencoder(db, origin, facing, epochs=epochs, seed=seed)
-    torch.save(checkpoint, path / "autoencoder.pt")
-    (path / "autoencoder.json").write_text(json.dumps({"db_version": db.version, **report}, indent=1))
-    return report
-
-
 def shipped_autoencoder(db, file: Path = SHIPPED_AUTOENCODER) -> dict | None:  # noqa: ANN001
     """The committed checkpoint if it fits this database's skeleton (joint names and window size)."""
     if not file.exists():
@@ -134,7 +120,9 @@ def autoencoder_for(db, path: Path, *, epochs: int = 6, retrain: bool = False,  
             return checkpoint
     log.warning("training the matching autoencoder on database %s (%d epochs, about 100 s on 2 cores)%s",
                 db.version, epochs, "" if retrain else ": the shipped one does not fit this skeleton")
-    train_features(db, path, epochs=epochs)
+    from services.retrieval.training import autoencoder as training  # torch, and only for another skeleton
+
+    training.train_features(db, path, epochs=epochs)
     return load_checkpoint(ckpt_file)
 
 

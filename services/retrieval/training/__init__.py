@@ -1,0 +1,1 @@
+"""Training of the retrieval models (never imported by the service once its artifacts are built)."""
