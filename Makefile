@@ -14,7 +14,7 @@ help:
 	@echo "make demo      set up (with the web player's three.js), build the database, generate the example story into out/"
 	@echo "make test      set up, build the database, run the test suite (not the slow tests)"
 	@echo "make test-all  the test suite including slow tests (training, full benchmarks)"
-	@echo "make lint      ruff on every Python file, mypy on every package"
+	@echo "make lint      ruff on every Python file, mypy on every package, no issue numbers in comments"
 	@echo "make bench     run every benchmark (prints JSON; record results in bench/RESULTS.md)"
 	@echo "make train     train the matching-feature autoencoder and the blending transformer"
 	@echo "make eval      the paper's evaluation protocols, report under out/eval"
@@ -53,6 +53,7 @@ test-all: setup system db
 
 lint: setup
 	$(BIN)/ruff check .  # every tracked Python file (ruff follows .gitignore)
+	$(BIN)/python scripts/check_comments.py  # no issue numbers in comments: history lives in commits
 	$(BIN)/mypy proto motioncore motiondb services gateway evaluation scripts storymotion bench  # every package
 
 bench: setup db

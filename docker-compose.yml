@@ -33,7 +33,7 @@ x-db-volume: &db-volume
 services:
   redis:
     image: ${STORYMOTION_REDIS_IMAGE:-redis:7}
-    # fsync on every write: a job the gateway accepted (202) survives a Redis crash (issue 7).
+    # fsync on every write: a job the gateway accepted (202) survives a Redis crash.
     # Reached only on the compose network (no published port): protected mode off, as the
     # official image's entrypoint does, so that Debian's redis-server takes the same command.
     command: ["redis-server", "--appendonly", "yes", "--appendfsync", "always", "--dir", "/data",
@@ -125,7 +125,7 @@ services:
       <<: *stage-env
       STORYMOTION_GATEWAY_MODE: distributed
       STORYMOTION_GATEWAY_HOST: 0.0.0.0
-      # The gateway refuses a non-loopback bind without API keys (issue 7): name=sha256:<hex>, comma-separated.
+      # The gateway refuses a non-loopback bind without API keys: name=sha256:<hex>, comma-separated.
       STORYMOTION_API_KEYS: ${STORYMOTION_API_KEYS:?set STORYMOTION_API_KEYS (name=sha256:<hex>) to serve the gateway}
       STORYMOTION_GATEWAY_PORT: "8000"
       STORYMOTION_SCHEDULER_URL: http://scheduler:8001
@@ -153,7 +153,7 @@ services:
     restart: unless-stopped
 
   worker:
-    # The jobs worker (issue 7) is part of the gateway package: the gateway's image, another command.
+    # The jobs worker is part of the gateway package: the gateway's image, another command.
     build:
       context: .
       dockerfile: gateway/Dockerfile

@@ -1,5 +1,5 @@
-"""CLI start: wall, CPU time and peak memory of `storymotion generate` on a short story (issue 17, item 13),
-or of `storymotion plan` of one sentence (issue 23: `--command plan`).
+"""CLI start: wall, CPU time and peak memory of `storymotion generate` on a short story,
+or of `storymotion plan` of one sentence (`--command plan`).
 
     .venv/bin/python -m bench.bench_cli_start [--runs 5] [--command generate|plan] [--scene FILE]
         [--pycache-prefix DIR] [--repo DIR ...]

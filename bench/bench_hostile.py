@@ -1,4 +1,4 @@
-"""Hostile-input benchmark (issue 27): does the gateway keep serving while it is attacked?
+"""Hostile-input benchmark: does the gateway keep serving while it is attacked?
 
 `storymotion bench hostile --json` starts a real `storymotion serve` (the embedded pipeline) with
 API keys and its own redis-server (rate and stream limits, jobs; no job worker), then:

@@ -2,7 +2,7 @@
 
 The folder is made in a temporary directory from the Bandai files at run time (nothing derived
 is kept): Character Creator joint names, 60 fps, the hip height in the root OFFSET with small
-root position channels, and a T-pose first frame, as the studio library in issue 15. Prints
+root position channels, and a T-pose first frame, as a studio's exported library has. Prints
 JSON: files, frames, the build's wall time and the conventions it detected.
 
     .venv/bin/python -m bench.bench_import [--files 50]

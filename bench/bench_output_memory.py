@@ -1,4 +1,4 @@
-"""Peak memory of one large JSON result, embedded (issue 17, item 3).
+"""Peak memory of one large JSON result, embedded.
 
     .venv/bin/python -m bench.bench_output_memory --fps 240 --json
 

@@ -1,4 +1,4 @@
-"""The several-characters benchmark (`storymotion eval characters`, issue 25): stories with two
+"""The several-characters benchmark (`storymotion eval characters`): stories with two
 to four characters (bench/characters/stories.yaml), planned by the scheduler
 (Scheduler.plan_story) and scored at plan level: which character does which verb, meetings
 (both walks end within MEET_TOLERANCE_S), follows and faces recorded, the closest two hips come

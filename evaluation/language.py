@@ -1,4 +1,4 @@
-"""The language benchmark (`storymotion eval language`, issue 23): prompts written the way
+"""The language benchmark (`storymotion eval language`): prompts written the way
 text-to-motion evaluation sets and user studies write them, each planned by the scheduler and
 checked against its expectations (evaluation.language_checks).
 

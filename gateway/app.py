@@ -1,7 +1,7 @@
 """The public API (FastAPI). Thin: routes live in gateway/routes/, the work in gateway/pipeline/.
 
-`create_app(settings, stages=...)` is the factory the web player (issue 8) and the jobs
-(issue 7) extend with their own routers. Heavy things (database, models, HTTP clients) are
+`create_app(settings, stages=...)` is the factory the web player and the jobs
+ extend with their own routers. Heavy things (database, models, HTTP clients) are
 built once in the lifespan, or handed in (tests pass `pipeline=` to share one across apps).
 """
 
@@ -71,8 +71,8 @@ def create_app(
     for router in routers:
         app.include_router(router)
     install_openapi(app)  # the stream messages' schemas (raw bodies) as named components
-    # Jobs (issue 7): /v1/jobs on Redis; then API keys, limits and CORS in front of /v1.
+    # Jobs: /v1/jobs on Redis; then API keys, limits and CORS in front of /v1.
     install_security(app, settings, install_jobs(app))
-    # The web player (issue 8): /, /static/*, /vendor/three/* (npm), /examples/stories*.
+    # The web player: /, /static/*, /vendor/three/* (npm), /examples/stories*.
     app.include_router(web.web_router(settings.web_dir))
     return app

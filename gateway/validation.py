@@ -12,7 +12,7 @@ the same type, message and field as the direct generation's 4xx.
 checks on every story before anything is recorded (a 4xx, its field prefixed `request.story`,
 `batch[3].story`). Planning (tens of ms of CPU a story) and inline rigs are left to the
 workers, so a key's batches cost the gateway next to nothing and the key's planning is
-bounded by its share of the workers (issue 27).
+bounded by its share of the workers.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""A cooperative time budget for CPU-bound work on untrusted input (issue 27).
+"""A cooperative time budget for CPU-bound work on untrusted input.
 
 A thread cannot be stopped from outside, so work whose cost grows with its input (parsing a
 file, building a retargeter, planning over a scene graph) calls `check()` in its loops: past

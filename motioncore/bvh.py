@@ -29,8 +29,8 @@ _ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
 _VALID_CHANNELS = set(_POSITION_CHANNELS + _ROTATION_CHANNELS)
 
 # Caps on a hierarchy, checked while it is read (before any work that grows with it): mocap
-# skeletons have 20-100 joints and a depth under 40; a file beyond these is refused (issue 27:
-# 40,000 joints cost 13 s of retargeting before any check). The same as motioncore.glb's.
+# skeletons have 20-100 joints and a depth under 40; a file beyond these is refused
+# (40,000 joints cost 13 s of retargeting before any check). The same as motioncore.glb's.
 MAX_BVH_JOINTS = 512
 MAX_BVH_DEPTH = 128
 MAX_NAME_CHARS = 128

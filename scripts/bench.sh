@@ -23,7 +23,7 @@ echo "eval stories" >&2  # the story benchmark, both splits, every rig row (eval
 for split in validation test; do
   .venv/bin/storymotion eval stories --json --split "$split" --report "out/bench/stories-$split" > "out/bench/stories-$split.json"
   cat "out/bench/stories-$split.json"; echo
-  # the wide split (issue 28: new stories and layouts, bench/stories/wide.json)
+  # the wide split (new stories and layouts, bench/stories/wide.json)
   .venv/bin/storymotion eval stories --json --split "$split" --manifest bench/stories/wide.json > "out/bench/wide-$split.json"
   cat "out/bench/wide-$split.json"; echo
 done

@@ -12,7 +12,7 @@ to `max_request_bytes` like a body (uvicorn's default is 16 MiB; the socket clos
 gateway's security layer has its own).
 
 SIGTERM: uvicorn waits for every open request before it exits, and a request whose worker
-thread is busy (a loop on hostile input, issue 27) is never done: the process did not stop.
+thread is busy (a loop on hostile input) is never done: the process did not stop.
 `run` gives open requests `shutdown_grace_s / 2` to finish (then uvicorn cancels them), and a
 watchdog ends the process at `shutdown_grace_s - 1` s after the signal, whatever is still
 running, so it always stops within the grace period its supervisor allows (Docker: 10 s).

@@ -55,8 +55,8 @@ def _export(out: dict) -> None:
 
 def _load(out: dict) -> None:
     streams, jobs = out["streams"], out["jobs"]
-    # every stream ends with `done` after the frames `done` counts (issue 28: 49 of 50 were
-    # reported as errors, counted against the planned count)
+    # every stream ends with `done` after the frames `done` counts (counted against the
+    # planned count, nearly every stream would read as an error)
     assert streams["ok"] == 3 and streams["errors"] == 0, streams["error_samples"]
     assert jobs["submitted"] == jobs["completed"] == 4 and jobs["lost"] == 0 and jobs["failed"] == 0
 

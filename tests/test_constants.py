@@ -1,4 +1,4 @@
-"""The 30 fps rate is written once, as motioncore.CANONICAL_FPS (issue 18, item 6).
+"""The 30 fps rate is written once, as motioncore.CANONICAL_FPS.
 
 Every other place that means "the database's frame rate" or "the default frame rate" takes
 that constant (or the database's `fps`); a second `30.0` drifts the day one of them changes.

@@ -1,4 +1,4 @@
-# The several-characters benchmark of `storymotion eval characters` (issue 25): stories with two
+# The several-characters benchmark of `storymotion eval characters`: stories with two
 # to four characters in the example scenes (examples/scenes/<scene>.json), planned by the
 # scheduler (Scheduler.plan_story) and scored at plan level by evaluation/characters.py:
 #   verbs:   {who, action?, location?}: the character `who` has a segment with that action

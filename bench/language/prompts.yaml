@@ -1,4 +1,4 @@
-# The language benchmark of `storymotion eval language` (issue 23). Prompts written the way
+# The language benchmark of `storymotion eval language`. Prompts written the way
 # text-to-motion evaluation sets (HumanML3D-style captions) and user studies write them, each
 # with what the plan must do; evaluation/language_checks.py says exactly what each key checks.
 # Splits by position (evaluation/language.py): in each category, prompts 0, 3, 6, ... are the

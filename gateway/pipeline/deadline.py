@@ -1,4 +1,4 @@
-"""One deadline for everything a request waits on before its first byte (issue 17, item 7).
+"""One deadline for everything a request waits on before its first byte.
 
 `with stage_deadline(seconds):` around planning, opening the pick stream and the first frames;
 the HTTP stage clients (gateway.pipeline.http) cut every connect, read and retry to what is

@@ -1,4 +1,4 @@
-"""Host-name resolution within the connect timeout, for the HTTP stage clients (issue 17).
+"""Host-name resolution within the connect timeout, for the HTTP stage clients.
 
 `socket.getaddrinfo` takes no timeout and blocks in the C library, outside every HTTP and
 WebSocket timeout: with the blender container killed, resolving its name on Docker's DNS held

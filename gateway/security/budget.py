@@ -90,7 +90,7 @@ def start_within_budget(pipeline, request, budget: OutputBudget | None, key: str
         checked = check(request, stream=stream)
         if budget is None or stream:
             return pipeline.start(request, plan=checked.plan), None
-        # the output's joints: a rig's, when the frames leave on one (issue 27), else the database's
+        # the output's joints: a rig's, when the frames leave on one, else the database's
         njoints = getattr(checked, "njoints", None) or pipeline.db.skeleton.njoints
         characters = len(getattr(checked.plan, "characters", None) or [None])  # a cast: every character's frames
         amount = frame_count(checked.plan.duration_s, float(request.fps)) * njoints * characters

@@ -30,7 +30,7 @@ log = logging.getLogger("storymotion.gateway.security")
 
 # Streams that hold one of their key's max_streams_per_key slots while open: every kind
 # (generations over HTTP and WebSocket, a job's SSE progress), so that one key cannot take the
-# server's connections with any of them (issue 27).
+# server's connections with any of them.
 STREAM_ROUTES = {("POST", "/v1/generate"), ("WS", "/v1/stream")}
 _JOB_EVENTS = re.compile(r"^/v1/jobs/[^/]+/events$")
 
@@ -181,7 +181,7 @@ class SecurityMiddleware:
         if scope["type"] == "websocket":
             # A browser cannot read why a handshake was refused (it sees code 1006, no reason), so
             # accept, send the error in-band as the stream's "error" message, then close:
-            # 1013 (try again later) for 429/503, else 1008 (policy violation). (web player, issue 8)
+            # 1013 (try again later) for 429/503, else 1008 (policy violation). (web player)
             message = await receive()
             if message.get("type") != "websocket.connect":
                 return

@@ -1,4 +1,4 @@
-"""Frames per second of wall time one API key's streams may send (issue 27).
+"""Frames per second of wall time one API key's streams may send.
 
 A stream (NDJSON, SSE, binary records, the WebSocket) is for motion of any length, so it has
 no per-request total; what bounds it is this per-key budget: a token bucket of frames refilled

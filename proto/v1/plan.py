@@ -47,12 +47,12 @@ def _text(value: str) -> str:
     return value
 
 
-# A name a story may use: 1-64 printable characters (issue 27: names and aliases are stored
+# A name a story may use: 1-64 printable characters (names and aliases are stored
 # with every job and sent to the planner, so each is bounded).
 SceneName = Annotated[str, Field(min_length=1, max_length=64), AfterValidator(_printable)]
 MAX_ALIASES = 32
 MAX_DESCRIPTION_CHARS = 2000
-# Caps on a plan a stage reads from its caller (retrieval, blender; issue 27): above what the
+# Caps on a plan a stage reads from its caller (retrieval, blender): above what the
 # scheduler makes (STORYMOTION_SCHEDULER_MAX_SEGMENTS 2,000; a plan of at most 3,600 s at 30 fps),
 # so only a plan nobody planned meets them.
 MAX_PLAN_SEGMENTS = 10_000
@@ -154,10 +154,10 @@ class Scene(BaseModel):
 
 
 class SegmentLayer(BaseModel):
-    """An upper-body action played over a locomotion segment ("waves while walking", issue 23
-    item 5): the segment's root, hips and legs move as its locomotion (so the feet keep the
-    walk's contacts), the spine and above as this action, blended per joint over the spine
-    chain (services/blender/domain/layered.py). Its clip is looped over the segment's length."""
+    """An upper-body action played over a locomotion segment ("waves while walking"): the
+    segment's root, hips and legs move as its locomotion (so the feet keep the walk's contacts),
+    the spine and above as this action, blended per joint over the spine chain
+    (services/blender/domain/layered.py). Its clip is looped over the segment's length."""
 
     model_config = ConfigDict(extra="forbid")
 

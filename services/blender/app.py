@@ -123,7 +123,7 @@ def create_app(settings: BlenderSettings | None = None, blender: Blender | None 
         ]
         return _stream(b.blend_frames(clips, method, transition_frames))
 
-    # WS /v1/blend/stream: the distributed gateway streams segments in and frames out (issue 6).
+    # WS /v1/blend/stream: the distributed gateway streams segments in and frames out.
     from services.blender.stream_ws import install_blend_stream
 
     install_blend_stream(app)

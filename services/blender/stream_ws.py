@@ -1,6 +1,6 @@
 """WS /v1/blend/stream: clip references in as retrieval makes them, blended frames out at once.
 
-Added by the gateway (issue 6) for the distributed pipeline: a POST cannot stream both ways,
+Added by the gateway for the distributed pipeline: a POST cannot stream both ways,
 so the gateway streams segments over a WebSocket. The messages are declared in proto.v1.blend
 (BlendStreamStart, BlendStreamSegment, BlendStreamEnd in; frame chunks, BlendStreamDone or
 BlendStreamError out). A client that goes away ends the segment stream, so the blender stops

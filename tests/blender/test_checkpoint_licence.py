@@ -1,5 +1,5 @@
 """The blender's weights carry the licence and attribution of the motion data they were trained
-on (issue 17): the committed card and README, the card writer (`eval blend --card`), and
+on: the committed card and README, the card writer (`eval blend --card`), and
 load_blender's checkpoint_info (GET /v1/blend/info's `checkpoint`)."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The layered blend per joint (services/blender/domain/layered.py, issue 23 item 5)."""
+"""The layered blend per joint (services/blender/domain/layered.py)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Clients generated from the served OpenAPI work, as a game server would use them (issue 29).
+"""Clients generated from the served OpenAPI work, as a game server would use them.
 
 A real gateway (uvicorn on a free loopback port, the real pipeline, jobs on a real redis-server
 with one real `storymotion worker`) serves /openapi.json; from it

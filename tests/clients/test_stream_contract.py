@@ -1,4 +1,4 @@
-"""The WebSocket stream's machine-readable contract (issue 29): GET /asyncapi.json is a valid
+"""The WebSocket stream's machine-readable contract: GET /asyncapi.json is a valid
 AsyncAPI 3.0 document (checked against the AsyncAPI specification's own JSON Schema, npm
 @asyncapi/specs), and what a real gateway (uvicorn, the real pipeline) sends on WS /v1/stream
 validates against it, message by message."""

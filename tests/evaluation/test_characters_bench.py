@@ -1,4 +1,4 @@
-"""The several-characters benchmark (`storymotion eval characters`, issue 25): the stories file,
+"""The several-characters benchmark (`storymotion eval characters`): the stories file,
 the frozen test split, the scorer on hand-made plans, and the quick mode through the command."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The language benchmark (`storymotion eval language`, issue 23): its quick mode through the
+"""The language benchmark (`storymotion eval language`): its quick mode through the
 real command, its checker on hand-made right and wrong plans, the start-frame displacement
 against an independent second implementation, and the frozen test split's pin."""
 

@@ -2,8 +2,8 @@
 +20 %, legs -10 % with a root on the floor, an A-pose rest), the delivered character arrives
 where the database skeleton does (the same arrival and drift figures), its feet stay planted
 (foot skate measured on the delivered BVH), and the result's own metrics are the delivered
-skeleton's. Before issue 28 the hips' path was scaled about the scene origin: legs +20 % missed
-its places by 0.45-0.90 m on these stories."""
+skeleton's. The hips' path is scaled about where the character stands, not the scene origin
+(about the origin, legs +20 % miss their places by 0.45-0.90 m on these stories)."""
 
 from __future__ import annotations
 

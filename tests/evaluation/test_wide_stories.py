@@ -1,4 +1,4 @@
-"""The wide story split (bench/stories/wide.json, issue 28 item 3): new stories in two new scene
+"""The wide story split (bench/stories/wide.json): new stories in two new scene
 layouts (bench/stories/scenes) and in park and plaza, a validation and a frozen test split;
 every story plans (embedded rules parser) to places of its scene with a gesture at each."""
 

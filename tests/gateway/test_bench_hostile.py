@@ -1,4 +1,4 @@
-"""`storymotion bench hostile --quick` (issue 27): a real gateway process under a few hostile
+"""`storymotion bench hostile --quick`: a real gateway process under a few hostile
 requests of every kind still serves another key, answers each with a clear refusal, and goes
 back to idle within the request deadline."""
 

@@ -1,4 +1,4 @@
-"""What a newcomer meets first (issue 17, item 11): `generate` checks the story and the scene
+"""What a newcomer meets first: `generate` checks the story and the scene
 before it loads the models, with the same message as `plan`; it is quiet by default (`-v` for
 the logs); flags do not show a value in the help; a gateway without a job queue says jobs are
 off there instead of "try again"."""

@@ -1,4 +1,4 @@
-"""The real containers (issue 17): `make containers` (scripts/containers.sh) builds every image,
+"""The real containers: `make containers` (scripts/containers.sh) builds every image,
 starts the compose stack, generates through the containerised gateway, kills the blender
 container (503 naming the blender) and starts it again (the gateway recovers). Slow: minutes
 the first time (images, base image), see bench/RESULTS.md "Hardening"; run with

@@ -1,4 +1,4 @@
-"""A hostile-input corpus against the gateway (issue 27), made in code: every case is a clear 4xx
+"""A hostile-input corpus against the gateway, made in code: every case is a clear 4xx
 (or 503 deadline_exceeded, for work the deadline cut) within the request's deadline, nothing
 keeps running after it, and the gateway still serves.
 

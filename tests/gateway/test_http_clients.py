@@ -67,7 +67,7 @@ SECRET_TEXT = "upstream said sk-live-1234 at 10.9.8.7"
 ])
 def test_an_unreachable_stage_is_a_503_saying_what_to_check_not_the_errors_text(
         raised: type[httpx.TransportError], says: str, caplog: pytest.LogCaptureFixture) -> None:
-    """Errors never carry another system's text or an exception's (issue 27): the network
+    """Errors never carry another system's text or an exception's: the network
     error's text is logged, the client reads what failed and what to check."""
 
     def handler(request: httpx.Request) -> httpx.Response:

@@ -1,4 +1,4 @@
-"""'A person waves while walking forward' end to end (issue 23 item 5), in process: one layered
+"""'A person waves while walking forward' end to end, in process: one layered
 locomotion segment whose root and legs are the walk's and whose arms wave."""
 
 from __future__ import annotations

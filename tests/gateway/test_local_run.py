@@ -1,7 +1,7 @@
 """`make up` / `make down` (scripts/up.sh, scripts/down.sh): the four services and Redis as local
 processes, a distributed generation through them, then everything stopped. About 40 s (every
-stage loads in its own process): in make test since issue 28, so that it cannot rot (it counted
-the frames against the plan's estimate, not the count `done` carries)."""
+stage loads in its own process): in make test so that it cannot rot (it checks the frames
+against the count `done` carries, not the plan's estimate)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""API keys never reach the logs (issue 17, item 2): the web player sends its key as
+"""API keys never reach the logs: the web player sends its key as
 `/v1/stream?api_key=...` (browsers cannot set WebSocket headers), and uvicorn logs every path
 with its query. A real uvicorn process, its own logging, its log read back."""
 

@@ -1,4 +1,4 @@
-"""A story without a scene happens on the open floor (issue 23 item 7): the CLI (`plan`,
+"""A story without a scene happens on the open floor: the CLI (`plan`,
 `generate`, with `--text` and `--scene-name`), POST /v1/generate, the WebSocket and the
 scheduler's POST /v1/plan; the named scene 'open-floor' is listed with the others."""
 

@@ -1,4 +1,4 @@
-"""The OpenAPI document as client generators read it (issue 29); tests/clients/test_openapi_clients.py
+"""The OpenAPI document as client generators read it; tests/clients/test_openapi_clients.py
 generates real clients from it."""
 
 from __future__ import annotations
@@ -59,7 +59,7 @@ def test_stream_messages_are_named_components_and_jobspec_has_no_inline_variants
 
 def test_job_routes_document_the_404_they_give_another_key_and_no_403() -> None:
     """Another key's job is a 404 (tests/jobs/test_api.py): a documented 403 would be a lie to
-    client generators (issue 27)."""
+    client generators."""
     paths = spec()["paths"]
     jobs = {p: ops for p, ops in paths.items() if p.startswith("/v1/jobs/{job_id}")}
     assert len(jobs) == 3  # the job, its result, its events

@@ -1,4 +1,4 @@
-"""gateway.pipeline.resolve: host-name resolution within the connect timeout (issue 17).
+"""gateway.pipeline.resolve: host-name resolution within the connect timeout.
 
 The resolver is socket.getaddrinfo, monkeypatched: one that hangs (as Docker's DNS did for a
 killed container's name), one that answers, one that says the name does not exist."""

@@ -1,4 +1,4 @@
-"""Stage services are not open to the network (issue 17, item 5): they bind loopback by
+"""Stage services are not open to the network: they bind loopback by
 default, refuse another address without a shared service token (STORYMOTION_SERVICE_TOKEN),
 and with one answer 401 to callers without it; the gateway's stage clients send it.
 `scripts/up.sh` adopts a Redis on its port only if it is persistent (AOF, fsync always)."""

@@ -1,4 +1,4 @@
-"""The server always stops on SIGTERM within its grace period (issue 27): a request whose worker
+"""The server always stops on SIGTERM within its grace period: a request whose worker
 thread never returns (a loop on hostile input) used to keep uvicorn waiting for ever."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Slow clients cannot hold the gateway (issue 17, item 6): headers and bodies have deadlines
+"""Slow clients cannot hold the gateway: headers and bodies have deadlines
 and the connections served at once are bounded. The real server (storymotion.httpserver, what
 `storymotion serve` runs) on the fake stages, probed with raw sockets; every probe is bounded."""
 

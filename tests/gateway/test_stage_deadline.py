@@ -1,4 +1,4 @@
-"""A hung stage is a 503 naming it within one deadline per request (issue 17, item 7), not after
+"""A hung stage is a 503 naming it within one deadline per request, not after
 every retry's read timeout (3 x 30 s = 90 s before). Each stage in turn is a socket that
 accepts connections and never answers; the others are the fakes in process."""
 
@@ -138,7 +138,7 @@ def test_a_stage_whose_name_does_not_resolve_is_a_503_within_its_connect_timeout
     pipeline.stages.close()
     assert r.status_code == 503, r.text
     message = r.json()["error"]["message"]
-    # what to check, not the resolver's own text (logged): issue 27
+    # what to check, not the resolver's own text (that is logged: it may name internal hosts)
     assert stage in message and "did not resolve in time" in message and "Retry-After" in r.headers
     assert f"STORYMOTION_{stage.upper()}_URL" in message and HUNG_HOST not in message, message
     # one connect timeout (0.5 s) and the retries' back-off (0.1 + 0.2 s): the retries find the

@@ -1,4 +1,4 @@
-"""The stages' own guards (issue 27): a stage serving open on loopback answers loopback Host names
+"""The stages' own guards: a stage serving open on loopback answers loopback Host names
 only (DNS rebinding), every stage holds request bodies to a byte limit (413, the envelope), and
 the gateway's output lease counts the joints of the rig the frames leave on."""
 

@@ -1,4 +1,4 @@
-"""Streams and bodies have the limits that fit them (issue 27): a stream (NDJSON, SSE, binary,
+"""Streams and bodies have the limits that fit them: a stream (NDJSON, SSE, binary,
 the WebSocket) is for motion of any length, so it has no per-request total and its key's
 frames per second of wall time are paced; a body (JSON, BVH, GLB) keeps its cap, which by
 default agrees with the motion-length limit (STORYMOTION_MAX_MOTION_S)."""

@@ -71,7 +71,7 @@ async def test_keys_required_and_jobs_private(keyed) -> None:
         for method, path in (("GET", f"/v1/jobs/{job}"), ("DELETE", f"/v1/jobs/{job}"),
                              ("GET", f"/v1/jobs/{job}/result"), ("GET", f"/v1/jobs/{job}/events")):
             r = await c.request(method, path, headers=B)
-            # as for a job that does not exist: another key's ids are not confirmed (issue 27)
+            # as for a job that does not exist: another key's ids are not confirmed
             assert r.status_code == 404, (method, path)
             assert r.json()["error"]["type"] == "not_found"
         assert (await c.get(f"/v1/jobs/{job}", headers=A)).status_code == 200

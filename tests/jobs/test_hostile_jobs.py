@@ -1,4 +1,4 @@
-"""The jobs' limits against hostile use (issue 27), on a real Redis: quotas and the rate limit
+"""The jobs' limits against hostile use, on a real Redis: quotas and the rate limit
 are settled at submission (a batch is charged per story) and the gateway plans no story (its
 workers do), job event streams
 take the key's stream slots, listings are paged in Redis, queued records have a TTL, stored

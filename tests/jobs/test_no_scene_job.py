@@ -1,5 +1,5 @@
 """A job without a scene is accepted and planned on the open floor, as POST /v1/generate
-(issue 23 item 7); the request schema allows it, the model refuses two scenes."""
+plans it; the request schema allows it, the model refuses two scenes."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The size of a result is bounded (issue 17, item 3): frames x joints per request and per API
+"""The size of a result is bounded: frames x joints per request and per API
 key, a JSON result held as text rather than Python objects, stored job results capped.
 
 The fake database has 5 joints and the fake scheduler makes 2 s of motion per sentence.

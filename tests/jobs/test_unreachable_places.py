@@ -1,5 +1,5 @@
 """A job whose story sends the character where nobody can reach fails, naming the place, with
-the answer POST /v1/generate gives (the worker plans it: issue 27)."""
+the answer POST /v1/generate gives (the worker plans it)."""
 
 from __future__ import annotations
 

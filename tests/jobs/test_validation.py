@@ -1,4 +1,4 @@
-"""One validation path for POST /v1/jobs and POST /v1/generate (issue 17, items 1, 4 and 8; issue 27).
+"""One validation path for POST /v1/jobs and POST /v1/generate.
 
 A mistake found without planning is answered at submission, with the same status, type and
 message as a direct generation, its field prefixed (`request.` or `batch[<i>].`); one found
@@ -100,7 +100,7 @@ def test_an_unknown_rig_name_is_refused_without_planning(tmp_path) -> None:
 
 
 async def test_a_story_the_scheduler_refuses_is_a_failed_job_with_the_direct_answer(gateway_env, workers) -> None:
-    """The gateway does not plan jobs (issue 27: a batch's planning is the workers' CPU, not the
+    """The gateway does not plan jobs (a batch's planning is the workers' CPU, not the
     gateway's): the job is accepted, and its worker fails it with the error POST /v1/generate gives."""
     workers.start(1, **SCHEDULER_WORKER)
     async with client() as c:

@@ -1,4 +1,4 @@
-"""Hostile BVH hierarchies are refused while they are read (issue 27): joint count, depth and
+"""Hostile BVH hierarchies are refused while they are read: joint count, depth and
 names are capped before any work that grows with them, and the request's time budget stops
 the parse; the BVH we write cannot be corrupted by a joint name."""
 

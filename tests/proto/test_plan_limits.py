@@ -1,4 +1,4 @@
-"""Caps on the plan and scene a stage reads from its caller (issue 27): above what the scheduler
+"""Caps on the plan and scene a stage reads from its caller: above what the scheduler
 makes, refused by the model where the message enters, naming the field."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Standing segments hold a real standing pose from the mocap (no substitute caption), and a
-turn on the spot reaches its facing (issue 23): the whole pipeline in process, measured on
+turn on the spot reaches its facing: the whole pipeline in process, measured on
 the output skeleton."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""A generation starts fast (issue 17, items 10 and 13): the matching autoencoder ships trained
+"""A generation starts fast: the matching autoencoder ships trained
 (with its card and licence), the matcher's arrays and FAISS indexes are derived once and then
 memory-mapped, and the text model is loaded only for a text that is no caption."""
 
@@ -78,7 +78,7 @@ def test_matcher_arrays_are_memory_mapped_and_the_text_model_stays_unloaded(moti
     assert again.text.embed("a person strolls in the park").shape == (1, 384) and again.text.model.loaded
 
 
-# Not imported by a CLI generate of a rules plan to BVH (issue 17, item 13: its start): the text
+# Not imported by a CLI generate of a rules plan to BVH (its start): the text
 # model, the web stack, the LLM's HTTP client (httpx pulls rich and pygments for its own CLI),
 # the GLB writer's pygltflib.
 NOT_LOADED = ("sentence_transformers", "transformers", "fastapi", "httpx", "pygltflib")

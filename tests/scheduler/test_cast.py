@@ -1,4 +1,4 @@
-"""Stories with several characters (issue 25, planning): the cast and whose each clause is,
+"""Stories with several characters (planning): the cast and whose each clause is,
 one timed plan per character on one clock, the ties between tracks, hips kept apart, bad
 input; and a story of one character planned exactly as before."""
 

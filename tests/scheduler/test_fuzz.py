@@ -70,7 +70,7 @@ def test_story_cannot_change_scene_or_limits(scheduler):
 # for the rules to get stricter about nonsense, not for them to reject most stories).
 LOCS = ("bench", "fountain", "gate", "oak tree", "pond")
 MOVES = ("walks", "runs", "dashes", "walks slowly", "walks happily", "walks like an old man", "runs quickly")
-# no "sits": the database has no sitting, and a story of only that is a 422 naming it (issue 23)
+# no "sits": the database has no sitting, and a story of only that is a 422 naming it
 ACTS = ("waves", "bows", "kicks", "punches", "dances for 5 seconds", "waits for 3 seconds", "stands still",
         "raises both hands", "waves twice")
 LINKS = ("Then", "After that", "Finally", "And then")
@@ -110,5 +110,5 @@ def test_a_known_share_of_word_salad_plans(scheduler):
             continue
         _check(plan)
         planned += 1
-    # 146 since issue 23: "sits", and verbs no lexicon knows, are named and left out, not walked
-    assert planned >= 135, f"only {planned} of 200 word-salad stories planned (146 since issue 23)"
+    # 146 of the 200 plan: "sits", and verbs no lexicon knows, are named and left out, not walked
+    assert planned >= 135, f"only {planned} of 200 word-salad stories planned (146 expected)"

@@ -64,7 +64,7 @@ class _Handler(BaseHTTPRequestHandler):
         if mode == "slow":
             time.sleep(1.5)
             content = json.dumps(VALID)
-        elif mode == "http500":  # an error body that echoes part of the key (issue 27)
+        elif mode == "http500":  # an error body that echoes part of the key
             return self._send(500, {"error": {"message": "boom: bad key sk-live-SECRET"}})
         elif mode == "garbage":
             content = "Sure! Here is your plan: walk to the bench :)"

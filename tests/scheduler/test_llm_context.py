@@ -1,6 +1,7 @@
-"""The LLM prompt fits the server's context (services/scheduler/domain/llm_context.py): issue 28's
-two-sentence story with a database-sized vocabulary (432 captions) made a 4,123-token prompt for
-`make llm`'s 4,096-token server, so every call was a 400 and the embedded parser took over.
+"""The LLM prompt fits the server's context (services/scheduler/domain/llm_context.py): a
+two-sentence story with a database-sized vocabulary (432 captions) sent whole is a 4,123-token prompt,
+over `make llm`'s 4,096-token server, where every call would be a 400 and the embedded parser
+would take over.
 Against a local server that states its context (/props, llama.cpp) and counts tokens
 (/extras/tokenize/count, llama-cpp-python), or neither: the prompt fits the context less the answer's
 tokens, the captions nearest the story's words are the ones sent, and a prompt that cannot fit

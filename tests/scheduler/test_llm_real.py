@@ -2,8 +2,8 @@
 SmolLM2-135M-Instruct (`make llm` builds it into .cache/llm-venv, scripts/llm.sh). The server
 loads in seconds and both tests take about 20 s, so `make test` runs them wherever `make llm` has
 built the venv (its build takes 6 to 21 minutes, which `make test` does not do: without the venv
-they skip, an allowed skip). Issue 28: the prompt now fits the server's 4,096-token context, and
-the answer schema gives each kind its own contents, so the 135M model's answers are plans."""
+they skip, an allowed skip). The prompt fits the server's 4,096-token context and the answer
+schema gives each kind its own contents, so the 135M model's answers are plans."""
 
 from __future__ import annotations
 

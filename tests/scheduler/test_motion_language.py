@@ -1,4 +1,4 @@
-"""The motion language relative to the character (issue 23): directions, distances in metres
+"""The motion language relative to the character: directions, distances in metres
 and steps, speeds, turns, standing, counts, the honest vocabulary and the limits."""
 
 from __future__ import annotations

@@ -37,7 +37,7 @@ def test_caption_verbs_become_actions_with_their_caption():
     plan = _plan("She walks to the bench. Then she jumps twice. After that she dribbles a basketball for "
                  "5 seconds, then does some swordplay.")
     actions = [(s.action, s.text, s.location) for s in plan.segments if s.kind == "action"]
-    # "jumps twice": two jumps, each a segment (a pick) of its own (issue 23)
+    # "jumps twice": two jumps, each a segment (a pick) of its own
     assert actions == [("jump", "jump", "bench"), ("jump", "jump", "bench"),
                        ("dribble-a-basketball", "dribble a basketball", "bench"),
                        ("do-some-swordplay", "do some swordplay", "bench")]
@@ -58,7 +58,7 @@ def test_below_the_floor_is_a_warning_naming_the_nearest_captions():
 def test_without_a_vocabulary_the_plan_is_as_before():
     story = "She walks to the bench. Then she juggles and jumps."
     plan = Scheduler().plan(story, SCENE)
-    # no caption to compare with: the verbs no rule knows are named, never dropped silently (issue 23)
+    # no caption to compare with: the verbs no rule knows are named, never dropped silently
     assert [s.kind for s in plan.segments] == ["locomotion"]
     assert len(plan.warnings) == 1 and "juggles" in plan.warnings[0] and "left out" in plan.warnings[0]
     assert any("juggles" in w for w in _plan(story).warnings)  # with one, the juggling is named

@@ -1,4 +1,4 @@
-"""`make demo` leaves a working web player (issue 17, item 9): it installs three.js (npm) as
+"""`make demo` leaves a working web player: it installs three.js (npm) as
 `make test` does, and the player then shows its 3D view in Chromium; a gateway without
 three.js says so when it starts instead of serving a page with no 3D view."""
 

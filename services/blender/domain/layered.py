@@ -1,4 +1,4 @@
-"""Layered motion (issue 23 item 5, "waves while walking"): the upper body from one clip, the
+"""Layered motion ("waves while walking"): the upper body from one clip, the
 rest from another, per joint, as game engines' layered blend per bone.
 
 The mask is a weight per joint: 0 = the base (locomotion) clip's local rotation, 1 = the layer

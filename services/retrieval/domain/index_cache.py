@@ -1,4 +1,4 @@
-"""The matcher's arrays and FAISS indexes, derived once and memory-mapped afterwards (issue 17, item 13).
+"""The matcher's arrays and FAISS indexes, derived once and memory-mapped afterwards.
 
 From the artifacts (raw features, normalisation) and the config (weight profiles, index
 stride, action window) the matcher needs: the z-scored features (N, D), the clips' mean

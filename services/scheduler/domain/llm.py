@@ -60,7 +60,7 @@ MAX_CAPTIONS = 300  # captions listed at most, context permitting
 class LLMFailure(Exception):
     """The LLM backend gave no usable answer. The message is ours (it reaches the plan's
     warnings, so clients); `detail` is the other system's text (its error body, which can echo
-    part of a key, or a validation error quoting its answer): logged, never sent (issue 27)."""
+    part of a key, or a validation error quoting its answer): logged, never sent."""
 
     def __init__(self, message: str, detail: str | None = None) -> None:
         super().__init__(message)

@@ -8,10 +8,11 @@ llama-cpp-python's server says nothing of its context). Asked once per URL.
 
 Prompt tokens: estimated conservatively from the UTF-8 bytes (ESTIMATE_BYTES_PER_TOKEN; BPE
 tokenizers of English average about 4: SmolLM2's gave 4,123 tokens for the 17,447 characters
-of issue 28's prompt, 4.2 per token); only a prompt whose estimate is over budget is counted
-by the server (llama-cpp-python 0.3.38, `make llm`'s: POST /extras/tokenize/count; llama.cpp:
-POST /tokenize), where the server can. The budget is the context less the answer's max tokens and TEMPLATE_TOKENS per
-message for the chat template.
+of a two-sentence story's prompt with a 432-caption vocabulary, 4.2 per token); only a
+prompt whose estimate is over budget is counted by the server (llama-cpp-python 0.3.38,
+`make llm`'s: POST /extras/tokenize/count; llama.cpp: POST /tokenize), where the server can.
+The budget is the context less the answer's max tokens and TEMPLATE_TOKENS per message for
+the chat template.
 """
 
 from __future__ import annotations
