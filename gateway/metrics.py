@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,9 @@ from motioncore.skeleton import Skeleton, joint_positions
 from proto.v1.frames import FrameChunk
 from proto.v1.gateway import Metrics
 from proto.v1.plan import Plan
+
+if TYPE_CHECKING:
+    from motioncore.retarget import Retargeter
 
 
 def plan_positions(plan: Plan, times_s: np.ndarray) -> np.ndarray:
@@ -59,7 +63,7 @@ class Delivered:
     # (rotations (T, J_db, 4), root (T, 3)) -> the same frames on `skeleton`
 
     @staticmethod
-    def retargeted(rt) -> Delivered:  # noqa: ANN001 - motioncore.retarget.Retargeter
+    def retargeted(rt: Retargeter) -> Delivered:
         """The rig of a retargeter: its feet, their planted heights (the retargeter's), its hips."""
         from motioncore.retarget import retarget
 

@@ -10,12 +10,15 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 if TYPE_CHECKING:
+    from motiondb.database import MotionDatabase
+    from services.blender.domain import Blender
+    from services.blender.settings import BlenderSettings
     from storymotion.cli import Groups
 
 log = logging.getLogger("storymotion.blender")
 
 
-def _load(load_model: bool = True, db=None, **settings_values: object):  # noqa: ANN001, ANN202 - MotionDatabase
+def _load(load_model: bool = True, db: MotionDatabase | None = None, **settings_values: object) -> Blender:
     """A Blender on the settings' database (or `db`, already open), settings_values overriding."""
     from motiondb import open_database
     from services.blender.domain import load_blender
@@ -25,7 +28,7 @@ def _load(load_model: bool = True, db=None, **settings_values: object):  # noqa:
     return load_blender(db if db is not None else open_database(settings.db_dir), settings)
 
 
-def _default_checkpoint_dir(db, settings) -> Path:  # noqa: ANN001 - MotionDatabase, BlenderSettings
+def _default_checkpoint_dir(db: MotionDatabase, settings: BlenderSettings) -> Path:
     """The shipped checkpoint folder when its model is for this skeleton (or there is none);
     else `<database>/blender/`, so a model of the user's rig never replaces the shipped one."""
     from services.blender.domain import CheckpointError
@@ -50,7 +53,7 @@ SPLIT_ROLES = {
 }
 
 
-def card_document(blender, table: dict, split: str = "heldout") -> dict:  # noqa: ANN001 - services.blender.domain.Blender
+def card_document(blender: Blender, table: dict, split: str = "heldout") -> dict:
     """checkpoints/card.json: the weights' licence and attribution (those of the motion data they
     were trained on, the blender's database), every checkpoint's config and training, the table
     and which split it was measured on (and what that split is for)."""
@@ -117,11 +120,12 @@ def register(cli: typer.Typer, groups: Groups) -> None:
             speed_min, speed_max = (float(v) for v in speed.split(":"))
         except ValueError:
             raise typer.BadParameter(f"expected MIN:MAX, e.g. 0.8:1.25, got {speed!r}", param_hint="--speed") from None
-        architecture = {k: v for k, v in (("d_model", d_model), ("nlayers", nlayers), ("nheads", nheads),
-                                          ("d_ff", d_ff)) if v is not None}
+        shipped = TrainConfig()  # its architecture is the shipped model's
         try:
             base = TrainConfig(
-                batch_size=batch_size, lr=lr, **architecture,
+                batch_size=batch_size, lr=lr, d_model=shipped.d_model if d_model is None else d_model,
+                nlayers=shipped.nlayers if nlayers is None else nlayers,
+                nheads=shipped.nheads if nheads is None else nheads, d_ff=shipped.d_ff if d_ff is None else d_ff,
                 threads=threads, seed=seed, steps=steps or None, iteration_weighting=iteration_weighting,
                 mirror=mirror, speed_min=speed_min, speed_max=speed_max, init=str(init) if init else None,
             )  # fmt: skip

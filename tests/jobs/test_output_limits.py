@@ -62,7 +62,7 @@ async def test_open_generations_of_one_key_are_bounded(monkeypatch: pytest.Monke
 
 
 def test_json_result_is_held_as_text_not_python_objects() -> None:
-    """The one-object JSON result used to hold every frame as lists of floats (~10x its size)."""
+    """The one-object JSON result is held as text: as lists of floats every frame would take ~10x its size."""
     pipeline = fake_pipeline()
     request = GenerateRequest(story=story(60), scene_name="yard", fps=120.0, format="json")  # 14,400 frames
     tracemalloc.start()

@@ -30,6 +30,7 @@ import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -42,6 +43,9 @@ from services.retrieval.domain.features import (
     normalisation,
 )
 from services.retrieval.domain.text_index import distinct_captions, encode_queries, encode_texts
+
+if TYPE_CHECKING:
+    from motiondb.database import MotionDatabase
 
 log = logging.getLogger("storymotion.retrieval.artifacts")
 
@@ -83,7 +87,7 @@ def _manifest_ok(path: Path, db_version: str) -> bool:
     )
 
 
-def shipped_autoencoder(db, file: Path = SHIPPED_AUTOENCODER) -> dict | None:  # noqa: ANN001
+def shipped_autoencoder(db: MotionDatabase, file: Path = SHIPPED_AUTOENCODER) -> dict | None:
     """The committed checkpoint if it fits this database's skeleton (joint names and window size)."""
     if not file.exists():
         return None
@@ -97,7 +101,7 @@ def shipped_autoencoder(db, file: Path = SHIPPED_AUTOENCODER) -> dict | None:  #
     return checkpoint
 
 
-def autoencoder_for(db, path: Path, *, epochs: int = 6, retrain: bool = False,  # noqa: ANN001
+def autoencoder_for(db: MotionDatabase, path: Path, *, epochs: int = 6, retrain: bool = False,
                     shipped: Path = SHIPPED_AUTOENCODER) -> dict:
     """The checkpoint to encode with: this folder's (same database), else the shipped one (same
     skeleton), else one trained now (or always with `retrain`)."""

@@ -12,12 +12,16 @@ normalisation and the database version; this module encodes with it.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 from torch import nn
 
 from services.retrieval.domain.features import LATENT_SIZE, clip_bounds, to_character
+
+if TYPE_CHECKING:
+    from motiondb.database import MotionDatabase
 
 WINDOW = 16
 HIDDEN = 256
@@ -40,7 +44,7 @@ class WindowAutoencoder(nn.Module):
 class WindowSampler:
     """Builds autoencoder inputs (B, WINDOW * J * 3) float32 for frame indices, on demand."""
 
-    def __init__(self, db, origin: np.ndarray, facing_deg: np.ndarray) -> None:  # noqa: ANN001
+    def __init__(self, db: MotionDatabase, origin: np.ndarray, facing_deg: np.ndarray) -> None:
         self.positions = np.asarray(db.positions, dtype=np.float32)
         self.origin = origin
         self.facing = facing_deg
@@ -60,7 +64,9 @@ def load_checkpoint(path: Path) -> dict:
     return torch.load(path, map_location="cpu", weights_only=True)
 
 
-def encode_all(db, origin: np.ndarray, facing_deg: np.ndarray, checkpoint: dict, chunk: int = 8192) -> np.ndarray:  # noqa: ANN001
+def encode_all(
+    db: MotionDatabase, origin: np.ndarray, facing_deg: np.ndarray, checkpoint: dict, chunk: int = 8192
+) -> np.ndarray:
     """Latent codes (N, LATENT_SIZE) float32 of every database frame."""
     sampler = WindowSampler(db, origin, facing_deg)
     if checkpoint["ninputs"] != sampler.ninputs:

@@ -19,6 +19,7 @@ from motioncore import CANONICAL_FPS, budget
 from motioncore.character import direction_to_angle_deg
 from motioncore.schedule import schedule_path_directions, schedule_path_positions
 from proto.v1.errors import StageError
+from proto.v1.plan import Plan
 
 
 class PlanError(StageError, ValueError):
@@ -53,7 +54,7 @@ class PlanTrack:
         return float(self.facing[min(max(frame, 0), self.nframes)])
 
 
-def _finite(values, field: str) -> np.ndarray:  # noqa: ANN001
+def _finite(values: object, field: str) -> np.ndarray:
     try:
         arr = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
@@ -78,7 +79,7 @@ def _tangent_facing(path: np.ndarray, default: float) -> np.ndarray:
     return out
 
 
-def plan_track(plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.0) -> PlanTrack:  # noqa: ANN001
+def plan_track(plan: Plan, *, max_text_chars: int = 200, max_duration_s: float = 3600.0) -> PlanTrack:
     """Validate a plan and resample it per output frame (PlanError naming the field)."""
     fps = float(getattr(plan, "fps", CANONICAL_FPS) or CANONICAL_FPS)
     duration = _finite(plan.duration_s, "plan.duration_s")

@@ -24,7 +24,8 @@ from services.scheduler.domain.vocabulary import (
 )
 
 FORWARD_GAITS: tuple[str, ...] = ("walk", "run", "dash")  # one can stand in for another
-# Plausible speeds per gait, metres/second, when no table is given (the old warning range).
+# Plausible speeds per gait, metres/second, when no table is given: a stated speed outside them
+# is named in a warning.
 CONSTANT_RANGE_MPS: dict[str, tuple[float, float]] = {
     "walk": (0.3, 2.5), "run": (1.2, 6.0), "dash": (2.5, 9.0),
 }
