@@ -94,7 +94,8 @@ def split_digest(prompts: list[Prompt]) -> str:
 
 def quick_prompts() -> list[Prompt]:
     """A few prompts for `make test`: the first validation prompt of each category."""
-    out, per = [], {}  # type: ignore[var-annotated]
+    out: list[Prompt] = []
+    per: dict[str, int] = {}
     for p in load_prompts("validation"):
         if per.get(p.category, 0) < QUICK_PER_CATEGORY:
             per[p.category] = per.get(p.category, 0) + 1

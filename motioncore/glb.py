@@ -449,14 +449,16 @@ def _rig(gltf: gl.GLTF2) -> Rig:
         local = _node_matrix(node)
         if n == order[0]:
             t, q, s = _decompose(above @ local)
-            outer = 1.0
+            outer, parent_slot = 1.0, -1
         else:
+            if pn is None:  # the order walks down from the root: every other joint has a parent
+                raise GlbError(f"joint node {n} has no parent in the skin")
             t, q, s = _decompose(local)
-            outer = scale_of[pn]  # type: ignore[index]
+            outer, parent_slot = scale_of[pn], slot[pn]
             t = t * outer
         scale_of[n] = outer * s
         names.append(node.name or f"joint{len(names)}")
-        parents.append(-1 if n == order[0] else slot[pn])  # type: ignore[index]
+        parents.append(parent_slot)
         offsets.append(t)
         rests.append(q)
     if len(set(names)) != len(names):
