@@ -2,9 +2,11 @@
 
 Every route raises; nothing else builds error responses. `error_body(exc)` is shared with the
 streaming encoders, which put the same body into an in-band "error" message when a failure
-happens after the response has started. Every error of every stage is a StageError
-(proto.v1.errors); `from_stage` is how both kinds of stage client (in-process and HTTP) turn
-one into what the gateway reports, so a stage's mistake reads the same in either shape.
+happens after the response has started. Every error of every stage is a StageError of one of
+the kinds of proto.v1.errors (which hold each kind's type and status); `from_stage` is how both
+kinds of stage client (in-process and HTTP) turn one into what the gateway reports, so a
+stage's mistake reads the same in either shape. The classes here are those kinds raised by the
+gateway itself (GatewayError marks them: they pass `from_stage` as they are).
 
 FastAPI and Starlette are imported only where a response is built: the CLI's generate uses
 this module without a web server, and importing FastAPI costs it 0.4 s of its start.
@@ -21,14 +23,9 @@ from pydantic import ValidationError
 
 from gateway.pipeline.stages import request_field
 from motioncore.budget import BudgetExceeded
+from proto.v1 import errors as kinds
 from proto.v1.common import ErrorBody, ErrorEnvelope
-from proto.v1.errors import (
-    DEADLINE_EXCEEDED,
-    DEADLINE_RETRY_AFTER_S,
-    StageError,
-    deadline_message,
-    validation_error,
-)
+from proto.v1.errors import StageError, validation_error
 
 if TYPE_CHECKING:
     from fastapi import FastAPI, Request
@@ -38,58 +35,40 @@ log = logging.getLogger("storymotion.gateway")
 
 
 class GatewayError(StageError):
-    """An error of the gateway: GatewayError(message, field, status, type), 400 by default."""
+    """An error of the gateway: GatewayError(message, field, status, type), 400 bad_request by default."""
 
-    status = 400
-    type = "bad_request"
-
-
-class NotFound(GatewayError):
-    status = 404
-    type = "not_found"
+    status = kinds.BadRequest.status
+    type = kinds.BadRequest.type
 
 
-class StageUnavailable(GatewayError):
+# The kind first, so that its status and type are the ones the class has.
+class NotFound(kinds.NotFound, GatewayError):
+    pass
+
+
+class StageUnavailable(kinds.StageUnavailable, GatewayError):
     """A stage cannot be reached (connection refused, timed out, not ready): 503 + Retry-After."""
 
-    status = 503
-    type = "stage_unavailable"
 
-    def __init__(self, stage: str, detail: str, retry_after_s: int = 5) -> None:
-        super().__init__(f"The {stage} stage is unavailable: {detail}. Try again in {retry_after_s} s.",
-                         retry_after_s=retry_after_s)
-        self.stage = stage
-
-
-class StageFailed(GatewayError):
+class StageFailed(kinds.StageFailed, GatewayError):
     """A stage answered with an error that is not the caller's fault: 502."""
 
-    status = 502
-    type = "stage_error"
 
-
-class DeadlineExceeded(GatewayError):
+class DeadlineExceeded(kinds.DeadlineExceeded, GatewayError):
     """CPU-bound work on the request's input ran past the request's deadline and was stopped
     (motioncore.budget): 503 + Retry-After, naming the work."""
-
-    status = 503
-    type = DEADLINE_EXCEEDED
-
-    def __init__(self, what: str, retry_after_s: float = DEADLINE_RETRY_AFTER_S, *, message: str | None = None) -> None:
-        """`message`: a stage service's own words for it (proto.v1.errors.deadline_error), kept."""
-        super().__init__(message or deadline_message(what), retry_after_s=retry_after_s)
 
 
 def from_stage(stage: str, exc: StageError) -> GatewayError:
     """A stage's error as the gateway reports it: a 4xx keeps its status, type and field (named
-    as in the gateway's request: the blender's `method` is `blend_method`), a 503 is the stage
-    being unavailable (or, typed deadline_exceeded, its work cut by the request's deadline),
-    anything else the stage failing (502). The gateway's own pass as they are."""
+    as in the gateway's request: the blender's `method` is `blend_method`), work cut by the
+    request's deadline keeps its words, any other 503 is the stage being unavailable, anything
+    else the stage failing (502). The gateway's own pass as they are."""
     if isinstance(exc, GatewayError):
         return exc
-    if exc.status == 503 and exc.type == DEADLINE_EXCEEDED:  # a stage service's budget ran out
-        return DeadlineExceeded("", exc.retry_after_s or DEADLINE_RETRY_AFTER_S, message=exc.message)
-    if exc.status == 503:
+    if isinstance(exc, kinds.DeadlineExceeded):  # a stage's budget ran out
+        return DeadlineExceeded("", exc.retry_after_s, message=exc.message)
+    if exc.status == kinds.StageUnavailable.status:  # NotReady, or a 503 of a type we do not know
         return StageUnavailable(stage, f"not ready: {exc.message}", max(1, math.ceil(exc.retry_after_s or 5)))
     if 400 <= exc.status < 500:
         return GatewayError(exc.message, field=request_field(stage, exc.field), status=exc.status, type=exc.type)

@@ -1,15 +1,15 @@
 """The error handlers of the stage services' FastAPI apps (scheduler, retrieval, blender).
 
-Every 4xx/5xx answer of a stage is `StageError.envelope()` (proto.v1.errors): the domain's own
-StageErrors keep their status, type and field; a request pydantic rejects is a 422 naming the
-field in the one path format; an unknown route or method keeps its status; anything else is a
-logged 500; work cut by the request's deadline is a 503 deadline_exceeded. The gateway has its
-own mapper (gateway/errors.py) over the same StageError.
+Every 4xx/5xx answer of a stage is `StageError.envelope()` (proto.v1.errors): whatever a
+route raised goes through `proto.v1.errors.stage_error`, the mapping the gateway's in-process
+stage clients use too (the domain's own StageErrors keep their status, type and field; work
+cut by the request's deadline is a 503 deadline_exceeded; anything else a logged 500); a
+request pydantic rejects is a 422 naming the field in the one path format; an unknown route or
+method keeps its status.
 """
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -19,10 +19,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException
 
 from motioncore.budget import BudgetExceeded
-from proto.v1.errors import StageError, unexpected_error, validation_error
-from services.stage_deadline import deadline_answer
-
-log = logging.getLogger("storymotion.services")
+from proto.v1.errors import StageError, stage_error, validation_error
 
 ValidationMapper = Callable[[Sequence[Mapping[str, Any]]], StageError]
 
@@ -36,13 +33,8 @@ def install_error_handlers(app: FastAPI, validation: ValidationMapper = validati
     another type for some fields, as the scheduler does for the scene); `stage` names the stage
     in the 503 deadline_exceeded for work its request's deadline cut (services/stage_deadline.py)."""
 
-    async def late(_: Request, exc: Exception) -> JSONResponse:
-        assert isinstance(exc, BudgetExceeded)
-        return error_response(deadline_answer(stage, exc))
-
-    async def known(_: Request, exc: Exception) -> JSONResponse:
-        assert isinstance(exc, StageError)
-        return error_response(exc)
+    async def raised(_: Request, exc: Exception) -> JSONResponse:
+        return error_response(stage_error(exc, stage))
 
     async def invalid(_: Request, exc: Exception) -> JSONResponse:
         assert isinstance(exc, RequestValidationError)
@@ -53,12 +45,10 @@ def install_error_handlers(app: FastAPI, validation: ValidationMapper = validati
         # keep the exception's headers (405 carries `Allow`, RFC 9110)
         return error_response(StageError(str(exc.detail), status=exc.status_code, type="http_error"), exc.headers)
 
-    async def unexpected(_: Request, exc: Exception) -> JSONResponse:
-        log.exception("internal error", exc_info=exc)
-        return error_response(unexpected_error(exc))
-
-    app.add_exception_handler(StageError, known)
-    app.add_exception_handler(BudgetExceeded, late)
+    # StageError and BudgetExceeded by name: Starlette answers them in its exception middleware;
+    # the handler of Exception runs in its server-error middleware, which raises again after it.
+    app.add_exception_handler(StageError, raised)
+    app.add_exception_handler(BudgetExceeded, raised)
     app.add_exception_handler(RequestValidationError, invalid)
     app.add_exception_handler(HTTPException, http)
-    app.add_exception_handler(Exception, unexpected)
+    app.add_exception_handler(Exception, raised)

@@ -16,7 +16,7 @@ from starlette.requests import HTTPConnection  # at run time: FastAPI reads the 
 
 from motioncore import budget
 from proto.v1.deadline import DEADLINE_HEADER, parse_deadline_ms
-from proto.v1.errors import StageError, deadline_error
+from proto.v1.errors import BadRequest, StageError, deadline_error
 
 if TYPE_CHECKING:
     from fastapi import FastAPI
@@ -50,7 +50,7 @@ def request_deadline(connection: HTTPConnection) -> float | None:
     try:
         seconds = parse_deadline_ms(connection.headers.get(DEADLINE_HEADER))
     except ValueError as exc:
-        raise StageError(str(exc), DEADLINE_HEADER, status=400, type="bad_request") from None
+        raise BadRequest(str(exc), DEADLINE_HEADER) from None
     if seconds is None:
         return None
     return float(connection.scope.get("state", {}).get(_ARRIVED, time.monotonic())) + seconds

@@ -45,7 +45,8 @@ from proto.v1.blend import (
     parse_blend_stream_reply,
 )
 from proto.v1.cast import CastPlan
-from proto.v1.errors import DEADLINE_EXCEEDED, StageError, validation_error
+from proto.v1.common import ErrorBody, ErrorEnvelope
+from proto.v1.errors import DeadlineExceeded, InBandError, StageError, received_error, validation_error
 from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import GaitSpeed, Plan, PlanRequest, Scene
 from proto.v1.plan_input import PlanInput, PlanInputRequest
@@ -140,20 +141,16 @@ class _HttpStage:
         if not response.is_stream_consumed:
             response.read()
         try:
-            body = response.json().get("error", {})
-        except (ValueError, AttributeError):
-            body = {}
-        message = body.get("message") or response.text[:200] or f"HTTP {response.status_code}"
-        if response.status_code == 503 and body.get("type") == DEADLINE_EXCEEDED:  # its work cut by our deadline
-            raise from_stage(self.name, StageError(message, status=503, type=DEADLINE_EXCEEDED))
-        if response.status_code == 503:
-            raise self._unavailable(f"not ready: {message}")
+            body: ErrorBody | None = ErrorEnvelope.model_validate_json(response.content).error
+        except ValidationError:
+            body = None  # not the envelope (a proxy's page): its first words stand for the message
+        message = body.message if body is not None else response.text[:200] or f"HTTP {response.status_code}"
         if response.status_code in (401, 403):  # the gateway's fault, not the caller's
             raise StageFailed(f"the {self.name} stage refused the gateway's service token "
                               f"(STORYMOTION_SERVICE_TOKEN): {message}")
-        field = body.get("field")
-        error = StageError(message, field if isinstance(field, str) else None, status=response.status_code,
-                           type=body.get("type") or f"{self.name}_error")
+        error = received_error(response.status_code, body or ErrorBody(type=f"{self.name}_error", message=message))
+        if response.status_code == 503 and not isinstance(error, DeadlineExceeded):  # not its work cut by our deadline
+            raise self._unavailable(f"not ready: {message}")
         raise from_stage(self.name, error)
 
     def ready(self) -> bool:
@@ -221,11 +218,8 @@ class _HttpPickStream:
                 if not line.strip():
                     continue
                 item = json.loads(line)
-                if "error" in item:  # in band, after the 200 (proto.v1.errors.in_band_error)
-                    err = item["error"]
-                    error = StageError(err.get("message", "retrieval failed"), err.get("field"),
-                                       status=int(item.get("status", 422)), type=err.get("type", "retrieval_error"))
-                    raise from_stage(self.stage.name, error)
+                if "error" in item:  # in band, after the 200
+                    raise from_stage(self.stage.name, self._in_band(item))
                 self.started = True
                 yield Pick.model_validate(item)
         except httpx.ReadTimeout as exc:
@@ -239,6 +233,14 @@ class _HttpPickStream:
 
     def close(self) -> None:
         self.response.close()
+
+    @staticmethod
+    def _in_band(item: dict) -> StageError:
+        try:
+            return InBandError.model_validate(item).stage_error()
+        except ValidationError as exc:
+            raise StageFailed(f"the retrieval stage sent an error line outside the protocol "
+                              f"({validation_error(exc.errors()).message})") from None
 
 
 class HttpRetrieval(_HttpStage):
@@ -381,9 +383,7 @@ class HttpBlender(_HttpStage):
                     # our own protocol parser's words (the field it missed), not the blender's text
                     raise StageFailed(f"the blender sent a message outside the protocol: {exc}") from None
                 if isinstance(reply, BlendStreamError):
-                    error = StageError(reply.error.message, reply.error.field, status=reply.status,
-                                       type=reply.error.type)
-                    raise from_stage(self.name, error)
+                    raise from_stage(self.name, reply.stage_error())
                 return  # BlendStreamDone
         except ConnectionClosed as exc:
             sender.join(timeout=1.0)

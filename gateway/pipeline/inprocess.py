@@ -4,16 +4,14 @@ from __future__ import annotations
 
 import contextlib
 import inspect
-import logging
 import threading
 from collections.abc import Callable, Generator, Iterable, Iterator
 from typing import TYPE_CHECKING, ParamSpec, TypeVar
 
-from gateway.errors import DeadlineExceeded, GatewayError, from_stage
+from gateway.errors import from_stage
 from gateway.pipeline.stages import Backend, BlendSegment
-from motioncore.budget import BudgetExceeded
 from proto.v1.cast import CastPlan
-from proto.v1.errors import StageError, unexpected_error
+from proto.v1.errors import stage_error
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import GaitSpeed, Plan, Scene
 from proto.v1.plan_input import PlanInput
@@ -26,27 +24,19 @@ if TYPE_CHECKING:  # the domain packages load models; an HTTP-mode gateway never
     from services.retrieval.domain.segment_walker import WalkCheckpoint
     from services.scheduler.domain import Scheduler
 
-log = logging.getLogger("storymotion.gateway")
 
 T = TypeVar("T")
 P = ParamSpec("P")
 
 
 def as_gateway_error(exc: BaseException, stage: str) -> BaseException:
-    """A stage's error -> what the HTTP client would raise for the stage's answer: a StageError
-    through the one mapper; any other exception as the stage service reports it (a logged
-    internal error, so the stage failed: 502). Not an Exception (KeyboardInterrupt): unchanged."""
-    if isinstance(exc, StageError):
-        return from_stage(stage, exc)
-    if isinstance(exc, BudgetExceeded):  # the request's deadline cut the stage's work: not its bug
-        return DeadlineExceeded(f"the {stage} stage's work ({exc.what})")
-    if isinstance(exc, (ValueError, KeyError, IndexError)):
-        # Domain code rejects what it cannot use with these; the caller chose the input.
-        return GatewayError(f"{stage}: {exc}", field=None, status=422, type=f"{stage}_rejected")
-    if isinstance(exc, Exception):
-        log.error("the %s stage failed", stage, exc_info=exc)
-        return from_stage(stage, unexpected_error(exc))
-    return exc
+    """A stage's error -> what the HTTP client raises for the stage's answer to the same error:
+    what the stage service reports for it (proto.v1.errors.stage_error: a bug is an internal
+    error, so the stage failed: 502), through the one mapper. Not an Exception
+    (KeyboardInterrupt): unchanged."""
+    if not isinstance(exc, Exception):
+        return exc
+    return from_stage(stage, stage_error(exc, stage))
 
 
 def _call(stage: str, fn: Callable[P, T], *args: P.args, **kwargs: P.kwargs) -> T:

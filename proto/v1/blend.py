@@ -24,8 +24,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
-from proto.v1.common import ClipRef, ErrorBody, LayerClip
-from proto.v1.errors import StageError, field_path
+from proto.v1.common import ClipRef, LayerClip
+from proto.v1.errors import InBandError, StageError, field_path
 from proto.v1.frames import MAGIC, FrameChunk, decode_frame_chunk
 
 BlendMethod = Literal["zero_velocity", "interpolation", "inertialization", "pmt", "pmt_no_pg", "pmt_no_pg_no_dam"]
@@ -108,18 +108,12 @@ class BlendStreamDone(BaseModel):
     type: Literal["done"] = Field(default="done", description="Message kind.")
 
 
-class BlendStreamError(BaseModel):
-    """Server -> client: the blend stopped; the server closes the socket next."""
-
-    model_config = ConfigDict(extra="forbid")
+class BlendStreamError(InBandError):
+    """Server -> client: the blend stopped; the server closes the socket next. `status` is what
+    POST /v1/blend would answer for the same error (proto.v1.errors.InBandError); the gateway
+    maps it as it maps an HTTP answer."""
 
     type: Literal["error"] = Field(default="error", description="Message kind.")
-    status: int = Field(
-        default=422, ge=400, le=599,
-        description="The HTTP status POST /v1/blend would answer for the same error (404 unknown clip, 409 another "
-        "database, 422 bad input, 503 loading); the gateway maps it as it maps an HTTP answer.",
-    )
-    error: ErrorBody = Field(description="What went wrong and, for bad input, which field (segments[N].clip...).")
 
 
 # The text messages after the first, told apart by `type`.

@@ -22,6 +22,7 @@ from fastapi.responses import StreamingResponse
 
 from proto.v1.blend import FRAMES_MEDIA_TYPE, BlendInfo, BlendRequest, split_frame_chunks
 from proto.v1.common import ErrorEnvelope
+from proto.v1.errors import NotReady
 from proto.v1.frames import FrameChunk, encode_frame_chunk
 from services import stage_deadline
 from services.blender.domain import Blender, BlendError, CheckpointError, load_blender
@@ -45,7 +46,7 @@ def get_blender(request: Request) -> Blender:
     """The Blender loaded at start-up (a dependency, never a module global)."""
     b = request.app.state.blender
     if b is None:
-        raise BlendError("the blender is still loading", type="loading")
+        raise NotReady("the blender is still loading")
     return b
 
 
@@ -83,7 +84,7 @@ def create_app(settings: BlenderSettings | None = None, blender: Blender | None 
     def readyz(request: Request):  # noqa: ANN202
         if request.app.state.blender is None:
             message = request.app.state.load_error or "the blender is still loading"
-            return error_response(BlendError(message, type="loading"))
+            return error_response(NotReady(message))
         return {"status": "ready"}
 
     @app.get("/v1/blend/info", response_model=BlendInfo)

@@ -5,13 +5,13 @@ so the gateway streams segments over a WebSocket. The messages are declared in p
 (BlendStreamStart, BlendStreamSegment, BlendStreamEnd in; frame chunks, BlendStreamDone or
 BlendStreamError out). A client that goes away ends the segment stream, so the blender stops
 at once. The handshake's deadline header (proto.v1.deadline) bounds the work up to the first
-frames (503 deadline_exceeded past it, in band). `install_blend_stream(app)` adds the route to
-the blender's FastAPI app.
+frames (503 deadline_exceeded past it, in band). Every error is a BlendStreamError carrying what
+POST /v1/blend answers for the same failure (proto.v1.errors.stage_error: the one mapping).
+`install_blend_stream(app)` adds the route to the blender's FastAPI app.
 """
 
 from __future__ import annotations
 
-import logging
 import queue
 from collections.abc import Iterator
 
@@ -28,15 +28,16 @@ from proto.v1.blend import (
     parse_blend_stream_message,
     parse_blend_stream_start,
 )
-from proto.v1.errors import StageError, unexpected_error
+from proto.v1.errors import NotReady, StageError, stage_error
 from proto.v1.frames import FrameChunk, encode_frame_chunk
-from services.stage_deadline import deadline_answer, request_deadline
+from services.stage_deadline import request_deadline
 
-log = logging.getLogger("storymotion.blender")
 _END = object()
 
 
-def _error(err: StageError) -> str:
+def _error(exc: BaseException) -> str:
+    """The in-band message for any exception the blend raised (a bug is logged, its text not sent)."""
+    err = stage_error(exc, "blender")
     return BlendStreamError(status=err.status, error=err.body()).model_dump_json()
 
 
@@ -63,7 +64,7 @@ def install_blend_stream(app: FastAPI) -> None:
             return
         blender = getattr(websocket.app.state, "blender", None)
         if blender is None:
-            await websocket.send_text(_error(StageError("the blender is still loading", status=503, type="loading")))
+            await websocket.send_text(_error(NotReady("the blender is still loading")))
             await websocket.close()
             return
         try:
@@ -92,15 +93,8 @@ def install_blend_stream(app: FastAPI) -> None:
             with budget.until(end):
                 budget.check("blending")
                 frames = blender.blend_stream(segments(), start.method, start.transition_frames)
-        except budget.BudgetExceeded as exc:
-            await websocket.send_text(_error(deadline_answer("blender", exc)))
-            await websocket.close()
-            return
-        except Exception as exc:  # noqa: BLE001 - BlendError and kin name their field; the rest is bad input too
-            if not isinstance(exc, StageError):
-                log.info("blend stream refused: %r", exc)  # the exception's text is logged, not sent
-            await websocket.send_text(_error(exc if isinstance(exc, StageError) else StageError(
-                f"cannot blend these segments ({type(exc).__name__})")))
+        except Exception as exc:  # noqa: BLE001 - reported in band, as POST /v1/blend answers it
+            await websocket.send_text(_error(exc))
             await websocket.close()
             return
 
@@ -126,21 +120,19 @@ def install_blend_stream(app: FastAPI) -> None:
             try:
                 first: float | None = end  # only the first frames are under the deadline, as embedded
                 while True:
-                    chunk = await anyio.to_thread.run_sync(_next_within, frames, first)
+                    try:
+                        chunk = await anyio.to_thread.run_sync(_next_within, frames, first)
+                    except Exception as exc:  # noqa: BLE001 - the blend's own failure, in band (stage_error logs a bug)
+                        await _report(websocket, exc)
+                        return
                     first = None
                     if chunk is None:
                         break
                     await websocket.send_bytes(encode_frame_chunk(chunk))
                 await websocket.send_text(BlendStreamDone().model_dump_json())
                 await websocket.close()
-            except budget.BudgetExceeded as exc:  # a TimeoutError, so an OSError: before the next clause
-                await _report(websocket, deadline_answer("blender", exc))
             except (WebSocketDisconnect, RuntimeError, OSError):
                 pass  # the client is gone
-            except Exception as exc:  # reported in band
-                if not isinstance(exc, StageError):
-                    log.error("blend stream failed", exc_info=exc)
-                await _report(websocket, exc if isinstance(exc, StageError) else unexpected_error(exc))
             finally:
                 inbox.put(_END)
                 with anyio.CancelScope(shield=True):
@@ -148,10 +140,10 @@ def install_blend_stream(app: FastAPI) -> None:
                 tg.cancel_scope.cancel()
 
 
-async def _report(websocket: WebSocket, err: StageError) -> None:
+async def _report(websocket: WebSocket, exc: BaseException) -> None:
     """Send the error in band and close, unless the client has gone meanwhile."""
     try:
-        await websocket.send_text(_error(err))
+        await websocket.send_text(_error(exc))
         await websocket.close()
     except (WebSocketDisconnect, RuntimeError, OSError):
         pass

@@ -3,7 +3,7 @@
 Routes:
     POST /v1/match                   MatchRequest -> NDJSON stream of Pick, one per line,
                                      each sent as soon as it is matched (a failure after the
-                                     first line arrives as one {"error": {...}} line); the
+                                     first line arrives as one InBandError line); the
                                      first pick is made within the gateway's deadline
                                      (proto.v1.deadline), else 503 deadline_exceeded
     GET  /v1/clips/{clip_id}/frames  frames of a clip reference, binary (proto.v1.frames)
@@ -29,32 +29,24 @@ from starlette.concurrency import run_in_threadpool
 
 from motioncore import budget
 from proto.v1.common import ErrorEnvelope
-from proto.v1.errors import StageError, in_band_error, unexpected_error
+from proto.v1.errors import InBandError, NotFound, NotReady, StageError, stage_error
 from proto.v1.frames import FrameChunk, encode_frame_chunk
 from proto.v1.retrieval import MatchRequest, Pick, Readiness, Vocabulary
 from services import stage_deadline
 from services.http_errors import error_response, install_error_handlers
 from services.retrieval.domain import MotionMatcher
 from services.retrieval.settings import RetrievalSettings
-from services.stage_deadline import deadline_answer, request_deadline
+from services.stage_deadline import request_deadline
 
 log = logging.getLogger("storymotion.retrieval.app")
 ERRORS: dict[int | str, dict] = {code: {"model": ErrorEnvelope} for code in (400, 404, 422, 503)}
-
-
-class ServiceError(StageError):
-    """An error of the HTTP layer (index not loaded, unknown clip, frame range); the domain's
-    own are PlanErrors. ServiceError(message, field, status=, type=)."""
 
 
 def get_matcher(request: Request) -> MotionMatcher:
     matcher = getattr(request.app.state, "matcher", None)
     if matcher is None:
         error = getattr(request.app.state, "load_error", None)
-        raise ServiceError(
-            f"the retrieval index is {'not loaded: ' + error if error else 'still loading'}",
-            status=503, type="not_ready",
-        )
+        raise NotReady(f"the retrieval index is {'not loaded: ' + error if error else 'still loading'}")
     return matcher
 
 
@@ -108,7 +100,7 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
             message = (
                 f"the retrieval index failed to load: {error}" if error else "the retrieval index is still loading"
             )
-            return error_response(ServiceError(message, status=503, type="not_ready"))
+            return error_response(NotReady(message))
         body = Readiness(status="ok", db_version=m.db.version, frames=m.indexes["locomotion"].nvectors)
         return JSONResponse(content=body.model_dump())
 
@@ -140,15 +132,8 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
                 try:
                     pick = await run_in_threadpool(_next_within, picks, end if first else None)
                     first = False
-                except Exception as exc:  # after the 200 header: report in-stream, one error line
-                    if isinstance(exc, StageError):
-                        error = exc
-                    elif isinstance(exc, budget.BudgetExceeded):
-                        error = deadline_answer("retrieval", exc)
-                    else:
-                        log.exception("matching failed mid-stream")
-                        error = unexpected_error(exc)
-                    yield (json.dumps(in_band_error(error)) + "\n").encode()
+                except Exception as exc:  # noqa: BLE001 - after the 200 header: one in-band line (stage_error logs a bug)
+                    yield (InBandError.of(stage_error(exc, "retrieval")).model_dump_json() + "\n").encode()
                     return
                 if pick is None:
                     return
@@ -173,14 +158,11 @@ def create_app(settings: RetrievalSettings | None = None, matcher: MotionMatcher
         from motiondb.database import clip_ref_motion
 
         if not 0 <= clip_id < m.db.nclips:
-            raise ServiceError(
-                f"unknown clip id {clip_id}; the database holds clips 0..{m.db.nclips - 1}", "clip_id",
-                status=404, type="not_found",
-            )
+            raise NotFound(f"unknown clip id {clip_id}; the database holds clips 0..{m.db.nclips - 1}", "clip_id")
         nframes = m.db.clips[clip_id].nframes
         stop = nframes if stop is None else stop
         if not start < stop <= nframes:
-            raise ServiceError(
+            raise StageError(
                 f"frame range [{start}, {stop}) outside clip {clip_id} of {nframes} frames",
                 "stop" if stop > nframes else "start",
             )

@@ -209,7 +209,7 @@ BLEND_CASES = {
     "frame-range": (("model", "pmt", 10, lambda r: r[0].update(stop=10_000)),
                     (422, "validation_error", "segments[0].clip.stop")),
     "transition-length": (("model", "pmt", 0, None), (422, "validation_error", "transition_frames")),
-    "no-checkpoint": (("no-model", "pmt", 10, None), (422, "unavailable", "blend_method")),
+    "no-checkpoint": (("no-model", "pmt", 10, None), (422, "unknown_blend_method", "blend_method")),
 }
 
 

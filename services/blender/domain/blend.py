@@ -34,6 +34,8 @@ from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.transition_methods import learned_methods, method_names
 from services.blender.domain.transitions import (
     BlendError,
+    OtherDatabase,
+    UnknownClip,
     check_method,
     clip_budget,
     frame_contacts,
@@ -167,16 +169,14 @@ class Blender:
         ref = segment.clip
         field = f"segments[{position}].clip"
         if ref.db_version and ref.db_version != self.db.version:
-            raise BlendError(
+            raise OtherDatabase(
                 f"clip reference is for database {ref.db_version!r}, this service reads {self.db.version!r}",
                 field=f"{field}.db_version",
-                type="conflict",
             )
         if not 0 <= ref.clip_id < self.db.nclips:
-            raise BlendError(
+            raise UnknownClip(
                 f"unknown clip id {ref.clip_id}; the database holds clips 0..{self.db.nclips - 1}",
                 field=f"{field}.clip_id",
-                type="not_found",
             )
         info = self.db.clip(ref.clip_id)
         if not 0 <= ref.start < ref.stop <= info.nframes:
@@ -227,11 +227,11 @@ class Blender:
         """rotations (T, J, 4) with the spine and above from the looped layer clip (layered module)."""
         ref = layer.clip
         if ref.db_version and ref.db_version != self.db.version:
-            raise BlendError(f"layer clip is for database {ref.db_version!r}, this service reads {self.db.version!r}",
-                             field=f"{field}.clip.db_version", type="conflict")
+            raise OtherDatabase(f"layer clip is for database {ref.db_version!r}, this service reads "
+                                f"{self.db.version!r}", field=f"{field}.clip.db_version")
         if not 0 <= ref.clip_id < self.db.nclips:
-            raise BlendError(f"unknown layer clip id {ref.clip_id}; the database holds clips 0..{self.db.nclips - 1}",
-                             field=f"{field}.clip.clip_id", type="not_found")
+            raise UnknownClip(f"unknown layer clip id {ref.clip_id}; the database holds clips "
+                              f"0..{self.db.nclips - 1}", field=f"{field}.clip.clip_id")
         if not 0 <= ref.start < ref.stop <= self.db.clip(ref.clip_id).nframes:
             raise BlendError(f"layer frame range [{ref.start}, {ref.stop}) is outside clip {ref.clip_id}",
                              field=f"{field}.clip.stop")

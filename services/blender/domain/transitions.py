@@ -24,7 +24,7 @@ import numpy as np
 
 from motioncore.contacts import ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M, foot_contacts
 from motioncore.skeleton import Skeleton, joint_positions
-from proto.v1.errors import StageError
+from proto.v1.errors import Conflict, NotFound, StageError, UnknownBlendMethod
 from services.blender.domain.model_config import TransitionNetwork
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.seams import correct_seams
@@ -34,13 +34,21 @@ from services.blender.domain.windows import Window, decode_windows, encode_windo
 
 
 class BlendError(StageError, ValueError):
-    """Bad blend input (method, transition length, frames): BlendError(message, field, type);
-    the type sets the HTTP status (4xx: the caller's input; 503: not loaded yet)."""
+    """Bad blend input (frames, clip references, transition length): BlendError(message, field),
+    422 validation_error; the subclasses below are the other kinds (proto.v1.errors) it meets."""
 
-    STATUS = {"validation_error": 422, "not_found": 404, "conflict": 409, "unavailable": 422, "loading": 503}
 
-    def __init__(self, message: str, field: str | None = None, type: str = "validation_error") -> None:
-        super().__init__(message, field, status=self.STATUS.get(type, 422), type=type)
+# The kind first: its status and type are the class's.
+class UnknownClip(NotFound, BlendError):
+    """A clip reference names a clip the database does not hold (404 not_found)."""
+
+
+class OtherDatabase(Conflict, BlendError):
+    """A clip reference is for another database version (409 conflict)."""
+
+
+class MethodUnavailable(UnknownBlendMethod, BlendError):
+    """A method this blender does not offer: unknown, or its checkpoint not loaded (422)."""
 
 
 def split_transition(nframes: int) -> tuple[int, int]:
@@ -93,13 +101,10 @@ def pad_target(rotations: np.ndarray, root: np.ndarray, frames: int = TARGET_FRA
 def check_method(method: str, models: Mapping[str, TransitionNetwork]) -> None:
     spec = get_method(method)
     if spec is None:
-        raise BlendError(f"unknown method {method!r}; choose one of {', '.join(method_names())}", field="method")
+        raise MethodUnavailable(f"unknown method {method!r}; choose one of {', '.join(method_names())}", "method")
     if spec.learned and method not in models:
-        raise BlendError(
-            f"method {method!r} needs its trained checkpoint, which is not loaded in this service",
-            field="method",
-            type="unavailable",
-        )
+        raise MethodUnavailable(
+            f"method {method!r} needs its trained checkpoint, which is not loaded in this service", "method")
 
 
 def generate_transitions(
