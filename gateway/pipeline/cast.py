@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gateway.errors import GatewayError
+from gateway.errors import GatewayError, StageFailed
 from gateway.pipeline.cast_spacing import busy_clips, clip_overlaps, close_runs, hip_distances, with_wait
 from gateway.pipeline.orchestrator import Pipeline
 from motioncore import CANONICAL_FPS
@@ -170,8 +170,7 @@ class CastGenerator:
             picks, chunks, done = generation.collect()
             skeleton = generation.skeleton
         if done is None:
-            raise GatewayError(f"the generation of {member.name!r} stopped before its end", status=502,
-                               type="stage_failed")
+            raise StageFailed(f"the generation of {member.name!r} stopped before its end")
         return CharacterRun(member, index, seed, plan, skeleton, float(request.fps), picks, chunks, done,
                             list(busy or []))
 

@@ -3,11 +3,14 @@
 Rules: every call has a connect timeout and a read timeout; only idempotent calls are retried
 (planning and matching are pure functions of their input, readiness and vocabulary are
 GETs), and only on a failure to connect or a timeout before any result was received — a
-stream that broke half-way is never replayed. A stage that cannot be reached, or answers 503,
-becomes `StageUnavailable` (HTTP 503 + Retry-After, naming the stage). A stage's 4xx keeps its
-status, type and field: the caller's input was bad. Every call carries what is left of the
-request's deadline (proto.v1.deadline); a stage whose work it cut answers 503 deadline_exceeded,
-relayed as it is (the embedded shape's error).
+stream that broke half-way is never replayed. A stage that cannot be reached becomes
+`StageUnavailable` (HTTP 503 + Retry-After, naming the stage). Whatever a stage answers with an
+error (an HTTP answer, retrieval's in-band line, the blender's error message) is read back into
+its kind (proto.v1.errors.received_error) and goes through the mapper the in-process clients
+use (gateway.errors.from_stage), so it reads as the same failure met in process: a 4xx keeps
+its status, type and field; a stage not ready is StageUnavailable; its internal error is the
+502 StageFailed. Every call carries what is left of the request's deadline (proto.v1.deadline);
+a stage whose work it cut answers 503 deadline_exceeded, relayed as it is.
 
 The blender is reached over a WebSocket (`/v1/blend/stream`): segments go out as retrieval
 makes them and frames come back while later segments are still being matched, which a
@@ -46,7 +49,7 @@ from proto.v1.blend import (
 )
 from proto.v1.cast import CastPlan
 from proto.v1.common import ErrorBody, ErrorEnvelope
-from proto.v1.errors import DeadlineExceeded, InBandError, StageError, received_error, validation_error
+from proto.v1.errors import InBandError, StageError, received_error, validation_error
 from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import GaitSpeed, Plan, PlanRequest, Scene
 from proto.v1.plan_input import PlanInput, PlanInputRequest
@@ -148,10 +151,8 @@ class _HttpStage:
         if response.status_code in (401, 403):  # the gateway's fault, not the caller's
             raise StageFailed(f"the {self.name} stage refused the gateway's service token "
                               f"(STORYMOTION_SERVICE_TOKEN): {message}")
-        error = received_error(response.status_code, body or ErrorBody(type=f"{self.name}_error", message=message))
-        if response.status_code == 503 and not isinstance(error, DeadlineExceeded):  # not its work cut by our deadline
-            raise self._unavailable(f"not ready: {message}")
-        raise from_stage(self.name, error)
+        raise from_stage(self.name, received_error(
+            response.status_code, body or ErrorBody(type=f"{self.name}_error", message=message)))
 
     def ready(self) -> bool:
         try:
@@ -333,9 +334,22 @@ class HttpBlender(_HttpStage):
         try:
             ws.send(start.model_dump_json())
         except ConnectionClosed as exc:
+            said = self._last_word(ws)  # a blender that refuses at once (not ready) says why, then closes
             ws.close()
+            if said is not None:
+                raise from_stage(self.name, said) from None
             raise self._unavailable(f"closed the connection (code {getattr(exc.rcvd, 'code', 'none')})") from exc
         return self._frames(ws, iter(segments))
+
+    @staticmethod
+    def _last_word(ws: ClientConnection) -> StageError | None:
+        """The error message a closed connection received before its close, if it was one."""
+        try:
+            message = ws.recv(timeout=0)
+            reply = parse_blend_stream_reply(message) if isinstance(message, str) else None
+        except (ConnectionClosed, TimeoutError, BlendStreamMessageError):
+            return None
+        return reply.stage_error() if isinstance(reply, BlendStreamError) else None
 
     def _frames(self, ws: ClientConnection, segments: Iterator[BlendSegment]) -> Iterator[FrameChunk]:
         # A sender thread feeds segments as retrieval makes them (it owns `segments` and closes

@@ -8,8 +8,22 @@ from pathlib import Path
 import pytest
 from pydantic import TypeAdapter, ValidationError
 
+from motioncore.budget import BudgetExceeded
 from proto.v1.common import ErrorEnvelope
-from proto.v1.errors import StageError, error_envelope, field_path, validation_error
+from proto.v1.errors import (
+    KINDS,
+    DeadlineExceeded,
+    InBandError,
+    InternalError,
+    NotFound,
+    StageError,
+    StageUnavailable,
+    error_envelope,
+    field_path,
+    received_error,
+    stage_error,
+    validation_error,
+)
 from proto.v1.jobs import JobCreate
 from proto.v1.plan import Scene
 
@@ -92,3 +106,71 @@ def test_no_error_envelope_is_built_by_hand(tmp_path: Path) -> None:
     (tmp_path / "gateway").mkdir()
     (tmp_path / "gateway" / "x.py").write_text('E = {"error": {"type": "t", "message": "m", "field": None}}\n')
     assert _hand_built_envelopes(tmp_path) == ["gateway/x.py:1"]
+
+
+# --- the kinds: one type, one status, wherever a type is written ------------------------------
+
+def _written_statuses(root: Path) -> dict[str, set[tuple[int, str]]]:
+    """error type -> {(status, where)} for every class that sets both `type` and `status` and
+    every call that passes both as constants, in the runtime packages."""
+    found: dict[str, set[tuple[int, str]]] = {}
+    for package in ("proto", "services", "gateway", "storymotion", "motioncore", "motiondb", "evaluation"):
+        for path in sorted((root / package).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                values: dict[str, object] = {}
+                if isinstance(node, ast.ClassDef):
+                    for stmt in node.body:
+                        target = stmt.targets[0] if isinstance(stmt, ast.Assign) else getattr(stmt, "target", None)
+                        value = getattr(stmt, "value", None)
+                        if isinstance(target, ast.Name) and isinstance(value, ast.Constant):
+                            values[target.id] = value.value
+                elif isinstance(node, ast.Call):
+                    values = {k.arg: k.value.value for k in node.keywords if isinstance(k.value, ast.Constant)}
+                if isinstance(values.get("type"), str) and isinstance(values.get("status"), int):
+                    where = f"{path.relative_to(root)}:{node.lineno}"
+                    found.setdefault(str(values["type"]), set()).add((int(str(values["status"])), where))
+    return found
+
+
+def _disagreements(root: Path) -> dict[str, list[tuple[int, str]]]:
+    kinds = {kind.type: kind.status for kind in KINDS}
+    return {
+        type_: sorted(uses) for type_, uses in _written_statuses(root).items()
+        if len({status for status, _ in uses} | ({kinds[type_]} if type_ in kinds else set())) > 1
+    }
+
+
+def test_each_error_type_has_one_status(tmp_path: Path) -> None:
+    assert len({kind.type for kind in KINDS}) == len(KINDS)
+    assert _disagreements(Path(__file__).resolve().parents[2]) == {}
+    # the check sees a type written with two statuses, and a kind's type with another status
+    (tmp_path / "gateway").mkdir()
+    (tmp_path / "gateway" / "x.py").write_text(
+        'A = E("m", status=413, type="too_big")\nB = E("m", status=422, type="too_big")\n'
+        'class Late(E):\n    type = "not_ready"\n    status = 500\n')
+    assert set(_disagreements(tmp_path)) == {"too_big", "not_ready"}
+
+
+@pytest.mark.parametrize("kind", KINDS, ids=[kind.type for kind in KINDS])
+def test_a_reported_error_is_read_back_as_its_kind(kind: type[StageError]) -> None:
+    sent = StageError("m", "f", status=kind.status, type=kind.type)
+    line = InBandError.of(sent).model_dump_json()
+    back = InBandError.model_validate_json(line).stage_error()
+    assert (back.status, back.type, back.message) == (kind.status, kind.type, "m")
+    if kind not in (DeadlineExceeded, StageUnavailable):  # built from other words, never relayed by type
+        assert type(back) is kind and back.field == "f"
+    # a domain's own type keeps its status
+    other = received_error(413, ErrorEnvelope.model_validate(error_envelope("story_too_long", "long")).error)
+    assert (type(other), other.status, other.type) == (StageError, 413, "story_too_long")
+
+
+def test_what_a_stage_reports_for_what_it_raised() -> None:
+    known = NotFound("no clip 9", "clip_id")
+    assert stage_error(known, "blender") is known
+    late = stage_error(BudgetExceeded("matching segment 3"), "retrieval")
+    assert isinstance(late, DeadlineExceeded) and late.headers() == {"Retry-After": "5"}
+    assert late.message.startswith("the retrieval stage's work (matching segment 3) took longer")
+    for bug in (ValueError("row 7 of the private table"), KeyError("secret"), RuntimeError("x")):
+        err = stage_error(bug, "scheduler")
+        assert (type(err), err.status, err.type) == (InternalError, 500, "internal_error")
+        assert err.message == f"Unexpected {type(bug).__name__}."
