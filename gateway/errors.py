@@ -59,17 +59,19 @@ class DeadlineExceeded(kinds.DeadlineExceeded, GatewayError):
     (motioncore.budget): 503 + Retry-After, naming the work."""
 
 
-def from_stage(stage: str, exc: StageError) -> GatewayError:
+def from_stage(stage: str, exc: StageError, retry_after_s: int | None = None) -> GatewayError:
     """A stage's error as the gateway reports it: a 4xx keeps its status, type and field (named
     as in the gateway's request: the blender's `method` is `blend_method`), work cut by the
-    request's deadline keeps its words, any other 503 is the stage being unavailable, anything
-    else the stage failing (502). The gateway's own pass as they are."""
+    request's deadline keeps its words, any other 503 is the stage being unavailable (Retry-After:
+    `retry_after_s`, the gateway's setting, else the stage's), anything else the stage failing
+    (502). The gateway's own pass as they are."""
     if isinstance(exc, GatewayError):
         return exc
     if isinstance(exc, kinds.DeadlineExceeded):  # a stage's budget ran out
         return DeadlineExceeded("", exc.retry_after_s, message=exc.message)
     if exc.status == kinds.StageUnavailable.status:  # NotReady, or a 503 of a type we do not know
-        return StageUnavailable(stage, f"not ready: {exc.message}", max(1, math.ceil(exc.retry_after_s or 5)))
+        retry = retry_after_s if retry_after_s is not None else math.ceil(exc.retry_after_s or 5)
+        return StageUnavailable(stage, f"not ready: {exc.message}", max(1, retry))
     if 400 <= exc.status < 500:
         return GatewayError(exc.message, field=request_field(stage, exc.field), status=exc.status, type=exc.type)
     return StageFailed(f"the {stage} stage failed: {exc.message}")

@@ -105,6 +105,10 @@ class _HttpStage:
             what = f"the connection failed (refused, or the host name is unknown); {runs}"
         return StageUnavailable(self.name, what, s.retry_after_s)
 
+    def _relay(self, error: StageError) -> GatewayError:
+        """An error the stage reported, as the gateway reports it (gateway.errors.from_stage)."""
+        return from_stage(self.name, error, self.settings.retry_after_s)
+
     def _timeout(self) -> httpx.Timeout:
         """The configured timeouts, cut to what is left of the request's deadline (gateway.pipeline.deadline)."""
         s = self.settings
@@ -151,7 +155,7 @@ class _HttpStage:
         if response.status_code in (401, 403):  # the gateway's fault, not the caller's
             raise StageFailed(f"the {self.name} stage refused the gateway's service token "
                               f"(STORYMOTION_SERVICE_TOKEN): {message}")
-        raise from_stage(self.name, received_error(
+        raise self._relay(received_error(
             response.status_code, body or ErrorBody(type=f"{self.name}_error", message=message)))
 
     def ready(self) -> bool:
@@ -220,7 +224,7 @@ class _HttpPickStream:
                     continue
                 item = json.loads(line)
                 if "error" in item:  # in band, after the 200
-                    raise from_stage(self.stage.name, self._in_band(item))
+                    raise self.stage._relay(self._in_band(item))
                 self.started = True
                 yield Pick.model_validate(item)
         except httpx.ReadTimeout as exc:
@@ -329,7 +333,7 @@ class HttpBlender(_HttpStage):
         try:  # the blender would refuse it with the same error; no socket is needed to say so
             start = BlendStreamStart.model_validate({"method": method, "transition_frames": transition_frames})
         except ValidationError as exc:
-            raise from_stage(self.name, validation_error(exc.errors())) from None
+            raise self._relay(validation_error(exc.errors())) from None
         ws = self._connect()  # eagerly: a blender that is down is a 503 before the response starts
         try:
             ws.send(start.model_dump_json())
@@ -337,7 +341,7 @@ class HttpBlender(_HttpStage):
             said = self._last_word(ws)  # a blender that refuses at once (not ready) says why, then closes
             ws.close()
             if said is not None:
-                raise from_stage(self.name, said) from None
+                raise self._relay(said) from None
             raise self._unavailable(f"closed the connection (code {getattr(exc.rcvd, 'code', 'none')})") from exc
         return self._frames(ws, iter(segments))
 
@@ -397,7 +401,7 @@ class HttpBlender(_HttpStage):
                     # our own protocol parser's words (the field it missed), not the blender's text
                     raise StageFailed(f"the blender sent a message outside the protocol: {exc}") from None
                 if isinstance(reply, BlendStreamError):
-                    raise from_stage(self.name, reply.stage_error())
+                    raise self._relay(reply.stage_error())
                 return  # BlendStreamDone
         except ConnectionClosed as exc:
             sender.join(timeout=1.0)
