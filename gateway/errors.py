@@ -17,7 +17,8 @@ from __future__ import annotations
 import logging
 import math
 import sys
-from typing import TYPE_CHECKING
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Protocol, TypeGuard
 
 from pydantic import ValidationError
 
@@ -85,21 +86,43 @@ def _is(exc: BaseException, module: str, name: str) -> bool:
     return cls is not None and isinstance(exc, cls)
 
 
+class _InvalidRequest(Protocol):
+    """pydantic's ValidationError, FastAPI's RequestValidationError."""
+
+    def errors(self) -> Sequence[Mapping[str, Any]]: ...
+
+
+class _HttpException(Protocol):
+    """Starlette's HTTPException (FastAPI's derives from it)."""
+
+    status_code: int
+    detail: object
+    headers: Mapping[str, str] | None
+
+
+def _invalid_request(exc: BaseException) -> TypeGuard[_InvalidRequest]:
+    return isinstance(exc, ValidationError) or _is(exc, "fastapi.exceptions", "RequestValidationError")
+
+
+def _http_exception(exc: BaseException) -> TypeGuard[_HttpException]:
+    return _is(exc, "starlette.exceptions", "HTTPException")
+
+
 def error_body(exc: BaseException) -> tuple[int, ErrorBody, dict[str, str]]:
     """(status, body, extra headers) for any exception; unknown ones are a logged 500."""
     if isinstance(exc, StageError):  # the gateway's, or a stage domain's met outside a stage client
         return exc.status, exc.body(), exc.headers()
     if isinstance(exc, BudgetExceeded):
         return error_body(DeadlineExceeded(exc.what))
-    if isinstance(exc, ValidationError) or _is(exc, "fastapi.exceptions", "RequestValidationError"):
-        err = validation_error(exc.errors())  # type: ignore[attr-defined]
+    if _invalid_request(exc):
+        err = validation_error(exc.errors())
         return err.status, err.body(), {}
-    if _is(exc, "starlette.exceptions", "HTTPException"):
+    if _http_exception(exc):
         # keep the exception's headers (405 carries `Allow`, RFC 9110)
         return (
-            exc.status_code,  # type: ignore[attr-defined]
-            ErrorBody(type="http_error", message=str(exc.detail), field=None),  # type: ignore[attr-defined]
-            dict(exc.headers or {}),  # type: ignore[attr-defined]
+            exc.status_code,
+            ErrorBody(type="http_error", message=str(exc.detail), field=None),
+            dict(exc.headers or {}),
         )
     log.exception("internal error", exc_info=exc)
     return 500, ErrorBody(type="internal_error", message="Internal error; it has been logged.", field=None), {}
