@@ -78,20 +78,26 @@ def _raise(name: str) -> None:
     raise FAILURES[name][0]()
 
 
-# Stand-in domain objects that meet the failure `name` when called (`where` "call") or at their
-# stream's first item ("stream"); the real stage apps serve them. Each test sets both.
+# Stand-in domain objects that meet the failure `name` (None: none) when called (`where` "call")
+# or at their stream's first item ("stream"); the real stage apps serve them. Each test sets both.
 
 class FailingScheduler(FakeScheduler):
-    name, where = "bug", "call"
+    name: str | None = "bug"
+    where = "call"
 
     def plan(self, story, scene, backend="rules", vocabulary=None, gait_speeds=None):
+        if self.name is None:
+            return super().plan(story, scene, backend, vocabulary)
         _raise(self.name)
 
 
 class FailingMatcher(FakeMatcher):
-    name, where = "bug", "call"
+    name: str | None = "bug"
+    where = "call"
 
     def match_plan(self, plan, *, seed=0, start=None):
+        if self.name is None:
+            return super().match_plan(plan, seed=seed, start=start)
         if self.where == "call":
             _raise(self.name)
         return self._failing()
@@ -102,9 +108,12 @@ class FailingMatcher(FakeMatcher):
 
 
 class FailingBlender(FakeBlender):
-    name, where = "bug", "call"
+    name: str | None = "bug"
+    where = "call"
 
     def blend_stream(self, segments, method="pmt", transition_frames=10):
+        if self.name is None:
+            return super().blend_stream(segments, method, transition_frames)
         if self.where == "call":
             _raise(self.name)
         return self._failing()
@@ -120,7 +129,8 @@ CASES = [("scheduler", "call", name) for name in FAILURES] + [
 
 @pytest.fixture(scope="module")
 def stages() -> Iterator[dict[str, tuple]]:
-    """stage -> (its stand-in, the in-process client of it, the HTTP client of the real app serving it)."""
+    """stage -> (its stand-in, the in-process client of it, the HTTP client of the real app
+    serving it, that app's URL)."""
     from services.blender.app import create_app as blender_app
     from services.blender.settings import BlenderSettings
     from services.retrieval.app import create_app as retrieval_app
@@ -134,9 +144,10 @@ def stages() -> Iterator[dict[str, tuple]]:
             ("retrieval", matcher, retrieval_app(matcher=matcher), InProcessRetrieval, HttpRetrieval),
             ("blender", blender, blender_app(BlenderSettings(), blender), InProcessBlender, HttpBlender),
         ):
-            http = remote(stack.enter_context(serve(app)), SETTINGS)
+            url = stack.enter_context(serve(app))
+            http = remote(url, SETTINGS)
             stack.callback(http.close)
-            out[stage] = (domain, local(domain), http)
+            out[stage] = (domain, local(domain), http, url)
         yield out
 
 
@@ -158,7 +169,7 @@ def _answer(stage: str, client) -> tuple:
 
 @pytest.mark.parametrize(("stage", "where", "name"), CASES, ids=["-".join(case) for case in CASES])
 def test_a_failure_reads_the_same_in_process_and_over_http(stages, stage: str, where: str, name: str) -> None:
-    domain, inprocess, http = stages[stage]
+    domain, inprocess, http, _ = stages[stage]
     domain.name, domain.where = name, where
     local = _answer(stage, inprocess)
     remote = _answer(stage, http)
@@ -171,6 +182,47 @@ def test_a_failure_reads_the_same_in_process_and_over_http(stages, stage: str, w
         assert shown in body["message"], body
     if status == 503:
         assert int(headers["Retry-After"]) >= 1
+
+
+GATEWAY_CASES = [("scheduler", "call", "NotFound"), ("retrieval", "call", "bug"), ("retrieval", "stream", "NotReady"),
+                 ("blender", "call", "UnknownBlendMethod"), ("blender", "stream", "deadline")]
+
+
+@pytest.mark.parametrize(("stage", "where", "name"), GATEWAY_CASES, ids=["-".join(c) for c in GATEWAY_CASES])
+def test_the_gateway_answers_a_failure_the_same_over_http_and_the_websocket_in_both_shapes(
+    stages, stage: str, where: str, name: str
+) -> None:
+    """POST /v1/generate answers the failure as its status and envelope, WS /v1/stream sends the
+    same body as its error message; embedded and distributed alike."""
+    from fastapi.testclient import TestClient
+
+    from gateway.app import create_app
+    from gateway.pipeline.orchestrator import Pipeline
+    from gateway.pipeline.stages import Stages
+    from gateway.scenes import SceneStore
+    from tests.gateway.fakes import fake_db
+
+    for other, (domain, *_) in stages.items():
+        domain.name, domain.where = (name, where) if other == stage else (None, "call")
+    settings = GatewaySettings(connect_timeout_s=2.0, read_timeout_s=15.0, retries=0, stage_deadline_s=DEADLINE_S)
+    request = {"story": "Walk. Walk.", "scene_name": "yard", "format": "json"}
+    answers = []
+    for shape in ("in-process", "http"):
+        clients = [stages[s][1] if shape == "in-process" else remote(stages[s][3], settings)
+                   for s, remote in (("scheduler", HttpScheduler), ("retrieval", HttpRetrieval),
+                                     ("blender", HttpBlender))]
+        pipeline = Pipeline(Stages(*clients), fake_db(), settings, SceneStore({"yard": SCENE}))
+        with TestClient(create_app(settings, pipeline=pipeline)) as client:
+            r = client.post("/v1/generate", json=request)
+            with client.websocket_connect("/v1/stream") as ws:
+                ws.send_json(request)
+                while (message := ws.receive_json())["type"] != "error":
+                    assert message["type"] != "done", message
+        answers.append((r.status_code, r.json(), message["error"]))
+    assert answers[0] == answers[1]
+    status, body, sent = answers[0]
+    assert body == {"error": sent}
+    assert (status, sent["type"]) == FAILURES[name][1]
 
 
 def test_the_blender_not_ready_is_not_ready_on_every_surface() -> None:
