@@ -40,7 +40,7 @@ export async function errorFromResponse(response) {
     return new ApiError({ type: "validation_error", message: detail.msg || String(body.detail), field },
       response.status, retryAfterS);
   }
-  const type = response.status === 429 ? "rate_limited" : response.status === 503 ? "unavailable" : "http_error";
+  const type = response.status === 429 ? "rate_limited" : response.status === 503 ? "stage_unavailable" : "http_error";
   return new ApiError({ type, message: `${response.status} ${response.statusText}`.trim() },
     response.status, retryAfterS);
 }
@@ -181,7 +181,7 @@ export function streamGenerate(request, handlers) {
   ws.onclose = (event) => {
     if (finished || closedByUs) return;
     const reason = event.reason ? `: ${event.reason}` : "";
-    const type = event.code === 1013 ? "unavailable" : event.code === 1008 ? "rejected" : "connection_closed";
+    const type = event.code === 1013 ? "stage_unavailable" : event.code === 1008 ? "rejected" : "connection_closed";
     fail(new ApiError({ type, message: `The stream closed before it finished (code ${event.code}${reason}).` }));
   };
   return {
