@@ -3,11 +3,14 @@
 Rules: every call has a connect timeout and a read timeout; only idempotent calls are retried
 (planning and matching are pure functions of their input, readiness and vocabulary are
 GETs), and only on a failure to connect or a timeout before any result was received — a
-stream that broke half-way is never replayed. A stage that cannot be reached, or answers 503,
-becomes `StageUnavailable` (HTTP 503 + Retry-After, naming the stage). A stage's 4xx keeps its
-status, type and field: the caller's input was bad. Every call carries what is left of the
-request's deadline (proto.v1.deadline); a stage whose work it cut answers 503 deadline_exceeded,
-relayed as it is (the embedded shape's error).
+stream that broke half-way is never replayed. A stage that cannot be reached becomes
+`StageUnavailable` (HTTP 503 + Retry-After, naming the stage). Whatever a stage answers with an
+error (an HTTP answer, retrieval's in-band line, the blender's error message) is read back into
+its kind (proto.v1.errors.received_error) and goes through the mapper the in-process clients
+use (gateway.errors.from_stage), so it reads as the same failure met in process: a 4xx keeps
+its status, type and field; a stage not ready is StageUnavailable; its internal error is the
+502 StageFailed. Every call carries what is left of the request's deadline (proto.v1.deadline);
+a stage whose work it cut answers 503 deadline_exceeded, relayed as it is.
 
 The blender is reached over a WebSocket (`/v1/blend/stream`): segments go out as retrieval
 makes them and frames come back while later segments are still being matched, which a
@@ -45,7 +48,8 @@ from proto.v1.blend import (
     parse_blend_stream_reply,
 )
 from proto.v1.cast import CastPlan
-from proto.v1.errors import DEADLINE_EXCEEDED, StageError, validation_error
+from proto.v1.common import ErrorBody, ErrorEnvelope
+from proto.v1.errors import InBandError, StageError, received_error, validation_error
 from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import GaitSpeed, Plan, PlanRequest, Scene
 from proto.v1.plan_input import PlanInput, PlanInputRequest
@@ -101,6 +105,10 @@ class _HttpStage:
             what = f"the connection failed (refused, or the host name is unknown); {runs}"
         return StageUnavailable(self.name, what, s.retry_after_s)
 
+    def _relay(self, error: StageError) -> GatewayError:
+        """An error the stage reported, as the gateway reports it (gateway.errors.from_stage)."""
+        return from_stage(self.name, error, self.settings.retry_after_s)
+
     def _timeout(self) -> httpx.Timeout:
         """The configured timeouts, cut to what is left of the request's deadline (gateway.pipeline.deadline)."""
         s = self.settings
@@ -140,21 +148,15 @@ class _HttpStage:
         if not response.is_stream_consumed:
             response.read()
         try:
-            body = response.json().get("error", {})
-        except (ValueError, AttributeError):
-            body = {}
-        message = body.get("message") or response.text[:200] or f"HTTP {response.status_code}"
-        if response.status_code == 503 and body.get("type") == DEADLINE_EXCEEDED:  # its work cut by our deadline
-            raise from_stage(self.name, StageError(message, status=503, type=DEADLINE_EXCEEDED))
-        if response.status_code == 503:
-            raise self._unavailable(f"not ready: {message}")
+            body: ErrorBody | None = ErrorEnvelope.model_validate_json(response.content).error
+        except ValidationError:
+            body = None  # not the envelope (a proxy's page): its first words stand for the message
+        message = body.message if body is not None else response.text[:200] or f"HTTP {response.status_code}"
         if response.status_code in (401, 403):  # the gateway's fault, not the caller's
             raise StageFailed(f"the {self.name} stage refused the gateway's service token "
                               f"(STORYMOTION_SERVICE_TOKEN): {message}")
-        field = body.get("field")
-        error = StageError(message, field if isinstance(field, str) else None, status=response.status_code,
-                           type=body.get("type") or f"{self.name}_error")
-        raise from_stage(self.name, error)
+        raise self._relay(received_error(
+            response.status_code, body or ErrorBody(type=f"{self.name}_error", message=message)))
 
     def ready(self) -> bool:
         try:
@@ -221,11 +223,8 @@ class _HttpPickStream:
                 if not line.strip():
                     continue
                 item = json.loads(line)
-                if "error" in item:  # in band, after the 200 (proto.v1.errors.in_band_error)
-                    err = item["error"]
-                    error = StageError(err.get("message", "retrieval failed"), err.get("field"),
-                                       status=int(item.get("status", 422)), type=err.get("type", "retrieval_error"))
-                    raise from_stage(self.stage.name, error)
+                if "error" in item:  # in band, after the 200
+                    raise self.stage._relay(self._in_band(item))
                 self.started = True
                 yield Pick.model_validate(item)
         except httpx.ReadTimeout as exc:
@@ -239,6 +238,14 @@ class _HttpPickStream:
 
     def close(self) -> None:
         self.response.close()
+
+    @staticmethod
+    def _in_band(item: dict) -> StageError:
+        try:
+            return InBandError.model_validate(item).stage_error()
+        except ValidationError as exc:
+            raise StageFailed(f"the retrieval stage sent an error line outside the protocol "
+                              f"({validation_error(exc.errors()).message})") from None
 
 
 class HttpRetrieval(_HttpStage):
@@ -326,14 +333,27 @@ class HttpBlender(_HttpStage):
         try:  # the blender would refuse it with the same error; no socket is needed to say so
             start = BlendStreamStart.model_validate({"method": method, "transition_frames": transition_frames})
         except ValidationError as exc:
-            raise from_stage(self.name, validation_error(exc.errors())) from None
+            raise self._relay(validation_error(exc.errors())) from None
         ws = self._connect()  # eagerly: a blender that is down is a 503 before the response starts
         try:
             ws.send(start.model_dump_json())
         except ConnectionClosed as exc:
+            said = self._last_word(ws)  # a blender that refuses at once (not ready) says why, then closes
             ws.close()
+            if said is not None:
+                raise self._relay(said) from None
             raise self._unavailable(f"closed the connection (code {getattr(exc.rcvd, 'code', 'none')})") from exc
         return self._frames(ws, iter(segments))
+
+    @staticmethod
+    def _last_word(ws: ClientConnection) -> StageError | None:
+        """The error message a closed connection received before its close, if it was one."""
+        try:
+            message = ws.recv(timeout=0)
+            reply = parse_blend_stream_reply(message) if isinstance(message, str) else None
+        except (ConnectionClosed, TimeoutError, BlendStreamMessageError):
+            return None
+        return reply.stage_error() if isinstance(reply, BlendStreamError) else None
 
     def _frames(self, ws: ClientConnection, segments: Iterator[BlendSegment]) -> Iterator[FrameChunk]:
         # A sender thread feeds segments as retrieval makes them (it owns `segments` and closes
@@ -381,9 +401,7 @@ class HttpBlender(_HttpStage):
                     # our own protocol parser's words (the field it missed), not the blender's text
                     raise StageFailed(f"the blender sent a message outside the protocol: {exc}") from None
                 if isinstance(reply, BlendStreamError):
-                    error = StageError(reply.error.message, reply.error.field, status=reply.status,
-                                       type=reply.error.type)
-                    raise from_stage(self.name, error)
+                    raise self._relay(reply.stage_error())
                 return  # BlendStreamDone
         except ConnectionClosed as exc:
             sender.join(timeout=1.0)
