@@ -35,7 +35,8 @@ from motioncore import CANONICAL_FPS
 
 if TYPE_CHECKING:
     from motioncore.body_mesh import BodyMesh
-    from motioncore.retarget import Retargeter, Rig
+    from motioncore.retarget import Retargeter
+    from motioncore.rig import Rig
 
 ROOT = Path(__file__).resolve().parents[1]
 STORY = (ROOT / "examples" / "stories" / "park.txt").read_text().strip()

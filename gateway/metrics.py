@@ -156,7 +156,8 @@ _HIPS: dict[int, tuple[Skeleton, int]] = {}  # id(skeleton) -> (skeleton, hips):
 
 def _hips_joint(skeleton: Skeleton) -> int:
     """The hips of a humanoid skeleton (the root for a stand-in one)."""
-    from motioncore.retarget import RetargetError, find_body
+    from motioncore.body import find_body
+    from motioncore.rig import RetargetError
 
     known = _HIPS.get(id(skeleton))
     if known is not None and known[0] is skeleton:

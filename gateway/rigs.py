@@ -22,19 +22,13 @@ import numpy as np
 
 from gateway.errors import DeadlineExceeded, GatewayError, NotFound
 from motioncore import CANONICAL_FPS
+from motioncore.body import find_body
 from motioncore.budget import BudgetExceeded
 from motioncore.bvh import BvhError, read_bvh
-from motioncore.retarget import (
-    Retargeter,
-    RetargetError,
-    Rig,
-    build_retargeter,
-    find_body,
-    retarget,
-    rig_from_bvh,
-    standing_frame,
-    tpose_rig,
-)
+from motioncore.canonical_pose import standing_frame, tpose_rig
+from motioncore.retarget import Retargeter, build_retargeter, retarget
+from motioncore.rig import RetargetError, Rig
+from motioncore.rig_bvh import rig_from_bvh
 from motioncore.skeleton import Skeleton
 from proto.v1.common import SkeletonMessage
 from proto.v1.frames import FrameChunk

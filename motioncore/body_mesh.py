@@ -4,7 +4,7 @@ Enough for an engine or a web player to show a character rather than a stick fig
 bone (a joint to its child) gets an ellipsoid around it, bound with weight 1 to the joint
 (the mesh moves with the bone); the hands, toes and head, which have no child, get one that
 carries on the bone before them (the head a sphere above the neck). Radii come from the
-joints' roles (motioncore.retarget.Body) and grow with the leg length; a skeleton whose roles
+joints' roles (motioncore.body.Body) and grow with the leg length; a skeleton whose roles
 cannot be found gets radii from its bone lengths. The torso is wider (along the rest pose's
 +-X) than deep.
 
@@ -19,7 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from motioncore.retarget import Body, RetargetError, Rig, find_body
+from motioncore.body import Body, find_body
+from motioncore.rig import RetargetError, Rig
 
 RINGS, SEGMENTS = 8, 14  # latitude bands and longitude steps of each ellipsoid
 REFERENCE_LEG_M = 0.8  # the leg (thigh + shin) the radii below are for

@@ -25,7 +25,7 @@ import pygltflib as gl
 
 from motioncore import CANONICAL_FPS, budget
 from motioncore.body_mesh import BodyMesh
-from motioncore.retarget import Rig
+from motioncore.rig import Rig
 from motioncore.rotations import quat_normalize, quat_to_matrix
 from motioncore.skeleton import Motion, Skeleton
 

@@ -25,7 +25,7 @@ from motioncore.glb import (
     add_track_animation,
     child_lists,
 )
-from motioncore.retarget import Rig
+from motioncore.rig import Rig
 
 # (name, rotations (T, J, 4) local (w, x, y, z), root positions (T, 3) metres)
 Track = tuple[str, np.ndarray, np.ndarray]

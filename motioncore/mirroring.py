@@ -2,7 +2,7 @@
 
 Rigs do not share bone axes (Bandai's right limbs point their bones along -x where the left
 ones use +x), so a joint's local rotation cannot simply move to its mirror joint. Mirroring
-goes through the canonical T-pose of retargeting (`motioncore.retarget.canonical_pose`, made
+goes through the canonical T-pose of retargeting (`motioncore.canonical_pose`, made
 from the take's most upright frame), where the body is left-right symmetric: a joint's world
 rotation change from that pose, D = G T^-1, is reflected (M D M, M = diag(-1, 1, 1); for a
 quaternion (w, x, y, z) -> (w, x, -y, -z)) and moved to its mirror joint:
@@ -18,10 +18,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from motioncore.body import find_body
+from motioncore.canonical_pose import canonical_pose, standing_frame
 from motioncore.joint_names import joint_side, joint_stem
-from motioncore.retarget import canonical_pose, find_body, globals_to_locals, standing_frame
 from motioncore.rotations import quat_conjugate, quat_mul
-from motioncore.skeleton import Skeleton, forward_kinematics
+from motioncore.skeleton import Skeleton, forward_kinematics, globals_to_locals
 
 # Foot contact channels (left ankle, left toe, right ankle, right toe) after mirroring.
 CONTACTS_MIRRORED = np.array([2, 3, 0, 1])

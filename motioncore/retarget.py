@@ -1,20 +1,16 @@
 """Retargeting: a motion of one skeleton played by another rig (its names, proportions, rest pose).
 
-A `Rig` is a skeleton plus its rest pose: local rest rotations (identity for a BVH rig, the
-nodes' rotations for a glTF one) and the root's rest position. Retargeting works in world
-space, joint by joint, through one shared reference pose:
-  1. Both rigs are brought to a canonical T-pose (`canonical_pose`): facing +Z, hips, spine and
-     neck pointing up (+Y), arms straight out along +-X, legs straight down, each bone turned
-     by the smallest rotation from where it was (so its twist stays the rig's own); head, hands
-     and clavicles keep their pose relative to their parent, feet and toes their world
-     orientation (flat on the floor). An A-pose rest and a T-pose rest reach the same pose.
+Retargeting works in world space, joint by joint, through one shared reference pose:
+  1. Both rigs (motioncore.rig.Rig) are brought to the canonical T-pose
+     (motioncore.canonical_pose): facing +Z, column up, arms out, legs down, each bone turned
+     by the smallest rotation from where it was. An A-pose rest and a T-pose rest reach the
+     same pose.
   2. A mapped target joint gets the source joint's world rotation change from the T-pose:
         G_t(t) = G_s(t) * inv(T_s) * T_t          (T: global rotations of the canonical pose)
      so a bone points where the source's bone points, whatever the rest pose or bone axes.
-     Joints found by role (motioncore.joint_roles, extended here to chains: the spine from the
-     hips to the chest, the neck, clavicle, upper arm, forearm, hand, thigh, knee, ankle, toe)
-     are mapped; spines of different lengths map by their fraction of the chain. Unmapped
-     target joints keep their T-pose rotation relative to their parent.
+     Joints found by role and chain (motioncore.body) are mapped; spines of different lengths
+     map by their fraction of the chain. Unmapped target joints keep their T-pose rotation
+     relative to their parent.
   3. The hips keep the source's ground path (the plan's: the same places, the same arrival),
      at the target's own height: s = target leg length / source leg length (thigh + shin), and
      the hips' height over the planted ankle is s times the source's. The target's planted
@@ -39,250 +35,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from motioncore.joint_names import joint_side, joint_stem
-from motioncore.joint_roles import RoleError, find_roles
+from motioncore.body import Body, find_body, joint_path
+from motioncore.canonical_pose import canonical_pose
+from motioncore.character import UP
 from motioncore.leg_ik import two_bone_ik
-from motioncore.rotations import quat_conjugate, quat_identity, quat_mul, quat_normalize, quat_rotate, yaw_quat
-from motioncore.skeleton import Skeleton, ancestors, forward_kinematics
-
-UP = np.array([0.0, 1.0, 0.0])
-_SKIP_STEMS = ("twist", "roll", "share", "helper")  # joints between two roles, not roles themselves
-
-
-class RetargetError(ValueError):
-    """A rig that cannot be retargeted to (roles missing, no upright rest pose)."""
-
-
-@dataclass(frozen=True)
-class Rig:
-    """A skeleton and its rest pose. offsets: the joints' rest translations in the parent's
-    frame (metres); rest_rotations (J, 4) local; rest_root (3,) metres, feet near y = 0."""
-
-    skeleton: Skeleton
-    rest_rotations: np.ndarray
-    rest_root: np.ndarray
-
-    def __post_init__(self) -> None:
-        if np.shape(self.rest_rotations) != (self.skeleton.njoints, 4) or np.shape(self.rest_root) != (3,):
-            raise ValueError(
-                f"rest_rotations must be ({self.skeleton.njoints}, 4) and rest_root (3,), "
-                f"got {np.shape(self.rest_rotations)}, {np.shape(self.rest_root)}"
-            )
-
-    @staticmethod
-    def identity_rest(skeleton: Skeleton, rest_root: np.ndarray | None = None) -> Rig:
-        """A BVH-style rig: the rest pose is zero rotations."""
-        return Rig(skeleton, quat_identity((skeleton.njoints,)), np.zeros(3) if rest_root is None else rest_root)
-
-    def rest_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        """(positions (J, 3), global rotations (J, 4)) of the rest pose."""
-        return forward_kinematics(self.skeleton, self.rest_rotations, self.rest_root)
-
-
-@dataclass(frozen=True)
-class Limb:
-    root: int | None  # clavicle (arms) where the rig has one; None for legs
-    upper: int  # upper arm / thigh
-    lower: int  # forearm / knee (shin)
-    end: int  # hand / ankle
-    tip: int | None  # toe (legs); None for arms
-
-
-@dataclass(frozen=True)
-class Body:
-    """The joints retargeting maps, by role, found from the names and the hierarchy."""
-
-    hips: int
-    spine: tuple[int, ...]  # above the hips up to the chest (the arms' common ancestor), bottom up
-    neck: tuple[int, ...]  # above the chest, below the head
-    head: int | None
-    arms: tuple[Limb, Limb]  # left, right
-    legs: tuple[Limb, Limb]  # left, right
-
-    def leg_length(self, positions: np.ndarray) -> float:
-        """Mean thigh + shin length (metres) of positions (J, 3)."""
-        return float(
-            np.mean(
-                [
-                    np.linalg.norm(positions[leg.lower] - positions[leg.upper])
-                    + np.linalg.norm(positions[leg.end] - positions[leg.lower])
-                    for leg in self.legs
-                ]
-            )
-        )
-
-
-def _path(skeleton: Skeleton, top: int, bottom: int) -> list[int]:
-    """Joints from `bottom` up to (excluding) `top`, bottom first; ValueError if top is no ancestor."""
-    out, j = [], bottom
-    while j != top:
-        if j < 0:
-            raise RetargetError(f"{skeleton.joint_names[top]} is not above {skeleton.joint_names[bottom]}")
-        out.append(j)
-        j = skeleton.parents[j]
-    return out
-
-
-
-
-def _common_ancestor(skeleton: Skeleton, *joints: int) -> int:
-    chains = [ancestors(skeleton, j) for j in joints]
-    shared = set(chains[0]).intersection(*chains[1:])
-    return next(j for j in chains[0] if j in shared)
-
-
-def _parent_role(skeleton: Skeleton, joint: int) -> int:
-    """The parent of `joint`, past twist/roll helper joints."""
-    p = skeleton.parents[joint]
-    while p > 0 and any(s in joint_stem(skeleton.joint_names[p]) for s in _SKIP_STEMS):
-        p = skeleton.parents[p]
-    return p
-
-
-def find_body(skeleton: Skeleton, joint_map: Mapping[str, str] | None = None) -> Body:
-    """The Body of a humanoid skeleton; RetargetError naming what is missing.
-
-    joint_map: role -> joint name (motioncore.joint_roles.ROLES), overriding the names' roles."""
-    try:
-        roles = find_roles(skeleton, joint_map)
-    except RoleError as exc:
-        raise RetargetError(str(exc)) from exc
-    for role in ("left_hand", "right_hand", "left_knee", "right_knee"):
-        if roles.get(role) is None:
-            raise RetargetError(f"cannot find the {role.replace('_', ' ')} among {', '.join(skeleton.joint_names)}; "
-                                f"name it in a joint map ({role}: JOINT)")
-    upper = (roles["left_shoulder"], roles["right_shoulder"])
-    thighs = (roles["left_thigh"], roles["right_thigh"])
-    chest = _common_ancestor(skeleton, *upper)  # type: ignore[arg-type]
-    hips = roles["hips"] if joint_map and "hips" in joint_map else _common_ancestor(skeleton, *thighs, chest)  # type: ignore[arg-type]
-    spine = tuple(reversed(_path(skeleton, hips, chest))) if chest != hips else ()  # type: ignore[arg-type]
-    head = roles.get("head")
-    if head is not None and chest not in ancestors(skeleton, head):
-        head = None
-    neck = tuple(reversed(_path(skeleton, chest, skeleton.parents[head])))[:] if head is not None else ()
-    neck = tuple(j for j in neck if j != chest)
-    arms = []
-    for side, up in zip(("left", "right"), upper, strict=True):
-        hand = roles[f"{side}_hand"]
-        fore = _parent_role(skeleton, hand)  # type: ignore[arg-type]
-        if fore == up or up not in ancestors(skeleton, fore):
-            raise RetargetError(f"the {side} hand ({skeleton.joint_names[hand]}) is not below a forearm below "  # type: ignore[index]
-                                f"the {side} upper arm ({skeleton.joint_names[up]})")  # type: ignore[index]
-        clav = skeleton.parents[up]  # type: ignore[index]
-        root = clav if clav != chest and joint_side(skeleton.joint_names[clav]) == side else None
-        arms.append(Limb(root, up, fore, hand, None))  # type: ignore[arg-type]
-    legs = []
-    for side in ("left", "right"):
-        legs.append(Limb(None, roles[f"{side}_thigh"], roles[f"{side}_knee"], roles[f"{side}_ankle"],  # type: ignore[arg-type]
-                         roles[f"{side}_toe"]))
-    return Body(hips, spine, neck, head, (arms[0], arms[1]), (legs[0], legs[1]))  # type: ignore[arg-type]
-
-
-# ------------------------------------------------------------------------------- canonical pose
-
-
-def _between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Smallest rotation (4,) turning direction a (3,) onto direction b (3,)."""
-    a = a / max(np.linalg.norm(a), 1e-12)
-    b = b / max(np.linalg.norm(b), 1e-12)
-    d = float(np.dot(a, b))
-    if d < -1.0 + 1e-10:  # opposite: half a turn about any perpendicular axis
-        axis = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
-        return np.concatenate([[0.0], axis / np.linalg.norm(axis)])
-    return quat_normalize(np.concatenate([[1.0 + d], np.cross(a, b)]))
-
-
-def _directions(body: Body) -> dict[int, tuple[int, np.ndarray]]:
-    """joint -> (the joint its bone points to, the canonical direction of that bone)."""
-    out: dict[int, tuple[int, np.ndarray]] = {}
-    column = [body.hips, *body.spine, *body.neck] + ([body.head] if body.head is not None else [])
-    for below, above in zip(column, column[1:], strict=False):
-        out[below] = (above, UP)
-    for arm, sign in zip(body.arms, (1.0, -1.0), strict=True):
-        out[arm.upper] = (arm.lower, np.array([sign, 0.0, 0.0]))
-        out[arm.lower] = (arm.end, np.array([sign, 0.0, 0.0]))
-    for leg in body.legs:
-        out[leg.upper] = (leg.lower, -UP)
-        out[leg.lower] = (leg.end, -UP)
-    return out
-
-
-def facing_yaw_deg(body: Body, positions: np.ndarray) -> float:
-    """Facing angle (degrees, 0 = +Z, 90 = +X) of a pose's positions (J, 3), from its hips and
-    shoulders; RetargetError for a pose whose left-right axis is vertical (not upright)."""
-    across = sum(positions[a.upper] - positions[b.upper] for a, b in (body.legs, body.arms))
-    forward = np.cross(across, UP)
-    if np.hypot(forward[0], forward[2]) < 0.2 * np.linalg.norm(across):
-        raise RetargetError("the pose is not upright: its left-right axis (hips, shoulders) is vertical")
-    return float(np.degrees(np.arctan2(forward[0], forward[2])))
-
-
-def canonical_pose(skeleton: Skeleton, body: Body, rotations: np.ndarray, root: np.ndarray) -> np.ndarray:
-    """Global rotations (J, 4) of the canonical T-pose made from a pose (rotations (J, 4) local,
-    root (3,)): facing +Z, column up, arms out, legs down; each bone turned by the smallest
-    rotation (module docstring, step 1)."""
-    positions, glob = forward_kinematics(skeleton, rotations, root)
-    yaw = yaw_quat(np.asarray(-facing_yaw_deg(body, positions)))
-    glob = quat_mul(yaw, glob)
-    positions = quat_rotate(yaw, positions)
-    directions = _directions(body)
-    keep_world = {j for leg in body.legs for j in (leg.end, leg.tip) if j is not None}
-    out = np.empty_like(glob)
-    for j, p in enumerate(skeleton.parents):
-        if j in keep_world or p < 0:
-            out[j] = glob[j]
-        else:  # keep the local rotation under the parent's new rotation
-            out[j] = quat_mul(out[p], quat_mul(quat_conjugate(glob[p]), glob[j]))
-        if j in directions:
-            child, want = directions[j]
-            bone_local = quat_rotate(quat_conjugate(glob[j]), positions[child] - positions[j])
-            out[j] = quat_normalize(quat_mul(_between(quat_rotate(out[j], bone_local), want), out[j]))
-    return out
-
-
-def globals_to_locals(skeleton: Skeleton, glob: np.ndarray) -> np.ndarray:
-    """Local rotations (..., J, 4) of global rotations (..., J, 4)."""
-    local = np.array(glob, dtype=np.float64)
-    for j, p in enumerate(skeleton.parents):
-        if p >= 0:
-            local[..., j, :] = quat_mul(quat_conjugate(glob[..., p, :]), glob[..., j, :])
-    return quat_normalize(local)
-
-
-def feet_on_floor_root(skeleton: Skeleton, body: Body, rotations: np.ndarray, floor_m: float = 0.0) -> np.ndarray:
-    """Root position (3,) over the origin that puts the pose's lowest foot joint at floor_m."""
-    positions, _ = forward_kinematics(skeleton, rotations, np.zeros(3))
-    feet = [j for leg in body.legs for j in (leg.end, leg.tip) if j is not None]
-    return np.array([0.0, floor_m - float(positions[feet, 1].min()), 0.0])
-
-
-def standing_frame(body: Body, positions: np.ndarray) -> int:
-    """Index of the most upright pose among world positions (N, J, 3): legs straight down, the
-    spine up, arms hanging (the reference a database's T-pose is made from)."""
-    positions = np.asarray(positions, dtype=np.float64)
-
-    def off(a: int, b: int, want: np.ndarray) -> np.ndarray:
-        d = positions[:, b] - positions[:, a]
-        d = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-9)
-        return np.arccos(np.clip(d @ want, -1.0, 1.0))
-
-    chest = body.spine[-1] if body.spine else body.hips
-    score = off(body.hips, chest, UP) if chest != body.hips else np.zeros(len(positions))
-    for leg in body.legs:
-        score = score + off(leg.upper, leg.lower, -UP) + off(leg.lower, leg.end, -UP)
-    for arm in body.arms:
-        score = score + 0.5 * (off(arm.upper, arm.lower, -UP) + off(arm.lower, arm.end, -UP))
-    return int(np.argmin(score))
-
-
-def tpose_rig(skeleton: Skeleton, body: Body, rotations: np.ndarray, root: np.ndarray, floor_m: float) -> Rig:
-    """A Rig whose rest pose is the canonical T-pose made from a pose (rotations (J, 4), root (3,)),
-    standing with its lowest foot joint at floor_m."""
-    local = globals_to_locals(skeleton, canonical_pose(skeleton, body, rotations, root))
-    return Rig(skeleton, local, feet_on_floor_root(skeleton, body, local, floor_m))
-
-
-# ------------------------------------------------------------------------------- the retargeter
+from motioncore.rig import Rig
+from motioncore.rotations import quat_conjugate, quat_identity, quat_mul, quat_normalize, quat_rotate
+from motioncore.skeleton import globals_to_locals
 
 
 def _map_chain(target: tuple[int, ...], source: tuple[int, ...]) -> list[tuple[int, int]]:
@@ -433,7 +192,7 @@ def build_retargeter(
     tips = all(leg.tip is not None for leg in sbody.legs + tbody.legs)
     # the target's ankle over its flat foot's toe as much higher than the source's as its rest pose says
     t_ankle = s_ankle + _ankle_over_toe(target, tbody) - _ankle_over_toe(source, sbody) if tips else s_ankle * scale
-    hips_chain = tuple(reversed(_path(target.skeleton, 0, tbody.hips))) if tbody.hips != 0 else ()
+    hips_chain = tuple(reversed(joint_path(target.skeleton, 0, tbody.hips))) if tbody.hips != 0 else ()
     sk = target.skeleton
     ik = all(sk.parents[leg.end] == leg.lower and sk.parents[leg.lower] == leg.upper and sk.parents[leg.upper] >= 0
              for leg in tbody.legs) and tips
@@ -523,61 +282,3 @@ def retarget(rt: Retargeter, rotations: np.ndarray, root_positions: np.ndarray) 
         ankle_local = quat_normalize(quat_mul(quat_conjugate(solved.knee_global), tglob[:, feet]))  # the foot's
         local[:, feet] = _hemisphere(ankle_local, local[:, feet])  # world rotation kept
     return local, root
-
-
-# ------------------------------------------------------------------------------------ rig files
-
-# Metres per file unit a BVH rig may be written in; the one that gives a leg (thigh + shin)
-# nearest REFERENCE_LEG_M on a log scale is taken (the units are >= 2.5x apart).
-RIG_UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
-REFERENCE_LEG_M = 0.85
-
-
-def _upright(skeleton: Skeleton, body: Body, rotations: np.ndarray) -> bool:
-    """Whether a pose stands: its hips well above its ankles, its chest above its hips, its
-    left-right axis level."""
-    positions, _ = forward_kinematics(skeleton, rotations, np.zeros(3))
-    try:
-        facing_yaw_deg(body, positions)
-    except RetargetError:
-        return False
-    ankles = np.mean([positions[leg.end, 1] for leg in body.legs])
-    chest = body.spine[-1] if body.spine else body.arms[0].upper
-    return bool(positions[body.hips, 1] - ankles > 0.6 * body.leg_length(positions)
-                and positions[chest, 1] > positions[body.hips, 1])
-
-
-def rig_from_bvh(bvh, *, unit: str | float | None = None, joint_map: Mapping[str, str] | None = None,  # noqa: ANN001
-                 floor_m: float = 0.03) -> tuple[Rig, str]:
-    """The rig of a BVH file (motioncore.bvh.BvhFile) and a sentence saying how it was read.
-
-    The rest pose is the file's zero-rotation pose (the BVH convention) when it stands upright,
-    else its first frame (mocap files whose zero pose is not a pose, such as Bandai's). unit:
-    a RIG_UNITS name or metres per file unit; None decides from the leg length. The rest pose
-    stands with its lowest foot joint at floor_m over the origin. Every joint is kept (a static
-    root above the hips too)."""
-    from motioncore.bvh import bvh_to_motion
-
-    raw = bvh_to_motion(bvh, unit_scale=1.0, collapse_static_root=False)
-    body = find_body(raw.skeleton, joint_map)
-    if unit is None:
-        offsets = raw.skeleton.offsets
-        length = float(np.mean([np.linalg.norm(offsets[leg.lower]) + np.linalg.norm(offsets[leg.end])
-                                for leg in body.legs]))
-        if length <= 0:
-            raise RetargetError("the rig's legs have no length")
-        name = min(RIG_UNITS, key=lambda u: abs(np.log(length * RIG_UNITS[u] / REFERENCE_LEG_M)))
-        scale, said = RIG_UNITS[name], f"unit {name} (legs {length * RIG_UNITS[name]:.2f} m)"
-    else:
-        scale = RIG_UNITS[unit] if isinstance(unit, str) else float(unit)
-        said = f"unit {unit} (given)"
-    sk = Skeleton(raw.skeleton.joint_names, raw.skeleton.parents, raw.skeleton.offsets * scale,
-                  {k: v * scale for k, v in raw.skeleton.end_sites.items()})
-    zero = quat_identity((sk.njoints,))
-    if _upright(sk, body, zero):
-        rest, said = zero, said + "; rest pose: the zero rotations"
-    elif _upright(sk, body, raw.rotations[0]):
-        rest, said = quat_normalize(raw.rotations[0]), said + "; rest pose: frame 1 (the zero rotations do not stand)"
-    else:
-        raise RetargetError("neither the rig's zero-rotation pose nor its first frame stands upright")
-    return Rig(sk, rest, feet_on_floor_root(sk, body, rest, floor_m)), said

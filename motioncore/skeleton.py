@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from motioncore import CANONICAL_FPS
-from motioncore.rotations import quat_mul, quat_normalize, quat_rotate, quat_to_matrix
+from motioncore.rotations import quat_conjugate, quat_mul, quat_normalize, quat_rotate, quat_to_matrix
 
 
 @dataclass(frozen=True)
@@ -172,3 +172,12 @@ def ancestors(skeleton: Skeleton, joint: int) -> list[int]:
         out.append(joint)
         joint = skeleton.parents[joint]
     return out
+
+
+def globals_to_locals(skeleton: Skeleton, glob: np.ndarray) -> np.ndarray:
+    """Local rotations (..., J, 4) of global rotations (..., J, 4)."""
+    local = np.array(glob, dtype=np.float64)
+    for j, p in enumerate(skeleton.parents):
+        if p >= 0:
+            local[..., j, :] = quat_mul(quat_conjugate(glob[..., p, :]), glob[..., j, :])
+    return quat_normalize(local)

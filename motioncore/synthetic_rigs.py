@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from motioncore.retarget import Rig, find_body
+from motioncore.body import find_body
+from motioncore.rig import Rig
 from motioncore.rotations import (
     axis_angle_to_quat,
     quat_conjugate,

@@ -134,7 +134,7 @@ def encode_cast_json(generation: CastGeneration) -> Iterator[bytes]:
 def encode_cast_glb(generation: CastGeneration) -> Iterator[bytes]:
     from gateway.encoders.glb import rig_body
     from motioncore.glb_cast import cast_to_glb
-    from motioncore.retarget import Rig
+    from motioncore.rig import Rig
 
     rig = generation.pipeline.db.rig
     runs = generation.runs

@@ -19,7 +19,7 @@ import numpy as np
 
 from gateway.pipeline.orchestrator import Generation
 from motioncore.body_mesh import BodyMesh, body_mesh
-from motioncore.retarget import Rig
+from motioncore.rig import Rig
 from proto.v1.frames import FrameChunk
 from proto.v1.gateway import DoneMessage
 from proto.v1.retrieval import Pick

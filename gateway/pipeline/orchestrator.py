@@ -41,7 +41,8 @@ from proto.v1.plan import ARRIVAL_RADIUS_M, Plan
 from proto.v1.retrieval import BusyClip, Pick, StartPose
 
 if TYPE_CHECKING:
-    from motioncore.retarget import Retargeter, Rig
+    from motioncore.retarget import Retargeter
+    from motioncore.rig import Rig
 
 log = logging.getLogger("storymotion.gateway.pipeline")
 

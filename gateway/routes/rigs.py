@@ -13,7 +13,7 @@ from gateway.errors import ERROR_RESPONSES, NotFound
 from gateway.routes.deps import PipelineDep
 from motioncore import CANONICAL_FPS
 from motioncore.glb import motion_to_glb
-from motioncore.retarget import RetargetError, Rig
+from motioncore.rig import RetargetError, Rig
 from proto.v1.rig import RIG_NAME_PATTERN, RigInfo
 
 log = logging.getLogger("storymotion.gateway")

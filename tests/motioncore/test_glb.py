@@ -8,9 +8,10 @@ import numpy as np
 import pygltflib as gl
 import pytest
 
+from motioncore.body import find_body
 from motioncore.body_mesh import body_mesh
+from motioncore.canonical_pose import standing_frame, tpose_rig
 from motioncore.glb import GlbError, continuous_quaternions, glb_motion, motion_to_glb, rig_from_glb
-from motioncore.retarget import find_body, standing_frame, tpose_rig
 from motioncore.rotations import quat_angle_between, quat_normalize
 from motioncore.skeleton import forward_kinematics
 from tests.motioncore.rigs import synthetic_rig

@@ -1,5 +1,6 @@
-"""Retargeting (motioncore.retarget) onto synthetic rigs made from the Bandai skeleton in code
-(motioncore.synthetic_rigs): other names, 20 % longer legs, an A-pose rest, bone axes of their
+"""Retargeting (motioncore.retarget; the body, the canonical pose and BVH rigs it reads:
+motioncore.body, canonical_pose, rig_bvh) onto synthetic rigs made from the Bandai skeleton in
+code (motioncore.synthetic_rigs): other names, 20 % longer legs, an A-pose rest, bone axes of their
 own, a static root above the hips.
 
 On every rig, for captured clips of the database (walks, turns, runs, a dash, waves, a bow,
@@ -15,21 +16,15 @@ import numpy as np
 import pytest
 
 from evaluation.story_metrics import SKATE_HEIGHT_M, SKATE_SPEED_MPS, foot_skate_flags
+from motioncore.body import find_body
 from motioncore.bvh import bvh_to_motion, motion_to_bvh, read_bvh, write_bvh
+from motioncore.canonical_pose import canonical_pose, standing_frame, tpose_rig
 from motioncore.metrics import foot_rest_heights
-from motioncore.retarget import (
-    RetargetError,
-    Rig,
-    build_retargeter,
-    canonical_pose,
-    find_body,
-    retarget,
-    rig_from_bvh,
-    standing_frame,
-    tpose_rig,
-)
+from motioncore.retarget import build_retargeter, retarget
+from motioncore.rig import RetargetError, Rig
+from motioncore.rig_bvh import rig_from_bvh
 from motioncore.rotations import quat_angle_between
-from motioncore.skeleton import Motion, Skeleton, forward_kinematics
+from motioncore.skeleton import Motion, Skeleton, forward_kinematics, globals_to_locals
 from tests.motioncore.rigs import synthetic_rig
 
 CONTENTS = ("walk", "walk-turn-left", "run", "dash", "wave-right-hand", "bow", "kick", "walk-back")
@@ -130,8 +125,6 @@ def test_the_canonical_pose_is_the_same_from_a_t_and_an_a_pose(source) -> None:
     positions = []
     for r in (t_rig, a_rig):
         glob = canonical_pose(r.skeleton, body, r.rest_rotations, r.rest_root)
-        from motioncore.retarget import globals_to_locals
-
         positions.append(forward_kinematics(r.skeleton, globals_to_locals(r.skeleton, glob), np.zeros(3))[0])
     assert positions[0] == pytest.approx(positions[1], abs=1e-9)
     arm = body.arms[0]

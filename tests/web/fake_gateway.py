@@ -107,7 +107,7 @@ def character_glb() -> bytes:
 
     from motioncore.body_mesh import body_mesh
     from motioncore.glb import motion_to_glb
-    from motioncore.retarget import Rig
+    from motioncore.rig import Rig
     from motioncore.skeleton import Skeleton
 
     rig = Rig.identity_rest(Skeleton(tuple(SKELETON.joint_names), tuple(SKELETON.parents),

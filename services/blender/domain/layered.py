@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from motioncore.retarget import find_body
+from motioncore.body import find_body
 from motioncore.rotations import quat_normalize, quat_slerp
 from motioncore.skeleton import Skeleton, ancestors
 
