@@ -5,6 +5,8 @@ FrameChunks as soon as their frames are final: when clip i arrives its frames up
 are final (its head was set by the transition from clip i-1), and its tail is final once clip
 i+1 is known (or the picks end). `blend_frames` and `blend_refs` take every clip at once and
 run all transitions that do not depend on each other in one batched forward pass.
+A clip reference's frames are placed on the ground, and a continuation recognised, by
+`clip_placement`.
 Layout of a junction: `transitions` module docstring. With the setting blender_foot_lock the
 output of both goes through the foot lock (`foot_lock` module) on its way out.
 The stream's state between two picks (`BlendRun.snapshot()`: the transition context, the open
@@ -21,21 +23,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from motioncore import budget
-from motioncore.character import rotate_ground, wrap_angle_deg
-from motiondb.database import MotionDatabase, clip_ref_motion
+from motiondb.database import MotionDatabase
 from proto.v1.blend import BlendSegment
-from proto.v1.common import LayerClip
 from proto.v1.frames import FrameChunk
+from services.blender.domain.clip_placement import ClipPlacement
 from services.blender.domain.foot_lock import FootLockStream, FootRig, foot_lock_chunks
-from services.blender.domain.frame_checks import check_angles, check_positions, check_unit_rotations
-from services.blender.domain.layered import layered_rotations, loop_indices, upper_body_mask
+from services.blender.domain.frame_checks import check_positions, check_unit_rotations
 from services.blender.domain.model_config import TransitionNetwork
 from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.transition_methods import learned_methods, method_names
 from services.blender.domain.transitions import (
     BlendError,
-    OtherDatabase,
-    UnknownClip,
     check_method,
     clip_budget,
     frame_contacts,
@@ -49,10 +47,6 @@ from services.blender.domain.windows import Window
 if TYPE_CHECKING:  # the service's settings class; the domain only reads it
     from services.blender.settings import BlenderSettings
 
-# A junction whose placement jumps by at most this is a continuation (no transition): the
-# path follower's per-frame correction is bounded far below (a few mm and degrees a frame).
-CONTINUATION_MAX_M = 0.05
-CONTINUATION_MAX_DEG = 5.0
 # Into a new segment, the transition takes at most this many frames of the segment before it
 # (the rest from the new clip's head), so a walk ends close to where the character arrived;
 # 0 would end it exactly there but stop the walk's momentum inside one clip's head (jerkier).
@@ -128,7 +122,7 @@ class Blender:
         self.foot_lock = bool(getattr(settings, "blender_foot_lock", True))
         self.foot_rig = FootRig.from_body_parts(db.skeleton, feet)
         self.checkpoint_info: dict = {}
-        self._upper_mask: np.ndarray | None = None  # (J,) layer weights, found when a layer first arrives
+        self.placement = ClipPlacement(db)
 
     # ---------------------------------------------------------------- checks
 
@@ -165,99 +159,10 @@ class Blender:
         return check_unit_rotations(rotations, f"{field}.rotations"), check_positions(root, f"{field}.root_positions")
 
     def materialise(self, segment: BlendSegment, position: int = 0) -> _Clip:
-        """The frames a BlendSegment names, on the ground, as a clip to blend."""
-        ref = segment.clip
-        field = f"segments[{position}].clip"
-        if ref.db_version and ref.db_version != self.db.version:
-            raise OtherDatabase(
-                f"clip reference is for database {ref.db_version!r}, this service reads {self.db.version!r}",
-                field=f"{field}.db_version",
-            )
-        if not 0 <= ref.clip_id < self.db.nclips:
-            raise UnknownClip(
-                f"unknown clip id {ref.clip_id}; the database holds clips 0..{self.db.nclips - 1}",
-                field=f"{field}.clip_id",
-            )
-        info = self.db.clip(ref.clip_id)
-        if not 0 <= ref.start < ref.stop <= info.nframes:
-            raise BlendError(
-                f"frame range [{ref.start}, {ref.stop}) is outside clip {ref.clip_id} of {info.nframes} frames",
-                field=f"{field}.stop",
-            )
-        transforms = None
-        if ref.frame_transforms is not None:
-            transforms = np.asarray(ref.frame_transforms, dtype=np.float64).reshape(-1, 3)
-            if len(transforms) != ref.nframes:
-                raise BlendError(
-                    f"frame_transforms has {len(transforms)} rows for the {ref.nframes} frames "
-                    f"[{ref.start}, {ref.stop})",
-                    field=f"{field}.frame_transforms",
-                )
-            if not np.all(np.isfinite(transforms)):
-                raise BlendError("frame_transforms contains NaN or infinite values", field=f"{field}.frame_transforms")
-            check_angles(transforms[:, 0], f"{field}.frame_transforms")
-            check_positions(transforms[:, 1:], f"{field}.frame_transforms")
-        if ref.hold_frames is not None and ref.stop != ref.start + 1:
-            raise BlendError(
-                f"a held pose names one frame (stop = start + 1), got [{ref.start}, {ref.stop})", field=f"{field}.stop"
-            )
-        check_angles(np.array(ref.rotation_deg), f"{field}.rotation_deg")
-        check_positions(np.array(ref.translation_m), f"{field}.translation_m")
-        motion = clip_ref_motion(
-            self.db, ref.clip_id, ref.start, ref.stop, ref.rotation_deg, ref.translation_m, transforms,
-            hold_frames=ref.hold_frames,
-        )
-        if transforms is None:
-            rigid = np.array([ref.rotation_deg, *ref.translation_m], dtype=np.float64)
-            placement = (rigid, rigid)
-        else:
-            placement = (transforms[0], transforms[-1])
-        rotations = motion.rotations
-        if segment.layer is not None:
-            rotations = self._layered(rotations, segment.layer, f"segments[{position}].layer")
-        return _Clip(
-            segment.segment_index,
-            rotations,
-            motion.root_positions,
-            source=(ref.clip_id, ref.start, ref.stop),
-            placement=placement,
-        )
-
-    def _layered(self, rotations: np.ndarray, layer: LayerClip, field: str) -> np.ndarray:
-        """rotations (T, J, 4) with the spine and above from the looped layer clip (layered module)."""
-        ref = layer.clip
-        if ref.db_version and ref.db_version != self.db.version:
-            raise OtherDatabase(f"layer clip is for database {ref.db_version!r}, this service reads "
-                                f"{self.db.version!r}", field=f"{field}.clip.db_version")
-        if not 0 <= ref.clip_id < self.db.nclips:
-            raise UnknownClip(f"unknown layer clip id {ref.clip_id}; the database holds clips "
-                              f"0..{self.db.nclips - 1}", field=f"{field}.clip.clip_id")
-        if not 0 <= ref.start < ref.stop <= self.db.clip(ref.clip_id).nframes:
-            raise BlendError(f"layer frame range [{ref.start}, {ref.stop}) is outside clip {ref.clip_id}",
-                             field=f"{field}.clip.stop")
-        if self._upper_mask is None:
-            try:
-                self._upper_mask = upper_body_mask(self.db.skeleton)
-            except ValueError as exc:  # RetargetError: no spine and arms to layer on this skeleton
-                raise BlendError(f"cannot layer an upper body on this skeleton: {exc}", field=field) from exc
-        action = clip_ref_motion(self.db, ref.clip_id, ref.start, ref.stop, 0.0, (0.0, 0.0), None).rotations
-        frames = loop_indices(len(rotations), len(action), layer.offset)
-        return layered_rotations(rotations, action[frames], self._upper_mask)
-
-    def continues(self, prev: _Clip, clip: _Clip) -> bool:
-        """True when `clip` plays on from `prev`: the same database clip, the next frames, and
-        placed where prev's placement puts them (up to the path follower's per-frame
-        correction). Such a junction is captured motion and gets no transition."""
-        if prev.source is None or clip.source is None or prev.placement is None or clip.placement is None:
-            return False
-        if prev.source[0] != clip.source[0] or prev.source[2] != clip.source[1]:
-            return False
-        last, first = prev.placement[1], clip.placement[0]
-        if abs(float(wrap_angle_deg(first[0] - last[0]))) > CONTINUATION_MAX_DEG:
-            return False
-        raw = self.db.clip_motion(clip.source[0], clip.source[1], clip.source[1] + 1).root_positions[0, [0, 2]]
-        predicted = rotate_ground(raw, float(last[0])) + last[1:]
-        return float(np.linalg.norm(predicted - clip.root[0, [0, 2]])) <= CONTINUATION_MAX_M
+        """The frames a BlendSegment names, on the ground (clip_placement), as a clip to blend."""
+        placed = self.placement.place(segment, position)
+        return _Clip(segment.segment_index, placed.rotations, placed.root, source=placed.source,
+                     placement=placed.placement)
 
     # ---------------------------------------------------------------- building blocks
 
@@ -373,7 +278,7 @@ class Blender:
         return self._batched(parsed, method, transition_frames, batch)
 
     def _batched(self, clips: list[_Clip], method: str, transition_frames: int, batch: bool = True) -> list[FrameChunk]:
-        joined = [False] + [self.continues(a, b) for a, b in zip(clips, clips[1:], strict=False)]
+        joined = [False] + [self.placement.continues(a, b) for a, b in zip(clips, clips[1:], strict=False)]
         boundary = [False] + [
             not joined[i] and self.starts_segment(clips[i - 1], clips[i]) for i in range(1, len(clips))
         ]
@@ -467,7 +372,7 @@ class _Junctions:
         budget.check("blending the transitions")  # inert outside a request's deadline
         b, st, out = self.b, self.state, []
         prev = st.prev
-        joined = prev is not None and b.continues(prev, clip)
+        joined = prev is not None and b.placement.continues(prev, clip)
         boundary = prev is not None and not joined and b.starts_segment(prev, clip)
         b._budget(clip, prev is None or joined, self.transition_frames, whole_head=boundary, prev=prev)
         if prev is not None:
