@@ -395,18 +395,3 @@ def score_files(bvh: Path, result_json: Path, scene_json: Path, db=None) -> dict
     rest = foot_rest_heights(db, feet)
     row, _ = score_story(result, read_bvh_motion(bvh), scene, rest, source_measures(db, result["picks"], feet, rest))
     return _rounded(row)
-
-
-def write_stories_report(out_dir: Path, results: dict, traces: list[StoryTrace]) -> Path:
-    """stories.json, stories.md and stories-<scene>.png in `out_dir`; the Markdown's path."""
-    from evaluation.report import stories_section
-    from evaluation.story_plots import plot_scenes
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    scenes = {t.scene: load_scene(t.scene) for t in traces}
-    plots = plot_scenes(scenes, traces, out_dir)
-    (out_dir / "stories.json").write_text(json.dumps(results, indent=1))
-    page = out_dir / "stories.md"
-    page.write_text("\n".join(["# StoryMotion story benchmark", ""] + stories_section(results, plots)) + "\n")
-    return page

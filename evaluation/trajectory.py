@@ -34,11 +34,6 @@ from motioncore.retiming import retime_track
 from proto.v1.retrieval import StartPose
 from services.retrieval.domain import is_continuation
 
-PAPER = {  # Table 1 of the paper (AMASS): metres
-    "ours": {"wave": (0.156, 0.025), "circle": (0.249, 0.030), "square": (0.151, 0.020)},
-    "gamma": {"wave": (2.306, 0.050), "circle": (1.951, 0.047), "square": (3.242, 0.058)},
-}
-
 
 def evaluate_trajectory_following(
     stages: EvalStages,

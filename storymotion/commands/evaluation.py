@@ -129,7 +129,8 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         """Whole stories (bench/stories) through the production pipeline, scored from the output
         BVH: arrival, action drift, obstacle frames, trajectory error, foot skate, jerk; on the
         database skeleton and on retargeted rigs (by_rig)."""
-        from evaluation.stories import SPLITS, load_stories, run_stories, write_stories_report
+        from evaluation.stories import SPLITS, load_stories, run_stories
+        from evaluation.story_report import write_stories_report
         from evaluation.story_rigs import parse_rigs
 
         if split not in SPLITS:
