@@ -87,15 +87,20 @@ def find_body(skeleton: Skeleton, joint_map: Mapping[str, str] | None = None) ->
         roles = find_roles(skeleton, joint_map)
     except RoleError as exc:
         raise RetargetError(str(exc)) from exc
-    for role in ("left_hand", "right_hand", "left_knee", "right_knee"):
-        if roles.get(role) is None:
+    def joint(role: str) -> int:
+        found = roles.get(role)
+        if found is None:
             raise RetargetError(f"cannot find the {role.replace('_', ' ')} among {', '.join(skeleton.joint_names)}; "
                                 f"name it in a joint map ({role}: JOINT)")
-    upper = (roles["left_shoulder"], roles["right_shoulder"])
-    thighs = (roles["left_thigh"], roles["right_thigh"])
-    chest = _common_ancestor(skeleton, *upper)  # type: ignore[arg-type]
-    hips = roles["hips"] if joint_map and "hips" in joint_map else _common_ancestor(skeleton, *thighs, chest)  # type: ignore[arg-type]
-    spine = tuple(reversed(joint_path(skeleton, hips, chest))) if chest != hips else ()  # type: ignore[arg-type]
+        return found
+
+    for role in ("left_hand", "right_hand", "left_knee", "right_knee"):
+        joint(role)
+    upper = (joint("left_shoulder"), joint("right_shoulder"))
+    thighs = (joint("left_thigh"), joint("right_thigh"))
+    chest = _common_ancestor(skeleton, *upper)
+    hips = joint("hips") if joint_map and "hips" in joint_map else _common_ancestor(skeleton, *thighs, chest)
+    spine = tuple(reversed(joint_path(skeleton, hips, chest))) if chest != hips else ()
     head = roles.get("head")
     if head is not None and chest not in ancestors(skeleton, head):
         head = None
@@ -103,16 +108,16 @@ def find_body(skeleton: Skeleton, joint_map: Mapping[str, str] | None = None) ->
     neck = tuple(j for j in neck if j != chest)
     arms = []
     for side, up in zip(("left", "right"), upper, strict=True):
-        hand = roles[f"{side}_hand"]
-        fore = _parent_role(skeleton, hand)  # type: ignore[arg-type]
+        hand = joint(f"{side}_hand")
+        fore = _parent_role(skeleton, hand)
         if fore == up or up not in ancestors(skeleton, fore):
-            raise RetargetError(f"the {side} hand ({skeleton.joint_names[hand]}) is not below a forearm below "  # type: ignore[index]
-                                f"the {side} upper arm ({skeleton.joint_names[up]})")  # type: ignore[index]
-        clav = skeleton.parents[up]  # type: ignore[index]
+            raise RetargetError(f"the {side} hand ({skeleton.joint_names[hand]}) is not below a forearm below "
+                                f"the {side} upper arm ({skeleton.joint_names[up]})")
+        clav = skeleton.parents[up]
         root = clav if clav != chest and joint_side(skeleton.joint_names[clav]) == side else None
-        arms.append(Limb(root, up, fore, hand, None))  # type: ignore[arg-type]
+        arms.append(Limb(root, up, fore, hand, None))
     legs = []
     for side in ("left", "right"):
-        legs.append(Limb(None, roles[f"{side}_thigh"], roles[f"{side}_knee"], roles[f"{side}_ankle"],  # type: ignore[arg-type]
+        legs.append(Limb(None, joint(f"{side}_thigh"), joint(f"{side}_knee"), joint(f"{side}_ankle"),
                          roles[f"{side}_toe"]))
-    return Body(hips, spine, neck, head, (arms[0], arms[1]), (legs[0], legs[1]))  # type: ignore[arg-type]
+    return Body(hips, spine, neck, head, (arms[0], arms[1]), (legs[0], legs[1]))
