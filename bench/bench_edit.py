@@ -4,7 +4,8 @@
     {"motion_s", "segments", "frames", "blend_method", "repeats", "format",
      "edits": [{"t_s", "segment", "segment_start_s", "changed_segment", "from_frame", "prefix_identical",
                 "tail_identical", "full_s", "edit_s", "ratio", "target_ratio", "target_s", "meets_target",
-                "frames_sent"}],
+                "frames_sent", "full_tail_s", "full_tail_share", "edit_minus_full_tail_s", ...}],
+     "same_plan_edit_s", "stages_alone",
      "machine"}
 The plan is a plan input built in code from coordinates in examples/scenes/park.json (walks and
 runs to targets, gestures, a walk about), as long as `motion_s` (600 s; --quick: 40 s with edits
@@ -19,7 +20,12 @@ alone (what an edit recomputes for its prefix). prefix_identical: the first resu
 before `from_frame` equal the full edited run's; tail_identical: the edit's frames equal the
 full run's from `from_frame` on. The target is
 edit_s <= (motion_s - t) / motion_s * full_s + 0.1 s, motion_s as generated; `*_cpu_s`,
-`cpu_ratio` and `meets_target_cpu` state the same on the process's CPU time.
+`cpu_ratio` and `meets_target_cpu` state the same on the process's CPU time. The target
+assumes a run costs the same for every second of motion; `full_tail_s` (and `_cpu_s`,
+`_share`) is what the full runs themselves spent from the message carrying frame `from_frame`
+to their end, so `edit_minus_full_tail_s` is what the edit pays beyond the same frames made by
+a full run (its planning, opening the streams, the done message: `same_plan_edit_s` times an
+edit that changes nothing).
 """
 
 from __future__ import annotations
@@ -64,11 +70,15 @@ def build_plan(motion_s: float, scheduler, scene) -> dict:  # noqa: ANN001 - the
 
 
 CPU_S: list[float] = []  # the process's CPU seconds of each _stream call, in order
+# per _stream call, in order: (frames handed to the encoder, wall s, CPU s since the start) after
+# each encoded message, so a full run's own cost of the frames from an edit's from_frame on is known
+PROGRESS: list[list[tuple[int, float, float]]] = []
 
 
 def _stream(pipeline, payload: dict) -> tuple[float, list[dict], dict]:  # noqa: ANN001 - Pipeline
     """Wall time of an NDJSON generation to its last byte; its frames and done message (its
-    CPU time, all threads, is appended to CPU_S: on a shared machine it drifts less than wall time)."""
+    CPU time, all threads, is appended to CPU_S: on a shared machine it drifts less than wall time;
+    its progress to PROGRESS)."""
     from gateway.encoders import ENCODERS
     from proto.v1.gateway import GenerateRequest
 
@@ -76,12 +86,18 @@ def _stream(pipeline, payload: dict) -> tuple[float, list[dict], dict]:  # noqa:
     # collection (0.5-1 s, 1-3 per run) lands in no run and the ratio is the code's
     gc.collect()
     gc.disable()
+    progress: list[tuple[int, float, float]] = []
     try:
         t0, c0 = time.perf_counter(), time.process_time()
         with pipeline.start(GenerateRequest.model_validate({**payload, "format": "ndjson"})) as generation:
-            body = b"".join(ENCODERS["ndjson"](generation))
+            parts = []
+            for part in ENCODERS["ndjson"](generation):
+                parts.append(part)
+                progress.append((generation.frames_sent, time.perf_counter() - t0, time.process_time() - c0))
+            body = b"".join(parts)
         elapsed = time.perf_counter() - t0
         CPU_S.append(time.process_time() - c0)
+        PROGRESS.append(progress)
     finally:
         gc.enable()
     lines = [json.loads(x) for x in body.splitlines()]
@@ -109,6 +125,15 @@ def _stage_split(pipeline, payload: dict) -> dict[str, float]:  # noqa: ANN001 -
         pass
     t3 = time.perf_counter()
     return {"plan_s": round(t1 - t0, 3), "retrieval_s": round(t2 - t1, 3), "blend_s": round(t3 - t2, 3)}
+
+
+def _since_frame(progress: list[tuple[int, float, float]], n: int, wall_s: float, cpu_s: float) -> tuple[float, float]:
+    """A full run's wall and CPU seconds from the message that first carries output frame n to
+    its end: what the same run spent on the frames an edit from n remakes (and on its done message)."""
+    for sent, w, c in progress:
+        if sent > n:
+            return wall_s - w, cpu_s - c
+    return 0.0, 0.0
 
 
 def _source(seg: dict) -> int:
@@ -159,6 +184,7 @@ def run_bench(quick: bool = False, repeats: int = 3, pipeline=None) -> dict[str,
     for t_s in edit_at:
         edited, i, edit_start_s = _edit(plan, first_done["plan"], t_s)
         full_times, edit_times, full_cpu, edit_cpu = [], [], [], []
+        full_progress: list[tuple[float, float, list]] = []
         full_frames: list[dict] = []
         edit_frames: list[dict] = []
         done: dict = {}
@@ -166,11 +192,17 @@ def run_bench(quick: bool = False, repeats: int = 3, pipeline=None) -> dict[str,
             s, full_frames, _ = _stream(pipeline, {**base, "plan": edited})
             full_times.append(s)
             full_cpu.append(CPU_S[-1])
+            full_progress.append((s, CPU_S[-1], PROGRESS[-1]))
             s, edit_frames, done = _stream(pipeline, {**base, "plan": edited, "previous": previous})
             edit_times.append(s)
             edit_cpu.append(CPU_S[-1])
         n = int(done["from_frame"])
         full_s, edit_s = statistics.median(full_times), statistics.median(edit_times)
+        # like for like: each full run's own cost from frame n on; an edit pays that and what any
+        # run pays once (planning, opening the streams, the done message over the whole result)
+        tails = [_since_frame(p, n, w, c) for w, c, p in full_progress]
+        tail_s = statistics.median(t[0] for t in tails)
+        tail_cpu_s = statistics.median(t[1] for t in tails)
         target_ratio = (motion_s - t_s) / motion_s
         target_s = target_ratio * full_s + 0.1
         edits.append({
@@ -187,11 +219,22 @@ def run_bench(quick: bool = False, repeats: int = 3, pipeline=None) -> dict[str,
             "full_cpu_s": round(statistics.median(full_cpu), 3), "edit_cpu_s": round(statistics.median(edit_cpu), 3),
             "cpu_ratio": round(statistics.median(edit_cpu) / statistics.median(full_cpu), 3),
             "meets_target_cpu": statistics.median(edit_cpu) <= target_ratio * statistics.median(full_cpu) + 0.1,
+            # the full runs' own cost of the frames from n on (wall, CPU; medians) and their share
+            "full_tail_s": round(tail_s, 3), "full_tail_cpu_s": round(tail_cpu_s, 3),
+            "full_tail_share": round(tail_s / full_s, 3),
+            "full_tail_cpu_share": round(tail_cpu_s / statistics.median(full_cpu), 3),
+            "edit_minus_full_tail_s": round(edit_s - tail_s, 3),
+            "edit_minus_full_tail_cpu_s": round(statistics.median(edit_cpu) - tail_cpu_s, 3),
         })
         print(f"bench edit: t={t_s:g} s from frame {n}: edit {edit_s:.2f} s vs full {full_s:.2f} s", file=sys.stderr)
     split = _stage_split(pipeline, base)
+    # an edit that changes nothing: what every edit pays for the whole result besides its tail
+    same = [_stream(pipeline, {**base, "previous": previous})[0] for _ in range(repeats)]
+    same_cpu = CPU_S[-repeats:]
     return {
         "stages_alone": split,
+        "same_plan_edit_s": round(statistics.median(same), 3),
+        "same_plan_edit_cpu_s": round(statistics.median(same_cpu), 3),
         "motion_s": round(len(first_frames) / CANONICAL_FPS, 2), "segments": len(first_done["plan"]["segments"]),
         "frames": len(first_frames), "blend_method": method, "repeats": repeats, "format": "ndjson",
         "quick": quick, "edits": edits, "machine": f"{platform.machine()} CPU, python {platform.python_version()}",
