@@ -7,6 +7,8 @@ degrees about +Y with 0 = +Z and 90 = +X, so direction = (sin a, cos a).
 
 from __future__ import annotations
 
+from typing import overload
+
 import numpy as np
 
 UP = np.array([0.0, 1.0, 0.0])
@@ -64,8 +66,16 @@ def from_character_space(points: np.ndarray, origin: np.ndarray, facing_deg: np.
     return rotate_ground(points, facing_deg) + np.asarray(origin, dtype=float)
 
 
-def wrap_angle_deg(angle: np.ndarray | float) -> np.ndarray:
-    """Wrap degrees into (-180, 180]."""
+@overload
+def wrap_angle_deg(angle: float) -> float: ...
+@overload
+def wrap_angle_deg(angle: np.ndarray) -> np.ndarray: ...
+def wrap_angle_deg(angle: np.ndarray | float) -> np.ndarray | float:
+    """Wrap degrees into (-180, 180]: the one angle wrap. An array in, an array out; a float in,
+    a float out, with the same bits (Python's % and numpy's mod round alike), for loops that
+    wrap one angle per frame."""
+    if isinstance(angle, float):
+        return 180.0 - (180.0 - angle) % 360.0
     a = np.asarray(angle, dtype=float)
     return 180.0 - np.mod(180.0 - a, 360.0)
 

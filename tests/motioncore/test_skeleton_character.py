@@ -62,6 +62,15 @@ def test_facing_convention_and_character_space():
     assert np.isclose(C.wrap_angle_deg(270.0), -90.0) and np.isclose(C.wrap_angle_deg(-180.0), 180.0)
 
 
+def test_the_angle_wrap_gives_a_float_the_bits_of_the_array_form():
+    angles = np.random.default_rng(5).uniform(-1000.0, 1000.0, 2000)
+    angles = np.concatenate([angles, [-540.0, -180.0, -1e-14, 0.0, 1e-14, 180.0, 180.0 + 1e-13, 540.0]])
+    as_floats = np.array([C.wrap_angle_deg(float(a)) for a in angles])
+    np.testing.assert_array_equal(as_floats, C.wrap_angle_deg(angles))
+    assert all(type(C.wrap_angle_deg(float(a))) is float for a in angles[:5])
+    assert np.all((C.wrap_angle_deg(angles) > -180.0) & (C.wrap_angle_deg(angles) <= 180.0))
+
+
 def test_ground_transform_between_maps_pose_onto_target():
     r, t = C.ground_transform_between(np.array([1.0, 2.0]), 30.0, np.array([-3.0, 4.0]), 120.0)
     pos, rot = C.apply_ground_transform(np.array([[1.0, 0.9, 2.0]]), quat_identity((1,)), r, t)

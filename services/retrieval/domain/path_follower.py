@@ -29,12 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from motioncore import CANONICAL_FPS
-from motioncore.character import angle_to_direction, direction_to_angle_deg
-
-
-def _wrap(a: float) -> float:
-    """Degrees into (-180, 180]."""
-    return 180.0 - math.fmod(math.fmod(180.0 - a, 360.0) + 360.0, 360.0)
+from motioncore.character import angle_to_direction, direction_to_angle_deg, wrap_angle_deg
 
 
 @dataclass(frozen=True)
@@ -192,7 +187,7 @@ def follow(
     x, z, rot, s, rate, paced = start.x, start.z, start.rotation, start.progress, start.turn_rate, start.paced
     k_pace = 1.0 - 0.5 ** (dt / params.pace_half_life_s)
     transforms = np.empty((n, 3))
-    states = [FollowState(x, z, _wrap(fc[0] + rot), rot, s, rate, paced)]
+    states = [FollowState(x, z, wrap_angle_deg(fc[0] + rot), rot, s, rate, paced)]
     arrived_at = None
     for j in range(n):
         c, si = math.cos(math.radians(rot)), math.sin(math.radians(rot))
@@ -210,10 +205,10 @@ def follow(
         # turn toward the wanted facing (exponential, rate- and acceleration-limited: a yaw
         # rate that jumps turns every joint at once, a jerk spike); the step turns with it
         want = route.facing(s) if target_facing is None else target_facing
-        wanted_rate = max(-max_turn, min(max_turn, _wrap(want - _wrap(fc[j] + rot)) * k_rot))
+        wanted_rate = max(-max_turn, min(max_turn, wrap_angle_deg(want - wrap_angle_deg(fc[j] + rot)) * k_rot))
         rate += max(-max_turn_change, min(max_turn_change, wanted_rate - rate))
         turn = rate
-        rot = _wrap(rot + turn)
+        rot = wrap_angle_deg(rot + turn)
         c2, s2 = math.cos(math.radians(turn)), math.sin(math.radians(turn))
         dx, dz = c2 * dx + s2 * dz, -s2 * dx + c2 * dz
         x, z = x + dx, z + dz
@@ -241,7 +236,7 @@ def follow(
         dist = math.hypot(ddx, ddz)
         if dist > clamp:
             x, z = px + ddx * clamp / dist, pz + ddz * clamp / dist
-        states.append(FollowState(x, z, _wrap(fc[j + 1] + rot), rot, s, rate, paced))
+        states.append(FollowState(x, z, wrap_angle_deg(fc[j + 1] + rot), rot, s, rate, paced))
         if here_arrived:
             arrived_at = j + 1
             break
