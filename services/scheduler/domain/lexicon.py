@@ -1,81 +1,22 @@
-"""Word lists of the embedded story parser: verbs, manners, styles, durations, numbers."""
+"""Word lists of the place parser (rules.py): styles, farewells, negations, prepositions and
+the durations said in words. The words of motion (verbs, directions, speeds, units) are the
+grammar of motion's (motion_grammar.py)."""
 
 from __future__ import annotations
 
 import re
 from collections.abc import Sequence
 
+from services.scheduler.domain import motion_grammar as mg
 
-def forms(base: str, *extra: str) -> set[str]:
-    """Regular English verb forms of `base` (walks, walked, walking, dances, danced, ...)."""
-    out = {base, *extra}
-    if base.endswith("e"):
-        out |= {base + "s", base + "d", base[:-1] + "ing"}
-    elif base.endswith("y") and base[-2] not in "aeiou":
-        out |= {base[:-1] + "ies", base[:-1] + "ied", base + "ing"}
-    elif base.endswith(("s", "sh", "ch", "x")):
-        out |= {base + "es", base + "ed", base + "ing"}
-    else:
-        out |= {base + "s", base + "ed", base + "ing"}
-    return out
-
-
-# Movement verbs: lemma -> (gait content, speed factor).
-MOVE_VERBS: dict[str, tuple[str, float]] = {
-    "walk": ("walk", 1.0), "stroll": ("walk", 0.8), "wander": ("walk", 0.85), "go": ("walk", 1.0),
-    "head": ("walk", 1.0), "move": ("walk", 1.0), "return": ("walk", 1.0), "come": ("walk", 1.0),
-    "approach": ("walk", 1.0), "proceed": ("walk", 1.0), "travel": ("walk", 1.0),
-    "march": ("walk", 1.1), "storm": ("walk", 1.2), "amble": ("walk", 0.8), "saunter": ("walk", 0.85),
-    "trudge": ("walk", 0.75), "limp": ("walk", 0.6), "stride": ("walk", 1.15),
-    "tiptoe": ("walk", 0.6), "sneak": ("walk", 0.8), "continue": ("walk", 1.0),
-    "step": ("walk", 1.0), "pace": ("walk", 1.0), "cross": ("walk", 1.0), "reach": ("walk", 1.0),
-    "visit": ("walk", 1.0), "get": ("walk", 1.0), "make": ("walk", 1.0), "back": ("walk-back", 1.0),
-    "sidestep": ("walk-left", 1.0), "shuffle": ("walk", 0.7), "climb": ("walk", 0.8),
-    "jog": ("run", 0.75), "run": ("run", 1.0), "hurry": ("run", 0.9), "rush": ("run", 1.0),
-    "trot": ("run", 0.8), "scurry": ("run", 0.9), "charge": ("run", 1.1), "flee": ("run", 1.1),
-    "race": ("dash", 1.0), "sprint": ("dash", 1.0), "dash": ("dash", 1.0), "bolt": ("dash", 1.0),
-}
-_IRREGULAR = {
-    "go": {"went", "gone", "goes", "going"}, "come": {"came", "comes", "coming"},
-    "run": {"ran", "running", "runs"}, "stride": {"strode", "striding"},
-    "flee": {"fled", "flees", "fleeing"}, "get": {"got", "gets", "getting"},
-    "make": {"made", "makes", "making"}, "jog": {"jogging", "jogged"},
-    "step": {"stepping", "stepped"}, "sidestep": {"sidestepping", "sidestepped"},
-}
-
-# Gesture verbs: lemma -> handler name (resolved in the parser with the words that follow).
-ACTION_VERBS: dict[str, str] = {
-    "wave": "wave", "bow": "bow", "curtsy": "bow", "kick": "kick", "punch": "punch",
-    "hit": "punch", "strike": "punch", "jab": "punch", "box": "punch", "fight": "punch",
-    "slash": "slash", "slice": "slash", "swing": "slash", "dance": "dance", "raise": "raise",
-    "lift": "raise", "cheer": "raise-both", "celebrate": "raise-both", "salute": "raise-right",
-    "guide": "guide", "point": "guide", "gesture": "guide", "show": "show", "call": "call",
-    "shout": "call", "yell": "call", "beckon": "call", "holler": "call", "respond": "respond",
-    "reply": "respond", "answer": "respond", "nod": "respond", "acknowledge": "respond",
-    "say": "say", "bid": "say", "goodbye": "bye-noun", "farewell": "bye-noun",
-}
-_IRREGULAR_ACTION = {
-    "hit": {"hitting"}, "strike": {"struck", "striking"}, "swing": {"swung", "swinging"},
-    "fight": {"fought"}, "say": {"said", "says"}, "bid": {"bidding", "bids"},
-    "show": {"showed", "shown"}, "nod": {"nodded", "nodding"}, "box": {"boxes", "boxed", "boxing"},
-}
-
-# Idle verbs: the time is filled with walking, as the paper does.
-WAIT_VERBS = {"wait", "rest", "pause", "stand", "linger", "stay", "sit", "relax", "idle", "loiter"}
-_IRREGULAR_WAIT = {"stand": {"stood"}, "sit": {"sat", "sitting"}}
-
-
-def _table(lemmas, irregular) -> dict[str, str]:  # noqa: ANN001
-    out: dict[str, str] = {}
-    for lemma in lemmas:
-        for f in forms(lemma, *irregular.get(lemma, ())):
-            out.setdefault(f, lemma)
-    return out
-
-
-MOVE_FORMS = _table(MOVE_VERBS, _IRREGULAR)
-ACTION_FORMS = _table(ACTION_VERBS, _IRREGULAR_ACTION)
-WAIT_FORMS = _table(WAIT_VERBS, _IRREGULAR_WAIT)
+# The verbs are the grammar of motion's (motion_grammar.py); the place parser and the cast's
+# reader (characters.py) read them by these names.
+MOVE_VERBS = mg.LOCOMOTION_VERBS
+ACTION_VERBS = mg.GESTURE_VERBS
+WAIT_VERBS = mg.IDLE_VERBS
+MOVE_FORMS = mg.LOCOMOTION_FORMS
+ACTION_FORMS = mg.GESTURE_FORMS
+WAIT_FORMS = mg.IDLE_FORMS
 # Words that look like verb forms but are not (as nouns/adjectives here).
 NOT_VERBS = {"back", "backed", "boxes", "show", "shows", "showed", "shown", "pace", "point",
              "get", "make", "made", "step", "cross"}
@@ -119,39 +60,16 @@ STYLE_PATTERNS: list[tuple[re.Pattern[str], str]] = [
     ]
 ]
 
-# Manner words -> speed factor (locomotion only).
-MANNER_SPEED: list[tuple[re.Pattern[str], float]] = [
-    (re.compile(r"\b(slowly|leisurely|unhurriedly|carefully|cautiously|sluggishly)\b"), 0.7),
-    (re.compile(r"\b(quickly|fast|swiftly|hastily|rapidly|speedily|in a hurry)\b"), 1.3),
-]
-
-
-
 def _pattern_words(patterns: Sequence[tuple[re.Pattern[str], object]]) -> frozenset[str]:
     """The single words the patterns match ('tired', 'happily'; not 'worn out')."""
     return frozenset(w for p, _ in patterns for w in re.findall(r"[a-z-]+", p.pattern) if p.fullmatch(w))
 
 
 # Manner and style words: never verbs ("Tired, she walks back", "Furious, he storms off")
-MANNER_WORDS: frozenset[str] = _pattern_words(STYLE_PATTERNS) | _pattern_words(MANNER_SPEED)
+MANNER_WORDS: frozenset[str] = _pattern_words(STYLE_PATTERNS) | (frozenset(mg.SPEED_WORDS) - {"hurry"})
 
-NUMBER_WORDS: dict[str, float] = {
-    w: float(i)
-    for i, w in enumerate(
-        "zero one two three four five six seven eight nine ten eleven twelve thirteen fourteen "
-        "fifteen sixteen seventeen eighteen nineteen".split()
-    )
-}
-NUMBER_WORDS.update({w: float(10 * (i + 2)) for i, w in enumerate(
-    "twenty thirty forty fifty sixty seventy eighty ninety".split())})
-NUMBER_WORDS.update({"a": 1.0, "an": 1.0, "couple": 2.0, "few": 3.0, "several": 5.0,
-                     "dozen": 12.0, "hundred": 100.0, "thousand": 1000.0})
-
-UNIT_SECONDS: dict[str, float] = {
-    "second": 1.0, "seconds": 1.0, "sec": 1.0, "secs": 1.0, "s": 1.0, "minute": 60.0,
-    "minutes": 60.0, "min": 60.0, "mins": 60.0, "hour": 3600.0, "hours": 3600.0, "hr": 3600.0,
-    "hrs": 3600.0, "day": 86400.0, "days": 86400.0,
-}
+NUMBER_WORDS = mg.NUMBER_WORDS
+UNIT_SECONDS = mg.UNIT_SECONDS
 # Fixed phrases after "for" -> seconds.
 VAGUE_DURATIONS: dict[tuple[str, ...], float] = {
     ("a_while",): 8.0, ("a", "moment"): 2.0, ("a", "bit"): 3.0, ("a", "little", "while"): 5.0,

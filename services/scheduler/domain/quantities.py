@@ -10,7 +10,7 @@ units, all of one of five kinds (distance, steps, speed, time, angle) plus count
 numbers are small and often words. pint converts units well but parses none of the words;
 quantulum3 and number-parser read numbers in words but are slow to import, loose about
 units ("m" as "minute"), and bring their own models. A regular expression over the text
-with the number words of lexicon.py reads all of them, in microseconds, with offsets.
+with the number words and units of motion_grammar.py reads all of them, in microseconds, with offsets.
 """
 
 from __future__ import annotations
@@ -19,44 +19,14 @@ import re
 from dataclasses import dataclass
 from typing import Literal
 
-from services.scheduler.domain import lexicon as lx
+from services.scheduler.domain import motion_grammar as mg
 
 QuantityKind = Literal["distance", "steps", "speed", "time", "angle", "count"]
 
-# unit word -> (kind, factor to metres / steps / m/s / seconds / degrees / times)
-UNITS: dict[str, tuple[QuantityKind, float]] = {
-    "m": ("distance", 1.0), "metre": ("distance", 1.0), "metres": ("distance", 1.0),
-    "meter": ("distance", 1.0), "meters": ("distance", 1.0), "cm": ("distance", 0.01),
-    "centimetre": ("distance", 0.01), "centimetres": ("distance", 0.01),
-    "centimeter": ("distance", 0.01), "centimeters": ("distance", 0.01),
-    "km": ("distance", 1000.0), "kilometre": ("distance", 1000.0),
-    "kilometres": ("distance", 1000.0), "kilometer": ("distance", 1000.0),
-    "kilometers": ("distance", 1000.0),
-    "ft": ("distance", 0.3048), "foot": ("distance", 0.3048), "feet": ("distance", 0.3048),
-    "yard": ("distance", 0.9144), "yards": ("distance", 0.9144),
-    "step": ("steps", 1.0), "steps": ("steps", 1.0), "pace": ("steps", 1.0),
-    "paces": ("steps", 1.0), "stride": ("steps", 1.0), "strides": ("steps", 1.0),
-    "m/s": ("speed", 1.0), "mps": ("speed", 1.0), "metres per second": ("speed", 1.0),
-    "meters per second": ("speed", 1.0), "metre per second": ("speed", 1.0),
-    "meter per second": ("speed", 1.0), "km/h": ("speed", 1 / 3.6), "kmh": ("speed", 1 / 3.6),
-    "kph": ("speed", 1 / 3.6), "kilometres per hour": ("speed", 1 / 3.6),
-    "kilometers per hour": ("speed", 1 / 3.6), "mph": ("speed", 0.44704),
-    "miles per hour": ("speed", 0.44704),
-    "s": ("time", 1.0), "sec": ("time", 1.0), "secs": ("time", 1.0), "second": ("time", 1.0),
-    "seconds": ("time", 1.0), "min": ("time", 60.0), "mins": ("time", 60.0),
-    "minute": ("time", 60.0), "minutes": ("time", 60.0), "h": ("time", 3600.0),
-    "hr": ("time", 3600.0), "hrs": ("time", 3600.0), "hour": ("time", 3600.0),
-    "hours": ("time", 3600.0),
-    "degrees": ("angle", 1.0), "degree": ("angle", 1.0), "deg": ("angle", 1.0), "°": ("angle", 1.0),
-    "times": ("count", 1.0), "time": ("count", 1.0), "reps": ("count", 1.0),
-    "repetitions": ("count", 1.0),
-}
-# counts said in one word ("twice"), and vague amounts ("a few steps", "several times")
-COUNT_WORDS: dict[str, float] = {"once": 1.0, "twice": 2.0, "thrice": 3.0}
-VAGUE_AMOUNTS: dict[str, float] = {"a few": 3.0, "a couple of": 2.0, "a couple": 2.0, "few": 3.0,
-                                   "several": 3.0, "a number of": 3.0, "some": 3.0, "many": 5.0}
+UNITS: dict[str, tuple[QuantityKind, float]] = mg.UNITS  # type: ignore[assignment]  # kinds as QuantityKind
+COUNT_WORDS, VAGUE_AMOUNTS, TURN_PARTS = mg.COUNT_WORDS, mg.VAGUE_AMOUNTS, mg.TURN_PARTS
 
-_WORD_NUMBERS = sorted((w for w in lx.NUMBER_WORDS if w not in ("a", "an", "couple", "few", "several")),
+_WORD_NUMBERS = sorted((w for w in mg.NUMBER_WORDS if w not in ("a", "an", "couple", "few", "several")),
                        key=len, reverse=True)
 _DIGITS = r"[-+\u2212]?(?:\d+(?:[.,]\d+)?|\.\d+)(?:e[-+]?\d+)?"
 _WORDS = r"(?:" + "|".join(_WORD_NUMBERS) + r")(?:[- ](?:" + "|".join(_WORD_NUMBERS) + r"))*"
@@ -67,9 +37,6 @@ _UNIT = "|".join(sorted(map(re.escape, UNITS), key=len, reverse=True))
 _QUANTITY = re.compile(rf"(?<![\w.]){_NUMBER}\s*(?:-\s*)?(?:(?:more|full|whole|long|short|small|big|"
                        rf"large|tiny|quick|slow)\s+)?(?P<unit>{_UNIT})(?![\w/])", re.IGNORECASE)
 _COUNT_WORD = re.compile(r"\b(?P<word>once|twice|thrice)\b", re.IGNORECASE)
-# a turn said as a part of a full one: "a quarter turn", "half a turn", "a full turn"
-TURN_PARTS: dict[str, float] = {"quarter": 90.0, "half": 180.0, "three-quarter": 270.0, "three quarter": 270.0,
-                                "full": 360.0, "whole": 360.0, "complete": 360.0}
 _TURN_PART = re.compile(r"\b(?:an?\s+|one\s+)?(?P<part>three[- ]quarter|quarter|half|full|whole|complete)"
                         r"(?:\s+an?)?[- ]turn\b", re.IGNORECASE)
 
@@ -105,9 +72,9 @@ def number_value(words: str) -> float | None:
     w = w.removesuffix(" and a half")
     total, current = 0.0, 0.0
     for part in re.split(r"[- ]", w):
-        if part not in lx.NUMBER_WORDS:
+        if part not in mg.NUMBER_WORDS:
             return None
-        v = lx.NUMBER_WORDS[part]
+        v = mg.NUMBER_WORDS[part]
         if v in (100.0, 1000.0):
             current = max(current, 1.0) * v
             if v == 1000.0:

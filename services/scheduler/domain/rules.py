@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 from services.scheduler.domain import clauses
 from services.scheduler.domain import lexicon as lx
+from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.clauses import Clause
 from services.scheduler.domain.durations import distance_m, stated_duration
 from services.scheduler.domain.errors import UnknownLocation
@@ -176,9 +177,7 @@ class RulesParser:
     ) -> list[Step] | None:
         after_tokens = tokens[verb.pos + 1 : hi]
         action, factor = lx.MOVE_VERBS[verb.lemma]
-        for pat, f in lx.MANNER_SPEED:
-            if pat.search(" ".join(tokens[lo:hi])):
-                factor *= f
+        factor *= _speed_factor(tokens[lo:hi])
         if {"backwards", "backward"} & set(after_tokens):
             action = "walk-back"
         dest: str | None = None
@@ -254,6 +253,15 @@ def _style(text: str) -> str | None:
         if m and (best is None or m.start() < best[0]):
             best = (m.start(), style)
     return best[1] if best else None
+
+
+def _speed_factor(tokens: list[str]) -> float:
+    """The factor of the first speed word of a clause ("slowly", "very quickly", "in a hurry")."""
+    for i, tok in enumerate(tokens):
+        if tok in mg.SPEED_WORDS:
+            very = i > 0 and tokens[i - 1] in mg.INTENSIFIERS and tok in mg.VERY_SPEED
+            return mg.VERY_SPEED[tok] if very else mg.SPEED_WORDS[tok]
+    return 1.0
 
 
 def _pronoun_dest(after: list[str]) -> bool:

@@ -15,9 +15,11 @@ import re
 from collections.abc import Mapping
 from dataclasses import replace
 
+from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.language_model import LanguageModel
 from services.scheduler.domain.locations import LocationIndex
-from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits, prepare_many
+from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
+from services.scheduler.domain.parsed_text import prepare_many
 from services.scheduler.domain.rules import ParseResult, RulesParser
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verbs import KNOWN_FORMS
@@ -67,18 +69,22 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     return ParseResult(steps, rules.warnings + warnings)
 
 
-_GRAMMAR_WORDS = re.compile(
-    r"\b(while|whilst|turns?|turned|turning|rotates?|rotated|rotating|spins?|spun|spinning|pivots?|pivoted|"
-    r"forwards?|backwards?|sideways|diagonally|clockwise|counterclockwise|anticlockwise|simultaneously|"
-    r"at the same time)\b", re.IGNORECASE)
+# the words only the grammar reads (before any parse: which sentences to parse): turning
+# verbs in every form, directions and simultaneity
+_GRAMMAR_WORDS = (frozenset(mg.TURN_FORMS) | mg.FORWARD_WORDS | mg.BACKWARD_WORDS | mg.SIDE_WORDS
+                  | mg.DIAGONAL_WORDS | mg.CLOCKWISE_WORDS | mg.COUNTER_WORDS | mg.SIMULTANEOUS_ADVERBS
+                  | (mg.WHILE_MARKS - {"as"}))
+_LETTERS = re.compile(r"[a-z]+")
+_SAME_TIME = re.compile(r"\bat the same time\b", re.IGNORECASE)
 
 
 def _grammar_words(sentence: str) -> bool:
     """Whether a sentence says what the rules do not read: a simultaneity, a turn, a direction."""
-    return _GRAMMAR_WORDS.search(sentence) is not None
+    words = _LETTERS.findall(sentence.lower())  # "u-turn", "counter-clockwise": their parts
+    return not _GRAMMAR_WORDS.isdisjoint(words) or _SAME_TIME.search(sentence) is not None
 
 
-_WORD = re.compile(r"[a-z-]+")
+_WORD = re.compile(r"[a-z-]+")  # a word of the story before any parse
 
 
 def protagonist(story: str) -> str | None:
