@@ -268,6 +268,11 @@ categories:
     - {id: while-v20, split: validation, text: "a person runs and waves at the same time", expect: {segments: [{kind: locomotion, action: [run], mentions: "wave|bye"}]}}
     - {id: while-v21, split: validation, text: "walking forward, a person waves his right hand", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave"}], displacement: {forward_min: 1.0}}}
     - {id: while-v22, split: validation, text: "a person walks to the right while raising both hands", expect: {segments: [{kind: locomotion, mentions: "raise"}], displacement: {left_max: -0.3}}}
+    - {id: while-v23, split: validation, text: "a person walks forward and simultaneously waves", expect: {segments: [{kind: locomotion, action: [walk], mentions: "wave|bye"}], displacement: {forward_min: 1.0}}}
+    - {id: while-v24, split: validation, text: "a person runs forward and simultaneously raises both arms", expect: {segments: [{kind: locomotion, action: [run], mentions: "raise"}]}}
+    - {id: while-v25, split: validation, text: "a man simultaneously walks backward and waves his left hand", expect: {segments: [{kind: locomotion, mentions: "wave"}], displacement: {forward_max: -0.5}}}
+    - {id: while-v26, split: validation, text: "a person stands still and simultaneously raises his left hand", expect: {segments: [{action: "raise"}], no_travel: true}}
+    - {id: while-v27, split: validation, text: "a person turns left and simultaneously raises his right hand", expect: {segments: [{action: "raise"}], turn: {deg: 90}, no_travel: true, missing: ["at the same time.*one after the other"]}}
   missing:
     - {id: miss-01, text: "a person jumps 4 times", expect: {error: true, missing: ["jump"]}}
     - {id: miss-02, text: "a person squats deeply", expect: {error: true, missing: ["squat"]}}
@@ -326,6 +331,10 @@ categories:
     - {id: miss-v27, split: validation, text: "a person kicks a ball and then jumps", expect: {segments: [{action: [kick]}], missing: ["jump"], allowed_actions: [kick]}}
     - {id: miss-v28, split: validation, text: "a person dribbles a basketball", expect: {error: true, missing: ["dribbl"]}}
     - {id: miss-v29, split: validation, text: "a person waves and then falls to the ground", expect: {segments: [{action: "^(wave-|bye)"}], missing: ["fall"], allowed_actions: [wave-right-hand, wave-left-hand, wave-both-hands, bye, byebye]}}
+    - {id: miss-v30, split: validation, text: "a person does a handstand", expect: {error: true, missing: ["handstand"]}}
+    - {id: miss-v31, split: validation, text: "a person walks forward and then does a handstand", expect: {segments: [{kind: locomotion, action: [walk]}], missing: ["handstand"], allowed_actions: [walk]}}
+    - {id: miss-v32, split: validation, text: "a person does a handstand and then waves", expect: {segments: [{action: "^(wave-|bye)"}], missing: ["handstand"], allowed_actions: [wave-right-hand, wave-left-hand, wave-both-hands, bye, byebye]}}
+    - {id: miss-v33, split: validation, text: "a woman performs a headstand", expect: {error: true, missing: ["headstand"]}}
   stories:
     - {id: story-01, scene: park, text: "A young man walks to the fountain and waves his right hand for three seconds. Then he runs to the bench and bows.", expect: {segments: [{kind: locomotion, action: [walk], location: fountain}, {action: [wave-right-hand], location: fountain, duration: [2.9, 3.1]}, {kind: locomotion, action: [run], location: bench}, {action: [bow], location: bench}], only: true}}
     - {id: story-02, scene: park, text: "A young man comes into the park from the south path and walks happily to the fountain. He waves his right hand at the fountain for three seconds. Then he runs to the old oak, kicks the tree and punches it twice. After that he strolls to the bench, where he bows. Finally he dances by the pond for ten seconds and walks back to the gate.", expect: {segments: [{kind: locomotion, location: fountain}, {action: [wave-right-hand], duration: [2.9, 3.1]}, {kind: locomotion, action: [run], location: oak tree}, {action: [kick]}, {action: [punch]}, {kind: locomotion, location: bench}, {action: [bow]}, {kind: locomotion, location: pond}, {action: "^dance", duration: [9.9, 10.1]}, {kind: locomotion, location: gate}], repetitions: {action: [punch], count: 2}}}

@@ -66,7 +66,8 @@ _DANGLING = frozenset({"the", "a", "an", "his", "her", "their", "its", "on", "at
 # over", "clap his hands" ~ "raise the right hand") names another action: the phrase's head
 # (its verb, or a generic verb's content word) must itself be this near the caption. Measured
 # with the retrieval encoder on the Bandai captions: heads of wrong matches 0.19-0.32, of right
-# ones ("nod", "beckon", "lift the right arm") 0.42-1.0.
+# ones ("nod", "beckon", "lift the right arm") 0.42-1.0. A generic verb's object ("does a
+# handstand") must be named by the caption itself (`_names`).
 HEAD_FLOOR = 0.4
 # The built-in locomotion captions are never an open action's target: the rules read those
 # verbs, and a walk clip played standing would slide ("turns right" is not "walk and turn right").
@@ -245,6 +246,15 @@ def phrase_head(phrase: str) -> str:
     return words[0] if words else phrase
 
 
+def _names(caption: str, noun: str) -> bool:
+    """Whether a caption names a motion noun ('do a handstand' names 'handstand'). A noun such as
+    'handstand' or 'cartwheel' is one figure; the sentence encoder scores a lone noun through its
+    sub-words ('handstand' is 0.54 from 'raise both hands', by 'hand'), so such a noun is matched
+    by its word, not by similarity."""
+    stem = base_form(noun)
+    return any(base_form(w) == stem for w in re.findall(r"[a-z]+", caption.lower()))
+
+
 def resolve_open_steps(steps: list[Step], vocabulary: Sequence[str], matcher: CaptionMatcher | None,
                        floor: float) -> tuple[list[Step], list[str]]:
     """Match each open step's phrase to a caption (kept with that caption as its text) or leave
@@ -280,14 +290,19 @@ def resolve_open_steps(steps: list[Step], vocabulary: Sequence[str], matcher: Ca
             head = phrase_head(text)
             head_sim = head_sims[head].get(best, 0.0)
             same_verb = head in caption_triggers([best]).values()
-            if sim >= floor and (same_verb or head_sim >= HEAD_FLOOR):
+            nominal = head != text.split()[0]  # a generic verb's object names the action ("do a handstand")
+            if sim >= floor and (same_verb or (_names(best, head) if nominal else head_sim >= HEAD_FLOOR)):
                 out.append(replace(step, action=action_name(best), text=best))
                 continue
             if step.location is not None:  # "sits on the sofa": to the sofa at least, the sitting named
                 out.append(Step("locomotion", "walk", step.style, step.location, source=clause, span=step.span))
             named = ", ".join(f"'{c}' {s:.2f}" for c, s in near)
-            why = "" if sim < floor else (f"; '{head}' itself is only {head_sim:.2f} near '{best}' "
-                                          f"(at least {HEAD_FLOOR:.2f})")
+            if sim < floor:
+                why = ""
+            elif nominal:
+                why = f"; '{head}' names a motion that '{best}' does not name"
+            else:
+                why = f"; '{head}' itself is only {head_sim:.2f} near '{best}' (at least {HEAD_FLOOR:.2f})"
             warnings.append(f"'{clause}' left out: no motion caption is near '{text}' (nearest: {named}; "
                             f"the floor is {floor:.2f}{why}).")
             continue
