@@ -60,7 +60,9 @@ def test_without_a_vocabulary_the_plan_is_as_before():
     plan = Scheduler().plan(story, SCENE)
     # no caption to compare with: the verbs no rule knows are named, never dropped silently (issue 23)
     assert [s.kind for s in plan.segments] == ["locomotion"]
-    assert len(plan.warnings) == 1 and "juggles" in plan.warnings[0] and "left out" in plan.warnings[0]
+    # each verb of the parse named: the juggling and the jumping (the place parser named only the first)
+    assert len(plan.warnings) == 2 and all("left out" in w for w in plan.warnings)
+    assert "juggles" in plan.warnings[0] and "jump" in plan.warnings[1]
     assert any("juggles" in w for w in _plan(story).warnings)  # with one, the juggling is named
 
 

@@ -75,7 +75,9 @@ CATENATIVE_VERBS = frozenset({"start", "begin", "keep", "continue", "try", "go",
 DESCRIBING_VERBS = frozenset({"be", "have", "seem", "look", "feel", "appear", "become", "get", "see",
                               "hear", "think", "know", "want", "need", "like", "love", "hope", "notice",
                               "let", "say", "tell", "start", "begin", "keep", "try", "use", "finish",
-                              "decide", "attempt", "resume", "can", "will", "would", "could", "should"})
+                              "decide", "attempt", "resume", "can", "will", "would", "could", "should",
+                              "may", "might", "must", "mean", "live", "belong", "enjoy", "find", "face",
+                              "realise", "realize", "remember"})
 NARRATIVE_VERBS = frozenset({"spend", "bring", "carry", "decide", "plan", "read", "watch",
                              "listen", "wonder", "smell", "greet", "meet", "arrive", "leave", "pass",
                              "glide", "grow", "shine", "sparkle", "blow", "cover", "wear", "hold", "contain"})

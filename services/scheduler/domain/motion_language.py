@@ -35,7 +35,7 @@ from services.scheduler.domain import verb_phrases as vp
 from services.scheduler.domain.errors import InvalidDuration, InvalidRequest
 from services.scheduler.domain.gestures import gesture
 from services.scheduler.domain.layering import layer_steps
-from services.scheduler.domain.open_vocabulary import NOT_ACTIONS, OPEN
+from services.scheduler.domain.open_vocabulary import OPEN
 from services.scheduler.domain.parsed_text import ParsedText
 from services.scheduler.domain.quantities import Quantity, number_value, quantities
 from services.scheduler.domain.steps import Step
@@ -43,14 +43,6 @@ from services.scheduler.domain.verb_phrases import VerbPhrase
 
 if TYPE_CHECKING:
     from spacy.tokens import Span
-
-# the words and lemmas that say a sentence is the relative grammar's (MotionGrammar.speaks_relative)
-_RELATIVE_WORDS = (mg.FORWARD_WORDS | mg.BACKWARD_WORDS | mg.SIDE_WORDS | mg.DIAGONAL_WORDS | mg.CLOCKWISE_WORDS
-                   | mg.COUNTER_WORDS | frozenset(mg.IN_PLACE) | (mg.WHILE_MARKS - {"as"})
-                   | frozenset({"twice", "thrice", "times", "steps", "step", "jog", "jogs", "jogging"}))
-_RELATIVE_LEMMAS = mg.TURN_VERBS | mg.STANCE_VERBS | mg.REPEAT_VERBS | mg.CIRCLE_WORDS | {"again", "sidestep"}
-# describing word forms of the open vocabulary, as lemmas ("looks" -> 'look')
-_NOT_ACTION_LEMMAS = frozenset(b.removesuffix("s") for b in NOT_ACTIONS)
 
 
 @dataclass(frozen=True)
@@ -66,7 +58,7 @@ class MotionLimits:
 
 
 class MotionGrammar:
-    """Steps of the sentences that speak of motion relative to the character."""
+    """Steps of the parsed sentences (every sentence that names no scene place)."""
 
     def __init__(self, limits: MotionLimits, open_forms: Mapping[str, str] | None = None,
                  protagonist: str | None = None) -> None:
@@ -75,36 +67,6 @@ class MotionGrammar:
         self.protagonist = protagonist  # the story's character as its first sentence names it ("fighter")
 
     # ------------------------------------------------------------------ which sentences
-    @staticmethod
-    def speaks_relative(sent: Span) -> bool:
-        """Whether a sentence uses the relative grammar's words: directions, turns, standing,
-        quantities of distance, speed, angle or count, circles, repeats, "in place"."""
-        lemmas = {t.lemma_.lower() for t in sent}
-        words = {t.lower_ for t in sent}
-        if words & _RELATIVE_WORDS or lemmas & _RELATIVE_LEMMAS or vp.says_same_time(list(sent)):
-            return True
-        if any(t.lower_ in ("left", "right") and not (t.dep_ == "amod" and t.head.lower_ in mg.BODY_PARTS)
-               for t in sent):
-            return True  # a side as a direction, not "his right hand"
-        return any(q.kind != "time" for q in quantities(sent.text))
-
-    def names_unknown_motion(self, sent: Span) -> bool:
-        """Whether the character does something no lexicon verb names ("picks up a box",
-        "crouches"): the grammar then reads the sentence, so that the motion is named."""
-        for t in sent:
-            if not vp.is_verb(t):
-                continue
-            v = VerbPhrase.of(t)
-            lemma = v.lemma
-            obj = vp.object_lemma(v)
-            light = lemma in mg.LIGHT_VERBS and (obj is None or obj in mg.GESTURE_VERBS or obj in mg.LIGHT_OBJECTS)
-            known = (vp.move_lemma(v) is not None or lemma in mg.GESTURE_VERBS or lemma in mg.TURN_VERBS
-                     or lemma in mg.STANCE_VERBS or lemma in mg.REPEAT_VERBS or light)
-            if not known and lemma not in mg.DESCRIBING_VERBS and lemma not in mg.NARRATIVE_VERBS \
-                    and vp.the_character(v, self.protagonist) and lemma not in _NOT_ACTION_LEMMAS:
-                return True
-        return False
-
     def about_someone_else(self, sent: Span) -> bool:
         """Whether every verb of the sentence has a subject that is not the character ("The
         crowd cheers.", "The friend waves back."): nothing of the character's to plan."""
@@ -178,8 +140,7 @@ class MotionGrammar:
                  or vp.move_lemma(v) is not None or (lemma in mg.LIGHT_VERBS and "again" in wset)
                  or (lemma in mg.LIGHT_VERBS and (vp.object_lemma(v) in mg.LIGHT_OBJECTS
                                                or any(q.kind == "angle" for q in qs))))
-        if not known and (lemma in mg.DESCRIBING_VERBS or lemma in mg.NARRATIVE_VERBS
-                          or lemma in _NOT_ACTION_LEMMAS):
+        if not known and (lemma in mg.DESCRIBING_VERBS or lemma in mg.NARRATIVE_VERBS):
             return None
         if not known and self.open_forms is None:
             warnings.append(f"'{source}' left out: '{vp.phrase(v)}' is no motion the built-in vocabulary "

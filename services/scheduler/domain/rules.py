@@ -107,14 +107,6 @@ class RulesParser:
         walks = {t for t in toks if lx.MOVE_FORMS.get(t) not in (None, *_VAGUE_MOVES)}  # "makes a turn" is no walk
         return turn(toks) is not None and bool(walks) and not set(toks) & said
 
-    def spots_verbs(self, sentence: str) -> bool:
-        """Whether the rules read a verb in the sentence."""
-        for part in clauses.sentences(clauses.normalise(sentence)):
-            for c in clauses.split(part):
-                if self._verbs(corrected(c.tokens, self._fixes)):
-                    return True
-        return False
-
     # ---------------------------------------------------------------- sentence level
     def _sentence(self, sentence: str, cs: list[Clause]) -> list[Step]:
         merged = clauses.glue(cs, self._verbs, lambda toks: bool(self.mentions.spans(toks, 0, len(toks))))

@@ -1,12 +1,13 @@
 """Story text -> Steps: each sentence read by the grammar that knows its kind of words.
 
-A sentence that names a scene location (or points back at one: "there", "it", "home") is
-read by the rules parser (rules.py), which grounds places, without a parse; any other is
-parsed once (spaCy, language_model.py, loaded on the first such sentence), and one that
-speaks of motion relative to the character (directions, turns, standing, distances, speeds,
-counts, repeats: motion_language.py), or whose verbs the rules do not know, is read by the
-motion grammar from its dependency parse. Each Step keeps
-the characters of the story it came from (Step.span -> Segment.story_span).
+A sentence that names a scene location (or points back at one: "there", "it", "home") and
+says nothing only the grammar reads (a turn, a direction, "while") is read by the place
+parser (rules.py), which grounds places, without a parse. Every other sentence is parsed
+once (spaCy, language_model.py, loaded on the first such sentence, all of them in one batch)
+and read by the grammar of motion from its dependency parse (motion_language.py), the words
+of a verb that name a place grounded by the place parser; the one exception is a walk that
+bends ("walks and turns left"), the place parser's turning walk. Each Step keeps the
+characters of the story it came from (Step.span -> Segment.story_span).
 """
 
 from __future__ import annotations
@@ -57,9 +58,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
             part = text[a:b]
             if not part.strip() or grammar.about_someone_else(sent):
                 continue  # "The crowd cheers.": not the character's
-            if rules.turning_walk(part) or not (
-                    grammar.speaks_relative(sent) or grammar.names_unknown_motion(sent)
-                    or not rules.spots_verbs(part)):
+            if rules.turning_walk(part):
                 steps += _with_spans(rules.sentence_steps(part), story, lo + a, lo + b)
                 continue
             got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s, placed=place_of)

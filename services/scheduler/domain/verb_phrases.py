@@ -133,6 +133,8 @@ def is_verb(t: Token) -> bool:
         if before.lower_ in mg.SIMULTANEOUS_ADVERBS and not any(c.dep_ in ("det", "poss") for c in t.children):
             # "walks forward and simultaneously waves": the model reads 'waves' as the walk's object
             return True
+    if t.pos_ == "NOUN" and _verb_shaped_noun(t):
+        return True
     # the small model's nouns that are verbs here ("he jogs", "squats"): a known verb form at
     # the root of its clause
     if t.dep_ not in ("ROOT", "conj") or t.pos_ not in ("NOUN", "PROPN", "ADJ"):
@@ -142,6 +144,17 @@ def is_verb(t: Token) -> bool:
     # "... and turns left", "... and stands": an inflected form of a turning or standing verb
     return t.lemma_.lower() in mg.TURN_VERBS | mg.STANCE_VERBS and t.lower_ != t.lemma_.lower() and \
         t.lower_.endswith(("s", "ing", "ed"))
+
+
+def _verb_shaped_noun(t: Token) -> bool:
+    """A noun the small model put where only a verb can be ("he kneels and prays": 'kneels' the
+    root with a subject of its own, 'prays' conjoined to it), with no determiner, possessive or
+    auxiliary of a noun phrase or a copula."""
+    if any(c.dep_ in ("det", "poss", "aux", "cop", "amod", "compound") for c in t.children):
+        return False
+    if t.dep_ == "ROOT":
+        return any(c.dep_ == "nsubj" for c in t.children)
+    return t.dep_ == "conj" and t.tag_ == "NNS" and t.head.dep_ == "ROOT" and is_verb(t.head)
 
 
 def _of_body_part(t: Token) -> bool:
