@@ -53,7 +53,7 @@ test-all: setup system db
 
 lint: setup
 	$(BIN)/ruff check .  # every tracked Python file (ruff follows .gitignore)
-	$(BIN)/mypy proto motioncore motiondb services gateway evaluation scripts storymotion bench  # every package
+	$(BIN)/mypy proto motioncore motiondb runtime services gateway evaluation scripts storymotion bench  # every package
 
 bench: setup db
 	bash scripts/bench.sh

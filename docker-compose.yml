@@ -7,7 +7,7 @@
 # No top-level `name:` so that Debian's docker-compose 1.29 reads the file too (project name =
 # folder name, or COMPOSE_PROJECT_NAME).
 # Stages bind 0.0.0.0 inside their containers, so they need the shared STORYMOTION_SERVICE_TOKEN
-# (services/service_auth.py): set it (24+ characters) with STORYMOTION_API_KEYS.
+# (runtime/service_auth.py): set it (24+ characters) with STORYMOTION_API_KEYS.
 # Images: the defaults pull python:3.11-slim and redis:7 and install from PyPI (torch from
 # PyTorch's CPU index); STORYMOTION_BASE_IMAGE, STORYMOTION_REDIS_IMAGE, STORYMOTION_PIP_INDEX_URL,
 # STORYMOTION_TORCH_INDEX_URL and STORYMOTION_BUILD_NETWORK change them (`make containers` builds

@@ -40,7 +40,7 @@ from pathlib import Path
 import httpx
 
 from bench.processes import serving_process
-from storymotion.localnet import free_port
+from runtime.localnet import free_port
 
 ROOT = Path(__file__).resolve().parents[1]
 NORMAL_KEY = "bench_normal_key_bbbbbbbbbbbbbbbbbbbbbb"

@@ -31,7 +31,7 @@ from typing import BinaryIO
 
 import httpx
 
-from storymotion.localnet import free_port
+from runtime.localnet import free_port
 
 log = logging.getLogger("storymotion.bench.load")
 logging.getLogger("httpx").setLevel(logging.WARNING)

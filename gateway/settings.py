@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import Field, SecretStr
 
-from storymotion.settings import StoryMotionSettings
+from runtime.settings import StoryMotionSettings
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -17,7 +17,7 @@ class GatewaySettings(StoryMotionSettings):
     # "embedded": every stage in this process; "distributed": each stage over HTTP.
     gateway_mode: Literal["embedded", "distributed"] = "embedded"
     # Stage URLs (distributed mode), and the shared token the stage services require when they
-    # serve another address than loopback (services/service_auth.py); or a file holding it.
+    # serve another address than loopback (runtime/service_auth.py); or a file holding it.
     service_token: SecretStr | None = None
     service_token_file: Path | None = None
     scheduler_url: str = "http://127.0.0.1:8001"
@@ -70,7 +70,7 @@ class GatewaySettings(StoryMotionSettings):
     max_connections: int = Field(256, ge=1)
     keep_alive_s: float = Field(5.0, gt=0)
     # Seconds from SIGTERM to exit: open requests get half of it, then are cancelled; the
-    # process ends 1 s before it whatever still runs (storymotion.httpserver; Docker's is 10 s).
+    # process ends 1 s before it whatever still runs (runtime.httpserver; Docker's is 10 s).
     shutdown_grace_s: float = Field(10.0, ge=2)
     # Frames per JSON "frames" message (and per BVH write); the blender's chunks are split to this.
     frames_per_message: int = 30

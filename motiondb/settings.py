@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from storymotion.settings import StoryMotionSettings
+from runtime.settings import StoryMotionSettings
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 

@@ -69,7 +69,7 @@ cleanup() {
 trap cleanup EXIT
 if [ -z "${STORYMOTION_PIP_INDEX_URL:-}" ]; then
   "$PY" scripts/containers/wheelhouse.py "$WORK/wheels"
-  port=$("$PY" -c "from storymotion.localnet import free_port; print(free_port(8700))")
+  port=$("$PY" -c "from runtime.localnet import free_port; print(free_port(8700))")
   "$PY" -m http.server "$port" --bind 127.0.0.1 --directory "$WORK/wheels" >"$WORK/index.log" 2>&1 &
   server_pid=$!
   export STORYMOTION_PIP_INDEX_URL=http://127.0.0.1:$port/simple STORYMOTION_TORCH_INDEX_URL=http://127.0.0.1:$port/simple
@@ -81,7 +81,7 @@ index_s=$(lap)
 key=$("$PY" -c "import secrets; print('sm_' + secrets.token_hex(20))")
 export STORYMOTION_API_KEYS="check=sha256:$("$PY" -c "import hashlib,sys; print(hashlib.sha256(sys.argv[1].encode()).hexdigest())" "$key")"
 export STORYMOTION_SERVICE_TOKEN=$("$PY" -c "import secrets; print(secrets.token_hex(24))")
-export STORYMOTION_GATEWAY_PORT=$("$PY" -c "from storymotion.localnet import free_port; print(free_port(8800))")
+export STORYMOTION_GATEWAY_PORT=$("$PY" -c "from runtime.localnet import free_port; print(free_port(8800))")
 export STORYMOTION_DB_HOST_DIR=${STORYMOTION_DB_HOST_DIR:-$ROOT/.cache/storymotion/db}
 [ -f "$STORYMOTION_DB_HOST_DIR/retrieval/manifest.json" ] || { log "no retrieval artifacts in $STORYMOTION_DB_HOST_DIR (make db, then one storymotion generate)"; exit 2; }
 

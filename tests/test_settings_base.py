@@ -7,7 +7,7 @@ import warnings
 
 import pytest
 
-from storymotion import settings as base
+from runtime import settings as base
 
 
 @pytest.fixture(autouse=True)

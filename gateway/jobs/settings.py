@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from storymotion.settings import StoryMotionSettings
+from runtime.settings import StoryMotionSettings
 
 
 class JobsSettings(StoryMotionSettings):

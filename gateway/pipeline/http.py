@@ -50,7 +50,7 @@ from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import GaitSpeed, Plan, PlanRequest, Scene
 from proto.v1.plan_input import PlanInput, PlanInputRequest
 from proto.v1.retrieval import BusyClip, MatchRequest, Pick, StartPose
-from services.service_auth import read_token
+from runtime.service_auth import read_token
 
 log = logging.getLogger("storymotion.gateway.http")
 T = TypeVar("T")

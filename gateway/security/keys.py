@@ -17,7 +17,7 @@ import secrets
 from dataclasses import dataclass
 from pathlib import Path
 
-from storymotion.localnet import is_loopback
+from runtime.localnet import is_loopback
 
 log = logging.getLogger("storymotion.gateway.security")
 

@@ -24,7 +24,7 @@ from gateway.security.keys import OPEN_KEY_ID, KeyRing, Principal, is_loopback
 from gateway.security.ratelimit import RateLimiter
 from gateway.security.settings import SecuritySettings
 from proto.v1.gateway import ErrorMessage
-from storymotion.localnet import host_header_is_loopback
+from runtime.localnet import host_header_is_loopback
 
 log = logging.getLogger("storymotion.gateway.security")
 

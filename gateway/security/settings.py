@@ -27,7 +27,7 @@ from typing import Annotated
 from pydantic import Field, field_validator
 from pydantic_settings import NoDecode
 
-from storymotion.settings import StoryMotionSettings
+from runtime.settings import StoryMotionSettings
 
 
 class SecuritySettings(StoryMotionSettings):

@@ -10,7 +10,7 @@ ARG BASE_IMAGE=python:3.11-slim
 FROM ${BASE_IMAGE}
 ARG PIP_INDEX_URL=https://pypi.org/simple
 ARG TORCH_INDEX_URL=https://download.pytorch.org/whl/cpu
-# Another address than loopback needs STORYMOTION_SERVICE_TOKEN (services/service_auth.py): the
+# Another address than loopback needs STORYMOTION_SERVICE_TOKEN (runtime/service_auth.py): the
 # service refuses to start without it, and with it every route but the probes requires it.
 ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1 \
     STORYMOTION_BLENDER_HOST=0.0.0.0 \

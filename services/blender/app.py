@@ -23,10 +23,10 @@ from fastapi.responses import StreamingResponse
 from proto.v1.blend import FRAMES_MEDIA_TYPE, BlendInfo, BlendRequest, split_frame_chunks
 from proto.v1.common import ErrorEnvelope
 from proto.v1.frames import FrameChunk, encode_frame_chunk
-from services import stage_deadline
+from runtime import stage_deadline
+from runtime.stage_errors import error_response, install_error_handlers
 from services.blender.domain import Blender, BlendError, CheckpointError, load_blender
 from services.blender.settings import BlenderSettings
-from services.http_errors import error_response, install_error_handlers
 
 ERRORS: dict[int | str, dict] = {status: {"model": ErrorEnvelope} for status in (404, 409, 422, 503)}
 
@@ -131,7 +131,7 @@ def create_app(settings: BlenderSettings | None = None, blender: Blender | None 
 
 
 def main() -> None:
-    from services.service_auth import run_service
+    from runtime.service_auth import run_service
 
     settings = BlenderSettings()
     run_service("blender", lambda: create_app(settings), settings.blender_host, settings.blender_port)

@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Literal
 
 from motiondb.settings import REPO_ROOT
-from storymotion.settings import StoryMotionSettings
+from runtime.settings import StoryMotionSettings
 
 CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
 
@@ -41,6 +41,6 @@ class BlenderSettings(StoryMotionSettings):
     # Lock planted feet with two-bone leg IK after everything that moves the root
     # (services/blender/domain/foot_lock.py); the stream then holds back up to 15 frames.
     blender_foot_lock: bool = True
-    # HTTP server; another address than loopback needs STORYMOTION_SERVICE_TOKEN (services/service_auth.py).
+    # HTTP server; another address than loopback needs STORYMOTION_SERVICE_TOKEN (runtime/service_auth.py).
     blender_host: str = "127.0.0.1"
     blender_port: int = 8003

@@ -30,7 +30,7 @@ from proto.v1.blend import (
 )
 from proto.v1.errors import StageError, unexpected_error
 from proto.v1.frames import FrameChunk, encode_frame_chunk
-from services.stage_deadline import deadline_answer, request_deadline
+from runtime.stage_deadline import deadline_answer, request_deadline
 
 log = logging.getLogger("storymotion.blender")
 _END = object()

@@ -8,7 +8,7 @@ ARG BASE_IMAGE=python:3.11-slim
 FROM ${BASE_IMAGE}
 ARG PIP_INDEX_URL=https://pypi.org/simple
 ARG TORCH_INDEX_URL=https://download.pytorch.org/whl/cpu
-# Another address than loopback needs STORYMOTION_SERVICE_TOKEN (services/service_auth.py).
+# Another address than loopback needs STORYMOTION_SERVICE_TOKEN (runtime/service_auth.py).
 ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1 HF_HUB_OFFLINE=1 TRANSFORMERS_OFFLINE=1 \
     STORYMOTION_RETRIEVAL_HOST=0.0.0.0 STORYMOTION_RETRIEVAL_PORT=8002
 WORKDIR /app

@@ -10,7 +10,7 @@ Routes:
     GET  /v1/vocabulary              distinct captions
     GET  /healthz                    the process is up
     GET  /readyz                     200 once the indexes are loaded, 503 before
-Every 4xx/5xx body is the one error envelope of proto.v1.errors (services/http_errors.py).
+Every 4xx/5xx body is the one error envelope of proto.v1.errors (runtime/stage_errors.py).
 """
 
 from __future__ import annotations
@@ -32,11 +32,11 @@ from proto.v1.common import ErrorEnvelope
 from proto.v1.errors import StageError, in_band_error, unexpected_error
 from proto.v1.frames import FrameChunk, encode_frame_chunk
 from proto.v1.retrieval import MatchRequest, Pick, Readiness, Vocabulary
-from services import stage_deadline
-from services.http_errors import error_response, install_error_handlers
+from runtime import stage_deadline
+from runtime.stage_deadline import deadline_answer, request_deadline
+from runtime.stage_errors import error_response, install_error_handlers
 from services.retrieval.domain import MotionMatcher
 from services.retrieval.settings import RetrievalSettings
-from services.stage_deadline import deadline_answer, request_deadline
 
 log = logging.getLogger("storymotion.retrieval.app")
 ERRORS: dict[int | str, dict] = {code: {"model": ErrorEnvelope} for code in (400, 404, 422, 503)}

@@ -11,7 +11,7 @@ from pathlib import Path
 from pydantic import Field
 
 from motiondb.settings import REPO_ROOT
-from storymotion.settings import StoryMotionSettings
+from runtime.settings import StoryMotionSettings
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent / "config.yaml"
 

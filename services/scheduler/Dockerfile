@@ -3,7 +3,7 @@
 ARG BASE_IMAGE=python:3.11-slim
 FROM ${BASE_IMAGE}
 ARG PIP_INDEX_URL=https://pypi.org/simple
-# Another address than loopback needs STORYMOTION_SERVICE_TOKEN (services/service_auth.py).
+# Another address than loopback needs STORYMOTION_SERVICE_TOKEN (runtime/service_auth.py).
 ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1 STORYMOTION_SCHEDULER_HOST=0.0.0.0
 WORKDIR /app
 RUN pip install --index-url "${PIP_INDEX_URL}" numpy scipy pydantic pydantic-settings fastapi uvicorn httpx typer

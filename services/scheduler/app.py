@@ -1,8 +1,8 @@
 """Thin HTTP shell over the scheduler domain: POST /v1/plan, GET /healthz, GET /readyz.
 
-Every error is the one envelope of proto.v1.errors (services/http_errors.py); a malformed
+Every error is the one envelope of proto.v1.errors (runtime/stage_errors.py); a malformed
 scene is an `invalid_scene` there too, as the domain calls it. Planning runs under the gateway's
-request deadline (services/stage_deadline.py): past it, 503 deadline_exceeded.
+request deadline (runtime/stage_deadline.py): past it, 503 deadline_exceeded.
 """
 
 from __future__ import annotations
@@ -19,12 +19,12 @@ from proto.v1.errors import StageError, validation_error
 from proto.v1.open_floor import open_floor_scene
 from proto.v1.plan import Plan, PlanRequest
 from proto.v1.plan_input import PlanInputRequest
-from services import stage_deadline
-from services.http_errors import install_error_handlers
+from runtime import stage_deadline
+from runtime.stage_deadline import request_deadline
+from runtime.stage_errors import install_error_handlers
 from services.scheduler.domain import Scheduler
 from services.scheduler.domain.plan_input import plan_from_input
 from services.scheduler.settings import SchedulerSettings
-from services.stage_deadline import request_deadline
 
 _ERRORS: dict[int | str, dict[str, Any]] = {
     code: {"model": ErrorEnvelope} for code in (400, 413, 422, 500)

@@ -7,7 +7,7 @@ from typing import Literal
 from pydantic import Field, SecretStr
 
 from motioncore import CANONICAL_FPS
-from storymotion.settings import StoryMotionSettings
+from runtime.settings import StoryMotionSettings
 
 
 class SchedulerSettings(StoryMotionSettings):

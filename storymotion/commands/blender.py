@@ -223,9 +223,9 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         port: Annotated[int | None, typer.Option(help="Port (else STORYMOTION_BLENDER_PORT).")] = None,
     ) -> None:
         """Run the blender HTTP service (loads the database and checkpoints at start-up)."""
+        from runtime.service_auth import run_service
         from services.blender.app import create_app
         from services.blender.settings import BlenderSettings
-        from services.service_auth import run_service
 
         settings = BlenderSettings()
         run_service("blender", lambda: create_app(settings), host or settings.blender_host,

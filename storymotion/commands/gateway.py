@@ -150,11 +150,11 @@ def register(cli: typer.Typer, groups: Groups) -> None:
     def _serve(mode: str, host: str | None, port: int | None) -> None:
         from gateway.app import create_app
         from gateway.settings import GatewaySettings
-        from storymotion import httpserver
+        from runtime import httpserver
 
         # the bind address goes into the settings: create_app refuses a public one without API keys
         settings = GatewaySettings(gateway_mode=mode, gateway_host=host) if host else GatewaySettings(gateway_mode=mode)
-        # deadlines on slow headers and bodies, and a bound on connections (storymotion/httpserver.py)
+        # deadlines on slow headers and bodies, and a bound on connections (runtime/httpserver.py)
         from gateway.security.settings import SecuritySettings
 
         httpserver.run(create_app(settings), settings.gateway_host, port or settings.gateway_port,

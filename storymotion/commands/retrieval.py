@@ -92,9 +92,9 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         port: Annotated[int | None, typer.Option(help="Port (else STORYMOTION_RETRIEVAL_PORT).")] = None,
     ) -> None:
         """Run the retrieval service over HTTP (ready once the indexes are loaded)."""
+        from runtime.service_auth import run_service
         from services.retrieval.app import create_app
         from services.retrieval.settings import RetrievalSettings
-        from services.service_auth import run_service
 
         settings = RetrievalSettings()
         run_service("retrieval", lambda: create_app(settings), host or settings.retrieval_host,

@@ -141,9 +141,9 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         port: Annotated[int | None, typer.Option(help="Port (else STORYMOTION_SCHEDULER_PORT).")] = None,
     ) -> None:
         """Run the scheduler HTTP service (POST /v1/plan)."""
+        from runtime.service_auth import run_service
         from services.scheduler.app import create_app
         from services.scheduler.settings import SchedulerSettings
-        from services.service_auth import run_service
 
         settings = SchedulerSettings()
         run_service("scheduler", lambda: create_app(settings=settings), host or settings.scheduler_host,

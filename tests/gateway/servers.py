@@ -10,7 +10,7 @@ from contextlib import contextmanager
 import httpx
 import uvicorn
 
-from storymotion.localnet import free_port  # re-exported: tests import it from here
+from runtime.localnet import free_port  # re-exported: tests import it from here
 
 
 @contextmanager

@@ -14,7 +14,7 @@ import httpx
 from websockets.sync.client import connect
 
 from gateway.security.keys import hash_key
-from storymotion.localnet import free_port
+from runtime.localnet import free_port
 
 ROOT = Path(__file__).resolve().parents[2]
 KEY = "storymotion_secret_key_for_the_log_test_0123"

@@ -19,8 +19,8 @@ from fastapi.testclient import TestClient
 from gateway.errors import StageFailed
 from gateway.pipeline.http import HttpScheduler
 from gateway.settings import GatewaySettings
-from services.service_auth import InsecureServiceBind, ServiceTokenMiddleware, check_service_bind
-from storymotion.localnet import free_port
+from runtime.localnet import free_port
+from runtime.service_auth import InsecureServiceBind, ServiceTokenMiddleware, check_service_bind
 from tests.gateway.fakes import SCENE
 from tests.gateway.servers import serve
 

@@ -12,7 +12,7 @@ import time
 
 import httpx
 
-from storymotion.localnet import free_port
+from runtime.localnet import free_port
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -20,7 +20,7 @@ SERVER = textwrap.dedent("""
     import sys, threading
     from fastapi import FastAPI
     from starlette.concurrency import run_in_threadpool
-    from storymotion.httpserver import ServerLimits, run
+    from runtime.httpserver import ServerLimits, run
 
     app = FastAPI()
 

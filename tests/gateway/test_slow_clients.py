@@ -1,5 +1,5 @@
 """Slow clients cannot hold the gateway (issue 17, item 6): headers and bodies have deadlines
-and the connections served at once are bounded. The real server (storymotion.httpserver, what
+and the connections served at once are bounded. The real server (runtime.httpserver, what
 `storymotion serve` runs) on the fake stages, probed with raw sockets; every probe is bounded."""
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ import uvicorn
 
 from gateway.app import create_app
 from gateway.settings import GatewaySettings
-from storymotion.httpserver import ServerLimits, server_config
-from storymotion.localnet import free_port
+from runtime.httpserver import ServerLimits, server_config
+from runtime.localnet import free_port
 from tests.gateway.fakes import fake_pipeline
 
 

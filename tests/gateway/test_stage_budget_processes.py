@@ -29,7 +29,7 @@ from gateway.pipeline.http import HttpRetrieval
 from gateway.settings import GatewaySettings
 from proto.v1.deadline import DEADLINE_HEADER
 from proto.v1.plan import Plan, Scene
-from storymotion.localnet import free_port
+from runtime.localnet import free_port
 from tests.conftest import DB_DIR
 
 ROOT = Path(__file__).resolve().parents[2]

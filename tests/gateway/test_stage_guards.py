@@ -8,8 +8,8 @@ import httpx
 import pytest
 from fastapi import FastAPI, Request
 
-from services.service_auth import LoopbackHostMiddleware
-from storymotion.httpserver import BodyLimit
+from runtime.httpserver import BodyLimit
+from runtime.service_auth import LoopbackHostMiddleware
 
 
 def _echo_app() -> FastAPI:

@@ -21,7 +21,7 @@ import httpx
 import pytest
 import redis as redis_sync
 
-from storymotion import localnet
+from runtime import localnet
 
 ROOT = Path(__file__).resolve().parents[2]
 KEY_A = "storymotion_test_key_aaaaaaaaaaaaaaaa"

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from storymotion.localnet import free_port
+from runtime.localnet import free_port
 
 CHROMIUM = os.environ.get("STORYMOTION_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = [

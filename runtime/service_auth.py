@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING, Any
 from pydantic import SecretStr
 
 from proto.v1.errors import error_envelope
-from storymotion.localnet import host_header_is_loopback, is_loopback
-from storymotion.settings import StoryMotionSettings
+from runtime.localnet import host_header_is_loopback, is_loopback
+from runtime.settings import StoryMotionSettings
 
 if TYPE_CHECKING:
     from starlette.types import ASGIApp, Receive, Scope, Send
@@ -63,7 +63,7 @@ class ServerLimitSettings(StoryMotionSettings):
     max_connections: int = 256
     keep_alive_s: float = 5.0
     # A request body's bytes (413 beyond; a long plan to match is the largest body), and the
-    # seconds from SIGTERM to exit (storymotion.httpserver).
+    # seconds from SIGTERM to exit (runtime.httpserver).
     stage_max_request_bytes: int = 16 * 1_048_576
     shutdown_grace_s: float = 10.0
 
@@ -144,8 +144,8 @@ class LoopbackHostMiddleware:
 
 def run_service(name: str, make_app: Callable[[], Any], host: str, port: int) -> None:
     """`storymotion service <name>`: check the bind, add the token check, serve (blocking) with
-    deadlines on slow clients (storymotion.httpserver, STORYMOTION_HEADER_TIMEOUT_S and the rest)."""
-    from storymotion import httpserver
+    deadlines on slow clients (runtime.httpserver, STORYMOTION_HEADER_TIMEOUT_S and the rest)."""
+    from runtime import httpserver
 
     token = ServiceAuthSettings().token()
     try:

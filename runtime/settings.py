@@ -24,7 +24,7 @@ PREFIX = "STORYMOTION_"
 # Every module that defines a StoryMotionSettings subclass (imported by name: no service imports another).
 SETTINGS_MODULES = (
     "motiondb.settings",
-    "services.service_auth",
+    "runtime.service_auth",
     "services.scheduler.settings",
     "services.retrieval.settings",
     "services.blender.settings",

@@ -20,7 +20,7 @@ from starlette.exceptions import HTTPException
 
 from motioncore.budget import BudgetExceeded
 from proto.v1.errors import StageError, unexpected_error, validation_error
-from services.stage_deadline import deadline_answer
+from runtime.stage_deadline import deadline_answer
 
 log = logging.getLogger("storymotion.services")
 
@@ -34,7 +34,7 @@ def error_response(exc: StageError, headers: Mapping[str, str] | None = None) ->
 def install_error_handlers(app: FastAPI, validation: ValidationMapper = validation_error, stage: str = "stage") -> None:
     """`validation` turns pydantic's errors into the StageError to report (a stage may pick
     another type for some fields, as the scheduler does for the scene); `stage` names the stage
-    in the 503 deadline_exceeded for work its request's deadline cut (services/stage_deadline.py)."""
+    in the 503 deadline_exceeded for work its request's deadline cut (runtime/stage_deadline.py)."""
 
     async def late(_: Request, exc: Exception) -> JSONResponse:
         assert isinstance(exc, BudgetExceeded)
