@@ -5,21 +5,22 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, SecretStr
+from pydantic import Field
 
-from runtime.settings import StoryMotionSettings
+from runtime.server_limits import ServerLimitSettings
+from runtime.service_auth import ServiceAuthSettings
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
-class GatewaySettings(StoryMotionSettings):
+class GatewaySettings(ServerLimitSettings, ServiceAuthSettings):
+    """The gateway's settings; its HTTP server's limits (`storymotion serve`, `service gateway`)
+    and the stage token are the fields every server shares (runtime.server_limits, runtime.service_auth)."""
 
     # "embedded": every stage in this process; "distributed": each stage over HTTP.
     gateway_mode: Literal["embedded", "distributed"] = "embedded"
-    # Stage URLs (distributed mode), and the shared token the stage services require when they
-    # serve another address than loopback (runtime/service_auth.py); or a file holding it.
-    service_token: SecretStr | None = None
-    service_token_file: Path | None = None
+    # Stage URLs (distributed mode); the token the stage services require when they serve
+    # another address than loopback is ServiceAuthSettings' (runtime/service_auth.py).
     scheduler_url: str = "http://127.0.0.1:8001"
     retrieval_url: str = "http://127.0.0.1:8002"
     blender_url: str = "http://127.0.0.1:8003"
@@ -62,16 +63,6 @@ class GatewaySettings(StoryMotionSettings):
     # stream, first frames), whatever the retries: a stage that hangs is a 503 naming it within
     # this many seconds, below a client's usual 30 s timeout.
     stage_deadline_s: float = Field(20.0, gt=0)
-    # HTTP server (storymotion serve / service gateway): seconds a client may take to send its
-    # request headers, and to send its body (408 after), connections served at once (503 beyond),
-    # and seconds an idle keep-alive connection is kept.
-    header_timeout_s: float = Field(10.0, gt=0)
-    body_timeout_s: float = Field(30.0, gt=0)
-    max_connections: int = Field(256, ge=1)
-    keep_alive_s: float = Field(5.0, gt=0)
-    # Seconds from SIGTERM to exit: open requests get half of it, then are cancelled; the
-    # process ends 1 s before it whatever still runs (runtime.httpserver; Docker's is 10 s).
-    shutdown_grace_s: float = Field(10.0, ge=2)
     # Frames per JSON "frames" message (and per BVH write); the blender's chunks are split to this.
     frames_per_message: int = 30
     # Blender transition length, frames at 30 fps.

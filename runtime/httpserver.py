@@ -25,7 +25,6 @@ import json
 import logging
 import os
 import threading
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import uvicorn
@@ -35,30 +34,9 @@ if TYPE_CHECKING:
     from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from proto.v1.errors import error_envelope
+from runtime.server_limits import ServerLimits
 
 log = logging.getLogger("storymotion.server")
-
-
-@dataclass(frozen=True)
-class ServerLimits:
-    header_timeout_s: float = 10.0
-    body_timeout_s: float = 30.0
-    max_connections: int = 256
-    keep_alive_s: float = 5.0
-    max_request_bytes: int = 1_048_576  # the largest WebSocket message (and BodyLimit's body)
-    shutdown_grace_s: float = 10.0
-
-    @classmethod
-    def from_settings(cls, *settings: object) -> ServerLimits:
-        """From settings objects with these fields (the first that has one gives it; the
-        gateway's are split between GatewaySettings and SecuritySettings)."""
-        values = {}
-        for f in cls.__dataclass_fields__:
-            for obj in settings:
-                if hasattr(obj, f):
-                    values[f] = getattr(obj, f)
-                    break
-        return cls(**values)
 
 
 _TIMEOUT_BODY = json.dumps(error_envelope("request_timeout", "the request body did not arrive in time"),
@@ -70,8 +48,8 @@ _TIMEOUT_RESPONSE = (b"HTTP/1.1 408 Request Timeout\r\ncontent-type: application
 class DeadlineH11Protocol(H11Protocol):
     """H11Protocol with a header deadline per request and a body deadline per request."""
 
-    header_timeout_s = 10.0
-    body_timeout_s = 30.0
+    header_timeout_s = ServerLimits.header_timeout_s
+    body_timeout_s = ServerLimits.body_timeout_s
 
     def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
         self._header_timer: asyncio.TimerHandle | None = None

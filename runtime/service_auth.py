@@ -23,6 +23,7 @@ from pydantic import SecretStr
 
 from proto.v1.errors import error_envelope
 from runtime.localnet import host_header_is_loopback, is_loopback
+from runtime.server_limits import ServerLimits, StageServerSettings
 from runtime.settings import StoryMotionSettings
 
 if TYPE_CHECKING:
@@ -52,20 +53,6 @@ def read_token(token: SecretStr | str | None, file: Path | None) -> str | None:
     if file is not None:
         return Path(file).read_text(encoding="utf-8").strip() or None
     return None
-
-
-class ServerLimitSettings(StoryMotionSettings):
-    """The stage servers' deadlines (the same variables as the gateway's, GatewaySettings)."""
-
-
-    header_timeout_s: float = 10.0
-    body_timeout_s: float = 60.0  # a long plan to match is a large body
-    max_connections: int = 256
-    keep_alive_s: float = 5.0
-    # A request body's bytes (413 beyond; a long plan to match is the largest body), and the
-    # seconds from SIGTERM to exit (runtime.httpserver).
-    stage_max_request_bytes: int = 16 * 1_048_576
-    shutdown_grace_s: float = 10.0
 
 
 class InsecureServiceBind(RuntimeError):
@@ -158,8 +145,8 @@ def run_service(name: str, make_app: Callable[[], Any], host: str, port: int) ->
         log.info("%s: service token required on every route but %s", name, ", ".join(PUBLIC_PATHS))
     else:
         app = LoopbackHostMiddleware(app)
-    server = ServerLimitSettings()
-    limits = httpserver.ServerLimits.from_settings(server)
+    server = StageServerSettings()
+    limits = ServerLimits.from_settings(server)
     limits = dataclasses.replace(limits, max_request_bytes=server.stage_max_request_bytes)
     app = httpserver.BodyLimit(app, server.stage_max_request_bytes)
     httpserver.run(app, host, port, limits)

@@ -24,6 +24,7 @@ PREFIX = "STORYMOTION_"
 # Every module that defines a StoryMotionSettings subclass (imported by name: no service imports another).
 SETTINGS_MODULES = (
     "motiondb.settings",
+    "runtime.server_limits",
     "runtime.service_auth",
     "services.scheduler.settings",
     "services.retrieval.settings",

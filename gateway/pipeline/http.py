@@ -50,7 +50,6 @@ from proto.v1.frames import FrameChunk, decode_frame_chunk
 from proto.v1.plan import GaitSpeed, Plan, PlanRequest, Scene
 from proto.v1.plan_input import PlanInput, PlanInputRequest
 from proto.v1.retrieval import BusyClip, MatchRequest, Pick, StartPose
-from runtime.service_auth import read_token
 
 log = logging.getLogger("storymotion.gateway.http")
 T = TypeVar("T")
@@ -65,7 +64,7 @@ class _HttpStage:
         self.base_url = base_url.rstrip("/")
         self.settings = settings
         timeout = httpx.Timeout(settings.read_timeout_s, connect=settings.connect_timeout_s)
-        token = read_token(settings.service_token, settings.service_token_file)
+        token = settings.token()
         self.auth_headers = {"Authorization": f"Bearer {token}"} if token else {}
         # Host names are resolved within the connect timeout (getaddrinfo itself has none).
         self.resolver = Resolver()

@@ -149,16 +149,16 @@ def register(cli: typer.Typer, groups: Groups) -> None:
 
     def _serve(mode: str, host: str | None, port: int | None) -> None:
         from gateway.app import create_app
+        from gateway.security.settings import SecuritySettings
         from gateway.settings import GatewaySettings
         from runtime import httpserver
+        from runtime.server_limits import ServerLimits
 
         # the bind address goes into the settings: create_app refuses a public one without API keys
         settings = GatewaySettings(gateway_mode=mode, gateway_host=host) if host else GatewaySettings(gateway_mode=mode)
         # deadlines on slow headers and bodies, and a bound on connections (runtime/httpserver.py)
-        from gateway.security.settings import SecuritySettings
-
         httpserver.run(create_app(settings), settings.gateway_host, port or settings.gateway_port,
-                       httpserver.ServerLimits.from_settings(settings, SecuritySettings()), log_level="info")
+                       ServerLimits.from_settings(settings, SecuritySettings()), log_level="info")
 
     @cli.command("serve")
     def serve(

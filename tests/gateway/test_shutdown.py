@@ -20,7 +20,8 @@ SERVER = textwrap.dedent("""
     import sys, threading
     from fastapi import FastAPI
     from starlette.concurrency import run_in_threadpool
-    from runtime.httpserver import ServerLimits, run
+    from runtime.httpserver import run
+    from runtime.server_limits import ServerLimits
 
     app = FastAPI()
 

@@ -16,8 +16,9 @@ import uvicorn
 
 from gateway.app import create_app
 from gateway.settings import GatewaySettings
-from runtime.httpserver import ServerLimits, server_config
+from runtime.httpserver import server_config
 from runtime.localnet import free_port
+from runtime.server_limits import ServerLimits
 from tests.gateway.fakes import fake_pipeline
 
 
