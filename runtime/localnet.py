@@ -1,4 +1,5 @@
-"""Loopback: the bind rule, and ports for the local processes that tests, benchmarks and `make up` start."""
+"""Loopback: the bind rule every server keeps, and ports for the local processes that tests,
+benchmarks and `make up` start."""
 
 from __future__ import annotations
 
@@ -16,6 +17,17 @@ def is_loopback(host: str | None) -> bool:
         return ipaddress.ip_address(host.strip("[]")).is_loopback
     except ValueError:
         return False
+
+
+class InsecureBind(RuntimeError):
+    """A server asked to serve a non-loopback address without the credentials it checks."""
+
+
+def check_bind(host: str, *, credentials: bool, refusal: str) -> None:
+    """The bind rule of the gateway (API keys) and the stage services (the service token): a
+    server that checks no credentials serves on loopback only. `refusal` says what to set."""
+    if not credentials and not is_loopback(host):
+        raise InsecureBind(refusal)
 
 
 def host_header_is_loopback(value: str | None) -> bool:

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 from pydantic import SecretStr
 
 from proto.v1.errors import error_envelope
-from runtime.localnet import host_header_is_loopback, is_loopback
+from runtime.localnet import InsecureBind, check_bind, host_header_is_loopback
 from runtime.server_limits import ServerLimits, StageServerSettings
 from runtime.settings import StoryMotionSettings
 
@@ -55,17 +55,12 @@ def read_token(token: SecretStr | str | None, file: Path | None) -> str | None:
     return None
 
 
-class InsecureServiceBind(RuntimeError):
-    """A stage bound to a non-loopback address without a service token."""
-
-
 def check_service_bind(name: str, host: str, token: str | None) -> None:
     if token is not None and len(token) < MIN_TOKEN_CHARS:
-        raise InsecureServiceBind(f"STORYMOTION_SERVICE_TOKEN must be at least {MIN_TOKEN_CHARS} characters")
-    if token is None and not is_loopback(host):
-        raise InsecureServiceBind(
-            f"refusing to serve the {name} service on {host} without a service token: set "
-            "STORYMOTION_SERVICE_TOKEN (the same on the gateway and its workers), or bind to 127.0.0.1")
+        raise InsecureBind(f"STORYMOTION_SERVICE_TOKEN must be at least {MIN_TOKEN_CHARS} characters")
+    check_bind(host, credentials=token is not None, refusal=(
+        f"refusing to serve the {name} service on {host} without a service token: set "
+        "STORYMOTION_SERVICE_TOKEN (the same on the gateway and its workers), or bind to 127.0.0.1"))
 
 
 def _digest(value: str) -> bytes:
@@ -137,7 +132,7 @@ def run_service(name: str, make_app: Callable[[], Any], host: str, port: int) ->
     token = ServiceAuthSettings().token()
     try:
         check_service_bind(name, host, token)
-    except InsecureServiceBind as exc:
+    except InsecureBind as exc:
         raise SystemExit(f"error: {exc}") from None
     app = make_app()
     if token is not None:

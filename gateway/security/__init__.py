@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from gateway.security.keys import InsecureBind
+from runtime.localnet import InsecureBind
 
 if TYPE_CHECKING:  # what __getattr__ hands out, for the type checker
     from gateway.security.install import install_security

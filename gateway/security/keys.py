@@ -17,7 +17,7 @@ import secrets
 from dataclasses import dataclass
 from pathlib import Path
 
-from runtime.localnet import is_loopback
+from runtime import localnet
 
 log = logging.getLogger("storymotion.gateway.security")
 
@@ -97,19 +97,13 @@ class KeyRing:
         return cls(hashes)
 
 
-class InsecureBind(RuntimeError):
-    """Bound to a non-loopback address with no API keys configured."""
-
-
 def check_bind(host: str, keyring: KeyRing) -> None:
-    """Refuse to serve on a non-loopback address without keys; say so when running open."""
+    """Refuse to serve on a non-loopback address without keys (runtime.localnet's rule); say so
+    when running open."""
     if not keyring.empty:
         log.info("API keys required (%d configured)", len(keyring))
         return
-    if is_loopback(host):
-        log.warning("no API keys configured: the gateway runs OPEN, bound to loopback %s only", host)
-        return
-    raise InsecureBind(
+    localnet.check_bind(host, credentials=False, refusal=(
         f"refusing to serve on {host} without API keys: set STORYMOTION_API_KEYS or STORYMOTION_API_KEYS_FILE "
-        "(entries `name=sha256:<hex>`), or bind to 127.0.0.1"
-    )
+        "(entries `name=sha256:<hex>`), or bind to 127.0.0.1"))
+    log.warning("no API keys configured: the gateway runs OPEN, bound to loopback %s only", host)

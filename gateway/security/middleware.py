@@ -20,11 +20,11 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from gateway.errors import GatewayError, StageUnavailable, error_body, error_response
 from gateway.jobs.connection import RedisProvider
-from gateway.security.keys import OPEN_KEY_ID, KeyRing, Principal, is_loopback
+from gateway.security.keys import OPEN_KEY_ID, KeyRing, Principal
 from gateway.security.ratelimit import RateLimiter
 from gateway.security.settings import SecuritySettings
 from proto.v1.gateway import ErrorMessage
-from runtime.localnet import host_header_is_loopback
+from runtime.localnet import host_header_is_loopback, is_loopback
 
 log = logging.getLogger("storymotion.gateway.security")
 

@@ -19,8 +19,8 @@ from fastapi.testclient import TestClient
 from gateway.errors import StageFailed
 from gateway.pipeline.http import HttpScheduler
 from gateway.settings import GatewaySettings
-from runtime.localnet import free_port
-from runtime.service_auth import InsecureServiceBind, ServiceTokenMiddleware, check_service_bind
+from runtime.localnet import InsecureBind, free_port
+from runtime.service_auth import ServiceTokenMiddleware, check_service_bind
 from tests.gateway.fakes import SCENE
 from tests.gateway.servers import serve
 
@@ -41,11 +41,11 @@ def test_stage_services_bind_loopback_by_default(monkeypatch: pytest.MonkeyPatch
 
 
 def test_a_public_bind_needs_a_service_token() -> None:
-    with pytest.raises(InsecureServiceBind, match="STORYMOTION_SERVICE_TOKEN"):
+    with pytest.raises(InsecureBind, match="STORYMOTION_SERVICE_TOKEN"):
         check_service_bind("blender", "0.0.0.0", None)
-    with pytest.raises(InsecureServiceBind):
+    with pytest.raises(InsecureBind):
         check_service_bind("scheduler", "10.1.2.3", None)
-    with pytest.raises(InsecureServiceBind, match="at least"):
+    with pytest.raises(InsecureBind, match="at least"):
         check_service_bind("blender", "0.0.0.0", "short")
     check_service_bind("blender", "127.0.0.1", None)
     check_service_bind("blender", "0.0.0.0", TOKEN)

@@ -8,7 +8,8 @@ import logging
 import pytest
 
 from gateway.jobs import keys
-from gateway.security.keys import InsecureBind, KeyRing, check_bind, hash_key
+from gateway.security.keys import KeyRing, check_bind, hash_key
+from runtime.localnet import InsecureBind
 from tests.gateway.fakes import SCENE
 from tests.jobs.conftest import KEY_A, KEY_B, make_client, story
 
