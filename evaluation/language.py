@@ -110,12 +110,12 @@ class LanguagePlanner:
         from motiondb.database import open_database
         from motiondb.settings import DatabaseSettings
         from services.scheduler.domain import Scheduler
-        from storymotion.commands.scheduler import caption_matcher
+        from services.scheduler.domain.open_vocabulary import lazy_encoder_matcher
 
         db = open_database(db_dir or DatabaseSettings().db_dir)
         self.gait_speeds = list(db.gait_speeds["rows"])
         self.vocabulary = sorted({c for clip in db.clips for c in clip.captions})
-        self.scheduler: Scheduler = Scheduler(caption_matcher=caption_matcher())
+        self.scheduler: Scheduler = Scheduler(caption_matcher=lazy_encoder_matcher())
         self._scenes: dict[str | None, Scene] = {None: open_floor_scene()}
 
     def scene(self, name: str | None) -> Scene:

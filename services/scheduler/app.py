@@ -23,6 +23,7 @@ from runtime import stage_deadline
 from runtime.stage_deadline import request_deadline
 from runtime.stage_errors import install_error_handlers
 from services.scheduler.domain import Scheduler
+from services.scheduler.domain.open_vocabulary import lazy_encoder_matcher
 from services.scheduler.domain.plan_input import plan_from_input
 from services.scheduler.settings import SchedulerSettings
 
@@ -47,22 +48,11 @@ SchedulerDep = Annotated[Scheduler, Depends(get_scheduler)]
 DeadlineDep = Annotated[float | None, Depends(request_deadline)]  # the gateway's, proto.v1.deadline
 
 
-def _caption_matcher():  # noqa: ANN202 - EncoderCaptionMatcher | None
-    """The sentence encoder for the open vocabulary (loaded on the first clause that needs it)."""
-    try:
-        from services.retrieval.domain.text_index import LazyTextModel
-    except ImportError:  # pragma: no cover - a deployment without the retrieval package
-        return None
-    from services.scheduler.domain.open_vocabulary import EncoderCaptionMatcher
-
-    return EncoderCaptionMatcher(LazyTextModel())
-
-
 def create_app(scheduler: Scheduler | None = None,
                settings: SchedulerSettings | None = None) -> FastAPI:
     """The app; the Scheduler (with its scene-graph cache) is built once and injected."""
     app = FastAPI(title="StoryMotion scheduler", version="v1")
-    app.state.scheduler = scheduler or Scheduler(settings, caption_matcher=_caption_matcher())
+    app.state.scheduler = scheduler or Scheduler(settings, caption_matcher=lazy_encoder_matcher())
 
     install_error_handlers(app, _invalid_request, stage="scheduler")
     stage_deadline.install(app)  # the gateway's deadline counts from arrival (proto.v1.deadline)

@@ -41,8 +41,8 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         """Train the matching-feature autoencoder and rebuild the retrieval artifacts."""
         import torch
 
+        from runtime.text_encoder import load_text_model
         from services.retrieval.domain.artifacts import build_artifacts
-        from services.retrieval.domain.text_index import load_text_model
 
         db, settings = _open(db_dir)
         torch.set_num_threads(settings.retrieval_threads)

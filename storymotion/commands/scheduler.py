@@ -40,29 +40,6 @@ def _database_gait_speeds(path: Path | None) -> tuple[list[dict] | None, list[st
         return None, None
 
 
-class _EncoderOnFirstUse:
-    """Retrieval's sentence encoder (LazyTextModel), imported on the first `encode`: the
-    retrieval package imports FAISS and its indexes (0.2-0.3 s), which a plan whose every verb
-    the grammar knows never needs."""
-
-    def __init__(self) -> None:
-        self._model = None
-
-    def encode(self, *args, **kwargs):  # noqa: ANN002, ANN003, ANN202 - numpy array
-        if self._model is None:
-            from services.retrieval.domain.text_index import LazyTextModel
-
-            self._model = LazyTextModel()
-        return self._model.encode(*args, **kwargs)
-
-
-def caption_matcher():  # noqa: ANN201 - open_vocabulary.EncoderCaptionMatcher | None
-    """The sentence encoder (retrieval's model, loaded on first use) for the open vocabulary."""
-    from services.scheduler.domain.open_vocabulary import EncoderCaptionMatcher
-
-    return EncoderCaptionMatcher(_EncoderOnFirstUse())
-
-
 def _print_segments(segments: list[Segment], indent: str = "") -> None:
     for s in segments:
         loc = s.location or "-"
@@ -107,6 +84,7 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         """Turn a story and a scene into a timed plan (segments with paths)."""
         from proto.v1.cast import CastPlan
         from services.scheduler.domain import Scheduler, SchedulerError
+        from services.scheduler.domain.open_vocabulary import lazy_encoder_matcher
         from storymotion.commands.story_input import read_scene, read_story
 
         def fail(type_: str, message: str, field: str | None) -> NoReturn:
@@ -119,7 +97,7 @@ def register(cli: typer.Typer, groups: Groups) -> None:
                   "backend", as_json)
         gait_speeds, vocabulary = _database_gait_speeds(db)
         try:
-            plan = Scheduler(caption_matcher=caption_matcher()).plan_story(
+            plan = Scheduler(caption_matcher=lazy_encoder_matcher()).plan_story(
                 story_text, scene_in, backend=backend, gait_speeds=gait_speeds, vocabulary=vocabulary)  # type: ignore[arg-type]
         except SchedulerError as exc:
             _fail(exc.type, exc.message, exc.field, as_json)

@@ -36,7 +36,7 @@ def test_build_then_rebuild_on_a_new_version(size, request, tmp_path) -> None:
         db, matcher = request.getfixturevalue("motion_db"), request.getfixturevalue("matcher")
         text_model = matcher.text.model
     else:
-        from services.retrieval.domain.text_index import LazyTextModel
+        from runtime.text_encoder import LazyTextModel
 
         db, text_model = request.getfixturevalue("small_db"), LazyTextModel()
     store = load_artifacts(db, out, text_model, epochs=1)

@@ -104,7 +104,7 @@ def test_a_cli_generation_does_not_load_the_text_model(tmp_path: Path) -> None:
 def test_a_first_build_takes_no_training(size, request, tmp_path, monkeypatch) -> None:
     """The whole first build with the shipped autoencoder (minutes before: it trained); full: the
     whole database (slow), quick: a six-clip one (make test)."""
-    from services.retrieval.domain.text_index import LazyTextModel
+    from runtime.text_encoder import LazyTextModel
 
     db = request.getfixturevalue("motion_db" if size == "full" else "small_db")
     monkeypatch.setattr(artifacts, "train_features", lambda *a, **k: (_ for _ in ()).throw(AssertionError("trained")))

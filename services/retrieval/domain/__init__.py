@@ -12,11 +12,12 @@ from __future__ import annotations
 import logging
 import time
 
+from runtime.text_encoder import LazyTextModel, load_text_model
 from services.retrieval.domain.artifacts import ArtifactError, FeatureStore, load_artifacts
 from services.retrieval.domain.config import RetrievalConfig, load_config
 from services.retrieval.domain.matcher import MotionMatcher, is_continuation
 from services.retrieval.domain.plan_track import PlanError
-from services.retrieval.domain.text_index import LazyTextModel, TextIndex, distinct_captions, load_text_model
+from services.retrieval.domain.text_index import TextIndex, distinct_captions
 
 log = logging.getLogger("storymotion.retrieval")
 

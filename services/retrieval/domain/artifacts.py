@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from runtime.text_encoder import encode_queries, encode_texts
 from services.retrieval.domain.features import (
     LAYOUT,
     LEARNED_COLUMNS,
@@ -41,7 +42,7 @@ from services.retrieval.domain.features import (
     handcrafted_features,
     normalisation,
 )
-from services.retrieval.domain.text_index import distinct_captions, encode_queries, encode_texts
+from services.retrieval.domain.text_index import distinct_captions
 
 log = logging.getLogger("storymotion.retrieval.artifacts")
 

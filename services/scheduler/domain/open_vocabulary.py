@@ -28,6 +28,7 @@ from typing import Protocol
 import numpy as np
 
 from motiondb.captions import captions_for
+from runtime.text_encoder import LazyTextModel, SentenceEncoder, text_encoder_installed
 from services.scheduler.domain.lexicon import MANNER_WORDS
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.vocabulary import LOCOMOTION_ACTIONS, STYLES
@@ -81,13 +82,13 @@ class CaptionMatcher(Protocol):
 
 
 class EncoderCaptionMatcher:
-    """Nearest captions by the sentence encoder (any object with SentenceTransformer's
-    `encode`, e.g. retrieval's LazyTextModel: loaded on first use). The captions' embeddings
+    """Nearest captions by the sentence encoder (runtime.text_encoder; a LazyTextModel loads
+    it on first use). The captions' embeddings
     are kept per vocabulary (a few, LRU) and the texts' embeddings too (a story's clauses
     repeat across plans of the same story, and one batch per plan is several times cheaper
     than one call per clause)."""
 
-    def __init__(self, model, cache_size: int = 4, text_cache_size: int = 4096) -> None:  # noqa: ANN001
+    def __init__(self, model: SentenceEncoder, cache_size: int = 4, text_cache_size: int = 4096) -> None:
         self.model = model
         self._vocabularies: OrderedDict[str, np.ndarray] = OrderedDict()
         self._texts: OrderedDict[str, np.ndarray] = OrderedDict()
@@ -128,6 +129,15 @@ class EncoderCaptionMatcher:
             order = np.argsort(-row, kind="stable")[:k]
             out.append([(captions[i], float(row[i])) for i in order])
         return out
+
+
+def lazy_encoder_matcher() -> EncoderCaptionMatcher | None:
+    """The open vocabulary's matcher over the shared sentence encoder (runtime.text_encoder),
+    loaded on the first clause that needs it; None where the encoder is not installed (a
+    scheduler image without it plans with the grammar's verbs only)."""
+    if not text_encoder_installed():
+        return None
+    return EncoderCaptionMatcher(LazyTextModel())
 
 
 def verb_forms(verb: str) -> set[str]:
