@@ -163,11 +163,9 @@ class InProcessScheduler:
     def plan_input(
         self, plan: PlanInput, scene: Scene, vocabulary: list[str] | None, gait_speeds: list[GaitSpeed] | None = None,
     ) -> Plan:
-        from services.scheduler.domain.plan_input import plan_from_input
-
         speeds = gait_speeds if gait_speeds is not None else self.gait_speeds
         with self._lock:
-            return _call(self.name, plan_from_input, self._scheduler, plan, scene, vocabulary, speeds)
+            return _call(self.name, self._scheduler.plan_input, plan, scene, vocabulary, speeds)
 
     def ready(self) -> bool:
         return True

@@ -21,6 +21,7 @@ from proto.v1.errors import StageError
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import Plan, Scene, Segment
 from proto.v1.retrieval import Pick
+from services.scheduler.domain.plan_input import plan_from_input
 from services.scheduler.settings import SchedulerSettings
 
 SKELETON = Skeleton(
@@ -63,6 +64,9 @@ class FakeScheduler:
 
     # a plan input is timed by the real plan_from_input, which reads the scheduler's limits
     settings = SchedulerSettings()
+
+    def plan_input(self, plan, scene, vocabulary=None, gait_speeds=None) -> Plan:
+        return plan_from_input(self, plan, scene, vocabulary, gait_speeds)
 
     def plan(self, story: str, scene: Scene, backend: str = "rules", vocabulary=None) -> Plan:
         sentences = [s.strip() for s in story.split(".") if s.strip()]

@@ -11,6 +11,7 @@ from pydantic import ValidationError
 
 from proto.v1.cast import CastPlan
 from proto.v1.plan import GaitSpeed, Plan, Scene
+from proto.v1.plan_input import PlanInput
 from services.scheduler.domain.errors import EmptyStory, InvalidRequest, NoActions, StoryTooLong
 from services.scheduler.domain.language_model import LanguageModel, shared_language
 from services.scheduler.domain.locations import LocationIndex
@@ -146,6 +147,14 @@ class Scheduler:
             start_position=list(scene.start.position), start_facing=scene.start.facing,
             segments=segments, warnings=warnings + timeline.warnings + speeds.warnings,
         )
+
+    def plan_input(self, plan: PlanInput, scene: Scene | dict[str, Any] | str, vocabulary: list[str] | None = None,
+                   gait_speeds: list[GaitSpeed] | None = None) -> Plan:
+        """A plan given segment by segment, timed in `scene` with this scheduler's path planner
+        and limits (plan_input.plan_from_input)."""
+        from services.scheduler.domain.plan_input import plan_from_input
+
+        return plan_from_input(self, plan, scene, vocabulary, gait_speeds)
 
     def plan_story(self, story: str, scene: Scene | dict[str, Any] | str, backend: Backend = "rules",
                    vocabulary: list[str] | None = None,
