@@ -18,7 +18,7 @@ Loading is a few memory-mapped .npy reads.
 The autoencoder ships trained for the Bandai database (services/retrieval/checkpoints/, with
 its card): a first build on a database of that skeleton encodes with it instead of training
 (about 100 s on 2 cores). Another skeleton, or `storymotion train features`, trains one, with a
-progress bar. The autoencoder (torch) is imported by the functions that build, never by
+progress bar (services/retrieval/training). The autoencoder (torch) is imported by the functions that build, never by
 loading: a start with built artifacts does not pay torch's import.
 """
 
@@ -30,6 +30,7 @@ import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -43,6 +44,9 @@ from services.retrieval.domain.features import (
     normalisation,
 )
 from services.retrieval.domain.text_index import distinct_captions
+
+if TYPE_CHECKING:
+    from motiondb.database import MotionDatabase
 
 log = logging.getLogger("storymotion.retrieval.artifacts")
 
@@ -84,21 +88,7 @@ def _manifest_ok(path: Path, db_version: str) -> bool:
     )
 
 
-def train_features(db, path: Path, *, epochs: int = 6, seed: int = 0) -> dict:  # noqa: ANN001
-    """Train the autoencoder and save autoencoder.pt; returns the training report."""
-    import torch
-
-    from services.retrieval.domain.autoencoder import train_autoencoder
-
-    path.mkdir(parents=True, exist_ok=True)
-    origin, facing = character_frames(db)
-    checkpoint, report = train_autoencoder(db, origin, facing, epochs=epochs, seed=seed)
-    torch.save(checkpoint, path / "autoencoder.pt")
-    (path / "autoencoder.json").write_text(json.dumps({"db_version": db.version, **report}, indent=1))
-    return report
-
-
-def shipped_autoencoder(db, file: Path = SHIPPED_AUTOENCODER) -> dict | None:  # noqa: ANN001
+def shipped_autoencoder(db: MotionDatabase, file: Path = SHIPPED_AUTOENCODER) -> dict | None:
     """The committed checkpoint if it fits this database's skeleton (joint names and window size)."""
     if not file.exists():
         return None
@@ -112,7 +102,7 @@ def shipped_autoencoder(db, file: Path = SHIPPED_AUTOENCODER) -> dict | None:  #
     return checkpoint
 
 
-def autoencoder_for(db, path: Path, *, epochs: int = 6, retrain: bool = False,  # noqa: ANN001
+def autoencoder_for(db: MotionDatabase, path: Path, *, epochs: int = 6, retrain: bool = False,
                     shipped: Path = SHIPPED_AUTOENCODER) -> dict:
     """The checkpoint to encode with: this folder's (same database), else the shipped one (same
     skeleton), else one trained now (or always with `retrain`)."""
@@ -135,7 +125,9 @@ def autoencoder_for(db, path: Path, *, epochs: int = 6, retrain: bool = False,  
             return checkpoint
     log.warning("training the matching autoencoder on database %s (%d epochs, about 100 s on 2 cores)%s",
                 db.version, epochs, "" if retrain else ": the shipped one does not fit this skeleton")
-    train_features(db, path, epochs=epochs)
+    from services.retrieval.training import autoencoder as training  # torch, and only for another skeleton
+
+    training.train_features(db, path, epochs=epochs)
     return load_checkpoint(ckpt_file)
 
 
