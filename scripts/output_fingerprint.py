@@ -76,10 +76,14 @@ def fingerprint(count: int | None, keep: Path | None) -> dict:
 def diff(before: dict, after: dict) -> dict:
     a, b = before["stories"], after["stories"]
     changed = sorted(k for k in a.keys() & b.keys() if a[k] != b[k])
+    bvh_changed = sorted(k for k in a.keys() & b.keys() if a[k].get("bvh") != b[k].get("bvh"))
+    same_set = a.keys() == b.keys() and before["db_version"] == after["db_version"]
     return {
-        "identical": not changed and a.keys() == b.keys() and before["db_version"] == after["db_version"],
+        "identical": not changed and same_set,
+        "bvh_identical": not bvh_changed and same_set,
         "stories": len(a),
         "changed": changed,
+        "bvh_changed": bvh_changed,
         "only_before": sorted(a.keys() - b.keys()),
         "only_after": sorted(b.keys() - a.keys()),
     }
