@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from runtime.text_encoder import encode_queries, encode_texts
 from services.retrieval.domain.features import (
     LAYOUT,
     LEARNED_COLUMNS,
@@ -42,7 +43,7 @@ from services.retrieval.domain.features import (
     handcrafted_features,
     normalisation,
 )
-from services.retrieval.domain.text_index import distinct_captions, encode_queries, encode_texts
+from services.retrieval.domain.text_index import distinct_captions
 
 if TYPE_CHECKING:
     from motiondb.database import MotionDatabase

@@ -1,12 +1,13 @@
 """Story text -> Steps: each sentence read by the grammar that knows its kind of words.
 
-A sentence that names a scene location (or points back at one: "there", "it", "home") is
-read by the rules parser (rules.py), which grounds places, without a parse; any other is
-parsed once (spaCy, language_model.py, loaded on the first such sentence), and one that
-speaks of motion relative to the character (directions, turns, standing, distances, speeds,
-counts, repeats: motion_language.py), or whose verbs the rules do not know, is read by the
-motion grammar from its dependency parse. Each Step keeps
-the characters of the story it came from (Step.span -> Segment.story_span).
+A sentence that names a scene location (or points back at one: "there", "it", "home") and
+says nothing only the grammar reads (a turn, a direction, "while") is read by the place
+parser (rules.py), which grounds places, without a parse. Every other sentence is parsed
+once (spaCy, language_model.py, loaded on the first such sentence, all of them in one batch)
+and read by the grammar of motion from its dependency parse (motion_language.py), the words
+of a verb that name a place grounded by the place parser; the one exception is a walk that
+bends ("walks and turns left"), the place parser's turning walk. Each Step keeps the
+characters of the story it came from (Step.span -> Segment.story_span).
 """
 
 from __future__ import annotations
@@ -15,9 +16,11 @@ import re
 from collections.abc import Mapping
 from dataclasses import replace
 
+from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.language_model import LanguageModel
 from services.scheduler.domain.locations import LocationIndex
-from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits, prepare_many
+from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
+from services.scheduler.domain.parsed_text import prepare_many
 from services.scheduler.domain.rules import ParseResult, RulesParser
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verbs import KNOWN_FORMS
@@ -55,9 +58,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
             part = text[a:b]
             if not part.strip() or grammar.about_someone_else(sent):
                 continue  # "The crowd cheers.": not the character's
-            if rules.turning_walk(part) or not (
-                    grammar.speaks_relative(sent) or grammar.names_unknown_motion(sent)
-                    or not rules.spots_verbs(part)):
+            if rules.turning_walk(part):
                 steps += _with_spans(rules.sentence_steps(part), story, lo + a, lo + b)
                 continue
             got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s, placed=place_of)
@@ -67,18 +68,22 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     return ParseResult(steps, rules.warnings + warnings)
 
 
-_GRAMMAR_WORDS = re.compile(
-    r"\b(while|whilst|turns?|turned|turning|rotates?|rotated|rotating|spins?|spun|spinning|pivots?|pivoted|"
-    r"forwards?|backwards?|sideways|diagonally|clockwise|counterclockwise|anticlockwise|simultaneously|"
-    r"at the same time)\b", re.IGNORECASE)
+# the words only the grammar reads (before any parse: which sentences to parse): turning
+# verbs in every form, directions and simultaneity
+_GRAMMAR_WORDS = (frozenset(mg.TURN_FORMS) | mg.FORWARD_WORDS | mg.BACKWARD_WORDS | mg.SIDE_WORDS
+                  | mg.DIAGONAL_WORDS | mg.CLOCKWISE_WORDS | mg.COUNTER_WORDS | mg.SIMULTANEOUS_ADVERBS
+                  | (mg.WHILE_MARKS - {"as"}))
+_LETTERS = re.compile(r"[a-z]+")
+_SAME_TIME = re.compile(r"\bat the same time\b", re.IGNORECASE)
 
 
 def _grammar_words(sentence: str) -> bool:
     """Whether a sentence says what the rules do not read: a simultaneity, a turn, a direction."""
-    return _GRAMMAR_WORDS.search(sentence) is not None
+    words = _LETTERS.findall(sentence.lower())  # "u-turn", "counter-clockwise": their parts
+    return not _GRAMMAR_WORDS.isdisjoint(words) or _SAME_TIME.search(sentence) is not None
 
 
-_WORD = re.compile(r"[a-z-]+")
+_WORD = re.compile(r"[a-z-]+")  # a word of the story before any parse
 
 
 def protagonist(story: str) -> str | None:
