@@ -15,9 +15,10 @@ Per foot and frame, from the uncorrected frames:
   frame's own, so the foot keeps its height on the floor and its roll;
 - the correction is a horizontal offset of the whole foot (IK moves the ankle, the foot keeps
   its world rotation, so the toe follows exactly); it is clamped to `max_offset_m`, and
-  after a contact it blends out to zero over `blend_out_frames` (smoothstep, so the foot
-  leaves the ground without a kick). Blending in needs nothing: a lock starts at zero extra
-  offset.
+  after a contact it blends out to zero over `blend_out_frames` from its value and its
+  velocity (so the foot leaves the ground without a kick); a foot touching down settles over
+  `settle_frames` from the velocity it had (a foot stopped dead in one frame, or let go at
+  once, is a jerk spike through the leg).
 Frames with no offset are returned bit for bit.
 
 Lookahead: a contact on frame t needs the speed at t, a central difference with frame t+1, so
@@ -41,6 +42,7 @@ from motioncore.contacts import ANKLE_HEIGHT_THRESHOLD_M, TOE_HEIGHT_THRESHOLD_M
 from motioncore.leg_ik import leg_ik
 from motioncore.skeleton import Skeleton, joint_positions
 from proto.v1.frames import FrameChunk
+from services.blender.domain.seams import quintic_hermite
 
 FREE, ANKLE, TOE = 0, 1, 2  # what a foot is locked on
 LOOKAHEAD_FRAMES = 1  # frames after a frame that its contact needs (the speed's central difference)
@@ -51,6 +53,8 @@ MAX_HELD_FRAMES = LOOKAHEAD_FRAMES + BATCH_FRAMES - 1  # ... so it holds back at
 @dataclass(frozen=True)
 class FootLockConfig:
     blend_out_frames: int = 12  # frames over which a released lock's offset goes to zero
+    release_curvature: float = 1.0  # share of the lock's last acceleration a released offset keeps
+    settle_frames: int = 2  # frames over which a touching-down foot comes to rest (0: at once); tuned, README
     max_offset_m: float = 0.25  # a lock never pulls a foot further than this from the frame's own
     speed_threshold_mps: float = 0.6  # contact rule, as the database build (motioncore.contacts)
     soft_reach_m: float = 0.03  # the leg eases into its last 3 cm of reach (no knee snap; leg_ik)
@@ -97,13 +101,20 @@ class FootState:
     mode: int = FREE
     lock: tuple[float, float] = (0.0, 0.0)  # ground (x, z) of the locked joint, metres
     release: tuple[float, float] = (0.0, 0.0)  # offset when the last lock ended
-    age: int = 0  # frames since then
+    age: int = 0  # frames since the mode began (a lock: its first frame is 0; free: since the release)
     offset: tuple[float, float] = (0.0, 0.0)  # the last frame's offset
+    velocity: tuple[float, float] = (0.0, 0.0)  # its change over the last frame (metres a frame)
+    acceleration: tuple[float, float] = (0.0, 0.0)  # the change of that change (metres a frame^2)
+    carry: tuple[float, float] = (0.0, 0.0)  # the velocity a mode began with (released offset / settling foot)
+    pull: tuple[float, float] = (0.0, 0.0)  # the acceleration a released offset began with
+    joints: tuple[float, float, float, float] | None = None  # the last frame's uncorrected ankle and toe (x, z)
 
 
-def _smoothstep(x: np.ndarray) -> np.ndarray:
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
+def _ease_out(s: np.ndarray) -> np.ndarray:
+    """(K,) in [0, 1] -> (K,): a value that starts with slope 1 and comes to rest at 1/2 at s = 1
+    with zero slope and curvature (the integral of 1 - smoothstep): a velocity that fades out."""
+    s = np.clip(s, 0.0, 1.0)
+    return s - s**3 + 0.5 * s**4
 
 
 def foot_offsets(
@@ -118,18 +129,29 @@ def foot_offsets(
 
     ankle_xz, toe_xz: (T, 2) ground positions (x, z) of the uncorrected joints, metres;
     ankle_contact, toe_contact: (T,) bool. Runs of one mode are done at once (a few per step).
+
+    Both mode changes keep the corrected foot's motion (a velocity that jumps is a jerk spike
+    through the leg): a released offset fades out from its value, velocity and (a share
+    `release_curvature` of) its acceleration (quintic Hermite over `blend_out_frames`), and a
+    foot that touches down (or shifts its lock from heel to toe) comes to rest over
+    `settle_frames` from the velocity it had, its lock point half a step per settle frame
+    ahead of where the contact began.
     """
     nframes = len(ankle_xz)
     out = np.zeros((nframes, 2))
     want = np.where(toe_contact, TOE, np.where(ankle_contact, ANKLE, FREE))
     edges = np.flatnonzero(np.diff(want)) + 1
-    mode, lock, release, age, prev = (
+    mode, lock, release, age, prev, carry = (
         state.mode,
         np.array(state.lock),
         np.array(state.release),
         state.age,
         np.array(state.offset),
+        np.array(state.carry),
     )
+    velocity, acceleration, pull = np.array(state.velocity), np.array(state.acceleration), np.array(state.pull)
+    before_frames = np.stack([prev - velocity, prev])  # the offsets of the two frames before these
+    last = None if state.joints is None else np.array(state.joints).reshape(2, 2)  # (ankle, toe) before frame 0
     for lo, hi in zip(np.r_[0, edges], np.r_[edges, nframes], strict=True):
         if lo == hi:
             continue
@@ -137,20 +159,34 @@ def foot_offsets(
         joint = toe_xz if run == TOE else ankle_xz
         if run != mode:
             if run == FREE:
-                release, age = prev, 0
+                release, carry, pull = prev, velocity, acceleration * config.release_curvature
             else:
-                lock = joint[lo] + prev  # where the corrected joint is now
-            mode = run
+                before = joint[lo - 1] if lo > 0 else (None if last is None else last[1 if run == TOE else 0])
+                if before is None or config.settle_frames <= 0:
+                    lock, carry = joint[lo] + prev, np.zeros(2)  # where the corrected joint is now
+                else:  # ... where it gets to with its offset still moving, and that step, to settle
+                    lock, carry = joint[lo] + prev + velocity, joint[lo] - before + velocity
+            mode, age = run, 0
         if mode == FREE:
             steps = age + np.arange(1, hi - lo + 1)
-            out[lo:hi] = release[None] * (1.0 - _smoothstep(steps / max(config.blend_out_frames, 1)))[:, None]
-            age += hi - lo
+            n = max(config.blend_out_frames, 1)
+            basis = quintic_hermite(steps / n)
+            out[lo:hi] = (release[None] * basis[0][:, None] + (carry * n)[None] * basis[1][:, None]
+                          + (pull * n * n)[None] * basis[2][:, None])
         else:
             off = lock[None] - joint[lo:hi]
+            if config.settle_frames > 0:  # the settling, and after it the distance it went
+                k = float(config.settle_frames)
+                off = off + (carry * k)[None] * _ease_out((age + np.arange(hi - lo)) / k)[:, None]
             norm = np.linalg.norm(off, axis=-1, keepdims=True)
             out[lo:hi] = off * np.minimum(1.0, config.max_offset_m / np.maximum(norm, 1e-12))
+        age += hi - lo
+        history = np.concatenate([before_frames, out[max(0, hi - 3) : hi]])[-3:]  # the last three offsets
+        velocity, acceleration = history[2] - history[1], history[2] - 2 * history[1] + history[0]
         prev = out[hi - 1]
-    new = FootState(mode, tuple(lock.tolist()), tuple(release.tolist()), int(age), tuple(prev.tolist()))
+    joints = state.joints if nframes == 0 else (*ankle_xz[-1].tolist(), *toe_xz[-1].tolist())
+    new = FootState(mode, tuple(lock.tolist()), tuple(release.tolist()), int(age), tuple(prev.tolist()),
+                    tuple(velocity.tolist()), tuple(acceleration.tolist()), tuple(carry.tolist()), tuple(pull.tolist()), joints)
     return out, new
 
 
