@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -110,8 +112,33 @@ def test_offsets_start_at_zero_follow_the_lock_and_fade_out():
     np.testing.assert_allclose(toe[:20] + out[:20], toe[:1].repeat(20, 0), atol=1e-12)  # locked at touchdown
     assert out[0].tolist() == [0.0, 0.0]
     assert np.all(out[20 + CONFIG.blend_out_frames - 1 :] == 0.0) and state.mode == 0
-    fading = np.linalg.norm(out[19 : 20 + CONFIG.blend_out_frames], axis=-1)
-    assert np.all(np.diff(fading) <= 1e-12)  # monotone fade
+    # Released, the foot sets off from rest (its offset keeps the lock's velocity) and catches
+    # up with the clip smoothly: the third difference of its path stays below that of a fade
+    # that starts flat (1 - smoothstep, which moves it by most of a clip's step at once).
+    path = (toe + out)[:, 0]
+    k = np.arange(1, CONFIG.blend_out_frames + 1) / CONFIG.blend_out_frames
+    flat = out[:20, 0].tolist() + (out[19, 0] * (1 - k * k * (3 - 2 * k))).tolist()
+    flat_path = toe[:, 0] + np.r_[flat, np.zeros(n - len(flat))]
+    assert path[20] - path[19] < 0.2 * (flat_path[20] - flat_path[19])
+    window = slice(16, 20 + CONFIG.blend_out_frames + 2)
+    assert np.abs(np.diff(path[window], 3)).max() < 0.5 * np.abs(np.diff(flat_path[window], 3)).max()
+
+
+def test_a_foot_that_touches_down_settles_instead_of_stopping_dead():
+    n = 30
+    toe = np.stack([np.linspace(0.0, 0.29, n), np.zeros(n)], -1)  # 1 cm a frame
+    contact = np.arange(n) >= 10
+    out, _ = foot_offsets(toe, toe, contact, contact, FootState(), CONFIG)
+    corrected = (toe + out)[:, 0]
+    steps = np.diff(corrected)
+    assert np.all(steps[:9] == pytest.approx(0.01))  # free: the clip's own motion
+    # the step fades over settle_frames instead of dropping from 1 cm to 0 in one frame
+    assert np.abs(np.diff(steps)).max() < 0.0075
+    assert np.all(steps[10 + CONFIG.settle_frames :] == pytest.approx(0.0, abs=1e-12))  # then it holds
+    # locked half a step per settle frame past where the contact began
+    assert corrected[-1] - toe[10, 0] == pytest.approx(0.01 * CONFIG.settle_frames / 2, abs=1e-9)
+    stopped, _ = foot_offsets(toe, toe, contact, contact, FootState(), replace(CONFIG, settle_frames=0))
+    assert np.abs(np.diff(np.diff((toe + stopped)[:, 0]))).max() == pytest.approx(0.01)  # (without: a dead stop)
 
 
 def test_an_offset_is_clamped_to_the_maximum():
