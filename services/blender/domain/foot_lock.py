@@ -171,8 +171,11 @@ def foot_offsets(
             steps = age + np.arange(1, hi - lo + 1)
             n = max(config.blend_out_frames, 1)
             basis = quintic_hermite(steps / n)
-            out[lo:hi] = (release[None] * basis[0][:, None] + (carry * n)[None] * basis[1][:, None]
-                          + (pull * n * n)[None] * basis[2][:, None])
+            out[lo:hi] = (
+                release[None] * basis[0][:, None]
+                + (carry * n)[None] * basis[1][:, None]
+                + (pull * n * n)[None] * basis[2][:, None]
+            )
         else:
             off = lock[None] - joint[lo:hi]
             if config.settle_frames > 0:  # the settling, and after it the distance it went
@@ -185,8 +188,8 @@ def foot_offsets(
         velocity, acceleration = history[2] - history[1], history[2] - 2 * history[1] + history[0]
         prev = out[hi - 1]
     joints = state.joints if nframes == 0 else (*ankle_xz[-1].tolist(), *toe_xz[-1].tolist())
-    new = FootState(mode, tuple(lock.tolist()), tuple(release.tolist()), int(age), tuple(prev.tolist()),
-                    tuple(velocity.tolist()), tuple(acceleration.tolist()), tuple(carry.tolist()), tuple(pull.tolist()), joints)
+    pairs = [tuple(v.tolist()) for v in (lock, release, prev, velocity, acceleration, carry, pull)]
+    new = FootState(mode, pairs[0], pairs[1], int(age), pairs[2], pairs[3], pairs[4], pairs[5], pairs[6], joints)
     return out, new
 
 
