@@ -1,4 +1,4 @@
-"""A generation starts fast (issue 17, items 10 and 13): the matching autoencoder ships trained
+"""A generation starts fast: the matching autoencoder ships trained
 (with its card and licence), the matcher's arrays and FAISS indexes are derived once and then
 memory-mapped, and the text model is loaded only for a text that is no caption."""
 
@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from services.retrieval.domain import artifacts, autoencoder
+from services.retrieval.training import autoencoder as training
 from tests.retrieval.conftest import SIZES
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -37,7 +38,7 @@ def test_a_first_build_encodes_with_the_shipped_autoencoder(motion_db, tmp_path,
     def no_training(*args, **kwargs):
         raise AssertionError("trained although a fitting autoencoder ships")
 
-    monkeypatch.setattr(artifacts, "train_features", no_training)
+    monkeypatch.setattr(training, "train_features", no_training)
     checkpoint = artifacts.autoencoder_for(motion_db, tmp_path)
     assert checkpoint["joint_names"] == list(motion_db.skeleton.joint_names)
     assert (tmp_path / "autoencoder.pt").read_bytes() == (CHECKPOINTS / "autoencoder.pt").read_bytes()
@@ -77,7 +78,7 @@ def test_matcher_arrays_are_memory_mapped_and_the_text_model_stays_unloaded(moti
     assert again.text.embed("a person strolls in the park").shape == (1, 384) and again.text.model.loaded
 
 
-# Not imported by a CLI generate of a rules plan to BVH (issue 17, item 13: its start): the text
+# Not imported by a CLI generate of a rules plan to BVH (its start): the text
 # model, the web stack, the LLM's HTTP client (httpx pulls rich and pygments for its own CLI),
 # the GLB writer's pygltflib.
 NOT_LOADED = ("sentence_transformers", "transformers", "fastapi", "httpx", "pygltflib")
@@ -107,6 +108,6 @@ def test_a_first_build_takes_no_training(size, request, tmp_path, monkeypatch) -
     from services.retrieval.domain.text_index import LazyTextModel
 
     db = request.getfixturevalue("motion_db" if size == "full" else "small_db")
-    monkeypatch.setattr(artifacts, "train_features", lambda *a, **k: (_ for _ in ()).throw(AssertionError("trained")))
+    monkeypatch.setattr(training, "train_features", lambda *a, **k: (_ for _ in ()).throw(AssertionError("trained")))
     manifest = artifacts.build_artifacts(db, tmp_path / "retrieval", LazyTextModel())
     assert manifest["autoencoder"]["source"].endswith("autoencoder.pt")

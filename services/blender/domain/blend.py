@@ -34,6 +34,8 @@ from services.blender.domain.representation import CONTEXT_FRAMES, TARGET_FRAMES
 from services.blender.domain.transition_methods import learned_methods, method_names
 from services.blender.domain.transitions import (
     BlendError,
+    OtherDatabase,
+    UnknownClip,
     check_method,
     clip_budget,
     frame_contacts,
@@ -167,16 +169,14 @@ class Blender:
         ref = segment.clip
         field = f"segments[{position}].clip"
         if ref.db_version and ref.db_version != self.db.version:
-            raise BlendError(
+            raise OtherDatabase(
                 f"clip reference is for database {ref.db_version!r}, this service reads {self.db.version!r}",
                 field=f"{field}.db_version",
-                type="conflict",
             )
         if not 0 <= ref.clip_id < self.db.nclips:
-            raise BlendError(
+            raise UnknownClip(
                 f"unknown clip id {ref.clip_id}; the database holds clips 0..{self.db.nclips - 1}",
                 field=f"{field}.clip_id",
-                type="not_found",
             )
         info = self.db.clip(ref.clip_id)
         if not 0 <= ref.start < ref.stop <= info.nframes:
@@ -227,11 +227,11 @@ class Blender:
         """rotations (T, J, 4) with the spine and above from the looped layer clip (layered module)."""
         ref = layer.clip
         if ref.db_version and ref.db_version != self.db.version:
-            raise BlendError(f"layer clip is for database {ref.db_version!r}, this service reads {self.db.version!r}",
-                             field=f"{field}.clip.db_version", type="conflict")
+            raise OtherDatabase(f"layer clip is for database {ref.db_version!r}, this service reads "
+                                f"{self.db.version!r}", field=f"{field}.clip.db_version")
         if not 0 <= ref.clip_id < self.db.nclips:
-            raise BlendError(f"unknown layer clip id {ref.clip_id}; the database holds clips 0..{self.db.nclips - 1}",
-                             field=f"{field}.clip.clip_id", type="not_found")
+            raise UnknownClip(f"unknown layer clip id {ref.clip_id}; the database holds clips "
+                              f"0..{self.db.nclips - 1}", field=f"{field}.clip.clip_id")
         if not 0 <= ref.start < ref.stop <= self.db.clip(ref.clip_id).nframes:
             raise BlendError(f"layer frame range [{ref.start}, {ref.stop}) is outside clip {ref.clip_id}",
                              field=f"{field}.clip.stop")
@@ -346,20 +346,6 @@ class Blender:
         pick `picks` now starts with; the frames from there on are that stream's, bit for bit."""
         self.check(method, transition_frames)
         return BlendRun(self, picks, method, transition_frames, resume)
-
-    def blend_frames_stream(
-        self, clips: Iterable[tuple[int, np.ndarray, np.ndarray]], method: str = "pmt", transition_frames: int = 10
-    ) -> Iterator[FrameChunk]:
-        """Like blend_stream for raw clips (segment_index, rotations (T, J, 4), root (T, 3))."""
-        self.check(method, transition_frames)
-        return self._stream(
-            (_Clip(seg, *self._frames(rot, root, f"clips[{i}]")) for i, (seg, rot, root) in enumerate(clips)),
-            method,
-            transition_frames,
-        )
-
-    def _stream(self, clips: Iterator[_Clip], method: str, transition_frames: int) -> Iterator[FrameChunk]:
-        return BlendRun(self, clips, method, transition_frames, materialised=True)
 
     # ---------------------------------------------------------------- batched
 
@@ -532,10 +518,9 @@ class BlendRun:
     while the stream waits for its next pick (called from inside the picks' iterator): the
     state a later stream resumes from when it starts with that pick."""
 
-    def __init__(self, blender: Blender, picks: Iterable[BlendSegment] | Iterable[_Clip], method: str,
-                 transition_frames: int, resume: StreamState | None = None, *, materialised: bool = False) -> None:
+    def __init__(self, blender: Blender, picks: Iterable[BlendSegment], method: str,
+                 transition_frames: int, resume: StreamState | None = None) -> None:
         self.blender = blender
-        self._materialised = materialised  # picks are clips already (blend_frames_stream)
         if resume is None:
             lock = FootLockStream(blender.foot_rig) if blender.foot_lock else None
             resume = StreamState(_Junctions.start(blender.db.skeleton.njoints), lock, 0)
@@ -562,11 +547,11 @@ class BlendRun:
         st = self.state
         return StreamState(self._junctions.state.copy(), None if st.lock is None else st.lock.copy(), st.position)
 
-    def _run(self, source: Iterator) -> Generator[FrameChunk, None, None]:  # of BlendSegment, or of _Clip
+    def _run(self, source: Iterator[BlendSegment]) -> Generator[FrameChunk, None, None]:
         st, lock = self.state, self.state.lock
         try:
             for item in source:
-                clip = item if self._materialised else self.blender.materialise(item, st.position)
+                clip = self.blender.materialise(item, st.position)
                 st.position += 1
                 for chunk in self._junctions.push(clip):
                     yield from ([chunk] if lock is None else lock.push(chunk))
