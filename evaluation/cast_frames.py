@@ -10,8 +10,9 @@ BVHs' hips on the shared clock:
     shared clip    frames where two characters play frames of the same database clip, other
                    than held standing poses and segments of one clause (the picks say)
 Cost side by side (`cost_side_by_side`): each character generated alone, the cast one
-character at a time, and the cast with a thread per character, on the same warm pipeline;
-wall seconds and this process's CPU seconds.
+character at a time, the cast with a thread per character, and the same with every
+regeneration made whole (no retake of the tail), on the same warm pipeline; wall seconds and
+this process's CPU seconds, and the frames the regenerations made.
 """
 
 from __future__ import annotations
@@ -165,12 +166,15 @@ def score_cast_hips(result: dict, bvhs: dict[str, Path], scene: dict, db, feet: 
 
 def cost_side_by_side(pipeline: Pipeline, request: GenerateRequest, cast: CastPlan) -> dict:
     """Seconds (wall and this process's CPU) of each character alone, of the cast one character
-    at a time, and of the cast with a thread per character, on the same warm pipeline."""
+    at a time, of the cast with a thread per character, and of that with whole regenerations,
+    on the same warm pipeline."""
     from gateway.pipeline.cast import generate_cast, member_seed
+
+    outcomes = []
 
     def timed(fn) -> tuple[float, float]:  # noqa: ANN001
         w, c = time.perf_counter(), time.process_time()
-        fn()
+        outcomes.append(fn())
         return time.perf_counter() - w, time.process_time() - c
 
     def alone(i: int) -> None:
@@ -184,6 +188,8 @@ def cost_side_by_side(pipeline: Pipeline, request: GenerateRequest, cast: CastPl
     singles = [timed(lambda i=i: alone(i)) for i in range(len(cast.characters))]
     sequential = timed(lambda: generate_cast(pipeline, request, cast, workers=1))
     parallel = timed(lambda: generate_cast(pipeline, request, cast))
+    whole = timed(lambda: generate_cast(pipeline, request, cast, retakes=False))
+    retaken, remade = outcomes[-2], outcomes[-1]
     one_wall = sum(s[0] for s in singles)
     one_cpu = sum(s[1] for s in singles)
     return {
@@ -197,6 +203,15 @@ def cost_side_by_side(pipeline: Pipeline, request: GenerateRequest, cast: CastPl
         "cast_threads_cpu_s": round(parallel[1], 3),
         "cast_over_alone_wall": round(parallel[0] / max(one_wall, 1e-9), 3),
         "cast_over_alone_cpu": round(parallel[1] / max(one_cpu, 1e-9), 3),
+        "cast_whole_regenerations_wall_s": round(whole[0], 3),
+        "cast_whole_regenerations_cpu_s": round(whole[1], 3),
+        "whole_over_alone_wall": round(whole[0] / max(one_wall, 1e-9), 3),
+        "whole_over_alone_cpu": round(whole[1] / max(one_cpu, 1e-9), 3),
+        "regenerations": retaken.regenerations,
+        "regenerated_frames": retaken.regenerated_frames,
+        "whole_regenerations": remade.regenerations,
+        "whole_regenerated_frames": remade.regenerated_frames,
+        "frames": sum(r.nframes for r in retaken.runs),
     }
 
 
@@ -240,7 +255,7 @@ class FrameLevel:
             result, bvhs, seconds = generate_cast_files(self.pipeline, request, checked.plan, Path(tmp), story.id)
             scores, hips = score_cast_hips(result, bvhs, scene, self.db, self.feet, self.rest)
         self.rows.append({"id": story.id, "seconds": round(seconds, 2)} | scores)
-        if len(self.costs) < self.cost_stories:
+        if len(self.costs) < self.cost_stories or result.get("regenerations"):  # and every retake
             self.costs.append({"id": story.id} | cost_side_by_side(self.pipeline, request, checked.plan))
         return hips
 
@@ -263,6 +278,7 @@ class FrameLevel:
 
         wall = [c["cast_over_alone_wall"] for c in self.costs]
         cpu = [c["cast_over_alone_cpu"] for c in self.costs]
+        retaken = [c for c in self.costs if c["regenerations"]]
         return _rounded({
             "stories": len(self.rows), "generated": len(ok), "errors": [r for r in self.rows if "error" in r],
             "characters": len(chars), "blend_method": self.method, "seed": self.seed, "db_version": self.db.version,
@@ -279,6 +295,10 @@ class FrameLevel:
             "cost": self.costs,
             "cost_cast_over_alone_wall_max": round(max(wall), 3) if wall else None,
             "cost_cast_over_alone_cpu_max": round(max(cpu), 3) if cpu else None,
+            "cost_with_regenerations_over_alone_wall_max": max((c["cast_over_alone_wall"] for c in retaken),
+                                                                default=None),
+            "cost_with_regenerations_over_alone_cpu_max": max((c["cast_over_alone_cpu"] for c in retaken),
+                                                               default=None),
             "per_story": self.rows,
         })
 

@@ -29,8 +29,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gateway.errors import GatewayError
+from gateway.pipeline.cast_resume import CharacterCheckpoints, retake_from, spliced
 from gateway.pipeline.cast_spacing import busy_clips, clip_overlaps, close_runs, hip_distances, with_wait
 from gateway.pipeline.orchestrator import Pipeline
+from gateway.pipeline.resume import resumable
 from motioncore import CANONICAL_FPS
 from proto.v1.cast import MIN_HIP_SEPARATION_M, CastMember, CastPlan
 from proto.v1.common import SkeletonMessage
@@ -65,6 +67,9 @@ class CharacterRun:
     chunks: list[FrameChunk]
     done: DoneMessage
     busy: list[BusyClip] = field(default_factory=list)  # the clips it was told the others play
+    checkpoints: CharacterCheckpoints | None = None  # its stages' checkpoints, for a retake of its tail
+    retaken_from: int | None = None  # the segment its last run was generated from (None: whole)
+    made_from_frame: int = 0  # the first output frame its last run made (earlier ones: the run before)
 
     @property
     def name(self) -> str:
@@ -111,6 +116,7 @@ class CastOutcome:
     spacing: Spacing
     warnings: list[str]
     regenerations: int  # character generations after the first pass
+    regenerated_frames: int = 0  # output frames those made (a retake makes only its tail)
 
 
 def _close_frames(runs: list[CharacterRun]) -> tuple[int, dict[tuple[int, int], list[tuple[int, int]]]]:
@@ -148,7 +154,7 @@ class CastGenerator:
     """Generates a CastPlan with a Pipeline (see the module docstring)."""
 
     def __init__(self, pipeline: Pipeline, request: GenerateRequest, cast: CastPlan, *,
-                 workers: int | None = None) -> None:
+                 workers: int | None = None, retakes: bool = True) -> None:
         if request.previous is not None:
             raise GatewayError("`previous` edits a one-character result; a story with several characters is "
                                "generated whole", field="previous", status=422, type="validation_error")
@@ -159,21 +165,45 @@ class CastGenerator:
         self.workers = max(1, min(len(cast.characters), workers if workers is not None else len(cast.characters)))
         self.warnings: list[str] = list(cast.warnings)
         self.regenerations = 0
+        # a regeneration redoes only the tail from the segment it changes (cast_resume) where the
+        # stages can go on from a checkpoint: in-process stages, frames on the database's skeleton
+        self.retakes = retakes and resumable(pipeline) and request.rig is None
+        self.regenerated_frames = 0  # output frames the regenerations made (a retake: its tail)
 
     # ---------------------------------------------------------------- one character
-    def run(self, index: int, plan: Plan, busy: list[BusyClip] | None = None) -> CharacterRun:
+    def run(self, index: int, plan: Plan, busy: list[BusyClip] | None = None, *,
+            previous: CharacterRun | None = None, segment: int | None = None) -> CharacterRun:
+        """Generate character `index` from `plan`; with `previous` and `segment`, only from that
+        segment on where the stages can go on from `previous`'s checkpoint there (cast_resume),
+        else whole."""
         member = self.cast.characters[index]
         seed = member_seed(self.request.seed, index)
         request = self.request.model_copy(update={"seed": seed})
-        generation = self.pipeline.start(request, plan=plan, exclude=busy or None)
+        retake = None
+        if previous is not None and segment is not None and self.retakes:
+            retake = retake_from(previous.checkpoints, segment, self.pipeline.settings.transition_frames,
+                                 float(request.fps))
+        store = CharacterCheckpoints() if self.retakes else None
+        try:
+            generation = self.pipeline.start(request, plan=plan, exclude=busy or None, record=store, retake=retake)
+        except RuntimeError as e:  # the checkpoint does not fit the new picks: the whole character again
+            log.warning("%s: no retake from segment %s (%s); generated whole", member.name, segment, e)
+            retake = None
+            generation = self.pipeline.start(request, plan=plan, exclude=busy or None, record=store)
         with generation:
             picks, chunks, done = generation.collect()
             skeleton = generation.skeleton
         if done is None:
             raise GatewayError(f"the generation of {member.name!r} stopped before its end", status=502,
                                type="stage_failed")
+        if retake is not None:
+            assert previous is not None
+            picks, chunks = spliced(retake, previous.picks, previous.chunks, picks, chunks)
+            done = done.model_copy(update={"from_frame": 0, "changed_segment": None})
+            store = retake.store
         return CharacterRun(member, index, seed, plan, skeleton, float(request.fps), picks, chunks, done,
-                            list(busy or []))
+                            list(busy or []), store, None if retake is None else retake.segment,
+                            0 if retake is None else retake.from_frame)
 
     # ---------------------------------------------------------------- the cast
     def generate(self) -> CastOutcome:
@@ -191,15 +221,22 @@ class CastGenerator:
             if not self._fix_spacing(runs, tried):
                 break
         self._report(runs)
-        return CastOutcome(self.cast, runs, spacing_of(runs), self.warnings, self.regenerations)
+        for run in runs:
+            run.checkpoints = None  # no retake after the checks: the stages' states go
+        return CastOutcome(self.cast, runs, spacing_of(runs), self.warnings, self.regenerations,
+                           self.regenerated_frames)
 
     def _others(self, runs: list[CharacterRun], index: int) -> list[BusyClip]:
         return busy_clips([(r.picks, r.plan) for r in runs if r.index != index], runs[index].source_plan)
 
-    def _regenerate(self, runs: list[CharacterRun], index: int, plan: Plan) -> CharacterRun:
+    def _regenerate(self, runs: list[CharacterRun], index: int, plan: Plan, segment: int) -> CharacterRun:
+        """Character `index` generated again from `plan`, whose segments before `segment` are its
+        current run's: from that segment on where it can be (a retake), else whole."""
         self.regenerations += 1
         # the others' clips stay excluded whatever the reason for the new run
-        return self.run(index, plan, self._others(runs, index))
+        run = self.run(index, plan, self._others(runs, index), previous=runs[index], segment=segment)
+        self.regenerated_frames += run.nframes - run.made_from_frame
+        return run
 
     def _fix_clips(self, runs: list[CharacterRun]) -> bool:
         """Regenerate the later character of the first pair sharing a clip at the same time."""
@@ -210,9 +247,16 @@ class CastGenerator:
                         continue  # matched with these clips excluded already: retrieval had nothing else
                     log.info("%s and %s play the same clip at once: %s matched again", runs[i].name, runs[j].name,
                              runs[j].name)
-                    runs[j] = self._regenerate(runs, j, runs[j].source_plan)
+                    runs[j] = self._regenerate(runs, j, runs[j].source_plan, self._first_shared(runs, j))
                     return True
         return False
+
+    @staticmethod
+    def _first_shared(runs: list[CharacterRun], j: int) -> int:
+        """The first segment of character j that plays a clip another plays at once: the picks
+        before it use none of the others' clips over their frames, so the exclusions change nothing there."""
+        return min(o.segment_b for i in range(len(runs)) if i != j
+                   for o in clip_overlaps(runs[i].picks, runs[i].plan, runs[j].picks, runs[j].plan))
 
     @staticmethod
     def _busy_covers(run: CharacterRun, other: CharacterRun) -> bool:
@@ -265,7 +309,7 @@ class CastGenerator:
                f"to let {other_name} pass: their hips came within {MIN_HIP_SEPARATION_M} m")
         # the source plan (the same segments; the generated one has its locomotion ends moved to
         # the arrivals): retrieval times the segments after the wait again
-        candidate = self._regenerate(runs, yielder, with_wait(run.source_plan, seg, nframes, why))
+        candidate = self._regenerate(runs, yielder, with_wait(run.source_plan, seg, nframes, why), seg)
         trial = [*runs[:yielder], candidate, *runs[yielder + 1:]]
         after, _ = _close_frames(trial)
         log.info("%s; close frames %d -> %d", why, close, after)
@@ -312,9 +356,9 @@ def start_cast(pipeline: Pipeline, request: GenerateRequest, cast: CastPlan) -> 
 
 
 def generate_cast(pipeline: Pipeline, request: GenerateRequest, cast: CastPlan, *,
-                  workers: int | None = None) -> CastOutcome:
+                  workers: int | None = None, retakes: bool = True) -> CastOutcome:
     """Every character of `cast` generated and checked together (CastGenerator)."""
-    return CastGenerator(pipeline, request, cast, workers=workers).generate()
+    return CastGenerator(pipeline, request, cast, workers=workers, retakes=retakes).generate()
 
 
 

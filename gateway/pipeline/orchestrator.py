@@ -16,7 +16,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -41,6 +41,7 @@ from proto.v1.plan import ARRIVAL_RADIUS_M, Plan
 from proto.v1.retrieval import BusyClip, Pick, StartPose
 
 if TYPE_CHECKING:
+    from gateway.pipeline.cast_resume import CharacterCheckpoints, Retake
     from motioncore.retarget import Retargeter, Rig
 
 log = logging.getLogger("storymotion.gateway.pipeline")
@@ -384,7 +385,8 @@ class Pipeline:
 
     def start(
         self, request: GenerateRequest, plan: Plan | CastPlan | None = None, *, start: StartPose | None = None,
-        exclude: list[BusyClip] | None = None,
+        exclude: list[BusyClip] | None = None, record: CharacterCheckpoints | None = None,
+        retake: Retake | None = None,
     ) -> Generation:
         """Plan and open the pick stream; raises GatewayError / StageUnavailable before any output.
 
@@ -392,6 +394,8 @@ class Pipeline:
         request first); without one the request is checked and planned here. `start`: the pose
         the character begins in (evaluation's seeded start poses); None: retrieval chooses.
         `exclude`: clips other characters of the story play, and when (gateway.pipeline.cast).
+        `record`: a cast character's store for its checkpoints (not the edit cache); `retake`:
+        go on from one of them at its segment (gateway.pipeline.cast_resume).
         A CastPlan (a story with several characters) gives a gateway.pipeline.cast.CastGeneration.
         """
         # the format registry imports the encoders, which import this module
@@ -411,10 +415,17 @@ class Pipeline:
         identity = result_identity(self, request, plan)
         # a character of a cast (exclude: clips the others play) is neither recorded nor resumed:
         # the content hash does not cover the others' clips
-        solo = start is None and not exclude
-        resume = resume_point(self, request, identity.changed_segment) if solo else None
-        recorder = recorder_for(self, request, identity.content_hash, prematched, None if solo else True,
-                                inherited(resume))
+        solo = start is None and not exclude and record is None and retake is None
+        if retake is not None:
+            identity = replace(identity, changed_segment=retake.segment)
+            resume = retake.resume
+            record = retake.store
+        else:
+            resume = resume_point(self, request, identity.changed_segment) if solo else None
+        recorder = recorder_for(self, request, identity.content_hash, prematched,
+                                None if solo or record is not None else True, inherited(resume))
+        if recorder is not None and record is not None:
+            recorder.cache = record  # type: ignore[assignment]  # the character's own store
         extra: dict = {"exclude": exclude} if exclude else {}  # stand-in retrieval clients (tests) need not know it
         if resume is not None:
             extra["resume"] = resume.checkpoint.walk

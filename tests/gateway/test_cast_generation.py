@@ -15,7 +15,7 @@ import pytest
 
 from gateway.encoders.cast import cast_bvh_files, cast_message_texts, cast_result
 from gateway.errors import GatewayError
-from gateway.pipeline.cast import CastGeneration, generate_cast, member_seed
+from gateway.pipeline.cast import CastGeneration, CastGenerator, CharacterRun, generate_cast, member_seed
 from gateway.pipeline.cast_spacing import clip_overlaps, hip_distances
 from motioncore.bvh import read_bvh
 from proto.v1.cast import MIN_HIP_SEPARATION_M, CastMember, CastPlan
@@ -180,3 +180,49 @@ def test_cast_stream_messages_validate_against_the_asyncapi(real_pipeline, cross
         assert errors == [], (kind, errors[:3])
         seen.add(kind)
     assert seen == set(by_kind)
+
+
+@pytest.fixture(scope="module")
+def late_crossing(real_pipeline) -> CastPlan:
+    """Each walks 2 m first, then 10 m across the other's path at the same speed: they would
+    meet at the crossing on their second walks, so the wait goes before segment 1."""
+    floor = open_floor_scene()
+    anna = _planned(real_pipeline, floor, [-7.0, 0.0], 90.0, segments=[
+        {"kind": "locomotion", "target": [-5.0, 0.0]}, {"kind": "locomotion", "target": [5.0, 0.0]},
+        {"kind": "action", "action": "wave-right-hand"}])
+    ben = _planned(real_pipeline, floor, [0.0, -7.0], 0.0, segments=[
+        {"kind": "locomotion", "target": [0.0, -5.0]}, {"kind": "locomotion", "target": [0.0, 5.0]},
+        {"kind": "action", "action": "bow"}])
+    return _cast("open-floor", Anna=anna, Ben=ben)
+
+
+def test_a_wait_regenerates_only_the_tail_from_its_segment(real_pipeline, late_crossing, request_) -> None:
+    """The yielder goes on from its checkpoint at the segment the wait goes before: its frames
+    before the restart are the run's before it, bit for bit, and fewer frames are made again
+    than whole regenerations make, with the same outcome for the spacing."""
+    retakes: list[tuple[CharacterRun, CharacterRun]] = []  # (the run before, the retake)
+
+    class Watched(CastGenerator):
+        def run(self, index, plan, busy=None, *, previous=None, segment=None):
+            made = super().run(index, plan, busy, previous=previous, segment=segment)
+            if made.retaken_from is not None:
+                retakes.append((previous, made))
+            return made
+
+    outcome = Watched(real_pipeline, request_, late_crossing).generate()
+    assert outcome.spacing.close_frames == 0 and outcome.regenerations >= 1
+    waits = [(before, run) for before, run in retakes if run.retaken_from == 1]
+    assert waits, outcome.warnings
+    before, run = waits[0]
+    assert 0 < run.made_from_frame < run.nframes
+    assert run.plan.segments[1].action == "stand" and "waits" in (run.plan.segments[1].source or "")
+    mine = np.concatenate([c.root_positions for c in run.chunks])
+    first = np.concatenate([c.root_positions for c in before.chunks])
+    cut = run.made_from_frame
+    assert np.array_equal(mine[:cut], first[:cut]) and not np.array_equal(mine[cut:cut + 60], first[cut:cut + 60])
+    assert [p.clip for p in run.picks if p.segment_index < 1] == [p.clip for p in before.picks if p.segment_index < 1]
+    assert sum(c.nframes for c in run.chunks) == run.nframes == run.done.nframes
+    assert run.done.from_frame == 0 and run.done.changed_segment is None
+    whole = generate_cast(real_pipeline, request_, late_crossing, retakes=False)
+    assert whole.spacing.close_frames == 0 and whole.regenerations == outcome.regenerations
+    assert outcome.regenerated_frames < whole.regenerated_frames
