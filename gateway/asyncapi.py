@@ -40,8 +40,10 @@ _SUMMARIES = {
     "FramesMessage": "Consecutive frames, in order.",
     "DoneMessage": "Last: metrics, sources, attribution and the timeline as generated; the server then closes (1000).",
     "ErrorMessage": "Instead of anything more: the error envelope's body; the server then closes (1000).",
-    "CastMessage": "A story with several characters: first, the cast and how it was kept apart; every later "
-                   "message then carries `character` (each character's plan, picks, frames and done).",
+    "CastMessage": "A story with several characters: first, the cast (with `final` false while the frames go "
+                   "out as they are final: then a final one, with how the cast was kept apart, comes before the "
+                   "done messages); every other message carries `character` (each character's plan, picks, "
+                   "frames and done).",
 }
 
 
@@ -99,7 +101,8 @@ def asyncapi_document(title: str, version: str) -> dict[str, Any]:
                 "action": "send", "channel": {"$ref": "#/channels/stream"},
                 "summary": "PlanMessage, then PickMessage and FramesMessage interleaved, then DoneMessage; "
                            "or one ErrorMessage. Each has its kind in `type`. A story with several characters: "
-                           "a CastMessage first, then every character's messages, each with its `character`.",
+                           "a CastMessage first, then every character's messages, each with its `character` "
+                           "(and a final CastMessage before the done messages when the first was not final).",
                 "messages": [{"$ref": ref(m.__name__)} for m in SERVER_MESSAGES],
             },
         },

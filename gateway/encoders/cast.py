@@ -4,15 +4,20 @@ JSON: one proto.v1.gateway.CastResult, `characters: [{name, plan, frames, picks,
 NDJSON / SSE / WebSocket: a CastMessage first, then every character's PlanMessage, then for
 each stretch of frames (GatewaySettings.frames_per_message) every character in turn: its
 picks that begin in the stretch, then its frames; then every character's DoneMessage. Each of
-these carries `character`. GLB: one file, a skeleton and a body per character, one animation
-(motioncore.glb_cast). BVH holds one skeleton: `storymotion generate -o out.bvh` writes
-out.<name>.bvh per character (cast_bvh_files); POST /v1/generate answers 422 for it.
+these carries `character`. A LiveCast (gateway.pipeline.cast_stream) sends the frames as they
+are final, while the cast is still generated and checked: its first CastMessage is not `final`
+(no spacing yet), its plans are as planned, and a final CastMessage comes before the dones.
+GLB: one file, a skeleton and a body per character, one animation (motioncore.glb_cast). BVH
+holds one skeleton: `storymotion generate -o out.bvh` writes out.<name>.bvh per character
+(cast_bvh_files); POST /v1/generate answers 422 for it.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import re
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -21,10 +26,22 @@ import numpy as np
 from gateway.encoders.bvh import bvh_header, bvh_lines
 from gateway.encoders.messages import dumps, frames_json
 from gateway.pipeline.cast import CAST_FORMATS, CastGeneration, CharacterRun, check_cast_format
+from gateway.pipeline.cast_stream import LiveCast
 from motioncore import CANONICAL_FPS
 from motioncore.skeleton import Skeleton
 from proto.v1.frames import FrameChunk
-from proto.v1.gateway import CastMessage, CastResult, CastSpacing, CharacterResult, PickMessage, PlanMessage
+from proto.v1.gateway import (
+    CastMessage,
+    CastResult,
+    CastSpacing,
+    CharacterResult,
+    ErrorMessage,
+    PickMessage,
+    PlanMessage,
+)
+from proto.v1.retrieval import Pick
+
+log = logging.getLogger("storymotion.gateway.cast")
 
 
 def spacing_message(generation: CastGeneration) -> CastSpacing:
@@ -41,12 +58,15 @@ def cast_message(generation: CastGeneration) -> CastMessage:
 
 def _chunk(run: CharacterRun) -> FrameChunk:
     """All of a character's frames as one chunk (output fps)."""
-    c = run.chunks
+    return _joined(run.chunks, run.fps)
+
+
+def _joined(chunks: list[FrameChunk], fps: float) -> FrameChunk:
     return FrameChunk(
-        start_frame=0, fps=run.fps,
-        root_positions=np.concatenate([x.root_positions for x in c]),
-        rotations=np.concatenate([x.rotations for x in c]),
-        segment_ids=np.concatenate([x.segment_ids for x in c]),
+        start_frame=0, fps=fps,
+        root_positions=np.concatenate([x.root_positions for x in chunks]),
+        rotations=np.concatenate([x.rotations for x in chunks]),
+        segment_ids=np.concatenate([x.segment_ids for x in chunks]),
     )
 
 
@@ -61,8 +81,59 @@ def _named(text: str, name: str) -> str:
     return text[:-1] + ',"character":' + json.dumps(name) + "}"
 
 
-def cast_message_texts(generation: CastGeneration) -> Iterator[tuple[str, str]]:
+class _Sender:
+    """Every character's picks and frames, sent up to a frame in stretches of `per` frames, each
+    character in turn (a pick goes out before the stretch its first frame is in)."""
+
+    def __init__(self, generation, names: list[str], fps: float, per: int) -> None:  # noqa: ANN001
+        self.generation = generation
+        self.names = names
+        self.fps = fps
+        self.per = per
+        self.frames = [0] * len(names)  # frames sent, per character
+        self.picks = [0] * len(names)
+        self.sent: list[list[np.ndarray]] = [[] for _ in names]  # the root positions sent (checked at the end)
+
+    def upto(self, stop: int, picks: list[list[Pick]], whole: list[FrameChunk | None],
+             ends: list[int]) -> Iterator[tuple[str, str]]:
+        """Send every frame before `stop` (at most `ends[k]` for character k) and the picks that start there."""
+        scale = self.fps / CANONICAL_FPS
+        begin = min(self.frames)
+        for start in range(begin - begin % self.per, stop, self.per):
+            end = min(start + self.per, stop)
+            for k, name in enumerate(self.names):
+                while self.picks[k] < len(picks[k]) and picks[k][self.picks[k]].output_start_frame * scale < end:
+                    yield "pick", PickMessage(pick=picks[k][self.picks[k]], character=name).model_dump_json()
+                    self.picks[k] += 1
+                chunk = whole[k]
+                lo, hi = max(start, self.frames[k]), min(end, ends[k])
+                if chunk is None or lo >= hi:
+                    continue
+                part = _stretch(chunk, lo, hi)
+                self.frames[k] = hi
+                self.sent[k].append(part.root_positions)
+                self.generation.frames_sent += part.nframes
+                if self.generation.first_frame_s is None and hasattr(self.generation, "started"):
+                    self.generation.first_frame_s = time.perf_counter() - self.generation.started
+                yield "frames", _named(dumps({"type": "frames", "frames": frames_json(part)}), name)
+
+
+def cast_message_texts(generation) -> Iterator[tuple[str, str]]:  # noqa: ANN001 - CastGeneration | LiveCast
     """(type, JSON text) of every message of the stream, in order (see the module docstring)."""
+    if not getattr(generation, "live", False):
+        yield from _whole_texts(generation)
+        return
+    try:
+        yield from _live_texts(generation)
+    except Exception as exc:  # noqa: BLE001 - reported in band; the status line is already sent
+        from gateway.errors import error_body
+
+        _, body, _ = error_body(exc)
+        log.warning("a cast's generation failed after its stream started: %s", body.message)
+        yield "error", ErrorMessage(error=body).model_dump_json()
+
+
+def _whole_texts(generation: CastGeneration) -> Iterator[tuple[str, str]]:
     yield "cast", cast_message(generation).model_dump_json()
     runs = generation.runs
     for run in runs:
@@ -70,26 +141,53 @@ def cast_message_texts(generation: CastGeneration) -> Iterator[tuple[str, str]]:
                               timing="generated", character=run.name)
         yield "plan", message.model_dump_json()
     per = max(1, int(generation.pipeline.settings.frames_per_message))
-    whole = [_chunk(r) if r.chunks else None for r in runs]
-    picked = [0] * len(runs)
-    for start in range(0, generation.nframes, per):
-        stop = start + per
-        for k, run in enumerate(runs):
-            # picks are on the native 30 fps clock; a pick goes out before the stretch its first frame is in
-            scale = run.fps / CANONICAL_FPS
-            while picked[k] < len(run.picks) and run.picks[picked[k]].output_start_frame * scale < stop:
-                yield "pick", PickMessage(pick=run.picks[picked[k]], character=run.name).model_dump_json()
-                picked[k] += 1
-            chunk = whole[k]
-            if chunk is None or start >= chunk.nframes:
-                continue
-            part = _stretch(chunk, start, min(stop, chunk.nframes))
-            generation.frames_sent += part.nframes
-            yield "frames", _named(dumps({"type": "frames", "frames": frames_json(part)}), run.name)
+    sender = _Sender(generation, [r.name for r in runs], generation.fps, per)
+    yield from sender.upto(generation.nframes, [r.picks for r in runs],
+                           [_chunk(r) if r.chunks else None for r in runs], [r.nframes for r in runs])
     for k, run in enumerate(runs):
-        for pick in run.picks[picked[k]:]:
+        for pick in run.picks[sender.picks[k]:]:
             yield "pick", PickMessage(pick=pick, character=run.name).model_dump_json()
         yield "done", run.done.model_copy(update={"character": run.name}).model_dump_json()
+
+
+def _live_texts(generation: LiveCast) -> Iterator[tuple[str, str]]:
+    """A LiveCast's stream: a first CastMessage (final false) and the plans as planned; each
+    character's frames and picks as the final horizon passes them; then the rest, a final
+    CastMessage and the done messages."""
+    names = generation.names
+    yield "cast", CastMessage(final=False, characters=names, cast=generation.cast,
+                              seeds=generation.seeds).model_dump_json()
+    for message in generation.plan_messages():
+        yield "plan", message.model_dump_json()
+    per = max(1, int(generation.pipeline.settings.frames_per_message))
+    sender = _Sender(generation, names, generation.fps, per)
+    for horizon, parts in generation.horizons():
+        whole = [_joined(p.chunks, generation.fps) if p.chunks else None for p in parts]
+        yield from sender.upto(horizon, [p.picks for p in parts], whole, [p.nframes for p in parts])
+    runs = generation.runs
+    changed = [r.name for k, r in enumerate(runs) if not _sent_is(sender.sent[k], r)]
+    message = cast_message(generation)
+    if changed:  # a regeneration before the horizon: a fault of the horizon's reasoning, said, not hidden
+        log.error("cast stream: frames of %s changed after they were sent", changed)
+        message = message.model_copy(update={"warnings": [*message.warnings, (
+            f"frames of {', '.join(changed)} sent early were generated again; the done messages' frames are "
+            "not those sent")]})
+    yield from sender.upto(generation.nframes, [r.picks for r in runs],
+                           [_chunk(r) if r.chunks else None for r in runs], [r.nframes for r in runs])
+    yield "cast", message.model_dump_json()
+    for k, run in enumerate(runs):
+        for pick in run.picks[sender.picks[k]:]:
+            yield "pick", PickMessage(pick=pick, character=run.name).model_dump_json()
+        yield "done", run.done.model_copy(update={"character": run.name}).model_dump_json()
+
+
+def _sent_is(sent: list[np.ndarray], run: CharacterRun) -> bool:
+    """True when the frames sent early are the run's first frames, bit for bit."""
+    if not sent:
+        return True
+    early = np.concatenate(sent)
+    mine = _chunk(run).root_positions if run.chunks else np.zeros((0, 3), np.float32)
+    return len(mine) >= len(early) and np.array_equal(mine[: len(early)], early)
 
 
 def encode_cast_ndjson(generation: CastGeneration) -> Iterator[bytes]:

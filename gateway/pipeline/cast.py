@@ -25,13 +25,14 @@ import math
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gateway.errors import GatewayError
 from gateway.pipeline.cast_resume import CharacterCheckpoints, retake_from, spliced
 from gateway.pipeline.cast_spacing import busy_clips, clip_overlaps, close_runs, hip_distances, with_wait
-from gateway.pipeline.orchestrator import Pipeline
+from gateway.pipeline.orchestrator import Generation, Pipeline
 from gateway.pipeline.resume import resumable
 from motioncore import CANONICAL_FPS
 from proto.v1.cast import MIN_HIP_SEPARATION_M, CastMember, CastPlan
@@ -41,11 +42,18 @@ from proto.v1.gateway import DoneMessage, GenerateRequest
 from proto.v1.plan import Plan
 from proto.v1.retrieval import BusyClip, Pick
 
+if TYPE_CHECKING:
+    from gateway.pipeline.cast_stream import LiveCast, Progress
+
 log = logging.getLogger("storymotion.gateway.cast")
 
 SEED_STRIDE = 1_000_003  # character i's seed: request seed + i * stride (mod 2^31), a prime apart
 WAIT_MARGIN_S = 1.0  # a yielding character waits the close frames' span plus this, seconds
 MAX_FIX_ROUNDS = 12  # regenerations after the first pass, over the whole cast
+
+
+class CastCancelled(Exception):
+    """The client of a streamed cast went away: its generation stops."""
 
 
 def member_seed(seed: int, index: int) -> int:
@@ -154,7 +162,8 @@ class CastGenerator:
     """Generates a CastPlan with a Pipeline (see the module docstring)."""
 
     def __init__(self, pipeline: Pipeline, request: GenerateRequest, cast: CastPlan, *,
-                 workers: int | None = None, retakes: bool = True) -> None:
+                 workers: int | None = None, retakes: bool = True, progress: Progress | None = None,
+                 cancelled: threading.Event | None = None) -> None:
         if request.previous is not None:
             raise GatewayError("`previous` edits a one-character result; a story with several characters is "
                                "generated whole", field="previous", status=422, type="validation_error")
@@ -169,13 +178,16 @@ class CastGenerator:
         # stages can go on from a checkpoint: in-process stages, frames on the database's skeleton
         self.retakes = retakes and resumable(pipeline) and request.rig is None
         self.regenerated_frames = 0  # output frames the regenerations made (a retake: its tail)
+        self.progress = progress  # the first pass's events as they come (a streamed cast)
+        self._refused: set[int] = set()  # runs a stream forbade to match again (ids)
+        self.cancelled = cancelled
 
     # ---------------------------------------------------------------- one character
     def run(self, index: int, plan: Plan, busy: list[BusyClip] | None = None, *,
-            previous: CharacterRun | None = None, segment: int | None = None) -> CharacterRun:
+            previous: CharacterRun | None = None, segment: int | None = None) -> CharacterRun | None:
         """Generate character `index` from `plan`; with `previous` and `segment`, only from that
         segment on where the stages can go on from `previous`'s checkpoint there (cast_resume),
-        else whole."""
+        else whole. None: a regeneration a stream forbids (it would change frames already sent)."""
         member = self.cast.characters[index]
         seed = member_seed(self.request.seed, index)
         request = self.request.model_copy(update={"seed": seed})
@@ -183,6 +195,10 @@ class CastGenerator:
         if previous is not None and segment is not None and self.retakes:
             retake = retake_from(previous.checkpoints, segment, self.pipeline.settings.transition_frames,
                                  float(request.fps))
+        if previous is not None and self.progress is not None and not self.progress.allows(
+                0 if retake is None else retake.from_frame):
+            log.info("%s is not generated again from segment %s: frames before it were sent", member.name, segment)
+            return None
         store = CharacterCheckpoints() if self.retakes else None
         try:
             generation = self.pipeline.start(request, plan=plan, exclude=busy or None, record=store, retake=retake)
@@ -191,7 +207,7 @@ class CastGenerator:
             retake = None
             generation = self.pipeline.start(request, plan=plan, exclude=busy or None, record=store)
         with generation:
-            picks, chunks, done = generation.collect()
+            picks, chunks, done = self._collect(generation, index if previous is None else None)
             skeleton = generation.skeleton
         if done is None:
             raise GatewayError(f"the generation of {member.name!r} stopped before its end", status=502,
@@ -205,6 +221,30 @@ class CastGenerator:
                             list(busy or []), store, None if retake is None else retake.segment,
                             0 if retake is None else retake.from_frame)
 
+    def _collect(self, generation: Generation,
+                 first_pass: int | None) -> tuple[list[Pick], list[FrameChunk], DoneMessage | None]:
+        """Generation.collect(), stopping when the cast is cancelled; a first pass's events also
+        go to `progress` as they come (gateway.pipeline.cast_stream sends the final ones on)."""
+        if self.progress is None and not self.cancelled:
+            return generation.collect()
+        picks: list[Pick] = []
+        chunks: list[FrameChunk] = []
+        done: DoneMessage | None = None
+        for kind, payload in generation.events():
+            if self.cancelled is not None and self.cancelled.is_set():
+                raise CastCancelled("the client went away")
+            if kind == "pick":
+                picks.append(payload)  # type: ignore[arg-type]
+            elif kind == "frames":
+                chunks.append(payload)  # type: ignore[arg-type]
+            elif kind == "done":
+                done = payload  # type: ignore[assignment]
+            if first_pass is not None and self.progress is not None and kind != "done":
+                self.progress.add(first_pass, kind, payload)
+        if first_pass is not None and self.progress is not None:
+            self.progress.finish(first_pass)
+        return picks, chunks, done
+
     # ---------------------------------------------------------------- the cast
     def generate(self) -> CastOutcome:
         members = self.cast.characters
@@ -214,6 +254,8 @@ class CastGenerator:
                 runs = [f.result() for f in futures]
         else:
             runs = [self.run(i, m.plan) for i, m in enumerate(members)]
+        if self.progress is not None:
+            self.progress.start_fixing(runs)  # a stream: the frames it may send before the fixes
         tried: set[tuple[int, int, int]] = set()  # (yielder, other, first close frame) waits already undone
         while self.regenerations < MAX_FIX_ROUNDS:
             if self._fix_clips(runs):
@@ -229,12 +271,15 @@ class CastGenerator:
     def _others(self, runs: list[CharacterRun], index: int) -> list[BusyClip]:
         return busy_clips([(r.picks, r.plan) for r in runs if r.index != index], runs[index].source_plan)
 
-    def _regenerate(self, runs: list[CharacterRun], index: int, plan: Plan, segment: int) -> CharacterRun:
+    def _regenerate(self, runs: list[CharacterRun], index: int, plan: Plan, segment: int) -> CharacterRun | None:
         """Character `index` generated again from `plan`, whose segments before `segment` are its
-        current run's: from that segment on where it can be (a retake), else whole."""
-        self.regenerations += 1
+        current run's: from that segment on where it can be (a retake), else whole; None where a
+        stream forbids it."""
         # the others' clips stay excluded whatever the reason for the new run
         run = self.run(index, plan, self._others(runs, index), previous=runs[index], segment=segment)
+        if run is None:
+            return None
+        self.regenerations += 1
         self.regenerated_frames += run.nframes - run.made_from_frame
         return run
 
@@ -243,11 +288,15 @@ class CastGenerator:
         for j in range(1, len(runs)):
             for i in range(j):
                 if clip_overlaps(runs[i].picks, runs[i].plan, runs[j].picks, runs[j].plan):
-                    if self._busy_covers(runs[j], runs[i]):
-                        continue  # matched with these clips excluded already: retrieval had nothing else
+                    if self._busy_covers(runs[j], runs[i]) or id(runs[j]) in self._refused:
+                        continue  # matched with these clips excluded already (retrieval had nothing else), or refused
                     log.info("%s and %s play the same clip at once: %s matched again", runs[i].name, runs[j].name,
                              runs[j].name)
-                    runs[j] = self._regenerate(runs, j, runs[j].source_plan, self._first_shared(runs, j))
+                    again = self._regenerate(runs, j, runs[j].source_plan, self._first_shared(runs, j))
+                    if again is None:
+                        self._refused.add(id(runs[j]))
+                        continue
+                    runs[j] = again
                     return True
         return False
 
@@ -310,6 +359,8 @@ class CastGenerator:
         # the source plan (the same segments; the generated one has its locomotion ends moved to
         # the arrivals): retrieval times the segments after the wait again
         candidate = self._regenerate(runs, yielder, with_wait(run.source_plan, seg, nframes, why), seg)
+        if candidate is None:
+            return False
         trial = [*runs[:yielder], candidate, *runs[yielder + 1:]]
         after, _ = _close_frames(trial)
         log.info("%s; close frames %d -> %d", why, close, after)
@@ -348,10 +399,19 @@ def check_cast_format(fmt: str) -> None:
             field="format", status=422, type="validation_error")
 
 
-def start_cast(pipeline: Pipeline, request: GenerateRequest, cast: CastPlan) -> CastGeneration:
-    """Pipeline.start for a CastPlan: every character generated and checked before any output."""
+def start_cast(pipeline: Pipeline, request: GenerateRequest, cast: CastPlan, *,
+               stream: bool | None = None) -> CastGeneration | LiveCast:
+    """Pipeline.start for a CastPlan. A stream (NDJSON, SSE; `stream` True: the WebSocket) sends
+    each character's frames as they are final, while the cast is generated and checked
+    (gateway.pipeline.cast_stream); the other formats, and streams whose stages cannot go on
+    from a checkpoint, have every character generated and checked before any output."""
+    from gateway.pipeline.cast_stream import start_live_cast
+
     check_cast_format(request.format)
     workers = getattr(pipeline.settings, "cast_workers", None)
+    live = start_live_cast(pipeline, request, cast, workers, stream)
+    if live is not None:
+        return live
     return CastGeneration(pipeline, request, generate_cast(pipeline, request, cast, workers=workers))
 
 

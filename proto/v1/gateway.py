@@ -294,12 +294,18 @@ class CastSpacing(BaseModel):
 class CastMessage(BaseModel):
     """First message of a story with several characters: who is in it and how the cast was kept
     apart; then each character's PlanMessage, PickMessage, FramesMessage and DoneMessage carry
-    `character` (frames of the same times in turn, character by character)."""
+    `character` (frames of the same times in turn, character by character). When the frames go
+    out as they are final, before the checks between the characters end (`final` false: no
+    spacing yet), a second CastMessage with `final` true comes before the done messages."""
 
     type: Literal["cast"] = Field(default="cast", description="Message kind.")
+    final: bool = Field(
+        default=True, description="True: spacing, regenerations and warnings are the generated cast's; false: "
+        "the stream's first message, sent before they are known (a final CastMessage follows).")
     characters: list[str] = Field(description="The characters' names, in the cast's order.")
     cast: CastPlan = Field(description="The cast plan: every character's plan as planned, the interactions.")
-    spacing: CastSpacing = Field(description="How close the characters came, as generated.")
+    spacing: CastSpacing | None = Field(
+        default=None, description="How close the characters came, as generated (null while `final` is false).")
     seeds: list[int] = Field(description="Each character's seed (the request's for the first), in the cast's order.")
     regenerations: int = Field(
         default=0, ge=0, description="Character generations after the first pass (clips shared at once, waits).")

@@ -184,14 +184,15 @@ def test_cast_stream_messages_validate_against_the_asyncapi(real_pipeline, cross
 
 @pytest.fixture(scope="module")
 def late_crossing(real_pipeline) -> CastPlan:
-    """Each walks 2 m first, then 10 m across the other's path at the same speed: they would
-    meet at the crossing on their second walks, so the wait goes before segment 1."""
+    """Each walks a little first, in a style of its own (no take in common), then 10 m across the
+    other's path: they would meet at the crossing on their second walks, so a wait goes before
+    segment 1."""
     floor = open_floor_scene()
     anna = _planned(real_pipeline, floor, [-7.0, 0.0], 90.0, segments=[
-        {"kind": "locomotion", "target": [-5.0, 0.0]}, {"kind": "locomotion", "target": [5.0, 0.0]},
+        {"kind": "locomotion", "target": [-5.0, 0.0], "style": "happy"}, {"kind": "locomotion", "target": [5.0, 0.0]},
         {"kind": "action", "action": "wave-right-hand"}])
-    ben = _planned(real_pipeline, floor, [0.0, -7.0], 0.0, segments=[
-        {"kind": "locomotion", "target": [0.0, -5.0]}, {"kind": "locomotion", "target": [0.0, 5.0]},
+    ben = _planned(real_pipeline, floor, [0.0, -6.1], 0.0, segments=[
+        {"kind": "locomotion", "target": [0.0, -5.0], "style": "old"}, {"kind": "locomotion", "target": [0.0, 5.0]},
         {"kind": "action", "action": "bow"}])
     return _cast("open-floor", Anna=anna, Ben=ben)
 
@@ -211,18 +212,23 @@ def test_a_wait_regenerates_only_the_tail_from_its_segment(real_pipeline, late_c
 
     outcome = Watched(real_pipeline, request_, late_crossing).generate()
     assert outcome.spacing.close_frames == 0 and outcome.regenerations >= 1
-    waits = [(before, run) for before, run in retakes if run.retaken_from == 1]
-    assert waits, outcome.warnings
-    before, run = waits[0]
-    assert 0 < run.made_from_frame < run.nframes
-    assert run.plan.segments[1].action == "stand" and "waits" in (run.plan.segments[1].source or "")
-    mine = np.concatenate([c.root_positions for c in run.chunks])
-    first = np.concatenate([c.root_positions for c in before.chunks])
+    waits = [(b, r) for b, r in retakes if r.retaken_from == 1 and r.plan.segments[1].action == "stand"]
+    assert waits and "waits" in (waits[0][1].plan.segments[1].source or ""), outcome.warnings
+    for before, run in retakes:  # a wait's, or a segment's clips matched again
+        assert 0 < run.made_from_frame < run.nframes
+        mine = np.concatenate([c.root_positions for c in run.chunks])
+        first = np.concatenate([c.root_positions for c in before.chunks])
+        cut = run.made_from_frame
+        assert np.array_equal(mine[:cut], first[:cut])
+        k = run.retaken_from
+        kept = [p.clip for p in before.picks if p.segment_index < k]
+        assert [p.clip for p in run.picks if p.segment_index < k] == kept
+        assert sum(c.nframes for c in run.chunks) == run.nframes == run.done.nframes
+        assert run.done.from_frame == 0 and run.done.changed_segment is None
+    before, run = waits[0]  # the wait changes the frames from the restart on
     cut = run.made_from_frame
-    assert np.array_equal(mine[:cut], first[:cut]) and not np.array_equal(mine[cut:cut + 60], first[cut:cut + 60])
-    assert [p.clip for p in run.picks if p.segment_index < 1] == [p.clip for p in before.picks if p.segment_index < 1]
-    assert sum(c.nframes for c in run.chunks) == run.nframes == run.done.nframes
-    assert run.done.from_frame == 0 and run.done.changed_segment is None
+    assert not np.array_equal(np.concatenate([c.root_positions for c in run.chunks])[cut:cut + 60],
+                              np.concatenate([c.root_positions for c in before.chunks])[cut:cut + 60])
     whole = generate_cast(real_pipeline, request_, late_crossing, retakes=False)
     assert whole.spacing.close_frames == 0 and whole.regenerations == outcome.regenerations
     assert outcome.regenerated_frames < whole.regenerated_frames

@@ -1,7 +1,7 @@
 """The web player plays a story with several characters from the real gateway and pipeline:
 every character arrives whole, each has a labelled timeline row with its segments, and the
-first is played as any story is while the others are drawn beside it (a screenshot in
-test-artifacts/web/)."""
+first is played as any story is while the others are drawn beside it in the same body (a
+screenshot in test-artifacts/web/)."""
 
 from __future__ import annotations
 
@@ -36,6 +36,11 @@ def test_every_character_is_shown_labelled_with_a_timeline_row(page, servers, ar
     first = page.evaluate(f"window.storymotion.frameRoot({longest // 2})")
     other = page.evaluate("window.storymotion.castRoot('Ben', window.storymotion.currentFrame)")
     assert math.dist((first[0], first[2]), (other[0], other[2])) >= 0.5
+    # the other character has the main one's body (not a stick figure), posed from its own frames
+    assert page.evaluate("window.storymotion.character.shown"), page.console_messages
+    drawn = page.evaluate("window.storymotion.othersDrawn")
+    assert drawn["Ben"]["body"] and drawn["Ben"]["visible"], drawn
+    assert math.dist(drawn["Ben"]["joints"][:3], other) < 1e-3
     page.wait_for_timeout(300)
     page.screenshot(path=str(artifacts_dir / "player-cast.png"))
     errors = [m for m in page.console_messages if m.startswith(("error", "pageerror"))]

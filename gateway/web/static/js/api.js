@@ -164,6 +164,7 @@ export function streamGenerate(request, handlers) {
     switch (msg.type) {
       // a story with several characters: a cast message first, then each character's messages
       // (each with its `character`), the stream finished at the last character's done
+      // (a stream whose frames come as they are final sends a second, final cast message before the dones)
       case "cast": castLeft = msg.characters.length; if (handlers.onCast) handlers.onCast(msg); break;
       case "plan": handlers.onPlan(msg); break;
       case "pick": handlers.onPick(msg.pick, msg); break;

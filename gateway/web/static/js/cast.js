@@ -37,10 +37,13 @@ export class Cast {
     this.root.hidden = true;
   }
 
-  /** The CastMessage: one labelled row per character, in the cast's order. */
+  /** The CastMessage: one labelled row per character, in the cast's order. A stream whose
+   * frames come as they are final starts with one not `final` (no spacing yet): the final one
+   * comes before the done messages (finish). */
   start(msg) {
     this.clear();
     this.names = [...msg.characters];
+    this.final = msg.final !== false;
     this.spacing = msg.spacing || null;
     this.warnings = msg.warnings || [];
     this.root.hidden = false;
@@ -59,6 +62,25 @@ export class Cast {
       this.members.set(name, { name, colour: CHARACTER_COLOURS[i % CHARACTER_COLOURS.length], plan: null,
         picks: [], motion: null, timeline: new Timeline(track, this.onSeekS), done: null, trail: [], row });
     });
+    this._showWarnings();
+  }
+
+  /** True when `msg` is the final CastMessage of a stream this cast started. */
+  finishes(msg) {
+    return this.active && !this.final && msg.final !== false;
+  }
+
+  /** The final CastMessage: how the characters were kept apart, as generated. */
+  finish(msg) {
+    this.final = true;
+    this.spacing = msg.spacing || null;
+    this.warnings = msg.warnings || [];
+    this._showWarnings();
+  }
+
+  _showWarnings() {
+    const old = this.root.querySelector(".tl-plan-warnings");
+    if (old) old.remove();
     if (this.warnings.length) {
       const warn = document.createElement("div");
       warn.className = "tl-plan-warnings";
@@ -125,7 +147,7 @@ export class Cast {
       const pose = m.motion.pose(k);
       for (let i = m.trail.length; i < m.motion.contiguous; i++) m.trail.push(m.motion.frames[i].root);
       out.push({ name, colour: m.colour, root: Array.from(m.motion.frames[k].root), positions: pose ? pose.positions : null,
-        trail: m.trail.slice(0, k + 1), bones: m.bones, plan: m.plan });
+        frame: m.motion.frames[k], trail: m.trail.slice(0, k + 1), bones: m.bones, plan: m.plan });
     }
     return out;
   }

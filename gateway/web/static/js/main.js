@@ -229,6 +229,10 @@ function generate() {
   setStatus("Planning…");
   state.stream = streamGenerate(request, {
     onCast(msg) {
+      if (cast.finishes(msg)) {
+        cast.finish(msg);
+        return;
+      }
       cast.start(msg);
       $("timeline").hidden = true; // every character has its row in #cast, the first included
     },
@@ -643,6 +647,8 @@ window.storymotion = {
     if (!m || !m.motion || !m.motion.contiguous) return null;
     return Array.from(m.motion.frames[Math.min(i, m.motion.contiguous - 1)].root);
   },
+  /** The other characters in the 3D view: {name: {body, visible, joints}} ({} without a 3D view). */
+  get othersDrawn() { return state.view3d ? state.view3d.othersDrawn() : {}; },
   get lastEdit() { return state.lastEdit || null; },
   get undoDepth() { return state.undo ? state.undo.length : 0; },
   /** Page coordinates of the map handle at the end of segment `index`'s walk, or null. */

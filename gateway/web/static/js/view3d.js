@@ -2,10 +2,12 @@
 // (cylinders, extruded polygons), location markers with labels, the plan's path on the ground,
 // and the character: its skinned body (character.js, from the gateway's GLB) where the motion's
 // joints are the character's, and the skeleton as spheres and bones from the FK positions of
-// fk.js (always for other skeletons, e.g. a dropped BVH; on request over the body).
+// fk.js (always for other skeletons, e.g. a dropped BVH; on request over the body). A story's
+// other characters get the same body, tinted in their colours (a stick figure where it has none).
 
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
+import { clone as cloneSkinned } from "three/addons/utils/SkeletonUtils.js";
 import { Character } from "./character.js";
 import { drawableObstacles } from "./obstacles.js";
 import { SEGMENT_COLOURS } from "./view2d.js";
@@ -141,6 +143,7 @@ export class View3D {
   /** The character to draw for motions of its joints (loadCharacter() result; null: none). */
   setCharacter(loaded) {
     if (this.loaded) this.scene3.remove(this.loaded.root);
+    this._dropOtherBodies();
     this.loaded = loaded;
     this.character = null;
     if (loaded) {
@@ -165,6 +168,8 @@ export class View3D {
    * names: the motion's joint names (the body is drawn when the character has exactly them). */
   setSkeleton(npoints, bones, names = null) {
     this.character = null;
+    this.characterNames = names;
+    this._dropOtherBodies();
     if (this.loaded && names) {
       try {
         this.character = new Character(this.loaded, names);
@@ -241,13 +246,14 @@ export class View3D {
     this.snapCamera = false;
   }
 
-  /** The story's other characters (cast.js others()): a stick figure each, in its colour, with its
-   * name over its head; the main character's name over the main one (null: none). */
+  /** The story's other characters (cast.js others()): each in the main character's body, tinted
+   * in its colour and posed from its frames (a stick figure in its colour where the body does not
+   * fit its joints), with its name over its head; the main character's name over the main one. */
   setOthers(others, mainName = null, mainRoot = null) {
     if (!this.othersGroup) {
       this.othersGroup = new THREE.Group();
       this.scene3.add(this.othersGroup);
-      this.otherFigures = new Map(); // name -> {lines, label}
+      this.otherFigures = new Map(); // name -> {lines, label, body: {root, character} | null | undefined}
     }
     const seen = new Set();
     for (const o of others) {
@@ -259,10 +265,15 @@ export class View3D {
         geo.setAttribute("position", new THREE.Float32BufferAttribute(new Float32Array(o.bones.length * 6), 3));
         const lines = new THREE.LineSegments(geo, new THREE.LineBasicMaterial({ color: new THREE.Color(o.colour) }));
         const label = this._label(o.name);
-        fig = { lines, label };
+        fig = { lines, label, body: undefined };
         this.otherFigures.set(o.name, fig);
         this.othersGroup.add(lines, label);
       }
+      if (fig.body === undefined) fig.body = this._otherBody(o.colour);
+      const bodied = !!(fig.body && o.frame);
+      if (bodied) fig.body.character.pose(o.frame);
+      if (fig.body) fig.body.root.visible = bodied;
+      fig.lines.visible = !bodied || this.showSkeleton;
       const attr = fig.lines.geometry.getAttribute("position");
       o.bones.forEach(([c, p], k) => {
         attr.setXYZ(2 * k, o.positions[c * 3], o.positions[c * 3 + 1], o.positions[c * 3 + 2]);
@@ -273,8 +284,11 @@ export class View3D {
       fig.label.position.set(o.root[0], o.root[1] + 1.0, o.root[2]);
     }
     for (const [name, fig] of this.otherFigures) {
-      fig.lines.visible = fig.label.visible = seen.has(name);
+      if (seen.has(name)) continue;
+      fig.lines.visible = fig.label.visible = false;
+      if (fig.body) fig.body.root.visible = false;
     }
+    for (const name of seen) this.otherFigures.get(name).label.visible = true;
     if (mainName && mainRoot) {
       if (!this.mainLabel || this.mainLabel.userData.name !== mainName) {
         if (this.mainLabel) this.othersGroup.remove(this.mainLabel);
@@ -288,6 +302,61 @@ export class View3D {
     }
     if (this.mainLabel && mainName) this.mainLabel.visible = true;
     this.dirty = true;
+  }
+
+  /** A copy of the main character's body in `colour`, bound to the motion's joints; null where
+   * there is no body or it does not fit them (the stick figure is drawn then). */
+  _otherBody(colour) {
+    if (!this.loaded || !this.characterNames) return null;
+    try {
+      const root = cloneSkinned(this.loaded.root);
+      let mesh = null;
+      root.traverse((o) => {
+        if (o.isSkinnedMesh && !mesh) mesh = o;
+      });
+      if (!mesh) return null;
+      mesh.frustumCulled = false;
+      const tint = new THREE.Color(colour);
+      mesh.material = (Array.isArray(mesh.material) ? mesh.material : [mesh.material]).map((m) => {
+        const c = m.clone();
+        if (c.color) c.color.copy(tint);
+        return c;
+      });
+      if (mesh.material.length === 1) mesh.material = mesh.material[0];
+      const character = new Character({ root, mesh, bones: new Map(mesh.skeleton.bones.map((b) => [b.name, b])) },
+        this.characterNames);
+      root.visible = false;
+      this.othersGroup.add(root);
+      return { root, character };
+    } catch (err) {
+      console.info(`storymotion: the other characters as stick figures (${err.message})`);
+      return null;
+    }
+  }
+
+  _dropOtherBodies() {
+    if (!this.otherFigures) return;
+    for (const fig of this.otherFigures.values()) {
+      if (fig.body) {
+        this.othersGroup.remove(fig.body.root);
+        const mats = Array.isArray(fig.body.character.loaded.mesh.material)
+          ? fig.body.character.loaded.mesh.material : [fig.body.character.loaded.mesh.material];
+        mats.forEach((m) => m.dispose());
+      }
+      fig.body = undefined; // made again for the next skeleton or body
+    }
+    this.dirty = true;
+  }
+
+  /** What the other characters are drawn as: {name: {body, visible, joints}} (joints: the body's
+   * bone world positions, flat, or null; tests compare them with the frames). */
+  othersDrawn() {
+    const out = {};
+    for (const [name, fig] of this.otherFigures || []) {
+      const body = !!(fig.body && fig.body.root.visible);
+      out[name] = { body, visible: body || fig.lines.visible, joints: body ? fig.body.character.jointPositions() : null };
+    }
+    return out;
   }
 
   /** "follow" keeps the camera's offset to the character; "orbit" leaves it where the user put it. */
