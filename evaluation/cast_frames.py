@@ -12,7 +12,8 @@ BVHs' hips on the shared clock:
 Cost side by side (`cost_side_by_side`): each character generated alone, the cast one
 character at a time, the cast with a thread per character, and the same with every
 regeneration made whole (no retake of the tail), on the same warm pipeline; wall seconds and
-this process's CPU seconds, and the frames the regenerations made.
+this process's CPU seconds, and the frames the regenerations made; and the seconds to the first
+frame of an NDJSON stream generated whole first (as before) and streamed as frames are final.
 """
 
 from __future__ import annotations
@@ -190,6 +191,7 @@ def cost_side_by_side(pipeline: Pipeline, request: GenerateRequest, cast: CastPl
     parallel = timed(lambda: generate_cast(pipeline, request, cast))
     whole = timed(lambda: generate_cast(pipeline, request, cast, retakes=False))
     retaken, remade = outcomes[-2], outcomes[-1]
+    streamed = first_frame_side_by_side(pipeline, request, cast)
     one_wall = sum(s[0] for s in singles)
     one_cpu = sum(s[1] for s in singles)
     return {
@@ -212,7 +214,36 @@ def cost_side_by_side(pipeline: Pipeline, request: GenerateRequest, cast: CastPl
         "whole_regenerations": remade.regenerations,
         "whole_regenerated_frames": remade.regenerated_frames,
         "frames": sum(r.nframes for r in retaken.runs),
+    } | streamed
+
+
+def first_frame_side_by_side(pipeline: Pipeline, request: GenerateRequest, cast: CastPlan) -> dict:
+    """Seconds to the first frames message of an NDJSON stream of the cast, and to its end: every
+    character generated and checked first (as streams were), and streamed as the frames are final."""
+    from gateway.encoders.cast import cast_message_texts
+    from gateway.pipeline.cast import CastGeneration, generate_cast, start_cast
+
+    stream = request.model_copy(update={"format": "ndjson"})
+
+    def run(start) -> tuple[float, float]:  # noqa: ANN001 - () -> CastGeneration | LiveCast
+        t0 = time.perf_counter()
+        first = None
+        with start() as generation:
+            for kind, _ in cast_message_texts(generation):
+                if kind == "frames" and first is None:
+                    first = time.perf_counter() - t0
+        return (first if first is not None else float("nan")), time.perf_counter() - t0
+
+    whole = run(lambda: CastGeneration(pipeline, stream, generate_cast(pipeline, stream, cast)))
+    live = run(lambda: start_cast(pipeline, stream, cast))
+    return {
+        "first_frame_whole_s": round(whole[0], 3), "stream_whole_s": round(whole[1], 3),
+        "first_frame_streamed_s": round(live[0], 3), "stream_streamed_s": round(live[1], 3),
     }
+
+
+def _median(values: list[float]) -> float | None:
+    return round(float(np.median(values)), 3) if values else None
 
 
 class FrameLevel:
@@ -295,6 +326,8 @@ class FrameLevel:
             "cost": self.costs,
             "cost_cast_over_alone_wall_max": round(max(wall), 3) if wall else None,
             "cost_cast_over_alone_cpu_max": round(max(cpu), 3) if cpu else None,
+            "first_frame_whole_s_median": _median([c["first_frame_whole_s"] for c in self.costs]),
+            "first_frame_streamed_s_median": _median([c["first_frame_streamed_s"] for c in self.costs]),
             "cost_with_regenerations_over_alone_wall_max": max((c["cast_over_alone_wall"] for c in retaken),
                                                                 default=None),
             "cost_with_regenerations_over_alone_cpu_max": max((c["cast_over_alone_cpu"] for c in retaken),
@@ -303,5 +336,5 @@ class FrameLevel:
         })
 
 
-__all__ = ["FrameLevel", "cast_frame_measures", "cost_side_by_side", "generate_cast_files", "score_cast",
-           "score_cast_hips"]
+__all__ = ["FrameLevel", "cast_frame_measures", "cost_side_by_side", "first_frame_side_by_side", "generate_cast_files",
+           "score_cast", "score_cast_hips"]

@@ -59,6 +59,9 @@ def test_a_crossing_cast_scores_each_character_and_keeps_hips_apart(real_pipelin
         assert row["obstacle_frames"] == 0 and row["trajectory_error_m"] < 0.2 and row["foot_skate"] < 0.5
     cost = cost_side_by_side(real_pipeline, request, cast)
     assert cost["characters"] == 2 and len(cost["alone_wall_s"]) == 2 and cost["cast_threads_wall_s"] > 0
+    assert cost["cast_whole_regenerations_wall_s"] > 0
+    assert 0 < cost["first_frame_streamed_s"] <= cost["stream_streamed_s"]
+    assert 0 < cost["first_frame_whole_s"] <= cost["stream_whole_s"]
 
 
 def test_eval_characters_quick_scores_the_frames(real_pipeline, motion_db) -> None:
