@@ -226,3 +226,22 @@ stories:
     characters: [Yuki, Kenji]
     verbs: [{who: Yuki, action: kick}, {who: Kenji, action: walk, location: shrine}, {who: Yuki, action: bow}]
     faces: [[Yuki, Kenji]]
+  - id: v21-two-friends-they
+    split: validation
+    scene: park
+    text: "The two friends walk to the fountain. Then they wave."
+    characters: [the first friend, the second friend]
+    verbs: [{who: the first friend, action: walk, location: fountain}, {who: the second friend, action: walk, location: fountain}, {who: the first friend, action: [wave-right-hand, wave-left-hand, wave-both-hands]}, {who: the second friend, action: [wave-right-hand, wave-left-hand, wave-both-hands]}]
+  - id: v22-three-children
+    split: validation
+    scene: park
+    text: "Three children run to the playground. Then they walk to the pond."
+    characters: [the first child, the second child, the third child]
+    verbs: [{who: the first child, action: run, location: playground}, {who: the third child, action: run, location: playground}, {who: the first child, action: walk, location: pond}, {who: the second child, action: walk, location: pond}, {who: the third child, action: walk, location: pond}]
+  - id: v23-friends-first-second
+    split: validation
+    scene: park
+    text: "Two friends walk to the kiosk. Then the first friend runs to the gate while the second friend waves at her."
+    characters: [the first friend, the second friend]
+    verbs: [{who: the first friend, action: walk, location: kiosk}, {who: the second friend, action: walk, location: kiosk}, {who: the first friend, action: run, location: gate}, {who: the second friend, action: [wave-right-hand, wave-left-hand, wave-both-hands]}]
+    faces: [[the second friend, the first friend]]

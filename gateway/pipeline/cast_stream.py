@@ -285,6 +285,9 @@ class LiveCast:
 
     @property
     def nframes(self) -> int:
+        """The longest character's frames: as generated once the cast is, the plans' estimate before."""
+        if self.outcome is None:
+            return max((frame_count(m.plan.duration_s, self.fps) for m in self.cast.characters), default=0)
         return max((r.nframes for r in self.runs), default=0)
 
     def close(self) -> None:

@@ -58,6 +58,13 @@ bob joe dan ray ed fred george harry henry jim kai""".split())
 # the motion style a person noun gives its character ("a child" moves childishly)
 NOUN_STYLES = {"child": "childish", "kid": "childish", "toddler": "childish", "grandmother": "old",
                "grandfather": "old", "grandma": "old", "grandpa": "old"}
+# "two friends", "the three children": a counted group of people, a character each ("the first
+# friend", "the second friend", ...), "they" the group; the plural of each person noun
+COUNT_WORDS = {"two": 2, "three": 3, "four": 4, "five": 5, "six": 6}
+ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth")
+_IRREGULAR_PLURALS = {"man": "men", "woman": "women", "child": "children", "gentleman": "gentlemen",
+                      "person": "people", "lady": "ladies"}
+PERSON_PLURALS = {_IRREGULAR_PLURALS.get(n, n + "s"): n for n in PERSON_NOUNS if n != "couple"}
 SUBJECT_PRONOUNS: dict[str, Gender | None] = {"she": "f", "he": "m"}
 OBJECT_PRONOUNS: dict[str, Gender | None] = {"her": "f", "him": "m"}
 GROUP_WORDS = frozenset({"they", "them", "both", "everyone", "everybody", "all"})
@@ -148,9 +155,10 @@ class CastReading:
 class _Mention:
     lo: int  # first token
     hi: int  # one past the last token
-    kind: Literal["name", "noun", "pronoun", "group", "other", "each_other"]
+    kind: Literal["name", "noun", "pronoun", "group", "other", "each_other", "counted"]
     word: str  # lower-cased surface
-    head: str = ""
+    head: str = ""  # a noun's (a counted group's: the singular person noun)
+    count: int = 0  # a counted group's people
     adjectives: tuple[str, ...] = ()
     gender: Gender | None = None
     subject: bool = False
@@ -169,9 +177,13 @@ def may_have_cast(story: str) -> bool:
     parse): capitalised words that could be names, person nouns. False means one character for
     certain, and the story plans as before without loading the English model."""
     seen: set[str] = set()
+    before = ""
     for m in _WORD.finditer(story):
         word = m.group()
         low = word.lower()
+        if before in COUNT_WORDS and low in PERSON_PLURALS:
+            return True  # "two friends"
+        before = low
         if low in PERSON_NOUNS or (word[0].isupper() and low not in _NOT_A_NAME and not low.endswith("ly")
                                    and low not in lx.MOVE_FORMS and low not in lx.ACTION_FORMS
                                    and low not in lx.WAIT_FORMS):
@@ -241,6 +253,21 @@ class _Resolver:
                     return [n]
         return []
 
+    def counted(self, m: _Mention, subject: bool) -> list[str]:
+        """The characters of a counted group ("two friends"): those of the latest one of that noun
+        and size, else (a subject) new ones, "the first friend", "the second friend", ..."""
+        ordinals = [f"{ORDINALS[k]} {m.head}" for k in range(m.count)] if m.count <= len(ORDINALS) else []
+        known = [c for c in self.characters if c.key in ordinals]
+        if ordinals and len(known) == m.count:
+            return [c.name for c in known]
+        if not subject or not ordinals:
+            return []
+        style = next((canonical_style(a) for a in m.adjectives if canonical_style(a)), None)
+        made = [Character(f"the {key}", key, PERSON_NOUNS.get(m.head), style or NOUN_STYLES.get(m.head))
+                for key in ordinals]
+        self.characters += made
+        return [c.name for c in made]
+
     def group(self, exclude: list[str]) -> list[str]:
         if len(self.last_group) >= 2:
             return list(self.last_group)
@@ -293,6 +320,11 @@ def _mentions(doc: Doc, located: list[bool]) -> list[_Mention]:
             out.append(_Mention(i, j, "group", "both"))
             i = j
             continue
+        counted = _counted(toks, i, located)
+        if counted is not None:
+            out.append(counted)
+            i = counted.hi
+            continue
         if low in DETERMINERS:
             j = i + 1
             adjs = []
@@ -300,8 +332,10 @@ def _mentions(doc: Doc, located: list[bool]) -> list[_Mention]:
                 adjs.append(toks[j].lower_)
                 j += 1
             if j < len(toks) and toks[j].lower_ in PERSON_NOUNS and toks[j].tag_ != "VBZ" and not located[j]:
+                head = toks[j].lower_
+                ordinal = next((a for a in adjs if a in ORDINALS), None)  # "the second friend": of a counted group
                 out.append(_Mention(i, j + 1, "noun", " ".join(x.lower_ for x in toks[i:j + 1]),
-                                    head=toks[j].lower_, adjectives=tuple(adjs)))
+                                    head=head if ordinal is None else f"{ordinal} {head}", adjectives=tuple(adjs)))
                 i = j + 1
                 continue
         if _name_like(t):
@@ -314,6 +348,23 @@ def _mentions(doc: Doc, located: list[bool]) -> list[_Mention]:
             continue
         i += 1
     return out
+
+
+def _counted(toks: list[Token], i: int, located: list[bool]) -> _Mention | None:
+    """A counted group of people at token i: "(the|both|all) two (old) friends", or None."""
+    j = i + 1 if toks[i].lower_ in ("the", "both", "all", "these", "those") else i
+    if j >= len(toks) or toks[j].lower_ not in COUNT_WORDS:
+        return None
+    count = COUNT_WORDS[toks[j].lower_]
+    k = j + 1
+    adjs = []
+    while k < len(toks) and toks[k].pos_ == "ADJ" and not located[k]:
+        adjs.append(toks[k].lower_)
+        k += 1
+    if k >= len(toks) or toks[k].lower_ not in PERSON_PLURALS or located[k]:
+        return None
+    return _Mention(i, k + 1, "counted", " ".join(x.lower_ for x in toks[i:k + 1]), head=PERSON_PLURALS[toks[k].lower_],
+                    count=count, adjectives=tuple(adjs))
 
 
 def _name_like(t: Token) -> bool:
@@ -539,6 +590,8 @@ def _resolve_subjects(group: list[_Mention], res: _Resolver, story: str, base: i
             m.refs = res.pronoun(m.gender, [], subject=True)
         elif m.kind == "group":
             m.refs = res.group([])
+        elif m.kind == "counted":
+            m.refs = res.counted(m, subject=True)
         elif m.kind == "other":
             m.refs = res.other([])
             if not m.refs:
@@ -568,6 +621,8 @@ def _resolve_object(m: _Mention, res: _Resolver, subjects: list[str], story: str
         m.unresolved = not m.refs
     elif m.kind in ("group", "each_other"):
         m.refs = [n for n in res.group(subjects) if n not in subjects] if m.kind == "group" else []
+    elif m.kind == "counted":  # "waves at the two friends": a group met before; people not of the cast else
+        m.refs = [n for n in res.counted(m, subject=False) if n not in subjects]
     elif m.kind == "other":
         m.refs = res.other(subjects)
         m.unresolved = not m.refs
