@@ -327,3 +327,19 @@ def test_groups_asides_unknown_names_and_doing_the_same():
     assert r.clauses[-1].subjects == ["Zara"] and r.clauses[-1].interactions[0].others == ["Quentin"]
     r = _reading("Anna waves at Carl. Ben does the same. Carl bows.")
     assert r.clauses[1].text == "Ben waves" and r.clauses[1].interactions[0].others == ["Carl"]
+
+
+def test_a_counted_group_is_a_character_each_and_they_is_the_group(scheduler):
+    r = _reading("The two friends walk to the fountain. Then they wave. The second friend bows.")
+    assert [c.name for c in r.characters] == ["the first friend", "the second friend"]
+    assert [c.subjects for c in r.clauses] == [["the first friend", "the second friend"]] * 2 + [["the second friend"]]
+    cast = _cast(scheduler, "Three children run to the playground. Then they walk to the pond.")
+    assert [m.name for m in cast.characters] == ["the first child", "the second child", "the third child"]
+    for m in cast.characters:  # each its own track, in a child's style, to both places
+        assert [s.location for s in m.plan.segments if s.kind == "locomotion"] == ["playground", "pond"]
+        assert {s.style for s in m.plan.segments if s.kind == "locomotion"} == {"childish"}
+    # a count of things, or people met as objects, is no cast
+    assert isinstance(scheduler.plan_story("Anna walks two steps.", load_scene_dict("park")), Plan)
+    assert isinstance(scheduler.plan_story("He walks past two men to the bench.", load_scene_dict("park")), Plan)
+    with pytest.raises(TooManyCharacters):
+        scheduler.plan_story("Anna and six friends walk to the bench.", load_scene_dict("park"))
