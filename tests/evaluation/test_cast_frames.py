@@ -78,4 +78,6 @@ def test_eval_characters_quick_scores_the_frames(real_pipeline, motion_db) -> No
     assert fl["close_frames"] == 0 and results["frames_below_min"] == 0
     assert fl["min_hip_distance_m"] >= 0.5 and fl["shared_clip_frames"] == 0 and fl["obstacle_frames"] == 0
     assert fl["arrival_to_planned_end_max_m"] < 0.5 and fl["drift_p95_m"] < 0.3
-    assert len(fl["cost"]) == 1 and fl["cost"][0]["alone_sum_wall_s"] > 0
+    # the first story's cost, and that of every story the checks regenerated (whole and as retakes)
+    assert len(fl["cost"]) >= 1 and fl["cost"][0]["alone_sum_wall_s"] > 0
+    assert all(c["regenerations"] for c in fl["cost"][1:])

@@ -51,7 +51,11 @@ def test_generate_streams_carry_the_character_and_one_skeleton_formats_are_a_422
     assert r.status_code == 200
     lines = [json.loads(x) for x in r.text.splitlines()]
     assert lines[0]["type"] == "cast" and lines[0]["characters"] == ["Anna", "Ben"]
-    assert all(m.get("character") in ("Anna", "Ben") for m in lines[1:])
+    assert all(m.get("character") in ("Anna", "Ben") for m in lines[1:] if m["type"] != "cast")
+    # the frames went out as they were final: the first cast message is not, the last one is
+    assert lines[0]["final"] is False and lines[0]["spacing"] is None
+    final = [m for m in lines[1:] if m["type"] == "cast"]
+    assert len(final) == 1 and final[0]["final"] and final[0]["spacing"]["close_frames"] == 0
     assert [m["character"] for m in lines if m["type"] == "done"] == ["Anna", "Ben"]
     for fmt in ("bvh", "binary"):
         r = client.post("/v1/generate", json=body | {"format": fmt})

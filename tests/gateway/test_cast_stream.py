@@ -103,3 +103,17 @@ def test_frames_go_out_before_the_checks_end_and_are_the_results(streamed) -> No
         root = np.concatenate([c.root_positions for c in run.chunks])
         assert np.allclose([f["root"] for f in got], root, atol=1e-4)
         assert picks[run.name] == [p.output_start_frame for p in run.picks]
+
+
+def test_the_streamed_messages_validate_against_the_asyncapi(streamed) -> None:
+    from gateway.asyncapi import asyncapi_document
+    from tests.clients.test_stream_contract import payload_validator
+
+    _, texts, _ = streamed
+    doc = asyncapi_document("StoryMotion", "test")
+    names = {"cast": "CastMessage", "plan": "PlanMessage", "pick": "PickMessage", "frames": "FramesMessage",
+             "done": "DoneMessage"}
+    validators = {k: payload_validator(doc, name) for k, name in names.items()}
+    for kind, text in texts:
+        errors = [e.message for e in validators[kind].iter_errors(json.loads(text))]
+        assert errors == [], (kind, errors[:3])
