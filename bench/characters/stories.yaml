@@ -245,3 +245,9 @@ stories:
     characters: [the first friend, the second friend]
     verbs: [{who: the first friend, action: walk, location: kiosk}, {who: the second friend, action: walk, location: kiosk}, {who: the first friend, action: run, location: gate}, {who: the second friend, action: [wave-right-hand, wave-left-hand, wave-both-hands]}]
     faces: [[the second friend, the first friend]]
+  - id: v24-one-of-them
+    split: validation
+    scene: park
+    text: "Two friends walk to the kiosk. Then one of them runs to the gate and the other waves."
+    characters: [the first friend, the second friend]
+    verbs: [{who: the first friend, action: walk, location: kiosk}, {who: the second friend, action: walk, location: kiosk}, {who: the first friend, action: run, location: gate}, {who: the second friend, action: [wave-right-hand, wave-left-hand, wave-both-hands]}]

@@ -338,6 +338,8 @@ def test_a_counted_group_is_a_character_each_and_they_is_the_group(scheduler):
     for m in cast.characters:  # each its own track, in a child's style, to both places
         assert [s.location for s in m.plan.segments if s.kind == "locomotion"] == ["playground", "pond"]
         assert {s.style for s in m.plan.segments if s.kind == "locomotion"} == {"childish"}
+    r = _reading("Anna and Ben walk to the kiosk. Then one of them runs to the gate and the other waves.")
+    assert [c.subjects for c in r.clauses] == [["Anna", "Ben"], ["Anna"], ["Ben"]]
     # a count of things, or people met as objects, is no cast
     assert isinstance(scheduler.plan_story("Anna walks two steps.", load_scene_dict("park")), Plan)
     assert isinstance(scheduler.plan_story("He walks past two men to the bench.", load_scene_dict("park")), Plan)

@@ -155,7 +155,7 @@ class CastReading:
 class _Mention:
     lo: int  # first token
     hi: int  # one past the last token
-    kind: Literal["name", "noun", "pronoun", "group", "other", "each_other", "counted"]
+    kind: Literal["name", "noun", "pronoun", "group", "other", "each_other", "counted", "one_of"]
     word: str  # lower-cased surface
     head: str = ""  # a noun's (a counted group's: the singular person noun)
     count: int = 0  # a counted group's people
@@ -297,6 +297,10 @@ def _mentions(doc: Doc, located: list[bool]) -> list[_Mention]:
         if low in ("each", "one") and i + 1 < len(toks) and toks[i + 1].lower_ in ("other", "another"):
             out.append(_Mention(i, i + 2, "each_other", "each other"))
             i += 2
+            continue
+        if low == "one" and i + 2 < len(toks) and toks[i + 1].lower_ == "of" and toks[i + 2].lower_ == "them":
+            out.append(_Mention(i, i + 3, "one_of", "one of them"))  # the group's first; "the other" the next
+            i += 3
             continue
         if low == "the" and i + 1 < len(toks) and toks[i + 1].lower_ in ("other", "others"):
             j = i + 2
@@ -592,6 +596,8 @@ def _resolve_subjects(group: list[_Mention], res: _Resolver, story: str, base: i
             m.refs = res.group([])
         elif m.kind == "counted":
             m.refs = res.counted(m, subject=True)
+        elif m.kind == "one_of":
+            m.refs = res.group([])[:1]
         elif m.kind == "other":
             m.refs = res.other([])
             if not m.refs:
@@ -623,6 +629,8 @@ def _resolve_object(m: _Mention, res: _Resolver, subjects: list[str], story: str
         m.refs = [n for n in res.group(subjects) if n not in subjects] if m.kind == "group" else []
     elif m.kind == "counted":  # "waves at the two friends": a group met before; people not of the cast else
         m.refs = [n for n in res.counted(m, subject=False) if n not in subjects]
+    elif m.kind == "one_of":
+        m.refs = [n for n in res.group(subjects) if n not in subjects][:1]
     elif m.kind == "other":
         m.refs = res.other(subjects)
         m.unresolved = not m.refs
