@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gateway.errors import GatewayError
+from gateway.errors import GatewayError, StageFailed
 from gateway.pipeline.cast_resume import CharacterCheckpoints, retake_from, spliced
 from gateway.pipeline.cast_spacing import busy_clips, clip_overlaps, close_runs, hip_distances, with_wait
 from gateway.pipeline.orchestrator import Generation, Pipeline
@@ -210,8 +210,7 @@ class CastGenerator:
             picks, chunks, done = self._collect(generation, index if previous is None else None)
             skeleton = generation.skeleton
         if done is None:
-            raise GatewayError(f"the generation of {member.name!r} stopped before its end", status=502,
-                               type="stage_failed")
+            raise StageFailed(f"the generation of {member.name!r} stopped before its end")
         if retake is not None:
             assert previous is not None
             picks, chunks = spliced(retake, previous.picks, previous.chunks, picks, chunks)
