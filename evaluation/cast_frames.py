@@ -39,10 +39,11 @@ def generate_cast_files(pipeline: Pipeline, request: GenerateRequest, cast: Cast
                         name: str) -> tuple[dict, dict[str, Path], float]:
     """One generation of `cast`: (the CastResult JSON, character -> its BVH, wall seconds)."""
     from gateway.encoders.cast import cast_bvh_files, cast_result
-    from gateway.pipeline.cast import start_cast  # what Pipeline.start does with a CastPlan
+    from gateway.pipeline.cast import CastGeneration, start_cast  # what Pipeline.start does with a CastPlan
 
     t0 = time.perf_counter()
     generation = start_cast(pipeline, request.model_copy(update={"format": "json"}), cast)
+    assert isinstance(generation, CastGeneration)  # a file format: generated whole
     seconds = time.perf_counter() - t0
     with generation:
         result = cast_result(generation)

@@ -25,7 +25,7 @@ import numpy as np
 
 from gateway.encoders.bvh import bvh_header, bvh_lines
 from gateway.encoders.messages import dumps, frames_json
-from gateway.pipeline.cast import CAST_FORMATS, CastGeneration, CharacterRun, check_cast_format
+from gateway.pipeline.cast import CAST_FORMATS, CastGeneration, CastOutcome, CharacterRun, check_cast_format
 from gateway.pipeline.cast_stream import LiveCast
 from motioncore import CANONICAL_FPS
 from motioncore.skeleton import Skeleton
@@ -44,14 +44,20 @@ from proto.v1.retrieval import Pick
 log = logging.getLogger("storymotion.gateway.cast")
 
 
-def spacing_message(generation: CastGeneration) -> CastSpacing:
-    s = generation.outcome.spacing
+def _outcome(generation: CastGeneration | LiveCast) -> CastOutcome:
+    if generation.outcome is None:
+        raise RuntimeError("the cast is still being generated")
+    return generation.outcome
+
+
+def spacing_message(generation: CastGeneration | LiveCast) -> CastSpacing:
+    s = _outcome(generation).spacing
     return CastSpacing(min_hip_distance_m=s.min_hip_distance_m, close_frames=s.close_frames,
                        closest_pair=None if s.closest_pair is None else list(s.closest_pair))
 
 
-def cast_message(generation: CastGeneration) -> CastMessage:
-    o = generation.outcome
+def cast_message(generation: CastGeneration | LiveCast) -> CastMessage:
+    o = _outcome(generation)
     return CastMessage(characters=[r.name for r in o.runs], cast=o.cast, spacing=spacing_message(generation),
                        seeds=[r.seed for r in o.runs], regenerations=o.regenerations, warnings=o.warnings)
 
@@ -166,15 +172,15 @@ def _live_texts(generation: LiveCast) -> Iterator[tuple[str, str]]:
         yield from sender.upto(horizon, [p.picks for p in parts], whole, [p.nframes for p in parts])
     runs = generation.runs
     changed = [r.name for k, r in enumerate(runs) if not _sent_is(sender.sent[k], r)]
-    message = cast_message(generation)
+    last = cast_message(generation)
     if changed:  # a regeneration before the horizon: a fault of the horizon's reasoning, said, not hidden
         log.error("cast stream: frames of %s changed after they were sent", changed)
-        message = message.model_copy(update={"warnings": [*message.warnings, (
+        last = last.model_copy(update={"warnings": [*last.warnings, (
             f"frames of {', '.join(changed)} sent early were generated again; the done messages' frames are "
             "not those sent")]})
     yield from sender.upto(generation.nframes, [r.picks for r in runs],
                            [_chunk(r) if r.chunks else None for r in runs], [r.nframes for r in runs])
-    yield "cast", message.model_dump_json()
+    yield "cast", last.model_dump_json()
     for k, run in enumerate(runs):
         for pick in run.picks[sender.picks[k]:]:
             yield "pick", PickMessage(pick=pick, character=run.name).model_dump_json()

@@ -249,10 +249,10 @@ class CastGenerator:
         members = self.cast.characters
         if self.workers > 1:
             with ThreadPoolExecutor(self.workers, thread_name_prefix="cast") as pool:
-                futures = [pool.submit(self.run, i, m.plan) for i, m in enumerate(members)]
+                futures = [pool.submit(self._first_pass, i, m.plan) for i, m in enumerate(members)]
                 runs = [f.result() for f in futures]
         else:
-            runs = [self.run(i, m.plan) for i, m in enumerate(members)]
+            runs = [self._first_pass(i, m.plan) for i, m in enumerate(members)]
         if self.progress is not None:
             self.progress.start_fixing(runs)  # a stream: the frames it may send before the fixes
         tried: set[tuple[int, int, int]] = set()  # (yielder, other, first close frame) waits already undone
@@ -266,6 +266,11 @@ class CastGenerator:
             run.checkpoints = None  # no retake after the checks: the stages' states go
         return CastOutcome(self.cast, runs, spacing_of(runs), self.warnings, self.regenerations,
                            self.regenerated_frames)
+
+    def _first_pass(self, index: int, plan: Plan) -> CharacterRun:
+        run = self.run(index, plan)
+        assert run is not None  # only a regeneration can be refused
+        return run
 
     def _others(self, runs: list[CharacterRun], index: int) -> list[BusyClip]:
         return busy_clips([(r.picks, r.plan) for r in runs if r.index != index], runs[index].source_plan)

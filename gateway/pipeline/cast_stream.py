@@ -257,9 +257,11 @@ class LiveCast:
         """(H, the first pass so far) each time H grows; ends when the generation has (raises its error)."""
         last_h, seen, checked_at = 0, -1, -RECHECK_FRAMES
         while True:
+            def changed(since: int = seen) -> bool:
+                return self.progress.version != since or self._ended.is_set()
+
             with self.progress.cond:
-                self.progress.cond.wait_for(
-                    lambda seen=seen: self.progress.version != seen or self._ended.is_set(), timeout=1.0)
+                self.progress.cond.wait_for(changed, timeout=1.0)
                 seen = self.progress.version
                 fixing = self.progress.fixing
             if self._ended.is_set() or self.cancelled.is_set():

@@ -416,6 +416,7 @@ class Pipeline:
         # a character of a cast (exclude: clips the others play) is neither recorded nor resumed:
         # the content hash does not cover the others' clips
         solo = start is None and not exclude and record is None and retake is None
+        resume: ResumeFrom | None
         if retake is not None:
             identity = replace(identity, changed_segment=retake.segment)
             resume = retake.resume
