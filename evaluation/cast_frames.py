@@ -226,13 +226,17 @@ def first_frame_side_by_side(pipeline: Pipeline, request: GenerateRequest, cast:
 
     stream = request.model_copy(update={"format": "ndjson"})
 
+    errors: list[str] = []
+
     def run(start) -> tuple[float, float]:  # noqa: ANN001 - () -> CastGeneration | LiveCast
         t0 = time.perf_counter()
         first = None
         with start() as generation:
-            for kind, _ in cast_message_texts(generation):
+            for kind, text in cast_message_texts(generation):
                 if kind == "frames" and first is None:
                     first = time.perf_counter() - t0
+                elif kind == "error":  # the stream's own report: kept, not a silent NaN
+                    errors.append(json.loads(text)["error"]["message"])
         return (first if first is not None else float("nan")), time.perf_counter() - t0
 
     whole = run(lambda: CastGeneration(pipeline, stream, generate_cast(pipeline, stream, cast)))
@@ -240,6 +244,7 @@ def first_frame_side_by_side(pipeline: Pipeline, request: GenerateRequest, cast:
     return {
         "first_frame_whole_s": round(whole[0], 3), "stream_whole_s": round(whole[1], 3),
         "first_frame_streamed_s": round(live[0], 3), "stream_streamed_s": round(live[1], 3),
+        "stream_errors": errors,
     }
 
 

@@ -61,7 +61,7 @@ def test_a_crossing_cast_scores_each_character_and_keeps_hips_apart(real_pipelin
     assert cost["characters"] == 2 and len(cost["alone_wall_s"]) == 2 and cost["cast_threads_wall_s"] > 0
     assert cost["cast_whole_regenerations_wall_s"] > 0
     assert 0 < cost["first_frame_streamed_s"] <= cost["stream_streamed_s"]
-    assert 0 < cost["first_frame_whole_s"] <= cost["stream_whole_s"]
+    assert 0 < cost["first_frame_whole_s"] <= cost["stream_whole_s"] and cost["stream_errors"] == []
 
 
 def test_eval_characters_quick_scores_the_frames(real_pipeline, motion_db) -> None:
