@@ -1,4 +1,4 @@
-"""API keys never reach the logs (issue 17, item 2): the web player sends its key as
+"""API keys never reach the logs: the web player sends its key as
 `/v1/stream?api_key=...` (browsers cannot set WebSocket headers), and uvicorn logs every path
 with its query. A real uvicorn process, its own logging, its log read back."""
 
@@ -14,7 +14,7 @@ import httpx
 from websockets.sync.client import connect
 
 from gateway.security.keys import hash_key
-from storymotion.localnet import free_port
+from runtime.localnet import free_port
 
 ROOT = Path(__file__).resolve().parents[2]
 KEY = "storymotion_secret_key_for_the_log_test_0123"

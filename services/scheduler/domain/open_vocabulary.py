@@ -28,6 +28,7 @@ from typing import Protocol
 import numpy as np
 
 from motiondb.captions import captions_for
+from runtime.text_encoder import LazyTextModel, SentenceEncoder, text_encoder_installed
 from services.scheduler.domain.lexicon import MANNER_WORDS
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.vocabulary import LOCOMOTION_ACTIONS, STYLES
@@ -66,7 +67,8 @@ _DANGLING = frozenset({"the", "a", "an", "his", "her", "their", "its", "on", "at
 # over", "clap his hands" ~ "raise the right hand") names another action: the phrase's head
 # (its verb, or a generic verb's content word) must itself be this near the caption. Measured
 # with the retrieval encoder on the Bandai captions: heads of wrong matches 0.19-0.32, of right
-# ones ("nod", "beckon", "lift the right arm") 0.42-1.0.
+# ones ("nod", "beckon", "lift the right arm") 0.42-1.0. A generic verb's object ("does a
+# handstand") must be named by the caption itself (`_names`).
 HEAD_FLOOR = 0.4
 # The built-in locomotion captions are never an open action's target: the rules read those
 # verbs, and a walk clip played standing would slide ("turns right" is not "walk and turn right").
@@ -81,13 +83,13 @@ class CaptionMatcher(Protocol):
 
 
 class EncoderCaptionMatcher:
-    """Nearest captions by the sentence encoder (any object with SentenceTransformer's
-    `encode`, e.g. retrieval's LazyTextModel: loaded on first use). The captions' embeddings
+    """Nearest captions by the sentence encoder (runtime.text_encoder; a LazyTextModel loads
+    it on first use). The captions' embeddings
     are kept per vocabulary (a few, LRU) and the texts' embeddings too (a story's clauses
     repeat across plans of the same story, and one batch per plan is several times cheaper
     than one call per clause)."""
 
-    def __init__(self, model, cache_size: int = 4, text_cache_size: int = 4096) -> None:  # noqa: ANN001
+    def __init__(self, model: SentenceEncoder, cache_size: int = 4, text_cache_size: int = 4096) -> None:
         self.model = model
         self._vocabularies: OrderedDict[str, np.ndarray] = OrderedDict()
         self._texts: OrderedDict[str, np.ndarray] = OrderedDict()
@@ -128,6 +130,15 @@ class EncoderCaptionMatcher:
             order = np.argsort(-row, kind="stable")[:k]
             out.append([(captions[i], float(row[i])) for i in order])
         return out
+
+
+def lazy_encoder_matcher() -> EncoderCaptionMatcher | None:
+    """The open vocabulary's matcher over the shared sentence encoder (runtime.text_encoder),
+    loaded on the first clause that needs it; None where the encoder is not installed (a
+    scheduler image without it plans with the grammar's verbs only)."""
+    if not text_encoder_installed():
+        return None
+    return EncoderCaptionMatcher(LazyTextModel())
 
 
 def verb_forms(verb: str) -> set[str]:
@@ -245,6 +256,15 @@ def phrase_head(phrase: str) -> str:
     return words[0] if words else phrase
 
 
+def _names(caption: str, noun: str) -> bool:
+    """Whether a caption names a motion noun ('do a handstand' names 'handstand'). A noun such as
+    'handstand' or 'cartwheel' is one figure; the sentence encoder scores a lone noun through its
+    sub-words ('handstand' is 0.54 from 'raise both hands', by 'hand'), so such a noun is matched
+    by its word, not by similarity."""
+    stem = base_form(noun)
+    return any(base_form(w) == stem for w in re.findall(r"[a-z]+", caption.lower()))
+
+
 def resolve_open_steps(steps: list[Step], vocabulary: Sequence[str], matcher: CaptionMatcher | None,
                        floor: float) -> tuple[list[Step], list[str]]:
     """Match each open step's phrase to a caption (kept with that caption as its text) or leave
@@ -280,14 +300,19 @@ def resolve_open_steps(steps: list[Step], vocabulary: Sequence[str], matcher: Ca
             head = phrase_head(text)
             head_sim = head_sims[head].get(best, 0.0)
             same_verb = head in caption_triggers([best]).values()
-            if sim >= floor and (same_verb or head_sim >= HEAD_FLOOR):
+            nominal = head != text.split()[0]  # a generic verb's object names the action ("do a handstand")
+            if sim >= floor and (same_verb or (_names(best, head) if nominal else head_sim >= HEAD_FLOOR)):
                 out.append(replace(step, action=action_name(best), text=best))
                 continue
             if step.location is not None:  # "sits on the sofa": to the sofa at least, the sitting named
                 out.append(Step("locomotion", "walk", step.style, step.location, source=clause, span=step.span))
             named = ", ".join(f"'{c}' {s:.2f}" for c, s in near)
-            why = "" if sim < floor else (f"; '{head}' itself is only {head_sim:.2f} near '{best}' "
-                                          f"(at least {HEAD_FLOOR:.2f})")
+            if sim < floor:
+                why = ""
+            elif nominal:
+                why = f"; '{head}' names a motion that '{best}' does not name"
+            else:
+                why = f"; '{head}' itself is only {head_sim:.2f} near '{best}' (at least {HEAD_FLOOR:.2f})"
             warnings.append(f"'{clause}' left out: no motion caption is near '{text}' (nearest: {named}; "
                             f"the floor is {floor:.2f}{why}).")
             continue
