@@ -1,4 +1,4 @@
-"""Hostile-input benchmark (issue 27): does the gateway keep serving while it is attacked?
+"""Hostile-input benchmark: does the gateway keep serving while it is attacked?
 
 `storymotion bench hostile --json` starts a real `storymotion serve` (the embedded pipeline) with
 API keys and its own redis-server (rate and stream limits, jobs; no job worker), then:
@@ -40,7 +40,7 @@ from pathlib import Path
 import httpx
 
 from bench.processes import serving_process
-from storymotion.localnet import free_port
+from runtime.localnet import free_port
 
 ROOT = Path(__file__).resolve().parents[1]
 NORMAL_KEY = "bench_normal_key_bbbbbbbbbbbbbbbbbbbbbb"

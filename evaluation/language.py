@@ -1,4 +1,4 @@
-"""The language benchmark (`storymotion eval language`, issue 23): prompts written the way
+"""The language benchmark (`storymotion eval language`): prompts written the way
 text-to-motion evaluation sets and user studies write them, each planned by the scheduler and
 checked against its expectations (evaluation.language_checks).
 
@@ -102,7 +102,8 @@ def split_digest(prompts: list[Prompt]) -> str:
 
 def quick_prompts() -> list[Prompt]:
     """A few prompts for `make test`: the first validation prompt of each category."""
-    out, per = [], {}  # type: ignore[var-annotated]
+    out: list[Prompt] = []
+    per: dict[str, int] = {}
     for p in load_prompts("validation"):
         if per.get(p.category, 0) < QUICK_PER_CATEGORY:
             per[p.category] = per.get(p.category, 0) + 1
@@ -118,12 +119,12 @@ class LanguagePlanner:
         from motiondb.database import open_database
         from motiondb.settings import DatabaseSettings
         from services.scheduler.domain import Scheduler
-        from storymotion.commands.scheduler import caption_matcher
+        from services.scheduler.domain.open_vocabulary import lazy_encoder_matcher
 
         db = open_database(db_dir or DatabaseSettings().db_dir)
         self.gait_speeds = list(db.gait_speeds["rows"])
         self.vocabulary = sorted({c for clip in db.clips for c in clip.captions})
-        self.scheduler: Scheduler = Scheduler(caption_matcher=caption_matcher(), http_client=http_client)
+        self.scheduler: Scheduler = Scheduler(caption_matcher=lazy_encoder_matcher(), http_client=http_client)
         self._scenes: dict[str | None, Scene] = {None: open_floor_scene()}
 
     def scene(self, name: str | None) -> Scene:

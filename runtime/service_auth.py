@@ -22,8 +22,9 @@ from typing import TYPE_CHECKING, Any
 from pydantic import SecretStr
 
 from proto.v1.errors import error_envelope
-from storymotion.localnet import host_header_is_loopback, is_loopback
-from storymotion.settings import StoryMotionSettings
+from runtime.localnet import InsecureBind, check_bind, host_header_is_loopback
+from runtime.server_limits import ServerLimits, StageServerSettings
+from runtime.settings import StoryMotionSettings
 
 if TYPE_CHECKING:
     from starlette.types import ASGIApp, Receive, Scope, Send
@@ -54,31 +55,12 @@ def read_token(token: SecretStr | str | None, file: Path | None) -> str | None:
     return None
 
 
-class ServerLimitSettings(StoryMotionSettings):
-    """The stage servers' deadlines (the same variables as the gateway's, GatewaySettings)."""
-
-
-    header_timeout_s: float = 10.0
-    body_timeout_s: float = 60.0  # a long plan to match is a large body
-    max_connections: int = 256
-    keep_alive_s: float = 5.0
-    # A request body's bytes (413 beyond; a long plan to match is the largest body), and the
-    # seconds from SIGTERM to exit (storymotion.httpserver).
-    stage_max_request_bytes: int = 16 * 1_048_576
-    shutdown_grace_s: float = 10.0
-
-
-class InsecureServiceBind(RuntimeError):
-    """A stage bound to a non-loopback address without a service token."""
-
-
 def check_service_bind(name: str, host: str, token: str | None) -> None:
     if token is not None and len(token) < MIN_TOKEN_CHARS:
-        raise InsecureServiceBind(f"STORYMOTION_SERVICE_TOKEN must be at least {MIN_TOKEN_CHARS} characters")
-    if token is None and not is_loopback(host):
-        raise InsecureServiceBind(
-            f"refusing to serve the {name} service on {host} without a service token: set "
-            "STORYMOTION_SERVICE_TOKEN (the same on the gateway and its workers), or bind to 127.0.0.1")
+        raise InsecureBind(f"STORYMOTION_SERVICE_TOKEN must be at least {MIN_TOKEN_CHARS} characters")
+    check_bind(host, credentials=token is not None, refusal=(
+        f"refusing to serve the {name} service on {host} without a service token: set "
+        "STORYMOTION_SERVICE_TOKEN (the same on the gateway and its workers), or bind to 127.0.0.1"))
 
 
 def _digest(value: str) -> bytes:
@@ -144,13 +126,13 @@ class LoopbackHostMiddleware:
 
 def run_service(name: str, make_app: Callable[[], Any], host: str, port: int) -> None:
     """`storymotion service <name>`: check the bind, add the token check, serve (blocking) with
-    deadlines on slow clients (storymotion.httpserver, STORYMOTION_HEADER_TIMEOUT_S and the rest)."""
-    from storymotion import httpserver
+    deadlines on slow clients (runtime.httpserver, STORYMOTION_HEADER_TIMEOUT_S and the rest)."""
+    from runtime import httpserver
 
     token = ServiceAuthSettings().token()
     try:
         check_service_bind(name, host, token)
-    except InsecureServiceBind as exc:
+    except InsecureBind as exc:
         raise SystemExit(f"error: {exc}") from None
     app = make_app()
     if token is not None:
@@ -158,8 +140,8 @@ def run_service(name: str, make_app: Callable[[], Any], host: str, port: int) ->
         log.info("%s: service token required on every route but %s", name, ", ".join(PUBLIC_PATHS))
     else:
         app = LoopbackHostMiddleware(app)
-    server = ServerLimitSettings()
-    limits = httpserver.ServerLimits.from_settings(server)
+    server = StageServerSettings()
+    limits = ServerLimits.from_settings(server)
     limits = dataclasses.replace(limits, max_request_bytes=server.stage_max_request_bytes)
     app = httpserver.BodyLimit(app, server.stage_max_request_bytes)
     httpserver.run(app, host, port, limits)
