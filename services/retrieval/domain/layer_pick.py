@@ -10,10 +10,14 @@ is left out with a warning naming the nearest caption: never a substitute action
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from proto.v1.common import ClipRef, LayerClip
+
+if TYPE_CHECKING:
+    from services.retrieval.domain.matcher import MotionMatcher
 
 
 @dataclass(frozen=True)
@@ -24,7 +28,7 @@ class LayerChoice:
     warnings: list[str]
 
 
-def choose_layer_clip(matcher, text: str, segment_index: int) -> LayerChoice:  # noqa: ANN001 - MotionMatcher
+def choose_layer_clip(matcher: MotionMatcher, text: str, segment_index: int) -> LayerChoice:
     """The action clip for a layer `text` (whole clip, offset 0): the first (lowest id) of the
     clips of the best caption similarity, so that the layer draws nothing from the walk's
     random stream (the locomotion picks are those of the same segment without a layer).

@@ -32,7 +32,6 @@ import logging
 import threading
 from collections import OrderedDict
 from collections.abc import Generator
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -40,6 +39,7 @@ import numpy as np
 from proto.v1.retrieval import BusyClip, Pick, StartPose
 from services.retrieval.domain.artifacts import FeatureStore
 from services.retrieval.domain.busy_clips import BusyClips
+from services.retrieval.domain.candidates import Candidates
 from services.retrieval.domain.config import RetrievalConfig
 from services.retrieval.domain.features import (
     GROUPS,
@@ -47,10 +47,18 @@ from services.retrieval.domain.features import (
     column_weights,
 )
 from services.retrieval.domain.index_cache import matching_arrays
+from services.retrieval.domain.layer_pick import LayerChoice, choose_layer_clip
 from services.retrieval.domain.path_follower import FollowState
 from services.retrieval.domain.plan_track import PlanError, PlanTrack, plan_track
 from services.retrieval.domain.search import FeatureIndex
-from services.retrieval.domain.segment_walker import SegmentWalker, WalkCheckpoint, WalkState, segment_routes
+from services.retrieval.domain.segment_walker import (
+    SegmentWalker,
+    WalkArrays,
+    WalkCheckpoint,
+    WalkState,
+    segment_routes,
+)
+from services.retrieval.domain.standing import StandingPose, standing_pose
 from services.retrieval.domain.text_index import TextIndex
 
 if TYPE_CHECKING:
@@ -59,23 +67,6 @@ if TYPE_CHECKING:
 log = logging.getLogger("storymotion.retrieval.matcher")
 
 KINDS = ("locomotion", "action")
-
-
-@dataclass(frozen=True)
-class Candidates:
-    """The text stage's result for one (text, kind)."""
-
-    text: str  # the text actually matched (the fallback when the segment's text matched nothing)
-    clip_ids: np.ndarray  # (K,) int64, after outlier removal
-    similarities: np.ndarray  # (K,)
-    captions: list[str]
-    rejected_outliers: int
-    warnings: list[str] = field(default_factory=list)
-    tier: np.ndarray | None = None  # (K',) the semantic tier's clip ids (subset); None = the whole set
-
-    def lookup(self, clip_id: int) -> tuple[float, str]:
-        at = int(np.flatnonzero(self.clip_ids == clip_id)[0])
-        return float(self.similarities[at]), self.captions[at]
 
 
 def remove_outliers(descriptors: np.ndarray, mad_threshold: float, min_candidates: int) -> np.ndarray:
@@ -129,6 +120,7 @@ class MotionMatcher:
         self.indexes: dict[str, FeatureIndex] = arrays.indexes
         self.start_indexes: dict[str, FeatureIndex] = arrays.start_indexes
         self.descriptors = arrays.descriptors
+        self.walk_arrays = WalkArrays.of(db, store, self.normalised, self.clip_start, self.clip_stop)
         self._candidates: OrderedDict[tuple[str, str], Candidates] = OrderedDict()
         self._lock = threading.Lock()  # the caches are shared by concurrent requests
 
@@ -296,6 +288,12 @@ class MotionMatcher:
         own = float(np.square((self.normalised[next_frame] - q) * w).sum())
         return (own, int(next_frame)) if own <= best * (1 + tolerance) + 1e-6 else (cost, chosen)
 
+    def layer_clip(self, text: str, segment_index: int) -> LayerChoice:
+        return choose_layer_clip(self, text, segment_index)
+
+    def standing_pose(self) -> StandingPose:
+        return standing_pose(self.db)
+
     def _start_state(self, plan, track: PlanTrack, start: StartPose | None) -> WalkState:  # noqa: ANN001
         position = np.asarray(getattr(plan, "start_position", None) or track.position(0), dtype=float)
         facing = getattr(plan, "start_facing", None)
@@ -339,7 +337,7 @@ class MotionMatcher:
             state, rng = resume.resume()
             first = resume.segment
         routes = segment_routes(plan, track, first)
-        return SegmentWalker(self, busy).picks(track, routes, state, rng, first, record)
+        return SegmentWalker(self, self.walk_arrays, self.config, busy).picks(track, routes, state, rng, first, record)
 
 
 def is_continuation(prev: Pick, nxt: Pick) -> bool:

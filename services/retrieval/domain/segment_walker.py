@@ -10,6 +10,11 @@ its place. Each pick is searched as in the paper
 (text candidates, then motion matching), with the trajectory query taken from the route
 ahead at the segment's speed, so the query asks for what the character can do from where it
 is, not for where the clock says it should be.
+
+The walker is given what it reads and nothing more: a `MotionSearch` (the searches it asks
+for; matcher.MotionMatcher is one) and `WalkArrays` (the database's per-frame and per-clip
+facts, read-only views). Each step of a segment is one search, one length, one placement and
+one pick (`SegmentWalker._segment`).
 """
 
 from __future__ import annotations
@@ -18,19 +23,102 @@ import copy
 import math
 from collections.abc import Generator
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from motioncore import CANONICAL_FPS, budget
 from motioncore.character import direction_to_angle_deg, ground_transform_between, rotate_ground, wrap_angle_deg
-from proto.v1.common import ClipRef
+from proto.v1.common import ClipRef, LayerClip
+from proto.v1.plan import Plan
 from proto.v1.retrieval import Pick
 from services.retrieval.domain.busy_clips import BusyClips
+from services.retrieval.domain.candidates import Candidates
+from services.retrieval.domain.config import RetrievalConfig
 from services.retrieval.domain.features import TRAJECTORY_COLUMNS, TRAJECTORY_OFFSETS, trajectory_features
-from services.retrieval.domain.layer_pick import choose_layer_clip
-from services.retrieval.domain.path_follower import FollowParams, FollowState, Route, follow
+from services.retrieval.domain.layer_pick import LayerChoice
+from services.retrieval.domain.path_follower import FollowParams, FollowResult, FollowState, Route, follow
 from services.retrieval.domain.plan_track import PlanTrack, SegmentFrames
-from services.retrieval.domain.standing import STANDING_ACTIONS, TURN_ACTIONS, eased_yaw, standing_pose
+from services.retrieval.domain.standing import STANDING_ACTIONS, TURN_ACTIONS, StandingPose, eased_yaw
+
+if TYPE_CHECKING:
+    from motiondb.database import ClipInfo, MotionDatabase
+    from services.retrieval.domain.artifacts import FeatureStore
+
+
+class MotionSearch(Protocol):
+    """The searches a walk asks for (matcher.py says how each is made)."""
+
+    def candidates(self, text: str, kind: str) -> Candidates:
+        """The text stage: the clips a segment of this text and kind is searched among."""
+        ...
+
+    def pick_set(
+        self, q: np.ndarray, kind: str, cands: Candidates, *, pose: bool = True, playing: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(costs, frames, clip ids searched) of the feature search for query q, best first."""
+        ...
+
+    def choose(self, costs: np.ndarray, frames: np.ndarray, rng: np.random.Generator) -> tuple[float, int]:
+        """(cost, frame): the seeded choice among the nearly best results."""
+        ...
+
+    def prefer_continuation(
+        self, q: np.ndarray, next_frame: int, clip_ids: np.ndarray, best: float, cost: float, chosen: int
+    ) -> tuple[float, int]:
+        """(cost, frame): the clip playing on instead of `chosen` when it costs about as little."""
+        ...
+
+    def layer_clip(self, text: str, segment_index: int) -> LayerChoice:
+        """The upper-body layer's clip for a layered segment (layer_pick.py)."""
+        ...
+
+    def standing_pose(self) -> StandingPose:
+        """The database's standing pose (standing.py)."""
+        ...
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    """A view of `array` that cannot be written through (the array itself is left as it is)."""
+    view = array.view()
+    view.flags.writeable = False
+    return view
+
+
+@dataclass(frozen=True)
+class WalkArrays:
+    """The database's facts a walk reads: per frame (N) and per clip (C), read-only views of
+    the matcher's and the database's arrays (nothing is copied)."""
+
+    normalised: np.ndarray  # (N, D) z-scored matching features: a query's pose part
+    feature_mean: np.ndarray  # (D,) the z-scoring of raw features: a query's trajectory part
+    feature_scale: np.ndarray  # (D,)
+    origin: np.ndarray  # (N, 2) each frame's character on the ground, metres
+    facing: np.ndarray  # (N,) its facing, degrees
+    frame_clip: np.ndarray  # (N,) the clip each frame belongs to
+    clip_start: np.ndarray  # (C,) each clip's first frame
+    clip_stop: np.ndarray  # (C,) one past its last frame
+    clips: tuple[ClipInfo, ...]  # each clip's name and captions (a held pose's pick names its take)
+    fps: float  # the database's frame rate
+    db_version: str
+
+    @staticmethod
+    def of(
+        db: MotionDatabase, store: FeatureStore, normalised: np.ndarray, clip_start: np.ndarray, clip_stop: np.ndarray
+    ) -> WalkArrays:
+        return WalkArrays(
+            normalised=_read_only(normalised),
+            feature_mean=_read_only(store.mean),
+            feature_scale=_read_only(store.scale),
+            origin=_read_only(store.origin),
+            facing=_read_only(store.facing),
+            frame_clip=_read_only(db.frame_clip),
+            clip_start=_read_only(clip_start),
+            clip_stop=_read_only(clip_stop),
+            clips=tuple(db.clips),
+            fps=float(db.fps),
+            db_version=db.version,
+        )
 
 
 @dataclass(frozen=True)
@@ -44,7 +132,7 @@ class SegmentRoute:
     timed: bool = False  # locomotion that ends on the clock: a stated duration and no destination
 
 
-def segment_routes(plan, track: PlanTrack, first: int = 0) -> list[SegmentRoute]:  # noqa: ANN001 - proto.v1.plan.Plan
+def segment_routes(plan: Plan, track: PlanTrack, first: int = 0) -> list[SegmentRoute]:
     """Routes of a validated plan (plan_track checked paths, facings and times), of its
     segments from `first` on (a walk resumed there needs no others)."""
     out = []
@@ -99,16 +187,39 @@ class WalkCheckpoint:
         return copy.deepcopy(self.state), rng
 
 
-class SegmentWalker:
-    """Turns a plan into picks with a MotionMatcher's search (matcher.py)."""
+@dataclass(frozen=True)
+class SegmentEnd:
+    """How a segment ends: on arriving at its place (locomotion to somewhere), on the clock
+    along its route (a stated duration with no destination: "walks around for 5 s"), or on the
+    clock at its place (actions)."""
 
-    def __init__(self, matcher, busy: BusyClips | None = None) -> None:  # noqa: ANN001 - MotionMatcher
-        self.m = matcher
+    on_route: bool  # played along its route; else held at its place
+    moving: bool  # ends on arrival; else on the clock
+    cap: int  # the most frames it plays: the late limit of an arrival, or its planned frames
+
+
+@dataclass(frozen=True)
+class StepChoice:
+    """One step's search result: the database frame it plays from, that frame's cost against
+    the query, and whether every candidate clip was busy (another character plays it then)."""
+
+    cost: float
+    frame: int
+    shared: bool
+
+
+class SegmentWalker:
+    """Turns a plan into picks with a MotionSearch over WalkArrays."""
+
+    def __init__(
+        self, search: MotionSearch, arrays: WalkArrays, config: RetrievalConfig, busy: BusyClips | None = None
+    ) -> None:
+        self.search = search
+        self.arrays = arrays
         self.busy = busy or BusyClips()  # clips other characters play, and when
-        cfg = matcher.config
-        self.cfg = cfg.matching
-        self.arrival = cfg.arrival
-        self.follow_params = FollowParams(**cfg.follow.model_dump())  # same fields, fps 30
+        self.cfg = config.matching
+        self.arrival = config.arrival
+        self.follow_params = FollowParams(**config.follow.model_dump())  # same fields, fps 30
 
     # ------------------------------------------------------------------ queries
     def _targets(self, state: WalkState, seg: SegmentRoute, kind: str) -> tuple[np.ndarray, np.ndarray]:
@@ -123,16 +234,16 @@ class SegmentWalker:
         return np.repeat(place[None], len(TRAJECTORY_OFFSETS), axis=0), np.full(len(TRAJECTORY_OFFSETS), seg.facing)
 
     def query(self, state: WalkState, seg: SegmentRoute, kind: str) -> np.ndarray:
-        m = self.m
+        a = self.arrays
         if state.next_frame is not None:
-            q = m.normalised[state.next_frame].copy()
+            q = a.normalised[state.next_frame].copy()
         else:
-            q = np.zeros(m.normalised.shape[1], dtype=np.float32)
+            q = np.zeros(a.normalised.shape[1], dtype=np.float32)
         pos, fac = self._targets(state, seg, kind)
         here = np.array([[state.follow.x, state.follow.z]])
         traj = trajectory_features(here, np.array([state.follow.facing]), pos[None], fac[None])[0]
         cols = TRAJECTORY_COLUMNS
-        q[cols] = (traj - m.store.mean[cols]) / m.store.scale[cols]
+        q[cols] = (traj - a.feature_mean[cols]) / a.feature_scale[cols]
         return q
 
     def steer(
@@ -142,7 +253,7 @@ class SegmentWalker:
         the route point the character should reach by then (by at most max_deg)."""
         if max_deg <= 0:
             return rotation
-        origin = self.m.store.origin
+        origin = self.arrays.origin
         ahead = min(chosen + self.cfg.steer_lookahead, clip_stop - 1)
         moves = rotate_ground(origin[ahead] - origin[chosen], rotation)
         fs = state.follow
@@ -175,8 +286,9 @@ class SegmentWalker:
         ratio = self.cfg.min_speed_ratio
         if ratio <= 0 or speed_mps <= 0 or not len(found):
             return costs, found
-        origin, fps = self.m.store.origin, self.m.db.fps
-        ahead = np.minimum(found + int(fps), self.m.clip_stop[self.m.db.frame_clip[found]] - 1)  # a second on
+        a = self.arrays
+        origin, fps = a.origin, a.fps
+        ahead = np.minimum(found + int(fps), a.clip_stop[a.frame_clip[found]] - 1)  # a second on
         moved = np.linalg.norm(origin[ahead] - origin[found], axis=1) / np.maximum((ahead - found) / fps, 1e-6)
         fast = moved >= ratio * speed_mps
         return (costs[fast], found[fast]) if fast.any() or strict else (costs, found)
@@ -188,31 +300,31 @@ class SegmentWalker:
         [start, stop); all of them (and True) when every one is busy."""
         if not self.busy or not len(found):
             return costs, found, False
-        free = self.busy.free_mask(self.m.db.frame_clip[found], start, stop)
+        free = self.busy.free_mask(self.arrays.frame_clip[found], start, stop)
         return (costs[free], found[free], False) if free.any() else (costs, found, True)
 
     def _hold(self, frames: SegmentFrames, seg: SegmentRoute, state: WalkState) -> Pick:
         """A standing segment (or a turn on the spot): the database's standing pose
         (standing.py) held where the character stands, turned from its facing to the
         segment's over the segment; the blender fills the seams as at any other pick."""
-        m = self.m
-        pose = standing_pose(m.db)
+        a = self.arrays
+        pose = self.search.standing_pose()
         n = frames.stop - frames.first
         fs = state.follow
         facings = eased_yaw(fs.facing, seg.facing, n) if frames.action in TURN_ACTIONS else np.full(n, fs.facing)
         here = np.array([fs.x, fs.z])
-        origin, facing0 = m.store.origin[pose.frame], float(m.store.facing[pose.frame])
+        origin, facing0 = a.origin[pose.frame], float(a.facing[pose.frame])
         rows = []
         for f in facings:
             rotation, translation = ground_transform_between(origin, facing0, here, float(f))
             rows.append((rotation, float(translation[0]), float(translation[1])))
         turned = float(wrap_angle_deg(facings[-1] - fs.facing))
         what = f"turned {turned:+.0f} deg on the spot" if frames.action in TURN_ACTIONS else "held"
-        info = m.db.clips[pose.clip_id]
+        info = a.clips[pose.clip_id]
         pick = Pick(
             segment_index=frames.index,
             clip=ClipRef(
-                db_version=m.db.version,
+                db_version=a.db_version,
                 clip_id=pose.clip_id,
                 start=pose.local,
                 stop=pose.local + 1,
@@ -229,7 +341,7 @@ class SegmentWalker:
             f"standing start of the database ({pose.speed_mps:.3f} m/s), {what} for {n} frames",
         )
         state.follow = FollowState(fs.x, fs.z, float(wrap_angle_deg(facings[-1])), rows[-1][0], 0.0, 0.0, 0.0)
-        state.next_frame = pose.frame + 1 if pose.frame + 1 < int(m.clip_stop[pose.clip_id]) else None
+        state.next_frame = pose.frame + 1 if pose.frame + 1 < int(a.clip_stop[pose.clip_id]) else None
         state.frame += n
         return pick
 
@@ -248,144 +360,222 @@ class SegmentWalker:
     def _segment(
         self, frames: SegmentFrames, seg: SegmentRoute, state: WalkState, rng: np.random.Generator
     ) -> Generator[Pick, None, None]:
-        m, cfg = self.m, self.cfg
-        planned = frames.stop - frames.first
-        # three ways a segment ends: arriving at its place (locomotion to somewhere), on the
-        # clock along its route (a stated duration with no destination: "walks around for 5 s"),
-        # on the clock at its place (actions)
-        on_route = frames.kind == "locomotion" and seg.route.length > self.arrival.radius_m
-        moving = on_route and not seg.timed
-        late = planned * self.arrival.max_time_factor + self.arrival.extra_s * m.db.fps
-        cap = int(math.ceil(late)) if moving else planned
-        cands = m.candidates(frames.text, frames.kind)
-        # standing with no standing caption to match (the text stage substituted one), or a turn
-        # on the spot (a turning walk held in place under-turns): the standing pose, held / turned
-        if not on_route and (frames.action in TURN_ACTIONS or (frames.action in STANDING_ACTIONS and cands.warnings)):
+        """One segment's picks: the standing pose held, or steps (search, length, placement,
+        pick) until it ends (SegmentEnd)."""
+        end = self._segment_end(frames, seg)
+        cands = self.search.candidates(frames.text, frames.kind)
+        if self._holds_standing_pose(frames, end, cands):
             yield self._hold(frames, seg, state)
             return
-        warnings = list(cands.warnings)
-        layer = None
-        if frames.layer_text is not None:  # "waves while walking": one action clip over the segment's picks
-            chosen_layer = choose_layer_clip(m, frames.layer_text, frames.index)
-            layer, warnings = chosen_layer.clip, warnings + chosen_layer.warnings
-        state.follow.progress = 0.0
-        state.follow.paced = 0.0
-        if not on_route:
-            seg, gap = self._anchor(seg, state)
-            if gap is not None:
-                warnings.append(
-                    f"segment {frames.index} ({frames.text!r}) starts {gap:.2f} m from "
-                    f"{seg.location or 'its place'}: it is held where it starts"
-                )
+        layer, warnings = self._layer(frames, cands)
+        seg = self._begin(frames, seg, state, end, warnings)
         played = 0
         first_pick = True
-        while played < cap:
-            remaining = cap - played
+        while played < end.cap:
+            remaining = end.cap - played
             q = self.query(state, seg, frames.kind)
-            playing = None if state.next_frame is None else int(m.db.frame_clip[state.next_frame])
-            costs, found, searched = m.pick_set(
-                q, frames.kind, cands, pose=state.next_frame is not None, playing=playing
-            )
-            if moving:
-                costs, found = self._fast_enough(costs, found, seg.speed_mps)
-            window = (state.frame, state.frame + (cfg.step_frames if frames.kind == "locomotion" else remaining))
-            costs, found, shared = self._not_busy(costs, found, *window)
-            cost, chosen = m.choose(costs, found, rng)
-            playing_on_ok = state.next_frame is not None and (
-                not moving
-                or len(self._fast_enough(costs[:1], np.array([state.next_frame]), seg.speed_mps, strict=True)[1]) > 0
-            ) and not self.busy.busy(int(m.db.frame_clip[state.next_frame]), *window)
-            if frames.kind == "locomotion" and playing_on_ok and len(costs):
-                cost, chosen = m.prefer_continuation(q, state.next_frame, searched, float(costs[0]), cost, chosen)
-            clip_id = int(m.db.frame_clip[chosen])
-            clip_stop = int(m.clip_stop[clip_id])
-            if frames.kind == "locomotion":
-                n = min(cfg.step_frames, remaining, clip_stop - 1 - chosen)
-            else:
-                n = min(remaining, clip_stop - 1 - chosen)
-                shortest = cfg.min_action_frames
-                if 0 < remaining - n < shortest <= remaining - shortest:
-                    n = remaining - shortest  # leave the next action pick a usable length
-            fs = state.follow
-            if chosen != state.next_frame:  # a new clip: place its frame on the character
-                rotation, _ = ground_transform_between(
-                    m.store.origin[chosen], float(m.store.facing[chosen]), np.array([fs.x, fs.z]), fs.facing
-                )
-                if frames.kind == "locomotion":
-                    most = cfg.steer_first_deg if first_pick else cfg.steer_max_deg
-                    rotation = self.steer(chosen, clip_stop, rotation, state, seg, most)
-                fs = FollowState(
-                    fs.x,
-                    fs.z,
-                    float(wrap_angle_deg(m.store.facing[chosen] + rotation)),
-                    rotation,
-                    fs.progress,
-                    fs.turn_rate,
-                    fs.paced,
-                )
-            placed = follow(
-                m.store.origin[chosen : chosen + n + 1],
-                m.store.facing[chosen : chosen + n + 1],
-                fs,
-                seg.route,
-                self.follow_params,
-                target_facing=None if on_route else seg.facing,
-                clamp_m=None if on_route else self.arrival.anchor_radius_m,
-                arrival_radius_m=self.arrival.radius_m if moving else None,
-                speed_mps=seg.speed_mps if on_route else 0.0,
-            )
+            choice = self._choose_frame(q, frames, seg, state, end, cands, remaining, rng)
+            n = self._step_length(frames.kind, choice.frame, remaining)
+            placed = self._place(choice.frame, n, frames.kind, seg, state, end, first_pick)
             if placed.arrived_at is not None:
                 n = placed.arrived_at
-            pick_warnings = warnings
-            warnings = []
-            if shared:
-                pick_warnings = [
-                    *pick_warnings,
-                    f"segment {frames.index} ({frames.text!r}): another character plays clip {clip_id} at the same "
-                    "time; no other candidate clip fits here",
-                ]
-            if cost > self.arrival.far_cost:
-                pick_warnings = [
-                    *pick_warnings,
-                    f"segment {frames.index} ({frames.text!r}): the nearest clip costs {cost:.0f} against the "
-                    f"query (typically below {self.arrival.far_cost:.0f}); the path follower corrects the rest",
-                ]
             played += n
             arrived = placed.arrived_at is not None
-            if moving and not arrived and played >= cap:
-                fs_end = placed.states[n]
-                gap = math.hypot(fs_end.x - seg.route.end[0], fs_end.z - seg.route.end[1])
-                pick_warnings = [
-                    *pick_warnings,
-                    f"segment {frames.index} ({frames.text!r}) did not reach "
-                    f"{seg.location or 'its end'} within {cap / CANONICAL_FPS:.1f} s: {gap:.2f} m short",
-                ]
-            local = chosen - int(m.clip_start[clip_id])
-            transforms = placed.transforms[:n]
-            yield Pick(
-                segment_index=frames.index,
-                clip=ClipRef(
-                    db_version=m.db.version,
-                    clip_id=clip_id,
-                    start=local,
-                    stop=local + n,
-                    rotation_deg=float(transforms[0, 0]),
-                    translation_m=(float(transforms[0, 1]), float(transforms[0, 2])),
-                    frame_transforms=[(float(r), float(x), float(z)) for r, x, z in transforms],
-                ),
-                output_start_frame=state.frame,
-                caption=cands.lookup(clip_id)[1],
-                similarity=cands.lookup(clip_id)[0],
-                feature_cost=max(cost, 0.0),
-                warnings=pick_warnings,
-                layer=None if layer is None else layer.model_copy(update={"offset": played - n}),
-            )
+            pick_warnings = self._step_warnings(frames, seg, end, warnings, choice, placed, n, played, arrived)
+            warnings = []
+            yield self._clip_pick(frames, choice, n, placed, state, cands, pick_warnings, layer, played - n)
             state.follow = placed.states[n]
-            state.next_frame = int(chosen + n)
+            state.next_frame = int(choice.frame + n)
             state.frame += n
             first_pick = False
             if arrived:
                 break
 
+    # ------------------------------------------------------------------ a segment's steps
+    def _segment_end(self, frames: SegmentFrames, seg: SegmentRoute) -> SegmentEnd:
+        planned = frames.stop - frames.first
+        on_route = frames.kind == "locomotion" and seg.route.length > self.arrival.radius_m
+        moving = on_route and not seg.timed
+        late = planned * self.arrival.max_time_factor + self.arrival.extra_s * self.arrays.fps
+        return SegmentEnd(on_route, moving, int(math.ceil(late)) if moving else planned)
 
-__all__ = ["SegmentRoute", "SegmentWalker", "WalkCheckpoint", "WalkState", "segment_routes"]
+    @staticmethod
+    def _holds_standing_pose(frames: SegmentFrames, end: SegmentEnd, cands: Candidates) -> bool:
+        """Standing with no standing caption to match (the text stage substituted one), or a
+        turn on the spot (a turning walk held in place under-turns): the standing pose, held
+        or turned."""
+        if end.on_route:
+            return False
+        return frames.action in TURN_ACTIONS or (frames.action in STANDING_ACTIONS and bool(cands.warnings))
+
+    def _layer(self, frames: SegmentFrames, cands: Candidates) -> tuple[LayerClip | None, list[str]]:
+        """The segment's upper-body layer ("waves while walking": one action clip over its
+        picks) if it has one, and the warnings its first pick carries."""
+        warnings = list(cands.warnings)
+        if frames.layer_text is None:
+            return None, warnings
+        chosen = self.search.layer_clip(frames.layer_text, frames.index)
+        return chosen.clip, warnings + chosen.warnings
+
+    def _begin(
+        self, frames: SegmentFrames, seg: SegmentRoute, state: WalkState, end: SegmentEnd, warnings: list[str]
+    ) -> SegmentRoute:
+        """The route the segment is played on, the character set at its start (a segment held
+        at its place and not reached is held where the character stands, with a warning)."""
+        state.follow.progress = 0.0
+        state.follow.paced = 0.0
+        if end.on_route:
+            return seg
+        seg, gap = self._anchor(seg, state)
+        if gap is not None:
+            warnings.append(
+                f"segment {frames.index} ({frames.text!r}) starts {gap:.2f} m from "
+                f"{seg.location or 'its place'}: it is held where it starts"
+            )
+        return seg
+
+    def _choose_frame(
+        self, q: np.ndarray, frames: SegmentFrames, seg: SegmentRoute, state: WalkState, end: SegmentEnd,
+        cands: Candidates, remaining: int, rng: np.random.Generator,
+    ) -> StepChoice:
+        """The frame a step plays from: the candidates' search (semantic tier first), fast enough
+        for a segment that must arrive, not a clip another character plays in the step's window
+        while any other fits, a seeded choice among the nearly best; a locomotion step plays the
+        current clip on when that costs about as little."""
+        a = self.arrays
+        playing = None if state.next_frame is None else int(a.frame_clip[state.next_frame])
+        costs, found, searched = self.search.pick_set(
+            q, frames.kind, cands, pose=state.next_frame is not None, playing=playing
+        )
+        if end.moving:
+            costs, found = self._fast_enough(costs, found, seg.speed_mps)
+        window = (state.frame, state.frame + (self.cfg.step_frames if frames.kind == "locomotion" else remaining))
+        costs, found, shared = self._not_busy(costs, found, *window)
+        cost, chosen = self.search.choose(costs, found, rng)
+        nxt = state.next_frame
+        if frames.kind == "locomotion" and nxt is not None and self._may_play_on(nxt, costs, seg, end, window) \
+                and len(costs):
+            cost, chosen = self.search.prefer_continuation(q, nxt, searched, float(costs[0]), cost, chosen)
+        return StepChoice(cost, chosen, shared)
+
+    def _may_play_on(
+        self, next_frame: int, costs: np.ndarray, seg: SegmentRoute, end: SegmentEnd, window: tuple[int, int]
+    ) -> bool:
+        """Whether the clip playing may go on: fast enough for a segment that must arrive, and
+        not played by another character in the step's window."""
+        if end.moving and not len(self._fast_enough(costs[:1], np.array([next_frame]), seg.speed_mps, strict=True)[1]):
+            return False
+        return not self.busy.busy(int(self.arrays.frame_clip[next_frame]), *window)
+
+    def _step_length(self, kind: str, chosen: int, remaining: int) -> int:
+        """Frames a step plays from `chosen` (before an arrival cuts it): a locomotion step,
+        or an action to its clip's end, leaving the next action pick a usable length."""
+        clip_stop = int(self.arrays.clip_stop[self.arrays.frame_clip[chosen]])
+        if kind == "locomotion":
+            return min(self.cfg.step_frames, remaining, clip_stop - 1 - chosen)
+        n = min(remaining, clip_stop - 1 - chosen)
+        shortest = self.cfg.min_action_frames
+        if 0 < remaining - n < shortest <= remaining - shortest:
+            n = remaining - shortest
+        return n
+
+    def _entered(self, chosen: int, kind: str, seg: SegmentRoute, state: WalkState, first_pick: bool) -> FollowState:
+        """The state a step starts from: the character's when its clip plays on; for a new clip,
+        the character with the clip's frame turned onto it (a locomotion clip also steered
+        toward the route ahead)."""
+        fs = state.follow
+        if chosen == state.next_frame:
+            return fs
+        a = self.arrays
+        here = np.array([fs.x, fs.z])
+        rotation, _ = ground_transform_between(a.origin[chosen], float(a.facing[chosen]), here, fs.facing)
+        if kind == "locomotion":
+            most = self.cfg.steer_first_deg if first_pick else self.cfg.steer_max_deg
+            rotation = self.steer(chosen, int(a.clip_stop[a.frame_clip[chosen]]), rotation, state, seg, most)
+        facing = float(wrap_angle_deg(a.facing[chosen] + rotation))
+        return FollowState(fs.x, fs.z, facing, rotation, fs.progress, fs.turn_rate, fs.paced)
+
+    def _place(
+        self, chosen: int, n: int, kind: str, seg: SegmentRoute, state: WalkState, end: SegmentEnd, first_pick: bool
+    ) -> FollowResult:
+        """The step's frames placed by the path follower: along the route, or held at the
+        segment's place and facing; a segment that must arrive stops on arrival."""
+        a = self.arrays
+        return follow(
+            a.origin[chosen : chosen + n + 1],
+            a.facing[chosen : chosen + n + 1],
+            self._entered(chosen, kind, seg, state, first_pick),
+            seg.route,
+            self.follow_params,
+            target_facing=None if end.on_route else seg.facing,
+            clamp_m=None if end.on_route else self.arrival.anchor_radius_m,
+            arrival_radius_m=self.arrival.radius_m if end.moving else None,
+            speed_mps=seg.speed_mps if end.on_route else 0.0,
+        )
+
+    def _step_warnings(
+        self, frames: SegmentFrames, seg: SegmentRoute, end: SegmentEnd, carried: list[str], choice: StepChoice,
+        placed: FollowResult, n: int, played: int, arrived: bool,
+    ) -> list[str]:
+        """The step's warnings: those carried from the segment's start, a clip shared with
+        another character, a far match, a missed arrival."""
+        out = carried
+        if choice.shared:
+            clip_id = int(self.arrays.frame_clip[choice.frame])
+            out = [
+                *out,
+                f"segment {frames.index} ({frames.text!r}): another character plays clip {clip_id} at the same "
+                "time; no other candidate clip fits here",
+            ]
+        if choice.cost > self.arrival.far_cost:
+            out = [
+                *out,
+                f"segment {frames.index} ({frames.text!r}): the nearest clip costs {choice.cost:.0f} against the "
+                f"query (typically below {self.arrival.far_cost:.0f}); the path follower corrects the rest",
+            ]
+        if end.moving and not arrived and played >= end.cap:
+            fs_end = placed.states[n]
+            gap = math.hypot(fs_end.x - seg.route.end[0], fs_end.z - seg.route.end[1])
+            out = [
+                *out,
+                f"segment {frames.index} ({frames.text!r}) did not reach "
+                f"{seg.location or 'its end'} within {end.cap / CANONICAL_FPS:.1f} s: {gap:.2f} m short",
+            ]
+        return out
+
+    def _clip_pick(
+        self, frames: SegmentFrames, choice: StepChoice, n: int, placed: FollowResult, state: WalkState,
+        cands: Candidates, warnings: list[str], layer: LayerClip | None, offset: int,
+    ) -> Pick:
+        """The step as a pick: n frames of the chosen clip with the follower's per-frame
+        transforms, starting at the character's output frame (layer offset: frames of the
+        segment played before it)."""
+        a = self.arrays
+        clip_id = int(a.frame_clip[choice.frame])
+        local = choice.frame - int(a.clip_start[clip_id])
+        transforms = placed.transforms[:n]
+        similarity, caption = cands.lookup(clip_id)
+        return Pick(
+            segment_index=frames.index,
+            clip=ClipRef(
+                db_version=a.db_version,
+                clip_id=clip_id,
+                start=local,
+                stop=local + n,
+                rotation_deg=float(transforms[0, 0]),
+                translation_m=(float(transforms[0, 1]), float(transforms[0, 2])),
+                frame_transforms=[(float(r), float(x), float(z)) for r, x, z in transforms],
+            ),
+            output_start_frame=state.frame,
+            caption=caption,
+            similarity=similarity,
+            feature_cost=max(choice.cost, 0.0),
+            warnings=warnings,
+            layer=None if layer is None else layer.model_copy(update={"offset": offset}),
+        )
+
+
+__all__ = [
+    "MotionSearch", "SegmentEnd", "SegmentRoute", "SegmentWalker", "StepChoice", "WalkArrays", "WalkCheckpoint",
+    "WalkState", "segment_routes",
+]
