@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from proto.v1.plan import Plan
 from proto.v1.retrieval import BusyClip, Pick, StartPose
 from services.retrieval.domain.artifacts import FeatureStore
 from services.retrieval.domain.busy_clips import BusyClips
@@ -294,7 +295,7 @@ class MotionMatcher:
     def standing_pose(self) -> StandingPose:
         return standing_pose(self.db)
 
-    def _start_state(self, plan, track: PlanTrack, start: StartPose | None) -> WalkState:  # noqa: ANN001
+    def _start_state(self, plan: Plan, track: PlanTrack, start: StartPose | None) -> WalkState:
         position = np.asarray(getattr(plan, "start_position", None) or track.position(0), dtype=float)
         facing = getattr(plan, "start_facing", None)
         facing = track.facing_at(0) if facing is None else float(facing)
@@ -313,7 +314,7 @@ class MotionMatcher:
         return WalkState(here, info.start + start.frame)
 
     def match_plan(
-        self, plan, *, seed: int = 0, start: StartPose | None = None,  # noqa: ANN001 - proto.v1.plan.Plan
+        self, plan: Plan, *, seed: int = 0, start: StartPose | None = None,
         exclude: list[BusyClip] | None = None, resume: WalkCheckpoint | None = None,
         record: dict[int, WalkCheckpoint] | None = None,
     ) -> Generator[Pick, None, None]:
