@@ -27,7 +27,7 @@ from motioncore import CANONICAL_FPS, budget
 from motioncore.body_mesh import BodyMesh
 from motioncore.retarget import Rig
 from motioncore.rotations import quat_normalize, quat_to_matrix
-from motioncore.skeleton import Motion, Skeleton, forward_kinematics
+from motioncore.skeleton import Motion, Skeleton
 
 GENERATOR = "StoryMotion"
 
@@ -449,14 +449,16 @@ def _rig(gltf: gl.GLTF2) -> Rig:
         local = _node_matrix(node)
         if n == order[0]:
             t, q, s = _decompose(above @ local)
-            outer = 1.0
+            outer, parent_slot = 1.0, -1
         else:
+            if pn is None:  # the order walks down from the root: every other joint has a parent
+                raise GlbError(f"joint node {n} has no parent in the skin")
             t, q, s = _decompose(local)
-            outer = scale_of[pn]  # type: ignore[index]
+            outer, parent_slot = scale_of[pn], slot[pn]
             t = t * outer
         scale_of[n] = outer * s
         names.append(node.name or f"joint{len(names)}")
-        parents.append(-1 if n == order[0] else slot[pn])  # type: ignore[index]
+        parents.append(parent_slot)
         offsets.append(t)
         rests.append(q)
     if len(set(names)) != len(names):
@@ -523,9 +525,3 @@ def glb_motion(data: bytes) -> tuple[Rig, Motion]:
         elif channel.target.path == "translation" and j == 0:
             root = values
     return rig, Motion(rig.skeleton, quat_normalize(rotations), root, fps=fps)
-
-
-def glb_joint_positions(data: bytes) -> np.ndarray:
-    """(T, J, 3) world joint positions of a GLB's animation (our FK over glb_motion)."""
-    _, motion = glb_motion(data)
-    return forward_kinematics(motion.skeleton, motion.rotations, motion.root_positions)[0]

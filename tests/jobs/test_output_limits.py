@@ -1,4 +1,4 @@
-"""The size of a result is bounded (issue 17, item 3): frames x joints per request and per API
+"""The size of a result is bounded: frames x joints per request and per API
 key, a JSON result held as text rather than Python objects, stored job results capped.
 
 The fake database has 5 joints and the fake scheduler makes 2 s of motion per sentence.
@@ -62,7 +62,7 @@ async def test_open_generations_of_one_key_are_bounded(monkeypatch: pytest.Monke
 
 
 def test_json_result_is_held_as_text_not_python_objects() -> None:
-    """The one-object JSON result used to hold every frame as lists of floats (~10x its size)."""
+    """The one-object JSON result is held as text: as lists of floats every frame would take ~10x its size."""
     pipeline = fake_pipeline()
     request = GenerateRequest(story=story(60), scene_name="yard", fps=120.0, format="json")  # 14,400 frames
     tracemalloc.start()
