@@ -2,7 +2,9 @@
 
 `create_app(settings, stages=...)` is the factory the web player and the jobs
  extend with their own routers. Heavy things (database, models, HTTP clients) are
-built once in the lifespan, or handed in (tests pass `pipeline=` to share one across apps).
+built once in the lifespan, the pipeline with the request limits of the security settings, or
+handed in (tests pass `pipeline=` to share one across apps; it checks requests with the limits
+it was built with).
 """
 
 from __future__ import annotations
@@ -10,21 +12,37 @@ from __future__ import annotations
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from typing import Any
 
 from fastapi import FastAPI
 from starlette.concurrency import run_in_threadpool
 
 from gateway.errors import ERROR_RESPONSES, install_error_handlers
 from gateway.jobs.plugin import install_jobs
-from gateway.openapi import install_openapi
+from gateway.openapi import add_raw_body_models
 from gateway.pipeline.factory import build_pipeline
 from gateway.pipeline.orchestrator import Pipeline
 from gateway.pipeline.stages import Stages
 from gateway.routes import contract, generate, health, meta, rigs, stream, web
-from gateway.security import install_security
+from gateway.security.install import describe_security, install_security
+from gateway.security.limits import Limits
+from gateway.security.settings import SecuritySettings
 from gateway.settings import GatewaySettings
 
 log = logging.getLogger("storymotion.gateway")
+
+
+class GatewayApp(FastAPI):
+    """The gateway's app. Its OpenAPI document adds what FastAPI does not collect: the raw-body
+    models (gateway.openapi) and the security layer's scheme and answers (gateway.security)."""
+
+    def openapi(self) -> dict[str, Any]:
+        if self.openapi_schema:
+            return self.openapi_schema
+        schema = super().openapi()  # cached by FastAPI; completed in place
+        add_raw_body_models(schema)
+        describe_security(schema, self.state.keyring, self.state.limits)
+        return schema
 
 
 def create_app(
@@ -35,20 +53,25 @@ def create_app(
     pipeline: Pipeline | None = None,
 ) -> FastAPI:
     settings = settings or GatewaySettings()
+    security = SecuritySettings()
+    limits = Limits.from_settings(security)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         owned = pipeline is None
-        if owned:
-            app.state.pipeline = await run_in_threadpool(build_pipeline, settings, stages, db)
-        log.info("gateway ready (%s mode)", settings.gateway_mode)
         try:
-            yield
-        finally:
             if owned:
-                app.state.pipeline.stages.close()
+                app.state.pipeline = await run_in_threadpool(build_pipeline, settings, stages, db, limits)
+            log.info("gateway ready (%s mode)", settings.gateway_mode)
+            try:
+                yield
+            finally:
+                if owned:
+                    app.state.pipeline.stages.close()
+        finally:
+            await app.state.redis.close()  # the jobs' Redis client, made on first use
 
-    app = FastAPI(
+    app = GatewayApp(
         title="StoryMotion gateway",
         version="1.0.0",
         description=(
@@ -70,9 +93,8 @@ def create_app(
     routers = (health.router, meta.router, rigs.router, generate.router, stream.router, contract.router)
     for router in routers:
         app.include_router(router)
-    install_openapi(app)  # the stream messages' schemas (raw bodies) as named components
-    # Jobs: /v1/jobs on Redis; then API keys, limits and CORS in front of /v1.
-    install_security(app, settings, install_jobs(app))
+    # Jobs: /v1/jobs on Redis; then API keys, rate limits and CORS in front of /v1.
+    install_security(app, settings, install_jobs(app, security_settings=security), security, limits)
     # The web player: /, /static/*, /vendor/three/* (npm), /examples/stories*.
     app.include_router(web.web_router(settings.web_dir))
     return app

@@ -2,15 +2,16 @@
 
 The stream messages (NDJSON lines, SSE `data`, WebSocket texts) and the job events travel
 inside raw bodies, so FastAPI, which collects the models of JSON bodies only, would leave them
-out; `install_openapi(app)` adds them as named component schemas (the `StreamMessage` union
-included) that the media types' `itemSchema` / `contentSchema` refer to. A generated client then
-has PlanMessage, FramesMessage, ... to parse a streamed line with. Names that FastAPI already
-made are kept as they are.
+out; `add_raw_body_models(schema)` (called by gateway.app.GatewayApp.openapi) adds them as
+named component schemas (the `StreamMessage` union included) that the media types'
+`itemSchema` / `contentSchema` refer to. A generated client then has PlanMessage,
+FramesMessage, ... to parse a streamed line with. Names that FastAPI already made are kept as
+they are.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from pydantic import BaseModel, TypeAdapter
 
@@ -25,9 +26,6 @@ from proto.v1.gateway import (
     StreamMessage,
 )
 from proto.v1.jobs import JobEvent
-
-if TYPE_CHECKING:
-    from fastapi import FastAPI
 
 REF_TEMPLATE = "#/components/schemas/{model}"
 # CastResult: the JSON result of a story with several characters (a GenerateResult for one)
@@ -54,15 +52,8 @@ def component_schemas() -> dict[str, dict[str, Any]]:
     return out
 
 
-def install_openapi(app: FastAPI) -> None:
-    """Add the raw-body models to the app's OpenAPI components (wraps app.openapi)."""
-    original = app.openapi
-
-    def openapi() -> dict[str, Any]:
-        schema = original()
-        comps = schema.setdefault("components", {}).setdefault("schemas", {})
-        for name, body in component_schemas().items():
-            comps.setdefault(name, body)
-        return schema
-
-    app.openapi = openapi  # type: ignore[method-assign]
+def add_raw_body_models(schema: dict[str, Any]) -> None:
+    """Add the raw-body models to the OpenAPI document `schema`'s components (gateway.app.GatewayApp.openapi)."""
+    comps = schema.setdefault("components", {}).setdefault("schemas", {})
+    for name, body in component_schemas().items():
+        comps.setdefault(name, body)

@@ -4,7 +4,8 @@
 matched: story length and emptiness, the scene (by name or inline, its size), the blend
 method, the plan itself (the scheduler checks the scene's geometry and the story), the motion
 length and the size of the output, the rig to retarget to. A direct generation runs it in
-Pipeline.start (through gateway.security.limits.LimitedPipeline); a job's worker runs it
+Pipeline.check, with the limits the pipeline was built with (gateway.security.budget calls it
+once per request, under the request's one deadline); a job's worker runs it
 before the job's generation, so a story that cannot be planned is a failed job whose error has
 the same type, message and field as the direct generation's 4xx.
 
@@ -18,6 +19,7 @@ bounded by its share of the workers.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from gateway.errors import GatewayError, NotFound
 from gateway.pipeline.framing import frame_count
@@ -27,6 +29,10 @@ from proto.v1.cast import CastPlan
 from proto.v1.gateway import GenerateRequest
 from proto.v1.open_floor import open_floor_scene
 from proto.v1.plan import Plan, Scene
+
+if TYPE_CHECKING:
+    from gateway.pipeline.orchestrator import Pipeline
+    from motioncore.retarget import Retargeter
 
 
 @dataclass(frozen=True)
@@ -44,7 +50,7 @@ def _prefixed(exc: GatewayError, prefix: str) -> GatewayError:
     return exc
 
 
-def check_request(pipeline, request: GenerateRequest, limits: Limits | None = None,  # noqa: ANN001 - Pipeline
+def check_request(pipeline: Pipeline, request: GenerateRequest, limits: Limits | None = None,
                   prefix: str = "", stream: bool | None = None) -> Checked:
     """Check and plan `request`; raises GatewayError (field prefixed by `prefix`) or StageUnavailable.
     stream: whether the result is sent as a stream (no output total); None: by its format."""
@@ -56,7 +62,7 @@ def check_request(pipeline, request: GenerateRequest, limits: Limits | None = No
         raise
 
 
-def check_submission(pipeline, request: GenerateRequest, limits: Limits | None = None,  # noqa: ANN001
+def check_submission(pipeline: Pipeline, request: GenerateRequest, limits: Limits | None = None,
                      prefix: str = "") -> Scene:
     """The checks of `check_request` that need no plan and no file parsed (microseconds a story,
     bar the blender's cached list of methods): story length and emptiness, the scene by name or
@@ -69,7 +75,7 @@ def check_submission(pipeline, request: GenerateRequest, limits: Limits | None =
         raise
 
 
-def resolve_scene(pipeline, request: GenerateRequest) -> Scene:  # noqa: ANN001
+def resolve_scene(pipeline: Pipeline, request: GenerateRequest) -> Scene:
     if request.scene is not None:
         return request.scene
     if request.scene_name is None:  # a story without a scene happens on the open floor
@@ -83,19 +89,19 @@ def resolve_scene(pipeline, request: GenerateRequest) -> Scene:  # noqa: ANN001
         ) from None
 
 
-def blender_methods(pipeline) -> list[str] | None:  # noqa: ANN001
+def blender_methods(pipeline: Pipeline) -> list[str] | None:
     """The blender's methods, when its client can list them (the fakes of some tests cannot)."""
     lister = getattr(pipeline.stages.blender, "methods", None)
     return lister() if callable(lister) else None
 
 
-def default_blend_method(pipeline) -> str:  # noqa: ANN001
+def default_blend_method(pipeline: Pipeline) -> str:
     """pmt when the blender has its trained model, else inertialization (a skeleton without a
     model yet: `storymotion generate` and the evaluations then use the classical blend)."""
     return "pmt" if "pmt" in (blender_methods(pipeline) or []) else "inertialization"
 
 
-def check_blend_method(pipeline, method: str) -> None:  # noqa: ANN001
+def check_blend_method(pipeline: Pipeline, method: str) -> None:
     methods = blender_methods(pipeline)
     if methods and method not in methods:
         raise GatewayError(f"unknown blend method {method!r}; this blender offers {', '.join(methods)}",
@@ -105,7 +111,7 @@ def check_blend_method(pipeline, method: str) -> None:  # noqa: ANN001
 DEFAULT_MAX_MOTION_S = 600.0  # SecuritySettings.max_motion_s's default, for a pipeline without limits
 
 
-def output_limit(pipeline, limits: Limits | None = None) -> int:  # noqa: ANN001
+def output_limit(pipeline: Pipeline, limits: Limits | None = None) -> int:
     """Joint-frames one body result may hold: GatewaySettings.max_output_joint_frames, or (None)
     the longest motion the limits allow at 30 fps on the database's skeleton."""
     explicit = getattr(pipeline.settings, "max_output_joint_frames", None)
@@ -122,7 +128,7 @@ def is_stream(request: GenerateRequest) -> bool:
     return get_format(request.format).stream
 
 
-def check_output_size(pipeline, plan: Plan | CastPlan, fps: float, njoints: int | None = None,  # noqa: ANN001
+def check_output_size(pipeline: Pipeline, plan: Plan | CastPlan, fps: float, njoints: int | None = None,
                       limits: Limits | None = None) -> None:
     """Frames x joints of a body result, bounded per request (output_limit); njoints: the output
     skeleton's (a rig's), default the database's."""
@@ -138,7 +144,7 @@ def check_output_size(pipeline, plan: Plan | CastPlan, fps: float, njoints: int 
             "(ask for a lower fps or split the story)", field=field, status=413, type="output_too_large")
 
 
-def check_rig_name(pipeline, request: GenerateRequest) -> None:  # noqa: ANN001
+def check_rig_name(pipeline: Pipeline, request: GenerateRequest) -> None:
     """A rig named by the request is one of the server's (404 rig.name); an inline one is read
     with the plan (check_request)."""
     rig = getattr(request, "rig", None)
@@ -154,7 +160,7 @@ def check_rig_name(pipeline, request: GenerateRequest) -> None:  # noqa: ANN001
         raise NotFound(f"no rig named {rig.name!r}; known rigs: {', '.join(names) or 'none'}", field="rig.name")
 
 
-def _check_cheap(pipeline, request: GenerateRequest, limits: Limits | None) -> Scene:  # noqa: ANN001
+def _check_cheap(pipeline: Pipeline, request: GenerateRequest, limits: Limits | None) -> Scene:
     settings = pipeline.settings
     if request.plan is not None:  # a plan as input (proto.v1.plan_input): no story to check
         return _check_plan_cheap(pipeline, request, limits)
@@ -172,7 +178,7 @@ def _check_cheap(pipeline, request: GenerateRequest, limits: Limits | None) -> S
     return scene
 
 
-def _check(pipeline, request: GenerateRequest, limits: Limits | None, stream: bool) -> Checked:  # noqa: ANN001
+def _check(pipeline: Pipeline, request: GenerateRequest, limits: Limits | None, stream: bool) -> Checked:
     scene = _check_cheap(pipeline, request, limits)
     retargeter = pipeline.retargeter(request) if getattr(request, "rig", None) is not None else None
     if request.plan is not None:
@@ -191,7 +197,7 @@ def _check(pipeline, request: GenerateRequest, limits: Limits | None, stream: bo
     return _checked_plan(pipeline, request, limits, scene, plan, retargeter, stream)
 
 
-def _check_plan_cheap(pipeline, request: GenerateRequest, limits: Limits | None) -> Scene:  # noqa: ANN001
+def _check_plan_cheap(pipeline: Pipeline, request: GenerateRequest, limits: Limits | None) -> Scene:
     """A plan input's checks that need no planning: the scene, blend method, rig name, and an
     edit's format and content hash (409 for a stale previous result)."""
     from gateway.formats import get_format
@@ -211,7 +217,7 @@ def _check_plan_cheap(pipeline, request: GenerateRequest, limits: Limits | None)
     return scene
 
 
-def _plan_input(pipeline, request: GenerateRequest, scene: Scene) -> Plan:  # noqa: ANN001
+def _plan_input(pipeline: Pipeline, request: GenerateRequest, scene: Scene) -> Plan:
     """The timed plan of a plan input (and, for an edit, a check that the previous plan still plans)."""
     from gateway.pipeline.resume import previous_timed_plan
 
@@ -228,8 +234,8 @@ def _plan_input(pipeline, request: GenerateRequest, scene: Scene) -> Plan:  # no
     return plan
 
 
-def _checked_cast(pipeline, request: GenerateRequest, limits: Limits | None, scene: Scene,  # noqa: ANN001
-                  cast: CastPlan, retargeter, stream: bool) -> Checked:  # noqa: ANN001 - Retargeter | None
+def _checked_cast(pipeline: Pipeline, request: GenerateRequest, limits: Limits | None, scene: Scene,
+                  cast: CastPlan, retargeter: Retargeter | None, stream: bool) -> Checked:
     """A story with several characters: each character's plan checked as one story's, and the
     output size over all of them; the format must hold several skeletons."""
     from gateway.pipeline.cast import check_cast_format
@@ -253,8 +259,8 @@ def _checked_cast(pipeline, request: GenerateRequest, limits: Limits | None, sce
     return Checked(scene=scene, plan=cast, njoints=njoints)
 
 
-def _checked_plan(pipeline, request: GenerateRequest, limits: Limits | None, scene: Scene, plan: Plan,  # noqa: ANN001
-                  retargeter, stream: bool) -> Checked:  # noqa: ANN001 - Retargeter | None
+def _checked_plan(pipeline: Pipeline, request: GenerateRequest, limits: Limits | None, scene: Scene, plan: Plan,
+                  retargeter: Retargeter | None, stream: bool) -> Checked:
     njoints = retargeter.target.skeleton.njoints if retargeter is not None else None
     try:
         if limits is not None:

@@ -49,10 +49,14 @@ def real_stages(motion_db):
 
 @pytest.fixture(scope="session")
 def real_pipeline(motion_db, real_stages):
+    """The real stages' pipeline, built as the gateway app builds its own: with the gateway's limits."""
     from gateway.pipeline.factory import build_pipeline
+    from gateway.security.limits import Limits
+    from gateway.security.settings import SecuritySettings
     from gateway.settings import GatewaySettings
 
-    return build_pipeline(GatewaySettings(gateway_mode="embedded"), real_stages, motion_db)
+    limits = Limits.from_settings(SecuritySettings())
+    return build_pipeline(GatewaySettings(gateway_mode="embedded"), real_stages, motion_db, limits)
 
 
 # In CI (CI=true) a skipped test fails the run unless its reason matches a line of

@@ -1,14 +1,12 @@
 """Plugging the jobs into the gateway app: the /v1/jobs routes and one Redis pool per app.
 
 `install_jobs(app, settings)` is called by gateway.app.create_app. The Redis client is made
-on first use (in the server's loop) and closed when the app's lifespan ends.
+on first use (in the server's loop) and closed when the app's lifespan ends (create_app's).
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import AsyncIterator
-from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
 
@@ -47,17 +45,4 @@ def install_jobs(app: FastAPI, jobs_settings: JobsSettings | None = None,
     if not redis.configured:
         log.warning("no STORYMOTION_REDIS_URL: /v1/jobs answers 501 (jobs need Redis)")
     app.include_router(jobs_routes.router)
-
-    inner = app.router.lifespan_context
-
-    @asynccontextmanager
-    async def lifespan(a: FastAPI) -> AsyncIterator[object]:
-        try:
-            async with inner(a) as state:
-                yield state
-        finally:
-            await redis.close()
-
-    # starlette types a lifespan as stateless or stateful; this one passes on whichever the inner one is
-    app.router.lifespan_context = lifespan  # type: ignore[assignment]
     return redis

@@ -7,6 +7,7 @@ import logging
 from gateway.pipeline.orchestrator import DatabaseView, Pipeline
 from gateway.pipeline.stages import Stages
 from gateway.scenes import SceneStore
+from gateway.security.limits import Limits
 from gateway.settings import GatewaySettings
 from proto.v1.plan import GaitSpeed
 
@@ -69,9 +70,12 @@ def http_stages(settings: GatewaySettings, db=None) -> Stages:  # noqa: ANN001 -
     )
 
 
-def build_pipeline(settings: GatewaySettings, stages: Stages | None = None, db=None) -> Pipeline:  # noqa: ANN001
-    """The pipeline for `settings.gateway_mode`, or around the given stages (tests)."""
+def build_pipeline(settings: GatewaySettings, stages: Stages | None = None, db=None,  # noqa: ANN001
+                   limits: Limits | None = None) -> Pipeline:
+    """The pipeline for `settings.gateway_mode`, or around the given stages (tests), checking
+    requests with `limits` (the gateway app's; None: a caller that trusts its input)."""
     db = db if db is not None else open_db(settings)
     if stages is None:
         stages = embedded_stages(db, settings) if settings.gateway_mode == "embedded" else http_stages(settings, db)
-    return Pipeline(stages, DatabaseView.from_database(db), settings, SceneStore.from_dir(settings.scenes_dir))
+    return Pipeline(stages, DatabaseView.from_database(db), settings, SceneStore.from_dir(settings.scenes_dir),
+                    limits)

@@ -30,7 +30,9 @@ from gateway.pipeline.stages import BlendSegment, Stages
 from gateway.pipeline.timeline import revised_plan, segment_frames, segment_timings
 from gateway.rigs import RigStore, retarget_events, skeleton_message
 from gateway.scenes import SceneStore
+from gateway.security.limits import Limits
 from gateway.settings import GatewaySettings
+from gateway.validation import Checked, check_request
 from motioncore import CANONICAL_FPS
 from motioncore.skeleton import Skeleton
 from proto.v1.cast import CastPlan
@@ -372,11 +374,20 @@ class Generation:
 
 
 class Pipeline:
-    def __init__(self, stages: Stages, db: DatabaseView, settings: GatewaySettings, scenes: SceneStore) -> None:
+    """The stages, the database and the limits a request is checked with.
+
+    `limits`: the gateway's request limits (scene size, motion length); None for a caller that
+    trusts its input (the command line's generate, the evaluations): the output size is bounded
+    all the same (gateway.validation.output_limit).
+    """
+
+    def __init__(self, stages: Stages, db: DatabaseView, settings: GatewaySettings, scenes: SceneStore,
+                 limits: Limits | None = None) -> None:
         self.stages = stages
         self.db = db
         self.settings = settings
         self.scenes = scenes
+        self.limits = limits
         self.counters = Counters()
         self.rigs = RigStore(getattr(settings, "rigs_dir", None))
         self.resume_cache = ResumeCache.from_settings(settings)  # finished results' checkpoints, for edits
@@ -388,8 +399,8 @@ class Pipeline:
     ) -> Generation:
         """Plan and open the pick stream; raises GatewayError / StageUnavailable before any output.
 
-        `plan`: the plan gateway.validation.check_request made for this request (it checks the
-        request first); without one the request is checked and planned here. `start`: the pose
+        `plan`: the plan `check` made for this request; without one the request is checked and
+        planned here. `start`: the pose
         the character begins in (evaluation's seeded start poses); None: retrieval chooses.
         `exclude`: clips other characters of the story play, and when (gateway.pipeline.cast).
         A CastPlan (a story with several characters) gives a gateway.pipeline.cast.CastGeneration.
@@ -399,9 +410,7 @@ class Pipeline:
 
         started = time.perf_counter()
         if plan is None:
-            from gateway.validation import check_request
-
-            plan = check_request(self, request).plan
+            plan = self.check(request).plan
         if isinstance(plan, CastPlan):  # several characters: each through this pipeline (gateway.pipeline.cast)
             from gateway.pipeline.cast import start_cast
 
@@ -429,6 +438,10 @@ class Pipeline:
             raise
         self.counters.add(active=1, started=1)
         return generation
+
+    def check(self, request: GenerateRequest, prefix: str = "", stream: bool | None = None) -> Checked:
+        """Check and plan `request` with this pipeline's limits (gateway.validation.check_request)."""
+        return check_request(self, request, self.limits, prefix, stream)
 
     def retargeter(self, request: GenerateRequest) -> Retargeter | None:
         """The retargeter onto the request's rig (None: none asked); NotFound / 422 naming the field."""

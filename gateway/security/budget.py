@@ -11,10 +11,15 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from gateway.errors import GatewayError
 from gateway.pipeline.deadline import stage_deadline
 from gateway.pipeline.framing import frame_count
+
+if TYPE_CHECKING:
+    from gateway.pipeline.orchestrator import Generation, Pipeline
+    from proto.v1.gateway import GenerateRequest
 
 
 class TooMuchOutput(GatewayError):
@@ -74,24 +79,22 @@ def key_of(connection) -> str:  # noqa: ANN001 - a Request or a WebSocket
     return getattr(principal, "key_id", None) or "open"
 
 
-def start_within_budget(pipeline, request, budget: OutputBudget | None, key: str,  # noqa: ANN001, ANN201
-                        stream: bool | None = None):
-    """Check and plan `request`, take its lease, start it: (generation, lease or None). Blocking;
-    everything it waits on shares one deadline (GatewaySettings.stage_deadline_s). A stream
+def start_within_budget(pipeline: Pipeline, request: GenerateRequest, budget: OutputBudget | None, key: str,
+                        stream: bool | None = None) -> tuple[Generation, Lease | None]:
+    """Check and plan `request` (once, with the pipeline's limits), take its lease, start it:
+    (generation, lease or None). Blocking; everything it waits on shares one deadline
+    (GatewaySettings.stage_deadline_s), entered here only. A stream
     (stream=True, or None and its format is one: gateway.formats) takes no lease: it is paced
     by its key's frames per second instead (gateway.security.streamrate)."""
     from gateway.validation import is_stream
 
     stream = is_stream(request) if stream is None else stream
-    with stage_deadline(getattr(pipeline.settings, "stage_deadline_s", None)):
-        check = getattr(pipeline, "check", None)
-        if check is None:
-            return pipeline.start(request), None
-        checked = check(request, stream=stream)
+    with stage_deadline(pipeline.settings.stage_deadline_s):
+        checked = pipeline.check(request, stream=stream)
         if budget is None or stream:
             return pipeline.start(request, plan=checked.plan), None
         # the output's joints: a rig's, when the frames leave on one, else the database's
-        njoints = getattr(checked, "njoints", None) or pipeline.db.skeleton.njoints
+        njoints = checked.njoints or pipeline.db.skeleton.njoints
         characters = len(getattr(checked.plan, "characters", None) or [None])  # a cast: every character's frames
         amount = frame_count(checked.plan.duration_s, float(request.fps)) * njoints * characters
         lease = budget.acquire(key, amount)

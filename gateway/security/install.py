@@ -1,15 +1,15 @@
 """Installing the security layer on the gateway app (imported through gateway.security).
 
-`install_security(app, gateway_settings, redis)` (called by gateway.app.create_app): checks
-the bind address (no keys -> loopback only, else refuse to start), adds the security
-middleware and CORS for the configured origins, applies the size limits to the pipeline, and
-declares the API key and the 401/413/429 answers in the OpenAPI.
+`install_security(app, gateway_settings, redis, settings, limits)` (called by
+gateway.app.create_app, which builds the pipeline with the same limits): checks the bind
+address (no keys -> loopback only, else refuse to start), adds the security middleware and
+CORS for the configured origins. `describe_security(schema, keyring, limits)` declares the API
+key and the 401/413/429 answers in the app's OpenAPI document (gateway.app.GatewayApp.openapi).
 """
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator
-from contextlib import asynccontextmanager
+from typing import TYPE_CHECKING, Any
 
 from fastapi import FastAPI
 from starlette.middleware.cors import CORSMiddleware
@@ -17,11 +17,14 @@ from starlette.middleware.cors import CORSMiddleware
 from gateway.jobs.connection import RedisProvider
 from gateway.security.budget import OutputBudget
 from gateway.security.keys import KeyRing, check_bind
-from gateway.security.limits import LimitedPipeline, Limits
+from gateway.security.limits import Limits
 from gateway.security.logscrub import install_log_redaction
 from gateway.security.middleware import SecurityMiddleware, protected
 from gateway.security.settings import SecuritySettings
 from gateway.security.streamrate import StreamRate
+
+if TYPE_CHECKING:
+    from gateway.settings import GatewaySettings
 
 _ENVELOPE = {"$ref": "#/components/schemas/ErrorEnvelope"}
 _ADDED = {
@@ -32,19 +35,13 @@ _ADDED = {
 }
 
 
-def _wrap_pipeline(app: FastAPI, limits: Limits) -> None:
-    p = getattr(app.state, "pipeline", None)
-    if p is not None and not isinstance(p, LimitedPipeline):
-        app.state.pipeline = LimitedPipeline(p, limits)
-
-
-def install_security(app: FastAPI, gateway_settings, redis: RedisProvider,  # noqa: ANN001 - GatewaySettings
-                     settings: SecuritySettings | None = None, host: str | None = None) -> KeyRing:
-    settings = settings or SecuritySettings()
+def install_security(app: FastAPI, gateway_settings: GatewaySettings, redis: RedisProvider,
+                     settings: SecuritySettings, limits: Limits, host: str | None = None) -> KeyRing:
+    """The security layer in front of /v1; `limits` (Limits.from_settings(settings)) are the ones
+    the app's pipeline checks requests with, kept on app.state for the jobs and the WebSocket."""
     keyring = KeyRing.from_settings(settings.api_keys, settings.api_keys_file)
     check_bind(host or gateway_settings.gateway_host, keyring)
     install_log_redaction()  # ?api_key= (the web player's WebSocket) never reaches a log
-    limits = Limits.from_settings(settings)
     app.state.keyring = keyring
     app.state.limits = limits
     app.state.output_budget = OutputBudget(gateway_settings.max_output_joint_frames_per_key)
@@ -58,56 +55,38 @@ def install_security(app: FastAPI, gateway_settings, redis: RedisProvider,  # no
                            allow_headers=["Authorization", "X-API-Key", "Content-Type"],
                            expose_headers=["Retry-After", "X-StoryMotion-Frames", "X-StoryMotion-Fps"])
 
-    # The pipeline built (or handed in) by the gateway gets the scene and motion-length limits.
-    _wrap_pipeline(app, limits)
-    inner = app.router.lifespan_context
-
-    @asynccontextmanager
-    async def lifespan(a: FastAPI) -> AsyncIterator[object]:
-        async with inner(a) as state:
-            _wrap_pipeline(a, limits)
-            yield state
-
-    # starlette types a lifespan as stateless or stateful; this one passes on whichever the inner one is
-    app.router.lifespan_context = lifespan  # type: ignore[assignment]
-
-    original = app.openapi
-
-    def openapi() -> dict:
-        if app.openapi_schema:
-            return app.openapi_schema
-        schema = original()
-        comps = schema.setdefault("components", {})
-        comps.setdefault("securitySchemes", {})["ApiKey"] = {
-            "type": "http", "scheme": "bearer",
-            "description": "An API key: `Authorization: Bearer <key>` (or the header `X-API-Key: <key>`).",
-        }
-        for path, ops in schema.get("paths", {}).items():
-            if not protected(path):
-                continue
-            for method, op in ops.items():
-                if not isinstance(op, dict) or method not in ("get", "post", "put", "delete", "patch"):
-                    continue
-                if not keyring.empty:
-                    op.setdefault("security", [{"ApiKey": []}])
-                responses = op.setdefault("responses", {})
-                if "requestBody" in op:
-                    responses.setdefault("400", {"description": "Malformed request body (not JSON)",
-                                                 "content": {"application/json": {"schema": _ENVELOPE}}})
-                for code, desc in _ADDED.items():
-                    if code == "401" and keyring.empty:
-                        continue
-                    responses.setdefault(code, {"description": desc,
-                                                "content": {"application/json": {"schema": _ENVELOPE}}})
-        _job_links(schema)
-        batch = comps.get("schemas", {}).get("JobCreateBatch", {}).get("properties", {}).get("batch")
-        if batch is not None:  # the configured limit, not the schema's hard cap
-            batch["maxItems"] = min(batch.get("maxItems", limits.max_batch_jobs), limits.max_batch_jobs)
-        app.openapi_schema = schema
-        return schema
-
-    app.openapi = openapi  # type: ignore[method-assign]
     return keyring
+
+
+def describe_security(schema: dict[str, Any], keyring: KeyRing, limits: Limits) -> None:
+    """The API key scheme, the security layer's answers on the protected operations, the job
+    links and the configured batch limit, added to the app's OpenAPI document `schema`."""
+    comps = schema.setdefault("components", {})
+    comps.setdefault("securitySchemes", {})["ApiKey"] = {
+        "type": "http", "scheme": "bearer",
+        "description": "An API key: `Authorization: Bearer <key>` (or the header `X-API-Key: <key>`).",
+    }
+    for path, ops in schema.get("paths", {}).items():
+        if not protected(path):
+            continue
+        for method, op in ops.items():
+            if not isinstance(op, dict) or method not in ("get", "post", "put", "delete", "patch"):
+                continue
+            if not keyring.empty:
+                op.setdefault("security", [{"ApiKey": []}])
+            responses = op.setdefault("responses", {})
+            if "requestBody" in op:
+                responses.setdefault("400", {"description": "Malformed request body (not JSON)",
+                                             "content": {"application/json": {"schema": _ENVELOPE}}})
+            for code, desc in _ADDED.items():
+                if code == "401" and keyring.empty:
+                    continue
+                responses.setdefault(code, {"description": desc,
+                                            "content": {"application/json": {"schema": _ENVELOPE}}})
+    _job_links(schema)
+    batch = comps.get("schemas", {}).get("JobCreateBatch", {}).get("properties", {}).get("batch")
+    if batch is not None:  # the configured limit, not the schema's hard cap
+        batch["maxItems"] = min(batch.get("maxItems", limits.max_batch_jobs), limits.max_batch_jobs)
 
 
 def _job_links(schema: dict) -> None:

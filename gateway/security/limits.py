@@ -3,6 +3,9 @@
 Request bytes are checked by the middleware before the body is parsed; everything else a
 request can get wrong, these limits included, by gateway.validation.check_request (story
 length, scene, blend method, plan, motion duration, output size), for generations and jobs.
+The gateway's pipeline is built with its Limits (gateway.pipeline.factory.build_pipeline) and
+checks every request it starts with them. This module is below the validation: it imports
+neither gateway.validation nor the pipeline.
 """
 
 from __future__ import annotations
@@ -57,35 +60,3 @@ def check_batch(n: int, limits: Limits) -> None:
         raise GatewayError(f"the batch has {n} jobs; the limit is {limits.max_batch_jobs}", field="batch",
                            status=413, type="batch_too_large")
 
-
-class LimitedPipeline:
-    """The gateway's Pipeline with the scene and motion-duration limits applied to `start`.
-
-    Everything else is the wrapped pipeline's (attribute access is forwarded), so routes,
-    health checks and the lifespan see the same object they built.
-    """
-
-    def __init__(self, inner, limits: Limits) -> None:  # noqa: ANN001 - gateway.pipeline.orchestrator.Pipeline
-        self._inner = inner
-        self._limits = limits
-
-    def __getattr__(self, name: str):  # noqa: ANN204
-        return getattr(self._inner, name)
-
-    @property
-    def inner(self):  # noqa: ANN201
-        return self._inner
-
-    def start(self, request, plan=None):  # noqa: ANN001, ANN201 - GenerateRequest -> Generation
-        """Check the request with the limits (gateway.validation), then start it, within one deadline."""
-        from gateway.pipeline.deadline import stage_deadline
-
-        with stage_deadline(getattr(self._inner.settings, "stage_deadline_s", None)):
-            if plan is None:
-                plan = self.check(request).plan
-            return self._inner.start(request, plan=plan)
-
-    def check(self, request, prefix: str = "", stream: bool | None = None):  # noqa: ANN001, ANN201 - -> Checked
-        from gateway.validation import check_request
-
-        return check_request(self._inner, request, self._limits, prefix, stream)

@@ -13,6 +13,8 @@ from gateway.pipeline.inprocess import InProcessBlender, InProcessRetrieval, InP
 from gateway.pipeline.orchestrator import DatabaseView, Pipeline
 from gateway.pipeline.stages import Stages
 from gateway.scenes import SceneStore
+from gateway.security.limits import Limits
+from gateway.security.settings import SecuritySettings
 from gateway.settings import GatewaySettings
 from motioncore.rotations import yaw_quat
 from motioncore.skeleton import Skeleton
@@ -189,13 +191,19 @@ class FakeBlender:
             self.closed.set()
 
 
+def gateway_limits() -> Limits:
+    """The request limits the gateway app builds its pipeline with (gateway.app.create_app)."""
+    return Limits.from_settings(SecuritySettings())
+
+
 def fake_pipeline(
     matcher: FakeMatcher | None = None, blender: FakeBlender | None = None, settings: GatewaySettings | None = None
 ) -> Pipeline:
+    """A pipeline of fake stages, built as the gateway app builds its own: with the gateway's limits."""
     settings = settings or GatewaySettings()
     stages = Stages(
         InProcessScheduler(FakeScheduler()),
         InProcessRetrieval(matcher or FakeMatcher()),
         InProcessBlender(blender or FakeBlender()),
     )
-    return Pipeline(stages, fake_db(), settings, SceneStore({"yard": SCENE}))
+    return Pipeline(stages, fake_db(), settings, SceneStore({"yard": SCENE}), gateway_limits())

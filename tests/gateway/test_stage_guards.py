@@ -54,12 +54,10 @@ async def test_a_stage_body_over_its_limit_is_a_413() -> None:
 def test_the_output_lease_counts_the_output_rigs_joints(real_pipeline, rig: str | None) -> None:
     from gateway.pipeline.framing import frame_count
     from gateway.security.budget import OutputBudget, start_within_budget
-    from gateway.security.limits import LimitedPipeline, Limits
-    from gateway.security.settings import SecuritySettings
     from proto.v1.gateway import GenerateRequest
     from tests.golden import golden
 
-    pipeline = LimitedPipeline(real_pipeline, Limits.from_settings(SecuritySettings()))
+    pipeline = real_pipeline
     request = GenerateRequest(**{**golden.REQUEST, "format": "json", **({"rig": {"name": rig}} if rig else {})})
     budget = OutputBudget(10**9)
     generation, lease = start_within_budget(pipeline, request, budget, "k")
