@@ -7,6 +7,7 @@ functions and under TYPE_CHECKING too), held to the rules of ../shared/GUIDE.md 
 - The gateway imports the services only where it assembles the embedded pipeline
   (gateway/pipeline/factory.py); the in-process stage clients it hands them to
   (gateway/pipeline/inprocess.py) name their types, for the type checker only.
+- The gateway's request limits import neither the validation nor the pipeline.
 """
 
 from __future__ import annotations
@@ -107,6 +108,15 @@ def test_the_gateway_imports_services_only_in_the_embedded_factory() -> None:
             if _top(module) != "services" or rel == EMBEDDED_FACTORY or (rel == EMBEDDED_CLIENTS and type_only):
                 continue
             bad.append(f"{rel}:{line} imports {module}")
+    assert not bad, bad
+
+
+def test_the_request_limits_stand_below_the_validation() -> None:
+    """gateway.validation checks requests with gateway.security.limits; the limits import
+    neither the validation nor the pipeline that runs it (the pipeline is built with them)."""
+    path = ROOT / "gateway/security/limits.py"
+    bad = [f"{_rel(path)}:{line} imports {m}" for m, line, _ in imports(path)
+           if m == "gateway.validation" or m.startswith(("gateway.validation.", "gateway.pipeline"))]
     assert not bad, bad
 
 
