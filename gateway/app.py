@@ -89,6 +89,8 @@ def create_app(
     )
     app.state.settings = settings
     app.state.pipeline = pipeline
+    if pipeline is not None and pipeline.limits is None:
+        log.warning("the pipeline handed in has no request limits: scene size and motion length are not checked")
     install_error_handlers(app)
     routers = (health.router, meta.router, rigs.router, generate.router, stream.router, contract.router)
     for router in routers:

@@ -25,7 +25,7 @@ def scheduler_pipeline():  # gateway Pipeline
     from gateway.scenes import SceneStore
     from gateway.settings import GatewaySettings
     from services.scheduler.domain import Scheduler
-    from tests.gateway.fakes import SCENE, FakeBlender, fake_db
+    from tests.gateway.fakes import SCENE, FakeBlender, fake_db, gateway_limits
 
     stages = Stages(InProcessScheduler(Scheduler()), InProcessRetrieval(FakeMatcher()), InProcessBlender(FakeBlender()))
-    return Pipeline(stages, fake_db(), GatewaySettings(), SceneStore({"yard": SCENE}))
+    return Pipeline(stages, fake_db(), GatewaySettings(), SceneStore({"yard": SCENE}), gateway_limits())
