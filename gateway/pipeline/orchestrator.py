@@ -44,7 +44,8 @@ from proto.v1.retrieval import BusyClip, Pick, StartPose
 
 if TYPE_CHECKING:
     from gateway.pipeline.cast_resume import CharacterCheckpoints, Retake
-    from motioncore.retarget import Retargeter, Rig
+    from motioncore.retarget import Retargeter
+    from motioncore.rig import Rig
 
 log = logging.getLogger("storymotion.gateway.pipeline")
 
