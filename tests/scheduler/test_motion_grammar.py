@@ -69,7 +69,7 @@ def test_what_cannot_be_layered_is_played_in_turn_and_said():
 
 @pytest.fixture(scope="module")
 def encoder_scheduler():
-    from storymotion.commands.scheduler import caption_matcher
+    from services.scheduler.domain.open_vocabulary import lazy_encoder_matcher as caption_matcher
 
     return Scheduler(caption_matcher=caption_matcher())
 
