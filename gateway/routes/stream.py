@@ -24,6 +24,7 @@ from gateway.routes.deps import WsPipelineDep
 from gateway.routes.streaming import drive
 from gateway.security.budget import key_of, start_within_budget
 from proto.v1.gateway import ErrorMessage, GenerateRequest
+from runtime.server_limits import ServerLimits
 
 router = APIRouter(prefix="/v1", tags=["generate"])
 
@@ -39,7 +40,7 @@ async def _first_message(websocket: WebSocket) -> str:
     first_message_timeout_s of the accept (a socket that never speaks holds a stream slot of
     its key); GatewayError otherwise, and WebSocketDisconnect when the client left."""
     limits = getattr(websocket.app.state, "limits", None)
-    limit = getattr(limits, "max_request_bytes", 1_048_576)
+    limit = getattr(limits, "max_request_bytes", ServerLimits.max_request_bytes)
     timeout = getattr(limits, "first_message_timeout_s", 10.0)
     with anyio.move_on_after(timeout):
         message = await websocket.receive()

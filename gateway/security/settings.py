@@ -27,6 +27,7 @@ from typing import Annotated
 from pydantic import Field, field_validator
 from pydantic_settings import NoDecode
 
+from runtime.server_limits import ServerLimits
 from runtime.settings import StoryMotionSettings
 
 
@@ -47,7 +48,7 @@ class SecuritySettings(StoryMotionSettings):
     # Jobs per key that are queued or running at once.
     max_active_jobs_per_key: int = Field(2000, ge=1)
     # Sizes.
-    max_request_bytes: int = Field(1_048_576, ge=1024)
+    max_request_bytes: int = Field(ServerLimits.max_request_bytes, ge=1024)
     max_scene_locations: int = Field(256, ge=1)
     max_scene_obstacles: int = Field(512, ge=0)
     max_scene_vertices: int = Field(8192, ge=3)
