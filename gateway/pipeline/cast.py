@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gateway.errors import GatewayError, StageFailed
-from gateway.pipeline.cast_resume import CharacterCheckpoints, retake_from, spliced
+from gateway.pipeline.cast_resume import CharacterCheckpoints, exclusions_from, retake_from, spliced
 from gateway.pipeline.cast_spacing import busy_clips, clip_overlaps, close_runs, hip_distances, with_wait
 from gateway.pipeline.orchestrator import Generation, Pipeline
 from gateway.pipeline.resume import resumable
@@ -78,6 +78,9 @@ class CharacterRun:
     checkpoints: CharacterCheckpoints | None = None  # its stages' checkpoints, for a retake of its tail
     retaken_from: int | None = None  # the segment its last run was generated from (None: whole)
     made_from_frame: int = 0  # the first output frame its last run made (earlier ones: the run before)
+    # what its walk avoided, segment by segment: `busy` from the segment it was matched again from,
+    # its previous run's before (a whole walk then repeats that run's picks there, as a retake keeps them)
+    exclusions: list[BusyClip] = field(default_factory=list)
 
     @property
     def name(self) -> str:
@@ -200,12 +203,14 @@ class CastGenerator:
             log.info("%s is not generated again from segment %s: frames before it were sent", member.name, segment)
             return None
         store = CharacterCheckpoints() if self.retakes else None
+        exclude = list(busy or []) if previous is None or segment is None else \
+            exclusions_from(previous.exclusions, list(busy or []), segment)
         try:
-            generation = self.pipeline.start(request, plan=plan, exclude=busy or None, record=store, retake=retake)
+            generation = self.pipeline.start(request, plan=plan, exclude=exclude or None, record=store, retake=retake)
         except RuntimeError as e:  # the checkpoint does not fit the new picks: the whole character again
             log.warning("%s: no retake from segment %s (%s); generated whole", member.name, segment, e)
             retake = None
-            generation = self.pipeline.start(request, plan=plan, exclude=busy or None, record=store)
+            generation = self.pipeline.start(request, plan=plan, exclude=exclude or None, record=store)
         with generation:
             picks, chunks, done = self._collect(generation, index if previous is None else None)
             skeleton = generation.skeleton
@@ -218,7 +223,7 @@ class CastGenerator:
             store = retake.store
         return CharacterRun(member, index, seed, plan, skeleton, float(request.fps), picks, chunks, done,
                             list(busy or []), store, None if retake is None else retake.segment,
-                            0 if retake is None else retake.from_frame)
+                            0 if retake is None else retake.from_frame, exclude)
 
     def _collect(self, generation: Generation,
                  first_pass: int | None) -> tuple[list[Pick], list[FrameChunk], DoneMessage | None]:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 
 from gateway.pipeline.resume import ResultCheckpoints, ResumeFrom
 from proto.v1.frames import FrameChunk
-from proto.v1.retrieval import Pick
+from proto.v1.retrieval import BusyClip, Pick
 
 
 class CharacterCheckpoints:
@@ -58,6 +58,16 @@ def retake_from(store: CharacterCheckpoints | None, segment: int, transition_fra
     return Retake(segment, ResumeFrom(entry, checkpoint, from_frame), CharacterCheckpoints())
 
 
+def exclusions_from(previous: list[BusyClip], busy: list[BusyClip], segment: int) -> list[BusyClip]:
+    """What a character matched again from `segment` avoids: before it, what its previous run
+    avoided there (`previous`, that run's exclusions); from it on, `busy`. A walk from the start
+    with these makes the previous run's picks before `segment` and a retake's from it on, so a
+    pipeline that cannot resume gives the same character as one that retakes its tail."""
+    head = [b.model_copy(update={"stop_segment": segment if b.stop_segment is None else min(b.stop_segment, segment)})
+            for b in previous if b.start_segment < segment]
+    return [*head, *(b.model_copy(update={"start_segment": segment, "stop_segment": None}) for b in busy)]
+
+
 def head_of(chunk: FrameChunk, stop: int) -> FrameChunk:
     """The frames of `chunk` before frame index `stop` (none when it starts there or later)."""
     keep = min(max(stop - chunk.start_frame, 0), chunk.nframes)
@@ -79,4 +89,4 @@ def spliced(retake: Retake, picks: list[Pick], chunks: list[FrameChunk], tail_pi
     return [*head_picks, *tail_picks], [*head, *tail_chunks]
 
 
-__all__ = ["CharacterCheckpoints", "Retake", "head_of", "retake_from", "spliced"]
+__all__ = ["CharacterCheckpoints", "Retake", "exclusions_from", "head_of", "retake_from", "spliced"]

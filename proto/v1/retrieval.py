@@ -69,6 +69,11 @@ class BusyClip(BaseModel):
     clip_id: int = Field(ge=0, description="Database clip the other character plays.")
     start_frame: int = Field(ge=0, description="First output frame (30 fps) it plays.")
     stop_frame: int = Field(ge=0, description="One past the last output frame (30 fps) it plays.")
+    # a character matched again from a segment on keeps, before that segment, the exclusions its
+    # previous run had: a whole walk then makes the same picks as one resumed at that segment
+    start_segment: int = Field(default=0, ge=0, description="First plan segment whose picks avoid it.")
+    stop_segment: int | None = Field(
+        default=None, ge=0, description="One past the last plan segment whose picks avoid it (None: the plan's end).")
 
 
 # Busy clips one match request may name (a cast of six with a pick a second for an hour is ~20k).

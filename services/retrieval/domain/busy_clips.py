@@ -45,4 +45,27 @@ class BusyClips:
         return out
 
 
-__all__ = ["BusyClips"]
+class BusyClipsBySegment:
+    """The BusyClips each plan segment's picks avoid: an entry (clip id, start frame, stop frame,
+    first segment, one past the last segment or None) applies to the picks of its segments only."""
+
+    def __init__(self, busy: Iterable[tuple[int, int, int, int, int | None]] = ()) -> None:
+        self._entries = [(int(c), int(a), int(b), int(s), None if t is None else int(t)) for c, a, b, s, t in busy]
+        self._ranged = any(s != 0 or t is not None for *_, s, t in self._entries)
+        self._every = None if self._ranged else BusyClips(e[:3] for e in self._entries)
+        self._by_segment: dict[int, BusyClips] = {}
+
+    def __bool__(self) -> bool:
+        return bool(self._entries)
+
+    def at(self, segment: int) -> BusyClips:
+        """The clips segment `segment`'s picks avoid, and when."""
+        if self._every is not None:
+            return self._every
+        if segment not in self._by_segment:
+            self._by_segment[segment] = BusyClips(
+                (c, a, b) for c, a, b, s, t in self._entries if s <= segment and (t is None or segment < t))
+        return self._by_segment[segment]
+
+
+__all__ = ["BusyClips", "BusyClipsBySegment"]

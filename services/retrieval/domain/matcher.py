@@ -39,7 +39,7 @@ import numpy as np
 from proto.v1.plan import Plan
 from proto.v1.retrieval import BusyClip, Pick, StartPose
 from services.retrieval.domain.artifacts import FeatureStore
-from services.retrieval.domain.busy_clips import BusyClips
+from services.retrieval.domain.busy_clips import BusyClipsBySegment
 from services.retrieval.domain.candidates import Candidates
 from services.retrieval.domain.config import RetrievalConfig
 from services.retrieval.domain.features import (
@@ -327,7 +327,8 @@ class MotionMatcher:
         the start would make them. record: filled with a checkpoint at each segment's start."""
         track = plan_track(plan, max_text_chars=self.max_text_chars, max_duration_s=self.max_plan_s)
         state = self._start_state(plan, track, start)
-        busy = BusyClips((b.clip_id, b.start_frame, b.stop_frame) for b in exclude or [])
+        busy = BusyClipsBySegment((b.clip_id, b.start_frame, b.stop_frame, b.start_segment, b.stop_segment)
+                                  for b in exclude or [])
         rng = np.random.default_rng(seed)
         first = 0
         if resume is not None:

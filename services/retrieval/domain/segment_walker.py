@@ -32,7 +32,7 @@ from motioncore.character import direction_to_angle_deg, ground_transform_betwee
 from proto.v1.common import ClipRef, LayerClip
 from proto.v1.plan import Plan
 from proto.v1.retrieval import Pick
-from services.retrieval.domain.busy_clips import BusyClips
+from services.retrieval.domain.busy_clips import BusyClips, BusyClipsBySegment
 from services.retrieval.domain.candidates import Candidates
 from services.retrieval.domain.config import RetrievalConfig
 from services.retrieval.domain.features import TRAJECTORY_COLUMNS, TRAJECTORY_OFFSETS, trajectory_features
@@ -212,11 +212,13 @@ class SegmentWalker:
     """Turns a plan into picks with a MotionSearch over WalkArrays."""
 
     def __init__(
-        self, search: MotionSearch, arrays: WalkArrays, config: RetrievalConfig, busy: BusyClips | None = None
+        self, search: MotionSearch, arrays: WalkArrays, config: RetrievalConfig,
+        busy: BusyClipsBySegment | None = None,
     ) -> None:
         self.search = search
         self.arrays = arrays
-        self.busy = busy or BusyClips()  # clips other characters play, and when
+        self.busy_by_segment = busy or BusyClipsBySegment()  # clips other characters play, and when
+        self.busy = BusyClips()  # the ones the segment being walked avoids
         self.cfg = config.matching
         self.arrival = config.arrival
         self.follow_params = FollowParams(**config.follow.model_dump())  # same fields, fps 30
@@ -355,6 +357,7 @@ class SegmentWalker:
         for k, (frames, seg) in enumerate(zip(track.segments[first:], routes, strict=True), start=first):
             if record is not None:
                 record[k] = WalkCheckpoint.take(k, state, rng)
+            self.busy = self.busy_by_segment.at(k)
             yield from self._segment(frames, seg, state, rng)
 
     def _segment(
