@@ -116,6 +116,24 @@ def test_retrieval_excludes_busy_clips_over_their_frames(real_pipeline, crossing
         assert not clash or any("another character plays clip" in w for w in p.warnings), p
 
 
+def test_an_exclusion_from_a_segment_on_leaves_the_picks_before_it_alone(real_pipeline, crossing) -> None:
+    matcher = real_pipeline.stages.retrieval.matcher
+    plan = crossing.characters[0].plan
+    free = list(matcher.match_plan(plan, seed=0))
+    busy = [BusyClip(clip_id=p.clip.clip_id, start_frame=p.output_start_frame,
+                     stop_frame=p.output_start_frame + p.nframes, start_segment=1) for p in free if p.hold is None]
+    other = list(matcher.match_plan(plan, seed=0, exclude=busy))
+    assert [p for p in other if p.segment_index == 0] == [p for p in free if p.segment_index == 0]
+    for p in other:
+        if p.segment_index >= 1 and p.hold is None:
+            clash = [b for b in busy if b.clip_id == p.clip.clip_id and b.start_frame < p.output_start_frame + p.nframes
+                     and p.output_start_frame < b.stop_frame]
+            assert not clash or any("another character plays clip" in w for w in p.warnings), p
+    everywhere = [b.model_copy(update={"start_segment": 0}) for b in busy]
+    first = [p.clip for p in matcher.match_plan(plan, seed=0, exclude=everywhere) if p.segment_index == 0]
+    assert first != [p.clip for p in free if p.segment_index == 0]
+
+
 def test_json_and_stream_carry_every_character(real_pipeline, crossed, request_, tmp_path) -> None:
     generation = CastGeneration(real_pipeline, request_, crossed)
     result = CastResult.model_validate(cast_result(generation))
@@ -232,3 +250,9 @@ def test_a_wait_regenerates_only_the_tail_from_its_segment(real_pipeline, late_c
     whole = generate_cast(real_pipeline, request_, late_crossing, retakes=False)
     assert whole.spacing.close_frames == 0 and whole.regenerations == outcome.regenerations
     assert outcome.regenerated_frames < whole.regenerated_frames
+    # regenerated whole (as stages that cannot resume do), each character is its retake, bit for bit
+    for retaken, regenerated in zip(outcome.runs, whole.runs, strict=True):
+        assert [p.clip for p in retaken.picks] == [p.clip for p in regenerated.picks]
+        for field in ("root_positions", "rotations"):
+            assert np.array_equal(np.concatenate([getattr(c, field) for c in retaken.chunks]),
+                                  np.concatenate([getattr(c, field) for c in regenerated.chunks])), field

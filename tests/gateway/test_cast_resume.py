@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gateway.pipeline.cast_resume import CharacterCheckpoints, Retake, head_of, retake_from, spliced
+from gateway.pipeline.cast_resume import CharacterCheckpoints, Retake, exclusions_from, head_of, retake_from, spliced
 from gateway.pipeline.resume import Checkpoint, ResultCheckpoints, ResumeFrom
 from proto.v1.frames import FrameChunk
 from proto.v1.plan import Plan
-from proto.v1.retrieval import ClipRef, Pick
+from proto.v1.retrieval import BusyClip, ClipRef, Pick
 
 
 def _chunk(start: int, n: int, value: float) -> FrameChunk:
@@ -57,3 +57,14 @@ def test_no_retake_without_a_checkpoint_at_the_segment() -> None:
     store.put(_retake(2, 0).resume.entry)
     assert retake_from(store, 0, 10, 30.0) is None  # from the start: the whole character again
     assert retake_from(store, 1, 10, 30.0) is None  # the checkpoint is at segment 2, not 1
+
+
+def test_a_regeneration_avoids_the_previous_exclusions_before_its_segment_and_the_new_from_it() -> None:
+    def busy(clip: int, **segments) -> BusyClip:
+        return BusyClip(clip_id=clip, start_frame=0, stop_frame=30, **segments)
+
+    previous = [busy(1, stop_segment=2), busy(2, start_segment=2), busy(3, start_segment=4)]
+    got = exclusions_from(previous, [busy(7), busy(8)], 3)
+    assert [(b.clip_id, b.start_segment, b.stop_segment) for b in got] == [
+        (1, 0, 2), (2, 2, 3), (7, 3, None), (8, 3, None)]
+    assert [(b.clip_id, b.start_segment, b.stop_segment) for b in exclusions_from([], [busy(7)], 1)] == [(7, 1, None)]

@@ -10,7 +10,7 @@ from motioncore import CANONICAL_FPS
 from proto.v1.common import ClipRef
 from proto.v1.plan import Plan, Segment
 from proto.v1.retrieval import Pick
-from services.retrieval.domain.busy_clips import BusyClips
+from services.retrieval.domain.busy_clips import BusyClips, BusyClipsBySegment
 
 
 def _plan(*segments: Segment) -> Plan:
@@ -96,3 +96,12 @@ def test_busy_clips_mask_only_the_clips_busy_in_the_window() -> None:
     assert busy.busy(4, 15, 40) and not busy.busy(4, 20, 40) and not busy.busy(6, 0, 10)
     mask = busy.free_mask(np.array([4, 5, 4, 7]), 0, 12)
     assert mask.tolist() == [False, True, False, True]
+
+
+def test_busy_clips_by_segment_apply_only_over_their_segments() -> None:
+    every = BusyClipsBySegment([(4, 10, 20, 0, None)])
+    assert every.at(0).busy(4, 0, 15) and every.at(7).busy(4, 0, 15)
+    ranged = BusyClipsBySegment([(4, 10, 20, 0, 2), (5, 0, 50, 2, None)])
+    assert ranged.at(1).busy(4, 0, 15) and not ranged.at(1).busy(5, 0, 15)
+    assert not ranged.at(2).busy(4, 0, 15) and ranged.at(2).busy(5, 0, 15) and ranged.at(9).busy(5, 0, 15)
+    assert ranged and not BusyClipsBySegment() and not BusyClipsBySegment().at(0)
