@@ -256,3 +256,24 @@ def test_a_wait_regenerates_only_the_tail_from_its_segment(real_pipeline, late_c
         for field in ("root_positions", "rotations"):
             assert np.array_equal(np.concatenate([getattr(c, field) for c in retaken.chunks]),
                                   np.concatenate([getattr(c, field) for c in regenerated.chunks])), field
+
+
+def test_a_regeneration_from_a_later_segment_gives_the_same_frames_retaken_or_whole(real_pipeline) -> None:
+    """Ben's second walk first plays a clip Anna plays at once: he is matched again from that
+    segment. Retaken from his checkpoint there (embedded stages) or generated whole (stages that
+    cannot resume), he plays the same picks and frames, bit for bit."""
+    from gateway.validation import check_request
+
+    request = GenerateRequest(story="Anna walks to the kiosk while Ben walks to the playground. Then Anna runs to "
+                              "the statue and Ben runs to the bench.", scene_name="park", seed=0,
+                              blend_method=_method(real_pipeline), format="json")
+    cast = check_request(real_pipeline, request).plan
+    retaken = generate_cast(real_pipeline, request, cast)
+    whole = generate_cast(real_pipeline, request, cast, retakes=False)
+    assert retaken.regenerations == whole.regenerations >= 1
+    assert any(r.retaken_from for r in retaken.runs) and not any(r.retaken_from for r in whole.runs)
+    for a, b in zip(retaken.runs, whole.runs, strict=True):
+        assert [p.clip for p in a.picks] == [p.clip for p in b.picks], a.name
+        for field in ("root_positions", "rotations"):
+            assert np.array_equal(np.concatenate([getattr(c, field) for c in a.chunks]),
+                                  np.concatenate([getattr(c, field) for c in b.chunks])), (a.name, field)
