@@ -127,3 +127,31 @@ def test_distributed_stages_give_the_same_cast(real_pipeline, real_stages, motio
     for a, b in zip(embedded.runs, remote.runs, strict=True):
         assert [p.clip for p in a.picks] == [p.clip for p in b.picks]
         assert np.allclose(a.root_xz(), b.root_xz(), atol=1e-5)
+
+
+def test_distributed_stages_match_a_character_again_from_a_later_segment_as_the_embedded_retake(
+        real_pipeline, real_stages, motion_db) -> None:
+    """Ben is matched again from his second walk: embedded, the stages go on from his checkpoint
+    there; over HTTP (not resumable) he is walked whole, his exclusions sent per segment to POST
+    /v1/match. The picks are the same and the frames too."""
+    import numpy as np
+
+    from gateway.pipeline.cast import generate_cast
+    from gateway.validation import check_request
+    from proto.v1.gateway import GenerateRequest
+    from tests.gateway.test_real_pipeline import distributed
+
+    request = GenerateRequest(story="Anna walks to the kiosk while Ben walks to the playground. Then Anna runs to "
+                              "the statue and Ben runs to the bench.", scene_name="park", seed=0,
+                              blend_method=_method(real_pipeline), format="json")
+    embedded = generate_cast(real_pipeline, request, check_request(real_pipeline, request).plan)
+    with distributed(real_stages, motion_db) as pipeline:
+        remote = generate_cast(pipeline, request, check_request(pipeline, request).plan)
+    assert embedded.regenerations == remote.regenerations >= 1
+    assert any(r.retaken_from for r in embedded.runs)
+    assert any(b.start_segment for r in remote.runs for b in r.exclusions)
+    for a, b in zip(embedded.runs, remote.runs, strict=True):
+        assert [p.clip for p in a.picks] == [p.clip for p in b.picks], a.name
+        for field in ("root_positions", "rotations"):
+            assert np.array_equal(np.concatenate([getattr(c, field) for c in a.chunks]),
+                                  np.concatenate([getattr(c, field) for c in b.chunks])), (a.name, field)
