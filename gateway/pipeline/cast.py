@@ -311,8 +311,8 @@ class CastGenerator:
 
     @staticmethod
     def _first_shared(runs: list[CharacterRun], j: int) -> int:
-        """The first segment of character j that plays a clip another plays at once: the picks
-        before it use none of the others' clips over their frames, so the exclusions change nothing there."""
+        """The first segment of character j that plays a clip another plays at once: it is matched
+        again from there, its earlier segments walked with the exclusions they had (cast_resume.exclusions_from)."""
         return min(o.segment_b for i in range(len(runs)) if i != j
                    for o in clip_overlaps(runs[i].picks, runs[i].plan, runs[j].picks, runs[j].plan))
 

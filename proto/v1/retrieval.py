@@ -71,9 +71,12 @@ class BusyClip(BaseModel):
     stop_frame: int = Field(ge=0, description="One past the last output frame (30 fps) it plays.")
     # a character matched again from a segment on keeps, before that segment, the exclusions its
     # previous run had: a whole walk then makes the same picks as one resumed at that segment
-    start_segment: int = Field(default=0, ge=0, description="First plan segment whose picks avoid it.")
+    # (left out of the JSON at their defaults: a whole-plan exclusion's body stays as small as it was)
+    start_segment: int = Field(default=0, ge=0, exclude_if=lambda v: v == 0,
+                               description="First plan segment whose picks avoid it.")
     stop_segment: int | None = Field(
-        default=None, ge=0, description="One past the last plan segment whose picks avoid it (None: the plan's end).")
+        default=None, ge=0, exclude_if=lambda v: v is None,
+        description="One past the last plan segment whose picks avoid it (None: the plan's end).")
 
 
 # Busy clips one match request may name (a cast of six with a pick a second for an hour is ~20k).
