@@ -20,7 +20,6 @@ import numpy as np
 from gateway.pipeline.orchestrator import Generation
 from motioncore.body_mesh import BodyMesh, body_mesh
 from motioncore.rig import Rig
-from proto.v1.frames import FrameChunk
 from proto.v1.gateway import DoneMessage
 from proto.v1.retrieval import Pick
 
@@ -67,16 +66,7 @@ def encode_glb(generation: Generation) -> Iterator[bytes]:
     rig = generation.output_rig
     if rig is None:
         rig = Rig.identity_rest(generation.pipeline.db.skeleton)
-    chunks: list[FrameChunk] = []
-    picks: list[Pick] = []
-    done: DoneMessage | None = None
-    for kind, payload in generation.events():
-        if kind == "frames":
-            chunks.append(payload)  # type: ignore[arg-type]
-        elif kind == "pick":
-            picks.append(payload)  # type: ignore[arg-type]
-        elif kind == "done":
-            done = payload  # type: ignore[assignment]
+    picks, chunks, done = generation.collect()
     if done is None:
         return
     njoints = rig.skeleton.njoints

@@ -69,6 +69,12 @@ class _Tap:
     def __getattr__(self, name: str):  # noqa: ANN204 - plan_message, nframes, fps, pipeline, ...
         return getattr(self._g, name)
 
+    def collect(self) -> tuple[list, list, DoneMessage | None]:
+        """Generation.collect() through this tap's events (__getattr__ would bypass them)."""
+        from gateway.pipeline.orchestrator import Generation
+
+        return Generation.collect(self)  # type: ignore[arg-type]
+
     def events(self) -> Iterator[tuple[str, object]]:
         try:
             for kind, payload in self._g.events():
