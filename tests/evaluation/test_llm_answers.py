@@ -8,58 +8,38 @@ from __future__ import annotations
 import json
 import threading
 import time
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import httpx
 import pytest
 
 from evaluation.language import quick_prompts, run_language
 from evaluation.llm_answers import AnswerCache
+from tests.chat_stub import ChatServer, JsonHandler
 
 ANSWER = {"steps": [{"kind": "action", "action": "bow", "location": None, "style": None, "duration_s": None,
                      "quote": None, "layer": None}]}
 
 
-class ChatAPI(ThreadingHTTPServer):
-    daemon_threads = True
-
+class ChatAPI(ChatServer):
     def __init__(self, delay_s: float = 0.0) -> None:
-        super().__init__(("127.0.0.1", 0), _Handler)
+        super().__init__(_Handler)
         self.delay_s = delay_s
         self.chats: list[dict] = []
 
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.server_address[1]}/v1"
 
-
-class _Handler(BaseHTTPRequestHandler):
+class _Handler(JsonHandler):
     server: ChatAPI
-
-    def log_message(self, *args) -> None:
-        pass
 
     def do_GET(self) -> None:
         self._send(404, {"error": "not found"})
 
     def do_POST(self) -> None:
-        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
+        body = self.read_json()
         if self.path != "/v1/chat/completions":
             return self._send(404, {"error": "not found"})
         self.server.chats.append(body)
         time.sleep(self.server.delay_s)
         self._send(200, {"choices": [{"index": 0, "message": {"role": "assistant", "content": json.dumps(ANSWER)}}]})
-
-    def _send(self, status: int, payload: dict) -> None:
-        data = json.dumps(payload).encode()
-        self.send_response(status)
-        self.send_header("Content-Type", "application/json")
-        self.send_header("Content-Length", str(len(data)))
-        try:
-            self.end_headers()
-            self.wfile.write(data)
-        except OSError:  # the client gave up (the timeout test)
-            pass
 
 
 @pytest.fixture()

@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 import threading
 import time
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
 
 from services.scheduler.domain import Scheduler
 from services.scheduler.settings import SchedulerSettings
+from tests.chat_stub import ChatServer, JsonHandler
 
 VALID = {"steps": [
     {"kind": "locomotion", "action": "run", "location": "bench", "style": "happy", "duration_s": None},
@@ -33,28 +33,19 @@ INVALID = {"steps": [{"kind": "locomotion", "action": "walk", "location": "castl
                       "duration_s": None}]}
 
 
-class FakeLLM(ThreadingHTTPServer):
-    daemon_threads = True
-
+class FakeLLM(ChatServer):
     def __init__(self) -> None:
-        super().__init__(("127.0.0.1", 0), _Handler)
+        super().__init__(_Handler)
         self.mode = "valid"
         self.requests: list[dict] = []
         self.headers_seen: list[dict] = []
 
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.server_address[1]}/v1"
 
-
-class _Handler(BaseHTTPRequestHandler):
+class _Handler(JsonHandler):
     server: FakeLLM
 
-    def log_message(self, *args) -> None:  # quiet
-        pass
-
     def do_POST(self) -> None:
-        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
+        body = self.read_json()
         srv = self.server
         srv.requests.append(body)
         srv.headers_seen.append(dict(self.headers))
@@ -80,17 +71,6 @@ class _Handler(BaseHTTPRequestHandler):
         self._send(200, {"id": "x", "object": "chat.completion", "model": body.get("model"),
                          "choices": [{"index": 0, "finish_reason": "stop",
                                       "message": {"role": "assistant", "content": content}}]})
-
-    def _send(self, status: int, payload: dict) -> None:
-        data = json.dumps(payload).encode()
-        self.send_response(status)
-        self.send_header("Content-Type", "application/json")
-        self.send_header("Content-Length", str(len(data)))
-        try:
-            self.end_headers()
-            self.wfile.write(data)
-        except OSError:  # the client gave up (timeout test)
-            pass
 
 
 @pytest.fixture(scope="module")

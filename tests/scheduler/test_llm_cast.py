@@ -7,13 +7,13 @@ from __future__ import annotations
 import json
 import re
 import threading
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
 
 from proto.v1.cast import CastPlan
 from services.scheduler.domain import Scheduler
 from services.scheduler.settings import SchedulerSettings
+from tests.chat_stub import ChatServer, JsonHandler
 from tests.scheduler.conftest import load_scene_dict
 
 STORY = "Anna walks to the bench while Ben runs to the fountain. Then Anna waves at Ben and he bows."
@@ -26,27 +26,18 @@ ANSWERS = [
 ]
 
 
-class ChatAPI(ThreadingHTTPServer):
-    daemon_threads = True
-
+class ChatAPI(ChatServer):
     def __init__(self) -> None:
-        super().__init__(("127.0.0.1", 0), _Handler)
+        super().__init__(_Handler)
         self.stories: list[str] = []
         self.mode = "good"
 
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.server_address[1]}/v1"
 
-
-class _Handler(BaseHTTPRequestHandler):
+class _Handler(JsonHandler):
     server: ChatAPI
 
-    def log_message(self, *args) -> None:
-        pass
-
     def do_POST(self) -> None:
-        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
+        body = self.read_json()
         if self.path != "/v1/chat/completions":
             return self._send(404, {"error": "not found"})
         story = re.search(r"<story>\n(.*)\n</story>", body["messages"][1]["content"], re.S).group(1)
@@ -59,14 +50,6 @@ class _Handler(BaseHTTPRequestHandler):
             steps = [dict(steps[0], location="castle")]  # no such place, every time
         content = json.dumps({"steps": steps})
         self._send(200, {"choices": [{"index": 0, "message": {"role": "assistant", "content": content}}]})
-
-    def _send(self, status: int, payload: dict) -> None:
-        data = json.dumps(payload).encode()
-        self.send_response(status)
-        self.send_header("Content-Type", "application/json")
-        self.send_header("Content-Length", str(len(data)))
-        self.end_headers()
-        self.wfile.write(data)
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import threading
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
 
@@ -28,6 +27,7 @@ from services.scheduler.domain.llm_context import (
 )
 from services.scheduler.domain.vocabulary import vocabulary_captions
 from services.scheduler.settings import SchedulerSettings
+from tests.chat_stub import ChatServer, JsonHandler
 
 STORY = "She walks to the fountain, then she bows."  # the story of tests/scheduler/test_llm_real.py
 ANSWER = {"steps": [{"kind": "locomotion", "action": "walk", "location": "fountain", "style": None,
@@ -40,17 +40,11 @@ VOCABULARY = (list(vocabulary_captions())
               + [f"a person performs studio move number {i} with flair" for i in range(100)])
 
 
-class Server(ThreadingHTTPServer):
-    daemon_threads = True
-
+class Server(ChatServer):
     def __init__(self, n_ctx: int | None, counts: bool) -> None:
-        super().__init__(("127.0.0.1", 0), _Handler)
+        super().__init__(_Handler)
         self.n_ctx, self.counts = n_ctx, counts
         self.chats: list[dict] = []
-
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.server_address[1]}/v1"
 
 
 def real_count(text: str) -> int:
@@ -58,11 +52,8 @@ def real_count(text: str) -> int:
     return len(text.encode()) // 4
 
 
-class _Handler(BaseHTTPRequestHandler):
+class _Handler(JsonHandler):
     server: Server
-
-    def log_message(self, *args) -> None:
-        pass
 
     def do_GET(self) -> None:
         if self.path == "/props" and self.server.n_ctx is not None:
@@ -70,7 +61,7 @@ class _Handler(BaseHTTPRequestHandler):
         self._send(404, {"error": "not found"})
 
     def do_POST(self) -> None:
-        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
+        body = self.read_json()
         if self.path == "/extras/tokenize/count" and self.server.counts:
             return self._send(200, {"count": real_count(body["input"])})
         if self.path != "/v1/chat/completions":
@@ -81,14 +72,6 @@ class _Handler(BaseHTTPRequestHandler):
         if real_count(prompt) + body.get("max_tokens", 0) > limit:  # as llama.cpp answers an overlong prompt
             return self._send(400, {"error": {"message": f"requested tokens exceed context window of {limit}"}})
         self._send(200, {"choices": [{"index": 0, "message": {"role": "assistant", "content": json.dumps(ANSWER)}}]})
-
-    def _send(self, status: int, payload: dict) -> None:
-        data = json.dumps(payload).encode()
-        self.send_response(status)
-        self.send_header("Content-Type", "application/json")
-        self.send_header("Content-Length", str(len(data)))
-        self.end_headers()
-        self.wfile.write(data)
 
 
 @pytest.fixture()

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import json
 import threading
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
 
 from services.scheduler.domain import Scheduler
 from services.scheduler.domain.llm_dialects import is_refusal, request_for
 from services.scheduler.settings import SchedulerSettings
+from tests.chat_stub import ChatServer, JsonHandler
 
 ANSWER = {"steps": [{"kind": "locomotion", "action": "walk", "location": "bench", "style": None, "duration_s": None},
                     {"kind": "action", "action": "dribble a basketball", "location": None, "style": None,
@@ -21,28 +21,19 @@ LLAMA_REFUSAL = {"error": {"message": "1 validation error: {'type': 'literal_err
                            "'response_format', 'type'), 'msg': \"Input should be 'text' or 'json_object'\"}"}}
 
 
-class Server(ThreadingHTTPServer):
-    daemon_threads = True
-
+class Server(ChatServer):
     def __init__(self, kind: str) -> None:
-        super().__init__(("127.0.0.1", 0), Handler)
+        super().__init__(Handler)
         self.kind = kind
         self.seen: list[tuple[str, dict]] = []
         self.answer = json.dumps(ANSWER)
 
-    @property
-    def url(self) -> str:
-        return f"http://127.0.0.1:{self.server_address[1]}/v1"
 
-
-class Handler(BaseHTTPRequestHandler):
+class Handler(JsonHandler):
     server: Server
 
-    def log_message(self, *args) -> None:
-        pass
-
     def do_POST(self) -> None:
-        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
+        body = self.read_json()
         srv = self.server
         srv.seen.append((self.path, body))
         if srv.kind == "ollama":
@@ -59,14 +50,6 @@ class Handler(BaseHTTPRequestHandler):
         if srv.kind == "openai" and form.get("type") != "json_schema":
             return self._send(400, {"error": {"message": "Invalid parameter: response_format"}})
         self._send(200, {"choices": [{"index": 0, "message": {"role": "assistant", "content": srv.answer}}]})
-
-    def _send(self, status: int, payload: dict) -> None:
-        data = json.dumps(payload).encode()
-        self.send_response(status)
-        self.send_header("Content-Type", "application/json")
-        self.send_header("Content-Length", str(len(data)))
-        self.end_headers()
-        self.wfile.write(data)
 
 
 @pytest.fixture()
