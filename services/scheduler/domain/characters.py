@@ -22,7 +22,7 @@ import re
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
-from services.scheduler.domain import lexicon as lx
+from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.clauses import normalise
 from services.scheduler.domain.errors import TooManyCharacters, UnknownCharacter
 from services.scheduler.domain.locations import LocationIndex
@@ -185,8 +185,8 @@ def may_have_cast(story: str) -> bool:
             return True  # "two friends"
         before = low
         if low in PERSON_NOUNS or (word[0].isupper() and low not in _NOT_A_NAME and not low.endswith("ly")
-                                   and low not in lx.MOVE_FORMS and low not in lx.ACTION_FORMS
-                                   and low not in lx.WAIT_FORMS):
+                                   and low not in mg.LOCOMOTION_FORMS and low not in mg.GESTURE_FORMS
+                                   and low not in mg.IDLE_FORMS):
             seen.add(low)
             if len(seen) >= 2:
                 return True
@@ -426,8 +426,8 @@ def _group_subjects(toks: list[Token], ms: list[_Mention]) -> list[list[int]]:
         if nxt is not None and nxt.text == ",":  # "Ben, who is tired, walks", "Ben, too, walks"
             close = next((j for j in range(end + 1, min(end + 10, len(toks))) if toks[j].text == ","), None)
             after = toks[close + 1] if close is not None and close + 1 < len(toks) else None
-            if after is not None and (after.pos_ in ("VERB", "AUX") or after.lower_ in lx.MOVE_FORMS
-                                      or after.lower_ in lx.ACTION_FORMS or after.lower_ in lx.WAIT_FORMS):
+            if after is not None and (after.pos_ in ("VERB", "AUX") or after.lower_ in mg.LOCOMOTION_FORMS
+                                      or after.lower_ in mg.GESTURE_FORMS or after.lower_ in mg.IDLE_FORMS):
                 nxt = after
         if nxt is not None and nxt.pos_ not in ("PUNCT", "CCONJ", "ADP") and nxt.tag_ != "POS":
             groups.append(members)

@@ -2,12 +2,13 @@
 
 "for 5 seconds", "for half a minute", "for a minute and a half", "for twenty-five seconds",
 "in 8 seconds" (movements), "a 10-second dance", "briefly", "for a while", "twice", "three
-times"; "3 metres", "two steps". Word lists in lexicon.py.
+times"; "3 metres", "two steps". Word lists in motion_grammar.py and lexicon.py.
 """
 
 from __future__ import annotations
 
 from services.scheduler.domain import lexicon as lx
+from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.errors import InvalidDuration
 
 _VAGUE_BY_FIRST: dict[str, list[tuple[tuple[str, ...], float]]] = {}
@@ -80,10 +81,10 @@ def _number(tokens: list[str], i: int, backwards: bool = False) -> float | None:
         return float(tok)
     except ValueError:
         pass
-    if tok in lx.NUMBER_WORDS and tok not in ("a", "an"):
-        val = lx.NUMBER_WORDS[tok]
-        if backwards and i > 0 and tokens[i - 1] in lx.NUMBER_WORDS and lx.NUMBER_WORDS[tokens[i - 1]] >= 20:
-            val += lx.NUMBER_WORDS[tokens[i - 1]]
+    if tok in mg.NUMBER_WORDS and tok not in ("a", "an"):
+        val = mg.NUMBER_WORDS[tok]
+        if backwards and i > 0 and tokens[i - 1] in mg.NUMBER_WORDS and mg.NUMBER_WORDS[tokens[i - 1]] >= 20:
+            val += mg.NUMBER_WORDS[tokens[i - 1]]
         return val
     return None
 
@@ -97,40 +98,40 @@ def _duration_at(span: list[str], j: int) -> tuple[float, int] | None:
         if tuple(span[j : j + len(phrase)]) == phrase:
             return secs, j + len(phrase)
     # half a minute / half an hour
-    if span[j] == "half" and j + 2 < n and span[j + 1] in ("a", "an") and span[j + 2] in lx.UNIT_SECONDS:
-        return 0.5 * lx.UNIT_SECONDS[span[j + 2]], j + 3
+    if span[j] == "half" and j + 2 < n and span[j + 1] in ("a", "an") and span[j + 2] in mg.UNIT_SECONDS:
+        return 0.5 * mg.UNIT_SECONDS[span[j + 2]], j + 3
     value: float | None = None
     k = j
     if span[k] in ("a", "an"):
         value, k = 1.0, k + 1
         if k < n and span[k] in ("couple", "few"):
-            value, k = lx.NUMBER_WORDS[span[k]], k + 1
+            value, k = mg.NUMBER_WORDS[span[k]], k + 1
             if k < n and span[k] == "of":
                 k += 1
     else:
         try:
             value, k = float(span[k]), k + 1
         except ValueError:
-            if span[k] in lx.NUMBER_WORDS:
-                value, k = lx.NUMBER_WORDS[span[k]], k + 1
+            if span[k] in mg.NUMBER_WORDS:
+                value, k = mg.NUMBER_WORDS[span[k]], k + 1
                 # twenty five / twenty-five / one hundred
-                if k < n and value >= 20 and span[k] in lx.NUMBER_WORDS and lx.NUMBER_WORDS[span[k]] < 10:
-                    value, k = value + lx.NUMBER_WORDS[span[k]], k + 1
+                if k < n and value >= 20 and span[k] in mg.NUMBER_WORDS and mg.NUMBER_WORDS[span[k]] < 10:
+                    value, k = value + mg.NUMBER_WORDS[span[k]], k + 1
                 elif k < n and span[k] in ("hundred", "thousand"):
-                    value, k = value * lx.NUMBER_WORDS[span[k]], k + 1
+                    value, k = value * mg.NUMBER_WORDS[span[k]], k + 1
             elif "-" in span[k]:
                 a, _, b = span[k].partition("-")
-                if a in lx.NUMBER_WORDS and b in lx.NUMBER_WORDS:
-                    value, k = lx.NUMBER_WORDS[a] + lx.NUMBER_WORDS[b], k + 1
+                if a in mg.NUMBER_WORDS and b in mg.NUMBER_WORDS:
+                    value, k = mg.NUMBER_WORDS[a] + mg.NUMBER_WORDS[b], k + 1
     if value is None:
         return None
     if k < n and span[k] == "and_a_half":
         value, k = value + 0.5, k + 1
     if k < n and span[k] in ("more", "full", "whole", "long", "short"):
         k += 1
-    if k >= n or span[k] not in lx.UNIT_SECONDS:
+    if k >= n or span[k] not in mg.UNIT_SECONDS:
         return None
-    unit = lx.UNIT_SECONDS[span[k]]
+    unit = mg.UNIT_SECONDS[span[k]]
     k += 1
     if k < n and span[k] == "and_a_half":
         value, k = value + 0.5, k + 1

@@ -7,13 +7,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from services.scheduler.domain import lexicon as lx
+from services.scheduler.domain import motion_grammar as mg
 
 LONG_DANCE_S = 12.0  # a stated dance at least this long takes the long dance clip
 
 
 def gesture(lemma: str, after: Sequence[str], duration: float | None) -> str:
     """The gesture content of action verb `lemma` given the (up to six) words after it."""
-    handler = lx.ACTION_VERBS[lemma]
+    handler = mg.GESTURE_VERBS[lemma]
     words = set(after[:6])
     if handler == "wave":
         if words & lx.FAREWELLS:

@@ -9,14 +9,6 @@ from collections.abc import Sequence
 
 from services.scheduler.domain import motion_grammar as mg
 
-# The verbs are the grammar of motion's (motion_grammar.py); the place parser and the cast's
-# reader (characters.py) read them by these names.
-MOVE_VERBS = mg.LOCOMOTION_VERBS
-ACTION_VERBS = mg.GESTURE_VERBS
-WAIT_VERBS = mg.IDLE_VERBS
-MOVE_FORMS = mg.LOCOMOTION_FORMS
-ACTION_FORMS = mg.GESTURE_FORMS
-WAIT_FORMS = mg.IDLE_FORMS
 # Words that look like verb forms but are not (as nouns/adjectives here).
 NOT_VERBS = {"back", "backed", "boxes", "show", "shows", "showed", "shown", "pace", "point",
              "get", "make", "made", "step", "cross"}
@@ -68,8 +60,6 @@ def _pattern_words(patterns: Sequence[tuple[re.Pattern[str], object]]) -> frozen
 # Manner and style words: never verbs ("Tired, she walks back", "Furious, he storms off")
 MANNER_WORDS: frozenset[str] = _pattern_words(STYLE_PATTERNS) | (frozenset(mg.SPEED_WORDS) - {"hurry"})
 
-NUMBER_WORDS = mg.NUMBER_WORDS
-UNIT_SECONDS = mg.UNIT_SECONDS
 # Fixed phrases after "for" -> seconds.
 VAGUE_DURATIONS: dict[tuple[str, ...], float] = {
     ("a_while",): 8.0, ("a", "moment"): 2.0, ("a", "bit"): 3.0, ("a", "little", "while"): 5.0,

@@ -7,6 +7,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 
 from services.scheduler.domain import lexicon as lx
+from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.locations import ARTICLES, LocationIndex, singular
 
 Mention = tuple[str, int, int]  # (canonical name, first token, one past the last token)
@@ -73,6 +74,6 @@ def prep_before(tokens: Sequence[str], pos: int, lo: int) -> str | None:
             continue
         if tok in lx.DEST_PREPS or tok in lx.NOT_DEST_PREPS or tok in lx.ACTION_PLACE_PREPS:
             return tok
-        if tok in lx.MOVE_FORMS or tok in ("back", "over", "up", "down", "across", "straight"):
+        if tok in mg.LOCOMOTION_FORMS or tok in ("back", "over", "up", "down", "across", "straight"):
             return "verb"
     return None

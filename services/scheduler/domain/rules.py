@@ -34,7 +34,7 @@ from services.scheduler.domain.spelling import (
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS, Verb, spot_verbs
 
-# idle verbs that mean standing still (lexicon.WAIT_VERBS also has "sit", "relax": not standing)
+# idle verbs that mean standing still (motion_grammar.IDLE_VERBS also has "sit", "relax": not standing)
 STANDING_WAITS = frozenset({"wait", "rest", "pause", "stand", "linger", "stay", "idle", "loiter"})
 # movement verbs that say nothing on their own ("goes to dance", "comes in through the path")
 _VAGUE_MOVES = {"go", "come", "get", "make", "move", "head", "proceed", "continue", "travel",
@@ -104,7 +104,8 @@ class RulesParser:
         toks = clauses.tokens(clauses.normalise(sentence))
         said = {"forward", "forwards", "backward", "backwards", "around", "degrees", "steps", "metres",
                 "meters", "m", "place", "times", "twice", "again"}
-        walks = {t for t in toks if lx.MOVE_FORMS.get(t) not in (None, *_VAGUE_MOVES)}  # "makes a turn" is no walk
+        # "makes a turn" is no walk
+        walks = {t for t in toks if mg.LOCOMOTION_FORMS.get(t) not in (None, *_VAGUE_MOVES)}
         return turn(toks) is not None and bool(walks) and not set(toks) & said
 
     # ---------------------------------------------------------------- sentence level
@@ -168,7 +169,7 @@ class RulesParser:
         style: str | None, duration: float | None, mentions: list[Mention],
     ) -> list[Step] | None:
         after_tokens = tokens[verb.pos + 1 : hi]
-        action, factor = lx.MOVE_VERBS[verb.lemma]
+        action, factor = mg.LOCOMOTION_VERBS[verb.lemma]
         factor *= _speed_factor(tokens[lo:hi])
         if {"backwards", "backward"} & set(after_tokens):
             action = "walk-back"

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 from services.scheduler.domain import clauses
 from services.scheduler.domain import lexicon as lx
+from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.mentions import normalized
 
@@ -45,7 +46,7 @@ def destination_phrases(tokens: Sequence[str], index: LocationIndex,
         words: list[str] = []
         for w in tokens[i + 2 : i + 6]:
             if (w in lx.DEST_PREPS or w in lx.ACTION_PLACE_PREPS or w in _ENDS or w.endswith("ly")
-                    or w[0].isdigit() or w in lx.MOVE_FORMS or w in lx.ACTION_FORMS
+                    or w[0].isdigit() or w in mg.LOCOMOTION_FORMS or w in mg.GESTURE_FORMS
                     or (words and w in verb_forms)):
                 break
             words.append(w)

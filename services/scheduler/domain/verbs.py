@@ -12,11 +12,12 @@ from dataclasses import dataclass
 from typing import Literal
 
 from services.scheduler.domain import lexicon as lx
+from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.open_vocabulary import unknown_verb
 
 VerbFamily = Literal["move", "action", "wait", "open"]
 
-KNOWN_FORMS = set(lx.MOVE_FORMS) | set(lx.ACTION_FORMS) | set(lx.WAIT_FORMS)
+KNOWN_FORMS = set(mg.LOCOMOTION_FORMS) | set(mg.GESTURE_FORMS) | set(mg.IDLE_FORMS)
 # "throws both arms up", "holds her hands up": a raise when "up" follows
 RAISE_FORMS = {"throw", "throws", "threw", "throwing", "put", "puts", "putting", "hold", "holds",
                "held", "holding", "stick", "sticks", "stuck"}
@@ -46,12 +47,12 @@ def spot_verbs(tokens: Sequence[str], mask: Sequence[bool], open_forms: Mapping[
         if tok in lx.NOT_VERBS or (i > 0 and tokens[i - 1] in ("the", "these", "those")):
             continue  # "the steps", "the swings": nouns
         family: VerbFamily | None = None
-        if tok in lx.MOVE_FORMS:
-            family, lemma = "move", lx.MOVE_FORMS[tok]
-        elif tok in lx.ACTION_FORMS:
-            family, lemma = "action", lx.ACTION_FORMS[tok]
-        elif tok in lx.WAIT_FORMS:
-            family, lemma = "wait", lx.WAIT_FORMS[tok]
+        if tok in mg.LOCOMOTION_FORMS:
+            family, lemma = "move", mg.LOCOMOTION_FORMS[tok]
+        elif tok in mg.GESTURE_FORMS:
+            family, lemma = "action", mg.GESTURE_FORMS[tok]
+        elif tok in mg.IDLE_FORMS:
+            family, lemma = "wait", mg.IDLE_FORMS[tok]
         elif open_forms is not None and tok in open_forms:
             family, lemma = "open", open_forms[tok]
         if family is None:
