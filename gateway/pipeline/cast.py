@@ -229,25 +229,16 @@ class CastGenerator:
                  first_pass: int | None) -> tuple[list[Pick], list[FrameChunk], DoneMessage | None]:
         """Generation.collect(), stopping when the cast is cancelled; a first pass's events also
         go to `progress` as they come (gateway.pipeline.cast_stream sends the final ones on)."""
-        if self.progress is None and not self.cancelled:
-            return generation.collect()
-        picks: list[Pick] = []
-        chunks: list[FrameChunk] = []
-        done: DoneMessage | None = None
-        for kind, payload in generation.events():
+        def observe(kind: str, payload: object) -> None:
             if self.cancelled is not None and self.cancelled.is_set():
                 raise CastCancelled("the client went away")
-            if kind == "pick":
-                picks.append(payload)  # type: ignore[arg-type]
-            elif kind == "frames":
-                chunks.append(payload)  # type: ignore[arg-type]
-            elif kind == "done":
-                done = payload  # type: ignore[assignment]
             if first_pass is not None and self.progress is not None and kind != "done":
                 self.progress.add(first_pass, kind, payload)
+
+        collected = generation.collect(observe)
         if first_pass is not None and self.progress is not None:
             self.progress.finish(first_pass)
-        return picks, chunks, done
+        return collected
 
     # ---------------------------------------------------------------- the cast
     def generate(self) -> CastOutcome:

@@ -15,7 +15,7 @@ import logging
 import threading
 import time
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
@@ -228,13 +228,17 @@ class Generation:
                 self._events = retarget_events(self._events, self.retargeter)
         return self._events
 
-    def collect(self) -> tuple[list[Pick], list[FrameChunk], DoneMessage | None]:
+    def collect(self, observe: Callable[[str, object], None] | None = None,
+                ) -> tuple[list[Pick], list[FrameChunk], DoneMessage | None]:
         """Run to the end: every pick and frame chunk, in order, and the done message (None when
-        the events stopped before it)."""
+        the events stopped before it). `observe(kind, payload)` sees each event first (it may
+        raise to stop the run)."""
         picks: list[Pick] = []
         chunks: list[FrameChunk] = []
         done: DoneMessage | None = None
         for kind, payload in self.events():
+            if observe is not None:
+                observe(kind, payload)
             if kind == "pick":
                 picks.append(payload)  # type: ignore[arg-type]
             elif kind == "frames":
