@@ -135,11 +135,7 @@ def motion_to_glb(
     if rotations.shape != (nframes, sk.njoints, 4) or root_positions.shape != (nframes, 3):
         raise ValueError(f"rotations must be (T, {sk.njoints}, 4) and root_positions (T, 3), "
                          f"got {rotations.shape}, {root_positions.shape}")
-    if not fps > 0:
-        raise ValueError(f"fps must be positive, got {fps}")
-    gltf = _Gltf(asset=gl.Asset(version="2.0", generator=GENERATOR, copyright=copyright or None), scene=0)
-    gltf.raw_extras = extras or None
-    buf = _Buffer(gltf)
+    gltf, buf = new_gltf(fps, copyright, extras)
     children = child_lists(sk.parents)
     rest = _xyzw(rig.rest_rotations)
     for j in range(sk.njoints):
@@ -159,6 +155,21 @@ def motion_to_glb(
         channels: list[gl.AnimationChannel] = []
         add_track_animation(buf, samplers, channels, fps, rotations, root_positions, root_node=0)
         gltf.animations.append(gl.Animation(name=name, samplers=samplers, channels=channels))
+    return glb_bytes(gltf, buf)
+
+
+def new_gltf(fps: float, copyright: str | None, extras: dict | None) -> tuple[_Gltf, _Buffer]:
+    """An empty glTF document of ours (asset, scene 0, extras) and its binary buffer, for an
+    animation at fps (checked positive)."""
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    gltf = _Gltf(asset=gl.Asset(version="2.0", generator=GENERATOR, copyright=copyright or None), scene=0)
+    gltf.raw_extras = extras or None
+    return gltf, _Buffer(gltf)
+
+
+def glb_bytes(gltf: _Gltf, buf: _Buffer) -> bytes:
+    """The GLB file of a document and its buffer."""
     blob = buf.blob()
     gltf.buffers.append(gl.Buffer(byteLength=len(blob)))
     gltf.set_binary_blob(blob)

@@ -16,14 +16,13 @@ import pygltflib as gl
 
 from motioncore.body_mesh import BodyMesh
 from motioncore.glb import (
-    GENERATOR,
-    _Buffer,
-    _Gltf,
     _inverse_bind_matrices,
     _xyzw,
     add_body_mesh,
     add_track_animation,
     child_lists,
+    glb_bytes,
+    new_gltf,
 )
 from motioncore.rig import Rig
 
@@ -45,14 +44,10 @@ def cast_to_glb(
     sk = rig.skeleton
     if not tracks:
         raise ValueError("a cast GLB needs at least one character")
-    if not fps > 0:
-        raise ValueError(f"fps must be positive, got {fps}")
+    gltf, buf = new_gltf(fps, copyright, extras)
     names = [t[0] for t in tracks]
     if len(set(names)) != len(names):
         raise ValueError(f"character names must be unique, got {names}")
-    gltf = _Gltf(asset=gl.Asset(version="2.0", generator=GENERATOR, copyright=copyright or None), scene=0)
-    gltf.raw_extras = extras or None
-    buf = _Buffer(gltf)
     children = child_lists(sk.parents)
     rest = _xyzw(rig.rest_rotations)
     inverse_bind = _inverse_bind_matrices(rig)
@@ -86,10 +81,7 @@ def cast_to_glb(
     gltf.scenes.append(gl.Scene(name=name, nodes=scene_nodes))
     if samplers:
         gltf.animations.append(gl.Animation(name=name, samplers=samplers, channels=channels))
-    blob = buf.blob()
-    gltf.buffers.append(gl.Buffer(byteLength=len(blob)))
-    gltf.set_binary_blob(blob)
-    return b"".join(gltf.save_to_bytes())
+    return glb_bytes(gltf, buf)
 
 
 __all__ = ["Track", "cast_to_glb"]
