@@ -16,8 +16,7 @@ from evaluation.language import quick_prompts, run_language
 from evaluation.llm_answers import AnswerCache
 from tests.chat_stub import ChatServer, JsonHandler
 
-ANSWER = {"steps": [{"kind": "action", "action": "bow", "location": None, "style": None, "duration_s": None,
-                     "quote": None, "layer": None}]}
+ANSWER = {"steps": [{"quote": ["bows"], "do": "bow", "amounts": [], "style": None}]}
 
 
 class ChatAPI(ChatServer):

@@ -12,25 +12,26 @@ from services.scheduler.domain import Scheduler
 from services.scheduler.settings import SchedulerSettings
 from tests.chat_stub import ChatServer, JsonHandler
 
+def _move(quote: str, do: str, way: str, place: str | None, amounts: tuple = (), style: str | None = None,
+          during: str | None = None) -> dict:
+    return {"quote": quote.split(), "do": do, "way": way, "place": place,
+            "amounts": [{"n": n, "unit": u} for n, u in amounts], "pace": "normal", "style": style, "while": during}
+
+
 VALID = {"steps": [
-    {"kind": "locomotion", "action": "run", "location": "bench", "style": "happy", "duration_s": None},
-    {"kind": "action", "action": "wave-left-hand", "location": None, "style": None, "duration_s": 4},
-    {"kind": "wait", "action": "walk", "location": None, "style": None, "duration_s": 3},
-    {"kind": "locomotion", "action": "walk", "location": "The Old Bench", "style": "elderly",
-     "duration_s": None},
-    {"kind": "locomotion", "action": "dash", "location": "gate", "style": "normal", "duration_s": 6},
+    _move("runs happily to the bench", "run", "to", "bench", style="happy"),
+    {"quote": ["waves"], "do": "wave-left-hand", "amounts": [{"n": "4", "unit": "seconds"}], "style": None},
+    {"quote": ["and"], "do": "stand", "amounts": [{"n": "3", "unit": "s"}]},
+    _move("to the bench", "walk", "to", "The Old Bench", style="elderly"),
+    _move("and", "dash", "to", "gate", (("6", "seconds"),), style="normal"),
 ]}
-QUOTED = {"steps": [  # with the story's words and an upper-body layer, as the schema now asks
-    {"kind": "locomotion", "action": "walk", "location": "bench", "style": None, "duration_s": None,
-     "quote": "walks to the  Bench", "layer": "wave-right-hand"},
-    {"kind": "action", "action": "bow", "location": None, "style": None, "duration_s": None,
-     "quote": "bows.", "layer": None},
-    {"kind": "action", "action": "kick", "location": None, "style": None, "duration_s": None,
-     "quote": "kicks a ball hard", "layer": None},  # a paraphrase: no span
+QUOTED = {"steps": [  # with the story's words and an upper-body layer
+    _move("walks to the  Bench", "walk", "to", "bench", during="wave-right-hand"),
+    {"quote": ["bows."], "do": "bow", "amounts": [], "style": None},
+    {"quote": ["kicks", "a", "ball", "hard"], "do": "kick", "amounts": [], "style": None},  # not the story's: no span
 ]}
 QUOTED_STORY = "She walks to the bench while waving, then she bows. Then she kicks the ball."
-INVALID = {"steps": [{"kind": "locomotion", "action": "walk", "location": "castle", "style": None,
-                      "duration_s": None}]}
+INVALID = {"steps": [_move("runs", "walk", "to", "castle")]}
 
 
 class FakeLLM(ChatServer):
@@ -64,8 +65,11 @@ class _Handler(JsonHandler):
         elif mode == "quoted":
             content = json.dumps(QUOTED)
         elif mode == "absurd":
-            content = json.dumps({"steps": [{"kind": "action", "action": "bow", "location": None,
-                                             "style": None, "duration_s": 1e9}]})
+            content = json.dumps({"steps": [{"quote": ["bows"], "do": "bow", "style": None,
+                                             "amounts": [{"n": "bench", "unit": "times"}]}]})  # not a number
+        elif mode == "over":
+            content = json.dumps({"steps": [{"quote": ["bows", "99", "times"], "do": "bow", "style": None,
+                                             "amounts": [{"n": "99", "unit": "times"}]}]})
         else:
             content = json.dumps(VALID)
         self._send(200, {"id": "x", "object": "chat.completion", "model": body.get("model"),
@@ -116,16 +120,19 @@ def test_valid_answer_is_used(llm, park):
     assert req["model"] == "test-model"
     schema = req["response_format"]["json_schema"]["schema"]
     items = schema["properties"]["steps"]["items"]["anyOf"]
-    forms = {f["properties"]["kind"]["enum"][0]: f["properties"] for f in items}
-    assert set(forms) == {"locomotion", "action", "wait"}
-    assert "bench" in forms["action"]["location"]["anyOf"][0]["enum"]
-    # each kind takes only its own contents: a gesture is no locomotion
-    assert "wave-right-hand" in forms["action"]["action"]["enum"] and "walk" not in forms["action"]["action"]["enum"]
-    assert "run" in forms["locomotion"]["action"]["enum"] and "bow" not in forms["locomotion"]["action"]["enum"]
-    prompt = req["messages"][1]["content"]
+    forms = {f["properties"]["do"]["enum"][0]: f["properties"] for f in items}
+    assert set(forms) == {"walk", "bow", "turn", "stand", "other"}
+    # each motion group has its own form: a gesture takes no way, a gait no count
+    assert "wave-right-hand" in forms["bow"]["do"]["enum"] and "walk" not in forms["bow"]["do"]["enum"]
+    assert forms["walk"]["do"]["enum"] == ["walk", "run", "dash"] and "way" not in forms["bow"]
+    assert "bench" in forms["walk"]["place"]["anyOf"][0]["enum"]
+    # a quote is made of the story's words; the story states no number, so no amount can be given
+    assert forms["walk"]["quote"]["items"]["enum"] == ["He", "runs", "happily", "to", "the", "bench", "and", "waves"]
+    assert "amounts" not in forms["walk"]
+    prompt = req["messages"][-1]["content"]
     # only the places and captions near the story's words: the bench, not the oak tree; the waving
     assert "a person waves" in prompt and "bench" in prompt and STORY in prompt
-    assert "oak tree" not in prompt and "oak tree" not in json.dumps(forms["action"]["location"])
+    assert "oak tree" not in prompt and "oak tree" not in json.dumps(forms["walk"]["place"])
     assert schema["properties"]["steps"]["maxItems"] == 2 + len(STORY.split()) // 2
     assert req["max_tokens"] < 1024  # the answer's room follows the story's length
     assert llm.headers_seen[0]["Authorization"] == "Bearer sk-test"
@@ -140,6 +147,18 @@ def test_invalid_then_valid_retries_once(llm, park):
     assert retry[-1]["role"] == "user" and "castle" in retry[-1]["content"]
 
 
+def test_the_stories_numbers_are_offered_and_read_with_their_units(llm):
+    from proto.v1.open_floor import open_floor_scene
+
+    llm.mode = "absurd"  # any answer: the request is what this test reads
+    _scheduler(llm).plan("He walks 150 cm forward twice, then waits a few seconds.", open_floor_scene(),
+                         backend="llm")
+    forms = llm.requests[0]["response_format"]["json_schema"]["schema"]["properties"]["steps"]["items"]["anyOf"]
+    amount = forms[0]["properties"]["amounts"]["items"]["properties"]
+    assert amount["n"]["enum"] == ["150", "twice", "few"]
+    assert amount["unit"]["anyOf"][0]["enum"] == ["cm", "seconds"]
+
+
 @pytest.mark.parametrize("mode", ["garbage", "http500", "absurd"])
 def test_bad_answers_fall_back_to_rules(llm, park, mode):
     llm.mode = mode
@@ -151,6 +170,16 @@ def test_bad_answers_fall_back_to_rules(llm, park, mode):
     assert [(s.action, s.location) for s in plan.segments] == [("run", "bench"),
                                                                ("wave-right-hand", "bench")]
     assert len(llm.requests) == (1 if mode == "http500" else 2)
+
+
+def test_the_storys_own_number_over_a_limit_is_refused_as_the_rules_refuse_it(llm, park):
+    from services.scheduler.domain.errors import InvalidRequest
+
+    llm.mode = "over"
+    with pytest.raises(InvalidRequest, match="repetitions '99 times' exceeds the limit of 50"):
+        _scheduler(llm).plan("He bows 99 times.", park, backend="llm")
+    with pytest.raises(InvalidRequest, match="repetitions"):
+        _scheduler(llm).plan("He bows 99 times.", park, backend="rules")
 
 
 def test_slow_answer_times_out_and_falls_back(llm, park):
@@ -194,8 +223,8 @@ def test_the_open_floor_asks_for_null_locations_not_an_empty_enum(llm):
     schema = req["response_format"]["json_schema"]["schema"]
     Draft202012Validator.check_schema(schema)
     forms = schema["properties"]["steps"]["items"]["anyOf"]
-    assert forms and all(form["properties"]["location"] == {"type": "null"} for form in forms)
-    assert "(none: an open floor" in req["messages"][1]["content"]
+    assert forms and all("place" not in form["properties"] for form in forms)
+    assert "none (an open floor)" in req["messages"][-1]["content"]
 
 
 def test_the_llms_quotes_become_story_spans_and_its_layer_an_upper_body_layer(llm, park):
@@ -210,9 +239,9 @@ def test_the_llms_quotes_become_story_spans_and_its_layer_an_upper_body_layer(ll
     assert kick.action == "kick" and kick.story_span is None  # not the story's words: no span, no guess
     schema = llm.requests[0]["response_format"]["json_schema"]["schema"]
     items = schema["properties"]["steps"]["items"]["anyOf"]
-    forms = {f["properties"]["kind"]["enum"][0]: f["properties"] for f in items}
-    assert "wave-right-hand" in forms["locomotion"]["layer"]["anyOf"][0]["enum"]
-    assert forms["action"]["layer"] == {"type": "null"}  # a gesture over a gesture is not layered
+    forms = {f["properties"]["do"]["enum"][0]: f["properties"] for f in items}
+    assert "wave-right-hand" in forms["walk"]["while"]["anyOf"][0]["enum"]
+    assert "while" not in forms["bow"]  # a gesture over a gesture is not layered
 
 
 def test_quote_spans_follow_the_story_in_order():

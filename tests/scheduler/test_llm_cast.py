@@ -19,10 +19,10 @@ from tests.scheduler.conftest import load_scene_dict
 STORY = "Anna walks to the bench while Ben runs to the fountain. Then Anna waves at Ben and he bows."
 # what a good model answers for each piece of a clause the cast analysis sends
 ANSWERS = [
-    ("walks to the bench", {"kind": "locomotion", "action": "walk", "location": "bench"}),
-    ("runs to the fountain", {"kind": "locomotion", "action": "run", "location": "fountain"}),
-    ("waves", {"kind": "action", "action": "wave-right-hand", "location": None}),
-    ("bows", {"kind": "action", "action": "bow", "location": None}),
+    ("walks to the bench", {"do": "walk", "way": "to", "place": "bench", "pace": "normal", "while": None}),
+    ("runs to the fountain", {"do": "run", "way": "to", "place": "fountain", "pace": "normal", "while": None}),
+    ("waves", {"do": "wave-right-hand"}),
+    ("bows", {"do": "bow"}),
 ]
 
 
@@ -40,14 +40,14 @@ class _Handler(JsonHandler):
         body = self.read_json()
         if self.path != "/v1/chat/completions":
             return self._send(404, {"error": "not found"})
-        story = re.search(r"<story>\n(.*)\n</story>", body["messages"][1]["content"], re.S).group(1)
+        story = re.search(r"<story>\n(.*)\n</story>", body["messages"][-1]["content"], re.S).group(1)
         self.server.stories.append(story)
         if self.server.mode == "down":
             return self._send(503, {"error": "overloaded"})
-        steps = [dict(step, style=None, duration_s=None, quote=words, layer=None)
+        steps = [dict(step, quote=words.split(), amounts=[], style=None)
                  for words, step in ANSWERS if words in story]
         if self.server.mode == "bad for ben" and "runs" in story:
-            steps = [dict(steps[0], location="castle")]  # no such place, every time
+            steps = [dict(steps[0], place="castle")]  # no such place, every time
         content = json.dumps({"steps": steps})
         self._send(200, {"choices": [{"index": 0, "message": {"role": "assistant", "content": content}}]})
 

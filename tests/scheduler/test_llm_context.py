@@ -30,9 +30,9 @@ from services.scheduler.settings import SchedulerSettings
 from tests.chat_stub import ChatServer, JsonHandler
 
 STORY = "She walks to the fountain, then she bows."  # the story of tests/scheduler/test_llm_real.py
-ANSWER = {"steps": [{"kind": "locomotion", "action": "walk", "location": "fountain", "style": None,
-                     "duration_s": None},
-                    {"kind": "action", "action": "bow", "location": None, "style": None, "duration_s": None}]}
+ANSWER = {"steps": [{"quote": ["walks", "to", "the", "fountain"], "do": "walk", "way": "to", "place": "fountain",
+                     "amounts": [], "pace": "normal", "style": None, "while": None},
+                    {"quote": ["bows"], "do": "bow", "amounts": [], "style": None}]}
 # a database-sized vocabulary: the built-in captions, 300 of a studio's own near the story's words
 # and 100 that share none of them
 VOCABULARY = (list(vocabulary_captions())
@@ -119,14 +119,14 @@ def test_captions_nearest_the_story_go_first() -> None:
 
 
 def test_the_server_context_and_token_count_are_used(serve, park) -> None:
-    server = serve(1300, counts=True)  # a small context: not every near caption fits
+    server = serve(1860, counts=True)  # a small context: not every near caption fits
     client = Scheduler(_settings(server))._client()
     fit = fit_prompt(STORY, Scene.model_validate(park), VOCABULARY, _settings(server), client, {})
-    assert fit.context == 1300 and "/props" in fit.context_from and fit.counted_by == "server"
-    assert fit.tokens + fit.answer_tokens <= 1300 and 0 < len(fit.sent) < fit.captions_total
+    assert fit.context == 1860 and "/props" in fit.context_from and fit.counted_by == "server"
+    assert fit.tokens + fit.answer_tokens <= 1860 and 0 < len(fit.sent) < fit.captions_total
     # the server's count (4 bytes a token) lets more captions in than the 3-byte estimate would
     scene = Scene.model_validate(park)
-    estimated = fit_prompt(STORY, scene, VOCABULARY, _settings(serve(1300, counts=False)), client, {})
+    estimated = fit_prompt(STORY, scene, VOCABULARY, _settings(serve(1860, counts=False)), client, {})
     assert estimated.counted_by == "estimate" and len(estimated.sent) < len(fit.sent)
 
 

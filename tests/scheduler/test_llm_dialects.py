@@ -13,9 +13,10 @@ from services.scheduler.domain.llm_dialects import is_refusal, request_for
 from services.scheduler.settings import SchedulerSettings
 from tests.chat_stub import ChatServer, JsonHandler
 
-ANSWER = {"steps": [{"kind": "locomotion", "action": "walk", "location": "bench", "style": None, "duration_s": None},
-                    {"kind": "action", "action": "dribble a basketball", "location": None, "style": None,
-                     "duration_s": 4}]}
+ANSWER = {"steps": [{"quote": ["walks", "to", "the", "bench"], "do": "walk", "way": "to", "place": "bench",
+                     "amounts": [], "pace": "normal", "style": None, "while": None},
+                    {"quote": ["dribbles"], "do": "dribble a basketball", "amounts": [{"n": "4", "unit": "seconds"}],
+                     "style": None}]}
 # llama-cpp-python 0.3.x's answer to OpenAI's json_schema form, as measured
 LLAMA_REFUSAL = {"error": {"message": "1 validation error: {'type': 'literal_error', 'loc': ('body', "
                            "'response_format', 'type'), 'msg': \"Input should be 'text' or 'json_object'\"}"}}

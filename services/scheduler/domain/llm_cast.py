@@ -63,9 +63,9 @@ class LLMClauseReader:
     def __call__(self, name: str, text: str, pieces: list[tuple[int, str]]) -> tuple[list[Step], list[str]]:
         if self.failed is None:
             try:
-                steps = self._by_llm(pieces)
+                steps, warnings = self._by_llm(pieces)
                 self.answered.add(name)
-                return steps, []
+                return steps, warnings
             except LLMFailure as exc:
                 log.warning("LLM backend failed for %s, using rules: %s%s", name, exc,
                             f" ({exc.detail})" if exc.detail else "")
@@ -79,17 +79,20 @@ class LLMClauseReader:
         return parsed.steps, [f"LLM backend unavailable ({why}); the embedded parser read this character."] \
             + parsed.warnings
 
-    def _by_llm(self, pieces: list[tuple[int, str]]) -> list[Step]:
+    def _by_llm(self, pieces: list[tuple[int, str]]) -> tuple[list[Step], list[str]]:
         """Each clause's steps, spans moved into the joined text (the clause's whole words where
-        the model's quote is not found in it)."""
+        the model's quote is not found in it), and the answers' warnings."""
         out: list[Step] = []
+        warnings: list[str] = []
         for lo, clause in pieces:
             self.requests += 1
-            for st in llm_steps(clause, self.scene, self.settings, self.client, self.vocabulary, self.dialects):
+            reading = llm_steps(clause, self.scene, self.settings, self.client, self.vocabulary, self.dialects)
+            warnings += reading.warnings
+            for st in reading.steps:
                 span = (lo, lo + len(clause)) if st.span is None else (lo + st.span[0], lo + st.span[1])
                 layer = None if st.layer is None else replace(st.layer, span=span)
                 out.append(replace(st, span=span, layer=layer))
-        return out
+        return out, warnings
 
     def mark(self, cast: CastPlan) -> CastPlan:
         """Each character's plan says which parser read it; the cast is the LLM's when every

@@ -40,7 +40,7 @@ _STOP = frozenset("a an the to and of with in on at by for from his her their it
                   "somebody man woman people then while is are one".split())
 MAX_NEAR_CAPTIONS = 24  # captions sent at most: those sharing the most words with the story
 ANSWER_BASE_TOKENS = 16  # the answer's '{"steps": [', ']}' and slack
-STEP_TOKENS = 64  # one step of the answer: its seven fields, a short quote (about 45-55 by SmolLM2's tokenizer)
+STEP_TOKENS = 96  # one step of the answer: its fields and a quote of a few words (about 50-70 by SmolLM2's tokenizer)
 
 _contexts: dict[str, tuple[int, str]] = {}  # llm_url -> (context tokens, where it came from)
 _lock = threading.Lock()

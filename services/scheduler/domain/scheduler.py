@@ -114,8 +114,9 @@ class Scheduler:
             from services.scheduler.domain.llm import LLMFailure, llm_steps  # a rules plan never needs it
 
             try:
-                steps = llm_steps(story, scene, s, self._client(), vocabulary, self._llm_dialects)
-                used = "llm"
+                reading = llm_steps(story, scene, s, self._client(), vocabulary, self._llm_dialects)
+                steps, used = reading.steps, "llm"
+                warnings += reading.warnings
             except LLMFailure as exc:
                 log.warning("LLM backend failed, using rules: %s%s", exc, f" ({exc.detail})" if exc.detail else "")
                 warnings.append(f"LLM backend unavailable ({exc}); used the embedded parser.")
