@@ -139,15 +139,17 @@ class LanguagePlanner:
             return self.scheduler.plan(text, self.scene(scene), backend=backend,  # type: ignore[arg-type]
                                        gait_speeds=self.gait_speeds, vocabulary=self.vocabulary)
         except SchedulerError as exc:
-            return Refusal(exc.type, exc.field, exc.message)
+            return Refusal(exc.type, exc.field, exc.message, exc.fallback)
 
 
 def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules",
           answers: AnswerCache | None = None, from_end: bool = False) -> dict[str, Any]:
     """{"prompts", "right", "right_share", "by_category", "failures"} over `prompts`; with
     backend 'llm', "fallbacks" counts the plans the scheduler made with the rules instead (the
-    LLM failed, timed out or answered invalidly: Plan.backend says so) and "fallback_reasons"
-    the scheduler's warnings about it (first 120 characters) with their counts. "segments" counts
+    LLM failed, timed out or answered invalidly: Plan.backend says so) and the rules' refusals
+    after such a failure (Refusal.fallback), and "fallback_reasons" the scheduler's warnings
+    about it (first 120 characters) with their counts. A fallback is not the backend's work: it
+    is never counted right ("right_with_fallbacks" counts it as the checks find it). "segments" counts
     the segments of the plans made by `backend` itself, those that carry a `story_span` and
     those with an upper-body `layer` (what each backend tells of where a segment came from).
     `answers` (offline): a prompt whose LLM answer is not on disk is left out ("not_run").
@@ -158,6 +160,7 @@ def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules
     right = 0
     used_backends: set[str] = set()
     fallbacks = 0
+    fallbacks_right = 0
     reasons: Counter[str] = Counter()
     own = {"segments": 0, "with_story_span": 0, "layered": 0}
     for k, p in enumerate(reversed(prompts) if from_end else prompts):
@@ -167,16 +170,25 @@ def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules
         if answers is not None and answers.missed > missed:
             not_run.append(p.id)
             continue
+        fell_back = False
         if isinstance(outcome, Plan):
             used_backends.add(outcome.backend)
             if outcome.backend != backend:
-                fallbacks += 1
+                fell_back = True
                 reasons.update(w[:120] for w in outcome.warnings if w.startswith("LLM backend"))
             else:
                 own["segments"] += len(outcome.segments)
                 own["with_story_span"] += sum(s.story_span is not None for s in outcome.segments)
                 own["layered"] += sum(s.layer is not None for s in outcome.segments)
+        elif outcome.fallback is not None and backend != "rules":
+            fell_back = True
+            reasons.update([f"LLM backend unavailable ({outcome.fallback}); the rules refused"[:120]])
         why = check(p.expect, outcome)
+        if fell_back:
+            fallbacks += 1
+            fallbacks_right += not why
+            why = [f"the rules' {'plan' if isinstance(outcome, Plan) else 'refusal'}, not the {backend}'s"
+                   + (f" (the checks: {'; '.join(why)})" if why else " (the checks pass)")]
         row = by.setdefault(p.category, {"prompts": 0, "right": 0})
         row["prompts"] += 1
         if why:
@@ -190,6 +202,7 @@ def score(prompts: list[Prompt], planner: LanguagePlanner, backend: str = "rules
     out = {
         "prompts": scored, "right": right, "right_share": round(right / scored, 4) if scored else 0.0,
         "by_category": by, "plan_backends": sorted(used_backends), "fallbacks": fallbacks,
+        "right_with_fallbacks": right + fallbacks_right,
         "fallback_reasons": dict(reasons.most_common()), "segments": own, "failures": failures,
     }
     if answers is not None:

@@ -98,11 +98,13 @@ def unknown_keys(expect: Mapping[str, Any]) -> list[str]:
 
 @dataclass(frozen=True)
 class Refusal:
-    """The scheduler's error for a prompt: its machine type, field and message."""
+    """The scheduler's error for a prompt: its machine type, field and message; `fallback`: why
+    the LLM backend gave no plan, when the refusal is the embedded parser's after it."""
 
     type: str
     field: str | None
     message: str
+    fallback: str | None = None
 
 
 # ------------------------------------------------------------------------------------------

@@ -19,19 +19,19 @@ def _move(quote: str, do: str, way: str, place: str | None, amounts: tuple = (),
 
 
 VALID = {"steps": [
-    _move("runs happily to the bench", "run", "to", "bench", style="happy"),
+    _move("runs happily to the bench", "run", "none", "bench", style="happy"),
     {"quote": ["waves"], "do": "wave-left-hand", "amounts": [{"n": "4", "unit": "seconds"}], "style": None},
-    {"quote": ["and"], "do": "stand", "amounts": [{"n": "3", "unit": "s"}]},
-    _move("to the bench", "walk", "to", "The Old Bench", style="elderly"),
-    _move("and", "dash", "to", "gate", (("6", "seconds"),), style="normal"),
+    {"quote": ["waves"], "do": "stand", "amounts": [{"n": "3", "unit": "s"}]},
+    _move("to the bench", "walk", "none", "The Old Bench", style="elderly"),
+    _move("runs", "dash", "none", "gate", (("6", "seconds"),), style="normal"),
 ]}
 QUOTED = {"steps": [  # with the story's words and an upper-body layer
-    _move("walks to the  Bench", "walk", "to", "bench", during="wave-right-hand"),
+    _move("walks to the  Bench", "walk", "none", "bench", during="wave-right-hand"),
     {"quote": ["bows."], "do": "bow", "amounts": [], "style": None},
-    {"quote": ["kicks", "a", "ball", "hard"], "do": "kick", "amounts": [], "style": None},  # not the story's: no span
+    {"quote": ["kicks", "a", "ball", "hard"], "do": "kick", "amounts": [], "style": None},  # not the story's words
 ]}
 QUOTED_STORY = "She walks to the bench while waving, then she bows. Then she kicks the ball."
-INVALID = {"steps": [_move("runs", "walk", "to", "castle")]}
+INVALID = {"steps": [_move("runs", "walk", "none", "castle")]}
 
 
 class FakeLLM(ChatServer):
@@ -121,18 +121,21 @@ def test_valid_answer_is_used(llm, park):
     schema = req["response_format"]["json_schema"]["schema"]
     items = schema["properties"]["steps"]["items"]["anyOf"]
     forms = {f["properties"]["do"]["enum"][0]: f["properties"] for f in items}
-    assert set(forms) == {"walk", "bow", "turn", "stand", "other"}
-    # each motion group has its own form: a gesture takes no way, a gait no count
-    assert "wave-right-hand" in forms["bow"]["do"]["enum"] and "walk" not in forms["bow"]["do"]["enum"]
-    assert forms["walk"]["do"]["enum"] == ["walk", "run", "dash"] and "way" not in forms["bow"]
-    assert "bench" in forms["walk"]["place"]["anyOf"][0]["enum"]
+    # the story's verbs give the motions to choose from: "runs" a gait, "waves" the waves and farewells (and
+    # the database's caption near it); a turn or a stand only where the story has such a verb
+    assert set(forms) == {"run", "bye", "other"}
+    assert forms["run"]["do"]["enum"] == ["run"]
+    assert set(forms["bye"]["do"]["enum"]) == {"bye", "byebye", "wave-both-hands", "wave-left-hand",
+                                                "wave-right-hand", "a person waves"}
+    assert "way" not in forms["bye"] and forms["run"]["way"]["enum"] == ["none"]  # no way word in the story
+    assert "bench" in forms["run"]["place"]["anyOf"][0]["enum"]
     # a quote is made of the story's words; the story states no number, so no amount can be given
-    assert forms["walk"]["quote"]["items"]["enum"] == ["He", "runs", "happily", "to", "the", "bench", "and", "waves"]
-    assert "amounts" not in forms["walk"]
+    assert forms["run"]["quote"]["items"]["enum"] == ["runs", "happily", "to", "bench", "and", "waves"]  # no "He", "the"
+    assert "amounts" not in forms["run"]
     prompt = req["messages"][-1]["content"]
     # only the places and captions near the story's words: the bench, not the oak tree; the waving
     assert "a person waves" in prompt and "bench" in prompt and STORY in prompt
-    assert "oak tree" not in prompt and "oak tree" not in json.dumps(forms["walk"]["place"])
+    assert "oak tree" not in prompt and "oak tree" not in json.dumps(forms["run"]["place"])
     assert schema["properties"]["steps"]["maxItems"] == 2 + len(STORY.split()) // 2
     assert req["max_tokens"] < 1024  # the answer's room follows the story's length
     assert llm.headers_seen[0]["Authorization"] == "Bearer sk-test"
@@ -236,7 +239,7 @@ def test_the_llms_quotes_become_story_spans_and_its_layer_an_upper_body_layer(ll
     assert walk.layer is not None and walk.layer.action == "wave-right-hand"
     assert walk.layer.story_span == walk.story_span
     assert QUOTED_STORY[slice(*bow.story_span)] == "bows" and bow.layer is None
-    assert kick.action == "kick" and kick.story_span is None  # not the story's words: no span, no guess
+    assert kick.action == "kick" and QUOTED_STORY[slice(*kick.story_span)] == "kicks"  # where its first word is
     schema = llm.requests[0]["response_format"]["json_schema"]["schema"]
     items = schema["properties"]["steps"]["items"]["anyOf"]
     forms = {f["properties"]["do"]["enum"][0]: f["properties"] for f in items}

@@ -19,8 +19,8 @@ from tests.scheduler.conftest import load_scene_dict
 STORY = "Anna walks to the bench while Ben runs to the fountain. Then Anna waves at Ben and he bows."
 # what a good model answers for each piece of a clause the cast analysis sends
 ANSWERS = [
-    ("walks to the bench", {"do": "walk", "way": "to", "place": "bench", "pace": "normal", "while": None}),
-    ("runs to the fountain", {"do": "run", "way": "to", "place": "fountain", "pace": "normal", "while": None}),
+    ("walks to the bench", {"do": "walk", "way": "none", "place": "bench", "pace": "normal", "while": None}),
+    ("runs to the fountain", {"do": "run", "way": "none", "place": "fountain", "pace": "normal", "while": None}),
     ("waves", {"do": "wave-right-hand"}),
     ("bows", {"do": "bow"}),
 ]

@@ -30,7 +30,7 @@ from services.scheduler.settings import SchedulerSettings
 from tests.chat_stub import ChatServer, JsonHandler
 
 STORY = "She walks to the fountain, then she bows."  # the story of tests/scheduler/test_llm_real.py
-ANSWER = {"steps": [{"quote": ["walks", "to", "the", "fountain"], "do": "walk", "way": "to", "place": "fountain",
+ANSWER = {"steps": [{"quote": ["walks", "to", "the", "fountain"], "do": "walk", "way": "none", "place": "fountain",
                      "amounts": [], "pace": "normal", "style": None, "while": None},
                     {"quote": ["bows"], "do": "bow", "amounts": [], "style": None}]}
 # a database-sized vocabulary: the built-in captions, 300 of a studio's own near the story's words

@@ -13,7 +13,7 @@ from services.scheduler.domain.llm_dialects import is_refusal, request_for
 from services.scheduler.settings import SchedulerSettings
 from tests.chat_stub import ChatServer, JsonHandler
 
-ANSWER = {"steps": [{"quote": ["walks", "to", "the", "bench"], "do": "walk", "way": "to", "place": "bench",
+ANSWER = {"steps": [{"quote": ["walks", "to", "the", "bench"], "do": "walk", "way": "none", "place": "bench",
                      "amounts": [], "pace": "normal", "style": None, "while": None},
                     {"quote": ["dribbles"], "do": "dribble a basketball", "amounts": [{"n": "4", "unit": "seconds"}],
                      "style": None}]}

@@ -11,6 +11,9 @@ class SchedulerError(StageError):
 
     type = "scheduler_error"
     status = 422
+    # why the LLM backend gave no plan, when the embedded parser then refused the story (the
+    # refusal is the rules', which a caller that asked for the LLM may need to tell apart)
+    fallback: str | None = None
 
 
 class EmptyStory(SchedulerError):

@@ -1,28 +1,33 @@
 """The LLM's answer: its JSON schema, built from the story's own words, and its reading into Steps.
 
-A small model (SmolLM2-135M) does well what a constrained decoder narrows to a choice: which
-words of the story a motion is told in, which motion of a short list it is, which way, which of
-the story's number words and unit words go with it. It does badly what asks it to write or
-compute (it copies a worked example, it turns "150 cm" into 150). So every free field is an
-enum of the story's words or of the vocabulary:
+A small model (SmolLM2-135M) does best what a constrained decoder narrows to a short choice:
+which words of the story a motion is told in, which of a few motions it is, which of the
+story's words say its way, number and unit. It does badly what asks it to write or compute (it
+copied a worked example into 134 of 136 answers; it turns "150 cm" into 150). So every field is
+an enum of the story's words or of the vocabulary, and a field with nothing to choose from in
+this story is left out:
 
   quote    the words of the story the step comes from (an array of the story's words)
-  do       the motion: a gait (walk, run, dash), a gesture or one of the database's captions
-           near the story, `turn`, `stand`, or `other` (a motion not listed: named back to the
-           user by the open-vocabulary check, never swapped for a listed one)
-  way      a gait's way: forward, backward, left, right (sideways), to (a place), back (to where
-           it started), around (about, and back); a turn's: left, right, around
+  do       the motion: the gaits (walk, run, dash) and gestures the story's verbs may name in
+           the rules' lexicon (motion_grammar: "jogs" -> run, "waves" -> the waves and
+           farewells, the model choosing among them), the database's captions near the story,
+           `turn`, `stand` (where a turn or stance verb is in the story), or `other` (a motion
+           not listed: matched to a caption or named back to the user by the open-vocabulary
+           check, never swapped for a listed one)
+  way      the story's word of a move's or a turn's way (forward, backwards, left, back,
+           around...) or none
   place    a gait's destination: one of the scene's places the story may name
   amounts  [{n, unit}]: the number word and the unit word of each quantity, as the story
-           writes them (no such field for a story without a number word) ("six", "meters"); their values and kinds are read here with the
+           writes them ("six", "meters"); their values and kinds are read here with the
            scheduler's one number and unit table (quantities.py), and checked against the same
            limits as the rules' (a number over one is refused, naming it, as the rules refuse it)
-  pace     slow, normal, fast (the rules' speed factors of "slowly" and "quickly")
-  style    one of the styles, or null
+  pace     the story's speed word ("slowly": the rules' factor of it) or normal
+  style    the story's word that names a style, or null
   while    a gait's gesture performed at the same time (an upper-body layer), or null
 
 Each `do` group has its own form (anyOf), so a constrained decoder cannot give a gesture a way or
-a gait a count. What the answer asks that the plan cannot do is named in the warnings (`LLM:`).
+a gait a count. AnswerReader checks the answer and repairs what it can, naming each repair in
+the warnings (`LLM: ...`); what it cannot take is asked again (llm.py).
 """
 
 from __future__ import annotations
@@ -33,23 +38,20 @@ from dataclasses import dataclass, field, replace
 from proto.v1.plan import Scene
 from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.errors import InvalidDuration, InvalidRequest
+from services.scheduler.domain.llm_context import STOP_WORDS as _STOP
 from services.scheduler.domain.locations import normalize_name
 from services.scheduler.domain.motion_language import MotionLimits
-from services.scheduler.domain.open_vocabulary import OPEN
-from services.scheduler.domain.quantities import number_value
+from services.scheduler.domain.open_vocabulary import OPEN, base_form
+from services.scheduler.domain.quantities import number_value, quantities
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.vocabulary import (
     ALL_ACTIONS,
     GESTURE_ACTIONS,
-    STYLES,
     canonical_style,
     vocabulary_captions,
 )
 
 GAITS = ("walk", "run", "dash")
-MOVE_WAYS = ("forward", "backward", "left", "right", "to", "back", "around")
-TURN_WAYS = ("left", "right", "around")
-PACES = {"slow": mg.SPEED_WORDS["slowly"], "normal": 1.0, "fast": mg.SPEED_WORDS["quickly"]}
 DIRECTION_DEG = {"forward": 0.0, "backward": 180.0, "left": 90.0, "right": -90.0}
 MAX_QUOTE_WORDS = 16  # a step's quote: a clause, not the story again
 MAX_AMOUNTS = 3
@@ -62,8 +64,14 @@ class AnswerError(ValueError):
 
 
 def story_words(story: str) -> list[str]:
-    """The story's words, each once, in order: what a quote may be made of."""
+    """The story's words, each once, in order."""
     return list(dict.fromkeys(_WORD.findall(story)))
+
+
+def quote_words(story: str) -> list[str]:
+    """The story's words a quote may hold: not its articles, possessives and subject words (a
+    small model starts a quote there, "a person", and never reaches the verb)."""
+    return [w for w in story_words(story) if w.lower() not in _QUOTE_SKIP]
 
 
 def number_words(words: list[str]) -> list[str]:
@@ -89,65 +97,129 @@ def custom_captions(vocabulary: list[str] | None) -> list[str]:
     return [c for c in (vocabulary or []) if c not in builtin][:200]
 
 
+# the contents a verb of the rules' lexicon may mean (its family: which hand, which farewell is the model's choice)
+_FAMILIES: dict[str, tuple[str, ...]] = {
+    "wave": ("wave-right-hand", "wave-left-hand", "wave-both-hands", "bye", "byebye"),
+    "raise": ("raise-up-right-hand", "raise-up-left-hand", "raise-up-both-hands"),
+    "raise-both": ("raise-up-both-hands",), "raise-right": ("raise-up-right-hand",),
+    "dance": ("dance-short", "dance-long"), "say": ("bye", "byebye"), "bye-noun": ("bye", "byebye"),
+    "show": ("guide",),
+}
+_WAYS: dict[str, str] = {w: "forward" for w in mg.FORWARD_WORDS} | {w: "backward" for w in mg.BACKWARD_WORDS} | {
+    w: "left" for w in mg.LEFT_WORDS} | {w: "right" for w in mg.RIGHT_WORDS} | {"back": "back", "around": "around",
+                                                                                "round": "around", "about": "around"}
+TURN_WAYS = ("left", "right", "around")
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """What a story's words may mean: the contents its verbs name in the rules' lexicon
+    (motion_grammar), its way, pace and style words. The model chooses among them; a story
+    whose verbs the lexicon does not know still offers `other`."""
+
+    gaits: list[str]
+    gestures: list[str]
+    turn: bool
+    stand: bool
+    ways: list[str]  # the story's own words of a way (forward, backwards, left, back, around...)
+    paces: list[str]  # its speed words (slowly, quickly...)
+    styles: list[str]  # its style words that name a style (happy, old, tired...)
+
+
+def candidates(story: str, captions: list[str]) -> Candidates:
+    words = story_words(story)
+    lemmas = {w.lower() for w in words} | {base_form(w.lower()) for w in words}
+    gaits = {mg.LOCOMOTION_VERBS[lemma][0] for lemma in lemmas if lemma in mg.LOCOMOTION_VERBS}
+    families = [_FAMILIES.get(mg.GESTURE_VERBS[lemma], (mg.GESTURE_VERBS[lemma],))
+                for lemma in sorted(lemmas) if lemma in mg.GESTURE_VERBS]
+    gestures = [g for g in GESTURE_ACTIONS if any(g in f for f in families)] + list(captions)
+    return Candidates(
+        gaits=[g for g in GAITS if g in {"walk" if a.startswith("walk") else a for a in gaits}],
+        gestures=gestures,
+        turn=bool(lemmas & (mg.TURN_VERBS | {"u-turn"})),
+        stand=bool(lemmas & mg.STANCE_VERBS),
+        ways=list(dict.fromkeys(w for w in words if w.lower() in _WAYS)),
+        paces=list(dict.fromkeys(w for w in words if w.lower() in mg.SPEED_WORDS)),
+        styles=list(dict.fromkeys(st for w in words if (st := canonical_style(w.lower())) not in (None, "normal"))),
+    )
+
+
 def _nullable(values: list[str]) -> dict:
     return {"anyOf": [{"type": "string", "enum": values}, {"type": "null"}]} if values else {"type": "null"}
 
 
 def answer_schema(story: str, places: list[str], captions: list[str], max_items: int) -> dict:
     """The JSON schema of the answer for `story`: `places` the scene's names it may go to,
-    `captions` the database's own actions offered, at most `max_items` steps."""
+    `captions` the database's own actions offered, at most `max_items` steps. A field with
+    nothing to choose from in this story is left out (no tokens spent on it)."""
     words = story_words(story)
-    if words and len(words) <= MAX_WORD_ENUM:
-        quote: dict = {"type": "array", "items": {"type": "string", "enum": words}, "minItems": 1,
+    quoted = quote_words(story)
+    if quoted and len(quoted) <= MAX_WORD_ENUM:
+        quote: dict = {"type": "array", "items": {"type": "string", "enum": quoted}, "minItems": 1,
                        "maxItems": MAX_QUOTE_WORDS}
     else:
         quote = {"type": "string", "maxLength": 200}
+    can = candidates(story, captions)
     numbers, units = number_words(words), unit_words(words)
-    # a story without a number word gets no amounts field: nothing to choose, no tokens spent
     amounts = {"amounts": {"type": "array", "maxItems": MAX_AMOUNTS, "items": {
         "type": "object", "additionalProperties": False, "required": ["n", "unit"],
         "properties": {"n": {"type": "string", "enum": numbers}, "unit": _nullable(units)}}}} if numbers else {}
-    gestures = list(GESTURE_ACTIONS) + list(captions)
-    style = _nullable(list(STYLES))
+    style = {"style": _nullable(can.styles)} if can.styles else {}
 
     def form(do: list[str], **props: dict) -> dict:
         properties = {"quote": quote, "do": {"type": "string", "enum": do}, **props}
         return {"type": "object", "additionalProperties": False, "required": list(properties),
                 "properties": properties}
 
-    move = {"way": {"type": "string", "enum": list(MOVE_WAYS)}}
-    if places:
-        move["place"] = _nullable(list(places))
-    move |= amounts | {"pace": {"type": "string", "enum": list(PACES)}, "style": style,
-                       "while": _nullable(gestures)}
-    forms = [
-        form(list(GAITS), **move),
-        form(gestures, **amounts, style=style),
-        form(["turn"], way={"type": "string", "enum": list(TURN_WAYS)}, **amounts),
-        form(["stand"], **amounts),
-        form(["other"]),
-    ]
+    forms = []
+    if can.gaits:
+        move: dict[str, dict] = {"way": {"type": "string", "enum": [*can.ways, "none"]}}
+        if places:
+            move["place"] = _nullable(list(places))
+        move |= amounts
+        if can.paces:
+            move["pace"] = {"type": "string", "enum": [*can.paces, "normal"]}
+        move |= style
+        if can.gestures:
+            move["while"] = _nullable(can.gestures)
+        forms.append(form(can.gaits, **move))
+    if can.gestures:
+        forms.append(form(can.gestures, **amounts, **style))
+    if can.turn:
+        turn_ways = [w for w in can.ways if _WAYS[w.lower()] in TURN_WAYS]
+        forms.append(form(["turn"], way={"type": "string", "enum": [*turn_ways, "none"]}, **amounts))
+    if can.stand:
+        forms.append(form(["stand"], **amounts))
+    forms.append(form(["other"]))
     steps = {"type": "array", "minItems": 1, "maxItems": max_items, "items": {"anyOf": forms}}
     return {"type": "object", "additionalProperties": False, "required": ["steps"], "properties": {"steps": steps}}
 
 
 def quote_spans(story: str, quotes: list[str | None]) -> list[tuple[int, int] | None]:
     """Characters [start, end) of each quote in `story`: found case-insensitively, its words
-    apart by anything but a word character, the first match at or after the previous quote's
-    start (a story is told in order), else the first anywhere; None for no quote or one the story
-    does not contain (the model's words out of order)."""
+    apart by anything but a word character or by up to three words; the first match after the previous quote (a story
+    is told in order: "bows, then bows again"), else at or after the previous quote's start, else
+    the first anywhere; failing all, its first word's span; None for no quote or a first word the
+    story does not contain."""
     spans: list[tuple[int, int] | None] = []
-    at = 0
+    start = end = 0
     for quote in quotes:
         words = re.findall(r"\S+", (quote or "").strip(" .,;:!?\"'"))
         if not words:
             spans.append(None)
             continue
-        pattern = re.compile(r"\W*".join(re.escape(w) for w in words), re.IGNORECASE)
-        found = pattern.search(story, at) or pattern.search(story)
+        escaped = [re.escape(w) for w in words]
+        found = None
+        for pattern in (r"\W*".join(escaped),  # the quote as the story has it, else with up to three words
+                        r"\W*(?:[\w'-]+\W+){0,3}?".join(escaped),  # between (the articles it leaves out)
+                        rf"(?<!\w){escaped[0]}(?!\w)"):  # else where its first word is
+            compiled = re.compile(pattern, re.IGNORECASE)
+            found = compiled.search(story, end) or compiled.search(story, start) or compiled.search(story)
+            if found is not None:
+                break
         spans.append(None if found is None else (found.start(), found.end()))
         if found is not None:
-            at = found.start()
+            start, end = found.start(), found.end()
     return spans
 
 
@@ -210,28 +282,56 @@ class AnswerReader:
                 self.places[normalize_name(name)] = loc.name
 
     def read(self, answer: object) -> Reading:
+        """The answer's steps, checked: a step whose quote names no motion (only articles, numbers,
+        units or way words) or repeats the words of the step before with the same motion is left
+        out; a step given no amounts takes those its clause states (its words up to the next
+        step's, in its sentence), read with the scheduler's quantity reader. Each repair is named
+        in the warnings (by step number: a warning quoting the story would name its words as if
+        they were left out)."""
         if not isinstance(answer, dict) or not isinstance(answer.get("steps"), list):
             raise AnswerError("the answer is not an object with a 'steps' list")
-        quotes = [_quote_text(s.get("quote")) if isinstance(s, dict) else None for s in answer["steps"]]
-        spans = quote_spans(self.story, quotes)
-        reading = Reading([])
-        for i, raw in enumerate(answer["steps"]):
+        raws = answer["steps"]
+        for i, raw in enumerate(raws):
             if not isinstance(raw, dict):
                 raise AnswerError(f"steps[{i}] is not an object")
+        quotes = [_quote_text(raw.get("quote")) for raw in raws]
+        spans = quote_spans(self.story, quotes)
+        reading = Reading([])
+        kept: list[int] = []
+        for i, raw in enumerate(raws):
+            if not _names_a_motion(quotes[i] or ""):
+                reading.warnings.append(f"LLM: step {i + 1} of its answer quotes no motion word; left out.")
+                continue
+            prev = kept[-1] if kept else None
+            if prev is not None and spans[i] is not None and spans[prev] is not None \
+                    and raws[prev].get("do") == raw.get("do") and _within(spans[i], spans[prev]):
+                reading.warnings.append(f"LLM: step {i + 1} of its answer repeats step {prev + 1}'s words and "
+                                        "motion; left out.")
+                continue
+            kept.append(i)
+        for n, i in enumerate(kept):
             span, quote = spans[i], quotes[i] or ""
             words = self.story[span[0]:span[1]] if span is not None else quote
-            got = self._step(raw, f"steps[{i}]", words, reading.warnings)
+            nxt = spans[kept[n + 1]] if n + 1 < len(kept) else None
+            clause = words if span is None else _clause(self.story, span, nxt)
+            got = self._step(raws[i], f"steps[{i}]", words, reading.warnings, clause, i + 1)
             reading.steps += [replace(st, span=span, source=words or st.source,
                                       layer=None if st.layer is None else replace(st.layer, span=span))
                               for st in got]
         if not reading.steps:
-            raise AnswerError("no steps")
+            raise AnswerError("no step names a motion")
         return reading
 
-    def _step(self, raw: dict, where: str, words: str, warnings: list[str]) -> list[Step]:
+    def _step(self, raw: dict, where: str, words: str, warnings: list[str], clause: str, number: int) -> list[Step]:
         do = raw.get("do")
         style = self._style(raw.get("style"), where)
         amounts = _amounts(raw.get("amounts"), where)
+        if not amounts and do not in ("other", None):
+            stated = [Amount(q.kind, q.value, q.text) for q in quantities(clause)]
+            if stated:
+                amounts = stated
+                warnings.append(f"LLM: step {number} of its answer gives no amounts; its clause states "
+                                + ", ".join(f"'{a.text}'" for a in stated) + ".")
         if do in GAITS:
             return [self._move(raw, str(do), style, amounts, where, words, warnings)]
         if do == "turn":
@@ -252,13 +352,11 @@ class AnswerReader:
 
     def _move(self, raw: dict, gait: str, style: str | None, amounts: list[Amount], where: str, words: str,
               warnings: list[str]) -> Step:
-        way = raw.get("way")
-        if way not in MOVE_WAYS:
-            raise AnswerError(f"{where}.way '{way}' is not one of {', '.join(MOVE_WAYS)}")
-        pace = raw.get("pace") or "normal"
-        if pace not in PACES:
-            raise AnswerError(f"{where}.pace '{pace}' is not one of {', '.join(PACES)}")
-        factor = PACES[pace]
+        way = _way(raw.get("way"), where)
+        pace = raw.get("pace")
+        factor = 1.0 if pace in (None, "normal") else mg.SPEED_WORDS.get(str(pace).lower())
+        if factor is None:
+            raise AnswerError(f"{where}.pace '{pace}' is not a speed word")
         got = _take(amounts, ("distance", "steps", "speed", "time"), None)
         duration = self._seconds(got.get("time"))
         speed = self._limit(got.get("speed"), self.limits.max_speed_mps, "speed", " m/s")
@@ -274,17 +372,16 @@ class AnswerReader:
             if location is None:
                 raise AnswerError(f"{where}.place '{place}' is not a scene location")
         if location is not None:
-            if way != "to":
-                warnings.append(f"LLM: '{words}': way '{way}' with the place '{location}'; went to the place.")
+            if way not in (None, "forward"):
+                warnings.append(f"LLM: '{words}': the way '{raw.get('way')}' with the place '{location}'; "
+                                "went to the place.")
             step = Step("locomotion", gait, style, location, duration, factor)
         elif way == "back" and distance is None and steps is None:
             step = Step("locomotion", gait, style, None, duration, factor, to_start=True)
-        elif way == "around":
+        elif way == "around" and distance is None and steps is None:
             step = Step("wander", gait, style, None, duration, factor)
         else:
-            if way == "to":
-                warnings.append(f"LLM: '{words}': 'to' without a place of the scene; walked forward.")
-            deg = DIRECTION_DEG.get(way if way != "back" else "backward", 0.0)
+            deg = DIRECTION_DEG.get("backward" if way == "back" else (way or "forward"), 0.0)
             step = Step("relative", gait, style, None, duration, factor, direction_deg=deg,
                         distance_m=None if distance is None else distance.value,
                         steps=None if steps is None else steps.value,
@@ -292,9 +389,7 @@ class AnswerReader:
         return replace(step, layer=layer)
 
     def _turn(self, raw: dict, amounts: list[Amount], where: str) -> Step:
-        way = raw.get("way")
-        if way not in TURN_WAYS:
-            raise AnswerError(f"{where}.way '{way}' is not one of {', '.join(TURN_WAYS)}")
+        way = _way(raw.get("way"), where)
         angle = self._limit(_take(amounts, ("angle",), "angle").get("angle"), self.limits.max_turn_deg, "turn",
                             " degrees")
         deg = angle.value if angle is not None else (180.0 if way == "around" else 90.0)
@@ -341,14 +436,51 @@ class AnswerReader:
         return a
 
 
+_SUBJECT = frozenset("a an the person man woman someone somebody he she they it his her their boy girl child "
+                     "kid".split())
+
+
+_QUOTE_SKIP = _SUBJECT | frozenset("his her their its my your our".split())
+_NOT_MOTION = (frozenset(_STOP) | frozenset(_WAYS) | frozenset(mg.UNITS) | frozenset(mg.NUMBER_WORDS)
+               | frozenset(mg.COUNT_WORDS) | frozenset(mg.SPEED_WORDS) | frozenset(mg.SIDE_WORDS) | _SUBJECT
+               | frozenset("place spot again also both each so very".split()))
+
+
+def _names_a_motion(quote: str) -> bool:
+    """Whether a quote holds a word that may name a motion (not only articles, numbers, units,
+    ways, speeds or the subject)."""
+    return any(w not in _NOT_MOTION and number_value(w) is None for w in re.findall(r"[\w'/°-]+", quote.lower()))
+
+
+def _within(inner: tuple[int, int], outer: tuple[int, int]) -> bool:
+    return outer[0] <= inner[0] and inner[1] <= outer[1]
+
+
+def _clause(story: str, span: tuple[int, int], nxt: tuple[int, int] | None) -> str:
+    """A step's words from its quote's start to the next step's quote (if later), within its sentence."""
+    end = len(story)
+    stop = re.compile(r"[.!?;]").search(story, span[1])
+    if stop is not None:
+        end = stop.start()
+    if nxt is not None and span[1] <= nxt[0] < end:
+        end = nxt[0]
+    return story[span[0]:max(end, span[1])].strip(" ,")
+
+
+def _way(raw: object, where: str) -> str | None:
+    """The way a story's word says (forward, backward, left, right, back, around); None for none."""
+    if raw in (None, "none"):
+        return None
+    way = _WAYS.get(str(raw).lower())
+    if way is None:
+        raise AnswerError(f"{where}.way '{raw}' is not a word of a way")
+    return way
+
+
 def _quote_text(raw: object) -> str | None:
     if isinstance(raw, list):
         return " ".join(str(w) for w in raw)
     return raw if isinstance(raw, str) else None
-
-
-_SUBJECT = frozenset("a an the person man woman someone somebody he she they it his her their boy girl child "
-                     "kid".split())
 
 
 def _phrase(words: str) -> str:

@@ -36,8 +36,9 @@ ESTIMATE_BYTES_PER_TOKEN = 3.0  # conservative: real English BPE runs about 4 by
 TEMPLATE_TOKENS = 16  # per chat message: role markers and separators of the chat template
 _WORD = re.compile(r"[a-z]+")
 # words that tie nothing to a motion or a place ("a person waves" is not near "a person walks")
-_STOP = frozenset("a an the to and of with in on at by for from his her their its he she it they person someone "
+STOP_WORDS = frozenset("a an the to and of with in on at by for from his her their its he she it they person someone "
                   "somebody man woman people then while is are one".split())
+_STOP = STOP_WORDS
 MAX_NEAR_CAPTIONS = 24  # captions sent at most: those sharing the most words with the story
 ANSWER_BASE_TOKENS = 16  # the answer's '{"steps": [', ']}' and slack
 STEP_TOKENS = 96  # one step of the answer: its fields and a quote of a few words (about 50-70 by SmolLM2's tokenizer)

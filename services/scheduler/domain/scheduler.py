@@ -12,7 +12,7 @@ from pydantic import ValidationError
 from proto.v1.cast import CastPlan
 from proto.v1.plan import GaitSpeed, Plan, Scene
 from proto.v1.plan_input import PlanInput
-from services.scheduler.domain.errors import EmptyStory, InvalidRequest, NoActions, StoryTooLong
+from services.scheduler.domain.errors import EmptyStory, InvalidRequest, NoActions, SchedulerError, StoryTooLong
 from services.scheduler.domain.language_model import LanguageModel, shared_language
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.motion_language import MotionLimits, standing_captions
@@ -110,6 +110,7 @@ class Scheduler:
         warnings: list[str] = []
         used: Backend = "rules"
         steps = None
+        fallback = None  # why the LLM gave no plan, when it was asked
         if backend == "llm":
             from services.scheduler.domain.llm import LLMFailure, llm_steps  # a rules plan never needs it
 
@@ -120,9 +121,14 @@ class Scheduler:
             except LLMFailure as exc:
                 log.warning("LLM backend failed, using rules: %s%s", exc, f" ({exc.detail})" if exc.detail else "")
                 warnings.append(f"LLM backend unavailable ({exc}); used the embedded parser.")
+                fallback = str(exc)
         if steps is None:
             triggers = caption_triggers(vocabulary) if vocabulary is not None else None
-            parsed = read_story(story, index, self.language, MotionLimits(s.scheduler_max_step_s), triggers)
+            try:
+                parsed = read_story(story, index, self.language, MotionLimits(s.scheduler_max_step_s), triggers)
+            except SchedulerError as exc:
+                exc.fallback = fallback
+                raise
             steps = parsed.steps
             warnings += parsed.warnings
         steps, open_warnings = resolve_open_steps(steps, vocabulary or [], self.caption_matcher,
@@ -132,11 +138,13 @@ class Scheduler:
         warnings += stand_warnings
         if not steps:
             missing = " ".join(w for w in warnings if "left out" in w)
-            raise NoActions(
+            refusal = NoActions(
                 "The story describes no movement or action the scheduler can play"
                 + (f": {missing} " if missing else " (e.g. 'walks to the bench', 'waves', 'bows', 'dances'). ")
                 + "To add a motion, bring mocap of it into your own database (README: 'Bring your own "
                 "mocap'); its captions then become actions.", "story")
+            refusal.fallback = fallback
+            raise refusal
         timeline = Timeline(scene, graph, s.scheduler_fps, s.scheduler_max_plan_s,
                             s.scheduler_max_segments, speeds, unreachable)
         segments = timeline.run(steps)
