@@ -119,14 +119,14 @@ def test_captions_nearest_the_story_go_first() -> None:
 
 
 def test_the_server_context_and_token_count_are_used(serve, park) -> None:
-    server = serve(1860, counts=True)  # a small context: not every near caption fits
+    server = serve(1800, counts=True)  # a small context: not every near caption fits
     client = Scheduler(_settings(server))._client()
     fit = fit_prompt(STORY, Scene.model_validate(park), VOCABULARY, _settings(server), client, {})
-    assert fit.context == 1860 and "/props" in fit.context_from and fit.counted_by == "server"
-    assert fit.tokens + fit.answer_tokens <= 1860 and 0 < len(fit.sent) < fit.captions_total
+    assert fit.context == 1800 and "/props" in fit.context_from and fit.counted_by == "server"
+    assert fit.tokens + fit.answer_tokens <= 1800 and 0 < len(fit.sent) < fit.captions_total
     # the server's count (4 bytes a token) lets more captions in than the 3-byte estimate would
     scene = Scene.model_validate(park)
-    estimated = fit_prompt(STORY, scene, VOCABULARY, _settings(serve(1860, counts=False)), client, {})
+    estimated = fit_prompt(STORY, scene, VOCABULARY, _settings(serve(1800, counts=False)), client, {})
     assert estimated.counted_by == "estimate" and len(estimated.sent) < len(fit.sent)
 
 
