@@ -12,6 +12,7 @@ from services.scheduler.domain import Scheduler
 from services.scheduler.settings import SchedulerSettings
 from tests.chat_stub import ChatServer, JsonHandler
 
+
 def _move(quote: str, do: str, way: str, place: str | None, amounts: tuple = (), style: str | None = None,
           during: str | None = None) -> dict:
     return {"quote": quote.split(), "do": do, "way": way, "place": place,
@@ -129,8 +130,8 @@ def test_valid_answer_is_used(llm, park):
                                                 "wave-right-hand", "a person waves"}
     assert "way" not in forms["bye"] and forms["run"]["way"]["enum"] == ["none"]  # no way word in the story
     assert "bench" in forms["run"]["place"]["anyOf"][0]["enum"]
-    # a quote is made of the story's words; the story states no number, so no amount can be given
-    assert forms["run"]["quote"]["items"]["enum"] == ["runs", "happily", "to", "bench", "and", "waves"]  # no "He", "the"
+    # a quote is made of the story's words (not its articles and subject); it states no number: no amounts
+    assert forms["run"]["quote"]["items"]["enum"] == ["runs", "happily", "to", "bench", "and", "waves"]
     assert "amounts" not in forms["run"]
     prompt = req["messages"][-1]["content"]
     # only the places and captions near the story's words: the bench, not the oak tree; the waving

@@ -197,10 +197,10 @@ def answer_schema(story: str, places: list[str], captions: list[str], max_items:
 
 def quote_spans(story: str, quotes: list[str | None]) -> list[tuple[int, int] | None]:
     """Characters [start, end) of each quote in `story`: found case-insensitively, its words
-    apart by anything but a word character or by up to three words; the first match after the previous quote (a story
-    is told in order: "bows, then bows again"), else at or after the previous quote's start, else
-    the first anywhere; failing all, its first word's span; None for no quote or a first word the
-    story does not contain."""
+    apart by anything but a word character (else by up to three words); the first match after
+    the previous quote (a story is told in order: "bows, then bows again"), else at or after the
+    previous quote's start, else the first anywhere; failing all, its first word's span; None for
+    no quote or a first word the story does not contain."""
     spans: list[tuple[int, int] | None] = []
     start = end = 0
     for quote in quotes:
@@ -303,8 +303,9 @@ class AnswerReader:
                 reading.warnings.append(f"LLM: step {i + 1} of its answer quotes no motion word; left out.")
                 continue
             prev = kept[-1] if kept else None
-            if prev is not None and spans[i] is not None and spans[prev] is not None \
-                    and raws[prev].get("do") == raw.get("do") and _within(spans[i], spans[prev]):
+            here, there = spans[i], None if prev is None else spans[prev]
+            if prev is not None and here is not None and there is not None \
+                    and raws[prev].get("do") == raw.get("do") and _within(here, there):
                 reading.warnings.append(f"LLM: step {i + 1} of its answer repeats step {prev + 1}'s words and "
                                         "motion; left out.")
                 continue
