@@ -111,3 +111,21 @@ def test_the_benchmark_resumes_from_the_cache_and_names_what_was_not_run(api, tm
     assert len(server.chats) == asked and partial["of_prompts"] == len(quick)
     assert 0 < len(partial["not_run"]) and partial["prompts"] == len(quick) - len(partial["not_run"])
     assert set(partial["not_run"]) <= {p.id for p in quick}
+
+
+def test_a_fallback_to_the_rules_is_not_the_llms_right_answer():
+    from evaluation.language import Prompt, score
+    from evaluation.language_checks import Refusal
+
+    class Planner:  # the rules refused the prompt after the LLM failed, as the benchmark expects
+        def plan(self, text: str, scene: str | None, backend: str) -> Refusal:
+            return Refusal("validation_error", "story", "The distance exceeds the limit.",
+                           fallback="timed out after 20 s" if backend == "llm" else None)
+
+    prompts = [Prompt("bad-x", "bad_input", "validation", "walks 1e9 m", None, {"error": True})]
+    llm = score(prompts, Planner(), "llm")  # type: ignore[arg-type]
+    assert (llm["right"], llm["fallbacks"], llm["right_with_fallbacks"]) == (0, 1, 1)
+    assert llm["failures"][0]["why"] == ["the rules' refusal, not the llm's (the checks pass)"]
+    assert "timed out after 20 s" in next(iter(llm["fallback_reasons"]))
+    rules = score(prompts, Planner(), "rules")  # type: ignore[arg-type]
+    assert (rules["right"], rules["fallbacks"]) == (1, 0)
