@@ -25,13 +25,18 @@ assumes a run costs the same for every second of motion; `full_tail_s` (and `_cp
 `_share`) is what the full runs themselves spent from the message carrying frame `from_frame`
 to their end, so `edit_minus_full_tail_s` is what the edit pays beyond the same frames made by
 a full run (its planning, opening the streams, the done message: `same_plan_edit_s` times an
-edit that changes nothing).
+edit that changes nothing). `*_cpu_runs_s` and `edit_minus_full_tail_cpu_runs_s` give the same per
+pair, in order (an extra that only one pair or the first pair pays is the machine or a warm-up,
+one every pair pays is the edit's); `load_average` (1 min, at the start and the end) and
+`steal_share` (the share of the machine's CPU time the hypervisor gave to others, Linux only) say
+how far the CPU figures can be trusted.
 """
 
 from __future__ import annotations
 
 import gc
 import json
+import os
 import platform
 import statistics
 import sys
@@ -136,6 +141,23 @@ def _since_frame(progress: list[tuple[int, float, float]], n: int, wall_s: float
     return 0.0, 0.0
 
 
+def _cpu_ticks() -> tuple[int, int] | None:
+    """(all, steal) CPU ticks of the machine so far (/proc/stat), None where there is none."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return sum(fields[:8]), (fields[7] if len(fields) > 7 else 0)
+
+
+def _load() -> float | None:
+    try:
+        return round(os.getloadavg()[0], 2)
+    except OSError:
+        return None
+
+
 def _source(seg: dict) -> int:
     return int(seg["source"].split("[")[1].rstrip("]"))
 
@@ -169,6 +191,7 @@ def run_bench(quick: bool = False, repeats: int = 3, pipeline=None) -> dict[str,
     from gateway.validation import default_blend_method
     from proto.v1.plan import Scene
 
+    load_start, ticks_start = _load(), _cpu_ticks()
     motion_s, edit_at = (QUICK_MOTION_S, QUICK_EDIT_AT_S) if quick else (MOTION_S, EDIT_AT_S)
     repeats = 1 if quick else repeats
     if pipeline is None:
@@ -225,19 +248,26 @@ def run_bench(quick: bool = False, repeats: int = 3, pipeline=None) -> dict[str,
             "full_tail_cpu_share": round(tail_cpu_s / statistics.median(full_cpu), 3),
             "edit_minus_full_tail_s": round(edit_s - tail_s, 3),
             "edit_minus_full_tail_cpu_s": round(statistics.median(edit_cpu) - tail_cpu_s, 3),
+            "full_cpu_runs_s": [round(x, 3) for x in full_cpu], "edit_cpu_runs_s": [round(x, 3) for x in edit_cpu],
+            "edit_minus_full_tail_cpu_runs_s": [round(e - t[1], 3) for e, t in zip(edit_cpu, tails, strict=True)],
         })
         print(f"bench edit: t={t_s:g} s from frame {n}: edit {edit_s:.2f} s vs full {full_s:.2f} s", file=sys.stderr)
     split = _stage_split(pipeline, base)
     # an edit that changes nothing: what every edit pays for the whole result besides its tail
     same = [_stream(pipeline, {**base, "previous": previous})[0] for _ in range(repeats)]
     same_cpu = CPU_S[-repeats:]
+    ticks_end = _cpu_ticks()
+    steal = None
+    if ticks_start is not None and ticks_end is not None and ticks_end[0] > ticks_start[0]:
+        steal = round((ticks_end[1] - ticks_start[1]) / (ticks_end[0] - ticks_start[0]), 4)
     return {
         "stages_alone": split,
         "same_plan_edit_s": round(statistics.median(same), 3),
         "same_plan_edit_cpu_s": round(statistics.median(same_cpu), 3),
         "motion_s": round(len(first_frames) / CANONICAL_FPS, 2), "segments": len(first_done["plan"]["segments"]),
         "frames": len(first_frames), "blend_method": method, "repeats": repeats, "format": "ndjson",
-        "quick": quick, "edits": edits, "machine": f"{platform.machine()} CPU, python {platform.python_version()}",
+        "quick": quick, "edits": edits, "load_average": [load_start, _load()], "steal_share": steal,
+        "machine": f"{platform.machine()} CPU, python {platform.python_version()}",
     }
 
 

@@ -21,3 +21,6 @@ def test_bench_edit_quick_keeps_every_prefix_and_prints_one_json_object(real_pip
         assert 0 < edit["full_tail_s"] <= edit["full_s"] and 0 < edit["full_tail_share"] <= 1
         assert edit["segment_start_s"] >= edit["t_s"]  # the edit is at t or the first segment after it
         assert edit["from_s"] <= edit["segment_start_s"]  # it restarts at (or before) the edited segment
+        # per pair, in order: each edit's CPU beyond its own pair's full run's cost of the same frames
+        assert len(edit["edit_cpu_runs_s"]) == len(edit["full_cpu_runs_s"]) == result["repeats"]
+        assert len(edit["edit_minus_full_tail_cpu_runs_s"]) == result["repeats"]
