@@ -3,19 +3,34 @@
 Every character's plan goes through `Pipeline.start` exactly as a one-character story does
 (retrieval, then the blender, on the request's rig), seeded per character, so each keeps every
 guarantee of a single story (arrival, drift, obstacles, foot lock). The characters are
-generated at once, on a thread each (retrieval steps hold the matcher's lock; the blender, the
-frame assembly and the metrics run beside the other characters' matching). Then the cast is
-checked frame by frame on the shared clock, and what is wrong is regenerated, one character at
-a time, until nothing is or the attempts run out (each remaining fault is a warning):
+generated at once, on a thread each, but matched in the cast's order: a character's walk is
+made to its end first (`Pipeline.start(matched=)`), and the next character's walk avoids the
+clips the earlier ones play, over the frames they play them (retrieval's BusyClip), unless both
+come from one clause ("Anna and Ben wave"). So no two characters play one captured clip at the
+same time, and no character is made again for it. Blending, the frame assembly and the metrics
+(most of a run's cost) still run beside the other characters' matching and blending; retrieval's
+steps hold the matcher's lock, so the walks were one at a time already.
 
-1. The same captured clip playing for two characters over the same frames (unless both come
-   from one clause: "Anna and Ben wave"): the later character is matched again with the
-   other characters' clips excluded over the frames they play them (retrieval's BusyClip).
-2. Two hips closer than MIN_HIP_SEPARATION_M: one of the two waits (a standing segment) where
+Why up front and not after: a clip found shared after generation was fixed by generating the
+later character again, from its checkpoint at the segment that played it; in a follow or a
+"while" that is its first segment, so the whole character was made twice (1.4-1.9x the CPU of
+the characters alone). Checkpoints inside a segment would still redo everything after the
+shared pick (often near frame 0 in a follow), and the walk excludes only what it would have
+clashed with, so avoiding it costs nothing.
+
+Then the cast is checked frame by frame on the shared clock, and what is wrong is regenerated,
+one character at a time, until nothing is or the attempts run out (each remaining fault is a
+warning):
+
+1. Two hips closer than MIN_HIP_SEPARATION_M: one of the two waits (a standing segment) where
    its segment that walks into the other begins, long enough for the other to pass, and is
    regenerated from there on (its plan changes from that segment, so the frames before are the
    same). The yielding one is the later character, or the one walking when the other stands.
    A wait that does not lower the count of close frames is undone and the other one tries.
+   A regenerated character avoids every other character's clips from the segment it changes on.
+2. The same captured clip playing for two characters over the same frames: only a wait's
+   regeneration can bring it (an earlier character's new times meet a later one's clip); the
+   later character is matched again with the other characters' clips excluded.
 """
 
 from __future__ import annotations
@@ -23,8 +38,9 @@ from __future__ import annotations
 import logging
 import math
 import threading
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -184,13 +200,17 @@ class CastGenerator:
         self.progress = progress  # the first pass's events as they come (a streamed cast)
         self._refused: set[int] = set()  # runs a stream forbade to match again (ids)
         self.cancelled = cancelled
+        # each character's first-pass picks, as soon as its walk is made (the next one's walk avoids them)
+        self._matched: list[Future[list[Pick]]] = []
 
     # ---------------------------------------------------------------- one character
     def run(self, index: int, plan: Plan, busy: list[BusyClip] | None = None, *,
-            previous: CharacterRun | None = None, segment: int | None = None) -> CharacterRun | None:
+            previous: CharacterRun | None = None, segment: int | None = None,
+            matched: Callable[[list[Pick]], None] | None = None) -> CharacterRun | None:
         """Generate character `index` from `plan`; with `previous` and `segment`, only from that
         segment on where the stages can go on from `previous`'s checkpoint there (cast_resume),
-        else whole. None: a regeneration a stream forbids (it would change frames already sent)."""
+        else whole. None: a regeneration a stream forbids (it would change frames already sent).
+        `matched`: given the character's picks once its walk is made, before its frames."""
         member = self.cast.characters[index]
         seed = member_seed(self.request.seed, index)
         request = self.request.model_copy(update={"seed": seed})
@@ -206,11 +226,13 @@ class CastGenerator:
         exclude = list(busy or []) if previous is None or segment is None else \
             exclusions_from(previous.exclusions, list(busy or []), segment)
         try:
-            generation = self.pipeline.start(request, plan=plan, exclude=exclude or None, record=store, retake=retake)
+            generation = self.pipeline.start(request, plan=plan, exclude=exclude or None, record=store, retake=retake,
+                                             matched=matched)
         except RuntimeError as e:  # the checkpoint does not fit the new picks: the whole character again
             log.warning("%s: no retake from segment %s (%s); generated whole", member.name, segment, e)
             retake = None
-            generation = self.pipeline.start(request, plan=plan, exclude=exclude or None, record=store)
+            generation = self.pipeline.start(request, plan=plan, exclude=exclude or None, record=store,
+                                             matched=matched)
         with generation:
             picks, chunks, done = self._collect(generation, index if previous is None else None)
             skeleton = generation.skeleton
@@ -243,6 +265,7 @@ class CastGenerator:
     # ---------------------------------------------------------------- the cast
     def generate(self) -> CastOutcome:
         members = self.cast.characters
+        self._matched = [Future() for _ in members]
         if self.workers > 1:
             with ThreadPoolExecutor(self.workers, thread_name_prefix="cast") as pool:
                 futures = [pool.submit(self._first_pass, i, m.plan) for i, m in enumerate(members)]
@@ -264,7 +287,17 @@ class CastGenerator:
                            self.regenerated_frames)
 
     def _first_pass(self, index: int, plan: Plan) -> CharacterRun:
-        run = self.run(index, plan)
+        """Character `index` walked avoiding the clips the characters before it play, when they
+        play them (it waits for their walks; a pool runs them in order, so an earlier one has
+        started); its picks are handed on as soon as its own walk is made."""
+        done = self._matched[index]
+        try:
+            earlier = [(f.result(), self.cast.characters[k].plan) for k, f in enumerate(self._matched[:index])]
+            run = self.run(index, plan, busy_clips(earlier, plan), matched=done.set_result)
+        except BaseException as e:
+            if not done.done():  # the later characters' threads wait for it: they stop too
+                done.set_exception(e)
+            raise
         assert run is not None  # only a regeneration can be refused
         return run
 
@@ -309,9 +342,11 @@ class CastGenerator:
 
     @staticmethod
     def _busy_covers(run: CharacterRun, other: CharacterRun) -> bool:
+        """Whether `run` was walked avoiding every clip `other` plays now (then a clip they share
+        is one retrieval had no other candidate for: matching again would give the same)."""
         told = {(b.clip_id, b.start_frame, b.stop_frame) for b in run.busy}
-        return all((p.clip.clip_id, p.output_start_frame, p.output_start_frame + p.nframes) in told
-                   for p in other.picks if p.hold is None)
+        return all((b.clip_id, b.start_frame, b.stop_frame) in told
+                   for b in busy_clips([(other.picks, other.plan)], run.source_plan))
 
     def _fix_spacing(self, runs: list[CharacterRun], tried: set[tuple[int, int, int]]) -> bool:
         """One wait for the first pair too close; True when the cast changed."""

@@ -114,16 +114,31 @@ Event = tuple[str, object]
 
 
 class PickList:
-    """Picks already made, as the closeable stream a Generation reads."""
+    """Picks already made, as the closeable stream a Generation reads (with the walk's
+    checkpoints of the stream they came from, if it recorded any: gateway.pipeline.resume)."""
 
-    def __init__(self, picks: list[Pick]) -> None:
+    def __init__(self, picks: list[Pick], walk_checkpoints: dict | None = None) -> None:
         self._picks = picks
+        self.walk_checkpoints = walk_checkpoints
+
+    @property
+    def picks(self) -> list[Pick]:
+        return list(self._picks)
 
     def __iter__(self) -> Iterator[Pick]:
         return iter(self._picks)
 
     def close(self) -> None:
         pass
+
+
+def walked_to_the_end(stream) -> PickList:  # noqa: ANN001 - an iterable of Pick with close()
+    """Every pick of a retrieval stream, made now (the stream closed), as a PickList."""
+    try:
+        made = list(stream)
+    finally:
+        stream.close()
+    return PickList(made, getattr(stream, "walk_checkpoints", None))
 
 
 class Generation:
@@ -402,7 +417,7 @@ class Pipeline:
     def start(
         self, request: GenerateRequest, plan: Plan | CastPlan | None = None, *, start: StartPose | None = None,
         exclude: list[BusyClip] | None = None, record: CharacterCheckpoints | None = None,
-        retake: Retake | None = None,
+        retake: Retake | None = None, matched: Callable[[list[Pick]], None] | None = None,
     ) -> Generation:
         """Plan and open the pick stream; raises GatewayError / StageUnavailable before any output.
 
@@ -411,7 +426,9 @@ class Pipeline:
         the character begins in (evaluation's seeded start poses); None: retrieval chooses.
         `exclude`: clips other characters of the story play, and when (gateway.pipeline.cast).
         `record`: a cast character's store for its checkpoints (not the edit cache); `retake`:
-        go on from one of them at its segment (gateway.pipeline.cast_resume).
+        go on from one of them at its segment (gateway.pipeline.cast_resume). `matched`: the
+        walk is made to its end before the first frame and its picks handed to `matched` (a
+        cast's next character walks avoiding them); the frames then stream as without it.
         A CastPlan (a story with several characters) gives a gateway.pipeline.cast.CastGeneration.
         """
         # the format registry imports the encoders, which import this module
@@ -445,6 +462,9 @@ class Pipeline:
         if resume is not None:
             extra["resume"] = resume.checkpoint.walk
         picks = self.stages.retrieval.match(plan, request.seed, start, **extra)
+        if matched is not None:
+            picks = walked_to_the_end(picks)
+            matched(picks.picks)
         try:
             if identity.changed_segment is not None:  # an edit: read ahead to the first changed segment
                 picks = EditPicks(picks, identity.changed_segment, self.settings.transition_frames)
