@@ -61,7 +61,14 @@ def _load(out: dict) -> None:
     assert jobs["submitted"] == jobs["completed"] == 4 and jobs["lost"] == 0 and jobs["failed"] == 0
 
 
-CHECKS = {"db": _db, "scheduler": _scheduler, "retrieval": _retrieval, "blend": _blend, "pipeline": _pipeline,
+def _cast(out: dict) -> None:
+    (row,) = out["per_story"]
+    assert row["id"] == "v02-follow" and row["characters"] == 2 and row["whole_equal"]
+    assert row["shared_clip_frames"] == 0 and row["close_frames"] == 0
+    assert _finite_positive(row["alone_cpu_s"], row["cast_cpu_s"], out["totals"]["cast_over_alone_cpu"])
+
+
+CHECKS = {"cast": _cast, "db": _db, "scheduler": _scheduler, "retrieval": _retrieval, "blend": _blend, "pipeline": _pipeline,
           "export": _export, "load": _load}
 
 
@@ -103,7 +110,7 @@ MODULES: dict[str, tuple[list[str], Callable[[dict], bool]]] = {
     "bench_gait_speeds": ([], lambda o: o["constants"]["generated_s"] > 0),
 }
 CLI_MODULES = {"bench_db", "bench_scheduler", "bench_retrieval", "bench_blend", "bench_pipeline", "bench_export",
-               "bench_load", "bench_hostile", "bench_edit"}  # run by the CLI commands above (hostile, edit: ELSEWHERE)
+               "bench_load", "bench_hostile", "bench_edit", "bench_cast"}  # run by the CLI commands above (hostile, edit: ELSEWHERE)
 
 
 def test_every_bench_module_is_run() -> None:

@@ -242,6 +242,25 @@ def register(cli: typer.Typer, groups: Groups) -> None:
         result = run_bench(quick=quick, repeats=repeats)
         typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
 
+    @groups.bench.command("cast")
+    def bench_cast(
+        as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+        quick: Annotated[bool, typer.Option(help="One follow story (v02), one run.")] = False,
+        split: Annotated[str, typer.Option(
+            help="validation (default stories v01 v02 v03 v09 v13 v19) or test (the frozen split: totals, once).")
+        ] = "validation",
+        stories: Annotated[str | None, typer.Option(help="Story ids of bench/characters, comma-separated.")] = None,
+        repeats: Annotated[int, typer.Option(help="Timed runs each way, alternating (median reported).")] = 3,
+        whole: Annotated[bool, typer.Option(help="Also check whole regenerations give the retakes' frames.")] = True,
+    ) -> None:
+        """A story's N characters generated as a cast against each of them alone: CPU and wall, side by side."""
+        from bench.bench_cast import run_bench
+
+        if split not in ("validation", "test"):
+            _fail("--split must be validation or test", 2)
+        result = run_bench(stories.split(",") if stories else None, split, repeats, whole, quick)
+        typer.echo(json.dumps(result) if as_json else json.dumps(result, indent=2))
+
 
 def _rig_spec(rig: Path, joint_map: Path | None):  # noqa: ANN202 - proto.v1.rig.RigSpec
     """The inline RigSpec of --rig FILE (and --joint-map FILE), read and checked before the models load."""

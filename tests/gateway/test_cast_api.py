@@ -120,10 +120,10 @@ def test_distributed_stages_give_the_same_cast(real_pipeline, real_stages, motio
         checked = check_request(pipeline, request)
         assert checked.plan.model_dump() == check_request(real_pipeline, request).plan.model_dump()
         remote = start_cast(pipeline, request, checked.plan)
-    # Ben walks behind Anna on her path: his first pass plays her clip at once, so he is matched
-    # again with her clips excluded (sent to the retrieval service as busy clips)
-    assert embedded.outcome.regenerations == remote.outcome.regenerations >= 1
-    assert remote.runs[1].busy
+    # Ben walks behind Anna on her path: he is matched after her, her clips excluded over the
+    # frames she plays them (sent to the retrieval service as busy clips), and never again
+    assert embedded.outcome.regenerations == remote.outcome.regenerations == 0
+    assert remote.runs[1].busy and embedded.runs[1].busy == remote.runs[1].busy
     for a, b in zip(embedded.runs, remote.runs, strict=True):
         assert [p.clip for p in a.picks] == [p.clip for p in b.picks]
         assert np.allclose(a.root_xz(), b.root_xz(), atol=1e-5)
@@ -131,22 +131,33 @@ def test_distributed_stages_give_the_same_cast(real_pipeline, real_stages, motio
 
 def test_distributed_stages_match_a_character_again_from_a_later_segment_as_the_embedded_retake(
         real_pipeline, real_stages, motion_db) -> None:
-    """Ben is matched again from his second walk: embedded, the stages go on from his checkpoint
-    there; over HTTP (not resumable) he is walked whole, his exclusions sent per segment to POST
-    /v1/match. The picks are the same and the frames too."""
+    """Ben is matched again from his second walk (a first pass that avoids nothing, as after a
+    wait): embedded, the stages go on from his checkpoint there; over HTTP (not resumable) he is
+    walked whole, his exclusions sent per segment to POST /v1/match. The picks are the same and
+    the frames too."""
     import numpy as np
 
     from gateway.pipeline.cast import generate_cast
     from gateway.validation import check_request
     from proto.v1.gateway import GenerateRequest
+    from tests.gateway.test_cast_generation import Unordered
     from tests.gateway.test_real_pipeline import distributed
 
     request = GenerateRequest(story="Anna walks to the kiosk while Ben walks to the playground. Then Anna runs to "
                               "the statue and Ben runs to the bench.", scene_name="park", seed=0,
                               blend_method=_method(real_pipeline), format="json")
-    embedded = generate_cast(real_pipeline, request, check_request(real_pipeline, request).plan)
+    embedded = Unordered(real_pipeline, request, check_request(real_pipeline, request).plan).generate()
+    ordered = generate_cast(real_pipeline, request, check_request(real_pipeline, request).plan)
     with distributed(real_stages, motion_db) as pipeline:
-        remote = generate_cast(pipeline, request, check_request(pipeline, request).plan)
+        remote = Unordered(pipeline, request, check_request(pipeline, request).plan).generate()
+        remote_ordered = generate_cast(pipeline, request, check_request(pipeline, request).plan)
+    # matched in order (as the gateway runs it), the cast over HTTP is the embedded one bit for bit
+    assert ordered.regenerations == remote_ordered.regenerations == 0
+    for a, b in zip(ordered.runs, remote_ordered.runs, strict=True):
+        assert [p.clip for p in a.picks] == [p.clip for p in b.picks], a.name
+        for field in ("root_positions", "rotations"):
+            assert np.array_equal(np.concatenate([getattr(c, field) for c in a.chunks]),
+                                  np.concatenate([getattr(c, field) for c in b.chunks])), (a.name, field)
     assert embedded.regenerations == remote.regenerations >= 1
     assert any(r.retaken_from for r in embedded.runs)
     assert any(b.start_segment for r in remote.runs for b in r.exclusions)

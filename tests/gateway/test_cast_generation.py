@@ -222,10 +222,10 @@ def test_a_wait_regenerates_only_the_tail_from_its_segment(real_pipeline, late_c
     retakes: list[tuple[CharacterRun, CharacterRun]] = []  # (the run before, the retake)
 
     class Watched(CastGenerator):
-        def run(self, index, plan, busy=None, *, previous=None, segment=None):
-            made = super().run(index, plan, busy, previous=previous, segment=segment)
+        def run(self, index, plan, busy=None, **how):
+            made = super().run(index, plan, busy, **how)
             if made.retaken_from is not None:
-                retakes.append((previous, made))
+                retakes.append((how["previous"], made))
             return made
 
     outcome = Watched(real_pipeline, request_, late_crossing).generate()
@@ -258,18 +258,54 @@ def test_a_wait_regenerates_only_the_tail_from_its_segment(real_pipeline, late_c
                                   np.concatenate([getattr(c, field) for c in regenerated.chunks])), field
 
 
-def test_a_regeneration_from_a_later_segment_gives_the_same_frames_retaken_or_whole(real_pipeline) -> None:
-    """Ben's second walk first plays a clip Anna plays at once: he is matched again from that
-    segment. Retaken from his checkpoint there (embedded stages) or generated whole (stages that
-    cannot resume), he plays the same picks and frames, bit for bit."""
+class Unordered(CastGenerator):
+    """A first pass that walks every character alone, avoiding no one's clips: the checks then
+    find the clips shared at once and match the later character again (the path a wait's
+    regeneration can still take), from the segment that plays it."""
+
+    def _first_pass(self, index, plan):
+        done = self._matched[index]
+        run = self.run(index, plan)
+        done.set_result(run.picks)
+        return run
+
+
+WHILE_THEN = ("Anna walks to the kiosk while Ben walks to the playground. Then Anna runs to the statue and Ben runs "
+              "to the bench.")
+
+
+def test_characters_are_matched_in_order_so_no_clip_is_shared_and_none_is_made_again(real_pipeline) -> None:
+    """Walked alone, Ben's second walk plays a clip Anna plays at once; matched after her, avoiding
+    her clips over the frames she plays them, he never does, and nobody is generated twice."""
     from gateway.validation import check_request
 
-    request = GenerateRequest(story="Anna walks to the kiosk while Ben walks to the playground. Then Anna runs to "
-                              "the statue and Ben runs to the bench.", scene_name="park", seed=0,
-                              blend_method=_method(real_pipeline), format="json")
+    for story in (WHILE_THEN, "Anna walks to the kiosk. Ben follows her."):
+        request = GenerateRequest(story=story, scene_name="park", seed=0, blend_method=_method(real_pipeline),
+                                  format="json")
+        cast = check_request(real_pipeline, request).plan
+        alone = Unordered(real_pipeline, request, cast).generate()
+        assert alone.regenerations >= 1, story  # the shared clip the order avoids
+        ordered = generate_cast(real_pipeline, request, cast)
+        anna, ben = ordered.runs
+        assert ordered.regenerations == 0 and ordered.regenerated_frames == 0, story
+        assert clip_overlaps(anna.picks, anna.plan, ben.picks, ben.plan) == []
+        assert not anna.busy and ben.busy  # Ben was told Anna's clips; Anna, the first, nobody's
+        assert all(b.start_segment == 0 and b.stop_segment is None for b in ben.exclusions)
+        # Anna walks exactly as alone: the first character avoids nothing
+        assert [p.clip for p in anna.picks] == [p.clip for p in alone.runs[0].picks]
+
+
+def test_a_regeneration_from_a_later_segment_gives_the_same_frames_retaken_or_whole(real_pipeline) -> None:
+    """Ben's second walk first plays a clip Anna plays at once (a first pass that avoids nothing):
+    he is matched again from that segment. Retaken from his checkpoint there (embedded stages) or
+    generated whole (stages that cannot resume), he plays the same picks and frames, bit for bit."""
+    from gateway.validation import check_request
+
+    request = GenerateRequest(story=WHILE_THEN, scene_name="park", seed=0, blend_method=_method(real_pipeline),
+                              format="json")
     cast = check_request(real_pipeline, request).plan
-    retaken = generate_cast(real_pipeline, request, cast)
-    whole = generate_cast(real_pipeline, request, cast, retakes=False)
+    retaken = Unordered(real_pipeline, request, cast).generate()
+    whole = Unordered(real_pipeline, request, cast, retakes=False).generate()
     assert retaken.regenerations == whole.regenerations >= 1
     assert any(r.retaken_from for r in retaken.runs) and not any(r.retaken_from for r in whole.runs)
     for a, b in zip(retaken.runs, whole.runs, strict=True):
