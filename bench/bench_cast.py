@@ -125,7 +125,7 @@ def run_bench(stories: list[str] | None = None, split: str = "validation", repea
     from gateway.validation import default_blend_method
 
     method = default_blend_method(pipeline)
-    rows = []
+    rows: list[dict[str, Any]] = []
     for story_id in chosen:
         story = by_id[story_id]
         request = GenerateRequest(story=story.text, scene=Scene.model_validate(load_scene(story.scene)), seed=seed,

@@ -68,8 +68,8 @@ def _cast(out: dict) -> None:
     assert _finite_positive(row["alone_cpu_s"], row["cast_cpu_s"], out["totals"]["cast_over_alone_cpu"])
 
 
-CHECKS = {"cast": _cast, "db": _db, "scheduler": _scheduler, "retrieval": _retrieval, "blend": _blend, "pipeline": _pipeline,
-          "export": _export, "load": _load}
+CHECKS = {"cast": _cast, "db": _db, "scheduler": _scheduler, "retrieval": _retrieval, "blend": _blend,
+          "pipeline": _pipeline, "export": _export, "load": _load}
 
 
 # commands whose quick mode another test file runs (not run twice)
@@ -110,7 +110,8 @@ MODULES: dict[str, tuple[list[str], Callable[[dict], bool]]] = {
     "bench_gait_speeds": ([], lambda o: o["constants"]["generated_s"] > 0),
 }
 CLI_MODULES = {"bench_db", "bench_scheduler", "bench_retrieval", "bench_blend", "bench_pipeline", "bench_export",
-               "bench_load", "bench_hostile", "bench_edit", "bench_cast"}  # run by the CLI commands above (hostile, edit: ELSEWHERE)
+               "bench_load", "bench_hostile", "bench_edit",
+               "bench_cast"}  # run by the CLI commands above (hostile, edit: ELSEWHERE)
 
 
 def test_every_bench_module_is_run() -> None:
