@@ -313,3 +313,21 @@ def test_a_regeneration_from_a_later_segment_gives_the_same_frames_retaken_or_wh
         for field in ("root_positions", "rotations"):
             assert np.array_equal(np.concatenate([getattr(c, field) for c in a.chunks]),
                                   np.concatenate([getattr(c, field) for c in b.chunks])), (a.name, field)
+
+
+def test_a_character_whose_walk_fails_stops_the_ones_that_wait_for_it(real_pipeline, crossing, request_) -> None:
+    """The later characters wait for the earlier ones' walks: when one fails, they stop with its error."""
+    from gateway.errors import StageFailed
+
+    started: list[int] = []
+
+    class Failing(CastGenerator):
+        def run(self, index, plan, busy=None, **how):
+            started.append(index)
+            if index == 0:
+                raise StageFailed("retrieval went away")
+            return super().run(index, plan, busy, **how)
+
+    with pytest.raises(StageFailed, match="went away"):
+        Failing(real_pipeline, request_, crossing).generate()
+    assert started == [0]  # Ben never walked: his walk would have avoided Anna's clips
