@@ -11,12 +11,12 @@ same time, and no character is made again for it. Blending, the frame assembly a
 (most of a run's cost) still run beside the other characters' matching and blending; retrieval's
 steps hold the matcher's lock, so the walks were one at a time already.
 
-Why up front and not after: a clip found shared after generation was fixed by generating the
-later character again, from its checkpoint at the segment that played it; in a follow or a
-"while" that is its first segment, so the whole character was made twice (1.4-1.9x the CPU of
-the characters alone). Checkpoints inside a segment would still redo everything after the
-shared pick (often near frame 0 in a follow), and the walk excludes only what it would have
-clashed with, so avoiding it costs nothing.
+Why up front and not after: a clip found shared after generation is fixed by generating the
+later character again from its checkpoint at the segment that plays it; in a follow or a
+"while" that is its first segment, so the whole character would be made twice (1.4-1.9x the
+CPU of the characters alone, bench/bench_cast.py). Checkpoints inside a segment would still redo
+everything after the shared pick (near frame 0 in a follow), while avoiding the clips during
+the walk costs the walk nothing.
 
 Then the cast is checked frame by frame on the shared clock, and what is wrong is regenerated,
 one character at a time, until nothing is or the attempts run out (each remaining fault is a
