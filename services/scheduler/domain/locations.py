@@ -77,6 +77,22 @@ class LocationIndex:
                         return name, i, i + n
         return None
 
+    def char_spans(self, text: str) -> list[tuple[int, int]]:
+        """[start, end) in `text` of each location name it says, left to right, not overlapping
+        (the words of the name, its article left out): "to the bike rack" -> the span of 'bike rack'."""
+        words = [(m.start(), m.end()) for m in _WORD.finditer(text.lower()) if m.group(0) not in ARTICLES]
+        norm = [singular(text[a:b].lower()) for a, b in words]
+        out: list[tuple[int, int]] = []
+        i = 0
+        while i < len(norm):
+            hit = self.find(norm[i:])
+            if hit is None:
+                break
+            _, s, e = hit
+            out.append((words[i + s][0], words[i + e - 1][1]))
+            i += e
+        return out
+
     def match(self, phrase: str) -> LocationMatch | None:
         """Exact or near-miss match of a whole phrase; None when nothing is close enough."""
         key = normalize_name(phrase)

@@ -38,6 +38,7 @@ from services.scheduler.domain.layering import layer_steps
 from services.scheduler.domain.open_vocabulary import OPEN
 from services.scheduler.domain.parsed_text import ParsedText
 from services.scheduler.domain.quantities import Quantity, number_value, quantities
+from services.scheduler.domain.rules import VAGUE_MOVES, style_of
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
 
@@ -75,10 +76,16 @@ class MotionGrammar:
 
     # ------------------------------------------------------------------ one sentence
     def sentence_steps(self, sent: Span, parsed: ParsedText, max_s: float,
-                       placed: Callable[[str], list[Step] | None] | None = None) -> tuple[list[Step], list[str]]:
+                       placed: Callable[[str], list[Step] | None] | None = None,
+                       by_verb: Callable[[str], list[Step]] | None = None) -> tuple[list[Step], list[str]]:
         """The Steps of one sentence, in the order performed, and its warnings. `placed` reads
         the words of a verb that name a scene place (the rules parser grounds places): its
-        Steps, or None when the words name none."""
+        Steps, or None when the words name none. `by_verb`, given for a sentence that goes
+        from place to place ("walks happily to the kiosk and bows"), reads it verb by verb as
+        such sentences are meant: each verb's style is in its own words (the bow is not happy),
+        a vague move that names no place is no step ("comes into the park ... and walks to the
+        fountain"), and a verb the built-in grammar does not know is read from its words
+        (the rules parser's reading: "sits for ten seconds" walked where no captions are)."""
         warnings: list[str] = []
         qs = quantities(sent.text)
         base = sent.start_char
@@ -88,6 +95,7 @@ class MotionGrammar:
         style = _style(sent.text, parsed, base)
         groups: list[list[Step]] = []
         pending_while: VerbPhrase | None = None  # "while running, he waves": the while-clause came first
+        said = parsed.to_story[base]  # by_verb: where the words of the verb before this one ended
         for v in verbs:
             # a quantity's words count where the quantity belongs (own_q), not where the parse hangs them
             ends = [t for t in v.own if t.dep_ not in ("punct", "cc") and t.lower_ != "then" and t.i not in in_quantity
@@ -100,7 +108,12 @@ class MotionGrammar:
             span = parsed.span(first, last)
             source = parsed.story[span[0]:span[1]]
             got = placed(source) if placed is not None and vp.the_character(v, self.protagonist) else None
+            own_style = style
+            if by_verb is not None:
+                own_style = style_of(parsed.story[said:span[1]].lower())
             if got:  # "walks to the window (while waving)": the place grounded by the rules
+                if by_verb is not None:  # "Feeling tired, he walks to the library": the words before it too
+                    got = [st if st.style else replace(st, style=own_style) for st in got]
                 here = [replace(st, span=span) for st in got]
                 if groups and all(st.kind == "turn" for st in groups[-1]) and got[0].kind == "locomotion":
                     # "turns around and walks back to the gate": the path turns the character, and
@@ -109,10 +122,14 @@ class MotionGrammar:
                     if turned is not None:
                         here[0] = replace(here[0], span=(min(turned[0], span[0]), span[1]))
                 steps: list[Step] | None = here
+            elif by_verb is not None and vp.move_lemma(v) in VAGUE_MOVES and not by_verb(source):
+                steps = None
             else:
-                steps = self._verb_steps(v, own_q, style, source, span, groups, warnings, max_s)
+                fallback = None if by_verb is None else lambda: [replace(st, span=span) for st in by_verb(source)]
+                steps = self._verb_steps(v, own_q, own_style, source, span, groups, warnings, max_s, fallback)
             if steps is None:
                 continue
+            said = span[1]
             if steps and v.at != v.token.idx and groups:  # a gapped part: as long as the part it goes on from
                 steps = [_as_long_as(st, groups[-1][-1]) for st in steps]
             after_while = pending_while is not None and pending_while.token.head.i == v.token.i
@@ -129,7 +146,7 @@ class MotionGrammar:
 
     def _verb_steps(self, v: VerbPhrase, qs: list[Quantity], style: str | None, source: str,
                     span: tuple[int, int], groups: list[list[Step]], warnings: list[str],
-                    max_s: float) -> list[Step] | None:
+                    max_s: float, fallback: Callable[[], list[Step]] | None = None) -> list[Step] | None:
         words = [t.lower_ for t in v.own]
         wset = set(words)
         lemma = v.lemma
@@ -142,6 +159,8 @@ class MotionGrammar:
                                                or any(q.kind == "angle" for q in qs))))
         if not known and (lemma in mg.DESCRIBING_VERBS or lemma in mg.NARRATIVE_VERBS):
             return None
+        if not known and self.open_forms is None and fallback is not None:
+            return fallback()
         if not known and self.open_forms is None:
             warnings.append(f"'{source}' left out: '{vp.phrase(v)}' is no motion the built-in vocabulary "
                             "knows (no database captions to compare it with).")

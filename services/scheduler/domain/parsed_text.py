@@ -45,25 +45,60 @@ def prepare(story: str, parse: Callable[[str], Doc]) -> ParsedText:
     return prepare_many([story], lambda texts: [parse(t) for t in texts])[0]
 
 
-def prepare_many(stories: list[str], parse_many: Callable[[list[str]], list[Doc]]) -> list[ParsedText]:
-    """`prepare` for several texts, parsed in one batch."""
-    texts = [_subjects_as_he(s) for s in stories]
+def prepare_many(stories: list[str], parse_many: Callable[[list[str]], list[Doc]],
+                 places: Callable[[str], list[tuple[int, int]]] | None = None) -> list[ParsedText]:
+    """`prepare` for several texts, parsed in one batch. `places` gives the character spans of
+    the scene's location names in a text: each is parsed as one plain noun (PLACE_NOUN), which
+    the model reads right where it misreads the names' own words ("the bike rack": a verb
+    'rack'; "the ice cream stand"); the story's words are what grounds the place."""
+    texts = [_replaced(s, _replacements(s, places)) for s in stories]
     docs = parse_many([t for t, _ in texts])
     return [ParsedText(s, t, d, m) for s, (t, m), d in zip(stories, texts, docs, strict=True)]
 
 
-def _subjects_as_he(story: str) -> tuple[str, list[int]]:
+PLACE_NOUN = "door"  # a noun the small model tags and attaches as one in every position tried
+_VERB_FORMS = frozenset(mg.LOCOMOTION_FORMS) | frozenset(mg.GESTURE_FORMS) | frozenset(mg.IDLE_FORMS)
+# "Eva walks": a name opening the sentence before a verb (the small model reads some names as nouns)
+_NAME = re.compile(r"^\s*([A-Z][a-z]+)(?=\s+([a-z]+))")
+_NOT_NAMES = frozenset({"then", "first", "next", "finally", "later", "now", "after", "afterwards", "he", "she",
+                        "they", "it", "we", "you", "i", "there", "here", "so", "and", "but", "once", "again"})
+# ", bows", "and waves both hands": a verb after a joiner, in a sentence that names a place
+_JOINED_VERB = re.compile(r"(?:,|\band\b|\bthen\b)\s+(?=([a-z]+)\b)")
+
+
+def _replacements(story: str, places: Callable[[str], list[tuple[int, int]]] | None) -> list[tuple[int, int, str]]:
+    """(start, end, parse word) of the subjects read as "he", the place names read as
+    PLACE_NOUN and, in a sentence naming a place, "he" said before each joined verb ("walks to
+    the sofa and waves both hands": the model makes 'waves' a noun conjoined to the place,
+    "walks to the kiosk, bows, walks": 'bows' a subject), in order, not overlapping (a subject wins)."""
+    subjects = [(m.start(), m.end(), "He" if m.group(0)[0].isupper() else "he") for m in _SUBJECT.finditer(story)]
+    name = _NAME.match(story)
+    if name and name.group(1).lower() not in _NOT_NAMES and name.group(2) in _VERB_FORMS and \
+            not name.group(1).lower().endswith("ly"):
+        subjects.append((name.start(1), name.end(1), "He"))
+    named = [(a, b, PLACE_NOUN) for a, b in places(story)] if places is not None else []
+    joined = [(m.end(), m.end(), "he ") for m in _JOINED_VERB.finditer(story)
+              if m.group(1) in _VERB_FORMS and m.group(1).endswith("s")] if named else []
+    out: list[tuple[int, int, str]] = []
+    for a, b, word in sorted(subjects + named + joined):
+        if out and a < out[-1][1]:
+            continue
+        out.append((a, b, word))
+    return out
+
+
+def _replaced(story: str, replacements: list[tuple[int, int, str]]) -> tuple[str, list[int]]:
     """(the parse text, its character index -> the story's)."""
     out: list[str] = []
     to_story: list[int] = []
     last = 0
-    for m in _SUBJECT.finditer(story):
-        out.append(story[last:m.start()])
-        to_story.extend(range(last, m.start()))
-        word = "He" if m.group(0)[0].isupper() else "he"
+    for start, end, word in replacements:
+        out.append(story[last:start])
+        to_story.extend(range(last, start))
         out.append(word)
-        to_story.extend([m.start()] * (len(word) - 1) + [m.end() - 1])
-        last = m.end()
+        # a word said in place of others spans them; a word added spans nothing (the next word's start)
+        to_story.extend([start] * (len(word) - 1) + [end - 1] if end > start else [start] * len(word))
+        last = end
     out.append(story[last:])
     to_story.extend(range(last, len(story) + 1))
     return "".join(out), to_story

@@ -37,8 +37,8 @@ from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS, Verb, spot
 # idle verbs that mean standing still (motion_grammar.IDLE_VERBS also has "sit", "relax": not standing)
 STANDING_WAITS = frozenset({"wait", "rest", "pause", "stand", "linger", "stay", "idle", "loiter"})
 # movement verbs that say nothing on their own ("goes to dance", "comes in through the path")
-_VAGUE_MOVES = {"go", "come", "get", "make", "move", "head", "proceed", "continue", "travel",
-                "cross", "reach", "visit", "approach", "return", "step", "climb"}
+VAGUE_MOVES = frozenset({"go", "come", "get", "make", "move", "head", "proceed", "continue", "travel",
+                "cross", "reach", "visit", "approach", "return", "step", "climb"})
 
 
 @dataclass
@@ -105,7 +105,7 @@ class RulesParser:
         said = {"forward", "forwards", "backward", "backwards", "around", "degrees", "steps", "metres",
                 "meters", "m", "place", "times", "twice", "again"}
         # "makes a turn" is no walk
-        walks = {t for t in toks if mg.LOCOMOTION_FORMS.get(t) not in (None, *_VAGUE_MOVES)}
+        walks = {t for t in toks if mg.LOCOMOTION_FORMS.get(t) not in (None, *VAGUE_MOVES)}
         return turn(toks) is not None and bool(walks) and not set(toks) & said
 
     # ---------------------------------------------------------------- sentence level
@@ -138,7 +138,7 @@ class RulesParser:
         self, tokens: list[str], lo: int, verb: Verb, hi: int, has_next: bool, source: str
     ) -> list[Step] | None:
         mask = self.mentions.mask(tokens)
-        style = _style(" ".join(t for j, t in enumerate(tokens[lo:hi], lo) if not mask[j]))
+        style = style_of(" ".join(t for j, t in enumerate(tokens[lo:hi], lo) if not mask[j]))
         duration, reps = stated_duration(tokens[lo:hi], verb.family == "move", self.max_step_s)
         after = verb.pos + 1
         mentions = self.mentions.spans(tokens, lo, hi)
@@ -220,7 +220,7 @@ class RulesParser:
                 Step("locomotion", action, style, around_at, None, factor, source=source),
                 Step("wander", action, style, around_at, duration, factor, source=source),
             ]
-        if duration is None and (has_next or verb.lemma in _VAGUE_MOVES):
+        if duration is None and (has_next or verb.lemma in VAGUE_MOVES):
             return None  # auxiliary or vague ("goes to dance", "comes in through the path")
         return [Step("wander", action, style, None, duration, factor, source=source)]
 
@@ -239,7 +239,8 @@ class RulesParser:
         return None
 
 
-def _style(text: str) -> str | None:
+def style_of(text: str) -> str | None:
+    """The style of the first style word of (lower-case) text, None when it says none."""
     best: tuple[int, str] | None = None
     for pat, style in lx.STYLE_PATTERNS:
         m = pat.search(text)

@@ -40,8 +40,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     # ("walks to the pond, turns around and waves", "walks to the stage while waving")
     placed = [rules.names_place(story[lo:hi]) and not _grammar_words(story[lo:hi]) for lo, hi in spans]
     # the others parsed once, in one batch (spaCy is loaded here, if any)
-    docs = iter(prepare_many([story[lo:hi] for (lo, hi), p in zip(spans, placed, strict=True) if not p],
-                             language.parse_many))
+    docs = iter(prepare_many([story[lo:hi] for lo, hi in spans], language.parse_many, index.char_spans))
 
     def place_of(words: str) -> list[Step] | None:
         """The rules' Steps of a verb's words that name a place (None when they name none)."""
@@ -49,9 +48,6 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
 
     for (lo, hi), place in zip(spans, placed, strict=True):
         text = story[lo:hi]
-        if place:  # the rules ground places; no parse needed
-            steps += _with_spans(rules.sentence_steps(text), story, lo, hi)
-            continue
         parsed = next(docs)
         for sent in parsed.doc.sents:  # type: ignore[attr-defined]
             a, b = parsed.span(sent.start_char, sent.end_char)
@@ -61,7 +57,8 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
             if rules.turning_walk(part):
                 steps += _with_spans(rules.sentence_steps(part), story, lo + a, lo + b)
                 continue
-            got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s, placed=place_of)
+            got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s, placed=place_of,
+                                                by_verb=rules.sentence_steps if place else None)
             steps += [replace(st, span=None if st.span is None else (st.span[0] + lo, st.span[1] + lo))
                       for st in got]
             warnings += notes
