@@ -114,7 +114,9 @@ class MotionGrammar:
             if got:  # "walks to the window (while waving)": the place grounded by the rules
                 if by_verb is not None:  # "Feeling tired, he walks to the library": the words before it too
                     got = [st if st.style else replace(st, style=own_style) for st in got]
-                here = [replace(st, span=span) for st in got]
+                # a step with a span of its own has it within the verb's words
+                here = [replace(st, span=span if st.span is None else (span[0] + st.span[0], span[0] + st.span[1]))
+                        for st in got]
                 if groups and all(st.kind == "turn" for st in groups[-1]) and got[0].kind == "locomotion":
                     # "turns around and walks back to the gate": the path turns the character, and
                     # the walk came from the turn's words too

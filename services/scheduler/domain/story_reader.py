@@ -43,8 +43,12 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     docs = iter(prepare_many([story[lo:hi] for lo, hi in spans], language.parse_many, index.char_spans))
 
     def place_of(words: str) -> list[Step] | None:
-        """The rules' Steps of a verb's words that name a place (None when they name none)."""
-        return rules.sentence_steps(words) if rules.names_place(words) else None
+        """The rules' Steps of a verb's words that name a place (None when they name none),
+        several with the spans of their own words in `words` ("walks to the well, then to the gazebo")."""
+        if not rules.names_place(words):
+            return None
+        got = rules.sentence_steps(words)
+        return got if len(got) < 2 else _parts(got, words)
 
     for (lo, hi), place in zip(spans, placed, strict=True):
         text = story[lo:hi]
@@ -106,6 +110,25 @@ def _sentence_spans(story: str) -> list[tuple[int, int]]:
     if story[last:].strip():
         spans.append((last, len(story)))
     return spans
+
+
+def _parts(steps: list[Step], words: str) -> list[Step]:
+    """Steps read from one verb's `words`, each with the span of its own words there: its first
+    word found after the step before (else its second: the verb the rules put before a
+    verbless "then to the gazebo"), to its last; the whole of `words` where not found."""
+    low = words.lower()
+    cursor = 0
+    out = []
+    for step in steps:
+        said = [w.replace("_", " ") for w in (step.source or "").split()]
+        a = next((i for i in (low.find(w, cursor) for w in said[:2]) if i >= 0), -1)
+        b = low.find(said[-1], a) if a >= 0 else -1
+        if b < 0:
+            out.append(replace(step, span=(0, len(words))))
+            continue
+        out.append(replace(step, span=(a, b + len(said[-1]))))
+        cursor = b + len(said[-1])
+    return out
 
 
 def _with_spans(steps: list[Step], story: str, lo: int, hi: int) -> list[Step]:
