@@ -117,7 +117,7 @@ class MotionGrammar:
                 # a step with a span of its own has it within the verb's words
                 here = [replace(st, span=span if st.span is None else (span[0] + st.span[0], span[0] + st.span[1]))
                         for st in got]
-                if groups and all(st.kind == "turn" for st in groups[-1]) and got[0].kind == "locomotion":
+                if groups and groups[-1] and all(st.kind == "turn" for st in groups[-1]) and got[0].kind == "locomotion":
                     # "turns around and walks back to the gate": the path turns the character, and
                     # the walk came from the turn's words too
                     turned = groups.pop()[0].span

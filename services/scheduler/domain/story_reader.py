@@ -63,6 +63,8 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
                 continue
             got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s, placed=place_of,
                                                 by_verb=rules.sentence_steps if place else None)
+            if place and not got:  # word salad naming a place: the rules' reading of its words
+                got, notes = _with_spans(rules.sentence_steps(part), text, a, b), []
             steps += [replace(st, span=None if st.span is None else (st.span[0] + lo, st.span[1] + lo))
                       for st in got]
             warnings += notes

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from services.scheduler.domain import motion_grammar as mg
+from services.scheduler.domain.lexicon import MANNER_WORDS
 
 if TYPE_CHECKING:
     from spacy.tokens import Span, Token
@@ -120,6 +121,8 @@ def _declared_verb_form(t: Token) -> bool:
 
 
 def is_verb(t: Token) -> bool:
+    if t.lower_ in MANNER_WORDS:
+        return False  # "Exhausted, she walks": how she walks, not a verb of hers
     if t.dep_ in ("amod", "compound", "det"):
         return False  # a word modifying a noun: "the punching bag", "a walking stick"
     if t.dep_ in ("aux", "auxpass", "pobj") and t.pos_ != "VERB":
