@@ -82,7 +82,9 @@ class MotionGrammar:
         the words of a verb that name a scene place (the rules parser grounds places): its
         Steps, or None when the words name none. `by_verb`, given for a sentence that goes
         from place to place ("walks happily to the kiosk and bows"), reads it verb by verb as
-        such sentences are meant: each verb's style is in its own words (the bow is not happy),
+        such sentences are meant: every verb is the character's (a cast's reader gives each
+        character its own sentences: "the first friend runs to the gate"), each verb's style is
+        in its own words (the bow is not happy),
         a vague move that names no place is no step ("comes into the park ... and walks to the
         fountain"), and a verb the built-in grammar does not know is read from its words
         (the rules parser's reading: "sits for ten seconds" walked where no captions are)."""
@@ -107,7 +109,8 @@ class MotionGrammar:
             last = max([t.idx + len(t) for t in ends] + [q.end + base for q in own_q])
             span = parsed.span(first, last)
             source = parsed.story[span[0]:span[1]]
-            got = placed(source) if placed is not None and vp.the_character(v, self.protagonist) else None
+            mine = by_verb is not None or vp.the_character(v, self.protagonist)
+            got = placed(source) if placed is not None and mine else None
             own_style = style
             if by_verb is not None:
                 own_style = style_of(parsed.story[said:span[1]].lower())
@@ -124,6 +127,8 @@ class MotionGrammar:
                     if turned is not None:
                         here[0] = replace(here[0], span=(min(turned[0], span[0]), span[1]))
                 steps: list[Step] | None = here
+            elif not mine:
+                steps = None  # "the birds are singing": not the character's motion
             elif by_verb is not None and vp.move_lemma(v) in VAGUE_MOVES and not by_verb(source):
                 steps = None
             else:
@@ -152,8 +157,6 @@ class MotionGrammar:
         words = [t.lower_ for t in v.own]
         wset = set(words)
         lemma = v.lemma
-        if not vp.the_character(v, self.protagonist):
-            return None  # "the birds are singing": not the character's motion
         known = (lemma in mg.TURN_VERBS | mg.STANCE_VERBS | mg.REPEAT_VERBS or lemma in mg.GESTURE_VERBS
                  or vp.object_lemma(v) in mg.GESTURE_VERBS
                  or vp.move_lemma(v) is not None or (lemma in mg.LIGHT_VERBS and "again" in wset)

@@ -56,7 +56,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
         for sent in parsed.doc.sents:  # type: ignore[attr-defined]
             a, b = parsed.span(sent.start_char, sent.end_char)
             part = text[a:b]
-            if not part.strip() or grammar.about_someone_else(sent):
+            if not part.strip() or (not place and grammar.about_someone_else(sent)):
                 continue  # "The crowd cheers.": not the character's
             if rules.turning_walk(part):
                 steps += _with_spans(rules.sentence_steps(part), story, lo + a, lo + b)
