@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import TYPE_CHECKING
 
 from services.scheduler.domain import lexicon as lx
@@ -120,7 +121,8 @@ class MotionGrammar:
                 # a step with a span of its own has it within the verb's words
                 here = [replace(st, span=span if st.span is None else (span[0] + st.span[0], span[0] + st.span[1]))
                         for st in got]
-                if groups and groups[-1] and all(st.kind == "turn" for st in groups[-1]) and got[0].kind == "locomotion":
+                turned_before = bool(groups) and bool(groups[-1]) and all(st.kind == "turn" for st in groups[-1])
+                if turned_before and got[0].kind == "locomotion":
                     # "turns around and walks back to the gate": the path turns the character, and
                     # the walk came from the turn's words too
                     turned = groups.pop()[0].span
@@ -132,7 +134,7 @@ class MotionGrammar:
             elif by_verb is not None and vp.move_lemma(v) in VAGUE_MOVES and not by_verb(source):
                 steps = None
             else:
-                fallback = None if by_verb is None else lambda: [replace(st, span=span) for st in by_verb(source)]
+                fallback = None if by_verb is None else partial(_spanned, by_verb, source, span)
                 steps = self._verb_steps(v, own_q, own_style, source, span, groups, warnings, max_s, fallback)
             if steps is None:
                 continue
@@ -319,6 +321,11 @@ def _one_after_the_other(before: list[Step], now: list[Step]) -> str:
     gesture, two gestures): they are played one after the other."""
     return (f"'{before[0].source}' and '{now[0].source}' at the same time: only a gesture over a walk, run or "
             "standing can be layered; played one after the other.")
+
+
+def _spanned(read: Callable[[str], list[Step]], words: str, span: tuple[int, int]) -> list[Step]:
+    """The steps `read` finds in `words`, each with the span of those words."""
+    return [replace(st, span=span) for st in read(words)]
 
 
 def _as_long_as(step: Step, before: Step) -> Step:

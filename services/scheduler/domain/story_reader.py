@@ -1,13 +1,15 @@
-"""Story text -> Steps: each sentence read by the grammar that knows its kind of words.
+"""Story text -> Steps: every sentence parsed once and read by the grammar of motion.
 
-A sentence that names a scene location (or points back at one: "there", "it", "home") and
-says nothing only the grammar reads (a turn, a direction, "while") is read by the place
-parser (rules.py), which grounds places, without a parse. Every other sentence is parsed
-once (spaCy, language_model.py, loaded on the first such sentence, all of them in one batch)
-and read by the grammar of motion from its dependency parse (motion_language.py), the words
-of a verb that name a place grounded by the place parser; the one exception is a walk that
-bends ("walks and turns left"), the place parser's turning walk. Each Step keeps the
-characters of the story it came from (Step.span -> Segment.story_span).
+The sentences are parsed in one batch (spaCy, language_model.py, loaded on the first plan),
+the scene's place names parsed as one plain noun (parsed_text.py), and read by the grammar
+of motion from their dependency parse (motion_language.py). The words of a verb that name a
+place are grounded by the place parser (rules.py: destinations, "there", "back", "home",
+misspellings). A sentence that goes from place to place and says nothing only the grammar
+reads (no turn, direction or "while") is read verb by verb as the place parser reads such
+sentences (MotionGrammar.sentence_steps' `by_verb`), and where its parse finds no step at all
+(word salad) the place parser reads its words; a walk that bends ("walks and turns left") is
+the place parser's turning walk. Each Step keeps the characters of the story it came from
+(Step.span -> Segment.story_span).
 """
 
 from __future__ import annotations
@@ -36,10 +38,9 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     steps: list[Step] = []
     warnings: list[str] = []
     spans = _sentence_spans(story)
-    # a sentence naming a place is the rules' unless it also says what only the grammar reads
+    # a sentence going from place to place, unless it also says what only the grammar reads
     # ("walks to the pond, turns around and waves", "walks to the stage while waving")
     placed = [rules.names_place(story[lo:hi]) and not _grammar_words(story[lo:hi]) for lo, hi in spans]
-    # the others parsed once, in one batch (spaCy is loaded here, if any)
     docs = iter(prepare_many([story[lo:hi] for lo, hi in spans], language.parse_many, index.char_spans))
 
     def place_of(words: str) -> list[Step] | None:
@@ -71,7 +72,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     return ParseResult(steps, rules.warnings + warnings)
 
 
-# the words only the grammar reads (before any parse: which sentences to parse): turning
+# the words only the grammar reads (a sentence with one is read as every other one): turning
 # verbs in every form, directions and simultaneity
 _GRAMMAR_WORDS = (frozenset(mg.TURN_FORMS) | mg.FORWARD_WORDS | mg.BACKWARD_WORDS | mg.SIDE_WORDS
                   | mg.DIAGONAL_WORDS | mg.CLOCKWISE_WORDS | mg.COUNTER_WORDS | mg.SIMULTANEOUS_ADVERBS
