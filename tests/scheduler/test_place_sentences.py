@@ -1,0 +1,48 @@
+"""Sentences that name scene places, read from the one parse: the place names parsed as one noun,
+the small model's misreadings of the commonest shapes repaired, each verb with its own words."""
+
+from __future__ import annotations
+
+from proto.v1.plan import Scene
+from services.scheduler.domain.language_model import shared_language
+from services.scheduler.domain.locations import LocationIndex
+from services.scheduler.domain.parsed_text import PLACE_NOUN, prepare_many
+from tests.scheduler.conftest import load_scene_dict
+
+
+def _played(scheduler, story: str, scene: str = "plaza") -> list[str]:
+    plan = scheduler.plan(story, load_scene_dict(scene))
+    return [f"{s.action}@{s.location}" + (f"/{s.style}" if s.style else "") for s in plan.segments]
+
+
+def test_place_names_are_parsed_as_one_noun_and_map_back_to_the_story():
+    index = LocationIndex(Scene.model_validate(load_scene_dict("plaza")))
+    story = "Max runs to the bike rack and punches twice."
+    (parsed,) = prepare_many([story], shared_language().parse_many, index.char_spans)
+    assert parsed.parse_text == f"He runs to the {PLACE_NOUN} and he punches twice."
+    rack = next(t for t in parsed.doc if t.text == PLACE_NOUN)
+    assert story[slice(*parsed.span(rack.idx, rack.idx + len(rack)))] == "bike rack"
+    assert [t.pos_ for t in parsed.doc if t.lower_ in ("runs", "punches")] == ["VERB", "VERB"]
+
+
+def test_a_verb_joined_after_a_place_is_a_verb(scheduler):
+    # the small model reads 'waves' as a noun conjoined to the place, 'bows' as a subject
+    assert _played(scheduler, "Tom walks to the cafe and waves both hands for eight seconds.") == [
+        "walk@cafe", "wave-both-hands@cafe"]
+    assert _played(scheduler, "Ivan walks to the bus stop and waves his right hand. He walks to the library, "
+                              "bows, walks to the cafe and kicks.") == [
+        "walk@bus stop", "wave-right-hand@bus stop", "walk@library", "bow@library", "walk@cafe", "kick@cafe"]
+
+
+def test_each_verb_of_a_place_sentence_has_the_style_of_its_own_words(scheduler):
+    assert _played(scheduler, "Kim walks happily to the stage and raises both hands.") == [
+        "walk@stage/happy", "raise-up-both-hands@stage"]
+    assert _played(scheduler, "Feeling tired, he walks to the library and calls out.") == [
+        "walk@library/tired", "call@library"]
+
+
+def test_legs_of_one_walk_keep_their_own_words(scheduler):
+    story = "He walks to the clock tower, then to the cafe, then to the stage."
+    plan = scheduler.plan(story, load_scene_dict("plaza"))
+    assert [story[slice(*s.story_span)] for s in plan.segments if s.story_span] == [
+        "He walks to the clock tower", "to the cafe", "to the stage"]
