@@ -48,3 +48,22 @@ def test_the_quick_load_is_spacys_pipeline_without_its_command_line_or_torch():
     assert out["tokenizer_equal"] is True
     assert out["parses"][0] == out["parses"][1]
     assert out["cli_after"] is True
+
+
+def test_a_sentence_parsed_lately_is_not_parsed_again(monkeypatch):
+    from services.scheduler.domain import language_model
+    from services.scheduler.domain.language_model import shared_language
+
+    language = language_model.LanguageModel()
+    language._nlp = shared_language().nlp  # the loaded pipeline, a cache of its own
+    texts = ["He walks to the door.", "He waves.", "He walks to the door."]
+    first = language.parse_many(texts)
+    assert first[0] is first[2] and [d.text for d in first] == texts
+    piped: list[list[str]] = []
+    real_pipe = language.nlp.pipe
+    monkeypatch.setattr(language.nlp, "pipe", lambda ts, **kw: piped.append(list(ts)) or real_pipe(ts, **kw))
+    again = language.parse_many(["He waves.", "He bows."])
+    assert piped == [["He bows."]] and again[0] is first[1]
+    monkeypatch.setattr(language_model, "PARSE_CACHE_SENTENCES", 2)
+    language.parse_many(["He sits.", "He kneels."])
+    assert list(language._parsed) == ["He sits.", "He kneels."]
