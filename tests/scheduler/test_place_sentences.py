@@ -46,3 +46,18 @@ def test_legs_of_one_walk_keep_their_own_words(scheduler):
     plan = scheduler.plan(story, load_scene_dict("plaza"))
     assert [story[slice(*s.story_span)] for s in plan.segments if s.story_span] == [
         "He walks to the clock tower", "to the cafe", "to the stage"]
+
+
+def test_a_verb_before_another_keeps_its_own_words(scheduler):
+    # 'After' hangs on 'jogs': the jog's words are "she jogs to the cafe", not the dance's too
+    story = "After dancing for 6 seconds, she jogs to the cafe."
+    plan = scheduler.plan(story, load_scene_dict("plaza"))
+    assert [(s.action, s.location, story[slice(*s.story_span)]) for s in plan.segments] == [
+        ("dance-short", None, "dancing for 6 seconds"), ("run", "cafe", "she jogs to the cafe")]
+
+
+def test_durations_said_without_a_number_are_stated_times(scheduler):
+    plan = scheduler.plan("She walks nervously to the library and responds briefly. Then she dances for a while.",
+                          load_scene_dict("plaza"))
+    assert [(s.action, round(s.end_s - s.start_s, 2), s.duration_source) for s in plan.segments][1:] == [
+        ("respond", 1.5, "story"), ("dance-short", 8.0, "story")]

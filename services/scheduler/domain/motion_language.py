@@ -44,7 +44,7 @@ from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
 
 if TYPE_CHECKING:
-    from spacy.tokens import Span
+    from spacy.tokens import Span, Token
 
 
 @dataclass(frozen=True)
@@ -103,6 +103,7 @@ class MotionGrammar:
             # a quantity's words count where the quantity belongs (own_q), not where the parse hangs them
             ends = [t for t in v.own if t.dep_ not in ("punct", "cc") and t.lower_ != "then" and t.i not in in_quantity
                     and not t.is_space or t.i == v.token.i]
+            ends = _around(v, ends, verbs)
             # a quantity belongs to the verb before it ("takes two steps left and waves twice"):
             # the small model often hangs "twice" on the wrong verb
             own_q = [q for q in qs if vp.verb_before(verbs, q.start + base) is v]
@@ -321,6 +322,16 @@ def _one_after_the_other(before: list[Step], now: list[Step]) -> str:
     gesture, two gestures): they are played one after the other."""
     return (f"'{before[0].source}' and '{now[0].source}' at the same time: only a gesture over a walk, run or "
             "standing can be layered; played one after the other.")
+
+
+def _around(v: VerbPhrase, ends: list[Token], verbs: list[VerbPhrase]) -> list[Token]:
+    """The verb's words next to it, up to the words of another verb: "After dancing for 6
+    seconds, he jogs to the cafe" ('After' hangs on 'jogs'): the jog's words are "he jogs to
+    the cafe", not the dance's too."""
+    others = [t.i for u in verbs if u.token.i != v.token.i for t in u.own]
+    lo = max((i for i in others if i < v.token.i), default=-1)
+    hi = min((i for i in others if i > v.token.i), default=len(v.token.doc))
+    return [t for t in ends if lo < t.i < hi] or ends
 
 
 def _spanned(read: Callable[[str], list[Step]], words: str, span: tuple[int, int]) -> list[Step]:

@@ -19,6 +19,7 @@ import re
 from dataclasses import dataclass
 from typing import Literal
 
+from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
 
 QuantityKind = Literal["distance", "steps", "speed", "time", "angle", "count"]
@@ -39,6 +40,13 @@ _QUANTITY = re.compile(rf"(?<![\w.]){_NUMBER}\s*(?:-\s*)?(?:(?:more|full|whole|l
 _COUNT_WORD = re.compile(r"\b(?P<word>once|twice|thrice)\b", re.IGNORECASE)
 _TURN_PART = re.compile(r"\b(?:an?\s+|one\s+)?(?P<part>three[- ]quarter|quarter|half|full|whole|complete)"
                         r"(?:\s+an?)?[- ]turn\b", re.IGNORECASE)
+# durations said without a number, as the place parser reads them (lexicon.py): "for a while",
+# "for a few moments", "briefly"
+_VAGUE_PHRASES = {" ".join(p).replace("_", " "): secs for p, secs in lx.VAGUE_DURATIONS.items()}
+_VAGUE_TIME = re.compile(
+    r"\b(?:for|lasting|during)\s+(?:(?:about|around|roughly|approximately|just|another|some)\s+)?(?P<phrase>"
+    + "|".join(sorted(map(re.escape, _VAGUE_PHRASES), key=len, reverse=True)) + r")\b", re.IGNORECASE)
+_BRIEF = re.compile(r"\b(?P<word>" + "|".join(lx.BRIEF_WORDS) + r")\b", re.IGNORECASE)
 
 
 @dataclass(frozen=True)
@@ -108,5 +116,14 @@ def quantities(text: str) -> list[Quantity]:
                             m.start(), m.end(), m.group(0)))
     for m in _COUNT_WORD.finditer(text):
         out.append(Quantity("count", COUNT_WORDS[m.group("word").lower()], m.start(), m.end(), m.group(0)))
+    timed = [q for q in out if q.kind == "time"]
+    for m in _VAGUE_TIME.finditer(text):
+        a, b = m.span("phrase")
+        if not any(q.start < b and a < q.end for q in timed):  # "for a second": read above
+            out.append(Quantity("time", _VAGUE_PHRASES[m.group("phrase").lower()], a, b, m.group("phrase")))
+    if not any(q.kind == "time" for q in out):  # "briefly" where no time is said
+        for m in _BRIEF.finditer(text):
+            out.append(Quantity("time", lx.BRIEF_WORDS[m.group("word").lower()], m.start(), m.end(), m.group(0)))
+            break
     out.sort(key=lambda q: q.start)
     return out
