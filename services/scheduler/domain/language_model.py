@@ -24,9 +24,9 @@ from __future__ import annotations
 
 import functools
 import sys
-from collections import OrderedDict
 import threading
 import types
+from collections import OrderedDict
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
