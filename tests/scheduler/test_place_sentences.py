@@ -61,3 +61,11 @@ def test_durations_said_without_a_number_are_stated_times(scheduler):
                           load_scene_dict("plaza"))
     assert [(s.action, round(s.end_s - s.start_s, 2), s.duration_source) for s in plan.segments][1:] == [
         ("respond", 1.5, "story"), ("dance-short", 8.0, "story")]
+
+
+def test_a_word_opening_a_sentence_is_a_name_only_before_a_verb_form(scheduler):
+    # "While walking" is no name: the while-clause still layers the wave over the walk
+    for story in ("While walking to the bench, she waves both hands.", "While walking forward, she waves both hands."):
+        plan = scheduler.plan(story, load_scene_dict("park"))
+        assert [(s.action, s.layer and s.layer.action) for s in plan.segments] == [("walk", "wave-both-hands")], story
+    assert _played(scheduler, "Ola walks to the bench and bows.", "park") == ["walk@bench", "bow@bench"]

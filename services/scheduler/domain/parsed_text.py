@@ -58,10 +58,12 @@ def prepare_many(stories: list[str], parse_many: Callable[[list[str]], list[Doc]
 
 PLACE_NOUN = "door"  # a noun the small model tags and attaches as one in every position tried
 _VERB_FORMS = frozenset(mg.LOCOMOTION_FORMS) | frozenset(mg.GESTURE_FORMS) | frozenset(mg.IDLE_FORMS)
-# "Eva walks": a name opening the sentence before a verb (the small model reads some names as nouns)
+# "Eva walks": a name opening the sentence before a verb's -s form (the small model reads some
+# names as nouns; "While walking" is no name)
 _NAME = re.compile(r"^\s*([A-Z][a-z]+)(?=\s+([a-z]+))")
 _NOT_NAMES = frozenset({"then", "first", "next", "finally", "later", "now", "after", "afterwards", "he", "she",
-                        "they", "it", "we", "you", "i", "there", "here", "so", "and", "but", "once", "again"})
+                        "they", "it", "we", "you", "i", "there", "here", "so", "and", "but", "once", "again",
+                        "while", "as", "when", "before", "still", "also", "just", "soon", "suddenly"})
 # ", bows", "and waves both hands": a verb after a joiner, in a sentence that names a place
 _JOINED_VERB = re.compile(r"(?:,|\band\b|\bthen\b)\s+(?=([a-z]+)\b)")
 
@@ -74,7 +76,7 @@ def _replacements(story: str, places: Callable[[str], list[tuple[int, int]]] | N
     subjects = [(m.start(), m.end(), "He" if m.group(0)[0].isupper() else "he") for m in _SUBJECT.finditer(story)]
     name = _NAME.match(story)
     if name and name.group(1).lower() not in _NOT_NAMES and name.group(2) in _VERB_FORMS and \
-            not name.group(1).lower().endswith("ly"):
+            name.group(2).endswith("s") and not name.group(1).lower().endswith("ly"):
         subjects.append((name.start(1), name.end(1), "He"))
     named = [(a, b, PLACE_NOUN) for a, b in places(story)] if places is not None else []
     joined = [(m.end(), m.end(), "he ") for m in _JOINED_VERB.finditer(story)
