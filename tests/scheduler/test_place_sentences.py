@@ -69,3 +69,10 @@ def test_a_word_opening_a_sentence_is_a_name_only_before_a_verb_form(scheduler):
         plan = scheduler.plan(story, load_scene_dict("park"))
         assert [(s.action, s.layer and s.layer.action) for s in plan.segments] == [("walk", "wave-both-hands")], story
     assert _played(scheduler, "Ola walks to the bench and bows.", "park") == ["walk@bench", "bow@bench"]
+
+
+def test_a_before_clause_said_first_is_performed_after(scheduler):
+    assert _played(scheduler, "Before bowing, he walks to the bench.", "park") == ["walk@bench", "bow@bench"]
+    assert _played(scheduler, "Before he walks to the bench, he bows.", "park") == ["bow@None", "walk@bench"]
+    assert _played(scheduler, "He bows before he walks to the bench.", "park") == ["bow@None", "walk@bench"]
+    assert _played(scheduler, "Before walking forward, he bows.", "park") == ["bow@None", "walk@None"]

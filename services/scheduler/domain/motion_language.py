@@ -99,6 +99,7 @@ class MotionGrammar:
         groups: list[list[Step]] = []
         pending_while: VerbPhrase | None = None  # "while running, he waves": the while-clause came first
         said = parsed.to_story[base]  # by_verb: where the words of the verb before this one ended
+        later: dict[int, list[list[Step]]] = {}  # verb index -> the steps of a "before" clause said ahead of it
         for v in verbs:
             # a quantity's words count where the quantity belongs (own_q), not where the parse hangs them
             ends = [t for t in v.own if t.dep_ not in ("punct", "cc") and t.lower_ != "then" and t.i not in in_quantity
@@ -140,6 +141,10 @@ class MotionGrammar:
             if steps is None:
                 continue
             said = span[1]
+            first_said = _said_before(v.token)
+            if first_said is not None and steps:  # "Before bowing, he walks to the bench": after the walk
+                later.setdefault(first_said, []).append(steps)
+                continue
             if steps and v.at != v.token.idx and groups:  # a gapped part: as long as the part it goes on from
                 steps = [_as_long_as(st, groups[-1][-1]) for st in steps]
             after_while = pending_while is not None and pending_while.token.head.i == v.token.i
@@ -152,6 +157,8 @@ class MotionGrammar:
                 warnings.append(_one_after_the_other(groups[-1], steps))
             pending_while = v if vp.is_simultaneous(v) and steps else None
             groups.append(steps)
+            groups += later.pop(v.token.i, [])
+        groups += [g for gs in later.values() for g in gs]
         return [s for g in groups for s in g], warnings
 
     def _verb_steps(self, v: VerbPhrase, qs: list[Quantity], style: str | None, source: str,
@@ -322,6 +329,18 @@ def _one_after_the_other(before: list[Step], now: list[Step]) -> str:
     gesture, two gestures): they are played one after the other."""
     return (f"'{before[0].source}' and '{now[0].source}' at the same time: only a gesture over a walk, run or "
             "standing can be layered; played one after the other.")
+
+
+def _said_before(t: Token) -> int | None:
+    """The index of the verb that a "before" clause said ahead of it happens before ("Before
+    bowing, he walks", "Before he walks to the bench, he bows"): that verb is performed first."""
+    if t.dep_ == "advcl" and any(c.dep_ == "mark" and c.lower_ == "before" for c in t.children):
+        head = t.head
+    elif t.dep_ == "pcomp" and t.head.lower_ == "before":
+        head = t.head.head
+    else:
+        return None
+    return head.i if head.i > t.i else None
 
 
 def _around(v: VerbPhrase, ends: list[Token], verbs: list[VerbPhrase]) -> list[Token]:
