@@ -7,15 +7,23 @@ from __future__ import annotations
 import pytest
 
 from proto.v1.plan import Scene
+from services.scheduler.domain import rules
 from services.scheduler.domain.errors import UnknownLocation
+from services.scheduler.domain.language_model import shared_language
 from services.scheduler.domain.locations import LocationIndex
-from services.scheduler.domain.rules import RulesParser, parse_story
+from services.scheduler.domain.motion_language import MotionLimits
+from services.scheduler.domain.rules import ParseResult
 from services.scheduler.domain.spelling import Correction, corrected, misspelt_destinations
+from services.scheduler.domain.story_reader import read_story
 from services.scheduler.domain.verbs import KNOWN_FORMS
 from tests.scheduler.conftest import load_scene_dict
 
 STORY = ("She walks to the fontain. Then she runs to the bech and sits on the bech for 4 seconds. "
          "Finally she walks to the kiosc and waves.")
+
+
+def parse_story(story: str, index: LocationIndex, max_step_s: float) -> ParseResult:
+    return read_story(story, index, shared_language(), MotionLimits(max_step_s))
 
 
 @pytest.fixture(scope="module")
@@ -25,10 +33,10 @@ def index() -> LocationIndex:
 
 def test_several_misspelt_destinations_are_parsed_once(index, monkeypatch):
     calls = []
-    sentence = RulesParser._sentence
-    monkeypatch.setattr(RulesParser, "_sentence", lambda self, *a: calls.append(a[0]) or sentence(self, *a))
+    spelling = rules.misspelt_destinations
+    monkeypatch.setattr(rules, "misspelt_destinations", lambda *a: calls.append(a) or spelling(*a))
     result = parse_story(STORY, index, 120.0)
-    assert len(calls) == 3  # one call per sentence: the story was not parsed again per misspelling
+    assert len(calls) == 1  # the story is read for misspellings once, not again per sentence or verb
     assert result.warnings == [
         "'fontain' taken to mean location 'fountain'.",
         "'bech' taken to mean location 'bench'.",

@@ -1,6 +1,8 @@
-"""The embedded story parser (backend "rules"): deterministic, offline, a few milliseconds.
+"""The place parser: the words of one verb that name scene places, read as Steps (story_reader.py
+hands it those words from the dependency parse; it reads whole sentences only where the parse
+finds no step in one, and for the turning walk).
 
-Pipeline: sentences and clauses (clauses.py) -> misspelt destinations corrected once, with a
+Pipeline: clauses (clauses.py) -> misspelt destinations corrected once per story, with a
 warning (spelling.py) -> verbs in each clause (verbs.py) -> one Step per verb from the words
 around it (here): destination (scene names and aliases, mentions.py; "there", "it", "back",
 "home"), manner and style, duration and repetitions (durations.py), the gesture meant
@@ -58,13 +60,6 @@ class RulesParser:
         self._verb_forms = KNOWN_FORMS | RAISE_FORMS | set(open_forms or ())
 
     # ---------------------------------------------------------------- entry point
-    def parse(self, story: str) -> ParseResult:
-        self.begin(story)
-        steps: list[Step] = []
-        for sentence in clauses.sentences(clauses.normalise(story)):
-            steps.extend(self.sentence_steps(sentence, normalised=True))
-        return ParseResult(steps, self._warnings)
-
     def begin(self, story: str) -> None:
         """Read the whole story once for misspelt destinations (the sentences come after)."""
         text = clauses.normalise(story)
@@ -271,11 +266,3 @@ def _start_words(after: list[str]) -> bool:
         bool(s & {"start", "beginning", "starting", "origin"})
         and bool(s & {"to", "towards", "toward", "the"})
     )
-
-
-def parse_story(story: str, index: LocationIndex, max_step_s: float,
-                open_forms: Mapping[str, str] | None = None) -> ParseResult:
-    """Parse `story` into Steps in one pass; misspelt destinations are taken to mean the
-    nearest location name, with a warning. With `open_forms` (caption verbs), clauses of other
-    verbs become open actions (open_vocabulary)."""
-    return RulesParser(index, max_step_s, open_forms).parse(story)
