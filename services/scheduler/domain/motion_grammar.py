@@ -182,7 +182,6 @@ NUMBER_WORDS.update({w: float(10 * (i + 2)) for i, w in enumerate(
     "twenty thirty forty fifty sixty seventy eighty ninety".split())})
 NUMBER_WORDS.update({"a": 1.0, "an": 1.0, "couple": 2.0, "few": 3.0, "several": 5.0,
                      "dozen": 12.0, "hundred": 100.0, "thousand": 1000.0})
-UNIT_SECONDS: dict[str, float] = {w: f for w, (kind, f) in UNITS.items() if kind == "time"}
 
 
 # ---------------------------------------------------------------------- word forms

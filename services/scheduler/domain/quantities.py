@@ -36,7 +36,8 @@ _FRACTION = r"(?:half an?|a half|one and a half|(?:a|an|one) quarter(?: of an?)?
 _NUMBER = rf"(?P<num>{_DIGITS}|{_FRACTION}|{_WORDS}(?: and a half)?|an?|{_VAGUE})"
 _UNIT = "|".join(sorted(map(re.escape, UNITS), key=len, reverse=True))
 _QUANTITY = re.compile(rf"(?<![\w.]){_NUMBER}\s*(?:-\s*)?(?:(?:more|full|whole|long|short|small|big|"
-                       rf"large|tiny|quick|slow)\s+)?(?P<unit>{_UNIT})(?![\w/])", re.IGNORECASE)
+                       rf"large|tiny|quick|slow)\s+)?(?P<unit>{_UNIT})(?![\w/])(?P<half>\s+and\s+a\s+half\b)?",
+                       re.IGNORECASE)  # "a minute and a half"
 _COUNT_WORD = re.compile(r"\b(?P<word>once|twice|thrice)\b", re.IGNORECASE)
 _TURN_PART = re.compile(r"\b(?:an?\s+|one\s+)?(?P<part>three[- ]quarter|quarter|half|full|whole|complete)"
                         r"(?:\s+an?)?[- ]turn\b", re.IGNORECASE)
@@ -109,6 +110,8 @@ def quantities(text: str) -> list[Quantity]:
             continue  # "one time" only; "a long time" is a duration word
         if kind == "count" and unit == "time" and num.lower() in ("a", "an"):
             continue  # "a time"
+        if m.group("half"):
+            value += 0.5
         out.append(Quantity(kind, value * factor, m.start(), m.end(), m.group(0)))
     for m in _TURN_PART.finditer(text):
         part = m.group("part").lower().replace("-", " ")

@@ -5,8 +5,8 @@ finds no step in one, and for the turning walk).
 Pipeline: clauses (clauses.py) -> misspelt destinations corrected once per story, with a
 warning (spelling.py) -> verbs in each clause (verbs.py) -> one Step per verb from the words
 around it (here): destination (scene names and aliases, mentions.py; "there", "it", "back",
-"home"), manner and style, duration and repetitions (durations.py), the gesture meant
-(gestures.py). Words that are part of a location name are never read as verbs or styles.
+"home"), manner and style, duration and repetitions (quantities.py, read as the grammar reads
+them), the gesture meant (gestures.py). Words that are part of a location name are never read as verbs or styles.
 Text is only ever data: it picks among known locations, vocabulary contents and styles, and
 durations are bounded by the settings.
 """
@@ -20,12 +20,12 @@ from services.scheduler.domain import clauses
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.clauses import Clause
-from services.scheduler.domain.durations import distance_m, stated_duration
-from services.scheduler.domain.errors import UnknownLocation
+from services.scheduler.domain.errors import InvalidDuration, UnknownLocation
 from services.scheduler.domain.gestures import gesture, sidestep, turn
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.mentions import Mention, Mentions, prep_before
 from services.scheduler.domain.open_vocabulary import OPEN, open_phrase
+from services.scheduler.domain.quantities import quantities
 from services.scheduler.domain.spelling import (
     Correction,
     corrected,
@@ -134,7 +134,7 @@ class RulesParser:
     ) -> list[Step] | None:
         mask = self.mentions.mask(tokens)
         style = style_of(" ".join(t for j, t in enumerate(tokens[lo:hi], lo) if not mask[j]))
-        duration, reps = stated_duration(tokens[lo:hi], verb.family == "move", self.max_step_s)
+        duration, reps = stated_duration(tokens[lo:hi], self.max_step_s)
         after = verb.pos + 1
         mentions = self.mentions.spans(tokens, lo, hi)
         if verb.family == "move":
@@ -242,6 +242,33 @@ def style_of(text: str) -> str | None:
         if m and (best is None or m.start() < best[0]):
             best = (m.start(), style)
     return best[1] if best else None
+
+
+def stated_duration(tokens: list[str], max_step_s: float) -> tuple[float | None, int]:
+    """(seconds stated in a clause's tokens or None, repetitions), read by quantities.py as the
+    grammar reads them: "for 5 seconds", "for half a minute", "briefly", "twice", "a 10-second
+    dance". InvalidDuration for a zero, negative or too long one."""
+    qs = quantities(" ".join(tokens).replace("_", " "))
+    counts = [q for q in qs if q.kind == "count" and q.value >= 1]
+    reps = int(counts[-1].value) if counts else 1
+    times = [q for q in qs if q.kind == "time"]
+    if not times:
+        return None, reps
+    q = times[-1]
+    if q.value <= 0:
+        raise InvalidDuration(f"Duration must be positive: '{q.text}'.", "story")
+    if q.value > max_step_s:
+        raise InvalidDuration(
+            f"Duration '{q.text}' ({q.value:g} s) exceeds the limit of {max_step_s:g} s per step.", "story")
+    return q.value, reps
+
+
+def distance_m(after: list[str]) -> float | None:
+    """A sidestep's length: the first distance or step count said (a step 0.7 m), at most 5 m."""
+    q = next((q for q in quantities(" ".join(after)) if q.kind in ("distance", "steps") and q.value > 0), None)
+    if q is None:
+        return None
+    return min(q.value * (0.7 if q.kind == "steps" else 1.0), 5.0)
 
 
 def _speed_factor(tokens: list[str]) -> float:
