@@ -5,7 +5,7 @@ normalise() lower-cases the story and protects the phrases a cut must not split 
 "next to", "in front of", "2-second"); sentences() splits at sentence ends; split() cuts a
 sentence at connectives ("then", "after that", ",", "and", "while", ...) into clauses; glue()
 attaches verbless clauses ("Happily, she walks", "..., slowly") to a neighbour; in_order()
-reorders "A while B" and "Before B, A".
+reorders "Before B, A".
 """
 
 from __future__ import annotations
@@ -118,20 +118,10 @@ def glue(clauses: list[Clause], spot: Callable[[list[str]], list[Verb]],
     return merged
 
 
-def in_order(sentence: str, clause_steps: list[tuple[str, list[Step]]], warnings: list[str]) -> list[Step]:
-    """The steps of one sentence's clauses ((connective, steps) each) in performed order."""
+def in_order(sentence: str, clause_steps: list[tuple[str, list[Step]]]) -> list[Step]:
+    """The steps of one sentence's clauses ((connective, steps) each) in performed order: "Before
+    B, A": A happens first ("while" is the grammar's: it layers the two)."""
     clause_steps = list(clause_steps)
-    # "A while B": perform the locomotion first, then the gesture (one at a time).
-    for i in range(1, len(clause_steps)):
-        conn, cur = clause_steps[i]
-        _, prev = clause_steps[i - 1]
-        if conn == "while" and prev and cur and prev[-1].kind == "action" and cur[0].kind == "locomotion":
-            clause_steps[i - 1], clause_steps[i] = clause_steps[i], clause_steps[i - 1]
-            warnings.append(
-                "Simultaneous actions are scheduled one after the other: "
-                f"'{cur[0].source}' then '{prev[-1].source}'."
-            )
-    # "Before B, A": A happens first.
     if len(clause_steps) >= 2 and sentence.strip().startswith("before"):
         clause_steps[0], clause_steps[1] = clause_steps[1], clause_steps[0]
     return [step for _, steps in clause_steps for step in steps]

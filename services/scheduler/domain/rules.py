@@ -118,7 +118,7 @@ class RulesParser:
                 if step is not None:
                     out.extend(step)
             clause_steps.append((clause.conn, out))
-        steps = clauses.in_order(sentence, clause_steps, self._warnings)
+        steps = clauses.in_order(sentence, clause_steps)
         for tokens in [c.tokens for c in merged] or [corrected(clauses.tokens(sentence), self._fixes)]:
             mentions = self.mentions.spans(tokens, 0, len(tokens))
             if mentions:  # "She looks at the statue. She walks there."
