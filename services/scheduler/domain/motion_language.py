@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import TYPE_CHECKING
 
 from services.scheduler.domain import lexicon as lx
@@ -38,11 +39,12 @@ from services.scheduler.domain.layering import layer_steps
 from services.scheduler.domain.open_vocabulary import OPEN
 from services.scheduler.domain.parsed_text import ParsedText
 from services.scheduler.domain.quantities import Quantity, number_value, quantities
+from services.scheduler.domain.rules import VAGUE_MOVES, style_of
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
 
 if TYPE_CHECKING:
-    from spacy.tokens import Span
+    from spacy.tokens import Span, Token
 
 
 @dataclass(frozen=True)
@@ -75,10 +77,18 @@ class MotionGrammar:
 
     # ------------------------------------------------------------------ one sentence
     def sentence_steps(self, sent: Span, parsed: ParsedText, max_s: float,
-                       placed: Callable[[str], list[Step] | None] | None = None) -> tuple[list[Step], list[str]]:
+                       placed: Callable[[str], list[Step] | None] | None = None,
+                       by_verb: Callable[[str], list[Step]] | None = None) -> tuple[list[Step], list[str]]:
         """The Steps of one sentence, in the order performed, and its warnings. `placed` reads
         the words of a verb that name a scene place (the rules parser grounds places): its
-        Steps, or None when the words name none."""
+        Steps, or None when the words name none. `by_verb`, given for a sentence that goes
+        from place to place ("walks happily to the kiosk and bows"), reads it verb by verb as
+        such sentences are meant: every verb is the character's (a cast's reader gives each
+        character its own sentences: "the first friend runs to the gate"), each verb's style is
+        in its own words (the bow is not happy),
+        a vague move that names no place is no step ("comes into the park ... and walks to the
+        fountain"), and a verb the built-in grammar does not know is read from its words
+        (the rules parser's reading: "sits for ten seconds" walked where no captions are)."""
         warnings: list[str] = []
         qs = quantities(sent.text)
         base = sent.start_char
@@ -88,10 +98,13 @@ class MotionGrammar:
         style = _style(sent.text, parsed, base)
         groups: list[list[Step]] = []
         pending_while: VerbPhrase | None = None  # "while running, he waves": the while-clause came first
+        said = parsed.to_story[base]  # by_verb: where the words of the verb before this one ended
+        later: dict[int, list[list[Step]]] = {}  # verb index -> the steps of a "before" clause said ahead of it
         for v in verbs:
             # a quantity's words count where the quantity belongs (own_q), not where the parse hangs them
             ends = [t for t in v.own if t.dep_ not in ("punct", "cc") and t.lower_ != "then" and t.i not in in_quantity
                     and not t.is_space or t.i == v.token.i]
+            ends = _around(v, ends, verbs)
             # a quantity belongs to the verb before it ("takes two steps left and waves twice"):
             # the small model often hangs "twice" on the wrong verb
             own_q = [q for q in qs if vp.verb_before(verbs, q.start + base) is v]
@@ -99,19 +112,38 @@ class MotionGrammar:
             last = max([t.idx + len(t) for t in ends] + [q.end + base for q in own_q])
             span = parsed.span(first, last)
             source = parsed.story[span[0]:span[1]]
-            got = placed(source) if placed is not None and vp.the_character(v, self.protagonist) else None
+            mine = by_verb is not None or vp.the_character(v, self.protagonist)
+            got = placed(source) if placed is not None and mine else None
+            own_style = style
+            if by_verb is not None:
+                own_style = style_of(parsed.story[said:span[1]].lower())
             if got:  # "walks to the window (while waving)": the place grounded by the rules
-                here = [replace(st, span=span) for st in got]
-                if groups and all(st.kind == "turn" for st in groups[-1]) and got[0].kind == "locomotion":
+                if by_verb is not None:  # "Feeling tired, he walks to the library": the words before it too
+                    got = [st if st.style else replace(st, style=own_style) for st in got]
+                # a step with a span of its own has it within the verb's words
+                here = [replace(st, span=span if st.span is None else (span[0] + st.span[0], span[0] + st.span[1]))
+                        for st in got]
+                turned_before = bool(groups) and bool(groups[-1]) and all(st.kind == "turn" for st in groups[-1])
+                if turned_before and got[0].kind == "locomotion":
                     # "turns around and walks back to the gate": the path turns the character, and
                     # the walk came from the turn's words too
                     turned = groups.pop()[0].span
                     if turned is not None:
                         here[0] = replace(here[0], span=(min(turned[0], span[0]), span[1]))
                 steps: list[Step] | None = here
+            elif not mine:
+                steps = None  # "the birds are singing": not the character's motion
+            elif by_verb is not None and vp.move_lemma(v) in VAGUE_MOVES and not by_verb(source):
+                steps = None
             else:
-                steps = self._verb_steps(v, own_q, style, source, span, groups, warnings, max_s)
+                fallback = None if by_verb is None else partial(_spanned, by_verb, source, span)
+                steps = self._verb_steps(v, own_q, own_style, source, span, groups, warnings, max_s, fallback)
             if steps is None:
+                continue
+            said = span[1]
+            first_said = _said_before(v.token)
+            if first_said is not None and steps:  # "Before bowing, he walks to the bench": after the walk
+                later.setdefault(first_said, []).append(steps)
                 continue
             if steps and v.at != v.token.idx and groups:  # a gapped part: as long as the part it goes on from
                 steps = [_as_long_as(st, groups[-1][-1]) for st in steps]
@@ -125,16 +157,16 @@ class MotionGrammar:
                 warnings.append(_one_after_the_other(groups[-1], steps))
             pending_while = v if vp.is_simultaneous(v) and steps else None
             groups.append(steps)
+            groups += later.pop(v.token.i, [])
+        groups += [g for gs in later.values() for g in gs]
         return [s for g in groups for s in g], warnings
 
     def _verb_steps(self, v: VerbPhrase, qs: list[Quantity], style: str | None, source: str,
                     span: tuple[int, int], groups: list[list[Step]], warnings: list[str],
-                    max_s: float) -> list[Step] | None:
+                    max_s: float, fallback: Callable[[], list[Step]] | None = None) -> list[Step] | None:
         words = [t.lower_ for t in v.own]
         wset = set(words)
         lemma = v.lemma
-        if not vp.the_character(v, self.protagonist):
-            return None  # "the birds are singing": not the character's motion
         known = (lemma in mg.TURN_VERBS | mg.STANCE_VERBS | mg.REPEAT_VERBS or lemma in mg.GESTURE_VERBS
                  or vp.object_lemma(v) in mg.GESTURE_VERBS
                  or vp.move_lemma(v) is not None or (lemma in mg.LIGHT_VERBS and "again" in wset)
@@ -142,6 +174,8 @@ class MotionGrammar:
                                                or any(q.kind == "angle" for q in qs))))
         if not known and (lemma in mg.DESCRIBING_VERBS or lemma in mg.NARRATIVE_VERBS):
             return None
+        if not known and self.open_forms is None and fallback is not None:
+            return fallback()
         if not known and self.open_forms is None:
             warnings.append(f"'{source}' left out: '{vp.phrase(v)}' is no motion the built-in vocabulary "
                             "knows (no database captions to compare it with).")
@@ -295,6 +329,33 @@ def _one_after_the_other(before: list[Step], now: list[Step]) -> str:
     gesture, two gestures): they are played one after the other."""
     return (f"'{before[0].source}' and '{now[0].source}' at the same time: only a gesture over a walk, run or "
             "standing can be layered; played one after the other.")
+
+
+def _said_before(t: Token) -> int | None:
+    """The index of the verb that a "before" clause said ahead of it happens before ("Before
+    bowing, he walks", "Before he walks to the bench, he bows"): that verb is performed first."""
+    if t.dep_ == "advcl" and any(c.dep_ == "mark" and c.lower_ == "before" for c in t.children):
+        head = t.head
+    elif t.dep_ == "pcomp" and t.head.lower_ == "before":
+        head = t.head.head
+    else:
+        return None
+    return head.i if head.i > t.i else None
+
+
+def _around(v: VerbPhrase, ends: list[Token], verbs: list[VerbPhrase]) -> list[Token]:
+    """The verb's words next to it, up to the words of another verb: "After dancing for 6
+    seconds, he jogs to the cafe" ('After' hangs on 'jogs'): the jog's words are "he jogs to
+    the cafe", not the dance's too."""
+    others = [t.i for u in verbs if u.token.i != v.token.i for t in u.own]
+    lo = max((i for i in others if i < v.token.i), default=-1)
+    hi = min((i for i in others if i > v.token.i), default=len(v.token.doc))
+    return [t for t in ends if lo < t.i < hi] or ends
+
+
+def _spanned(read: Callable[[str], list[Step]], words: str, span: tuple[int, int]) -> list[Step]:
+    """The steps `read` finds in `words`, each with the span of those words."""
+    return [replace(st, span=span) for st in read(words)]
 
 
 def _as_long_as(step: Step, before: Step) -> Step:

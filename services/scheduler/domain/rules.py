@@ -1,10 +1,12 @@
-"""The embedded story parser (backend "rules"): deterministic, offline, a few milliseconds.
+"""The place parser: the words of one verb that name scene places, read as Steps (story_reader.py
+hands it those words from the dependency parse; it reads whole sentences only where the parse
+finds no step in one, and for the turning walk).
 
-Pipeline: sentences and clauses (clauses.py) -> misspelt destinations corrected once, with a
+Pipeline: clauses (clauses.py) -> misspelt destinations corrected once per story, with a
 warning (spelling.py) -> verbs in each clause (verbs.py) -> one Step per verb from the words
 around it (here): destination (scene names and aliases, mentions.py; "there", "it", "back",
-"home"), manner and style, duration and repetitions (durations.py), the gesture meant
-(gestures.py). Words that are part of a location name are never read as verbs or styles.
+"home"), manner and style, duration and repetitions (quantities.py, read as the grammar reads
+them), the gesture meant (gestures.py). Words that are part of a location name are never read as verbs or styles.
 Text is only ever data: it picks among known locations, vocabulary contents and styles, and
 durations are bounded by the settings.
 """
@@ -18,12 +20,12 @@ from services.scheduler.domain import clauses
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.clauses import Clause
-from services.scheduler.domain.durations import distance_m, stated_duration
-from services.scheduler.domain.errors import UnknownLocation
+from services.scheduler.domain.errors import InvalidDuration, UnknownLocation
 from services.scheduler.domain.gestures import gesture, sidestep, turn
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.mentions import Mention, Mentions, prep_before
 from services.scheduler.domain.open_vocabulary import OPEN, open_phrase
+from services.scheduler.domain.quantities import quantities
 from services.scheduler.domain.spelling import (
     Correction,
     corrected,
@@ -37,8 +39,8 @@ from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS, Verb, spot
 # idle verbs that mean standing still (motion_grammar.IDLE_VERBS also has "sit", "relax": not standing)
 STANDING_WAITS = frozenset({"wait", "rest", "pause", "stand", "linger", "stay", "idle", "loiter"})
 # movement verbs that say nothing on their own ("goes to dance", "comes in through the path")
-_VAGUE_MOVES = {"go", "come", "get", "make", "move", "head", "proceed", "continue", "travel",
-                "cross", "reach", "visit", "approach", "return", "step", "climb"}
+VAGUE_MOVES = frozenset({"go", "come", "get", "make", "move", "head", "proceed", "continue", "travel",
+                "cross", "reach", "visit", "approach", "return", "step", "climb"})
 
 
 @dataclass
@@ -58,13 +60,6 @@ class RulesParser:
         self._verb_forms = KNOWN_FORMS | RAISE_FORMS | set(open_forms or ())
 
     # ---------------------------------------------------------------- entry point
-    def parse(self, story: str) -> ParseResult:
-        self.begin(story)
-        steps: list[Step] = []
-        for sentence in clauses.sentences(clauses.normalise(story)):
-            steps.extend(self.sentence_steps(sentence, normalised=True))
-        return ParseResult(steps, self._warnings)
-
     def begin(self, story: str) -> None:
         """Read the whole story once for misspelt destinations (the sentences come after)."""
         text = clauses.normalise(story)
@@ -105,7 +100,7 @@ class RulesParser:
         said = {"forward", "forwards", "backward", "backwards", "around", "degrees", "steps", "metres",
                 "meters", "m", "place", "times", "twice", "again"}
         # "makes a turn" is no walk
-        walks = {t for t in toks if mg.LOCOMOTION_FORMS.get(t) not in (None, *_VAGUE_MOVES)}
+        walks = {t for t in toks if mg.LOCOMOTION_FORMS.get(t) not in (None, *VAGUE_MOVES)}
         return turn(toks) is not None and bool(walks) and not set(toks) & said
 
     # ---------------------------------------------------------------- sentence level
@@ -123,7 +118,7 @@ class RulesParser:
                 if step is not None:
                     out.extend(step)
             clause_steps.append((clause.conn, out))
-        steps = clauses.in_order(sentence, clause_steps, self._warnings)
+        steps = clauses.in_order(sentence, clause_steps)
         for tokens in [c.tokens for c in merged] or [corrected(clauses.tokens(sentence), self._fixes)]:
             mentions = self.mentions.spans(tokens, 0, len(tokens))
             if mentions:  # "She looks at the statue. She walks there."
@@ -138,8 +133,8 @@ class RulesParser:
         self, tokens: list[str], lo: int, verb: Verb, hi: int, has_next: bool, source: str
     ) -> list[Step] | None:
         mask = self.mentions.mask(tokens)
-        style = _style(" ".join(t for j, t in enumerate(tokens[lo:hi], lo) if not mask[j]))
-        duration, reps = stated_duration(tokens[lo:hi], verb.family == "move", self.max_step_s)
+        style = style_of(" ".join(t for j, t in enumerate(tokens[lo:hi], lo) if not mask[j]))
+        duration, reps = stated_duration(tokens[lo:hi], self.max_step_s)
         after = verb.pos + 1
         mentions = self.mentions.spans(tokens, lo, hi)
         if verb.family == "move":
@@ -220,7 +215,7 @@ class RulesParser:
                 Step("locomotion", action, style, around_at, None, factor, source=source),
                 Step("wander", action, style, around_at, duration, factor, source=source),
             ]
-        if duration is None and (has_next or verb.lemma in _VAGUE_MOVES):
+        if duration is None and (has_next or verb.lemma in VAGUE_MOVES):
             return None  # auxiliary or vague ("goes to dance", "comes in through the path")
         return [Step("wander", action, style, None, duration, factor, source=source)]
 
@@ -239,13 +234,41 @@ class RulesParser:
         return None
 
 
-def _style(text: str) -> str | None:
+def style_of(text: str) -> str | None:
+    """The style of the first style word of (lower-case) text, None when it says none."""
     best: tuple[int, str] | None = None
     for pat, style in lx.STYLE_PATTERNS:
         m = pat.search(text)
         if m and (best is None or m.start() < best[0]):
             best = (m.start(), style)
     return best[1] if best else None
+
+
+def stated_duration(tokens: list[str], max_step_s: float) -> tuple[float | None, int]:
+    """(seconds stated in a clause's tokens or None, repetitions), read by quantities.py as the
+    grammar reads them: "for 5 seconds", "for half a minute", "briefly", "twice", "a 10-second
+    dance". InvalidDuration for a zero, negative or too long one."""
+    qs = quantities(" ".join(tokens).replace("_", " "))
+    counts = [q for q in qs if q.kind == "count" and q.value >= 1]
+    reps = int(counts[-1].value) if counts else 1
+    times = [q for q in qs if q.kind == "time"]
+    if not times:
+        return None, reps
+    q = times[-1]
+    if q.value <= 0:
+        raise InvalidDuration(f"Duration must be positive: '{q.text}'.", "story")
+    if q.value > max_step_s:
+        raise InvalidDuration(
+            f"Duration '{q.text}' ({q.value:g} s) exceeds the limit of {max_step_s:g} s per step.", "story")
+    return q.value, reps
+
+
+def distance_m(after: list[str]) -> float | None:
+    """A sidestep's length: the first distance or step count said (a step 0.7 m), at most 5 m."""
+    q = next((q for q in quantities(" ".join(after)) if q.kind in ("distance", "steps") and q.value > 0), None)
+    if q is None:
+        return None
+    return min(q.value * (0.7 if q.kind == "steps" else 1.0), 5.0)
 
 
 def _speed_factor(tokens: list[str]) -> float:
@@ -270,11 +293,3 @@ def _start_words(after: list[str]) -> bool:
         bool(s & {"start", "beginning", "starting", "origin"})
         and bool(s & {"to", "towards", "toward", "the"})
     )
-
-
-def parse_story(story: str, index: LocationIndex, max_step_s: float,
-                open_forms: Mapping[str, str] | None = None) -> ParseResult:
-    """Parse `story` into Steps in one pass; misspelt destinations are taken to mean the
-    nearest location name, with a warning. With `open_forms` (caption verbs), clauses of other
-    verbs become open actions (open_vocabulary)."""
-    return RulesParser(index, max_step_s, open_forms).parse(story)

@@ -1,13 +1,15 @@
-"""Story text -> Steps: each sentence read by the grammar that knows its kind of words.
+"""Story text -> Steps: every sentence parsed once and read by the grammar of motion.
 
-A sentence that names a scene location (or points back at one: "there", "it", "home") and
-says nothing only the grammar reads (a turn, a direction, "while") is read by the place
-parser (rules.py), which grounds places, without a parse. Every other sentence is parsed
-once (spaCy, language_model.py, loaded on the first such sentence, all of them in one batch)
-and read by the grammar of motion from its dependency parse (motion_language.py), the words
-of a verb that name a place grounded by the place parser; the one exception is a walk that
-bends ("walks and turns left"), the place parser's turning walk. Each Step keeps the
-characters of the story it came from (Step.span -> Segment.story_span).
+The sentences are parsed in one batch (spaCy, language_model.py, loaded on the first plan),
+the scene's place names parsed as one plain noun (parsed_text.py), and read by the grammar
+of motion from their dependency parse (motion_language.py). The words of a verb that name a
+place are grounded by the place parser (rules.py: destinations, "there", "back", "home",
+misspellings). A sentence that goes from place to place and says nothing only the grammar
+reads (no turn, direction or "while") is read verb by verb as the place parser reads such
+sentences (MotionGrammar.sentence_steps' `by_verb`), and where its parse finds no step at all
+(word salad) the place parser reads its words; a walk that bends ("walks and turns left") is
+the place parser's turning walk. Each Step keeps the characters of the story it came from
+(Step.span -> Segment.story_span).
 """
 
 from __future__ import annotations
@@ -36,39 +38,41 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     steps: list[Step] = []
     warnings: list[str] = []
     spans = _sentence_spans(story)
-    # a sentence naming a place is the rules' unless it also says what only the grammar reads
+    # a sentence going from place to place, unless it also says what only the grammar reads
     # ("walks to the pond, turns around and waves", "walks to the stage while waving")
     placed = [rules.names_place(story[lo:hi]) and not _grammar_words(story[lo:hi]) for lo, hi in spans]
-    # the others parsed once, in one batch (spaCy is loaded here, if any)
-    docs = iter(prepare_many([story[lo:hi] for (lo, hi), p in zip(spans, placed, strict=True) if not p],
-                             language.parse_many))
+    docs = iter(prepare_many([story[lo:hi] for lo, hi in spans], language.parse_many, index.char_spans))
 
     def place_of(words: str) -> list[Step] | None:
-        """The rules' Steps of a verb's words that name a place (None when they name none)."""
-        return rules.sentence_steps(words) if rules.names_place(words) else None
+        """The rules' Steps of a verb's words that name a place (None when they name none),
+        several with the spans of their own words in `words` ("walks to the well, then to the gazebo")."""
+        if not rules.names_place(words):
+            return None
+        got = rules.sentence_steps(words)
+        return got if len(got) < 2 else _parts(got, words)
 
     for (lo, hi), place in zip(spans, placed, strict=True):
         text = story[lo:hi]
-        if place:  # the rules ground places; no parse needed
-            steps += _with_spans(rules.sentence_steps(text), story, lo, hi)
-            continue
         parsed = next(docs)
         for sent in parsed.doc.sents:  # type: ignore[attr-defined]
             a, b = parsed.span(sent.start_char, sent.end_char)
             part = text[a:b]
-            if not part.strip() or grammar.about_someone_else(sent):
+            if not part.strip() or (not place and grammar.about_someone_else(sent)):
                 continue  # "The crowd cheers.": not the character's
             if rules.turning_walk(part):
                 steps += _with_spans(rules.sentence_steps(part), story, lo + a, lo + b)
                 continue
-            got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s, placed=place_of)
+            got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s, placed=place_of,
+                                                by_verb=rules.sentence_steps if place else None)
+            if place and not got:  # word salad naming a place: the rules' reading of its words
+                got, notes = _with_spans(rules.sentence_steps(part), text, a, b), []
             steps += [replace(st, span=None if st.span is None else (st.span[0] + lo, st.span[1] + lo))
                       for st in got]
             warnings += notes
     return ParseResult(steps, rules.warnings + warnings)
 
 
-# the words only the grammar reads (before any parse: which sentences to parse): turning
+# the words only the grammar reads (a sentence with one is read as every other one): turning
 # verbs in every form, directions and simultaneity
 _GRAMMAR_WORDS = (frozenset(mg.TURN_FORMS) | mg.FORWARD_WORDS | mg.BACKWARD_WORDS | mg.SIDE_WORDS
                   | mg.DIAGONAL_WORDS | mg.CLOCKWISE_WORDS | mg.COUNTER_WORDS | mg.SIMULTANEOUS_ADVERBS
@@ -109,6 +113,25 @@ def _sentence_spans(story: str) -> list[tuple[int, int]]:
     if story[last:].strip():
         spans.append((last, len(story)))
     return spans
+
+
+def _parts(steps: list[Step], words: str) -> list[Step]:
+    """Steps read from one verb's `words`, each with the span of its own words there: its first
+    word found after the step before (else its second: the verb the rules put before a
+    verbless "then to the gazebo"), to its last; the whole of `words` where not found."""
+    low = words.lower()
+    cursor = 0
+    out = []
+    for step in steps:
+        said = [w.replace("_", " ") for w in (step.source or "").split()]
+        a = next((i for i in (low.find(w, cursor) for w in said[:2]) if i >= 0), -1)
+        b = low.find(said[-1], a) if a >= 0 else -1
+        if b < 0:
+            out.append(replace(step, span=(0, len(words))))
+            continue
+        out.append(replace(step, span=(a, b + len(said[-1]))))
+        cursor = b + len(said[-1])
+    return out
 
 
 def _with_spans(steps: list[Step], story: str, lo: int, hi: int) -> list[Step]:
