@@ -157,8 +157,12 @@ def score_story(story: CastStory, result: Plan | CastPlan, frames: Frames | None
 
     meet_diffs = []
     meets_found = 0
+    met: list[Interaction] = []  # a pair's meetings are matched in story order, each once
     for a, b, place in story.meets:
-        i = find("meet", a, b, either=True)
+        i = next((x for x in inter if x.kind == "meet" and {x.character, x.other} == {a, b}
+                  and not any(x is y for y in met)), None)
+        if i is not None:
+            met.append(i)
         if i is None or i.place != place or i.other_segment is None:
             why.append(f"no meet of {a} and {b} at {place}")
             continue
@@ -238,12 +242,13 @@ def unchanged_single(scheduler: Scheduler, quick: bool) -> dict[str, Any]:
 
 def run_characters(split: str = "validation", quick: bool = False,
                    frames_for: Callable[[CastStory, Plan | CastPlan], Frames] | None = None,
-                   scheduler: Scheduler | None = None) -> dict[str, Any]:
-    """The split's scores; `quick`: the first QUICK_STORIES validation stories."""
+                   scheduler: Scheduler | None = None, path: Path = STORIES) -> dict[str, Any]:
+    """The split's scores; `quick`: the first QUICK_STORIES validation stories; `path`: another
+    story file of the same format (bench/characters/stress.yaml)."""
     from services.scheduler.domain import Scheduler
 
     sched = scheduler or Scheduler()
-    stories = load_stories("validation")[:QUICK_STORIES] if quick else load_stories(split)
+    stories = load_stories("validation", path)[:QUICK_STORIES] if quick else load_stories(split, path)
     rows, times = [], []
     for st in stories:
         t0 = time.perf_counter()
@@ -257,6 +262,7 @@ def run_characters(split: str = "validation", quick: bool = False,
     meets = sum(r["meets"] for r in rows)
     out: dict[str, Any] = {
         "split": "validation" if quick else split, "quick": quick, "stories": len(rows),
+        "story_file": str(path.relative_to(REPO)) if path.is_relative_to(REPO) else str(path),
         "characters": sum(r["characters"] for r in rows),
         "cast_right": sum(r["cast_right"] for r in rows),
         "verbs": verbs, "verbs_right": right, "verbs_right_share": round(right / verbs, 4) if verbs else 1.0,

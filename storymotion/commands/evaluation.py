@@ -265,13 +265,16 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
                  "every frame, each character's arrival, drift, obstacles, foot skate and jerk, clips shared at "
                  "once, the cost side by side with each character alone (loads the models).")] = False,
         cost_stories: Annotated[int, typer.Option(help="--frames: stories timed side by side.")] = 3,
+        stories: Annotated[Path | None, typer.Option(
+            help="Another story file of the same format (bench/characters/stress.yaml: long stories of "
+                 "back-to-back meetings).")] = None,
         as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
     ) -> None:
         """Stories with several characters (bench/characters/stories.yaml) planned by the scheduler
         and scored at plan level: verbs given to the right character, meetings within 0.5 s,
         follows and faces, the closest two hips come; one-character stories unchanged. With
         --frames, generated and scored at frame level too (evaluation.cast_frames)."""
-        from evaluation.characters import SPLITS, run_characters
+        from evaluation.characters import SPLITS, STORIES, run_characters
 
         if split not in SPLITS:
             typer.echo(f"error: --split must be one of {', '.join(SPLITS)}", err=True)
@@ -281,7 +284,8 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
             from evaluation.cast_frames import FrameLevel
 
             level = FrameLevel(cost_stories=1 if quick else cost_stories)
-        results = run_characters(split, quick=quick, frames_for=None if level is None else level.frames_for)
+        results = run_characters(split, quick=quick, frames_for=None if level is None else level.frames_for,
+                                 path=STORIES if stories is None else stories.resolve())
         if level is not None:
             results["frame_level"] = level.summary()
         if as_json:

@@ -85,3 +85,23 @@ def test_quick_mode_through_the_command_prints_one_json_object():
     bad = subprocess.run([str(STORYMOTION), "eval", "characters", "--split", "train"], capture_output=True,
                          text=True, env=env, cwd=REPO, timeout=120)
     assert bad.returncode == 2 and "--split" in bad.stderr
+
+
+def test_the_stress_file_loads_and_a_pairs_meetings_are_matched_in_order():
+    stress = load_stories("all", REPO / "bench" / "characters" / "stress.yaml")
+    assert len(stress) >= 3 and all(len(s.meets) == 25 and s.characters == ["Anna", "Ben"] for s in stress)
+    assert not {s.id for s in stress} & {s.id for s in load_stories("all")}
+    story = next(s for s in load_stories("validation") if s.id == "v01-wait-while-run-meet")
+    story = type(story)(story.id, story.split, story.scene, story.text, story.characters,
+                        meets=[["Anna", "Ben", "gate"], ["Anna", "Ben", "pond"]])
+    anna = _plan([_seg(0, 0, 2, "walk", [10, 0], "gate", "locomotion", [0.6, 13.5]),
+                  _seg(1, 2, 4, "walk", [0.6, 13.5], "pond", "locomotion", [-8.5, 2.4])])
+    ben = _plan([_seg(0, 0, 2, "walk", [1, -12], "gate", "locomotion", [-0.6, 13.5]),
+                 _seg(1, 2, 3.5, "walk", [-0.6, 13.5], "pond", "locomotion", [-9.5, 3.2]),
+                 _seg(2, 3.5, 4, "stand", [-9.5, 3.2])])
+    meets = [Interaction(kind="meet", character="Anna", other="Ben", segment=i, other_segment=i, place=p)
+             for i, p in enumerate(["gate", "pond"])]
+    cast = CastPlan(scene="park", duration_s=4, backend="rules", interactions=meets,
+                    characters=[CastMember(name="Anna", plan=anna), CastMember(name="Ben", plan=ben)])
+    row = score_story(story, cast)
+    assert row["meets_found"] == 2 and row["meet_arrival_diff_s"] == [0.0, 0.5]

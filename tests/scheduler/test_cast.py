@@ -203,6 +203,32 @@ def test_hips_stay_apart_where_paths_cross_and_places_are_shared(scheduler):
         assert sep >= SPACING_MARGIN_M - 1e-6, (story, sep, cast.warnings)
 
 
+@pytest.mark.parametrize("story", [
+    # the first rounds of bench/characters/stress.yaml's d04 and d06: meetings and walks to someone
+    # back to back, no standing time between them to take a wait back out of
+    "Anna walks to the statue. Ben walks to Anna and bows to her. Then they meet at the flower bed. "
+    "Anna walks to the fountain. Ben walks to Anna and bows to her. Then they meet at the pond.",
+    "Anna walks to the gate. Ben walks to Anna and bows to her. Then they meet at the pond. "
+    "Anna walks to the bench. Ben walks to Anna and bows to her. Then they meet at the statue. "
+    "Anna walks to the playground. Ben walks to Anna and bows to her. Then they meet at the oak tree.",
+])
+def test_back_to_back_ties_move_later_together_and_keep_hips_apart(scheduler, story):
+    cast = _cast(scheduler, story)
+    plans = _plans(cast)
+    sep, *_ = min_separation(plans)
+    assert sep >= SPACING_MARGIN_M - 1e-6, (sep, cast.warnings)
+    meets = [i for i in cast.interactions if i.kind == "meet"]
+    assert len(meets) == story.count("meet at")
+    for m in meets:  # a wait or a detour before a meeting moves the other's walk there with it
+        a, b = plans[m.character].segments[m.segment], plans[m.other].segments[m.other_segment]
+        assert abs(a.end_s - b.end_s) <= 1e-6 and a.location == b.location == m.place
+    for w in (i for i in cast.interactions if i.kind == "walk_to"):  # and they are still there on arrival
+        seg = plans[w.character].segments[w.segment]
+        gap = np.linalg.norm(np.asarray(seg.path[-1]) - _pos(plans[w.other], seg.end_s))
+        assert 0.95 <= gap <= 1.6, (w, gap)
+        assert np.linalg.norm(_pos(plans[w.other], seg.end_s + 2.5) - _pos(plans[w.other], seg.end_s)) < 1e-6
+
+
 # ------------------------------------------------------------------ bad input, the service, the LLM
 
 

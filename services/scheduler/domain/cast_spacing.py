@@ -3,9 +3,17 @@ sampling.plan_positions_at) at every frame; where two come closer than SPACING_M
 margin over proto.v1.cast.MIN_HIP_SEPARATION_M for the generated motion's drift), one of them
 gives way: the one walking (the later to set off, when both are) waits before its walk, or,
 when the other stands still all along the walk, routes around them (a round obstacle where
-they stand, the same path planner). A wait is taken back out of a later standing 'fill' of the
-same character where there is one, so later meetings keep their times. Every track then ends
-with the last one.
+they stand, the same path planner); when both walk the same way (a meeting's two walks), one
+routes clear of the other's way through the close passage. A fix is kept only where it takes
+the two further apart there (a wait the other waits through too helps nothing).
+
+A wait or a longer walk is taken back out of a later standing 'fill' of the same character
+where there is one, so later meetings keep their times; where there is none before the
+character's next tie (a meeting, a walk to someone, a face, a follow, a wait for someone), the
+tie moves later with it (Ties.later): every other character stands as long at its first
+standing moment from then on, or before its own side of a tie that moves, so meetings still
+end on one frame and the rest of the story keeps its timing, that much later. Fixes that need
+no such move are tried first. Every track then ends with the last one.
 
 Segments are changed in place (and new ones inserted): the interactions hold them by identity.
 """
@@ -13,6 +21,8 @@ Segments are changed in place (and new ones inserted): the interactions hold the
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -29,6 +39,9 @@ SPACING_MARGIN_M = 0.8  # plan-level hip separation kept, metres (> MIN_HIP_SEPA
 MAX_FIXES = 60  # waits and detours tried before the rest is reported
 WAIT_STEP_S = 0.5  # the shortest wait a character is given to let another pass, seconds
 MAX_WAIT_S = 20.0  # longest total wait before one segment; beyond it, route around or report
+TRAIL_STEP_M = 0.6  # round obstacles along a walking character's way this far apart (they overlap)
+MAX_TRAIL = 20  # at most this many of them
+MAX_AVOIDED = 60  # round obstacles one walk is routed around, at most
 MOVE_ON_S = 3.0  # a standing character who moves on within this is waited for, not walked around
 assert SPACING_MARGIN_M > MIN_HIP_SEPARATION_M
 
@@ -71,7 +84,7 @@ def keep_apart(plans: dict[str, Plan], ties: list[Tie], clearance_m: float, scen
     waited: dict[int, int] = {}  # id(segment) -> frames of waiting inserted before it
     hopeless: set[tuple[int, int]] = set()  # (id, id) of segment pairs no wait or detour separates
     names = list(plans)
-    tied = frozenset(id(x) for t in ties for x in (t.segment, t.other_segment) if x is not None)
+    tied = Ties(plans, ties)
     rows = {n: _row(plans[n]) for n in names}  # each character's positions; only a changed one is sampled again
     for _ in range(MAX_FIXES):
         width = max(len(r) for r in rows.values())
@@ -80,12 +93,14 @@ def keep_apart(plans: dict[str, Plan], ties: list[Tie], clearance_m: float, scen
         if hit is None:
             break
         f, a, b = hit
+        tied.moved.clear()
         changed = _give_way(plans, names, pos, f, a, b, waited, clearance_m, scene, fps, tied)
         if changed is None:
             sa, sb = (plans[names[c]].segments[_active(plans[names[c]], f)] for c in (a, b))
             hopeless.add((id(sa), id(sb)))
         else:
-            rows[names[changed]] = _row(plans[names[changed]])
+            for n in {names[changed], *tied.moved}:
+                rows[n] = _row(plans[n])
     _repad(plans)
     sep, f, a, b = min_separation(plans)
     if sep < SPACING_MARGIN_M:
@@ -93,6 +108,119 @@ def keep_apart(plans: dict[str, Plan], ties: list[Tie], clearance_m: float, scen
         notes.append(f"{names[a]} and {names[b]} come {sep:.2f} m close at {f / fps:.2f} s (the plan keeps "
                      f"{SPACING_MARGIN_M} m where a wait or a detour can).")
     return plans, notes
+
+
+class Ties:
+    """The segments tied to another character's (`id(segment) in ties`: a later fill is not taken
+    from past them) and what must move together when one of them moves later (`later`).
+
+    Each tie pairs its segment with the other's: a meeting's two walks, a wait and what it waits
+    for, and for a walk to someone, a face or a follow (whose Tie names no segment of the
+    other's) the one the other is in when it happens (where they stand on arrival)."""
+
+    def __init__(self, plans: dict[str, Plan], ties: list[Tie]) -> None:
+        self.plans = plans
+        self.ids = frozenset(id(x) for t in ties for x in (t.segment, t.other_segment) if x is not None)
+        self.owner = {id(p): n for n, p in plans.items()}
+        self.moved: set[str] = set()  # characters `later` changed since the caller last cleared it
+        self.avoid: dict[int, list[np.ndarray]] = {}  # id(walk) -> the points it was routed around
+        self.stretch = True  # whether `later` may move the rest of the story (else it refuses)
+        self.pairs: list[tuple[str, Segment, str, Segment]] = []
+        for t in ties:
+            if t.segment is None or t.other not in plans:
+                continue
+            other = t.other_segment
+            if other is None:
+                plan = plans[t.other]
+                at = t.segment.end_s if t.kind == "walk_to" else t.segment.start_s
+                other = plan.segments[_active(plan, int(round(at * plan.fps)))]
+            self.pairs.append((t.character, t.segment, t.other, other))
+
+    def __contains__(self, key: object) -> bool:
+        return key in self.ids
+
+    def later(self, plan: Plan, first: Segment, start_frame: int, n: int) -> bool:
+        """`plan` has moved `first` and everything after it n frames later (a wait before it,
+        or a longer walk), its ties with it. Every other character stands n frames longer at its
+        first standing moment (a standing fill, or between two segments) from `start_frame` on,
+        or at the start of a tied segment of its own where a tie must move with the moved side;
+        whether that could be done (False: nothing changed)."""
+        if not self.stretch:
+            return False
+        me = self.owner[id(plan)]
+        index = {n_: {id(s): i for i, s in enumerate(p.segments)} for n_, p in self.plans.items()}
+        mine = index[me][id(first)]
+        fps = plan.fps
+        at = {o: _pause_frame(p, start_frame) for o, p in self.plans.items() if o != me}
+
+        def moves(name: str, seg: Segment) -> bool:
+            if name == me:
+                return index[me].get(id(seg), -1) >= mine
+            return int(round(seg.start_s * fps)) >= at[name]
+
+        changed = True
+        while changed:
+            changed = False
+            for a, sa, b, sb in self.pairs:
+                if id(sa) not in index[a] or id(sb) not in index[b]:
+                    continue
+                for x, sx, y, sy in ((a, sa, b, sb), (b, sb, a, sa)):
+                    if moves(x, sx) and not moves(y, sy):
+                        if y == me:
+                            return False  # a tie that moves for the other side only
+                        at[y] = int(round(sy.start_s * fps))
+                        changed = True
+        for o, f in at.items():
+            _stand_at(self.plans[o], f, n)
+            self.moved.add(o)
+        return True
+
+
+def _pause_frame(plan: Plan, frame: int) -> int:
+    """The first frame from `frame` on where the character stands (in a standing fill, or
+    between two segments); the plan's end when there is none."""
+    fps = plan.fps
+    for s in plan.segments:
+        a, b = int(round(s.start_s * fps)), int(round(s.end_s * fps))
+        if b <= frame:
+            continue
+        if s.action == "stand" and s.duration_source == "fill":
+            return max(a, frame)
+        if a >= frame:
+            return a
+    return int(round(plan.duration_s * fps))
+
+
+def _stand_at(plan: Plan, frame: int, n: int) -> None:
+    """The character stands n frames longer at `frame` (in a standing fill there, or a new one
+    between two segments); everything after it moves n later."""
+    fps = plan.fps
+    for k, s in enumerate(plan.segments):
+        a, b = int(round(s.start_s * fps)), int(round(s.end_s * fps))
+        if s.action == "stand" and s.duration_source == "fill" and a <= frame <= b:
+            s.end_s = (b + n) / fps
+            _shift(plan, k + 1, n)
+            return
+        if a >= frame:
+            prev = plan.segments[k - 1] if k > 0 else None
+            if prev is not None and prev.action == "stand" and prev.duration_source == "fill":
+                prev.end_s = (int(round(prev.end_s * fps)) + n) / fps
+                _shift(plan, k, n)
+                return
+            plan.segments.insert(k, _idle(plan, k, a, n))
+            _shift(plan, k + 1, n)
+            return
+    # at or after the end: _repad stands it as long as the others
+
+
+def _idle(plan: Plan, k: int, start: int, n: int) -> Segment:
+    """A standing fill of n frames from frame `start`, where segment k (not yet moved) sets off."""
+    seg, prev = plan.segments[k], plan.segments[k - 1] if k > 0 else None
+    return Segment.model_construct(
+        index=k, text="stand", kind="action", action="stand", gait=None, style=None, start_s=start / plan.fps,
+        end_s=(start + n) / plan.fps, location=prev.location if prev is not None and prev.kind == "action" else None,
+        path=[list(seg.path[0])], facing=[prev.facing[-1] if prev is not None else seg.facing[0]], speed_mps=None,
+        duration_source="fill", source=None, story_span=None, layer=None)
 
 
 def _first_conflict(plans: dict[str, Plan], names: list[str], pos: np.ndarray,
@@ -133,9 +261,21 @@ def _moving(seg: Segment) -> bool:
 
 def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int, a: int, b: int,
               waited: dict[int, int], clearance_m: float, scene: Scene, fps: float,
-              tied: frozenset[int]) -> int | None:
+              tied: Ties) -> int | None:
     """One fix for the conflict at frame f between characters a and b: the one it changed, or
-    None when nothing helps."""
+    None when nothing helps. Fixes whose time comes out of a later fill are tried first, then
+    those that move the rest of the story later (Ties.later)."""
+    for stretch in (False, True):
+        tied.stretch = stretch
+        changed = _fix(plans, names, pos, f, a, b, waited, clearance_m, scene, fps, tied)
+        if changed is not None:
+            return changed
+    return None
+
+
+def _fix(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int, a: int, b: int,
+         waited: dict[int, int], clearance_m: float, scene: Scene, fps: float, tied: Ties) -> int | None:
+    """_give_way's one try: a step aside, a detour or a wait, the first that helps."""
     segs = {c: _active(plans[names[c]], f) for c in (a, b)}
     movers = [c for c in (a, b) if _moving(plans[names[c]].segments[segs[c]])]
     if not movers:  # both standing: the one who came later steps aside
@@ -145,6 +285,9 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
     # who has begun to give way goes on doing so (no turns at waiting); else the later to set off
     movers.sort(key=lambda c: (-waited.get(id(plans[names[c]].segments[segs[c]]), 0),
                                -plans[names[c]].segments[segs[c]].start_s))
+    # first what waits or walks around someone standing (for either of them), then the rest
+    # (order, who, the other, frames close, segment, fix, frames waited)
+    tries: list[tuple[int, int, int, int, Segment, Callable[[], bool], int]] = []
     for c in movers:
         other = b if c == a else a
         plan = plans[names[c]]
@@ -154,25 +297,86 @@ def _give_way(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int,
         run = int(np.argmin(close)) if not close.all() else len(close)
         # the other stays where they are through the close passage and a while after: waiting
         # for them to go cannot help, a detour can
-        still = np.ptp(pos[other, f:f + run + int(MOVE_ON_S * fps) + 1], axis=0).max() < 0.05
+        stays = np.ptp(pos[other, f:f + run + 1], axis=0).max() < 0.05
+        still = stays and np.ptp(pos[other, f:f + run + int(MOVE_ON_S * fps) + 1], axis=0).max() < 0.05
         lo, hi = int(round(seg.start_s * fps)), int(round(seg.end_s * fps))
         standing = [pos[o, lo] for o in range(len(pos)) if o != c and o != other
                     and np.ptp(pos[o, lo:hi + 1], axis=0).max() < 0.05]
-        if still and _detour(plan, k, [pos[other, f], *standing], clearance_m, scene, tied):
-            return c
+        detour = partial(_detour, plan, k, [pos[other, f], *standing], clearance_m, scene, tied)
+        if still:
+            tries.append((0, c, other, run, seg, detour, 0))
         if waited.get(id(seg), 0) < MAX_WAIT_S * fps:
             # wait for them to pass: at most until their walk ends (then a detour, if needed)
             theirs = plans[names[other]].segments[_active(plans[names[other]], f)]
             left = int(round(theirs.end_s * fps)) - f if _moving(theirs) else run
             n = max(int(round(WAIT_STEP_S * fps)), min(run, left + int(round(WAIT_STEP_S * fps))))
-            if _insert_idle(plan, k, n, tied):
+            tries.append((0, c, other, run, seg, partial(_insert_idle, plan, k, n, tied, f + run), n))
+        # waiting does not let them pass (they wait too, or stay): around them, where they stand
+        if stays and not still:
+            tries.append((1, c, other, run, seg, detour, 0))
+        if not stays:  # walking the same way (a meeting's two walks): clear of their way through the passage
+            way = [*_trail(pos[other, f:f + run + 1]), *standing]
+            tries.append((1, c, other, run, seg, partial(_off_their_way, plan, k, way, clearance_m, scene, tied), 0))
+    for _, c, other, run, seg, fix, n in sorted(tries, key=lambda t: t[0]):
+        if _helps(plans, tied, pos, f, run, names[c], names[other], seg, fix):
+            if n:
                 waited[id(seg)] = waited.get(id(seg), 0) + n
-                return c
+            return c
     return None
 
 
+def _off_their_way(plan: Plan, k: int, points: list[np.ndarray], clearance_m: float, scene: Scene,
+                   tied: Ties) -> bool:
+    """Route segment k clear of `points` (someone's way, where others stand), leaving out those
+    by its own ends (same end points)."""
+    path = np.asarray(plan.segments[k].path, dtype=np.float64)
+    reach = SPACING_MARGIN_M + 0.05 + 1e-6
+    near = [p for p in points if min(np.hypot(*(path[0] - p)), np.hypot(*(path[-1] - p))) >= reach]
+    return bool(near) and _reroute(plan, k, path[0], path[-1], near, clearance_m, scene, tied)
+
+
+def _trail(points: np.ndarray) -> list[np.ndarray]:
+    """Points along a stretch of someone's way, TRAIL_STEP_M apart (at most MAX_TRAIL of them):
+    round obstacles there overlap into a wall another's route keeps clear of."""
+    keep = [points[0]]
+    for p in points[1:]:
+        if np.hypot(*(p - keep[-1])) >= TRAIL_STEP_M:
+            keep.append(p)
+    if not np.allclose(keep[-1], points[-1]):
+        keep.append(points[-1])
+    step = max(1, math.ceil(len(keep) / MAX_TRAIL))
+    return [np.asarray(p) for p in keep[::step]]
+
+
+def _helps(plans: dict[str, Plan], tied: Ties, pos: np.ndarray, f: int, run: int, me: str, other: str,
+           seg: Segment, fix: Callable[[], bool]) -> bool:
+    """Whether `fix` (a wait or a detour of `me`'s segment `seg`) could be made and takes the two
+    further apart over the close passage from frame f (run frames, as long again as the fix
+    delays `seg`'s end); a fix that does not is undone (the other waits too, or stays in the way)."""
+    names = list(plans)
+    i, j = names.index(me), names.index(other)
+    fps = plans[me].fps
+    end0 = int(round(seg.end_s * fps))
+    snaps = [(p, _snapshot(p)) for p in plans.values()]
+    avoid = dict(tied.avoid)
+    if not fix():
+        return False
+    stop = f + run + max(0, int(round(seg.end_s * fps)) - end0) + 1
+    before = float(np.hypot(*(pos[i, f:f + run + 1] - pos[j, f:f + run + 1]).T).min())
+    a, b = _row(plans[me])[f:stop], _row(plans[other])[f:stop]
+    a = np.concatenate([a, np.repeat(a[-1:], stop - f - len(a), axis=0)]) if len(a) < stop - f else a
+    b = np.concatenate([b, np.repeat(b[-1:], stop - f - len(b), axis=0)]) if len(b) < stop - f else b
+    after = float(np.hypot(*(a - b).T).min())
+    if after >= SPACING_MARGIN_M or after > before + 0.01:
+        return True
+    for p, snap in snaps:
+        _restore(p, snap)
+    tied.avoid = avoid
+    return False
+
+
 def _detour(plan: Plan, k: int, people: list[np.ndarray], clearance_m: float, scene: Scene,
-            tied: frozenset[int]) -> bool:
+            tied: Ties) -> bool:
     """Route segment k around the people standing at `people` (the first is the one in the way;
     same end points); later segments move by the change in its length."""
     path = np.asarray(plan.segments[k].path, dtype=np.float64)
@@ -203,10 +407,15 @@ def _route(start: np.ndarray, end: np.ndarray, people: list[np.ndarray], facing:
 
 
 def _reroute(plan: Plan, k: int, start: np.ndarray, end: np.ndarray, people: list[np.ndarray],
-             clearance_m: float, scene: Scene, tied: frozenset[int]) -> bool:
+             clearance_m: float, scene: Scene, tied: Ties) -> bool:
     """Segment k (locomotion) planned again from `start` to `end` around round obstacles where
     `people` stand, at its speed; later segments move by the change in its length."""
     seg = plan.segments[k]
+    reach = SPACING_MARGIN_M + 0.05 + 1e-6
+    # and around whom it was routed before: a second detour must not walk into the first one's
+    kept = [p for p in tied.avoid.get(id(seg), [])
+            if min(np.hypot(*(start - p)), np.hypot(*(end - p))) >= reach]
+    people = [*kept, *people][-MAX_AVOIDED:]
     route = _route(start, end, people, seg.facing[0], clearance_m, scene)
     if route is None:
         return False
@@ -214,10 +423,11 @@ def _reroute(plan: Plan, k: int, start: np.ndarray, end: np.ndarray, people: lis
     if not _apply(plan, k, route, tied):
         _restore(plan, snap)
         return False
+    tied.avoid[id(seg)] = people
     return True
 
 
-def _apply(plan: Plan, k: int, route: Route, tied: frozenset[int]) -> bool:
+def _apply(plan: Plan, k: int, route: Route, tied: Ties) -> bool:
     """Segment k follows `route` (its frames in proportion to the length); whether the extra
     time was taken back out of a later fill (see _absorb)."""
     seg = plan.segments[k]
@@ -231,15 +441,29 @@ def _apply(plan: Plan, k: int, route: Route, tied: frozenset[int]) -> bool:
     seg.path = np.round(samples, 4).tolist()
     seg.facing = np.round(facing, 2).tolist()
     fps = plan.fps
-    seg.end_s = (int(round(seg.start_s * fps)) + n_new) / fps
+    start = int(round(seg.start_s * fps))
+    seg.end_s = (start + n_new) / fps
     if seg.speed_mps is not None:
         seg.speed_mps = round(length * fps / n_new, 4)
+    if n_new < n_old:  # shorter: it sets off later and arrives when it did (its ties keep their times)
+        seg.start_s = (start + n_old - n_new) / fps
+        seg.end_s = (start + n_old) / fps
+        prev = plan.segments[k - 1] if k > 0 else None
+        if prev is not None and prev.action == "stand" and prev.duration_source == "fill":
+            prev.end_s = seg.start_s
+        else:
+            plan.segments.insert(k, _idle(plan, k, start, n_old - n_new))
+        _shift(plan, k, 0)
+        return True
     _shift(plan, k + 1, n_new - n_old)
-    return _absorb(plan, k + 1, n_new - n_old, tied) if n_new >= n_old else True
+    if n_new == n_old:
+        return True
+    n = n_new - n_old
+    return (id(seg) not in tied and _absorb(plan, k + 1, n, tied)) or tied.later(plan, seg, start + n_old, n)
 
 
 def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene: Scene,
-                tied: frozenset[int]) -> bool:
+                tied: Ties) -> bool:
     """Two standing too close: the walk that brought this character here ends elsewhere (a spot
     SPACING_MARGIN_M + 0.1 m from the other, the nearest free one around where it stood), it
     stands there until it walks on, and its next walk sets off from there."""
@@ -273,14 +497,17 @@ def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene
             return False
     if there is None:
         return False
-    snap = _snapshot(plan)
+    snaps = {id(p): (p, _snapshot(p)) for p in tied.plans.values()}  # Ties.later may move the others
+    between = plan.segments[walk + 1:j]
     ok = _apply(plan, walk, there, tied)
-    for i in range(walk + 1, j):
-        plan.segments[i].path = [[round(float(spot[0]), 4), round(float(spot[1]), 4)]]
+    for x in between:
+        x.path = [[round(float(spot[0]), 4), round(float(spot[1]), 4)]]
     if on is not None:
-        ok = _apply(plan, j + (len(plan.segments) - len(snap[0])), on, tied) and ok
+        ok = ok and _apply(plan, next(i for i, x in enumerate(plan.segments) if x is nxt), on, tied)
     if not ok:
-        _restore(plan, snap)
+        for p, snap in snaps.values():
+            _restore(p, snap)
+        tied.moved.clear()
     return ok
 
 
@@ -294,37 +521,32 @@ def _shift(plan: Plan, k: int, n: int) -> None:
     plan.duration_s = plan.segments[-1].end_s
 
 
-def _insert_idle(plan: Plan, k: int, n: int, tied: frozenset[int]) -> bool:
+def _insert_idle(plan: Plan, k: int, n: int, tied: Ties, until: int | None = None) -> bool:
     """A standing wait of n frames before segment k, where that segment starts, taken back out
-    of a later fill; False (and nothing changed) when there is none to take it from: the
-    character's later part would run late against the others' (whom it meets, who waits for
-    it, what follows it in the story)."""
+    of a later fill, or else moving the rest of the story later (Ties.later: the others stand
+    as long from frame `until` on, where given: the passage they are let through); False (and
+    nothing changed) when neither can be done."""
     snap = _snapshot(plan)
     seg = plan.segments[k]
     fps = plan.fps
+    start = int(round(seg.start_s * fps))
     prev = plan.segments[k - 1] if k > 0 else None
     if prev is not None and prev.action == "stand" and prev.duration_source == "fill":
         prev.end_s = (int(round(prev.end_s * fps)) + n) / fps  # a wait already there: longer
         _shift(plan, k, n)
-        if not _absorb(plan, k + 1, n, tied):
-            _restore(plan, snap)
-            return False
+        after = k + 1
+    else:
+        plan.segments.insert(k, _idle(plan, k, start, n))
+        _shift(plan, k + 1, n)
+        after = k + 2
+    # a tied segment itself moves with its tie; else the time comes out of a later fill if one is free
+    if (id(seg) not in tied and _absorb(plan, after, n, tied)) or tied.later(plan, seg, max(start, until or 0), n):
         return True
-    start = int(round(seg.start_s * fps))
-    idle = Segment.model_construct(
-        index=k, text="stand", kind="action", action="stand", gait=None, style=None, start_s=start / fps,
-        end_s=(start + n) / fps, location=prev.location if prev is not None and prev.kind == "action" else None,
-        path=[list(seg.path[0])], facing=[prev.facing[-1] if prev is not None else seg.facing[0]], speed_mps=None,
-        duration_source="fill", source=None, story_span=None, layer=None)
-    plan.segments.insert(k, idle)
-    _shift(plan, k + 1, n)
-    if not _absorb(plan, k + 2, n, tied):
-        _restore(plan, snap)
-        return False
-    return True
+    _restore(plan, snap)
+    return False
 
 
-def _absorb(plan: Plan, k: int, n: int, tied: frozenset[int]) -> bool:
+def _absorb(plan: Plan, k: int, n: int, tied: Ties) -> bool:
     """Take n frames back out of a later standing fill (see below); whether that was done (or
     nothing but standing comes after k: a later end harms nobody)."""
     if n <= 0:
