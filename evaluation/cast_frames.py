@@ -258,7 +258,7 @@ class FrameLevel:
     through gateway.pipeline.cast), its BVHs scored (score_cast); `frames_for` is
     evaluation.characters.run_characters' hook (the hips it scores separation on), `summary()`
     the frame-level figures over the split, with the cost side by side on the first
-    `cost_stories` stories."""
+    `cost_stories` stories and every story with a retake (0: none at all)."""
 
     def __init__(self, stages=None, seed: int = 0, cost_stories: int = 3) -> None:  # noqa: ANN001 - EvalStages
         from evaluation.stages import default_blend_method, load_stages
@@ -292,7 +292,7 @@ class FrameLevel:
             result, bvhs, seconds = generate_cast_files(self.pipeline, request, checked.plan, Path(tmp), story.id)
             scores, hips = score_cast_hips(result, bvhs, scene, self.db, self.feet, self.rest)
         self.rows.append({"id": story.id, "seconds": round(seconds, 2)} | scores)
-        if len(self.costs) < self.cost_stories or result.get("regenerations"):  # and every retake
+        if self.cost_stories and (len(self.costs) < self.cost_stories or result.get("regenerations")):  # and retakes
             self.costs.append({"id": story.id} | cost_side_by_side(self.pipeline, request, checked.plan))
         return hips
 

@@ -242,18 +242,33 @@ def unchanged_single(scheduler: Scheduler, quick: bool) -> dict[str, Any]:
 
 def run_characters(split: str = "validation", quick: bool = False,
                    frames_for: Callable[[CastStory, Plan | CastPlan], Frames] | None = None,
-                   scheduler: Scheduler | None = None, path: Path = STORIES) -> dict[str, Any]:
+                   scheduler: Scheduler | None = None, path: Path = STORIES, backend: str = "rules",
+                   llm_cache: Path | None = None) -> dict[str, Any]:
     """The split's scores; `quick`: the first QUICK_STORIES validation stories; `path`: another
-    story file of the same format (bench/characters/stress.yaml)."""
+    story file of the same format (bench/characters/stress.yaml); `backend` 'llm': each
+    character's clauses planned by the LLM (STORYMOTION_LLM_URL), its answers kept in
+    `llm_cache` (evaluation.llm_answers). One-character stories are compared with the rules."""
     from services.scheduler.domain import Scheduler
 
+    answers = None
+    if scheduler is None and backend == "llm" and llm_cache is not None:
+        import httpx
+
+        from evaluation.llm_answers import AnswerCache
+        from services.scheduler.settings import SchedulerSettings
+
+        answers = AnswerCache(llm_cache)
+        scheduler = Scheduler(http_client=httpx.Client(transport=answers, timeout=SchedulerSettings().llm_timeout_s))
     sched = scheduler or Scheduler()
     stories = load_stories("validation", path)[:QUICK_STORIES] if quick else load_stories(split, path)
     rows, times = [], []
+    fallbacks: list[str] = []  # backend llm: characters the rules planned (no usable answer)
     for st in stories:
         t0 = time.perf_counter()
-        result = sched.plan_story(st.text, scene_of(st.scene))
+        result = sched.plan_story(st.text, scene_of(st.scene), backend=backend)  # type: ignore[arg-type]
         times.append(time.perf_counter() - t0)
+        if backend == "llm":
+            fallbacks += [f"{st.id}:{n}" for n, p in tracks(result).items() if p.backend != "llm"]
         frames = frames_for(st, result) if frames_for is not None else None
         rows.append(score_story(st, result, frames))
     verbs = sum(r["verbs"] for r in rows)
@@ -279,7 +294,12 @@ def run_characters(split: str = "validation", quick: bool = False,
         "test_split_sha256": split_digest(load_stories("test")),
         "test_split_frozen": split_digest(load_stories("test")) == FROZEN_TEST_SHA256,
         "failures": [{"id": r["id"], "why": r["why"]} for r in rows if r["why"]],
+        "backend": backend,
     }
+    if backend == "llm":
+        out["llm_fallback_characters"] = fallbacks
+    if answers is not None:
+        out["llm_cache"] = answers.summary()
     if frames_for is not None:
         out["min_frame_hip_separation_m"] = min(r["min_frame_hip_separation_m"] for r in rows)
         out["frames_below_min"] = sum(r["frames_below_min"] for r in rows)

@@ -264,10 +264,16 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
             help="Also generate every story through the gateway's pipeline and score the frames: hips apart at "
                  "every frame, each character's arrival, drift, obstacles, foot skate and jerk, clips shared at "
                  "once, the cost side by side with each character alone (loads the models).")] = False,
-        cost_stories: Annotated[int, typer.Option(help="--frames: stories timed side by side.")] = 3,
+        cost_stories: Annotated[int, typer.Option(
+            help="--frames: stories timed side by side (and every story with a retake; 0: none).")] = 3,
         stories: Annotated[Path | None, typer.Option(
             help="Another story file of the same format (bench/characters/stress.yaml: long stories of "
                  "back-to-back meetings).")] = None,
+        backend: Annotated[str, typer.Option(
+            help="Story parser: rules or llm (each character's clauses planned by the LLM at STORYMOTION_LLM_URL; "
+                 "the cast analysis stays the rules').")] = "rules",
+        llm_cache: Annotated[str, typer.Option(
+            help="--backend llm: directory that keeps the LLM server's answers ('' = none).")] = ".cache/llm-answers",
         as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
     ) -> None:
         """Stories with several characters (bench/characters/stories.yaml) planned by the scheduler
@@ -279,13 +285,17 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         if split not in SPLITS:
             typer.echo(f"error: --split must be one of {', '.join(SPLITS)}", err=True)
             raise typer.Exit(2)
+        if backend not in ("rules", "llm"):
+            typer.echo("error: --backend must be rules or llm", err=True)
+            raise typer.Exit(2)
         level = None
         if frames:
             from evaluation.cast_frames import FrameLevel
 
             level = FrameLevel(cost_stories=1 if quick else cost_stories)
         results = run_characters(split, quick=quick, frames_for=None if level is None else level.frames_for,
-                                 path=STORIES if stories is None else stories.resolve())
+                                 path=STORIES if stories is None else stories.resolve(), backend=backend,
+                                 llm_cache=Path(llm_cache) if llm_cache else None)
         if level is not None:
             results["frame_level"] = level.summary()
         if as_json:

@@ -62,6 +62,18 @@ def _row(plan: Plan) -> np.ndarray:
     return plan_positions_at(plan, np.arange(n + 1) / plan.fps)
 
 
+def _between(plan: Plan, lo: int, hi: int) -> np.ndarray:
+    """(hi - lo, 2): the plan's ground position at frames lo..hi - 1 (as _row's), sampled from
+    the segments there only (a long plan's other paths are not read)."""
+    fps = plan.fps
+    first, last = _active(plan, lo), _active(plan, hi)
+    part = Plan.model_construct(version="v1", scene=plan.scene, fps=fps, duration_s=plan.duration_s,
+                                backend=plan.backend, start_position=plan.start_position,
+                                start_facing=plan.start_facing, segments=plan.segments[first:last + 1], warnings=[])
+    times = np.minimum(np.arange(lo, hi), int(round(plan.duration_s * fps))) / fps
+    return plan_positions_at(part, times)
+
+
 def min_separation(plans: dict[str, Plan]) -> tuple[float, int, int, int]:
     """(closest hip distance over every pair and frame, metres; frame; character a; b)."""
     _, pos = positions(plans)
@@ -125,6 +137,7 @@ class Ties:
         self.moved: set[str] = set()  # characters `later` changed since the caller last cleared it
         self.avoid: dict[int, list[np.ndarray]] = {}  # id(walk) -> the points it was routed around
         self.stretch = True  # whether `later` may move the rest of the story (else it refuses)
+        self.routes: dict[tuple, Route | None] = {}  # _reroute's routes by their ends and whom they avoid
         self.pairs: list[tuple[str, Segment, str, Segment]] = []
         for t in ties:
             if t.segment is None or t.other not in plans:
@@ -363,10 +376,7 @@ def _helps(plans: dict[str, Plan], tied: Ties, pos: np.ndarray, f: int, run: int
         return False
     stop = f + run + max(0, int(round(seg.end_s * fps)) - end0) + 1
     before = float(np.hypot(*(pos[i, f:f + run + 1] - pos[j, f:f + run + 1]).T).min())
-    a, b = _row(plans[me])[f:stop], _row(plans[other])[f:stop]
-    a = np.concatenate([a, np.repeat(a[-1:], stop - f - len(a), axis=0)]) if len(a) < stop - f else a
-    b = np.concatenate([b, np.repeat(b[-1:], stop - f - len(b), axis=0)]) if len(b) < stop - f else b
-    after = float(np.hypot(*(a - b).T).min())
+    after = float(np.hypot(*(_between(plans[me], f, stop) - _between(plans[other], f, stop)).T).min())
     if after >= SPACING_MARGIN_M or after > before + 0.01:
         return True
     for p, snap in snaps:
@@ -416,7 +426,11 @@ def _reroute(plan: Plan, k: int, start: np.ndarray, end: np.ndarray, people: lis
     kept = [p for p in tied.avoid.get(id(seg), [])
             if min(np.hypot(*(start - p)), np.hypot(*(end - p))) >= reach]
     people = [*kept, *people][-MAX_AVOIDED:]
-    route = _route(start, end, people, seg.facing[0], clearance_m, scene)
+    key = (tuple(np.round(start, 4)), tuple(np.round(end, 4)), tuple(tuple(np.round(p, 4)) for p in people),
+           round(float(seg.facing[0]), 2))
+    if key not in tied.routes:  # the same detour is tried again where moving the story later is allowed
+        tied.routes[key] = _route(start, end, people, seg.facing[0], clearance_m, scene)
+    route = tied.routes[key]
     if route is None:
         return False
     snap = _snapshot(plan)
