@@ -4,7 +4,8 @@ margin over proto.v1.cast.MIN_HIP_SEPARATION_M for the generated motion's drift)
 gives way: the one walking (the later to set off, when both are) waits before its walk, or,
 when the other stands still all along the walk, routes around them (a round obstacle where
 they stand, the same path planner); when both walk the same way (a meeting's two walks), one
-routes clear of the other's way through the close passage. A fix is kept only where it takes
+routes clear of the other's way through the close passage; when a walk cannot go round the
+one standing (a wander that ends where it began), that one steps aside. A fix is kept only where it takes
 the two further apart there (a wait the other waits through too helps nothing).
 
 A wait or a longer walk is taken back out of a later standing 'fill' of the same character
@@ -330,12 +331,21 @@ def _fix(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int, a: i
         if not stays:  # walking the same way (a meeting's two walks): clear of their way through the passage
             way = [*_trail(pos[other, f:f + run + 1]), *standing]
             tries.append((1, c, other, run, seg, partial(_off_their_way, plan, k, way, clearance_m, scene, tied), 0))
+        elif other not in movers and _loop(seg):  # a wander cannot go round them (no route to plan): they step aside
+            stander = plans[names[other]]
+            tries.append((2, other, c, run, stander.segments[segs[other]],
+                          partial(_step_aside, stander, f, pos[c, f], clearance_m, scene, tied), 0))
     for _, c, other, run, seg, fix, n in sorted(tries, key=lambda t: t[0]):
         if _helps(plans, tied, pos, f, run, names[c], names[other], seg, fix):
             if n:
                 waited[id(seg)] = waited.get(id(seg), 0) + n
             return c
     return None
+
+
+def _loop(seg: Segment) -> bool:
+    """Whether a walk ends about where it began (a wander, a walk round: no route to plan again)."""
+    return bool(np.hypot(*(np.asarray(seg.path[-1]) - np.asarray(seg.path[0]))) < SPACING_MARGIN_M)
 
 
 def _off_their_way(plan: Plan, k: int, points: list[np.ndarray], clearance_m: float, scene: Scene,
