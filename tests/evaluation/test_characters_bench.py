@@ -85,6 +85,9 @@ def test_quick_mode_through_the_command_prints_one_json_object():
     bad = subprocess.run([str(STORYMOTION), "eval", "characters", "--split", "train"], capture_output=True,
                          text=True, env=env, cwd=REPO, timeout=120)
     assert bad.returncode == 2 and "--split" in bad.stderr
+    bad = subprocess.run([str(STORYMOTION), "eval", "characters", "--backend", "gpt"], capture_output=True,
+                         text=True, env=env, cwd=REPO, timeout=120)
+    assert bad.returncode == 2 and "--backend" in bad.stderr
 
 
 def test_the_stress_file_loads_and_a_pairs_meetings_are_matched_in_order():
