@@ -197,7 +197,9 @@ def test_hips_stay_apart_where_paths_cross_and_places_are_shared(scheduler):
                          ("Anna walks to the cafe. Ben runs to the bus stop. Carl walks to the bike rack. Dana "
                           "dances at the stage for six seconds.", "plaza"),
                          ("Anna walks to the gate while Ben walks to the fountain. Then Ben runs to the statue and "
-                          "Anna runs to the oak tree.", "park")]:
+                          "Anna runs to the oak tree.", "park"),
+                         # a timed run goes nowhere in particular (no route round him): he steps out of its way
+                         ("Ben walks to the fountain. Anna walks to Ben. Then Anna runs for ten seconds.", "park")]:
         cast = _cast(scheduler, story, scene)
         sep, *_ = min_separation(_plans(cast))
         assert sep >= SPACING_MARGIN_M - 1e-6, (story, sep, cast.warnings)

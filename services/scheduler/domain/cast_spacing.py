@@ -334,7 +334,8 @@ def _fix(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int, a: i
         elif other not in movers and _loop(seg):  # a wander cannot go round them (no route to plan): they step aside
             stander = plans[names[other]]
             tries.append((2, other, c, run, stander.segments[segs[other]],
-                          partial(_step_aside, stander, f, pos[c, f], clearance_m, scene, tied), 0))
+                          partial(_step_aside, stander, f, pos[c, f], clearance_m, scene, tied,
+                                  pos[c, lo:hi + 1]), 0))
     for _, c, other, run, seg, fix, n in sorted(tries, key=lambda t: t[0]):
         if _helps(plans, tied, pos, f, run, names[c], names[other], seg, fix):
             if n:
@@ -344,8 +345,10 @@ def _fix(plans: dict[str, Plan], names: list[str], pos: np.ndarray, f: int, a: i
 
 
 def _loop(seg: Segment) -> bool:
-    """Whether a walk ends about where it began (a wander, a walk round: no route to plan again)."""
-    return bool(np.hypot(*(np.asarray(seg.path[-1]) - np.asarray(seg.path[0]))) < SPACING_MARGIN_M)
+    """Whether a walk goes nowhere in particular (timed, not to a place: a wander, "runs for ten
+    seconds") or ends about where it began (a walk round): no route to plan again."""
+    return seg.duration_source != "path" or bool(
+        np.hypot(*(np.asarray(seg.path[-1]) - np.asarray(seg.path[0]))) < SPACING_MARGIN_M)
 
 
 def _off_their_way(plan: Plan, k: int, points: list[np.ndarray], clearance_m: float, scene: Scene,
@@ -487,10 +490,11 @@ def _apply(plan: Plan, k: int, route: Route, tied: Ties) -> bool:
 
 
 def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene: Scene,
-                tied: Ties) -> bool:
+                tied: Ties, way: np.ndarray | None = None) -> bool:
     """Two standing too close: the walk that brought this character here ends elsewhere (a spot
     SPACING_MARGIN_M + 0.1 m from the other, the nearest free one around where it stood), it
-    stands there until it walks on, and its next walk sets off from there."""
+    stands there until it walks on, and its next walk sets off from there. `way` (N, 2): the
+    other is walking there (a wander): the spot is that far from all of it, nearest where it stood."""
     k = _active(plan, f)
     walk = next((j for j in range(k, -1, -1) if plan.segments[j].kind == "locomotion"
                  and len(plan.segments[j].path) > 1), None)
@@ -501,9 +505,17 @@ def _step_aside(plan: Plan, f: int, other: np.ndarray, clearance_m: float, scene
     away = here - other
     first = math.degrees(math.atan2(away[0], away[1])) if np.hypot(*away) > 1e-6 else 0.0
     r = SPACING_MARGIN_M + 0.1
-    cand = [other + r * np.array([math.sin(math.radians(first + d)), math.cos(math.radians(first + d))])
-            for d in (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)]
+    turns = (0, 30, -30, 60, -60, 90, -90, 120, -120, 150, -150, 180)
+    if way is None:
+        cand = [other + r * np.array([math.sin(math.radians(first + d)), math.cos(math.radians(first + d))])
+                for d in turns]
+    else:
+        cand = [p for m in (1.0, 1.5, 2.0, 3.0) for d in turns
+                if np.min(np.hypot(*(way - (p := here + m * r * np.array(
+                    [math.sin(math.radians(first + d)), math.cos(math.radians(first + d))]))).T)) >= r]
     cand.sort(key=lambda p: float(np.hypot(*(p - here))))
+    if not cand:
+        return False
     problems = position_problems(np.asarray(cand), obs, clearance_m)
     spot = next((p for p, why in zip(cand, problems, strict=True) if why is None), None)
     if spot is None:
