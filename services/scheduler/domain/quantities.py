@@ -19,6 +19,7 @@ import re
 from dataclasses import dataclass
 from typing import Literal
 
+from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
 
 QuantityKind = Literal["distance", "steps", "speed", "time", "angle", "count"]
@@ -35,10 +36,18 @@ _FRACTION = r"(?:half an?|a half|one and a half|(?:a|an|one) quarter(?: of an?)?
 _NUMBER = rf"(?P<num>{_DIGITS}|{_FRACTION}|{_WORDS}(?: and a half)?|an?|{_VAGUE})"
 _UNIT = "|".join(sorted(map(re.escape, UNITS), key=len, reverse=True))
 _QUANTITY = re.compile(rf"(?<![\w.]){_NUMBER}\s*(?:-\s*)?(?:(?:more|full|whole|long|short|small|big|"
-                       rf"large|tiny|quick|slow)\s+)?(?P<unit>{_UNIT})(?![\w/])", re.IGNORECASE)
+                       rf"large|tiny|quick|slow)\s+)?(?P<unit>{_UNIT})(?![\w/])(?P<half>\s+and\s+a\s+half\b)?",
+                       re.IGNORECASE)  # "a minute and a half"
 _COUNT_WORD = re.compile(r"\b(?P<word>once|twice|thrice)\b", re.IGNORECASE)
 _TURN_PART = re.compile(r"\b(?:an?\s+|one\s+)?(?P<part>three[- ]quarter|quarter|half|full|whole|complete)"
                         r"(?:\s+an?)?[- ]turn\b", re.IGNORECASE)
+# durations said without a number, as the place parser reads them (lexicon.py): "for a while",
+# "for a few moments", "briefly"
+_VAGUE_PHRASES = {" ".join(p).replace("_", " "): secs for p, secs in lx.VAGUE_DURATIONS.items()}
+_VAGUE_TIME = re.compile(
+    r"\b(?:for|lasting|during)\s+(?:(?:about|around|roughly|approximately|just|another|some)\s+)?(?P<phrase>"
+    + "|".join(sorted(map(re.escape, _VAGUE_PHRASES), key=len, reverse=True)) + r")\b", re.IGNORECASE)
+_BRIEF = re.compile(r"\b(?P<word>" + "|".join(lx.BRIEF_WORDS) + r")\b", re.IGNORECASE)
 
 
 @dataclass(frozen=True)
@@ -101,6 +110,8 @@ def quantities(text: str) -> list[Quantity]:
             continue  # "one time" only; "a long time" is a duration word
         if kind == "count" and unit == "time" and num.lower() in ("a", "an"):
             continue  # "a time"
+        if m.group("half"):
+            value += 0.5
         out.append(Quantity(kind, value * factor, m.start(), m.end(), m.group(0)))
     for m in _TURN_PART.finditer(text):
         part = m.group("part").lower().replace("-", " ")
@@ -108,5 +119,14 @@ def quantities(text: str) -> list[Quantity]:
                             m.start(), m.end(), m.group(0)))
     for m in _COUNT_WORD.finditer(text):
         out.append(Quantity("count", COUNT_WORDS[m.group("word").lower()], m.start(), m.end(), m.group(0)))
+    timed = [q for q in out if q.kind == "time"]
+    for m in _VAGUE_TIME.finditer(text):
+        a, b = m.span("phrase")
+        if not any(q.start < b and a < q.end for q in timed):  # "for a second": read above
+            out.append(Quantity("time", _VAGUE_PHRASES[m.group("phrase").lower()], a, b, m.group("phrase")))
+    if not any(q.kind == "time" for q in out):  # "briefly" where no time is said
+        for m in _BRIEF.finditer(text):
+            out.append(Quantity("time", lx.BRIEF_WORDS[m.group("word").lower()], m.start(), m.end(), m.group(0)))
+            break
     out.sort(key=lambda q: q.start)
     return out
