@@ -26,7 +26,11 @@ warning):
    its segment that walks into the other begins, long enough for the other to pass, and is
    regenerated from there on (its plan changes from that segment, so the frames before are the
    same). The yielding one is the later character, or the one walking when the other stands.
-   A wait that does not lower the count of close frames is undone and the other one tries.
+   The earliest close passage is waited out first. A wait that leaves it close is tried twice and
+   four times as long (a track that lags its plan by seconds meets the other again just after a
+   short wait); one that neither lowers the count of close frames nor clears the passage with
+   every frame before it is undone, and the other one tries. Each passage has its own budget of
+   MAX_FIX_ROUNDS regenerations: a long story of many ties needs a wait at many of them.
    A regenerated character avoids every other character's clips from the segment it changes on.
 2. The same captured clip playing for two characters over the same frames: only a wait's
    regeneration can bring it (an earlier character's new times meet a later one's clip); the
@@ -65,7 +69,9 @@ log = logging.getLogger("storymotion.gateway.cast")
 
 SEED_STRIDE = 1_000_003  # character i's seed: request seed + i * stride (mod 2^31), a prime apart
 WAIT_MARGIN_S = 1.0  # a yielding character waits the close frames' span plus this, seconds
-MAX_FIX_ROUNDS = 12  # regenerations after the first pass, over the whole cast
+MAX_FIX_ROUNDS = 12  # regenerations spent on one close passage before the next is the first
+WAIT_GROWTH = (1, 2, 4)  # a wait that leaves the passage close is tried this many times longer
+MAX_CAST_ROUNDS = 96  # regenerations after the first pass, over the whole cast
 
 
 class CastCancelled(Exception):
@@ -275,11 +281,16 @@ class CastGenerator:
         if self.progress is not None:
             self.progress.start_fixing(runs)  # a stream: the frames it may send before the fixes
         tried: set[tuple[int, int, int]] = set()  # (yielder, other, first close frame) waits already undone
-        while self.regenerations < MAX_FIX_ROUNDS:
-            if self._fix_clips(runs):
-                continue
-            if not self._fix_spacing(runs, tried):
+        # each close passage has its own budget: the tracks drift off the shared clock over a long
+        # story, so a story of many ties needs a wait at many of them
+        passage, spent = self._first_close(runs), 0
+        while spent < MAX_FIX_ROUNDS and self.regenerations < MAX_CAST_ROUNDS:
+            before = self.regenerations
+            if not self._fix_clips(runs) and not self._fix_spacing(runs, tried):
                 break
+            now = self._first_close(runs)
+            spent = 0 if now > passage else spent + self.regenerations - before
+            passage = now
         self._report(runs)
         for run in runs:
             run.checkpoints = None  # no retake after the checks: the stages' states go
@@ -348,13 +359,19 @@ class CastGenerator:
         return all((b.clip_id, b.start_frame, b.stop_frame) in told
                    for b in busy_clips([(other.picks, other.plan)], run.source_plan))
 
+    @staticmethod
+    def _first_close(runs: list[CharacterRun]) -> float:
+        """The first frame where some pair is too close (inf when none is)."""
+        _, pairs = _close_frames(runs)
+        return min((spans[0][0] for spans in pairs.values()), default=math.inf)
+
     def _fix_spacing(self, runs: list[CharacterRun], tried: set[tuple[int, int, int]]) -> bool:
-        """One wait for the first pair too close; True when the cast changed."""
+        """One wait for the earliest close passage of some pair; True when the cast changed."""
         close, pairs = _close_frames(runs)
         if not close:
             return False
-        for (i, j), spans in sorted(pairs.items(), key=lambda kv: kv[1][0][0]):
-            first, last = spans[0]
+        passages = sorted(((span, pair) for pair, spans in pairs.items() for span in spans), key=lambda sp: sp[0][0])
+        for (first, last), (i, j) in passages:
             for yielder, other in self._yield_order(runs, i, j, first):
                 key = (yielder, other, first)
                 if key in tried:
@@ -387,22 +404,34 @@ class CastGenerator:
         if seg < 0:
             return False
         wait_s = (last - first + 1) / run.fps + WAIT_MARGIN_S
-        nframes = int(math.ceil(wait_s * CANONICAL_FPS))
         name, other_name = run.name, runs[other].name
-        why = (f"{name} waits {nframes / CANONICAL_FPS:.1f} s before segment {seg} ({plan.segments[seg].text!r}) "
-               f"to let {other_name} pass: their hips came within {MIN_HIP_SEPARATION_M} m")
-        # the source plan (the same segments; the generated one has its locomotion ends moved to
-        # the arrivals): retrieval times the segments after the wait again
-        candidate = self._regenerate(runs, yielder, with_wait(run.source_plan, seg, nframes, why), seg)
-        if candidate is None:
-            return False
-        trial = [*runs[:yielder], candidate, *runs[yielder + 1:]]
-        after, _ = _close_frames(trial)
-        log.info("%s; close frames %d -> %d", why, close, after)
-        if after >= close:
-            return False  # kept out: the other one may do better
-        runs[yielder] = candidate
-        return True
+        # a track that lags its plan by seconds meets the other again just after a short wait, so
+        # the wait grows until the passage is clear
+        for factor in WAIT_GROWTH:
+            nframes = int(math.ceil(wait_s * factor * CANONICAL_FPS))
+            why = (f"{name} waits {nframes / CANONICAL_FPS:.1f} s before segment {seg} ({plan.segments[seg].text!r}) "
+                   f"to let {other_name} pass: their hips came within {MIN_HIP_SEPARATION_M} m")
+            # the source plan (the same segments; the generated one has its locomotion ends moved to
+            # the arrivals): retrieval times the segments after the wait again
+            candidate = self._regenerate(runs, yielder, with_wait(run.source_plan, seg, nframes, why), seg)
+            if candidate is None:
+                return False
+            trial = [*runs[:yielder], candidate, *runs[yielder + 1:]]
+            after, _ = _close_frames(trial)
+            log.info("%s; close frames %d -> %d", why, close, after)
+            # kept when fewer frames are close, or as few and this passage is clear with every
+            # frame before it (the tail is regenerated: the next round waits at the next passage)
+            if after < close or (after == close and self._clears(trial, first, last)):
+                runs[yielder] = candidate
+                return True
+        return False  # kept out: the other one may do better
+
+    @staticmethod
+    def _clears(trial: list[CharacterRun], first: int, last: int) -> bool:
+        """Whether `trial` has no pair too close up to frame `last` (a passage from `first`)."""
+        _, pairs = _close_frames(trial)
+        now = min((spans[0][0] for spans in pairs.values()), default=math.inf)
+        return now > last >= first
 
     def _report(self, runs: list[CharacterRun]) -> None:
         close, pairs = _close_frames(runs)

@@ -331,3 +331,18 @@ def test_a_character_whose_walk_fails_stops_the_ones_that_wait_for_it(real_pipel
     with pytest.raises(StageFailed, match="went away"):
         Failing(real_pipeline, request_, crossing).generate()
     assert started == [0]  # Ben never walked: his walk would have avoided Anna's clips
+
+
+def test_a_story_that_crosses_twice_keeps_hips_apart(real_pipeline, request_) -> None:
+    """Two walkers crossing at the origin there and back, Ben turning back sooner: a wait for the
+    first crossing moves his second one, and both stay clear."""
+    floor = open_floor_scene()
+    anna = _planned(real_pipeline, floor, [-5.0, 0.0], 90.0, segments=[
+        {"kind": "locomotion", "target": [5.0, 0.0]}, {"kind": "locomotion", "target": [-5.0, 0.0]}])
+    ben = _planned(real_pipeline, floor, [0.0, -5.0], 0.0, segments=[
+        {"kind": "locomotion", "target": [0.0, 3.8]}, {"kind": "locomotion", "target": [0.0, -5.0]}])
+    outcome = generate_cast(real_pipeline, request_, _cast("open-floor", Anna=anna, Ben=ben))
+    assert outcome.spacing.close_frames == 0 and outcome.spacing.min_hip_distance_m >= MIN_HIP_SEPARATION_M
+    waits = [s for r in outcome.runs for s in r.plan.segments if s.action == "stand" and "waits" in (s.source or "")]
+    assert waits and outcome.regenerations >= len(waits)
+    assert not any("no wait of either" in w for w in outcome.warnings)
