@@ -41,7 +41,7 @@ _PROTECT = [
     (re.compile(r"\bgood-bye\b"), "goodbye"),
 ]
 # a verbless clause starting with one of these continues the previous movement ("then to the gate")
-_CONTINUES_MOVE = ("to", "towards", "toward", "into", "back", "on", "over")
+CONTINUES_MOVE = ("to", "towards", "toward", "into", "back", "on", "over")
 
 
 @dataclass
@@ -93,7 +93,7 @@ def glue(clauses: list[Clause], spot: Callable[[list[str]], list[Verb]],
     for idx, clause in enumerate(clauses):
         conn, toks = clause.conn, clause.tokens
         verbs = spot(toks)
-        if not verbs and toks[0] in _CONTINUES_MOVE and (names_place(toks) or toks[0] == "back"):
+        if not verbs and toks[0] in CONTINUES_MOVE and (names_place(toks) or toks[0] == "back"):
             toks = [last_move, *toks]  # "..., then to the library": same movement
             verbs = spot(toks)
         for v in verbs:

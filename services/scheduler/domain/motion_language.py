@@ -77,11 +77,11 @@ class MotionGrammar:
 
     # ------------------------------------------------------------------ one sentence
     def sentence_steps(self, sent: Span, parsed: ParsedText, max_s: float,
-                       placed: Callable[[str], list[Step] | None] | None = None,
+                       placed: Callable[[str, VerbPhrase, ParsedText], list[Step] | None] | None = None,
                        by_verb: Callable[[str], list[Step]] | None = None) -> tuple[list[Step], list[str]]:
         """The Steps of one sentence, in the order performed, and its warnings. `placed` reads
-        the words of a verb that name a scene place (the rules parser grounds places): its
-        Steps, or None when the words name none. `by_verb`, given for a sentence that goes
+        the words of a verb (and the verb, in the parse) that name a scene place: its Steps, or
+        None when the words name none. `by_verb`, given for a sentence that goes
         from place to place ("walks happily to the kiosk and bows"), reads it verb by verb as
         such sentences are meant: every verb is the character's (a cast's reader gives each
         character its own sentences: "the first friend runs to the gate"), each verb's style is
@@ -113,7 +113,7 @@ class MotionGrammar:
             span = parsed.span(first, last)
             source = parsed.story[span[0]:span[1]]
             mine = by_verb is not None or vp.the_character(v, self.protagonist)
-            got = placed(source) if placed is not None and mine else None
+            got = placed(source, v, parsed) if placed is not None and mine else None
             own_style = style
             if by_verb is not None:
                 own_style = style_of(parsed.story[said:span[1]].lower())

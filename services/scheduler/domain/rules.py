@@ -1,6 +1,7 @@
 """The place parser: the words of one verb that name scene places, read as Steps (story_reader.py
-hands it those words from the dependency parse; it reads whole sentences only where the parse
-finds no step in one, and for the turning walk).
+hands it those words from the dependency parse, except a plain walk to one place, which it reads
+from the parse itself; the place parser reads whole sentences only where the parse finds no step
+in one, and for the turning walk).
 
 Pipeline: clauses (clauses.py) -> misspelt destinations corrected once per story, with a
 warning (spelling.py) -> verbs in each clause (verbs.py) -> one Step per verb from the words
@@ -71,6 +72,14 @@ class RulesParser:
     @property
     def warnings(self) -> list[str]:
         return self._warnings
+
+    def remember(self, name: str) -> None:
+        """`name` is the place mentioned last (a walk to it grounded elsewhere): "waves there" means it."""
+        self._last_mentioned = name
+
+    def corrects(self, tokens: list[str]) -> bool:
+        """Whether the story's spelling corrections change any of `tokens`."""
+        return corrected(tokens, self._fixes) != tokens
 
     def sentence_steps(self, sentence: str, normalised: bool = False) -> list[Step]:
         """The Steps of one sentence (after begin()), in performed order."""
@@ -165,7 +174,7 @@ class RulesParser:
     ) -> list[Step] | None:
         after_tokens = tokens[verb.pos + 1 : hi]
         action, factor = mg.LOCOMOTION_VERBS[verb.lemma]
-        factor *= _speed_factor(tokens[lo:hi])
+        factor *= speed_factor(tokens[lo:hi])
         if {"backwards", "backward"} & set(after_tokens):
             action = "walk-back"
         dest: str | None = None
@@ -271,7 +280,7 @@ def distance_m(after: list[str]) -> float | None:
     return min(q.value * (0.7 if q.kind == "steps" else 1.0), 5.0)
 
 
-def _speed_factor(tokens: list[str]) -> float:
+def speed_factor(tokens: list[str]) -> float:
     """The factor of the first speed word of a clause ("slowly", "very quickly", "in a hurry")."""
     for i, tok in enumerate(tokens):
         if tok in mg.SPEED_WORDS:

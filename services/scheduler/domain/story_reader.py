@@ -2,9 +2,11 @@
 
 The sentences are parsed in one batch (spaCy, language_model.py, loaded on the first plan),
 the scene's place names parsed as one plain noun (parsed_text.py), and read by the grammar
-of motion from their dependency parse (motion_language.py). The words of a verb that name a
-place are grounded by the place parser (rules.py: destinations, "there", "back", "home",
-misspellings). A sentence that goes from place to place and says nothing only the grammar
+of motion from their dependency parse (motion_language.py). A walk to one scene place ("she
+walks back to the bench") is read from the parse too: the place noun that "to" / "towards" /
+"into" / "onto" governs under the verb names the destination. The words of any other verb that
+name a place are grounded by the place parser (rules.py: several legs, actions at a place,
+"there", "home", misspellings). A sentence that goes from place to place and says nothing only the grammar
 reads (no turn, direction or "while") is read verb by verb as the place parser reads such
 sentences (MotionGrammar.sentence_steps' `by_verb`), and where its parse finds no step at all
 (word salad) the place parser reads its words; a walk that bends ("walks and turns left") is
@@ -18,14 +20,17 @@ import re
 from collections.abc import Mapping
 from dataclasses import replace
 
+from services.scheduler.domain import clauses
+from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.language_model import LanguageModel
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
-from services.scheduler.domain.parsed_text import prepare_many
-from services.scheduler.domain.rules import ParseResult, RulesParser
+from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
+from services.scheduler.domain.rules import ParseResult, RulesParser, speed_factor, stated_duration, style_of
 from services.scheduler.domain.steps import Step
-from services.scheduler.domain.verbs import KNOWN_FORMS
+from services.scheduler.domain.verb_phrases import VerbPhrase
+from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS
 
 _SENTENCE_END = re.compile(r"[!?;\n]+|\.(?!\d)")  # clauses._SENTENCE
 
@@ -43,9 +48,14 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     placed = [rules.names_place(story[lo:hi]) and not _grammar_words(story[lo:hi]) for lo, hi in spans]
     docs = iter(prepare_many([story[lo:hi] for lo, hi in spans], language.parse_many, index.char_spans))
 
-    def place_of(words: str) -> list[Step] | None:
-        """The rules' Steps of a verb's words that name a place (None when they name none),
-        several with the spans of their own words in `words` ("walks to the well, then to the gazebo")."""
+    def place_of(words: str, verb: VerbPhrase, parsed: ParsedText) -> list[Step] | None:
+        """The Steps of a verb's words that name a place (None when they name none): a walk to
+        one place read from the parse, else the rules' reading, several steps with the spans of
+        their own words in `words` ("walks to the well, then to the gazebo")."""
+        walk = _walk_to(words, verb, parsed, index, rules, limits.max_step_s, open_forms)
+        if walk is not None:
+            rules.remember(walk.location or "")
+            return [walk]
         if not rules.names_place(words):
             return None
         got = rules.sentence_steps(words)
@@ -70,6 +80,57 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
                       for st in got]
             warnings += notes
     return ParseResult(steps, rules.warnings + warnings)
+
+
+# prepositions that make the place noun they govern a walk's destination
+_TO = frozenset({"to", "towards", "toward", "into", "onto"})
+# words that make a walk to a place more than that: the rules' reading (walked backwards, several
+# legs, a negation)
+_NOT_PLAIN = frozenset({"backwards", "backward", "then"}) | lx.NEGATIONS
+
+
+def _walk_to(words: str, verb: VerbPhrase, parsed: ParsedText, index: LocationIndex, rules: RulesParser,
+             max_s: float, open_forms: Mapping[str, str] | None) -> Step | None:
+    """A locomotion verb whose words name one scene place, the object of "to" / "towards" /
+    "into" / "onto" hung on the verb ("she walks slowly to the bench"), read from the parse:
+    the place noun's story words are the destination. None for any other verb's words."""
+    tok = verb.token
+    a, b = parsed.span(tok.idx, tok.idx + len(tok))
+    form = parsed.story[a:b].lower()
+    if form not in mg.LOCOMOTION_FORMS:
+        return None
+    places = []
+    for t in verb.own:
+        if t.lower_ == PLACE_NOUN:
+            s, e = parsed.span(t.idx, t.idx + len(t))
+            hit = index.match(parsed.story[s:e])
+            if hit is not None and hit.warning is None:
+                places.append((t, hit.name))
+    if len(places) != 1:
+        return None
+    noun, name = places[0]
+    prep = noun.head
+    on = prep.head if prep.head.lower_ != "back" else prep.head.head  # "walks back to the gate"
+    if noun.dep_ != "pobj" or prep.lower_ not in _TO or on.i != tok.i or noun.i < tok.i:
+        return None
+    # the words as the rules cut them: their connectives left out ("Finally he walks", "Proudly, he
+    # walks": one clause); a verbless part going on from the walk ("..., then to the gate") is a leg
+    cut = clauses.split(clauses.normalise(words))
+    if any(c.tokens[0] in clauses.CONTINUES_MOVE for c in cut if form not in c.tokens):
+        return None
+    tokens = [w for c in cut for w in c.tokens]
+    unnamed = words  # the words besides the names: no verb or style in "the punching bag"
+    for s, e in reversed(index.char_spans(words)):
+        unnamed = unnamed[:s] + " " + unnamed[e:]
+    spotted = [w for w in clauses.tokens(clauses.normalise(unnamed))
+               if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS]
+    if spotted != [form] or not _NOT_PLAIN.isdisjoint(tokens) or rules.corrects(tokens):
+        return None  # another verb, or more than a walk to the place: the rules' reading
+    lemma = mg.LOCOMOTION_FORMS[form]
+    action, factor = mg.LOCOMOTION_VERBS[lemma]
+    duration, _ = stated_duration(tokens, max_s)
+    style = style_of(" ".join(clauses.tokens(clauses.normalise(unnamed))))
+    return Step("locomotion", action, style, name, duration, factor * speed_factor(tokens), source=" ".join(tokens))
 
 
 # the words only the grammar reads (a sentence with one is read as every other one): turning
