@@ -73,6 +73,11 @@ class RulesParser:
     def warnings(self) -> list[str]:
         return self._warnings
 
+    @property
+    def last_place(self) -> str | None:
+        """The place mentioned last ("waves there" means it)."""
+        return self._last_mentioned
+
     def remember(self, name: str) -> None:
         """`name` is the place mentioned last (a walk to it grounded elsewhere): "waves there" means it."""
         self._last_mentioned = name

@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 from services.scheduler.domain import clauses
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
+from services.scheduler.domain.gestures import gesture
 from services.scheduler.domain.language_model import LanguageModel
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
@@ -31,6 +33,9 @@ from services.scheduler.domain.rules import ParseResult, RulesParser, speed_fact
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
 from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS
+
+if TYPE_CHECKING:
+    from spacy.tokens import Token
 
 _SENTENCE_END = re.compile(r"[!?;\n]+|\.(?!\d)")  # clauses._SENTENCE
 
@@ -52,10 +57,16 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
         """The Steps of a verb's words that name a place (None when they name none): a walk to
         one place read from the parse, else the rules' reading, several steps with the spans of
         their own words in `words` ("walks to the well, then to the gazebo")."""
-        walk = _walk_to(words, verb, parsed, index, rules, limits.max_step_s, open_forms)
+        vw = _verb_words(words, verb, parsed, index, rules, open_forms)
+        walk = None if vw is None else _walk_to(vw, verb, limits.max_step_s)
+        acts = None if vw is None or walk is not None else _action_at(vw, verb, rules.last_place, limits.max_step_s)
         if walk is not None:
             rules.remember(walk.location or "")
             return [walk]
+        if acts is not None:
+            if vw is not None and vw.places:
+                rules.remember(vw.places[-1][1])
+            return acts if len(acts) < 2 else _parts(acts, words)
         if not rules.names_place(words):
             return None
         got = rules.sentence_steps(words)
@@ -84,20 +95,41 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
 
 # prepositions that make the place noun they govern a walk's destination
 _TO = frozenset({"to", "towards", "toward", "into", "onto"})
-# words that make a walk to a place more than that: the rules' reading (walked backwards, several
-# legs, a negation)
+# words that make a verb's words more than a walk to a place or an action at one: the rules'
+# reading (walked backwards, several legs, a negation)
 _NOT_PLAIN = frozenset({"backwards", "backward", "then"}) | lx.NEGATIONS
+_SHOW_FORMS = frozenset({"show", "shows", "showed", "showing"})
 
 
-def _walk_to(words: str, verb: VerbPhrase, parsed: ParsedText, index: LocationIndex, rules: RulesParser,
-             max_s: float, open_forms: Mapping[str, str] | None) -> Step | None:
-    """A locomotion verb whose words name one scene place, the object of "to" / "towards" /
-    "into" / "onto" hung on the verb ("she walks slowly to the bench"), read from the parse:
-    the place noun's story words are the destination. None for any other verb's words."""
+@dataclass
+class _VerbWords:
+    """One verb's words as the place parser cuts them (their connectives left out: "Finally he
+    walks", "Proudly, he walks" are one clause), its form in the story and the places its parse names."""
+
+    form: str
+    tokens: list[str]
+    unnamed: list[str]  # the tokens besides the place names: no verb or style in "the punching bag"
+    places: list[tuple[Token, str]]  # (place noun of the parse, canonical name)
+
+
+def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: LocationIndex, rules: RulesParser,
+                open_forms: Mapping[str, str] | None) -> _VerbWords | None:
+    """The verb's words when they are its alone (no other verb the place parser knows, no leg going
+    on from it, "..., then to the gate", no negation, no misspelt name), else None."""
     tok = verb.token
     a, b = parsed.span(tok.idx, tok.idx + len(tok))
     form = parsed.story[a:b].lower()
-    if form not in mg.LOCOMOTION_FORMS:
+    cut = clauses.split(clauses.normalise(words))
+    if any(c.tokens[0] in clauses.CONTINUES_MOVE for c in cut if form not in c.tokens):
+        return None
+    tokens = [w for c in cut for w in c.tokens]
+    unnamed_text = words
+    for s, e in reversed(index.char_spans(words)):
+        unnamed_text = unnamed_text[:s] + " " + unnamed_text[e:]
+    unnamed = clauses.tokens(clauses.normalise(unnamed_text))
+    spotted = [w for w in unnamed
+               if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS]
+    if spotted != [form] or not _NOT_PLAIN.isdisjoint(tokens) or rules.corrects(tokens):
         return None
     places = []
     for t in verb.own:
@@ -106,31 +138,53 @@ def _walk_to(words: str, verb: VerbPhrase, parsed: ParsedText, index: LocationIn
             hit = index.match(parsed.story[s:e])
             if hit is not None and hit.warning is None:
                 places.append((t, hit.name))
-    if len(places) != 1:
+    return _VerbWords(form, tokens, unnamed, places)
+
+
+def _walk_to(vw: _VerbWords, verb: VerbPhrase, max_s: float) -> Step | None:
+    """A locomotion verb whose words name one scene place, the object of "to" / "towards" /
+    "into" / "onto" hung on the verb ("she walks slowly to the bench"), read from the parse:
+    the place noun's story words are the destination. None for any other verb's words."""
+    if vw.form not in mg.LOCOMOTION_FORMS or len(vw.places) != 1:
         return None
-    noun, name = places[0]
+    (noun, name), = vw.places
     prep = noun.head
     on = prep.head if prep.head.lower_ != "back" else prep.head.head  # "walks back to the gate"
-    if noun.dep_ != "pobj" or prep.lower_ not in _TO or on.i != tok.i or noun.i < tok.i:
+    if noun.dep_ != "pobj" or prep.lower_ not in _TO or on.i != verb.token.i or noun.i < verb.token.i:
         return None
-    # the words as the rules cut them: their connectives left out ("Finally he walks", "Proudly, he
-    # walks": one clause); a verbless part going on from the walk ("..., then to the gate") is a leg
-    cut = clauses.split(clauses.normalise(words))
-    if any(c.tokens[0] in clauses.CONTINUES_MOVE for c in cut if form not in c.tokens):
+    action, factor = mg.LOCOMOTION_VERBS[mg.LOCOMOTION_FORMS[vw.form]]
+    duration, _ = stated_duration(vw.tokens, max_s)
+    return Step("locomotion", action, style_of(" ".join(vw.unnamed)), name, duration,
+                factor * speed_factor(vw.tokens), source=" ".join(vw.tokens))
+
+
+def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: float) -> list[Step] | None:
+    """A gesture at a scene place ("kicks twice at the bench", "dances for ten seconds by the
+    pond", "dances there": the place named before), read from the parse: the place noun that
+    "at" / "by" / "on" / ... governs right before it. None for any other verb's words."""
+    if vw.form not in mg.GESTURE_FORMS or vw.form in RAISE_FORMS or vw.form in _SHOW_FORMS:
         return None
-    tokens = [w for c in cut for w in c.tokens]
-    unnamed = words  # the words besides the names: no verb or style in "the punching bag"
-    for s, e in reversed(index.char_spans(words)):
-        unnamed = unnamed[:s] + " " + unnamed[e:]
-    spotted = [w for w in clauses.tokens(clauses.normalise(unnamed))
-               if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS]
-    if spotted != [form] or not _NOT_PLAIN.isdisjoint(tokens) or rules.corrects(tokens):
-        return None  # another verb, or more than a walk to the place: the rules' reading
-    lemma = mg.LOCOMOTION_FORMS[form]
-    action, factor = mg.LOCOMOTION_VERBS[lemma]
-    duration, _ = stated_duration(tokens, max_s)
-    style = style_of(" ".join(clauses.tokens(clauses.normalise(unnamed))))
-    return Step("locomotion", action, style, name, duration, factor * speed_factor(tokens), source=" ".join(tokens))
+    lemma = mg.GESTURE_FORMS[vw.form]
+    if lemma in ("say", "goodbye", "farewell") or len(vw.places) > 1:
+        return None
+    after = vw.tokens[vw.tokens.index(vw.form) + 1:]
+    place: str | None
+    if vw.places:
+        (noun, place), = vw.places
+        prep = noun.head
+        between = noun.doc[prep.i + 1:noun.i]
+        if noun.dep_ != "pobj" or prep.lower_ not in lx.ACTION_PLACE_PREPS or \
+                any(t.dep_ != "det" for t in between) or noun.i < verb.token.i:
+            return None
+    elif "there" in after:
+        place = last_place  # "dances there": the place named before this verb
+    else:
+        return None
+    duration, reps = stated_duration(vw.tokens, max_s)
+    each = None if duration is None else duration / reps  # "kicks twice for 4 s": the time shared out
+    act = gesture(lemma, after, duration)
+    return [Step("action", act, style_of(" ".join(vw.unnamed)), place, each, source=" ".join(vw.tokens))
+            for _ in range(reps)]
 
 
 # the words only the grammar reads (a sentence with one is read as every other one): turning
