@@ -24,9 +24,10 @@ from typing import TYPE_CHECKING
 from services.scheduler.domain import clauses
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
+from services.scheduler.domain.clauses import Clause
 from services.scheduler.domain.gestures import gesture
 from services.scheduler.domain.language_model import LanguageModel
-from services.scheduler.domain.locations import LocationIndex
+from services.scheduler.domain.locations import LocationIndex, LocationMatch
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
 from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
 from services.scheduler.domain.rules import ParseResult, RulesParser, speed_factor, stated_duration, style_of
@@ -58,15 +59,12 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
         one place read from the parse, else the rules' reading, several steps with the spans of
         their own words in `words` ("walks to the well, then to the gazebo")."""
         vw = _verb_words(words, verb, parsed, index, rules, open_forms)
-        walk = None if vw is None else _walk_to(vw, verb, limits.max_step_s)
-        acts = None if vw is None or walk is not None else _action_at(vw, verb, rules.last_place, limits.max_step_s)
-        if walk is not None:
-            rules.remember(walk.location or "")
-            return [walk]
-        if acts is not None:
+        got = None if vw is None else (_walk_to(vw, verb, index, limits.max_step_s)
+                                        or _action_at(vw, verb, rules.last_place, limits.max_step_s))
+        if got is not None:
             if vw is not None and vw.places:
                 rules.remember(vw.places[-1][1])
-            return acts if len(acts) < 2 else _parts(acts, words)
+            return got if len(got) < 2 else _parts(got, words)
         if not rules.names_place(words):
             return None
         got = rules.sentence_steps(words)
@@ -97,7 +95,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
 _TO = frozenset({"to", "towards", "toward", "into", "onto"})
 # words that make a verb's words more than a walk to a place or an action at one: the rules'
 # reading (walked backwards, several legs, a negation)
-_NOT_PLAIN = frozenset({"backwards", "backward", "then"}) | lx.NEGATIONS
+_NOT_PLAIN = frozenset({"backwards", "backward"}) | lx.NEGATIONS
 _SHOW_FORMS = frozenset({"show", "shows", "showed", "showing"})
 
 
@@ -107,6 +105,7 @@ class _VerbWords:
     walks", "Proudly, he walks" are one clause), its form in the story and the places its parse names."""
 
     form: str
+    cut: list[Clause]  # its clauses as the place parser cuts them
     tokens: list[str]
     unnamed: list[str]  # the tokens besides the place names: no verb or style in "the punching bag"
     places: list[tuple[Token, str]]  # (place noun of the parse, canonical name)
@@ -114,14 +113,12 @@ class _VerbWords:
 
 def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: LocationIndex, rules: RulesParser,
                 open_forms: Mapping[str, str] | None) -> _VerbWords | None:
-    """The verb's words when they are its alone (no other verb the place parser knows, no leg going
-    on from it, "..., then to the gate", no negation, no misspelt name), else None."""
+    """The verb's words when they are its alone (no other verb the place parser knows, no
+    negation, no misspelt name), else None."""
     tok = verb.token
     a, b = parsed.span(tok.idx, tok.idx + len(tok))
     form = parsed.story[a:b].lower()
     cut = clauses.split(clauses.normalise(words))
-    if any(c.tokens[0] in clauses.CONTINUES_MOVE for c in cut if form not in c.tokens):
-        return None
     tokens = [w for c in cut for w in c.tokens]
     unnamed_text = words
     for s, e in reversed(index.char_spans(words)):
@@ -138,24 +135,59 @@ def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: Locatio
             hit = index.match(parsed.story[s:e])
             if hit is not None and hit.warning is None:
                 places.append((t, hit.name))
-    return _VerbWords(form, tokens, unnamed, places)
+    return _VerbWords(form, cut, tokens, unnamed, places)
 
 
-def _walk_to(vw: _VerbWords, verb: VerbPhrase, max_s: float) -> Step | None:
-    """A locomotion verb whose words name one scene place, the object of "to" / "towards" /
-    "into" / "onto" hung on the verb ("she walks slowly to the bench"), read from the parse:
-    the place noun's story words are the destination. None for any other verb's words."""
-    if vw.form not in mg.LOCOMOTION_FORMS or len(vw.places) != 1:
+def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, max_s: float) -> list[Step] | None:
+    """A locomotion verb whose words go to scene places, each the object of "to" / "towards" /
+    "into" / "onto" ("she walks slowly to the bench", "walks to the well, then to the gazebo"),
+    read from the parse: each place noun's story words are a leg's destination, the first leg's
+    preposition hung on the verb. None for any other verb's words."""
+    if vw.form not in mg.LOCOMOTION_FORMS or not vw.places:
         return None
-    (noun, name), = vw.places
-    prep = noun.head
-    on = prep.head if prep.head.lower_ != "back" else prep.head.head  # "walks back to the gate"
-    if noun.dep_ != "pobj" or prep.lower_ not in _TO or on.i != verb.token.i or noun.i < verb.token.i:
+    tok = verb.token
+    for k, (noun, _) in enumerate(vw.places):
+        prep = noun.head
+        on = prep.head if prep.head.lower_ != "back" else prep.head.head  # "walks back to the gate"
+        if noun.dep_ != "pobj" or prep.lower_ not in _TO or noun.i < tok.i or (k == 0 and on.i != tok.i):
+            return None
+    legs = _legs(vw)
+    if legs is None or len(legs) != len(vw.places):
         return None
     action, factor = mg.LOCOMOTION_VERBS[mg.LOCOMOTION_FORMS[vw.form]]
-    duration, _ = stated_duration(vw.tokens, max_s)
-    return Step("locomotion", action, style_of(" ".join(vw.unnamed)), name, duration,
-                factor * speed_factor(vw.tokens), source=" ".join(vw.tokens))
+    steps = []
+    for leg, (_, name) in zip(legs, vw.places, strict=True):
+        text = " ".join(leg)
+        if [index.match(text[a:b]) for a, b in index.char_spans(text)] != [LocationMatch(name, None)]:
+            return None  # each leg names its own place, once
+        unnamed = text
+        for a, b in reversed(index.char_spans(text)):
+            unnamed = unnamed[:a] + " " + unnamed[b:]
+        duration, _ = stated_duration(leg, max_s)
+        steps.append(Step("locomotion", action, style_of(" ".join(clauses.tokens(unnamed))), name, duration,
+                          factor * speed_factor(leg), source=text))
+    return steps
+
+
+def _legs(vw: _VerbWords) -> list[list[str]] | None:
+    """The tokens of each leg of a walk as the place parser glues its clauses: a clause going on
+    from the walk ("then to the gazebo") is a leg said with the walk's verb, a verbless clause
+    ("slowly") joins the leg before it, or after a sequence word the leg after it."""
+    legs: list[list[str]] = []
+    pending: list[str] = []
+    for c in vw.cut:
+        if vw.form in c.tokens or c.tokens[0] in clauses.CONTINUES_MOVE:
+            if c.tokens[0] == "back" or (legs and vw.form in c.tokens):
+                return None  # "..., back to the gate", the verb said again: the rules' reading
+            legs.append(pending + (c.tokens if vw.form in c.tokens else [vw.form, *c.tokens]))
+            pending = []
+        elif legs and c.conn not in clauses.SEQUENCE:
+            legs[-1] += c.tokens
+        else:
+            pending += c.tokens
+    if pending and legs:
+        legs[-1] += pending
+    return legs if legs and vw.form in legs[0] else None
 
 
 def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: float) -> list[Step] | None:
@@ -165,8 +197,9 @@ def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: 
     if vw.form not in mg.GESTURE_FORMS or vw.form in RAISE_FORMS or vw.form in _SHOW_FORMS:
         return None
     lemma = mg.GESTURE_FORMS[vw.form]
-    if lemma in ("say", "goodbye", "farewell") or len(vw.places) > 1:
-        return None
+    if lemma in ("say", "goodbye", "farewell") or len(vw.places) > 1 or \
+            any(c.tokens[0] in clauses.CONTINUES_MOVE for c in vw.cut if vw.form not in c.tokens):
+        return None  # "waves, then to the gate": a leg (the rules' reading)
     after = vw.tokens[vw.tokens.index(vw.form) + 1:]
     place: str | None
     if vw.places:
