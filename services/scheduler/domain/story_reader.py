@@ -56,18 +56,18 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
 
     def place_of(words: str, verb: VerbPhrase, parsed: ParsedText) -> list[Step] | None:
         """The Steps of a verb's words that name a place (None when they name none): a walk to
-        one place read from the parse, else the rules' reading, several steps with the spans of
-        their own words in `words` ("walks to the well, then to the gazebo")."""
+        places or a gesture at one read from the parse, else the rules' reading; several steps
+        with the spans of their own words in `words` ("walks to the well, then to the gazebo")."""
+        if not rules.names_place(words):
+            return None
         vw = _verb_words(words, verb, parsed, index, rules, open_forms)
         got = None if vw is None else (_walk_to(vw, verb, index, limits.max_step_s)
                                         or _action_at(vw, verb, rules.last_place, limits.max_step_s))
         if got is not None:
             if vw is not None and vw.places:
                 rules.remember(vw.places[-1][1])
-            return got if len(got) < 2 else _parts(got, words)
-        if not rules.names_place(words):
-            return None
-        got = rules.sentence_steps(words)
+        else:
+            got = rules.sentence_steps(words)
         return got if len(got) < 2 else _parts(got, words)
 
     for (lo, hi), place in zip(spans, placed, strict=True):
@@ -193,7 +193,9 @@ def _legs(vw: _VerbWords) -> list[list[str]] | None:
 def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: float) -> list[Step] | None:
     """A gesture at a scene place ("kicks twice at the bench", "dances for ten seconds by the
     pond", "dances there": the place named before), read from the parse: the place noun that
-    "at" / "by" / "on" / ... governs right before it. None for any other verb's words."""
+    "at" / "by" / "on" / ... governs right before it. A gesture whose words name a place
+    otherwise ("kicks the tree", "calls out to a friend") is at none. None for any other verb's
+    words."""
     if vw.form not in mg.GESTURE_FORMS or vw.form in RAISE_FORMS or vw.form in _SHOW_FORMS:
         return None
     lemma = mg.GESTURE_FORMS[vw.form]
@@ -201,18 +203,18 @@ def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: 
             any(c.tokens[0] in clauses.CONTINUES_MOVE for c in vw.cut if vw.form not in c.tokens):
         return None  # "waves, then to the gate": a leg (the rules' reading)
     after = vw.tokens[vw.tokens.index(vw.form) + 1:]
-    place: str | None
+    place: str | None = None
     if vw.places:
-        (noun, place), = vw.places
-        prep = noun.head
-        between = noun.doc[prep.i + 1:noun.i]
-        if noun.dep_ != "pobj" or prep.lower_ not in lx.ACTION_PLACE_PREPS or \
-                any(t.dep_ != "det" for t in between) or noun.i < verb.token.i:
+        (noun, name), = vw.places
+        head = noun.head
+        if noun.i < verb.token.i or any(t.dep_ != "det" for t in noun.doc[head.i + 1:noun.i]):
             return None
-    elif "there" in after:
+        if noun.dep_ == "pobj" and head.lower_ in lx.ACTION_PLACE_PREPS:
+            place = name
+        elif not (noun.dep_ == "dobj" and head.i == verb.token.i):
+            return None
+    if place is None and "there" in after:
         place = last_place  # "dances there": the place named before this verb
-    else:
-        return None
     duration, reps = stated_duration(vw.tokens, max_s)
     each = None if duration is None else duration / reps  # "kicks twice for 4 s": the time shared out
     act = gesture(lemma, after, duration)
