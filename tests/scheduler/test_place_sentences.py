@@ -76,3 +76,18 @@ def test_a_before_clause_said_first_is_performed_after(scheduler):
     assert _played(scheduler, "Before he walks to the bench, he bows.", "park") == ["bow@None", "walk@bench"]
     assert _played(scheduler, "He bows before he walks to the bench.", "park") == ["bow@None", "walk@bench"]
     assert _played(scheduler, "Before walking forward, he bows.", "park") == ["bow@None", "walk@None"]
+
+
+def test_walks_and_gestures_at_places_are_grounded_from_the_parse(scheduler, monkeypatch):
+    # the place parser is not asked: each place noun's preposition in the dependency tree decides
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+    story = ("Finally she walks slowly back to the clock tower, then to the cafe. She kicks twice at the stage. "
+             "He dances for ten seconds there. He runs into the library and calls out to a friend.")
+    assert _played(scheduler, story) == [  # the walk to the stage is the scheduler's, to reach the kicks
+        "walk@clock tower", "walk@cafe", "walk@stage", "kick@stage", "kick@stage", "dance-short@stage",
+        "run@library", "call@library"]
