@@ -168,8 +168,12 @@ def test_the_retrieval_process_stops_before_its_first_pick_at_the_deadline(stage
             client.match(_long_plan(3), seed=0).close()  # a short plan is matched within a deadline
         long = _long_plan(10_000)  # made before the deadline starts (0.8 s of validation)
         started = time.monotonic()
-        # 1.6 s: the stage is given 1.2 s; it needs about 1.9 s of CPU before its first pick
-        with pytest.raises(DeadlineExceeded) as cut, stage_deadline(1.6):
+        client.match(long, seed=0).close()  # how long reading it takes on this machine, without a deadline
+        reading_s = time.monotonic() - started
+        # the stage is given 3/4 of the deadline: half of what reading the plan takes
+        allowed = 2.0 * reading_s / 3.0
+        started = time.monotonic()
+        with pytest.raises(DeadlineExceeded) as cut, stage_deadline(allowed):
             client.match(long, seed=0)
         took = time.monotonic() - started
         assert idle_after(pid) < 0.25
@@ -177,7 +181,7 @@ def test_the_retrieval_process_stops_before_its_first_pick_at_the_deadline(stage
         client.close()
     assert cut.value.status == 503 and cut.value.message.startswith(
         "the retrieval stage's work (reading the plan) took longer than this request's deadline"), cut.value.message
-    assert took < 2.5, took
+    assert took < allowed + 1.0, (took, allowed)
 
 
 def test_the_blender_process_stops_before_its_first_frames_at_the_deadline(stages) -> None:
