@@ -2,9 +2,11 @@
 
 The sentences are parsed in one batch (spaCy, language_model.py, loaded on the first plan),
 the scene's place names parsed as one plain noun (parsed_text.py), and read by the grammar
-of motion from their dependency parse (motion_language.py). The words of a verb that name a
-place are grounded by the place parser (rules.py: destinations, "there", "back", "home",
-misspellings). A sentence that goes from place to place and says nothing only the grammar
+of motion from their dependency parse (motion_language.py). A walk to one scene place ("she
+walks back to the bench") is read from the parse too: the place noun that "to" / "towards" /
+"into" / "onto" governs under the verb names the destination. The words of any other verb that
+name a place are grounded by the place parser (rules.py: several legs, actions at a place,
+"there", "home", misspellings). A sentence that goes from place to place and says nothing only the grammar
 reads (no turn, direction or "while") is read verb by verb as the place parser reads such
 sentences (MotionGrammar.sentence_steps' `by_verb`), and where its parse finds no step at all
 (word salad) the place parser reads its words; a walk that bends ("walks and turns left") is
@@ -16,16 +18,25 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
+from services.scheduler.domain import clauses
+from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
+from services.scheduler.domain.clauses import Clause
+from services.scheduler.domain.gestures import gesture
 from services.scheduler.domain.language_model import LanguageModel
-from services.scheduler.domain.locations import LocationIndex
+from services.scheduler.domain.locations import LocationIndex, LocationMatch
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
-from services.scheduler.domain.parsed_text import prepare_many
-from services.scheduler.domain.rules import ParseResult, RulesParser
+from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
+from services.scheduler.domain.rules import ParseResult, RulesParser, speed_factor, stated_duration, style_of
 from services.scheduler.domain.steps import Step
-from services.scheduler.domain.verbs import KNOWN_FORMS
+from services.scheduler.domain.verb_phrases import VerbPhrase
+from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS
+
+if TYPE_CHECKING:
+    from spacy.tokens import Token
 
 _SENTENCE_END = re.compile(r"[!?;\n]+|\.(?!\d)")  # clauses._SENTENCE
 
@@ -43,12 +54,20 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     placed = [rules.names_place(story[lo:hi]) and not _grammar_words(story[lo:hi]) for lo, hi in spans]
     docs = iter(prepare_many([story[lo:hi] for lo, hi in spans], language.parse_many, index.char_spans))
 
-    def place_of(words: str) -> list[Step] | None:
-        """The rules' Steps of a verb's words that name a place (None when they name none),
-        several with the spans of their own words in `words` ("walks to the well, then to the gazebo")."""
+    def place_of(words: str, verb: VerbPhrase, parsed: ParsedText) -> list[Step] | None:
+        """The Steps of a verb's words that name a place (None when they name none): a walk to
+        places or a gesture at one read from the parse, else the rules' reading; several steps
+        with the spans of their own words in `words` ("walks to the well, then to the gazebo")."""
         if not rules.names_place(words):
             return None
-        got = rules.sentence_steps(words)
+        vw = _verb_words(words, verb, parsed, index, rules, open_forms)
+        got = None if vw is None else (_walk_to(vw, verb, index, limits.max_step_s)
+                                        or _action_at(vw, verb, rules.last_place, limits.max_step_s))
+        if got is not None:
+            if vw is not None and vw.places:
+                rules.remember(vw.places[-1][1])
+        else:
+            got = rules.sentence_steps(words)
         return got if len(got) < 2 else _parts(got, words)
 
     for (lo, hi), place in zip(spans, placed, strict=True):
@@ -70,6 +89,137 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
                       for st in got]
             warnings += notes
     return ParseResult(steps, rules.warnings + warnings)
+
+
+# prepositions that make the place noun they govern a walk's destination
+_TO = frozenset({"to", "towards", "toward", "into", "onto"})
+# words that make a verb's words more than a walk to a place or an action at one: the rules'
+# reading (walked backwards, several legs, a negation)
+_NOT_PLAIN = frozenset({"backwards", "backward"}) | lx.NEGATIONS
+_SHOW_FORMS = frozenset({"show", "shows", "showed", "showing"})
+
+
+@dataclass
+class _VerbWords:
+    """One verb's words as the place parser cuts them (their connectives left out: "Finally he
+    walks", "Proudly, he walks" are one clause), its form in the story and the places its parse names."""
+
+    form: str
+    cut: list[Clause]  # its clauses as the place parser cuts them
+    tokens: list[str]
+    unnamed: list[str]  # the tokens besides the place names: no verb or style in "the punching bag"
+    places: list[tuple[Token, str]]  # (place noun of the parse, canonical name)
+
+
+def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: LocationIndex, rules: RulesParser,
+                open_forms: Mapping[str, str] | None) -> _VerbWords | None:
+    """The verb's words when they are its alone (no other verb the place parser knows, no
+    negation, no misspelt name), else None."""
+    tok = verb.token
+    a, b = parsed.span(tok.idx, tok.idx + len(tok))
+    form = parsed.story[a:b].lower()
+    cut = clauses.split(clauses.normalise(words))
+    tokens = [w for c in cut for w in c.tokens]
+    unnamed_text = words
+    for s, e in reversed(index.char_spans(words)):
+        unnamed_text = unnamed_text[:s] + " " + unnamed_text[e:]
+    unnamed = clauses.tokens(clauses.normalise(unnamed_text))
+    spotted = [w for w in unnamed
+               if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS]
+    if spotted != [form] or not _NOT_PLAIN.isdisjoint(tokens) or rules.corrects(tokens):
+        return None
+    places = []
+    for t in verb.own:
+        if t.lower_ == PLACE_NOUN:
+            s, e = parsed.span(t.idx, t.idx + len(t))
+            hit = index.match(parsed.story[s:e])
+            if hit is not None and hit.warning is None:
+                places.append((t, hit.name))
+    return _VerbWords(form, cut, tokens, unnamed, places)
+
+
+def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, max_s: float) -> list[Step] | None:
+    """A locomotion verb whose words go to scene places, each the object of "to" / "towards" /
+    "into" / "onto" ("she walks slowly to the bench", "walks to the well, then to the gazebo"),
+    read from the parse: each place noun's story words are a leg's destination, the first leg's
+    preposition hung on the verb. None for any other verb's words."""
+    if vw.form not in mg.LOCOMOTION_FORMS or not vw.places:
+        return None
+    tok = verb.token
+    for k, (noun, _) in enumerate(vw.places):
+        prep = noun.head
+        on = prep.head if prep.head.lower_ != "back" else prep.head.head  # "walks back to the gate"
+        if noun.dep_ != "pobj" or prep.lower_ not in _TO or noun.i < tok.i or (k == 0 and on.i != tok.i):
+            return None
+    legs = _legs(vw)
+    if legs is None or len(legs) != len(vw.places):
+        return None
+    action, factor = mg.LOCOMOTION_VERBS[mg.LOCOMOTION_FORMS[vw.form]]
+    steps = []
+    for leg, (_, name) in zip(legs, vw.places, strict=True):
+        text = " ".join(leg)
+        if [index.match(text[a:b]) for a, b in index.char_spans(text)] != [LocationMatch(name, None)]:
+            return None  # each leg names its own place, once
+        unnamed = text
+        for a, b in reversed(index.char_spans(text)):
+            unnamed = unnamed[:a] + " " + unnamed[b:]
+        duration, _ = stated_duration(leg, max_s)
+        steps.append(Step("locomotion", action, style_of(" ".join(clauses.tokens(unnamed))), name, duration,
+                          factor * speed_factor(leg), source=text))
+    return steps
+
+
+def _legs(vw: _VerbWords) -> list[list[str]] | None:
+    """The tokens of each leg of a walk as the place parser glues its clauses: a clause going on
+    from the walk ("then to the gazebo") is a leg said with the walk's verb, a verbless clause
+    ("slowly") joins the leg before it, or after a sequence word the leg after it."""
+    legs: list[list[str]] = []
+    pending: list[str] = []
+    for c in vw.cut:
+        if vw.form in c.tokens or c.tokens[0] in clauses.CONTINUES_MOVE:
+            if c.tokens[0] == "back" or (legs and vw.form in c.tokens):
+                return None  # "..., back to the gate", the verb said again: the rules' reading
+            legs.append(pending + (c.tokens if vw.form in c.tokens else [vw.form, *c.tokens]))
+            pending = []
+        elif legs and c.conn not in clauses.SEQUENCE:
+            legs[-1] += c.tokens
+        else:
+            pending += c.tokens
+    if pending and legs:
+        legs[-1] += pending
+    return legs if legs and vw.form in legs[0] else None
+
+
+def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: float) -> list[Step] | None:
+    """A gesture at a scene place ("kicks twice at the bench", "dances for ten seconds by the
+    pond", "dances there": the place named before), read from the parse: the place noun that
+    "at" / "by" / "on" / ... governs right before it. A gesture whose words name a place
+    otherwise ("kicks the tree", "calls out to a friend") is at none. None for any other verb's
+    words."""
+    if vw.form not in mg.GESTURE_FORMS or vw.form in RAISE_FORMS or vw.form in _SHOW_FORMS:
+        return None
+    lemma = mg.GESTURE_FORMS[vw.form]
+    if lemma in ("say", "goodbye", "farewell") or len(vw.places) > 1 or \
+            any(c.tokens[0] in clauses.CONTINUES_MOVE for c in vw.cut if vw.form not in c.tokens):
+        return None  # "waves, then to the gate": a leg (the rules' reading)
+    after = vw.tokens[vw.tokens.index(vw.form) + 1:]
+    place: str | None = None
+    if vw.places:
+        (noun, name), = vw.places
+        head = noun.head
+        if noun.i < verb.token.i or any(t.dep_ != "det" for t in noun.doc[head.i + 1:noun.i]):
+            return None
+        if noun.dep_ == "pobj" and head.lower_ in lx.ACTION_PLACE_PREPS:
+            place = name
+        elif not (noun.dep_ == "dobj" and head.i == verb.token.i):
+            return None
+    if place is None and "there" in after:
+        place = last_place  # "dances there": the place named before this verb
+    duration, reps = stated_duration(vw.tokens, max_s)
+    each = None if duration is None else duration / reps  # "kicks twice for 4 s": the time shared out
+    act = gesture(lemma, after, duration)
+    return [Step("action", act, style_of(" ".join(vw.unnamed)), place, each, source=" ".join(vw.tokens))
+            for _ in range(reps)]
 
 
 # the words only the grammar reads (a sentence with one is read as every other one): turning
