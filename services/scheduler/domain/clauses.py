@@ -1,11 +1,9 @@
-"""Cutting a story into sentences and clauses, the rules parser's first step, and putting the
-clauses' steps in the order they are performed.
+"""Cutting a story into sentences and clauses, the rules parser's first step.
 
 normalise() lower-cases the story and protects the phrases a cut must not split ("a while",
 "next to", "in front of", "2-second"); sentences() splits at sentence ends; split() cuts a
 sentence at connectives ("then", "after that", ",", "and", "while", ...) into clauses; glue()
-attaches verbless clauses ("Happily, she walks", "..., slowly") to a neighbour; in_order()
-reorders "Before B, A".
+attaches verbless clauses ("Happily, she walks", "..., slowly") to a neighbour.
 """
 
 from __future__ import annotations
@@ -14,7 +12,6 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verbs import Verb
 
 _SENTENCE = re.compile(r"[!?;\n]+|\.(?!\d)")
@@ -117,11 +114,3 @@ def glue(clauses: list[Clause], spot: Callable[[list[str]], list[Verb]],
         merged[-1].tokens = merged[-1].tokens + pending
     return merged
 
-
-def in_order(sentence: str, clause_steps: list[tuple[str, list[Step]]]) -> list[Step]:
-    """The steps of one sentence's clauses ((connective, steps) each) in performed order: "Before
-    B, A": A happens first ("while" is the grammar's: it layers the two)."""
-    clause_steps = list(clause_steps)
-    if len(clause_steps) >= 2 and sentence.strip().startswith("before"):
-        clause_steps[0], clause_steps[1] = clause_steps[1], clause_steps[0]
-    return [step for _, steps in clause_steps for step in steps]

@@ -120,19 +120,16 @@ class RulesParser:
     # ---------------------------------------------------------------- sentence level
     def _sentence(self, sentence: str, cs: list[Clause]) -> list[Step]:
         merged = clauses.glue(cs, self._verbs, lambda toks: bool(self.mentions.spans(toks, 0, len(toks))))
-        clause_steps: list[tuple[str, list[Step]]] = []
+        steps: list[Step] = []
         for clause in merged:
             tokens, verbs = clause.tokens, clause.verbs
             source = " ".join(tokens)
-            out: list[Step] = []
             for k, verb in enumerate(verbs):
                 start = 0 if k == 0 else verb.pos
                 end = verbs[k + 1].pos if k + 1 < len(verbs) else len(tokens)
                 step = self._step(tokens, start, verb, end, k + 1 < len(verbs), source)
                 if step is not None:
-                    out.extend(step)
-            clause_steps.append((clause.conn, out))
-        steps = clauses.in_order(sentence, clause_steps)
+                    steps.extend(step)
         for tokens in [c.tokens for c in merged] or [corrected(clauses.tokens(sentence), self._fixes)]:
             mentions = self.mentions.spans(tokens, 0, len(tokens))
             if mentions:  # "She looks at the statue. She walks there."
