@@ -17,7 +17,7 @@ the place parser's turning walk. Each Step keeps the characters of the story it 
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
@@ -51,8 +51,10 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     spans = _sentence_spans(story)
     # a sentence going from place to place, unless it also says what only the grammar reads
     # ("walks to the pond, turns around and waves", "walks to the stage while waving")
-    placed = [rules.names_place(story[lo:hi]) and not _grammar_words(story[lo:hi]) for lo, hi in spans]
-    docs = iter(prepare_many([story[lo:hi] for lo, hi in spans], language.parse_many, index.char_spans))
+    prepared = prepare_many([story[lo:hi] for lo, hi in spans], language.parse_many, index.char_spans)
+    placed = [_names_place(p.doc, p, index) and not _grammar_words(story[lo:hi])
+              for p, (lo, hi) in zip(prepared, spans, strict=True)]
+    docs = iter(prepared)
 
     def place_of(words: str, verb: VerbPhrase, parsed: ParsedText) -> list[Step] | None:
         """The Steps of a verb's words that name a place (None when they name none): a walk to
@@ -97,6 +99,22 @@ _TO = frozenset({"to", "towards", "toward", "into", "onto"})
 # reading (walked backwards, several legs, a negation)
 _NOT_PLAIN = frozenset({"backwards", "backward"}) | lx.NEGATIONS
 _SHOW_FORMS = frozenset({"show", "shows", "showed", "showing"})
+_NOT_PLACES = frozenset({"left", "right", "side", "end", "middle", "way"}) | lx.START_WORDS
+
+
+def _names_place(tokens: Iterable[Token], parsed: ParsedText, index: LocationIndex) -> bool:
+    """Whether the parse's tokens name a place: a scene place's noun, "there" / "home" (the place
+    named before, the start), or what a to-phrase goes to ("walks to it", "to the libary")."""
+    for t in tokens:
+        if t.lower_ in ("there", "home") or (t.lower_ in ("it", "them", "that") and t.head.lower_ in _TO):
+            return True
+        after = t.doc[t.i + 1:t.i + 3]
+        if t.lower_ in _TO and len(after) == 2 and after[0].lower_ in lx.DETERMINERS and \
+                after[1].lower_ not in _NOT_PLACES and after[1].lower_ not in index.scene_words:
+            return True  # a destination, named or not ("to the libary"), but no side nor the scene
+        if t.lower_ == PLACE_NOUN and index.match(parsed.story[slice(*parsed.span(t.idx, t.idx + len(t)))]):
+            return True
+    return False
 
 
 @dataclass
