@@ -96,17 +96,6 @@ class RulesParser:
             steps.extend(self._sentence(part, cs))
         return steps
 
-    def names_place(self, sentence: str) -> bool:
-        """Whether a sentence mentions a scene location (or points back at one: "there", "it")."""
-        for part in clauses.sentences(clauses.normalise(sentence)):
-            toks = corrected(clauses.tokens(part), self._fixes)
-            if self.mentions.spans(toks, 0, len(toks)) or {"there", "home"} & set(toks) or _pronoun_dest(toks):
-                return True
-            for words in destination_phrases(toks, self.index):
-                if not set(words) & lx.START_WORDS:  # "to the starting point" is no scene place
-                    return True
-        return False
-
     def turning_walk(self, sentence: str) -> bool:
         """"walks and turns left (for 2 s)": one turning walk, the rules' reading (no distance,
         direction or count said besides)."""

@@ -60,7 +60,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
         """The Steps of a verb's words that name a place (None when they name none): a walk to
         places or a gesture at one read from the parse, else the rules' reading; several steps
         with the spans of their own words in `words` ("walks to the well, then to the gazebo")."""
-        if not rules.names_place(words):
+        if not _names_place(_tokens_of(words, verb, parsed), parsed, index):
             return None
         vw = _verb_words(words, verb, parsed, index, rules, open_forms)
         got = None if vw is None else (_walk_to(vw, verb, index, limits.max_step_s)
@@ -115,6 +115,15 @@ def _names_place(tokens: Iterable[Token], parsed: ParsedText, index: LocationInd
         if t.lower_ == PLACE_NOUN and index.match(parsed.story[slice(*parsed.span(t.idx, t.idx + len(t)))]):
             return True
     return False
+
+
+def _tokens_of(words: str, verb: VerbPhrase, parsed: ParsedText) -> list[Token]:
+    """The parse's tokens of the verb's words (`words`: the story's words around the verb)."""
+    at, _ = parsed.span(verb.token.idx, verb.token.idx + len(verb.token))
+    start = parsed.story.rfind(words, 0, at + len(words))  # the words that hold the verb
+    end = start + len(words)
+    return [t for t in parsed.doc if start <= parsed.span(t.idx, t.idx + len(t))[0]
+            and parsed.span(t.idx, t.idx + len(t))[1] <= end]
 
 
 @dataclass
