@@ -4,8 +4,9 @@ The sentences are parsed in one batch (spaCy, language_model.py, loaded on the f
 the scene's place names parsed as one plain noun (parsed_text.py), and read by the grammar
 of motion from their dependency parse (motion_language.py). A walk to one scene place ("she
 walks back to the bench") is read from the parse too: the place noun that "to" / "towards" /
-"into" / "onto" governs under the verb names the destination. The words of any other verb that
-name a place are grounded by the place parser (rules.py: several legs, actions at a place,
+"into" / "onto" governs under the verb names the destination. Which sentences and verbs name a
+place is read from the parse as well (a place noun, "there", "home", a to-phrase). The words of
+any other verb that name a place are grounded by the place parser (rules.py: several legs, actions at a place,
 "there", "home", misspellings). A sentence that goes from place to place and says nothing only the grammar
 reads (no turn, direction or "while") is read verb by verb as the place parser reads such
 sentences (MotionGrammar.sentence_steps' `by_verb`), and where its parse finds no step at all
