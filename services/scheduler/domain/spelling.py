@@ -25,7 +25,7 @@ _TO = ("to", "towards", "toward", "into", "onto")
 _ENDS = {"from", "through", "along", "and", "then", "while", "with", "as", "where", "again", "for", "in",
          "at", "until", "before", "after", "so", "because", "but", "or", "slowly", "quickly", "fast",
          "there"}
-_NOT_PLACES = ("left", "right", "side", "end", "middle", "way")  # "to the left", "to the end"
+NOT_PLACES = ("left", "right", "side", "end", "middle", "way")  # "to the left", "to the end"
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,7 @@ def destination_phrases(tokens: Sequence[str], index: LocationIndex,
                     or (words and w in verb_forms)):
                 break
             words.append(w)
-        if words and words[0] not in _NOT_PLACES and words[0] not in index.scene_words:
+        if words and words[0] not in NOT_PLACES and words[0] not in index.scene_words:
             yield words
 
 

@@ -32,6 +32,7 @@ from services.scheduler.domain.locations import LocationIndex, LocationMatch
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
 from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
 from services.scheduler.domain.rules import ParseResult, RulesParser, speed_factor, stated_duration, style_of
+from services.scheduler.domain.spelling import NOT_PLACES
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
 from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS
@@ -100,7 +101,7 @@ _TO = frozenset({"to", "towards", "toward", "into", "onto"})
 # reading (walked backwards, several legs, a negation)
 _NOT_PLAIN = frozenset({"backwards", "backward"}) | lx.NEGATIONS
 _SHOW_FORMS = frozenset({"show", "shows", "showed", "showing"})
-_NOT_PLACES = frozenset({"left", "right", "side", "end", "middle", "way"}) | lx.START_WORDS
+_NOT_PLACES = frozenset(NOT_PLACES) | lx.START_WORDS
 
 
 def _names_place(tokens: Iterable[Token], parsed: ParsedText, index: LocationIndex) -> bool:
