@@ -4,8 +4,9 @@ The sentences are parsed in one batch (spaCy, language_model.py, loaded on the f
 the scene's place names parsed as one plain noun (parsed_text.py), and read by the grammar
 of motion from their dependency parse (motion_language.py). A walk to one scene place ("she
 walks back to the bench") is read from the parse too: the place noun that "to" / "towards" /
-"into" / "onto" governs under the verb names the destination. The words of any other verb that
-name a place are grounded by the place parser (rules.py: several legs, actions at a place,
+"into" / "onto" governs under the verb names the destination. Which sentences and verbs name a
+place is read from the parse as well (a place noun, "there", "home", a to-phrase). The words of
+any other verb that name a place are grounded by the place parser (rules.py: several legs, actions at a place,
 "there", "home", misspellings). A sentence that goes from place to place and says nothing only the grammar
 reads (no turn, direction or "while") is read verb by verb as the place parser reads such
 sentences (MotionGrammar.sentence_steps' `by_verb`), and where its parse finds no step at all
@@ -17,7 +18,7 @@ the place parser's turning walk. Each Step keeps the characters of the story it 
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
@@ -31,6 +32,7 @@ from services.scheduler.domain.locations import LocationIndex, LocationMatch
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
 from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
 from services.scheduler.domain.rules import ParseResult, RulesParser, speed_factor, stated_duration, style_of
+from services.scheduler.domain.spelling import NOT_PLACES
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
 from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS
@@ -51,14 +53,16 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     spans = _sentence_spans(story)
     # a sentence going from place to place, unless it also says what only the grammar reads
     # ("walks to the pond, turns around and waves", "walks to the stage while waving")
-    placed = [rules.names_place(story[lo:hi]) and not _grammar_words(story[lo:hi]) for lo, hi in spans]
-    docs = iter(prepare_many([story[lo:hi] for lo, hi in spans], language.parse_many, index.char_spans))
+    prepared = prepare_many([story[lo:hi] for lo, hi in spans], language.parse_many, index.char_spans)
+    placed = [_names_place(p.doc, p, index) and not _grammar_words(story[lo:hi])
+              for p, (lo, hi) in zip(prepared, spans, strict=True)]
+    docs = iter(prepared)
 
     def place_of(words: str, verb: VerbPhrase, parsed: ParsedText) -> list[Step] | None:
         """The Steps of a verb's words that name a place (None when they name none): a walk to
         places or a gesture at one read from the parse, else the rules' reading; several steps
         with the spans of their own words in `words` ("walks to the well, then to the gazebo")."""
-        if not rules.names_place(words):
+        if not _names_place(_tokens_of(words, verb, parsed), parsed, index):
             return None
         vw = _verb_words(words, verb, parsed, index, rules, open_forms)
         got = None if vw is None else (_walk_to(vw, verb, index, limits.max_step_s)
@@ -97,6 +101,31 @@ _TO = frozenset({"to", "towards", "toward", "into", "onto"})
 # reading (walked backwards, several legs, a negation)
 _NOT_PLAIN = frozenset({"backwards", "backward"}) | lx.NEGATIONS
 _SHOW_FORMS = frozenset({"show", "shows", "showed", "showing"})
+_NOT_PLACES = frozenset(NOT_PLACES) | lx.START_WORDS
+
+
+def _names_place(tokens: Iterable[Token], parsed: ParsedText, index: LocationIndex) -> bool:
+    """Whether the parse's tokens name a place: a scene place's noun, "there" / "home" (the place
+    named before, the start), or what a to-phrase goes to ("walks to it", "to the libary")."""
+    for t in tokens:
+        if t.lower_ in ("there", "home") or (t.lower_ in ("it", "them", "that") and t.head.lower_ in _TO):
+            return True
+        after = t.doc[t.i + 1:t.i + 3]
+        if t.lower_ in _TO and len(after) == 2 and after[0].lower_ in lx.DETERMINERS and \
+                after[1].lower_ not in _NOT_PLACES and after[1].lower_ not in index.scene_words:
+            return True  # a destination, named or not ("to the libary"), but no side nor the scene
+        if t.lower_ == PLACE_NOUN and index.match(parsed.story[slice(*parsed.span(t.idx, t.idx + len(t)))]):
+            return True
+    return False
+
+
+def _tokens_of(words: str, verb: VerbPhrase, parsed: ParsedText) -> list[Token]:
+    """The parse's tokens of the verb's words (`words`: the story's words around the verb)."""
+    at, _ = parsed.span(verb.token.idx, verb.token.idx + len(verb.token))
+    start = parsed.story.rfind(words, 0, at + len(words))  # the words that hold the verb
+    end = start + len(words)
+    return [t for t in parsed.doc if start <= parsed.span(t.idx, t.idx + len(t))[0]
+            and parsed.span(t.idx, t.idx + len(t))[1] <= end]
 
 
 @dataclass
