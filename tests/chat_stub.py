@@ -5,7 +5,13 @@ Each test module keeps only what its stand-in answers."""
 from __future__ import annotations
 
 import json
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from http.server import BaseHTTPRequestHandler, HTTPServer, ThreadingHTTPServer
+from typing import TypeVar
+
+S = TypeVar("S", bound=HTTPServer)
 
 
 class ChatServer(ThreadingHTTPServer):
@@ -41,3 +47,14 @@ class JsonHandler(BaseHTTPRequestHandler):
             self.wfile.write(data)
         except OSError:
             pass
+
+
+@contextmanager
+def running(server: S) -> Iterator[S]:
+    """`server` answering on a thread of its own until the block ends, then shut down and closed."""
+    threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True).start()
+    try:
+        yield server
+    finally:
+        server.shutdown()
+        server.server_close()

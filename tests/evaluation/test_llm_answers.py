@@ -6,15 +6,15 @@ and `cached_only` scores only the prompts whose answers are on disk, naming the 
 from __future__ import annotations
 
 import json
-import threading
 import time
+from contextlib import ExitStack
 
 import httpx
 import pytest
 
 from evaluation.language import quick_prompts, run_language
 from evaluation.llm_answers import AnswerCache
-from tests.chat_stub import ChatServer, JsonHandler
+from tests.chat_stub import ChatServer, JsonHandler, running
 
 ANSWER = {"steps": [{"quote": ["bows"], "do": "bow", "amounts": [], "style": None}]}
 
@@ -43,18 +43,11 @@ class _Handler(JsonHandler):
 
 @pytest.fixture()
 def api():
-    servers = []
+    with ExitStack() as stack:
+        def start(delay_s: float = 0.0) -> ChatAPI:
+            return stack.enter_context(running(ChatAPI(delay_s)))
 
-    def start(delay_s: float = 0.0) -> ChatAPI:
-        server = ChatAPI(delay_s)
-        threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True).start()
-        servers.append(server)
-        return server
-
-    yield start
-    for server in servers:
-        server.shutdown()
-        server.server_close()
+        yield start
 
 
 def _ask(client: httpx.Client, url: str, text: str) -> httpx.Response:

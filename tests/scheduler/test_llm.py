@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import json
-import threading
 import time
 
 import pytest
 
 from services.scheduler.domain import Scheduler
 from services.scheduler.settings import SchedulerSettings
-from tests.chat_stub import ChatServer, JsonHandler
+from tests.chat_stub import ChatServer, JsonHandler, running
 
 
 def _move(quote: str, do: str, way: str, place: str | None, amounts: tuple = (), style: str | None = None,
@@ -80,13 +79,8 @@ class _Handler(JsonHandler):
 
 @pytest.fixture(scope="module")
 def llm_server():
-    server = FakeLLM()
-    thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05},
-                              daemon=True)
-    thread.start()
-    yield server
-    server.shutdown()
-    server.server_close()
+    with running(FakeLLM()) as server:
+        yield server
 
 
 @pytest.fixture()

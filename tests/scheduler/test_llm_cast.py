@@ -6,14 +6,13 @@ from __future__ import annotations
 
 import json
 import re
-import threading
 
 import pytest
 
 from proto.v1.cast import CastPlan
 from services.scheduler.domain import Scheduler
 from services.scheduler.settings import SchedulerSettings
-from tests.chat_stub import ChatServer, JsonHandler
+from tests.chat_stub import ChatServer, JsonHandler, running
 from tests.scheduler.conftest import load_scene_dict
 
 STORY = "Anna walks to the bench while Ben runs to the fountain. Then Anna waves at Ben and he bows."
@@ -54,11 +53,8 @@ class _Handler(JsonHandler):
 
 @pytest.fixture(scope="module")
 def api():
-    server = ChatAPI()
-    threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True).start()
-    yield server
-    server.shutdown()
-    server.server_close()
+    with running(ChatAPI()) as server:
+        yield server
 
 
 @pytest.fixture()

@@ -10,7 +10,7 @@ prompt that cannot fit is a plan warning naming the context size, with no chat r
 from __future__ import annotations
 
 import json
-import threading
+from contextlib import ExitStack
 
 import pytest
 
@@ -27,7 +27,7 @@ from services.scheduler.domain.llm_context import (
 )
 from services.scheduler.domain.vocabulary import vocabulary_captions
 from services.scheduler.settings import SchedulerSettings
-from tests.chat_stub import ChatServer, JsonHandler
+from tests.chat_stub import ChatServer, JsonHandler, running
 
 STORY = "She walks to the fountain, then she bows."  # the story of tests/scheduler/test_llm_real.py
 ANSWER = {"steps": [{"quote": ["walks", "to", "the", "fountain"], "do": "walk", "way": "none", "place": "fountain",
@@ -76,18 +76,11 @@ class _Handler(JsonHandler):
 
 @pytest.fixture()
 def serve():
-    servers = []
+    with ExitStack() as stack:
+        def start(n_ctx: int | None, counts: bool) -> Server:
+            return stack.enter_context(running(Server(n_ctx, counts)))
 
-    def start(n_ctx: int | None, counts: bool) -> Server:
-        server = Server(n_ctx, counts)
-        threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True).start()
-        servers.append(server)
-        return server
-
-    yield start
-    for server in servers:
-        server.shutdown()
-        server.server_close()
+        yield start
     _contexts.clear()
 
 

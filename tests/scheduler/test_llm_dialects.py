@@ -4,14 +4,14 @@ set, and tells a server that refuses a dialect from one that answers badly."""
 from __future__ import annotations
 
 import json
-import threading
+from contextlib import ExitStack
 
 import pytest
 
 from services.scheduler.domain import Scheduler
 from services.scheduler.domain.llm_dialects import is_refusal, request_for
 from services.scheduler.settings import SchedulerSettings
-from tests.chat_stub import ChatServer, JsonHandler
+from tests.chat_stub import ChatServer, JsonHandler, running
 
 ANSWER = {"steps": [{"quote": ["walks", "to", "the", "bench"], "do": "walk", "way": "none", "place": "bench",
                      "amounts": [], "pace": "normal", "style": None, "while": None},
@@ -55,18 +55,11 @@ class Handler(JsonHandler):
 
 @pytest.fixture()
 def serve():
-    servers = []
+    with ExitStack() as stack:
+        def start(kind: str) -> Server:
+            return stack.enter_context(running(Server(kind)))
 
-    def start(kind: str) -> Server:
-        server = Server(kind)
-        threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True).start()
-        servers.append(server)
-        return server
-
-    yield start
-    for server in servers:
-        server.shutdown()
-        server.server_close()
+        yield start
 
 
 VOCABULARY = ["walk", "dribble a basketball", "jump"]
