@@ -170,6 +170,11 @@ def _close_frames(runs: list[CharacterRun]) -> tuple[int, dict[tuple[int, int], 
     return int(any_close.sum()), pairs
 
 
+def _earliest_close(pairs: dict[tuple[int, int], list[tuple[int, int]]]) -> float:
+    """The first frame of the close runs `_close_frames` gives (inf when there is none)."""
+    return min((spans[0][0] for spans in pairs.values()), default=math.inf)
+
+
 def spacing_of(runs: list[CharacterRun]) -> Spacing:
     tracks = [r.root_xz() for r in runs]
     best, pair = math.inf, None
@@ -362,8 +367,7 @@ class CastGenerator:
     @staticmethod
     def _first_close(runs: list[CharacterRun]) -> float:
         """The first frame where some pair is too close (inf when none is)."""
-        _, pairs = _close_frames(runs)
-        return min((spans[0][0] for spans in pairs.values()), default=math.inf)
+        return _earliest_close(_close_frames(runs)[1])
 
     def _fix_spacing(self, runs: list[CharacterRun], tried: set[tuple[int, int, int]]) -> bool:
         """One wait for the earliest close passage of some pair; True when the cast changed."""
@@ -417,21 +421,14 @@ class CastGenerator:
             if candidate is None:
                 return False
             trial = [*runs[:yielder], candidate, *runs[yielder + 1:]]
-            after, _ = _close_frames(trial)
+            after, trial_pairs = _close_frames(trial)
             log.info("%s; close frames %d -> %d", why, close, after)
             # kept when fewer frames are close, or as few and this passage is clear with every
             # frame before it (the tail is regenerated: the next round waits at the next passage)
-            if after < close or (after == close and self._clears(trial, first, last)):
+            if after < close or (after == close and _earliest_close(trial_pairs) > last):
                 runs[yielder] = candidate
                 return True
         return False  # kept out: the other one may do better
-
-    @staticmethod
-    def _clears(trial: list[CharacterRun], first: int, last: int) -> bool:
-        """Whether `trial` has no pair too close up to frame `last` (a passage from `first`)."""
-        _, pairs = _close_frames(trial)
-        now = min((spans[0][0] for spans in pairs.values()), default=math.inf)
-        return now > last >= first
 
     def _report(self, runs: list[CharacterRun]) -> None:
         close, pairs = _close_frames(runs)
