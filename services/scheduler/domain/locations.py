@@ -93,6 +93,12 @@ class LocationIndex:
             i += e
         return out
 
+    def without_names(self, text: str) -> str:
+        """`text` with each location name it says (char_spans) replaced by a space."""
+        for a, b in reversed(self.char_spans(text)):
+            text = text[:a] + " " + text[b:]
+        return text
+
     def match(self, phrase: str) -> LocationMatch | None:
         """Exact or near-miss match of a whole phrase; None when nothing is close enough."""
         key = normalize_name(phrase)

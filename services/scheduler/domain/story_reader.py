@@ -149,10 +149,7 @@ def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: Locatio
     form = parsed.story[a:b].lower()
     cut = clauses.split(clauses.normalise(words))
     tokens = [w for c in cut for w in c.tokens]
-    unnamed_text = words
-    for s, e in reversed(index.char_spans(words)):
-        unnamed_text = unnamed_text[:s] + " " + unnamed_text[e:]
-    unnamed = clauses.tokens(clauses.normalise(unnamed_text))
+    unnamed = clauses.tokens(clauses.normalise(index.without_names(words)))
     spotted = [w for w in unnamed
                if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS]
     if spotted != [form] or not _NOT_PLAIN.isdisjoint(tokens) or rules.corrects(tokens):
@@ -189,11 +186,9 @@ def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, max_s: floa
         text = " ".join(leg)
         if [index.match(text[a:b]) for a, b in index.char_spans(text)] != [LocationMatch(name, None)]:
             return None  # each leg names its own place, once
-        unnamed = text
-        for a, b in reversed(index.char_spans(text)):
-            unnamed = unnamed[:a] + " " + unnamed[b:]
         duration, _ = stated_duration(leg, max_s)
-        steps.append(Step("locomotion", action, style_of(" ".join(clauses.tokens(unnamed))), name, duration,
+        steps.append(Step("locomotion", action, style_of(" ".join(clauses.tokens(index.without_names(text)))),
+                          name, duration,
                           factor * speed_factor(leg), source=text))
     return steps
 
