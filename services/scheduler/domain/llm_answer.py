@@ -43,6 +43,7 @@ from services.scheduler.domain.locations import normalize_name
 from services.scheduler.domain.motion_language import MotionLimits
 from services.scheduler.domain.open_vocabulary import OPEN, base_form
 from services.scheduler.domain.quantities import number_value, quantities
+from services.scheduler.domain.speeds import FORWARD_GAITS
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.vocabulary import (
     ALL_ACTIONS,
@@ -51,7 +52,6 @@ from services.scheduler.domain.vocabulary import (
     vocabulary_captions,
 )
 
-GAITS = ("walk", "run", "dash")
 DIRECTION_DEG = {"forward": 0.0, "backward": 180.0, "left": 90.0, "right": -90.0}
 MAX_QUOTE_WORDS = 16  # a step's quote: a clause, not the story again
 MAX_AMOUNTS = 3
@@ -134,7 +134,7 @@ def candidates(story: str, captions: list[str]) -> Candidates:
                 for lemma in sorted(lemmas) if lemma in mg.GESTURE_VERBS]
     gestures = [g for g in GESTURE_ACTIONS if any(g in f for f in families)] + list(captions)
     return Candidates(
-        gaits=[g for g in GAITS if g in {"walk" if a.startswith("walk") else a for a in gaits}],
+        gaits=[g for g in FORWARD_GAITS if g in {"walk" if a.startswith("walk") else a for a in gaits}],
         gestures=gestures,
         turn=bool(lemmas & (mg.TURN_VERBS | {"u-turn"})),
         stand=bool(lemmas & mg.STANCE_VERBS),
@@ -333,7 +333,7 @@ class AnswerReader:
                 amounts = stated
                 warnings.append(f"LLM: step {number} of its answer gives no amounts; its clause states "
                                 + ", ".join(f"'{a.text}'" for a in stated) + ".")
-        if do in GAITS:
+        if do in FORWARD_GAITS:
             return [self._move(raw, str(do), style, amounts, where, words, warnings)]
         if do == "turn":
             return [self._turn(raw, amounts, where)]
@@ -441,7 +441,7 @@ _SUBJECT = frozenset("a an the person man woman someone somebody he she they it 
                      "kid".split())
 
 
-_QUOTE_SKIP = _SUBJECT | frozenset("his her their its my your our".split())
+_QUOTE_SKIP = _SUBJECT | frozenset("its my your our".split())
 _NOT_MOTION = (frozenset(_STOP) | frozenset(_WAYS) | frozenset(mg.UNITS) | frozenset(mg.NUMBER_WORDS)
                | frozenset(mg.COUNT_WORDS) | frozenset(mg.SPEED_WORDS) | frozenset(mg.SIDE_WORDS) | _SUBJECT
                | frozenset("place spot again also both each so very".split()))
@@ -457,10 +457,13 @@ def _within(inner: tuple[int, int], outer: tuple[int, int]) -> bool:
     return outer[0] <= inner[0] and inner[1] <= outer[1]
 
 
+_SENTENCE_STOP = re.compile(r"[.!?;]")
+
+
 def _clause(story: str, span: tuple[int, int], nxt: tuple[int, int] | None) -> str:
     """A step's words from its quote's start to the next step's quote (if later), within its sentence."""
     end = len(story)
-    stop = re.compile(r"[.!?;]").search(story, span[1])
+    stop = _SENTENCE_STOP.search(story, span[1])
     if stop is not None:
         end = stop.start()
     if nxt is not None and span[1] <= nxt[0] < end:
