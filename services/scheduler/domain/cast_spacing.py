@@ -198,7 +198,7 @@ def _pause_frame(plan: Plan, frame: int) -> int:
         a, b = int(round(s.start_s * fps)), int(round(s.end_s * fps))
         if b <= frame:
             continue
-        if s.action == "stand" and s.duration_source == "fill":
+        if _is_fill(s):
             return max(a, frame)
         if a >= frame:
             return a
@@ -211,20 +211,32 @@ def _stand_at(plan: Plan, frame: int, n: int) -> None:
     fps = plan.fps
     for k, s in enumerate(plan.segments):
         a, b = int(round(s.start_s * fps)), int(round(s.end_s * fps))
-        if s.action == "stand" and s.duration_source == "fill" and a <= frame <= b:
+        if _is_fill(s) and a <= frame <= b:
             s.end_s = (b + n) / fps
             _shift(plan, k + 1, n)
             return
         if a >= frame:
-            prev = plan.segments[k - 1] if k > 0 else None
-            if prev is not None and prev.action == "stand" and prev.duration_source == "fill":
-                prev.end_s = (int(round(prev.end_s * fps)) + n) / fps
-                _shift(plan, k, n)
-                return
-            plan.segments.insert(k, _idle(plan, k, a, n))
-            _shift(plan, k + 1, n)
+            _stand_before(plan, k, a, n)
             return
     # at or after the end: _repad stands it as long as the others
+
+
+def _is_fill(s: Segment) -> bool:
+    """A standing fill the planner made (a wait, the time between segments): its length is free."""
+    return s.action == "stand" and s.duration_source == "fill"
+
+
+def _stand_before(plan: Plan, k: int, start: int, n: int) -> int:
+    """n frames more standing right before segment k (the fill before it made longer, a wait
+    already there, else a new one from frame `start`), the rest n later; segment k's index now."""
+    prev = plan.segments[k - 1] if k > 0 else None
+    if prev is not None and _is_fill(prev):
+        prev.end_s = (int(round(prev.end_s * plan.fps)) + n) / plan.fps
+        _shift(plan, k, n)
+        return k
+    plan.segments.insert(k, _idle(plan, k, start, n))
+    _shift(plan, k + 1, n)
+    return k + 1
 
 
 def _idle(plan: Plan, k: int, start: int, n: int) -> Segment:
@@ -476,7 +488,7 @@ def _apply(plan: Plan, k: int, route: Route, tied: Ties) -> bool:
         seg.start_s = (start + n_old - n_new) / fps
         seg.end_s = (start + n_old) / fps
         prev = plan.segments[k - 1] if k > 0 else None
-        if prev is not None and prev.action == "stand" and prev.duration_source == "fill":
+        if prev is not None and _is_fill(prev):
             prev.end_s = seg.start_s
         else:
             plan.segments.insert(k, _idle(plan, k, start, n_old - n_new))
@@ -566,15 +578,7 @@ def _insert_idle(plan: Plan, k: int, n: int, tied: Ties, until: int | None = Non
     seg = plan.segments[k]
     fps = plan.fps
     start = int(round(seg.start_s * fps))
-    prev = plan.segments[k - 1] if k > 0 else None
-    if prev is not None and prev.action == "stand" and prev.duration_source == "fill":
-        prev.end_s = (int(round(prev.end_s * fps)) + n) / fps  # a wait already there: longer
-        _shift(plan, k, n)
-        after = k + 1
-    else:
-        plan.segments.insert(k, _idle(plan, k, start, n))
-        _shift(plan, k + 1, n)
-        after = k + 2
+    after = _stand_before(plan, k, start, n) + 1
     # a tied segment itself moves with its tie; else the time comes out of a later fill if one is free
     if (id(seg) not in tied and _absorb(plan, after, n, tied)) or tied.later(plan, seg, max(start, until or 0), n):
         return True
@@ -595,13 +599,13 @@ def _absorb(plan: Plan, k: int, n: int, tied: Ties) -> bool:
         if id(s) in tied:
             break
         frames = int(round((s.end_s - s.start_s) * fps))
-        if s.action == "stand" and s.duration_source == "fill" and frames > n:
+        if _is_fill(s) and frames > n:
             s.end_s = (int(round(s.end_s * fps)) - n) / fps
             _shift(plan, j + 1, -n)
             return True
     last = plan.segments[-1]
     return k >= len(plan.segments) - 1 or all(
-        x.action == "stand" and x.duration_source == "fill" for x in plan.segments[k:]) or (
+        _is_fill(x) for x in plan.segments[k:]) or (
         k == len(plan.segments) - 1 and last.action == "stand")
 
 
@@ -633,7 +637,7 @@ def _repad(plans: dict[str, Plan]) -> None:
         if have == end:
             continue
         start = int(round(last.start_s * fps))
-        if last.action == "stand" and last.duration_source == "fill" and end > start:
+        if _is_fill(last) and end > start:
             last.end_s = end / fps
         elif have < end:
             p.segments.append(Segment.model_construct(
