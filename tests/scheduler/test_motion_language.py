@@ -314,3 +314,20 @@ def test_a_motion_verb_the_database_cannot_do_is_named():
 def test_simultaneity_said_on_either_verb_or_by_a_leading_participle(scheduler, text, gait):
     (seg,) = scheduler.plan(text, OPEN).segments
     assert seg.action == gait and seg.layer is not None and seg.layer.action.startswith("wave")
+
+
+def test_a_run_then_a_turn_is_a_run_ahead_and_a_quarter_turn(scheduler):
+    # only a plain walk bends into the walk-turn clip; a run keeps its gait and then turns
+    plan = scheduler.plan("He runs and turns left.", OPEN)
+    run, turn = plan.segments
+    assert run.action == "run" and abs(_local(plan, run.path[-1])[0]) < 1e-3  # ahead, not a sidestep
+    assert turn.kind == "locomotion" and (turn.facing[-1] - run.facing[-1]) % 360 == pytest.approx(90.0)
+    bent = scheduler.plan("He walks slowly and then turns right.", OPEN).segments
+    assert [s.action for s in bent] == ["walk-turn-right"] and bent[0].story_span == [0, 36]
+
+
+def test_a_walk_to_a_place_then_a_turn_turns_there(scheduler):
+    plan = scheduler.plan("He walks to the post and turns right.", OPEN)
+    walk, turn = plan.segments
+    assert (walk.location, walk.story_span) == ("post", [0, 20])
+    assert turn.story_span == [25, 36] and (turn.facing[-1] - walk.facing[-1]) % 360 == pytest.approx(270.0)

@@ -9,7 +9,8 @@ again": each verb of the sentence with the words that hang from it in the depend
     locomotion verb ("takes N steps")  -> 'relative' (direction from forward, backward, left,
         right, sideways, diagonally; distance in metres or steps; speed in m/s or words),
         'circle', 'wander' ("walks around"), or back to the start
-    turning verb                       -> 'turn' (left, right, around, by N deg)
+    turning verb                       -> 'turn' (left, right, around, by N deg); a plain walk
+        then a quarter turn to a side ("walks and turns left") -> one 'wander' that bends
     stance verb                        -> 'stand' (no travel)
     gesture verb                       -> 'action' (gestures.gesture)
     again / repeat                     -> the previous verb's steps once more
@@ -100,6 +101,7 @@ class MotionGrammar:
         pending_while: VerbPhrase | None = None  # "while running, he waves": the while-clause came first
         said = parsed.to_story[base]  # by_verb: where the words of the verb before this one ended
         later: dict[int, list[list[Step]]] = {}  # verb index -> the steps of a "before" clause said ahead of it
+        prev: VerbPhrase | None = None  # the verb of the steps last added
         for v in verbs:
             # a quantity's words count where the quantity belongs (own_q), not where the parse hangs them
             ends = [t for t in v.own if t.dep_ not in ("punct", "cc") and t.lower_ != "then" and t.i not in in_quantity
@@ -147,6 +149,12 @@ class MotionGrammar:
                 continue
             if steps and v.at != v.token.idx and groups:  # a gapped part: as long as the part it goes on from
                 steps = [_as_long_as(st, groups[-1][-1]) for st in steps]
+            bent = None if prev is None or not groups else \
+                _turning_walk(groups[-1], prev, steps, v, own_q, parsed.story)
+            prev = v
+            if bent is not None:  # "walks and turns left": one walk that bends
+                groups[-1] = bent
+                continue
             after_while = pending_while is not None and pending_while.token.head.i == v.token.i
             if (vp.is_simultaneous(v) or after_while) and steps and groups:
                 layered = layer_steps(groups[-1], steps)
@@ -351,6 +359,29 @@ def _around(v: VerbPhrase, ends: list[Token], verbs: list[VerbPhrase]) -> list[T
     lo = max((i for i in others if i < v.token.i), default=-1)
     hi = min((i for i in others if i > v.token.i), default=len(v.token.doc))
     return [t for t in ends if lo < t.i < hi] or ends
+
+
+def _turning_walk(walked: list[Step], walk: VerbPhrase, turned: list[Step] | None, turn: VerbPhrase,
+                  turn_qs: list[Quantity], story: str) -> list[Step] | None:
+    """"walks and turns left (for 2 s)": a walk saying no direction, distance or speed, then a
+    quarter turn to a side said with no angle, is one walk that bends (the walk-turn clip,
+    Timeline.wander); None for any other two motions."""
+    if len(walked) != 1 or not turned or len(turned) != 1:
+        return None
+    (w,), (t,) = walked, turned
+    plain_walk = (w.kind == "relative" and w.action == "walk" and w.distance_m is None and w.steps is None
+                  and w.speed_mps is None and not w.as_previous and w.layer is None
+                  and vp.direction(walk, {x.lower_ for x in walk.own}) is None)
+    side = vp.side(turn)
+    plain_turn = (t.kind == "turn" and abs(t.turn_deg) == 90.0 and not t.in_place and side is not None
+                  and not any(q.kind == "angle" for q in turn_qs) and not vp.is_simultaneous(turn))
+    if not (plain_walk and plain_turn) or (w.duration_s is not None and t.duration_s is not None):
+        return None
+    if w.span is None or t.span is None:
+        return None
+    span = (w.span[0], t.span[1])
+    return [replace(w, kind="wander", action=f"walk-turn-{side}", duration_s=t.duration_s or w.duration_s,
+                    span=span, source=story[span[0]:span[1]])]
 
 
 def _spanned(read: Callable[[str], list[Step]], words: str, span: tuple[int, int]) -> list[Step]:

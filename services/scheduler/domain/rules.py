@@ -1,7 +1,7 @@
 """The place parser: the words of one verb that name scene places, read as Steps (story_reader.py
 hands it those words from the dependency parse, except a plain walk to one place, which it reads
 from the parse itself; the place parser reads whole sentences only where the parse finds no step
-in one, and for the turning walk).
+in one).
 
 Pipeline: clauses (clauses.py) -> misspelt destinations corrected once per story, with a
 warning (spelling.py) -> verbs in each clause (verbs.py) -> one Step per verb from the words
@@ -95,16 +95,6 @@ class RulesParser:
                 clause.tokens = corrected(clause.tokens, self._fixes)
             steps.extend(self._sentence(part, cs))
         return steps
-
-    def turning_walk(self, sentence: str) -> bool:
-        """"walks and turns left (for 2 s)": one turning walk, the rules' reading (no distance,
-        direction or count said besides)."""
-        toks = clauses.tokens(clauses.normalise(sentence))
-        said = {"forward", "forwards", "backward", "backwards", "around", "degrees", "steps", "metres",
-                "meters", "m", "place", "times", "twice", "again"}
-        # "makes a turn" is no walk
-        walks = {t for t in toks if mg.LOCOMOTION_FORMS.get(t) not in (None, *VAGUE_MOVES)}
-        return turn(toks) is not None and bool(walks) and not set(toks) & said
 
     # ---------------------------------------------------------------- sentence level
     def _sentence(self, sentence: str, cs: list[Clause]) -> list[Step]:

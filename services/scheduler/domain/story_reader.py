@@ -10,8 +10,7 @@ any other verb that name a place are grounded by the place parser (rules.py: sev
 "there", "home", misspellings). A sentence that goes from place to place and says nothing only the grammar
 reads (no turn, direction or "while") is read verb by verb as the place parser reads such
 sentences (MotionGrammar.sentence_steps' `by_verb`), and where its parse finds no step at all
-(word salad) the place parser reads its words; a walk that bends ("walks and turns left") is
-the place parser's turning walk. Each Step keeps the characters of the story it came from
+(word salad) the place parser reads its words. Each Step keeps the characters of the story it came from
 (Step.span -> Segment.story_span).
 """
 
@@ -82,9 +81,6 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
             part = text[a:b]
             if not part.strip() or (not place and grammar.about_someone_else(sent)):
                 continue  # "The crowd cheers.": not the character's
-            if rules.turning_walk(part):
-                steps += _with_spans(rules.sentence_steps(part), story, lo + a, lo + b)
-                continue
             got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s, placed=place_of,
                                                 by_verb=rules.sentence_steps if place else None)
             if place and not got:  # word salad naming a place: the rules' reading of its words
