@@ -91,3 +91,16 @@ def test_walks_and_gestures_at_places_are_grounded_from_the_parse(scheduler, mon
     assert _played(scheduler, story) == [  # the walk to the stage is the scheduler's, to reach the kicks
         "walk@clock tower", "walk@cafe", "walk@stage", "kick@stage", "kick@stage", "dance-short@stage",
         "run@library", "call@library"]
+
+
+def test_a_negated_verb_is_not_played_and_is_named(scheduler):
+    plan = scheduler.plan("He does not walk to the bench, he runs to the gate. He walks to the pond without "
+                          "stopping and does not wave.", load_scene_dict("park"))
+    assert [f"{s.action}@{s.location}" for s in plan.segments] == ["run@gate", "walk@pond"]
+    assert any("'He does not walk to the bench' left out" in w for w in plan.warnings)
+    assert any("'does not wave' left out" in w for w in plan.warnings)
+
+
+def test_a_walk_backwards_to_a_place_keeps_its_legs(scheduler):
+    assert _played(scheduler, "She walks slowly backwards to the statue, then to the pond.", "park") == [
+        "walk-back@statue", "walk@pond"]

@@ -114,6 +114,9 @@ class MotionGrammar:
             last = max([t.idx + len(t) for t in ends] + [q.end + base for q in own_q])
             span = parsed.span(first, last)
             source = parsed.story[span[0]:span[1]]
+            if vp.negated(v):  # "does not wave", "without stopping": nothing to play
+                warnings.append(f"'{source}' left out: the story says it does not happen.")
+                continue
             mine = by_verb is not None or vp.the_character(v, self.protagonist)
             got = placed(source, v, parsed) if placed is not None and mine else None
             own_style = style

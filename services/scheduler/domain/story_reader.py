@@ -93,9 +93,8 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
 
 # prepositions that make the place noun they govern a walk's destination
 _TO = frozenset({"to", "towards", "toward", "into", "onto"})
-# words that make a verb's words more than a walk to a place or an action at one: the rules'
-# reading (walked backwards, several legs, a negation)
-_NOT_PLAIN = frozenset({"backwards", "backward"}) | lx.NEGATIONS
+# a walk to a place said with one of these is walked backwards ("walks backwards to the bench")
+_BACKWARDS = frozenset({"backwards", "backward"})
 _SHOW_FORMS = frozenset({"show", "shows", "showed", "showing"})
 _NOT_PLACES = frozenset(NOT_PLACES) | lx.START_WORDS
 
@@ -148,7 +147,7 @@ def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: Locatio
     unnamed = clauses.tokens(clauses.normalise(index.without_names(words)))
     spotted = [w for w in unnamed
                if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS]
-    if spotted != [form] or not _NOT_PLAIN.isdisjoint(tokens) or rules.corrects(tokens):
+    if spotted != [form] or rules.corrects(tokens):
         return None
     places = []
     for t in verb.own:
@@ -176,9 +175,11 @@ def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, max_s: floa
     legs = _legs(vw)
     if legs is None or len(legs) != len(vw.places):
         return None
-    action, factor = mg.LOCOMOTION_VERBS[mg.LOCOMOTION_FORMS[vw.form]]
+    walked, factor = mg.LOCOMOTION_VERBS[mg.LOCOMOTION_FORMS[vw.form]]
     steps = []
     for leg, (_, name) in zip(legs, vw.places, strict=True):
+        action = "walk-back" if not _BACKWARDS.isdisjoint(leg[leg.index(vw.form) + 1:] if vw.form in leg else leg) \
+            else walked
         text = " ".join(leg)
         if [index.match(text[a:b]) for a, b in index.char_spans(text)] != [LocationMatch(name, None)]:
             return None  # each leg names its own place, once

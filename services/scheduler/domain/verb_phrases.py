@@ -288,6 +288,18 @@ def says_same_time(words: list[Token]) -> bool:
         t.lower_ == noun and any(c.lower_ == modifier for c in t.children)) for t in words)
 
 
+def negated(v: VerbPhrase) -> bool:
+    """"does not wave", "never bows", "without stopping", "instead of running": a motion the
+    story says does not happen."""
+    t = v.token
+    if any(c.dep_ == "neg" for c in t.children):
+        return True
+    head = t.head
+    if t.dep_ in ("pcomp", "pobj") and head.lower_ == "without":
+        return True
+    return t.dep_ in ("pcomp", "pobj") and head.lower_ == "of" and any(c.lower_ == "instead" for c in head.children)
+
+
 def is_simultaneous(v: VerbPhrase) -> bool:
     """"while waving", "as he walks", a participle ("walks forward waving his hand"), or "... and
     waves at the same time / simultaneously", the phrase on either verb of the pair or right
