@@ -104,3 +104,12 @@ def test_a_negated_verb_is_not_played_and_is_named(scheduler):
 def test_a_walk_backwards_to_a_place_keeps_its_legs(scheduler):
     assert _played(scheduler, "She walks slowly backwards to the statue, then to the pond.", "park") == [
         "walk-back@statue", "walk@pond"]
+
+
+def test_a_misspelt_place_is_grounded_from_the_parse_with_one_warning(scheduler):
+    plan = scheduler.plan("She walks to the benhc slowly and kicks the benhc. Then she runs to the fountian.",
+                          load_scene_dict("park"))
+    assert [f"{s.action}@{s.location}" for s in plan.segments] == ["walk@bench", "kick@bench", "run@fountain"]
+    assert plan.segments[0].speed_mps < plan.segments[2].speed_mps  # "slowly" is the walk's
+    assert [w for w in plan.warnings if "taken to mean" in w] == [
+        "'benhc' taken to mean location 'bench'.", "'fountian' taken to mean location 'fountain'."]

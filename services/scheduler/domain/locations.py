@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import difflib
 import functools
 import re
@@ -61,6 +62,20 @@ class LocationIndex:
         self._lengths = sorted({len(k) for k in self._by_key}, reverse=True)
         self._firsts = {k[0] for k in self._by_key}  # most story words start no name: skipped at once
         self._flat = {" ".join(k): v for k, v in self._by_key.items()}
+
+    def with_aliases(self, aliases: dict[str, str]) -> LocationIndex:
+        """This index with more phrases naming locations ({phrase: canonical name}): a story's
+        misspelt names ("fountian") read as the names they were taken to mean."""
+        out = copy.copy(self)
+        out._by_key = dict(self._by_key)
+        for phrase, name in aliases.items():
+            key = tuple(name_tokens(phrase))
+            if key:
+                out._by_key.setdefault(key, name)
+        out._lengths = sorted({len(k) for k in out._by_key}, reverse=True)
+        out._firsts = {k[0] for k in out._by_key}
+        out._flat = {" ".join(k): v for k, v in out._by_key.items()}
+        return out
 
     def find(self, tokens: list[str]) -> tuple[str, int, int] | None:
         """First (leftmost, then longest) exact name occurrence in normalised tokens.

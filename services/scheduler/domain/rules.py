@@ -82,9 +82,14 @@ class RulesParser:
         """`name` is the place mentioned last (a walk to it grounded elsewhere): "waves there" means it."""
         self._last_mentioned = name
 
-    def corrects(self, tokens: list[str]) -> bool:
-        """Whether the story's spelling corrections change any of `tokens`."""
-        return corrected(tokens, self._fixes) != tokens
+    @property
+    def misspellings(self) -> dict[str, str]:
+        """The story's misspelt destinations and the location names they were taken to mean."""
+        return {" ".join(fix.wrong): fix.name for fix in self._fixes}
+
+    def corrected(self, tokens: list[str]) -> list[str]:
+        """`tokens` with the story's misspelt destinations spelt as their names."""
+        return corrected(tokens, self._fixes)
 
     def sentence_steps(self, sentence: str, normalised: bool = False) -> list[Step]:
         """The Steps of one sentence (after begin()), in performed order."""

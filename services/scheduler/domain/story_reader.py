@@ -46,6 +46,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     """The story's Steps in order and the warnings met reading it."""
     rules = RulesParser(index, limits.max_step_s, open_forms)
     rules.begin(story)
+    index = index.with_aliases(rules.misspellings)  # "walks to the fountian": the fountain, warned once
     grammar = MotionGrammar(limits, open_forms, protagonist(story))
     steps: list[Step] = []
     warnings: list[str] = []
@@ -137,17 +138,19 @@ class _VerbWords:
 
 def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: LocationIndex, rules: RulesParser,
                 open_forms: Mapping[str, str] | None) -> _VerbWords | None:
-    """The verb's words when they are its alone (no other verb the place parser knows, no
-    negation, no misspelt name), else None."""
+    """The verb's words when they are its alone (no other verb the place parser knows), else
+    None; a misspelt place name in them reads as the name (the index has it as an alias)."""
     tok = verb.token
     a, b = parsed.span(tok.idx, tok.idx + len(tok))
     form = parsed.story[a:b].lower()
     cut = clauses.split(clauses.normalise(words))
+    for c in cut:
+        c.tokens = rules.corrected(c.tokens)
     tokens = [w for c in cut for w in c.tokens]
     unnamed = clauses.tokens(clauses.normalise(index.without_names(words)))
     spotted = [w for w in unnamed
                if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS]
-    if spotted != [form] or rules.corrects(tokens):
+    if spotted != [form]:
         return None
     places = []
     for t in verb.own:
