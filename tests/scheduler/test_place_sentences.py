@@ -3,6 +3,8 @@ the small model's misreadings of the commonest shapes repaired, each verb with i
 
 from __future__ import annotations
 
+import pytest
+
 from proto.v1.plan import Scene
 from services.scheduler.domain.language_model import shared_language
 from services.scheduler.domain.locations import LocationIndex
@@ -113,3 +115,10 @@ def test_a_misspelt_place_is_grounded_from_the_parse_with_one_warning(scheduler)
     assert plan.segments[0].speed_mps < plan.segments[2].speed_mps  # "slowly" is the walk's
     assert [w for w in plan.warnings if "taken to mean" in w] == [
         "'benhc' taken to mean location 'bench'.", "'fountian' taken to mean location 'fountain'."]
+
+
+def test_a_walk_there_and_back_is_read_from_the_parse(scheduler):
+    story = "He walks to the pond and back to the bench. He runs to the gate, then back."
+    plan = scheduler.plan(story, load_scene_dict("park"))
+    assert [f"{s.action}@{s.location}" for s in plan.segments] == ["walk@pond", "walk@bench", "run@gate", "run@bench"]
+    assert plan.segments[3].path[-1] == pytest.approx(plan.segments[1].path[-1], abs=0.5)  # back where it came from

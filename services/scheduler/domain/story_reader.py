@@ -176,33 +176,37 @@ def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, max_s: floa
         if noun.dep_ != "pobj" or prep.lower_ not in _TO or noun.i < tok.i or (k == 0 and on.i != tok.i):
             return None
     legs = _legs(vw)
+    if legs is not None and len(legs) == len(vw.places) + 1 and legs[-1][:2] == [vw.form, "back"] \
+            and not index.char_spans(" ".join(legs[-1])):
+        legs, way_back = legs[:-1], legs[-1]  # "walks to the gate and then back": back where it came from
+    else:
+        way_back = None
     if legs is None or len(legs) != len(vw.places):
         return None
     walked, factor = mg.LOCOMOTION_VERBS[mg.LOCOMOTION_FORMS[vw.form]]
     steps = []
-    for leg, (_, name) in zip(legs, vw.places, strict=True):
+    for leg, name in [*zip(legs, [n for _, n in vw.places], strict=True), *([(way_back, None)] if way_back else [])]:
         action = "walk-back" if not _BACKWARDS.isdisjoint(leg[leg.index(vw.form) + 1:] if vw.form in leg else leg) \
             else walked
         text = " ".join(leg)
-        if [index.match(text[a:b]) for a, b in index.char_spans(text)] != [LocationMatch(name, None)]:
+        if name is not None and [index.match(text[a:b]) for a, b in index.char_spans(text)] != \
+                [LocationMatch(name, None)]:
             return None  # each leg names its own place, once
         duration, _ = stated_duration(leg, max_s)
         steps.append(Step("locomotion", action, style_of(" ".join(clauses.tokens(index.without_names(text)))),
-                          name, duration,
-                          factor * speed_factor(leg), source=text))
+                          name, duration, factor * speed_factor(leg), back=name is None, source=text))
     return steps
 
 
 def _legs(vw: _VerbWords) -> list[list[str]] | None:
     """The tokens of each leg of a walk as the place parser glues its clauses: a clause going on
     from the walk ("then to the gazebo") is a leg said with the walk's verb, a verbless clause
-    ("slowly") joins the leg before it, or after a sequence word the leg after it."""
+    ("slowly") joins the leg before it, or after a sequence word the leg after it; "then back (to the
+    gate)" is a leg, "walks to the gate and walks to the pond" two."""
     legs: list[list[str]] = []
     pending: list[str] = []
     for c in vw.cut:
         if vw.form in c.tokens or c.tokens[0] in clauses.CONTINUES_MOVE:
-            if c.tokens[0] == "back" or (legs and vw.form in c.tokens):
-                return None  # "..., back to the gate", the verb said again: the rules' reading
             legs.append(pending + (c.tokens if vw.form in c.tokens else [vw.form, *c.tokens]))
             pending = []
         elif legs and c.conn not in clauses.SEQUENCE:
