@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 
 from proto.v1.plan import Scene
+from services.scheduler.domain import SchedulerError
 from services.scheduler.domain.language_model import shared_language
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.parsed_text import PLACE_NOUN, prepare_many
@@ -122,3 +123,9 @@ def test_a_walk_there_and_back_is_read_from_the_parse(scheduler):
     plan = scheduler.plan(story, load_scene_dict("park"))
     assert [f"{s.action}@{s.location}" for s in plan.segments] == ["walk@pond", "walk@bench", "run@gate", "run@bench"]
     assert plan.segments[3].path[-1] == pytest.approx(plan.segments[1].path[-1], abs=0.5)  # back where it came from
+
+
+def test_a_place_sentence_with_nothing_to_play_is_a_422_naming_it(scheduler):
+    with pytest.raises(SchedulerError) as err:
+        scheduler.plan("He never waves at the fountain.", load_scene_dict("park"))
+    assert err.value.status == 422 and "'He never waves at the fountain' left out" in err.value.message

@@ -9,8 +9,8 @@ place is read from the parse as well (a place noun, "there", "home", a to-phrase
 any other verb that name a place are grounded by the place parser (rules.py: several legs, actions at a place,
 "there", "home", misspellings). A sentence that goes from place to place and says nothing only the grammar
 reads (no turn, direction or "while") is read verb by verb as the place parser reads such
-sentences (MotionGrammar.sentence_steps' `by_verb`), and where its parse finds no step at all
-(word salad) the place parser reads its words. Each Step keeps the characters of the story it came from
+sentences (MotionGrammar.sentence_steps' `by_verb`); where its parse finds no step at all (word
+salad) it has none. Each Step keeps the characters of the story it came from
 (Step.span -> Segment.story_span).
 """
 
@@ -79,13 +79,10 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
         parsed = next(docs)
         for sent in parsed.doc.sents:  # type: ignore[attr-defined]
             a, b = parsed.span(sent.start_char, sent.end_char)
-            part = text[a:b]
-            if not part.strip() or (not place and grammar.about_someone_else(sent)):
+            if not text[a:b].strip() or (not place and grammar.about_someone_else(sent)):
                 continue  # "The crowd cheers.": not the character's
             got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s, placed=place_of,
                                                 by_verb=rules.sentence_steps if place else None)
-            if place and not got:  # word salad naming a place: the rules' reading of its words
-                got, notes = _with_spans(rules.sentence_steps(part), text, a, b), []
             steps += [replace(st, span=None if st.span is None else (st.span[0] + lo, st.span[1] + lo))
                       for st in got]
             warnings += notes
@@ -309,23 +306,4 @@ def _parts(steps: list[Step], words: str) -> list[Step]:
             continue
         out.append(replace(step, span=(a, b + len(said[-1]))))
         cursor = b + len(said[-1])
-    return out
-
-
-def _with_spans(steps: list[Step], story: str, lo: int, hi: int) -> list[Step]:
-    """The rules' steps with the characters of their clause (its first to last word, found in
-    order in the sentence's own text), else the whole sentence."""
-    low = story.lower()
-    cursor = lo
-    out = []
-    for step in steps:
-        span = (lo, hi)
-        words = (step.source or "").split()
-        if words:
-            a = low.find(words[0].replace("_", " "), cursor, hi)
-            b = low.find(words[-1].replace("_", " "), max(a, cursor), hi) if a >= 0 else -1
-            if a >= 0 and b >= 0:
-                span = (a, b + len(words[-1]))
-                cursor = a
-        out.append(replace(step, span=span))
     return out
