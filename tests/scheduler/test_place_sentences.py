@@ -129,3 +129,10 @@ def test_a_place_sentence_with_nothing_to_play_is_a_422_naming_it(scheduler):
     with pytest.raises(SchedulerError) as err:
         scheduler.plan("He never waves at the fountain.", load_scene_dict("park"))
     assert err.value.status == 422 and "'He never waves at the fountain' left out" in err.value.message
+
+
+def test_a_gesture_place_said_first_or_in_front_of_is_where_it_happens(scheduler):
+    # the planner walks there first: the gestures are at the places said
+    assert _played(scheduler, "At the fountain, he dances for 8 seconds. He bows for two seconds in front of "
+                              "the statue.", "park") == ["walk@fountain", "dance-short@fountain", "walk@statue",
+                                                         "bow@statue"]

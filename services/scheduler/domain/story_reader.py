@@ -215,6 +215,16 @@ def _legs(vw: _VerbWords) -> list[list[str]] | None:
     return legs if legs and vw.form in legs[0] else None
 
 
+def _place_prep(noun: Token) -> str:
+    """The preposition of a place noun as the lexicon names it: "at", "in_front_of", "next_to"."""
+    head = noun.head
+    if head.lower_ == "of" and head.head.lower_ == "front" and head.head.head.lower_ == "in":
+        return "in_front_of"
+    if head.lower_ == "to" and head.head.lower_ == "next":
+        return "next_to"
+    return head.lower_
+
+
 def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: float) -> list[Step] | None:
     """A gesture at a scene place ("kicks twice at the bench", "dances for ten seconds by the
     pond", "dances there": the place named before), read from the parse: the place noun that
@@ -232,9 +242,12 @@ def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: 
     if vw.places:
         (noun, name), = vw.places
         head = noun.head
-        if noun.i < verb.token.i or any(t.dep_ != "det" for t in noun.doc[head.i + 1:noun.i]):
+        if any(t.dep_ != "det" for t in noun.doc[head.i + 1:noun.i]):
             return None
-        if noun.dep_ == "pobj" and head.lower_ in lx.ACTION_PLACE_PREPS:
+        at = _place_prep(noun)
+        if noun.i < verb.token.i and not (at in lx.ACTION_PLACE_PREPS and verb.token in head.ancestors):
+            return None  # "At the fountain, he dances": the place said first, on the verb
+        if noun.dep_ == "pobj" and at in lx.ACTION_PLACE_PREPS:
             place = name
         elif not (noun.dep_ == "dobj" and head.i == verb.token.i):
             return None
