@@ -136,3 +136,13 @@ def test_a_gesture_place_said_first_or_in_front_of_is_where_it_happens(scheduler
     assert _played(scheduler, "At the fountain, he dances for 8 seconds. He bows for two seconds in front of "
                               "the statue.", "park") == ["walk@fountain", "dance-short@fountain", "walk@statue",
                                                          "bow@statue"]
+
+
+def test_walks_there_around_a_place_and_waits_at_one_read_from_the_parse(scheduler):
+    plan = scheduler.plan("She looks at the statue. She walks there. He walks around the fountain for ten seconds. "
+                          "She waits at the bench for 4 seconds.", load_scene_dict("park"))
+    assert [f"{s.kind}:{s.action}@{s.location}" for s in plan.segments] == [
+        "locomotion:walk@statue", "locomotion:walk@fountain", "locomotion:walk@fountain", "locomotion:walk@bench",
+        "action:stand@bench"]
+    assert plan.segments[2].end_s - plan.segments[2].start_s == pytest.approx(10.0)
+    assert plan.segments[4].end_s - plan.segments[4].start_s == pytest.approx(4.0)

@@ -30,7 +30,14 @@ from services.scheduler.domain.language_model import LanguageModel
 from services.scheduler.domain.locations import LocationIndex, LocationMatch
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
 from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
-from services.scheduler.domain.rules import ParseResult, RulesParser, speed_factor, stated_duration, style_of
+from services.scheduler.domain.rules import (
+    STANDING_WAITS,
+    ParseResult,
+    RulesParser,
+    speed_factor,
+    stated_duration,
+    style_of,
+)
 from services.scheduler.domain.spelling import NOT_PLACES
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
@@ -65,8 +72,9 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
         if not _names_place(_tokens_of(words, verb, parsed), parsed, index):
             return None
         vw = _verb_words(words, verb, parsed, index, rules, open_forms)
-        got = None if vw is None else (_walk_to(vw, verb, index, limits.max_step_s)
-                                        or _action_at(vw, verb, rules.last_place, limits.max_step_s))
+        got = None if vw is None else (_walk_to(vw, verb, index, rules.last_place, limits.max_step_s)
+                                        or _action_at(vw, verb, rules.last_place, limits.max_step_s)
+                                        or _stand_at(vw, limits.max_step_s))
         if got is not None:
             if vw is not None and vw.places:
                 rules.remember(vw.places[-1][1])
@@ -159,14 +167,25 @@ def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: Locatio
     return _VerbWords(form, cut, tokens, unnamed, places)
 
 
-def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, max_s: float) -> list[Step] | None:
+def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place: str | None,
+             max_s: float) -> list[Step] | None:
     """A locomotion verb whose words go to scene places, each the object of "to" / "towards" /
     "into" / "onto" ("she walks slowly to the bench", "walks to the well, then to the gazebo"),
     read from the parse: each place noun's story words are a leg's destination, the first leg's
-    preposition hung on the verb. None for any other verb's words."""
-    if vw.form not in mg.LOCOMOTION_FORMS or not vw.places:
+    preposition hung on the verb; "walks there" goes to the place named before, "walks around
+    the fountain" there and then around it. None for any other verb's words."""
+    if vw.form not in mg.LOCOMOTION_FORMS:
         return None
     tok = verb.token
+    after = vw.tokens[vw.tokens.index(vw.form) + 1:] if vw.form in vw.tokens else []
+    if not vw.places:
+        if "there" in after and last_place is not None and _BACKWARDS.isdisjoint(after) and len(vw.cut) == 1:
+            return [_leg(vw, vw.tokens, last_place, index, max_s)]
+        return None
+    if len(vw.places) == 1 and len(vw.cut) == 1 and vw.places[0][0].head.lower_ in ("around", "round") \
+            and vw.places[0][0].head.head.i == tok.i and _BACKWARDS.isdisjoint(after) and "there" not in after:
+        there = _leg(vw, vw.tokens, vw.places[0][1], index, max_s)  # "walks around the fountain (for 10 s)"
+        return [replace(there, duration_s=None), replace(there, kind="wander")]
     for k, (noun, _) in enumerate(vw.places):
         prep = noun.head
         on = prep.head if prep.head.lower_ != "back" else prep.head.head  # "walks back to the gate"
@@ -180,19 +199,26 @@ def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, max_s: floa
         way_back = None
     if legs is None or len(legs) != len(vw.places):
         return None
-    walked, factor = mg.LOCOMOTION_VERBS[mg.LOCOMOTION_FORMS[vw.form]]
     steps = []
-    for leg, name in [*zip(legs, [n for _, n in vw.places], strict=True), *([(way_back, None)] if way_back else [])]:
-        action = "walk-back" if not _BACKWARDS.isdisjoint(leg[leg.index(vw.form) + 1:] if vw.form in leg else leg) \
-            else walked
+    named: list[tuple[list[str], str | None]] = [*zip(legs, [n for _, n in vw.places], strict=True)]
+    for leg, name in named + ([(way_back, None)] if way_back else []):
         text = " ".join(leg)
         if name is not None and [index.match(text[a:b]) for a, b in index.char_spans(text)] != \
                 [LocationMatch(name, None)]:
             return None  # each leg names its own place, once
-        duration, _ = stated_duration(leg, max_s)
-        steps.append(Step("locomotion", action, style_of(" ".join(clauses.tokens(index.without_names(text)))),
-                          name, duration, factor * speed_factor(leg), back=name is None, source=text))
+        steps.append(_leg(vw, leg, name, index, max_s))
     return steps
+
+
+def _leg(vw: _VerbWords, leg: list[str], name: str | None, index: LocationIndex, max_s: float) -> Step:
+    """One leg of a walk: to place `name` (None: back where it came from), from its tokens."""
+    walked, factor = mg.LOCOMOTION_VERBS[mg.LOCOMOTION_FORMS[vw.form]]
+    action = "walk-back" if not _BACKWARDS.isdisjoint(leg[leg.index(vw.form) + 1:] if vw.form in leg else leg) \
+        else walked
+    text = " ".join(leg)
+    duration, _ = stated_duration(leg, max_s)
+    return Step("locomotion", action, style_of(" ".join(clauses.tokens(index.without_names(text)))),
+                name, duration, factor * speed_factor(leg), back=name is None, source=text)
 
 
 def _legs(vw: _VerbWords) -> list[list[str]] | None:
@@ -213,6 +239,23 @@ def _legs(vw: _VerbWords) -> list[list[str]] | None:
     if pending and legs:
         legs[-1] += pending
     return legs if legs and vw.form in legs[0] else None
+
+
+def _stand_at(vw: _VerbWords, max_s: float) -> list[Step] | None:
+    """A standing wait ("waits at the bus stop for a minute", "stands there"): standing, at the
+    place that "at" / "by" / ... governs; "there" is no place of its own here (it stands where it
+    is). None for any other verb's words."""
+    if vw.form not in mg.IDLE_FORMS or mg.IDLE_FORMS[vw.form] not in STANDING_WAITS or len(vw.places) > 1 \
+            or len(vw.cut) > 1:
+        return None
+    place = None
+    if vw.places:
+        (noun, name), = vw.places
+        if noun.dep_ != "pobj" or _place_prep(noun) not in lx.ACTION_PLACE_PREPS:
+            return None
+        place = name
+    duration, _ = stated_duration(vw.tokens, max_s)
+    return [Step("stand", "stand", style_of(" ".join(vw.unnamed)), place, duration, source=" ".join(vw.tokens))]
 
 
 def _place_prep(noun: Token) -> str:
