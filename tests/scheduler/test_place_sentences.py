@@ -146,3 +146,20 @@ def test_walks_there_around_a_place_and_waits_at_one_read_from_the_parse(schedul
         "action:stand@bench"]
     assert plan.segments[2].end_s - plan.segments[2].start_s == pytest.approx(10.0)
     assert plan.segments[4].end_s - plan.segments[4].start_s == pytest.approx(4.0)
+
+
+def test_the_readings_moved_onto_the_parse_never_ask_the_place_parser(scheduler, monkeypatch):
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+    story = ("He walks to the fountian and turns left. He does not wave at the fountain. She walks backwards to the "
+             "pond, then to the oak tree. He runs to the flower bed and back to the bench. At the gate, he dances "
+             "for 5 seconds. She walks there. He walks around the statue. He waits at the kiosk for 3 seconds.")
+    # "She walks there": at the gate already, no segment
+    assert _played(scheduler, story, "park") == [
+        "walk@fountain", "walk-turn-left@fountain", "walk-back@pond", "walk@oak tree", "run@flower bed",
+        "run@bench", "walk@gate",
+        "dance-short@gate", "walk@statue", "walk@statue", "walk@kiosk", "stand@kiosk"]
