@@ -1,6 +1,7 @@
 """Word lists of the place parser (rules.py): styles, farewells, negations, prepositions and
-the durations said in words. The words of motion (verbs, directions, speeds, units) are the
-grammar of motion's (motion_grammar.py)."""
+the durations said in words, and the readers of a clause's style and speed words (style_of,
+speed_factor). The words of motion (verbs, directions, speeds, units) are the grammar of
+motion's (motion_grammar.py)."""
 
 from __future__ import annotations
 
@@ -76,3 +77,22 @@ DEST_PREPS = {"to", "towards", "toward", "into", "onto", "reach", "reaches", "ap
               "approaches", "visit", "visits", "enter", "enters", "for"}
 DETERMINERS = {"the", "a", "an", "his", "her", "their", "its", "this", "that", "some", "my",
                "our", "your"}
+
+
+def style_of(text: str) -> str | None:
+    """The style of the first style word of (lower-case) text, None when it says none."""
+    best: tuple[int, str] | None = None
+    for pat, style in STYLE_PATTERNS:
+        m = pat.search(text)
+        if m and (best is None or m.start() < best[0]):
+            best = (m.start(), style)
+    return best[1] if best else None
+
+
+def speed_factor(tokens: list[str]) -> float:
+    """The factor of the first speed word of a clause ("slowly", "very quickly", "in a hurry")."""
+    for i, tok in enumerate(tokens):
+        if tok in mg.SPEED_WORDS:
+            very = i > 0 and tokens[i - 1] in mg.INTENSIFIERS and tok in mg.VERY_SPEED
+            return mg.VERY_SPEED[tok] if very else mg.SPEED_WORDS[tok]
+    return 1.0

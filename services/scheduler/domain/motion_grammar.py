@@ -49,6 +49,11 @@ GESTURE_CARRIERS = frozenset({"throw", "deliver", "land"})
 
 # Idle verbs of the place parser: the time spent at a place (sit, relax: matched or named).
 IDLE_VERBS = frozenset({"wait", "rest", "pause", "stand", "linger", "stay", "sit", "relax", "idle", "loiter"})
+# idle verbs that mean standing still (IDLE_VERBS also has "sit", "relax": not standing)
+STANDING_WAITS = frozenset({"wait", "rest", "pause", "stand", "linger", "stay", "idle", "loiter"})
+# movement verbs that say nothing on their own ("goes to dance", "comes in through the path")
+VAGUE_MOVES = frozenset({"go", "come", "get", "make", "move", "head", "proceed", "continue", "travel",
+                         "cross", "reach", "visit", "approach", "return", "step", "climb"})
 # Stance: no travel, a standing pose held ("stands still", "waits", "stops").
 STANCE_VERBS = frozenset({"stand", "wait", "pause", "rest", "stay", "remain", "idle", "freeze",
                           "stop", "halt", "linger", "loiter", "hold"})

@@ -37,10 +37,10 @@ from services.scheduler.domain import verb_phrases as vp
 from services.scheduler.domain.errors import InvalidDuration, InvalidRequest
 from services.scheduler.domain.gestures import gesture
 from services.scheduler.domain.layering import layer_steps
+from services.scheduler.domain.lexicon import style_of
 from services.scheduler.domain.open_vocabulary import OPEN
 from services.scheduler.domain.parsed_text import ParsedText
 from services.scheduler.domain.quantities import Quantity, number_value, quantities
-from services.scheduler.domain.rules import VAGUE_MOVES, style_of
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
 
@@ -138,7 +138,7 @@ class MotionGrammar:
                 steps: list[Step] | None = here
             elif not mine:
                 steps = None  # "the birds are singing": not the character's motion
-            elif by_verb is not None and vp.move_lemma(v) in VAGUE_MOVES and not by_verb(source):
+            elif by_verb is not None and vp.move_lemma(v) in mg.VAGUE_MOVES and not by_verb(source):
                 steps = None
             else:
                 fallback = None if by_verb is None else partial(_spanned, by_verb, source, span)

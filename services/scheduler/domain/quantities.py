@@ -21,6 +21,7 @@ from typing import Literal
 
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
+from services.scheduler.domain.errors import InvalidDuration
 
 QuantityKind = Literal["distance", "steps", "speed", "time", "angle", "count"]
 
@@ -130,3 +131,22 @@ def quantities(text: str) -> list[Quantity]:
             break
     out.sort(key=lambda q: q.start)
     return out
+
+
+def stated_duration(tokens: list[str], max_step_s: float) -> tuple[float | None, int]:
+    """(seconds stated in a clause's tokens or None, repetitions), read as the grammar reads
+    them: "for 5 seconds", "for half a minute", "briefly", "twice", "a 10-second
+    dance". InvalidDuration for a zero, negative or too long one."""
+    qs = quantities(" ".join(tokens).replace("_", " "))
+    counts = [q for q in qs if q.kind == "count" and q.value >= 1]
+    reps = int(counts[-1].value) if counts else 1
+    times = [q for q in qs if q.kind == "time"]
+    if not times:
+        return None, reps
+    q = times[-1]
+    if q.value <= 0:
+        raise InvalidDuration(f"Duration must be positive: '{q.text}'.", "story")
+    if q.value > max_step_s:
+        raise InvalidDuration(
+            f"Duration '{q.text}' ({q.value:g} s) exceeds the limit of {max_step_s:g} s per step.", "story")
+    return q.value, reps

@@ -21,12 +21,14 @@ from services.scheduler.domain import clauses
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.clauses import Clause
-from services.scheduler.domain.errors import InvalidDuration, UnknownLocation
+from services.scheduler.domain.errors import UnknownLocation
 from services.scheduler.domain.gestures import gesture, sidestep, turn
+from services.scheduler.domain.lexicon import speed_factor, style_of
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.mentions import Mention, Mentions, prep_before
+from services.scheduler.domain.motion_grammar import STANDING_WAITS, VAGUE_MOVES
 from services.scheduler.domain.open_vocabulary import OPEN, open_phrase
-from services.scheduler.domain.quantities import quantities
+from services.scheduler.domain.quantities import quantities, stated_duration
 from services.scheduler.domain.spelling import (
     Correction,
     corrected,
@@ -36,12 +38,6 @@ from services.scheduler.domain.spelling import (
 )
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS, Verb, spot_verbs
-
-# idle verbs that mean standing still (motion_grammar.IDLE_VERBS also has "sit", "relax": not standing)
-STANDING_WAITS = frozenset({"wait", "rest", "pause", "stand", "linger", "stay", "idle", "loiter"})
-# movement verbs that say nothing on their own ("goes to dance", "comes in through the path")
-VAGUE_MOVES = frozenset({"go", "come", "get", "make", "move", "head", "proceed", "continue", "travel",
-                "cross", "reach", "visit", "approach", "return", "step", "climb"})
 
 
 @dataclass
@@ -229,50 +225,12 @@ class RulesParser:
         return None
 
 
-def style_of(text: str) -> str | None:
-    """The style of the first style word of (lower-case) text, None when it says none."""
-    best: tuple[int, str] | None = None
-    for pat, style in lx.STYLE_PATTERNS:
-        m = pat.search(text)
-        if m and (best is None or m.start() < best[0]):
-            best = (m.start(), style)
-    return best[1] if best else None
-
-
-def stated_duration(tokens: list[str], max_step_s: float) -> tuple[float | None, int]:
-    """(seconds stated in a clause's tokens or None, repetitions), read by quantities.py as the
-    grammar reads them: "for 5 seconds", "for half a minute", "briefly", "twice", "a 10-second
-    dance". InvalidDuration for a zero, negative or too long one."""
-    qs = quantities(" ".join(tokens).replace("_", " "))
-    counts = [q for q in qs if q.kind == "count" and q.value >= 1]
-    reps = int(counts[-1].value) if counts else 1
-    times = [q for q in qs if q.kind == "time"]
-    if not times:
-        return None, reps
-    q = times[-1]
-    if q.value <= 0:
-        raise InvalidDuration(f"Duration must be positive: '{q.text}'.", "story")
-    if q.value > max_step_s:
-        raise InvalidDuration(
-            f"Duration '{q.text}' ({q.value:g} s) exceeds the limit of {max_step_s:g} s per step.", "story")
-    return q.value, reps
-
-
 def distance_m(after: list[str]) -> float | None:
     """A sidestep's length: the first distance or step count said (a step 0.7 m), at most 5 m."""
     q = next((q for q in quantities(" ".join(after)) if q.kind in ("distance", "steps") and q.value > 0), None)
     if q is None:
         return None
     return min(q.value * (0.7 if q.kind == "steps" else 1.0), 5.0)
-
-
-def speed_factor(tokens: list[str]) -> float:
-    """The factor of the first speed word of a clause ("slowly", "very quickly", "in a hurry")."""
-    for i, tok in enumerate(tokens):
-        if tok in mg.SPEED_WORDS:
-            very = i > 0 and tokens[i - 1] in mg.INTENSIFIERS and tok in mg.VERY_SPEED
-            return mg.VERY_SPEED[tok] if very else mg.SPEED_WORDS[tok]
-    return 1.0
 
 
 def _pronoun_dest(after: list[str]) -> bool:

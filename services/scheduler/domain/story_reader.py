@@ -27,17 +27,13 @@ from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.clauses import Clause
 from services.scheduler.domain.gestures import gesture
 from services.scheduler.domain.language_model import LanguageModel
+from services.scheduler.domain.lexicon import speed_factor, style_of
 from services.scheduler.domain.locations import LocationIndex, LocationMatch
+from services.scheduler.domain.motion_grammar import STANDING_WAITS
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
 from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
-from services.scheduler.domain.rules import (
-    STANDING_WAITS,
-    ParseResult,
-    RulesParser,
-    speed_factor,
-    stated_duration,
-    style_of,
-)
+from services.scheduler.domain.quantities import stated_duration
+from services.scheduler.domain.rules import ParseResult, RulesParser
 from services.scheduler.domain.spelling import NOT_PLACES
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
