@@ -163,3 +163,16 @@ def test_the_readings_moved_onto_the_parse_never_ask_the_place_parser(scheduler,
         "walk@fountain", "walk-turn-left@fountain", "walk-back@pond", "walk@oak tree", "run@flower bed",
         "run@bench", "walk@gate",
         "dance-short@gate", "walk@statue", "walk@statue", "walk@kiosk", "stand@kiosk"]
+
+
+def test_farewells_raises_and_nouns_that_look_like_verbs_read_from_the_parse(scheduler, monkeypatch):
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+    story = ("She says goodbye to the statue. At the pond she throws both arms up. After the dance he is tired, so "
+             "he walks slowly to the oak tree.")
+    assert _played(scheduler, story, "park") == ["bye@None", "walk@pond", "raise-up-both-hands@pond",
+                                             "walk@oak tree/tired"]

@@ -97,6 +97,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
 _TO = frozenset({"to", "towards", "toward", "into", "onto"})
 # a walk to a place said with one of these is walked backwards ("walks backwards to the bench")
 _BACKWARDS = frozenset({"backwards", "backward"})
+_FAREWELL_VERBS = frozenset({"say", "says", "said", "saying", "wave", "waves", "waved", "waving"})
 _SHOW_FORMS = frozenset({"show", "shows", "showed", "showing"})
 _NOT_PLACES = frozenset(NOT_PLACES) | lx.START_WORDS
 
@@ -149,8 +150,12 @@ def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: Locatio
         c.tokens = rules.corrected(c.tokens)
     tokens = [w for c in cut for w in c.tokens]
     unnamed = clauses.tokens(clauses.normalise(index.without_names(words)))
-    spotted = [w for w in unnamed
-               if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS]
+    # "the steps", "after the dance": nouns ("to the cafe, bow" is a verb); "says goodbye": one verb
+    marked = clauses.tokens(clauses.normalise(_names_marked(words, index)))
+    spotted = [w for k, w in enumerate(marked)
+               if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS
+               and not (k > 0 and marked[k - 1] in ("the", "these", "those"))
+               and not (w in lx.FAREWELLS and k > 0 and marked[k - 1] in _FAREWELL_VERBS)]
     if spotted != [form]:
         return None
     places = []
@@ -161,6 +166,13 @@ def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: Locatio
             if hit is not None and hit.warning is None:
                 places.append((t, hit.name))
     return _VerbWords(form, cut, tokens, unnamed, places)
+
+
+def _names_marked(text: str, index: LocationIndex) -> str:
+    """`text` with each location name it says replaced by one word that is no verb."""
+    for a, b in reversed(index.char_spans(text)):
+        text = text[:a] + "named_place" + text[b:]
+    return text
 
 
 def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place: str | None,
@@ -270,13 +282,18 @@ def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: 
     "at" / "by" / "on" / ... governs right before it. A gesture whose words name a place
     otherwise ("kicks the tree", "calls out to a friend") is at none. None for any other verb's
     words."""
-    if vw.form not in mg.GESTURE_FORMS or vw.form in RAISE_FORMS or vw.form in _SHOW_FORMS:
+    if vw.form not in vw.tokens:
         return None
-    lemma = mg.GESTURE_FORMS[vw.form]
-    if lemma in ("say", "goodbye", "farewell") or len(vw.places) > 1 or \
+    after = vw.tokens[vw.tokens.index(vw.form) + 1:]
+    raised = vw.form in RAISE_FORMS and "up" in after[:5]  # "throws both arms up"
+    if (vw.form not in mg.GESTURE_FORMS and not raised) or (vw.form in RAISE_FORMS and not raised) \
+            or vw.form in _SHOW_FORMS:
+        return None
+    lemma = "raise" if raised else mg.GESTURE_FORMS[vw.form]
+    if (lemma == "say" and lx.FAREWELLS.isdisjoint(after[:3])) or lemma in ("goodbye", "farewell") \
+            or len(vw.places) > 1 or \
             any(c.tokens[0] in clauses.CONTINUES_MOVE for c in vw.cut if vw.form not in c.tokens):
         return None  # "waves, then to the gate": a leg (the rules' reading)
-    after = vw.tokens[vw.tokens.index(vw.form) + 1:]
     place: str | None = None
     if vw.places:
         (noun, name), = vw.places
@@ -288,8 +305,8 @@ def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: 
             return None  # "At the fountain, he dances": the place said first, on the verb
         if noun.dep_ == "pobj" and at in lx.ACTION_PLACE_PREPS:
             place = name
-        elif not (noun.dep_ == "dobj" and head.i == verb.token.i):
-            return None
+        elif noun.dep_ != "pobj" and not (noun.dep_ == "dobj" and head.i == verb.token.i):
+            return None  # "says goodbye to the statue": at no place
     if place is None and "there" in after:
         place = last_place  # "dances there": the place named before this verb
     duration, reps = stated_duration(vw.tokens, max_s)
