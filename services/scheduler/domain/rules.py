@@ -1,7 +1,11 @@
-"""The place parser: the words of one verb that name scene places, read as Steps (story_reader.py
-hands it those words from the dependency parse, except a plain walk to one place, which it reads
-from the parse itself; the place parser reads whole sentences only where the parse finds no step
-in one).
+"""The place parser: the words of one verb that name scene places, read as Steps, where the
+parse's own readers (story_reader.py: walks to places, legs, "there", "around", gestures and
+waits at a place, misspellings) do not read them: a verb they do not know there ("looks at the
+statue", "approaches the fountain", "makes her way to the bench", "goes back home"), several
+verbs in one verb's words, "to it", an unknown place (UnknownLocation, with the nearest), and
+the verb-by-verb reading of a vague move or a verb the grammar does not know ("sits for ten
+seconds", walked where there are no captions). It also finds the story's misspelt destinations
+once (spelling.py) and keeps the place named last ("waves there").
 
 Pipeline: clauses (clauses.py) -> misspelt destinations corrected once per story, with a
 warning (spelling.py) -> verbs in each clause (verbs.py) -> one Step per verb from the words
@@ -11,7 +15,6 @@ them), the gesture meant (gestures.py). Words that are part of a location name a
 Text is only ever data: it picks among known locations, vocabulary contents and styles, and
 durations are bounded by the settings.
 """
-
 from __future__ import annotations
 
 from collections.abc import Mapping

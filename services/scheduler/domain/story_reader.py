@@ -1,19 +1,18 @@
 """Story text -> Steps: every sentence parsed once and read by the grammar of motion.
 
 The sentences are parsed in one batch (spaCy, language_model.py, loaded on the first plan),
-the scene's place names parsed as one plain noun (parsed_text.py), and read by the grammar
-of motion from their dependency parse (motion_language.py). A walk to one scene place ("she
-walks back to the bench") is read from the parse too: the place noun that "to" / "towards" /
-"into" / "onto" governs under the verb names the destination. Which sentences and verbs name a
-place is read from the parse as well (a place noun, "there", "home", a to-phrase). The words of
-any other verb that name a place are grounded by the place parser (rules.py: several legs, actions at a place,
-"there", "home", misspellings). A sentence that goes from place to place and says nothing only the grammar
-reads (no turn, direction or "while") is read verb by verb as the place parser reads such
-sentences (MotionGrammar.sentence_steps' `by_verb`); where its parse finds no step at all (word
-salad) it has none. Each Step keeps the characters of the story it came from
-(Step.span -> Segment.story_span).
+the scene's place names, and the story's misspellings of them, parsed as one plain noun
+(parsed_text.py), and read by the grammar of motion from their dependency parse
+(motion_language.py). Which sentences and verbs name a place is read from the parse (a place
+noun, "there", "home", a to-phrase), and so are the verbs of those words: a walk to places (the
+place noun that "to" / "towards" / "into" / "onto" governs, legs "then to B" and "back to C",
+"backwards", "there", "around the fountain"), a gesture at a place (at / by / in front of ...,
+said before or after the verb, "there"), a wait at one. Anything else such words say goes to
+the place parser (rules.py; see there). A sentence that goes from place to place and says
+nothing only the grammar reads (no turn, direction or "while") is read verb by verb
+(MotionGrammar.sentence_steps' `by_verb`). Each Step keeps the characters of the story it came
+from (Step.span -> Segment.story_span).
 """
-
 from __future__ import annotations
 
 import re
