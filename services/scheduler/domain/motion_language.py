@@ -28,7 +28,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
-from functools import partial
 from typing import TYPE_CHECKING
 
 from services.scheduler.domain import lexicon as lx
@@ -79,17 +78,18 @@ class MotionGrammar:
     # ------------------------------------------------------------------ one sentence
     def sentence_steps(self, sent: Span, parsed: ParsedText, max_s: float,
                        placed: Callable[[str, VerbPhrase, ParsedText], list[Step] | None] | None = None,
-                       by_verb: Callable[[str], list[Step]] | None = None) -> tuple[list[Step], list[str]]:
+                       by_verb: bool = False) -> tuple[list[Step], list[str]]:
         """The Steps of one sentence, in the order performed, and its warnings. `placed` reads
         the words of a verb (and the verb, in the parse) that name a scene place: its Steps, or
-        None when the words name none. `by_verb`, given for a sentence that goes
+        None when the words name none. `by_verb`, for a sentence that goes
         from place to place ("walks happily to the kiosk and bows"), reads it verb by verb as
         such sentences are meant: every verb is the character's (a cast's reader gives each
         character its own sentences: "the first friend runs to the gate"), each verb's style is
         in its own words (the bow is not happy),
-        a vague move that names no place is no step ("comes into the park ... and walks to the
-        fountain"), and a verb the built-in grammar does not know is read from its words
-        (the rules parser's reading: "sits for ten seconds" walked where no captions are)."""
+        a vague move that names no place and says no way, side or time is no step ("comes into
+        the park ... and walks to the fountain"), and without captions a verb the built-in
+        grammar does not know is no step, or an idle one ("sits for ten seconds") the time
+        walked, as the paper does."""
         warnings: list[str] = []
         qs = quantities(sent.text)
         base = sent.start_char
@@ -117,13 +117,13 @@ class MotionGrammar:
             if vp.negated(v):  # "does not wave", "without stopping": nothing to play
                 warnings.append(f"'{source}' left out: the story says it does not happen.")
                 continue
-            mine = by_verb is not None or vp.the_character(v, self.protagonist)
+            mine = by_verb or vp.the_character(v, self.protagonist)
             got = placed(source, v, parsed) if placed is not None and mine else None
             own_style = style
-            if by_verb is not None:
+            if by_verb:
                 own_style = style_of(parsed.story[said:span[1]].lower())
             if got:  # "walks to the window (while waving)": the place grounded by the rules
-                if by_verb is not None:  # "Feeling tired, he walks to the library": the words before it too
+                if by_verb:  # "Feeling tired, he walks to the library": the words before it too
                     got = [st if st.style else replace(st, style=own_style) for st in got]
                 # a step with a span of its own has it within the verb's words
                 here = [replace(st, span=span if st.span is None else (span[0] + st.span[0], span[0] + st.span[1]))
@@ -138,11 +138,10 @@ class MotionGrammar:
                 steps: list[Step] | None = here
             elif not mine:
                 steps = None  # "the birds are singing": not the character's motion
-            elif by_verb is not None and vp.move_lemma(v) in mg.VAGUE_MOVES and not by_verb(source):
+            elif by_verb and vp.move_lemma(v) in mg.VAGUE_MOVES and not _says_how(v, own_q):
                 steps = None
             else:
-                fallback = None if by_verb is None else partial(_spanned, by_verb, source, span)
-                steps = self._verb_steps(v, own_q, own_style, source, span, groups, warnings, max_s, fallback)
+                steps = self._verb_steps(v, own_q, own_style, source, span, groups, warnings, max_s, by_verb)
             if steps is None:
                 continue
             said = span[1]
@@ -174,7 +173,7 @@ class MotionGrammar:
 
     def _verb_steps(self, v: VerbPhrase, qs: list[Quantity], style: str | None, source: str,
                     span: tuple[int, int], groups: list[list[Step]], warnings: list[str],
-                    max_s: float, fallback: Callable[[], list[Step]] | None = None) -> list[Step] | None:
+                    max_s: float, by_verb: bool = False) -> list[Step] | None:
         words = [t.lower_ for t in v.own]
         wset = set(words)
         lemma = v.lemma
@@ -185,8 +184,11 @@ class MotionGrammar:
                                                or any(q.kind == "angle" for q in qs))))
         if not known and (lemma in mg.DESCRIBING_VERBS or lemma in mg.NARRATIVE_VERBS):
             return None
-        if not known and self.open_forms is None and fallback is not None:
-            return fallback()
+        if not known and self.open_forms is None and by_verb:
+            if lemma in mg.IDLE_VERBS:  # "sits for ten seconds", no captions: the time walked
+                return [Step("wander", "walk", style_of(source.lower()), None, self._duration(qs, max_s), fill=True,
+                             source=source, span=span)]
+            return []
         if not known and self.open_forms is None:
             warnings.append(f"'{source}' left out: '{vp.phrase(v)}' is no motion the built-in vocabulary "
                             "knows (no database captions to compare it with).")
@@ -387,9 +389,16 @@ def _turning_walk(walked: list[Step], walk: VerbPhrase, turned: list[Step] | Non
                     span=span, source=story[span[0]:span[1]])]
 
 
-def _spanned(read: Callable[[str], list[Step]], words: str, span: tuple[int, int]) -> list[Step]:
-    """The steps `read` finds in `words`, each with the span of those words."""
-    return [replace(st, span=span) for st in read(words)]
+# words that make a vague move a motion of its own ("goes back", "moves to the left", "steps back")
+_HOW_WORDS = frozenset({"back", "backwards", "backward", "left", "right", "sideways", "leftwards", "rightwards",
+                        "leftward", "rightward", "there", "home", "start", "beginning", "origin"})
+
+
+def _says_how(v: VerbPhrase, qs: list[Quantity]) -> bool:
+    """Whether a vague move's words say a way, side or time ("goes back", "steps to the left",
+    "takes two steps back", "moves for 5 s"), not only where it comes from ("comes into the park")."""
+    return not _HOW_WORDS.isdisjoint(t.lower_ for t in v.own) or any(q.kind in ("time", "distance", "steps")
+                                                                    for q in qs)
 
 
 def _as_long_as(step: Step, before: Step) -> Step:

@@ -2,9 +2,8 @@
 parse's own readers (story_reader.py: walks to places, legs, "there", "around", gestures and
 waits at a place, misspellings) do not read them: a verb they do not know there ("looks at the
 statue", "approaches the fountain", "makes her way to the bench", "goes back home"), several
-verbs in one verb's words, "to it", an unknown place (UnknownLocation, with the nearest), and
-the verb-by-verb reading of a vague move or a verb the grammar does not know ("sits for ten
-seconds", walked where there are no captions). It also finds the story's misspelt destinations
+verbs in one verb's words, "to it", an unknown place (UnknownLocation, with the nearest). It
+also finds the story's misspelt destinations
 once (spelling.py) and keeps the place named last ("waves there").
 
 Pipeline: clauses (clauses.py) -> misspelt destinations corrected once per story, with a

@@ -10,7 +10,7 @@ place noun that "to" / "towards" / "into" / "onto" governs, legs "then to B" and
 said before or after the verb, "there"), a wait at one. Anything else such words say goes to
 the place parser (rules.py; see there). A sentence that goes from place to place and says
 nothing only the grammar reads (no turn, direction or "while") is read verb by verb
-(MotionGrammar.sentence_steps' `by_verb`). Each Step keeps the characters of the story it came
+(MotionGrammar.sentence_steps' `by_verb`), from the parse alone. Each Step keeps the characters of the story it came
 from (Step.span -> Segment.story_span).
 """
 from __future__ import annotations
@@ -85,7 +85,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
             if not text[a:b].strip() or (not place and grammar.about_someone_else(sent)):
                 continue  # "The crowd cheers.": not the character's
             got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s, placed=place_of,
-                                                by_verb=rules.sentence_steps if place else None)
+                                                by_verb=place)
             steps += [replace(st, span=None if st.span is None else (st.span[0] + lo, st.span[1] + lo))
                       for st in got]
             warnings += notes
