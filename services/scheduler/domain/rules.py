@@ -14,6 +14,7 @@ them), the gesture meant (gestures.py). Words that are part of a location name a
 Text is only ever data: it picks among known locations, vocabulary contents and styles, and
 durations are bounded by the settings.
 """
+
 from __future__ import annotations
 
 from collections.abc import Mapping

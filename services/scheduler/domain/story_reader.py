@@ -9,10 +9,11 @@ place noun that "to" / "towards" / "into" / "onto" governs, legs "then to B" and
 "backwards", "there", "around the fountain"), a gesture at a place (at / by / in front of ...,
 said before or after the verb, "there"), a wait at one. Anything else such words say goes to
 the place parser (rules.py; see there). A sentence that goes from place to place and says
-nothing only the grammar reads (no turn, direction or "while") is read verb by verb
-(MotionGrammar.sentence_steps' `by_verb`), from the parse alone. Each Step keeps the characters of the story it came
-from (Step.span -> Segment.story_span).
+nothing only the grammar reads (no turn, direction or "while") is read verb by verb, from the
+parse alone (MotionGrammar.sentence_steps' `by_verb`). Each Step keeps the characters of the
+story it came from (Step.span -> Segment.story_span).
 """
+
 from __future__ import annotations
 
 import re
