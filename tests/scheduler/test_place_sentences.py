@@ -176,3 +176,18 @@ def test_farewells_raises_and_nouns_that_look_like_verbs_read_from_the_parse(sch
              "he walks slowly to the oak tree.")
     assert _played(scheduler, story, "park") == ["bye@None", "walk@pond", "raise-up-both-hands@pond",
                                              "walk@oak tree/tired"]
+
+
+def test_walks_home_to_it_and_backwards_there_read_from_the_parse(scheduler, monkeypatch):
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+    # "kicks the oak tree": a kick where he is; "it" is the tree, the place named last
+    plan = scheduler.plan("He walks to the pond. He kicks the oak tree. He runs back to it. He walks slowly backwards "
+                          "to the gate for 5 seconds. He walks home.", load_scene_dict("park"))
+    assert [f"{s.action}@{s.location}" for s in plan.segments] == [
+        "walk@pond", "kick@pond", "run@oak tree", "walk-back@gate", "walk@None"]
+    assert plan.segments[-1].path[-1] == pytest.approx(plan.start_position, abs=0.5)

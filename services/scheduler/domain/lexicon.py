@@ -96,3 +96,20 @@ def speed_factor(tokens: list[str]) -> float:
             very = i > 0 and tokens[i - 1] in mg.INTENSIFIERS and tok in mg.VERY_SPEED
             return mg.VERY_SPEED[tok] if very else mg.SPEED_WORDS[tok]
     return 1.0
+
+
+def pronoun_destination(after: Sequence[str]) -> bool:
+    """"to it", "towards them": a walk to the place named before."""
+    for i, tok in enumerate(after[:-1]):
+        if tok in ("to", "towards", "toward", "into") and after[i + 1] in ("it", "them", "that"):
+            return True
+    return False
+
+
+def says_start(after: Sequence[str]) -> bool:
+    """"home", "to where he started", "back to the start": a walk to where the story began."""
+    s = set(after)
+    return bool(s & {"home"}) or ("where" in s and bool(s & {"started", "began", "start"})) or (
+        bool(s & {"start", "beginning", "starting", "origin"})
+        and bool(s & {"to", "towards", "toward", "the"})
+    )

@@ -178,9 +178,9 @@ class RulesParser:
         back = verb.lemma == "return" or "back" in after_tokens or verb.lemma == "back"
         to_start = False
         if dest is None:
-            if ("there" in after_tokens or _pronoun_dest(after_tokens)) and self._last_mentioned:
+            if ("there" in after_tokens or lx.pronoun_destination(after_tokens)) and self._last_mentioned:
                 dest = self._last_mentioned
-            elif _start_words(after_tokens):
+            elif lx.says_start(after_tokens):
                 to_start = True
             else:
                 fix = self._unknown_destination(after_tokens)
@@ -234,18 +234,3 @@ def distance_m(after: list[str]) -> float | None:
     if q is None:
         return None
     return min(q.value * (0.7 if q.kind == "steps" else 1.0), 5.0)
-
-
-def _pronoun_dest(after: list[str]) -> bool:
-    for i, tok in enumerate(after[:-1]):
-        if tok in ("to", "towards", "toward", "into") and after[i + 1] in ("it", "them", "that"):
-            return True
-    return False
-
-
-def _start_words(after: list[str]) -> bool:
-    s = set(after)
-    return bool(s & {"home"}) or ("where" in s and bool(s & {"started", "began", "start"})) or (
-        bool(s & {"start", "beginning", "starting", "origin"})
-        and bool(s & {"to", "towards", "toward", "the"})
-    )

@@ -186,9 +186,13 @@ def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place:
         return None
     tok = verb.token
     after = vw.tokens[vw.tokens.index(vw.form) + 1:] if vw.form in vw.tokens else []
-    if not vw.places:
-        if "there" in after and last_place is not None and _BACKWARDS.isdisjoint(after) and len(vw.cut) == 1:
+    if not vw.places:  # "walks there", "runs back to it", "walks home"
+        if len(vw.cut) != 1:
+            return None
+        if ("there" in after or lx.pronoun_destination(after)) and last_place is not None:
             return [_leg(vw, vw.tokens, last_place, index, max_s)]
+        if lx.says_start(after):
+            return [replace(_leg(vw, vw.tokens, None, index, max_s), back=False, to_start=True)]
         return None
     if len(vw.places) == 1 and len(vw.cut) == 1 and vw.places[0][0].head.lower_ in ("around", "round") \
             and vw.places[0][0].head.head.i == tok.i and _BACKWARDS.isdisjoint(after) and "there" not in after:
@@ -196,7 +200,8 @@ def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place:
         return [replace(there, duration_s=None), replace(there, kind="wander")]
     for k, (noun, _) in enumerate(vw.places):
         prep = noun.head
-        on = prep.head if prep.head.lower_ != "back" else prep.head.head  # "walks back to the gate"
+        # "walks back to the gate", "walks slowly backwards to the gate"
+        on = prep.head.head if prep.head.lower_ == "back" or prep.head.lower_ in _BACKWARDS else prep.head
         if noun.dep_ != "pobj" or prep.lower_ not in _TO or noun.i < tok.i or (k == 0 and on.i != tok.i):
             return None
     legs = _legs(vw)
