@@ -191,3 +191,16 @@ def test_walks_home_to_it_and_backwards_there_read_from_the_parse(scheduler, mon
     assert [f"{s.action}@{s.location}" for s in plan.segments] == [
         "walk@pond", "kick@pond", "run@oak tree", "walk-back@gate", "walk@None"]
     assert plan.segments[-1].path[-1] == pytest.approx(plan.start_position, abs=0.5)
+
+
+def test_a_walk_to_an_unknown_place_is_a_422_naming_it_from_the_parse(scheduler, monkeypatch):
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+    with pytest.raises(SchedulerError) as err:
+        scheduler.plan("He walks to the bench. Then he runs to the library.", load_scene_dict("park"))
+    assert err.value.status == 422 and "Unknown location 'library'" in err.value.message
+    assert "Known locations: fountain, bench" in err.value.message

@@ -25,6 +25,7 @@ from services.scheduler.domain import clauses
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.clauses import Clause
+from services.scheduler.domain.errors import UnknownLocation
 from services.scheduler.domain.gestures import gesture
 from services.scheduler.domain.language_model import LanguageModel
 from services.scheduler.domain.lexicon import speed_factor, style_of
@@ -34,7 +35,7 @@ from services.scheduler.domain.motion_language import MotionGrammar, MotionLimit
 from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
 from services.scheduler.domain.quantities import stated_duration
 from services.scheduler.domain.rules import ParseResult, RulesParser
-from services.scheduler.domain.spelling import NOT_PLACES
+from services.scheduler.domain.spelling import NOT_PLACES, destination_phrases, near_match
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
 from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS
@@ -193,6 +194,10 @@ def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place:
             return [_leg(vw, vw.tokens, last_place, index, max_s)]
         if lx.says_start(after):
             return [replace(_leg(vw, vw.tokens, None, index, max_s), back=False, to_start=True)]
+        for words in destination_phrases(after, index):  # "walks to the libary": no such place
+            if near_match(words, index) is None:
+                phrase = " ".join(words)
+                raise UnknownLocation(phrase, index.names, index.nearest(phrase))
         return None
     if len(vw.places) == 1 and len(vw.cut) == 1 and vw.places[0][0].head.lower_ in ("around", "round") \
             and vw.places[0][0].head.head.i == tok.i and _BACKWARDS.isdisjoint(after) and "there" not in after:
