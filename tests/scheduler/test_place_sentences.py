@@ -138,7 +138,13 @@ def test_a_gesture_place_said_first_or_in_front_of_is_where_it_happens(scheduler
                                                          "bow@statue"]
 
 
-def test_walks_there_around_a_place_and_waits_at_one_read_from_the_parse(scheduler):
+def test_walks_there_around_a_place_and_waits_at_one_read_from_the_parse(scheduler, monkeypatch):
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)  # "looks at" too: no motion, a place named
     plan = scheduler.plan("She looks at the statue. She walks there. He walks around the fountain for ten seconds. "
                           "She waits at the bench for 4 seconds.", load_scene_dict("park"))
     assert [f"{s.kind}:{s.action}@{s.location}" for s in plan.segments] == [

@@ -66,8 +66,17 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
         """The Steps of a verb's words that name a place (None when they name none): a walk to
         places or a gesture at one read from the parse, else the rules' reading; several steps
         with the spans of their own words in `words` ("walks to the well, then to the gazebo")."""
-        if not _names_place(_tokens_of(words, verb, parsed), parsed, index):
+        tokens = _tokens_of(words, verb, parsed)
+        if not _names_place(tokens, parsed, index):
             return None
+        if open_forms is None and not _spotted(words, index, open_forms):
+            # "She looks at the statue": no motion, but "walks there" means the statue
+            named = [hit.name for t in tokens if t.lower_ == PLACE_NOUN
+                     and (hit := index.match(parsed.story[slice(*parsed.span(t.idx, t.idx + len(t)))])) is not None
+                     and hit.warning is None]
+            if named:
+                rules.remember(named[-1])
+            return []
         vw = _verb_words(words, verb, parsed, index, rules, open_forms)
         got = None if vw is None else (_walk_to(vw, verb, index, rules.last_place, limits.max_step_s)
                                         or _action_at(vw, verb, rules.last_place, limits.max_step_s)
@@ -151,13 +160,7 @@ def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: Locatio
         c.tokens = rules.corrected(c.tokens)
     tokens = [w for c in cut for w in c.tokens]
     unnamed = clauses.tokens(clauses.normalise(index.without_names(words)))
-    # "the steps", "after the dance": nouns ("to the cafe, bow" is a verb); "says goodbye": one verb
-    marked = clauses.tokens(clauses.normalise(_names_marked(words, index)))
-    spotted = [w for k, w in enumerate(marked)
-               if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS
-               and not (k > 0 and marked[k - 1] in ("the", "these", "those"))
-               and not (w in lx.FAREWELLS and k > 0 and marked[k - 1] in _FAREWELL_VERBS)]
-    if spotted != [form]:
+    if _spotted(words, index, open_forms) != [form]:
         return None
     places = []
     for t in verb.own:
@@ -167,6 +170,16 @@ def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: Locatio
             if hit is not None and hit.warning is None:
                 places.append((t, hit.name))
     return _VerbWords(form, cut, tokens, unnamed, places)
+
+
+def _spotted(words: str, index: LocationIndex, open_forms: Mapping[str, str] | None) -> list[str]:
+    """The forms in `words` of the verbs the place parser knows, in order, place names left out:
+    "the steps", "after the dance" are nouns ("to the cafe, bow" is a verb); "says goodbye" one verb."""
+    marked = clauses.tokens(clauses.normalise(_names_marked(words, index)))
+    return [w for k, w in enumerate(marked)
+            if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS
+            and not (k > 0 and marked[k - 1] in ("the", "these", "those"))
+            and not (w in lx.FAREWELLS and k > 0 and marked[k - 1] in _FAREWELL_VERBS)]
 
 
 def _names_marked(text: str, index: LocationIndex) -> str:
