@@ -263,9 +263,11 @@ def cli_plan_seconds(runs: int = 3) -> dict[str, Any]:
 
 def run_language(split: str = "validation", backend: str = "rules", quick: bool = False, timing: bool = False,
                  planner: LanguagePlanner | None = None, llm_cache: Path | None = None, cached_only: bool = False,
-                 from_end: bool = False) -> dict[str, Any]:
+                 from_end: bool = False, frames: bool = False) -> dict[str, Any]:
     """The benchmark's JSON: the score of the split (quick: a few validation prompts) and,
     with `timing`, the warm plan time per 1,000 words and the CLI plan of one sentence.
+    `frames`: also "frames", the prompts generated through the production pipeline and
+    checked on their output frames (evaluation.language_frames; the rules backend's plans).
     `llm_cache` (backend llm): the directory of the server's answers (evaluation.llm_answers);
     `cached_only`: no request sent, the prompts without an answer there named as not run."""
     prompts = quick_prompts() if quick else load_prompts(split)
@@ -290,6 +292,11 @@ def run_language(split: str = "validation", backend: str = "rules", quick: bool 
     result["wall_s"] = round(time.perf_counter() - started, 2)
     if not quick:
         result["test_split_sha256"] = split_digest(load_prompts("test"))
+    if frames:
+        from evaluation.language_frames import FrameLevel
+
+        started = time.perf_counter()
+        result["frames"] = FrameLevel().score(prompts) | {"wall_s": round(time.perf_counter() - started, 2)}
     if timing:
         import os
 

@@ -185,7 +185,8 @@ def is_standing(segment: Segment) -> bool:
 # ------------------------------------------------------------------------------------------
 
 
-def _action_ok(want: str | list[str], action: str) -> bool:
+def action_ok(want: str | list[str], action: str) -> bool:
+    """Whether `action` is one of the names `want` lists, or matches `want` as a regex."""
     if isinstance(want, str):
         return re.search(want, action, re.IGNORECASE) is not None
     return action in set(want)
@@ -195,7 +196,7 @@ def segment_matches(m: Mapping[str, Any], s: Segment) -> bool:
     """Whether segment `s` satisfies matcher `m` (see the module docstring)."""
     if "kind" in m and s.kind != m["kind"]:
         return False
-    if "action" in m and not _action_ok(m["action"], s.action):
+    if "action" in m and not action_ok(m["action"], s.action):
         return False
     if "text" in m and not re.search(m["text"], s.text, re.IGNORECASE):
         return False
@@ -300,7 +301,7 @@ def _check_counts(expect: Mapping[str, Any], plan: Plan) -> list[str]:
     why = []
     if "repetitions" in expect:
         spec = expect["repetitions"]
-        n = sum(repetitions_of(s) for s in plan.segments if _action_ok(spec["action"], s.action))
+        n = sum(repetitions_of(s) for s in plan.segments if action_ok(spec["action"], s.action))
         if "count" in spec and n != spec["count"]:
             why.append(f"repetitions of {spec['action']}: {n}, want {spec['count']}")
         if "min" in spec and n < spec["min"]:
@@ -344,9 +345,11 @@ __all__ = [
     "EXPECT_KEYS",
     "NO_TRAVEL_M",
     "Refusal",
+    "action_ok",
     "check",
     "facing_change",
     "heading",
+    "is_standing",
     "net_displacement",
     "path_length",
     "path_winding",

@@ -225,6 +225,9 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         from_end: Annotated[bool, typer.Option(
             help="Plan the prompts last to first (a second process against a second LLM server, sharing "
                  "--llm-cache, meets the first in the middle).")] = False,
+        frames: Annotated[bool, typer.Option(
+            help="Also generate every prompt that says a displacement, speed, turn, no travel or repetitions "
+                 "through the production pipeline (seed 0) and check its output frames (loads the models).")] = False,
         as_json: Annotated[bool, typer.Option("--json", help="Print the results as one JSON object.")] = False,
     ) -> None:
         """The language benchmark (bench/language/prompts.yaml): prompts as text-to-motion sets and
@@ -242,7 +245,7 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
             raise typer.Exit(2)
         results = run_language(split, backend, quick=quick, timing=timing,
                                llm_cache=Path(llm_cache) if llm_cache else None, cached_only=cached_only,
-                               from_end=from_end)
+                               from_end=from_end, frames=frames)
         if as_json:
             typer.echo(json.dumps(results))
             return
@@ -253,6 +256,12 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
                    f"{results['split']} ({backend}): {cats}")
         if results.get("not_run"):
             typer.echo(f"not run (no cached LLM answer): {len(results['not_run'])} of {results['of_prompts']}")
+        if frames:
+            fr = results["frames"]
+            for f in fr["failures"]:
+                typer.echo(f"FRAMES FAIL {f['id']}: {f['text']!r}: {'; '.join(f['why'])}")
+            cats = ", ".join(f"{c} {r['right']}/{r['prompts']}" for c, r in fr["by_category"].items())
+            typer.echo(f"frames: {fr['right']}/{fr['prompts']} right ({fr['right_share']:.1%}): {cats}")
 
     @groups.eval.command("characters")
     def eval_characters_command(
