@@ -82,6 +82,9 @@ matching:
   steer_max_deg: 30        # turn a newly entered locomotion clip by up to this towards the plan (runs have no turns)
   steer_first_deg: 180     # the first clip of a locomotion segment: up to a full turn back
   steer_lookahead: 30      # ... so that its next 30 frames (1 s) head where the plan is then
+  travel_offset_min_deg: 25  # a clip travelling > 25 deg off the plan's facing-to-route angle is turned by
+                           # the difference (the "walk sideways" takes walk 10-55 deg off their facing, walks
+                           # and turning walks within about 15)
   min_speed_ratio: 0.5     # a locomotion pick's clip moves >= 0.5x the wanted speed over its next second, if any found does
   index_stride: 2          # index every 2nd frame of a clip (matching at 15 Hz halves the search)
 

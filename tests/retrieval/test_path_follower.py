@@ -111,3 +111,33 @@ def test_the_pace_pull_keeps_a_slow_clip_near_the_wanted_pace_within_its_bound()
     z_free, z_paced = free.states[-1].z, paced.states[-1].z
     assert z_free == pytest.approx(3.0, abs=1e-6)  # 90 frames at 1.0 m/s: no pace, no pull
     assert 3.0 < z_paced <= 3.0 * 1.25 + 1e-6  # pulled ahead, by at most a quarter of its own speed
+
+
+def test_a_clip_faster_than_its_timed_route_stops_once_past_the_end() -> None:
+    origin, facing = straight_clip(90, 2.0)  # 3 s at 2 m/s on a 2 m route, no arrival radius (on the clock)
+    state = FollowState(0.0, 0.0, 0.0, 0.0)
+    held = follow(origin, facing, state, line_route(2.0), FollowParams())
+    assert held.arrived_at is None and placed_positions(held)[-1, 1] == pytest.approx(2.15, abs=1e-6)  # at the clamp
+    stopped = follow(origin, facing, state, line_route(2.0), FollowParams(), stop_past_end=True)
+    assert stopped.arrived_at is not None and stopped.arrived_at < 35
+    assert placed_positions(stopped)[stopped.arrived_at - 1, 1] == pytest.approx(2.0, abs=2.0 / FPS + 1e-6)
+
+
+def test_a_facing_offset_lets_a_clip_travel_along_a_route_its_facing_does_not() -> None:
+    from services.retrieval.domain.travel_offset import clip_travel_angle_deg, travel_offset_deg
+
+    # a "walk sideways to the left" take that walks 20 deg left of its facing, on a route 90 deg left
+    origin, facing = straight_clip(120, 1.0, heading_deg=20.0)
+    facing[:] = 0.0
+    travel = clip_travel_angle_deg(origin[:31], facing[:31])
+    assert travel == pytest.approx(20.0)
+    offset = travel_offset_deg(travel, route_heading_deg=90.0, route_facing_deg=0.0, min_deg=25.0)
+    assert offset == pytest.approx(70.0)
+    route = Route(np.array([[0.0, 0.0], [4.0, 0.0]]), np.array([0.0, 0.0]))  # facing +Z, travelling +X (its left)
+    state = FollowState(0.0, 0.0, 0.0, 0.0)
+    dragged = placed_positions(follow(origin, facing, state, route, FollowParams()))
+    walked = placed_positions(follow(origin, facing, state, route, FollowParams(), facing_offset_deg=offset))
+    assert np.abs(dragged[-30:, 1]).min() > 0.14  # held to the plan's facing: it rides the clamp
+    assert np.abs(walked[-30:, 1]).max() < 0.03 and walked[-1, 0] > dragged[-1, 0]  # on the route, further along
+    assert travel_offset_deg(4.0, 0.0, 0.0, 25.0) == 0.0 and travel_offset_deg(None, 90.0, 0.0, 25.0) == 0.0
+    assert clip_travel_angle_deg(np.zeros((10, 2)), np.zeros(10)) is None  # standing: no direction

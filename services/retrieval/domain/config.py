@@ -62,6 +62,10 @@ class MatchingConfig(BaseModel):
     # turning back: the transition turns the body, the path follower the rest).
     steer_first_deg: float = Field(180.0, ge=0, le=180)
     steer_lookahead: int = Field(30, gt=0)
+    # A locomotion clip that travels more than this many degrees off the plan's angle between
+    # facing and route is turned by the difference (services.retrieval.domain.travel_offset);
+    # 180 = never.
+    travel_offset_min_deg: float = Field(180.0, ge=0, le=180)
     # A locomotion pick comes from a frame whose clip moves at least this share of the wanted
     # speed over the next second, when the search found any (segment_walker._fast_enough).
     min_speed_ratio: float = Field(0.0, ge=0, le=1)

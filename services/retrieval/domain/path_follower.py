@@ -156,6 +156,8 @@ def follow(
     clamp_m: float | None = None,
     arrival_radius_m: float | None = None,
     speed_mps: float = 0.0,
+    facing_offset_deg: float = 0.0,
+    stop_past_end: bool = False,
 ) -> FollowResult:
     """Place n frames of a clip along a route with bounded corrections.
 
@@ -168,7 +170,12 @@ def follow(
     `arrived_at` transforms and arrived_at + 1 states are then meaningful. speed_mps: the
     wanted speed along the route; progress (monotonic) advances at least
     params.min_progress_ratio times it, so a character that cannot make headway (a clip that
-    turns the wrong way at a hairpin) is led on by the clamp instead of stalling."""
+    turns the wrong way at a hairpin) is led on by the clamp instead of stalling.
+    facing_offset_deg: added to the route's facing (a clip that travels at another angle to its
+    facing than the plan's, services.retrieval.domain.travel_offset). stop_past_end: also stop
+    at the first frame whose progress is at the route's end and whose hip has passed it (along
+    the route's last direction): a clip faster than planned, or one the clamp keeps off the
+    end point, would otherwise run on the spot against the clamp there."""
     origin = np.asarray(origin, dtype=float)
     facing = np.asarray(facing, dtype=float)
     n = len(origin) - 1
@@ -181,6 +188,7 @@ def follow(
     max_turn_change = params.max_turn_accel_dps2 * dt * dt
     clamp = params.max_distance_m if clamp_m is None else clamp_m
     ex, ez = float(route.end[0]), float(route.end[1])
+    etx, etz = route.tangent(route.length)
     ox, oz = origin[:, 0].tolist(), origin[:, 1].tolist()
     fc = facing.tolist()
 
@@ -197,14 +205,14 @@ def follow(
             arrival_radius_m is not None
             and s >= route.length - 2 * arrival_radius_m
             and math.hypot(x - ex, z - ez) <= arrival_radius_m
-        )
+        ) or (stop_past_end and route.length > 0 and s >= route.length and (x - ex) * etx + (z - ez) * etz >= 0)
         # the clip's own step, in the world
         dx0, dz0 = ox[j + 1] - ox[j], oz[j + 1] - oz[j]
         dx, dz = c * dx0 + si * dz0, -si * dx0 + c * dz0
         step = math.hypot(dx, dz)
         # turn toward the wanted facing (exponential, rate- and acceleration-limited: a yaw
         # rate that jumps turns every joint at once, a jerk spike); the step turns with it
-        want = route.facing(s) if target_facing is None else target_facing
+        want = route.facing(s) + facing_offset_deg if target_facing is None else target_facing
         wanted_rate = max(-max_turn, min(max_turn, wrap_angle_deg(want - wrap_angle_deg(fc[j] + rot)) * k_rot))
         rate += max(-max_turn_change, min(max_turn_change, wanted_rate - rate))
         turn = rate
