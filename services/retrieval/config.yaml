@@ -109,7 +109,9 @@ follow:
 arrival:
   radius_m: 0.1            # a locomotion segment ends when the hip is this close to its end point (the
                            # transition into the next clip moves it by a few cm; arrived = within 0.2 m)
-  anchor_radius_m: 0.25    # an action's hip is held within this of its place
+  anchor_radius_m: 0.19    # an action's hip is held within this of its place: under the 0.2 m a plan's
+                           # "no travel" allows (0.25: three sword slashes drifted 0.25 m); validation
+                           # stories 0.25 / 0.19: drift p95 0.25 / 0.19 m, foot skate 0.1854 / 0.1865
   max_time_factor: 2.0     # ... or, with a warning, after 2x its planned time + extra_s
   extra_s: 3.0
   far_cost: 50             # a pick costing more than this says so in its report (typical: 0.1-2)
