@@ -124,20 +124,32 @@ def test_a_clip_faster_than_its_timed_route_stops_once_past_the_end() -> None:
 
 
 def test_a_facing_offset_lets_a_clip_travel_along_a_route_its_facing_does_not() -> None:
-    from services.retrieval.domain.travel_offset import clip_travel_angle_deg, travel_offset_deg
+    from services.retrieval.domain.travel_offset import (
+        clip_travel_angle_deg,
+        planned_travel_angle_deg,
+        travel_offset_deg,
+    )
 
     # a "walk sideways to the left" take that walks 20 deg left of its facing, on a route 90 deg left
     origin, facing = straight_clip(120, 1.0, heading_deg=20.0)
     facing[:] = 0.0
     travel = clip_travel_angle_deg(origin[:31], facing[:31])
     assert travel == pytest.approx(20.0)
-    offset = travel_offset_deg(travel, route_heading_deg=90.0, route_facing_deg=0.0, min_deg=25.0)
-    assert offset == pytest.approx(70.0)
     route = Route(np.array([[0.0, 0.0], [4.0, 0.0]]), np.array([0.0, 0.0]))  # facing +Z, travelling +X (its left)
+    assert planned_travel_angle_deg(route.points, route.facings) == pytest.approx(90.0)
+    offset = travel_offset_deg(travel, 90.0, min_deg=25.0)
+    assert offset == pytest.approx(70.0)
     state = FollowState(0.0, 0.0, 0.0, 0.0)
     dragged = placed_positions(follow(origin, facing, state, route, FollowParams()))
     walked = placed_positions(follow(origin, facing, state, route, FollowParams(), facing_offset_deg=offset))
     assert np.abs(dragged[-30:, 1]).min() > 0.14  # held to the plan's facing: it rides the clamp
     assert np.abs(walked[-30:, 1]).max() < 0.03 and walked[-1, 0] > dragged[-1, 0]  # on the route, further along
-    assert travel_offset_deg(4.0, 0.0, 0.0, 25.0) == 0.0 and travel_offset_deg(None, 90.0, 0.0, 25.0) == 0.0
+    assert travel_offset_deg(4.0, 90.0, 25.0) == 86.0  # a forward walk on a sideways route turns
+    assert travel_offset_deg(-27.0, 0.0, 25.0) == 0.0  # a forward walk's turning clip keeps the facing
+    assert travel_offset_deg(170.0, 180.0, 25.0) == 0.0 and travel_offset_deg(None, 90.0, 25.0) == 0.0
+    # a square's side: the facing trails the path at its corner, the median of the steps does not
+    side = np.stack([np.linspace(0, 4, 41), np.zeros(41)], axis=1)
+    square = np.concatenate([side, side[1:, ::-1] * [1, 1] + [4, 0]])  # +X, then +Z from (4, 0)
+    facings = np.concatenate([np.full(41, 90.0), np.linspace(60.0, 0.0, 40)])
+    assert abs(planned_travel_angle_deg(square, facings)) < 25.0
     assert clip_travel_angle_deg(np.zeros((10, 2)), np.zeros(10)) is None  # standing: no direction

@@ -65,6 +65,7 @@ class Route:
         step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         cum = np.concatenate([[0.0], np.cumsum(step)])
         self.points = pts
+        self.facings = fac  # (N,) degrees, at the points
         self._x = pts[:, 0].tolist()
         self._z = pts[:, 1].tolist()
         self._cum = cum.tolist()
@@ -173,9 +174,9 @@ def follow(
     turns the wrong way at a hairpin) is led on by the clamp instead of stalling.
     facing_offset_deg: added to the route's facing (a clip that travels at another angle to its
     facing than the plan's, services.retrieval.domain.travel_offset). stop_past_end: also stop
-    at the first frame whose progress is at the route's end and whose hip has passed it (along
-    the route's last direction): a clip faster than planned, or one the clamp keeps off the
-    end point, would otherwise run on the spot against the clamp there."""
+    at the first frame whose progress is at the route's end, whose hip has passed it (along the
+    route's last direction) and comes no nearer to it: a clip faster than planned, or one the
+    clamp keeps off the end point, would otherwise run on the spot against the clamp there."""
     origin = np.asarray(origin, dtype=float)
     facing = np.asarray(facing, dtype=float)
     n = len(origin) - 1
@@ -189,6 +190,7 @@ def follow(
     clamp = params.max_distance_m if clamp_m is None else clamp_m
     ex, ez = float(route.end[0]), float(route.end[1])
     etx, etz = route.tangent(route.length)
+    last_gap = math.inf
     ox, oz = origin[:, 0].tolist(), origin[:, 1].tolist()
     fc = facing.tolist()
 
@@ -205,7 +207,14 @@ def follow(
             arrival_radius_m is not None
             and s >= route.length - 2 * arrival_radius_m
             and math.hypot(x - ex, z - ez) <= arrival_radius_m
-        ) or (stop_past_end and route.length > 0 and s >= route.length and (x - ex) * etx + (z - ez) * etz >= 0)
+        )
+        # past the end and no nearer than a frame before: running on against the clamp
+        gap = math.hypot(x - ex, z - ez)
+        here_arrived = here_arrived or (
+            stop_past_end and route.length > 0 and s >= route.length
+            and (x - ex) * etx + (z - ez) * etz >= 0 and gap >= last_gap - 1e-6
+        )
+        last_gap = gap
         # the clip's own step, in the world
         dx0, dz0 = ox[j + 1] - ox[j], oz[j + 1] - oz[j]
         dx, dz = c * dx0 + si * dz0, -si * dx0 + c * dz0

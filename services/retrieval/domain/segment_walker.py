@@ -40,7 +40,7 @@ from services.retrieval.domain.layer_pick import LayerChoice
 from services.retrieval.domain.path_follower import FollowParams, FollowResult, FollowState, Route, follow
 from services.retrieval.domain.plan_track import PlanTrack, SegmentFrames
 from services.retrieval.domain.standing import STANDING_ACTIONS, TURN_ACTIONS, StandingPose, eased_yaw
-from services.retrieval.domain.travel_offset import clip_travel_angle_deg, travel_offset_deg
+from services.retrieval.domain.travel_offset import clip_travel_angle_deg, planned_travel_angle_deg, travel_offset_deg
 
 if TYPE_CHECKING:
     from motiondb.database import ClipInfo, MotionDatabase
@@ -515,19 +515,18 @@ class SegmentWalker:
             clamp_m=None if end.on_route else self.arrival.anchor_radius_m,
             arrival_radius_m=self.arrival.radius_m if end.moving else None,
             speed_mps=seg.speed_mps if end.on_route else 0.0,
-            facing_offset_deg=self._travel_offset(chosen, seg, state) if end.on_route else 0.0,
+            facing_offset_deg=self._travel_offset(chosen, seg) if end.on_route else 0.0,
             stop_past_end=end.on_route,
         )
 
-    def _travel_offset(self, chosen: int, seg: SegmentRoute, state: WalkState) -> float:
-        """The turn off the route's facing that makes the clip from `chosen` travel along the
-        route (its next steer_lookahead frames against the route where the character is)."""
+    def _travel_offset(self, chosen: int, seg: SegmentRoute) -> float:
+        """The turn off the route's facing that makes the clip from `chosen` (its next
+        steer_lookahead frames) travel at the angle to its facing that the route asks for."""
         a = self.arrays
         ahead = min(chosen + self.cfg.steer_lookahead, int(a.clip_stop[a.frame_clip[chosen]]) - 1)
-        s = state.follow.progress
-        heading = float(direction_to_angle_deg(np.asarray(seg.route.tangent(s))))
         travel = clip_travel_angle_deg(a.origin[chosen : ahead + 1], a.facing[chosen : ahead + 1])
-        return travel_offset_deg(travel, heading, seg.route.facing(s), self.cfg.travel_offset_min_deg)
+        planned = planned_travel_angle_deg(seg.route.points, seg.route.facings)
+        return travel_offset_deg(travel, planned, self.cfg.travel_offset_min_deg)
 
     def _step_warnings(
         self, frames: SegmentFrames, seg: SegmentRoute, end: SegmentEnd, carried: list[str], choice: StepChoice,

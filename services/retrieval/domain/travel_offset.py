@@ -7,8 +7,10 @@ walk backward, and 10 to 55 degrees for the database's "walk sideways" takes (th
 to the side half turned, not in a true side step). Held to the plan's facing, such a clip walks
 against the path follower's clamp while the clamp drags it sideways (feet sliding, the hip at
 the clamp's edge, the end never reached). Turned by the difference, it walks its own walk along
-the route. A difference up to `min_deg` is left alone: a walk's own sway and a turning clip's
-chord stay a few degrees off and are the follower's to correct.
+the route. Only where the plan itself walks off its facing (more than `min_deg`: to the side,
+diagonally), and only a difference of more than `min_deg`: a forward walk keeps its facing (a
+turning clip's chord can run 30 degrees off it, and is the follower's to bend), and so does a
+walk backward played by a backward take.
 """
 
 from __future__ import annotations
@@ -33,16 +35,30 @@ def clip_travel_angle_deg(origin: np.ndarray, facing: np.ndarray) -> float | Non
     return float(wrap_angle_deg(float(direction_to_angle_deg(moved)) - mean_facing))
 
 
-def travel_offset_deg(clip_travel_deg: float | None, route_heading_deg: float, route_facing_deg: float,
-                      min_deg: float) -> float:
-    """Degrees to add to the route's facing so that a clip travelling at `clip_travel_deg` to its
-    facing heads along the route (heading `route_heading_deg`, planned facing
-    `route_facing_deg`); 0 when the clip does not travel or the difference is at most min_deg."""
-    if clip_travel_deg is None:
+def planned_travel_angle_deg(points: np.ndarray, facing: np.ndarray) -> float:
+    """The plan's direction of travel relative to its facing along a whole route, degrees
+    (+ = to the left): the median over its steps, so a corner's few samples (where a smoothed
+    facing trails the path) do not count. points: (N, 2), facing: (N,) degrees; 0 for a route
+    without steps."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    step = np.diff(points, axis=0)
+    moving = np.linalg.norm(step, axis=1) > 1e-9
+    if not moving.any():
         return 0.0
-    planned = float(wrap_angle_deg(route_heading_deg - route_facing_deg))
+    angles = wrap_angle_deg(direction_to_angle_deg(step[moving]) - np.asarray(facing, dtype=np.float64)[:-1][moving])
+    return float(np.median(angles))
+
+
+def travel_offset_deg(clip_travel_deg: float | None, planned_deg: float, min_deg: float) -> float:
+    """Degrees to add to the route's facing so that a clip travelling at `clip_travel_deg` to its
+    facing travels at the plan's `planned_deg` to it (planned_travel_angle_deg); 0 when the clip
+    does not travel, when the plan walks within min_deg of its facing, or when the difference is
+    at most min_deg."""
+    planned = float(wrap_angle_deg(planned_deg))
+    if clip_travel_deg is None or abs(planned) <= min_deg:
+        return 0.0
     offset = float(wrap_angle_deg(planned - clip_travel_deg))
     return offset if abs(offset) > min_deg else 0.0
 
 
-__all__ = ["MIN_TRAVEL_M", "clip_travel_angle_deg", "travel_offset_deg"]
+__all__ = ["MIN_TRAVEL_M", "clip_travel_angle_deg", "planned_travel_angle_deg", "travel_offset_deg"]
