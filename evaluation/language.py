@@ -266,8 +266,8 @@ def run_language(split: str = "validation", backend: str = "rules", quick: bool 
                  from_end: bool = False, frames: bool = False) -> dict[str, Any]:
     """The benchmark's JSON: the score of the split (quick: a few validation prompts) and,
     with `timing`, the warm plan time per 1,000 words and the CLI plan of one sentence.
-    `frames`: also "frames", the prompts generated through the production pipeline and
-    checked on their output frames (evaluation.language_frames; the rules backend's plans).
+    `frames`: also "frames", the prompts generated through the production pipeline (planned by
+    `backend` there too) and checked on their output frames (evaluation.language_frames).
     `llm_cache` (backend llm): the directory of the server's answers (evaluation.llm_answers);
     `cached_only`: no request sent, the prompts without an answer there named as not run."""
     prompts = quick_prompts() if quick else load_prompts(split)
@@ -296,7 +296,8 @@ def run_language(split: str = "validation", backend: str = "rules", quick: bool 
         from evaluation.language_frames import FrameLevel
 
         started = time.perf_counter()
-        result["frames"] = FrameLevel().score(prompts) | {"wall_s": round(time.perf_counter() - started, 2)}
+        frame_level = FrameLevel().score(prompts, backend=backend)
+        result["frames"] = frame_level | {"wall_s": round(time.perf_counter() - started, 2)}
     if timing:
         import os
 

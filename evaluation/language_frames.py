@@ -311,19 +311,22 @@ class FrameLevel:
             self._obstacles[scene] = list(load_scene(scene).get("obstacles", []))
         return self._obstacles[scene]
 
-    def generate(self, prompt: Prompt, out_dir: Path) -> dict:
-        """The gateway JSON result of the prompt (seed 0), its BVH written to out_dir/<id>.bvh."""
+    def generate(self, prompt: Prompt, out_dir: Path, backend: str = "rules") -> dict:
+        """The gateway JSON result of the prompt (seed 0, planned by `backend`), its BVH written
+        to out_dir/<id>.bvh."""
         from evaluation.stories import generate
         from proto.v1.gateway import GenerateRequest
 
-        request = GenerateRequest(story=prompt.text, scene_name=prompt.scene, seed=0, blend_method=self.blend_method)
+        request = GenerateRequest(story=prompt.text, scene_name=prompt.scene, seed=0, blend_method=self.blend_method,
+                                  backend=backend)
         result, _ = generate(self.pipeline, request, out_dir, prompt.id)
         return result
 
-    def score(self, prompts: list[Prompt], out_dir: Path | None = None) -> dict[str, Any]:
+    def score(self, prompts: list[Prompt], out_dir: Path | None = None, backend: str = "rules") -> dict[str, Any]:
         """{"prompts", "right", "right_share", "by_category", "failures" (with the measured
         numbers), "refused_as_allowed", "measured" (every prompt's numbers), "blend_method",
-        "generate_s_median"} over the prompts that wants_frames."""
+        "backend", "plan_backends" (those that made the generated plans), "generate_s_median"}
+        over the prompts that wants_frames."""
         from gateway.errors import GatewayError
 
         chosen = [p for p in prompts if wants_frames(p)]
@@ -332,6 +335,7 @@ class FrameLevel:
         refused_ok: list[str] = []
         seconds: list[float] = []
         measures: dict[str, dict[str, Any]] = {}
+        planned_by: set[str] = set()  # the backends whose plans were generated (the LLM's may fall back)
         with tempfile.TemporaryDirectory() as tmp:
             where = Path(out_dir) if out_dir is not None else Path(tmp)
             where.mkdir(parents=True, exist_ok=True)
@@ -339,7 +343,7 @@ class FrameLevel:
                 log.info("frames %d/%d %s", k + 1, len(chosen), p.id)
                 t0 = time.perf_counter()
                 try:
-                    result = self.generate(p, where)
+                    result = self.generate(p, where, backend)
                 except (GatewayError, RuntimeError) as exc:
                     if p.expect.get("error") == "either":
                         refused_ok.append(p.id)
@@ -347,6 +351,7 @@ class FrameLevel:
                     why, measured = [f"not generated: {exc}"], dict[str, Any]()
                 else:
                     seconds.append(time.perf_counter() - t0)
+                    planned_by.add(str(result["plan"].get("backend")))
                     motion = motion_from_result(result, self.skeleton, self.thighs)
                     why, measured = check_frames(p.expect, motion, self.obstacles(p.scene))
                 row = by.setdefault(p.category, {"prompts": 0, "right": 0})
@@ -363,7 +368,7 @@ class FrameLevel:
         right = sum(r["right"] for r in by.values())
         return {"prompts": n, "right": right, "right_share": round(right / n, 4) if n else 0.0, "by_category": by,
                 "failures": failures, "refused_as_allowed": refused_ok, "measured": measures,
-                "blend_method": self.blend_method,
+                "blend_method": self.blend_method, "backend": backend, "plan_backends": sorted(planned_by),
                 "generate_s_median": round(statistics.median(seconds), 3) if seconds else None}
 
 

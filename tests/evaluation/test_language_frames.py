@@ -173,4 +173,5 @@ def test_quick_frames_through_the_command(motion_db) -> None:
     assert frames["right"] == sum(r["right"] for r in frames["by_category"].values())
     assert set(frames["measured"]) <= {p.id for p in chosen}
     assert all(f["why"] and "measured" in f for f in frames["failures"])
+    assert frames["backend"] == "rules" and frames["plan_backends"] == ["rules"]
     assert frames["right_share"] == 1.0, frames["failures"]
