@@ -352,8 +352,12 @@ class FrameLevel:
                 else:
                     seconds.append(time.perf_counter() - t0)
                     planned_by.add(str(result["plan"].get("backend")))
-                    motion = motion_from_result(result, self.skeleton, self.thighs)
-                    why, measured = check_frames(p.expect, motion, self.obstacles(p.scene))
+                    try:
+                        motion = motion_from_result(result, self.skeleton, self.thighs)
+                    except FramesError as exc:
+                        why, measured = [f"not measured: {exc}"], {}
+                    else:
+                        why, measured = check_frames(p.expect, motion, self.obstacles(p.scene))
                 row = by.setdefault(p.category, {"prompts": 0, "right": 0})
                 row["prompts"] += 1
                 measures[p.id] = measured

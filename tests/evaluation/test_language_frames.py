@@ -16,11 +16,13 @@ import pytest
 from evaluation.language import Prompt, quick_prompts
 from evaluation.language_frames import (
     FrameLevel,
+    FramesError,
     Motion,
     check_frames,
     displacement_in_start_frame,
     final_turn_deg,
     largest_excursion,
+    motion_from_result,
     sampled_path_length,
     travel_speed_frames,
     wants_frames,
@@ -122,6 +124,11 @@ def test_speed_turn_standing_repetitions_and_obstacles() -> None:
     assert measured["obstacle_frames"] > 0 and "inside an obstacle" in why[-1]
 
 
+def test_a_result_without_frames_is_named() -> None:
+    with pytest.raises(FramesError, match="no frames"):
+        motion_from_result({"frames": [], "fps": FPS, "plan": {}}, None, (0, 1))
+
+
 def test_which_prompts_are_generated() -> None:
     def prompt(expect: dict) -> Prompt:
         return Prompt("x", "c", "validation", "t", None, expect)
@@ -144,8 +151,6 @@ def _bvh_root_ground(path: Path) -> np.ndarray:
 
 
 def test_one_generation_is_measured_as_its_bvh_says(real_pipeline, tmp_path) -> None:
-    from evaluation.language_frames import motion_from_result
-
     level = FrameLevel(real_pipeline)
     prompt = Prompt("walk-2m", "distances", "validation", "a person walks 2.0 m forward", None,
                     {"displacement": {"forward": 2.0, "left": 0.0, "tol": 0.3}})
