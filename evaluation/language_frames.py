@@ -19,8 +19,10 @@ point, facing = from the thighs, motioncore.character.facing_directions):
                 (sampled every SPEED_SAMPLE_FRAMES, so the hip's sway within a step does not
                 count as travel) / their seconds; the prompt's mps +- its relative tolerance
                 (default 15 %), min, max
-  turn          the facing over the last FACING_WINDOW frames minus the first's, wrapped
-                to (-180, 180], within FRAME_TURN_TOL_DEG of the prompt's
+  turn          the facing of the last frame minus the first's (FACING_WINDOW), wrapped to
+                (-180, 180]: within the prompt's tolerance (default FRAME_TURN_TOL_DEG) of
+                its turn, and within FRAME_TURN_TOL_DEG of the plan's (language_checks
+                .facing_change; a story's "turns around" after a walk that turned is wider)
   no_travel     the hip's largest ground distance from its first frame < NO_TRAVEL_M; and every
                 standing segment of the plan (language_checks.is_standing): its hip moves less
                 than that from the segment's first frame
@@ -48,6 +50,7 @@ from evaluation.language_checks import (
     DEFAULT_SPEED_REL_TOL,
     NO_TRAVEL_M,
     action_ok,
+    facing_change,
     heading,
     is_standing,
     net_displacement,
@@ -67,7 +70,8 @@ FRAME_KEYS = ("displacement", "speed", "turn", "no_travel", "repetitions")
 FRAME_DISPLACEMENT_TOL_M = 0.15
 STATED_DISTANCE_TOL_M = 0.3  # the prompts' tolerance for a distance said in m, cm or ft
 FRAME_TURN_TOL_DEG = 20.0
-FACING_WINDOW = 10  # frames averaged for the start and the final facing (the thighs swing in a step)
+FACING_WINDOW = 1  # frames averaged at each end: a turn on the spot is eased into its last frame, so a
+# longer window reads it short (10 frames: 73 of 90 degrees); a walk's thighs swing a few degrees
 SPEED_SAMPLE_FRAMES = 15  # half a second at 30 fps: about one step
 
 
@@ -182,6 +186,11 @@ def played_repetitions(motion: Motion, action: str | list[str]) -> int:
 # ------------------------------------------------------------------------------------------
 
 
+def _angle_off(a: float, b: float) -> float:
+    """|a - b| in degrees, the short way round."""
+    return abs((a - b + 180.0) % 360.0 - 180.0)
+
+
 def _near(name: str, value: float, want: float, tol: float, unit: str = "m") -> list[str]:
     return [] if abs(value - want) <= tol else [f"{name} {value:.2f} {unit}, want {want:g} +- {tol:g}"]
 
@@ -259,10 +268,13 @@ def check_frames(expect: dict[str, Any], motion: Motion, obstacles: list[dict]) 
         why += _check_speed(expect["speed"], motion, measured)
     if "turn" in expect:
         turned = final_turn_deg(motion.facing)
-        measured["turn_deg"] = round(turned, 1)
-        off = abs((turned - float(expect["turn"]["deg"]) + 180.0) % 360.0 - 180.0)
-        if off > FRAME_TURN_TOL_DEG:
-            why.append(f"turn {turned:.0f} deg, want {expect['turn']['deg']} +- {FRAME_TURN_TOL_DEG:g}")
+        planned = facing_change(motion.plan)
+        measured |= {"turn_deg": round(turned, 1), "plan_turn_deg": round(planned, 1)}
+        tol = float(expect["turn"].get("tol", FRAME_TURN_TOL_DEG))
+        if _angle_off(turned, float(expect["turn"]["deg"])) > tol:
+            why.append(f"turn {turned:.0f} deg, want {expect['turn']['deg']} +- {tol:g}")
+        if _angle_off(turned, planned) > FRAME_TURN_TOL_DEG:
+            why.append(f"turn {turned:.0f} deg, the plan's {planned:.0f} +- {FRAME_TURN_TOL_DEG:g}")
     why += _check_standing(expect, motion, measured)
     if "repetitions" in expect:
         spec = expect["repetitions"]

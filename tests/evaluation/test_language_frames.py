@@ -70,10 +70,12 @@ def test_displacement_is_in_the_start_frame() -> None:
 
 def test_final_turn_averages_the_ends_and_wraps() -> None:
     facing = np.concatenate([np.full(10, 170.0), np.linspace(170, 190, 20), np.full(10, -170.0)])
-    assert final_turn_deg(facing) == pytest.approx(20.0)
-    swing = 90.0 + 8.0 * np.sin(np.arange(60) * np.pi / 5)  # the thighs swing in a step, +-8 deg
-    swing[:10] = 0.0
-    assert final_turn_deg(swing) == pytest.approx(90.0, abs=1.0)
+    assert final_turn_deg(facing) == pytest.approx(20.0)  # wrapped: +20, not -340
+    eased = 90.0 * (1 - np.cos(np.linspace(0, np.pi, 30))) / 2  # a turn on the spot eased into its last frame
+    assert final_turn_deg(eased) == pytest.approx(90.0)
+    assert final_turn_deg(eased, window=10) < 80.0  # what a longer window would read
+    swing = np.concatenate([np.zeros(10), 90.0 + 8.0 * np.sin(np.arange(1, 51) * np.pi / 5)])
+    assert final_turn_deg(swing, window=10) == pytest.approx(90.0, abs=1.0)
 
 
 def test_the_hip_sway_within_a_step_is_not_travel() -> None:
@@ -112,9 +114,11 @@ def test_speed_turn_standing_repetitions_and_obstacles() -> None:
     expect = {"speed": {"mps": 1.0}, "turn": {"deg": 90}, "repetitions": {"action": ["walk"], "count": 1}}
     why, measured = check_frames(expect, _motion(plan, hip, facing), [])
     assert measured["speed_mps"] == pytest.approx(1.0, abs=0.03) and measured["turn_deg"] == pytest.approx(75.0)
-    assert measured["repetitions"] == 1 and measured["standing_excursion_m"] == [0.0] and why == []
+    assert measured["repetitions"] == 1 and measured["standing_excursion_m"] == [0.0]
+    assert why == ["turn 75 deg, the plan's 0 +- 20"]  # the prompt's 90 +- 20 holds, the plan never turns
     facing[-10:] = 60.0
-    assert any("turn 60 deg, want 90" in w for w in check_frames(expect, _motion(plan, hip, facing), [])[0])
+    why = check_frames(expect, _motion(plan, hip, facing), [])[0]
+    assert any("turn 60 deg, want 90" in w for w in why) and any("the plan's 0" in w for w in why)
     hip[70:, 0] = 0.3  # the standing hip moves 0.3 m
     assert any("standing segment 1" in w for w in check_frames({}, _motion(plan, hip), [])[0])
     held = [{"segment_index": 0, "hold": {"frames": 60}}]  # a held pose is not a played walk
