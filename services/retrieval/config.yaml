@@ -82,6 +82,9 @@ matching:
   steer_max_deg: 30        # turn a newly entered locomotion clip by up to this towards the plan (runs have no turns)
   steer_first_deg: 180     # the first clip of a locomotion segment: up to a full turn back
   steer_lookahead: 30      # ... so that its next 30 frames (1 s) head where the plan is then
+  travel_offset_min_deg: 25  # a clip travelling > 25 deg off the plan's facing-to-route angle is turned by
+                           # the difference (the "walk sideways" takes walk 10-55 deg off their facing, walks
+                           # and turning walks within about 15)
   min_speed_ratio: 0.5     # a locomotion pick's clip moves >= 0.5x the wanted speed over its next second, if any found does
   index_stride: 2          # index every 2nd frame of a clip (matching at 15 Hz halves the search)
 
@@ -106,7 +109,9 @@ follow:
 arrival:
   radius_m: 0.1            # a locomotion segment ends when the hip is this close to its end point (the
                            # transition into the next clip moves it by a few cm; arrived = within 0.2 m)
-  anchor_radius_m: 0.25    # an action's hip is held within this of its place
+  anchor_radius_m: 0.19    # an action's hip is held within this of its place: under the 0.2 m a plan's
+                           # "no travel" allows (0.25: three sword slashes drifted 0.25 m); validation
+                           # stories 0.25 / 0.19: drift p95 0.25 / 0.19 m, foot skate 0.1854 / 0.1865
   max_time_factor: 2.0     # ... or, with a warning, after 2x its planned time + extra_s
   extra_s: 3.0
   far_cost: 50             # a pick costing more than this says so in its report (typical: 0.1-2)
