@@ -179,9 +179,9 @@ def test_farewells_raises_and_nouns_that_look_like_verbs_read_from_the_parse(sch
 
     monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
     story = ("She says goodbye to the statue. At the pond she throws both arms up. After the dance he is tired, so "
-             "he walks slowly to the oak tree.")
+             "he walks slowly to the oak tree. Then he approaches the fountain.")
     assert _played(scheduler, story, "park") == ["bye@None", "walk@pond", "raise-up-both-hands@pond",
-                                             "walk@oak tree/tired"]
+                                             "walk@oak tree/tired", "walk@fountain"]
 
 
 def test_walks_home_to_it_and_backwards_there_read_from_the_parse(scheduler, monkeypatch):

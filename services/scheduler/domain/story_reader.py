@@ -220,6 +220,8 @@ def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place:
         prep = noun.head
         # "walks back to the gate", "walks slowly backwards to the gate"
         on = prep.head.head if prep.head.lower_ == "back" or prep.head.lower_ in _BACKWARDS else prep.head
+        if k == 0 and noun.dep_ == "dobj" and prep.i == tok.i and vw.form in lx.DEST_PREPS:
+            continue  # "approaches the fountain", "reaches the gate": the verb goes there
         if noun.dep_ != "pobj" or prep.lower_ not in _TO or noun.i < tok.i or (k == 0 and on.i != tok.i):
             return None
     legs = _legs(vw)
