@@ -326,8 +326,9 @@ def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: 
         if any(t.dep_ != "det" for t in noun.doc[head.i + 1:noun.i]):
             return None
         at = _place_prep(noun)
-        if noun.i < verb.token.i and not (at in lx.ACTION_PLACE_PREPS and verb.token in head.ancestors):
-            return None  # "At the fountain, he dances": the place said first, on the verb
+        if noun.i < verb.token.i and not (at in lx.ACTION_PLACE_PREPS and (verb.token in head.ancestors
+                                                                      or head in verb.token.ancestors)):
+            return None  # "At the fountain, he dances": the place said first, on the verb (or it on the place)
         if noun.dep_ == "pobj" and at in lx.ACTION_PLACE_PREPS:
             place = name
         elif noun.dep_ != "pobj" and not (noun.dep_ == "dobj" and head.i == verb.token.i):
