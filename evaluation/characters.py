@@ -132,17 +132,24 @@ def plan_positions(plans: dict[str, Plan]) -> Frames:
     return {n: pos[i] for i, n in enumerate(names)}
 
 
-def score_story(story: CastStory, result: Plan | CastPlan, frames: Frames | None = None) -> dict[str, Any]:
-    """One story's plan-level scores (and frame-level separation when `frames` are given)."""
+def score_story(story: CastStory, result: Plan | CastPlan, frames: Frames | None = None,
+                fell_back: frozenset[str] = frozenset()) -> dict[str, Any]:
+    """One story's plan-level scores (and frame-level separation when `frames` are given).
+    `fell_back`: characters the asked-for backend gave no plan (the rules read them instead):
+    their right verbs are counted apart, in `verbs_right_by_fallback`, not in `verbs_right`."""
     plans = tracks(result)
     cast = list(plans)
     why: list[str] = []
-    right = wrong_character = 0
+    right = wrong_character = by_fallback = 0
     for want in story.verbs:
         who = want["who"]
         mine = plans.get(who)
         if mine is not None and any(_matches(s, want) for s in mine.segments):
-            right += 1
+            if who in fell_back:
+                by_fallback += 1
+                why.append(f"{who}: {want} right, but read by the rules (a fallback)")
+            else:
+                right += 1
             continue
         thieves = [n for n, p in plans.items() if n != who and any(_matches(s, want) for s in p.segments)]
         wrong_character += bool(thieves)
@@ -184,7 +191,8 @@ def score_story(story: CastStory, result: Plan | CastPlan, frames: Frames | None
     sep, below = hip_separation(plan_positions(plans)) if len(plans) > 1 else (float("inf"), 0)
     out: dict[str, Any] = {
         "id": story.id, "characters": len(plans), "cast_right": cast_right, "verbs": len(story.verbs),
-        "verbs_right": right, "verbs_wrong_character": wrong_character, "meets": len(story.meets),
+        "verbs_right": right, "verbs_right_by_fallback": by_fallback, "verbs_wrong_character": wrong_character,
+        "meets": len(story.meets),
         "meets_found": meets_found, "meet_arrival_diff_s": [round(d, 4) for d in meet_diffs],
         "follows": len(story.follows), "follows_found": follows_found, "faces": len(story.faces),
         "faces_found": faces_found, "min_plan_hip_separation_m": round(sep, 4),
@@ -267,10 +275,10 @@ def run_characters(split: str = "validation", quick: bool = False,
         t0 = time.perf_counter()
         result = sched.plan_story(st.text, scene_of(st.scene), backend=backend)  # type: ignore[arg-type]
         times.append(time.perf_counter() - t0)
-        if backend == "llm":
-            fallbacks += [f"{st.id}:{n}" for n, p in tracks(result).items() if p.backend != "llm"]
+        fell_back = frozenset(n for n, p in tracks(result).items() if p.backend != backend)
+        fallbacks += [f"{st.id}:{n}" for n in sorted(fell_back)]
         frames = frames_for(st, result) if frames_for is not None else None
-        rows.append(score_story(st, result, frames))
+        rows.append(score_story(st, result, frames, fell_back))
     verbs = sum(r["verbs"] for r in rows)
     right = sum(r["verbs_right"] for r in rows)
     diffs = [d for r in rows for d in r["meet_arrival_diff_s"]]
@@ -281,6 +289,7 @@ def run_characters(split: str = "validation", quick: bool = False,
         "characters": sum(r["characters"] for r in rows),
         "cast_right": sum(r["cast_right"] for r in rows),
         "verbs": verbs, "verbs_right": right, "verbs_right_share": round(right / verbs, 4) if verbs else 1.0,
+        "verbs_right_by_fallback": sum(r["verbs_right_by_fallback"] for r in rows),
         "verbs_wrong_character": sum(r["verbs_wrong_character"] for r in rows),
         "meets": meets, "meets_found": sum(r["meets_found"] for r in rows),
         "meets_within_0_5_s": sum(d <= MEET_TOLERANCE_S for d in diffs),

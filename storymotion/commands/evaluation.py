@@ -306,7 +306,11 @@ def register(cli: typer.Typer, groups) -> None:  # noqa: ANN001 - storymotion.cl
         single = results["single_character"]
         typer.echo(
             f"{results['stories']} stories ({results['split']}): verbs {results['verbs_right']}/{results['verbs']} "
-            f"to the right character ({results['verbs_right_share']:.1%}); meets {results['meets_within_0_5_s']}/"
+            f"to the right character ({results['verbs_right_share']:.1%}"
+            + (f"; {results['verbs_right_by_fallback']} more by the rules, for "
+               f"{len(results['llm_fallback_characters'])} characters the LLM gave no plan"
+               if backend == "llm" else "")
+            + f"); meets {results['meets_within_0_5_s']}/"
             f"{results['meets']} within 0.5 s; follows {results['follows_found']}/{results['follows']}; faces "
             f"{results['faces_found']}/{results['faces']}; closest hips {results['min_plan_hip_separation_m']} m; "
             f"one-character stories unchanged {single['unchanged']}/{single['stories']}")

@@ -69,6 +69,10 @@ def test_the_scorer_counts_verbs_per_character_meets_and_separation():
     assert row["verbs_right"] == 0 and row["verbs_wrong_character"] == 2
     frames = {"Anna": np.zeros((5, 2)), "Ben": np.array([[0.2, 0.0]] * 5)}
     assert score_story(story, cast, frames)["frames_below_min"] == 5
+    # a character the asked-for backend gave no plan (the rules read it): its verbs are not that backend's
+    row = score_story(story, cast, fell_back=frozenset({"Ben"}))
+    assert row["verbs_right"] == 1 and row["verbs_right_by_fallback"] == 1
+    assert any("read by the rules" in w and w.startswith("Ben:") for w in row["why"]), row["why"]
 
 
 def test_quick_mode_through_the_command_prints_one_json_object():

@@ -4,6 +4,7 @@ the worked examples of the prompt (llm_prompt.py), without a server."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 from jsonschema import Draft202012Validator
@@ -12,9 +13,11 @@ from proto.v1.open_floor import open_floor_scene
 from proto.v1.plan import Scene
 from services.scheduler.domain.errors import InvalidRequest
 from services.scheduler.domain.llm_answer import AnswerReader, answer_schema
-from services.scheduler.domain.llm_prompt import EXAMPLES, example_messages
+from services.scheduler.domain.llm_prompt import EXAMPLES, example_messages, places_at
 from services.scheduler.domain.motion_language import MotionLimits
 from services.scheduler.domain.open_vocabulary import OPEN
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _forms(schema: dict) -> dict[str, dict]:
@@ -70,3 +73,43 @@ def test_a_number_over_a_limit_is_refused_naming_it():
     step = {"quote": ["walks"], "do": "walk", "way": "forward", "amounts": [{"n": "1e9", "unit": "metres"}]}
     with pytest.raises(InvalidRequest, match="distance '1e9 metres' exceeds the limit of 1000 m"):
         _reader("a person walks 1e9 metres forward").read({"steps": [step]})
+
+
+def test_a_gesture_or_a_stand_is_done_at_a_place_its_own_clause_puts_it_at():
+    park = Scene.model_validate_json((REPO / "examples" / "scenes" / "park.json").read_text())
+    story = "Anna waves, walks to the fountain and waits at the bench"
+    assert places_at(story, park) == ["bench"]  # "to the fountain" is where she goes, not where she waits
+    forms = _forms(answer_schema(story, ["fountain", "bench"], [], 6, places_at(story, park)))
+    assert forms["walk"]["place"]["anyOf"][0]["enum"] == ["fountain", "bench"]
+    assert forms["stand"]["place"]["anyOf"][0]["enum"] == ["bench"]
+    wave = next(f for f in forms.values() if "wave-right-hand" in f["do"]["enum"])
+    assert wave["place"]["anyOf"][0]["enum"] == ["bench"]
+    assert "place" not in _forms(answer_schema(story, ["fountain", "bench"], [], 6))["stand"]  # none said: none offered
+    reader = AnswerReader(story, park, MotionLimits(600.0), [])
+    reading = reader.read({"steps": [
+        {"quote": ["waves"], "do": "wave-right-hand", "place": "bench"},  # its clause names no place
+        {"quote": ["walks"], "do": "walk", "way": "none", "place": "fountain"},
+        {"quote": ["waits"], "do": "stand", "place": "bench"},
+    ]})
+    assert [(st.action, st.location) for st in reading.steps] == [
+        ("wave-right-hand", None), ("walk", "fountain"), ("stand", "bench")]
+    assert reading.warnings == ["LLM: step 1 of its answer puts it at 'bench', which its clause does not name; "
+                                "done where the character is."]
+
+
+def test_the_same_words_read_as_two_gestures_are_one():
+    story = "she waves, then bows"
+    reading = _reader(story).read({"steps": [
+        {"quote": ["waves"], "do": "wave-right-hand"},
+        {"quote": ["waves"], "do": "wave-left-hand"},  # the model choosing twice for the same words
+        {"quote": ["bows"], "do": "bow"},
+    ]})
+    assert [(st.action, st.span) for st in reading.steps] == [("wave-right-hand", (4, 9)), ("bow", (16, 20))]
+    assert reading.warnings == ["LLM: step 2 of its answer repeats step 1's words and motion; left out."]
+
+
+def test_a_place_name_names_no_motion():
+    story = "he runs to the bus stop"
+    assert "stand" in _forms(answer_schema(story, ["bus stop"], [], 4))  # "stop" read as a verb
+    forms = _forms(answer_schema(story, ["bus stop"], [], 4, motion_text="he runs to the  "))
+    assert set(forms) == {"run", "other"}

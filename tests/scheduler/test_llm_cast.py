@@ -79,8 +79,8 @@ def test_each_character_gets_its_own_clauses_planned_by_the_llm(llm):
     assert isinstance(cast, CastPlan) and cast.backend == "llm", cast.warnings
     assert [m.name for m in cast.characters] == ["Anna", "Ben"]
     assert all(m.plan.backend == "llm" for m in cast.characters)
-    # one request per clause, each the clause of one character with the others taken out
-    assert len(llm.stories) == 4 and not any("Ben" in s for s in llm.stories if "Anna" in s)
+    # one request per clause, each the clause of one character with the others taken out, after its subject
+    assert sorted(llm.stories) == ["bows", "runs to the fountain", "walks to the bench", "waves"]
     assert _track(cast, "Anna")[0] == "walk@bench" and "wave-right-hand@bench" in _track(cast, "Anna")
     assert _track(cast, "Ben")[0] == "run@fountain" and _track(cast, "Ben")[-1].startswith("bow@")
     # the tracks are tied as the rules' are: the same characters, ties and actions in order
@@ -124,3 +124,11 @@ def test_without_a_server_the_cast_is_the_rules_and_says_so():
         "Anna: LLM backend unavailable (STORYMOTION_LLM_URL is not set); the embedded parser read this character.",
         "Ben: LLM backend unavailable (STORYMOTION_LLM_URL is not set); the embedded parser read this character."]
     json.loads(cast.model_dump_json())
+
+
+def test_a_character_with_no_clause_of_its_own_to_read_is_no_fallback(llm):
+    cast = _scheduler(llm).plan_story("Anna walks to the bench. Ben follows her.", load_scene_dict("park"),
+                                      backend="llm")
+    assert llm.stories == ["walks to the bench"]  # nothing of Ben's to ask about: the cast's follow is his plan
+    assert cast.backend == "llm" and [m.plan.backend for m in cast.characters] == ["llm", "llm"], cast.warnings
+    assert [(i.kind, i.character, i.other) for i in cast.interactions] == [("follow", "Ben", "Anna")]

@@ -41,9 +41,20 @@ from services.scheduler.settings import SchedulerSettings
 
 # the scene's path graph, location index and unreachable places of a scene (Scheduler._scene_tools)
 SceneTools = Callable[[Scene], tuple[SceneGraph, LocationIndex, dict[int, str]]]
-# reads one character's clauses: (name, their texts joined, [(offset in it, clause text)]) -> (steps with
-# spans in the joined text, warnings); None = the one-character rules reader (llm_cast.py: the LLM's)
+# reads one character's clauses: (name, their texts joined, [(offset in it, clause text after its subject)])
+# -> (steps with spans in the joined text, warnings); None = the one-character rules reader (llm_cast.py: the
+# LLM's)
 ClauseReader = Callable[[str, str, list[tuple[int, str]]], tuple[list[Step], list[str]]]
+
+
+def _predicate(lo: int, clause: CastClause) -> tuple[int, str]:
+    """(offset, words) of a clause after its subject ("walks to the bench"), where the parse
+    found one; else the whole clause. A reader asked about one character's clause needs no
+    name: a small model's quote starts at the name and stops there."""
+    pred = clause.predicate.strip()
+    if pred and clause.text.endswith(pred):
+        return lo + len(clause.text) - len(pred), pred
+    return lo, clause.text
 
 
 def find_cast(story: str, scene: Scene, language: LanguageModel) -> CastReading:
@@ -83,7 +94,7 @@ class CastPlanner:
         if not text:
             return {}
         if self.reader is not None:
-            read, w0 = self.reader(name, text, [(lo, c.text) for lo, c in where])
+            read, w0 = self.reader(name, text, [_predicate(lo, c) for lo, c in where])
         else:
             parsed = read_story(text, LocationIndex(self.scene), self.language,
                                 MotionLimits(self.s.scheduler_max_step_s), self.triggers)

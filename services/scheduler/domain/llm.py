@@ -40,7 +40,8 @@ from services.scheduler.domain.llm_context import (
     server_token_count,
 )
 from services.scheduler.domain.llm_dialects import DIALECTS, answer_content, is_refusal, request_for
-from services.scheduler.domain.llm_prompt import build_messages, story_places
+from services.scheduler.domain.llm_prompt import build_messages, places_at, story_places
+from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.motion_language import MotionLimits
 from services.scheduler.domain.vocabulary import vocabulary_captions
 from services.scheduler.settings import SchedulerSettings
@@ -141,7 +142,8 @@ def llm_steps(
     fit = fit_prompt(story, scene, vocabulary, settings, client, headers)
     sent = fit.sent if vocabulary else None  # the custom captions the prompt lists are the ones allowed
     captions = custom_captions(sent)
-    schema = answer_schema(story, fit.places, captions, max_steps(story))
+    schema = answer_schema(story, fit.places, captions, max_steps(story), places_at(story, scene),
+                           LocationIndex(scene).without_names(story))
     reader = AnswerReader(story, scene, MotionLimits(settings.scheduler_max_step_s), captions)
     messages = fit.messages
     chosen = settings.llm_dialect if settings.llm_dialect != "auto" else dialects.get(settings.llm_url)

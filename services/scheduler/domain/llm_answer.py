@@ -16,7 +16,10 @@ this story is left out:
            check, never swapped for a listed one)
   way      the story's word of a move's or a turn's way (forward, backwards, left, back,
            around...) or none
-  place    a gait's destination: one of the scene's places the story may name
+  place    a gait's destination: one of the scene's places the story may name; a gesture's or a
+           stand's: where it is done ("waits at the bench": walked to first), one of the places
+           the story puts after at, by, near or beside, kept only where its own clause names it
+           (else it would send the character there before the walk the story tells)
   amounts  [{n, unit}]: the number word and the unit word of each quantity, as the story
            writes them ("six", "meters"); their values and kinds are read here with the
            scheduler's one number and unit table (quantities.py), and checked against the same
@@ -39,7 +42,7 @@ from proto.v1.plan import Scene
 from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.errors import InvalidDuration, InvalidRequest
 from services.scheduler.domain.llm_context import STOP_WORDS as _STOP
-from services.scheduler.domain.locations import normalize_name
+from services.scheduler.domain.locations import LocationIndex, normalize_name
 from services.scheduler.domain.motion_language import MotionLimits
 from services.scheduler.domain.open_vocabulary import OPEN, base_form
 from services.scheduler.domain.quantities import number_value, quantities
@@ -148,10 +151,14 @@ def _nullable(values: list[str]) -> dict:
     return {"anyOf": [{"type": "string", "enum": values}, {"type": "null"}]} if values else {"type": "null"}
 
 
-def answer_schema(story: str, places: list[str], captions: list[str], max_items: int) -> dict:
+def answer_schema(story: str, places: list[str], captions: list[str], max_items: int,
+                  places_at: list[str] | None = None, motion_text: str | None = None) -> dict:
     """The JSON schema of the answer for `story`: `places` the scene's names it may go to,
-    `captions` the database's own actions offered, at most `max_items` steps. A field with
-    nothing to choose from in this story is left out (no tokens spent on it)."""
+    `places_at` those it says something is done at (llm_prompt.places_at), `captions` the
+    database's own actions offered, at most `max_items` steps; `motion_text` the story's words
+    its motions, ways and paces are read from (default the story; llm.py leaves the place names
+    out: "the bus stop" names no stopping). A field with nothing to choose from in this story is
+    left out (no tokens spent on it)."""
     words = story_words(story)
     quoted = quote_words(story)
     if quoted and len(quoted) <= MAX_WORD_ENUM:
@@ -159,12 +166,13 @@ def answer_schema(story: str, places: list[str], captions: list[str], max_items:
                        "maxItems": MAX_QUOTE_WORDS}
     else:
         quote = {"type": "string", "maxLength": 200}
-    can = candidates(story, captions)
+    can = candidates(story if motion_text is None else motion_text, captions)
     numbers, units = number_words(words), unit_words(words)
     amounts = {"amounts": {"type": "array", "maxItems": MAX_AMOUNTS, "items": {
         "type": "object", "additionalProperties": False, "required": ["n", "unit"],
         "properties": {"n": {"type": "string", "enum": numbers}, "unit": _nullable(units)}}}} if numbers else {}
     style = {"style": _nullable(can.styles)} if can.styles else {}
+    place_at = {"place": _nullable(list(places_at))} if places_at else {}
 
     def form(do: list[str], **props: dict) -> dict:
         properties = {"quote": quote, "do": {"type": "string", "enum": do}, **props}
@@ -184,12 +192,12 @@ def answer_schema(story: str, places: list[str], captions: list[str], max_items:
             move["while"] = _nullable(can.gestures)
         forms.append(form(can.gaits, **move))
     if can.gestures:
-        forms.append(form(can.gestures, **amounts, **style))
+        forms.append(form(can.gestures, **place_at, **amounts, **style))
     if can.turn:
         turn_ways = [w for w in can.ways if _WAYS[w.lower()] in TURN_WAYS]
         forms.append(form(["turn"], way={"type": "string", "enum": [*turn_ways, "none"]}, **amounts))
     if can.stand:
-        forms.append(form(["stand"], **amounts))
+        forms.append(form(["stand"], **place_at, **amounts))
     forms.append(form(["other"]))
     steps = {"type": "array", "minItems": 1, "maxItems": max_items, "items": {"anyOf": forms}}
     return {"type": "object", "additionalProperties": False, "required": ["steps"], "properties": {"steps": steps}}
@@ -276,6 +284,7 @@ class AnswerReader:
         self.story = story
         self.limits = limits
         self.captions = captions
+        self.index = LocationIndex(scene)
         self.places: dict[str, str] = {}
         for loc in scene.locations:
             for name in [loc.name, *loc.aliases]:
@@ -283,8 +292,8 @@ class AnswerReader:
 
     def read(self, answer: object) -> Reading:
         """The answer's steps, checked: a step whose quote names no motion (only articles, numbers,
-        units or way words) or repeats the words of the step before with the same motion is left
-        out; a step given no amounts takes those its clause states (its words up to the next
+        units or way words) or repeats the words of the step before with a motion of the same
+        kind (_kind_of) is left out; a step given no amounts takes those its clause states (its words up to the next
         step's, in its sentence), read with the scheduler's quantity reader. Each repair is named
         in the warnings (by step number: a warning quoting the story would name its words as if
         they were left out)."""
@@ -305,7 +314,7 @@ class AnswerReader:
             prev = kept[-1] if kept else None
             here, there = spans[i], None if prev is None else spans[prev]
             if prev is not None and here is not None and there is not None \
-                    and raws[prev].get("do") == raw.get("do") and _within(here, there):
+                    and _kind_of(raws[prev].get("do")) == _kind_of(raw.get("do")) and _within(here, there):
                 reading.warnings.append(f"LLM: step {i + 1} of its answer repeats step {prev + 1}'s words and "
                                         "motion; left out.")
                 continue
@@ -339,7 +348,8 @@ class AnswerReader:
             return [self._turn(raw, amounts, where)]
         if do == "stand":
             time = _take(amounts, ("time",), "time").get("time")
-            return [Step("stand", "stand", None, None, self._seconds(time))]
+            return [Step("stand", "stand", None, self._place_here(raw, where, clause, warnings, number),
+                         self._seconds(time))]
         if do == "other":  # a motion the list lacks: matched to a caption or named as missing
             phrase = _phrase(words)
             return [Step("action", OPEN, None, None, None, source=words, text=phrase)]
@@ -348,7 +358,8 @@ class AnswerReader:
             got = _take(amounts, ("count", "time"), "count")
             count = self._count(got.get("count"))
             duration = self._seconds(got.get("time"))
-            return [replace(gesture, duration_s=duration) for _ in range(count)]
+            location = self._place_here(raw, where, clause, warnings, number)
+            return [replace(gesture, duration_s=duration, location=location) for _ in range(count)]
         raise AnswerError(f"{where}.do is missing")
 
     def _move(self, raw: dict, gait: str, style: str | None, amounts: list[Amount], where: str, words: str,
@@ -367,11 +378,7 @@ class AnswerReader:
         layer = None
         if raw.get("while") is not None:
             layer = self._gesture(str(raw["while"]), None, f"{where}.while")
-        location = None
-        if place is not None:
-            location = self.places.get(normalize_name(str(place)))
-            if location is None:
-                raise AnswerError(f"{where}.place '{place}' is not a scene location")
+        location = self._location(place, where)
         if location is not None:
             if way not in (None, "forward"):
                 warnings.append(f"LLM: '{words}': the way '{raw.get('way')}' with the place '{location}'; "
@@ -388,6 +395,27 @@ class AnswerReader:
                         steps=None if steps is None else steps.value,
                         speed_mps=None if speed is None else speed.value)
         return replace(step, layer=layer)
+
+    def _location(self, place: object, where: str) -> str | None:
+        if place is None:
+            return None
+        location = self.places.get(normalize_name(str(place)))
+        if location is None:
+            raise AnswerError(f"{where}.place '{place}' is not a scene location")
+        return location
+
+    def _place_here(self, raw: dict, where: str, clause: str, warnings: list[str], number: int) -> str | None:
+        """A gesture's or a stand's place, where its own clause names it; else none (named in the
+        warnings: "waves, then walks to the bench" must not walk to the bench before waving)."""
+        location = self._location(raw.get("place"), where)
+        if location is None:
+            return None
+        named = {self.index.match(clause[a:b]) for a, b in self.index.char_spans(clause)}
+        if location in {m.name for m in named if m is not None}:
+            return location
+        warnings.append(f"LLM: step {number} of its answer puts it at '{location}', which its clause does not "
+                        "name; done where the character is.")
+        return None
 
     def _turn(self, raw: dict, amounts: list[Amount], where: str) -> Step:
         way = _way(raw.get("way"), where)
@@ -451,6 +479,15 @@ def _names_a_motion(quote: str) -> bool:
     """Whether a quote holds a word that may name a motion (not only articles, numbers, units,
     ways, speeds or the subject)."""
     return any(w not in _NOT_MOTION and number_value(w) is None for w in re.findall(r"[\w'/°-]+", quote.lower()))
+
+
+def _kind_of(do: object) -> str:
+    """The kind of motion a `do` names: a step repeating the words of the one before with a
+    motion of the same kind ("waves": a right-hand wave, then a left-hand one) is the model
+    choosing twice, not the story telling two motions."""
+    if do in FORWARD_GAITS:
+        return "gait"
+    return str(do) if do in ("turn", "stand", "other") else "gesture"
 
 
 def _within(inner: tuple[int, int], outer: tuple[int, int]) -> bool:

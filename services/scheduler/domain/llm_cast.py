@@ -56,16 +56,14 @@ class LLMClauseReader:
     vocabulary: list[str] | None
     triggers: dict[str, str] | None
     dialects: dict[str, str]
-    answered: set[str] = field(default_factory=set)  # characters the LLM planned
+    fell_back: set[str] = field(default_factory=set)  # characters the rules read (no usable answer)
     failed: str | None = None  # why the server gave no answer (then nobody more is asked)
     requests: int = 0  # clauses sent
 
     def __call__(self, name: str, text: str, pieces: list[tuple[int, str]]) -> tuple[list[Step], list[str]]:
         if self.failed is None:
             try:
-                steps, warnings = self._by_llm(pieces)
-                self.answered.add(name)
-                return steps, warnings
+                return self._by_llm(pieces)
             except LLMFailure as exc:
                 log.warning("LLM backend failed for %s, using rules: %s%s", name, exc,
                             f" ({exc.detail})" if exc.detail else "")
@@ -74,6 +72,7 @@ class LLMClauseReader:
                     self.failed = why
         else:
             why = self.failed
+        self.fell_back.add(name)
         parsed = read_story(text, LocationIndex(self.scene), self.language,
                             MotionLimits(self.settings.scheduler_max_step_s), self.triggers)
         return parsed.steps, [f"LLM backend unavailable ({why}); the embedded parser read this character."] \
@@ -96,8 +95,9 @@ class LLMClauseReader:
 
     def mark(self, cast: CastPlan) -> CastPlan:
         """Each character's plan says which parser read it; the cast is the LLM's when every
-        character's is."""
+        character's is. A character with no clause of its own to read (only "follows her") fell
+        back to nothing: its plan is the cast's ties, and the LLM's."""
         for member in cast.characters:
-            member.plan.backend = "llm" if member.name in self.answered else "rules"
+            member.plan.backend = "rules" if member.name in self.fell_back else "llm"
         cast.backend = "llm" if all(m.plan.backend == "llm" for m in cast.characters) else "rules"
         return cast

@@ -11,10 +11,12 @@ story's words (llm_answer.answer_schema), so an example cannot be copied into an
 from __future__ import annotations
 
 import json
+import re
 
 from proto.v1.plan import Scene
 from services.scheduler.domain.llm_answer import answer_schema, custom_captions
 from services.scheduler.domain.llm_context import near_captions, near_places
+from services.scheduler.domain.locations import ARTICLES, LocationIndex
 from services.scheduler.domain.vocabulary import GESTURE_ACTIONS, segment_text, vocabulary_captions
 
 
@@ -96,6 +98,23 @@ def example_messages() -> list[dict]:
         schema = answer_schema(story, places, [], len(steps))
         out.append({"role": "user", "content": _user(story, ", ".join(places) or "none", "none")})
         out.append({"role": "assistant", "content": json.dumps({"steps": [_shown(st, schema) for st in steps]})})
+    return out
+
+
+# the words before a place that say something is done there ("waits at the bench"), not gone to
+_AT_WORDS = frozenset("at by near beside".split())
+
+
+def places_at(story: str, scene: Scene) -> list[str]:
+    """The scene's places the story says something is done at: a name of the place (its
+    article aside) right after at, by, near or beside, in the story's order."""
+    index = LocationIndex(scene)
+    out: list[str] = []
+    for a, b in index.char_spans(story):
+        before = [w for w in re.findall(r"[\w']+", story[:a].lower()) if w not in ARTICLES]
+        found = index.match(story[a:b])
+        if before and before[-1] in _AT_WORDS and found is not None and found.name not in out:
+            out.append(found.name)
     return out
 
 
