@@ -4,7 +4,7 @@ loads in seconds and both tests take about 20 s, so `make test` runs them wherev
 built the venv (its build takes 6 to 21 minutes, which `make test` does not do: without the venv
 they skip, an allowed skip). The prompt fits the server's 4,096-token context and the answer
 schema gives each kind its own contents, so the 135M model's answers are plans; a story with
-two characters is planned clause by clause (llm_cast.py)."""
+two characters is planned clause by clause (llm_cast.py), each verb to its subject."""
 
 from __future__ import annotations
 
@@ -89,3 +89,19 @@ def test_a_story_with_two_characters_is_planned_by_the_llm_clause_by_clause(serv
         moves = [s for s in member.plan.segments if s.action != "stand"]
         assert moves, member.name  # each character does something of its own
         assert all(s.location is None or s.location in names for s in member.plan.segments)
+
+
+VERBS_STORY = "Anna waits at the bench while Ben runs to the fountain. Then Ben bows to Anna."
+
+
+def test_each_verb_of_a_two_character_story_goes_to_its_subject(server):
+    cast = Scheduler(_settings(server, llm_dialect="llama.cpp")).plan_story(VERBS_STORY, PARK, backend="llm")
+    assert isinstance(cast, CastPlan) and all(m.plan.backend == "llm" for m in cast.characters), cast.warnings
+    did = {m.name: {(s.action, s.location) for s in m.plan.segments if s.duration_source != "fill"}
+           for m in cast.characters}
+    assert ("stand", "bench") in did["Anna"], did  # "waits at the bench": she walks there and waits
+    assert ("run", "fountain") in did["Ben"], did
+    assert any(action == "bow" for action, _ in did["Ben"]), did
+    assert not any(action in ("run", "bow") for action, _ in did["Anna"]), did  # nobody else's verb is hers
+    assert ("stand", "bench") not in did["Ben"], did
+    assert [(i.kind, i.character, i.other) for i in cast.interactions] == [("face", "Ben", "Anna")]
