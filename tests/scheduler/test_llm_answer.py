@@ -113,3 +113,24 @@ def test_a_place_name_names_no_motion():
     assert "stand" in _forms(answer_schema(story, ["bus stop"], [], 4))  # "stop" read as a verb
     forms = _forms(answer_schema(story, ["bus stop"], [], 4, motion_text="he runs to the  "))
     assert set(forms) == {"run", "other"}
+
+
+def test_a_step_quotes_only_words_that_may_mean_its_motion():
+    forms = _forms(answer_schema("walks to the statue and kicks twice", ["statue"], [], 6))
+    quotes = {do: f["quote"]["items"]["enum"] for do, f in forms.items()}
+    assert quotes == {"walk": ["walks", "to", "statue", "and", "twice"],  # a walk cannot quote "kicks"
+                      "kick": ["to", "statue", "and", "kicks", "twice"],  # nor a kick "walks"
+                      "other": ["to", "statue", "and", "twice"]}
+    forms = _forms(answer_schema("she walks forward while waving", [], [], 4))
+    assert "waving" in forms["walk"]["quote"]["items"]["enum"]  # the gesture done meanwhile is the walk's words
+    assert set(_forms(answer_schema("she walks", [], [], 3))) == {"walk"}  # no word left for `other`
+
+
+def test_a_step_quoting_only_a_place_names_no_motion():
+    park = Scene.model_validate_json((REPO / "examples" / "scenes" / "park.json").read_text())
+    reading = AnswerReader("walks to the fountain", park, MotionLimits(600.0), []).read({"steps": [
+        {"quote": ["walks", "to"], "do": "walk", "way": "none", "place": "fountain"},
+        {"quote": ["fountain", "to"], "do": "walk", "way": "none", "place": None},
+    ]})
+    assert [(st.action, st.location) for st in reading.steps] == [("walk", "fountain")]
+    assert reading.warnings == ["LLM: step 2 of its answer quotes no motion word; left out."]

@@ -147,6 +147,28 @@ def candidates(story: str, captions: list[str]) -> Candidates:
     )
 
 
+def _word_kinds(text: str) -> dict[str, frozenset[str]]:
+    """Each word of `text` (lower case) whose verb means a motion in the rules' lexicon -> the
+    kinds it may mean (gait, gesture, turn, stand)."""
+    out: dict[str, frozenset[str]] = {}
+    for w in story_words(text):
+        low = w.lower()
+        lemmas = {low, base_form(low)}
+        kinds = {kind for kind, verbs in (("gait", mg.LOCOMOTION_VERBS), ("gesture", mg.GESTURE_VERBS),
+                                          ("turn", mg.TURN_VERBS | {"u-turn"}), ("stand", mg.STANCE_VERBS))
+                 if lemmas & set(verbs)}
+        if kinds:
+            out[low] = frozenset(kinds)
+    return out
+
+
+def _may_quote(kinds: frozenset[str], kind: str, word: str) -> bool:
+    """Whether a step of motion `kind` may quote a word whose verb means `kinds` (none: any
+    step may): its own kind; a gait also a gesture's -ing form (done while walking); `other`
+    none of the lexicon's verbs."""
+    return not kinds or kind in kinds or (kind == "gait" and "gesture" in kinds and word.lower().endswith("ing"))
+
+
 def _nullable(values: list[str]) -> dict:
     return {"anyOf": [{"type": "string", "enum": values}, {"type": "null"}]} if values else {"type": "null"}
 
@@ -161,12 +183,19 @@ def answer_schema(story: str, places: list[str], captions: list[str], max_items:
     left out (no tokens spent on it)."""
     words = story_words(story)
     quoted = quote_words(story)
-    if quoted and len(quoted) <= MAX_WORD_ENUM:
-        quote: dict = {"type": "array", "items": {"type": "string", "enum": quoted}, "minItems": 1,
-                       "maxItems": MAX_QUOTE_WORDS}
-    else:
-        quote = {"type": "string", "maxLength": 200}
-    can = candidates(story if motion_text is None else motion_text, captions)
+    verb_text = story if motion_text is None else motion_text
+    can = candidates(verb_text, captions)
+    kinds = _word_kinds(verb_text)
+
+    def quote_for(kind: str) -> dict | None:
+        """A step's quote: the story's words, less those whose verb means a motion of another
+        kind (a kick's step cannot quote "walks"; a gait's may quote "waving", its gesture
+        done meanwhile); None when no word is left."""
+        if not quoted or len(quoted) > MAX_WORD_ENUM:
+            return {"type": "string", "maxLength": 200}
+        mine = [w for w in quoted if _may_quote(kinds.get(w.lower(), frozenset()), kind, w)]
+        return {"type": "array", "items": {"type": "string", "enum": mine}, "minItems": 1,
+                "maxItems": MAX_QUOTE_WORDS} if mine else None
     numbers, units = number_words(words), unit_words(words)
     amounts = {"amounts": {"type": "array", "maxItems": MAX_AMOUNTS, "items": {
         "type": "object", "additionalProperties": False, "required": ["n", "unit"],
@@ -174,7 +203,10 @@ def answer_schema(story: str, places: list[str], captions: list[str], max_items:
     style = {"style": _nullable(can.styles)} if can.styles else {}
     place_at = {"place": _nullable(list(places_at))} if places_at else {}
 
-    def form(do: list[str], **props: dict) -> dict:
+    def form(do: list[str], kind: str, **props: dict) -> dict | None:
+        quote = quote_for(kind)
+        if quote is None:
+            return None
         properties = {"quote": quote, "do": {"type": "string", "enum": do}, **props}
         return {"type": "object", "additionalProperties": False, "required": list(properties),
                 "properties": properties}
@@ -190,16 +222,17 @@ def answer_schema(story: str, places: list[str], captions: list[str], max_items:
         move |= style
         if can.gestures:
             move["while"] = _nullable(can.gestures)
-        forms.append(form(can.gaits, **move))
+        forms.append(form(can.gaits, "gait", **move))
     if can.gestures:
-        forms.append(form(can.gestures, **place_at, **amounts, **style))
+        forms.append(form(can.gestures, "gesture", **place_at, **amounts, **style))
     if can.turn:
         turn_ways = [w for w in can.ways if _WAYS[w.lower()] in TURN_WAYS]
-        forms.append(form(["turn"], way={"type": "string", "enum": [*turn_ways, "none"]}, **amounts))
+        forms.append(form(["turn"], "turn", way={"type": "string", "enum": [*turn_ways, "none"]}, **amounts))
     if can.stand:
-        forms.append(form(["stand"], **place_at, **amounts))
-    forms.append(form(["other"]))
-    steps = {"type": "array", "minItems": 1, "maxItems": max_items, "items": {"anyOf": forms}}
+        forms.append(form(["stand"], "stand", **place_at, **amounts))
+    forms.append(form(["other"], "other"))
+    kept = [f for f in forms if f is not None]
+    steps = {"type": "array", "minItems": 1, "maxItems": max_items, "items": {"anyOf": kept}}
     return {"type": "object", "additionalProperties": False, "required": ["steps"], "properties": {"steps": steps}}
 
 
@@ -292,7 +325,7 @@ class AnswerReader:
 
     def read(self, answer: object) -> Reading:
         """The answer's steps, checked: a step whose quote names no motion (only articles, numbers,
-        units or way words) or repeats the words of the step before with a motion of the same
+        units, way words or place names) or repeats the words of the step before with a motion of the same
         kind (_kind_of) is left out; a step given no amounts takes those its clause states (its words up to the next
         step's, in its sentence), read with the scheduler's quantity reader. Each repair is named
         in the warnings (by step number: a warning quoting the story would name its words as if
@@ -308,7 +341,7 @@ class AnswerReader:
         reading = Reading([])
         kept: list[int] = []
         for i, raw in enumerate(raws):
-            if not _names_a_motion(quotes[i] or ""):
+            if not _names_a_motion(self.index.without_names(quotes[i] or "")):
                 reading.warnings.append(f"LLM: step {i + 1} of its answer quotes no motion word; left out.")
                 continue
             prev = kept[-1] if kept else None
