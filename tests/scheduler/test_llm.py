@@ -103,12 +103,13 @@ def test_valid_answer_is_used(llm, park):
     llm.mode = "valid"
     plan = _scheduler(llm).plan(STORY, park, backend="llm", vocabulary=["a person waves", "bow"])
     assert plan.backend == "llm"
-    assert any("Already at bench" in w for w in plan.warnings)
+    # step 4 quotes only "to the bench": a place, no motion word
+    assert "LLM: step 4 of its answer quotes no motion word; left out." in plan.warnings
     got = [(s.kind, s.action, s.location, s.style) for s in plan.segments]
     assert got[0] == ("locomotion", "run", "bench", "happy")
     assert got[1] == ("action", "wave-left-hand", "bench", None)
     assert got[2][:2] == ("action", "stand")  # wait -> standing still, as the rules read "waits"
-    assert got[3:] == [("locomotion", "dash", "gate", None)]  # "already at bench" step skipped
+    assert got[3:] == [("locomotion", "dash", "gate", None)]
     assert plan.segments[1].end_s - plan.segments[1].start_s == pytest.approx(4.0)
     assert plan.segments[-1].end_s - plan.segments[-1].start_s == pytest.approx(6.0)
     (req,) = llm.requests
@@ -124,8 +125,9 @@ def test_valid_answer_is_used(llm, park):
                                                 "wave-right-hand", "a person waves"}
     assert "way" not in forms["bye"] and forms["run"]["way"]["enum"] == ["none"]  # no way word in the story
     assert "bench" in forms["run"]["place"]["anyOf"][0]["enum"]
-    # a quote is made of the story's words (not its articles and subject); it states no number: no amounts
-    assert forms["run"]["quote"]["items"]["enum"] == ["runs", "happily", "to", "bench", "and", "waves"]
+    # a quote is made of the story's words (not its articles and subject, nor for a run the verb of a wave); it
+    # states no number: no amounts
+    assert forms["run"]["quote"]["items"]["enum"] == ["runs", "happily", "to", "bench", "and"]
     assert "amounts" not in forms["run"]
     prompt = req["messages"][-1]["content"]
     # only the places and captions near the story's words: the bench, not the oak tree; the waving
