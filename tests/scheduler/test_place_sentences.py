@@ -3,7 +3,10 @@ the small model's misreadings of the commonest shapes repaired, each verb with i
 
 from __future__ import annotations
 
+import pytest
+
 from proto.v1.plan import Scene
+from services.scheduler.domain import SchedulerError
 from services.scheduler.domain.language_model import shared_language
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.parsed_text import PLACE_NOUN, prepare_many
@@ -91,3 +94,119 @@ def test_walks_and_gestures_at_places_are_grounded_from_the_parse(scheduler, mon
     assert _played(scheduler, story) == [  # the walk to the stage is the scheduler's, to reach the kicks
         "walk@clock tower", "walk@cafe", "walk@stage", "kick@stage", "kick@stage", "dance-short@stage",
         "run@library", "call@library"]
+
+
+def test_a_negated_verb_is_not_played_and_is_named(scheduler):
+    plan = scheduler.plan("He does not walk to the bench, he runs to the gate. He walks to the pond without "
+                          "stopping and does not wave.", load_scene_dict("park"))
+    assert [f"{s.action}@{s.location}" for s in plan.segments] == ["run@gate", "walk@pond"]
+    assert any("'He does not walk to the bench' left out" in w for w in plan.warnings)
+    assert any("'does not wave' left out" in w for w in plan.warnings)
+
+
+def test_a_walk_backwards_to_a_place_keeps_its_legs(scheduler):
+    assert _played(scheduler, "She walks slowly backwards to the statue, then to the pond.", "park") == [
+        "walk-back@statue", "walk@pond"]
+
+
+def test_a_misspelt_place_is_grounded_from_the_parse_with_one_warning(scheduler):
+    plan = scheduler.plan("She walks to the benhc slowly and kicks the benhc. Then she runs to the fountian.",
+                          load_scene_dict("park"))
+    assert [f"{s.action}@{s.location}" for s in plan.segments] == ["walk@bench", "kick@bench", "run@fountain"]
+    assert plan.segments[0].speed_mps < plan.segments[2].speed_mps  # "slowly" is the walk's
+    assert [w for w in plan.warnings if "taken to mean" in w] == [
+        "'benhc' taken to mean location 'bench'.", "'fountian' taken to mean location 'fountain'."]
+
+
+def test_a_walk_there_and_back_is_read_from_the_parse(scheduler):
+    story = "He walks to the pond and back to the bench. He runs to the gate, then back."
+    plan = scheduler.plan(story, load_scene_dict("park"))
+    assert [f"{s.action}@{s.location}" for s in plan.segments] == ["walk@pond", "walk@bench", "run@gate", "run@bench"]
+    assert plan.segments[3].path[-1] == pytest.approx(plan.segments[1].path[-1], abs=0.5)  # back where it came from
+
+
+def test_a_place_sentence_with_nothing_to_play_is_a_422_naming_it(scheduler):
+    with pytest.raises(SchedulerError) as err:
+        scheduler.plan("He never waves at the fountain.", load_scene_dict("park"))
+    assert err.value.status == 422 and "'He never waves at the fountain' left out" in err.value.message
+
+
+def test_a_gesture_place_said_first_or_in_front_of_is_where_it_happens(scheduler):
+    # the planner walks there first: the gestures are at the places said
+    assert _played(scheduler, "At the fountain, he dances for 8 seconds. He bows for two seconds in front of "
+                              "the statue.", "park") == ["walk@fountain", "dance-short@fountain", "walk@statue",
+                                                         "bow@statue"]
+
+
+def test_walks_there_around_a_place_and_waits_at_one_read_from_the_parse(scheduler, monkeypatch):
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)  # "looks at" too: no motion, a place named
+    plan = scheduler.plan("She looks at the statue. She walks there. He walks around the fountain for ten seconds. "
+                          "She waits at the bench for 4 seconds.", load_scene_dict("park"))
+    assert [f"{s.kind}:{s.action}@{s.location}" for s in plan.segments] == [
+        "locomotion:walk@statue", "locomotion:walk@fountain", "locomotion:walk@fountain", "locomotion:walk@bench",
+        "action:stand@bench"]
+    assert plan.segments[2].end_s - plan.segments[2].start_s == pytest.approx(10.0)
+    assert plan.segments[4].end_s - plan.segments[4].start_s == pytest.approx(4.0)
+
+
+def test_the_readings_moved_onto_the_parse_never_ask_the_place_parser(scheduler, monkeypatch):
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+    story = ("He walks to the fountian and turns left. He does not wave at the fountain. She walks backwards to the "
+             "pond, then to the oak tree. He runs to the flower bed and back to the bench. At the gate, he dances "
+             "for 5 seconds. She walks there. He walks around the statue. He waits at the kiosk for 3 seconds.")
+    # "She walks there": at the gate already, no segment
+    assert _played(scheduler, story, "park") == [
+        "walk@fountain", "walk-turn-left@fountain", "walk-back@pond", "walk@oak tree", "run@flower bed",
+        "run@bench", "walk@gate",
+        "dance-short@gate", "walk@statue", "walk@statue", "walk@kiosk", "stand@kiosk"]
+
+
+def test_farewells_raises_and_nouns_that_look_like_verbs_read_from_the_parse(scheduler, monkeypatch):
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+    story = ("She says goodbye to the statue. At the pond she throws both arms up. After the dance he is tired, so "
+             "he walks slowly to the oak tree. Then he approaches the fountain.")
+    assert _played(scheduler, story, "park") == ["bye@None", "walk@pond", "raise-up-both-hands@pond",
+                                             "walk@oak tree/tired", "walk@fountain"]
+
+
+def test_walks_home_to_it_and_backwards_there_read_from_the_parse(scheduler, monkeypatch):
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+    # "kicks the oak tree": a kick where he is; "it" is the tree, the place named last
+    plan = scheduler.plan("He walks to the pond. He kicks the oak tree. He runs back to it. He walks slowly backwards "
+                          "to the gate for 5 seconds. He walks home.", load_scene_dict("park"))
+    assert [f"{s.action}@{s.location}" for s in plan.segments] == [
+        "walk@pond", "kick@pond", "run@oak tree", "walk-back@gate", "walk@None"]
+    assert plan.segments[-1].path[-1] == pytest.approx(plan.start_position, abs=0.5)
+
+
+def test_a_walk_to_an_unknown_place_is_a_422_naming_it_from_the_parse(scheduler, monkeypatch):
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+    with pytest.raises(SchedulerError) as err:
+        scheduler.plan("He walks to the bench. Then he runs to the library.", load_scene_dict("park"))
+    assert err.value.status == 422 and "Unknown location 'library'" in err.value.message
+    assert "Known locations: fountain, bench" in err.value.message
