@@ -12,6 +12,7 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.verbs import Verb
 
 _SENTENCE = re.compile(r"[!?;\n]+|\.(?!\d)")
@@ -20,9 +21,7 @@ _CONNECTIVE = re.compile(
     r"while|before|eventually|subsequently|lastly|at last|once there|when done|as soon as)\b)"
 )
 # connectives that start a new step in sequence (a comma after one does not replace it)
-SEQUENCE = {"then", "and then", "after that", "afterwards", "afterward", "finally", "next",
-            "later", "later on", "eventually", "subsequently", "lastly", "at last", "once there",
-            "when done", "as soon as", "before", "while"}
+SEQUENCE = mg.SEQUENCE_CONNECTIVES
 _TOKEN = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?|[a-z_']+(?:-[a-z]+)*")
 _PROTECT = [
     (re.compile(r"\bfor a long while\b"), "for a long_while"),
@@ -38,7 +37,7 @@ _PROTECT = [
     (re.compile(r"\bgood-bye\b"), "goodbye"),
 ]
 # a verbless clause starting with one of these continues the previous movement ("then to the gate")
-CONTINUES_MOVE = ("to", "towards", "toward", "into", "back", "on", "over")
+CONTINUES_MOVE = mg.CONTINUES_MOVE
 
 
 @dataclass

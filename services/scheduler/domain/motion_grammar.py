@@ -231,3 +231,20 @@ LOCOMOTION_FORMS = _form_table(LOCOMOTION_VERBS)
 GESTURE_FORMS = _form_table(GESTURE_VERBS)
 IDLE_FORMS = _form_table(IDLE_VERBS)
 TURN_FORMS = _form_table(TURN_VERBS)
+# every form of a locomotion, gesture or idle verb (a word of the story before any parse)
+VERB_FORMS = frozenset(LOCOMOTION_FORMS) | frozenset(GESTURE_FORMS) | frozenset(IDLE_FORMS)
+# "throws both arms up", "holds her hands up": a raise when "up" follows
+RAISE_FORMS = frozenset({"throw", "throws", "threw", "throwing", "put", "puts", "putting", "hold", "holds",
+                         "held", "holding", "stick", "sticks", "stuck"})
+
+# the words that part one verb's words ("walks to the well, then to the gazebo"), longest first
+PART_CONNECTIVES = (("as", "soon", "as"), ("and", "then"), ("after", "that"), ("later", "on"), ("at", "last"),
+                    ("once", "there"), ("when", "done"), (",",), ("then",), ("afterwards",), ("afterward",),
+                    ("finally",), ("next",), ("later",), ("and",), ("while",), ("before",), ("eventually",),
+                    ("subsequently",), ("lastly",))
+# connectives that start a new step in sequence (a comma after one does not replace it)
+SEQUENCE_CONNECTIVES = frozenset({"then", "and then", "after that", "afterwards", "afterward", "finally", "next",
+                                  "later", "later on", "eventually", "subsequently", "lastly", "at last",
+                                  "once there", "when done", "as soon as", "before", "while"})
+# a verbless part starting with one of these goes on with the move before ("then to the gate")
+CONTINUES_MOVE = ("to", "towards", "toward", "into", "back", "on", "over")

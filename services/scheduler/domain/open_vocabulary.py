@@ -21,7 +21,7 @@ from __future__ import annotations
 import hashlib
 import re
 from collections import OrderedDict
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import replace
 from typing import Protocol
 
@@ -197,7 +197,7 @@ def _never_verb(tok: str) -> bool:
     return tok in MANNER_WORDS or tok in S_NON_VERBS or tok.endswith(("ous", "ly"))
 
 
-def unknown_verb(tokens: Sequence[str], mask: Sequence[bool], known: Mapping[str, str] | set[str]) -> int | None:
+def unknown_verb(tokens: Sequence[str], mask: Sequence[bool], known: Collection[str]) -> int | None:
     """Position of a verb no rule knows in a clause with none known: the word after a subject
     pronoun (or the clause's first word) that reads as a verb, else None."""
     for i, tok in enumerate(tokens):

@@ -7,7 +7,8 @@ the scene's place names, and the story's misspellings of them, parsed as one pla
 noun, "there", "home", a to-phrase), and so are the verbs of those words: a walk to places (the
 place noun that "to" / "towards" / "into" / "onto" governs, legs "then to B" and "back to C",
 "backwards", "there", "around the fountain"), a gesture at a place (at / by / in front of ...,
-said before or after the verb, "there"), a wait at one. Anything else such words say goes to
+said before or after the verb, "there"), a wait at one, each from the parse's tokens of the
+verb's words parted at their connectives, with the story's own words as its source. Anything else such words say goes to
 the place parser (rules.py; see there). A sentence that goes from place to place and says
 nothing only the grammar reads (no turn, direction or "while") is read verb by verb, from the
 parse alone (MotionGrammar.sentence_steps' `by_verb`). Each Step keeps the characters of the
@@ -21,16 +22,14 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
-from services.scheduler.domain import clauses
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
-from services.scheduler.domain.clauses import Clause
 from services.scheduler.domain.errors import UnknownLocation
 from services.scheduler.domain.gestures import gesture
 from services.scheduler.domain.language_model import LanguageModel
 from services.scheduler.domain.lexicon import speed_factor, style_of
 from services.scheduler.domain.locations import LocationIndex, LocationMatch
-from services.scheduler.domain.motion_grammar import STANDING_WAITS
+from services.scheduler.domain.motion_grammar import RAISE_FORMS, STANDING_WAITS
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
 from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
 from services.scheduler.domain.quantities import stated_duration
@@ -38,12 +37,11 @@ from services.scheduler.domain.rules import ParseResult, RulesParser
 from services.scheduler.domain.spelling import NOT_PLACES, destination_phrases, near_match
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
-from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS
 
 if TYPE_CHECKING:
     from spacy.tokens import Token
 
-_SENTENCE_END = re.compile(r"[!?;\n]+|\.(?!\d)")  # clauses._SENTENCE
+_SENTENCE_END = re.compile(r"[!?;\n]+|\.(?!\d)")  # where the place parser cuts sentences
 
 def read_story(story: str, index: LocationIndex, language: LanguageModel, limits: MotionLimits,
                open_forms: Mapping[str, str] | None = None) -> ParseResult:
@@ -69,7 +67,8 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
         tokens = _tokens_of(words, verb, parsed)
         if not _names_place(tokens, parsed, index):
             return None
-        if open_forms is None and not _spotted(words, index, open_forms):
+        said = _words_of(tokens, parsed)
+        if open_forms is None and not _spotted(said, open_forms):
             # "She looks at the statue": no motion, but "walks there" means the statue
             named = [hit.name for t in tokens if t.lower_ == PLACE_NOUN
                      and (hit := index.match(parsed.story[slice(*parsed.span(t.idx, t.idx + len(t)))])) is not None
@@ -77,15 +76,15 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
             if named:
                 rules.remember(named[-1])
             return []
-        vw = _verb_words(words, verb, parsed, index, rules, open_forms)
+        vw = _verb_words(said, verb, parsed, index, open_forms)
         got = None if vw is None else (_walk_to(vw, verb, index, rules.last_place, limits.max_step_s)
                                         or _action_at(vw, verb, rules.last_place, limits.max_step_s)
                                         or _stand_at(vw, limits.max_step_s))
         if got is not None:
             if vw is not None and vw.places:
                 rules.remember(vw.places[-1][1])
-        else:
-            got = rules.sentence_steps(words)
+            return got
+        got = rules.sentence_steps(words)
         return got if len(got) < 2 else _parts(got, words)
 
     for (lo, hi), place in zip(spans, placed, strict=True):
@@ -136,31 +135,120 @@ def _tokens_of(words: str, verb: VerbPhrase, parsed: ParsedText) -> list[Token]:
             and parsed.span(t.idx, t.idx + len(t))[1] <= end]
 
 
+@dataclass(frozen=True)
+class _Word:
+    """A word of the parse as the story says it (lower case), with its [start, end) in the story;
+    a scene place's name is one word of the parse ("old bench")."""
+
+    text: str
+    start: int
+    end: int
+    place: bool
+
+
+def _words_of(tokens: list[Token], parsed: ParsedText) -> list[_Word]:
+    """The words of the parse's tokens, commas kept (they part a verb's words), other punctuation left out."""
+    out = []
+    for t in tokens:
+        if t.is_space or (t.is_punct and t.lower_ != ","):
+            continue
+        a, b = parsed.span(t.idx, t.idx + len(t))
+        out.append(_Word(parsed.story[a:b].lower().replace("\u2019", "'"), a, b, t.lower_ == PLACE_NOUN))
+    return out
+
+
+def _texts(words: list[_Word]) -> list[str]:
+    """The words as lower-case strings, a place name's each on its own."""
+    return [w for x in words for w in x.text.split()]
+
+
+def _said(words: list[_Word], story: str) -> str:
+    """The story's text from the first of `words` to the last."""
+    return story[words[0].start:words[-1].end] if words else ""
+
+
+@dataclass
+class _Part:
+    """The words of a verb's words between two connectives ("then", ",", "and", "after that")."""
+
+    conn: str  # the connective before it; "" at the start
+    words: list[_Word]
+
+    @property
+    def said(self) -> list[str]:
+        return _texts(self.words)
+
+
+def _connective(texts: list[str], k: int) -> int:
+    """How many of the words from k make a connective (0: none): "next to", "a while", "and a half" are none."""
+    for c in mg.PART_CONNECTIVES:
+        if tuple(texts[k:k + len(c)]) != c:
+            continue
+        if (c == ("next",) and texts[k + 1:k + 2] == ["to"]) \
+                or (c == ("and",) and texts[k + 1:k + 3] == ["a", "half"]) \
+                or (c == ("while",) and k > 0 and texts[k - 1] in ("a", "little", "short", "long")):
+            return 0
+        return len(c)
+    return 0
+
+
+def _parts_of(words: list[_Word]) -> list[_Part]:
+    """The verb's words parted at their connectives, each part with the connective before it (a
+    comma after a sequence word does not replace it)."""
+    texts = [w.text for w in words]
+    parts: list[_Part] = []
+    conn, now, k = "", [], 0
+    while k < len(words):
+        n = _connective(texts, k)
+        if n == 0:
+            now.append(words[k])
+            k += 1
+            continue
+        if now:
+            parts.append(_Part(conn, now))
+            conn, now = "", []
+        said = " ".join(texts[k:k + n])
+        conn = said if said != "," or conn not in mg.SEQUENCE_CONNECTIVES else conn
+        k += n
+    if now:
+        parts.append(_Part(conn, now))
+    return parts
+
+
 @dataclass
 class _VerbWords:
-    """One verb's words as the place parser cuts them (their connectives left out: "Finally he
-    walks", "Proudly, he walks" are one clause), its form in the story and the places its parse names."""
+    """One verb's words parted at their connectives ("Finally he walks", "Proudly, he walks" are
+    one part), its form in the story and the places its parse names."""
 
     form: str
-    cut: list[Clause]  # its clauses as the place parser cuts them
-    tokens: list[str]
-    unnamed: list[str]  # the tokens besides the place names: no verb or style in "the punching bag"
+    parts: list[_Part]
+    words: list[_Word]  # connectives too
     places: list[tuple[Token, str]]  # (place noun of the parse, canonical name)
+    story: str
+
+    @property
+    def tokens(self) -> list[str]:
+        """The words of its parts (no connectives), a place name's each on its own."""
+        return [w for p in self.parts for w in p.said]
+
+    @property
+    def unnamed(self) -> list[str]:
+        """The words besides the place names: no verb or style in "the punching bag"."""
+        return [w.text for w in self.words if not w.place and w.text != ","]
+
+    @property
+    def text(self) -> str:
+        """The story's text of its parts (the connectives around them left out)."""
+        return _said([w for p in self.parts for w in p.words], self.story)
 
 
-def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: LocationIndex, rules: RulesParser,
+def _verb_words(said: list[_Word], verb: VerbPhrase, parsed: ParsedText, index: LocationIndex,
                 open_forms: Mapping[str, str] | None) -> _VerbWords | None:
-    """The verb's words when they are its alone (no other verb the place parser knows), else
-    None; a misspelt place name in them reads as the name (the index has it as an alias)."""
+    """The verb's words when they are its alone (no other verb of the lexicon in them), else None."""
     tok = verb.token
     a, b = parsed.span(tok.idx, tok.idx + len(tok))
     form = parsed.story[a:b].lower()
-    cut = clauses.split(clauses.normalise(words))
-    for c in cut:
-        c.tokens = rules.corrected(c.tokens)
-    tokens = [w for c in cut for w in c.tokens]
-    unnamed = clauses.tokens(clauses.normalise(index.without_names(words)))
-    if _spotted(words, index, open_forms) != [form]:
+    if _spotted(said, open_forms) != [form]:
         return None
     places = []
     for t in verb.own:
@@ -169,24 +257,17 @@ def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: Locatio
             hit = index.match(parsed.story[s:e])
             if hit is not None and hit.warning is None:
                 places.append((t, hit.name))
-    return _VerbWords(form, cut, tokens, unnamed, places)
+    return _VerbWords(form, _parts_of(said), said, places, parsed.story)
 
 
-def _spotted(words: str, index: LocationIndex, open_forms: Mapping[str, str] | None) -> list[str]:
-    """The forms in `words` of the verbs the place parser knows, in order, place names left out:
+def _spotted(said: list[_Word], open_forms: Mapping[str, str] | None) -> list[str]:
+    """The forms in the words of the verbs the lexicon knows, in order, place names left out:
     "the steps", "after the dance" are nouns ("to the cafe, bow" is a verb); "says goodbye" one verb."""
-    marked = clauses.tokens(clauses.normalise(_names_marked(words, index)))
+    marked = ["" if w.place else w.text for w in said if w.text != ","]
     return [w for k, w in enumerate(marked)
-            if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS
+            if (w in mg.VERB_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS
             and not (k > 0 and marked[k - 1] in ("the", "these", "those"))
             and not (w in lx.FAREWELLS and k > 0 and marked[k - 1] in _FAREWELL_VERBS)]
-
-
-def _names_marked(text: str, index: LocationIndex) -> str:
-    """`text` with each location name it says replaced by one word that is no verb."""
-    for a, b in reversed(index.char_spans(text)):
-        text = text[:a] + "named_place" + text[b:]
-    return text
 
 
 def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place: str | None,
@@ -201,20 +282,22 @@ def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place:
     tok = verb.token
     after = vw.tokens[vw.tokens.index(vw.form) + 1:] if vw.form in vw.tokens else []
     if not vw.places:  # "walks there", "runs back to it", "walks home"
-        if len(vw.cut) != 1:
+        if len(vw.parts) != 1:
             return None
+        whole = (vw.tokens, vw.parts[0].words)
         if ("there" in after or lx.pronoun_destination(after)) and last_place is not None:
-            return [_leg(vw, vw.tokens, last_place, index, max_s)]
+            return [_leg(vw, whole, last_place, max_s)]
         if lx.says_start(after):
-            return [replace(_leg(vw, vw.tokens, None, index, max_s), back=False, to_start=True)]
+            return [replace(_leg(vw, whole, None, max_s), back=False, to_start=True)]
         for words in destination_phrases(after, index):  # "walks to the libary": no such place
             if near_match(words, index) is None:
                 phrase = " ".join(words)
                 raise UnknownLocation(phrase, index.names, index.nearest(phrase))
         return None
-    if len(vw.places) == 1 and len(vw.cut) == 1 and vw.places[0][0].head.lower_ in ("around", "round") \
+    if len(vw.places) == 1 and len(vw.parts) == 1 and vw.places[0][0].head.lower_ in ("around", "round") \
             and vw.places[0][0].head.head.i == tok.i and _BACKWARDS.isdisjoint(after) and "there" not in after:
-        there = _leg(vw, vw.tokens, vw.places[0][1], index, max_s)  # "walks around the fountain (for 10 s)"
+        # "walks around the fountain (for 10 s)"
+        there = _leg(vw, (vw.tokens, vw.parts[0].words), vw.places[0][1], max_s)
         return [replace(there, duration_s=None), replace(there, kind="wander")]
     for k, (noun, _) in enumerate(vw.places):
         prep = noun.head
@@ -225,53 +308,63 @@ def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place:
         if noun.dep_ != "pobj" or prep.lower_ not in _TO or noun.i < tok.i or (k == 0 and on.i != tok.i):
             return None
     legs = _legs(vw)
-    if legs is not None and len(legs) == len(vw.places) + 1 and legs[-1][:2] == [vw.form, "back"] \
-            and not index.char_spans(" ".join(legs[-1])):
+    if legs is not None and len(legs) == len(vw.places) + 1 and legs[-1][0][:2] == [vw.form, "back"] \
+            and not any(w.place for w in legs[-1][1]):
         legs, way_back = legs[:-1], legs[-1]  # "walks to the gate and then back": back where it came from
     else:
         way_back = None
     if legs is None or len(legs) != len(vw.places):
         return None
     steps = []
-    named: list[tuple[list[str], str | None]] = [*zip(legs, [n for _, n in vw.places], strict=True)]
+    named: list[tuple[_Leg, str | None]] = [*zip(legs, [n for _, n in vw.places], strict=True)]
+    start = vw.words[0].start
     for leg, name in named + ([(way_back, None)] if way_back else []):
-        text = " ".join(leg)
-        if name is not None and [index.match(text[a:b]) for a, b in index.char_spans(text)] != \
-                [LocationMatch(name, None)]:
+        if name is not None and [index.match(w.text) for w in leg[1] if w.place] != [LocationMatch(name, None)]:
             return None  # each leg names its own place, once
-        steps.append(_leg(vw, leg, name, index, max_s))
+        step = _leg(vw, leg, name, max_s)
+        said = leg[1]
+        steps.append(step if len(named) + bool(way_back) < 2 else
+                     replace(step, span=(said[0].start - start, said[-1].end - start)))
     return steps
 
 
-def _leg(vw: _VerbWords, leg: list[str], name: str | None, index: LocationIndex, max_s: float) -> Step:
-    """One leg of a walk: to place `name` (None: back where it came from), from its tokens."""
+# a leg of a walk: its words as strings (the walk's verb first where the leg goes on without
+# it: "then to the gazebo"), and the story's words it is said in
+_Leg = tuple[list[str], list[_Word]]
+
+
+def _leg(vw: _VerbWords, leg: _Leg, name: str | None, max_s: float) -> Step:
+    """One leg of a walk: to place `name` (None: back where it came from), from its words."""
+    said, words = leg
     walked, factor = mg.LOCOMOTION_VERBS[mg.LOCOMOTION_FORMS[vw.form]]
-    action = "walk-back" if not _BACKWARDS.isdisjoint(leg[leg.index(vw.form) + 1:] if vw.form in leg else leg) \
+    action = "walk-back" if not _BACKWARDS.isdisjoint(said[said.index(vw.form) + 1:] if vw.form in said else said) \
         else walked
-    text = " ".join(leg)
-    duration, _ = stated_duration(leg, max_s)
-    return Step("locomotion", action, style_of(" ".join(clauses.tokens(index.without_names(text)))),
-                name, duration, factor * speed_factor(leg), back=name is None, source=text)
+    text = _said(words, vw.story)
+    duration, _ = stated_duration([text], max_s)
+    style = style_of(" ".join(w.text for w in words if not w.place and w.text != ","))
+    return Step("locomotion", action, style, name, duration, factor * speed_factor(said), back=name is None,
+                source=text)
 
 
-def _legs(vw: _VerbWords) -> list[list[str]] | None:
-    """The tokens of each leg of a walk as the place parser glues its clauses: a clause going on
-    from the walk ("then to the gazebo") is a leg said with the walk's verb, a verbless clause
-    ("slowly") joins the leg before it, or after a sequence word the leg after it; "then back (to the
-    gate)" is a leg, "walks to the gate and walks to the pond" two."""
-    legs: list[list[str]] = []
-    pending: list[str] = []
-    for c in vw.cut:
-        if vw.form in c.tokens or c.tokens[0] in clauses.CONTINUES_MOVE:
-            legs.append(pending + (c.tokens if vw.form in c.tokens else [vw.form, *c.tokens]))
-            pending = []
-        elif legs and c.conn not in clauses.SEQUENCE:
-            legs[-1] += c.tokens
+def _legs(vw: _VerbWords) -> list[_Leg] | None:
+    """The words of each leg of a walk: a part going on from the walk ("then to the gazebo")
+    is a leg said with the walk's verb, a verbless part ("slowly") joins the leg before it, or
+    after a sequence word the leg after it; "then back (to the gate)" is a leg, "walks to the
+    gate and walks to the pond" two."""
+    legs: list[_Leg] = []
+    pending: _Leg = ([], [])
+    for p in vw.parts:
+        said = p.said
+        if vw.form in said or said[0] in mg.CONTINUES_MOVE:
+            legs.append((pending[0] + (said if vw.form in said else [vw.form, *said]), pending[1] + p.words))
+            pending = ([], [])
+        elif legs and p.conn not in mg.SEQUENCE_CONNECTIVES:
+            legs[-1] = (legs[-1][0] + said, legs[-1][1] + p.words)
         else:
-            pending += c.tokens
-    if pending and legs:
-        legs[-1] += pending
-    return legs if legs and vw.form in legs[0] else None
+            pending = (pending[0] + said, pending[1] + p.words)
+    if pending[0] and legs:
+        legs[-1] = (legs[-1][0] + pending[0], legs[-1][1] + pending[1])
+    return legs if legs and vw.form in legs[0][0] else None
 
 
 def _stand_at(vw: _VerbWords, max_s: float) -> list[Step] | None:
@@ -279,7 +372,7 @@ def _stand_at(vw: _VerbWords, max_s: float) -> list[Step] | None:
     place that "at" / "by" / ... governs; "there" is no place of its own here (it stands where it
     is). None for any other verb's words."""
     if vw.form not in mg.IDLE_FORMS or mg.IDLE_FORMS[vw.form] not in STANDING_WAITS or len(vw.places) > 1 \
-            or len(vw.cut) > 1:
+            or len(vw.parts) > 1:
         return None
     place = None
     if vw.places:
@@ -287,8 +380,8 @@ def _stand_at(vw: _VerbWords, max_s: float) -> list[Step] | None:
         if noun.dep_ != "pobj" or _place_prep(noun) not in lx.ACTION_PLACE_PREPS:
             return None
         place = name
-    duration, _ = stated_duration(vw.tokens, max_s)
-    return [Step("stand", "stand", style_of(" ".join(vw.unnamed)), place, duration, source=" ".join(vw.tokens))]
+    duration, _ = stated_duration([vw.text], max_s)
+    return [Step("stand", "stand", style_of(" ".join(vw.unnamed)), place, duration, source=vw.text)]
 
 
 def _place_prep(noun: Token) -> str:
@@ -317,7 +410,7 @@ def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: 
     lemma = "raise" if raised else mg.GESTURE_FORMS[vw.form]
     if (lemma == "say" and lx.FAREWELLS.isdisjoint(after[:3])) or lemma in ("goodbye", "farewell") \
             or len(vw.places) > 1 or \
-            any(c.tokens[0] in clauses.CONTINUES_MOVE for c in vw.cut if vw.form not in c.tokens):
+            any(p.said[0] in mg.CONTINUES_MOVE for p in vw.parts if vw.form not in p.said):
         return None  # "waves, then to the gate": a leg (the rules' reading)
     place: str | None = None
     if vw.places:
@@ -335,10 +428,10 @@ def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: 
             return None  # "says goodbye to the statue": at no place
     if place is None and "there" in after:
         place = last_place  # "dances there": the place named before this verb
-    duration, reps = stated_duration(vw.tokens, max_s)
+    duration, reps = stated_duration([vw.text], max_s)
     each = None if duration is None else duration / reps  # "kicks twice for 4 s": the time shared out
     act = gesture(lemma, after, duration)
-    return [Step("action", act, style_of(" ".join(vw.unnamed)), place, each, source=" ".join(vw.tokens))
+    return [Step("action", act, style_of(" ".join(vw.unnamed)), place, each, source=vw.text)
             for _ in range(reps)]
 
 
@@ -368,13 +461,13 @@ def protagonist(story: str) -> str | None:
     if not words or words[0] not in ("the", "a", "an"):
         return None
     for i in range(1, min(len(words) - 1, 5)):
-        if words[i + 1] in KNOWN_FORMS:
+        if words[i + 1] in mg.VERB_FORMS:
             return words[i]
     return None
 
 
 def _sentence_spans(story: str) -> list[tuple[int, int]]:
-    """[start, end) of each sentence, cut as the rules parser cuts them (clauses.sentences)."""
+    """[start, end) of each sentence, cut as the place parser cuts them."""
     spans, last = [], 0
     for m in _SENTENCE_END.finditer(story):
         if story[last:m.start()].strip():

@@ -17,10 +17,8 @@ from services.scheduler.domain.open_vocabulary import unknown_verb
 
 VerbFamily = Literal["move", "action", "wait", "open"]
 
-KNOWN_FORMS = set(mg.LOCOMOTION_FORMS) | set(mg.GESTURE_FORMS) | set(mg.IDLE_FORMS)
-# "throws both arms up", "holds her hands up": a raise when "up" follows
-RAISE_FORMS = {"throw", "throws", "threw", "throwing", "put", "puts", "putting", "hold", "holds",
-               "held", "holding", "stick", "sticks", "stuck"}
+KNOWN_FORMS = mg.VERB_FORMS
+RAISE_FORMS = mg.RAISE_FORMS
 
 
 @dataclass(frozen=True)
