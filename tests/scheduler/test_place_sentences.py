@@ -210,3 +210,23 @@ def test_a_walk_to_an_unknown_place_is_a_422_naming_it_from_the_parse(scheduler,
         scheduler.plan("He walks to the bench. Then he runs to the library.", load_scene_dict("park"))
     assert err.value.status == 422 and "Unknown location 'library'" in err.value.message
     assert "Known locations: fountain, bench" in err.value.message
+
+
+def test_vague_moves_two_verbs_ways_and_sitting_read_from_the_parse(scheduler, monkeypatch):
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+    # "comes into the park from the gate": nowhere to go; the last walk is the scheduler's, to reach the sitting
+    story = ("She walks backwards there. He comes into the park from the gate. She makes her way to the bench. "
+             "She stands there for 7 seconds, then goes back to the pond. Run to the oak tree, bow. "
+             "He sits for ten seconds at the bench.")
+    plan = scheduler.plan(story, load_scene_dict("park"))
+    assert [f"{s.action}@{s.location}" for s in plan.segments] == [
+        "walk-back@None", "walk@bench", "stand@bench", "walk@pond", "run@oak tree", "bow@oak tree", "walk@bench",
+        "walk@bench"]
+    assert plan.segments[0].story_span == [0, 25] and plan.segments[5].story_span == [178, 181]  # "bow"
+    assert plan.segments[2].end_s - plan.segments[2].start_s == pytest.approx(7.0)
+    assert plan.segments[-1].end_s - plan.segments[-1].start_s == pytest.approx(10.0)  # the sitting, walked

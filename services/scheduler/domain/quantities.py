@@ -150,3 +150,11 @@ def stated_duration(tokens: list[str], max_step_s: float) -> tuple[float | None,
         raise InvalidDuration(
             f"Duration '{q.text}' ({q.value:g} s) exceeds the limit of {max_step_s:g} s per step.", "story")
     return q.value, reps
+
+
+def distance_m(after: list[str]) -> float | None:
+    """A sidestep's length: the first distance or step count said (a step 0.7 m), at most 5 m."""
+    q = next((q for q in quantities(" ".join(after)) if q.kind in ("distance", "steps") and q.value > 0), None)
+    if q is None:
+        return None
+    return min(q.value * (0.7 if q.kind == "steps" else 1.0), 5.0)

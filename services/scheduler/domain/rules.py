@@ -31,7 +31,7 @@ from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.mentions import Mention, Mentions, prep_before
 from services.scheduler.domain.motion_grammar import STANDING_WAITS, VAGUE_MOVES
 from services.scheduler.domain.open_vocabulary import OPEN, open_phrase
-from services.scheduler.domain.quantities import quantities, stated_duration
+from services.scheduler.domain.quantities import distance_m, stated_duration
 from services.scheduler.domain.spelling import (
     Correction,
     corrected,
@@ -227,10 +227,3 @@ class RulesParser:
             return fix
         return None
 
-
-def distance_m(after: list[str]) -> float | None:
-    """A sidestep's length: the first distance or step count said (a step 0.7 m), at most 5 m."""
-    q = next((q for q in quantities(" ".join(after)) if q.kind in ("distance", "steps") and q.value > 0), None)
-    if q is None:
-        return None
-    return min(q.value * (0.7 if q.kind == "steps" else 1.0), 5.0)

@@ -19,20 +19,21 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.errors import UnknownLocation
-from services.scheduler.domain.gestures import gesture
+from services.scheduler.domain.gestures import gesture, sidestep, turn
 from services.scheduler.domain.language_model import LanguageModel
 from services.scheduler.domain.lexicon import speed_factor, style_of
 from services.scheduler.domain.locations import LocationIndex, LocationMatch
-from services.scheduler.domain.motion_grammar import RAISE_FORMS, STANDING_WAITS
+from services.scheduler.domain.motion_grammar import RAISE_FORMS, STANDING_WAITS, VAGUE_MOVES
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
+from services.scheduler.domain.open_vocabulary import OPEN, open_phrase
 from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
-from services.scheduler.domain.quantities import stated_duration
+from services.scheduler.domain.quantities import distance_m, stated_duration
 from services.scheduler.domain.rules import ParseResult, RulesParser
 from services.scheduler.domain.spelling import NOT_PLACES, destination_phrases, near_match
 from services.scheduler.domain.steps import Step
@@ -77,12 +78,21 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
                 rules.remember(named[-1])
             return []
         vw = _verb_words(said, verb, parsed, index, open_forms)
-        got = None if vw is None else (_walk_to(vw, verb, index, rules.last_place, limits.max_step_s)
-                                        or _action_at(vw, verb, rules.last_place, limits.max_step_s)
-                                        or _stand_at(vw, limits.max_step_s))
-        if got is not None:
-            if vw is not None and vw.places:
-                rules.remember(vw.places[-1][1])
+        groups = [vw] if vw is not None else _verb_groups(said, parsed.story, index, open_forms)
+        got: list[Step] | None = []
+        for g in groups or ():
+            steps = _read(g, index, rules.last_place, open_forms, limits.max_step_s)
+            if steps is None:
+                got = None
+                break
+            if g.places:
+                rules.remember(g.places[-1][1])
+            if vw is None:  # each verb's steps have the span of its own words
+                lo, hi = g.words[0].start - said[0].start, g.words[-1].end - said[0].start
+                steps = [replace(st, span=(lo, hi) if st.span is None else (lo + st.span[0], lo + st.span[1]))
+                         for st in steps]
+            got += steps  # type: ignore[operator]
+        if groups and got is not None:
             return got
         got = rules.sentence_steps(words)
         return got if len(got) < 2 else _parts(got, words)
@@ -144,6 +154,7 @@ class _Word:
     start: int
     end: int
     place: bool
+    token: Token = field(compare=False, repr=False)
 
 
 def _words_of(tokens: list[Token], parsed: ParsedText) -> list[_Word]:
@@ -153,7 +164,8 @@ def _words_of(tokens: list[Token], parsed: ParsedText) -> list[_Word]:
         if t.is_space or (t.is_punct and t.lower_ != ","):
             continue
         a, b = parsed.span(t.idx, t.idx + len(t))
-        out.append(_Word(parsed.story[a:b].lower().replace("\u2019", "'"), a, b, t.lower_ == PLACE_NOUN))
+        if a < b:  # not a word of the parse's own ("he" for "a person" is the person's)
+            out.append(_Word(parsed.story[a:b].lower().replace("\u2019", "'"), a, b, t.lower_ == PLACE_NOUN, t))
     return out
 
 
@@ -221,6 +233,7 @@ class _VerbWords:
     one part), its form in the story and the places its parse names."""
 
     form: str
+    token: Token  # the verb in the parse
     parts: list[_Part]
     words: list[_Word]  # connectives too
     places: list[tuple[Token, str]]  # (place noun of the parse, canonical name)
@@ -230,6 +243,11 @@ class _VerbWords:
     def tokens(self) -> list[str]:
         """The words of its parts (no connectives), a place name's each on its own."""
         return [w for p in self.parts for w in p.said]
+
+    @property
+    def mask(self) -> list[bool]:
+        """Per word of `tokens`: whether it is part of a place name."""
+        return [w.place for p in self.parts for w in p.words for _ in w.text.split()]
 
     @property
     def unnamed(self) -> list[str]:
@@ -257,7 +275,40 @@ def _verb_words(said: list[_Word], verb: VerbPhrase, parsed: ParsedText, index: 
             hit = index.match(parsed.story[s:e])
             if hit is not None and hit.warning is None:
                 places.append((t, hit.name))
-    return _VerbWords(form, _parts_of(said), said, places, parsed.story)
+    return _VerbWords(form, tok, _parts_of(said), said, places, parsed.story)
+
+
+def _verb_groups(said: list[_Word], story: str, index: LocationIndex,
+                 open_forms: Mapping[str, str] | None) -> list[_VerbWords] | None:
+    """The words of each verb the lexicon knows in words that say several ("Run to the cafe,
+    bow", "stands there for 7 seconds, then goes back to the playground"): a part with one verb
+    starts its words, a verbless part joins the verb before it ("then to the pond" is a leg of
+    its walk), or after a sequence word the verb after it. None where a part says two verbs."""
+    groups: list[list[_Part]] = []
+    pending: list[_Part] = []
+    for p in _parts_of(said):
+        forms = _spotted(p.words, open_forms)
+        if len(forms) > 1:
+            return None
+        if forms:
+            groups.append(pending + [p])
+            pending = []
+        elif groups and (p.conn not in mg.SEQUENCE_CONNECTIVES or p.said[0] in mg.CONTINUES_MOVE):
+            groups[-1].append(p)
+        else:
+            pending.append(p)
+    if not groups:
+        return None
+    groups[-1] += pending
+    out = []
+    for g in groups:
+        words = [w for p in g for w in p.words]
+        form = _spotted(words, open_forms)[0]
+        token = next(w.token for w in words if w.text == form)
+        places = [(w.token, hit.name) for w in words
+                  if w.place and (hit := index.match(w.text)) is not None and hit.warning is None]
+        out.append(_VerbWords(form, token, g, words, places, story))
+    return out
 
 
 def _spotted(said: list[_Word], open_forms: Mapping[str, str] | None) -> list[str]:
@@ -270,7 +321,17 @@ def _spotted(said: list[_Word], open_forms: Mapping[str, str] | None) -> list[st
             and not (w in lx.FAREWELLS and k > 0 and marked[k - 1] in _FAREWELL_VERBS)]
 
 
-def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place: str | None,
+def _read(vw: _VerbWords, index: LocationIndex, last_place: str | None, open_forms: Mapping[str, str] | None,
+          max_s: float) -> list[Step] | None:
+    """The Steps of one verb's words read by the first reader that knows them, None when none does."""
+    for got in (_walk_to(vw, index, last_place, max_s), _vague_move(vw, index, max_s),
+                _action_at(vw, last_place, max_s), _stand_at(vw, max_s), _idle_at(vw, open_forms, max_s)):
+        if got is not None:
+            return got
+    return None
+
+
+def _walk_to(vw: _VerbWords, index: LocationIndex, last_place: str | None,
              max_s: float) -> list[Step] | None:
     """A locomotion verb whose words go to scene places, each the object of "to" / "towards" /
     "into" / "onto" ("she walks slowly to the bench", "walks to the well, then to the gazebo"),
@@ -279,7 +340,7 @@ def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place:
     the fountain" there and then around it. None for any other verb's words."""
     if vw.form not in mg.LOCOMOTION_FORMS:
         return None
-    tok = verb.token
+    tok = vw.token
     after = vw.tokens[vw.tokens.index(vw.form) + 1:] if vw.form in vw.tokens else []
     if not vw.places:  # "walks there", "runs back to it", "walks home"
         if len(vw.parts) != 1:
@@ -289,6 +350,10 @@ def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place:
             return [_leg(vw, whole, last_place, max_s)]
         if lx.says_start(after):
             return [replace(_leg(vw, whole, None, max_s), back=False, to_start=True)]
+        if ("there" in after or lx.pronoun_destination(after)) and last_place is None \
+                and not _BACKWARDS.isdisjoint(after) and sidestep(after) is None:
+            # "walks backwards there" with no place named before: a step back
+            return [replace(_leg(vw, whole, None, max_s), kind="shift", back=False, shift_m=distance_m(after) or 1.5)]
         for words in destination_phrases(after, index):  # "walks to the libary": no such place
             if near_match(words, index) is None:
                 phrase = " ".join(words)
@@ -303,6 +368,8 @@ def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place:
         prep = noun.head
         # "walks back to the gate", "walks slowly backwards to the gate"
         on = prep.head.head if prep.head.lower_ == "back" or prep.head.lower_ in _BACKWARDS else prep.head
+        if on.lower_ == "way" and on.dep_ == "dobj":
+            on = on.head  # "makes her way to the bench"
         if k == 0 and noun.dep_ == "dobj" and prep.i == tok.i and vw.form in lx.DEST_PREPS:
             continue  # "approaches the fountain", "reaches the gate": the verb goes there
         if noun.dep_ != "pobj" or prep.lower_ not in _TO or noun.i < tok.i or (k == 0 and on.i != tok.i):
@@ -367,6 +434,46 @@ def _legs(vw: _VerbWords) -> list[_Leg] | None:
     return legs if legs and vw.form in legs[0][0] else None
 
 
+def _vague_move(vw: _VerbWords, index: LocationIndex, max_s: float) -> list[Step] | None:
+    """A vague move that goes to no place its words say ("the smell of bread comes from the
+    market", "comes into the park from the gate", "a wind is moving through the leaves of the old
+    trees"): no step of its own (the grammar reads the verb). None for any other verb's words."""
+    lemma = mg.LOCOMOTION_FORMS.get(vw.form)
+    if lemma not in VAGUE_MOVES or lemma in ("return", "back", "step", "sidestep") or vw.form not in vw.tokens:
+        return None
+    after = vw.tokens[vw.tokens.index(vw.form) + 1:]
+    if not {"there", "back", "home", *_BACKWARDS}.isdisjoint(after) or lx.pronoun_destination(after) \
+            or lx.says_start(after) or turn(after) or sidestep(after) or next(destination_phrases(after, index), None):
+        return None
+    for noun in (w.token for w in vw.words if w.place and w.token.i > vw.token.i):
+        if noun.dep_ != "pobj" or noun.head.lower_ not in lx.NOT_DEST_PREPS or noun.head.lower_ in ("around", "round"):
+            return None  # "comes to the fountain", "comes around the fountain"
+    return [] if stated_duration([vw.text], max_s)[0] is None else None
+
+
+def _idle_at(vw: _VerbWords, open_forms: Mapping[str, str] | None, max_s: float) -> list[Step] | None:
+    """An idle verb that is no standing wait ("sits for ten seconds at the bench", "sits on the
+    sofa"), at the place that "at" / "on" / ... governs: without captions the time walked, as the
+    paper does; with them an open action its words name ('sit'). None for any other verb's words."""
+    lemma = mg.IDLE_FORMS.get(vw.form)
+    if lemma is None or lemma in STANDING_WAITS or len(vw.places) > 1 or len(vw.parts) > 1 \
+            or vw.form not in vw.tokens:
+        return None
+    place = None
+    if vw.places:
+        (noun, name), = vw.places
+        if noun.dep_ != "pobj" or _place_prep(noun) not in lx.ACTION_PLACE_PREPS:
+            return None
+        place = name
+    duration, reps = stated_duration([vw.text], max_s)
+    style = style_of(" ".join(vw.unnamed))
+    if open_forms is None:
+        return [Step("wander", "walk", style, place, duration, fill=True, source=vw.text)]
+    text = open_phrase(vw.tokens, vw.tokens.index(vw.form), len(vw.tokens), vw.mask, lemma)
+    each = None if duration is None else duration / reps
+    return [Step("action", OPEN, style, place, each, source=vw.text, text=text) for _ in range(reps)]
+
+
 def _stand_at(vw: _VerbWords, max_s: float) -> list[Step] | None:
     """A standing wait ("waits at the bus stop for a minute", "stands there"): standing, at the
     place that "at" / "by" / ... governs; "there" is no place of its own here (it stands where it
@@ -394,7 +501,7 @@ def _place_prep(noun: Token) -> str:
     return head.lower_
 
 
-def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: float) -> list[Step] | None:
+def _action_at(vw: _VerbWords, last_place: str | None, max_s: float) -> list[Step] | None:
     """A gesture at a scene place ("kicks twice at the bench", "dances for ten seconds by the
     pond", "dances there": the place named before), read from the parse: the place noun that
     "at" / "by" / "on" / ... governs right before it. A gesture whose words name a place
@@ -419,12 +526,12 @@ def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: 
         if any(t.dep_ != "det" for t in noun.doc[head.i + 1:noun.i]):
             return None
         at = _place_prep(noun)
-        if noun.i < verb.token.i and not (at in lx.ACTION_PLACE_PREPS and (verb.token in head.ancestors
-                                                                      or head in verb.token.ancestors)):
+        if noun.i < vw.token.i and not (at in lx.ACTION_PLACE_PREPS and (vw.token in head.ancestors
+                                                                      or head in vw.token.ancestors)):
             return None  # "At the fountain, he dances": the place said first, on the verb (or it on the place)
         if noun.dep_ == "pobj" and at in lx.ACTION_PLACE_PREPS:
             place = name
-        elif noun.dep_ != "pobj" and not (noun.dep_ == "dobj" and head.i == verb.token.i):
+        elif noun.dep_ != "pobj" and not (noun.dep_ == "dobj" and head.i == vw.token.i):
             return None  # "says goodbye to the statue": at no place
     if place is None and "there" in after:
         place = last_place  # "dances there": the place named before this verb
