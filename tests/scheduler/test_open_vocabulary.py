@@ -134,3 +134,16 @@ def test_manner_words_adjectives_and_adverbs_are_never_open_verbs():
         assert unknown_verb(tokens, [False] * len(tokens), set()) is None, clause
     tokens = "perhaps she juggles".split()  # the verb after the adverb is still found
     assert unknown_verb(tokens, [False] * 3, set()) == 2
+
+
+def test_open_verbs_in_a_place_s_words_are_read_from_the_parse(monkeypatch):
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+    plan = _plan("She jumps at the bench. He sits on the bench. He stumbles to the ground.", WordMatcher())
+    assert [(s.action, s.location) for s in plan.segments if s.kind == "action"] == [("jump", "bench")]
+    # 'sit' and 'stumble' named as missing, each as a caption would say it
+    assert any("'sit'" in w for w in plan.warnings) and any("'stumble'" in w for w in plan.warnings)

@@ -230,3 +230,20 @@ def test_vague_moves_two_verbs_ways_and_sitting_read_from_the_parse(scheduler, m
     assert plan.segments[0].story_span == [0, 25] and plan.segments[5].story_span == [178, 181]  # "bow"
     assert plan.segments[2].end_s - plan.segments[2].start_s == pytest.approx(7.0)
     assert plan.segments[-1].end_s - plan.segments[-1].start_s == pytest.approx(10.0)  # the sitting, walked
+
+
+def test_legs_after_a_gesture_misspelt_first_legs_and_unknown_legs_read_from_the_parse(scheduler, monkeypatch):
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence, normalised=False):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+    plan = scheduler.plan("He waves at the bench, then to the gate. He walks to the oak tre, then to the pond.",
+                          load_scene_dict("park"))
+    assert [f"{s.action}@{s.location}" for s in plan.segments] == [
+        "walk@bench", "wave-right-hand@bench", "walk@gate", "walk@oak tree", "walk@pond"]
+    assert [s.source for s in plan.segments[2:]] == ["to the gate", "He walks to the oak tre", "to the pond"]
+    with pytest.raises(SchedulerError) as err:
+        scheduler.plan("He walks to the gaet, then to the pond.", load_scene_dict("park"))
+    assert err.value.status == 422 and "Unknown location 'gaet'. Did you mean 'gate'?" in err.value.message

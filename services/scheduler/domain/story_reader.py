@@ -31,7 +31,7 @@ from services.scheduler.domain.lexicon import speed_factor, style_of
 from services.scheduler.domain.locations import LocationIndex, LocationMatch
 from services.scheduler.domain.motion_grammar import RAISE_FORMS, STANDING_WAITS, VAGUE_MOVES
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
-from services.scheduler.domain.open_vocabulary import OPEN, open_phrase
+from services.scheduler.domain.open_vocabulary import OPEN, open_phrase, unknown_verb
 from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
 from services.scheduler.domain.quantities import distance_m, stated_duration
 from services.scheduler.domain.rules import ParseResult, RulesParser
@@ -78,21 +78,15 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
                 rules.remember(named[-1])
             return []
         vw = _verb_words(said, verb, parsed, index, open_forms)
-        groups = [vw] if vw is not None else _verb_groups(said, parsed.story, index, open_forms)
-        got: list[Step] | None = []
-        for g in groups or ():
-            steps = _read(g, index, rules.last_place, open_forms, limits.max_step_s)
-            if steps is None:
-                got = None
-                break
-            if g.places:
-                rules.remember(g.places[-1][1])
-            if vw is None:  # each verb's steps have the span of its own words
-                lo, hi = g.words[0].start - said[0].start, g.words[-1].end - said[0].start
-                steps = [replace(st, span=(lo, hi) if st.span is None else (lo + st.span[0], lo + st.span[1]))
-                         for st in steps]
-            got += steps  # type: ignore[operator]
-        if groups and got is not None:
+        read = None if vw is None else _read_all([vw], said, index, rules.last_place, open_forms, limits.max_step_s)
+        if read is None:  # "waves at the bench, then to the gate": verb by verb
+            groups = _verb_groups(said, parsed.story, index, open_forms)
+            read = None if groups is None else \
+                _read_all(groups, said, index, rules.last_place, open_forms, limits.max_step_s)
+        if read is not None:
+            got, last = read
+            if last is not None:
+                rules.remember(last)
             return got
         got = rules.sentence_steps(words)
         return got if len(got) < 2 else _parts(got, words)
@@ -238,6 +232,7 @@ class _VerbWords:
     words: list[_Word]  # connectives too
     places: list[tuple[Token, str]]  # (place noun of the parse, canonical name)
     story: str
+    goes_on: bool = False  # a part that goes on with the walk before another verb: `form` is the walk's
 
     @property
     def tokens(self) -> list[str]:
@@ -266,7 +261,8 @@ def _verb_words(said: list[_Word], verb: VerbPhrase, parsed: ParsedText, index: 
     tok = verb.token
     a, b = parsed.span(tok.idx, tok.idx + len(tok))
     form = parsed.story[a:b].lower()
-    if _spotted(said, open_forms) != [form]:
+    spotted = _spotted(said, open_forms)
+    if spotted != [form] and (open_forms is None or spotted):  # with captions a verb the lexicon does not know
         return None
     places = []
     for t in verb.own:
@@ -284,30 +280,34 @@ def _verb_groups(said: list[_Word], story: str, index: LocationIndex,
     bow", "stands there for 7 seconds, then goes back to the playground"): a part with one verb
     starts its words, a verbless part joins the verb before it ("then to the pond" is a leg of
     its walk), or after a sequence word the verb after it. None where a part says two verbs."""
-    groups: list[list[_Part]] = []
+    groups: list[tuple[str, list[_Part]]] = []  # (the verb's form, "" for a part going on with a walk; parts)
     pending: list[_Part] = []
+    walked = "walks"  # the walk a part going on goes on with
     for p in _parts_of(said):
         forms = _spotted(p.words, open_forms)
         if len(forms) > 1:
             return None
         if forms:
-            groups.append(pending + [p])
+            groups.append((forms[0], pending + [p]))
             pending = []
+            walked = forms[0] if forms[0] in mg.LOCOMOTION_FORMS else walked
+        elif groups and p.said[0] in mg.CONTINUES_MOVE and groups[-1][0] not in mg.LOCOMOTION_FORMS \
+                and any(w.place for w in p.words):
+            groups.append(("", [p]))  # "waves at the bench, then to the gate": a walk there
         elif groups and (p.conn not in mg.SEQUENCE_CONNECTIVES or p.said[0] in mg.CONTINUES_MOVE):
-            groups[-1].append(p)
+            groups[-1][1].append(p)
         else:
             pending.append(p)
     if not groups:
         return None
-    groups[-1] += pending
+    groups[-1][1].extend(pending)
     out = []
-    for g in groups:
+    for form, g in groups:
         words = [w for p in g for w in p.words]
-        form = _spotted(words, open_forms)[0]
-        token = next(w.token for w in words if w.text == form)
+        token = next((w.token for w in words if w.text == form), words[0].token)
         places = [(w.token, hit.name) for w in words
                   if w.place and (hit := index.match(w.text)) is not None and hit.warning is None]
-        out.append(_VerbWords(form, token, g, words, places, story))
+        out.append(_VerbWords(form or walked, token, g, words, places, story, goes_on=not form))
     return out
 
 
@@ -321,14 +321,44 @@ def _spotted(said: list[_Word], open_forms: Mapping[str, str] | None) -> list[st
             and not (w in lx.FAREWELLS and k > 0 and marked[k - 1] in _FAREWELL_VERBS)]
 
 
+def _read_all(groups: list[_VerbWords], said: list[_Word], index: LocationIndex, last_place: str | None,
+              open_forms: Mapping[str, str] | None, max_s: float) -> tuple[list[Step], str | None] | None:
+    """The Steps of each verb's words in `said` and the place named last, None when a reader
+    knows none of one verb's words. Of several verbs, each step has the span of its own words."""
+    got: list[Step] = []
+    for g in groups:
+        steps = _read(g, index, last_place, open_forms, max_s)
+        if steps is None:
+            return None
+        if g.places:
+            last_place = g.places[-1][1]
+        if len(groups) > 1:
+            lo, hi = g.words[0].start - said[0].start, g.words[-1].end - said[0].start
+            steps = [replace(st, span=(lo, hi) if st.span is None else (lo + st.span[0], lo + st.span[1]))
+                     for st in steps]
+        got += steps
+    return got, last_place
+
+
 def _read(vw: _VerbWords, index: LocationIndex, last_place: str | None, open_forms: Mapping[str, str] | None,
           max_s: float) -> list[Step] | None:
     """The Steps of one verb's words read by the first reader that knows them, None when none does."""
+    if vw.goes_on:
+        return _leg_on(vw, max_s)
     for got in (_walk_to(vw, index, last_place, max_s), _vague_move(vw, index, max_s),
-                _action_at(vw, last_place, max_s), _stand_at(vw, max_s), _idle_at(vw, open_forms, max_s)):
+                _action_at(vw, last_place, max_s), _stand_at(vw, max_s), _idle_at(vw, open_forms, max_s),
+                _open_at(vw, last_place, open_forms, max_s)):
         if got is not None:
             return got
     return None
+
+
+def _leg_on(vw: _VerbWords, max_s: float) -> list[Step] | None:
+    """A part that goes on with a walk after another verb ("waves at the bench, then to the
+    gate"): a leg to its one place, walked as the walk before it (else walked)."""
+    if len(vw.places) != 1 or vw.places[0][0].dep_ != "pobj" or vw.places[0][0].head.lower_ not in _TO:
+        return None
+    return [_leg(vw, ([vw.form, *vw.tokens], vw.words), vw.places[0][1], max_s)]
 
 
 def _walk_to(vw: _VerbWords, index: LocationIndex, last_place: str | None,
@@ -365,6 +395,8 @@ def _walk_to(vw: _VerbWords, index: LocationIndex, last_place: str | None,
         there = _leg(vw, (vw.tokens, vw.parts[0].words), vw.places[0][1], max_s)
         return [replace(there, duration_s=None), replace(there, kind="wander")]
     for k, (noun, _) in enumerate(vw.places):
+        if noun.dep_ == "compound" and noun.head.dep_ == "pobj" and noun.head.lower_ != PLACE_NOUN:
+            noun = noun.head  # "to the oak tre": the place's name goes on
         prep = noun.head
         # "walks back to the gate", "walks slowly backwards to the gate"
         on = prep.head.head if prep.head.lower_ == "back" or prep.head.lower_ in _BACKWARDS else prep.head
@@ -375,6 +407,9 @@ def _walk_to(vw: _VerbWords, index: LocationIndex, last_place: str | None,
         if noun.dep_ != "pobj" or prep.lower_ not in _TO or noun.i < tok.i or (k == 0 and on.i != tok.i):
             return None
     legs = _legs(vw)
+    for own, own_words in legs or ():
+        if any(w.token.i == tok.i for w in own_words):  # the verb's own leg ("then to the libary" is no leg)
+            _known_places(own[own.index(vw.form) + 1:], own_words, index)
     if legs is not None and len(legs) == len(vw.places) + 1 and legs[-1][0][:2] == [vw.form, "back"] \
             and not any(w.place for w in legs[-1][1]):
         legs, way_back = legs[:-1], legs[-1]  # "walks to the gate and then back": back where it came from
@@ -398,6 +433,17 @@ def _walk_to(vw: _VerbWords, index: LocationIndex, last_place: str | None,
 # a leg of a walk: its words as strings (the walk's verb first where the leg goes on without
 # it: "then to the gazebo"), and the story's words it is said in
 _Leg = tuple[list[str], list[_Word]]
+
+
+def _known_places(after: list[str], words: list[_Word], index: LocationIndex) -> None:
+    """UnknownLocation for a leg that goes to a place that is no scene place, nor close to one
+    ("walks to the gaet, then to the pond"), naming the nearest."""
+    if any(w.place for w in words) or "there" in after or lx.pronoun_destination(after) or lx.says_start(after):
+        return
+    for phrase in destination_phrases(after, index):
+        if near_match(phrase, index) is None:
+            said = " ".join(phrase)
+            raise UnknownLocation(said, index.names, index.nearest(said))
 
 
 def _leg(vw: _VerbWords, leg: _Leg, name: str | None, max_s: float) -> Step:
@@ -472,6 +518,36 @@ def _idle_at(vw: _VerbWords, open_forms: Mapping[str, str] | None, max_s: float)
     text = open_phrase(vw.tokens, vw.tokens.index(vw.form), len(vw.tokens), vw.mask, lemma)
     each = None if duration is None else duration / reps
     return [Step("action", OPEN, style, place, each, source=vw.text, text=text) for _ in range(reps)]
+
+
+def _open_at(vw: _VerbWords, last_place: str | None, open_forms: Mapping[str, str] | None,
+             max_s: float) -> list[Step] | None:
+    """With captions, a caption's verb or one the lexicon does not know ("falls to the ground",
+    "juggles there"): an open action named by its words as a caption would say it ('fall'), at
+    the place that "at" / "on" / ... governs, or "there". None for any other verb's words."""
+    if open_forms is None or len(vw.parts) != 1 or len(vw.places) > 1 or vw.form not in vw.tokens:
+        return None
+    tokens, mask = vw.tokens, vw.mask
+    if vw.form in open_forms:
+        at, lemma = tokens.index(vw.form), open_forms[vw.form]
+    else:
+        found = unknown_verb(tokens, mask, mg.VERB_FORMS)
+        if found is None or tokens[found] != vw.form:
+            return None
+        at, lemma = found, vw.form
+    if any(t in lx.NEGATIONS for t in tokens[max(0, at - 3):at]):
+        return None
+    place = None
+    if vw.places:
+        (noun, name), = vw.places
+        place = name if noun.dep_ == "pobj" and _place_prep(noun) in lx.ACTION_PLACE_PREPS else None
+    if place is None and "there" in tokens[at + 1:]:
+        place = last_place
+    duration, reps = stated_duration([vw.text], max_s)
+    each = None if duration is None else duration / reps
+    text = open_phrase(tokens, at, len(tokens), mask, lemma)
+    return [Step("action", OPEN, style_of(" ".join(vw.unnamed)), place, each, source=vw.text, text=text)
+            for _ in range(reps)]
 
 
 def _stand_at(vw: _VerbWords, max_s: float) -> list[Step] | None:
