@@ -139,7 +139,7 @@ def test_manner_words_adjectives_and_adverbs_are_never_open_verbs():
 def test_open_verbs_in_a_place_s_words_are_read_from_the_parse(monkeypatch):
     from services.scheduler.domain import rules
 
-    def not_asked(self, sentence, normalised=False):
+    def not_asked(self, sentence):
         raise AssertionError(f"the place parser read {sentence!r}")
 
     monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)

@@ -3,6 +3,9 @@ the small model's misreadings of the commonest shapes repaired, each verb with i
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import pytest
 
 from proto.v1.plan import Scene
@@ -85,7 +88,7 @@ def test_walks_and_gestures_at_places_are_grounded_from_the_parse(scheduler, mon
     # the place parser is not asked: each place noun's preposition in the dependency tree decides
     from services.scheduler.domain import rules
 
-    def not_asked(self, sentence, normalised=False):
+    def not_asked(self, sentence):
         raise AssertionError(f"the place parser read {sentence!r}")
 
     monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
@@ -141,7 +144,7 @@ def test_a_gesture_place_said_first_or_in_front_of_is_where_it_happens(scheduler
 def test_walks_there_around_a_place_and_waits_at_one_read_from_the_parse(scheduler, monkeypatch):
     from services.scheduler.domain import rules
 
-    def not_asked(self, sentence, normalised=False):
+    def not_asked(self, sentence):
         raise AssertionError(f"the place parser read {sentence!r}")
 
     monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)  # "looks at" too: no motion, a place named
@@ -157,7 +160,7 @@ def test_walks_there_around_a_place_and_waits_at_one_read_from_the_parse(schedul
 def test_the_readings_moved_onto_the_parse_never_ask_the_place_parser(scheduler, monkeypatch):
     from services.scheduler.domain import rules
 
-    def not_asked(self, sentence, normalised=False):
+    def not_asked(self, sentence):
         raise AssertionError(f"the place parser read {sentence!r}")
 
     monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
@@ -174,7 +177,7 @@ def test_the_readings_moved_onto_the_parse_never_ask_the_place_parser(scheduler,
 def test_farewells_raises_and_nouns_that_look_like_verbs_read_from_the_parse(scheduler, monkeypatch):
     from services.scheduler.domain import rules
 
-    def not_asked(self, sentence, normalised=False):
+    def not_asked(self, sentence):
         raise AssertionError(f"the place parser read {sentence!r}")
 
     monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
@@ -187,7 +190,7 @@ def test_farewells_raises_and_nouns_that_look_like_verbs_read_from_the_parse(sch
 def test_walks_home_to_it_and_backwards_there_read_from_the_parse(scheduler, monkeypatch):
     from services.scheduler.domain import rules
 
-    def not_asked(self, sentence, normalised=False):
+    def not_asked(self, sentence):
         raise AssertionError(f"the place parser read {sentence!r}")
 
     monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
@@ -202,7 +205,7 @@ def test_walks_home_to_it_and_backwards_there_read_from_the_parse(scheduler, mon
 def test_a_walk_to_an_unknown_place_is_a_422_naming_it_from_the_parse(scheduler, monkeypatch):
     from services.scheduler.domain import rules
 
-    def not_asked(self, sentence, normalised=False):
+    def not_asked(self, sentence):
         raise AssertionError(f"the place parser read {sentence!r}")
 
     monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
@@ -215,7 +218,7 @@ def test_a_walk_to_an_unknown_place_is_a_422_naming_it_from_the_parse(scheduler,
 def test_vague_moves_two_verbs_ways_and_sitting_read_from_the_parse(scheduler, monkeypatch):
     from services.scheduler.domain import rules
 
-    def not_asked(self, sentence, normalised=False):
+    def not_asked(self, sentence):
         raise AssertionError(f"the place parser read {sentence!r}")
 
     monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
@@ -235,7 +238,7 @@ def test_vague_moves_two_verbs_ways_and_sitting_read_from_the_parse(scheduler, m
 def test_legs_after_a_gesture_misspelt_first_legs_and_unknown_legs_read_from_the_parse(scheduler, monkeypatch):
     from services.scheduler.domain import rules
 
-    def not_asked(self, sentence, normalised=False):
+    def not_asked(self, sentence):
         raise AssertionError(f"the place parser read {sentence!r}")
 
     monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
@@ -247,3 +250,16 @@ def test_legs_after_a_gesture_misspelt_first_legs_and_unknown_legs_read_from_the
     with pytest.raises(SchedulerError) as err:
         scheduler.plan("He walks to the gaet, then to the pond.", load_scene_dict("park"))
     assert err.value.status == 422 and "Unknown location 'gaet'. Did you mean 'gate'?" in err.value.message
+
+
+def test_no_story_of_the_story_set_asks_the_place_parser(scheduler, monkeypatch):
+    # the place parser is left for words no sentence says (word salad)
+    from services.scheduler.domain import rules
+
+    def not_asked(self, sentence):
+        raise AssertionError(f"the place parser read {sentence!r}")
+
+    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+    stories = json.loads((Path(__file__).parent / "data" / "stories.json").read_text())["stories"]
+    plans = [scheduler.plan(story["story"], load_scene_dict(story["scene"])) for story in stories]
+    assert len(plans) == 61 and all(plan.segments for plan in plans)

@@ -1,10 +1,8 @@
-"""The place parser: the words of one verb that name scene places, read as Steps, where the
-parse's own readers (story_reader.py: walks to places, legs, "there", "around", gestures and
-waits at a place, misspellings) do not read them: a verb they do not know there ("looks at the
-statue", "approaches the fountain", "makes her way to the bench", "goes back home"), several
-verbs in one verb's words, "to it", an unknown place (UnknownLocation, with the nearest). It
-also finds the story's misspelt destinations
-once (spelling.py) and keeps the place named last ("waves there").
+"""The place parser: the words of one verb that name scene places, read as Steps, where none
+of the parse's own readers (story_reader.py) knows them: in practice words no sentence says
+("around tree 2.5 both there finally hands backwards", the word salad of tests/scheduler/test_fuzz.py).
+It also finds the story's misspelt destinations once (spelling.py) and keeps the place named
+last ("waves there").
 
 Pipeline: clauses (clauses.py) -> misspelt destinations corrected once per story, with a
 warning (spelling.py) -> verbs in each clause (verbs.py) -> one Step per verb from the words
@@ -86,14 +84,10 @@ class RulesParser:
         """The story's misspelt destinations and the location names they were taken to mean."""
         return {" ".join(fix.wrong): fix.name for fix in self._fixes}
 
-    def corrected(self, tokens: list[str]) -> list[str]:
-        """`tokens` with the story's misspelt destinations spelt as their names."""
-        return corrected(tokens, self._fixes)
-
-    def sentence_steps(self, sentence: str, normalised: bool = False) -> list[Step]:
+    def sentence_steps(self, sentence: str) -> list[Step]:
         """The Steps of one sentence (after begin()), in performed order."""
         steps: list[Step] = []
-        for part in [sentence] if normalised else clauses.sentences(clauses.normalise(sentence)):
+        for part in clauses.sentences(clauses.normalise(sentence)):
             cs = clauses.split(part)
             for clause in cs:
                 clause.tokens = corrected(clause.tokens, self._fixes)
