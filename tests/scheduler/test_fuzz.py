@@ -110,5 +110,5 @@ def test_a_known_share_of_word_salad_plans(scheduler):
             continue
         _check(plan)
         planned += 1
-    # 146 of the 200 plan: "sits", and verbs no lexicon knows, are named and left out, not walked
-    assert planned >= 135, f"only {planned} of 200 word-salad stories planned (146 expected)"
+    # 142 of the 200 plan: "sits", and verbs no lexicon knows, are named and left out, not walked
+    assert planned >= 135, f"only {planned} of 200 word-salad stories planned (142 expected)"

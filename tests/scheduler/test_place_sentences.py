@@ -3,9 +3,6 @@ the small model's misreadings of the commonest shapes repaired, each verb with i
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import pytest
 
 from proto.v1.plan import Scene
@@ -84,14 +81,8 @@ def test_a_before_clause_said_first_is_performed_after(scheduler):
     assert _played(scheduler, "Before walking forward, he bows.", "park") == ["bow@None", "walk@None"]
 
 
-def test_walks_and_gestures_at_places_are_grounded_from_the_parse(scheduler, monkeypatch):
-    # the place parser is not asked: each place noun's preposition in the dependency tree decides
-    from services.scheduler.domain import rules
-
-    def not_asked(self, sentence):
-        raise AssertionError(f"the place parser read {sentence!r}")
-
-    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+def test_walks_and_gestures_at_places_are_grounded_from_the_parse(scheduler):
+    # each place noun's preposition in the dependency tree decides
     story = ("Finally she walks slowly back to the clock tower, then to the cafe. She kicks twice at the stage. "
              "He dances for ten seconds there. He runs into the library and calls out to a friend.")
     assert _played(scheduler, story) == [  # the walk to the stage is the scheduler's, to reach the kicks
@@ -141,13 +132,7 @@ def test_a_gesture_place_said_first_or_in_front_of_is_where_it_happens(scheduler
                                                          "bow@statue"]
 
 
-def test_walks_there_around_a_place_and_waits_at_one_read_from_the_parse(scheduler, monkeypatch):
-    from services.scheduler.domain import rules
-
-    def not_asked(self, sentence):
-        raise AssertionError(f"the place parser read {sentence!r}")
-
-    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)  # "looks at" too: no motion, a place named
+def test_walks_there_around_a_place_and_waits_at_one_read_from_the_parse(scheduler):
     plan = scheduler.plan("She looks at the statue. She walks there. He walks around the fountain for ten seconds. "
                           "She waits at the bench for 4 seconds.", load_scene_dict("park"))
     assert [f"{s.kind}:{s.action}@{s.location}" for s in plan.segments] == [
@@ -157,13 +142,7 @@ def test_walks_there_around_a_place_and_waits_at_one_read_from_the_parse(schedul
     assert plan.segments[4].end_s - plan.segments[4].start_s == pytest.approx(4.0)
 
 
-def test_the_readings_moved_onto_the_parse_never_ask_the_place_parser(scheduler, monkeypatch):
-    from services.scheduler.domain import rules
-
-    def not_asked(self, sentence):
-        raise AssertionError(f"the place parser read {sentence!r}")
-
-    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+def test_turns_negations_legs_and_misspellings_next_to_places_read_from_the_parse(scheduler):
     story = ("He walks to the fountian and turns left. He does not wave at the fountain. She walks backwards to the "
              "pond, then to the oak tree. He runs to the flower bed and back to the bench. At the gate, he dances "
              "for 5 seconds. She walks there. He walks around the statue. He waits at the kiosk for 3 seconds.")
@@ -174,26 +153,14 @@ def test_the_readings_moved_onto_the_parse_never_ask_the_place_parser(scheduler,
         "dance-short@gate", "walk@statue", "walk@statue", "walk@kiosk", "stand@kiosk"]
 
 
-def test_farewells_raises_and_nouns_that_look_like_verbs_read_from_the_parse(scheduler, monkeypatch):
-    from services.scheduler.domain import rules
-
-    def not_asked(self, sentence):
-        raise AssertionError(f"the place parser read {sentence!r}")
-
-    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+def test_farewells_raises_and_nouns_that_look_like_verbs_read_from_the_parse(scheduler):
     story = ("She says goodbye to the statue. At the pond she throws both arms up. After the dance he is tired, so "
              "he walks slowly to the oak tree. Then he approaches the fountain.")
     assert _played(scheduler, story, "park") == ["bye@None", "walk@pond", "raise-up-both-hands@pond",
                                              "walk@oak tree/tired", "walk@fountain"]
 
 
-def test_walks_home_to_it_and_backwards_there_read_from_the_parse(scheduler, monkeypatch):
-    from services.scheduler.domain import rules
-
-    def not_asked(self, sentence):
-        raise AssertionError(f"the place parser read {sentence!r}")
-
-    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+def test_walks_home_to_it_and_backwards_there_read_from_the_parse(scheduler):
     # "kicks the oak tree": a kick where he is; "it" is the tree, the place named last
     plan = scheduler.plan("He walks to the pond. He kicks the oak tree. He runs back to it. He walks slowly backwards "
                           "to the gate for 5 seconds. He walks home.", load_scene_dict("park"))
@@ -202,26 +169,14 @@ def test_walks_home_to_it_and_backwards_there_read_from_the_parse(scheduler, mon
     assert plan.segments[-1].path[-1] == pytest.approx(plan.start_position, abs=0.5)
 
 
-def test_a_walk_to_an_unknown_place_is_a_422_naming_it_from_the_parse(scheduler, monkeypatch):
-    from services.scheduler.domain import rules
-
-    def not_asked(self, sentence):
-        raise AssertionError(f"the place parser read {sentence!r}")
-
-    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+def test_a_walk_to_an_unknown_place_is_a_422_naming_it_from_the_parse(scheduler):
     with pytest.raises(SchedulerError) as err:
         scheduler.plan("He walks to the bench. Then he runs to the library.", load_scene_dict("park"))
     assert err.value.status == 422 and "Unknown location 'library'" in err.value.message
     assert "Known locations: fountain, bench" in err.value.message
 
 
-def test_vague_moves_two_verbs_ways_and_sitting_read_from_the_parse(scheduler, monkeypatch):
-    from services.scheduler.domain import rules
-
-    def not_asked(self, sentence):
-        raise AssertionError(f"the place parser read {sentence!r}")
-
-    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+def test_vague_moves_two_verbs_ways_and_sitting_read_from_the_parse(scheduler):
     # "comes into the park from the gate": nowhere to go; the last walk is the scheduler's, to reach the sitting
     story = ("She walks backwards there. He comes into the park from the gate. She makes her way to the bench. "
              "She stands there for 7 seconds, then goes back to the pond. Run to the oak tree, bow. "
@@ -235,13 +190,7 @@ def test_vague_moves_two_verbs_ways_and_sitting_read_from_the_parse(scheduler, m
     assert plan.segments[-1].end_s - plan.segments[-1].start_s == pytest.approx(10.0)  # the sitting, walked
 
 
-def test_legs_after_a_gesture_misspelt_first_legs_and_unknown_legs_read_from_the_parse(scheduler, monkeypatch):
-    from services.scheduler.domain import rules
-
-    def not_asked(self, sentence):
-        raise AssertionError(f"the place parser read {sentence!r}")
-
-    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
+def test_legs_after_a_gesture_misspelt_first_legs_and_unknown_legs_read_from_the_parse(scheduler):
     plan = scheduler.plan("He waves at the bench, then to the gate. He walks to the oak tre, then to the pond.",
                           load_scene_dict("park"))
     assert [f"{s.action}@{s.location}" for s in plan.segments] == [
@@ -251,15 +200,3 @@ def test_legs_after_a_gesture_misspelt_first_legs_and_unknown_legs_read_from_the
         scheduler.plan("He walks to the gaet, then to the pond.", load_scene_dict("park"))
     assert err.value.status == 422 and "Unknown location 'gaet'. Did you mean 'gate'?" in err.value.message
 
-
-def test_no_story_of_the_story_set_asks_the_place_parser(scheduler, monkeypatch):
-    # the place parser is left for words no sentence says (word salad)
-    from services.scheduler.domain import rules
-
-    def not_asked(self, sentence):
-        raise AssertionError(f"the place parser read {sentence!r}")
-
-    monkeypatch.setattr(rules.RulesParser, "sentence_steps", not_asked)
-    stories = json.loads((Path(__file__).parent / "data" / "stories.json").read_text())["stories"]
-    plans = [scheduler.plan(story["story"], load_scene_dict(story["scene"])) for story in stories]
-    assert len(plans) == 61 and all(plan.segments for plan in plans)

@@ -7,15 +7,14 @@ from __future__ import annotations
 import pytest
 
 from proto.v1.plan import Scene
-from services.scheduler.domain import rules
+from services.scheduler.domain import motion_grammar as mg
+from services.scheduler.domain import story_reader
 from services.scheduler.domain.errors import UnknownLocation
 from services.scheduler.domain.language_model import shared_language
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.motion_language import MotionLimits
-from services.scheduler.domain.rules import ParseResult
-from services.scheduler.domain.spelling import Correction, corrected, misspelt_destinations
-from services.scheduler.domain.story_reader import read_story
-from services.scheduler.domain.verbs import KNOWN_FORMS
+from services.scheduler.domain.spelling import misspelt_destinations
+from services.scheduler.domain.story_reader import ParseResult, read_story
 from tests.scheduler.conftest import load_scene_dict
 
 STORY = ("She walks to the fontain. Then she runs to the bech and sits on the bech for 4 seconds. "
@@ -33,8 +32,8 @@ def index() -> LocationIndex:
 
 def test_several_misspelt_destinations_are_parsed_once(index, monkeypatch):
     calls = []
-    spelling = rules.misspelt_destinations
-    monkeypatch.setattr(rules, "misspelt_destinations", lambda *a: calls.append(a) or spelling(*a))
+    spelling = story_reader.story_misspellings
+    monkeypatch.setattr(story_reader, "story_misspellings", lambda *a: calls.append(a) or spelling(*a))
     result = parse_story(STORY, index, 120.0)
     assert len(calls) == 1  # the story is read for misspellings once, not again per sentence or verb
     assert result.warnings == [
@@ -78,14 +77,8 @@ def test_misspelt_destinations_one_per_misspelling_and_none_for_exact_names(inde
     clauses = [["walks", "to", "the", "old", "bech"], ["runs", "to", "the", "bech"],
                ["walks", "to", "the", "old", "oak"], ["runs", "into", "the", "park"],
                ["walks", "to", "the", "left"], ["dashes", "towards", "the", "pnd", "slowly"]]
-    fixes = misspelt_destinations(clauses, index, KNOWN_FORMS)
+    fixes = misspelt_destinations(clauses, index, mg.VERB_FORMS)
     # the longest trailing n-gram that is close to a name or alias ("the old bench" is one)
     assert [(f.wrong, f.name) for f in fixes] == [(("old", "bech"), "bench"), (("bech",), "bench"),
                                                   (("pnd",), "pond")]
 
-
-def test_corrected_replaces_every_occurrence_of_the_words():
-    fix = Correction(("flowr", "bd"), "flower bed", "'flowr bd' taken to mean location 'flower bed'.")
-    tokens = ["to", "the", "flowr", "bd", "and", "at", "the", "flowr", "bd", "flowr"]
-    assert corrected(tokens, [fix]) == ["to", "the", "flower", "bed", "and", "at", "the", "flower", "bed", "flowr"]
-    assert corrected(tokens, []) is tokens

@@ -1,4 +1,4 @@
-"""Which vocabulary content a verb means, from the words that follow it (rules parser):
+"""Which vocabulary content a verb means, from the words that follow it (the place readers):
 gestures ("waves goodbye", "raises both hands", "dances for a long time"), the turns of a walk
 ("walks and turns left") and sidesteps ("steps to the right")."""
 

@@ -1,4 +1,4 @@
-"""Word lists of the place parser (rules.py): styles, farewells, negations, prepositions and
+"""Word lists of the place readers (story_reader.py): styles, farewells, negations, prepositions and
 the durations said in words, and the readers of a clause's style and speed words (style_of,
 speed_factor). The words of motion (verbs, directions, speeds, units) are the grammar of
 motion's (motion_grammar.py)."""

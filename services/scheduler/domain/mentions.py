@@ -1,13 +1,10 @@
-"""Where a story clause names scene locations (rules parser): mentions as token spans, the
-mask of words that belong to a name (never read as verbs or styles: "the old bench", "the
-swings"), and the preposition in front of a mention ("to", "at", "from", ...)."""
+"""Where a clause names scene locations: mentions as token spans and the mask of words that
+belong to a name (never read as verbs: "the old bench", "the swings")."""
 
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 
-from services.scheduler.domain import lexicon as lx
-from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.locations import ARTICLES, LocationIndex, singular
 
 Mention = tuple[str, int, int]  # (canonical name, first token, one past the last token)
@@ -64,16 +61,3 @@ class Mentions:
                 mask[where[j]] = True
         return mask
 
-
-def prep_before(tokens: Sequence[str], pos: int, lo: int) -> str | None:
-    """The nearest preposition-ish word before token `pos` (skipping determiners/adjectives),
-    not looking before `lo`; 'verb' when a movement word comes first ("walks back the bench")."""
-    for j in range(pos - 1, max(lo - 1, pos - 4), -1):
-        tok = tokens[j]
-        if tok in lx.DETERMINERS or tok in ARTICLES:
-            continue
-        if tok in lx.DEST_PREPS or tok in lx.NOT_DEST_PREPS or tok in lx.ACTION_PLACE_PREPS:
-            return tok
-        if tok in mg.LOCOMOTION_FORMS or tok in ("back", "over", "up", "down", "across", "straight"):
-            return "verb"
-    return None

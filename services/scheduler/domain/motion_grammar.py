@@ -4,7 +4,7 @@ The parse (spaCy: lemmas, parts of speech, dependencies) says which word is a ve
 hangs from it; this module says what those words mean for a body: which lemmas are verbs of
 locomotion, of gesture, of stance and of turning, which words are directions, speeds and
 simultaneity, and the units of the quantities a motion is measured in. The readers
-(verb_phrases.py, motion_language.py, quantities.py, and the place parser's rules.py) hold
+(verb_phrases.py, motion_language.py, quantities.py, story_reader.py) hold
 no word lists of their own for these.
 """
 
@@ -47,7 +47,7 @@ GESTURE_VERBS: dict[str, str] = {
 # verbs whose object noun is a gesture ("throws three punches", "takes a bow", "gives a wave")
 GESTURE_CARRIERS = frozenset({"throw", "deliver", "land"})
 
-# Idle verbs of the place parser: the time spent at a place (sit, relax: matched or named).
+# Idle verbs of the place readers: the time spent at a place (sit, relax: matched or named).
 IDLE_VERBS = frozenset({"wait", "rest", "pause", "stand", "linger", "stay", "sit", "relax", "idle", "loiter"})
 # idle verbs that mean standing still (IDLE_VERBS also has "sit", "relax": not standing)
 STANDING_WAITS = frozenset({"wait", "rest", "pause", "stand", "linger", "stay", "idle", "loiter"})
@@ -225,7 +225,7 @@ def _form_table(lemmas: object) -> dict[str, str]:
     return out
 
 
-# word form -> lemma, for the place parser (no parse) and for nouns the small model tags
+# word form -> lemma, for words read before the parse and for nouns the small model tags
 # where a verb is meant ("he jogs", "squats")
 LOCOMOTION_FORMS = _form_table(LOCOMOTION_VERBS)
 GESTURE_FORMS = _form_table(GESTURE_VERBS)

@@ -42,7 +42,7 @@ _QUANTITY = re.compile(rf"(?<![\w.]){_NUMBER}\s*(?:-\s*)?(?:(?:more|full|whole|l
 _COUNT_WORD = re.compile(r"\b(?P<word>once|twice|thrice)\b", re.IGNORECASE)
 _TURN_PART = re.compile(r"\b(?:an?\s+|one\s+)?(?P<part>three[- ]quarter|quarter|half|full|whole|complete)"
                         r"(?:\s+an?)?[- ]turn\b", re.IGNORECASE)
-# durations said without a number, as the place parser reads them (lexicon.py): "for a while",
+# durations said without a number, as the place readers read them (lexicon.py): "for a while",
 # "for a few moments", "briefly"
 _VAGUE_PHRASES = {" ".join(p).replace("_", " "): secs for p, secs in lx.VAGUE_DURATIONS.items()}
 _VAGUE_TIME = re.compile(

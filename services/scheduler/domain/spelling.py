@@ -79,20 +79,9 @@ def misspelt_destinations(clauses: Iterable[Sequence[str]], index: LocationIndex
     return list(found.values())
 
 
-def corrected(tokens: list[str], corrections: Sequence[Correction]) -> list[str]:
-    """`tokens` with every occurrence of a correction's words replaced by its name's."""
-    for fix in corrections:
-        n = len(fix.wrong)
-        if fix.wrong[0] not in tokens:
-            continue
-        out: list[str] = []
-        i = 0
-        while i < len(tokens):
-            if tuple(tokens[i : i + n]) == fix.wrong:
-                out += clauses.tokens(fix.name.lower())  # as if the story had the name
-                i += n
-            else:
-                out.append(tokens[i])
-                i += 1
-        tokens = out
-    return tokens
+
+def story_misspellings(story: str, index: LocationIndex, verb_forms: Collection[str]) -> list[Correction]:
+    """The story's misspelt destinations, each once, read before the parse ("walks to the bech")."""
+    text = clauses.normalise(story)
+    return misspelt_destinations((c.tokens for sentence in clauses.sentences(text) for c in clauses.split(sentence)),
+                                 index, verb_forms)

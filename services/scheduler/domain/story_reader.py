@@ -8,8 +8,8 @@ noun, "there", "home", a to-phrase), and so are the verbs of those words: a walk
 place noun that "to" / "towards" / "into" / "onto" governs, legs "then to B" and "back to C",
 "backwards", "there", "around the fountain"), a gesture at a place (at / by / in front of ...,
 said before or after the verb, "there"), a wait at one, each from the parse's tokens of the
-verb's words parted at their connectives, with the story's own words as its source. Anything else such words say goes to
-the place parser (rules.py; see there). A sentence that goes from place to place and says
+verb's words parted at their connectives, with the story's own words as its source (words no
+reader knows are the grammar's, read as every other verb's). A sentence that goes from place to place and says
 nothing only the grammar reads (no turn, direction or "while") is read verb by verb, from the
 parse alone (MotionGrammar.sentence_steps' `by_verb`). Each Step keeps the characters of the
 story it came from (Step.span -> Segment.story_span).
@@ -34,22 +34,28 @@ from services.scheduler.domain.motion_language import MotionGrammar, MotionLimit
 from services.scheduler.domain.open_vocabulary import OPEN, open_phrase, unknown_verb
 from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
 from services.scheduler.domain.quantities import distance_m, stated_duration
-from services.scheduler.domain.rules import ParseResult, RulesParser
-from services.scheduler.domain.spelling import NOT_PLACES, destination_phrases, near_match
+from services.scheduler.domain.spelling import NOT_PLACES, destination_phrases, near_match, story_misspellings
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
 
 if TYPE_CHECKING:
     from spacy.tokens import Token
 
-_SENTENCE_END = re.compile(r"[!?;\n]+|\.(?!\d)")  # where the place parser cuts sentences
+_SENTENCE_END = re.compile(r"[!?;\n]+|\.(?!\d)")  # where the story is cut into sentences before the parse
+
+@dataclass
+class ParseResult:
+    steps: list[Step]
+    warnings: list[str]
+
 
 def read_story(story: str, index: LocationIndex, language: LanguageModel, limits: MotionLimits,
                open_forms: Mapping[str, str] | None = None) -> ParseResult:
     """The story's Steps in order and the warnings met reading it."""
-    rules = RulesParser(index, limits.max_step_s, open_forms)
-    rules.begin(story)
-    index = index.with_aliases(rules.misspellings)  # "walks to the fountian": the fountain, warned once
+    fixes = story_misspellings(story, index, mg.VERB_FORMS | RAISE_FORMS | set(open_forms or ()))
+    # "walks to the fountian": the fountain, warned once
+    index = index.with_aliases({" ".join(fix.wrong): fix.name for fix in fixes})
+    last_place: list[str | None] = [None]  # the place named last ("waves there", "walks to it" mean it)
     grammar = MotionGrammar(limits, open_forms, protagonist(story))
     steps: list[Step] = []
     warnings: list[str] = []
@@ -63,7 +69,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
 
     def place_of(words: str, verb: VerbPhrase, parsed: ParsedText) -> list[Step] | None:
         """The Steps of a verb's words that name a place (None when they name none): a walk to
-        places or a gesture at one read from the parse, else the rules' reading; several steps
+        places or a gesture at one read from the parse; several steps
         with the spans of their own words in `words` ("walks to the well, then to the gazebo")."""
         tokens = _tokens_of(words, verb, parsed)
         if not _names_place(tokens, parsed, index):
@@ -75,21 +81,19 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
                      and (hit := index.match(parsed.story[slice(*parsed.span(t.idx, t.idx + len(t)))])) is not None
                      and hit.warning is None]
             if named:
-                rules.remember(named[-1])
+                last_place[0] = named[-1]
             return []
         vw = _verb_words(said, verb, parsed, index, open_forms)
-        read = None if vw is None else _read_all([vw], said, index, rules.last_place, open_forms, limits.max_step_s)
+        read = None if vw is None else _read_all([vw], said, index, last_place[0], open_forms, limits.max_step_s)
         if read is None:  # "waves at the bench, then to the gate": verb by verb
             groups = _verb_groups(said, parsed.story, index, open_forms)
             read = None if groups is None else \
-                _read_all(groups, said, index, rules.last_place, open_forms, limits.max_step_s)
+                _read_all(groups, said, index, last_place[0], open_forms, limits.max_step_s)
         if read is not None:
             got, last = read
-            if last is not None:
-                rules.remember(last)
+            last_place[0] = last
             return got
-        got = rules.sentence_steps(words)
-        return got if len(got) < 2 else _parts(got, words)
+        return None  # words no reader knows (word salad): the grammar reads the verb alone
 
     for (lo, hi), place in zip(spans, placed, strict=True):
         text = story[lo:hi]
@@ -103,7 +107,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
             steps += [replace(st, span=None if st.span is None else (st.span[0] + lo, st.span[1] + lo))
                       for st in got]
             warnings += notes
-    return ParseResult(steps, rules.warnings + warnings)
+    return ParseResult(steps, [fix.warning for fix in fixes if fix.warning] + warnings)
 
 
 # prepositions that make the place noun they govern a walk's destination
@@ -650,7 +654,7 @@ def protagonist(story: str) -> str | None:
 
 
 def _sentence_spans(story: str) -> list[tuple[int, int]]:
-    """[start, end) of each sentence, cut as the place parser cuts them."""
+    """[start, end) of each sentence, cut before the parse (at ! ? ; newlines and full stops)."""
     spans, last = [], 0
     for m in _SENTENCE_END.finditer(story):
         if story[last:m.start()].strip():
@@ -660,21 +664,3 @@ def _sentence_spans(story: str) -> list[tuple[int, int]]:
         spans.append((last, len(story)))
     return spans
 
-
-def _parts(steps: list[Step], words: str) -> list[Step]:
-    """Steps read from one verb's `words`, each with the span of its own words there: its first
-    word found after the step before (else its second: the verb the rules put before a
-    verbless "then to the gazebo"), to its last; the whole of `words` where not found."""
-    low = words.lower()
-    cursor = 0
-    out = []
-    for step in steps:
-        said = [w.replace("_", " ") for w in (step.source or "").split()]
-        a = next((i for i in (low.find(w, cursor) for w in said[:2]) if i >= 0), -1)
-        b = low.find(said[-1], a) if a >= 0 else -1
-        if b < 0:
-            out.append(replace(step, span=(0, len(words))))
-            continue
-        out.append(replace(step, span=(a, b + len(said[-1]))))
-        cursor = b + len(said[-1])
-    return out
