@@ -187,13 +187,26 @@ def clip_ref_motion(
     translation_xz,  # noqa: ANN001
     frame_transforms=None,  # noqa: ANN001
     hold_frames: int | None = None,
+    rate: float | None = None,
 ) -> Motion:
     """The frames a clip reference names, placed on the ground by its 2D alignment: one
     (rotation_deg, translation) for all frames, or per frame `frame_transforms` (T, 3) rows of
-    [rotation_deg, x, z] (proto.v1.ClipRef.frame_transforms)."""
+    [rotation_deg, x, z] (proto.v1.ClipRef.frame_transforms). With a playback `rate`, one output
+    frame per frame_transforms row, at clip frames start + k * rate (motioncore.playback_rate)."""
     from motioncore.character import apply_ground_transform
 
-    motion = db.clip_motion(clip_id, start, stop)
+    if rate is not None:
+        from motioncore.playback_rate import retime_motion
+
+        if frame_transforms is None:
+            raise ValueError("a clip played at a rate needs frame_transforms (one row per output frame)")
+        played = db.clip_motion(clip_id, start, min(stop + 1, db.clip(clip_id).nframes))
+        rotations, root = retime_motion(
+            played.rotations, played.root_positions, rate, len(np.asarray(frame_transforms).reshape(-1, 3))
+        )
+        motion = Motion(db.skeleton, rotations, root, fps=db.fps)
+    else:
+        motion = db.clip_motion(clip_id, start, stop)
     if hold_frames is not None:  # a held pose: frame `start` repeated (proto.v1.ClipRef.hold_frames)
         motion = Motion(db.skeleton, np.repeat(motion.rotations[:1], hold_frames, axis=0),
                         np.repeat(motion.root_positions[:1], hold_frames, axis=0), fps=db.fps)

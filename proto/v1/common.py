@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer, model_validator
 
 from motioncore import CANONICAL_FPS
 
@@ -52,10 +52,38 @@ class ClipRef(BaseModel):
         "standing segment's standing pose; frame_transforms then has one row per held frame (a turn on "
         "the spot). Null: the frames [start, stop) play once each.",
     )
+    rate: float | None = Field(
+        default=None,
+        gt=0,
+        description="Playback rate (a retimed locomotion pick, motioncore.playback_rate): output frame k shows the "
+        "clip at frame start + k * rate, interpolated between frames; the pick plays one output frame per "
+        "frame_transforms row (required with a rate), and stop is the frame it would play next (playing on "
+        "continues there; frame stop is read when the clip has it). Omitted: one clip frame per output frame.",
+    )
+
+    @model_validator(mode="after")
+    def _rate_needs_transforms(self) -> ClipRef:
+        if self.rate is None:
+            return self
+        if self.frame_transforms is None or self.hold_frames is not None:
+            raise ValueError("clip.rate needs frame_transforms (one row per output frame) and no hold_frames")
+        if self.start + (len(self.frame_transforms) - 1) * self.rate > self.stop + 1e-6:
+            raise ValueError(f"clip.rate {self.rate} plays {len(self.frame_transforms)} frames past stop {self.stop}")
+        return self
+
+    @model_serializer(mode="wrap")
+    def _omit_unset_rate(self, handler: SerializerFunctionWrapHandler) -> dict:
+        # a clip played at its own speed serialises as before the rate existed
+        data = handler(self)
+        if self.rate is None:
+            data.pop("rate", None)
+        return data
 
     @property
     def nframes(self) -> int:
         """Output frames this reference plays."""
+        if self.rate is not None and self.frame_transforms is not None:
+            return len(self.frame_transforms)
         return self.hold_frames if self.hold_frames is not None else self.stop - self.start
 
 

@@ -86,6 +86,9 @@ matching:
                            # the difference (the "walk sideways" takes walk 10-55 deg off their facing, walks
                            # and turning walks within about 15)
   min_speed_ratio: 0.5     # a locomotion pick's clip moves >= 0.5x the wanted speed over its next second, if any found does
+  rate_min: 0.75           # a segment with a stated speed (m/s, a pace word, a distance in a time) plays its
+  rate_max: 1.3            # locomotion clips at up to 0.75-1.3x their captured speed to reach it (resampled
+  rate_tolerance: 0.03     # in time, motioncore.playback_rate; rotations slerped); beyond, a warning
   index_stride: 2          # index every 2nd frame of a clip (matching at 15 Hz halves the search)
 
 follow:

@@ -92,6 +92,11 @@ class ClipPlacement:
                 raise BlendError("frame_transforms contains NaN or infinite values", field=f"{field}.frame_transforms")
             check_angles(transforms[:, 0], f"{field}.frame_transforms")
             check_positions(transforms[:, 1:], f"{field}.frame_transforms")
+        if ref.rate is not None and ref.start + (ref.nframes - 1) * ref.rate > min(ref.stop, info.nframes - 1) + 1e-6:
+            raise BlendError(
+                f"at rate {ref.rate:g} the {ref.nframes} frames from {ref.start} run past the clip's "
+                f"{info.nframes} frames", field=f"{field}.rate",
+            )
         if ref.hold_frames is not None and ref.stop != ref.start + 1:
             raise BlendError(
                 f"a held pose names one frame (stop = start + 1), got [{ref.start}, {ref.stop})", field=f"{field}.stop"
@@ -100,7 +105,7 @@ class ClipPlacement:
         check_positions(np.array(ref.translation_m), f"{field}.translation_m")
         motion = clip_ref_motion(
             self.db, ref.clip_id, ref.start, ref.stop, ref.rotation_deg, ref.translation_m, transforms,
-            hold_frames=ref.hold_frames,
+            hold_frames=ref.hold_frames, rate=ref.rate,
         )
         if transforms is None:
             rigid = np.array([ref.rotation_deg, *ref.translation_m], dtype=np.float64)

@@ -69,6 +69,12 @@ class MatchingConfig(BaseModel):
     # A locomotion pick comes from a frame whose clip moves at least this share of the wanted
     # speed over the next second, when the search found any (segment_walker._fast_enough).
     min_speed_ratio: float = Field(0.0, ge=0, le=1)
+    # A locomotion pick of a segment whose story states its speed plays its clip at the rate
+    # that reaches it, within [rate_min, rate_max] (segment_walker.SegmentWalker._playback_rate);
+    # rates within rate_tolerance of 1 play as captured. 1 and 1 = never retimed.
+    rate_min: float = Field(1.0, gt=0, le=1)
+    rate_max: float = Field(1.0, ge=1, le=4)
+    rate_tolerance: float = Field(0.03, ge=0, lt=1)
 
 
 class FollowConfig(BaseModel):

@@ -29,6 +29,7 @@ import numpy as np
 
 from motioncore import CANONICAL_FPS, budget
 from motioncore.character import direction_to_angle_deg, ground_transform_between, rotate_ground, wrap_angle_deg
+from motioncore.playback_rate import playback_times, played_frames, sample_facings_deg, sample_positions
 from proto.v1.common import ClipRef, LayerClip
 from proto.v1.plan import Plan
 from proto.v1.retrieval import Pick
@@ -131,6 +132,7 @@ class SegmentRoute:
     facing: float  # action: the facing to hold, degrees; locomotion: the facing at the end
     location: str | None
     timed: bool = False  # locomotion that ends on the clock: a stated duration and no destination
+    stated_speed: bool = False  # locomotion whose story states its speed: its clips may be retimed to it
 
 
 def segment_routes(plan: Plan, track: PlanTrack, first: int = 0) -> list[SegmentRoute]:
@@ -151,7 +153,8 @@ def segment_routes(plan: Plan, track: PlanTrack, first: int = 0) -> list[Segment
             speed = getattr(seg, "speed_mps", None) or route.length / max(duration, 1.0 / CANONICAL_FPS)
             location = getattr(seg, "location", None)
             timed = location is None and getattr(seg, "duration_source", None) == "story"
-            out.append(SegmentRoute(route, float(speed), float(facing[-1]), location, timed))
+            stated = getattr(seg, "speed_source", None) == "story"
+            out.append(SegmentRoute(route, float(speed), float(facing[-1]), location, timed, stated))
         else:
             out.append(SegmentRoute(Route(path[:1], facing[:1]), 0.0, float(facing[0]), getattr(seg, "location", None)))
     return out
@@ -229,12 +232,35 @@ class SegmentWalker:
         """Future ground positions (3, 2) and facings (3,) at TRAJECTORY_OFFSETS frames."""
         fs = state.follow
         if kind == "locomotion":
-            ahead = [fs.progress + seg.speed_mps * k / CANONICAL_FPS for k in TRAJECTORY_OFFSETS]
+            speed = self._query_speed(state, seg)
+            ahead = [fs.progress + speed * k / CANONICAL_FPS for k in TRAJECTORY_OFFSETS]
             pos = np.array([seg.route.point(s) for s in ahead])
             fac = np.array([seg.route.facing(s) for s in ahead])
+            if seg.stated_speed and seg.timed:  # on at its pace to the clock's end: no slowing into the end point
+                past = np.maximum(np.array(ahead) - seg.route.length, 0.0)
+                pos = pos + past[:, None] * np.asarray(seg.route.tangent(seg.route.length))[None, :]
             return pos, fac
         place = np.asarray(seg.route.point(0.0))
         return np.repeat(place[None], len(TRAJECTORY_OFFSETS), axis=0), np.full(len(TRAJECTORY_OFFSETS), seg.facing)
+
+    def _query_speed(self, state: WalkState, seg: SegmentRoute) -> float:
+        """The speed a locomotion query asks the clips to move at: the segment's, or where its
+        clips may be retimed (a stated speed), the playing clip's own speed within what a
+        rate in the limits turns into the segment's, so that a clip a rate can bring to the
+        speed plays on instead of being swapped for a slow take's first steps."""
+        own = None if not seg.stated_speed or state.next_frame is None else self._clip_speed(state.next_frame)
+        if own is None:
+            return seg.speed_mps
+        return min(max(own, seg.speed_mps / self.cfg.rate_max), seg.speed_mps / self.cfg.rate_min)
+
+    def _clip_speed(self, frame: int, frames: int | None = None) -> float | None:
+        """The clip's own ground speed (m/s) over the `frames` from `frame` (default a second;
+        None at its last frame)."""
+        a = self.arrays
+        ahead = min(frame + (int(a.fps) if frames is None else frames), int(a.clip_stop[a.frame_clip[frame]]) - 1)
+        if ahead <= frame:
+            return None
+        return float(np.linalg.norm(a.origin[ahead] - a.origin[frame])) * a.fps / (ahead - frame)
 
     def query(self, state: WalkState, seg: SegmentRoute, kind: str) -> np.ndarray:
         a = self.arrays
@@ -375,21 +401,26 @@ class SegmentWalker:
         seg = self._begin(frames, seg, state, end, warnings)
         played = 0
         first_pick = True
+        rate_warned = False
         while played < end.cap:
             remaining = end.cap - played
             q = self.query(state, seg, frames.kind)
             choice = self._choose_frame(q, frames, seg, state, end, cands, remaining, rng)
-            n = self._step_length(frames.kind, choice.frame, remaining)
-            placed = self._place(choice.frame, n, frames.kind, seg, state, end, first_pick)
+            rate, rate_warning = self._playback_rate(choice.frame, frames, seg, end, state, remaining)
+            if rate_warning is not None and not rate_warned:
+                warnings, rate_warned = [*warnings, rate_warning], True
+            n = self._step_length(frames.kind, choice.frame, remaining, rate)
+            rate = self._whole_frames_rate(rate, n)
+            placed = self._place(choice.frame, n, frames.kind, seg, state, end, first_pick, rate)
             if placed.arrived_at is not None:
                 n = placed.arrived_at
             played += n
             arrived = placed.arrived_at is not None
             pick_warnings = self._step_warnings(frames, seg, end, warnings, choice, placed, n, played, arrived)
             warnings = []
-            yield self._clip_pick(frames, choice, n, placed, state, cands, pick_warnings, layer, played - n)
+            yield self._clip_pick(frames, choice, n, placed, state, cands, pick_warnings, layer, played - n, rate)
             state.follow = placed.states[n]
-            state.next_frame = int(choice.frame + n)
+            state.next_frame = int(choice.frame + (n if rate == 1.0 else round(n * rate)))
             state.frame += n
             first_pick = False
             if arrived:
@@ -471,10 +502,58 @@ class SegmentWalker:
             return False
         return not self.busy.busy(int(self.arrays.frame_clip[next_frame]), *window)
 
-    def _step_length(self, kind: str, chosen: int, remaining: int) -> int:
-        """Frames a step plays from `chosen` (before an arrival cuts it): a locomotion step,
-        or an action to its clip's end, leaving the next action pick a usable length."""
+    def _wanted_speed(self, seg: SegmentRoute, end: SegmentEnd, state: WalkState, remaining: int) -> float | None:
+        """The speed a step of a segment whose story states its speed should play at (None for
+        any other segment): the stated one, or for a segment that ends on its clock what is left
+        of its route over what is left of its time (a start from standing is made up on the way)."""
+        if not seg.stated_speed or not end.on_route or seg.speed_mps <= 0:
+            return None
+        if end.moving:
+            return seg.speed_mps
+        return max(seg.route.length - state.follow.progress, 0.0) * self.arrays.fps / max(remaining, 1)
+
+    def _playback_rate(
+        self, chosen: int, frames: SegmentFrames, seg: SegmentRoute, end: SegmentEnd, state: WalkState,
+        remaining: int,
+    ) -> tuple[float, str | None]:
+        """(rate, warning or None): the rate a locomotion step plays its clip at: 1, or for a
+        segment whose story states its speed, the wanted speed over the clip's own (over a
+        step's frames) within the configured limits (the wanted speed: _wanted_speed); a rate cut
+        to a limit says the speed reached."""
+        cfg = self.cfg
+        speed = self._wanted_speed(seg, end, state, remaining) if frames.kind == "locomotion" else None
+        if speed is None:
+            return 1.0, None
+        own = self._clip_speed(chosen, self.cfg.step_frames)  # over about the frames the step plays
+        if own is None or own < 0.1 * seg.speed_mps:  # a standing start: no rate makes it walk
+            return 1.0, None
+        wanted = speed / own
+        rate = min(max(wanted, cfg.rate_min), cfg.rate_max)
+        if played_frames(int(self.arrays.clip_stop[self.arrays.frame_clip[chosen]]) - chosen, rate) < 2:
+            return 1.0, None  # the clip's last frames: too few to play at a rate
+        warning = None
+        ahead = seg.route.length - state.follow.progress  # the last second slows into the end: no warning
+        if abs(rate - wanted) > cfg.rate_tolerance * wanted and ahead >= speed:
+            warning = (f"segment {frames.index} ({frames.text!r}): {speed:.2f} m/s asked; its clip moves "
+                       f"at {own:.2f} m/s and plays at {rate:g}x, the limit: about {own * rate:.2f} m/s")
+        return (1.0 if abs(rate - 1.0) <= cfg.rate_tolerance else float(rate)), warning
+
+    def _whole_frames_rate(self, rate: float, n: int) -> float:
+        """The rate nearest `rate` (within the limits) at which n output frames cover a whole
+        number of clip frames, so the clip plays on from a whole frame with no jump in time."""
+        if rate == 1.0 or n < 1:
+            return rate
+        lo, hi = math.ceil(n * self.cfg.rate_min - 1e-9), math.floor(n * self.cfg.rate_max + 1e-9)
+        covered = min(max(round(n * rate), lo), hi) if lo <= hi else n
+        return 1.0 if covered == n else covered / n
+
+    def _step_length(self, kind: str, chosen: int, remaining: int, rate: float = 1.0) -> int:
+        """Frames a step plays from `chosen` (before an arrival cuts it): a locomotion step
+        (at `rate`, with the frame after it still in the clip), or an action to its clip's end,
+        leaving the next action pick a usable length."""
         clip_stop = int(self.arrays.clip_stop[self.arrays.frame_clip[chosen]])
+        if kind == "locomotion" and rate != 1.0:
+            return min(self.cfg.step_frames, remaining, played_frames(clip_stop - chosen, rate) - 1)
         if kind == "locomotion":
             return min(self.cfg.step_frames, remaining, clip_stop - 1 - chosen)
         n = min(remaining, clip_stop - 1 - chosen)
@@ -500,14 +579,21 @@ class SegmentWalker:
         return FollowState(fs.x, fs.z, facing, rotation, fs.progress, fs.turn_rate, fs.paced)
 
     def _place(
-        self, chosen: int, n: int, kind: str, seg: SegmentRoute, state: WalkState, end: SegmentEnd, first_pick: bool
+        self, chosen: int, n: int, kind: str, seg: SegmentRoute, state: WalkState, end: SegmentEnd, first_pick: bool,
+        rate: float = 1.0,
     ) -> FollowResult:
-        """The step's frames placed by the path follower: along the route, or held at the
-        segment's place and facing; a segment that must arrive stops on arrival."""
+        """The step's frames (played at `rate`) placed by the path follower: along the route, or
+        held at the segment's place and facing; a segment that must arrive stops on arrival."""
         a = self.arrays
+        origin, facing = a.origin[chosen : chosen + n + 1], a.facing[chosen : chosen + n + 1]
+        if rate != 1.0:
+            times = playback_times(n + 1, rate)
+            span = int(np.ceil(times[-1] - 1e-9)) + 1
+            origin = sample_positions(a.origin[chosen : chosen + span], times)
+            facing = sample_facings_deg(a.facing[chosen : chosen + span], times)
         return follow(
-            a.origin[chosen : chosen + n + 1],
-            a.facing[chosen : chosen + n + 1],
+            origin,
+            facing,
             self._entered(chosen, kind, seg, state, first_pick),
             seg.route,
             self.follow_params,
@@ -560,11 +646,11 @@ class SegmentWalker:
 
     def _clip_pick(
         self, frames: SegmentFrames, choice: StepChoice, n: int, placed: FollowResult, state: WalkState,
-        cands: Candidates, warnings: list[str], layer: LayerClip | None, offset: int,
+        cands: Candidates, warnings: list[str], layer: LayerClip | None, offset: int, rate: float = 1.0,
     ) -> Pick:
-        """The step as a pick: n frames of the chosen clip with the follower's per-frame
-        transforms, starting at the character's output frame (layer offset: frames of the
-        segment played before it)."""
+        """The step as a pick: n frames of the chosen clip (at `rate`: frames start + k * rate,
+        stop the frame it plays on from) with the follower's per-frame transforms, starting at
+        the character's output frame (layer offset: frames of the segment played before it)."""
         a = self.arrays
         clip_id = int(a.frame_clip[choice.frame])
         local = choice.frame - int(a.clip_start[clip_id])
@@ -576,10 +662,11 @@ class SegmentWalker:
                 db_version=a.db_version,
                 clip_id=clip_id,
                 start=local,
-                stop=local + n,
+                stop=local + (n if rate == 1.0 else round(n * rate)),
                 rotation_deg=float(transforms[0, 0]),
                 translation_m=(float(transforms[0, 1]), float(transforms[0, 2])),
                 frame_transforms=[(float(r), float(x), float(z)) for r, x, z in transforms],
+                rate=None if rate == 1.0 else rate,
             ),
             output_start_frame=state.frame,
             caption=caption,

@@ -137,6 +137,7 @@ class Timeline:
             speed_mps=None if speed is None else round(float(speed), 4), duration_source=source,
             source=step.source or None, story_span=None if step.span is None else list(step.span),
             layer=_layer(step.layer) if kind == "locomotion" and step.layer is not None else None,
+            speed_source="story" if kind == "locomotion" and _states_speed(step) else None,
         ))
         self.frame = end
 
@@ -458,6 +459,13 @@ class Timeline:
             seg.path, seg.facing = paths[start:end], facings[start:end]
             start = end
         self._samples = []
+
+
+def _states_speed(step: Step) -> bool:
+    """Whether the story says how fast the move goes: a speed, a pace word ("slowly"), or a
+    distance in a stated time (a duration alone keeps the gait's pace)."""
+    distance = step.distance_m is not None or step.steps is not None
+    return step.speed_mps is not None or step.speed_factor != 1.0 or (step.duration_s is not None and distance)
 
 
 def _layer(step: Step) -> SegmentLayer:
