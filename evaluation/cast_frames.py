@@ -56,6 +56,13 @@ def _held(track: np.ndarray, nframes: int) -> np.ndarray:
     return track if len(track) >= nframes else np.concatenate([track, np.repeat(track[-1:], nframes - len(track), 0)])
 
 
+def _output_frames(clip: dict) -> int:
+    """Output frames a pick's clip reference plays (proto.v1.common.ClipRef.nframes, on its JSON)."""
+    if clip.get("rate") is not None:
+        return len(clip["frame_transforms"])
+    return int(clip.get("hold_frames") or (int(clip["stop"]) - int(clip["start"])))
+
+
 def _clip_per_frame(character: dict, nframes: int) -> np.ndarray:
     """(nframes,) the database clip each native frame plays (-1: a held pose or nothing), from the picks."""
     out = np.full(nframes, -1, dtype=np.int64)
@@ -63,7 +70,7 @@ def _clip_per_frame(character: dict, nframes: int) -> np.ndarray:
         if p.get("hold") is not None:
             continue
         start = int(p["output_start_frame"])
-        n = int(p["clip"]["stop"]) - int(p["clip"]["start"])
+        n = _output_frames(p["clip"])
         out[start: start + n] = int(p["clip"]["clip_id"])
     return out
 
@@ -77,7 +84,7 @@ def _clause_per_frame(character: dict, nframes: int) -> list:
     out: list = [None] * nframes
     for p in character["picks"]:
         start = int(p["output_start_frame"])
-        n = int(p["clip"].get("hold_frames") or (int(p["clip"]["stop"]) - int(p["clip"]["start"])))
+        n = _output_frames(p["clip"])
         clause = _clause(segments[int(p["segment_index"])])
         for k in range(start, min(start + n, nframes)):
             out[k] = clause
@@ -97,9 +104,8 @@ def cast_frame_measures(result: dict, hips: dict[str, np.ndarray]) -> dict:
             d = np.linalg.norm(tracks[i] - tracks[j], axis=1)
             close |= d < MIN_HIP_SEPARATION_M
             closest = min(closest, float(d.min()))
-    native = max(max((int(p["output_start_frame"]) + int(p["clip"].get("hold_frames") or
-                                                             (int(p["clip"]["stop"]) - int(p["clip"]["start"])))
-                      for p in c["picks"]), default=0) for c in result["characters"])
+    native = max(max((int(p["output_start_frame"]) + _output_frames(p["clip"]) for p in c["picks"]), default=0)
+                 for c in result["characters"])
     clips = [_clip_per_frame(c, native) for c in result["characters"]]
     clauses = [_clause_per_frame(c, native) for c in result["characters"]]
     shared = np.zeros(native, dtype=bool)
