@@ -16,7 +16,7 @@ from services.retrieval.domain.config import load_config
 CONFIG = load_config(Path(__file__).resolve().parents[2] / "services" / "retrieval" / "config.yaml")
 
 
-def _generate(pipeline, tmp_path: Path, text: str) -> tuple[dict, float | None]:  # noqa: ANN001 - the fixture's Pipeline
+def _generate(pipeline, tmp_path: Path, text: str) -> tuple[dict, float | None]:
     level = FrameLevel(pipeline)
     result = level.generate(Prompt("speed", "speeds", "validation", text, None, {}), tmp_path)
     return result, travel_speed_frames(motion_from_result(result, level.skeleton, level.thighs))
