@@ -1,18 +1,17 @@
 """Story text -> Steps: every sentence parsed once and read by the grammar of motion.
 
 The sentences are parsed in one batch (spaCy, language_model.py, loaded on the first plan),
-the scene's place names parsed as one plain noun (parsed_text.py), and read by the grammar
-of motion from their dependency parse (motion_language.py). A walk to one scene place ("she
-walks back to the bench") is read from the parse too: the place noun that "to" / "towards" /
-"into" / "onto" governs under the verb names the destination. Which sentences and verbs name a
-place is read from the parse as well (a place noun, "there", "home", a to-phrase). The words of
-any other verb that name a place are grounded by the place parser (rules.py: several legs, actions at a place,
-"there", "home", misspellings). A sentence that goes from place to place and says nothing only the grammar
-reads (no turn, direction or "while") is read verb by verb as the place parser reads such
-sentences (MotionGrammar.sentence_steps' `by_verb`), and where its parse finds no step at all
-(word salad) the place parser reads its words; a walk that bends ("walks and turns left") is
-the place parser's turning walk. Each Step keeps the characters of the story it came from
-(Step.span -> Segment.story_span).
+the scene's place names, and the story's misspellings of them, parsed as one plain noun
+(parsed_text.py), and read by the grammar of motion from their dependency parse
+(motion_language.py). Which sentences and verbs name a place is read from the parse (a place
+noun, "there", "home", a to-phrase), and so are the verbs of those words: a walk to places (the
+place noun that "to" / "towards" / "into" / "onto" governs, legs "then to B" and "back to C",
+"backwards", "there", "around the fountain"), a gesture at a place (at / by / in front of ...,
+said before or after the verb, "there"), a wait at one. Anything else such words say goes to
+the place parser (rules.py; see there). A sentence that goes from place to place and says
+nothing only the grammar reads (no turn, direction or "while") is read verb by verb, from the
+parse alone (MotionGrammar.sentence_steps' `by_verb`). Each Step keeps the characters of the
+story it came from (Step.span -> Segment.story_span).
 """
 
 from __future__ import annotations
@@ -26,13 +25,17 @@ from services.scheduler.domain import clauses
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.clauses import Clause
+from services.scheduler.domain.errors import UnknownLocation
 from services.scheduler.domain.gestures import gesture
 from services.scheduler.domain.language_model import LanguageModel
+from services.scheduler.domain.lexicon import speed_factor, style_of
 from services.scheduler.domain.locations import LocationIndex, LocationMatch
+from services.scheduler.domain.motion_grammar import STANDING_WAITS
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
 from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
-from services.scheduler.domain.rules import ParseResult, RulesParser, speed_factor, stated_duration, style_of
-from services.scheduler.domain.spelling import NOT_PLACES
+from services.scheduler.domain.quantities import stated_duration
+from services.scheduler.domain.rules import ParseResult, RulesParser
+from services.scheduler.domain.spelling import NOT_PLACES, destination_phrases, near_match
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
 from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS
@@ -47,6 +50,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
     """The story's Steps in order and the warnings met reading it."""
     rules = RulesParser(index, limits.max_step_s, open_forms)
     rules.begin(story)
+    index = index.with_aliases(rules.misspellings)  # "walks to the fountian": the fountain, warned once
     grammar = MotionGrammar(limits, open_forms, protagonist(story))
     steps: list[Step] = []
     warnings: list[str] = []
@@ -62,11 +66,21 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
         """The Steps of a verb's words that name a place (None when they name none): a walk to
         places or a gesture at one read from the parse, else the rules' reading; several steps
         with the spans of their own words in `words` ("walks to the well, then to the gazebo")."""
-        if not _names_place(_tokens_of(words, verb, parsed), parsed, index):
+        tokens = _tokens_of(words, verb, parsed)
+        if not _names_place(tokens, parsed, index):
             return None
+        if open_forms is None and not _spotted(words, index, open_forms):
+            # "She looks at the statue": no motion, but "walks there" means the statue
+            named = [hit.name for t in tokens if t.lower_ == PLACE_NOUN
+                     and (hit := index.match(parsed.story[slice(*parsed.span(t.idx, t.idx + len(t)))])) is not None
+                     and hit.warning is None]
+            if named:
+                rules.remember(named[-1])
+            return []
         vw = _verb_words(words, verb, parsed, index, rules, open_forms)
-        got = None if vw is None else (_walk_to(vw, verb, index, limits.max_step_s)
-                                        or _action_at(vw, verb, rules.last_place, limits.max_step_s))
+        got = None if vw is None else (_walk_to(vw, verb, index, rules.last_place, limits.max_step_s)
+                                        or _action_at(vw, verb, rules.last_place, limits.max_step_s)
+                                        or _stand_at(vw, limits.max_step_s))
         if got is not None:
             if vw is not None and vw.places:
                 rules.remember(vw.places[-1][1])
@@ -79,16 +93,10 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
         parsed = next(docs)
         for sent in parsed.doc.sents:  # type: ignore[attr-defined]
             a, b = parsed.span(sent.start_char, sent.end_char)
-            part = text[a:b]
-            if not part.strip() or (not place and grammar.about_someone_else(sent)):
+            if not text[a:b].strip() or (not place and grammar.about_someone_else(sent)):
                 continue  # "The crowd cheers.": not the character's
-            if rules.turning_walk(part):
-                steps += _with_spans(rules.sentence_steps(part), story, lo + a, lo + b)
-                continue
             got, notes = grammar.sentence_steps(sent, parsed, limits.max_step_s, placed=place_of,
-                                                by_verb=rules.sentence_steps if place else None)
-            if place and not got:  # word salad naming a place: the rules' reading of its words
-                got, notes = _with_spans(rules.sentence_steps(part), text, a, b), []
+                                                by_verb=place)
             steps += [replace(st, span=None if st.span is None else (st.span[0] + lo, st.span[1] + lo))
                       for st in got]
             warnings += notes
@@ -97,9 +105,9 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
 
 # prepositions that make the place noun they govern a walk's destination
 _TO = frozenset({"to", "towards", "toward", "into", "onto"})
-# words that make a verb's words more than a walk to a place or an action at one: the rules'
-# reading (walked backwards, several legs, a negation)
-_NOT_PLAIN = frozenset({"backwards", "backward"}) | lx.NEGATIONS
+# a walk to a place said with one of these is walked backwards ("walks backwards to the bench")
+_BACKWARDS = frozenset({"backwards", "backward"})
+_FAREWELL_VERBS = frozenset({"say", "says", "said", "saying", "wave", "waves", "waved", "waving"})
 _SHOW_FORMS = frozenset({"show", "shows", "showed", "showing"})
 _NOT_PLACES = frozenset(NOT_PLACES) | lx.START_WORDS
 
@@ -142,17 +150,17 @@ class _VerbWords:
 
 def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: LocationIndex, rules: RulesParser,
                 open_forms: Mapping[str, str] | None) -> _VerbWords | None:
-    """The verb's words when they are its alone (no other verb the place parser knows, no
-    negation, no misspelt name), else None."""
+    """The verb's words when they are its alone (no other verb the place parser knows), else
+    None; a misspelt place name in them reads as the name (the index has it as an alias)."""
     tok = verb.token
     a, b = parsed.span(tok.idx, tok.idx + len(tok))
     form = parsed.story[a:b].lower()
     cut = clauses.split(clauses.normalise(words))
+    for c in cut:
+        c.tokens = rules.corrected(c.tokens)
     tokens = [w for c in cut for w in c.tokens]
     unnamed = clauses.tokens(clauses.normalise(index.without_names(words)))
-    spotted = [w for w in unnamed
-               if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS]
-    if spotted != [form] or not _NOT_PLAIN.isdisjoint(tokens) or rules.corrects(tokens):
+    if _spotted(words, index, open_forms) != [form]:
         return None
     places = []
     for t in verb.own:
@@ -164,45 +172,97 @@ def _verb_words(words: str, verb: VerbPhrase, parsed: ParsedText, index: Locatio
     return _VerbWords(form, cut, tokens, unnamed, places)
 
 
-def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, max_s: float) -> list[Step] | None:
+def _spotted(words: str, index: LocationIndex, open_forms: Mapping[str, str] | None) -> list[str]:
+    """The forms in `words` of the verbs the place parser knows, in order, place names left out:
+    "the steps", "after the dance" are nouns ("to the cafe, bow" is a verb); "says goodbye" one verb."""
+    marked = clauses.tokens(clauses.normalise(_names_marked(words, index)))
+    return [w for k, w in enumerate(marked)
+            if (w in KNOWN_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS
+            and not (k > 0 and marked[k - 1] in ("the", "these", "those"))
+            and not (w in lx.FAREWELLS and k > 0 and marked[k - 1] in _FAREWELL_VERBS)]
+
+
+def _names_marked(text: str, index: LocationIndex) -> str:
+    """`text` with each location name it says replaced by one word that is no verb."""
+    for a, b in reversed(index.char_spans(text)):
+        text = text[:a] + "named_place" + text[b:]
+    return text
+
+
+def _walk_to(vw: _VerbWords, verb: VerbPhrase, index: LocationIndex, last_place: str | None,
+             max_s: float) -> list[Step] | None:
     """A locomotion verb whose words go to scene places, each the object of "to" / "towards" /
     "into" / "onto" ("she walks slowly to the bench", "walks to the well, then to the gazebo"),
     read from the parse: each place noun's story words are a leg's destination, the first leg's
-    preposition hung on the verb. None for any other verb's words."""
-    if vw.form not in mg.LOCOMOTION_FORMS or not vw.places:
+    preposition hung on the verb; "walks there" goes to the place named before, "walks around
+    the fountain" there and then around it. None for any other verb's words."""
+    if vw.form not in mg.LOCOMOTION_FORMS:
         return None
     tok = verb.token
+    after = vw.tokens[vw.tokens.index(vw.form) + 1:] if vw.form in vw.tokens else []
+    if not vw.places:  # "walks there", "runs back to it", "walks home"
+        if len(vw.cut) != 1:
+            return None
+        if ("there" in after or lx.pronoun_destination(after)) and last_place is not None:
+            return [_leg(vw, vw.tokens, last_place, index, max_s)]
+        if lx.says_start(after):
+            return [replace(_leg(vw, vw.tokens, None, index, max_s), back=False, to_start=True)]
+        for words in destination_phrases(after, index):  # "walks to the libary": no such place
+            if near_match(words, index) is None:
+                phrase = " ".join(words)
+                raise UnknownLocation(phrase, index.names, index.nearest(phrase))
+        return None
+    if len(vw.places) == 1 and len(vw.cut) == 1 and vw.places[0][0].head.lower_ in ("around", "round") \
+            and vw.places[0][0].head.head.i == tok.i and _BACKWARDS.isdisjoint(after) and "there" not in after:
+        there = _leg(vw, vw.tokens, vw.places[0][1], index, max_s)  # "walks around the fountain (for 10 s)"
+        return [replace(there, duration_s=None), replace(there, kind="wander")]
     for k, (noun, _) in enumerate(vw.places):
         prep = noun.head
-        on = prep.head if prep.head.lower_ != "back" else prep.head.head  # "walks back to the gate"
+        # "walks back to the gate", "walks slowly backwards to the gate"
+        on = prep.head.head if prep.head.lower_ == "back" or prep.head.lower_ in _BACKWARDS else prep.head
+        if k == 0 and noun.dep_ == "dobj" and prep.i == tok.i and vw.form in lx.DEST_PREPS:
+            continue  # "approaches the fountain", "reaches the gate": the verb goes there
         if noun.dep_ != "pobj" or prep.lower_ not in _TO or noun.i < tok.i or (k == 0 and on.i != tok.i):
             return None
     legs = _legs(vw)
+    if legs is not None and len(legs) == len(vw.places) + 1 and legs[-1][:2] == [vw.form, "back"] \
+            and not index.char_spans(" ".join(legs[-1])):
+        legs, way_back = legs[:-1], legs[-1]  # "walks to the gate and then back": back where it came from
+    else:
+        way_back = None
     if legs is None or len(legs) != len(vw.places):
         return None
-    action, factor = mg.LOCOMOTION_VERBS[mg.LOCOMOTION_FORMS[vw.form]]
     steps = []
-    for leg, (_, name) in zip(legs, vw.places, strict=True):
+    named: list[tuple[list[str], str | None]] = [*zip(legs, [n for _, n in vw.places], strict=True)]
+    for leg, name in named + ([(way_back, None)] if way_back else []):
         text = " ".join(leg)
-        if [index.match(text[a:b]) for a, b in index.char_spans(text)] != [LocationMatch(name, None)]:
+        if name is not None and [index.match(text[a:b]) for a, b in index.char_spans(text)] != \
+                [LocationMatch(name, None)]:
             return None  # each leg names its own place, once
-        duration, _ = stated_duration(leg, max_s)
-        steps.append(Step("locomotion", action, style_of(" ".join(clauses.tokens(index.without_names(text)))),
-                          name, duration,
-                          factor * speed_factor(leg), source=text))
+        steps.append(_leg(vw, leg, name, index, max_s))
     return steps
+
+
+def _leg(vw: _VerbWords, leg: list[str], name: str | None, index: LocationIndex, max_s: float) -> Step:
+    """One leg of a walk: to place `name` (None: back where it came from), from its tokens."""
+    walked, factor = mg.LOCOMOTION_VERBS[mg.LOCOMOTION_FORMS[vw.form]]
+    action = "walk-back" if not _BACKWARDS.isdisjoint(leg[leg.index(vw.form) + 1:] if vw.form in leg else leg) \
+        else walked
+    text = " ".join(leg)
+    duration, _ = stated_duration(leg, max_s)
+    return Step("locomotion", action, style_of(" ".join(clauses.tokens(index.without_names(text)))),
+                name, duration, factor * speed_factor(leg), back=name is None, source=text)
 
 
 def _legs(vw: _VerbWords) -> list[list[str]] | None:
     """The tokens of each leg of a walk as the place parser glues its clauses: a clause going on
     from the walk ("then to the gazebo") is a leg said with the walk's verb, a verbless clause
-    ("slowly") joins the leg before it, or after a sequence word the leg after it."""
+    ("slowly") joins the leg before it, or after a sequence word the leg after it; "then back (to the
+    gate)" is a leg, "walks to the gate and walks to the pond" two."""
     legs: list[list[str]] = []
     pending: list[str] = []
     for c in vw.cut:
         if vw.form in c.tokens or c.tokens[0] in clauses.CONTINUES_MOVE:
-            if c.tokens[0] == "back" or (legs and vw.form in c.tokens):
-                return None  # "..., back to the gate", the verb said again: the rules' reading
             legs.append(pending + (c.tokens if vw.form in c.tokens else [vw.form, *c.tokens]))
             pending = []
         elif legs and c.conn not in clauses.SEQUENCE:
@@ -214,29 +274,65 @@ def _legs(vw: _VerbWords) -> list[list[str]] | None:
     return legs if legs and vw.form in legs[0] else None
 
 
+def _stand_at(vw: _VerbWords, max_s: float) -> list[Step] | None:
+    """A standing wait ("waits at the bus stop for a minute", "stands there"): standing, at the
+    place that "at" / "by" / ... governs; "there" is no place of its own here (it stands where it
+    is). None for any other verb's words."""
+    if vw.form not in mg.IDLE_FORMS or mg.IDLE_FORMS[vw.form] not in STANDING_WAITS or len(vw.places) > 1 \
+            or len(vw.cut) > 1:
+        return None
+    place = None
+    if vw.places:
+        (noun, name), = vw.places
+        if noun.dep_ != "pobj" or _place_prep(noun) not in lx.ACTION_PLACE_PREPS:
+            return None
+        place = name
+    duration, _ = stated_duration(vw.tokens, max_s)
+    return [Step("stand", "stand", style_of(" ".join(vw.unnamed)), place, duration, source=" ".join(vw.tokens))]
+
+
+def _place_prep(noun: Token) -> str:
+    """The preposition of a place noun as the lexicon names it: "at", "in_front_of", "next_to"."""
+    head = noun.head
+    if head.lower_ == "of" and head.head.lower_ == "front" and head.head.head.lower_ == "in":
+        return "in_front_of"
+    if head.lower_ == "to" and head.head.lower_ == "next":
+        return "next_to"
+    return head.lower_
+
+
 def _action_at(vw: _VerbWords, verb: VerbPhrase, last_place: str | None, max_s: float) -> list[Step] | None:
     """A gesture at a scene place ("kicks twice at the bench", "dances for ten seconds by the
     pond", "dances there": the place named before), read from the parse: the place noun that
     "at" / "by" / "on" / ... governs right before it. A gesture whose words name a place
     otherwise ("kicks the tree", "calls out to a friend") is at none. None for any other verb's
     words."""
-    if vw.form not in mg.GESTURE_FORMS or vw.form in RAISE_FORMS or vw.form in _SHOW_FORMS:
+    if vw.form not in vw.tokens:
         return None
-    lemma = mg.GESTURE_FORMS[vw.form]
-    if lemma in ("say", "goodbye", "farewell") or len(vw.places) > 1 or \
+    after = vw.tokens[vw.tokens.index(vw.form) + 1:]
+    raised = vw.form in RAISE_FORMS and "up" in after[:5]  # "throws both arms up"
+    if (vw.form not in mg.GESTURE_FORMS and not raised) or (vw.form in RAISE_FORMS and not raised) \
+            or vw.form in _SHOW_FORMS:
+        return None
+    lemma = "raise" if raised else mg.GESTURE_FORMS[vw.form]
+    if (lemma == "say" and lx.FAREWELLS.isdisjoint(after[:3])) or lemma in ("goodbye", "farewell") \
+            or len(vw.places) > 1 or \
             any(c.tokens[0] in clauses.CONTINUES_MOVE for c in vw.cut if vw.form not in c.tokens):
         return None  # "waves, then to the gate": a leg (the rules' reading)
-    after = vw.tokens[vw.tokens.index(vw.form) + 1:]
     place: str | None = None
     if vw.places:
         (noun, name), = vw.places
         head = noun.head
-        if noun.i < verb.token.i or any(t.dep_ != "det" for t in noun.doc[head.i + 1:noun.i]):
+        if any(t.dep_ != "det" for t in noun.doc[head.i + 1:noun.i]):
             return None
-        if noun.dep_ == "pobj" and head.lower_ in lx.ACTION_PLACE_PREPS:
+        at = _place_prep(noun)
+        if noun.i < verb.token.i and not (at in lx.ACTION_PLACE_PREPS and (verb.token in head.ancestors
+                                                                      or head in verb.token.ancestors)):
+            return None  # "At the fountain, he dances": the place said first, on the verb (or it on the place)
+        if noun.dep_ == "pobj" and at in lx.ACTION_PLACE_PREPS:
             place = name
-        elif not (noun.dep_ == "dobj" and head.i == verb.token.i):
-            return None
+        elif noun.dep_ != "pobj" and not (noun.dep_ == "dobj" and head.i == verb.token.i):
+            return None  # "says goodbye to the statue": at no place
     if place is None and "there" in after:
         place = last_place  # "dances there": the place named before this verb
     duration, reps = stated_duration(vw.tokens, max_s)
@@ -305,23 +401,4 @@ def _parts(steps: list[Step], words: str) -> list[Step]:
             continue
         out.append(replace(step, span=(a, b + len(said[-1]))))
         cursor = b + len(said[-1])
-    return out
-
-
-def _with_spans(steps: list[Step], story: str, lo: int, hi: int) -> list[Step]:
-    """The rules' steps with the characters of their clause (its first to last word, found in
-    order in the sentence's own text), else the whole sentence."""
-    low = story.lower()
-    cursor = lo
-    out = []
-    for step in steps:
-        span = (lo, hi)
-        words = (step.source or "").split()
-        if words:
-            a = low.find(words[0].replace("_", " "), cursor, hi)
-            b = low.find(words[-1].replace("_", " "), max(a, cursor), hi) if a >= 0 else -1
-            if a >= 0 and b >= 0:
-                span = (a, b + len(words[-1]))
-                cursor = a
-        out.append(replace(step, span=span))
     return out
