@@ -29,7 +29,6 @@ import numpy as np
 
 from motioncore import CANONICAL_FPS, budget
 from motioncore.character import direction_to_angle_deg, ground_transform_between, rotate_ground, wrap_angle_deg
-from motioncore.playback_rate import playback_times, played_frames, sample_facings_deg, sample_positions
 from proto.v1.common import ClipRef, LayerClip
 from proto.v1.plan import Plan
 from proto.v1.retrieval import Pick
@@ -40,6 +39,14 @@ from services.retrieval.domain.features import TRAJECTORY_COLUMNS, TRAJECTORY_OF
 from services.retrieval.domain.layer_pick import LayerChoice
 from services.retrieval.domain.path_follower import FollowParams, FollowResult, FollowState, Route, follow
 from services.retrieval.domain.plan_track import PlanTrack, SegmentFrames
+from services.retrieval.domain.retiming import (
+    RateLimits,
+    clip_speed,
+    retimed_ground,
+    step_frames_at,
+    step_rate,
+    whole_frames_rate,
+)
 from services.retrieval.domain.standing import STANDING_ACTIONS, TURN_ACTIONS, StandingPose, eased_yaw
 from services.retrieval.domain.travel_offset import clip_travel_angle_deg, planned_travel_angle_deg, travel_offset_deg
 
@@ -226,6 +233,7 @@ class SegmentWalker:
         self.cfg = config.matching
         self.arrival = config.arrival
         self.follow_params = FollowParams(**config.follow.model_dump())  # same fields, fps 30
+        self.rate_limits = RateLimits(self.cfg.rate_min, self.cfg.rate_max, self.cfg.rate_tolerance)
 
     # ------------------------------------------------------------------ queries
     def _targets(self, state: WalkState, seg: SegmentRoute, kind: str) -> tuple[np.ndarray, np.ndarray]:
@@ -257,10 +265,8 @@ class SegmentWalker:
         """The clip's own ground speed (m/s) over the `frames` from `frame` (default a second;
         None at its last frame)."""
         a = self.arrays
-        ahead = min(frame + (int(a.fps) if frames is None else frames), int(a.clip_stop[a.frame_clip[frame]]) - 1)
-        if ahead <= frame:
-            return None
-        return float(np.linalg.norm(a.origin[ahead] - a.origin[frame])) * a.fps / (ahead - frame)
+        stop = int(a.clip_stop[a.frame_clip[frame]])
+        return clip_speed(a.origin, frame, stop, int(a.fps) if frames is None else frames, a.fps)
 
     def query(self, state: WalkState, seg: SegmentRoute, kind: str) -> np.ndarray:
         a = self.arrays
@@ -410,7 +416,7 @@ class SegmentWalker:
             if rate_warning is not None and not rate_warned:
                 warnings, rate_warned = [*warnings, rate_warning], True
             n = self._step_length(frames.kind, choice.frame, remaining, rate)
-            rate = self._whole_frames_rate(rate, n)
+            rate = whole_frames_rate(rate, n, self.rate_limits)
             placed = self._place(choice.frame, n, frames.kind, seg, state, end, first_pick, rate)
             if placed.arrived_at is not None:
                 n = placed.arrived_at
@@ -527,25 +533,16 @@ class SegmentWalker:
         own = self._clip_speed(chosen, self.cfg.step_frames)  # over about the frames the step plays
         if own is None or own < 0.1 * seg.speed_mps:  # a standing start: no rate makes it walk
             return 1.0, None
-        wanted = speed / own
-        rate = min(max(wanted, cfg.rate_min), cfg.rate_max)
-        if played_frames(int(self.arrays.clip_stop[self.arrays.frame_clip[chosen]]) - chosen, rate) < 2:
+        rate, limited = step_rate(speed, own, self.rate_limits)
+        if step_frames_at(int(self.arrays.clip_stop[self.arrays.frame_clip[chosen]]) - chosen, limited) < 1:
             return 1.0, None  # the clip's last frames: too few to play at a rate
         warning = None
         ahead = seg.route.length - state.follow.progress  # the last second slows into the end: no warning
-        if abs(rate - wanted) > cfg.rate_tolerance * wanted and ahead >= speed:
+        wanted = speed / own
+        if abs(limited - wanted) > cfg.rate_tolerance * wanted and ahead >= speed:
             warning = (f"segment {frames.index} ({frames.text!r}): {speed:.2f} m/s asked; its clip moves "
-                       f"at {own:.2f} m/s and plays at {rate:g}x, the limit: about {own * rate:.2f} m/s")
-        return (1.0 if abs(rate - 1.0) <= cfg.rate_tolerance else float(rate)), warning
-
-    def _whole_frames_rate(self, rate: float, n: int) -> float:
-        """The rate nearest `rate` (within the limits) at which n output frames cover a whole
-        number of clip frames, so the clip plays on from a whole frame with no jump in time."""
-        if rate == 1.0 or n < 1:
-            return rate
-        lo, hi = math.ceil(n * self.cfg.rate_min - 1e-9), math.floor(n * self.cfg.rate_max + 1e-9)
-        covered = min(max(round(n * rate), lo), hi) if lo <= hi else n
-        return 1.0 if covered == n else covered / n
+                       f"at {own:.2f} m/s and plays at {limited:g}x, the limit: about {own * limited:.2f} m/s")
+        return rate, warning
 
     def _step_length(self, kind: str, chosen: int, remaining: int, rate: float = 1.0) -> int:
         """Frames a step plays from `chosen` (before an arrival cuts it): a locomotion step
@@ -553,7 +550,7 @@ class SegmentWalker:
         leaving the next action pick a usable length."""
         clip_stop = int(self.arrays.clip_stop[self.arrays.frame_clip[chosen]])
         if kind == "locomotion" and rate != 1.0:
-            return min(self.cfg.step_frames, remaining, played_frames(clip_stop - chosen, rate) - 1)
+            return min(self.cfg.step_frames, remaining, step_frames_at(clip_stop - chosen, rate))
         if kind == "locomotion":
             return min(self.cfg.step_frames, remaining, clip_stop - 1 - chosen)
         n = min(remaining, clip_stop - 1 - chosen)
@@ -587,10 +584,8 @@ class SegmentWalker:
         a = self.arrays
         origin, facing = a.origin[chosen : chosen + n + 1], a.facing[chosen : chosen + n + 1]
         if rate != 1.0:
-            times = playback_times(n + 1, rate)
-            span = int(np.ceil(times[-1] - 1e-9)) + 1
-            origin = sample_positions(a.origin[chosen : chosen + span], times)
-            facing = sample_facings_deg(a.facing[chosen : chosen + span], times)
+            stop = int(a.clip_stop[a.frame_clip[chosen]])
+            origin, facing = retimed_ground(a.origin[chosen:stop], a.facing[chosen:stop], n, rate)
         return follow(
             origin,
             facing,
