@@ -52,3 +52,16 @@ def test_a_walk_at_its_own_pace_is_not_retimed(real_pipeline, tmp_path) -> None:
     assert all(r is None for r in _rates(result))
     assert all("rate" not in p["clip"] for p in result["picks"])  # serialised as before the rate existed
     assert all("speed_source" not in s for s in result["plan"]["segments"])
+
+
+def test_the_blender_reads_a_retimed_clip_from_its_first_frame(motion_db) -> None:
+    from motiondb.database import clip_ref_motion
+
+    clip = next(c for c in range(motion_db.nclips) if motion_db.clip(c).nframes > 40)
+    played = clip_ref_motion(motion_db, clip, 5, 5 + 12, 0.0, (0.0, 0.0), [(0.0, 0.0, 0.0)] * 15, rate=0.8)
+    captured = motion_db.clip_motion(clip, 5, 5 + 13)
+    assert played.nframes == 15
+    assert played.root_positions[0] == pytest.approx(captured.root_positions[0])
+    # output frame 5 shows clip frame 5 + 4 (5 * 0.8), output frame 10 clip frame 5 + 8
+    assert played.root_positions[5] == pytest.approx(captured.root_positions[4])
+    assert played.root_positions[10] == pytest.approx(captured.root_positions[8])
