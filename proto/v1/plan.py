@@ -241,6 +241,13 @@ class Plan(BaseModel):
     start_facing: float = Field(description="Character facing at t = 0, degrees.")
     segments: list[Segment] = Field(max_length=MAX_PLAN_SEGMENTS, description="Segments in time order; contiguous.")
     warnings: list[str] = Field(default_factory=list, description="Things a person should know.")
+    # a cast member's plan (proto.v1.cast): its standing fills end on the shared clock; left out
+    # of the JSON when false, so a one-character plan reads and hashes as it did
+    fills_on_clock: bool = Field(
+        default=False, exclude_if=lambda v: not v,
+        description="True: each standing fill (duration_source 'fill') ends at its planned end time, not after "
+        "its planned length: it stands on when the walk before it arrived early and is cut short (to at least a "
+        "few frames) when it arrived late, so the characters of one story meet their ties on one clock.")
 
 
 class GaitSpeed(BaseModel):

@@ -338,7 +338,8 @@ class MotionMatcher:
             state, rng = resume.resume()
             first = resume.segment
         routes = segment_routes(plan, track, first)
-        return SegmentWalker(self, self.walk_arrays, self.config, busy).picks(track, routes, state, rng, first, record)
+        walker = SegmentWalker(self, self.walk_arrays, self.config, busy, bool(getattr(plan, "fills_on_clock", False)))
+        return walker.picks(track, routes, state, rng, first, record)
 
 
 def is_continuation(prev: Pick, nxt: Pick) -> bool:

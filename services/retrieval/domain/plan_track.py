@@ -38,6 +38,7 @@ class SegmentFrames:
     stop: int  # one past the last output frame
     layer_text: str | None = None  # a layered locomotion segment's upper-body action text (plan.SegmentLayer)
     action: str = ""  # the plan's canonical action ('stand', 'walk-turn-left', ...)
+    fill: bool = False  # standing time the planner filled in (duration_source 'fill'), not a stated action
 
 
 @dataclass(frozen=True)
@@ -136,7 +137,8 @@ def plan_track(plan: Plan, *, max_text_chars: int = 200, max_duration_s: float =
             layer_text = (layer.text or "").strip()
             if not layer_text or len(layer_text) > max_text_chars:
                 raise PlanError(f"{field}.layer.text must hold 1 to {max_text_chars} characters", f"{field}.layer.text")
-        out.append(SegmentFrames(i, text, seg.kind, first, stop, layer_text, str(getattr(seg, "action", "") or "")))
+        out.append(SegmentFrames(i, text, seg.kind, first, stop, layer_text, str(getattr(seg, "action", "") or ""),
+                                 getattr(seg, "duration_source", None) == "fill"))
         expected_first = stop
     if expected_first != nframes:
         raise PlanError(

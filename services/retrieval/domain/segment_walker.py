@@ -6,7 +6,10 @@ The plan's times are estimates. A locomotion segment ends when the hip is within
 its planned duration); the next segment starts on that frame. A locomotion segment with a
 stated duration and no destination ("walks around for five seconds") and an action play
 exactly their planned number of frames, the first along its route, the second anchored at
-its place. Each pick is searched as in the paper
+its place. In a plan whose fills are on the clock (`Plan.fills_on_clock`, a cast member's) a
+standing fill plays until its planned end frame instead (at least FILL_MIN_FRAMES): the time a
+walk before it ran late or early comes out of it, so a tie after it starts on the shared clock.
+Each pick is searched as in the paper
 (text candidates, then motion matching), with the trajectory query taken from the route
 ahead at the segment's speed, so the query asks for what the character can do from where it
 is, not for where the clock says it should be.
@@ -22,7 +25,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Generator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -44,6 +47,8 @@ from services.retrieval.domain.standing import STANDING_ACTIONS, TURN_ACTIONS, S
 if TYPE_CHECKING:
     from motiondb.database import ClipInfo, MotionDatabase
     from services.retrieval.domain.artifacts import FeatureStore
+
+FILL_MIN_FRAMES = 6  # a fill on the clock after a late arrival still plays this many frames (a pose to blend through)
 
 
 class MotionSearch(Protocol):
@@ -213,9 +218,10 @@ class SegmentWalker:
 
     def __init__(
         self, search: MotionSearch, arrays: WalkArrays, config: RetrievalConfig,
-        busy: BusyClipsBySegment | None = None,
+        busy: BusyClipsBySegment | None = None, fills_on_clock: bool = False,
     ) -> None:
         self.search = search
+        self.fills_on_clock = fills_on_clock  # standing fills end at their planned end frame (Plan.fills_on_clock)
         self.arrays = arrays
         self.busy_by_segment = busy or BusyClipsBySegment()  # clips other characters play, and when
         self.busy = BusyClips()  # the ones the segment being walked avoids
@@ -311,7 +317,7 @@ class SegmentWalker:
         segment's over the segment; the blender fills the seams as at any other pick."""
         a = self.arrays
         pose = self.search.standing_pose()
-        n = frames.stop - frames.first
+        n = self._planned_frames(frames, state)
         fs = state.follow
         facings = eased_yaw(fs.facing, seg.facing, n) if frames.action in TURN_ACTIONS else np.full(n, fs.facing)
         here = np.array([fs.x, fs.z])
@@ -365,7 +371,7 @@ class SegmentWalker:
     ) -> Generator[Pick, None, None]:
         """One segment's picks: the standing pose held, or steps (search, length, placement,
         pick) until it ends (SegmentEnd)."""
-        end = self._segment_end(frames, seg)
+        end = self._segment_end(frames, seg, state)
         cands = self.search.candidates(frames.text, frames.kind)
         if self._holds_standing_pose(frames, end, cands):
             yield self._hold(frames, seg, state)
@@ -395,8 +401,15 @@ class SegmentWalker:
                 break
 
     # ------------------------------------------------------------------ a segment's steps
-    def _segment_end(self, frames: SegmentFrames, seg: SegmentRoute) -> SegmentEnd:
-        planned = frames.stop - frames.first
+    def _planned_frames(self, frames: SegmentFrames, state: WalkState) -> int:
+        """Frames the segment is planned to play from where the walk stands: its planned length,
+        or for a fill on the clock up to its planned end frame (at least FILL_MIN_FRAMES)."""
+        if self.fills_on_clock and frames.fill and frames.kind == "action":
+            return max(FILL_MIN_FRAMES, frames.stop - state.frame)
+        return frames.stop - frames.first
+
+    def _segment_end(self, frames: SegmentFrames, seg: SegmentRoute, state: WalkState) -> SegmentEnd:
+        planned = self._planned_frames(frames, state)
         on_route = frames.kind == "locomotion" and seg.route.length > self.arrival.radius_m
         moving = on_route and not seg.timed
         late = planned * self.arrival.max_time_factor + self.arrival.extra_s * self.arrays.fps
@@ -454,12 +467,38 @@ class SegmentWalker:
             costs, found = self._fast_enough(costs, found, seg.speed_mps)
         window = (state.frame, state.frame + (self.cfg.step_frames if frames.kind == "locomotion" else remaining))
         costs, found, shared = self._not_busy(costs, found, *window)
+        if shared:
+            costs, found, searched, shared = self._search_free(q, frames, seg, state, end, cands, window,
+                                                               (costs, found, searched))
         cost, chosen = self.search.choose(costs, found, rng)
         nxt = state.next_frame
         if frames.kind == "locomotion" and nxt is not None and self._may_play_on(nxt, costs, seg, end, window) \
                 and len(costs):
             cost, chosen = self.search.prefer_continuation(q, nxt, searched, float(costs[0]), cost, chosen)
         return StepChoice(cost, chosen, shared)
+
+    def _search_free(
+        self, q: np.ndarray, frames: SegmentFrames, seg: SegmentRoute, state: WalkState, end: SegmentEnd,
+        cands: Candidates, window: tuple[int, int], busy_result: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """Every frame the search returned is of a clip another character plays in `window` (its
+        best K2 frames can all be of one or two clips): the search again over the candidate clips
+        nobody else plays then; the busy result (and True) when there are none."""
+        free = self.busy.free_mask(cands.clip_ids, *window)
+        if not free.any():
+            return (*busy_result, True)
+        tier = None if cands.tier is None else cands.tier[self.busy.free_mask(cands.tier, *window)]
+        clear = replace(cands, clip_ids=cands.clip_ids[free], similarities=cands.similarities[free],
+                        captions=[c for c, f in zip(cands.captions, free, strict=True) if f],
+                        tier=tier if tier is None or len(tier) else None)
+        playing = None if state.next_frame is None else int(self.arrays.frame_clip[state.next_frame])
+        costs, found, searched = self.search.pick_set(
+            q, frames.kind, clear, pose=state.next_frame is not None, playing=playing)
+        if end.moving:
+            costs, found = self._fast_enough(costs, found, seg.speed_mps)
+        if not len(found):
+            return (*busy_result, True)
+        return costs, found, searched, False
 
     def _may_play_on(
         self, next_frame: int, costs: np.ndarray, seg: SegmentRoute, end: SegmentEnd, window: tuple[int, int]
