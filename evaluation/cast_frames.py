@@ -119,6 +119,10 @@ def cast_frame_measures(result: dict, hips: dict[str, np.ndarray]) -> dict:
         "waits": sum(1 for c in result["characters"] for s in c["plan"]["segments"]
                      if s["action"] == "stand" and re.search(r" waits [\d.]+ s before segment \d+ .* to let ",
                                                              s.get("source") or "")),
+        # the waits that kept a tie on the clock (gateway.pipeline.cast_ties)
+        "tie_waits": sum(1 for c in result["characters"] for s in c["plan"]["segments"]
+                         if s["action"] == "stand" and re.search(r" stands [\d.]+ s before segment \d+ .* until ",
+                                                                 s.get("source") or "")),
     }
 
 
@@ -323,6 +327,7 @@ class FrameLevel:
             "min_hip_distance_m": round(min((r["min_hip_distance_m"] for r in ok), default=float("nan")), 4),
             "shared_clip_frames": sum(r["shared_clip_frames"] for r in ok),
             "regenerations": sum(r["regenerations"] for r in ok), "waits": sum(r["waits"] for r in ok),
+            "tie_waits": sum(r["tie_waits"] for r in ok),
             "arrival_p95_m": p95("arrival_p95_m"), "arrival_max_m": most("arrival_max_m"),
             "arrival_to_planned_end_max_m": most("arrival_to_planned_end_max_m"),
             "drift_p95_m": p95("drift_p95_m"), "drift_max_m": most("drift_max_m"),

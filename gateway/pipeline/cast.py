@@ -18,9 +18,13 @@ CPU of the characters alone, bench/bench_cast.py). Checkpoints inside a segment 
 everything after the shared pick (near frame 0 in a follow), while avoiding the clips during
 the walk costs the walk nothing.
 
-Then the cast is checked frame by frame on the shared clock, and what is wrong is regenerated,
-one character at a time, until nothing is or the attempts run out (each remaining fault is a
-warning):
+Each member's plan is generated with its standing fills on the shared clock (Plan.fills_on_clock):
+a fill ends at its planned end, so the time a walk ran late or early does not carry on past it.
+Then the story's ties are kept on the generated clock (gateway.pipeline.cast_ties): at each, in
+the plans' order, the character that is ahead stands until the other gets there, and its tail is
+regenerated from that segment (later by as much as the other, from there on). Then the cast is
+checked frame by frame on the shared clock, and what is wrong is regenerated, one character at a
+time, until nothing is or the attempts run out (each remaining fault is a warning):
 
 1. Two hips closer than MIN_HIP_SEPARATION_M: one of the two waits (a standing segment) where
    its segment that walks into the other begins, long enough for the other to pass, and is
@@ -52,6 +56,7 @@ import numpy as np
 from gateway.errors import GatewayError, StageFailed
 from gateway.pipeline.cast_resume import CharacterCheckpoints, exclusions_from, retake_from, spliced
 from gateway.pipeline.cast_spacing import busy_clips, clip_overlaps, close_runs, hip_distances, with_wait
+from gateway.pipeline.cast_ties import TieClock, TieWait, segment_starts
 from gateway.pipeline.orchestrator import Generation, Pipeline
 from gateway.pipeline.resume import resumable
 from motioncore import CANONICAL_FPS
@@ -71,11 +76,19 @@ SEED_STRIDE = 1_000_003  # character i's seed: request seed + i * stride (mod 2^
 WAIT_MARGIN_S = 1.0  # a yielding character waits the close frames' span plus this, seconds
 MAX_FIX_ROUNDS = 12  # regenerations spent on one close passage before the next is the first
 WAIT_GROWTH = (1, 2, 4)  # a wait that leaves the passage close is tried this many times longer
-MAX_CAST_ROUNDS = 96  # regenerations after the first pass, over the whole cast
+MAX_CAST_ROUNDS = 96  # regenerations of the frame checks, over the whole cast
+MAX_TIE_WAITS = 400  # regenerations that keep ties on the clock, over the whole cast
 
 
 class CastCancelled(Exception):
     """The client of a streamed cast went away: its generation stops."""
+
+
+def on_clock(plan: Plan) -> Plan:
+    """A member's plan as the cast generates it: its standing fills end on the shared clock
+    (Plan.fills_on_clock), so the time a walk runs late or early is taken out of the next fill
+    and does not carry into the ties after it."""
+    return plan if plan.fills_on_clock else plan.model_copy(update={"fills_on_clock": True})
 
 
 def member_seed(seed: int, index: int) -> int:
@@ -150,6 +163,7 @@ class CastOutcome:
     warnings: list[str]
     regenerations: int  # character generations after the first pass
     regenerated_frames: int = 0  # output frames those made (a retake makes only its tail)
+    tie_waits: int = 0  # of the regenerations, those that kept a tie on the clock
 
 
 def _close_frames(runs: list[CharacterRun]) -> tuple[int, dict[tuple[int, int], list[tuple[int, int]]]]:
@@ -204,6 +218,7 @@ class CastGenerator:
         self.workers = max(1, min(len(cast.characters), workers if workers is not None else len(cast.characters)))
         self.warnings: list[str] = list(cast.warnings)
         self.regenerations = 0
+        self.tie_waits = 0
         # a regeneration redoes only the tail from the segment it changes (cast_resume) where the
         # stages can go on from a checkpoint: in-process stages, frames on the database's skeleton
         self.retakes = retakes and resumable(pipeline) and request.rig is None
@@ -279,17 +294,19 @@ class CastGenerator:
         self._matched = [Future() for _ in members]
         if self.workers > 1:
             with ThreadPoolExecutor(self.workers, thread_name_prefix="cast") as pool:
-                futures = [pool.submit(self._first_pass, i, m.plan) for i, m in enumerate(members)]
+                futures = [pool.submit(self._first_pass, i, on_clock(m.plan)) for i, m in enumerate(members)]
                 runs = [f.result() for f in futures]
         else:
-            runs = [self._first_pass(i, m.plan) for i, m in enumerate(members)]
+            runs = [self._first_pass(i, on_clock(m.plan)) for i, m in enumerate(members)]
         if self.progress is not None:
             self.progress.start_fixing(runs)  # a stream: the frames it may send before the fixes
+        self._keep_ties(runs)
+        rounds = self.regenerations + MAX_CAST_ROUNDS
         tried: set[tuple[int, int, int]] = set()  # (yielder, other, first close frame) waits already undone
         # each close passage has its own budget: the tracks drift off the shared clock over a long
         # story, so a story of many ties needs a wait at many of them
         passage, spent = self._first_close(runs), 0
-        while spent < MAX_FIX_ROUNDS and self.regenerations < MAX_CAST_ROUNDS:
+        while spent < MAX_FIX_ROUNDS and self.regenerations < rounds:
             before = self.regenerations
             if not self._fix_clips(runs) and not self._fix_spacing(runs, tried):
                 break
@@ -300,7 +317,38 @@ class CastGenerator:
         for run in runs:
             run.checkpoints = None  # no retake after the checks: the stages' states go
         return CastOutcome(self.cast, runs, spacing_of(runs), self.warnings, self.regenerations,
-                           self.regenerated_frames)
+                           self.regenerated_frames, self.tie_waits)
+
+    def _keep_ties(self, runs: list[CharacterRun]) -> None:
+        """Each tie of the story, in the plans' order, put back on its planned offset: the
+        character ahead stands until the other is there (gateway.pipeline.cast_ties)."""
+        clock = TieClock(self.cast)
+        starts = [segment_starts(r.picks) for r in runs]
+        for pair in clock.pairs:
+            if self.tie_waits >= MAX_TIE_WAITS:
+                break
+            wait = clock.wait_for(pair, starts, [r.source_plan for r in runs])
+            if wait is None:
+                continue
+            again = self._regenerate(runs, wait.character, self._tie_plan(runs, wait), wait.segment)
+            if again is None:  # a stream sent frames it would change: the frame checks see what stays
+                continue
+            runs[wait.character] = again
+            starts[wait.character] = segment_starts(again.picks)
+            clock.inserted(wait.character, wait.segment)
+            self.tie_waits += 1
+
+    @staticmethod
+    def _tie_plan(runs: list[CharacterRun], wait: TieWait) -> Plan:
+        run, other = runs[wait.character], runs[wait.other]
+        plan = run.source_plan
+        why = (f"{run.name} stands {wait.nframes / CANONICAL_FPS:.1f} s before segment {wait.segment} "
+               f"({plan.segments[wait.segment].text!r}) until {other.name} is there: the story ties them "
+               f"({wait.pair.kind})")
+        log.info(why)
+        # the other runs that late from here on (no fill of its own took it back): so does this one,
+        # else the next tie would pull the other way
+        return with_wait(plan, wait.segment, wait.nframes, why, absorbed=False)
 
     def _first_pass(self, index: int, plan: Plan) -> CharacterRun:
         """Character `index` walked avoiding the clips the characters before it play, when they
@@ -317,15 +365,16 @@ class CastGenerator:
         assert run is not None  # only a regeneration can be refused
         return run
 
-    def _others(self, runs: list[CharacterRun], index: int) -> list[BusyClip]:
-        return busy_clips([(r.picks, r.plan) for r in runs if r.index != index], runs[index].source_plan)
+    def _others(self, runs: list[CharacterRun], index: int, plan: Plan) -> list[BusyClip]:
+        """The others' clips, as busy for `plan` (its segments: the clauses it shares with them)."""
+        return busy_clips([(r.picks, r.plan) for r in runs if r.index != index], plan)
 
     def _regenerate(self, runs: list[CharacterRun], index: int, plan: Plan, segment: int) -> CharacterRun | None:
         """Character `index` generated again from `plan`, whose segments before `segment` are its
         current run's: from that segment on where it can be (a retake), else whole; None where a
         stream forbids it."""
         # the others' clips stay excluded whatever the reason for the new run
-        run = self.run(index, plan, self._others(runs, index), previous=runs[index], segment=segment)
+        run = self.run(index, plan, self._others(runs, index, plan), previous=runs[index], segment=segment)
         if run is None:
             return None
         self.regenerations += 1
@@ -360,9 +409,11 @@ class CastGenerator:
     def _busy_covers(run: CharacterRun, other: CharacterRun) -> bool:
         """Whether `run` was walked avoiding every clip `other` plays now (then a clip they share
         is one retrieval had no other candidate for: matching again would give the same)."""
-        told = {(b.clip_id, b.start_frame, b.stop_frame) for b in run.busy}
-        return all((b.clip_id, b.start_frame, b.stop_frame) in told
-                   for b in busy_clips([(other.picks, other.plan)], run.source_plan))
+        def key(b: BusyClip) -> tuple[int, int, int, int, int | None]:
+            return b.clip_id, b.start_frame, b.stop_frame, b.start_segment, b.stop_segment
+
+        told = {key(b) for b in run.busy}
+        return all(key(b) in told for b in busy_clips([(other.picks, other.plan)], run.source_plan))
 
     @staticmethod
     def _first_close(runs: list[CharacterRun]) -> float:

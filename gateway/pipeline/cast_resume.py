@@ -65,7 +65,10 @@ def exclusions_from(previous: list[BusyClip], busy: list[BusyClip], segment: int
     pipeline that cannot resume gives the same character as one that retakes its tail."""
     head = [b.model_copy(update={"stop_segment": segment if b.stop_segment is None else min(b.stop_segment, segment)})
             for b in previous if b.start_segment < segment]
-    return [*head, *(b.model_copy(update={"start_segment": segment, "stop_segment": None}) for b in busy)]
+    # a busy clip limited to some segments (another's pick of a clause this one shares) keeps its limits
+    tail = [b.model_copy(update={"start_segment": max(b.start_segment, segment)}) for b in busy
+            if b.stop_segment is None or b.stop_segment > max(b.start_segment, segment)]
+    return [*head, *tail]
 
 
 def head_of(chunk: FrameChunk, stop: int) -> FrameChunk:

@@ -96,28 +96,71 @@ def clip_overlaps(picks_a: Sequence[Pick], plan_a: Plan, picks_b: Sequence[Pick]
     return out
 
 
-def busy_clips(others: Sequence[tuple[Sequence[Pick], Plan]], plan: Plan) -> list[BusyClip]:
-    """What retrieval must not pick for `plan`'s character: every other character's matched
-    clips over the frames it plays them, except picks of a clause `plan` shares."""
-    clauses = {c for c in (clause_of(s) for s in plan.segments) if c is not None}
-    out = []
-    for picks, other_plan in others:
-        for p in picks:
-            if not _matched(p) or clause_of(other_plan.segments[p.segment_index]) in clauses:
-                continue
-            out.append(BusyClip(clip_id=p.clip.clip_id, start_frame=p.output_start_frame,
-                                stop_frame=p.output_start_frame + p.nframes))
+def _other_segments(shared: Sequence[int], nsegments: int) -> list[tuple[int, int | None]]:
+    """The runs [first, stop) of segment indices 0..nsegments-1 outside `shared` (sorted); stop
+    None: the plan's end."""
+    out, first = [], 0
+    for k in [*shared, nsegments]:
+        if k > first:
+            out.append((first, None if k >= nsegments else k))
+        first = k + 1
     return out
 
 
-def with_wait(plan: Plan, before: int, nframes: int, why: str) -> Plan:
+def busy_clips(others: Sequence[tuple[Sequence[Pick], Plan]], plan: Plan) -> list[BusyClip]:
+    """What retrieval must not pick for `plan`'s character: every other character's matched
+    clips over the frames it plays them; a pick of a clause `plan` shares ("they meet at the
+    gate") is busy for `plan`'s other segments only, so doing the same thing is allowed only
+    while both do it."""
+    by_clause: dict[tuple[str, tuple[int, ...]], list[int]] = {}
+    for k, segment in enumerate(plan.segments):
+        clause = clause_of(segment)
+        if clause is not None:
+            by_clause.setdefault(clause, []).append(k)
+    out = []
+    for picks, other_plan in others:
+        for p in picks:
+            if not _matched(p):
+                continue
+            frames = {"clip_id": p.clip.clip_id, "start_frame": p.output_start_frame,
+                      "stop_frame": p.output_start_frame + p.nframes}
+            shared = by_clause.get(clause_of(other_plan.segments[p.segment_index]))  # type: ignore[arg-type]
+            if shared is None:
+                out.append(BusyClip(**frames))
+                continue
+            out.extend(BusyClip(**frames, start_segment=first, stop_segment=stop)
+                       for first, stop in _other_segments(shared, len(plan.segments)))
+    return out
+
+
+# a fill that takes a wait's time keeps at least this long, seconds (the walker's FILL_MIN_FRAMES)
+FILL_KEPT_S = 6 / CANONICAL_FPS
+
+
+def _absorbing_fill(plan: Plan, before: int, wait_s: float) -> int | None:
+    """The first standing fill from segment `before` on that can give `wait_s` of its time and
+    keep FILL_KEPT_S, in a plan whose fills end on the clock (Plan.fills_on_clock); None: none."""
+    if not plan.fills_on_clock:
+        return None
+    for k in range(before, len(plan.segments)):
+        s = plan.segments[k]
+        if s.kind == "action" and s.duration_source == "fill" and s.end_s - s.start_s - wait_s >= FILL_KEPT_S - 1e-9:
+            return k
+    return None
+
+
+def with_wait(plan: Plan, before: int, nframes: int, why: str, *, absorbed: bool = True) -> Plan:
     """The plan with the character standing for `nframes` (30 fps) where segment `before`
-    begins, facing the way that segment starts, and every later segment that much later."""
+    begins, facing the way that segment starts, and every later segment that much later; in a
+    plan whose fills end on the clock and with `absorbed`, only up to the first fill that can
+    take the wait's time (it starts later and ends when it did), so the ties after it keep
+    their times. Not `absorbed`: a wait for someone running late, who stays that late."""
     if not 0 <= before < len(plan.segments):
         raise ValueError(f"no segment {before} in a plan of {len(plan.segments)}")
     if nframes <= 0:
         raise ValueError("a wait lasts at least one frame")
     wait_s = nframes / CANONICAL_FPS
+    fill = _absorbing_fill(plan, before, wait_s) if absorbed else None
     seg = plan.segments[before]
     segments = [s.model_copy() for s in plan.segments[:before]]
     start = seg.start_s
@@ -127,12 +170,14 @@ def with_wait(plan: Plan, before: int, nframes: int, why: str) -> Plan:
         path=[list(seg.path[0])], facing=[float(seg.facing[0])], duration_source="story",
         source=why,
     ))
-    for s in plan.segments[before:]:
+    for k, s in enumerate(plan.segments[before:], start=before):
+        shift = wait_s if fill is None or k <= fill else 0.0
+        end_shift = wait_s if fill is None or k < fill else 0.0
         segments.append(s.model_copy(update={
-            "index": s.index + 1, "start_s": round(s.start_s + wait_s, 9), "end_s": round(s.end_s + wait_s, 9),
+            "index": s.index + 1, "start_s": round(s.start_s + shift, 9), "end_s": round(s.end_s + end_shift, 9),
         }))
     return plan.model_copy(update={
-        "segments": segments, "duration_s": round(plan.duration_s + wait_s, 9),
+        "segments": segments, "duration_s": round(plan.duration_s + (wait_s if fill is None else 0.0), 9),
         "warnings": [*plan.warnings, why],
     })
 

@@ -4,7 +4,8 @@ The characters' first pass runs on its threads as for a whole cast (gateway.pipe
 reports its picks and frames here as they come. Frames before the *final horizon* H (output
 frames) go out, and from then on no regeneration may change them:
 
-- every fault of the first pass (two hips too close, a clip played by two at once) is at or after
+- every fault of the first pass (two hips too close, a clip played by two at once, a tie off its
+  planned offset, where the one ahead will stand: gateway.pipeline.cast_ties) is at or after
   G = min(the frames every unfinished character has made, the first fault seen so far); a
   finished character stands at its last frame;
 - a fault at frame f makes a character go on again from the segment that plays at f, or from
@@ -31,6 +32,7 @@ import numpy as np
 
 from gateway.pipeline.cast import CastCancelled, CastGenerator, CastOutcome, CharacterRun
 from gateway.pipeline.cast_spacing import clip_overlaps, hip_distances
+from gateway.pipeline.cast_ties import TieClock, first_tie_fault
 from gateway.pipeline.edits import FOOT_LOCK_LOOKAHEAD, output_from_frame
 from gateway.pipeline.framing import frame_count
 from gateway.pipeline.resume import resumable
@@ -72,8 +74,9 @@ class Progress:
     """The first pass's picks and frames as every character's thread makes them, and the horizon
     the stream has sent up to (thread-safe)."""
 
-    def __init__(self, plans: list[Plan], transition_frames: int, fps: float) -> None:
+    def __init__(self, plans: list[Plan], transition_frames: int, fps: float, ties: TieClock | None = None) -> None:
         self.plans = plans
+        self.ties = ties  # the story's ties: one off its offset is a fault (the one ahead will stand)
         self.transition_frames = transition_frames
         self.fps = fps
         self.parts = [FirstPass([], []) for _ in plans]
@@ -107,7 +110,7 @@ class Progress:
         """The stream's step: the horizon of the first pass so far becomes the floor (unless the
         fixes have begun); the floor."""
         parts = self.snapshot()
-        h = final_horizon(parts, self.plans, self.transition_frames, self.fps)
+        h = final_horizon(parts, self.plans, self.transition_frames, self.fps, self.ties)
         with self.cond:
             if not self.fixing and h > self.floor:
                 self.floor = h
@@ -116,7 +119,7 @@ class Progress:
     def start_fixing(self, runs: list) -> None:
         """The first pass is over (`runs`, every character's whole): the floor from all its frames, fixed."""
         parts = [FirstPass(list(r.picks), list(r.chunks), r.nframes, True) for r in runs]
-        h = final_horizon(parts, self.plans, self.transition_frames, self.fps)
+        h = final_horizon(parts, self.plans, self.transition_frames, self.fps, self.ties)
         with self.cond:
             self.fixing = True
             self.floor = max(self.floor, h)
@@ -152,9 +155,14 @@ def restart_frame(part: FirstPass, plan: Plan, frame: int, transition_frames: in
     return output_from_frame(max(0, start - transition_frames - FOOT_LOCK_LOOKAHEAD), fps)
 
 
-def first_fault(parts: list[FirstPass], plans: list[Plan], upto: int, fps: float) -> int | None:
-    """The first output frame before `upto` with two hips too close or one clip played by two."""
+def first_fault(parts: list[FirstPass], plans: list[Plan], upto: int, fps: float,
+                ties: TieClock | None = None) -> int | None:
+    """The first output frame before `upto` with two hips too close, one clip played by two or
+    (with `ties`) a character standing for a tie."""
     first: int | None = None
+    tie = None if ties is None else first_tie_fault(ties, [p.picks for p in parts], plans)
+    if tie is not None and int(tie * fps // CANONICAL_FPS) < upto:
+        first = int(tie * fps // CANONICAL_FPS)
     for i in range(len(parts)):
         for j in range(i + 1, len(parts)):
             a, b = parts[i], parts[j]
@@ -171,11 +179,12 @@ def first_fault(parts: list[FirstPass], plans: list[Plan], upto: int, fps: float
     return first
 
 
-def final_horizon(parts: list[FirstPass], plans: list[Plan], transition_frames: int, fps: float) -> int:
+def final_horizon(parts: list[FirstPass], plans: list[Plan], transition_frames: int, fps: float,
+                  ties: TieClock | None = None) -> int:
     """H of the first pass so far: no fix of its faults changes a frame before it (the module docstring)."""
     made = [p.nframes for p in parts if not p.finished]
     upto = min(made) if made else max((p.nframes for p in parts), default=0)
-    fault = first_fault(parts, plans, upto, fps)
+    fault = first_fault(parts, plans, upto, fps, ties)
     g = upto if fault is None else min(upto, fault)
     if g <= 0:
         return 0
@@ -203,7 +212,7 @@ class LiveCast:
         self.cast: CastPlan = generator.cast
         self.fps = float(self.request.fps)
         self.progress = Progress([m.plan for m in self.cast.characters], self.pipeline.settings.transition_frames,
-                                 self.fps)
+                                 self.fps, TieClock(self.cast))
         self.cancelled = threading.Event()
         generator.progress, generator.cancelled = self.progress, self.cancelled
         self.outcome: CastOutcome | None = None

@@ -68,3 +68,7 @@ def test_a_regeneration_avoids_the_previous_exclusions_before_its_segment_and_th
     assert [(b.clip_id, b.start_segment, b.stop_segment) for b in got] == [
         (1, 0, 2), (2, 2, 3), (7, 3, None), (8, 3, None)]
     assert [(b.clip_id, b.start_segment, b.stop_segment) for b in exclusions_from([], [busy(7)], 1)] == [(7, 1, None)]
+    # a clip busy for some segments only keeps those limits from the retake's segment on
+    limited = [busy(5, stop_segment=2), busy(6, start_segment=4, stop_segment=6), busy(9, start_segment=1)]
+    assert [(b.clip_id, b.start_segment, b.stop_segment) for b in exclusions_from([], limited, 3)] == [
+        (6, 4, 6), (9, 3, None)]

@@ -71,6 +71,24 @@ def test_a_wait_stands_where_the_segment_begins_and_shifts_the_rest() -> None:
         with_wait(plan, 0, 0, "x")
 
 
+def _fill(index: int, start: float, end: float) -> Segment:
+    return Segment(index=index, text="stand", kind="action", action="stand", start_s=start, end_s=end,
+                   path=[[0.0, 2.0]], facing=[0.0], duration_source="fill")
+
+
+def test_a_wait_in_a_plan_on_the_clock_comes_out_of_the_next_fill_that_can_take_it() -> None:
+    plan = _plan(_wave(0, 0.0, 2.0), _walk(1, 2.0, 5.0), _fill(2, 5.0, 5.1), _walk(3, 5.1, 7.0), _fill(4, 7.0, 10.0),
+                 _wave(5, 10.0, 12.0)).model_copy(update={"fills_on_clock": True})
+    waited = with_wait(plan, 1, 45, "Ben waits")  # 1.5 s: the 0.1 s fill cannot take it, the 3 s one can
+    assert [(s.start_s, s.end_s) for s in waited.segments] == [
+        (0.0, 2.0), (2.0, 3.5), (3.5, 6.5), (6.5, 6.6), (6.6, 8.5), (8.5, 10.0), (10.0, 12.0)]
+    assert waited.duration_s == 12.0
+    off = with_wait(plan.model_copy(update={"fills_on_clock": False}), 1, 45, "Ben waits")
+    assert off.segments[-1].end_s == 13.5 and off.duration_s == 13.5  # off the clock: all of it later
+    long = with_wait(plan, 1, 100, "Ben waits")  # 3.3 s: no fill keeps its 0.2 s after it
+    assert long.duration_s == pytest.approx(15.333333333)
+
+
 def test_same_clip_at_the_same_time_is_an_overlap_unless_one_clause_says_both() -> None:
     a = _plan(_walk(0, 0.0, 4.0, "Anna walks"), _wave(1, 4.0, 6.0, "Anna and Ben wave"))
     b = _plan(_walk(0, 0.0, 4.0, "Ben walks"), _wave(1, 4.0, 6.0, "Anna and Ben wave"))
@@ -80,7 +98,9 @@ def test_same_clip_at_the_same_time_is_an_overlap_unless_one_clause_says_both() 
     # clip 8 over frames 60-90; clip 7 is played by both but not at once; clip 9 is the shared clause's
     assert [(o.clip_id, o.first, o.stop) for o in overlaps] == [(8, 60, 90)]
     busy = busy_clips([(picks_a, a)], b)
-    assert {(x.clip_id, x.start_frame, x.stop_frame) for x in busy} == {(7, 0, 60), (8, 60, 120)}
+    # the shared clause's clip is busy for Ben's other segments only (his walk), not for his wave
+    assert {(x.clip_id, x.start_frame, x.stop_frame, x.start_segment, x.stop_segment) for x in busy} == {
+        (7, 0, 60, 0, None), (8, 60, 120, 0, None), (9, 120, 180, 0, 1)}
 
 
 def test_held_standing_poses_are_not_clips_played_at_once() -> None:
