@@ -56,7 +56,7 @@ import numpy as np
 from gateway.errors import GatewayError, StageFailed
 from gateway.pipeline.cast_resume import CharacterCheckpoints, exclusions_from, retake_from, spliced
 from gateway.pipeline.cast_spacing import busy_clips, clip_overlaps, close_runs, hip_distances, with_wait
-from gateway.pipeline.cast_ties import TieClock, TieWait, segment_starts
+from gateway.pipeline.cast_ties import TieClock, on_clock, segment_starts, waited_for
 from gateway.pipeline.orchestrator import Generation, Pipeline
 from gateway.pipeline.resume import resumable
 from motioncore import CANONICAL_FPS
@@ -82,13 +82,6 @@ MAX_TIE_WAITS = 400  # regenerations that keep ties on the clock, over the whole
 
 class CastCancelled(Exception):
     """The client of a streamed cast went away: its generation stops."""
-
-
-def on_clock(plan: Plan) -> Plan:
-    """A member's plan as the cast generates it: its standing fills end on the shared clock
-    (Plan.fills_on_clock), so the time a walk runs late or early is taken out of the next fill
-    and does not carry into the ties after it."""
-    return plan if plan.fills_on_clock else plan.model_copy(update={"fills_on_clock": True})
 
 
 def member_seed(seed: int, index: int) -> int:
@@ -330,25 +323,16 @@ class CastGenerator:
             wait = clock.wait_for(pair, starts, [r.source_plan for r in runs])
             if wait is None:
                 continue
-            again = self._regenerate(runs, wait.character, self._tie_plan(runs, wait), wait.segment)
+            run = runs[wait.character]
+            plan = waited_for(run.source_plan, wait, run.name, runs[wait.other].name)
+            log.info(plan.warnings[-1])
+            again = self._regenerate(runs, wait.character, plan, wait.segment)
             if again is None:  # a stream sent frames it would change: the frame checks see what stays
                 continue
             runs[wait.character] = again
             starts[wait.character] = segment_starts(again.picks)
             clock.inserted(wait.character, wait.segment)
             self.tie_waits += 1
-
-    @staticmethod
-    def _tie_plan(runs: list[CharacterRun], wait: TieWait) -> Plan:
-        run, other = runs[wait.character], runs[wait.other]
-        plan = run.source_plan
-        why = (f"{run.name} stands {wait.nframes / CANONICAL_FPS:.1f} s before segment {wait.segment} "
-               f"({plan.segments[wait.segment].text!r}) until {other.name} is there: the story ties them "
-               f"({wait.pair.kind})")
-        log.info(why)
-        # the other runs that late from here on (no fill of its own took it back): so does this one,
-        # else the next tie would pull the other way
-        return with_wait(plan, wait.segment, wait.nframes, why, absorbed=False)
 
     def _first_pass(self, index: int, plan: Plan) -> CharacterRun:
         """Character `index` walked avoiding the clips the characters before it play, when they

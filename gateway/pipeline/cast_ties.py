@@ -19,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from gateway.pipeline.cast_spacing import with_wait
 from motioncore import CANONICAL_FPS
 from proto.v1.cast import CastPlan
 from proto.v1.plan import Plan
@@ -147,6 +148,22 @@ class TieClock:
         return TieWait(who, other, segment, abs(late), pair)
 
 
+def on_clock(plan: Plan) -> Plan:
+    """A member's plan as the cast generates it: its standing fills end on the shared clock
+    (Plan.fills_on_clock), so the time a walk runs late or early is taken out of the next fill
+    and does not carry into the ties after it."""
+    return plan if plan.fills_on_clock else plan.model_copy(update={"fills_on_clock": True})
+
+
+def waited_for(plan: Plan, wait: TieWait, name: str, other: str) -> Plan:
+    """`plan` (character `name`'s current one) with its stand for the tie: the other runs that
+    late from here on (no fill of its own took it back), so this one does too (else the next
+    tie would pull the other way): every later segment moves, none of its fills takes it back."""
+    why = (f"{name} stands {wait.nframes / CANONICAL_FPS:.1f} s before segment {wait.segment} "
+           f"({plan.segments[wait.segment].text!r}) until {other} is there: the story ties them ({wait.pair.kind})")
+    return with_wait(plan, wait.segment, wait.nframes, why, absorbed=False)
+
+
 def first_tie_fault(clock: TieClock, picks: Sequence[Sequence[Pick]], plans: Sequence[Plan]) -> int | None:
     """The first output frame (30 fps) where a character would stand for a tie, given the picks
     made so far (a streamed cast's first pass: the frames from there on may change)."""
@@ -157,4 +174,4 @@ def first_tie_fault(clock: TieClock, picks: Sequence[Sequence[Pick]], plans: Seq
 
 
 __all__ = ["TIE_TOLERANCE_FRAMES", "TieClock", "TiePair", "TieWait", "active_segment", "first_tie_fault", "is_fill",
-           "segment_starts", "start_frame", "tie_pairs"]
+           "on_clock", "segment_starts", "start_frame", "tie_pairs", "waited_for"]
