@@ -25,7 +25,7 @@ from proto.v1.cast import CastPlan
 from proto.v1.plan import Plan
 from proto.v1.retrieval import Pick
 
-TIE_TOLERANCE_FRAMES = 6  # two tied segments starting this many frames off their planned offset are on time
+TIE_TOLERANCE_FRAMES = 15  # 0.5 s: tied segments this far off their planned offset are on time (a wait costs a retake)
 
 
 @dataclass(frozen=True)
