@@ -9,7 +9,8 @@ again": each verb of the sentence with the words that hang from it in the depend
     locomotion verb ("takes N steps")  -> 'relative' (direction from forward, backward, left,
         right, sideways, diagonally; distance in metres or steps; speed in m/s or words),
         'circle', 'wander' ("walks around"), or back to the start
-    turning verb                       -> 'turn' (left, right, around, by N deg)
+    turning verb                       -> 'turn' (left, right, around, by N deg); a plain walk
+        then a quarter turn to a side ("walks and turns left") -> one 'wander' that bends
     stance verb                        -> 'stand' (no travel)
     gesture verb                       -> 'action' (gestures.gesture)
     again / repeat                     -> the previous verb's steps once more
@@ -27,7 +28,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
-from functools import partial
 from typing import TYPE_CHECKING
 
 from services.scheduler.domain import lexicon as lx
@@ -36,10 +36,10 @@ from services.scheduler.domain import verb_phrases as vp
 from services.scheduler.domain.errors import InvalidDuration, InvalidRequest
 from services.scheduler.domain.gestures import gesture
 from services.scheduler.domain.layering import layer_steps
+from services.scheduler.domain.lexicon import style_of
 from services.scheduler.domain.open_vocabulary import OPEN
 from services.scheduler.domain.parsed_text import ParsedText
 from services.scheduler.domain.quantities import Quantity, number_value, quantities
-from services.scheduler.domain.rules import VAGUE_MOVES, style_of
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
 
@@ -78,17 +78,18 @@ class MotionGrammar:
     # ------------------------------------------------------------------ one sentence
     def sentence_steps(self, sent: Span, parsed: ParsedText, max_s: float,
                        placed: Callable[[str, VerbPhrase, ParsedText], list[Step] | None] | None = None,
-                       by_verb: Callable[[str], list[Step]] | None = None) -> tuple[list[Step], list[str]]:
+                       by_verb: bool = False) -> tuple[list[Step], list[str]]:
         """The Steps of one sentence, in the order performed, and its warnings. `placed` reads
         the words of a verb (and the verb, in the parse) that name a scene place: its Steps, or
-        None when the words name none. `by_verb`, given for a sentence that goes
+        None when the words name none. `by_verb`, for a sentence that goes
         from place to place ("walks happily to the kiosk and bows"), reads it verb by verb as
         such sentences are meant: every verb is the character's (a cast's reader gives each
         character its own sentences: "the first friend runs to the gate"), each verb's style is
         in its own words (the bow is not happy),
-        a vague move that names no place is no step ("comes into the park ... and walks to the
-        fountain"), and a verb the built-in grammar does not know is read from its words
-        (the rules parser's reading: "sits for ten seconds" walked where no captions are)."""
+        a vague move that names no place and says no way, side or time is no step ("comes into
+        the park ... and walks to the fountain"), and without captions a verb the built-in
+        grammar does not know is no step, or an idle one ("sits for ten seconds") the time
+        walked, as the paper does."""
         warnings: list[str] = []
         qs = quantities(sent.text)
         base = sent.start_char
@@ -100,6 +101,7 @@ class MotionGrammar:
         pending_while: VerbPhrase | None = None  # "while running, he waves": the while-clause came first
         said = parsed.to_story[base]  # by_verb: where the words of the verb before this one ended
         later: dict[int, list[list[Step]]] = {}  # verb index -> the steps of a "before" clause said ahead of it
+        prev: VerbPhrase | None = None  # the verb of the steps last added
         for v in verbs:
             # a quantity's words count where the quantity belongs (own_q), not where the parse hangs them
             ends = [t for t in v.own if t.dep_ not in ("punct", "cc") and t.lower_ != "then" and t.i not in in_quantity
@@ -112,13 +114,16 @@ class MotionGrammar:
             last = max([t.idx + len(t) for t in ends] + [q.end + base for q in own_q])
             span = parsed.span(first, last)
             source = parsed.story[span[0]:span[1]]
-            mine = by_verb is not None or vp.the_character(v, self.protagonist)
+            if vp.negated(v):  # "does not wave", "without stopping": nothing to play
+                warnings.append(f"'{source}' left out: the story says it does not happen.")
+                continue
+            mine = by_verb or vp.the_character(v, self.protagonist)
             got = placed(source, v, parsed) if placed is not None and mine else None
             own_style = style
-            if by_verb is not None:
+            if by_verb:
                 own_style = style_of(parsed.story[said:span[1]].lower())
             if got:  # "walks to the window (while waving)": the place grounded by the rules
-                if by_verb is not None:  # "Feeling tired, he walks to the library": the words before it too
+                if by_verb:  # "Feeling tired, he walks to the library": the words before it too
                     got = [st if st.style else replace(st, style=own_style) for st in got]
                 # a step with a span of its own has it within the verb's words
                 here = [replace(st, span=span if st.span is None else (span[0] + st.span[0], span[0] + st.span[1]))
@@ -133,11 +138,10 @@ class MotionGrammar:
                 steps: list[Step] | None = here
             elif not mine:
                 steps = None  # "the birds are singing": not the character's motion
-            elif by_verb is not None and vp.move_lemma(v) in VAGUE_MOVES and not by_verb(source):
+            elif by_verb and vp.move_lemma(v) in mg.VAGUE_MOVES and not _says_how(v, own_q):
                 steps = None
             else:
-                fallback = None if by_verb is None else partial(_spanned, by_verb, source, span)
-                steps = self._verb_steps(v, own_q, own_style, source, span, groups, warnings, max_s, fallback)
+                steps = self._verb_steps(v, own_q, own_style, source, span, groups, warnings, max_s, by_verb)
             if steps is None:
                 continue
             said = span[1]
@@ -147,6 +151,12 @@ class MotionGrammar:
                 continue
             if steps and v.at != v.token.idx and groups:  # a gapped part: as long as the part it goes on from
                 steps = [_as_long_as(st, groups[-1][-1]) for st in steps]
+            bent = None if prev is None or not groups else \
+                _turning_walk(groups[-1], prev, steps, v, own_q, parsed.story)
+            prev = v
+            if bent is not None:  # "walks and turns left": one walk that bends
+                groups[-1] = bent
+                continue
             after_while = pending_while is not None and pending_while.token.head.i == v.token.i
             if (vp.is_simultaneous(v) or after_while) and steps and groups:
                 layered = layer_steps(groups[-1], steps)
@@ -163,7 +173,7 @@ class MotionGrammar:
 
     def _verb_steps(self, v: VerbPhrase, qs: list[Quantity], style: str | None, source: str,
                     span: tuple[int, int], groups: list[list[Step]], warnings: list[str],
-                    max_s: float, fallback: Callable[[], list[Step]] | None = None) -> list[Step] | None:
+                    max_s: float, by_verb: bool = False) -> list[Step] | None:
         words = [t.lower_ for t in v.own]
         wset = set(words)
         lemma = v.lemma
@@ -174,8 +184,11 @@ class MotionGrammar:
                                                or any(q.kind == "angle" for q in qs))))
         if not known and (lemma in mg.DESCRIBING_VERBS or lemma in mg.NARRATIVE_VERBS):
             return None
-        if not known and self.open_forms is None and fallback is not None:
-            return fallback()
+        if not known and self.open_forms is None and by_verb:
+            if lemma in mg.IDLE_VERBS:  # "sits for ten seconds", no captions: the time walked
+                return [Step("wander", "walk", style_of(source.lower()), None, self._duration(qs, max_s), fill=True,
+                             source=source, span=span)]
+            return []
         if not known and self.open_forms is None:
             warnings.append(f"'{source}' left out: '{vp.phrase(v)}' is no motion the built-in vocabulary "
                             "knows (no database captions to compare it with).")
@@ -353,9 +366,39 @@ def _around(v: VerbPhrase, ends: list[Token], verbs: list[VerbPhrase]) -> list[T
     return [t for t in ends if lo < t.i < hi] or ends
 
 
-def _spanned(read: Callable[[str], list[Step]], words: str, span: tuple[int, int]) -> list[Step]:
-    """The steps `read` finds in `words`, each with the span of those words."""
-    return [replace(st, span=span) for st in read(words)]
+def _turning_walk(walked: list[Step], walk: VerbPhrase, turned: list[Step] | None, turn: VerbPhrase,
+                  turn_qs: list[Quantity], story: str) -> list[Step] | None:
+    """"walks and turns left (for 2 s)": a walk saying no direction, distance or speed, then a
+    quarter turn to a side said with no angle, is one walk that bends (the walk-turn clip,
+    Timeline.wander); None for any other two motions."""
+    if len(walked) != 1 or not turned or len(turned) != 1:
+        return None
+    (w,), (t,) = walked, turned
+    plain_walk = (w.kind == "relative" and w.action == "walk" and w.distance_m is None and w.steps is None
+                  and w.speed_mps is None and not w.as_previous and w.layer is None
+                  and vp.direction(walk, {x.lower_ for x in walk.own}) is None)
+    side = vp.side(turn)
+    plain_turn = (t.kind == "turn" and abs(t.turn_deg) == 90.0 and not t.in_place and side is not None
+                  and not any(q.kind == "angle" for q in turn_qs) and not vp.is_simultaneous(turn))
+    if not (plain_walk and plain_turn) or (w.duration_s is not None and t.duration_s is not None):
+        return None
+    if w.span is None or t.span is None:
+        return None
+    span = (w.span[0], t.span[1])
+    return [replace(w, kind="wander", action=f"walk-turn-{side}", duration_s=t.duration_s or w.duration_s,
+                    span=span, source=story[span[0]:span[1]])]
+
+
+# words that make a vague move a motion of its own ("goes back", "moves to the left", "steps back")
+_HOW_WORDS = frozenset({"back", "backwards", "backward", "left", "right", "sideways", "leftwards", "rightwards",
+                        "leftward", "rightward", "there", "home", "start", "beginning", "origin"})
+
+
+def _says_how(v: VerbPhrase, qs: list[Quantity]) -> bool:
+    """Whether a vague move's words say a way, side or time ("goes back", "steps to the left",
+    "takes two steps back", "moves for 5 s"), not only where it comes from ("comes into the park")."""
+    return not _HOW_WORDS.isdisjoint(t.lower_ for t in v.own) or any(q.kind in ("time", "distance", "steps")
+                                                                    for q in qs)
 
 
 def _as_long_as(step: Step, before: Step) -> Step:

@@ -1,7 +1,10 @@
-"""The place parser: the words of one verb that name scene places, read as Steps (story_reader.py
-hands it those words from the dependency parse, except a plain walk to one place, which it reads
-from the parse itself; the place parser reads whole sentences only where the parse finds no step
-in one, and for the turning walk).
+"""The place parser: the words of one verb that name scene places, read as Steps, where the
+parse's own readers (story_reader.py: walks to places, legs, "there", "around", gestures and
+waits at a place, misspellings) do not read them: a verb they do not know there ("looks at the
+statue", "approaches the fountain", "makes her way to the bench", "goes back home"), several
+verbs in one verb's words, "to it", an unknown place (UnknownLocation, with the nearest). It
+also finds the story's misspelt destinations
+once (spelling.py) and keeps the place named last ("waves there").
 
 Pipeline: clauses (clauses.py) -> misspelt destinations corrected once per story, with a
 warning (spelling.py) -> verbs in each clause (verbs.py) -> one Step per verb from the words
@@ -21,12 +24,14 @@ from services.scheduler.domain import clauses
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.clauses import Clause
-from services.scheduler.domain.errors import InvalidDuration, UnknownLocation
+from services.scheduler.domain.errors import UnknownLocation
 from services.scheduler.domain.gestures import gesture, sidestep, turn
+from services.scheduler.domain.lexicon import speed_factor, style_of
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.mentions import Mention, Mentions, prep_before
+from services.scheduler.domain.motion_grammar import STANDING_WAITS, VAGUE_MOVES
 from services.scheduler.domain.open_vocabulary import OPEN, open_phrase
-from services.scheduler.domain.quantities import quantities
+from services.scheduler.domain.quantities import quantities, stated_duration
 from services.scheduler.domain.spelling import (
     Correction,
     corrected,
@@ -36,12 +41,6 @@ from services.scheduler.domain.spelling import (
 )
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verbs import KNOWN_FORMS, RAISE_FORMS, Verb, spot_verbs
-
-# idle verbs that mean standing still (motion_grammar.IDLE_VERBS also has "sit", "relax": not standing)
-STANDING_WAITS = frozenset({"wait", "rest", "pause", "stand", "linger", "stay", "idle", "loiter"})
-# movement verbs that say nothing on their own ("goes to dance", "comes in through the path")
-VAGUE_MOVES = frozenset({"go", "come", "get", "make", "move", "head", "proceed", "continue", "travel",
-                "cross", "reach", "visit", "approach", "return", "step", "climb"})
 
 
 @dataclass
@@ -82,9 +81,14 @@ class RulesParser:
         """`name` is the place mentioned last (a walk to it grounded elsewhere): "waves there" means it."""
         self._last_mentioned = name
 
-    def corrects(self, tokens: list[str]) -> bool:
-        """Whether the story's spelling corrections change any of `tokens`."""
-        return corrected(tokens, self._fixes) != tokens
+    @property
+    def misspellings(self) -> dict[str, str]:
+        """The story's misspelt destinations and the location names they were taken to mean."""
+        return {" ".join(fix.wrong): fix.name for fix in self._fixes}
+
+    def corrected(self, tokens: list[str]) -> list[str]:
+        """`tokens` with the story's misspelt destinations spelt as their names."""
+        return corrected(tokens, self._fixes)
 
     def sentence_steps(self, sentence: str, normalised: bool = False) -> list[Step]:
         """The Steps of one sentence (after begin()), in performed order."""
@@ -95,16 +99,6 @@ class RulesParser:
                 clause.tokens = corrected(clause.tokens, self._fixes)
             steps.extend(self._sentence(part, cs))
         return steps
-
-    def turning_walk(self, sentence: str) -> bool:
-        """"walks and turns left (for 2 s)": one turning walk, the rules' reading (no distance,
-        direction or count said besides)."""
-        toks = clauses.tokens(clauses.normalise(sentence))
-        said = {"forward", "forwards", "backward", "backwards", "around", "degrees", "steps", "metres",
-                "meters", "m", "place", "times", "twice", "again"}
-        # "makes a turn" is no walk
-        walks = {t for t in toks if mg.LOCOMOTION_FORMS.get(t) not in (None, *VAGUE_MOVES)}
-        return turn(toks) is not None and bool(walks) and not set(toks) & said
 
     # ---------------------------------------------------------------- sentence level
     def _sentence(self, sentence: str, cs: list[Clause]) -> list[Step]:
@@ -184,9 +178,9 @@ class RulesParser:
         back = verb.lemma == "return" or "back" in after_tokens or verb.lemma == "back"
         to_start = False
         if dest is None:
-            if ("there" in after_tokens or _pronoun_dest(after_tokens)) and self._last_mentioned:
+            if ("there" in after_tokens or lx.pronoun_destination(after_tokens)) and self._last_mentioned:
                 dest = self._last_mentioned
-            elif _start_words(after_tokens):
+            elif lx.says_start(after_tokens):
                 to_start = True
             else:
                 fix = self._unknown_destination(after_tokens)
@@ -234,62 +228,9 @@ class RulesParser:
         return None
 
 
-def style_of(text: str) -> str | None:
-    """The style of the first style word of (lower-case) text, None when it says none."""
-    best: tuple[int, str] | None = None
-    for pat, style in lx.STYLE_PATTERNS:
-        m = pat.search(text)
-        if m and (best is None or m.start() < best[0]):
-            best = (m.start(), style)
-    return best[1] if best else None
-
-
-def stated_duration(tokens: list[str], max_step_s: float) -> tuple[float | None, int]:
-    """(seconds stated in a clause's tokens or None, repetitions), read by quantities.py as the
-    grammar reads them: "for 5 seconds", "for half a minute", "briefly", "twice", "a 10-second
-    dance". InvalidDuration for a zero, negative or too long one."""
-    qs = quantities(" ".join(tokens).replace("_", " "))
-    counts = [q for q in qs if q.kind == "count" and q.value >= 1]
-    reps = int(counts[-1].value) if counts else 1
-    times = [q for q in qs if q.kind == "time"]
-    if not times:
-        return None, reps
-    q = times[-1]
-    if q.value <= 0:
-        raise InvalidDuration(f"Duration must be positive: '{q.text}'.", "story")
-    if q.value > max_step_s:
-        raise InvalidDuration(
-            f"Duration '{q.text}' ({q.value:g} s) exceeds the limit of {max_step_s:g} s per step.", "story")
-    return q.value, reps
-
-
 def distance_m(after: list[str]) -> float | None:
     """A sidestep's length: the first distance or step count said (a step 0.7 m), at most 5 m."""
     q = next((q for q in quantities(" ".join(after)) if q.kind in ("distance", "steps") and q.value > 0), None)
     if q is None:
         return None
     return min(q.value * (0.7 if q.kind == "steps" else 1.0), 5.0)
-
-
-def speed_factor(tokens: list[str]) -> float:
-    """The factor of the first speed word of a clause ("slowly", "very quickly", "in a hurry")."""
-    for i, tok in enumerate(tokens):
-        if tok in mg.SPEED_WORDS:
-            very = i > 0 and tokens[i - 1] in mg.INTENSIFIERS and tok in mg.VERY_SPEED
-            return mg.VERY_SPEED[tok] if very else mg.SPEED_WORDS[tok]
-    return 1.0
-
-
-def _pronoun_dest(after: list[str]) -> bool:
-    for i, tok in enumerate(after[:-1]):
-        if tok in ("to", "towards", "toward", "into") and after[i + 1] in ("it", "them", "that"):
-            return True
-    return False
-
-
-def _start_words(after: list[str]) -> bool:
-    s = set(after)
-    return bool(s & {"home"}) or ("where" in s and bool(s & {"started", "began", "start"})) or (
-        bool(s & {"start", "beginning", "starting", "origin"})
-        and bool(s & {"to", "towards", "toward", "the"})
-    )
