@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer
 
 from motioncore import CANONICAL_FPS
 
@@ -223,6 +223,20 @@ class Segment(BaseModel):
         description="Locomotion only: an upper-body action performed at the same time (SegmentLayer); "
         "null = the whole body moves as `action`.",
     )
+    speed_source: Literal["story"] | None = Field(
+        default=None,
+        description="Locomotion: 'story' when the story states its speed (m/s, km/h, a pace word such as "
+        "'slowly', or a distance in a stated time): its clips may be played faster or slower to reach it "
+        "(proto.v1.common.ClipRef.rate). Omitted: the gait's own pace.",
+    )
+
+    @model_serializer(mode="wrap")
+    def _omit_unstated_speed(self, handler: SerializerFunctionWrapHandler) -> dict:
+        # a segment at the gait's own pace serialises as before the field existed
+        data = handler(self)
+        if self.speed_source is None:
+            data.pop("speed_source", None)
+        return data
 
 
 class Plan(BaseModel):
@@ -241,6 +255,13 @@ class Plan(BaseModel):
     start_facing: float = Field(description="Character facing at t = 0, degrees.")
     segments: list[Segment] = Field(max_length=MAX_PLAN_SEGMENTS, description="Segments in time order; contiguous.")
     warnings: list[str] = Field(default_factory=list, description="Things a person should know.")
+    # a cast member's plan (proto.v1.cast): its standing fills end on the shared clock; left out
+    # of the JSON when false, so a one-character plan reads and hashes as it did
+    fills_on_clock: bool = Field(
+        default=False, exclude_if=lambda v: not v,
+        description="True: each standing fill (duration_source 'fill') ends at its planned end time, not after "
+        "its planned length: it stands on when the walk before it arrived early and is cut short (to at least a "
+        "few frames) when it arrived late, so the characters of one story meet their ties on one clock.")
 
 
 class GaitSpeed(BaseModel):
