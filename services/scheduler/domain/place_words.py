@@ -217,11 +217,16 @@ def verb_groups(said: list[Word], story: str, index: LocationIndex,
 def spotted(said: list[Word], open_forms: Mapping[str, str] | None) -> list[str]:
     """The forms in the words of the verbs the lexicon knows, in order, place names left out:
     "the steps", "after the dance" are nouns ("to the cafe, bow" is a verb); "says goodbye" one verb."""
-    marked = ["" if w.place else w.text for w in said if w.text != ","]
-    return [w for k, w in enumerate(marked)
-            if (w in mg.VERB_FORMS or w in RAISE_FORMS or w in (open_forms or ())) and w not in lx.NOT_VERBS
-            and not (k > 0 and marked[k - 1] in ("the", "these", "those"))
-            and not (w in lx.FAREWELLS and k > 0 and marked[k - 1] in _FAREWELL_VERBS)]
+    words = [w for w in said if w.text != ","]
+    return [w.text for k, w in enumerate(words)
+            if not w.place and (w.text in mg.VERB_FORMS or w.text in RAISE_FORMS or w.text in (open_forms or ()))
+            and w.text not in lx.NOT_VERBS and not _noun(w.token)
+            and not (w.text in lx.FAREWELLS and k > 0 and words[k - 1].text in _FAREWELL_VERBS)]
+
+
+def _noun(t: Token) -> bool:
+    """A verb's form the parse reads as a noun with a definite determiner ("the steps", "after the dance")."""
+    return t.pos_ != "VERB" and any(c.dep_ == "det" and c.lower_ in ("the", "these", "those") for c in t.children)
 
 
 def read_all(groups: list[VerbWords], said: list[Word], index: LocationIndex, last_place: str | None,
