@@ -42,7 +42,7 @@ _QUANTITY = re.compile(rf"(?<![\w.]){_NUMBER}\s*(?:-\s*)?(?:(?:more|full|whole|l
 _COUNT_WORD = re.compile(r"\b(?P<word>once|twice|thrice)\b", re.IGNORECASE)
 _TURN_PART = re.compile(r"\b(?:an?\s+|one\s+)?(?P<part>three[- ]quarter|quarter|half|full|whole|complete)"
                         r"(?:\s+an?)?[- ]turn\b", re.IGNORECASE)
-# durations said without a number, as the place parser reads them (lexicon.py): "for a while",
+# durations said without a number, as the place readers read them (lexicon.py): "for a while",
 # "for a few moments", "briefly"
 _VAGUE_PHRASES = {" ".join(p).replace("_", " "): secs for p, secs in lx.VAGUE_DURATIONS.items()}
 _VAGUE_TIME = re.compile(
@@ -150,3 +150,11 @@ def stated_duration(tokens: list[str], max_step_s: float) -> tuple[float | None,
         raise InvalidDuration(
             f"Duration '{q.text}' ({q.value:g} s) exceeds the limit of {max_step_s:g} s per step.", "story")
     return q.value, reps
+
+
+def distance_m(after: list[str]) -> float | None:
+    """A sidestep's length: the first distance or step count said (a step 0.7 m), at most 5 m."""
+    q = next((q for q in quantities(" ".join(after)) if q.kind in ("distance", "steps") and q.value > 0), None)
+    if q is None:
+        return None
+    return min(q.value * (0.7 if q.kind == "steps" else 1.0), 5.0)
