@@ -141,7 +141,7 @@ class MotionGrammar:
             elif by_verb and vp.move_lemma(v) in mg.VAGUE_MOVES and not _says_how(v, own_q):
                 steps = None
             else:
-                steps = self._verb_steps(v, own_q, own_style, source, span, groups, warnings, max_s, by_verb)
+                steps = self._verb_steps(v, parsed, own_q, own_style, source, span, groups, warnings, max_s, by_verb)
             if steps is None:
                 continue
             said = span[1]
@@ -171,8 +171,8 @@ class MotionGrammar:
         groups += [g for gs in later.values() for g in gs]
         return [s for g in groups for s in g], warnings
 
-    def _verb_steps(self, v: VerbPhrase, qs: list[Quantity], style: str | None, source: str,
-                    span: tuple[int, int], groups: list[list[Step]], warnings: list[str],
+    def _verb_steps(self, v: VerbPhrase, parsed: ParsedText, qs: list[Quantity], style: str | None,
+                    source: str, span: tuple[int, int], groups: list[list[Step]], warnings: list[str],
                     max_s: float, by_verb: bool = False) -> list[Step] | None:
         words = [t.lower_ for t in v.own]
         wset = set(words)
@@ -190,7 +190,7 @@ class MotionGrammar:
                              source=source, span=span)]
             return []
         if not known and self.open_forms is None:
-            warnings.append(f"'{source}' left out: '{vp.phrase(v)}' is no motion the built-in vocabulary "
+            warnings.append(f"'{source}' left out: '{vp.phrase(v, parsed)}' is no motion the built-in vocabulary "
                             "knows (no database captions to compare it with).")
             return None
         count = self._count(qs)
@@ -228,7 +228,7 @@ class MotionGrammar:
                 not any(c.dep_ == "nummod" for c in obj.children):
             move = None  # "crosses arms": not a journey ("walks 3 feet" is one)
         if move is not None:
-            return self._move(v, move, wset, qs, style, source, span, duration, count, warnings)
+            return self._move(v, parsed, move, wset, qs, style, source, span, duration, count, warnings)
         if lemma in mg.GESTURE_VERBS:
             after = [t.lower_ for t in v.own if t.i > v.token.i]
             act = gesture(lemma, after, duration)
@@ -239,7 +239,7 @@ class MotionGrammar:
             return [Step("action", act, style, None, duration, source=source, span=span)
                     for _ in range(count)]
         # a motion no rule knows: an open action, matched to the captions or named as missing
-        phrase = vp.phrase(v)
+        phrase = vp.phrase(v, parsed)
         n = max(count, 2) if vp.both_sides(v) else count
         return [Step("action", OPEN, style, None, duration, source=source, text=phrase, span=span)
                 for _ in range(n)]
@@ -261,8 +261,8 @@ class MotionGrammar:
         return Step("turn", "turn", style, None, duration, source=source, span=span,
                     turn_deg=sign * deg, in_place=in_place)
 
-    def _move(self, v: VerbPhrase, lemma: str, wset: set[str], qs: list[Quantity], style: str | None,
-              source: str, span: tuple[int, int], duration: float | None, count: int,
+    def _move(self, v: VerbPhrase, parsed: ParsedText, lemma: str, wset: set[str], qs: list[Quantity],
+              style: str | None, source: str, span: tuple[int, int], duration: float | None, count: int,
               warnings: list[str]) -> list[Step]:
         action, factor = mg.LOCOMOTION_VERBS.get(lemma, ("walk", 1.0))
         factor *= vp.speed_factor(v)
@@ -279,7 +279,7 @@ class MotionGrammar:
             steps = 1.0  # "steps back", "takes a step to the left"
         if vp.in_place(v):  # "jogs in place": no clip travels nowhere; a motion of its own
             return [Step("action", OPEN, style, None, duration, source=source, span=span,
-                         text=vp.phrase(v)) for _ in range(count)]
+                         text=vp.phrase(v, parsed)) for _ in range(count)]
         back_words = {"back"} & wset
         if back_words and lemma in mg.RETURN_VERBS and \
                 not (wset & mg.BACKWARD_WORDS) and steps is None and distance is None:

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 from services.scheduler.domain import motion_grammar as mg
 
 if TYPE_CHECKING:
-    from spacy.tokens import Doc
+    from spacy.tokens import Doc, Token
 
 _PERSON = sorted(mg.PERSON_NOUNS - {"he", "she", "they", "i", "we", "you", "someone", "somebody"}, key=len,
                  reverse=True)
@@ -38,6 +38,12 @@ class ParsedText:
 
     def span(self, start: int, end: int) -> tuple[int, int]:
         return self.to_story[start], self.to_story[end]
+
+    def said(self, t: Token) -> str:
+        """The story's words a token of the parse stands for: "pond" for the place noun said in
+        its place, "a person" for "he", "" for a word the parse added."""
+        a, b = self.span(t.idx, t.idx + len(t))
+        return self.story[a:b]
 
 
 def prepare(story: str, parse: Callable[[str], Doc]) -> ParsedText:

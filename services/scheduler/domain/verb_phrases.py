@@ -18,6 +18,8 @@ from services.scheduler.domain.lexicon import MANNER_WORDS
 if TYPE_CHECKING:
     from spacy.tokens import Span, Token
 
+    from services.scheduler.domain.parsed_text import ParsedText
+
 _JOINERS = ("and", "then", ",")
 
 
@@ -315,10 +317,12 @@ def is_simultaneous(v: VerbPhrase) -> bool:
     return says_same_time(scope)
 
 
-def phrase(v: VerbPhrase) -> str:
+def phrase(v: VerbPhrase, parsed: ParsedText) -> str:
     """An open action's phrase: the verb's lemma and its objects and particles ("clap both hands
-    together", "squat deeply"), at most six words, numbers and counts left out."""
-    words = [v.lemma]
+    together", "squat deeply"), at most six words, numbers and counts left out. A word the parse
+    read in place of the story's (a place name, a subject) is said as the story says it."""
+    said = parsed.said(v.token)
+    words = [v.lemma if said == v.token.text else said.lower()]
     for t in v.own:
         if t.i <= v.token.i:
             continue
@@ -329,7 +333,10 @@ def phrase(v: VerbPhrase) -> str:
             continue
         if t.pos_ == "VERB":
             break
-        words.append(t.lower_)
+        said = parsed.said(t)
+        if not said:
+            continue
+        words.append(t.lower_ if said == t.text else said.lower())
         if len(words) >= 6:
             break
     return " ".join(words)
