@@ -1,4 +1,4 @@
-"""Misspelt destinations are corrected once, before the one parse (spelling.py): the plan goes
+"""Misspelt destinations are found once, from the parse (spelling.py): the plan goes
 where the story meant, a warning names each misspelling and its reading, and a word close to
 no location is still an UnknownLocation that names the nearest."""
 
@@ -13,7 +13,8 @@ from services.scheduler.domain.errors import UnknownLocation
 from services.scheduler.domain.language_model import shared_language
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.motion_language import MotionLimits
-from services.scheduler.domain.spelling import misspelt_destinations
+from services.scheduler.domain.parsed_text import prepare_many
+from services.scheduler.domain.spelling import misspelt_destinations, parsed_misspellings
 from services.scheduler.domain.story_reader import ParseResult, read_story
 from tests.scheduler.conftest import load_scene_dict
 
@@ -32,8 +33,8 @@ def index() -> LocationIndex:
 
 def test_several_misspelt_destinations_are_parsed_once(index, monkeypatch):
     calls = []
-    spelling = story_reader.story_misspellings
-    monkeypatch.setattr(story_reader, "story_misspellings", lambda *a: calls.append(a) or spelling(*a))
+    spelling = story_reader.parsed_misspellings
+    monkeypatch.setattr(story_reader, "parsed_misspellings", lambda *a: calls.append(a) or spelling(*a))
     result = parse_story(STORY, index, 120.0)
     assert len(calls) == 1  # the story is read for misspellings once, not again per sentence or verb
     assert result.warnings == [
@@ -82,3 +83,11 @@ def test_misspelt_destinations_one_per_misspelling_and_none_for_exact_names(inde
     assert [(f.wrong, f.name) for f in fixes] == [(("old", "bech"), "bench"), (("bech",), "bench"),
                                                   (("pnd",), "pond")]
 
+
+
+def test_misspellings_are_read_from_the_parse_words(index):
+    # a hyphenated word is one word; a comma or "next" ends the phrase; "next to" is no to-phrase
+    story = "He walks to the flowr-bed, then to the kiosc next. She waits next to the bech."
+    prepared = prepare_many([story], shared_language().parse_many, index.char_spans)
+    fixes = parsed_misspellings(prepared, index, mg.VERB_FORMS)
+    assert [(f.wrong, f.name) for f in fixes] == [(("flowr-bed",), "flower bed"), (("kiosc",), "kiosk")]

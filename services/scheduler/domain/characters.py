@@ -23,10 +23,9 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
 from services.scheduler.domain import motion_grammar as mg
-from services.scheduler.domain.clauses import normalise
 from services.scheduler.domain.errors import TooManyCharacters, UnknownCharacter
 from services.scheduler.domain.locations import LocationIndex
-from services.scheduler.domain.mentions import Mentions
+from services.scheduler.domain.mentions import Mentions, token_word
 from services.scheduler.domain.vocabulary import canonical_style
 
 if TYPE_CHECKING:
@@ -448,7 +447,7 @@ def read_cast(story: str, language: LanguageModel, index: LocationIndex, max_cha
     extras: list[str] = []  # clauses about people who are not of the cast
     for s, ((lo, _), doc) in enumerate(zip(spans, docs, strict=True)):
         toks = list(doc)
-        located = places.mask([normalise(t.text) for t in toks])
+        located = places.mask([token_word(t.text) for t in toks])
         ms = _mentions(doc, located)
         groups = _group_subjects(toks, ms)
         for g in groups:
@@ -738,7 +737,7 @@ def _span(story: str, base: int, toks: list[Token], a: int, b: int) -> tuple[int
 
 
 def _place(places: Mentions, toks: list[Token], lo: int, hi: int) -> str | None:
-    norm = [normalise(t.text) for t in toks]
+    norm = [token_word(t.text) for t in toks]
     hits = places.spans(norm, lo, hi)
     return hits[0][0] if hits else None
 

@@ -61,10 +61,10 @@ def _pattern_words(patterns: Sequence[tuple[re.Pattern[str], object]]) -> frozen
 # Manner and style words: never verbs ("Tired, she walks back", "Furious, he storms off")
 MANNER_WORDS: frozenset[str] = _pattern_words(STYLE_PATTERNS) | (frozenset(mg.SPEED_WORDS) - {"hurry"})
 
-# Fixed phrases after "for" -> seconds (quantities.py reads them; "_" joins what clauses.normalise protects).
+# Fixed phrases after "for" -> seconds (quantities.py reads them).
 VAGUE_DURATIONS: dict[tuple[str, ...], float] = {
-    ("a_while",): 8.0, ("a", "moment"): 2.0, ("a", "bit"): 3.0, ("a", "little", "while"): 5.0,
-    ("a", "long", "time"): 15.0, ("a", "long_while"): 15.0, ("some", "time"): 8.0,
+    ("a", "while"): 8.0, ("a", "moment"): 2.0, ("a", "bit"): 3.0, ("a", "little", "while"): 5.0,
+    ("a", "long", "time"): 15.0, ("a", "long", "while"): 15.0, ("some", "time"): 8.0,
     ("a", "short", "time"): 3.0, ("a", "few", "moments"): 4.0, ("a", "second"): 1.0,
 }
 BRIEF_WORDS = {"briefly": 1.5, "momentarily": 1.5, "shortly": 1.5}

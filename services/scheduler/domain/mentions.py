@@ -10,6 +10,11 @@ from services.scheduler.domain.locations import ARTICLES, LocationIndex, singula
 Mention = tuple[str, int, int]  # (canonical name, first token, one past the last token)
 
 
+def token_word(text: str) -> str:
+    """A parse token's text as location names are matched: lower case, a typographic apostrophe plain."""
+    return text.lower().replace("\u2019", "'")
+
+
 def normalized(tokens: Sequence[str], lo: int, hi: int) -> tuple[list[str], list[int]]:
     """tokens[lo:hi] without articles, singular, and each one's index in `tokens`."""
     norm, where = [], []

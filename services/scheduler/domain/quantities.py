@@ -44,7 +44,7 @@ _TURN_PART = re.compile(r"\b(?:an?\s+|one\s+)?(?P<part>three[- ]quarter|quarter|
                         r"(?:\s+an?)?[- ]turn\b", re.IGNORECASE)
 # durations said without a number, as the place readers read them (lexicon.py): "for a while",
 # "for a few moments", "briefly"
-_VAGUE_PHRASES = {" ".join(p).replace("_", " "): secs for p, secs in lx.VAGUE_DURATIONS.items()}
+_VAGUE_PHRASES = {" ".join(p): secs for p, secs in lx.VAGUE_DURATIONS.items()}
 _VAGUE_TIME = re.compile(
     r"\b(?:for|lasting|during)\s+(?:(?:about|around|roughly|approximately|just|another|some)\s+)?(?P<phrase>"
     + "|".join(sorted(map(re.escape, _VAGUE_PHRASES), key=len, reverse=True)) + r")\b", re.IGNORECASE)

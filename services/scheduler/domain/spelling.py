@@ -1,5 +1,6 @@
-"""Misspelt destinations, corrected once before the story is parsed: "walks to the bech" is
-read as "walks to the bench", with a warning that names both.
+"""Misspelt destinations, read from the story's parse: "walks to the bech" is read as "walks to
+the bench", with a warning that names both (story_reader parses the sentences that say one again,
+the misspelling a place).
 
 A destination phrase is the words after "to"/"towards"/"into"/"onto" and a determiner, up
 to a word that ends it (a preposition, a connective, an adverb, a number, a verb). When a
@@ -14,11 +15,11 @@ from __future__ import annotations
 from collections.abc import Collection, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
-from services.scheduler.domain import clauses
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.mentions import normalized
+from services.scheduler.domain.parsed_text import ParsedText
 
 _TO = ("to", "towards", "toward", "into", "onto")
 # words that end a destination phrase besides prepositions, adverbs, numbers and verbs
@@ -78,10 +79,52 @@ def misspelt_destinations(clauses: Iterable[Sequence[str]], index: LocationIndex
                 found[fix.wrong] = fix
     return list(found.values())
 
+def parsed_misspellings(prepared: Iterable[ParsedText], index: LocationIndex,
+                        verb_forms: Collection[str]) -> list[Correction]:
+    """The misspelt destinations of the parsed texts, each once, in story order ("walks to the bech")."""
+    return misspelt_destinations((part for parsed in prepared for part in _parts(parsed)), index, verb_forms)
 
 
-def story_misspellings(story: str, index: LocationIndex, verb_forms: Collection[str]) -> list[Correction]:
-    """The story's misspelt destinations, each once, read before the parse ("walks to the bech")."""
-    text = clauses.normalise(story)
-    return misspelt_destinations((c.tokens for sentence in clauses.sentences(text) for c in clauses.split(sentence)),
-                                 index, verb_forms)
+_PHRASES = {("next", "to"): "next_to", ("in", "front", "of"): "in_front_of"}  # prepositions, no to-phrase
+
+
+def _parts(parsed: ParsedText) -> Iterator[list[str]]:
+    """The story's words of the parse, lower case, parted at punctuation and connectives; a word
+    the tokenizer split without a space ("flower-bed", "king's") is one word."""
+    part: list[str] = []
+    for t in parsed.doc:
+        said = parsed.said(t).lower().replace("\u2019", "'")
+        if t.is_space or not said:
+            continue
+        joined = part and t.i > 0 and not t.doc[t.i - 1].whitespace_ and (said[0] in "-'" or part[-1].endswith("-"))
+        if t.is_punct and said != "-" and not said.startswith("'"):
+            yield from _cut(part)
+            part = []
+        elif joined:
+            part[-1] += said
+        else:
+            part += said.split()
+    yield from _cut(part)
+
+
+def _cut(words: list[str]) -> Iterator[list[str]]:
+    """`words` parted at the sequence connectives ("then", "after that", "and")."""
+    part: list[str] = []
+    k = 0
+    while k < len(words):
+        phrase = next((p for p in _PHRASES if tuple(words[k:k + len(p)]) == p), None)
+        if phrase is not None:
+            part.append(_PHRASES[phrase])
+            k += len(phrase)
+            continue
+        conn = next((c for c in mg.PART_CONNECTIVES if tuple(words[k:k + len(c)]) == c), None)
+        if conn is not None:
+            if part:
+                yield part
+            part = []
+            k += len(conn)
+            continue
+        part.append(words[k])
+        k += 1
+    if part:
+        yield part

@@ -27,7 +27,7 @@ from services.scheduler.domain.motion_grammar import RAISE_FORMS
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
 from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
 from services.scheduler.domain.place_words import TO, read_all, spotted, verb_groups, verb_words, words_of
-from services.scheduler.domain.spelling import NOT_PLACES, story_misspellings
+from services.scheduler.domain.spelling import NOT_PLACES, parsed_misspellings
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
 
@@ -46,17 +46,23 @@ class ParseResult:
 def read_story(story: str, index: LocationIndex, language: LanguageModel, limits: MotionLimits,
                open_forms: Mapping[str, str] | None = None) -> ParseResult:
     """The story's Steps in order and the warnings met reading it."""
-    fixes = story_misspellings(story, index, mg.VERB_FORMS | RAISE_FORMS | set(open_forms or ()))
-    # "walks to the fountian": the fountain, warned once
-    index = index.with_aliases({" ".join(fix.wrong): fix.name for fix in fixes})
+    spans = _sentence_spans(story)
+    texts = [story[lo:hi] for lo, hi in spans]
+    prepared = prepare_many(texts, language.parse_many, index.char_spans)
+    fixes = parsed_misspellings(prepared, index, mg.VERB_FORMS | RAISE_FORMS | set(open_forms or ()))
+    if fixes:  # "walks to the fountian": the fountain, warned once; its sentences parsed again with it a place
+        named = index.with_aliases({" ".join(fix.wrong): fix.name for fix in fixes})
+        again = [k for k, t in enumerate(texts) if named.char_spans(t) != index.char_spans(t)]
+        for k, reparsed in zip(again, prepare_many([texts[k] for k in again], language.parse_many,
+                                                   named.char_spans), strict=True):
+            prepared[k] = reparsed
+        index = named
     last_place: list[str | None] = [None]  # the place named last ("waves there", "walks to it" mean it)
     grammar = MotionGrammar(limits, open_forms, protagonist(story))
     steps: list[Step] = []
     warnings: list[str] = []
-    spans = _sentence_spans(story)
     # a sentence going from place to place, unless it also says what only the grammar reads
     # ("walks to the pond, turns around and waves", "walks to the stage while waving")
-    prepared = prepare_many([story[lo:hi] for lo, hi in spans], language.parse_many, index.char_spans)
     placed = [_names_place(p.doc, p, index) and not _grammar_words(story[lo:hi])
               for p, (lo, hi) in zip(prepared, spans, strict=True)]
     docs = iter(prepared)
