@@ -413,12 +413,9 @@ def _idle_at(vw: VerbWords, open_forms: Mapping[str, str] | None, max_s: float) 
     if lemma is None or lemma in STANDING_WAITS or len(vw.places) > 1 or len(vw.parts) > 1 \
             or vw.form not in vw.tokens:
         return None
-    place = None
-    if vw.places:
-        (noun, name), = vw.places
-        if noun.dep_ != "pobj" or _place_prep(noun) not in lx.ACTION_PLACE_PREPS:
-            return None
-        place = name
+    place = _governed_place(vw)
+    if vw.places and place is None:
+        return None
     duration, reps = stated_duration([vw.text], max_s)
     style = style_of(" ".join(vw.unnamed))
     if open_forms is None:
@@ -445,10 +442,7 @@ def _open_at(vw: VerbWords, last_place: str | None, open_forms: Mapping[str, str
         at, lemma = found, vw.form
     if any(t in lx.NEGATIONS for t in tokens[max(0, at - 3):at]):
         return None
-    place = None
-    if vw.places:
-        (noun, name), = vw.places
-        place = name if noun.dep_ == "pobj" and _place_prep(noun) in lx.ACTION_PLACE_PREPS else None
+    place = _governed_place(vw)
     if place is None and "there" in tokens[at + 1:]:
         place = last_place
     duration, reps = stated_duration([vw.text], max_s)
@@ -465,14 +459,19 @@ def _stand_at(vw: VerbWords, max_s: float) -> list[Step] | None:
     if vw.form not in mg.IDLE_FORMS or mg.IDLE_FORMS[vw.form] not in STANDING_WAITS or len(vw.places) > 1 \
             or len(vw.parts) > 1:
         return None
-    place = None
-    if vw.places:
-        (noun, name), = vw.places
-        if noun.dep_ != "pobj" or _place_prep(noun) not in lx.ACTION_PLACE_PREPS:
-            return None
-        place = name
+    place = _governed_place(vw)
+    if vw.places and place is None:
+        return None
     duration, _ = stated_duration([vw.text], max_s)
     return [Step("stand", "stand", style_of(" ".join(vw.unnamed)), place, duration, source=vw.text)]
+
+
+def _governed_place(vw: VerbWords) -> str | None:
+    """The verb's one place where "at" / "on" / "by" / ... governs its noun, else None."""
+    if len(vw.places) != 1:
+        return None
+    (noun, name), = vw.places
+    return name if noun.dep_ == "pobj" and _place_prep(noun) in lx.ACTION_PLACE_PREPS else None
 
 
 def _place_prep(noun: Token) -> str:
