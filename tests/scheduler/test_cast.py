@@ -366,3 +366,14 @@ def test_a_counted_group_is_a_character_each_and_they_is_the_group(scheduler):
     assert isinstance(scheduler.plan_story("He walks past two men to the bench.", load_scene_dict("park")), Plan)
     with pytest.raises(TooManyCharacters):
         scheduler.plan_story("Anna and six friends walk to the bench.", load_scene_dict("park"))
+
+
+def test_a_place_whose_words_look_like_a_name_is_a_place_not_a_character():
+    scene = load_scene_dict("park")
+    scene["locations"].append({"name": "Peter Pan statue", "aliases": ["Peter Pan"], "position": [1, 1], "facing": 0})
+    index = LocationIndex(Scene.model_validate(scene))
+    r = read_cast("Anna walks to the Peter Pan statue. Ben follows Anna to the Peter Pan. They meet at the Peter Pan.",
+                  shared_language(), index, 6)
+    assert [c.name for c in r.characters] == ["Anna", "Ben"]
+    ties = [(t.kind, t.place) for c in r.clauses for t in c.interactions]
+    assert ties == [("follow", "Peter Pan statue"), ("meet", "Peter Pan statue")]

@@ -25,7 +25,6 @@ from typing import TYPE_CHECKING, Literal
 from services.scheduler.domain import motion_grammar as mg
 from services.scheduler.domain.errors import TooManyCharacters, UnknownCharacter
 from services.scheduler.domain.locations import LocationIndex
-from services.scheduler.domain.mentions import Mentions, token_word
 from services.scheduler.domain.vocabulary import canonical_style
 
 if TYPE_CHECKING:
@@ -439,7 +438,6 @@ def read_cast(story: str, language: LanguageModel, index: LocationIndex, max_cha
     UnknownCharacter for a pronoun or 'the other' that refers to nobody of the story."""
     spans = [(lo + len(story[lo:hi]) - len(story[lo:hi].lstrip()), hi) for lo, hi in _sentence_spans(story)]
     docs = language.parse_many([story[lo:hi] for lo, hi in spans])
-    places = Mentions(index)
     res = _Resolver()
     clauses: list[CastClause] = []
     warnings: list[str] = []
@@ -447,7 +445,7 @@ def read_cast(story: str, language: LanguageModel, index: LocationIndex, max_cha
     extras: list[str] = []  # clauses about people who are not of the cast
     for s, ((lo, _), doc) in enumerate(zip(spans, docs, strict=True)):
         toks = list(doc)
-        located = places.mask([token_word(t.text) for t in toks])
+        located = _located(doc, index)
         ms = _mentions(doc, located)
         groups = _group_subjects(toks, ms)
         for g in groups:
@@ -473,7 +471,7 @@ def read_cast(story: str, language: LanguageModel, index: LocationIndex, max_cha
                 _resolve_object(m, res, subjects, story, lo, toks)
             sub_lo = ms[group[0]].lo if group else a
             sub_hi = ms[group[-1]].hi if group else a
-            clause = _clause(story, lo, toks, a, b, (sub_lo, sub_hi), subjects, clause_ms, places, s, len(clauses),
+            clause = _clause(story, lo, toks, a, b, (sub_lo, sub_hi), subjects, clause_ms, index, s, len(clauses),
                              errors)
             errors += [UnknownCharacter(m.word, [], "story") for k in group if (m := ms[k]).unresolved]
             _same_as_before(clause, clauses)
@@ -649,7 +647,7 @@ _TIE_LEMMAS = MOVE_LEMMAS | FOLLOW_LEMMAS | MEET_LEMMAS | WAIT_LEMMAS
 
 
 def _clause(story: str, base: int, toks: list[Token], a: int, b: int, subject: tuple[int, int],
-            subjects: list[str], objects: list[_Mention], places: Mentions, sentence: int, index: int,
+            subjects: list[str], objects: list[_Mention], places: LocationIndex, sentence: int, index: int,
             errors: list[UnknownCharacter]) -> CastClause:
     """The clause toks[a:b] (its subject's words: toks[subject[0]:subject[1]]) with its
     interactions and the text the reader plans."""
@@ -736,9 +734,19 @@ def _span(story: str, base: int, toks: list[Token], a: int, b: int) -> tuple[int
     return base + toks[a].idx, base + toks[b - 1].idx + len(toks[b - 1])
 
 
-def _place(places: Mentions, toks: list[Token], lo: int, hi: int) -> str | None:
-    norm = [token_word(t.text) for t in toks]
-    hits = places.spans(norm, lo, hi)
+def _located(doc: Doc, index: LocationIndex) -> list[bool]:
+    """Per token of `doc`: True when it is part of a location name the text says (never read
+    as a person or a verb: "the old bench", "the swings")."""
+    spans = index.char_spans(doc.text)
+    return [any(a < t.idx + len(t) and t.idx < b for a, b in spans) for t in doc]
+
+
+def _place(places: LocationIndex, toks: list[Token], lo: int, hi: int) -> str | None:
+    """The first location name that toks[lo:hi] say, if any."""
+    if lo >= hi:
+        return None
+    base = toks[lo].idx
+    hits = places.named_spans(toks[0].doc.text[base:toks[hi - 1].idx + len(toks[hi - 1])])
     return hits[0][0] if hits else None
 
 

@@ -95,16 +95,20 @@ class LocationIndex:
     def char_spans(self, text: str) -> list[tuple[int, int]]:
         """[start, end) in `text` of each location name it says, left to right, not overlapping
         (the words of the name, its article left out): "to the bike rack" -> the span of 'bike rack'."""
+        return [(a, b) for _, a, b in self.named_spans(text)]
+
+    def named_spans(self, text: str) -> list[tuple[str, int, int]]:
+        """(canonical name, start, end) of each char_spans span."""
         words = [(m.start(), m.end()) for m in _WORD.finditer(text.lower()) if m.group(0) not in ARTICLES]
         norm = [singular(text[a:b].lower()) for a, b in words]
-        out: list[tuple[int, int]] = []
+        out: list[tuple[str, int, int]] = []
         i = 0
         while i < len(norm):
             hit = self.find(norm[i:])
             if hit is None:
                 break
-            _, s, e = hit
-            out.append((words[i + s][0], words[i + e - 1][1]))
+            name, s, e = hit
+            out.append((name, words[i + s][0], words[i + e - 1][1]))
             i += e
         return out
 

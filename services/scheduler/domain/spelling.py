@@ -17,8 +17,7 @@ from dataclasses import dataclass
 
 from services.scheduler.domain import lexicon as lx
 from services.scheduler.domain import motion_grammar as mg
-from services.scheduler.domain.locations import LocationIndex
-from services.scheduler.domain.mentions import normalized
+from services.scheduler.domain.locations import ARTICLES, LocationIndex, singular
 from services.scheduler.domain.parsed_text import ParsedText
 
 _TO = ("to", "towards", "toward", "into", "onto")
@@ -72,7 +71,7 @@ def misspelt_destinations(clauses: Iterable[Sequence[str]], index: LocationIndex
     found: dict[tuple[str, ...], Correction] = {}
     for toks in clauses:
         for words in destination_phrases(toks, index, verb_forms):
-            if index.find(normalized(words, 0, len(words))[0]) is not None:
+            if index.find([singular(w) for w in words if w not in ARTICLES]) is not None:
                 continue  # names a location ("to the old bench")
             fix = near_match(words, index)
             if fix is not None and fix.wrong not in found:
