@@ -737,8 +737,12 @@ def _span(story: str, base: int, toks: list[Token], a: int, b: int) -> tuple[int
 def _located(doc: Doc, index: LocationIndex) -> list[bool]:
     """Per token of `doc`: True when it is part of a location name the text says (never read
     as a person or a verb: "the old bench", "the swings")."""
-    spans = index.char_spans(doc.text)
-    return [any(a < t.idx + len(t) and t.idx < b for a, b in spans) for t in doc]
+    located = [False] * len(doc)
+    for a, b in index.char_spans(doc.text):
+        span = doc.char_span(a, b, alignment_mode="expand")  # every token the name's characters touch
+        if span is not None:
+            located[span.start:span.end] = [True] * len(span)
+    return located
 
 
 def _place(places: LocationIndex, toks: list[Token], lo: int, hi: int) -> str | None:
