@@ -377,3 +377,6 @@ def test_a_place_whose_words_look_like_a_name_is_a_place_not_a_character():
     assert [c.name for c in r.characters] == ["Anna", "Ben"]
     ties = [(t.kind, t.place) for c in r.clauses for t in c.interactions]
     assert ties == [("follow", "Peter Pan statue"), ("meet", "Peter Pan statue")]
+    r = read_cast("Anna walks to the bench. Ben walks to the gate. They meet at the fountain's edge.",
+                  shared_language(), index, 6)
+    assert [t.place for c in r.clauses for t in c.interactions if t.kind == "meet"] == ["fountain"]

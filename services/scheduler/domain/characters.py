@@ -734,11 +734,20 @@ def _span(story: str, base: int, toks: list[Token], a: int, b: int) -> tuple[int
     return base + toks[a].idx, base + toks[b - 1].idx + len(toks[b - 1])
 
 
+_POSSESSIVE = re.compile(r"'s\b", re.IGNORECASE)
+
+
+def _place_names(index: LocationIndex, text: str) -> list[tuple[str, int, int]]:
+    """index.named_spans of `text` with a possessive read as its noun, as the parse splits it
+    ("meet at the fountain's edge": the fountain); the offsets are `text`'s."""
+    return index.named_spans(_POSSESSIVE.sub("  ", text))
+
+
 def _located(doc: Doc, index: LocationIndex) -> list[bool]:
     """Per token of `doc`: True when it is part of a location name the text says (never read
     as a person or a verb: "the old bench", "the swings")."""
     located = [False] * len(doc)
-    for a, b in index.char_spans(doc.text):
+    for _, a, b in _place_names(index, doc.text):
         span = doc.char_span(a, b, alignment_mode="expand")  # every token the name's characters touch
         if span is not None:
             located[span.start:span.end] = [True] * len(span)
@@ -750,7 +759,7 @@ def _place(places: LocationIndex, toks: list[Token], lo: int, hi: int) -> str | 
     if lo >= hi:
         return None
     base = toks[lo].idx
-    hits = places.named_spans(toks[0].doc.text[base:toks[hi - 1].idx + len(toks[hi - 1])])
+    hits = _place_names(places, toks[0].doc.text[base:toks[hi - 1].idx + len(toks[hi - 1])])
     return hits[0][0] if hits else None
 
 
