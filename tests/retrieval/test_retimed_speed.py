@@ -7,10 +7,17 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from evaluation.language import Prompt
-from evaluation.language_frames import FrameLevel, motion_from_result, travel_speed_frames
+from evaluation.language_checks import net_displacement
+from evaluation.language_frames import (
+    FrameLevel,
+    displacement_in_start_frame,
+    motion_from_result,
+    travel_speed_frames,
+)
 from services.retrieval.domain.config import load_config
 
 CONFIG = load_config(Path(__file__).resolve().parents[2] / "services" / "retrieval" / "config.yaml")
@@ -45,6 +52,20 @@ def test_a_timed_run_ends_on_its_clock_near_its_end(real_pipeline, tmp_path) -> 
     result, measured = _generate(real_pipeline, tmp_path, "a person runs at 10 km/h for 20 metres")
     assert any(r is not None for r in _rates(result))
     assert measured == pytest.approx(10 / 3.6, rel=0.05)
+
+
+def test_a_timed_run_with_no_stated_speed_ends_at_its_plans_end(real_pipeline, tmp_path) -> None:
+    # it starts from standing: played as captured it ends about 0.19 m short of its route's end
+    level = FrameLevel(real_pipeline)
+    result = level.generate(Prompt("speed", "speeds", "validation", "a person runs forward for 3 seconds", None, {}),
+                            tmp_path)
+    motion = motion_from_result(result, level.skeleton, level.thighs)
+    assert all("speed_source" not in s for s in result["plan"]["segments"])  # no speed was stated
+    rates = [r for r in _rates(result) if r is not None]
+    assert rates and all(CONFIG.matching.rate_min - 1e-9 <= r <= CONFIG.matching.rate_max + 1e-9 for r in rates)
+    assert not [w for p in result["picks"] for w in p.get("warnings", []) if "the limit" in w]
+    reached = np.array(displacement_in_start_frame(motion.hip, motion.plan.start_facing))
+    assert float(np.linalg.norm(reached - np.array(net_displacement(motion.plan)))) <= 0.15
 
 
 def test_a_walk_at_its_own_pace_is_not_retimed(real_pipeline, tmp_path) -> None:

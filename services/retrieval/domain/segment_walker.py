@@ -146,6 +146,12 @@ class SegmentRoute:
     timed: bool = False  # locomotion that ends on the clock: a stated duration and no destination
     stated_speed: bool = False  # locomotion whose story states its speed: its clips may be retimed to it
 
+    @property
+    def retimed(self) -> bool:
+        """Its clips may play at a rate: a stated speed, or a route the plan fixed to end on a
+        stated clock (a start from standing is made up on the way)."""
+        return self.stated_speed or self.timed
+
 
 def segment_routes(plan: Plan, track: PlanTrack, first: int = 0) -> list[SegmentRoute]:
     """Routes of a validated plan (plan_track checked paths, facings and times), of its
@@ -250,7 +256,7 @@ class SegmentWalker:
             ahead = [fs.progress + speed * k / CANONICAL_FPS for k in TRAJECTORY_OFFSETS]
             pos = np.array([seg.route.point(s) for s in ahead])
             fac = np.array([seg.route.facing(s) for s in ahead])
-            if seg.stated_speed and seg.timed:  # on at its pace to the clock's end: no slowing into the end point
+            if seg.timed:  # on at its pace to the clock's end: no slowing into the end point
                 past = np.maximum(np.array(ahead) - seg.route.length, 0.0)
                 pos = pos + past[:, None] * np.asarray(seg.route.tangent(seg.route.length))[None, :]
             return pos, fac
@@ -259,10 +265,10 @@ class SegmentWalker:
 
     def _query_speed(self, state: WalkState, seg: SegmentRoute) -> float:
         """The speed a locomotion query asks the clips to move at: the segment's, or where its
-        clips may be retimed (a stated speed), the playing clip's own speed within what a
+        clips may be retimed (SegmentRoute.retimed), the playing clip's own speed within what a
         rate in the limits turns into the segment's, so that a clip a rate can bring to the
         speed plays on instead of being swapped for a slow take's first steps."""
-        own = None if not seg.stated_speed or state.next_frame is None else self._clip_speed(state.next_frame)
+        own = None if not seg.retimed or state.next_frame is None else self._clip_speed(state.next_frame)
         if own is None:
             return seg.speed_mps
         return min(max(own, seg.speed_mps / self.cfg.rate_max), seg.speed_mps / self.cfg.rate_min)
@@ -548,10 +554,10 @@ class SegmentWalker:
         return not self.busy.busy(int(self.arrays.frame_clip[next_frame]), *window)
 
     def _wanted_speed(self, seg: SegmentRoute, end: SegmentEnd, state: WalkState, remaining: int) -> float | None:
-        """The speed a step of a segment whose story states its speed should play at (None for
+        """The speed a step of a retimed segment (SegmentRoute.retimed) should play at (None for
         any other segment): the stated one, or for a segment that ends on its clock what is left
         of its route over what is left of its time (a start from standing is made up on the way)."""
-        if not seg.stated_speed or not end.on_route or seg.speed_mps <= 0:
+        if not seg.retimed or not end.on_route or seg.speed_mps <= 0:
             return None
         if end.moving:
             return seg.speed_mps
@@ -562,9 +568,9 @@ class SegmentWalker:
         remaining: int,
     ) -> tuple[float, str | None]:
         """(rate, warning or None): the rate a locomotion step plays its clip at: 1, or for a
-        segment whose story states its speed, the wanted speed over the clip's own (over a
-        step's frames) within the configured limits (the wanted speed: _wanted_speed); a rate cut
-        to a limit says the speed reached."""
+        retimed segment, the wanted speed over the clip's own (over a step's frames) within the
+        configured limits (the wanted speed: _wanted_speed); a rate cut to a limit says the speed
+        reached where the story stated one (elsewhere the speed is the plan's, not the user's)."""
         cfg = self.cfg
         speed = self._wanted_speed(seg, end, state, remaining) if frames.kind == "locomotion" else None
         if speed is None:
@@ -578,7 +584,7 @@ class SegmentWalker:
         warning = None
         ahead = seg.route.length - state.follow.progress  # the last second slows into the end: no warning
         wanted = speed / own
-        if abs(limited - wanted) > cfg.rate_tolerance * wanted and ahead >= speed:
+        if seg.stated_speed and abs(limited - wanted) > cfg.rate_tolerance * wanted and ahead >= speed:
             warning = (f"segment {frames.index} ({frames.text!r}): {speed:.2f} m/s asked; its clip moves "
                        f"at {own:.2f} m/s and plays at {limited:g}x, the limit: about {own * limited:.2f} m/s")
         return rate, warning
