@@ -135,6 +135,11 @@ categories:
     - {id: speed-19, text: "a person runs slowly forward", expect: {speed: {max: 2.6, gait: [run]}}}
     - {id: speed-20, text: "a person walks forward for 4 seconds", expect: {segments: [{kind: locomotion, action: [walk], duration: [3.9, 4.1]}], displacement: {forward: 5.0, left: 0.0, tol: 1.2}}}
     - {id: speed-21, text: "a person runs forward for 3 seconds", expect: {segments: [{kind: locomotion, action: [run], duration: [2.9, 3.1]}], speed: {gait: [run]}, displacement: {forward_min: 5.0, left: 0.0, tol: 0.8}}}
+    - {id: speed-v01, split: validation, text: "a man walks forward for 3 seconds", expect: {segments: [{kind: locomotion, action: [walk], duration: [2.9, 3.1]}], displacement: {forward_min: 2.5, left: 0.0, tol: 0.8}}}
+    - {id: speed-v02, split: validation, text: "a person walks backwards for 3 seconds", expect: {segments: [{kind: locomotion, action: [walk-back], duration: [2.9, 3.1]}], displacement: {forward_max: -1.5, left: 0.0, tol: 0.8}}}
+    - {id: speed-v03, split: validation, text: "the man runs forward for 5 seconds", expect: {segments: [{kind: locomotion, action: [run], duration: [4.9, 5.1]}], speed: {gait: [run]}, displacement: {forward_min: 10.0, left: 0.0, tol: 0.8}}}
+    - {id: speed-v04, split: validation, text: "a person walks to the right for 6 seconds", expect: {segments: [{kind: locomotion, duration: [5.9, 6.1]}], displacement: {left_max: -4.0, forward: 0.0, tol: 0.8}}}
+    - {id: speed-v05, split: validation, text: "a person runs forward for 2 seconds", expect: {segments: [{kind: locomotion, action: [run], duration: [1.9, 2.1]}], speed: {gait: [run]}, displacement: {forward_min: 3.5, left: 0.0, tol: 0.8}}}
   directions:
     - {id: dir-01, text: "a person walks to the left", expect: {displacement: {left_min: 0.5, forward: 0.0, tol: 0.6}}}
     - {id: dir-02, text: "a person walks to the right", expect: {displacement: {left_max: -0.5, forward: 0.0, tol: 0.6}}}
