@@ -58,7 +58,8 @@ def test_no_warning_error_or_source_shows_the_place_placeholder(backend):
     vocabulary, matcher = BACKENDS[backend]
     scheduler = Scheduler(caption_matcher=matcher() if matcher else None)
     stories = _stories()
-    assert len(stories) == 220 + 54 + 300
+    prompts = len(load_prompts("validation"))
+    assert prompts >= 220 and len(stories) == prompts + 54 + 300  # every set was read
     leaks = [(text, s) for text, scene in stories if not _PLACEHOLDER.search(text)
              for s in _shown(scheduler, text, scene, vocabulary) if _PLACEHOLDER.search(s)]
     assert leaks == []
