@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from motioncore import CANONICAL_FPS
 
@@ -55,6 +55,7 @@ class ClipRef(BaseModel):
     rate: float | None = Field(
         default=None,
         gt=0,
+        exclude_if=lambda v: v is None,  # a clip at its own speed serialises as before the rate existed
         description="Playback rate (a retimed locomotion pick, motioncore.playback_rate): output frame k shows the "
         "clip at frame start + k * rate, interpolated between frames; the pick plays one output frame per "
         "frame_transforms row (required with a rate), and stop is the frame it would play next (playing on "
@@ -70,14 +71,6 @@ class ClipRef(BaseModel):
         if self.start + (len(self.frame_transforms) - 1) * self.rate > self.stop + 1e-6:
             raise ValueError(f"clip.rate {self.rate} plays {len(self.frame_transforms)} frames past stop {self.stop}")
         return self
-
-    @model_serializer(mode="wrap")
-    def _omit_unset_rate(self, handler: SerializerFunctionWrapHandler) -> dict:
-        # a clip played at its own speed serialises as before the rate existed
-        data = handler(self)
-        if self.rate is None:
-            data.pop("rate", None)
-        return data
 
     @property
     def nframes(self) -> int:

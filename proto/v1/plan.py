@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from motioncore import CANONICAL_FPS
 
@@ -225,18 +225,11 @@ class Segment(BaseModel):
     )
     speed_source: Literal["story"] | None = Field(
         default=None,
+        exclude_if=lambda v: v is None,  # a segment at the gait's own pace serialises as before the field
         description="Locomotion: 'story' when the story states its speed (m/s, km/h, a pace word such as "
         "'slowly', or a distance in a stated time): its clips may be played faster or slower to reach it "
         "(proto.v1.common.ClipRef.rate). Omitted: the gait's own pace.",
     )
-
-    @model_serializer(mode="wrap")
-    def _omit_unstated_speed(self, handler: SerializerFunctionWrapHandler) -> dict:
-        # a segment at the gait's own pace serialises as before the field existed
-        data = handler(self)
-        if self.speed_source is None:
-            data.pop("speed_source", None)
-        return data
 
 
 class Plan(BaseModel):
