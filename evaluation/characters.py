@@ -156,11 +156,8 @@ def score_story(story: CastStory, result: Plan | CastPlan, frames: Frames | None
         why.append(f"{who}: no {want}" + (f" (given to {', '.join(thieves)})" if thieves else ""))
     inter = result.interactions if isinstance(result, CastPlan) else []
 
-    def find(kind: str, a: str, b: str, either: bool = False) -> Interaction | None:
-        for i in inter:
-            if i.kind == kind and ((i.character, i.other) == (a, b) or either and (i.character, i.other) == (b, a)):
-                return i
-        return None
+    def find(kind: str, a: str, b: str) -> Interaction | None:
+        return next((i for i in inter if i.kind == kind and (i.character, i.other) == (a, b)), None)
 
     meet_diffs = []
     meets_found = 0
