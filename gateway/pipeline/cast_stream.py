@@ -161,8 +161,8 @@ def first_fault(parts: list[FirstPass], plans: list[Plan], upto: int, fps: float
     (with `ties`) a character standing for a tie."""
     first: int | None = None
     tie = None if ties is None else first_tie_fault(ties, [p.picks for p in parts], plans)
-    if tie is not None and int(tie * fps // CANONICAL_FPS) < upto:
-        first = int(tie * fps // CANONICAL_FPS)
+    if tie is not None and (tie_frame := int(tie * fps // CANONICAL_FPS)) < upto:
+        first = tie_frame
     for i in range(len(parts)):
         for j in range(i + 1, len(parts)):
             a, b = parts[i], parts[j]
