@@ -44,6 +44,7 @@ TRAIL_STEP_M = 0.6  # round obstacles along a walking character's way this far a
 MAX_TRAIL = 20  # at most this many of them
 MAX_AVOIDED = 60  # round obstacles one walk is routed around, at most
 MOVE_ON_S = 3.0  # a standing character who moves on within this is waited for, not walked around
+END_REACH_M = SPACING_MARGIN_M + 0.05 + 1e-6  # someone this near a walk's start or end is not routed around
 assert SPACING_MARGIN_M > MIN_HIP_SEPARATION_M
 
 
@@ -368,8 +369,7 @@ def _off_their_way(plan: Plan, k: int, points: list[np.ndarray], clearance_m: fl
     """Route segment k clear of `points` (someone's way, where others stand), leaving out those
     by its own ends (same end points)."""
     path = np.asarray(plan.segments[k].path, dtype=np.float64)
-    reach = SPACING_MARGIN_M + 0.05 + 1e-6
-    near = [p for p in points if min(np.hypot(*(path[0] - p)), np.hypot(*(path[-1] - p))) >= reach]
+    near = _clear_of_ends(path[0], path[-1], points)
     return bool(near) and _reroute(plan, k, path[0], path[-1], near, clearance_m, scene, tied)
 
 
@@ -415,12 +415,15 @@ def _detour(plan: Plan, k: int, people: list[np.ndarray], clearance_m: float, sc
     """Route segment k around the people standing at `people` (the first is the one in the way;
     same end points); later segments move by the change in its length."""
     path = np.asarray(plan.segments[k].path, dtype=np.float64)
-    reach = SPACING_MARGIN_M + 0.05 + 1e-6
-    at = people[0]
-    if min(np.hypot(*(path[0] - at)), np.hypot(*(path[-1] - at))) < reach:
+    if not _clear_of_ends(path[0], path[-1], people[:1]):
         return False  # they stand where the walk starts or ends: a wait, or another end (_step_aside)
-    people = [p for p in people if min(np.hypot(*(path[0] - p)), np.hypot(*(path[-1] - p))) >= reach]
+    people = _clear_of_ends(path[0], path[-1], people)
     return _reroute(plan, k, path[0], path[-1], people, clearance_m, scene, tied)
+
+
+def _clear_of_ends(start: np.ndarray, end: np.ndarray, points: list[np.ndarray]) -> list[np.ndarray]:
+    """The `points` at least END_REACH_M from both `start` and `end` (2,) of a walk."""
+    return [p for p in points if min(np.hypot(*(start - p)), np.hypot(*(end - p))) >= END_REACH_M]
 
 
 Route = tuple[np.ndarray, np.ndarray, float]  # dense points, their arc lengths, length
@@ -446,10 +449,8 @@ def _reroute(plan: Plan, k: int, start: np.ndarray, end: np.ndarray, people: lis
     """Segment k (locomotion) planned again from `start` to `end` around round obstacles where
     `people` stand, at its speed; later segments move by the change in its length."""
     seg = plan.segments[k]
-    reach = SPACING_MARGIN_M + 0.05 + 1e-6
     # and around whom it was routed before: a second detour must not walk into the first one's
-    kept = [p for p in tied.avoid.get(id(seg), [])
-            if min(np.hypot(*(start - p)), np.hypot(*(end - p))) >= reach]
+    kept = _clear_of_ends(start, end, tied.avoid.get(id(seg), []))
     people = [*kept, *people][-MAX_AVOIDED:]
     key = (tuple(np.round(start, 4)), tuple(np.round(end, 4)), tuple(tuple(np.round(p, 4)) for p in people),
            round(float(seg.facing[0]), 2))
