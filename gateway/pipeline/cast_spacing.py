@@ -137,6 +137,11 @@ def busy_clips(others: Sequence[tuple[Sequence[Pick], Plan]], plan: Plan) -> lis
 FILL_KEPT_S = 6 / CANONICAL_FPS
 
 
+def is_fill(segment: Segment) -> bool:
+    """A standing fill the planner made (its length is free)."""
+    return segment.kind == "action" and segment.duration_source == "fill"
+
+
 def _absorbing_fill(plan: Plan, before: int, wait_s: float) -> int | None:
     """The first standing fill from segment `before` on that can give `wait_s` of its time and
     keep FILL_KEPT_S, in a plan whose fills end on the clock (Plan.fills_on_clock); None: none."""
@@ -144,7 +149,7 @@ def _absorbing_fill(plan: Plan, before: int, wait_s: float) -> int | None:
         return None
     for k in range(before, len(plan.segments)):
         s = plan.segments[k]
-        if s.kind == "action" and s.duration_source == "fill" and s.end_s - s.start_s - wait_s >= FILL_KEPT_S - 1e-9:
+        if is_fill(s) and s.end_s - s.start_s - wait_s >= FILL_KEPT_S - 1e-9:
             return k
     return None
 
@@ -182,5 +187,5 @@ def with_wait(plan: Plan, before: int, nframes: int, why: str, *, absorbed: bool
     })
 
 
-__all__ = ["ClipOverlap", "busy_clips", "clause_of", "clip_overlaps", "close_runs", "hip_distances", "padded",
-           "same_clause", "with_wait"]
+__all__ = ["ClipOverlap", "busy_clips", "clause_of", "clip_overlaps", "close_runs", "hip_distances", "is_fill",
+           "padded", "same_clause", "with_wait"]

@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from gateway.pipeline.cast_spacing import with_wait
+from gateway.pipeline.cast_spacing import is_fill, with_wait
 from motioncore import CANONICAL_FPS
 from proto.v1.cast import CastPlan
 from proto.v1.plan import Plan
@@ -93,11 +93,6 @@ def segment_starts(picks: Sequence[Pick]) -> dict[int, int]:
     return out
 
 
-def is_fill(plan: Plan, segment: int) -> bool:
-    s = plan.segments[segment]
-    return s.kind == "action" and s.duration_source == "fill"
-
-
 @dataclass(frozen=True)
 class TieWait:
     """Character `character` stands `nframes` (30 fps) before its segment `segment` (its current
@@ -143,7 +138,7 @@ class TieClock:
         if abs(late) <= self.tolerance:
             return None
         who, other, segment = (pair.b, pair.a, sb) if late > 0 else (pair.a, pair.b, sa)
-        if is_fill(plans[who], segment):
+        if is_fill(plans[who].segments[segment]):
             return None
         return TieWait(who, other, segment, abs(late), pair)
 
@@ -173,5 +168,5 @@ def first_tie_fault(clock: TieClock, picks: Sequence[Sequence[Pick]], plans: Seq
     return min(frames, default=None)
 
 
-__all__ = ["TIE_TOLERANCE_FRAMES", "TieClock", "TiePair", "TieWait", "active_segment", "first_tie_fault", "is_fill",
+__all__ = ["TIE_TOLERANCE_FRAMES", "TieClock", "TiePair", "TieWait", "active_segment", "first_tie_fault",
            "on_clock", "segment_starts", "start_frame", "tie_pairs", "waited_for"]
