@@ -162,19 +162,20 @@ def verb_words(said: list[Word], verb: VerbPhrase, parsed: ParsedText, index: Lo
                 open_forms: Mapping[str, str] | None) -> VerbWords | None:
     """The verb's words when they are its alone (no other verb of the lexicon in them), else None."""
     tok = verb.token
-    a, b = parsed.span(tok.idx, tok.idx + len(tok))
-    form = parsed.story[a:b].lower()
+    form = parsed.said(tok).lower()
     found = spotted(said, open_forms)
     if found != [form] and (open_forms is None or found):  # with captions a verb the lexicon does not know
         return None
-    places = []
-    for t in verb.own:
-        if t.lower_ == PLACE_NOUN:
-            s, e = parsed.span(t.idx, t.idx + len(t))
-            hit = index.match(parsed.story[s:e])
-            if hit is not None and hit.warning is None:
-                places.append((t, hit.name))
+    places = [(t, name) for t in verb.own if (name := scene_place(t, parsed, index)) is not None]
     return VerbWords(form, tok, _parts_of(said), said, places, parsed.story)
+
+
+def scene_place(t: Token, parsed: ParsedText, index: LocationIndex) -> str | None:
+    """The scene place a place noun of the parse names, said right (no misspelling warned of), else None."""
+    if t.lower_ != PLACE_NOUN:
+        return None
+    hit = index.match(parsed.said(t))
+    return hit.name if hit is not None and hit.warning is None else None
 
 
 def verb_groups(said: list[Word], story: str, index: LocationIndex,

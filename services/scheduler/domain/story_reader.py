@@ -26,7 +26,15 @@ from services.scheduler.domain.locations import LocationIndex
 from services.scheduler.domain.motion_grammar import RAISE_FORMS
 from services.scheduler.domain.motion_language import MotionGrammar, MotionLimits
 from services.scheduler.domain.parsed_text import PLACE_NOUN, ParsedText, prepare_many
-from services.scheduler.domain.place_words import TO, read_all, spotted, verb_groups, verb_words, words_of
+from services.scheduler.domain.place_words import (
+    TO,
+    read_all,
+    scene_place,
+    spotted,
+    verb_groups,
+    verb_words,
+    words_of,
+)
 from services.scheduler.domain.spelling import NOT_PLACES, parsed_misspellings
 from services.scheduler.domain.steps import Step
 from services.scheduler.domain.verb_phrases import VerbPhrase
@@ -77,9 +85,7 @@ def read_story(story: str, index: LocationIndex, language: LanguageModel, limits
         said = words_of(tokens, parsed)
         if open_forms is None and not spotted(said, open_forms):
             # "She looks at the statue": no motion, but "walks there" means the statue
-            named = [hit.name for t in tokens if t.lower_ == PLACE_NOUN
-                     and (hit := index.match(parsed.story[slice(*parsed.span(t.idx, t.idx + len(t)))])) is not None
-                     and hit.warning is None]
+            named = [name for t in tokens if (name := scene_place(t, parsed, index)) is not None]
             if named:
                 last_place[0] = named[-1]
             return []
@@ -123,7 +129,7 @@ def _names_place(tokens: Iterable[Token], parsed: ParsedText, index: LocationInd
         if t.lower_ in TO and len(after) == 2 and after[0].lower_ in lx.DETERMINERS and \
                 after[1].lower_ not in _NOT_PLACES and after[1].lower_ not in index.scene_words:
             return True  # a destination, named or not ("to the libary"), but no side nor the scene
-        if t.lower_ == PLACE_NOUN and index.match(parsed.story[slice(*parsed.span(t.idx, t.idx + len(t)))]):
+        if t.lower_ == PLACE_NOUN and index.match(parsed.said(t)):
             return True
     return False
 
