@@ -293,10 +293,7 @@ def _walk_to(vw: VerbWords, index: LocationIndex, last_place: str | None,
                 and not _BACKWARDS.isdisjoint(after) and sidestep(after) is None:
             # "walks backwards there" with no place named before: a step back
             return [replace(_leg(vw, whole, None, max_s), kind="shift", back=False, shift_m=distance_m(after) or 1.5)]
-        for words in destination_phrases(after, index):  # "walks to the libary": no such place
-            if near_match(words, index) is None:
-                phrase = " ".join(words)
-                raise UnknownLocation(phrase, index.names, index.nearest(phrase))
+        _unknown_destinations(after, index)  # "walks to the libary": no such place
         return None
     if len(vw.places) == 1 and len(vw.parts) == 1 and vw.places[0][0].head.lower_ in ("around", "round") \
             and vw.places[0][0].head.head.i == tok.i and _BACKWARDS.isdisjoint(after) and "there" not in after:
@@ -349,6 +346,12 @@ def _known_places(after: list[str], words: list[Word], index: LocationIndex) -> 
     ("walks to the gaet, then to the pond"), naming the nearest."""
     if any(w.place for w in words) or "there" in after or lx.pronoun_destination(after) or lx.says_start(after):
         return
+    _unknown_destinations(after, index)
+
+
+def _unknown_destinations(after: list[str], index: LocationIndex) -> None:
+    """UnknownLocation, naming the nearest, for the first destination phrase of `after` that is
+    no scene place nor close to one."""
     for phrase in destination_phrases(after, index):
         if near_match(phrase, index) is None:
             said = " ".join(phrase)
