@@ -139,8 +139,8 @@ def _tokens_of(words: str, verb: VerbPhrase, parsed: ParsedText) -> list[Token]:
     at, _ = parsed.span(verb.token.idx, verb.token.idx + len(verb.token))
     start = parsed.story.rfind(words, 0, at + len(words))  # the words that hold the verb
     end = start + len(words)
-    return [t for t in parsed.doc if start <= parsed.span(t.idx, t.idx + len(t))[0]
-            and parsed.span(t.idx, t.idx + len(t))[1] <= end]
+    spans = (parsed.span(t.idx, t.idx + len(t)) for t in parsed.doc)
+    return [t for t, (a, b) in zip(parsed.doc, spans, strict=True) if start <= a and b <= end]
 
 
 
