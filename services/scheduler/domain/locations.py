@@ -59,6 +59,10 @@ class LocationIndex:
                 key = tuple(name_tokens(text))
                 if key:
                     self._by_key[key] = loc.name
+        self._derive_lookups()
+
+    def _derive_lookups(self) -> None:
+        """The lookups `find` and `match` use, derived from _by_key."""
         self._lengths = sorted({len(k) for k in self._by_key}, reverse=True)
         self._firsts = {k[0] for k in self._by_key}  # most story words start no name: skipped at once
         self._flat = {" ".join(k): v for k, v in self._by_key.items()}
@@ -72,9 +76,7 @@ class LocationIndex:
             key = tuple(name_tokens(phrase))
             if key:
                 out._by_key.setdefault(key, name)
-        out._lengths = sorted({len(k) for k in out._by_key}, reverse=True)
-        out._firsts = {k[0] for k in out._by_key}
-        out._flat = {" ".join(k): v for k, v in out._by_key.items()}
+        out._derive_lookups()
         return out
 
     def find(self, tokens: list[str]) -> tuple[str, int, int] | None:
