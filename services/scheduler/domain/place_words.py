@@ -162,19 +162,20 @@ def verb_words(said: list[Word], verb: VerbPhrase, parsed: ParsedText, index: Lo
                 open_forms: Mapping[str, str] | None) -> VerbWords | None:
     """The verb's words when they are its alone (no other verb of the lexicon in them), else None."""
     tok = verb.token
-    a, b = parsed.span(tok.idx, tok.idx + len(tok))
-    form = parsed.story[a:b].lower()
+    form = parsed.said(tok).lower()
     found = spotted(said, open_forms)
     if found != [form] and (open_forms is None or found):  # with captions a verb the lexicon does not know
         return None
-    places = []
-    for t in verb.own:
-        if t.lower_ == PLACE_NOUN:
-            s, e = parsed.span(t.idx, t.idx + len(t))
-            hit = index.match(parsed.story[s:e])
-            if hit is not None and hit.warning is None:
-                places.append((t, hit.name))
+    places = [(t, name) for t in verb.own if (name := scene_place(t, parsed, index)) is not None]
     return VerbWords(form, tok, _parts_of(said), said, places, parsed.story)
+
+
+def scene_place(t: Token, parsed: ParsedText, index: LocationIndex) -> str | None:
+    """The scene place a place noun of the parse names, said right (no misspelling warned of), else None."""
+    if t.lower_ != PLACE_NOUN:
+        return None
+    hit = index.match(parsed.said(t))
+    return hit.name if hit is not None and hit.warning is None else None
 
 
 def verb_groups(said: list[Word], story: str, index: LocationIndex,
@@ -292,10 +293,7 @@ def _walk_to(vw: VerbWords, index: LocationIndex, last_place: str | None,
                 and not _BACKWARDS.isdisjoint(after) and sidestep(after) is None:
             # "walks backwards there" with no place named before: a step back
             return [replace(_leg(vw, whole, None, max_s), kind="shift", back=False, shift_m=distance_m(after) or 1.5)]
-        for words in destination_phrases(after, index):  # "walks to the libary": no such place
-            if near_match(words, index) is None:
-                phrase = " ".join(words)
-                raise UnknownLocation(phrase, index.names, index.nearest(phrase))
+        _unknown_destinations(after, index)  # "walks to the libary": no such place
         return None
     if len(vw.places) == 1 and len(vw.parts) == 1 and vw.places[0][0].head.lower_ in ("around", "round") \
             and vw.places[0][0].head.head.i == tok.i and _BACKWARDS.isdisjoint(after) and "there" not in after:
@@ -348,6 +346,12 @@ def _known_places(after: list[str], words: list[Word], index: LocationIndex) -> 
     ("walks to the gaet, then to the pond"), naming the nearest."""
     if any(w.place for w in words) or "there" in after or lx.pronoun_destination(after) or lx.says_start(after):
         return
+    _unknown_destinations(after, index)
+
+
+def _unknown_destinations(after: list[str], index: LocationIndex) -> None:
+    """UnknownLocation, naming the nearest, for the first destination phrase of `after` that is
+    no scene place nor close to one."""
     for phrase in destination_phrases(after, index):
         if near_match(phrase, index) is None:
             said = " ".join(phrase)
