@@ -438,7 +438,7 @@ class SegmentWalker:
             warnings = []
             yield self._clip_pick(frames, choice, n, placed, state, cands, pick_warnings, layer, played - n, rate)
             state.follow = placed.states[n]
-            state.next_frame = int(choice.frame + (n if rate == 1.0 else round(n * rate)))
+            state.next_frame = int(choice.frame + round(n * rate))
             state.frame += n
             first_pick = False
             if arrived:
@@ -594,10 +594,8 @@ class SegmentWalker:
         (at `rate`, with the frame after it still in the clip), or an action to its clip's end,
         leaving the next action pick a usable length."""
         clip_stop = int(self.arrays.clip_stop[self.arrays.frame_clip[chosen]])
-        if kind == "locomotion" and rate != 1.0:
+        if kind == "locomotion":  # at rate 1: clip_stop - 1 - chosen
             return min(self.cfg.step_frames, remaining, step_frames_at(clip_stop - chosen, rate))
-        if kind == "locomotion":
-            return min(self.cfg.step_frames, remaining, clip_stop - 1 - chosen)
         n = min(remaining, clip_stop - 1 - chosen)
         shortest = self.cfg.min_action_frames
         if 0 < remaining - n < shortest <= remaining - shortest:
@@ -702,7 +700,7 @@ class SegmentWalker:
                 db_version=a.db_version,
                 clip_id=clip_id,
                 start=local,
-                stop=local + (n if rate == 1.0 else round(n * rate)),
+                stop=local + round(n * rate),
                 rotation_deg=float(transforms[0, 0]),
                 translation_m=(float(transforms[0, 1]), float(transforms[0, 2])),
                 frame_transforms=[(float(r), float(x), float(z)) for r, x, z in transforms],
