@@ -58,6 +58,7 @@ from evaluation.language_checks import (
     repetitions_of,
 )
 from evaluation.story_metrics import obstacle_mask
+from motioncore.character import wrap_angle_deg
 from proto.v1.plan import Plan
 
 if TYPE_CHECKING:
@@ -136,8 +137,7 @@ def final_turn_deg(facing: np.ndarray, window: int = FACING_WINDOW) -> float:
     """The mean facing of the last `window` frames minus that of the first, degrees wrapped to
     (-180, 180]; + = turned left. facing: (T,) degrees."""
     n = max(1, min(window, len(facing)))
-    d = (_mean_angle_deg(facing[-n:]) - _mean_angle_deg(facing[:n])) % 360.0
-    return d - 360.0 if d > 180.0 else d
+    return wrap_angle_deg(_mean_angle_deg(facing[-n:]) - _mean_angle_deg(facing[:n]))
 
 
 def largest_excursion(hip: np.ndarray) -> float:
@@ -188,7 +188,7 @@ def played_repetitions(motion: Motion, action: str | list[str]) -> int:
 
 def _angle_off(a: float, b: float) -> float:
     """|a - b| in degrees, the short way round."""
-    return abs((a - b + 180.0) % 360.0 - 180.0)
+    return abs(wrap_angle_deg(a - b))
 
 
 def _near(name: str, value: float, want: float, tol: float, unit: str = "m") -> list[str]:
