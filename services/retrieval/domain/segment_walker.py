@@ -273,11 +273,15 @@ class SegmentWalker:
             return seg.speed_mps
         return min(max(own, seg.speed_mps / self.cfg.rate_max), seg.speed_mps / self.cfg.rate_min)
 
+    def _clip_end(self, frame: int) -> int:
+        """One past the last database frame of the clip that `frame` is in."""
+        return int(self.arrays.clip_stop[self.arrays.frame_clip[frame]])
+
     def _clip_speed(self, frame: int, frames: int | None = None) -> float | None:
         """The clip's own ground speed (m/s) over the `frames` from `frame` (default a second;
         None at its last frame)."""
         a = self.arrays
-        stop = int(a.clip_stop[a.frame_clip[frame]])
+        stop = self._clip_end(frame)
         return clip_speed(a.origin, frame, stop, int(a.fps) if frames is None else frames, a.fps)
 
     def query(self, state: WalkState, seg: SegmentRoute, kind: str) -> np.ndarray:
@@ -579,7 +583,7 @@ class SegmentWalker:
         if own is None or own < 0.1 * seg.speed_mps:  # a standing start: no rate makes it walk
             return 1.0, None
         rate, limited = step_rate(speed, own, self.rate_limits)
-        if step_frames_at(int(self.arrays.clip_stop[self.arrays.frame_clip[chosen]]) - chosen, limited) < 1:
+        if step_frames_at(self._clip_end(chosen) - chosen, limited) < 1:
             return 1.0, None  # the clip's last frames: too few to play at a rate
         warning = None
         ahead = seg.route.length - state.follow.progress  # the last second slows into the end: no warning
@@ -593,7 +597,7 @@ class SegmentWalker:
         """Frames a step plays from `chosen` (before an arrival cuts it): a locomotion step
         (at `rate`, with the frame after it still in the clip), or an action to its clip's end,
         leaving the next action pick a usable length."""
-        clip_stop = int(self.arrays.clip_stop[self.arrays.frame_clip[chosen]])
+        clip_stop = self._clip_end(chosen)
         if kind == "locomotion":  # at rate 1: clip_stop - 1 - chosen
             return min(self.cfg.step_frames, remaining, step_frames_at(clip_stop - chosen, rate))
         n = min(remaining, clip_stop - 1 - chosen)
@@ -614,7 +618,7 @@ class SegmentWalker:
         rotation, _ = ground_transform_between(a.origin[chosen], float(a.facing[chosen]), here, fs.facing)
         if kind == "locomotion":
             most = self.cfg.steer_first_deg if first_pick else self.cfg.steer_max_deg
-            rotation = self.steer(chosen, int(a.clip_stop[a.frame_clip[chosen]]), rotation, state, seg, most)
+            rotation = self.steer(chosen, self._clip_end(chosen), rotation, state, seg, most)
         facing = float(wrap_angle_deg(a.facing[chosen] + rotation))
         return FollowState(fs.x, fs.z, facing, rotation, fs.progress, fs.turn_rate, fs.paced)
 
@@ -627,7 +631,7 @@ class SegmentWalker:
         a = self.arrays
         origin, facing = a.origin[chosen : chosen + n + 1], a.facing[chosen : chosen + n + 1]
         if rate != 1.0:
-            stop = int(a.clip_stop[a.frame_clip[chosen]])
+            stop = self._clip_end(chosen)
             origin, facing = retimed_ground(a.origin[chosen:stop], a.facing[chosen:stop], n, rate)
         return follow(
             origin,
@@ -647,7 +651,7 @@ class SegmentWalker:
         """The turn off the route's facing that makes the clip from `chosen` (its next
         steer_lookahead frames) travel at the angle to its facing that the route asks for."""
         a = self.arrays
-        ahead = min(chosen + self.cfg.steer_lookahead, int(a.clip_stop[a.frame_clip[chosen]]) - 1)
+        ahead = min(chosen + self.cfg.steer_lookahead, self._clip_end(chosen) - 1)
         travel = clip_travel_angle_deg(a.origin[chosen : ahead + 1], a.facing[chosen : ahead + 1])
         planned = planned_travel_angle_deg(seg.route.points, seg.route.facings)
         return travel_offset_deg(travel, planned, self.cfg.travel_offset_min_deg)
